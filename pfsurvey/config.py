@@ -1,0 +1,263 @@
+"""Configuration: one frozen dataclass per stage section, loaded from TOML.
+
+The defaults below are the paper's parameters; ``configs/default.toml`` documents
+each one with its source and a test asserts the two agree. Load order: dataclass
+defaults, then ``--config FILE`` (any subset of sections/keys), then each
+``--set section.key=value``. An unknown section or key is an error.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable
+
+__all__ = ["Config", "ConfigError", "load_config", "section_hash", "DEFAULT_TOML"]
+
+DEFAULT_TOML = Path(__file__).resolve().parents[1] / "configs" / "default.toml"
+
+
+class ConfigError(ValueError):
+    """A configuration file or override is invalid."""
+
+
+@dataclass(frozen=True)
+class IngestConfig:
+    max_bad_line_share: float = 0.01
+    warn_lines: int = 3
+
+
+@dataclass(frozen=True)
+class StepsConfig:
+    step_length_m: float = 0.75
+    lowpass_hz: float = 3.0
+    min_step_interval_s: float = 0.3
+    min_peak_height_ms2: float = 0.6
+    min_prominence_ms2: float = 0.5
+    gravity_tau_s: float = 1.0
+
+
+@dataclass(frozen=True)
+class PF1Config:
+    sigma_l_frac: float = 0.5
+    sigma_dtheta_deg: float = 0.5
+    bin_xy_m: float = 2.0
+    bin_theta_deg: float = 30.0
+    kld_delta: float = 0.01
+    kld_epsilon: float = 0.0109238
+    n_min: int = 504
+    n_min_rule: str = "paper"
+    n_max: int = 100000
+    init_radius_m: float = 1.0
+    init_heading_sigma_deg: float = 10.0
+    smoother: str = "pruning"
+    fl_lag_steps: int = 20
+    ffbsi_trajectories: int = 100
+    ffbsm_max_particles: int = 2000
+    recovery_radius_m: float = 3.0
+    recovery_noise_factor: float = 3.0
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class StraightConfig:
+    turn_threshold_deg: float = 5.0
+    min_run_steps: int = 10
+
+
+@dataclass(frozen=True)
+class ClosuresConfig:
+    msp_radius_m: float = 3.0
+    min_segment_steps: int = 4
+    mag_features: str = "magnitude"
+    min_length_m: float = 2.5
+    max_length_ratio: float = 2.0
+    max_mean_dist_m: float = 3.0
+    max_dist_var_m2: float = 1.0
+    split_run_samples: int = 2
+
+
+@dataclass(frozen=True)
+class PF2Config:
+    bin_xy_m: float = 0.5
+    bin_theta_deg: float = 1.0
+    kld_delta: float = 0.01
+    kld_epsilon: float = 0.0109238
+    n_min: int = 16433
+    n_min_rule: str = "paper"
+    n_max: int = 200000
+    sigma_l_frac: float = 0.5
+    sigma_dtheta_deg: float = 0.5
+    sigma_alpha_deg: float = 2.5
+    sigma_d_m: float = 1.0
+    use_straight: bool = True
+    use_closures: bool = True
+    init_radius_m: float = 1.0
+    init_heading_sigma_deg: float = 10.0
+    smoother: str = "pruning"
+    recovery_radius_m: float = 3.0
+    recovery_noise_factor: float = 3.0
+    seed: int = 1
+
+
+@dataclass(frozen=True)
+class SurveyPointsConfig:
+    max_age_ms: int = 5000
+
+
+@dataclass(frozen=True)
+class GPMapConfig:
+    grid_m: float = 1.0
+    max_dist_from_path_m: float = 5.0
+    min_points: int = 20
+    mean: str = "constant"
+    unheard_dbm: float = -100.0
+    length_scale_m: float = 5.0
+    signal_std_db: float = 8.0
+    noise_std_db: float = 4.0
+
+
+@dataclass(frozen=True)
+class RSS90Config:
+    quantile: float = 0.9
+
+
+@dataclass(frozen=True)
+class LocateConfig:
+    unheard_std_db: float = 6.0
+
+
+@dataclass(frozen=True)
+class FingerprintsConfig:
+    schema_version: int = 1
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    scheduler: str = "distributed"
+    workers: int = 2
+
+
+@dataclass(frozen=True)
+class Config:
+    """All sections. Attribute names are the TOML section names."""
+
+    ingest: IngestConfig = field(default_factory=IngestConfig)
+    steps: StepsConfig = field(default_factory=StepsConfig)
+    pf1: PF1Config = field(default_factory=PF1Config)
+    straight: StraightConfig = field(default_factory=StraightConfig)
+    closures: ClosuresConfig = field(default_factory=ClosuresConfig)
+    pf2: PF2Config = field(default_factory=PF2Config)
+    survey_points: SurveyPointsConfig = field(default_factory=SurveyPointsConfig)
+    gpmap: GPMapConfig = field(default_factory=GPMapConfig)
+    rss90: RSS90Config = field(default_factory=RSS90Config)
+    locate: LocateConfig = field(default_factory=LocateConfig)
+    fingerprints: FingerprintsConfig = field(default_factory=FingerprintsConfig)
+    run: RunConfig = field(default_factory=RunConfig)
+
+    def section(self, name: str) -> Any:
+        """Return one section by name; ``ConfigError`` if there is none."""
+        if name not in _section_types():
+            raise ConfigError(f"unknown config section {name!r}")
+        return getattr(self, name)
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        return dataclasses.asdict(self)
+
+
+def _section_types() -> dict[str, type]:
+    return {f.name: f.default_factory for f in dataclasses.fields(Config)}  # type: ignore[misc]
+
+
+def _coerce(section: str, key: str, value: Any, typ: Any) -> Any:
+    where = f"{section}.{key}"
+    typ = {"float": float, "int": int, "str": str, "bool": bool}.get(typ, typ)
+    if typ is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where}: expected true/false, got {value!r}")
+        return value
+    if typ is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{where}: expected a number, got {value!r}")
+        return float(value)
+    if typ is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{where}: expected an integer, got {value!r}")
+        return value
+    if typ is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{where}: expected a string, got {value!r}")
+        return value
+    return value
+
+
+def _merge(base: dict[str, dict[str, Any]], new: dict[str, Any], source: str) -> None:
+    types = _section_types()
+    for sec, body in new.items():
+        if sec not in types:
+            raise ConfigError(f"{source}: unknown config section [{sec}]")
+        if not isinstance(body, dict):
+            raise ConfigError(f"{source}: [{sec}] must be a table")
+        ftypes = {f.name: f.type for f in dataclasses.fields(types[sec])}
+        for key, value in body.items():
+            if key not in ftypes:
+                raise ConfigError(
+                    f"{source}: unknown key {sec}.{key} (known: {', '.join(sorted(ftypes))})"
+                )
+            base[sec][key] = _coerce(sec, key, value, ftypes[key])
+
+
+def parse_set(expr: str) -> dict[str, dict[str, Any]]:
+    """Parse ``section.key=value`` (value in TOML syntax, bare words taken as strings)."""
+    if "=" not in expr or "." not in expr.split("=", 1)[0]:
+        raise ConfigError(f"--set {expr!r}: expected section.key=value")
+    lhs, rhs = expr.split("=", 1)
+    sec, key = lhs.strip().split(".", 1)
+    try:
+        value = tomllib.loads(f"v = {rhs.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = rhs.strip()
+    return {sec: {key: value}}
+
+
+def load_config(
+    files: Iterable[str | Path] = (), sets: Iterable[str] = ()
+) -> Config:
+    """Build a `Config` from defaults, TOML files and ``section.key=value`` overrides.
+
+    Parameters
+    ----------
+    files : iterable of path
+        TOML files applied in order; each may hold any subset of sections and keys.
+    sets : iterable of str
+        Overrides such as ``"pf1.n_min=1000"`` applied after the files.
+
+    Raises
+    ------
+    ConfigError
+        On an unreadable file, an unknown section or key, or a value of the wrong type.
+    """
+    merged = Config().to_dict()
+    for f in files:
+        path = Path(f)
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ConfigError(f"{path}: config file not found") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"{path}: invalid TOML: {exc}") from None
+        _merge(merged, data, str(path))
+    for expr in sets:
+        _merge(merged, parse_set(expr), f"--set {expr}")
+    types = _section_types()
+    return Config(**{sec: types[sec](**vals) for sec, vals in merged.items()})
+
+
+def section_hash(section: Any) -> str:
+    """Stable hash of one config section (a frozen dataclass), for cache keys."""
+    blob = json.dumps(dataclasses.asdict(section), sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]

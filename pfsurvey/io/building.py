@@ -1,0 +1,429 @@
+"""The building directory format (DESIGN.md section 3): readers, writers, validation.
+
+Layout::
+
+    <bdir>/building.toml                     id, floors, walks
+    <bdir>/floors/<floor>/floorplan.geojson  local metres (see `pfsurvey.floorplan.geojson`)
+    <bdir>/floors/<floor>/reference.parquet  optional manual grid survey (x_m, y_m, bssid, rssi_dbm, point)
+    <bdir>/walks/<walk>/walk.toml            floor, start_x_m, start_y_m [, start_heading_rad, start_room]
+    <bdir>/walks/<walk>/accel.parquet        t_ms int64, x, y, z  (m/s^2, phone frame)
+    <bdir>/walks/<walk>/gyro.parquet         t_ms int64, x, y, z  (rad/s)
+    <bdir>/walks/<walk>/mag.parquet          t_ms int64, x, y, z  (uT)            optional
+    <bdir>/walks/<walk>/wifi.parquet         t_ms, scan_t_ms, bssid, ssid, rssi_dbm, freq_mhz  optional
+    <bdir>/walks/<walk>/truth.parquet        t_ms int64, x_m, y_m [, room]       optional
+
+Units are stored in each Parquet field's metadata under the key ``unit``. In the WiFi
+table ``t_ms`` is the reading's own time (ILC20: the last-seen time of that BSSID) and
+``scan_t_ms`` the time the scan completed.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+import tomllib
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from pfsurvey.errors import InputError
+
+__all__ = [
+    "ID_RE",
+    "SENSORS",
+    "BuildingMeta",
+    "WalkMeta",
+    "validate_id",
+    "atomic_write_bytes",
+    "write_table",
+    "read_table",
+    "write_sensor",
+    "read_sensor",
+    "write_wifi",
+    "read_wifi",
+    "write_truth",
+    "read_truth",
+    "write_walk_toml",
+    "read_walk_toml",
+    "write_building_toml",
+    "read_building",
+    "walk_dir",
+    "floor_dir",
+    "dumps_toml",
+]
+
+ID_RE = re.compile(r"^[A-Za-z0-9_.-]+$")
+
+#: sensor name -> (file name, unit of x/y/z)
+SENSORS: dict[str, tuple[str, str]] = {
+    "accel": ("accel.parquet", "m/s^2"),
+    "gyro": ("gyro.parquet", "rad/s"),
+    "mag": ("mag.parquet", "uT"),
+}
+
+WIFI_UNITS = {"t_ms": "ms", "scan_t_ms": "ms", "rssi_dbm": "dBm", "freq_mhz": "MHz"}
+TRUTH_UNITS = {"t_ms": "ms", "x_m": "m", "y_m": "m"}
+
+
+def validate_id(value: str, what: str, path: str | Path) -> str:
+    """Check an id (building, floor, walk) is ``[A-Za-z0-9_.-]+`` and not ``.``/``..``.
+
+    Raises
+    ------
+    InputError
+        Naming ``path`` when the id could escape its directory or is malformed.
+    """
+    if not isinstance(value, str) or not ID_RE.match(value) or value in (".", ".."):
+        raise InputError(path, f"invalid {what} id {value!r}: ids must match [A-Za-z0-9_.-]+ "
+                               "and may not be '.' or '..' (no path separators)")
+    return value
+
+
+# --------------------------------------------------------------------------- atomic I/O
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` via a temp file in the same directory and ``os.replace``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def write_table(path: str | Path, df: pd.DataFrame, units: dict[str, str] | None = None,
+                metadata: dict[str, str] | None = None) -> None:
+    """Write a DataFrame as Parquet atomically, with per-field ``unit`` metadata.
+
+    Parameters
+    ----------
+    path : path
+        Destination file; written through a temp file and ``os.replace``.
+    df : DataFrame
+        The table; its index is dropped.
+    units : dict, optional
+        Column name -> unit string, stored as Parquet field metadata ``unit``.
+    metadata : dict, optional
+        Extra schema-level metadata (strings).
+    """
+    table = pa.Table.from_pandas(df.reset_index(drop=True), preserve_index=False)
+    units = units or {}
+    fields = []
+    for f in table.schema:
+        md = dict(f.metadata or {})
+        if f.name in units:
+            md[b"unit"] = units[f.name].encode()
+        fields.append(f.with_metadata(md) if md else f)
+    schema = pa.schema(fields, metadata={**(table.schema.metadata or {}),
+                                         **{k.encode(): v.encode() for k, v in (metadata or {}).items()}})
+    table = table.cast(schema)
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink, compression="zstd")
+    atomic_write_bytes(path, sink.getvalue().to_pybytes())
+
+
+def read_table(path: str | Path, columns: Iterable[str] | None = None) -> pd.DataFrame:
+    """Read a Parquet table; a missing or unreadable file is an `InputError` naming it."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError(path, "file not found")
+    try:
+        return pq.read_table(path, columns=list(columns) if columns else None).to_pandas()
+    except (pa.ArrowInvalid, OSError) as exc:
+        raise InputError(path, f"not a readable Parquet file: {exc}") from None
+
+
+def field_units(path: str | Path) -> dict[str, str]:
+    """Column -> unit from a Parquet file's field metadata."""
+    schema = pq.read_schema(path)
+    return {f.name: f.metadata[b"unit"].decode() for f in schema
+            if f.metadata and b"unit" in f.metadata}
+
+
+# --------------------------------------------------------------------------- sensors
+
+
+def _check_time(path: Path, t: np.ndarray, strict: bool) -> None:
+    if t.size == 0:
+        raise InputError(path, "table is empty")
+    d = np.diff(t)
+    bad = np.flatnonzero(d <= 0) if strict else np.flatnonzero(d < 0)
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise InputError(path, f"timestamps go backwards at row {i}: "
+                               f"{int(t[i - 1])} ms then {int(t[i])} ms")
+
+
+def write_sensor(path: str | Path, sensor: str, t_ms: np.ndarray, xyz: np.ndarray) -> None:
+    """Write one IMU/magnetometer table.
+
+    Parameters
+    ----------
+    sensor : {"accel", "gyro", "mag"}
+    t_ms : (n,) int64, ms, strictly increasing
+    xyz : (n, 3) float, in the unit of `SENSORS` [sensor], phone frame
+    """
+    unit = SENSORS[sensor][1]
+    t_ms = np.asarray(t_ms, dtype=np.int64)
+    xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
+    _check_time(Path(path), t_ms, strict=True)
+    df = pd.DataFrame({"t_ms": t_ms, "x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2]})
+    write_table(path, df, units={"t_ms": "ms", "x": unit, "y": unit, "z": unit},
+                metadata={"sensor": sensor})
+
+
+def read_sensor(path: str | Path, sensor: str) -> pd.DataFrame:
+    """Read and validate a sensor table: columns, dtypes, strictly increasing time, finite values."""
+    path = Path(path)
+    df = read_table(path)
+    missing = {"t_ms", "x", "y", "z"} - set(df.columns)
+    if missing:
+        raise InputError(path, f"missing columns {sorted(missing)}")
+    if df["t_ms"].dtype != np.int64:
+        raise InputError(path, f"t_ms must be int64 ms, got {df['t_ms'].dtype}")
+    _check_time(path, df["t_ms"].to_numpy(), strict=True)
+    vals = df[["x", "y", "z"]].to_numpy(dtype=float)
+    if not np.isfinite(vals).all():
+        row = int(np.flatnonzero(~np.isfinite(vals).all(axis=1))[0])
+        raise InputError(path, f"non-finite value at row {row}")
+    unit = field_units(path).get("x")
+    if unit is not None and unit != SENSORS[sensor][1]:
+        raise InputError(path, f"{sensor} unit is {unit!r}, expected {SENSORS[sensor][1]!r}")
+    return df
+
+
+WIFI_COLUMNS = ["t_ms", "scan_t_ms", "bssid", "ssid", "rssi_dbm", "freq_mhz"]
+
+
+def write_wifi(path: str | Path, df: pd.DataFrame) -> None:
+    """Write the WiFi table (columns `WIFI_COLUMNS`), sorted by scan time then BSSID."""
+    df = df.copy()
+    if "scan_t_ms" not in df:
+        df["scan_t_ms"] = df["t_ms"]
+    df = df[WIFI_COLUMNS].astype({"t_ms": "int64", "scan_t_ms": "int64", "bssid": str, "ssid": str,
+                                  "rssi_dbm": "float64", "freq_mhz": "float64"})
+    df = df.sort_values(["scan_t_ms", "bssid"], kind="stable")
+    write_table(path, df, units=WIFI_UNITS)
+
+
+def read_wifi(path: str | Path) -> pd.DataFrame:
+    """Read and validate the WiFi table."""
+    path = Path(path)
+    df = read_table(path)
+    if "scan_t_ms" not in df and "t_ms" in df:
+        df["scan_t_ms"] = df["t_ms"]
+    missing = set(WIFI_COLUMNS) - set(df.columns)
+    if missing:
+        raise InputError(path, f"missing columns {sorted(missing)}")
+    if len(df) and not np.isfinite(df["rssi_dbm"].to_numpy(float)).all():
+        raise InputError(path, "non-finite rssi_dbm")
+    return df
+
+
+def write_truth(path: str | Path, df: pd.DataFrame) -> None:
+    """Write ground truth: t_ms int64, x_m, y_m and optionally room (str)."""
+    cols = ["t_ms", "x_m", "y_m"] + (["room"] if "room" in df else [])
+    df = df[cols].astype({"t_ms": "int64", "x_m": "float64", "y_m": "float64"})
+    write_table(path, df, units=TRUTH_UNITS)
+
+
+def read_truth(path: str | Path) -> pd.DataFrame:
+    path = Path(path)
+    df = read_table(path)
+    missing = {"t_ms", "x_m", "y_m"} - set(df.columns)
+    if missing:
+        raise InputError(path, f"missing columns {sorted(missing)}")
+    _check_time(path, df["t_ms"].to_numpy(), strict=False)
+    return df
+
+
+# --------------------------------------------------------------------------- TOML
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def dumps_toml(data: dict[str, Any]) -> str:
+    """Serialise flat keys, one level of tables and arrays of flat tables to TOML."""
+    lines, tables, arrays = [], [], []
+    for k, v in data.items():
+        if v is None:
+            continue
+        if isinstance(v, dict):
+            tables.append((k, v))
+        elif isinstance(v, list) and v and isinstance(v[0], dict):
+            arrays.append((k, v))
+        else:
+            lines.append(f"{k} = {_toml_value(v)}")
+    for k, body in tables:
+        lines += ["", f"[{k}]"] + [f"{kk} = {_toml_value(vv)}" for kk, vv in body.items() if vv is not None]
+    for k, items in arrays:
+        for body in items:
+            lines += ["", f"[[{k}]]"] + [f"{kk} = {_toml_value(vv)}" for kk, vv in body.items()
+                                         if vv is not None]
+    return "\n".join(lines) + "\n"
+
+
+def _load_toml(path: Path) -> dict[str, Any]:
+    if not path.exists():
+        raise InputError(path, "file not found")
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(path, f"invalid TOML: {exc}") from None
+
+
+@dataclass(frozen=True)
+class WalkMeta:
+    """Contents of ``walk.toml``.
+
+    Attributes
+    ----------
+    id, floor : str
+    start_x_m, start_y_m : float
+        Surveyor-given start position in the floor frame, m.
+    start_heading_rad : float or None
+        Start heading (0 = +x/east, counter-clockwise), rad.
+    start_room : str or None
+    truth_kind : {"dense", "waypoints", None}
+        What truth.parquet holds, if present.
+    source : str
+        Where the walk came from ("ilc20", "sim", ...).
+    """
+
+    id: str
+    floor: str
+    start_x_m: float
+    start_y_m: float
+    start_heading_rad: float | None = None
+    start_room: str | None = None
+    truth_kind: str | None = None
+    source: str = "unknown"
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def write_walk_toml(path: str | Path, meta: WalkMeta) -> None:
+    d = asdict(meta)
+    extra = d.pop("extra") or None
+    if extra:
+        d["extra"] = extra
+    atomic_write_bytes(path, dumps_toml(d).encode())
+
+
+def read_walk_toml(path: str | Path) -> WalkMeta:
+    path = Path(path)
+    d = _load_toml(path)
+    for key in ("id", "floor", "start_x_m", "start_y_m"):
+        if key not in d:
+            raise InputError(path, f"missing key {key!r}")
+    validate_id(d["id"], "walk", path)
+    validate_id(d["floor"], "floor", path)
+    try:
+        sx, sy = float(d["start_x_m"]), float(d["start_y_m"])
+    except (TypeError, ValueError):
+        raise InputError(path, "start_x_m/start_y_m must be numbers") from None
+    if not (np.isfinite(sx) and np.isfinite(sy)):
+        raise InputError(path, "start position is not finite")
+    known = {"id", "floor", "start_x_m", "start_y_m", "start_heading_rad", "start_room",
+             "truth_kind", "source", "extra"}
+    unknown = set(d) - known
+    if unknown:
+        raise InputError(path, f"unknown keys {sorted(unknown)}")
+    h = d.get("start_heading_rad")
+    return WalkMeta(id=d["id"], floor=d["floor"], start_x_m=sx, start_y_m=sy,
+                    start_heading_rad=None if h is None else float(h),
+                    start_room=d.get("start_room"), truth_kind=d.get("truth_kind"),
+                    source=d.get("source", "unknown"), extra=d.get("extra", {}))
+
+
+@dataclass(frozen=True)
+class BuildingMeta:
+    """Contents of ``building.toml``: id, floor ids, and walk id -> floor id."""
+
+    id: str
+    floors: tuple[str, ...]
+    walks: tuple[tuple[str, str], ...]  # (walk id, floor id)
+    root: Path | None = None
+
+    def walks_on(self, floor: str) -> list[str]:
+        return [w for w, f in self.walks if f == floor]
+
+
+def write_building_toml(bdir: str | Path, meta: BuildingMeta) -> None:
+    d = {"id": meta.id, "floors": list(meta.floors),
+         "walks": [{"id": w, "floor": f} for w, f in meta.walks]}
+    atomic_write_bytes(Path(bdir) / "building.toml", dumps_toml(d).encode())
+
+
+def read_building(bdir: str | Path) -> BuildingMeta:
+    """Read and validate ``building.toml`` and the presence of each floor and walk.
+
+    Raises
+    ------
+    InputError
+        Naming the file, for a malformed TOML, a bad id, an unknown floor or a missing
+        floorplan. Missing walk directories are reported per walk at ingest, not here,
+        so that one broken walk fails alone.
+    """
+    bdir = Path(bdir)
+    path = bdir / "building.toml"
+    d = _load_toml(path)
+    if "id" not in d:
+        raise InputError(path, "missing key 'id'")
+    bid = validate_id(d["id"], "building", path)
+    floors = tuple(validate_id(f, "floor", path) for f in d.get("floors", []))
+    if not floors:
+        raise InputError(path, "no floors listed")
+    walks = []
+    seen = set()
+    for i, w in enumerate(d.get("walks", [])):
+        if not isinstance(w, dict) or "id" not in w or "floor" not in w:
+            raise InputError(path, f"walks[{i}] needs id and floor")
+        wid = validate_id(w["id"], "walk", path)
+        fid = validate_id(w["floor"], "floor", path)
+        if fid not in floors:
+            raise InputError(path, f"walk {wid!r} is on unknown floor {fid!r}")
+        if wid in seen:
+            raise InputError(path, f"walk {wid!r} listed twice")
+        seen.add(wid)
+        walks.append((wid, fid))
+    for f in floors:
+        fp = floor_dir(bdir, f) / "floorplan.geojson"
+        if not fp.exists():
+            raise InputError(fp, "floorplan not found")
+    return BuildingMeta(id=bid, floors=floors, walks=tuple(walks), root=bdir.resolve())
+
+
+def walk_dir(bdir: str | Path, walk: str) -> Path:
+    return Path(bdir) / "walks" / walk
+
+
+def floor_dir(bdir: str | Path, floor: str) -> Path:
+    return Path(bdir) / "floors" / floor
