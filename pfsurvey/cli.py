@@ -1,0 +1,217 @@
+"""Command line: ``pfsurvey run``, one command per stage, and the tools around them.
+
+Every command is a thin wrapper over a library function the tests call directly
+(`run_pipeline`, `import_ilc`, `simulate_building`, ...). Exit codes: 0 success, 1 when a
+task failed, 2 for bad usage, configuration or input.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+import time
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+from pfsurvey.config import ConfigError, load_config
+from pfsurvey.errors import PFSurveyError
+from pfsurvey.pipeline.registry import load_all_stages
+
+app = typer.Typer(add_completion=False, no_args_is_help=True,
+                  help="PFSurvey: floorplan-anchored path surveys and WiFi fingerprint maps.")
+
+log = logging.getLogger("pfsurvey")
+
+ConfigOpt = typer.Option(None, "--config", help="TOML file overriding configs/default.toml.")
+SetOpt = typer.Option(None, "--set", help="Override one parameter: section.key=value (repeatable).")
+OutOpt = typer.Option(..., "--out", help="Artefact root.")
+SchedOpt = typer.Option(None, "--scheduler", help="sync | threads | processes | distributed.")
+WorkersOpt = typer.Option(None, "--workers", help="Worker processes/threads.")
+AddressOpt = typer.Option(None, "--address", help="tcp://host:port of a running dask scheduler.")
+QuietOpt = typer.Option(False, "--quiet", "-q", help="No progress output.")
+
+
+def _setup_logging() -> None:
+    if not logging.getLogger().handlers:
+        logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(message)s",
+                            stream=sys.stderr)
+
+
+def _config(config: Optional[List[Path]], sets: Optional[List[str]]):
+    try:
+        return load_config(config or [], sets or [])
+    except ConfigError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2)
+
+
+def _fail(exc: Exception) -> None:
+    typer.echo(f"error: {exc}", err=True)
+    raise typer.Exit(2)
+
+
+def _run(bdirs, out, cfg, scheduler, workers, address, stages, walks, quiet) -> None:
+    from pfsurvey.pipeline.graph import run_pipeline
+    from pfsurvey.pipeline.progress import make_progress
+
+    _setup_logging()
+    prog = make_progress(quiet=quiet)
+    try:
+        res = run_pipeline(bdirs, out, cfg, scheduler=scheduler, workers=workers,
+                           address=address, stages=stages, walks=walks, progress=prog)
+    except (PFSurveyError, ValueError, KeyError) as exc:
+        _fail(exc)
+    c = res.counts
+    typer.echo(f"{len(res.records)} tasks in {res.elapsed_s:.1f}s: ok {c.get('ok', 0)}, "
+               f"cached {c.get('cached', 0)}, skipped {c.get('skipped', 0)}, "
+               f"failed {c.get('failed', 0)}  -> {res.run_json}", err=True)
+    for r in res.failed:
+        if not r.get("upstream_failed"):
+            where = "/".join(x for x in (r["building"], r.get("floor"), r.get("walk")) if x)
+            typer.echo(f"FAILED {r['stage']} {where}: {r['error']}", err=True)
+    if res.failed:
+        raise typer.Exit(1)
+
+
+@app.command("run")
+def run_cmd(bdirs: List[Path] = typer.Argument(..., help="Building directories."),
+            out: Path = OutOpt, scheduler: Optional[str] = SchedOpt,
+            workers: Optional[int] = WorkersOpt, address: Optional[str] = AddressOpt,
+            config: Optional[List[Path]] = ConfigOpt, sets: Optional[List[str]] = SetOpt,
+            quiet: bool = QuietOpt):
+    """Run every stage for every walk, floor and building (cached, resumable)."""
+    _run(bdirs, out, _config(config, sets), scheduler, workers, address, None, None, quiet)
+
+
+def _stage_command(name: str, doc: str, has_smoother: bool):
+    def cmd(bdirs: List[Path] = typer.Argument(..., help="Building directories."),
+            out: Path = OutOpt,
+            walk: Optional[List[str]] = typer.Option(None, "--walk", help="Only these walks."),
+            smoother: Optional[str] = typer.Option(
+                None, "--smoother", help="none | pruning | fl | ffbsi | ffbsm (pf1/pf2 only)."),
+            scheduler: Optional[str] = typer.Option("sync", "--scheduler"),
+            workers: Optional[int] = WorkersOpt, address: Optional[str] = AddressOpt,
+            config: Optional[List[Path]] = ConfigOpt, sets: Optional[List[str]] = SetOpt,
+            quiet: bool = QuietOpt):
+        sets = list(sets or [])
+        if smoother is not None:
+            if not has_smoother:
+                _fail(ValueError(f"--smoother does not apply to stage {name}"))
+            sets.append(f'{name}.smoother="{smoother}"')
+        _run(bdirs, out, _config(config, sets), scheduler, workers, address, [name], walk, quiet)
+
+    cmd.__doc__ = f"Stage {name} (and whatever it needs upstream): {doc}"
+    return cmd
+
+
+def _register_stage_commands() -> None:
+    import dataclasses
+
+    from pfsurvey.config import Config
+
+    for name, st in load_all_stages().items():
+        doc = (sys.modules[st.fn.__module__].__doc__ or "").strip().splitlines()[0]
+        doc = doc.split(": ", 1)[-1]
+        has_smoother = bool(st.config) and "smoother" in {
+            f.name for f in dataclasses.fields(type(Config().section(st.config)))}
+        app.command(name.replace("_", "-"))(_stage_command(name, doc, has_smoother))
+
+
+_register_stage_commands()
+
+
+@app.command("import-ilc")
+def import_ilc_cmd(floor_dir: Path = typer.Argument(..., help="ILC20 floor directory (site/F1)."),
+                   bdir: Path = typer.Argument(..., help="Building directory to write."),
+                   building: Optional[str] = typer.Option(None, "--building",
+                                                          help="Building id (default: site dir name)."),
+                   floor: Optional[str] = typer.Option(None, "--floor",
+                                                       help="Floor id (default: floor dir name)."),
+                   config: Optional[List[Path]] = ConfigOpt, sets: Optional[List[str]] = SetOpt):
+    """Import an Indoor Location Competition 2.0 floor into a building directory."""
+    from pfsurvey.io.ilc import import_ilc
+
+    _setup_logging()
+    cfg = _config(config, sets)
+    try:
+        rep = import_ilc(floor_dir, bdir, building_id=building, floor_id=floor, cfg=cfg.ingest)
+    except PFSurveyError as exc:
+        _fail(exc)
+    typer.echo(f"imported {len(rep.imported)} walks, failed {len(rep.failed)} -> {bdir}", err=True)
+    for w, err in rep.failed:
+        typer.echo(f"FAILED {w}: {err}", err=True)
+    if rep.failed:
+        raise typer.Exit(1)
+
+
+@app.command("simulate")
+def simulate_cmd(bdir: Path = typer.Argument(..., help="Building directory to write."),
+                 seed: int = typer.Option(..., "--seed"),
+                 floors: int = typer.Option(2, "--floors"),
+                 walks_per_floor: int = typer.Option(2, "--walks-per-floor"),
+                 duration_s: float = typer.Option(600.0, "--duration-s"),
+                 rate_hz: int = typer.Option(100, "--rate-hz"),
+                 layout: str = typer.Option("office", "--layout"),
+                 config: Optional[List[Path]] = ConfigOpt, sets: Optional[List[str]] = SetOpt):
+    """Simulate a building: floorplans, surveyor walks, phone sensors, dense truth."""
+    from pfsurvey.sim.build import simulate_building
+
+    cfg = _config(config, sets)
+    t0 = time.perf_counter()
+    try:
+        meta = simulate_building(bdir, seed, floors=floors, walks_per_floor=walks_per_floor,
+                                 duration_s=duration_s, rate_hz=rate_hz, layout=layout,
+                                 cfg=cfg.sim)
+    except (PFSurveyError, ValueError) as exc:
+        _fail(exc)
+    typer.echo(f"simulated building {meta.id}: {len(meta.floors)} floors, {len(meta.walks)} "
+               f"walks in {time.perf_counter() - t0:.1f}s -> {bdir}", err=True)
+
+
+@app.command("status")
+def status_cmd(out: Path = typer.Argument(..., help="Artefact root."),
+               as_json: bool = typer.Option(False, "--json")):
+    """What the last run did: tasks ok, cached, skipped or failed, per stage."""
+    path = out / "run.json"
+    if not path.exists():
+        _fail(FileNotFoundError(f"{path}: no run.json (has `pfsurvey run` been run here?)"))
+    doc = json.loads(path.read_text())
+    if as_json:
+        typer.echo(json.dumps(doc["counts"]))
+        return
+    per: dict[str, dict[str, int]] = {}
+    for t in doc["tasks"]:
+        per.setdefault(t["stage"], {}).setdefault(t["status"], 0)
+        per[t["stage"]][t["status"]] += 1
+    typer.echo(f"run finished {doc.get('finished')} ({doc.get('elapsed_s')} s, {doc.get('scheduler')})")
+    for st, c in per.items():
+        typer.echo(f"  {st:<14} " + "  ".join(f"{k} {v}" for k, v in sorted(c.items())))
+    for t in doc["tasks"]:
+        if t["status"] == "failed" and not t.get("upstream_failed"):
+            where = "/".join(x for x in (t["building"], t.get("floor"), t.get("walk")) if x)
+            typer.echo(f"  FAILED {t['stage']} {where}: {t['error']}")
+
+
+@app.command("demo")
+def demo_cmd(workdir: Path = typer.Option(Path("pfsurvey-demo"), "--dir",
+                                          help="Where to write the demo building and artefacts."),
+             seed: int = typer.Option(7, "--seed"),
+             scheduler: Optional[str] = SchedOpt, workers: Optional[int] = WorkersOpt):
+    """Simulate a small building and run every stage on it (no arguments, no network)."""
+    from pfsurvey.sim.build import simulate_building
+
+    cfg = load_config()
+    bdir, art = workdir / "building", workdir / "art"
+    typer.echo(f"simulating a small building into {bdir} ...", err=True)
+    simulate_building(bdir, seed, floors=2, walks_per_floor=1, duration_s=180.0, rate_hz=100,
+                      layout="small", cfg=cfg.sim)
+    _run([bdir], art, cfg, scheduler, workers, None, None, None, False)
+    typer.echo(f"demo done: trajectories under {art / 'trajectories'}, run log {art / 'run.json'}",
+               err=True)
+
+
+def main() -> None:  # pragma: no cover - console entry
+    app()

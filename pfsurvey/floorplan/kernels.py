@@ -1,0 +1,440 @@
+"""Numba kernels for the floorplan hot loops: wall crossing and wall-parallel angle.
+
+All kernels are ``numba.njit(cache=True)`` with ``fastmath`` off: the crossing test is
+exact (robust orientation predicates), so it must not let LLVM reassociate or contract
+floating-point operations.
+
+Wall grid (CSR form)
+--------------------
+The walls, an ``(m, 4)`` float64 array of ``x0, y0, x1, y1`` (m), are bucketed into a
+uniform grid of ``nx * ny`` square cells of side ``cell_m`` whose lower-left corner is
+``(gx0, gy0)``. Cell ``(i, j)`` (column ``i``, row ``j``) has flat index ``j * nx + i``; its
+walls are ``cell_walls[cell_start[c]:cell_start[c + 1]]``. A wall is registered in every cell
+its bounding box overlaps (``floor((x - gx0) / cell_m)`` over the box, clamped), which is a
+superset of the cells it passes through; this is what makes the query exact.
+
+Calling the kernels from another jitted function
+------------------------------------------------
+A numba-jitted particle filter can call the kernels directly inside its own loop::
+
+    from pfsurvey.floorplan.kernels import crosses_kernel
+
+    @numba.njit
+    def step(px, py, nx_, ny_, walls, cell_start, cell_walls, gx0, gy0, cell_m, gnx, gny):
+        hit = np.empty(px.shape[0], np.bool_)
+        crosses_kernel(px, py, nx_, ny_, walls, cell_start, cell_walls,
+                       gx0, gy0, cell_m, gnx, gny, hit)
+        ...
+
+``Floorplan.kernel_args()`` returns the tuple ``(walls, cell_start, cell_walls, gx0, gy0,
+cell_m, nx, ny)`` in exactly this order. ``segment_hits_wall`` tests one move against one
+wall and ``crosses_one`` one move against the grid, for filters that loop per particle.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = [
+    "orient",
+    "segments_intersect",
+    "build_wall_grid",
+    "crosses_one",
+    "crosses_kernel",
+    "parallel_angle_kernel",
+    "point_segment_distance",
+    "raster_lookup_kernel",
+]
+
+_EPS = 2.0 ** -53
+_CCW_ERRBOUND_A = (3.0 + 16.0 * _EPS) * _EPS
+_SPLITTER = 134217729.0  # 2**27 + 1, Dekker split of a double
+
+_jit = numba.njit(cache=True, fastmath=False, nogil=True)
+
+
+@_jit
+def _two_sum(a, b):
+    x = a + b
+    bv = x - a
+    av = x - bv
+    return x, (a - av) + (b - bv)
+
+
+@_jit
+def _two_prod(a, b):
+    x = a * b
+    c = _SPLITTER * a
+    ahi = c - (c - a)
+    alo = a - ahi
+    c = _SPLITTER * b
+    bhi = c - (c - b)
+    blo = b - bhi
+    err = ((ahi * bhi - x) + ahi * blo + alo * bhi) + alo * blo
+    return x, err
+
+
+@_jit
+def _orient_exact(ax, ay, bx, by, cx, cy):
+    # (a - c) x (b - c) = ax*by - ax*cy - cx*by - ay*bx + ay*cx + cy*bx, each product split
+    # exactly into two doubles, summed exactly by Shewchuk's grow-expansion; the sign of
+    # the result is the sign of its largest (last non-zero) component.
+    terms = np.empty(12)
+    terms[0], terms[1] = _two_prod(ax, by)
+    terms[2], terms[3] = _two_prod(-ax, cy)
+    terms[4], terms[5] = _two_prod(-cx, by)
+    terms[6], terms[7] = _two_prod(-ay, bx)
+    terms[8], terms[9] = _two_prod(ay, cx)
+    terms[10], terms[11] = _two_prod(cy, bx)
+    e = np.zeros(12)
+    n = 0
+    for k in range(12):
+        q = terms[k]
+        for i in range(n):
+            q, h = _two_sum(q, e[i])
+            e[i] = h
+        e[n] = q
+        n += 1
+    for i in range(n - 1, -1, -1):
+        if e[i] > 0.0:
+            return 1
+        if e[i] < 0.0:
+            return -1
+    return 0
+
+
+@_jit
+def orient(ax, ay, bx, by, cx, cy):
+    """Exact sign of the orientation of ``c`` relative to the directed line ``a -> b``.
+
+    Returns ``1`` (left, counter-clockwise), ``-1`` (right) or ``0`` (collinear). A floating
+    point filter (Shewchuk's ``ccwerrboundA``) decides almost every case; the rest are
+    decided by exact expansion arithmetic.
+    """
+    detleft = (ax - cx) * (by - cy)
+    detright = (ay - cy) * (bx - cx)
+    det = detleft - detright
+    if detleft > 0.0:
+        if detright <= 0.0:
+            return 1 if det > 0.0 else (-1 if det < 0.0 else 0)
+        detsum = detleft + detright
+    elif detleft < 0.0:
+        if detright >= 0.0:
+            return 1 if det > 0.0 else (-1 if det < 0.0 else 0)
+        detsum = -detleft - detright
+    else:
+        return 1 if det > 0.0 else (-1 if det < 0.0 else 0)
+    bound = _CCW_ERRBOUND_A * detsum
+    if det >= bound:
+        return 1
+    if -det >= bound:
+        return -1
+    return _orient_exact(ax, ay, bx, by, cx, cy)
+
+
+@_jit
+def segments_intersect(px0, py0, px1, py1, qx0, qy0, qx1, qy1):
+    """Exact test: do the closed segments ``p`` and ``q`` share a point (touching counts)?
+
+    Same answer as shapely/GEOS ``intersects`` of the two segments. A zero-length segment
+    is a point.
+    """
+    # bounding-box reject (exact comparisons)
+    if max(px0, px1) < min(qx0, qx1) or max(qx0, qx1) < min(px0, px1):
+        return False
+    if max(py0, py1) < min(qy0, qy1) or max(qy0, qy1) < min(py0, py1):
+        return False
+    d1 = orient(qx0, qy0, qx1, qy1, px0, py0)
+    d2 = orient(qx0, qy0, qx1, qy1, px1, py1)
+    if d1 * d2 > 0:
+        return False
+    d3 = orient(px0, py0, px1, py1, qx0, qy0)
+    d4 = orient(px0, py0, px1, py1, qx1, qy1)
+    if d3 * d4 > 0:
+        return False
+    # all collinear: the boxes overlap (checked above), so the segments do
+    return True
+
+
+def build_wall_grid(walls: np.ndarray, cell_m: float, bounds=None):
+    """Bucket walls into a uniform grid (CSR form).
+
+    Parameters
+    ----------
+    walls : (m, 4) float64 array, x0, y0, x1, y1 (m)
+    cell_m : float
+        Cell side (m).
+    bounds : (minx, miny, maxx, maxy), optional
+        Area the grid must cover; the walls' own bounding box by default.
+
+    Returns
+    -------
+    gx0, gy0 : float
+        Lower-left corner of the grid (m).
+    nx, ny : int
+        Number of columns and rows.
+    cell_start : (nx * ny + 1,) int64
+    cell_walls : (k,) int64 wall indices, grouped by cell, ascending within a cell.
+    """
+    walls = np.ascontiguousarray(walls, dtype=np.float64).reshape(-1, 4)
+    if bounds is None:
+        if len(walls):
+            bounds = (walls[:, [0, 2]].min(), walls[:, [1, 3]].min(),
+                      walls[:, [0, 2]].max(), walls[:, [1, 3]].max())
+        else:
+            bounds = (0.0, 0.0, cell_m, cell_m)
+    minx, miny, maxx, maxy = (float(b) for b in bounds)
+    gx0, gy0 = minx - 0.5 * cell_m, miny - 0.5 * cell_m
+    nx = max(1, int(math.floor((maxx - gx0) / cell_m)) + 1)
+    ny = max(1, int(math.floor((maxy - gy0) / cell_m)) + 1)
+    cell_start, cell_walls = _fill_grid(walls, gx0, gy0, float(cell_m), nx, ny)
+    return gx0, gy0, nx, ny, cell_start, cell_walls
+
+
+@_jit
+def _cell_range(lo, hi, g0, cell_m, n):
+    a = int(math.floor((lo - g0) / cell_m))
+    b = int(math.floor((hi - g0) / cell_m))
+    if a < 0:
+        a = 0
+    if b > n - 1:
+        b = n - 1
+    return a, b
+
+
+@_jit
+def _fill_grid(walls, gx0, gy0, cell_m, nx, ny):
+    m = walls.shape[0]
+    counts = np.zeros(nx * ny + 1, np.int64)
+    for w in range(m):
+        i0, i1 = _cell_range(min(walls[w, 0], walls[w, 2]), max(walls[w, 0], walls[w, 2]),
+                             gx0, cell_m, nx)
+        j0, j1 = _cell_range(min(walls[w, 1], walls[w, 3]), max(walls[w, 1], walls[w, 3]),
+                             gy0, cell_m, ny)
+        for j in range(j0, j1 + 1):
+            for i in range(i0, i1 + 1):
+                counts[j * nx + i + 1] += 1
+    cell_start = np.cumsum(counts)
+    fill = cell_start[:-1].copy()
+    cell_walls = np.empty(cell_start[-1], np.int64)
+    for w in range(m):
+        i0, i1 = _cell_range(min(walls[w, 0], walls[w, 2]), max(walls[w, 0], walls[w, 2]),
+                             gx0, cell_m, nx)
+        j0, j1 = _cell_range(min(walls[w, 1], walls[w, 3]), max(walls[w, 1], walls[w, 3]),
+                             gy0, cell_m, ny)
+        for j in range(j0, j1 + 1):
+            for i in range(i0, i1 + 1):
+                c = j * nx + i
+                cell_walls[fill[c]] = w
+                fill[c] += 1
+    return cell_start, cell_walls
+
+
+@_jit
+def _test_cell(c, k, x0, y0, x1, y1, walls, cell_start, cell_walls, stamp):
+    for p in range(cell_start[c], cell_start[c + 1]):
+        w = cell_walls[p]
+        if stamp[w] == k:
+            continue
+        stamp[w] = k
+        if segments_intersect(x0, y0, x1, y1, walls[w, 0], walls[w, 1], walls[w, 2], walls[w, 3]):
+            return True
+    return False
+
+
+@_jit
+def crosses_one(k, x0, y0, x1, y1, walls, cell_start, cell_walls, gx0, gy0, cell_m, nx, ny,
+                stamp):
+    """Does move ``(x0, y0) -> (x1, y1)`` intersect any wall? (exact, touching counts)
+
+    ``stamp`` is an int64 scratch array of one entry per wall, initialised to a value that is
+    never a move id (e.g. -1); ``k`` is this move's id, distinct for every call that shares
+    ``stamp``. It makes each wall tested at most once per move.
+    """
+    i0, i1 = _cell_range(min(x0, x1), max(x0, x1), gx0, cell_m, nx)
+    j0, j1 = _cell_range(min(y0, y1), max(y0, y1), gy0, cell_m, ny)
+    if i0 > i1 or j0 > j1:
+        return False  # the move's box misses the grid, which holds every wall
+    if (i1 - i0 + 1) * (j1 - j0 + 1) <= 4:
+        for j in range(j0, j1 + 1):
+            for i in range(i0, i1 + 1):
+                if _test_cell(j * nx + i, k, x0, y0, x1, y1, walls, cell_start, cell_walls, stamp):
+                    return True
+        return False
+    # Long move: walk strips along the major axis; in each strip take the cells covering the
+    # segment's extent there, widened by a margin far above rounding error (a superset of
+    # the cells the segment passes through, so no wall is missed).
+    dx = x1 - x0
+    dy = y1 - y0
+    if (i1 - i0) >= (j1 - j0):
+        margin = 1e-9 * (abs(y0) + abs(y1) + abs(dy) + cell_m)
+        ylo_all, yhi_all = min(y0, y1), max(y0, y1)
+        for i in range(i0, i1 + 1):
+            xa = max(min(x0, x1), gx0 + i * cell_m)
+            xb = min(max(x0, x1), gx0 + (i + 1) * cell_m)
+            ta = (xa - x0) / dx
+            tb = (xb - x0) / dx
+            ya = y0 + min(max(ta, 0.0), 1.0) * dy
+            yb = y0 + min(max(tb, 0.0), 1.0) * dy
+            ylo = max(min(ya, yb) - margin, ylo_all)
+            yhi = min(max(ya, yb) + margin, yhi_all)
+            ja, jb = _cell_range(ylo, yhi, gy0, cell_m, ny)
+            for j in range(ja, jb + 1):
+                if _test_cell(j * nx + i, k, x0, y0, x1, y1, walls, cell_start, cell_walls, stamp):
+                    return True
+    else:
+        margin = 1e-9 * (abs(x0) + abs(x1) + abs(dx) + cell_m)
+        xlo_all, xhi_all = min(x0, x1), max(x0, x1)
+        for j in range(j0, j1 + 1):
+            ya = max(min(y0, y1), gy0 + j * cell_m)
+            yb = min(max(y0, y1), gy0 + (j + 1) * cell_m)
+            ta = (ya - y0) / dy
+            tb = (yb - y0) / dy
+            xa = x0 + min(max(ta, 0.0), 1.0) * dx
+            xb = x0 + min(max(tb, 0.0), 1.0) * dx
+            xlo = max(min(xa, xb) - margin, xlo_all)
+            xhi = min(max(xa, xb) + margin, xhi_all)
+            ia, ib = _cell_range(xlo, xhi, gx0, cell_m, nx)
+            for i in range(ia, ib + 1):
+                if _test_cell(j * nx + i, k, x0, y0, x1, y1, walls, cell_start, cell_walls, stamp):
+                    return True
+    return False
+
+
+@_jit
+def crosses_kernel(x0, y0, x1, y1, walls, cell_start, cell_walls, gx0, gy0, cell_m, nx, ny, out):
+    """Vectorised `crosses_one`: ``out[k]`` = move ``k`` intersects a wall.
+
+    Parameters
+    ----------
+    x0, y0, x1, y1 : (n,) float64, m
+    walls, cell_start, cell_walls, gx0, gy0, cell_m, nx, ny
+        The wall grid (``Floorplan.kernel_args()``).
+    out : (n,) bool, written.
+    """
+    stamp = np.full(walls.shape[0], -1, np.int64)
+    for k in range(x0.shape[0]):
+        out[k] = crosses_one(k, x0[k], y0[k], x1[k], y1[k], walls, cell_start, cell_walls,
+                             gx0, gy0, cell_m, nx, ny, stamp)
+
+
+@_jit
+def point_segment_distance(px, py, ax, ay, bx, by):
+    """Euclidean distance (m) from point ``p`` to segment ``a-b``."""
+    dx = bx - ax
+    dy = by - ay
+    l2 = dx * dx + dy * dy
+    if l2 == 0.0:
+        return math.hypot(px - ax, py - ay)
+    t = ((px - ax) * dx + (py - ay) * dy) / l2
+    t = min(max(t, 0.0), 1.0)
+    return math.hypot(px - (ax + t * dx), py - (ay + t * dy))
+
+
+@_jit
+def parallel_angle_kernel(x0, y0, x1, y1, room, walls, wall_ok, room_start, room_walls,
+                          room_member, cell_start, cell_walls, gx0, gy0, cell_m, nx, ny,
+                          radius_m, room_radius_m, out):
+    """Acute angle (rad, in [0, pi/2]) between each move and its most parallel candidate wall.
+
+    Candidates for move ``k`` (end point ``(x1[k], y1[k])``, room ``room[k]``, -1 for none):
+
+    * ``room[k] >= 0`` and ``room_radius_m`` is infinite: the room's walls
+      ``room_walls[room_start[r]:room_start[r + 1]]``;
+    * ``room[k] >= 0`` and finite ``room_radius_m``: walls with ``room_member[r, w]`` within
+      ``room_radius_m`` of the end point;
+    * otherwise, or when the room gives no candidate: any wall within ``radius_m``.
+
+    Only walls with ``wall_ok[w]`` (long enough) count. ``out[k]`` is NaN where there is no
+    candidate or the move has zero length.
+    """
+    m = walls.shape[0]
+    stamp = np.full(m, -1, np.int64)
+    ux = np.empty(m)
+    uy = np.empty(m)
+    for w in range(m):
+        dx = walls[w, 2] - walls[w, 0]
+        dy = walls[w, 3] - walls[w, 1]
+        ln = math.hypot(dx, dy)
+        if ln > 0.0:
+            ux[w] = dx / ln
+            uy[w] = dy / ln
+        else:
+            ux[w] = 0.0
+            uy[w] = 0.0
+    stamp_id = 0
+    for k in range(x0.shape[0]):
+        mx = x1[k] - x0[k]
+        my = y1[k] - y0[k]
+        ml = math.hypot(mx, my)
+        if not (ml > 0.0):
+            out[k] = np.nan
+            continue
+        mx /= ml
+        my /= ml
+        px = x1[k]
+        py = y1[k]
+        best = -1.0
+        bcross = 0.0
+        bdot = 0.0
+        r = room[k]
+        for attempt in range(2):
+            if attempt == 1 and best >= 0.0:
+                break
+            use_room = attempt == 0 and r >= 0
+            if attempt == 0 and r < 0:
+                continue
+            if use_room and math.isinf(room_radius_m):
+                for p in range(room_start[r], room_start[r + 1]):
+                    w = room_walls[p]
+                    cr = abs(mx * uy[w] - my * ux[w])
+                    dt = abs(mx * ux[w] + my * uy[w])
+                    if dt > best:
+                        best = dt
+                        bcross = cr
+                        bdot = dt
+                continue
+            rad = room_radius_m if use_room else radius_m
+            stamp_id += 1
+            i0, i1 = _cell_range(px - rad, px + rad, gx0, cell_m, nx)
+            j0, j1 = _cell_range(py - rad, py + rad, gy0, cell_m, ny)
+            for j in range(j0, j1 + 1):
+                for i in range(i0, i1 + 1):
+                    c = j * nx + i
+                    for p in range(cell_start[c], cell_start[c + 1]):
+                        w = cell_walls[p]
+                        if stamp[w] == stamp_id:
+                            continue
+                        stamp[w] = stamp_id
+                        if not wall_ok[w]:
+                            continue
+                        if use_room and not room_member[r, w]:
+                            continue
+                        dt = abs(mx * ux[w] + my * uy[w])
+                        if dt <= best:
+                            continue
+                        if point_segment_distance(px, py, walls[w, 0], walls[w, 1],
+                                                  walls[w, 2], walls[w, 3]) > rad:
+                            continue
+                        best = dt
+                        bcross = abs(mx * uy[w] - my * ux[w])
+                        bdot = dt
+        out[k] = math.atan2(bcross, bdot) if best >= 0.0 else np.nan
+
+
+@_jit
+def raster_lookup_kernel(x, y, labels, rx0, ry0, rcell_m, rnx, rny, outside, out):
+    """Look points up in a label raster; points off the raster get ``outside``.
+
+    ``labels`` is a flat (rny * rnx,) int array, row-major (row = y).
+    """
+    for k in range(x.shape[0]):
+        fi = math.floor((x[k] - rx0) / rcell_m)
+        fj = math.floor((y[k] - ry0) / rcell_m)
+        if fi >= 0 and fi < rnx and fj >= 0 and fj < rny:
+            out[k] = labels[int(fj) * rnx + int(fi)]
+        else:
+            out[k] = outside

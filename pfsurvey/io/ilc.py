@@ -1,0 +1,693 @@
+"""Import Indoor Location Competition 2.0 (ILC20) walks into a building directory.
+
+An ILC20 floor directory holds ``geojson_map.json`` (lon/lat), ``floor_info.json`` and
+``path_data_files/<walk>.txt``. A trace file is tab-separated: ``#`` header lines, then
+one record per line, ``t_ms TYPE_X fields...``. Kept record types:
+
+======================== ============================================ ===============
+type                     fields after the type                        goes to
+======================== ============================================ ===============
+TYPE_ACCELEROMETER       x y z accuracy (m/s^2)                       accel.parquet
+TYPE_GYROSCOPE           x y z accuracy (rad/s)                       gyro.parquet
+TYPE_MAGNETIC_FIELD      x y z accuracy (uT)                          mag.parquet
+TYPE_WIFI                ssid bssid rssi_dbm freq_mhz last_seen_ms    wifi.parquet
+TYPE_WAYPOINT            x_m y_m (floor frame)                        truth.parquet
+======================== ============================================ ===============
+
+Every other ``TYPE_`` token (rotation vector, ``*_UNCALIBRATED``, BEACON, DIST1/2, BLUE,
+BLU4, accuracy changes, and unknown types) is skipped and counted, not parsed.
+
+Decisions (issue 2):
+
+* A malformed line (wrong field count, unparsable or non-finite number, no type token,
+  or two records run together without a newline) is skipped and counted as bad; the walk
+  fails when bad lines exceed ``max_bad_line_share`` of its data lines.
+* Timestamps going backwards within one record type are an error naming the file and
+  line. An exact duplicate timestamp within IMU/magnetometer/waypoint records keeps the
+  first record and drops the later one (counted in ``IlcTrace.n_duplicates``): the
+  building format needs strictly increasing sensor time. WiFi lines of one scan share the
+  scan's timestamp, so for WiFi only a decrease is an error.
+* WiFi: ``scan_t_ms`` is the line's timestamp (when the scan completed, which is when
+  the line was written); ``t_ms`` is the reading's own last-seen time. One BSSID may
+  appear twice in one scan on two channels (seen in the sample): both rows are kept.
+* No magnetometer or no WiFi records: valid, with a warning; the file is not written
+  and only the stages that need it skip the walk. No accelerometer or gyroscope
+  records, an empty file, or no waypoint (no start position) is an error.
+* Only the first waypoint feeds the pipeline (``walk.toml`` start position); all go to
+  ``truth.parquet`` (``truth_kind = "waypoints"``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+import shutil
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+import numpy as np
+import pandas as pd
+from shapely.geometry import Point
+
+from pfsurvey.config import IngestConfig
+from pfsurvey.errors import InputError
+from pfsurvey.floorplan.geojson import read_floorplan, write_floorplan
+from pfsurvey.io.building import (
+    BuildingMeta,
+    WalkMeta,
+    floor_dir as building_floor_dir,
+    read_building,
+    validate_id,
+    walk_dir,
+    write_building_toml,
+    write_sensor,
+    write_truth,
+    write_walk_toml,
+    write_wifi,
+)
+from pfsurvey.io.ilc_floor import read_ilc_floor
+
+__all__ = [
+    "IlcTrace",
+    "ImportReport",
+    "KEPT_TYPES",
+    "parse_trace",
+    "import_ilc",
+    "list_traces",
+    "check_import_id",
+]
+
+log = logging.getLogger("pfsurvey")
+
+#: record type -> number of tab-separated fields on its line (timestamp and type included)
+KEPT_TYPES: dict[str, int] = {
+    "TYPE_ACCELEROMETER": 6,
+    "TYPE_GYROSCOPE": 6,
+    "TYPE_MAGNETIC_FIELD": 6,
+    "TYPE_WIFI": 7,
+    "TYPE_WAYPOINT": 4,
+}
+_IMU = {"accel": "TYPE_ACCELEROMETER", "gyro": "TYPE_GYROSCOPE", "mag": "TYPE_MAGNETIC_FIELD"}
+
+WIFI_COLUMNS = ["t_ms", "scan_t_ms", "bssid", "ssid", "rssi_dbm", "freq_mhz"]
+
+
+@dataclass(frozen=True)
+class IlcTrace:
+    """One parsed ILC20 trace file.
+
+    Attributes
+    ----------
+    path : Path
+    header : dict
+        ``key -> value`` strings from the ``#`` lines (``startTime``, ``SiteID``,
+        ``FloorName``, ``Model`` ...); sensor description lines go to ``header["sensors"]``,
+        a list of dicts.
+    accel, gyro : (t_ms, xyz)
+        ``t_ms`` (n,) int64 strictly increasing, ms; ``xyz`` (n, 3) float64 (m/s^2, rad/s).
+    mag : (t_ms, xyz) or None
+        uT; None when the file has no magnetometer records.
+    wifi : DataFrame
+        Columns `WIFI_COLUMNS`: t_ms (last-seen, int64 ms), scan_t_ms (scan completion,
+        int64 ms), bssid (lower case), ssid, rssi_dbm, freq_mhz (float64); sorted by
+        scan_t_ms (stable). Empty (with those columns) when there is no WiFi.
+    waypoints : DataFrame
+        t_ms (int64, strictly increasing), x_m, y_m (floor frame, m).
+    n_lines : int
+        Lines in the file (header included).
+    n_data : int
+        Non-empty, non-header lines.
+    n_bad : int
+        Malformed lines skipped.
+    bad_examples : list of (line_no, text)
+        The first few bad lines (1-based line numbers), text cut to 200 characters.
+    n_skipped : dict
+        Record type -> count of lines of types not kept.
+    n_duplicates : dict
+        Record type -> count of later records dropped for an exact duplicate timestamp.
+    warnings : tuple of str
+        What `parse_trace` logged for this file.
+    """
+
+    path: Path
+    header: dict[str, Any]
+    accel: tuple[np.ndarray, np.ndarray]
+    gyro: tuple[np.ndarray, np.ndarray]
+    mag: tuple[np.ndarray, np.ndarray] | None
+    wifi: pd.DataFrame
+    waypoints: pd.DataFrame
+    n_lines: int
+    n_data: int
+    n_bad: int
+    bad_examples: list[tuple[int, str]]
+    n_skipped: dict[str, int]
+    n_duplicates: dict[str, int]
+    warnings: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class ImportReport:
+    """Result of `import_ilc`.
+
+    Attributes
+    ----------
+    building, floor : str
+        Ids written to the building directory.
+    imported : list of str
+        Walk ids written (in file order).
+    failed : list of (walk, error)
+        Walks that could not be imported, with a one-line error naming the file (and line).
+    warnings : list of str
+        Per-walk warnings (bad lines, missing magnetometer/WiFi, start off the floor ...).
+    n_bad_lines : int
+        Malformed lines skipped over all imported walks.
+    n_bytes : int
+        Size of the trace files read, bytes.
+    elapsed_s : float
+        Wall-clock time of the import, s.
+    """
+
+    building: str
+    floor: str
+    imported: list[str] = field(default_factory=list)
+    failed: list[tuple[str, str]] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    n_bad_lines: int = 0
+    n_bytes: int = 0
+    elapsed_s: float = 0.0
+
+
+# --------------------------------------------------------------------------- ids
+
+
+def check_import_id(value: str, what: str, path: str | Path) -> str:
+    """`validate_id`, and also refuse any id containing ``..`` (issue 2)."""
+    validate_id(value, what, path)
+    if ".." in value:
+        raise InputError(path, f"invalid {what} id {value!r}: ids may not contain '..'")
+    return value
+
+
+# --------------------------------------------------------------------------- parsing
+
+
+def _header_line(line: str, header: dict[str, Any]) -> None:
+    parts = [p for p in line[1:].strip().split("\t") if p]
+    kv = {}
+    for p in parts:
+        k, sep, v = p.partition(":")
+        if sep:
+            kv[k.strip()] = v.strip()
+    if "type" in kv and "name" in kv:
+        header.setdefault("sensors", []).append(kv)
+    else:
+        header.update(kv)
+
+
+def _to_int(values: list[str]) -> np.ndarray | None:
+    try:
+        return np.array(values).astype(np.int64) if values else np.zeros(0, np.int64)
+    except (ValueError, OverflowError):
+        return None
+
+
+#: record type -> (float field indices, int field indices other than the timestamp)
+_SPEC = {
+    "TYPE_ACCELEROMETER": ((2, 3, 4), ()),
+    "TYPE_GYROSCOPE": ((2, 3, 4), ()),
+    "TYPE_MAGNETIC_FIELD": ((2, 3, 4), ()),
+    "TYPE_WIFI": ((4, 5), (6,)),
+    "TYPE_WAYPOINT": ((2, 3), ()),
+}
+
+
+def _row_ok(r: list[str], fcols: tuple[int, ...], icols: tuple[int, ...]) -> bool:
+    try:
+        int(r[0])
+        for c in icols:
+            int(r[c])
+        return all(np.isfinite(float(r[c])) for c in fcols)
+    except (ValueError, OverflowError):
+        return False
+
+
+def _convert(ty: str, rows: list[list[str]], lines: list[int]):
+    """Convert one record type's rows to arrays: one numpy call per column group.
+
+    Returns
+    -------
+    t : (n,) int64
+    vals : (n, k) float64
+    ints : (n, m) int64, the other integer fields
+    lines : (n,) int64, 1-based line numbers
+    rows : the rows kept
+    bad : line numbers of rows that did not parse (unparsable or non-finite number)
+    """
+    fcols, icols = _SPEC[ty]
+
+    def arrays(rows):
+        t = _to_int([r[0] for r in rows])
+        ints = [_to_int([r[c] for r in rows]) for c in icols]
+        try:
+            vals = np.array([[r[c] for c in fcols] for r in rows],
+                            dtype=np.float64).reshape(-1, len(fcols))
+        except ValueError:
+            return None
+        if t is None or any(i is None for i in ints) or not np.isfinite(vals).all():
+            return None
+        return t, vals, np.stack(ints, axis=1) if ints else np.zeros((len(rows), 0), np.int64)
+
+    res = arrays(rows)
+    bad: list[int] = []
+    if res is None:  # slow path, only for a file with bad numbers: find the rows
+        ok = [_row_ok(r, fcols, icols) for r in rows]
+        bad = [ln for ln, good in zip(lines, ok) if not good]
+        rows = [r for r, good in zip(rows, ok) if good]
+        lines = [ln for ln, good in zip(lines, ok) if good]
+        res = arrays(rows)
+    t, vals, ints = res
+    return t, vals, ints, np.asarray(lines, dtype=np.int64), rows, bad
+
+
+def _check_order(path: Path, ty: str, t: np.ndarray, lines: np.ndarray, strict: bool):
+    """Raise on time going backwards; return a mask dropping exact duplicates if strict."""
+    d = np.diff(t)
+    back = np.flatnonzero(d < 0)
+    if back.size:
+        i = int(back[0]) + 1
+        raise InputError(path, f"{ty} timestamp goes backwards: {int(t[i - 1])} ms "
+                               f"(line {int(lines[i - 1])}) then {int(t[i])} ms", line=int(lines[i]))
+    keep = np.ones(t.size, dtype=bool)
+    if strict:
+        keep[1:] = d > 0
+    return keep
+
+
+def _parse(path: Path, max_bad_line_share: float, warn_lines: int) -> IlcTrace:
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise InputError(path, f"cannot read trace file: {exc.strerror or exc}") from None
+    if not raw.strip():
+        raise InputError(path, "empty file")
+    text = raw.decode("utf-8", errors="replace")
+    if "\r" in text:
+        text = text.replace("\r\n", "\n")
+    lines = text.split("\n")
+    if lines and lines[-1] == "":
+        lines.pop()
+    header: dict[str, Any] = {}
+    rows: dict[str, list[list[str]]] = {k: [] for k in KEPT_TYPES}
+    row_lines: dict[str, list[int]] = {k: [] for k in KEPT_TYPES}
+    skipped: dict[str, int] = {}
+    bad: list[int] = []
+    n_data = 0
+    n_typed = 0
+    for ln, line in enumerate(lines, 1):
+        if not line or line.isspace():
+            continue
+        if line[0] == "#":
+            _header_line(line, header)
+            continue
+        n_data += 1
+        parts = line.split("\t")
+        ty = parts[1] if len(parts) > 1 else ""
+        if not ty.startswith("TYPE_") or not parts[0].isdigit():
+            bad.append(ln)
+            continue
+        n_typed += 1
+        nf = KEPT_TYPES.get(ty)
+        if nf is None:
+            skipped[ty] = skipped.get(ty, 0) + 1
+            continue
+        if len(parts) != nf:
+            bad.append(ln)
+            continue
+        rows[ty].append(parts)
+        row_lines[ty].append(ln)
+    if n_data == 0:
+        raise InputError(path, "no records (header only)")
+
+    # Records run together ("...\t31574559495401\tTYPE_GYROSCOPE\t...") carry a second
+    # "\tTYPE_" token. Cheap global test first; search line by line only when it fires.
+    if text.count("\tTYPE_") > n_typed:
+        runs = set()
+        for ln, line in enumerate(lines, 1):
+            if line and line[0] != "#" and line.count("\tTYPE_") > 1:
+                parts = line.split("\t")
+                # a WiFi SSID may itself start with "TYPE_"
+                rest = parts[3:] if len(parts) > 1 and parts[1] == "TYPE_WIFI" else parts[2:]
+                if any(p.startswith("TYPE_") for p in rest):
+                    runs.add(ln)
+        bad_set = set(bad)
+        for ty in KEPT_TYPES:
+            if runs.intersection(row_lines[ty]):
+                keep = [i for i, ln in enumerate(row_lines[ty]) if ln not in runs]
+                rows[ty] = [rows[ty][i] for i in keep]
+                row_lines[ty] = [row_lines[ty][i] for i in keep]
+        for ln in sorted(runs - bad_set):
+            ty = lines[ln - 1].split("\t")[1]
+            if ty not in KEPT_TYPES:  # it had been counted as a skipped record
+                skipped[ty] -= 1
+            bad.append(ln)
+
+    parsed = {}
+    for ty in KEPT_TYPES:
+        *parsed[ty], more_bad = _convert(ty, rows[ty], row_lines[ty])
+        bad.extend(more_bad)
+
+    bad.sort()
+    n_bad = len(bad)
+    examples = [(ln, lines[ln - 1][:200]) for ln in bad[:max(warn_lines, 0)]]
+    warnings: list[str] = []
+    if n_bad:
+        share = n_bad / n_data
+        shown = "; ".join(f"line {ln}: {txt!r}" for ln, txt in examples)
+        if share > max_bad_line_share:
+            raise InputError(path, f"{n_bad} of {n_data} data lines malformed ({share:.2%}, "
+                                   f"more than the allowed {max_bad_line_share:.2%}); {shown}",
+                             line=bad[0])
+        warnings.append(f"{path}: skipped {n_bad} malformed line(s) of {n_data}: {shown}")
+
+    dups: dict[str, int] = {}
+    out: dict[str, Any] = {}
+    for key, ty in _IMU.items():
+        t, v, _, lno, _ = parsed[ty]
+        if t.size == 0:
+            out[key] = None
+            continue
+        keep = _check_order(path, ty, t, lno, strict=True)
+        if not keep.all():
+            dups[ty] = int((~keep).sum())
+        out[key] = (t[keep], np.ascontiguousarray(v[keep]))
+    for key in ("accel", "gyro"):
+        if out[key] is None:
+            raise InputError(path, f"no {_IMU[key]} records: an accelerometer and a gyroscope "
+                                   "are required")
+    if out["mag"] is None:
+        warnings.append(f"{path}: no magnetometer records; stages needing it will skip this walk")
+
+    t, v, ints, lno, wrows = parsed["TYPE_WIFI"]
+    _check_order(path, "TYPE_WIFI", t, lno, strict=False)
+    if t.size:
+        wifi = pd.DataFrame({
+            "t_ms": ints[:, 0],
+            "scan_t_ms": t,
+            "bssid": [r[3].strip().lower() for r in wrows],
+            "ssid": [r[2] for r in wrows],
+            "rssi_dbm": v[:, 0],
+            "freq_mhz": v[:, 1],
+        })
+    else:
+        wifi = pd.DataFrame({"t_ms": np.zeros(0, np.int64), "scan_t_ms": np.zeros(0, np.int64),
+                             "bssid": pd.Series([], dtype=object), "ssid": pd.Series([], dtype=object),
+                             "rssi_dbm": np.zeros(0), "freq_mhz": np.zeros(0)})
+        warnings.append(f"{path}: no WiFi records; stages needing WiFi will skip this walk")
+
+    t, v, _, lno, _ = parsed["TYPE_WAYPOINT"]
+    keep = _check_order(path, "TYPE_WAYPOINT", t, lno, strict=True)
+    if not keep.all():
+        dups["TYPE_WAYPOINT"] = int((~keep).sum())
+    waypoints = pd.DataFrame({"t_ms": t[keep], "x_m": v[keep, 0], "y_m": v[keep, 1]})
+    if dups:
+        warnings.append(f"{path}: dropped records with a duplicate timestamp (first kept): "
+                        + ", ".join(f"{k} {n}" for k, n in dups.items()))
+    return IlcTrace(path=path, header=header, accel=out["accel"], gyro=out["gyro"], mag=out["mag"],
+                    wifi=wifi, waypoints=waypoints, n_lines=len(lines), n_data=n_data, n_bad=n_bad,
+                    bad_examples=examples, n_skipped=skipped, n_duplicates=dups,
+                    warnings=tuple(warnings))
+
+
+def parse_trace(path: str | Path, max_bad_line_share: float = 0.01, warn_lines: int = 3) -> IlcTrace:
+    """Parse one ILC20 trace file.
+
+    Parameters
+    ----------
+    path : path
+        ``path_data_files/<walk>.txt``.
+    max_bad_line_share : float
+        Largest allowed share of malformed data lines; above it the file is an error.
+    warn_lines : int
+        How many malformed lines (number and text) the warning quotes.
+
+    Returns
+    -------
+    IlcTrace
+        Its ``warnings`` are also logged on the ``pfsurvey`` logger.
+
+    Raises
+    ------
+    InputError
+        Naming the file (and line): unreadable or empty file, too many malformed lines,
+        a timestamp going backwards within one record type, no accelerometer or gyroscope.
+    """
+    tr = _parse(Path(path), max_bad_line_share, warn_lines)
+    for w in tr.warnings:
+        log.warning(w)
+    return tr
+
+
+# --------------------------------------------------------------------------- import
+
+
+def list_traces(floor_dir: str | Path) -> list[Path]:
+    """The trace files of an ILC20 floor directory, sorted by name."""
+    d = Path(floor_dir) / "path_data_files"
+    if not d.is_dir():
+        raise InputError(d, "no path_data_files directory in the ILC20 floor directory")
+    return sorted(p for p in d.iterdir() if p.suffix == ".txt" and p.is_file())
+
+
+@dataclass(frozen=True)
+class _WalkResult:
+    walk: str
+    error: str | None
+    warnings: tuple[str, ...] = ()
+    start: tuple[float, float] | None = None
+    n_bad: int = 0
+    n_bytes: int = 0
+
+
+def _write_walk(tr: IlcTrace, wdir: Path, meta: WalkMeta) -> None:
+    write_sensor(wdir / "accel.parquet", "accel", *tr.accel)
+    write_sensor(wdir / "gyro.parquet", "gyro", *tr.gyro)
+    if tr.mag is not None:
+        write_sensor(wdir / "mag.parquet", "mag", *tr.mag)
+    if len(tr.wifi):
+        write_wifi(wdir / "wifi.parquet", tr.wifi)
+    write_truth(wdir / "truth.parquet", tr.waypoints)
+    write_walk_toml(wdir / "walk.toml", meta)
+
+
+def _replace_dir(staging: Path, target: Path) -> None:
+    """Put ``staging`` at ``target``, so the walk directory is never a mix of two imports."""
+    old = None
+    if target.exists():
+        old = target.with_name(f".{target.name}.old-{os.getpid()}")
+        os.replace(target, old)
+    os.replace(staging, target)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def _import_one(path: Path, bdir: Path, floor: str, cfg: IngestConfig) -> _WalkResult:
+    walk = path.stem
+    staging = None
+    try:
+        n_bytes = path.stat().st_size
+        check_import_id(walk, "walk", path)
+        tr = _parse(path, cfg.max_bad_line_share, cfg.warn_lines)
+        if len(tr.waypoints) == 0:
+            raise InputError(path, "no TYPE_WAYPOINT record: the walk has no start position")
+        wp = tr.waypoints
+        h = tr.header
+        extra = {"trace_file": path.name, "n_waypoints": len(wp), "n_bad_lines": tr.n_bad}
+        for key, name in (("SiteID", "ilc_site_id"), ("FloorId", "ilc_floor_id"),
+                          ("FloorName", "ilc_floor_name"), ("Model", "phone_model"),
+                          ("startTime", "start_time_ms"), ("endTime", "end_time_ms")):
+            if key in h:
+                extra[name] = h[key]
+        meta = WalkMeta(id=walk, floor=floor, start_x_m=float(wp["x_m"].iloc[0]),
+                        start_y_m=float(wp["y_m"].iloc[0]), truth_kind="waypoints",
+                        source="ilc20", extra=extra)
+        target = walk_dir(bdir, walk)
+        staging = target.with_name(f".{walk}.staging-{os.getpid()}")
+        if staging.exists():
+            shutil.rmtree(staging)
+        _write_walk(tr, staging, meta)
+        _replace_dir(staging, target)
+        staging = None
+        return _WalkResult(walk, None, tr.warnings, (meta.start_x_m, meta.start_y_m),
+                           tr.n_bad, n_bytes)
+    except InputError as exc:
+        return _WalkResult(walk, str(exc))
+    except Exception as exc:  # one broken walk must never stop the others
+        return _WalkResult(walk, f"{path}: {type(exc).__name__}: {exc}")
+    finally:
+        if staging is not None and staging.exists():
+            shutil.rmtree(staging, ignore_errors=True)
+
+
+def _import_one_star(args):
+    return _import_one(*args)
+
+
+def _file_sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def import_ilc(floor_dir: str | Path, bdir: str | Path, building_id: str | None = None,
+               floor_id: str | None = None, cfg: IngestConfig | None = None,
+               walks: Iterable[str] | None = None,
+               progress: Callable[[int, int, str], None] | None = None,
+               workers: int | None = None) -> ImportReport:
+    """Import one ILC20 floor directory into the building directory ``bdir``.
+
+    Writes ``floors/<floor>/floorplan.geojson`` (floor metres; walkable = outline minus
+    shops), ``walks/<walk>/`` (accel, gyro, [mag], [wifi], truth Parquet and walk.toml)
+    and ``building.toml``, merged with one already in ``bdir`` so that several floors
+    (of one site or not) share a building directory. Re-importing a walk replaces its
+    directory as a whole; a walk that fails keeps whatever an earlier import left.
+
+    Parameters
+    ----------
+    floor_dir : path
+        ``.../<site>/<floor>`` with ``geojson_map.json`` and ``path_data_files/``.
+    bdir : path
+        Building directory (created if missing).
+    building_id : str, optional
+        Default: the id in an existing ``bdir/building.toml``, else the site directory's
+        name (``site1``).
+    floor_id : str, optional
+        Default: the floor directory's name (``F1``).
+    cfg : IngestConfig, optional
+        ``max_bad_line_share`` and ``warn_lines``.
+    walks : iterable of str, optional
+        Walk ids (trace file stems) to import; default all. An id with no trace file
+        fails alone.
+    progress : callable(done, total, walk), optional
+        Called after each walk finishes.
+    workers : int, optional
+        Worker processes; default ``min(2, os.cpu_count())``. 1 runs in-process.
+
+    Returns
+    -------
+    ImportReport
+
+    Raises
+    ------
+    InputError
+        For what stops the whole floor: bad building/floor id, missing or invalid floor
+        GeoJSON, no ``path_data_files``, an unreadable ``building.toml`` in ``bdir``, a
+        building id other than the one ``bdir`` holds, or a floor id that ``bdir``
+        already uses for a different floorplan. Per-walk problems go to ``report.failed``.
+    """
+    t0 = time.perf_counter()
+    cfg = cfg or IngestConfig()
+    floor_dir = Path(floor_dir)
+    bdir = Path(bdir)
+    if not floor_dir.is_dir():
+        raise InputError(floor_dir, "ILC20 floor directory not found")
+    fid = check_import_id(floor_id if floor_id is not None else floor_dir.resolve().name,
+                          "floor", floor_dir)
+    existing: BuildingMeta | None = None
+    btoml = bdir / "building.toml"
+    if btoml.exists():
+        existing = read_building(bdir)
+    if building_id is None:
+        building_id = existing.id if existing else floor_dir.resolve().parent.name
+    bid = check_import_id(building_id, "building", floor_dir)
+    if existing is not None and existing.id != bid:
+        raise InputError(btoml, f"holds building {existing.id!r}; cannot import into it as "
+                                f"building {bid!r} (use another directory or that id)")
+
+    geom, info = read_ilc_floor(floor_dir)
+    gj_hash = _file_sha256(floor_dir / "geojson_map.json")
+    fp_path = building_floor_dir(bdir, fid) / "floorplan.geojson"
+    if existing is not None and fid in existing.floors and fp_path.exists():
+        old = read_floorplan(fp_path).properties.get("ilc_geojson_sha256")
+        if old != gj_hash:
+            raise InputError(fp_path, f"floor {fid!r} already holds a different floorplan; "
+                                      "import this floor under another floor id")
+    traces = list_traces(floor_dir)
+    imported: list[str] = []
+    failed: list[tuple[str, str]] = []
+    warnings: list[str] = []
+    if walks is not None:
+        wanted = list(dict.fromkeys(walks))
+        by_stem = {p.stem: p for p in traces}
+        for w in wanted:
+            if w not in by_stem:
+                failed.append((w, str(InputError(floor_dir / "path_data_files" / f"{w}.txt",
+                                                 "no such trace file"))))
+        traces = [by_stem[w] for w in wanted if w in by_stem]
+
+    props = {"floor": fid, "width_m": info["width_m"], "height_m": info["height_m"],
+             "source": "ilc20", "ilc_geojson_sha256": gj_hash,
+             "ilc_floor_dir": f"{floor_dir.resolve().parent.name}/{floor_dir.resolve().name}"}
+    for k in ("floor_info_width_m", "floor_info_height_m"):
+        if k in info:
+            props[k] = info[k]
+    write_floorplan(fp_path, geom.walkable, geom.walls, rooms=geom.rooms, doors=geom.doors,
+                    obstacles=geom.obstacles, properties=props)
+    (bdir / "walks").mkdir(parents=True, exist_ok=True)
+
+    n_workers = workers if workers is not None else min(2, os.cpu_count() or 1)
+    jobs = [(p, bdir, fid, cfg) for p in traces]
+    results: list[_WalkResult] = []
+
+    def _done(res: _WalkResult):
+        results.append(res)
+        if progress is not None:
+            progress(len(results), len(jobs), res.walk)
+
+    if n_workers > 1 and len(jobs) > 1:
+        with ProcessPoolExecutor(max_workers=n_workers) as ex:
+            for res in ex.map(_import_one_star, jobs, chunksize=1):
+                _done(res)
+    else:
+        for job in jobs:
+            _done(_import_one(*job))
+
+    walkable = geom.walkable
+    old_floor = dict(existing.walks) if existing else {}
+    n_bad = n_bytes = 0
+
+    def warn(msg: str) -> None:
+        log.warning(msg)
+        warnings.append(msg)
+
+    for res in results:
+        for w in res.warnings:
+            warn(w)
+        if res.error is not None:
+            log.error("walk %s failed: %s", res.walk, res.error)
+            failed.append((res.walk, res.error))
+            if res.walk in old_floor:
+                warn(f"walk {res.walk}: re-import failed; the earlier import is kept")
+            continue
+        imported.append(res.walk)
+        n_bad += res.n_bad
+        n_bytes += res.n_bytes
+        if res.walk in old_floor and old_floor[res.walk] != fid:
+            warn(f"walk {res.walk}: moved from floor {old_floor[res.walk]} to {fid}")
+        d = walkable.distance(Point(res.start))
+        if d > 1.0:
+            warn(f"walk {res.walk}: first waypoint ({res.start[0]:.2f}, {res.start[1]:.2f}) m "
+                 f"is {d:.1f} m outside the walkable area")
+
+    floors = list(existing.floors) if existing else []
+    if fid not in floors:
+        floors.append(fid)
+    done = set(imported)
+    walk_list = [(w, f) for w, f in (existing.walks if existing else ()) if w not in done]
+    walk_list += [(w, fid) for w in imported]
+    write_building_toml(bdir, BuildingMeta(id=bid, floors=tuple(floors), walks=tuple(walk_list)))
+    return ImportReport(building=bid, floor=fid, imported=imported, failed=failed,
+                        warnings=warnings, n_bad_lines=n_bad, n_bytes=n_bytes,
+                        elapsed_s=time.perf_counter() - t0)

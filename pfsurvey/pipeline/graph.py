@@ -1,0 +1,192 @@
+"""The Dask graph over buildings, floors and walks, and its schedulers.
+
+`run_pipeline` plans every task (cache keys first), settles the cached ones in the driver
+without starting a scheduler, then builds a Dask graph of the rest: one node per task,
+holding only a `TaskSpec` (paths and ids) and its dependencies' small result records.
+Schedulers: ``sync`` (in-process, for debugging), ``threads``, ``processes`` and
+``distributed`` (default: a `LocalCluster` of worker processes bound to 127.0.0.1, or an
+existing scheduler given by ``address``). The graph builder knows nothing about particular
+stages: they come from the registry.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import socket
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+from pfsurvey import __version__
+from pfsurvey.config import Config
+from pfsurvey.io.building import atomic_write_bytes
+from pfsurvey.pipeline.plan import Plan, TaskSpec, make_plan
+from pfsurvey.pipeline.runner import Done, result_record, run_task
+from pfsurvey.pipeline.store import ArtefactStore
+
+__all__ = ["run_pipeline", "RunResult", "SCHEDULERS"]
+
+log = logging.getLogger("pfsurvey")
+
+SCHEDULERS = ("sync", "threads", "processes", "distributed")
+
+
+@dataclass
+class RunResult:
+    records: list[dict[str, Any]]
+    run_json: Path
+    elapsed_s: float
+    counts: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def failed(self) -> list[dict[str, Any]]:
+        return [r for r in self.records if r["status"] == "failed"]
+
+    @property
+    def ok(self) -> bool:
+        return not self.failed
+
+
+def _settle_cached(plan: Plan, store: ArtefactStore) -> dict[str, dict[str, Any]]:
+    """Result records of tasks whose artefact is complete in the cache (and whose
+    upstream is settled too), computed in the driver. Publishing happens in `run_task`."""
+    done: dict[str, dict[str, Any]] = {}
+    for spec in plan.tasks:  # plan order is topological
+        if not all(d in done for d in spec.deps):
+            continue
+        m = store.lookup(spec.stage, spec.key)
+        if m is None:
+            continue
+        done[spec.id] = None  # placeholder so dependants see it settled
+        deps = [done[d] for d in spec.deps]
+        done[spec.id] = run_task(spec, *deps)
+    return done
+
+
+def _run_local(todo: list[TaskSpec], settled: dict[str, dict], scheduler: str, workers: int,
+               on_done: Callable[[dict], None]) -> dict[str, dict]:
+    import dask
+    from dask.callbacks import Callback
+
+    pending = {t.id for t in todo}
+    # pending dependencies are referenced by key; settled ones enter as opaque literals
+    dsk: dict[str, Any] = {
+        spec.id: (run_task, spec, *[d if d in pending else Done(settled[d]) for d in spec.deps])
+        for spec in todo}
+
+    class Progress(Callback):
+        def _posttask(self, key, result, dsk_, state, worker_id):
+            on_done(result)
+
+    get = {"sync": dask.get, "threads": dask.threaded.get,
+           "processes": dask.multiprocessing.get}[scheduler]
+    kwargs = {} if scheduler == "sync" else {"num_workers": workers}
+    keys = [s.id for s in todo]
+    with Progress():
+        results = get(dsk, keys, **kwargs)
+    return dict(zip(keys, results))
+
+
+def _run_distributed(todo: list[TaskSpec], settled: dict[str, dict], workers: int,
+                     address: str | None, on_done: Callable[[dict], None]) -> dict[str, dict]:
+    from distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if address:
+        client = Client(address, timeout="30s")
+    else:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=None,
+                               silence_logs=logging.ERROR)
+        client = Client(cluster)
+    try:
+        futures: dict[str, Any] = {}
+        for spec in todo:
+            args = [futures[d] if d in futures else Done(settled[d]) for d in spec.deps]
+            # retries cover a lost worker; run_task itself never raises
+            futures[spec.id] = client.submit(run_task, spec, *args, key=f"{spec.id}#{spec.key[:8]}",
+                                             pure=False, retries=2)
+        out: dict[str, dict] = {}
+        by_future = {f.key: sid for sid, f in futures.items()}
+        for fut in as_completed(list(futures.values())):
+            sid = by_future[fut.key]
+            try:
+                res = fut.result()
+            except Exception as exc:  # worker died more often than retries allow
+                spec = next(t for t in todo if t.id == sid)
+                res = result_record(spec, "failed", 0.0, f"worker lost: {exc}")
+            out[sid] = res
+            on_done(res)
+        return out
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | None = None,
+                 scheduler: str | None = None, workers: int | None = None,
+                 address: str | None = None, stages: Iterable[str] | None = None,
+                 walks: Iterable[str] | None = None, progress=None) -> RunResult:
+    """Run the pipeline over building directories into the artefact root.
+
+    Parameters
+    ----------
+    bdirs : building directories (DESIGN.md section 3)
+    art : artefact root (any path every worker can reach)
+    config : Config (default: the paper's parameters)
+    scheduler : {"sync", "threads", "processes", "distributed"}; default from config.run
+    workers : worker count for the parallel schedulers
+    address : ``tcp://host:port`` of an existing dask.distributed scheduler (implies distributed)
+    stages : run only these stages (and their upstream)
+    walks : run walk stages for these walk ids only
+    progress : object with ``start(plan_tasks)``, ``update(record)``, ``finish()``; see
+        `pfsurvey.pipeline.progress`
+
+    Returns
+    -------
+    RunResult
+        Every task's record, also written to ``<art>/run.json``.
+    """
+    t0 = time.perf_counter()
+    config = config or Config()
+    scheduler = scheduler or ("distributed" if address else config.run.scheduler)
+    if scheduler not in SCHEDULERS:
+        raise ValueError(f"unknown scheduler {scheduler!r} (choose from {', '.join(SCHEDULERS)})")
+    workers = workers or config.run.workers
+    art = Path(art)
+    store = ArtefactStore(art)
+    store.clean_temp()
+    plan = make_plan(bdirs, art, config, stages=stages, walks=walks, store=store)
+    if progress is not None:
+        progress.start(plan.tasks)
+    settled = _settle_cached(plan, store)
+    if progress is not None:
+        for r in settled.values():
+            progress.update(r)
+    todo = [t for t in plan.tasks if t.id not in settled]
+    on_done = progress.update if progress is not None else (lambda r: None)
+    if todo:
+        if scheduler == "distributed":
+            fresh = _run_distributed(todo, settled, workers, address, on_done)
+        else:
+            fresh = _run_local(todo, settled, scheduler, workers, on_done)
+    else:
+        fresh = {}
+    if progress is not None:
+        progress.finish()
+    records = plan.failures + [settled.get(t.id) or fresh[t.id] for t in plan.tasks]
+    elapsed = time.perf_counter() - t0
+    counts: dict[str, int] = {}
+    for r in records:
+        counts[r["status"]] = counts.get(r["status"], 0) + 1
+    run_json = art / "run.json"
+    doc = {"version": __version__, "host": socket.gethostname(), "pid": os.getpid(),
+           "scheduler": scheduler, "workers": workers, "elapsed_s": round(elapsed, 3),
+           "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+           "counts": counts, "tasks": records}
+    atomic_write_bytes(run_json, json.dumps(doc, indent=1, default=str).encode())
+    return RunResult(records=records, run_json=run_json, elapsed_s=elapsed, counts=counts)

@@ -1,0 +1,184 @@
+"""Planning: buildings x registered stages -> task specs with their cache keys.
+
+Every cache key is computed before anything runs, from: stage name, its explicit
+STAGE_VERSION, the package version, the stage's config section, the keys of its upstream
+tasks, and the hashes of the raw inputs it reads (walk files for a stage with no upstream,
+the floor directory for every stage: floorplan and reference survey). Keys do not depend
+on outputs, so a no-op rerun is decided without starting a scheduler.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable
+
+from pfsurvey import __version__
+from pfsurvey.config import Config
+from pfsurvey.errors import InputError
+from pfsurvey.io.building import BuildingMeta, floor_dir, read_building, walk_dir
+from pfsurvey.pipeline.registry import Stage, load_all_stages, topo_order
+from pfsurvey.pipeline.store import ArtefactStore
+
+__all__ = ["TaskSpec", "Plan", "make_plan", "task_id"]
+
+
+def task_id(stage: str, building: str, floor: str | None, walk: str | None) -> str:
+    return f"{stage}|{building}|{floor or '-'}|{walk or '-'}"
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """One task of the graph. Small and picklable: paths and ids, never tables."""
+
+    id: str
+    stage: str
+    building: str
+    floor: str | None
+    walk: str | None
+    bdir: str
+    art: str
+    key: str
+    deps: tuple[str, ...]
+    config: Config
+    publish: tuple[str, ...] = ()  # products this task publishes (e.g. "trajectories")
+
+
+@dataclass
+class Plan:
+    tasks: list[TaskSpec]
+    failures: list[dict]  # buildings that could not be planned (bad building.toml ...)
+    buildings: dict[str, BuildingMeta]
+
+    def by_id(self) -> dict[str, TaskSpec]:
+        return {t.id: t for t in self.tasks}
+
+
+def _key(parts: dict) -> str:
+    blob = json.dumps(parts, sort_keys=True, default=str).encode()
+    return hashlib.sha256(blob).hexdigest()[:32]
+
+
+def _files(d: Path) -> list[Path]:
+    return sorted(p for p in d.iterdir() if p.is_file() and not p.name.startswith(".")) \
+        if d.is_dir() else []
+
+
+def _select(stages: dict[str, Stage], wanted: Iterable[str] | None) -> list[Stage]:
+    order = topo_order(stages)
+    if not wanted:
+        return order
+    need: set[str] = set()
+
+    def add(n: str) -> None:
+        if n in need or n not in stages:
+            return
+        need.add(n)
+        for u in stages[n].upstream:
+            add(u)
+
+    for w in wanted:
+        if w not in stages:
+            raise KeyError(f"unknown stage {w!r} (known: {', '.join(stages)})")
+        add(w)
+    return [s for s in order if s.name in need]
+
+
+def publishers(selected: list[Stage]) -> dict[str, str]:
+    """Product -> the last selected stage that publishes it (PF2 supersedes PF1)."""
+    from pfsurvey.pipeline.publish import PUBLISHERS
+
+    out: dict[str, str] = {}
+    for s in selected:
+        if s.name in PUBLISHERS:
+            out[PUBLISHERS[s.name][0]] = s.name
+    return out
+
+
+def make_plan(bdirs: Iterable[str | Path], art: str | Path, config: Config,
+              stages: Iterable[str] | None = None, walks: Iterable[str] | None = None,
+              store: ArtefactStore | None = None) -> Plan:
+    """Build task specs for every building, floor and walk.
+
+    Parameters
+    ----------
+    bdirs : building directories
+    art : artefact root
+    config : Config
+    stages : stage names to run (with their upstream); default all registered
+    walks : run walk-scope stages for these walk ids only (floor/building stages are not run)
+    """
+    registry = load_all_stages()
+    selected = _select(registry, stages)
+    pub = publishers(selected)
+    store = store or ArtefactStore(art)
+    walk_filter = set(walks) if walks else None
+    tasks: list[TaskSpec] = []
+    failures: list[dict] = []
+    buildings: dict[str, BuildingMeta] = {}
+    for bdir in bdirs:
+        bdir = Path(bdir)
+        try:
+            meta = read_building(bdir)
+        except InputError as exc:
+            failures.append({"stage": "plan", "building": str(bdir), "floor": None, "walk": None,
+                             "status": "failed", "elapsed_s": 0.0, "error": str(exc)})
+            continue
+        if meta.id in buildings:
+            failures.append({"stage": "plan", "building": meta.id, "floor": None, "walk": None,
+                             "status": "failed", "elapsed_s": 0.0,
+                             "error": f"{bdir}: building id {meta.id!r} given twice"})
+            continue
+        buildings[meta.id] = meta
+        floor_hash = {f: store.hash_inputs(_files(floor_dir(bdir, f))) for f in meta.floors}
+        raw_hash: dict[str, str] = {}
+        keys: dict[str, str] = {}
+        for st in selected:
+            section = (dataclasses.asdict(config.section(st.config)) if st.config else None)
+            base = {"stage": st.name, "version": st.version, "package": __version__,
+                    "config": section}
+            if walk_filter is not None and st.scope != "walk":
+                continue  # a walk selection runs walk stages only
+            if st.scope == "walk":
+                units = [(w, f) for w, f in meta.walks
+                         if walk_filter is None or w in walk_filter]
+            elif st.scope == "floor":
+                units = [(None, f) for f in meta.floors]
+            else:
+                units = [(None, None)]
+            for w, f in units:
+                deps = []
+                for u in st.upstream:
+                    if u not in registry or registry[u] not in selected:
+                        continue
+                    us = registry[u]
+                    if us.scope == "walk" and w is not None:
+                        cand = [task_id(u, meta.id, f, w)]
+                    elif us.scope == "walk":
+                        cand = [task_id(u, meta.id, ff, ww) for ww, ff in meta.walks
+                                if f is None or ff == f]
+                    elif us.scope == "floor":
+                        cand = [task_id(u, meta.id, ff, None) for ff in meta.floors
+                                if f is None or ff == f]
+                    else:
+                        cand = [task_id(u, meta.id, None, None)]
+                    deps += [c for c in cand if c in keys]
+                parts = dict(base, upstream=sorted(keys[d] for d in deps))
+                if not st.upstream and w is not None:
+                    if w not in raw_hash:
+                        raw_hash[w] = store.hash_inputs(_files(walk_dir(bdir, w)))
+                    parts["raw"] = raw_hash[w]
+                parts["floors"] = sorted(floor_hash[ff] for ff in meta.floors
+                                         if f is None or ff == f)
+                tid = task_id(st.name, meta.id, f, w)
+                keys[tid] = _key(parts)
+                tasks.append(TaskSpec(
+                    id=tid, stage=st.name, building=meta.id, floor=f, walk=w,
+                    bdir=str(bdir.resolve()), art=str(Path(art).resolve()), key=keys[tid],
+                    deps=tuple(deps), config=config,
+                    publish=tuple(p for p, s in pub.items() if s == st.name)))
+    store.save_hashes()
+    return Plan(tasks=tasks, failures=failures, buildings=buildings)

@@ -1,0 +1,140 @@
+"""Execute one task: cache lookup, stage function, atomic store, publish.
+
+`run_task` never raises: the result dict carries status ``ok``, ``cached``, ``skipped`` or
+``failed`` with the error and traceback, so one broken walk fails alone and the scheduler
+keeps going.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pfsurvey.errors import PFSurveyError, StageSkipped
+from pfsurvey.io.building import read_building
+from pfsurvey.pipeline.context import InputRef, StageContext
+from pfsurvey.pipeline.plan import TaskSpec
+from pfsurvey.pipeline.registry import get_stage
+from pfsurvey.pipeline.store import ArtefactStore
+
+__all__ = ["run_task", "result_record", "Done"]
+
+log = logging.getLogger("pfsurvey")
+
+
+def result_record(spec: TaskSpec, status: str, elapsed_s: float = 0.0, error: str | None = None,
+                  **extra: Any) -> dict[str, Any]:
+    rec = {"stage": spec.stage, "building": spec.building, "floor": spec.floor,
+           "walk": spec.walk, "status": status, "elapsed_s": round(float(elapsed_s), 4),
+           "error": error, "key": spec.key, "id": spec.id}
+    rec.update(extra)
+    return rec
+
+
+def _sensors_present(store: ArtefactStore, deps: list[dict]) -> set[str] | None:
+    for d in deps:
+        if d["stage"] == "ingest" and d["status"] in ("ok", "cached"):
+            m = store.lookup("ingest", d["key"])
+            if m is not None:
+                return set(m.notes.get("sensors", []))
+    return None
+
+
+@dataclass(frozen=True)
+class Done:
+    """An already-settled dependency's record, opaque to the Dask graph parser."""
+
+    record: dict[str, Any]
+
+
+def run_task(spec: TaskSpec, *deps: dict[str, Any] | Done) -> dict[str, Any]:
+    """Run one task given its dependencies' result records (in ``spec.deps`` order)."""
+    t0 = time.perf_counter()
+    try:
+        return _run(spec, [d.record if isinstance(d, Done) else d for d in deps], t0)
+    except BaseException as exc:  # noqa: BLE001 - a task must report, never raise
+        if isinstance(exc, KeyboardInterrupt):
+            raise
+        return result_record(spec, "failed", time.perf_counter() - t0, _message(exc),
+                             traceback=traceback.format_exc())
+
+
+def _message(exc: BaseException) -> str:
+    if isinstance(exc, PFSurveyError):
+        return str(exc)
+    return f"{type(exc).__name__}: {exc}"
+
+
+def _run(spec: TaskSpec, deps: list[dict[str, Any]], t0: float) -> dict[str, Any]:
+    st = get_stage(spec.stage)
+    store = ArtefactStore(spec.art)
+    failed = [d for d in deps if d["status"] == "failed"]
+    if st.scope == "walk" and failed:
+        return result_record(spec, "failed", 0.0,
+                             f"upstream {failed[0]['stage']} failed", upstream_failed=True)
+    live = [d for d in deps if d["status"] != "failed"]
+    if deps and not live:
+        return result_record(spec, "failed", 0.0, "every upstream task failed",
+                             upstream_failed=True)
+
+    cached = store.lookup(st.name, spec.key)
+    if cached is not None:
+        _publish(spec, store)
+        status = "skipped" if cached.status == "skipped" else "cached"
+        return result_record(spec, status, time.perf_counter() - t0,
+                             warnings=cached.notes.get("warnings", []),
+                             reason=cached.notes.get("reason"))
+
+    def skip(reason: str) -> dict[str, Any]:
+        store.put(st.name, spec.key, {}, "skipped", 0.0, {"reason": reason},
+                  _identity(spec))
+        return result_record(spec, "skipped", time.perf_counter() - t0, reason=reason)
+
+    # a walk stage whose required input was skipped is skipped too (e.g. no WiFi)
+    if st.scope == "walk":
+        for d in live:
+            if d["status"] == "skipped" and not st.optional(d["stage"]):
+                return skip(f"upstream {d['stage']} skipped: {d.get('reason')}")
+    if st.requires and st.scope == "walk":
+        present = _sensors_present(store, live)
+        missing = [s for s in st.requires if present is not None and s not in present]
+        if missing:
+            return skip(f"walk has no {', '.join(missing)}")
+
+    inputs: dict[str, list[InputRef]] = {}
+    for d in live:
+        inputs.setdefault(d["stage"], []).append(InputRef(
+            stage=d["stage"], walk=d["walk"], floor=d["floor"],
+            path=store.dir_for(d["stage"], d["key"]), skipped=d["status"] == "skipped"))
+    building = read_building(spec.bdir)
+    ctx = StageContext(stage=st.name, bdir=Path(spec.bdir), building=building,
+                       floor=spec.floor, walk=spec.walk, inputs=inputs, config=spec.config)
+    cfg = spec.config.section(st.config) if st.config else None
+    try:
+        tables = st.fn(ctx, cfg)
+    except StageSkipped as exc:
+        return skip(str(exc))
+    elapsed = time.perf_counter() - t0
+    units = ctx.notes.pop("_units", None)
+    store.put(st.name, spec.key, tables, "ok", elapsed, ctx.notes, _identity(spec), units=units)
+    _publish(spec, store)
+    return result_record(spec, "ok", time.perf_counter() - t0,
+                         warnings=ctx.notes.get("warnings", []))
+
+
+def _identity(spec: TaskSpec) -> dict[str, Any]:
+    return {"building": spec.building, "floor": spec.floor, "walk": spec.walk,
+            "bdir": spec.bdir}
+
+
+def _publish(spec: TaskSpec, store: ArtefactStore) -> None:
+    if not spec.publish:
+        return
+    from pfsurvey.pipeline.publish import publish
+
+    for product in spec.publish:
+        publish(product, spec, store)

@@ -1,0 +1,165 @@
+"""Pedestrian dead reckoning: heading change per step from the gyroscope, and the track.
+
+The heading change is the rotation rate about the gravity direction (the "up" axis),
+integrated over time. Gravity is estimated from the accelerometer by a slow low-pass
+(time constant ``gravity_tau_s``), so a phone held slightly tilted (not exactly flat)
+still gives the turn rate about the vertical rather than about its own z axis.
+
+Conventions: heading 0 = +x (east), counter-clockwise positive, rad. On a phone at
+rest the accelerometer reads +g along "up"; a counter-clockwise turn seen from above
+is a positive rotation about "up" (right-hand rule), so ``yaw_rate = gyro . up``.
+
+The step table (`pdr_table`) has one leading row for the start: row 0 is step 0 at the
+first IMU time at the start position with ``dtheta_rad = 0``; row i >= 1 is the i-th
+detected step. ``dtheta_rad[i]`` is the heading change from the time of row i-1 to the
+time of row i, ``heading_rad[i]`` the heading of the displacement from row i-1 to row i
+(``heading_rad[0]`` is the start heading), and ``x_m, y_m`` the PDR position after it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from pfsurvey.steps.detection import detect_steps, lowpass, uniform_grid
+
+__all__ = ["up_vector", "yaw_rate", "cumulative_yaw", "step_dtheta", "pdr_track", "pdr_table",
+           "STEP_COLUMNS"]
+
+STEP_COLUMNS = ["step", "t_ms", "dtheta_rad", "heading_rad", "x_m", "y_m"]
+
+
+def up_vector(t_acc_ms: np.ndarray, acc: np.ndarray, t_out_ms: np.ndarray,
+              gravity_tau_s: float = 1.0) -> np.ndarray:
+    """Unit "up" direction in the phone frame, from the low-passed accelerometer.
+
+    Parameters
+    ----------
+    t_acc_ms : (n,) int64, ms
+    acc : (n, 3) float, m/s^2, phone frame
+    t_out_ms : (m,) times to evaluate at, ms (clamped to the accelerometer's span)
+    gravity_tau_s : float, s
+        Low-pass time constant; cut-off ``1 / (2 pi tau)`` Hz.
+
+    Returns
+    -------
+    (m, 3) float64, unit vectors
+    """
+    tg, ag, fs = uniform_grid(t_acc_ms, np.asarray(acc, dtype=np.float64).reshape(-1, 3))
+    g = lowpass(ag, fs, 1.0 / (2.0 * np.pi * gravity_tau_s))
+    t_out = np.asarray(t_out_ms, dtype=np.float64)
+    up = np.column_stack([np.interp(t_out, tg, g[:, j]) for j in range(3)])
+    norm = np.linalg.norm(up, axis=1, keepdims=True)
+    norm[norm == 0] = 1.0
+    return up / norm
+
+
+def yaw_rate(t_acc_ms, acc, t_gyr_ms, gyr, gravity_tau_s: float = 1.0) -> np.ndarray:
+    """Turn rate about the vertical at each gyroscope sample.
+
+    Parameters
+    ----------
+    t_acc_ms, acc : accelerometer, (n,) ms and (n, 3) m/s^2
+    t_gyr_ms, gyr : gyroscope, (m,) ms and (m, 3) rad/s
+    gravity_tau_s : float, s
+
+    Returns
+    -------
+    (m,) float64, rad/s, counter-clockwise positive seen from above
+    """
+    gyr = np.asarray(gyr, dtype=np.float64).reshape(-1, 3)
+    up = up_vector(t_acc_ms, acc, t_gyr_ms, gravity_tau_s)
+    return (gyr * up).sum(axis=1)
+
+
+def cumulative_yaw(t_gyr_ms: np.ndarray, rate: np.ndarray) -> np.ndarray:
+    """Trapezoidal integral of ``rate`` (rad/s) over time; (m,) rad, 0 at the first sample."""
+    t = np.asarray(t_gyr_ms, dtype=np.float64) / 1000.0
+    rate = np.asarray(rate, dtype=np.float64)
+    out = np.zeros(t.size)
+    if t.size > 1:
+        out[1:] = np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(t))
+    return out
+
+
+def step_dtheta(t_rows_ms: np.ndarray, t_gyr_ms: np.ndarray, yaw_cum: np.ndarray) -> np.ndarray:
+    """Heading change between consecutive row times.
+
+    Parameters
+    ----------
+    t_rows_ms : (k,) ms, increasing (row 0 = the start)
+    t_gyr_ms, yaw_cum : (m,) ms and (m,) rad from `cumulative_yaw`
+
+    Returns
+    -------
+    (k,) float64, rad; element 0 is 0.
+    """
+    yaw = np.interp(np.asarray(t_rows_ms, dtype=np.float64),
+                    np.asarray(t_gyr_ms, dtype=np.float64), yaw_cum)
+    d = np.zeros(yaw.size)
+    d[1:] = np.diff(yaw)
+    return d
+
+
+def pdr_track(dtheta: np.ndarray, step_length_m: float = 0.75, x0: float = 0.0, y0: float = 0.0,
+              heading0: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Dead-reckoned positions from per-step heading changes.
+
+    Parameters
+    ----------
+    dtheta : (k,) rad; element 0 (the start row) is ignored
+    step_length_m : float, m
+    x0, y0 : float, m, start position
+    heading0 : float, rad, start heading
+
+    Returns
+    -------
+    x, y, heading : (k,) float64 (m, m, rad); row 0 is the start.
+    """
+    dtheta = np.asarray(dtheta, dtype=np.float64).copy()
+    dtheta[:1] = 0.0
+    heading = heading0 + np.cumsum(dtheta)
+    dx = step_length_m * np.cos(heading)
+    dy = step_length_m * np.sin(heading)
+    dx[:1] = 0.0
+    dy[:1] = 0.0
+    return x0 + np.cumsum(dx), y0 + np.cumsum(dy), heading
+
+
+def pdr_table(t_acc_ms, acc, t_gyr_ms, gyr, *, step_length_m: float = 0.75,
+              lowpass_hz: float = 3.0, min_step_interval_s: float = 0.3,
+              min_peak_height_ms2: float = 0.6, min_prominence_ms2: float = 0.5,
+              gravity_tau_s: float = 1.0, x0: float = 0.0, y0: float = 0.0,
+              heading0: float | None = None) -> pd.DataFrame:
+    """Detect steps and dead-reckon: the step table (see the module docstring).
+
+    Parameters
+    ----------
+    t_acc_ms, acc : (n,) int64 ms and (n, 3) m/s^2
+    t_gyr_ms, gyr : (m,) int64 ms and (m, 3) rad/s
+    step_length_m : float, m
+    lowpass_hz, min_step_interval_s, min_peak_height_ms2, min_prominence_ms2, gravity_tau_s
+        Passed to `detect_steps` (and ``gravity_tau_s`` to `yaw_rate`).
+    x0, y0 : float, m, start position
+    heading0 : float or None, rad
+        Start heading; None (unknown) dead-reckons from heading 0.
+
+    Returns
+    -------
+    DataFrame with columns `STEP_COLUMNS`: step int64, t_ms int64, dtheta_rad,
+    heading_rad, x_m, y_m (float64). Row 0 is the start at the first IMU time.
+    """
+    t_acc = np.asarray(t_acc_ms, dtype=np.int64)
+    t_gyr = np.asarray(t_gyr_ms, dtype=np.int64)
+    steps_t = detect_steps(t_acc, acc, lowpass_hz=lowpass_hz,
+                           min_step_interval_s=min_step_interval_s,
+                           min_peak_height_ms2=min_peak_height_ms2,
+                           min_prominence_ms2=min_prominence_ms2, gravity_tau_s=gravity_tau_s)
+    t0 = int(min(t_acc[0], t_gyr[0]))
+    steps_t = steps_t[steps_t > t0]
+    rows_t = np.concatenate([[t0], steps_t]).astype(np.int64)
+    rate = yaw_rate(t_acc, acc, t_gyr, gyr, gravity_tau_s)
+    dth = step_dtheta(rows_t, t_gyr, cumulative_yaw(t_gyr, rate))
+    x, y, h = pdr_track(dth, step_length_m, x0, y0, 0.0 if heading0 is None else heading0)
+    return pd.DataFrame({"step": np.arange(rows_t.size, dtype=np.int64), "t_ms": rows_t,
+                         "dtheta_rad": dth, "heading_rad": h, "x_m": x, "y_m": y})

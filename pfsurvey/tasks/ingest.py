@@ -1,0 +1,77 @@
+"""Stage ``ingest``: read and validate one walk's raw tables from the building directory.
+
+Outputs (tables): ``accel``, ``gyro`` (required), ``mag`` and ``wifi`` (when the walk has
+them), ``truth`` (when present) and ``ingest``, a one-row summary (sample counts, rates,
+duration). The manifest notes list the sensors present; stages that need a missing one
+(declared with ``requires=``) are skipped for this walk, not failed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from pfsurvey.config import IngestConfig
+from pfsurvey.errors import InputError
+from pfsurvey.io.building import SENSORS, read_sensor, read_truth, read_wifi
+from pfsurvey.pipeline.context import StageContext
+from pfsurvey.pipeline.registry import stage
+
+__all__ = ["ingest", "STAGE_VERSION"]
+
+STAGE_VERSION = 1
+
+
+def _rate_hz(t_ms: np.ndarray) -> float:
+    if t_ms.size < 2:
+        return 0.0
+    return float(1000.0 / np.median(np.diff(t_ms)))
+
+
+@stage("ingest", version=STAGE_VERSION, scope="walk", inputs=(), config="ingest")
+def ingest(ctx: StageContext, cfg: IngestConfig) -> dict[str, pd.DataFrame]:
+    """Validate the walk's raw inputs and copy them into the artefact store."""
+    wdir = ctx.walk_dir
+    if not wdir.is_dir():
+        raise InputError(wdir, "walk directory not found")
+    meta = ctx.walk_meta()
+    if meta.id != ctx.walk:
+        raise InputError(wdir / "walk.toml", f"id {meta.id!r} does not match directory {ctx.walk!r}")
+    if meta.floor != ctx.floor:
+        raise InputError(wdir / "walk.toml",
+                         f"floor {meta.floor!r} differs from building.toml's {ctx.floor!r}")
+    tables: dict[str, pd.DataFrame] = {}
+    sensors = []
+    for name, (fname, _unit) in SENSORS.items():
+        path = wdir / fname
+        if not path.exists():
+            if name == "mag":
+                ctx.warn(f"{path}: no magnetometer; loop closures are skipped for this walk")
+                continue
+            raise InputError(path, f"required {name} table not found")
+        tables[name] = read_sensor(path, name)
+        sensors.append(name)
+    wifi_path = wdir / "wifi.parquet"
+    if wifi_path.exists() and len(wifi := read_wifi(wifi_path)):
+        tables["wifi"] = wifi
+        sensors.append("wifi")
+    else:
+        ctx.warn(f"{wifi_path}: no WiFi readings; survey points are skipped for this walk")
+    truth_path = wdir / "truth.parquet"
+    if truth_path.exists():
+        tables["truth"] = read_truth(truth_path)
+    acc = tables["accel"]["t_ms"].to_numpy()
+    summary = {
+        "walk": ctx.walk, "floor": ctx.floor,
+        "t_start_ms": int(acc[0]), "t_end_ms": int(acc[-1]),
+        "duration_s": float(acc[-1] - acc[0]) / 1000.0,
+        "accel_n": len(tables["accel"]), "accel_hz": _rate_hz(acc),
+        "gyro_n": len(tables["gyro"]), "gyro_hz": _rate_hz(tables["gyro"]["t_ms"].to_numpy()),
+        "mag_n": len(tables.get("mag", ())),
+        "wifi_n": len(tables.get("wifi", ())),
+        "wifi_scans": int(tables["wifi"]["scan_t_ms"].nunique()) if "wifi" in tables else 0,
+        "truth_n": len(tables.get("truth", ())),
+    }
+    tables["ingest"] = pd.DataFrame([summary])
+    ctx.note("sensors", sensors)
+    return tables
