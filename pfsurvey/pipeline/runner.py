@@ -35,12 +35,13 @@ def result_record(spec: TaskSpec, status: str, elapsed_s: float = 0.0, error: st
     return rec
 
 
-def _sensors_present(store: ArtefactStore, deps: list[dict]) -> set[str] | None:
+def _sensors(deps: list[dict], notes: dict | None = None) -> list[str] | None:
+    """The walk's sensors: from ingest's notes, else inherited through the records."""
+    if notes is not None and "sensors" in notes:
+        return list(notes["sensors"])
     for d in deps:
-        if d["stage"] == "ingest" and d["status"] in ("ok", "cached"):
-            m = store.lookup("ingest", d["key"])
-            if m is not None:
-                return set(m.notes.get("sensors", []))
+        if d.get("sensors") is not None:
+            return d["sensors"]
     return None
 
 
@@ -87,12 +88,14 @@ def _run(spec: TaskSpec, deps: list[dict[str, Any]], t0: float) -> dict[str, Any
         status = "skipped" if cached.status == "skipped" else "cached"
         return result_record(spec, status, time.perf_counter() - t0,
                              warnings=cached.notes.get("warnings", []),
-                             reason=cached.notes.get("reason"))
+                             reason=cached.notes.get("reason"),
+                             sensors=_sensors(deps, cached.notes))
 
     def skip(reason: str) -> dict[str, Any]:
         store.put(st.name, spec.key, {}, "skipped", 0.0, {"reason": reason},
                   _identity(spec))
-        return result_record(spec, "skipped", time.perf_counter() - t0, reason=reason)
+        return result_record(spec, "skipped", time.perf_counter() - t0, reason=reason,
+                             sensors=_sensors(live))
 
     # a walk stage whose required input was skipped is skipped too (e.g. no WiFi)
     if st.scope == "walk":
@@ -100,7 +103,7 @@ def _run(spec: TaskSpec, deps: list[dict[str, Any]], t0: float) -> dict[str, Any
             if d["status"] == "skipped" and not st.optional(d["stage"]):
                 return skip(f"upstream {d['stage']} skipped: {d.get('reason')}")
     if st.requires and st.scope == "walk":
-        present = _sensors_present(store, live)
+        present = _sensors(live)
         missing = [s for s in st.requires if present is not None and s not in present]
         if missing:
             return skip(f"walk has no {', '.join(missing)}")
@@ -123,7 +126,8 @@ def _run(spec: TaskSpec, deps: list[dict[str, Any]], t0: float) -> dict[str, Any
     store.put(st.name, spec.key, tables, "ok", elapsed, ctx.notes, _identity(spec), units=units)
     _publish(spec, store)
     return result_record(spec, "ok", time.perf_counter() - t0,
-                         warnings=ctx.notes.get("warnings", []))
+                         warnings=ctx.notes.get("warnings", []),
+                         sensors=_sensors(live, ctx.notes) if st.scope == "walk" else None)
 
 
 def _identity(spec: TaskSpec) -> dict[str, Any]:
