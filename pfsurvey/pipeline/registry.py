@@ -18,6 +18,7 @@ An input written ``"?closures"`` is optional: the stage runs when that input was
 from __future__ import annotations
 
 import importlib
+import os
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -100,8 +101,14 @@ def stage(name: str, *, version: int, scope: str = "walk", inputs: tuple[str, ..
 
 
 def load_all_stages() -> dict[str, Stage]:
-    """Import every stage module that exists (later issues add modules) and return the registry."""
-    for mod in STAGE_MODULES:
+    """Import every stage module that exists and return the registry.
+
+    Extra stage modules (plugins) can be named, comma-separated, in the environment
+    variable ``PFSURVEY_STAGE_MODULES``; they are imported after the built-in ones.
+    """
+    extra = tuple(m.strip() for m in os.environ.get("PFSURVEY_STAGE_MODULES", "").split(",")
+                  if m.strip())
+    for mod in STAGE_MODULES + extra:
         try:
             importlib.import_module(mod)
         except ModuleNotFoundError as exc:

@@ -1,0 +1,5 @@
+"""``python -m pfsurvey`` = the ``pfsurvey`` command."""
+
+from pfsurvey.cli import app
+
+app()

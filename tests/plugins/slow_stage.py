@@ -1,0 +1,17 @@
+"""A test-only plugin stage (loaded through PFSURVEY_STAGE_MODULES): slow, walk scope."""
+
+import os
+import time
+
+import numpy as np
+import pandas as pd
+
+from pfsurvey.pipeline.registry import stage
+
+
+@stage("slowtoy", version=1, scope="walk", inputs=("ingest",), config="steps")
+def slowtoy(ctx, cfg):
+    time.sleep(float(os.environ.get("SLOWTOY_S", "0.4")))
+    acc = ctx.read("ingest", "accel")
+    return {"slowtoy": pd.DataFrame({"t_ms": acc["t_ms"].to_numpy(),
+                                     "v": np.arange(len(acc), dtype=float)})}
