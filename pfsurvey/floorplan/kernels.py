@@ -54,6 +54,9 @@ _CCW_ERRBOUND_A = (3.0 + 16.0 * _EPS) * _EPS
 _SPLITTER = 134217729.0  # 2**27 + 1, Dekker split of a double
 
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
+# helpers called per wall / per cell are inlined at the numba IR level: a plain call that
+# passes arrays costs reference-count traffic (~20 ns) each time.
+_jit_inline = numba.njit(cache=True, fastmath=False, nogil=True, inline="always")
 
 
 @_jit
@@ -194,7 +197,7 @@ def build_wall_grid(walls: np.ndarray, cell_m: float, bounds=None):
     return gx0, gy0, nx, ny, cell_start, cell_walls
 
 
-@_jit
+@_jit_inline
 def _cell_range(lo, hi, g0, cell_m, n):
     a = int(math.floor((lo - g0) / cell_m))
     b = int(math.floor((hi - g0) / cell_m))
@@ -234,72 +237,85 @@ def _fill_grid(walls, gx0, gy0, cell_m, nx, ny):
 
 
 @_jit
-def _test_cell(c, k, x0, y0, x1, y1, walls, cell_start, cell_walls, stamp):
-    for p in range(cell_start[c], cell_start[c + 1]):
-        w = cell_walls[p]
-        if stamp[w] == k:
-            continue
-        stamp[w] = k
-        if segments_intersect(x0, y0, x1, y1, walls[w, 0], walls[w, 1], walls[w, 2], walls[w, 3]):
-            return True
+def _crosses_long(k, x0, y0, x1, y1, walls, cell_start, cell_walls, gx0, gy0, cell_m, nx, ny,
+                  stamp):
+    # Long move: walk strips along the major axis; in each strip take the cells covering the
+    # segment's extent there, widened by a margin far above rounding error (a superset of
+    # the cells the segment passes through, so no wall is missed).
+    i0, i1 = _cell_range(min(x0, x1), max(x0, x1), gx0, cell_m, nx)
+    j0, j1 = _cell_range(min(y0, y1), max(y0, y1), gy0, cell_m, ny)
+    dx = x1 - x0
+    dy = y1 - y0
+    along_x = (i1 - i0) >= (j1 - j0)
+    if along_x:
+        margin = 1e-9 * (abs(y0) + abs(y1) + abs(dy) + cell_m)
+        lo_all, hi_all = min(y0, y1), max(y0, y1)
+        s0, s1 = i0, i1
+    else:
+        margin = 1e-9 * (abs(x0) + abs(x1) + abs(dx) + cell_m)
+        lo_all, hi_all = min(x0, x1), max(x0, x1)
+        s0, s1 = j0, j1
+    for s in range(s0, s1 + 1):
+        if along_x:
+            ua = max(min(x0, x1), gx0 + s * cell_m)
+            ub = min(max(x0, x1), gx0 + (s + 1) * cell_m)
+            ta = (ua - x0) / dx
+            tb = (ub - x0) / dx
+            va = y0 + min(max(ta, 0.0), 1.0) * dy
+            vb = y0 + min(max(tb, 0.0), 1.0) * dy
+        else:
+            ua = max(min(y0, y1), gy0 + s * cell_m)
+            ub = min(max(y0, y1), gy0 + (s + 1) * cell_m)
+            ta = (ua - y0) / dy
+            tb = (ub - y0) / dy
+            va = x0 + min(max(ta, 0.0), 1.0) * dx
+            vb = x0 + min(max(tb, 0.0), 1.0) * dx
+        vlo = max(min(va, vb) - margin, lo_all)
+        vhi = min(max(va, vb) + margin, hi_all)
+        if along_x:
+            a, b = _cell_range(vlo, vhi, gy0, cell_m, ny)
+        else:
+            a, b = _cell_range(vlo, vhi, gx0, cell_m, nx)
+        for t in range(a, b + 1):
+            c = t * nx + s if along_x else s * nx + t
+            for p in range(cell_start[c], cell_start[c + 1]):
+                w = cell_walls[p]
+                if stamp[w] == k:
+                    continue
+                stamp[w] = k
+                if segments_intersect(x0, y0, x1, y1, walls[w, 0], walls[w, 1], walls[w, 2],
+                                      walls[w, 3]):
+                    return True
     return False
 
 
-@_jit
+@_jit_inline
 def crosses_one(k, x0, y0, x1, y1, walls, cell_start, cell_walls, gx0, gy0, cell_m, nx, ny,
                 stamp):
     """Does move ``(x0, y0) -> (x1, y1)`` intersect any wall? (exact, touching counts)
 
     ``stamp`` is an int64 scratch array of one entry per wall, initialised to a value that is
     never a move id (e.g. -1); ``k`` is this move's id, distinct for every call that shares
-    ``stamp``. It makes each wall tested at most once per move.
+    ``stamp``. It makes each wall tested at most once per move. Prefer `crosses_kernel` for
+    batches: a call that passes arrays costs ~30 ns of reference counting.
     """
     i0, i1 = _cell_range(min(x0, x1), max(x0, x1), gx0, cell_m, nx)
     j0, j1 = _cell_range(min(y0, y1), max(y0, y1), gy0, cell_m, ny)
     if i0 > i1 or j0 > j1:
         return False  # the move's box misses the grid, which holds every wall
-    if (i1 - i0 + 1) * (j1 - j0 + 1) <= 4:
-        for j in range(j0, j1 + 1):
-            for i in range(i0, i1 + 1):
-                if _test_cell(j * nx + i, k, x0, y0, x1, y1, walls, cell_start, cell_walls, stamp):
-                    return True
-        return False
-    # Long move: walk strips along the major axis; in each strip take the cells covering the
-    # segment's extent there, widened by a margin far above rounding error (a superset of
-    # the cells the segment passes through, so no wall is missed).
-    dx = x1 - x0
-    dy = y1 - y0
-    if (i1 - i0) >= (j1 - j0):
-        margin = 1e-9 * (abs(y0) + abs(y1) + abs(dy) + cell_m)
-        ylo_all, yhi_all = min(y0, y1), max(y0, y1)
+    if (i1 - i0 + 1) * (j1 - j0 + 1) > 4:
+        return _crosses_long(k, x0, y0, x1, y1, walls, cell_start, cell_walls, gx0, gy0,
+                             cell_m, nx, ny, stamp)
+    for j in range(j0, j1 + 1):
         for i in range(i0, i1 + 1):
-            xa = max(min(x0, x1), gx0 + i * cell_m)
-            xb = min(max(x0, x1), gx0 + (i + 1) * cell_m)
-            ta = (xa - x0) / dx
-            tb = (xb - x0) / dx
-            ya = y0 + min(max(ta, 0.0), 1.0) * dy
-            yb = y0 + min(max(tb, 0.0), 1.0) * dy
-            ylo = max(min(ya, yb) - margin, ylo_all)
-            yhi = min(max(ya, yb) + margin, yhi_all)
-            ja, jb = _cell_range(ylo, yhi, gy0, cell_m, ny)
-            for j in range(ja, jb + 1):
-                if _test_cell(j * nx + i, k, x0, y0, x1, y1, walls, cell_start, cell_walls, stamp):
-                    return True
-    else:
-        margin = 1e-9 * (abs(x0) + abs(x1) + abs(dx) + cell_m)
-        xlo_all, xhi_all = min(x0, x1), max(x0, x1)
-        for j in range(j0, j1 + 1):
-            ya = max(min(y0, y1), gy0 + j * cell_m)
-            yb = min(max(y0, y1), gy0 + (j + 1) * cell_m)
-            ta = (ya - y0) / dy
-            tb = (yb - y0) / dy
-            xa = x0 + min(max(ta, 0.0), 1.0) * dx
-            xb = x0 + min(max(tb, 0.0), 1.0) * dx
-            xlo = max(min(xa, xb) - margin, xlo_all)
-            xhi = min(max(xa, xb) + margin, xhi_all)
-            ia, ib = _cell_range(xlo, xhi, gx0, cell_m, nx)
-            for i in range(ia, ib + 1):
-                if _test_cell(j * nx + i, k, x0, y0, x1, y1, walls, cell_start, cell_walls, stamp):
+            c = j * nx + i
+            for p in range(cell_start[c], cell_start[c + 1]):
+                w = cell_walls[p]
+                if stamp[w] == k:
+                    continue
+                stamp[w] = k
+                if segments_intersect(x0, y0, x1, y1, walls[w, 0], walls[w, 1], walls[w, 2],
+                                      walls[w, 3]):
                     return True
     return False
 
@@ -317,8 +333,36 @@ def crosses_kernel(x0, y0, x1, y1, walls, cell_start, cell_walls, gx0, gy0, cell
     """
     stamp = np.full(walls.shape[0], -1, np.int64)
     for k in range(x0.shape[0]):
-        out[k] = crosses_one(k, x0[k], y0[k], x1[k], y1[k], walls, cell_start, cell_walls,
-                             gx0, gy0, cell_m, nx, ny, stamp)
+        a = x0[k]
+        b = y0[k]
+        c_ = x1[k]
+        d = y1[k]
+        i0, i1 = _cell_range(min(a, c_), max(a, c_), gx0, cell_m, nx)
+        j0, j1 = _cell_range(min(b, d), max(b, d), gy0, cell_m, ny)
+        hit = False
+        if i0 > i1 or j0 > j1:
+            pass  # the move's box misses the grid, which holds every wall
+        elif (i1 - i0 + 1) * (j1 - j0 + 1) > 4:
+            hit = _crosses_long(k, a, b, c_, d, walls, cell_start, cell_walls, gx0, gy0,
+                                cell_m, nx, ny, stamp)
+        else:
+            for j in range(j0, j1 + 1):
+                for i in range(i0, i1 + 1):
+                    c = j * nx + i
+                    for p in range(cell_start[c], cell_start[c + 1]):
+                        w = cell_walls[p]
+                        if stamp[w] == k:
+                            continue
+                        stamp[w] = k
+                        if segments_intersect(a, b, c_, d, walls[w, 0], walls[w, 1],
+                                              walls[w, 2], walls[w, 3]):
+                            hit = True
+                            break
+                    if hit:
+                        break
+                if hit:
+                    break
+        out[k] = hit
 
 
 @_jit

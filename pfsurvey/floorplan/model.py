@@ -1,0 +1,407 @@
+"""`Floorplan`: a floor's walls, rooms and walkable area with fast vectorised queries.
+
+Built once per floor (``Floorplan.from_geojson`` / ``Floorplan.from_geometry``) and then
+only read: the particle filters ask it, for every particle and step, whether a move crosses
+a wall (`Floorplan.crosses`), which room a point is in (`Floorplan.room_index`) and how far a
+move is from being parallel to a wall (`Floorplan.parallel_angle`).
+
+Examples
+--------
+>>> from shapely.geometry import box
+>>> from pfsurvey.floorplan.geojson import FloorGeometry
+>>> g = FloorGeometry(walkable=box(0, 0, 10, 4), walls=(), rooms=(("hall", box(0, 0, 10, 4)),),
+...                   doors=(), obstacles=(), properties={})
+>>> fp = Floorplan.from_geometry(g)
+>>> fp.crosses([1.0, 1.0], [1.0, 1.0], [2.0, 1.0], [1.0, 5.0]).tolist()
+[False, True]
+>>> fp.room_of([5.0, 20.0], [2.0, 2.0]).tolist()
+['hall', None]
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, MultiLineString, MultiPolygon, Polygon
+
+from pfsurvey.errors import InputError
+from pfsurvey.floorplan import kernels as _k
+from pfsurvey.floorplan.geojson import FloorGeometry, read_floorplan
+
+__all__ = ["Floorplan", "walls_from_geometry"]
+
+_MAX_GRID_CELLS = 1_000_000
+_MAX_RASTER_CELLS = 2_000_000
+
+
+def _rings(poly):
+    polys = poly.geoms if isinstance(poly, MultiPolygon) else [poly]
+    for p in polys:
+        yield p.exterior
+        yield from p.interiors
+
+
+def _segments(coords: np.ndarray) -> np.ndarray:
+    c = np.asarray(coords, dtype=np.float64)[:, :2]
+    seg = np.hstack([c[:-1], c[1:]])
+    return seg[(seg[:, 0] != seg[:, 2]) | (seg[:, 1] != seg[:, 3])]
+
+
+def walls_from_geometry(g: FloorGeometry) -> np.ndarray:
+    """Wall segments of a floor as an ``(m, 4)`` float64 array ``x0, y0, x1, y1`` (m).
+
+    The explicit wall features, split at every vertex; without any, the boundary rings of
+    the walkable area. Zero-length pieces are dropped.
+    """
+    parts = []
+    if g.walls:
+        for w in g.walls:
+            for ls in (w.geoms if isinstance(w, MultiLineString) else [w]):
+                parts.append(_segments(ls.coords))
+    else:
+        for ring in _rings(g.walkable):
+            parts.append(_segments(ring.coords))
+    if not parts:
+        return np.empty((0, 4))
+    return np.ascontiguousarray(np.vstack(parts), dtype=np.float64)
+
+
+def _as_1d(*arrays):
+    arrs = np.broadcast_arrays(*[np.asarray(a, dtype=np.float64) for a in arrays])
+    shape = arrs[0].shape
+    return shape, [np.ascontiguousarray(a.reshape(-1)) for a in arrs]
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    a.flags.writeable = False
+    return a
+
+
+class _LabelRaster:
+    """Exact point -> polygon label lookup: a raster of cells whose label is certain, plus a
+    shapely fallback for points in cells that touch a polygon boundary (label -2)."""
+
+    def __init__(self, polys, bounds, cell_m: float):
+        minx, miny, maxx, maxy = bounds
+        span = max(maxx - minx, maxy - miny, 1e-9)
+        cell_m = max(cell_m, span / math.sqrt(_MAX_RASTER_CELLS))
+        self.x0, self.y0 = minx - cell_m, miny - cell_m
+        self.nx = int(math.floor((maxx - self.x0) / cell_m)) + 2
+        self.ny = int(math.floor((maxy - self.y0) / cell_m)) + 2
+        self.cell_m = cell_m
+        self.polys = list(polys)
+        self.bboxes = np.array([p.bounds for p in self.polys]).reshape(-1, 4)
+        count = np.zeros(self.nx * self.ny, np.int32)
+        inside = np.full(self.nx * self.ny, -1, np.int32)
+        for r, poly in enumerate(self.polys):
+            bx0, by0, bx1, by1 = poly.bounds
+            i0 = max(int(math.floor((bx0 - self.x0) / cell_m)) - 1, 0)
+            i1 = min(int(math.floor((bx1 - self.x0) / cell_m)) + 1, self.nx - 1)
+            j0 = max(int(math.floor((by0 - self.y0) / cell_m)) - 1, 0)
+            j1 = min(int(math.floor((by1 - self.y0) / cell_m)) + 1, self.ny - 1)
+            ii, jj = np.meshgrid(np.arange(i0, i1 + 1), np.arange(j0, j1 + 1))
+            ii, jj = ii.ravel(), jj.ravel()
+            boxes = shapely.box(self.x0 + ii * cell_m, self.y0 + jj * cell_m,
+                                self.x0 + (ii + 1) * cell_m, self.y0 + (jj + 1) * cell_m)
+            shapely.prepare(poly)
+            hit = shapely.intersects(poly, boxes)
+            flat = jj * self.nx + ii
+            count[flat[hit]] += 1
+            ins = hit.copy()
+            ins[hit] = shapely.contains_properly(poly, boxes[hit])
+            inside[flat[ins]] = r
+        labels = np.where(count == 0, -1, np.where((count == 1) & (inside >= 0), inside, -2))
+        self.labels = _readonly(labels.astype(np.int32))
+
+    def lookup(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        out = np.empty(x.shape[0], np.int32)
+        _k.raster_lookup_kernel(x, y, self.labels, self.x0, self.y0, self.cell_m,
+                                self.nx, self.ny, np.int32(-1), out)
+        mixed = np.flatnonzero(out == -2)
+        if mixed.size:
+            xm, ym = x[mixed], y[mixed]
+            res = np.full(mixed.size, -1, np.int32)
+            for r, poly in enumerate(self.polys):
+                bx0, by0, bx1, by1 = self.bboxes[r]
+                sel = np.flatnonzero((res < 0) & (xm >= bx0) & (xm <= bx1)
+                                     & (ym >= by0) & (ym <= by1))
+                if sel.size:
+                    hit = shapely.intersects_xy(poly, xm[sel], ym[sel])
+                    res[sel[hit]] = r
+            out[mixed] = res
+        return out
+
+
+class Floorplan:
+    """A floor's geometry with vectorised, numba-backed queries (immutable in use).
+
+    Build with `from_geojson` or `from_geometry`. All coordinates are metres in the floor
+    frame; query arguments are array_like of one (broadcast) shape ``S`` and results have
+    shape ``S``.
+
+    Attributes
+    ----------
+    walls : (m, 4) float64, read-only
+        Wall segments ``x0, y0, x1, y1`` (m).
+    rooms : tuple of (str, Polygon)
+    room_names : tuple of str
+    doors : tuple of (LineString, tuple of str)
+    walkable : Polygon or MultiPolygon
+    obstacles : tuple of Polygon
+    bounds : (minx, miny, maxx, maxy), m
+        Of the walkable area, walls and rooms together.
+    cell_m : float
+        Side of the wall-grid cells (m).
+    cell_start, cell_walls : int64 arrays, read-only
+        The wall grid in CSR form (see `pfsurvey.floorplan.kernels`).
+    grid_origin : (gx0, gy0), grid_shape : (nx, ny)
+    min_wall_m : float
+        Walls shorter than this are ignored by `parallel_angle` (door jambs).
+    room_wall_tol_m : float
+        A wall belongs to a room when at least ``max(min_wall_m, 2.5 * room_wall_tol_m)`` of
+        it lies within this distance of the room's boundary.
+    properties : dict
+        The GeoJSON's top-level properties.
+    source : str or None
+        The file it was read from.
+    """
+
+    def __init__(self, walkable, walls, rooms=(), doors=(), obstacles=(), properties=None, *,
+                 cell_m: float | None = None, min_wall_m: float = 0.3,
+                 room_wall_tol_m: float = 0.1, raster_cell_m: float = 0.5,
+                 source: str | None = None):
+        where = source or "<floor geometry>"
+        walls = np.ascontiguousarray(np.asarray(walls, dtype=np.float64).reshape(-1, 4))
+        if not np.all(np.isfinite(walls)):
+            raise InputError(where, "wall coordinates must be finite")
+        if walkable is None or walkable.is_empty:
+            raise InputError(where, "empty walkable area")
+        self.source = source
+        self.walkable = walkable
+        self.walls = _readonly(walls)
+        self.rooms = tuple((str(n), p) for n, p in rooms)
+        self.room_names = tuple(n for n, _ in self.rooms)
+        self.doors = tuple(doors)
+        self.obstacles = tuple(obstacles)
+        self.properties = dict(properties or {})
+        self.min_wall_m = float(min_wall_m)
+        self.room_wall_tol_m = float(room_wall_tol_m)
+        self.raster_cell_m = float(raster_cell_m)
+
+        bb = [walkable.bounds] + [p.bounds for _, p in self.rooms]
+        if len(walls):
+            bb.append((walls[:, [0, 2]].min(), walls[:, [1, 3]].min(),
+                       walls[:, [0, 2]].max(), walls[:, [1, 3]].max()))
+        bb = np.array(bb)
+        self.bounds = (float(bb[:, 0].min()), float(bb[:, 1].min()),
+                       float(bb[:, 2].max()), float(bb[:, 3].max()))
+        minx, miny, maxx, maxy = self.bounds
+        if cell_m is None:
+            cell_m = 2.0
+        cell_m = max(float(cell_m), max(maxx - minx, maxy - miny) / math.sqrt(_MAX_GRID_CELLS))
+        if not cell_m > 0:
+            raise InputError(where, f"wall grid cell size must be positive, got {cell_m}")
+        gx0, gy0, nx, ny, cell_start, cell_walls = _k.build_wall_grid(
+            self.walls, cell_m, self.bounds)
+        self.cell_m = float(cell_m)
+        self.grid_origin = (float(gx0), float(gy0))
+        self.grid_shape = (int(nx), int(ny))
+        self.cell_start = _readonly(cell_start)
+        self.cell_walls = _readonly(cell_walls)
+
+        lengths = np.hypot(walls[:, 2] - walls[:, 0], walls[:, 3] - walls[:, 1])
+        self.wall_ok = _readonly(lengths >= self.min_wall_m)
+        self._room_wall_sets()
+        self._tree = None
+        self._room_raster = None
+        self._walk_raster = None
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_geometry(cls, g: FloorGeometry, **kwargs) -> "Floorplan":
+        """Build from a `FloorGeometry`; walls from `walls_from_geometry`.
+
+        Keyword arguments go to the constructor: ``cell_m`` (wall-grid cell, m; default 2,
+        enlarged so the grid has at most 10^6 cells), ``min_wall_m`` (0.3),
+        ``room_wall_tol_m`` (0.1), ``raster_cell_m`` (0.5), ``source``.
+        """
+        return cls(g.walkable, walls_from_geometry(g), g.rooms, g.doors, g.obstacles,
+                   g.properties, **kwargs)
+
+    @classmethod
+    def from_geojson(cls, path: str | Path, **kwargs) -> "Floorplan":
+        """Read a floorplan GeoJSON (`read_floorplan`) and build; raises `InputError`."""
+        kwargs.setdefault("source", str(path))
+        return cls.from_geometry(read_floorplan(path), **kwargs)
+
+    def _room_wall_sets(self):
+        n_rooms, m = len(self.rooms), self.walls.shape[0]
+        member = np.zeros((n_rooms, m), np.bool_)
+        if n_rooms and m:
+            lines = shapely.linestrings(self.walls.reshape(-1, 2, 2))
+            tree = shapely.STRtree(lines)
+            # a wall merely crossing the boundary band (perpendicular) has <= 2 tol inside it
+            need = max(self.min_wall_m, 2.5 * self.room_wall_tol_m)
+            for r, (_, poly) in enumerate(self.rooms):
+                band = poly.boundary.buffer(self.room_wall_tol_m)
+                cand = tree.query(band, predicate="intersects")
+                cand = cand[self.wall_ok[cand]]
+                if cand.size:
+                    inside = shapely.length(shapely.intersection(lines[cand], band))
+                    member[r, cand[inside >= need]] = True
+        counts = member.sum(axis=1)
+        self.room_member = _readonly(member)
+        self.room_start = _readonly(np.concatenate([[0], np.cumsum(counts)]).astype(np.int64))
+        self.room_walls = _readonly(np.nonzero(member)[1].astype(np.int64))
+
+    def kernel_args(self):
+        """``(walls, cell_start, cell_walls, gx0, gy0, cell_m, nx, ny)`` for the njit kernels
+        (`pfsurvey.floorplan.kernels.crosses_kernel` / ``crosses_one``)."""
+        return (self.walls, self.cell_start, self.cell_walls, self.grid_origin[0],
+                self.grid_origin[1], self.cell_m, self.grid_shape[0], self.grid_shape[1])
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_tree"] = state["_room_raster"] = state["_walk_raster"] = None
+        return state
+
+    def __repr__(self):
+        return (f"Floorplan({self.walls.shape[0]} walls, {len(self.rooms)} rooms, "
+                f"{len(self.doors)} doors, bounds={tuple(round(b, 2) for b in self.bounds)})")
+
+    # ------------------------------------------------------------------ wall crossing
+    def crosses(self, x0, y0, x1, y1) -> np.ndarray:
+        """Does each move ``(x0, y0) -> (x1, y1)`` intersect a wall (touching counts)?
+
+        Exact (robust orientation predicates); agrees with shapely's ``intersects`` of the
+        move segment and the wall segments (`crosses_shapely`). A zero-length move is a
+        point. Moves may leave the floor's bounds.
+
+        Parameters
+        ----------
+        x0, y0, x1, y1 : array_like, shape S, m
+
+        Returns
+        -------
+        ndarray of bool, shape S
+        """
+        shape, (a, b, c, d) = _as_1d(x0, y0, x1, y1)
+        out = np.empty(a.shape[0], np.bool_)
+        _k.crosses_kernel(a, b, c, d, *self.kernel_args(), out)
+        return out.reshape(shape)
+
+    @property
+    def wall_lines(self) -> np.ndarray:
+        """The walls as an (m,) array of shapely LineStrings."""
+        return shapely.linestrings(self.walls.reshape(-1, 2, 2))
+
+    def crosses_shapely(self, x0, y0, x1, y1) -> np.ndarray:
+        """`crosses` computed by shapely (an STRtree of wall LineStrings): the test oracle."""
+        shape, (a, b, c, d) = _as_1d(x0, y0, x1, y1)
+        if self._tree is None:
+            self._tree = shapely.STRtree(self.wall_lines)
+        pts = (a == c) & (b == d)
+        geoms = np.empty(a.shape[0], dtype=object)
+        if (~pts).any():
+            geoms[~pts] = shapely.linestrings(
+                np.stack([np.c_[a, b], np.c_[c, d]], axis=1)[~pts])
+        if pts.any():
+            geoms[pts] = shapely.points(a[pts], b[pts])
+        out = np.zeros(a.shape[0], np.bool_)
+        if self.walls.shape[0]:
+            idx = self._tree.query(geoms, predicate="intersects")
+            out[idx[0]] = True
+        return out.reshape(shape)
+
+    # ------------------------------------------------------------------ rooms, walkable
+    def room_index(self, x, y) -> np.ndarray:
+        """Index into `room_names` of the room holding each point, -1 outside every room.
+
+        A point on a room's boundary is in it (shapely ``intersects``); where rooms overlap
+        the first listed wins. Exact: a raster (``raster_cell_m``, built on first use) answers
+        for cells certainly inside one room or outside all, shapely ``intersects_xy`` (bbox
+        prefiltered) for points in cells touching a room boundary.
+
+        Parameters
+        ----------
+        x, y : array_like, shape S, m
+
+        Returns
+        -------
+        ndarray of int32, shape S
+        """
+        shape, (a, b) = _as_1d(x, y)
+        if not self.rooms:
+            return np.full(shape, -1, np.int32)
+        if self._room_raster is None:
+            self._room_raster = _LabelRaster([p for _, p in self.rooms], self.bounds,
+                                             self.raster_cell_m)
+        return self._room_raster.lookup(a, b).reshape(shape)
+
+    def room_of(self, x, y) -> np.ndarray:
+        """Room name (str) holding each point, or None outside every room; object array."""
+        idx = self.room_index(x, y)
+        names = np.array(list(self.room_names) + [None], dtype=object)
+        return names[idx]
+
+    def contains(self, x, y) -> np.ndarray:
+        """Is each point in the walkable area (boundary included)? Exact, as `room_index`.
+
+        Returns
+        -------
+        ndarray of bool, shape S
+        """
+        shape, (a, b) = _as_1d(x, y)
+        if self._walk_raster is None:
+            self._walk_raster = _LabelRaster([self.walkable], self.bounds, self.raster_cell_m)
+        return (self._walk_raster.lookup(a, b) == 0).reshape(shape)
+
+    # ------------------------------------------------------------------ straight-line weight
+    def parallel_angle(self, x0, y0, x1, y1, radius_m: float = 5.0,
+                       room_radius_m: float = math.inf, room=None) -> np.ndarray:
+        """Acute angle between each move and the candidate wall closest to parallel to it.
+
+        PF2's straight-line weight (paper, PF2 step 3): "find the room/area wall that is
+        closest to parallel to the step direction"; alpha in [0, pi/2] rad. Our reading of
+        the candidates, for the room holding the move's END point:
+
+        * the room's walls (walls with at least ``min_wall_m`` within ``room_wall_tol_m`` of
+          its boundary), restricted to those within ``room_radius_m`` of the end point when
+          that is finite (useful for very large areas such as ILC20's mall floors);
+        * where the end point is in no room, or its room gives no candidate: all walls
+          within ``radius_m`` of the end point.
+
+        Walls shorter than ``min_wall_m`` (door jambs) never count.
+
+        Parameters
+        ----------
+        x0, y0, x1, y1 : array_like, shape S, m
+        radius_m : float
+        room_radius_m : float
+        room : array_like of int, shape S, optional
+            Precomputed `room_index` of the end points.
+
+        Returns
+        -------
+        ndarray of float64, shape S, rad
+            NaN where there is no candidate wall or the move has zero length: the caller
+            treats NaN as "no constraint" (weight factor 1).
+        """
+        shape, (a, b, c, d) = _as_1d(x0, y0, x1, y1)
+        if room is None:
+            rid = self.room_index(c, d).astype(np.int64)
+        else:
+            rid = np.ascontiguousarray(np.broadcast_to(np.asarray(room, np.int64), shape)
+                                       .reshape(-1))
+        out = np.empty(a.shape[0])
+        _k.parallel_angle_kernel(a, b, c, d, rid, self.walls, self.wall_ok, self.room_start,
+                                 self.room_walls, self.room_member, self.cell_start,
+                                 self.cell_walls, self.grid_origin[0], self.grid_origin[1],
+                                 self.cell_m, self.grid_shape[0], self.grid_shape[1],
+                                 float(radius_m), float(room_radius_m), out)
+        return out.reshape(shape)
