@@ -195,6 +195,29 @@ def status_cmd(out: Path = typer.Argument(..., help="Artefact root."),
             typer.echo(f"  FAILED {t['stage']} {where}: {t['error']}")
 
 
+@app.command("evaluate")
+def evaluate_cmd(out: Path = typer.Argument(..., help="Artefact root."),
+                 as_json: bool = typer.Option(False, "--json", help="Print JSON.")):
+    """Error percentiles, room accuracy and loop closures of every method against truth."""
+    from pfsurvey.evaluate import evaluate
+
+    if not (out / "run.json").exists():
+        _fail(FileNotFoundError(f"{out / 'run.json'}: no run.json (run `pfsurvey run` first)"))
+    res = evaluate(out)
+    if as_json:
+        typer.echo(json.dumps(res, indent=1, default=str))
+        return
+    typer.echo(f"{'walk':<28} {'method':<12} {'truth':<9} {'n':>5} {'p50 m':>7} {'p90 m':>7} {'room':>6}")
+    for e in res["walks"]:
+        room = "-" if e["room_accuracy"] is None else f"{e['room_accuracy']:.3f}"
+        p50 = "-" if e["error_p50_m"] is None else f"{e['error_p50_m']:.2f}"
+        p90 = "-" if e["error_p90_m"] is None else f"{e['error_p90_m']:.2f}"
+        typer.echo(f"{e['walk'][:28]:<28} {e['method']:<12} {e['truth']:<9} {e['n']:>5} "
+                   f"{p50:>7} {p90:>7} {room:>6}")
+    for fl in res["floors"]:
+        typer.echo(json.dumps(fl, default=str))
+
+
 @app.command("demo")
 def demo_cmd(workdir: Path = typer.Option(Path("pfsurvey-demo"), "--dir",
                                           help="Where to write the demo building and artefacts."),

@@ -1,0 +1,181 @@
+"""``pfsurvey evaluate``: accuracy of every trajectory method against ground truth.
+
+Truth comes from the ingest artefact's ``truth`` table and the walk's ``truth_kind``:
+
+* ``dense`` (simulator): the truth is interpolated in time at each estimated point;
+* ``waypoints`` (ILC20 surveyor clicks): each method's trajectory is interpolated in time at
+  each waypoint's time (waypoints outside the trajectory's time span are not scored).
+
+Methods: ``pdr`` (the steps table), every trajectory stage (``pf1``, ``pf2``), and any
+table with a ``method`` column holding several (the conventional baselines). Room accuracy
+is the share of estimated points whose room (floorplan lookup) is the true room; null where
+the truth has no rooms. Loop closures are counted true when the two true positions are
+within 1.5 m (`CLOSURE_TRUE_M`).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from pfsurvey.io.building import read_walk_toml, walk_dir
+from pfsurvey.pipeline.store import ArtefactStore
+
+__all__ = ["evaluate", "trajectory_errors", "CLOSURE_TRUE_M", "METHOD_TABLES"]
+
+CLOSURE_TRUE_M = 1.5
+
+#: (stage, table) pairs holding a trajectory; a "method" column splits a table further.
+METHOD_TABLES = (("steps", "steps", "pdr"), ("pf1", "pf1", "pf1"), ("pf2", "pf2", "pf2"),
+                 ("pf1", "baselines", None), ("pf2", "ablations", None))
+
+
+def _interp_xy(t_src: np.ndarray, x: np.ndarray, y: np.ndarray, t: np.ndarray):
+    return np.interp(t, t_src, x), np.interp(t, t_src, y)
+
+
+def trajectory_errors(est: pd.DataFrame, truth: pd.DataFrame, kind: str) -> np.ndarray:
+    """Position errors (m) of an estimated trajectory against truth.
+
+    Parameters
+    ----------
+    est : DataFrame with t_ms, x_m, y_m (time-sorted)
+    truth : DataFrame with t_ms, x_m, y_m
+    kind : "dense" (truth interpolated at estimate times) or "waypoints"
+        (estimate interpolated at waypoint times inside its span)
+    """
+    te, tt = est["t_ms"].to_numpy(float), truth["t_ms"].to_numpy(float)
+    if kind == "dense":
+        inside = (te >= tt[0]) & (te <= tt[-1])
+        tx, ty = _interp_xy(tt, truth["x_m"].to_numpy(), truth["y_m"].to_numpy(), te[inside])
+        ex, ey = est["x_m"].to_numpy()[inside], est["y_m"].to_numpy()[inside]
+    else:
+        inside = (tt >= te[0]) & (tt <= te[-1])
+        ex, ey = _interp_xy(te, est["x_m"].to_numpy(), est["y_m"].to_numpy(), tt[inside])
+        tx, ty = truth["x_m"].to_numpy()[inside], truth["y_m"].to_numpy()[inside]
+    return np.hypot(ex - tx, ey - ty)
+
+
+def _room_accuracy(est: pd.DataFrame, truth: pd.DataFrame, fp) -> float | None:
+    if "room" not in truth or fp is None:
+        return None
+    te = est["t_ms"].to_numpy()
+    tt = truth["t_ms"].to_numpy()
+    idx = np.clip(np.searchsorted(tt, te), 0, len(tt) - 1)
+    true_room = truth["room"].to_numpy(object)[idx]
+    got = fp.room_of(est["x_m"].to_numpy(float), est["y_m"].to_numpy(float))
+    return float(np.mean([str(a) == str(b) for a, b in zip(got, true_room)]))
+
+
+def _closure_counts(store: ArtefactStore, rec: dict | None, truth: pd.DataFrame,
+                    kind: str) -> dict[str, Any]:
+    out: dict[str, Any] = {"closures_true": None, "closures_false": None,
+                           "candidates_true": None, "candidates_false": None}
+    if rec is None or kind != "dense":
+        return out
+    d = store.dir_for("closures", rec["key"])
+    tt = truth["t_ms"].to_numpy(float)
+    tx, ty = truth["x_m"].to_numpy(), truth["y_m"].to_numpy()
+
+    def true_dist(t1, t2):
+        x1, y1 = _interp_xy(tt, tx, ty, np.asarray(t1, float))
+        x2, y2 = _interp_xy(tt, tx, ty, np.asarray(t2, float))
+        return np.hypot(x1 - x2, y1 - y2)
+
+    if (d / "closures.parquet").exists():
+        c = pd.read_parquet(d / "closures.parquet")
+        ok = true_dist(c["t_ms"], c["partner_t_ms"]) <= CLOSURE_TRUE_M if len(c) else np.zeros(0, bool)
+        out["closures_true"], out["closures_false"] = int(ok.sum()), int((~ok).sum())
+    if (d / "closure_pairs.parquet").exists():
+        p = pd.read_parquet(d / "closure_pairs.parquet")  # dense matched pairs, all candidates
+        if len(p):
+            ok = true_dist(p["t_ms"], p["partner_t_ms"]) <= CLOSURE_TRUE_M
+            cand = pd.DataFrame({"candidate": p["candidate"], "ok": ok}).groupby("candidate")["ok"].mean()
+            out["candidates_true"] = int((cand >= 0.5).sum())
+            out["candidates_false"] = int((cand < 0.5).sum())
+    return out
+
+
+def evaluate(art: str | Path) -> dict[str, list[dict[str, Any]]]:
+    """Evaluate the last run under ``art`` (DESIGN.md section 3 ``evaluate --json``).
+
+    Returns
+    -------
+    dict
+        ``{"walks": [...], "floors": [...]}``; one walk entry per walk and method with
+        building, floor, walk, method, n, error_p50_m, error_p90_m, room_accuracy,
+        closures_true, closures_false and seconds per stage.
+    """
+    art = Path(art)
+    run = json.loads((art / "run.json").read_text())
+    store = ArtefactStore(art)
+    by_walk: dict[tuple, dict[str, dict]] = {}
+    floors: dict[tuple, dict[str, dict]] = {}
+    bdirs: dict[str, str] = {}
+    for r in run["tasks"]:
+        if r["status"] not in ("ok", "cached"):
+            continue
+        m = store.lookup(r["stage"], r["key"])
+        if m is None:
+            continue
+        r = dict(r, manifest=m)
+        bdirs.setdefault(r["building"], m.identity.get("bdir"))
+        if r.get("walk"):
+            by_walk.setdefault((r["building"], r["floor"], r["walk"]), {})[r["stage"]] = r
+        elif r.get("floor"):
+            floors.setdefault((r["building"], r["floor"]), {})[r["stage"]] = r
+    walks_out: list[dict[str, Any]] = []
+    fps: dict[tuple, Any] = {}
+    for (b, f, w), stages in sorted(by_walk.items()):
+        ing = stages.get("ingest")
+        if ing is None or not (store.dir_for("ingest", ing["key"]) / "truth.parquet").exists():
+            continue
+        truth = pd.read_parquet(store.dir_for("ingest", ing["key"]) / "truth.parquet")
+        bdir = bdirs.get(b)
+        meta = read_walk_toml(walk_dir(bdir, w) / "walk.toml")
+        kind = meta.truth_kind or "dense"
+        if (b, f) not in fps:
+            try:
+                from pfsurvey.pipeline.context import load_floorplan_cached
+
+                fps[(b, f)] = load_floorplan_cached(str(Path(bdir) / "floors" / f / "floorplan.geojson"))
+            except Exception:  # noqa: BLE001 - room accuracy is optional
+                fps[(b, f)] = None
+        seconds = {s: round(float(r["manifest"].elapsed_s), 4) for s, r in stages.items()}
+        closures = _closure_counts(store, stages.get("closures"), truth, kind)
+        for stage_name, table, method in METHOD_TABLES:
+            rec = stages.get(stage_name)
+            if rec is None:
+                continue
+            path = store.dir_for(stage_name, rec["key"]) / f"{table}.parquet"
+            if not path.exists():
+                continue
+            df = pd.read_parquet(path)
+            groups = [(method, df)] if method else list(df.groupby("method", sort=True))
+            for meth, est in groups:
+                est = est.sort_values("t_ms")
+                err = trajectory_errors(est, truth, kind)
+                entry = {"building": b, "floor": f, "walk": w, "method": meth,
+                         "truth": kind, "n": int(err.size),
+                         "error_p50_m": float(np.percentile(err, 50)) if err.size else None,
+                         "error_p90_m": float(np.percentile(err, 90)) if err.size else None,
+                         "room_accuracy": _room_accuracy(est, truth, fps[(b, f)])
+                         if kind == "dense" else None,
+                         "seconds": seconds}
+                entry.update(closures if meth == "pf2" or (meth == "pf1" and "pf2" not in stages)
+                             else {"closures_true": None, "closures_false": None})
+                walks_out.append(entry)
+    floors_out = []
+    for (b, f), stages in sorted(floors.items()):
+        entry: dict[str, Any] = {"building": b, "floor": f}
+        rec = stages.get("rss90")
+        if rec is not None:
+            p = store.dir_for("rss90", rec["key"]) / "rss90_summary.parquet"
+            if p.exists():
+                entry.update(pd.read_parquet(p).iloc[0].to_dict())
+        floors_out.append(entry)
+    return {"walks": walks_out, "floors": floors_out}
