@@ -218,6 +218,17 @@ def evaluate_cmd(out: Path = typer.Argument(..., help="Artefact root."),
         typer.echo(json.dumps(fl, default=str))
 
 
+@app.command("report")
+def report_cmd(out: Path = typer.Argument(..., help="Artefact root.")):
+    """Write an HTML page per building with PNG figures under ART/report/."""
+    from pfsurvey.report import write_report
+
+    if not (out / "run.json").exists():
+        _fail(FileNotFoundError(f"{out / 'run.json'}: no run.json (run `pfsurvey run` first)"))
+    for p in write_report(out):
+        typer.echo(str(p))
+
+
 @app.command("demo")
 def demo_cmd(workdir: Path = typer.Option(Path("pfsurvey-demo"), "--dir",
                                           help="Where to write the demo building and artefacts."),
