@@ -58,8 +58,10 @@ class PF1Config:
     fl_lag_steps: int = 20
     ffbsi_trajectories: int = 100
     ffbsm_max_particles: int = 2000
+    ffbs_sigma_reg_deg: float = 5.0
     recovery_radius_m: float = 3.0
     recovery_noise_factor: float = 3.0
+    cloud_snapshots: int = 4
     seed: int = 0
 
 

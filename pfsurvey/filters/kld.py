@@ -107,15 +107,17 @@ def bin_keys(x: np.ndarray, y: np.ndarray, theta: np.ndarray, bin_xy_m: float,
 
     Parameters
     ----------
-    x, y : (n,) float, m
+    x, y : (n,) float, m (within +-1e6 bins of the origin)
     theta : (n,) float, rad (any range; wrapped to [0, 2 pi))
     bin_xy_m : float, m
     bin_theta_rad : float, rad
+
+    Returns
+    -------
+    (n,) int64
     """
-    bx = np.floor(np.asarray(x) / bin_xy_m).astype(np.int64) + _OFF
-    by = np.floor(np.asarray(y) / bin_xy_m).astype(np.int64) + _OFF
-    bt = np.floor(np.mod(np.asarray(theta), 2.0 * np.pi) / bin_theta_rad).astype(np.int64)
-    return (bx << 42) | (by << 21) | bt
+    f = lambda a: np.ascontiguousarray(a, dtype=np.float64).ravel()  # noqa: E731
+    return _keys(f(x), f(y), f(theta), float(bin_xy_m), float(bin_theta_rad))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -132,7 +134,10 @@ def _truncate(keys, alive, n_min, n_max, table):  # pragma: no cover - compiled
         if not alive[i]:
             continue
         key = keys[i]
-        h = (key * np.int64(-7046029254386353131)) & mask  # Fibonacci-style hash
+        # mix all bits (the low bits alone would only see the theta bin)
+        h = key ^ (key >> 31)
+        h = h * np.int64(-7046029254386353131)
+        h = (h ^ (h >> 29)) & mask
         while True:
             s = slots[h]
             if s == -1:
@@ -148,12 +153,26 @@ def _truncate(keys, alive, n_min, n_max, table):  # pragma: no cover - compiled
         if need < n_min:
             need = n_min
         if n >= need or n >= n_max:
-            return i + 1, n, k
-    return m, n, k
+            return i + 1, n, k, True
+    return m, n, k, False
+
+
+@numba.njit(cache=True, nogil=True)
+def _keys(x, y, theta, bin_xy_m, bin_theta_rad):  # pragma: no cover - compiled
+    n = x.size
+    out = np.empty(n, np.int64)
+    two_pi = 2.0 * np.pi
+    for i in range(n):
+        bx = np.int64(np.floor(x[i] / bin_xy_m)) + _OFF
+        by = np.int64(np.floor(y[i] / bin_xy_m)) + _OFF
+        t = theta[i] % two_pi
+        bt = np.int64(np.floor(t / bin_theta_rad))
+        out[i] = (bx << 42) | (by << 21) | bt
+    return out
 
 
 def kld_truncate(keys: np.ndarray, alive: np.ndarray, n_min: int, n_max: int,
-                 table: np.ndarray) -> tuple[int, int, int]:
+                 table: np.ndarray) -> tuple[int, int, int, bool]:
     """Apply the sequential KLD stopping rule to candidates drawn in order.
 
     Parameters
@@ -175,9 +194,9 @@ def kld_truncate(keys: np.ndarray, alive: np.ndarray, n_min: int, n_max: int,
         Alive particles in that prefix.
     k : int
         Occupied bins among them.
-
-    If ``n < max(n_min, n_req(k))`` the batch ran out before the rule was met
-    (``used == m``); the caller draws more and calls again on the whole sequence.
+    done : bool
+        The rule was met (or ``n_max`` reached). When False the batch ran out first
+        (``used == m``); the caller draws more and calls again on the whole sequence.
     """
     return _truncate(np.ascontiguousarray(keys, dtype=np.int64),
                      np.ascontiguousarray(alive, dtype=np.bool_), int(n_min), int(n_max),

@@ -1,0 +1,494 @@
+"""Wall-constrained particle filter over step events, with KLD resampling and an ancestor tree.
+
+State of a particle: ``(x, y, theta)`` (m, m, rad). A step event ``m_t = (l, dtheta_t)``
+moves every particle by (paper "PF1")::
+
+    theta' = theta + dtheta_t + e_theta,   e_theta ~ N(0, sigma_dtheta^2)
+    l'     = l + e_l,                      e_l     ~ N(0, sigma_l^2)
+    (x', y') = (x, y) + l' (cos theta', sin theta')
+
+A move that crosses a wall gets weight 0; an optional `StepHook` multiplies further
+weights in (PF2: straight-line angle, loop-closure distance). Each generation is drawn
+by KLD-sampling (`pfsurvey.filters.kld`): ancestors are drawn i.i.d. from the previous
+generation's weights, propagated and weighted, and drawing stops as soon as the alive
+(non-zero weight) samples number at least ``max(n_min, n_req(k))`` for the ``k`` bins
+they occupy. Dead samples are discarded; they count towards the draw budget only.
+
+Row ``t`` of the input (see `pfsurvey.steps.pdr`) is generation ``t``: generation 0 is
+the initial cloud at the start, generation ``t >= 1`` the cloud after step ``t``. The
+whole history is kept (`ParticleHistory`) with each particle's parent in the previous
+generation, so smoothers (`pfsurvey.filters.smoothers`) can walk the ancestor tree.
+
+Depletion recovery. When no sample survives within the draw budget
+(``draw_factor * max(n_min, previous N)`` draws; a floorplan error or a bad PDR step),
+the filter does not fail: it re-seeds generation ``t`` around the last estimate (the
+previous generation's weighted mean): position = estimate + a uniform point in a disc of
+``radius_m`` + one step with length noise ``noise_factor * sigma_l`` and heading noise
+``heading_sigma_rad``, kept where it lies in the walkable area (hook weights still
+apply). If even that finds nothing (an estimate far outside the floor), the re-seeded
+samples are kept unconstrained. Re-seeded particles keep a parent (drawn from the previous
+generation) so the ancestor tree stays connected. Either way ``recovered[t]`` is True;
+the stage reports the count and flags the rows.
+
+Floorplan protocol: any object with vectorised ``crosses(x0, y0, x1, y1) -> bool`` and
+``contains(x, y) -> bool`` (`pfsurvey.floorplan.model.Floorplan`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numba
+import numpy as np
+
+from pfsurvey.filters.kld import bin_keys, kld_n_min, kld_truncate, n_req_table
+
+__all__ = ["StepModel", "KLDParams", "InitSpec", "RecoverySpec", "StepHook", "ParticleHistory",
+           "run_filter", "circular_mean"]
+
+
+@dataclass(frozen=True)
+class StepModel:
+    """Step-event noise model.
+
+    Attributes
+    ----------
+    step_length_m : float, m
+        The fixed step length l.
+    sigma_l_m : float, m
+        Std of the step length error.
+    sigma_dtheta_rad : float, rad
+        Std of the per-step heading change error.
+    """
+
+    step_length_m: float = 0.75
+    sigma_l_m: float = 0.375
+    sigma_dtheta_rad: float = math.radians(0.5)
+
+
+@dataclass(frozen=True)
+class KLDParams:
+    """KLD-sampling parameters.
+
+    Attributes
+    ----------
+    bin_xy_m : float, m
+    bin_theta_rad : float, rad
+    epsilon, delta : float
+    n_min : int
+        Already resolved (see `kld_n_min` and `from_config`).
+    n_max : int
+        Hard cap on alive particles per generation.
+    """
+
+    bin_xy_m: float = 2.0
+    bin_theta_rad: float = math.radians(30.0)
+    epsilon: float = 0.0109238
+    delta: float = 0.01
+    n_min: int = 504
+    n_max: int = 100_000
+
+    @classmethod
+    def from_config(cls, cfg: Any) -> "KLDParams":
+        """From a config section with bin_xy_m, bin_theta_deg, kld_epsilon, kld_delta, n_min,
+        n_min_rule and n_max (PF1Config, PF2Config)."""
+        n_min = kld_n_min(cfg.n_min_rule, cfg.bin_theta_deg, cfg.kld_epsilon, cfg.kld_delta,
+                          cfg.n_min)
+        return cls(cfg.bin_xy_m, math.radians(cfg.bin_theta_deg), cfg.kld_epsilon, cfg.kld_delta,
+                   n_min, cfg.n_max)
+
+
+@dataclass(frozen=True)
+class InitSpec:
+    """Initial cloud: a uniform disc around the surveyor's start.
+
+    Attributes
+    ----------
+    x_m, y_m : float, m
+    radius_m : float, m
+    heading_rad : float or None
+        Start heading; None draws headings uniformly.
+    heading_sigma_rad : float, rad
+        Gaussian heading spread when the heading is given.
+
+    Samples outside the walkable area, or separated from the start by a wall, are dead.
+    """
+
+    x_m: float
+    y_m: float
+    radius_m: float = 1.0
+    heading_rad: float | None = None
+    heading_sigma_rad: float = math.radians(10.0)
+
+
+@dataclass(frozen=True)
+class RecoverySpec:
+    """Depletion recovery (see the module docstring) and the draw budget.
+
+    Attributes
+    ----------
+    radius_m : float, m
+    noise_factor : float
+        Inflation of the step-length noise during re-seeding.
+    heading_sigma_rad : float, rad
+        Heading noise of the re-seeding step.
+    draw_factor : int
+        A generation may draw up to ``draw_factor * max(n_min, previous N)`` samples.
+    """
+
+    radius_m: float = 3.0
+    noise_factor: float = 3.0
+    heading_sigma_rad: float = math.radians(30.0)
+    draw_factor: int = 50
+
+
+class StepHook(Protocol):
+    """Extra per-step weighting (PF2). Both methods see the candidates of generation ``t``.
+
+    ``weight`` is called on every batch of candidates before the KLD stopping rule and
+    returns non-negative multipliers (0 kills a candidate); ``parent`` indexes the previous
+    generation, ``x0, y0`` are the parents' positions. ``accept`` is called once with the
+    kept generation so the hook can carry per-particle state down the ancestor tree
+    (e.g. ``pos_at_partner = pos_at_partner[parent]``), which makes "the particle's own
+    ancestor at step s" an O(N) lookup per step.
+    """
+
+    def weight(self, t: int, parent: np.ndarray, x0: np.ndarray, y0: np.ndarray,
+               x: np.ndarray, y: np.ndarray, theta: np.ndarray) -> np.ndarray: ...
+
+    def accept(self, t: int, parent: np.ndarray, x: np.ndarray, y: np.ndarray,
+               theta: np.ndarray) -> None: ...
+
+
+def circular_mean(theta: np.ndarray, w: np.ndarray | None = None) -> float:
+    """Weighted circular mean of angles (rad), in (-pi, pi]."""
+    c = np.cos(theta)
+    s = np.sin(theta)
+    if w is None:
+        return float(math.atan2(s.sum(), c.sum()))
+    return float(math.atan2((w * s).sum(), (w * c).sum()))
+
+
+@dataclass
+class ParticleHistory:
+    """Every generation of a filter run, flattened.
+
+    Attributes
+    ----------
+    x, y, theta : (P,) float64 (or float32, see `run_filter`), m, m, rad
+        Particles of all generations; generation t is ``offsets[t]:offsets[t + 1]``;
+        theta wrapped to [-pi, pi).
+    w : (P,) float
+        Normalised weights within each generation.
+    parent : (P,) int64
+        Global index of the parent in generation t - 1; -1 for generation 0.
+    offsets : (T + 1,) int64
+    recovered : (T,) bool
+        Generation re-seeded by depletion recovery.
+    n_drawn : (T,) int64
+        Samples drawn (alive and dead) for each generation.
+    dtheta : (T,) float64, rad
+        The step inputs (element 0 unused).
+    model : StepModel
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    theta: np.ndarray
+    w: np.ndarray
+    parent: np.ndarray
+    offsets: np.ndarray
+    recovered: np.ndarray
+    n_drawn: np.ndarray
+    dtheta: np.ndarray
+    model: StepModel
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def n_steps(self) -> int:
+        """Number of generations T."""
+        return int(self.offsets.size - 1)
+
+    def counts(self) -> np.ndarray:
+        """(T,) int64 particles per generation."""
+        return np.diff(self.offsets)
+
+    def generation(self, t: int) -> slice:
+        return slice(int(self.offsets[t]), int(self.offsets[t + 1]))
+
+    def ancestors(self, idx: np.ndarray, steps_back: int) -> np.ndarray:
+        """Global indices of the ancestors ``steps_back`` generations before ``idx``."""
+        return _trace(self.parent, np.asarray(idx, dtype=np.int64), int(steps_back))
+
+    def filtered_mean(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Weighted mean of each generation: x, y (m) and circular-mean heading (rad), (T,)."""
+        return _gen_means(self.x, self.y, self.theta, self.w.astype(np.float64), self.offsets)
+
+
+@numba.njit(cache=True, nogil=True)
+def _trace(parent, idx, steps_back):  # pragma: no cover - compiled
+    out = idx.copy()
+    for _ in range(steps_back):
+        for i in range(out.size):
+            if out[i] >= 0:
+                out[i] = parent[out[i]]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _gen_means(x, y, th, w, offsets):  # pragma: no cover - compiled
+    T = offsets.size - 1
+    mx = np.empty(T)
+    my = np.empty(T)
+    mh = np.empty(T)
+    for t in range(T):
+        sw = 0.0
+        sx = 0.0
+        sy = 0.0
+        sc = 0.0
+        ss = 0.0
+        for i in range(offsets[t], offsets[t + 1]):
+            sw += w[i]
+            sx += w[i] * x[i]
+            sy += w[i] * y[i]
+            sc += w[i] * math.cos(th[i])
+            ss += w[i] * math.sin(th[i])
+        if sw > 0:
+            mx[t] = sx / sw
+            my[t] = sy / sw
+            mh[t] = math.atan2(ss, sc)
+        else:
+            mx[t] = np.nan
+            my[t] = np.nan
+            mh[t] = np.nan
+    return mx, my, mh
+
+
+@numba.njit(cache=True, nogil=True)
+def _propagate(px, py, pth, cumw, u, el, eth, dtheta, l, sl, sth):  # pragma: no cover
+    m = u.size
+    n = cumw.size
+    total = cumw[n - 1]
+    anc = np.empty(m, np.int64)
+    x0 = np.empty(m)
+    y0 = np.empty(m)
+    x1 = np.empty(m)
+    y1 = np.empty(m)
+    th1 = np.empty(m)
+    for i in range(m):
+        target = u[i] * total
+        lo = 0
+        hi = n - 1
+        while lo < hi:  # first index with cumw > target
+            mid = (lo + hi) >> 1
+            if cumw[mid] > target:
+                hi = mid
+            else:
+                lo = mid + 1
+        a = lo
+        anc[i] = a
+        th = pth[a] + dtheta + sth * eth[i]
+        ln = l + sl * el[i]
+        x0[i] = px[a]
+        y0[i] = py[a]
+        x1[i] = px[a] + ln * math.cos(th)
+        y1[i] = py[a] + ln * math.sin(th)
+        th1[i] = th
+    return anc, x0, y0, x1, y1, th1
+
+
+class _Gen:
+    __slots__ = ("x", "y", "th", "w", "parent", "recovered", "drawn")
+
+    def __init__(self, x, y, th, w, parent, recovered, drawn):
+        self.x, self.y, self.th, self.w = x, y, th, w
+        self.parent, self.recovered, self.drawn = parent, recovered, drawn
+
+
+def _draw_until(sample, kld: KLDParams, table: np.ndarray, n_target: int, max_draws: int,
+                rng: np.random.Generator, first_batch: int):
+    """Draw batches from ``sample(m) -> (arrays..., alive, weight)`` until the KLD rule holds.
+
+    Returns (chosen candidate indices, concatenated batch dict, drawn count)."""
+    batches: list[dict[str, np.ndarray]] = []
+    drawn = 0
+    m = max(16, int(first_batch))
+    while True:
+        batches.append(sample(m))
+        drawn += m
+        cat = batches[0] if len(batches) == 1 else {
+            k: np.concatenate([b[k] for b in batches]) for k in batches[0]}
+        keys = bin_keys(cat["x"], cat["y"], cat["th"], kld.bin_xy_m, kld.bin_theta_rad)
+        used, n, k, done = kld_truncate(keys, cat["alive"], kld.n_min, kld.n_max, table)
+        if done or drawn >= max_draws:
+            chosen = np.flatnonzero(cat["alive"][:used])
+            return chosen, cat, used
+        # expected remaining need at the observed acceptance rate
+        rate = max(n / drawn, 1.0 / max_draws)
+        need = max(int(table[min(k, table.size - 1)]), kld.n_min) - n
+        m = int(min(max_draws - drawn, max(64, 1.2 * need / rate)))
+
+
+def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
+               model: StepModel = StepModel(), kld: KLDParams = KLDParams(),
+               init: InitSpec, recovery: RecoverySpec = RecoverySpec(),
+               hook: StepHook | None = None, store_dtype=np.float64) -> ParticleHistory:
+    """Run the particle filter over a walk's steps.
+
+    Parameters
+    ----------
+    dtheta : (T,) float, rad
+        Heading change per row of the step table (row 0, the start, is ignored).
+    floorplan
+        Object with ``crosses`` and ``contains`` (see the module docstring).
+    rng : numpy.random.Generator
+        All randomness comes from here: same seed, same result.
+    model : StepModel
+    kld : KLDParams
+    init : InitSpec
+    recovery : RecoverySpec
+    hook : StepHook, optional
+        Extra weighting (PF2).
+    store_dtype : numpy dtype
+        Dtype of the stored history (float32 halves PF2's memory).
+
+    Returns
+    -------
+    ParticleHistory
+        T generations; ``recovered`` flags depletion recoveries.
+    """
+    dtheta = np.asarray(dtheta, dtype=np.float64)
+    T = int(dtheta.size)
+    if T == 0:
+        raise ValueError("run_filter needs at least the start row")
+    table = n_req_table(max(kld.n_max, 2), kld.epsilon, kld.delta)
+    gens: list[_Gen] = []
+
+    # ---- generation 0: the start disc
+    sx, sy = float(init.x_m), float(init.y_m)
+
+    def sample_init(m: int, constrained: bool = True) -> dict[str, np.ndarray]:
+        r = init.radius_m * np.sqrt(rng.random(m))
+        phi = rng.random(m) * 2.0 * np.pi
+        x = sx + r * np.cos(phi)
+        y = sy + r * np.sin(phi)
+        if init.heading_rad is None:
+            th = rng.random(m) * 2.0 * np.pi - np.pi
+        else:
+            th = init.heading_rad + init.heading_sigma_rad * rng.standard_normal(m)
+        if constrained:
+            alive = floorplan.contains(x, y) & ~floorplan.crosses(np.full(m, sx), np.full(m, sy), x, y)
+        else:
+            alive = np.ones(m, np.bool_)
+        return {"x": x, "y": y, "th": th, "alive": alive, "parent": np.full(m, -1, np.int64),
+                "w": np.ones(m)}
+
+    max_draws = recovery.draw_factor * kld.n_min
+    chosen, cat, drawn = _draw_until(sample_init, kld, table, kld.n_min, max_draws, rng,
+                                     2 * kld.n_min)
+    rec0 = False
+    if chosen.size == 0:
+        chosen, cat, drawn = _draw_until(lambda m: sample_init(m, False), kld, table, kld.n_min,
+                                         max_draws, rng, 2 * kld.n_min)
+        rec0 = True
+    gens.append(_take(cat, chosen, rec0, drawn))
+    if hook is not None:
+        g = gens[0]
+        hook.accept(0, g.parent, g.x, g.y, g.th)
+    accept_rate = max(chosen.size / max(drawn, 1), 0.05)
+
+    l, sl, sth = model.step_length_m, model.sigma_l_m, model.sigma_dtheta_rad
+    for t in range(1, T):
+        prev = gens[-1]
+        cumw = np.cumsum(prev.w)
+        dth = float(dtheta[t])
+
+        def sample_step(m: int) -> dict[str, np.ndarray]:
+            u = rng.random(m)
+            e = rng.standard_normal((2, m))
+            anc, x0, y0, x1, y1, th1 = _propagate(prev.x, prev.y, prev.th, cumw, u, e[0], e[1],
+                                                  dth, l, sl, sth)
+            alive = ~floorplan.crosses(x0, y0, x1, y1)
+            w = np.ones(m)
+            if hook is not None:
+                w = np.asarray(hook.weight(t, anc, x0, y0, x1, y1, th1), dtype=np.float64)
+                alive &= w > 0
+            return {"x": x1, "y": y1, "th": th1, "alive": alive, "parent": anc, "w": w}
+
+        n_target = max(kld.n_min, prev.x.size)
+        max_draws = recovery.draw_factor * n_target
+        first = 1.15 * n_target / accept_rate + 16
+        chosen, cat, drawn = _draw_until(sample_step, kld, table, n_target, max_draws, rng, first)
+        recovered = False
+        if chosen.size == 0:
+            chosen, cat, drawn2 = _recover(prev, dth, model, recovery, floorplan, kld, table,
+                                           n_target, max_draws, rng, hook, t)
+            drawn += drawn2
+            recovered = True
+            accept_rate = 0.5
+        else:
+            accept_rate = min(1.0, max(chosen.size / max(drawn, 1), 0.02))
+        g = _take(cat, chosen, recovered, drawn)
+        gens.append(g)
+        if hook is not None:
+            hook.accept(t, g.parent, g.x, g.y, g.th)
+    return _flatten(gens, dtheta, model, store_dtype)
+
+
+def _recover(prev: _Gen, dth: float, model: StepModel, rs: RecoverySpec, floorplan,
+             kld: KLDParams, table, n_target, max_draws, rng, hook, t):
+    cx = float(np.dot(prev.w, prev.x))
+    cy = float(np.dot(prev.w, prev.y))
+    cumw = np.cumsum(prev.w)
+
+    def sample(m: int, constrained: bool = True) -> dict[str, np.ndarray]:
+        u = rng.random(m)
+        anc = np.minimum(np.searchsorted(cumw, u * cumw[-1], side="right"), prev.x.size - 1)
+        r = rs.radius_m * np.sqrt(rng.random(m))
+        phi = rng.random(m) * 2.0 * np.pi
+        th = prev.th[anc] + dth + rs.heading_sigma_rad * rng.standard_normal(m)
+        ln = model.step_length_m + rs.noise_factor * model.sigma_l_m * rng.standard_normal(m)
+        x = cx + r * np.cos(phi) + ln * np.cos(th)
+        y = cy + r * np.sin(phi) + ln * np.sin(th)
+        w = np.ones(m)
+        if constrained:
+            alive = floorplan.contains(x, y)
+            if hook is not None:
+                w = np.asarray(hook.weight(t, anc, prev.x[anc], prev.y[anc], x, y, th), np.float64)
+                alive &= w > 0
+        else:
+            alive = np.ones(m, np.bool_)
+        return {"x": x, "y": y, "th": th, "alive": alive, "parent": anc, "w": w}
+
+    chosen, cat, drawn = _draw_until(sample, kld, table, n_target, max_draws, rng, 4 * n_target)
+    if chosen.size == 0:
+        chosen, cat, d2 = _draw_until(lambda m: sample(m, False), kld, table, n_target, max_draws,
+                                      rng, n_target)
+        drawn += d2
+    return chosen, cat, drawn
+
+
+def _take(cat: dict[str, np.ndarray], chosen: np.ndarray, recovered: bool, drawn: int) -> _Gen:
+    w = cat["w"][chosen]
+    s = w.sum()
+    w = w / s if s > 0 else np.full(chosen.size, 1.0 / max(chosen.size, 1))
+    th = np.mod(cat["th"][chosen] + np.pi, 2.0 * np.pi) - np.pi
+    return _Gen(np.ascontiguousarray(cat["x"][chosen]), np.ascontiguousarray(cat["y"][chosen]),
+                th, w, cat["parent"][chosen], recovered, drawn)
+
+
+def _flatten(gens: list[_Gen], dtheta: np.ndarray, model: StepModel,
+             store_dtype=np.float64) -> ParticleHistory:
+    counts = np.array([g.x.size for g in gens], dtype=np.int64)
+    offsets = np.zeros(counts.size + 1, dtype=np.int64)
+    offsets[1:] = np.cumsum(counts)
+    parent = np.concatenate([np.where(g.parent >= 0, g.parent + offsets[t - 1], -1) if t > 0
+                             else np.full(g.x.size, -1, np.int64) for t, g in enumerate(gens)])
+    cat = lambda key: np.concatenate([getattr(g, key) for g in gens]).astype(store_dtype)  # noqa
+    return ParticleHistory(
+        x=cat("x"), y=cat("y"), theta=cat("th"), w=cat("w"), parent=parent.astype(np.int64),
+        offsets=offsets, recovered=np.array([g.recovered for g in gens], dtype=bool),
+        n_drawn=np.array([g.drawn for g in gens], dtype=np.int64), dtheta=dtheta.copy(),
+        model=model)

@@ -1,0 +1,147 @@
+"""Stage ``pf1``: the wall-constraints-only particle filter over the PDR steps (paper "PF1").
+
+Particles ``(x, y, theta)``; step model sigma_l = ``sigma_l_frac * l``, sigma_dtheta;
+wall-crossing moves get weight 0; KLD resampling with bins ``bin_xy_m`` x ``bin_xy_m`` x
+``bin_theta_deg`` and n_min by ``n_min_rule`` (`pfsurvey.filters.kld`); the initial cloud
+is a disc of ``init_radius_m`` around the surveyor's start with the start heading when
+given (uniform otherwise). The trajectory comes from the smoother named by ``smoother``
+(``pruning``, the paper's choice; baselines ``none``, ``fl``, ``ffbsi``, ``ffbsm``, see
+`pfsurvey.filters.smoothers`).
+
+Output tables:
+
+``pf1``
+    One row per row of the step table (row 0 = the start): step, t_ms, x_m, y_m,
+    heading_rad, recovered (bool: depletion recovery re-seeded this step), n_particles.
+``pf1_cloud``
+    The particles of ``cloud_snapshots`` evenly spaced steps (the last included): step,
+    x_m, y_m, heading_rad, weight, survives (has a descendant in the final generation).
+
+Depletion recoveries are counted in the manifest note ``recoveries`` and warned about.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from pfsurvey.config import PF1Config
+from pfsurvey.filters.pf import (InitSpec, KLDParams, ParticleHistory, RecoverySpec, StepModel,
+                                 run_filter)
+from pfsurvey.filters.smoothers import SmoothedTrack, SmootherParams, prune_mask, smooth
+from pfsurvey.pipeline.context import StageContext
+from pfsurvey.pipeline.registry import stage
+
+__all__ = ["pf1", "run_pf1", "PF1Result", "pf1_table", "cloud_table", "specs_from_config",
+           "STAGE_VERSION"]
+
+STAGE_VERSION = 1
+
+
+@dataclass
+class PF1Result:
+    """What `run_pf1` returns: the history, the chosen smoother's track and the table."""
+
+    history: ParticleHistory
+    track: SmoothedTrack
+    table: pd.DataFrame
+
+
+def specs_from_config(cfg, step_length_m: float, x0: float, y0: float,
+                      heading0: float | None):
+    """(StepModel, KLDParams, InitSpec, RecoverySpec, SmootherParams) from a PF1Config-like
+    section (PF2Config has the same filter keys)."""
+    model = StepModel(step_length_m, cfg.sigma_l_frac * step_length_m,
+                      math.radians(cfg.sigma_dtheta_deg))
+    kld = KLDParams.from_config(cfg)
+    init = InitSpec(x0, y0, cfg.init_radius_m, heading0, math.radians(cfg.init_heading_sigma_deg))
+    rec = RecoverySpec(cfg.recovery_radius_m, cfg.recovery_noise_factor,
+                       cfg.recovery_noise_factor * math.radians(cfg.init_heading_sigma_deg))
+    sp = SmootherParams(getattr(cfg, "fl_lag_steps", 20), getattr(cfg, "ffbsi_trajectories", 100),
+                        getattr(cfg, "ffbsm_max_particles", 2000),
+                        math.radians(getattr(cfg, "ffbs_sigma_reg_deg", 5.0)))
+    return model, kld, init, rec, sp
+
+
+def pf1_table(steps: pd.DataFrame, hist: ParticleHistory, track: SmoothedTrack) -> pd.DataFrame:
+    """The ``pf1`` output table (see the module docstring)."""
+    return pd.DataFrame({
+        "step": steps["step"].to_numpy(np.int64),
+        "t_ms": steps["t_ms"].to_numpy(np.int64),
+        "x_m": track.x.astype(np.float64), "y_m": track.y.astype(np.float64),
+        "heading_rad": track.heading.astype(np.float64),
+        "recovered": hist.recovered.astype(bool),
+        "n_particles": hist.counts().astype(np.int64),
+    })
+
+
+def cloud_table(hist: ParticleHistory, n_snapshots: int) -> pd.DataFrame:
+    """Particles of ``n_snapshots`` evenly spaced generations (the last included)."""
+    T = hist.n_steps
+    n = max(0, min(int(n_snapshots), T))
+    cols = {"step": [], "x_m": [], "y_m": [], "heading_rad": [], "weight": [], "survives": []}
+    if n:
+        mark = prune_mask(hist)
+        for t in sorted({int(round(v)) for v in np.linspace(T / n, T, n) - 1}):
+            g = hist.generation(max(t, 0))
+            cols["step"].append(np.full(g.stop - g.start, max(t, 0), np.int64))
+            cols["x_m"].append(hist.x[g].astype(np.float64))
+            cols["y_m"].append(hist.y[g].astype(np.float64))
+            cols["heading_rad"].append(hist.theta[g].astype(np.float64))
+            cols["weight"].append(hist.w[g].astype(np.float64))
+            cols["survives"].append(mark[g])
+    dtypes = {"step": np.int64, "survives": bool}
+    return pd.DataFrame({k: (np.concatenate(v) if v else np.zeros(0, dtypes.get(k, np.float64)))
+                         for k, v in cols.items()})
+
+
+def run_pf1(steps: pd.DataFrame, floorplan, cfg: PF1Config, rng: np.random.Generator, *,
+            step_length_m: float = 0.75, x0: float, y0: float, heading0: float | None = None,
+            smoother: str | None = None,
+            smoother_rng: np.random.Generator | None = None) -> PF1Result:
+    """PF1 on a step table (`pfsurvey.steps.pdr.pdr_table`), without the pipeline.
+
+    Parameters
+    ----------
+    steps : DataFrame with step, t_ms, dtheta_rad (row 0 = the start)
+    floorplan : Floorplan (``crosses``, ``contains``)
+    cfg : PF1Config
+    rng : numpy.random.Generator
+        Drives the filter.
+    step_length_m : float, m
+    x0, y0 : float, m, the surveyor's start
+    heading0 : float or None, rad
+    smoother : str, optional
+        Overrides ``cfg.smoother``.
+    smoother_rng : numpy.random.Generator, optional
+        For FFBSi/FFBSm (default: derived from ``rng``).
+    """
+    model, kld, init, rec, sp = specs_from_config(cfg, step_length_m, x0, y0, heading0)
+    hist = run_filter(steps["dtheta_rad"].to_numpy(np.float64), floorplan, rng, model=model,
+                      kld=kld, init=init, recovery=rec)
+    srng = smoother_rng if smoother_rng is not None else np.random.default_rng(rng.integers(2**63))
+    track = smooth(smoother or cfg.smoother, hist, sp, floorplan, srng)
+    return PF1Result(hist, track, pf1_table(steps, hist, track))
+
+
+@stage("pf1", version=STAGE_VERSION, scope="walk", inputs=("ingest", "steps"), config="pf1")
+def pf1(ctx: StageContext, cfg: PF1Config) -> dict[str, pd.DataFrame]:
+    """Run PF1 and the configured smoother on the walk's steps."""
+    steps = ctx.read("steps")
+    meta = ctx.walk_meta()
+    fp = ctx.floorplan()
+    res = run_pf1(steps, fp, cfg, ctx.rng(cfg.seed), step_length_m=ctx.config.steps.step_length_m,
+                  x0=meta.start_x_m, y0=meta.start_y_m, heading0=meta.start_heading_rad,
+                  smoother_rng=ctx.rng(cfg.seed, salt="smoother"))
+    n_rec = int(res.history.recovered.sum())
+    ctx.note("recoveries", n_rec)
+    ctx.note("smoother", cfg.smoother)
+    ctx.note("particles_mean", float(res.history.counts().mean()))
+    if n_rec:
+        steps_rec = np.flatnonzero(res.history.recovered)[:5].tolist()
+        ctx.warn(f"particle depletion: re-seeded {n_rec} time(s) (steps {steps_rec}"
+                 f"{'...' if n_rec > 5 else ''}); check the floorplan and the start position")
+    return {"pf1": res.table, "pf1_cloud": cloud_table(res.history, cfg.cloud_snapshots)}
