@@ -44,8 +44,10 @@ import logging
 import os
 import shutil
 import time
+from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
+from itertools import chain
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
@@ -208,13 +210,6 @@ def _header_line(line: str, header: dict[str, Any]) -> None:
         header.update(kv)
 
 
-def _to_int(values: list[str]) -> np.ndarray | None:
-    try:
-        return np.array(values).astype(np.int64) if values else np.zeros(0, np.int64)
-    except (ValueError, OverflowError):
-        return None
-
-
 #: record type -> (float field indices, int field indices other than the timestamp)
 _SPEC = {
     "TYPE_ACCELEROMETER": ((2, 3, 4), ()),
@@ -249,23 +244,33 @@ def _convert(ty: str, rows: list[list[str]], lines: list[int]):
     """
     fcols, icols = _SPEC[ty]
 
+    lo, hi = fcols[0], fcols[-1] + 1
+    n_f = hi - lo
+
     def arrays(rows):
-        t = _to_int([r[0] for r in rows])
-        ints = [_to_int([r[c] for r in rows]) for c in icols]
+        # map(float/int) over the strings is several times faster than numpy's str parsing
         try:
-            vals = np.array([[r[c] for c in fcols] for r in rows],
-                            dtype=np.float64).reshape(-1, len(fcols))
-        except ValueError:
+            t = np.fromiter(map(int, [r[0] for r in rows]), np.int64, len(rows))
+            ints = [np.fromiter(map(int, [r[c] for r in rows]), np.int64, len(rows))
+                    for c in icols]
+            vals = np.fromiter(map(float, chain.from_iterable(r[lo:hi] for r in rows)),
+                               np.float64, len(rows) * n_f).reshape(-1, n_f)
+        except (ValueError, OverflowError):
             return None
-        if t is None or any(i is None for i in ints) or not np.isfinite(vals).all():
+        if not np.isfinite(vals).all():
             return None
         return t, vals, np.stack(ints, axis=1) if ints else np.zeros((len(rows), 0), np.int64)
 
-    res = arrays(rows)
     bad: list[int] = []
+    if ty == "TYPE_WIFI" and not all(r[3].strip() for r in rows):  # a reading needs its BSSID
+        ok = [bool(r[3].strip()) for r in rows]
+        bad = [ln for ln, good in zip(lines, ok) if not good]
+        rows = [r for r, good in zip(rows, ok) if good]
+        lines = [ln for ln, good in zip(lines, ok) if good]
+    res = arrays(rows)
     if res is None:  # slow path, only for a file with bad numbers: find the rows
         ok = [_row_ok(r, fcols, icols) for r in rows]
-        bad = [ln for ln, good in zip(lines, ok) if not good]
+        bad += [ln for ln, good in zip(lines, ok) if not good]
         rows = [r for r, good in zip(rows, ok) if good]
         lines = [ln for ln, good in zip(lines, ok) if good]
         res = arrays(rows)
@@ -304,32 +309,38 @@ def _parse(path: Path, max_bad_line_share: float, warn_lines: int) -> IlcTrace:
     header: dict[str, Any] = {}
     rows: dict[str, list[list[str]]] = {k: [] for k in KEPT_TYPES}
     row_lines: dict[str, list[int]] = {k: [] for k in KEPT_TYPES}
-    skipped: dict[str, int] = {}
+    skipped_types: list[str] = []
     bad: list[int] = []
-    n_data = 0
-    n_typed = 0
+    n_meta = 0  # header and blank lines
+    kept_nf = KEPT_TYPES.get
+    # The hot loop: one split per line, kept records first; the rare cases at the end.
     for ln, line in enumerate(lines, 1):
+        head = line.split("\t", 2)  # the skipped majority is never split further
+        if len(head) > 1:
+            ty = head[1]
+            nf = kept_nf(ty)
+            if nf is not None:
+                parts = line.split("\t")
+                if nf == len(parts):
+                    rows[ty].append(parts)
+                    row_lines[ty].append(ln)
+                else:
+                    bad.append(ln)
+                continue
+            # a record has fields after its type: "t\tTYPE_ACCEL" is a truncated line
+            if ty[:5] == "TYPE_" and len(head) == 3 and head[0].isdigit():
+                skipped_types.append(ty)
+                continue
         if not line or line.isspace():
-            continue
-        if line[0] == "#":
+            n_meta += 1
+        elif line[0] == "#":
+            n_meta += 1
             _header_line(line, header)
-            continue
-        n_data += 1
-        parts = line.split("\t")
-        ty = parts[1] if len(parts) > 1 else ""
-        if not ty.startswith("TYPE_") or not parts[0].isdigit():
+        else:
             bad.append(ln)
-            continue
-        n_typed += 1
-        nf = KEPT_TYPES.get(ty)
-        if nf is None:
-            skipped[ty] = skipped.get(ty, 0) + 1
-            continue
-        if len(parts) != nf:
-            bad.append(ln)
-            continue
-        rows[ty].append(parts)
-        row_lines[ty].append(ln)
+    n_data = len(lines) - n_meta
+    skipped = dict(Counter(skipped_types))
+    n_typed = len(skipped_types) + sum(len(r) for r in rows.values()) + len(bad)
     if n_data == 0:
         raise InputError(path, "no records (header only)")
 
@@ -354,6 +365,8 @@ def _parse(path: Path, max_bad_line_share: float, warn_lines: int) -> IlcTrace:
             ty = lines[ln - 1].split("\t")[1]
             if ty not in KEPT_TYPES:  # it had been counted as a skipped record
                 skipped[ty] -= 1
+                if not skipped[ty]:
+                    del skipped[ty]
             bad.append(ln)
 
     parsed = {}
@@ -511,7 +524,8 @@ def _import_one(path: Path, bdir: Path, floor: str, cfg: IngestConfig) -> _WalkR
                           ("FloorName", "ilc_floor_name"), ("Model", "phone_model"),
                           ("startTime", "start_time_ms"), ("endTime", "end_time_ms")):
             if key in h:
-                extra[name] = h[key]
+                v = h[key]
+                extra[name] = int(v) if name.endswith("_ms") and v.isdigit() else v
         meta = WalkMeta(id=walk, floor=floor, start_x_m=float(wp["x_m"].iloc[0]),
                         start_y_m=float(wp["y_m"].iloc[0]), truth_kind="waypoints",
                         source="ilc20", extra=extra)
