@@ -74,8 +74,11 @@ class StraightConfig:
 @dataclass(frozen=True)
 class ClosuresConfig:
     msp_radius_m: float = 3.0
+    msp_min_sep_steps: int = 10
     min_segment_steps: int = 4
     mag_features: str = "magnitude"
+    mag_rate_hz: float = 10.0
+    gravity_tau_s: float = 1.0
     min_length_m: float = 2.5
     max_length_ratio: float = 2.0
     max_mean_dist_m: float = 3.0
