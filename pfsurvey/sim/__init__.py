@@ -1,0 +1,27 @@
+"""Survey simulator: office buildings, a guideline-following surveyor, raw phone sensors
+and dense ground truth (issue 3).
+
+Entry point: `simulate_building` (`pfsurvey.sim.build`). Modules: ``layout`` (floors),
+``navgraph`` (walkable straight moves), ``surveyor`` (route and gait), ``sensors``
+(accelerometer, gyroscope), ``magnetic``, ``wifi``, ``manual`` (reference grid survey),
+``fields`` (smooth random fields), ``config`` (`SimConfig`).
+
+``simulate_building`` is imported lazily so that ``pfsurvey.config`` can import
+`pfsurvey.sim.config` without loading the simulator.
+"""
+
+from __future__ import annotations
+
+__all__ = ["simulate_building", "SimConfig"]
+
+
+def __getattr__(name):
+    if name == "simulate_building":
+        from pfsurvey.sim.build import simulate_building
+
+        return simulate_building
+    if name == "SimConfig":
+        from pfsurvey.sim.config import SimConfig
+
+        return SimConfig
+    raise AttributeError(name)

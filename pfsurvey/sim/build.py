@@ -1,0 +1,197 @@
+"""`simulate_building`: a whole simulated building directory from one seed.
+
+Writes the building directory format (DESIGN.md section 3, `pfsurvey.io.building`)::
+
+    <bdir>/building.toml                       id "sim-<layout>-<seed>", floors F1.., walks
+    <bdir>/floors/<F>/floorplan.geojson        walkable, walls (door gaps), rooms, doors
+    <bdir>/floors/<F>/reference.parquet        manual grid survey (`pfsurvey.sim.manual`)
+    <bdir>/floors/<F>/aps.parquet              true APs of the floor: bssid, ssid, freq_mhz,
+                                               ap, floor, x_m, y_m, tx_dbm, path_loss_exp,
+                                               wall_db, floor_db
+    <bdir>/floors/<F>/furniture.parquet        round tables (x_m, y_m, radius_m): NOT in the
+                                               floorplan, but the surveyor avoids them
+    <bdir>/walks/<F>_wNN/accel|gyro|mag.parquet  phone-frame sensors at ``rate_hz``
+    <bdir>/walks/<F>_wNN/wifi.parquet          scans every 2-4 s (t_ms == scan_t_ms)
+    <bdir>/walks/<F>_wNN/truth.parquet         t_ms, x_m, y_m, room at ``truth_rate_hz``
+    <bdir>/walks/<F>_wNN/truth_steps.parquet   t_ms, length_m of every true step
+    <bdir>/walks/<F>_wNN/walk.toml             true start position/heading/room; ``extra``
+                                               holds true_steps, step length, cadence, biases
+
+Everything is a deterministic function of ``seed`` (and the arguments): the same call
+writes identical bytes. Random streams are independent per purpose, floor and walk
+(`numpy.random.SeedSequence`), so adding a walk does not change the others.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from pfsurvey.floorplan.geojson import write_floorplan
+from pfsurvey.io.building import (BuildingMeta, WalkMeta, floor_dir, walk_dir, write_building_toml,
+                                  write_sensor, write_table, write_truth, write_walk_toml, write_wifi)
+from pfsurvey.sim.config import SimConfig
+from pfsurvey.sim.layout import LAYOUTS, FloorLayout, make_floor, make_outline
+from pfsurvey.sim.magnetic import MagneticMap, draw_magnetic_map, magnetometer
+from pfsurvey.sim.manual import manual_survey
+from pfsurvey.sim.navgraph import NavGraph, build_navgraph
+from pfsurvey.sim.sensors import draw_pose, imu
+from pfsurvey.sim.surveyor import plan_route, walk_route
+from pfsurvey.sim.wifi import AccessPoints, place_aps, rss, scan_table, scan_times
+
+__all__ = ["simulate_building", "simulate_walk", "SimFloor", "make_floors", "stream"]
+
+_TAGS = {"outline": 1, "floor": 2, "mag": 3, "aps": 4, "manual": 5, "route": 6, "walk": 7,
+         "pose": 8, "imu": 9, "magnoise": 10, "wifi": 11, "north": 12}
+
+
+def stream(seed: int, purpose: str, *idx: int) -> np.random.Generator:
+    """Independent random stream for ``purpose`` (and floor/walk indices) of ``seed``."""
+    return np.random.default_rng(np.random.SeedSequence([int(seed), _TAGS[purpose], *map(int, idx)]))
+
+
+class SimFloor:
+    """One simulated floor: layout, navigation graph and magnetic map."""
+
+    def __init__(self, layout: FloorLayout, graph: NavGraph, mag: MagneticMap, index: int):
+        self.layout, self.graph, self.mag, self.index = layout, graph, mag, index
+
+
+def make_floors(seed: int, floors: int, layout: str, cfg: SimConfig) -> list[SimFloor]:
+    """The building's floors (deterministic from ``seed``)."""
+    outline = make_outline(layout, stream(seed, "outline"))
+    north = float(stream(seed, "north").uniform(0, 2 * np.pi))
+    out = []
+    for fi in range(floors):
+        lay = make_floor(outline, fi, f"F{fi + 1}", stream(seed, "floor", fi), cfg)
+        out.append(SimFloor(lay, build_navgraph(lay, cfg), draw_magnetic_map(stream(seed, "mag", fi), north, cfg), fi))
+    return out
+
+
+def simulate_walk(floor: SimFloor, aps: AccessPoints, seed: int, walk_index: int, n_walks: int,
+                  duration_s: float, rate_hz: int, t0_ms: int, cfg: SimConfig) -> dict:
+    """Simulate one walk; returns the tables and metadata to write (no I/O).
+
+    Returns
+    -------
+    dict with keys accel, gyro, mag ((n, 3) arrays), t_ms ((n,) int64), wifi, truth,
+    truth_steps (DataFrames), traj (`Trajectory`), start (x, y, heading, room), extra (dict).
+    """
+    fi, k = floor.index, walk_index
+    lay = floor.layout
+    length = duration_s * cfg.speed_max_ms * 1.15 + 60.0
+    route = plan_route(lay, floor.graph, stream(seed, "route", fi, k), k, n_walks, length, cfg)
+    traj = walk_route(route, duration_s, rate_hz, stream(seed, "walk", fi, k), cfg)
+    pose = draw_pose(traj, rate_hz, stream(seed, "pose", fi, k), cfg)
+    accel, gyro, info = imu(traj, pose, rate_hz, stream(seed, "imu", fi, k), cfg)
+    mag = magnetometer(floor.mag, traj.xy, pose, stream(seed, "magnoise", fi, k), cfg)
+    dt = 1000 // rate_hz
+    n = len(traj.t_s)
+    t_ms = t0_ms + np.arange(n, dtype=np.int64) * dt
+
+    wrng = stream(seed, "wifi", fi, k)
+    st = scan_times(traj.t_s[-1], wrng, cfg)
+    idx = np.minimum((st * rate_hz).astype(np.int64), n - 1)
+    vals = rss(aps, traj.xy[idx], fi, pose.yaw[idx], lay.walls, wrng, cfg)
+    wifi = scan_table(aps, vals, t_ms[idx])
+
+    step = max(1, int(round(rate_hz / cfg.truth_rate_hz)))
+    ti = np.arange(0, n, step)
+    rooms = pd.Series(lay.room_of(traj.xy[ti, 0], traj.xy[ti, 1])).replace("", np.nan).ffill().bfill()
+    truth = pd.DataFrame({"t_ms": t_ms[ti], "x_m": traj.xy[ti, 0], "y_m": traj.xy[ti, 1],
+                          "room": rooms.astype(str).to_numpy()})
+    truth_steps = pd.DataFrame({"t_ms": t0_ms + np.round(traj.step_t_s * 1000).astype(np.int64),
+                                "length_m": traj.step_len_m})
+    h0 = float(np.angle(np.exp(1j * traj.heading[0])))
+    extra = {"true_steps": int(len(traj.step_t_s)), "step_length_m": round(float(traj.step_len_m.mean()), 4),
+             "cadence_hz": round(traj.cadence_hz, 4), "route_m": round(float(route.length_m), 2),
+             "pitch_deg": round(pose.pitch_deg, 3), "roll_deg": round(pose.roll_deg, 3),
+             "gyro_bias_start_degs": round(info["gyro_bias_start_degs"], 4),
+             "gyro_bias_end_degs": round(info["gyro_bias_end_degs"], 4)}
+    return {"accel": accel, "gyro": gyro, "mag": mag, "t_ms": t_ms, "wifi": wifi, "truth": truth,
+            "truth_steps": truth_steps, "traj": traj,
+            "start": (float(traj.xy[0, 0]), float(traj.xy[0, 1]), h0, str(truth["room"].iloc[0])),
+            "extra": extra}
+
+
+def simulate_building(bdir: str | Path, seed: int, floors: int = 2, walks_per_floor: int = 2,
+                      duration_s: float = 600.0, rate_hz: int = 100, layout: str = "office",
+                      cfg: SimConfig | None = None) -> BuildingMeta:
+    """Simulate a building and write it to ``bdir`` in the building directory format.
+
+    Parameters
+    ----------
+    bdir : path
+        Output directory (created; existing files of the same names are replaced).
+    seed : int
+        Everything written is a deterministic function of the seed and the arguments.
+    floors : int
+        Number of floors (``F1``..), >= 1.
+    walks_per_floor : int
+        Walks per floor (``F1_w01``..), >= 0.
+    duration_s : float
+        Length of each walk, s (>= 20).
+    rate_hz : int
+        IMU/magnetometer rate, Hz; 1000 must be a multiple of it (100 default, 50 allowed).
+    layout : {"office", "loop", "small"}
+    cfg : SimConfig, optional
+
+    Returns
+    -------
+    BuildingMeta
+    """
+    cfg = cfg or SimConfig()
+    if layout not in LAYOUTS:
+        raise ValueError(f"unknown layout {layout!r}; known: {', '.join(LAYOUTS)}")
+    if int(rate_hz) != rate_hz or rate_hz <= 0 or 1000 % int(rate_hz):
+        raise ValueError(f"rate_hz must divide 1000 (e.g. 100 or 50), got {rate_hz}")
+    if floors < 1 or walks_per_floor < 0:
+        raise ValueError("need floors >= 1 and walks_per_floor >= 0")
+    if duration_s < 20:
+        raise ValueError(f"duration_s must be at least 20 s, got {duration_s}")
+    rate_hz = int(rate_hz)
+    bdir = Path(bdir)
+    sim_floors = make_floors(seed, floors, layout, cfg)
+    aps = place_aps([f.layout for f in sim_floors], stream(seed, "aps"), cfg)
+    floor_ids = [f.layout.floor for f in sim_floors]
+    ap_table = aps.table(floor_ids)
+    walks = []
+    for f in sim_floors:
+        lay = f.layout
+        fdir = floor_dir(bdir, lay.floor)
+        write_floorplan(fdir / "floorplan.geojson", lay.walkable, lay.walls,
+                        rooms=[(r.name, r.polygon) for r in lay.rooms],
+                        doors=[(d.line, (d.room, d.other)) for d in lay.doors],
+                        properties={"floor": lay.floor, "width_m": round(lay.width_m, 6),
+                                    "height_m": round(lay.height_m, 6), "layout": layout, "source": "sim"})
+        write_table(fdir / "aps.parquet", ap_table[ap_table["floor"] == lay.floor],
+                    units={"freq_mhz": "MHz", "x_m": "m", "y_m": "m", "tx_dbm": "dBm", "wall_db": "dB",
+                           "floor_db": "dB"})
+        write_table(fdir / "furniture.parquet",
+                    pd.DataFrame(lay.furniture, columns=["x_m", "y_m", "radius_m"]),
+                    units={"x_m": "m", "y_m": "m", "radius_m": "m"})
+        ref = manual_survey(lay, f.index, aps, stream(seed, "manual", f.index),
+                            cfg.start_epoch_ms - 86_400_000, cfg)
+        write_table(fdir / "reference.parquet", ref, units={"x_m": "m", "y_m": "m", "rssi_dbm": "dBm",
+                                                             "t_ms": "ms"})
+        for k in range(walks_per_floor):
+            wid = f"{lay.floor}_w{k + 1:02d}"
+            t0 = cfg.start_epoch_ms + (f.index * max(walks_per_floor, 1) + k) * 3_600_000
+            w = simulate_walk(f, aps, seed, k, walks_per_floor, float(duration_s), rate_hz, t0, cfg)
+            wd = walk_dir(bdir, wid)
+            for sensor in ("accel", "gyro", "mag"):
+                write_sensor(wd / f"{sensor}.parquet", sensor, w["t_ms"], w[sensor])
+            write_wifi(wd / "wifi.parquet", w["wifi"])
+            write_truth(wd / "truth.parquet", w["truth"])
+            write_table(wd / "truth_steps.parquet", w["truth_steps"], units={"t_ms": "ms", "length_m": "m"})
+            x0, y0, h0, room0 = w["start"]
+            write_walk_toml(wd / "walk.toml", WalkMeta(
+                id=wid, floor=lay.floor, start_x_m=round(x0, 6), start_y_m=round(y0, 6),
+                start_heading_rad=round(h0, 6), start_room=room0, truth_kind="dense", source="sim",
+                extra={"seed": int(seed), "layout": layout, **w["extra"]}))
+            walks.append((wid, lay.floor))
+    meta = BuildingMeta(id=f"sim-{layout}-{int(seed)}", floors=tuple(floor_ids), walks=tuple(walks))
+    write_building_toml(bdir, meta)
+    return BuildingMeta(id=meta.id, floors=meta.floors, walks=meta.walks, root=bdir.resolve())

@@ -1,0 +1,104 @@
+"""Knobs of the survey simulator, with defaults realistic for a consumer phone.
+
+Every value is documented in the ``[sim]`` section of ``configs/default.toml`` with
+its source. This module must not import `pfsurvey.config` (that module imports this
+one to add the ``sim`` section).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["SimConfig"]
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Simulator configuration (units in the field names).
+
+    Groups: surveyor gait and route; phone pose; accelerometer; gyroscope;
+    magnetometer; WiFi; manual reference survey; output.
+    """
+
+    # --- surveyor gait
+    speed_min_ms: float = 1.0
+    speed_max_ms: float = 1.5
+    step_length_min_m: float = 0.6
+    step_length_max_m: float = 0.85
+    cadence_min_hz: float = 1.5
+    cadence_max_hz: float = 1.8
+    step_length_jitter: float = 0.05
+    step_time_jitter: float = 0.04
+    turn_slowdown: float = 0.15
+    start_pause_s: float = 4.0
+    room_pause_prob: float = 0.5
+    pause_min_s: float = 2.0
+    pause_max_s: float = 5.0
+    # --- route geometry
+    corner_radius_m: float = 0.5
+    room_inset_m: float = 1.0
+    lateral_sd_m: float = 0.12
+    lateral_max_m: float = 0.25
+    lateral_corr_m: float = 3.0
+    edge_clearance_m: float = 0.5
+    graph_radius_m: float = 3.2
+    furniture: bool = True
+    furniture_share: float = 0.35
+    # --- phone pose and gait signal
+    tilt_pitch_min_deg: float = 2.0
+    tilt_pitch_max_deg: float = 6.0
+    tilt_roll_max_deg: float = 3.0
+    vertical_amp_ms2: float = 2.2
+    vertical_amp_jitter: float = 0.15
+    second_harmonic: float = 0.25
+    forward_amp_ms2: float = 0.8
+    lateral_amp_ms2: float = 0.5
+    yaw_sway_deg: float = 1.5
+    hand_yaw_sd_deg: float = 1.5
+    hand_yaw_tau_s: float = 5.0
+    # --- accelerometer
+    accel_noise_ms2: float = 0.04
+    accel_bias_sd_ms2: float = 0.05
+    # --- gyroscope
+    gyro_noise_rads: float = 0.003
+    gyro_bias_min_degs: float = 0.05
+    gyro_bias_max_degs: float = 0.5
+    gyro_bias_drift_degs: float = 0.03
+    gyro_bias_tau_s: float = 200.0
+    gyro_tremor_rads: float = 0.05
+    # --- magnetometer
+    earth_horizontal_ut: float = 19.0
+    earth_vertical_ut: float = -44.0
+    mag_anomaly_sd_ut: float = 8.0
+    mag_corr_len_m: float = 2.0
+    mag_features: int = 96
+    mag_noise_ut: float = 0.4
+    mag_hard_iron_ut: float = 0.3
+    # --- WiFi
+    ap_area_m2: float = 180.0
+    scan_min_s: float = 2.0
+    scan_max_s: float = 4.0
+    tx_24_dbm: float = -38.0
+    tx_5_dbm: float = -45.0
+    tx_sd_db: float = 3.0
+    path_loss_exp: float = 2.2
+    path_loss_exp_sd: float = 0.15
+    wall_24_db: float = 3.5
+    wall_5_db: float = 5.0
+    floor_24_db: float = 18.0
+    floor_5_db: float = 22.0
+    floor_height_m: float = 3.6
+    shadow_sd_db: float = 4.0
+    shadow_corr_m: float = 4.0
+    rss_noise_db: float = 2.5
+    body_loss_db: float = 3.0
+    miss_prob: float = 0.02
+    rss_floor_dbm: float = -100.0
+    hearing_cutoff_dbm: float = -90.0
+    # --- manual reference survey
+    manual_grid_m: float = 2.0
+    manual_scans: int = 5
+    manual_wall_margin_m: float = 0.4
+    # --- output
+    truth_rate_hz: float = 10.0
+    start_epoch_ms: int = 1_700_000_000_000
