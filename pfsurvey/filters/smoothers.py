@@ -82,12 +82,15 @@ class SmoothedTrack:
     heading : (T,) float64, rad, in (-pi, pi]
     support : (T,) int64
         Particles (or trajectories) that the estimate at each step averages.
+    paths : (T, M) int64 or None
+        FFBSi only: the backward trajectories as global particle indices.
     """
 
     x: np.ndarray
     y: np.ndarray
     heading: np.ndarray
     support: np.ndarray
+    paths: np.ndarray | None = None
 
 
 # --------------------------------------------------------------------------- none
@@ -282,7 +285,7 @@ def smooth_ffbsi(hist: ParticleHistory, params: SmootherParams = SmootherParams(
     y = Y[traj].mean(axis=1)
     h = np.arctan2(np.sin(TH[traj]).mean(axis=1), np.cos(TH[traj]).mean(axis=1))
     support = np.array([np.unique(r).size for r in traj], dtype=np.int64)
-    return SmoothedTrack(x, y, h, support)
+    return SmoothedTrack(x, y, h, support, traj)
 
 
 # --------------------------------------------------------------------------- FFBSm
