@@ -9,9 +9,12 @@ Wall grid (CSR form)
 The walls, an ``(m, 4)`` float64 array of ``x0, y0, x1, y1`` (m), are bucketed into a
 uniform grid of ``nx * ny`` square cells of side ``cell_m`` whose lower-left corner is
 ``(gx0, gy0)``. Cell ``(i, j)`` (column ``i``, row ``j``) has flat index ``j * nx + i``; its
-walls are ``cell_walls[cell_start[c]:cell_start[c + 1]]``. A wall is registered in every cell
-its bounding box overlaps (``floor((x - gx0) / cell_m)`` over the box, clamped), which is a
-superset of the cells it passes through; this is what makes the query exact.
+walls are ``cell_walls[cell_start[c]:cell_start[c + 1]]`` and ``cell_segs`` holds their
+coordinates in the same order (``cell_segs[p] == walls[cell_walls[p]]``, read sequentially by
+the query). A wall is registered in every cell its bounding box overlaps
+(``floor((x - gx0) / cell_m)`` over the box, clamped), a superset of the cells it passes
+through; moves are looked up with the same monotone cell function, which is what makes the
+query exact.
 
 Calling the kernels from another jitted function
 ------------------------------------------------
@@ -20,15 +23,19 @@ A numba-jitted particle filter can call the kernels directly inside its own loop
     from pfsurvey.floorplan.kernels import crosses_kernel
 
     @numba.njit
-    def step(px, py, nx_, ny_, walls, cell_start, cell_walls, gx0, gy0, cell_m, gnx, gny):
+    def step(px, py, qx, qy, walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m,
+             nx, ny):
         hit = np.empty(px.shape[0], np.bool_)
-        crosses_kernel(px, py, nx_, ny_, walls, cell_start, cell_walls,
-                       gx0, gy0, cell_m, gnx, gny, hit)
+        crosses_kernel(px, py, qx, qy, walls, cell_start, cell_walls, cell_segs,
+                       gx0, gy0, cell_m, nx, ny, hit)
         ...
 
-``Floorplan.kernel_args()`` returns the tuple ``(walls, cell_start, cell_walls, gx0, gy0,
-cell_m, nx, ny)`` in exactly this order. ``segment_hits_wall`` tests one move against one
-wall and ``crosses_one`` one move against the grid, for filters that loop per particle.
+    step(px, py, qx, qy, *floorplan.kernel_args())
+
+``Floorplan.kernel_args()`` returns ``(walls, cell_start, cell_walls, cell_segs, gx0, gy0,
+cell_m, nx, ny)`` in exactly this order. ``segments_intersect`` tests one move against one
+wall and ``crosses_one`` one move against the grid, for filters that loop per particle
+(a call passing arrays costs ~30 ns of reference counting, so prefer the batch kernel).
 """
 
 from __future__ import annotations
@@ -46,6 +53,7 @@ __all__ = [
     "crosses_kernel",
     "parallel_angle_kernel",
     "point_segment_distance",
+    "nearest_wall_kernel",
     "raster_lookup_kernel",
 ]
 
@@ -181,6 +189,7 @@ def build_wall_grid(walls: np.ndarray, cell_m: float, bounds=None):
         Number of columns and rows.
     cell_start : (nx * ny + 1,) int64
     cell_walls : (k,) int64 wall indices, grouped by cell, ascending within a cell.
+    cell_segs : (k, 4) float64, ``walls[cell_walls]``.
     """
     walls = np.ascontiguousarray(walls, dtype=np.float64).reshape(-1, 4)
     if bounds is None:
@@ -194,17 +203,18 @@ def build_wall_grid(walls: np.ndarray, cell_m: float, bounds=None):
     nx = max(1, int(math.floor((maxx - gx0) / cell_m)) + 1)
     ny = max(1, int(math.floor((maxy - gy0) / cell_m)) + 1)
     cell_start, cell_walls = _fill_grid(walls, gx0, gy0, float(cell_m), nx, ny)
-    return gx0, gy0, nx, ny, cell_start, cell_walls
+    cell_segs = np.ascontiguousarray(walls[cell_walls]).reshape(-1, 4)
+    return gx0, gy0, nx, ny, cell_start, cell_walls, cell_segs
 
 
 @_jit_inline
 def _cell_range(lo, hi, g0, cell_m, n):
-    a = int(math.floor((lo - g0) / cell_m))
-    b = int(math.floor((hi - g0) / cell_m))
-    if a < 0:
-        a = 0
-    if b > n - 1:
-        b = n - 1
+    # Cells [a, b] (clamped to [0, n - 1]) of the interval [lo, hi]. Walls are registered
+    # and moves looked up with this same monotone function, which is all exactness needs.
+    fa = math.floor((lo - g0) / cell_m)
+    fb = math.floor((hi - g0) / cell_m)
+    a = 0 if not fa > 0.0 else (int(fa) if fa < n else n)
+    b = -1 if not fb >= 0.0 else (int(fb) if fb < n - 1 else n - 1)
     return a, b
 
 
@@ -237,8 +247,8 @@ def _fill_grid(walls, gx0, gy0, cell_m, nx, ny):
 
 
 @_jit
-def _crosses_long(k, x0, y0, x1, y1, walls, cell_start, cell_walls, gx0, gy0, cell_m, nx, ny,
-                  stamp):
+def _crosses_long(k, x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0, gy0,
+                  cell_m, nx, ny, stamp):
     # Long move: walk strips along the major axis; in each strip take the cells covering the
     # segment's extent there, widened by a margin far above rounding error (a superset of
     # the cells the segment passes through, so no wall is missed).
@@ -283,15 +293,15 @@ def _crosses_long(k, x0, y0, x1, y1, walls, cell_start, cell_walls, gx0, gy0, ce
                 if stamp[w] == k:
                     continue
                 stamp[w] = k
-                if segments_intersect(x0, y0, x1, y1, walls[w, 0], walls[w, 1], walls[w, 2],
-                                      walls[w, 3]):
+                if segments_intersect(x0, y0, x1, y1, cell_segs[p, 0], cell_segs[p, 1],
+                                      cell_segs[p, 2], cell_segs[p, 3]):
                     return True
     return False
 
 
 @_jit_inline
-def crosses_one(k, x0, y0, x1, y1, walls, cell_start, cell_walls, gx0, gy0, cell_m, nx, ny,
-                stamp):
+def crosses_one(k, x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m,
+                nx, ny, stamp):
     """Does move ``(x0, y0) -> (x1, y1)`` intersect any wall? (exact, touching counts)
 
     ``stamp`` is an int64 scratch array of one entry per wall, initialised to a value that is
@@ -299,35 +309,42 @@ def crosses_one(k, x0, y0, x1, y1, walls, cell_start, cell_walls, gx0, gy0, cell
     ``stamp``. It makes each wall tested at most once per move. Prefer `crosses_kernel` for
     batches: a call that passes arrays costs ~30 ns of reference counting.
     """
+    if not (abs(x0) + abs(y0) + abs(x1) + abs(y1) < math.inf):
+        return True  # non-finite: count as crossing so that a filter drops the particle
     i0, i1 = _cell_range(min(x0, x1), max(x0, x1), gx0, cell_m, nx)
     j0, j1 = _cell_range(min(y0, y1), max(y0, y1), gy0, cell_m, ny)
     if i0 > i1 or j0 > j1:
         return False  # the move's box misses the grid, which holds every wall
     if (i1 - i0 + 1) * (j1 - j0 + 1) > 4:
-        return _crosses_long(k, x0, y0, x1, y1, walls, cell_start, cell_walls, gx0, gy0,
-                             cell_m, nx, ny, stamp)
+        return _crosses_long(k, x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs,
+                             gx0, gy0, cell_m, nx, ny, stamp)
+    single = i0 == i1 and j0 == j1  # a cell lists a wall once: no need to de-duplicate
     for j in range(j0, j1 + 1):
         for i in range(i0, i1 + 1):
             c = j * nx + i
             for p in range(cell_start[c], cell_start[c + 1]):
-                w = cell_walls[p]
-                if stamp[w] == k:
-                    continue
-                stamp[w] = k
-                if segments_intersect(x0, y0, x1, y1, walls[w, 0], walls[w, 1], walls[w, 2],
-                                      walls[w, 3]):
+                if not single:
+                    w = cell_walls[p]
+                    if stamp[w] == k:
+                        continue
+                    stamp[w] = k
+                if segments_intersect(x0, y0, x1, y1, cell_segs[p, 0], cell_segs[p, 1],
+                                      cell_segs[p, 2], cell_segs[p, 3]):
                     return True
     return False
 
 
 @_jit
-def crosses_kernel(x0, y0, x1, y1, walls, cell_start, cell_walls, gx0, gy0, cell_m, nx, ny, out):
+def crosses_kernel(x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m,
+                   nx, ny, out):
     """Vectorised `crosses_one`: ``out[k]`` = move ``k`` intersects a wall.
+
+    A move with a non-finite coordinate counts as crossing (a filter then drops it).
 
     Parameters
     ----------
     x0, y0, x1, y1 : (n,) float64, m
-    walls, cell_start, cell_walls, gx0, gy0, cell_m, nx, ny
+    walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny
         The wall grid (``Floorplan.kernel_args()``).
     out : (n,) bool, written.
     """
@@ -337,25 +354,30 @@ def crosses_kernel(x0, y0, x1, y1, walls, cell_start, cell_walls, gx0, gy0, cell
         b = y0[k]
         c_ = x1[k]
         d = y1[k]
+        if not (abs(a) + abs(b) + abs(c_) + abs(d) < math.inf):
+            out[k] = True  # non-finite: count as crossing so that a filter drops the particle
+            continue
         i0, i1 = _cell_range(min(a, c_), max(a, c_), gx0, cell_m, nx)
         j0, j1 = _cell_range(min(b, d), max(b, d), gy0, cell_m, ny)
         hit = False
         if i0 > i1 or j0 > j1:
             pass  # the move's box misses the grid, which holds every wall
         elif (i1 - i0 + 1) * (j1 - j0 + 1) > 4:
-            hit = _crosses_long(k, a, b, c_, d, walls, cell_start, cell_walls, gx0, gy0,
-                                cell_m, nx, ny, stamp)
+            hit = _crosses_long(k, a, b, c_, d, walls, cell_start, cell_walls, cell_segs,
+                                gx0, gy0, cell_m, nx, ny, stamp)
         else:
+            single = i0 == i1 and j0 == j1  # a cell lists a wall once: no de-duplication
             for j in range(j0, j1 + 1):
                 for i in range(i0, i1 + 1):
                     c = j * nx + i
                     for p in range(cell_start[c], cell_start[c + 1]):
-                        w = cell_walls[p]
-                        if stamp[w] == k:
-                            continue
-                        stamp[w] = k
-                        if segments_intersect(a, b, c_, d, walls[w, 0], walls[w, 1],
-                                              walls[w, 2], walls[w, 3]):
+                        if not single:
+                            w = cell_walls[p]
+                            if stamp[w] == k:
+                                continue
+                            stamp[w] = k
+                        if segments_intersect(a, b, c_, d, cell_segs[p, 0], cell_segs[p, 1],
+                                              cell_segs[p, 2], cell_segs[p, 3]):
                             hit = True
                             break
                     if hit:
@@ -467,6 +489,54 @@ def parallel_angle_kernel(x0, y0, x1, y1, room, walls, wall_ok, room_start, room
                         bcross = abs(mx * uy[w] - my * ux[w])
                         bdot = dt
         out[k] = math.atan2(bcross, bdot) if best >= 0.0 else np.nan
+
+
+@_jit
+def nearest_wall_kernel(x, y, walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny,
+                        out):
+    """Distance (m) from each point to the nearest wall (inf without walls).
+
+    Searches rings of cells around the point's cell until no unvisited cell can hold a
+    closer wall; points off the grid are compared with every wall.
+    """
+    m = walls.shape[0]
+    for k in range(x.shape[0]):
+        px = x[k]
+        py = y[k]
+        best = math.inf
+        fi = math.floor((px - gx0) / cell_m)
+        fj = math.floor((py - gy0) / cell_m)
+        if not (fi >= 0 and fi < nx and fj >= 0 and fj < ny):
+            for w in range(m):
+                dd = point_segment_distance(px, py, walls[w, 0], walls[w, 1], walls[w, 2],
+                                            walls[w, 3])
+                if dd < best:
+                    best = dd
+            out[k] = best
+            continue
+        ci = int(fi)
+        cj = int(fj)
+        rmax = max(ci, nx - 1 - ci, cj, ny - 1 - cj)
+        for r in range(rmax + 1):
+            for j in range(cj - r, cj + r + 1):
+                if j < 0 or j >= ny:
+                    continue
+                edge = j == cj - r or j == cj + r
+                step = 1 if edge else 2 * r
+                i = ci - r
+                while i <= ci + r:
+                    if i >= 0 and i < nx:
+                        c = j * nx + i
+                        for p in range(cell_start[c], cell_start[c + 1]):
+                            dd = point_segment_distance(px, py, cell_segs[p, 0], cell_segs[p, 1],
+                                                        cell_segs[p, 2], cell_segs[p, 3])
+                            if dd < best:
+                                best = dd
+                    i += step
+            # walls not yet seen lie in cells of ring r + 1 or beyond: at least r cells away
+            if best <= r * cell_m:
+                break
+        out[k] = best
 
 
 @_jit

@@ -159,6 +159,8 @@ class Floorplan:
         Side of the wall-grid cells (m).
     cell_start, cell_walls : int64 arrays, read-only
         The wall grid in CSR form (see `pfsurvey.floorplan.kernels`).
+    cell_segs : (k, 4) float64, read-only
+        ``walls[cell_walls]``.
     grid_origin : (gx0, gy0), grid_shape : (nx, ny)
     min_wall_m : float
         Walls shorter than this are ignored by `parallel_angle` (door jambs).
@@ -206,13 +208,14 @@ class Floorplan:
         cell_m = max(float(cell_m), max(maxx - minx, maxy - miny) / math.sqrt(_MAX_GRID_CELLS))
         if not cell_m > 0:
             raise InputError(where, f"wall grid cell size must be positive, got {cell_m}")
-        gx0, gy0, nx, ny, cell_start, cell_walls = _k.build_wall_grid(
+        gx0, gy0, nx, ny, cell_start, cell_walls, cell_segs = _k.build_wall_grid(
             self.walls, cell_m, self.bounds)
         self.cell_m = float(cell_m)
         self.grid_origin = (float(gx0), float(gy0))
         self.grid_shape = (int(nx), int(ny))
         self.cell_start = _readonly(cell_start)
         self.cell_walls = _readonly(cell_walls)
+        self.cell_segs = _readonly(cell_segs)
 
         lengths = np.hypot(walls[:, 2] - walls[:, 0], walls[:, 3] - walls[:, 1])
         self.wall_ok = _readonly(lengths >= self.min_wall_m)
@@ -260,9 +263,10 @@ class Floorplan:
         self.room_walls = _readonly(np.nonzero(member)[1].astype(np.int64))
 
     def kernel_args(self):
-        """``(walls, cell_start, cell_walls, gx0, gy0, cell_m, nx, ny)`` for the njit kernels
-        (`pfsurvey.floorplan.kernels.crosses_kernel` / ``crosses_one``)."""
-        return (self.walls, self.cell_start, self.cell_walls, self.grid_origin[0],
+        """``(walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny)``: the wall
+        grid for the njit kernels, e.g. ``crosses_kernel(x0, y0, x1, y1, *fp.kernel_args(),
+        out)`` (`pfsurvey.floorplan.kernels`)."""
+        return (self.walls, self.cell_start, self.cell_walls, self.cell_segs, self.grid_origin[0],
                 self.grid_origin[1], self.cell_m, self.grid_shape[0], self.grid_shape[1])
 
     def __getstate__(self):
@@ -360,6 +364,22 @@ class Floorplan:
         if self._walk_raster is None:
             self._walk_raster = _LabelRaster([self.walkable], self.bounds, self.raster_cell_m)
         return (self._walk_raster.lookup(a, b) == 0).reshape(shape)
+
+    def nearest_wall_distance(self, x, y) -> np.ndarray:
+        """Distance (m) from each point to the nearest wall segment (inf without walls).
+
+        Parameters
+        ----------
+        x, y : array_like, shape S, m
+
+        Returns
+        -------
+        ndarray of float64, shape S, m
+        """
+        shape, (a, b) = _as_1d(x, y)
+        out = np.empty(a.shape[0])
+        _k.nearest_wall_kernel(a, b, *self.kernel_args(), out)
+        return out.reshape(shape)
 
     # ------------------------------------------------------------------ straight-line weight
     def parallel_angle(self, x0, y0, x1, y1, radius_m: float = 5.0,

@@ -142,10 +142,11 @@ def test_orientation_exact_near_degenerate():
 
 def test_raw_kernel_callable_from_njit(fp):
     @numba.njit
-    def filter_step(x0, y0, x1, y1, walls, cell_start, cell_walls, gx0, gy0, cell_m, nx, ny):
+    def filter_step(x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m,
+                    nx, ny):
         hit = np.empty(x0.shape[0], np.bool_)
-        crosses_kernel(x0, y0, x1, y1, walls, cell_start, cell_walls, gx0, gy0, cell_m, nx, ny,
-                       hit)
+        crosses_kernel(x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0, gy0,
+                       cell_m, nx, ny, hit)
         return hit.sum()
 
     arr = np.array([c for c, _ in CASES])
@@ -283,3 +284,31 @@ def test_invalid_geometry_names_file(tmp_path):
 def test_non_finite_walls_rejected():
     with pytest.raises(InputError, match="finite"):
         Floorplan(box(0, 0, 1, 1), np.array([[0.0, 0.0, np.nan, 1.0]]), source="x.geojson")
+
+
+def test_nearest_wall_distance_matches_shapely(fp):
+    rng = np.random.default_rng(9)
+    x = np.r_[rng.uniform(-30, 50, 3000), 4.5, 2.0]
+    y = np.r_[rng.uniform(-30, 40, 3000), 3.0, 3.0]
+    got = fp.nearest_wall_distance(x, y)
+    ref = shapely.distance(shapely.points(x, y), shapely.multilinestrings(fp.wall_lines))
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-9)
+    assert got[-1] == 0.0 and got[-2] == 0.5  # on a wall; middle of door gap A
+
+
+def test_crosses_one_per_particle_loop(fp):
+    from pfsurvey.floorplan.kernels import crosses_one
+
+    @numba.njit
+    def loop(m, walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny):
+        stamp = np.full(walls.shape[0], -1, np.int64)
+        out = np.empty(m.shape[0], np.bool_)
+        for k in range(m.shape[0]):
+            out[k] = crosses_one(k, m[k, 0], m[k, 1], m[k, 2], m[k, 3], walls, cell_start,
+                                 cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny, stamp)
+        return out
+
+    arr = np.array([c for c, _ in CASES] + [(np.nan, 1.0, 2.0, 2.0)])
+    got = loop(arr, *fp.kernel_args())
+    assert got.tolist() == [e for _, e in CASES] + [True]
+    assert fp.crosses(*arr.T).tolist() == got.tolist()  # non-finite moves count as crossing
