@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
 
+from pfsurvey.sim.config import SimConfig
+
 __all__ = ["Config", "ConfigError", "load_config", "section_hash", "DEFAULT_TOML"]
 
 DEFAULT_TOML = Path(__file__).resolve().parents[1] / "configs" / "default.toml"
@@ -163,6 +165,7 @@ class Config:
     locate: LocateConfig = field(default_factory=LocateConfig)
     fingerprints: FingerprintsConfig = field(default_factory=FingerprintsConfig)
     run: RunConfig = field(default_factory=RunConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
 
     def section(self, name: str) -> Any:
         """Return one section by name; ``ConfigError`` if there is none."""
