@@ -16,10 +16,13 @@ Decisions the paper leaves open (ours):
 * Only pairs ``i < j`` are used, so each MSP is found once: segment A is the earlier.
 * On row i (index i of the pass) the linked indices j form blocks of consecutive
   indices. A block on row i continues a run of row i-1 when the two blocks overlap
-  or are at most one index apart, so a run may advance by 0, 1 or 2 indices per
-  step (step-length differences), as in the example's repeated 6. Runs that fork or
-  meet are one MSP (union-find over blocks): a maximum pair contains every segment
-  pair of its run.
+  or are at most one index apart (so a run may advance by 0, 1 or 2 indices per
+  step: step-length differences, as in the example's repeated 6) and it does not
+  move against the run's direction (judged over the last 4 rows). A block touching
+  two runs of the same direction joins them; a run touching two blocks forks (each
+  branch keeps the shared start), so an X-shaped crossing of a parallel and an
+  anti-parallel run gives two MSPs, not one. Pairs contained in another pair of the
+  same direction are dropped: what remains are the maximum ones.
 * The MSP's A is the span of its rows, B the span of its linked indices; B is
   written descending (``b_start > b_end``) when the run falls, judged by the sign
   of the least-squares slope of block centres against rows.
@@ -88,11 +91,51 @@ def link_pairs(xy: np.ndarray, radius_m: float, min_sep_steps: int) -> np.ndarra
     return pairs[order]
 
 
-def _find(parent: list[int], x: int) -> int:
-    while parent[x] != x:
-        parent[x] = parent[parent[x]]
-        x = parent[x]
-    return x
+@dataclass
+class _Run:
+    a_lo: int
+    rows: list[int]
+    centres: list[float]
+    lo: int
+    hi: int
+    last: tuple[int, int]
+    direction: int = 0  # +1 rising (parallel), -1 falling, 0 not yet known
+
+    def extend(self, row: int, lo: int, hi: int, lookback: int) -> None:
+        self.rows.append(row)
+        self.centres.append(0.5 * (lo + hi))
+        self.lo, self.hi = min(self.lo, lo), max(self.hi, hi)
+        self.last = (lo, hi)
+        k = max(0, len(self.centres) - 1 - lookback)
+        diff = self.centres[-1] - self.centres[k]
+        if abs(diff) >= 1.0:
+            self.direction = 1 if diff > 0 else -1
+
+    def copy(self) -> "_Run":
+        return _Run(self.a_lo, list(self.rows), list(self.centres), self.lo, self.hi,
+                    self.last, self.direction)
+
+    def merge(self, other: "_Run") -> None:
+        self.a_lo = min(self.a_lo, other.a_lo)
+        self.lo, self.hi = min(self.lo, other.lo), max(self.hi, other.hi)
+        if len(other.rows) > len(self.rows):
+            self.rows, self.centres = other.rows, other.centres
+
+
+_LOOKBACK = 4  # rows over which a run's direction is judged
+
+
+def _row_blocks(pairs: np.ndarray) -> dict[int, list[tuple[int, int]]]:
+    """Blocks of consecutive linked j per row i: ``{i: [(lo, hi), ...]}``."""
+    i, j = pairs[:, 0], pairs[:, 1]
+    new = np.ones(len(pairs), dtype=bool)
+    new[1:] = (i[1:] != i[:-1]) | (j[1:] != j[:-1] + 1)
+    starts = np.flatnonzero(new)
+    ends = np.r_[starts[1:], len(pairs)] - 1
+    out: dict[int, list[tuple[int, int]]] = {}
+    for s, e in zip(starts, ends):
+        out.setdefault(int(i[s]), []).append((int(j[s]), int(j[e])))
+    return out
 
 
 def find_msps(xy: np.ndarray, radius_m: float, min_sep_steps: int,
@@ -124,48 +167,54 @@ def find_msps(xy: np.ndarray, radius_m: float, min_sep_steps: int,
     pairs = link_pairs(xy, radius_m, min_sep_steps)
     if len(pairs) == 0:
         return []
-    # blocks of consecutive j on each row i
-    i, j = pairs[:, 0], pairs[:, 1]
-    new_block = np.ones(len(pairs), dtype=bool)
-    new_block[1:] = (i[1:] != i[:-1]) | (j[1:] != j[:-1] + 1)
-    starts = np.flatnonzero(new_block)
-    ends = np.r_[starts[1:], len(pairs)] - 1
-    b_row = i[starts]
-    b_lo = j[starts]
-    b_hi = j[ends]
-    nb = len(starts)
-    parent = list(range(nb))
-    # connect each block to the blocks of the previous row it overlaps or touches
-    prev_row_blocks: list[int] = []
-    cur_row = None
-    cur_blocks: list[int] = []
-    for k in range(nb):
-        r = int(b_row[k])
-        if r != cur_row:
-            prev_row_blocks = cur_blocks if cur_row == r - 1 else []
-            cur_row, cur_blocks = r, []
-        for p in prev_row_blocks:
-            if b_lo[k] <= b_hi[p] + 1 and b_hi[k] >= b_lo[p] - 1:
-                ra, rb = _find(parent, k), _find(parent, p)
-                if ra != rb:
-                    parent[max(ra, rb)] = min(ra, rb)
-        cur_blocks.append(k)
-    roots = np.array([_find(parent, k) for k in range(nb)])
-    out: list[MSP] = []
-    for root in np.unique(roots):
-        ks = np.flatnonzero(roots == root)
-        rows = b_row[ks].astype(np.float64)
-        centres = 0.5 * (b_lo[ks] + b_hi[ks])
-        a_lo, a_hi = int(rows.min()), int(rows.max())
-        lo, hi = int(b_lo[ks].min()), int(b_hi[ks].max())
+    blocks = _row_blocks(pairs)
+    active: list[_Run] = []
+    done: list[_Run] = []
+    for row in range(int(pairs[0, 0]), int(pairs[-1, 0]) + 2):
+        row_blocks = blocks.get(row, [])
+        claims: list[list[_Run]] = [[] for _ in row_blocks]
+        for run in active:
+            plo, phi = run.last
+            pc = 0.5 * (plo + phi)
+            children = []
+            for b, (lo, hi) in enumerate(row_blocks):
+                if lo > phi + 1 or hi < plo - 1:
+                    continue
+                step = 0.5 * (lo + hi) - pc
+                if run.direction * step < -1.0:  # turns against the run's direction
+                    continue
+                children.append(b)
+            if not children:
+                done.append(run)
+            for n, b in enumerate(children):  # a fork continues a copy on each branch
+                claims[b].append(run if n == 0 else run.copy())
+        active = []
+        for b, (lo, hi) in enumerate(row_blocks):
+            if not claims[b]:
+                claims[b] = [_Run(row, [], [], lo, hi, (lo, hi))]
+            by_dir: dict[int, _Run] = {}
+            for run in claims[b]:
+                run.extend(row, lo, hi, _LOOKBACK)
+                if run.direction in by_dir:
+                    by_dir[run.direction].merge(run)
+                else:
+                    by_dir[run.direction] = run
+            active.extend(by_dir.values())
+    done.extend(active)
+    found: set[MSP] = set()
+    for run in done:
+        a_lo, a_hi = run.a_lo, max(run.rows)
+        lo, hi = run.lo, run.hi
         if a_hi >= lo:
             a_hi = lo - 1
         if a_hi - a_lo < min_len_steps or hi - lo < min_len_steps:
             continue
-        slope = np.cov(rows, centres)[0, 1] if len(ks) > 1 else 0.0
-        if slope >= 0:
-            out.append(MSP(a_lo, a_hi, lo, hi))
-        else:
-            out.append(MSP(a_lo, a_hi, hi, lo))
-    out.sort(key=lambda s: (s.a_start, s.b_lo))
+        rows = np.asarray(run.rows, dtype=np.float64)
+        slope = np.cov(rows, run.centres)[0, 1] if len(rows) > 1 else 0.0
+        found.add(MSP(a_lo, a_hi, lo, hi) if slope >= 0 else MSP(a_lo, a_hi, hi, lo))
+    out = [m for m in found if not any(o != m and o.parallel == m.parallel
+                                       and o.a_start <= m.a_start and m.a_end <= o.a_end
+                                       and o.b_lo <= m.b_lo and m.b_hi <= o.b_hi
+                                       for o in found)]
+    out.sort(key=lambda s: (s.a_start, s.b_lo, s.a_end, s.b_hi))
     return out
