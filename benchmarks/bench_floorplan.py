@@ -120,7 +120,13 @@ def main(argv=None) -> None:
                  ns(_best(lambda: fp.parallel_angle(*cloud, room_radius_m=10.0),
                           max(3, args.repeat // 3)))))
 
-    print(f"# Floorplan queries: {Path(args.floor)}, {fp}")
+    sweep = []
+    for cell in (1.0, 1.5, 2.0, 3.0, 4.0):
+        fpc = Floorplan.from_geometry(g, cell_m=cell)
+        sweep.append((cell, ns(_best(lambda: fpc.crosses(*spread), args.repeat)),
+                      ns(_best(lambda: fpc.crosses(*cloud), args.repeat))))
+
+    print(f"# Floorplan queries: {Path(args.floor).name}, {fp}")
     print(f"\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.machine()}, "
           f"python {platform.python_version()}, n = {n} moves per batch, "
           f"wall grid cell {fp.cell_m} m ({fp.grid_shape[0]} x {fp.grid_shape[1]}), "
@@ -131,6 +137,11 @@ def main(argv=None) -> None:
     print("|---|---|")
     for name, v in rows:
         print(f"| {name} | {v:.1f} |")
+    print("\nWall-grid cell size vs numba crossing time (ns per move):\n")
+    print("| cell_m | spread over walkable | PF-like cloud |")
+    print("|---|---|---|")
+    for cell, a, b in sweep:
+        print(f"| {cell} | {a:.1f} | {b:.1f} |")
 
 
 if __name__ == "__main__":

@@ -11,10 +11,11 @@ uniform grid of ``nx * ny`` square cells of side ``cell_m`` whose lower-left cor
 ``(gx0, gy0)``. Cell ``(i, j)`` (column ``i``, row ``j``) has flat index ``j * nx + i``; its
 walls are ``cell_walls[cell_start[c]:cell_start[c + 1]]`` and ``cell_segs`` holds their
 coordinates in the same order (``cell_segs[p] == walls[cell_walls[p]]``, read sequentially by
-the query). A wall is registered in every cell its bounding box overlaps
-(``floor((x - gx0) / cell_m)`` over the box, clamped), a superset of the cells it passes
-through; moves are looked up with the same monotone cell function, which is what makes the
-query exact.
+the query). A wall is registered in a superset of the cells it passes through (strips along
+its major axis, widened by a margin far above rounding error); a move is looked up in every
+cell of its bounding box (or, when that box spans more than 4 cells, in the same kind of
+superset), with the same monotone cell function ``floor((x - gx0) / cell_m)``. Any common
+point of a move and a wall is then in a cell both visit, which is what makes the query exact.
 
 Calling the kernels from another jitted function
 ------------------------------------------------
@@ -219,41 +220,20 @@ def _cell_range(lo, hi, g0, cell_m, n):
 
 
 @_jit
-def _fill_grid(walls, gx0, gy0, cell_m, nx, ny):
-    m = walls.shape[0]
-    counts = np.zeros(nx * ny + 1, np.int64)
-    for w in range(m):
-        i0, i1 = _cell_range(min(walls[w, 0], walls[w, 2]), max(walls[w, 0], walls[w, 2]),
-                             gx0, cell_m, nx)
-        j0, j1 = _cell_range(min(walls[w, 1], walls[w, 3]), max(walls[w, 1], walls[w, 3]),
-                             gy0, cell_m, ny)
-        for j in range(j0, j1 + 1):
-            for i in range(i0, i1 + 1):
-                counts[j * nx + i + 1] += 1
-    cell_start = np.cumsum(counts)
-    fill = cell_start[:-1].copy()
-    cell_walls = np.empty(cell_start[-1], np.int64)
-    for w in range(m):
-        i0, i1 = _cell_range(min(walls[w, 0], walls[w, 2]), max(walls[w, 0], walls[w, 2]),
-                             gx0, cell_m, nx)
-        j0, j1 = _cell_range(min(walls[w, 1], walls[w, 3]), max(walls[w, 1], walls[w, 3]),
-                             gy0, cell_m, ny)
-        for j in range(j0, j1 + 1):
-            for i in range(i0, i1 + 1):
-                c = j * nx + i
-                cell_walls[fill[c]] = w
-                fill[c] += 1
-    return cell_start, cell_walls
+def _seg_cells(x0, y0, x1, y1, gx0, gy0, cell_m, nx, ny, buf):
+    """Write into ``buf`` the flat indices of a superset of the grid cells the segment
+    passes through (in `_cell_range`'s cell function); return how many.
 
-
-@_jit
-def _crosses_long(k, x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0, gy0,
-                  cell_m, nx, ny, stamp):
-    # Long move: walk strips along the major axis; in each strip take the cells covering the
-    # segment's extent there, widened by a margin far above rounding error (a superset of
-    # the cells the segment passes through, so no wall is missed).
+    Strips along the major axis; in each, the cells covering the segment's extent there,
+    widened by a margin far above rounding error. ``buf`` needs ``4 * (max(nx, ny) + 1)``.
+    """
     i0, i1 = _cell_range(min(x0, x1), max(x0, x1), gx0, cell_m, nx)
     j0, j1 = _cell_range(min(y0, y1), max(y0, y1), gy0, cell_m, ny)
+    if i0 > i1 or j0 > j1:
+        return 0
+    if i0 == i1 and j0 == j1:
+        buf[0] = j0 * nx + i0
+        return 1
     dx = x1 - x0
     dy = y1 - y0
     along_x = (i1 - i0) >= (j1 - j0)
@@ -265,21 +245,18 @@ def _crosses_long(k, x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, g
         margin = 1e-9 * (abs(x0) + abs(x1) + abs(dx) + cell_m)
         lo_all, hi_all = min(x0, x1), max(x0, x1)
         s0, s1 = j0, j1
+    n = 0
     for s in range(s0, s1 + 1):
         if along_x:
             ua = max(min(x0, x1), gx0 + s * cell_m)
             ub = min(max(x0, x1), gx0 + (s + 1) * cell_m)
-            ta = (ua - x0) / dx
-            tb = (ub - x0) / dx
-            va = y0 + min(max(ta, 0.0), 1.0) * dy
-            vb = y0 + min(max(tb, 0.0), 1.0) * dy
+            va = y0 + min(max((ua - x0) / dx, 0.0), 1.0) * dy
+            vb = y0 + min(max((ub - x0) / dx, 0.0), 1.0) * dy
         else:
             ua = max(min(y0, y1), gy0 + s * cell_m)
             ub = min(max(y0, y1), gy0 + (s + 1) * cell_m)
-            ta = (ua - y0) / dy
-            tb = (ub - y0) / dy
-            va = x0 + min(max(ta, 0.0), 1.0) * dx
-            vb = x0 + min(max(tb, 0.0), 1.0) * dx
+            va = x0 + min(max((ua - y0) / dy, 0.0), 1.0) * dx
+            vb = x0 + min(max((ub - y0) / dy, 0.0), 1.0) * dx
         vlo = max(min(va, vb) - margin, lo_all)
         vhi = min(max(va, vb) + margin, hi_all)
         if along_x:
@@ -287,15 +264,52 @@ def _crosses_long(k, x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, g
         else:
             a, b = _cell_range(vlo, vhi, gx0, cell_m, nx)
         for t in range(a, b + 1):
-            c = t * nx + s if along_x else s * nx + t
-            for p in range(cell_start[c], cell_start[c + 1]):
-                w = cell_walls[p]
-                if stamp[w] == k:
-                    continue
-                stamp[w] = k
-                if segments_intersect(x0, y0, x1, y1, cell_segs[p, 0], cell_segs[p, 1],
-                                      cell_segs[p, 2], cell_segs[p, 3]):
-                    return True
+            buf[n] = t * nx + s if along_x else s * nx + t
+            n += 1
+    return n
+
+
+@_jit
+def _fill_grid(walls, gx0, gy0, cell_m, nx, ny):
+    # each wall goes into every cell it may pass through (`_seg_cells`): a superset, so
+    # every point of the wall is in a cell that lists it
+    m = walls.shape[0]
+    buf = np.empty(4 * (max(nx, ny) + 1), np.int64)
+    counts = np.zeros(nx * ny + 1, np.int64)
+    for w in range(m):
+        n = _seg_cells(walls[w, 0], walls[w, 1], walls[w, 2], walls[w, 3], gx0, gy0, cell_m,
+                       nx, ny, buf)
+        for q in range(n):
+            counts[buf[q] + 1] += 1
+    cell_start = np.cumsum(counts)
+    fill = cell_start[:-1].copy()
+    cell_walls = np.empty(cell_start[-1], np.int64)
+    for w in range(m):
+        n = _seg_cells(walls[w, 0], walls[w, 1], walls[w, 2], walls[w, 3], gx0, gy0, cell_m,
+                       nx, ny, buf)
+        for q in range(n):
+            c = buf[q]
+            cell_walls[fill[c]] = w
+            fill[c] += 1
+    return cell_start, cell_walls
+
+
+@_jit
+def _crosses_long(k, x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0, gy0,
+                  cell_m, nx, ny, stamp):
+    # a move whose box spans many cells: visit only the cells it may pass through
+    buf = np.empty(4 * (max(nx, ny) + 1), np.int64)
+    n = _seg_cells(x0, y0, x1, y1, gx0, gy0, cell_m, nx, ny, buf)
+    for q in range(n):
+        c = buf[q]
+        for p in range(cell_start[c], cell_start[c + 1]):
+            w = cell_walls[p]
+            if stamp[w] == k:
+                continue
+            stamp[w] = k
+            if segments_intersect(x0, y0, x1, y1, cell_segs[p, 0], cell_segs[p, 1],
+                                  cell_segs[p, 2], cell_segs[p, 3]):
+                return True
     return False
 
 

@@ -83,8 +83,13 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 
 class _LabelRaster:
-    """Exact point -> polygon label lookup: a raster of cells whose label is certain, plus a
-    shapely fallback for points in cells that touch a polygon boundary (label -2)."""
+    """Exact point -> polygon label (first polygon covering the point, -1 for none).
+
+    A raster of square cells: a cell that no polygon-boundary segment's bounding box touches
+    (in the same monotone cell function used for look-ups) lies wholly on one side of every
+    boundary, so its centre's label is every one of its points' label; the other cells
+    (label -2) send their points to shapely ``intersects_xy``, bounding-box prefiltered.
+    """
 
     def __init__(self, polys, bounds, cell_m: float):
         minx, miny, maxx, maxy = bounds
@@ -95,28 +100,30 @@ class _LabelRaster:
         self.ny = int(math.floor((maxy - self.y0) / cell_m)) + 2
         self.cell_m = cell_m
         self.polys = list(polys)
+        for p in self.polys:
+            shapely.prepare(p)
         self.bboxes = np.array([p.bounds for p in self.polys]).reshape(-1, 4)
-        count = np.zeros(self.nx * self.ny, np.int32)
-        inside = np.full(self.nx * self.ny, -1, np.int32)
+        segs = [_segments(r.coords) for p in self.polys for r in _rings(p)]
+        segs = np.vstack(segs) if segs else np.empty((0, 4))
+        cell_start, _ = _k._fill_grid(np.ascontiguousarray(segs), self.x0, self.y0, cell_m,
+                                      self.nx, self.ny)
+        mixed = np.diff(cell_start) > 0
+        flat = np.flatnonzero(~mixed)
+        cx = self.x0 + (flat % self.nx + 0.5) * cell_m
+        cy = self.y0 + (flat // self.nx + 0.5) * cell_m
+        labels = np.full(self.nx * self.ny, -2, np.int32)
+        labels[flat] = self._exact(cx, cy)
+        self.labels = _readonly(labels)
+
+    def _exact(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        res = np.full(x.size, -1, np.int32)
         for r, poly in enumerate(self.polys):
-            bx0, by0, bx1, by1 = poly.bounds
-            i0 = max(int(math.floor((bx0 - self.x0) / cell_m)) - 1, 0)
-            i1 = min(int(math.floor((bx1 - self.x0) / cell_m)) + 1, self.nx - 1)
-            j0 = max(int(math.floor((by0 - self.y0) / cell_m)) - 1, 0)
-            j1 = min(int(math.floor((by1 - self.y0) / cell_m)) + 1, self.ny - 1)
-            ii, jj = np.meshgrid(np.arange(i0, i1 + 1), np.arange(j0, j1 + 1))
-            ii, jj = ii.ravel(), jj.ravel()
-            boxes = shapely.box(self.x0 + ii * cell_m, self.y0 + jj * cell_m,
-                                self.x0 + (ii + 1) * cell_m, self.y0 + (jj + 1) * cell_m)
-            shapely.prepare(poly)
-            hit = shapely.intersects(poly, boxes)
-            flat = jj * self.nx + ii
-            count[flat[hit]] += 1
-            ins = hit.copy()
-            ins[hit] = shapely.contains_properly(poly, boxes[hit])
-            inside[flat[ins]] = r
-        labels = np.where(count == 0, -1, np.where((count == 1) & (inside >= 0), inside, -2))
-        self.labels = _readonly(labels.astype(np.int32))
+            bx0, by0, bx1, by1 = self.bboxes[r]
+            sel = np.flatnonzero((res < 0) & (x >= bx0) & (x <= bx1) & (y >= by0) & (y <= by1))
+            if sel.size:
+                hit = shapely.intersects_xy(poly, x[sel], y[sel])
+                res[sel[hit]] = r
+        return res
 
     def lookup(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         out = np.empty(x.shape[0], np.int32)
@@ -124,16 +131,7 @@ class _LabelRaster:
                                 self.nx, self.ny, np.int32(-1), out)
         mixed = np.flatnonzero(out == -2)
         if mixed.size:
-            xm, ym = x[mixed], y[mixed]
-            res = np.full(mixed.size, -1, np.int32)
-            for r, poly in enumerate(self.polys):
-                bx0, by0, bx1, by1 = self.bboxes[r]
-                sel = np.flatnonzero((res < 0) & (xm >= bx0) & (xm <= bx1)
-                                     & (ym >= by0) & (ym <= by1))
-                if sel.size:
-                    hit = shapely.intersects_xy(poly, xm[sel], ym[sel])
-                    res[sel[hit]] = r
-            out[mixed] = res
+            out[mixed] = self._exact(x[mixed], y[mixed])
         return out
 
 
@@ -329,7 +327,7 @@ class Floorplan:
         A point on a room's boundary is in it (shapely ``intersects``); where rooms overlap
         the first listed wins. Exact: a raster (``raster_cell_m``, built on first use) answers
         for cells certainly inside one room or outside all, shapely ``intersects_xy`` (bbox
-        prefiltered) for points in cells touching a room boundary.
+        prefiltered) for points in cells a room boundary may touch.
 
         Parameters
         ----------
