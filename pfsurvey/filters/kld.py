@@ -157,17 +157,22 @@ def _truncate(keys, alive, n_min, n_max, table):  # pragma: no cover - compiled
     return m, n, k, False
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _key(x, y, theta_wrapped, bin_xy_m, bin_theta_rad):  # pragma: no cover - compiled
+    """Bin key of one particle; ``theta_wrapped`` in [0, 2 pi)."""
+    bx = np.int64(math.floor(x / bin_xy_m)) + _OFF
+    by = np.int64(math.floor(y / bin_xy_m)) + _OFF
+    bt = np.int64(math.floor(theta_wrapped / bin_theta_rad))
+    return (bx << 42) | (by << 21) | bt
+
+
 @numba.njit(cache=True, nogil=True)
 def _keys(x, y, theta, bin_xy_m, bin_theta_rad):  # pragma: no cover - compiled
     n = x.size
     out = np.empty(n, np.int64)
     two_pi = 2.0 * np.pi
     for i in range(n):
-        bx = np.int64(np.floor(x[i] / bin_xy_m)) + _OFF
-        by = np.int64(np.floor(y[i] / bin_xy_m)) + _OFF
-        t = theta[i] % two_pi
-        bt = np.int64(np.floor(t / bin_theta_rad))
-        out[i] = (bx << 42) | (by << 21) | bt
+        out[i] = _key(x[i], y[i], theta[i] % two_pi, bin_xy_m, bin_theta_rad)
     return out
 
 

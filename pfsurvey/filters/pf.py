@@ -43,7 +43,7 @@ from typing import Any, Protocol
 import numba
 import numpy as np
 
-from pfsurvey.filters.kld import bin_keys, kld_n_min, kld_truncate, n_req_table
+from pfsurvey.filters.kld import _key, bin_keys, kld_n_min, kld_truncate, n_req_table
 
 __all__ = ["StepModel", "KLDParams", "InitSpec", "RecoverySpec", "StepHook", "ParticleHistory",
            "run_filter", "circular_mean"]
@@ -267,36 +267,118 @@ def _gen_means(x, y, th, w, offsets):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def _propagate(px, py, pth, cumw, u, el, eth, dtheta, l, sl, sth):  # pragma: no cover
-    m = u.size
-    n = cumw.size
-    total = cumw[n - 1]
+def _alias_table(w):  # pragma: no cover - compiled
+    """Walker/Vose alias table: O(1) i.i.d. draws from the weights ``w`` (n,)."""
+    n = w.size
+    total = 0.0
+    for i in range(n):
+        total += w[i]
+    prob = np.empty(n)
+    alias = np.arange(n)
+    small = np.empty(n, np.int64)
+    large = np.empty(n, np.int64)
+    ns = 0
+    nl = 0
+    for i in range(n):
+        prob[i] = w[i] * n / total
+        if prob[i] < 1.0:
+            small[ns] = i
+            ns += 1
+        else:
+            large[nl] = i
+            nl += 1
+    while ns > 0 and nl > 0:
+        ns -= 1
+        s = small[ns]
+        g = large[nl - 1]
+        alias[s] = g
+        prob[g] = (prob[g] + prob[s]) - 1.0
+        if prob[g] < 1.0:
+            nl -= 1
+            small[ns] = g
+            ns += 1
+    for i in range(nl):
+        prob[large[i]] = 1.0
+    for i in range(ns):
+        prob[small[i]] = 1.0
+    return prob, alias
+
+
+@numba.njit(cache=True, nogil=True)
+def _propagate(rng, m, px, py, pth, prob, alias, dtheta, l, sl, sth, bxy, bth):  # pragma: no cover
+    """Draw ``m`` ancestors (alias table) and move them one step; also their KLD bin keys.
+
+    Random numbers come from ``rng`` (a numpy Generator; numba draws the same streams)."""
+    n = prob.size
     anc = np.empty(m, np.int64)
     x0 = np.empty(m)
     y0 = np.empty(m)
     x1 = np.empty(m)
     y1 = np.empty(m)
     th1 = np.empty(m)
+    keys = np.empty(m, np.int64)
+    two_pi = 2.0 * math.pi
     for i in range(m):
-        target = u[i] * total
-        lo = 0
-        hi = n - 1
-        while lo < hi:  # first index with cumw > target
-            mid = (lo + hi) >> 1
-            if cumw[mid] > target:
-                hi = mid
-            else:
-                lo = mid + 1
-        a = lo
+        v = rng.random() * n
+        j = int(v)
+        if j >= n:
+            j = n - 1
+        a = j if v - j < prob[j] else alias[j]
         anc[i] = a
-        th = pth[a] + dtheta + sth * eth[i]
-        ln = l + sl * el[i]
+        th = pth[a] + dtheta + sth * rng.standard_normal()
+        ln = l + sl * rng.standard_normal()
         x0[i] = px[a]
         y0[i] = py[a]
-        x1[i] = px[a] + ln * math.cos(th)
-        y1[i] = py[a] + ln * math.sin(th)
+        xx = px[a] + ln * math.cos(th)
+        yy = py[a] + ln * math.sin(th)
+        x1[i] = xx
+        y1[i] = yy
         th1[i] = th
-    return anc, x0, y0, x1, y1, th1
+        keys[i] = _key(xx, yy, th % two_pi, bxy, bth)
+    return anc, x0, y0, x1, y1, th1, keys
+
+
+@numba.njit(cache=True, nogil=True)
+def _compact(x, y, th, w, parent, chosen):  # pragma: no cover - compiled
+    n = chosen.size
+    ox = np.empty(n)
+    oy = np.empty(n)
+    oth = np.empty(n)
+    ow = np.empty(n)
+    op = np.empty(n, np.int64)
+    tot = 0.0
+    for q in range(n):
+        i = chosen[q]
+        ox[q] = x[i]
+        oy[q] = y[i]
+        oth[q] = (th[i] + math.pi) % (2.0 * math.pi) - math.pi
+        ow[q] = w[i]
+        op[q] = parent[i]
+        tot += w[i]
+    for q in range(n):
+        ow[q] = ow[q] / tot if tot > 0 else 1.0 / n
+    return ox, oy, oth, ow, op
+
+
+def _crossing_fn(floorplan):
+    """``f(x0, y0, x1, y1) -> (m,) bool`` for contiguous float64 (m,) arrays.
+
+    A `pfsurvey.floorplan.model.Floorplan` is called through its njit kernel directly
+    (``crosses_kernel(x0, y0, x1, y1, *fp.kernel_args(), out)``), skipping the
+    broadcasting wrapper; any other object through its ``crosses`` method."""
+    kargs = getattr(floorplan, "kernel_args", None)
+    if kargs is None:
+        return floorplan.crosses
+    from pfsurvey.floorplan.kernels import crosses_kernel
+
+    args = tuple(kargs())
+
+    def f(x0, y0, x1, y1):
+        out = np.empty(x0.shape[0], np.bool_)
+        crosses_kernel(x0, y0, x1, y1, *args, out)
+        return out
+
+    return f
 
 
 class _Gen:
@@ -320,7 +402,8 @@ def _draw_until(sample, kld: KLDParams, table: np.ndarray, n_target: int, max_dr
         drawn += m
         cat = batches[0] if len(batches) == 1 else {
             k: np.concatenate([b[k] for b in batches]) for k in batches[0]}
-        keys = bin_keys(cat["x"], cat["y"], cat["th"], kld.bin_xy_m, kld.bin_theta_rad)
+        keys = cat["keys"] if "keys" in cat else bin_keys(cat["x"], cat["y"], cat["th"],
+                                                          kld.bin_xy_m, kld.bin_theta_rad)
         used, n, k, done = kld_truncate(keys, cat["alive"], kld.n_min, kld.n_max, table)
         if done or drawn >= max_draws:
             chosen = np.flatnonzero(cat["alive"][:used])
@@ -400,22 +483,23 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
     accept_rate = max(chosen.size / max(drawn, 1), 0.05)
 
     l, sl, sth = model.step_length_m, model.sigma_l_m, model.sigma_dtheta_rad
+    crosses = _crossing_fn(floorplan)
     for t in range(1, T):
         prev = gens[-1]
-        cumw = np.cumsum(prev.w)
+        prob, alias = _alias_table(prev.w)
         dth = float(dtheta[t])
 
         def sample_step(m: int) -> dict[str, np.ndarray]:
-            u = rng.random(m)
-            e = rng.standard_normal((2, m))
-            anc, x0, y0, x1, y1, th1 = _propagate(prev.x, prev.y, prev.th, cumw, u, e[0], e[1],
-                                                  dth, l, sl, sth)
-            alive = ~floorplan.crosses(x0, y0, x1, y1)
+            anc, x0, y0, x1, y1, th1, keys = _propagate(rng, m, prev.x, prev.y, prev.th, prob,
+                                                        alias, dth, l, sl, sth, kld.bin_xy_m,
+                                                        kld.bin_theta_rad)
+            alive = ~crosses(x0, y0, x1, y1)
             w = np.ones(m)
             if hook is not None:
                 w = np.asarray(hook.weight(t, anc, x0, y0, x1, y1, th1), dtype=np.float64)
                 alive &= w > 0
-            return {"x": x1, "y": y1, "th": th1, "alive": alive, "parent": anc, "w": w}
+            return {"x": x1, "y": y1, "th": th1, "alive": alive, "parent": anc, "w": w,
+                    "keys": keys}
 
         n_target = max(kld.n_min, prev.x.size)
         max_draws = recovery.draw_factor * n_target
@@ -471,12 +555,9 @@ def _recover(prev: _Gen, dth: float, model: StepModel, rs: RecoverySpec, floorpl
 
 
 def _take(cat: dict[str, np.ndarray], chosen: np.ndarray, recovered: bool, drawn: int) -> _Gen:
-    w = cat["w"][chosen]
-    s = w.sum()
-    w = w / s if s > 0 else np.full(chosen.size, 1.0 / max(chosen.size, 1))
-    th = np.mod(cat["th"][chosen] + np.pi, 2.0 * np.pi) - np.pi
-    return _Gen(np.ascontiguousarray(cat["x"][chosen]), np.ascontiguousarray(cat["y"][chosen]),
-                th, w, cat["parent"][chosen], recovered, drawn)
+    x, y, th, w, parent = _compact(cat["x"], cat["y"], cat["th"], cat["w"], cat["parent"],
+                                   chosen.astype(np.int64))
+    return _Gen(x, y, th, w, parent, recovered, drawn)
 
 
 def _flatten(gens: list[_Gen], dtheta: np.ndarray, model: StepModel,
@@ -484,11 +565,21 @@ def _flatten(gens: list[_Gen], dtheta: np.ndarray, model: StepModel,
     counts = np.array([g.x.size for g in gens], dtype=np.int64)
     offsets = np.zeros(counts.size + 1, dtype=np.int64)
     offsets[1:] = np.cumsum(counts)
-    parent = np.concatenate([np.where(g.parent >= 0, g.parent + offsets[t - 1], -1) if t > 0
-                             else np.full(g.x.size, -1, np.int64) for t, g in enumerate(gens)])
-    cat = lambda key: np.concatenate([getattr(g, key) for g in gens]).astype(store_dtype)  # noqa
+    P = int(offsets[-1])
+    x = np.empty(P, store_dtype)
+    y = np.empty(P, store_dtype)
+    th = np.empty(P, store_dtype)
+    w = np.empty(P, store_dtype)
+    parent = np.empty(P, np.int64)
+    for t, g in enumerate(gens):
+        sl = slice(int(offsets[t]), int(offsets[t + 1]))
+        x[sl] = g.x
+        y[sl] = g.y
+        th[sl] = g.th
+        w[sl] = g.w
+        parent[sl] = g.parent + offsets[t - 1] if t > 0 else -1
     return ParticleHistory(
-        x=cat("x"), y=cat("y"), theta=cat("th"), w=cat("w"), parent=parent.astype(np.int64),
-        offsets=offsets, recovered=np.array([g.recovered for g in gens], dtype=bool),
+        x=x, y=y, theta=th, w=w, parent=parent, offsets=offsets,
+        recovered=np.array([g.recovered for g in gens], dtype=bool),
         n_drawn=np.array([g.drawn for g in gens], dtype=np.int64), dtheta=dtheta.copy(),
         model=model)

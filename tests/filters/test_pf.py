@@ -158,3 +158,15 @@ def test_step_model_noise_scale():
     assert d.mean() == pytest.approx(0.75, abs=0.05)
     assert d.std() == pytest.approx(0.375, rel=0.15)
     assert np.degrees(h.theta[g]).std() == pytest.approx(0.5, rel=0.15)
+
+
+def test_real_floorplan_kernel_path_equals_shapely_standin():
+    from pfsurvey.floorplan.model import Floorplan
+
+    sp = rooms_plan()
+    fp = Floorplan(sp.walkable, sp.walls)
+    kw = dict(init=InitSpec(1.5, 1.5, 0.5, 0.0, math.radians(5)))
+    a = run_filter(ROOM_WALK, fp, np.random.default_rng(9), **kw)
+    b = run_filter(ROOM_WALK, sp, np.random.default_rng(9), **kw)
+    assert np.array_equal(a.offsets, b.offsets) and np.array_equal(a.x, b.x)
+    assert np.array_equal(a.parent, b.parent)
