@@ -67,17 +67,19 @@ def _dist(q, r, i, j):
 
 @numba.njit(cache=True)
 def _forward(q, r, open_begin):
+    """Cost rows two at a time; returns the last row and the (n, m) step choices."""
     n = q.shape[0]
     m = r.shape[0]
-    g = np.empty((n, m), dtype=np.float64)
+    prev = np.empty(m, dtype=np.float64)
+    cur = np.empty(m, dtype=np.float64)
     dirs = np.full((n, m), -1, dtype=np.int8)
     for j in range(m):
         if open_begin:
-            g[0, j] = 0.0 + _dist(q, r, 0, j)
+            prev[j] = 0.0 + _dist(q, r, 0, j)
         elif j == 0:
-            g[0, j] = _dist(q, r, 0, 0)
+            prev[j] = _dist(q, r, 0, 0)
         else:
-            g[0, j] = np.nan
+            prev[j] = np.nan
     for i in range(1, n):
         for j in range(m):
             d = _dist(q, r, i, j)
@@ -86,16 +88,17 @@ def _forward(q, r, open_begin):
             for k in range(3):
                 if j - k < 0:
                     break
-                c = g[i - 1, j - k] + d
+                c = prev[j - k] + d
                 if c < best:  # NaN never wins; first minimum wins ties
                     best = c
                     bk = k
             if bk >= 0:
-                g[i, j] = best
+                cur[j] = best
                 dirs[i, j] = bk
             else:
-                g[i, j] = np.nan
-    return g, dirs
+                cur[j] = np.nan
+        prev, cur = cur, prev
+    return prev, dirs
 
 
 @numba.njit(cache=True)
@@ -158,15 +161,15 @@ def obe_dtw(query: np.ndarray, reference: np.ndarray, *, open_begin: bool = True
     if q.shape[1] != r.shape[1]:
         raise ValueError(f"query has {q.shape[1]} features, reference {r.shape[1]}")
     n, m = q.shape[0], r.shape[0]
-    g, dirs = _forward(q, r, bool(open_begin))
-    lastcol = g[n - 1] / n
+    last, dirs = _forward(q, r, bool(open_begin))
+    lastcol = last / n
     if open_end:
         if np.all(np.isnan(lastcol)):
             raise ValueError("no warping path fits the step pattern")
         jmin = int(np.nanargmin(lastcol))
     else:
         jmin = m - 1
-    dist = float(g[n - 1, jmin])
+    dist = float(last[jmin])
     if np.isnan(dist):
         raise ValueError("no warping path fits the step pattern")
     path_j = _backtrack(dirs, jmin)
