@@ -22,11 +22,10 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, MultiLineString, MultiPolygon, Polygon
+from shapely.geometry import MultiLineString, MultiPolygon
 
 from pfsurvey.errors import InputError
 from pfsurvey.floorplan import kernels as _k
@@ -217,7 +216,7 @@ class Floorplan:
 
         lengths = np.hypot(walls[:, 2] - walls[:, 0], walls[:, 3] - walls[:, 1])
         self.wall_ok = _readonly(lengths >= self.min_wall_m)
-        self._room_wall_sets()
+        self._room_sets = None
         self._tree = None
         self._room_raster = None
         self._walk_raster = None
@@ -241,10 +240,12 @@ class Floorplan:
         return cls.from_geometry(read_floorplan(path), **kwargs)
 
     def _room_wall_sets(self):
+        if self._room_sets is not None:
+            return self._room_sets
         n_rooms, m = len(self.rooms), self.walls.shape[0]
         member = np.zeros((n_rooms, m), np.bool_)
         if n_rooms and m:
-            lines = shapely.linestrings(self.walls.reshape(-1, 2, 2))
+            lines = self.wall_lines
             tree = shapely.STRtree(lines)
             # a wall merely crossing the boundary band (perpendicular) has <= 2 tol inside it
             need = max(self.min_wall_m, 2.5 * self.room_wall_tol_m)
@@ -256,9 +257,26 @@ class Floorplan:
                     inside = shapely.length(shapely.intersection(lines[cand], band))
                     member[r, cand[inside >= need]] = True
         counts = member.sum(axis=1)
-        self.room_member = _readonly(member)
-        self.room_start = _readonly(np.concatenate([[0], np.cumsum(counts)]).astype(np.int64))
-        self.room_walls = _readonly(np.nonzero(member)[1].astype(np.int64))
+        self._room_sets = (_readonly(member),
+                           _readonly(np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)),
+                           _readonly(np.nonzero(member)[1].astype(np.int64)))
+        return self._room_sets
+
+    @property
+    def room_member(self) -> np.ndarray:
+        """(n_rooms, m) bool: wall ``w`` is one of room ``r``'s walls (built on first use)."""
+        return self._room_wall_sets()[0]
+
+    @property
+    def room_start(self) -> np.ndarray:
+        """(n_rooms + 1,) int64: room ``r``'s walls are
+        ``room_walls[room_start[r]:room_start[r + 1]]``."""
+        return self._room_wall_sets()[1]
+
+    @property
+    def room_walls(self) -> np.ndarray:
+        """(k,) int64 wall indices grouped by room (see `room_start`)."""
+        return self._room_wall_sets()[2]
 
     def kernel_args(self):
         """``(walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny)``: the wall
@@ -266,6 +284,15 @@ class Floorplan:
         out)`` (`pfsurvey.floorplan.kernels`)."""
         return (self.walls, self.cell_start, self.cell_walls, self.cell_segs, self.grid_origin[0],
                 self.grid_origin[1], self.cell_m, self.grid_shape[0], self.grid_shape[1])
+
+    def parallel_args(self):
+        """``(walls, wall_ok, room_start, room_walls, room_member, cell_start, cell_walls,
+        gx0, gy0, cell_m, nx, ny)`` for ``parallel_angle_kernel(x0, y0, x1, y1, room,
+        *fp.parallel_args(), radius_m, room_radius_m, out)`` with ``room`` an int64 array
+        (`room_index` of the end points)."""
+        return (self.walls, self.wall_ok, self.room_start, self.room_walls, self.room_member,
+                self.cell_start, self.cell_walls, self.grid_origin[0], self.grid_origin[1],
+                self.cell_m, self.grid_shape[0], self.grid_shape[1])
 
     def __getstate__(self):
         state = self.__dict__.copy()
@@ -417,9 +444,6 @@ class Floorplan:
             rid = np.ascontiguousarray(np.broadcast_to(np.asarray(room, np.int64), shape)
                                        .reshape(-1))
         out = np.empty(a.shape[0])
-        _k.parallel_angle_kernel(a, b, c, d, rid, self.walls, self.wall_ok, self.room_start,
-                                 self.room_walls, self.room_member, self.cell_start,
-                                 self.cell_walls, self.grid_origin[0], self.grid_origin[1],
-                                 self.cell_m, self.grid_shape[0], self.grid_shape[1],
-                                 float(radius_m), float(room_radius_m), out)
+        _k.parallel_angle_kernel(a, b, c, d, rid, *self.parallel_args(), float(radius_m),
+                                 float(room_radius_m), out)
         return out.reshape(shape)

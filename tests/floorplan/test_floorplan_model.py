@@ -11,6 +11,7 @@ import numba
 import numpy as np
 import pytest
 import shapely
+import shapely.affinity
 from shapely.geometry import LineString, box
 
 from pfsurvey.errors import InputError
@@ -133,8 +134,8 @@ def test_orientation_exact_near_degenerate():
         ax, ay, bx, by = rng.uniform(-300, 300, 4)
         t = rng.uniform(-1, 2)
         cx, cy = ax + t * (bx - ax), ay + t * (by - ay)
-        fa, fb, fc = (Fraction(ax), Fraction(ay)), (Fraction(bx), Fraction(by)), (Fraction(cx), Fraction(cy))
-        det = (fa[0] - fc[0]) * (fb[1] - fc[1]) - (fa[1] - fc[1]) * (fb[0] - fc[0])
+        fax, fay, fbx, fby, fcx, fcy = map(Fraction, (ax, ay, bx, by, cx, cy))
+        det = (fax - fcx) * (fby - fcy) - (fay - fcy) * (fbx - fcx)
         assert orient(ax, ay, bx, by, cx, cy) == (det > 0) - (det < 0)
     assert segments_intersect(0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 2.0, 0.0)
     assert not segments_intersect(0.0, 0.0, 1.0, 0.0, np.nextafter(1.0, 2.0), 0.0, 2.0, 0.0)
@@ -312,3 +313,39 @@ def test_crosses_one_per_particle_loop(fp):
     got = loop(arr, *fp.kernel_args())
     assert got.tolist() == [e for _, e in CASES] + [True]
     assert fp.crosses(*arr.T).tolist() == got.tolist()  # non-finite moves count as crossing
+
+
+def test_random_diagonal_walls_and_rooms_match_shapely():
+    """Long walls at random angles on a fine grid; rotated rooms; vs shapely."""
+    rng = np.random.default_rng(13)
+    c = rng.uniform(0, 60, (60, 2))
+    ang = rng.uniform(0, np.pi, 60)
+    ln = rng.uniform(2, 50, 60)
+    walls = np.c_[c, c + ln[:, None] * np.c_[np.cos(ang), np.sin(ang)]]
+    rooms = tuple((f"r{i}", shapely.affinity.rotate(box(x, y, x + w, y + h), a, origin="centroid"))
+                  for i, (x, y, w, h, a) in enumerate(zip(
+                      rng.uniform(0, 50, 12), rng.uniform(0, 50, 12), rng.uniform(1, 15, 12),
+                      rng.uniform(1, 15, 12), rng.uniform(0, 90, 12))))
+    walkable = shapely.union_all([p for _, p in rooms])
+    fp = Floorplan(walkable, walls, rooms, cell_m=0.7, raster_cell_m=0.3)
+    n = 20000
+    a = rng.uniform(-10, 110, (n, 2))
+    b = np.where(rng.random(n)[:, None] < 0.6, a + rng.normal(0, 1.0, (n, 2)),
+                 rng.uniform(-10, 110, (n, 2)))
+    k = rng.integers(0, 60, n)
+    on = rng.random(n) < 0.2  # end points interpolated on walls
+    b[on] = walls[k[on], :2] + rng.random(on.sum())[:, None] * (walls[k[on], 2:] - walls[k[on], :2])
+    assert np.array_equal(fp.crosses(a[:, 0], a[:, 1], b[:, 0], b[:, 1]),
+                          fp.crosses_shapely(a[:, 0], a[:, 1], b[:, 0], b[:, 1]))
+    # points on room edges (interpolated) and random points
+    pts = rng.uniform(-5, 70, (n, 2))
+    edges = np.vstack([np.asarray(p.exterior.coords) for _, p in rooms])
+    e = rng.integers(0, len(edges) - 1, n // 2)
+    t = rng.random(n // 2)[:, None]
+    pts[: n // 2] = edges[e] + t * (edges[e + 1] - edges[e])
+    assert np.array_equal(fp.room_index(*pts.T), _first_room(fp.rooms, *pts.T))
+    assert np.array_equal(fp.contains(*pts.T), shapely.intersects_xy(walkable, *pts.T))
+    np.testing.assert_allclose(
+        fp.nearest_wall_distance(*pts[:3000].T),
+        shapely.distance(shapely.points(pts[:3000]), shapely.multilinestrings(fp.wall_lines)),
+        rtol=0, atol=1e-9)
