@@ -126,16 +126,28 @@ class GPMapConfig:
     length_scale_m: float = 5.0
     signal_std_db: float = 8.0
     noise_std_db: float = 4.0
+    support_m: float = 1.0
+    hyper_groups: str = "floor"
+    fit_hyper: bool = True
+    fit_points: int = 600
+    fit_aps: int = 30
+    include_noise: bool = True
+    var_neighbours: int = 64
+    reference: str = "auto"
+    ref_max_age_ms: int = 5000
+    seed: int = 0
 
 
 @dataclass(frozen=True)
 class RSS90Config:
     quantile: float = 0.9
+    cdf_points: int = 101
 
 
 @dataclass(frozen=True)
 class LocateConfig:
     unheard_std_db: float = 6.0
+    estimator: str = "mean"
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,9 @@
+"""Signal maps: survey points, GP maps, RSS90, one-shot positioning, floor classification,
+and the fingerprint database (issue 6).
+
+Modules: `survey` (label readings with positions), `grid` (map grid), `gp` (shared-
+hyperparameter GP), `build` (a floor's map), `rss90`, `locate`, `floorclass`,
+`fingerprints`, `synthetic` (test data).
+"""
+
+__all__: list[str] = []

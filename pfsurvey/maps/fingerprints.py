@@ -1,0 +1,135 @@
+"""The building-wide fingerprint database: hive-partitioned Parquet, readable with pandas.
+
+Layout under ``<art>/fingerprints/`` (one dataset per table)::
+
+    maps/building=<b>/floor=<f>/part-0.parquet           x_m, y_m, bssid, mean_dbm, var_db2
+    survey_points/building=<b>/floor=<f>/part-0.parquet  walk, t_ms, scan_t_ms, bssid, rssi_dbm, x_m, y_m
+    provenance/building=<b>/floor=<f>/part-0.parquet     walks, n_walks, config_hash, code_version,
+                                                         created_utc, schema_version, n_points, n_aps
+    .versions/<b>/<version>/<table>/floor=<f>/...        the files; building=<b> is a symlink here
+
+``pandas.read_parquet("<art>/fingerprints/maps")`` gives every building and floor, with
+``building`` and ``floor`` columns from the partition names (pyarrow skips the hidden
+``.versions``). A building is published by writing a new version directory completely and
+then atomically replacing each table's ``building=<b>`` symlink (``os.replace``); a reader
+sees either the old or the new version of a table, never a partial one.
+
+Examples
+--------
+>>> import tempfile, pandas as pd
+>>> t = {"maps": pd.DataFrame({"floor": ["F1"], "x_m": [0.0], "y_m": [0.0], "bssid": ["a"],
+...                            "mean_dbm": [-50.0], "var_db2": [4.0]})}
+>>> with tempfile.TemporaryDirectory() as d:
+...     _ = publish_fingerprints(d, "B", t)
+...     read_database(d)["maps"][["building", "floor", "bssid"]].values.tolist()
+[['B', 'F1', 'a']]
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import time
+import uuid
+from pathlib import Path
+
+import pandas as pd
+
+from pfsurvey.io.building import validate_id, write_table
+
+__all__ = ["TABLES", "write_partitions", "publish_fingerprints", "read_database"]
+
+#: database tables (each a hive-partitioned dataset) and their unit metadata
+TABLES = {
+    "maps": {"x_m": "m", "y_m": "m", "mean_dbm": "dBm", "var_db2": "dB^2"},
+    "survey_points": {"t_ms": "ms", "scan_t_ms": "ms", "rssi_dbm": "dBm", "x_m": "m", "y_m": "m"},
+    "provenance": {},
+}
+
+
+def write_partitions(root: str | Path, table: str, df: pd.DataFrame,
+                     metadata: dict[str, str] | None = None) -> list[Path]:
+    """Write ``df`` (with a ``floor`` column) as ``root/floor=<f>/part-0.parquet`` files."""
+    root = Path(root)
+    written = []
+    for floor, part in df.groupby("floor", sort=True):
+        validate_id(str(floor), "floor", root)
+        path = root / f"floor={floor}" / "part-0.parquet"
+        write_table(path, part.drop(columns=["floor"]), units=TABLES.get(table, {}),
+                    metadata=metadata)
+        written.append(path)
+    return written
+
+
+def publish_fingerprints(art_root: str | Path, building: str, tables: dict[str, pd.DataFrame],
+                         keep_versions: int = 2) -> Path:
+    """Publish one building's database tables under ``<art_root>/fingerprints/``.
+
+    Parameters
+    ----------
+    art_root : path
+        The artefact root (``pfsurvey run --out``).
+    building : str
+        Building id.
+    tables : dict table name -> DataFrame
+        Any of `TABLES`, each with a ``floor`` column (the ``fingerprints`` stage's
+        output; its ``building`` column, if any, is dropped: the partition carries it).
+    keep_versions : int
+        Version directories kept per building (the newest; older ones are removed).
+
+    Returns
+    -------
+    Path of the new version directory.
+    """
+    validate_id(building, "building", art_root)
+    base = Path(art_root) / "fingerprints"
+    vroot = base / ".versions" / building
+    version = time.strftime("%Y%m%dT%H%M%S", time.gmtime()) + "-" + uuid.uuid4().hex[:8]
+    tmp = vroot / f".tmp-{version}"
+    final = vroot / version
+    prov = tables.get("provenance")
+    meta = None
+    if prov is not None and len(prov):
+        meta = {"pfsurvey_provenance": json.dumps(prov.drop(columns=["building"], errors="ignore")
+                                                  .to_dict("records"), default=str)}
+    try:
+        for name, df in tables.items():
+            if name not in TABLES:
+                raise ValueError(f"unknown fingerprint table {name!r} (known: {', '.join(TABLES)})")
+            df = df.drop(columns=["building"], errors="ignore")
+            (tmp / name).mkdir(parents=True, exist_ok=True)
+            write_partitions(tmp / name, name, df, meta)
+        os.replace(tmp, final)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    for name in tables:
+        link = base / name / f"building={building}"
+        link.parent.mkdir(parents=True, exist_ok=True)
+        if link.exists() and not link.is_symlink():
+            shutil.rmtree(link)  # an older non-versioned layout
+        tmp_link = link.parent / f".building={building}.{uuid.uuid4().hex[:8]}"
+        os.symlink(os.path.relpath(final / name, link.parent), tmp_link)
+        os.replace(tmp_link, link)
+    old = sorted(p for p in vroot.iterdir() if p.is_dir() and not p.name.startswith("."))
+    for p in old[:-max(1, keep_versions)]:
+        shutil.rmtree(p, ignore_errors=True)
+    return final
+
+
+def read_database(art_root: str | Path, tables: tuple[str, ...] = tuple(TABLES)
+                  ) -> dict[str, pd.DataFrame]:
+    """Read the database with plain ``pandas.read_parquet``; building/floor come back as str."""
+    base = Path(art_root) / "fingerprints"
+    out = {}
+    for name in tables:
+        path = base / name
+        if not path.exists():
+            continue
+        df = pd.read_parquet(path)
+        for c in ("building", "floor"):
+            if c in df:
+                df[c] = df[c].astype(str)
+        out[name] = df
+    return out

@@ -1,0 +1,106 @@
+"""The map grid: lattice points of the walkable area within a distance of the survey paths.
+
+Grid points are integer multiples of the spacing (``x = i * grid_m``), so two maps of one
+floor made with the same spacing share their points exactly; `lattice_index` turns
+coordinates back into integer keys for joining maps (RSS90).
+
+Examples
+--------
+>>> import numpy as np
+>>> from shapely.geometry import box
+>>> xy = map_grid(box(0, 0, 10, 10), [np.array([[1.0, 5.0], [9.0, 5.0]])], 1.0, 1.0)
+>>> int(xy.shape[0]), float(xy[:, 1].min()), float(xy[:, 1].max())
+(33, 4.0, 6.0)
+"""
+
+from __future__ import annotations
+
+from typing import Iterable
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, MultiPoint, Point
+
+__all__ = ["coverage_area", "map_grid", "lattice_index"]
+
+
+def coverage_area(paths: Iterable[np.ndarray], max_dist_m: float, walkable=None,
+                  simplify_m: float = 0.1):
+    """Union of the ``max_dist_m`` buffers of the paths, clipped to ``walkable``.
+
+    Parameters
+    ----------
+    paths : iterable of (n_i, 2) float arrays, m
+        Survey paths (trajectories in time order) or scattered survey points (a path of one
+        point, or of unordered points, is buffered as points).
+    max_dist_m : float
+    walkable : shapely geometry, optional
+    simplify_m : float
+        Tolerance for simplifying long paths before buffering (speed), m.
+    """
+    parts = []
+    for p in paths:
+        p = np.asarray(p, dtype=float).reshape(-1, 2)
+        p = p[np.isfinite(p).all(axis=1)]
+        if len(p) == 0:
+            continue
+        if len(p) == 1:
+            parts.append(Point(p[0]).buffer(max_dist_m))
+        else:
+            parts.append(LineString(p).simplify(simplify_m).buffer(max_dist_m))
+    if not parts:
+        return shapely.Polygon()
+    area = shapely.union_all(parts)
+    if walkable is not None:
+        area = area.intersection(walkable)
+    return area
+
+
+def map_grid(walkable, paths: Iterable[np.ndarray], grid_m: float, max_dist_m: float,
+             points: np.ndarray | None = None) -> np.ndarray:
+    """Lattice points (multiples of ``grid_m``) in ``walkable`` within ``max_dist_m`` of a path.
+
+    Parameters
+    ----------
+    walkable : shapely Polygon/MultiPolygon or None
+        The floor's walkable area (None: no clipping).
+    paths : iterable of (n_i, 2) arrays, m
+        Survey trajectories.
+    grid_m : float
+        Spacing, m.
+    max_dist_m : float
+        Coverage distance from the paths, m.
+    points : (k, 2) array, optional
+        Scattered survey points (a manual survey), buffered as points.
+
+    Returns
+    -------
+    (G, 2) float array, m, sorted by y then x.
+    """
+    if not grid_m > 0:
+        raise ValueError(f"grid spacing must be positive, got {grid_m}")
+    paths = list(paths)
+    if points is not None and len(points):
+        pts = np.asarray(points, float).reshape(-1, 2)
+        area = shapely.union_all([coverage_area(paths, max_dist_m),
+                                  MultiPoint(pts).buffer(max_dist_m)])
+        if walkable is not None:
+            area = area.intersection(walkable)
+    else:
+        area = coverage_area(paths, max_dist_m, walkable)
+    if area.is_empty:
+        return np.empty((0, 2))
+    minx, miny, maxx, maxy = area.bounds
+    ix = np.arange(np.ceil(minx / grid_m), np.floor(maxx / grid_m) + 1)
+    iy = np.arange(np.ceil(miny / grid_m), np.floor(maxy / grid_m) + 1)
+    gx, gy = np.meshgrid(ix * grid_m, iy * grid_m)
+    gx, gy = gx.ravel(), gy.ravel()
+    shapely.prepare(area)
+    inside = shapely.contains_xy(area, gx, gy)
+    return np.c_[gx[inside], gy[inside]]
+
+
+def lattice_index(x: np.ndarray, y: np.ndarray, grid_m: float) -> np.ndarray:
+    """Integer lattice key of grid coordinates, shape (n, 2) int64 (for joins)."""
+    return np.c_[np.rint(np.asarray(x, float) / grid_m), np.rint(np.asarray(y, float) / grid_m)
+                 ].astype(np.int64)

@@ -1,0 +1,141 @@
+"""Stages ``gpmap`` and ``gpmap_ref``: a floor's GP signal map, from the survey or a reference.
+
+``gpmap`` (scope floor) fits the map from the ``survey_points`` of every walk of the floor
+(failed or WiFi-less walks are left out) on the grid of walkable lattice points within
+``gpmap.max_dist_from_path_m`` of the walks' paths. ``gpmap_ref`` (scope floor) fits the
+same kind of map from reference data, chosen by ``gpmap.reference``:
+
+- ``"manual"``: the floor's ``reference.parquet`` (a manual grid survey: ``point, x_m, y_m,
+  bssid, rssi_dbm`` and optional ``scan, t_ms, freq_mhz``; each (point, scan) is one scan);
+- ``"truth"``: the walks' WiFi readings labelled by their truth trajectories (ILC20
+  waypoints interpolated in time), from ingest's ``wifi`` and ``truth`` tables;
+- ``"auto"`` (default): the manual survey when the floor has one, else truth.
+
+Both write the main table (``x_m, y_m, bssid, mean_dbm, var_db2``; see
+`pfsurvey.maps.build`) and a parameter table (``gpmap_params`` / ``gpmap_ref_params``);
+``gpmap_ref`` also writes ``ref_readings``, the labelled readings it used (test points).
+A floor without data is skipped, not failed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from pfsurvey.config import GPMapConfig
+from pfsurvey.errors import InputError, StageSkipped
+from pfsurvey.io.building import read_table
+from pfsurvey.maps.build import make_map
+from pfsurvey.maps.grid import map_grid
+from pfsurvey.maps.survey import label_readings
+from pfsurvey.pipeline.context import StageContext
+from pfsurvey.pipeline.registry import stage
+
+__all__ = ["gpmap", "gpmap_ref", "manual_readings", "truth_readings", "floor_walkable",
+           "STAGE_VERSION"]
+
+STAGE_VERSION = 1
+
+
+def floor_walkable(ctx: StageContext):
+    """The floor's walkable polygon (shapely), from the floorplan model or the GeoJSON."""
+    try:
+        return ctx.floorplan().walkable
+    except ImportError:  # the floorplan model is optional for this stage
+        from pfsurvey.floorplan.geojson import read_floorplan
+
+        return read_floorplan(ctx.floor_dir / "floorplan.geojson").walkable
+
+
+def _run(ctx: StageContext, cfg: GPMapConfig, readings: pd.DataFrame, paths: list[np.ndarray],
+         points: np.ndarray | None, name: str) -> dict[str, pd.DataFrame]:
+    grid = map_grid(floor_walkable(ctx), paths, cfg.grid_m, cfg.max_dist_from_path_m, points)
+    m, params, info = make_map(readings, grid, cfg, ctx.rng(cfg.seed, name))
+    for k, v in info.items():
+        ctx.note(k, v)
+    if not len(params):
+        ctx.warn(f"no access point heard at {cfg.min_points} or more points; the map is empty")
+    elif cfg.fit_hyper:
+        for g, row in params.groupby("group").first().iterrows():
+            ctx.note(f"hyper_{g}", {"length_scale_m": row.length_scale_m,
+                                    "signal_std_db": row.signal_std_db,
+                                    "noise_std_db": row.noise_std_db})
+    return {name: m, f"{name}_params": params}
+
+
+@stage("gpmap", version=STAGE_VERSION, scope="floor", inputs=("survey_points",), config="gpmap")
+def gpmap(ctx: StageContext, cfg: GPMapConfig) -> dict[str, pd.DataFrame]:
+    """The floor's map from all its walks' survey points."""
+    refs = ctx.refs("survey_points")
+    if not refs:
+        raise StageSkipped("no walk of this floor has survey points")
+    readings, paths = [], []
+    for r in refs:
+        sp = read_table(r.table_path("survey_points"))
+        readings.append(sp.assign(walk=r.walk) if "walk" not in sp else sp)
+        pp = r.table_path("path")
+        path = read_table(pp) if pp.exists() else sp.sort_values("t_ms")
+        paths.append(path[["x_m", "y_m"]].to_numpy(float))
+    ctx.note("walks", sorted(r.walk for r in refs))
+    return _run(ctx, cfg, pd.concat(readings, ignore_index=True), paths, None, "gpmap")
+
+
+def manual_readings(ref: pd.DataFrame, path: str = "reference.parquet") -> pd.DataFrame:
+    """A manual grid survey as labelled readings (one scan per point and ``scan``)."""
+    missing = {"point", "x_m", "y_m", "bssid", "rssi_dbm"} - set(ref.columns)
+    if missing:
+        raise InputError(path, f"missing columns {sorted(missing)}")
+    scan = ref["scan"] if "scan" in ref else pd.Series(0, index=ref.index)
+    key = pd.MultiIndex.from_arrays([ref["point"].to_numpy(), scan.to_numpy()])
+    codes, _ = pd.factorize(key, sort=True)
+    t = codes.astype(np.int64) * 10_000  # synthetic scan clock, one scan per 10 s
+    x, y = ref["x_m"].to_numpy(float), ref["y_m"].to_numpy(float)
+    if not (np.isfinite(x).all() and np.isfinite(y).all()):
+        raise InputError(path, "non-finite x_m / y_m")
+    return pd.DataFrame({
+        "walk": "reference", "t_ms": t, "bssid": ref["bssid"].astype(str).to_numpy(),
+        "rssi_dbm": ref["rssi_dbm"].to_numpy(float), "x_m": x, "y_m": y, "scan_t_ms": t,
+        "scan_x_m": x, "scan_y_m": y,
+        "freq_mhz": ref["freq_mhz"].to_numpy(float) if "freq_mhz" in ref else np.nan,
+        "point": ref["point"].to_numpy()})
+
+
+def truth_readings(ctx: StageContext, max_age_ms: int) -> tuple[pd.DataFrame, list[np.ndarray]]:
+    """The floor's walks' WiFi readings labelled on their truth trajectories."""
+    readings, paths = [], []
+    for r in ctx.refs("ingest"):
+        tp, wp = r.table_path("truth"), r.table_path("wifi")
+        if not (tp.exists() and wp.exists()):
+            continue
+        truth = read_table(tp).sort_values("t_ms", kind="stable")
+        lab = label_readings(read_table(wp), truth, max_age_ms)
+        if len(lab):
+            readings.append(lab.assign(walk=r.walk))
+            paths.append(truth[["x_m", "y_m"]].to_numpy(float))
+    return (pd.concat(readings, ignore_index=True) if readings else pd.DataFrame()), paths
+
+
+@stage("gpmap_ref", version=STAGE_VERSION, scope="floor", inputs=("ingest",), config="gpmap")
+def gpmap_ref(ctx: StageContext, cfg: GPMapConfig) -> dict[str, pd.DataFrame]:
+    """The floor's reference map: manual survey or truth-labelled walks (``gpmap.reference``)."""
+    if cfg.reference not in ("auto", "manual", "truth"):
+        raise ValueError(f"gpmap.reference must be auto, manual or truth, got {cfg.reference!r}")
+    ref_path = ctx.floor_dir / "reference.parquet"
+    use_manual = cfg.reference == "manual" or (cfg.reference == "auto" and ref_path.exists())
+    if use_manual:
+        if not ref_path.exists():
+            raise StageSkipped(f"{ref_path}: no manual reference survey")
+        readings = manual_readings(read_table(ref_path), str(ref_path))
+        points = readings[["x_m", "y_m"]].drop_duplicates().to_numpy(float)
+        paths: list[np.ndarray] = []
+        ctx.note("reference", "manual")
+    else:
+        readings, paths = truth_readings(ctx, cfg.ref_max_age_ms)
+        points = None
+        if not len(readings):
+            raise StageSkipped("no manual reference survey and no walk with truth and WiFi")
+        ctx.note("reference", "truth")
+        ctx.note("walks", sorted(readings["walk"].unique().tolist()))
+    out = _run(ctx, cfg, readings, paths, points, "gpmap_ref")
+    out["ref_readings"] = readings
+    return out

@@ -1,0 +1,38 @@
+"""Survey points: readings labelled by time interpolation at their own time."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from pfsurvey.maps.survey import interpolate_xy, label_readings, scan_positions
+
+
+def _traj():
+    t = np.arange(0, 10_001, 500, dtype=np.int64)
+    return pd.DataFrame({"t_ms": t, "x_m": t / 1000.0, "y_m": 2.0 * t / 1000.0})
+
+
+def test_reading_gets_position_of_its_own_time_not_the_scans():
+    wifi = pd.DataFrame({"t_ms": [3000, 4250], "scan_t_ms": [5000, 5000], "bssid": ["a", "b"],
+                         "rssi_dbm": [-50.0, -70.0], "freq_mhz": [2412.0, 5180.0]})
+    out = label_readings(wifi, _traj(), max_age_ms=5000)
+    assert out["x_m"].tolist() == [3.0, 4.25]
+    assert np.allclose(out["y_m"], [6.0, 8.5])
+    assert (out["scan_x_m"] == 5.0).all() and (out["scan_y_m"] == 10.0).all()
+    assert scan_positions(out).shape == (1, 3)
+
+
+def test_stale_and_out_of_span_readings_are_dropped():
+    wifi = pd.DataFrame({"t_ms": [1000, 2500, 9500, 12000], "scan_t_ms": [8000, 8000, 10000, 12000],
+                         "bssid": ["old", "ok", "ok2", "late"], "rssi_dbm": [-50.0] * 4})
+    out = label_readings(wifi, _traj(), max_age_ms=5500)
+    assert out["bssid"].tolist() == ["ok", "ok2"]  # age 7000 > 5500; 12000 outside span
+    assert np.isnan(out["freq_mhz"]).all()
+
+
+def test_interpolate_handles_repeated_times_and_reports_outside():
+    x, y, ok = interpolate_xy(np.array([-1, 0, 5, 20]), np.array([0, 5, 5, 10]),
+                              np.array([0.0, 5.0, 5.0, 10.0]), np.zeros(4))
+    assert ok.tolist() == [False, True, True, False]
+    assert x[1] == 0.0 and x[2] == 5.0 and np.isnan(x[0])
