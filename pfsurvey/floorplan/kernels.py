@@ -416,14 +416,15 @@ def point_segment_distance(px, py, ax, ay, bx, by):
 
 @_jit
 def parallel_angle_kernel(x0, y0, x1, y1, room, walls, wall_ok, room_start, room_walls,
-                          room_member, cell_start, cell_walls, gx0, gy0, cell_m, nx, ny,
-                          radius_m, room_radius_m, out):
+                          room_angles, room_member, cell_start, cell_walls, gx0, gy0, cell_m,
+                          nx, ny, radius_m, room_radius_m, out):
     """Acute angle (rad, in [0, pi/2]) between each move and its most parallel candidate wall.
 
     Candidates for move ``k`` (end point ``(x1[k], y1[k])``, room ``room[k]``, -1 for none):
 
     * ``room[k] >= 0`` and ``room_radius_m`` is infinite: the room's walls
-      ``room_walls[room_start[r]:room_start[r + 1]]``;
+      ``room_walls[room_start[r]:room_start[r + 1]]``, whose direction angles (mod pi, in
+      [0, pi)) ``room_angles`` lists in ascending order: a binary search finds the closest;
     * ``room[k] >= 0`` and finite ``room_radius_m``: walls with ``room_member[r, w]`` within
       ``room_radius_m`` of the end point;
     * otherwise, or when the room gives no candidate: any wall within ``radius_m``.
@@ -460,6 +461,7 @@ def parallel_angle_kernel(x0, y0, x1, y1, room, walls, wall_ok, room_start, room
         best = -1.0
         bcross = 0.0
         bdot = 0.0
+        direct = -1.0
         r = room[k]
         for attempt in range(2):
             if attempt == 1 and best >= 0.0:
@@ -468,14 +470,26 @@ def parallel_angle_kernel(x0, y0, x1, y1, room, walls, wall_ok, room_start, room
             if attempt == 0 and r < 0:
                 continue
             if use_room and math.isinf(room_radius_m):
-                for p in range(room_start[r], room_start[r + 1]):
-                    w = room_walls[p]
-                    cr = abs(mx * uy[w] - my * ux[w])
-                    dt = abs(mx * ux[w] + my * uy[w])
-                    if dt > best:
-                        best = dt
-                        bcross = cr
-                        bdot = dt
+                lo = room_start[r]
+                hi = room_start[r + 1]
+                if hi > lo:
+                    phi = math.atan2(my, mx)
+                    if phi < 0.0:
+                        phi += math.pi
+                    if phi >= math.pi:
+                        phi -= math.pi
+                    a = lo
+                    b = hi
+                    while a < b:
+                        mid = (a + b) // 2
+                        if room_angles[mid] < phi:
+                            a = mid + 1
+                        else:
+                            b = mid
+                    d0 = abs(phi - room_angles[a - 1 if a > lo else hi - 1])
+                    d1 = abs(phi - room_angles[a if a < hi else lo])
+                    direct = min(min(d0, math.pi - d0), min(d1, math.pi - d1))
+                    best = 2.0
                 continue
             rad = room_radius_m if use_room else radius_m
             stamp_id += 1
@@ -502,7 +516,12 @@ def parallel_angle_kernel(x0, y0, x1, y1, room, walls, wall_ok, room_start, room
                         best = dt
                         bcross = abs(mx * uy[w] - my * ux[w])
                         bdot = dt
-        out[k] = math.atan2(bcross, bdot) if best >= 0.0 else np.nan
+        if direct >= 0.0:
+            out[k] = min(direct, 0.5 * math.pi)
+        elif best >= 0.0:
+            out[k] = math.atan2(bcross, bdot)
+        else:
+            out[k] = np.nan
 
 
 @_jit

@@ -144,7 +144,8 @@ class Floorplan:
     Attributes
     ----------
     walls : (m, 4) float64, read-only
-        Wall segments ``x0, y0, x1, y1`` (m).
+        Wall segments ``x0, y0, x1, y1`` (m); zero-length ones are dropped. Doors are gaps
+        between walls: `doors` is carried for callers, the queries use `walls` only.
     rooms : tuple of (str, Polygon)
     room_names : tuple of str
     doors : tuple of (LineString, tuple of str)
@@ -175,9 +176,13 @@ class Floorplan:
                  room_wall_tol_m: float = 0.1, raster_cell_m: float = 0.5,
                  source: str | None = None):
         where = source or "<floor geometry>"
-        walls = np.ascontiguousarray(np.asarray(walls, dtype=np.float64).reshape(-1, 4))
+        walls = np.asarray(walls, dtype=np.float64).reshape(-1, 4)
         if not np.all(np.isfinite(walls)):
             raise InputError(where, "wall coordinates must be finite")
+        walls = np.ascontiguousarray(walls[(walls[:, 0] != walls[:, 2])
+                                           | (walls[:, 1] != walls[:, 3])])
+        if cell_m is not None and not cell_m > 0:
+            raise ValueError(f"wall grid cell size must be positive, got {cell_m}")
         if walkable is None or walkable.is_empty:
             raise InputError(where, "empty walkable area")
         self.source = source
@@ -200,11 +205,8 @@ class Floorplan:
         self.bounds = (float(bb[:, 0].min()), float(bb[:, 1].min()),
                        float(bb[:, 2].max()), float(bb[:, 3].max()))
         minx, miny, maxx, maxy = self.bounds
-        if cell_m is None:
-            cell_m = 2.0
-        cell_m = max(float(cell_m), max(maxx - minx, maxy - miny) / math.sqrt(_MAX_GRID_CELLS))
-        if not cell_m > 0:
-            raise InputError(where, f"wall grid cell size must be positive, got {cell_m}")
+        cell_m = max(2.0 if cell_m is None else float(cell_m),
+                     max(maxx - minx, maxy - miny) / math.sqrt(_MAX_GRID_CELLS))
         gx0, gy0, nx, ny, cell_start, cell_walls, cell_segs = _k.build_wall_grid(
             self.walls, cell_m, self.bounds)
         self.cell_m = float(cell_m)
@@ -257,9 +259,16 @@ class Floorplan:
                     inside = shapely.length(shapely.intersection(lines[cand], band))
                     member[r, cand[inside >= need]] = True
         counts = member.sum(axis=1)
+        w = self.walls
+        theta = np.arctan2(w[:, 3] - w[:, 1], w[:, 2] - w[:, 0]) % np.pi
+        theta[theta >= np.pi] = 0.0
+        rows, cols = np.nonzero(member)
+        order = np.lexsort((theta[cols], rows))  # by room, then by direction angle
+        cols = cols[order]
         self._room_sets = (_readonly(member),
                            _readonly(np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)),
-                           _readonly(np.nonzero(member)[1].astype(np.int64)))
+                           _readonly(cols.astype(np.int64)),
+                           _readonly(np.ascontiguousarray(theta[cols])))
         return self._room_sets
 
     @property
@@ -275,8 +284,13 @@ class Floorplan:
 
     @property
     def room_walls(self) -> np.ndarray:
-        """(k,) int64 wall indices grouped by room (see `room_start`)."""
+        """(k,) int64 wall indices grouped by room (see `room_start`), by direction angle."""
         return self._room_wall_sets()[2]
+
+    @property
+    def room_angles(self) -> np.ndarray:
+        """(k,) float64 direction angle (rad, mod pi, in [0, pi)) of each `room_walls` entry."""
+        return self._room_wall_sets()[3]
 
     def kernel_args(self):
         """``(walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny)``: the wall
@@ -286,11 +300,12 @@ class Floorplan:
                 self.grid_origin[1], self.cell_m, self.grid_shape[0], self.grid_shape[1])
 
     def parallel_args(self):
-        """``(walls, wall_ok, room_start, room_walls, room_member, cell_start, cell_walls,
-        gx0, gy0, cell_m, nx, ny)`` for ``parallel_angle_kernel(x0, y0, x1, y1, room,
-        *fp.parallel_args(), radius_m, room_radius_m, out)`` with ``room`` an int64 array
-        (`room_index` of the end points)."""
-        return (self.walls, self.wall_ok, self.room_start, self.room_walls, self.room_member,
+        """``(walls, wall_ok, room_start, room_walls, room_angles, room_member, cell_start,
+        cell_walls, gx0, gy0, cell_m, nx, ny)`` for ``parallel_angle_kernel(x0, y0, x1, y1,
+        room, *fp.parallel_args(), radius_m, room_radius_m, out)`` with ``room`` an int64
+        array (`room_index` of the end points)."""
+        return (self.walls, self.wall_ok, self.room_start, self.room_walls, self.room_angles,
+                self.room_member,
                 self.cell_start, self.cell_walls, self.grid_origin[0], self.grid_origin[1],
                 self.cell_m, self.grid_shape[0], self.grid_shape[1])
 

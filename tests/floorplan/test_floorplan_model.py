@@ -349,3 +349,52 @@ def test_random_diagonal_walls_and_rooms_match_shapely():
         fp.nearest_wall_distance(*pts[:3000].T),
         shapely.distance(shapely.points(pts[:3000]), shapely.multilinestrings(fp.wall_lines)),
         rtol=0, atol=1e-9)
+
+
+def _parallel_reference(fp, m, radius_m, room_radius_m):
+    """parallel_angle by brute force over all walls (numpy + shapely distances)."""
+    w = fp.walls
+    wd = np.arctan2(w[:, 3] - w[:, 1], w[:, 2] - w[:, 0])
+    lines = fp.wall_lines
+    rid = _first_room(fp.rooms, m[:, 2], m[:, 3])
+    member = fp.room_member
+    out = np.full(len(m), np.nan)
+    for k, (x0, y0, x1, y1) in enumerate(m):
+        if x0 == x1 and y0 == y1:
+            continue
+        dist = shapely.distance(shapely.Point(x1, y1), lines)
+        ok = fp.wall_ok.copy()
+        cand = ok & member[rid[k]] & (dist <= room_radius_m) if rid[k] >= 0 else ok & False
+        if not cand.any():
+            cand = ok & (dist <= radius_m)
+        if cand.any():
+            d = np.abs(np.arctan2(y1 - y0, x1 - x0) - wd[cand]) % np.pi
+            out[k] = np.minimum(d, np.pi - d).min()
+    return out
+
+
+def test_parallel_angle_matches_brute_force():
+    rng = np.random.default_rng(17)
+    c = rng.uniform(0, 40, (80, 2))
+    ang = rng.uniform(0, np.pi, 80)
+    ln = rng.uniform(0.1, 20, 80)
+    walls = np.c_[c, c + ln[:, None] * np.c_[np.cos(ang), np.sin(ang)]]
+    rooms = (("a", box(5, 5, 20, 20)), ("b", box(20, 5, 35, 12)), ("c", box(0, 25, 40, 40)))
+    walls = np.vstack([walls] + [_segs(p) for _, p in rooms])
+    fp = Floorplan(box(-5, -5, 45, 45), walls, rooms)
+    n = 1500
+    a = rng.uniform(-5, 45, (n, 2))
+    th = rng.uniform(0, 2 * np.pi, n)
+    m = np.c_[a, a + 0.7 * np.c_[np.cos(th), np.sin(th)]]
+    m[:20, 2:] = m[:20, :2]  # zero length
+    for rr in (np.inf, 6.0, 1.0):
+        got = fp.parallel_angle(*m.T, radius_m=4.0, room_radius_m=rr)
+        ref = _parallel_reference(fp, m, 4.0, rr)
+        assert np.array_equal(np.isnan(got), np.isnan(ref))
+        np.testing.assert_allclose(got[~np.isnan(got)], ref[~np.isnan(ref)], atol=1e-9)
+        assert 0.02 < np.isnan(got[20:]).mean() < 0.5  # some moves have no candidate wall
+
+
+def _segs(poly):
+    c = np.asarray(poly.exterior.coords)
+    return np.c_[c[:-1], c[1:]]
