@@ -9,7 +9,7 @@ truth at the step times, scaled by 1.02, rotated by 2 deg and jittered (sigma 0.
 which isolates the closures stage from the particle filter's run time and errors.
 A closure counts as true when the true positions of its two steps are within 1.5 m
 (also shown: 2.5 m);
-"before validation" maps every candidate, valid or not, to step closures.
+"before validation" is the stage's ``closures_all`` table (every candidate mapped to steps).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from pfsurvey.closures.dtw import obe_dtw  # noqa: E402
-from pfsurvey.closures.mapping import map_closures  # noqa: E402
+from pfsurvey.closures.evaluate import count_true_false  # noqa: E402
 from pfsurvey.config import ClosuresConfig, StepsConfig  # noqa: E402
 from pfsurvey.io.building import read_sensor, read_truth, walk_dir  # noqa: E402
 from pfsurvey.tasks.closures import closures as closures_stage  # noqa: E402
@@ -50,13 +50,6 @@ class _Ctx:
 def _truth_at(truth: pd.DataFrame, t_ms: np.ndarray) -> np.ndarray:
     tt = truth["t_ms"].to_numpy(float)
     return np.column_stack([np.interp(t_ms, tt, truth["x_m"]), np.interp(t_ms, tt, truth["y_m"])])
-
-
-def _true_false(cl: pd.DataFrame, txy: np.ndarray, tol: float) -> tuple[int, int]:
-    if len(cl) == 0:
-        return 0, 0
-    d = np.hypot(*(txy[cl["step"]] - txy[cl["partner_step"]]).T)
-    return int((d <= tol).sum()), int((d > tol).sum())
 
 
 def bench_stage(seed: int = 0) -> None:
@@ -104,53 +97,44 @@ def bench_stage(seed: int = 0) -> None:
                 out = closures_stage(ctx, cfg)
                 times.append(time.perf_counter() - t0)
             cl, cand = out["closures"], out["closure_candidates"]
-            # before validation: every candidate mapped to steps (same mapping rule)
-            before = _all_candidates_as_closures(out, tables, cfg)
+            before = out["closures_all"].drop_duplicates(["step", "partner_step"])
             print(f"[{label}] stage time: best {min(times):.3f} s, median {np.median(times):.3f} s;"
                   f" MSPs {len(out['msps'])}, candidates {len(cand)} (valid {int(cand['valid'].sum())});"
                   f" rejected by {ctx.notes['rejected_by']}")
             for tol in (1.5, 2.5):
-                tb, fb = _true_false(before, txy, tol)
-                ta, fa = _true_false(cl, txy, tol)
+                tb, fb = count_true_false(before, truth, tol)
+                ta, fa = count_true_false(cl, truth, tol)
                 print(f"[{label}] true = within {tol} m: before validation true {tb}, false {fb}"
                       f" (ratio {tb / max(tb + fb, 1):.2f}); after: true {ta}, false {fa}"
                       f" (ratio {ta / max(ta + fa, 1):.2f})")
 
 
-def _all_candidates_as_closures(out, tables, cfg) -> pd.DataFrame:
-    """Step closures of every candidate, ignoring validation (approximate: uses the
-    candidate's start/end times as a linear time map)."""
-    st = tables[("pf1", "pf1")]["t_ms"].to_numpy(float)
-    rows = []
-    for r in out["closure_candidates"].itertuples():
-        later = np.array([r.n_start_ms, r.n_end_ms], float)
-        earlier = np.array([r.m_start_ms, r.m_end_ms], float)
-        msp = out["msps"].iloc[r.msp]
-        if msp.b_start > msp.b_end:  # anti-parallel: N's start matches M's end
-            earlier = earlier[::-1]
-        s, p, _ = map_closures(st, later, earlier, cfg.msp_min_sep_steps)
-        rows += list(zip(s, p))
-    return pd.DataFrame(rows, columns=["step", "partner_step"]).drop_duplicates()
+def _best_of(fn, k: int = 7) -> float:
+    best = float("inf")
+    for _ in range(k):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
 
 
 def bench_dtw() -> None:
+    """Best-of-7 wall time of one alignment (random-walk sequences, 1 feature)."""
     import dtw as dtw_python
 
     rng = np.random.default_rng(0)
     for n, m in [(100, 300), (300, 900), (600, 1500)]:
         q = rng.normal(size=n).cumsum()
         r = rng.normal(size=m).cumsum()
-        obe_dtw(q, r)
-        t0 = time.perf_counter()
-        k = 5
-        for _ in range(k):
-            a = obe_dtw(q, r)
-        tn = (time.perf_counter() - t0) / k
-        t0 = time.perf_counter()
-        for _ in range(k):
-            b = dtw_python.dtw(q, r, step_pattern=dtw_python.asymmetric, open_begin=True,
-                               open_end=True)
-        tp = (time.perf_counter() - t0) / k
+        a = obe_dtw(q, r)  # compiled (or loaded from the numba cache) here
+
+        def oracle():
+            return dtw_python.dtw(q, r, step_pattern=dtw_python.asymmetric, open_begin=True,
+                                  open_end=True)
+
+        b = oracle()
+        tn = _best_of(lambda: obe_dtw(q, r))
+        tp = _best_of(oracle)
         same = a.distance == b.distance and np.array_equal(a.index2, b.index2)
         print(f"DTW {n}x{m}: numba {tn * 1e3:.2f} ms, dtw-python {tp * 1e3:.2f} ms,"
               f" speed-up {tp / tn:.1f}x, identical={same}")

@@ -57,9 +57,12 @@ def detect_closures(step_ids: np.ndarray, step_t_ms: np.ndarray, step_xy: np.nda
 
     Returns
     -------
-    dict with DataFrames ``closures`` (`CLOSURE_COLUMNS`), ``closure_candidates``
-    (`CANDIDATE_COLUMNS`, one row per warping-path piece, ``rejected_by`` empty when
-    valid) and ``msps`` (`MSP_COLUMNS`, trajectory row indices).
+    dict with DataFrames ``closures`` (`CLOSURE_COLUMNS`, validated, one row per
+    (step, partner_step)), ``closures_all`` (the step closures of every candidate,
+    before validation, with a ``valid`` column: the paper's "before" counts),
+    ``closure_candidates`` (`CANDIDATE_COLUMNS`, one row per warping-path piece,
+    ``rejected_by`` empty when valid) and ``msps`` (`MSP_COLUMNS`, trajectory row
+    indices).
     """
     step_ids = np.asarray(step_ids, dtype=np.int64)
     st = np.asarray(step_t_ms, dtype=np.float64)
@@ -106,18 +109,17 @@ def detect_closures(step_ids: np.ndarray, step_t_ms: np.ndarray, step_xy: np.nda
                 "dtw_norm_dist": res.normalized_distance,
                 "valid": v.valid, "rejected_by": v.rejected_by,
             })
-            if not v.valid:
-                continue
             later, partner, _ = map_closures(st, t[n_s], t[m_s], cfg.msp_min_sep_steps)
             for k, p in zip(later, partner):
                 closures.append({"step": step_ids[k], "partner_step": step_ids[p],
                                  "t_ms": round(st[k]), "partner_t_ms": round(st[p]),
-                                 "candidate": cid})
-    cl = _frame(closures, CLOSURE_COLUMNS, {"step": "int64", "partner_step": "int64",
-                                            "t_ms": "int64", "partner_t_ms": "int64",
-                                            "candidate": "int64"})
-    cl = (cl.drop_duplicates(["step", "partner_step"]).sort_values(["step", "partner_step"],
-                                                                    kind="stable")
+                                 "candidate": cid, "valid": v.valid})
+    every = _frame(closures, CLOSURE_COLUMNS + ["valid"],
+                   {"step": "int64", "partner_step": "int64", "t_ms": "int64",
+                    "partner_t_ms": "int64", "candidate": "int64", "valid": "bool"})
+    every = (every.sort_values(["step", "partner_step"], kind="stable")
+             .reset_index(drop=True))
+    cl = (every.loc[every["valid"], CLOSURE_COLUMNS].drop_duplicates(["step", "partner_step"])
           .reset_index(drop=True))
     cd = _frame(cands, CANDIDATE_COLUMNS, {
         "candidate": "int64", "msp": "int64", "n_start_ms": "int64", "n_end_ms": "int64",
@@ -125,4 +127,4 @@ def detect_closures(step_ids: np.ndarray, step_t_ms: np.ndarray, step_xy: np.nda
         "len_m_m": "float64", "mean_dist_m": "float64", "var_dist_m2": "float64",
         "dtw_norm_dist": "float64", "valid": "bool", "rejected_by": "str"})
     ms = _frame([vars(m) for m in msps], MSP_COLUMNS, {c: "int64" for c in MSP_COLUMNS})
-    return {"closures": cl, "closure_candidates": cd, "msps": ms}
+    return {"closures": cl, "closures_all": every, "closure_candidates": cd, "msps": ms}

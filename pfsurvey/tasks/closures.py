@@ -9,7 +9,10 @@ Outputs (tables):
 ``closures``
     The PDR loop closures PF2 weighs: step (the later step), partner_step (the earlier
     one), t_ms, partner_t_ms (their end times, ms) and candidate (row of
-    ``closure_candidates`` it came from).
+    ``closures_all``
+    The step closures of every candidate before validation (same columns plus
+    ``valid``), for the paper's before/after-validation counts.
+``closure_candidates`` it came from).
 ``closure_candidates``
     One row per warping-path piece, valid or not, with its lengths, matched-distance
     mean and variance, and ``rejected_by`` (the first failing rule, empty when valid):

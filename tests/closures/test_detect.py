@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 
 from pfsurvey.closures.detect import CANDIDATE_COLUMNS, CLOSURE_COLUMNS, detect_closures
+from pfsurvey.closures.evaluate import closure_truth_distance, count_true_false
 from pfsurvey.closures.magnetic import mag_features, resample_bins
 from pfsurvey.config import ClosuresConfig
 
@@ -42,6 +43,17 @@ def test_components_closures_are_true(seed):
     assert set(cand.loc[~cand["valid"], "rejected_by"]) <= {"length", "ratio", "mean_dist", "var_dist"}
     assert (cand.loc[cand["valid"], "rejected_by"] == "").all()
     assert set(cl["candidate"]) <= set(cand.loc[cand["valid"], "candidate"])
+    every = out["closures_all"]
+    assert len(every) > len(cl) and (~every["valid"]).any()
+    valid_pairs = set(map(tuple, every.loc[every["valid"], ["step", "partner_step"]].to_numpy()))
+    assert valid_pairs == set(map(tuple, cl[["step", "partner_step"]].to_numpy()))
+    assert set(every.loc[every["valid"], "candidate"]) <= set(cand.loc[cand["valid"], "candidate"])
+    # post-hoc truth, as the evaluation counts it
+    truth = pd.DataFrame({"t_ms": w.step_t_ms, "x_m": w.true_xy[:, 0], "y_m": w.true_xy[:, 1]})
+    np.testing.assert_allclose(closure_truth_distance(cl, truth), d)
+    assert count_true_false(cl, truth) == (len(cl), 0)
+    t_all, f_all = count_true_false(every, truth)
+    assert t_all + f_all == len(every) and t_all >= len(cl)
 
 
 def test_magnitude_closures_mostly_true():
@@ -116,7 +128,7 @@ def test_stage_on_synthetic_walk():
     ctx = _Ctx({("pf1", "pf1"): pf1, ("ingest", "mag"): mag, ("ingest", "accel"): acc,
                 ("steps", "steps"): steps})
     out = closures(ctx, ClosuresConfig(mag_features="components"))
-    assert set(out) == {"closures", "closure_candidates", "msps"}
+    assert set(out) == {"closures", "closures_all", "closure_candidates", "msps"}
     cl = out["closures"]
     d = np.hypot(*(w.true_xy[cl["step"]] - w.true_xy[cl["partner_step"]]).T)
     assert len(cl) >= 40 and d.max() < 1.5
