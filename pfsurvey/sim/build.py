@@ -83,7 +83,8 @@ def simulate_walk(floor: SimFloor, aps: AccessPoints, seed: int, walk_index: int
     lay = floor.layout
     length = duration_s * cfg.speed_max_ms * 1.15 + 60.0
     route = plan_route(lay, floor.graph, stream(seed, "route", fi, k), k, n_walks, length, cfg)
-    traj = walk_route(route, duration_s, rate_hz, stream(seed, "walk", fi, k), cfg)
+    traj = walk_route(route, duration_s, rate_hz, stream(seed, "walk", fi, k), cfg,
+                      furniture=lay.furniture)
     pose = draw_pose(traj, rate_hz, stream(seed, "pose", fi, k), cfg)
     accel, gyro, info = imu(traj, pose, rate_hz, stream(seed, "imu", fi, k), cfg)
     mag = magnetometer(floor.mag, traj.xy, pose, stream(seed, "magnoise", fi, k), cfg)
@@ -106,7 +107,8 @@ def simulate_walk(floor: SimFloor, aps: AccessPoints, seed: int, walk_index: int
                                 "length_m": traj.step_len_m})
     h0 = float(np.angle(np.exp(1j * traj.heading[0])))
     extra = {"true_steps": int(len(traj.step_t_s)), "step_length_m": round(float(traj.step_len_m.mean()), 4),
-             "cadence_hz": round(traj.cadence_hz, 4), "route_m": round(float(route.length_m), 2),
+             "cadence_hz": round(traj.cadence_hz, 4),
+             "speed_ms": round(traj.step_length0_m * traj.cadence_hz, 4), "route_m": round(float(route.length_m), 2),
              "pitch_deg": round(pose.pitch_deg, 3), "roll_deg": round(pose.roll_deg, 3),
              "gyro_bias_start_degs": round(info["gyro_bias_start_degs"], 4),
              "gyro_bias_end_degs": round(info["gyro_bias_end_degs"], 4)}

@@ -29,6 +29,7 @@ from pfsurvey.sim.navgraph import NavGraph
 __all__ = ["Route", "Trajectory", "plan_route", "walk_route", "ou_process"]
 
 DOOR_CORNER_M = 0.15
+UTURN_M = 0.15
 
 
 @dataclass(frozen=True)
@@ -256,6 +257,12 @@ def _round_corners(route: Route, cfg: SimConfig, ds: float = 0.05):
         d = min(rmax, 0.45 * lin, 0.45 * lout)
         if cosang > 0.9998 or d < 1e-3:
             out.append(v[None])
+        elif cosang < -0.95 and not route.door[i]:
+            # turning round: a small semicircle (radius UTURN_M) instead of a cusp
+            tight[i] = True
+            nrm = np.array([-uin[1], uin[0]])
+            phi = np.linspace(0.0, np.pi, 13)[:, None]
+            out.append(v + UTURN_M * (nrm * (1 - np.cos(phi)) + uin * np.sin(phi)))
         else:
             tight[i] = d < 0.35 or cosang < -0.5
             pin, pout = v - d * uin, v + d * uout
@@ -283,8 +290,11 @@ def _unwrap_heading(pts: np.ndarray) -> np.ndarray:
 
 
 def walk_route(route: Route, duration_s: float, rate_hz: int, rng: np.random.Generator,
-               cfg: SimConfig | None = None, start_pause_s: float | None = None) -> Trajectory:
+               cfg: SimConfig | None = None, start_pause_s: float | None = None,
+               furniture: np.ndarray | None = None) -> Trajectory:
     """Walk ``route`` for ``duration_s`` seconds, sampled at ``rate_hz``.
+
+    ``furniture`` (k, 3: cx, cy, radius, m) damps the sideways drift near tables.
 
     Raises
     ------
@@ -303,6 +313,11 @@ def walk_route(route: Route, duration_s: float, rate_hz: int, rng: np.random.Gen
         near = np.minimum(np.abs(s - s_tight[np.clip(j - 1, 0, len(s_tight) - 1)]),
                           np.abs(s_tight[np.clip(j, 0, len(s_tight) - 1)] - s))
         off *= np.clip((near - 0.3) / 1.2, 0.0, 1.0)
+    if furniture is not None and len(furniture):
+        # no drift towards tables: fade it out within 0.3 m of the planned line's clearance
+        gap = np.min(np.hypot(base[:, None, 0] - furniture[None, :, 0], base[:, None, 1] - furniture[None, :, 1])
+                     - furniture[None, :, 2], axis=1)
+        off *= np.clip((gap - cfg.edge_clearance_m) / 0.3 + 0.2, 0.0, 1.0)
     tang = np.gradient(base, axis=0)
     tang = gaussian_filter1d(tang, 2.0, axis=0)
     tang /= np.maximum(np.hypot(tang[:, 0], tang[:, 1]), 1e-12)[:, None]
@@ -310,7 +325,7 @@ def walk_route(route: Route, duration_s: float, rate_hz: int, rng: np.random.Gen
     seg = np.hypot(*np.diff(pts, axis=0).T)
     S = np.r_[0.0, np.cumsum(seg)]
     s_map = lambda sb: np.interp(sb, s, S)  # noqa: E731  base arc length -> walked arc length
-    psi = gaussian_filter1d(_unwrap_heading(pts), 3.0)
+    psi = gaussian_filter1d(_unwrap_heading(pts), 5.0, mode="nearest")
 
     # gait parameters of this walk
     L0 = rng.uniform(cfg.step_length_min_m + 0.02, cfg.step_length_max_m - 0.03)

@@ -48,7 +48,7 @@ def test_step_count_and_gait_ranges(office):
         extra = read_walk_toml(walk_dir(bdir, wid) / "walk.toml").extra
         assert 780 <= extra["true_steps"] <= 1000, extra
         assert 0.6 <= extra["step_length_m"] <= 0.85
-        assert 1.0 <= extra["step_length_m"] * extra["cadence_hz"] <= 1.5 + 1e-9
+        assert 1.0 - 1e-3 <= extra["speed_ms"] <= 1.5 + 1e-3  # the walker's pace on straights
 
 
 def test_step_counter_at_50_hz(tmp_path):

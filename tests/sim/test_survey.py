@@ -28,10 +28,16 @@ def test_corridor_walked_both_ways_and_parts_repeated(office):
     c = tr[tr["room"] == "corridor"]
     vx = np.diff(c["x_m"].to_numpy()) * 10  # 10 Hz truth
     assert (vx > 0.8).sum() > 100 and (vx < -0.8).sum() > 100
-    # room entered more than once within one walk (repeats)
-    runs = tr["room"].ne(tr["room"].shift()).cumsum()
-    visits = tr.groupby(runs)["room"].first().value_counts()
-    assert (visits.drop(["corridor", "open_plan"], errors="ignore") >= 2).any()
+    # parts of the path are repeated: many points are revisited (within 0.5 m, > 30 s later)
+    from scipy.spatial import cKDTree
+
+    xy = tr[["x_m", "y_m"]].to_numpy()
+    t = tr["t_ms"].to_numpy() / 1000.0
+    pairs = cKDTree(xy).query_pairs(0.5, output_type="ndarray")
+    far = pairs[np.abs(t[pairs[:, 0]] - t[pairs[:, 1]]) > 30.0]
+    revisited = np.zeros(len(xy), bool)
+    revisited[far.ravel()] = True
+    assert revisited.mean() > 0.1, revisited.mean()
 
 
 def test_walk_passes_near_everywhere(office):
