@@ -85,7 +85,9 @@ def publish_fingerprints(art_root: str | Path, building: str, tables: dict[str, 
     validate_id(building, "building", art_root)
     base = Path(art_root) / "fingerprints"
     vroot = base / ".versions" / building
-    version = time.strftime("%Y%m%dT%H%M%S", time.gmtime()) + "-" + uuid.uuid4().hex[:8]
+    ns = time.time_ns()
+    version = (time.strftime("%Y%m%dT%H%M%S", time.gmtime(ns // 10**9))
+               + f".{ns % 10**9:09d}-{uuid.uuid4().hex[:8]}")  # sorts by time
     tmp = vroot / f".tmp-{version}"
     final = vroot / version
     prov = tables.get("provenance")
@@ -114,7 +116,8 @@ def publish_fingerprints(art_root: str | Path, building: str, tables: dict[str, 
         os.replace(tmp_link, link)
     old = sorted(p for p in vroot.iterdir() if p.is_dir() and not p.name.startswith("."))
     for p in old[:-max(1, keep_versions)]:
-        shutil.rmtree(p, ignore_errors=True)
+        if p != final:
+            shutil.rmtree(p, ignore_errors=True)
     return final
 
 
