@@ -14,7 +14,7 @@ coordinates in the same order (``cell_segs[p] == walls[cell_walls[p]]``, read se
 the query). A wall is registered in a superset of the cells it passes through (strips along
 its major axis, widened by a margin far above rounding error); a move is looked up in every
 cell of its bounding box (or, when that box spans more than 4 cells, in the same kind of
-superset), with the same monotone cell function ``floor((x - gx0) / cell_m)``. Any common
+superset), with the same monotone cell function ``floor((x - gx0) * (1 / cell_m))``. Any common
 point of a move and a wall is then in a cell both visit, which is what makes the query exact.
 
 Calling the kernels from another jitted function
@@ -212,8 +212,9 @@ def build_wall_grid(walls: np.ndarray, cell_m: float, bounds=None):
 def _cell_range(lo, hi, g0, cell_m, n):
     # Cells [a, b] (clamped to [0, n - 1]) of the interval [lo, hi]. Walls are registered
     # and moves looked up with this same monotone function, which is all exactness needs.
-    fa = math.floor((lo - g0) / cell_m)
-    fb = math.floor((hi - g0) / cell_m)
+    inv = 1.0 / cell_m  # loop-invariant once inlined: hoisted out of the callers' loops
+    fa = math.floor((lo - g0) * inv)
+    fb = math.floor((hi - g0) * inv)
     a = 0 if not fa > 0.0 else (int(fa) if fa < n else n)
     b = -1 if not fb >= 0.0 else (int(fb) if fb < n - 1 else n - 1)
     return a, b
@@ -537,8 +538,8 @@ def nearest_wall_kernel(x, y, walls, cell_start, cell_walls, cell_segs, gx0, gy0
         px = x[k]
         py = y[k]
         best = math.inf
-        fi = math.floor((px - gx0) / cell_m)
-        fj = math.floor((py - gy0) / cell_m)
+        fi = math.floor((px - gx0) * (1.0 / cell_m))
+        fj = math.floor((py - gy0) * (1.0 / cell_m))
         if not (fi >= 0 and fi < nx and fj >= 0 and fj < ny):
             for w in range(m):
                 dd = point_segment_distance(px, py, walls[w, 0], walls[w, 1], walls[w, 2],
@@ -579,8 +580,9 @@ def raster_lookup_kernel(x, y, labels, rx0, ry0, rcell_m, rnx, rny, outside, out
     ``labels`` is a flat (rny * rnx,) int array, row-major (row = y).
     """
     for k in range(x.shape[0]):
-        fi = math.floor((x[k] - rx0) / rcell_m)
-        fj = math.floor((y[k] - ry0) / rcell_m)
+        # the same cell function as `_cell_range`, which registered the boundaries
+        fi = math.floor((x[k] - rx0) * (1.0 / rcell_m))
+        fj = math.floor((y[k] - ry0) * (1.0 / rcell_m))
         if fi >= 0 and fi < rnx and fj >= 0 and fj < rny:
             out[k] = labels[int(fj) * rnx + int(fi)]
         else:
