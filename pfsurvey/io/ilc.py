@@ -41,11 +41,14 @@ from __future__ import annotations
 
 import hashlib
 import logging
+import multiprocessing
 import os
 import shutil
+import threading
 import time
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from itertools import chain
 from pathlib import Path
@@ -59,6 +62,7 @@ from pfsurvey.config import IngestConfig
 from pfsurvey.errors import InputError
 from pfsurvey.floorplan.geojson import read_floorplan, write_floorplan
 from pfsurvey.io.building import (
+    WIFI_COLUMNS,
     BuildingMeta,
     WalkMeta,
     floor_dir as building_floor_dir,
@@ -94,8 +98,6 @@ KEPT_TYPES: dict[str, int] = {
     "TYPE_WAYPOINT": 4,
 }
 _IMU = {"accel": "TYPE_ACCELEROMETER", "gyro": "TYPE_GYROSCOPE", "mag": "TYPE_MAGNETIC_FIELD"}
-
-WIFI_COLUMNS = ["t_ms", "scan_t_ms", "bssid", "ssid", "rssi_dbm", "freq_mhz"]
 
 
 @dataclass(frozen=True)
@@ -313,7 +315,7 @@ def _parse(path: Path, max_bad_line_share: float, warn_lines: int) -> IlcTrace:
     bad: list[int] = []
     n_meta = 0  # header and blank lines
     kept_nf = KEPT_TYPES.get
-    # The hot loop: one split per line, kept records first; the rare cases at the end.
+    # The hot loop (most of the parse time): kept records first, the rare cases at the end.
     for ln, line in enumerate(lines, 1):
         head = line.split("\t", 2)  # the skipped majority is never split further
         if len(head) > 1:
@@ -632,6 +634,9 @@ def import_ilc(floor_dir: str | Path, bdir: str | Path, building_id: str | None 
     imported: list[str] = []
     failed: list[tuple[str, str]] = []
     warnings: list[str] = []
+    if not traces:
+        warnings.append(f"{floor_dir / 'path_data_files'}: no trace files (*.txt)")
+        log.warning(warnings[-1])
     if walks is not None:
         wanted = list(dict.fromkeys(walks))
         by_stem = {p.stem: p for p in traces}
@@ -660,13 +665,20 @@ def import_ilc(floor_dir: str | Path, bdir: str | Path, building_id: str | None 
         if progress is not None:
             progress(len(results), len(jobs), res.walk)
 
-    if n_workers > 1 and len(jobs) > 1:
-        with ProcessPoolExecutor(max_workers=n_workers) as ex:
-            for res in ex.map(_import_one_star, jobs, chunksize=1):
-                _done(res)
-    else:
-        for job in jobs:
-            _done(_import_one(*job))
+    # Processes only by fork: spawning costs seconds of imports per worker, and fork is
+    # unsafe once the caller runs threads (e.g. inside Dask), so then work in-process.
+    if n_workers > 1 and len(jobs) > 1 and threading.active_count() == 1:
+        try:
+            ctx = multiprocessing.get_context("fork")
+            with ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx) as ex:
+                for res in ex.map(_import_one_star, jobs, chunksize=1):
+                    _done(res)
+        except BrokenProcessPool as exc:  # a worker died (e.g. out of memory)
+            warnings.append(f"worker process died ({exc}); importing the remaining "
+                            f"{len(jobs) - len(results)} walks in-process")
+            log.warning(warnings[-1])
+    for job in jobs[len(results):]:
+        _done(_import_one(*job))
 
     walkable = geom.walkable
     old_floor = dict(existing.walks) if existing else {}

@@ -492,3 +492,25 @@ def test_import_uses_the_config_share(tmp_path):
     rep = import_ilc(floor, tmp_path / "b2", workers=1, cfg=IngestConfig(max_bad_line_share=0.05))
     assert rep.imported == [SMALL] and rep.n_bad_lines == 30
     assert read_walk_toml(tmp_path / "b2" / "walks" / SMALL / "walk.toml").extra["n_bad_lines"] == 30
+
+
+def test_dead_worker_process_falls_back_in_process(tmp_path, monkeypatch):
+    """A worker killed mid-walk (e.g. out of memory) costs time, not walks."""
+    import os
+
+    import pfsurvey.io.ilc as ilc
+
+    parent = os.getpid()
+    real = ilc._import_one
+
+    def dies_in_worker(path, *args):
+        if os.getpid() != parent and path.stem == F1_WALKS[1]:
+            os._exit(3)
+        return real(path, *args)
+
+    monkeypatch.setattr(ilc, "_import_one", dies_in_worker)
+    rep = import_ilc(F1, tmp_path / "b", workers=2)
+    assert any("worker process died" in w for w in rep.warnings)
+    assert sorted(rep.imported) == F1_WALKS and rep.failed == []
+    for w in F1_WALKS:
+        _check_walk(tmp_path / "b", w, "F1", F1)
