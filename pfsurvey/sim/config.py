@@ -29,7 +29,7 @@ class SimConfig:
     cadence_max_hz: float = 1.8
     step_length_jitter: float = 0.05
     step_time_jitter: float = 0.04
-    turn_slowdown: float = 0.15
+    turn_slowdown: float = 0.25
     start_pause_s: float = 4.0
     room_pause_prob: float = 0.5
     pause_min_s: float = 2.0

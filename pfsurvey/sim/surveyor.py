@@ -11,7 +11,8 @@ rooms and every corridor is walked both ways.
 Kinematics: corners are rounded (quadratic Bezier, ``corner_radius_m``), the walker
 drifts smoothly sideways (``lateral_sd_m``, tapered to zero at doors), steps have a
 per-walk length in [0.6, 0.85] m and cadence chosen so the speed is 1.0-1.5 m/s, with
-per-step jitter and slower, shorter steps in turns; pauses stand still.
+per-step jitter and slower, shorter steps in turns; pauses stand still; starts and stops
+take about a second (the walked distance is smoothed in time).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ __all__ = ["Route", "Trajectory", "plan_route", "walk_route", "ou_process"]
 
 DOOR_CORNER_M = 0.15
 UTURN_M = 0.15
+SPEED_SMOOTH_S = 0.25
 
 
 @dataclass(frozen=True)
@@ -100,10 +102,13 @@ def _room_loop(layout: FloorLayout, k: int, rng: np.random.Generator, cfg: SimCo
     left, right = np.array([x0 + r, ye]), np.array([x1 - r, ye])
     fl, fr = np.array([x0 + r, yf]), np.array([x1 - r, yf])
     loop = [left, fl, fr, right] if rng.random() < 0.5 else [right, fr, fl, left]
-    pts = [inside] + loop + [inside]
-    pause = np.zeros(len(pts))
+    pause = np.zeros(4)
     if rng.random() < cfg.room_pause_prob:
-        pause[rng.choice([2, 3])] = rng.uniform(cfg.pause_min_s, cfg.pause_max_s)
+        pause[rng.choice([1, 2])] = rng.uniform(cfg.pause_min_s, cfg.pause_max_s)
+    # a door next to a corner: cut that corner instead of a jog of a few decimetres
+    keep = [np.hypot(*(loop[0] - inside)) >= 0.8, True, True, np.hypot(*(loop[3] - inside)) >= 0.8]
+    pts = [inside] + [p for p, k in zip(loop, keep) if k] + [inside]
+    pause = np.r_[0.0, pause[keep], 0.0]
     return np.array(pts), pause
 
 
@@ -248,6 +253,7 @@ def _round_corners(route: Route, cfg: SimConfig, ds: float = 0.05):
     out = [P[:1]]
     vert_s_idx = np.zeros(len(P), dtype=np.int64)
     tight = np.zeros(len(P), bool)
+    total = 1
     for i in range(1, len(P) - 1):
         a, v, c = P[i - 1], P[i], P[i + 1]
         lin, lout = np.hypot(*(v - a)), np.hypot(*(c - v))
@@ -268,9 +274,10 @@ def _round_corners(route: Route, cfg: SimConfig, ds: float = 0.05):
             pin, pout = v - d * uin, v + d * uout
             t = np.linspace(0.0, 1.0, 9)[:, None]
             out.append((1 - t) ** 2 * pin + 2 * t * (1 - t) * v + t ** 2 * pout)
-        vert_s_idx[i] = sum(len(o) for o in out) - 1 - (len(out[-1]) // 2)
+        total += len(out[-1])
+        vert_s_idx[i] = total - 1 - (len(out[-1]) // 2)
     out.append(P[-1:])
-    vert_s_idx[-1] = sum(len(o) for o in out) - 1
+    vert_s_idx[-1] = total
     Q = np.vstack(out)
     seg = np.hypot(*np.diff(Q, axis=0).T)
     keep = np.r_[True, seg > 1e-9]
@@ -344,11 +351,11 @@ def walk_route(route: Route, duration_s: float, rate_hz: int, rng: np.random.Gen
     while t < duration_s:
         if pos + L0 > S_end:
             raise ValueError("route too short for the walk duration")
-        turn = min(abs(float(np.interp(pos + L0, S, psi) - np.interp(pos, S, psi))), 1.5)
+        turn = min(abs(float(np.interp(pos + L0, S, psi) - np.interp(pos, S, psi))), np.pi)
         nr = n_rand[nstep % len(n_rand)]
-        L = float(np.clip(L0 * (1 + cfg.step_length_jitter * nr[0]) * (1 - cfg.turn_slowdown * turn),
+        L = float(np.clip(L0 * (1 + cfg.step_length_jitter * nr[0]) * (1 - 0.5 * cfg.turn_slowdown * turn),
                           cfg.step_length_min_m, cfg.step_length_max_m))
-        T = T0 * (1 + cfg.step_time_jitter * nr[1]) * (1 + 0.5 * cfg.turn_slowdown * turn)
+        T = T0 * (1 + cfg.step_time_jitter * nr[1]) * (1 + cfg.turn_slowdown * turn)
         pos += L
         t += T
         nstep += 1
@@ -367,7 +374,8 @@ def walk_route(route: Route, duration_s: float, rate_hz: int, rng: np.random.Gen
 
     n = int(round(duration_s * rate_hz))
     ts = np.arange(n) / rate_hz
-    st = np.interp(ts, ev_t, ev_s)
+    # smooth the walked distance in time so that starts and stops take about a second
+    st = gaussian_filter1d(np.interp(ts, ev_t, ev_s), SPEED_SMOOTH_S * rate_hz, mode="nearest")
     xy = np.column_stack([np.interp(st, S, pts[:, 0]), np.interp(st, S, pts[:, 1])])
     heading = np.interp(st, S, psi)
     phase = np.interp(ts, ev_t, ev_n)
