@@ -35,9 +35,14 @@ QuietOpt = typer.Option(False, "--quiet", "-q", help="No progress output.")
 
 
 def _setup_logging() -> None:
-    if not logging.getLogger().handlers:
-        logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(message)s",
-                            stream=sys.stderr)
+    root = logging.getLogger()
+    if not root.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        # distributed sets its own loggers to INFO; only warnings reach the user
+        handler.setLevel(logging.WARNING)
+        handler.setFormatter(logging.Formatter("%(levelname)s %(message)s"))
+        root.addHandler(handler)
+        root.setLevel(logging.WARNING)
 
 
 def _config(config: Optional[List[Path]], sets: Optional[List[str]]):

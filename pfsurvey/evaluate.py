@@ -73,30 +73,19 @@ def _room_accuracy(est: pd.DataFrame, truth: pd.DataFrame, fp) -> float | None:
 
 def _closure_counts(store: ArtefactStore, rec: dict | None, truth: pd.DataFrame,
                     kind: str) -> dict[str, Any]:
+    """Step-level loop closures true/false after validation (``closures``) and before
+    (``closures_all``: every candidate's closures), against dense truth."""
+    from pfsurvey.closures.evaluate import count_true_false
+
     out: dict[str, Any] = {"closures_true": None, "closures_false": None,
-                           "candidates_true": None, "candidates_false": None}
+                           "closures_true_before": None, "closures_false_before": None}
     if rec is None or kind != "dense":
         return out
     d = store.dir_for("closures", rec["key"])
-    tt = truth["t_ms"].to_numpy(float)
-    tx, ty = truth["x_m"].to_numpy(), truth["y_m"].to_numpy()
-
-    def true_dist(t1, t2):
-        x1, y1 = _interp_xy(tt, tx, ty, np.asarray(t1, float))
-        x2, y2 = _interp_xy(tt, tx, ty, np.asarray(t2, float))
-        return np.hypot(x1 - x2, y1 - y2)
-
-    if (d / "closures.parquet").exists():
-        c = pd.read_parquet(d / "closures.parquet")
-        ok = true_dist(c["t_ms"], c["partner_t_ms"]) <= CLOSURE_TRUE_M if len(c) else np.zeros(0, bool)
-        out["closures_true"], out["closures_false"] = int(ok.sum()), int((~ok).sum())
-    if (d / "closure_pairs.parquet").exists():
-        p = pd.read_parquet(d / "closure_pairs.parquet")  # dense matched pairs, all candidates
-        if len(p):
-            ok = true_dist(p["t_ms"], p["partner_t_ms"]) <= CLOSURE_TRUE_M
-            cand = pd.DataFrame({"candidate": p["candidate"], "ok": ok}).groupby("candidate")["ok"].mean()
-            out["candidates_true"] = int((cand >= 0.5).sum())
-            out["candidates_false"] = int((cand < 0.5).sum())
+    for table, suffix in (("closures", ""), ("closures_all", "_before")):
+        if (d / f"{table}.parquet").exists():
+            t, f = count_true_false(pd.read_parquet(d / f"{table}.parquet"), truth, CLOSURE_TRUE_M)
+            out[f"closures_true{suffix}"], out[f"closures_false{suffix}"] = t, f
     return out
 
 
@@ -166,8 +155,8 @@ def evaluate(art: str | Path) -> dict[str, list[dict[str, Any]]]:
                          "room_accuracy": _room_accuracy(est, truth, fps[(b, f)])
                          if kind == "dense" else None,
                          "seconds": seconds}
-                entry.update(closures if meth == "pf2" or (meth == "pf1" and "pf2" not in stages)
-                             else {"closures_true": None, "closures_false": None})
+                entry.update(closures if meth in ("pf1", "pf2")
+                             else {k: None for k in closures})
                 walks_out.append(entry)
     floors_out = []
     for (b, f), stages in sorted(floors.items()):

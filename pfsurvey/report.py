@@ -106,7 +106,7 @@ def _walk_figures(outdir: Path, name: str, stages: dict[str, dict], store: Artef
     cl_rec = stages.get("closures")
     pf1 = _table(store, stages.get("pf1"), "pf1")
     if cl_rec is not None and pf1 is not None and cl_rec["status"] in ("ok", "cached"):
-        pairs = _table(store, cl_rec, "closure_pairs")
+        pairs = _table(store, cl_rec, "closures_all")
         cands = _table(store, cl_rec, "closure_candidates")
         closures = _table(store, cl_rec, "closures")
         fig, axes = plt.subplots(1, 2, figsize=(14, 5))
