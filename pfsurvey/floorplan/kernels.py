@@ -201,8 +201,9 @@ def build_wall_grid(walls: np.ndarray, cell_m: float, bounds=None):
             bounds = (0.0, 0.0, cell_m, cell_m)
     minx, miny, maxx, maxy = (float(b) for b in bounds)
     gx0, gy0 = minx - 0.5 * cell_m, miny - 0.5 * cell_m
-    nx = max(1, int(math.floor((maxx - gx0) / cell_m)) + 1)
-    ny = max(1, int(math.floor((maxy - gy0) / cell_m)) + 1)
+    # one spare column/row: the kernels' cell function must map every wall point inside
+    nx = max(1, int(math.floor((maxx - gx0) / cell_m)) + 2)
+    ny = max(1, int(math.floor((maxy - gy0) / cell_m)) + 2)
     cell_start, cell_walls = _fill_grid(walls, gx0, gy0, float(cell_m), nx, ny)
     cell_segs = np.ascontiguousarray(walls[cell_walls]).reshape(-1, 4)
     return gx0, gy0, nx, ny, cell_start, cell_walls, cell_segs
@@ -212,9 +213,10 @@ def build_wall_grid(walls: np.ndarray, cell_m: float, bounds=None):
 def _cell_range(lo, hi, g0, cell_m, n):
     # Cells [a, b] (clamped to [0, n - 1]) of the interval [lo, hi]. Walls are registered
     # and moves looked up with this same monotone function, which is all exactness needs.
+    # np.floor stays a float (numba's math.floor returns int64, which overflows far away)
     inv = 1.0 / cell_m  # loop-invariant once inlined: hoisted out of the callers' loops
-    fa = math.floor((lo - g0) * inv)
-    fb = math.floor((hi - g0) * inv)
+    fa = np.floor((lo - g0) * inv)
+    fb = np.floor((hi - g0) * inv)
     a = 0 if not fa > 0.0 else (int(fa) if fa < n else n)
     b = -1 if not fb >= 0.0 else (int(fb) if fb < n - 1 else n - 1)
     return a, b
@@ -223,10 +225,12 @@ def _cell_range(lo, hi, g0, cell_m, n):
 @_jit
 def _seg_cells(x0, y0, x1, y1, gx0, gy0, cell_m, nx, ny, buf):
     """Write into ``buf`` the flat indices of a superset of the grid cells the segment
-    passes through (in `_cell_range`'s cell function); return how many.
+    passes through (in `_cell_range`'s cell function); return how many, or -1 when they do
+    not fit in ``buf`` (then use the segment's bounding-box cells instead).
 
     Strips along the major axis; in each, the cells covering the segment's extent there,
-    widened by a margin far above rounding error. ``buf`` needs ``4 * (max(nx, ny) + 1)``.
+    widened by a margin far above rounding error. ``4 * (max(nx, ny) + 1)`` entries are
+    enough unless the margin spans cells (coordinates of ~1e9 cells).
     """
     i0, i1 = _cell_range(min(x0, x1), max(x0, x1), gx0, cell_m, nx)
     j0, j1 = _cell_range(min(y0, y1), max(y0, y1), gy0, cell_m, ny)
@@ -264,10 +268,37 @@ def _seg_cells(x0, y0, x1, y1, gx0, gy0, cell_m, nx, ny, buf):
             a, b = _cell_range(vlo, vhi, gy0, cell_m, ny)
         else:
             a, b = _cell_range(vlo, vhi, gx0, cell_m, nx)
+        if n + (b - a + 1) > buf.shape[0]:
+            return -1
         for t in range(a, b + 1):
             buf[n] = t * nx + s if along_x else s * nx + t
             n += 1
     return n
+
+
+@_jit
+def _register(w, x0, y0, x1, y1, gx0, gy0, cell_m, nx, ny, buf, counts, fill, cell_walls):
+    # count (fill is None) or store wall w in its cells; the bounding box when the strip
+    # cells overflow buf
+    n = _seg_cells(x0, y0, x1, y1, gx0, gy0, cell_m, nx, ny, buf)
+    if n < 0:
+        i0, i1 = _cell_range(min(x0, x1), max(x0, x1), gx0, cell_m, nx)
+        j0, j1 = _cell_range(min(y0, y1), max(y0, y1), gy0, cell_m, ny)
+        for j in range(j0, j1 + 1):
+            for i in range(i0, i1 + 1):
+                _put(w, j * nx + i, counts, fill, cell_walls)
+    else:
+        for q in range(n):
+            _put(w, buf[q], counts, fill, cell_walls)
+
+
+@_jit_inline
+def _put(w, c, counts, fill, cell_walls):
+    if fill.shape[0] == 0:
+        counts[c + 1] += 1
+    else:
+        cell_walls[fill[c]] = w
+        fill[c] += 1
 
 
 @_jit
@@ -277,21 +308,16 @@ def _fill_grid(walls, gx0, gy0, cell_m, nx, ny):
     m = walls.shape[0]
     buf = np.empty(4 * (max(nx, ny) + 1), np.int64)
     counts = np.zeros(nx * ny + 1, np.int64)
+    none = np.empty(0, np.int64)
     for w in range(m):
-        n = _seg_cells(walls[w, 0], walls[w, 1], walls[w, 2], walls[w, 3], gx0, gy0, cell_m,
-                       nx, ny, buf)
-        for q in range(n):
-            counts[buf[q] + 1] += 1
+        _register(w, walls[w, 0], walls[w, 1], walls[w, 2], walls[w, 3], gx0, gy0, cell_m,
+                  nx, ny, buf, counts, none, none)
     cell_start = np.cumsum(counts)
     fill = cell_start[:-1].copy()
     cell_walls = np.empty(cell_start[-1], np.int64)
     for w in range(m):
-        n = _seg_cells(walls[w, 0], walls[w, 1], walls[w, 2], walls[w, 3], gx0, gy0, cell_m,
-                       nx, ny, buf)
-        for q in range(n):
-            c = buf[q]
-            cell_walls[fill[c]] = w
-            fill[c] += 1
+        _register(w, walls[w, 0], walls[w, 1], walls[w, 2], walls[w, 3], gx0, gy0, cell_m,
+                  nx, ny, buf, counts, fill, cell_walls)
     return cell_start, cell_walls
 
 
@@ -301,6 +327,16 @@ def _crosses_long(k, x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, g
     # a move whose box spans many cells: visit only the cells it may pass through
     buf = np.empty(4 * (max(nx, ny) + 1), np.int64)
     n = _seg_cells(x0, y0, x1, y1, gx0, gy0, cell_m, nx, ny, buf)
+    if n < 0:  # strip cells overflow buf (absurd coordinates): every cell of the box
+        i0, i1 = _cell_range(min(x0, x1), max(x0, x1), gx0, cell_m, nx)
+        j0, j1 = _cell_range(min(y0, y1), max(y0, y1), gy0, cell_m, ny)
+        n = 0
+        for j in range(j0, j1 + 1):
+            for i in range(i0, i1 + 1):
+                if n == buf.shape[0]:
+                    buf = np.concatenate((buf, np.empty(buf.shape[0], np.int64)))
+                buf[n] = j * nx + i
+                n += 1
     for q in range(n):
         c = buf[q]
         for p in range(cell_start[c], cell_start[c + 1]):
@@ -538,8 +574,8 @@ def nearest_wall_kernel(x, y, walls, cell_start, cell_walls, cell_segs, gx0, gy0
         px = x[k]
         py = y[k]
         best = math.inf
-        fi = math.floor((px - gx0) * (1.0 / cell_m))
-        fj = math.floor((py - gy0) * (1.0 / cell_m))
+        fi = np.floor((px - gx0) * (1.0 / cell_m))
+        fj = np.floor((py - gy0) * (1.0 / cell_m))
         if not (fi >= 0 and fi < nx and fj >= 0 and fj < ny):
             for w in range(m):
                 dd = point_segment_distance(px, py, walls[w, 0], walls[w, 1], walls[w, 2],
@@ -581,8 +617,8 @@ def raster_lookup_kernel(x, y, labels, rx0, ry0, rcell_m, rnx, rny, outside, out
     """
     for k in range(x.shape[0]):
         # the same cell function as `_cell_range`, which registered the boundaries
-        fi = math.floor((x[k] - rx0) * (1.0 / rcell_m))
-        fj = math.floor((y[k] - ry0) * (1.0 / rcell_m))
+        fi = np.floor((x[k] - rx0) * (1.0 / rcell_m))
+        fj = np.floor((y[k] - ry0) * (1.0 / rcell_m))
         if fi >= 0 and fi < rnx and fj >= 0 and fj < rny:
             out[k] = labels[int(fj) * rnx + int(fi)]
         else:

@@ -398,3 +398,34 @@ def test_parallel_angle_matches_brute_force():
 def _segs(poly):
     c = np.asarray(poly.exterior.coords)
     return np.c_[c[:-1], c[1:]]
+
+
+def test_degenerate_inputs(fp):
+    e = np.empty(0)
+    assert fp.crosses(e, e, e, e).shape == (0,)
+    assert fp.room_index(e, e).shape == (0,)
+    # absurd coordinates: clamped to the grid, still exact
+    big = np.array([-1e300, 1e12, -1e12, 5.0])
+    m = (big, np.array([5.0, -1e12, 1e12, 1e300]), -big, np.array([5.0, 1e12, -1e12, -1e300]))
+    assert fp.crosses(*m).tolist() == fp.crosses_shapely(*m).tolist() == [True] * 4
+    assert fp.room_index(np.array([np.nan, 1e300]), np.array([1.0, 1.0])).tolist() == [-1, -1]
+    # a floor without walls or rooms
+    g = FloorGeometry(walkable=box(0, 0, 1, 1), walls=(), rooms=(), doors=(), obstacles=(),
+                      properties={})
+    bare = Floorplan(g.walkable, np.empty((0, 4)))
+    assert not bare.crosses([0.5], [0.5], [5.0], [5.0])[0]
+    assert np.isnan(bare.parallel_angle([0.5], [0.5], [0.6], [0.5])[0])
+    assert bare.room_index([0.5], [0.5])[0] == -1 and bare.contains([0.5], [0.5])[0]
+    assert np.isinf(bare.nearest_wall_distance([0.5], [0.5])[0])
+    with pytest.raises(ValueError):
+        Floorplan(g.walkable, np.empty((0, 4)), cell_m=0.0)
+
+
+def test_tiny_cells_overflowing_strips_stay_exact():
+    # cells so small that the rounding margin of a far-away long wall spans many of them
+    walls = np.array([[0.0, 0.0, 3.0, 1.0], [1e7, 0.0, 1e7 + 2.0, 2.0], [0.0, 2.0, 2.0, 2.5]])
+    fp = Floorplan(box(0, 0, 3, 3), walls, cell_m=1e-3)
+    rng = np.random.default_rng(2)
+    a = rng.uniform(-1, 4, (3000, 2))
+    b = a + rng.normal(0, 0.5, (3000, 2))
+    assert np.array_equal(fp.crosses(*a.T, *b.T), fp.crosses_shapely(*a.T, *b.T))
