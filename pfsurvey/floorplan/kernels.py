@@ -124,7 +124,8 @@ def orient(ax, ay, bx, by, cx, cy):
 
     Returns ``1`` (left, counter-clockwise), ``-1`` (right) or ``0`` (collinear). A floating
     point filter (Shewchuk's ``ccwerrboundA``) decides almost every case; the rest are
-    decided by exact expansion arithmetic.
+    decided by exact expansion arithmetic (exact while coordinate products neither overflow
+    nor underflow: |coordinates| between ~1e-140 and ~1e150, or zero).
     """
     detleft = (ax - cx) * (by - cy)
     detright = (ay - cy) * (bx - cx)

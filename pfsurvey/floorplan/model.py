@@ -324,7 +324,12 @@ class Floorplan:
 
         Exact (robust orientation predicates); agrees with shapely's ``intersects`` of the
         move segment and the wall segments (`crosses_shapely`). A zero-length move is a
-        point. Moves may leave the floor's bounds.
+        point. Moves may leave the floor's bounds. A move with a NaN or infinite coordinate
+        counts as crossing, so that a filter drops the particle. ~35-40 ns a move for 16k
+        short moves on ILC20 site1/F1 (benchmarks/results/floorplan.md).
+
+        In a numba-jitted loop call the kernel instead:
+        ``kernels.crosses_kernel(x0, y0, x1, y1, *fp.kernel_args(), out)``.
 
         Parameters
         ----------
@@ -430,13 +435,17 @@ class Floorplan:
         closest to parallel to the step direction"; alpha in [0, pi/2] rad. Our reading of
         the candidates, for the room holding the move's END point:
 
-        * the room's walls (walls with at least ``min_wall_m`` within ``room_wall_tol_m`` of
-          its boundary), restricted to those within ``room_radius_m`` of the end point when
-          that is finite (useful for very large areas such as ILC20's mall floors);
+        * the room's walls (walls with at least ``max(min_wall_m, 2.5 * room_wall_tol_m)``
+          of their length within ``room_wall_tol_m`` of its boundary; built on first use),
+          restricted to those within ``room_radius_m`` of the end point when that is finite
+          (advisable for very large areas such as ILC20's mall floors, where some wall of
+          the area is almost always parallel to any move);
         * where the end point is in no room, or its room gives no candidate: all walls
           within ``radius_m`` of the end point.
 
-        Walls shorter than ``min_wall_m`` (door jambs) never count.
+        Walls shorter than ``min_wall_m`` (door jambs) never count. Cost: ~120 ns a move with
+        ``room_radius_m=inf`` (binary search over the room's wall directions), a grid disc
+        search otherwise (~0.2-0.5 us for a 10 m radius on ILC20 site1/F1).
 
         Parameters
         ----------
