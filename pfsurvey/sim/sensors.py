@@ -13,8 +13,8 @@ oscillation at the step frequency and lateral sway at half of it, all faded out 
 standing; white noise and a constant per-axis bias.
 
 Gyroscope: true yaw rate of the phone (walking heading + gait yaw sway at the stride
-frequency + slow hand yaw wander) + bias + white noise. The z bias starts at
-+-U(gyro_bias_min_degs, gyro_bias_max_degs) and drifts as an Ornstein-Uhlenbeck
+frequency + slow hand yaw wander) + bias + white noise. The z bias starts at a random
+sign times a log-uniform draw in [gyro_bias_min_degs, gyro_bias_max_degs] and drifts as an Ornstein-Uhlenbeck
 process (``gyro_bias_drift_degs``, ``gyro_bias_tau_s``).
 """
 
@@ -107,6 +107,18 @@ def imu(traj: Trajectory, pose: PhonePose, rate_hz: int, rng: np.random.Generato
     n = len(traj.t_s)
     phi = traj.phase
     env = traj.walking
+    # sensor errors first, so they depend only on the seed and the duration (not on the route)
+    b0 = np.deg2rad(np.exp(rng.uniform(np.log(cfg.gyro_bias_min_degs), np.log(cfg.gyro_bias_max_degs))))
+    b0 *= rng.choice([-1.0, 1.0])
+    drift = np.deg2rad(cfg.gyro_bias_drift_degs)
+    bz = _bias_walk(rng, n, rate_hz, b0, drift, cfg.gyro_bias_tau_s)
+    bx = _bias_walk(rng, n, rate_hz, rng.normal(0, abs(b0)), drift, cfg.gyro_bias_tau_s)
+    by = _bias_walk(rng, n, rate_hz, rng.normal(0, abs(b0)), drift, cfg.gyro_bias_tau_s)
+    abias = rng.normal(0.0, cfg.accel_bias_sd_ms2, size=3)
+    p2 = rng.uniform(0, 2 * np.pi, size=3)
+    gyro_noise = rng.normal(0.0, cfg.gyro_noise_rads, size=(n, 3))
+    accel_noise = rng.normal(0.0, cfg.accel_noise_ms2, size=(n, 3))
+
     # path acceleration (turns, starts, stops)
     sm = gaussian_filter1d(traj.xy, 0.08 * rate_hz, axis=0, mode="nearest")
     acc = np.gradient(np.gradient(sm, axis=0), axis=0) * rate_hz ** 2
@@ -114,7 +126,6 @@ def imu(traj: Trajectory, pose: PhonePose, rate_hz: int, rng: np.random.Generato
     nst = int(np.ceil(phi.max())) + 2
     amp = cfg.vertical_amp_ms2 * np.clip(1 + cfg.vertical_amp_jitter * rng.normal(size=nst), 0.4, 1.8)
     a_i = np.interp(phi, np.arange(nst) + 0.5, amp)
-    p2 = rng.uniform(0, 2 * np.pi, size=3)
     vert = env * a_i * (np.sin(2 * np.pi * phi) + cfg.second_harmonic * np.sin(4 * np.pi * phi + p2[0]))
     fwd = env * cfg.forward_amp_ms2 * np.sin(2 * np.pi * phi + p2[1])
     lat = env * cfg.lateral_amp_ms2 * np.sin(np.pi * phi + p2[2])
@@ -122,20 +133,14 @@ def imu(traj: Trajectory, pose: PhonePose, rate_hz: int, rng: np.random.Generato
     ax = acc[:, 0] + fwd * ch - lat * sh
     ay = acc[:, 1] + fwd * sh + lat * ch
     accel = to_phone(ax, ay, G + vert, pose.yaw, pose.tilt)
-    abias = rng.normal(0.0, cfg.accel_bias_sd_ms2, size=3)
-    accel += abias + rng.normal(0.0, cfg.accel_noise_ms2, size=(n, 3))
+    accel += abias + accel_noise
 
     yaw_rate = np.gradient(pose.yaw) * rate_hz
     trem = cfg.gyro_tremor_rads * env
     wx = trem * np.sin(2 * np.pi * phi + 1.0)
     wy = trem * np.sin(np.pi * phi + 2.0)
     gyro = np.column_stack([wx, wy, yaw_rate]) @ pose.tilt
-    b0 = np.deg2rad(rng.uniform(cfg.gyro_bias_min_degs, cfg.gyro_bias_max_degs)) * rng.choice([-1.0, 1.0])
-    drift = np.deg2rad(cfg.gyro_bias_drift_degs)
-    bz = _bias_walk(rng, n, rate_hz, b0, drift, cfg.gyro_bias_tau_s)
-    bx = _bias_walk(rng, n, rate_hz, rng.normal(0, abs(b0)), drift, cfg.gyro_bias_tau_s)
-    by = _bias_walk(rng, n, rate_hz, rng.normal(0, abs(b0)), drift, cfg.gyro_bias_tau_s)
-    gyro += np.column_stack([bx, by, bz]) + rng.normal(0.0, cfg.gyro_noise_rads, size=(n, 3))
+    gyro += np.column_stack([bx, by, bz]) + gyro_noise
     info = {"gyro_bias_start_degs": float(np.rad2deg(bz[0])), "gyro_bias_end_degs": float(np.rad2deg(bz[-1])),
             "accel_bias_ms2": [float(v) for v in abias]}
     return accel, gyro, info

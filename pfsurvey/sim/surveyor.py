@@ -309,6 +309,11 @@ def walk_route(route: Route, duration_s: float, rate_hz: int, rng: np.random.Gen
         If the route is too short for the duration.
     """
     cfg = cfg or SimConfig()
+    # gait parameters of this walk first: they depend only on the seed, not on the route
+    L0 = rng.uniform(cfg.step_length_min_m + 0.02, cfg.step_length_max_m - 0.03)
+    f0 = float(np.clip(rng.uniform(cfg.cadence_min_hz, cfg.cadence_max_hz),
+                       cfg.speed_min_ms / L0, cfg.speed_max_ms / L0))
+    n_rand = rng.normal(size=(int(duration_s * 3) + 10, 2))
     ds = 0.05
     base, s, pauses, s_tight = _round_corners(route, cfg, ds)
     # sideways drift: smooth in s, tapered to zero near doors and tight corners
@@ -334,10 +339,6 @@ def walk_route(route: Route, duration_s: float, rate_hz: int, rng: np.random.Gen
     s_map = lambda sb: np.interp(sb, s, S)  # noqa: E731  base arc length -> walked arc length
     psi = gaussian_filter1d(_unwrap_heading(pts), 5.0, mode="nearest")
 
-    # gait parameters of this walk
-    L0 = rng.uniform(cfg.step_length_min_m + 0.02, cfg.step_length_max_m - 0.03)
-    f0 = float(np.clip(rng.uniform(cfg.cadence_min_hz, cfg.cadence_max_hz),
-                       cfg.speed_min_ms / L0, cfg.speed_max_ms / L0))
     T0 = 1.0 / f0
     t = float(cfg.start_pause_s if start_pause_s is None else start_pause_s)
     pos = 0.0
@@ -346,7 +347,6 @@ def walk_route(route: Route, duration_s: float, rate_hz: int, rng: np.random.Gen
     pq = sorted((s_map(ps), w) for ps, w in pauses)
     pi = 0
     nstep = 0
-    n_rand = rng.normal(size=(int(duration_s * 3) + 10, 2))
     S_end = S[-1] - 1.0
     while t < duration_s:
         if pos + L0 > S_end:
