@@ -530,9 +530,23 @@ def parallel_angle_kernel(x0, y0, x1, y1, room, walls, wall_ok, room_start, room
                     best = 2.0
                 continue
             rad = room_radius_m if use_room else radius_m
-            stamp_id += 1
             i0, i1 = _cell_range(px - rad, px + rad, gx0, cell_m, nx)
             j0, j1 = _cell_range(py - rad, py + rad, gy0, cell_m, ny)
+            if use_room and room_start[r + 1] - room_start[r] <= (i1 - i0 + 1) * (j1 - j0 + 1):
+                # a small room: its wall list is shorter than the cells of the disc's box
+                for p in range(room_start[r], room_start[r + 1]):
+                    w = room_walls[p]
+                    dt = abs(mx * ux[w] + my * uy[w])
+                    if dt <= best:
+                        continue
+                    if point_segment_distance(px, py, walls[w, 0], walls[w, 1],
+                                              walls[w, 2], walls[w, 3]) > rad:
+                        continue
+                    best = dt
+                    bcross = abs(mx * uy[w] - my * ux[w])
+                    bdot = dt
+                continue
+            stamp_id += 1
             for j in range(j0, j1 + 1):
                 for i in range(i0, i1 + 1):
                     c = j * nx + i
