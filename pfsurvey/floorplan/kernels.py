@@ -181,7 +181,8 @@ def build_wall_grid(walls: np.ndarray, cell_m: float, bounds=None):
     cell_m : float
         Cell side (m).
     bounds : (minx, miny, maxx, maxy), optional
-        Area the grid must cover; the walls' own bounding box by default.
+        Area the grid must cover (it must contain every wall); the walls' own bounding box
+        by default.
 
     Returns
     -------
