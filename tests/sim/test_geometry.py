@@ -90,3 +90,14 @@ def test_floorplan_file_has_rooms_doors_and_no_furniture(office):
     # walkable area includes where the tables stand
     furn = pd.read_parquet(floor_dir(bdir, "F1") / "furniture.parquet")
     assert shapely.contains_xy(fp.walkable, furn["x_m"], furn["y_m"]).all()
+
+
+def test_small_layout_keeps_the_room_rules():
+    """``small`` is below the 60 m x 25 m floor size on purpose, but keeps rooms and doors."""
+    lay = make_floors(3, 1, "small", SimConfig())[0].layout
+    rooms = [r for r in lay.rooms if r.kind == "room"]
+    assert len(rooms) >= 12
+    for r in rooms:
+        x0, y0, x1, y1 = r.polygon.bounds
+        assert 3.0 <= x1 - x0 <= 8.0 and 3.0 <= y1 - y0 <= 8.0
+    assert {r.kind for r in lay.rooms} == {"room", "corridor", "open"}

@@ -85,3 +85,40 @@ def test_reference_survey_grid(office):
     # repeated scans at one point agree to within the temporal noise
     sd = ref.groupby(["point", "bssid"])["rssi_dbm"].std().dropna()
     assert 1.5 < sd.median() < 4.0
+
+
+def test_shadowing_is_spatially_correlated(office):
+    """Residuals of a distance/wall fit agree at neighbouring grid points (2 m), not far apart."""
+    bdir, _ = office
+    df, _ = _reference_with_aps(bdir, "F1")
+    same = df[(df["floor"] == "F1") & (df["freq_mhz"] < 3000)]
+    m = same.groupby(["point", "bssid"]).agg(rss=("rssi_dbm", "mean"), x=("x_m_x", "first"),
+                                             y=("y_m_x", "first"), ax=("x_m_y", "first"),
+                                             ay=("y_m_y", "first")).reset_index()
+    fp = read_floorplan(floor_dir(bdir, "F1") / "floorplan.geojson")
+    lines = shapely.linestrings(m[["x", "y", "ax", "ay"]].to_numpy().reshape(-1, 2, 2))
+    hits = shapely.STRtree(list(fp.walls)).query(lines, predicate="crosses")
+    walls = np.bincount(hits[0], minlength=len(m))
+    d = np.hypot(m["x"] - m["ax"], m["y"] - m["ay"])
+    m["logd"] = np.log10(np.maximum(d, 1.0))
+    m["walls"] = walls
+    from scipy.spatial import cKDTree
+
+    near_r, far_r = [], []
+    for _, g in m.groupby("bssid"):
+        if len(g) < 20:
+            continue
+        xy = g[["x", "y"]].to_numpy()
+        X = np.column_stack([np.ones(len(g)), g["logd"], g["walls"]])
+        coef, *_ = np.linalg.lstsq(X, g["rss"].to_numpy(), rcond=None)
+        res = g["rss"].to_numpy() - X @ coef  # per-AP fit: what is left is shadowing + noise
+        pairs = cKDTree(xy).query_pairs(2.01, output_type="ndarray")
+        if len(pairs) > 10:
+            near_r.append(np.corrcoef(res[pairs[:, 0]], res[pairs[:, 1]])[0, 1])
+        rng = np.random.default_rng(0)
+        i, j = rng.integers(len(g), size=(2, 400))
+        far = np.hypot(*(xy[i] - xy[j]).T) > 15
+        if far.sum() > 30:
+            far_r.append(np.corrcoef(res[i[far]], res[j[far]])[0, 1])
+    assert np.median(near_r) > 0.3, np.median(near_r)
+    assert np.median(near_r) > np.median(far_r) + 0.2
