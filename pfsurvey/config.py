@@ -126,7 +126,8 @@ class GPMapConfig:
     length_scale_m: float = 5.0
     signal_std_db: float = 8.0
     noise_std_db: float = 4.0
-    support_m: float = 1.0
+    support_m: float = 2.0
+    min_noise_std_db: float = 3.0
     hyper_groups: str = "floor"
     fit_hyper: bool = True
     fit_points: int = 600

@@ -68,7 +68,9 @@ def make_map(readings: pd.DataFrame, grid: np.ndarray, cfg: GPMapConfig,
         mean = fit_mean(o, cfg.mean, cfg.unheard_dbm)
         t1 = time.perf_counter()
         if cfg.fit_hyper:
-            hyper, finfo = fit_hyperparameters(o, mean, init, rng, cfg.fit_points, cfg.fit_aps)
+            hyper, finfo = fit_hyperparameters(
+                o, mean, init, rng, cfg.fit_points, cfg.fit_aps,
+                bounds=((0.5, 50.0), (0.5, 60.0), (cfg.min_noise_std_db, 30.0)))
         else:
             hyper, finfo = init, {"lml_per_ap": float("nan"), "n_points": 0, "n_aps": 0}
         gp = fit_gp(o, hyper, mean)

@@ -14,8 +14,10 @@ observed at the same support points and the fit is one Cholesky with many right-
    -100 dBm) at the scan's position. These are the AP's *deposits*.
 2. The support points are all deposit positions (of every AP), aggregated into lattice
    cells of ``support_m``. At a deposit position of another AP, AP ``a`` takes the value of
-   its own deposit nearest in time on the same walk (its RSS during the same sweep, or the
-   unheard value when the sweep missed it): nearest-neighbour interpolation in time.
+   its deposits linearly interpolated in time between the two nearest on the same walk (at
+   the ends of a walk, the nearest): the walk is a 1-D transect along which the AP was
+   sampled once per scan.
+   Positions of one walk less than 100 ms apart are merged first (speed).
 3. A cell's value is the mean of its positions' values; its noise variance is
    ``sigma_n^2 / n_scans`` with ``n_scans`` the number of distinct scans in the cell (the
    same for every AP, so the kernel matrix is shared).
@@ -55,6 +57,7 @@ __all__ = [
 
 _LOG2PI = math.log(2 * math.pi)
 _WALK_STRIDE = 10 ** 14  # separates walks on one int64 time axis (ms spans are far shorter)
+_EVENT_MS = 100  # support positions of one walk closer in time than this are merged
 
 
 # --------------------------------------------------------------------------- observations
@@ -122,65 +125,82 @@ def build_observations(readings: pd.DataFrame, unheard_dbm: float, support_m: fl
     key_read = walk_idx.astype(np.int64) * stride + (r["t_ms"].to_numpy(np.int64) - t0)
     key_scan_row = walk_idx.astype(np.int64) * stride + (r["scan_t_ms"].to_numpy(np.int64) - t0)
     bss = r["bssid"].astype(str).to_numpy()
-    counts = pd.Series(bss).value_counts()
-    aps = np.array(sorted(counts.index[counts.to_numpy() >= int(min_points)]), dtype=object)
+    codes, uniq_b = pd.factorize(bss, sort=True)
+    counts = np.bincount(codes, minlength=len(uniq_b))
+    keep_ap = counts >= int(min_points)
+    aps = np.asarray(uniq_b, dtype=object)[keep_ap]
     empty = Observations(np.empty((0, 2)), np.empty((0, 0)), np.empty(0, int), (),
                          np.empty(0, int), np.empty(0))
     if len(aps) == 0:
         return empty
-    ap_of = pd.Series(np.arange(len(aps)), index=aps)
-    sel = pd.Series(bss).isin(aps).to_numpy()
+    remap = np.full(len(uniq_b), -1)
+    remap[keep_ap] = np.arange(len(aps))
+    a_of_row = remap[codes]
+    sel = a_of_row >= 0
 
     # scans: one row per (walk, scan time)
     scan_keys, first = np.unique(key_scan_row, return_index=True)
     scan_xy = np.c_[r["scan_x_m"].to_numpy(float)[first], r["scan_y_m"].to_numpy(float)[first]]
     scan_of_row = np.searchsorted(scan_keys, key_scan_row)
 
-    # events = heard-reading positions of mapped APs + scan positions
+    # events = heard-reading positions of mapped APs + scan positions, merged per walk and
+    # _EVENT_MS slot (positions that close in time are the same place)
     rx, ry = r["x_m"].to_numpy(float), r["y_m"].to_numpy(float)
     ev_key = np.r_[key_read[sel], scan_keys]
     ev_xy = np.r_[np.c_[rx[sel], ry[sel]], scan_xy]
     ev_scan = np.r_[scan_of_row[sel], np.arange(len(scan_keys))]
-    ev_key, uniq = np.unique(ev_key, return_index=True)
-    ev_xy, ev_scan = ev_xy[uniq], ev_scan[uniq]
+    _, uniq = np.unique(ev_key // _EVENT_MS, return_index=True)
+    ev_key, ev_xy, ev_scan = ev_key[uniq], ev_xy[uniq], ev_scan[uniq]
 
     # lattice cells
     cij = np.floor(ev_xy / support_m).astype(np.int64)
-    _, cell, cnt = np.unique(cij, axis=0, return_inverse=True, return_counts=True)
+    cij -= cij.min(axis=0)
+    ckey = cij[:, 0] * (int(cij[:, 1].max()) + 1) + cij[:, 1]
+    _, cell, cnt = np.unique(ckey, return_inverse=True, return_counts=True)
     cell = cell.ravel()
     n_cells = cnt.size
     cell_xy = np.c_[np.bincount(cell, ev_xy[:, 0], n_cells), np.bincount(cell, ev_xy[:, 1], n_cells)]
     cell_xy /= cnt[:, None]
-    n_scans = np.bincount(pd.unique(cell * np.int64(len(scan_keys) + 1) + ev_scan)
+    n_scans = np.bincount(np.unique(cell * np.int64(len(scan_keys) + 1) + ev_scan)
                           // np.int64(len(scan_keys) + 1), minlength=n_cells)
 
     # per AP deposits and nearest-in-time fill
     rssi = r["rssi_dbm"].to_numpy(float)
-    a_of_row = np.full(len(r), -1)
-    a_of_row[sel] = ap_of[bss[sel]].to_numpy()
-    rows_by_ap = pd.Series(np.flatnonzero(sel)).groupby(a_of_row[sel]).agg(list)
+    sel_rows = np.flatnonzero(sel)
+    order = sel_rows[np.argsort(a_of_row[sel_rows], kind="stable")]
+    bounds = np.searchsorted(a_of_row[order], np.arange(len(aps) + 1))
     y = np.empty((n_cells, len(aps)))
-    n_heard = np.zeros(len(aps), dtype=int)
-    for a, rows in rows_by_ap.items():
-        rows = np.asarray(rows)
-        n_heard[a] = rows.size
+    n_heard = np.diff(bounds).astype(int)
+    for a in range(len(aps)):
+        rows = order[bounds[a]:bounds[a + 1]]
         heard_scans = np.zeros(len(scan_keys), bool)
         heard_scans[scan_of_row[rows]] = True
         dk = np.r_[key_read[rows], scan_keys[~heard_scans]]
         dv = np.r_[rssi[rows], np.full(int((~heard_scans).sum()), float(unheard_dbm))]
         o = np.argsort(dk, kind="stable")
         dk, dv = dk[o], dv[o]
-        j = np.searchsorted(dk, ev_key)
-        lo = np.clip(j - 1, 0, dk.size - 1)
-        hi = np.clip(j, 0, dk.size - 1)
-        pick = np.where(np.abs(ev_key - dk[lo]) <= np.abs(dk[hi] - ev_key), lo, hi)
-        y[:, a] = np.bincount(cell, dv[pick], n_cells) / cnt
+        y[:, a] = np.bincount(cell, _interp_in_walk(ev_key, dk, dv), n_cells) / cnt
     if "freq_mhz" in r:
-        f = pd.Series(r["freq_mhz"].to_numpy(float)[sel]).groupby(a_of_row[sel]).median()
-        freq = f.reindex(range(len(aps))).to_numpy(float)
+        fr = r["freq_mhz"].to_numpy(float)[order]
+        freq = np.array([np.median(fr[bounds[a]:bounds[a + 1]]) for a in range(len(aps))])
     else:
         freq = np.full(len(aps), np.nan)
     return Observations(cell_xy, y, n_scans.astype(int), tuple(aps.tolist()), n_heard, freq)
+
+
+def _interp_in_walk(key: np.ndarray, dk: np.ndarray, dv: np.ndarray) -> np.ndarray:
+    """Linear interpolation in time of deposits ``(dk, dv)`` (sorted) at ``key``, never
+    across walks: outside its walk's deposits a key takes the walk's nearest deposit."""
+    j = np.searchsorted(dk, key)
+    lo = np.clip(j - 1, 0, dk.size - 1)
+    hi = np.clip(j, 0, dk.size - 1)
+    walk = key // _WALK_STRIDE
+    lo_ok = (dk[lo] // _WALK_STRIDE == walk) & (dk[lo] <= key)
+    hi_ok = (dk[hi] // _WALK_STRIDE == walk) & (dk[hi] >= key)
+    span = (dk[hi] - dk[lo]).astype(float)
+    w = np.where(span > 0, (key - dk[lo]) / np.where(span > 0, span, 1.0), 0.0)
+    both = dv[lo] + w * (dv[hi] - dv[lo])
+    return np.where(lo_ok & hi_ok, both, np.where(lo_ok, dv[lo], dv[hi]))
 
 
 def band_of(freq_mhz: np.ndarray) -> np.ndarray:

@@ -51,11 +51,12 @@ def map_arrays(map_df: pd.DataFrame) -> MapArrays:
 
 
 def scan_matrix(wifi: pd.DataFrame, bssids: tuple[str, ...] | list[str],
-                max_age_ms: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+                max_age_ms: int | None = None, return_own: bool = False):
     """Scans as rows: ``scan_t_ms`` (S,) and RSS (S, A) in ``bssids`` order, NaN = not heard.
 
     Readings older than ``max_age_ms`` before their scan are dropped (as for survey points);
-    a BSSID heard twice in a scan keeps its strongest reading.
+    a BSSID heard twice in a scan keeps its strongest reading. With ``return_own`` also
+    the median own time of each scan's readings (S,) int64 ms.
     """
     w = wifi
     scan_t = (w["scan_t_ms"] if "scan_t_ms" in w else w["t_ms"]).to_numpy(np.int64)
@@ -63,6 +64,8 @@ def scan_matrix(wifi: pd.DataFrame, bssids: tuple[str, ...] | list[str],
         keep = (scan_t - w["t_ms"].to_numpy(np.int64)) <= int(max_age_ms)
         w, scan_t = w[keep], scan_t[keep]
     times = np.unique(scan_t)
+    own = pd.Series(w["t_ms"].to_numpy(np.int64)).groupby(scan_t).median()
+    own_t = np.rint(own.reindex(times).to_numpy(float)).astype(np.int64)
     col = pd.Series(np.arange(len(bssids)), index=list(bssids))
     b = w["bssid"].astype(str)
     inmap = b.isin(col.index).to_numpy()
@@ -72,6 +75,8 @@ def scan_matrix(wifi: pd.DataFrame, bssids: tuple[str, ...] | list[str],
     v = w["rssi_dbm"].to_numpy(float)[inmap]
     o = np.argsort(v, kind="stable")  # strongest written last wins
     y[si[o], ai[o]] = v[o]
+    if return_own:
+        return times, y, own_t
     return times, y
 
 
@@ -123,13 +128,15 @@ def locate_scans(map_df: pd.DataFrame | MapArrays, wifi: pd.DataFrame, unheard_d
 
     Returns
     -------
-    DataFrame ``t_ms`` (the scan's time), ``x_m``, ``y_m``, ``n_heard`` (APs of the map it
-    heard); scans that heard none of the map's APs get NaN positions.
+    DataFrame ``t_ms``, ``scan_t_ms``, ``x_m``, ``y_m``, ``n_heard`` (APs of the map it
+    heard). ``t_ms`` is the median own time of the scan's readings: the moment the
+    fingerprint describes (ILC20 readings trail their scan by seconds); ``scan_t_ms`` the
+    scan's completion. Scans that heard none of the map's APs get NaN positions.
     """
     if estimator not in ("mean", "map"):
         raise ValueError(f"locate.estimator must be 'mean' or 'map', got {estimator!r}")
     m = map_df if isinstance(map_df, MapArrays) else map_arrays(map_df)
-    times, y = scan_matrix(wifi, m.bssids, max_age_ms)
+    times, y, own_t = scan_matrix(wifi, m.bssids, max_age_ms, return_own=True)
     n_heard = (~np.isnan(y)).sum(axis=1)
     xy = np.full((times.size, 2), np.nan)
     for i in range(0, times.size, chunk):
@@ -140,7 +147,8 @@ def locate_scans(map_df: pd.DataFrame | MapArrays, wifi: pd.DataFrame, unheard_d
             w = np.exp(ll - logsumexp(ll, axis=1, keepdims=True))
             xy[i:i + chunk] = w @ m.grid
     xy[n_heard == 0] = np.nan
-    return pd.DataFrame({"t_ms": times, "x_m": xy[:, 0], "y_m": xy[:, 1], "n_heard": n_heard})
+    return pd.DataFrame({"t_ms": own_t, "scan_t_ms": times, "x_m": xy[:, 0], "y_m": xy[:, 1],
+                         "n_heard": n_heard})
 
 
 def positioning_errors(est: pd.DataFrame, truth: pd.DataFrame) -> np.ndarray:
