@@ -76,11 +76,13 @@ def main() -> None:
     args = ap.parse_args()
     print(f"# import_ilc benchmark\n\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
           f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
-          f"Python {platform.python_version()}")
+          f"Python {platform.python_version()}; load average at the start "
+          + ", ".join(f"{x:.1f}" for x in os.getloadavg()))
     for floor in args.floors:
         if not floor.is_dir():
             raise SystemExit(f"{floor}: not a directory (pass an ILC20 floor directory)")
         bench_floor(floor, [int(w) for w in args.workers.split(",")], args.repeat)
+    print("\nload average (1, 5, 15 min) at the end: " + ", ".join(f"{x:.1f}" for x in os.getloadavg()))
 
 
 if __name__ == "__main__":

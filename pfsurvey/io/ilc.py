@@ -47,7 +47,7 @@ import shutil
 import threading
 import time
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from itertools import chain
@@ -549,8 +549,8 @@ def _import_one(path: Path, bdir: Path, floor: str, cfg: IngestConfig) -> _WalkR
             shutil.rmtree(staging, ignore_errors=True)
 
 
-def _import_one_star(args):
-    return _import_one(*args)
+def _run_job(job: tuple) -> _WalkResult:
+    return _import_one(*job)  # looked up at call time, in the worker
 
 
 def _file_sha256(path: Path) -> str:
@@ -658,27 +658,32 @@ def import_ilc(floor_dir: str | Path, bdir: str | Path, building_id: str | None 
 
     n_workers = workers if workers is not None else min(2, os.cpu_count() or 1)
     jobs = [(p, bdir, fid, cfg) for p in traces]
-    results: list[_WalkResult] = []
+    done: dict[int, _WalkResult] = {}
 
-    def _done(res: _WalkResult):
-        results.append(res)
+    def _done(i: int, res: _WalkResult):
+        done[i] = res
         if progress is not None:
-            progress(len(results), len(jobs), res.walk)
+            progress(len(done), len(jobs), res.walk)
 
     # Processes only by fork: spawning costs seconds of imports per worker, and fork is
     # unsafe once the caller runs threads (e.g. inside Dask), so then work in-process.
     if n_workers > 1 and len(jobs) > 1 and threading.active_count() == 1:
+        # largest files first, so that no big walk is left running alone at the end
+        order = sorted(range(len(jobs)), key=lambda i: -jobs[i][0].stat().st_size)
         try:
             ctx = multiprocessing.get_context("fork")
             with ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx) as ex:
-                for res in ex.map(_import_one_star, jobs, chunksize=1):
-                    _done(res)
+                futs = {ex.submit(_run_job, jobs[i]): i for i in order}
+                for fut in as_completed(futs):
+                    _done(futs[fut], fut.result())
         except BrokenProcessPool as exc:  # a worker died (e.g. out of memory)
             warnings.append(f"worker process died ({exc}); importing the remaining "
-                            f"{len(jobs) - len(results)} walks in-process")
+                            f"{len(jobs) - len(done)} walks in-process")
             log.warning(warnings[-1])
-    for job in jobs[len(results):]:
-        _done(_import_one(*job))
+    for i, job in enumerate(jobs):
+        if i not in done:
+            _done(i, _import_one(*job))
+    results = [done[i] for i in range(len(jobs))]
 
     walkable = geom.walkable
     old_floor = dict(existing.walks) if existing else {}
