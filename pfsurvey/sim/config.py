@@ -25,8 +25,8 @@ class SimConfig:
     speed_max_ms: float = 1.5
     step_length_min_m: float = 0.6
     step_length_max_m: float = 0.85
-    cadence_min_hz: float = 1.5
-    cadence_max_hz: float = 1.8
+    cadence_min_hz: float = 1.55
+    cadence_max_hz: float = 1.9
     step_length_jitter: float = 0.05
     step_time_jitter: float = 0.04
     turn_slowdown: float = 0.25
