@@ -1,12 +1,14 @@
 """Time `pfsurvey.io.ilc.import_ilc` of a whole ILC20 floor into a temporary directory.
 
-    python benchmarks/bench_import.py [FLOOR_DIR ...] [--workers 1,2] [--repeat 3]
+    python benchmarks/bench_import.py [FLOOR_DIR ...] [--workers 1,2] [--repeat 3] [--keep BDIR]
 
 FLOOR_DIR defaults to ../shared/data/ilc20/site1/F1 relative to the repository. For each
 floor and worker count, prints walks imported/failed, bad lines, input MB, and the best
 and median wall-clock time of ``repeat`` imports (each into a fresh temp directory) as
 total s, walks/s and MB/s; then the parse-only time (one process, `parse_trace` of every
 file) and the share of waypoints inside the walkable area (a check of the floor frame).
+With ``--keep BDIR`` the floors are finally imported once more into BDIR and left there
+(e.g. to time the ingest stage on them).
 """
 
 from __future__ import annotations
@@ -73,6 +75,7 @@ def main() -> None:
     ap.add_argument("floors", nargs="*", type=Path, default=[DEFAULT])
     ap.add_argument("--workers", default="1,2", help="comma-separated worker counts")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--keep", type=Path, default=None, help="also import into this directory")
     args = ap.parse_args()
     print(f"# import_ilc benchmark\n\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
           f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
@@ -82,6 +85,12 @@ def main() -> None:
         if not floor.is_dir():
             raise SystemExit(f"{floor}: not a directory (pass an ILC20 floor directory)")
         bench_floor(floor, [int(w) for w in args.workers.split(",")], args.repeat)
+    if args.keep is not None:
+        for floor in args.floors:
+            t0 = time.perf_counter()
+            rep = import_ilc(floor, args.keep)
+            print(f"\nkept: {floor} -> {args.keep}: {len(rep.imported)} walks in "
+                  f"{time.perf_counter() - t0:.2f} s")
     print("\nload average (1, 5, 15 min) at the end: " + ", ".join(f"{x:.1f}" for x in os.getloadavg()))
 
 
