@@ -24,7 +24,7 @@ def _readings(rows):
     return df.assign(walk="w")
 
 
-def test_unheard_policy_deposits_and_nearest_in_time_fill():
+def test_unheard_policy_deposits_and_interpolation_in_time():
     # scan 1 (t=2000, x=2) hears a at t=1000 (x=1) and b at 2000; scan 2 (t=4000, x=4) only b
     r = _readings([(1000, 2000, "a", -50.0, 1.0, 0.0, 2.0, 0.0),
                    (2000, 2000, "b", -60.0, 2.0, 0.0, 2.0, 0.0),
@@ -32,10 +32,10 @@ def test_unheard_policy_deposits_and_nearest_in_time_fill():
     obs = build_observations(r, unheard_dbm=-100.0, support_m=1.0, min_points=1)
     assert obs.bssids == ("a", "b")
     assert np.allclose(obs.xy[:, 0], [1.0, 2.0, 4.0])
-    # a: its reading at x=1; at x=2 (scan 1, 1 s later) nearest a-deposit is that reading
-    # (the unheard deposit of scan 2 is 2 s away); at x=4 scan 2 did not hear it -> floor
-    assert obs.y[:, 0].tolist() == [-50.0, -50.0, -100.0]
-    # b at x=1: nearest b deposit in time is its reading at 2000
+    # a's deposits: its reading (t=1000, -50) and scan 2's absence (t=4000, -100); at t=2000
+    # (b's reading) a is interpolated in time between them
+    assert np.allclose(obs.y[:, 0], [-50.0, -50.0 - 50.0 / 3.0, -100.0])
+    # b at t=1000 lies before b's first deposit on the walk: the nearest one
     assert obs.y[:, 1].tolist() == [-60.0, -60.0, -65.0]
     assert obs.n_scans.tolist() == [1, 1, 1]
     assert obs.n_heard.tolist() == [1, 2]
