@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from pfsurvey.io.building import read_building, read_sensor, read_truth, read_walk_toml, walk_dir
 from pfsurvey.sim import simulate_building

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
-import shapely
 
 from pfsurvey.floorplan.geojson import read_floorplan
 from pfsurvey.io.building import floor_dir, read_table, read_truth, read_walk_toml, walk_dir
