@@ -17,7 +17,6 @@ from pathlib import Path
 import numpy as np
 import shapely
 from shapely.geometry import LineString, MultiPolygon, Polygon, shape
-from shapely.ops import transform
 
 from pfsurvey.errors import InputError
 from pfsurvey.floorplan.geojson import FloorGeometry
@@ -97,7 +96,11 @@ def read_ilc_floor(floor_dir: str | Path) -> tuple[FloorGeometry, dict[str, floa
     bounds = outline.bounds
 
     def to_m(g):
-        return transform(lambda lon, lat, z=None: lonlat_to_floor(lon, lat, bounds), g)
+        def fn(c):
+            x, y = lonlat_to_floor(c[:, 0], c[:, 1], bounds)
+            return np.column_stack([x, y])
+
+        return shapely.transform(g, fn)
 
     outline_m = to_m(outline)
     # shop polygons in real data can be slightly self-intersecting: make_valid keeps their area

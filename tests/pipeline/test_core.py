@@ -82,7 +82,7 @@ def test_rerun_is_cached_and_config_change_reruns_downstream_only(tiny_building,
 def test_raw_input_change_reruns_that_walk_only(tiny_building, tmp_path, toy_stages):
     art = tmp_path / "art"
     run_pipeline([tiny_building], art, scheduler="sync")
-    from conftest import make_walk
+    from bldfixtures import make_walk
 
     make_walk(tiny_building, "w2", "F1", seed=99)
     s = statuses(run_pipeline([tiny_building], art, scheduler="sync"))
@@ -136,7 +136,7 @@ def test_broken_walk_fails_alone(tiny_building, tmp_path, toy_stages):
 
 
 def test_walk_without_wifi_skips_only_wifi_stages(tmp_path, toy_stages):
-    from conftest import make_building
+    from bldfixtures import make_building
 
     bdir = tmp_path / "b"
     make_building(bdir, walks=("w1",), wifi=False, mag=False)

@@ -13,7 +13,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from conftest import make_building
+from bldfixtures import make_building
 from pfsurvey.pipeline.store import MANIFEST, ArtefactStore
 
 PLUGINS = Path(__file__).resolve().parents[1] / "plugins"
