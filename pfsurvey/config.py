@@ -41,6 +41,9 @@ class StepsConfig:
     min_peak_height_ms2: float = 0.6
     min_prominence_ms2: float = 0.5
     gravity_tau_s: float = 1.0
+    gyro_bias_at_rest: bool = True
+    rest_accel_std_ms2: float = 0.3
+    rest_min_s: float = 1.0
 
 
 @dataclass(frozen=True)

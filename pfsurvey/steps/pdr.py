@@ -23,8 +23,8 @@ import pandas as pd
 
 from pfsurvey.steps.detection import detect_steps, lowpass, uniform_grid
 
-__all__ = ["up_vector", "yaw_rate", "cumulative_yaw", "step_dtheta", "pdr_track", "pdr_table",
-           "STEP_COLUMNS"]
+__all__ = ["up_vector", "yaw_rate", "rest_mask", "rest_bias", "cumulative_yaw", "step_dtheta",
+           "pdr_track", "pdr_table", "STEP_COLUMNS"]
 
 STEP_COLUMNS = ["step", "t_ms", "dtheta_rad", "heading_rad", "x_m", "y_m"]
 
@@ -70,6 +70,53 @@ def yaw_rate(t_acc_ms, acc, t_gyr_ms, gyr, gravity_tau_s: float = 1.0) -> np.nda
     gyr = np.asarray(gyr, dtype=np.float64).reshape(-1, 3)
     up = up_vector(t_acc_ms, acc, t_gyr_ms, gravity_tau_s)
     return (gyr * up).sum(axis=1)
+
+
+def rest_mask(t_acc_ms, acc, t_out_ms, *, window_s: float = 1.0,
+              accel_std_ms2: float = 0.3, min_rest_s: float = 1.0) -> np.ndarray:
+    """Times at which the surveyor stands still: the accelerometer magnitude is quiet.
+
+    Parameters
+    ----------
+    t_acc_ms, acc : (n,) ms and (n, 3) m/s^2
+    t_out_ms : (m,) ms, times to classify
+    window_s : float, s
+        Width of the moving standard deviation of the magnitude.
+    accel_std_ms2 : float, m/s^2
+        Quiet when that standard deviation is below this.
+    min_rest_s : float, s
+        Shorter quiet runs are ignored (pauses between two steps).
+
+    Returns
+    -------
+    (m,) bool
+    """
+    from scipy.ndimage import uniform_filter1d
+
+    tg, ag, fs = uniform_grid(t_acc_ms, np.asarray(acc, dtype=np.float64).reshape(-1, 3))
+    mag = np.sqrt((ag * ag).sum(axis=1))
+    w = max(3, int(round(window_s * fs)))
+    mean = uniform_filter1d(mag, w, mode="nearest")
+    var = uniform_filter1d(mag * mag, w, mode="nearest") - mean * mean
+    quiet = var < accel_std_ms2 ** 2
+    edges = np.diff(np.concatenate([[0], quiet.astype(np.int8), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    keep = np.zeros_like(quiet)
+    for a, b in zip(starts, ends):
+        if (b - a) / fs >= min_rest_s:
+            keep[a:b] = True
+    return np.interp(np.asarray(t_out_ms, dtype=np.float64), tg, keep.astype(float)) > 0.999
+
+
+def rest_bias(rate: np.ndarray, rest: np.ndarray, max_rate_rads: float = 0.05) -> float:
+    """Gyroscope bias about the vertical: the mean turn rate while at rest (rad/s).
+
+    Samples turning faster than ``max_rate_rads`` (the surveyor turning on the spot) are
+    left out; 0 when no rest sample remains.
+    """
+    rate = np.asarray(rate, dtype=np.float64)
+    sel = np.asarray(rest, dtype=bool) & (np.abs(rate) < max_rate_rads)
+    return float(rate[sel].mean()) if sel.sum() >= 10 else 0.0
 
 
 def cumulative_yaw(t_gyr_ms: np.ndarray, rate: np.ndarray) -> np.ndarray:
@@ -130,7 +177,8 @@ def pdr_table(t_acc_ms, acc, t_gyr_ms, gyr, *, step_length_m: float = 0.75,
               lowpass_hz: float = 3.0, min_step_interval_s: float = 0.3,
               min_peak_height_ms2: float = 0.6, min_prominence_ms2: float = 0.5,
               gravity_tau_s: float = 1.0, x0: float = 0.0, y0: float = 0.0,
-              heading0: float | None = None) -> pd.DataFrame:
+              heading0: float | None = None, gyro_bias_at_rest: bool = False,
+              rest_accel_std_ms2: float = 0.3, rest_min_s: float = 1.0) -> pd.DataFrame:
     """Detect steps and dead-reckon: the step table (see the module docstring).
 
     Parameters
@@ -143,6 +191,9 @@ def pdr_table(t_acc_ms, acc, t_gyr_ms, gyr, *, step_length_m: float = 0.75,
     x0, y0 : float, m, start position
     heading0 : float or None, rad
         Start heading; None (unknown) dead-reckons from heading 0.
+    gyro_bias_at_rest : bool
+        Subtract the turn-rate bias measured while standing still (`rest_mask`,
+        `rest_bias` with ``rest_accel_std_ms2`` and ``rest_min_s``).
 
     Returns
     -------
@@ -159,6 +210,10 @@ def pdr_table(t_acc_ms, acc, t_gyr_ms, gyr, *, step_length_m: float = 0.75,
     steps_t = steps_t[steps_t > t0]
     rows_t = np.concatenate([[t0], steps_t]).astype(np.int64)
     rate = yaw_rate(t_acc, acc, t_gyr, gyr, gravity_tau_s)
+    if gyro_bias_at_rest:
+        rest = rest_mask(t_acc, acc, t_gyr, accel_std_ms2=rest_accel_std_ms2,
+                         min_rest_s=rest_min_s)
+        rate = rate - rest_bias(rate, rest)
     dth = step_dtheta(rows_t, t_gyr, cumulative_yaw(t_gyr, rate))
     x, y, h = pdr_track(dth, step_length_m, x0, y0, 0.0 if heading0 is None else heading0)
     return pd.DataFrame({"step": np.arange(rows_t.size, dtype=np.int64), "t_ms": rows_t,

@@ -31,7 +31,8 @@ def steps_from_tables(acc: pd.DataFrame, gyr: pd.DataFrame, cfg: StepsConfig, x0
                      min_step_interval_s=cfg.min_step_interval_s,
                      min_peak_height_ms2=cfg.min_peak_height_ms2,
                      min_prominence_ms2=cfg.min_prominence_ms2, gravity_tau_s=cfg.gravity_tau_s,
-                     x0=x0, y0=y0, heading0=heading0)
+                     x0=x0, y0=y0, heading0=heading0, gyro_bias_at_rest=cfg.gyro_bias_at_rest,
+                     rest_accel_std_ms2=cfg.rest_accel_std_ms2, rest_min_s=cfg.rest_min_s)
 
 
 @stage("steps", version=STAGE_VERSION, scope="walk", inputs=("ingest",), config="steps")

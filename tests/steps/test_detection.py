@@ -90,3 +90,19 @@ def test_real_ilc20_walk_within_5_percent_of_waypoint_distance():
     n_steps = int(inside[1:].sum())
     implied = np.hypot(np.diff(wp["x_m"]), np.diff(wp["y_m"])).sum() / 0.75
     assert abs(n_steps - implied) <= 0.05 * implied
+
+
+def test_gyro_bias_measured_at_rest():
+    from pfsurvey.steps.pdr import rest_bias, rest_mask
+
+    bias = np.radians(0.4)  # deg/s -> rad/s
+    w = synth_walk(LEGS, rate_hz=50, seed=5, gyro_bias=bias, stand_s=4.0)
+    rest = rest_mask(w["t_ms"], w["acc"], w["t_ms"])
+    t = (w["t_ms"] - w["t_ms"][0]) / 1000.0
+    assert rest[t < 3.0].mean() > 0.8 and not rest[(t > 6) & (t < t[-1] - 6)].any()
+    rate = yaw_rate(w["t_ms"], w["acc"], w["t_ms"], w["gyr"])
+    assert rest_bias(rate, rest) == pytest.approx(bias, abs=np.radians(0.05))
+    on = pdr_table(w["t_ms"], w["acc"], w["t_ms"], w["gyr"], gyro_bias_at_rest=True)
+    off = pdr_table(w["t_ms"], w["acc"], w["t_ms"], w["gyr"], gyro_bias_at_rest=False)
+    assert abs(on["dtheta_rad"].sum() - w["turn_total_rad"]) < math.radians(1.5)
+    assert abs(off["dtheta_rad"].sum() - w["turn_total_rad"]) > math.radians(10)

@@ -1,0 +1,89 @@
+"""PF1 speed on a ~950-step walk, after JIT warm-up, one core.
+
+    python benchmarks/bench_pf1.py [--seed 1] [--duration 630] [--repeat 5]
+
+Simulates one office walk (`pfsurvey.sim`, 100 Hz), detects its steps, then times the
+filter (KLD sampling, wall crossing, ancestor tree) and each smoother separately, best and
+median of ``--repeat`` runs (the machine is shared, so the best is the fairest figure).
+Target (issue 4): filter + pruning <= 0.3 s; the paper quotes 3-5 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+from pfsurvey.config import PF1Config, StepsConfig  # noqa: E402
+from pfsurvey.filters.pf import run_filter  # noqa: E402
+from pfsurvey.filters.smoothers import SMOOTHERS, smooth  # noqa: E402
+from pfsurvey.floorplan.model import Floorplan  # noqa: E402
+from pfsurvey.tasks.pf1 import specs_from_config  # noqa: E402
+from pfsurvey.tasks.steps import steps_from_tables  # noqa: E402
+
+
+def _times(fn, repeat):
+    out = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t)
+    return min(out), float(np.median(out))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--duration", type=float, default=630.0)
+    ap.add_argument("--repeat", type=int, default=5)
+    args = ap.parse_args()
+    try:
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    except (AttributeError, OSError):
+        pass
+    from accuracy_pf1 import load_sim_walk, simulate, sim_walks
+
+    with tempfile.TemporaryDirectory() as tmp:
+        bdir = Path(tmp) / "b"
+        simulate(bdir, args.seed, 1, args.duration, 100)
+        wd, fpp = next(sim_walks(bdir))
+        acc, gyr, meta, _ = load_sim_walk(wd)
+        fp = Floorplan.from_geojson(fpp)
+    st = steps_from_tables(acc, gyr, StepsConfig(), meta.start_x_m, meta.start_y_m,
+                           meta.start_heading_rad)
+    cfg = PF1Config()
+    model, kld, init, rec, sp = specs_from_config(cfg, 0.75, meta.start_x_m, meta.start_y_m,
+                                                  meta.start_heading_rad)
+    dth = st["dtheta_rad"].to_numpy()
+
+    def filt():
+        return run_filter(dth, fp, np.random.default_rng(0), model=model, kld=kld, init=init,
+                          recovery=rec)
+
+    hist = filt()  # JIT warm-up
+    print(f"# PF1 speed ({platform.node()}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())},"
+          f" one core)\n")
+    print(f"walk: {len(st) - 1} steps, {len(fp.walls)} walls; mean particles "
+          f"{hist.counts().mean():.0f} (min {hist.counts().min()}, max {hist.counts().max()}), "
+          f"samples drawn {hist.n_drawn.sum()}\n")
+    print("| part | best s | median s |\n|---|---|---|")
+    best, med = _times(filt, args.repeat)
+    print(f"| filter (KLD, walls, ancestor tree) | {best:.3f} | {med:.3f} |")
+    for name in SMOOTHERS:
+        rep = args.repeat if name not in ("ffbsi", "ffbsm") else 1
+        smooth(name, hist, sp, fp, np.random.default_rng(0))  # warm
+        b, m = _times(lambda: smooth(name, hist, sp, fp, np.random.default_rng(0)), rep)
+        print(f"| smoother {name} | {b:.3f} | {m:.3f} |")
+    b, m = _times(lambda: smooth("pruning", filt(), sp, fp), args.repeat)
+    print(f"| **filter + pruning (PF1 as the pipeline runs it)** | **{b:.3f}** | {m:.3f} |")
+
+
+if __name__ == "__main__":
+    main()
