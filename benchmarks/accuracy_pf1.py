@@ -6,7 +6,8 @@
 Simulated walks (`pfsurvey.sim.simulate_building`, office layout, 100 Hz; one extra
 building at 50 Hz): step-count error against the simulator's true steps, position error
 against the dense truth at every step time (p50/p90 pooled over all steps of all walks),
-and room accuracy (share of steps whose estimate lies in the true room).
+and room accuracy (share of steps whose estimate lies in the true room). FFBSm runs with
+its generations thinned to 300 particles here (500 on ILC20) to keep it affordable.
 
 ILC20 site1/F1 (real walks): step count against waypoint path length / 0.75 m, position
 error at the waypoints (interpolated at waypoint times). Only the first waypoint feeds
@@ -108,7 +109,7 @@ def bench_sim(seeds, walks, duration, rates=(100,)):
                                                          len(truth) - 1)]
                 est = {"pdr": (st["x_m"].to_numpy(), st["y_m"].to_numpy())}
                 res, tm, hist = run_methods(st, fp, cfg, seed, meta.start_x_m, meta.start_y_m,
-                                            meta.start_heading_rad, ffbsm_cap=500)
+                                            meta.start_heading_rad, ffbsm_cap=300)
                 recs += int(hist.recovered.sum())
                 est.update(res)
                 times.append((len(st), float(hist.counts().mean()), tm))
@@ -160,7 +161,7 @@ def bench_ilc(floor_dir: Path, max_walks: int = 0):
             return np.hypot(np.interp(wt, tt, x) - wx, np.interp(wt, tt, y) - wy)
 
         errs["pdr(oracle heading)"].append(err(st_or["x_m"].to_numpy(), st_or["y_m"].to_numpy()))
-        res, _, hist = run_methods(st, fp, cfg, 0, x0, y0, None, ffbsm_cap=1000)
+        res, _, hist = run_methods(st, fp, cfg, 0, x0, y0, None, ffbsm_cap=500)
         recs += int(hist.recovered.sum())
         for m, (x, y) in res.items():
             errs[m].append(err(x, y))

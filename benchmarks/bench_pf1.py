@@ -15,6 +15,7 @@ import os
 import platform
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
@@ -43,6 +44,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--duration", type=float, default=630.0)
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--ffbsm-cap", type=int, default=500,
+                    help="FFBSm particle cap for this benchmark (O(N^2) per step)")
     args = ap.parse_args()
     try:
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
@@ -62,6 +65,7 @@ def main() -> None:
     model, kld, init, rec, sp = specs_from_config(cfg, 0.75, meta.start_x_m, meta.start_y_m,
                                                   meta.start_heading_rad)
     dth = st["dtheta_rad"].to_numpy()
+    sp = replace(sp, ffbsm_max_particles=args.ffbsm_cap)
 
     def filt():
         return run_filter(dth, fp, np.random.default_rng(0), model=model, kld=kld, init=init,
@@ -80,7 +84,8 @@ def main() -> None:
         rep = args.repeat if name not in ("ffbsi", "ffbsm") else 1
         smooth(name, hist, sp, fp, np.random.default_rng(0))  # warm
         b, m = _times(lambda: smooth(name, hist, sp, fp, np.random.default_rng(0)), rep)
-        print(f"| smoother {name} | {b:.3f} | {m:.3f} |")
+        note = f" (cap {args.ffbsm_cap})" if name == "ffbsm" else ""
+        print(f"| smoother {name}{note} | {b:.3f} | {m:.3f} |")
     b, m = _times(lambda: smooth("pruning", filt(), sp, fp), args.repeat)
     print(f"| **filter + pruning (PF1 as the pipeline runs it)** | **{b:.3f}** | {m:.3f} |")
 

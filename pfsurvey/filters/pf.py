@@ -250,6 +250,8 @@ def _gen_means(x, y, th, w, offsets):  # pragma: no cover - compiled
         sc = 0.0
         ss = 0.0
         for i in range(offsets[t], offsets[t + 1]):
+            if w[i] == 0.0:
+                continue
             sw += w[i]
             sx += w[i] * x[i]
             sy += w[i] * y[i]
@@ -565,21 +567,16 @@ def _flatten(gens: list[_Gen], dtheta: np.ndarray, model: StepModel,
     counts = np.array([g.x.size for g in gens], dtype=np.int64)
     offsets = np.zeros(counts.size + 1, dtype=np.int64)
     offsets[1:] = np.cumsum(counts)
-    P = int(offsets[-1])
-    x = np.empty(P, store_dtype)
-    y = np.empty(P, store_dtype)
-    th = np.empty(P, store_dtype)
-    w = np.empty(P, store_dtype)
-    parent = np.empty(P, np.int64)
-    for t, g in enumerate(gens):
-        sl = slice(int(offsets[t]), int(offsets[t + 1]))
-        x[sl] = g.x
-        y[sl] = g.y
-        th[sl] = g.th
-        w[sl] = g.w
-        parent[sl] = g.parent + offsets[t - 1] if t > 0 else -1
+
+    def cat(key):
+        return np.concatenate([getattr(g, key) for g in gens]).astype(store_dtype, copy=False)
+
+    # local parent index -> global: add the previous generation's offset (gen 0 keeps -1)
+    shift = np.repeat(np.concatenate([[0], offsets[:-2]]), counts)
+    parent = np.concatenate([g.parent for g in gens]) + shift
+    parent[: counts[0]] = -1
     return ParticleHistory(
-        x=x, y=y, theta=th, w=w, parent=parent, offsets=offsets,
+        x=cat("x"), y=cat("y"), theta=cat("th"), w=cat("w"), parent=parent, offsets=offsets,
         recovered=np.array([g.recovered for g in gens], dtype=bool),
         n_drawn=np.array([g.drawn for g in gens], dtype=np.int64), dtheta=dtheta.copy(),
         model=model)
