@@ -67,6 +67,7 @@ class PF1Config:
     recovery_radius_m: float = 3.0
     recovery_noise_factor: float = 3.0
     cloud_snapshots: int = 4
+    baselines: str = "none,fl"
     seed: int = 0
 
 

@@ -15,7 +15,11 @@ Output tables:
     heading_rad, recovered (bool: depletion recovery re-seeded this step), n_particles.
 ``pf1_cloud``
     The particles of ``cloud_snapshots`` evenly spaced steps (the last included): step,
-    x_m, y_m, heading_rad, weight, survives (has a descendant in the final generation).
+    t_ms, x_m, y_m, heading_rad, weight, survives (has a descendant in the final generation).
+``baselines``
+    The conventional baselines (paper "Path Surveys", Figure 5) on the same filter run:
+    method (``pf1-<smoother>`` for each name in ``baselines``), step, t_ms, x_m, y_m,
+    heading_rad. `pfsurvey.evaluate` scores each method.
 
 Depletion recoveries are counted in the manifest note ``recoveries`` and warned about.
 """
@@ -35,8 +39,8 @@ from pfsurvey.filters.smoothers import SmoothedTrack, SmootherParams, prune_mask
 from pfsurvey.pipeline.context import StageContext
 from pfsurvey.pipeline.registry import stage
 
-__all__ = ["pf1", "run_pf1", "PF1Result", "pf1_table", "cloud_table", "specs_from_config",
-           "STAGE_VERSION"]
+__all__ = ["pf1", "run_pf1", "PF1Result", "pf1_table", "cloud_table", "baselines_table",
+           "specs_from_config", "parse_smoother_list", "STAGE_VERSION"]
 
 STAGE_VERSION = 1
 
@@ -78,24 +82,58 @@ def pf1_table(steps: pd.DataFrame, hist: ParticleHistory, track: SmoothedTrack) 
     })
 
 
-def cloud_table(hist: ParticleHistory, n_snapshots: int) -> pd.DataFrame:
+def cloud_table(hist: ParticleHistory, n_snapshots: int, t_ms: np.ndarray | None = None
+                ) -> pd.DataFrame:
     """Particles of ``n_snapshots`` evenly spaced generations (the last included)."""
     T = hist.n_steps
     n = max(0, min(int(n_snapshots), T))
-    cols = {"step": [], "x_m": [], "y_m": [], "heading_rad": [], "weight": [], "survives": []}
+    t_ms = np.zeros(T, np.int64) if t_ms is None else np.asarray(t_ms, np.int64)
+    cols = {"step": [], "t_ms": [], "x_m": [], "y_m": [], "heading_rad": [], "weight": [],
+            "survives": []}
     if n:
         mark = prune_mask(hist)
         for t in sorted({int(round(v)) for v in np.linspace(T / n, T, n) - 1}):
             g = hist.generation(max(t, 0))
             cols["step"].append(np.full(g.stop - g.start, max(t, 0), np.int64))
+            cols["t_ms"].append(np.full(g.stop - g.start, t_ms[max(t, 0)], np.int64))
             cols["x_m"].append(hist.x[g].astype(np.float64))
             cols["y_m"].append(hist.y[g].astype(np.float64))
             cols["heading_rad"].append(hist.theta[g].astype(np.float64))
             cols["weight"].append(hist.w[g].astype(np.float64))
             cols["survives"].append(mark[g])
-    dtypes = {"step": np.int64, "survives": bool}
+    dtypes = {"step": np.int64, "t_ms": np.int64, "survives": bool}
     return pd.DataFrame({k: (np.concatenate(v) if v else np.zeros(0, dtypes.get(k, np.float64)))
                          for k, v in cols.items()})
+
+
+def parse_smoother_list(text: str) -> list[str]:
+    """``"none, fl"`` -> ``["none", "fl"]``; unknown names raise ValueError."""
+    from pfsurvey.filters.smoothers import SMOOTHERS
+
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    bad = [n for n in names if n not in SMOOTHERS]
+    if bad:
+        raise ValueError(f"pf1.baselines: unknown smoother(s) {bad} (known: {', '.join(SMOOTHERS)})")
+    return names
+
+
+def baselines_table(steps: pd.DataFrame, hist: ParticleHistory, names, floorplan, cfg,
+                    rng: np.random.Generator, prefix: str = "pf1") -> pd.DataFrame:
+    """One trajectory per smoother in ``names`` on the same history (the ``baselines`` table)."""
+    sp = specs_from_config(cfg, 0.75, 0.0, 0.0, None)[4]
+    parts = []
+    for name in names:
+        tr = smooth(name, hist, sp, floorplan, rng)
+        parts.append(pd.DataFrame({
+            "method": f"{prefix}-{name}", "step": steps["step"].to_numpy(np.int64),
+            "t_ms": steps["t_ms"].to_numpy(np.int64), "x_m": tr.x.astype(np.float64),
+            "y_m": tr.y.astype(np.float64), "heading_rad": tr.heading.astype(np.float64)}))
+    if not parts:
+        return pd.DataFrame({"method": pd.Series([], dtype=str),
+                             **{c: pd.Series([], dtype=np.int64) for c in ("step", "t_ms")},
+                             **{c: pd.Series([], dtype=np.float64)
+                                for c in ("x_m", "y_m", "heading_rad")}})
+    return pd.concat(parts, ignore_index=True)
 
 
 def run_pf1(steps: pd.DataFrame, floorplan, cfg: PF1Config, rng: np.random.Generator, *,
@@ -144,4 +182,9 @@ def pf1(ctx: StageContext, cfg: PF1Config) -> dict[str, pd.DataFrame]:
         steps_rec = np.flatnonzero(res.history.recovered)[:5].tolist()
         ctx.warn(f"particle depletion: re-seeded {n_rec} time(s) (steps {steps_rec}"
                  f"{'...' if n_rec > 5 else ''}); check the floorplan and the start position")
-    return {"pf1": res.table, "pf1_cloud": cloud_table(res.history, cfg.cloud_snapshots)}
+    names = parse_smoother_list(cfg.baselines)
+    base = baselines_table(steps, res.history, names, fp, cfg,
+                           ctx.rng(cfg.seed, salt="baselines"))
+    return {"pf1": res.table,
+            "pf1_cloud": cloud_table(res.history, cfg.cloud_snapshots, steps["t_ms"].to_numpy()),
+            "baselines": base}

@@ -48,7 +48,11 @@ def test_pipeline_steps_pf1_straight_publish(tiny_building, tmp_path):
     assert not pf1["recovered"].any() and (pf1["n_particles"] >= 504).all()
     assert ((pf1["y_m"] > 0) & (pf1["y_m"] < 5) & (pf1["x_m"] > 0) & (pf1["x_m"] < 20)).all()
     assert abs(pf1["x_m"].iloc[0] - 1.0) < 0.5
-    assert set(cloud.columns) == {"step", "x_m", "y_m", "heading_rad", "weight", "survives"}
+    assert set(cloud.columns) == {"step", "t_ms", "x_m", "y_m", "heading_rad", "weight",
+                                  "survives"}
+    base = _table(art, rec, "baselines")
+    assert sorted(base["method"].unique()) == ["pf1-fl", "pf1-none"]
+    assert (base.groupby("method").size() == len(pf1)).all()
     assert cloud["step"].nunique() == 4 and cloud["survives"].any()
     assert st["straight"].sum() >= 30 and st["run_id"].max() == 0
     assert _notes(art, rec)["recoveries"] == 0
@@ -59,11 +63,14 @@ def test_pipeline_steps_pf1_straight_publish(tiny_building, tmp_path):
 
 def test_smoother_choice_by_config(tiny_building, tmp_path):
     art = tmp_path / "art"
-    cfg = load_config(sets=['pf1.smoother="fl"'])
+    cfg = load_config(sets=['pf1.smoother="fl"', 'pf1.baselines="ffbsi,ffbsm"'])
     res = run_pipeline([tiny_building], art, config=cfg, scheduler="sync", stages=["pf1"],
                        walks=["w1"])
     assert res.ok, res.failed
-    assert _notes(art, _rec(res, "pf1", "w1"))["smoother"] == "fl"
+    rec = _rec(res, "pf1", "w1")
+    assert _notes(art, rec)["smoother"] == "fl"
+    base = _table(art, rec, "baselines")
+    assert sorted(base["method"].unique()) == ["pf1-ffbsi", "pf1-ffbsm"]
 
 
 def test_depletion_flagged_in_stage_output(tiny_building, tmp_path):
