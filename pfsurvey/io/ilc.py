@@ -35,6 +35,10 @@ Decisions (issue 2):
   records, an empty file, or no waypoint (no start position) is an error.
 * Only the first waypoint feeds the pipeline (``walk.toml`` start position); all go to
   ``truth.parquet`` (``truth_kind = "waypoints"``).
+
+Speed: a clean file is parsed by a vectorised pass over its bytes (`_records_fast`); at
+the first sign of anything unusual that pass declines and the line-by-line parser
+(`_records_slow`), which is exact for any input and numbers every bad line, decides.
 """
 
 from __future__ import annotations
@@ -46,6 +50,7 @@ import os
 import shutil
 import threading
 import time
+import warnings as _warnings
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -294,14 +299,157 @@ def _check_order(path: Path, ty: str, t: np.ndarray, lines: np.ndarray, strict: 
     return keep
 
 
-def _parse(path: Path, max_bad_line_share: float, warn_lines: int) -> IlcTrace:
-    path = Path(path)
+#: byte -> may appear in a number field (digits . e E + -), or end one (tab, newline)
+_NUMBER_BYTES = np.zeros(256, dtype=bool)
+_NUMBER_BYTES[np.frombuffer(b"0123456789.eE+-\t\n", np.uint8)] = True
+_DIGIT = np.zeros(256, dtype=bool)
+_DIGIT[np.frombuffer(b"0123456789", np.uint8)] = True
+
+
+def _ranges(start: np.ndarray, stop: np.ndarray) -> np.ndarray:
+    """Indices of the ranges [start, stop), concatenated."""
+    lens = stop - start
+    if lens.size == 0:
+        return np.zeros(0, np.int64)
+    base = np.repeat(start - (np.cumsum(lens) - lens), lens)
+    return base + np.arange(int(lens.sum()))
+
+
+def _gather(b: np.ndarray, start: np.ndarray, stop: np.ndarray) -> bytes:
+    """The byte ranges [start, stop) of ``b``, concatenated."""
+    return b[_ranges(start, stop)].tobytes()
+
+
+def _numbers(blob: bytes, dtype, n: int) -> np.ndarray | None:
+    """Parse ``n`` tab-terminated numbers; None unless exactly n parse."""
+    if n == 0:
+        return np.zeros(0, dtype)
+    with _warnings.catch_warnings():
+        _warnings.simplefilter("error")
+        try:
+            out = np.fromstring(blob, dtype=dtype, sep="\t")
+        except (ValueError, DeprecationWarning):
+            return None
+    return out if out.size == n else None
+
+
+def _records_fast(raw: bytes):
+    """Vectorised parse of a clean file; None at the first sign of anything unusual.
+
+    Splits lines and fields with numpy on the raw bytes and converts each record type's
+    numbers in one call. It declines (returns None, and `_records_slow` decides with line
+    numbers) for CR line ends, any line that is not empty, a ``#`` header or
+    ``digits TAB TYPE_... TAB fields``, a kept record with the wrong field count, a line
+    with two ``TAB TYPE_`` tokens, an empty number field or one holding other bytes than
+    ``0-9 . e E + -``, a number that does not parse as exactly one number, an integer of
+    more than 18 digits, or an empty BSSID. On files it accepts, the result equals
+    `_records_slow`'s (tested on every sample file and on edited ones).
+    """
+    if b"\r" in raw:
+        return None
+    b = np.frombuffer(raw, np.uint8)
+    bpad = np.frombuffer(raw + b"\n", np.uint8)
+    n = b.size
+    nl = np.flatnonzero(b == 10)
+    starts = np.concatenate(([0], nl + 1))
+    ends = np.concatenate((nl, [n]))
+    if starts[-1] == n:  # the file ends with a newline
+        starts, ends = starts[:-1], ends[:-1]
+    n_lines = starts.size
+    empty = ends == starts
+    first = b[np.minimum(starts, n - 1)]
+    is_header = ~empty & (first == ord("#"))
+    data = ~(empty | is_header)
+    header: dict[str, Any] = {}
+    for i in np.flatnonzero(is_header):
+        _header_line(raw[starts[i]:ends[i]].decode("utf-8", errors="replace"), header)
+    line_no = np.flatnonzero(data) + 1
+    ds, de = starts[data], ends[data]
+    tabs = np.flatnonzero(b == 9)
+    k0 = np.searchsorted(tabs, ds)
+    ntab = np.searchsorted(tabs, de) - k0
+    if np.any(ntab < 2):
+        return None
+    t1, t2 = tabs[k0], tabs[k0 + 1]
+    if np.any(t1 == ds) or np.any(t1 - ds > 18) or not _DIGIT[bpad[_ranges(ds, t1)]].all():
+        return None
+    # exactly one "\tTYPE_" per record (two records run together carry two)
+    cand = tabs[tabs + 5 < n]
+    hit = cand[(b[cand + 1] == 84) & (b[cand + 2] == 89) & (b[cand + 3] == 80)
+               & (b[cand + 4] == 69) & (b[cand + 5] == 95)]
+    first_hit = np.searchsorted(hit, ds)
+    if np.any(np.searchsorted(hit, de) - first_hit != 1) or np.any(hit[first_hit] != t1):
+        return None
+    # group the type tokens by length and a few bytes, then check every token byte by
+    # byte against its group's first (a key shared by two types makes this decline)
+    tok_len = t2 - t1 - 1
+    key = tok_len.astype(np.uint64)
+    for off in (6, 7, 8, 9):  # the bytes after "TYPE_"
+        key = (key << np.uint64(8)) | bpad[np.minimum(t1 + off, t2)].astype(np.uint64)
+    for back in (1, 2):  # and the last two
+        key = (key << np.uint64(8)) | bpad[np.maximum(t2 - back, t1)].astype(np.uint64)
+    _, first_of, code = np.unique(key, return_index=True, return_inverse=True)
+    rep = first_of[code]
+    if np.any(tok_len != tok_len[rep]) or np.any(
+            bpad[_ranges(t1 + 1, t2)] != bpad[_ranges(t1[rep] + 1, t2[rep])]):
+        return None
     try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise InputError(path, f"cannot read trace file: {exc.strerror or exc}") from None
-    if not raw.strip():
-        raise InputError(path, "empty file")
+        names = [raw[t1[r] + 1:t2[r]].decode("ascii") for r in first_of]
+    except UnicodeDecodeError:
+        return None
+    counts = np.bincount(code, minlength=len(names))
+    skipped = {nm: int(c) for nm, c in zip(names, counts) if nm not in KEPT_TYPES}
+    parsed = {}
+    for ty, nf in KEPT_TYPES.items():
+        sel = np.flatnonzero(code == names.index(ty)) if ty in names else np.zeros(0, np.int64)
+        if np.any(ntab[sel] != nf - 1):
+            return None
+        k = k0[sel]
+        m = sel.size
+        # field j spans [fstart[j], fstop[j]); fstop is its tab or the line's newline, so
+        # ranges [fstart, fstop + 1) of the padded buffer are tab/newline-terminated
+        fstart = [ds[sel]] + [tabs[k + j - 1] + 1 for j in range(1, nf)]
+        fstop = [tabs[k + j] for j in range(nf - 1)] + [de[sel]]
+        fcols, icols = _SPEC[ty]
+        if any(np.any(fstart[c] == fstop[c]) for c in fcols + icols):
+            return None  # an empty number field
+        t = _numbers(_gather(bpad, fstart[0], fstop[0] + 1), np.int64, m)
+        blob = _gather(bpad, fstart[fcols[0]], fstop[fcols[-1]] + 1)
+        if not _NUMBER_BYTES[np.frombuffer(blob, np.uint8)].all():
+            return None
+        vals = _numbers(blob, np.float64, m * len(fcols))
+        if t is None or vals is None or not np.isfinite(vals).all():
+            return None
+        ints = []
+        for c in icols:
+            a, z = fstart[c], fstop[c]
+            if np.any(z - a > 18) or not _DIGIT[bpad[_ranges(a, z)]].all():
+                return None  # int64 holds any 18 digits
+            iv = _numbers(_gather(bpad, a, z + 1), np.int64, m)
+            if iv is None:
+                return None
+            ints.append(iv)
+        strs = None
+        if ty == "TYPE_WIFI":
+            sb = _gather(bpad, fstart[2], fstop[3] + 1).decode("utf-8", errors="replace")
+            parts = sb.split("\t")[:-1]
+            ssids = parts[0::2]
+            bssids = [x.strip().lower() for x in parts[1::2]]
+            if len(bssids) != m or len(ssids) != m or not all(bssids):
+                return None
+            strs = (ssids, bssids)
+        parsed[ty] = (t, vals.reshape(m, len(fcols)),
+                      np.stack(ints, axis=1) if ints else np.zeros((m, 0), np.int64),
+                      line_no[sel], strs)
+    return header, parsed, skipped, n_lines, int(data.sum())
+
+
+def _records_slow(raw: bytes):
+    """Line-by-line parse: exact for any input, with line numbers for every bad line.
+
+    Returns (header, parsed, skipped, bad, lines, n_data): ``parsed`` maps each kept type
+    to (t_ms, values, other ints, line numbers, (ssids, bssids) or None).
+    """
     text = raw.decode("utf-8", errors="replace")
     if "\r" in text:
         text = text.replace("\r\n", "\n")
@@ -343,9 +491,6 @@ def _parse(path: Path, max_bad_line_share: float, warn_lines: int) -> IlcTrace:
     n_data = len(lines) - n_meta
     skipped = dict(Counter(skipped_types))
     n_typed = len(skipped_types) + sum(len(r) for r in rows.values()) + len(bad)
-    if n_data == 0:
-        raise InputError(path, "no records (header only)")
-
     # Records run together ("...\t31574559495401\tTYPE_GYROSCOPE\t...") carry a second
     # "\tTYPE_" token. Cheap global test first; search line by line only when it fires.
     if text.count("\tTYPE_") > n_typed:
@@ -373,8 +518,31 @@ def _parse(path: Path, max_bad_line_share: float, warn_lines: int) -> IlcTrace:
 
     parsed = {}
     for ty in KEPT_TYPES:
-        *parsed[ty], more_bad = _convert(ty, rows[ty], row_lines[ty])
+        t, vals, ints, lno, kept, more_bad = _convert(ty, rows[ty], row_lines[ty])
+        strs = ([r[2] for r in kept], [r[3].strip().lower() for r in kept]) \
+            if ty == "TYPE_WIFI" else None
+        parsed[ty] = (t, vals, ints, lno, strs)
         bad.extend(more_bad)
+    return header, parsed, skipped, bad, lines, n_data
+
+
+def _parse(path: Path, max_bad_line_share: float, warn_lines: int) -> IlcTrace:
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise InputError(path, f"cannot read trace file: {exc.strerror or exc}") from None
+    if not raw.strip():
+        raise InputError(path, "empty file")
+    fast = _records_fast(raw)
+    if fast is not None:
+        header, parsed, skipped, n_lines, n_data = fast
+        bad, lines = [], []
+    else:
+        header, parsed, skipped, bad, lines, n_data = _records_slow(raw)
+        n_lines = len(lines)
+    if n_data == 0:
+        raise InputError(path, "no records (header only)")
 
     bad.sort()
     n_bad = len(bad)
@@ -407,14 +575,14 @@ def _parse(path: Path, max_bad_line_share: float, warn_lines: int) -> IlcTrace:
     if out["mag"] is None:
         warnings.append(f"{path}: no magnetometer records; stages needing it will skip this walk")
 
-    t, v, ints, lno, wrows = parsed["TYPE_WIFI"]
+    t, v, ints, lno, (ssids, bssids) = parsed["TYPE_WIFI"]
     _check_order(path, "TYPE_WIFI", t, lno, strict=False)
     if t.size:
         wifi = pd.DataFrame({
             "t_ms": ints[:, 0],
             "scan_t_ms": t,
-            "bssid": [r[3].strip().lower() for r in wrows],
-            "ssid": [r[2] for r in wrows],
+            "bssid": bssids,
+            "ssid": ssids,
             "rssi_dbm": v[:, 0],
             "freq_mhz": v[:, 1],
         })
@@ -433,7 +601,7 @@ def _parse(path: Path, max_bad_line_share: float, warn_lines: int) -> IlcTrace:
         warnings.append(f"{path}: dropped records with a duplicate timestamp (first kept): "
                         + ", ".join(f"{k} {n}" for k, n in dups.items()))
     return IlcTrace(path=path, header=header, accel=out["accel"], gyro=out["gyro"], mag=out["mag"],
-                    wifi=wifi, waypoints=waypoints, n_lines=len(lines), n_data=n_data, n_bad=n_bad,
+                    wifi=wifi, waypoints=waypoints, n_lines=n_lines, n_data=n_data, n_bad=n_bad,
                     bad_examples=examples, n_skipped=skipped, n_duplicates=dups,
                     warnings=tuple(warnings))
 

@@ -514,3 +514,99 @@ def test_dead_worker_process_falls_back_in_process(tmp_path, monkeypatch):
     assert sorted(rep.imported) == F1_WALKS and rep.failed == []
     for w in F1_WALKS:
         _check_walk(tmp_path / "b", w, "F1", F1)
+
+
+# --------------------------------------------------------------------------- fast path
+
+
+def _same_records(fast, slow):
+    header, parsed, skipped, n_lines, n_data = fast
+    h2, p2, s2, bad, lines, nd2 = slow
+    assert (header, skipped, n_lines, n_data) == (h2, s2, len(lines), nd2) and bad == []
+    for ty, (t, vals, ints, lno, strs) in parsed.items():
+        t2, vals2, ints2, lno2, strs2 = p2[ty]
+        for a, b in ((t, t2), (vals, vals2), (ints, ints2), (lno, lno2)):
+            assert a.dtype == b.dtype and np.array_equal(a, b), ty
+        assert strs == strs2, ty
+
+
+@pytest.mark.parametrize("path", sorted((DATA).glob("site*/F*/path_data_files/*.txt")),
+                         ids=lambda p: p.stem)
+def test_fast_path_takes_real_files_and_equals_the_line_parser(path):
+    from pfsurvey.io.ilc import _records_fast, _records_slow
+
+    raw = path.read_bytes()
+    fast = _records_fast(raw)
+    assert fast is not None
+    _same_records(fast, _records_slow(raw))
+
+
+def _edit(kind: str) -> list[str]:
+    lines = _trace_lines()
+    acc = _indices(lines, "TYPE_ACCELEROMETER")
+    wifi = _indices(lines, "TYPE_WIFI")
+    i = acc[6]
+    f = lines[i].split("\t")
+    if kind == "run_together":
+        return lines[:i] + [lines[i] + lines[i + 1]] + lines[i + 2:]
+    if kind == "truncated":
+        return lines[:i] + [lines[i][:30]]
+    if kind in ("abc", "nan", "", "0x10", "1.5 ", "1_0"):
+        f[3] = kind
+    elif kind == "extra_field":
+        f.append("junk")
+    elif kind == "no_type_fields":
+        return lines[:i] + [f"{f[0]}\tTYPE_ACCELER"] + lines[i:]
+    elif kind == "ssid_type":
+        g = lines[wifi[0]].split("\t")
+        g[2] = "TYPE_X"
+        lines[wifi[0]] = "\t".join(g)
+        return lines
+    elif kind == "empty_bssid":
+        g = lines[wifi[0]].split("\t")
+        g[3] = " "
+        lines[wifi[0]] = "\t".join(g)
+        return lines
+    elif kind == "space_line":
+        return lines[:i] + [" "] + lines[i:]
+    elif kind == "signed_time":
+        f[0] = "+" + f[0]
+    elif kind == "type_token_later":
+        return lines[:i] + [f"{f[0]}\tTXYZ\t1\tTYPE_Y\t2"] + lines[i:]
+    elif kind == "huge_time":
+        f[0] = "9" * 20
+    elif kind == "non_ascii_type":
+        return lines[:i] + [f"{f[0]}\tTYPE_Ä\t1"] + lines[i:]
+    elif kind == "unknown_type":
+        return lines[:i] + [f"{f[0]}\tTYPE_FUTURE\t1\t2"] + lines[i:]
+    elif kind == "duplicate":
+        return lines[:i + 1] + [lines[i]] + lines[i + 1:]
+    elif kind == "no_mag":
+        return [ln for ln in lines if "\tTYPE_MAGNETIC_FIELD\t" not in ln]
+    elif kind == "empty_ssid":
+        g = lines[wifi[0]].split("\t")
+        g[2] = ""
+        lines[wifi[0]] = "\t".join(g)
+        return lines
+    lines[i] = "\t".join(f)
+    return lines
+
+
+@pytest.mark.parametrize("kind", ["run_together", "truncated", "abc", "nan", "", "0x10", "1.5 ",
+                                  "1_0", "extra_field", "no_type_fields", "ssid_type",
+                                  "empty_bssid", "space_line", "signed_time", "non_ascii_type",
+                                  "type_token_later", "huge_time"])
+def test_fast_path_declines_anything_unusual(kind):
+    from pfsurvey.io.ilc import _records_fast
+
+    assert _records_fast("\n".join(_edit(kind)).encode()) is None
+
+
+@pytest.mark.parametrize("kind", ["unknown_type", "duplicate", "no_mag", "empty_ssid"])
+def test_fast_path_equals_the_line_parser_on_valid_edits(kind):
+    from pfsurvey.io.ilc import _records_fast, _records_slow
+
+    raw = "\n".join(_edit(kind)).encode()
+    fast = _records_fast(raw)
+    assert fast is not None
+    _same_records(fast, _records_slow(raw))
