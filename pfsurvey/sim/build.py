@@ -19,7 +19,9 @@ Writes the building directory format (DESIGN.md section 3, `pfsurvey.io.building
 
 Everything is a deterministic function of ``seed`` (and the arguments): the same call
 writes identical bytes. Random streams are independent per purpose, floor and walk
-(`numpy.random.SeedSequence`), so adding a walk does not change the others.
+(`numpy.random.SeedSequence`). Walk ``k`` of floor ``f`` starts at ``start_epoch_ms +
+(1000 f + k)`` slots of ``max(1 h, duration)``; its route depends on ``walks_per_floor``
+(the tour of walk ``k`` is rotated so that the walks of a floor complement each other).
 """
 
 from __future__ import annotations
@@ -160,6 +162,7 @@ def simulate_building(bdir: str | Path, seed: int, floors: int = 2, walks_per_fl
     floor_ids = [f.layout.floor for f in sim_floors]
     ap_table = aps.table(floor_ids)
     walks = []
+    slot_ms = int(max(3600.0, float(duration_s)) * 1000)
     for f in sim_floors:
         lay = f.layout
         fdir = floor_dir(bdir, lay.floor)
@@ -180,7 +183,7 @@ def simulate_building(bdir: str | Path, seed: int, floors: int = 2, walks_per_fl
                                                              "t_ms": "ms"})
         for k in range(walks_per_floor):
             wid = f"{lay.floor}_w{k + 1:02d}"
-            t0 = cfg.start_epoch_ms + (f.index * max(walks_per_floor, 1) + k) * 3_600_000
+            t0 = cfg.start_epoch_ms + (1000 * f.index + k) * slot_ms
             w = simulate_walk(f, aps, seed, k, walks_per_floor, float(duration_s), rate_hz, t0, cfg)
             wd = walk_dir(bdir, wid)
             for sensor in ("accel", "gyro", "mag"):
