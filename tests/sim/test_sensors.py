@@ -128,3 +128,47 @@ def test_truth_on_sensor_clock(office):
     assert tr["t_ms"].iloc[0] == ta[0] and tr["t_ms"].iloc[-1] <= ta[-1]
     assert ta[-1] - ta[0] == 600_000 - 10
     assert len(read_building(bdir).walks) == 4
+
+
+def naive_pdr(t_s, acc, gyro_z, x0, y0, h0, step_m=0.75):
+    """Dead reckoning: threshold steps of fixed length along the integrated gyro heading."""
+    mag = np.linalg.norm(acc, axis=1)
+    rate = 1.0 / np.median(np.diff(t_s))
+    k = max(1, int(round(0.2 * rate)))
+    sm = np.convolve(mag, np.ones(k) / k, mode="same")
+    g = np.median(mag)
+    heading = h0 + np.cumsum(gyro_z) / rate
+    times, armed, last = [], True, -1.0
+    for i, (ti, v) in enumerate(zip(t_s, sm)):
+        if armed and v > g + 0.8 and ti - last >= 0.3:
+            times.append(i)
+            armed, last = False, ti
+        elif not armed and v < g:
+            armed = True
+    h = heading[times]
+    xy = np.array([x0, y0]) + np.cumsum(step_m * np.column_stack([np.cos(h), np.sin(h)]), axis=0)
+    return t_s[times], xy
+
+
+def test_dead_reckoning_alone_is_far_off(office):
+    """Issue 3: if plain PDR got ~1 m, the simulator would be too easy."""
+    bdir, meta = office
+    for wid, _ in meta.walks:
+        wd = walk_dir(bdir, wid)
+        a = read_sensor(wd / "accel.parquet", "accel")
+        g = read_sensor(wd / "gyro.parquet", "gyro")
+        m = read_walk_toml(wd / "walk.toml")
+        tr = read_truth(wd / "truth.parquet")
+        t = a["t_ms"].to_numpy() / 1000.0
+        tt = tr["t_ms"].to_numpy() / 1000.0
+
+        def error(step_m):
+            ts, xy = naive_pdr(t, a[["x", "y", "z"]].to_numpy(), g["z"].to_numpy(), m.start_x_m,
+                               m.start_y_m, m.start_heading_rad, step_m)
+            return np.hypot(xy[:, 0] - np.interp(ts, tt, tr["x_m"]), xy[:, 1] - np.interp(ts, tt, tr["y_m"]))
+
+        # with the walker's true mean step length, the first 20 steps are close: the data agree ...
+        early = error(m.extra["step_length_m"])[:20]
+        assert np.median(early) < 1.5, (wid, early)
+        # ... but the paper's fixed 0.75 m and the raw gyro drift far away over the walk
+        assert np.median(error(0.75)) > 3.0, wid
