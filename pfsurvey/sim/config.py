@@ -88,6 +88,7 @@ class SimConfig:
     floor_24_db: float = 18.0
     floor_5_db: float = 22.0
     floor_height_m: float = 3.6
+    ap_height_m: float = 1.5
     shadow_sd_db: float = 4.0
     shadow_corr_m: float = 4.0
     rss_noise_db: float = 2.5

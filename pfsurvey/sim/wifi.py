@@ -5,7 +5,8 @@ Model, per BSSID ``b`` (an AP radio: 2.4 or 5 GHz, one per SSID) heard at receiv
     rss = tx_b - 10 n_b log10(max(d, 1 m)) - wall_db(band) * walls(ap, r)
           - floor_db(band) * |floor(ap) - floor(r)| + shadow_ap,band(r) - body + noise
 
-``d`` is the 3-D distance (floors ``floor_height_m`` apart), ``walls`` the number of wall
+``d`` is the 3-D distance (floors ``floor_height_m`` apart, APs ``ap_height_m`` above the
+phone), ``walls`` the number of wall
 segments the straight line AP -> receiver crosses on the receiver's floor plan (for an AP
 on another floor the receiver's plan stands in for the path), ``shadow`` a per-AP,
 per-band smooth random field (``shadow_sd_db``, ``shadow_corr_m``) fixed in time, ``body``
@@ -153,7 +154,7 @@ def rss(aps: AccessPoints, xy: np.ndarray, floor_index: int, heading: np.ndarray
     col = np.searchsorted(ap_ids, aps.ap)
     dx = apx[None, :] - xy[:, 0:1]
     dy = apy[None, :] - xy[:, 1:2]
-    dz = (apf - floor_index)[None, :] * cfg.floor_height_m
+    dz = (apf - floor_index)[None, :] * cfg.floor_height_m + cfg.ap_height_m
     d = np.sqrt(dx ** 2 + dy ** 2 + dz ** 2)[:, col]
     nfl = np.abs(apf - floor_index)[None, :][:, col]
     ang = np.arctan2(dy, dx)[:, col] - np.asarray(heading, float).reshape(-1, 1)
