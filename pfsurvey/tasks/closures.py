@@ -9,10 +9,10 @@ Outputs (tables):
 ``closures``
     The PDR loop closures PF2 weighs: step (the later step), partner_step (the earlier
     one), t_ms, partner_t_ms (their end times, ms) and candidate (row of
-    ``closures_all``
+    ``closure_candidates`` it came from).
+``closures_all``
     The step closures of every candidate before validation (same columns plus
     ``valid``), for the paper's before/after-validation counts.
-``closure_candidates`` it came from).
 ``closure_candidates``
     One row per warping-path piece, valid or not, with its lengths, matched-distance
     mean and variance, and ``rejected_by`` (the first failing rule, empty when valid):
@@ -27,8 +27,6 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from pfsurvey.closures.detect import detect_closures
-from pfsurvey.closures.magnetic import mag_features, resample_bins
 from pfsurvey.config import ClosuresConfig
 from pfsurvey.errors import InputError
 from pfsurvey.pipeline.context import StageContext
@@ -43,6 +41,9 @@ STAGE_VERSION = 1
        config="closures", requires=("mag",))
 def closures(ctx: StageContext, cfg: ClosuresConfig) -> dict[str, pd.DataFrame]:
     """Detect and validate loop closures for one walk."""
+    from pfsurvey.closures.detect import detect_closures  # lazy: keeps planning fast
+    from pfsurvey.closures.magnetic import mag_features, resample_bins
+
     pf1 = ctx.read("pf1")
     if "t_ms" not in pf1.columns:
         pf1 = pf1.merge(ctx.read("steps")[["step", "t_ms"]], on="step", how="left")
