@@ -15,7 +15,7 @@ from scipy.special import logsumexp
 
 from pfsurvey.maps.locate import MapArrays, map_arrays, scan_loglik, scan_matrix
 
-__all__ = ["floor_scores", "classify_floors"]
+__all__ = ["floor_scores", "classify_floors", "maps_from_database"]
 
 
 def floor_scores(maps: dict[str, pd.DataFrame | MapArrays], wifi: pd.DataFrame,
@@ -49,11 +49,10 @@ def floor_scores(maps: dict[str, pd.DataFrame | MapArrays], wifi: pd.DataFrame,
         rest = np.setdiff1d(np.arange(len(union)), idx)
         yr = y[:, rest]
         heard = ~np.isnan(yr)
-        # APs missing from this floor's map: unheard everywhere on it
+        # APs missing from this floor's map: N(unheard_dbm, su^2) everywhere on it, with
+        # its normalisation, so floors with different AP sets are scored on the same APs
         const = -0.5 * (np.where(heard, (yr - unheard_dbm) ** 2 / su2, 0.0).sum(axis=1)
                         + rest.size * np.log(su2))
-        # the map's own APs carry the log-variance of their Gaussians; add the same
-        # normalisation for the rest so floors with different AP sets compare fairly
         scores[:, j] = score + const
     return times, floors, scores
 
@@ -70,3 +69,9 @@ def classify_floors(maps: dict[str, pd.DataFrame | MapArrays], wifi: pd.DataFram
     margin = srt[:, -1] - srt[:, -2] if scores.shape[1] > 1 else np.full(times.size, np.inf)
     return pd.DataFrame({"t_ms": times, "floor": np.array(floors, dtype=object)[best],
                          "margin": margin})
+
+
+def maps_from_database(db_maps: pd.DataFrame, building: str) -> dict[str, pd.DataFrame]:
+    """Per-floor map tables of one building from the fingerprint database's ``maps`` table."""
+    b = db_maps[db_maps["building"].astype(str) == str(building)]
+    return {str(f): g.drop(columns=["building", "floor"]) for f, g in b.groupby("floor", observed=True)}

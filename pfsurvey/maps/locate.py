@@ -12,13 +12,14 @@ mean over the grid (uniform prior) or the grid point of highest likelihood.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from scipy.special import logsumexp
 
 __all__ = ["MapArrays", "map_arrays", "scan_matrix", "scan_loglik", "locate_scans",
-           "positioning_errors"]
+           "positioning_errors", "locate_walk"]
 
 
 @dataclass(frozen=True)
@@ -160,3 +161,63 @@ def positioning_errors(est: pd.DataFrame, truth: pd.DataFrame) -> np.ndarray:
                               tr["x_m"].to_numpy(float), tr["y_m"].to_numpy(float))
     e = np.hypot(est["x_m"].to_numpy(float) - x, est["y_m"].to_numpy(float) - y)
     return e[ok & np.isfinite(e)]
+
+
+def locate_walk(art: str | Path, bdir: str | Path, walk: str, floor: str | None = None,
+                config=None) -> pd.DataFrame:
+    """`pfsurvey locate`: position a walk's WiFi scans on a published floor map.
+
+    Parameters
+    ----------
+    art : path
+        Artefact root holding ``maps/<building>/<floor>.parquet``.
+    bdir : path
+        Building directory holding ``walks/<walk>/wifi.parquet`` (and optional truth).
+    walk : str
+        Walk id (any walk, surveyed or not).
+    floor : str, optional
+        The map's floor (default: the walk's floor from its walk.toml).
+    config : Config, optional
+        Uses ``gpmap.unheard_dbm``, ``locate.*`` and ``survey_points.max_age_ms``.
+
+    Returns
+    -------
+    DataFrame ``t_ms, x_m, y_m, scan_t_ms, n_heard`` and, when the walk has
+    ``truth.parquet``, ``error_m`` (distance to the truth at ``t_ms``).
+
+    Raises
+    ------
+    InputError
+        When the map, the walk or its WiFi table is missing or malformed.
+    """
+    from pfsurvey.config import Config
+    from pfsurvey.errors import InputError
+    from pfsurvey.io.building import (read_building, read_table, read_truth, read_walk_toml,
+                                      read_wifi, walk_dir)
+    from pfsurvey.maps.survey import interpolate_xy
+
+    cfg = config or Config()
+    meta = read_building(bdir)
+    wdir = walk_dir(bdir, walk)
+    wmeta = read_walk_toml(wdir / "walk.toml")
+    floor = floor or wmeta.floor
+    map_path = Path(art) / "maps" / meta.id / f"{floor}.parquet"
+    if not map_path.exists():
+        raise InputError(map_path, "no published map for this floor (run `pfsurvey run` first)")
+    mp = read_table(map_path)
+    missing = {"x_m", "y_m", "bssid", "mean_dbm", "var_db2"} - set(mp.columns)
+    if missing:
+        raise InputError(map_path, f"missing columns {sorted(missing)}")
+    wifi_path = wdir / "wifi.parquet"
+    if not wifi_path.exists():
+        raise InputError(wifi_path, "walk has no WiFi table")
+    out = locate_scans(mp, read_wifi(wifi_path), cfg.gpmap.unheard_dbm, cfg.locate.unheard_std_db,
+                       cfg.locate.estimator, cfg.survey_points.max_age_ms)
+    out = out[["t_ms", "x_m", "y_m", "scan_t_ms", "n_heard"]]
+    tp = wdir / "truth.parquet"
+    if tp.exists():
+        tr = read_truth(tp).sort_values("t_ms")
+        x, y, ok = interpolate_xy(out["t_ms"].to_numpy(), tr["t_ms"].to_numpy(),
+                                  tr["x_m"].to_numpy(float), tr["y_m"].to_numpy(float))
+        out = out.assign(error_m=np.where(ok, np.hypot(out["x_m"] - x, out["y_m"] - y), np.nan))
+    return out

@@ -15,7 +15,10 @@ from pfsurvey.floorplan.geojson import write_floorplan
 from pfsurvey.io.building import (BuildingMeta, WalkMeta, floor_dir, read_table, walk_dir,
                                   write_building_toml, write_sensor, write_table, write_truth,
                                   write_walk_toml, write_wifi)
+from pfsurvey.errors import InputError
 from pfsurvey.maps.fingerprints import publish_fingerprints, read_database
+from pfsurvey.maps.floorclass import maps_from_database
+from pfsurvey.maps.locate import locate_walk
 from pfsurvey.maps.synthetic import grid_survey, serpentine_path, synthetic_aps, synthetic_walk
 from pfsurvey.pipeline import registry
 from pfsurvey.pipeline.graph import run_pipeline
@@ -113,11 +116,18 @@ def test_map_stages_end_to_end(tmp_path, map_stages):
               for k in ("maps", "survey_points", "provenance")}
     prov = tables["provenance"]
     assert prov["walks"].iloc[0] == "w1,w2" and prov["n_aps"].iloc[0] == gm["bssid"].nunique()
+    loc = locate_walk(art, bdir, "w2")
+    assert list(loc.columns) == ["t_ms", "x_m", "y_m", "scan_t_ms", "n_heard", "error_m"]
+    assert np.nanmedian(loc["error_m"]) < 3.0
+    with pytest.raises(InputError, match="wifi.parquet"):
+        locate_walk(art, bdir, "w3")
     publish_fingerprints(art, "syn", tables)
     db = read_database(art)
     assert len(db["maps"]) == len(gm)
     assert set(db["survey_points"]["walk"]) == {"w1", "w2"}
     assert db["provenance"]["config_hash"].iloc[0] == prov["config_hash"].iloc[0]
+    fmaps = maps_from_database(db["maps"], "syn")
+    assert list(fmaps) == ["F1"] and len(fmaps["F1"]) == len(gm)
 
 
 def test_reference_from_truth_and_missing_reference_skips(tmp_path, map_stages):
