@@ -79,9 +79,9 @@ def validate_id(value: str, what: str, path: str | Path) -> str:
     InputError
         Naming ``path`` when the id could escape its directory or is malformed.
     """
-    if not isinstance(value, str) or not ID_RE.match(value) or value in (".", ".."):
+    if not isinstance(value, str) or not ID_RE.match(value) or ".." in value or value == ".":
         raise InputError(path, f"invalid {what} id {value!r}: ids must match [A-Za-z0-9_.-]+ "
-                               "and may not be '.' or '..' (no path separators)")
+                               "and may not be '.' or contain '..' (no path separators)")
     return value
 
 
@@ -94,6 +94,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.fchmod(fd, 0o644)  # mkstemp creates 0600; artefacts are for other readers too
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
@@ -122,7 +123,7 @@ def write_table(path: str | Path, df: pd.DataFrame, units: dict[str, str] | None
     metadata : dict, optional
         Extra schema-level metadata (strings).
     """
-    table = pa.Table.from_pandas(df.reset_index(drop=True), preserve_index=False)
+    table = pa.Table.from_pandas(df.reset_index(drop=True), preserve_index=False, nthreads=1)
     units = units or {}
     fields = []
     for f in table.schema:

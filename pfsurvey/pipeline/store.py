@@ -156,6 +156,7 @@ class ArtefactStore:
         final.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{key[:12]}-", dir=final.parent))
         try:
+            os.chmod(tmp, 0o755)  # mkdtemp creates 0700; workers of other users read it
             for name, df in tables.items():
                 write_table(tmp / f"{name}.parquet", df, units=(units or {}).get(name),
                             metadata={"pfsurvey_stage": stage, "pfsurvey_key": key})
