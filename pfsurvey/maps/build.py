@@ -39,7 +39,7 @@ def make_map(readings: pd.DataFrame, grid: np.ndarray, cfg: GPMapConfig,
 
     Returns
     -------
-    map_df : DataFrame, `MAP_COLUMNS` (G * A rows, grouped by AP)
+    map_df : DataFrame, `MAP_COLUMNS` (G * A rows, grouped by AP; ``bssid`` categorical)
     params : DataFrame, `PARAM_COLUMNS`
     info : dict
         Timings (s) and sizes.
@@ -82,7 +82,8 @@ def make_map(readings: pd.DataFrame, grid: np.ndarray, cfg: GPMapConfig,
         a = len(o.bssids)
         maps.append(pd.DataFrame({
             "x_m": np.tile(grid[:, 0], a), "y_m": np.tile(grid[:, 1], a),
-            "bssid": np.repeat(np.array(o.bssids, dtype=object), len(grid)),
+            "bssid": pd.Categorical.from_codes(np.repeat(np.arange(a), len(grid)),
+                                               categories=list(o.bssids)),
             "mean_dbm": mu.T.ravel(), "var_db2": np.tile(var, a)}))
         params.append(pd.DataFrame({
             "bssid": list(o.bssids), "group": g, "n_heard": o.n_heard,
@@ -94,5 +95,8 @@ def make_map(readings: pd.DataFrame, grid: np.ndarray, cfg: GPMapConfig,
             "lml_per_ap": finfo["lml_per_ap"], "fit_points": finfo["n_points"],
             "fit_aps": finfo["n_aps"]}))
     info.update(fit_s=t_fit, predict_s=t_pred, total_s=time.perf_counter() - t0)
-    return (pd.concat(maps, ignore_index=True)[MAP_COLUMNS],
+    map_df = pd.concat(maps, ignore_index=True)[MAP_COLUMNS]
+    if len(maps) > 1:  # concat of differing categoricals falls back to object
+        map_df["bssid"] = map_df["bssid"].astype("category")
+    return (map_df,
             pd.concat(params, ignore_index=True)[PARAM_COLUMNS], info)

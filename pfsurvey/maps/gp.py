@@ -16,8 +16,10 @@ observed at the same support points and the fit is one Cholesky with many right-
    cells of ``support_m``. At a deposit position of another AP, AP ``a`` takes the value of
    its deposits linearly interpolated in time between the two nearest on the same walk (at
    the ends of a walk, the nearest): the walk is a 1-D transect along which the AP was
-   sampled once per scan.
-   Positions of one walk less than 100 ms apart are merged first (speed).
+   sampled once per scan. Positions of one walk less than 250 ms apart are merged first
+   (speed). The interpolated values are copies of nearby readings, not new readings:
+   cells of about one scan interval (``support_m`` 2 m) and a floor on the fitted noise
+   (``min_noise_std_db``) keep the fit from taking them as independent evidence.
 3. A cell's value is the mean of its positions' values; its noise variance is
    ``sigma_n^2 / n_scans`` with ``n_scans`` the number of distinct scans in the cell (the
    same for every AP, so the kernel matrix is shared).
@@ -33,9 +35,10 @@ heard cells). The GP models the residual.
 
 The map's variance ``var_db2`` is the predictive variance of a *reading*: latent variance
 plus ``sigma_n^2`` (``include_noise``). With shared inputs and noise it is the same for
-every AP of a group. Far from the support it is computed from the ``var_neighbours``
-nearest support points only (exact when there are no more support points than that): the
-dense ``L^-1 K`` for 10^4 grid points would cost ~10^11 flops.
+every AP of a group. It is computed from the ``var_neighbours`` support points nearest to
+each tile of grid points (exact when the support has no more points than that; otherwise
+slightly above the exact value): the dense ``L^-1 K`` for 10^4 grid points and 3,000
+support points would cost ~10^11 flops.
 """
 
 from __future__ import annotations
@@ -57,7 +60,7 @@ __all__ = [
 
 _LOG2PI = math.log(2 * math.pi)
 _WALK_STRIDE = 10 ** 14  # separates walks on one int64 time axis (ms spans are far shorter)
-_EVENT_MS = 100  # support positions of one walk closer in time than this are merged
+_EVENT_MS = 250  # support positions of one walk closer in time than this are merged
 
 
 # --------------------------------------------------------------------------- observations
