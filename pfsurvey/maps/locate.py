@@ -38,9 +38,17 @@ def map_arrays(map_df: pd.DataFrame) -> MapArrays:
     Grid points an AP lacks get the AP's lowest mean and largest variance (maps written by
     `pfsurvey.maps.build.make_map` hold every AP at every point).
     """
-    pts, gi = np.unique(map_df[["x_m", "y_m"]].to_numpy(float), axis=0, return_inverse=True)
-    bss, ai = np.unique(map_df["bssid"].astype(str).to_numpy(), return_inverse=True)
-    gi, ai = gi.ravel(), ai.ravel()
+    x, y = map_df["x_m"].to_numpy(float), map_df["y_m"].to_numpy(float)
+    gi, key = pd.factorize(x + 1j * y, sort=True)  # hash-based: fast for millions of rows
+    pts = np.c_[key.real, key.imag]
+    b = pd.Series(map_df["bssid"])
+    if isinstance(b.dtype, pd.CategoricalDtype):
+        b = b.cat.remove_unused_categories()
+        b = b.cat.rename_categories([str(c) for c in b.cat.categories])
+    else:
+        b = b.astype(str)
+    ai, bss = pd.factorize(b, sort=True)
+    bss = np.asarray(bss, dtype=object)
     mean = np.full((pts.shape[0], bss.size), np.nan)
     var = np.full_like(mean, np.nan)
     mean[gi, ai] = map_df["mean_dbm"].to_numpy(float)
