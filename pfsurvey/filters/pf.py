@@ -391,11 +391,11 @@ class _Gen:
         self.parent, self.recovered, self.drawn = parent, recovered, drawn
 
 
-def _draw_until(sample, kld: KLDParams, table: np.ndarray, n_target: int, max_draws: int,
-                rng: np.random.Generator, first_batch: int):
-    """Draw batches from ``sample(m) -> (arrays..., alive, weight)`` until the KLD rule holds.
+def _draw_until(sample, kld: KLDParams, table: np.ndarray, max_draws: int, first_batch: int):
+    """Draw batches from ``sample(m) -> dict of (m,) arrays`` until the KLD rule holds or
+    ``max_draws`` samples were drawn.
 
-    Returns (chosen candidate indices, concatenated batch dict, drawn count)."""
+    Returns (indices of the kept candidates, concatenated batch dict, samples consumed)."""
     batches: list[dict[str, np.ndarray]] = []
     drawn = 0
     m = max(16, int(first_batch))
@@ -471,12 +471,11 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
                 "w": np.ones(m)}
 
     max_draws = recovery.draw_factor * kld.n_min
-    chosen, cat, drawn = _draw_until(sample_init, kld, table, kld.n_min, max_draws, rng,
-                                     2 * kld.n_min)
+    chosen, cat, drawn = _draw_until(sample_init, kld, table, max_draws, 2 * kld.n_min)
     rec0 = False
     if chosen.size == 0:
-        chosen, cat, drawn = _draw_until(lambda m: sample_init(m, False), kld, table, kld.n_min,
-                                         max_draws, rng, 2 * kld.n_min)
+        chosen, cat, drawn = _draw_until(lambda m: sample_init(m, False), kld, table,
+                                         max_draws, 2 * kld.n_min)
         rec0 = True
     gens.append(_take(cat, chosen, rec0, drawn))
     if hook is not None:
@@ -506,7 +505,7 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
         n_target = max(kld.n_min, prev.x.size)
         max_draws = recovery.draw_factor * n_target
         first = 1.15 * n_target / accept_rate + 16
-        chosen, cat, drawn = _draw_until(sample_step, kld, table, n_target, max_draws, rng, first)
+        chosen, cat, drawn = _draw_until(sample_step, kld, table, max_draws, first)
         recovered = False
         if chosen.size == 0:
             chosen, cat, drawn2 = _recover(prev, dth, model, recovery, floorplan, kld, table,
@@ -548,10 +547,10 @@ def _recover(prev: _Gen, dth: float, model: StepModel, rs: RecoverySpec, floorpl
             alive = np.ones(m, np.bool_)
         return {"x": x, "y": y, "th": th, "alive": alive, "parent": anc, "w": w}
 
-    chosen, cat, drawn = _draw_until(sample, kld, table, n_target, max_draws, rng, 4 * n_target)
+    chosen, cat, drawn = _draw_until(sample, kld, table, max_draws, 4 * n_target)
     if chosen.size == 0:
-        chosen, cat, d2 = _draw_until(lambda m: sample(m, False), kld, table, n_target, max_draws,
-                                      rng, n_target)
+        chosen, cat, d2 = _draw_until(lambda m: sample(m, False), kld, table, max_draws,
+                                      n_target)
         drawn += d2
     return chosen, cat, drawn
 

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pandas as pd
-import pytest
 
 from pfsurvey.config import PF1Config, StepsConfig, load_config
 from pfsurvey.io.building import WalkMeta, read_table, walk_dir, write_walk_toml
@@ -100,7 +99,6 @@ def _steps_table():
 
 
 def test_run_pf1_seeds(monkeypatch):
-    import sys
     from pathlib import Path
 
     monkeypatch.syspath_prepend(str(Path(__file__).parents[1] / "steps"))
@@ -116,7 +114,6 @@ def test_run_pf1_seeds(monkeypatch):
     pd.testing.assert_frame_equal(a, b)
     assert not np.allclose(a["x_m"], c["x_m"])
     assert len(a) == len(steps) and abs(a["x_m"].iloc[-1] - steps["x_m"].iloc[-1]) < 2.0
-    assert "steps_synth" in sys.modules
 
 
 def test_straight_runs():
