@@ -9,10 +9,10 @@ tree and the smoothers.
 """
 
 from pfsurvey.filters.kld import kld_n_min, kld_n_req
-from pfsurvey.filters.pf import (InitSpec, KLDParams, ParticleHistory, RecoverySpec, StepHook,
-                                 StepModel, run_filter)
+from pfsurvey.filters.pf import (AncestorPositions, InitSpec, KLDParams, ParticleHistory,
+                                 RecoverySpec, StepHook, StepModel, run_filter)
 from pfsurvey.filters.smoothers import SMOOTHERS, SmoothedTrack, SmootherParams, smooth
 
-__all__ = ["kld_n_req", "kld_n_min", "InitSpec", "KLDParams", "ParticleHistory", "RecoverySpec",
+__all__ = ["kld_n_req", "kld_n_min", "AncestorPositions", "InitSpec", "KLDParams", "ParticleHistory", "RecoverySpec",
            "StepHook", "StepModel", "run_filter", "SMOOTHERS", "SmoothedTrack", "SmootherParams",
            "smooth"]

@@ -46,7 +46,7 @@ import numpy as np
 from pfsurvey.filters.kld import _key, bin_keys, kld_n_min, kld_truncate, n_req_table
 
 __all__ = ["StepModel", "KLDParams", "InitSpec", "RecoverySpec", "StepHook", "ParticleHistory",
-           "run_filter", "circular_mean"]
+           "AncestorPositions", "run_filter", "circular_mean"]
 
 
 @dataclass(frozen=True)
@@ -160,6 +160,45 @@ class StepHook(Protocol):
 
     def accept(self, t: int, parent: np.ndarray, x: np.ndarray, y: np.ndarray,
                theta: np.ndarray) -> None: ...
+
+
+class AncestorPositions:
+    """Each particle's own ancestor position at chosen earlier steps (for PF2's closures).
+
+    Call `accept` from a `StepHook`'s ``accept``; in ``weight``, `at` gives the ancestor
+    positions at step ``s`` of candidates with parents ``parent`` (indices into the previous
+    generation). Cost per step: one gather per step still needed later.
+
+    Parameters
+    ----------
+    uses : dict of int -> int
+        Partner step ``s`` -> the last step ``t`` (> s) that will ask for it; a column is
+        dropped after that.
+
+    Examples
+    --------
+    >>> ap = AncestorPositions({0: 2})
+    >>> ap.accept(0, np.array([-1, -1]), np.array([1.0, 2.0]), np.array([0.0, 0.0]), None)
+    >>> ap.accept(1, np.array([1, 1, 0]), np.zeros(3), np.zeros(3), None)
+    >>> ap.at(0, np.array([2, 0]))[0].tolist()
+    [1.0, 2.0]
+    """
+
+    def __init__(self, uses: dict[int, int]):
+        self.uses = {int(k): int(v) for k, v in uses.items()}
+        self.cols: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    def accept(self, t: int, parent: np.ndarray, x: np.ndarray, y: np.ndarray, theta) -> None:
+        if t > 0:
+            self.cols = {s: (cx[parent], cy[parent]) for s, (cx, cy) in self.cols.items()
+                         if self.uses[s] > t}
+        if t in self.uses and self.uses[t] > t:
+            self.cols[t] = (np.array(x, dtype=np.float64), np.array(y, dtype=np.float64))
+
+    def at(self, s: int, parent: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Ancestor (x, y) at step ``s`` for candidates whose parents are ``parent``."""
+        cx, cy = self.cols[s]
+        return cx[parent], cy[parent]
 
 
 def circular_mean(theta: np.ndarray, w: np.ndarray | None = None) -> float:
