@@ -221,7 +221,7 @@ class ParticleHistory:
         theta wrapped to [-pi, pi).
     w : (P,) float
         Normalised weights within each generation.
-    parent : (P,) int64
+    parent : (P,) int64 (int32 with float32 storage)
         Global index of the parent in generation t - 1; -1 for generation 0.
     offsets : (T + 1,) int64
     recovered : (T,) bool
@@ -476,7 +476,9 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
     hook : StepHook, optional
         Extra weighting (PF2).
     store_dtype : numpy dtype
-        Dtype of the stored history (float32 halves PF2's memory).
+        Dtype of the stored history. float32 (with int32 parents) more than halves PF2's
+        memory; older generations are narrowed as the filter goes, the working generation
+        stays float64.
 
     Returns
     -------
@@ -516,16 +518,16 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
         chosen, cat, drawn = _draw_until(lambda m: sample_init(m, False), kld, table,
                                          max_draws, 2 * kld.n_min)
         rec0 = True
-    gens.append(_take(cat, chosen, rec0, drawn))
+    store = np.dtype(store_dtype)
+    prev = _take(cat, chosen, rec0, drawn)
+    gens.append(_stored(prev, store))
     if hook is not None:
-        g = gens[0]
-        hook.accept(0, g.parent, g.x, g.y, g.th)
+        hook.accept(0, prev.parent, prev.x, prev.y, prev.th)
     accept_rate = max(chosen.size / max(drawn, 1), 0.05)
 
     l, sl, sth = model.step_length_m, model.sigma_l_m, model.sigma_dtheta_rad
     crosses = _crossing_fn(floorplan)
     for t in range(1, T):
-        prev = gens[-1]
         prob, alias = _alias_table(prev.w)
         dth = float(dtheta[t])
 
@@ -555,9 +557,10 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
         else:
             accept_rate = min(1.0, max(chosen.size / max(drawn, 1), 0.02))
         g = _take(cat, chosen, recovered, drawn)
-        gens.append(g)
+        gens.append(_stored(g, store))
         if hook is not None:
             hook.accept(t, g.parent, g.x, g.y, g.th)
+        prev = g  # the working copy stays float64
     return _flatten(gens, dtheta, model, store_dtype)
 
 
@@ -600,6 +603,15 @@ def _take(cat: dict[str, np.ndarray], chosen: np.ndarray, recovered: bool, drawn
     return _Gen(x, y, th, w, parent, recovered, drawn)
 
 
+def _stored(g: _Gen, dtype: np.dtype) -> _Gen:
+    """The generation as kept in the history (float32 storage also narrows the parents)."""
+    if dtype == np.float64:
+        return g
+    pdt = np.int32 if dtype == np.float32 else np.int64
+    return _Gen(g.x.astype(dtype), g.y.astype(dtype), g.th.astype(dtype), g.w.astype(dtype),
+                g.parent.astype(pdt), g.recovered, g.drawn)
+
+
 def _flatten(gens: list[_Gen], dtheta: np.ndarray, model: StepModel,
              store_dtype=np.float64) -> ParticleHistory:
     counts = np.array([g.x.size for g in gens], dtype=np.int64)
@@ -610,8 +622,9 @@ def _flatten(gens: list[_Gen], dtheta: np.ndarray, model: StepModel,
         return np.concatenate([getattr(g, key) for g in gens]).astype(store_dtype, copy=False)
 
     # local parent index -> global: add the previous generation's offset (gen 0 keeps -1)
-    shift = np.repeat(np.concatenate([[0], offsets[:-2]]), counts)
-    parent = np.concatenate([g.parent for g in gens]) + shift
+    pdt = np.int32 if (np.dtype(store_dtype) == np.float32 and offsets[-1] < 2**31) else np.int64
+    shift = np.repeat(np.concatenate([[0], offsets[:-2]]), counts).astype(pdt)
+    parent = np.concatenate([g.parent for g in gens]).astype(pdt, copy=False) + shift
     parent[: counts[0]] = -1
     return ParticleHistory(
         x=cat("x"), y=cat("y"), theta=cat("th"), w=cat("w"), parent=parent, offsets=offsets,

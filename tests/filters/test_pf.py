@@ -201,3 +201,15 @@ def test_ancestor_positions_match_the_ancestor_tree():
     g5 = h.generation(5)
     anc2 = h.ancestors(g5.start + parent, 3)
     assert np.array_equal(ax, h.x[anc2]) and np.array_equal(ay, h.y[anc2])
+
+
+def test_float32_storage_same_tree():
+    from pfsurvey.filters.smoothers import smooth
+
+    kw = dict(init=InitSpec(1.5, 1.5, 0.5, 0.0, math.radians(5)))
+    a = run_filter(ROOM_WALK, rooms_plan(), np.random.default_rng(3), **kw)
+    b = run_filter(ROOM_WALK, rooms_plan(), np.random.default_rng(3), store_dtype=np.float32, **kw)
+    assert b.x.dtype == np.float32 and b.parent.dtype == np.int32
+    assert np.array_equal(a.parent, b.parent) and np.allclose(a.x, b.x, atol=1e-5)
+    for name in ("pruning", "fl", "none"):
+        assert np.allclose(smooth(name, a).x, smooth(name, b).x, atol=1e-4)
