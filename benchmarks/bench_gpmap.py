@@ -2,6 +2,7 @@
 
     python benchmarks/bench_gpmap.py            # everything (~1-2 min on 2 cores)
     python benchmarks/bench_gpmap.py --speed    # only the 3,000 points x 200 APs timing
+    python benchmarks/bench_gpmap.py --traj-sd 0   # survey on the true trajectory
 
 Speed runs on one core (BLAS limited to one thread). Accuracy uses synthetic log-distance
 fields with shadowing (`pfsurvey.maps.synthetic`): a path survey whose trajectory carries a
@@ -39,11 +40,12 @@ def speed(n_aps: int = 200, repeats: int = 2) -> None:
     print(f"speed: scans {lab['scan_t_ms'].nunique()}, readings {len(lab)}, APs {n_aps}, "
           f"grid {len(grid)}")
     with threadpool_limits(1):
-        for _ in range(repeats):
+        for support_m in [2.0] * repeats + [1.0]:  # 1 m cells: ~3,300 support points
             t0 = time.perf_counter()
-            m, params, info = make_map(lab, grid, GPMapConfig(), np.random.default_rng(0))
+            m, params, info = make_map(lab, grid, GPMapConfig(support_m=support_m),
+                                       np.random.default_rng(0))
             total = time.perf_counter() - t0
-            print(f"  support points {info['n_support']}, APs mapped {info['n_aps']}: "
+            print(f"  support_m {support_m:.0f}: support points {info['n_support']}, APs mapped {info['n_aps']}: "
                   f"build {info['build_s']:.2f} s, hyper+fit {info['fit_s']:.2f} s, "
                   f"predict {info['predict_s']:.2f} s, total {total:.2f} s (one core); "
                   f"l={params['length_scale_m'].iloc[0]:.2f} m s={params['signal_std_db'].iloc[0]:.2f} dB "
@@ -62,7 +64,7 @@ def _pf_like(traj: pd.DataFrame, rng, sd_m: float = 0.7, corr_s: float = 20.0) -
     return traj.assign(x_m=traj["x_m"] + e[:, 0], y_m=traj["y_m"] + e[:, 1])
 
 
-def accuracy(seeds=(0, 1, 2)) -> None:
+def accuracy(seeds=(0, 1, 2), traj_sd_m: float = 0.7) -> None:
     rows = []
     for seed in seeds:
         rng = np.random.default_rng(100 + seed)
@@ -72,19 +74,23 @@ def accuracy(seeds=(0, 1, 2)) -> None:
         cfg = GPMapConfig()
         # path survey: corridor-like rows 6 m apart, PF-like trajectory error
         traj, wifi = synthetic_walk(rng, aps, serpentine_path((1, 1, 59, 39), 6.0), noise_db=2.5)
-        est = _pf_like(traj, rng)
+        est = _pf_like(traj, rng, sd_m=traj_sd_m)
         lab = label_readings(wifi, est, 5000)
         grid = map_grid(walk_area, [est[["x_m", "y_m"]].to_numpy()], cfg.grid_m,
                         cfg.max_dist_from_path_m)
-        pfs, _, info = make_map(lab, grid, cfg, np.random.default_rng(0))
+        pfs, pfs_par, info = make_map(lab, grid, cfg, np.random.default_rng(0))
         # manual grid survey, 2 m spacing, 5 scans a point
         gx, gy = np.meshgrid(np.arange(1.0, 60.0, 2.0), np.arange(1.0, 40.0, 2.0))
         pts = np.c_[gx.ravel(), gy.ravel()]
         ref = manual_readings(grid_survey(rng, aps, pts, scans=5, noise_db=2.5))
         mgrid = map_grid(walk_area, [], cfg.grid_m, cfg.max_dist_from_path_m, points=pts)
-        ms, _, _ = make_map(ref, mgrid, cfg, np.random.default_rng(0))
+        ms, ms_par, _ = make_map(ref, mgrid, cfg, np.random.default_rng(0))
         per = compare_maps(pfs, ms, cfg.grid_m)
         summ, _, _ = summarise(per)
+        # the same with the latent (field) variance only: agreement of the fields themselves
+        lat = compare_maps(pfs.assign(var_db2=pfs["var_db2"] - pfs_par["noise_std_db"].iloc[0] ** 2),
+                           ms.assign(var_db2=ms["var_db2"] - ms_par["noise_std_db"].iloc[0] ** 2),
+                           cfg.grid_m)
         # test walks: along the surveyed corridors (reversed; the paper's PFS_path), between
         # them (3 m off the survey path), and the manual survey points (PFS_MS)
         walks = {
@@ -96,7 +102,8 @@ def accuracy(seeds=(0, 1, 2)) -> None:
         test_wifi = test_pts.assign(scan_t_ms=test_pts["t_ms"])
         test_truth = test_pts.groupby("t_ms")[["x_m", "y_m"]].first().reset_index()
         res = {"seed": seed, "rss90_median_db": summ["median_db"].iloc[0],
-               "rss90_p90_db": summ["p90_db"].iloc[0]}
+               "rss90_p90_db": summ["p90_db"].iloc[0],
+               "rss90_latent_median_db": lat["rss90_db"].median()}
         for name, mp in (("PFS", pfs), ("MS", ms)):
             for wname, (ttraj, twifi) in walks.items():
                 e = positioning_errors(locate_scans(mp, twifi, cfg.unheard_dbm, 6.0, "mean", 5000),
@@ -144,8 +151,11 @@ def floors(n_floors: int = 3, seeds=(0, 1)) -> None:
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--speed", action="store_true")
+    ap.add_argument("--traj-sd", type=float, default=0.7,
+                    help="std of the survey trajectory's smooth position error, m")
     args = ap.parse_args()
     speed()
     if not args.speed:
-        accuracy()
+        print(f"survey trajectory error: AR(1), sd {args.traj_sd} m, 20 s correlation")
+        accuracy(traj_sd_m=args.traj_sd)
         floors()
