@@ -38,7 +38,8 @@ import pandas as pd
 
 from pfsurvey.io.building import validate_id, write_table
 
-__all__ = ["TABLES", "write_partitions", "publish_fingerprints", "read_database"]
+__all__ = ["TABLES", "write_partitions", "publish_fingerprints", "published_key",
+           "read_database"]
 
 #: database tables (each a hive-partitioned dataset) and their unit metadata
 TABLES = {
@@ -62,8 +63,17 @@ def write_partitions(root: str | Path, table: str, df: pd.DataFrame,
     return written
 
 
+def published_key(art_root: str | Path, building: str) -> str | None:
+    """The ``key`` the building's current database version was published with, if any."""
+    link = Path(art_root) / "fingerprints" / "provenance" / f"building={building}"
+    if not link.is_symlink():
+        return None
+    kf = Path(os.path.realpath(link)).parent / "KEY"
+    return kf.read_text().strip() if kf.exists() else None
+
+
 def publish_fingerprints(art_root: str | Path, building: str, tables: dict[str, pd.DataFrame],
-                         keep_versions: int = 2) -> Path:
+                         keep_versions: int = 2, key: str | None = None) -> Path:
     """Publish one building's database tables under ``<art_root>/fingerprints/``.
 
     Parameters
@@ -77,13 +87,18 @@ def publish_fingerprints(art_root: str | Path, building: str, tables: dict[str, 
         output; its ``building`` column, if any, is dropped: the partition carries it).
     keep_versions : int
         Version directories kept per building (the newest; older ones are removed).
+    key : str, optional
+        The producing task's cache key, stored with the version; when the current version
+        has the same key nothing is written.
 
     Returns
     -------
-    Path of the new version directory.
+    Path of the new (or, with an unchanged ``key``, the current) version directory.
     """
     validate_id(building, "building", art_root)
     base = Path(art_root) / "fingerprints"
+    if key is not None and published_key(art_root, building) == key:
+        return Path(os.path.realpath(base / "provenance" / f"building={building}")).parent
     vroot = base / ".versions" / building
     ns = time.time_ns()
     version = (time.strftime("%Y%m%dT%H%M%S", time.gmtime(ns // 10**9))
@@ -102,6 +117,8 @@ def publish_fingerprints(art_root: str | Path, building: str, tables: dict[str, 
             df = df.drop(columns=["building"], errors="ignore")
             (tmp / name).mkdir(parents=True, exist_ok=True)
             write_partitions(tmp / name, name, df, meta)
+        if key is not None:
+            (tmp / "KEY").write_text(key + "\n")
         os.replace(tmp, final)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)

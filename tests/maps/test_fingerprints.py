@@ -7,7 +7,7 @@ import os
 import numpy as np
 import pandas as pd
 
-from pfsurvey.maps.fingerprints import publish_fingerprints, read_database
+from pfsurvey.maps.fingerprints import publish_fingerprints, published_key, read_database
 
 
 def _tables(building, floors=("F1", "F2"), value=-50.0):
@@ -51,3 +51,13 @@ def test_republish_replaces_a_building_atomically_and_prunes_versions(tmp_path):
     versions = [p for p in (tmp_path / "fingerprints" / ".versions" / "B1").iterdir()]
     assert len(versions) == 2 and not any(p.name.startswith(".tmp") for p in versions)
     assert os.path.realpath(link).startswith(str(max(versions)))
+
+
+def test_same_key_is_not_republished(tmp_path):
+    v1 = publish_fingerprints(tmp_path, "B1", _tables("B1"), key="k1")
+    assert published_key(tmp_path, "B1") == "k1"
+    assert publish_fingerprints(tmp_path, "B1", _tables("B1", value=-70.0), key="k1") == v1
+    assert set(read_database(tmp_path)["maps"]["mean_dbm"]) == {-50.0, -60.0}
+    v2 = publish_fingerprints(tmp_path, "B1", _tables("B1", value=-70.0), key="k2")
+    assert v2 != v1 and published_key(tmp_path, "B1") == "k2"
+    assert set(read_database(tmp_path)["maps"]["mean_dbm"]) == {-70.0, -80.0}
