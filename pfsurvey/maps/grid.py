@@ -10,7 +10,7 @@ Examples
 >>> from shapely.geometry import box
 >>> xy = map_grid(box(0, 0, 10, 10), [np.array([[1.0, 5.0], [9.0, 5.0]])], 1.0, 1.0)
 >>> int(xy.shape[0]), float(xy[:, 1].min()), float(xy[:, 1].max())
-(33, 4.0, 6.0)
+(29, 4.0, 6.0)
 """
 
 from __future__ import annotations
@@ -96,7 +96,7 @@ def map_grid(walkable, paths: Iterable[np.ndarray], grid_m: float, max_dist_m: f
     gx, gy = np.meshgrid(ix * grid_m, iy * grid_m)
     gx, gy = gx.ravel(), gy.ravel()
     shapely.prepare(area)
-    inside = shapely.contains_xy(area, gx, gy)
+    inside = shapely.intersects_xy(area, gx, gy)  # boundary included
     return np.c_[gx[inside], gy[inside]]
 
 
