@@ -20,10 +20,10 @@ time and stopping as soon as ``n >= max(n_min, n_req(k))``.
 from __future__ import annotations
 
 import math
+from statistics import NormalDist  # exact normal quantile (AS241) without importing scipy
 
 import numba
 import numpy as np
-from scipy.stats import norm
 
 __all__ = ["kld_n_req", "kld_n_min", "n_req_table", "bin_keys", "kld_truncate", "N_MIN_RULES"]
 
@@ -53,7 +53,7 @@ def kld_n_req(k, epsilon: float = 0.0109238, delta: float = 0.01):
     301.4
     """
     k = np.asarray(k, dtype=np.float64)
-    z = norm.ppf(1.0 - delta)
+    z = NormalDist().inv_cdf(1.0 - delta)
     km1 = np.maximum(k - 1.0, 1.0)
     a = 2.0 / (9.0 * km1)
     n = km1 / (2.0 * epsilon) * (1.0 - a + np.sqrt(a) * z) ** 3

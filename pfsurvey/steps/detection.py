@@ -17,7 +17,6 @@ True
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import butter, find_peaks, sosfiltfilt
 
 __all__ = ["uniform_grid", "lowpass", "step_signal", "detect_steps", "STANDARD_GRAVITY"]
 
@@ -73,6 +72,8 @@ def lowpass(x: np.ndarray, fs: float, cutoff_hz: float, order: int = 2) -> np.nd
     x = np.asarray(x, dtype=np.float64)
     if cutoff_hz >= 0.5 * fs or x.shape[0] < 4:
         return x.copy()
+    from scipy.signal import butter, sosfiltfilt  # lazy: scipy.signal costs ~0.7 s to import
+
     sos = butter(order, cutoff_hz, btype="low", fs=fs, output="sos")
     padlen = min(x.shape[0] - 1, 3 * (2 * sos.shape[0] + 1) * 4)
     return sosfiltfilt(sos, x, axis=0, padlen=padlen)
@@ -135,6 +136,8 @@ def detect_steps(t_ms: np.ndarray, acc: np.ndarray, *, lowpass_hz: float = 3.0,
         return np.zeros(0, dtype=np.int64)
     tg, sig, fs = step_signal(t_ms, acc, lowpass_hz=lowpass_hz, gravity_tau_s=gravity_tau_s)
     distance = max(1, int(round(min_step_interval_s * fs)))
+    from scipy.signal import find_peaks
+
     peaks, _ = find_peaks(sig, height=min_peak_height_ms2, distance=distance,
                           prominence=min_prominence_ms2)
     return np.round(tg[peaks]).astype(np.int64)
