@@ -148,6 +148,75 @@ def floors(n_floors: int = 3, seeds=(0, 1)) -> None:
           f"{a.size} test scans, accuracy {a.mean():.4f}")
 
 
+def simulated(seeds=(1, 2), floors_n: int = 3, traj_sd_m: float = 0.7) -> None:
+    """The simulator's buildings (`pfsurvey.sim`): PFS map from two 10-min walks per floor
+    (labelled on truth, and on truth + PF-like error), MS map from the floor's manual
+    reference survey, test = the floor's third walk; floor classification of every test scan."""
+    import tempfile
+    from pathlib import Path
+
+    from pfsurvey.floorplan.geojson import read_floorplan
+    from pfsurvey.io.building import floor_dir, read_table, read_truth, read_wifi, walk_dir
+    from pfsurvey.sim.build import simulate_building
+
+    cfg = GPMapConfig()
+    rows, right, total = [], 0, 0
+    for seed in seeds:
+        with tempfile.TemporaryDirectory() as tmp:
+            meta = simulate_building(Path(tmp) / "b", seed=seed, floors=floors_n, walks_per_floor=3)
+            bdir = Path(tmp) / "b"
+            pfs_maps, tests = {}, {}
+            for f in meta.floors:
+                walkable = read_floorplan(floor_dir(bdir, f) / "floorplan.geojson").walkable
+                walks = meta.walks_on(f)
+                rng = np.random.default_rng(seed)
+                res = {"seed": seed, "floor": f}
+                wt = {w: (read_wifi(walk_dir(bdir, w) / "wifi.parquet"),
+                          read_truth(walk_dir(bdir, w) / "truth.parquet")) for w in walks}
+                test_wifi, test_truth = wt[walks[-1]]
+                tests[f] = test_wifi
+                for label, sd in (("PFS_true", 0.0), ("PFS", traj_sd_m)):
+                    labs, paths = [], []
+                    for w in walks[:-1]:
+                        wifi, truth = wt[w]
+                        est = _pf_like(truth, rng, sd_m=sd) if sd > 0 else truth
+                        labs.append(label_readings(wifi, est, 5000).assign(walk=w))
+                        paths.append(est[["x_m", "y_m"]].to_numpy())
+                    grid = map_grid(walkable, paths, cfg.grid_m, cfg.max_dist_from_path_m)
+                    m, par, _ = make_map(pd.concat(labs), grid, cfg, np.random.default_rng(0))
+                    e = positioning_errors(locate_scans(m, test_wifi, cfg.unheard_dbm, 6.0), test_truth)
+                    res[f"{label}_p50"], res[f"{label}_p90"] = np.quantile(e, [0.5, 0.9])
+                    if label == "PFS":
+                        pfs_maps[f] = m
+                        pfs, pfs_par = m, par
+                ref = manual_readings(read_table(floor_dir(bdir, f) / "reference.parquet"))
+                pts = ref[["x_m", "y_m"]].drop_duplicates().to_numpy()
+                mgrid = map_grid(walkable, [], cfg.grid_m, cfg.max_dist_from_path_m, points=pts)
+                ms, ms_par, _ = make_map(ref, mgrid, cfg, np.random.default_rng(0))
+                e = positioning_errors(locate_scans(ms, test_wifi, cfg.unheard_dbm, 6.0), test_truth)
+                res["MS_p50"], res["MS_p90"] = np.quantile(e, [0.5, 0.9])
+                summ, _, _ = summarise(compare_maps(pfs, ms, cfg.grid_m))
+                res["rss90_median_db"], res["rss90_p90_db"] = summ["median_db"].iloc[0], summ["p90_db"].iloc[0]
+                lat = compare_maps(
+                    pfs.assign(var_db2=pfs["var_db2"] - pfs_par["noise_std_db"].iloc[0] ** 2),
+                    ms.assign(var_db2=ms["var_db2"] - ms_par["noise_std_db"].iloc[0] ** 2), cfg.grid_m)
+                res["rss90_latent_median_db"] = lat["rss90_db"].median()
+                res["noise_pfs_db"] = pfs_par["noise_std_db"].iloc[0]
+                res["noise_ms_db"] = ms_par["noise_std_db"].iloc[0]
+                rows.append(res)
+            for f, w in tests.items():
+                out = classify_floors(pfs_maps, w, cfg.unheard_dbm, 6.0, 5000)
+                right += int((out["floor"] == f).sum())
+                total += len(out)
+    df = pd.DataFrame(rows)
+    print(f"simulator ({floors_n}-floor office buildings, seeds {list(seeds)}; errors in m; "
+          f"PFS_true = survey on the true trajectory, PFS = with a {traj_sd_m} m AR(1) error; "
+          "test = each floor's third walk)")
+    print(df.round(2).to_string(index=False))
+    print(df.drop(columns=["seed", "floor"]).mean().round(2).to_string())
+    print(f"floor classification (PFS maps): {right}/{total} = {right / max(total, 1):.4f}")
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--speed", action="store_true")
@@ -159,3 +228,4 @@ if __name__ == "__main__":
         print(f"survey trajectory error: AR(1), sd {args.traj_sd} m, 20 s correlation")
         accuracy(traj_sd_m=args.traj_sd)
         floors()
+        simulated(traj_sd_m=args.traj_sd)
