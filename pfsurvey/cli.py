@@ -234,6 +234,34 @@ def report_cmd(out: Path = typer.Argument(..., help="Artefact root.")):
         typer.echo(str(p))
 
 
+@app.command("nightly")
+def nightly_cmd(manifest: Path = typer.Argument(..., help="Nightly manifest (TOML)."),
+                config: Optional[List[Path]] = ConfigOpt, sets: Optional[List[str]] = SetOpt,
+                quiet: bool = QuietOpt):
+    """Absorb each building's inbox of new walks, rerun what changed, publish the database."""
+    from pfsurvey.nightly import run_nightly
+    from pfsurvey.pipeline.progress import make_progress
+
+    _setup_logging()
+    cfg = _config(config, sets)
+    try:
+        doc = run_nightly(manifest, cfg, progress=make_progress(quiet=quiet))
+    except (PFSurveyError, ValueError) as exc:
+        _fail(exc)
+    for b in doc["inbox"]:
+        typer.echo(f"inbox {b.get('building')}: added {len(b.get('added', []))}, replaced "
+                   f"{len(b.get('replaced', []))}, rejected {len(b.get('rejected', []))}"
+                   + (f" ({b['error']})" if b.get("error") else ""), err=True)
+        for w, why in b.get("rejected", []):
+            typer.echo(f"  REJECTED {w}: {why}", err=True)
+    typer.echo(f"tasks: {doc['counts']} in {doc['elapsed_s']} s", err=True)
+    for f in doc["failed"]:
+        typer.echo(f"FAILED {f['stage']} {f['building']}/{f.get('walk') or f.get('floor') or ''}: "
+                   f"{f['error']}", err=True)
+    if doc["failed"]:
+        raise typer.Exit(1)
+
+
 @app.command("demo")
 def demo_cmd(workdir: Path = typer.Option(Path("pfsurvey-demo"), "--dir",
                                           help="Where to write the demo building and artefacts."),

@@ -1,0 +1,46 @@
+"""Nightly workflow: inbox absorbed, only what changed recomputed, bad walks rejected alone."""
+
+from __future__ import annotations
+
+import json
+
+from bldfixtures import make_walk
+from pfsurvey.nightly import read_manifest, run_nightly
+from pfsurvey.io.building import read_building
+
+
+def test_nightly_absorbs_inbox_and_recomputes_only_new_work(tiny_building, tmp_path):
+    art, inbox = tmp_path / "art", tmp_path / "inbox"
+    man = tmp_path / "nightly.toml"
+    man.write_text(f'art = "{art}"\nscheduler = "sync"\n\n[[building]]\nbdir = "{tiny_building}"\n'
+                   f'inbox = "{inbox}"\n')
+    first = run_nightly(man)
+    assert first["failed"] == [] and first["counts"].get("failed", 0) == 0
+    # the survey app drops one new walk and one broken walk into the inbox
+    make_walk(inbox.parent / "inbox_tmp", "w3", "F1", seed=3)
+    (inbox).mkdir()
+    (inbox.parent / "inbox_tmp" / "walks" / "w3").rename(inbox / "w3")
+    make_walk(inbox.parent / "inbox_tmp", "w4", "F9", seed=4)  # unknown floor
+    (inbox.parent / "inbox_tmp" / "walks" / "w4").rename(inbox / "w4")
+    doc = run_nightly(man)
+    assert doc["inbox"][0]["added"] == ["w3"]
+    assert [w for w, _ in doc["inbox"][0]["rejected"]] == ["w4"]
+    assert "unknown floor" in (next(inbox.glob(".rejected/*/w4")) / "REJECTED.txt").read_text()
+    assert ("w3", "F1") in read_building(tiny_building).walks
+    run = json.loads((art / "run.json").read_text())
+    by = {(t["stage"], t["walk"]): t["status"] for t in run["tasks"] if t["walk"]}
+    assert by[("ingest", "w3")] == "ok" and by[("ingest", "w1")] == "cached"
+    assert all(s == "cached" for (st, w), s in by.items() if w in ("w1", "w2"))
+    assert not any(p.name == "w3" for p in inbox.iterdir())  # moved to .done
+    assert (art / "nightly.json").exists()
+
+
+def test_manifest_errors(tmp_path):
+    import pytest
+
+    from pfsurvey.errors import InputError
+
+    m = tmp_path / "m.toml"
+    m.write_text('art = "a"\n[[building]]\nbdir = "b"\nbogus = 1\n')
+    with pytest.raises(InputError, match="m.toml"):
+        read_manifest(m)
