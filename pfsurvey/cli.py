@@ -179,23 +179,30 @@ def simulate_cmd(bdir: Path = typer.Argument(..., help="Building directory to wr
 @app.command("status")
 def status_cmd(out: Path = typer.Argument(..., help="Artefact root."),
                as_json: bool = typer.Option(False, "--json")):
-    """What the last run did: tasks ok, cached, skipped or failed, per stage."""
+    """What is cached, skipped, failed or missing for the last run's buildings and config."""
+    from pfsurvey.pipeline.graph import artefact_status
+
     path = out / "run.json"
     if not path.exists():
         _fail(FileNotFoundError(f"{path}: no run.json (has `pfsurvey run` been run here?)"))
     doc = json.loads(path.read_text())
-    if as_json:
-        typer.echo(json.dumps(doc["counts"]))
-        return
+    try:
+        recs = artefact_status(out)
+    except (PFSurveyError, ConfigError) as exc:
+        _fail(exc)
     per: dict[str, dict[str, int]] = {}
-    for t in doc["tasks"]:
-        per.setdefault(t["stage"], {}).setdefault(t["status"], 0)
-        per[t["stage"]][t["status"]] += 1
-    typer.echo(f"run finished {doc.get('finished')} ({doc.get('elapsed_s')} s, {doc.get('scheduler')})")
+    for t in recs:
+        per.setdefault(t["stage"], {}).setdefault(t["state"], 0)
+        per[t["stage"]][t["state"]] += 1
+    if as_json:
+        typer.echo(json.dumps({"stages": per, "tasks": recs}, indent=1))
+        return
+    typer.echo(f"last run finished {doc.get('finished')} ({doc.get('elapsed_s')} s, "
+               f"{doc.get('scheduler')}); now:")
     for st, c in per.items():
         typer.echo(f"  {st:<14} " + "  ".join(f"{k} {v}" for k, v in sorted(c.items())))
-    for t in doc["tasks"]:
-        if t["status"] == "failed" and not t.get("upstream_failed"):
+    for t in recs:
+        if t["state"] == "failed" and not t.get("upstream_failed"):
             where = "/".join(x for x in (t["building"], t.get("floor"), t.get("walk")) if x)
             typer.echo(f"  FAILED {t['stage']} {where}: {t['error']}")
 

@@ -18,7 +18,7 @@ from typing import Any, Iterable
 
 from pfsurvey.sim.config import SimConfig
 
-__all__ = ["Config", "ConfigError", "load_config", "section_hash", "DEFAULT_TOML"]
+__all__ = ["Config", "ConfigError", "load_config", "config_from_dict", "section_hash", "DEFAULT_TOML"]
 
 DEFAULT_TOML = Path(__file__).resolve().parents[1] / "configs" / "default.toml"
 
@@ -90,6 +90,8 @@ class ClosuresConfig:
     max_mean_dist_m: float = 3.0
     max_dist_var_m2: float = 1.0
     split_run_samples: int = 2
+    max_cost_ratio: float = 0.0
+    cost_split_window: int = 0
 
 
 @dataclass(frozen=True)
@@ -113,6 +115,11 @@ class PF2Config:
     recovery_radius_m: float = 3.0
     recovery_noise_factor: float = 3.0
     seed: int = 1
+    parallel_radius_m: float = 5.0
+    parallel_room_radius_m: float = float("inf")
+    store_float32: bool = True
+    cloud_snapshots: int = 4
+    ablations: str = ""
 
 
 @dataclass(frozen=True)
@@ -278,6 +285,14 @@ def load_config(
         _merge(merged, data, str(path))
     for expr in sets:
         _merge(merged, parse_set(expr), f"--set {expr}")
+    types = _section_types()
+    return Config(**{sec: types[sec](**vals) for sec, vals in merged.items()})
+
+
+def config_from_dict(data: dict[str, Any], source: str = "<dict>") -> Config:
+    """A `Config` from a dict of sections (as `Config.to_dict` gives), validated."""
+    merged = Config().to_dict()
+    _merge(merged, data, source)
     types = _section_types()
     return Config(**{sec: types[sec](**vals) for sec, vals in merged.items()})
 

@@ -27,7 +27,7 @@ from pfsurvey.pipeline.plan import Plan, TaskSpec, make_plan
 from pfsurvey.pipeline.runner import Done, result_record, run_task
 from pfsurvey.pipeline.store import ArtefactStore
 
-__all__ = ["run_pipeline", "RunResult", "SCHEDULERS"]
+__all__ = ["run_pipeline", "RunResult", "SCHEDULERS", "artefact_status"]
 
 log = logging.getLogger("pfsurvey")
 
@@ -160,7 +160,8 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
     art = Path(art)
     store = ArtefactStore(art)
     store.clean_temp()
-    plan = make_plan(bdirs, art, config, stages=stages, walks=walks, store=store)
+    bdirs_list = list(bdirs)
+    plan = make_plan(bdirs_list, art, config, stages=stages, walks=walks, store=store)
     if progress is not None:
         progress.start(plan.tasks)
     settled = _settle_cached(plan, store)
@@ -187,6 +188,41 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
     doc = {"version": __version__, "host": socket.gethostname(), "pid": os.getpid(),
            "scheduler": scheduler, "workers": workers, "elapsed_s": round(elapsed, 3),
            "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-           "counts": counts, "tasks": records}
+           "counts": counts, "bdirs": [str(Path(b).resolve()) for b in bdirs_list],
+           "stages": list(stages) if stages else None, "walks": list(walks) if walks else None,
+           "config": config.to_dict(), "tasks": records}
     atomic_write_bytes(run_json, json.dumps(doc, indent=1, default=str).encode())
     return RunResult(records=records, run_json=run_json, elapsed_s=elapsed, counts=counts)
+
+
+def artefact_status(art: str | Path) -> list[dict[str, Any]]:
+    """Re-plan the last run recorded in ``<art>/run.json`` and classify every task.
+
+    Returns one record per task with ``state``: ``cached`` (complete artefact present),
+    ``skipped`` (recorded as not applicable), ``failed`` (the last run failed it and no
+    artefact exists) or ``missing`` (never run, or its inputs or config changed since).
+    """
+    from pfsurvey.config import config_from_dict
+
+    art = Path(art)
+    doc = json.loads((art / "run.json").read_text())
+    cfg = config_from_dict(doc.get("config") or {}, str(art / "run.json"))
+    store = ArtefactStore(art)
+    plan = make_plan(doc.get("bdirs") or [], art, cfg, stages=doc.get("stages"),
+                     walks=doc.get("walks"), store=store)
+    last = {t.get("id"): t for t in doc["tasks"]}
+    out = [dict(f, state="failed") for f in plan.failures]
+    for spec in plan.tasks:
+        m = store.lookup(spec.stage, spec.key)
+        prev = last.get(spec.id)
+        if m is not None:
+            state = "skipped" if m.status == "skipped" else "cached"
+        elif prev is not None and prev["status"] == "failed" and prev.get("key") == spec.key:
+            state = "failed"
+        else:
+            state = "missing"
+        out.append({"stage": spec.stage, "building": spec.building, "floor": spec.floor,
+                    "walk": spec.walk, "state": state,
+                    "error": prev.get("error") if state == "failed" and prev else None,
+                    "upstream_failed": bool(prev and prev.get("upstream_failed"))})
+    return out
