@@ -1,0 +1,101 @@
+"""Scaling benchmarks of the batch pipeline (issue 7 targets).
+
+    python benchmarks/bench_scale.py speedup  [--walks 16] [--duration-s 600]
+    python benchmarks/bench_scale.py noop     [--walks 100] [--duration-s 120]
+
+``speedup``: simulates a building with ``--walks`` walks (2 floors) and runs the whole
+pipeline cold with a LocalCluster of 1 worker and of 2 workers (fresh artefact roots),
+printing wall times, the speed-up, and the scheduler overhead: wall time minus the sum of
+the tasks' own elapsed times divided by the workers, as a share of that work.
+
+``noop``: simulates a building of ``--walks`` walks (4 floors), runs it once, then times
+a rerun with nothing changed, both as a library call and as the ``pfsurvey run`` command
+(Python start-up included).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from pfsurvey.pipeline.graph import run_pipeline
+from pfsurvey.sim.build import simulate_building
+
+
+def _header(title: str) -> None:
+    print(f"# {title}\n\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.node()}, "
+          f"{os.cpu_count()} cores, python {platform.python_version()}, "
+          f"load average {os.getloadavg()[0]:.1f}\n")
+
+
+def speedup(walks: int, duration_s: float, seed: int) -> None:
+    _header(f"speed-up: {walks} simulated walks of {duration_s:.0f} s, all stages")
+    tmp = Path(tempfile.mkdtemp(prefix="pfs-bench-scale-"))
+    try:
+        simulate_building(tmp / "B", seed, floors=2, walks_per_floor=walks // 2,
+                          duration_s=duration_s, layout="office")
+        # warm numba's on-disk cache so neither run pays JIT compilation
+        run_pipeline([tmp / "B"], tmp / "warm", scheduler="processes", workers=2)
+        walls = {}
+        for w in (1, 2):
+            t0 = time.perf_counter()
+            res = run_pipeline([tmp / "B"], tmp / f"A{w}", scheduler="distributed", workers=w)
+            walls[w] = time.perf_counter() - t0
+            work = sum(r["elapsed_s"] for r in res.records)
+            over = (walls[w] - work / w) / (work / w)
+            print(f"- {w} worker(s): wall {walls[w]:.1f} s, task work {work:.1f} s, "
+                  f"{res.counts}, scheduler overhead {over:.1%} of the work per worker")
+        print(f"- speed-up 2 vs 1 workers: {walls[1] / walls[2]:.2f}x")
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def noop(walks: int, duration_s: float, seed: int) -> None:
+    _header(f"no-op rerun: {walks} simulated walks of {duration_s:.0f} s")
+    tmp = Path(tempfile.mkdtemp(prefix="pfs-bench-noop-"))
+    try:
+        simulate_building(tmp / "B", seed, floors=4, walks_per_floor=walks // 4,
+                          duration_s=duration_s, layout="office")
+        t0 = time.perf_counter()
+        res = run_pipeline([tmp / "B"], tmp / "A", scheduler="processes", workers=2)
+        print(f"- cold run: {len(res.records)} tasks {res.counts} in {time.perf_counter() - t0:.1f} s")
+        for i in range(2):
+            t0 = time.perf_counter()
+            res = run_pipeline([tmp / "B"], tmp / "A", scheduler="processes", workers=2)
+            assert set(res.counts) == {"cached"}, res.counts
+            print(f"- no-op rerun {i + 1}, library call: {len(res.records)} tasks cached in "
+                  f"{time.perf_counter() - t0:.2f} s")
+        for i in range(2):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "pfsurvey", "run", str(tmp / "B"), "--out",
+                            str(tmp / "A"), "-q"], check=True, capture_output=True)
+            doc = json.loads((tmp / "A" / "run.json").read_text())
+            print(f"- no-op rerun {i + 1}, `pfsurvey run B --out A`: {doc['counts']} in "
+                  f"{time.perf_counter() - t0:.2f} s wall (start-up included)")
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("what", choices=["speedup", "noop"])
+    ap.add_argument("--walks", type=int, default=None)
+    ap.add_argument("--duration-s", type=float, default=None)
+    ap.add_argument("--seed", type=int, default=5)
+    a = ap.parse_args()
+    if a.what == "speedup":
+        speedup(a.walks or 16, a.duration_s or 600.0, a.seed)
+    else:
+        noop(a.walks or 100, a.duration_s or 120.0, a.seed)
+
+
+if __name__ == "__main__":
+    main()
