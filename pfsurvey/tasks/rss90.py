@@ -1,4 +1,6 @@
-"""Stage ``rss90``: agreement of the floor's survey map with its reference map.
+"""Stages ``rss90`` and ``positioning``: how good a floor's survey map is.
+
+``rss90``: agreement of the floor's survey map with its reference map.
 
 Inputs: ``gpmap`` and ``gpmap_ref`` of the same floor. At every grid point and AP of both
 maps (the area covered by both surveys), RSS90 is the 0.9 quantile of ``|X1 - X2|`` for
@@ -8,19 +10,29 @@ Outputs: ``rss90`` (``x_m, y_m, bssid, mean1_dbm, var1_db2, mean2_dbm, var2_db2,
 rss90_db``; 1 = survey map, 2 = reference), ``rss90_summary`` (one row: ``floor, n,
 n_points, n_aps, median_db, p90_db, mean_db``), ``rss90_heat`` (per grid point median and
 mean over APs: the heat map) and ``rss90_cdf`` (``quantile, rss90_db``: the CDF).
+
+``positioning`` (config ``locate``): one-shot positioning of test scans on the survey map
+(``pfs``) and the reference map (``ref``, when there is one): every walk of the floor that
+has WiFi and truth, and the manual survey's scans when the floor has ``reference.parquet``
+(the paper's PFS_path, MS_path, PFS_MS). Outputs ``positioning`` (per map and test kind
+``walks_in_map`` / ``walks_held_out`` / ``manual``: ``n, error_p50_m, error_p90_m,
+error_mean_m``) and ``positioning_points`` (every test point with its error and its
+distance to the survey path; `pfsurvey.maps.evaluate`).
 """
 
 from __future__ import annotations
 
 import pandas as pd
 
-from pfsurvey.config import RSS90Config
+from pfsurvey.config import LocateConfig, RSS90Config
 from pfsurvey.errors import StageSkipped
+from pfsurvey.io.building import read_table
+from pfsurvey.maps.evaluate import evaluate_positioning, summarise_positioning
 from pfsurvey.maps.rss90 import compare_maps, summarise
 from pfsurvey.pipeline.context import StageContext
 from pfsurvey.pipeline.registry import stage
 
-__all__ = ["rss90", "STAGE_VERSION"]
+__all__ = ["rss90", "positioning", "STAGE_VERSION"]
 
 STAGE_VERSION = 1
 
@@ -41,3 +53,36 @@ def rss90(ctx: StageContext, cfg: RSS90Config) -> dict[str, pd.DataFrame]:
     ctx.note("median_db", float(summary["median_db"].iloc[0]))
     ctx.note("p90_db", float(summary["p90_db"].iloc[0]))
     return {"rss90": per, "rss90_summary": summary, "rss90_heat": heat, "rss90_cdf": cdf}
+
+
+@stage("positioning", version=STAGE_VERSION, scope="floor",
+       inputs=("ingest", "gpmap", "?gpmap_ref", "survey_points"), config="locate")
+def positioning(ctx: StageContext, cfg: LocateConfig) -> dict[str, pd.DataFrame]:
+    """Positioning errors of the floor's maps on its walks and manual survey."""
+    maps = {}
+    if ctx.has("gpmap"):
+        maps["pfs"] = ctx.read("gpmap")
+    if ctx.has("gpmap_ref"):
+        maps["ref"] = ctx.read("gpmap_ref")
+    if not maps:
+        raise StageSkipped("no map for this floor")
+    walks = {}
+    for r in ctx.refs("ingest"):
+        tp, wp = r.table_path("truth"), r.table_path("wifi")
+        if tp.exists() and wp.exists():
+            walks[r.walk] = (read_table(wp), read_table(tp))
+    ref_path = ctx.floor_dir / "reference.parquet"
+    manual = read_table(ref_path) if ref_path.exists() else None
+    sp = [read_table(r.table_path("survey_points"), columns=["x_m", "y_m"])
+          for r in ctx.refs("survey_points")]
+    survey_xy = pd.concat(sp).to_numpy(float) if sp else None
+    if not walks and manual is None:
+        raise StageSkipped("no test scans with known positions (no truth, no manual survey)")
+    pts = evaluate_positioning(maps, walks, ctx.config.gpmap.unheard_dbm, cfg.unheard_std_db,
+                               cfg.estimator, ctx.config.survey_points.max_age_ms, manual,
+                               survey_xy)
+    summ = summarise_positioning(pts, [r.walk for r in ctx.refs("survey_points")])
+    summ.insert(0, "floor", ctx.floor)
+    for row in summ.itertuples():
+        ctx.note(f"{row.map}_{row.test}_p50_m", float(row.error_p50_m))
+    return {"positioning": summ, "positioning_points": pts}

@@ -44,7 +44,7 @@ def map_stages(monkeypatch):
                                      "x_m": tr["x_m"] + 0.3, "y_m": tr["y_m"],
                                      "heading_rad": 0.0})}
 
-    for name in ("survey_points", "gpmap", "gpmap_ref", "rss90", "fingerprints"):
+    for name in ("survey_points", "gpmap", "gpmap_ref", "rss90", "positioning", "fingerprints"):
         registry.STAGES[name] = real[name]
     yield
 
@@ -111,6 +111,15 @@ def test_map_stages_end_to_end(tmp_path, map_stages):
     assert summ["n"].iloc[0] > 1000
     assert 0.0 < summ["median_db"].iloc[0] < 15.0
     assert summ["p90_db"].iloc[0] >= summ["median_db"].iloc[0]
+
+    pos = _table(art, "positioning", "positioning")
+    got = {(r.map, r.test): r for r in pos.itertuples()}
+    assert set(got) == {("pfs", "walks_in_map"), ("pfs", "manual"), ("ref", "walks_in_map"),
+                        ("ref", "manual")}  # w3 has no WiFi: no held-out walk
+    assert got[("pfs", "walks_in_map")].error_p50_m < 3.0
+    assert got[("ref", "manual")].error_p50_m < got[("pfs", "manual")].error_p90_m
+    pts = _table(art, "positioning", "positioning_points")
+    assert (pts["dist_to_path_m"] >= 0).all() and set(pts["test"]) == {"w1", "w2", "manual"}
 
     tables = {k: _table(art, "fingerprints", k, floor=None)
               for k in ("maps", "survey_points", "provenance")}
