@@ -83,9 +83,11 @@ def bench_stage(seed: int = 0) -> None:
                   ("ingest", "accel"): acc}
         dur = (mag["t_ms"].iloc[-1] - mag["t_ms"].iloc[0]) / 1000
         print(f"walk {wid}: {dur:.0f} s, {len(st) - 1} steps, {len(mag)} magnetometer samples")
-        variants = [("magnitude", {}), ("components", {}),
-                    ("magnitude", {"max_mean_dist_m": 1.5}),
-                    ("components", {"max_mean_dist_m": 1.5})]
+        paper = {"gravity_tau_s": 1.0, "max_cost_ratio": 0.0}  # the paper's four rules only
+        variants = [("magnitude", paper), ("components", paper),
+                    ("magnitude", {"max_mean_dist_m": 1.5, **paper}),
+                    ("components", {"max_mean_dist_m": 1.5, **paper}),
+                    ("components", {})]  # the defaults: + cost rule (ours)
         for feats, extra in variants:
             cfg = ClosuresConfig(mag_features=feats, **extra)
             label = feats + "".join(f", {k}={v}" for k, v in extra.items())

@@ -82,15 +82,15 @@ class ClosuresConfig:
     msp_radius_m: float = 3.0
     msp_min_sep_steps: int = 10
     min_segment_steps: int = 4
-    mag_features: str = "magnitude"
+    mag_features: str = "components"
     mag_rate_hz: float = 10.0
-    gravity_tau_s: float = 1.0
+    gravity_tau_s: float = 8.0
     min_length_m: float = 2.5
     max_length_ratio: float = 2.0
     max_mean_dist_m: float = 3.0
     max_dist_var_m2: float = 1.0
     split_run_samples: int = 2
-    max_cost_ratio: float = 0.0
+    max_cost_ratio: float = 1.5
     cost_split_window: int = 0
 
 

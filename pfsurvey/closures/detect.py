@@ -8,9 +8,15 @@ time spans; B's sequence is reversed for an anti-parallel MSP so both run the sa
 in space. The shorter sequence is the DTW query (A on a tie). Each piece of the split
 warping path is a candidate with N = its samples on B (later) and M = its samples on A
 (earlier); validated candidates are thinned to step closures (`map_closures`).
+
+Ours: after the paper's four rules a candidate must also pass the relative matching-cost
+rule (``closures.max_cost_ratio``, `pfsurvey.closures.validate.cost_scale`); optionally
+(``closures.cost_split_window``) the path is first cut where the local cost is too high.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -19,7 +25,8 @@ from pfsurvey.closures.dtw import obe_dtw
 from pfsurvey.closures.magnetic import positions_at, samples_in_span
 from pfsurvey.closures.mapping import map_closures
 from pfsurvey.closures.msp import find_msps
-from pfsurvey.closures.validate import split_warping_path, validate_match
+from pfsurvey.closures.validate import (cost_scale, split_at_cost, split_warping_path,
+                                        validate_match)
 from pfsurvey.config import ClosuresConfig
 
 __all__ = ["detect_closures", "CLOSURE_COLUMNS", "CANDIDATE_COLUMNS", "MSP_COLUMNS"]
@@ -27,7 +34,7 @@ __all__ = ["detect_closures", "CLOSURE_COLUMNS", "CANDIDATE_COLUMNS", "MSP_COLUM
 CLOSURE_COLUMNS = ["step", "partner_step", "t_ms", "partner_t_ms", "candidate"]
 CANDIDATE_COLUMNS = ["candidate", "msp", "n_start_ms", "n_end_ms", "m_start_ms", "m_end_ms",
                      "len_n_m", "len_m_m", "mean_dist_m", "var_dist_m2", "dtw_norm_dist",
-                     "valid", "rejected_by"]
+                     "cost_ratio", "valid", "rejected_by"]
 MSP_COLUMNS = ["a_start", "a_end", "b_start", "b_end"]
 
 
@@ -74,6 +81,8 @@ def detect_closures(step_ids: np.ndarray, step_t_ms: np.ndarray, step_xy: np.nda
     t, f = t[inside], f[inside]
     sxy = positions_at(t, st, xy) if len(st) else np.zeros((0, 2))
 
+    scale = cost_scale(f)
+    limit = cfg.max_cost_ratio * scale if cfg.max_cost_ratio > 0 else np.inf
     msps = find_msps(xy, cfg.msp_radius_m, cfg.msp_min_sep_steps, cfg.min_segment_steps)
     closures: list[dict] = []
     cands: list[dict] = []
@@ -89,7 +98,13 @@ def detect_closures(step_ids: np.ndarray, step_t_ms: np.ndarray, step_xy: np.nda
         q_is_a = len(a_idx) <= len(b_idx)
         q_idx, r_idx = (a_idx, b_idx) if q_is_a else (b_idx, a_idx)
         res = obe_dtw(f[q_idx], f[r_idx])
-        for p1, p2 in split_warping_path(res.index1, res.index2, cfg.split_run_samples):
+        pieces = split_warping_path(res.index1, res.index2, cfg.split_run_samples)
+        if cfg.cost_split_window > 0 and np.isfinite(limit):
+            pieces = [pc for p1, p2 in pieces
+                      for pc in split_at_cost(p1, p2, np.linalg.norm(f[q_idx[p1]] - f[r_idx[p2]],
+                                                                     axis=1),
+                                              limit, cfg.cost_split_window)]
+        for p1, p2 in pieces:
             qa, ra = q_idx[p1], r_idx[p2]
             m_s, n_s = (qa, ra) if q_is_a else (ra, qa)  # M on A (earlier), N on B (later)
             n_lo, n_hi = int(n_s.min()), int(n_s.max())
@@ -99,6 +114,9 @@ def detect_closures(step_ids: np.ndarray, step_t_ms: np.ndarray, step_xy: np.nda
                                max_length_ratio=cfg.max_length_ratio,
                                max_mean_dist_m=cfg.max_mean_dist_m,
                                max_dist_var_m2=cfg.max_dist_var_m2)
+            cost = float(np.linalg.norm(f[n_s] - f[m_s], axis=1).mean())
+            if v.valid and not cost <= limit:  # ours, after the paper's four rules
+                v = replace(v, rejected_by="cost")
             cid = len(cands)
             cands.append({
                 "candidate": cid, "msp": mi,
@@ -106,7 +124,7 @@ def detect_closures(step_ids: np.ndarray, step_t_ms: np.ndarray, step_xy: np.nda
                 "m_start_ms": round(t[m_lo]), "m_end_ms": round(t[m_hi]),
                 "len_n_m": v.len_n_m, "len_m_m": v.len_m_m,
                 "mean_dist_m": v.mean_dist_m, "var_dist_m2": v.var_dist_m2,
-                "dtw_norm_dist": res.normalized_distance,
+                "dtw_norm_dist": res.normalized_distance, "cost_ratio": cost / scale if scale > 0 else np.inf,
                 "valid": v.valid, "rejected_by": v.rejected_by,
             })
             later, partner, _ = map_closures(st, t[n_s], t[m_s], cfg.msp_min_sep_steps)
@@ -125,6 +143,6 @@ def detect_closures(step_ids: np.ndarray, step_t_ms: np.ndarray, step_xy: np.nda
         "candidate": "int64", "msp": "int64", "n_start_ms": "int64", "n_end_ms": "int64",
         "m_start_ms": "int64", "m_end_ms": "int64", "len_n_m": "float64",
         "len_m_m": "float64", "mean_dist_m": "float64", "var_dist_m2": "float64",
-        "dtw_norm_dist": "float64", "valid": "bool", "rejected_by": "str"})
+        "dtw_norm_dist": "float64", "cost_ratio": "float64", "valid": "bool", "rejected_by": "str"})
     ms = _frame([vars(m) for m in msps], MSP_COLUMNS, {c: "int64" for c in MSP_COLUMNS})
     return {"closures": cl, "closures_all": every, "closure_candidates": cd, "msps": ms}

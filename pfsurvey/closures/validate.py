@@ -14,6 +14,18 @@ is kept when
 Lengths are path lengths along the PF1 positions of the samples of N and M; the
 variance is the population variance. Rules are checked in this order and the first
 one failing is reported (``"length"``, ``"ratio"``, ``"mean_dist"``, ``"var_dist"``).
+
+Ours, after the paper's rules (``closures.max_cost_ratio``; the paper found a *global*
+DTW-distance threshold hard to set, so this one is relative to the walk): a candidate
+whose mean per-sample matching cost (Euclidean feature distance between matched
+samples) exceeds ``max_cost_ratio`` times the walk's typical sample-to-sample feature
+change (`cost_scale`) is rejected as ``"cost"``. Short smooth sequences can be warped
+onto almost anything (the spatial rules cannot tell a parallel path 2 m away from the
+same path), so the matched values must agree about as well as neighbouring samples of
+one pass do. With ``closures.cost_split_window > 0`` the warping path is also cut
+where the matching cost, averaged over that many path points, exceeds the same limit
+(`split_at_cost`): partial overlaps at MSP ends that OBE-DTW must still match (every
+query sample is matched) are trimmed instead of spoiling the whole piece.
 """
 
 from __future__ import annotations
@@ -22,7 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["split_warping_path", "path_length", "Validation", "validate_match", "RULES"]
+__all__ = ["split_warping_path", "path_length", "Validation", "validate_match", "RULES",
+           "cost_scale", "split_at_cost"]
 
 RULES = ("length", "ratio", "mean_dist", "var_dist")
 
@@ -137,3 +150,68 @@ def validate_match(n_xy: np.ndarray, m_xy: np.ndarray, matched_n_xy: np.ndarray,
     else:
         rule = ""
     return Validation(ln, lm, mean, var, rule)
+
+
+def cost_scale(features: np.ndarray) -> float:
+    """Typical sample-to-sample change of a feature sequence (median of the Euclidean
+    norm of first differences), the unit of ``closures.max_cost_ratio``.
+
+    Parameters
+    ----------
+    features : (n,) or (n, k) float
+        The walk's (resampled) magnetic features, uT.
+
+    Returns
+    -------
+    float, uT (0.0 for fewer than two samples)
+
+    Examples
+    --------
+    >>> cost_scale(np.array([0., 1., 3., 4.]))
+    1.0
+    """
+    f = np.asarray(features, dtype=np.float64)
+    f = f[:, None] if f.ndim == 1 else f
+    if len(f) < 2:
+        return 0.0
+    return float(np.median(np.linalg.norm(np.diff(f, axis=0), axis=1)))
+
+
+def split_at_cost(index1: np.ndarray, index2: np.ndarray, cost: np.ndarray, limit: float,
+                  window: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Cut a warping-path piece where its local matching cost is too high.
+
+    Parameters
+    ----------
+    index1, index2 : (p,) int
+        The piece.
+    cost : (p,) float
+        Matching cost of each path point.
+    limit : float
+        Largest accepted moving-average cost.
+    window : int
+        Moving-average length, path points (centred; shorter at the ends).
+
+    Returns
+    -------
+    list of (index1_piece, index2_piece)
+        The runs of points whose moving-average cost is ``<= limit``, at least two
+        points long.
+
+    Examples
+    --------
+    >>> i = np.arange(8); c = np.array([0, 0, 0, 9, 9, 0, 0, 0.])
+    >>> [a.tolist() for a, _ in split_at_cost(i, i, c, 1.0, 1)]
+    [[0, 1, 2], [5, 6, 7]]
+    """
+    i1, i2 = np.asarray(index1), np.asarray(index2)
+    c = np.asarray(cost, dtype=np.float64)
+    w = max(int(window), 1)
+    cs = np.r_[0.0, np.cumsum(c)]
+    pos = np.arange(len(c))
+    lo = np.clip(pos - w // 2, 0, len(c))
+    hi = np.clip(pos - w // 2 + w, 0, len(c))
+    avg = (cs[hi] - cs[lo]) / (hi - lo)
+    ok = np.r_[False, avg <= limit, False]
+    edges = np.flatnonzero(np.diff(ok.astype(np.int8)))
+    return [(i1[a:b], i2[a:b]) for a, b in zip(edges[::2], edges[1::2]) if b - a >= 2]

@@ -15,8 +15,9 @@ Outputs (tables):
     ``valid``), for the paper's before/after-validation counts.
 ``closure_candidates``
     One row per warping-path piece, valid or not, with its lengths, matched-distance
-    mean and variance, and ``rejected_by`` (the first failing rule, empty when valid):
-    the "before / after validation" figures of the paper's evaluation.
+    mean and variance, ``cost_ratio`` (mean matching cost / the walk's cost scale, the
+    ``closures.max_cost_ratio`` rule, ours) and ``rejected_by`` (the first failing rule,
+    empty when valid): the "before / after validation" figures of the paper's evaluation.
 ``msps``
     a_start, a_end, b_start, b_end: trajectory row indices (b descending when the pair
     runs anti-parallel).
@@ -34,7 +35,7 @@ from pfsurvey.pipeline.registry import stage
 
 __all__ = ["closures", "STAGE_VERSION"]
 
-STAGE_VERSION = 1
+STAGE_VERSION = 2
 
 
 @stage("closures", version=STAGE_VERSION, scope="walk", inputs=("ingest", "steps", "pf1"),

@@ -28,19 +28,27 @@ def _run(w, features, cfg=ClosuresConfig()):
     return out, d
 
 
+PAPER_RULES = ClosuresConfig(max_cost_ratio=0.0)   # the paper's four rules only
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_components_closures_are_true(seed):
+@pytest.mark.parametrize("cfg, min_closures", [(PAPER_RULES, 40), (ClosuresConfig(), 30)],
+                         ids=["paper-rules", "default"])
+def test_components_closures_are_true(seed, cfg, min_closures):
     w = rectangle_walk(seed)
-    out, d = _run(w, "components")
+    out, d = _run(w, "components", cfg)
     cl, cand = out["closures"], out["closure_candidates"]
     n = len(w.step_t_ms)
     assert list(cl.columns) == CLOSURE_COLUMNS and list(cand.columns) == CANDIDATE_COLUMNS
-    assert len(cl) >= 40                      # most of the ~78 second-lap steps
+    assert len(cl) >= min_closures            # most of the ~78 second-lap steps
     assert d.max() < 1.5                      # every closure joins truly-close positions
     assert (cl["step"] > cl["partner_step"]).all()
     assert (cl["step"] >= n // 2 - 5).all() and (cl["partner_step"] < n // 2 + 5).all()
     assert (~cand["valid"]).any()             # validation rejected some pieces
-    assert set(cand.loc[~cand["valid"], "rejected_by"]) <= {"length", "ratio", "mean_dist", "var_dist"}
+    assert set(cand.loc[~cand["valid"], "rejected_by"]) <= {"length", "ratio", "mean_dist",
+                                                            "var_dist", "cost"}
+    if cfg.max_cost_ratio == 0:
+        assert "cost" not in set(cand["rejected_by"])
     assert (cand.loc[cand["valid"], "rejected_by"] == "").all()
     assert set(cl["candidate"]) <= set(cand.loc[cand["valid"], "candidate"])
     every = out["closures_all"]
@@ -131,9 +139,29 @@ def test_stage_on_synthetic_walk():
     assert set(out) == {"closures", "closures_all", "closure_candidates", "msps"}
     cl = out["closures"]
     d = np.hypot(*(w.true_xy[cl["step"]] - w.true_xy[cl["partner_step"]]).T)
-    assert len(cl) >= 40 and d.max() < 1.5
+    assert len(cl) >= 30 and d.max() < 1.5
     assert ctx.notes["closures"] == len(cl) and ctx.notes["msps"] == len(out["msps"])
     assert cl.dtypes["t_ms"] == np.int64
     assert (cl["t_ms"].to_numpy() == w.step_t_ms[cl["step"]]).all()
     with pytest.raises(ValueError, match="unknown magnetic features"):
         closures(ctx, ClosuresConfig(mag_features="bogus"))
+
+
+def test_cost_rule_rejects_a_parallel_path_the_spatial_rules_accept():
+    # second lap 2 m beside the first (PF1 puts it on the first lap): the paper's rules
+    # accept it (mean distance < 3 m); the field there differs, so the cost rule rejects it
+    w = rectangle_walk(0)
+    half = len(w.step_t_ms) // 2
+    shifted = w.mag_true_xy.copy()
+    second = w.mag_t_ms > w.step_t_ms[half]
+    shifted[second, 1] += 2.0
+    rng = np.random.default_rng(3)
+    mag = field_uT(shifted) + rng.normal(0, 0.3, (len(shifted), 3))
+    truth_xy = w.true_xy.copy()
+    truth_xy[half + 1:, 1] += 2.0
+    w2 = SynthWalk(w.step_t_ms, truth_xy, w.pf1_xy, w.mag_t_ms, mag, shifted)
+    paper, d_paper = _run(w2, "components", PAPER_RULES)
+    ours, d_ours = _run(w2, "components", ClosuresConfig())
+    assert (d_paper > 1.5).sum() >= 4                         # false closures pass
+    assert (ours["closure_candidates"]["rejected_by"] == "cost").any()
+    assert (d_ours > 1.5).sum() < (d_paper > 1.5).sum()

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from pfsurvey.closures.mapping import map_closures
-from pfsurvey.closures.validate import path_length, split_warping_path, validate_match
+from pfsurvey.closures.validate import (cost_scale, path_length, split_at_cost,
+                                        split_warping_path, validate_match)
 
 
 def _line(x0, x1, y, k):
@@ -72,3 +73,24 @@ def test_map_closures_anti_parallel_and_separation():
     s, _, _ = map_closures(steps, np.array([5000., 6000.]), np.array([3000., 4000.]),
                            min_sep_steps=10)
     assert s.size == 0                                  # only 4 steps apart
+
+
+def test_cost_scale_is_median_step_change():
+    f = np.column_stack([np.arange(6.0), np.zeros(6)])      # moves 1 uT per sample
+    assert cost_scale(f) == pytest.approx(1.0)
+    f[3:] += 10.0                                           # one jump does not move the median
+    assert cost_scale(f) == pytest.approx(1.0)
+    assert cost_scale(np.zeros(1)) == 0.0
+
+
+def test_split_at_cost_cuts_expensive_parts():
+    i = np.arange(20)
+    c = np.zeros(20)
+    c[8:12] = 5.0                                           # a mismatching stretch
+    pieces = split_at_cost(i, i + 3, c, limit=1.0, window=3)
+    assert [(a[0], a[-1]) for a, _ in pieces] == [(0, 6), (13, 19)]
+    assert all((b == a + 3).all() for a, b in pieces)
+    assert split_at_cost(i, i, c + 2.0, limit=1.0, window=3) == []
+    # a cheap path is one piece whatever the window (also when longer than the path)
+    whole = split_at_cost(i[:3], i[:3], np.zeros(3), limit=1.0, window=10)
+    assert len(whole) == 1 and whole[0][0].tolist() == [0, 1, 2]
