@@ -102,7 +102,7 @@ class PF2Config:
     kld_epsilon: float = 0.0109238
     n_min: int = 16433
     n_min_rule: str = "paper"
-    n_max: int = 200000
+    n_max: int = 20000
     sigma_l_frac: float = 0.5
     sigma_dtheta_deg: float = 0.5
     sigma_alpha_deg: float = 2.5
@@ -120,6 +120,7 @@ class PF2Config:
     store_float32: bool = True
     cloud_snapshots: int = 4
     ablations: str = ""
+    closure_outlier_weight: float = 0.05
 
 
 @dataclass(frozen=True)

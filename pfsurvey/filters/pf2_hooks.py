@@ -1,0 +1,275 @@
+"""PF2's extra particle weights: straight-line steps and loop closures (paper "PF2").
+
+`PF2Hook` is a `pfsurvey.filters.pf.StepHook`. For candidate particle ``i`` of step ``t``
+(the wall-crossing weight 0 is applied by `run_filter` itself) it multiplies in:
+
+* straight-line step ``t``: the half-normal density (scale ``sigma_alpha``) of the acute
+  angle ``alpha`` between the particle's move and the wall of the current room or area
+  closest to parallel to it (`pfsurvey.floorplan.model.Floorplan.parallel_angle`; NaN = no
+  candidate wall = factor 1);
+* each loop closure ``(t, s)`` (``s < t``, the earlier partner step): the half-normal
+  density (scale ``sigma_d``) of the distance between the particle's new position and its
+  OWN ancestor's position at step ``s``.
+
+The densities' constant factors ``sqrt(2) / (sigma sqrt(pi))`` are the same for every
+particle of a step and cancel in the normalisation, so only ``exp(-a^2 / 2 sigma^2)`` is
+computed, in logs. The log weight is floored at ``LOG_FLOOR`` (about 1e-304): a closure whose
+partner lies tens of metres from every particle (a false closure that passed validation)
+then leaves the cloud's relative weights unchanged instead of killing every particle and
+forcing a depletion recovery.
+
+Ancestor positions. Each generation's parent indices are kept (int32, local to the previous
+generation; ~4 bytes a particle) and positions only at partner steps. The ancestor of every
+particle of generation ``t - 1`` at step ``s`` is found once per closure step by walking the
+tree back with duplicates merged at every level; the ancestor sets coalesce quickly (to about
+``2 N / k`` distinct particles ``k`` steps back), so a trace costs about ``2 N ln(t - s)``
+rather than ``N (t - s)``, and nothing is carried forward for closures still open (unlike
+`pfsurvey.filters.pf.AncestorPositions`, whose per-step cost grows with the number of open
+closures).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = ["PF2Hook", "closure_partners", "LOG_FLOOR", "trace_ancestors"]
+
+LOG_FLOOR = -700.0
+
+
+def closure_partners(step: np.ndarray, partner_step: np.ndarray, n_steps: int
+                     ) -> dict[int, np.ndarray]:
+    """Closures table columns -> ``{later step: sorted unique earlier partner steps}``.
+
+    Rows with ``partner_step >= step`` or a step outside ``1 .. n_steps - 1`` are dropped
+    (a closure weighs the later step against an earlier one).
+
+    Examples
+    --------
+    >>> closure_partners(np.array([5, 5, 3, 2]), np.array([1, 0, 1, 4]), 10)
+    {3: array([1]), 5: array([0, 1])}
+    """
+    step = np.asarray(step, np.int64)
+    partner_step = np.asarray(partner_step, np.int64)
+    ok = (partner_step < step) & (partner_step >= 0) & (step >= 1) & (step < n_steps)
+    out: dict[int, np.ndarray] = {}
+    for t in np.unique(step[ok]):
+        out[int(t)] = np.unique(partner_step[ok & (step == t)])
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _grow(buf, need):  # pragma: no cover - compiled
+    if need <= buf.size:
+        return buf
+    out = np.empty(max(need, 2 * buf.size), buf.dtype)
+    out[: buf.size] = buf
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def trace_ancestors(par, off, g, s, scratch):  # pragma: no cover - compiled
+    """Local index in generation ``s`` of every particle's ancestor in generation ``g``.
+
+    Parameters
+    ----------
+    par : (P,) int32
+        Parent of each stored particle, local to the previous generation.
+    off : (G + 1,) int64
+        Generation ``k`` is ``par[off[k]:off[k + 1]]``.
+    g, s : int, ``s <= g``
+    scratch : (>= max generation size,) int64, all -1 (restored on return)
+
+    Returns
+    -------
+    (n_g,) int64
+    """
+    n = off[g + 1] - off[g]
+    cur = np.arange(n)
+    if g == s:
+        return cur
+    levels = g - s
+    maps = np.empty(max(2 * n, 16), np.int64)
+    lvl = np.empty(levels + 1, np.int64)
+    used = 0
+    for k in range(levels):
+        gen = g - k  # cur holds local indices in generation gen
+        m = cur.size
+        maps = _grow(maps, used + m)
+        lvl[k] = used
+        nxt = np.empty(m, np.int64)
+        nn = 0
+        base = off[gen]
+        for j in range(m):
+            p = par[base + cur[j]]
+            if scratch[p] < 0:
+                scratch[p] = nn
+                nxt[nn] = p
+                nn += 1
+            maps[used + j] = scratch[p]
+        for j in range(nn):
+            scratch[nxt[j]] = -1
+        used += m
+        cur = nxt[:nn].copy()
+    lvl[levels] = used
+    # back down: the ancestor (in generation s) of each element of every level
+    val = cur
+    for k in range(levels - 1, -1, -1):
+        a = lvl[k]
+        b = lvl[k + 1]
+        nv = np.empty(b - a, np.int64)
+        for j in range(b - a):
+            nv[j] = val[maps[a + j]]
+        val = nv
+    return val
+
+
+@numba.njit(cache=True, nogil=True)
+def _closure_logw(logw, parent, x, y, ax, ay, inv2s2, outlier):  # pragma: no cover - compiled
+    for i in range(x.size):
+        p = parent[i]
+        dx = x[i] - ax[p]
+        dy = y[i] - ay[p]
+        q = (dx * dx + dy * dy) * inv2s2
+        if outlier > 0.0:
+            logw[i] += math.log(math.exp(-q) + outlier)
+        else:
+            logw[i] -= q
+
+
+@numba.njit(cache=True, nogil=True)
+def _angle_logw(logw, alpha, inv2s2):  # pragma: no cover - compiled
+    for i in range(alpha.size):
+        a = alpha[i]
+        if a == a:  # NaN: no candidate wall, no constraint
+            logw[i] -= a * a * inv2s2
+
+
+@numba.njit(cache=True, nogil=True)
+def _exp_floor(logw, floor):  # pragma: no cover - compiled
+    out = np.empty(logw.size)
+    for i in range(logw.size):
+        out[i] = math.exp(logw[i] if logw[i] > floor else floor)
+    return out
+
+
+class PF2Hook:
+    """Straight-line and loop-closure weights for `pfsurvey.filters.pf.run_filter`.
+
+    Parameters
+    ----------
+    floorplan : Floorplan
+        Needs ``parallel_angle`` when any step is straight.
+    straight : (T,) bool or None
+        Straight-line steps (row 0, the start, is ignored). None: no straight-line weight.
+    closures : dict of int -> (k,) int, or None
+        Later step -> earlier partner steps (`closure_partners`). None: no closure weight.
+    sigma_alpha_rad : float, rad
+    sigma_d_m : float, m
+    parallel_radius_m, parallel_room_radius_m : float, m
+        Passed to ``parallel_angle`` as ``radius_m`` and ``room_radius_m``.
+    closure_outlier_weight : float
+        ``c`` in the robust closure factor ``exp(-d^2 / 2 sigma_d^2) + c`` (0: the paper's
+        half-normal). With ``c > 0`` a false closure whose partner is more than about
+        ``sigma_d sqrt(-2 ln c)`` from the whole cloud leaves it nearly unweighted.
+
+    Attributes
+    ----------
+    n_closure_steps, n_straight_steps : int
+        Steps that were weighted (for the stage's notes).
+    """
+
+    def __init__(self, floorplan, straight=None, closures=None, *,
+                 sigma_alpha_rad: float = math.radians(2.5), sigma_d_m: float = 1.0,
+                 parallel_radius_m: float = 5.0, parallel_room_radius_m: float = math.inf,
+                 closure_outlier_weight: float = 0.0):
+        self.fp = floorplan
+        self.straight = None if straight is None else np.asarray(straight, bool)
+        self.closures = dict(closures or {})
+        self.inv2sa = 0.5 / sigma_alpha_rad ** 2
+        self.inv2sd = 0.5 / sigma_d_m ** 2
+        self.outlier = float(closure_outlier_weight)
+        self.radius = float(parallel_radius_m)
+        self.room_radius = float(parallel_room_radius_m)
+        self.partner_steps = sorted({int(s) for v in self.closures.values() for s in v})
+        self._need = set(self.partner_steps)
+        self._last_use: dict[int, int] = {}
+        for t, v in self.closures.items():
+            for s in v:
+                self._last_use[int(s)] = max(self._last_use.get(int(s), 0), int(t))
+        self._pos: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._par = np.empty(0, np.int32)
+        self._off = [0]
+        self._scratch = np.full(16, -1, np.int64)
+        self._anc_cache: tuple[int, dict[int, tuple[np.ndarray, np.ndarray]]] | None = None
+        self.n_closure_steps = 0
+        self.n_straight_steps = 0
+        self._seen: set[int] = set()
+
+    # -------------------------------------------------------------- StepHook protocol
+    def accept(self, t: int, parent: np.ndarray, x: np.ndarray, y: np.ndarray, theta) -> None:
+        if not self.closures:
+            return
+        n = int(np.asarray(x).size)
+        if t != len(self._off) - 1:
+            raise ValueError(f"PF2Hook.accept: generation {t} out of order")
+        end = self._off[-1] + n
+        if end > self._par.size:
+            grown = np.empty(max(end, 2 * self._par.size, 1 << 16), np.int32)
+            grown[: self._off[-1]] = self._par[: self._off[-1]]
+            self._par = grown
+        self._par[self._off[-1]: end] = np.maximum(np.asarray(parent), 0)
+        self._off.append(end)
+        if n > self._scratch.size:
+            self._scratch = np.full(2 * n, -1, np.int64)
+        if t in self._need:
+            self._pos[t] = (np.array(x, np.float64), np.array(y, np.float64))
+        for s in [s for s in self._pos if self._last_use[s] <= t]:
+            del self._pos[s]  # no later step asks for it
+        self._anc_cache = None
+
+    def weight(self, t: int, parent: np.ndarray, x0: np.ndarray, y0: np.ndarray,
+               x: np.ndarray, y: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        m = np.asarray(x).size
+        is_straight = self.straight is not None and 0 < t < self.straight.size and self.straight[t]
+        partners = self.closures.get(t)
+        if not is_straight and partners is None:
+            return np.ones(m)
+        logw = np.zeros(m)
+        first = t not in self._seen
+        self._seen.add(t)
+        if is_straight:
+            alpha = self.fp.parallel_angle(x0, y0, x, y, radius_m=self.radius,
+                                           room_radius_m=self.room_radius)
+            _angle_logw(logw, np.ascontiguousarray(alpha, np.float64), self.inv2sa)
+            self.n_straight_steps += first
+        if partners is not None and len(partners):
+            anc = self._ancestors(t, partners)
+            par = np.ascontiguousarray(parent, np.int64)
+            xx = np.ascontiguousarray(x, np.float64)
+            yy = np.ascontiguousarray(y, np.float64)
+            for s in partners:
+                ax, ay = anc[int(s)]
+                _closure_logw(logw, par, xx, yy, ax, ay, self.inv2sd, self.outlier)
+            self.n_closure_steps += first
+        return _exp_floor(logw, LOG_FLOOR)
+
+    # -------------------------------------------------------------- helpers
+    def _ancestors(self, t: int, partners) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        """Ancestor (x, y) at each partner step for every particle of generation t - 1
+        (cached across the batches of step t)."""
+        if self._anc_cache is not None and self._anc_cache[0] == t:
+            return self._anc_cache[1]
+        g = len(self._off) - 2  # the last accepted generation, t - 1
+        off = np.asarray(self._off, np.int64)
+        out = {}
+        for s in partners:
+            s = int(s)
+            idx = trace_ancestors(self._par, off, g, s, self._scratch)
+            px, py = self._pos[s]
+            out[s] = (px[idx], py[idx])
+        self._anc_cache = (t, out)
+        return out

@@ -1,0 +1,177 @@
+"""Stage ``pf2``: the final particle filter with straight-line and loop-closure weights.
+
+Paper "PF2": PF1's filter with KLD bins ``bin_xy_m`` x ``bin_xy_m`` x ``bin_theta_deg``
+(0.5 m x 0.5 m x 1 deg, n_min = 16433) and, per step, weight 0 for a wall crossing, the
+straight-line weight (half-normal, ``sigma_alpha_deg``, of the acute angle between the move
+and the room/area wall closest to parallel) and the loop-closure weight (half-normal,
+``sigma_d_m``, of the distance between the particle and its own ancestor at the closure's
+earlier step); see `pfsurvey.filters.pf2_hooks`. The trajectory is the pruning smoother's
+(``smoother``); it is the published trajectory.
+
+A walk without a magnetometer has no ``closures`` artefact (the stage is skipped): PF2 then
+runs without closures and warns.
+
+Output tables:
+
+``pf2``
+    As ``pf1``: step, t_ms, x_m, y_m, heading_rad, recovered, n_particles.
+``pf2_cloud``
+    As ``pf1_cloud``: the particles of ``cloud_snapshots`` evenly spaced steps.
+``ablations``
+    method, step, t_ms, x_m, y_m, heading_rad: one trajectory per name in ``ablations``
+    (``pf2-noclosures``, ``pf2-nostraight``), each a full extra PF2 run with that constraint
+    off (same seed). Empty by default: each costs as much as PF2 itself and the pipeline
+    runs nightly over many walks; the benchmarks turn them on
+    (``--set pf2.ablations="noclosures,nostraight"``).
+
+Manifest notes: recoveries, closures (closure rows used), closure_steps and straight_steps
+(steps weighted), particles_mean.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+import pandas as pd
+
+from pfsurvey.config import PF2Config
+from pfsurvey.pipeline.context import StageContext
+from pfsurvey.pipeline.registry import stage
+
+__all__ = ["pf2", "run_pf2", "PF2Result", "parse_ablations", "ABLATIONS", "STAGE_VERSION"]
+
+STAGE_VERSION = 1
+
+#: ablation name -> the config switches it turns off
+ABLATIONS = {"noclosures": {"use_closures": False}, "nostraight": {"use_straight": False}}
+
+
+@dataclass
+class PF2Result:
+    """What `run_pf2` returns."""
+
+    history: object  # pfsurvey.filters.pf.ParticleHistory
+    track: object  # pfsurvey.filters.smoothers.SmoothedTrack
+    table: pd.DataFrame
+    hook: object  # pfsurvey.filters.pf2_hooks.PF2Hook
+
+
+def parse_ablations(text: str) -> list[str]:
+    """``"noclosures, nostraight"`` -> list of names; unknown names raise ValueError."""
+    names = [n.strip() for n in str(text).split(",") if n.strip()]
+    bad = [n for n in names if n not in ABLATIONS]
+    if bad:
+        raise ValueError(f"pf2.ablations: unknown ablation(s) {bad} (known: {', '.join(ABLATIONS)})")
+    return names
+
+
+def run_pf2(steps: pd.DataFrame, floorplan, cfg: PF2Config, rng: np.random.Generator, *,
+            straight: np.ndarray | None = None, closures: pd.DataFrame | None = None,
+            step_length_m: float = 0.75, x0: float, y0: float,
+            heading0: float | None = None) -> PF2Result:
+    """PF2 on a step table, without the pipeline.
+
+    Parameters
+    ----------
+    steps : DataFrame with step, t_ms, dtheta_rad (row 0 = the start)
+    floorplan : Floorplan (``crosses``, ``contains``, ``parallel_angle``)
+    cfg : PF2Config
+        ``use_straight`` / ``use_closures`` switch the constraints off.
+    rng : numpy.random.Generator
+    straight : (T,) bool, optional
+        Straight-line steps in step-table row order (the ``straight`` table's column).
+    closures : DataFrame with step, partner_step, optional
+        The ``closures`` table (step = the later step, weighed; partner_step the earlier).
+    step_length_m : float, m
+    x0, y0 : float, m
+    heading0 : float or None, rad
+    """
+    from pfsurvey.filters.pf import run_filter
+    from pfsurvey.filters.pf2_hooks import PF2Hook, closure_partners
+    from pfsurvey.filters.smoothers import smooth
+    from pfsurvey.tasks.pf1 import pf1_table, specs_from_config
+
+    model, kld, init, rec, sp = specs_from_config(cfg, step_length_m, x0, y0, heading0)
+    T = len(steps)
+    rows = {int(s): i for i, s in enumerate(steps["step"].to_numpy(np.int64))}
+    partners = None
+    if cfg.use_closures and closures is not None and len(closures):
+        # closure steps are step ids; the filter counts table rows
+        st = np.array([rows.get(int(s), -1) for s in closures["step"]], np.int64)
+        ps = np.array([rows.get(int(s), -1) for s in closures["partner_step"]], np.int64)
+        ok = (st >= 0) & (ps >= 0)
+        partners = closure_partners(st[ok], ps[ok], T)
+    s_mask = None
+    if cfg.use_straight and straight is not None:
+        s_mask = np.asarray(straight, bool)
+        if s_mask.size != T:
+            raise ValueError(f"straight mask has {s_mask.size} rows, the step table {T}")
+    hook = PF2Hook(floorplan, s_mask, partners, sigma_alpha_rad=math.radians(cfg.sigma_alpha_deg),
+                   sigma_d_m=cfg.sigma_d_m, parallel_radius_m=cfg.parallel_radius_m,
+                   parallel_room_radius_m=cfg.parallel_room_radius_m,
+                   closure_outlier_weight=cfg.closure_outlier_weight)
+    hist = run_filter(steps["dtheta_rad"].to_numpy(np.float64), floorplan, rng, model=model,
+                      kld=kld, init=init, recovery=rec, hook=hook,
+                      store_dtype=np.float32 if cfg.store_float32 else np.float64)
+    track = smooth(cfg.smoother, hist, sp, floorplan, rng)
+    return PF2Result(hist, track, pf1_table(steps, hist, track), hook)
+
+
+def _ablation_table(steps: pd.DataFrame, track, method: str) -> pd.DataFrame:
+    return pd.DataFrame({
+        "method": method, "step": steps["step"].to_numpy(np.int64),
+        "t_ms": steps["t_ms"].to_numpy(np.int64), "x_m": track.x.astype(np.float64),
+        "y_m": track.y.astype(np.float64), "heading_rad": track.heading.astype(np.float64)})
+
+
+def _empty_ablations() -> pd.DataFrame:
+    return pd.DataFrame({"method": pd.Series([], dtype=str),
+                         **{c: pd.Series([], dtype=np.int64) for c in ("step", "t_ms")},
+                         **{c: pd.Series([], dtype=np.float64)
+                            for c in ("x_m", "y_m", "heading_rad")}})
+
+
+@stage("pf2", version=STAGE_VERSION, scope="walk",
+       inputs=("ingest", "steps", "straight", "?closures"), config="pf2")
+def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
+    """Run PF2 (and the configured ablations) on the walk's steps."""
+    from pfsurvey.tasks.pf1 import cloud_table
+
+    names = parse_ablations(cfg.ablations)
+    steps = ctx.read("steps")
+    st = ctx.read("straight")
+    straight = (steps[["step"]].merge(st[["step", "straight"]], on="step", how="left")
+                ["straight"].fillna(False).to_numpy(bool))
+    closures = None
+    if ctx.has("closures"):
+        closures = ctx.read("closures")
+    elif cfg.use_closures:
+        ctx.warn("no closures artefact (no magnetometer?): PF2 runs without loop closures")
+    meta = ctx.walk_meta()
+    fp = ctx.floorplan()
+    kw = dict(straight=straight, closures=closures, step_length_m=ctx.config.steps.step_length_m,
+              x0=meta.start_x_m, y0=meta.start_y_m, heading0=meta.start_heading_rad)
+    res = run_pf2(steps, fp, cfg, ctx.rng(cfg.seed), **kw)
+    n_rec = int(res.history.recovered.sum())
+    ctx.note("recoveries", n_rec)
+    ctx.note("closures", 0 if closures is None else int(len(closures)))
+    ctx.note("closure_steps", int(res.hook.n_closure_steps))
+    ctx.note("straight_steps", int(res.hook.n_straight_steps))
+    ctx.note("particles_mean", float(res.history.counts().mean()))
+    if n_rec:
+        steps_rec = np.flatnonzero(res.history.recovered)[:5].tolist()
+        ctx.warn(f"particle depletion: re-seeded {n_rec} time(s) (steps {steps_rec}"
+                 f"{'...' if n_rec > 5 else ''}); check the floorplan, the start position "
+                 f"and the loop closures")
+    cloud = cloud_table(res.history, cfg.cloud_snapshots, steps["t_ms"].to_numpy())
+    res.history = None  # PF2's history is large: free it before any ablation runs
+    parts = []
+    for name in names:
+        # same seed as the main run: the ablation differs by its switch only
+        ab = run_pf2(steps, fp, replace(cfg, **ABLATIONS[name]), ctx.rng(cfg.seed), **kw)
+        parts.append(_ablation_table(steps, ab.track, f"pf2-{name}"))
+        del ab
+    ablations = pd.concat(parts, ignore_index=True) if parts else _empty_ablations()
+    return {"pf2": res.table, "pf2_cloud": cloud, "ablations": ablations}

@@ -1,0 +1,72 @@
+"""Stage pf2 through the pipeline: tables, notes, publishing, optional closures, ablations."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pfsurvey.config import load_config
+from pfsurvey.io.building import read_table
+from pfsurvey.pipeline.graph import run_pipeline
+from pfsurvey.pipeline.publish import published_path
+from pfsurvey.pipeline.store import ArtefactStore
+
+from bldfixtures import make_building
+
+# small filters keep the test fast; the stage logic is what is tested here
+SMALL = ["pf2.n_min=600", "pf2.n_max=2000"]
+
+
+def _rec(res, stage, walk):
+    return next(r for r in res.records if r["stage"] == stage and r.get("walk") == walk)
+
+
+def _table(art, rec, name):
+    return read_table(ArtefactStore(art).dir_for(rec["stage"], rec["key"]) / f"{name}.parquet")
+
+
+def _notes(art, rec):
+    return ArtefactStore(art).lookup(rec["stage"], rec["key"]).notes
+
+
+def test_pf2_stage_tables_and_publish(tiny_building, tmp_path):
+    art = tmp_path / "art"
+    cfg = load_config(sets=SMALL + ['pf2.ablations="noclosures,nostraight"'])
+    res = run_pipeline([tiny_building], art, config=cfg, scheduler="sync", stages=["pf2"],
+                       walks=["w1"])
+    assert res.ok, res.failed
+    rec = _rec(res, "pf2", "w1")
+    steps = _table(art, _rec(res, "steps", "w1"), "steps")
+    pf2 = _table(art, rec, "pf2")
+    assert list(pf2.columns) == ["step", "t_ms", "x_m", "y_m", "heading_rad", "recovered",
+                                 "n_particles"]
+    assert pf2["step"].tolist() == steps["step"].tolist()
+    assert not pf2["recovered"].any() and (pf2["n_particles"] >= 600).all()
+    # the walk runs along y = 2.5 inside the 20 m x 5 m box
+    assert ((pf2["y_m"] > 0) & (pf2["y_m"] < 5) & (pf2["x_m"] > 0) & (pf2["x_m"] < 20)).all()
+    cloud = _table(art, rec, "pf2_cloud")
+    assert {"step", "t_ms", "x_m", "y_m"} <= set(cloud.columns) and cloud["step"].nunique() == 4
+    abl = _table(art, rec, "ablations")
+    assert sorted(abl["method"].unique()) == ["pf2-noclosures", "pf2-nostraight"]
+    assert (abl.groupby("method").size() == len(pf2)).all()
+    notes = _notes(art, rec)
+    assert notes["recoveries"] == 0
+    assert notes["straight_steps"] >= 20  # a straight walk: most steps are straight
+    assert "warnings" not in notes
+    traj = read_table(published_path(art, "trajectories", "tiny", "F1", "w1"))
+    assert list(traj.columns) == ["t_ms", "x_m", "y_m", "heading_rad"]
+    assert np.allclose(traj["x_m"], pf2["x_m"])  # pf2 supersedes pf1
+
+
+def test_pf2_runs_without_closures_when_no_magnetometer(tmp_path):
+    bdir = tmp_path / "bld"
+    make_building(bdir, walks=("w1",), mag=False)
+    art = tmp_path / "art"
+    res = run_pipeline([bdir], art, config=load_config(sets=SMALL), scheduler="sync",
+                       stages=["pf2"])
+    assert res.ok, res.failed
+    rec = _rec(res, "pf2", "w1")
+    notes = _notes(art, rec)
+    assert notes["closures"] == 0 and notes["closure_steps"] == 0
+    assert any("without loop closures" in w for w in notes["warnings"])
+    assert len(_table(art, rec, "ablations")) == 0  # none by default
+    assert len(_table(art, rec, "pf2")) == len(_table(art, _rec(res, "steps", "w1"), "steps"))
