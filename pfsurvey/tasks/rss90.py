@@ -7,8 +7,10 @@ maps (the area covered by both surveys), RSS90 is the 0.9 quantile of ``|X1 - X2
 the two maps' Gaussians (`pfsurvey.maps.rss90`, our reading of the paper's metric).
 
 Outputs: ``rss90`` (``x_m, y_m, bssid, mean1_dbm, var1_db2, mean2_dbm, var2_db2,
-rss90_db``; 1 = survey map, 2 = reference), ``rss90_summary`` (one row: ``floor, n,
-n_points, n_aps, median_db, p90_db, mean_db``), ``rss90_heat`` (per grid point median and
+rss90_db, rss90_latent_db``; 1 = survey map, 2 = reference; ``rss90_latent_db`` uses the
+field variances without the maps' fitted reading noise), ``rss90_summary`` (one row:
+``floor, n, n_points, n_aps, median_db, p90_db, mean_db, median_latent_db,
+p90_latent_db``), ``rss90_heat`` (per grid point median and
 mean over APs: the heat map) and ``rss90_cdf`` (``quantile, rss90_db``: the CDF).
 
 ``positioning`` (config ``locate``): one-shot positioning of test scans on the survey map
@@ -22,6 +24,7 @@ distance to the survey path; `pfsurvey.maps.evaluate`).
 
 from __future__ import annotations
 
+import numpy as np
 import pandas as pd
 
 from pfsurvey.config import LocateConfig, RSS90Config
@@ -29,6 +32,7 @@ from pfsurvey.errors import StageSkipped
 from pfsurvey.io.building import read_table
 from pfsurvey.maps.evaluate import evaluate_positioning, summarise_positioning
 from pfsurvey.maps.rss90 import compare_maps, summarise
+from pfsurvey.maps.rss90 import rss90 as rss90_fn
 from pfsurvey.pipeline.context import StageContext
 from pfsurvey.pipeline.registry import stage
 
@@ -48,7 +52,23 @@ def rss90(ctx: StageContext, cfg: RSS90Config) -> dict[str, pd.DataFrame]:
                        cfg.quantile)
     if not len(per):
         ctx.warn("the survey and reference maps share no grid point and access point")
+    # the same with the field (latent) variances only: the maps' var_db2 includes each
+    # map's fitted reading noise when gpmap.include_noise is set
+    if ctx.config.gpmap.include_noise and len(per):
+        n1 = ctx.read("gpmap", "gpmap_params").set_index("bssid")["noise_std_db"]
+        n2 = ctx.read("gpmap_ref", "gpmap_ref_params").set_index("bssid")["noise_std_db"]
+        b = per["bssid"].astype(str)
+        v1 = per["var1_db2"] - b.map(n1.rename(index=str)).to_numpy(float) ** 2
+        v2 = per["var2_db2"] - b.map(n2.rename(index=str)).to_numpy(float) ** 2
+        per["rss90_latent_db"] = rss90_fn(per["mean1_dbm"].to_numpy(), np.maximum(v1, 0.0),
+                                          per["mean2_dbm"].to_numpy(), np.maximum(v2, 0.0),
+                                          cfg.quantile)
+    else:
+        per["rss90_latent_db"] = per["rss90_db"]
     summary, heat, cdf = summarise(per, cfg.cdf_points)
+    lat = per["rss90_latent_db"].to_numpy(float)
+    summary["median_latent_db"] = float(np.median(lat)) if lat.size else float("nan")
+    summary["p90_latent_db"] = float(np.quantile(lat, 0.9)) if lat.size else float("nan")
     summary.insert(0, "floor", ctx.floor)
     ctx.note("median_db", float(summary["median_db"].iloc[0]))
     ctx.note("p90_db", float(summary["p90_db"].iloc[0]))

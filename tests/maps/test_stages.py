@@ -111,6 +111,7 @@ def test_map_stages_end_to_end(tmp_path, map_stages):
     assert summ["n"].iloc[0] > 1000
     assert 0.0 < summ["median_db"].iloc[0] < 15.0
     assert summ["p90_db"].iloc[0] >= summ["median_db"].iloc[0]
+    assert 0.0 < summ["median_latent_db"].iloc[0] < summ["median_db"].iloc[0]
 
     pos = _table(art, "positioning", "positioning")
     got = {(r.map, r.test): r for r in pos.itertuples()}
