@@ -118,6 +118,8 @@ def _register_stage_commands() -> None:
     from pfsurvey.config import Config
 
     for name, st in load_all_stages().items():
+        if name in ("gpmap", "gpmap_ref"):
+            continue  # one command with --source, below
         doc = (sys.modules[st.fn.__module__].__doc__ or "").strip().splitlines()[0]
         doc = doc.split(": ", 1)[-1]
         has_smoother = bool(st.config) and "smoother" in {
@@ -126,6 +128,78 @@ def _register_stage_commands() -> None:
 
 
 _register_stage_commands()
+
+
+@app.command("gpmap")
+def gpmap_cmd(bdirs: List[Path] = typer.Argument(..., help="Building directories."),
+              out: Path = OutOpt,
+              source: str = typer.Option("survey", "--source",
+                                         help="survey: maps from the PFSurvey trajectories; "
+                                              "reference: from the manual survey or truth."),
+              scheduler: Optional[str] = typer.Option("sync", "--scheduler"),
+              workers: Optional[int] = WorkersOpt, address: Optional[str] = AddressOpt,
+              config: Optional[List[Path]] = ConfigOpt, sets: Optional[List[str]] = SetOpt,
+              quiet: bool = QuietOpt):
+    """GP signal maps per floor (and whatever they need upstream)."""
+    stages = {"survey": ["gpmap"], "reference": ["gpmap_ref"], "both": ["gpmap", "gpmap_ref"]}
+    if source not in stages:
+        _fail(ValueError(f"--source must be survey, reference or both, not {source!r}"))
+    _run(bdirs, out, _config(config, sets), scheduler, workers, address, stages[source], None,
+         quiet)
+
+
+@app.command("locate")
+def locate_cmd(art: Path = typer.Argument(..., help="Artefact root holding the maps."),
+               bdir: Path = typer.Argument(..., help="Building directory of the walk."),
+               walk: str = typer.Option(..., "--walk", help="Walk whose WiFi scans to position."),
+               floor: Optional[str] = typer.Option(None, "--floor", help="Map floor (default: the walk's)."),
+               out_file: Optional[Path] = typer.Option(None, "--out", help="Write a Parquet table."),
+               config: Optional[List[Path]] = ConfigOpt, sets: Optional[List[str]] = SetOpt):
+    """One-shot positioning of a walk's WiFi scans on a floor's map: t_ms, x_m, y_m."""
+    from pfsurvey.maps.locate import locate_walk
+
+    cfg = _config(config, sets)
+    try:
+        df = locate_walk(art, bdir, walk, floor, cfg)
+    except PFSurveyError as exc:
+        _fail(exc)
+    if out_file is not None:
+        from pfsurvey.io.building import write_table
+
+        write_table(out_file, df, units={"t_ms": "ms", "x_m": "m", "y_m": "m"})
+        typer.echo(f"{len(df)} scans located -> {out_file}", err=True)
+    else:
+        typer.echo(df.to_csv(index=False), nl=False)
+    if "error_m" in df and len(df):
+        typer.echo(f"error vs truth: p50 {df['error_m'].quantile(0.5):.2f} m, "
+                   f"p90 {df['error_m'].quantile(0.9):.2f} m", err=True)
+
+
+@app.command("floor")
+def floor_cmd(art: Path = typer.Argument(..., help="Artefact root holding the fingerprint database."),
+              bdir: Path = typer.Argument(..., help="Building directory of the walk."),
+              walk: str = typer.Option(..., "--walk"),
+              config: Optional[List[Path]] = ConfigOpt, sets: Optional[List[str]] = SetOpt):
+    """Which floor each WiFi scan of a walk was taken on (against the building's maps)."""
+    from pfsurvey.io.building import read_building, read_wifi, validate_id, walk_dir
+    from pfsurvey.maps.fingerprints import read_database
+    from pfsurvey.maps.floorclass import classify_floors, maps_from_database
+
+    cfg = _config(config, sets)
+    try:
+        validate_id(walk, "walk", bdir)
+        meta = read_building(bdir)
+        maps = maps_from_database(read_database(art)["maps"], meta.id)
+        wifi = read_wifi(walk_dir(bdir, walk) / "wifi.parquet")
+    except (PFSurveyError, FileNotFoundError, KeyError) as exc:
+        _fail(exc)
+    res = classify_floors(maps, wifi, cfg.gpmap.unheard_dbm, cfg.locate.unheard_std_db,
+                          cfg.survey_points.max_age_ms)
+    typer.echo(res.to_csv(index=False), nl=False)
+    if len(res):
+        top = res["floor"].value_counts()
+        typer.echo(f"{len(res)} scans; most on floor {top.index[0]} ({top.iloc[0] / len(res):.0%})",
+                   err=True)
 
 
 @app.command("import-ilc")

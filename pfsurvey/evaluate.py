@@ -165,6 +165,15 @@ def evaluate(art: str | Path) -> dict[str, list[dict[str, Any]]]:
         if rec is not None:
             p = store.dir_for("rss90", rec["key"]) / "rss90_summary.parquet"
             if p.exists():
-                entry.update(pd.read_parquet(p).iloc[0].to_dict())
+                entry.update({f"rss90_{k}": v for k, v in pd.read_parquet(p).iloc[0].to_dict().items()
+                              if k != "floor"})
+        rec = stages.get("positioning")
+        if rec is not None:
+            p = store.dir_for("positioning", rec["key"]) / "positioning.parquet"
+            if p.exists():
+                entry["positioning"] = [
+                    {k: (float(v) if isinstance(v, (float, np.floating)) else v)
+                     for k, v in r.items() if k != "floor"}
+                    for r in pd.read_parquet(p).to_dict("records")]
         floors_out.append(entry)
     return {"walks": walks_out, "floors": floors_out}

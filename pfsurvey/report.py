@@ -188,10 +188,12 @@ def _floor_figures(outdir: Path, name: str, stages: dict[str, dict], store: Arte
         fig.savefig(outdir / fn, dpi=100, bbox_inches="tight")
         plt.close(fig)
         figs.append((fn, "RSS90 heat map and CDF"))
-    loc = _table(store, stages.get("locate_eval"), "locate_eval")
+    loc = _table(store, stages.get("positioning"), "positioning_points")
     if loc is not None and len(loc) and "error_m" in loc:
         fig, ax = plt.subplots(figsize=(7, 5))
-        for m, g in loc.groupby("map"):
+        names = {"pfs": "PFSurvey map", "ref": "reference (manual survey) map"}
+        for (m, test), g in loc.groupby(["map", loc["test"].where(loc["test"] == "manual", "walks")]):
+            m = f"{names.get(m, m)}, test: {test}"
             v = np.sort(g["error_m"].to_numpy())
             ax.plot(v, np.arange(1, v.size + 1) / v.size, label=str(m))
         ax.set_xlabel("positioning error (m)")

@@ -3,6 +3,9 @@
     <art>/trajectories/<building>/<floor>/<walk>.parquet   t_ms, x_m, y_m, heading_rad
     <art>/survey_points/<building>/<floor>/<walk>.parquet  t_ms, bssid, rssi_dbm, x_m, y_m
     <art>/maps/<building>/<floor>.parquet                  x_m, y_m, bssid, mean_dbm, var_db2
+    <art>/fingerprints/{maps,survey_points,provenance}/building=<b>/floor=<f>/part-0.parquet
+        the hive-partitioned database (`pfsurvey.maps.fingerprints`): each building's
+        tables are a new version directory behind an atomically replaced link
 
 Each published file carries the producing task's cache key in its Parquet metadata
 (``pfsurvey_key``); it is rewritten (atomically) only when that key changes. When several
@@ -25,6 +28,7 @@ PUBLISHERS: dict[str, tuple[str, tuple[str, ...]]] = {
     "pf2": ("trajectories", ("t_ms", "x_m", "y_m", "heading_rad")),
     "survey_points": ("survey_points", ("t_ms", "bssid", "rssi_dbm", "x_m", "y_m")),
     "gpmap": ("maps", ("x_m", "y_m", "bssid", "mean_dbm", "var_db2")),
+    "fingerprints": ("fingerprints", ()),  # the versioned database, see below
 }
 
 UNITS = {"t_ms": "ms", "x_m": "m", "y_m": "m", "heading_rad": "rad", "rssi_dbm": "dBm",
@@ -52,6 +56,13 @@ def publish(product: str, spec, store) -> Path | None:
     if manifest is None or manifest.status != "ok":
         return None
     _, columns = PUBLISHERS[spec.stage]
+    if product == "fingerprints":
+        from pfsurvey.maps.fingerprints import TABLES, publish_fingerprints
+
+        d = store.dir_for(spec.stage, spec.key)
+        tables = {t: read_table(d / f"{t}.parquet") for t in TABLES
+                  if (d / f"{t}.parquet").exists()}
+        return publish_fingerprints(spec.art, spec.building, tables, key=spec.key)
     dest = published_path(spec.art, product, spec.building, spec.floor, spec.walk)
     if _current_key(dest) == spec.key:
         return dest
