@@ -25,8 +25,6 @@ import pandas as pd
 from pfsurvey.config import GPMapConfig
 from pfsurvey.errors import InputError, StageSkipped
 from pfsurvey.io.building import read_table
-from pfsurvey.maps.build import make_map
-from pfsurvey.maps.grid import map_grid
 from pfsurvey.maps.survey import label_readings
 from pfsurvey.pipeline.context import StageContext
 from pfsurvey.pipeline.registry import stage
@@ -49,6 +47,9 @@ def floor_walkable(ctx: StageContext):
 
 def _run(ctx: StageContext, cfg: GPMapConfig, readings: pd.DataFrame, paths: list[np.ndarray],
          points: np.ndarray | None, name: str) -> dict[str, pd.DataFrame]:
+    from pfsurvey.maps.build import make_map  # lazy: the GP stack (scipy.optimize) is slow to import
+    from pfsurvey.maps.grid import map_grid
+
     grid = map_grid(floor_walkable(ctx), paths, cfg.grid_m, cfg.max_dist_from_path_m, points)
     m, params, info = make_map(readings, grid, cfg, ctx.rng(cfg.seed, name))
     for k, v in info.items():

@@ -33,9 +33,6 @@ import numpy as np
 import pandas as pd
 
 from pfsurvey.config import PF1Config
-from pfsurvey.filters.pf import (InitSpec, KLDParams, ParticleHistory, RecoverySpec, StepModel,
-                                 run_filter)
-from pfsurvey.filters.smoothers import SmoothedTrack, SmootherParams, prune_mask, smooth
 from pfsurvey.pipeline.context import StageContext
 from pfsurvey.pipeline.registry import stage
 
@@ -43,6 +40,9 @@ __all__ = ["pf1", "run_pf1", "PF1Result", "pf1_table", "cloud_table", "baselines
            "specs_from_config", "parse_smoother_list", "STAGE_VERSION"]
 
 STAGE_VERSION = 1
+
+# The filter modules (numba) are imported inside the functions below, so that importing
+# this stage to plan a run, or to build the CLI, stays fast.
 
 
 @dataclass
@@ -58,6 +58,9 @@ def specs_from_config(cfg, step_length_m: float, x0: float, y0: float,
                       heading0: float | None):
     """(StepModel, KLDParams, InitSpec, RecoverySpec, SmootherParams) from a PF1Config-like
     section (PF2Config has the same filter keys)."""
+    from pfsurvey.filters.pf import InitSpec, KLDParams, RecoverySpec, StepModel
+    from pfsurvey.filters.smoothers import SmootherParams
+
     model = StepModel(step_length_m, cfg.sigma_l_frac * step_length_m,
                       math.radians(cfg.sigma_dtheta_deg))
     kld = KLDParams.from_config(cfg)
@@ -85,6 +88,8 @@ def pf1_table(steps: pd.DataFrame, hist: ParticleHistory, track: SmoothedTrack) 
 def cloud_table(hist: ParticleHistory, n_snapshots: int, t_ms: np.ndarray | None = None
                 ) -> pd.DataFrame:
     """Particles of ``n_snapshots`` evenly spaced generations (the last included)."""
+    from pfsurvey.filters.smoothers import prune_mask
+
     T = hist.n_steps
     n = max(0, min(int(n_snapshots), T))
     t_ms = np.zeros(T, np.int64) if t_ms is None else np.asarray(t_ms, np.int64)
@@ -120,6 +125,8 @@ def parse_smoother_list(text: str) -> list[str]:
 def baselines_table(steps: pd.DataFrame, hist: ParticleHistory, names, floorplan, cfg,
                     rng: np.random.Generator, prefix: str = "pf1") -> pd.DataFrame:
     """One trajectory per smoother in ``names`` on the same history (the ``baselines`` table)."""
+    from pfsurvey.filters.smoothers import smooth
+
     sp = specs_from_config(cfg, 0.75, 0.0, 0.0, None)[4]
     parts = []
     for name in names:
@@ -157,6 +164,9 @@ def run_pf1(steps: pd.DataFrame, floorplan, cfg: PF1Config, rng: np.random.Gener
     smoother_rng : numpy.random.Generator, optional
         For FFBSi/FFBSm (default: derived from ``rng``).
     """
+    from pfsurvey.filters.pf import run_filter
+    from pfsurvey.filters.smoothers import smooth
+
     model, kld, init, rec, sp = specs_from_config(cfg, step_length_m, x0, y0, heading0)
     hist = run_filter(steps["dtheta_rad"].to_numpy(np.float64), floorplan, rng, model=model,
                       kld=kld, init=init, recovery=rec)

@@ -30,9 +30,6 @@ import pandas as pd
 from pfsurvey.config import LocateConfig, RSS90Config
 from pfsurvey.errors import StageSkipped
 from pfsurvey.io.building import read_table
-from pfsurvey.maps.evaluate import evaluate_positioning, summarise_positioning
-from pfsurvey.maps.rss90 import compare_maps, summarise
-from pfsurvey.maps.rss90 import rss90 as rss90_fn
 from pfsurvey.pipeline.context import StageContext
 from pfsurvey.pipeline.registry import stage
 
@@ -45,6 +42,9 @@ STAGE_VERSION = 1
        config="rss90")
 def rss90(ctx: StageContext, cfg: RSS90Config) -> dict[str, pd.DataFrame]:
     """RSS90 between the PFSurvey map and the reference map of this floor."""
+    from pfsurvey.maps.rss90 import compare_maps, summarise  # lazy: fast planning
+    from pfsurvey.maps.rss90 import rss90 as rss90_fn
+
     for s in ("gpmap", "gpmap_ref"):
         if not ctx.has(s):
             raise StageSkipped(f"no {s} map for this floor")
@@ -79,6 +79,8 @@ def rss90(ctx: StageContext, cfg: RSS90Config) -> dict[str, pd.DataFrame]:
        inputs=("ingest", "gpmap", "?gpmap_ref", "survey_points"), config="locate")
 def positioning(ctx: StageContext, cfg: LocateConfig) -> dict[str, pd.DataFrame]:
     """Positioning errors of the floor's maps on its walks and manual survey."""
+    from pfsurvey.maps.evaluate import evaluate_positioning, summarise_positioning  # lazy
+
     maps = {}
     if ctx.has("gpmap"):
         maps["pfs"] = ctx.read("gpmap")
