@@ -43,7 +43,9 @@ def survey_points(ctx: StageContext, cfg: SurveyPointsConfig) -> dict[str, pd.Da
     ctx.note("readings_in", int(len(wifi)))
     ctx.note("readings_out", int(len(labelled)))
     ctx.note("readings_stale", n_stale)
-    if len(labelled) < len(wifi):
+    # a few readings outside the trajectory's span are normal (scans before the first
+    # step); say so only when a real share of the walk's WiFi is lost
+    if len(labelled) < 0.8 * len(wifi):
         ctx.warn(f"{len(wifi) - len(labelled)} of {len(wifi)} WiFi readings dropped "
                  f"({n_stale} older than {cfg.max_age_ms} ms before their scan, the rest "
                  f"outside the trajectory's time span)")
