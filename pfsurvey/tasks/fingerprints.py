@@ -40,12 +40,13 @@ def fingerprints(ctx: StageContext, cfg: FingerprintsConfig) -> dict[str, pd.Dat
     maps, points = [], []
     for r in ctx.refs("gpmap"):
         m = read_table(r.table_path("gpmap"))
-        maps.append(m.assign(building=b, floor=r.floor))
+        if len(m):  # a floor whose map is empty (no AP heard often enough) has nothing to publish
+            maps.append(m.assign(building=b, floor=r.floor))
     for r in ctx.refs("survey_points"):
         sp = read_table(r.table_path("survey_points")).assign(walk=r.walk)
         points.append(sp[SP_COLUMNS].assign(building=b, floor=r.floor))
     if not maps:
-        raise StageSkipped("no floor of this building has a map")
+        raise StageSkipped("no floor of this building has a non-empty map")
     maps_df = pd.concat(maps, ignore_index=True)
     sp_df = (pd.concat(points, ignore_index=True) if points
              else pd.DataFrame(columns=SP_COLUMNS + ["building", "floor"]))

@@ -1,0 +1,70 @@
+"""End to end: the bundled real ILC20 sample through `run`; the demo and its report."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+from typer.testing import CliRunner
+
+from pfsurvey.cli import app
+from pfsurvey.config import load_config
+from pfsurvey.io.ilc import import_ilc
+from pfsurvey.pipeline.graph import run_pipeline
+
+DATA = Path(__file__).resolve().parent / "data" / "ilc20"
+runner = CliRunner()
+
+
+def test_real_ilc20_sample_through_run(tmp_path):
+    bdir, art = tmp_path / "B", tmp_path / "A"
+    rep = import_ilc(DATA / "site1" / "F1", bdir, workers=1)
+    assert rep.failed == [] and len(rep.imported) == 3
+    res = run_pipeline([bdir], art, scheduler="sync")
+    assert res.ok, [r["error"] for r in res.failed]
+    for w in rep.imported:
+        traj = pd.read_parquet(art / "trajectories" / "site1" / "F1" / f"{w}.parquet")
+        assert list(traj.columns) == ["t_ms", "x_m", "y_m", "heading_rad"] and len(traj) >= 2
+        pts = pd.read_parquet(art / "survey_points" / "site1" / "F1" / f"{w}.parquet")
+        assert {"t_ms", "bssid", "rssi_dbm", "x_m", "y_m"} <= set(pts.columns)
+    # three short walks: no access point is heard at the 20 points a map needs, so the map
+    # is empty and the building database is skipped, not failed
+    assert (art / "maps" / "site1" / "F1.parquet").exists()
+    fp = next(r for r in res.records if r["stage"] == "fingerprints")
+    assert fp["status"] == "skipped" and "non-empty map" in fp["reason"]
+    res2 = run_pipeline([bdir], tmp_path / "A2", scheduler="sync",
+                        config=load_config(sets=["gpmap.min_points=3"]))
+    assert res2.ok
+    db = pd.read_parquet(tmp_path / "A2" / "fingerprints" / "provenance")
+    assert set(db["building"]) == {"site1"} and set(db["floor"]) == {"F1"}
+    again = run_pipeline([bdir], art, scheduler="sync")
+    assert set(again.counts) <= {"cached", "skipped"}
+
+
+def test_demo_and_report_render_every_figure(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    r = runner.invoke(app, ["demo", "--scheduler", "sync"])
+    assert r.exit_code == 0, r.output
+    art = tmp_path / "pfsurvey-demo" / "art"
+    doc = json.loads((art / "run.json").read_text())
+    assert doc["counts"].get("failed", 0) == 0
+    stages = {t["stage"] for t in doc["tasks"]}
+    assert {"ingest", "steps", "pf1", "straight", "closures", "pf2", "survey_points",
+            "gpmap", "rss90", "fingerprints"} <= stages
+    r = runner.invoke(app, ["report", str(art)])
+    assert r.exit_code == 0, r.output
+    rep = art / "report"
+    page = next(rep.glob("*.html")).read_text()
+    pngs = {p.name for p in rep.glob("*.png")}
+    for kind in ("_traj.png", "_closures.png", "_cloud.png", "_gpmap.png", "_rss90.png",
+                 "_positioning_cdf.png", "_error_cdf.png"):
+        hits = [p for p in pngs if p.endswith(kind)]
+        assert hits, f"no {kind} figure"
+        for h in hits:
+            assert (rep / h).stat().st_size > 5000 and h in page
+    r = runner.invoke(app, ["evaluate", str(art), "--json"])
+    ev = json.loads(r.output)
+    methods = {e["method"] for e in ev["walks"]}
+    assert {"pdr", "pf1", "pf2"} <= methods
+    assert all(f.get("rss90_median_db") is not None for f in ev["floors"])
