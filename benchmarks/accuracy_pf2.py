@@ -77,6 +77,22 @@ def _pool(errs):
     return (float(np.percentile(a, 50)), float(np.percentile(a, 90))) if a.size else (np.nan,) * 2
 
 
+NEAR_MS = 500
+
+
+def _room_near(t_est, est_room, truth, tol_ms):
+    """(n,) bool: the estimated room is the true room at some truth time within tol_ms
+    (a door crossing a fraction of a second early or late is not a wrong room)."""
+    tt = truth["t_ms"].to_numpy()
+    tr = truth["room"].to_numpy(object).astype(str)
+    lo = np.searchsorted(tt, t_est - tol_ms, side="left")
+    hi = np.searchsorted(tt, t_est + tol_ms, side="right")
+    out = np.zeros(len(t_est), bool)
+    for i, (a, b) in enumerate(zip(lo, hi)):
+        out[i] = str(est_room[i]) in set(tr[max(a, 0):max(b, a + 1)])
+    return out
+
+
 def _episodes(est_room, true_room, steps):
     """Runs of consecutive rows in a wrong room: (first step, last step, true, estimated)."""
     wrong = np.array([str(a) != str(b) for a, b in zip(est_room, true_room)])
@@ -120,6 +136,7 @@ def bench_sim(seeds, duration, workers, sets):
         tabs = _method_tables(art)
         errs = {m: [] for m in SIM_METHODS}
         rooms = {m: [] for m in SIM_METHODS}
+        near = {m: [] for m in SIM_METHODS}
         per_walk, episodes, closures = [], {}, []
         for (b, f, w), e in sorted(tabs.items()):
             fp = Floorplan.from_geojson(Path(e["bdir"]) / "floors" / f / "floorplan.geojson")
@@ -137,13 +154,14 @@ def bench_sim(seeds, duration, workers, sets):
                 ok = np.array([str(a) == str(b_) for a, b_ in zip(eroom, troom)])
                 rooms[m].append(ok)
                 row[m] = float(ok.mean())
+                near[m].append(_room_near(est["t_ms"].to_numpy(), eroom, truth, NEAR_MS))
                 if m in ("pf2", "pf1-fl"):
                     episodes[(f"{b}/{w}", m)] = _episodes(eroom, troom, est["step"].to_numpy())
             tr, fa = count_true_false(e.get("closures", pd.DataFrame()), truth, CLOSURE_TRUE_M) \
                 if len(e.get("closures", [])) else (0, 0)
             closures.append((f"{b}/{w}", tr, fa))
             per_walk.append(row)
-    return dict(ev=ev, errs=errs, rooms=rooms, per_walk=per_walk, episodes=episodes,
+    return dict(ev=ev, errs=errs, rooms=rooms, near=near, per_walk=per_walk, episodes=episodes,
                 closures=closures, wall=wall)
 
 
@@ -203,15 +221,22 @@ def main() -> None:
         print(f"## Simulated office walks (seeds {args.sim_seeds}, {args.duration:.0f} s; "
               f"pipeline {r['wall']:.0f} s)\n")
         print("Pooled over all steps of all walks:\n")
-        print("| method | p50 (m) | p90 (m) | room accuracy | walks at 100% rooms |\n"
-              "|---|---|---|---|---|")
+        print(f"Room accuracy: share of steps whose estimate lies in the true room at the step's "
+              f"time; '±{NEAR_MS} ms': in the true room at some time within {NEAR_MS} ms (door "
+              f"crossings a fraction of a second early or late do not count as wrong rooms).\n")
+        print("| method | p50 (m) | p90 (m) | room accuracy | walks at 100% | "
+              f"room accuracy ±{NEAR_MS} ms | walks at 100% |\n|---|---|---|---|---|---|---|")
         for m in SIM_METHODS:
             if not r["errs"][m]:
                 continue
             p50, p90 = _pool(r["errs"][m])
             ra = float(np.concatenate(r["rooms"][m]).mean())
             full = sum(1 for ok in r["rooms"][m] if ok.all())
-            print(f"| {m} | {p50:.2f} | {p90:.2f} | {100 * ra:.1f}% | {full}/{len(r['rooms'][m])} |")
+            rn = float(np.concatenate(r["near"][m]).mean())
+            full_n = sum(1 for ok in r["near"][m] if ok.all())
+            n_w = len(r["rooms"][m])
+            print(f"| {m} | {p50:.2f} | {p90:.2f} | {100 * ra:.1f}% | {full}/{n_w} | "
+                  f"{100 * rn:.2f}% | {full_n}/{n_w} |")
         print("\nPer walk (evaluate): p90 error (m) / room accuracy:\n")
         print("| walk | " + " | ".join(SIM_METHODS) + " |\n|---" + "|---" * len(SIM_METHODS) + "|")
         ev = {(f"{e['building']}/{e['walk']}", e["method"]): e for e in r["ev"]["walks"]}
@@ -229,17 +254,19 @@ def main() -> None:
             T, F = T + t, F + f
             print(f"| {w} | {t} | {f} | {t / max(t + f, 1):.2f} |")
         print(f"| all | {T} | {F} | {T / max(T + F, 1):.2f} |")
-        print("\nWrong-room episodes (first-last step, true room -> estimated room), PF2 beside "
-              "the conventional filter + FL smoother (pf1-fl):\n")
+        print("\nWrong-room episodes (runs of steps whose estimate is not in the true room; "
+              "the runs of 2+ steps listed as first-last step, true room -> estimated room), "
+              "PF2 beside the conventional filter + FL smoother (pf1-fl):\n")
         print("| walk | pf2 | pf1-fl |\n|---|---|---|")
         for row in r["per_walk"]:
             cells = []
             for m in ("pf2", "pf1-fl"):
                 eps = r["episodes"].get((row["walk"], m), [])
                 n = sum(b - a + 1 for a, b, _, _ in eps)
-                txt = "; ".join(f"{a}-{b} {t}->{e}" for a, b, t, e in eps[:6])
-                cells.append(f"{len(eps)} episodes, {n} steps" + (f": {txt}" if eps else "")
-                             + (" ..." if len(eps) > 6 else ""))
+                long = [e for e in eps if e[1] > e[0]]
+                txt = "; ".join(f"{a}-{b} {t}->{e}" for a, b, t, e in long[:5])
+                cells.append(f"{len(eps)} episodes, {n} steps; {len(long)} of 2+ steps"
+                             + (f": {txt}" if long else "") + (" ..." if len(long) > 5 else ""))
             print(f"| {row['walk']} | " + " | ".join(cells) + " |")
     if args.max_ilc >= 0 and args.ilc.exists():
         r = bench_ilc(args.ilc, args.max_ilc, args.workers, args.sets)

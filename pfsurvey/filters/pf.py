@@ -618,16 +618,20 @@ def _flatten(gens: list[_Gen], dtheta: np.ndarray, model: StepModel,
     offsets = np.zeros(counts.size + 1, dtype=np.int64)
     offsets[1:] = np.cumsum(counts)
 
-    def cat(key):
-        return np.concatenate([getattr(g, key) for g in gens]).astype(store_dtype, copy=False)
+    def cat(key, dtype):
+        out = np.concatenate([getattr(g, key) for g in gens]).astype(dtype, copy=False)
+        for g in gens:  # free the per-generation copies as we go (PF2's peak memory)
+            setattr(g, key, None)
+        return out
 
     # local parent index -> global: add the previous generation's offset (gen 0 keeps -1)
     pdt = np.int32 if (np.dtype(store_dtype) == np.float32 and offsets[-1] < 2**31) else np.int64
-    shift = np.repeat(np.concatenate([[0], offsets[:-2]]), counts).astype(pdt)
-    parent = np.concatenate([g.parent for g in gens]).astype(pdt, copy=False) + shift
+    parent = cat("parent", pdt)
+    parent += np.repeat(np.concatenate([[0], offsets[:-2]]).astype(pdt), counts)
     parent[: counts[0]] = -1
+    x, y, theta, w = (cat(k, store_dtype) for k in ("x", "y", "th", "w"))
     return ParticleHistory(
-        x=cat("x"), y=cat("y"), theta=cat("th"), w=cat("w"), parent=parent, offsets=offsets,
+        x=x, y=y, theta=theta, w=w, parent=parent, offsets=offsets,
         recovered=np.array([g.recovered for g in gens], dtype=bool),
         n_drawn=np.array([g.drawn for g in gens], dtype=np.int64), dtheta=dtheta.copy(),
         model=model)
