@@ -137,6 +137,7 @@ def bench_sim(seeds, duration, workers, sets):
         errs = {m: [] for m in SIM_METHODS}
         rooms = {m: [] for m in SIM_METHODS}
         near = {m: [] for m in SIM_METHODS}
+        near2 = {m: [] for m in SIM_METHODS}
         per_walk, episodes, closures = [], {}, []
         for (b, f, w), e in sorted(tabs.items()):
             fp = Floorplan.from_geojson(Path(e["bdir"]) / "floors" / f / "floorplan.geojson")
@@ -155,13 +156,15 @@ def bench_sim(seeds, duration, workers, sets):
                 rooms[m].append(ok)
                 row[m] = float(ok.mean())
                 near[m].append(_room_near(est["t_ms"].to_numpy(), eroom, truth, NEAR_MS))
+                near2[m].append(_room_near(est["t_ms"].to_numpy(), eroom, truth, 3 * NEAR_MS))
                 if m in ("pf2", "pf1-fl"):
                     episodes[(f"{b}/{w}", m)] = _episodes(eroom, troom, est["step"].to_numpy())
             tr, fa = count_true_false(e.get("closures", pd.DataFrame()), truth, CLOSURE_TRUE_M) \
                 if len(e.get("closures", [])) else (0, 0)
             closures.append((f"{b}/{w}", tr, fa))
             per_walk.append(row)
-    return dict(ev=ev, errs=errs, rooms=rooms, near=near, per_walk=per_walk, episodes=episodes,
+    return dict(ev=ev, errs=errs, rooms=rooms, near=near, near2=near2, per_walk=per_walk,
+                episodes=episodes,
                 closures=closures, wall=wall)
 
 
@@ -214,7 +217,8 @@ def main() -> None:
     ap.add_argument("--set", dest="sets", action="append", default=[],
                     help="extra config override (section.key=value), repeatable")
     args = ap.parse_args()
-    print(f"# PF2 accuracy ({platform.node()}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())})"
+    stamp = time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())
+    print(f"# PF2 accuracy ({platform.node()}, {stamp})"
           f"{' with ' + ' '.join(args.sets) if args.sets else ''}\n")
     if args.sim_seeds:
         r = bench_sim(args.sim_seeds, args.duration, args.workers, args.sets)
@@ -225,7 +229,8 @@ def main() -> None:
               f"time; '±{NEAR_MS} ms': in the true room at some time within {NEAR_MS} ms (door "
               f"crossings a fraction of a second early or late do not count as wrong rooms).\n")
         print("| method | p50 (m) | p90 (m) | room accuracy | walks at 100% | "
-              f"room accuracy ±{NEAR_MS} ms | walks at 100% |\n|---|---|---|---|---|---|---|")
+              f"room accuracy ±{NEAR_MS} ms | walks at 100% | ±{3 * NEAR_MS} ms | walks at 100% |\n"
+              "|---|---|---|---|---|---|---|---|---|")
         for m in SIM_METHODS:
             if not r["errs"][m]:
                 continue
@@ -234,9 +239,11 @@ def main() -> None:
             full = sum(1 for ok in r["rooms"][m] if ok.all())
             rn = float(np.concatenate(r["near"][m]).mean())
             full_n = sum(1 for ok in r["near"][m] if ok.all())
+            rn2 = float(np.concatenate(r["near2"][m]).mean())
+            full_n2 = sum(1 for ok in r["near2"][m] if ok.all())
             n_w = len(r["rooms"][m])
             print(f"| {m} | {p50:.2f} | {p90:.2f} | {100 * ra:.1f}% | {full}/{n_w} | "
-                  f"{100 * rn:.2f}% | {full_n}/{n_w} |")
+                  f"{100 * rn:.2f}% | {full_n}/{n_w} | {100 * rn2:.2f}% | {full_n2}/{n_w} |")
         print("\nPer walk (evaluate): p90 error (m) / room accuracy:\n")
         print("| walk | " + " | ".join(SIM_METHODS) + " |\n|---" + "|---" * len(SIM_METHODS) + "|")
         ev = {(f"{e['building']}/{e['walk']}", e["method"]): e for e in r["ev"]["walks"]}

@@ -7,8 +7,8 @@ Simulates one office walk (`pfsurvey.sim`, 100 Hz) and runs the pipeline up to `
 
 * PF2 (`pfsurvey.tasks.pf2.run_pf2`: filter with the hook + pruning smoother), after JIT
   warm-up, best and median of ``--repeat`` runs, for each ``--n-max``;
-* peak memory of one PF2 run in a fresh process (VmHWM of /proc/self/status; the same process's RSS after
-  imports, floorplan and tables is printed as the baseline);
+* peak memory of one PF2 run in a fresh process (VmHWM of /proc/self/status; the same
+  process's peak after imports, floorplan and tables is printed as the baseline);
 * the chain steps -> pf1 -> straight -> closures -> pf2 as the pipeline runs it (sync
   scheduler, fresh artefact root, JIT caches warm): the stages' own elapsed_s from run.json,
   and the wall time of the whole run.
@@ -134,7 +134,8 @@ def main() -> None:
               f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, one core, "
               f"load average {os.getloadavg()[0]:.1f})\n")
         print(f"walk: {len(steps) - 1} steps, {int(straight['straight'].sum())} straight, "
-              f"{len(clos)} closure rows on {clos['step'].nunique()} steps, {len(fp.walls)} walls\n")
+              f"{len(clos)} closure rows on {clos['step'].nunique()} steps, "
+              f"{len(fp.walls)} walls\n")
         small = replace(PF2Config(), n_min=500, n_max=1000)
         _pf2(steps.iloc[:60], straight.iloc[:60], clos[clos["step"] < 60], meta, fp, small)
         print("| n_max | mean particles | best s | median s |\n|---|---|---|---|")
@@ -149,7 +150,7 @@ def main() -> None:
                 del r
             print(f"| {n_max} | {n:.0f} | {min(times):.2f} | {np.median(times):.2f} |")
         print("\nPeak memory, one PF2 run in a fresh process:\n")
-        print("| n_max | history | RSS after setup MB | peak RSS MB | history MB | s |\n"
+        print("| n_max | history | peak after setup MB | peak MB | history MB | s |\n"
               "|---|---|---|---|---|---|")
         for n_max in args.n_max:
             for f32 in (True, False):

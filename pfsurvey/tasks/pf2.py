@@ -63,7 +63,8 @@ def parse_ablations(text: str) -> list[str]:
     names = [n.strip() for n in str(text).split(",") if n.strip()]
     bad = [n for n in names if n not in ABLATIONS]
     if bad:
-        raise ValueError(f"pf2.ablations: unknown ablation(s) {bad} (known: {', '.join(ABLATIONS)})")
+        raise ValueError(f"pf2.ablations: unknown ablation(s) {bad} "
+                         f"(known: {', '.join(ABLATIONS)})")
     return names
 
 

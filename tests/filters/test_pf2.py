@@ -10,7 +10,7 @@ import pytest
 from shapely.geometry import LineString, box
 
 from pfsurvey.config import PF2Config
-from pfsurvey.filters.pf import InitSpec, KLDParams, StepModel, run_filter
+from pfsurvey.filters.pf import InitSpec, KLDParams, run_filter
 from pfsurvey.filters.pf2_hooks import LOG_FLOOR, PF2Hook, closure_partners, trace_ancestors
 from pfsurvey.floorplan.geojson import FloorGeometry
 from pfsurvey.floorplan.model import Floorplan
