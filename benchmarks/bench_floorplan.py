@@ -21,18 +21,13 @@ import shapely
 
 from pfsurvey.floorplan import Floorplan
 from pfsurvey.io.ilc_floor import read_ilc_floor
-
-REPO = Path(__file__).resolve().parents[1]
+from timing import best_and_median  # noqa: E402  (benchmarks/timing.py)
 
 
 def _best(fn, repeat: int) -> float:
-    fn()  # warm (JIT, lazy rasters)
-    best = float("inf")
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
+    return best_and_median(fn, repeat)[0]
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 def _walkable_points(fp: Floorplan, n: int, rng) -> np.ndarray:

@@ -28,15 +28,7 @@ from pfsurvey.filters.smoothers import SMOOTHERS, smooth  # noqa: E402
 from pfsurvey.floorplan.model import Floorplan  # noqa: E402
 from pfsurvey.tasks.pf1 import specs_from_config  # noqa: E402
 from pfsurvey.tasks.steps import steps_from_tables  # noqa: E402
-
-
-def _times(fn, repeat):
-    out = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - t)
-    return min(out), float(np.median(out))
+from timing import best_and_median  # noqa: E402  (benchmarks/timing.py)
 
 
 def main() -> None:
@@ -78,15 +70,15 @@ def main() -> None:
           f"{hist.counts().mean():.0f} (min {hist.counts().min()}, max {hist.counts().max()}), "
           f"samples drawn {hist.n_drawn.sum()}\n")
     print("| part | best s | median s |\n|---|---|---|")
-    best, med = _times(filt, args.repeat)
+    best, med = best_and_median(filt, args.repeat, warm=False)
     print(f"| filter (KLD, walls, ancestor tree) | {best:.3f} | {med:.3f} |")
     for name in SMOOTHERS:
         rep = args.repeat if name not in ("ffbsi", "ffbsm") else 1
         smooth(name, hist, sp, fp, np.random.default_rng(0))  # warm
-        b, m = _times(lambda: smooth(name, hist, sp, fp, np.random.default_rng(0)), rep)
+        b, m = best_and_median(lambda: smooth(name, hist, sp, fp, np.random.default_rng(0)), rep, warm=False)
         note = f" (cap {args.ffbsm_cap})" if name == "ffbsm" else ""
         print(f"| smoother {name}{note} | {b:.3f} | {m:.3f} |")
-    b, m = _times(lambda: smooth("pruning", filt(), sp, fp), args.repeat)
+    b, m = best_and_median(lambda: smooth("pruning", filt(), sp, fp), args.repeat)
     print(f"| **filter + pruning (PF1 as the pipeline runs it)** | **{b:.3f}** | {m:.3f} |")
 
 

@@ -19,16 +19,7 @@ import numpy as np
 from pfsurvey.config import StepsConfig
 from pfsurvey.steps.detection import detect_steps
 from pfsurvey.tasks.steps import steps_from_tables
-
-
-def _best(fn, repeat):
-    fn()
-    out = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - t)
-    return min(out), float(np.median(out))
+from timing import best_and_median  # noqa: E402  (benchmarks/timing.py)
 
 
 def main() -> None:
@@ -57,8 +48,8 @@ def main() -> None:
         t = acc["t_ms"].to_numpy()
         a = acc[["x", "y", "z"]].to_numpy(float)
         n = detect_steps(t, a).size
-        b, m = _best(lambda: detect_steps(t, a), args.repeat)
-        b2, _ = _best(lambda: steps_from_tables(acc, gyr, cfg), args.repeat)
+        b, m = best_and_median(lambda: detect_steps(t, a), args.repeat)
+        b2, _ = best_and_median(lambda: steps_from_tables(acc, gyr, cfg), args.repeat)
         print(f"| {rate} Hz | {t.size} | {n} ({meta.extra.get('true_steps')}) | {b:.4f} | "
               f"{m:.4f} | {b2:.4f} |")
 
