@@ -4,13 +4,18 @@ Layout::
 
     <bdir>/building.toml                     id, floors, walks
     <bdir>/floors/<floor>/floorplan.geojson  local metres (see `pfsurvey.floorplan.geojson`)
-    <bdir>/floors/<floor>/reference.parquet  optional manual grid survey (x_m, y_m, bssid, rssi_dbm, point)
+    <bdir>/floors/<floor>/reference.parquet  optional manual grid survey: point, x_m, y_m, bssid,
+                                             rssi_dbm, scan, t_ms (several scans per point)
     <bdir>/walks/<walk>/walk.toml            floor, start_x_m, start_y_m [, start_heading_rad, start_room]
     <bdir>/walks/<walk>/accel.parquet        t_ms int64, x, y, z  (m/s^2, phone frame)
     <bdir>/walks/<walk>/gyro.parquet         t_ms int64, x, y, z  (rad/s)
     <bdir>/walks/<walk>/mag.parquet          t_ms int64, x, y, z  (uT)            optional
     <bdir>/walks/<walk>/wifi.parquet         t_ms, scan_t_ms, bssid, ssid, rssi_dbm, freq_mhz  optional
     <bdir>/walks/<walk>/truth.parquet        t_ms int64, x_m, y_m [, room]       optional
+
+The simulator also writes floors/<floor>/aps.parquet (true access points),
+floors/<floor>/furniture.parquet (obstacles not in the floorplan) and
+walks/<walk>/truth_steps.parquet (true steps); the pipeline does not read them.
 
 Units are stored in each Parquet field's metadata under the key ``unit``. In the WiFi
 table ``t_ms`` is the reading's own time (ILC20: the last-seen time of that BSSID) and
