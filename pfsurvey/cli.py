@@ -108,7 +108,7 @@ def _stage_command(name: str, doc: str, has_smoother: bool):
             sets.append(f'{name}.smoother="{smoother}"')
         _run(bdirs, out, _config(config, sets), scheduler, workers, address, [name], walk, quiet)
 
-    cmd.__doc__ = f"Stage {name} (and whatever it needs upstream): {doc}"
+    cmd.__doc__ = f"{doc} [stage {name}, with whatever it needs upstream]"
     return cmd
 
 
@@ -120,8 +120,8 @@ def _register_stage_commands() -> None:
     for name, st in load_all_stages().items():
         if name in ("gpmap", "gpmap_ref"):
             continue  # one command with --source, below
-        doc = (sys.modules[st.fn.__module__].__doc__ or "").strip().splitlines()[0]
-        doc = doc.split(": ", 1)[-1]
+        doc = (st.fn.__doc__ or sys.modules[st.fn.__module__].__doc__ or name).strip()
+        doc = doc.splitlines()[0].split(": ", 1)[-1]
         has_smoother = bool(st.config) and "smoother" in {
             f.name for f in dataclasses.fields(type(Config().section(st.config)))}
         app.command(name.replace("_", "-"))(_stage_command(name, doc, has_smoother))
