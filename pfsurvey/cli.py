@@ -209,6 +209,8 @@ def import_ilc_cmd(floor_dir: Path = typer.Argument(..., help="ILC20 floor direc
                                                           help="Building id (default: site dir name)."),
                    floor: Optional[str] = typer.Option(None, "--floor",
                                                        help="Floor id (default: floor dir name)."),
+                   workers: Optional[int] = typer.Option(None, "--workers",
+                                                         help="Parser processes (default 2)."),
                    config: Optional[List[Path]] = ConfigOpt, sets: Optional[List[str]] = SetOpt):
     """Import an Indoor Location Competition 2.0 floor into a building directory."""
     from pfsurvey.io.ilc import import_ilc
@@ -216,10 +218,13 @@ def import_ilc_cmd(floor_dir: Path = typer.Argument(..., help="ILC20 floor direc
     _setup_logging()
     cfg = _config(config, sets)
     try:
-        rep = import_ilc(floor_dir, bdir, building_id=building, floor_id=floor, cfg=cfg.ingest)
+        rep = import_ilc(floor_dir, bdir, building_id=building, floor_id=floor, cfg=cfg.ingest,
+                         workers=workers)
     except PFSurveyError as exc:
         _fail(exc)
-    typer.echo(f"imported {len(rep.imported)} walks, failed {len(rep.failed)} -> {bdir}", err=True)
+    typer.echo(f"imported {len(rep.imported)} walks, failed {len(rep.failed)}, "
+               f"{len(rep.warnings)} warnings, {rep.n_bad_lines} malformed lines skipped "
+               f"-> {bdir}", err=True)
     for w, err in rep.failed:
         typer.echo(f"FAILED {w}: {err}", err=True)
     if rep.failed:
