@@ -2,11 +2,15 @@
 
     python benchmarks/bench_scale.py speedup  [--walks 16] [--duration-s 600]
     python benchmarks/bench_scale.py noop     [--walks 100] [--duration-s 120]
+    python benchmarks/bench_scale.py overhead [--walks 100] [--duration-s 120]
 
 ``speedup``: simulates a building with ``--walks`` walks (2 floors) and runs the whole
 pipeline cold with a LocalCluster of 1 worker and of 2 workers (fresh artefact roots),
 printing wall times, the speed-up, and the scheduler overhead: wall time minus the sum of
 the tasks' own elapsed times divided by the workers, as a share of that work.
+
+``overhead``: one cold run of a ``--walks`` (default 100) walk building on a 2-worker
+LocalCluster: wall time against the sum of the tasks' own elapsed times.
 
 ``noop``: simulates a building of ``--walks`` walks (4 floors), runs it once, then times
 a rerun with nothing changed, both as a library call and as the ``pfsurvey run`` command
@@ -58,6 +62,24 @@ def speedup(walks: int, duration_s: float, seed: int) -> None:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+def overhead(walks: int, duration_s: float, seed: int, workers: int = 2) -> None:
+    _header(f"scheduler overhead: {walks} simulated walks of {duration_s:.0f} s, "
+            f"{workers} workers")
+    tmp = Path(tempfile.mkdtemp(prefix="pfs-bench-over-"))
+    try:
+        simulate_building(tmp / "B", seed, floors=4, walks_per_floor=walks // 4,
+                          duration_s=duration_s, layout="office")
+        t0 = time.perf_counter()
+        res = run_pipeline([tmp / "B"], tmp / "A", scheduler="distributed", workers=workers)
+        wall = time.perf_counter() - t0
+        work = sum(r["elapsed_s"] for r in res.records)
+        print(f"- wall {wall:.1f} s, task work {work:.1f} s over {len(res.records)} tasks "
+              f"{res.counts}; overhead (wall - work/{workers}) / (work/{workers}) = "
+              f"{(wall - work / workers) / (work / workers):.1%}")
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
 def noop(walks: int, duration_s: float, seed: int) -> None:
     _header(f"no-op rerun: {walks} simulated walks of {duration_s:.0f} s")
     tmp = Path(tempfile.mkdtemp(prefix="pfs-bench-noop-"))
@@ -86,13 +108,15 @@ def noop(walks: int, duration_s: float, seed: int) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("what", choices=["speedup", "noop"])
+    ap.add_argument("what", choices=["speedup", "noop", "overhead"])
     ap.add_argument("--walks", type=int, default=None)
     ap.add_argument("--duration-s", type=float, default=None)
     ap.add_argument("--seed", type=int, default=5)
     a = ap.parse_args()
     if a.what == "speedup":
         speedup(a.walks or 16, a.duration_s or 600.0, a.seed)
+    elif a.what == "overhead":
+        overhead(a.walks or 100, a.duration_s or 120.0, a.seed)
     else:
         noop(a.walks or 100, a.duration_s or 120.0, a.seed)
 
