@@ -66,28 +66,108 @@ def _settle_cached(plan: Plan, store: ArtefactStore) -> dict[str, dict[str, Any]
     return done
 
 
+@dataclass(frozen=True)
+class Unit:
+    """One node of the Dask graph: a walk's chain of pending walk tasks (run back to back
+    in one worker, each still cached on its own), or a single floor/building task.
+
+    Fusing a walk's chain cuts the scheduler's per-task round trips by the number of walk
+    stages; the chain is sequential anyway. ``ext`` are the ids of the dependencies outside
+    the unit, in the order their sources are passed to `run_unit`.
+    """
+
+    key: str
+    specs: tuple[TaskSpec, ...]
+    ext: tuple[str, ...]
+
+
+def make_units(todo: list[TaskSpec]) -> list[Unit]:
+    """Group pending tasks into units, in a dependency-respecting order."""
+    pending = {t.id for t in todo}
+    chains: dict[tuple, list[TaskSpec]] = {}
+    closed: set[tuple] = set()
+    singles: list[TaskSpec] = []
+    for t in todo:  # plan order is topological
+        if t.walk is None:
+            singles.append(t)
+            continue
+        wk = (t.building, t.walk)
+        chain = chains.setdefault(wk, [])
+        ids = {c.id for c in chain}
+        if wk in closed or any(d in pending and d not in ids for d in t.deps):
+            closed.add(wk)  # depends on pending work outside the walk: no fusion past here
+            singles.append(t)
+        else:
+            chain.append(t)
+    groups = [tuple(c) for c in chains.values() if c] + [(t,) for t in singles]
+    unit_of = {sp.id: g[0].id for g in groups for sp in g}
+    units = []
+    for g in groups:
+        ids = {sp.id for sp in g}
+        ext = tuple(dict.fromkeys(d for sp in g for d in sp.deps if d not in ids))
+        units.append(Unit(key=f"unit|{g[0].id}", specs=g, ext=ext))
+    # order: a unit after every unit it depends on
+    by_first = {u.specs[0].id: u for u in units}
+    order, seen = [], set()
+
+    def visit(u: Unit) -> None:
+        if u.key in seen:
+            return
+        seen.add(u.key)
+        for d in u.ext:
+            if d in unit_of:
+                visit(by_first[unit_of[d]])
+        order.append(u)
+
+    for u in units:
+        visit(u)
+    return order
+
+
+def run_unit(unit: Unit, *sources: Any) -> dict[str, dict[str, Any]]:
+    """Run a unit's tasks in order; ``sources`` give the records of ``unit.ext`` (a record,
+    a `Done`, or another unit's result dict). Returns task id -> record."""
+    known: dict[str, dict[str, Any]] = {}
+    for dep_id, src in zip(unit.ext, sources):
+        if isinstance(src, Done):
+            known[dep_id] = src.record
+        elif isinstance(src, dict) and "stage" in src:
+            known[dep_id] = src
+        else:
+            known[dep_id] = src[dep_id]
+    out: dict[str, dict[str, Any]] = {}
+    for spec in unit.specs:
+        out[spec.id] = run_task(spec, *[out.get(d) or known[d] for d in spec.deps])
+    return out
+
+
+def _sources(unit: Unit, unit_of: dict[str, str], settled: dict[str, dict], ref):
+    return [ref(unit_of[d]) if d in unit_of else Done(settled[d]) for d in unit.ext]
+
+
 def _run_local(todo: list[TaskSpec], settled: dict[str, dict], scheduler: str, workers: int,
                on_done: Callable[[dict], None]) -> dict[str, dict]:
     import dask
     from dask.callbacks import Callback
 
-    pending = {t.id for t in todo}
-    # pending dependencies are referenced by key; settled ones enter as opaque literals
-    dsk: dict[str, Any] = {
-        spec.id: (run_task, spec, *[d if d in pending else Done(settled[d]) for d in spec.deps])
-        for spec in todo}
+    units = make_units(todo)
+    unit_of = {sp.id: u.key for u in units for sp in u.specs}
+    # pending dependencies are referenced by unit key; settled ones enter as opaque literals
+    dsk: dict[str, Any] = {u.key: (run_unit, u, *_sources(u, unit_of, settled, lambda k: k))
+                           for u in units}
 
     class Progress(Callback):
         def _posttask(self, key, result, dsk_, state, worker_id):
-            on_done(result)
+            for rec in result.values():
+                on_done(rec)
 
     get = {"sync": dask.get, "threads": dask.threaded.get,
            "processes": dask.multiprocessing.get}[scheduler]
     kwargs = {} if scheduler == "sync" else {"num_workers": workers}
-    keys = [s.id for s in todo]
+    keys = [u.key for u in units]
     with Progress():
         results = get(dsk, keys, **kwargs)
-    return dict(zip(keys, results))
+    return {tid: rec for res in results for tid, rec in res.items()}
 
 
 def _run_distributed(todo: list[TaskSpec], settled: dict[str, dict], workers: int,
@@ -103,28 +183,35 @@ def _run_distributed(todo: list[TaskSpec], settled: dict[str, dict], workers: in
                                silence_logs=logging.ERROR)
         client = Client(cluster)
     try:
+        units = make_units(todo)
+        unit_of = {sp.id: u.key for u in units for sp in u.specs}
         futures: dict[str, Any] = {}
-        for spec in todo:
-            args = [futures[d] if d in futures else Done(settled[d]) for d in spec.deps]
-            # retries cover a lost worker; run_task itself never raises
-            futures[spec.id] = client.submit(run_task, spec, *args, key=f"{spec.id}#{spec.key[:8]}",
-                                             pure=False, retries=2)
+        for u in units:
+            args = _sources(u, unit_of, settled, lambda k: futures[k])
+            # retries cover a lost worker; run_unit itself never raises
+            futures[u.key] = client.submit(run_unit, u, *args, key=f"{u.key}#{u.specs[0].key[:8]}",
+                                           pure=False, retries=2)
         out: dict[str, dict] = {}
-        by_future = {f.key: sid for sid, f in futures.items()}
+        by_future = {f.key: u for u, f in zip(units, futures.values())}
         for fut in as_completed(list(futures.values())):
-            sid = by_future[fut.key]
+            u = by_future[fut.key]
             try:
                 res = fut.result()
             except Exception as exc:  # worker died more often than retries allow
-                spec = next(t for t in todo if t.id == sid)
-                res = result_record(spec, "failed", 0.0, f"worker lost: {exc}")
-            out[sid] = res
-            on_done(res)
+                res = {sp.id: result_record(sp, "failed", 0.0, f"worker lost: {exc}")
+                       for sp in u.specs}
+            for tid, rec in res.items():
+                out[tid] = rec
+                on_done(rec)
         return out
     finally:
-        client.close()
         if cluster is not None:
+            # our own cluster: shut scheduler and workers down together instead of the
+            # nannies' one-by-one close, which waits seconds for busy worker processes
+            client.shutdown()
             cluster.close()
+        else:
+            client.close()
 
 
 def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | None = None,
