@@ -89,7 +89,7 @@ def _closure_counts(store: ArtefactStore, rec: dict | None, truth: pd.DataFrame,
     return out
 
 
-def evaluate(art: str | Path) -> dict[str, list[dict[str, Any]]]:
+def evaluate(art: str | Path, keep_errors: bool = False) -> dict[str, list[dict[str, Any]]]:
     """Evaluate the last run under ``art`` (DESIGN.md section 3 ``evaluate --json``).
 
     Returns
@@ -97,7 +97,9 @@ def evaluate(art: str | Path) -> dict[str, list[dict[str, Any]]]:
     dict
         ``{"walks": [...], "floors": [...]}``; one walk entry per walk and method with
         building, floor, walk, method, n, error_p50_m, error_p90_m, room_accuracy,
-        closures_true, closures_false and seconds per stage.
+        closures_true, closures_false and seconds per stage. With ``keep_errors`` each
+        walk entry also holds ``errors``, the per-point errors (m, ndarray) behind its
+        percentiles (not JSON-serialisable; for the report's CDFs).
     """
     art = Path(art)
     run = json.loads((art / "run.json").read_text())
@@ -155,6 +157,8 @@ def evaluate(art: str | Path) -> dict[str, list[dict[str, Any]]]:
                          "room_accuracy": _room_accuracy(est, truth, fps[(b, f)])
                          if kind == "dense" else None,
                          "seconds": seconds}
+                if keep_errors:
+                    entry["errors"] = err
                 entry.update(closures if meth in ("pf1", "pf2")
                              else {k: None for k in closures})
                 walks_out.append(entry)

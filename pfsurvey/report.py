@@ -207,24 +207,12 @@ def _floor_figures(outdir: Path, name: str, stages: dict[str, dict], store: Arte
     return figs
 
 
-def _error_cdf(outdir: Path, name: str, rows: list[dict], store, by_walk) -> str | None:
-    """CDF of per-point errors per method over the building's walks with dense truth."""
-    from pfsurvey.evaluate import METHOD_TABLES, trajectory_errors
-
+def _error_cdf(outdir: Path, name: str, rows: list[dict]) -> str | None:
+    """CDF of per-point errors per method, pooled over the evaluated walks in ``rows``
+    (`pfsurvey.evaluate.evaluate` entries with ``errors``)."""
     errs: dict[str, list[np.ndarray]] = {}
-    for (b, f, w), stages in by_walk.items():
-        ing = stages.get("ingest")
-        truth = _table(store, ing, "truth")
-        if truth is None:
-            continue
-        kind = "dense" if len(truth) > 200 else "waypoints"
-        for stage_name, table, method in METHOD_TABLES:
-            df = _table(store, stages.get(stage_name), table)
-            if df is None:
-                continue
-            groups = [(method, df)] if method else list(df.groupby("method"))
-            for meth, est in groups:
-                errs.setdefault(meth, []).append(trajectory_errors(est.sort_values("t_ms"), truth, kind))
+    for e in rows:
+        errs.setdefault(e["method"], []).append(e["errors"])
     if not errs:
         return None
     fig, ax = plt.subplots(figsize=(7, 5))
@@ -258,7 +246,7 @@ def write_report(art: str | Path) -> list[Path]:
     store = ArtefactStore(art)
     outdir = art / "report"
     outdir.mkdir(parents=True, exist_ok=True)
-    ev = evaluate(art)
+    ev = evaluate(art, keep_errors=True)
     by_b: dict[str, dict] = {}
     for r in run["tasks"]:
         if r["stage"] == "plan":
@@ -308,7 +296,7 @@ def write_report(art: str | Path) -> list[Path]:
             floor_html.append(f"<h3>Floor {html.escape(f)}</h3>" + "".join(
                 f'<figure><img src="{fn}" alt="{html.escape(cap)}"><figcaption>{html.escape(cap)}'
                 f"</figcaption></figure>" for fn, cap in figs))
-        cdf = _error_cdf(outdir, bid, ev["walks"], store, b["walks"])
+        cdf = _error_cdf(outdir, bid, [e for e in ev["walks"] if e["building"] == bid])
         cdf_html = (f'<figure><img src="{cdf}" alt="error CDF"><figcaption>Position error CDF per '
                     f"method over all walks with truth</figcaption></figure>") if cdf else ""
         page = f"""<!doctype html><html><head><meta charset="utf-8">
