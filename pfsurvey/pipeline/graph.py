@@ -60,9 +60,7 @@ def _settle_cached(plan: Plan, store: ArtefactStore) -> dict[str, dict[str, Any]
         m = store.lookup(spec.stage, spec.key)
         if m is None:
             continue
-        done[spec.id] = None  # placeholder so dependants see it settled
-        deps = [done[d] for d in spec.deps]
-        done[spec.id] = run_task(spec, *deps)
+        done[spec.id] = run_task(spec, *[done[d] for d in spec.deps])
     return done
 
 

@@ -125,13 +125,19 @@ class ArtefactStore:
         self.root = Path(root)
         self.cache = self.root / "cache"
         self.cache.mkdir(parents=True, exist_ok=True)
-        self._hashes = _StatHashCache(self.cache / "filehashes.json")
+        self._hashes: _StatHashCache | None = None  # loaded on first use: only planning hashes
+
+    def _hash_cache(self) -> _StatHashCache:
+        if self._hashes is None:
+            self._hashes = _StatHashCache(self.cache / "filehashes.json")
+        return self._hashes
 
     def hash_inputs(self, paths: Iterable[Path]) -> str:
-        return hash_files(paths, hasher=self._hashes.get)
+        return hash_files(paths, hasher=self._hash_cache().get)
 
     def save_hashes(self) -> None:
-        self._hashes.save()
+        if self._hashes is not None:
+            self._hashes.save()
 
     def dir_for(self, stage: str, key: str) -> Path:
         return self.cache / stage / key[:2] / key
