@@ -172,6 +172,7 @@ class FingerprintsConfig:
 class RunConfig:
     scheduler: str = "distributed"
     workers: int = 2
+    start_method: str = "forkserver"
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ import json
 import logging
 import os
 import socket
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,6 +41,8 @@ class RunResult:
     run_json: Path
     elapsed_s: float
     counts: dict[str, int] = field(default_factory=dict)
+    #: seconds spent planning, settling cached tasks, starting/stopping a cluster, executing
+    phases: dict[str, float] = field(default_factory=dict)
 
     @property
     def failed(self) -> list[dict[str, Any]]:
@@ -122,6 +125,25 @@ def make_units(todo: list[TaskSpec]) -> list[Unit]:
     return order
 
 
+def bottom_levels(units: list[Unit]) -> dict[str, int]:
+    """Each unit's priority: its task count plus the longest chain of tasks that waits on it.
+
+    Scheduling the longest remaining chains first keeps non-critical work (an earlier
+    floor's map comparisons, say) for the end, where it fills the workers that would
+    otherwise idle while the last floor's chain runs alone.
+    """
+    unit_of = {sp.id: u.key for u in units for sp in u.specs}
+    children: dict[str, set[str]] = {u.key: set() for u in units}
+    for u in units:
+        for d in u.ext:
+            if d in unit_of:
+                children[unit_of[d]].add(u.key)
+    level: dict[str, int] = {}
+    for u in reversed(units):  # units are in dependency order: children come later
+        level[u.key] = len(u.specs) + max((level[c] for c in children[u.key]), default=0)
+    return level
+
+
 def run_unit(unit: Unit, *sources: Any) -> dict[str, dict[str, Any]]:
     """Run a unit's tasks in order; ``sources`` give the records of ``unit.ext`` (a record,
     a `Done`, or another unit's result dict). Returns task id -> record."""
@@ -168,27 +190,111 @@ def _run_local(todo: list[TaskSpec], settled: dict[str, dict], scheduler: str, w
     return {tid: rec for res in results for tid, rec in res.items()}
 
 
+START_METHODS = ("forkserver", "spawn")
+
+
+def _worker_start_method(method: str) -> str:
+    """The multiprocessing start method for an own LocalCluster's workers.
+
+    ``forkserver`` (where the platform has it) forks every worker from one clean server
+    process that has imported dask and pfsurvey's task runner once; the workers then start
+    without re-importing the driver's ``__main__`` and exit in a fraction of a second (a
+    forked child skips interpreter teardown). ``spawn`` starts a fresh interpreter each.
+    """
+    import multiprocessing
+
+    if method not in START_METHODS:
+        raise ValueError(f"run.start_method: unknown start method {method!r} "
+                         f"(choose from {', '.join(START_METHODS)})")
+    if method == "forkserver" and "forkserver" not in multiprocessing.get_all_start_methods():
+        return "spawn"
+    return method
+
+
+#: what the forkserver imports once for every worker it forks
+FORKSERVER_PRELOAD = ["distributed", "numpy", "pandas", "pyarrow", "pfsurvey.pipeline.graph"]
+
+
+_server_sys_path: list[str] | None = None
+
+
+def start_worker_server(start_method: str) -> str:
+    """Start the forkserver now (idempotent), so that its imports overlap planning.
+
+    The nanny's pre-spawn environment (one BLAS thread per worker, malloc trimming) goes
+    into the server's environment first: forked workers inherit it, not the nanny's.
+
+    Returns
+    -------
+    str
+        The start method to use: ``spawn`` where the platform has no forkserver, or where
+        ``sys.path`` changed since this process started its server (forked workers would
+        not find modules on the new path).
+    """
+    global _server_sys_path
+    method = _worker_start_method(start_method)
+    if method != "forkserver":
+        return method
+    if _server_sys_path is not None:
+        return method if _server_sys_path == sys.path else "spawn"
+    import multiprocessing
+    from multiprocessing import forkserver
+
+    import dask
+    import distributed  # noqa: F401 - registers the nanny's config
+
+    for k, v in (dask.config.get("distributed.nanny.pre-spawn-environ") or {}).items():
+        if v is not None:
+            os.environ.setdefault(k, str(v))
+    multiprocessing.get_context("forkserver").set_forkserver_preload(FORKSERVER_PRELOAD)
+    forkserver.ensure_running()
+    _server_sys_path = list(sys.path)
+    return method
+
+
+def _worker_env() -> dict[str, str]:
+    """Variables a worker must see as they are now (a forked worker has the server's)."""
+    return {k: v for k, v in os.environ.items() if k.startswith(("PFSURVEY_", "NUMBA_"))}
+
+
 def _run_distributed(todo: list[TaskSpec], settled: dict[str, dict], workers: int,
-                     address: str | None, on_done: Callable[[dict], None]) -> dict[str, dict]:
+                     address: str | None, on_done: Callable[[dict], None],
+                     phases: dict[str, float], start_method: str = "forkserver"
+                     ) -> dict[str, dict]:
+    import dask
+
+    if address:
+        return _submit_all(todo, settled, workers, address, on_done, phases)
+    method = start_worker_server(start_method)
+    with dask.config.set({"distributed.worker.multiprocessing-method": method}):
+        return _submit_all(todo, settled, workers, None, on_done, phases)
+
+
+def _submit_all(todo: list[TaskSpec], settled: dict[str, dict], workers: int,
+                address: str | None, on_done: Callable[[dict], None],
+                phases: dict[str, float]) -> dict[str, dict]:
     from distributed import Client, LocalCluster, as_completed
 
+    t0 = time.perf_counter()
     cluster = None
     if address:
         client = Client(address, timeout="30s")
     else:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                host="127.0.0.1", dashboard_address=None,
-                               silence_logs=logging.ERROR)
+                               silence_logs=logging.ERROR, env=_worker_env())
         client = Client(cluster)
+    phases["cluster_start_s"] = time.perf_counter() - t0
     try:
         units = make_units(todo)
         unit_of = {sp.id: u.key for u in units for sp in u.specs}
+        level = bottom_levels(units)
         futures: dict[str, Any] = {}
         for u in units:
             args = _sources(u, unit_of, settled, lambda k: futures[k])
             # retries cover a lost worker; run_unit itself never raises
             futures[u.key] = client.submit(run_unit, u, *args, key=f"{u.key}#{u.specs[0].key[:8]}",
-                                           pure=False, retries=2)
+                                           pure=False, retries=2, priority=level[u.key])
         out: dict[str, dict] = {}
         by_future = {f.key: u for u, f in zip(units, futures.values())}
         for fut in as_completed(list(futures.values())):
@@ -204,10 +310,12 @@ def _run_distributed(todo: list[TaskSpec], settled: dict[str, dict], workers: in
         return out
     finally:
         if cluster is not None:
+            t1 = time.perf_counter()
             # our own cluster: shut scheduler and workers down together instead of the
             # nannies' one-by-one close, which waits seconds for busy worker processes
             client.shutdown()
             cluster.close()
+            phases["cluster_stop_s"] = time.perf_counter() - t1
         else:
             client.close()
 
@@ -242,26 +350,33 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
     if scheduler not in SCHEDULERS:
         raise ValueError(f"unknown scheduler {scheduler!r} (choose from {', '.join(SCHEDULERS)})")
     workers = workers or config.run.workers
+    if scheduler == "distributed" and not address:
+        start_worker_server(config.run.start_method)
     art = Path(art)
     store = ArtefactStore(art)
     store.clean_temp()
     bdirs_list = list(bdirs)
     plan = make_plan(bdirs_list, art, config, stages=stages, walks=walks, store=store)
+    phases = {"plan_s": time.perf_counter() - t0}
     if progress is not None:
         progress.start(plan.tasks)
     settled = _settle_cached(plan, store)
+    phases["settle_s"] = time.perf_counter() - t0 - phases["plan_s"]
     if progress is not None:
         for r in settled.values():
             progress.update(r)
     todo = [t for t in plan.tasks if t.id not in settled]
     on_done = progress.update if progress is not None else (lambda r: None)
+    t_exec = time.perf_counter()
     if todo:
         if scheduler == "distributed":
-            fresh = _run_distributed(todo, settled, workers, address, on_done)
+            fresh = _run_distributed(todo, settled, workers, address, on_done, phases,
+                                     config.run.start_method)
         else:
             fresh = _run_local(todo, settled, scheduler, workers, on_done)
     else:
         fresh = {}
+    phases["execute_s"] = time.perf_counter() - t_exec
     if progress is not None:
         progress.finish()
     records = plan.failures + [settled.get(t.id) or fresh[t.id] for t in plan.tasks]
@@ -273,11 +388,13 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
     doc = {"version": __version__, "host": socket.gethostname(), "pid": os.getpid(),
            "scheduler": scheduler, "workers": workers, "elapsed_s": round(elapsed, 3),
            "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-           "counts": counts, "bdirs": [str(Path(b).resolve()) for b in bdirs_list],
+           "counts": counts, "phases_s": {k: round(v, 3) for k, v in phases.items()},
+           "bdirs": [str(Path(b).resolve()) for b in bdirs_list],
            "stages": list(stages) if stages else None, "walks": list(walks) if walks else None,
            "config": config.to_dict(), "tasks": records}
     atomic_write_bytes(run_json, json.dumps(doc, indent=1, default=str).encode())
-    return RunResult(records=records, run_json=run_json, elapsed_s=elapsed, counts=counts)
+    return RunResult(records=records, run_json=run_json, elapsed_s=elapsed, counts=counts,
+                     phases=phases)
 
 
 def artefact_status(art: str | Path) -> list[dict[str, Any]]:

@@ -8,6 +8,7 @@ keeps going.
 from __future__ import annotations
 
 import logging
+import os
 import time
 import traceback
 from dataclasses import dataclass
@@ -55,13 +56,18 @@ class Done:
 def run_task(spec: TaskSpec, *deps: dict[str, Any] | Done) -> dict[str, Any]:
     """Run one task given its dependencies' result records (in ``spec.deps`` order)."""
     t0 = time.perf_counter()
+    started = round(time.time(), 3)
     try:
-        return _run(spec, [d.record if isinstance(d, Done) else d for d in deps], t0)
+        rec = _run(spec, [d.record if isinstance(d, Done) else d for d in deps], t0)
     except BaseException as exc:  # noqa: BLE001 - a task must report, never raise
         if isinstance(exc, KeyboardInterrupt):
             raise
-        return result_record(spec, "failed", time.perf_counter() - t0, _message(exc),
-                             traceback=traceback.format_exc())
+        rec = result_record(spec, "failed", time.perf_counter() - t0, _message(exc),
+                            traceback=traceback.format_exc())
+    # wall-clock start and process: a run's timeline (who ran what when) from run.json
+    rec["started"] = started
+    rec["pid"] = os.getpid()
+    return rec
 
 
 def _message(exc: BaseException) -> str:
