@@ -44,12 +44,16 @@ class StepsConfig:
     gyro_bias_at_rest: bool = True
     rest_accel_std_ms2: float = 0.3
     rest_min_s: float = 1.0
+    position_lag_steps: float = 0.5
 
 
 @dataclass(frozen=True)
 class PF1Config:
     sigma_l_frac: float = 0.5
     sigma_dtheta_deg: float = 0.5
+    length_sd_frac: float = 0.0
+    length_step_frac: float = 0.2
+    length_drift_frac: float = 0.0
     bin_xy_m: float = 2.0
     bin_theta_deg: float = 30.0
     kld_delta: float = 0.01
@@ -105,6 +109,9 @@ class PF2Config:
     n_max: int = 16433
     sigma_l_frac: float = 0.5
     sigma_dtheta_deg: float = 0.5
+    length_sd_frac: float = 0.0
+    length_step_frac: float = 0.2
+    length_drift_frac: float = 0.0
     sigma_alpha_deg: float = 2.5
     sigma_d_m: float = 1.0
     use_straight: bool = True

@@ -61,11 +61,20 @@ class StepModel:
         Std of the step length error.
     sigma_dtheta_rad : float, rad
         Std of the per-step heading change error.
+    length_sd_m : float, m
+        Ours. > 0: every particle carries its own step length, drawn at the start from
+        N(step_length_m, length_sd_m^2) (clipped to [0.5, 1.5] x step_length_m) and
+        inherited by its descendants; a move is then that length + N(0, sigma_l_m^2).
+        0: the paper's model, every move is step_length_m + N(0, sigma_l_m^2).
+    length_drift_m : float, m
+        Ours. Per-step random-walk std of a particle's own step length (length_sd_m > 0).
     """
 
     step_length_m: float = 0.75
     sigma_l_m: float = 0.375
     sigma_dtheta_rad: float = math.radians(0.5)
+    length_sd_m: float = 0.0
+    length_drift_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -346,10 +355,13 @@ def _alias_table(w):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def _propagate(rng, m, px, py, pth, prob, alias, dtheta, l, sl, sth, bxy, bth):  # pragma: no cover
+def _propagate(rng, m, px, py, pth, pl, prob, alias, dtheta, sl, sdrift, sth, bxy,
+               bth):  # pragma: no cover
     """Draw ``m`` ancestors (alias table) and move them one step; also their KLD bin keys.
 
-    Random numbers come from ``rng`` (a numpy Generator; numba draws the same streams)."""
+    ``pl`` are the particles' own step lengths (all equal in the paper's model, where
+    ``sdrift`` is 0 and no drift is drawn). Random numbers come from ``rng`` (a numpy
+    Generator; numba draws the same streams)."""
     n = prob.size
     anc = np.empty(m, np.int64)
     x0 = np.empty(m)
@@ -357,6 +369,7 @@ def _propagate(rng, m, px, py, pth, prob, alias, dtheta, l, sl, sth, bxy, bth): 
     x1 = np.empty(m)
     y1 = np.empty(m)
     th1 = np.empty(m)
+    l1 = np.empty(m)
     keys = np.empty(m, np.int64)
     two_pi = 2.0 * math.pi
     for i in range(m):
@@ -367,7 +380,11 @@ def _propagate(rng, m, px, py, pth, prob, alias, dtheta, l, sl, sth, bxy, bth): 
         a = j if v - j < prob[j] else alias[j]
         anc[i] = a
         th = pth[a] + dtheta + sth * rng.standard_normal()
-        ln = l + sl * rng.standard_normal()
+        la = pl[a]
+        if sdrift > 0.0:
+            la = la + sdrift * rng.standard_normal()
+        l1[i] = la
+        ln = la + sl * rng.standard_normal()
         x0[i] = px[a]
         y0[i] = py[a]
         xx = px[a] + ln * math.cos(th)
@@ -376,12 +393,13 @@ def _propagate(rng, m, px, py, pth, prob, alias, dtheta, l, sl, sth, bxy, bth): 
         y1[i] = yy
         th1[i] = th
         keys[i] = _key(xx, yy, th % two_pi, bxy, bth)
-    return anc, x0, y0, x1, y1, th1, keys
+    return anc, x0, y0, x1, y1, th1, l1, keys
 
 
 @numba.njit(cache=True, nogil=True)
-def _compact(x, y, th, w, parent, chosen):  # pragma: no cover - compiled
+def _compact(x, y, th, w, parent, ln, chosen):  # pragma: no cover - compiled
     n = chosen.size
+    ol = np.empty(n)
     ox = np.empty(n)
     oy = np.empty(n)
     oth = np.empty(n)
@@ -395,10 +413,11 @@ def _compact(x, y, th, w, parent, chosen):  # pragma: no cover - compiled
         oth[q] = (th[i] + math.pi) % (2.0 * math.pi) - math.pi
         ow[q] = w[i]
         op[q] = parent[i]
+        ol[q] = ln[i]
         tot += w[i]
     for q in range(n):
         ow[q] = ow[q] / tot if tot > 0 else 1.0 / n
-    return ox, oy, oth, ow, op
+    return ox, oy, oth, ow, op, ol
 
 
 def _crossing_fn(floorplan):
@@ -423,11 +442,12 @@ def _crossing_fn(floorplan):
 
 
 class _Gen:
-    __slots__ = ("x", "y", "th", "w", "parent", "recovered", "drawn")
+    __slots__ = ("x", "y", "th", "w", "parent", "recovered", "drawn", "ln")
 
-    def __init__(self, x, y, th, w, parent, recovered, drawn):
+    def __init__(self, x, y, th, w, parent, recovered, drawn, ln=None):
         self.x, self.y, self.th, self.w = x, y, th, w
         self.parent, self.recovered, self.drawn = parent, recovered, drawn
+        self.ln = ln  # the particles' own step lengths (working generation only)
 
 
 def _draw_until(sample, kld: KLDParams, table: np.ndarray, max_draws: int, first_batch: int):
@@ -509,7 +529,7 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
         else:
             alive = np.ones(m, np.bool_)
         return {"x": x, "y": y, "th": th, "alive": alive, "parent": np.full(m, -1, np.int64),
-                "w": np.ones(m)}
+                "w": np.ones(m), "ln": _draw_lengths(model, rng, m)}
 
     max_draws = recovery.draw_factor * kld.n_min
     chosen, cat, drawn = _draw_until(sample_init, kld, table, max_draws, 2 * kld.n_min)
@@ -525,23 +545,24 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
         hook.accept(0, prev.parent, prev.x, prev.y, prev.th)
     accept_rate = max(chosen.size / max(drawn, 1), 0.05)
 
-    l, sl, sth = model.step_length_m, model.sigma_l_m, model.sigma_dtheta_rad
+    sl, sth = model.sigma_l_m, model.sigma_dtheta_rad
+    sdrift = model.length_drift_m if model.length_sd_m > 0 else 0.0
     crosses = _crossing_fn(floorplan)
     for t in range(1, T):
         prob, alias = _alias_table(prev.w)
         dth = float(dtheta[t])
 
         def sample_step(m: int) -> dict[str, np.ndarray]:
-            anc, x0, y0, x1, y1, th1, keys = _propagate(rng, m, prev.x, prev.y, prev.th, prob,
-                                                        alias, dth, l, sl, sth, kld.bin_xy_m,
-                                                        kld.bin_theta_rad)
+            anc, x0, y0, x1, y1, th1, l1, keys = _propagate(
+                rng, m, prev.x, prev.y, prev.th, prev.ln, prob, alias, dth, sl, sdrift, sth,
+                kld.bin_xy_m, kld.bin_theta_rad)
             alive = ~crosses(x0, y0, x1, y1)
             w = np.ones(m)
             if hook is not None:
                 w = np.asarray(hook.weight(t, anc, x0, y0, x1, y1, th1), dtype=np.float64)
                 alive &= w > 0
             return {"x": x1, "y": y1, "th": th1, "alive": alive, "parent": anc, "w": w,
-                    "keys": keys}
+                    "keys": keys, "ln": l1}
 
         n_target = max(kld.n_min, prev.x.size)
         max_draws = recovery.draw_factor * n_target
@@ -576,7 +597,8 @@ def _recover(prev: _Gen, dth: float, model: StepModel, rs: RecoverySpec, floorpl
         r = rs.radius_m * np.sqrt(rng.random(m))
         phi = rng.random(m) * 2.0 * np.pi
         th = prev.th[anc] + dth + rs.heading_sigma_rad * rng.standard_normal(m)
-        ln = model.step_length_m + rs.noise_factor * model.sigma_l_m * rng.standard_normal(m)
+        own = _draw_lengths(model, rng, m)
+        ln = own + rs.noise_factor * model.sigma_l_m * rng.standard_normal(m)
         x = cx + r * np.cos(phi) + ln * np.cos(th)
         y = cy + r * np.sin(phi) + ln * np.sin(th)
         w = np.ones(m)
@@ -587,7 +609,7 @@ def _recover(prev: _Gen, dth: float, model: StepModel, rs: RecoverySpec, floorpl
                 alive &= w > 0
         else:
             alive = np.ones(m, np.bool_)
-        return {"x": x, "y": y, "th": th, "alive": alive, "parent": anc, "w": w}
+        return {"x": x, "y": y, "th": th, "alive": alive, "parent": anc, "w": w, "ln": own}
 
     chosen, cat, drawn = _draw_until(sample, kld, table, max_draws, 4 * n_target)
     if chosen.size == 0:
@@ -597,10 +619,18 @@ def _recover(prev: _Gen, dth: float, model: StepModel, rs: RecoverySpec, floorpl
     return chosen, cat, drawn
 
 
+def _draw_lengths(model: StepModel, rng: np.random.Generator, m: int) -> np.ndarray:
+    """(m,) fresh per-particle step lengths, m (constant in the paper's model)."""
+    l0 = model.step_length_m
+    if model.length_sd_m <= 0:
+        return np.full(m, l0)
+    return np.clip(l0 + model.length_sd_m * rng.standard_normal(m), 0.5 * l0, 1.5 * l0)
+
+
 def _take(cat: dict[str, np.ndarray], chosen: np.ndarray, recovered: bool, drawn: int) -> _Gen:
-    x, y, th, w, parent = _compact(cat["x"], cat["y"], cat["th"], cat["w"], cat["parent"],
-                                   chosen.astype(np.int64))
-    return _Gen(x, y, th, w, parent, recovered, drawn)
+    x, y, th, w, parent, ln = _compact(cat["x"], cat["y"], cat["th"], cat["w"], cat["parent"],
+                                       cat["ln"], chosen.astype(np.int64))
+    return _Gen(x, y, th, w, parent, recovered, drawn, ln)
 
 
 def _stored(g: _Gen, dtype: np.dtype) -> _Gen:

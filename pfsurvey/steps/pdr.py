@@ -14,6 +14,14 @@ first IMU time at the start position with ``dtheta_rad = 0``; row i >= 1 is the 
 detected step. ``dtheta_rad[i]`` is the heading change from the time of row i-1 to the
 time of row i, ``heading_rad[i]`` the heading of the displacement from row i-1 to row i
 (``heading_rad[0]`` is the start heading), and ``x_m, y_m`` the PDR position after it.
+
+Times (ours). A detected step is an acceleration peak, which comes at a heel strike: a
+walker who starts from standing has moved half a step at the first heel strike, and each
+step's end point is passed between two heel strikes. So ``t_event_ms`` is the detection
+time, while ``t_ms`` (the time the position of the row is reached, which every later stage
+uses) lags it by ``position_lag_steps`` of the step interval (the interval to the next
+step, at most the walk's median interval; 0 gives the detection times, as in the paper).
+Heading changes are integrated between detection times.
 """
 
 from __future__ import annotations
@@ -26,7 +34,41 @@ from pfsurvey.steps.detection import detect_steps, lowpass, uniform_grid
 __all__ = ["up_vector", "yaw_rate", "rest_mask", "rest_bias", "cumulative_yaw", "step_dtheta",
            "pdr_track", "pdr_table", "STEP_COLUMNS"]
 
-STEP_COLUMNS = ["step", "t_ms", "dtheta_rad", "heading_rad", "x_m", "y_m"]
+STEP_COLUMNS = ["step", "t_ms", "dtheta_rad", "heading_rad", "x_m", "y_m", "t_event_ms"]
+
+
+def position_times(rows_t_ms: np.ndarray, lag_steps: float) -> np.ndarray:
+    """Times at which the step table's positions are reached.
+
+    Parameters
+    ----------
+    rows_t_ms : (n,) int64, ms
+        Row 0 (the start) then the detection time of each step, increasing.
+    lag_steps : float in [0, 1)
+        Lag behind the detection, as a fraction of the interval to the next step (capped
+        at the median step interval; the last step uses the median).
+
+    Returns
+    -------
+    (n,) int64, ms, strictly increasing; row 0 unchanged.
+    """
+    t = np.asarray(rows_t_ms, dtype=np.int64)
+    if not 0.0 <= lag_steps < 1.0:
+        raise ValueError(f"position_lag_steps must be in [0, 1), got {lag_steps}")
+    if lag_steps == 0.0 or t.size < 3:
+        return t.copy()
+    ev = t[1:].astype(np.float64)
+    gaps = np.diff(ev)
+    typical = float(np.median(gaps))
+    nxt = np.append(np.minimum(gaps, typical), typical)
+    out = t.copy()
+    out[1:] = np.floor(ev + lag_steps * nxt).astype(np.int64)
+    # lag < 1 keeps the order (ev[i] + lag * gap < ev[i + 1]); ms flooring could tie
+    out[1:] = np.maximum.accumulate(np.maximum(out[1:], t[1:]))
+    dup = np.flatnonzero(np.diff(out) <= 0)
+    if dup.size:
+        out[dup + 1] = t[dup + 1]
+    return out
 
 
 def up_vector(t_acc_ms: np.ndarray, acc: np.ndarray, t_out_ms: np.ndarray,
@@ -178,7 +220,8 @@ def pdr_table(t_acc_ms, acc, t_gyr_ms, gyr, *, step_length_m: float = 0.75,
               min_peak_height_ms2: float = 0.6, min_prominence_ms2: float = 0.5,
               gravity_tau_s: float = 1.0, x0: float = 0.0, y0: float = 0.0,
               heading0: float | None = None, gyro_bias_at_rest: bool = False,
-              rest_accel_std_ms2: float = 0.3, rest_min_s: float = 1.0) -> pd.DataFrame:
+              rest_accel_std_ms2: float = 0.3, rest_min_s: float = 1.0,
+              position_lag_steps: float = 0.0) -> pd.DataFrame:
     """Detect steps and dead-reckon: the step table (see the module docstring).
 
     Parameters
@@ -194,11 +237,14 @@ def pdr_table(t_acc_ms, acc, t_gyr_ms, gyr, *, step_length_m: float = 0.75,
     gyro_bias_at_rest : bool
         Subtract the turn-rate bias measured while standing still (`rest_mask`,
         `rest_bias` with ``rest_accel_std_ms2`` and ``rest_min_s``).
+    position_lag_steps : float
+        `position_times`: how far ``t_ms`` lags the detection ``t_event_ms``.
 
     Returns
     -------
     DataFrame with columns `STEP_COLUMNS`: step int64, t_ms int64, dtheta_rad,
-    heading_rad, x_m, y_m (float64). Row 0 is the start at the first IMU time.
+    heading_rad, x_m, y_m (float64), t_event_ms int64. Row 0 is the start at the first
+    IMU time.
     """
     t_acc = np.asarray(t_acc_ms, dtype=np.int64)
     t_gyr = np.asarray(t_gyr_ms, dtype=np.int64)
@@ -216,5 +262,7 @@ def pdr_table(t_acc_ms, acc, t_gyr_ms, gyr, *, step_length_m: float = 0.75,
         rate = rate - rest_bias(rate, rest)
     dth = step_dtheta(rows_t, t_gyr, cumulative_yaw(t_gyr, rate))
     x, y, h = pdr_track(dth, step_length_m, x0, y0, 0.0 if heading0 is None else heading0)
-    return pd.DataFrame({"step": np.arange(rows_t.size, dtype=np.int64), "t_ms": rows_t,
-                         "dtheta_rad": dth, "heading_rad": h, "x_m": x, "y_m": y})
+    return pd.DataFrame({"step": np.arange(rows_t.size, dtype=np.int64),
+                         "t_ms": position_times(rows_t, position_lag_steps),
+                         "dtheta_rad": dth, "heading_rad": h, "x_m": x, "y_m": y,
+                         "t_event_ms": rows_t})

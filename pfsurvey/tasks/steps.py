@@ -5,7 +5,9 @@ start (step 0 at the first IMU time, at the surveyor's start position, ``dtheta_
 and one row per detected step: step int64, t_ms int64 (input clock), dtheta_rad (heading
 change since the previous row), heading_rad (heading of the move into this row; the PDR
 frame starts at the given start heading, or 0 when none is given), x_m, y_m (the PDR
-position, m). PF1 and PF2 produce one row per row of this table.
+position, m), t_event_ms int64 (the detection time; ``t_ms`` lags it by
+``steps.position_lag_steps`` of a step, see `pfsurvey.steps.pdr`). PF1 and PF2 produce one
+row per row of this table.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from pfsurvey.steps.pdr import pdr_table
 
 __all__ = ["steps", "STAGE_VERSION", "steps_from_tables"]
 
-STAGE_VERSION = 1
+STAGE_VERSION = 2
 
 
 def steps_from_tables(acc: pd.DataFrame, gyr: pd.DataFrame, cfg: StepsConfig, x0: float = 0.0,
@@ -32,7 +34,8 @@ def steps_from_tables(acc: pd.DataFrame, gyr: pd.DataFrame, cfg: StepsConfig, x0
                      min_peak_height_ms2=cfg.min_peak_height_ms2,
                      min_prominence_ms2=cfg.min_prominence_ms2, gravity_tau_s=cfg.gravity_tau_s,
                      x0=x0, y0=y0, heading0=heading0, gyro_bias_at_rest=cfg.gyro_bias_at_rest,
-                     rest_accel_std_ms2=cfg.rest_accel_std_ms2, rest_min_s=cfg.rest_min_s)
+                     rest_accel_std_ms2=cfg.rest_accel_std_ms2, rest_min_s=cfg.rest_min_s,
+                     position_lag_steps=cfg.position_lag_steps)
 
 
 @stage("steps", version=STAGE_VERSION, scope="walk", inputs=("ingest",), config="steps")

@@ -213,3 +213,29 @@ def test_float32_storage_same_tree():
     assert np.array_equal(a.parent, b.parent) and np.allclose(a.x, b.x, atol=1e-5)
     for name in ("pruning", "fl", "none"):
         assert np.allclose(smooth(name, a).x, smooth(name, b).x, atol=1e-4)
+
+
+@pytest.mark.parametrize("own", [False, True])
+def test_own_step_length_is_persistent_paper_noise_is_not(own):
+    """40 straight steps in an open hall: the paper's i.i.d. length noise spreads the walked
+    distance by sqrt(40) sigma_l; a per-particle step length spreads it by 40 length_sd."""
+    n = 40
+    model = (StepModel(0.75, 0.01, math.radians(0.1), length_sd_m=0.05) if own
+             else StepModel(0.75, 0.05, math.radians(0.1)))
+    h = run_filter(np.zeros(n + 1), corridor_plan(200, 200), np.random.default_rng(1),
+                   init=InitSpec(20.0, 100.0, 0.0, 0.0, 0.0), model=model,
+                   kld=KLDParams(bin_xy_m=0.5, bin_theta_rad=math.radians(5), n_min=2000,
+                                 n_max=2000))
+    g = np.arange(h.offsets[n], h.offsets[n + 1])
+    walked = h.x[g] - h.x[h.ancestors(g, n)]
+    # (resampling without weights lets the population's mean length drift a little)
+    assert walked.mean() == pytest.approx(n * 0.75, abs=1.0)
+    expect = n * 0.05 if own else math.sqrt(n) * 0.05
+    assert walked.std() == pytest.approx(expect, rel=0.2)
+    # each particle's own moves are equal up to the small per-step noise
+    if own:
+        g1 = np.arange(h.offsets[n - 1], h.offsets[n])
+        par = h.parent[g] - h.offsets[n - 1]
+        last = h.x[g] - h.x[g1][par]
+        prev = h.x[g1][par] - h.x[h.parent[g1[par]]]
+        assert np.std(last - prev) < 0.03

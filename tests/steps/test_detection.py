@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from pfsurvey.steps.detection import detect_steps, uniform_grid
-from pfsurvey.steps.pdr import STEP_COLUMNS, pdr_table, pdr_track, yaw_rate
+from pfsurvey.steps.pdr import STEP_COLUMNS, pdr_table, pdr_track, position_times, yaw_rate
 
 from steps_synth import synth_walk
 
@@ -106,3 +106,30 @@ def test_gyro_bias_measured_at_rest():
     off = pdr_table(w["t_ms"], w["acc"], w["t_ms"], w["gyr"], gyro_bias_at_rest=False)
     assert abs(on["dtheta_rad"].sum() - w["turn_total_rad"]) < math.radians(1.5)
     assert abs(off["dtheta_rad"].sum() - w["turn_total_rad"]) > math.radians(10)
+
+
+def test_position_times_lag_the_detections_by_a_share_of_the_step_interval():
+    t = np.array([0, 1000, 1500, 2000, 2500, 9000, 9500], dtype=np.int64)  # a pause at 2.5 s
+    assert np.array_equal(position_times(t, 0.0), t)
+    p = position_times(t, 0.5)
+    assert p[0] == 0  # the start row keeps its time
+    assert p[1:5].tolist() == [1250, 1750, 2250, 2750]
+    # before the pause and at the end: half the median interval (500 ms), not half the pause
+    assert p[5] == 9250 and p[6] == 9750
+    assert np.all(np.diff(p) > 0) and np.all(p[1:] >= t[1:])
+    with pytest.raises(ValueError, match="position_lag_steps"):
+        position_times(t, 1.0)
+
+
+def test_pdr_table_keeps_detection_times_and_lags_positions():
+    w = synth_walk(LEGS, rate_hz=100, seed=2)
+    a = pdr_table(w["t_ms"], w["acc"], w["t_ms"], w["gyr"], heading0=0.0)
+    b = pdr_table(w["t_ms"], w["acc"], w["t_ms"], w["gyr"], heading0=0.0,
+                  position_lag_steps=0.5)
+    assert np.array_equal(a["t_ms"], a["t_event_ms"])
+    assert np.array_equal(a["t_event_ms"], b["t_event_ms"])
+    lag = (b["t_ms"] - b["t_event_ms"]).to_numpy()[1:-1]
+    period = np.median(np.diff(b["t_event_ms"].to_numpy()[1:]))
+    assert np.all(lag > 0) and np.median(lag) == pytest.approx(0.5 * period, abs=10)
+    # headings and positions are those of the detections: only the times move
+    assert np.allclose(a[["dtheta_rad", "x_m", "y_m"]], b[["dtheta_rad", "x_m", "y_m"]])

@@ -70,3 +70,43 @@ def test_pf2_runs_without_closures_when_no_magnetometer(tmp_path):
     assert any("without loop closures" in w for w in notes["warnings"])
     assert len(_table(art, rec, "ablations")) == 0  # none by default
     assert len(_table(art, rec, "pf2")) == len(_table(art, _rec(res, "steps", "w1"), "steps"))
+
+
+def test_position_lag_and_own_step_length_beat_the_papers_motion_model(tmp_path):
+    """A simulated 5-minute office walk (a seed nothing was tuned on), scored against the
+    dense truth: PF2 as the paper (positions at the detection times, i.i.d. length noise),
+    with the default step-time lag, and with the lag and a per-particle step length."""
+    from pfsurvey.evaluate import trajectory_errors
+    from pfsurvey.sim.build import simulate_building
+
+    bdir = tmp_path / "sim"
+    simulate_building(bdir, 31, floors=1, walks_per_floor=1, duration_s=300, layout="office")
+    walk = next(p.name for p in (bdir / "walks").iterdir())
+    truth = read_table(bdir / "walks" / walk / "truth.parquet")
+    filt: list[str] = []  # the default particle count: at 4000 the paper's model gets lost
+    paper = ["steps.position_lag_steps=0.0", "pf2.length_sd_frac=0.0"]
+    out = {}
+    for name, sets in (("paper", filt + paper), ("lag", filt),
+                       ("own", filt + ["pf2.length_sd_frac=0.15"])):
+        art = tmp_path / name
+        res = run_pipeline([bdir], art, config=load_config(sets=sets), scheduler="sync",
+                           stages=["pf2"])
+        assert res.ok, res.failed
+        est = _table(art, _rec(res, "pf2", walk), "pf2")
+        err = trajectory_errors(est, truth, "dense")
+        # signed along-track error: + when the estimate runs ahead of the surveyor
+        tt, te = truth["t_ms"].to_numpy(), est["t_ms"].to_numpy()
+        vx = np.interp(te + 200, tt, truth["x_m"]) - np.interp(te - 200, tt, truth["x_m"])
+        vy = np.interp(te + 200, tt, truth["y_m"]) - np.interp(te - 200, tt, truth["y_m"])
+        v = np.hypot(vx, vy)
+        mv = v > 0.2
+        ax = est["x_m"].to_numpy() - np.interp(te, tt, truth["x_m"])
+        ay = est["y_m"].to_numpy() - np.interp(te, tt, truth["y_m"])
+        along = (ax * vx + ay * vy)[mv] / v[mv]
+        out[name] = (np.percentile(err, 50), np.percentile(err, 90), along.mean())
+    (q50, q90, qbias), (_, _, bias), (o50, o90, obias) = out["paper"], out["lag"], out["own"]
+    assert qbias > 0.15  # the paper's model runs ahead: positions stamped at the heel strike
+    assert abs(bias) < 0.5 * qbias and abs(obias) < 0.5 * qbias
+    # the lag alone moves the median little (0.82 -> 0.78 m here); a particle's own step
+    # length on top of it is what tightens the track
+    assert o50 < 0.8 * q50 and o90 < 0.8 * q90
