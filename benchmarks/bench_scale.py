@@ -1,11 +1,12 @@
 """Scaling benchmarks of the batch pipeline (issue 7 targets).
 
-    python benchmarks/bench_scale.py speedup  [--walks 16] [--duration-s 600]
+    python benchmarks/bench_scale.py speedup  [--walks 16] [--duration-s 600] [--repeat 2]
     python benchmarks/bench_scale.py noop     [--walks 100] [--duration-s 120]
     python benchmarks/bench_scale.py overhead [--walks 100] [--duration-s 120]
 
 ``speedup``: simulates a building with ``--walks`` walks (2 floors) and runs the whole
 pipeline cold with a LocalCluster of 1 worker and of 2 workers (fresh artefact roots),
+alternately for ``--repeat`` rounds (best walls compared),
 printing wall times, the speed-up, and the scheduler overhead: wall time minus the sum of
 the tasks' own elapsed times divided by the workers, as a share of that work.
 
@@ -40,24 +41,33 @@ def _header(title: str) -> None:
           f"load average {os.getloadavg()[0]:.1f}\n")
 
 
-def speedup(walks: int, duration_s: float, seed: int) -> None:
-    _header(f"speed-up: {walks} simulated walks of {duration_s:.0f} s, all stages")
+def speedup(walks: int, duration_s: float, seed: int, repeat: int = 2) -> None:
+    _header(f"speed-up: {walks} simulated walks of {duration_s:.0f} s, all stages, "
+            f"1 and 2 workers alternately, {repeat} rounds")
     tmp = Path(tempfile.mkdtemp(prefix="pfs-bench-scale-"))
     try:
         simulate_building(tmp / "B", seed, floors=2, walks_per_floor=walks // 2,
                           duration_s=duration_s, layout="office")
         # warm numba's on-disk cache so neither run pays JIT compilation
         run_pipeline([tmp / "B"], tmp / "warm", scheduler="processes", workers=2)
-        walls = {}
-        for w in (1, 2):
-            t0 = time.perf_counter()
-            res = run_pipeline([tmp / "B"], tmp / f"A{w}", scheduler="distributed", workers=w)
-            walls[w] = time.perf_counter() - t0
-            work = sum(r["elapsed_s"] for r in res.records)
-            over = (walls[w] - work / w) / (work / w)
-            print(f"- {w} worker(s): wall {walls[w]:.1f} s, task work {work:.1f} s, "
-                  f"{res.counts}, scheduler overhead {over:.1%} of the work per worker")
-        print(f"- speed-up 2 vs 1 workers: {walls[1] / walls[2]:.2f}x")
+        walls: dict[int, list[float]] = {1: [], 2: []}
+        # alternate 1 and 2 workers, so that the shared box's load drifts hit both alike
+        for i in range(repeat):
+            for w in (1, 2):
+                art = tmp / f"A{w}-{i}"
+                t0 = time.perf_counter()
+                res = run_pipeline([tmp / "B"], art, scheduler="distributed", workers=w)
+                walls[w].append(time.perf_counter() - t0)
+                work = sum(r["elapsed_s"] for r in res.records)
+                over = (walls[w][-1] - work / w) / (work / w)
+                print(f"- round {i + 1}, {w} worker(s): wall {walls[w][-1]:.1f} s, task work "
+                      f"{work:.1f} s, {res.counts}, scheduler overhead {over:.1%} of the work "
+                      f"per worker")
+                shutil.rmtree(art, ignore_errors=True)
+        per_round = [a / b for a, b in zip(walls[1], walls[2])]
+        print(f"- speed-up 2 vs 1 workers: best {min(walls[1]) / min(walls[2]):.2f}x "
+              f"(best walls {min(walls[1]):.1f} / {min(walls[2]):.1f} s); per round "
+              + ", ".join(f"{r:.2f}x" for r in per_round))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -112,9 +122,10 @@ def main() -> None:
     ap.add_argument("--walks", type=int, default=None)
     ap.add_argument("--duration-s", type=float, default=None)
     ap.add_argument("--seed", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=2, help="speedup: rounds of 1 + 2 workers")
     a = ap.parse_args()
     if a.what == "speedup":
-        speedup(a.walks or 16, a.duration_s or 600.0, a.seed)
+        speedup(a.walks or 16, a.duration_s or 600.0, a.seed, a.repeat)
     elif a.what == "overhead":
         overhead(a.walks or 100, a.duration_s or 120.0, a.seed)
     else:
