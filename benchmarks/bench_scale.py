@@ -32,7 +32,6 @@ import time
 from pathlib import Path
 
 from pfsurvey.pipeline.graph import run_pipeline
-from pfsurvey.sim.build import simulate_building
 
 
 def _header(title: str) -> None:
@@ -41,13 +40,22 @@ def _header(title: str) -> None:
           f"load average {os.getloadavg()[0]:.1f}\n")
 
 
+def _simulate(bdir: Path, seed: int, floors: int, walks_per_floor: int, duration_s: float) -> None:
+    """Simulate the building in a child process (`pfsurvey simulate`), as a nightly run finds
+    its buildings on disk: simulating inside this driver process leaves it in a state that
+    slows the LocalCluster's start by ~1 s (measured: 1.7-1.9 s against 0.6 s)."""
+    subprocess.run([sys.executable, "-m", "pfsurvey", "simulate", str(bdir), "--seed", str(seed),
+                    "--floors", str(floors), "--walks-per-floor", str(walks_per_floor),
+                    "--duration-s", str(duration_s), "--layout", "office"],
+                   check=True, capture_output=True)
+
+
 def speedup(walks: int, duration_s: float, seed: int, repeat: int = 2) -> None:
     _header(f"speed-up: {walks} simulated walks of {duration_s:.0f} s, all stages, "
             f"1 and 2 workers alternately, {repeat} rounds")
     tmp = Path(tempfile.mkdtemp(prefix="pfs-bench-scale-"))
     try:
-        simulate_building(tmp / "B", seed, floors=2, walks_per_floor=walks // 2,
-                          duration_s=duration_s, layout="office")
+        _simulate(tmp / "B", seed, 2, walks // 2, duration_s)
         # warm numba's on-disk cache so neither run pays JIT compilation
         run_pipeline([tmp / "B"], tmp / "warm", scheduler="processes", workers=2)
         walls: dict[int, list[float]] = {1: [], 2: []}
@@ -77,8 +85,7 @@ def overhead(walks: int, duration_s: float, seed: int, workers: int = 2) -> None
             f"{workers} workers")
     tmp = Path(tempfile.mkdtemp(prefix="pfs-bench-over-"))
     try:
-        simulate_building(tmp / "B", seed, floors=4, walks_per_floor=walks // 4,
-                          duration_s=duration_s, layout="office")
+        _simulate(tmp / "B", seed, 4, walks // 4, duration_s)
         t0 = time.perf_counter()
         res = run_pipeline([tmp / "B"], tmp / "A", scheduler="distributed", workers=workers)
         wall = time.perf_counter() - t0
@@ -94,8 +101,7 @@ def noop(walks: int, duration_s: float, seed: int) -> None:
     _header(f"no-op rerun: {walks} simulated walks of {duration_s:.0f} s")
     tmp = Path(tempfile.mkdtemp(prefix="pfs-bench-noop-"))
     try:
-        simulate_building(tmp / "B", seed, floors=4, walks_per_floor=walks // 4,
-                          duration_s=duration_s, layout="office")
+        _simulate(tmp / "B", seed, 4, walks // 4, duration_s)
         t0 = time.perf_counter()
         res = run_pipeline([tmp / "B"], tmp / "A", scheduler="processes", workers=2)
         print(f"- cold run: {len(res.records)} tasks {res.counts} in {time.perf_counter() - t0:.1f} s")
