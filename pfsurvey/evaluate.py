@@ -9,7 +9,10 @@ Truth comes from the ingest artefact's ``truth`` table and the walk's ``truth_ki
 Methods: ``pdr`` (the steps table), every trajectory stage (``pf1``, ``pf2``), and any
 table with a ``method`` column holding several (the conventional baselines). Room accuracy
 is the share of estimated points whose room (floorplan lookup) is the true room; null where
-the truth has no rooms. Loop closures are counted true when the two true positions are
+the truth has no rooms. ``room_accuracy_door_tol`` counts a point right when its room is a
+room the surveyor is in at some time within ±`DOOR_TOL_MS` of it, so a door crossing placed
+a step early or late is not a wrong room (the paper's sense: rooms entered in error). Loop
+closures are counted true when the two true positions are
 within 1.5 m (`CLOSURE_TRUE_M`).
 """
 
@@ -25,9 +28,10 @@ import pandas as pd
 from pfsurvey.io.building import read_walk_toml, walk_dir
 from pfsurvey.pipeline.store import ArtefactStore
 
-__all__ = ["evaluate", "trajectory_errors", "CLOSURE_TRUE_M", "METHOD_TABLES"]
+__all__ = ["evaluate", "trajectory_errors", "CLOSURE_TRUE_M", "DOOR_TOL_MS", "METHOD_TABLES"]
 
 CLOSURE_TRUE_M = 1.5
+DOOR_TOL_MS = 1500
 
 #: (stage, table) pairs holding a trajectory; a "method" column splits a table further.
 METHOD_TABLES = (("steps", "steps", "pdr"), ("pf1", "pf1", "pf1"), ("pf2", "pf2", "pf2"),
@@ -60,15 +64,25 @@ def trajectory_errors(est: pd.DataFrame, truth: pd.DataFrame, kind: str) -> np.n
     return np.hypot(ex - tx, ey - ty)
 
 
-def _room_accuracy(est: pd.DataFrame, truth: pd.DataFrame, fp) -> float | None:
-    if "room" not in truth or fp is None:
+def _room_accuracy(est: pd.DataFrame, truth: pd.DataFrame, fp,
+                   tol_ms: int = 0) -> float | None:
+    """Share of estimated points in the true room at their time (``tol_ms`` = 0), or in a
+    room the truth visits within ±tol_ms of it; None without rooms or floorplan."""
+    if "room" not in truth or fp is None or len(est) == 0:
         return None
     te = est["t_ms"].to_numpy()
     tt = truth["t_ms"].to_numpy()
+    tr = truth["room"].to_numpy(object).astype(str)
+    got = np.asarray(fp.room_of(est["x_m"].to_numpy(float), est["y_m"].to_numpy(float)),
+                     dtype=object).astype(str)
     idx = np.clip(np.searchsorted(tt, te), 0, len(tt) - 1)
-    true_room = truth["room"].to_numpy(object)[idx]
-    got = fp.room_of(est["x_m"].to_numpy(float), est["y_m"].to_numpy(float))
-    return float(np.mean([str(a) == str(b) for a, b in zip(got, true_room)]))
+    ok = got == tr[idx]
+    if tol_ms > 0:
+        lo = np.searchsorted(tt, te - tol_ms, side="left")
+        hi = np.searchsorted(tt, te + tol_ms, side="right")
+        for i in np.flatnonzero(~ok):
+            ok[i] = got[i] in set(tr[lo[i]:max(hi[i], lo[i] + 1)])
+    return float(ok.mean())
 
 
 def _closure_counts(store: ArtefactStore, rec: dict | None, truth: pd.DataFrame,
@@ -97,7 +111,7 @@ def evaluate(art: str | Path, keep_errors: bool = False) -> dict[str, list[dict[
     dict
         ``{"walks": [...], "floors": [...]}``; one walk entry per walk and method with
         building, floor, walk, method, n, error_p50_m, error_p90_m, room_accuracy,
-        closures_true, closures_false and seconds per stage. With ``keep_errors`` each
+        room_accuracy_door_tol, closures_true, closures_false and seconds per stage. With ``keep_errors`` each
         walk entry also holds ``errors``, the per-point errors (m, ndarray) behind its
         percentiles (not JSON-serialisable; for the report's CDFs).
     """
@@ -156,6 +170,8 @@ def evaluate(art: str | Path, keep_errors: bool = False) -> dict[str, list[dict[
                          "error_p90_m": float(np.percentile(err, 90)) if err.size else None,
                          "room_accuracy": _room_accuracy(est, truth, fps[(b, f)])
                          if kind == "dense" else None,
+                         "room_accuracy_door_tol": _room_accuracy(
+                             est, truth, fps[(b, f)], DOOR_TOL_MS) if kind == "dense" else None,
                          "seconds": seconds}
                 if keep_errors:
                     entry["errors"] = err

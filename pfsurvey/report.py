@@ -280,8 +280,11 @@ def write_report(art: str | Path) -> list[Path]:
                             + figure_html)
             errs = ", ".join(f"{e['method']} p50 {e['error_p50_m']:.2f} m / p90 {e['error_p90_m']:.2f} m"
                              for e in erows if e["error_p50_m"] is not None)
-            rooms = ", ".join(f"{e['method']} {e['room_accuracy']:.3f}" for e in erows
-                              if e.get("room_accuracy") is not None)
+            rooms = ", ".join(
+                f"{e['method']} {e['room_accuracy']:.3f}"
+                + (f" (±1.5 s {e['room_accuracy_door_tol']:.3f})"
+                   if e.get("room_accuracy_door_tol") is not None else "")
+                for e in erows if e.get("room_accuracy") is not None)
             status = " ".join(f"{s}:{r['status']}" for s, r in stages.items())
             warn_html = "<br>".join(html.escape(x) for x in warns) or "ok"
             cls = "warn" if warns else "good"

@@ -1,0 +1,44 @@
+"""Room accuracy in `pfsurvey.evaluate`: per step, and with the door-crossing tolerance."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pfsurvey.evaluate import DOOR_TOL_MS, _room_accuracy
+
+
+class _TwoRooms:
+    """Room "A" for x < 5 m, "B" for 5 <= x < 20 m, "C" beyond (never visited)."""
+
+    def room_of(self, x, y):
+        return np.where(x < 5.0, "A", np.where(x < 20.0, "B", "C")).astype(object)
+
+
+def _walk(shift_m=0.0, far_from=None):
+    t = np.arange(0, 10_001, 100, dtype=np.int64)  # 1 m/s along x, door at x = 5 m (t = 5 s)
+    truth = pd.DataFrame({"t_ms": t, "x_m": t / 1000.0, "y_m": 0.0,
+                          "room": np.where(t / 1000.0 < 5.0, "A", "B")})
+    x = t / 1000.0 + shift_m
+    if far_from is not None:
+        x = np.where(t >= far_from, 25.0, x)
+    return pd.DataFrame({"t_ms": t, "x_m": x, "y_m": 0.0}), truth
+
+
+def test_door_crossing_a_step_early_is_wrong_per_step_but_right_with_the_tolerance():
+    est, truth = _walk(shift_m=0.4)  # the estimate crosses the door 400 ms early
+    per_step = _room_accuracy(est, truth, _TwoRooms())
+    assert per_step == pytest.approx(1 - 4 / 101)
+    assert _room_accuracy(est, truth, _TwoRooms(), DOOR_TOL_MS) == 1.0
+
+
+def test_a_room_never_visited_stays_wrong_with_the_tolerance():
+    est, truth = _walk(far_from=9000)  # the last 11 points in room "C"
+    assert _room_accuracy(est, truth, _TwoRooms(), DOOR_TOL_MS) == pytest.approx(1 - 11 / 101)
+
+
+def test_no_rooms_no_figure():
+    est, truth = _walk()
+    assert _room_accuracy(est, truth.drop(columns="room"), _TwoRooms()) is None
+    assert _room_accuracy(est, truth, None, DOOR_TOL_MS) is None
