@@ -227,9 +227,9 @@ def start_worker_server(start_method: str) -> str:
     Returns
     -------
     str
-        The start method to use: ``spawn`` where the platform has no forkserver, or where
-        ``sys.path`` changed since this process started its server (forked workers would
-        not find modules on the new path).
+        The start method to use: ``spawn`` where the platform has no forkserver, where it
+        fails to start, or where ``sys.path`` changed since this process started its server
+        (forked workers would not find modules on the new path).
     """
     global _server_sys_path
     method = _worker_start_method(start_method)
@@ -247,7 +247,11 @@ def start_worker_server(start_method: str) -> str:
         if v is not None:
             os.environ.setdefault(k, str(v))
     multiprocessing.get_context("forkserver").set_forkserver_preload(FORKSERVER_PRELOAD)
-    forkserver.ensure_running()
+    try:
+        forkserver.ensure_running()
+    except OSError as exc:  # e.g. no room for its socket: workers can still be spawned
+        log.warning("forkserver did not start (%s); starting workers with spawn", exc)
+        return "spawn"
     _server_sys_path = list(sys.path)
     return method
 

@@ -61,3 +61,19 @@ def test_own_local_cluster_runs_a_plugin_stage_in_worker_processes(tiny_building
     assert all(isinstance(r["started"], float) for r in doc["tasks"])
     store_dirs = list((art / "cache" / "slowtoy").glob("*/*"))
     assert len(store_dirs) == sum(r["stage"] == "slowtoy" for r in res.records) == 2
+
+
+def test_a_forkserver_that_fails_to_start_falls_back_to_spawn(monkeypatch):
+    from multiprocessing import forkserver
+
+    from pfsurvey.pipeline import graph
+
+    def broken():
+        raise OSError("no space left for the forkserver socket")
+
+    monkeypatch.setattr(graph, "_server_sys_path", None)
+    monkeypatch.setattr(forkserver, "ensure_running", broken)
+    if graph._worker_start_method("forkserver") != "forkserver":
+        pytest.skip("no forkserver on this platform")
+    assert start_worker_server("forkserver") == "spawn"
+    assert graph._server_sys_path is None  # tried again next time
