@@ -62,12 +62,8 @@ def position_times(rows_t_ms: np.ndarray, lag_steps: float) -> np.ndarray:
     typical = float(np.median(gaps))
     nxt = np.append(np.minimum(gaps, typical), typical)
     out = t.copy()
+    # integer ms and lag < 1 keep the order: floor(ev[i] + lag * gap) < ev[i + 1]
     out[1:] = np.floor(ev + lag_steps * nxt).astype(np.int64)
-    # lag < 1 keeps the order (ev[i] + lag * gap < ev[i + 1]); ms flooring could tie
-    out[1:] = np.maximum.accumulate(np.maximum(out[1:], t[1:]))
-    dup = np.flatnonzero(np.diff(out) <= 0)
-    if dup.size:
-        out[dup + 1] = t[dup + 1]
     return out
 
 
