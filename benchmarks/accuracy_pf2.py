@@ -80,19 +80,6 @@ def _pool(errs):
 NEAR_MS = 500
 
 
-def _room_near(t_est, est_room, truth, tol_ms):
-    """(n,) bool: the estimated room is the true room at some truth time within tol_ms
-    (a door crossing a fraction of a second early or late is not a wrong room)."""
-    tt = truth["t_ms"].to_numpy()
-    tr = truth["room"].to_numpy(object).astype(str)
-    lo = np.searchsorted(tt, t_est - tol_ms, side="left")
-    hi = np.searchsorted(tt, t_est + tol_ms, side="right")
-    out = np.zeros(len(t_est), bool)
-    for i, (a, b) in enumerate(zip(lo, hi)):
-        out[i] = str(est_room[i]) in set(tr[max(a, 0):max(b, a + 1)])
-    return out
-
-
 def _episodes(est_room, true_room, steps):
     """Runs of consecutive rows in a wrong room: (first step, last step, true, estimated)."""
     wrong = np.array([str(a) != str(b) for a, b in zip(est_room, true_room)])
@@ -113,7 +100,7 @@ def _episodes(est_room, true_room, steps):
 def bench_sim(seeds, duration, workers, sets):
     from pfsurvey.closures.evaluate import count_true_false
     from pfsurvey.config import load_config
-    from pfsurvey.evaluate import CLOSURE_TRUE_M, evaluate, trajectory_errors
+    from pfsurvey.evaluate import CLOSURE_TRUE_M, evaluate, room_hits, trajectory_errors
     from pfsurvey.floorplan.model import Floorplan
     from pfsurvey.pipeline.graph import run_pipeline
     from pfsurvey.sim.build import simulate_building
@@ -148,15 +135,15 @@ def bench_sim(seeds, duration, workers, sets):
                     continue
                 est = e[m]
                 errs[m].append(trajectory_errors(est, truth, "dense"))
-                tt = truth["t_ms"].to_numpy()
-                idx = np.clip(np.searchsorted(tt, est["t_ms"].to_numpy()), 0, len(tt) - 1)
-                troom = truth["room"].to_numpy(object)[idx]
+                tt, te = truth["t_ms"].to_numpy(), est["t_ms"].to_numpy()
+                troom = truth["room"].to_numpy(object)[np.clip(np.searchsorted(tt, te), 0,
+                                                               len(tt) - 1)]
                 eroom = fp.room_of(est["x_m"].to_numpy(), est["y_m"].to_numpy())
-                ok = np.array([str(a) == str(b_) for a, b_ in zip(eroom, troom)])
+                ok = room_hits(te, eroom, truth)
                 rooms[m].append(ok)
                 row[m] = float(ok.mean())
-                near[m].append(_room_near(est["t_ms"].to_numpy(), eroom, truth, NEAR_MS))
-                near2[m].append(_room_near(est["t_ms"].to_numpy(), eroom, truth, 3 * NEAR_MS))
+                near[m].append(room_hits(te, eroom, truth, NEAR_MS))
+                near2[m].append(room_hits(te, eroom, truth, 3 * NEAR_MS))
                 if m in ("pf2", "pf1-fl"):
                     episodes[(f"{b}/{w}", m)] = _episodes(eroom, troom, est["step"].to_numpy())
             tr, fa = count_true_false(e.get("closures", pd.DataFrame()), truth, CLOSURE_TRUE_M) \

@@ -28,7 +28,7 @@ import pandas as pd
 from pfsurvey.io.building import read_walk_toml, walk_dir
 from pfsurvey.pipeline.store import ArtefactStore
 
-__all__ = ["evaluate", "trajectory_errors", "CLOSURE_TRUE_M", "DOOR_TOL_MS", "METHOD_TABLES"]
+__all__ = ["evaluate", "trajectory_errors", "room_hits", "CLOSURE_TRUE_M", "DOOR_TOL_MS", "METHOD_TABLES"]
 
 CLOSURE_TRUE_M = 1.5
 DOOR_TOL_MS = 1500
@@ -64,25 +64,37 @@ def trajectory_errors(est: pd.DataFrame, truth: pd.DataFrame, kind: str) -> np.n
     return np.hypot(ex - tx, ey - ty)
 
 
-def _room_accuracy(est: pd.DataFrame, truth: pd.DataFrame, fp,
-                   tol_ms: int = 0) -> float | None:
-    """Share of estimated points in the true room at their time (``tol_ms`` = 0), or in a
-    room the truth visits within ±tol_ms of it; None without rooms or floorplan."""
-    if "room" not in truth or fp is None or len(est) == 0:
-        return None
-    te = est["t_ms"].to_numpy()
+def room_hits(t_est: np.ndarray, est_room: np.ndarray, truth: pd.DataFrame,
+              tol_ms: int = 0) -> np.ndarray:
+    """(n,) bool: each estimated point's room is the true room at its time, or (``tol_ms``
+    > 0) a room the truth is in at some time within ±tol_ms of it.
+
+    Parameters
+    ----------
+    t_est : (n,) int64, ms
+    est_room : (n,) room names of the estimated points (floorplan lookup)
+    truth : DataFrame with t_ms and room
+    """
     tt = truth["t_ms"].to_numpy()
     tr = truth["room"].to_numpy(object).astype(str)
-    got = np.asarray(fp.room_of(est["x_m"].to_numpy(float), est["y_m"].to_numpy(float)),
-                     dtype=object).astype(str)
-    idx = np.clip(np.searchsorted(tt, te), 0, len(tt) - 1)
+    got = np.asarray(est_room, dtype=object).astype(str)
+    idx = np.clip(np.searchsorted(tt, t_est), 0, len(tt) - 1)
     ok = got == tr[idx]
     if tol_ms > 0:
-        lo = np.searchsorted(tt, te - tol_ms, side="left")
-        hi = np.searchsorted(tt, te + tol_ms, side="right")
+        lo = np.searchsorted(tt, t_est - tol_ms, side="left")
+        hi = np.searchsorted(tt, t_est + tol_ms, side="right")
         for i in np.flatnonzero(~ok):
             ok[i] = got[i] in set(tr[lo[i]:max(hi[i], lo[i] + 1)])
-    return float(ok.mean())
+    return ok
+
+
+def _room_accuracy(est: pd.DataFrame, truth: pd.DataFrame, fp,
+                   tol_ms: int = 0) -> float | None:
+    """Share of `room_hits`; None without rooms or floorplan."""
+    if "room" not in truth or fp is None or len(est) == 0:
+        return None
+    rooms = fp.room_of(est["x_m"].to_numpy(float), est["y_m"].to_numpy(float))
+    return float(room_hits(est["t_ms"].to_numpy(), rooms, truth, tol_ms).mean())
 
 
 def _closure_counts(store: ArtefactStore, rec: dict | None, truth: pd.DataFrame,
