@@ -50,6 +50,13 @@ def _simulate(bdir: Path, seed: int, floors: int, walks_per_floor: int, duration
                    check=True, capture_output=True)
 
 
+def _work_and_overhead(wall: float, res, workers: int) -> tuple[float, float]:
+    """Sum of the tasks' own elapsed times (s), and the scheduler overhead
+    (wall - work / workers) / (work / workers)."""
+    work = sum(r["elapsed_s"] for r in res.records)
+    return work, (wall - work / workers) / (work / workers)
+
+
 def speedup(walks: int, duration_s: float, seed: int, repeat: int = 2) -> None:
     _header(f"speed-up: {walks} simulated walks of {duration_s:.0f} s, all stages, "
             f"1 and 2 workers alternately, {repeat} rounds")
@@ -66,8 +73,7 @@ def speedup(walks: int, duration_s: float, seed: int, repeat: int = 2) -> None:
                 t0 = time.perf_counter()
                 res = run_pipeline([tmp / "B"], art, scheduler="distributed", workers=w)
                 walls[w].append(time.perf_counter() - t0)
-                work = sum(r["elapsed_s"] for r in res.records)
-                over = (walls[w][-1] - work / w) / (work / w)
+                work, over = _work_and_overhead(walls[w][-1], res, w)
                 print(f"- round {i + 1}, {w} worker(s): wall {walls[w][-1]:.1f} s, task work "
                       f"{work:.1f} s, {res.counts}, scheduler overhead {over:.1%} of the work "
                       f"per worker")
@@ -89,10 +95,9 @@ def overhead(walks: int, duration_s: float, seed: int, workers: int = 2) -> None
         t0 = time.perf_counter()
         res = run_pipeline([tmp / "B"], tmp / "A", scheduler="distributed", workers=workers)
         wall = time.perf_counter() - t0
-        work = sum(r["elapsed_s"] for r in res.records)
+        work, over = _work_and_overhead(wall, res, workers)
         print(f"- wall {wall:.1f} s, task work {work:.1f} s over {len(res.records)} tasks "
-              f"{res.counts}; overhead (wall - work/{workers}) / (work/{workers}) = "
-              f"{(wall - work / workers) / (work / workers):.1%}")
+              f"{res.counts}; overhead (wall - work/{workers}) / (work/{workers}) = {over:.1%}")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
