@@ -263,14 +263,15 @@ def _worker_env() -> dict[str, str]:
 
 def _run_distributed(todo: list[TaskSpec], settled: dict[str, dict], workers: int,
                      address: str | None, on_done: Callable[[dict], None],
-                     phases: dict[str, float], start_method: str = "forkserver"
+                     phases: dict[str, float], method: str | None = None
                      ) -> dict[str, dict]:
+    """Run on the scheduler at ``address``, or on an own LocalCluster whose workers start
+    with ``method`` (as resolved by `start_worker_server`; None: spawn)."""
     import dask
 
     if address:
         return _submit_all(todo, settled, workers, address, on_done, phases)
-    method = start_worker_server(start_method)
-    with dask.config.set({"distributed.worker.multiprocessing-method": method}):
+    with dask.config.set({"distributed.worker.multiprocessing-method": method or "spawn"}):
         return _submit_all(todo, settled, workers, None, on_done, phases)
 
 
@@ -354,8 +355,9 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
     if scheduler not in SCHEDULERS:
         raise ValueError(f"unknown scheduler {scheduler!r} (choose from {', '.join(SCHEDULERS)})")
     workers = workers or config.run.workers
-    if scheduler == "distributed" and not address:
-        start_worker_server(config.run.start_method)
+    # the forkserver's imports overlap planning; resolved once per run
+    method = (start_worker_server(config.run.start_method)
+              if scheduler == "distributed" and not address else None)
     art = Path(art)
     store = ArtefactStore(art)
     store.clean_temp()
@@ -374,8 +376,7 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
     t_exec = time.perf_counter()
     if todo:
         if scheduler == "distributed":
-            fresh = _run_distributed(todo, settled, workers, address, on_done, phases,
-                                     config.run.start_method)
+            fresh = _run_distributed(todo, settled, workers, address, on_done, phases, method)
         else:
             fresh = _run_local(todo, settled, scheduler, workers, on_done)
     else:
