@@ -355,22 +355,17 @@ def _alias_table(w):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def _propagate(rng, m, px, py, pth, pl, prob, alias, dtheta, sl, sdrift, sth, bxy,
-               bth):  # pragma: no cover
-    """Draw ``m`` ancestors (alias table) and move them one step; also their KLD bin keys.
+def _propagate(rng, m, off, px, py, pth, pl, prob, alias, dtheta, sl, sdrift, sth, bxy, bth,
+               out_x0, out_y0, out_x, out_y, out_th, out_l, out_par, out_keys,
+               out_w):  # pragma: no cover - compiled
+    """Draw ``m`` ancestors (alias table) and move them one step; writes candidates
+    ``off .. off + m - 1`` of the ``out_*`` batch arrays (start and end points, heading,
+    own length, parent, KLD bin key; weight 1).
 
     ``pl`` are the particles' own step lengths (all equal in the paper's model, where
     ``sdrift`` is 0 and no drift is drawn). Random numbers come from ``rng`` (a numpy
     Generator; numba draws the same streams)."""
     n = prob.size
-    anc = np.empty(m, np.int64)
-    x0 = np.empty(m)
-    y0 = np.empty(m)
-    x1 = np.empty(m)
-    y1 = np.empty(m)
-    th1 = np.empty(m)
-    l1 = np.empty(m)
-    keys = np.empty(m, np.int64)
     two_pi = 2.0 * math.pi
     for i in range(m):
         v = rng.random() * n
@@ -378,46 +373,156 @@ def _propagate(rng, m, px, py, pth, pl, prob, alias, dtheta, sl, sdrift, sth, bx
         if j >= n:
             j = n - 1
         a = j if v - j < prob[j] else alias[j]
-        anc[i] = a
         th = pth[a] + dtheta + sth * rng.standard_normal()
         la = pl[a]
         if sdrift > 0.0:
             la = la + sdrift * rng.standard_normal()
-        l1[i] = la
         ln = la + sl * rng.standard_normal()
-        x0[i] = px[a]
-        y0[i] = py[a]
         xx = px[a] + ln * math.cos(th)
         yy = py[a] + ln * math.sin(th)
-        x1[i] = xx
-        y1[i] = yy
-        th1[i] = th
-        keys[i] = _key(xx, yy, th % two_pi, bxy, bth)
-    return anc, x0, y0, x1, y1, th1, l1, keys
+        q = off + i
+        out_par[q] = a
+        out_x0[q] = px[a]
+        out_y0[q] = py[a]
+        out_x[q] = xx
+        out_y[q] = yy
+        out_th[q] = th
+        out_l[q] = la
+        out_w[q] = 1.0
+        out_keys[q] = _key(xx, yy, th % two_pi, bxy, bth)
 
 
 @numba.njit(cache=True, nogil=True)
-def _compact(x, y, th, w, parent, ln, chosen):  # pragma: no cover - compiled
+def _compact(x, y, th, w, parent, ln, chosen, ox, oy, oth, ow, op, ol, hx, hy, hth, hw, hpar,
+             hbase, pbase):  # pragma: no cover - compiled
+    """Keep candidates ``chosen``: the next working generation (``o*``, float64, weights
+    normalised, local parents) and its stored copy at ``h*[hbase:]`` (history dtype, parents
+    made global by adding ``pbase``; -1 stays -1)."""
     n = chosen.size
-    ol = np.empty(n)
-    ox = np.empty(n)
-    oy = np.empty(n)
-    oth = np.empty(n)
-    ow = np.empty(n)
-    op = np.empty(n, np.int64)
     tot = 0.0
     for q in range(n):
+        tot += w[chosen[q]]
+    for q in range(n):
         i = chosen[q]
+        t = (th[i] + math.pi) % (2.0 * math.pi) - math.pi
+        wq = w[i] / tot if tot > 0 else 1.0 / n
+        p = parent[i]
         ox[q] = x[i]
         oy[q] = y[i]
-        oth[q] = (th[i] + math.pi) % (2.0 * math.pi) - math.pi
-        ow[q] = w[i]
-        op[q] = parent[i]
+        oth[q] = t
+        ow[q] = wq
+        op[q] = p
         ol[q] = ln[i]
-        tot += w[i]
-    for q in range(n):
-        ow[q] = ow[q] / tot if tot > 0 else 1.0 / n
-    return ox, oy, oth, ow, op, ol
+        r = hbase + q
+        hx[r] = x[i]
+        hy[r] = y[i]
+        hth[r] = t
+        hw[r] = wq
+        hpar[r] = p + pbase if p >= 0 else -1
+
+
+_BATCH_KEYS = (("x", np.float64), ("y", np.float64), ("th", np.float64), ("ln", np.float64),
+               ("parent", np.int64), ("keys", np.int64), ("alive", np.bool_),
+               ("w", np.float64), ("x0", np.float64), ("y0", np.float64))
+_WORK_KEYS = (("x", np.float64), ("y", np.float64), ("th", np.float64), ("w", np.float64),
+              ("parent", np.int64), ("ln", np.float64))
+
+
+class _Arrays:
+    """Named 1-d buffers that grow (keeping their contents) and are reused across steps, so
+    that a 16k-particle step does not fault in fresh pages for every temporary."""
+
+    def __init__(self, spec, cap: int = 0):
+        self._spec = spec
+        self.cap = 0
+        for k, dt in spec:
+            setattr(self, k, np.empty(0, dt))
+        self.ensure(cap)
+
+    def ensure(self, n: int, keep: int = 0) -> None:
+        """Room for ``n`` entries; the first ``keep`` survive a reallocation."""
+        if n <= self.cap:
+            return
+        cap = max(int(n), int(1.5 * self.cap), 64)
+        for k, dt in self._spec:
+            new = np.empty(cap, dt)
+            if keep:
+                new[:keep] = getattr(self, k)[:keep]
+            setattr(self, k, new)
+        self.cap = cap
+
+
+class _Working:
+    """The current generation, float64 (local parents): views into a reused buffer."""
+
+    __slots__ = ("x", "y", "th", "w", "parent", "ln")
+
+    def __init__(self, buf: _Arrays, n: int):
+        for k in self.__slots__:
+            setattr(self, k, getattr(buf, k)[:n])
+
+
+class _HistoryStore:
+    """The flattened history under construction (see `ParticleHistory`): generations are
+    written in place into buffers sized for the whole walk, grown 1.5x when a generation
+    does not fit (a copy, rare)."""
+
+    def __init__(self, dtype, est: int):
+        self.dtype = np.dtype(dtype)
+        self.pdt = np.int32 if self.dtype == np.float32 else np.int64
+        self.buf = _Arrays([("x", self.dtype), ("y", self.dtype), ("th", self.dtype),
+                            ("w", self.dtype), ("parent", self.pdt)], est)
+        self.offsets = [0]
+        self.recovered: list[bool] = []
+        self.drawn: list[int] = []
+
+    def reserve(self, n: int) -> int:
+        """Make room for a generation of ``n``; returns its start index."""
+        end = self.offsets[-1]
+        if self.pdt == np.int32 and end + n >= 2**31:
+            raise OverflowError("particle history exceeds 2^31 particles with float32 storage;"
+                                " use float64 storage")
+        self.buf.ensure(end + n, keep=end)
+        return end
+
+    def finish(self, dtheta: np.ndarray, model: StepModel) -> ParticleHistory:
+        P = self.offsets[-1]
+        b = self.buf
+        return ParticleHistory(
+            x=b.x[:P], y=b.y[:P], theta=b.th[:P], w=b.w[:P], parent=b.parent[:P],
+            offsets=np.array(self.offsets, np.int64),
+            recovered=np.array(self.recovered, dtype=bool),
+            n_drawn=np.array(self.drawn, dtype=np.int64), dtheta=dtheta.copy(), model=model)
+
+
+def _draw_until(sample, batch: _Arrays, kld: KLDParams, table: np.ndarray, max_draws: int,
+                first_batch: int):
+    """Draw batches with ``sample(m, off)`` (writes candidates ``off .. off + m - 1`` of
+    ``batch``) until the KLD rule holds or ``max_draws`` samples were drawn.
+
+    Returns (indices of the kept candidates, samples consumed)."""
+    drawn = 0
+    m = max(16, int(first_batch))
+    while True:
+        batch.ensure(drawn + m, keep=drawn)
+        sample(m, drawn)
+        drawn += m
+        used, n, k, done = kld_truncate(batch.keys[:drawn], batch.alive[:drawn], kld.n_min,
+                                        kld.n_max, table)
+        if done or drawn >= max_draws:
+            return np.flatnonzero(batch.alive[:used]), used
+        # expected remaining need at the observed acceptance rate
+        rate = max(n / drawn, 1.0 / max_draws)
+        need = max(int(table[min(k, table.size - 1)]), kld.n_min) - n
+        m = int(min(max_draws - drawn, max(64, 1.2 * need / rate)))
+
+
+def _put(batch: _Arrays, off: int, d: dict[str, np.ndarray], kld: KLDParams) -> None:
+    """Write a sampler's dict of (m,) arrays into ``batch`` at ``off`` (+ the bin keys)."""
+    m = d["x"].size
+    for k in ("x", "y", "th", "ln", "parent", "alive", "w"):
+        getattr(batch, k)[off:off + m] = d[k]
+    batch.keys[off:off + m] = bin_keys(d["x"], d["y"], d["th"], kld.bin_xy_m, kld.bin_theta_rad)
 
 
 def _crossing_fn(floorplan):
@@ -425,54 +530,25 @@ def _crossing_fn(floorplan):
 
     A `pfsurvey.floorplan.model.Floorplan` is called through its njit kernel directly
     (``crosses_kernel(x0, y0, x1, y1, *fp.kernel_args(), out)``), skipping the
-    broadcasting wrapper; any other object through its ``crosses`` method."""
+    broadcasting wrapper, into a reused buffer (valid until the next call); any other object
+    through its ``crosses`` method."""
     kargs = getattr(floorplan, "kernel_args", None)
     if kargs is None:
         return floorplan.crosses
     from pfsurvey.floorplan.kernels import crosses_kernel
 
     args = tuple(kargs())
+    buf = [np.empty(0, np.bool_)]
 
     def f(x0, y0, x1, y1):
-        out = np.empty(x0.shape[0], np.bool_)
+        n = x0.shape[0]
+        if buf[0].size < n:
+            buf[0] = np.empty(max(n, int(1.5 * buf[0].size)), np.bool_)
+        out = buf[0][:n]
         crosses_kernel(x0, y0, x1, y1, *args, out)
         return out
 
     return f
-
-
-class _Gen:
-    __slots__ = ("x", "y", "th", "w", "parent", "recovered", "drawn", "ln")
-
-    def __init__(self, x, y, th, w, parent, recovered, drawn, ln=None):
-        self.x, self.y, self.th, self.w = x, y, th, w
-        self.parent, self.recovered, self.drawn = parent, recovered, drawn
-        self.ln = ln  # the particles' own step lengths (working generation only)
-
-
-def _draw_until(sample, kld: KLDParams, table: np.ndarray, max_draws: int, first_batch: int):
-    """Draw batches from ``sample(m) -> dict of (m,) arrays`` until the KLD rule holds or
-    ``max_draws`` samples were drawn.
-
-    Returns (indices of the kept candidates, concatenated batch dict, samples consumed)."""
-    batches: list[dict[str, np.ndarray]] = []
-    drawn = 0
-    m = max(16, int(first_batch))
-    while True:
-        batches.append(sample(m))
-        drawn += m
-        cat = batches[0] if len(batches) == 1 else {
-            k: np.concatenate([b[k] for b in batches]) for k in batches[0]}
-        keys = cat["keys"] if "keys" in cat else bin_keys(cat["x"], cat["y"], cat["th"],
-                                                          kld.bin_xy_m, kld.bin_theta_rad)
-        used, n, k, done = kld_truncate(keys, cat["alive"], kld.n_min, kld.n_max, table)
-        if done or drawn >= max_draws:
-            chosen = np.flatnonzero(cat["alive"][:used])
-            return chosen, cat, used
-        # expected remaining need at the observed acceptance rate
-        rate = max(n / drawn, 1.0 / max_draws)
-        need = max(int(table[min(k, table.size - 1)]), kld.n_min) - n
-        m = int(min(max_draws - drawn, max(64, 1.2 * need / rate)))
 
 
 def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
@@ -494,11 +570,12 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
     init : InitSpec
     recovery : RecoverySpec
     hook : StepHook, optional
-        Extra weighting (PF2).
+        Extra weighting (PF2). If it has a method ``active(t) -> bool``, ``weight`` is only
+        called on the steps where that is True (the others weigh 1). The arrays it is given
+        are only valid during the call (the filter reuses its buffers): keep copies.
     store_dtype : numpy dtype
         Dtype of the stored history. float32 (with int32 parents) more than halves PF2's
-        memory; older generations are narrowed as the filter goes, the working generation
-        stays float64.
+        memory; the working generation stays float64.
 
     Returns
     -------
@@ -510,7 +587,27 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
     if T == 0:
         raise ValueError("run_filter needs at least the start row")
     table = n_req_table(max(kld.n_max, 2), kld.epsilon, kld.delta)
-    gens: list[_Gen] = []
+    batch = _Arrays(_BATCH_KEYS)
+    work = [_Arrays(_WORK_KEYS), _Arrays(_WORK_KEYS)]  # two generations: previous and new
+    store: _HistoryStore | None = None
+
+    def keep(chosen: np.ndarray, recovered: bool, drawn: int) -> _Working:
+        nonlocal store
+        n = chosen.size
+        if store is None:  # sized for T generations like the first one
+            store = _HistoryStore(store_dtype, T * max(n, kld.n_min if T > 1 else n))
+        hbase = store.reserve(n)
+        pbase = store.offsets[-2] if len(store.offsets) > 1 else 0
+        wb = work[len(store.offsets) % 2]
+        wb.ensure(n)
+        hb = store.buf
+        _compact(batch.x, batch.y, batch.th, batch.w, batch.parent, batch.ln,
+                 chosen.astype(np.int64), wb.x, wb.y, wb.th, wb.w, wb.parent, wb.ln,
+                 hb.x, hb.y, hb.th, hb.w, hb.parent, hbase, pbase)
+        store.offsets.append(hbase + n)
+        store.recovered.append(recovered)
+        store.drawn.append(drawn)
+        return _Working(wb, n)
 
     # ---- generation 0: the start disc
     sx, sy = float(init.x_m), float(init.y_m)
@@ -532,15 +629,14 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
                 "w": np.ones(m), "ln": _draw_lengths(model, rng, m)}
 
     max_draws = recovery.draw_factor * kld.n_min
-    chosen, cat, drawn = _draw_until(sample_init, kld, table, max_draws, 2 * kld.n_min)
+    chosen, drawn = _draw_until(lambda m, o: _put(batch, o, sample_init(m), kld), batch, kld,
+                                table, max_draws, 2 * kld.n_min)
     rec0 = False
     if chosen.size == 0:
-        chosen, cat, drawn = _draw_until(lambda m: sample_init(m, False), kld, table,
-                                         max_draws, 2 * kld.n_min)
+        chosen, drawn = _draw_until(lambda m, o: _put(batch, o, sample_init(m, False), kld),
+                                    batch, kld, table, max_draws, 2 * kld.n_min)
         rec0 = True
-    store = np.dtype(store_dtype)
-    prev = _take(cat, chosen, rec0, drawn)
-    gens.append(_stored(prev, store))
+    prev = keep(chosen, rec0, drawn)
     if hook is not None:
         hook.accept(0, prev.parent, prev.x, prev.y, prev.th)
     accept_rate = max(chosen.size / max(drawn, 1), 0.05)
@@ -548,45 +644,48 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
     sl, sth = model.sigma_l_m, model.sigma_dtheta_rad
     sdrift = model.length_drift_m if model.length_sd_m > 0 else 0.0
     crosses = _crossing_fn(floorplan)
+    active = getattr(hook, "active", None) if hook is not None else None
     for t in range(1, T):
         prob, alias = _alias_table(prev.w)
         dth = float(dtheta[t])
+        weigh = hook is not None and (active is None or active(t))
 
-        def sample_step(m: int) -> dict[str, np.ndarray]:
-            anc, x0, y0, x1, y1, th1, l1, keys = _propagate(
-                rng, m, prev.x, prev.y, prev.th, prev.ln, prob, alias, dth, sl, sdrift, sth,
-                kld.bin_xy_m, kld.bin_theta_rad)
-            alive = ~crosses(x0, y0, x1, y1)
-            w = np.ones(m)
-            if hook is not None:
-                w = np.asarray(hook.weight(t, anc, x0, y0, x1, y1, th1), dtype=np.float64)
+        def sample_step(m: int, off: int) -> None:
+            b = batch
+            _propagate(rng, m, off, prev.x, prev.y, prev.th, prev.ln, prob, alias, dth, sl,
+                       sdrift, sth, kld.bin_xy_m, kld.bin_theta_rad, b.x0, b.y0, b.x, b.y, b.th,
+                       b.ln, b.parent, b.keys, b.w)
+            sl_ = slice(off, off + m)
+            x0, y0, x1, y1 = b.x0[sl_], b.y0[sl_], b.x[sl_], b.y[sl_]
+            alive = b.alive[sl_]
+            np.logical_not(crosses(x0, y0, x1, y1), out=alive)
+            if weigh:
+                w = np.asarray(hook.weight(t, b.parent[sl_], x0, y0, x1, y1, b.th[sl_]),
+                               dtype=np.float64)
+                b.w[sl_] = w
                 alive &= w > 0
-            return {"x": x1, "y": y1, "th": th1, "alive": alive, "parent": anc, "w": w,
-                    "keys": keys, "ln": l1}
 
         n_target = max(kld.n_min, prev.x.size)
         max_draws = recovery.draw_factor * n_target
         first = 1.15 * n_target / accept_rate + 16
-        chosen, cat, drawn = _draw_until(sample_step, kld, table, max_draws, first)
+        chosen, drawn = _draw_until(sample_step, batch, kld, table, max_draws, first)
         recovered = False
         if chosen.size == 0:
-            chosen, cat, drawn2 = _recover(prev, dth, model, recovery, floorplan, kld, table,
-                                           n_target, max_draws, rng, hook, t)
+            chosen, drawn2 = _recover(prev, dth, model, recovery, floorplan, kld, table,
+                                      n_target, max_draws, rng, hook, t, batch)
             drawn += drawn2
             recovered = True
             accept_rate = 0.5
         else:
             accept_rate = min(1.0, max(chosen.size / max(drawn, 1), 0.02))
-        g = _take(cat, chosen, recovered, drawn)
-        gens.append(_stored(g, store))
+        prev = keep(chosen, recovered, drawn)
         if hook is not None:
-            hook.accept(t, g.parent, g.x, g.y, g.th)
-        prev = g  # the working copy stays float64
-    return _flatten(gens, dtheta, model, store_dtype)
+            hook.accept(t, prev.parent, prev.x, prev.y, prev.th)
+    return store.finish(dtheta, model)
 
 
-def _recover(prev: _Gen, dth: float, model: StepModel, rs: RecoverySpec, floorplan,
-             kld: KLDParams, table, n_target, max_draws, rng, hook, t):
+def _recover(prev: _Working, dth: float, model: StepModel, rs: RecoverySpec, floorplan,
+             kld: KLDParams, table, n_target, max_draws, rng, hook, t, batch):
     cx = float(np.dot(prev.w, prev.x))
     cy = float(np.dot(prev.w, prev.y))
     cumw = np.cumsum(prev.w)
@@ -611,12 +710,13 @@ def _recover(prev: _Gen, dth: float, model: StepModel, rs: RecoverySpec, floorpl
             alive = np.ones(m, np.bool_)
         return {"x": x, "y": y, "th": th, "alive": alive, "parent": anc, "w": w, "ln": own}
 
-    chosen, cat, drawn = _draw_until(sample, kld, table, max_draws, 4 * n_target)
+    chosen, drawn = _draw_until(lambda m, o: _put(batch, o, sample(m), kld), batch, kld, table,
+                                max_draws, 4 * n_target)
     if chosen.size == 0:
-        chosen, cat, d2 = _draw_until(lambda m: sample(m, False), kld, table, max_draws,
-                                      n_target)
+        chosen, d2 = _draw_until(lambda m, o: _put(batch, o, sample(m, False), kld), batch,
+                                 kld, table, max_draws, n_target)
         drawn += d2
-    return chosen, cat, drawn
+    return chosen, drawn
 
 
 def _draw_lengths(model: StepModel, rng: np.random.Generator, m: int) -> np.ndarray:
@@ -625,43 +725,3 @@ def _draw_lengths(model: StepModel, rng: np.random.Generator, m: int) -> np.ndar
     if model.length_sd_m <= 0:
         return np.full(m, l0)
     return np.clip(l0 + model.length_sd_m * rng.standard_normal(m), 0.5 * l0, 1.5 * l0)
-
-
-def _take(cat: dict[str, np.ndarray], chosen: np.ndarray, recovered: bool, drawn: int) -> _Gen:
-    x, y, th, w, parent, ln = _compact(cat["x"], cat["y"], cat["th"], cat["w"], cat["parent"],
-                                       cat["ln"], chosen.astype(np.int64))
-    return _Gen(x, y, th, w, parent, recovered, drawn, ln)
-
-
-def _stored(g: _Gen, dtype: np.dtype) -> _Gen:
-    """The generation as kept in the history (float32 storage also narrows the parents)."""
-    if dtype == np.float64:
-        return g
-    pdt = np.int32 if dtype == np.float32 else np.int64
-    return _Gen(g.x.astype(dtype), g.y.astype(dtype), g.th.astype(dtype), g.w.astype(dtype),
-                g.parent.astype(pdt), g.recovered, g.drawn)
-
-
-def _flatten(gens: list[_Gen], dtheta: np.ndarray, model: StepModel,
-             store_dtype=np.float64) -> ParticleHistory:
-    counts = np.array([g.x.size for g in gens], dtype=np.int64)
-    offsets = np.zeros(counts.size + 1, dtype=np.int64)
-    offsets[1:] = np.cumsum(counts)
-
-    def cat(key, dtype):
-        out = np.concatenate([getattr(g, key) for g in gens]).astype(dtype, copy=False)
-        for g in gens:  # free the per-generation copies as we go (PF2's peak memory)
-            setattr(g, key, None)
-        return out
-
-    # local parent index -> global: add the previous generation's offset (gen 0 keeps -1)
-    pdt = np.int32 if (np.dtype(store_dtype) == np.float32 and offsets[-1] < 2**31) else np.int64
-    parent = cat("parent", pdt)
-    parent += np.repeat(np.concatenate([[0], offsets[:-2]]).astype(pdt), counts)
-    parent[: counts[0]] = -1
-    x, y, theta, w = (cat(k, store_dtype) for k in ("x", "y", "th", "w"))
-    return ParticleHistory(
-        x=x, y=y, theta=theta, w=w, parent=parent, offsets=offsets,
-        recovered=np.array([g.recovered for g in gens], dtype=bool),
-        n_drawn=np.array([g.drawn for g in gens], dtype=np.int64), dtheta=dtheta.copy(),
-        model=model)

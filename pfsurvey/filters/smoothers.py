@@ -119,20 +119,51 @@ def _prune(parent, offsets, w):  # pragma: no cover - compiled
     return mark
 
 
+@numba.njit(cache=True, nogil=True)
+def _marked_means(mark, offsets, w, x, y, th):  # pragma: no cover - compiled
+    """Per generation: unweighted mean of the marked particles (the last generation
+    weighted by ``w``) and their count. Any float dtype in, float64 out."""
+    T = offsets.size - 1
+    mx = np.full(T, np.nan)
+    my = np.full(T, np.nan)
+    mh = np.full(T, np.nan)
+    sup = np.zeros(T, np.int64)
+    for t in range(T):
+        sw = 0.0
+        sx = 0.0
+        sy = 0.0
+        sc = 0.0
+        ss = 0.0
+        last = t == T - 1
+        for i in range(offsets[t], offsets[t + 1]):
+            if not mark[i]:
+                continue
+            sup[t] += 1
+            wi = np.float64(w[i]) if last else 1.0
+            if wi == 0.0:
+                continue
+            sw += wi
+            sx += wi * x[i]
+            sy += wi * y[i]
+            sc += wi * math.cos(th[i])
+            ss += wi * math.sin(th[i])
+        if sw > 0:
+            mx[t] = sx / sw
+            my[t] = sy / sw
+            mh[t] = math.atan2(ss, sc)
+    return mx, my, mh, sup
+
+
 def prune_mask(hist: ParticleHistory) -> np.ndarray:
     """(P,) bool: particles with a descendant in the final generation (final ones: w > 0)."""
-    return _prune(hist.parent, hist.offsets, hist.w.astype(np.float64))
+    return _prune(hist.parent, hist.offsets, hist.w)
 
 
 def smooth_pruning(hist: ParticleHistory, params: SmootherParams = SmootherParams(),
                    floorplan=None, rng=None) -> SmoothedTrack:
     """The pruning smoother (see the module docstring)."""
     mark = prune_mask(hist)
-    wm = mark.astype(np.float64)
-    last = hist.generation(hist.n_steps - 1)
-    wm[last] *= hist.w[last]
-    x, y, h = _gen_means(hist.x, hist.y, hist.theta, wm, hist.offsets)
-    support = np.add.reduceat(mark.astype(np.int64), hist.offsets[:-1])
+    x, y, h, support = _marked_means(mark, hist.offsets, hist.w, hist.x, hist.y, hist.theta)
     return SmoothedTrack(x, y, h, support)
 
 
