@@ -354,19 +354,33 @@ def _alias_table(w):  # pragma: no cover - compiled
     return prob, alias
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _wrap_from(a, lo):  # pragma: no cover - compiled
+    """``a`` wrapped to [lo, lo + 2 pi): a few subtractions for headings a few turns away
+    (fmod costs ~10 ns a particle), fmod beyond."""
+    two_pi = 2.0 * math.pi
+    if abs(a) > 100.0:
+        return (a - lo) % two_pi + lo
+    while a >= lo + two_pi:
+        a -= two_pi
+    while a < lo:
+        a += two_pi
+    return a
+
+
 @numba.njit(cache=True, nogil=True)
-def _propagate(rng, m, off, px, py, pth, pl, prob, alias, dtheta, sl, sdrift, sth, bxy, bth,
-               out_x0, out_y0, out_x, out_y, out_th, out_l, out_par, out_keys,
-               out_w):  # pragma: no cover - compiled
+def _propagate(rng, m, off, px, py, pth, pl, prob, alias, dtheta, own, l0, sl, sdrift, sth, bxy,
+               bth, out_x0, out_y0, out_x, out_y, out_th, out_l, out_par,
+               out_keys):  # pragma: no cover - compiled
     """Draw ``m`` ancestors (alias table) and move them one step; writes candidates
     ``off .. off + m - 1`` of the ``out_*`` batch arrays (start and end points, heading,
-    own length, parent, KLD bin key; weight 1).
+    parent, KLD bin key and, with ``own``, the own length).
 
-    ``pl`` are the particles' own step lengths (all equal in the paper's model, where
-    ``sdrift`` is 0 and no drift is drawn). Random numbers come from ``rng`` (a numpy
-    Generator; numba draws the same streams)."""
+    ``own``: ``pl`` are the particles' own step lengths (random walk ``sdrift``); otherwise
+    every particle steps ``l0`` + noise (the paper's model; ``pl`` and ``out_l`` are not
+    touched). Random numbers come from ``rng`` (a numpy Generator; numba draws the same
+    streams)."""
     n = prob.size
-    two_pi = 2.0 * math.pi
     for i in range(m):
         v = rng.random() * n
         j = int(v)
@@ -374,9 +388,12 @@ def _propagate(rng, m, off, px, py, pth, pl, prob, alias, dtheta, sl, sdrift, st
             j = n - 1
         a = j if v - j < prob[j] else alias[j]
         th = pth[a] + dtheta + sth * rng.standard_normal()
-        la = pl[a]
-        if sdrift > 0.0:
-            la = la + sdrift * rng.standard_normal()
+        la = l0
+        if own:
+            la = pl[a]
+            if sdrift > 0.0:
+                la = la + sdrift * rng.standard_normal()
+            out_l[off + i] = la
         ln = la + sl * rng.standard_normal()
         xx = px[a] + ln * math.cos(th)
         yy = py[a] + ln * math.sin(th)
@@ -387,24 +404,24 @@ def _propagate(rng, m, off, px, py, pth, pl, prob, alias, dtheta, sl, sdrift, st
         out_x[q] = xx
         out_y[q] = yy
         out_th[q] = th
-        out_l[q] = la
-        out_w[q] = 1.0
-        out_keys[q] = _key(xx, yy, th % two_pi, bxy, bth)
+        out_keys[q] = _key(xx, yy, _wrap_from(th, 0.0), bxy, bth)
 
 
 @numba.njit(cache=True, nogil=True)
-def _compact(x, y, th, w, parent, ln, chosen, ox, oy, oth, ow, op, ol, hx, hy, hth, hw, hpar,
-             hbase, pbase):  # pragma: no cover - compiled
+def _compact(x, y, th, w, parent, ln, chosen, uniform, own, ox, oy, oth, ow, op, ol, hx, hy,
+             hth, hw, hpar, hbase, pbase):  # pragma: no cover - compiled
     """Keep candidates ``chosen``: the next working generation (``o*``, float64, weights
     normalised, local parents) and its stored copy at ``h*[hbase:]`` (history dtype, parents
-    made global by adding ``pbase``; -1 stays -1)."""
+    made global by adding ``pbase``; -1 stays -1). ``uniform``: every candidate weighs 1 (``w``
+    is not read); ``own``: copy the own lengths ``ln``."""
     n = chosen.size
     tot = 0.0
-    for q in range(n):
-        tot += w[chosen[q]]
+    if not uniform:
+        for q in range(n):
+            tot += w[chosen[q]]
     for q in range(n):
         i = chosen[q]
-        t = (th[i] + math.pi) % (2.0 * math.pi) - math.pi
+        t = _wrap_from(th[i], -math.pi)
         wq = w[i] / tot if tot > 0 else 1.0 / n
         p = parent[i]
         ox[q] = x[i]
@@ -412,7 +429,8 @@ def _compact(x, y, th, w, parent, ln, chosen, ox, oy, oth, ow, op, ol, hx, hy, h
         oth[q] = t
         ow[q] = wq
         op[q] = p
-        ol[q] = ln[i]
+        if own:
+            ol[q] = ln[i]
         r = hbase + q
         hx[r] = x[i]
         hy[r] = y[i]
@@ -484,6 +502,10 @@ class _HistoryStore:
                                 " use float64 storage")
         self.buf.ensure(end + n, keep=end)
         return end
+
+    def parents_and_offsets(self) -> tuple[np.ndarray, np.ndarray]:
+        """(global parent indices so far, (G + 1,) int64 offsets of the G kept generations)."""
+        return self.buf.parent, np.array(self.offsets, np.int64)
 
     def finish(self, dtheta: np.ndarray, model: StepModel) -> ParticleHistory:
         P = self.offsets[-1]
@@ -571,8 +593,11 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
     recovery : RecoverySpec
     hook : StepHook, optional
         Extra weighting (PF2). If it has a method ``active(t) -> bool``, ``weight`` is only
-        called on the steps where that is True (the others weigh 1). The arrays it is given
-        are only valid during the call (the filter reuses its buffers): keep copies.
+        called on the steps where that is True (the others weigh 1); if it has
+        ``bind_history(h)``, that is called before generation 0 with the history under
+        construction (``h.parents_and_offsets()``: global parents and offsets of the kept
+        generations). The arrays it is given are only valid during the call (the filter
+        reuses its buffers): keep copies.
     store_dtype : numpy dtype
         Dtype of the stored history. float32 (with int32 parents) more than halves PF2's
         memory; the working generation stays float64.
@@ -591,19 +616,24 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
     work = [_Arrays(_WORK_KEYS), _Arrays(_WORK_KEYS)]  # two generations: previous and new
     store: _HistoryStore | None = None
 
-    def keep(chosen: np.ndarray, recovered: bool, drawn: int) -> _Working:
+    own = model.length_sd_m > 0
+
+    def keep(chosen: np.ndarray, recovered: bool, drawn: int, uniform: bool = False
+             ) -> _Working:
         nonlocal store
         n = chosen.size
         if store is None:  # sized for T generations like the first one
             store = _HistoryStore(store_dtype, T * max(n, kld.n_min if T > 1 else n))
+            if hasattr(hook, "bind_history"):
+                hook.bind_history(store)
         hbase = store.reserve(n)
         pbase = store.offsets[-2] if len(store.offsets) > 1 else 0
         wb = work[len(store.offsets) % 2]
         wb.ensure(n)
         hb = store.buf
         _compact(batch.x, batch.y, batch.th, batch.w, batch.parent, batch.ln,
-                 chosen.astype(np.int64), wb.x, wb.y, wb.th, wb.w, wb.parent, wb.ln,
-                 hb.x, hb.y, hb.th, hb.w, hb.parent, hbase, pbase)
+                 chosen.astype(np.int64), uniform, own, wb.x, wb.y, wb.th, wb.w, wb.parent,
+                 wb.ln, hb.x, hb.y, hb.th, hb.w, hb.parent, hbase, pbase)
         store.offsets.append(hbase + n)
         store.recovered.append(recovered)
         store.drawn.append(drawn)
@@ -652,9 +682,9 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
 
         def sample_step(m: int, off: int) -> None:
             b = batch
-            _propagate(rng, m, off, prev.x, prev.y, prev.th, prev.ln, prob, alias, dth, sl,
-                       sdrift, sth, kld.bin_xy_m, kld.bin_theta_rad, b.x0, b.y0, b.x, b.y, b.th,
-                       b.ln, b.parent, b.keys, b.w)
+            _propagate(rng, m, off, prev.x, prev.y, prev.th, prev.ln, prob, alias, dth, own,
+                       model.step_length_m, sl, sdrift, sth, kld.bin_xy_m, kld.bin_theta_rad,
+                       b.x0, b.y0, b.x, b.y, b.th, b.ln, b.parent, b.keys)
             sl_ = slice(off, off + m)
             x0, y0, x1, y1 = b.x0[sl_], b.y0[sl_], b.x[sl_], b.y[sl_]
             alive = b.alive[sl_]
@@ -678,7 +708,7 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
             accept_rate = 0.5
         else:
             accept_rate = min(1.0, max(chosen.size / max(drawn, 1), 0.02))
-        prev = keep(chosen, recovered, drawn)
+        prev = keep(chosen, recovered, drawn, uniform=not (weigh or recovered))
         if hook is not None:
             hook.accept(t, prev.parent, prev.x, prev.y, prev.th)
     return store.finish(dtheta, model)

@@ -18,8 +18,9 @@ partner lies tens of metres from every particle (a false closure that passed val
 then leaves the cloud's relative weights unchanged instead of killing every particle and
 forcing a depletion recovery.
 
-Ancestor positions. Each generation's parent indices are kept (int32, local to the previous
-generation; ~4 bytes a particle) and positions only at partner steps. The ancestor of every
+Ancestor positions. The filter's own parent indices are used (`bind_history`; a hook used
+without a filter keeps its own int32 copy, ~4 bytes a particle) and positions are kept only at
+partner steps. The ancestor of every
 particle of generation ``t - 1`` at step ``s`` is found once per closure step by walking the
 tree back with duplicates merged at every level; the ancestor sets coalesce quickly (to about
 ``2 N / k`` distinct particles ``k`` steps back), so a trace costs about ``2 N ln(t - s)``
@@ -71,17 +72,19 @@ def _grow(buf, need):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def trace_ancestors(par, off, g, s, scratch):  # pragma: no cover - compiled
+def trace_ancestors(par, off, g, s, scratch, global_parents=False):  # pragma: no cover
     """Local index in generation ``s`` of every particle's ancestor in generation ``g``.
 
     Parameters
     ----------
-    par : (P,) int32
-        Parent of each stored particle, local to the previous generation.
+    par : (P,) int32 or int64
+        Parent of each stored particle, local to the previous generation (or a global index
+        with ``global_parents``, as in `pfsurvey.filters.pf.ParticleHistory`).
     off : (G + 1,) int64
         Generation ``k`` is ``par[off[k]:off[k + 1]]``.
     g, s : int, ``s <= g``
     scratch : (>= max generation size,) int64, all -1 (restored on return)
+    global_parents : bool
 
     Returns
     -------
@@ -103,8 +106,9 @@ def trace_ancestors(par, off, g, s, scratch):  # pragma: no cover - compiled
         nxt = np.empty(m, np.int64)
         nn = 0
         base = off[gen]
+        shift = off[gen - 1] if global_parents else 0
         for j in range(m):
-            p = par[base + cur[j]]
+            p = par[base + cur[j]] - shift
             if scratch[p] < 0:
                 scratch[p] = nn
                 nxt[nn] = p
@@ -204,12 +208,24 @@ class PF2Hook:
         self._par = np.empty(0, np.int32)
         self._off = [0]
         self._scratch = np.full(16, -1, np.int64)
+        self._hist = None  # the filter's history under construction (bind_history)
         self._anc_cache: tuple[int, dict[int, tuple[np.ndarray, np.ndarray]]] | None = None
         self.n_closure_steps = 0
         self.n_straight_steps = 0
         self._seen: set[int] = set()
 
     # -------------------------------------------------------------- StepHook protocol
+    def bind_history(self, hist) -> None:
+        """Use the filter's stored parents (``hist.parents_and_offsets()`` -> global parent
+        indices, generation offsets) instead of a copy of its own; `run_filter` calls this
+        before generation 0."""
+        self._hist = hist
+
+    def active(self, t: int) -> bool:
+        """Does step ``t`` carry a straight-line or closure weight?"""
+        return (self.straight is not None and 0 < t < self.straight.size
+                and bool(self.straight[t])) or t in self.closures
+
     def accept(self, t: int, parent: np.ndarray, x: np.ndarray, y: np.ndarray, theta) -> None:
         if not self.closures:
             return
@@ -217,11 +233,12 @@ class PF2Hook:
         if t != len(self._off) - 1:
             raise ValueError(f"PF2Hook.accept: generation {t} out of order")
         end = self._off[-1] + n
-        if end > self._par.size:
-            grown = np.empty(max(end, 2 * self._par.size, 1 << 16), np.int32)
-            grown[: self._off[-1]] = self._par[: self._off[-1]]
-            self._par = grown
-        self._par[self._off[-1]: end] = np.maximum(np.asarray(parent), 0)
+        if self._hist is None:
+            if end > self._par.size:
+                grown = np.empty(max(end, 2 * self._par.size, 1 << 16), np.int32)
+                grown[: self._off[-1]] = self._par[: self._off[-1]]
+                self._par = grown
+            self._par[self._off[-1]: end] = np.maximum(np.asarray(parent), 0)
         self._off.append(end)
         if n > self._scratch.size:
             self._scratch = np.full(2 * n, -1, np.int64)
@@ -264,11 +281,14 @@ class PF2Hook:
         if self._anc_cache is not None and self._anc_cache[0] == t:
             return self._anc_cache[1]
         g = len(self._off) - 2  # the last accepted generation, t - 1
-        off = np.asarray(self._off, np.int64)
+        if self._hist is None:
+            par, off = self._par, np.asarray(self._off, np.int64)
+        else:
+            par, off = self._hist.parents_and_offsets()
         out = {}
         for s in partners:
             s = int(s)
-            idx = trace_ancestors(self._par, off, g, s, self._scratch)
+            idx = trace_ancestors(par, off, g, s, self._scratch, self._hist is not None)
             px, py = self._pos[s]
             out[s] = (px[idx], py[idx])
         self._anc_cache = (t, out)
