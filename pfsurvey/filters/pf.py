@@ -440,10 +440,10 @@ def _compact(x, y, th, w, parent, ln, chosen, uniform, own, ox, oy, oth, ow, op,
 
 
 _BATCH_KEYS = (("x", np.float64), ("y", np.float64), ("th", np.float64), ("ln", np.float64),
-               ("parent", np.int64), ("keys", np.int64), ("alive", np.bool_),
+               ("parent", np.int32), ("keys", np.int64), ("alive", np.bool_),
                ("w", np.float64), ("x0", np.float64), ("y0", np.float64))
 _WORK_KEYS = (("x", np.float64), ("y", np.float64), ("th", np.float64), ("w", np.float64),
-              ("parent", np.int64), ("ln", np.float64))
+              ("parent", np.int32), ("ln", np.float64))
 
 
 class _Arrays:
@@ -632,7 +632,7 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
         wb.ensure(n)
         hb = store.buf
         _compact(batch.x, batch.y, batch.th, batch.w, batch.parent, batch.ln,
-                 chosen.astype(np.int64), uniform, own, wb.x, wb.y, wb.th, wb.w, wb.parent,
+                 np.asarray(chosen, np.int64), uniform, own, wb.x, wb.y, wb.th, wb.w, wb.parent,
                  wb.ln, hb.x, hb.y, hb.th, hb.w, hb.parent, hbase, pbase)
         store.offsets.append(hbase + n)
         store.recovered.append(recovered)
