@@ -1,6 +1,6 @@
 """PF2 speed and peak memory on a ~950-step walk (one core), and the whole chain steps -> pf2.
 
-    python benchmarks/bench_pf2.py [--seed 1] [--duration 630] [--repeat 3] [--n-max 16433 20000]
+    python benchmarks/bench_pf2.py [--seed 1] [--duration 630] [--repeat 3] [--n-max 32866 16433]
 
 Simulates one office walk (`pfsurvey.sim`, 100 Hz) and runs the pipeline up to ``closures``
 (sync scheduler, one core) to get its steps, straight-line steps and loop closures. Then:
@@ -109,7 +109,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--duration", type=float, default=630.0)
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--n-max", type=int, nargs="*", default=[16433, 20000])
+    ap.add_argument("--n-max", type=int, nargs="*", default=[32866, 16433])
     ap.add_argument("--child", nargs=4, metavar=("BDIR", "ART", "NMAX", "F32"))
     args = ap.parse_args()
     if args.child:

@@ -106,7 +106,7 @@ class PF2Config:
     kld_epsilon: float = 0.0109238
     n_min: int = 16433
     n_min_rule: str = "paper"
-    n_max: int = 16433
+    n_max: int = 32866
     sigma_l_frac: float = 0.5
     sigma_dtheta_deg: float = 0.5
     length_sd_frac: float = 0.0
