@@ -100,7 +100,8 @@ def _episodes(est_room, true_room, steps):
 def bench_sim(seeds, duration, workers, sets):
     from pfsurvey.closures.evaluate import count_true_false
     from pfsurvey.config import load_config
-    from pfsurvey.evaluate import CLOSURE_TRUE_M, evaluate, room_hits, trajectory_errors
+    from pfsurvey.evaluate import (CLOSURE_TRUE_M, evaluate, room_hits, trajectory_errors,
+                                   truth_rooms)
     from pfsurvey.floorplan.model import Floorplan
     from pfsurvey.pipeline.graph import run_pipeline
     from pfsurvey.sim.build import simulate_building
@@ -135,15 +136,14 @@ def bench_sim(seeds, duration, workers, sets):
                     continue
                 est = e[m]
                 errs[m].append(trajectory_errors(est, truth, "dense"))
-                tt, te = truth["t_ms"].to_numpy(), est["t_ms"].to_numpy()
-                troom = truth["room"].to_numpy(object)[np.clip(np.searchsorted(tt, te), 0,
-                                                               len(tt) - 1)]
+                te = est["t_ms"].to_numpy()
+                troom = truth_rooms(te, truth, fp)
                 eroom = fp.room_of(est["x_m"].to_numpy(), est["y_m"].to_numpy())
-                ok = room_hits(te, eroom, truth)
+                ok = room_hits(te, eroom, truth, fp=fp)
                 rooms[m].append(ok)
                 row[m] = float(ok.mean())
-                near[m].append(room_hits(te, eroom, truth, NEAR_MS))
-                near2[m].append(room_hits(te, eroom, truth, 3 * NEAR_MS))
+                near[m].append(room_hits(te, eroom, truth, NEAR_MS, fp))
+                near2[m].append(room_hits(te, eroom, truth, 3 * NEAR_MS, fp))
                 if m in ("pf2", "pf1-fl"):
                     episodes[(f"{b}/{w}", m)] = _episodes(eroom, troom, est["step"].to_numpy())
             tr, fa = count_true_false(e.get("closures", pd.DataFrame()), truth, CLOSURE_TRUE_M) \

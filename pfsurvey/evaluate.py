@@ -28,7 +28,8 @@ import pandas as pd
 from pfsurvey.io.building import read_walk_toml, walk_dir
 from pfsurvey.pipeline.store import ArtefactStore
 
-__all__ = ["evaluate", "trajectory_errors", "room_hits", "CLOSURE_TRUE_M", "DOOR_TOL_MS", "METHOD_TABLES"]
+__all__ = ["evaluate", "trajectory_errors", "room_hits", "truth_rooms", "CLOSURE_TRUE_M",
+           "DOOR_TOL_MS", "METHOD_TABLES"]
 
 CLOSURE_TRUE_M = 1.5
 DOOR_TOL_MS = 1500
@@ -64,22 +65,52 @@ def trajectory_errors(est: pd.DataFrame, truth: pd.DataFrame, kind: str) -> np.n
     return np.hypot(ex - tx, ey - ty)
 
 
+def truth_rooms(t: np.ndarray, truth: pd.DataFrame, fp=None) -> np.ndarray:
+    """(n,) str: the surveyor's room at times ``t`` (ms).
+
+    With a floorplan, the room holding the truth position interpolated at ``t`` (as
+    `trajectory_errors` compares positions); where that lies in no room (a chord across a
+    corner), and without a floorplan, the label of the truth sample nearest in time. Taking
+    the next sample instead would judge an estimate against the truth up to one sample
+    period later: at 10 Hz truth even the true positions at the step times scored 99.5-99.7 %
+    per step on simulated walks.
+    """
+    t = np.asarray(t, dtype=np.int64)
+    tt = truth["t_ms"].to_numpy()
+    tr = truth["room"].to_numpy(object).astype(str)
+    if len(tt) > 1:
+        j = np.clip(np.searchsorted(tt, t), 1, len(tt) - 1)
+        near = np.where(t - tt[j - 1] <= tt[j] - t, j - 1, j)
+    else:
+        near = np.zeros(t.size, np.int64)
+    out = tr[near]
+    if fp is not None and len(tt) > 1:
+        x, y = _interp_xy(tt, truth["x_m"].to_numpy(), truth["y_m"].to_numpy(), t)
+        room = np.asarray(fp.room_of(x, y), dtype=object)
+        have = np.array([r is not None for r in room], dtype=bool)
+        out = out.copy()
+        out[have] = room[have].astype(str)
+    return out
+
+
 def room_hits(t_est: np.ndarray, est_room: np.ndarray, truth: pd.DataFrame,
-              tol_ms: int = 0) -> np.ndarray:
-    """(n,) bool: each estimated point's room is the true room at its time, or (``tol_ms``
-    > 0) a room the truth is in at some time within ±tol_ms of it.
+              tol_ms: int = 0, fp=None) -> np.ndarray:
+    """(n,) bool: each estimated point's room is the true room at its time (`truth_rooms`),
+    or (``tol_ms`` > 0) a room the truth is in at some time within ±tol_ms of it.
 
     Parameters
     ----------
     t_est : (n,) int64, ms
     est_room : (n,) room names of the estimated points (floorplan lookup)
-    truth : DataFrame with t_ms and room
+    truth : DataFrame with t_ms and room (and x_m, y_m with ``fp``)
+    tol_ms : int, ms
+    fp : Floorplan, optional
+        Gives the true room at the exact time (see `truth_rooms`).
     """
     tt = truth["t_ms"].to_numpy()
     tr = truth["room"].to_numpy(object).astype(str)
     got = np.asarray(est_room, dtype=object).astype(str)
-    idx = np.clip(np.searchsorted(tt, t_est), 0, len(tt) - 1)
-    ok = got == tr[idx]
+    ok = got == truth_rooms(t_est, truth, fp)
     if tol_ms > 0:
         lo = np.searchsorted(tt, t_est - tol_ms, side="left")
         hi = np.searchsorted(tt, t_est + tol_ms, side="right")
@@ -94,7 +125,7 @@ def _room_accuracy(est: pd.DataFrame, truth: pd.DataFrame, fp,
     if "room" not in truth or fp is None or len(est) == 0:
         return None
     rooms = fp.room_of(est["x_m"].to_numpy(float), est["y_m"].to_numpy(float))
-    return float(room_hits(est["t_ms"].to_numpy(), rooms, truth, tol_ms).mean())
+    return float(room_hits(est["t_ms"].to_numpy(), rooms, truth, tol_ms, fp).mean())
 
 
 def _closure_counts(store: ArtefactStore, rec: dict | None, truth: pd.DataFrame,

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pfsurvey.evaluate import DOOR_TOL_MS, _room_accuracy
+from pfsurvey.evaluate import DOOR_TOL_MS, _room_accuracy, room_hits, truth_rooms
 
 
 class _TwoRooms:
@@ -42,3 +42,18 @@ def test_no_rooms_no_figure():
     est, truth = _walk()
     assert _room_accuracy(est, truth.drop(columns="room"), _TwoRooms()) is None
     assert _room_accuracy(est, truth, None, DOOR_TOL_MS) is None
+
+
+def test_true_positions_between_truth_samples_score_every_step():
+    # steps at times between the 10 Hz truth samples; the true position at those times is
+    # in room A just before the door (x = 4.97 m at t = 4970 ms), though the next truth
+    # sample (t = 5000 ms, x = 5.0 m) is already in room B
+    _, truth = _walk()
+    t = np.arange(70, 10_000, 100, dtype=np.int64)
+    x = t / 1000.0
+    rooms = _TwoRooms().room_of(x, 0 * x)
+    assert room_hits(t, rooms, truth, fp=_TwoRooms()).all()
+    assert room_hits(t, rooms, truth).sum() == t.size - 1  # sample labels only: 4970 ms
+    assert truth_rooms(np.array([4970]), truth, _TwoRooms()).tolist() == ["A"]
+    # without a floorplan: the nearest sample's label (4970 -> the 5000 ms sample, B)
+    assert truth_rooms(np.array([4970, 4930]), truth).tolist() == ["B", "A"]
