@@ -128,6 +128,8 @@ class PF2Config:
     cloud_snapshots: int = 4
     ablations: str = ""
     closure_outlier_weight: float = 0.05
+    step_length: str = "pf1"
+    step_length_min_steps: int = 200
 
 
 @dataclass(frozen=True)
@@ -214,8 +216,15 @@ def _section_types() -> dict[str, type]:
     return {f.name: f.default_factory for f in dataclasses.fields(Config)}  # type: ignore[misc]
 
 
+#: string keys with a fixed set of values: checked when the config is built
+CHOICES: dict[tuple[str, str], tuple[str, ...]] = {("pf2", "step_length"): ("pf1", "fixed")}
+
+
 def _coerce(section: str, key: str, value: Any, typ: Any) -> Any:
     where = f"{section}.{key}"
+    choices = CHOICES.get((section, key))
+    if choices is not None and value not in choices:
+        raise ConfigError(f"{where}: expected one of {', '.join(choices)}, got {value!r}")
     typ = {"float": float, "int": int, "str": str, "bool": bool}.get(typ, typ)
     if typ is bool:
         if not isinstance(value, bool):

@@ -24,8 +24,13 @@ Output tables:
     runs nightly over many walks; the benchmarks turn them on
     (``--set pf2.ablations="noclosures,nostraight"``).
 
+Step length (ours, ``step_length``): ``"pf1"`` moves the particles by the walk's own stride,
+the mean step of PF1's trajectory (`walk_step_length`; walks of at least
+``step_length_min_steps`` steps, shorter ones keep the fixed length), instead of the fixed
+``steps.step_length_m`` (``"fixed"``, the paper); the noise stays ``sigma_l_frac`` times it.
+
 Manifest notes: recoveries, closures (closure rows used), closure_steps and straight_steps
-(steps weighted), particles_mean.
+(steps weighted), particles_mean, step_length_m.
 """
 
 from __future__ import annotations
@@ -36,13 +41,17 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pandas as pd
 
-from pfsurvey.config import PF2Config
+from pfsurvey.config import CHOICES, PF2Config
 from pfsurvey.pipeline.context import StageContext
 from pfsurvey.pipeline.registry import stage
 
-__all__ = ["pf2", "run_pf2", "PF2Result", "parse_ablations", "ABLATIONS", "STAGE_VERSION"]
+__all__ = ["pf2", "run_pf2", "PF2Result", "parse_ablations", "walk_step_length", "ABLATIONS",
+           "STEP_LENGTHS", "STAGE_VERSION"]
 
-STAGE_VERSION = 1
+STAGE_VERSION = 2
+
+#: pf2.step_length choices (checked by `pfsurvey.config.load_config`)
+STEP_LENGTHS = CHOICES[("pf2", "step_length")]
 
 #: ablation name -> the config switches it turns off
 ABLATIONS = {"noclosures": {"use_closures": False}, "nostraight": {"use_straight": False}}
@@ -66,6 +75,31 @@ def parse_ablations(text: str) -> list[str]:
         raise ValueError(f"pf2.ablations: unknown ablation(s) {bad} "
                          f"(known: {', '.join(ABLATIONS)})")
     return names
+
+
+def walk_step_length(track: pd.DataFrame, fixed_m: float, min_steps: int = 200) -> float:
+    """The walk's stride (m) as PF1 recovered it: the mean distance between consecutive rows
+    of its trajectory, clipped to ``[0.5, 1.5] * fixed_m``; ``fixed_m`` for a trajectory of
+    fewer than ``min_steps`` rows or with non-finite positions.
+
+    Parameters
+    ----------
+    track : DataFrame with x_m, y_m (one row per step, in order), e.g. the ``pf1`` table
+    fixed_m : float, m
+        The configured step length (``steps.step_length_m``).
+    min_steps : int
+
+    Examples
+    --------
+    >>> walk_step_length(pd.DataFrame({"x_m": np.arange(300) * 0.65, "y_m": 0.0}), 0.75)
+    0.65
+    """
+    x = track["x_m"].to_numpy(np.float64)
+    y = track["y_m"].to_numpy(np.float64)
+    if x.size < max(int(min_steps), 2) or not (np.isfinite(x).all() and np.isfinite(y).all()):
+        return float(fixed_m)
+    mean = float(np.hypot(np.diff(x), np.diff(y)).mean())
+    return round(float(np.clip(mean, 0.5 * fixed_m, 1.5 * fixed_m)), 6)
 
 
 def run_pf2(steps: pd.DataFrame, floorplan, cfg: PF2Config, rng: np.random.Generator, *,
@@ -135,12 +169,15 @@ def _empty_ablations() -> pd.DataFrame:
 
 
 @stage("pf2", version=STAGE_VERSION, scope="walk",
-       inputs=("ingest", "steps", "straight", "?closures"), config="pf2")
+       inputs=("ingest", "steps", "pf1", "straight", "?closures"), config="pf2")
 def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
     """Run PF2 (and the configured ablations) on the walk's steps."""
     from pfsurvey.tasks.pf1 import cloud_table
 
     names = parse_ablations(cfg.ablations)
+    if cfg.step_length not in STEP_LENGTHS:
+        raise ValueError(f"pf2.step_length: {cfg.step_length!r} is not one of "
+                         f"{', '.join(STEP_LENGTHS)}")
     steps = ctx.read("steps")
     st = ctx.read("straight")
     straight = (steps[["step"]].merge(st[["step", "straight"]], on="step", how="left")
@@ -152,7 +189,11 @@ def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
         ctx.warn("no closures artefact (no magnetometer?): PF2 runs without loop closures")
     meta = ctx.walk_meta()
     fp = ctx.floorplan()
-    kw = dict(straight=straight, closures=closures, step_length_m=ctx.config.steps.step_length_m,
+    length = ctx.config.steps.step_length_m
+    if cfg.step_length == "pf1":
+        length = walk_step_length(ctx.read("pf1"), length, cfg.step_length_min_steps)
+    ctx.note("step_length_m", length)
+    kw = dict(straight=straight, closures=closures, step_length_m=length,
               x0=meta.start_x_m, y0=meta.start_y_m, heading0=meta.start_heading_rad)
     res = run_pf2(steps, fp, cfg, ctx.rng(cfg.seed), **kw)
     n_rec = int(res.history.recovered.sum())

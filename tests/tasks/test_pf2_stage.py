@@ -51,10 +51,37 @@ def test_pf2_stage_tables_and_publish(tiny_building, tmp_path):
     notes = _notes(art, rec)
     assert notes["recoveries"] == 0
     assert notes["straight_steps"] >= 20  # a straight walk: most steps are straight
+    assert notes["step_length_m"] == 0.75  # under step_length_min_steps: the fixed length
     assert "warnings" not in notes
     traj = read_table(published_path(art, "trajectories", "tiny", "F1", "w1"))
     assert list(traj.columns) == ["t_ms", "x_m", "y_m", "heading_rad"]
     assert np.allclose(traj["x_m"], pf2["x_m"])  # pf2 supersedes pf1
+
+
+def test_walk_step_length_from_the_pf1_track():
+    import pandas as pd
+
+    from pfsurvey.tasks.pf2 import walk_step_length
+
+    x = np.cumsum(np.full(400, 0.62))
+    track = pd.DataFrame({"x_m": x, "y_m": 3.0 + 0.0 * x})
+    assert walk_step_length(track, 0.75) == 0.62
+    assert walk_step_length(track.iloc[:150], 0.75) == 0.75  # too short to tell
+    assert walk_step_length(track.iloc[:150], 0.75, min_steps=100) == 0.62
+    assert walk_step_length(track.assign(x_m=x * 0.1), 0.75) == 0.375  # clipped at 0.5 l
+    assert walk_step_length(track.assign(x_m=x * 3.0), 0.75) == 1.125  # and at 1.5 l
+    bad = track.copy()
+    bad.loc[7, "y_m"] = np.nan
+    assert walk_step_length(bad, 0.75) == 0.75
+
+
+def test_step_length_choice_is_checked():
+    import pytest
+
+    from pfsurvey.config import ConfigError
+
+    with pytest.raises(ConfigError, match="pf2.step_length"):
+        load_config(sets=["pf2.step_length=pdr"])
 
 
 def test_pf2_runs_without_closures_when_no_magnetometer(tmp_path):
@@ -72,10 +99,11 @@ def test_pf2_runs_without_closures_when_no_magnetometer(tmp_path):
     assert len(_table(art, rec, "pf2")) == len(_table(art, _rec(res, "steps", "w1"), "steps"))
 
 
-def test_position_lag_and_own_step_length_beat_the_papers_motion_model(tmp_path):
-    """A simulated 5-minute office walk (a seed nothing was tuned on), scored against the
-    dense truth: PF2 as the paper (positions at the detection times, i.i.d. length noise),
-    with the default step-time lag, and with the lag and a per-particle step length."""
+def test_position_lag_and_walk_stride_beat_the_papers_motion_model(tmp_path):
+    """A simulated 5-minute office walk (a seed nothing was tuned on; the surveyor's stride
+    is 0.68 m), scored against the dense truth: PF2 as the paper (positions at the detection
+    times, the fixed 0.75 m step), with the step-time lag, with the lag and the walk's own
+    stride from PF1 (the default), and with the lag and a per-particle step length."""
     from pfsurvey.evaluate import trajectory_errors
     from pfsurvey.sim.build import simulate_building
 
@@ -83,16 +111,18 @@ def test_position_lag_and_own_step_length_beat_the_papers_motion_model(tmp_path)
     simulate_building(bdir, 31, floors=1, walks_per_floor=1, duration_s=300, layout="office")
     walk = next(p.name for p in (bdir / "walks").iterdir())
     truth = read_table(bdir / "walks" / walk / "truth.parquet")
-    filt: list[str] = []  # the default particle count: at 4000 the paper's model gets lost
-    paper = ["steps.position_lag_steps=0.0", "pf2.length_sd_frac=0.0"]
-    out = {}
-    for name, sets in (("paper", filt + paper), ("lag", filt),
-                       ("own", filt + ["pf2.length_sd_frac=0.15"])):
+    fixed = ["pf2.step_length=fixed"]
+    variants = (("paper", fixed + ["steps.position_lag_steps=0.0"]), ("lag", fixed),
+                ("stride", []), ("own", fixed + ["pf2.length_sd_frac=0.15"]))
+    out, notes = {}, {}
+    for name, sets in variants:
         art = tmp_path / name
         res = run_pipeline([bdir], art, config=load_config(sets=sets), scheduler="sync",
                            stages=["pf2"])
         assert res.ok, res.failed
-        est = _table(art, _rec(res, "pf2", walk), "pf2")
+        rec = _rec(res, "pf2", walk)
+        notes[name] = _notes(art, rec)
+        est = _table(art, rec, "pf2")
         err = trajectory_errors(est, truth, "dense")
         # signed along-track error: + when the estimate runs ahead of the surveyor
         tt, te = truth["t_ms"].to_numpy(), est["t_ms"].to_numpy()
@@ -104,9 +134,12 @@ def test_position_lag_and_own_step_length_beat_the_papers_motion_model(tmp_path)
         ay = est["y_m"].to_numpy() - np.interp(te, tt, truth["y_m"])
         along = (ax * vx + ay * vy)[mv] / v[mv]
         out[name] = (np.percentile(err, 50), np.percentile(err, 90), along.mean())
-    (q50, q90, qbias), (_, _, bias), (o50, o90, obias) = out["paper"], out["lag"], out["own"]
+    assert notes["lag"]["step_length_m"] == 0.75
+    assert abs(notes["stride"]["step_length_m"] - 0.68) < 0.05  # PF1's mean step
+    (q50, q90, qbias), (l50, l90, lbias) = out["paper"], out["lag"]
+    (s50, s90, sbias), (o50, o90, obias) = out["stride"], out["own"]
     assert qbias > 0.15  # the paper's model runs ahead: positions stamped at the heel strike
-    assert abs(bias) < 0.5 * qbias and abs(obias) < 0.5 * qbias
-    # the lag alone moves the median little (0.82 -> 0.78 m here); a particle's own step
-    # length on top of it is what tightens the track
+    assert max(abs(lbias), abs(sbias), abs(obias)) < 0.5 * qbias
+    # the walk's stride and, more so, a particle's own step length tighten the track
+    assert s50 < 0.9 * l50 and s90 < 0.9 * l90
     assert o50 < 0.8 * q50 and o90 < 0.8 * q90
