@@ -535,8 +535,8 @@ def _draw_until(sample, batch: _Arrays, kld: KLDParams, table: np.ndarray, max_d
             return np.flatnonzero(batch.alive[:used]), used
         # expected remaining need at the observed acceptance rate
         rate = max(n / drawn, 1.0 / max_draws)
-        need = max(int(table[min(k, table.size - 1)]), kld.n_min) - n
-        m = int(min(max_draws - drawn, max(64, 1.2 * need / rate)))
+        need = min(max(int(table[min(k, table.size - 1)]), kld.n_min), kld.n_max) - n
+        m = int(min(max_draws - drawn, max(64, 1.1 * need / rate)))
 
 
 def _put(batch: _Arrays, off: int, d: dict[str, np.ndarray], kld: KLDParams) -> None:
@@ -697,7 +697,7 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
 
         n_target = max(kld.n_min, prev.x.size)
         max_draws = recovery.draw_factor * n_target
-        first = 1.15 * n_target / accept_rate + 16
+        first = 1.03 * n_target / accept_rate + 64
         chosen, drawn = _draw_until(sample_step, batch, kld, table, max_draws, first)
         recovered = False
         if chosen.size == 0:
