@@ -103,7 +103,8 @@ def test_position_lag_and_walk_stride_beat_the_papers_motion_model(tmp_path):
     """A simulated 5-minute office walk (a seed nothing was tuned on; the surveyor's stride
     is 0.68 m), scored against the dense truth: PF2 as the paper (positions at the detection
     times, the fixed 0.75 m step), with the step-time lag, with the lag and the walk's own
-    stride from PF1 (the default), and with the lag and a per-particle step length."""
+    stride from PF1 (the default), and with the lag and a per-particle step length. The lag
+    and stride variants pool three filter seeds (one run's p90 on a short walk is noisy)."""
     from pfsurvey.evaluate import trajectory_errors
     from pfsurvey.sim.build import simulate_building
 
@@ -112,30 +113,36 @@ def test_position_lag_and_walk_stride_beat_the_papers_motion_model(tmp_path):
     walk = next(p.name for p in (bdir / "walks").iterdir())
     truth = read_table(bdir / "walks" / walk / "truth.parquet")
     fixed = ["pf2.step_length=fixed"]
-    variants = (("paper", fixed + ["steps.position_lag_steps=0.0"]), ("lag", fixed),
-                ("stride", []), ("own", fixed + ["pf2.length_sd_frac=0.15"]))
-    out, notes = {}, {}
-    for name, sets in variants:
-        art = tmp_path / name
-        res = run_pipeline([bdir], art, config=load_config(sets=sets), scheduler="sync",
-                           stages=["pf2"])
-        assert res.ok, res.failed
-        rec = _rec(res, "pf2", walk)
-        notes[name] = _notes(art, rec)
-        est = _table(art, rec, "pf2")
-        err = trajectory_errors(est, truth, "dense")
-        # signed along-track error: + when the estimate runs ahead of the surveyor
-        tt, te = truth["t_ms"].to_numpy(), est["t_ms"].to_numpy()
-        vx = np.interp(te + 200, tt, truth["x_m"]) - np.interp(te - 200, tt, truth["x_m"])
-        vy = np.interp(te + 200, tt, truth["y_m"]) - np.interp(te - 200, tt, truth["y_m"])
-        v = np.hypot(vx, vy)
-        mv = v > 0.2
-        ax = est["x_m"].to_numpy() - np.interp(te, tt, truth["x_m"])
-        ay = est["y_m"].to_numpy() - np.interp(te, tt, truth["y_m"])
-        along = (ax * vx + ay * vy)[mv] / v[mv]
-        out[name] = (np.percentile(err, 50), np.percentile(err, 90), along.mean())
-    assert notes["lag"]["step_length_m"] == 0.75
-    assert abs(notes["stride"]["step_length_m"] - 0.68) < 0.05  # PF1's mean step
+    seeds = [f"pf2.seed={k}" for k in (1, 2, 3)]
+    variants = {"paper": [fixed + ["steps.position_lag_steps=0.0"]],
+                "lag": [fixed + [k] for k in seeds], "stride": [[k] for k in seeds],
+                "own": [fixed + ["pf2.length_sd_frac=0.15"]]}
+    art = tmp_path / "art"  # one store: the variants share their upstream stages
+    out, lengths = {}, {}
+    for name, runs in variants.items():
+        errs, along = [], []
+        for sets in runs:
+            res = run_pipeline([bdir], art, config=load_config(sets=sets), scheduler="sync",
+                               stages=["pf2"])
+            assert res.ok, res.failed
+            rec = _rec(res, "pf2", walk)
+            lengths[name] = _notes(art, rec)["step_length_m"]
+            est = _table(art, rec, "pf2")
+            errs.append(trajectory_errors(est, truth, "dense"))
+            # signed along-track error: + when the estimate runs ahead of the surveyor
+            tt, te = truth["t_ms"].to_numpy(), est["t_ms"].to_numpy()
+            vx = np.interp(te + 200, tt, truth["x_m"]) - np.interp(te - 200, tt, truth["x_m"])
+            vy = np.interp(te + 200, tt, truth["y_m"]) - np.interp(te - 200, tt, truth["y_m"])
+            v = np.hypot(vx, vy)
+            mv = v > 0.2
+            ax = est["x_m"].to_numpy() - np.interp(te, tt, truth["x_m"])
+            ay = est["y_m"].to_numpy() - np.interp(te, tt, truth["y_m"])
+            along.append((ax * vx + ay * vy)[mv] / v[mv])
+        err = np.concatenate(errs)
+        out[name] = (np.percentile(err, 50), np.percentile(err, 90),
+                     np.concatenate(along).mean())
+    assert lengths["lag"] == 0.75
+    assert abs(lengths["stride"] - 0.68) < 0.05  # PF1's mean step
     (q50, q90, qbias), (l50, l90, lbias) = out["paper"], out["lag"]
     (s50, s90, sbias), (o50, o90, obias) = out["stride"], out["own"]
     assert qbias > 0.15  # the paper's model runs ahead: positions stamped at the heel strike
