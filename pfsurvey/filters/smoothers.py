@@ -44,7 +44,7 @@ from typing import Callable
 import numba
 import numpy as np
 
-from pfsurvey.filters.pf import ParticleHistory, _gen_means
+from pfsurvey.filters.pf import ParticleHistory
 
 __all__ = ["SmootherParams", "SmoothedTrack", "SMOOTHERS", "smooth", "prune_mask",
            "smooth_none", "smooth_pruning", "smooth_fixed_lag", "smooth_ffbsi", "smooth_ffbsm"]
