@@ -285,34 +285,44 @@ def _trace(parent, idx, steps_back):  # pragma: no cover - compiled
     return out
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _mean_range(x, y, th, w, lo, hi, mark, use_mark, use_w):  # pragma: no cover - compiled
+    """Mean x, y (m) and circular-mean heading (rad) of particles ``lo .. hi - 1``: weighted by
+    ``w`` (``use_w``) or not, only the ``mark``ed ones (``use_mark``); NaNs when no weight.
+    Also the count of particles taken (marked ones, zero weights included)."""
+    n = 0
+    sw = 0.0
+    sx = 0.0
+    sy = 0.0
+    sc = 0.0
+    ss = 0.0
+    for i in range(lo, hi):
+        if use_mark and not mark[i]:
+            continue
+        n += 1
+        wi = np.float64(w[i]) if use_w else 1.0
+        if wi == 0.0:
+            continue
+        sw += wi
+        sx += wi * x[i]
+        sy += wi * y[i]
+        sc += wi * math.cos(th[i])
+        ss += wi * math.sin(th[i])
+    if sw > 0:
+        return sx / sw, sy / sw, math.atan2(ss, sc), n
+    return np.nan, np.nan, np.nan, n
+
+
 @numba.njit(cache=True, nogil=True)
 def _gen_means(x, y, th, w, offsets):  # pragma: no cover - compiled
     T = offsets.size - 1
     mx = np.empty(T)
     my = np.empty(T)
     mh = np.empty(T)
+    none = np.zeros(0, np.bool_)
     for t in range(T):
-        sw = 0.0
-        sx = 0.0
-        sy = 0.0
-        sc = 0.0
-        ss = 0.0
-        for i in range(offsets[t], offsets[t + 1]):
-            if w[i] == 0.0:
-                continue
-            sw += w[i]
-            sx += w[i] * x[i]
-            sy += w[i] * y[i]
-            sc += w[i] * math.cos(th[i])
-            ss += w[i] * math.sin(th[i])
-        if sw > 0:
-            mx[t] = sx / sw
-            my[t] = sy / sw
-            mh[t] = math.atan2(ss, sc)
-        else:
-            mx[t] = np.nan
-            my[t] = np.nan
-            mh[t] = np.nan
+        mx[t], my[t], mh[t], _ = _mean_range(x, y, th, w, offsets[t], offsets[t + 1], none,
+                                             False, True)
     return mx, my, mh
 
 
@@ -672,7 +682,7 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
     accept_rate = max(chosen.size / max(drawn, 1), 0.05)
 
     sl, sth = model.sigma_l_m, model.sigma_dtheta_rad
-    sdrift = model.length_drift_m if model.length_sd_m > 0 else 0.0
+    sdrift = model.length_drift_m  # used by _propagate with own lengths only
     crosses = _crossing_fn(floorplan)
     active = getattr(hook, "active", None) if hook is not None else None
     for t in range(1, T):

@@ -44,7 +44,7 @@ from typing import Callable
 import numba
 import numpy as np
 
-from pfsurvey.filters.pf import ParticleHistory
+from pfsurvey.filters.pf import ParticleHistory, _mean_range
 
 __all__ = ["SmootherParams", "SmoothedTrack", "SMOOTHERS", "smooth", "prune_mask",
            "smooth_none", "smooth_pruning", "smooth_fixed_lag", "smooth_ffbsi", "smooth_ffbsm"]
@@ -124,33 +124,13 @@ def _marked_means(mark, offsets, w, x, y, th):  # pragma: no cover - compiled
     """Per generation: unweighted mean of the marked particles (the last generation
     weighted by ``w``) and their count. Any float dtype in, float64 out."""
     T = offsets.size - 1
-    mx = np.full(T, np.nan)
-    my = np.full(T, np.nan)
-    mh = np.full(T, np.nan)
-    sup = np.zeros(T, np.int64)
+    mx = np.empty(T)
+    my = np.empty(T)
+    mh = np.empty(T)
+    sup = np.empty(T, np.int64)
     for t in range(T):
-        sw = 0.0
-        sx = 0.0
-        sy = 0.0
-        sc = 0.0
-        ss = 0.0
-        last = t == T - 1
-        for i in range(offsets[t], offsets[t + 1]):
-            if not mark[i]:
-                continue
-            sup[t] += 1
-            wi = np.float64(w[i]) if last else 1.0
-            if wi == 0.0:
-                continue
-            sw += wi
-            sx += wi * x[i]
-            sy += wi * y[i]
-            sc += wi * math.cos(th[i])
-            ss += wi * math.sin(th[i])
-        if sw > 0:
-            mx[t] = sx / sw
-            my[t] = sy / sw
-            mh[t] = math.atan2(ss, sc)
+        mx[t], my[t], mh[t], sup[t] = _mean_range(x, y, th, w, offsets[t], offsets[t + 1],
+                                                  mark, True, t == T - 1)
     return mx, my, mh, sup
 
 
