@@ -223,8 +223,10 @@ class PF2Hook:
 
     def active(self, t: int) -> bool:
         """Does step ``t`` carry a straight-line or closure weight?"""
-        return (self.straight is not None and 0 < t < self.straight.size
-                and bool(self.straight[t])) or t in self.closures
+        return self._is_straight(t) or t in self.closures
+
+    def _is_straight(self, t: int) -> bool:
+        return self.straight is not None and 0 < t < self.straight.size and bool(self.straight[t])
 
     def accept(self, t: int, parent: np.ndarray, x: np.ndarray, y: np.ndarray, theta) -> None:
         if not self.closures:
@@ -251,7 +253,7 @@ class PF2Hook:
     def weight(self, t: int, parent: np.ndarray, x0: np.ndarray, y0: np.ndarray,
                x: np.ndarray, y: np.ndarray, theta: np.ndarray) -> np.ndarray:
         m = np.asarray(x).size
-        is_straight = self.straight is not None and 0 < t < self.straight.size and self.straight[t]
+        is_straight = self._is_straight(t)
         partners = self.closures.get(t)
         if not is_straight and partners is None:
             return np.ones(m)
