@@ -45,6 +45,11 @@ class StepsConfig:
     rest_accel_std_ms2: float = 0.3
     rest_min_s: float = 1.0
     position_lag_steps: float = 0.5
+    heading_source: str = "auto"
+    compass_sigma_floor_deg: float = 10.0
+    compass_max_field_dev: float = 0.15
+    compass_min_usable_share: float = 0.3
+    compass_max_spread_deg: float = 30.0
 
 
 @dataclass(frozen=True)
@@ -63,6 +68,7 @@ class PF1Config:
     n_max: int = 100000
     init_radius_m: float = 1.0
     init_heading_sigma_deg: float = 10.0
+    init_uniform_share: float = 0.1
     smoother: str = "pruning"
     fl_lag_steps: int = 20
     ffbsi_trajectories: int = 100
@@ -118,6 +124,7 @@ class PF2Config:
     use_closures: bool = True
     init_radius_m: float = 1.0
     init_heading_sigma_deg: float = 10.0
+    init_uniform_share: float = 0.1
     smoother: str = "pruning"
     recovery_radius_m: float = 3.0
     recovery_noise_factor: float = 3.0
@@ -217,7 +224,10 @@ def _section_types() -> dict[str, type]:
 
 
 #: string keys with a fixed set of values: checked when the config is built
-CHOICES: dict[tuple[str, str], tuple[str, ...]] = {("pf2", "step_length"): ("pf1", "fixed")}
+CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
+    ("pf2", "step_length"): ("pf1", "fixed"),
+    ("steps", "heading_source"): ("auto", "rotvec", "compass", "none"),
+}
 
 
 def _coerce(section: str, key: str, value: Any, typ: Any) -> Any:

@@ -146,6 +146,25 @@ def _closure_counts(store: ArtefactStore, rec: dict | None, truth: pd.DataFrame,
     return out
 
 
+def walk_info(stages: dict[str, dict]) -> dict[str, Any]:
+    """A walk's heading source and quality verdict from its stages' manifest notes.
+
+    ``stages`` maps a stage name to its run record with a ``manifest`` (as `evaluate`
+    builds them). Returns heading_source, heading_start_deg, heading_sigma_deg,
+    heading_usable_share (steps), quality and quality_reasons (pf2); None where absent.
+    """
+    def notes(stage):
+        rec = stages.get(stage)
+        return rec["manifest"].notes if rec is not None and rec.get("manifest") else {}
+
+    st, p2 = notes("steps"), notes("pf2")
+    return {"heading_source": st.get("heading_source"),
+            "heading_start_deg": st.get("heading_start_deg"),
+            "heading_sigma_deg": st.get("heading_sigma_deg"),
+            "heading_usable_share": st.get("heading_usable_share"),
+            "quality": p2.get("quality"), "quality_reasons": p2.get("quality_reasons")}
+
+
 def evaluate(art: str | Path, keep_errors: bool = False) -> dict[str, list[dict[str, Any]]]:
     """Evaluate the last run under ``art`` (DESIGN.md section 3 ``evaluate --json``).
 
@@ -154,7 +173,8 @@ def evaluate(art: str | Path, keep_errors: bool = False) -> dict[str, list[dict[
     dict
         ``{"walks": [...], "floors": [...]}``; one walk entry per walk and method with
         building, floor, walk, method, n, error_p50_m, error_p90_m, room_accuracy,
-        room_accuracy_door_tol, closures_true, closures_false and seconds per stage. With ``keep_errors`` each
+        room_accuracy_door_tol, closures_true, closures_false, seconds per stage and the walk's
+        `walk_info` (heading source, quality verdict). With ``keep_errors`` each
         walk entry also holds ``errors``, the per-point errors (m, ndarray) behind its
         percentiles (not JSON-serialisable; for the report's CDFs).
     """
@@ -194,6 +214,7 @@ def evaluate(art: str | Path, keep_errors: bool = False) -> dict[str, list[dict[
             except Exception:  # noqa: BLE001 - room accuracy is optional
                 fps[(b, f)] = None
         seconds = {s: round(float(r["manifest"].elapsed_s), 4) for s, r in stages.items()}
+        info = walk_info(stages)
         closures = _closure_counts(store, stages.get("closures"), truth, kind)
         for stage_name, table, method in METHOD_TABLES:
             rec = stages.get(stage_name)
@@ -215,7 +236,7 @@ def evaluate(art: str | Path, keep_errors: bool = False) -> dict[str, list[dict[
                          if kind == "dense" else None,
                          "room_accuracy_door_tol": _room_accuracy(
                              est, truth, fps[(b, f)], DOOR_TOL_MS) if kind == "dense" else None,
-                         "seconds": seconds}
+                         "seconds": seconds, **info}
                 if keep_errors:
                     entry["errors"] = err
                 entry.update(closures if meth in ("pf1", "pf2")

@@ -135,7 +135,8 @@ def absorb_inbox(bdir: str | Path, inbox: str | Path, stamp: str | None = None) 
         shutil.move(str(entry), done)
     if rep.added or rep.replaced:
         write_building_toml(bdir, BuildingMeta(id=meta.id, floors=meta.floors,
-                                               walks=tuple(walks.items())))
+                                               walks=tuple(walks.items()),
+                                               north_deg=meta.north_deg))
     return rep
 
 

@@ -121,6 +121,10 @@ class InitSpec:
         Start heading; None draws headings uniformly.
     heading_sigma_rad : float, rad
         Gaussian heading spread when the heading is given.
+    uniform_share : float in [0, 1)
+        With a heading, this share of the samples draws a uniform heading instead (a
+        defensive mixture for a heading that may be wrong, as a compass's; 0 = none, and
+        then the random stream is that of a plain Gaussian start).
 
     Samples outside the walkable area, or separated from the start by a wall, are dead.
     """
@@ -130,6 +134,7 @@ class InitSpec:
     radius_m: float = 1.0
     heading_rad: float | None = None
     heading_sigma_rad: float = math.radians(10.0)
+    uniform_share: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -661,6 +666,9 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
             th = rng.random(m) * 2.0 * np.pi - np.pi
         else:
             th = init.heading_rad + init.heading_sigma_rad * rng.standard_normal(m)
+            if init.uniform_share > 0:
+                wild = rng.random(m) < init.uniform_share
+                th[wild] = rng.random(int(wild.sum())) * 2.0 * np.pi - np.pi
         if constrained:
             alive = floorplan.contains(x, y) & ~floorplan.crosses(np.full(m, sx), np.full(m, sy), x, y)
         else:

@@ -2,7 +2,7 @@
 
 Layout::
 
-    <bdir>/building.toml                     id, floors, walks
+    <bdir>/building.toml                     id, floors, walks [, north_deg table: floor -> deg]
     <bdir>/floors/<floor>/floorplan.geojson  local metres (see `pfsurvey.floorplan.geojson`)
     <bdir>/floors/<floor>/reference.parquet  optional manual grid survey: point, x_m, y_m, bssid,
                                              rssi_dbm, scan, t_ms (several scans per point)
@@ -10,6 +10,8 @@ Layout::
     <bdir>/walks/<walk>/accel.parquet        t_ms int64, x, y, z  (m/s^2, phone frame)
     <bdir>/walks/<walk>/gyro.parquet         t_ms int64, x, y, z  (rad/s)
     <bdir>/walks/<walk>/mag.parquet          t_ms int64, x, y, z  (uT)            optional
+    <bdir>/walks/<walk>/rotvec.parquet       t_ms int64, x, y, z  (rotation vector quaternion
+                                             components, phone -> east-north-up)  optional
     <bdir>/walks/<walk>/wifi.parquet         t_ms, scan_t_ms, bssid, ssid, rssi_dbm, freq_mhz  optional
     <bdir>/walks/<walk>/truth.parquet        t_ms int64, x_m, y_m [, room]       optional
 
@@ -42,6 +44,7 @@ from pfsurvey.errors import InputError
 __all__ = [
     "ID_RE",
     "SENSORS",
+    "ORIENTATION",
     "BuildingMeta",
     "WalkMeta",
     "validate_id",
@@ -70,6 +73,13 @@ SENSORS: dict[str, tuple[str, str]] = {
     "accel": ("accel.parquet", "m/s^2"),
     "gyro": ("gyro.parquet", "rad/s"),
     "mag": ("mag.parquet", "uT"),
+}
+
+#: optional orientation tables: name -> (file name, unit of x/y/z). ``rotvec``: Android's
+#: rotation vector as logged, the x, y, z components of the unit quaternion rotating the
+#: phone frame into east-north-up (magnetic north); w = sqrt(1 - x^2 - y^2 - z^2).
+ORIENTATION: dict[str, tuple[str, str]] = {
+    "rotvec": ("rotvec.parquet", "1"),
 }
 
 WIFI_UNITS = {"t_ms": "ms", "scan_t_ms": "ms", "rssi_dbm": "dBm", "freq_mhz": "MHz"}
@@ -181,11 +191,11 @@ def write_sensor(path: str | Path, sensor: str, t_ms: np.ndarray, xyz: np.ndarra
 
     Parameters
     ----------
-    sensor : {"accel", "gyro", "mag"}
+    sensor : {"accel", "gyro", "mag", "rotvec"}
     t_ms : (n,) int64, ms, strictly increasing
-    xyz : (n, 3) float, in the unit of `SENSORS` [sensor], phone frame
+    xyz : (n, 3) float, in the unit of `SENSORS` [sensor] (or `ORIENTATION`), phone frame
     """
-    unit = SENSORS[sensor][1]
+    unit = {**SENSORS, **ORIENTATION}[sensor][1]
     t_ms = np.asarray(t_ms, dtype=np.int64)
     xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
     _check_time(Path(path), t_ms, strict=True)
@@ -209,8 +219,9 @@ def read_sensor(path: str | Path, sensor: str) -> pd.DataFrame:
         row = int(np.flatnonzero(~np.isfinite(vals).all(axis=1))[0])
         raise InputError(path, f"non-finite value at row {row}")
     unit = field_units(path).get("x")
-    if unit is not None and unit != SENSORS[sensor][1]:
-        raise InputError(path, f"{sensor} unit is {unit!r}, expected {SENSORS[sensor][1]!r}")
+    want = {**SENSORS, **ORIENTATION}[sensor][1]
+    if unit is not None and unit != want:
+        raise InputError(path, f"{sensor} unit is {unit!r}, expected {want!r}")
     return df
 
 
@@ -371,12 +382,22 @@ def read_walk_toml(path: str | Path) -> WalkMeta:
 
 @dataclass(frozen=True)
 class BuildingMeta:
-    """Contents of ``building.toml``: id, floor ids, and walk id -> floor id."""
+    """Contents of ``building.toml``: id, floor ids, walk id -> floor id, and north per floor.
+
+    ``north_deg`` maps a floor id to the direction of magnetic north in that floor's frame,
+    degrees counter-clockwise from the floor's +x axis (written as a ``[north_deg]`` table,
+    ``F1 = 90.0``); a floor without it gets no compass heading.
+    """
 
     id: str
     floors: tuple[str, ...]
     walks: tuple[tuple[str, str], ...]  # (walk id, floor id)
     root: Path | None = None
+    north_deg: tuple[tuple[str, float], ...] = ()  # (floor id, deg)
+
+    def north_of(self, floor: str) -> float | None:
+        """Magnetic north of ``floor`` (deg counter-clockwise from +x), None when unknown."""
+        return dict(self.north_deg).get(floor)
 
     def walks_on(self, floor: str) -> list[str]:
         return [w for w, f in self.walks if f == floor]
@@ -384,6 +405,7 @@ class BuildingMeta:
 
 def write_building_toml(bdir: str | Path, meta: BuildingMeta) -> None:
     d = {"id": meta.id, "floors": list(meta.floors),
+         "north_deg": {f: float(v) for f, v in meta.north_deg} or None,
          "walks": [{"id": w, "floor": f} for w, f in meta.walks]}
     atomic_write_bytes(Path(bdir) / "building.toml", dumps_toml(d).encode())
 
@@ -424,7 +446,16 @@ def read_building(bdir: str | Path) -> BuildingMeta:
         fp = floor_dir(bdir, f) / "floorplan.geojson"
         if not fp.exists():
             raise InputError(fp, "floorplan not found")
-    return BuildingMeta(id=bid, floors=floors, walks=tuple(walks), root=bdir.resolve())
+    north = d.get("north_deg", {})
+    if not isinstance(north, dict):
+        raise InputError(path, "north_deg must be a table: floor id = degrees")
+    for f, v in north.items():
+        if f not in floors:
+            raise InputError(path, f"north_deg names unknown floor {f!r}")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+            raise InputError(path, f"north_deg.{f} must be a finite number of degrees, got {v!r}")
+    return BuildingMeta(id=bid, floors=floors, walks=tuple(walks), root=bdir.resolve(),
+                        north_deg=tuple((f, float(v)) for f, v in north.items()))
 
 
 def walk_dir(bdir: str | Path, walk: str) -> Path:

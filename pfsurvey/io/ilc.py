@@ -10,11 +10,12 @@ type                     fields after the type                        goes to
 TYPE_ACCELEROMETER       x y z accuracy (m/s^2)                       accel.parquet
 TYPE_GYROSCOPE           x y z accuracy (rad/s)                       gyro.parquet
 TYPE_MAGNETIC_FIELD      x y z accuracy (uT)                          mag.parquet
+TYPE_ROTATION_VECTOR     x y z accuracy (unit quaternion, w implied)  rotvec.parquet
 TYPE_WIFI                ssid bssid rssi_dbm freq_mhz last_seen_ms    wifi.parquet
 TYPE_WAYPOINT            x_m y_m (floor frame)                        truth.parquet
 ======================== ============================================ ===============
 
-Every other ``TYPE_`` token (rotation vector, ``*_UNCALIBRATED``, BEACON, DIST1/2, BLUE,
+Every other ``TYPE_`` token (game rotation vector, ``*_UNCALIBRATED``, BEACON, DIST1/2, BLUE,
 BLU4, accuracy changes, and unknown types) is skipped and counted, not parsed.
 
 Decisions (issue 2):
@@ -99,10 +100,15 @@ KEPT_TYPES: dict[str, int] = {
     "TYPE_ACCELEROMETER": 6,
     "TYPE_GYROSCOPE": 6,
     "TYPE_MAGNETIC_FIELD": 6,
+    "TYPE_ROTATION_VECTOR": 6,
     "TYPE_WIFI": 7,
     "TYPE_WAYPOINT": 4,
 }
-_IMU = {"accel": "TYPE_ACCELEROMETER", "gyro": "TYPE_GYROSCOPE", "mag": "TYPE_MAGNETIC_FIELD"}
+#: magnetic north in the ILC20 floor frame (x east, y north), deg counter-clockwise from +x
+ILC_NORTH_DEG = 90.0
+
+_IMU = {"accel": "TYPE_ACCELEROMETER", "gyro": "TYPE_GYROSCOPE", "mag": "TYPE_MAGNETIC_FIELD",
+        "rotvec": "TYPE_ROTATION_VECTOR"}
 
 
 @dataclass(frozen=True)
@@ -120,6 +126,9 @@ class IlcTrace:
         ``t_ms`` (n,) int64 strictly increasing, ms; ``xyz`` (n, 3) float64 (m/s^2, rad/s).
     mag : (t_ms, xyz) or None
         uT; None when the file has no magnetometer records.
+    rotvec : (t_ms, xyz) or None
+        Rotation vector (x, y, z of the unit quaternion from the phone frame to
+        east-north-up, as logged); None when the file has none.
     wifi : DataFrame
         Columns `WIFI_COLUMNS`: t_ms (last-seen, int64 ms), scan_t_ms (scan completion,
         int64 ms), bssid (lower case), ssid, rssi_dbm, freq_mhz (float64); sorted by
@@ -156,6 +165,7 @@ class IlcTrace:
     n_skipped: dict[str, int]
     n_duplicates: dict[str, int]
     warnings: tuple[str, ...] = ()
+    rotvec: tuple[np.ndarray, np.ndarray] | None = None
 
 
 @dataclass(frozen=True)
@@ -222,6 +232,7 @@ _SPEC = {
     "TYPE_ACCELEROMETER": ((2, 3, 4), ()),
     "TYPE_GYROSCOPE": ((2, 3, 4), ()),
     "TYPE_MAGNETIC_FIELD": ((2, 3, 4), ()),
+    "TYPE_ROTATION_VECTOR": ((2, 3, 4), ()),
     "TYPE_WIFI": ((4, 5), (6,)),
     "TYPE_WAYPOINT": ((2, 3), ()),
 }
@@ -603,7 +614,7 @@ def _parse(path: Path, max_bad_line_share: float, warn_lines: int) -> IlcTrace:
     return IlcTrace(path=path, header=header, accel=out["accel"], gyro=out["gyro"], mag=out["mag"],
                     wifi=wifi, waypoints=waypoints, n_lines=n_lines, n_data=n_data, n_bad=n_bad,
                     bad_examples=examples, n_skipped=skipped, n_duplicates=dups,
-                    warnings=tuple(warnings))
+                    warnings=tuple(warnings), rotvec=out["rotvec"])
 
 
 def parse_trace(path: str | Path, max_bad_line_share: float = 0.01, warn_lines: int = 3) -> IlcTrace:
@@ -661,6 +672,8 @@ def _write_walk(tr: IlcTrace, wdir: Path, meta: WalkMeta) -> None:
     write_sensor(wdir / "gyro.parquet", "gyro", *tr.gyro)
     if tr.mag is not None:
         write_sensor(wdir / "mag.parquet", "mag", *tr.mag)
+    if tr.rotvec is not None:
+        write_sensor(wdir / "rotvec.parquet", "rotvec", *tr.rotvec)
     if len(tr.wifi):
         write_wifi(wdir / "wifi.parquet", tr.wifi)
     write_truth(wdir / "truth.parquet", tr.waypoints)
@@ -886,7 +899,12 @@ def import_ilc(floor_dir: str | Path, bdir: str | Path, building_id: str | None 
     done = set(imported)
     walk_list = [(w, f) for w, f in (existing.walks if existing else ()) if w not in done]
     walk_list += [(w, fid) for w in imported]
-    write_building_toml(bdir, BuildingMeta(id=bid, floors=tuple(floors), walks=tuple(walk_list)))
+    # the ILC20 frame is x east, y north: magnetic north at 90 deg (the local declination,
+    # a few degrees, is left to the heading estimate's uncertainty)
+    north = dict(existing.north_deg) if existing else {}
+    north[fid] = ILC_NORTH_DEG
+    write_building_toml(bdir, BuildingMeta(id=bid, floors=tuple(floors), walks=tuple(walk_list),
+                                           north_deg=tuple(north.items())))
     return ImportReport(building=bid, floor=fid, imported=imported, failed=failed,
                         warnings=warnings, n_bad_lines=n_bad, n_bytes=n_bytes,
                         elapsed_s=time.perf_counter() - t0)

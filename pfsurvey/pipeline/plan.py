@@ -134,6 +134,8 @@ def make_plan(bdirs: Iterable[str | Path], art: str | Path, config: Config,
             continue
         buildings[meta.id] = meta
         floor_hash = {f: store.hash_inputs(_files(floor_dir(bdir, f))) for f in meta.floors}
+        for f, north in meta.north_deg:  # building.toml's north is a floor input too
+            floor_hash[f] += f"@north={north!r}"
         raw_hash: dict[str, str] = {}
         keys: dict[str, str] = {}
         for st in selected:

@@ -57,8 +57,10 @@ def stream(seed: int, purpose: str, *idx: int) -> np.random.Generator:
 class SimFloor:
     """One simulated floor: layout, navigation graph and magnetic map."""
 
-    def __init__(self, layout: FloorLayout, graph: NavGraph, mag: MagneticMap, index: int):
+    def __init__(self, layout: FloorLayout, graph: NavGraph, mag: MagneticMap, index: int,
+                 north_rad: float = 0.0):
         self.layout, self.graph, self.mag, self.index = layout, graph, mag, index
+        self.north_rad = north_rad  # magnetic north in the floor frame, rad counter-clockwise from +x
 
 
 def make_floors(seed: int, floors: int, layout: str, cfg: SimConfig) -> list[SimFloor]:
@@ -68,7 +70,8 @@ def make_floors(seed: int, floors: int, layout: str, cfg: SimConfig) -> list[Sim
     out = []
     for fi in range(floors):
         lay = make_floor(outline, fi, f"F{fi + 1}", stream(seed, "floor", fi), cfg)
-        out.append(SimFloor(lay, build_navgraph(lay, cfg), draw_magnetic_map(stream(seed, "mag", fi), north, cfg), fi))
+        out.append(SimFloor(lay, build_navgraph(lay, cfg), draw_magnetic_map(stream(seed, "mag", fi), north, cfg), fi,
+                            north))
     return out
 
 
@@ -197,6 +200,9 @@ def simulate_building(bdir: str | Path, seed: int, floors: int = 2, walks_per_fl
                 start_heading_rad=round(h0, 6), start_room=room0, truth_kind="dense", source="sim",
                 extra={"seed": int(seed), "layout": layout, **w["extra"]}))
             walks.append((wid, lay.floor))
-    meta = BuildingMeta(id=f"sim-{layout}-{int(seed)}", floors=tuple(floor_ids), walks=tuple(walks))
+    meta = BuildingMeta(id=f"sim-{layout}-{int(seed)}", floors=tuple(floor_ids), walks=tuple(walks),
+                        north_deg=tuple((f.layout.floor, round(float(np.degrees(f.north_rad)), 6))
+                                        for f in sim_floors))
     write_building_toml(bdir, meta)
-    return BuildingMeta(id=meta.id, floors=meta.floors, walks=meta.walks, root=bdir.resolve())
+    return BuildingMeta(id=meta.id, floors=meta.floors, walks=meta.walks, root=bdir.resolve(),
+                        north_deg=meta.north_deg)

@@ -1,7 +1,7 @@
 """Stage ``ingest``: read and validate one walk's raw tables from the building directory.
 
-Outputs (tables): ``accel``, ``gyro`` (required), ``mag`` and ``wifi`` (when the walk has
-them), ``truth`` (when present) and ``ingest``, a one-row summary (sample counts, rates,
+Outputs (tables): ``accel``, ``gyro`` (required), ``mag``, ``rotvec`` and ``wifi`` (when the
+walk has them), ``truth`` (when present) and ``ingest``, a one-row summary (sample counts, rates,
 duration). The manifest notes list the sensors present; stages that need a missing one
 (declared with ``requires=``) are skipped for this walk, not failed.
 """
@@ -13,13 +13,13 @@ import pandas as pd
 
 from pfsurvey.config import IngestConfig
 from pfsurvey.errors import InputError
-from pfsurvey.io.building import SENSORS, read_sensor, read_truth, read_wifi
+from pfsurvey.io.building import ORIENTATION, SENSORS, read_sensor, read_truth, read_wifi
 from pfsurvey.pipeline.context import StageContext
 from pfsurvey.pipeline.registry import stage
 
 __all__ = ["ingest", "STAGE_VERSION"]
 
-STAGE_VERSION = 1
+STAGE_VERSION = 2
 
 
 def _rate_hz(t_ms: np.ndarray) -> float:
@@ -51,6 +51,10 @@ def ingest(ctx: StageContext, cfg: IngestConfig) -> dict[str, pd.DataFrame]:
             raise InputError(path, f"required {name} table not found")
         tables[name] = read_sensor(path, name)
         sensors.append(name)
+    for name, (fname, _unit) in ORIENTATION.items():  # optional, no warning when absent
+        if (wdir / fname).exists():
+            tables[name] = read_sensor(wdir / fname, name)
+            sensors.append(name)
     wifi_path = wdir / "wifi.parquet"
     if wifi_path.exists() and len(wifi := read_wifi(wifi_path)):
         tables["wifi"] = wifi

@@ -39,7 +39,7 @@ from pfsurvey.pipeline.registry import stage
 __all__ = ["pf1", "run_pf1", "PF1Result", "pf1_table", "cloud_table", "baselines_table",
            "specs_from_config", "parse_smoother_list", "STAGE_VERSION"]
 
-STAGE_VERSION = 1
+STAGE_VERSION = 2
 
 # The filter modules (numba) are imported inside the functions below, so that importing
 # this stage to plan a run, or to build the CLI, stays fast.
@@ -55,9 +55,13 @@ class PF1Result:
 
 
 def specs_from_config(cfg, step_length_m: float, x0: float, y0: float,
-                      heading0: float | None):
+                      heading0: float | None, heading_sigma: float | None = None):
     """(StepModel, KLDParams, InitSpec, RecoverySpec, SmootherParams) from a PF1Config-like
-    section (PF2Config has the same filter keys)."""
+    section (PF2Config has the same filter keys).
+
+    ``heading_sigma`` (rad) marks a start heading from the compass: the start cloud then
+    spreads by it, with ``init_uniform_share`` of uniform headings; None (a given heading)
+    uses ``init_heading_sigma_deg`` alone."""
     from pfsurvey.filters.pf import InitSpec, KLDParams, RecoverySpec, StepModel
     from pfsurvey.filters.smoothers import SmootherParams
 
@@ -69,7 +73,12 @@ def specs_from_config(cfg, step_length_m: float, x0: float, y0: float,
                       length_sd_m=cfg.length_sd_frac * step_length_m,
                       length_drift_m=cfg.length_drift_frac * step_length_m)
     kld = KLDParams.from_config(cfg)
-    init = InitSpec(x0, y0, cfg.init_radius_m, heading0, math.radians(cfg.init_heading_sigma_deg))
+    if heading_sigma is None:
+        init = InitSpec(x0, y0, cfg.init_radius_m, heading0,
+                        math.radians(cfg.init_heading_sigma_deg))
+    else:
+        init = InitSpec(x0, y0, cfg.init_radius_m, heading0, heading_sigma,
+                        cfg.init_uniform_share)
     rec = RecoverySpec(cfg.recovery_radius_m, cfg.recovery_noise_factor,
                        cfg.recovery_noise_factor * math.radians(cfg.init_heading_sigma_deg))
     sp = SmootherParams(getattr(cfg, "fl_lag_steps", 20), getattr(cfg, "ffbsi_trajectories", 100),
@@ -150,7 +159,7 @@ def baselines_table(steps: pd.DataFrame, hist: ParticleHistory, names, floorplan
 
 def run_pf1(steps: pd.DataFrame, floorplan, cfg: PF1Config, rng: np.random.Generator, *,
             step_length_m: float = 0.75, x0: float, y0: float, heading0: float | None = None,
-            smoother: str | None = None,
+            heading_sigma: float | None = None, smoother: str | None = None,
             smoother_rng: np.random.Generator | None = None) -> PF1Result:
     """PF1 on a step table (`pfsurvey.steps.pdr.pdr_table`), without the pipeline.
 
@@ -164,6 +173,8 @@ def run_pf1(steps: pd.DataFrame, floorplan, cfg: PF1Config, rng: np.random.Gener
     step_length_m : float, m
     x0, y0 : float, m, the surveyor's start
     heading0 : float or None, rad
+    heading_sigma : float or None, rad
+        The start heading's sd when it comes from the compass (see `specs_from_config`).
     smoother : str, optional
         Overrides ``cfg.smoother``.
     smoother_rng : numpy.random.Generator, optional
@@ -172,7 +183,8 @@ def run_pf1(steps: pd.DataFrame, floorplan, cfg: PF1Config, rng: np.random.Gener
     from pfsurvey.filters.pf import run_filter
     from pfsurvey.filters.smoothers import smooth
 
-    model, kld, init, rec, sp = specs_from_config(cfg, step_length_m, x0, y0, heading0)
+    model, kld, init, rec, sp = specs_from_config(cfg, step_length_m, x0, y0, heading0,
+                                                  heading_sigma)
     hist = run_filter(steps["dtheta_rad"].to_numpy(np.float64), floorplan, rng, model=model,
                       kld=kld, init=init, recovery=rec)
     srng = smoother_rng if smoother_rng is not None else np.random.default_rng(rng.integers(2**63))
@@ -183,12 +195,16 @@ def run_pf1(steps: pd.DataFrame, floorplan, cfg: PF1Config, rng: np.random.Gener
 @stage("pf1", version=STAGE_VERSION, scope="walk", inputs=("ingest", "steps"), config="pf1")
 def pf1(ctx: StageContext, cfg: PF1Config) -> dict[str, pd.DataFrame]:
     """Run PF1 and the configured smoother on the walk's steps."""
+    from pfsurvey.tasks.steps import start_heading
+
     steps = ctx.read("steps")
     meta = ctx.walk_meta()
     fp = ctx.floorplan()
+    h0, h_sd, h_src = start_heading(ctx.read("steps", "heading"))
     res = run_pf1(steps, fp, cfg, ctx.rng(cfg.seed), step_length_m=ctx.config.steps.step_length_m,
-                  x0=meta.start_x_m, y0=meta.start_y_m, heading0=meta.start_heading_rad,
+                  x0=meta.start_x_m, y0=meta.start_y_m, heading0=h0, heading_sigma=h_sd,
                   smoother_rng=ctx.rng(cfg.seed, salt="smoother"))
+    ctx.note("heading_source", h_src)
     n_rec = int(res.history.recovered.sum())
     ctx.note("recoveries", n_rec)
     ctx.note("smoother", cfg.smoother)

@@ -48,7 +48,7 @@ from pfsurvey.pipeline.registry import stage
 __all__ = ["pf2", "run_pf2", "PF2Result", "parse_ablations", "walk_step_length", "ABLATIONS",
            "STEP_LENGTHS", "STAGE_VERSION"]
 
-STAGE_VERSION = 2
+STAGE_VERSION = 3
 
 #: pf2.step_length choices (checked by `pfsurvey.config.load_config`)
 STEP_LENGTHS = CHOICES[("pf2", "step_length")]
@@ -105,7 +105,7 @@ def walk_step_length(track: pd.DataFrame, fixed_m: float, min_steps: int = 200) 
 def run_pf2(steps: pd.DataFrame, floorplan, cfg: PF2Config, rng: np.random.Generator, *,
             straight: np.ndarray | None = None, closures: pd.DataFrame | None = None,
             step_length_m: float = 0.75, x0: float, y0: float,
-            heading0: float | None = None) -> PF2Result:
+            heading0: float | None = None, heading_sigma: float | None = None) -> PF2Result:
     """PF2 on a step table, without the pipeline.
 
     Parameters
@@ -122,13 +122,17 @@ def run_pf2(steps: pd.DataFrame, floorplan, cfg: PF2Config, rng: np.random.Gener
     step_length_m : float, m
     x0, y0 : float, m
     heading0 : float or None, rad
+    heading_sigma : float or None, rad
+        The start heading's sd when it comes from the compass
+        (`pfsurvey.tasks.pf1.specs_from_config`).
     """
     from pfsurvey.filters.pf import run_filter
     from pfsurvey.filters.pf2_hooks import PF2Hook, closure_partners
     from pfsurvey.filters.smoothers import smooth
     from pfsurvey.tasks.pf1 import pf1_table, specs_from_config
 
-    model, kld, init, rec, sp = specs_from_config(cfg, step_length_m, x0, y0, heading0)
+    model, kld, init, rec, sp = specs_from_config(cfg, step_length_m, x0, y0, heading0,
+                                                  heading_sigma)
     T = len(steps)
     rows = {int(s): i for i, s in enumerate(steps["step"].to_numpy(np.int64))}
     partners = None
@@ -173,6 +177,7 @@ def _empty_ablations() -> pd.DataFrame:
 def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
     """Run PF2 (and the configured ablations) on the walk's steps."""
     from pfsurvey.tasks.pf1 import cloud_table
+    from pfsurvey.tasks.steps import start_heading
 
     names = parse_ablations(cfg.ablations)
     if cfg.step_length not in STEP_LENGTHS:
@@ -193,8 +198,10 @@ def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
     if cfg.step_length == "pf1":
         length = walk_step_length(ctx.read("pf1"), length, cfg.step_length_min_steps)
     ctx.note("step_length_m", length)
+    h0, h_sd, h_src = start_heading(ctx.read("steps", "heading"))
+    ctx.note("heading_source", h_src)
     kw = dict(straight=straight, closures=closures, step_length_m=length,
-              x0=meta.start_x_m, y0=meta.start_y_m, heading0=meta.start_heading_rad)
+              x0=meta.start_x_m, y0=meta.start_y_m, heading0=h0, heading_sigma=h_sd)
     res = run_pf2(steps, fp, cfg, ctx.rng(cfg.seed), **kw)
     n_rec = int(res.history.recovered.sum())
     ctx.note("recoveries", n_rec)

@@ -7,11 +7,22 @@ change since the previous row), heading_rad (heading of the move into this row; 
 frame starts at the given start heading, or 0 when none is given), x_m, y_m (the PDR
 position, m), t_event_ms int64 (the detection time; ``t_ms`` lags it by
 ``steps.position_lag_steps`` of a step, see `pfsurvey.steps.pdr`). PF1 and PF2 produce one
-row per row of this table.
+row per row of this table. When walk.toml gives no start heading and the compass gives one
+(``steps.heading_source``, `pfsurvey.steps.compass`), the PDR starts from that heading, so
+the PDR track is in the floor frame.
+
+Output table ``heading`` (one row): source (given / rotvec / compass / none),
+start_heading_rad (floor frame; NaN for none), sigma_rad, drift_rads (fitted residual gyro
+drift), usable_share (share of steps agreeing with the compass), spread_rad, reason (why
+"none"). PF1 and PF2 start from it. The manifest notes repeat it: heading_source,
+heading_start_deg, heading_sigma_deg, heading_usable_share.
 """
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
 import pandas as pd
 
 from pfsurvey.config import StepsConfig
@@ -19,9 +30,9 @@ from pfsurvey.pipeline.context import StageContext
 from pfsurvey.pipeline.registry import stage
 from pfsurvey.steps.pdr import pdr_table
 
-__all__ = ["steps", "STAGE_VERSION", "steps_from_tables"]
+__all__ = ["steps", "STAGE_VERSION", "steps_from_tables", "heading_table", "start_heading"]
 
-STAGE_VERSION = 2
+STAGE_VERSION = 3
 
 
 def steps_from_tables(acc: pd.DataFrame, gyr: pd.DataFrame, cfg: StepsConfig, x0: float = 0.0,
@@ -38,9 +49,47 @@ def steps_from_tables(acc: pd.DataFrame, gyr: pd.DataFrame, cfg: StepsConfig, x0
                      position_lag_steps=cfg.position_lag_steps)
 
 
+def heading_table(est, given: float | None = None) -> pd.DataFrame:
+    """The one-row ``heading`` table: source, start_heading_rad, sigma_rad, drift_rads,
+    usable_share, spread_rad, reason (see `pfsurvey.steps.compass.HeadingEstimate`)."""
+    if given is not None:
+        row = {"source": "given", "start_heading_rad": float(given), "sigma_rad": float("nan"),
+               "drift_rads": 0.0, "usable_share": float("nan"), "spread_rad": float("nan"),
+               "reason": ""}
+        if est is not None:  # what the compass said, for comparison
+            row["reason"] = (f"compass ({est.source}) said "
+                             f"{math.degrees(est.start_rad):.1f} deg" if est.usable
+                             else f"compass: {est.reason}")
+    else:
+        row = {"source": est.source, "start_heading_rad": est.start_rad,
+               "sigma_rad": est.sigma_rad, "drift_rads": est.drift_rads,
+               "usable_share": est.usable_share, "spread_rad": est.spread_rad,
+               "reason": est.reason}
+    return pd.DataFrame([row])
+
+
+def start_heading(heading: pd.DataFrame) -> tuple[float | None, float | None, str]:
+    """(heading0 rad or None, sigma rad or None, source) from a ``heading`` table.
+
+    ``sigma`` is None for a given heading (the filter's own ``init_heading_sigma_deg``
+    applies) and the estimate's sd for a compass one.
+    """
+    r = heading.iloc[0]
+    src = str(r["source"])
+    if src == "none":
+        return None, None, src
+    if src == "given":
+        return float(r["start_heading_rad"]), None, src
+    return float(r["start_heading_rad"]), float(r["sigma_rad"]), src
+
+
 @stage("steps", version=STAGE_VERSION, scope="walk", inputs=("ingest",), config="steps")
 def steps(ctx: StageContext, cfg: StepsConfig) -> dict[str, pd.DataFrame]:
-    """Detect steps and dead-reckon from the surveyor's start pose."""
+    """Detect steps and dead-reckon from the surveyor's start pose (the compass heading
+    when walk.toml gives none)."""
+    from pfsurvey.steps.compass import walk_heading
+    from pfsurvey.steps.pdr import pdr_track
+
     acc = ctx.read("ingest", "accel")
     gyr = ctx.read("ingest", "gyro")
     meta = ctx.walk_meta()
@@ -50,4 +99,39 @@ def steps(ctx: StageContext, cfg: StepsConfig) -> dict[str, pd.DataFrame]:
     ctx.note("steps", n)
     if n < 2:
         ctx.warn(f"only {n} steps detected; check the accelerometer log")
-    return {"steps": table}
+
+    def sensor(name):
+        if not ctx.path("ingest", name).exists():
+            return None
+        df = ctx.read("ingest", name)
+        return df["t_ms"].to_numpy(np.int64), df[["x", "y", "z"]].to_numpy(np.float64)
+
+    north = ctx.building.north_of(ctx.floor)
+    est = walk_heading(table["t_event_ms"].to_numpy(), table["dtheta_rad"].to_numpy(), north,
+                       accel=(acc["t_ms"].to_numpy(np.int64),
+                              acc[["x", "y", "z"]].to_numpy(np.float64)),
+                       mag=sensor("mag"), rotvec=sensor("rotvec"), prefer=cfg.heading_source,
+                       gravity_tau_s=cfg.gravity_tau_s,
+                       sigma_floor_deg=cfg.compass_sigma_floor_deg,
+                       max_field_dev=cfg.compass_max_field_dev,
+                       min_usable_share=cfg.compass_min_usable_share,
+                       max_spread_deg=cfg.compass_max_spread_deg)
+    head = heading_table(est, meta.start_heading_rad)
+    src = str(head["source"].iloc[0])
+    if src not in ("given", "none"):  # dead-reckon in the floor frame
+        x, y, h = pdr_track(table["dtheta_rad"].to_numpy(), cfg.step_length_m, meta.start_x_m,
+                            meta.start_y_m, est.start_rad)
+        table = table.assign(x_m=x, y_m=y, heading_rad=h)
+    ctx.note("heading_source", src)
+    r = head.iloc[0]
+    ctx.note("heading_start_deg", None if src == "none" else round(math.degrees(
+        float(r["start_heading_rad"])), 2))
+    ctx.note("heading_sigma_deg", None if src in ("none", "given") else round(math.degrees(
+        float(r["sigma_rad"])), 2))
+    ctx.note("heading_usable_share", None if not np.isfinite(r["usable_share"])
+             else round(float(r["usable_share"]), 3))
+    if src == "none" and meta.start_heading_rad is None:
+        ctx.note("heading_reason", est.reason)
+        if north is None:
+            ctx.note("compass", "not used: the floor has no north_deg in building.toml")
+    return {"steps": table, "heading": head}

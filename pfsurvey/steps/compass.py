@@ -1,0 +1,322 @@
+"""Absolute heading from the phone's compass: per-sample headings and the walk's offset.
+
+The gyroscope gives the heading *change* of a walk; the compass gives the heading itself,
+but indoors it is disturbed by steel, lifts and cabinets. So the compass is not used step
+by step: `estimate_heading` fits the one constant offset (plus, on long walks, a small
+linear drift of the residual gyro bias) between the compass heading and the bias-corrected
+gyro heading over the whole walk with a redescending (Gaussian-kernel) circular estimator,
+and the offset at the walk's start is the start heading the filters begin from.
+
+Conventions: the floor frame's headings are 0 = +x, counter-clockwise positive, rad. A
+floor's ``north_deg`` is the direction of magnetic north in that frame, degrees
+counter-clockwise from +x (ILC20: x east, y north, so 90). An azimuth is clockwise from
+magnetic north. The phone is held flat, its +y axis pointing where the surveyor walks, so
+the phone's heading is the heading of its +y axis projected on the horizontal plane:
+``floor heading = north - azimuth``.
+
+Two sources: the tilt-compensated magnetometer (`mag_azimuth`, gravity from the low-passed
+accelerometer) and Android's rotation vector (`rotvec_azimuth`, a unit quaternion from the
+phone frame to east-north-up, whose yaw is itself fused from the magnetometer).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pfsurvey.steps.pdr import up_vector
+
+__all__ = ["SOURCES", "HeadingEstimate", "rotvec_azimuth", "mag_azimuth", "floor_heading",
+           "wrap", "sample_offsets", "estimate_heading", "walk_heading"]
+
+#: heading sources, best first: given in walk.toml, rotation vector, magnetometer, none
+SOURCES = ("given", "rotvec", "compass", "none")
+
+
+def wrap(a: np.ndarray | float) -> np.ndarray | float:
+    """Angles wrapped to [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def rotvec_azimuth(q: np.ndarray) -> np.ndarray:
+    """Azimuth of the phone's +y axis from a rotation vector (Android TYPE_ROTATION_VECTOR).
+
+    Parameters
+    ----------
+    q : (n, 3) or (n, 4) float
+        Quaternion components x, y, z [, w] of the rotation from the phone frame to
+        east-north-up; without w, ``w = sqrt(1 - x^2 - y^2 - z^2)`` (as Android logs it).
+
+    Returns
+    -------
+    (n,) float64, rad, clockwise from magnetic north
+    """
+    q = np.asarray(q, dtype=np.float64)
+    x, y, z = q[:, 0], q[:, 1], q[:, 2]
+    w = q[:, 3] if q.shape[1] > 3 else np.sqrt(np.clip(1.0 - x * x - y * y - z * z, 0.0, None))
+    east = 2.0 * (x * y - w * z)  # R[0, 1]: east component of the phone's +y axis
+    north = 1.0 - 2.0 * (x * x + z * z)  # R[1, 1]
+    return np.arctan2(east, north)
+
+
+def mag_azimuth(t_mag_ms: np.ndarray, mag: np.ndarray, t_acc_ms: np.ndarray, acc: np.ndarray,
+                gravity_tau_s: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Tilt-compensated compass: azimuth of the phone's +y axis at each magnetometer sample.
+
+    Parameters
+    ----------
+    t_mag_ms, mag : (n,) int64 ms and (n, 3) uT, phone frame
+    t_acc_ms, acc : (m,) int64 ms and (m, 3) m/s^2, phone frame
+    gravity_tau_s : float, s
+        Low-pass time constant of the gravity ("up") estimate.
+
+    Returns
+    -------
+    azimuth : (n,) float64, rad, clockwise from magnetic north
+    magnitude : (n,) float64, uT, the field's strength
+    dip : (n,) float64, rad, the field's angle below the horizontal (positive downwards)
+    """
+    b = np.asarray(mag, dtype=np.float64).reshape(-1, 3)
+    up = up_vector(t_acc_ms, acc, t_mag_ms, gravity_tau_s)
+    vert = (b * up).sum(axis=1)
+    north = b - vert[:, None] * up  # horizontal field: towards magnetic north
+    east = np.cross(north, up)
+    fwd = np.array([0.0, 1.0, 0.0]) - up[:, 1:2] * up  # phone +y, horizontal part
+    az = np.arctan2((fwd * east).sum(axis=1), (fwd * north).sum(axis=1))
+    magnitude = np.linalg.norm(b, axis=1)
+    dip = np.arctan2(-vert, np.linalg.norm(north, axis=1))
+    return az, magnitude, dip
+
+
+def floor_heading(azimuth: np.ndarray, north_deg: float) -> np.ndarray:
+    """Floor-frame heading (0 = +x, counter-clockwise, rad) of an azimuth (clockwise from north)."""
+    return wrap(math.radians(north_deg) - np.asarray(azimuth, dtype=np.float64))
+
+
+def sample_offsets(t_ms: np.ndarray, heading: np.ndarray, rows_t_ms: np.ndarray,
+                   rows_yaw: np.ndarray) -> np.ndarray:
+    """Compass heading minus gyro heading at each compass sample, rad in [-pi, pi).
+
+    ``rows_yaw`` (k,) is the gyro heading (cumulative heading change, rad) at the times
+    ``rows_t_ms`` (k,); it is interpolated (unwrapped) to the compass times ``t_ms``.
+    """
+    yaw = np.interp(np.asarray(t_ms, np.float64), np.asarray(rows_t_ms, np.float64),
+                    np.asarray(rows_yaw, np.float64))
+    return wrap(np.asarray(heading, np.float64) - yaw)
+
+
+@dataclass(frozen=True)
+class HeadingEstimate:
+    """The walk's absolute heading, as `estimate_heading` found it.
+
+    Attributes
+    ----------
+    source : {"given", "rotvec", "compass", "none"}
+    start_rad : float
+        Heading at the walk's start in the floor frame (the gyro heading's offset at t0),
+        rad; NaN when the source is "none".
+    sigma_rad : float
+        Its standard deviation, rad; NaN when "none".
+    drift_rads : float
+        Fitted residual gyro drift, rad/s (0 when not fitted).
+    usable_share : float
+        Share of the walk's steps whose compass reading passed the field check and agreed
+        with the fit (within ``inlier_deg``).
+    spread_rad : float
+        Circular standard deviation of the agreeing steps' residuals, rad.
+    second_mode : float
+        Score of the best offset more than 45 deg from the chosen one, relative to it
+        (near 1: the compass points two ways).
+    reason : str
+        Why the estimate is "none" (empty otherwise).
+    """
+
+    source: str
+    start_rad: float
+    sigma_rad: float
+    drift_rads: float = 0.0
+    usable_share: float = 0.0
+    spread_rad: float = float("nan")
+    second_mode: float = float("nan")
+    reason: str = ""
+
+    @property
+    def usable(self) -> bool:
+        return self.source != "none"
+
+    @staticmethod
+    def none(reason: str, **kw) -> "HeadingEstimate":
+        return HeadingEstimate("none", float("nan"), float("nan"), reason=reason, **kw)
+
+
+def _step_means(bins: np.ndarray, k: int, ok: np.ndarray, d: np.ndarray):
+    """Per-bin circular mean of ``d`` over the samples with ``ok``; (k,) mean, (k,) count."""
+    c = np.bincount(bins[ok], np.cos(d[ok]), minlength=k)
+    s = np.bincount(bins[ok], np.sin(d[ok]), minlength=k)
+    n = np.bincount(bins[ok], minlength=k).astype(np.float64)
+    return np.arctan2(s, c), n, np.hypot(c, s) / np.maximum(n, 1.0)
+
+
+def estimate_heading(t_ms: np.ndarray, offsets: np.ndarray, rows_t_ms: np.ndarray, *,
+                     source: str, magnitude: np.ndarray | None = None,
+                     dip: np.ndarray | None = None, max_field_dev: float = 0.15,
+                     max_dip_dev_deg: float = 10.0, kernel_deg: float = 20.0,
+                     inlier_deg: float = 30.0, max_drift_degs: float = 0.05,
+                     drift_min_s: float = 120.0, corr_steps: float = 5.0,
+                     sigma_floor_deg: float = 5.0, min_usable_share: float = 0.3,
+                     max_spread_deg: float = 30.0, max_second_mode: float = 0.7
+                     ) -> HeadingEstimate:
+    """Fit the constant offset (and small drift) between compass and gyro headings.
+
+    Samples are grouped by the step intervals of ``rows_t_ms`` (a sample before the first
+    row joins row 0's group, the standing start): each step contributes the circular mean
+    of its samples' offsets, weighted by how many of them pass the field check (magnitude
+    within ``max_field_dev`` of the walk's median, dip within ``max_dip_dev_deg`` of its
+    median). The offset ``o`` and drift ``b`` maximise ``sum_k n_k exp(-e_k^2 / 2 s^2)``
+    with ``e_k = wrap(m_k - o - b (t_k - t_0))`` and ``s = kernel_deg`` (a grid over ``o``
+    at 1 deg and over ``|b| <= max_drift_degs`` on walks of ``drift_min_s`` or longer,
+    then a few reweighted means): a redescending estimator, so outlier steps of a local
+    anomaly get no weight.
+
+    Parameters
+    ----------
+    t_ms : (n,) int64, ms, compass sample times (increasing)
+    offsets : (n,) float, rad, compass heading minus gyro heading (`sample_offsets`)
+    rows_t_ms : (k,) int64, ms, step table row times (row 0 = the start)
+    source : str
+        Recorded as the estimate's source ("rotvec" or "compass").
+    magnitude, dip : (n,) float, optional
+        Field strength (uT) and dip (rad) per sample for the field check.
+
+    Returns
+    -------
+    HeadingEstimate
+        ``source`` is "none" when fewer than ``min_usable_share`` of the steps agree, when
+        the agreeing steps spread more than ``max_spread_deg``, or when a second offset
+        scores more than ``max_second_mode`` of the best (the compass contradicts itself).
+    """
+    t = np.asarray(t_ms, np.float64)
+    d = np.asarray(offsets, np.float64)
+    rows = np.asarray(rows_t_ms, np.float64)
+    k = rows.size
+    if t.size == 0 or k == 0:
+        return HeadingEstimate.none("no compass samples")
+    ok = np.isfinite(d)
+    if magnitude is not None:
+        m = np.asarray(magnitude, np.float64)
+        ref = float(np.median(m[ok])) if ok.any() else float("nan")
+        ok &= np.abs(m - ref) <= max_field_dev * ref
+    if dip is not None:
+        dp = np.asarray(dip, np.float64)
+        ref = float(np.median(dp[ok])) if ok.any() else float("nan")
+        ok &= np.abs(dp - ref) <= math.radians(max_dip_dev_deg)
+    bins = np.clip(np.searchsorted(rows, t, side="left"), 0, k - 1)
+    mean, n, _ = _step_means(bins, k, ok, d)
+    has = n > 0
+    if has.sum() < 3:
+        return HeadingEstimate.none("fewer than 3 steps with a usable compass reading")
+    tk = (rows - rows[0]) / 1000.0
+    w = np.sqrt(n[has])  # samples within a step are strongly correlated
+    mk, tk = mean[has], tk[has]
+    s2 = 2.0 * math.radians(kernel_deg) ** 2
+    grid = np.radians(np.arange(-180.0, 180.0, 1.0))
+    drifts = [0.0]
+    if tk[-1] >= drift_min_s and max_drift_degs > 0:
+        drifts = list(np.radians(np.linspace(-max_drift_degs, max_drift_degs, 11)))
+    best = (-1.0, 0.0, 0.0, None)
+    for b in drifts:
+        e = wrap(mk[None, :] - b * tk[None, :] - grid[:, None])
+        score = (w[None, :] * np.exp(-e * e / s2)).sum(axis=1)
+        i = int(np.argmax(score))
+        if score[i] > best[0]:
+            best = (float(score[i]), float(grid[i]), float(b), score)
+    top, o, b, score = best
+    far = np.abs(wrap(grid - o)) > math.radians(45.0)
+    second = float(score[far].max() / top) if far.any() and top > 0 else 0.0
+    for _ in range(5):  # reweighted refinement of o (b kept from the grid)
+        e = wrap(mk - b * tk - o)
+        ww = w * np.exp(-e * e / s2)
+        o = float(wrap(o + math.atan2((ww * np.sin(e)).sum(), (ww * np.cos(e)).sum())))
+    e = wrap(mk - b * tk - o)
+    inl = np.abs(e) <= math.radians(inlier_deg)
+    usable = float(inl.sum() / k)
+    kw = dict(drift_rads=b, usable_share=usable, second_mode=second)
+    if not inl.any():
+        return HeadingEstimate.none("no step agrees with the compass fit", **kw)
+    c, s = np.cos(e[inl]).mean(), np.sin(e[inl]).mean()
+    spread = float(math.sqrt(max(-2.0 * math.log(max(math.hypot(c, s), 1e-12)), 0.0)))
+    kw["spread_rad"] = spread
+    if usable < min_usable_share:
+        return HeadingEstimate.none(f"only {usable:.0%} of steps agree with the compass", **kw)
+    if spread > math.radians(max_spread_deg):
+        return HeadingEstimate.none(f"compass residuals spread {math.degrees(spread):.0f} deg",
+                                    **kw)
+    if second > max_second_mode:
+        return HeadingEstimate.none(f"the compass points two ways (second mode at "
+                                    f"{second:.0%} of the best)", **kw)
+    n_eff = max(inl.sum() / corr_steps, 1.0)
+    sigma = math.hypot(spread / math.sqrt(n_eff), math.radians(sigma_floor_deg))
+    return HeadingEstimate(source, float(wrap(o)), sigma, **kw)
+
+
+def walk_heading(rows_t_ms: np.ndarray, dtheta: np.ndarray, north_deg: float | None, *,
+                 accel: tuple[np.ndarray, np.ndarray],
+                 mag: tuple[np.ndarray, np.ndarray] | None = None,
+                 rotvec: tuple[np.ndarray, np.ndarray] | None = None, prefer: str = "auto",
+                 gravity_tau_s: float = 1.0, **estimator) -> HeadingEstimate:
+    """The walk's absolute start heading from its compass sources.
+
+    Parameters
+    ----------
+    rows_t_ms : (k,) int64, ms
+        Times of the step table's rows at which the gyro heading is known (the detection
+        times: heading changes are integrated between them).
+    dtheta : (k,) float, rad
+        Heading change per row (`pfsurvey.steps.pdr.step_dtheta`); their cumulative sum
+        is the gyro heading, 0 at row 0.
+    north_deg : float or None
+        Magnetic north in the floor frame; None gives "none".
+    accel : (t_ms (m,), xyz (m, 3))
+        Accelerometer, m/s^2 (gravity for the tilt compensation).
+    mag, rotvec : (t_ms (n,), xyz (n, 3)) or None
+        Magnetometer (uT) and rotation vector (quaternion x, y, z).
+    prefer : {"auto", "rotvec", "compass", "none"}
+        "auto" tries the rotation vector, then the magnetometer when there is none or it
+        yields "none".
+    gravity_tau_s : float, s
+    **estimator
+        Passed to `estimate_heading`.
+
+    Returns
+    -------
+    HeadingEstimate
+        ``start_rad`` is the heading at row 0 in the floor frame.
+    """
+    if prefer == "none":
+        return HeadingEstimate.none("steps.heading_source is none")
+    if north_deg is None:
+        return HeadingEstimate.none("the floor has no north_deg in building.toml")
+    rows = np.asarray(rows_t_ms, np.int64)
+    yaw = np.cumsum(np.asarray(dtheta, np.float64))
+    order = {"auto": ("rotvec", "compass"), "rotvec": ("rotvec",),
+             "compass": ("compass",)}[prefer]
+    est = HeadingEstimate.none("no magnetometer or rotation vector")
+    for src in order:
+        if src == "rotvec":
+            if rotvec is None or len(rotvec[0]) == 0:
+                continue
+            t = np.asarray(rotvec[0], np.int64)
+            az, magnitude, dip = rotvec_azimuth(rotvec[1]), None, None
+        else:
+            if mag is None or len(mag[0]) == 0:
+                continue
+            t = np.asarray(mag[0], np.int64)
+            az, magnitude, dip = mag_azimuth(t, mag[1], accel[0], accel[1], gravity_tau_s)
+        off = sample_offsets(t, floor_heading(az, north_deg), rows, yaw)
+        est = estimate_heading(t, off, rows, source=src, magnitude=magnitude, dip=dip,
+                               **estimator)
+        if est.usable:
+            return est
+    return est
