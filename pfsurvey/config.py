@@ -68,7 +68,7 @@ class PF1Config:
     n_max: int = 100000
     init_radius_m: float = 1.0
     init_heading_sigma_deg: float = 10.0
-    init_uniform_share: float = 0.1
+    init_uniform_share: float = 0.0
     smoother: str = "pruning"
     fl_lag_steps: int = 20
     ffbsi_trajectories: int = 100
@@ -124,7 +124,7 @@ class PF2Config:
     use_closures: bool = True
     init_radius_m: float = 1.0
     init_heading_sigma_deg: float = 10.0
-    init_uniform_share: float = 0.1
+    init_uniform_share: float = 0.0
     smoother: str = "pruning"
     recovery_radius_m: float = 3.0
     recovery_noise_factor: float = 3.0
