@@ -69,6 +69,8 @@ class PF1Config:
     init_radius_m: float = 1.0
     init_heading_sigma_deg: float = 10.0
     init_uniform_share: float = 0.0
+    compass_sigma_deg: float = 0.0
+    compass_outlier_weight: float = 0.5
     smoother: str = "pruning"
     fl_lag_steps: int = 20
     ffbsi_trajectories: int = 100
@@ -125,6 +127,8 @@ class PF2Config:
     init_radius_m: float = 1.0
     init_heading_sigma_deg: float = 10.0
     init_uniform_share: float = 0.0
+    compass_sigma_deg: float = 0.0
+    compass_outlier_weight: float = 0.5
     smoother: str = "pruning"
     recovery_radius_m: float = 3.0
     recovery_noise_factor: float = 3.0

@@ -29,7 +29,7 @@ import numpy as np
 from pfsurvey.steps.pdr import up_vector
 
 __all__ = ["SOURCES", "HeadingEstimate", "rotvec_azimuth", "mag_azimuth", "floor_heading",
-           "wrap", "sample_offsets", "estimate_heading", "walk_heading"]
+           "wrap", "sample_offsets", "estimate_heading", "walk_heading", "field_ok", "step_headings"]
 
 #: heading sources, best first: given in walk.toml, rotation vector, magnetometer, none
 SOURCES = ("given", "rotvec", "compass", "none")
@@ -151,6 +151,48 @@ class HeadingEstimate:
         return HeadingEstimate("none", float("nan"), float("nan"), reason=reason, **kw)
 
 
+def field_ok(values: np.ndarray, magnitude: np.ndarray | None = None,
+             dip: np.ndarray | None = None, max_field_dev: float = 0.15,
+             max_dip_dev_deg: float = 10.0) -> np.ndarray:
+    """Samples whose field passes the check: finite ``values``, field strength within
+    ``max_field_dev`` of the walk's median and dip within ``max_dip_dev_deg`` of its median
+    (a local anomaly changes both; the Earth's field is the same everywhere on a floor)."""
+    ok = np.isfinite(np.asarray(values, np.float64))
+    if magnitude is not None:
+        m = np.asarray(magnitude, np.float64)
+        ref = float(np.median(m[ok])) if ok.any() else float("nan")
+        ok &= np.abs(m - ref) <= max_field_dev * ref
+    if dip is not None:
+        dp = np.asarray(dip, np.float64)
+        ref = float(np.median(dp[ok])) if ok.any() else float("nan")
+        ok &= np.abs(dp - ref) <= math.radians(max_dip_dev_deg)
+    return ok
+
+
+def step_headings(t_ms: np.ndarray, heading: np.ndarray, rows_t_ms: np.ndarray,
+                  ok: np.ndarray | None = None) -> np.ndarray:
+    """Compass heading of each step-table row: the circular mean of the samples between
+    the previous row's time and its own (row 0: the samples up to its time).
+
+    Parameters
+    ----------
+    t_ms : (n,) int64 ms; heading : (n,) rad, floor frame; rows_t_ms : (k,) int64 ms
+    ok : (n,) bool, optional
+        Samples to use (`field_ok`); a row without one is NaN.
+
+    Returns
+    -------
+    (k,) float64, rad in [-pi, pi) or NaN
+    """
+    rows = np.asarray(rows_t_ms, np.float64)
+    k = rows.size
+    h = np.asarray(heading, np.float64)
+    ok = np.isfinite(h) if ok is None else (np.asarray(ok, bool) & np.isfinite(h))
+    bins = np.clip(np.searchsorted(rows, np.asarray(t_ms, np.float64), side="left"), 0, k - 1)
+    mean, n, _ = _step_means(bins, k, ok, h)
+    return np.where(n > 0, wrap(mean), np.nan)
+
+
 def _step_means(bins: np.ndarray, k: int, ok: np.ndarray, d: np.ndarray):
     """Per-bin circular mean of ``d`` over the samples with ``ok``; (k,) mean, (k,) count."""
     c = np.bincount(bins[ok], np.cos(d[ok]), minlength=k)
@@ -203,15 +245,7 @@ def estimate_heading(t_ms: np.ndarray, offsets: np.ndarray, rows_t_ms: np.ndarra
     k = rows.size
     if t.size == 0 or k == 0:
         return HeadingEstimate.none("no compass samples")
-    ok = np.isfinite(d)
-    if magnitude is not None:
-        m = np.asarray(magnitude, np.float64)
-        ref = float(np.median(m[ok])) if ok.any() else float("nan")
-        ok &= np.abs(m - ref) <= max_field_dev * ref
-    if dip is not None:
-        dp = np.asarray(dip, np.float64)
-        ref = float(np.median(dp[ok])) if ok.any() else float("nan")
-        ok &= np.abs(dp - ref) <= math.radians(max_dip_dev_deg)
+    ok = field_ok(d, magnitude, dip, max_field_dev, max_dip_dev_deg)
     bins = np.clip(np.searchsorted(rows, t, side="left"), 0, k - 1)
     mean, n, _ = _step_means(bins, k, ok, d)
     has = n > 0
@@ -265,8 +299,9 @@ def walk_heading(rows_t_ms: np.ndarray, dtheta: np.ndarray, north_deg: float | N
                  accel: tuple[np.ndarray, np.ndarray],
                  mag: tuple[np.ndarray, np.ndarray] | None = None,
                  rotvec: tuple[np.ndarray, np.ndarray] | None = None, prefer: str = "auto",
-                 gravity_tau_s: float = 1.0, **estimator) -> HeadingEstimate:
-    """The walk's absolute start heading from its compass sources.
+                 gravity_tau_s: float = 1.0, **estimator
+                 ) -> tuple[HeadingEstimate, np.ndarray]:
+    """The walk's absolute start heading from its compass sources, and each row's compass.
 
     Parameters
     ----------
@@ -291,14 +326,18 @@ def walk_heading(rows_t_ms: np.ndarray, dtheta: np.ndarray, north_deg: float | N
 
     Returns
     -------
-    HeadingEstimate
+    estimate : HeadingEstimate
         ``start_rad`` is the heading at row 0 in the floor frame.
+    per_row : (k,) float64, rad
+        The chosen source's compass heading of each row (`step_headings`, samples that pass
+        `field_ok`); all NaN when the estimate is "none".
     """
-    if prefer == "none":
-        return HeadingEstimate.none("steps.heading_source is none")
-    if north_deg is None:
-        return HeadingEstimate.none("the floor has no north_deg in building.toml")
     rows = np.asarray(rows_t_ms, np.int64)
+    nan = np.full(rows.size, np.nan)
+    if prefer == "none":
+        return HeadingEstimate.none("steps.heading_source is none"), nan
+    if north_deg is None:
+        return HeadingEstimate.none("the floor has no north_deg in building.toml"), nan
     yaw = np.cumsum(np.asarray(dtheta, np.float64))
     order = {"auto": ("rotvec", "compass"), "rotvec": ("rotvec",),
              "compass": ("compass",)}[prefer]
@@ -314,9 +353,13 @@ def walk_heading(rows_t_ms: np.ndarray, dtheta: np.ndarray, north_deg: float | N
                 continue
             t = np.asarray(mag[0], np.int64)
             az, magnitude, dip = mag_azimuth(t, mag[1], accel[0], accel[1], gravity_tau_s)
-        off = sample_offsets(t, floor_heading(az, north_deg), rows, yaw)
+        head = floor_heading(az, north_deg)
+        off = sample_offsets(t, head, rows, yaw)
         est = estimate_heading(t, off, rows, source=src, magnitude=magnitude, dip=dip,
                                **estimator)
         if est.usable:
-            return est
-    return est
+            ok = field_ok(head, magnitude, dip,
+                          estimator.get("max_field_dev", 0.15),
+                          estimator.get("max_dip_dev_deg", 10.0))
+            return est, step_headings(t, head, rows, ok)
+    return est, nan

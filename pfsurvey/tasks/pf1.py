@@ -39,7 +39,7 @@ from pfsurvey.pipeline.registry import stage
 __all__ = ["pf1", "run_pf1", "PF1Result", "pf1_table", "cloud_table", "baselines_table",
            "specs_from_config", "parse_smoother_list", "STAGE_VERSION"]
 
-STAGE_VERSION = 2
+STAGE_VERSION = 3
 
 # The filter modules (numba) are imported inside the functions below, so that importing
 # this stage to plan a run, or to build the CLI, stays fast.
@@ -85,6 +85,14 @@ def specs_from_config(cfg, step_length_m: float, x0: float, y0: float,
                         getattr(cfg, "ffbsm_max_particles", 2000),
                         math.radians(getattr(cfg, "ffbs_sigma_reg_deg", 5.0)))
     return model, kld, init, rec, sp
+
+
+def step_compass(steps: pd.DataFrame, source: str) -> np.ndarray | None:
+    """The steps table's per-row compass headings when the walk's heading came from the
+    compass (source rotvec/compass), else None."""
+    if source not in ("rotvec", "compass") or "compass_rad" not in steps:
+        return None
+    return steps["compass_rad"].to_numpy(np.float64)
 
 
 def pf1_table(steps: pd.DataFrame, hist: ParticleHistory, track: SmoothedTrack) -> pd.DataFrame:
@@ -157,9 +165,20 @@ def baselines_table(steps: pd.DataFrame, hist: ParticleHistory, names, floorplan
     return pd.concat(parts, ignore_index=True)
 
 
+def compass_hook(cfg, compass: np.ndarray | None):
+    """The per-step `pfsurvey.filters.compass_hook.CompassHook` a PF1/PF2 config asks for
+    (``compass_sigma_deg > 0`` and compass headings given), else None."""
+    if compass is None or cfg.compass_sigma_deg <= 0 or not np.isfinite(compass).any():
+        return None
+    from pfsurvey.filters.compass_hook import CompassHook
+
+    return CompassHook(compass, math.radians(cfg.compass_sigma_deg), cfg.compass_outlier_weight)
+
+
 def run_pf1(steps: pd.DataFrame, floorplan, cfg: PF1Config, rng: np.random.Generator, *,
             step_length_m: float = 0.75, x0: float, y0: float, heading0: float | None = None,
-            heading_sigma: float | None = None, smoother: str | None = None,
+            heading_sigma: float | None = None, compass: np.ndarray | None = None,
+            smoother: str | None = None,
             smoother_rng: np.random.Generator | None = None) -> PF1Result:
     """PF1 on a step table (`pfsurvey.steps.pdr.pdr_table`), without the pipeline.
 
@@ -175,6 +194,9 @@ def run_pf1(steps: pd.DataFrame, floorplan, cfg: PF1Config, rng: np.random.Gener
     heading0 : float or None, rad
     heading_sigma : float or None, rad
         The start heading's sd when it comes from the compass (see `specs_from_config`).
+    compass : (T,) float, rad, optional
+        Per-row compass headings (steps table ``compass_rad``) for the per-step compass
+        factor (`compass_hook`); used only when ``cfg.compass_sigma_deg > 0``.
     smoother : str, optional
         Overrides ``cfg.smoother``.
     smoother_rng : numpy.random.Generator, optional
@@ -186,7 +208,7 @@ def run_pf1(steps: pd.DataFrame, floorplan, cfg: PF1Config, rng: np.random.Gener
     model, kld, init, rec, sp = specs_from_config(cfg, step_length_m, x0, y0, heading0,
                                                   heading_sigma)
     hist = run_filter(steps["dtheta_rad"].to_numpy(np.float64), floorplan, rng, model=model,
-                      kld=kld, init=init, recovery=rec)
+                      kld=kld, init=init, recovery=rec, hook=compass_hook(cfg, compass))
     srng = smoother_rng if smoother_rng is not None else np.random.default_rng(rng.integers(2**63))
     track = smooth(smoother or cfg.smoother, hist, sp, floorplan, srng)
     return PF1Result(hist, track, pf1_table(steps, hist, track))
@@ -203,6 +225,7 @@ def pf1(ctx: StageContext, cfg: PF1Config) -> dict[str, pd.DataFrame]:
     h0, h_sd, h_src = start_heading(ctx.read("steps", "heading"))
     res = run_pf1(steps, fp, cfg, ctx.rng(cfg.seed), step_length_m=ctx.config.steps.step_length_m,
                   x0=meta.start_x_m, y0=meta.start_y_m, heading0=h0, heading_sigma=h_sd,
+                  compass=step_compass(steps, h_src),
                   smoother_rng=ctx.rng(cfg.seed, salt="smoother"))
     ctx.note("heading_source", h_src)
     n_rec = int(res.history.recovered.sum())

@@ -48,7 +48,7 @@ from pfsurvey.pipeline.registry import stage
 __all__ = ["pf2", "run_pf2", "PF2Result", "parse_ablations", "walk_step_length", "ABLATIONS",
            "STEP_LENGTHS", "STAGE_VERSION"]
 
-STAGE_VERSION = 3
+STAGE_VERSION = 4
 
 #: pf2.step_length choices (checked by `pfsurvey.config.load_config`)
 STEP_LENGTHS = CHOICES[("pf2", "step_length")]
@@ -105,7 +105,8 @@ def walk_step_length(track: pd.DataFrame, fixed_m: float, min_steps: int = 200) 
 def run_pf2(steps: pd.DataFrame, floorplan, cfg: PF2Config, rng: np.random.Generator, *,
             straight: np.ndarray | None = None, closures: pd.DataFrame | None = None,
             step_length_m: float = 0.75, x0: float, y0: float,
-            heading0: float | None = None, heading_sigma: float | None = None) -> PF2Result:
+            heading0: float | None = None, heading_sigma: float | None = None,
+            compass: np.ndarray | None = None) -> PF2Result:
     """PF2 on a step table, without the pipeline.
 
     Parameters
@@ -125,11 +126,15 @@ def run_pf2(steps: pd.DataFrame, floorplan, cfg: PF2Config, rng: np.random.Gener
     heading_sigma : float or None, rad
         The start heading's sd when it comes from the compass
         (`pfsurvey.tasks.pf1.specs_from_config`).
+    compass : (T,) float, rad, optional
+        Per-row compass headings for the per-step compass factor
+        (`pfsurvey.tasks.pf1.compass_hook`).
     """
     from pfsurvey.filters.pf import run_filter
     from pfsurvey.filters.pf2_hooks import PF2Hook, closure_partners
     from pfsurvey.filters.smoothers import smooth
-    from pfsurvey.tasks.pf1 import pf1_table, specs_from_config
+    from pfsurvey.filters.compass_hook import HookChain
+    from pfsurvey.tasks.pf1 import compass_hook, pf1_table, specs_from_config
 
     model, kld, init, rec, sp = specs_from_config(cfg, step_length_m, x0, y0, heading0,
                                                   heading_sigma)
@@ -151,8 +156,10 @@ def run_pf2(steps: pd.DataFrame, floorplan, cfg: PF2Config, rng: np.random.Gener
                    sigma_d_m=cfg.sigma_d_m, parallel_radius_m=cfg.parallel_radius_m,
                    parallel_room_radius_m=cfg.parallel_room_radius_m,
                    closure_outlier_weight=cfg.closure_outlier_weight)
+    ch = compass_hook(cfg, compass)
     hist = run_filter(steps["dtheta_rad"].to_numpy(np.float64), floorplan, rng, model=model,
-                      kld=kld, init=init, recovery=rec, hook=hook,
+                      kld=kld, init=init, recovery=rec,
+                      hook=hook if ch is None else HookChain(hook, ch),
                       store_dtype=np.float32 if cfg.store_float32 else np.float64)
     track = smooth(cfg.smoother, hist, sp, floorplan, rng)
     return PF2Result(hist, track, pf1_table(steps, hist, track), hook)
@@ -177,6 +184,7 @@ def _empty_ablations() -> pd.DataFrame:
 def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
     """Run PF2 (and the configured ablations) on the walk's steps."""
     from pfsurvey.tasks.pf1 import cloud_table
+    from pfsurvey.tasks.pf1 import step_compass
     from pfsurvey.tasks.steps import start_heading
 
     names = parse_ablations(cfg.ablations)
@@ -201,7 +209,8 @@ def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
     h0, h_sd, h_src = start_heading(ctx.read("steps", "heading"))
     ctx.note("heading_source", h_src)
     kw = dict(straight=straight, closures=closures, step_length_m=length,
-              x0=meta.start_x_m, y0=meta.start_y_m, heading0=h0, heading_sigma=h_sd)
+              x0=meta.start_x_m, y0=meta.start_y_m, heading0=h0, heading_sigma=h_sd,
+              compass=step_compass(steps, h_src))
     res = run_pf2(steps, fp, cfg, ctx.rng(cfg.seed), **kw)
     n_rec = int(res.history.recovered.sum())
     ctx.note("recoveries", n_rec)

@@ -6,7 +6,9 @@ and one row per detected step: step int64, t_ms int64 (input clock), dtheta_rad 
 change since the previous row), heading_rad (heading of the move into this row; the PDR
 frame starts at the given start heading, or 0 when none is given), x_m, y_m (the PDR
 position, m), t_event_ms int64 (the detection time; ``t_ms`` lags it by
-``steps.position_lag_steps`` of a step, see `pfsurvey.steps.pdr`). PF1 and PF2 produce one
+``steps.position_lag_steps`` of a step, see `pfsurvey.steps.pdr`), compass_rad (the
+compass heading of the row's interval in the floor frame from the source the heading
+estimate used, NaN where the field check failed or no compass estimate was made). PF1 and PF2 produce one
 row per row of this table. When walk.toml gives no start heading and the compass gives one
 (``steps.heading_source``, `pfsurvey.steps.compass`), the PDR starts from that heading, so
 the PDR track is in the floor frame.
@@ -32,7 +34,7 @@ from pfsurvey.steps.pdr import pdr_table
 
 __all__ = ["steps", "STAGE_VERSION", "steps_from_tables", "heading_table", "start_heading"]
 
-STAGE_VERSION = 3
+STAGE_VERSION = 4
 
 
 def steps_from_tables(acc: pd.DataFrame, gyr: pd.DataFrame, cfg: StepsConfig, x0: float = 0.0,
@@ -107,7 +109,7 @@ def steps(ctx: StageContext, cfg: StepsConfig) -> dict[str, pd.DataFrame]:
         return df["t_ms"].to_numpy(np.int64), df[["x", "y", "z"]].to_numpy(np.float64)
 
     north = ctx.building.north_of(ctx.floor)
-    est = walk_heading(table["t_event_ms"].to_numpy(), table["dtheta_rad"].to_numpy(), north,
+    est, per_row = walk_heading(table["t_event_ms"].to_numpy(), table["dtheta_rad"].to_numpy(), north,
                        accel=(acc["t_ms"].to_numpy(np.int64),
                               acc[["x", "y", "z"]].to_numpy(np.float64)),
                        mag=sensor("mag"), rotvec=sensor("rotvec"), prefer=cfg.heading_source,
@@ -116,6 +118,7 @@ def steps(ctx: StageContext, cfg: StepsConfig) -> dict[str, pd.DataFrame]:
                        max_field_dev=cfg.compass_max_field_dev,
                        min_usable_share=cfg.compass_min_usable_share,
                        max_spread_deg=cfg.compass_max_spread_deg)
+    table["compass_rad"] = per_row
     head = heading_table(est, meta.start_heading_rad)
     src = str(head["source"].iloc[0])
     if src not in ("given", "none"):  # dead-reckon in the floor frame

@@ -1,0 +1,83 @@
+"""A weak per-step compass weight on the particles' heading (ours, not in the paper).
+
+For candidate particle ``i`` of step ``t`` with heading ``theta_i`` and the step's compass
+heading ``c_t`` (`pfsurvey.steps.compass.step_headings`; NaN = no usable reading = factor 1)
+the factor is heavy-tailed::
+
+    (1 - eps) exp(-e^2 / 2 sigma^2) + eps,   e = wrap(theta_i - c_t)
+
+so a local anomaly that turns the compass by 90 degrees costs a particle at most a factor
+``eps``, while over many steps the compass keeps the cloud's heading from drifting where no
+wall constrains it. `HookChain` combines it with `pfsurvey.filters.pf2_hooks.PF2Hook`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["CompassHook", "HookChain"]
+
+
+class CompassHook:
+    """Per-step compass factor for `pfsurvey.filters.pf.run_filter` (a ``StepHook``).
+
+    Parameters
+    ----------
+    compass : (T,) float, rad
+        Compass heading per step-table row in the floor frame; NaN where none.
+    sigma_rad : float, rad
+        Width of the Gaussian core.
+    outlier_weight : float in (0, 1)
+        ``eps``: the factor's floor.
+    """
+
+    def __init__(self, compass: np.ndarray, sigma_rad: float = math.radians(30.0),
+                 outlier_weight: float = 0.5):
+        self.compass = np.asarray(compass, np.float64)
+        self.inv2s2 = 0.5 / sigma_rad ** 2
+        self.eps = float(outlier_weight)
+        self.n_compass_steps = int(np.isfinite(self.compass[1:]).sum())
+
+    def bind_history(self, hist) -> None:
+        pass
+
+    def accept(self, t: int, parent, x, y, theta) -> None:
+        pass
+
+    def active(self, t: int) -> bool:
+        return 0 < t < self.compass.size and bool(np.isfinite(self.compass[t]))
+
+    def weight(self, t: int, parent, x0, y0, x, y, theta) -> np.ndarray:
+        th = np.asarray(theta, np.float64)
+        if not self.active(t):
+            return np.ones(th.size)
+        e = (th - self.compass[t] + np.pi) % (2.0 * np.pi) - np.pi
+        return (1.0 - self.eps) * np.exp(-e * e * self.inv2s2) + self.eps
+
+
+class HookChain:
+    """Several step hooks as one: weights multiply, every hook sees every generation."""
+
+    def __init__(self, *hooks):
+        self.hooks = [h for h in hooks if h is not None]
+
+    def bind_history(self, hist) -> None:
+        for h in self.hooks:
+            getattr(h, "bind_history", lambda _h: None)(hist)
+
+    def accept(self, t, parent, x, y, theta) -> None:
+        for h in self.hooks:
+            h.accept(t, parent, x, y, theta)
+
+    def active(self, t: int) -> bool:
+        return any(getattr(h, "active", lambda _t: True)(t) for h in self.hooks)
+
+    def weight(self, t, parent, x0, y0, x, y, theta) -> np.ndarray:
+        w = None
+        for h in self.hooks:
+            if getattr(h, "active", lambda _t: True)(t):
+                hw = np.asarray(h.weight(t, parent, x0, y0, x, y, theta), np.float64)
+                w = hw if w is None else w * hw
+        return np.ones(np.asarray(x).size) if w is None else w
