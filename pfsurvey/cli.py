@@ -239,6 +239,10 @@ def simulate_cmd(bdir: Path = typer.Argument(..., help="Building directory to wr
                  duration_s: float = typer.Option(600.0, "--duration-s"),
                  rate_hz: int = typer.Option(100, "--rate-hz"),
                  layout: str = typer.Option("office", "--layout"),
+                 start_heading: str = typer.Option(
+                     "withheld", "--start-heading",
+                     help="withheld (walk.toml has no start heading, as a real surveyor types "
+                          "none; the compass must find it) or given (the true one)."),
                  config: Optional[List[Path]] = ConfigOpt, sets: Optional[List[str]] = SetOpt):
     """Simulate a building: floorplans, surveyor walks, phone sensors, dense truth."""
     from pfsurvey.sim.build import simulate_building
@@ -248,7 +252,7 @@ def simulate_cmd(bdir: Path = typer.Argument(..., help="Building directory to wr
     try:
         meta = simulate_building(bdir, seed, floors=floors, walks_per_floor=walks_per_floor,
                                  duration_s=duration_s, rate_hz=rate_hz, layout=layout,
-                                 cfg=cfg.sim)
+                                 cfg=cfg.sim, start_heading=start_heading)
     except (PFSurveyError, ValueError) as exc:
         _fail(exc)
     typer.echo(f"simulated building {meta.id}: {len(meta.floors)} floors, {len(meta.walks)} "

@@ -46,7 +46,8 @@ from pfsurvey.sim.wifi import AccessPoints, place_aps, rss, scan_table, scan_tim
 __all__ = ["simulate_building", "simulate_walk", "SimFloor", "make_floors", "stream"]
 
 _TAGS = {"outline": 1, "floor": 2, "mag": 3, "aps": 4, "manual": 5, "route": 6, "walk": 7,
-         "pose": 8, "imu": 9, "magnoise": 10, "wifi": 11, "north": 12}
+         "pose": 8, "imu": 9, "magnoise": 10, "wifi": 11, "north": 12,
+         "dipoles": 13}
 
 
 def stream(seed: int, purpose: str, *idx: int) -> np.random.Generator:
@@ -70,8 +71,9 @@ def make_floors(seed: int, floors: int, layout: str, cfg: SimConfig) -> list[Sim
     out = []
     for fi in range(floors):
         lay = make_floor(outline, fi, f"F{fi + 1}", stream(seed, "floor", fi), cfg)
-        out.append(SimFloor(lay, build_navgraph(lay, cfg), draw_magnetic_map(stream(seed, "mag", fi), north, cfg), fi,
-                            north))
+        out.append(SimFloor(lay, build_navgraph(lay, cfg), draw_magnetic_map(stream(seed, "mag", fi), north, cfg,
+                                              (lay.width_m, lay.height_m),
+                                              stream(seed, "dipoles", fi)), fi, north))
     return out
 
 
@@ -125,7 +127,7 @@ def simulate_walk(floor: SimFloor, aps: AccessPoints, seed: int, walk_index: int
 
 def simulate_building(bdir: str | Path, seed: int, floors: int = 2, walks_per_floor: int = 2,
                       duration_s: float = 600.0, rate_hz: int = 100, layout: str = "office",
-                      cfg: SimConfig | None = None) -> BuildingMeta:
+                      cfg: SimConfig | None = None, start_heading: str = "withheld") -> BuildingMeta:
     """Simulate a building and write it to ``bdir`` in the building directory format.
 
     Parameters
@@ -144,12 +146,18 @@ def simulate_building(bdir: str | Path, seed: int, floors: int = 2, walks_per_fl
         IMU/magnetometer rate, Hz; 1000 must be a multiple of it (100 default, 50 allowed).
     layout : {"office", "loop", "small"}
     cfg : SimConfig, optional
+    start_heading : {"withheld", "given"}
+        "withheld" (default): walk.toml carries no start heading, as a real surveyor's
+        (the true one is kept in its ``extra.true_start_heading_rad``), so the pipeline
+        must take it from the compass; "given": walk.toml has the true start heading.
 
     Returns
     -------
     BuildingMeta
     """
     cfg = cfg or SimConfig()
+    if start_heading not in ("withheld", "given"):
+        raise ValueError(f"start_heading must be 'withheld' or 'given', got {start_heading!r}")
     if layout not in LAYOUTS:
         raise ValueError(f"unknown layout {layout!r}; known: {', '.join(LAYOUTS)}")
     if int(rate_hz) != rate_hz or rate_hz <= 0 or 1000 % int(rate_hz):
@@ -197,8 +205,10 @@ def simulate_building(bdir: str | Path, seed: int, floors: int = 2, walks_per_fl
             x0, y0, h0, room0 = w["start"]
             write_walk_toml(wd / "walk.toml", WalkMeta(
                 id=wid, floor=lay.floor, start_x_m=round(x0, 6), start_y_m=round(y0, 6),
-                start_heading_rad=round(h0, 6), start_room=room0, truth_kind="dense", source="sim",
-                extra={"seed": int(seed), "layout": layout, **w["extra"]}))
+                start_heading_rad=round(h0, 6) if start_heading == "given" else None,
+                start_room=room0, truth_kind="dense", source="sim",
+                extra={"seed": int(seed), "layout": layout, "true_start_heading_rad": round(h0, 6),
+                       **w["extra"]}))
             walks.append((wid, lay.floor))
     meta = BuildingMeta(id=f"sim-{layout}-{int(seed)}", floors=tuple(floor_ids), walks=tuple(walks),
                         north_deg=tuple((f.layout.floor, round(float(np.degrees(f.north_rad)), 6))

@@ -74,6 +74,10 @@ class SimConfig:
     mag_features: int = 96
     mag_noise_ut: float = 0.4
     mag_hard_iron_ut: float = 0.3
+    mag_dipole_area_m2: float = 30.0
+    mag_dipole_min_ut: float = 10.0
+    mag_dipole_max_ut: float = 80.0
+    mag_dipole_depth_m: float = 0.8
     # --- WiFi
     ap_area_m2: float = 180.0
     scan_min_s: float = 2.0

@@ -16,7 +16,7 @@ from pfsurvey.errors import InputError
 from pfsurvey.floorplan.geojson import read_floorplan
 from pfsurvey.io.building import (read_building, read_sensor, read_truth, read_walk_toml,
                                   read_wifi)
-from pfsurvey.io.ilc import import_ilc, list_traces, parse_trace
+from pfsurvey.io.ilc import KEPT_TYPES, import_ilc, list_traces, parse_trace
 from pfsurvey.io.ilc_floor import read_ilc_floor
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "ilc20"
@@ -68,7 +68,12 @@ def test_parse_real_walk_matches_the_text():
     assert len(tr.mag[0]) == counts["TYPE_MAGNETIC_FIELD"]
     assert len(tr.wifi) == counts["TYPE_WIFI"] > 0
     assert len(tr.waypoints) == counts["TYPE_WAYPOINT"] == 2
-    assert tr.n_skipped["TYPE_ROTATION_VECTOR"] == counts["TYPE_ROTATION_VECTOR"]
+    # the rotation vector is kept (issue 12), value by value
+    assert "TYPE_ROTATION_VECTOR" not in tr.n_skipped
+    assert len(tr.rotvec[0]) == counts["TYPE_ROTATION_VECTOR"] > 100
+    f = lines[_indices(lines, "TYPE_ROTATION_VECTOR")[0]].split("\t")
+    assert tr.rotvec[0][0] == int(f[0])
+    np.testing.assert_array_equal(tr.rotvec[1][0], [float(f[2]), float(f[3]), float(f[4])])
     assert tr.n_skipped.get("TYPE_BEACON", 0) == counts["TYPE_BEACON"]
     assert "TYPE_ACCELEROMETER" not in tr.n_skipped
     assert tr.header["FloorName"] == "F1" and "startTime" in tr.header and tr.header["sensors"]
@@ -122,14 +127,15 @@ def test_run_together_records_are_skipped_counted_and_warned(tmp_path, caplog):
 def test_run_together_behind_a_skipped_type_is_bad_not_skipped(tmp_path):
     """A kept record glued behind a skipped one must not vanish as a 'skipped' line."""
     lines = _trace_lines()
-    i = _indices(lines, "TYPE_ROTATION_VECTOR")[3]
+    skip = "TYPE_ACCELEROMETER_UNCALIBRATED"
+    i = next(k for k in _indices(lines, skip)[3:]
+             if lines[k + 1].split("\t")[1] in KEPT_TYPES)
     j = i + 1
-    assert lines[j].split("\t")[1] == "TYPE_MAGNETIC_FIELD_UNCALIBRATED"
     ref = parse_trace(_write(tmp_path, lines, "ref.txt"))
     merged = lines[:i] + [lines[i] + lines[j]] + lines[j + 1:]
     tr = parse_trace(_write(tmp_path, merged))
     assert tr.n_bad == 1 and tr.bad_examples[0][0] == i + 1
-    assert tr.n_skipped["TYPE_ROTATION_VECTOR"] == ref.n_skipped["TYPE_ROTATION_VECTOR"] - 1
+    assert tr.n_skipped[skip] == ref.n_skipped[skip] - 1
 
 
 def test_wifi_ssid_that_looks_like_a_type_is_not_bad(tmp_path):
@@ -460,7 +466,7 @@ def test_walk_without_mag_and_wifi_imports_without_those_tables(tmp_path):
     assert any("no WiFi" in w for w in rep.warnings)
     d = tmp_path / "b" / "walks" / "bare"
     assert sorted(p.name for p in d.iterdir()) == ["accel.parquet", "gyro.parquet",
-                                                  "truth.parquet", "walk.toml"]
+                                                  "rotvec.parquet", "truth.parquet", "walk.toml"]
 
 
 def test_failed_reimport_keeps_the_earlier_walk(tmp_path):

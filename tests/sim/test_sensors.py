@@ -164,7 +164,7 @@ def test_dead_reckoning_alone_is_far_off(office):
 
         def error(step_m):
             ts, xy = naive_pdr(t, a[["x", "y", "z"]].to_numpy(), g["z"].to_numpy(), m.start_x_m,
-                               m.start_y_m, m.start_heading_rad, step_m)
+                               m.start_y_m, m.extra["true_start_heading_rad"], step_m)
             return np.hypot(xy[:, 0] - np.interp(ts, tt, tr["x_m"]), xy[:, 1] - np.interp(ts, tt, tr["y_m"]))
 
         # with the walker's true mean step length, the first 20 steps are close: the data agree ...

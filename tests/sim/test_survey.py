@@ -70,4 +70,6 @@ def test_speed_pauses_and_start(office):
     # start heading = direction of the first move
     k = np.flatnonzero(v > 0.3)[0]
     d = xy[k + 3] - xy[k]
-    assert abs(np.angle(np.exp(1j * (np.arctan2(d[1], d[0]) - m.start_heading_rad)))) < 0.35
+    assert m.start_heading_rad is None  # withheld by default, as a real surveyor's
+    h0 = m.extra["true_start_heading_rad"]
+    assert abs(np.angle(np.exp(1j * (np.arctan2(d[1], d[0]) - h0)))) < 0.35
