@@ -43,7 +43,7 @@ def run_floor(floor_dir: Path, work: Path, workers: int, sets: list[str]) -> dic
         import_ilc(floor_dir, bdir)
     t0 = time.perf_counter()
     res = run_pipeline([bdir], art, config=load_config(sets=sets), scheduler="processes",
-                       workers=workers, stages=["pf2"])
+                       workers=workers, stages=["quality"])
     wall = time.perf_counter() - t0
     ev = evaluate(art, keep_errors=True)
     return {"walks": ev["walks"], "wall": wall, "failed": len(res.failed)}

@@ -149,6 +149,18 @@ class SurveyPointsConfig:
 
 
 @dataclass(frozen=True)
+class QualityConfig:
+    spread_ambiguous_m: float = 2.2
+    spread_lost_m: float = 6.0
+    spread_max_factor: float = 0.5
+    second_mode_ambiguous: float = 0.5
+    pf1_pf2_ambiguous_m: float = 3.0
+    heading_ambiguous_deg: float = 30.0
+    heading_lost_deg: float = 60.0
+    mode_sep_m: float = 6.0
+
+
+@dataclass(frozen=True)
 class GPMapConfig:
     grid_m: float = 1.0
     max_dist_from_path_m: float = 5.0
@@ -169,6 +181,7 @@ class GPMapConfig:
     reference: str = "auto"
     ref_max_age_ms: int = 5000
     seed: int = 0
+    exclude_quality: str = "lost"
 
 
 @dataclass(frozen=True)
@@ -206,6 +219,7 @@ class Config:
     closures: ClosuresConfig = field(default_factory=ClosuresConfig)
     pf2: PF2Config = field(default_factory=PF2Config)
     survey_points: SurveyPointsConfig = field(default_factory=SurveyPointsConfig)
+    quality: QualityConfig = field(default_factory=QualityConfig)
     gpmap: GPMapConfig = field(default_factory=GPMapConfig)
     rss90: RSS90Config = field(default_factory=RSS90Config)
     locate: LocateConfig = field(default_factory=LocateConfig)
@@ -232,6 +246,10 @@ CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
     ("pf2", "step_length"): ("pf1", "fixed"),
     ("steps", "heading_source"): ("auto", "rotvec", "compass", "none"),
 }
+#: comma-separated list keys -> their allowed items
+LIST_CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
+    ("gpmap", "exclude_quality"): ("ok", "ambiguous", "lost"),
+}
 
 
 def _coerce(section: str, key: str, value: Any, typ: Any) -> Any:
@@ -239,6 +257,12 @@ def _coerce(section: str, key: str, value: Any, typ: Any) -> Any:
     choices = CHOICES.get((section, key))
     if choices is not None and value not in choices:
         raise ConfigError(f"{where}: expected one of {', '.join(choices)}, got {value!r}")
+    items = LIST_CHOICES.get((section, key))
+    if items is not None:
+        bad = [v for v in str(value).split(",") if v.strip() and v.strip() not in items]
+        if not isinstance(value, str) or bad:
+            raise ConfigError(f"{where}: expected a comma-separated list of {', '.join(items)}, "
+                              f"got {value!r}")
     typ = {"float": float, "int": int, "str": str, "bool": bool}.get(typ, typ)
     if typ is bool:
         if not isinstance(value, bool):

@@ -151,13 +151,13 @@ def walk_info(stages: dict[str, dict]) -> dict[str, Any]:
 
     ``stages`` maps a stage name to its run record with a ``manifest`` (as `evaluate`
     builds them). Returns heading_source, heading_start_deg, heading_sigma_deg,
-    heading_usable_share (steps), quality and quality_reasons (pf2); None where absent.
+    heading_usable_share (steps), quality and quality_reasons (quality); None where absent.
     """
     def notes(stage):
         rec = stages.get(stage)
         return rec["manifest"].notes if rec is not None and rec.get("manifest") else {}
 
-    st, p2 = notes("steps"), notes("pf2")
+    st, p2 = notes("steps"), notes("quality")
     return {"heading_source": st.get("heading_source"),
             "heading_start_deg": st.get("heading_start_deg"),
             "heading_sigma_deg": st.get("heading_sigma_deg"),

@@ -34,6 +34,7 @@ STAGE_MODULES = (
     "pfsurvey.tasks.straight",
     "pfsurvey.tasks.closures",
     "pfsurvey.tasks.pf2",
+    "pfsurvey.tasks.quality",
     "pfsurvey.tasks.survey_points",
     "pfsurvey.tasks.gpmap",
     "pfsurvey.tasks.rss90",

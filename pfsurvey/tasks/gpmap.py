@@ -1,7 +1,9 @@
 """Stages ``gpmap`` and ``gpmap_ref``: a floor's GP signal map, from the survey or a reference.
 
 ``gpmap`` (scope floor) fits the map from the ``survey_points`` of every walk of the floor
-(failed or WiFi-less walks are left out) on the grid of walkable lattice points within
+(failed or WiFi-less walks are left out, and so are walks whose ``quality`` verdict
+``gpmap.exclude_quality`` lists, by default "lost": each is named in the notes
+``excluded_walks`` and in a warning) on the grid of walkable lattice points within
 ``gpmap.max_dist_from_path_m`` of the walks' paths. ``gpmap_ref`` (scope floor) fits the
 same kind of map from reference data, chosen by ``gpmap.reference``:
 
@@ -29,10 +31,10 @@ from pfsurvey.maps.survey import label_readings
 from pfsurvey.pipeline.context import StageContext
 from pfsurvey.pipeline.registry import stage
 
-__all__ = ["gpmap", "gpmap_ref", "manual_readings", "truth_readings", "floor_walkable",
+__all__ = ["gpmap", "gpmap_ref", "excluded_walks", "manual_readings", "truth_readings", "floor_walkable",
            "STAGE_VERSION"]
 
-STAGE_VERSION = 1
+STAGE_VERSION = 2
 
 
 def floor_walkable(ctx: StageContext):
@@ -64,12 +66,31 @@ def _run(ctx: StageContext, cfg: GPMapConfig, readings: pd.DataFrame, paths: lis
     return {name: m, f"{name}_params": params}
 
 
-@stage("gpmap", version=STAGE_VERSION, scope="floor", inputs=("survey_points",), config="gpmap")
+def excluded_walks(ctx: StageContext, exclude: str) -> dict[str, str]:
+    """Walk -> verdict for the walks whose ``quality`` verdict is in ``exclude`` (a
+    comma-separated list, e.g. ``"lost"``)."""
+    bad = {v.strip() for v in str(exclude).split(",") if v.strip()}
+    out = {}
+    for r in ctx.refs("quality") if bad else ():
+        q = read_table(r.table_path("quality"))
+        if len(q) and str(q["verdict"].iloc[0]) in bad:
+            out[r.walk] = str(q["verdict"].iloc[0])
+    return out
+
+
+@stage("gpmap", version=STAGE_VERSION, scope="floor", inputs=("survey_points", "?quality"),
+       config="gpmap")
 def gpmap(ctx: StageContext, cfg: GPMapConfig) -> dict[str, pd.DataFrame]:
-    """The floor's map from all its walks' survey points."""
-    refs = ctx.refs("survey_points")
+    """The floor's map from its walks' survey points (walks judged lost left out)."""
+    left_out = excluded_walks(ctx, cfg.exclude_quality)
+    for w, v in sorted(left_out.items()):
+        ctx.warn(f"walk {w} left out of the map: its quality verdict is {v!r} "
+                 f"(gpmap.exclude_quality)")
+    ctx.note("excluded_walks", sorted(left_out))
+    refs = [r for r in ctx.refs("survey_points") if r.walk not in left_out]
     if not refs:
-        raise StageSkipped("no walk of this floor has survey points")
+        raise StageSkipped("no walk of this floor has survey points"
+                           + (" (all left out by quality)" if left_out else ""))
     readings, paths = [], []
     for r in refs:
         sp = read_table(r.table_path("survey_points"))

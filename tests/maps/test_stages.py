@@ -157,3 +157,30 @@ def test_reference_from_truth_and_missing_reference_skips(tmp_path, map_stages):
     truth = read_table(walk_dir(bdir, "w1") / "truth.parquet")
     r1 = ref[ref["walk"] == "w1"].iloc[0]
     assert r1["x_m"] == pytest.approx(np.interp(r1["t_ms"], truth["t_ms"], truth["x_m"]))
+
+
+def test_walk_judged_lost_is_left_out_of_the_map_and_named(tmp_path, map_stages):
+    """issue 12: gpmap leaves out walks whose quality verdict gpmap.exclude_quality lists."""
+    @stage("quality", version=1, scope="walk", inputs=("pf1",), config="quality")
+    def toy_quality(ctx, cfg):
+        v = "lost" if ctx.walk == "w2" else "ok"
+        ctx.note("quality", v)
+        return {"quality": pd.DataFrame([{"verdict": v, "reasons": ""}])}
+
+    bdir = tmp_path / "b"
+    _building(bdir)
+    art = tmp_path / "art"
+    res = run_pipeline([bdir], art, config=load_config(sets=["gpmap.fit_points=300"]),
+                       scheduler="sync", stages=["gpmap"])
+    assert not res.failed, res.failed
+    rec = next(r for r in res.records if r["stage"] == "gpmap")
+    m = ArtefactStore(art).lookup("gpmap", rec["key"])
+    assert m.notes["excluded_walks"] == ["w2"] and m.notes["walks"] == ["w1"]
+    assert any("w2" in w and "lost" in w for w in m.notes["warnings"])
+    # with nothing excluded both walks are in the map (a different cache key)
+    res = run_pipeline([bdir], art, config=load_config(sets=["gpmap.fit_points=300",
+                                                             'gpmap.exclude_quality=""']),
+                       scheduler="sync", stages=["gpmap"])
+    rec = next(r for r in res.records if r["stage"] == "gpmap")
+    m = ArtefactStore(art).lookup("gpmap", rec["key"])
+    assert m.notes["excluded_walks"] == [] and m.notes["walks"] == ["w1", "w2"]
