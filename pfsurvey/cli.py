@@ -288,6 +288,19 @@ def status_cmd(out: Path = typer.Argument(..., help="Artefact root."),
         if t["state"] == "failed" and not t.get("upstream_failed"):
             where = "/".join(x for x in (t["building"], t.get("floor"), t.get("walk")) if x)
             typer.echo(f"  FAILED {t['stage']} {where}: {t['error']}")
+    verdicts = [t for t in recs if t.get("quality")]
+    if verdicts:
+        count = {q: sum(t["quality"] == q for t in verdicts) for q in ("ok", "ambiguous", "lost")}
+        heads: dict[str, int] = {}
+        for t in recs:
+            if t.get("heading_source"):
+                heads[t["heading_source"]] = heads.get(t["heading_source"], 0) + 1
+        typer.echo("walk quality: " + ", ".join(f"{k} {v}" for k, v in count.items())
+                   + "; heading source: " + ", ".join(f"{k} {v}" for k, v in sorted(heads.items())))
+        for t in verdicts:
+            if t["quality"] == "lost":
+                typer.echo(f"  LOST {t['building']}/{t['floor']}/{t['walk']}: "
+                           + "; ".join(t.get("quality_reasons") or []))
 
 
 @app.command("evaluate")
@@ -303,7 +316,7 @@ def evaluate_cmd(out: Path = typer.Argument(..., help="Artefact root."),
         typer.echo(json.dumps(res, indent=1, default=str))
         return
     typer.echo(f"{'walk':<28} {'method':<12} {'truth':<9} {'n':>5} {'p50 m':>7} {'p90 m':>7} "
-               f"{'room':>6} {'±1.5s':>6}")
+               f"{'room':>6} {'±1.5s':>6} {'heading':<8} {'quality':<9}")
     for e in res["walks"]:
         room = "-" if e["room_accuracy"] is None else f"{e['room_accuracy']:.3f}"
         tol = e.get("room_accuracy_door_tol")
@@ -311,7 +324,8 @@ def evaluate_cmd(out: Path = typer.Argument(..., help="Artefact root."),
         p50 = "-" if e["error_p50_m"] is None else f"{e['error_p50_m']:.2f}"
         p90 = "-" if e["error_p90_m"] is None else f"{e['error_p90_m']:.2f}"
         typer.echo(f"{e['walk'][:28]:<28} {e['method']:<12} {e['truth']:<9} {e['n']:>5} "
-                   f"{p50:>7} {p90:>7} {room:>6} {tol:>6}")
+                   f"{p50:>7} {p90:>7} {room:>6} {tol:>6} {e.get('heading_source') or '-':<8} "
+                   f"{e.get('quality') or '-':<9}")
     for fl in res["floors"]:
         typer.echo(json.dumps(fl, default=str))
 

@@ -428,8 +428,13 @@ def artefact_status(art: str | Path) -> list[dict[str, Any]]:
             state = "failed"
         else:
             state = "missing"
-        out.append({"stage": spec.stage, "building": spec.building, "floor": spec.floor,
-                    "walk": spec.walk, "state": state,
-                    "error": prev.get("error") if state == "failed" and prev else None,
-                    "upstream_failed": bool(prev and prev.get("upstream_failed"))})
+        rec = {"stage": spec.stage, "building": spec.building, "floor": spec.floor,
+               "walk": spec.walk, "state": state,
+               "error": prev.get("error") if state == "failed" and prev else None,
+               "upstream_failed": bool(prev and prev.get("upstream_failed"))}
+        if m is not None and spec.stage in ("quality", "steps"):  # the walk's verdict, heading
+            for k in ("quality", "quality_reasons", "heading_source"):
+                if k in m.notes:
+                    rec[k] = m.notes[k]
+        out.append(rec)
     return out

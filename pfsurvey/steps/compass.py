@@ -205,22 +205,29 @@ def estimate_heading(t_ms: np.ndarray, offsets: np.ndarray, rows_t_ms: np.ndarra
                      source: str, magnitude: np.ndarray | None = None,
                      dip: np.ndarray | None = None, max_field_dev: float = 0.15,
                      max_dip_dev_deg: float = 10.0, kernel_deg: float = 20.0,
-                     inlier_deg: float = 30.0, max_drift_degs: float = 0.05,
+                     inlier_deg: float = 30.0, max_drift_degs: float = 0.0,
                      drift_min_s: float = 120.0, corr_steps: float = 5.0,
                      sigma_floor_deg: float = 5.0, min_usable_share: float = 0.3,
-                     max_spread_deg: float = 30.0, max_second_mode: float = 0.7
-                     ) -> HeadingEstimate:
+                     max_spread_deg: float = 30.0, max_second_mode: float = 0.7,
+                     start_tau_s: float = 120.0) -> HeadingEstimate:
     """Fit the constant offset (and small drift) between compass and gyro headings.
 
     Samples are grouped by the step intervals of ``rows_t_ms`` (a sample before the first
     row joins row 0's group, the standing start): each step contributes the circular mean
-    of its samples' offsets, weighted by how many of them pass the field check (magnitude
-    within ``max_field_dev`` of the walk's median, dip within ``max_dip_dev_deg`` of its
-    median). The offset ``o`` and drift ``b`` maximise ``sum_k n_k exp(-e_k^2 / 2 s^2)``
-    with ``e_k = wrap(m_k - o - b (t_k - t_0))`` and ``s = kernel_deg`` (a grid over ``o``
-    at 1 deg and over ``|b| <= max_drift_degs`` on walks of ``drift_min_s`` or longer,
-    then a few reweighted means): a redescending estimator, so outlier steps of a local
-    anomaly get no weight.
+    of its samples' offsets, weighted by the square root of how many of them pass the field
+    check (magnitude within ``max_field_dev`` of the walk's median, dip within
+    ``max_dip_dev_deg`` of its median) and by ``exp(-(t_k - t_0) / start_tau_s)``: the
+    offset wanted is the one at the start, and the residual gyro drift (up to ~0.05 deg/s
+    after the bias taken at rest) makes late steps less telling, while the compass's
+    spatially correlated errors need many places to average out (simulated 600 s walks:
+    start error rms 16 deg with equal weights, 8 deg with 120 s). The offset ``o`` (and
+    drift ``b``) maximise ``sum_k w_k exp(-e_k^2 / 2 s^2)`` with
+    ``e_k = wrap(m_k - o - b (t_k - t_0))`` and ``s = kernel_deg`` (a grid over ``o`` at 1
+    deg and, when ``max_drift_degs > 0`` on walks of ``drift_min_s`` or longer, over
+    ``|b| <= max_drift_degs``; then a few reweighted means): a redescending estimator, so
+    outlier steps of a local anomaly get no weight. A fitted drift trades off against the
+    offset (on the simulated walks it hit its bounds and doubled the start error), so it is
+    off by default.
 
     Parameters
     ----------
@@ -252,7 +259,9 @@ def estimate_heading(t_ms: np.ndarray, offsets: np.ndarray, rows_t_ms: np.ndarra
     if has.sum() < 3:
         return HeadingEstimate.none("fewer than 3 steps with a usable compass reading")
     tk = (rows - rows[0]) / 1000.0
-    w = np.sqrt(n[has])  # samples within a step are strongly correlated
+    w = w_all = np.sqrt(n[has])  # samples within a step are strongly correlated
+    if np.isfinite(start_tau_s):  # the offset at the start: early steps count most
+        w = w * np.exp(-((rows[has] - rows[0]) / 1000.0) / start_tau_s)
     mk, tk = mean[has], tk[has]
     s2 = 2.0 * math.radians(kernel_deg) ** 2
     grid = np.radians(np.arange(-180.0, 180.0, 1.0))
@@ -266,8 +275,13 @@ def estimate_heading(t_ms: np.ndarray, offsets: np.ndarray, rows_t_ms: np.ndarra
         i = int(np.argmax(score))
         if score[i] > best[0]:
             best = (float(score[i]), float(grid[i]), float(b), score)
-    top, o, b, score = best
+    top, o, b, _ = best
+    # does the compass point two ways? judged over the whole walk, every step alike
+    e = wrap(mk[None, :] - b * tk[None, :] - grid[:, None])
+    score = (w_all[None, :] * np.exp(-e * e / s2)).sum(axis=1)
+    near = np.abs(wrap(grid - o)) <= math.radians(10.0)
     far = np.abs(wrap(grid - o)) > math.radians(45.0)
+    top = float(score[near].max())
     second = float(score[far].max() / top) if far.any() and top > 0 else 0.0
     for _ in range(5):  # reweighted refinement of o (b kept from the grid)
         e = wrap(mk - b * tk - o)
@@ -290,7 +304,8 @@ def estimate_heading(t_ms: np.ndarray, offsets: np.ndarray, rows_t_ms: np.ndarra
     if second > max_second_mode:
         return HeadingEstimate.none(f"the compass points two ways (second mode at "
                                     f"{second:.0%} of the best)", **kw)
-    n_eff = max(inl.sum() / corr_steps, 1.0)
+    wi = w[inl]
+    n_eff = max(float(wi.sum() ** 2 / (wi * wi).sum()) / corr_steps, 1.0)
     sigma = math.hypot(spread / math.sqrt(n_eff), math.radians(sigma_floor_deg))
     return HeadingEstimate(source, float(wrap(o)), sigma, **kw)
 

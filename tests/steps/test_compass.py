@@ -79,7 +79,8 @@ def test_offset_estimate_holds_with_30_percent_outlier_steps(seed):
 def test_offset_estimate_fits_a_drift_on_long_walks():
     rng = np.random.default_rng(11)
     t, off, rows, _ = _walk_offsets(rng, 1200, 1.0, 0.2, drift_degs=0.03)  # 600 s walk
-    est = estimate_heading(t, off, rows, source="rotvec")
+    est = estimate_heading(t, off, rows, source="rotvec", max_drift_degs=0.05,
+                           start_tau_s=float("inf"))
     assert abs(wrap(est.start_rad - 1.0)) < math.radians(3.0)
     assert est.drift_rads == pytest.approx(math.radians(0.03), abs=math.radians(0.011))
 
