@@ -48,7 +48,7 @@ class StepsConfig:
     heading_source: str = "auto"
     compass_sigma_floor_deg: float = 10.0
     compass_max_field_dev: float = 0.15
-    compass_min_usable_share: float = 0.3
+    compass_min_usable_share: float = 0.2
     compass_max_spread_deg: float = 30.0
 
 

@@ -123,7 +123,8 @@ class HeadingEstimate:
         Fitted residual gyro drift, rad/s (0 when not fitted).
     usable_share : float
         Share of the walk's steps whose compass reading passed the field check and agreed
-        with the fit (within ``inlier_deg``).
+        with the fit (within ``inlier_deg``), each step weighted as in the fit by its time
+        since the start (``start_tau_s``).
     spread_rad : float
         Circular standard deviation of the agreeing steps' residuals, rad.
     second_mode : float
@@ -207,7 +208,7 @@ def estimate_heading(t_ms: np.ndarray, offsets: np.ndarray, rows_t_ms: np.ndarra
                      max_dip_dev_deg: float = 10.0, kernel_deg: float = 20.0,
                      inlier_deg: float = 30.0, max_drift_degs: float = 0.0,
                      drift_min_s: float = 120.0, corr_steps: float = 5.0,
-                     sigma_floor_deg: float = 5.0, min_usable_share: float = 0.3,
+                     sigma_floor_deg: float = 5.0, min_usable_share: float = 0.2,
                      max_spread_deg: float = 30.0, max_second_mode: float = 0.7,
                      start_tau_s: float = 120.0) -> HeadingEstimate:
     """Fit the constant offset (and small drift) between compass and gyro headings.
@@ -259,9 +260,11 @@ def estimate_heading(t_ms: np.ndarray, offsets: np.ndarray, rows_t_ms: np.ndarra
     if has.sum() < 3:
         return HeadingEstimate.none("fewer than 3 steps with a usable compass reading")
     tk = (rows - rows[0]) / 1000.0
-    w = w_all = np.sqrt(n[has])  # samples within a step are strongly correlated
-    if np.isfinite(start_tau_s):  # the offset at the start: early steps count most
-        w = w * np.exp(-((rows[has] - rows[0]) / 1000.0) / start_tau_s)
+    w = np.sqrt(n[has])  # samples within a step are strongly correlated
+    tw = np.ones(k)  # the offset at the start: early steps count most
+    if np.isfinite(start_tau_s):
+        tw = np.exp(-((rows - rows[0]) / 1000.0) / start_tau_s)
+        w = w * tw[has]
     mk, tk = mean[has], tk[has]
     s2 = 2.0 * math.radians(kernel_deg) ** 2
     grid = np.radians(np.arange(-180.0, 180.0, 1.0))
@@ -275,13 +278,8 @@ def estimate_heading(t_ms: np.ndarray, offsets: np.ndarray, rows_t_ms: np.ndarra
         i = int(np.argmax(score))
         if score[i] > best[0]:
             best = (float(score[i]), float(grid[i]), float(b), score)
-    top, o, b, _ = best
-    # does the compass point two ways? judged over the whole walk, every step alike
-    e = wrap(mk[None, :] - b * tk[None, :] - grid[:, None])
-    score = (w_all[None, :] * np.exp(-e * e / s2)).sum(axis=1)
-    near = np.abs(wrap(grid - o)) <= math.radians(10.0)
-    far = np.abs(wrap(grid - o)) > math.radians(45.0)
-    top = float(score[near].max())
+    top, o, b, score = best
+    far = np.abs(wrap(grid - o)) > math.radians(45.0)  # does the compass point two ways?
     second = float(score[far].max() / top) if far.any() and top > 0 else 0.0
     for _ in range(5):  # reweighted refinement of o (b kept from the grid)
         e = wrap(mk - b * tk - o)
@@ -289,11 +287,12 @@ def estimate_heading(t_ms: np.ndarray, offsets: np.ndarray, rows_t_ms: np.ndarra
         o = float(wrap(o + math.atan2((ww * np.sin(e)).sum(), (ww * np.cos(e)).sum())))
     e = wrap(mk - b * tk - o)
     inl = np.abs(e) <= math.radians(inlier_deg)
-    usable = float(inl.sum() / k)
+    usable = float((tw[has] * inl).sum() / tw.sum())  # with the fit's own time weights
     kw = dict(drift_rads=b, usable_share=usable, second_mode=second)
     if not inl.any():
         return HeadingEstimate.none("no step agrees with the compass fit", **kw)
-    c, s = np.cos(e[inl]).mean(), np.sin(e[inl]).mean()
+    wi = tw[has][inl]
+    c, s = (wi * np.cos(e[inl])).sum() / wi.sum(), (wi * np.sin(e[inl])).sum() / wi.sum()
     spread = float(math.sqrt(max(-2.0 * math.log(max(math.hypot(c, s), 1e-12)), 0.0)))
     kw["spread_rad"] = spread
     if usable < min_usable_share:

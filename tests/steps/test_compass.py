@@ -89,8 +89,10 @@ def test_inconsistent_compass_yields_none():
     rng = np.random.default_rng(3)
     rows = np.arange(201, dtype=np.int64) * 500
     t = np.arange(0, rows[-1], 20, dtype=np.int64)
-    # half the walk says one offset, the other half another 150 deg away
-    off = np.where(t < t[-1] / 2, 0.3, 0.3 + math.radians(150))
+    # step by step the compass says one offset or another 150 deg away, as often
+    step = np.clip(np.searchsorted(rows, t), 0, rows.size - 1)
+    flip = rng.random(rows.size) < 0.5
+    off = np.where(flip[step], 0.3, 0.3 + math.radians(150))
     off = wrap(off + math.radians(5) * rng.standard_normal(t.size))
     est = estimate_heading(t, off, rows, source="compass")
     assert est.source == "none" and not est.usable and math.isnan(est.start_rad)
