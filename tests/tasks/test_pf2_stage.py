@@ -109,7 +109,9 @@ def test_position_lag_and_walk_stride_beat_the_papers_motion_model(tmp_path):
     from pfsurvey.sim.build import simulate_building
 
     bdir = tmp_path / "sim"
-    simulate_building(bdir, 31, floors=1, walks_per_floor=1, duration_s=300, layout="office")
+    # the start heading given: this test is about the motion model, not the compass
+    simulate_building(bdir, 31, floors=1, walks_per_floor=1, duration_s=300, layout="office",
+                      start_heading="given")
     walk = next(p.name for p in (bdir / "walks").iterdir())
     truth = read_table(bdir / "walks" / walk / "truth.parquet")
     fixed = ["pf2.step_length=fixed"]
