@@ -42,11 +42,13 @@ from pfsurvey.tasks.steps import steps_from_tables
 METHODS = ["pdr"] + [f"pf1-{s}" for s in ("pruning", "none", "fl", "ffbsi", "ffbsm")]
 
 
-def simulate(bdir: Path, seed: int, walks: int, duration: float, rate_hz: int = 100):
+def simulate(bdir: Path, seed: int, walks: int, duration: float, rate_hz: int = 100,
+             start_heading: str = "withheld"):
     from pfsurvey.sim import simulate_building
 
     return simulate_building(bdir, seed=seed, floors=1, walks_per_floor=walks,
-                             duration_s=duration, rate_hz=rate_hz, layout="office")
+                             duration_s=duration, rate_hz=rate_hz, layout="office",
+                             start_heading=start_heading)
 
 
 def sim_walks(bdir: Path):

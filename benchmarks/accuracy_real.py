@@ -5,9 +5,8 @@ the heading source per walk, and the quality verdict's precision and recall for 
         [--data /work/shared/data/ilc20] [--work DIR] [--workers 2] [--set key=value ...]
         [--per-walk]
 
-Each floor is imported (`pfsurvey.io.ilc.import_ilc`) and run through ``pf2`` (and the
-``survey_points`` it feeds nothing else here) by `pfsurvey.pipeline.graph.run_pipeline` with
-the processes scheduler, then scored by `pfsurvey.evaluate.evaluate`: errors at the
+Each floor is imported (`pfsurvey.io.ilc.import_ilc`) and run through ``quality`` (or
+``--last-stage``) by `pfsurvey.pipeline.graph.run_pipeline` with the processes scheduler, then scored by `pfsurvey.evaluate.evaluate`: errors at the
 waypoints pooled over all walks (p50/p90), the share of walks whose own p50 is over 5 m
 ("lost" by the truth), and for the pipeline's quality verdict (pf2's ``quality`` note) the
 precision and recall of "flagged" (ambiguous or lost) against those lost walks. ``--work``
@@ -31,7 +30,8 @@ import numpy as np
 LOST_P50_M = 5.0
 
 
-def run_floor(floor_dir: Path, work: Path, workers: int, sets: list[str]) -> dict:
+def run_floor(floor_dir: Path, work: Path, workers: int, sets: list[str],
+              last_stage: str = "quality") -> dict:
     from pfsurvey.config import load_config
     from pfsurvey.evaluate import evaluate
     from pfsurvey.io.ilc import import_ilc
@@ -43,7 +43,7 @@ def run_floor(floor_dir: Path, work: Path, workers: int, sets: list[str]) -> dic
         import_ilc(floor_dir, bdir)
     t0 = time.perf_counter()
     res = run_pipeline([bdir], art, config=load_config(sets=sets), scheduler="processes",
-                       workers=workers, stages=["quality"])
+                       workers=workers, stages=[last_stage])
     wall = time.perf_counter() - t0
     ev = evaluate(art, keep_errors=True)
     return {"walks": ev["walks"], "wall": wall, "failed": len(res.failed)}
@@ -102,6 +102,8 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--set", dest="sets", action="append", default=[])
     ap.add_argument("--per-walk", action="store_true")
+    ap.add_argument("--last-stage", default="quality",
+                    help="the stage to run up to (pf2 for a checkout without the quality stage)")
     args = ap.parse_args()
     print(f"# Real-walk accuracy ({platform.node()}, {platform.processor() or platform.machine()}, "
           f"{time.strftime('%Y-%m-%d')}; sets: {args.sets or 'defaults'})\n")
@@ -109,7 +111,7 @@ def main() -> None:
         work = args.work or Path(tmp)
         work.mkdir(parents=True, exist_ok=True)
         for fl in args.floors:
-            r = run_floor(args.data / fl, work, args.workers, args.sets)
+            r = run_floor(args.data / fl, work, args.workers, args.sets, args.last_stage)
             print("\n".join(summarise(fl, r, args.per_walk)) + "\n")
 
 

@@ -47,7 +47,7 @@ def main() -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         bdir = Path(tmp) / "b"
-        simulate(bdir, args.seed, 1, args.duration, 100)
+        simulate(bdir, args.seed, 1, args.duration, 100, start_heading="given")  # as from a compass
         wd, fpp = next(sim_walks(bdir))
         acc, gyr, meta, _ = load_sim_walk(wd)
         fp = Floorplan.from_geojson(fpp)

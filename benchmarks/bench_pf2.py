@@ -124,8 +124,11 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         bdir = tmp / "b"
+        # the start heading given: a speed benchmark, the filter starts as from the compass
+        # (a Gaussian of about 10 deg), not from a uniform heading
         simulate_building(bdir, seed=args.seed, floors=1, walks_per_floor=1,
-                          duration_s=args.duration, rate_hz=100, layout="office")
+                          duration_s=args.duration, rate_hz=100, layout="office",
+                          start_heading="given")
         art = tmp / "art"
         res = run_pipeline([bdir], art, scheduler="sync", stages=["closures", "straight"])
         assert res.ok, res.failed
