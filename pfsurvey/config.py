@@ -150,7 +150,7 @@ class SurveyPointsConfig:
 
 @dataclass(frozen=True)
 class QualityConfig:
-    spread_ambiguous_m: float = 2.2
+    spread_ambiguous_m: float = 2.0
     spread_lost_m: float = 6.0
     spread_max_factor: float = 0.5
     second_mode_ambiguous: float = 0.5
