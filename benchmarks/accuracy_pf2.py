@@ -13,9 +13,10 @@ closure precision after validation (true / all, a closure is true when its two t
 positions are within 1.5 m), and the wrong-room episodes of PF2 beside the conventional
 filter + FL smoother (pf1-fl).
 
-ILC20 site1/F1: imported with `pfsurvey.io.ilc.import_ilc`, run with
-``pf2.parallel_room_radius_m=10`` (huge open areas), p50/p90 of the errors at the waypoints
-pooled over all walks, for PDR, PF1 and PF2.
+ILC20 site1/F1: imported with `pfsurvey.io.ilc.import_ilc`, run with the default config
+(until issue 12 with ``pf2.parallel_room_radius_m=10``, which no longer helps with the compass
+start heading), p50/p90 of the errors at the waypoints pooled over all walks, for PDR, PF1 and
+PF2 (`accuracy_real.py` does both ILC20 floors and the quality verdict).
 
 Prints Markdown.
 """
@@ -171,7 +172,7 @@ def bench_ilc(floor_dir: Path, max_walks: int, workers: int, sets):
         art = tmp / "art"
         t0 = time.perf_counter()
         res = run_pipeline([bdir], art, config=load_config(
-            sets=["pf2.parallel_room_radius_m=10.0", *sets]), scheduler="processes",
+            sets=list(sets)), scheduler="processes",
             workers=workers, stages=["pf2"])
         wall = time.perf_counter() - t0
         tabs = _method_tables(art)
