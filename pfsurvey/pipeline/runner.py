@@ -7,6 +7,9 @@ keeps going.
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import json
 import logging
 import os
 import time
@@ -76,9 +79,20 @@ def _message(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"
 
 
+def partial_key(spec: TaskSpec, deps: list[dict[str, Any]]) -> str:
+    """The key of a task that runs without some of its planned inputs.
+
+    It records what the task actually used: its planned key (stage, version, config, the
+    planned upstream keys, raw inputs), which upstream tasks failed, and the keys the
+    others were really stored under (a partial upstream's key is itself partial).
+    """
+    used = sorted((d["id"], "failed" if d["status"] == "failed" else d["key"]) for d in deps)
+    blob = json.dumps({"planned": spec.key, "used": used}).encode()
+    return "p" + hashlib.sha256(blob).hexdigest()[:31]
+
+
 def _run(spec: TaskSpec, deps: list[dict[str, Any]], t0: float) -> dict[str, Any]:
     st = get_stage(spec.stage)
-    store = ArtefactStore(spec.art)
     failed = [d for d in deps if d["status"] == "failed"]
     if st.scope == "walk" and failed:
         return result_record(spec, "failed", 0.0,
@@ -87,6 +101,22 @@ def _run(spec: TaskSpec, deps: list[dict[str, Any]], t0: float) -> dict[str, Any
     if deps and not live:
         return result_record(spec, "failed", 0.0, "every upstream task failed",
                              upstream_failed=True)
+    # Cache correctness: a task that runs while an upstream failed (or used an upstream
+    # that was itself partial) is stored under a key recording what it used, never under
+    # its planned key; once every upstream succeeds the planned key misses and it reruns.
+    if failed or any(d.get("partial") for d in deps):
+        planned = spec.key
+        spec = dataclasses.replace(spec, key=partial_key(spec, deps))
+        rec = _run_live(spec, st, deps, live, t0)
+        rec.update(partial=True, planned_key=planned,
+                   missing_upstream=sorted(d["id"] for d in failed))
+        return rec
+    return _run_live(spec, st, deps, live, t0)
+
+
+def _run_live(spec: TaskSpec, st, deps: list[dict[str, Any]], live: list[dict[str, Any]],
+              t0: float) -> dict[str, Any]:
+    store = ArtefactStore(spec.art)
 
     cached = store.lookup(st.name, spec.key)
     if cached is not None:
