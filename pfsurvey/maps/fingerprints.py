@@ -7,12 +7,16 @@ Layout under ``<art>/fingerprints/`` (one dataset per table)::
     provenance/building=<b>/floor=<f>/part-0.parquet     walks, n_walks, config_hash, code_version,
                                                          created_utc, schema_version, n_points, n_aps
     .versions/<b>/<version>/<table>/floor=<f>/...        the files; building=<b> is a symlink here
+    .versions/<b>/<version>/KEY, FILES.json              producing cache key; each file's size,
+                                                         content hash and stat signature
 
 ``pandas.read_parquet("<art>/fingerprints/maps")`` gives every building and floor, with
 ``building`` and ``floor`` columns from the partition names (pyarrow skips the hidden
 ``.versions``). A building is published by writing a new version directory completely and
 then atomically replacing each table's ``building=<b>`` symlink (``os.replace``); a reader
-sees either the old or the new version of a table, never a partial one.
+sees either the old or the new version of a table, never a partial one. A version whose
+files or links do not match its ``FILES.json`` (a damaged or deleted file) is not current:
+the building is published again as a new version.
 
 Examples
 --------
@@ -28,6 +32,7 @@ Examples
 from __future__ import annotations
 
 import json
+import logging
 import os
 import shutil
 import time
@@ -37,6 +42,9 @@ from pathlib import Path
 import pandas as pd
 
 from pfsurvey.io.building import validate_id, write_table
+from pfsurvey.pipeline.store import check_file, file_record
+
+log = logging.getLogger("pfsurvey")
 
 __all__ = ["TABLES", "write_partitions", "publish_fingerprints", "published_key",
            "read_database"]
@@ -98,7 +106,12 @@ def publish_fingerprints(art_root: str | Path, building: str, tables: dict[str, 
     validate_id(building, "building", art_root)
     base = Path(art_root) / "fingerprints"
     if key is not None and published_key(art_root, building) == key:
-        return Path(os.path.realpath(base / "provenance" / f"building={building}")).parent
+        current = Path(os.path.realpath(base / "provenance" / f"building={building}")).parent
+        problem = version_problem(base, building, current, tables)
+        if problem is None:
+            return current
+        log.warning("published fingerprint database %s is damaged (%s): publishing it again",
+                    current, problem)
     vroot = base / ".versions" / building
     ns = time.time_ns()
     version = (time.strftime("%Y%m%dT%H%M%S", time.gmtime(ns // 10**9))
@@ -119,6 +132,8 @@ def publish_fingerprints(art_root: str | Path, building: str, tables: dict[str, 
             write_partitions(tmp / name, name, df, meta)
         if key is not None:
             (tmp / "KEY").write_text(key + "\n")
+        files = {str(p.relative_to(tmp)): file_record(p) for p in sorted(tmp.rglob("*.parquet"))}
+        (tmp / "FILES.json").write_text(json.dumps(files))
         os.replace(tmp, final)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -136,6 +151,25 @@ def publish_fingerprints(art_root: str | Path, building: str, tables: dict[str, 
         if p != final:
             shutil.rmtree(p, ignore_errors=True)
     return final
+
+
+def version_problem(base: Path, building: str, version: Path, tables) -> str | None:
+    """None when a published version's links and files match its ``FILES.json``."""
+    try:
+        files = json.loads((version / "FILES.json").read_text())
+        if not isinstance(files, dict):
+            raise ValueError("not a table")
+    except (OSError, ValueError) as exc:
+        return f"FILES.json: {exc}"
+    for name in tables:
+        link = base / name / f"building={building}"
+        if os.path.realpath(link) != os.path.realpath(version / name):
+            return f"{link} does not point at {version / name}"
+    for rel, rec in files.items():
+        problem = check_file(version / rel, rec if isinstance(rec, dict) else {})
+        if problem is not None:
+            return f"{version / rel}: {problem}"
+    return None
 
 
 def read_database(art_root: str | Path, tables: tuple[str, ...] = tuple(TABLES)

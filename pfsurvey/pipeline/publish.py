@@ -10,15 +10,27 @@
 Each published file carries the producing task's cache key in its Parquet metadata
 (``pfsurvey_key``); it is rewritten (atomically) only when that key changes. When several
 stages publish one product, the last in pipeline order wins (PF2 supersedes PF1).
+
+Integrity: when a file is published, its size, content hash and stat signature go into
+``published-<product>.json`` beside the producing task's artefact in the cache. A later run
+checks the published file against that record (a ``stat`` when it is untouched, a hash
+otherwise) and re-publishes it from the cache when it is missing or damaged, with a
+warning naming it. The fingerprint database keeps the same record per version
+(``FILES.json``, see `pfsurvey.maps.fingerprints`).
 """
 
 from __future__ import annotations
 
+import json
+import logging
 from pathlib import Path
 
 import pyarrow.parquet as pq
 
-from pfsurvey.io.building import read_table, write_table
+from pfsurvey.io.building import atomic_write_bytes, read_table, write_table
+from pfsurvey.pipeline.store import check_file, file_record
+
+log = logging.getLogger("pfsurvey")
 
 __all__ = ["PUBLISHERS", "publish", "published_path"]
 
@@ -44,14 +56,41 @@ def published_path(art: str | Path, product: str, building: str, floor: str | No
 def _current_key(path: Path) -> str | None:
     try:
         md = pq.read_schema(path).metadata or {}
-    except (FileNotFoundError, OSError):
+    except Exception:  # noqa: BLE001 - missing, truncated, not Parquet: not current
         return None
     v = md.get(b"pfsurvey_key")
     return v.decode() if v else None
 
 
+def _record_path(store, spec, product: str) -> Path:
+    return store.dir_for(spec.stage, spec.key) / f"published-{product}.json"
+
+
+def _is_current(dest: Path, spec, store, product: str) -> bool:
+    """True when ``dest`` is the intact copy this task published; warns when it is damaged."""
+    try:
+        rec = json.loads(_record_path(store, spec, product).read_bytes())
+        ok_rec = isinstance(rec, dict) and rec.get("path") == str(dest)
+    except (OSError, ValueError):
+        rec, ok_rec = None, False
+    if ok_rec:
+        problem = check_file(dest, rec, memo=store._verified())
+        if problem is None:
+            return True
+    elif not dest.exists():
+        return False
+    else:
+        problem = "no integrity record"
+    if problem != "missing" and _current_key(dest) in (spec.key, None):
+        # ours (or unreadable) yet not as published: damaged, not merely superseded
+        msg = f"published file {dest} is damaged ({problem}): re-publishing it from the cache"
+        store.damaged.append(msg)
+        log.warning("%s", msg)
+    return False
+
+
 def publish(product: str, spec, store) -> Path | None:
-    """Copy the task's main table to its published place if not already current."""
+    """Copy the task's main table to its published place unless an intact copy is there."""
     manifest = store.lookup(spec.stage, spec.key)
     if manifest is None or manifest.status != "ok":
         return None
@@ -64,9 +103,14 @@ def publish(product: str, spec, store) -> Path | None:
                   if (d / f"{t}.parquet").exists()}
         return publish_fingerprints(spec.art, spec.building, tables, key=spec.key)
     dest = published_path(spec.art, product, spec.building, spec.floor, spec.walk)
-    if _current_key(dest) == spec.key:
+    if _is_current(dest, spec, store, product):
         return dest
     df = read_table(store.dir_for(spec.stage, spec.key) / f"{spec.stage}.parquet")
     write_table(dest, df[list(columns)], units=UNITS,
                 metadata={"pfsurvey_key": spec.key, "pfsurvey_stage": spec.stage})
+    rec = dict(file_record(dest), path=str(dest))
+    try:
+        atomic_write_bytes(_record_path(store, spec, product), json.dumps(rec).encode())
+    except OSError:
+        pass  # a read-only cache: the next run re-publishes instead of trusting the file
     return dest

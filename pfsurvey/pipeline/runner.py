@@ -117,6 +117,14 @@ def _run(spec: TaskSpec, deps: list[dict[str, Any]], t0: float) -> dict[str, Any
 def _run_live(spec: TaskSpec, st, deps: list[dict[str, Any]], live: list[dict[str, Any]],
               t0: float) -> dict[str, Any]:
     store = ArtefactStore(spec.art)
+    rec = _run_stage(spec, st, deps, live, t0, store)
+    if store.damaged:  # damaged artefacts met and replaced: said in run.json too
+        rec["warnings"] = list(dict.fromkeys(store.damaged)) + list(rec.get("warnings") or [])
+    return rec
+
+
+def _run_stage(spec: TaskSpec, st, deps: list[dict[str, Any]], live: list[dict[str, Any]],
+               t0: float, store: ArtefactStore) -> dict[str, Any]:
 
     cached = store.lookup(st.name, spec.key)
     if cached is not None:

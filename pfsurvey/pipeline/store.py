@@ -10,18 +10,31 @@ the manifest is written into it last and the directory is then renamed into plac
 ``os.rename``. A directory without a manifest (a crash, or a foreign copy) is treated as
 absent, so a reader never sees a partial artefact. When two runs produce the same key at
 once, the first rename wins and the other discards its copy: same key, same content.
+
+Integrity: the manifest records, for every table file, its size, a BLAKE2b-128 content
+hash and the file's stat signature right after it was written (size, mtime, ctime, inode;
+renaming the directory into place changes none of them), and a digest of itself. Before an
+artefact is reused, `lookup` checks every file: a missing file or a wrong size fails at
+once; a file whose stat signature is unchanged since it was written is trusted without
+reading it (the no-op rerun of a 100-walk building stays a few thousand ``stat`` calls); any
+other file is hashed (a copied cache, an edited file) and passes only with the recorded
+hash, which is then remembered by stat signature in ``<art>/cache/verified.json``. A damaged
+artefact counts as missing: `lookup` warns naming the file and returns None, and the task
+is recomputed into the same place.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import shutil
 import tempfile
 import threading
 import time
 import uuid
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
@@ -30,9 +43,53 @@ import pandas as pd
 
 from pfsurvey.io.building import atomic_write_bytes, write_table
 
-__all__ = ["ArtefactStore", "Manifest", "hash_file", "hash_files", "MANIFEST"]
+__all__ = ["ArtefactStore", "Manifest", "hash_file", "hash_files", "MANIFEST", "file_record",
+           "check_file"]
 
 MANIFEST = "manifest.json"
+
+log = logging.getLogger("pfsurvey")
+
+#: damaged files already warned about by this process (a task looked up in the driver and
+#: again in a worker of the same process is named once)
+_WARNED: set[str] = set()
+
+
+def _sig(st: os.stat_result) -> list[int]:
+    return [st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino]
+
+
+def file_record(path: str | Path) -> dict[str, Any]:
+    """Size, content hash and stat signature of a file just written (for a manifest)."""
+    digest = hash_file(path)
+    return {"size": os.stat(path).st_size, "blake2b": digest, "sig": _sig(os.stat(path))}
+
+
+def check_file(path: Path, rec: dict[str, Any], memo: "_StatHashCache | None" = None) -> str | None:
+    """None when ``path`` matches its record, else what is wrong with it."""
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        return "missing"
+    except OSError as exc:
+        return f"unreadable ({exc.strerror or exc})"
+    try:
+        size, digest, sig = int(rec["size"]), str(rec["blake2b"]), list(rec.get("sig") or [])
+    except (KeyError, TypeError, ValueError):
+        return "no valid integrity record"
+    if st.st_size != size:
+        return f"size {st.st_size} bytes, expected {size}"
+    if sig == _sig(st):
+        return None  # untouched since it was written
+    try:
+        got = memo.get(path, _sig(st)) if memo is not None else hash_file(path)
+    except OSError as exc:
+        return f"unreadable ({exc.strerror or exc})"
+    if got != digest:
+        if memo is not None:
+            memo.forget(path)
+        return "content hash differs from the manifest"
+    return None
 
 
 def hash_file(path: str | Path) -> str:
@@ -55,18 +112,21 @@ class _StatHashCache:
         self.path = path
         self.lock = threading.Lock()
         try:
-            self.data: dict[str, Any] = json.loads(path.read_text())
-        except (FileNotFoundError, json.JSONDecodeError):
-            self.data = {}
+            data = json.loads(path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+            data = {}
+        self.data: dict[str, Any] = data if isinstance(data, dict) else {}
         self.dirty = False
 
-    def get(self, f: Path) -> str:
-        st = f.stat()
-        sig = [st.st_size, st.st_mtime_ns, st.st_ino]
+    def get(self, f: Path, sig: list[int] | None = None) -> str:
+        if sig is None:
+            st = f.stat()
+            sig = [st.st_size, st.st_mtime_ns, st.st_ino]
         k = str(f.resolve())
         with self.lock:
             hit = self.data.get(k)
-            if hit and hit[0] == sig:
+            # a damaged memo entry is a miss, never an error
+            if isinstance(hit, list) and len(hit) == 2 and hit[0] == sig and isinstance(hit[1], str):
                 return hit[1]
         digest = hash_file(f)
         with self.lock:
@@ -74,11 +134,19 @@ class _StatHashCache:
             self.dirty = True
         return digest
 
+    def forget(self, f: Path) -> None:
+        with self.lock:
+            if self.data.pop(str(f.resolve()), None) is not None:
+                self.dirty = True
+
     def save(self) -> None:
         with self.lock:
             if not self.dirty:
                 return
-            atomic_write_bytes(self.path, json.dumps(self.data).encode())
+            try:
+                atomic_write_bytes(self.path, json.dumps(self.data).encode())
+            except OSError:
+                return  # a memo only: a read-only or full cache costs re-hashing next time
             self.dirty = False
 
 
@@ -103,19 +171,40 @@ class Manifest:
     elapsed_s: float
     notes: dict[str, Any]
     identity: dict[str, Any]
+    #: file name -> {"size", "blake2b", "sig"} (see `file_record`)
+    files: dict[str, dict[str, Any]] = dataclasses.field(default_factory=dict)
 
     def to_json(self) -> bytes:
-        return json.dumps({"stage": self.stage, "key": self.key, "status": self.status,
-                           "tables": list(self.tables), "created": self.created,
-                           "elapsed_s": self.elapsed_s, "notes": self.notes,
-                           "identity": self.identity}, indent=1, default=str).encode()
+        body = json.loads(json.dumps(
+            {"stage": self.stage, "key": self.key, "status": self.status,
+             "tables": list(self.tables), "created": self.created,
+             "elapsed_s": self.elapsed_s, "notes": self.notes,
+             "identity": self.identity, "files": self.files}, default=str))
+        body["digest"] = _body_digest(body)
+        return json.dumps(body, indent=1).encode()
 
     @classmethod
     def from_json(cls, data: bytes) -> "Manifest":
-        d = json.loads(data)
-        return cls(stage=d["stage"], key=d["key"], status=d["status"],
-                   tables=tuple(d["tables"]), created=d["created"], elapsed_s=d["elapsed_s"],
-                   notes=d.get("notes", {}), identity=d.get("identity", {}))
+        """Parse a manifest; ValueError when it is malformed or fails its own digest."""
+        try:
+            d = json.loads(data)
+            if not isinstance(d, dict) or d.get("digest") != _body_digest(d):
+                raise ValueError("manifest digest mismatch")
+            tables = d["tables"]
+            files = d["files"]
+            if not isinstance(tables, list) or not isinstance(files, dict):
+                raise ValueError("malformed manifest")
+            return cls(stage=d["stage"], key=d["key"], status=d["status"],
+                       tables=tuple(str(t) for t in tables), created=d["created"],
+                       elapsed_s=d["elapsed_s"], notes=d.get("notes", {}),
+                       identity=d.get("identity", {}), files=files)
+        except (UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError) as exc:
+            raise ValueError(f"malformed manifest: {exc}") from None
+
+
+def _body_digest(d: dict[str, Any]) -> str:
+    body = {k: v for k, v in d.items() if k != "digest"}
+    return hashlib.blake2b(json.dumps(body, sort_keys=True).encode(), digest_size=16).hexdigest()
 
 
 class ArtefactStore:
@@ -126,6 +215,9 @@ class ArtefactStore:
         self.cache = self.root / "cache"
         self.cache.mkdir(parents=True, exist_ok=True)
         self._hashes: _StatHashCache | None = None  # loaded on first use: only planning hashes
+        self._verified_memo: _StatHashCache | None = None  # artefact files hashed and found good
+        #: warnings about damaged artefacts met by `lookup`
+        self.damaged: list[str] = []
 
     def _hash_cache(self) -> _StatHashCache:
         if self._hashes is None:
@@ -142,14 +234,54 @@ class ArtefactStore:
     def dir_for(self, stage: str, key: str) -> Path:
         return self.cache / stage / key[:2] / key
 
-    def lookup(self, stage: str, key: str) -> Manifest | None:
-        """The manifest of a complete artefact, or None (absent, partial or unreadable)."""
+    def _verified(self) -> _StatHashCache:
+        if self._verified_memo is None:
+            self._verified_memo = _StatHashCache(self.cache / "verified.json")
+        return self._verified_memo
+
+    def lookup(self, stage: str, key: str, verify: bool = True) -> Manifest | None:
+        """The manifest of a complete, intact artefact, or None (absent, partial, damaged).
+
+        A damaged artefact (a manifest that fails its digest, a table file missing, of the
+        wrong size or with the wrong content hash) is named in a warning and in
+        ``self.damaged``, and counts as absent: its task is recomputed.
+        """
+        d = self.dir_for(stage, key)
         try:
-            data = (self.dir_for(stage, key) / MANIFEST).read_bytes()
-            m = Manifest.from_json(data)
-        except (FileNotFoundError, NotADirectoryError, json.JSONDecodeError, KeyError):
+            data = (d / MANIFEST).read_bytes()
+        except (FileNotFoundError, NotADirectoryError):
             return None
-        return m if m.key == key else None
+        except OSError as exc:
+            self._damaged(d / MANIFEST, f"unreadable ({exc.strerror or exc})")
+            return None
+        try:
+            m = Manifest.from_json(data)
+        except ValueError as exc:
+            self._damaged(d / MANIFEST, str(exc))
+            return None
+        if m.key != key:
+            self._damaged(d / MANIFEST, f"records key {m.key}, not {key}")
+            return None
+        if not verify:
+            return m
+        for t in m.tables:
+            name = f"{t}.parquet"
+            rec = m.files.get(name)
+            problem = ("no integrity record in the manifest" if not isinstance(rec, dict)
+                       else check_file(d / name, rec, memo=self._verified()))
+            if problem is not None:
+                self._damaged(d / name, problem)
+                return None
+        if self._verified_memo is not None:
+            self._verified_memo.save()
+        return m
+
+    def _damaged(self, path: Path, problem: str) -> None:
+        msg = f"cached artefact {path} is damaged ({problem}): recomputing it"
+        self.damaged.append(msg)
+        if str(path) not in _WARNED:
+            _WARNED.add(str(path))
+            log.warning("%s", msg)
 
     def put(self, stage: str, key: str, tables: dict[str, pd.DataFrame], status: str,
             elapsed_s: float, notes: dict[str, Any], identity: dict[str, Any],
@@ -163,12 +295,14 @@ class ArtefactStore:
         tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{key[:12]}-", dir=final.parent))
         try:
             os.chmod(tmp, 0o755)  # mkdtemp creates 0700; workers of other users read it
+            files = {}
             for name, df in tables.items():
                 write_table(tmp / f"{name}.parquet", df, units=(units or {}).get(name),
                             metadata={"pfsurvey_stage": stage, "pfsurvey_key": key})
+                files[f"{name}.parquet"] = file_record(tmp / f"{name}.parquet")
             manifest = Manifest(stage=stage, key=key, status=status, tables=tuple(tables),
                                 created=time.time(), elapsed_s=elapsed_s, notes=notes,
-                                identity=identity)
+                                identity=identity, files=files)
             self._write_manifest(tmp, manifest)
             try:
                 os.rename(tmp, final)

@@ -82,3 +82,98 @@ def test_floor_task_with_failed_upstream_is_not_cached_as_complete(tiny_building
                                   / "bld_toy.parquet")["walk"]) == ["w1", "w2"]
     r4 = run_pipeline([tiny_building], art, scheduler="sync")
     assert {r["status"] for r in r4.records} == {"cached"}
+
+
+# ---------------------------------------------------------------- 2. integrity
+
+
+def _flip(path, pos=None, seed=0):
+    data = bytearray(path.read_bytes())
+    i = len(data) // 2 if pos is None else pos % len(data)
+    data[i] ^= 0x01 << (seed % 8)
+    path.write_bytes(bytes(data))
+
+
+def _published(art):
+    p = published_path(art, "trajectories", "tiny", "F1", "w1")
+    return pd.read_parquet(p)
+
+
+def test_damaged_cached_artefacts_are_recomputed_with_a_warning(tiny_building, tmp_path, toy, caplog):
+    art = tmp_path / "art"
+    r1 = run_pipeline([tiny_building], art, scheduler="sync")
+    clean = _published(art)
+    pf1 = next(r for r in r1.records if r["stage"] == "pf1" and r["walk"] == "w1")
+    f = ArtefactStore(art).dir_for("pf1", pf1["key"]) / "pf1.parquet"
+    rng = np.random.default_rng(3)
+    for i, how in enumerate(["flip", "truncate", "flip", "delete", "manifest"]):
+        if how == "flip":
+            _flip(f, int(rng.integers(1 << 30)), seed=i)
+        elif how == "truncate":
+            f.write_bytes(f.read_bytes()[:-7])
+        elif how == "delete":
+            f.unlink()
+        else:
+            _flip(f.parent / MANIFEST, int(rng.integers(1 << 30)), seed=i)
+        caplog.clear()
+        r = run_pipeline([tiny_building], art, scheduler="sync")
+        again = next(x for x in r.records if x["id"] == pf1["id"])
+        assert again["status"] == "ok", how  # recomputed, not read as good
+        assert any(str(f.parent) in w and "damaged" in w for w in again["warnings"]), how
+        assert "damaged" in caplog.text
+        pd.testing.assert_frame_equal(_published(art), clean)
+        assert all(x["status"] == "cached" for x in r.records if x["id"] != pf1["id"])
+    # untouched files are trusted by their stat signature: no hashing on a no-op rerun
+    import pfsurvey.pipeline.store as store_mod
+
+    calls = []
+    orig = store_mod.hash_file
+    store_mod.hash_file = lambda p: calls.append(p) or orig(p)
+    try:
+        r = run_pipeline([tiny_building], art, scheduler="sync")
+    finally:
+        store_mod.hash_file = orig
+    assert {x["status"] for x in r.records} == {"cached"} and calls == []
+
+
+def test_damaged_published_files_are_republished(tiny_building, tmp_path, toy):
+    art = tmp_path / "art"
+    run_pipeline([tiny_building], art, scheduler="sync")
+    clean = _published(art)
+    p = published_path(art, "trajectories", "tiny", "F1", "w1")
+    for how in ("magic", "flip", "truncate", "delete"):
+        if how == "magic":
+            p.write_bytes(b"XXXX" + p.read_bytes()[4:])
+        elif how == "flip":
+            _flip(p)
+        elif how == "truncate":
+            p.write_bytes(p.read_bytes()[:100])
+        else:
+            p.unlink()
+        r = run_pipeline([tiny_building], art, scheduler="sync")
+        assert r.ok and {x["status"] for x in r.records} == {"cached"}, how
+        pd.testing.assert_frame_equal(_published(art), clean)
+        if how != "delete":
+            rec = next(x for x in r.records if x["stage"] == "pf1" and x["walk"] == "w1")
+            assert any(str(p) in w for w in rec["warnings"]), how
+
+
+def test_damaged_fingerprint_database_is_published_again(tmp_path):
+    from pfsurvey.maps.fingerprints import publish_fingerprints, read_database
+
+    t = {"maps": pd.DataFrame({"floor": ["F1", "F2"], "x_m": [0.0, 1.0], "y_m": [0.0, 1.0],
+                               "bssid": ["a", "b"], "mean_dbm": [-50.0, -60.0],
+                               "var_db2": [4.0, 5.0]}),
+         "provenance": pd.DataFrame({"floor": ["F1", "F2"], "n_walks": [1, 2]})}
+    v1 = publish_fingerprints(tmp_path, "B", t, key="k1")
+    clean = read_database(tmp_path)["maps"]
+    assert publish_fingerprints(tmp_path, "B", t, key="k1") == v1  # intact: kept
+    part = v1 / "maps" / "floor=F2" / "part-0.parquet"
+    _flip(part)
+    v2 = publish_fingerprints(tmp_path, "B", t, key="k1")
+    assert v2 != v1
+    pd.testing.assert_frame_equal(read_database(tmp_path)["maps"], clean)
+    (v2 / "maps" / "floor=F1" / "part-0.parquet").unlink()
+    v3 = publish_fingerprints(tmp_path, "B", t, key="k1")
+    assert v3 != v2
+    pd.testing.assert_frame_equal(read_database(tmp_path)["maps"], clean)
