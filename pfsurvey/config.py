@@ -220,6 +220,206 @@ def _section_types() -> dict[str, type]:
 CHOICES: dict[tuple[str, str], tuple[str, ...]] = {("pf2", "step_length"): ("pf1", "fixed")}
 
 
+# --------------------------------------------------------------------------- value rules
+#
+# Every key of every section has exactly one rule here, checked when the config is loaded
+# (``--config``, ``--set``, run.json): a bad value is a `ConfigError` (exit 2) before any
+# work. tests/test_config.py fails for a dataclass field without a rule. Keys listed in
+# `CHOICES` above count as having one.
+
+
+@dataclass(frozen=True)
+class Num:
+    """A finite number in a range (``None``: unbounded); ``inf_ok`` also allows +inf."""
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    inf_ok: bool = False
+
+    def check(self, v: Any) -> str | None:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            return None  # the type check reports it
+        if v != v or (v in (float("inf"), float("-inf")) and not (self.inf_ok and v > 0)):
+            return "a finite number" + (" (or inf)" if self.inf_ok else "")
+        lo_ok = self.lo is None or (v > self.lo if self.lo_open else v >= self.lo)
+        hi_ok = self.hi is None or (v < self.hi if self.hi_open else v <= self.hi)
+        if lo_ok and hi_ok:
+            return None
+        return self.describe()
+
+    def describe(self) -> str:
+        if self.lo is not None and self.hi is not None:
+            return (f"a value in {'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}"
+                    f"{')' if self.hi_open else ']'}")
+        if self.lo is not None:
+            return f"a value {'>' if self.lo_open else '>='} {self.lo:g}"
+        if self.hi is not None:
+            return f"a value {'<' if self.hi_open else '<='} {self.hi:g}"
+        return "a finite number"
+
+
+@dataclass(frozen=True)
+class OneOf:
+    """One of a fixed set of strings."""
+
+    values: tuple[str, ...]
+
+    def check(self, v: Any) -> str | None:
+        return None if v in self.values else f"one of {', '.join(self.values)}"
+
+
+@dataclass(frozen=True)
+class NameList:
+    """Comma-separated names from a fixed set ("" = none)."""
+
+    values: tuple[str, ...]
+
+    def check(self, v: Any) -> str | None:
+        if not isinstance(v, str):
+            return None
+        bad = [n.strip() for n in v.split(",") if n.strip() and n.strip() not in self.values]
+        return None if not bad else (f"comma-separated names from {', '.join(self.values)} "
+                                     f"(unknown: {', '.join(bad)})")
+
+
+@dataclass(frozen=True)
+class Free:
+    """Any value of the field's type (a seed, a switch)."""
+
+    def check(self, v: Any) -> str | None:
+        return None
+
+
+POS = Num(0, lo_open=True)           # > 0
+NONNEG = Num(0)                      # >= 0
+COUNT = Num(1)                       # an integer >= 1
+FRAC = Num(0, 1)                     # [0, 1]
+FINITE = Num()
+FREE = Free()
+
+#: names the stages accept (checked against the stage modules by tests/test_config.py;
+#: not imported from them, which would load numba at config time)
+SMOOTHER_NAMES = ("none", "pruning", "fl", "ffbsi", "ffbsm")
+ABLATION_NAMES = ("noclosures", "nostraight")
+N_MIN_RULE_NAMES = ("paper", "wilson-hilferty", "fixed")
+SCHEDULER_NAMES = ("sync", "threads", "processes", "distributed")
+START_METHOD_NAMES = ("forkserver", "spawn")
+
+
+def _pf_rules(sec: str) -> dict[tuple[str, str], Any]:
+    """Rules shared by the pf1 and pf2 sections (each key listed, no defaults)."""
+    return {(sec, "sigma_l_frac"): NONNEG, (sec, "sigma_dtheta_deg"): NONNEG,
+            (sec, "length_sd_frac"): NONNEG, (sec, "length_step_frac"): NONNEG,
+            (sec, "length_drift_frac"): NONNEG, (sec, "bin_xy_m"): POS,
+            (sec, "bin_theta_deg"): Num(0, 360, lo_open=True), (sec, "kld_delta"): Num(0, 1, True, True),
+            (sec, "kld_epsilon"): POS, (sec, "n_min"): COUNT,
+            (sec, "n_min_rule"): OneOf(N_MIN_RULE_NAMES), (sec, "n_max"): COUNT,
+            (sec, "init_radius_m"): NONNEG, (sec, "init_heading_sigma_deg"): NONNEG,
+            (sec, "smoother"): OneOf(SMOOTHER_NAMES), (sec, "recovery_radius_m"): NONNEG,
+            (sec, "recovery_noise_factor"): POS, (sec, "cloud_snapshots"): NONNEG,
+            (sec, "seed"): FREE}
+
+
+RULES: dict[tuple[str, str], Any] = {
+    ("ingest", "max_bad_line_share"): FRAC, ("ingest", "warn_lines"): NONNEG,
+    ("steps", "step_length_m"): POS, ("steps", "lowpass_hz"): POS,
+    ("steps", "min_step_interval_s"): POS, ("steps", "min_peak_height_ms2"): NONNEG,
+    ("steps", "min_prominence_ms2"): NONNEG, ("steps", "gravity_tau_s"): POS,
+    ("steps", "gyro_bias_at_rest"): FREE, ("steps", "rest_accel_std_ms2"): POS,
+    ("steps", "rest_min_s"): POS, ("steps", "position_lag_steps"): FRAC,
+    **_pf_rules("pf1"),
+    ("pf1", "fl_lag_steps"): NONNEG, ("pf1", "ffbsi_trajectories"): COUNT,
+    ("pf1", "ffbsm_max_particles"): COUNT, ("pf1", "ffbs_sigma_reg_deg"): POS,
+    ("pf1", "baselines"): NameList(SMOOTHER_NAMES),
+    ("straight", "turn_threshold_deg"): POS, ("straight", "min_run_steps"): COUNT,
+    ("closures", "msp_radius_m"): POS, ("closures", "msp_min_sep_steps"): COUNT,
+    ("closures", "min_segment_steps"): COUNT,
+    ("closures", "mag_features"): OneOf(("components", "magnitude")),
+    ("closures", "mag_rate_hz"): FINITE,  # <= 0: raw samples
+    ("closures", "gravity_tau_s"): POS, ("closures", "min_length_m"): NONNEG,
+    ("closures", "max_length_ratio"): Num(1), ("closures", "max_mean_dist_m"): POS,
+    ("closures", "max_dist_var_m2"): POS, ("closures", "split_run_samples"): COUNT,
+    ("closures", "max_cost_ratio"): NONNEG, ("closures", "cost_split_window"): NONNEG,
+    **_pf_rules("pf2"),
+    ("pf2", "sigma_alpha_deg"): POS, ("pf2", "sigma_d_m"): POS,
+    ("pf2", "use_straight"): FREE, ("pf2", "use_closures"): FREE,
+    ("pf2", "parallel_radius_m"): POS, ("pf2", "parallel_room_radius_m"): Num(0, lo_open=True, inf_ok=True),
+    ("pf2", "store_float32"): FREE, ("pf2", "ablations"): NameList(ABLATION_NAMES),
+    ("pf2", "closure_outlier_weight"): FRAC, ("pf2", "step_length_min_steps"): NONNEG,
+    ("survey_points", "max_age_ms"): NONNEG,
+    ("gpmap", "grid_m"): POS, ("gpmap", "max_dist_from_path_m"): POS,
+    ("gpmap", "min_points"): COUNT, ("gpmap", "mean"): OneOf(("constant", "logdistance")),
+    ("gpmap", "unheard_dbm"): FINITE, ("gpmap", "length_scale_m"): POS,
+    ("gpmap", "signal_std_db"): POS, ("gpmap", "noise_std_db"): POS,
+    ("gpmap", "support_m"): POS, ("gpmap", "min_noise_std_db"): NONNEG,
+    ("gpmap", "hyper_groups"): OneOf(("floor", "band")), ("gpmap", "fit_hyper"): FREE,
+    ("gpmap", "fit_points"): COUNT, ("gpmap", "fit_aps"): COUNT,
+    ("gpmap", "include_noise"): FREE, ("gpmap", "var_neighbours"): COUNT,
+    ("gpmap", "reference"): OneOf(("auto", "manual", "truth")),
+    ("gpmap", "ref_max_age_ms"): NONNEG, ("gpmap", "seed"): FREE,
+    ("rss90", "quantile"): Num(0, 1, True, True), ("rss90", "cdf_points"): Num(2),
+    ("locate", "unheard_std_db"): POS, ("locate", "estimator"): OneOf(("mean", "map")),
+    ("fingerprints", "schema_version"): COUNT,
+    ("run", "scheduler"): OneOf(SCHEDULER_NAMES), ("run", "workers"): COUNT,
+    ("run", "start_method"): OneOf(START_METHOD_NAMES),
+}
+# the simulator: listed key by key like the rest
+RULES.update({("sim", k): POS for k in (
+    "speed_min_ms", "speed_max_ms", "step_length_min_m", "step_length_max_m", "cadence_min_hz",
+    "cadence_max_hz", "lateral_corr_m", "graph_radius_m", "hand_yaw_tau_s", "gyro_bias_tau_s",
+    "mag_corr_len_m", "ap_area_m2", "scan_min_s", "scan_max_s", "path_loss_exp",
+    "floor_height_m", "shadow_corr_m", "manual_grid_m", "truth_rate_hz")})
+RULES.update({("sim", k): NONNEG for k in (
+    "step_length_jitter", "step_time_jitter", "start_pause_s", "pause_min_s", "pause_max_s",
+    "corner_radius_m", "room_inset_m", "lateral_sd_m", "lateral_max_m", "edge_clearance_m",
+    "tilt_pitch_min_deg", "tilt_pitch_max_deg", "tilt_roll_max_deg", "vertical_amp_ms2",
+    "vertical_amp_jitter", "second_harmonic", "forward_amp_ms2", "lateral_amp_ms2",
+    "yaw_sway_deg", "hand_yaw_sd_deg", "accel_noise_ms2", "accel_bias_sd_ms2",
+    "gyro_noise_rads", "gyro_bias_min_degs", "gyro_bias_max_degs", "gyro_bias_drift_degs",
+    "gyro_tremor_rads", "mag_anomaly_sd_ut", "mag_noise_ut", "mag_hard_iron_ut", "tx_sd_db",
+    "path_loss_exp_sd", "wall_24_db", "wall_5_db", "floor_24_db", "floor_5_db", "ap_height_m",
+    "shadow_sd_db", "rss_noise_db", "body_loss_db", "manual_wall_margin_m", "start_epoch_ms")})
+RULES.update({("sim", k): FRAC for k in (
+    "turn_slowdown", "room_pause_prob", "furniture_share", "miss_prob")})
+RULES.update({("sim", k): FINITE for k in (
+    "earth_horizontal_ut", "earth_vertical_ut", "tx_24_dbm", "tx_5_dbm", "rss_floor_dbm",
+    "hearing_cutoff_dbm")})
+RULES.update({("sim", "furniture"): FREE, ("sim", "mag_features"): COUNT,
+              ("sim", "manual_scans"): COUNT})
+
+#: rules across keys of one section: (section, a, b) means a <= b
+ORDERED: tuple[tuple[str, str, str], ...] = (
+    ("pf1", "n_min", "n_max"), ("pf2", "n_min", "n_max"),
+    ("sim", "speed_min_ms", "speed_max_ms"), ("sim", "step_length_min_m", "step_length_max_m"),
+    ("sim", "cadence_min_hz", "cadence_max_hz"), ("sim", "pause_min_s", "pause_max_s"),
+    ("sim", "tilt_pitch_min_deg", "tilt_pitch_max_deg"),
+    ("sim", "gyro_bias_min_degs", "gyro_bias_max_degs"), ("sim", "scan_min_s", "scan_max_s"),
+)
+
+
+def check_value(section: str, key: str, value: Any) -> None:
+    """Raise `ConfigError` when ``value`` breaks the rule of ``section.key``."""
+    rule = RULES.get((section, key))
+    if rule is None:
+        if (section, key) in CHOICES:
+            return
+        raise ConfigError(f"{section}.{key}: no validation rule (add one to pfsurvey.config.RULES)")
+    problem = rule.check(value)
+    if problem is not None:
+        raise ConfigError(f"{section}.{key}: expected {problem}, got {value!r}")
+
+
+def check_config(merged: dict[str, dict[str, Any]], source: str) -> None:
+    """Cross-key rules (see `ORDERED`) over a merged dict of sections."""
+    for sec, a, b in ORDERED:
+        body = merged.get(sec, {})
+        if a in body and b in body and body[a] > body[b]:
+            raise ConfigError(f"{source}: {sec}.{a} = {body[a]!r} must be <= "
+                              f"{sec}.{b} = {body[b]!r}")
+
+
 def _coerce(section: str, key: str, value: Any, typ: Any) -> Any:
     where = f"{section}.{key}"
     choices = CHOICES.get((section, key))
@@ -245,6 +445,12 @@ def _coerce(section: str, key: str, value: Any, typ: Any) -> Any:
     return value
 
 
+def _checked(section: str, key: str, value: Any, typ: Any) -> Any:
+    value = _coerce(section, key, value, typ)
+    check_value(section, key, value)
+    return value
+
+
 def _merge(base: dict[str, dict[str, Any]], new: dict[str, Any], source: str) -> None:
     types = _section_types()
     for sec, body in new.items():
@@ -258,7 +464,7 @@ def _merge(base: dict[str, dict[str, Any]], new: dict[str, Any], source: str) ->
                 raise ConfigError(
                     f"{source}: unknown key {sec}.{key} (known: {', '.join(sorted(ftypes))})"
                 )
-            base[sec][key] = _coerce(sec, key, value, ftypes[key])
+            base[sec][key] = _checked(sec, key, value, ftypes[key])
 
 
 def parse_set(expr: str) -> dict[str, dict[str, Any]]:
@@ -303,6 +509,7 @@ def load_config(
         _merge(merged, data, str(path))
     for expr in sets:
         _merge(merged, parse_set(expr), f"--set {expr}")
+    check_config(merged, "config")
     types = _section_types()
     return Config(**{sec: types[sec](**vals) for sec, vals in merged.items()})
 
@@ -311,6 +518,7 @@ def config_from_dict(data: dict[str, Any], source: str = "<dict>") -> Config:
     """A `Config` from a dict of sections (as `Config.to_dict` gives), validated."""
     merged = Config().to_dict()
     _merge(merged, data, source)
+    check_config(merged, source)
     types = _section_types()
     return Config(**{sec: types[sec](**vals) for sec, vals in merged.items()})
 

@@ -354,6 +354,9 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
     scheduler = scheduler or ("distributed" if address else config.run.scheduler)
     if scheduler not in SCHEDULERS:
         raise ValueError(f"unknown scheduler {scheduler!r} (choose from {', '.join(SCHEDULERS)})")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 1):
+        raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
     workers = workers or config.run.workers
     # the forkserver's imports overlap planning; resolved once per run
     method = (start_worker_server(config.run.start_method)
