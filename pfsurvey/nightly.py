@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from pfsurvey.config import Config
-from pfsurvey.errors import InputError
+from pfsurvey.errors import InputError, not_utf8
 from pfsurvey.io.building import (BuildingMeta, atomic_write_bytes, read_building,
                                   read_walk_toml, validate_id, walk_dir, write_building_toml)
 
@@ -59,6 +59,8 @@ def read_manifest(path: str | Path) -> NightlyManifest:
         d = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise InputError(path, "manifest not found") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(path, not_utf8(path.read_bytes(), exc)) from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(path, f"invalid TOML: {exc}") from None
     unknown = set(d) - {"art", "scheduler", "workers", "address", "building"}

@@ -26,7 +26,7 @@ from typing import Any
 import shapely
 from shapely.geometry import LineString, MultiLineString, MultiPolygon, Polygon, mapping, shape
 
-from pfsurvey.errors import InputError
+from pfsurvey.errors import InputError, not_utf8
 from pfsurvey.io.building import atomic_write_bytes
 
 __all__ = ["FloorGeometry", "write_floorplan", "read_floorplan", "KINDS"]
@@ -105,7 +105,9 @@ def read_floorplan(path: str | Path) -> FloorGeometry:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise InputError(path, "floorplan not found") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+    except UnicodeDecodeError as exc:
+        raise InputError(path, not_utf8(path.read_bytes(), exc)) from None
+    except json.JSONDecodeError as exc:
         raise InputError(path, f"invalid JSON: {exc}") from None
     if not isinstance(doc, dict) or doc.get("type") != "FeatureCollection":
         raise InputError(path, "not a GeoJSON FeatureCollection")

@@ -410,6 +410,29 @@ class Floorplan:
             self._walk_raster = _LabelRaster([self.walkable], self.bounds, self.raster_cell_m)
         return (self._walk_raster.lookup(a, b) == 0).reshape(shape)
 
+    def start_problem(self, x: float, y: float, radius_m: float) -> str | None:
+        """Why a surveyor's start at (x, y) cannot be used, or None when it can.
+
+        The start must lie inside the floor outline (the walkable area with its holes
+        filled) and have walkable space within ``radius_m`` (the initial cloud's radius):
+        a start inside a wall or an obstacle with free space that close is kept, as the
+        filter's initial cloud then reaches it.
+        """
+        from shapely.geometry import Point, Polygon
+
+        if not (math.isfinite(x) and math.isfinite(y)):
+            return f"start ({x}, {y}) is not finite"
+        polys = getattr(self.walkable, "geoms", [self.walkable])
+        pt = Point(x, y)
+        if not any(Polygon(p.exterior).covers(pt) for p in polys):
+            b = self.bounds
+            return (f"start ({x:.2f}, {y:.2f}) m is outside the floor outline "
+                    f"(x {b[0]:.1f}..{b[2]:.1f}, y {b[1]:.1f}..{b[3]:.1f} m)")
+        if self.walkable.distance(pt) > max(float(radius_m), 0.0):
+            return (f"start ({x:.2f}, {y:.2f}) m is inside a wall or obstacle with no free "
+                    f"space within the initial radius ({radius_m:g} m)")
+        return None
+
     def nearest_wall_distance(self, x, y) -> np.ndarray:
         """Distance (m) from each point to the nearest wall segment (inf without walls).
 

@@ -37,7 +37,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from pfsurvey.errors import InputError
+from pfsurvey.errors import InputError, not_utf8
 
 __all__ = [
     "ID_RE",
@@ -302,7 +302,9 @@ def _load_toml(path: Path) -> dict[str, Any]:
         raise InputError(path, "file not found")
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+    except UnicodeDecodeError as exc:
+        raise InputError(path, not_utf8(path.read_bytes(), exc)) from None
+    except tomllib.TOMLDecodeError as exc:
         raise InputError(path, f"invalid TOML: {exc}") from None
 
 

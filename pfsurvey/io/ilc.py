@@ -64,7 +64,7 @@ import pandas as pd
 from shapely.geometry import Point
 
 from pfsurvey.config import IngestConfig
-from pfsurvey.errors import InputError
+from pfsurvey.errors import InputError, not_utf8
 from pfsurvey.floorplan.geojson import read_floorplan, write_floorplan
 from pfsurvey.io.building import (
     WIFI_COLUMNS,
@@ -534,6 +534,8 @@ def _parse(path: Path, max_bad_line_share: float, warn_lines: int) -> IlcTrace:
         raise InputError(path, f"cannot read trace file: {exc.strerror or exc}") from None
     if not raw.strip():
         raise InputError(path, "empty file")
+    if raw[:2] in (b"\xff\xfe", b"\xfe\xff") or b"\x00" in raw[:4096]:
+        raise InputError(path, not_utf8(raw))
     fast = _records_fast(raw)
     if fast is not None:
         header, parsed, skipped, n_lines, n_data = fast
@@ -597,6 +599,15 @@ def _parse(path: Path, max_bad_line_share: float, warn_lines: int) -> IlcTrace:
     if not keep.all():
         dups["TYPE_WAYPOINT"] = int((~keep).sum())
     waypoints = pd.DataFrame({"t_ms": t[keep], "x_m": v[keep, 0], "y_m": v[keep, 1]})
+    # the first waypoint is the walk's start: a malformed one before it would silently
+    # move the start to the next waypoint, so the walk fails instead (naming the line)
+    first_ok = int(lno[0]) if lno.size else None
+    for ln in bad:
+        if first_ok is not None and ln > first_ok:
+            break
+        if "TYPE_WAYPOINT" in lines[ln - 1]:
+            raise InputError(path, "the first TYPE_WAYPOINT record (the start position) is "
+                                   f"malformed: {lines[ln - 1][:200]!r}", line=ln)
     if dups:
         warnings.append(f"{path}: dropped records with a duplicate timestamp (first kept): "
                         + ", ".join(f"{k} {n}" for k, n in dups.items()))

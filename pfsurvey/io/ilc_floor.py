@@ -18,7 +18,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, MultiPolygon, Polygon, shape
 
-from pfsurvey.errors import InputError
+from pfsurvey.errors import InputError, not_utf8
 from pfsurvey.floorplan.geojson import FloorGeometry
 
 __all__ = ["EARTH_RADIUS_M", "lonlat_to_floor", "read_ilc_floor"]
@@ -76,6 +76,8 @@ def read_ilc_floor(floor_dir: str | Path) -> tuple[FloorGeometry, dict[str, floa
         feats = doc["features"]
     except FileNotFoundError:
         raise InputError(path, "floor GeoJSON not found") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(path, not_utf8(path.read_bytes(), exc)) from None
     except (json.JSONDecodeError, KeyError, TypeError, UnicodeDecodeError) as exc:
         raise InputError(path, f"not a GeoJSON FeatureCollection: {exc}") from None
     if not feats:

@@ -186,6 +186,11 @@ def pf1(ctx: StageContext, cfg: PF1Config) -> dict[str, pd.DataFrame]:
     steps = ctx.read("steps")
     meta = ctx.walk_meta()
     fp = ctx.floorplan()
+    problem = fp.start_problem(meta.start_x_m, meta.start_y_m, cfg.init_radius_m)
+    if problem is not None:
+        from pfsurvey.errors import InputError
+
+        raise InputError(ctx.walk_dir / "walk.toml", f"{problem} of floor {ctx.floor}")
     res = run_pf1(steps, fp, cfg, ctx.rng(cfg.seed), step_length_m=ctx.config.steps.step_length_m,
                   x0=meta.start_x_m, y0=meta.start_y_m, heading0=meta.start_heading_rad,
                   smoother_rng=ctx.rng(cfg.seed, salt="smoother"))

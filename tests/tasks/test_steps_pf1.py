@@ -72,8 +72,14 @@ def test_smoother_choice_by_config(tiny_building, tmp_path):
     assert sorted(base["method"].unique()) == ["pf1-ffbsi", "pf1-ffbsm"]
 
 
-def test_depletion_flagged_in_stage_output(tiny_building, tmp_path):
-    # a start position outside the floor: the filter must recover and say so
+def test_depletion_flagged_in_stage_output(tiny_building, tmp_path, monkeypatch):
+    # a start position outside the floor: the filter must recover and say so. Since issue 13
+    # the stage refuses such a start (tests/io/test_refused_inputs.py); the check is switched
+    # off here to reach the recovery path, which a wall-hugging walk does not (particles with
+    # short or negative step draws survive beside the wall)
+    from pfsurvey.floorplan.model import Floorplan
+
+    monkeypatch.setattr(Floorplan, "start_problem", lambda self, x, y, r: None)
     d = walk_dir(tiny_building, "w1")
     write_walk_toml(d / "walk.toml", WalkMeta(id="w1", floor="F1", start_x_m=-30.0,
                                               start_y_m=2.5, start_heading_rad=0.0))
