@@ -11,6 +11,7 @@ stages: they come from the registry.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
@@ -23,6 +24,7 @@ from typing import Any, Callable, Iterable
 
 from pfsurvey import __version__
 from pfsurvey.config import Config
+from pfsurvey.errors import PFSurveyError
 from pfsurvey.io.building import atomic_write_bytes
 from pfsurvey.pipeline.plan import Plan, TaskSpec, make_plan
 from pfsurvey.pipeline.runner import Done, result_record, run_task
@@ -33,6 +35,10 @@ __all__ = ["run_pipeline", "RunResult", "SCHEDULERS", "artefact_status"]
 log = logging.getLogger("pfsurvey")
 
 SCHEDULERS = ("sync", "threads", "processes", "distributed")
+
+
+class ClusterError(PFSurveyError):
+    """The dask cluster could not be started or reached (exit 2, before any work)."""
 
 
 @dataclass
@@ -248,12 +254,40 @@ def start_worker_server(start_method: str) -> str:
             os.environ.setdefault(k, str(v))
     multiprocessing.get_context("forkserver").set_forkserver_preload(FORKSERVER_PRELOAD)
     try:
-        forkserver.ensure_running()
+        with _server_import_path():
+            forkserver.ensure_running()
     except OSError as exc:  # e.g. no room for its socket: workers can still be spawned
         log.warning("forkserver did not start (%s); starting workers with spawn", exc)
         return "spawn"
     _server_sys_path = list(sys.path)
     return method
+
+
+@contextlib.contextmanager
+def _server_import_path():
+    """The environment the forkserver starts in: it must import this very pfsurvey.
+
+    The server runs ``python -c ...`` and (Python 3.11) ignores the driver's ``sys.path``:
+    its ``sys.path[0]`` is the current directory, so a ``pfsurvey/`` folder there (the
+    clone's parent, an old copy) would be preloaded instead of the installed package and
+    inherited by every worker. ``PYTHONSAFEPATH`` keeps the current directory off its path
+    and ``PYTHONPATH`` starts with the folder holding the driver's own package.
+    """
+    import pfsurvey
+
+    root = str(Path(pfsurvey.__file__).resolve().parents[1])
+    saved = {k: os.environ.get(k) for k in ("PYTHONSAFEPATH", "PYTHONPATH")}
+    os.environ["PYTHONSAFEPATH"] = "1"
+    os.environ["PYTHONPATH"] = os.pathsep.join([root] + ([saved["PYTHONPATH"]]
+                                                         if saved["PYTHONPATH"] else []))
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def _worker_env() -> dict[str, str]:
@@ -282,13 +316,22 @@ def _submit_all(todo: list[TaskSpec], settled: dict[str, dict], workers: int,
 
     t0 = time.perf_counter()
     cluster = None
-    if address:
-        client = Client(address, timeout="30s")
-    else:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None,
-                               silence_logs=logging.ERROR, env=_worker_env())
-        client = Client(cluster)
+    try:
+        if address:
+            client = Client(address, timeout="30s")
+        else:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   host="127.0.0.1", dashboard_address=None,
+                                   silence_logs=logging.ERROR, env=_worker_env())
+            client = Client(cluster)
+    except Exception as exc:  # noqa: BLE001 - one line for the user, not a traceback
+        if cluster is not None:
+            with contextlib.suppress(Exception):
+                cluster.close()
+        where = f"the dask scheduler at {address}" if address else "a local dask cluster"
+        raise ClusterError(f"cannot start {where}: {type(exc).__name__}: "
+                           f"{str(exc).strip().splitlines()[0] if str(exc).strip() else ''}"
+                           ) from None
     phases["cluster_start_s"] = time.perf_counter() - t0
     try:
         units = make_units(todo)

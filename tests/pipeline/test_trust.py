@@ -177,3 +177,71 @@ def test_damaged_fingerprint_database_is_published_again(tmp_path):
     v3 = publish_fingerprints(tmp_path, "B", t, key="k1")
     assert v3 != v2
     pd.testing.assert_frame_equal(read_database(tmp_path)["maps"], clean)
+
+
+# ---------------------------------------------------------------- 7. any current directory
+
+
+def test_distributed_run_from_a_folder_holding_another_pfsurvey(tiny_building, tmp_path):
+    """Workers import the driver's pfsurvey, not ./pfsurvey (issue 13, case 7).
+
+    The package is made importable the way an editable install does it (a finder after
+    the path finder, here from a sitecustomize), and the run starts in the parent of a
+    clone named ``pfsurvey``: for a process with the current directory on its path (the
+    forkserver), ``./pfsurvey`` is then a namespace package that shadows the real one.
+    """
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import pfsurvey
+
+    root = Path(pfsurvey.__file__).resolve().parents[1]
+    parent = tmp_path / "parent"
+    (parent / "pfsurvey" / "pfsurvey").mkdir(parents=True)  # a clone named pfsurvey
+    (parent / "pfsurvey" / "pfsurvey" / "__init__.py").write_text("raise ImportError('wrong')\n")
+    site = tmp_path / "site"
+    site.mkdir()
+    (site / "sitecustomize.py").write_text(
+        "import importlib.util, sys\n"
+        "from importlib.machinery import PathFinder\n"
+        "class _Editable:\n"
+        "    @classmethod\n"
+        "    def find_spec(cls, name, path=None, target=None):\n"
+        "        if name != 'pfsurvey':\n"
+        "            return None\n"
+        f"        return importlib.util.spec_from_file_location('pfsurvey', {str(root / 'pfsurvey' / '__init__.py')!r},\n"
+        f"            submodule_search_locations=[{str(root / 'pfsurvey')!r}])\n"
+        "sys.meta_path.insert(sys.meta_path.index(PathFinder) + 1, _Editable)\n")
+    drv = tmp_path / "bin" / "drive.py"
+    drv.parent.mkdir()
+    drv.write_text("import sys\nfrom pfsurvey.cli import main\n"
+                   "if __name__ == '__main__':\n    sys.exit(main())\n")
+    env = dict(os.environ, PYTHONPATH=str(site))
+    env.pop("PYTHONSAFEPATH", None)
+    art = tmp_path / "art"
+    r = subprocess.run([sys.executable, str(drv), "ingest", str(tiny_building), "--out", str(art),
+                        "--scheduler", "distributed", "--workers", "1", "-q"],
+                       cwd=parent, env=env, capture_output=True, text=True, timeout=180)
+    assert r.returncode == 0, r.stderr[-3000:]
+    doc = json.loads((art / "run.json").read_text())
+    assert {t["status"] for t in doc["tasks"]} == {"ok"}
+
+
+def test_a_cluster_that_cannot_start_gives_one_line_and_exit_2(tiny_building, tmp_path, monkeypatch):
+    import distributed
+    from typer.testing import CliRunner
+
+    from pfsurvey.cli import app
+
+    def broken(*a, **k):
+        raise RuntimeError("Nanny failed to start.\n(and 200 more lines)")
+
+    monkeypatch.setattr(distributed, "LocalCluster", broken)
+    art = tmp_path / "art"
+    r = CliRunner().invoke(app, ["ingest", str(tiny_building), "--out", str(art),
+                                 "--scheduler", "distributed", "-q"])
+    assert r.exit_code == 2, r.output
+    assert "cannot start a local dask cluster" in r.output and len(r.output.strip().splitlines()) == 1
+    assert not (art / "run.json").exists()
