@@ -58,6 +58,11 @@ def _fail(exc: Exception) -> None:
     raise typer.Exit(2)
 
 
+def _os_error(exc: OSError) -> str:
+    where = f"{exc.filename}: " if exc.filename else ""
+    return f"{where}{exc.strerror or exc}"
+
+
 def _run(bdirs, out, cfg, scheduler, workers, address, stages, walks, quiet) -> None:
     from pfsurvey.pipeline.graph import run_pipeline
     from pfsurvey.pipeline.progress import make_progress
@@ -69,6 +74,9 @@ def _run(bdirs, out, cfg, scheduler, workers, address, stages, walks, quiet) -> 
                            address=address, stages=stages, walks=walks, progress=prog)
     except (PFSurveyError, ValueError, KeyError) as exc:
         _fail(exc)
+    except OSError as exc:  # e.g. the disk filled up mid-run: one line naming the path
+        typer.echo(f"error: {_os_error(exc)}", err=True)
+        raise typer.Exit(1)
     c = res.counts
     typer.echo(f"{len(res.records)} tasks in {res.elapsed_s:.1f}s: ok {c.get('ok', 0)}, "
                f"cached {c.get('cached', 0)}, skipped {c.get('skipped', 0)}, "

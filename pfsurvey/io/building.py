@@ -105,11 +105,14 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
+        if isinstance(exc, OSError) and exc.errno is not None and not exc.filename:
+            # "No space left on device" says which file (issue 13)
+            raise OSError(exc.errno, exc.strerror, str(path)) from None
         raise
 
 

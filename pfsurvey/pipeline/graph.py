@@ -17,6 +17,7 @@ import logging
 import os
 import socket
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,7 +25,7 @@ from typing import Any, Callable, Iterable
 
 from pfsurvey import __version__
 from pfsurvey.config import Config
-from pfsurvey.errors import PFSurveyError
+from pfsurvey.errors import InputError, PFSurveyError
 from pfsurvey.io.building import atomic_write_bytes
 from pfsurvey.pipeline.plan import Plan, TaskSpec, make_plan
 from pfsurvey.pipeline.runner import Done, result_record, run_task
@@ -401,14 +402,28 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
                                 or workers < 1):
         raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
     workers = workers or config.run.workers
+    bdirs_list = list(bdirs)
+    # refused before any work, and before the earlier run's record is touched (exit 2)
+    for b in bdirs_list:
+        if not Path(b).is_dir():
+            raise InputError(b, "building directory not found" if not Path(b).exists()
+                             else "not a directory (expected a building directory)")
+    art = Path(art)
+    check_writable(art)
     # the forkserver's imports overlap planning; resolved once per run
     method = (start_worker_server(config.run.start_method)
               if scheduler == "distributed" and not address else None)
-    art = Path(art)
     store = ArtefactStore(art)
     store.clean_temp()
-    bdirs_list = list(bdirs)
     plan = make_plan(bdirs_list, art, config, stages=stages, walks=walks, store=store)
+    if walks:
+        known = {w for meta in plan.buildings.values() for w, _ in meta.walks}
+        unknown = [w for w in dict.fromkeys(walks) if w not in known]
+        if unknown:
+            raise InputError(", ".join(str(b) for b in bdirs_list),
+                             f"--walk {', '.join(map(repr, unknown))}: no such walk "
+                             f"(known: {', '.join(sorted(known)[:10])}"
+                             f"{', ...' if len(known) > 10 else ''})")
     phases = {"plan_s": time.perf_counter() - t0}
     if progress is not None:
         progress.start(plan.tasks)
@@ -446,6 +461,34 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
     atomic_write_bytes(run_json, json.dumps(doc, indent=1, default=str).encode())
     return RunResult(records=records, run_json=run_json, elapsed_s=elapsed, counts=counts,
                      phases=phases)
+
+
+class OutputError(PFSurveyError):
+    """The artefact folder cannot be written (exit 2, before any work)."""
+
+
+def check_writable(art: Path) -> None:
+    """Create ``art`` (and its cache) if needed and write a probe file there.
+
+    Raises
+    ------
+    OutputError
+        One line naming the folder, for a read-only or full disk, a path through a file,
+        missing permissions.
+    """
+    probe_dir = art / "cache"
+    try:
+        probe_dir.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".write-probe-", dir=probe_dir)
+        try:
+            os.write(fd, b"ok")
+        finally:
+            os.close(fd)
+            os.unlink(probe)
+    except OSError as exc:
+        where = exc.filename or art
+        raise OutputError(f"{where}: cannot write the artefact folder "
+                          f"({exc.strerror or exc})") from None
 
 
 def artefact_status(art: str | Path) -> list[dict[str, Any]]:

@@ -245,3 +245,99 @@ def test_a_cluster_that_cannot_start_gives_one_line_and_exit_2(tiny_building, tm
     assert r.exit_code == 2, r.output
     assert "cannot start a local dask cluster" in r.output and len(r.output.strip().splitlines()) == 1
     assert not (art / "run.json").exists()
+
+
+# ---------------------------------------------------------------- 8. filesystem, exit codes
+
+
+def _cli(*args):
+    from typer.testing import CliRunner
+
+    from pfsurvey.cli import app
+
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
+def test_walk_matching_nothing_and_missing_building_exit_2_keeping_run_json(tiny_building, tmp_path, toy):
+    art = tmp_path / "art"
+    assert _cli("pf1", tiny_building, "--out", art, "-q").exit_code == 0
+    before = (art / "run.json").read_bytes()
+    r = _cli("pf1", tiny_building, "--out", art, "--walk", "nope", "-q")
+    assert r.exit_code == 2 and "--walk 'nope'" in r.output and "no such walk" in r.output
+    r = _cli("pf1", tmp_path / "missing", "--out", art, "-q")
+    assert r.exit_code == 2 and str(tmp_path / "missing") in r.output and "not found" in r.output
+    assert (art / "run.json").read_bytes() == before
+    assert len(r.output.strip().splitlines()) == 1
+
+
+def test_unwritable_output_folder_is_caught_before_work(tiny_building, tmp_path, toy, monkeypatch):
+    f = tmp_path / "a-file"
+    f.write_text("x")
+    r = _cli("pf1", tiny_building, "--out", f / "art", "-q")
+    assert r.exit_code == 2 and "cannot write the artefact folder" in r.output
+    assert str(f) in r.output and len(r.output.strip().splitlines()) == 1
+    # a read-only folder (simulated: the suite may run as root, which chmod does not stop)
+    import errno
+    import tempfile
+
+    ro = tmp_path / "ro"
+    real = tempfile.mkstemp
+
+    def mkstemp(*a, dir=None, **k):
+        if dir is not None and str(dir).startswith(str(ro)):
+            raise OSError(errno.EROFS, "Read-only file system", str(dir))
+        return real(*a, dir=dir, **k)
+
+    monkeypatch.setattr(tempfile, "mkstemp", mkstemp)
+    r = _cli("pf1", tiny_building, "--out", ro, "-q")
+    assert r.exit_code == 2 and "Read-only file system" in r.output and str(ro) in r.output
+    assert not list(ro.glob("cache/*/*"))  # no work done
+
+
+def test_disk_full_mid_run_fails_cleanly_and_a_rerun_completes(tiny_building, tmp_path, toy, monkeypatch):
+    import errno
+    import os
+
+    clean_art = tmp_path / "clean"
+    run_pipeline([tiny_building], clean_art, scheduler="sync")
+    art = tmp_path / "art"
+    real = os.fsync
+
+    def fsync(fd):  # the disk is full while PF1 writes (run.json, written last, fits again)
+        if "/cache/pf1/" in os.readlink(f"/proc/self/fd/{fd}"):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(fd)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    res = run_pipeline([tiny_building], art, scheduler="sync")
+    monkeypatch.setattr(os, "fsync", real)
+    assert not res.ok
+    errs = [r["error"] for r in res.failed if not r.get("upstream_failed")]
+    assert errs and all("No space left on device" in e and str(art) in e for e in errs), errs
+    # nothing partial visible: temp files and dirs removed, every manifest complete
+    assert not [p for p in art.rglob("*") if p.name.startswith(".") and ".tmp" in p.name]
+    for m in art.glob("cache/*/*/*/" + MANIFEST):
+        assert ArtefactStore(art).lookup(m.parts[-4], m.parts[-2]) is not None
+    r2 = run_pipeline([tiny_building], art, scheduler="sync")
+    assert r2.ok
+    for p in clean_art.glob("trajectories/**/*.parquet"):
+        q = art / p.relative_to(clean_art)
+        pd.testing.assert_frame_equal(pd.read_parquet(q), pd.read_parquet(p))
+
+
+def test_disk_full_when_writing_run_json_is_one_line_exit_1(tiny_building, tmp_path, toy, monkeypatch):
+    import errno
+
+    import pfsurvey.pipeline.graph as g
+
+    real = g.atomic_write_bytes
+
+    def full(path, data):
+        if str(path).endswith("run.json"):
+            raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        return real(path, data)
+
+    monkeypatch.setattr(g, "atomic_write_bytes", full)
+    r = _cli("pf1", tiny_building, "--out", tmp_path / "art", "-q")
+    assert r.exit_code == 1 and "run.json: No space left on device" in r.output
+    assert len(r.output.strip().splitlines()) == 1
