@@ -63,7 +63,7 @@ __all__ = [
     "dumps_toml",
 ]
 
-ID_RE = re.compile(r"^[A-Za-z0-9_.-]+$")
+ID_RE = re.compile(r"\A[A-Za-z0-9_.-]+\Z")  # full match: "$" would let a final "\n" through
 
 #: sensor name -> (file name, unit of x/y/z)
 SENSORS: dict[str, tuple[str, str]] = {
@@ -84,7 +84,7 @@ def validate_id(value: str, what: str, path: str | Path) -> str:
     InputError
         Naming ``path`` when the id could escape its directory or is malformed.
     """
-    if not isinstance(value, str) or not ID_RE.match(value) or ".." in value or value == ".":
+    if not isinstance(value, str) or not ID_RE.fullmatch(value) or ".." in value or value == ".":
         raise InputError(path, f"invalid {what} id {value!r}: ids must match [A-Za-z0-9_.-]+ "
                                "and may not be '.' or contain '..' (no path separators)")
     return value

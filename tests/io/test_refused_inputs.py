@@ -1,4 +1,4 @@
-"""Inputs refused with a named error, the walk failing alone (issue 13, cases 3 and 4)."""
+"""Inputs refused with a named error, the walk failing alone (issue 13, cases 3, 4 and 9)."""
 
 from __future__ import annotations
 
@@ -130,3 +130,34 @@ def test_start_outside_the_floor_fails_the_walk_alone(tiny_building, tmp_path, s
     assert rec["w1"]["status"] == "failed" and rec["w2"]["status"] == "ok"
     err = rec["w1"]["error"]
     assert str(d / "walk.toml") in err and "outside the floor outline" in err
+
+
+# ------------------------------------------------------------- 9. ids: full match
+
+
+@pytest.mark.parametrize("bad", ["F1_w01\n", "w\n", "a\tb", "w\x00", "\nw", "w\r", "é"])
+def test_ids_are_full_matches_without_control_characters(bad):
+    from pfsurvey.io.building import validate_id
+
+    with pytest.raises(InputError, match="invalid walk id"):
+        validate_id(bad, "walk", "x")
+
+
+def test_walk_id_with_a_newline_in_building_toml_is_refused(tiny_building):
+    bt = tiny_building / "building.toml"
+    text = bt.read_text()
+    assert '"w1"' in text
+    bt.write_text(text.replace('"w1"', '"w1\\n"'))
+    with pytest.raises(InputError, match="invalid walk id"):
+        read_building(tiny_building)
+
+
+def test_trace_file_with_a_newline_in_its_name_fails_alone(tmp_path):
+    dst = tmp_path / "site9" / "F1"
+    (dst / "path_data_files").mkdir(parents=True)
+    for f in ("geojson_map.json", "floor_info.json"):
+        shutil.copy(F1 / f, dst / f)
+    shutil.copy(F1 / "path_data_files" / f"{SMALL}.txt", dst / "path_data_files" / "nl\n.txt")
+    shutil.copy(F1 / "path_data_files" / f"{SMALL}.txt", dst / "path_data_files" / "ok.txt")
+    rep = import_ilc(dst, tmp_path / "B", workers=1)
+    assert [w for w, _ in rep.failed] == ["nl\n"] and rep.imported == ["ok"]
