@@ -182,6 +182,7 @@ class RunConfig:
     scheduler: str = "distributed"
     workers: int = 2
     start_method: str = "forkserver"
+    dashboard: str = ""
 
 
 @dataclass(frozen=True)
@@ -363,7 +364,7 @@ RULES: dict[tuple[str, str], Any] = {
     ("locate", "unheard_std_db"): POS, ("locate", "estimator"): OneOf(("mean", "map")),
     ("fingerprints", "schema_version"): COUNT,
     ("run", "scheduler"): OneOf(SCHEDULER_NAMES), ("run", "workers"): COUNT,
-    ("run", "start_method"): OneOf(START_METHOD_NAMES),
+    ("run", "start_method"): OneOf(START_METHOD_NAMES), ("run", "dashboard"): FREE,
 }
 # the simulator: listed key by key like the rest
 RULES.update({("sim", k): POS for k in (

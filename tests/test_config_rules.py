@@ -93,3 +93,26 @@ def test_cli_workers_below_one_exit_2(tiny_building, tmp_path, n):
     r = CliRunner().invoke(app, ["run", str(tiny_building), "--out", str(tmp_path / "a"),
                                  "--workers", n, "-q"])
     assert r.exit_code == 2 and "workers" in r.output
+
+
+def test_numba_cache_goes_to_a_user_cache_dir_not_the_package(tmp_path):
+    """README security notes: numba's pickle cache never lands in the package tree."""
+    import os
+    import subprocess
+    import sys
+
+    mod = tmp_path / "src" / "kern.py"  # stands for a package module with cache=True kernels
+    mod.parent.mkdir()
+    mod.write_text("import numba\n@numba.njit(cache=True)\ndef f(x):\n    return x + 1\n")
+    env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path / "cache"))
+    env.pop("NUMBA_CACHE_DIR", None)
+    code = (f"import sys; sys.path.insert(0, {str(mod.parent)!r})\n"
+            "import pfsurvey, numba, kern\n"
+            "assert kern.f(1) == 2\n"
+            "print(numba.config.CACHE_DIR)\n")
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == str(tmp_path / "cache" / "pfsurvey" / "numba")
+    assert list((tmp_path / "cache" / "pfsurvey" / "numba").rglob("*.nbi"))
+    assert not list(mod.parent.rglob("*.nbi"))  # nothing beside the source

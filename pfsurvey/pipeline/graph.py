@@ -298,8 +298,8 @@ def _worker_env() -> dict[str, str]:
 
 def _run_distributed(todo: list[TaskSpec], settled: dict[str, dict], workers: int,
                      address: str | None, on_done: Callable[[dict], None],
-                     phases: dict[str, float], method: str | None = None
-                     ) -> dict[str, dict]:
+                     phases: dict[str, float], method: str | None = None,
+                     dashboard: str | None = None) -> dict[str, dict]:
     """Run on the scheduler at ``address``, or on an own LocalCluster whose workers start
     with ``method`` (as resolved by `start_worker_server`; None: spawn)."""
     import dask
@@ -307,12 +307,12 @@ def _run_distributed(todo: list[TaskSpec], settled: dict[str, dict], workers: in
     if address:
         return _submit_all(todo, settled, workers, address, on_done, phases)
     with dask.config.set({"distributed.worker.multiprocessing-method": method or "spawn"}):
-        return _submit_all(todo, settled, workers, None, on_done, phases)
+        return _submit_all(todo, settled, workers, None, on_done, phases, dashboard or None)
 
 
 def _submit_all(todo: list[TaskSpec], settled: dict[str, dict], workers: int,
                 address: str | None, on_done: Callable[[dict], None],
-                phases: dict[str, float]) -> dict[str, dict]:
+                phases: dict[str, float], dashboard: str | None = None) -> dict[str, dict]:
     from distributed import Client, LocalCluster, as_completed
 
     t0 = time.perf_counter()
@@ -322,7 +322,7 @@ def _submit_all(todo: list[TaskSpec], settled: dict[str, dict], workers: int,
             client = Client(address, timeout="30s")
         else:
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   host="127.0.0.1", dashboard_address=None,
+                                   host="127.0.0.1", dashboard_address=dashboard,
                                    silence_logs=logging.ERROR, env=_worker_env())
             client = Client(cluster)
     except Exception as exc:  # noqa: BLE001 - one line for the user, not a traceback
@@ -437,7 +437,8 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
     t_exec = time.perf_counter()
     if todo:
         if scheduler == "distributed":
-            fresh = _run_distributed(todo, settled, workers, address, on_done, phases, method)
+            fresh = _run_distributed(todo, settled, workers, address, on_done, phases, method,
+                                     config.run.dashboard)
         else:
             fresh = _run_local(todo, settled, scheduler, workers, on_done)
     else:
