@@ -341,3 +341,45 @@ def test_disk_full_when_writing_run_json_is_one_line_exit_1(tiny_building, tmp_p
     r = _cli("pf1", tiny_building, "--out", tmp_path / "art", "-q")
     assert r.exit_code == 1 and "run.json: No space left on device" in r.output
     assert len(r.output.strip().splitlines()) == 1
+
+
+# ---------------------------------------------------------------- the invariant, a few faults
+
+
+def test_published_tables_survive_random_faults(tiny_building, tmp_path, toy):
+    """benchmarks/faults.py in small: after each fault and a rerun, every published table
+    equals the clean run's (here: bit flips, truncations, deleted files and manifests)."""
+    import os
+    import random
+
+    art = tmp_path / "art"
+    run_pipeline([tiny_building], art, scheduler="sync")
+
+    def tables():
+        return {str(p.relative_to(art)): pd.read_parquet(p)
+                for p in sorted(art.glob("trajectories/**/*.parquet"))}
+
+    clean = tables()
+    assert clean
+    rng = random.Random(13)
+    for i in range(16):
+        pool = ["cache"] if i % 2 else ["trajectories"]
+        files = sorted(p for top in pool for p in (art / top).rglob("*")
+                       if p.is_file() and not os.path.islink(p))
+        f = rng.choice(files)
+        data = f.read_bytes()
+        how = rng.choice(["flip", "truncate", "delete"])
+        if how == "flip" and data:
+            b = bytearray(data)
+            b[rng.randrange(len(b))] ^= 1 << rng.randrange(8)
+            f.write_bytes(bytes(b))
+        elif how == "truncate":
+            f.write_bytes(data[:rng.randrange(len(data) or 1)])
+        else:
+            f.unlink()
+        res = run_pipeline([tiny_building], art, scheduler="sync")
+        assert res.ok, (i, how, f, res.failed)
+        got = tables()
+        assert set(got) == set(clean), (i, how, f)
+        for k in clean:
+            pd.testing.assert_frame_equal(got[k], clean[k], obj=f"{k} after {how} {f}")

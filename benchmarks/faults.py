@@ -1,0 +1,313 @@
+"""Fault-injection benchmark (issue 13): every published table survives every fault.
+
+    python benchmarks/faults.py [--faults 50] [--seed 1] [--dir DIR] [--kinds k1,k2,...]
+
+Simulates a small building (2 floors, 1 walk each, 90 s; PF2 with fewer particles so that
+a recomputation takes seconds), runs it clean once with ``pfsurvey run`` (a LocalCluster
+of 2 workers) and keeps every published table: trajectories, survey points, maps and the
+fingerprint database. Then injects ``--faults`` random faults, each followed by a rerun:
+
+- ``kill_run``: a random share of the cache is removed, the run is started and SIGKILLed
+  (with its workers) at a random moment;
+- ``kill_worker``: the same, but one worker process is SIGKILLed mid-run (dask retries);
+- ``flip``: one random bit of one random byte of a random cached or published file;
+- ``truncate``: a random cached or published file is cut at a random length;
+- ``manifest``: a random cached artefact's manifest.json is deleted;
+- ``disk_full``: the artefact root (less a random share of its cache) is copied onto a
+  tmpfs with too little room and the run fails there; the tmpfs's contents are then
+  copied to a roomy disk and rerun there (needs root for ``mount``; skipped with a note
+  otherwise).
+
+After each fault the rerun must exit 0 and every published table must equal the clean
+run's (the provenance table's creation time excepted). Prints each fault and
+``survived N of M``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pandas as pd
+
+REPO = Path(__file__).resolve().parents[1]
+SETS = ["pf2.n_min=600", "pf2.n_max=2000", "pf1.baselines=", "pf2.ablations="]
+KINDS = ("kill_run", "kill_worker", "flip", "truncate", "manifest", "disk_full")
+PUBLISHED = ("trajectories", "survey_points", "maps", "fingerprints")
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO)] + ([env["PYTHONPATH"]]
+                                                       if env.get("PYTHONPATH") else []))
+    return env
+
+
+def _cmd(bdir: Path, art: Path) -> list[str]:
+    cmd = [sys.executable, "-m", "pfsurvey", "run", str(bdir), "--out", str(art), "-q",
+           "--workers", "2"]
+    for s in SETS:
+        cmd += ["--set", s]
+    return cmd
+
+
+def run(bdir: Path, art: Path, timeout: float = 600) -> subprocess.CompletedProcess:
+    return subprocess.run(_cmd(bdir, art), env=_env(), capture_output=True, text=True,
+                          timeout=timeout, cwd=REPO)
+
+
+def published(art: Path) -> dict[str, pd.DataFrame]:
+    """Every published table, by path (the fingerprint database by table)."""
+    out: dict[str, pd.DataFrame] = {}
+    for prod in ("trajectories", "survey_points", "maps"):
+        for p in sorted((art / prod).rglob("*.parquet")):
+            out[str(p.relative_to(art))] = pd.read_parquet(p)
+    for t in ("maps", "survey_points", "provenance"):
+        d = art / "fingerprints" / t
+        if d.exists():
+            df = pd.read_parquet(d).drop(columns=["created_utc"], errors="ignore")
+            for c in df.columns:
+                if isinstance(df[c].dtype, pd.CategoricalDtype):
+                    df[c] = df[c].astype(str)
+            out[f"fingerprints/{t}"] = df.sort_values(list(df.columns)).reset_index(drop=True)
+    return out
+
+
+def same(a: dict[str, pd.DataFrame], b: dict[str, pd.DataFrame]) -> str | None:
+    if set(a) != set(b):
+        return f"tables differ: {sorted(set(a) ^ set(b))}"
+    for k in a:
+        try:
+            pd.testing.assert_frame_equal(a[k], b[k])
+        except AssertionError as exc:
+            return f"{k}: {str(exc).splitlines()[0]}"
+    return None
+
+
+def _files(art: Path, rng: random.Random | None = None) -> list[Path]:
+    """Cached or published files (real files, links not followed); with ``rng``, one of
+    the two pools picked at random (half the faults hit published files)."""
+    tops = ("cache",) + PUBLISHED
+    if rng is not None:
+        tops = ("cache",) if rng.random() < 0.5 else PUBLISHED
+    out = []
+    for top in tops:
+        for root, dirs, files in os.walk(art / top):
+            dirs[:] = [d for d in dirs if not d.startswith(".tmp")]
+            out += [Path(root) / f for f in files if not os.path.islink(Path(root) / f)]
+    return sorted(out)
+
+
+def _artefact_dirs(art: Path) -> list[Path]:
+    return sorted(p.parent for p in (art / "cache").glob("*/*/*/manifest.json"))
+
+
+def _drop_some(art: Path, rng: random.Random) -> int:
+    dirs = _artefact_dirs(art)
+    k = max(1, int(len(dirs) * rng.uniform(0.1, 0.6)))
+    for d in rng.sample(dirs, k):
+        shutil.rmtree(d, ignore_errors=True)
+    return k
+
+
+def _descendants(pid: int) -> list[int]:
+    import psutil
+
+    try:
+        return [c.pid for c in psutil.Process(pid).children(recursive=True)]
+    except psutil.NoSuchProcess:
+        return []
+
+
+def _worker_pids(pid: int) -> list[int]:
+    """Dask worker processes under the run ``pid``: children of its forkserver (forked
+    workers share its command line), or spawned interpreters (``spawn_main``)."""
+    import psutil
+
+    out = []
+    for c in _descendants(pid):
+        try:
+            p = psutil.Process(c)
+            cmd = " ".join(p.cmdline())
+            parent = p.parent()
+            pcmd = " ".join(parent.cmdline()) if parent is not None else ""
+            if ("forkserver" in cmd and "forkserver" in pcmd) or "spawn_main" in cmd:
+                out.append(c)
+        except psutil.NoSuchProcess:
+            pass
+    return out
+
+
+def fault_kill(bdir, art, rng, worker: bool) -> str:
+    n = _drop_some(art, rng)
+    proc = subprocess.Popen(_cmd(bdir, art), env=_env(), cwd=REPO, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    if worker:
+        deadline = time.time() + 60
+        pids: list[int] = []
+        while time.time() < deadline and proc.poll() is None:
+            pids = _worker_pids(proc.pid)
+            if pids:
+                break
+            time.sleep(0.1)
+        time.sleep(rng.uniform(0.0, 3.0))
+        pids = _worker_pids(proc.pid) or pids
+        victim = rng.choice(pids) if pids else None
+        if victim is not None:
+            try:
+                os.kill(victim, signal.SIGKILL)
+            except ProcessLookupError:
+                victim = None
+        rc = proc.wait(timeout=600)
+        return f"dropped {n} artefacts, SIGKILL worker {victim} (run exit {rc})"
+    delay = rng.uniform(0.3, 6.0)
+    time.sleep(delay)
+    alive = proc.poll() is None
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    proc.wait()
+    return f"dropped {n} artefacts, SIGKILL run after {delay:.1f} s" + ("" if alive else " (had finished)")
+
+
+def fault_flip(art, rng) -> str:
+    f = rng.choice(_files(art, rng))
+    data = bytearray(f.read_bytes())
+    if not data:
+        return f"flip: {f.relative_to(art)} is empty, nothing flipped"
+    i = rng.randrange(len(data))
+    bit = 1 << rng.randrange(8)
+    data[i] ^= bit
+    f.write_bytes(bytes(data))
+    return f"flipped bit {bit:#04x} of byte {i}/{len(data)} in {f.relative_to(art)}"
+
+
+def fault_truncate(art, rng) -> str:
+    f = rng.choice(_files(art, rng))
+    data = f.read_bytes()
+    n = rng.randrange(len(data)) if data else 0
+    f.write_bytes(data[:n])
+    return f"truncated {f.relative_to(art)} to {n}/{len(data)} bytes"
+
+
+def fault_manifest(art, rng) -> str:
+    d = rng.choice(_artefact_dirs(art))
+    (d / "manifest.json").unlink()
+    return f"deleted {d.relative_to(art)}/manifest.json"
+
+
+def fault_disk_full(bdir, art, rng, work: Path) -> tuple[str, Path | None]:
+    """Returns (what happened, the new artefact root to rerun in) or (note, None) if skipped."""
+    if os.geteuid() != 0:
+        return "disk_full skipped: needs root to mount a tmpfs", None
+    n = _drop_some(art, rng)
+    used = sum(f.stat().st_size for f in art.rglob("*") if f.is_file() and not f.is_symlink())
+    mnt = Path(tempfile.mkdtemp(prefix="full-", dir=work))
+    size_kb = used // 1024 + rng.randint(64, 1024)
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size_kb}k", "tmpfs", str(mnt)],
+                       capture_output=True, text=True)
+    if r.returncode:
+        return f"disk_full skipped: mount failed ({r.stderr.strip()})", None
+    try:
+        small = mnt / "art"
+        shutil.copytree(art, small, symlinks=True)
+        rr = run(bdir, small)
+        msg = rr.stderr.strip().splitlines()[-1] if rr.stderr.strip() else ""
+        roomy = Path(tempfile.mkdtemp(prefix="roomy-", dir=work)) / "art"
+        shutil.copytree(small, roomy, symlinks=True)
+    finally:
+        subprocess.run(["umount", str(mnt)], capture_output=True)
+    return (f"dropped {n} artefacts, ran on a {size_kb} kB tmpfs: exit {rr.returncode} "
+            f"({msg[:160]}); copied to a roomy disk", roomy)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--faults", type=int, default=50)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--dir", type=Path, default=None)
+    ap.add_argument("--kinds", default=",".join(KINDS))
+    args = ap.parse_args()
+    kinds = [k for k in args.kinds.split(",") if k]
+    rng = random.Random(args.seed)
+    work = args.dir or Path(tempfile.mkdtemp(prefix="pfsurvey-faults-"))
+    work.mkdir(parents=True, exist_ok=True)
+    print(f"# fault injection, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
+          f"{platform.node()}, {os.cpu_count()} cores, python {platform.python_version()}, "
+          f"load {os.getloadavg()[0]:.1f}; work dir {work}", flush=True)
+    sys.path.insert(0, str(REPO))
+    from pfsurvey.config import load_config
+    from pfsurvey.sim.build import simulate_building
+
+    bdir = work / "B"
+    if not (bdir / "building.toml").exists():
+        simulate_building(bdir, 5, floors=2, walks_per_floor=1, duration_s=90.0, rate_hz=100,
+                          layout="small", cfg=load_config().sim)
+    art = work / "art"
+    shutil.rmtree(art, ignore_errors=True)
+    t0 = time.perf_counter()
+    r = run(bdir, art)
+    if r.returncode:
+        print(r.stderr[-3000:])
+        return 1
+    clean = published(art)
+    print(f"clean run: {time.perf_counter() - t0:.1f} s, {len(clean)} published tables", flush=True)
+    survived = tried = skipped = 0
+    t_all = time.perf_counter()
+    for i in range(args.faults):
+        kind = rng.choice(kinds)
+        t1 = time.perf_counter()
+        target = art
+        if kind in ("kill_run", "kill_worker"):
+            what = fault_kill(bdir, art, rng, worker=kind == "kill_worker")
+        elif kind == "flip":
+            what = fault_flip(art, rng)
+        elif kind == "truncate":
+            what = fault_truncate(art, rng)
+        elif kind == "manifest":
+            what = fault_manifest(art, rng)
+        else:
+            what, roomy = fault_disk_full(bdir, art, rng, work)
+            if roomy is None:
+                skipped += 1
+                print(f"{i + 1:3d} {kind:<11} {what}", flush=True)
+                continue
+            target = roomy
+        rr = run(bdir, target)
+        problem = None if rr.returncode == 0 else (
+            f"rerun exit {rr.returncode}: {rr.stderr.strip().splitlines()[-1][:300] if rr.stderr.strip() else ''}")
+        if problem is None:
+            try:
+                problem = same(clean, published(target))
+            except Exception as exc:  # noqa: BLE001 - unreadable published table
+                problem = f"published tables unreadable: {type(exc).__name__}: {exc}"
+        tried += 1
+        survived += problem is None
+        print(f"{i + 1:3d} {kind:<11} {'ok  ' if problem is None else 'FAIL'} "
+              f"{time.perf_counter() - t1:5.1f} s  {what}" + (f"\n      -> {problem}" if problem else ""),
+              flush=True)
+        if target is not art:
+            shutil.rmtree(art, ignore_errors=True)
+            shutil.move(str(target), str(art))
+            shutil.rmtree(target.parent, ignore_errors=True)
+        if problem is not None:  # start the next fault from a clean state again
+            shutil.rmtree(art, ignore_errors=True)
+            run(bdir, art)
+    print(f"\nsurvived {survived} of {tried}" + (f" ({skipped} disk_full skipped)" if skipped else "")
+          + f" in {time.perf_counter() - t_all:.0f} s")
+    return 0 if survived == tried else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
