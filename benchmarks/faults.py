@@ -212,16 +212,20 @@ def fault_disk_full(bdir, art, rng, work: Path) -> tuple[str, Path | None]:
     if os.geteuid() != 0:
         return "disk_full skipped: needs root to mount a tmpfs", None
     n = _drop_some(art, rng)
-    used = sum(f.stat().st_size for f in art.rglob("*") if f.is_file() and not f.is_symlink())
+    used_kb = int(subprocess.run(["du", "-sk", str(art)], capture_output=True,
+                                 text=True).stdout.split()[0])
     mnt = Path(tempfile.mkdtemp(prefix="full-", dir=work))
-    size_kb = used // 1024 + rng.randint(64, 1024)
+    size_kb = int(used_kb * 1.1) + rng.randint(64, 1024)
     r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size_kb}k", "tmpfs", str(mnt)],
                        capture_output=True, text=True)
     if r.returncode:
         return f"disk_full skipped: mount failed ({r.stderr.strip()})", None
     try:
         small = mnt / "art"
-        shutil.copytree(art, small, symlinks=True)
+        try:
+            shutil.copytree(art, small, symlinks=True)
+        except shutil.Error:
+            pass  # full already while copying: what fits is there, the run goes on
         rr = run(bdir, small)
         msg = rr.stderr.strip().splitlines()[-1] if rr.stderr.strip() else ""
         roomy = Path(tempfile.mkdtemp(prefix="roomy-", dir=work)) / "art"

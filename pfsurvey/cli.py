@@ -272,11 +272,13 @@ def status_cmd(out: Path = typer.Argument(..., help="Artefact root."),
     path = out / "run.json"
     if not path.exists():
         _fail(FileNotFoundError(f"{path}: no run.json (has `pfsurvey run` been run here?)"))
-    doc = json.loads(path.read_text())
     try:
+        doc = json.loads(path.read_text())
         recs = artefact_status(out)
     except (PFSurveyError, ConfigError) as exc:
         _fail(exc)
+    except (OSError, ValueError, KeyError, TypeError) as exc:  # a damaged run.json
+        _fail(ValueError(f"{path}: unreadable run record ({type(exc).__name__}: {exc})"))
     per: dict[str, dict[str, int]] = {}
     for t in recs:
         per.setdefault(t["stage"], {}).setdefault(t["state"], 0)

@@ -62,6 +62,14 @@ def _current_key(path: Path) -> str | None:
     return v.decode() if v else None
 
 
+def _rel(dest: Path, spec) -> str:
+    """The published file's path relative to the artefact root (a moved root stays valid)."""
+    try:
+        return str(Path(dest).relative_to(spec.art))
+    except ValueError:
+        return str(dest)
+
+
 def _record_path(store, spec, product: str) -> Path:
     return store.dir_for(spec.stage, spec.key) / f"published-{product}.json"
 
@@ -70,7 +78,7 @@ def _is_current(dest: Path, spec, store, product: str) -> bool:
     """True when ``dest`` is the intact copy this task published; warns when it is damaged."""
     try:
         rec = json.loads(_record_path(store, spec, product).read_bytes())
-        ok_rec = isinstance(rec, dict) and rec.get("path") == str(dest)
+        ok_rec = isinstance(rec, dict) and rec.get("path") == _rel(dest, spec)
     except (OSError, ValueError):
         rec, ok_rec = None, False
     if ok_rec:
@@ -108,7 +116,7 @@ def publish(product: str, spec, store) -> Path | None:
     df = read_table(store.dir_for(spec.stage, spec.key) / f"{spec.stage}.parquet")
     write_table(dest, df[list(columns)], units=UNITS,
                 metadata={"pfsurvey_key": spec.key, "pfsurvey_stage": spec.stage})
-    rec = dict(file_record(dest), path=str(dest))
+    rec = dict(file_record(dest), path=_rel(dest, spec))
     try:
         atomic_write_bytes(_record_path(store, spec, product), json.dumps(rec).encode())
     except OSError:

@@ -55,6 +55,11 @@ log = logging.getLogger("pfsurvey")
 _WARNED: set[str] = set()
 
 
+#: the verified-files memo of each cache, shared by the stores of one process
+_MEMOS: dict[Path, "_StatHashCache"] = {}
+_MEMO_LOCK = threading.Lock()
+
+
 def _sig(st: os.stat_result) -> list[int]:
     return [st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino]
 
@@ -235,8 +240,12 @@ class ArtefactStore:
         return self.cache / stage / key[:2] / key
 
     def _verified(self) -> _StatHashCache:
-        if self._verified_memo is None:
-            self._verified_memo = _StatHashCache(self.cache / "verified.json")
+        if self._verified_memo is None:  # one per process and cache: tasks share it
+            path = self.cache / "verified.json"
+            with _MEMO_LOCK:
+                if path not in _MEMOS:
+                    _MEMOS[path] = _StatHashCache(path)
+                self._verified_memo = _MEMOS[path]
         return self._verified_memo
 
     def lookup(self, stage: str, key: str, verify: bool = True) -> Manifest | None:

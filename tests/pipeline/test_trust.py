@@ -383,3 +383,27 @@ def test_published_tables_survive_random_faults(tiny_building, tmp_path, toy):
         assert set(got) == set(clean), (i, how, f)
         for k in clean:
             pd.testing.assert_frame_equal(got[k], clean[k], obj=f"{k} after {how} {f}")
+
+
+def test_a_copied_cache_is_hashed_once_then_trusted(tiny_building, tmp_path, toy):
+    import shutil
+
+    import pfsurvey.pipeline.store as store_mod
+
+    art = tmp_path / "art"
+    run_pipeline([tiny_building], art, scheduler="sync")
+    moved = tmp_path / "moved"
+    shutil.copytree(art, moved, symlinks=True)  # new inodes and ctimes: signatures differ
+    calls = []
+    orig = store_mod.hash_file
+    store_mod.hash_file = lambda p: calls.append(p) or orig(p)
+    try:
+        r1 = run_pipeline([tiny_building], moved, scheduler="sync")
+        n1 = len(calls)
+        r2 = run_pipeline([tiny_building], moved, scheduler="sync")
+    finally:
+        store_mod.hash_file = orig
+    for r in (r1, r2):
+        assert {x["status"] for x in r.records} == {"cached"}
+        assert not any("damaged" in w for x in r.records for w in x.get("warnings") or [])
+    assert n1 > 0 and len(calls) == n1  # the second rerun hashes nothing
