@@ -215,7 +215,7 @@ def fault_disk_full(bdir, art, rng, work: Path) -> tuple[str, Path | None]:
     used_kb = int(subprocess.run(["du", "-sk", str(art)], capture_output=True,
                                  text=True).stdout.split()[0])
     mnt = Path(tempfile.mkdtemp(prefix="full-", dir=work))
-    size_kb = int(used_kb * 1.1) + rng.randint(64, 1024)
+    size_kb = used_kb + rng.randint(8, 160)  # about what is there now: the rerun cannot fit
     r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size_kb}k", "tmpfs", str(mnt)],
                        capture_output=True, text=True)
     if r.returncode:
