@@ -87,14 +87,20 @@ STAGES: dict[str, Stage] = {}
 
 def stage(name: str, *, version: int, scope: str = "walk", inputs: tuple[str, ...] = (),
           config: str | None = None, requires: tuple[str, ...] = (),
-          publish: Callable[..., None] | None = None):
-    """Decorator registering a stage function under ``name``."""
+          publish: Callable[..., None] | None = None, extra: dict[str, Any] | None = None):
+    """Decorator registering a stage function under ``name``.
+
+    ``extra`` holds options the runner acts on, e.g. ``{"check_start": "init_radius_m"}``:
+    before the stage runs, the walk's start must lie on its floor with walkable space
+    within that config key's radius (`pfsurvey.floorplan.model.Floorplan.start_problem`),
+    else the walk fails with an `InputError` naming walk.toml."""
     if scope not in SCOPES:
         raise ValueError(f"stage {name}: unknown scope {scope!r}")
 
     def deco(fn):
         STAGES[name] = Stage(name=name, version=version, scope=scope, inputs=tuple(inputs),
-                             config=config, requires=tuple(requires), fn=fn, publish=publish)
+                             config=config, requires=tuple(requires), fn=fn, publish=publish,
+                             extra=dict(extra or {}))
         return fn
 
     return deco

@@ -161,6 +161,8 @@ def _run_stage(spec: TaskSpec, st, deps: list[dict[str, Any]], live: list[dict[s
     ctx = StageContext(stage=st.name, bdir=Path(spec.bdir), building=building,
                        floor=spec.floor, walk=spec.walk, inputs=inputs, config=spec.config)
     cfg = spec.config.section(st.config) if st.config else None
+    if st.extra.get("check_start") and spec.walk is not None:
+        _check_start(ctx, getattr(cfg, st.extra["check_start"]))
     try:
         tables = st.fn(ctx, cfg)
     except StageSkipped as exc:
@@ -172,6 +174,16 @@ def _run_stage(spec: TaskSpec, st, deps: list[dict[str, Any]], live: list[dict[s
     return result_record(spec, "ok", time.perf_counter() - t0,
                          warnings=ctx.notes.get("warnings", []),
                          sensors=_sensors(live, ctx.notes) if st.scope == "walk" else None)
+
+
+def _check_start(ctx: StageContext, radius_m: float) -> None:
+    """The walk fails, naming walk.toml, when its start is off the floor (issue 13)."""
+    from pfsurvey.errors import InputError
+
+    meta = ctx.walk_meta()
+    problem = ctx.floorplan().start_problem(meta.start_x_m, meta.start_y_m, float(radius_m))
+    if problem is not None:
+        raise InputError(ctx.walk_dir / "walk.toml", f"{problem} of floor {ctx.floor}")
 
 
 def _identity(spec: TaskSpec) -> dict[str, Any]:

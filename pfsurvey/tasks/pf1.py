@@ -180,17 +180,13 @@ def run_pf1(steps: pd.DataFrame, floorplan, cfg: PF1Config, rng: np.random.Gener
     return PF1Result(hist, track, pf1_table(steps, hist, track))
 
 
-@stage("pf1", version=STAGE_VERSION, scope="walk", inputs=("ingest", "steps"), config="pf1")
+@stage("pf1", version=STAGE_VERSION, scope="walk", inputs=("ingest", "steps"), config="pf1",
+       extra={"check_start": "init_radius_m"})  # a start off the floor fails the walk
 def pf1(ctx: StageContext, cfg: PF1Config) -> dict[str, pd.DataFrame]:
     """Run PF1 and the configured smoother on the walk's steps."""
     steps = ctx.read("steps")
     meta = ctx.walk_meta()
     fp = ctx.floorplan()
-    problem = fp.start_problem(meta.start_x_m, meta.start_y_m, cfg.init_radius_m)
-    if problem is not None:
-        from pfsurvey.errors import InputError
-
-        raise InputError(ctx.walk_dir / "walk.toml", f"{problem} of floor {ctx.floor}")
     res = run_pf1(steps, fp, cfg, ctx.rng(cfg.seed), step_length_m=ctx.config.steps.step_length_m,
                   x0=meta.start_x_m, y0=meta.start_y_m, heading0=meta.start_heading_rad,
                   smoother_rng=ctx.rng(cfg.seed, salt="smoother"))
