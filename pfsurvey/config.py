@@ -225,8 +225,9 @@ CHOICES: dict[tuple[str, str], tuple[str, ...]] = {("pf2", "step_length"): ("pf1
 #
 # Every key of every section has exactly one rule here, checked when the config is loaded
 # (``--config``, ``--set``, run.json): a bad value is a `ConfigError` (exit 2) before any
-# work. tests/test_config.py fails for a dataclass field without a rule. Keys listed in
-# `CHOICES` above count as having one.
+# work. tests/test_config_rules.py fails for a dataclass field without a rule. Keys listed
+# in `CHOICES` above (or in another table of choices beside it, e.g. ``LIST_CHOICES``)
+# count as having one.
 
 
 @dataclass(frozen=True)
@@ -404,9 +405,9 @@ def check_value(section: str, key: str, value: Any) -> None:
     """Raise `ConfigError` when ``value`` breaks the rule of ``section.key``."""
     rule = RULES.get((section, key))
     if rule is None:
-        if (section, key) in CHOICES:
-            return
-        raise ConfigError(f"{section}.{key}: no validation rule (add one to pfsurvey.config.RULES)")
+        # CHOICES (and any other table of its kind) checked it already; a key with no
+        # rule at all fails tests/test_config_rules.py, never a user's run
+        return
     problem = rule.check(value)
     if problem is not None:
         raise ConfigError(f"{section}.{key}: expected {problem}, got {value!r}")

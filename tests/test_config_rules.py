@@ -14,7 +14,10 @@ from pfsurvey.config import (CHOICES, RULES, Config, ConfigError, _section_types
 def test_every_config_field_has_exactly_one_rule():
     fields = {(sec, f.name) for sec, typ in _section_types().items()
               for f in dataclasses.fields(typ)}
-    missing = sorted(k for k in fields if k not in RULES and k not in CHOICES)
+    from pfsurvey import config
+
+    covered = set(RULES) | set(CHOICES) | set(getattr(config, "LIST_CHOICES", {}))
+    missing = sorted(k for k in fields if k not in covered)
     assert not missing, f"config keys without a rule in pfsurvey.config.RULES: {missing}"
     stale = sorted(k for k in RULES if k not in fields)
     assert not stale, f"rules for keys that do not exist: {stale}"
