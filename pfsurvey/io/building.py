@@ -39,7 +39,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from pfsurvey.errors import InputError
+from pfsurvey.errors import InputError, not_utf8
 
 __all__ = [
     "ID_RE",
@@ -66,7 +66,7 @@ __all__ = [
     "dumps_toml",
 ]
 
-ID_RE = re.compile(r"^[A-Za-z0-9_.-]+$")
+ID_RE = re.compile(r"\A[A-Za-z0-9_.-]+\Z")  # full match: "$" would let a final "\n" through
 
 #: sensor name -> (file name, unit of x/y/z)
 SENSORS: dict[str, tuple[str, str]] = {
@@ -94,7 +94,7 @@ def validate_id(value: str, what: str, path: str | Path) -> str:
     InputError
         Naming ``path`` when the id could escape its directory or is malformed.
     """
-    if not isinstance(value, str) or not ID_RE.match(value) or ".." in value or value == ".":
+    if not isinstance(value, str) or not ID_RE.fullmatch(value) or ".." in value or value == ".":
         raise InputError(path, f"invalid {what} id {value!r}: ids must match [A-Za-z0-9_.-]+ "
                                "and may not be '.' or contain '..' (no path separators)")
     return value
@@ -115,11 +115,14 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
+        if isinstance(exc, OSError) and exc.errno is not None and not exc.filename:
+            # "No space left on device" says which file (issue 13)
+            raise OSError(exc.errno, exc.strerror, str(path)) from None
         raise
 
 
@@ -313,7 +316,9 @@ def _load_toml(path: Path) -> dict[str, Any]:
         raise InputError(path, "file not found")
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+    except UnicodeDecodeError as exc:
+        raise InputError(path, not_utf8(path.read_bytes(), exc)) from None
+    except tomllib.TOMLDecodeError as exc:
         raise InputError(path, f"invalid TOML: {exc}") from None
 
 

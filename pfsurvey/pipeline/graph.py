@@ -11,11 +11,13 @@ stages: they come from the registry.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
 import socket
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +25,7 @@ from typing import Any, Callable, Iterable
 
 from pfsurvey import __version__
 from pfsurvey.config import Config
+from pfsurvey.errors import InputError, PFSurveyError
 from pfsurvey.io.building import atomic_write_bytes
 from pfsurvey.pipeline.plan import Plan, TaskSpec, make_plan
 from pfsurvey.pipeline.runner import Done, result_record, run_task
@@ -33,6 +36,10 @@ __all__ = ["run_pipeline", "RunResult", "SCHEDULERS", "artefact_status"]
 log = logging.getLogger("pfsurvey")
 
 SCHEDULERS = ("sync", "threads", "processes", "distributed")
+
+
+class ClusterError(PFSurveyError):
+    """The dask cluster could not be started or reached (exit 2, before any work)."""
 
 
 @dataclass
@@ -248,12 +255,40 @@ def start_worker_server(start_method: str) -> str:
             os.environ.setdefault(k, str(v))
     multiprocessing.get_context("forkserver").set_forkserver_preload(FORKSERVER_PRELOAD)
     try:
-        forkserver.ensure_running()
+        with _server_import_path():
+            forkserver.ensure_running()
     except OSError as exc:  # e.g. no room for its socket: workers can still be spawned
         log.warning("forkserver did not start (%s); starting workers with spawn", exc)
         return "spawn"
     _server_sys_path = list(sys.path)
     return method
+
+
+@contextlib.contextmanager
+def _server_import_path():
+    """The environment the forkserver starts in: it must import this very pfsurvey.
+
+    The server runs ``python -c ...`` and (Python 3.11) ignores the driver's ``sys.path``:
+    its ``sys.path[0]`` is the current directory, so a ``pfsurvey/`` folder there (the
+    clone's parent, an old copy) would be preloaded instead of the installed package and
+    inherited by every worker. ``PYTHONSAFEPATH`` keeps the current directory off its path
+    and ``PYTHONPATH`` starts with the folder holding the driver's own package.
+    """
+    import pfsurvey
+
+    root = str(Path(pfsurvey.__file__).resolve().parents[1])
+    saved = {k: os.environ.get(k) for k in ("PYTHONSAFEPATH", "PYTHONPATH")}
+    os.environ["PYTHONSAFEPATH"] = "1"
+    os.environ["PYTHONPATH"] = os.pathsep.join([root] + ([saved["PYTHONPATH"]]
+                                                         if saved["PYTHONPATH"] else []))
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def _worker_env() -> dict[str, str]:
@@ -263,8 +298,8 @@ def _worker_env() -> dict[str, str]:
 
 def _run_distributed(todo: list[TaskSpec], settled: dict[str, dict], workers: int,
                      address: str | None, on_done: Callable[[dict], None],
-                     phases: dict[str, float], method: str | None = None
-                     ) -> dict[str, dict]:
+                     phases: dict[str, float], method: str | None = None,
+                     dashboard: str | None = None) -> dict[str, dict]:
     """Run on the scheduler at ``address``, or on an own LocalCluster whose workers start
     with ``method`` (as resolved by `start_worker_server`; None: spawn)."""
     import dask
@@ -272,23 +307,32 @@ def _run_distributed(todo: list[TaskSpec], settled: dict[str, dict], workers: in
     if address:
         return _submit_all(todo, settled, workers, address, on_done, phases)
     with dask.config.set({"distributed.worker.multiprocessing-method": method or "spawn"}):
-        return _submit_all(todo, settled, workers, None, on_done, phases)
+        return _submit_all(todo, settled, workers, None, on_done, phases, dashboard or None)
 
 
 def _submit_all(todo: list[TaskSpec], settled: dict[str, dict], workers: int,
                 address: str | None, on_done: Callable[[dict], None],
-                phases: dict[str, float]) -> dict[str, dict]:
+                phases: dict[str, float], dashboard: str | None = None) -> dict[str, dict]:
     from distributed import Client, LocalCluster, as_completed
 
     t0 = time.perf_counter()
     cluster = None
-    if address:
-        client = Client(address, timeout="30s")
-    else:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None,
-                               silence_logs=logging.ERROR, env=_worker_env())
-        client = Client(cluster)
+    try:
+        if address:
+            client = Client(address, timeout="30s")
+        else:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   host="127.0.0.1", dashboard_address=dashboard,
+                                   silence_logs=logging.ERROR, env=_worker_env())
+            client = Client(cluster)
+    except Exception as exc:  # noqa: BLE001 - one line for the user, not a traceback
+        if cluster is not None:
+            with contextlib.suppress(Exception):
+                cluster.close()
+        where = f"the dask scheduler at {address}" if address else "a local dask cluster"
+        raise ClusterError(f"cannot start {where}: {type(exc).__name__}: "
+                           f"{str(exc).strip().splitlines()[0] if str(exc).strip() else ''}"
+                           ) from None
     phases["cluster_start_s"] = time.perf_counter() - t0
     try:
         units = make_units(todo)
@@ -354,15 +398,32 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
     scheduler = scheduler or ("distributed" if address else config.run.scheduler)
     if scheduler not in SCHEDULERS:
         raise ValueError(f"unknown scheduler {scheduler!r} (choose from {', '.join(SCHEDULERS)})")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 1):
+        raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
     workers = workers or config.run.workers
+    bdirs_list = list(bdirs)
+    # refused before any work, and before the earlier run's record is touched (exit 2)
+    for b in bdirs_list:
+        if not Path(b).is_dir():
+            raise InputError(b, "building directory not found" if not Path(b).exists()
+                             else "not a directory (expected a building directory)")
+    art = Path(art)
+    check_writable(art)
     # the forkserver's imports overlap planning; resolved once per run
     method = (start_worker_server(config.run.start_method)
               if scheduler == "distributed" and not address else None)
-    art = Path(art)
     store = ArtefactStore(art)
     store.clean_temp()
-    bdirs_list = list(bdirs)
     plan = make_plan(bdirs_list, art, config, stages=stages, walks=walks, store=store)
+    if walks:
+        known = {w for meta in plan.buildings.values() for w, _ in meta.walks}
+        unknown = [w for w in dict.fromkeys(walks) if w not in known]
+        if unknown:
+            raise InputError(", ".join(str(b) for b in bdirs_list),
+                             f"--walk {', '.join(map(repr, unknown))}: no such walk "
+                             f"(known: {', '.join(sorted(known)[:10])}"
+                             f"{', ...' if len(known) > 10 else ''})")
     phases = {"plan_s": time.perf_counter() - t0}
     if progress is not None:
         progress.start(plan.tasks)
@@ -376,7 +437,8 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
     t_exec = time.perf_counter()
     if todo:
         if scheduler == "distributed":
-            fresh = _run_distributed(todo, settled, workers, address, on_done, phases, method)
+            fresh = _run_distributed(todo, settled, workers, address, on_done, phases, method,
+                                     config.run.dashboard)
         else:
             fresh = _run_local(todo, settled, scheduler, workers, on_done)
     else:
@@ -400,6 +462,34 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
     atomic_write_bytes(run_json, json.dumps(doc, indent=1, default=str).encode())
     return RunResult(records=records, run_json=run_json, elapsed_s=elapsed, counts=counts,
                      phases=phases)
+
+
+class OutputError(PFSurveyError):
+    """The artefact folder cannot be written (exit 2, before any work)."""
+
+
+def check_writable(art: Path) -> None:
+    """Create ``art`` (and its cache) if needed and write a probe file there.
+
+    Raises
+    ------
+    OutputError
+        One line naming the folder, for a read-only or full disk, a path through a file,
+        missing permissions.
+    """
+    probe_dir = art / "cache"
+    try:
+        probe_dir.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".write-probe-", dir=probe_dir)
+        try:
+            os.write(fd, b"ok")
+        finally:
+            os.close(fd)
+            os.unlink(probe)
+    except OSError as exc:
+        where = exc.filename or art
+        raise OutputError(f"{where}: cannot write the artefact folder "
+                          f"({exc.strerror or exc})") from None
 
 
 def artefact_status(art: str | Path) -> list[dict[str, Any]]:

@@ -7,6 +7,9 @@ keeps going.
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import json
 import logging
 import os
 import time
@@ -76,9 +79,20 @@ def _message(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"
 
 
+def partial_key(spec: TaskSpec, deps: list[dict[str, Any]]) -> str:
+    """The key of a task that runs without some of its planned inputs.
+
+    It records what the task actually used: its planned key (stage, version, config, the
+    planned upstream keys, raw inputs), which upstream tasks failed, and the keys the
+    others were really stored under (a partial upstream's key is itself partial).
+    """
+    used = sorted((d["id"], "failed" if d["status"] == "failed" else d["key"]) for d in deps)
+    blob = json.dumps({"planned": spec.key, "used": used}).encode()
+    return "p" + hashlib.sha256(blob).hexdigest()[:31]
+
+
 def _run(spec: TaskSpec, deps: list[dict[str, Any]], t0: float) -> dict[str, Any]:
     st = get_stage(spec.stage)
-    store = ArtefactStore(spec.art)
     failed = [d for d in deps if d["status"] == "failed"]
     if st.scope == "walk" and failed:
         return result_record(spec, "failed", 0.0,
@@ -87,6 +101,30 @@ def _run(spec: TaskSpec, deps: list[dict[str, Any]], t0: float) -> dict[str, Any
     if deps and not live:
         return result_record(spec, "failed", 0.0, "every upstream task failed",
                              upstream_failed=True)
+    # Cache correctness: a task that runs while an upstream failed (or used an upstream
+    # that was itself partial) is stored under a key recording what it used, never under
+    # its planned key; once every upstream succeeds the planned key misses and it reruns.
+    if failed or any(d.get("partial") for d in deps):
+        planned = spec.key
+        spec = dataclasses.replace(spec, key=partial_key(spec, deps))
+        rec = _run_live(spec, st, deps, live, t0)
+        rec.update(partial=True, planned_key=planned,
+                   missing_upstream=sorted(d["id"] for d in failed))
+        return rec
+    return _run_live(spec, st, deps, live, t0)
+
+
+def _run_live(spec: TaskSpec, st, deps: list[dict[str, Any]], live: list[dict[str, Any]],
+              t0: float) -> dict[str, Any]:
+    store = ArtefactStore(spec.art)
+    rec = _run_stage(spec, st, deps, live, t0, store)
+    if store.damaged:  # damaged artefacts met and replaced: said in run.json too
+        rec["warnings"] = list(dict.fromkeys(store.damaged)) + list(rec.get("warnings") or [])
+    return rec
+
+
+def _run_stage(spec: TaskSpec, st, deps: list[dict[str, Any]], live: list[dict[str, Any]],
+               t0: float, store: ArtefactStore) -> dict[str, Any]:
 
     cached = store.lookup(st.name, spec.key)
     if cached is not None:
@@ -123,6 +161,8 @@ def _run(spec: TaskSpec, deps: list[dict[str, Any]], t0: float) -> dict[str, Any
     ctx = StageContext(stage=st.name, bdir=Path(spec.bdir), building=building,
                        floor=spec.floor, walk=spec.walk, inputs=inputs, config=spec.config)
     cfg = spec.config.section(st.config) if st.config else None
+    if st.extra.get("check_start") and spec.walk is not None:
+        _check_start(ctx, getattr(cfg, st.extra["check_start"]))
     try:
         tables = st.fn(ctx, cfg)
     except StageSkipped as exc:
@@ -134,6 +174,16 @@ def _run(spec: TaskSpec, deps: list[dict[str, Any]], t0: float) -> dict[str, Any
     return result_record(spec, "ok", time.perf_counter() - t0,
                          warnings=ctx.notes.get("warnings", []),
                          sensors=_sensors(live, ctx.notes) if st.scope == "walk" else None)
+
+
+def _check_start(ctx: StageContext, radius_m: float) -> None:
+    """The walk fails, naming walk.toml, when its start is off the floor (issue 13)."""
+    from pfsurvey.errors import InputError
+
+    meta = ctx.walk_meta()
+    problem = ctx.floorplan().start_problem(meta.start_x_m, meta.start_y_m, float(radius_m))
+    if problem is not None:
+        raise InputError(ctx.walk_dir / "walk.toml", f"{problem} of floor {ctx.floor}")
 
 
 def _identity(spec: TaskSpec) -> dict[str, Any]:

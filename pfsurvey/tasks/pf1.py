@@ -214,7 +214,8 @@ def run_pf1(steps: pd.DataFrame, floorplan, cfg: PF1Config, rng: np.random.Gener
     return PF1Result(hist, track, pf1_table(steps, hist, track))
 
 
-@stage("pf1", version=STAGE_VERSION, scope="walk", inputs=("ingest", "steps"), config="pf1")
+@stage("pf1", version=STAGE_VERSION, scope="walk", inputs=("ingest", "steps"), config="pf1",
+       extra={"check_start": "init_radius_m"})  # a start off the floor fails the walk
 def pf1(ctx: StageContext, cfg: PF1Config) -> dict[str, pd.DataFrame]:
     """Run PF1 and the configured smoother on the walk's steps."""
     from pfsurvey.tasks.steps import start_heading
