@@ -822,6 +822,8 @@ def import_ilc(floor_dir: str | Path, bdir: str | Path, building_id: str | None 
             props[k] = info[k]
     write_floorplan(fp_path, geom.walkable, geom.walls, rooms=geom.rooms, doors=geom.doors,
                     obstacles=geom.obstacles, properties=props)
+    if (floor_dir / "floor_image.png").is_file():  # the floor's picture, for the report
+        shutil.copyfile(floor_dir / "floor_image.png", fp_path.parent / "floor_image.png")
     (bdir / "walks").mkdir(parents=True, exist_ok=True)
 
     n_workers = workers if workers is not None else min(2, os.cpu_count() or 1)
