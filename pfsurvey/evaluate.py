@@ -28,8 +28,8 @@ import pandas as pd
 from pfsurvey.io.building import read_walk_toml, walk_dir
 from pfsurvey.pipeline.store import ArtefactStore
 
-__all__ = ["evaluate", "trajectory_errors", "room_hits", "truth_rooms", "CLOSURE_TRUE_M",
-           "DOOR_TOL_MS", "METHOD_TABLES"]
+__all__ = ["evaluate", "evaluate_tasks", "trajectory_errors", "room_hits", "truth_rooms",
+           "CLOSURE_TRUE_M", "DOOR_TOL_MS", "METHOD_TABLES"]
 
 CLOSURE_TRUE_M = 1.5
 DOOR_TOL_MS = 1500
@@ -160,11 +160,19 @@ def evaluate(art: str | Path, keep_errors: bool = False) -> dict[str, list[dict[
     """
     art = Path(art)
     run = json.loads((art / "run.json").read_text())
+    return evaluate_tasks(art, run["tasks"], keep_errors=keep_errors)
+
+
+def evaluate_tasks(art: str | Path, tasks: list[dict[str, Any]],
+                   keep_errors: bool = False) -> dict[str, list[dict[str, Any]]]:
+    """`evaluate` over the given task records (run.json ``tasks`` entries: stage, building,
+    floor, walk, status, key) instead of the last run's."""
+    art = Path(art)
     store = ArtefactStore(art)
     by_walk: dict[tuple, dict[str, dict]] = {}
     floors: dict[tuple, dict[str, dict]] = {}
     bdirs: dict[str, str] = {}
-    for r in run["tasks"]:
+    for r in tasks:
         if r["status"] not in ("ok", "cached"):
             continue
         m = store.lookup(r["stage"], r["key"])

@@ -1,0 +1,581 @@
+"""The report's PNG figures, one job each, rendered by worker processes.
+
+A job is a plain dict (paths and small arrays, no DataFrames) naming its ``kind``; `render`
+draws it to ``job["out"]`` and returns a small dict of figures the pages print (e.g. the
+floor's coverage share).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
+from matplotlib.colors import LogNorm  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import PathPatch  # noqa: E402
+from matplotlib.path import Path as MplPath  # noqa: E402
+
+__all__ = ["render", "method_colors", "CORE_COLORS", "DPI"]
+
+DPI = 80
+CORE_COLORS = {"truth": "#000000", "pdr": "#7f7f7f", "pf1": "#1f77b4", "pf2": "#d62728"}
+_PALETTE = ["#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#bcbd22", "#17becf", "#2ca02c",
+            "#393b79", "#ad494a", "#637939", "#e7ba52", "#7b4173"]
+_LABELS = {"truth": "truth", "pdr": "PDR", "pf1": "PF1", "pf2": "PF2 (published)"}
+
+
+def method_colors(methods) -> dict[str, str]:
+    """A distinct colour for every method: the core ones fixed, the others (baselines,
+    ablations) from a palette in sorted order."""
+    out = dict(CORE_COLORS)
+    others = sorted(m for m in set(methods) if m not in CORE_COLORS)
+    for i, m in enumerate(others):
+        out[m] = _PALETTE[i % len(_PALETTE)]
+    return out
+
+
+# ----------------------------------------------------------------------------- helpers
+
+@lru_cache(maxsize=8)
+def _floor(path: str):
+    from pfsurvey.floorplan.geojson import read_floorplan
+
+    geo = read_floorplan(path)
+    segs = [np.asarray(w.coords)[:, :2] for w in geo.walls if len(w.coords) >= 2]
+    return geo, segs
+
+
+@lru_cache(maxsize=4)
+def _image(path: str):
+    return plt.imread(path)
+
+
+def _read(path: str | None, columns=None) -> pd.DataFrame | None:
+    if not path:
+        return None
+    try:
+        return pd.read_parquet(path, columns=columns)
+    except (FileNotFoundError, OSError):
+        return None
+
+
+def _geom_path(geom) -> MplPath | None:
+    """A shapely (Multi)Polygon as one matplotlib compound path (holes included)."""
+    polys = getattr(geom, "geoms", [geom])
+    verts, codes = [], []
+    for p in polys:
+        if p.is_empty or p.geom_type != "Polygon":
+            continue
+        for ring in [p.exterior, *p.interiors]:
+            xy = np.asarray(ring.coords)[:, :2]
+            verts.append(xy)
+            codes.append(np.r_[MplPath.MOVETO, np.full(len(xy) - 2, MplPath.LINETO),
+                               MplPath.CLOSEPOLY])
+    if not verts:
+        return None
+    return MplPath(np.concatenate(verts), np.concatenate(codes).astype(np.uint8))
+
+
+def _fill(ax, geom, **kw) -> None:
+    p = _geom_path(geom)
+    if p is not None:
+        ax.add_patch(PathPatch(p, **kw))
+
+
+def _draw_plan(ax, job: dict[str, Any], bbox=None, fill: bool = True,
+               wall_color="0.25", image_alpha=0.55) -> None:
+    """Floor image (when there is one), walkable area and walls; limits from ``bbox``."""
+    geo, segs = _floor(job["floorplan"])
+    if job.get("image"):
+        try:
+            ax.imshow(_image(job["image"]), extent=job["image_extent"], origin="upper",
+                      alpha=image_alpha, zorder=0, interpolation="bilinear")
+        except (OSError, ValueError):
+            pass
+    if fill and not job.get("image"):
+        _fill(ax, geo.walkable, facecolor="0.95", edgecolor="none", zorder=0)
+    if bbox is not None:
+        x0, y0, x1, y1 = bbox
+        segs = [s for s in segs if s[:, 0].max() >= x0 and s[:, 0].min() <= x1
+                and s[:, 1].max() >= y0 and s[:, 1].min() <= y1]
+    ax.add_collection(LineCollection(segs, colors=wall_color, linewidths=0.7, zorder=1))
+    b = bbox or _plan_bounds(job)
+    ax.set_xlim(b[0], b[2])
+    ax.set_ylim(b[1], b[3])
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+
+
+def _plan_bounds(job) -> tuple[float, float, float, float]:
+    geo, segs = _floor(job["floorplan"])
+    x0, y0, x1, y1 = geo.walkable.bounds
+    if segs:
+        allxy = np.concatenate(segs)
+        x0, y0 = min(x0, allxy[:, 0].min()), min(y0, allxy[:, 1].min())
+        x1, y1 = max(x1, allxy[:, 0].max()), max(y1, allxy[:, 1].max())
+    pad = 0.02 * max(x1 - x0, y1 - y0)
+    return x0 - pad, y0 - pad, x1 + pad, y1 + pad
+
+
+def _bbox(arrays, margin_frac=0.08, min_margin_m=4.0, min_span_m=12.0):
+    """Bounding box of (n, 2) arrays with a margin, at least ``min_span_m`` wide."""
+    xy = np.concatenate([a for a in arrays if a is not None and len(a)] or [np.zeros((1, 2))])
+    xy = xy[np.isfinite(xy).all(axis=1)]
+    (x0, y0), (x1, y1) = xy.min(axis=0), xy.max(axis=0)
+    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+    hw, hh = max((x1 - x0) / 2, min_span_m / 2), max((y1 - y0) / 2, min_span_m / 2)
+    m = max(min_margin_m, margin_frac * 2 * max(hw, hh))
+    return cx - hw - m, cy - hh - m, cx + hw + m, cy + hh + m
+
+
+def _xy(df: pd.DataFrame | None) -> np.ndarray | None:
+    if df is None or not len(df):
+        return None
+    return df[["x_m", "y_m"]].to_numpy(float)
+
+
+def _grid(x: np.ndarray, y: np.ndarray, v: np.ndarray):
+    """Scattered values on a regular grid as an image (NaN where no value) and extent."""
+    def step(a):
+        u = np.unique(a)
+        d = np.diff(u)
+        d = d[d > 1e-9]
+        return float(d.min()) if d.size else 1.0
+    sx, sy = step(x), step(y)
+    x0, y0 = x.min(), y.min()
+    i = np.rint((x - x0) / sx).astype(int)
+    j = np.rint((y - y0) / sy).astype(int)
+    img = np.full((j.max() + 1, i.max() + 1), np.nan)
+    img[j, i] = v
+    ext = (x0 - sx / 2, x0 + sx * (i.max() + 0.5), y0 - sy / 2, y0 + sy * (j.max() + 0.5))
+    return img, ext
+
+
+def _save(fig, out: str) -> None:
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=DPI, bbox_inches="tight")
+    plt.close(fig)
+
+
+# ----------------------------------------------------------------------------- walk
+
+def _walk(job: dict[str, Any]) -> dict[str, Any]:
+    t = job["tables"]
+    colors = job["colors"]
+    truth = _read(t.get("truth"))
+    steps = _read(t.get("steps"), ["t_ms", "x_m", "y_m"])
+    pf1 = _read(t.get("pf1"), ["step", "t_ms", "x_m", "y_m"])
+    pf2 = _read(t.get("pf2"), ["step", "t_ms", "x_m", "y_m"])
+    bbox = _bbox([_xy(truth), _xy(pf1), _xy(pf2)] if any(
+        d is not None for d in (truth, pf1, pf2)) else [_xy(steps)])
+    waypoints = job.get("truth_kind") == "waypoints"
+    fig, axes = plt.subplots(2, 2, figsize=(13, 10.5))
+    a_traj, a_base, a_clo, a_cloud = axes.ravel()
+
+    def draw_truth(ax, lw=1.6):
+        if truth is not None and len(truth):
+            ax.plot(truth["x_m"], truth["y_m"], "-o" if waypoints else "-", color=colors["truth"],
+                    lw=lw, ms=3.5, label="truth" + (" (surveyor waypoints)" if waypoints else ""),
+                    zorder=5)
+
+    # (a) the trajectories
+    _draw_plan(a_traj, job, bbox)
+    draw_truth(a_traj)
+    if steps is not None:
+        a_traj.plot(steps["x_m"], steps["y_m"], "--", color=colors["pdr"], lw=1.1, label="PDR",
+                    zorder=3)
+    for name, df, lw in (("pf1", pf1, 1.2), ("pf2", pf2, 1.8)):
+        if df is not None:
+            a_traj.plot(df["x_m"], df["y_m"], color=colors[name], lw=lw, label=_LABELS[name],
+                        zorder=4)
+    st = _read(t.get("straight"))
+    main = pf2 if pf2 is not None else pf1
+    if st is not None and main is not None and "straight" in st and st["straight"].any():
+        sel = main.merge(st.loc[st["straight"], ["step"]], on="step")
+        a_traj.scatter(sel["x_m"], sel["y_m"], s=7, color="#2ca02c", zorder=6,
+                       label=f"straight-line steps ({len(sel)})")
+    start = job.get("start")
+    if start:
+        a_traj.plot(*start, marker="^", color="#ffbf00", mec="k", ms=10, ls="none", zorder=7,
+                    label="given start")
+    a_traj.legend(loc="best", fontsize=8, framealpha=0.85)
+    a_traj.set_title("Trajectories (PDR drawn as is; it may leave the view)")
+
+    # (b) baselines and ablations
+    _draw_plan(a_base, job, bbox)
+    draw_truth(a_base, lw=1.2)
+    n_base = 0
+    for key in ("baselines", "ablations"):
+        df = _read(t.get(key))
+        if df is None or not len(df):
+            continue
+        for meth, g in df.groupby("method", sort=True):
+            a_base.plot(g["x_m"], g["y_m"], color=colors.get(meth, "#444444"), lw=1.1,
+                        label=str(meth), zorder=3)
+            n_base += 1
+    if pf2 is not None:
+        a_base.plot(pf2["x_m"], pf2["y_m"], color=colors["pf2"], lw=1.0, alpha=0.7,
+                    label=_LABELS["pf2"], zorder=4)
+    if n_base == 0:
+        a_base.text(0.5, 0.5, "no baselines or ablations were run\n(pf1.baselines, pf2.ablations)",
+                    transform=a_base.transAxes, ha="center", va="center", fontsize=10,
+                    bbox=dict(fc="white", ec="0.6"))
+    a_base.legend(loc="best", fontsize=8, framealpha=0.85)
+    a_base.set_title(f"Baselines and ablations ({n_base})")
+
+    # (c) loop closures on PF1
+    _draw_plan(a_clo, job, bbox)
+    pairs = _read(t.get("closures_all"))
+    cands = _read(t.get("closure_candidates"))
+    n_ok = n_bad = 0
+    if pf1 is not None:
+        a_clo.plot(pf1["x_m"], pf1["y_m"], color=colors["pf1"], lw=0.9, alpha=0.6, zorder=2)
+        tt, xx, yy = pf1["t_ms"].to_numpy(float), pf1["x_m"].to_numpy(), pf1["y_m"].to_numpy()
+        if pairs is not None and len(pairs):
+            valid = pairs["valid"].to_numpy(bool) if "valid" in pairs else np.ones(len(pairs), bool)
+            a = pairs["t_ms"].to_numpy(float)
+            b = pairs["partner_t_ms"].to_numpy(float)
+            seg = np.stack([np.c_[np.interp(a, tt, xx), np.interp(a, tt, yy)],
+                            np.c_[np.interp(b, tt, xx), np.interp(b, tt, yy)]], axis=1)
+            n_ok, n_bad = int(valid.sum()), int((~valid).sum())
+            if n_bad:
+                a_clo.add_collection(LineCollection(seg[~valid], colors="#ff7f0e", linewidths=0.8,
+                                                    alpha=0.8, zorder=3))
+            if n_ok:
+                a_clo.add_collection(LineCollection(seg[valid], colors="#d62728", linewidths=1.2,
+                                                    zorder=4))
+    nc = len(cands) if cands is not None else 0
+    nv = int(cands["valid"].sum()) if cands is not None and "valid" in cands else 0
+    handles = [Line2D([], [], color=colors["pf1"], alpha=0.6, label="PF1 trajectory"),
+               Line2D([], [], color="#ff7f0e", label=f"step pairs rejected by validation ({n_bad})"),
+               Line2D([], [], color="#d62728", lw=1.5, label=f"validated loop closures ({n_ok})")]
+    a_clo.legend(handles=handles, loc="best", fontsize=8, framealpha=0.85)
+    if nc == 0:
+        a_clo.text(0.5, 0.06, "no closure candidates on this walk", transform=a_clo.transAxes,
+                   ha="center", fontsize=9, bbox=dict(fc="white", ec="0.6"))
+    a_clo.set_title(f"Loop closures: {nv} of {nc} candidate segment pairs valid")
+
+    # (d) the particle cloud
+    cloud_src = "pf2" if t.get("pf2_cloud") else "pf1"
+    cloud = _read(t.get(f"{cloud_src}_cloud"), ["step", "t_ms", "x_m", "y_m", "survives"])
+    cbox = bbox
+    if cloud is not None and len(cloud):
+        q = cloud[["x_m", "y_m"]].quantile([0.01, 0.99]).to_numpy()
+        cbox = (min(bbox[0], q[0, 0]), min(bbox[1], q[0, 1]), max(bbox[2], q[1, 0]),
+                max(bbox[3], q[1, 1]))
+    _draw_plan(a_cloud, job, cbox)
+    if main is not None:
+        a_cloud.plot(main["x_m"], main["y_m"], color="0.4", lw=0.8, zorder=2,
+                     label=f"{'PF2' if pf2 is not None else 'PF1'} trajectory")
+    if cloud is not None and len(cloud):
+        steps_c = np.sort(cloud["step"].unique())
+        cmap = plt.get_cmap("viridis")
+        rng = np.random.default_rng(0)
+        t0 = float(main["t_ms"].iloc[0]) if main is not None else float(cloud["t_ms"].min())
+        for k, s in enumerate(steps_c):
+            c = cloud[cloud["step"] == s]
+            if len(c) > 3000:
+                c = c.iloc[rng.choice(len(c), 3000, replace=False)]
+            col = cmap(k / max(1, len(steps_c) - 1))
+            tm = float(c["t_ms"].iloc[0])
+            a_cloud.scatter(c["x_m"], c["y_m"], s=2, color=col, alpha=0.35, lw=0, zorder=3,
+                            rasterized=True, label=f"step {s} (t = {(tm - t0) / 1000:.0f} s)")
+            if truth is not None and len(truth) > 1:
+                a_cloud.plot(np.interp(tm, truth["t_ms"], truth["x_m"]),
+                             np.interp(tm, truth["t_ms"], truth["y_m"]), "*", color=col,
+                             mec="k", ms=13, zorder=6)
+        if truth is not None and len(truth) > 1:
+            a_cloud.plot([], [], "*", color="w", mec="k", ms=11, ls="none",
+                         label="truth at that step")
+        leg = a_cloud.legend(loc="best", fontsize=8, framealpha=0.85, markerscale=3)
+        for h in leg.legend_handles:
+            if hasattr(h, "set_alpha"):
+                h.set_alpha(1)
+        a_cloud.set_title(f"{cloud_src.upper()} particle cloud at {len(steps_c)} steps "
+                          f"(up to 3000 particles shown per step)")
+    else:
+        a_cloud.text(0.5, 0.5, "no particle cloud stored", transform=a_cloud.transAxes,
+                     ha="center", va="center")
+        a_cloud.set_title("Particle cloud")
+    fig.suptitle(job["title"], fontsize=12)
+    fig.tight_layout()
+    _save(fig, job["out"])
+    return {}
+
+
+# ----------------------------------------------------------------------------- floor
+
+def _paths(job) -> list[tuple[str, np.ndarray]]:
+    out = []
+    for w, p in job["paths"]:
+        d = _read(p, ["x_m", "y_m"])
+        if d is not None and len(d):
+            out.append((w, d.to_numpy(float)))
+    return out
+
+
+def _floor_walks(job):
+    fig, ax = plt.subplots(figsize=(11, 9))
+    _draw_plan(ax, job)
+    paths = _paths(job)
+    cmap = plt.get_cmap("tab20")
+    for i, (w, xy) in enumerate(paths):
+        n = job["numbers"].get(w, i + 1)
+        col = cmap(i % 20)
+        ax.plot(xy[:, 0], xy[:, 1], color=col, lw=1.3, zorder=3)
+        ax.plot(xy[0, 0], xy[0, 1], "o", color=col, mec="k", ms=5, zorder=4)
+        ax.annotate(str(n), xy[0], xytext=(3, 3), textcoords="offset points", fontsize=7,
+                    zorder=5)
+    ax.set_title(f"All {len(paths)} published walks (numbers as in the walk table; "
+                 "dot = start)" + (", over the floor image" if job.get("image") else ""))
+    _save(fig, job["out"])
+    return {}
+
+
+def _floor_coverage(job):
+    from pfsurvey.report.coverage import floor_coverage
+
+    geo, _ = _floor(job["floorplan"])
+    paths = _paths(job)
+    cov = floor_coverage(geo.walkable, geo.rooms, [xy for _, xy in paths], job["radius_m"])
+    truth_unvisited = None
+    if job.get("truth_paths"):
+        tp = [d.to_numpy(float) for d in (_read(p, ["x_m", "y_m"]) for p in job["truth_paths"])
+              if d is not None and len(d)]
+        truth_unvisited = floor_coverage(geo.walkable, geo.rooms, tp, job["radius_m"]).unvisited_rooms
+    fig, ax = plt.subplots(figsize=(11, 9))
+    _draw_plan(ax, job, fill=False, image_alpha=0.3)
+    _fill(ax, geo.walkable, facecolor="#f4cccc", edgecolor="none", zorder=0.5)
+    _fill(ax, cov.covered, facecolor="#6aa84f", edgecolor="none", alpha=0.75, zorder=0.6)
+    rooms = dict(geo.rooms)
+    for name in cov.unvisited_rooms:
+        _fill(ax, rooms[name], facecolor="none", edgecolor="#cc0000", hatch="///", lw=1.0,
+              zorder=2)
+    for _, xy in paths:
+        ax.plot(xy[:, 0], xy[:, 1], color="k", lw=0.4, alpha=0.6, zorder=3)
+    handles = [PathPatch(MplPath([[0, 0]]), facecolor="#6aa84f", alpha=0.75,
+                         label=f"covered: within {cov.radius_m:g} m of a published path "
+                               f"({100 * cov.share:.1f} %)"),
+               PathPatch(MplPath([[0, 0]]), facecolor="#f4cccc",
+                         label="walkable, not covered"),
+               PathPatch(MplPath([[0, 0]]), facecolor="none", edgecolor="#cc0000", hatch="///",
+                         label=f"rooms no published path entered ({len(cov.unvisited_rooms)} "
+                               f"of {len(geo.rooms)})"),
+               Line2D([], [], color="k", lw=0.6, label="published paths")]
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0, -0.08), fontsize=8, ncol=2)
+    ax.set_title(f"Coverage: {100 * cov.share:.1f} % of {cov.walkable_m2:.0f} m² walkable area")
+    _save(fig, job["out"])
+    return {"coverage_share": cov.share, "walkable_m2": cov.walkable_m2,
+            "covered_m2": cov.covered_m2, "unvisited_rooms": cov.unvisited_rooms,
+            "unvisited_rooms_truth": truth_unvisited, "n_rooms": len(geo.rooms),
+            "radius_m": cov.radius_m}
+
+
+def _floor_density(job):
+    pts = [d for d in (_read(p, ["x_m", "y_m"]) for _, p in job["points"]) if d is not None]
+    fig, ax = plt.subplots(figsize=(11, 9))
+    _draw_plan(ax, job, image_alpha=0.3)
+    b = _plan_bounds(job)
+    cell = job.get("cell_m", 2.0)
+    n = 0
+    if pts:
+        d = pd.concat(pts)
+        n = len(d)
+        xe = np.arange(b[0], b[2] + cell, cell)
+        ye = np.arange(b[1], b[3] + cell, cell)
+        h, _, _ = np.histogram2d(d["x_m"], d["y_m"], bins=[xe, ye])
+        h = np.where(h > 0, h, np.nan).T
+        if np.isfinite(h).any():
+            im = ax.imshow(h, extent=(xe[0], xe[-1], ye[0], ye[-1]), origin="lower",
+                           cmap="viridis", norm=LogNorm(vmin=1, vmax=max(2, np.nanmax(h))),
+                           zorder=2, alpha=0.9, interpolation="nearest")
+            fig.colorbar(im, ax=ax, shrink=0.7,
+                         label=f"WiFi readings per {cell:g} m × {cell:g} m cell (log scale)")
+        ax.set_xlim(b[0], b[2])
+        ax.set_ylim(b[1], b[3])
+    ax.set_title(f"Survey-point density: {n} labelled WiFi readings")
+    _save(fig, job["out"])
+    return {"n_readings": n}
+
+
+def _spots(x, y, sd, sx, sy, k=5, min_sep_m=15.0):
+    """Up to k grid points of highest map sd, at least min_sep_m apart; among equal sd the
+    one farthest from any survey point first."""
+    from scipy.spatial import cKDTree
+
+    if len(sx):
+        dist, _ = cKDTree(np.c_[sx, sy]).query(np.c_[x, y])
+    else:
+        dist = np.zeros(len(x))
+    order = np.lexsort((-dist, -np.round(sd, 1)))
+    out = []
+    for i in order:
+        if all(np.hypot(x[i] - a, y[i] - b) >= min_sep_m for a, b, *_ in out):
+            out.append((float(x[i]), float(y[i]), float(sd[i]), float(dist[i])))
+            if len(out) == k:
+                break
+    return out
+
+
+def _floor_confidence(job):
+    g = _read(job["gpmap"], ["x_m", "y_m", "var_db2"])
+    fig, ax = plt.subplots(figsize=(11, 9))
+    _draw_plan(ax, job, image_alpha=0.3)
+    spots = []
+    n_aps = job.get("n_aps")
+    if g is not None and len(g):
+        g["sd"] = np.sqrt(g["var_db2"].clip(lower=0))
+        per = g.groupby(["x_m", "y_m"], sort=False)["sd"].median().reset_index()
+        img, ext = _grid(per["x_m"].to_numpy(), per["y_m"].to_numpy(), per["sd"].to_numpy())
+        im = ax.imshow(img, extent=ext, origin="lower", cmap="RdYlGn_r", zorder=2, alpha=0.85,
+                       interpolation="nearest")
+        fig.colorbar(im, ax=ax, shrink=0.7,
+                     label="GP posterior sd, median over access points (dB)")
+        pts = [d for d in (_read(p, ["x_m", "y_m"]) for _, p in job["points"]) if d is not None]
+        sp = pd.concat(pts) if pts else pd.DataFrame({"x_m": [], "y_m": []})
+        spots = _spots(per["x_m"].to_numpy(), per["y_m"].to_numpy(), per["sd"].to_numpy(),
+                       sp["x_m"].to_numpy(), sp["y_m"].to_numpy())
+        for i, (x, y, s, _) in enumerate(spots, 1):
+            ax.plot(x, y, "o", ms=16, mfc="white", mec="k", zorder=5)
+            ax.text(x, y, str(i), ha="center", va="center", fontsize=9, weight="bold", zorder=6)
+        for _, xy in _paths(job):
+            ax.plot(xy[:, 0], xy[:, 1], color="k", lw=0.4, alpha=0.5, zorder=3)
+    else:
+        ax.text(0.5, 0.5, "no GP map for this floor", transform=ax.transAxes, ha="center")
+    ax.set_title("Map confidence: walk here next (red = least certain; numbered = "
+                 "suggested spots)" + (f", {n_aps} APs" if n_aps else ""))
+    _save(fig, job["out"])
+    return {"spots": spots}
+
+
+def _floor_aps(job):
+    g = _read(job["gpmap"], ["x_m", "y_m", "bssid", "mean_dbm"])
+    if g is None or not len(g):
+        return {}
+    top = g.groupby("bssid")["mean_dbm"].max().sort_values(ascending=False).index[:job["k"]]
+    vmin = float(g.loc[g["bssid"].isin(top), "mean_dbm"].quantile(0.02))
+    vmax = float(g.loc[g["bssid"].isin(top), "mean_dbm"].max())
+    pts = [d for d in (_read(p, ["x_m", "y_m", "bssid"]) for _, p in job["points"]) if d is not None]
+    sp = pd.concat(pts) if pts else None
+    ncol = 3
+    nrow = int(np.ceil(len(top) / ncol))
+    fig, axes = plt.subplots(nrow, ncol, figsize=(15, 4.6 * nrow), squeeze=False)
+    im = None
+    for ax, ap in zip(axes.ravel(), top):
+        a = g[g["bssid"] == ap]
+        img, ext = _grid(a["x_m"].to_numpy(), a["y_m"].to_numpy(), a["mean_dbm"].to_numpy())
+        _draw_plan(ax, job, fill=False, image_alpha=0.0)
+        im = ax.imshow(img, extent=ext, origin="lower", cmap="viridis", vmin=vmin, vmax=vmax,
+                       zorder=0.5, interpolation="nearest")
+        n = 0
+        if sp is not None:
+            s = sp[sp["bssid"] == ap]
+            n = len(s)
+            ax.scatter(s["x_m"], s["y_m"], s=3, color="w", edgecolors="k", linewidths=0.3,
+                       zorder=3)
+        ax.set_title(f"{ap} ({n} readings)", fontsize=10)
+    for ax in axes.ravel()[len(top):]:
+        ax.axis("off")
+    if im is not None:
+        fig.colorbar(im, ax=axes.ravel().tolist(), shrink=0.8, label="GP mean RSS (dBm)")
+    fig.suptitle(f"GP mean maps of the {len(top)} strongest access points "
+                 "(dots: the AP's labelled readings)")
+    _save(fig, job["out"])
+    return {"aps": [str(a) for a in top]}
+
+
+def _floor_rss90(job):
+    heat = _read(job["heat"])
+    cdf = _read(job["cdf"])
+    fig, axes = plt.subplots(1, 2, figsize=(15, 6), gridspec_kw={"width_ratios": [1.6, 1]})
+    _draw_plan(axes[0], job, image_alpha=0.3)
+    ref = job["reference"]
+    if heat is not None and len(heat):
+        img, ext = _grid(heat["x_m"].to_numpy(), heat["y_m"].to_numpy(),
+                         heat["rss90_median_db"].to_numpy())
+        im = axes[0].imshow(img, extent=ext, origin="lower", cmap="magma_r", zorder=2,
+                            interpolation="nearest")
+        fig.colorbar(im, ax=axes[0], shrink=0.8, label="RSS90, median over APs (dB)")
+    axes[0].set_title("RSS90: PFSurvey map vs reference map")
+    if cdf is not None and len(cdf):
+        axes[1].plot(cdf["rss90_db"], cdf["quantile"], color="#d62728",
+                     label=f"PFSurvey map vs reference map built from {ref}")
+        axes[1].legend(loc="lower right", fontsize=8)
+    axes[1].set_xlabel("RSS90 (dB): |difference| the two maps stay within with 90 % probability")
+    axes[1].set_ylabel("share of grid points and APs")
+    axes[1].grid(alpha=0.3)
+    axes[1].set_title("RSS90 CDF")
+    _save(fig, job["out"])
+    return {}
+
+
+def _floor_positioning(job):
+    loc = _read(job["points"])
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    ref = job["reference"]
+    names = {"pfs": "PFSurvey map", "ref": f"reference map (from {ref})"}
+    colors = {"pfs": "#d62728", "ref": "#000000"}
+    if loc is not None and len(loc):
+        kind = np.where(loc["test"].to_numpy() == "manual", "manual survey points",
+                        "the walks' own scans at their true positions")
+        for (m, k), g in loc.groupby([loc["map"], kind]):
+            v = np.sort(g["error_m"].to_numpy())
+            ax.plot(v, np.arange(1, v.size + 1) / v.size, color=colors.get(m),
+                    ls="-" if k.startswith("the") else "--",
+                    label=f"{names.get(m, m)}; test: {k} (n = {v.size}, "
+                          f"median {np.median(v):.1f} m)")
+        ax.legend(fontsize=8, loc="lower right")
+    ax.set_xlabel("positioning error (m)")
+    ax.set_ylabel("CDF")
+    ax.set_xlim(left=0)
+    ax.grid(alpha=0.3)
+    ax.set_title("One-shot WiFi positioning on each map")
+    _save(fig, job["out"])
+    return {}
+
+
+def _error_cdf(job):
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    colors = job["colors"]
+    for meth, v in job["errors"].items():
+        v = np.sort(np.asarray(v, float))
+        if v.size:
+            ax.plot(v, np.arange(1, v.size + 1) / v.size, color=colors.get(meth, "#444444"),
+                    lw=2.0 if meth in CORE_COLORS else 1.2,
+                    label=f"{_LABELS.get(meth, meth)} (median {np.median(v):.1f} m, n = {v.size})")
+    ax.set_xlabel("position error against truth (m)")
+    ax.set_ylabel("CDF")
+    ax.set_xlim(left=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    ax.set_title(job["title"])
+    _save(fig, job["out"])
+    return {}
+
+
+_KINDS = {"walk": _walk, "floor_walks": _floor_walks, "floor_coverage": _floor_coverage,
+          "floor_density": _floor_density, "floor_confidence": _floor_confidence,
+          "floor_aps": _floor_aps, "floor_rss90": _floor_rss90,
+          "floor_positioning": _floor_positioning, "error_cdf": _error_cdf}
+
+
+def render(job: dict[str, Any]) -> dict[str, Any]:
+    """Draw one job; returns ``{"out", "ok", "error", **figures}``."""
+    try:
+        res = _KINDS[job["kind"]](job) or {}
+        return {"out": job["out"], "ok": Path(job["out"]).exists(), "error": None, **res}
+    except Exception as exc:  # noqa: BLE001 - one broken figure must not stop the report
+        import traceback
+
+        plt.close("all")
+        return {"out": job["out"], "ok": False,
+                "error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()}
