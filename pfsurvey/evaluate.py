@@ -194,7 +194,7 @@ def evaluate_tasks(art: str | Path, tasks: list[dict[str, Any]],
         bdir = bdirs.get(b)
         meta = read_walk_toml(walk_dir(bdir, w) / "walk.toml")
         kind = meta.truth_kind or "dense"
-        if (b, f) not in fps:
+        if (b, f) not in fps and kind == "dense":  # only room accuracy needs the floorplan
             try:
                 from pfsurvey.pipeline.context import load_floorplan_cached
 

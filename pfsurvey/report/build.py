@@ -114,27 +114,29 @@ def write_report(art: str | Path, progress: Callable[[str], None] | None = None,
     say(f"report: {len(buildings)} buildings, "
         f"{sum(len(b.floors) for b in buildings)} floors, {n_walks} walks; "
         f"rendering with {workers} processes")
+    # what the workers need too, imported once before they fork (numba-backed modules)
+    import pfsurvey.closures.evaluate  # noqa: F401
+    import pfsurvey.floorplan.geojson  # noqa: F401
+    import pfsurvey.report.figures  # noqa: F401
+
     pool = _Pool(workers)
     futures: list[tuple[str, Future]] = []
     try:
-        # method colours are fixed for the whole report from the stages' method tables
+        # method colours are fixed for the whole report (baselines named by the config)
         methods = set(CORE)
-        for b in buildings:
-            for f in b.floors.values():
-                for w in f.walks:
-                    for s, tab in (("pf1", "baselines"), ("pf2", "ablations")):
-                        m = w.manifest(s)
-                        if m is not None:
-                            for k in ("baselines", "ablations"):
-                                v = m.notes.get(k)
-                                if isinstance(v, (list, tuple)):
-                                    methods |= {str(x) for x in v}
+        rc = run.get("config") or {}
+        for sec, key in (("pf1", "baselines"), ("pf2", "ablations")):
+            for name in str((rc.get(sec) or {}).get(key) or "").split(","):
+                if name.strip():
+                    methods.add(f"{sec}-{name.strip()}")
         jobs = _figure_jobs(buildings, out, method_colors(methods))
         # heavy floor figures first, then walks
         for label, job in jobs:
             futures.append((label, pool.submit(job)))
         say(f"report: {len(jobs)} figures queued; evaluating against truth")
+        t_ev = time.perf_counter()
         ev = evaluate_tasks(art, [r for b in buildings for r in b.records()], keep_errors=True)
+        say(f"report: evaluated in {time.perf_counter() - t_ev:.1f} s")
         colors = method_colors(methods | {e["method"] for e in ev["walks"]})
         for b in buildings:
             for f in b.floors.values():

@@ -32,14 +32,27 @@ _PALETTE = ["#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#bcbd22", "#17becf", "#
 _LABELS = {"truth": "truth", "pdr": "PDR", "pf1": "PF1", "pf2": "PF2 (published)"}
 
 
-def method_colors(methods) -> dict[str, str]:
-    """A distinct colour for every method: the core ones fixed, the others (baselines,
-    ablations) from a palette in sorted order."""
+#: baselines and ablations the pipeline names (pf1.baselines, pf2.ablations), in colour order
+KNOWN_METHODS = ("pf1-none", "pf1-fl", "pf1-ffbsi", "pf1-ffbsm", "pf2-noclosures",
+                 "pf2-nostraight", "pf2-nowalls")
+
+
+def method_colors(methods=()) -> dict[str, str]:
+    """A distinct colour for every method: the core ones fixed, the known baselines and
+    ablations next, any other in sorted order (same method, same colour in every figure)."""
     out = dict(CORE_COLORS)
-    others = sorted(m for m in set(methods) if m not in CORE_COLORS)
+    others = list(KNOWN_METHODS) + sorted(set(methods) - set(KNOWN_METHODS) - set(CORE_COLORS))
     for i, m in enumerate(others):
         out[m] = _PALETTE[i % len(_PALETTE)]
     return out
+
+
+def _color(colors: dict[str, str], m: str) -> str:
+    if m in colors:
+        return colors[m]
+    import zlib
+
+    return _PALETTE[zlib.crc32(m.encode()) % len(_PALETTE)]
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -91,9 +104,11 @@ def _fill(ax, geom, **kw) -> None:
 
 
 def _draw_plan(ax, job: dict[str, Any], bbox=None, fill: bool = True,
-               wall_color="0.25", image_alpha=0.55) -> None:
+               wall_color="0.25", image_alpha=0.55, image: bool = True) -> None:
     """Floor image (when there is one), walkable area and walls; limits from ``bbox``."""
     geo, segs = _floor(job["floorplan"])
+    if not image:
+        job = dict(job, image=None)
     if job.get("image"):
         try:
             ax.imshow(_image(job["image"]), extent=job["image_extent"], origin="upper",
@@ -124,6 +139,15 @@ def _plan_bounds(job) -> tuple[float, float, float, float]:
         x1, y1 = max(x1, allxy[:, 0].max()), max(y1, allxy[:, 1].max())
     pad = 0.02 * max(x1 - x0, y1 - y0)
     return x0 - pad, y0 - pad, x1 + pad, y1 + pad
+
+
+def _figsize(job, width: float = 11.0, extra_h: float = 1.2, cols: int = 1,
+             rows: int = 1) -> tuple[float, float]:
+    """A figure size whose panels follow the floor's aspect ratio."""
+    b = _plan_bounds(job)
+    ratio = (b[3] - b[1]) / max(b[2] - b[0], 1e-9)
+    ph = float(np.clip(width / cols * ratio, 2.2, 9.0))
+    return width, rows * ph + extra_h
 
 
 def _bbox(arrays, margin_frac=0.08, min_margin_m=4.0, min_span_m=12.0):
@@ -160,9 +184,23 @@ def _grid(x: np.ndarray, y: np.ndarray, v: np.ndarray):
     return img, ext
 
 
-def _save(fig, out: str) -> None:
+def _save(fig, out: str, tight: bool = True, rect=(0, 0, 1, 1)) -> None:
+    """Draw once and write a 256-colour PNG (a third of the bytes of RGBA, same look).
+
+    ``tight``: lay the figure out with `Figure.tight_layout` first (one extra draw);
+    otherwise the caller has set fixed margins.
+    """
+    from PIL import Image
+
     Path(out).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=DPI, bbox_inches="tight")
+    fig.set_dpi(DPI)
+    if tight:
+        fig.tight_layout(rect=rect)
+    fig.canvas.draw()
+    buf = np.asarray(fig.canvas.buffer_rgba())
+    img = Image.fromarray(buf[..., :3].copy())
+    img = img.quantize(colors=256, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
+    img.save(out, format="PNG", optimize=False, compress_level=6)
     plt.close(fig)
 
 
@@ -178,7 +216,9 @@ def _walk(job: dict[str, Any]) -> dict[str, Any]:
     bbox = _bbox([_xy(truth), _xy(pf1), _xy(pf2)] if any(
         d is not None for d in (truth, pf1, pf2)) else [_xy(steps)])
     waypoints = job.get("truth_kind") == "waypoints"
-    fig, axes = plt.subplots(2, 2, figsize=(13, 10.5))
+    ratio = (bbox[3] - bbox[1]) / max(bbox[2] - bbox[0], 1e-9)
+    ph = float(np.clip(6.2 * ratio, 3.0, 5.8))
+    fig, axes = plt.subplots(2, 2, figsize=(13, 2 * ph + 1.6))
     a_traj, a_base, a_clo, a_cloud = axes.ravel()
 
     def draw_truth(ax, lw=1.6):
@@ -211,7 +251,7 @@ def _walk(job: dict[str, Any]) -> dict[str, Any]:
     a_traj.set_title("Trajectories (PDR drawn as is; it may leave the view)")
 
     # (b) baselines and ablations
-    _draw_plan(a_base, job, bbox)
+    _draw_plan(a_base, job, bbox, image=False)
     draw_truth(a_base, lw=1.2)
     n_base = 0
     for key in ("baselines", "ablations"):
@@ -219,7 +259,7 @@ def _walk(job: dict[str, Any]) -> dict[str, Any]:
         if df is None or not len(df):
             continue
         for meth, g in df.groupby("method", sort=True):
-            a_base.plot(g["x_m"], g["y_m"], color=colors.get(meth, "#444444"), lw=1.1,
+            a_base.plot(g["x_m"], g["y_m"], color=_color(colors, str(meth)), lw=1.1,
                         label=str(meth), zorder=3)
             n_base += 1
     if pf2 is not None:
@@ -229,11 +269,11 @@ def _walk(job: dict[str, Any]) -> dict[str, Any]:
         a_base.text(0.5, 0.5, "no baselines or ablations were run\n(pf1.baselines, pf2.ablations)",
                     transform=a_base.transAxes, ha="center", va="center", fontsize=10,
                     bbox=dict(fc="white", ec="0.6"))
-    a_base.legend(loc="best", fontsize=8, framealpha=0.85)
+    a_base.legend(loc="upper right", fontsize=8, framealpha=0.85)
     a_base.set_title(f"Baselines and ablations ({n_base})")
 
     # (c) loop closures on PF1
-    _draw_plan(a_clo, job, bbox)
+    _draw_plan(a_clo, job, bbox, image=False)
     pairs = _read(t.get("closures_all"))
     cands = _read(t.get("closure_candidates"))
     n_ok = n_bad = 0
@@ -258,7 +298,7 @@ def _walk(job: dict[str, Any]) -> dict[str, Any]:
     handles = [Line2D([], [], color=colors["pf1"], alpha=0.6, label="PF1 trajectory"),
                Line2D([], [], color="#ff7f0e", label=f"step pairs rejected by validation ({n_bad})"),
                Line2D([], [], color="#d62728", lw=1.5, label=f"validated loop closures ({n_ok})")]
-    a_clo.legend(handles=handles, loc="best", fontsize=8, framealpha=0.85)
+    a_clo.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.85)
     if nc == 0:
         a_clo.text(0.5, 0.06, "no closure candidates on this walk", transform=a_clo.transAxes,
                    ha="center", fontsize=9, bbox=dict(fc="white", ec="0.6"))
@@ -272,15 +312,16 @@ def _walk(job: dict[str, Any]) -> dict[str, Any]:
         q = cloud[["x_m", "y_m"]].quantile([0.01, 0.99]).to_numpy()
         cbox = (min(bbox[0], q[0, 0]), min(bbox[1], q[0, 1]), max(bbox[2], q[1, 0]),
                 max(bbox[3], q[1, 1]))
-    _draw_plan(a_cloud, job, cbox)
+    _draw_plan(a_cloud, job, cbox, image=False)
+    main_label = f"{'PF2' if pf2 is not None else 'PF1'} trajectory"
     if main is not None:
-        a_cloud.plot(main["x_m"], main["y_m"], color="0.4", lw=0.8, zorder=2,
-                     label=f"{'PF2' if pf2 is not None else 'PF1'} trajectory")
+        a_cloud.plot(main["x_m"], main["y_m"], color="0.4", lw=0.8, zorder=2)
     if cloud is not None and len(cloud):
         steps_c = np.sort(cloud["step"].unique())
         cmap = plt.get_cmap("viridis")
         rng = np.random.default_rng(0)
         t0 = float(main["t_ms"].iloc[0]) if main is not None else float(cloud["t_ms"].min())
+        legend_steps = []
         for k, s in enumerate(steps_c):
             c = cloud[cloud["step"] == s]
             if len(c) > 3000:
@@ -288,18 +329,21 @@ def _walk(job: dict[str, Any]) -> dict[str, Any]:
             col = cmap(k / max(1, len(steps_c) - 1))
             tm = float(c["t_ms"].iloc[0])
             a_cloud.scatter(c["x_m"], c["y_m"], s=2, color=col, alpha=0.35, lw=0, zorder=3,
-                            rasterized=True, label=f"step {s} (t = {(tm - t0) / 1000:.0f} s)")
+                            rasterized=True)
+            legend_steps.append((col, f"step {s} (t = {(tm - t0) / 1000:.0f} s, "
+                                      f"{int((cloud['step'] == s).sum())} particles)"))
             if truth is not None and len(truth) > 1:
                 a_cloud.plot(np.interp(tm, truth["t_ms"], truth["x_m"]),
                              np.interp(tm, truth["t_ms"], truth["y_m"]), "*", color=col,
                              mec="k", ms=13, zorder=6)
+        handles, _ = a_cloud.get_legend_handles_labels()
+        handles = [Line2D([], [], color="0.4", lw=0.8, label=main_label)] if main is not None else []
+        handles += [Line2D([], [], marker="o", ls="none", color=c, ms=6, label=lab)
+                    for c, lab in legend_steps]
         if truth is not None and len(truth) > 1:
-            a_cloud.plot([], [], "*", color="w", mec="k", ms=11, ls="none",
-                         label="truth at that step")
-        leg = a_cloud.legend(loc="best", fontsize=8, framealpha=0.85, markerscale=3)
-        for h in leg.legend_handles:
-            if hasattr(h, "set_alpha"):
-                h.set_alpha(1)
+            handles.append(Line2D([], [], marker="*", ls="none", color="w", mec="k", ms=11,
+                                  label="truth at that step"))
+        a_cloud.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.85)
         a_cloud.set_title(f"{cloud_src.upper()} particle cloud at {len(steps_c)} steps "
                           f"(up to 3000 particles shown per step)")
     else:
@@ -307,8 +351,8 @@ def _walk(job: dict[str, Any]) -> dict[str, Any]:
                      ha="center", va="center")
         a_cloud.set_title("Particle cloud")
     fig.suptitle(job["title"], fontsize=12)
-    fig.tight_layout()
-    _save(fig, job["out"])
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.05, top=0.92, wspace=0.16, hspace=0.2)
+    _save(fig, job["out"], tight=False)
     return {}
 
 
@@ -324,7 +368,7 @@ def _paths(job) -> list[tuple[str, np.ndarray]]:
 
 
 def _floor_walks(job):
-    fig, ax = plt.subplots(figsize=(11, 9))
+    fig, ax = plt.subplots(figsize=_figsize(job))
     _draw_plan(ax, job)
     paths = _paths(job)
     cmap = plt.get_cmap("tab20")
@@ -352,7 +396,7 @@ def _floor_coverage(job):
         tp = [d.to_numpy(float) for d in (_read(p, ["x_m", "y_m"]) for p in job["truth_paths"])
               if d is not None and len(d)]
         truth_unvisited = floor_coverage(geo.walkable, geo.rooms, tp, job["radius_m"]).unvisited_rooms
-    fig, ax = plt.subplots(figsize=(11, 9))
+    fig, ax = plt.subplots(figsize=_figsize(job, extra_h=2.0))
     _draw_plan(ax, job, fill=False, image_alpha=0.3)
     _fill(ax, geo.walkable, facecolor="#f4cccc", edgecolor="none", zorder=0.5)
     _fill(ax, cov.covered, facecolor="#6aa84f", edgecolor="none", alpha=0.75, zorder=0.6)
@@ -371,7 +415,7 @@ def _floor_coverage(job):
                          label=f"rooms no published path entered ({len(cov.unvisited_rooms)} "
                                f"of {len(geo.rooms)})"),
                Line2D([], [], color="k", lw=0.6, label="published paths")]
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0, -0.08), fontsize=8, ncol=2)
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0, -0.1), fontsize=8, ncol=2)
     ax.set_title(f"Coverage: {100 * cov.share:.1f} % of {cov.walkable_m2:.0f} m² walkable area")
     _save(fig, job["out"])
     return {"coverage_share": cov.share, "walkable_m2": cov.walkable_m2,
@@ -382,7 +426,7 @@ def _floor_coverage(job):
 
 def _floor_density(job):
     pts = [d for d in (_read(p, ["x_m", "y_m"]) for _, p in job["points"]) if d is not None]
-    fig, ax = plt.subplots(figsize=(11, 9))
+    fig, ax = plt.subplots(figsize=_figsize(job, width=12.5))
     _draw_plan(ax, job, image_alpha=0.3)
     b = _plan_bounds(job)
     cell = job.get("cell_m", 2.0)
@@ -428,7 +472,7 @@ def _spots(x, y, sd, sx, sy, k=5, min_sep_m=15.0):
 
 def _floor_confidence(job):
     g = _read(job["gpmap"], ["x_m", "y_m", "var_db2"])
-    fig, ax = plt.subplots(figsize=(11, 9))
+    fig, ax = plt.subplots(figsize=_figsize(job, width=12.5))
     _draw_plan(ax, job, image_alpha=0.3)
     spots = []
     n_aps = job.get("n_aps")
@@ -468,7 +512,9 @@ def _floor_aps(job):
     sp = pd.concat(pts) if pts else None
     ncol = 3
     nrow = int(np.ceil(len(top) / ncol))
-    fig, axes = plt.subplots(nrow, ncol, figsize=(15, 4.6 * nrow), squeeze=False)
+    fig, axes = plt.subplots(nrow, ncol, figsize=_figsize(job, width=15, cols=ncol, rows=nrow,
+                                                          extra_h=0.6 + 0.3 * nrow),
+                             squeeze=False)
     im = None
     for ax, ap in zip(axes.ravel(), top):
         a = g[g["bssid"] == ap]
@@ -486,17 +532,20 @@ def _floor_aps(job):
     for ax in axes.ravel()[len(top):]:
         ax.axis("off")
     if im is not None:
-        fig.colorbar(im, ax=axes.ravel().tolist(), shrink=0.8, label="GP mean RSS (dBm)")
+        cax = fig.add_axes([0.89, 0.15, 0.015, 0.7])
+        fig.colorbar(im, cax=cax, label="GP mean RSS (dBm)")
     fig.suptitle(f"GP mean maps of the {len(top)} strongest access points "
                  "(dots: the AP's labelled readings)")
-    _save(fig, job["out"])
+    fig.subplots_adjust(left=0.05, right=0.86, bottom=0.06, top=0.9, wspace=0.25, hspace=0.3)
+    _save(fig, job["out"], tight=False)
     return {"aps": [str(a) for a in top]}
 
 
 def _floor_rss90(job):
     heat = _read(job["heat"])
     cdf = _read(job["cdf"])
-    fig, axes = plt.subplots(1, 2, figsize=(15, 6), gridspec_kw={"width_ratios": [1.6, 1]})
+    fig, axes = plt.subplots(1, 2, figsize=(15, max(5.0, _figsize(job, width=9)[1])),
+                             gridspec_kw={"width_ratios": [1.6, 1]})
     _draw_plan(axes[0], job, image_alpha=0.3)
     ref = job["reference"]
     if heat is not None and len(heat):
@@ -549,7 +598,7 @@ def _error_cdf(job):
     for meth, v in job["errors"].items():
         v = np.sort(np.asarray(v, float))
         if v.size:
-            ax.plot(v, np.arange(1, v.size + 1) / v.size, color=colors.get(meth, "#444444"),
+            ax.plot(v, np.arange(1, v.size + 1) / v.size, color=_color(colors, meth),
                     lw=2.0 if meth in CORE_COLORS else 1.2,
                     label=f"{_LABELS.get(meth, meth)} (median {np.median(v):.1f} m, n = {v.size})")
     ax.set_xlabel("position error against truth (m)")
@@ -570,9 +619,13 @@ _KINDS = {"walk": _walk, "floor_walks": _floor_walks, "floor_coverage": _floor_c
 
 def render(job: dict[str, Any]) -> dict[str, Any]:
     """Draw one job; returns ``{"out", "ok", "error", **figures}``."""
+    import time
+
+    t0 = time.perf_counter()
     try:
         res = _KINDS[job["kind"]](job) or {}
-        return {"out": job["out"], "ok": Path(job["out"]).exists(), "error": None, **res}
+        return {"out": job["out"], "ok": Path(job["out"]).exists(), "error": None,
+                "seconds": time.perf_counter() - t0, **res}
     except Exception as exc:  # noqa: BLE001 - one broken figure must not stop the report
         import traceback
 
