@@ -55,14 +55,17 @@ def test_demo_and_report_render_every_figure(tmp_path, monkeypatch):
     r = runner.invoke(app, ["report", str(art)])
     assert r.exit_code == 0, r.output
     rep = art / "report"
-    page = next(rep.glob("*.html")).read_text()
-    pngs = {p.name for p in rep.glob("*.png")}
-    for kind in ("_traj.png", "_closures.png", "_cloud.png", "_gpmap.png", "_rss90.png",
-                 "_positioning_cdf.png", "_error_cdf.png"):
-        hits = [p for p in pngs if p.endswith(kind)]
+    pages = {p: p.read_text() for p in rep.rglob("*.html")}
+    assert rep / "index.html" in pages
+    pngs = list(rep.rglob("*.png"))
+    for kind in ("walk-", "walks", "coverage", "density", "confidence", "aps", "rss90",
+                 "positioning", "error_cdf"):
+        hits = [p for p in pngs if p.name.startswith(kind)]
         assert hits, f"no {kind} figure"
         for h in hits:
-            assert (rep / h).stat().st_size > 5000 and h in page
+            rel = h.relative_to(h.parent.parent if h.parent.name == "img" else h.parent)
+            assert h.stat().st_size > 5000
+            assert any(f'src="{rel.as_posix()}"' in t for t in pages.values()), h
     r = runner.invoke(app, ["evaluate", str(art), "--json"])
     ev = json.loads(r.output)
     methods = {e["method"] for e in ev["walks"]}

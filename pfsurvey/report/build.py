@@ -316,7 +316,7 @@ def _walk_rows(f: FloorInfo, ev_walks: list[dict], methods: list[str], link_pref
         ncl = cm.notes.get("candidates_valid") if cm else None
         pf2 = em.get("pf2", {})
         ra = pf2.get("room_accuracy_door_tol")
-        cells = [cell(i, 0), cell(w.walk, raw_html=f'<a href="{esc(link_prefix)}walk-{esc(w.walk)}.html">'
+        cells = [cell(i, 0), cell(w.walk, cls="wid", raw_html=f'<a href="{esc(link_prefix)}walk-{esc(w.walk)}.html">'
                                                  f"{esc(w.walk)}</a>"),
                  cell(n_steps, 0)]
         for m in methods:
@@ -331,7 +331,7 @@ def _walk_rows(f: FloorInfo, ev_walks: list[dict], methods: list[str], link_pref
                        title=", ".join(f"{s} {t:.2f} s" for s, t in times.items())),
                   cell({"error": 0, "warning": 1, "note": 2, "ok": 3}[tier],
                        raw_html=f'<span class="tier {tier}">{tier}</span>'),
-                  f"<td>{warnings_html([x for x in warns])}</td>"]
+                  f'<td class="warns">{warnings_html(warns)}</td>']
         rows.append((tier, "".join(cells)))
         info[w.walk] = {"number": i, "tier": tier, "warnings": warns, "verdict": v,
                         "n_steps": n_steps, "times": times, "eval": em}

@@ -19,6 +19,8 @@ td,th{border:1px solid #ccc;padding:3px 7px;font-size:12.5px;vertical-align:top}
 th{background:#f2f2f2;position:sticky;top:0} table.sortable th{cursor:pointer;user-select:none}
 table.sortable th[data-dir=asc]::after{content:' \\25B2'} table.sortable th[data-dir=desc]::after{content:' \\25BC'}
 td.num{text-align:right;font-variant-numeric:tabular-nums}
+.scroll{overflow-x:auto} td.wid{font-family:ui-monospace,monospace;font-size:11px;white-space:nowrap}
+td.warns{min-width:26em;max-width:40em} table#walks th{font-size:11.5px}
 tr.error td{background:#fde2e2} tr.warning td{background:#fff1dc} tr.note td{background:#fbfbe6}
 tr.ok td{background:#eaf6ea}
 .tier{display:inline-block;padding:0 5px;border-radius:3px;font-size:11px;font-weight:600}
@@ -85,12 +87,13 @@ def fmt(v: Any, nd: int = 2, unit: str = "") -> str:
     return f"{f:.{nd}f}{unit}"
 
 
-def cell(v: Any, nd: int = 2, title: str | None = None, raw_html: str | None = None) -> str:
+def cell(v: Any, nd: int = 2, title: str | None = None, raw_html: str | None = None,
+         cls: str | None = None) -> str:
     """A table cell carrying its sort value in ``data-v`` (empty for missing)."""
     num = isinstance(v, (int, float)) and not isinstance(v, bool) and v == v
     dv = (repr(float(v)) if num else ("" if v is None else str(v)))
     t = f' title="{esc(title)}"' if title else ""
-    cls = ' class="num"' if num or v is None else ""
+    cls = f' class="{cls}"' if cls else (' class="num"' if num or v is None else "")
     body = raw_html if raw_html is not None else esc(fmt(v, nd))
     return f'<td data-v="{esc(dv)}"{cls}{t}>{body}</td>'
 
@@ -101,14 +104,14 @@ def sortable_table(headers: Iterable[tuple[str, str]], rows: list[tuple[str, str
     th = "".join(f'<th title="{esc(tip)}">{esc(h)}</th>' for h, tip in headers)
     body = "".join(f'<tr class="{esc(c)}">{cells}</tr>' for c, cells in rows)
     cap = f"<caption>{caption}</caption>" if caption else ""
-    return (f'<table class="sortable" id="{esc(table_id)}">{cap}<thead><tr>{th}</tr></thead>'
-            f"<tbody>{body}</tbody></table>")
+    return (f'<div class="scroll"><table class="sortable" id="{esc(table_id)}">{cap}<thead><tr>'
+            f"{th}</tr></thead><tbody>{body}</tbody></table></div>")
 
 
 def figure(src: str, caption: str, ok: bool = True, alt: str | None = None) -> str:
     if not ok:
         return f'<p class="muted">Figure not drawn: {esc(caption)}</p>'
-    return (f'<figure><img src="{esc(src)}" alt="{esc(alt or caption)}" loading="lazy">'
+    return (f'<figure><img src="{esc(src)}" alt="{esc(alt or caption)}">'
             f"<figcaption>{caption}</figcaption></figure>")
 
 
