@@ -313,14 +313,18 @@ def evaluate_cmd(out: Path = typer.Argument(..., help="Artefact root."),
 
 
 @app.command("report")
-def report_cmd(out: Path = typer.Argument(..., help="Artefact root.")):
-    """Write an HTML page per building with PNG figures under ART/report/."""
+def report_cmd(out: Path = typer.Argument(..., help="Artefact root."),
+               workers: Optional[int] = typer.Option(None, "--workers",
+                                                     help="Figure processes (default 2)."),
+               quiet: bool = QuietOpt):
+    """Write the HTML report (index, floor and walk pages, PNG figures) under ART/report/."""
     from pfsurvey.report import write_report
 
     if not (out / "run.json").exists():
         _fail(FileNotFoundError(f"{out / 'run.json'}: no run.json (run `pfsurvey run` first)"))
-    for p in write_report(out):
-        typer.echo(str(p))
+    pages = write_report(out, workers=workers,
+                         progress=None if quiet else (lambda s: typer.echo(s, err=True)))
+    typer.echo(str(pages[0]))
 
 
 @app.command("nightly")

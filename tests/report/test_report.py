@@ -192,3 +192,34 @@ def test_real_browser_loads_pages_and_sorts_the_walk_table(report):
         got = br.eval(steps)
         assert got == sorted(got)
         assert br.console_errors() == []
+
+
+def test_ilc_import_copies_the_floor_image_and_the_plan_draws_over_it(tmp_path):
+    import shutil
+
+    from PIL import Image
+
+    from pfsurvey.io.ilc import import_ilc
+    from pfsurvey.report.build import _image_extent
+    from pfsurvey.report.figures import render
+
+    src = Path(__file__).resolve().parents[1] / "data" / "ilc20" / "site1" / "F1"
+    walk = "5dd9e7c59191710006b57065"
+    dst = tmp_path / "site1" / "F1"
+    (dst / "path_data_files").mkdir(parents=True)
+    for name in ("geojson_map.json", "floor_info.json"):
+        shutil.copy(src / name, dst / name)
+    shutil.copy(src / "path_data_files" / f"{walk}.txt", dst / "path_data_files")
+    Image.new("RGBA", (240, 176), (200, 230, 255, 255)).save(dst / "floor_image.png")
+    bdir = tmp_path / "B"
+    rep = import_ilc(dst, bdir, workers=1)
+    assert rep.imported == [walk]
+    img = bdir / "floors" / "F1" / "floor_image.png"
+    assert img.read_bytes() == (dst / "floor_image.png").read_bytes()
+    fp = bdir / "floors" / "F1" / "floorplan.geojson"
+    ext = _image_extent(fp)
+    assert ext[0] == 0 and ext[1] == pytest.approx(239.8175, abs=0.01)
+    out = tmp_path / "walks.png"
+    res = render({"kind": "floor_walks", "out": str(out), "floorplan": str(fp), "image": str(img),
+                  "image_extent": ext, "paths": [], "numbers": {}})
+    assert res["ok"], res
