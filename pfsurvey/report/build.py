@@ -363,7 +363,7 @@ def _write_pages(art: Path, out: Path, run: dict, buildings: list[BuildingInfo],
                      for t in ("error", "warning", "note", "ok")}
             quality = {}
             for x in info.values():
-                q = x["verdict"]["quality"] or DASH
+                q = x["verdict"]["quality"] or "not recorded"
                 quality[q] = quality.get(q, 0) + 1
             n_pub = sum(1 for w in f.walks if _published(art, "trajectories", w) is not None)
             # ---- walk pages
@@ -474,7 +474,7 @@ def _write_pages(art: Path, out: Path, run: dict, buildings: list[BuildingInfo],
             "<th>quality</th><th>RSS90 median (dB)</th><th>positioning p50, PFSurvey map (m)</th>"
             "<th>positioning p50, reference map (m)</th><th>walks</th></tr></thead><tbody>"
             + "".join(floor_rows) + "</tbody></table>")
-    intro = (f"<p>{len(buildings)} buildings under <code>{esc(art.name)}</code>. Coverage: the "
+    intro = (f"<p>{len(buildings)} building{'s' if len(buildings) != 1 else ''} under <code>{esc(art.name)}</code>. Coverage: the "
              f"share of the walkable area within {COVER_RADIUS_M:g} m of a published path. "
              "Verdicts: each walk's worst warning tier (error, warning, note, ok).</p>")
     idx = out / "index.html"

@@ -18,10 +18,14 @@ import shapely
 from shapely.geometry import LineString, MultiLineString, Point
 from shapely.geometry.base import BaseGeometry
 
-__all__ = ["Coverage", "floor_coverage", "path_geometry", "rooms_entered", "COVER_RADIUS_M"]
+__all__ = ["Coverage", "floor_coverage", "path_geometry", "rooms_entered", "COVER_RADIUS_M",
+           "MIN_ROOM_M2"]
 
 #: A walkable point counts as covered within this distance of a published path.
 COVER_RADIUS_M = 2.0
+#: Rooms smaller than this (m²) are slivers of a floor's outline, not rooms one can enter
+#: (ILC20 floors carry such zero-area "areas").
+MIN_ROOM_M2 = 1.0
 
 
 @dataclass(frozen=True)
@@ -36,7 +40,9 @@ class Coverage:
         walkable ∩ buffered paths.
     walkable_m2, covered_m2 : float
     unvisited_rooms : list of str
-        Rooms (floorplan order) that no path point lies in.
+        Rooms (floorplan order, at least `MIN_ROOM_M2`) that no path point lies in.
+    n_rooms : int
+        Rooms of at least `MIN_ROOM_M2`.
     radius_m : float
     """
 
@@ -46,6 +52,7 @@ class Coverage:
     covered_m2: float
     unvisited_rooms: list[str]
     radius_m: float
+    n_rooms: int
 
 
 def path_geometry(xy: np.ndarray) -> BaseGeometry:
@@ -98,7 +105,8 @@ def floor_coverage(walkable: BaseGeometry, rooms: Sequence[tuple[str, BaseGeomet
         covered = walkable.intersection(Point(0, 0).buffer(0))
     wa = float(walkable.area)
     ca = float(covered.area)
+    rooms = [(n, r) for n, r in rooms if r.area >= MIN_ROOM_M2]
     entered = rooms_entered(rooms, paths)
     return Coverage(share=ca / wa if wa > 0 else 0.0, covered=covered, walkable_m2=wa,
                     covered_m2=ca, unvisited_rooms=[n for n, _ in rooms if n not in entered],
-                    radius_m=radius_m)
+                    radius_m=radius_m, n_rooms=len(rooms))

@@ -197,8 +197,16 @@ def _save(fig, out: str, tight: bool = True, rect=(0, 0, 1, 1)) -> None:
     if tight:
         fig.tight_layout(rect=rect)
     fig.canvas.draw()
-    buf = np.asarray(fig.canvas.buffer_rgba())
-    img = Image.fromarray(buf[..., :3].copy())
+    buf = np.asarray(fig.canvas.buffer_rgba())[..., :3]
+    # crop the white margins (what bbox_inches="tight" does, without a second draw)
+    ink = np.flatnonzero((buf < 250).any(axis=2).any(axis=1)), \
+        np.flatnonzero((buf < 250).any(axis=2).any(axis=0))
+    if ink[0].size and ink[1].size:
+        pad = 8
+        r0, r1 = max(0, ink[0][0] - pad), min(buf.shape[0], ink[0][-1] + pad + 1)
+        c0, c1 = max(0, ink[1][0] - pad), min(buf.shape[1], ink[1][-1] + pad + 1)
+        buf = buf[r0:r1, c0:c1]
+    img = Image.fromarray(np.ascontiguousarray(buf))
     img = img.quantize(colors=256, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
     img.save(out, format="PNG", optimize=False, compress_level=6)
     plt.close(fig)
@@ -413,14 +421,14 @@ def _floor_coverage(job):
                          label="walkable, not covered"),
                PathPatch(MplPath([[0, 0]]), facecolor="none", edgecolor="#cc0000", hatch="///",
                          label=f"rooms no published path entered ({len(cov.unvisited_rooms)} "
-                               f"of {len(geo.rooms)})"),
+                               f"of {cov.n_rooms})"),
                Line2D([], [], color="k", lw=0.6, label="published paths")]
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0, -0.1), fontsize=8, ncol=2)
     ax.set_title(f"Coverage: {100 * cov.share:.1f} % of {cov.walkable_m2:.0f} m² walkable area")
     _save(fig, job["out"])
     return {"coverage_share": cov.share, "walkable_m2": cov.walkable_m2,
             "covered_m2": cov.covered_m2, "unvisited_rooms": cov.unvisited_rooms,
-            "unvisited_rooms_truth": truth_unvisited, "n_rooms": len(geo.rooms),
+            "unvisited_rooms_truth": truth_unvisited, "n_rooms": cov.n_rooms,
             "radius_m": cov.radius_m}
 
 
@@ -451,52 +459,82 @@ def _floor_density(job):
     return {"n_readings": n}
 
 
-def _spots(x, y, sd, sx, sy, k=5, min_sep_m=15.0):
-    """Up to k grid points of highest map sd, at least min_sep_m apart; among equal sd the
-    one farthest from any survey point first."""
+def _spots(walkable, gx, gy, gsd, sx, sy, k=5, min_sep_m=15.0, cell_m=2.0):
+    """Up to k walkable spots where the maps know least, at least ``min_sep_m`` apart.
+
+    Candidates: a ``cell_m`` grid over the walkable area. A candidate on the GP grid takes
+    its sd there; one beyond the grid (no map at all) the largest sd of the floor. Highest
+    sd first (to 0.1 dB); among equal sd the farthest from any survey point first.
+    Returns (x, y, sd, distance to the nearest survey point) tuples.
+    """
+    import shapely
     from scipy.spatial import cKDTree
 
-    if len(sx):
-        dist, _ = cKDTree(np.c_[sx, sy]).query(np.c_[x, y])
-    else:
-        dist = np.zeros(len(x))
+    x0, y0, x1, y1 = walkable.bounds
+    X, Y = np.meshgrid(np.arange(x0 + cell_m / 2, x1, cell_m), np.arange(y0 + cell_m / 2, y1, cell_m))
+    X, Y = X.ravel(), Y.ravel()
+    inside = shapely.contains_xy(walkable, X, Y)
+    X, Y = X[inside], Y[inside]
+    if not X.size:
+        return []
+    step = max(_grid_step(gx), _grid_step(gy))
+    d, j = cKDTree(np.c_[gx, gy]).query(np.c_[X, Y], distance_upper_bound=1.5 * step)
+    sd = np.where(np.isfinite(d), gsd[np.minimum(j, len(gsd) - 1)], gsd.max())
+    dist = cKDTree(np.c_[sx, sy]).query(np.c_[X, Y])[0] if len(sx) else np.zeros(X.size)
     order = np.lexsort((-dist, -np.round(sd, 1)))
-    out = []
+    out: list[tuple[float, float, float, float]] = []
     for i in order:
-        if all(np.hypot(x[i] - a, y[i] - b) >= min_sep_m for a, b, *_ in out):
-            out.append((float(x[i]), float(y[i]), float(sd[i]), float(dist[i])))
+        if all(np.hypot(X[i] - a, Y[i] - b) >= min_sep_m for a, b, *_ in out):
+            out.append((float(X[i]), float(Y[i]), float(sd[i]), float(dist[i])))
             if len(out) == k:
                 break
     return out
 
 
+def _grid_step(a) -> float:
+    u = np.unique(a)
+    d = np.diff(u)
+    d = d[d > 1e-9]
+    return float(d.min()) if d.size else 1.0
+
+
 def _floor_confidence(job):
     g = _read(job["gpmap"], ["x_m", "y_m", "var_db2"])
-    fig, ax = plt.subplots(figsize=_figsize(job, width=12.5))
+    geo, _ = _floor(job["floorplan"])
+    fig, ax = plt.subplots(figsize=_figsize(job, width=12.5, extra_h=1.8))
     _draw_plan(ax, job, image_alpha=0.3)
     spots = []
     n_aps = job.get("n_aps")
+    cmap = plt.get_cmap("RdYlGn_r")
     if g is not None and len(g):
         g["sd"] = np.sqrt(g["var_db2"].clip(lower=0))
         per = g.groupby(["x_m", "y_m"], sort=False)["sd"].median().reset_index()
         img, ext = _grid(per["x_m"].to_numpy(), per["y_m"].to_numpy(), per["sd"].to_numpy())
-        im = ax.imshow(img, extent=ext, origin="lower", cmap="RdYlGn_r", zorder=2, alpha=0.85,
+        _fill(ax, geo.walkable, facecolor="#7a0403", edgecolor="none", alpha=0.55, zorder=1.5)
+        im = ax.imshow(img, extent=ext, origin="lower", cmap=cmap, zorder=2, alpha=0.9,
                        interpolation="nearest")
         fig.colorbar(im, ax=ax, shrink=0.7,
                      label="GP posterior sd, median over access points (dB)")
         pts = [d for d in (_read(p, ["x_m", "y_m"]) for _, p in job["points"]) if d is not None]
         sp = pd.concat(pts) if pts else pd.DataFrame({"x_m": [], "y_m": []})
-        spots = _spots(per["x_m"].to_numpy(), per["y_m"].to_numpy(), per["sd"].to_numpy(),
-                       sp["x_m"].to_numpy(), sp["y_m"].to_numpy())
+        spots = _spots(geo.walkable, per["x_m"].to_numpy(), per["y_m"].to_numpy(),
+                       per["sd"].to_numpy(), sp["x_m"].to_numpy(), sp["y_m"].to_numpy())
         for i, (x, y, s, _) in enumerate(spots, 1):
             ax.plot(x, y, "o", ms=16, mfc="white", mec="k", zorder=5)
             ax.text(x, y, str(i), ha="center", va="center", fontsize=9, weight="bold", zorder=6)
         for _, xy in _paths(job):
             ax.plot(xy[:, 0], xy[:, 1], color="k", lw=0.4, alpha=0.5, zorder=3)
+        handles = [PathPatch(MplPath([[0, 0]]), facecolor="#7a0403", alpha=0.55,
+                             label="walkable, beyond the map's grid: no map at all"),
+                   Line2D([], [], marker="o", ls="none", ms=10, mfc="white", mec="k",
+                          label="suggested next spots (least certain first, ≥ 15 m apart)"),
+                   Line2D([], [], color="k", lw=0.6, label="published paths")]
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0, -0.08), fontsize=8,
+                  ncol=3)
     else:
         ax.text(0.5, 0.5, "no GP map for this floor", transform=ax.transAxes, ha="center")
-    ax.set_title("Map confidence: walk here next (red = least certain; numbered = "
-                 "suggested spots)" + (f", {n_aps} APs" if n_aps else ""))
+    ax.set_title("Map confidence: walk here next (red = least certain)"
+                 + (f", {n_aps} APs" if n_aps else ""))
     _save(fig, job["out"])
     return {"spots": spots}
 

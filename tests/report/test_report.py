@@ -60,7 +60,7 @@ def test_unvisited_rooms_are_those_no_truth_enters(report):
     entered = set()
     for w in sorted((report["bdir"] / "walks").iterdir()):
         entered |= set(pd.read_parquet(w / "truth.parquet")["room"].astype(str))
-    want = [n for n, _ in geo.rooms if n not in entered]
+    want = [n for n, r in geo.rooms if n not in entered and r.area >= 1.0]
     assert want, "the simulated walks should leave some rooms unvisited"
     assert f["unvisited_rooms_truth"] == want
     # and the floor page names the rooms no published path entered
