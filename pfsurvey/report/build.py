@@ -496,9 +496,9 @@ def _walk_page(art, out, b, f, w, info, results, methods, run, cfg) -> Path:
     qwhy = "; ".join(v["quality_reasons"])
     tier = info["tier"]
     verdict = (f'<p><span class="box">verdict <span class="tier {tier}">{tier}</span></span>'
-               f'<span class="box">quality: <b>{esc(q)}</b>'
+               f'<span class="box" title="pf2 manifest: quality, quality_reasons">quality: <b>{esc(q)}</b>'
                + (f" — {esc(qwhy)}" if qwhy else "") + "</span>"
-               f'<span class="box">heading source: <b>{esc(heading)}</b>'
+               f'<span class="box" title="steps manifest: heading_source, heading_start_deg, heading_sigma_deg, heading_usable_share">heading source: <b>{esc(heading)}</b>'
                + (f" ({esc(hdetail)})" if hdetail else "") + "</span>"
                f'<span class="box">{fmt(info["n_steps"], 0)} steps</span></p>')
     em = info["eval"]

@@ -611,21 +611,25 @@ def _floor_positioning(job):
     ref = job["reference"]
     names = {"pfs": "PFSurvey map", "ref": f"reference map (from {ref})"}
     colors = {"pfs": "#d62728", "ref": "#000000"}
+    title = "One-shot WiFi positioning on each map"
     if loc is not None and len(loc):
         kind = np.where(loc["test"].to_numpy() == "manual", "manual survey points",
                         "the walks' own scans at their true positions")
+        kinds = sorted(set(kind))
         for (m, k), g in loc.groupby([loc["map"], kind]):
             v = np.sort(g["error_m"].to_numpy())
             ax.plot(v, np.arange(1, v.size + 1) / v.size, color=colors.get(m),
                     ls="-" if k.startswith("the") else "--",
-                    label=f"{names.get(m, m)}; test: {k} (n = {v.size}, "
-                          f"median {np.median(v):.1f} m)")
-        ax.legend(fontsize=8, loc="lower right")
+                    label=f"{names.get(m, m)}" + (f"; test: {k}" if len(kinds) > 1 else "")
+                          + f" (n = {v.size}, median {np.median(v):.1f} m)")
+        if len(kinds) == 1:
+            title += f"\ntest scans: {kinds[0]}"
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0, -0.12), ncol=1)
     ax.set_xlabel("positioning error (m)")
     ax.set_ylabel("CDF")
     ax.set_xlim(left=0)
     ax.grid(alpha=0.3)
-    ax.set_title("One-shot WiFi positioning on each map")
+    ax.set_title(title)
     _save(fig, job["out"])
     return {}
 
