@@ -223,3 +223,23 @@ def test_ilc_import_copies_the_floor_image_and_the_plan_draws_over_it(tmp_path):
     res = render({"kind": "floor_walks", "out": str(out), "floorplan": str(fp), "image": str(img),
                   "image_extent": ext, "paths": [], "numbers": {}})
     assert res["ok"], res
+
+
+def test_buildings_outside_the_last_invocation_come_from_the_cache(report, tmp_path):
+    import shutil
+
+    art = tmp_path / "A"
+    shutil.copytree(report["art"], art, ignore=shutil.ignore_patterns("report"))
+    run = json.loads((art / "run.json").read_text())
+    bid = report["summary"]["buildings"][0]["id"]
+    run["tasks"] = [t for t in run["tasks"] if t.get("building") != bid]  # another building ran last
+    (art / "run.json").write_text(json.dumps(run))
+    write_report(art, workers=1)
+    summary = json.loads((art / "report" / "summary.json").read_text())
+    (b,) = summary["buildings"]
+    assert b["id"] == bid and b["source"] == "cache"
+    f = b["floors"][0]
+    assert f["walks"] == 3 and f["published"] == 3
+    assert f["coverage_share"] == pytest.approx(_floor(report)[1]["coverage_share"], rel=1e-12)
+    idx = (art / "report" / "index.html").read_text()
+    assert "found in the cache" in idx
