@@ -56,9 +56,15 @@ class _Pool:
     def __init__(self, workers: int):
         self.ex = None
         if workers > 1:
-            ctx = (multiprocessing.get_context("fork")
-                   if "fork" in multiprocessing.get_all_start_methods() else None)
-            self.ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+            import threading
+
+            # fork is cheap (the parent's imports are shared) but unsafe once the caller
+            # runs threads; then fresh interpreters
+            methods = multiprocessing.get_all_start_methods()
+            method = ("fork" if "fork" in methods and threading.active_count() == 1
+                      else "forkserver" if "forkserver" in methods else "spawn")
+            self.ex = ProcessPoolExecutor(max_workers=workers,
+                                          mp_context=multiprocessing.get_context(method))
 
     def submit(self, job: dict[str, Any]):
         from pfsurvey.report.figures import render
@@ -98,9 +104,6 @@ def write_report(art: str | Path, progress: Callable[[str], None] | None = None,
     list of Path
         The HTML pages written, index first.
     """
-    from pfsurvey.evaluate import evaluate_tasks
-    from pfsurvey.report.figures import method_colors
-
     t0 = time.perf_counter()
     say = progress or (lambda s: None)
     art = Path(art)
@@ -111,7 +114,7 @@ def write_report(art: str | Path, progress: Callable[[str], None] | None = None,
     out.mkdir(parents=True)
     workers = workers or max(1, min(2, os.cpu_count() or 1))
     n_walks = sum(len(f.walks) for b in buildings for f in b.floors.values())
-    say(f"report: {len(buildings)} buildings, "
+    say(f"report: {len(buildings)} building{'s' if len(buildings) != 1 else ''}, "
         f"{sum(len(b.floors) for b in buildings)} floors, {n_walks} walks; "
         f"rendering with {workers} processes")
     # what the workers need too, imported once before they fork (numba-backed modules)
@@ -119,18 +122,52 @@ def write_report(art: str | Path, progress: Callable[[str], None] | None = None,
     import pfsurvey.floorplan.geojson  # noqa: F401
     import pfsurvey.report.figures  # noqa: F401
 
+    try:
+        ev, results, colors = _render(art, out, run, buildings, workers, say)
+        pages = _write_pages(art, out, run, buildings, ev, results, colors)
+        summary_path = out / "summary.json"
+        summary = json.loads(summary_path.read_text())
+        summary["elapsed_s"] = round(time.perf_counter() - t0, 3)
+        summary["figures_not_drawn"] = {k: v.get("error") for k, v in results.items()
+                                        if not v["ok"]}
+        summary_path.write_text(json.dumps(summary, indent=1, default=str))
+    except BaseException:
+        shutil.rmtree(out, ignore_errors=True)
+        raise
+    # swap the new report in
+    old = art / f".report-old-{os.getpid()}"
+    if final.exists():
+        os.rename(final, old)
+    os.rename(out, final)
+    shutil.rmtree(old, ignore_errors=True)
+    pages = [final / p.relative_to(out) for p in pages]
+    say(f"report: {len(pages)} pages in {time.perf_counter() - t0:.1f} s -> {final / 'index.html'}")
+    return pages
+
+
+def _render(art: Path, out: Path, run: dict, buildings: list[BuildingInfo], workers: int,
+            say: Callable[[str], None]):
+    """Render every figure (in ``workers`` processes) while evaluating against truth here.
+
+    Returns the evaluation, the figures' results by output path, and the method colours.
+    """
+    import numpy as np
+
+    from pfsurvey.evaluate import evaluate_tasks
+    from pfsurvey.report.figures import method_colors
+
+    # method colours are fixed for the whole report (baselines named by the config)
+    methods = set(CORE)
+    rc = run.get("config") or {}
+    for sec, key in (("pf1", "baselines"), ("pf2", "ablations")):
+        for name in str((rc.get(sec) or {}).get(key) or "").split(","):
+            if name.strip():
+                methods.add(f"{sec}-{name.strip()}")
     pool = _Pool(workers)
     futures: list[tuple[str, Future]] = []
     try:
-        # method colours are fixed for the whole report (baselines named by the config)
-        methods = set(CORE)
-        rc = run.get("config") or {}
-        for sec, key in (("pf1", "baselines"), ("pf2", "ablations")):
-            for name in str((rc.get(sec) or {}).get(key) or "").split(","):
-                if name.strip():
-                    methods.add(f"{sec}-{name.strip()}")
+        # heavy floor figures first, then walks, largest first
         jobs = _figure_jobs(buildings, out, method_colors(methods))
-        # heavy floor figures first, then walks
         for label, job in jobs:
             futures.append((label, pool.submit(job)))
         say(f"report: {len(jobs)} figures queued; evaluating against truth")
@@ -145,38 +182,20 @@ def write_report(art: str | Path, progress: Callable[[str], None] | None = None,
                     if (e["building"], e["floor"]) == (b.id, f.floor) and e["n"]:
                         errs.setdefault(e["method"], []).append(e["errors"])
                 if errs:
-                    import numpy as np
-
                     job = {"kind": "error_cdf", "out": str(_floor_dir(out, f) / "error_cdf.png"),
                            "colors": colors, "title": f"Position error against truth, all walks "
                                                       f"of {b.id} / {f.floor}",
                            "errors": {m: np.concatenate(v) for m, v in errs.items()}}
                     futures.append((f"{b.id}/{f.floor} error CDF", pool.submit(job)))
         results: dict[str, dict[str, Any]] = {}
-        n_done = 0
-        for label, fut in futures:
+        for n_done, (label, fut) in enumerate(futures, 1):
             res = fut.result()
-            n_done += 1
             results[res["out"]] = res
             say(f"report: [{n_done}/{len(futures)}] {label}"
                 + ("" if res["ok"] else f"  (not drawn: {res.get('error')})"))
     finally:
         pool.close()
-    pages = _write_pages(art, out, run, buildings, ev, results, colors)
-    summary_path = out / "summary.json"
-    summary = json.loads(summary_path.read_text())
-    summary["elapsed_s"] = round(time.perf_counter() - t0, 3)
-    summary_path.write_text(json.dumps(summary, indent=1, default=str))
-    # swap the new report in
-    old = art / f".report-old-{os.getpid()}"
-    if final.exists():
-        os.rename(final, old)
-    os.rename(out, final)
-    shutil.rmtree(old, ignore_errors=True)
-    pages = [final / p.relative_to(out) for p in pages]
-    say(f"report: {len(pages)} pages in {time.perf_counter() - t0:.1f} s -> {final / 'index.html'}")
-    return pages
-
+    return ev, results, colors
 
 def _floor_dir(out: Path, f: FloorInfo) -> Path:
     return out / f.building / f.floor
