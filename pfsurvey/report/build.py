@@ -118,6 +118,10 @@ def write_report(art: str | Path, progress: Callable[[str], None] | None = None,
         f"{sum(len(b.floors) for b in buildings)} floors, {n_walks} walks; "
         f"rendering with {workers} processes")
     # what the workers need too, imported once before they fork (numba-backed modules)
+    import PIL.Image  # noqa: F401
+    import pyarrow.parquet  # noqa: F401
+    import scipy.spatial  # noqa: F401
+
     import pfsurvey.closures.evaluate  # noqa: F401
     import pfsurvey.floorplan.geojson  # noqa: F401
     import pfsurvey.report.figures  # noqa: F401

@@ -74,10 +74,38 @@ def _image(path: str):
 def _read(path: str | None, columns=None) -> pd.DataFrame | None:
     if not path:
         return None
+    import pyarrow.parquet as pq
+
     try:
-        return pd.read_parquet(path, columns=columns)
+        return pq.read_table(path, columns=columns).to_pandas()
     except (FileNotFoundError, OSError):
         return None
+
+
+def _gp_blocks(path: str, value: str):
+    """A GP map table as blocks: every AP on one shared grid, AP after AP (how `gpmap`
+    writes it). Returns (x (n,), y (n,), values (n_ap, n), bssids (n_ap,)), or None when
+    the table is not laid out so (the callers then group with pandas)."""
+    import pyarrow.parquet as pq
+
+    try:
+        t = pq.read_table(path, columns=["x_m", "y_m", "bssid", value], read_dictionary=["bssid"])
+    except (OSError, ValueError):
+        return None
+    if t.num_rows == 0:
+        return None
+    b = t.column("bssid").combine_chunks()
+    codes = b.indices.to_numpy(zero_copy_only=False)
+    starts = np.flatnonzero(np.r_[True, codes[1:] != codes[:-1]])
+    n = t.num_rows // len(starts)
+    if n * len(starts) != t.num_rows or not np.array_equal(starts, np.arange(len(starts)) * n):
+        return None
+    x = t.column("x_m").to_numpy().reshape(len(starts), n)
+    y = t.column("y_m").to_numpy().reshape(len(starts), n)
+    if not ((x == x[0]).all() and (y == y[0]).all()):
+        return None
+    names = np.asarray(b.dictionary.to_pylist(), dtype=object)[codes[starts]]
+    return x[0], y[0], t.column(value).to_numpy().reshape(len(starts), n), names
 
 
 def _geom_path(geom) -> MplPath | None:
@@ -499,16 +527,24 @@ def _grid_step(a) -> float:
 
 
 def _floor_confidence(job):
-    g = _read(job["gpmap"], ["x_m", "y_m", "var_db2"])
+    blocks = _gp_blocks(job["gpmap"], "var_db2")
+    if blocks is not None:
+        bx, by, var, _ = blocks
+        per = pd.DataFrame({"x_m": bx, "y_m": by,
+                            "sd": np.median(np.sqrt(np.clip(var, 0, None)), axis=0)})
+    else:
+        g = _read(job["gpmap"], ["x_m", "y_m", "var_db2"])
+        per = None
+        if g is not None and len(g):
+            g["sd"] = np.sqrt(g["var_db2"].clip(lower=0))
+            per = g.groupby(["x_m", "y_m"], sort=False)["sd"].median().reset_index()
     geo, _ = _floor(job["floorplan"])
     fig, ax = plt.subplots(figsize=_figsize(job, width=12.5, extra_h=1.8))
     _draw_plan(ax, job, image_alpha=0.3)
     spots = []
     n_aps = job.get("n_aps")
     cmap = plt.get_cmap("RdYlGn_r")
-    if g is not None and len(g):
-        g["sd"] = np.sqrt(g["var_db2"].clip(lower=0))
-        per = g.groupby(["x_m", "y_m"], sort=False)["sd"].median().reset_index()
+    if per is not None and len(per):
         img, ext = _grid(per["x_m"].to_numpy(), per["y_m"].to_numpy(), per["sd"].to_numpy())
         _fill(ax, geo.walkable, facecolor="#7a0403", edgecolor="none", alpha=0.55, zorder=1.5)
         im = ax.imshow(img, extent=ext, origin="lower", cmap=cmap, zorder=2, alpha=0.9,
@@ -540,12 +576,23 @@ def _floor_confidence(job):
 
 
 def _floor_aps(job):
-    g = _read(job["gpmap"], ["x_m", "y_m", "bssid", "mean_dbm"])
-    if g is None or not len(g):
+    blocks = _gp_blocks(job["gpmap"], "mean_dbm")
+    if blocks is not None:
+        bx, by, mean, names = blocks
+        order = np.argsort(-mean.max(axis=1), kind="stable")[:job["k"]]
+        maps = {str(names[i]): (bx, by, mean[i]) for i in order}
+    else:
+        g = _read(job["gpmap"], ["x_m", "y_m", "bssid", "mean_dbm"])
+        if g is None or not len(g):
+            return {}
+        top_ = g.groupby("bssid")["mean_dbm"].max().sort_values(ascending=False).index[:job["k"]]
+        maps = {str(ap): (a["x_m"].to_numpy(), a["y_m"].to_numpy(), a["mean_dbm"].to_numpy())
+                for ap in top_ for a in [g[g["bssid"] == ap]]}
+    if not maps:
         return {}
-    top = g.groupby("bssid")["mean_dbm"].max().sort_values(ascending=False).index[:job["k"]]
-    vmin = float(g.loc[g["bssid"].isin(top), "mean_dbm"].quantile(0.02))
-    vmax = float(g.loc[g["bssid"].isin(top), "mean_dbm"].max())
+    top = list(maps)
+    allv = np.concatenate([v for _, _, v in maps.values()])
+    vmin, vmax = float(np.quantile(allv, 0.02)), float(allv.max())
     pts = [d for d in (_read(p, ["x_m", "y_m", "bssid"]) for _, p in job["points"]) if d is not None]
     sp = pd.concat(pts) if pts else None
     ncol = 3
@@ -555,8 +602,7 @@ def _floor_aps(job):
                              squeeze=False)
     im = None
     for ax, ap in zip(axes.ravel(), top):
-        a = g[g["bssid"] == ap]
-        img, ext = _grid(a["x_m"].to_numpy(), a["y_m"].to_numpy(), a["mean_dbm"].to_numpy())
+        img, ext = _grid(*maps[ap])
         _draw_plan(ax, job, fill=False, image_alpha=0.0)
         im = ax.imshow(img, extent=ext, origin="lower", cmap="viridis", vmin=vmin, vmax=vmax,
                        zorder=0.5, interpolation="nearest")
