@@ -66,6 +66,15 @@ def _floor(path: str):
     return geo, segs
 
 
+@lru_cache(maxsize=8)
+def _wall_boxes(path: str) -> np.ndarray:
+    """(m, 4) x0, y0, x1, y1 of every wall polyline of `_floor`."""
+    _, segs = _floor(path)
+    if not segs:
+        return np.zeros((0, 4))
+    return np.array([(s[:, 0].min(), s[:, 1].min(), s[:, 0].max(), s[:, 1].max()) for s in segs])
+
+
 @lru_cache(maxsize=4)
 def _image(path: str):
     return plt.imread(path)
@@ -126,9 +135,13 @@ def _geom_path(geom) -> MplPath | None:
 
 
 def _fill(ax, geom, **kw) -> None:
+    """Fill a (Multi)Polygon; the axes' limits are the caller's (no data-limit update,
+    which walks every vertex of a large floor outline)."""
     p = _geom_path(geom)
     if p is not None:
-        ax.add_patch(PathPatch(p, **kw))
+        patch = PathPatch(p, **kw)
+        patch.set_transform(ax.transData)
+        ax.add_artist(patch)
 
 
 def _draw_plan(ax, job: dict[str, Any], bbox=None, fill: bool = True,
@@ -145,10 +158,12 @@ def _draw_plan(ax, job: dict[str, Any], bbox=None, fill: bool = True,
             pass
     if fill and not job.get("image"):
         _fill(ax, geo.walkable, facecolor="0.95", edgecolor="none", zorder=0)
-    if bbox is not None:
+    if bbox is not None and segs:
         x0, y0, x1, y1 = bbox
-        segs = [s for s in segs if s[:, 0].max() >= x0 and s[:, 0].min() <= x1
-                and s[:, 1].max() >= y0 and s[:, 1].min() <= y1]
+        wb = _wall_boxes(job["floorplan"])
+        keep = np.flatnonzero((wb[:, 2] >= x0) & (wb[:, 0] <= x1) & (wb[:, 3] >= y0)
+                              & (wb[:, 1] <= y1))
+        segs = [segs[i] for i in keep]
     ax.add_collection(LineCollection(segs, colors=wall_color, linewidths=0.7, zorder=1))
     b = bbox or _plan_bounds(job)
     ax.set_xlim(b[0], b[2])
