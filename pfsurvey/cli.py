@@ -316,13 +316,15 @@ def evaluate_cmd(out: Path = typer.Argument(..., help="Artefact root."),
 def report_cmd(out: Path = typer.Argument(..., help="Artefact root."),
                workers: Optional[int] = typer.Option(None, "--workers",
                                                      help="Figure processes (default 2)."),
+               redraw: bool = typer.Option(False, "--redraw",
+                                           help="Draw every figure (default: reuse unchanged ones)."),
                quiet: bool = QuietOpt):
     """Write the HTML report (index, floor and walk pages, PNG figures) under ART/report/."""
     from pfsurvey.report import write_report
 
     if not (out / "run.json").exists():
         _fail(FileNotFoundError(f"{out / 'run.json'}: no run.json (run `pfsurvey run` first)"))
-    pages = write_report(out, workers=workers,
+    pages = write_report(out, workers=workers, reuse=not redraw,
                          progress=None if quiet else (lambda s: typer.echo(s, err=True)))
     typer.echo(str(pages[0]))
 

@@ -85,7 +85,7 @@ def _rel(path: Path, start: Path) -> str:
 
 
 def write_report(art: str | Path, progress: Callable[[str], None] | None = None,
-                 workers: int | None = None) -> list[Path]:
+                 workers: int | None = None, reuse: bool = True) -> list[Path]:
     """Write the report under ``<art>/report/``: ``index.html``, one page per floor
     (``<building>/<floor>/index.html``) and per walk (``<building>/<floor>/walk-<walk>.html``),
     PNG figures beside them and ``summary.json``.
@@ -98,6 +98,8 @@ def write_report(art: str | Path, progress: Callable[[str], None] | None = None,
     art : artefact root
     progress : callable taking one line of text, optional
     workers : figure-rendering processes (default: up to 2, the cores there are)
+    reuse : link the previous report's figures whose inputs are unchanged (same job, same
+        input files by size and mtime; `FIGURES_VERSION`) instead of drawing them again
 
     Returns
     -------
@@ -127,7 +129,7 @@ def write_report(art: str | Path, progress: Callable[[str], None] | None = None,
     import pfsurvey.report.figures  # noqa: F401
 
     try:
-        ev, results, colors = _render(art, out, run, buildings, workers, say)
+        ev, results, colors = _render(art, out, run, buildings, workers, say, reuse)
         pages = _write_pages(art, out, run, buildings, ev, results, colors)
         summary_path = out / "summary.json"
         summary = json.loads(summary_path.read_text())
@@ -149,8 +151,90 @@ def write_report(art: str | Path, progress: Callable[[str], None] | None = None,
     return pages
 
 
+#: Bump when the figures change, so that a report does not reuse older drawings.
+FIGURES_VERSION = "1"
+FIGURE_INDEX = "figures.json"
+
+
+def _job_key(job: dict[str, Any]) -> str:
+    """What a figure depends on: the job (paths, options, arrays) and, for every file it
+    names, the file's size and mtime (published files are replaced in place)."""
+    import hashlib
+
+    import numpy as np
+
+    h = hashlib.blake2b(digest_size=16)
+    h.update(FIGURES_VERSION.encode())
+
+    def feed(v):
+        if isinstance(v, dict):
+            for k in sorted(v):
+                h.update(str(k).encode())
+                feed(v[k])
+        elif isinstance(v, (list, tuple)):
+            h.update(b"[")
+            for x in v:
+                feed(x)
+            h.update(b"]")
+        elif isinstance(v, np.ndarray):
+            h.update(str(v.dtype).encode() + str(v.shape).encode())
+            h.update(np.ascontiguousarray(v).tobytes())
+        else:
+            h.update(repr(v).encode())
+            if isinstance(v, str) and v.endswith((".parquet", ".png", ".geojson")):
+                try:
+                    st = os.stat(v)
+                    h.update(f"{st.st_size}:{st.st_mtime_ns}".encode())
+                except OSError:
+                    h.update(b"missing")
+
+    feed({k: v for k, v in job.items() if k != "out"})
+    return h.hexdigest()
+
+
+class _Reuse:
+    """Figures of the previous report whose inputs have not changed are linked, not drawn."""
+
+    def __init__(self, final: Path, out: Path):
+        self.final, self.out = final, out
+        try:
+            self.old = json.loads((final / FIGURE_INDEX).read_text())
+        except (OSError, ValueError):
+            self.old = {}
+        self.new: dict[str, dict[str, Any]] = {}
+
+    def get(self, job: dict[str, Any]) -> dict[str, Any] | None:
+        rel = _rel(Path(job["out"]), self.out)
+        key = _job_key(job)
+        self.new[rel] = {"key": key}
+        hit = self.old.get(rel)
+        src = self.final / rel
+        if not hit or hit.get("key") != key or not src.is_file():
+            return None
+        dst = Path(job["out"])
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            os.link(src, dst)
+        except OSError:
+            shutil.copyfile(src, dst)
+        res = dict(hit.get("result") or {}, out=job["out"], ok=True, error=None, reused=True)
+        return res
+
+    def done(self, res: dict[str, Any]) -> None:
+        rel = _rel(Path(res["out"]), self.out)
+        if rel in self.new and res.get("ok"):
+            self.new[rel]["result"] = {k: v for k, v in res.items()
+                                       if k not in ("out", "ok", "error", "reused", "seconds",
+                                                    "traceback")}
+        elif rel in self.new:
+            self.new.pop(rel)
+
+    def save(self) -> None:
+        (self.out / FIGURE_INDEX).write_text(json.dumps(self.new, default=float))
+
+
 def _render(art: Path, out: Path, run: dict, buildings: list[BuildingInfo], workers: int,
-            say: Callable[[str], None]):
+            say: Callable[[str], None], reuse: bool = True):
     """Render every figure (in ``workers`` processes) while evaluating against truth here.
 
     Returns the evaluation, the figures' results by output path, and the method colours.
@@ -169,11 +253,21 @@ def _render(art: Path, out: Path, run: dict, buildings: list[BuildingInfo], work
                 methods.add(f"{sec}-{name.strip()}")
     pool = _Pool(workers)
     futures: list[tuple[str, Future]] = []
+    old = _Reuse(art / "report", out) if reuse else None
+
+    def submit(job):
+        hit = old.get(job) if old is not None else None
+        if hit is not None:
+            f: Future = Future()
+            f.set_result(hit)
+            return f
+        return pool.submit(job)
+
     try:
         # heavy floor figures first, then walks, largest first
         jobs = _figure_jobs(buildings, out, method_colors(methods))
         for label, job in jobs:
-            futures.append((label, pool.submit(job)))
+            futures.append((label, submit(job)))
         say(f"report: {len(jobs)} figures queued; evaluating against truth")
         t_ev = time.perf_counter()
         ev = evaluate_tasks(art, [r for b in buildings for r in b.records()], keep_errors=True)
@@ -190,15 +284,23 @@ def _render(art: Path, out: Path, run: dict, buildings: list[BuildingInfo], work
                            "colors": colors, "title": f"Position error against truth, all walks "
                                                       f"of {b.id} / {f.floor}",
                            "errors": {m: np.concatenate(v) for m, v in errs.items()}}
-                    futures.append((f"{b.id}/{f.floor} error CDF", pool.submit(job)))
+                    futures.append((f"{b.id}/{f.floor} error CDF", submit(job)))
         results: dict[str, dict[str, Any]] = {}
         for n_done, (label, fut) in enumerate(futures, 1):
             res = fut.result()
             results[res["out"]] = res
+            if old is not None:
+                old.done(res)
             say(f"report: [{n_done}/{len(futures)}] {label}"
+                + (" (unchanged, reused)" if res.get("reused") else "")
                 + ("" if res["ok"] else f"  (not drawn: {res.get('error')})"))
     finally:
         pool.close()
+    if old is not None:
+        old.save()
+        n_reused = sum(1 for r in results.values() if r.get("reused"))
+        if n_reused:
+            say(f"report: {n_reused} of {len(results)} figures unchanged since the last report")
     return ev, results, colors
 
 def _floor_dir(out: Path, f: FloorInfo) -> Path:

@@ -158,9 +158,15 @@ def test_report_header_tells_how_artefacts_were_made(report):
     assert "How these artefacts were made" in idx and "Stage time when built" in idx
     assert "the defaults" in idx
     # a second, all-cached invocation does not change what the header says was built
+    before = (report["art"] / "report" / "summary.json").read_text()
     run_pipeline([report["bdir"]], report["art"], scheduler="sync")
-    write_report(report["art"], workers=1)
+    lines = []
+    write_report(report["art"], workers=1, progress=lines.append)
     idx2 = (report["art"] / "report" / "index.html").read_text()
+    # nothing changed: every figure is reused, and the figures' numbers with them
+    assert any(re.search(r"\b(\d+) of \1 figures unchanged", x) for x in lines), lines[-3:]
+    after = json.loads((report["art"] / "report" / "summary.json").read_text())
+    assert after["buildings"][0]["floors"] == json.loads(before)["buildings"][0]["floors"]
     created = re.search(r"Created ([^<]+?) \(from the artefact manifests\)", idx).group(1)
     assert created in idx2
 
