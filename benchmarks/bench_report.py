@@ -1,10 +1,11 @@
 """Time `pfsurvey report` on an artefact root and measure what it writes.
 
-    python benchmarks/bench_report.py ART [--workers 2] [--repeat 1]
+    python benchmarks/bench_report.py ART [--workers 2] [--repeat 1] [--reuse]
 
 Runs the report command's library function (`pfsurvey.report.write_report`) ``repeat``
 times in a fresh interpreter each (imports included, as `pfsurvey report ART` pays them),
-and prints wall-clock seconds, CPU seconds of the process and its workers, pages, PNGs and
+each drawing every figure (``--redraw``; with ``--reuse`` unchanged figures are
+linked from the previous report), and prints wall-clock seconds, CPU seconds of the process and its workers, pages, PNGs and
 the report's size in MB, with the machine's load average before each run.
 """
 
@@ -26,6 +27,8 @@ def main(argv=None) -> int:
     ap.add_argument("art", type=Path)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--reuse", action="store_true",
+                    help="let the report reuse unchanged figures (default: --redraw, a cold render)")
     a = ap.parse_args(argv)
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(REPO)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]))
@@ -35,8 +38,9 @@ def main(argv=None) -> int:
         load = os.getloadavg()[0]
         r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "pfsurvey", "report", str(a.art), "--workers",
-                        str(a.workers), "--quiet"], check=True, env=env, stdout=subprocess.DEVNULL)
+        cmd = [sys.executable, "-m", "pfsurvey", "report", str(a.art), "--workers",
+               str(a.workers), "--quiet"] + ([] if a.reuse else ["--redraw"])
+        subprocess.run(cmd, check=True, env=env, stdout=subprocess.DEVNULL)
         wall = time.perf_counter() - t0
         r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)

@@ -195,10 +195,10 @@ def _job_key(job: dict[str, Any]) -> str:
 class _Reuse:
     """Figures of the previous report whose inputs have not changed are linked, not drawn."""
 
-    def __init__(self, final: Path, out: Path):
+    def __init__(self, final: Path, out: Path, read: bool = True):
         self.final, self.out = final, out
         try:
-            self.old = json.loads((final / FIGURE_INDEX).read_text())
+            self.old = json.loads((final / FIGURE_INDEX).read_text()) if read else {}
         except (OSError, ValueError):
             self.old = {}
         self.new: dict[str, dict[str, Any]] = {}
@@ -253,10 +253,10 @@ def _render(art: Path, out: Path, run: dict, buildings: list[BuildingInfo], work
                 methods.add(f"{sec}-{name.strip()}")
     pool = _Pool(workers)
     futures: list[tuple[str, Future]] = []
-    old = _Reuse(art / "report", out) if reuse else None
+    old = _Reuse(art / "report", out, read=reuse)
 
     def submit(job):
-        hit = old.get(job) if old is not None else None
+        hit = old.get(job)
         if hit is not None:
             f: Future = Future()
             f.set_result(hit)
@@ -289,15 +289,14 @@ def _render(art: Path, out: Path, run: dict, buildings: list[BuildingInfo], work
         for n_done, (label, fut) in enumerate(futures, 1):
             res = fut.result()
             results[res["out"]] = res
-            if old is not None:
-                old.done(res)
+            old.done(res)
             say(f"report: [{n_done}/{len(futures)}] {label}"
                 + (" (unchanged, reused)" if res.get("reused") else "")
                 + ("" if res["ok"] else f"  (not drawn: {res.get('error')})"))
     finally:
         pool.close()
-    if old is not None:
-        old.save()
+    old.save()
+    if reuse:
         n_reused = sum(1 for r in results.values() if r.get("reused"))
         if n_reused:
             say(f"report: {n_reused} of {len(results)} figures unchanged since the last report")
