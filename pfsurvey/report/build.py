@@ -302,6 +302,7 @@ def _render(art: Path, out: Path, run: dict, buildings: list[BuildingInfo], work
             say(f"report: {n_reused} of {len(results)} figures unchanged since the last report")
     return ev, results, colors
 
+
 def _floor_dir(out: Path, f: FloorInfo) -> Path:
     return out / f.building / f.floor
 
