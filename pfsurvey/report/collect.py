@@ -69,9 +69,10 @@ class BuildingInfo:
     bdir: str | None
     source: str  # "run.json" or "cache"
     floors: dict[str, FloorInfo] = field(default_factory=dict)
+    stages: dict[str, dict[str, Any]] = field(default_factory=dict)  # building-wide stages
 
     def records(self) -> list[dict[str, Any]]:
-        out = []
+        out = list(self.stages.values())
         for f in self.floors.values():
             out += list(f.stages.values())
             for w in f.walks:
@@ -201,7 +202,7 @@ def collect(art: str | Path) -> tuple[dict[str, Any], list[BuildingInfo]]:
     out = []
     for b in sorted(buildings.values(), key=lambda b: b.id):
         bstages = b.floors.pop("", None)
-        b.building_stages = bstages.stages if bstages else {}  # type: ignore[attr-defined]
+        b.stages = bstages.stages if bstages else {}
         for f in b.floors.values():
             base = Path(b.bdir or ".") / "floors" / f.floor
             f.floorplan = base / "floorplan.geojson"
