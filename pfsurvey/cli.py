@@ -239,6 +239,10 @@ def simulate_cmd(bdir: Path = typer.Argument(..., help="Building directory to wr
                  duration_s: float = typer.Option(600.0, "--duration-s"),
                  rate_hz: int = typer.Option(100, "--rate-hz"),
                  layout: str = typer.Option("office", "--layout"),
+                 start_heading: str = typer.Option(
+                     "withheld", "--start-heading",
+                     help="withheld (walk.toml has no start heading, as a real surveyor types "
+                          "none; the compass must find it) or given (the true one)."),
                  config: Optional[List[Path]] = ConfigOpt, sets: Optional[List[str]] = SetOpt):
     """Simulate a building: floorplans, surveyor walks, phone sensors, dense truth."""
     from pfsurvey.sim.build import simulate_building
@@ -248,7 +252,7 @@ def simulate_cmd(bdir: Path = typer.Argument(..., help="Building directory to wr
     try:
         meta = simulate_building(bdir, seed, floors=floors, walks_per_floor=walks_per_floor,
                                  duration_s=duration_s, rate_hz=rate_hz, layout=layout,
-                                 cfg=cfg.sim)
+                                 cfg=cfg.sim, start_heading=start_heading)
     except (PFSurveyError, ValueError) as exc:
         _fail(exc)
     typer.echo(f"simulated building {meta.id}: {len(meta.floors)} floors, {len(meta.walks)} "
@@ -284,6 +288,19 @@ def status_cmd(out: Path = typer.Argument(..., help="Artefact root."),
         if t["state"] == "failed" and not t.get("upstream_failed"):
             where = "/".join(x for x in (t["building"], t.get("floor"), t.get("walk")) if x)
             typer.echo(f"  FAILED {t['stage']} {where}: {t['error']}")
+    verdicts = [t for t in recs if t.get("quality")]
+    if verdicts:
+        count = {q: sum(t["quality"] == q for t in verdicts) for q in ("ok", "ambiguous", "lost")}
+        heads: dict[str, int] = {}
+        for t in recs:
+            if t.get("heading_source"):
+                heads[t["heading_source"]] = heads.get(t["heading_source"], 0) + 1
+        typer.echo("walk quality: " + ", ".join(f"{k} {v}" for k, v in count.items())
+                   + "; heading source: " + ", ".join(f"{k} {v}" for k, v in sorted(heads.items())))
+        for t in verdicts:
+            if t["quality"] == "lost":
+                typer.echo(f"  LOST {t['building']}/{t['floor']}/{t['walk']}: "
+                           + "; ".join(t.get("quality_reasons") or []))
 
 
 @app.command("evaluate")
@@ -299,7 +316,7 @@ def evaluate_cmd(out: Path = typer.Argument(..., help="Artefact root."),
         typer.echo(json.dumps(res, indent=1, default=str))
         return
     typer.echo(f"{'walk':<28} {'method':<12} {'truth':<9} {'n':>5} {'p50 m':>7} {'p90 m':>7} "
-               f"{'room':>6} {'±1.5s':>6}")
+               f"{'room':>6} {'±1.5s':>6} {'heading':<8} {'quality':<9}")
     for e in res["walks"]:
         room = "-" if e["room_accuracy"] is None else f"{e['room_accuracy']:.3f}"
         tol = e.get("room_accuracy_door_tol")
@@ -307,7 +324,8 @@ def evaluate_cmd(out: Path = typer.Argument(..., help="Artefact root."),
         p50 = "-" if e["error_p50_m"] is None else f"{e['error_p50_m']:.2f}"
         p90 = "-" if e["error_p90_m"] is None else f"{e['error_p90_m']:.2f}"
         typer.echo(f"{e['walk'][:28]:<28} {e['method']:<12} {e['truth']:<9} {e['n']:>5} "
-                   f"{p50:>7} {p90:>7} {room:>6} {tol:>6}")
+                   f"{p50:>7} {p90:>7} {room:>6} {tol:>6} {e.get('heading_source') or '-':<8} "
+                   f"{e.get('quality') or '-':<9}")
     for fl in res["floors"]:
         typer.echo(json.dumps(fl, default=str))
 

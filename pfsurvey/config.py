@@ -45,6 +45,11 @@ class StepsConfig:
     rest_accel_std_ms2: float = 0.3
     rest_min_s: float = 1.0
     position_lag_steps: float = 0.5
+    heading_source: str = "auto"
+    compass_sigma_floor_deg: float = 10.0
+    compass_max_field_dev: float = 0.15
+    compass_min_usable_share: float = 0.2
+    compass_max_spread_deg: float = 30.0
 
 
 @dataclass(frozen=True)
@@ -63,6 +68,9 @@ class PF1Config:
     n_max: int = 100000
     init_radius_m: float = 1.0
     init_heading_sigma_deg: float = 10.0
+    init_uniform_share: float = 0.0
+    compass_sigma_deg: float = 0.0
+    compass_outlier_weight: float = 0.5
     smoother: str = "pruning"
     fl_lag_steps: int = 20
     ffbsi_trajectories: int = 100
@@ -118,6 +126,9 @@ class PF2Config:
     use_closures: bool = True
     init_radius_m: float = 1.0
     init_heading_sigma_deg: float = 10.0
+    init_uniform_share: float = 0.0
+    compass_sigma_deg: float = 0.0
+    compass_outlier_weight: float = 0.5
     smoother: str = "pruning"
     recovery_radius_m: float = 3.0
     recovery_noise_factor: float = 3.0
@@ -135,6 +146,18 @@ class PF2Config:
 @dataclass(frozen=True)
 class SurveyPointsConfig:
     max_age_ms: int = 5000
+
+
+@dataclass(frozen=True)
+class QualityConfig:
+    spread_ambiguous_m: float = 2.2
+    spread_lost_m: float = 6.0
+    spread_max_factor: float = 0.5
+    second_mode_ambiguous: float = 0.5
+    pf1_pf2_ambiguous_m: float = 3.0
+    heading_ambiguous_deg: float = 30.0
+    heading_lost_deg: float = 60.0
+    mode_sep_m: float = 6.0
 
 
 @dataclass(frozen=True)
@@ -158,6 +181,7 @@ class GPMapConfig:
     reference: str = "auto"
     ref_max_age_ms: int = 5000
     seed: int = 0
+    exclude_quality: str = "lost"
 
 
 @dataclass(frozen=True)
@@ -195,6 +219,7 @@ class Config:
     closures: ClosuresConfig = field(default_factory=ClosuresConfig)
     pf2: PF2Config = field(default_factory=PF2Config)
     survey_points: SurveyPointsConfig = field(default_factory=SurveyPointsConfig)
+    quality: QualityConfig = field(default_factory=QualityConfig)
     gpmap: GPMapConfig = field(default_factory=GPMapConfig)
     rss90: RSS90Config = field(default_factory=RSS90Config)
     locate: LocateConfig = field(default_factory=LocateConfig)
@@ -217,7 +242,14 @@ def _section_types() -> dict[str, type]:
 
 
 #: string keys with a fixed set of values: checked when the config is built
-CHOICES: dict[tuple[str, str], tuple[str, ...]] = {("pf2", "step_length"): ("pf1", "fixed")}
+CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
+    ("pf2", "step_length"): ("pf1", "fixed"),
+    ("steps", "heading_source"): ("auto", "rotvec", "compass", "none"),
+}
+#: comma-separated list keys -> their allowed items
+LIST_CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
+    ("gpmap", "exclude_quality"): ("ok", "ambiguous", "lost"),
+}
 
 
 def _coerce(section: str, key: str, value: Any, typ: Any) -> Any:
@@ -225,6 +257,12 @@ def _coerce(section: str, key: str, value: Any, typ: Any) -> Any:
     choices = CHOICES.get((section, key))
     if choices is not None and value not in choices:
         raise ConfigError(f"{where}: expected one of {', '.join(choices)}, got {value!r}")
+    items = LIST_CHOICES.get((section, key))
+    if items is not None:
+        bad = [v for v in str(value).split(",") if v.strip() and v.strip() not in items]
+        if not isinstance(value, str) or bad:
+            raise ConfigError(f"{where}: expected a comma-separated list of {', '.join(items)}, "
+                              f"got {value!r}")
     typ = {"float": float, "int": int, "str": str, "bool": bool}.get(typ, typ)
     if typ is bool:
         if not isinstance(value, bool):
