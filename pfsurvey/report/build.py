@@ -419,7 +419,7 @@ def _walk_rows(f: FloorInfo, ev_walks: list[dict], methods: list[str], link_pref
                 ("closures", "validated loop-closure segment pairs"),
                 ("closures true", "PF2 closure steps within 1.5 m in truth (dense truth only)"),
                 ("closures false", "PF2 closure steps farther than 1.5 m in truth"),
-                ("quality", "the walk's quality verdict (pf2 manifest)"),
+                ("quality", "the walk's quality verdict (quality stage); reasons on hover"),
                 ("heading", "heading source (steps manifest)"),
                 ("stage time (s)", "sum of the walk's stage times when they were built"),
                 ("verdict", "worst warning tier"), ("warnings", "tiered: error, warning, note")]
@@ -615,13 +615,14 @@ def _walk_page(art, out, b, f, w, info, results, methods, run, cfg) -> Path:
     hdetail = ", ".join(x for x in (
         f"start {fmt(v['heading_start_deg'], 1)}°" if v["heading_start_deg"] is not None else "",
         f"σ {fmt(v['heading_sigma_deg'], 1)}°" if v["heading_sigma_deg"] is not None else "",
-        f"usable share {fmt(v['heading_usable_share'], 2)}" if v["heading_usable_share"] is not None else "")
+        f"usable share {fmt(v['heading_usable_share'], 2)}" if v["heading_usable_share"] is not None else "",
+        str(v["heading_reason"]) if v.get("heading_reason") else "")
         if x)
     q = v["quality"] or DASH
     qwhy = "; ".join(v["quality_reasons"])
     tier = info["tier"]
     verdict = (f'<p><span class="box">verdict <span class="tier {tier}">{tier}</span></span>'
-               f'<span class="box" title="pf2 manifest: quality, quality_reasons">quality: <b>{esc(q)}</b>'
+               f'<span class="box" title="quality stage: quality, quality_reasons">quality: <b>{esc(q)}</b>'
                + (f" — {esc(qwhy)}" if qwhy else "") + "</span>"
                f'<span class="box" title="steps manifest: heading_source, heading_start_deg, heading_sigma_deg, heading_usable_share">heading source: <b>{esc(heading)}</b>'
                + (f" ({esc(hdetail)})" if hdetail else "") + "</span>"

@@ -52,6 +52,8 @@ def walk_warnings(walk: WalkInfo, eval_rows: list[dict[str, Any]],
         for w in r.get("warnings") or []:
             if s == "survey_points" and "WiFi readings dropped" in str(w):
                 continue  # judged from the counts below
+            if s == "quality":
+                continue  # the verdict below says it, in its tier
             out.append(("warning", f"{s}: {w}"))
     published = any(st.get(s, {}).get("status") in DONE for s in ("pf2", "pf1"))
     if not published:
@@ -102,7 +104,8 @@ def walk_warnings(walk: WalkInfo, eval_rows: list[dict[str, Any]],
     elif v["quality"] == "ambiguous":
         out.append(("warning", "quality: ambiguous" + (f" ({why})" if why else "")))
     if v["heading_source"] == "none":
-        out.append(("note", "no absolute heading source: the start heading is inferred"))
+        out.append(("note", "no absolute heading: the filters searched every start heading"
+                    + (f" ({v['heading_reason']})" if v.get("heading_reason") else "")))
     # accuracy against truth, where there is truth
     for e in eval_rows:
         if e["method"] != "pf2":

@@ -83,24 +83,27 @@ class BuildingInfo:
 def walk_notes(walk: WalkInfo) -> dict[str, Any]:
     """The walk's heading source and quality verdict, from the stage manifests' notes.
 
-    ``steps`` notes: heading_source ("given", "rotvec", "compass", "none"),
-    heading_start_deg, heading_sigma_deg, heading_usable_share; ``pf2`` notes: quality
-    ("ok", "ambiguous", "lost") and quality_reasons (list of str). Keys the manifests do
-    not carry are None (the report prints them as a dash).
+    `pfsurvey.evaluate.walk_info`: ``steps`` notes heading_source ("given", "rotvec",
+    "compass", "none"), heading_start_deg, heading_sigma_deg, heading_usable_share; the
+    ``quality`` stage's notes quality ("ok", "ambiguous", "lost") and quality_reasons. Also
+    heading_reason (steps), and the verdict from ``pf2`` notes where an older pipeline put
+    it there. Keys the manifests do not carry are None (the report prints a dash);
+    quality_reasons is always a list.
     """
-    steps = walk.manifest("steps")
+    from pfsurvey.evaluate import walk_info
+
+    v = dict(walk_info(walk.stages))
     pf2 = walk.manifest("pf2")
-    sn = steps.notes if steps else {}
-    pn = pf2.notes if pf2 else {}
-    reasons = pn.get("quality_reasons")
+    if v.get("quality") is None and pf2 is not None:
+        v["quality"] = pf2.notes.get("quality")
+        v["quality_reasons"] = pf2.notes.get("quality_reasons")
+    reasons = v.get("quality_reasons")
     if isinstance(reasons, str):
         reasons = [reasons]
-    return {"heading_source": sn.get("heading_source"),
-            "heading_start_deg": sn.get("heading_start_deg"),
-            "heading_sigma_deg": sn.get("heading_sigma_deg"),
-            "heading_usable_share": sn.get("heading_usable_share"),
-            "quality": pn.get("quality"),
-            "quality_reasons": list(reasons) if reasons else []}
+    v["quality_reasons"] = list(reasons) if reasons else []
+    steps = walk.manifest("steps")
+    v["heading_reason"] = steps.notes.get("heading_reason") if steps else None
+    return v
 
 
 def _published_key(path: Path) -> str | None:

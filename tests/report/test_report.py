@@ -89,10 +89,10 @@ def _manifest(stage, notes):
                     elapsed_s=0.1, notes=notes, identity={})
 
 
-def _walk(n_closures, recoveries=0, steps_notes=None, pf2_notes=None):
+def _walk(n_closures, recoveries=0, steps_notes=None, quality_notes=None):
     w = WalkInfo("b", "F1", "w")
     for s, notes in (("steps", steps_notes or {}), ("closures", {"candidates_valid": n_closures}),
-                     ("pf2", dict({"recoveries": recoveries}, **(pf2_notes or {}))),
+                     ("pf2", {"recoveries": recoveries}), ("quality", quality_notes or {}),
                      ("survey_points", {"readings_in": 100, "readings_out": 40,
                                         "readings_stale": 60})):
         w.stages[s] = {"stage": s, "status": "cached", "manifest": _manifest(s, notes),
@@ -122,7 +122,7 @@ def test_quality_and_heading_notes_when_present_and_absent():
     assert v["quality"] is None and v["heading_source"] is None and v["quality_reasons"] == []
     w = _walk(1, steps_notes={"heading_source": "compass", "heading_start_deg": 12.5,
                               "heading_sigma_deg": 8.0, "heading_usable_share": 0.7},
-              pf2_notes={"quality": "lost", "quality_reasons": ["particles spread over 40 m"]})
+              quality_notes={"quality": "lost", "quality_reasons": ["particles spread over 40 m"]})
     v = walk_notes(w)
     assert v["heading_source"] == "compass" and v["quality"] == "lost"
     assert v["quality_reasons"] == ["particles spread over 40 m"]
