@@ -13,6 +13,7 @@ import pytest
 import shapely
 from shapely.geometry import LineString
 
+from pfsurvey.config import load_config
 from pfsurvey.floorplan.geojson import read_floorplan
 from pfsurvey.pipeline.graph import run_pipeline
 from pfsurvey.pipeline.store import Manifest
@@ -22,14 +23,17 @@ from pfsurvey.report.checks import CLOSURE_WARN_STEPS
 from pfsurvey.report.collect import WalkInfo
 from pfsurvey.sim.build import simulate_building
 
+CFG = load_config(sets=["pf2.n_min=2000", "pf2.n_max=4000"])
+
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     root = tmp_path_factory.mktemp("rep")
     bdir, art = root / "B", root / "A"
-    simulate_building(bdir, 5, floors=1, walks_per_floor=3, duration_s=80.0, rate_hz=100,
+    simulate_building(bdir, 5, floors=1, walks_per_floor=3, duration_s=70.0, rate_hz=100,
                       layout="office")
-    res = run_pipeline([bdir], art, scheduler="sync")
+    # fewer PF2 particles than the paper's: the report, not the filter, is under test
+    res = run_pipeline([bdir], art, scheduler="sync", config=CFG)
     assert res.ok, [r["error"] for r in res.failed]
     lines = []
     pages = write_report(art, progress=lines.append, workers=2)
@@ -156,10 +160,10 @@ def test_pages_are_self_contained(report):
 def test_report_header_tells_how_artefacts_were_made(report):
     idx = (report["art"] / "report" / "index.html").read_text()
     assert "How these artefacts were made" in idx and "Stage time when built" in idx
-    assert "the defaults" in idx
+    assert "the defaults except" in idx and "pf2.n_min=2000" in idx  # the config that made them
     # a second, all-cached invocation does not change what the header says was built
     before = (report["art"] / "report" / "summary.json").read_text()
-    run_pipeline([report["bdir"]], report["art"], scheduler="sync")
+    run_pipeline([report["bdir"]], report["art"], scheduler="sync", config=CFG)
     lines = []
     write_report(report["art"], workers=1, progress=lines.append)
     idx2 = (report["art"] / "report" / "index.html").read_text()
@@ -240,7 +244,7 @@ def test_buildings_outside_the_last_invocation_come_from_the_cache(report, tmp_p
     bid = report["summary"]["buildings"][0]["id"]
     run["tasks"] = [t for t in run["tasks"] if t.get("building") != bid]  # another building ran last
     (art / "run.json").write_text(json.dumps(run))
-    write_report(art, workers=1)
+    write_report(art, workers=2)
     summary = json.loads((art / "report" / "summary.json").read_text())
     (b,) = summary["buildings"]
     assert b["id"] == bid and b["source"] == "cache"
