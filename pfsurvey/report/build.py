@@ -409,8 +409,11 @@ def _bc(depth: int, *links: tuple[str, str]) -> str:
 
 
 def _walk_rows(f: FloorInfo, ev_walks: list[dict], methods: list[str], link_prefix: str):
+    # the verdict and its reasons come first: the columns a surveyor reads before the rest
     headers = [("#", "walk number, as on the floor overview"), ("walk", "walk id"),
-               ("steps", "detected steps")]
+               ("verdict", "worst warning tier"), ("warnings", "tiered: error, warning, note"),
+               ("quality", "the walk's quality verdict (quality stage); reasons on hover"),
+               ("heading", "heading source (steps manifest)"), ("steps", "detected steps")]
     for m in methods:
         headers += [(f"{m} p50 (m)", f"{m}: median position error against truth"),
                     (f"{m} p90 (m)", f"{m}: 90th percentile position error against truth")]
@@ -419,10 +422,7 @@ def _walk_rows(f: FloorInfo, ev_walks: list[dict], methods: list[str], link_pref
                 ("closures", "validated loop-closure segment pairs"),
                 ("closures true", "PF2 closure steps within 1.5 m in truth (dense truth only)"),
                 ("closures false", "PF2 closure steps farther than 1.5 m in truth"),
-                ("quality", "the walk's quality verdict (quality stage); reasons on hover"),
-                ("heading", "heading source (steps manifest)"),
-                ("stage time (s)", "sum of the walk's stage times when they were built"),
-                ("verdict", "worst warning tier"), ("warnings", "tiered: error, warning, note")]
+                ("stage time (s)", "sum of the walk's stage times when they were built")]
     rows, info = [], {}
     by = {}
     for e in ev_walks:
@@ -441,22 +441,22 @@ def _walk_rows(f: FloorInfo, ev_walks: list[dict], methods: list[str], link_pref
         ncl = cm.notes.get("candidates_valid") if cm else None
         pf2 = em.get("pf2", {})
         ra = pf2.get("room_accuracy_door_tol")
-        cells = [cell(i, 0), cell(w.walk, cls="wid", raw_html=f'<a href="{esc(link_prefix)}walk-{esc(w.walk)}.html">'
-                                                 f"{esc(w.walk)}</a>"),
-                 cell(n_steps, 0)]
+        cells = [cell(i, 0),
+                 cell(w.walk, cls="wid", raw_html=f'<a href="{esc(link_prefix)}walk-{esc(w.walk)}'
+                                                  f'.html">{esc(w.walk)}</a>'),
+                 cell({"error": 0, "warning": 1, "note": 2, "ok": 3}[tier],
+                      raw_html=f'<span class="tier {tier}">{tier}</span>'),
+                 f'<td class="warns">{warnings_html(warns)}</td>',
+                 cell(v["quality"], title="; ".join(v["quality_reasons"]) or None),
+                 cell(v["heading_source"]), cell(n_steps, 0)]
         for m in methods:
             e = em.get(m, {})
             cells += [cell(e.get("error_p50_m")), cell(e.get("error_p90_m"))]
         cells += [cell(ra, 3, title="truth has no rooms" if ra is None else None),
                   cell(ncl, 0), cell(pf2.get("closures_true"), 0),
                   cell(pf2.get("closures_false"), 0),
-                  cell(v["quality"], title="; ".join(v["quality_reasons"]) or None),
-                  cell(v["heading_source"]),
                   cell(round(sum(times.values()), 2) if times else None, 1,
-                       title=", ".join(f"{s} {t:.2f} s" for s, t in times.items())),
-                  cell({"error": 0, "warning": 1, "note": 2, "ok": 3}[tier],
-                       raw_html=f'<span class="tier {tier}">{tier}</span>'),
-                  f'<td class="warns">{warnings_html(warns)}</td>']
+                       title=", ".join(f"{s} {t:.2f} s" for s, t in times.items()))]
         rows.append((tier, "".join(cells)))
         info[w.walk] = {"number": i, "tier": tier, "warnings": warns, "verdict": v,
                         "n_steps": n_steps, "times": times, "eval": em}

@@ -20,7 +20,7 @@ th{background:#f2f2f2;position:sticky;top:0} table.sortable th{cursor:pointer;us
 table.sortable th[data-dir=asc]::after{content:' \\25B2'} table.sortable th[data-dir=desc]::after{content:' \\25BC'}
 td.num{text-align:right;font-variant-numeric:tabular-nums}
 .scroll{overflow-x:auto} td.wid{font-family:ui-monospace,monospace;font-size:11px;white-space:nowrap}
-td.warns{min-width:26em;max-width:40em} table#walks th{font-size:11.5px}
+td.warns{min-width:22em;max-width:34em} table#walks th{font-size:11.5px}
 tr.error td{background:#fde2e2} tr.warning td{background:#fff1dc} tr.note td{background:#fbfbe6}
 tr.ok td{background:#eaf6ea}
 .tier{display:inline-block;padding:0 5px;border-radius:3px;font-size:11px;font-weight:600}

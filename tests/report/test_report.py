@@ -191,16 +191,20 @@ def test_real_browser_loads_pages_and_sorts_the_walk_table(report):
             assert not bad, f"{page}: images not loaded: {bad}"
             assert br.console_errors() == [], page
         br.open(fdir / "index.html")
-        col = "Array.from(document.querySelectorAll('#walks tbody tr')).map(r => r.cells[0].textContent)"
+        heads = br.eval("Array.from(document.querySelectorAll('#walks thead th')).map(h => h.textContent)")
+        num, steps_i = heads.index("#") + 1, heads.index("steps") + 1
+        col = ("Array.from(document.querySelectorAll('#walks tbody tr')).map(r => "
+               f"r.cells[{num - 1}].textContent)")
         assert br.eval(col) == ["1", "2", "3"]
-        br.click("#walks thead th:nth-child(1)")  # ascending
+        br.click(f"#walks thead th:nth-child({num})")  # ascending
         assert br.eval(col) == ["1", "2", "3"]
-        br.click("#walks thead th:nth-child(1)")  # descending
+        br.click(f"#walks thead th:nth-child({num})")  # descending
         assert br.eval(col) == ["3", "2", "1"]
-        steps = "Array.from(document.querySelectorAll('#walks tbody tr')).map(r => Number(r.cells[2].textContent))"
-        br.click("#walks thead th:nth-child(3)")
+        steps = ("Array.from(document.querySelectorAll('#walks tbody tr')).map(r => "
+                 f"Number(r.cells[{steps_i - 1}].textContent))")
+        br.click(f"#walks thead th:nth-child({steps_i})")
         got = br.eval(steps)
-        assert got == sorted(got)
+        assert got == sorted(got) and len(set(got)) > 1
         assert br.console_errors() == []
 
 
