@@ -156,15 +156,23 @@ FIGURES_VERSION = "1"
 FIGURE_INDEX = "figures.json"
 
 
+def _figures_code() -> bytes:
+    """The drawing code's bytes: a changed figure module redraws every figure."""
+    from pfsurvey.report import figures
+
+    return Path(figures.__file__).read_bytes()
+
+
 def _job_key(job: dict[str, Any]) -> str:
-    """What a figure depends on: the job (paths, options, arrays) and, for every file it
-    names, the file's size and mtime (published files are replaced in place)."""
+    """What a figure depends on: the drawing code, the job (paths, options, arrays) and, for
+    every file it names, the file's size and mtime (published files are replaced in place)."""
     import hashlib
 
     import numpy as np
 
     h = hashlib.blake2b(digest_size=16)
     h.update(FIGURES_VERSION.encode())
+    h.update(_figures_code())
 
     def feed(v):
         if isinstance(v, dict):

@@ -204,6 +204,23 @@ def _bbox(arrays, margin_frac=0.08, min_margin_m=4.0, min_span_m=12.0):
     return cx - hw - m, cy - hh - m, cx + hw + m, cy + hh + m
 
 
+def _corner(box, arrays, w: float = 0.42, h: float = 0.36) -> str:
+    """The legend corner of ``box`` (x0, y0, x1, y1) holding the fewest points of
+    ``arrays`` ((n, 2) each): matplotlib's "best" at a fraction of its cost."""
+    xy = [a for a in arrays if a is not None and len(a)]
+    if not xy:
+        return "upper right"
+    xy = np.concatenate(xy)
+    x0, y0, x1, y1 = box
+    u = (xy[:, 0] - x0) / max(x1 - x0, 1e-9)
+    v = (xy[:, 1] - y0) / max(y1 - y0, 1e-9)
+    counts = {"upper right": ((u > 1 - w) & (v > 1 - h)).sum(),
+              "upper left": ((u < w) & (v > 1 - h)).sum(),
+              "lower right": ((u > 1 - w) & (v < h)).sum(),
+              "lower left": ((u < w) & (v < h)).sum()}
+    return min(counts, key=lambda k: (counts[k], k != "upper right"))
+
+
 def _xy(df: pd.DataFrame | None) -> np.ndarray | None:
     if df is None or not len(df):
         return None
@@ -298,13 +315,15 @@ def _walk(job: dict[str, Any]) -> dict[str, Any]:
     if start:
         a_traj.plot(*start, marker="^", color="#ffbf00", mec="k", ms=10, ls="none", zorder=7,
                     label="given start")
-    a_traj.legend(loc="best", fontsize=8, framealpha=0.85)
+    pts_a = [_xy(truth), _xy(steps), _xy(pf1), _xy(pf2)]
+    a_traj.legend(loc=_corner(bbox, pts_a), fontsize=8, framealpha=0.85)
     a_traj.set_title("Trajectories (PDR drawn as is; it may leave the view)")
 
     # (b) baselines and ablations
     _draw_plan(a_base, job, bbox, image=False)
     draw_truth(a_base, lw=1.2)
     n_base = 0
+    base_xy = []
     for key in ("baselines", "ablations"):
         df = _read(t.get(key))
         if df is None or not len(df):
@@ -312,6 +331,7 @@ def _walk(job: dict[str, Any]) -> dict[str, Any]:
         for meth, g in df.groupby("method", sort=True):
             a_base.plot(g["x_m"], g["y_m"], color=_color(colors, str(meth)), lw=1.1,
                         label=str(meth), zorder=3)
+            base_xy.append(_xy(g))
             n_base += 1
     if pf2 is not None:
         a_base.plot(pf2["x_m"], pf2["y_m"], color=colors["pf2"], lw=1.0, alpha=0.7,
@@ -320,7 +340,7 @@ def _walk(job: dict[str, Any]) -> dict[str, Any]:
         a_base.text(0.5, 0.5, "no baselines or ablations were run\n(pf1.baselines, pf2.ablations)",
                     transform=a_base.transAxes, ha="center", va="center", fontsize=10,
                     bbox=dict(fc="white", ec="0.6"))
-    a_base.legend(loc="upper right", fontsize=8, framealpha=0.85)
+    a_base.legend(loc=_corner(bbox, pts_a + base_xy), fontsize=8, framealpha=0.85)
     a_base.set_title(f"Baselines and ablations ({n_base})")
 
     # (c) loop closures on PF1
@@ -349,7 +369,7 @@ def _walk(job: dict[str, Any]) -> dict[str, Any]:
     handles = [Line2D([], [], color=colors["pf1"], alpha=0.6, label="PF1 trajectory"),
                Line2D([], [], color="#ff7f0e", label=f"step pairs rejected by validation ({n_bad})"),
                Line2D([], [], color="#d62728", lw=1.5, label=f"validated loop closures ({n_ok})")]
-    a_clo.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.85)
+    a_clo.legend(handles=handles, loc=_corner(bbox, [_xy(pf1)]), fontsize=8, framealpha=0.85)
     if nc == 0:
         a_clo.text(0.5, 0.06, "no closure candidates on this walk", transform=a_clo.transAxes,
                    ha="center", fontsize=9, bbox=dict(fc="white", ec="0.6"))
@@ -375,11 +395,11 @@ def _walk(job: dict[str, Any]) -> dict[str, Any]:
         legend_steps = []
         for k, s in enumerate(steps_c):
             c = cloud[cloud["step"] == s]
-            if len(c) > 3000:
-                c = c.iloc[rng.choice(len(c), 3000, replace=False)]
+            if len(c) > 1000:
+                c = c.iloc[rng.choice(len(c), 1000, replace=False)]
             col = cmap(k / max(1, len(steps_c) - 1))
             tm = float(c["t_ms"].iloc[0])
-            a_cloud.scatter(c["x_m"], c["y_m"], s=2, color=col, alpha=0.35, lw=0, zorder=3,
+            a_cloud.scatter(c["x_m"], c["y_m"], s=3, color=col, alpha=0.5, lw=0, zorder=3,
                             rasterized=True)
             legend_steps.append((col, f"step {s} (t = {(tm - t0) / 1000:.0f} s, "
                                       f"{int((cloud['step'] == s).sum())} particles)"))
@@ -394,9 +414,10 @@ def _walk(job: dict[str, Any]) -> dict[str, Any]:
         if truth is not None and len(truth) > 1:
             handles.append(Line2D([], [], marker="*", ls="none", color="w", mec="k", ms=11,
                                   label="truth at that step"))
-        a_cloud.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.85)
+        a_cloud.legend(handles=handles, loc=_corner(cbox, [_xy(main), _xy(cloud)]), fontsize=8,
+                       framealpha=0.85)
         a_cloud.set_title(f"{cloud_src.upper()} particle cloud at {len(steps_c)} steps "
-                          f"(up to 3000 particles shown per step)")
+                          f"(up to 1000 particles shown per step)")
     else:
         a_cloud.text(0.5, 0.5, "no particle cloud stored", transform=a_cloud.transAxes,
                      ha="center", va="center")
