@@ -39,11 +39,15 @@ class WalkInfo:
 
     def table(self, stage: str, table: str | None = None) -> Path | None:
         """Path of a stage's table when the stage finished and the table exists."""
-        r = self.stages.get(stage)
-        if not r or r["status"] not in DONE or r.get("dir") is None:
-            return None
-        p = Path(r["dir"]) / f"{table or stage}.parquet"
-        return p if p.exists() else None
+        return _stage_table(self.stages, stage, table)
+
+
+def _stage_table(stages: dict[str, dict[str, Any]], stage: str, table: str | None) -> Path | None:
+    r = stages.get(stage)
+    if not r or r["status"] not in DONE or r.get("dir") is None:
+        return None
+    p = Path(r["dir"]) / f"{table or stage}.parquet"
+    return p if p.exists() else None
 
 
 @dataclass
@@ -56,11 +60,8 @@ class FloorInfo:
     walks: list[WalkInfo] = field(default_factory=list)
 
     def table(self, stage: str, table: str | None = None) -> Path | None:
-        r = self.stages.get(stage)
-        if not r or r["status"] not in DONE or r.get("dir") is None:
-            return None
-        p = Path(r["dir"]) / f"{table or stage}.parquet"
-        return p if p.exists() else None
+        """Path of a floor stage's table when the stage finished and the table exists."""
+        return _stage_table(self.stages, stage, table)
 
 
 @dataclass
