@@ -50,6 +50,7 @@ class StepsConfig:
     compass_max_field_dev: float = 0.15
     compass_min_usable_share: float = 0.2
     compass_max_spread_deg: float = 30.0
+    weinberg_k: float = 0.40
 
 
 @dataclass(frozen=True)
@@ -363,6 +364,7 @@ RULES: dict[tuple[str, str], Any] = {
     ("steps", "compass_sigma_floor_deg"): NONNEG, ("steps", "compass_max_field_dev"): POS,
     ("steps", "compass_min_usable_share"): FRAC,
     ("steps", "compass_max_spread_deg"): Num(0, 180, lo_open=True),
+    ("steps", "weinberg_k"): NONNEG,
     ("quality", "spread_ambiguous_m"): POS, ("quality", "spread_lost_m"): POS,
     ("quality", "spread_max_factor"): NONNEG, ("quality", "second_mode_ambiguous"): NONNEG,
     ("quality", "pf1_pf2_ambiguous_m"): POS, ("quality", "heading_ambiguous_deg"): Num(0, 180),

@@ -26,7 +26,8 @@ Output tables:
 
 Step length (ours, ``step_length``): ``"pf1"`` moves the particles by the walk's own stride,
 the mean step of PF1's trajectory (`walk_step_length`; walks of at least
-``step_length_min_steps`` steps, shorter ones keep the fixed length), instead of the fixed
+``step_length_min_steps`` steps; shorter ones take Weinberg's stride from the steps stage's
+``stride`` table when ``steps.weinberg_k > 0``, else the fixed length), instead of the fixed
 ``steps.step_length_m`` (``"fixed"``, the paper); the noise stays ``sigma_l_frac`` times it.
 
 Manifest notes: recoveries, closures (closure rows used), closure_steps and straight_steps
@@ -48,7 +49,7 @@ from pfsurvey.pipeline.registry import stage
 __all__ = ["pf2", "run_pf2", "PF2Result", "parse_ablations", "walk_step_length", "ABLATIONS",
            "STEP_LENGTHS", "STAGE_VERSION"]
 
-STAGE_VERSION = 4
+STAGE_VERSION = 5
 
 #: pf2.step_length choices (checked by `pfsurvey.config.load_config`)
 STEP_LENGTHS = CHOICES[("pf2", "step_length")]
@@ -204,7 +205,13 @@ def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
     fp = ctx.floorplan()
     length = ctx.config.steps.step_length_m
     if cfg.step_length == "pf1":
+        fixed = length
         length = walk_step_length(ctx.read("pf1"), length, cfg.step_length_min_steps)
+        if len(steps) < max(cfg.step_length_min_steps, 2) and ctx.path("steps", "stride").exists():
+            w = float(ctx.read("steps", "stride")["weinberg_m"].iloc[0])
+            if np.isfinite(w):  # a short walk: Weinberg's stride (steps.weinberg_k)
+                length = round(float(np.clip(w, 0.5 * fixed, 1.5 * fixed)), 6)
+                ctx.note("step_length_source", "weinberg")
     ctx.note("step_length_m", length)
     h0, h_sd, h_src = start_heading(ctx.read("steps", "heading"))
     ctx.note("heading_source", h_src)

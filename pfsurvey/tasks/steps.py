@@ -13,6 +13,9 @@ row per row of this table. When walk.toml gives no start heading and the compass
 (``steps.heading_source``, `pfsurvey.steps.compass`), the PDR starts from that heading, so
 the PDR track is in the floor frame.
 
+Output table ``stride`` (one row): weinberg_m, the walk's stride by Weinberg's model
+(`pfsurvey.steps.stride`, ``steps.weinberg_k``; NaN when off or too few steps).
+
 Output table ``heading`` (one row): source (given / rotvec / compass / none),
 start_heading_rad (floor frame; NaN for none), sigma_rad, drift_rads (fitted residual gyro
 drift), usable_share (share of steps agreeing with the compass), spread_rad, reason (why
@@ -34,7 +37,7 @@ from pfsurvey.steps.pdr import pdr_table
 
 __all__ = ["steps", "STAGE_VERSION", "steps_from_tables", "heading_table", "start_heading"]
 
-STAGE_VERSION = 4
+STAGE_VERSION = 5
 
 
 def steps_from_tables(acc: pd.DataFrame, gyr: pd.DataFrame, cfg: StepsConfig, x0: float = 0.0,
@@ -119,6 +122,12 @@ def steps(ctx: StageContext, cfg: StepsConfig) -> dict[str, pd.DataFrame]:
                        min_usable_share=cfg.compass_min_usable_share,
                        max_spread_deg=cfg.compass_max_spread_deg)
     table["compass_rad"] = per_row
+    from pfsurvey.steps.stride import weinberg_stride
+
+    stride = weinberg_stride(acc["t_ms"].to_numpy(np.int64),
+                             acc[["x", "y", "z"]].to_numpy(np.float64),
+                             table["t_event_ms"].to_numpy()[1:], cfg.weinberg_k, cfg.lowpass_hz)
+    ctx.note("weinberg_stride_m", None if not np.isfinite(stride) else round(stride, 4))
     head = heading_table(est, meta.start_heading_rad)
     src = str(head["source"].iloc[0])
     if src not in ("given", "none"):  # dead-reckon in the floor frame
@@ -137,4 +146,4 @@ def steps(ctx: StageContext, cfg: StepsConfig) -> dict[str, pd.DataFrame]:
         ctx.note("heading_reason", est.reason)
         if north is None:
             ctx.note("compass", "not used: the floor has no north_deg in building.toml")
-    return {"steps": table, "heading": head}
+    return {"steps": table, "heading": head, "stride": pd.DataFrame([{"weinberg_m": stride}])}

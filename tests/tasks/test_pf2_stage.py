@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from pfsurvey.config import load_config
 from pfsurvey.io.building import read_table
@@ -51,7 +52,11 @@ def test_pf2_stage_tables_and_publish(tiny_building, tmp_path):
     notes = _notes(art, rec)
     assert notes["recoveries"] == 0
     assert notes["straight_steps"] >= 20  # a straight walk: most steps are straight
-    assert notes["step_length_m"] == 0.75  # under step_length_min_steps: the fixed length
+    # under step_length_min_steps: Weinberg's stride from the steps stage (clipped to
+    # 0.5-1.5 x the fixed 0.75 m)
+    w = float(_table(art, _rec(res, "steps", "w1"), "stride")["weinberg_m"].iloc[0])
+    assert notes["step_length_source"] == "weinberg"
+    assert notes["step_length_m"] == pytest.approx(min(max(w, 0.375), 1.125), abs=1e-6)
     assert "warnings" not in notes
     traj = read_table(published_path(art, "trajectories", "tiny", "F1", "w1"))
     assert list(traj.columns) == ["t_ms", "x_m", "y_m", "heading_rad"]
