@@ -94,6 +94,7 @@ def steps(ctx: StageContext, cfg: StepsConfig) -> dict[str, pd.DataFrame]:
     when walk.toml gives none)."""
     from pfsurvey.steps.compass import walk_heading
     from pfsurvey.steps.pdr import pdr_track
+    from pfsurvey.steps.stride import weinberg_stride
 
     acc = ctx.read("ingest", "accel")
     gyr = ctx.read("ingest", "gyro")
@@ -112,21 +113,17 @@ def steps(ctx: StageContext, cfg: StepsConfig) -> dict[str, pd.DataFrame]:
         return df["t_ms"].to_numpy(np.int64), df[["x", "y", "z"]].to_numpy(np.float64)
 
     north = ctx.building.north_of(ctx.floor)
-    est, per_row = walk_heading(table["t_event_ms"].to_numpy(), table["dtheta_rad"].to_numpy(), north,
-                       accel=(acc["t_ms"].to_numpy(np.int64),
-                              acc[["x", "y", "z"]].to_numpy(np.float64)),
-                       mag=sensor("mag"), rotvec=sensor("rotvec"), prefer=cfg.heading_source,
-                       gravity_tau_s=cfg.gravity_tau_s,
-                       sigma_floor_deg=cfg.compass_sigma_floor_deg,
-                       max_field_dev=cfg.compass_max_field_dev,
-                       min_usable_share=cfg.compass_min_usable_share,
-                       max_spread_deg=cfg.compass_max_spread_deg)
+    accel = (acc["t_ms"].to_numpy(np.int64), acc[["x", "y", "z"]].to_numpy(np.float64))
+    t_events = table["t_event_ms"].to_numpy()
+    est, per_row = walk_heading(t_events, table["dtheta_rad"].to_numpy(), north, accel=accel,
+                                mag=sensor("mag"), rotvec=sensor("rotvec"),
+                                prefer=cfg.heading_source, gravity_tau_s=cfg.gravity_tau_s,
+                                sigma_floor_deg=cfg.compass_sigma_floor_deg,
+                                max_field_dev=cfg.compass_max_field_dev,
+                                min_usable_share=cfg.compass_min_usable_share,
+                                max_spread_deg=cfg.compass_max_spread_deg)
     table["compass_rad"] = per_row
-    from pfsurvey.steps.stride import weinberg_stride
-
-    stride = weinberg_stride(acc["t_ms"].to_numpy(np.int64),
-                             acc[["x", "y", "z"]].to_numpy(np.float64),
-                             table["t_event_ms"].to_numpy()[1:], cfg.weinberg_k, cfg.lowpass_hz)
+    stride = weinberg_stride(*accel, t_events[1:], cfg.weinberg_k, cfg.lowpass_hz)
     ctx.note("weinberg_stride_m", None if not np.isfinite(stride) else round(stride, 4))
     head = heading_table(est, meta.start_heading_rad)
     src = str(head["source"].iloc[0])
