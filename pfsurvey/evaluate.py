@@ -157,12 +157,12 @@ def walk_info(stages: dict[str, dict]) -> dict[str, Any]:
         rec = stages.get(stage)
         return rec["manifest"].notes if rec is not None and rec.get("manifest") else {}
 
-    st, p2 = notes("steps"), notes("quality")
+    st, q = notes("steps"), notes("quality")
     return {"heading_source": st.get("heading_source"),
             "heading_start_deg": st.get("heading_start_deg"),
             "heading_sigma_deg": st.get("heading_sigma_deg"),
             "heading_usable_share": st.get("heading_usable_share"),
-            "quality": p2.get("quality"), "quality_reasons": p2.get("quality_reasons")}
+            "quality": q.get("quality"), "quality_reasons": q.get("quality_reasons")}
 
 
 def evaluate(art: str | Path, keep_errors: bool = False) -> dict[str, list[dict[str, Any]]]:

@@ -25,6 +25,8 @@ import math
 import numpy as np
 import pandas as pd
 
+from pfsurvey.steps.compass import wrap
+
 __all__ = ["QUALITIES", "quality_signals", "verdict", "cloud_spread", "second_mode"]
 
 #: verdicts, best first
@@ -77,7 +79,7 @@ def _heading_dev(track: pd.DataFrame, compass: np.ndarray | None, min_move_m: fl
     ok = np.isfinite(c) & (np.hypot(dx, dy) > min_move_m)
     if ok.sum() < 5:
         return float("nan")
-    e = (np.arctan2(dy[ok], dx[ok]) - c[ok] + np.pi) % (2 * np.pi) - np.pi
+    e = wrap(np.arctan2(dy[ok], dx[ok]) - c[ok])
     return float(np.degrees(np.median(np.abs(e))))
 
 

@@ -38,7 +38,6 @@ class CompassHook:
         self.compass = np.asarray(compass, np.float64)
         self.inv2s2 = 0.5 / sigma_rad ** 2
         self.eps = float(outlier_weight)
-        self.n_compass_steps = int(np.isfinite(self.compass[1:]).sum())
 
     def bind_history(self, hist) -> None:
         pass

@@ -190,7 +190,7 @@ def step_headings(t_ms: np.ndarray, heading: np.ndarray, rows_t_ms: np.ndarray,
     h = np.asarray(heading, np.float64)
     ok = np.isfinite(h) if ok is None else (np.asarray(ok, bool) & np.isfinite(h))
     bins = np.clip(np.searchsorted(rows, np.asarray(t_ms, np.float64), side="left"), 0, k - 1)
-    mean, n, _ = _step_means(bins, k, ok, h)
+    mean, n = _step_means(bins, k, ok, h)
     return np.where(n > 0, wrap(mean), np.nan)
 
 
@@ -199,7 +199,7 @@ def _step_means(bins: np.ndarray, k: int, ok: np.ndarray, d: np.ndarray):
     c = np.bincount(bins[ok], np.cos(d[ok]), minlength=k)
     s = np.bincount(bins[ok], np.sin(d[ok]), minlength=k)
     n = np.bincount(bins[ok], minlength=k).astype(np.float64)
-    return np.arctan2(s, c), n, np.hypot(c, s) / np.maximum(n, 1.0)
+    return np.arctan2(s, c), n
 
 
 def estimate_heading(t_ms: np.ndarray, offsets: np.ndarray, rows_t_ms: np.ndarray, *,
@@ -255,7 +255,7 @@ def estimate_heading(t_ms: np.ndarray, offsets: np.ndarray, rows_t_ms: np.ndarra
         return HeadingEstimate.none("no compass samples")
     ok = field_ok(d, magnitude, dip, max_field_dev, max_dip_dev_deg)
     bins = np.clip(np.searchsorted(rows, t, side="left"), 0, k - 1)
-    mean, n, _ = _step_means(bins, k, ok, d)
+    mean, n = _step_means(bins, k, ok, d)
     has = n > 0
     if has.sum() < 3:
         return HeadingEstimate.none("fewer than 3 steps with a usable compass reading")
