@@ -7,7 +7,6 @@ task failed, 2 for bad usage, configuration or input.
 
 from __future__ import annotations
 
-import json
 import logging
 import sys
 import time
@@ -16,6 +15,7 @@ from typing import List, Optional
 
 import typer
 
+from pfsurvey.cli_artefacts import register_artefact_commands
 from pfsurvey.config import ConfigError, load_config
 from pfsurvey.errors import PFSurveyError
 from pfsurvey.pipeline.registry import load_all_stages
@@ -120,40 +120,57 @@ def _stage_command(name: str, doc: str, has_smoother: bool):
     return cmd
 
 
+def _first_line(st) -> str:
+    doc = (st.fn.__doc__ or sys.modules[st.fn.__module__].__doc__ or st.name).strip()
+    return doc.splitlines()[0].split(": ", 1)[-1]
+
+
+def _source_command(name: str, variants: dict[str, str], docs: dict[str, str]):
+    """One command for the stages that declare ``extra={"command": (name, source)}``:
+    ``--source`` picks one of them, or ``both`` (every one)."""
+    first = next(iter(variants))
+    choices = " | ".join(list(variants) + ["both"])
+
+    def cmd(bdirs: List[Path] = typer.Argument(..., help="Building directories."),
+            out: Path = OutOpt,
+            source: str = typer.Option(first, "--source", help=f"{choices}: " + "; ".join(
+                f"{k}: {d.rstrip('.')}" for k, d in docs.items()) + "."),
+            scheduler: Optional[str] = typer.Option("sync", "--scheduler"),
+            workers: Optional[int] = WorkersOpt, address: Optional[str] = AddressOpt,
+            config: Optional[List[Path]] = ConfigOpt, sets: Optional[List[str]] = SetOpt,
+            quiet: bool = QuietOpt):
+        stages = list(variants.values()) if source == "both" else (
+            [variants[source]] if source in variants else None)
+        if stages is None:
+            _fail(ValueError(f"--source must be {', '.join(variants)} or both, not {source!r}"))
+        _run(bdirs, out, _config(config, sets), scheduler, workers, address, stages, None, quiet)
+
+    cmd.__doc__ = f"{docs[first].rstrip('.')} (and whatever it needs upstream); see --source."
+    return cmd
+
+
 def _register_stage_commands() -> None:
     import dataclasses
 
     from pfsurvey.config import Config
 
+    groups: dict[str, dict[str, str]] = {}
+    docs: dict[str, dict[str, str]] = {}
     for name, st in load_all_stages().items():
-        if name in ("gpmap", "gpmap_ref"):
-            continue  # one command with --source, below
-        doc = (st.fn.__doc__ or sys.modules[st.fn.__module__].__doc__ or name).strip()
-        doc = doc.splitlines()[0].split(": ", 1)[-1]
+        doc = _first_line(st)
+        if st.extra.get("command"):  # one command with --source
+            cmd_name, source = st.extra["command"]
+            groups.setdefault(cmd_name, {})[source] = name
+            docs.setdefault(cmd_name, {})[source] = doc
+            continue
         has_smoother = bool(st.config) and "smoother" in {
             f.name for f in dataclasses.fields(type(Config().section(st.config)))}
         app.command(name.replace("_", "-"))(_stage_command(name, doc, has_smoother))
+    for cmd_name, variants in groups.items():
+        app.command(cmd_name.replace("_", "-"))(_source_command(cmd_name, variants, docs[cmd_name]))
 
 
 _register_stage_commands()
-
-
-@app.command("gpmap")
-def gpmap_cmd(bdirs: List[Path] = typer.Argument(..., help="Building directories."),
-              out: Path = OutOpt,
-              source: str = typer.Option("survey", "--source",
-                                         help="survey: maps from the PFSurvey trajectories; "
-                                              "reference: from the manual survey or truth."),
-              scheduler: Optional[str] = typer.Option("sync", "--scheduler"),
-              workers: Optional[int] = WorkersOpt, address: Optional[str] = AddressOpt,
-              config: Optional[List[Path]] = ConfigOpt, sets: Optional[List[str]] = SetOpt,
-              quiet: bool = QuietOpt):
-    """GP signal maps per floor (and whatever they need upstream)."""
-    stages = {"survey": ["gpmap"], "reference": ["gpmap_ref"], "both": ["gpmap", "gpmap_ref"]}
-    if source not in stages:
-        _fail(ValueError(f"--source must be survey, reference or both, not {source!r}"))
-    _run(bdirs, out, _config(config, sets), scheduler, workers, address, stages[source], None,
-         quiet)
 
 
 @app.command("locate")
@@ -267,96 +284,6 @@ def simulate_cmd(bdir: Path = typer.Argument(..., help="Building directory to wr
                f"walks in {time.perf_counter() - t0:.1f}s -> {bdir}", err=True)
 
 
-@app.command("status")
-def status_cmd(out: Path = typer.Argument(..., help="Artefact root."),
-               as_json: bool = typer.Option(False, "--json")):
-    """What is cached, skipped, failed or missing for the last run's buildings and config."""
-    from pfsurvey.pipeline.graph import artefact_status
-
-    path = out / "run.json"
-    if not path.exists():
-        _fail(FileNotFoundError(f"{path}: no run.json (has `pfsurvey run` been run here?)"))
-    try:
-        doc = json.loads(path.read_text())
-        recs = artefact_status(out)
-    except (PFSurveyError, ConfigError) as exc:
-        _fail(exc)
-    except (OSError, ValueError, KeyError, TypeError) as exc:  # a damaged run.json
-        _fail(ValueError(f"{path}: unreadable run record ({type(exc).__name__}: {exc})"))
-    per: dict[str, dict[str, int]] = {}
-    for t in recs:
-        per.setdefault(t["stage"], {}).setdefault(t["state"], 0)
-        per[t["stage"]][t["state"]] += 1
-    if as_json:
-        typer.echo(json.dumps({"stages": per, "tasks": recs}, indent=1))
-        return
-    typer.echo(f"last run finished {doc.get('finished')} ({doc.get('elapsed_s')} s, "
-               f"{doc.get('scheduler')}); now:")
-    for st, c in per.items():
-        typer.echo(f"  {st:<14} " + "  ".join(f"{k} {v}" for k, v in sorted(c.items())))
-    for t in recs:
-        if t["state"] == "failed" and not t.get("upstream_failed"):
-            where = "/".join(x for x in (t["building"], t.get("floor"), t.get("walk")) if x)
-            typer.echo(f"  FAILED {t['stage']} {where}: {t['error']}")
-    verdicts = [t for t in recs if t.get("quality")]
-    if verdicts:
-        count = {q: sum(t["quality"] == q for t in verdicts) for q in ("ok", "ambiguous", "lost")}
-        heads: dict[str, int] = {}
-        for t in recs:
-            if t.get("heading_source"):
-                heads[t["heading_source"]] = heads.get(t["heading_source"], 0) + 1
-        typer.echo("walk quality: " + ", ".join(f"{k} {v}" for k, v in count.items())
-                   + "; heading source: " + ", ".join(f"{k} {v}" for k, v in sorted(heads.items())))
-        for t in verdicts:
-            if t["quality"] == "lost":
-                typer.echo(f"  LOST {t['building']}/{t['floor']}/{t['walk']}: "
-                           + "; ".join(t.get("quality_reasons") or []))
-
-
-@app.command("evaluate")
-def evaluate_cmd(out: Path = typer.Argument(..., help="Artefact root."),
-                 as_json: bool = typer.Option(False, "--json", help="Print JSON.")):
-    """Error percentiles, room accuracy and loop closures of every method against truth."""
-    from pfsurvey.evaluate import evaluate
-
-    if not (out / "run.json").exists():
-        _fail(FileNotFoundError(f"{out / 'run.json'}: no run.json (run `pfsurvey run` first)"))
-    res = evaluate(out)
-    if as_json:
-        typer.echo(json.dumps(res, indent=1, default=str))
-        return
-    typer.echo(f"{'walk':<28} {'method':<12} {'truth':<9} {'n':>5} {'p50 m':>7} {'p90 m':>7} "
-               f"{'room':>6} {'±1.5s':>6} {'heading':<8} {'quality':<9}")
-    for e in res["walks"]:
-        room = "-" if e["room_accuracy"] is None else f"{e['room_accuracy']:.3f}"
-        tol = e.get("room_accuracy_door_tol")
-        tol = "-" if tol is None else f"{tol:.3f}"
-        p50 = "-" if e["error_p50_m"] is None else f"{e['error_p50_m']:.2f}"
-        p90 = "-" if e["error_p90_m"] is None else f"{e['error_p90_m']:.2f}"
-        typer.echo(f"{e['walk'][:28]:<28} {e['method']:<12} {e['truth']:<9} {e['n']:>5} "
-                   f"{p50:>7} {p90:>7} {room:>6} {tol:>6} {e.get('heading_source') or '-':<8} "
-                   f"{e.get('quality') or '-':<9}")
-    for fl in res["floors"]:
-        typer.echo(json.dumps(fl, default=str))
-
-
-@app.command("report")
-def report_cmd(out: Path = typer.Argument(..., help="Artefact root."),
-               workers: Optional[int] = typer.Option(None, "--workers",
-                                                     help="Figure processes (default 2)."),
-               redraw: bool = typer.Option(False, "--redraw",
-                                           help="Draw every figure (default: reuse unchanged ones)."),
-               quiet: bool = QuietOpt):
-    """Write the HTML report (index, floor and walk pages, PNG figures) under ART/report/."""
-    from pfsurvey.report import write_report
-
-    if not (out / "run.json").exists():
-        _fail(FileNotFoundError(f"{out / 'run.json'}: no run.json (run `pfsurvey run` first)"))
-    pages = write_report(out, workers=workers, reuse=not redraw,
-                         progress=None if quiet else (lambda s: typer.echo(s, err=True)))
-    typer.echo(str(pages[0]))
-
-
 @app.command("nightly")
 def nightly_cmd(manifest: Path = typer.Argument(..., help="Nightly manifest (TOML)."),
                 config: Optional[List[Path]] = ConfigOpt, sets: Optional[List[str]] = SetOpt,
@@ -401,6 +328,9 @@ def demo_cmd(workdir: Path = typer.Option(Path("pfsurvey-demo"), "--dir",
     _run([bdir], art, cfg, scheduler, workers, None, None, None, False)
     typer.echo(f"demo done: trajectories under {art / 'trajectories'}, run log {art / 'run.json'}",
                err=True)
+
+
+register_artefact_commands(app)
 
 
 def main() -> None:  # pragma: no cover - console entry

@@ -6,8 +6,13 @@ Truth comes from the ingest artefact's ``truth`` table and the walk's ``truth_ki
 * ``waypoints`` (ILC20 surveyor clicks): each method's trajectory is interpolated in time at
   each waypoint's time (waypoints outside the trajectory's time span are not scored).
 
-Methods: ``pdr`` (the steps table), every trajectory stage (``pf1``, ``pf2``), and any
-table with a ``method`` column holding several (the conventional baselines). Room accuracy
+Methods: what the stages declare with ``@stage(scores=...)``
+(`pfsurvey.pipeline.registry.Score`): each filter's own table (``pdr``, ``pf1``, ``pf2``, a
+plugin's), then the tables whose ``method`` column holds several (the conventional
+baselines, the ablations); floor entries gather the floor stages' summary scores (RSS90,
+positioning). The walk's truth, its metadata and its loop closures come from the stages
+that provide those roles (`pfsurvey.pipeline.registry.provider`), read through the
+artefact root's `pfsurvey.pipeline.view.RunView`. Room accuracy
 is the share of estimated points whose room (floorplan lookup) is the true room; null where
 the truth has no rooms. ``room_accuracy_door_tol`` counts a point right when its room is a
 room the surveyor is in at some time within ±`DOOR_TOL_MS` of it, so a door crossing placed
@@ -18,25 +23,29 @@ within 1.5 m (`CLOSURE_TRUE_M`).
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from pfsurvey.io.building import read_walk_toml, walk_dir
-from pfsurvey.pipeline.store import ArtefactStore
+from pfsurvey.pipeline.registry import Score, provider, topo_order, walk_summary_notes
+from pfsurvey.pipeline.view import RunView
 
 __all__ = ["evaluate", "evaluate_tasks", "trajectory_errors", "room_hits", "truth_rooms",
-           "CLOSURE_TRUE_M", "DOOR_TOL_MS", "METHOD_TABLES"]
+           "CLOSURE_TRUE_M", "DOOR_TOL_MS", "method_scores", "walk_info"]
 
 CLOSURE_TRUE_M = 1.5
 DOOR_TOL_MS = 1500
 
-#: (stage, table) pairs holding a trajectory; a "method" column splits a table further.
-METHOD_TABLES = (("steps", "steps", "pdr"), ("pf1", "pf1", "pf1"), ("pf2", "pf2", "pf2"),
-                 ("pf1", "baselines", None), ("pf2", "ablations", None))
+
+
+def method_scores() -> list[tuple[str, Score]]:
+    """(stage, score) of every trajectory score in pipeline order: the tables of one method
+    first, then those whose ``method`` column names several."""
+    scores = [(st.name, sc) for st in topo_order() for sc in st.scores if sc.kind == "trajectory"]
+    return ([x for x in scores if x[1].method is not None]
+            + [x for x in scores if x[1].method is None])
 
 
 def _interp_xy(t_src: np.ndarray, x: np.ndarray, y: np.ndarray, t: np.ndarray):
@@ -128,45 +137,46 @@ def _room_accuracy(est: pd.DataFrame, truth: pd.DataFrame, fp,
     return float(room_hits(est["t_ms"].to_numpy(), rooms, truth, tol_ms, fp).mean())
 
 
-def _closure_counts(store: ArtefactStore, rec: dict | None, truth: pd.DataFrame,
+def _closure_counts(view: RunView, by_stage: dict[str, dict], truth: pd.DataFrame,
                     kind: str) -> dict[str, Any]:
-    """Step-level loop closures true/false after validation (``closures``) and before
-    (``closures_all``: every candidate's closures), against dense truth."""
+    """Step-level loop closures true/false after validation (the ``closures`` role) and
+    before (``closures_before``: every candidate's closures), against dense truth."""
     from pfsurvey.closures.evaluate import count_true_false
 
     out: dict[str, Any] = {"closures_true": None, "closures_false": None,
                            "closures_true_before": None, "closures_false_before": None}
-    if rec is None or kind != "dense":
+    if kind != "dense":
         return out
-    d = store.dir_for("closures", rec["key"])
-    for table, suffix in (("closures", ""), ("closures_all", "_before")):
-        if (d / f"{table}.parquet").exists():
-            t, f = count_true_false(pd.read_parquet(d / f"{table}.parquet"), truth, CLOSURE_TRUE_M)
+    for role, suffix in (("closures", ""), ("closures_before", "_before")):
+        prov = provider(role, by_stage)
+        if prov is None:
+            continue
+        p = view.table_path(by_stage[prov[0]], prov[1])
+        if p.exists():
+            t, f = count_true_false(pd.read_parquet(p), truth, CLOSURE_TRUE_M)
             out[f"closures_true{suffix}"], out[f"closures_false{suffix}"] = t, f
     return out
 
 
 def walk_info(stages: dict[str, dict]) -> dict[str, Any]:
-    """A walk's heading source and quality verdict from its stages' manifest notes.
+    """A walk's summary notes (``@stage(summary_notes=...)``) from its stages' manifests.
 
     ``stages`` maps a stage name to its run record with a ``manifest`` (as `evaluate`
     builds them). Returns heading_source, heading_start_deg, heading_sigma_deg,
-    heading_usable_share (steps), quality and quality_reasons (quality); None where absent.
+    heading_usable_share, heading_reason (steps), quality and quality_reasons (quality);
+    None where absent.
     """
-    def notes(stage):
-        rec = stages.get(stage)
-        return rec["manifest"].notes if rec is not None and rec.get("manifest") else {}
-
-    st, q = notes("steps"), notes("quality")
-    return {"heading_source": st.get("heading_source"),
-            "heading_start_deg": st.get("heading_start_deg"),
-            "heading_sigma_deg": st.get("heading_sigma_deg"),
-            "heading_usable_share": st.get("heading_usable_share"),
-            "quality": q.get("quality"), "quality_reasons": q.get("quality_reasons")}
+    out: dict[str, Any] = {}
+    for name, keys in walk_summary_notes().items():
+        rec = stages.get(name)
+        notes = rec["manifest"].notes if rec is not None and rec.get("manifest") else {}
+        out.update({k: notes.get(k) for k in keys})
+    return out
 
 
 def evaluate(art: str | Path, keep_errors: bool = False) -> dict[str, list[dict[str, Any]]]:
-    """Evaluate the last run under ``art`` (DESIGN.md section 3 ``evaluate --json``).
+    """Evaluate every building's current artefacts under ``art`` (DESIGN.md section 3
+    ``evaluate --json``).
 
     Returns
     -------
@@ -178,94 +188,89 @@ def evaluate(art: str | Path, keep_errors: bool = False) -> dict[str, list[dict[
         walk entry also holds ``errors``, the per-point errors (m, ndarray) behind its
         percentiles (not JSON-serialisable; for the report's CDFs).
     """
-    art = Path(art)
-    run = json.loads((art / "run.json").read_text())
-    return evaluate_tasks(art, run["tasks"], keep_errors=keep_errors)
+    view = RunView(art)
+    return evaluate_tasks(art, list(view.records()), keep_errors=keep_errors, view=view)
 
 
-def evaluate_tasks(art: str | Path, tasks: list[dict[str, Any]],
-                   keep_errors: bool = False) -> dict[str, list[dict[str, Any]]]:
+def _walk_entries(view: RunView, b: str, f: str, w: str, stages: dict[str, dict],
+                  keep_errors: bool) -> list[dict[str, Any]]:
+    """The scored methods of one walk (none without truth)."""
+    prov = provider("truth", stages)
+    if prov is None or not view.table_path(stages[prov[0]], prov[1]).exists():
+        return []
+    truth = pd.read_parquet(view.table_path(stages[prov[0]], prov[1]))
+    meta = view.walk_meta(b, w)
+    kind = (meta.truth_kind if meta is not None else None) or "dense"
+    fp = view.floorplan(b, f) if kind == "dense" else None  # only room accuracy needs it
+    seconds = {s: round(float(r["manifest"].elapsed_s), 4) for s, r in stages.items()}
+    info = walk_info(stages)
+    closures = _closure_counts(view, stages, truth, kind)
+    out = []
+    for stage_name, sc in method_scores():
+        rec = stages.get(stage_name)
+        if rec is None or not (path := view.table_path(rec, sc.table)).exists():
+            continue
+        df = pd.read_parquet(path)
+        groups = ([(sc.method_name(), df)] if sc.method is not None
+                  else list(df.groupby("method", sort=True)))
+        for meth, est in groups:
+            est = est.sort_values("t_ms")
+            err = trajectory_errors(est, truth, kind)
+            entry = {"building": b, "floor": f, "walk": w, "method": meth,
+                     "truth": kind, "n": int(err.size),
+                     "error_p50_m": float(np.percentile(err, 50)) if err.size else None,
+                     "error_p90_m": float(np.percentile(err, 90)) if err.size else None,
+                     "room_accuracy": _room_accuracy(est, truth, fp) if kind == "dense" else None,
+                     "room_accuracy_door_tol": _room_accuracy(est, truth, fp, DOOR_TOL_MS)
+                     if kind == "dense" else None,
+                     "seconds": seconds, **info}
+            if keep_errors:
+                entry["errors"] = err
+            entry.update(closures if sc.closures else {k: None for k in closures})
+            out.append(entry)
+    return out
+
+
+def _floor_entry(view: RunView, b: str, f: str, stages: dict[str, dict]) -> dict[str, Any]:
+    entry: dict[str, Any] = {"building": b, "floor": f}
+    for st in topo_order():
+        rec = stages.get(st.name)
+        for sc in st.scores if rec is not None else ():
+            p = view.table_path(rec, sc.table)
+            if sc.kind == "trajectory" or not p.exists():
+                continue
+            df = pd.read_parquet(p)
+            name = sc.name or st.name
+            if sc.kind == "floor_row":
+                entry.update({f"{name}_{k}": v for k, v in df.iloc[0].to_dict().items()
+                              if k != "floor"})
+            else:
+                entry[name] = [{k: (float(v) if isinstance(v, (float, np.floating)) else v)
+                                for k, v in r.items() if k != "floor"}
+                               for r in df.to_dict("records")]
+    return entry
+
+
+def evaluate_tasks(art: str | Path, tasks: list[dict[str, Any]], keep_errors: bool = False,
+                   view: RunView | None = None) -> dict[str, list[dict[str, Any]]]:
     """`evaluate` over the given task records (run.json ``tasks`` entries: stage, building,
-    floor, walk, status, key) instead of the last run's."""
-    art = Path(art)
-    store = ArtefactStore(art)
+    floor, walk, status, key) instead of every current one."""
+    view = view or RunView(art)
     by_walk: dict[tuple, dict[str, dict]] = {}
     floors: dict[tuple, dict[str, dict]] = {}
-    bdirs: dict[str, str] = {}
     for r in tasks:
         if r["status"] not in ("ok", "cached"):
             continue
-        m = store.lookup(r["stage"], r["key"])
+        m = view.manifest(r)
         if m is None:
             continue
         r = dict(r, manifest=m)
-        bdirs.setdefault(r["building"], m.identity.get("bdir"))
         if r.get("walk"):
             by_walk.setdefault((r["building"], r["floor"], r["walk"]), {})[r["stage"]] = r
         elif r.get("floor"):
             floors.setdefault((r["building"], r["floor"]), {})[r["stage"]] = r
     walks_out: list[dict[str, Any]] = []
-    fps: dict[tuple, Any] = {}
     for (b, f, w), stages in sorted(by_walk.items()):
-        ing = stages.get("ingest")
-        if ing is None or not (store.dir_for("ingest", ing["key"]) / "truth.parquet").exists():
-            continue
-        truth = pd.read_parquet(store.dir_for("ingest", ing["key"]) / "truth.parquet")
-        bdir = bdirs.get(b)
-        meta = read_walk_toml(walk_dir(bdir, w) / "walk.toml")
-        kind = meta.truth_kind or "dense"
-        if (b, f) not in fps and kind == "dense":  # only room accuracy needs the floorplan
-            try:
-                from pfsurvey.pipeline.context import load_floorplan_cached
-
-                fps[(b, f)] = load_floorplan_cached(str(Path(bdir) / "floors" / f / "floorplan.geojson"))
-            except Exception:  # noqa: BLE001 - room accuracy is optional
-                fps[(b, f)] = None
-        seconds = {s: round(float(r["manifest"].elapsed_s), 4) for s, r in stages.items()}
-        info = walk_info(stages)
-        closures = _closure_counts(store, stages.get("closures"), truth, kind)
-        for stage_name, table, method in METHOD_TABLES:
-            rec = stages.get(stage_name)
-            if rec is None:
-                continue
-            path = store.dir_for(stage_name, rec["key"]) / f"{table}.parquet"
-            if not path.exists():
-                continue
-            df = pd.read_parquet(path)
-            groups = [(method, df)] if method else list(df.groupby("method", sort=True))
-            for meth, est in groups:
-                est = est.sort_values("t_ms")
-                err = trajectory_errors(est, truth, kind)
-                entry = {"building": b, "floor": f, "walk": w, "method": meth,
-                         "truth": kind, "n": int(err.size),
-                         "error_p50_m": float(np.percentile(err, 50)) if err.size else None,
-                         "error_p90_m": float(np.percentile(err, 90)) if err.size else None,
-                         "room_accuracy": _room_accuracy(est, truth, fps[(b, f)])
-                         if kind == "dense" else None,
-                         "room_accuracy_door_tol": _room_accuracy(
-                             est, truth, fps[(b, f)], DOOR_TOL_MS) if kind == "dense" else None,
-                         "seconds": seconds, **info}
-                if keep_errors:
-                    entry["errors"] = err
-                entry.update(closures if meth in ("pf1", "pf2")
-                             else {k: None for k in closures})
-                walks_out.append(entry)
-    floors_out = []
-    for (b, f), stages in sorted(floors.items()):
-        entry: dict[str, Any] = {"building": b, "floor": f}
-        rec = stages.get("rss90")
-        if rec is not None:
-            p = store.dir_for("rss90", rec["key"]) / "rss90_summary.parquet"
-            if p.exists():
-                entry.update({f"rss90_{k}": v for k, v in pd.read_parquet(p).iloc[0].to_dict().items()
-                              if k != "floor"})
-        rec = stages.get("positioning")
-        if rec is not None:
-            p = store.dir_for("positioning", rec["key"]) / "positioning.parquet"
-            if p.exists():
-                entry["positioning"] = [
-                    {k: (float(v) if isinstance(v, (float, np.floating)) else v)
-                     for k, v in r.items() if k != "floor"}
-                    for r in pd.read_parquet(p).to_dict("records")]
-        floors_out.append(entry)
+        walks_out += _walk_entries(view, b, f, w, stages, keep_errors)
+    floors_out = [_floor_entry(view, b, f, stages) for (b, f), stages in sorted(floors.items())]
     return {"walks": walks_out, "floors": floors_out}

@@ -1,8 +1,14 @@
-"""What a stage function sees: its inputs as artefact paths, the walk/floor, helpers."""
+"""What a stage function sees: its inputs as artefact paths, the walk/floor, helpers.
+
+Raw inputs are read once: the walk's metadata comes from the ``meta`` table its ingest
+artefact holds (`walk_meta`; walk.toml only for the stage that provides it), the floorplan
+from a per-process cache (`floorplan`).
+"""
 
 from __future__ import annotations
 
 import hashlib
+import json
 import logging
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -15,7 +21,41 @@ import pandas as pd
 from pfsurvey.config import Config
 from pfsurvey.io.building import BuildingMeta, WalkMeta, floor_dir, read_table, read_walk_toml, walk_dir
 
-__all__ = ["StageContext", "InputRef", "load_floorplan_cached"]
+__all__ = ["StageContext", "InputRef", "load_floorplan_cached", "meta_table", "meta_from_table",
+           "META_COLUMNS"]
+
+#: the ``meta`` table: walk.toml's fields (`pfsurvey.io.building.WalkMeta`) as one row;
+#: ``extra`` is its JSON text
+META_COLUMNS = ("id", "floor", "start_x_m", "start_y_m", "start_heading_rad", "start_room",
+                "truth_kind", "source", "extra")
+
+
+def meta_table(meta: WalkMeta) -> pd.DataFrame:
+    """walk.toml as a one-row table (start pose in m and rad; NaN/null where not given)."""
+    row = {"id": meta.id, "floor": meta.floor, "start_x_m": float(meta.start_x_m),
+           "start_y_m": float(meta.start_y_m),
+           "start_heading_rad": (np.nan if meta.start_heading_rad is None
+                                 else float(meta.start_heading_rad)),
+           "start_room": meta.start_room, "truth_kind": meta.truth_kind, "source": meta.source,
+           "extra": json.dumps(meta.extra or {}, sort_keys=True, default=str)}
+    df = pd.DataFrame([row], columns=list(META_COLUMNS))
+    for c in ("start_room", "truth_kind"):
+        df[c] = df[c].astype(object)
+    return df
+
+
+def meta_from_table(df: pd.DataFrame) -> WalkMeta:
+    """The `WalkMeta` a `meta_table` holds."""
+    r = df.iloc[0]
+
+    def text(v):
+        return None if v is None or (isinstance(v, float) and np.isnan(v)) else str(v)
+
+    h = float(r["start_heading_rad"])
+    return WalkMeta(id=str(r["id"]), floor=str(r["floor"]), start_x_m=float(r["start_x_m"]),
+                    start_y_m=float(r["start_y_m"]), start_heading_rad=None if np.isnan(h) else h,
+                    start_room=text(r["start_room"]), truth_kind=text(r["truth_kind"]),
+                    source=str(r["source"]), extra=json.loads(r["extra"] or "{}"))
 
 log = logging.getLogger("pfsurvey")
 
@@ -69,6 +109,7 @@ class StageContext:
     inputs: dict[str, list[InputRef]]
     config: Config
     notes: dict[str, Any] = field(default_factory=dict)
+    _meta: dict[str | None, WalkMeta] = field(default_factory=dict, repr=False)
 
     # ---- inputs
     def has(self, stage: str, walk: str | None = None) -> bool:
@@ -105,7 +146,29 @@ class StageContext:
         return floor_dir(self.bdir, self.floor)
 
     def walk_meta(self, walk: str | None = None) -> WalkMeta:
-        return read_walk_toml(walk_dir(self.bdir, walk or self.walk) / "walk.toml")
+        """The walk's walk.toml contents, from the ``walk_meta`` table of the input that
+        provides it (ingest's ``meta``); walk.toml itself only for a task without one."""
+        from pfsurvey.pipeline.registry import provider
+
+        walk = walk or self.walk
+        cache = self._meta
+        if walk not in cache:
+            prov = provider("walk_meta", self.inputs)
+            if prov is None:
+                cache[walk] = read_walk_toml(walk_dir(self.bdir, walk) / "walk.toml")
+            else:
+                cache[walk] = meta_from_table(self.read(prov[0], prov[1], walk=walk))
+        return cache[walk]
+
+    def final(self, product: str) -> str:
+        """The input stage whose ``product`` wins among the artefacts this task has (the
+        final trajectory: `pfsurvey.pipeline.registry.last_publisher`)."""
+        from pfsurvey.pipeline.registry import last_publisher
+
+        name = last_publisher(product, [s for s in self.inputs if self.has(s)])
+        if name is None:
+            raise KeyError(f"{self.stage}: no input publishes {product!r}")
+        return name
 
     def floorplan(self, floor: str | None = None):
         """The floor's `pfsurvey.floorplan.model.Floorplan` (cached per process)."""

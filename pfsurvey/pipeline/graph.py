@@ -27,11 +27,12 @@ from pfsurvey import __version__
 from pfsurvey.config import Config
 from pfsurvey.errors import InputError, PFSurveyError
 from pfsurvey.io.building import atomic_write_bytes
+from pfsurvey.pipeline.index import append_history, update_index
 from pfsurvey.pipeline.plan import Plan, TaskSpec, make_plan
 from pfsurvey.pipeline.runner import Done, result_record, run_task
 from pfsurvey.pipeline.store import ArtefactStore
 
-__all__ = ["run_pipeline", "RunResult", "SCHEDULERS", "artefact_status"]
+__all__ = ["run_pipeline", "RunResult", "SCHEDULERS"]
 
 log = logging.getLogger("pfsurvey")
 
@@ -460,6 +461,8 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
            "stages": list(stages) if stages else None, "walks": list(walks) if walks else None,
            "config": config.to_dict(), "tasks": records}
     atomic_write_bytes(run_json, json.dumps(doc, indent=1, default=str).encode())
+    update_index(art, plan, records, doc)
+    append_history(art, doc)
     return RunResult(records=records, run_json=run_json, elapsed_s=elapsed, counts=counts,
                      phases=phases)
 
@@ -490,41 +493,3 @@ def check_writable(art: Path) -> None:
         where = exc.filename or art
         raise OutputError(f"{where}: cannot write the artefact folder "
                           f"({exc.strerror or exc})") from None
-
-
-def artefact_status(art: str | Path) -> list[dict[str, Any]]:
-    """Re-plan the last run recorded in ``<art>/run.json`` and classify every task.
-
-    Returns one record per task with ``state``: ``cached`` (complete artefact present),
-    ``skipped`` (recorded as not applicable), ``failed`` (the last run failed it and no
-    artefact exists) or ``missing`` (never run, or its inputs or config changed since).
-    """
-    from pfsurvey.config import config_from_dict
-
-    art = Path(art)
-    doc = json.loads((art / "run.json").read_text())
-    cfg = config_from_dict(doc.get("config") or {}, str(art / "run.json"))
-    store = ArtefactStore(art)
-    plan = make_plan(doc.get("bdirs") or [], art, cfg, stages=doc.get("stages"),
-                     walks=doc.get("walks"), store=store)
-    last = {t.get("id"): t for t in doc["tasks"]}
-    out = [dict(f, state="failed") for f in plan.failures]
-    for spec in plan.tasks:
-        m = store.lookup(spec.stage, spec.key)
-        prev = last.get(spec.id)
-        if m is not None:
-            state = "skipped" if m.status == "skipped" else "cached"
-        elif prev is not None and prev["status"] == "failed" and prev.get("key") == spec.key:
-            state = "failed"
-        else:
-            state = "missing"
-        rec = {"stage": spec.stage, "building": spec.building, "floor": spec.floor,
-               "walk": spec.walk, "state": state,
-               "error": prev.get("error") if state == "failed" and prev else None,
-               "upstream_failed": bool(prev and prev.get("upstream_failed"))}
-        if m is not None and spec.stage in ("quality", "steps"):  # the walk's verdict, heading
-            for k in ("quality", "quality_reasons", "heading_source"):
-                if k in m.notes:
-                    rec[k] = m.notes[k]
-        out.append(rec)
-    return out

@@ -20,7 +20,7 @@ from pfsurvey import __version__
 from pfsurvey.config import Config
 from pfsurvey.errors import InputError
 from pfsurvey.io.building import BuildingMeta, floor_dir, read_building, walk_dir
-from pfsurvey.pipeline.registry import Stage, load_all_stages, topo_order
+from pfsurvey.pipeline.registry import Stage, last_publisher, load_all_stages, topo_order
 from pfsurvey.pipeline.store import ArtefactStore
 
 __all__ = ["TaskSpec", "Plan", "make_plan", "task_id"]
@@ -89,13 +89,9 @@ def _select(stages: dict[str, Stage], wanted: Iterable[str] | None) -> list[Stag
 
 def publishers(selected: list[Stage]) -> dict[str, str]:
     """Product -> the last selected stage that publishes it (PF2 supersedes PF1)."""
-    from pfsurvey.pipeline.publish import PUBLISHERS
-
-    out: dict[str, str] = {}
-    for s in selected:
-        if s.name in PUBLISHERS:
-            out[PUBLISHERS[s.name][0]] = s.name
-    return out
+    names = [s.name for s in selected]
+    products = {s.publish.product for s in selected if s.publish is not None}
+    return {p: st for p in sorted(products) if (st := last_publisher(p, names)) is not None}
 
 
 def make_plan(bdirs: Iterable[str | Path], art: str | Path, config: Config,

@@ -7,6 +7,9 @@
         the hive-partitioned database (`pfsurvey.maps.fingerprints`): each building's
         tables are a new version directory behind an atomically replaced link
 
+What each stage publishes is declared in its ``@stage(publish=Publish(...))``
+(`pfsurvey.pipeline.registry.Publish`); this module names no stage.
+
 Each published file carries the producing task's cache key in its Parquet metadata
 (``pfsurvey_key``); it is rewritten (atomically) only when that key changes. When several
 stages publish one product, the last in pipeline order wins (PF2 supersedes PF1).
@@ -28,20 +31,12 @@ from pathlib import Path
 import pyarrow.parquet as pq
 
 from pfsurvey.io.building import atomic_write_bytes, read_table, write_table
+from pfsurvey.pipeline.registry import get_stage
 from pfsurvey.pipeline.store import check_file, file_record
 
 log = logging.getLogger("pfsurvey")
 
-__all__ = ["PUBLISHERS", "publish", "published_path"]
-
-#: stage -> (product, columns of its main table to publish)
-PUBLISHERS: dict[str, tuple[str, tuple[str, ...]]] = {
-    "pf1": ("trajectories", ("t_ms", "x_m", "y_m", "heading_rad")),
-    "pf2": ("trajectories", ("t_ms", "x_m", "y_m", "heading_rad")),
-    "survey_points": ("survey_points", ("t_ms", "bssid", "rssi_dbm", "x_m", "y_m")),
-    "gpmap": ("maps", ("x_m", "y_m", "bssid", "mean_dbm", "var_db2")),
-    "fingerprints": ("fingerprints", ()),  # the versioned database, see below
-}
+__all__ = ["publish", "published_path"]
 
 UNITS = {"t_ms": "ms", "x_m": "m", "y_m": "m", "heading_rad": "rad", "rssi_dbm": "dBm",
          "mean_dbm": "dBm", "var_db2": "dB^2"}
@@ -102,19 +97,19 @@ def publish(product: str, spec, store) -> Path | None:
     manifest = store.lookup(spec.stage, spec.key)
     if manifest is None or manifest.status != "ok":
         return None
-    _, columns = PUBLISHERS[spec.stage]
-    if product == "fingerprints":
-        from pfsurvey.maps.fingerprints import TABLES, publish_fingerprints
-
+    spec_pub = get_stage(spec.stage).publish
+    if spec_pub is None or spec_pub.product != product:
+        raise ValueError(f"stage {spec.stage} does not publish {product!r}")
+    if spec_pub.writer is not None:
         d = store.dir_for(spec.stage, spec.key)
-        tables = {t: read_table(d / f"{t}.parquet") for t in TABLES
+        tables = {t: read_table(d / f"{t}.parquet") for t in manifest.tables
                   if (d / f"{t}.parquet").exists()}
-        return publish_fingerprints(spec.art, spec.building, tables, key=spec.key)
+        return spec_pub.writer(spec.art, spec.building, tables, key=spec.key)
     dest = published_path(spec.art, product, spec.building, spec.floor, spec.walk)
     if _is_current(dest, spec, store, product):
         return dest
     df = read_table(store.dir_for(spec.stage, spec.key) / f"{spec.stage}.parquet")
-    write_table(dest, df[list(columns)], units=UNITS,
+    write_table(dest, df[list(spec_pub.columns)], units=UNITS,
                 metadata={"pfsurvey_key": spec.key, "pfsurvey_stage": spec.stage})
     rec = dict(file_record(dest), path=_rel(dest, spec))
     try:

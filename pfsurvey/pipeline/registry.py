@@ -13,6 +13,19 @@ main one. The graph builder (`pfsurvey.pipeline.graph`) discovers stages here, s
 stage never touches it. Scopes: ``walk`` (one task per walk), ``floor`` (one per floor, its
 inputs are all walk artefacts of that floor), ``building`` (one per building).
 An input written ``"?closures"`` is optional: the stage runs when that input was skipped.
+
+The decorator is a stage's whole contract with the rest of the package, so that nothing
+outside the pipeline and the stage's own module names a stage:
+
+- ``publish=Publish("trajectories", columns=...)``: what it copies out of the cache and
+  where (`pfsurvey.pipeline.publish`); when several stages publish one product, the last
+  in pipeline order wins (`last_publisher`: PF2 supersedes PF1);
+- ``scores=(Score("pf1"), Score("baselines", method=None))``: how `pfsurvey.evaluate`
+  scores it (trajectories against the walk's truth, or a floor's summary rows);
+- ``provides={"truth": "truth"}``: the roles its tables play for other code (the walk's
+  truth, its metadata, its loop closures; `provider`);
+- ``summary_notes=("quality",)``: manifest notes shown with each walk in ``status`` and
+  ``evaluate``.
 """
 
 from __future__ import annotations
@@ -22,7 +35,8 @@ import os
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-__all__ = ["Stage", "stage", "STAGES", "get_stage", "load_all_stages", "topo_order", "STAGE_MODULES"]
+__all__ = ["Stage", "stage", "STAGES", "get_stage", "load_all_stages", "topo_order", "STAGE_MODULES",
+           "Publish", "Score", "TRAJECTORIES", "last_publisher", "provider", "walk_summary_notes"]
 
 SCOPES = ("walk", "floor", "building")
 
@@ -40,6 +54,63 @@ STAGE_MODULES = (
     "pfsurvey.tasks.rss90",
     "pfsurvey.tasks.fingerprints",
 )
+
+
+@dataclass(frozen=True)
+class Publish:
+    """What a stage publishes (DESIGN.md section 3) and where.
+
+    Attributes
+    ----------
+    product : str
+        Folder under the artefact root: walk scope ``<product>/<building>/<floor>/<walk>.parquet``,
+        floor scope ``<product>/<building>/<floor>.parquet``.
+    columns : tuple of str
+        Columns of the main table to publish, in order.
+    writer : callable, optional
+        ``writer(art, building, tables, key) -> Path`` for a product with its own layout
+        (the fingerprint database); it receives every table of the stage's artefact.
+    """
+
+    product: str
+    columns: tuple[str, ...] = ()
+    writer: Callable[..., Any] | None = None
+
+
+#: the published trajectory (DESIGN.md section 3); every stage publishing it declares this
+TRAJECTORIES = Publish("trajectories", ("t_ms", "x_m", "y_m", "heading_rad"))
+
+
+@dataclass(frozen=True)
+class Score:
+    """How `pfsurvey.evaluate` scores one table of a stage.
+
+    Attributes
+    ----------
+    table : str
+        The stage's table.
+    method : str or None
+        ``kind="trajectory"``: the method name of its entries; None when the table's
+        ``method`` column names several (baselines, ablations).
+    kind : {"trajectory", "floor_row", "floor_rows"}
+        ``trajectory``: a walk's ``t_ms, x_m, y_m`` scored against its truth;
+        ``floor_row``: a one-row summary whose columns join the floor entry as
+        ``<name>_<column>``; ``floor_rows``: rows kept as a list under ``name``.
+    name : str or None
+        Key of a floor score in the floor entry (default: the stage name).
+    closures : bool
+        Trajectory entries carry the walk's loop-closure counts (the filters, not the
+        baselines).
+    """
+
+    table: str
+    method: str | None = ""
+    kind: str = "trajectory"
+    name: str | None = None
+    closures: bool = False
+
+    def method_name(self) -> str | None:
+        return self.table if self.method == "" else self.method
 
 
 @dataclass(frozen=True)
@@ -61,8 +132,16 @@ class Stage:
         Walk sensors it needs ("mag", "wifi"); without them the stage is skipped.
     fn : callable
         ``fn(ctx, cfg) -> dict[str, DataFrame]``.
-    publish : callable or None
-        ``publish(ctx, tables, art_root)`` writes the published copy (DESIGN.md section 3).
+    publish : Publish or None
+        What the stage publishes and where (DESIGN.md section 3).
+    extra : dict
+        Options the runner or the CLI acts on (see `stage`).
+    scores : tuple of Score
+        How `pfsurvey.evaluate` scores the stage's tables.
+    provides : dict of str -> str
+        Role -> table name (``truth``, ``walk_meta``, ``closures``, ...; see `provider`).
+    summary_notes : tuple of str
+        Manifest notes reported with each walk by ``status`` and ``evaluate``.
     """
 
     name: str
@@ -72,8 +151,11 @@ class Stage:
     config: str | None
     requires: tuple[str, ...]
     fn: Callable[..., dict[str, Any]]
-    publish: Callable[..., None] | None = None
+    publish: Publish | None = None
     extra: dict[str, Any] = field(default_factory=dict)
+    scores: tuple[Score, ...] = ()
+    provides: dict[str, str] = field(default_factory=dict)
+    summary_notes: tuple[str, ...] = ()
 
     @property
     def upstream(self) -> tuple[str, ...]:
@@ -88,20 +170,34 @@ STAGES: dict[str, Stage] = {}
 
 def stage(name: str, *, version: int, scope: str = "walk", inputs: tuple[str, ...] = (),
           config: str | None = None, requires: tuple[str, ...] = (),
-          publish: Callable[..., None] | None = None, extra: dict[str, Any] | None = None):
-    """Decorator registering a stage function under ``name``.
+          publish: Publish | None = None, extra: dict[str, Any] | None = None,
+          scores: tuple[Score, ...] = (), provides: dict[str, str] | None = None,
+          summary_notes: tuple[str, ...] = ()):
+    """Decorator registering a stage function under ``name`` (see `Stage` and the module
+    docstring for the contract).
 
-    ``extra`` holds options the runner acts on, e.g. ``{"check_start": "init_radius_m"}``:
-    before the stage runs, the walk's start must lie on its floor with walkable space
-    within that config key's radius (`pfsurvey.floorplan.model.Floorplan.start_problem`),
-    else the walk fails with an `InputError` naming walk.toml."""
+    ``extra`` holds options the runner and the CLI act on:
+
+    - ``{"check_start": "init_radius_m"}``: before the stage runs, the walk's start must
+      lie on its floor with walkable space within that config key's radius
+      (`pfsurvey.floorplan.model.Floorplan.start_problem`), else the walk fails with an
+      `InputError` naming walk.toml;
+    - ``{"command": ("gpmap", "survey")}``: the CLI offers the stage as one ``--source``
+      of a shared command instead of a command of its own.
+    """
     if scope not in SCOPES:
         raise ValueError(f"stage {name}: unknown scope {scope!r}")
+    if publish is not None and publish.writer is None and scope == "building":
+        raise ValueError(f"stage {name}: a building-scope product needs a writer")
+    for sc in scores:
+        if sc.kind not in ("trajectory", "floor_row", "floor_rows"):
+            raise ValueError(f"stage {name}: unknown score kind {sc.kind!r}")
 
     def deco(fn):
         STAGES[name] = Stage(name=name, version=version, scope=scope, inputs=tuple(inputs),
                              config=config, requires=tuple(requires), fn=fn, publish=publish,
-                             extra=dict(extra or {}))
+                             extra=dict(extra or {}), scores=tuple(scores),
+                             provides=dict(provides or {}), summary_notes=tuple(summary_notes))
         return fn
 
     return deco
@@ -155,3 +251,28 @@ def topo_order(stages: dict[str, Stage] | None = None) -> list[Stage]:
     for n in stages:
         visit(n)
     return order
+
+
+def last_publisher(product: str, names) -> str | None:
+    """The stage among ``names`` whose ``product`` wins: the last in pipeline order that
+    publishes it (PF2 supersedes PF1). The one rule for the final trajectory, used by the
+    plan (what is published) and by the stages that read it (survey points)."""
+    names = set(names)
+    out = None
+    for st in topo_order():
+        if st.name in names and st.publish is not None and st.publish.product == product:
+            out = st.name
+    return out
+
+
+def provider(role: str, names=None) -> tuple[str, str] | None:
+    """(stage, table) of the stage that provides ``role`` (among ``names`` when given)."""
+    for st in load_all_stages().values():
+        if role in st.provides and (names is None or st.name in names):
+            return st.name, st.provides[role]
+    return None
+
+
+def walk_summary_notes() -> dict[str, tuple[str, ...]]:
+    """Stage -> the manifest notes it reports with each walk, in pipeline order."""
+    return {st.name: st.summary_notes for st in topo_order() if st.summary_notes}

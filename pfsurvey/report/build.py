@@ -90,8 +90,7 @@ def write_report(art: str | Path, progress: Callable[[str], None] | None = None,
     (``<building>/<floor>/index.html``) and per walk (``<building>/<floor>/walk-<walk>.html``),
     PNG figures beside them and ``summary.json``.
 
-    Covers every building with artefacts under ``art`` (the last invocation's from run.json,
-    earlier ones from the cache). The folder is self-contained: relative links, no network.
+    Covers every building of the artefact root's index (`pfsurvey.pipeline.view.RunView`). The folder is self-contained: relative links, no network.
 
     Parameters
     ----------
@@ -475,11 +474,11 @@ def _write_pages(art: Path, out: Path, run: dict, buildings: list[BuildingInfo],
                  ev: dict, results: dict, colors) -> list[Path]:
     pages: list[Path] = []
     floors_ev = {(e["building"], e["floor"]): e for e in ev["floors"]}
-    cfg = config_changes(run)
     summary: dict[str, Any] = {"generated": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                                "buildings": []}
     index_parts = []
     for b in buildings:
+        cfg = config_changes({"config": b.config} if b.config is not None else run)
         prov = provenance(b.records())
         bsum = {"id": b.id, "source": b.source, "bdir": b.bdir, "provenance": prov, "floors": []}
         floor_rows = []

@@ -1,10 +1,9 @@
 """What the report shows: every building, floor and walk under an artefact root, with the
 stage records, manifests and published files behind them.
 
-Buildings of the last invocation (``run.json``) come with its task records; a building
-that only has published artefacts from an earlier invocation (``<art>/trajectories/<b>``
-or ``<art>/maps/<b>``) is rebuilt from the cache: per stage and walk/floor the manifest
-whose key the published file names, else the newest one.
+Every building of the root's index comes with the task records of its latest run, read
+through `pfsurvey.pipeline.view.RunView` (a building run before the last invocation is as
+current as the one run last).
 """
 
 from __future__ import annotations
@@ -15,15 +14,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import pyarrow.parquet as pq
+from pfsurvey.pipeline.store import Manifest
+from pfsurvey.pipeline.view import DONE, RunView
 
-from pfsurvey.pipeline.store import ArtefactStore, Manifest
-
-__all__ = ["WalkInfo", "FloorInfo", "BuildingInfo", "collect", "walk_notes", "DASH",
+__all__ = ["WalkInfo", "FloorInfo", "BuildingInfo", "collect", "walk_notes", "DASH", "DONE",
            "provenance", "config_changes"]
 
 DASH = "—"
-DONE = ("ok", "cached")
 
 
 @dataclass
@@ -68,7 +65,9 @@ class FloorInfo:
 class BuildingInfo:
     id: str
     bdir: str | None
-    source: str  # "run.json" or "cache"
+    source: str  # "index" (the root's index) or "run.json" (a root older than the index)
+    config: dict[str, Any] | None = None  # the config of the building's latest run
+    finished: str | None = None  # when that run finished (UTC)
     floors: dict[str, FloorInfo] = field(default_factory=dict)
     stages: dict[str, dict[str, Any]] = field(default_factory=dict)  # building-wide stages
 
@@ -82,114 +81,50 @@ class BuildingInfo:
 
 
 def walk_notes(walk: WalkInfo) -> dict[str, Any]:
-    """The walk's heading source and quality verdict, from the stage manifests' notes.
+    """The walk's summary notes (heading source, quality verdict) from its stage manifests.
 
-    `pfsurvey.evaluate.walk_info`: ``steps`` notes heading_source ("given", "rotvec",
-    "compass", "none"), heading_start_deg, heading_sigma_deg, heading_usable_share; the
-    ``quality`` stage's notes quality ("ok", "ambiguous", "lost") and quality_reasons. Also
-    heading_reason (steps), and the verdict from ``pf2`` notes where an older pipeline put
-    it there. Keys the manifests do not carry are None (the report prints a dash);
-    quality_reasons is always a list.
+    `pfsurvey.evaluate.walk_info`: heading_source ("given", "rotvec", "compass", "none"),
+    heading_start_deg, heading_sigma_deg, heading_usable_share, heading_reason, quality
+    ("ok", "ambiguous", "lost") and quality_reasons. Keys the manifests do not carry are
+    None (the report prints a dash); quality_reasons is always a list.
     """
     from pfsurvey.evaluate import walk_info
 
     v = dict(walk_info(walk.stages))
-    pf2 = walk.manifest("pf2")
-    if v.get("quality") is None and pf2 is not None:
-        v["quality"] = pf2.notes.get("quality")
-        v["quality_reasons"] = pf2.notes.get("quality_reasons")
     reasons = v.get("quality_reasons")
     if isinstance(reasons, str):
         reasons = [reasons]
     v["quality_reasons"] = list(reasons) if reasons else []
-    steps = walk.manifest("steps")
-    v["heading_reason"] = steps.notes.get("heading_reason") if steps else None
     return v
 
 
-def _published_key(path: Path) -> str | None:
-    try:
-        md = pq.read_schema(path).metadata or {}
-    except (FileNotFoundError, OSError):
-        return None
-    v = md.get(b"pfsurvey_key")
-    return v.decode() if v else None
-
-
-def _attach(store: ArtefactStore, r: dict[str, Any]) -> dict[str, Any]:
+def _attach(view: RunView, r: dict[str, Any]) -> dict[str, Any]:
     r = dict(r)
-    m = store.lookup(r["stage"], r["key"]) if r.get("key") else None
+    m = view.manifest(r)
     r["manifest"] = m
-    r["dir"] = str(store.dir_for(r["stage"], r["key"])) if m is not None else None
+    r["dir"] = str(view.dir(r)) if m is not None else None
     if m is None and r["status"] in DONE:
         r["status"] = "missing"  # the record names an artefact the cache no longer holds
     return r
 
 
-def _from_cache(art: Path, store: ArtefactStore, wanted: set[str]) -> list[dict[str, Any]]:
-    """Task records rebuilt from the cache manifests of the ``wanted`` buildings."""
-    best: dict[tuple, Manifest] = {}
-    for mf in store.cache.glob("*/*/*/manifest.json"):
-        try:
-            m = Manifest.from_json(mf.read_bytes())
-        except (OSError, ValueError, KeyError):
-            continue
-        ident = m.identity
-        b = ident.get("building")
-        if b not in wanted:
-            continue
-        k = (m.stage, b, ident.get("floor"), ident.get("walk"))
-        if k not in best or m.created > best[k].created:
-            best[k] = m
-    # the published file names its producing key: prefer that manifest
-    for (stage, b, f, w), m in list(best.items()):
-        if stage in ("pf1", "pf2") and w:
-            key = _published_key(art / "trajectories" / b / f / f"{w}.parquet")
-        elif stage == "survey_points" and w:
-            key = _published_key(art / "survey_points" / b / f / f"{w}.parquet")
-        elif stage == "gpmap" and f and not w:
-            key = _published_key(art / "maps" / b / f"{f}.parquet")
-        else:
-            continue
-        if key and key != m.key:
-            alt = store.lookup(stage, key)
-            if alt is not None:
-                best[(stage, b, f, w)] = alt
-    out = []
-    for (stage, b, f, w), m in best.items():
-        out.append({"stage": stage, "building": b, "floor": f, "walk": w,
-                    "status": "cached" if m.status == "ok" else m.status, "key": m.key,
-                    "elapsed_s": 0.0, "warnings": list(m.notes.get("warnings") or []),
-                    "error": None, "reason": m.notes.get("reason")})
-    return out
-
-
-def collect(art: str | Path) -> tuple[dict[str, Any], list[BuildingInfo]]:
-    """The last invocation's run.json and every building under ``art``."""
+def collect(art: str | Path, view: RunView | None = None) -> tuple[dict[str, Any], list[BuildingInfo]]:
+    """The last invocation's run.json (empty when there is none) and every building of
+    the artefact root's index, each with the config of its own latest run."""
     art = Path(art)
-    store = ArtefactStore(art)
-    run = json.loads((art / "run.json").read_text())
-    records = [r for r in run["tasks"] if r.get("stage") != "plan" and r.get("building")]
-    in_run = {r["building"] for r in records}
-    published = set()
-    for product in ("trajectories", "maps"):
-        d = art / product
-        if d.is_dir():
-            published |= {p.name if p.is_dir() else p.stem for p in d.iterdir()
-                          if not p.name.startswith(".")}
-    others = published - in_run
-    sources = {b: "run.json" for b in in_run}
-    if others:
-        records += _from_cache(art, store, others)
-        sources.update({b: "cache" for b in others})
+    view = view or RunView(art)
+    try:
+        run = json.loads((art / "run.json").read_text())
+    except (OSError, ValueError):
+        run = {}
     buildings: dict[str, BuildingInfo] = {}
-    for r in records:
-        r = _attach(store, r)
-        b = buildings.setdefault(r["building"], BuildingInfo(r["building"], None,
-                                                             sources[r["building"]]))
-        m = r["manifest"]
-        if b.bdir is None and m is not None:
-            b.bdir = m.identity.get("bdir")
+    for bid in view.buildings:
+        e = view.entry(bid)
+        buildings[bid] = BuildingInfo(bid, view.bdir(bid), "index", config=e.get("config"),
+                                      finished=e.get("finished"))
+    for r in view.records():
+        r = _attach(view, r)
+        b = buildings[r["building"]]
         f = r.get("floor")
         if not f:
             b.floors.setdefault("", FloorInfo(b.id, "", Path(), None)).stages[r["stage"]] = r

@@ -144,8 +144,8 @@ def provenance_html(prov: dict[str, Any], config: list[str] | None, source: str,
             f"Stage time when built (tasks): {stages or DASH}; total {prov['total_s']:.1f} s "
             f"of task time. Config: {cfg}"
             + ("" if source == "cache" else
-               " (the config recorded in run.json; every cache key includes its stage's "
-               "config section, so the artefacts it found were made with it)")
+               " (the config of the building's latest run, from the artefact index; every "
+               "cache key includes its stage's config section, so the artefacts it found were made with it)")
             + f".<br><span class=\"muted\">{last}</span></div>")
 
 

@@ -39,7 +39,8 @@ STAGE_VERSION = 2
 
 
 @stage("closures", version=STAGE_VERSION, scope="walk", inputs=("ingest", "steps", "pf1"),
-       config="closures", requires=("mag",))
+       config="closures", requires=("mag",),
+       provides={"closures": "closures", "closures_before": "closures_all"})
 def closures(ctx: StageContext, cfg: ClosuresConfig) -> dict[str, pd.DataFrame]:
     """Detect and validate loop closures for one walk."""
     from pfsurvey.closures.detect import detect_closures  # lazy: keeps planning fast

@@ -24,7 +24,7 @@ from pfsurvey.config import FingerprintsConfig, section_hash
 from pfsurvey.errors import StageSkipped
 from pfsurvey.io.building import read_table
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import stage
+from pfsurvey.pipeline.registry import Publish, stage
 
 __all__ = ["fingerprints", "STAGE_VERSION", "SP_COLUMNS"]
 
@@ -32,8 +32,17 @@ STAGE_VERSION = 1
 SP_COLUMNS = ["walk", "t_ms", "scan_t_ms", "bssid", "rssi_dbm", "x_m", "y_m"]
 
 
+def publish_database(art, building: str, tables: dict[str, pd.DataFrame], key: str):
+    """Publish the database tables (`pfsurvey.maps.fingerprints.publish_fingerprints`)."""
+    from pfsurvey.maps.fingerprints import TABLES, publish_fingerprints
+
+    return publish_fingerprints(art, building, {t: df for t, df in tables.items() if t in TABLES},
+                                key=key)
+
+
 @stage("fingerprints", version=STAGE_VERSION, scope="building",
-       inputs=("gpmap", "survey_points"), config="fingerprints")
+       inputs=("gpmap", "survey_points"), config="fingerprints",
+       publish=Publish("fingerprints", writer=publish_database))
 def fingerprints(ctx: StageContext, cfg: FingerprintsConfig) -> dict[str, pd.DataFrame]:
     """Collect the building's maps and labelled survey points with their provenance."""
     b = ctx.building.id

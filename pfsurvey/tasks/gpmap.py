@@ -29,7 +29,7 @@ from pfsurvey.errors import InputError, StageSkipped
 from pfsurvey.io.building import read_table
 from pfsurvey.maps.survey import label_readings
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import stage
+from pfsurvey.pipeline.registry import Publish, stage
 
 __all__ = ["gpmap", "gpmap_ref", "excluded_walks", "manual_readings", "truth_readings", "floor_walkable",
            "STAGE_VERSION"]
@@ -79,7 +79,8 @@ def excluded_walks(ctx: StageContext, exclude: str) -> dict[str, str]:
 
 
 @stage("gpmap", version=STAGE_VERSION, scope="floor", inputs=("survey_points", "?quality"),
-       config="gpmap")
+       config="gpmap", publish=Publish("maps", ("x_m", "y_m", "bssid", "mean_dbm", "var_db2")),
+       extra={"command": ("gpmap", "survey")})
 def gpmap(ctx: StageContext, cfg: GPMapConfig) -> dict[str, pd.DataFrame]:
     """The floor's map from its walks' survey points (walks judged lost left out)."""
     left_out = excluded_walks(ctx, cfg.exclude_quality)
@@ -137,7 +138,8 @@ def truth_readings(ctx: StageContext, max_age_ms: int) -> tuple[pd.DataFrame, li
     return (pd.concat(readings, ignore_index=True) if readings else pd.DataFrame()), paths
 
 
-@stage("gpmap_ref", version=STAGE_VERSION, scope="floor", inputs=("ingest",), config="gpmap")
+@stage("gpmap_ref", version=STAGE_VERSION, scope="floor", inputs=("ingest",), config="gpmap",
+       extra={"command": ("gpmap", "reference")})
 def gpmap_ref(ctx: StageContext, cfg: GPMapConfig) -> dict[str, pd.DataFrame]:
     """The floor's reference map: manual survey or truth-labelled walks (``gpmap.reference``)."""
     if cfg.reference not in ("auto", "manual", "truth"):

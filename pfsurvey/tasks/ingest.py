@@ -1,8 +1,11 @@
 """Stage ``ingest``: read and validate one walk's raw tables from the building directory.
 
 Outputs (tables): ``accel``, ``gyro`` (required), ``mag``, ``rotvec`` and ``wifi`` (when the
-walk has them), ``truth`` (when present) and ``ingest``, a one-row summary (sample counts, rates,
-duration). The manifest notes list the sensors present; stages that need a missing one
+walk has them), ``truth`` (when present), ``ingest``, a one-row summary (sample counts, rates,
+duration), and ``meta``, walk.toml as one row (`pfsurvey.pipeline.context.META_COLUMNS`: the
+start pose in the floor frame, m and rad, 0 = +x, counter-clockwise; NaN/null where walk.toml
+gives none), from which later stages take the walk's metadata instead of re-reading walk.toml
+(`StageContext.walk_meta`). The manifest notes list the sensors present; stages that need a missing one
 (declared with ``requires=``) are skipped for this walk, not failed.
 """
 
@@ -14,12 +17,12 @@ import pandas as pd
 from pfsurvey.config import IngestConfig
 from pfsurvey.errors import InputError
 from pfsurvey.io.building import ORIENTATION, SENSORS, read_sensor, read_truth, read_wifi
-from pfsurvey.pipeline.context import StageContext
+from pfsurvey.pipeline.context import StageContext, meta_table
 from pfsurvey.pipeline.registry import stage
 
 __all__ = ["ingest", "STAGE_VERSION"]
 
-STAGE_VERSION = 2
+STAGE_VERSION = 3  # 3: the meta table
 
 
 def _rate_hz(t_ms: np.ndarray) -> float:
@@ -28,7 +31,8 @@ def _rate_hz(t_ms: np.ndarray) -> float:
     return float(1000.0 / np.median(np.diff(t_ms)))
 
 
-@stage("ingest", version=STAGE_VERSION, scope="walk", inputs=(), config="ingest")
+@stage("ingest", version=STAGE_VERSION, scope="walk", inputs=(), config="ingest",
+       provides={"walk_meta": "meta", "truth": "truth", "wifi": "wifi"})
 def ingest(ctx: StageContext, cfg: IngestConfig) -> dict[str, pd.DataFrame]:
     """Validate the walk's raw inputs and copy them into the artefact store."""
     wdir = ctx.walk_dir
@@ -77,5 +81,6 @@ def ingest(ctx: StageContext, cfg: IngestConfig) -> dict[str, pd.DataFrame]:
         "truth_n": len(tables.get("truth", ())),
     }
     tables["ingest"] = pd.DataFrame([summary])
+    tables["meta"] = meta_table(meta)
     ctx.note("sensors", sensors)
     return tables

@@ -34,7 +34,7 @@ import pandas as pd
 
 from pfsurvey.config import PF1Config
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import stage
+from pfsurvey.pipeline.registry import TRAJECTORIES, Score, stage
 
 __all__ = ["pf1", "run_pf1", "PF1Result", "pf1_table", "cloud_table", "baselines_table",
            "specs_from_config", "parse_smoother_list", "STAGE_VERSION"]
@@ -215,7 +215,8 @@ def run_pf1(steps: pd.DataFrame, floorplan, cfg: PF1Config, rng: np.random.Gener
 
 
 @stage("pf1", version=STAGE_VERSION, scope="walk", inputs=("ingest", "steps"), config="pf1",
-       extra={"check_start": "init_radius_m"})  # a start off the floor fails the walk
+       extra={"check_start": "init_radius_m"},  # a start off the floor fails the walk
+       publish=TRAJECTORIES, scores=(Score("pf1", closures=True), Score("baselines", method=None)))
 def pf1(ctx: StageContext, cfg: PF1Config) -> dict[str, pd.DataFrame]:
     """Run PF1 and the configured smoother on the walk's steps."""
     from pfsurvey.tasks.steps import start_heading

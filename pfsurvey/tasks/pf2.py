@@ -44,7 +44,7 @@ import pandas as pd
 
 from pfsurvey.config import CHOICES, PF2Config
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import stage
+from pfsurvey.pipeline.registry import TRAJECTORIES, Score, stage
 
 __all__ = ["pf2", "run_pf2", "PF2Result", "parse_ablations", "walk_step_length", "ABLATIONS",
            "STEP_LENGTHS", "STAGE_VERSION"]
@@ -181,7 +181,8 @@ def _empty_ablations() -> pd.DataFrame:
 
 
 @stage("pf2", version=STAGE_VERSION, scope="walk",
-       inputs=("ingest", "steps", "pf1", "straight", "?closures"), config="pf2")
+       inputs=("ingest", "steps", "pf1", "straight", "?closures"), config="pf2",
+       publish=TRAJECTORIES, scores=(Score("pf2", closures=True), Score("ablations", method=None)))
 def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
     """Run PF2 (and the configured ablations) on the walk's steps."""
     from pfsurvey.tasks.pf1 import cloud_table

@@ -31,7 +31,7 @@ from pfsurvey.config import LocateConfig, RSS90Config
 from pfsurvey.errors import StageSkipped
 from pfsurvey.io.building import read_table
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import stage
+from pfsurvey.pipeline.registry import Score, stage
 
 __all__ = ["rss90", "positioning", "STAGE_VERSION"]
 
@@ -39,7 +39,7 @@ STAGE_VERSION = 1
 
 
 @stage("rss90", version=STAGE_VERSION, scope="floor", inputs=("gpmap", "gpmap_ref"),
-       config="rss90")
+       config="rss90", scores=(Score("rss90_summary", kind="floor_row", name="rss90"),))
 def rss90(ctx: StageContext, cfg: RSS90Config) -> dict[str, pd.DataFrame]:
     """RSS90 between the PFSurvey map and the reference map of this floor."""
     from pfsurvey.maps.rss90 import compare_maps, summarise  # lazy: fast planning
@@ -76,7 +76,8 @@ def rss90(ctx: StageContext, cfg: RSS90Config) -> dict[str, pd.DataFrame]:
 
 
 @stage("positioning", version=STAGE_VERSION, scope="floor",
-       inputs=("ingest", "gpmap", "?gpmap_ref", "survey_points"), config="locate")
+       inputs=("ingest", "gpmap", "?gpmap_ref", "survey_points"), config="locate",
+       scores=(Score("positioning", kind="floor_rows"),))
 def positioning(ctx: StageContext, cfg: LocateConfig) -> dict[str, pd.DataFrame]:
     """Positioning errors of the floor's maps on its walks and manual survey."""
     from pfsurvey.maps.evaluate import evaluate_positioning, summarise_positioning  # lazy

@@ -32,7 +32,7 @@ import pandas as pd
 
 from pfsurvey.config import StepsConfig
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import stage
+from pfsurvey.pipeline.registry import Score, stage
 from pfsurvey.steps.pdr import pdr_table
 
 __all__ = ["steps", "STAGE_VERSION", "steps_from_tables", "heading_table", "start_heading"]
@@ -88,7 +88,10 @@ def start_heading(heading: pd.DataFrame) -> tuple[float | None, float | None, st
     return float(r["start_heading_rad"]), float(r["sigma_rad"]), src
 
 
-@stage("steps", version=STAGE_VERSION, scope="walk", inputs=("ingest",), config="steps")
+@stage("steps", version=STAGE_VERSION, scope="walk", inputs=("ingest",), config="steps",
+       scores=(Score("steps", method="pdr"),),
+       summary_notes=("heading_source", "heading_start_deg", "heading_sigma_deg",
+                      "heading_usable_share", "heading_reason"))
 def steps(ctx: StageContext, cfg: StepsConfig) -> dict[str, pd.DataFrame]:
     """Detect steps and dead-reckon from the surveyor's start pose (the compass heading
     when walk.toml gives none)."""

@@ -1,7 +1,7 @@
 """Stage ``survey_points``: every WiFi reading of a walk labelled with a position.
 
-Inputs: ``ingest`` (table ``wifi``) and the final trajectory: ``pf2`` when it ran, else
-``pf1`` (main tables ``step, t_ms, x_m, y_m, heading_rad``). Each reading is placed at the
+Inputs: ``ingest`` (table ``wifi``) and the final trajectory (`StageContext.final`: the
+published one, ``pf2`` when it ran, else ``pf1``) (main tables ``step, t_ms, x_m, y_m, heading_rad``). Each reading is placed at the
 trajectory position of its own time (`pfsurvey.maps.survey.label_readings`); readings
 older than ``survey_points.max_age_ms`` before their scan, or outside the trajectory's
 time span, are dropped.
@@ -19,7 +19,7 @@ from pfsurvey.config import SurveyPointsConfig
 from pfsurvey.errors import StageSkipped
 from pfsurvey.maps.survey import label_readings
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import stage
+from pfsurvey.pipeline.registry import Publish, stage
 
 __all__ = ["survey_points", "STAGE_VERSION"]
 
@@ -27,10 +27,11 @@ STAGE_VERSION = 1
 
 
 @stage("survey_points", version=STAGE_VERSION, scope="walk", inputs=("ingest", "?pf2", "pf1"),
-       config="survey_points", requires=("wifi",))
+       config="survey_points", requires=("wifi",),
+       publish=Publish("survey_points", ("t_ms", "bssid", "rssi_dbm", "x_m", "y_m")))
 def survey_points(ctx: StageContext, cfg: SurveyPointsConfig) -> dict[str, pd.DataFrame]:
     """Label the walk's WiFi readings with positions on its final trajectory."""
-    src = "pf2" if ctx.has("pf2") else "pf1"
+    src = ctx.final("trajectories")
     traj = ctx.read(src)
     wifi_path = ctx.path("ingest", "wifi")
     if not wifi_path.exists():

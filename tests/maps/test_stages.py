@@ -37,7 +37,8 @@ def map_stages(monkeypatch):
     monkeypatch.setattr(registry, "STAGE_MODULES", ())
     stage("ingest", version=1, scope="walk", inputs=(), config="ingest")(ing.ingest)
 
-    @stage("pf1", version=1, scope="walk", inputs=("ingest",), config="pf1")
+    @stage("pf1", version=1, scope="walk", inputs=("ingest",), config="pf1",
+           publish=registry.TRAJECTORIES)
     def toy_pf1(ctx, cfg):
         tr = ctx.read("ingest", "truth")
         return {"pf1": pd.DataFrame({"step": np.arange(len(tr)), "t_ms": tr["t_ms"],

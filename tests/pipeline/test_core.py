@@ -28,7 +28,8 @@ def toy_stages(monkeypatch):
     monkeypatch.setattr(registry, "STAGE_MODULES", ())
     stage("ingest", version=1, scope="walk", inputs=(), config="ingest")(ing.ingest)
 
-    @stage("pf1", version=1, scope="walk", inputs=("ingest",), config="steps")
+    @stage("pf1", version=1, scope="walk", inputs=("ingest",), config="steps",
+           publish=registry.TRAJECTORIES)
     def toy_track(ctx, cfg):
         CALLS.append(("pf1", ctx.walk))
         acc = ctx.read("ingest", "accel")

@@ -27,7 +27,8 @@ def toy(monkeypatch):
     monkeypatch.setattr(registry, "STAGE_MODULES", ())
     stage("ingest", version=1, scope="walk", inputs=(), config="ingest")(ing.ingest)
 
-    @stage("pf1", version=1, scope="walk", inputs=("ingest",), config="steps")
+    @stage("pf1", version=1, scope="walk", inputs=("ingest",), config="steps",
+           publish=registry.TRAJECTORIES)
     def toy_track(ctx, cfg):
         if ctx.walk in FAIL:
             raise OSError(28, "No space left on device (simulated)")

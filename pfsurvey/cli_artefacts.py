@@ -1,0 +1,193 @@
+"""The commands that read an artefact root through its index: ``status``, ``evaluate``,
+``report``, ``show`` and ``gc`` (registered on the CLI by `register_artefact_commands`).
+
+Each reads the root through `pfsurvey.pipeline.view.RunView`, so it covers every building
+ever run into the root; an artefact root without a run is refused with exit 2.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from pfsurvey.config import ConfigError
+from pfsurvey.errors import PFSurveyError
+
+__all__ = ["register_artefact_commands"]
+
+QuietOpt = typer.Option(False, "--quiet", "-q", help="No progress output.")
+
+
+def _fail(exc: Exception) -> None:
+    typer.echo(f"error: {exc}", err=True)
+    raise typer.Exit(2)
+
+
+def register_artefact_commands(app: typer.Typer) -> None:
+    """Add the artefact-root commands to ``app``."""
+    def _view(out: Path):
+        """The artefact root's `RunView`, or exit 2 naming what is missing or unreadable."""
+        from pfsurvey.pipeline.view import RunView
+
+        try:
+            return RunView(out)
+        except PFSurveyError as exc:
+            _fail(exc)
+
+
+    @app.command("status")
+    def status_cmd(out: Path = typer.Argument(..., help="Artefact root."),
+                   as_json: bool = typer.Option(False, "--json")):
+        """What is cached, skipped, failed or missing, for every building run into ART (each
+        with the config and selection of its latest run)."""
+        from pfsurvey.pipeline.status import artefact_status
+
+        view = _view(out)
+        try:
+            recs = artefact_status(out, view)
+        except (PFSurveyError, ConfigError) as exc:
+            _fail(exc)
+        per: dict[str, dict[str, int]] = {}
+        for t in recs:
+            per.setdefault(t["stage"], {}).setdefault(t["state"], 0)
+            per[t["stage"]][t["state"]] += 1
+        if as_json:
+            typer.echo(json.dumps({"stages": per, "tasks": recs}, indent=1))
+            return
+        for b in view.buildings:
+            e = view.entry(b)
+            typer.echo(f"building {b}: latest run finished {e.get('finished')}")
+        typer.echo("now:")
+        for st, c in per.items():
+            typer.echo(f"  {st:<14} " + "  ".join(f"{k} {v}" for k, v in sorted(c.items())))
+        for t in recs:
+            if t["state"] == "failed" and not t.get("upstream_failed"):
+                where = "/".join(x for x in (t["building"], t.get("floor"), t.get("walk")) if x)
+                typer.echo(f"  FAILED {t['stage']} {where}: {t['error']}")
+        verdicts = [t for t in recs if t.get("quality")]
+        if verdicts:
+            count = {q: sum(t["quality"] == q for t in verdicts) for q in ("ok", "ambiguous", "lost")}
+            heads: dict[str, int] = {}
+            for t in recs:
+                if t.get("heading_source"):
+                    heads[t["heading_source"]] = heads.get(t["heading_source"], 0) + 1
+            typer.echo("walk quality: " + ", ".join(f"{k} {v}" for k, v in count.items())
+                       + "; heading source: " + ", ".join(f"{k} {v}" for k, v in sorted(heads.items())))
+            for t in verdicts:
+                if t["quality"] == "lost":
+                    typer.echo(f"  LOST {t['building']}/{t['floor']}/{t['walk']}: "
+                               + "; ".join(t.get("quality_reasons") or []))
+
+
+    @app.command("evaluate")
+    def evaluate_cmd(out: Path = typer.Argument(..., help="Artefact root."),
+                     as_json: bool = typer.Option(False, "--json", help="Print JSON.")):
+        """Error percentiles, room accuracy and loop closures of every method against truth,
+        for every building run into ART."""
+        from pfsurvey.evaluate import evaluate_tasks
+
+        view = _view(out)
+        res = evaluate_tasks(out, list(view.records()), view=view)
+        if as_json:
+            typer.echo(json.dumps(res, indent=1, default=str))
+            return
+        typer.echo(f"{'walk':<28} {'method':<12} {'truth':<9} {'n':>5} {'p50 m':>7} {'p90 m':>7} "
+                   f"{'room':>6} {'±1.5s':>6} {'heading':<8} {'quality':<9}")
+        for e in res["walks"]:
+            room = "-" if e["room_accuracy"] is None else f"{e['room_accuracy']:.3f}"
+            tol = e.get("room_accuracy_door_tol")
+            tol = "-" if tol is None else f"{tol:.3f}"
+            p50 = "-" if e["error_p50_m"] is None else f"{e['error_p50_m']:.2f}"
+            p90 = "-" if e["error_p90_m"] is None else f"{e['error_p90_m']:.2f}"
+            typer.echo(f"{e['walk'][:28]:<28} {e['method']:<12} {e['truth']:<9} {e['n']:>5} "
+                       f"{p50:>7} {p90:>7} {room:>6} {tol:>6} {e.get('heading_source') or '-':<8} "
+                       f"{e.get('quality') or '-':<9}")
+        for fl in res["floors"]:
+            typer.echo(json.dumps(fl, default=str))
+
+
+    @app.command("report")
+    def report_cmd(out: Path = typer.Argument(..., help="Artefact root."),
+                   workers: Optional[int] = typer.Option(None, "--workers",
+                                                         help="Figure processes (default 2)."),
+                   redraw: bool = typer.Option(False, "--redraw",
+                                               help="Draw every figure (default: reuse unchanged ones)."),
+                   quiet: bool = QuietOpt):
+        """Write the HTML report (index, floor and walk pages, PNG figures) under ART/report/,
+        for every building run into ART."""
+        from pfsurvey.report import write_report
+
+        _view(out)
+        pages = write_report(out, workers=workers, reuse=not redraw,
+                             progress=None if quiet else (lambda s: typer.echo(s, err=True)))
+        typer.echo(str(pages[0]))
+
+
+    def _echo_rows(rows: list[dict], cols: list[str]) -> None:
+        if not rows:
+            return
+        width = {c: max(len(c), *(len(str(r.get(c) if r.get(c) is not None else "-")) for r in rows))
+                 for c in cols[:-1]}
+        typer.echo("  ".join(f"{c:<{width[c]}}" for c in cols[:-1]) + f"  {cols[-1]}")
+        for r in rows:
+            typer.echo("  ".join(f"{str(r.get(c) if r.get(c) is not None else '-'):<{width[c]}}"
+                                 for c in cols[:-1]) + f"  {r.get(cols[-1])}")
+
+
+    @app.command("show")
+    def show_cmd(out: Path = typer.Argument(..., help="Artefact root."),
+                 building: Optional[str] = typer.Option(None, "--building"),
+                 floor: Optional[str] = typer.Option(None, "--floor"),
+                 walk: Optional[str] = typer.Option(None, "--walk"),
+                 stage: Optional[str] = typer.Option(None, "--stage"),
+                 table: Optional[str] = typer.Option(None, "--table",
+                                                     help="Print the head of this table of the "
+                                                          "one artefact selected (needs --stage)."),
+                 rows: int = typer.Option(10, "--rows", help="Rows of --table to print."),
+                 as_json: bool = typer.Option(False, "--json", help="Print JSON.")):
+        """List ART's current artefacts (stage, status, tables, cache path) and published
+        files, or print the head of one table."""
+        from pfsurvey.pipeline.show import artefact_rows, product_rows, table_head
+
+        view = _view(out)
+        if table is not None and stage is None:
+            _fail(ValueError("--table needs --stage (the stage whose artefact holds the table)"))
+        try:
+            if table is not None:
+                df = table_head(view, stage, table, building, floor, walk, rows)
+                typer.echo(df.to_json(orient="records") if as_json else df.to_string(index=False))
+                return
+            arts = artefact_rows(view, building, floor, walk, stage)
+            prods = [] if stage else product_rows(view, building, floor, walk)
+        except KeyError as exc:
+            _fail(ValueError(exc.args[0] if exc.args else str(exc)))
+        if as_json:
+            typer.echo(json.dumps({"artefacts": arts, "published": prods}, indent=1))
+            return
+        for r in arts:
+            r["tables"] = ",".join(r["tables"]) or "-"
+        _echo_rows(arts, ["building", "floor", "walk", "stage", "status", "tables", "path"])
+        if prods:
+            typer.echo("published:")
+            _echo_rows(prods, ["product", "building", "floor", "walk", "path"])
+
+
+    @app.command("gc")
+    def gc_cmd(out: Path = typer.Argument(..., help="Artefact root."),
+               dry_run: bool = typer.Option(False, "--dry-run", help="List, remove nothing.")):
+        """Drop the cache entries no current index references (what earlier configs, inputs
+        and versions left behind)."""
+        from pfsurvey.pipeline.gc import collect_garbage
+
+        try:
+            res = collect_garbage(out, dry_run=dry_run)
+        except PFSurveyError as exc:
+            _fail(exc)
+        for d in res.removed:
+            typer.echo(str(d))
+        verb = "would drop" if dry_run else "dropped"
+        typer.echo(f"{verb} {len(res.removed)} cache entries ({res.freed_bytes / 1e6:.1f} MB), "
+                   f"kept {res.kept}", err=True)

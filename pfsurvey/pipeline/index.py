@@ -1,0 +1,139 @@
+"""The cumulative index of an artefact root and the history of its runs.
+
+Written at the end of every `pfsurvey run` (`update_index`), beside ``run.json`` (the log of
+that invocation alone)::
+
+    <art>/index/<building>.json   the building's current artefacts: the task records of its
+                                  latest run (stage, floor, walk, status, key, ...; the tasks
+                                  a run with --walk or a stage subset did not touch keep their
+                                  earlier record), each with ``published``, the products that
+                                  task's artefact is the current copy of; plus bdir, config,
+                                  finished, and the stage/walk selection ("stages"/"walks":
+                                  null once a full run was merged in)
+    <art>/runs.jsonl              one summary line per run, the last `HISTORY` runs
+
+Each index file is replaced atomically, so a reader (`pfsurvey.pipeline.view.RunView`)
+sees a building's old or new record, never a mix.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from pfsurvey.io.building import atomic_write_bytes
+
+__all__ = ["update_index", "append_history", "read_index", "index_dir", "HISTORY",
+           "INDEX_VERSION"]
+
+HISTORY = 20
+INDEX_VERSION = 1
+#: record keys not worth keeping in the index (the traceback stays in run.json)
+_DROP = ("traceback",)
+
+
+def index_dir(art: str | Path) -> Path:
+    return Path(art) / "index"
+
+
+def read_index(art: str | Path) -> dict[str, dict[str, Any]]:
+    """Building id -> its index entry; an unreadable entry is skipped (ValueError would
+    hide every other building) and the next run of that building rewrites it."""
+    out: dict[str, dict[str, Any]] = {}
+    d = index_dir(art)
+    if not d.is_dir():
+        return out
+    for p in sorted(d.glob("*.json")):
+        try:
+            doc = json.loads(p.read_text())
+        except (OSError, ValueError):
+            continue
+        if isinstance(doc, dict) and isinstance(doc.get("tasks"), list) and doc.get("building"):
+            out[str(doc["building"])] = doc
+    return out
+
+
+def _union(old: list | None, new: list | None, had_old: bool) -> list | None:
+    if new is None or (had_old and old is None):
+        return None
+    return sorted(set(old or []) | set(new))
+
+
+def _merge(old: dict[str, Any] | None, entry: dict[str, Any]) -> dict[str, Any]:
+    """A filtered run's entry merged into the building's earlier one: its records replace
+    those of the same task; a product it publishes is no longer claimed by an earlier
+    record of the same place."""
+    if old is None:
+        return entry
+    mine = {r["id"]: r for r in entry["tasks"]}
+    claimed = {(p, r.get("floor"), r.get("walk")) for r in entry["tasks"]
+               for p in r.get("published", ())}
+    kept = []
+    for r in old["tasks"]:
+        if r.get("id") in mine:
+            continue
+        pub = [p for p in r.get("published", ()) if (p, r.get("floor"), r.get("walk")) not in claimed]
+        kept.append(dict(r, published=pub))
+    return dict(entry, tasks=kept + entry["tasks"],
+                stages=_union(old.get("stages"), entry["stages"], True),
+                walks=_union(old.get("walks"), entry["walks"], True))
+
+
+def update_index(art: str | Path, plan, records: list[dict[str, Any]], doc: dict[str, Any]) -> list[Path]:
+    """Record each planned building's tasks as its current artefacts.
+
+    Parameters
+    ----------
+    art : artefact root
+    plan : `pfsurvey.pipeline.plan.Plan` of the run
+    records : the run's task records (as in run.json)
+    doc : the run.json document (finished, config, stages, walks, version)
+
+    Returns
+    -------
+    list of Path
+        The index files written.
+    """
+    publishes = {t.id: t.publish for t in plan.tasks}
+    per: dict[str, list[dict[str, Any]]] = {b: [] for b in plan.buildings}
+    for r in records:
+        if r.get("building") not in per or r.get("id") not in publishes:
+            continue  # planning failures belong to no building's artefacts
+        rec = {k: v for k, v in r.items() if k not in _DROP}
+        rec["published"] = (list(publishes[r["id"]])
+                            if r["status"] in ("ok", "cached") and not r.get("partial") else [])
+        per[r["building"]].append(rec)
+    existing = read_index(art) if (doc.get("stages") or doc.get("walks")) else {}
+    written = []
+    d = index_dir(art)
+    d.mkdir(parents=True, exist_ok=True)
+    for b, meta in plan.buildings.items():
+        bdir = next((t.bdir for t in plan.tasks if t.building == b),
+                    str(Path(meta.root).resolve()) if meta.root is not None else None)
+        entry = {"index_version": INDEX_VERSION, "building": b, "bdir": bdir,
+                 "finished": doc.get("finished"), "package": doc.get("version"),
+                 "config": doc.get("config"), "stages": doc.get("stages"),
+                 "walks": doc.get("walks"), "tasks": per[b]}
+        entry = _merge(existing.get(b), entry)
+        path = d / f"{b}.json"
+        atomic_write_bytes(path, json.dumps(entry, indent=1, default=str).encode())
+        written.append(path)
+    return written
+
+
+def append_history(art: str | Path, doc: dict[str, Any]) -> Path:
+    """Append the run's summary to ``<art>/runs.jsonl``, keeping the last `HISTORY`."""
+    path = Path(art) / "runs.jsonl"
+    try:
+        lines = [ln for ln in path.read_text().splitlines() if ln.strip()]
+    except (OSError, UnicodeDecodeError):
+        lines = []
+    buildings = sorted({t["building"] for t in doc.get("tasks", ())
+                        if t.get("building") and t.get("stage") != "plan"})
+    summary = {k: doc.get(k) for k in ("finished", "elapsed_s", "version", "scheduler", "workers",
+                                       "counts", "bdirs", "stages", "walks")}
+    summary["buildings"] = buildings
+    lines = (lines + [json.dumps(summary, default=str)])[-HISTORY:]
+    atomic_write_bytes(path, ("\n".join(lines) + "\n").encode())
+    return path
