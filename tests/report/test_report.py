@@ -239,7 +239,7 @@ def test_ilc_import_copies_the_floor_image_and_the_plan_draws_over_it(tmp_path):
     assert res["ok"], res
 
 
-def test_buildings_outside_the_last_invocation_come_from_the_cache(report, tmp_path):
+def test_buildings_outside_the_last_invocation_come_from_the_index(report, tmp_path):
     import shutil
 
     art = tmp_path / "A"
@@ -251,9 +251,9 @@ def test_buildings_outside_the_last_invocation_come_from_the_cache(report, tmp_p
     write_report(art, workers=2)
     summary = json.loads((art / "report" / "summary.json").read_text())
     (b,) = summary["buildings"]
-    assert b["id"] == bid and b["source"] == "cache"
+    assert b["id"] == bid and b["source"] == "index"
     f = b["floors"][0]
     assert f["walks"] == 3 and f["published"] == 3
     assert f["coverage_share"] == pytest.approx(_floor(report)[1]["coverage_share"], rel=1e-12)
     idx = (art / "report" / "index.html").read_text()
-    assert "found in the cache" in idx
+    assert "from the artefact index" in idx
