@@ -24,7 +24,6 @@ Prints Markdown.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import tempfile
 import time
@@ -39,34 +38,31 @@ ABLATIONS = 'pf2.ablations="noclosures,nostraight"'
 
 def _method_tables(art: Path):
     """{(building, floor, walk): {"truth": df, "kind": str, "bdir": str, method: df}}."""
-    from pfsurvey.evaluate import METHOD_TABLES
-    from pfsurvey.io.building import read_walk_toml, walk_dir
-    from pfsurvey.pipeline.store import ArtefactStore
+    from pfsurvey.evaluate import method_scores
+    from pfsurvey.pipeline.registry import provider
+    from pfsurvey.pipeline.view import RunView
 
-    run = json.loads((art / "run.json").read_text())
-    store = ArtefactStore(art)
+    view = RunView(art)
+    truth_stage, truth_table = provider("truth")
+    closures = provider("closures")
     out: dict[tuple, dict] = {}
-    for r in run["tasks"]:
-        if r["status"] not in ("ok", "cached") or not r.get("walk"):
+    for r in view.records(done=True):
+        if not r.get("walk"):
             continue
-        m = store.lookup(r["stage"], r["key"])
-        d = store.dir_for(r["stage"], r["key"])
+        tables = view.tables(r)
         e = out.setdefault((r["building"], r["floor"], r["walk"]), {})
-        if r["stage"] == "ingest":
-            if not (d / "truth.parquet").exists():
+        if r["stage"] == truth_stage and truth_table in tables:
+            e["truth"] = pd.read_parquet(view.table_path(r, truth_table))
+            e["bdir"] = view.bdir(r["building"])
+            e["kind"] = view.walk_meta(r["building"], r["walk"]).truth_kind or "dense"
+        if closures and r["stage"] == closures[0] and closures[1] in tables:
+            e["closures"] = pd.read_parquet(view.table_path(r, closures[1]))
+        for stage, sc in method_scores():
+            if stage != r["stage"] or sc.table not in tables:
                 continue
-            e["truth"] = pd.read_parquet(d / "truth.parquet")
-            e["bdir"] = m.identity.get("bdir")
-            e["kind"] = read_walk_toml(walk_dir(e["bdir"], r["walk"]) / "walk.toml").truth_kind \
-                or "dense"
-        if r["stage"] == "closures" and (d / "closures.parquet").exists():
-            e["closures"] = pd.read_parquet(d / "closures.parquet")
-        for stage, table, method in METHOD_TABLES:
-            if stage != r["stage"] or not (d / f"{table}.parquet").exists():
-                continue
-            df = pd.read_parquet(d / f"{table}.parquet")
-            if method:
-                e[method] = df.sort_values("t_ms")
+            df = pd.read_parquet(view.table_path(r, sc.table))
+            if sc.method is not None:
+                e[sc.method_name()] = df.sort_values("t_ms")
             else:
                 for name, g in df.groupby("method"):
                     e[name] = g.sort_values("t_ms")
