@@ -329,8 +329,8 @@ def _walk_tables(w: WalkInfo) -> dict[str, str | None]:
 
 
 def _published(art: Path, product: str, w: WalkInfo) -> Path | None:
-    p = art / product / w.building / w.floor / f"{w.walk}.parquet"
-    return p if p.exists() else None
+    p = w.published.get(product)  # what the artefact index says is current
+    return p if p is not None and p.exists() else None
 
 
 def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple[str, dict]]:

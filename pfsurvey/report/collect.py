@@ -29,6 +29,8 @@ class WalkInfo:
     floor: str
     walk: str
     stages: dict[str, dict[str, Any]] = field(default_factory=dict)  # stage -> record
+    #: product -> the published file the walk's current records claim (`RunView.products`)
+    published: dict[str, Path] = field(default_factory=dict)
 
     def manifest(self, stage: str) -> Manifest | None:
         r = self.stages.get(stage)
@@ -149,6 +151,10 @@ def collect(art: str | Path, view: RunView | None = None) -> tuple[dict[str, Any
             f.image = img if img.is_file() else None
             f.walks.sort(key=lambda w: w.walk)
         b.floors = dict(sorted(b.floors.items()))
+        walks = {(f.floor, w.walk): w for f in b.floors.values() for w in f.walks}
+        for product, fl, wk, path in view.products(b.id):
+            if (fl, wk) in walks:
+                walks[(fl, wk)].published[product] = path
         out.append(b)
     return run, out
 
