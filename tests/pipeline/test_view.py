@@ -101,6 +101,12 @@ def test_two_buildings_run_one_after_the_other_are_both_current(tmp_path, toy):
     assert st[("beta", "ingest", "v1")] == "cached"
     r = CliRunner().invoke(app, ["status", str(art)])
     assert r.exit_code == 0 and "building alpha" in r.output and "building beta" in r.output
+    from pfsurvey.report.collect import collect
+
+    _, buildings = collect(art)  # what the report shows
+    assert [(b.id, b.source, sorted(w.walk for w in b.floors["F1"].walks)) for b in buildings] == [
+        ("alpha", "index", ["w1", "w2"]), ("beta", "index", ["v1"])]
+    assert buildings[0].floors["F1"].walks[0].published["trajectories"].exists()
     r = CliRunner().invoke(app, ["evaluate", str(art), "--json"])
     assert r.exit_code == 0 and len(json.loads(r.output)["walks"]) == 3
 
@@ -217,3 +223,13 @@ def test_api_reads_published_and_cached_tables(tmp_path, toy):
         root.map("alpha", "F1")
     with pytest.raises(KeyError, match="unknown stage"):
         root.table("nope", "alpha")
+
+
+def test_stages_sharing_a_command_get_one_source_option(tiny_building, tmp_path):
+    r = CliRunner().invoke(app, ["gpmap", "--help"])
+    assert r.exit_code == 0 and "survey | reference | both" in r.output
+    r = CliRunner().invoke(app, ["gpmap", str(tiny_building), "--out", str(tmp_path / "a"),
+                                 "--source", "bogus"])
+    assert r.exit_code == 2 and "--source must be survey, reference or both" in r.output
+    r = CliRunner().invoke(app, ["--help"])
+    assert "gpmap-ref" not in r.output  # offered through gpmap --source only
