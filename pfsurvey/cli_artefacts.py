@@ -156,7 +156,7 @@ def register_artefact_commands(app: typer.Typer) -> None:
         if table is not None and stage is None:
             _fail(ValueError("--table needs --stage (the stage whose artefact holds the table)"))
         try:
-            if table is not None:
+            if table is not None and stage is not None:
                 df = table_head(view, stage, table, building, floor, walk, rows)
                 typer.echo(df.to_json(orient="records") if as_json else df.to_string(index=False))
                 return

@@ -235,7 +235,9 @@ def _floor_entry(view: RunView, b: str, f: str, stages: dict[str, dict]) -> dict
     entry: dict[str, Any] = {"building": b, "floor": f}
     for st in topo_order():
         rec = stages.get(st.name)
-        for sc in st.scores if rec is not None else ():
+        if rec is None:
+            continue
+        for sc in st.scores:
             p = view.table_path(rec, sc.table)
             if sc.kind == "trajectory" or not p.exists():
                 continue

@@ -151,6 +151,7 @@ class StageContext:
         from pfsurvey.pipeline.registry import provider
 
         walk = walk or self.walk
+        assert walk is not None, "walk_meta: a floor or building task must name the walk"
         cache = self._meta
         if walk not in cache:
             prov = provider("walk_meta", self.inputs)
@@ -172,7 +173,9 @@ class StageContext:
 
     def floorplan(self, floor: str | None = None):
         """The floor's `pfsurvey.floorplan.model.Floorplan` (cached per process)."""
-        fdir = floor_dir(self.bdir, floor or self.floor)
+        floor = floor or self.floor
+        assert floor is not None, "floorplan: a building task must name the floor"
+        fdir = floor_dir(self.bdir, floor)
         p = (fdir / "floorplan.geojson").resolve()
         return load_floorplan_cached(str(p))
 

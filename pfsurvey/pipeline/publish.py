@@ -44,6 +44,9 @@ UNITS = {"t_ms": "ms", "x_m": "m", "y_m": "m", "heading_rad": "rad", "rssi_dbm":
 
 def published_path(art: str | Path, product: str, building: str, floor: str | None,
                    walk: str | None) -> Path:
+    """Where a walk's (``walk`` given) or a floor's product is published."""
+    if floor is None:
+        raise ValueError(f"{product}: a published file belongs to a floor (building {building})")
     base = Path(art) / product / building
     return base / f"{floor}.parquet" if walk is None else base / floor / f"{walk}.parquet"
 

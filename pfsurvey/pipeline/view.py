@@ -232,8 +232,8 @@ class RunView:
         k = (building, walk)
         if k not in self._meta:
             prov = provider("walk_meta")
-            rec = self.find(prov[0], building, walk=walk) if prov else None
-            if rec is not None and prov[1] in self.tables(rec):
+            rec = self.find(prov[0], building, walk=walk) if prov is not None else None
+            if prov is not None and rec is not None and prov[1] in self.tables(rec):
                 self._meta[k] = meta_from_table(read_table(self.table_path(rec, prov[1])))
             else:
                 bdir = self.bdir(building)

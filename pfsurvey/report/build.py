@@ -90,7 +90,8 @@ def write_report(art: str | Path, progress: Callable[[str], None] | None = None,
     (``<building>/<floor>/index.html``) and per walk (``<building>/<floor>/walk-<walk>.html``),
     PNG figures beside them and ``summary.json``.
 
-    Covers every building of the artefact root's index (`pfsurvey.pipeline.view.RunView`). The folder is self-contained: relative links, no network.
+    Covers every building of the artefact root's index (`pfsurvey.pipeline.view.RunView`).
+    The folder is self-contained: relative links, no network.
 
     Parameters
     ----------

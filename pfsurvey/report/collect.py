@@ -151,10 +151,10 @@ def collect(art: str | Path, view: RunView | None = None) -> tuple[dict[str, Any
             f.image = img if img.is_file() else None
             f.walks.sort(key=lambda w: w.walk)
         b.floors = dict(sorted(b.floors.items()))
-        walks = {(f.floor, w.walk): w for f in b.floors.values() for w in f.walks}
-        for product, fl, wk, path in view.products(b.id):
-            if (fl, wk) in walks:
-                walks[(fl, wk)].published[product] = path
+        walks = {(fi.floor, w.walk): w for fi in b.floors.values() for w in fi.walks}
+        for product, fid, wid, path in view.products(b.id):
+            if fid is not None and wid is not None and (fid, wid) in walks:
+                walks[(fid, wid)].published[product] = path
         out.append(b)
     return run, out
 
