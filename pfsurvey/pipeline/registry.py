@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import sys
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -166,6 +167,8 @@ class Stage:
 
 
 STAGES: dict[str, Stage] = {}
+#: (modules imported, registry) of the last `load_all_stages`
+_LOADED: tuple | None = None
 
 
 def stage(name: str, *, version: int, scope: str = "walk", inputs: tuple[str, ...] = (),
@@ -209,14 +212,20 @@ def load_all_stages() -> dict[str, Stage]:
     Extra stage modules (plugins) can be named, comma-separated, in the environment
     variable ``PFSURVEY_STAGE_MODULES``; they are imported after the built-in ones.
     """
+    global _LOADED
     extra = tuple(m.strip() for m in os.environ.get("PFSURVEY_STAGE_MODULES", "").split(",")
                   if m.strip())
-    for mod in STAGE_MODULES + extra:
+    mods = STAGE_MODULES + extra
+    state = (mods, id(STAGES), tuple(sys.path))  # a module not found may be found later
+    if _LOADED == state:
+        return STAGES  # every task asks (`get_stage`): a no-op rerun asks a thousand times
+    for mod in mods:
         try:
             importlib.import_module(mod)
         except ModuleNotFoundError as exc:
             if exc.name != mod:
                 raise
+    _LOADED = state
     return STAGES
 
 
