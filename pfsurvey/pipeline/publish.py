@@ -106,7 +106,8 @@ def publish(product: str, spec, store) -> Path | None:
     if spec_pub.writer is not None:
         d = store.dir_for(spec.stage, spec.key)
         tables = {t: read_table(d / f"{t}.parquet") for t in manifest.tables
-                  if (d / f"{t}.parquet").exists()}
+                  if (not spec_pub.tables or t in spec_pub.tables)
+                  and (d / f"{t}.parquet").exists()}
         return spec_pub.writer(spec.art, spec.building, tables, key=spec.key)
     dest = published_path(spec.art, product, spec.building, spec.floor, spec.walk)
     if _is_current(dest, spec, store, product):

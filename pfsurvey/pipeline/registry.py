@@ -70,12 +70,15 @@ class Publish:
         Columns of the main table to publish, in order.
     writer : callable, optional
         ``writer(art, building, tables, key) -> Path`` for a product with its own layout
-        (the fingerprint database); it receives every table of the stage's artefact.
+        (the fingerprint database); ``tables`` maps table name -> DataFrame.
+    tables : tuple of str
+        The artefact's tables a writer receives (default: every one it holds).
     """
 
     product: str
     columns: tuple[str, ...] = ()
     writer: Callable[..., Any] | None = None
+    tables: tuple[str, ...] = ()
 
 
 #: the published trajectory (DESIGN.md section 3); every stage publishing it declares this

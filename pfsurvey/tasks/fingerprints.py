@@ -32,17 +32,17 @@ STAGE_VERSION = 1
 SP_COLUMNS = ["walk", "t_ms", "scan_t_ms", "bssid", "rssi_dbm", "x_m", "y_m"]
 
 
-def publish_database(art, building: str, tables: dict[str, pd.DataFrame], key: str):
+def publish_database(art, building: str, tables, key: str):
     """Publish the database tables (`pfsurvey.maps.fingerprints.publish_fingerprints`)."""
-    from pfsurvey.maps.fingerprints import TABLES, publish_fingerprints
+    from pfsurvey.maps.fingerprints import publish_fingerprints
 
-    return publish_fingerprints(art, building, {t: df for t, df in tables.items() if t in TABLES},
-                                key=key)
+    return publish_fingerprints(art, building, tables, key=key)
 
 
 @stage("fingerprints", version=STAGE_VERSION, scope="building",
        inputs=("gpmap", "survey_points"), config="fingerprints",
-       publish=Publish("fingerprints", writer=publish_database))
+       publish=Publish("fingerprints", writer=publish_database,
+                       tables=("maps", "survey_points", "provenance")))
 def fingerprints(ctx: StageContext, cfg: FingerprintsConfig) -> dict[str, pd.DataFrame]:
     """Collect the building's maps and labelled survey points with their provenance."""
     b = ctx.building.id
