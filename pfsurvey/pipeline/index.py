@@ -101,8 +101,8 @@ def update_index(art: str | Path, plan, records: list[dict[str, Any]], doc: dict
         if r.get("building") not in per or r.get("id") not in publishes:
             continue  # planning failures belong to no building's artefacts
         rec = {k: v for k, v in r.items() if k not in _DROP}
-        rec["published"] = (list(publishes[r["id"]])
-                            if r["status"] in ("ok", "cached") and not r.get("partial") else [])
+        # a partial task (an upstream failed) publishes what it made too
+        rec["published"] = list(publishes[r["id"]]) if r["status"] in ("ok", "cached") else []
         per[r["building"]].append(rec)
     existing = read_index(art) if (doc.get("stages") or doc.get("walks")) else {}
     written = []
