@@ -19,6 +19,7 @@ sees a building's old or new record, never a mix.
 from __future__ import annotations
 
 import json
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +27,8 @@ from pfsurvey.io.building import atomic_write_bytes
 
 __all__ = ["update_index", "append_history", "read_index", "index_dir", "HISTORY",
            "INDEX_VERSION"]
+
+log = logging.getLogger("pfsurvey")
 
 HISTORY = 20
 INDEX_VERSION = 1
@@ -38,8 +41,9 @@ def index_dir(art: str | Path) -> Path:
 
 
 def read_index(art: str | Path) -> dict[str, dict[str, Any]]:
-    """Building id -> its index entry; an unreadable entry is skipped (ValueError would
-    hide every other building) and the next run of that building rewrites it."""
+    """Building id -> its index entry; an unreadable entry is skipped with a warning naming
+    it (an error would hide every other building), and the next run of that building
+    rewrites it."""
     out: dict[str, dict[str, Any]] = {}
     d = index_dir(art)
     if not d.is_dir():
@@ -47,10 +51,13 @@ def read_index(art: str | Path) -> dict[str, dict[str, Any]]:
     for p in sorted(d.glob("*.json")):
         try:
             doc = json.loads(p.read_text())
-        except (OSError, ValueError):
+        except (OSError, ValueError) as exc:
+            log.warning("%s: unreadable index entry, skipped (%s)", p, exc)
             continue
         if isinstance(doc, dict) and isinstance(doc.get("tasks"), list) and doc.get("building"):
             out[str(doc["building"])] = doc
+        else:
+            log.warning("%s: not an index entry (no building and tasks), skipped", p)
     return out
 
 

@@ -233,3 +233,14 @@ def test_stages_sharing_a_command_get_one_source_option(tiny_building, tmp_path)
     assert r.exit_code == 2 and "--source must be survey, reference or both" in r.output
     r = CliRunner().invoke(app, ["--help"])
     assert "gpmap-ref" not in r.output  # offered through gpmap --source only
+
+
+def test_a_damaged_index_entry_hides_only_its_building(tmp_path, toy, caplog):
+    a, b = _two_buildings(tmp_path)
+    art = tmp_path / "art"
+    run_pipeline([a, b], art, scheduler="sync")
+    (art / "index" / "alpha.json").write_text("{not json")
+    assert RunView(art).buildings == ["beta"]
+    assert "alpha.json: unreadable index entry" in caplog.text
+    run_pipeline([a], art, scheduler="sync")  # the next run of that building rewrites it
+    assert RunView(art).buildings == ["alpha", "beta"]
