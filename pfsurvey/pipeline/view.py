@@ -98,7 +98,11 @@ class RunView:
         self.art = Path(art)
         if not self.art.is_dir():
             raise NoRunError(f"{self.art}: no such artefact root")
-        self.entries: dict[str, dict[str, Any]] = read_index(self.art) or _legacy_entries(self.art)
+        self.entries: dict[str, dict[str, Any]] = read_index(self.art)
+        #: where the records come from: "index", or "run.json" for a root older than it
+        self.source = "index" if self.entries else "run.json"
+        if not self.entries:
+            self.entries = _legacy_entries(self.art)
         if not self.entries and not (self.art / "run.json").exists():
             raise NoRunError(f"{self.art}: no index and no run.json (has `pfsurvey run` been run here?)")
         self._manifests: dict[tuple[str, str], Manifest | None] = {}

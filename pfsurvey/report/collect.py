@@ -122,7 +122,7 @@ def collect(art: str | Path, view: RunView | None = None) -> tuple[dict[str, Any
     buildings: dict[str, BuildingInfo] = {}
     for bid in view.buildings:
         e = view.entry(bid)
-        buildings[bid] = BuildingInfo(bid, view.bdir(bid), "index", config=e.get("config"),
+        buildings[bid] = BuildingInfo(bid, view.bdir(bid), view.source, config=e.get("config"),
                                       finished=e.get("finished"))
     for r in view.records():
         r = _attach(view, r)

@@ -244,3 +244,17 @@ def test_a_damaged_index_entry_hides_only_its_building(tmp_path, toy, caplog):
     assert "alpha.json: unreadable index entry" in caplog.text
     run_pipeline([a], art, scheduler="sync")  # the next run of that building rewrites it
     assert RunView(art).buildings == ["alpha", "beta"]
+
+
+def test_a_root_older_than_the_index_is_read_from_its_run_json(tmp_path, toy):
+    a, _ = _two_buildings(tmp_path)
+    art = tmp_path / "art"
+    run_pipeline([a], art, scheduler="sync")
+    for p in (art / "index").iterdir():
+        p.unlink()
+    (art / "index").rmdir()
+    view = RunView(art)
+    assert view.source == "run.json" and view.buildings == ["alpha"]
+    assert view.published("trajectories", "alpha", walk="w2").exists()  # the registry's rule
+    assert {e["walk"] for e in evaluate(art)["walks"]} == {"w1", "w2"}
+    assert {t["state"] for t in artefact_status(art)} == {"cached"}
