@@ -30,15 +30,6 @@ def _order_methods(methods) -> list[str]:
     return [m for m in CORE if m in ms] + sorted(ms - set(CORE))
 
 
-def _walk_meta(bdir: str | None, walk: str):
-    from pfsurvey.io.building import read_walk_toml, walk_dir
-
-    try:
-        return read_walk_toml(walk_dir(bdir, walk) / "walk.toml")
-    except Exception:  # noqa: BLE001 - the figure only loses its start marker
-        return None
-
-
 def _image_extent(floorplan: Path) -> tuple[float, float, float, float] | None:
     """ILC20 floor images span (0, width) x (0, height) of the floor frame (floor_info)."""
     try:
@@ -353,8 +344,8 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
                       if (p := _published(art, "survey_points", w)) is not None]
             numbers = {w.walk: i for i, w in enumerate(f.walks, 1)}
             truths = [str(p) for w in f.walks if (p := w.table("ingest", "truth")) is not None]
-            dense = all(_walk_meta(b.bdir, w.walk) is not None
-                        and _walk_meta(b.bdir, w.walk).truth_kind == "dense" for w in f.walks)
+            dense = all((m := w.walk_meta()) is not None and m.truth_kind == "dense"
+                        for w in f.walks)
             lab = f"{b.id}/{f.floor}"
             ref = f.stages.get("gpmap_ref", {}).get("manifest")
             reference = {"truth": "walk truth", "manual": "the manual survey"}.get(
@@ -393,7 +384,7 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
                     points=str(f.table("positioning", "positioning_points")),
                     reference=reference)))
             for w in f.walks:
-                meta = _walk_meta(b.bdir, w.walk)
+                meta = w.walk_meta()
                 tables = _walk_tables(w)
                 if not any(tables.get(k) for k in ("steps", "pf1", "pf2")):
                     continue

@@ -31,6 +31,17 @@ class WalkInfo:
     stages: dict[str, dict[str, Any]] = field(default_factory=dict)  # stage -> record
     #: product -> the published file the walk's current records claim (`RunView.products`)
     published: dict[str, Path] = field(default_factory=dict)
+    view: RunView | None = field(default=None, repr=False)
+
+    def walk_meta(self):
+        """The walk's walk.toml fields (`RunView.walk_meta`: ingest's ``meta`` table), None
+        when neither that nor walk.toml can be read (a figure then loses its start marker)."""
+        if self.view is None:
+            return None
+        try:
+            return self.view.walk_meta(self.building, self.walk)
+        except Exception:  # noqa: BLE001 - a missing or damaged table: no marker, no page lost
+            return None
 
     def manifest(self, stage: str) -> Manifest | None:
         r = self.stages.get(stage)
@@ -135,7 +146,7 @@ def collect(art: str | Path, view: RunView | None = None) -> tuple[dict[str, Any
         if r.get("walk"):
             w = next((x for x in fl.walks if x.walk == r["walk"]), None)
             if w is None:
-                w = WalkInfo(b.id, f, r["walk"])
+                w = WalkInfo(b.id, f, r["walk"], view=view)
                 fl.walks.append(w)
             w.stages[r["stage"]] = r
         else:
