@@ -46,7 +46,7 @@ def walk_warnings(walk: WalkInfo, eval_rows: list[dict[str, Any]],
         if r["status"] == "failed":
             out.append(("error", f"{s} failed: {r.get('error')}"))
         elif r["status"] == "missing":
-            out.append(("error", f"{s}: the artefact named by run.json is not in the cache"))
+            out.append(("error", f"{s}: the artefact the index names is not in the cache"))
         elif r["status"] == "skipped" and s not in ("closures",):
             out.append(("note", f"{s} skipped: {r.get('reason') or 'no reason recorded'}"))
         for w in r.get("warnings") or []:
@@ -55,8 +55,7 @@ def walk_warnings(walk: WalkInfo, eval_rows: list[dict[str, Any]],
             if s == "quality":
                 continue  # the verdict below says it, in its tier
             out.append(("warning", f"{s}: {w}"))
-    published = any(st.get(s, {}).get("status") in DONE for s in ("pf2", "pf1"))
-    if not published:
+    if "trajectories" not in walk.published:  # what the index says is current
         out.append(("error", "no published trajectory"))
     n = n_steps or 0
     # depletion recoveries: the published filter (PF2) matters, PF1 only informs

@@ -21,6 +21,9 @@ __all__ = ["WalkInfo", "FloorInfo", "BuildingInfo", "collect", "walk_notes", "DA
            "provenance", "config_changes"]
 
 DASH = "—"
+#: the walk notes the report's pages read (`walk_notes`)
+NOTE_KEYS = ("heading_source", "heading_start_deg", "heading_sigma_deg", "heading_usable_share",
+             "heading_reason", "quality", "quality_reasons")
 
 
 @dataclass
@@ -103,7 +106,8 @@ def walk_notes(walk: WalkInfo) -> dict[str, Any]:
     """
     from pfsurvey.evaluate import walk_info
 
-    v = dict(walk_info(walk.stages))
+    v = {k: None for k in NOTE_KEYS}  # present even where no stage reports them
+    v.update(walk_info(walk.stages))
     reasons = v.get("quality_reasons")
     if isinstance(reasons, str):
         reasons = [reasons]

@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 
 from bldfixtures import make_building
 from pfsurvey.cli import app
+from pfsurvey.config import load_config
 from pfsurvey.evaluate import evaluate
 from pfsurvey.io.building import walk_dir
 from pfsurvey.pipeline import registry
@@ -25,6 +26,7 @@ from pfsurvey.pipeline.status import artefact_status
 from pfsurvey.pipeline.view import NoRunError, RunView
 
 PLUGINS = Path(__file__).resolve().parents[1] / "plugins"
+FAIL: set[str] = set()  # walks whose toy track fails
 
 
 @pytest.fixture
@@ -38,6 +40,8 @@ def toy(monkeypatch):
     @stage("track", version=1, scope="walk", inputs=("ingest",), config="steps",
            publish=TRAJECTORIES, scores=(Score("track"),))
     def track(ctx, cfg):
+        if ctx.walk in FAIL:
+            raise ValueError("toy failure")
         tr = ctx.read("ingest", "truth")
         return {"track": pd.DataFrame({"t_ms": tr["t_ms"], "x_m": tr["x_m"],
                                        "y_m": tr["y_m"] + cfg.step_length_m,
@@ -47,7 +51,9 @@ def toy(monkeypatch):
     def floor_count(ctx, cfg):
         return {"floor_count": pd.DataFrame({"walks": [len(ctx.refs("track"))]})}
 
+    FAIL.clear()
     yield
+    FAIL.clear()
 
 
 def _two_buildings(tmp_path: Path) -> tuple[Path, Path]:
@@ -258,3 +264,21 @@ def test_a_root_older_than_the_index_is_read_from_its_run_json(tmp_path, toy):
     assert view.published("trajectories", "alpha", walk="w2").exists()  # the registry's rule
     assert {e["walk"] for e in evaluate(art)["walks"]} == {"w1", "w2"}
     assert {t["state"] for t in artefact_status(art)} == {"cached"}
+
+
+def test_the_report_warns_of_a_walk_whose_trajectory_is_not_current(tmp_path, toy):
+    from pfsurvey.report.checks import walk_warnings
+    from pfsurvey.report.collect import collect
+
+    a, _ = _two_buildings(tmp_path)
+    art = tmp_path / "art"
+    run_pipeline([a], art, scheduler="sync")
+    FAIL.add("w1")
+    run_pipeline([a], art, scheduler="sync", config=load_config(sets=["steps.step_length_m=0.5"]))
+    (trajectory,) = [p for p in (art / "trajectories").rglob("w1.parquet")]
+    assert trajectory.exists()  # the earlier run's file, no longer current
+    _, (b,) = collect(art)
+    w1, w2 = b.floors["F1"].walks
+    assert "trajectories" not in w1.published and "trajectories" in w2.published
+    assert ("error", "no published trajectory") in walk_warnings(w1, [], 10)
+    assert ("error", "no published trajectory") not in walk_warnings(w2, [], 10)
