@@ -94,7 +94,7 @@ def _manifest(stage, notes):
 
 
 def _walk(n_closures, recoveries=0, steps_notes=None, quality_notes=None):
-    w = WalkInfo("b", "F1", "w")
+    w = WalkInfo("b", "F1", "w", published={"trajectories": Path("w.parquet")})  # as the index says
     for s, notes in (("steps", steps_notes or {}), ("closures", {"candidates_valid": n_closures}),
                      ("pf2", {"recoveries": recoveries}), ("quality", quality_notes or {}),
                      ("survey_points", {"readings_in": 100, "readings_out": 40,
