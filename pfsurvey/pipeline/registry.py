@@ -17,6 +17,9 @@ An input written ``"?closures"`` is optional: the stage runs when that input was
 The decorator is a stage's whole contract with the rest of the package, so that nothing
 outside the pipeline and the stage's own module names a stage:
 
+- ``outputs=("pf1", "pf1_cloud", "baselines")``: the tables it may write (the runner refuses
+  any other; checked against what it publishes, scores and provides);
+
 - ``publish=Publish("trajectories", columns=...)``: what it copies out of the cache and
   where (`pfsurvey.pipeline.publish`); when several stages publish one product, the last
   in pipeline order wins (`last_publisher`: PF2 supersedes PF1);
@@ -146,6 +149,8 @@ class Stage:
         Role -> table name (``truth``, ``walk_meta``, ``closures``, ...; see `provider`).
     summary_notes : tuple of str
         Manifest notes reported with each walk by ``status`` and ``evaluate``.
+    outputs : tuple of str
+        The tables the stage may write (empty: not declared, anything goes).
     """
 
     name: str
@@ -160,6 +165,7 @@ class Stage:
     scores: tuple[Score, ...] = ()
     provides: dict[str, str] = field(default_factory=dict)
     summary_notes: tuple[str, ...] = ()
+    outputs: tuple[str, ...] = ()
 
     @property
     def upstream(self) -> tuple[str, ...]:
@@ -178,7 +184,7 @@ def stage(name: str, *, version: int, scope: str = "walk", inputs: tuple[str, ..
           config: str | None = None, requires: tuple[str, ...] = (),
           publish: Publish | None = None, extra: dict[str, Any] | None = None,
           scores: tuple[Score, ...] = (), provides: dict[str, str] | None = None,
-          summary_notes: tuple[str, ...] = ()):
+          summary_notes: tuple[str, ...] = (), outputs: tuple[str, ...] = ()):
     """Decorator registering a stage function under ``name`` (see `Stage` and the module
     docstring for the contract).
 
@@ -198,12 +204,20 @@ def stage(name: str, *, version: int, scope: str = "walk", inputs: tuple[str, ..
     for sc in scores:
         if sc.kind not in ("trajectory", "floor_row", "floor_rows"):
             raise ValueError(f"stage {name}: unknown score kind {sc.kind!r}")
+    if outputs:
+        named = ({sc.table for sc in scores} | set((provides or {}).values())
+                 | set(publish.tables if publish is not None else ())
+                 | ({name} if publish is not None and publish.writer is None else set()))
+        if named - set(outputs):
+            raise ValueError(f"stage {name}: tables {', '.join(sorted(named - set(outputs)))} "
+                             f"are not among its outputs ({', '.join(outputs)})")
 
     def deco(fn):
         STAGES[name] = Stage(name=name, version=version, scope=scope, inputs=tuple(inputs),
                              config=config, requires=tuple(requires), fn=fn, publish=publish,
                              extra=dict(extra or {}), scores=tuple(scores),
-                             provides=dict(provides or {}), summary_notes=tuple(summary_notes))
+                             provides=dict(provides or {}), summary_notes=tuple(summary_notes),
+                             outputs=tuple(outputs))
         return fn
 
     return deco

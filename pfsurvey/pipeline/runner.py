@@ -167,6 +167,9 @@ def _run_stage(spec: TaskSpec, st, deps: list[dict[str, Any]], live: list[dict[s
         tables = st.fn(ctx, cfg)
     except StageSkipped as exc:
         return skip(str(exc))
+    if st.outputs and (undeclared := sorted(set(tables) - set(st.outputs))):
+        raise ValueError(f"stage {st.name} returned tables it does not declare: "
+                         f"{', '.join(undeclared)} (outputs: {', '.join(st.outputs)})")
     elapsed = time.perf_counter() - t0
     units = ctx.notes.pop("_units", None)
     store.put(st.name, spec.key, tables, "ok", elapsed, ctx.notes, _identity(spec), units=units)

@@ -40,7 +40,8 @@ STAGE_VERSION = 2
 
 @stage("closures", version=STAGE_VERSION, scope="walk", inputs=("ingest", "steps", "pf1"),
        config="closures", requires=("mag",),
-       provides={"closures": "closures", "closures_before": "closures_all"})
+       provides={"closures": "closures", "closures_before": "closures_all"},
+       outputs=("closures", "closures_all", "closure_candidates", "msps"))
 def closures(ctx: StageContext, cfg: ClosuresConfig) -> dict[str, pd.DataFrame]:
     """Detect and validate loop closures for one walk."""
     from pfsurvey.closures.detect import detect_closures  # lazy: keeps planning fast

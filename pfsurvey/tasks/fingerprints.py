@@ -42,7 +42,8 @@ def publish_database(art, building: str, tables, key: str):
 @stage("fingerprints", version=STAGE_VERSION, scope="building",
        inputs=("gpmap", "survey_points"), config="fingerprints",
        publish=Publish("fingerprints", writer=publish_database,
-                       tables=("maps", "survey_points", "provenance")))
+                       tables=("maps", "survey_points", "provenance")),
+       outputs=("fingerprints", "maps", "survey_points", "provenance"))
 def fingerprints(ctx: StageContext, cfg: FingerprintsConfig) -> dict[str, pd.DataFrame]:
     """Collect the building's maps and labelled survey points with their provenance."""
     b = ctx.building.id

@@ -80,7 +80,7 @@ def excluded_walks(ctx: StageContext, exclude: str) -> dict[str, str]:
 
 @stage("gpmap", version=STAGE_VERSION, scope="floor", inputs=("survey_points", "?quality"),
        config="gpmap", publish=Publish("maps", ("x_m", "y_m", "bssid", "mean_dbm", "var_db2")),
-       extra={"command": ("gpmap", "survey")})
+       extra={"command": ("gpmap", "survey")}, outputs=("gpmap", "gpmap_params"))
 def gpmap(ctx: StageContext, cfg: GPMapConfig) -> dict[str, pd.DataFrame]:
     """The floor's map from its walks' survey points (walks judged lost left out)."""
     left_out = excluded_walks(ctx, cfg.exclude_quality)
@@ -139,7 +139,8 @@ def truth_readings(ctx: StageContext, max_age_ms: int) -> tuple[pd.DataFrame, li
 
 
 @stage("gpmap_ref", version=STAGE_VERSION, scope="floor", inputs=("ingest",), config="gpmap",
-       extra={"command": ("gpmap", "reference")})
+       extra={"command": ("gpmap", "reference")},
+       outputs=("gpmap_ref", "gpmap_ref_params", "ref_readings"))
 def gpmap_ref(ctx: StageContext, cfg: GPMapConfig) -> dict[str, pd.DataFrame]:
     """The floor's reference map: manual survey or truth-labelled walks (``gpmap.reference``)."""
     if cfg.reference not in ("auto", "manual", "truth"):

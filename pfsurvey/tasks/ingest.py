@@ -32,7 +32,8 @@ def _rate_hz(t_ms: np.ndarray) -> float:
 
 
 @stage("ingest", version=STAGE_VERSION, scope="walk", inputs=(), config="ingest",
-       provides={"walk_meta": "meta", "truth": "truth", "wifi": "wifi"})
+       provides={"walk_meta": "meta", "truth": "truth", "wifi": "wifi"},
+       outputs=(*SENSORS, *ORIENTATION, "wifi", "truth", "ingest", "meta"))
 def ingest(ctx: StageContext, cfg: IngestConfig) -> dict[str, pd.DataFrame]:
     """Validate the walk's raw inputs and copy them into the artefact store."""
     wdir = ctx.walk_dir

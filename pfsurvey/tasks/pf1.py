@@ -216,7 +216,8 @@ def run_pf1(steps: pd.DataFrame, floorplan, cfg: PF1Config, rng: np.random.Gener
 
 @stage("pf1", version=STAGE_VERSION, scope="walk", inputs=("ingest", "steps"), config="pf1",
        extra={"check_start": "init_radius_m"},  # a start off the floor fails the walk
-       publish=TRAJECTORIES, scores=(Score("pf1", closures=True), Score("baselines", method=None)))
+       publish=TRAJECTORIES, scores=(Score("pf1", closures=True), Score("baselines", method=None)),
+       outputs=("pf1", "pf1_cloud", "baselines"))
 def pf1(ctx: StageContext, cfg: PF1Config) -> dict[str, pd.DataFrame]:
     """Run PF1 and the configured smoother on the walk's steps."""
     from pfsurvey.tasks.steps import start_heading

@@ -182,7 +182,8 @@ def _empty_ablations() -> pd.DataFrame:
 
 @stage("pf2", version=STAGE_VERSION, scope="walk",
        inputs=("ingest", "steps", "pf1", "straight", "?closures"), config="pf2",
-       publish=TRAJECTORIES, scores=(Score("pf2", closures=True), Score("ablations", method=None)))
+       publish=TRAJECTORIES, scores=(Score("pf2", closures=True), Score("ablations", method=None)),
+       outputs=("pf2", "pf2_cloud", "ablations"))
 def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
     """Run PF2 (and the configured ablations) on the walk's steps."""
     from pfsurvey.tasks.pf1 import cloud_table

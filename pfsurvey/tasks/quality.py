@@ -21,7 +21,7 @@ STAGE_VERSION = 1
 
 
 @stage("quality", version=STAGE_VERSION, scope="walk", inputs=("steps", "pf1", "pf2"),
-       config="quality", summary_notes=("quality", "quality_reasons"))
+       config="quality", summary_notes=("quality", "quality_reasons"), outputs=("quality",))
 def quality(ctx: StageContext, cfg: QualityConfig) -> dict[str, pd.DataFrame]:
     """Judge whether the walk's trajectory can be trusted (ok / ambiguous / lost)."""
     from pfsurvey.quality import quality_signals, verdict

@@ -39,7 +39,8 @@ STAGE_VERSION = 1
 
 
 @stage("rss90", version=STAGE_VERSION, scope="floor", inputs=("gpmap", "gpmap_ref"),
-       config="rss90", scores=(Score("rss90_summary", kind="floor_row", name="rss90"),))
+       config="rss90", scores=(Score("rss90_summary", kind="floor_row", name="rss90"),),
+       outputs=("rss90", "rss90_summary", "rss90_heat", "rss90_cdf"))
 def rss90(ctx: StageContext, cfg: RSS90Config) -> dict[str, pd.DataFrame]:
     """RSS90 between the PFSurvey map and the reference map of this floor."""
     from pfsurvey.maps.rss90 import compare_maps, summarise  # lazy: fast planning
@@ -77,7 +78,8 @@ def rss90(ctx: StageContext, cfg: RSS90Config) -> dict[str, pd.DataFrame]:
 
 @stage("positioning", version=STAGE_VERSION, scope="floor",
        inputs=("ingest", "gpmap", "?gpmap_ref", "survey_points"), config="locate",
-       scores=(Score("positioning", kind="floor_rows"),))
+       scores=(Score("positioning", kind="floor_rows"),),
+       outputs=("positioning", "positioning_points"))
 def positioning(ctx: StageContext, cfg: LocateConfig) -> dict[str, pd.DataFrame]:
     """Positioning errors of the floor's maps on its walks and manual survey."""
     from pfsurvey.maps.evaluate import evaluate_positioning, summarise_positioning  # lazy

@@ -91,7 +91,8 @@ def start_heading(heading: pd.DataFrame) -> tuple[float | None, float | None, st
 @stage("steps", version=STAGE_VERSION, scope="walk", inputs=("ingest",), config="steps",
        scores=(Score("steps", method="pdr"),),
        summary_notes=("heading_source", "heading_start_deg", "heading_sigma_deg",
-                      "heading_usable_share", "heading_reason"))
+                      "heading_usable_share", "heading_reason"),
+       outputs=("steps", "heading", "stride"))
 def steps(ctx: StageContext, cfg: StepsConfig) -> dict[str, pd.DataFrame]:
     """Detect steps and dead-reckon from the surveyor's start pose (the compass heading
     when walk.toml gives none)."""

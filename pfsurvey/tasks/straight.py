@@ -58,7 +58,8 @@ def straight_runs(dtheta: np.ndarray, turn_threshold_rad: float = math.radians(5
     return straight, run_id
 
 
-@stage("straight", version=STAGE_VERSION, scope="walk", inputs=("steps",), config="straight")
+@stage("straight", version=STAGE_VERSION, scope="walk", inputs=("steps",), config="straight",
+       outputs=("straight",))
 def straight(ctx: StageContext, cfg: StraightConfig) -> dict[str, pd.DataFrame]:
     """Mark straight-line steps."""
     st = ctx.read("steps")

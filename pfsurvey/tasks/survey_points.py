@@ -28,7 +28,8 @@ STAGE_VERSION = 1
 
 @stage("survey_points", version=STAGE_VERSION, scope="walk", inputs=("ingest", "?pf2", "pf1"),
        config="survey_points", requires=("wifi",),
-       publish=Publish("survey_points", ("t_ms", "bssid", "rssi_dbm", "x_m", "y_m")))
+       publish=Publish("survey_points", ("t_ms", "bssid", "rssi_dbm", "x_m", "y_m")),
+       outputs=("survey_points", "path"))
 def survey_points(ctx: StageContext, cfg: SurveyPointsConfig) -> dict[str, pd.DataFrame]:
     """Label the walk's WiFi readings with positions on its final trajectory."""
     src = ctx.final("trajectories")

@@ -282,3 +282,16 @@ def test_the_report_warns_of_a_walk_whose_trajectory_is_not_current(tmp_path, to
     assert "trajectories" not in w1.published and "trajectories" in w2.published
     assert ("error", "no published trajectory") in walk_warnings(w1, [], 10)
     assert ("error", "no published trajectory") not in walk_warnings(w2, [], 10)
+
+
+def test_a_stage_writes_only_the_tables_it_declares(tiny_building, tmp_path, toy):
+    with pytest.raises(ValueError, match="tables nope are not among its outputs"):
+        stage("bad", version=1, inputs=("ingest",), scores=(Score("nope"),), outputs=("bad",))
+
+    @stage("typo", version=1, scope="walk", inputs=("ingest",), outputs=("typo",))
+    def typo(ctx, cfg):
+        return {"typo": pd.DataFrame({"a": [1]}), "tpyo_extra": pd.DataFrame({"a": [1]})}
+
+    res = run_pipeline([tiny_building], tmp_path / "art", scheduler="sync", stages=["typo"])
+    (err,) = {r["error"] for r in res.failed}
+    assert "stage typo returned tables it does not declare: tpyo_extra" in err

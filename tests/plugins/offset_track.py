@@ -11,7 +11,7 @@ OFFSET_M = 0.5
 
 @stage("offset_track", version=1, scope="walk", inputs=("ingest",), config="steps",
        publish=Publish("offset_tracks", ("t_ms", "x_m", "y_m")),
-       scores=(Score("offset_track", method="offset"),))
+       scores=(Score("offset_track", method="offset"),), outputs=("offset_track",))
 def offset_track(ctx, cfg):
     truth = ctx.read("ingest", "truth")
     meta = ctx.walk_meta()  # from ingest's meta table, not walk.toml
