@@ -102,8 +102,8 @@ class _LabelRaster:
         for p in self.polys:
             shapely.prepare(p)
         self.bboxes = np.array([p.bounds for p in self.polys]).reshape(-1, 4)
-        segs = [_segments(r.coords) for p in self.polys for r in _rings(p)]
-        segs = np.vstack(segs) if segs else np.empty((0, 4))
+        parts = [_segments(r.coords) for p in self.polys for r in _rings(p)]
+        segs = np.vstack(parts) if parts else np.empty((0, 4))
         cell_start, _ = _k._fill_grid(np.ascontiguousarray(segs), self.x0, self.y0, cell_m,
                                       self.nx, self.ny)
         mixed = np.diff(cell_start) > 0
@@ -197,11 +197,11 @@ class Floorplan:
         self.room_wall_tol_m = float(room_wall_tol_m)
         self.raster_cell_m = float(raster_cell_m)
 
-        bb = [walkable.bounds] + [p.bounds for _, p in self.rooms]
+        boxes = [walkable.bounds] + [p.bounds for _, p in self.rooms]
         if len(walls):
-            bb.append((walls[:, [0, 2]].min(), walls[:, [1, 3]].min(),
+            boxes.append((walls[:, [0, 2]].min(), walls[:, [1, 3]].min(),
                        walls[:, [0, 2]].max(), walls[:, [1, 3]].max()))
-        bb = np.array(bb)
+        bb = np.array(boxes)
         self.bounds = (float(bb[:, 0].min()), float(bb[:, 1].min()),
                        float(bb[:, 2].max()), float(bb[:, 3].max()))
         minx, miny, maxx, maxy = self.bounds
@@ -219,9 +219,9 @@ class Floorplan:
         lengths = np.hypot(walls[:, 2] - walls[:, 0], walls[:, 3] - walls[:, 1])
         self.wall_ok = _readonly(lengths >= self.min_wall_m)
         self._room_sets = None
-        self._tree = None
-        self._room_raster = None
-        self._walk_raster = None
+        self._tree: shapely.STRtree | None = None
+        self._room_raster: _LabelRaster | None = None
+        self._walk_raster: _LabelRaster | None = None
 
     # ------------------------------------------------------------------ construction
     @classmethod

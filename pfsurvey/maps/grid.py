@@ -93,8 +93,8 @@ def map_grid(walkable, paths: Iterable[np.ndarray], grid_m: float, max_dist_m: f
     minx, miny, maxx, maxy = area.bounds
     ix = np.arange(np.ceil(minx / grid_m), np.floor(maxx / grid_m) + 1)
     iy = np.arange(np.ceil(miny / grid_m), np.floor(maxy / grid_m) + 1)
-    gx, gy = np.meshgrid(ix * grid_m, iy * grid_m)
-    gx, gy = gx.ravel(), gy.ravel()
+    mx, my = np.meshgrid(ix * grid_m, iy * grid_m)
+    gx, gy = mx.ravel(), my.ravel()
     shapely.prepare(area)
     inside = shapely.intersects_xy(area, gx, gy)  # boundary included
     return np.c_[gx[inside], gy[inside]]

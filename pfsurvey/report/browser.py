@@ -179,14 +179,19 @@ class Chromium:
             time.sleep(0.1)
         raise BrowserError("Chromium did not open its DevTools port in time")
 
+    def _socket(self) -> "_WebSocket":
+        if self.ws is None:
+            raise BrowserError("the DevTools connection is closed")
+        return self.ws
+
     def call(self, method: str, **params) -> dict[str, Any]:
         """Send a DevTools command and return its result (events met on the way are kept)."""
         self._id += 1
         my = self._id
-        self.ws.send(json.dumps({"id": my, "method": method, "params": params}))
+        self._socket().send(json.dumps({"id": my, "method": method, "params": params}))
         deadline = time.monotonic() + self.timeout
         while time.monotonic() < deadline:
-            msg = json.loads(self.ws.recv())
+            msg = json.loads(self._socket().recv())
             if msg.get("id") == my:
                 if "error" in msg:
                     raise BrowserError(f"{method}: {msg['error']}")
@@ -201,7 +206,7 @@ class Chromium:
                 return e
         deadline = time.monotonic() + (timeout or self.timeout)
         while time.monotonic() < deadline:
-            msg = json.loads(self.ws.recv())
+            msg = json.loads(self._socket().recv())
             if "method" in msg:
                 self.events.append(msg)
                 if msg["method"] == name:

@@ -68,8 +68,8 @@ def path_geometry(xy: np.ndarray) -> BaseGeometry:
 
 def rooms_entered(rooms: Sequence[tuple[str, BaseGeometry]], paths: Iterable[np.ndarray]) -> set[str]:
     """Names of the rooms holding at least one point of some path (boundary included)."""
-    pts = [np.asarray(p, dtype=float).reshape(-1, 2) for p in paths]
-    pts = np.concatenate(pts) if pts else np.zeros((0, 2))
+    parts = [np.asarray(p, dtype=float).reshape(-1, 2) for p in paths]
+    pts = np.concatenate(parts) if parts else np.zeros((0, 2))
     out = set()
     for name, poly in rooms:
         if len(pts) and shapely.intersects_xy(poly, pts[:, 0], pts[:, 1]).any():

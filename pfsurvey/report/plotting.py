@@ -203,10 +203,10 @@ def bbox_of(arrays, margin_frac=0.08, min_margin_m=4.0, min_span_m=12.0):
 def legend_corner(box, arrays, w: float = 0.42, h: float = 0.36) -> str:
     """The legend corner of ``box`` (x0, y0, x1, y1) holding the fewest points of
     ``arrays`` ((n, 2) each): matplotlib's "best" at a fraction of its cost."""
-    xy = [a for a in arrays if a is not None and len(a)]
-    if not xy:
+    parts = [a for a in arrays if a is not None and len(a)]
+    if not parts:
         return "upper right"
-    xy = np.concatenate(xy)
+    xy = np.concatenate(parts)
     x0, y0, x1, y1 = box
     u = (xy[:, 0] - x0) / max(x1 - x0, 1e-9)
     v = (xy[:, 1] - y0) / max(y1 - y0, 1e-9)
@@ -253,10 +253,10 @@ def save_png(fig, out: str, tight: bool = True, rect=(0, 0, 1, 1)) -> None:
     if tight:
         fig.tight_layout(rect=rect)
     fig.canvas.draw()
-    buf = np.asarray(fig.canvas.buffer_rgba())[..., :3]
+    buf: np.ndarray = np.asarray(fig.canvas.buffer_rgba())[..., :3]  # type: ignore[attr-defined]
     # crop the white margins (what bbox_inches="tight" does, without a second draw)
-    ink = np.flatnonzero((buf < 250).any(axis=2).any(axis=1)), \
-        np.flatnonzero((buf < 250).any(axis=2).any(axis=0))
+    dark = np.less(buf, 250).any(axis=2)
+    ink = np.flatnonzero(dark.any(axis=1)), np.flatnonzero(dark.any(axis=0))
     if ink[0].size and ink[1].size:
         pad = 8
         r0, r1 = max(0, ink[0][0] - pad), min(buf.shape[0], ink[0][-1] + pad + 1)

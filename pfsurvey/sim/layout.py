@@ -165,8 +165,7 @@ def make_outline(layout: str, rng: np.random.Generator) -> dict:
                  cw=rng.uniform(2.0, 2.4), c1=rng.uniform(3.8, 4.5), c2=rng.uniform(3.8, 4.5),
                  dn=rng.uniform(6.0, 7.0))
         d["H"] = d["ds"] + 2 * d["cw"] + d["c1"] + d["c2"] + d["dn"]
-    d["layout"] = layout
-    return d
+    return {**d, "layout": layout}
 
 
 def _row(x0: float, x1: float, y0: float, y1: float, door_y: float, normal_y: float,

@@ -370,20 +370,20 @@ def walk_route(route: Route, duration_s: float, rate_hz: int, rng: np.random.Gen
             ev_s.append(pos)
             ev_n.append(nstep)
             pi += 1
-    ev_t, ev_s, ev_n = np.array(ev_t), np.array(ev_s), np.array(ev_n, float)
+    ev_ta, ev_sa, ev_na = np.array(ev_t), np.array(ev_s), np.array(ev_n, float)
 
     n = int(round(duration_s * rate_hz))
     ts = np.arange(n) / rate_hz
     # smooth the walked distance in time so that starts and stops take about a second
-    st = gaussian_filter1d(np.interp(ts, ev_t, ev_s), SPEED_SMOOTH_S * rate_hz, mode="nearest")
+    st = gaussian_filter1d(np.interp(ts, ev_ta, ev_sa), SPEED_SMOOTH_S * rate_hz, mode="nearest")
     xy = np.column_stack([np.interp(st, S, pts[:, 0]), np.interp(st, S, pts[:, 1])])
     heading = np.interp(st, S, psi)
-    phase = np.interp(ts, ev_t, ev_n)
+    phase = np.interp(ts, ev_ta, ev_na)
     moving = (np.gradient(phase) > 0).astype(float)
     walking = np.clip(gaussian_filter1d(moving, 0.15 * rate_hz), 0.0, 1.0)
-    step_t = np.array(step_t)
-    step_l = np.array(step_l)
-    keep = step_t <= ts[-1]
+    step_ta = np.array(step_t)
+    step_la = np.array(step_l)
+    keep = step_ta <= ts[-1]
     return Trajectory(t_s=ts, xy=xy, heading=heading, phase=phase, walking=walking,
-                      step_t_s=step_t[keep], step_len_m=step_l[keep], step_length0_m=float(L0),
+                      step_t_s=step_ta[keep], step_len_m=step_la[keep], step_length0_m=float(L0),
                       cadence_hz=f0)
