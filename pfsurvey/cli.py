@@ -217,8 +217,12 @@ def import_ilc_cmd(floor_dir: Path = typer.Argument(..., help="ILC20 floor direc
                                                           help="Building id (default: site dir name)."),
                    floor: Optional[str] = typer.Option(None, "--floor",
                                                        help="Floor id (default: floor dir name)."),
+                   scheduler: Optional[str] = typer.Option(
+                       None, "--scheduler", help="sync | threads | processes | distributed "
+                                                 "(default processes: forked parsers)."),
                    workers: Optional[int] = typer.Option(None, "--workers",
-                                                         help="Parser processes (default 2)."),
+                                                         help="Parser workers (default 2)."),
+                   address: Optional[str] = AddressOpt,
                    config: Optional[List[Path]] = ConfigOpt, sets: Optional[List[str]] = SetOpt):
     """Import an Indoor Location Competition 2.0 floor into a building directory."""
     from pfsurvey.io.ilc import import_ilc
@@ -227,8 +231,8 @@ def import_ilc_cmd(floor_dir: Path = typer.Argument(..., help="ILC20 floor direc
     cfg = _config(config, sets)
     try:
         rep = import_ilc(floor_dir, bdir, building_id=building, floor_id=floor, cfg=cfg.ingest,
-                         workers=workers)
-    except PFSurveyError as exc:
+                         workers=workers, scheduler=scheduler, address=address)
+    except (PFSurveyError, ValueError) as exc:
         _fail(exc)
     typer.echo(f"imported {len(rep.imported)} walks, failed {len(rep.failed)}, "
                f"{len(rep.warnings)} warnings, {rep.n_bad_lines} malformed lines skipped "

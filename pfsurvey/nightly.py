@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 import shutil
 import time
 import tomllib
@@ -35,8 +34,9 @@ from typing import Any
 
 from pfsurvey.config import Config
 from pfsurvey.errors import InputError, not_utf8
-from pfsurvey.io.building import (BuildingMeta, atomic_write_bytes, read_building,
-                                  read_walk_toml, validate_id, walk_dir, write_building_toml)
+from pfsurvey.files import atomic_write_bytes, replace_dir
+from pfsurvey.io.building import (BuildingMeta, read_building, read_walk_toml, validate_id,
+                                  walk_dir, write_building_toml)
 
 __all__ = ["NightlyManifest", "read_manifest", "absorb_inbox", "run_nightly"]
 
@@ -121,15 +121,9 @@ def absorb_inbox(bdir: str | Path, inbox: str | Path, stamp: str | None = None) 
         target = walk_dir(bdir, wid)
         staging = target.with_name(f".in-{wid}-{stamp}")
         shutil.copytree(entry, staging)
-        if target.exists():
-            old = target.with_name(f".old-{wid}-{stamp}")
-            os.rename(target, old)
-            os.rename(staging, target)
-            shutil.rmtree(old, ignore_errors=True)
+        if replace_dir(staging, target, old=target.with_name(f".old-{wid}-{stamp}")):
             rep.replaced.append(wid)
         else:
-            target.parent.mkdir(parents=True, exist_ok=True)
-            os.rename(staging, target)
             rep.added.append(wid)
         walks[wid] = wm.floor
         done = inbox / ".done" / stamp / entry.name

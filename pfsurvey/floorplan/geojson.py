@@ -27,7 +27,7 @@ import shapely
 from shapely.geometry import LineString, MultiLineString, MultiPolygon, Polygon, mapping, shape
 
 from pfsurvey.errors import InputError, not_utf8
-from pfsurvey.io.building import atomic_write_bytes
+from pfsurvey.files import atomic_write_bytes
 
 __all__ = ["FloorGeometry", "write_floorplan", "read_floorplan", "KINDS"]
 

@@ -19,16 +19,15 @@ The simulator also writes floors/<floor>/aps.parquet (true access points),
 floors/<floor>/furniture.parquet (obstacles not in the floorplan) and
 walks/<walk>/truth_steps.parquet (true steps); the pipeline does not read them.
 
-Units are stored in each Parquet field's metadata under the key ``unit``. In the WiFi
+Units are stored in each Parquet field's metadata under the key ``unit`` (and with the
+floor frame in the schema metadata, see `pfsurvey.files`). In the WiFi
 table ``t_ms`` is the reading's own time (ILC20: the last-seen time of that BSSID) and
 ``scan_t_ms`` the time the scan completed.
 """
 
 from __future__ import annotations
 
-import os
 import re
-import tempfile
 import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -36,10 +35,11 @@ from typing import Any, Iterable
 
 import numpy as np
 import pandas as pd
-import pyarrow as pa
-import pyarrow.parquet as pq
 
 from pfsurvey.errors import InputError, not_utf8
+# the Parquet and atomic-write plumbing lives on the ground floor; re-exported here for the
+# many readers that import it with the building format
+from pfsurvey.files import atomic_write_bytes, field_units, read_table, write_table
 
 __all__ = [
     "ID_RE",
@@ -98,81 +98,6 @@ def validate_id(value: str, what: str, path: str | Path) -> str:
         raise InputError(path, f"invalid {what} id {value!r}: ids must match [A-Za-z0-9_.-]+ "
                                "and may not be '.' or contain '..' (no path separators)")
     return value
-
-
-# --------------------------------------------------------------------------- atomic I/O
-
-
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temp file in the same directory and ``os.replace``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        os.fchmod(fd, 0o644)  # mkstemp creates 0600; artefacts are for other readers too
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException as exc:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        if isinstance(exc, OSError) and exc.errno is not None and not exc.filename:
-            # "No space left on device" says which file (issue 13)
-            raise OSError(exc.errno, exc.strerror, str(path)) from None
-        raise
-
-
-def write_table(path: str | Path, df: pd.DataFrame, units: dict[str, str] | None = None,
-                metadata: dict[str, str] | None = None) -> None:
-    """Write a DataFrame as Parquet atomically, with per-field ``unit`` metadata.
-
-    Parameters
-    ----------
-    path : path
-        Destination file; written through a temp file and ``os.replace``.
-    df : DataFrame
-        The table; its index is dropped.
-    units : dict, optional
-        Column name -> unit string, stored as Parquet field metadata ``unit``.
-    metadata : dict, optional
-        Extra schema-level metadata (strings).
-    """
-    table = pa.Table.from_pandas(df.reset_index(drop=True), preserve_index=False, nthreads=1)
-    units = units or {}
-    fields = []
-    for f in table.schema:
-        md = dict(f.metadata or {})
-        if f.name in units:
-            md[b"unit"] = units[f.name].encode()
-        fields.append(f.with_metadata(md) if md else f)
-    schema = pa.schema(fields, metadata={**(table.schema.metadata or {}),
-                                         **{k.encode(): v.encode() for k, v in (metadata or {}).items()}})
-    table = table.cast(schema)
-    sink = pa.BufferOutputStream()
-    pq.write_table(table, sink, compression="zstd")
-    atomic_write_bytes(path, sink.getvalue().to_pybytes())
-
-
-def read_table(path: str | Path, columns: Iterable[str] | None = None) -> pd.DataFrame:
-    """Read a Parquet table; a missing or unreadable file is an `InputError` naming it."""
-    path = Path(path)
-    if not path.exists():
-        raise InputError(path, "file not found")
-    try:
-        return pq.read_table(path, columns=list(columns) if columns else None).to_pandas()
-    except (pa.ArrowInvalid, OSError) as exc:
-        raise InputError(path, f"not a readable Parquet file: {exc}") from None
-
-
-def field_units(path: str | Path) -> dict[str, str]:
-    """Column -> unit from a Parquet file's field metadata."""
-    schema = pq.read_schema(path)
-    return {f.name: f.metadata[b"unit"].decode() for f in schema
-            if f.metadata and b"unit" in f.metadata}
 
 
 # --------------------------------------------------------------------------- sensors

@@ -41,7 +41,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from pfsurvey.io.building import validate_id, write_table
+from pfsurvey.files import write_table
+from pfsurvey.io.building import validate_id
 from pfsurvey.pipeline.store import check_file, file_record
 
 log = logging.getLogger("pfsurvey")

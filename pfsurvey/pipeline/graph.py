@@ -26,6 +26,7 @@ from typing import Any, Callable, Iterable
 from pfsurvey import __version__
 from pfsurvey.config import Config
 from pfsurvey.errors import InputError, PFSurveyError
+from pfsurvey.pipeline.executor import SCHEDULERS, ClusterError, open_client  # noqa: F401 - re-exported
 from pfsurvey.io.building import atomic_write_bytes
 from pfsurvey.pipeline.plan import Plan, TaskSpec, make_plan
 from pfsurvey.pipeline.runner import Done, result_record, run_task
@@ -34,12 +35,6 @@ from pfsurvey.pipeline.store import ArtefactStore
 __all__ = ["run_pipeline", "RunResult", "SCHEDULERS", "artefact_status"]
 
 log = logging.getLogger("pfsurvey")
-
-SCHEDULERS = ("sync", "threads", "processes", "distributed")
-
-
-class ClusterError(PFSurveyError):
-    """The dask cluster could not be started or reached (exit 2, before any work)."""
 
 
 @dataclass
@@ -291,50 +286,15 @@ def _server_import_path():
                 os.environ[k] = v
 
 
-def _worker_env() -> dict[str, str]:
-    """Variables a worker must see as they are now (a forked worker has the server's)."""
-    return {k: v for k, v in os.environ.items() if k.startswith(("PFSURVEY_", "NUMBA_"))}
-
-
 def _run_distributed(todo: list[TaskSpec], settled: dict[str, dict], workers: int,
                      address: str | None, on_done: Callable[[dict], None],
                      phases: dict[str, float], method: str | None = None,
                      dashboard: str | None = None) -> dict[str, dict]:
     """Run on the scheduler at ``address``, or on an own LocalCluster whose workers start
     with ``method`` (as resolved by `start_worker_server`; None: spawn)."""
-    import dask
+    from distributed import as_completed
 
-    if address:
-        return _submit_all(todo, settled, workers, address, on_done, phases)
-    with dask.config.set({"distributed.worker.multiprocessing-method": method or "spawn"}):
-        return _submit_all(todo, settled, workers, None, on_done, phases, dashboard or None)
-
-
-def _submit_all(todo: list[TaskSpec], settled: dict[str, dict], workers: int,
-                address: str | None, on_done: Callable[[dict], None],
-                phases: dict[str, float], dashboard: str | None = None) -> dict[str, dict]:
-    from distributed import Client, LocalCluster, as_completed
-
-    t0 = time.perf_counter()
-    cluster = None
-    try:
-        if address:
-            client = Client(address, timeout="30s")
-        else:
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   host="127.0.0.1", dashboard_address=dashboard,
-                                   silence_logs=logging.ERROR, env=_worker_env())
-            client = Client(cluster)
-    except Exception as exc:  # noqa: BLE001 - one line for the user, not a traceback
-        if cluster is not None:
-            with contextlib.suppress(Exception):
-                cluster.close()
-        where = f"the dask scheduler at {address}" if address else "a local dask cluster"
-        raise ClusterError(f"cannot start {where}: {type(exc).__name__}: "
-                           f"{str(exc).strip().splitlines()[0] if str(exc).strip() else ''}"
-                           ) from None
-    phases["cluster_start_s"] = time.perf_counter() - t0
-    try:
+    with open_client(workers, address, dashboard or None, method, phases) as client:
         units = make_units(todo)
         unit_of = {sp.id: u.key for u in units for sp in u.specs}
         level = bottom_levels(units)
@@ -357,16 +317,6 @@ def _submit_all(todo: list[TaskSpec], settled: dict[str, dict], workers: int,
                 out[tid] = rec
                 on_done(rec)
         return out
-    finally:
-        if cluster is not None:
-            t1 = time.perf_counter()
-            # our own cluster: shut scheduler and workers down together instead of the
-            # nannies' one-by-one close, which waits seconds for busy worker processes
-            client.shutdown()
-            cluster.close()
-            phases["cluster_stop_s"] = time.perf_counter() - t1
-        else:
-            client.close()
 
 
 def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | None = None,

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 
-from pfsurvey.io.building import atomic_write_bytes, read_table, write_table
+from pfsurvey.files import atomic_write_bytes, read_table, write_table
 from pfsurvey.pipeline.store import check_file, file_record
 
 log = logging.getLogger("pfsurvey")

@@ -41,7 +41,7 @@ from typing import Any, Iterable
 
 import pandas as pd
 
-from pfsurvey.io.building import atomic_write_bytes, write_table
+from pfsurvey.files import atomic_write_bytes, hash_file, write_table
 
 __all__ = ["ArtefactStore", "Manifest", "hash_file", "hash_files", "MANIFEST", "file_record",
            "check_file"]
@@ -95,15 +95,6 @@ def check_file(path: Path, rec: dict[str, Any], memo: "_StatHashCache | None" = 
             memo.forget(path)
         return "content hash differs from the manifest"
     return None
-
-
-def hash_file(path: str | Path) -> str:
-    """BLAKE2b-128 of a file's bytes."""
-    h = hashlib.blake2b(digest_size=16)
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 class _StatHashCache:

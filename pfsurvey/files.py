@@ -1,0 +1,206 @@
+"""File plumbing on the ground floor: atomic writes, Parquet with units and frame, hashing.
+
+Nothing here imports the rest of pfsurvey except `pfsurvey.errors`, so every floor above
+(building format, floorplans, cache, publishing) may use it.
+
+Every Parquet table written by `write_table` carries, in its schema metadata:
+
+``pfsurvey_units``
+    JSON ``{column: unit}``; also each field's own ``unit`` metadata. A column without an
+    explicit unit gets one from its name's suffix (`SUFFIX_UNITS`: ``x_m`` -> ``m``,
+    ``t_ms`` -> ``ms``, ``heading_rad`` -> ``rad``, ``rssi_dbm`` -> ``dBm`` ...).
+``pfsurvey_frame``
+    JSON `FRAME`: the floor frame the positions and headings are in (heading convention,
+    origin, axes), plus ``grid_m`` for a gridded map (from ``df.attrs["grid_m"]``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Iterable
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from pfsurvey.errors import InputError
+
+__all__ = ["FRAME", "SUFFIX_UNITS", "atomic_write_bytes", "write_table", "read_table",
+           "field_units", "table_frame", "column_units", "replace_dir", "hash_file"]
+
+#: the floor frame every position and heading of every table is in
+FRAME: dict[str, str] = {
+    "heading": "0 = +x axis, counter-clockwise, radians",
+    "origin": "the floorplan's local metres origin: (0, 0) of floors/<floor>/floorplan.geojson",
+    "axes": "x_m, y_m in metres; x east, y north where the floor's source says so "
+            "(ILC20: x east, y north, origin at the bottom-left of the outline's bounding box)",
+}
+
+#: column-name suffix -> unit, for columns written without an explicit unit (longest first)
+SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
+    ("_db2", "dB^2"), ("_dbm", "dBm"), ("_mhz", "MHz"), ("_rad", "rad"), ("_deg", "deg"),
+    ("_ms2", "m/s^2"), ("_m2", "m^2"), ("_ms", "ms"), ("_db", "dB"), ("_hz", "Hz"),
+    ("_ut", "uT"), ("_s", "s"), ("_m", "m"),
+)
+
+
+def column_units(columns: Iterable[str], units: dict[str, str] | None = None) -> dict[str, str]:
+    """Column -> unit: ``units`` where given, else from the column name's suffix.
+
+    Parameters
+    ----------
+    columns : iterable of str
+        Column names.
+    units : dict, optional
+        Explicit units; they win over the suffix rule.
+
+    Returns
+    -------
+    dict
+        Only the columns that have a unit (``walk``, ``bssid`` ... have none).
+    """
+    units = units or {}
+    out = {}
+    for c in columns:
+        if c in units:
+            out[c] = units[c]
+            continue
+        for suffix, unit in SUFFIX_UNITS:
+            if c.endswith(suffix) and len(c) > len(suffix):
+                out[c] = unit
+                break
+    return out
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` via a temp file in the same directory and ``os.replace``.
+
+    A reader sees the old file or the new one, never a partial one.
+
+    Raises
+    ------
+    OSError
+        Naming ``path`` (e.g. no space left on device).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        os.fchmod(fd, 0o644)  # mkstemp creates 0600; artefacts are for other readers too
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException as exc:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        if isinstance(exc, OSError) and exc.errno is not None and not exc.filename:
+            # "No space left on device" says which file (issue 13)
+            raise OSError(exc.errno, exc.strerror, str(path)) from None
+        raise
+
+
+def write_table(path: str | Path, df: pd.DataFrame, units: dict[str, str] | None = None,
+                metadata: dict[str, str] | None = None) -> None:
+    """Write a DataFrame as Parquet atomically, with units and frame metadata.
+
+    Parameters
+    ----------
+    path : path
+        Destination file; written through a temp file and ``os.replace``.
+    df : DataFrame
+        The table; its index is dropped. ``df.attrs["grid_m"]`` (a gridded map's lattice
+        spacing, m) goes into the frame metadata.
+    units : dict, optional
+        Column name -> unit string, stored as Parquet field metadata ``unit`` and in the
+        schema's ``pfsurvey_units``; other columns get their unit from `SUFFIX_UNITS`.
+    metadata : dict, optional
+        Extra schema-level metadata (strings).
+    """
+    table = pa.Table.from_pandas(df.reset_index(drop=True), preserve_index=False, nthreads=1)
+    col_units = column_units(table.schema.names, units)
+    fields = []
+    for f in table.schema:
+        md = dict(f.metadata or {})
+        if f.name in col_units:
+            md[b"unit"] = col_units[f.name].encode()
+        fields.append(f.with_metadata(md) if md else f)
+    frame = dict(FRAME)
+    if df.attrs.get("grid_m") is not None:
+        frame["grid_m"] = float(df.attrs["grid_m"])
+    extra = {"pfsurvey_units": json.dumps(col_units), "pfsurvey_frame": json.dumps(frame),
+             **(metadata or {})}
+    schema = pa.schema(fields, metadata={**(table.schema.metadata or {}),
+                                         **{k.encode(): v.encode() for k, v in extra.items()}})
+    table = table.cast(schema)
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink, compression="zstd")
+    atomic_write_bytes(path, sink.getvalue().to_pybytes())
+
+
+def read_table(path: str | Path, columns: Iterable[str] | None = None) -> pd.DataFrame:
+    """Read a Parquet table; a missing or unreadable file is an `InputError` naming it."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError(path, "file not found")
+    try:
+        return pq.read_table(path, columns=list(columns) if columns else None).to_pandas()
+    except (pa.ArrowInvalid, OSError) as exc:
+        raise InputError(path, f"not a readable Parquet file: {exc}") from None
+
+
+def field_units(path: str | Path) -> dict[str, str]:
+    """Column -> unit from a Parquet file's field metadata."""
+    schema = pq.read_schema(path)
+    return {f.name: f.metadata[b"unit"].decode() for f in schema
+            if f.metadata and b"unit" in f.metadata}
+
+
+def table_frame(path: str | Path) -> dict[str, object] | None:
+    """The frame metadata (`FRAME`, and ``grid_m`` for maps) of a Parquet file, if any."""
+    md = pq.read_schema(path).metadata or {}
+    raw = md.get(b"pfsurvey_frame")
+    return json.loads(raw) if raw else None
+
+
+def replace_dir(staging: str | Path, target: str | Path, old: str | Path | None = None) -> bool:
+    """Put the finished directory ``staging`` at ``target`` as a whole.
+
+    An existing ``target`` is first renamed aside (to ``old``, default
+    ``.<name>.old-<pid>`` beside it) and removed after the swap, so ``target`` is never a
+    mix of two versions. Both paths must be on one filesystem.
+
+    Returns
+    -------
+    bool
+        True when ``target`` existed before (it was replaced).
+    """
+    staging, target = Path(staging), Path(target)
+    replaced = target.exists()
+    if replaced:
+        aside = Path(old) if old is not None else target.with_name(
+            f".{target.name}.old-{os.getpid()}")
+        os.replace(target, aside)
+    else:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    os.replace(staging, target)
+    if replaced:
+        shutil.rmtree(aside, ignore_errors=True)
+    return replaced
+
+
+def hash_file(path: str | Path) -> str:
+    """BLAKE2b-128 of a file's bytes, hex."""
+    h = hashlib.blake2b(digest_size=16)
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
