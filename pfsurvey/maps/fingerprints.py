@@ -9,10 +9,15 @@ Layout under ``<art>/fingerprints/`` (one dataset per table)::
     .versions/<b>/<version>/<table>/floor=<f>/...        the files; building=<b> is a symlink here
     .versions/<b>/<version>/KEY, FILES.json              producing cache key; each file's size,
                                                          content hash and stat signature
+    LAYOUT.json                                          this layout: each table's folder,
+                                                         columns, units, the frame
 
-``pandas.read_parquet("<art>/fingerprints/maps")`` gives every building and floor, with
-``building`` and ``floor`` columns from the partition names (pyarrow skips the hidden
-``.versions``). A building is published by writing a new version directory completely and
+Each table is its own dataset: ``pandas.read_parquet("<art>/fingerprints/maps")`` gives
+every building and floor, with ``building`` and ``floor`` columns from the partition names
+(pyarrow skips the hidden ``.versions``). The root itself is not one dataset: reading it
+would mix three tables, so ``LAYOUT.json`` stands there in plain view, and
+``pandas.read_parquet("<art>/fingerprints")`` fails naming it instead of returning rows
+of NaN. A building is published by writing a new version directory completely and
 then atomically replacing each table's ``building=<b>`` symlink (``os.replace``); a reader
 sees either the old or the new version of a table, never a partial one. A version whose
 files or links do not match its ``FILES.json`` (a damaged or deleted file) is not current:
@@ -41,14 +46,17 @@ from pathlib import Path
 
 import pandas as pd
 
-from pfsurvey.files import write_table
+from pfsurvey.files import FRAME, atomic_write_bytes, column_units, write_table
 from pfsurvey.io.building import validate_id
 from pfsurvey.pipeline.store import check_file, file_record
 
 log = logging.getLogger("pfsurvey")
 
-__all__ = ["TABLES", "write_partitions", "publish_fingerprints", "published_key",
-           "read_database"]
+__all__ = ["TABLES", "LAYOUT", "write_partitions", "publish_fingerprints", "published_key",
+           "read_database", "layout_doc"]
+
+#: the file at the root of ``<art>/fingerprints/`` that documents (and guards) the layout
+LAYOUT = "LAYOUT.json"
 
 #: database tables (each a hive-partitioned dataset) and their unit metadata
 TABLES = {
@@ -106,6 +114,9 @@ def publish_fingerprints(art_root: str | Path, building: str, tables: dict[str, 
     """
     validate_id(building, "building", art_root)
     base = Path(art_root) / "fingerprints"
+    layout = layout_doc(tables)
+    if not (base / LAYOUT).is_file() or (base / LAYOUT).read_bytes() != layout:
+        atomic_write_bytes(base / LAYOUT, layout)
     if key is not None and published_key(art_root, building) == key:
         current = Path(os.path.realpath(base / "provenance" / f"building={building}")).parent
         problem = version_problem(base, building, current, tables)
@@ -152,6 +163,29 @@ def publish_fingerprints(art_root: str | Path, building: str, tables: dict[str, 
         if p != final:
             shutil.rmtree(p, ignore_errors=True)
     return final
+
+
+def layout_doc(tables: dict[str, pd.DataFrame]) -> bytes:
+    """The ``LAYOUT.json`` text for the tables published: folder, columns, units, frame.
+
+    Its name has no leading dot or underscore on purpose: pyarrow's dataset discovery
+    then meets it when asked to read the root as one dataset, and fails naming it.
+    """
+    doc = {
+        "layout": "one dataset folder per table, hive-partitioned by building and floor; "
+                  "read each with pandas.read_parquet('<art>/fingerprints/<table>'). "
+                  "This folder itself is not one dataset.",
+        "tables": {},
+        "frame": FRAME,
+    }
+    for name in TABLES:
+        if name not in tables:
+            continue
+        cols = [c for c in tables[name].columns if c not in ("building", "floor")]
+        doc["tables"][name] = {"path": name, "partitioning": ["building", "floor"],
+                               "columns": cols + ["building", "floor"],
+                               "units": column_units(cols, TABLES[name])}
+    return (json.dumps(doc, indent=1) + "\n").encode()
 
 
 def version_problem(base: Path, building: str, version: Path, tables) -> str | None:

@@ -54,6 +54,7 @@ def _run(ctx: StageContext, cfg: GPMapConfig, readings: pd.DataFrame, paths: lis
 
     grid = map_grid(floor_walkable(ctx), paths, cfg.grid_m, cfg.max_dist_from_path_m, points)
     m, params, info = make_map(readings, grid, cfg, ctx.rng(cfg.seed, name))
+    m.attrs["grid_m"] = float(cfg.grid_m)  # the lattice spacing, into the table's frame metadata
     for k, v in info.items():
         ctx.note(k, v)
     if not len(params):

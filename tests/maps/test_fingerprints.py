@@ -61,3 +61,24 @@ def test_same_key_is_not_republished(tmp_path):
     v2 = publish_fingerprints(tmp_path, "B1", _tables("B1", value=-70.0), key="k2")
     assert v2 != v1 and published_key(tmp_path, "B1") == "k2"
     assert set(read_database(tmp_path)["maps"]["mean_dbm"]) == {-70.0, -80.0}
+
+
+def test_each_table_is_its_own_dataset_and_the_root_is_not_one(tmp_path):
+    """Reading the root used to mix maps, survey_points and provenance into NaN rows."""
+    import json
+
+    import pyarrow as pa
+    import pytest
+
+    publish_fingerprints(tmp_path, "B1", _tables("B1"))
+    root = tmp_path / "fingerprints"
+    layout = json.loads((root / "LAYOUT.json").read_text())
+    assert sorted(layout["tables"]) == ["maps", "provenance", "survey_points"]
+    assert layout["tables"]["maps"]["units"]["mean_dbm"] == "dBm"
+    assert layout["frame"]["heading"] == "0 = +x axis, counter-clockwise, radians"
+    with pytest.raises(pa.ArrowInvalid, match="LAYOUT.json"):
+        pd.read_parquet(root)
+    for name, want in (("maps", 4), ("survey_points", 4), ("provenance", 2)):
+        df = pd.read_parquet(root / layout["tables"][name]["path"])
+        assert len(df) == want and not df.isna().all(axis=1).any(), name
+        assert set(df.columns) == set(layout["tables"][name]["columns"]), name

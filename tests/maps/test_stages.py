@@ -138,6 +138,39 @@ def test_map_stages_end_to_end(tmp_path, map_stages):
     assert db["provenance"]["config_hash"].iloc[0] == prov["config_hash"].iloc[0]
     fmaps = maps_from_database(db["maps"], "syn")
     assert list(fmaps) == ["F1"] and len(fmaps["F1"]) == len(gm)
+    _check_units_and_frame(art)
+
+
+def _schema(path):
+    import json
+
+    import pyarrow.parquet as pq
+
+    md = pq.read_schema(path).metadata
+    return json.loads(md[b"pfsurvey_units"]), json.loads(md[b"pfsurvey_frame"])
+
+
+def _check_units_and_frame(art):
+    """Cache and published tables alike say their units and frame (issue 14)."""
+    import json
+
+    runs = {(r["stage"], r.get("walk")): r for r in json.loads((art / "run.json").read_text())["tasks"]}
+    store = ArtefactStore(art)
+    cache_sp = store.dir_for("survey_points", runs[("survey_points", "w1")]["key"]) / "survey_points.parquet"
+    cache_map = store.dir_for("gpmap", runs[("gpmap", None)]["key"]) / "gpmap.parquet"
+    fp_maps = art / "fingerprints" / "maps" / "building=syn" / "floor=F1" / "part-0.parquet"
+    for path, want in ((cache_sp, {"t_ms": "ms", "x_m": "m", "rssi_dbm": "dBm"}),
+                       (art / "trajectories" / "syn" / "F1" / "w1.parquet",
+                        {"t_ms": "ms", "x_m": "m", "y_m": "m", "heading_rad": "rad"}),
+                       (cache_map, {"x_m": "m", "mean_dbm": "dBm", "var_db2": "dB^2"}),
+                       (art / "maps" / "syn" / "F1.parquet", {"mean_dbm": "dBm", "var_db2": "dB^2"}),
+                       (fp_maps, {"mean_dbm": "dBm"})):
+        units, frame = _schema(path)
+        assert {k: units.get(k) for k in want} == want, path
+        assert frame["heading"] == "0 = +x axis, counter-clockwise, radians", path
+        assert "origin" in frame, path
+        gridded = "mean_dbm" in want
+        assert frame.get("grid_m") == (1.0 if gridded else None), path
 
 
 def test_reference_from_truth_and_missing_reference_skips(tmp_path, map_stages):
