@@ -17,7 +17,7 @@ from pathlib import Path
 
 from pfsurvey.sim import simulate_building
 from pfsurvey.sim.build import make_floors, simulate_walk, stream
-from pfsurvey.sim.config import SimConfig
+from pfsurvey.config_sim import SimConfig
 from pfsurvey.sim.wifi import place_aps
 
 

@@ -16,7 +16,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
 
-from pfsurvey.sim.config import SimConfig
+from pfsurvey.config_rules import (COUNT, FINITE, FRAC, FREE, NONNEG, POS, Free,  # noqa: F401
+                                   NameList, Num, OneOf)
+from pfsurvey.config_sim import SIM_ORDERED, SIM_RULES, SimConfig
 
 __all__ = ["Config", "ConfigError", "load_config", "config_from_dict", "section_hash", "DEFAULT_TOML"]
 
@@ -252,79 +254,9 @@ CHOICES: dict[tuple[str, str], tuple[str, ...]] = {("pf2", "step_length"): ("pf1
 # Every key of every section has exactly one rule here, checked when the config is loaded
 # (``--config``, ``--set``, run.json): a bad value is a `ConfigError` (exit 2) before any
 # work. tests/test_config_rules.py fails for a dataclass field without a rule. Keys listed
-# in `CHOICES` above count as having one.
+# in `CHOICES` above count as having one. The rule kinds are `pfsurvey.config_rules`; the
+# ``sim`` section's rules stand with `SimConfig` in `pfsurvey.config_sim`.
 
-
-@dataclass(frozen=True)
-class Num:
-    """A finite number in a range (``None``: unbounded); ``inf_ok`` also allows +inf."""
-
-    lo: float | None = None
-    hi: float | None = None
-    lo_open: bool = False
-    hi_open: bool = False
-    inf_ok: bool = False
-
-    def check(self, v: Any) -> str | None:
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            return None  # the type check reports it
-        if v != v or (v in (float("inf"), float("-inf")) and not (self.inf_ok and v > 0)):
-            return "a finite number" + (" (or inf)" if self.inf_ok else "")
-        lo_ok = self.lo is None or (v > self.lo if self.lo_open else v >= self.lo)
-        hi_ok = self.hi is None or (v < self.hi if self.hi_open else v <= self.hi)
-        if lo_ok and hi_ok:
-            return None
-        return self.describe()
-
-    def describe(self) -> str:
-        if self.lo is not None and self.hi is not None:
-            return (f"a value in {'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}"
-                    f"{')' if self.hi_open else ']'}")
-        if self.lo is not None:
-            return f"a value {'>' if self.lo_open else '>='} {self.lo:g}"
-        if self.hi is not None:
-            return f"a value {'<' if self.hi_open else '<='} {self.hi:g}"
-        return "a finite number"
-
-
-@dataclass(frozen=True)
-class OneOf:
-    """One of a fixed set of strings."""
-
-    values: tuple[str, ...]
-
-    def check(self, v: Any) -> str | None:
-        return None if v in self.values else f"one of {', '.join(self.values)}"
-
-
-@dataclass(frozen=True)
-class NameList:
-    """Comma-separated names from a fixed set ("" = none)."""
-
-    values: tuple[str, ...]
-
-    def check(self, v: Any) -> str | None:
-        if not isinstance(v, str):
-            return None
-        bad = [n.strip() for n in v.split(",") if n.strip() and n.strip() not in self.values]
-        return None if not bad else (f"comma-separated names from {', '.join(self.values)} "
-                                     f"(unknown: {', '.join(bad)})")
-
-
-@dataclass(frozen=True)
-class Free:
-    """Any value of the field's type (a seed, a switch)."""
-
-    def check(self, v: Any) -> str | None:
-        return None
-
-
-POS = Num(0, lo_open=True)           # > 0
-NONNEG = Num(0)                      # >= 0
-COUNT = Num(1)                       # an integer >= 1
-FRAC = Num(0, 1)                     # [0, 1]
-FINITE = Num()
-FREE = Free()
 
 #: names the stages accept (checked against the stage modules by tests/test_config.py;
 #: not imported from them, which would load numba at config time)
@@ -406,43 +338,14 @@ RULES: dict[tuple[str, str], Any] = {
     ("run", "scheduler"): OneOf(SCHEDULER_NAMES), ("run", "workers"): COUNT,
     ("run", "start_method"): OneOf(START_METHOD_NAMES), ("run", "dashboard"): FREE,
 }
-# the simulator: listed key by key like the rest
-RULES.update({("sim", k): POS for k in (
-    "speed_min_ms", "speed_max_ms", "step_length_min_m", "step_length_max_m", "cadence_min_hz",
-    "cadence_max_hz", "lateral_corr_m", "graph_radius_m", "hand_yaw_tau_s", "gyro_bias_tau_s",
-    "mag_corr_len_m", "ap_area_m2", "scan_min_s", "scan_max_s", "path_loss_exp",
-    "floor_height_m", "shadow_corr_m", "manual_grid_m", "truth_rate_hz")})
-RULES.update({("sim", k): NONNEG for k in (
-    "step_length_jitter", "step_time_jitter", "start_pause_s", "pause_min_s", "pause_max_s",
-    "corner_radius_m", "room_inset_m", "lateral_sd_m", "lateral_max_m", "edge_clearance_m",
-    "tilt_pitch_min_deg", "tilt_pitch_max_deg", "tilt_roll_max_deg", "vertical_amp_ms2",
-    "vertical_amp_jitter", "second_harmonic", "forward_amp_ms2", "lateral_amp_ms2",
-    "yaw_sway_deg", "hand_yaw_sd_deg", "accel_noise_ms2", "accel_bias_sd_ms2",
-    "gyro_noise_rads", "gyro_bias_min_degs", "gyro_bias_max_degs", "gyro_bias_drift_degs",
-    "gyro_tremor_rads", "mag_anomaly_sd_ut", "mag_noise_ut", "mag_hard_iron_ut", "tx_sd_db",
-    "path_loss_exp_sd", "wall_24_db", "wall_5_db", "floor_24_db", "floor_5_db", "ap_height_m",
-    "shadow_sd_db", "rss_noise_db", "body_loss_db", "manual_wall_margin_m", "start_epoch_ms")})
-RULES.update({("sim", k): FRAC for k in (
-    "turn_slowdown", "room_pause_prob", "furniture_share", "miss_prob")})
-RULES.update({("sim", k): FINITE for k in (
-    "earth_horizontal_ut", "earth_vertical_ut", "tx_24_dbm", "tx_5_dbm", "rss_floor_dbm",
-    "hearing_cutoff_dbm")})
-RULES.update({("sim", "furniture"): FREE, ("sim", "mag_features"): COUNT,
-              ("sim", "manual_scans"): COUNT, ("sim", "mag_dipole_area_m2"): NONNEG,
-              ("sim", "mag_dipole_min_ut"): POS, ("sim", "mag_dipole_max_ut"): POS,
-              ("sim", "mag_dipole_depth_m"): POS})
+RULES.update(SIM_RULES)  # the simulator: listed key by key like the rest
 
 #: rules across keys of one section: (section, a, b) means a <= b
 ORDERED: tuple[tuple[str, str, str], ...] = (
     ("pf1", "n_min", "n_max"), ("pf2", "n_min", "n_max"),
-    ("sim", "speed_min_ms", "speed_max_ms"), ("sim", "step_length_min_m", "step_length_max_m"),
-    ("sim", "cadence_min_hz", "cadence_max_hz"), ("sim", "pause_min_s", "pause_max_s"),
-    ("sim", "tilt_pitch_min_deg", "tilt_pitch_max_deg"),
-    ("sim", "gyro_bias_min_degs", "gyro_bias_max_degs"), ("sim", "scan_min_s", "scan_max_s"),
-    ("sim", "mag_dipole_min_ut", "mag_dipole_max_ut"),
     ("quality", "spread_ambiguous_m", "spread_lost_m"),
     ("quality", "heading_ambiguous_deg", "heading_lost_deg"),
-)
+) + SIM_ORDERED
 
 
 def check_value(section: str, key: str, value: Any) -> None:

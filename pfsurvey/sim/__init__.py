@@ -4,10 +4,11 @@ and dense ground truth (issue 3).
 Entry point: `simulate_building` (`pfsurvey.sim.build`). Modules: ``layout`` (floors),
 ``navgraph`` (walkable straight moves), ``surveyor`` (route and gait), ``sensors``
 (accelerometer, gyroscope), ``magnetic``, ``wifi``, ``manual`` (reference grid survey),
-``fields`` (smooth random fields), ``config`` (`SimConfig`).
+``fields`` (smooth random fields). Its configuration, `SimConfig`, lives on the config
+floor (`pfsurvey.config_sim`).
 
-``simulate_building`` is imported lazily so that ``pfsurvey.config`` can import
-`pfsurvey.sim.config` without loading the simulator.
+``simulate_building`` is imported lazily so that importing `pfsurvey.sim` does not load
+the simulator.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ def __getattr__(name):
 
         return simulate_building
     if name == "SimConfig":
-        from pfsurvey.sim.config import SimConfig
+        from pfsurvey.config_sim import SimConfig
 
         return SimConfig
     raise AttributeError(name)

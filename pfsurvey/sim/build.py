@@ -34,7 +34,7 @@ import pandas as pd
 from pfsurvey.floorplan.geojson import write_floorplan
 from pfsurvey.io.building import (BuildingMeta, WalkMeta, floor_dir, walk_dir, write_building_toml,
                                   write_sensor, write_table, write_truth, write_walk_toml, write_wifi)
-from pfsurvey.sim.config import SimConfig
+from pfsurvey.config_sim import SimConfig
 from pfsurvey.sim.layout import LAYOUTS, FloorLayout, make_floor, make_outline
 from pfsurvey.sim.magnetic import MagneticMap, draw_magnetic_map, magnetometer
 from pfsurvey.sim.manual import manual_survey

@@ -6,7 +6,7 @@ import pytest
 
 from pfsurvey.sim import simulate_building
 from pfsurvey.sim.build import make_floors, simulate_walk
-from pfsurvey.sim.config import SimConfig
+from pfsurvey.config_sim import SimConfig
 from pfsurvey.sim.wifi import place_aps
 from pfsurvey.sim.build import stream
 

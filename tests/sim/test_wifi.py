@@ -8,7 +8,7 @@ import shapely
 
 from pfsurvey.floorplan.geojson import read_floorplan
 from pfsurvey.io.building import floor_dir, read_table, read_wifi, walk_dir
-from pfsurvey.sim.config import SimConfig
+from pfsurvey.config_sim import SimConfig
 
 
 def _reference_with_aps(bdir, fid):
