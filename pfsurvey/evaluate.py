@@ -27,6 +27,7 @@ import pandas as pd
 
 from pfsurvey.io.building import read_walk_toml, walk_dir
 from pfsurvey.pipeline.store import ArtefactStore
+from pfsurvey.trajectory import interpolate_xy
 
 __all__ = ["evaluate", "evaluate_tasks", "trajectory_errors", "room_hits", "truth_rooms",
            "CLOSURE_TRUE_M", "DOOR_TOL_MS", "METHOD_TABLES"]
@@ -40,7 +41,7 @@ METHOD_TABLES = (("steps", "steps", "pdr"), ("pf1", "pf1", "pf1"), ("pf2", "pf2"
 
 
 def _interp_xy(t_src: np.ndarray, x: np.ndarray, y: np.ndarray, t: np.ndarray):
-    return np.interp(t, t_src, x), np.interp(t, t_src, y)
+    return interpolate_xy(t, t_src, x, y, outside="clamp")[:2]
 
 
 def trajectory_errors(est: pd.DataFrame, truth: pd.DataFrame, kind: str) -> np.ndarray:

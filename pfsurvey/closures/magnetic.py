@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from pfsurvey.steps.pdr import up_vector
+from pfsurvey.trajectory import interpolate_xy
 
 __all__ = ["FEATURES", "resample_bins", "mag_features", "positions_at", "samples_in_span"]
 
@@ -114,10 +115,9 @@ def positions_at(t_ms: np.ndarray, traj_t_ms: np.ndarray, traj_xy: np.ndarray) -
     -------
     (n, 2) float64, m
     """
-    t = np.asarray(t_ms, dtype=np.float64)
-    tt = np.asarray(traj_t_ms, dtype=np.float64)
     xy = np.asarray(traj_xy, dtype=np.float64)
-    return np.column_stack([np.interp(t, tt, xy[:, 0]), np.interp(t, tt, xy[:, 1])])
+    x, y, _ = interpolate_xy(t_ms, traj_t_ms, xy[:, 0], xy[:, 1], outside="clamp")
+    return np.column_stack([x, y])
 
 
 def samples_in_span(t_samples_ms: np.ndarray, t_start_ms: float, t_end_ms: float

@@ -22,41 +22,13 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from pfsurvey.trajectory import interpolate_xy  # re-exported: maps.locate and maps.evaluate use it
+
 __all__ = ["interpolate_xy", "label_readings", "scan_positions", "SURVEY_COLUMNS"]
 
 #: columns of a labelled-readings table (the published survey points keep the first five)
 SURVEY_COLUMNS = ["t_ms", "bssid", "rssi_dbm", "x_m", "y_m", "scan_t_ms", "scan_x_m",
                   "scan_y_m", "freq_mhz"]
-
-
-def interpolate_xy(t_ms: np.ndarray, traj_t_ms: np.ndarray, traj_x: np.ndarray,
-                   traj_y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Linear interpolation of a trajectory at times ``t_ms``.
-
-    Parameters
-    ----------
-    t_ms : (n,) int or float, ms
-    traj_t_ms : (m,) non-decreasing, ms
-    traj_x, traj_y : (m,) float, m
-
-    Returns
-    -------
-    x, y : (n,) float, m
-        NaN where ``t_ms`` lies outside ``[traj_t_ms[0], traj_t_ms[-1]]``.
-    inside : (n,) bool
-    """
-    t = np.asarray(t_ms, dtype=np.float64)
-    tt = np.asarray(traj_t_ms, dtype=np.float64)
-    if tt.size == 0:
-        nan = np.full(t.shape, np.nan)
-        return nan, nan.copy(), np.zeros(t.shape, bool)
-    # repeated trajectory times (two steps at one ms) would make np.interp ambiguous
-    keep = np.r_[True, np.diff(tt) > 0]
-    tt, xx, yy = tt[keep], np.asarray(traj_x, float)[keep], np.asarray(traj_y, float)[keep]
-    inside = (t >= tt[0]) & (t <= tt[-1])
-    x = np.where(inside, np.interp(t, tt, xx), np.nan)
-    y = np.where(inside, np.interp(t, tt, yy), np.nan)
-    return x, y, inside
 
 
 def label_readings(wifi: pd.DataFrame, traj: pd.DataFrame, max_age_ms: int) -> pd.DataFrame:

@@ -5,7 +5,7 @@ RSS of AP ``a`` at ``p`` on floor ``f``::
     P0_a - 10 n_a log10(max(|p - p_a|, 1 m)) - floor_loss_db * |f - f_a| + shadow_a(p) + noise
 
 with a smooth shadowing field per AP (random Fourier features, squared-exponential
-covariance). A reading below ``cutoff_dbm`` is not heard (absent from its scan).
+covariance: the simulator's `pfsurvey.sim.fields.RandomField`). A reading below ``cutoff_dbm`` is not heard (absent from its scan).
 """
 
 from __future__ import annotations
@@ -15,13 +15,30 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from pfsurvey.sim.fields import RandomField
+
 __all__ = ["SyntheticAPs", "synthetic_aps", "serpentine_path", "synthetic_walk",
            "grid_survey"]
 
 
 @dataclass(frozen=True)
 class SyntheticAPs:
-    """AP set with positions (m), floors, P0 (dBm at 1 m), exponents and shadowing features."""
+    """AP set: positions (m), floors, P0 (dBm at 1 m), path-loss exponents, shadowing fields.
+
+    Attributes
+    ----------
+    bssid : (A,) str
+    xy : (A, 2) float, m
+    floor : (A,) int
+    p0 : (A,) float, dBm at 1 m
+    n : (A,) float, path-loss exponent
+    freq_mhz : (A,) float, MHz
+    shadow : tuple of A `pfsurvey.sim.fields.RandomField`
+        Each AP's shadowing field, dB (all share their frequencies ``w``); empty fields
+        (no features) when shadowing is off.
+    floor_loss_db : float
+        Loss per floor between reader and AP, dB.
+    """
 
     bssid: np.ndarray
     xy: np.ndarray
@@ -29,30 +46,28 @@ class SyntheticAPs:
     p0: np.ndarray
     n: np.ndarray
     freq_mhz: np.ndarray
-    w: np.ndarray  # (2, K) rad/m
-    b: np.ndarray  # (A, K) rad
-    amp: np.ndarray  # (A, K) dB
+    shadow: tuple[RandomField, ...]
     floor_loss_db: float
+
+    def _path_loss(self, d: np.ndarray, floor_gap: np.ndarray) -> np.ndarray:
+        return (self.p0 - 10.0 * self.n * np.log10(np.maximum(d, 1.0))
+                - self.floor_loss_db * floor_gap)
 
     def mean_rss(self, xy: np.ndarray, floor: int = 0) -> np.ndarray:
         """Noise-free RSS at (n, 2) points of ``floor`` -> (n, A) dBm."""
         xy = np.asarray(xy, float).reshape(-1, 2)
         d = np.hypot(xy[:, None, 0] - self.xy[None, :, 0], xy[:, None, 1] - self.xy[None, :, 1])
-        v = self.p0 - 10.0 * self.n * np.log10(np.maximum(d, 1.0))
-        v = v - self.floor_loss_db * np.abs(floor - self.floor)[None, :]
-        if self.amp.size:
-            ph = (xy @ self.w)[:, None, :] + self.b[None, :, :]
-            v = v + np.einsum("nak,ak->na", np.cos(ph), self.amp)
+        v = self._path_loss(d, np.abs(floor - self.floor)[None, :])
+        for a, field in enumerate(self.shadow):
+            v[:, a] += field(xy)[:, 0]
         return v
 
     def rss_each(self, xy: np.ndarray, floor: int = 0) -> np.ndarray:
         """Noise-free RSS of AP ``i`` at point ``xy[i]``: (A, 2) -> (A,) dBm."""
         xy = np.asarray(xy, float).reshape(-1, 2)
-        d = np.hypot(*(xy - self.xy).T)
-        v = self.p0 - 10.0 * self.n * np.log10(np.maximum(d, 1.0))
-        v = v - self.floor_loss_db * np.abs(floor - self.floor)
-        if self.amp.size:
-            v = v + np.sum(np.cos(xy @ self.w + self.b) * self.amp, axis=1)
+        v = self._path_loss(np.hypot(*(xy - self.xy).T), np.abs(floor - self.floor))
+        for a, field in enumerate(self.shadow):
+            v[a] += field(xy[a])[0, 0]
         return v
 
 
@@ -66,13 +81,17 @@ def synthetic_aps(rng: np.random.Generator, n_aps: int, bounds: tuple[float, flo
     five = rng.random(n_aps) < 0.5
     k = n_features if shadow_sd_db > 0 else 0
     w = rng.normal(0.0, 1.0 / shadow_len_m, (2, k))
-    return SyntheticAPs(
-        bssid=np.array([f"{prefix}{i:04d}" for i in range(n_aps)], dtype=object), xy=xy,
-        floor=rng.integers(0, n_floors, n_aps), p0=np.where(five, -45.0, -38.0)
-        + rng.normal(0, 2.0, n_aps), n=rng.normal(2.2, 0.15, n_aps),
-        freq_mhz=np.where(five, 5180.0, 2437.0), w=w, b=rng.uniform(0, 2 * np.pi, (n_aps, k)),
-        amp=rng.normal(0.0, shadow_sd_db * np.sqrt(2.0 / max(k, 1)), (n_aps, k)),
-        floor_loss_db=float(floor_loss_db))
+    bssid = np.array([f"{prefix}{i:04d}" for i in range(n_aps)], dtype=object)
+    floor = rng.integers(0, n_floors, n_aps)
+    p0 = np.where(five, -45.0, -38.0) + rng.normal(0, 2.0, n_aps)
+    n = rng.normal(2.2, 0.15, n_aps)
+    b = rng.uniform(0, 2 * np.pi, (n_aps, k))
+    amp = rng.normal(0.0, shadow_sd_db * np.sqrt(2.0 / max(k, 1)), (n_aps, k))
+    # one field per AP over the shared frequencies (drawn in this order: seeds keep their data)
+    shadow = tuple(RandomField(w=w, b=b[a], a=amp[a][:, None]) for a in range(n_aps)) if k else ()
+    return SyntheticAPs(bssid=bssid, xy=xy, floor=floor, p0=p0, n=n,
+                        freq_mhz=np.where(five, 5180.0, 2437.0), shadow=shadow,
+                        floor_loss_db=float(floor_loss_db))
 
 
 def serpentine_path(bounds: tuple[float, float, float, float], spacing_m: float) -> np.ndarray:

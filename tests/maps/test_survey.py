@@ -36,3 +36,26 @@ def test_interpolate_handles_repeated_times_and_reports_outside():
                               np.array([0.0, 5.0, 5.0, 10.0]), np.zeros(4))
     assert ok.tolist() == [False, True, True, False]
     assert x[1] == 0.0 and x[2] == 5.0 and np.isnan(x[0])
+
+
+def test_one_interpolator_serves_evaluate_and_closures_as_before():
+    """evaluate and closures used np.interp (clamped at the ends); on their increasing
+    trajectory times the shared interpolator gives the very same numbers."""
+    import doctest
+
+    import pfsurvey.trajectory as trajectory
+    from pfsurvey.closures.magnetic import positions_at
+    from pfsurvey.evaluate import _interp_xy
+
+    rng = np.random.default_rng(3)
+    tt = np.cumsum(rng.uniform(300.0, 900.0, 200))  # step times, ms
+    x, y = rng.normal(size=200).cumsum(), rng.normal(size=200).cumsum()
+    t = rng.uniform(tt[0] - 2000.0, tt[-1] + 2000.0, 500)  # some outside the span
+    want_x, want_y = np.interp(t, tt, x), np.interp(t, tt, y)
+    got_x, got_y = _interp_xy(tt, x, y, t)
+    assert np.array_equal(got_x, want_x) and np.array_equal(got_y, want_y)
+    assert np.array_equal(positions_at(t, tt, np.c_[x, y]), np.c_[want_x, want_y])
+    nx, _, inside = interpolate_xy(t, tt, x, y)
+    assert np.array_equal(nx[inside], want_x[inside]) and np.isnan(nx[~inside]).all()
+    res = doctest.testmod(trajectory)
+    assert res.attempted > 0 and res.failed == 0
