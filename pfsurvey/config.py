@@ -1,7 +1,8 @@
 """Configuration: one frozen dataclass per stage section, loaded from TOML.
 
 The defaults below are the paper's parameters; ``configs/default.toml`` documents
-each one with its source and a test asserts the two agree. Load order: dataclass
+each one with its source (all but the benchmark-only experiment keys of `UNLISTED`) and a
+test asserts the two agree. Load order: dataclass
 defaults, then ``--config FILE`` (any subset of sections/keys), then each
 ``--set section.key=value``. An unknown section or key is an error.
 """
@@ -59,9 +60,6 @@ class StepsConfig:
 class PF1Config:
     sigma_l_frac: float = 0.5
     sigma_dtheta_deg: float = 0.5
-    length_sd_frac: float = 0.0
-    length_step_frac: float = 0.2
-    length_drift_frac: float = 0.0
     bin_xy_m: float = 2.0
     bin_theta_deg: float = 30.0
     kld_delta: float = 0.01
@@ -120,9 +118,6 @@ class PF2Config:
     n_max: int = 32866
     sigma_l_frac: float = 0.5
     sigma_dtheta_deg: float = 0.5
-    length_sd_frac: float = 0.0
-    length_step_frac: float = 0.2
-    length_drift_frac: float = 0.0
     sigma_alpha_deg: float = 2.5
     sigma_d_m: float = 1.0
     use_straight: bool = True
@@ -245,6 +240,13 @@ def _section_types() -> dict[str, type]:
     return {f.name: f.default_factory for f in dataclasses.fields(Config)}  # type: ignore[misc]
 
 
+#: keys the loader accepts that configs/default.toml leaves out: experiments that are off
+#: and did not help, kept only because a benchmark still compares them (key -> that script;
+#: their figures are in benchmarks/RESULTS.md)
+UNLISTED: dict[tuple[str, str], str] = {
+    ("closures", "cost_split_window"): "benchmarks/accuracy_closures.py",
+}
+
 #: string keys with a fixed set of values: checked when the config is built
 CHOICES: dict[tuple[str, str], tuple[str, ...]] = {("pf2", "step_length"): ("pf1", "fixed")}
 
@@ -272,8 +274,7 @@ QUALITY_NAMES = ("ok", "ambiguous", "lost")
 def _pf_rules(sec: str) -> dict[tuple[str, str], Any]:
     """Rules shared by the pf1 and pf2 sections (each key listed, no defaults)."""
     return {(sec, "sigma_l_frac"): NONNEG, (sec, "sigma_dtheta_deg"): NONNEG,
-            (sec, "length_sd_frac"): NONNEG, (sec, "length_step_frac"): NONNEG,
-            (sec, "length_drift_frac"): NONNEG, (sec, "bin_xy_m"): POS,
+            (sec, "bin_xy_m"): POS,
             (sec, "bin_theta_deg"): Num(0, 360, lo_open=True), (sec, "kld_delta"): Num(0, 1, True, True),
             (sec, "kld_epsilon"): POS, (sec, "n_min"): COUNT,
             (sec, "n_min_rule"): OneOf(N_MIN_RULE_NAMES), (sec, "n_max"): COUNT,

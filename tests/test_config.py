@@ -7,13 +7,26 @@ import tomllib
 
 import pytest
 
-from pfsurvey.config import DEFAULT_TOML, Config, ConfigError, load_config, section_hash
+from pfsurvey.config import DEFAULT_TOML, UNLISTED, Config, ConfigError, load_config, section_hash
 
 
 def test_default_toml_equals_dataclass_defaults():
     doc = tomllib.loads(DEFAULT_TOML.read_text())
-    assert doc == Config().to_dict()
+    want = Config().to_dict()
+    for sec, key in UNLISTED:  # benchmark-only experiment keys: accepted, not listed
+        assert key not in doc.get(sec, {})
+        del want[sec][key]
+    assert doc == want
     assert load_config([DEFAULT_TOML]) == Config()
+
+
+def test_unlisted_keys_are_still_compared_by_their_benchmark():
+    from pathlib import Path
+
+    root = Path(DEFAULT_TOML).parents[1]
+    for (sec, key), script in UNLISTED.items():
+        assert key in (root / script).read_text(), (sec, key, script)
+        assert load_config(sets=[f"{sec}.{key}=0"]) == Config()
 
 
 def test_every_default_key_is_commented():

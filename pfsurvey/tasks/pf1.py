@@ -65,13 +65,8 @@ def specs_from_config(cfg, step_length_m: float, x0: float, y0: float,
     from pfsurvey.filters.pf import InitSpec, KLDParams, RecoverySpec, StepModel
     from pfsurvey.filters.smoothers import SmootherParams
 
-    # the paper's i.i.d. length noise, or (ours) a particle's own length + a smaller noise
-    own = cfg.length_sd_frac > 0
-    model = StepModel(step_length_m,
-                      (cfg.length_step_frac if own else cfg.sigma_l_frac) * step_length_m,
-                      math.radians(cfg.sigma_dtheta_deg),
-                      length_sd_m=cfg.length_sd_frac * step_length_m,
-                      length_drift_m=cfg.length_drift_frac * step_length_m)
+    model = StepModel(step_length_m, cfg.sigma_l_frac * step_length_m,
+                      math.radians(cfg.sigma_dtheta_deg))
     kld = KLDParams.from_config(cfg)
     if heading_sigma is None:
         init = InitSpec(x0, y0, cfg.init_radius_m, heading0,

@@ -107,9 +107,9 @@ def test_pf2_runs_without_closures_when_no_magnetometer(tmp_path):
 def test_position_lag_and_walk_stride_beat_the_papers_motion_model(tmp_path):
     """A simulated 5-minute office walk (a seed nothing was tuned on; the surveyor's stride
     is 0.68 m), scored against the dense truth: PF2 as the paper (positions at the detection
-    times, the fixed 0.75 m step), with the step-time lag, with the lag and the walk's own
-    stride from PF1 (the default), and with the lag and a per-particle step length. The lag
-    and stride variants pool three filter seeds (one run's p90 on a short walk is noisy)."""
+    times, the fixed 0.75 m step), with the step-time lag, and with the lag and the walk's own
+    stride from PF1 (the default). The lag and stride variants pool three filter seeds (one
+    run's p90 on a short walk is noisy)."""
     from pfsurvey.evaluate import trajectory_errors
     from pfsurvey.sim.build import simulate_building
 
@@ -122,8 +122,7 @@ def test_position_lag_and_walk_stride_beat_the_papers_motion_model(tmp_path):
     fixed = ["pf2.step_length=fixed"]
     seeds = [f"pf2.seed={k}" for k in (1, 2, 3)]
     variants = {"paper": [fixed + ["steps.position_lag_steps=0.0"]],
-                "lag": [fixed + [k] for k in seeds], "stride": [[k] for k in seeds],
-                "own": [fixed + ["pf2.length_sd_frac=0.15"]]}
+                "lag": [fixed + [k] for k in seeds], "stride": [[k] for k in seeds]}
     art = tmp_path / "art"  # one store: the variants share their upstream stages
     out, lengths = {}, {}
     for name, runs in variants.items():
@@ -150,10 +149,9 @@ def test_position_lag_and_walk_stride_beat_the_papers_motion_model(tmp_path):
                      np.concatenate(along).mean())
     assert lengths["lag"] == 0.75
     assert abs(lengths["stride"] - 0.68) < 0.05  # PF1's mean step
-    (q50, q90, qbias), (l50, l90, lbias) = out["paper"], out["lag"]
-    (s50, s90, sbias), (o50, o90, obias) = out["stride"], out["own"]
+    (_, _, qbias), (l50, l90, lbias) = out["paper"], out["lag"]
+    s50, s90, sbias = out["stride"]
     assert qbias > 0.15  # the paper's model runs ahead: positions stamped at the heel strike
-    assert max(abs(lbias), abs(sbias), abs(obias)) < 0.5 * qbias
-    # the walk's stride and, more so, a particle's own step length tighten the track
+    assert max(abs(lbias), abs(sbias)) < 0.5 * qbias
+    # the walk's stride tightens the track
     assert s50 < 0.9 * l50 and s90 < 0.9 * l90
-    assert o50 < 0.8 * q50 and o90 < 0.8 * q90
