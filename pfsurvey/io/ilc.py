@@ -48,7 +48,7 @@ from pfsurvey.io.ilc_records import KEPT_TYPES
 from pfsurvey.io.ilc_records import records_fast as _records_fast  # noqa: F401
 from pfsurvey.io.ilc_records import records_slow as _records_slow  # noqa: F401
 from pfsurvey.io.ilc_trace import IlcTrace, parse_trace, read_trace
-from pfsurvey.pipeline.executor import map_jobs
+from pfsurvey.pipeline.executor import check_executor, map_jobs
 
 __all__ = [
     "IlcTrace",
@@ -248,6 +248,7 @@ def import_ilc(floor_dir: str | Path, bdir: str | Path, building_id: str | None 
     t0 = time.perf_counter()
     cfg = cfg or IngestConfig()
     floor_dir, bdir = Path(floor_dir), Path(bdir)
+    check_executor(scheduler, workers, address)  # refused before anything is written
     bid, fid, existing = _target_ids(floor_dir, bdir, building_id, floor_id)
     geom = _write_floor(floor_dir, bdir, fid, existing)
     rep = ImportReport(building=bid, floor=fid)

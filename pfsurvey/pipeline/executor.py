@@ -20,7 +20,7 @@ from typing import Any, Callable, Iterator, Sequence
 
 from pfsurvey.errors import PFSurveyError
 
-__all__ = ["ClusterError", "open_client", "map_jobs", "SCHEDULERS"]
+__all__ = ["ClusterError", "open_client", "map_jobs", "check_executor", "SCHEDULERS"]
 
 log = logging.getLogger("pfsurvey")
 
@@ -147,13 +147,7 @@ def map_jobs(fn: Callable[[Any], Any], items: Sequence[Any], scheduler: str | No
     ClusterError
         When the distributed cluster cannot be started or reached.
     """
-    scheduler = scheduler or ("distributed" if address else "processes")
-    if scheduler not in SCHEDULERS:
-        raise ValueError(f"unknown scheduler {scheduler!r} (choose from {', '.join(SCHEDULERS)})")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or workers < 1):
-        raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
-    n_workers = workers if workers is not None else min(2, os.cpu_count() or 1)
+    scheduler, n_workers = check_executor(scheduler, workers, address)
     items = list(items)
     order = list(order) if order is not None else list(range(len(items)))
     done: dict[int, Any] = {}
@@ -179,6 +173,18 @@ def map_jobs(fn: Callable[[Any], Any], items: Sequence[Any], scheduler: str | No
         if i not in done:
             finish(i, fn(items[i]))
     return [done[i] for i in range(len(items))]
+
+
+def check_executor(scheduler: str | None, workers: int | None, address: str | None = None
+                   ) -> tuple[str, int]:
+    """The scheduler and worker count `map_jobs` will use; ValueError when they are bad."""
+    scheduler = scheduler or ("distributed" if address else "processes")
+    if scheduler not in SCHEDULERS:
+        raise ValueError(f"unknown scheduler {scheduler!r} (choose from {', '.join(SCHEDULERS)})")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 1):
+        raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
+    return scheduler, workers if workers is not None else min(2, os.cpu_count() or 1)
 
 
 class _WorkerLost(Exception):

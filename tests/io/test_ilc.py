@@ -338,7 +338,7 @@ def test_invalid_geojson_geometry_names_the_file(tmp_path):
     with pytest.raises(InputError) as ei:
         import_ilc(floor, tmp_path / "b", workers=1)
     assert ei.value.path == str(gj)
-    assert not (tmp_path / "b" / "building.toml").exists()
+    assert not (tmp_path / "b").exists()
 
 
 # --------------------------------------------------------------------------- import
@@ -616,3 +616,41 @@ def test_fast_path_equals_the_line_parser_on_valid_edits(kind):
     fast = _records_fast(raw)
     assert fast is not None
     _same_records(fast, _records_slow(raw))
+
+
+# --------------------------------------------------------------------------- executors
+
+
+def _tree(bdir: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(bdir)): p.read_bytes() for p in sorted(bdir.rglob("*"))
+            if p.is_file()}
+
+
+@pytest.mark.parametrize("scheduler", ["threads", "distributed"])
+def test_import_on_runs_executors_writes_the_same_building(tmp_path, scheduler):
+    """The importer honours --scheduler like `run` (distributed: an own LocalCluster)."""
+    ref = import_ilc(F1, tmp_path / "ref", scheduler="sync")
+    rep = import_ilc(F1, tmp_path / "b", scheduler=scheduler, workers=2)
+    assert rep.imported == ref.imported and rep.failed == [] and rep.warnings == ref.warnings
+    assert _tree(tmp_path / "b") == _tree(tmp_path / "ref")
+
+
+def test_import_refuses_an_unknown_scheduler_before_writing_walks(tmp_path):
+    with pytest.raises(ValueError, match="unknown scheduler"):
+        import_ilc(F1, tmp_path / "b", scheduler="dask")
+    assert not (tmp_path / "b").exists()
+
+
+def test_cli_import_takes_run_s_executor_options(tmp_path):
+    from typer.testing import CliRunner
+
+    from pfsurvey.cli import app
+
+    floor = _floor_copy(tmp_path)
+    res = CliRunner().invoke(app, ["import-ilc", str(floor), str(tmp_path / "b"),
+                                   "--scheduler", "threads", "--workers", "2"])
+    assert res.exit_code == 0, res.output
+    assert read_building(tmp_path / "b").walks == ((SMALL, "F1"),)
+    res = CliRunner().invoke(app, ["import-ilc", str(floor), str(tmp_path / "c"),
+                                   "--scheduler", "dask"])
+    assert res.exit_code == 2 and "unknown scheduler 'dask'" in res.output
