@@ -133,7 +133,7 @@ def write_table(path: str | Path, df: pd.DataFrame, units: dict[str, str] | None
         if f.name in col_units:
             md[b"unit"] = col_units[f.name].encode()
         fields.append(f.with_metadata(md) if md else f)
-    frame = dict(FRAME)
+    frame: dict[str, object] = dict(FRAME)
     if df.attrs.get("grid_m") is not None:
         frame["grid_m"] = float(df.attrs["grid_m"])
     extra = {"pfsurvey_units": json.dumps(col_units), "pfsurvey_frame": json.dumps(frame),

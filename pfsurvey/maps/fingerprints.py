@@ -43,6 +43,7 @@ import shutil
 import time
 import uuid
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -171,7 +172,7 @@ def layout_doc(tables: dict[str, pd.DataFrame]) -> bytes:
     Its name has no leading dot or underscore on purpose: pyarrow's dataset discovery
     then meets it when asked to read the root as one dataset, and fails naming it.
     """
-    doc = {
+    doc: dict[str, Any] = {
         "layout": "one dataset folder per table, hive-partitioned by building and floor; "
                   "read each with pandas.read_parquet('<art>/fingerprints/<table>'). "
                   "This folder itself is not one dataset.",

@@ -5,7 +5,8 @@ RSS of AP ``a`` at ``p`` on floor ``f``::
     P0_a - 10 n_a log10(max(|p - p_a|, 1 m)) - floor_loss_db * |f - f_a| + shadow_a(p) + noise
 
 with a smooth shadowing field per AP (random Fourier features, squared-exponential
-covariance: the simulator's `pfsurvey.sim.fields.RandomField`). A reading below ``cutoff_dbm`` is not heard (absent from its scan).
+covariance: the simulator's `pfsurvey.sim.fields.RandomField`). A reading below
+``cutoff_dbm`` is not heard (absent from its scan).
 """
 
 from __future__ import annotations
