@@ -72,6 +72,8 @@ def rss90(ctx: StageContext, cfg: RSS90Config) -> dict[str, pd.DataFrame]:
     summary.insert(0, "floor", ctx.floor)
     ctx.note("median_db", float(summary["median_db"].iloc[0]))
     ctx.note("p90_db", float(summary["p90_db"].iloc[0]))
+    for grid in (per, heat):  # on the maps' lattice: its spacing goes into the frame metadata
+        grid.attrs["grid_m"] = float(ctx.config.gpmap.grid_m)
     return {"rss90": per, "rss90_summary": summary, "rss90_heat": heat, "rss90_cdf": cdf}
 
 

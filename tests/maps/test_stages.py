@@ -158,6 +158,8 @@ def _check_units_and_frame(art):
     store = ArtefactStore(art)
     cache_sp = store.dir_for("survey_points", runs[("survey_points", "w1")]["key"]) / "survey_points.parquet"
     cache_map = store.dir_for("gpmap", runs[("gpmap", None)]["key"]) / "gpmap.parquet"
+    heat = store.dir_for("rss90", runs[("rss90", None)]["key"]) / "rss90_heat.parquet"
+    assert _schema(heat)[1]["grid_m"] == 1.0
     fp_maps = art / "fingerprints" / "maps" / "building=syn" / "floor=F1" / "part-0.parquet"
     for path, want in ((cache_sp, {"t_ms": "ms", "x_m": "m", "rssi_dbm": "dBm"}),
                        (art / "trajectories" / "syn" / "F1" / "w1.parquet",
