@@ -1,4 +1,5 @@
-"""File plumbing on the ground floor: atomic writes, Parquet with units and frame, hashing.
+"""File plumbing on the ground floor: atomic writes, Parquet with units and frame, TOML and
+JSON documents, the directory swap, hashing.
 
 Nothing here imports the rest of pfsurvey except `pfsurvey.errors`, so every floor above
 (building format, floorplans, cache, publishing) may use it.
@@ -21,17 +22,19 @@ import json
 import os
 import shutil
 import tempfile
+import tomllib
 from pathlib import Path
-from typing import Iterable
+from typing import Any, Iterable
 
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from pfsurvey.errors import InputError
+from pfsurvey.errors import InputError, not_utf8
 
 __all__ = ["FRAME", "SUFFIX_UNITS", "atomic_write_bytes", "write_table", "read_table",
-           "field_units", "table_frame", "column_units", "replace_dir", "hash_file"]
+           "field_units", "table_frame", "column_units", "read_document", "replace_dir",
+           "hash_file"]
 
 #: the floor frame every position and heading of every table is in
 FRAME: dict[str, str] = {
@@ -169,6 +172,34 @@ def table_frame(path: str | Path) -> dict[str, object] | None:
     md = pq.read_schema(path).metadata or {}
     raw = md.get(b"pfsurvey_frame")
     return json.loads(raw) if raw else None
+
+
+def read_document(path: str | Path, kind: str, missing: str = "file not found") -> Any:
+    """Parse a UTF-8 TOML or JSON file.
+
+    Parameters
+    ----------
+    path : path
+    kind : {"toml", "json"}
+    missing : str
+        The problem reported when the file does not exist (e.g. "manifest not found").
+
+    Raises
+    ------
+    InputError
+        Naming the file: missing, not UTF-8 (saying so, e.g. "UTF-16?"), or invalid.
+    """
+    path = Path(path)
+    loads, error = {"toml": (tomllib.loads, tomllib.TOMLDecodeError),
+                    "json": (json.loads, json.JSONDecodeError)}[kind]
+    try:
+        return loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(path, missing) from None
+    except UnicodeDecodeError as exc:
+        raise InputError(path, not_utf8(path.read_bytes(), exc)) from None
+    except error as exc:
+        raise InputError(path, f"invalid {kind.upper()}: {exc}") from None
 
 
 def replace_dir(staging: str | Path, target: str | Path, old: str | Path | None = None) -> bool:

@@ -27,14 +27,13 @@ import json
 import logging
 import shutil
 import time
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from pfsurvey.config import Config
-from pfsurvey.errors import InputError, not_utf8
-from pfsurvey.files import atomic_write_bytes, replace_dir
+from pfsurvey.errors import InputError
+from pfsurvey.files import atomic_write_bytes, read_document, replace_dir
 from pfsurvey.io.building import (BuildingMeta, read_building, read_walk_toml, validate_id,
                                   walk_dir, write_building_toml)
 
@@ -55,14 +54,7 @@ class NightlyManifest:
 def read_manifest(path: str | Path) -> NightlyManifest:
     """Read and validate a nightly manifest; relative paths are taken from its folder."""
     path = Path(path)
-    try:
-        d = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(path, "manifest not found") from None
-    except UnicodeDecodeError as exc:
-        raise InputError(path, not_utf8(path.read_bytes(), exc)) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(path, f"invalid TOML: {exc}") from None
+    d = read_document(path, "toml", missing="manifest not found")
     unknown = set(d) - {"art", "scheduler", "workers", "address", "building"}
     if unknown:
         raise InputError(path, f"unknown keys {sorted(unknown)}")

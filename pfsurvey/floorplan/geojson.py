@@ -26,8 +26,8 @@ from typing import Any
 import shapely
 from shapely.geometry import LineString, MultiLineString, MultiPolygon, Polygon, mapping, shape
 
-from pfsurvey.errors import InputError, not_utf8
-from pfsurvey.files import atomic_write_bytes
+from pfsurvey.errors import InputError
+from pfsurvey.files import atomic_write_bytes, read_document
 
 __all__ = ["FloorGeometry", "write_floorplan", "read_floorplan", "KINDS"]
 
@@ -101,14 +101,7 @@ def read_floorplan(path: str | Path) -> FloorGeometry:
         geometry of the wrong type, or an invalid polygon (self-intersection etc.).
     """
     path = Path(path)
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(path, "floorplan not found") from None
-    except UnicodeDecodeError as exc:
-        raise InputError(path, not_utf8(path.read_bytes(), exc)) from None
-    except json.JSONDecodeError as exc:
-        raise InputError(path, f"invalid JSON: {exc}") from None
+    doc = read_document(path, "json", missing="floorplan not found")
     if not isinstance(doc, dict) or doc.get("type") != "FeatureCollection":
         raise InputError(path, "not a GeoJSON FeatureCollection")
     walkable = None

@@ -28,7 +28,6 @@ table ``t_ms`` is the reading's own time (ILC20: the last-seen time of that BSSI
 from __future__ import annotations
 
 import re
-import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -36,10 +35,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from pfsurvey.errors import InputError, not_utf8
+from pfsurvey.errors import InputError
 # the Parquet and atomic-write plumbing lives on the ground floor; re-exported here for the
 # many readers that import it with the building format
-from pfsurvey.files import atomic_write_bytes, field_units, read_table, write_table
+from pfsurvey.files import atomic_write_bytes, field_units, read_document, read_table, write_table
 
 __all__ = [
     "ID_RE",
@@ -236,17 +235,6 @@ def dumps_toml(data: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _load_toml(path: Path) -> dict[str, Any]:
-    if not path.exists():
-        raise InputError(path, "file not found")
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except UnicodeDecodeError as exc:
-        raise InputError(path, not_utf8(path.read_bytes(), exc)) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(path, f"invalid TOML: {exc}") from None
-
-
 @dataclass(frozen=True)
 class WalkMeta:
     """Contents of ``walk.toml``.
@@ -286,7 +274,7 @@ def write_walk_toml(path: str | Path, meta: WalkMeta) -> None:
 
 def read_walk_toml(path: str | Path) -> WalkMeta:
     path = Path(path)
-    d = _load_toml(path)
+    d = read_document(path, "toml")
     for key in ("id", "floor", "start_x_m", "start_y_m"):
         if key not in d:
             raise InputError(path, f"missing key {key!r}")
@@ -352,7 +340,7 @@ def read_building(bdir: str | Path) -> BuildingMeta:
     """
     bdir = Path(bdir)
     path = bdir / "building.toml"
-    d = _load_toml(path)
+    d = read_document(path, "toml")
     if "id" not in d:
         raise InputError(path, "missing key 'id'")
     bid = validate_id(d["id"], "building", path)
