@@ -49,7 +49,7 @@ class Artefacts:
 
     def _published(self, product: str, building: str, floor: str | None,
                    walk: str | None) -> pd.DataFrame:
-        from pfsurvey.io.building import read_table
+        from pfsurvey.files import read_table
 
         path = self.view.published(product, building, floor, walk)
         if path is None or not path.exists():

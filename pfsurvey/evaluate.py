@@ -31,6 +31,7 @@ import pandas as pd
 
 from pfsurvey.pipeline.registry import Score, provider, topo_order, walk_summary_notes
 from pfsurvey.pipeline.view import RunView
+from pfsurvey.trajectory import interpolate_xy
 
 __all__ = ["evaluate", "evaluate_tasks", "trajectory_errors", "room_hits", "truth_rooms",
            "CLOSURE_TRUE_M", "DOOR_TOL_MS", "method_scores", "walk_info"]
@@ -49,7 +50,7 @@ def method_scores() -> list[tuple[str, Score]]:
 
 
 def _interp_xy(t_src: np.ndarray, x: np.ndarray, y: np.ndarray, t: np.ndarray):
-    return np.interp(t, t_src, x), np.interp(t, t_src, y)
+    return interpolate_xy(t, t_src, x, y, outside="clamp")[:2]
 
 
 def trajectory_errors(est: pd.DataFrame, truth: pd.DataFrame, kind: str) -> np.ndarray:

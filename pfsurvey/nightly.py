@@ -25,18 +25,17 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 import shutil
 import time
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from pfsurvey.config import Config
-from pfsurvey.errors import InputError, not_utf8
-from pfsurvey.io.building import (BuildingMeta, atomic_write_bytes, read_building,
-                                  read_walk_toml, validate_id, walk_dir, write_building_toml)
+from pfsurvey.errors import InputError
+from pfsurvey.files import atomic_write_bytes, read_document, replace_dir
+from pfsurvey.io.building import (BuildingMeta, read_building, read_walk_toml, validate_id,
+                                  walk_dir, write_building_toml)
 
 __all__ = ["NightlyManifest", "read_manifest", "absorb_inbox", "run_nightly"]
 
@@ -55,14 +54,7 @@ class NightlyManifest:
 def read_manifest(path: str | Path) -> NightlyManifest:
     """Read and validate a nightly manifest; relative paths are taken from its folder."""
     path = Path(path)
-    try:
-        d = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(path, "manifest not found") from None
-    except UnicodeDecodeError as exc:
-        raise InputError(path, not_utf8(path.read_bytes(), exc)) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(path, f"invalid TOML: {exc}") from None
+    d = read_document(path, "toml", missing="manifest not found")
     unknown = set(d) - {"art", "scheduler", "workers", "address", "building"}
     if unknown:
         raise InputError(path, f"unknown keys {sorted(unknown)}")
@@ -121,15 +113,9 @@ def absorb_inbox(bdir: str | Path, inbox: str | Path, stamp: str | None = None) 
         target = walk_dir(bdir, wid)
         staging = target.with_name(f".in-{wid}-{stamp}")
         shutil.copytree(entry, staging)
-        if target.exists():
-            old = target.with_name(f".old-{wid}-{stamp}")
-            os.rename(target, old)
-            os.rename(staging, target)
-            shutil.rmtree(old, ignore_errors=True)
+        if replace_dir(staging, target, old=target.with_name(f".old-{wid}-{stamp}")):
             rep.replaced.append(wid)
         else:
-            target.parent.mkdir(parents=True, exist_ok=True)
-            os.rename(staging, target)
             rep.added.append(wid)
         walks[wid] = wm.floor
         done = inbox / ".done" / stamp / entry.name

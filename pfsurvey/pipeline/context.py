@@ -19,7 +19,8 @@ import numpy as np
 import pandas as pd
 
 from pfsurvey.config import Config
-from pfsurvey.io.building import BuildingMeta, WalkMeta, floor_dir, read_table, read_walk_toml, walk_dir
+from pfsurvey.files import read_table
+from pfsurvey.io.building import BuildingMeta, WalkMeta, floor_dir, read_walk_toml, walk_dir
 
 __all__ = ["StageContext", "InputRef", "load_floorplan_cached", "meta_table", "meta_from_table",
            "META_COLUMNS"]

@@ -23,7 +23,7 @@ import logging
 from pathlib import Path
 from typing import Any
 
-from pfsurvey.io.building import atomic_write_bytes
+from pfsurvey.files import atomic_write_bytes
 
 __all__ = ["update_index", "append_history", "read_index", "index_dir", "HISTORY",
            "INDEX_VERSION"]

@@ -192,7 +192,7 @@ class RunView:
         KeyError
             No current artefact of that task, or it has no such table.
         """
-        from pfsurvey.io.building import read_table
+        from pfsurvey.files import read_table
 
         rec = self.find(stage, building, floor, walk)
         where = "/".join(x for x in (building, floor, walk) if x)
@@ -229,7 +229,8 @@ class RunView:
     def walk_meta(self, building: str, walk: str):
         """The walk's `WalkMeta`, from the current ``walk_meta`` table (ingest's ``meta``),
         else from its walk.toml."""
-        from pfsurvey.io.building import read_table, read_walk_toml, walk_dir
+        from pfsurvey.files import read_table
+        from pfsurvey.io.building import read_walk_toml, walk_dir
         from pfsurvey.pipeline.context import meta_from_table
         from pfsurvey.pipeline.registry import provider
 
