@@ -96,13 +96,15 @@ def register_artefact_commands(app: typer.Typer) -> None:
             return
         typer.echo(f"{'walk':<28} {'method':<12} {'truth':<9} {'n':>5} {'p50 m':>7} {'p90 m':>7} "
                    f"{'room':>6} {'±1.5s':>6} {'heading':<8} {'quality':<9}")
+        several = len({e["building"] for e in res["walks"]}) > 1
         for e in res["walks"]:
+            name = f"{e['building']}/{e['walk']}"[-28:] if several else e["walk"][:28]
             room = "-" if e["room_accuracy"] is None else f"{e['room_accuracy']:.3f}"
             tol = e.get("room_accuracy_door_tol")
             tol = "-" if tol is None else f"{tol:.3f}"
             p50 = "-" if e["error_p50_m"] is None else f"{e['error_p50_m']:.2f}"
             p90 = "-" if e["error_p90_m"] is None else f"{e['error_p90_m']:.2f}"
-            typer.echo(f"{e['walk'][:28]:<28} {e['method']:<12} {e['truth']:<9} {e['n']:>5} "
+            typer.echo(f"{name:<28} {e['method']:<12} {e['truth']:<9} {e['n']:>5} "
                        f"{p50:>7} {p90:>7} {room:>6} {tol:>6} {e.get('heading_source') or '-':<8} "
                        f"{e.get('quality') or '-':<9}")
         for fl in res["floors"]:
