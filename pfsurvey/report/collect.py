@@ -106,7 +106,7 @@ def walk_notes(walk: WalkInfo) -> dict[str, Any]:
     """
     from pfsurvey.evaluate import walk_info
 
-    v = {k: None for k in NOTE_KEYS}  # present even where no stage reports them
+    v: dict[str, Any] = {k: None for k in NOTE_KEYS}  # present even where no stage reports them
     v.update(walk_info(walk.stages))
     reasons = v.get("quality_reasons")
     if isinstance(reasons, str):
