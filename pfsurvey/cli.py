@@ -32,6 +32,27 @@ SchedOpt = typer.Option(None, "--scheduler", help="sync | threads | processes | 
 WorkersOpt = typer.Option(None, "--workers", help="Worker processes/threads.")
 AddressOpt = typer.Option(None, "--address", help="tcp://host:port of a running dask scheduler.")
 QuietOpt = typer.Option(False, "--quiet", "-q", help="No progress output.")
+WalkOpt = typer.Option(None, "--walk", help="Only these walks (repeatable); walk stages only.")
+ForceOpt = typer.Option(None, "--force", help="Recompute this stage's tasks even when cached, "
+                                              "and everything downstream (repeatable).")
+DryOpt = typer.Option(False, "--dry-run", help="Print what would run and what is cached; "
+                                               "write nothing.")
+VerboseOpt = typer.Option(False, "--verbose", "-v",
+                          help="With --dry-run: every task with its state and cache key.")
+
+
+def _version_cb(value: bool) -> None:
+    if value:
+        from pfsurvey import __version__
+
+        typer.echo(f"pfsurvey {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(version: bool = typer.Option(False, "--version", callback=_version_cb, is_eager=True,
+                                       help="Print the version and exit.")) -> None:
+    """PFSurvey: floorplan-anchored path surveys and WiFi fingerprint maps."""
 
 
 def _setup_logging() -> None:
@@ -63,7 +84,33 @@ def _os_error(exc: OSError) -> str:
     return f"{where}{exc.strerror or exc}"
 
 
-def _run(bdirs, out, cfg, scheduler, workers, address, stages, walks, quiet) -> None:
+def _dry_run(bdirs, out, cfg, stages, walks, force, verbose) -> None:
+    """Print per stage how many tasks are cached, to run and skipped, then which run."""
+    from pfsurvey.pipeline.dryrun import dry_run, stage_counts
+
+    _setup_logging()
+    try:
+        recs = dry_run(bdirs, out, cfg, stages=stages, walks=walks, force=force)
+    except (PFSurveyError, ValueError, KeyError) as exc:
+        _fail(exc)
+    per = stage_counts(recs)
+    todo = [r for r in recs if r["state"] == "run"]
+    typer.echo(f"dry run into {out}: {len(recs)} tasks, {len(todo)} to run (nothing written)")
+    typer.echo(f"  {'stage':<14} {'cached':>7} {'to run':>7} {'skipped':>8}")
+    for st, c in per.items():
+        typer.echo(f"  {st:<14} {c['cached']:>7} {c['run']:>7} {c['skipped']:>8}"
+                   + (f"  failed {c['failed']}" if c["failed"] else ""))
+    for r in recs if verbose else todo + [r for r in recs if r["state"] == "failed"]:
+        where = "/".join(x for x in (r["building"], r.get("floor"), r.get("walk")) if x)
+        extra = " (forced)" if r["forced"] else f": {r['error']}" if r.get("error") else ""
+        typer.echo(f"  {r['state']:<7} {r['stage']} {where}"
+                   + (f" {r['key']}" if verbose and r["key"] else "") + extra)
+
+
+def _run(bdirs, out, cfg, scheduler, workers, address, stages, walks, quiet, force=None,
+         dry=False, verbose=False) -> None:
+    if dry:
+        return _dry_run(bdirs, out, cfg, stages, walks, force, verbose)
     from pfsurvey.pipeline.graph import run_pipeline
     from pfsurvey.pipeline.progress import make_progress
 
@@ -71,7 +118,8 @@ def _run(bdirs, out, cfg, scheduler, workers, address, stages, walks, quiet) -> 
     prog = make_progress(quiet=quiet)
     try:
         res = run_pipeline(bdirs, out, cfg, scheduler=scheduler, workers=workers,
-                           address=address, stages=stages, walks=walks, progress=prog)
+                           address=address, stages=stages, walks=walks, progress=prog,
+                           force=force)
     except (PFSurveyError, ValueError, KeyError) as exc:
         _fail(exc)
     except OSError as exc:  # e.g. the disk filled up mid-run: one line naming the path
@@ -94,27 +142,30 @@ def run_cmd(bdirs: List[Path] = typer.Argument(..., help="Building directories."
             out: Path = OutOpt, scheduler: Optional[str] = SchedOpt,
             workers: Optional[int] = WorkersOpt, address: Optional[str] = AddressOpt,
             config: Optional[List[Path]] = ConfigOpt, sets: Optional[List[str]] = SetOpt,
-            quiet: bool = QuietOpt):
+            walk: Optional[List[str]] = WalkOpt, force: Optional[List[str]] = ForceOpt,
+            dry_run: bool = DryOpt, verbose: bool = VerboseOpt, quiet: bool = QuietOpt):
     """Run every stage for every walk, floor and building (cached, resumable)."""
-    _run(bdirs, out, _config(config, sets), scheduler, workers, address, None, None, quiet)
+    _run(bdirs, out, _config(config, sets), scheduler, workers, address, None, walk, quiet,
+         force, dry_run, verbose)
 
 
 def _stage_command(name: str, doc: str, has_smoother: bool):
     def cmd(bdirs: List[Path] = typer.Argument(..., help="Building directories."),
-            out: Path = OutOpt,
-            walk: Optional[List[str]] = typer.Option(None, "--walk", help="Only these walks."),
+            out: Path = OutOpt, walk: Optional[List[str]] = WalkOpt,
             smoother: Optional[str] = typer.Option(
                 None, "--smoother", help="none | pruning | fl | ffbsi | ffbsm (pf1/pf2 only)."),
             scheduler: Optional[str] = typer.Option("sync", "--scheduler"),
             workers: Optional[int] = WorkersOpt, address: Optional[str] = AddressOpt,
             config: Optional[List[Path]] = ConfigOpt, sets: Optional[List[str]] = SetOpt,
-            quiet: bool = QuietOpt):
+            force: Optional[List[str]] = ForceOpt, dry_run: bool = DryOpt,
+            verbose: bool = VerboseOpt, quiet: bool = QuietOpt):
         sets = list(sets or [])
         if smoother is not None:
             if not has_smoother:
                 _fail(ValueError(f"--smoother does not apply to stage {name}"))
             sets.append(f'{name}.smoother="{smoother}"')
-        _run(bdirs, out, _config(config, sets), scheduler, workers, address, [name], walk, quiet)
+        _run(bdirs, out, _config(config, sets), scheduler, workers, address, [name], walk, quiet,
+             force, dry_run, verbose)
 
     cmd.__doc__ = f"{doc} [stage {name}, with whatever it needs upstream]"
     return cmd
@@ -154,6 +205,18 @@ def gpmap_cmd(bdirs: List[Path] = typer.Argument(..., help="Building directories
         _fail(ValueError(f"--source must be survey, reference or both, not {source!r}"))
     _run(bdirs, out, _config(config, sets), scheduler, workers, address, stages[source], None,
          quiet)
+
+
+@app.command("config")
+def config_cmd(config: Optional[List[Path]] = ConfigOpt, sets: Optional[List[str]] = SetOpt):
+    """Print the effective config (defaults, then --config files, then --set) as TOML."""
+    from pfsurvey.config_toml import config_to_toml
+
+    cfg = _config(config, sets)
+    sources = [str(p) for p in config or []] + [f"--set {s}" for s in sets or []]
+    typer.echo(config_to_toml(cfg, header="pfsurvey effective config: the defaults"
+                              + "".join(f", then {s}" for s in sources)
+                              + "\nload it back with: pfsurvey run ... --config FILE"), nl=False)
 
 
 @app.command("locate")

@@ -81,7 +81,8 @@ def published_key(art_root: str | Path, building: str) -> str | None:
 
 
 def publish_fingerprints(art_root: str | Path, building: str, tables: dict[str, pd.DataFrame],
-                         keep_versions: int = 2, key: str | None = None) -> Path:
+                         keep_versions: int = 2, key: str | None = None,
+                         force: bool = False) -> Path:
     """Publish one building's database tables under ``<art_root>/fingerprints/``.
 
     Parameters
@@ -98,6 +99,9 @@ def publish_fingerprints(art_root: str | Path, building: str, tables: dict[str, 
     key : str, optional
         The producing task's cache key, stored with the version; when the current version
         has the same key nothing is written.
+    force : bool
+        Write a new version even when the current one has the same ``key`` (``run
+        --force`` found the producing task's output changed under that key).
 
     Returns
     -------
@@ -105,7 +109,7 @@ def publish_fingerprints(art_root: str | Path, building: str, tables: dict[str, 
     """
     validate_id(building, "building", art_root)
     base = Path(art_root) / "fingerprints"
-    if key is not None and published_key(art_root, building) == key:
+    if key is not None and not force and published_key(art_root, building) == key:
         current = Path(os.path.realpath(base / "provenance" / f"building={building}")).parent
         problem = version_problem(base, building, current, tables)
         if problem is None:

@@ -25,11 +25,11 @@ from typing import Any, Callable, Iterable
 
 from pfsurvey import __version__
 from pfsurvey.config import Config
-from pfsurvey.errors import InputError, PFSurveyError
+from pfsurvey.errors import PFSurveyError
 from pfsurvey.io.building import atomic_write_bytes
-from pfsurvey.pipeline.plan import Plan, TaskSpec, make_plan
+from pfsurvey.pipeline.plan import Plan, TaskSpec, check_bdirs, check_walks, make_plan
 from pfsurvey.pipeline.runner import Done, result_record, run_task
-from pfsurvey.pipeline.store import ArtefactStore
+from pfsurvey.pipeline.store import MANIFEST, ArtefactStore
 
 __all__ = ["run_pipeline", "RunResult", "SCHEDULERS", "artefact_status"]
 
@@ -65,7 +65,7 @@ def _settle_cached(plan: Plan, store: ArtefactStore) -> dict[str, dict[str, Any]
     upstream is settled too), computed in the driver. Publishing happens in `run_task`."""
     done: dict[str, dict[str, Any]] = {}
     for spec in plan.tasks:  # plan order is topological
-        if not all(d in done for d in spec.deps):
+        if spec.force or not all(d in done for d in spec.deps):
             continue
         m = store.lookup(spec.stage, spec.key)
         if m is None:
@@ -372,7 +372,8 @@ def _submit_all(todo: list[TaskSpec], settled: dict[str, dict], workers: int,
 def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | None = None,
                  scheduler: str | None = None, workers: int | None = None,
                  address: str | None = None, stages: Iterable[str] | None = None,
-                 walks: Iterable[str] | None = None, progress=None) -> RunResult:
+                 walks: Iterable[str] | None = None, progress=None,
+                 force: Iterable[str] | None = None) -> RunResult:
     """Run the pipeline over building directories into the artefact root.
 
     Parameters
@@ -387,6 +388,8 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
     walks : run walk stages for these walk ids only
     progress : object with ``start(plan_tasks)``, ``update(record)``, ``finish()``; see
         `pfsurvey.pipeline.progress`
+    force : stages whose tasks are recomputed even when cached, with every task downstream
+        of them in this run (`pfsurvey.pipeline.plan.make_plan`)
 
     Returns
     -------
@@ -403,27 +406,19 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
         raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
     workers = workers or config.run.workers
     bdirs_list = list(bdirs)
-    # refused before any work, and before the earlier run's record is touched (exit 2)
-    for b in bdirs_list:
-        if not Path(b).is_dir():
-            raise InputError(b, "building directory not found" if not Path(b).exists()
-                             else "not a directory (expected a building directory)")
+    check_bdirs(bdirs_list)  # before any work and the earlier run's record (exit 2)
     art = Path(art)
     check_writable(art)
-    # the forkserver's imports overlap planning; resolved once per run
-    method = (start_worker_server(config.run.start_method)
-              if scheduler == "distributed" and not address else None)
     store = ArtefactStore(art)
     store.clean_temp()
-    plan = make_plan(bdirs_list, art, config, stages=stages, walks=walks, store=store)
-    if walks:
-        known = {w for meta in plan.buildings.values() for w, _ in meta.walks}
-        unknown = [w for w in dict.fromkeys(walks) if w not in known]
-        if unknown:
-            raise InputError(", ".join(str(b) for b in bdirs_list),
-                             f"--walk {', '.join(map(repr, unknown))}: no such walk "
-                             f"(known: {', '.join(sorted(known)[:10])}"
-                             f"{', ...' if len(known) > 10 else ''})")
+    plan = make_plan(bdirs_list, art, config, stages=stages, walks=walks, store=store,
+                     force=force)
+    check_walks(plan, walks, bdirs_list)
+    # The forkserver's imports (dask, distributed, pandas: ~1 s of CPU) overlap settling
+    # the cached tasks; a run that finds every artefact in the cache starts none.
+    own_cluster = scheduler == "distributed" and not address
+    method = (start_worker_server(config.run.start_method)
+              if own_cluster and _may_need_workers(plan, store) else None)
     phases = {"plan_s": time.perf_counter() - t0}
     if progress is not None:
         progress.start(plan.tasks)
@@ -436,6 +431,8 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
     on_done = progress.update if progress is not None else (lambda r: None)
     t_exec = time.perf_counter()
     if todo:
+        if own_cluster and method is None:  # a cached artefact turned out damaged
+            method = start_worker_server(config.run.start_method)
         if scheduler == "distributed":
             fresh = _run_distributed(todo, settled, workers, address, on_done, phases, method,
                                      config.run.dashboard)
@@ -458,10 +455,18 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
            "counts": counts, "phases_s": {k: round(v, 3) for k, v in phases.items()},
            "bdirs": [str(Path(b).resolve()) for b in bdirs_list],
            "stages": list(stages) if stages else None, "walks": list(walks) if walks else None,
+           "force": sorted(force) if force else None,
            "config": config.to_dict(), "tasks": records}
     atomic_write_bytes(run_json, json.dumps(doc, indent=1, default=str).encode())
     return RunResult(records=records, run_json=run_json, elapsed_s=elapsed, counts=counts,
                      phases=phases)
+
+
+def _may_need_workers(plan: Plan, store: ArtefactStore) -> bool:
+    """False when every task has a manifest in the cache and none is forced (a ``stat``
+    each; `_settle_cached` then checks the artefacts themselves)."""
+    return any(t.force or not (store.dir_for(t.stage, t.key) / MANIFEST).exists()
+               for t in plan.tasks)
 
 
 class OutputError(PFSurveyError):

@@ -23,7 +23,8 @@ from pfsurvey.io.building import BuildingMeta, floor_dir, read_building, walk_di
 from pfsurvey.pipeline.registry import Stage, load_all_stages, topo_order
 from pfsurvey.pipeline.store import ArtefactStore
 
-__all__ = ["TaskSpec", "Plan", "make_plan", "task_id"]
+__all__ = ["TaskSpec", "Plan", "make_plan", "task_id", "check_force", "check_bdirs",
+           "check_walks"]
 
 
 def task_id(stage: str, building: str, floor: str | None, walk: str | None) -> str:
@@ -45,6 +46,9 @@ class TaskSpec:
     deps: tuple[str, ...]
     config: Config
     publish: tuple[str, ...] = ()  # products this task publishes (e.g. "trajectories")
+    #: recompute even when cached (``run --force``): the task's stage was named, or an
+    #: upstream task is forced
+    force: bool = False
 
 
 @dataclass
@@ -87,6 +91,38 @@ def _select(stages: dict[str, Stage], wanted: Iterable[str] | None) -> list[Stag
     return [s for s in order if s.name in need]
 
 
+def check_bdirs(bdirs: list[str | Path]) -> None:
+    """InputError naming the first of ``bdirs`` that is not a directory."""
+    for b in bdirs:
+        if not Path(b).is_dir():
+            raise InputError(b, "building directory not found" if not Path(b).exists()
+                             else "not a directory (expected a building directory)")
+
+
+def check_walks(plan: Plan, walks: Iterable[str] | None, bdirs: list[str | Path]) -> None:
+    """InputError naming the ``--walk`` ids that no planned building has."""
+    if not walks:
+        return
+    known = {w for meta in plan.buildings.values() for w, _ in meta.walks}
+    unknown = [w for w in dict.fromkeys(walks) if w not in known]
+    if unknown:
+        raise InputError(", ".join(str(b) for b in bdirs),
+                         f"--walk {', '.join(map(repr, unknown))}: no such walk "
+                         f"(known: {', '.join(sorted(known)[:10])}"
+                         f"{', ...' if len(known) > 10 else ''})")
+
+
+def check_force(force: Iterable[str] | None, selected: list[Stage]) -> frozenset[str]:
+    """The stages named by ``run --force``; KeyError naming any that this run does not run."""
+    names = {s.name for s in selected}
+    wanted = frozenset(force or ())
+    bad = sorted(wanted - names)
+    if bad:
+        raise KeyError(f"--force {', '.join(bad)}: not among the stages this run runs "
+                       f"({', '.join(s.name for s in selected)})")
+    return wanted
+
+
 def publishers(selected: list[Stage]) -> dict[str, str]:
     """Product -> the last selected stage that publishes it (PF2 supersedes PF1)."""
     from pfsurvey.pipeline.publish import PUBLISHERS
@@ -100,7 +136,7 @@ def publishers(selected: list[Stage]) -> dict[str, str]:
 
 def make_plan(bdirs: Iterable[str | Path], art: str | Path, config: Config,
               stages: Iterable[str] | None = None, walks: Iterable[str] | None = None,
-              store: ArtefactStore | None = None) -> Plan:
+              store: ArtefactStore | None = None, force: Iterable[str] | None = None) -> Plan:
     """Build task specs for every building, floor and walk.
 
     Parameters
@@ -110,9 +146,13 @@ def make_plan(bdirs: Iterable[str | Path], art: str | Path, config: Config,
     config : Config
     stages : stage names to run (with their upstream); default all registered
     walks : run walk-scope stages for these walk ids only (floor/building stages are not run)
+    store : the artefact store whose raw-input hash memo planning uses
+    force : stage names whose tasks are recomputed even when cached; every task downstream
+        of a forced one is forced too (its key is unchanged, but its input may not be)
     """
     registry = load_all_stages()
     selected = _select(registry, stages)
+    forced = check_force(force, selected)
     pub = publishers(selected)
     store = store or ArtefactStore(art)
     walk_filter = set(walks) if walks else None
@@ -138,6 +178,7 @@ def make_plan(bdirs: Iterable[str | Path], art: str | Path, config: Config,
             floor_hash[f] += f"@north={north!r}"
         raw_hash: dict[str, str] = {}
         keys: dict[str, str] = {}
+        forced_ids: set[str] = set()
         for st in selected:
             section = (dataclasses.asdict(config.section(st.config)) if st.config else None)
             base = {"stage": st.name, "version": st.version, "package": __version__,
@@ -177,10 +218,13 @@ def make_plan(bdirs: Iterable[str | Path], art: str | Path, config: Config,
                                          if f is None or ff == f)
                 tid = task_id(st.name, meta.id, f, w)
                 keys[tid] = _key(parts)
+                if st.name in forced or any(d in forced_ids for d in deps):
+                    forced_ids.add(tid)
                 tasks.append(TaskSpec(
                     id=tid, stage=st.name, building=meta.id, floor=f, walk=w,
                     bdir=str(bdir.resolve()), art=str(Path(art).resolve()), key=keys[tid],
                     deps=tuple(deps), config=config,
-                    publish=tuple(p for p, s in pub.items() if s == st.name)))
+                    publish=tuple(p for p, s in pub.items() if s == st.name),
+                    force=tid in forced_ids))
     store.save_hashes()
     return Plan(tasks=tasks, failures=failures, buildings=buildings)

@@ -97,8 +97,9 @@ def _is_current(dest: Path, spec, store, product: str) -> bool:
     return False
 
 
-def publish(product: str, spec, store) -> Path | None:
-    """Copy the task's main table to its published place unless an intact copy is there."""
+def publish(product: str, spec, store, force: bool = False) -> Path | None:
+    """Copy the task's main table to its published place unless an intact copy is there
+    (``force``: the task's output changed under the same key, so publish it regardless)."""
     manifest = store.lookup(spec.stage, spec.key)
     if manifest is None or manifest.status != "ok":
         return None
@@ -109,9 +110,9 @@ def publish(product: str, spec, store) -> Path | None:
         d = store.dir_for(spec.stage, spec.key)
         tables = {t: read_table(d / f"{t}.parquet") for t in TABLES
                   if (d / f"{t}.parquet").exists()}
-        return publish_fingerprints(spec.art, spec.building, tables, key=spec.key)
+        return publish_fingerprints(spec.art, spec.building, tables, key=spec.key, force=force)
     dest = published_path(spec.art, product, spec.building, spec.floor, spec.walk)
-    if _is_current(dest, spec, store, product):
+    if not force and _is_current(dest, spec, store, product):
         return dest
     df = read_table(store.dir_for(spec.stage, spec.key) / f"{spec.stage}.parquet")
     write_table(dest, df[list(columns)], units=UNITS,

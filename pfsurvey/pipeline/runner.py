@@ -23,7 +23,7 @@ from pfsurvey.io.building import read_building
 from pfsurvey.pipeline.context import InputRef, StageContext
 from pfsurvey.pipeline.plan import TaskSpec
 from pfsurvey.pipeline.registry import get_stage
-from pfsurvey.pipeline.store import ArtefactStore
+from pfsurvey.pipeline.store import ArtefactStore, same_tables
 
 __all__ = ["run_task", "result_record", "Done"]
 
@@ -126,7 +126,9 @@ def _run_live(spec: TaskSpec, st, deps: list[dict[str, Any]], live: list[dict[st
 def _run_stage(spec: TaskSpec, st, deps: list[dict[str, Any]], live: list[dict[str, Any]],
                t0: float, store: ArtefactStore) -> dict[str, Any]:
 
-    cached = store.lookup(st.name, spec.key)
+    # a forced task recomputes; what was cached tells whether its output changed
+    previous = store.lookup(st.name, spec.key) if spec.force else None
+    cached = None if spec.force else store.lookup(st.name, spec.key)
     if cached is not None:
         _publish(spec, store)
         status = "skipped" if cached.status == "skipped" else "cached"
@@ -136,10 +138,10 @@ def _run_stage(spec: TaskSpec, st, deps: list[dict[str, Any]], live: list[dict[s
                              sensors=_sensors(deps, cached.notes))
 
     def skip(reason: str) -> dict[str, Any]:
-        store.put(st.name, spec.key, {}, "skipped", 0.0, {"reason": reason},
-                  _identity(spec))
+        m = store.put(st.name, spec.key, {}, "skipped", 0.0, {"reason": reason},
+                      _identity(spec), replace=spec.force)
         return result_record(spec, "skipped", time.perf_counter() - t0, reason=reason,
-                             sensors=_sensors(live))
+                             sensors=_sensors(live), **_forced(spec, previous, m))
 
     # a walk stage whose required input was skipped is skipped too (e.g. no WiFi)
     if st.scope == "walk":
@@ -169,11 +171,26 @@ def _run_stage(spec: TaskSpec, st, deps: list[dict[str, Any]], live: list[dict[s
         return skip(str(exc))
     elapsed = time.perf_counter() - t0
     units = ctx.notes.pop("_units", None)
-    store.put(st.name, spec.key, tables, "ok", elapsed, ctx.notes, _identity(spec), units=units)
-    _publish(spec, store)
-    return result_record(spec, "ok", time.perf_counter() - t0,
-                         warnings=ctx.notes.get("warnings", []),
-                         sensors=_sensors(live, ctx.notes) if st.scope == "walk" else None)
+    m = store.put(st.name, spec.key, tables, "ok", elapsed, ctx.notes, _identity(spec),
+                  units=units, replace=spec.force)
+    forced = _forced(spec, previous, m)
+    _publish(spec, store, force=forced.get("forced") == "changed")
+    warnings = list(ctx.notes.get("warnings", []))
+    if forced.get("forced") == "changed":
+        warnings.append(f"--force: {st.name}'s output changed under the same cache key "
+                        f"(code changed without a STAGE_VERSION bump?)")
+    return result_record(spec, "ok", time.perf_counter() - t0, warnings=warnings,
+                         sensors=_sensors(live, ctx.notes) if st.scope == "walk" else None,
+                         **forced)
+
+
+def _forced(spec: TaskSpec, previous, now) -> dict[str, str]:
+    """``{"forced": new | identical | changed}`` for a forced task, else nothing."""
+    if not spec.force:
+        return {}
+    if previous is None:
+        return {"forced": "new"}
+    return {"forced": "identical" if same_tables(previous, now) else "changed"}
 
 
 def _check_start(ctx: StageContext, radius_m: float) -> None:
@@ -191,10 +208,10 @@ def _identity(spec: TaskSpec) -> dict[str, Any]:
             "bdir": spec.bdir}
 
 
-def _publish(spec: TaskSpec, store: ArtefactStore) -> None:
+def _publish(spec: TaskSpec, store: ArtefactStore, force: bool = False) -> None:
     if not spec.publish:
         return
     from pfsurvey.pipeline.publish import publish
 
     for product in spec.publish:
-        publish(product, spec, store)
+        publish(product, spec, store, force=force)

@@ -44,7 +44,7 @@ import pandas as pd
 from pfsurvey.io.building import atomic_write_bytes, write_table
 
 __all__ = ["ArtefactStore", "Manifest", "hash_file", "hash_files", "MANIFEST", "file_record",
-           "check_file"]
+           "check_file", "same_tables"]
 
 MANIFEST = "manifest.json"
 
@@ -207,6 +207,13 @@ class Manifest:
             raise ValueError(f"malformed manifest: {exc}") from None
 
 
+def same_tables(a: Manifest, b: Manifest) -> bool:
+    """True when two manifests record the same status and byte-identical tables."""
+    def digests(m: Manifest) -> dict[str, Any]:
+        return {n: r.get("blake2b") if isinstance(r, dict) else None for n, r in m.files.items()}
+    return a.status == b.status and a.tables == b.tables and digests(a) == digests(b)
+
+
 def _body_digest(d: dict[str, Any]) -> str:
     body = {k: v for k, v in d.items() if k != "digest"}
     return hashlib.blake2b(json.dumps(body, sort_keys=True).encode(), digest_size=16).hexdigest()
@@ -215,10 +222,13 @@ def _body_digest(d: dict[str, Any]) -> str:
 class ArtefactStore:
     """The cache under ``<art>/cache``."""
 
-    def __init__(self, root: str | Path):
+    def __init__(self, root: str | Path, readonly: bool = False):
         self.root = Path(root)
         self.cache = self.root / "cache"
-        self.cache.mkdir(parents=True, exist_ok=True)
+        #: read only (``run --dry-run``): no folder made, no hash memo saved
+        self.readonly = readonly
+        if not readonly:
+            self.cache.mkdir(parents=True, exist_ok=True)
         self._hashes: _StatHashCache | None = None  # loaded on first use: only planning hashes
         self._verified_memo: _StatHashCache | None = None  # artefact files hashed and found good
         #: warnings about damaged artefacts met by `lookup`
@@ -233,7 +243,7 @@ class ArtefactStore:
         return hash_files(paths, hasher=self._hash_cache().get)
 
     def save_hashes(self) -> None:
-        if self._hashes is not None:
+        if self._hashes is not None and not self.readonly:
             self._hashes.save()
 
     def dir_for(self, stage: str, key: str) -> Path:
@@ -281,7 +291,7 @@ class ArtefactStore:
             if problem is not None:
                 self._damaged(d / name, problem)
                 return None
-        if self._verified_memo is not None:
+        if self._verified_memo is not None and not self.readonly:
             self._verified_memo.save()
         return m
 
@@ -294,8 +304,12 @@ class ArtefactStore:
 
     def put(self, stage: str, key: str, tables: dict[str, pd.DataFrame], status: str,
             elapsed_s: float, notes: dict[str, Any], identity: dict[str, Any],
-            units: dict[str, dict[str, str]] | None = None) -> Manifest:
+            units: dict[str, dict[str, str]] | None = None, replace: bool = False) -> Manifest:
         """Write tables then the manifest into a temp dir, then rename it into place.
+
+        With ``replace`` (``run --force``) a complete artefact already in place gives way
+        to the new one unless their tables are identical (then the old one stays, with its
+        publication records).
 
         Returns the manifest of whichever copy ended up in place.
         """
@@ -318,7 +332,8 @@ class ArtefactStore:
             except OSError:
                 # Another run put the same key in place first (or a stale partial dir is
                 # there). A complete copy wins; a partial one is replaced.
-                if self.lookup(stage, key) is not None:
+                old = self.lookup(stage, key)
+                if old is not None and (not replace or same_tables(old, manifest)):
                     shutil.rmtree(tmp, ignore_errors=True)
                 else:
                     stale = final.with_name(f".stale-{uuid.uuid4().hex[:8]}-{key[:12]}")

@@ -1,0 +1,119 @@
+"""No-op rerun of a 100-walk building, as the command a user types (issue 14 target: <= 1.5 s).
+
+    python benchmarks/bench_noop.py --work DIR [--walks 100] [--duration-s 120] [--repeat 5]
+    python benchmarks/bench_noop.py --work DIR --profile    # also: where the time goes
+
+Simulates (once) a 4-floor office building of ``--walks`` walks of ``--duration-s`` s
+under ``DIR/B`` and runs every stage into ``DIR/A`` (the first time a few minutes on two
+cores; both are kept, so later calls start at the timing). Then times ``pfsurvey run
+DIR/B --out DIR/A -q`` ``--repeat`` times as the wall clock of the whole command (Python
+start-up, imports, planning, the cache checks and run.json), checks that every task was
+cached, and prints min and median. ``--profile`` adds ``python -X importtime`` (the
+slowest imports) and cProfile's top functions for one more no-op run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+
+def _pfsurvey(*args: str, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "pfsurvey", *args], capture_output=True,
+                          text=True, **kw)
+
+
+def prepare(work: Path, walks: int, duration_s: float, seed: int) -> tuple[Path, Path]:
+    """The building and its artefact root, simulated and run unless already there."""
+    bdir, art = work / "B", work / "A"
+    if not (bdir / "building.toml").exists():
+        done = _pfsurvey("simulate", str(bdir), "--seed", str(seed), "--floors", "4",
+                         "--walks-per-floor", str(walks // 4), "--duration-s", str(duration_s),
+                         "--layout", "office")
+        if done.returncode:
+            sys.exit(f"error: simulate failed:\n{done.stderr[-2000:]}")
+    t0 = time.perf_counter()
+    done = _pfsurvey("run", str(bdir), "--out", str(art), "-q")
+    counts = json.loads((art / "run.json").read_text())["counts"] if (art / "run.json").exists() \
+        else {}
+    print(f"- first run (or catch-up): {counts} in {time.perf_counter() - t0:.1f} s")
+    if done.returncode or set(counts) - {"ok", "cached"}:
+        sys.exit(f"error: the first run did not finish cleanly:\n{done.stderr[-2000:]}")
+    return bdir, art
+
+
+def time_noop(bdir: Path, art: Path, repeat: int) -> tuple[list[float], list[float]]:
+    """Wall seconds of ``repeat`` no-op ``pfsurvey run`` commands (each must cache all),
+    and the seconds of each spent inside `run_pipeline` (run.json's ``elapsed_s``)."""
+    walls, inside = [], []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        done = _pfsurvey("run", str(bdir), "--out", str(art), "-q")
+        walls.append(time.perf_counter() - t0)
+        doc = json.loads((art / "run.json").read_text())
+        if done.returncode or set(doc["counts"]) != {"cached"}:
+            sys.exit(f"error: not a no-op rerun: {doc['counts']}\n{done.stderr[-2000:]}")
+        inside.append(float(doc["elapsed_s"]))
+    return walls, inside
+
+
+def profile(bdir: Path, art: Path, top: int = 15) -> None:
+    """The slowest imports and cProfile's top functions of one no-op run."""
+    done = subprocess.run([sys.executable, "-X", "importtime", "-m", "pfsurvey", "run",
+                           str(bdir), "--out", str(art), "-q"], capture_output=True, text=True)
+    rows = []
+    for line in done.stderr.splitlines():
+        m = re.match(r"import time:\s+(\d+) \|\s+(\d+) \|( *)(\S+)", line)
+        if m:
+            rows.append((int(m.group(2)), len(m.group(3)), m.group(4)))
+    outer = min((d for _, d, _ in rows), default=0)
+    print("\n## slowest top-level imports (cumulative: with what each imports)\n")
+    for cum, _, name in sorted(r for r in rows if r[1] == outer)[::-1][:top]:
+        print(f"    {cum / 1e6:6.3f} s  {name}")
+    print(f"\n## cProfile, one no-op run (cumulative)\n")
+    code = ("import cProfile, pstats, sys\np = cProfile.Profile(); p.enable()\n"
+            "from pfsurvey.cli import app\n"
+            "sys.argv = ['pfsurvey', 'run', sys.argv[1], '--out', sys.argv[2], '-q']; "
+            "try: app()\nexcept SystemExit: pass\n"
+            f"p.disable(); pstats.Stats(p).sort_stats('cumulative').print_stats('pfsurvey', {top})")
+    done = subprocess.run([sys.executable, "-c", code, str(bdir), str(art)],
+                          capture_output=True, text=True)
+    print("\n".join("    " + ln for ln in done.stdout.splitlines() if ln.strip()))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--work", type=Path, required=True,
+                    help="building and artefact root live here (kept between calls)")
+    ap.add_argument("--walks", type=int, default=100)
+    ap.add_argument("--duration-s", type=float, default=120.0)
+    ap.add_argument("--seed", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--profile", action="store_true")
+    a = ap.parse_args()
+    print(f"# no-op rerun, {a.walks} walks of {a.duration_s:.0f} s\n\n"
+          f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.node()}, "
+          f"{os.cpu_count()} cores, python {platform.python_version()}, "
+          f"load average {os.getloadavg()[0]:.1f}\n")
+    bdir, art = prepare(a.work, a.walks, a.duration_s, a.seed)
+    n = len(json.loads((art / "run.json").read_text())["tasks"])
+    walls, inside = time_noop(bdir, art, a.repeat)
+    print(f"- no-op `pfsurvey run B --out A -q`, {n} tasks cached: min {min(walls):.2f} s, "
+          f"median {statistics.median(walls):.2f} s wall over {a.repeat} runs "
+          f"({', '.join(f'{w:.2f}' for w in walls)}); load average {os.getloadavg()[0]:.1f}")
+    print(f"- of which inside run_pipeline (run.json elapsed_s): min {min(inside):.2f} s, "
+          f"median {statistics.median(inside):.2f} s; the rest is start-up, imports, exit")
+    if a.profile:
+        profile(bdir, art)
+
+
+if __name__ == "__main__":
+    main()
