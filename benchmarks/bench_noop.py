@@ -2,6 +2,7 @@
 
     python benchmarks/bench_noop.py --work DIR [--walks 100] [--duration-s 120] [--repeat 5]
     python benchmarks/bench_noop.py --work DIR --profile    # also: where the time goes
+    python benchmarks/bench_noop.py --work DIR --code /work/main --code .   # before/after
 
 Simulates (once) a 4-floor office building of ``--walks`` walks of ``--duration-s`` s
 under ``DIR/B`` and runs every stage into ``DIR/A`` (the first time a few minutes on two
@@ -9,7 +10,12 @@ cores; both are kept, so later calls start at the timing). Then times ``pfsurvey
 DIR/B --out DIR/A -q`` ``--repeat`` times as the wall clock of the whole command (Python
 start-up, imports, planning, the cache checks and run.json), checks that every task was
 cached, and prints min and median. ``--profile`` adds ``python -X importtime`` (the
-slowest imports) and cProfile's top functions for one more no-op run.
+slowest imports) and cProfile's top functions for one more no-op run. ``--code DIR``
+(repeatable) times the command with ``PYTHONPATH=DIR`` for each source tree in turn,
+alternating run by run so that the box's load drifts alike for each: a before/after
+comparison of two checkouts on one artefact root (the cache keys include only the package
+version and each stage's STAGE_VERSION, so both trees find every task cached as long as
+neither changed those).
 """
 
 from __future__ import annotations
@@ -26,9 +32,10 @@ import time
 from pathlib import Path
 
 
-def _pfsurvey(*args: str, **kw) -> subprocess.CompletedProcess:
+def _pfsurvey(*args: str, code: Path | None = None) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PYTHONPATH=str(code.resolve())) if code is not None else None
     return subprocess.run([sys.executable, "-m", "pfsurvey", *args], capture_output=True,
-                          text=True, **kw)
+                          text=True, env=env)
 
 
 def prepare(work: Path, walks: int, duration_s: float, seed: int) -> tuple[Path, Path]:
@@ -50,19 +57,23 @@ def prepare(work: Path, walks: int, duration_s: float, seed: int) -> tuple[Path,
     return bdir, art
 
 
-def time_noop(bdir: Path, art: Path, repeat: int) -> tuple[list[float], list[float]]:
-    """Wall seconds of ``repeat`` no-op ``pfsurvey run`` commands (each must cache all),
-    and the seconds of each spent inside `run_pipeline` (run.json's ``elapsed_s``)."""
-    walls, inside = [], []
+def time_noop(bdir: Path, art: Path, repeat: int, codes: list[Path | None]
+              ) -> dict[Path | None, tuple[list[float], list[float]]]:
+    """Per source tree (None: as installed), the wall seconds of ``repeat`` no-op ``pfsurvey
+    run`` commands (each must find every task cached) and the seconds each spent inside
+    `run_pipeline` (run.json's ``elapsed_s``); the trees take turns."""
+    out: dict[Path | None, tuple[list[float], list[float]]] = {c: ([], []) for c in codes}
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        done = _pfsurvey("run", str(bdir), "--out", str(art), "-q")
-        walls.append(time.perf_counter() - t0)
-        doc = json.loads((art / "run.json").read_text())
-        if done.returncode or set(doc["counts"]) != {"cached"}:
-            sys.exit(f"error: not a no-op rerun: {doc['counts']}\n{done.stderr[-2000:]}")
-        inside.append(float(doc["elapsed_s"]))
-    return walls, inside
+        for code in codes:
+            t0 = time.perf_counter()
+            done = _pfsurvey("run", str(bdir), "--out", str(art), "-q", code=code)
+            out[code][0].append(time.perf_counter() - t0)
+            doc = json.loads((art / "run.json").read_text())
+            if done.returncode or set(doc["counts"]) != {"cached"}:
+                sys.exit(f"error: not a no-op rerun with {code or 'the installed package'}: "
+                         f"{doc['counts']}\n{done.stderr[-2000:]}")
+            out[code][1].append(float(doc["elapsed_s"]))
+    return out
 
 
 def profile(bdir: Path, art: Path, top: int = 15) -> None:
@@ -98,6 +109,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=5)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--code", type=Path, action="append", default=None, metavar="DIR",
+                    help="time with PYTHONPATH=DIR (repeatable: trees take turns)")
     a = ap.parse_args()
     print(f"# no-op rerun, {a.walks} walks of {a.duration_s:.0f} s\n\n"
           f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.node()}, "
@@ -105,12 +118,13 @@ def main() -> None:
           f"load average {os.getloadavg()[0]:.1f}\n")
     bdir, art = prepare(a.work, a.walks, a.duration_s, a.seed)
     n = len(json.loads((art / "run.json").read_text())["tasks"])
-    walls, inside = time_noop(bdir, art, a.repeat)
-    print(f"- no-op `pfsurvey run B --out A -q`, {n} tasks cached: min {min(walls):.2f} s, "
-          f"median {statistics.median(walls):.2f} s wall over {a.repeat} runs "
-          f"({', '.join(f'{w:.2f}' for w in walls)}); load average {os.getloadavg()[0]:.1f}")
-    print(f"- of which inside run_pipeline (run.json elapsed_s): min {min(inside):.2f} s, "
-          f"median {statistics.median(inside):.2f} s; the rest is start-up, imports, exit")
+    for code, (walls, inside) in time_noop(bdir, art, a.repeat, a.code or [None]).items():
+        print(f"- {code or 'installed'}: no-op `pfsurvey run B --out A -q`, {n} tasks cached: "
+              f"min {min(walls):.2f} s, median {statistics.median(walls):.2f} s wall over "
+              f"{a.repeat} runs ({', '.join(f'{w:.2f}' for w in walls)}); of which inside "
+              f"run_pipeline (run.json elapsed_s) median {statistics.median(inside):.2f} s, "
+              f"the rest start-up, imports and exit")
+    print(f"- load average at the end {os.getloadavg()[0]:.1f}")
     if a.profile:
         profile(bdir, art)
 
