@@ -37,6 +37,7 @@ import os
 import shutil
 import time
 import uuid
+from collections.abc import Mapping
 from pathlib import Path
 
 import pandas as pd
@@ -80,7 +81,7 @@ def published_key(art_root: str | Path, building: str) -> str | None:
     return kf.read_text().strip() if kf.exists() else None
 
 
-def publish_fingerprints(art_root: str | Path, building: str, tables: dict[str, pd.DataFrame],
+def publish_fingerprints(art_root: str | Path, building: str, tables: Mapping[str, pd.DataFrame],
                          keep_versions: int = 2, key: str | None = None,
                          force: bool = False) -> Path:
     """Publish one building's database tables under ``<art_root>/fingerprints/``.
@@ -91,7 +92,8 @@ def publish_fingerprints(art_root: str | Path, building: str, tables: dict[str, 
         The artefact root (``pfsurvey run --out``).
     building : str
         Building id.
-    tables : dict table name -> DataFrame
+    tables : mapping table name -> DataFrame (only the names are read when the current
+        version has the same ``key``)
         Any of `TABLES`, each with a ``floor`` column (the ``fingerprints`` stage's
         output; its ``building`` column, if any, is dropped: the partition carries it).
     keep_versions : int

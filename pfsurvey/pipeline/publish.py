@@ -23,7 +23,9 @@ from __future__ import annotations
 
 import json
 import logging
+from collections.abc import Iterator, Mapping
 from pathlib import Path
+from typing import Any
 
 import pyarrow.parquet as pq
 
@@ -97,6 +99,27 @@ def _is_current(dest: Path, spec, store, product: str) -> bool:
     return False
 
 
+class CachedTables(Mapping):
+    """Table name -> DataFrame, each read from its cache file on first access: checking
+    that an unchanged database is current needs only the names (a no-op rerun read the
+    building's three tables for nothing, 0.2 s of a 100-walk building's 1 s)."""
+
+    def __init__(self, paths: dict[str, Path]):
+        self._paths = paths
+        self._read: dict[str, Any] = {}
+
+    def __getitem__(self, name: str) -> Any:
+        if name not in self._read:
+            self._read[name] = read_table(self._paths[name])
+        return self._read[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._paths)
+
+    def __len__(self) -> int:
+        return len(self._paths)
+
+
 def publish(product: str, spec, store, force: bool = False) -> Path | None:
     """Copy the task's main table to its published place unless an intact copy is there
     (``force``: the task's output changed under the same key, so publish it regardless)."""
@@ -108,8 +131,8 @@ def publish(product: str, spec, store, force: bool = False) -> Path | None:
         from pfsurvey.maps.fingerprints import TABLES, publish_fingerprints
 
         d = store.dir_for(spec.stage, spec.key)
-        tables = {t: read_table(d / f"{t}.parquet") for t in TABLES
-                  if (d / f"{t}.parquet").exists()}
+        tables = CachedTables({t: d / f"{t}.parquet" for t in TABLES
+                               if (d / f"{t}.parquet").exists()})
         return publish_fingerprints(spec.art, spec.building, tables, key=spec.key, force=force)
     dest = published_path(spec.art, product, spec.building, spec.floor, spec.walk)
     if not force and _is_current(dest, spec, store, product):
