@@ -25,6 +25,7 @@ import json
 import os
 import platform
 import re
+import resource
 import statistics
 import subprocess
 import sys
@@ -57,17 +58,26 @@ def prepare(work: Path, walks: int, duration_s: float, seed: int) -> tuple[Path,
     return bdir, art
 
 
+def _child_cpu() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
 def time_noop(bdir: Path, art: Path, repeat: int, codes: list[Path | None]
-              ) -> dict[Path | None, tuple[list[float], list[float]]]:
+              ) -> dict[Path | None, tuple[list[float], list[float], list[float]]]:
     """Per source tree (None: as installed), the wall seconds of ``repeat`` no-op ``pfsurvey
-    run`` commands (each must find every task cached) and the seconds each spent inside
-    `run_pipeline` (run.json's ``elapsed_s``); the trees take turns."""
-    out: dict[Path | None, tuple[list[float], list[float]]] = {c: ([], []) for c in codes}
+    run`` commands (each must find every task cached), the seconds each spent inside
+    `run_pipeline` (run.json's ``elapsed_s``) and the command's own CPU seconds (user +
+    sys, less sensitive to the box's load than the wall; a worker server it starts and
+    does not wait for is not counted); the trees take turns."""
+    out: dict[Path | None, tuple[list[float], list[float], list[float]]] = {
+        c: ([], [], []) for c in codes}
     for _ in range(repeat):
         for code in codes:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), _child_cpu()
             done = _pfsurvey("run", str(bdir), "--out", str(art), "-q", code=code)
             out[code][0].append(time.perf_counter() - t0)
+            out[code][2].append(_child_cpu() - c0)
             doc = json.loads((art / "run.json").read_text())
             if done.returncode or set(doc["counts"]) != {"cached"}:
                 sys.exit(f"error: not a no-op rerun with {code or 'the installed package'}: "
@@ -118,12 +128,12 @@ def main() -> None:
           f"load average {os.getloadavg()[0]:.1f}\n")
     bdir, art = prepare(a.work, a.walks, a.duration_s, a.seed)
     n = len(json.loads((art / "run.json").read_text())["tasks"])
-    for code, (walls, inside) in time_noop(bdir, art, a.repeat, a.code or [None]).items():
+    for code, (walls, inside, cpu) in time_noop(bdir, art, a.repeat, a.code or [None]).items():
         print(f"- {code or 'installed'}: no-op `pfsurvey run B --out A -q`, {n} tasks cached: "
               f"min {min(walls):.2f} s, median {statistics.median(walls):.2f} s wall over "
               f"{a.repeat} runs ({', '.join(f'{w:.2f}' for w in walls)}); of which inside "
               f"run_pipeline (run.json elapsed_s) median {statistics.median(inside):.2f} s, "
-              f"the rest start-up, imports and exit")
+              f"the rest start-up, imports and exit; CPU median {statistics.median(cpu):.2f} s")
     print(f"- load average at the end {os.getloadavg()[0]:.1f}")
     if a.profile:
         profile(bdir, art)
