@@ -43,9 +43,9 @@ def dry_run(bdirs: Iterable[str | Path], art: str | Path, config: Config | None 
 
     Raises
     ------
-    InputError, KeyError
-        A missing building directory, a ``--walk`` or ``--force`` naming nothing planned:
-        the errors `run_pipeline` raises before any work.
+    InputError, ValueError, KeyError
+        A missing building directory, a ``--walk`` or ``--force`` naming nothing planned,
+        an unknown stage: the errors `run_pipeline` raises before any work.
     """
     bdirs_list = list(bdirs)
     check_bdirs(bdirs_list)

@@ -113,12 +113,12 @@ def check_walks(plan: Plan, walks: Iterable[str] | None, bdirs: list[str | Path]
 
 
 def check_force(force: Iterable[str] | None, selected: list[Stage]) -> frozenset[str]:
-    """The stages named by ``run --force``; KeyError naming any that this run does not run."""
+    """The stages named by ``run --force``; ValueError naming any that this run does not run."""
     names = {s.name for s in selected}
     wanted = frozenset(force or ())
     bad = sorted(wanted - names)
     if bad:
-        raise KeyError(f"--force {', '.join(bad)}: not among the stages this run runs "
+        raise ValueError(f"--force {', '.join(bad)}: not among the stages this run runs "
                        f"({', '.join(s.name for s in selected)})")
     return wanted
 
