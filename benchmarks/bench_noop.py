@@ -33,23 +33,26 @@ import time
 from pathlib import Path
 
 
-def _pfsurvey(*args: str, code: Path | None = None) -> subprocess.CompletedProcess:
+def _pfsurvey(*args: str, cwd: Path, code: Path | None = None) -> subprocess.CompletedProcess:
+    """Run in ``cwd`` (the work folder): ``python -m`` puts the current directory first on
+    the path, where a checkout would win over ``PYTHONPATH``."""
     env = dict(os.environ, PYTHONPATH=str(code.resolve())) if code is not None else None
     return subprocess.run([sys.executable, "-m", "pfsurvey", *args], capture_output=True,
-                          text=True, env=env)
+                          text=True, env=env, cwd=cwd)
 
 
 def prepare(work: Path, walks: int, duration_s: float, seed: int) -> tuple[Path, Path]:
     """The building and its artefact root, simulated and run unless already there."""
     bdir, art = work / "B", work / "A"
+    work.mkdir(parents=True, exist_ok=True)
     if not (bdir / "building.toml").exists():
         done = _pfsurvey("simulate", str(bdir), "--seed", str(seed), "--floors", "4",
                          "--walks-per-floor", str(walks // 4), "--duration-s", str(duration_s),
-                         "--layout", "office")
+                         "--layout", "office", cwd=work)
         if done.returncode:
             sys.exit(f"error: simulate failed:\n{done.stderr[-2000:]}")
     t0 = time.perf_counter()
-    done = _pfsurvey("run", str(bdir), "--out", str(art), "-q")
+    done = _pfsurvey("run", str(bdir), "--out", str(art), "-q", cwd=work)
     counts = json.loads((art / "run.json").read_text())["counts"] if (art / "run.json").exists() \
         else {}
     print(f"- first run (or catch-up): {counts} in {time.perf_counter() - t0:.1f} s")
@@ -75,7 +78,8 @@ def time_noop(bdir: Path, art: Path, repeat: int, codes: list[Path | None]
     for _ in range(repeat):
         for code in codes:
             t0, c0 = time.perf_counter(), _child_cpu()
-            done = _pfsurvey("run", str(bdir), "--out", str(art), "-q", code=code)
+            done = _pfsurvey("run", str(bdir), "--out", str(art), "-q", cwd=bdir.parent,
+                             code=code)
             out[code][0].append(time.perf_counter() - t0)
             out[code][2].append(_child_cpu() - c0)
             doc = json.loads((art / "run.json").read_text())
@@ -89,7 +93,8 @@ def time_noop(bdir: Path, art: Path, repeat: int, codes: list[Path | None]
 def profile(bdir: Path, art: Path, top: int = 15) -> None:
     """The slowest imports and cProfile's top functions of one no-op run."""
     done = subprocess.run([sys.executable, "-X", "importtime", "-m", "pfsurvey", "run",
-                           str(bdir), "--out", str(art), "-q"], capture_output=True, text=True)
+                           str(bdir), "--out", str(art), "-q"], capture_output=True, text=True,
+                          cwd=bdir.parent)
     rows = []
     for line in done.stderr.splitlines():
         m = re.match(r"import time:\s+(\d+) \|\s+(\d+) \|( *)(\S+)", line)
@@ -105,8 +110,8 @@ def profile(bdir: Path, art: Path, top: int = 15) -> None:
             "sys.argv = ['pfsurvey', 'run', sys.argv[1], '--out', sys.argv[2], '-q']; "
             "try: app()\nexcept SystemExit: pass\n"
             f"p.disable(); pstats.Stats(p).sort_stats('cumulative').print_stats('pfsurvey', {top})")
-    done = subprocess.run([sys.executable, "-c", code, str(bdir), str(art)],
-                          capture_output=True, text=True)
+    done = subprocess.run([sys.executable, "-P", "-c", code, str(bdir), str(art)],
+                          capture_output=True, text=True, cwd=bdir.parent)
     print("\n".join("    " + ln for ln in done.stdout.splitlines() if ln.strip()))
 
 
@@ -126,7 +131,7 @@ def main() -> None:
           f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.node()}, "
           f"{os.cpu_count()} cores, python {platform.python_version()}, "
           f"load average {os.getloadavg()[0]:.1f}\n")
-    bdir, art = prepare(a.work, a.walks, a.duration_s, a.seed)
+    bdir, art = prepare(a.work.resolve(), a.walks, a.duration_s, a.seed)
     n = len(json.loads((art / "run.json").read_text())["tasks"])
     for code, (walls, inside, cpu) in time_noop(bdir, art, a.repeat, a.code or [None]).items():
         print(f"- {code or 'installed'}: no-op `pfsurvey run B --out A -q`, {n} tasks cached: "

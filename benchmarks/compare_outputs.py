@@ -7,7 +7,9 @@
 The run: ``pfsurvey demo`` (seed 7: a small 2-floor building, one 180 s walk per floor),
 then ``pfsurvey simulate`` of a 2-floor office (seed 11, 2 walks of 300 s per floor), and
 ``pfsurvey run`` of both buildings into the demo's artefact root, all through the command
-line in child processes (so the check does not depend on library signatures). Published
+line in child processes (so the check does not depend on library signatures), run in the
+work folder so that ``PYTHONPATH`` (or the installed package) decides which pfsurvey runs,
+never a checkout in the current directory. Published
 outputs then depend on the seed only, not on the scheduler or the worker count, once BLAS
 runs one thread per process: the children get ``OMP_NUM_THREADS=1`` (and the OpenBLAS/MKL
 equivalents). Without it the GP maps of the office floors differ in their last bits
@@ -57,9 +59,12 @@ ONE_THREAD = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_N
 SIM_BUILDING = ["--seed", "11", "--floors", "2", "--walks-per-floor", "2", "--duration-s", "300"]
 
 
-def _pfsurvey(*args: str) -> None:
+def _pfsurvey(*args: str, cwd: Path) -> None:
+    """Run the command in ``cwd`` (the work folder): ``python -m`` puts the current
+    directory first on the path, so a checkout there would win over ``PYTHONPATH``."""
     cmd = [sys.executable, "-m", "pfsurvey", *args]
-    done = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, **ONE_THREAD})
+    done = subprocess.run(cmd, capture_output=True, text=True, cwd=cwd,
+                          env={**os.environ, **ONE_THREAD})
     if done.returncode != 0:
         sys.exit(f"error: {' '.join(cmd)} exited {done.returncode}:\n{done.stderr[-3000:]}")
 
@@ -67,11 +72,12 @@ def _pfsurvey(*args: str) -> None:
 def build(work: Path, scheduler: str, workers: int) -> Path:
     """Simulate the demo and the 2-floor building and run both into one ART; returns it."""
     sched = ["--scheduler", scheduler, "--workers", str(workers)]
-    _pfsurvey("demo", "--dir", str(work / "demo"), *sched)
-    _pfsurvey("simulate", str(work / "sim2"), *SIM_BUILDING)
+    work = work.resolve()
+    _pfsurvey("demo", "--dir", str(work / "demo"), *sched, cwd=work)
+    _pfsurvey("simulate", str(work / "sim2"), *SIM_BUILDING, cwd=work)
     art = work / "demo" / "art"
     _pfsurvey("run", str(work / "demo" / "building"), str(work / "sim2"), "--out", str(art),
-              *sched, "-q")
+              *sched, "-q", cwd=work)
     return art
 
 
