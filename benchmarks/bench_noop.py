@@ -101,18 +101,19 @@ def profile(bdir: Path, art: Path, top: int = 15) -> None:
         if m:
             rows.append((int(m.group(2)), len(m.group(3)), m.group(4)))
     outer = min((d for _, d, _ in rows), default=0)
-    print("\n## slowest top-level imports (cumulative: with what each imports)\n")
-    for cum, _, name in sorted(r for r in rows if r[1] == outer)[::-1][:top]:
-        print(f"    {cum / 1e6:6.3f} s  {name}")
+    print("\n## slowest imports, two levels deep (cumulative: with what each imports)\n")
+    for cum, depth, name in sorted(r for r in rows if r[1] <= outer + 4)[::-1][:top]:
+        print(f"    {cum / 1e6:6.3f} s  {' ' * (depth - outer)}{name}")
     print(f"\n## cProfile, one no-op run (cumulative)\n")
     code = ("import cProfile, pstats, sys\np = cProfile.Profile(); p.enable()\n"
             "from pfsurvey.cli import app\n"
-            "sys.argv = ['pfsurvey', 'run', sys.argv[1], '--out', sys.argv[2], '-q']; "
+            "sys.argv = ['pfsurvey', 'run', sys.argv[1], '--out', sys.argv[2], '-q']\n"
             "try: app()\nexcept SystemExit: pass\n"
             f"p.disable(); pstats.Stats(p).sort_stats('cumulative').print_stats('pfsurvey', {top})")
     done = subprocess.run([sys.executable, "-P", "-c", code, str(bdir), str(art)],
                           capture_output=True, text=True, cwd=bdir.parent)
-    print("\n".join("    " + ln for ln in done.stdout.splitlines() if ln.strip()))
+    print("\n".join("    " + ln for ln in done.stdout.splitlines() if ln.strip())
+          or f"    (no profile: {done.stderr.strip()[-500:]})")
 
 
 def main() -> None:
@@ -134,7 +135,7 @@ def main() -> None:
     bdir, art = prepare(a.work.resolve(), a.walks, a.duration_s, a.seed)
     n = len(json.loads((art / "run.json").read_text())["tasks"])
     for code, (walls, inside, cpu) in time_noop(bdir, art, a.repeat, a.code or [None]).items():
-        print(f"- {code or 'installed'}: no-op `pfsurvey run B --out A -q`, {n} tasks cached: "
+        print(f"- {code or os.environ.get('PYTHONPATH') or 'installed'}: no-op `pfsurvey run B --out A -q`, {n} tasks cached: "
               f"min {min(walls):.2f} s, median {statistics.median(walls):.2f} s wall over "
               f"{a.repeat} runs ({', '.join(f'{w:.2f}' for w in walls)}); of which inside "
               f"run_pipeline (run.json elapsed_s) median {statistics.median(inside):.2f} s, "
