@@ -104,7 +104,7 @@ def profile(bdir: Path, art: Path, top: int = 15) -> None:
     print("\n## slowest imports, two levels deep (cumulative: with what each imports)\n")
     for cum, depth, name in sorted(r for r in rows if r[1] <= outer + 4)[::-1][:top]:
         print(f"    {cum / 1e6:6.3f} s  {' ' * (depth - outer)}{name}")
-    print(f"\n## cProfile, one no-op run (cumulative)\n")
+    print("\n## cProfile, one no-op run (cumulative)\n")
     code = ("import cProfile, pstats, sys\np = cProfile.Profile(); p.enable()\n"
             "from pfsurvey.cli import app\n"
             "sys.argv = ['pfsurvey', 'run', sys.argv[1], '--out', sys.argv[2], '-q']\n"
@@ -135,7 +135,8 @@ def main() -> None:
     bdir, art = prepare(a.work.resolve(), a.walks, a.duration_s, a.seed)
     n = len(json.loads((art / "run.json").read_text())["tasks"])
     for code, (walls, inside, cpu) in time_noop(bdir, art, a.repeat, a.code or [None]).items():
-        print(f"- {code or os.environ.get('PYTHONPATH') or 'installed'}: no-op `pfsurvey run B --out A -q`, {n} tasks cached: "
+        tree = code or os.environ.get("PYTHONPATH") or "installed"
+        print(f"- {tree}: no-op `pfsurvey run B --out A -q`, {n} tasks cached: "
               f"min {min(walls):.2f} s, median {statistics.median(walls):.2f} s wall over "
               f"{a.repeat} runs ({', '.join(f'{w:.2f}' for w in walls)}); of which inside "
               f"run_pipeline (run.json elapsed_s) median {statistics.median(inside):.2f} s, "

@@ -31,7 +31,8 @@ def _invoke(*args: str):
 
 
 def _records(art: Path) -> dict[str, dict]:
-    return {f"{t['stage']}/{t['walk']}": t for t in json.loads((art / "run.json").read_text())["tasks"]}
+    doc = json.loads((art / "run.json").read_text())
+    return {f"{t['stage']}/{t['walk']}": t for t in doc["tasks"]}
 
 
 def test_dry_run_writes_nothing_and_counts_per_stage(tiny_building, tmp_path):
