@@ -73,6 +73,7 @@ def build(work: Path, scheduler: str, workers: int) -> Path:
     """Simulate the demo and the 2-floor building and run both into one ART; returns it."""
     sched = ["--scheduler", scheduler, "--workers", str(workers)]
     work = work.resolve()
+    work.mkdir(parents=True, exist_ok=True)
     _pfsurvey("demo", "--dir", str(work / "demo"), *sched, cwd=work)
     _pfsurvey("simulate", str(work / "sim2"), *SIM_BUILDING, cwd=work)
     art = work / "demo" / "art"
