@@ -13,16 +13,34 @@ main one. The graph builder (`pfsurvey.pipeline.graph`) discovers stages here, s
 stage never touches it. Scopes: ``walk`` (one task per walk), ``floor`` (one per floor, its
 inputs are all walk artefacts of that floor), ``building`` (one per building).
 An input written ``"?closures"`` is optional: the stage runs when that input was skipped.
+
+The decorator is a stage's whole contract with the rest of the package, so that nothing
+outside the pipeline and the stage's own module names a stage:
+
+- ``outputs=("pf1", "pf1_cloud", "baselines")``: the tables it may write (the runner refuses
+  any other; checked against what it publishes, scores and provides);
+
+- ``publish=Publish("trajectories", columns=...)``: what it copies out of the cache and
+  where (`pfsurvey.pipeline.publish`); when several stages publish one product, the last
+  in pipeline order wins (`last_publisher`: PF2 supersedes PF1);
+- ``scores=(Score("pf1"), Score("baselines", method=None))``: how `pfsurvey.evaluate`
+  scores it (trajectories against the walk's truth, or a floor's summary rows);
+- ``provides={"truth": "truth"}``: the roles its tables play for other code (the walk's
+  truth, its metadata, its loop closures; `provider`);
+- ``summary_notes=("quality",)``: manifest notes shown with each walk in ``status`` and
+  ``evaluate``.
 """
 
 from __future__ import annotations
 
 import importlib
 import os
+import sys
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-__all__ = ["Stage", "stage", "STAGES", "get_stage", "load_all_stages", "topo_order", "STAGE_MODULES"]
+__all__ = ["Stage", "stage", "STAGES", "get_stage", "load_all_stages", "topo_order", "STAGE_MODULES",
+           "Publish", "Score", "TRAJECTORIES", "last_publisher", "provider", "walk_summary_notes"]
 
 SCOPES = ("walk", "floor", "building")
 
@@ -40,6 +58,68 @@ STAGE_MODULES = (
     "pfsurvey.tasks.rss90",
     "pfsurvey.tasks.fingerprints",
 )
+
+
+@dataclass(frozen=True)
+class Publish:
+    """What a stage publishes (DESIGN.md section 3) and where.
+
+    Attributes
+    ----------
+    product : str
+        Folder under the artefact root: walk scope ``<product>/<building>/<floor>/<walk>.parquet``,
+        floor scope ``<product>/<building>/<floor>.parquet``.
+    columns : tuple of str
+        Columns of the main table to publish, in order.
+    writer : callable, optional
+        ``writer(art, building, tables, key, force) -> Path`` for a product with its own
+        layout (the fingerprint database); ``tables`` maps table name -> DataFrame, read
+        on first access; ``force``: write even when ``key`` is current (``run --force``
+        changed the output under the same key).
+    tables : tuple of str
+        The artefact's tables a writer receives (default: every one it holds).
+    """
+
+    product: str
+    columns: tuple[str, ...] = ()
+    writer: Callable[..., Any] | None = None
+    tables: tuple[str, ...] = ()
+
+
+#: the published trajectory (DESIGN.md section 3); every stage publishing it declares this
+TRAJECTORIES = Publish("trajectories", ("t_ms", "x_m", "y_m", "heading_rad"))
+
+
+@dataclass(frozen=True)
+class Score:
+    """How `pfsurvey.evaluate` scores one table of a stage.
+
+    Attributes
+    ----------
+    table : str
+        The stage's table.
+    method : str or None
+        ``kind="trajectory"``: the method name of its entries; None when the table's
+        ``method`` column names several (baselines, ablations).
+    kind : {"trajectory", "floor_row", "floor_rows"}
+        ``trajectory``: a walk's ``t_ms, x_m, y_m`` scored against its truth;
+        ``floor_row``: a one-row summary whose columns join the floor entry as
+        ``<name>_<column>``; ``floor_rows``: rows kept as a list under ``name``.
+    name : str or None
+        Key of a floor score in the floor entry (default: the stage name).
+    closures : bool
+        Trajectory entries carry the walk's loop-closure counts (the filters, not the
+        baselines).
+    """
+
+    table: str
+    method: str | None = ""
+    kind: str = "trajectory"
+    name: str | None = None
+    closures: bool = False
+
+    def method_name(self) -> str | None:
+        return self.table if self.method == "" else self.method
 
 
 @dataclass(frozen=True)
@@ -61,8 +141,18 @@ class Stage:
         Walk sensors it needs ("mag", "wifi"); without them the stage is skipped.
     fn : callable
         ``fn(ctx, cfg) -> dict[str, DataFrame]``.
-    publish : callable or None
-        ``publish(ctx, tables, art_root)`` writes the published copy (DESIGN.md section 3).
+    publish : Publish or None
+        What the stage publishes and where (DESIGN.md section 3).
+    extra : dict
+        Options the runner or the CLI acts on (see `stage`).
+    scores : tuple of Score
+        How `pfsurvey.evaluate` scores the stage's tables.
+    provides : dict of str -> str
+        Role -> table name (``truth``, ``walk_meta``, ``closures``, ...; see `provider`).
+    summary_notes : tuple of str
+        Manifest notes reported with each walk by ``status`` and ``evaluate``.
+    outputs : tuple of str
+        The tables the stage may write (empty: not declared, anything goes).
     """
 
     name: str
@@ -72,8 +162,12 @@ class Stage:
     config: str | None
     requires: tuple[str, ...]
     fn: Callable[..., dict[str, Any]]
-    publish: Callable[..., None] | None = None
+    publish: Publish | None = None
     extra: dict[str, Any] = field(default_factory=dict)
+    scores: tuple[Score, ...] = ()
+    provides: dict[str, str] = field(default_factory=dict)
+    summary_notes: tuple[str, ...] = ()
+    outputs: tuple[str, ...] = ()
 
     @property
     def upstream(self) -> tuple[str, ...]:
@@ -84,24 +178,48 @@ class Stage:
 
 
 STAGES: dict[str, Stage] = {}
+#: (modules imported, registry) of the last `load_all_stages`
+_LOADED: tuple | None = None
 
 
 def stage(name: str, *, version: int, scope: str = "walk", inputs: tuple[str, ...] = (),
           config: str | None = None, requires: tuple[str, ...] = (),
-          publish: Callable[..., None] | None = None, extra: dict[str, Any] | None = None):
-    """Decorator registering a stage function under ``name``.
+          publish: Publish | None = None, extra: dict[str, Any] | None = None,
+          scores: tuple[Score, ...] = (), provides: dict[str, str] | None = None,
+          summary_notes: tuple[str, ...] = (), outputs: tuple[str, ...] = ()):
+    """Decorator registering a stage function under ``name`` (see `Stage` and the module
+    docstring for the contract).
 
-    ``extra`` holds options the runner acts on, e.g. ``{"check_start": "init_radius_m"}``:
-    before the stage runs, the walk's start must lie on its floor with walkable space
-    within that config key's radius (`pfsurvey.floorplan.model.Floorplan.start_problem`),
-    else the walk fails with an `InputError` naming walk.toml."""
+    ``extra`` holds options the runner and the CLI act on:
+
+    - ``{"check_start": "init_radius_m"}``: before the stage runs, the walk's start must
+      lie on its floor with walkable space within that config key's radius
+      (`pfsurvey.floorplan.model.Floorplan.start_problem`), else the walk fails with an
+      `InputError` naming walk.toml;
+    - ``{"command": ("gpmap", "survey")}``: the CLI offers the stage as one ``--source``
+      of a shared command instead of a command of its own.
+    """
     if scope not in SCOPES:
         raise ValueError(f"stage {name}: unknown scope {scope!r}")
+    if publish is not None and publish.writer is None and scope == "building":
+        raise ValueError(f"stage {name}: a building-scope product needs a writer")
+    for sc in scores:
+        if sc.kind not in ("trajectory", "floor_row", "floor_rows"):
+            raise ValueError(f"stage {name}: unknown score kind {sc.kind!r}")
+    if outputs:
+        named = ({sc.table for sc in scores} | set((provides or {}).values())
+                 | set(publish.tables if publish is not None else ())
+                 | ({name} if publish is not None and publish.writer is None else set()))
+        if named - set(outputs):
+            raise ValueError(f"stage {name}: tables {', '.join(sorted(named - set(outputs)))} "
+                             f"are not among its outputs ({', '.join(outputs)})")
 
     def deco(fn):
         STAGES[name] = Stage(name=name, version=version, scope=scope, inputs=tuple(inputs),
                              config=config, requires=tuple(requires), fn=fn, publish=publish,
-                             extra=dict(extra or {}))
+                             extra=dict(extra or {}), scores=tuple(scores),
+                             provides=dict(provides or {}), summary_notes=tuple(summary_notes),
+                             outputs=tuple(outputs))
         return fn
 
     return deco
@@ -113,14 +231,20 @@ def load_all_stages() -> dict[str, Stage]:
     Extra stage modules (plugins) can be named, comma-separated, in the environment
     variable ``PFSURVEY_STAGE_MODULES``; they are imported after the built-in ones.
     """
+    global _LOADED
     extra = tuple(m.strip() for m in os.environ.get("PFSURVEY_STAGE_MODULES", "").split(",")
                   if m.strip())
-    for mod in STAGE_MODULES + extra:
+    mods = STAGE_MODULES + extra
+    state = (mods, id(STAGES), tuple(sys.path))  # a module not found may be found later
+    if _LOADED == state:
+        return STAGES  # every task asks (`get_stage`): a no-op rerun asks a thousand times
+    for mod in mods:
         try:
             importlib.import_module(mod)
         except ModuleNotFoundError as exc:
             if exc.name != mod:
                 raise
+    _LOADED = state
     return STAGES
 
 
@@ -155,3 +279,28 @@ def topo_order(stages: dict[str, Stage] | None = None) -> list[Stage]:
     for n in stages:
         visit(n)
     return order
+
+
+def last_publisher(product: str, names) -> str | None:
+    """The stage among ``names`` whose ``product`` wins: the last in pipeline order that
+    publishes it (PF2 supersedes PF1). The one rule for the final trajectory, used by the
+    plan (what is published) and by the stages that read it (survey points)."""
+    names = set(names)
+    out = None
+    for st in topo_order():
+        if st.name in names and st.publish is not None and st.publish.product == product:
+            out = st.name
+    return out
+
+
+def provider(role: str, names=None) -> tuple[str, str] | None:
+    """(stage, table) of the stage that provides ``role`` (among ``names`` when given)."""
+    for st in load_all_stages().values():
+        if role in st.provides and (names is None or st.name in names):
+            return st.name, st.provides[role]
+    return None
+
+
+def walk_summary_notes() -> dict[str, tuple[str, ...]]:
+    """Stage -> the manifest notes it reports with each walk, in pipeline order."""
+    return {st.name: st.summary_notes for st in topo_order() if st.summary_notes}

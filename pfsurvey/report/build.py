@@ -30,15 +30,6 @@ def _order_methods(methods) -> list[str]:
     return [m for m in CORE if m in ms] + sorted(ms - set(CORE))
 
 
-def _walk_meta(bdir: str | None, walk: str):
-    from pfsurvey.io.building import read_walk_toml, walk_dir
-
-    try:
-        return read_walk_toml(walk_dir(bdir, walk) / "walk.toml")
-    except Exception:  # noqa: BLE001 - the figure only loses its start marker
-        return None
-
-
 def _image_extent(floorplan: Path) -> tuple[float, float, float, float] | None:
     """ILC20 floor images span (0, width) x (0, height) of the floor frame (floor_info)."""
     try:
@@ -90,8 +81,8 @@ def write_report(art: str | Path, progress: Callable[[str], None] | None = None,
     (``<building>/<floor>/index.html``) and per walk (``<building>/<floor>/walk-<walk>.html``),
     PNG figures beside them and ``summary.json``.
 
-    Covers every building with artefacts under ``art`` (the last invocation's from run.json,
-    earlier ones from the cache). The folder is self-contained: relative links, no network.
+    Covers every building of the artefact root's index (`pfsurvey.pipeline.view.RunView`).
+    The folder is self-contained: relative links, no network.
 
     Parameters
     ----------
@@ -330,8 +321,8 @@ def _walk_tables(w: WalkInfo) -> dict[str, str | None]:
 
 
 def _published(art: Path, product: str, w: WalkInfo) -> Path | None:
-    p = art / product / w.building / w.floor / f"{w.walk}.parquet"
-    return p if p.exists() else None
+    p = w.published.get(product)  # what the artefact index says is current
+    return p if p is not None and p.exists() else None
 
 
 def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple[str, dict]]:
@@ -353,8 +344,8 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
                       if (p := _published(art, "survey_points", w)) is not None]
             numbers = {w.walk: i for i, w in enumerate(f.walks, 1)}
             truths = [str(p) for w in f.walks if (p := w.table("ingest", "truth")) is not None]
-            dense = all(_walk_meta(b.bdir, w.walk) is not None
-                        and _walk_meta(b.bdir, w.walk).truth_kind == "dense" for w in f.walks)
+            dense = all((m := w.walk_meta()) is not None and m.truth_kind == "dense"
+                        for w in f.walks)
             lab = f"{b.id}/{f.floor}"
             ref = f.stages.get("gpmap_ref", {}).get("manifest")
             reference = {"truth": "walk truth", "manual": "the manual survey"}.get(
@@ -393,7 +384,7 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
                     points=str(f.table("positioning", "positioning_points")),
                     reference=reference)))
             for w in f.walks:
-                meta = _walk_meta(b.bdir, w.walk)
+                meta = w.walk_meta()
                 tables = _walk_tables(w)
                 if not any(tables.get(k) for k in ("steps", "pf1", "pf2")):
                     continue
@@ -475,11 +466,11 @@ def _write_pages(art: Path, out: Path, run: dict, buildings: list[BuildingInfo],
                  ev: dict, results: dict, colors) -> list[Path]:
     pages: list[Path] = []
     floors_ev = {(e["building"], e["floor"]): e for e in ev["floors"]}
-    cfg = config_changes(run)
     summary: dict[str, Any] = {"generated": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                                "buildings": []}
     index_parts = []
     for b in buildings:
+        cfg = config_changes({"config": b.config} if b.config is not None else run)
         prov = provenance(b.records())
         bsum = {"id": b.id, "source": b.source, "bdir": b.bdir, "provenance": prov, "floors": []}
         floor_rows = []
