@@ -42,6 +42,7 @@ import os
 import shutil
 import time
 import uuid
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -90,8 +91,9 @@ def published_key(art_root: str | Path, building: str) -> str | None:
     return kf.read_text().strip() if kf.exists() else None
 
 
-def publish_fingerprints(art_root: str | Path, building: str, tables: dict[str, pd.DataFrame],
-                         keep_versions: int = 2, key: str | None = None) -> Path:
+def publish_fingerprints(art_root: str | Path, building: str, tables: Mapping[str, pd.DataFrame],
+                         keep_versions: int = 2, key: str | None = None,
+                         force: bool = False) -> Path:
     """Publish one building's database tables under ``<art_root>/fingerprints/``.
 
     Parameters
@@ -100,14 +102,18 @@ def publish_fingerprints(art_root: str | Path, building: str, tables: dict[str, 
         The artefact root (``pfsurvey run --out``).
     building : str
         Building id.
-    tables : dict table name -> DataFrame
+    tables : mapping table name -> DataFrame
         Any of `TABLES`, each with a ``floor`` column (the ``fingerprints`` stage's
         output; its ``building`` column, if any, is dropped: the partition carries it).
+        Only the names are used when the current version has the same ``key``.
     keep_versions : int
         Version directories kept per building (the newest; older ones are removed).
     key : str, optional
         The producing task's cache key, stored with the version; when the current version
         has the same key nothing is written.
+    force : bool
+        Write a new version even when the current one has the same ``key`` (``run
+        --force`` found the producing task's output changed under that key).
 
     Returns
     -------
@@ -115,16 +121,20 @@ def publish_fingerprints(art_root: str | Path, building: str, tables: dict[str, 
     """
     validate_id(building, "building", art_root)
     base = Path(art_root) / "fingerprints"
-    layout = layout_doc(tables)
-    if not (base / LAYOUT).is_file() or (base / LAYOUT).read_bytes() != layout:
-        atomic_write_bytes(base / LAYOUT, layout)
-    if key is not None and published_key(art_root, building) == key:
+    if key is not None and not force and published_key(art_root, building) == key:
         current = Path(os.path.realpath(base / "provenance" / f"building={building}")).parent
         problem = version_problem(base, building, current, tables)
         if problem is None:
+            # a current version needs only the tables' names (a no-op rerun reads none);
+            # LAYOUT.json is made here for a root published before it existed
+            if not (base / LAYOUT).is_file():
+                atomic_write_bytes(base / LAYOUT, layout_doc(tables))
             return current
         log.warning("published fingerprint database %s is damaged (%s): publishing it again",
                     current, problem)
+    layout = layout_doc(tables)
+    if not (base / LAYOUT).is_file() or (base / LAYOUT).read_bytes() != layout:
+        atomic_write_bytes(base / LAYOUT, layout)
     vroot = base / ".versions" / building
     ns = time.time_ns()
     version = (time.strftime("%Y%m%dT%H%M%S", time.gmtime(ns // 10**9))

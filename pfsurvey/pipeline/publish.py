@@ -26,7 +26,9 @@ from __future__ import annotations
 
 import json
 import logging
+from collections.abc import Iterator, Mapping
 from pathlib import Path
+from typing import Any
 
 import pyarrow.parquet as pq
 
@@ -95,8 +97,30 @@ def _is_current(dest: Path, spec, store, product: str) -> bool:
     return False
 
 
-def publish(product: str, spec, store) -> Path | None:
-    """Copy the task's main table to its published place unless an intact copy is there."""
+class CachedTables(Mapping):
+    """Table name -> DataFrame, each read from its cache file on first access: checking
+    that an unchanged database is current needs only the names (a no-op rerun read the
+    building's three tables for nothing, 0.2 s of a 100-walk building's 1 s)."""
+
+    def __init__(self, paths: dict[str, Path]):
+        self._paths = paths
+        self._read: dict[str, Any] = {}
+
+    def __getitem__(self, name: str) -> Any:
+        if name not in self._read:
+            self._read[name] = read_table(self._paths[name])
+        return self._read[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._paths)
+
+    def __len__(self) -> int:
+        return len(self._paths)
+
+
+def publish(product: str, spec, store, force: bool = False) -> Path | None:
+    """Copy the task's main table to its published place unless an intact copy is there
+    (``force``: the task's output changed under the same key, so publish it regardless)."""
     manifest = store.lookup(spec.stage, spec.key)
     if manifest is None or manifest.status != "ok":
         return None
@@ -105,12 +129,12 @@ def publish(product: str, spec, store) -> Path | None:
         raise ValueError(f"stage {spec.stage} does not publish {product!r}")
     if spec_pub.writer is not None:
         d = store.dir_for(spec.stage, spec.key)
-        tables = {t: read_table(d / f"{t}.parquet") for t in manifest.tables
-                  if (not spec_pub.tables or t in spec_pub.tables)
-                  and (d / f"{t}.parquet").exists()}
-        return spec_pub.writer(spec.art, spec.building, tables, key=spec.key)
+        tables = CachedTables({t: d / f"{t}.parquet" for t in manifest.tables
+                               if (not spec_pub.tables or t in spec_pub.tables)
+                               and (d / f"{t}.parquet").exists()})
+        return spec_pub.writer(spec.art, spec.building, tables, key=spec.key, force=force)
     dest = published_path(spec.art, product, spec.building, spec.floor, spec.walk)
-    if _is_current(dest, spec, store, product):
+    if not force and _is_current(dest, spec, store, product):
         return dest
     df = read_table(store.dir_for(spec.stage, spec.key) / f"{spec.stage}.parquet")
     write_table(dest, df[list(spec_pub.columns)], units=UNITS,

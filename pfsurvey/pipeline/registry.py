@@ -72,8 +72,10 @@ class Publish:
     columns : tuple of str
         Columns of the main table to publish, in order.
     writer : callable, optional
-        ``writer(art, building, tables, key) -> Path`` for a product with its own layout
-        (the fingerprint database); ``tables`` maps table name -> DataFrame.
+        ``writer(art, building, tables, key, force) -> Path`` for a product with its own
+        layout (the fingerprint database); ``tables`` maps table name -> DataFrame, read
+        on first access; ``force``: write even when ``key`` is current (``run --force``
+        changed the output under the same key).
     tables : tuple of str
         The artefact's tables a writer receives (default: every one it holds).
     """

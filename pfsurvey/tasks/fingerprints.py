@@ -32,11 +32,11 @@ STAGE_VERSION = 1
 SP_COLUMNS = ["walk", "t_ms", "scan_t_ms", "bssid", "rssi_dbm", "x_m", "y_m"]
 
 
-def publish_database(art, building: str, tables, key: str):
+def publish_database(art, building: str, tables, key: str, force: bool = False):
     """Publish the database tables (`pfsurvey.maps.fingerprints.publish_fingerprints`)."""
     from pfsurvey.maps.fingerprints import publish_fingerprints
 
-    return publish_fingerprints(art, building, tables, key=key)
+    return publish_fingerprints(art, building, tables, key=key, force=force)
 
 
 @stage("fingerprints", version=STAGE_VERSION, scope="building",
