@@ -1,0 +1,41 @@
+"""PF1 and PF2 give bit-identical outputs for the same seed as the recorded reference runs.
+
+The recording was made before issue 14's refactor of the filter core (see
+`reference_runs`); a refactor that changes the random-number consumption or the arithmetic
+of any step fails here. The float results depend on numpy's and numba's arithmetic, so a
+new numpy/numba (or another CPU architecture) may need a deliberate re-recording.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from reference_runs import RECORDING, flatten, reference_runs
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return flatten(reference_runs())
+
+
+@pytest.fixture(scope="module")
+def recorded():
+    with np.load(RECORDING) as z:
+        return {k: z[k] for k in z.files}
+
+
+def test_the_same_runs_and_tables_as_recorded(runs, recorded):
+    assert sorted(runs) == sorted(recorded)
+
+
+@pytest.mark.parametrize("run", ["pf1_compass", "pf1_own_length", "pf1_uniform", "pf2_loop",
+                                 "pf2_loop_own_length", "pf2_recovery", "filter_off_floor",
+                                 "filter_recovery"])
+def test_identical_outputs_for_the_same_seed(runs, recorded, run):
+    keys = sorted(k for k in recorded if k.startswith(run + "/"))
+    assert keys
+    for k in keys:
+        got, want = runs[k], recorded[k]
+        assert got.dtype == want.dtype, k
+        assert np.array_equal(got, want), f"{k} differs from the recording"
