@@ -34,9 +34,9 @@ import pandas as pd
 from pfsurvey.config import PF1Config, StepsConfig
 from pfsurvey.filters.pf import run_filter
 from pfsurvey.filters.smoothers import SMOOTHERS, smooth
+from pfsurvey.filters.specs import filter_specs, smoother_params
 from pfsurvey.floorplan.model import Floorplan
 from pfsurvey.io.building import read_sensor, read_truth, read_walk_toml
-from pfsurvey.tasks.pf1 import specs_from_config
 from pfsurvey.tasks.steps import steps_from_tables
 
 METHODS = ["pdr"] + [f"pf1-{s}" for s in ("pruning", "none", "fl", "ffbsi", "ffbsm")]
@@ -67,11 +67,11 @@ def load_sim_walk(wd: Path):
 def run_methods(steps: pd.DataFrame, fp, cfg: PF1Config, seed: int, x0, y0, h0,
                 smoothers=("pruning", "none", "fl", "ffbsi", "ffbsm"), ffbsm_cap: int = 2000):
     """{method: (x, y)} and timings for PF1 (one filter run) with each smoother."""
-    model, kld, init, rec, sp = specs_from_config(cfg, StepsConfig().step_length_m, x0, y0, h0)
-    sp = replace(sp, ffbsm_max_particles=ffbsm_cap)
+    specs = filter_specs(cfg, StepsConfig().step_length_m, x0, y0, h0)
+    sp = replace(smoother_params(cfg), ffbsm_max_particles=ffbsm_cap)
     t = time.perf_counter()
     hist = run_filter(steps["dtheta_rad"].to_numpy(), fp, np.random.default_rng(seed),
-                      model=model, kld=kld, init=init, recovery=rec)
+                      **specs.kwargs())
     times = {"filter": time.perf_counter() - t}
     out = {}
     for name in smoothers:

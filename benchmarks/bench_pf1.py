@@ -25,8 +25,8 @@ import numpy as np  # noqa: E402
 from pfsurvey.config import PF1Config, StepsConfig  # noqa: E402
 from pfsurvey.filters.pf import run_filter  # noqa: E402
 from pfsurvey.filters.smoothers import SMOOTHERS, smooth  # noqa: E402
+from pfsurvey.filters.specs import filter_specs, smoother_params  # noqa: E402
 from pfsurvey.floorplan.model import Floorplan  # noqa: E402
-from pfsurvey.tasks.pf1 import specs_from_config  # noqa: E402
 from pfsurvey.tasks.steps import steps_from_tables  # noqa: E402
 from timing import best_and_median  # noqa: E402  (benchmarks/timing.py)
 
@@ -54,14 +54,12 @@ def main() -> None:
     st = steps_from_tables(acc, gyr, StepsConfig(), meta.start_x_m, meta.start_y_m,
                            meta.start_heading_rad)
     cfg = PF1Config()
-    model, kld, init, rec, sp = specs_from_config(cfg, 0.75, meta.start_x_m, meta.start_y_m,
-                                                  meta.start_heading_rad)
+    specs = filter_specs(cfg, 0.75, meta.start_x_m, meta.start_y_m, meta.start_heading_rad)
     dth = st["dtheta_rad"].to_numpy()
-    sp = replace(sp, ffbsm_max_particles=args.ffbsm_cap)
+    sp = replace(smoother_params(cfg), ffbsm_max_particles=args.ffbsm_cap)
 
     def filt():
-        return run_filter(dth, fp, np.random.default_rng(0), model=model, kld=kld, init=init,
-                          recovery=rec)
+        return run_filter(dth, fp, np.random.default_rng(0), **specs.kwargs())
 
     hist = filt()  # JIT warm-up
     print(f"# PF1 speed ({platform.node()}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())},"

@@ -54,7 +54,15 @@ class StepsConfig:
 
 
 @dataclass(frozen=True)
-class PF1Config:
+class FilterConfig:
+    """The particle filter's keys, shared by the ``[pf1]`` and ``[pf2]`` sections.
+
+    Each section is flat in TOML; `PF1Config` and `PF2Config` extend this class with their
+    own keys (and PF2 with its own defaults for the KLD bins, n_min, n_max and seed).
+    `pfsurvey.filters.specs.filter_specs` turns one into the filter's specs. The defaults
+    are PF1's (the paper's, see configs/default.toml).
+    """
+
     sigma_l_frac: float = 0.5
     sigma_dtheta_deg: float = 0.5
     length_sd_frac: float = 0.0
@@ -73,15 +81,21 @@ class PF1Config:
     compass_sigma_deg: float = 0.0
     compass_outlier_weight: float = 0.5
     smoother: str = "pruning"
+    recovery_radius_m: float = 3.0
+    recovery_noise_factor: float = 3.0
+    cloud_snapshots: int = 4
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class PF1Config(FilterConfig):
+    """``[pf1]``: the shared filter keys, the smoothers' parameters and the baselines."""
+
     fl_lag_steps: int = 20
     ffbsi_trajectories: int = 100
     ffbsm_max_particles: int = 2000
     ffbs_sigma_reg_deg: float = 5.0
-    recovery_radius_m: float = 3.0
-    recovery_noise_factor: float = 3.0
-    cloud_snapshots: int = 4
     baselines: str = "none,fl"
-    seed: int = 0
 
 
 @dataclass(frozen=True)
@@ -108,36 +122,23 @@ class ClosuresConfig:
 
 
 @dataclass(frozen=True)
-class PF2Config:
+class PF2Config(FilterConfig):
+    """``[pf2]``: the shared filter keys with PF2's bins, n_min, n_max and seed, and the
+    straight-line and loop-closure weights. Its smoother runs with the default
+    `pfsurvey.filters.specs.SmootherParams` (no keys for them here)."""
+
     bin_xy_m: float = 0.5
     bin_theta_deg: float = 1.0
-    kld_delta: float = 0.01
-    kld_epsilon: float = 0.0109238
     n_min: int = 16433
-    n_min_rule: str = "paper"
     n_max: int = 32866
-    sigma_l_frac: float = 0.5
-    sigma_dtheta_deg: float = 0.5
-    length_sd_frac: float = 0.0
-    length_step_frac: float = 0.2
-    length_drift_frac: float = 0.0
+    seed: int = 1
     sigma_alpha_deg: float = 2.5
     sigma_d_m: float = 1.0
     use_straight: bool = True
     use_closures: bool = True
-    init_radius_m: float = 1.0
-    init_heading_sigma_deg: float = 10.0
-    init_uniform_share: float = 0.0
-    compass_sigma_deg: float = 0.0
-    compass_outlier_weight: float = 0.5
-    smoother: str = "pruning"
-    recovery_radius_m: float = 3.0
-    recovery_noise_factor: float = 3.0
-    seed: int = 1
     parallel_radius_m: float = 5.0
     parallel_room_radius_m: float = float("inf")
     store_float32: bool = True
-    cloud_snapshots: int = 4
     ablations: str = ""
     closure_outlier_weight: float = 0.05
     step_length: str = "pf1"
@@ -338,7 +339,8 @@ QUALITY_NAMES = ("ok", "ambiguous", "lost")
 
 
 def _pf_rules(sec: str) -> dict[tuple[str, str], Any]:
-    """Rules shared by the pf1 and pf2 sections (each key listed, no defaults)."""
+    """Rules of the `FilterConfig` keys, shared by the pf1 and pf2 sections (each key
+    listed, no defaults)."""
     return {(sec, "sigma_l_frac"): NONNEG, (sec, "sigma_dtheta_deg"): NONNEG,
             (sec, "length_sd_frac"): NONNEG, (sec, "length_step_frac"): NONNEG,
             (sec, "length_drift_frac"): NONNEG, (sec, "bin_xy_m"): POS,

@@ -17,11 +17,11 @@ import math
 
 import numpy as np
 
-__all__ = ["CompassHook", "HookChain"]
+__all__ = ["CompassHook", "HookChain", "compass_hook_from_config"]
 
 
 class CompassHook:
-    """Per-step compass factor for `pfsurvey.filters.pf.run_filter` (a ``StepHook``).
+    """Per-step compass factor for `pfsurvey.filters.run.run_filter` (a ``StepHook``).
 
     Parameters
     ----------
@@ -56,6 +56,27 @@ class CompassHook:
         return (1.0 - self.eps) * np.exp(-e * e * self.inv2s2) + self.eps
 
 
+def compass_hook_from_config(cfg, compass: np.ndarray | None) -> CompassHook | None:
+    """The `CompassHook` a ``[pf1]`` / ``[pf2]`` section asks for (``compass_sigma_deg > 0``
+    and compass headings given), else None.
+
+    Parameters
+    ----------
+    cfg : pfsurvey.config.FilterConfig
+        ``compass_sigma_deg``, ``compass_outlier_weight``.
+    compass : (T,) float, rad, or None
+        Per-row compass headings (`pfsurvey.steps.heading.step_compass`).
+    """
+    if compass is None or cfg.compass_sigma_deg <= 0 or not np.isfinite(compass).any():
+        return None
+    return CompassHook(compass, math.radians(cfg.compass_sigma_deg), cfg.compass_outlier_weight)
+
+
+def _active(hook, t: int) -> bool:
+    """A hook without ``active`` weighs every step."""
+    return getattr(hook, "active", lambda _t: True)(t)
+
+
 class HookChain:
     """Several step hooks as one: weights multiply, every hook sees every generation."""
 
@@ -71,12 +92,12 @@ class HookChain:
             h.accept(t, parent, x, y, theta)
 
     def active(self, t: int) -> bool:
-        return any(getattr(h, "active", lambda _t: True)(t) for h in self.hooks)
+        return any(_active(h, t) for h in self.hooks)
 
     def weight(self, t, parent, x0, y0, x, y, theta) -> np.ndarray:
         w = None
         for h in self.hooks:
-            if getattr(h, "active", lambda _t: True)(t):
+            if _active(h, t):
                 hw = np.asarray(h.weight(t, parent, x0, y0, x, y, theta), np.float64)
                 w = hw if w is None else w * hw
         return np.ones(np.asarray(x).size) if w is None else w

@@ -25,7 +25,8 @@ from statistics import NormalDist  # exact normal quantile (AS241) without impor
 import numba
 import numpy as np
 
-__all__ = ["kld_n_req", "kld_n_min", "n_req_table", "bin_keys", "kld_truncate", "N_MIN_RULES"]
+__all__ = ["kld_n_req", "kld_n_min", "n_req_table", "bin_keys", "bin_key", "kld_truncate",
+           "N_MIN_RULES"]
 
 N_MIN_RULES = ("paper", "wilson-hilferty", "fixed")
 
@@ -158,8 +159,9 @@ def _truncate(keys, alive, n_min, n_max, table):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _key(x, y, theta_wrapped, bin_xy_m, bin_theta_rad):  # pragma: no cover - compiled
-    """Bin key of one particle; ``theta_wrapped`` in [0, 2 pi)."""
+def bin_key(x, y, theta_wrapped, bin_xy_m, bin_theta_rad):  # pragma: no cover - compiled
+    """Bin key of one particle (as `bin_keys`, inside a numba loop); ``theta_wrapped`` in
+    [0, 2 pi)."""
     bx = np.int64(math.floor(x / bin_xy_m)) + _OFF
     by = np.int64(math.floor(y / bin_xy_m)) + _OFF
     bt = np.int64(math.floor(theta_wrapped / bin_theta_rad))
@@ -172,7 +174,7 @@ def _keys(x, y, theta, bin_xy_m, bin_theta_rad):  # pragma: no cover - compiled
     out = np.empty(n, np.int64)
     two_pi = 2.0 * np.pi
     for i in range(n):
-        out[i] = _key(x[i], y[i], theta[i] % two_pi, bin_xy_m, bin_theta_rad)
+        out[i] = bin_key(x[i], y[i], theta[i] % two_pi, bin_xy_m, bin_theta_rad)
     return out
 
 

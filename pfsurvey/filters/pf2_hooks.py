@@ -1,6 +1,6 @@
 """PF2's extra particle weights: straight-line steps and loop closures (paper "PF2").
 
-`PF2Hook` is a `pfsurvey.filters.pf.StepHook`. For candidate particle ``i`` of step ``t``
+`PF2Hook` is a `pfsurvey.filters.specs.StepHook`. For candidate particle ``i`` of step ``t``
 (the wall-crossing weight 0 is applied by `run_filter` itself) it multiplies in:
 
 * straight-line step ``t``: the half-normal density (scale ``sigma_alpha``) of the acute
@@ -24,9 +24,9 @@ partner steps. The ancestor of every
 particle of generation ``t - 1`` at step ``s`` is found once per closure step by walking the
 tree back with duplicates merged at every level; the ancestor sets coalesce quickly (to about
 ``2 N / k`` distinct particles ``k`` steps back), so a trace costs about ``2 N ln(t - s)``
-rather than ``N (t - s)``, and nothing is carried forward for closures still open (unlike
-`pfsurvey.filters.pf.AncestorPositions`, whose per-step cost grows with the number of open
-closures).
+rather than ``N (t - s)``, and nothing is carried forward for closures still open (carrying
+each open closure's ancestor positions down the tree would cost a gather per open closure
+at every step).
 """
 
 from __future__ import annotations
@@ -79,7 +79,7 @@ def trace_ancestors(par, off, g, s, scratch, global_parents=False):  # pragma: n
     ----------
     par : (P,) int32 or int64
         Parent of each stored particle, local to the previous generation (or a global index
-        with ``global_parents``, as in `pfsurvey.filters.pf.ParticleHistory`).
+        with ``global_parents``, as in `pfsurvey.filters.history.ParticleHistory`).
     off : (G + 1,) int64
         Generation ``k`` is ``par[off[k]:off[k + 1]]``.
     g, s : int, ``s <= g``
@@ -161,7 +161,7 @@ def _exp_floor(logw, floor):  # pragma: no cover - compiled
 
 
 class PF2Hook:
-    """Straight-line and loop-closure weights for `pfsurvey.filters.pf.run_filter`.
+    """Straight-line and loop-closure weights for `pfsurvey.filters.run.run_filter`.
 
     Parameters
     ----------

@@ -23,7 +23,8 @@ and is picked by name with `smooth` (names in `SMOOTHERS`):
     Forward-filtering backward-smoothing (marginal smoother, O(N^2) per step):
     ``w_{t|T}^i = w_t^i sum_j w_{t+1|T}^j f(x_{t+1}^j | x_t^i) / sum_k w_t^k f(x_{t+1}^j | x_t^k)``.
     Generations larger than ``ffbsm_max_particles`` are first thinned by systematic
-    resampling. Its kernel omits the wall term (it would need N^2 crossing tests).
+    resampling (`pfsurvey.filters.resampling.systematic`). Its kernel omits the wall term
+    (it would need N^2 crossing tests).
 
 The step transition has a degenerate density (the position is determined by the new
 heading and a scalar length), so FFBSi/FFBSm use a regularised kernel (ours)::
@@ -44,32 +45,13 @@ from typing import Callable
 import numba
 import numpy as np
 
-from pfsurvey.filters.pf import ParticleHistory, _mean_range
+from pfsurvey.filters.history import ParticleHistory, mean_range
+from pfsurvey.filters.resampling import multinomial, search_cdf, systematic
+from pfsurvey.filters.specs import SmootherParams
 
 __all__ = ["SmootherParams", "SmoothedTrack", "SMOOTHERS", "smooth", "prune_mask",
-           "smooth_none", "smooth_pruning", "smooth_fixed_lag", "smooth_ffbsi", "smooth_ffbsm"]
-
-
-@dataclass(frozen=True)
-class SmootherParams:
-    """Parameters of the smoothers (only the chosen one's are used).
-
-    Attributes
-    ----------
-    fl_lag_steps : int
-    ffbsi_trajectories : int
-    ffbsm_max_particles : int
-    ffbs_sigma_reg_rad : float, rad
-        Direction tolerance of the regularised transition kernel.
-    max_redraws : int
-        FFBSi rejection rounds for wall-crossing draws.
-    """
-
-    fl_lag_steps: int = 20
-    ffbsi_trajectories: int = 100
-    ffbsm_max_particles: int = 2000
-    ffbs_sigma_reg_rad: float = math.radians(5.0)
-    max_redraws: int = 20
+           "smooth_none", "smooth_pruning", "smooth_fixed_lag", "smooth_ffbsi", "smooth_ffbsm",
+           "parse_smoother_names"]
 
 
 @dataclass
@@ -129,8 +111,8 @@ def _marked_means(mark, offsets, w, x, y, th):  # pragma: no cover - compiled
     mh = np.empty(T)
     sup = np.empty(T, np.int64)
     for t in range(T):
-        mx[t], my[t], mh[t], sup[t] = _mean_range(x, y, th, w, offsets[t], offsets[t + 1],
-                                                  mark, True, t == T - 1)
+        mx[t], my[t], mh[t], sup[t] = mean_range(x, y, th, w, offsets[t], offsets[t + 1],
+                                                 mark, True, t == T - 1)
     return mx, my, mh, sup
 
 
@@ -232,16 +214,7 @@ def _ffbsi_draw(xt, yt, tht, lwt, xn, yn, thn, todo, u, dth, l, sl, sdth, sreg):
             e = math.exp(lw[i] - mx) if lw[i] > -np.inf else 0.0
             tot += e
             lw[i] = tot
-        target = u[q] * tot
-        lo = 0
-        hi = n - 1
-        while lo < hi:
-            mid = (lo + hi) >> 1
-            if lw[mid] > target:
-                hi = mid
-            else:
-                lo = mid + 1
-        out[q] = lo
+        out[q] = search_cdf(lw, u[q] * tot)
     return out
 
 
@@ -265,9 +238,7 @@ def smooth_ffbsi(hist: ParticleHistory, params: SmootherParams = SmootherParams(
     W = np.asarray(hist.w, np.float64)
     traj = np.empty((T, M), np.int64)
     g = hist.generation(T - 1)
-    cw = np.cumsum(W[g])
-    traj[T - 1] = g.start + np.minimum(np.searchsorted(cw, rng.random(M) * cw[-1], side="right"),
-                                       cw.size - 1)
+    traj[T - 1] = g.start + multinomial(W[g], M, rng)
     for t in range(T - 2, -1, -1):
         g = hist.generation(t)
         xt, yt, tht = X[g], Y[g], TH[g]
@@ -331,10 +302,7 @@ def _ffbsm_step(xt, yt, tht, wt, xn, yn, thn, wn, dth, l, sl, sdth, sreg):  # pr
 def _thin(idx: np.ndarray, w: np.ndarray, cap: int, rng) -> tuple[np.ndarray, np.ndarray]:
     if idx.size <= cap:
         return idx, w / w.sum()
-    cw = np.cumsum(w)
-    pos = (rng.random() + np.arange(cap)) / cap * cw[-1]
-    pick = np.minimum(np.searchsorted(cw, pos, side="right"), idx.size - 1)
-    return idx[pick], np.full(cap, 1.0 / cap)
+    return idx[systematic(w, cap, rng)], np.full(cap, 1.0 / cap)
 
 
 def smooth_ffbsm(hist: ParticleHistory, params: SmootherParams = SmootherParams(),
@@ -393,3 +361,12 @@ def smooth(name: str, hist: ParticleHistory, params: SmootherParams = SmootherPa
     except KeyError:
         raise ValueError(f"unknown smoother {name!r} (known: {', '.join(SMOOTHERS)})") from None
     return fn(hist, params, floorplan, rng)
+
+
+def parse_smoother_names(text: str, key: str = "pf1.baselines") -> list[str]:
+    """``"none, fl"`` -> ``["none", "fl"]``; unknown names raise ValueError naming ``key``."""
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    bad = [n for n in names if n not in SMOOTHERS]
+    if bad:
+        raise ValueError(f"{key}: unknown smoother(s) {bad} (known: {', '.join(SMOOTHERS)})")
+    return names

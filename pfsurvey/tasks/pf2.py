@@ -126,19 +126,22 @@ def run_pf2(steps: pd.DataFrame, floorplan, cfg: PF2Config, rng: np.random.Gener
     heading0 : float or None, rad
     heading_sigma : float or None, rad
         The start heading's sd when it comes from the compass
-        (`pfsurvey.tasks.pf1.specs_from_config`).
+        (`pfsurvey.filters.specs.filter_specs`).
     compass : (T,) float, rad, optional
         Per-row compass headings for the per-step compass factor
-        (`pfsurvey.tasks.pf1.compass_hook`).
-    """
-    from pfsurvey.filters.pf import run_filter
-    from pfsurvey.filters.pf2_hooks import PF2Hook, closure_partners
-    from pfsurvey.filters.smoothers import smooth
-    from pfsurvey.filters.compass_hook import HookChain
-    from pfsurvey.tasks.pf1 import compass_hook, pf1_table, specs_from_config
+        (`pfsurvey.filters.compass_hook.compass_hook_from_config`).
 
-    model, kld, init, rec, sp = specs_from_config(cfg, step_length_m, x0, y0, heading0,
-                                                  heading_sigma)
+    The smoother (``cfg.smoother``) runs with the default
+    `pfsurvey.filters.specs.SmootherParams` on ``rng``, after the filter.
+    """
+    from pfsurvey.filters.compass_hook import HookChain, compass_hook_from_config
+    from pfsurvey.filters.pf2_hooks import PF2Hook, closure_partners
+    from pfsurvey.filters.run import run_filter
+    from pfsurvey.filters.smoothers import smooth
+    from pfsurvey.filters.specs import SmootherParams, filter_specs
+    from pfsurvey.filters.tables import track_table
+
+    specs = filter_specs(cfg, step_length_m, x0, y0, heading0, heading_sigma)
     T = len(steps)
     rows = {int(s): i for i, s in enumerate(steps["step"].to_numpy(np.int64))}
     partners = None
@@ -157,36 +160,20 @@ def run_pf2(steps: pd.DataFrame, floorplan, cfg: PF2Config, rng: np.random.Gener
                    sigma_d_m=cfg.sigma_d_m, parallel_radius_m=cfg.parallel_radius_m,
                    parallel_room_radius_m=cfg.parallel_room_radius_m,
                    closure_outlier_weight=cfg.closure_outlier_weight)
-    ch = compass_hook(cfg, compass)
-    hist = run_filter(steps["dtheta_rad"].to_numpy(np.float64), floorplan, rng, model=model,
-                      kld=kld, init=init, recovery=rec,
+    ch = compass_hook_from_config(cfg, compass)
+    hist = run_filter(steps["dtheta_rad"].to_numpy(np.float64), floorplan, rng, **specs.kwargs(),
                       hook=hook if ch is None else HookChain(hook, ch),
                       store_dtype=np.float32 if cfg.store_float32 else np.float64)
-    track = smooth(cfg.smoother, hist, sp, floorplan, rng)
-    return PF2Result(hist, track, pf1_table(steps, hist, track), hook)
-
-
-def _ablation_table(steps: pd.DataFrame, track, method: str) -> pd.DataFrame:
-    return pd.DataFrame({
-        "method": method, "step": steps["step"].to_numpy(np.int64),
-        "t_ms": steps["t_ms"].to_numpy(np.int64), "x_m": track.x.astype(np.float64),
-        "y_m": track.y.astype(np.float64), "heading_rad": track.heading.astype(np.float64)})
-
-
-def _empty_ablations() -> pd.DataFrame:
-    return pd.DataFrame({"method": pd.Series([], dtype=str),
-                         **{c: pd.Series([], dtype=np.int64) for c in ("step", "t_ms")},
-                         **{c: pd.Series([], dtype=np.float64)
-                            for c in ("x_m", "y_m", "heading_rad")}})
+    track = smooth(cfg.smoother, hist, SmootherParams(), floorplan, rng)
+    return PF2Result(hist, track, track_table(steps, hist, track), hook)
 
 
 @stage("pf2", version=STAGE_VERSION, scope="walk",
        inputs=("ingest", "steps", "pf1", "straight", "?closures"), config="pf2")
 def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
     """Run PF2 (and the configured ablations) on the walk's steps."""
-    from pfsurvey.tasks.pf1 import cloud_table
-    from pfsurvey.tasks.pf1 import step_compass
-    from pfsurvey.tasks.steps import start_heading
+    from pfsurvey.filters.tables import cloud_table, empty_method_table, method_table
+    from pfsurvey.steps.heading import start_heading, step_compass
 
     names = parse_ablations(cfg.ablations)
     if cfg.step_length not in STEP_LENGTHS:
@@ -236,7 +223,7 @@ def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
     for name in names:
         # same seed as the main run: the ablation differs by its switch only
         ab = run_pf2(steps, fp, replace(cfg, **ABLATIONS[name]), ctx.rng(cfg.seed), **kw)
-        parts.append(_ablation_table(steps, ab.track, f"pf2-{name}"))
+        parts.append(method_table(steps, ab.track, f"pf2-{name}"))
         del ab
-    ablations = pd.concat(parts, ignore_index=True) if parts else _empty_ablations()
+    ablations = pd.concat(parts, ignore_index=True) if parts else empty_method_table()
     return {"pf2": res.table, "pf2_cloud": cloud, "ablations": ablations}

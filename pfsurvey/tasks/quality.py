@@ -25,8 +25,7 @@ STAGE_VERSION = 1
 def quality(ctx: StageContext, cfg: QualityConfig) -> dict[str, pd.DataFrame]:
     """Judge whether the walk's trajectory can be trusted (ok / ambiguous / lost)."""
     from pfsurvey.quality import quality_signals, verdict
-    from pfsurvey.tasks.pf1 import step_compass
-    from pfsurvey.tasks.steps import start_heading
+    from pfsurvey.steps.heading import start_heading, step_compass
 
     steps = ctx.read("steps")
     _, _, src = start_heading(ctx.read("steps", "heading"))

@@ -33,9 +33,10 @@ import pandas as pd
 from pfsurvey.config import StepsConfig
 from pfsurvey.pipeline.context import StageContext
 from pfsurvey.pipeline.registry import stage
+from pfsurvey.steps.heading import heading_table
 from pfsurvey.steps.pdr import pdr_table
 
-__all__ = ["steps", "STAGE_VERSION", "steps_from_tables", "heading_table", "start_heading"]
+__all__ = ["steps", "STAGE_VERSION", "steps_from_tables"]
 
 STAGE_VERSION = 5
 
@@ -52,40 +53,6 @@ def steps_from_tables(acc: pd.DataFrame, gyr: pd.DataFrame, cfg: StepsConfig, x0
                      x0=x0, y0=y0, heading0=heading0, gyro_bias_at_rest=cfg.gyro_bias_at_rest,
                      rest_accel_std_ms2=cfg.rest_accel_std_ms2, rest_min_s=cfg.rest_min_s,
                      position_lag_steps=cfg.position_lag_steps)
-
-
-def heading_table(est, given: float | None = None) -> pd.DataFrame:
-    """The one-row ``heading`` table: source, start_heading_rad, sigma_rad, drift_rads,
-    usable_share, spread_rad, reason (see `pfsurvey.steps.compass.HeadingEstimate`)."""
-    if given is not None:
-        row = {"source": "given", "start_heading_rad": float(given), "sigma_rad": float("nan"),
-               "drift_rads": 0.0, "usable_share": float("nan"), "spread_rad": float("nan"),
-               "reason": ""}
-        if est is not None:  # what the compass said, for comparison
-            row["reason"] = (f"compass ({est.source}) said "
-                             f"{math.degrees(est.start_rad):.1f} deg" if est.usable
-                             else f"compass: {est.reason}")
-    else:
-        row = {"source": est.source, "start_heading_rad": est.start_rad,
-               "sigma_rad": est.sigma_rad, "drift_rads": est.drift_rads,
-               "usable_share": est.usable_share, "spread_rad": est.spread_rad,
-               "reason": est.reason}
-    return pd.DataFrame([row])
-
-
-def start_heading(heading: pd.DataFrame) -> tuple[float | None, float | None, str]:
-    """(heading0 rad or None, sigma rad or None, source) from a ``heading`` table.
-
-    ``sigma`` is None for a given heading (the filter's own ``init_heading_sigma_deg``
-    applies) and the estimate's sd for a compass one.
-    """
-    r = heading.iloc[0]
-    src = str(r["source"])
-    if src == "none":
-        return None, None, src
-    if src == "given":
-        return float(r["start_heading_rad"]), None, src
-    return float(r["start_heading_rad"]), float(r["sigma_rad"]), src
 
 
 @stage("steps", version=STAGE_VERSION, scope="walk", inputs=("ingest",), config="steps")

@@ -112,7 +112,9 @@ def table_digest(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def _pf1_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
-    from pfsurvey.tasks.pf1 import baselines_table, cloud_table, run_pf1
+    from pfsurvey.filters.specs import smoother_params
+    from pfsurvey.filters.tables import baselines_table, cloud_table
+    from pfsurvey.tasks.pf1 import run_pf1
 
     fp = rooms_floorplan()
     steps = room_walk()
@@ -126,7 +128,8 @@ def _pf1_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
                 heading_sigma=math.radians(12.0), compass=compass,
                 smoother_rng=np.random.default_rng(8))
     base = baselines_table(steps, r.history, ["none", "pruning", "fl", "ffbsi", "ffbsm"], fp,
-                           replace(cfg, ffbsm_max_particles=300), np.random.default_rng(9))
+                           smoother_params(replace(cfg, ffbsm_max_particles=300)),
+                           np.random.default_rng(9))
     out["pf1_compass"] = ({"pf1": r.table, "cloud": table_digest(cloud_table(
                                r.history, 4, steps["t_ms"].to_numpy())),
                            "baselines": base}, history_digest(r.history))
@@ -142,7 +145,7 @@ def _pf1_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
 
 
 def _pf2_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
-    from pfsurvey.tasks.pf1 import cloud_table
+    from pfsurvey.filters.tables import cloud_table
     from pfsurvey.tasks.pf2 import run_pf2
 
     out = {}

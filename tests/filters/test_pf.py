@@ -172,37 +172,6 @@ def test_real_floorplan_kernel_path_equals_shapely_standin():
     assert np.array_equal(a.parent, b.parent)
 
 
-class ClosureLike:
-    """Weights each step-6 candidate by its distance to its own ancestor at step 2."""
-
-    def __init__(self):
-        from pfsurvey.filters.pf import AncestorPositions
-
-        self.ap = AncestorPositions({2: 6, 4: 5})
-        self.seen = {}
-
-    def weight(self, t, parent, x0, y0, x, y, theta):
-        if t == 6:
-            ax, ay = self.ap.at(2, parent)
-            self.seen[t] = (parent.copy(), ax, ay)
-            return np.exp(-0.5 * np.hypot(x - ax, y - ay) ** 2)
-        return np.ones(x.size)
-
-    def accept(self, t, parent, x, y, theta):
-        self.ap.accept(t, parent, x, y, theta)
-
-
-def test_ancestor_positions_match_the_ancestor_tree():
-    hook = ClosureLike()
-    h = run_filter(np.zeros(9), corridor_plan(60, 3), np.random.default_rng(6),
-                   init=InitSpec(2.0, 1.5, 0.5, 0.0), hook=hook)
-    assert set(hook.ap.cols) == set()  # dropped after their last use
-    parent, ax, ay = hook.seen[6]
-    g5 = h.generation(5)
-    anc2 = h.ancestors(g5.start + parent, 3)
-    assert np.array_equal(ax, h.x[anc2]) and np.array_equal(ay, h.y[anc2])
-
-
 def test_float32_storage_same_tree():
     from pfsurvey.filters.smoothers import smooth
 

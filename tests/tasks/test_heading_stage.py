@@ -15,8 +15,8 @@ from pfsurvey.io.building import read_building, read_sensor, read_walk_toml, wal
 from pfsurvey.pipeline.graph import run_pipeline
 from pfsurvey.pipeline.store import ArtefactStore
 from pfsurvey.sim.build import simulate_building
-from pfsurvey.tasks.pf1 import specs_from_config
-from pfsurvey.tasks.steps import heading_table, start_heading
+from pfsurvey.filters.specs import filter_specs
+from pfsurvey.steps.heading import heading_table, start_heading
 from pfsurvey.steps.compass import HeadingEstimate
 
 
@@ -97,7 +97,7 @@ def test_scrambled_compass_gives_none_and_a_uniform_start(walks, tmp_path):
     assert notes["heading_source"] == "none" and notes["heading_reason"]
     h0, sd, source = start_heading(pd.read_parquet(d / "heading.parquet"))
     assert h0 is None and sd is None and source == "none"
-    init = specs_from_config(load_config().pf1, 0.75, 0.0, 0.0, h0, sd)[2]
+    init = filter_specs(load_config().pf1, 0.75, 0.0, 0.0, h0, sd).init
     assert init.heading_rad is None  # uniform start
     assert _notes(art, "pf1")[0]["heading_source"] == "none"
 
@@ -108,6 +108,6 @@ def test_start_heading_from_the_heading_table():
     h0, sd, src = start_heading(heading_table(est, given=1.25))
     assert (h0, sd, src) == (1.25, None, "given")
     assert "rotvec" in heading_table(est, given=1.25)["reason"].iloc[0]
-    init = specs_from_config(load_config().pf1, 0.75, 0.0, 0.0, 0.5, math.radians(12.0))[2]
+    init = filter_specs(load_config().pf1, 0.75, 0.0, 0.0, 0.5, math.radians(12.0)).init
     assert init.heading_sigma_rad == pytest.approx(math.radians(12.0))
     assert init.uniform_share == load_config().pf1.init_uniform_share

@@ -1,0 +1,75 @@
+"""Reused buffers of a filter run: the candidate batch and the working generations.
+
+A 16k-particle step would otherwise fault in fresh pages for every temporary; these
+buffers grow (keeping their contents) and are reused across steps.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pfsurvey.filters.kld import bin_keys
+from pfsurvey.filters.specs import KLDParams
+
+__all__ = ["GrowingArrays", "Generation", "BATCH_KEYS", "WORK_KEYS", "put_candidates"]
+
+#: the candidate batch: end point, heading, own length, local parent, KLD bin key, alive,
+#: hook weight, start point
+BATCH_KEYS = (("x", np.float64), ("y", np.float64), ("th", np.float64), ("ln", np.float64),
+              ("parent", np.int32), ("keys", np.int64), ("alive", np.bool_),
+              ("w", np.float64), ("x0", np.float64), ("y0", np.float64))
+#: a working generation (float64, local parents)
+WORK_KEYS = (("x", np.float64), ("y", np.float64), ("th", np.float64), ("w", np.float64),
+             ("parent", np.int32), ("ln", np.float64))
+
+
+class GrowingArrays:
+    """Named 1-d buffers that grow (keeping their contents) and are reused.
+
+    Parameters
+    ----------
+    spec : sequence of (name, dtype)
+        One attribute per name, a (cap,) array of that dtype.
+    cap : int
+        Initial capacity.
+    """
+
+    def __init__(self, spec, cap: int = 0):
+        self._spec = spec
+        self.cap = 0
+        for k, dt in spec:
+            setattr(self, k, np.empty(0, dt))
+        self.ensure(cap)
+
+    def ensure(self, n: int, keep: int = 0) -> None:
+        """Room for ``n`` entries; the first ``keep`` survive a reallocation."""
+        if n <= self.cap:
+            return
+        cap = max(int(n), int(1.5 * self.cap), 64)
+        for k, dt in self._spec:
+            new = np.empty(cap, dt)
+            if keep:
+                new[:keep] = getattr(self, k)[:keep]
+            setattr(self, k, new)
+        self.cap = cap
+
+
+class Generation:
+    """The current generation, float64 (local parents): views of the first ``n`` entries of
+    a `GrowingArrays` with the `WORK_KEYS` (valid until that buffer is reused)."""
+
+    __slots__ = ("x", "y", "th", "w", "parent", "ln")
+
+    def __init__(self, buf: GrowingArrays, n: int):
+        for k in self.__slots__:
+            setattr(self, k, getattr(buf, k)[:n])
+
+
+def put_candidates(batch: GrowingArrays, off: int, d: dict[str, np.ndarray],
+                   kld: KLDParams) -> None:
+    """Write a sampler's dict of (m,) arrays (x, y, th, ln, parent, alive, w) into ``batch``
+    at ``off``, with their KLD bin keys."""
+    m = d["x"].size
+    for k in ("x", "y", "th", "ln", "parent", "alive", "w"):
+        getattr(batch, k)[off:off + m] = d[k]
+    batch.keys[off:off + m] = bin_keys(d["x"], d["y"], d["th"], kld.bin_xy_m, kld.bin_theta_rad)

@@ -1,0 +1,98 @@
+"""Numba kernels of the filter's step: propagate candidates, keep the chosen ones.
+
+`propagate` draws ancestors from the alias table of the previous generation and moves
+them one step (the step model of `pfsurvey.filters.pf`); `compact` writes the kept
+candidates into the next working generation and the stored history.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+
+from pfsurvey.filters.kld import bin_key
+from pfsurvey.filters.resampling import alias_pick
+
+__all__ = ["wrap_from", "propagate", "compact"]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def wrap_from(a, lo):  # pragma: no cover - compiled
+    """``a`` wrapped to [lo, lo + 2 pi): a few subtractions for headings a few turns away
+    (fmod costs ~10 ns a particle), fmod beyond."""
+    two_pi = 2.0 * math.pi
+    if abs(a) > 100.0:
+        return (a - lo) % two_pi + lo
+    while a >= lo + two_pi:
+        a -= two_pi
+    while a < lo:
+        a += two_pi
+    return a
+
+
+@numba.njit(cache=True, nogil=True)
+def propagate(rng, m, off, px, py, pth, pl, prob, table, dtheta, own, l0, sl, sdrift, sth, bxy,
+              bth, out_x0, out_y0, out_x, out_y, out_th, out_l, out_par,
+              out_keys):  # pragma: no cover - compiled
+    """Draw ``m`` ancestors from the alias table ``prob, table`` of the previous generation's
+    weights (`pfsurvey.filters.resampling.alias_table`, one uniform each) and move them one
+    step; writes candidates ``off .. off + m - 1`` of the ``out_*`` batch arrays (start and
+    end points, heading, parent, KLD bin key and, with ``own``, the own length).
+
+    ``own``: ``pl`` are the particles' own step lengths (random walk ``sdrift``); otherwise
+    every particle steps ``l0`` + noise (the paper's model; ``pl`` and ``out_l`` are not
+    touched). Random numbers come from ``rng`` (a numpy Generator; numba draws the same
+    streams)."""
+    for i in range(m):
+        a = alias_pick(prob, table, rng.random())
+        th = pth[a] + dtheta + sth * rng.standard_normal()
+        la = l0
+        if own:
+            la = pl[a]
+            if sdrift > 0.0:
+                la = la + sdrift * rng.standard_normal()
+            out_l[off + i] = la
+        ln = la + sl * rng.standard_normal()
+        xx = px[a] + ln * math.cos(th)
+        yy = py[a] + ln * math.sin(th)
+        q = off + i
+        out_par[q] = a
+        out_x0[q] = px[a]
+        out_y0[q] = py[a]
+        out_x[q] = xx
+        out_y[q] = yy
+        out_th[q] = th
+        out_keys[q] = bin_key(xx, yy, wrap_from(th, 0.0), bxy, bth)
+
+
+@numba.njit(cache=True, nogil=True)
+def compact(x, y, th, w, parent, ln, chosen, uniform, own, ox, oy, oth, ow, op, ol, hx, hy,
+            hth, hw, hpar, hbase, pbase):  # pragma: no cover - compiled
+    """Keep candidates ``chosen``: the next working generation (``o*``, float64, weights
+    normalised, local parents) and its stored copy at ``h*[hbase:]`` (history dtype, parents
+    made global by adding ``pbase``; -1 stays -1). ``uniform``: every candidate weighs 1 (``w``
+    is not read); ``own``: copy the own lengths ``ln``."""
+    n = chosen.size
+    tot = 0.0
+    if not uniform:
+        for q in range(n):
+            tot += w[chosen[q]]
+    for q in range(n):
+        i = chosen[q]
+        t = wrap_from(th[i], -math.pi)
+        wq = w[i] / tot if tot > 0 else 1.0 / n
+        p = parent[i]
+        ox[q] = x[i]
+        oy[q] = y[i]
+        oth[q] = t
+        ow[q] = wq
+        op[q] = p
+        if own:
+            ol[q] = ln[i]
+        r = hbase + q
+        hx[r] = x[i]
+        hy[r] = y[i]
+        hth[r] = t
+        hw[r] = wq
+        hpar[r] = p + pbase if p >= 0 else -1

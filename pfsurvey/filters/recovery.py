@@ -1,0 +1,89 @@
+"""Depletion recovery: re-seed a generation around the last estimate.
+
+When no sample of step ``t`` survives within the draw budget (a floorplan error or a bad
+PDR step), `recover` re-seeds generation ``t`` around the previous generation's weighted
+mean: position = estimate + a uniform point in a disc of ``radius_m`` + one step with
+length noise ``noise_factor * sigma_l`` and heading noise ``heading_sigma_rad``, kept where
+it lies in the walkable area (hook weights still apply). If even that finds nothing (an
+estimate far outside the floor), the re-seeded samples are kept unconstrained. Re-seeded
+particles keep a parent, drawn from the previous generation by multinomial resampling
+(`pfsurvey.filters.resampling.multinomial`), so the ancestor tree stays connected.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pfsurvey.filters.buffers import Generation, GrowingArrays, put_candidates
+from pfsurvey.filters.resampling import multinomial
+from pfsurvey.filters.sampling import draw_until
+from pfsurvey.filters.specs import KLDParams, RecoverySpec, StepHook, StepModel
+
+__all__ = ["recover"]
+
+
+def recover(prev: Generation, dth: float, model: StepModel, rs: RecoverySpec, floorplan,
+            kld: KLDParams, table: np.ndarray, n_target: int, max_draws: int,
+            rng: np.random.Generator, hook: StepHook | None, t: int, batch: GrowingArrays
+            ) -> tuple[np.ndarray, int]:
+    """Re-seed generation ``t`` into ``batch`` (see the module docstring).
+
+    Parameters
+    ----------
+    prev : Generation
+        Generation ``t - 1``.
+    dth : float, rad
+        Step ``t``'s heading change.
+    model, rs, kld
+        The run's specs.
+    floorplan
+        ``contains`` (see `pfsurvey.filters.pf`).
+    table : (K,) int64
+        The KLD table (`pfsurvey.filters.kld.n_req_table`).
+    n_target : int
+        Particles aimed at (sizes the first batch).
+    max_draws : int
+        Draw budget of each of the two attempts.
+    rng : numpy.random.Generator
+    hook : StepHook or None
+        Its ``weight`` applies to the constrained attempt.
+    t : int
+    batch : GrowingArrays
+        The candidate batch (`pfsurvey.filters.buffers.BATCH_KEYS`).
+
+    Returns
+    -------
+    chosen : (n,) int64
+        Kept candidates of ``batch``.
+    drawn : int
+        Samples drawn by both attempts.
+    """
+    cx = float(np.dot(prev.w, prev.x))
+    cy = float(np.dot(prev.w, prev.y))
+
+    def sample(m: int, constrained: bool = True) -> dict[str, np.ndarray]:
+        anc = multinomial(prev.w, m, rng)
+        r = rs.radius_m * np.sqrt(rng.random(m))
+        phi = rng.random(m) * 2.0 * np.pi
+        th = prev.th[anc] + dth + rs.heading_sigma_rad * rng.standard_normal(m)
+        own = model.draw_lengths(rng, m)
+        ln = own + rs.noise_factor * model.sigma_l_m * rng.standard_normal(m)
+        x = cx + r * np.cos(phi) + ln * np.cos(th)
+        y = cy + r * np.sin(phi) + ln * np.sin(th)
+        w = np.ones(m)
+        if constrained:
+            alive = floorplan.contains(x, y)
+            if hook is not None:
+                w = np.asarray(hook.weight(t, anc, prev.x[anc], prev.y[anc], x, y, th), np.float64)
+                alive &= w > 0
+        else:
+            alive = np.ones(m, np.bool_)
+        return {"x": x, "y": y, "th": th, "alive": alive, "parent": anc, "w": w, "ln": own}
+
+    chosen, drawn = draw_until(lambda m, o: put_candidates(batch, o, sample(m), kld), batch,
+                               kld, table, max_draws, 4 * n_target)
+    if chosen.size == 0:
+        chosen, d2 = draw_until(lambda m, o: put_candidates(batch, o, sample(m, False), kld),
+                                batch, kld, table, max_draws, n_target)
+        drawn += d2
+    return chosen, drawn

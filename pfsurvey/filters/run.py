@@ -1,0 +1,167 @@
+"""The filter's run loop: generation 0 from the start disc, then one KLD-sampled generation
+per step (the model is described in `pfsurvey.filters.pf`)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pfsurvey.filters.buffers import (BATCH_KEYS, WORK_KEYS, Generation, GrowingArrays,
+                                      put_candidates)
+from pfsurvey.filters.history import HistoryStore, ParticleHistory
+from pfsurvey.filters.kernels import compact, propagate
+from pfsurvey.filters.kld import n_req_table
+from pfsurvey.filters.recovery import recover
+from pfsurvey.filters.resampling import alias_table
+from pfsurvey.filters.sampling import draw_until, sample_start
+from pfsurvey.filters.specs import InitSpec, KLDParams, RecoverySpec, StepHook, StepModel
+
+__all__ = ["run_filter", "crossing_fn"]
+
+
+def crossing_fn(floorplan):
+    """``f(x0, y0, x1, y1) -> (m,) bool`` for contiguous float64 (m,) arrays.
+
+    A `pfsurvey.floorplan.model.Floorplan` is called through its njit kernel directly
+    (``crosses_kernel(x0, y0, x1, y1, *fp.kernel_args(), out)``), skipping the
+    broadcasting wrapper, into a reused buffer (valid until the next call); any other object
+    through its ``crosses`` method."""
+    kargs = getattr(floorplan, "kernel_args", None)
+    if kargs is None:
+        return floorplan.crosses
+    from pfsurvey.floorplan.kernels import crosses_kernel
+
+    args = tuple(kargs())
+    buf = [np.empty(0, np.bool_)]
+
+    def f(x0, y0, x1, y1):
+        n = x0.shape[0]
+        if buf[0].size < n:
+            buf[0] = np.empty(max(n, int(1.5 * buf[0].size)), np.bool_)
+        out = buf[0][:n]
+        crosses_kernel(x0, y0, x1, y1, *args, out)
+        return out
+
+    return f
+
+
+def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
+               model: StepModel = StepModel(), kld: KLDParams = KLDParams(),
+               init: InitSpec, recovery: RecoverySpec = RecoverySpec(),
+               hook: StepHook | None = None, store_dtype=np.float64) -> ParticleHistory:
+    """Run the particle filter over a walk's steps.
+
+    Parameters
+    ----------
+    dtheta : (T,) float, rad
+        Heading change per row of the step table (row 0, the start, is ignored).
+    floorplan
+        Object with ``crosses`` and ``contains`` (see `pfsurvey.filters.pf`).
+    rng : numpy.random.Generator
+        All randomness comes from here: same seed, same result.
+    model : StepModel
+    kld : KLDParams
+    init : InitSpec
+    recovery : RecoverySpec
+    hook : StepHook, optional
+        Extra weighting (PF2). If it has a method ``active(t) -> bool``, ``weight`` is only
+        called on the steps where that is True (the others weigh 1); if it has
+        ``bind_history(h)``, that is called before generation 0 with the history under
+        construction (``h.parents_and_offsets()``: global parents and offsets of the kept
+        generations). The arrays it is given are only valid during the call (the filter
+        reuses its buffers): keep copies.
+    store_dtype : numpy dtype
+        Dtype of the stored history. float32 (with int32 parents) more than halves PF2's
+        memory; the working generation stays float64.
+
+    Returns
+    -------
+    ParticleHistory
+        T generations; ``recovered`` flags depletion recoveries.
+    """
+    dtheta = np.asarray(dtheta, dtype=np.float64)
+    T = int(dtheta.size)
+    if T == 0:
+        raise ValueError("run_filter needs at least the start row")
+    table = n_req_table(max(kld.n_max, 2), kld.epsilon, kld.delta)
+    batch = GrowingArrays(BATCH_KEYS)
+    work = [GrowingArrays(WORK_KEYS), GrowingArrays(WORK_KEYS)]  # the previous and the new
+    store: HistoryStore | None = None
+    own = model.own_lengths
+
+    def keep(chosen: np.ndarray, recovered: bool, drawn: int, uniform: bool = False
+             ) -> Generation:
+        nonlocal store
+        n = chosen.size
+        if store is None:  # sized for T generations like the first one
+            store = HistoryStore(store_dtype, T * max(n, kld.n_min if T > 1 else n))
+            if hasattr(hook, "bind_history"):
+                hook.bind_history(store)
+        hbase = store.reserve(n)
+        pbase = store.offsets[-2] if len(store.offsets) > 1 else 0
+        wb = work[len(store.offsets) % 2]
+        wb.ensure(n)
+        hb = store.buf
+        compact(batch.x, batch.y, batch.th, batch.w, batch.parent, batch.ln,
+                np.asarray(chosen, np.int64), uniform, own, wb.x, wb.y, wb.th, wb.w, wb.parent,
+                wb.ln, hb.x, hb.y, hb.th, hb.w, hb.parent, hbase, pbase)
+        store.commit(n, recovered, drawn)
+        return Generation(wb, n)
+
+    # ---- generation 0: the start disc
+    def start_batch(constrained: bool):
+        return lambda m, o: put_candidates(
+            batch, o, sample_start(init, model, floorplan, rng, m, constrained), kld)
+
+    max_draws = recovery.draw_factor * kld.n_min
+    chosen, drawn = draw_until(start_batch(True), batch, kld, table, max_draws, 2 * kld.n_min)
+    rec0 = False
+    if chosen.size == 0:
+        chosen, drawn = draw_until(start_batch(False), batch, kld, table, max_draws,
+                                   2 * kld.n_min)
+        rec0 = True
+    prev = keep(chosen, rec0, drawn)
+    if hook is not None:
+        hook.accept(0, prev.parent, prev.x, prev.y, prev.th)
+    accept_rate = max(chosen.size / max(drawn, 1), 0.05)
+
+    sl, sth = model.sigma_l_m, model.sigma_dtheta_rad
+    sdrift = model.length_drift_m  # used by propagate with own lengths only
+    crosses = crossing_fn(floorplan)
+    active = getattr(hook, "active", None) if hook is not None else None
+    for t in range(1, T):
+        prob, alias = alias_table(prev.w)
+        dth = float(dtheta[t])
+        weigh = hook is not None and (active is None or active(t))
+
+        def sample_step(m: int, off: int) -> None:
+            b = batch
+            propagate(rng, m, off, prev.x, prev.y, prev.th, prev.ln, prob, alias, dth, own,
+                      model.step_length_m, sl, sdrift, sth, kld.bin_xy_m, kld.bin_theta_rad,
+                      b.x0, b.y0, b.x, b.y, b.th, b.ln, b.parent, b.keys)
+            sl_ = slice(off, off + m)
+            x0, y0, x1, y1 = b.x0[sl_], b.y0[sl_], b.x[sl_], b.y[sl_]
+            alive = b.alive[sl_]
+            np.logical_not(crosses(x0, y0, x1, y1), out=alive)
+            if weigh:
+                w = np.asarray(hook.weight(t, b.parent[sl_], x0, y0, x1, y1, b.th[sl_]),
+                               dtype=np.float64)
+                b.w[sl_] = w
+                alive &= w > 0
+
+        n_target = max(kld.n_min, prev.x.size)
+        max_draws = recovery.draw_factor * n_target
+        first = 1.03 * n_target / accept_rate + 64
+        chosen, drawn = draw_until(sample_step, batch, kld, table, max_draws, first)
+        recovered = False
+        if chosen.size == 0:
+            chosen, drawn2 = recover(prev, dth, model, recovery, floorplan, kld, table,
+                                     n_target, max_draws, rng, hook, t, batch)
+            drawn += drawn2
+            recovered = True
+            accept_rate = 0.5
+        else:
+            accept_rate = min(1.0, max(chosen.size / max(drawn, 1), 0.02))
+        prev = keep(chosen, recovered, drawn, uniform=not (weigh or recovered))
+        if hook is not None:
+            hook.accept(t, prev.parent, prev.x, prev.y, prev.th)
+    return store.finish(dtheta, model)

@@ -1,0 +1,245 @@
+"""What a filter run is given: the step model, KLD, start, recovery and smoother parameters,
+the step-hook protocol, and the builders from a ``[pf1]`` / ``[pf2]`` config section.
+
+No numba here: a stage can build its specs without loading the kernels.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Protocol
+
+import numpy as np
+
+from pfsurvey.filters.kld import kld_n_min
+
+if TYPE_CHECKING:
+    from pfsurvey.config import FilterConfig, PF1Config
+
+__all__ = ["StepModel", "KLDParams", "InitSpec", "RecoverySpec", "SmootherParams", "StepHook",
+           "FilterSpecs", "filter_specs", "smoother_params"]
+
+
+@dataclass(frozen=True)
+class StepModel:
+    """Step-event noise model.
+
+    Attributes
+    ----------
+    step_length_m : float, m
+        The fixed step length l.
+    sigma_l_m : float, m
+        Std of the step length error.
+    sigma_dtheta_rad : float, rad
+        Std of the per-step heading change error.
+    length_sd_m : float, m
+        Ours. > 0: every particle carries its own step length, drawn at the start from
+        N(step_length_m, length_sd_m^2) (clipped to [0.5, 1.5] x step_length_m) and
+        inherited by its descendants; a move is then that length + N(0, sigma_l_m^2).
+        0: the paper's model, every move is step_length_m + N(0, sigma_l_m^2).
+    length_drift_m : float, m
+        Ours. Per-step random-walk std of a particle's own step length (length_sd_m > 0).
+    """
+
+    step_length_m: float = 0.75
+    sigma_l_m: float = 0.375
+    sigma_dtheta_rad: float = math.radians(0.5)
+    length_sd_m: float = 0.0
+    length_drift_m: float = 0.0
+
+    @property
+    def own_lengths(self) -> bool:
+        """Does every particle carry its own step length?"""
+        return self.length_sd_m > 0
+
+    def draw_lengths(self, rng: np.random.Generator, m: int) -> np.ndarray:
+        """(m,) fresh per-particle step lengths, m (constant, and no draw, in the paper's
+        model)."""
+        l0 = self.step_length_m
+        if not self.own_lengths:
+            return np.full(m, l0)
+        return np.clip(l0 + self.length_sd_m * rng.standard_normal(m), 0.5 * l0, 1.5 * l0)
+
+
+@dataclass(frozen=True)
+class KLDParams:
+    """KLD-sampling parameters.
+
+    Attributes
+    ----------
+    bin_xy_m : float, m
+    bin_theta_rad : float, rad
+    epsilon, delta : float
+    n_min : int
+        Already resolved (see `kld_n_min` and `from_config`).
+    n_max : int
+        Hard cap on alive particles per generation.
+    """
+
+    bin_xy_m: float = 2.0
+    bin_theta_rad: float = math.radians(30.0)
+    epsilon: float = 0.0109238
+    delta: float = 0.01
+    n_min: int = 504
+    n_max: int = 100_000
+
+    @classmethod
+    def from_config(cls, cfg: FilterConfig) -> "KLDParams":
+        """From a config section's bin_xy_m, bin_theta_deg, kld_epsilon, kld_delta, n_min,
+        n_min_rule and n_max."""
+        n_min = kld_n_min(cfg.n_min_rule, cfg.bin_theta_deg, cfg.kld_epsilon, cfg.kld_delta,
+                          cfg.n_min)
+        return cls(cfg.bin_xy_m, math.radians(cfg.bin_theta_deg), cfg.kld_epsilon, cfg.kld_delta,
+                   n_min, cfg.n_max)
+
+
+@dataclass(frozen=True)
+class InitSpec:
+    """Initial cloud: a uniform disc around the surveyor's start.
+
+    Attributes
+    ----------
+    x_m, y_m : float, m
+    radius_m : float, m
+    heading_rad : float or None
+        Start heading; None draws headings uniformly.
+    heading_sigma_rad : float, rad
+        Gaussian heading spread when the heading is given.
+    uniform_share : float in [0, 1)
+        With a heading, this share of the samples draws a uniform heading instead (a
+        defensive mixture for a heading that may be wrong, as a compass's; 0 = none, and
+        then the random stream is that of a plain Gaussian start).
+
+    Samples outside the walkable area, or separated from the start by a wall, are dead.
+    """
+
+    x_m: float
+    y_m: float
+    radius_m: float = 1.0
+    heading_rad: float | None = None
+    heading_sigma_rad: float = math.radians(10.0)
+    uniform_share: float = 0.0
+
+
+@dataclass(frozen=True)
+class RecoverySpec:
+    """Depletion recovery (see `pfsurvey.filters.recovery`) and the draw budget.
+
+    Attributes
+    ----------
+    radius_m : float, m
+    noise_factor : float
+        Inflation of the step-length noise during re-seeding.
+    heading_sigma_rad : float, rad
+        Heading noise of the re-seeding step.
+    draw_factor : int
+        A generation may draw up to ``draw_factor * max(n_min, previous N)`` samples.
+    """
+
+    radius_m: float = 3.0
+    noise_factor: float = 3.0
+    heading_sigma_rad: float = math.radians(30.0)
+    draw_factor: int = 50
+
+
+@dataclass(frozen=True)
+class SmootherParams:
+    """Parameters of the smoothers (`pfsurvey.filters.smoothers`; only the chosen one's are
+    used).
+
+    Attributes
+    ----------
+    fl_lag_steps : int
+    ffbsi_trajectories : int
+    ffbsm_max_particles : int
+    ffbs_sigma_reg_rad : float, rad
+        Direction tolerance of the regularised transition kernel.
+    max_redraws : int
+        FFBSi rejection rounds for wall-crossing draws.
+    """
+
+    fl_lag_steps: int = 20
+    ffbsi_trajectories: int = 100
+    ffbsm_max_particles: int = 2000
+    ffbs_sigma_reg_rad: float = math.radians(5.0)
+    max_redraws: int = 20
+
+
+class StepHook(Protocol):
+    """Extra per-step weighting (PF2). Both methods see the candidates of generation ``t``.
+
+    ``weight`` is called on every batch of candidates before the KLD stopping rule and
+    returns non-negative multipliers (0 kills a candidate); ``parent`` indexes the previous
+    generation, ``x0, y0`` are the parents' positions. ``accept`` is called once with the
+    kept generation so the hook can carry per-particle state down the ancestor tree
+    (e.g. ``pos_at_partner = pos_at_partner[parent]``), which makes "the particle's own
+    ancestor at step s" an O(N) lookup per step.
+
+    Optional methods (see `pfsurvey.filters.run.run_filter`): ``active(t) -> bool`` and
+    ``bind_history(store)``.
+    """
+
+    def weight(self, t: int, parent: np.ndarray, x0: np.ndarray, y0: np.ndarray,
+               x: np.ndarray, y: np.ndarray, theta: np.ndarray) -> np.ndarray: ...
+
+    def accept(self, t: int, parent: np.ndarray, x: np.ndarray, y: np.ndarray,
+               theta: np.ndarray) -> None: ...
+
+
+@dataclass(frozen=True)
+class FilterSpecs:
+    """The specs of one filter run, as `filter_specs` builds them from a config section."""
+
+    model: StepModel
+    kld: KLDParams
+    init: InitSpec
+    recovery: RecoverySpec
+
+    def kwargs(self) -> dict[str, Any]:
+        """``model``, ``kld``, ``init``, ``recovery`` as keywords of `run_filter`."""
+        return {"model": self.model, "kld": self.kld, "init": self.init,
+                "recovery": self.recovery}
+
+
+def filter_specs(cfg: FilterConfig, step_length_m: float, x0: float, y0: float,
+                 heading0: float | None, heading_sigma: float | None = None) -> FilterSpecs:
+    """The filter's specs from a `pfsurvey.config.FilterConfig` section (PF1Config,
+    PF2Config).
+
+    Parameters
+    ----------
+    cfg : FilterConfig
+    step_length_m : float, m
+    x0, y0 : float, m
+        The surveyor's start.
+    heading0 : float or None, rad
+        The start heading; None: uniform.
+    heading_sigma : float or None, rad
+        Marks a start heading from the compass: the start cloud then spreads by it, with
+        ``init_uniform_share`` of uniform headings; None (a given heading) uses
+        ``init_heading_sigma_deg`` alone.
+    """
+    # the paper's i.i.d. length noise, or (ours) a particle's own length + a smaller noise
+    own = cfg.length_sd_frac > 0
+    model = StepModel(step_length_m,
+                      (cfg.length_step_frac if own else cfg.sigma_l_frac) * step_length_m,
+                      math.radians(cfg.sigma_dtheta_deg),
+                      length_sd_m=cfg.length_sd_frac * step_length_m,
+                      length_drift_m=cfg.length_drift_frac * step_length_m)
+    if heading_sigma is None:
+        init = InitSpec(x0, y0, cfg.init_radius_m, heading0,
+                        math.radians(cfg.init_heading_sigma_deg))
+    else:
+        init = InitSpec(x0, y0, cfg.init_radius_m, heading0, heading_sigma,
+                        cfg.init_uniform_share)
+    rec = RecoverySpec(cfg.recovery_radius_m, cfg.recovery_noise_factor,
+                       cfg.recovery_noise_factor * math.radians(cfg.init_heading_sigma_deg))
+    return FilterSpecs(model, KLDParams.from_config(cfg), init, rec)
+
+
+def smoother_params(cfg: PF1Config) -> SmootherParams:
+    """`SmootherParams` from the ``[pf1]`` section's smoother keys (``[pf2]`` has none: its
+    smoother runs with ``SmootherParams()``)."""
+    return SmootherParams(cfg.fl_lag_steps, cfg.ffbsi_trajectories, cfg.ffbsm_max_particles,
+                          math.radians(cfg.ffbs_sigma_reg_deg))
