@@ -19,7 +19,7 @@ from pfsurvey.filters.resampling import multinomial
 from pfsurvey.filters.sampling import draw_until
 from pfsurvey.filters.specs import KLDParams, RecoverySpec, StepHook, StepModel
 
-__all__ = ["recover"]
+__all__ = ["recover", "depletion_warning"]
 
 
 def recover(prev: Generation, dth: float, model: StepModel, rs: RecoverySpec, floorplan,
@@ -87,3 +87,21 @@ def recover(prev: Generation, dth: float, model: StepModel, rs: RecoverySpec, fl
                                 batch, kld, table, max_draws, n_target)
         drawn += d2
     return chosen, drawn
+
+
+def depletion_warning(recovered: np.ndarray, check: str) -> str | None:
+    """The warning a stage gives for a run's recoveries, None without any.
+
+    Parameters
+    ----------
+    recovered : (T,) bool
+        `pfsurvey.filters.history.ParticleHistory.recovered`.
+    check : str
+        What the user should check, e.g. ``"the floorplan and the start position"``.
+    """
+    n_rec = int(np.count_nonzero(recovered))
+    if not n_rec:
+        return None
+    first = np.flatnonzero(recovered)[:5].tolist()
+    return (f"particle depletion: re-seeded {n_rec} time(s) (steps {first}"
+            f"{'...' if n_rec > 5 else ''}); check {check}")

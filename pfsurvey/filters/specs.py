@@ -1,7 +1,6 @@
 """What a filter run is given: the step model, KLD, start, recovery and smoother parameters,
-the step-hook protocol, and the builders from a ``[pf1]`` / ``[pf2]`` config section.
-
-No numba here: a stage can build its specs without loading the kernels.
+the step-hook protocol, and the builders from a ``[pf1]`` / ``[pf2]`` config section
+(`pfsurvey.config.FilterConfig`). Plain frozen dataclasses: the kernels are elsewhere.
 """
 
 from __future__ import annotations

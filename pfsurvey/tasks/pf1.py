@@ -104,6 +104,7 @@ def run_pf1(steps: pd.DataFrame, floorplan, cfg: PF1Config, rng: np.random.Gener
        extra={"check_start": "init_radius_m"})  # a start off the floor fails the walk
 def pf1(ctx: StageContext, cfg: PF1Config) -> dict[str, pd.DataFrame]:
     """Run PF1 and the configured smoother on the walk's steps."""
+    from pfsurvey.filters.recovery import depletion_warning
     from pfsurvey.filters.smoothers import parse_smoother_names
     from pfsurvey.filters.specs import smoother_params
     from pfsurvey.filters.tables import baselines_table, cloud_table
@@ -118,14 +119,12 @@ def pf1(ctx: StageContext, cfg: PF1Config) -> dict[str, pd.DataFrame]:
                   compass=step_compass(steps, h_src),
                   smoother_rng=ctx.rng(cfg.seed, salt="smoother"))
     ctx.note("heading_source", h_src)
-    n_rec = int(res.history.recovered.sum())
-    ctx.note("recoveries", n_rec)
+    ctx.note("recoveries", int(res.history.recovered.sum()))
     ctx.note("smoother", cfg.smoother)
     ctx.note("particles_mean", float(res.history.counts().mean()))
-    if n_rec:
-        steps_rec = np.flatnonzero(res.history.recovered)[:5].tolist()
-        ctx.warn(f"particle depletion: re-seeded {n_rec} time(s) (steps {steps_rec}"
-                 f"{'...' if n_rec > 5 else ''}); check the floorplan and the start position")
+    warning = depletion_warning(res.history.recovered, "the floorplan and the start position")
+    if warning:
+        ctx.warn(warning)
     names = parse_smoother_names(cfg.baselines, "pf1.baselines")
     base = baselines_table(steps, res.history, names, fp, smoother_params(cfg),
                            ctx.rng(cfg.seed, salt="baselines"))

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -45,6 +46,11 @@ import pandas as pd
 from pfsurvey.config import CHOICES, PF2Config
 from pfsurvey.pipeline.context import StageContext
 from pfsurvey.pipeline.registry import stage
+
+if TYPE_CHECKING:
+    from pfsurvey.filters.history import ParticleHistory
+    from pfsurvey.filters.pf2_hooks import PF2Hook
+    from pfsurvey.filters.smoothers import SmoothedTrack
 
 __all__ = ["pf2", "run_pf2", "PF2Result", "parse_ablations", "walk_step_length", "ABLATIONS",
            "STEP_LENGTHS", "STAGE_VERSION"]
@@ -62,10 +68,10 @@ ABLATIONS = {"noclosures": {"use_closures": False}, "nostraight": {"use_straight
 class PF2Result:
     """What `run_pf2` returns."""
 
-    history: object  # pfsurvey.filters.pf.ParticleHistory
-    track: object  # pfsurvey.filters.smoothers.SmoothedTrack
+    history: ParticleHistory | None  # None once the stage has freed it
+    track: SmoothedTrack
     table: pd.DataFrame
-    hook: object  # pfsurvey.filters.pf2_hooks.PF2Hook
+    hook: PF2Hook
 
 
 def parse_ablations(text: str) -> list[str]:
@@ -172,6 +178,7 @@ def run_pf2(steps: pd.DataFrame, floorplan, cfg: PF2Config, rng: np.random.Gener
        inputs=("ingest", "steps", "pf1", "straight", "?closures"), config="pf2")
 def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
     """Run PF2 (and the configured ablations) on the walk's steps."""
+    from pfsurvey.filters.recovery import depletion_warning
     from pfsurvey.filters.tables import cloud_table, empty_method_table, method_table
     from pfsurvey.steps.heading import start_heading, step_compass
 
@@ -206,17 +213,15 @@ def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
               x0=meta.start_x_m, y0=meta.start_y_m, heading0=h0, heading_sigma=h_sd,
               compass=step_compass(steps, h_src))
     res = run_pf2(steps, fp, cfg, ctx.rng(cfg.seed), **kw)
-    n_rec = int(res.history.recovered.sum())
-    ctx.note("recoveries", n_rec)
+    ctx.note("recoveries", int(res.history.recovered.sum()))
     ctx.note("closures", 0 if closures is None else int(len(closures)))
     ctx.note("closure_steps", int(res.hook.n_closure_steps))
     ctx.note("straight_steps", int(res.hook.n_straight_steps))
     ctx.note("particles_mean", float(res.history.counts().mean()))
-    if n_rec:
-        steps_rec = np.flatnonzero(res.history.recovered)[:5].tolist()
-        ctx.warn(f"particle depletion: re-seeded {n_rec} time(s) (steps {steps_rec}"
-                 f"{'...' if n_rec > 5 else ''}); check the floorplan, the start position "
-                 f"and the loop closures")
+    warning = depletion_warning(res.history.recovered,
+                                "the floorplan, the start position and the loop closures")
+    if warning:
+        ctx.warn(warning)
     cloud = cloud_table(res.history, cfg.cloud_snapshots, steps["t_ms"].to_numpy())
     res.history = None  # PF2's history is large: free it before any ablation runs
     parts = []
