@@ -187,7 +187,7 @@ def alias_table(w):  # pragma: no cover - compiled
     return prob, table
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def alias_pick(prob, table, u):  # pragma: no cover - compiled
     """The index an alias table (`alias_table`) gives for one uniform ``u`` in [0, 1)."""
     n = prob.size
