@@ -50,23 +50,30 @@ def main() -> None:
     for seed in seeds:
         bdir, art = work / f"b{seed}", work / f"art{seed}"
         if not (bdir / "building.toml").exists():
-            simulate_building(bdir, seed, floors=1, walks_per_floor=1, duration_s=600,
-                              layout="office")
+            simulate_building(
+                bdir, seed, floors=1, walks_per_floor=1, duration_s=600, layout="office"
+            )
         for name, over in VARIANTS:
             cfg = dataclasses.replace(Config(), closures=ClosuresConfig(**over))
-            run_pipeline([bdir], art, config=cfg, stages=["closures"], scheduler="processes",
-                         workers=2)
+            run_pipeline(
+                [bdir], art, config=cfg, stages=["closures"], scheduler="processes", workers=2
+            )
             w = next(e for e in evaluate(art)["walks"] if e["method"] == "pf1")
             t, f = w["closures_true"], w["closures_false"]
             tb, fb = w["closures_true_before"], w["closures_false_before"]
             for k, v in enumerate((t, f, tb, fb)):
                 totals[name][k] += v
-            print(f"seed {seed} pf1 p50 {w['error_p50_m']:.2f} m | {name}: true {t} false {f}"
-                  f" (precision {t / max(t + f, 1):.2f}); before {tb}/{fb}", flush=True)
+            print(
+                f"seed {seed} pf1 p50 {w['error_p50_m']:.2f} m | {name}: true {t} false {f}"
+                f" (precision {t / max(t + f, 1):.2f}); before {tb}/{fb}",
+                flush=True,
+            )
     print(f"\nseeds {args.seeds}: validated true/false (precision), closures per walk, before")
     for name, (t, f, tb, fb) in totals.items():
-        print(f"| {name} | {t}/{f} ({t / max(t + f, 1):.2f}) | {(t + f) / len(seeds):.1f} |"
-              f" {tb}/{fb} ({tb / max(tb + fb, 1):.2f}) |")
+        print(
+            f"| {name} | {t}/{f} ({t / max(t + f, 1):.2f}) | {(t + f) / len(seeds):.1f} |"
+            f" {tb}/{fb} ({tb / max(tb + fb, 1):.2f}) |"
+        )
 
 
 if __name__ == "__main__":

@@ -42,13 +42,26 @@ from pfsurvey.tasks.steps import steps_from_tables
 METHODS = ["pdr"] + [f"pf1-{s}" for s in ("pruning", "none", "fl", "ffbsi", "ffbsm")]
 
 
-def simulate(bdir: Path, seed: int, walks: int, duration: float, rate_hz: int = 100,
-             start_heading: str = "withheld"):
+def simulate(
+    bdir: Path,
+    seed: int,
+    walks: int,
+    duration: float,
+    rate_hz: int = 100,
+    start_heading: str = "withheld",
+):
     from pfsurvey.sim import simulate_building
 
-    return simulate_building(bdir, seed=seed, floors=1, walks_per_floor=walks,
-                             duration_s=duration, rate_hz=rate_hz, layout="office",
-                             start_heading=start_heading)
+    return simulate_building(
+        bdir,
+        seed=seed,
+        floors=1,
+        walks_per_floor=walks,
+        duration_s=duration,
+        rate_hz=rate_hz,
+        layout="office",
+        start_heading=start_heading,
+    )
 
 
 def sim_walks(bdir: Path):
@@ -64,14 +77,24 @@ def load_sim_walk(wd: Path):
     return acc, gyr, read_walk_toml(wd / "walk.toml"), read_truth(wd / "truth.parquet")
 
 
-def run_methods(steps: pd.DataFrame, fp, cfg: PF1Config, seed: int, x0, y0, h0,
-                smoothers=("pruning", "none", "fl", "ffbsi", "ffbsm"), ffbsm_cap: int = 2000):
+def run_methods(
+    steps: pd.DataFrame,
+    fp,
+    cfg: PF1Config,
+    seed: int,
+    x0,
+    y0,
+    h0,
+    smoothers=("pruning", "none", "fl", "ffbsi", "ffbsm"),
+    ffbsm_cap: int = 2000,
+):
     """{method: (x, y)} and timings for PF1 (one filter run) with each smoother."""
     specs = filter_specs(cfg, StepsConfig().step_length_m, x0, y0, h0)
     sp = replace(smoother_params(cfg), ffbsm_max_particles=ffbsm_cap)
     t = time.perf_counter()
-    hist = run_filter(steps["dtheta_rad"].to_numpy(), fp, np.random.default_rng(seed),
-                      **specs.kwargs())
+    hist = run_filter(
+        steps["dtheta_rad"].to_numpy(), fp, np.random.default_rng(seed), **specs.kwargs()
+    )
     times = {"filter": time.perf_counter() - t}
     out = {}
     for name in smoothers:
@@ -100,18 +123,28 @@ def bench_sim(seeds, walks, duration, rates=(100,)):
             for wd, fpp in sim_walks(bdir):
                 fp = Floorplan.from_geojson(fpp)
                 acc, gyr, meta, truth = load_sim_walk(wd)
-                st = steps_from_tables(acc, gyr, StepsConfig(), meta.start_x_m, meta.start_y_m,
-                                       meta.start_heading_rad)
+                st = steps_from_tables(
+                    acc, gyr, StepsConfig(), meta.start_x_m, meta.start_y_m, meta.start_heading_rad
+                )
                 true_n = int(meta.extra.get("true_steps", 0))
                 counts.append((f"{seed}/{wd.name}@{rate}Hz", len(st) - 1, true_n))
                 tt = st["t_ms"].to_numpy()
                 tx = np.interp(tt, truth["t_ms"], truth["x_m"])
                 ty = np.interp(tt, truth["t_ms"], truth["y_m"])
-                troom = truth["room"].to_numpy()[np.clip(np.searchsorted(truth["t_ms"], tt), 0,
-                                                         len(truth) - 1)]
+                troom = truth["room"].to_numpy()[
+                    np.clip(np.searchsorted(truth["t_ms"], tt), 0, len(truth) - 1)
+                ]
                 est = {"pdr": (st["x_m"].to_numpy(), st["y_m"].to_numpy())}
-                res, tm, hist = run_methods(st, fp, cfg, seed, meta.start_x_m, meta.start_y_m,
-                                            meta.start_heading_rad, ffbsm_cap=300)
+                res, tm, hist = run_methods(
+                    st,
+                    fp,
+                    cfg,
+                    seed,
+                    meta.start_x_m,
+                    meta.start_y_m,
+                    meta.start_heading_rad,
+                    ffbsm_cap=300,
+                )
                 recs += int(hist.recovered.sum())
                 est.update(res)
                 times.append((len(st), float(hist.counts().mean()), tm))
@@ -180,13 +213,18 @@ def main() -> None:
     ap.add_argument("--ilc", type=Path, default=Path("/work/shared/data/ilc20/site1/F1"))
     ap.add_argument("--max-ilc", type=int, default=0, help="0 = all walks")
     args = ap.parse_args()
-    print(f"# PF1 accuracy ({platform.node()}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())})\n")
+    print(
+        f"# PF1 accuracy ({platform.node()}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())})\n"
+    )
     if args.sim_seeds:
         t0 = time.perf_counter()
-        errs, rooms, counts, times, recs = bench_sim(args.sim_seeds, args.walks, args.duration,
-                                                     rates=(100, 50))
-        print(f"## Simulated walks ({len(counts)} walks of {args.duration:.0f} s, office layout; "
-              f"{time.perf_counter() - t0:.0f} s)\n")
+        errs, rooms, counts, times, recs = bench_sim(
+            args.sim_seeds, args.walks, args.duration, rates=(100, 50)
+        )
+        print(
+            f"## Simulated walks ({len(counts)} walks of {args.duration:.0f} s, office layout; "
+            f"{time.perf_counter() - t0:.0f} s)\n"
+        )
         print("| walk | detected steps | true steps | error |\n|---|---|---|---|")
         for name, n, true_n in counts:
             print(f"| {name} | {n} | {true_n} | {100 * (n - true_n) / true_n:+.1f}% |")
@@ -199,18 +237,25 @@ def main() -> None:
         print("\n| steps | mean particles | filter s | " + " | ".join(SMOOTHERS) + " |")
         print("|---" * (3 + len(SMOOTHERS)) + "|")
         for n, npart, tm in times:
-            print(f"| {n} | {npart:.0f} | {tm['filter']:.2f} | "
-                  + " | ".join(f"{tm[s]:.2f}" for s in SMOOTHERS) + " |")
+            print(
+                f"| {n} | {npart:.0f} | {tm['filter']:.2f} | "
+                + " | ".join(f"{tm[s]:.2f}" for s in SMOOTHERS)
+                + " |"
+            )
     if args.ilc and args.ilc.exists():
         t0 = time.perf_counter()
         errs, ratios, recs, n_walks, n_used = bench_ilc(args.ilc, args.max_ilc)
-        print(f"\n## ILC20 {args.ilc.parent.name}/{args.ilc.name} ({n_walks} walks with >= 2 "
-              f"waypoints, {n_used} with >= 2 steps; {time.perf_counter() - t0:.0f} s)\n")
+        print(
+            f"\n## ILC20 {args.ilc.parent.name}/{args.ilc.name} ({n_walks} walks with >= 2 "
+            f"waypoints, {n_used} with >= 2 steps; {time.perf_counter() - t0:.0f} s)\n"
+        )
         q = np.percentile(ratios, [10, 50, 90])
-        print(f"Steps / (waypoint path length / 0.75 m), walks with >= 10 implied steps "
-              f"(n = {ratios.size}): p10 {q[0]:.2f}, median {q[1]:.2f}, p90 {q[2]:.2f}; "
-              f"within 5%: {100 * np.mean(np.abs(ratios - 1) <= 0.05):.0f}%, within 10%: "
-              f"{100 * np.mean(np.abs(ratios - 1) <= 0.10):.0f}%.\n")
+        print(
+            f"Steps / (waypoint path length / 0.75 m), walks with >= 10 implied steps "
+            f"(n = {ratios.size}): p10 {q[0]:.2f}, median {q[1]:.2f}, p90 {q[2]:.2f}; "
+            f"within 5%: {100 * np.mean(np.abs(ratios - 1) <= 0.05):.0f}%, within 10%: "
+            f"{100 * np.mean(np.abs(ratios - 1) <= 0.10):.0f}%.\n"
+        )
         print(f"Depletion recoveries: {recs}\n")
         print("| method | p50 (m) | p90 (m) |\n|---|---|---|")
         for m, e in errs.items():

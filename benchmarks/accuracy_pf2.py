@@ -97,8 +97,13 @@ def _episodes(est_room, true_room, steps):
 def bench_sim(seeds, duration, workers, sets):
     from pfsurvey.closures.evaluate import count_true_false
     from pfsurvey.config import load_config
-    from pfsurvey.evaluate import (CLOSURE_TRUE_M, evaluate, room_hits, trajectory_errors,
-                                   truth_rooms)
+    from pfsurvey.evaluate import (
+        CLOSURE_TRUE_M,
+        evaluate,
+        room_hits,
+        trajectory_errors,
+        truth_rooms,
+    )
     from pfsurvey.floorplan.model import Floorplan
     from pfsurvey.pipeline.graph import run_pipeline
     from pfsurvey.sim.build import simulate_building
@@ -108,13 +113,20 @@ def bench_sim(seeds, duration, workers, sets):
         bdirs = []
         for s in seeds:
             b = tmp / f"b{s}"
-            simulate_building(b, s, floors=1, walks_per_floor=1, duration_s=duration,
-                              layout="office")
+            simulate_building(
+                b, s, floors=1, walks_per_floor=1, duration_s=duration, layout="office"
+            )
             bdirs.append(b)
         art = tmp / "art"
         t0 = time.perf_counter()
-        res = run_pipeline(bdirs, art, config=load_config(sets=[ABLATIONS, *sets]),
-                           scheduler="processes", workers=workers, stages=["pf2"])
+        res = run_pipeline(
+            bdirs,
+            art,
+            config=load_config(sets=[ABLATIONS, *sets]),
+            scheduler="processes",
+            workers=workers,
+            stages=["pf2"],
+        )
         wall = time.perf_counter() - t0
         assert res.ok, res.failed
         ev = evaluate(art)
@@ -143,13 +155,24 @@ def bench_sim(seeds, duration, workers, sets):
                 near2[m].append(room_hits(te, eroom, truth, 3 * NEAR_MS, fp))
                 if m in ("pf2", "pf1-fl"):
                     episodes[(f"{b}/{w}", m)] = _episodes(eroom, troom, est["step"].to_numpy())
-            tr, fa = count_true_false(e.get("closures", pd.DataFrame()), truth, CLOSURE_TRUE_M) \
-                if len(e.get("closures", [])) else (0, 0)
+            tr, fa = (
+                count_true_false(e.get("closures", pd.DataFrame()), truth, CLOSURE_TRUE_M)
+                if len(e.get("closures", []))
+                else (0, 0)
+            )
             closures.append((f"{b}/{w}", tr, fa))
             per_walk.append(row)
-    return dict(ev=ev, errs=errs, rooms=rooms, near=near, near2=near2, per_walk=per_walk,
-                episodes=episodes,
-                closures=closures, wall=wall)
+    return dict(
+        ev=ev,
+        errs=errs,
+        rooms=rooms,
+        near=near,
+        near2=near2,
+        per_walk=per_walk,
+        episodes=episodes,
+        closures=closures,
+        wall=wall,
+    )
 
 
 def bench_ilc(floor_dir: Path, max_walks: int, workers: int, sets):
@@ -167,9 +190,14 @@ def bench_ilc(floor_dir: Path, max_walks: int, workers: int, sets):
         import_ilc(floor_dir, bdir, walks=walks)
         art = tmp / "art"
         t0 = time.perf_counter()
-        res = run_pipeline([bdir], art, config=load_config(
-            sets=list(sets)), scheduler="processes",
-            workers=workers, stages=["pf2"])
+        res = run_pipeline(
+            [bdir],
+            art,
+            config=load_config(sets=list(sets)),
+            scheduler="processes",
+            workers=workers,
+            stages=["pf2"],
+        )
         wall = time.perf_counter() - t0
         tabs = _method_tables(art)
         errs = {m: [] for m in ("pdr", "pf1", "pf2")}
@@ -187,8 +215,7 @@ def bench_ilc(floor_dir: Path, max_walks: int, workers: int, sets):
                 wins["pf2<pf1"] += walk_med["pf2"] < walk_med["pf1"]
                 wins["pf2<pdr"] += walk_med["pf2"] < walk_med["pdr"]
         n_failed = len(res.failed)
-    return dict(errs=errs, wins=wins, wall=wall, failed=n_failed,
-                walks=sum(1 for _ in tabs))
+    return dict(errs=errs, wins=wins, wall=wall, failed=n_failed, walks=sum(1 for _ in tabs))
 
 
 def main() -> None:
@@ -198,23 +225,36 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--ilc", type=Path, default=Path("/work/shared/data/ilc20/site1/F1"))
     ap.add_argument("--max-ilc", type=int, default=0, help="0 = all walks; -1 = skip ILC20")
-    ap.add_argument("--set", dest="sets", action="append", default=[],
-                    help="extra config override (section.key=value), repeatable")
+    ap.add_argument(
+        "--set",
+        dest="sets",
+        action="append",
+        default=[],
+        help="extra config override (section.key=value), repeatable",
+    )
     args = ap.parse_args()
-    stamp = time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())
-    print(f"# PF2 accuracy ({platform.node()}, {stamp})"
-          f"{' with ' + ' '.join(args.sets) if args.sets else ''}\n")
+    stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    print(
+        f"# PF2 accuracy ({platform.node()}, {stamp})"
+        f"{' with ' + ' '.join(args.sets) if args.sets else ''}\n"
+    )
     if args.sim_seeds:
         r = bench_sim(args.sim_seeds, args.duration, args.workers, args.sets)
-        print(f"## Simulated office walks (seeds {args.sim_seeds}, {args.duration:.0f} s; "
-              f"pipeline {r['wall']:.0f} s)\n")
+        print(
+            f"## Simulated office walks (seeds {args.sim_seeds}, {args.duration:.0f} s; "
+            f"pipeline {r['wall']:.0f} s)\n"
+        )
         print("Pooled over all steps of all walks:\n")
-        print(f"Room accuracy: share of steps whose estimate lies in the true room at the step's "
-              f"time; '±{NEAR_MS} ms': in the true room at some time within {NEAR_MS} ms (door "
-              f"crossings a fraction of a second early or late do not count as wrong rooms).\n")
-        print("| method | p50 (m) | p90 (m) | room accuracy | walks at 100% | "
-              f"room accuracy ±{NEAR_MS} ms | walks at 100% | ±{3 * NEAR_MS} ms | walks at 100% |\n"
-              "|---|---|---|---|---|---|---|---|---|")
+        print(
+            f"Room accuracy: share of steps whose estimate lies in the true room at the step's "
+            f"time; '±{NEAR_MS} ms': in the true room at some time within {NEAR_MS} ms (door "
+            f"crossings a fraction of a second early or late do not count as wrong rooms).\n"
+        )
+        print(
+            "| method | p50 (m) | p90 (m) | room accuracy | walks at 100% | "
+            f"room accuracy ±{NEAR_MS} ms | walks at 100% | ±{3 * NEAR_MS} ms | walks at 100% |\n"
+            "|---|---|---|---|---|---|---|---|---|"
+        )
         for m in SIM_METHODS:
             if not r["errs"][m]:
                 continue
@@ -226,8 +266,10 @@ def main() -> None:
             rn2 = float(np.concatenate(r["near2"][m]).mean())
             full_n2 = sum(1 for ok in r["near2"][m] if ok.all())
             n_w = len(r["rooms"][m])
-            print(f"| {m} | {p50:.2f} | {p90:.2f} | {100 * ra:.1f}% | {full}/{n_w} | "
-                  f"{100 * rn:.2f}% | {full_n}/{n_w} | {100 * rn2:.2f}% | {full_n2}/{n_w} |")
+            print(
+                f"| {m} | {p50:.2f} | {p90:.2f} | {100 * ra:.1f}% | {full}/{n_w} | "
+                f"{100 * rn:.2f}% | {full_n}/{n_w} | {100 * rn2:.2f}% | {full_n2}/{n_w} |"
+            )
         print("\nPer walk (evaluate): p90 error (m) / room accuracy:\n")
         print("| walk | " + " | ".join(SIM_METHODS) + " |\n|---" + "|---" * len(SIM_METHODS) + "|")
         ev = {(f"{e['building']}/{e['walk']}", e["method"]): e for e in r["ev"]["walks"]}
@@ -235,8 +277,11 @@ def main() -> None:
             cells = []
             for m in SIM_METHODS:
                 e = ev.get((row["walk"], m))
-                cells.append("-" if e is None else
-                             f"{e['error_p90_m']:.2f} / {100 * (e['room_accuracy'] or 0):.1f}%")
+                cells.append(
+                    "-"
+                    if e is None
+                    else f"{e['error_p90_m']:.2f} / {100 * (e['room_accuracy'] or 0):.1f}%"
+                )
             print(f"| {row['walk']} | " + " | ".join(cells) + " |")
         print("\nLoop closures after validation (true = both true positions within 1.5 m):\n")
         print("| walk | true | false | precision |\n|---|---|---|---|")
@@ -245,9 +290,11 @@ def main() -> None:
             T, F = T + t, F + f
             print(f"| {w} | {t} | {f} | {t / max(t + f, 1):.2f} |")
         print(f"| all | {T} | {F} | {T / max(T + F, 1):.2f} |")
-        print("\nWrong-room episodes (runs of steps whose estimate is not in the true room; "
-              "the runs of 2+ steps listed as first-last step, true room -> estimated room), "
-              "PF2 beside the conventional filter + FL smoother (pf1-fl):\n")
+        print(
+            "\nWrong-room episodes (runs of steps whose estimate is not in the true room; "
+            "the runs of 2+ steps listed as first-last step, true room -> estimated room), "
+            "PF2 beside the conventional filter + FL smoother (pf1-fl):\n"
+        )
         print("| walk | pf2 | pf1-fl |\n|---|---|---|")
         for row in r["per_walk"]:
             cells = []
@@ -256,21 +303,28 @@ def main() -> None:
                 n = sum(b - a + 1 for a, b, _, _ in eps)
                 long = [e for e in eps if e[1] > e[0]]
                 txt = "; ".join(f"{a}-{b} {t}->{e}" for a, b, t, e in long[:5])
-                cells.append(f"{len(eps)} episodes, {n} steps; {len(long)} of 2+ steps"
-                             + (f": {txt}" if long else "") + (" ..." if len(long) > 5 else ""))
+                cells.append(
+                    f"{len(eps)} episodes, {n} steps; {len(long)} of 2+ steps"
+                    + (f": {txt}" if long else "")
+                    + (" ..." if len(long) > 5 else "")
+                )
             print(f"| {row['walk']} | " + " | ".join(cells) + " |")
     if args.max_ilc >= 0 and args.ilc.exists():
         r = bench_ilc(args.ilc, args.max_ilc, args.workers, args.sets)
-        print(f"\n## ILC20 {args.ilc.parent.name}/{args.ilc.name} ({r['walks']} walks, "
-              f"{r['failed']} failed tasks; pipeline {r['wall']:.0f} s)\n")
+        print(
+            f"\n## ILC20 {args.ilc.parent.name}/{args.ilc.name} ({r['walks']} walks, "
+            f"{r['failed']} failed tasks; pipeline {r['wall']:.0f} s)\n"
+        )
         print("Waypoint errors pooled over all walks:\n")
         print("| method | waypoints | p50 (m) | p90 (m) |\n|---|---|---|---|")
         for m, e in r["errs"].items():
             p50, p90 = _pool(e)
             print(f"| {m} | {sum(len(v) for v in e)} | {p50:.2f} | {p90:.2f} |")
         w = r["wins"]
-        print(f"\nPer-walk median: PF2 below PF1 on {w['pf2<pf1']}/{w['n']} walks, below PDR on "
-              f"{w['pf2<pdr']}/{w['n']}.")
+        print(
+            f"\nPer-walk median: PF2 below PF1 on {w['pf2<pf1']}/{w['n']} walks, below PDR on "
+            f"{w['pf2<pdr']}/{w['n']}."
+        )
 
 
 if __name__ == "__main__":

@@ -30,8 +30,9 @@ import numpy as np
 LOST_P50_M = 5.0
 
 
-def run_floor(floor_dir: Path, work: Path, workers: int, sets: list[str],
-              last_stage: str = "quality") -> dict:
+def run_floor(
+    floor_dir: Path, work: Path, workers: int, sets: list[str], last_stage: str = "quality"
+) -> dict:
     from pfsurvey.config import load_config
     from pfsurvey.evaluate import evaluate
     from pfsurvey.io.ilc import import_ilc
@@ -42,8 +43,14 @@ def run_floor(floor_dir: Path, work: Path, workers: int, sets: list[str],
     if not (bdir / "building.toml").exists():
         import_ilc(floor_dir, bdir)
     t0 = time.perf_counter()
-    res = run_pipeline([bdir], art, config=load_config(sets=sets), scheduler="processes",
-                       workers=workers, stages=[last_stage])
+    res = run_pipeline(
+        [bdir],
+        art,
+        config=load_config(sets=sets),
+        scheduler="processes",
+        workers=workers,
+        stages=[last_stage],
+    )
     wall = time.perf_counter() - t0
     ev = evaluate(art, keep_errors=True)
     return {"walks": ev["walks"], "wall": wall, "failed": len(res.failed)}
@@ -70,9 +77,13 @@ def summarise(name: str, r: dict, per_walk: bool) -> list[str]:
             flagged.add(w)
         rows.append((w, p2))
     n = len(rows)
-    out = [f"## ILC20 {name}: {n} walks, run {r['wall']:.1f} s on 2 workers, "
-           f"{r['failed']} failed tasks", "",
-           "| method | p50 m | p90 m |", "|---|---|---|"]
+    out = [
+        f"## ILC20 {name}: {n} walks, run {r['wall']:.1f} s on 2 workers, "
+        f"{r['failed']} failed tasks",
+        "",
+        "| method | p50 m | p90 m |",
+        "|---|---|---|",
+    ]
     for m, lst in errs.items():
         a = np.concatenate(lst) if lst else np.zeros(0)
         if a.size:
@@ -80,17 +91,25 @@ def summarise(name: str, r: dict, per_walk: bool) -> list[str]:
     tp = len(lost & flagged)
     prec = tp / len(flagged) if flagged else float("nan")
     rec = tp / len(lost) if lost else float("nan")
-    out += ["", f"heading sources: {dict(sources)}; verdicts: {dict(verdicts)}",
-            f"walks with PF2 p50 > {LOST_P50_M:g} m: {len(lost)}; flagged (ambiguous/lost): "
-            f"{len(flagged)}; flagged and lost {tp}: precision {prec:.2f}, recall {rec:.2f}; "
-            f"lost but not flagged: {sorted(lost - flagged)}"]
+    out += [
+        "",
+        f"heading sources: {dict(sources)}; verdicts: {dict(verdicts)}",
+        f"walks with PF2 p50 > {LOST_P50_M:g} m: {len(lost)}; flagged (ambiguous/lost): "
+        f"{len(flagged)}; flagged and lost {tp}: precision {prec:.2f}, recall {rec:.2f}; "
+        f"lost but not flagged: {sorted(lost - flagged)}",
+    ]
     if per_walk:
-        out += ["", "| walk | steps src | sigma deg | PF2 p50 m | p90 m | verdict | reasons |",
-                "|---|---|---|---|---|---|---|"]
+        out += [
+            "",
+            "| walk | steps src | sigma deg | PF2 p50 m | p90 m | verdict | reasons |",
+            "|---|---|---|---|---|---|---|",
+        ]
         for w, p2 in rows:
-            out.append(f"| {w} | {p2.get('heading_source')} | {p2.get('heading_sigma_deg')} | "
-                       f"{p2['error_p50_m']:.2f} | {p2['error_p90_m']:.2f} | {p2.get('quality')} "
-                       f"| {'; '.join(p2.get('quality_reasons') or [])} |")
+            out.append(
+                f"| {w} | {p2.get('heading_source')} | {p2.get('heading_sigma_deg')} | "
+                f"{p2['error_p50_m']:.2f} | {p2['error_p90_m']:.2f} | {p2.get('quality')} "
+                f"| {'; '.join(p2.get('quality_reasons') or [])} |"
+            )
     return out
 
 
@@ -102,11 +121,16 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--set", dest="sets", action="append", default=[])
     ap.add_argument("--per-walk", action="store_true")
-    ap.add_argument("--last-stage", default="quality",
-                    help="the stage to run up to (pf2 for a checkout without the quality stage)")
+    ap.add_argument(
+        "--last-stage",
+        default="quality",
+        help="the stage to run up to (pf2 for a checkout without the quality stage)",
+    )
     args = ap.parse_args()
-    print(f"# Real-walk accuracy ({platform.node()}, {platform.processor() or platform.machine()}, "
-          f"{time.strftime('%Y-%m-%d')}; sets: {args.sets or 'defaults'})\n")
+    print(
+        f"# Real-walk accuracy ({platform.node()}, {platform.processor() or platform.machine()}, "
+        f"{time.strftime('%Y-%m-%d')}; sets: {args.sets or 'defaults'})\n"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         work = args.work or Path(tmp)
         work.mkdir(parents=True, exist_ok=True)

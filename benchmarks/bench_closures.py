@@ -77,17 +77,31 @@ def bench_stage(seed: int = 0) -> None:
         rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
         c = txy.mean(axis=0)
         pxy = c + 1.02 * (txy - c) @ rot.T + rng.normal(0, 0.3, txy.shape)
-        pf1 = pd.DataFrame({"step": steps["step"], "t_ms": st, "x_m": pxy[:, 0],
-                            "y_m": pxy[:, 1], "heading_rad": steps["heading_rad"]})
-        tables = {("pf1", "pf1"): pf1, ("steps", "steps"): steps, ("ingest", "mag"): mag,
-                  ("ingest", "accel"): acc}
+        pf1 = pd.DataFrame(
+            {
+                "step": steps["step"],
+                "t_ms": st,
+                "x_m": pxy[:, 0],
+                "y_m": pxy[:, 1],
+                "heading_rad": steps["heading_rad"],
+            }
+        )
+        tables = {
+            ("pf1", "pf1"): pf1,
+            ("steps", "steps"): steps,
+            ("ingest", "mag"): mag,
+            ("ingest", "accel"): acc,
+        }
         dur = (mag["t_ms"].iloc[-1] - mag["t_ms"].iloc[0]) / 1000
         print(f"walk {wid}: {dur:.0f} s, {len(st) - 1} steps, {len(mag)} magnetometer samples")
         paper = {"gravity_tau_s": 1.0, "max_cost_ratio": 0.0}  # the paper's four rules only
-        variants = [("magnitude", paper), ("components", paper),
-                    ("magnitude", {"max_mean_dist_m": 1.5, **paper}),
-                    ("components", {"max_mean_dist_m": 1.5, **paper}),
-                    ("components", {})]  # the defaults: + cost rule (ours)
+        variants = [
+            ("magnitude", paper),
+            ("components", paper),
+            ("magnitude", {"max_mean_dist_m": 1.5, **paper}),
+            ("components", {"max_mean_dist_m": 1.5, **paper}),
+            ("components", {}),
+        ]  # the defaults: + cost rule (ours)
         for feats, extra in variants:
             cfg = ClosuresConfig(mag_features=feats, **extra)
             label = feats + "".join(f", {k}={v}" for k, v in extra.items())
@@ -100,15 +114,19 @@ def bench_stage(seed: int = 0) -> None:
                 times.append(time.perf_counter() - t0)
             cl, cand = out["closures"], out["closure_candidates"]
             before = out["closures_all"].drop_duplicates(["step", "partner_step"])
-            print(f"[{label}] stage time: best {min(times):.3f} s, median {np.median(times):.3f} s;"
-                  f" MSPs {len(out['msps'])}, candidates {len(cand)} (valid {int(cand['valid'].sum())});"
-                  f" rejected by {ctx.notes['rejected_by']}")
+            print(
+                f"[{label}] stage time: best {min(times):.3f} s, median {np.median(times):.3f} s;"
+                f" MSPs {len(out['msps'])}, candidates {len(cand)} (valid {int(cand['valid'].sum())});"
+                f" rejected by {ctx.notes['rejected_by']}"
+            )
             for tol in (1.5, 2.5):
                 tb, fb = count_true_false(before, truth, tol)
                 ta, fa = count_true_false(cl, truth, tol)
-                print(f"[{label}] true = within {tol} m: before validation true {tb}, false {fb}"
-                      f" (ratio {tb / max(tb + fb, 1):.2f}); after: true {ta}, false {fa}"
-                      f" (ratio {ta / max(ta + fa, 1):.2f})")
+                print(
+                    f"[{label}] true = within {tol} m: before validation true {tb}, false {fb}"
+                    f" (ratio {tb / max(tb + fb, 1):.2f}); after: true {ta}, false {fa}"
+                    f" (ratio {ta / max(ta + fa, 1):.2f})"
+                )
 
 
 def _best_of(fn, k: int = 7) -> float:
@@ -131,15 +149,18 @@ def bench_dtw() -> None:
         a = obe_dtw(q, r)  # compiled (or loaded from the numba cache) here
 
         def oracle():
-            return dtw_python.dtw(q, r, step_pattern=dtw_python.asymmetric, open_begin=True,
-                                  open_end=True)
+            return dtw_python.dtw(
+                q, r, step_pattern=dtw_python.asymmetric, open_begin=True, open_end=True
+            )
 
         b = oracle()
         tn = _best_of(lambda: obe_dtw(q, r))
         tp = _best_of(oracle)
         same = a.distance == b.distance and np.array_equal(a.index2, b.index2)
-        print(f"DTW {n}x{m}: numba {tn * 1e3:.2f} ms, dtw-python {tp * 1e3:.2f} ms,"
-              f" speed-up {tp / tn:.1f}x, identical={same}")
+        print(
+            f"DTW {n}x{m}: numba {tn * 1e3:.2f} ms, dtw-python {tp * 1e3:.2f} ms,"
+            f" speed-up {tp / tn:.1f}x, identical={same}"
+        )
 
 
 if __name__ == "__main__":

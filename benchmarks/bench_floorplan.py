@@ -18,14 +18,15 @@ from pathlib import Path
 
 import numpy as np
 import shapely
+from timing import best_and_median  # noqa: E402  (benchmarks/timing.py)
 
 from pfsurvey.floorplan import Floorplan
 from pfsurvey.io.ilc_floor import read_ilc_floor
-from timing import best_and_median  # noqa: E402  (benchmarks/timing.py)
 
 
 def _best(fn, repeat: int) -> float:
     return best_and_median(fn, repeat)[0]
+
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -76,8 +77,9 @@ def main(argv=None) -> None:
     r = np.sqrt(rng.random(n))
     a = rng.uniform(0, 2 * np.pi, n)
     cloud_start = centre + np.c_[r * np.cos(a), r * np.sin(a)]
-    cloud = _moves(cloud_start, rng.uniform(0, 2 * np.pi) + np.radians(10) * rng.standard_normal(n),
-                   rng)
+    cloud = _moves(
+        cloud_start, rng.uniform(0, 2 * np.pi) + np.radians(10) * rng.standard_normal(n), rng
+    )
 
     rows = []
 
@@ -92,42 +94,73 @@ def main(argv=None) -> None:
         lines = shapely.linestrings(np.stack([np.c_[x0, y0], np.c_[x1, y1]], axis=1))
         tree = shapely.STRtree(fp.wall_lines)
         t_query = _best(lambda: tree.query(lines, predicate="intersects"), max(3, args.repeat // 5))
-        t_lines = _best(lambda: shapely.linestrings(
-            np.stack([np.c_[x0, y0], np.c_[x1, y1]], axis=1)), max(3, args.repeat // 5))
+        t_lines = _best(
+            lambda: shapely.linestrings(np.stack([np.c_[x0, y0], np.c_[x1, y1]], axis=1)),
+            max(3, args.repeat // 5),
+        )
         rows.append((f"crosses, numba ({name}; {fast.mean():.1%} cross)", ns(t_numba)))
         rows.append((f"crosses, shapely STRtree query ({name})", ns(t_query)))
         rows.append((f"crosses, shapely building move LineStrings ({name})", ns(t_lines)))
 
     x1, y1 = spread[2], spread[3]
     rows.append(("room_index (spread)", ns(_best(lambda: fp.room_index(x1, y1), args.repeat))))
-    rows.append(("room_index (cloud)", ns(_best(lambda: fp.room_index(cloud[2], cloud[3]),
-                                                args.repeat))))
+    rows.append(
+        ("room_index (cloud)", ns(_best(lambda: fp.room_index(cloud[2], cloud[3]), args.repeat)))
+    )
     rows.append(("contains (spread)", ns(_best(lambda: fp.contains(x1, y1), args.repeat))))
     rooms = [p for _, p in fp.rooms]
-    rows.append(("room_index oracle: shapely intersects_xy over rooms (spread)",
-                 ns(_best(lambda: [shapely.intersects_xy(p, x1, y1) for p in rooms], 3))))
+    rows.append(
+        (
+            "room_index oracle: shapely intersects_xy over rooms (spread)",
+            ns(_best(lambda: [shapely.intersects_xy(p, x1, y1) for p in rooms], 3)),
+        )
+    )
     rid = fp.room_index(x1, y1)
     for rr in (np.inf, 10.0):
-        rows.append((f"parallel_angle, room_radius_m={rr} (spread, rooms given)",
-                     ns(_best(lambda: fp.parallel_angle(*spread, room=rid, room_radius_m=rr),
-                              max(3, args.repeat // 3)))))
-    rows.append(("parallel_angle, room_radius_m=10 (cloud, incl. room_index)",
-                 ns(_best(lambda: fp.parallel_angle(*cloud, room_radius_m=10.0),
-                          max(3, args.repeat // 3)))))
+        rows.append(
+            (
+                f"parallel_angle, room_radius_m={rr} (spread, rooms given)",
+                ns(
+                    _best(
+                        lambda: fp.parallel_angle(*spread, room=rid, room_radius_m=rr),
+                        max(3, args.repeat // 3),
+                    )
+                ),
+            )
+        )
+    rows.append(
+        (
+            "parallel_angle, room_radius_m=10 (cloud, incl. room_index)",
+            ns(
+                _best(
+                    lambda: fp.parallel_angle(*cloud, room_radius_m=10.0), max(3, args.repeat // 3)
+                )
+            ),
+        )
+    )
 
     sweep = []
     for cell in (1.0, 1.5, 2.0, 3.0, 4.0):
         fpc = Floorplan.from_geometry(g, cell_m=cell)
-        sweep.append((cell, ns(_best(lambda: fpc.crosses(*spread), args.repeat)),
-                      ns(_best(lambda: fpc.crosses(*cloud), args.repeat))))
+        sweep.append(
+            (
+                cell,
+                ns(_best(lambda: fpc.crosses(*spread), args.repeat)),
+                ns(_best(lambda: fpc.crosses(*cloud), args.repeat)),
+            )
+        )
 
     print(f"# Floorplan queries: {Path(args.floor).name}, {fp}")
-    print(f"\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.machine()}, "
-          f"python {platform.python_version()}, n = {n} moves per batch, "
-          f"wall grid cell {fp.cell_m} m ({fp.grid_shape[0]} x {fp.grid_shape[1]}), "
-          f"best of {args.repeat}\n")
-    print(f"Build: Floorplan.from_geometry {t_build * 1e3:.0f} ms (incl. any JIT load), "
-          f"room + walkable rasters {t_raster * 1e3:.0f} ms\n")
+    print(
+        f"\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.machine()}, "
+        f"python {platform.python_version()}, n = {n} moves per batch, "
+        f"wall grid cell {fp.cell_m} m ({fp.grid_shape[0]} x {fp.grid_shape[1]}), "
+        f"best of {args.repeat}\n"
+    )
+    print(
+        f"Build: Floorplan.from_geometry {t_build * 1e3:.0f} ms (incl. any JIT load), "
+        f"room + walkable rasters {t_raster * 1e3:.0f} ms\n"
+    )
     print("| query | ns per move / point |")
     print("|---|---|")
     for name, v in rows:

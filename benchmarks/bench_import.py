@@ -49,8 +49,10 @@ def bench_floor(floor: Path, workers: list[int], repeat: int) -> None:
             finally:
                 shutil.rmtree(tmp, ignore_errors=True)
         best, med = min(times), statistics.median(times)
-        print(f"| {w} | {len(rep.imported)} | {len(rep.failed)} | {rep.n_bad_lines} | {best:.2f} "
-              f"| {med:.2f} | {len(traces) / best:.1f} | {mb / best:.1f} |")
+        print(
+            f"| {w} | {len(rep.imported)} | {len(rep.failed)} | {rep.n_bad_lines} | {best:.2f} "
+            f"| {med:.2f} | {len(traces) / best:.1f} | {mb / best:.1f} |"
+        )
         for walk, err in rep.failed:
             print(f"  FAILED {walk}: {err}")
     t0 = time.perf_counter()
@@ -59,15 +61,19 @@ def bench_floor(floor: Path, workers: list[int], repeat: int) -> None:
     n_lines = sum(t.n_lines for t in parsed)
     n_bad = sum(t.n_bad for t in parsed)
     n_dup = sum(sum(t.n_duplicates.values()) for t in parsed)
-    print(f"\nparse only (1 process): {t_parse:.2f} s, {mb / t_parse:.1f} MB/s, "
-          f"{n_lines} lines, {n_bad} malformed, {n_dup} duplicate timestamps dropped")
+    print(
+        f"\nparse only (1 process): {t_parse:.2f} s, {mb / t_parse:.1f} MB/s, "
+        f"{n_lines} lines, {n_bad} malformed, {n_dup} duplicate timestamps dropped"
+    )
     geom, info = read_ilc_floor(floor)
     xy = np.concatenate([t.waypoints[["x_m", "y_m"]].to_numpy() for t in parsed])
     d = shapely.distance(geom.walkable, shapely.points(xy))
-    print(f"floor {info['width_m']:.4f} x {info['height_m']:.4f} m (floor_info "
-          f"{info.get('floor_info_width_m', float('nan')):.4f} x "
-          f"{info.get('floor_info_height_m', float('nan')):.4f}); {len(xy)} waypoints, "
-          f"{np.mean(d == 0):.1%} inside the walkable area, {np.mean(d <= 1):.1%} within 1 m")
+    print(
+        f"floor {info['width_m']:.4f} x {info['height_m']:.4f} m (floor_info "
+        f"{info.get('floor_info_width_m', float('nan')):.4f} x "
+        f"{info.get('floor_info_height_m', float('nan')):.4f}); {len(xy)} waypoints, "
+        f"{np.mean(d == 0):.1%} inside the walkable area, {np.mean(d <= 1):.1%} within 1 m"
+    )
 
 
 def main() -> None:
@@ -77,10 +83,12 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--keep", type=Path, default=None, help="also import into this directory")
     args = ap.parse_args()
-    print(f"# import_ilc benchmark\n\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
-          f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
-          f"Python {platform.python_version()}; load average at the start "
-          + ", ".join(f"{x:.1f}" for x in os.getloadavg()))
+    print(
+        f"# import_ilc benchmark\n\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
+        f"Python {platform.python_version()}; load average at the start "
+        + ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    )
     for floor in args.floors:
         if not floor.is_dir():
             raise SystemExit(f"{floor}: not a directory (pass an ILC20 floor directory)")
@@ -89,9 +97,14 @@ def main() -> None:
         for floor in args.floors:
             t0 = time.perf_counter()
             rep = import_ilc(floor, args.keep)
-            print(f"\nkept: {floor} -> {args.keep}: {len(rep.imported)} walks in "
-                  f"{time.perf_counter() - t0:.2f} s")
-    print("\nload average (1, 5, 15 min) at the end: " + ", ".join(f"{x:.1f}" for x in os.getloadavg()))
+            print(
+                f"\nkept: {floor} -> {args.keep}: {len(rep.imported)} walks in "
+                f"{time.perf_counter() - t0:.2f} s"
+            )
+    print(
+        "\nload average (1, 5, 15 min) at the end: "
+        + ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    )
 
 
 if __name__ == "__main__":

@@ -38,35 +38,59 @@ def main() -> None:
     ap.add_argument("--all-stages", action="store_true")
     args = ap.parse_args()
     stages = None if args.all_stages else ["ingest"]
-    print(f"# import + ingest benchmark\n\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
-          f"{platform.node()}, {os.cpu_count()} cores, python {platform.python_version()}\n")
+    print(
+        f"# import + ingest benchmark\n\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
+        f"{platform.node()}, {os.cpu_count()} cores, python {platform.python_version()}\n"
+    )
     tmp = Path(tempfile.mkdtemp(prefix="pfs-bench-ingest-"))
     try:
         t0 = time.perf_counter()
         rep = import_ilc(args.floor, tmp / "B", workers=args.workers)
         t_imp = time.perf_counter() - t0
-        print(f"import-ilc {args.floor.parent.name}/{args.floor.name}: {len(rep.imported)} walks, "
-              f"{len(rep.failed)} failed, {t_imp:.2f} s")
+        print(
+            f"import-ilc {args.floor.parent.name}/{args.floor.name}: {len(rep.imported)} walks, "
+            f"{len(rep.failed)} failed, {t_imp:.2f} s"
+        )
         t0 = time.perf_counter()
-        res = run_pipeline([tmp / "B"], tmp / "A", scheduler=args.scheduler,
-                           workers=args.workers, stages=stages)
+        res = run_pipeline(
+            [tmp / "B"], tmp / "A", scheduler=args.scheduler, workers=args.workers, stages=stages
+        )
         t_cold = time.perf_counter() - t0
         what = "all stages" if args.all_stages else "ingest"
-        print(f"{what} cold ({args.scheduler}, {args.workers} workers): {len(res.records)} tasks, "
-              f"{res.counts}, {t_cold:.2f} s")
+        print(
+            f"{what} cold ({args.scheduler}, {args.workers} workers): {len(res.records)} tasks, "
+            f"{res.counts}, {t_cold:.2f} s"
+        )
         for i in range(2):
             t0 = time.perf_counter()
-            res = run_pipeline([tmp / "B"], tmp / "A", scheduler=args.scheduler,
-                               workers=args.workers, stages=stages)
+            res = run_pipeline(
+                [tmp / "B"],
+                tmp / "A",
+                scheduler=args.scheduler,
+                workers=args.workers,
+                stages=stages,
+            )
             dt = time.perf_counter() - t0
             assert set(res.counts) == {"cached"}, res.counts
-            print(f"no-op rerun {i + 1} (library call): {len(res.records)} tasks cached, {dt:.2f} s")
-        cmd = [sys.executable, "-m", "pfsurvey", "run" if args.all_stages else "ingest",
-               str(tmp / "B"), "--out", str(tmp / "A"), "-q"]
+            print(
+                f"no-op rerun {i + 1} (library call): {len(res.records)} tasks cached, {dt:.2f} s"
+            )
+        cmd = [
+            sys.executable,
+            "-m",
+            "pfsurvey",
+            "run" if args.all_stages else "ingest",
+            str(tmp / "B"),
+            "--out",
+            str(tmp / "A"),
+            "-q",
+        ]
         t0 = time.perf_counter()
         subprocess.run(cmd, check=True, capture_output=True)
-        print(f"no-op rerun as a command (`pfsurvey {cmd[3]} B --out A`, incl. start-up): "
-              f"{time.perf_counter() - t0:.2f} s")
+        print(
+            f"no-op rerun as a command (`pfsurvey {cmd[3]} B --out A`, incl. start-up): "
+            f"{time.perf_counter() - t0:.2f} s"
+        )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

@@ -35,9 +35,12 @@ from pfsurvey.pipeline.graph import run_pipeline  # noqa: E402
 
 
 def _header(title: str) -> None:
-    print(f"# {title}\n\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.node()}, "
-          f"{os.cpu_count()} cores, python {platform.python_version()}, "
-          f"load average {os.getloadavg()[0]:.1f}\n", flush=True)
+    print(
+        f"# {title}\n\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.node()}, "
+        f"{os.cpu_count()} cores, python {platform.python_version()}, "
+        f"load average {os.getloadavg()[0]:.1f}\n",
+        flush=True,
+    )
 
 
 def _simulate(bdir: Path, walks: int, floors: int, duration_s: float) -> None:
@@ -45,9 +48,16 @@ def _simulate(bdir: Path, walks: int, floors: int, duration_s: float) -> None:
 
     if (bdir / "building.toml").exists():
         return
-    simulate_building(bdir, 11, floors=floors, walks_per_floor=walks // floors,
-                      duration_s=duration_s, rate_hz=100, layout="office",
-                      cfg=load_config().sim)
+    simulate_building(
+        bdir,
+        11,
+        floors=floors,
+        walks_per_floor=walks // floors,
+        duration_s=duration_s,
+        rate_hz=100,
+        layout="office",
+        cfg=load_config().sim,
+    )
 
 
 class Timer:
@@ -71,6 +81,7 @@ class Timer:
                 self.s += time.perf_counter() - t
                 self.calls += 1
                 self.depth -= 1
+
         return inner
 
 
@@ -104,16 +115,22 @@ def cold(args) -> None:
     res = run_pipeline([bdir], art, load_config(), scheduler="sync")
     wall = time.perf_counter() - t0
     size = sum(p.stat().st_size for p in art.rglob("*") if p.is_file() and not p.is_symlink())
-    print(f"building: {args.walks} walks x {args.duration_s:.0f} s, {len(res.records)} tasks "
-          f"({res.counts}); artefacts {size / 1e6:.1f} MB")
-    print(f"cold run (sync, one process): {wall:.1f} s; integrity code {tm.s:.3f} s in "
-          f"{tm.calls} calls = {100 * tm.s / wall:.2f} % of the run")
+    print(
+        f"building: {args.walks} walks x {args.duration_s:.0f} s, {len(res.records)} tasks "
+        f"({res.counts}); artefacts {size / 1e6:.1f} MB"
+    )
+    print(
+        f"cold run (sync, one process): {wall:.1f} s; integrity code {tm.s:.3f} s in "
+        f"{tm.calls} calls = {100 * tm.s / wall:.2f} % of the run"
+    )
     tm2 = _instrument()
     t0 = time.perf_counter()
     run_pipeline([bdir], art, load_config(), scheduler="sync")
     wall2 = time.perf_counter() - t0
-    print(f"no-op rerun (library call): {wall2:.3f} s; integrity code {tm2.s:.3f} s "
-          f"({100 * tm2.s / wall2:.1f} %)")
+    print(
+        f"no-op rerun (library call): {wall2:.3f} s; integrity code {tm2.s:.3f} s "
+        f"({100 * tm2.s / wall2:.1f} %)"
+    )
 
 
 def noop(args) -> None:
@@ -122,21 +139,31 @@ def noop(args) -> None:
     work.mkdir(parents=True, exist_ok=True)
     bdir, art = work / "B", work / "A"
     _simulate(bdir, args.walks, 4, args.duration_s)
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
+    env = dict(
+        os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])
+    )
     cmd = [sys.executable, "-m", "pfsurvey", "run", str(bdir), "--out", str(art), "-q"]
     if not (art / "run.json").exists():
         t0 = time.perf_counter()
-        r = subprocess.run(cmd + ["--scheduler", "processes", "--workers", "2"], env=env,
-                           capture_output=True, text=True)
-        print(f"cold run (processes, 2 workers): {time.perf_counter() - t0:.1f} s, exit "
-              f"{r.returncode}: {r.stderr.strip().splitlines()[-1] if r.stderr.strip() else ''}")
+        r = subprocess.run(
+            cmd + ["--scheduler", "processes", "--workers", "2"],
+            env=env,
+            capture_output=True,
+            text=True,
+        )
+        print(
+            f"cold run (processes, 2 workers): {time.perf_counter() - t0:.1f} s, exit "
+            f"{r.returncode}: {r.stderr.strip().splitlines()[-1] if r.stderr.strip() else ''}"
+        )
     walls = []
     for _ in range(3):
         t0 = time.perf_counter()
         r = subprocess.run(cmd, env=env, capture_output=True, text=True)
         walls.append(time.perf_counter() - t0)
-    print(f"no-op rerun as the command: best {min(walls):.2f} s of {', '.join(f'{w:.2f}' for w in walls)} "
-          f"({r.stderr.strip().splitlines()[-1] if r.stderr.strip() else ''})")
+    print(
+        f"no-op rerun as the command: best {min(walls):.2f} s of {', '.join(f'{w:.2f}' for w in walls)} "
+        f"({r.stderr.strip().splitlines()[-1] if r.stderr.strip() else ''})"
+    )
     tm = _instrument()
     best = min(_timed(bdir, art) for _ in range(3))
     print(f"no-op rerun, library call: best {best:.3f} s; integrity code {tm.s / 3:.3f} s a run")
@@ -146,8 +173,10 @@ def noop(args) -> None:
     st.check_file = lambda path, rec, memo=None: None
     pub.check_file = st.check_file
     best_off = min(_timed(bdir, art) for _ in range(3))
-    print(f"no-op rerun, library call, file checks off: best {best_off:.3f} s "
-          f"(the checks cost {best - best_off:+.3f} s)")
+    print(
+        f"no-op rerun, library call, file checks off: best {best_off:.3f} s "
+        f"(the checks cost {best - best_off:+.3f} s)"
+    )
 
 
 def _timed(bdir: Path, art: Path) -> float:

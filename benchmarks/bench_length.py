@@ -35,9 +35,11 @@ STAGES = ("ingest", "steps", "pf1", "straight", "closures", "pf2")
 
 
 def _header() -> None:
-    print(f"# Cost against walk length\n\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
-          f"{platform.node()}, {os.cpu_count()} cores, python {platform.python_version()}, "
-          f"load average {os.getloadavg()[0]:.1f}\n")
+    print(
+        f"# Cost against walk length\n\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
+        f"{platform.node()}, {os.cpu_count()} cores, python {platform.python_version()}, "
+        f"load average {os.getloadavg()[0]:.1f}\n"
+    )
 
 
 def _child(cmd: list[str], timeout_s: float) -> tuple[int, float, float, str]:
@@ -58,15 +60,33 @@ def _child(cmd: list[str], timeout_s: float) -> tuple[int, float, float, str]:
         p.returncode = os.waitstatus_to_exitcode(status)
         err.seek(0)
         tail = err.read().decode(errors="replace")[-600:]
-    return p.returncode, time.perf_counter() - t0, ru.ru_maxrss / 1024 ** 2, tail
+    return p.returncode, time.perf_counter() - t0, ru.ru_maxrss / 1024**2, tail
 
 
 def _simulate(bdir: Path, minutes: float, seed: int) -> None:
     if (bdir / "building.toml").exists():
         return
-    subprocess.run([sys.executable, "-m", "pfsurvey", "simulate", str(bdir), "--seed", str(seed),
-                    "--floors", "1", "--walks-per-floor", "1", "--duration-s",
-                    str(minutes * 60), "--layout", "office"], check=True, capture_output=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pfsurvey",
+            "simulate",
+            str(bdir),
+            "--seed",
+            str(seed),
+            "--floors",
+            "1",
+            "--walks-per-floor",
+            "1",
+            "--duration-s",
+            str(minutes * 60),
+            "--layout",
+            "office",
+        ],
+        check=True,
+        capture_output=True,
+    )
 
 
 def _elapsed(art: Path, stage: str) -> float | None:
@@ -96,8 +116,9 @@ def _pf2_p90(art: Path) -> float | None:
     return rows[0]["error_p90_m"] if rows else None
 
 
-def measure(minutes: float, seed: int, work: Path, stages: tuple[str, ...],
-            timeout_s: float) -> dict:
+def measure(
+    minutes: float, seed: int, work: Path, stages: tuple[str, ...], timeout_s: float
+) -> dict:
     bdir, art = work / f"B{minutes:g}", work / f"A{minutes:g}"
     t0 = time.perf_counter()
     _simulate(bdir, minutes, seed)
@@ -106,8 +127,18 @@ def measure(minutes: float, seed: int, work: Path, stages: tuple[str, ...],
     print("| stage | elapsed_s | command wall s | peak RSS GB |\n|---|---|---|---|")
     out: dict = {"minutes": minutes, "seconds": {}, "peak_gb": {}}
     for st in stages:
-        cmd = [sys.executable, "-m", "pfsurvey", st, str(bdir), "--out", str(art),
-               "--scheduler", "sync", "-q"]
+        cmd = [
+            sys.executable,
+            "-m",
+            "pfsurvey",
+            st,
+            str(bdir),
+            "--out",
+            str(art),
+            "--scheduler",
+            "sync",
+            "-q",
+        ]
         rc, wall, peak, tail = _child(cmd, timeout_s)
         if rc != 0:
             print(f"| {st} | failed (exit {rc}) | {wall:.1f} | {peak:.2f} |\n\n{tail}\n")
@@ -137,26 +168,37 @@ def main() -> None:
     work = args.work or Path(tempfile.mkdtemp(prefix="pfs-bench-length-"))
     work.mkdir(parents=True, exist_ok=True)
     try:
-        res = [measure(m, args.seed, work, tuple(args.stages), args.timeout_s)
-               for m in args.minutes]
+        res = [
+            measure(m, args.seed, work, tuple(args.stages), args.timeout_s) for m in args.minutes
+        ]
     finally:
         if args.work is None:
             shutil.rmtree(work, ignore_errors=True)
     base = res[0]
     print(f"## Growth against the {base['minutes']:g}-minute walk\n")
-    print("| stage | " + " | ".join(f"{r['minutes']:g} min s (x)" for r in res)
-          + " | " + " | ".join(f"{r['minutes']:g} min peak GB" for r in res) + " |")
+    print(
+        "| stage | "
+        + " | ".join(f"{r['minutes']:g} min s (x)" for r in res)
+        + " | "
+        + " | ".join(f"{r['minutes']:g} min peak GB" for r in res)
+        + " |"
+    )
     print("|---|" + "---|" * (2 * len(res)))
     for st in args.stages:
         cells = []
         for r in res:
             s, b = r["seconds"].get(st), base["seconds"].get(st)
-            cells.append("-" if s is None else
-                         f"{s:.2f} ({s / b:.1f}x)" if b else f"{s:.2f}")
+            cells.append("-" if s is None else f"{s:.2f} ({s / b:.1f}x)" if b else f"{s:.2f}")
         mem = [f"{r['peak_gb'][st]:.2f}" if st in r["peak_gb"] else "-" for r in res]
         print(f"| {st} | " + " | ".join(cells) + " | " + " | ".join(mem) + " |")
-    print("\nPF2 p90 m: " + ", ".join(
-        f"{r['minutes']:g} min {r['pf2_p90_m']:.2f}" for r in res if r.get("pf2_p90_m") is not None))
+    print(
+        "\nPF2 p90 m: "
+        + ", ".join(
+            f"{r['minutes']:g} min {r['pf2_p90_m']:.2f}"
+            for r in res
+            if r.get("pf2_p90_m") is not None
+        )
+    )
 
 
 if __name__ == "__main__":

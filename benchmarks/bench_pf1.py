@@ -21,6 +21,7 @@ from pathlib import Path
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
+from timing import best_and_median  # noqa: E402  (benchmarks/timing.py)
 
 from pfsurvey.config import PF1Config, StepsConfig  # noqa: E402
 from pfsurvey.filters.pf import run_filter  # noqa: E402
@@ -28,7 +29,6 @@ from pfsurvey.filters.smoothers import SMOOTHERS, smooth  # noqa: E402
 from pfsurvey.filters.specs import filter_specs, smoother_params  # noqa: E402
 from pfsurvey.floorplan.model import Floorplan  # noqa: E402
 from pfsurvey.tasks.steps import steps_from_tables  # noqa: E402
-from timing import best_and_median  # noqa: E402  (benchmarks/timing.py)
 
 
 def main() -> None:
@@ -36,14 +36,18 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--duration", type=float, default=630.0)
     ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--ffbsm-cap", type=int, default=500,
-                    help="FFBSm particle cap for this benchmark (O(N^2) per step)")
+    ap.add_argument(
+        "--ffbsm-cap",
+        type=int,
+        default=500,
+        help="FFBSm particle cap for this benchmark (O(N^2) per step)",
+    )
     args = ap.parse_args()
     try:
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     except (AttributeError, OSError):
         pass
-    from accuracy_pf1 import load_sim_walk, simulate, sim_walks
+    from accuracy_pf1 import load_sim_walk, sim_walks, simulate
 
     with tempfile.TemporaryDirectory() as tmp:
         bdir = Path(tmp) / "b"
@@ -51,8 +55,9 @@ def main() -> None:
         wd, fpp = next(sim_walks(bdir))
         acc, gyr, meta, _ = load_sim_walk(wd)
         fp = Floorplan.from_geojson(fpp)
-    st = steps_from_tables(acc, gyr, StepsConfig(), meta.start_x_m, meta.start_y_m,
-                           meta.start_heading_rad)
+    st = steps_from_tables(
+        acc, gyr, StepsConfig(), meta.start_x_m, meta.start_y_m, meta.start_heading_rad
+    )
     cfg = PF1Config()
     specs = filter_specs(cfg, 0.75, meta.start_x_m, meta.start_y_m, meta.start_heading_rad)
     dth = st["dtheta_rad"].to_numpy()
@@ -62,18 +67,24 @@ def main() -> None:
         return run_filter(dth, fp, np.random.default_rng(0), **specs.kwargs())
 
     hist = filt()  # JIT warm-up
-    print(f"# PF1 speed ({platform.node()}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())},"
-          f" one core)\n")
-    print(f"walk: {len(st) - 1} steps, {len(fp.walls)} walls; mean particles "
-          f"{hist.counts().mean():.0f} (min {hist.counts().min()}, max {hist.counts().max()}), "
-          f"samples drawn {hist.n_drawn.sum()}\n")
+    print(
+        f"# PF1 speed ({platform.node()}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())},"
+        f" one core)\n"
+    )
+    print(
+        f"walk: {len(st) - 1} steps, {len(fp.walls)} walls; mean particles "
+        f"{hist.counts().mean():.0f} (min {hist.counts().min()}, max {hist.counts().max()}), "
+        f"samples drawn {hist.n_drawn.sum()}\n"
+    )
     print("| part | best s | median s |\n|---|---|---|")
     best, med = best_and_median(filt, args.repeat, warm=False)
     print(f"| filter (KLD, walls, ancestor tree) | {best:.3f} | {med:.3f} |")
     for name in SMOOTHERS:
         rep = args.repeat if name not in ("ffbsi", "ffbsm") else 1
         smooth(name, hist, sp, fp, np.random.default_rng(0))  # warm
-        b, m = best_and_median(lambda: smooth(name, hist, sp, fp, np.random.default_rng(0)), rep, warm=False)
+        b, m = best_and_median(
+            lambda: smooth(name, hist, sp, fp, np.random.default_rng(0)), rep, warm=False
+        )
         note = f" (cap {args.ffbsm_cap})" if name == "ffbsm" else ""
         print(f"| smoother {name}{note} | {b:.3f} | {m:.3f} |")
     b, m = best_and_median(lambda: smooth("pruning", filt(), sp, fp), args.repeat)

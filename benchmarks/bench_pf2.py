@@ -72,9 +72,17 @@ def _load(bdir: Path, art: Path):
 def _pf2(steps, straight, clos, meta, fp, cfg, seed=1):
     from pfsurvey.tasks.pf2 import run_pf2
 
-    return run_pf2(steps, fp, cfg, np.random.default_rng(seed),
-                   straight=straight["straight"].to_numpy(), closures=clos,
-                   x0=meta.start_x_m, y0=meta.start_y_m, heading0=meta.start_heading_rad)
+    return run_pf2(
+        steps,
+        fp,
+        cfg,
+        np.random.default_rng(seed),
+        straight=straight["straight"].to_numpy(),
+        closures=clos,
+        x0=meta.start_x_m,
+        y0=meta.start_y_m,
+        heading0=meta.start_heading_rad,
+    )
 
 
 def _vm_hwm_mb() -> float:
@@ -99,9 +107,18 @@ def child(bdir: Path, art: Path, n_max: int, float32: bool) -> None:
     dt = time.perf_counter() - t
     peak = _vm_hwm_mb()
     h = r.history
-    print(json.dumps({"base_mb": base, "peak_mb": peak, "s": dt, "particles": int(h.x.size),
-                      "mean_n": float(h.counts().mean()), "history_mb":
-                      sum(a.nbytes for a in (h.x, h.y, h.theta, h.w, h.parent)) / 2**20}))
+    print(
+        json.dumps(
+            {
+                "base_mb": base,
+                "peak_mb": peak,
+                "s": dt,
+                "particles": int(h.x.size),
+                "mean_n": float(h.counts().mean()),
+                "history_mb": sum(a.nbytes for a in (h.x, h.y, h.theta, h.w, h.parent)) / 2**20,
+            }
+        )
+    )
 
 
 def main() -> None:
@@ -113,8 +130,7 @@ def main() -> None:
     ap.add_argument("--child", nargs=4, metavar=("BDIR", "ART", "NMAX", "F32"))
     args = ap.parse_args()
     if args.child:
-        child(Path(args.child[0]), Path(args.child[1]), int(args.child[2]),
-              args.child[3] == "1")
+        child(Path(args.child[0]), Path(args.child[1]), int(args.child[2]), args.child[3] == "1")
         return
     _one_core()
     from pfsurvey.config import PF2Config, load_config
@@ -126,19 +142,30 @@ def main() -> None:
         bdir = tmp / "b"
         # the start heading given: a speed benchmark, the filter starts as from the compass
         # (a Gaussian of about 10 deg), not from a uniform heading
-        simulate_building(bdir, seed=args.seed, floors=1, walks_per_floor=1,
-                          duration_s=args.duration, rate_hz=100, layout="office",
-                          start_heading="given")
+        simulate_building(
+            bdir,
+            seed=args.seed,
+            floors=1,
+            walks_per_floor=1,
+            duration_s=args.duration,
+            rate_hz=100,
+            layout="office",
+            start_heading="given",
+        )
         art = tmp / "art"
         res = run_pipeline([bdir], art, scheduler="sync", stages=["closures", "straight"])
         assert res.ok, res.failed
         steps, straight, clos, meta, fp = _load(bdir, art)
-        print(f"# PF2 speed ({platform.node()}, "
-              f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, one core, "
-              f"load average {os.getloadavg()[0]:.1f})\n")
-        print(f"walk: {len(steps) - 1} steps, {int(straight['straight'].sum())} straight, "
-              f"{len(clos)} closure rows on {clos['step'].nunique()} steps, "
-              f"{len(fp.walls)} walls\n")
+        print(
+            f"# PF2 speed ({platform.node()}, "
+            f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, one core, "
+            f"load average {os.getloadavg()[0]:.1f})\n"
+        )
+        print(
+            f"walk: {len(steps) - 1} steps, {int(straight['straight'].sum())} straight, "
+            f"{len(clos)} closure rows on {clos['step'].nunique()} steps, "
+            f"{len(fp.walls)} walls\n"
+        )
         small = replace(PF2Config(), n_min=500, n_max=1000)
         _pf2(steps.iloc[:60], straight.iloc[:60], clos[clos["step"] < 60], meta, fp, small)
         print("| n_max | mean particles | best s | median s |\n|---|---|---|---|")
@@ -153,29 +180,51 @@ def main() -> None:
                 del r
             print(f"| {n_max} | {n:.0f} | {min(times):.2f} | {np.median(times):.2f} |")
         print("\nPeak memory, one PF2 run in a fresh process:\n")
-        print("| n_max | history | peak after setup MB | peak MB | history MB | s |\n"
-              "|---|---|---|---|---|---|")
+        print(
+            "| n_max | history | peak after setup MB | peak MB | history MB | s |\n"
+            "|---|---|---|---|---|---|"
+        )
         for n_max in args.n_max:
             for f32 in (True, False):
-                out = subprocess.run([sys.executable, __file__, "--child", str(bdir), str(art),
-                                      str(n_max), "1" if f32 else "0"], capture_output=True,
-                                     text=True, check=True)
+                out = subprocess.run(
+                    [
+                        sys.executable,
+                        __file__,
+                        "--child",
+                        str(bdir),
+                        str(art),
+                        str(n_max),
+                        "1" if f32 else "0",
+                    ],
+                    capture_output=True,
+                    text=True,
+                    check=True,
+                )
                 d = json.loads(out.stdout.strip().splitlines()[-1])
-                print(f"| {n_max} | {'float32' if f32 else 'float64'} | {d['base_mb']:.0f} | "
-                      f"{d['peak_mb']:.0f} | {d['history_mb']:.0f} | {d['s']:.2f} |")
+                print(
+                    f"| {n_max} | {'float32' if f32 else 'float64'} | {d['base_mb']:.0f} | "
+                    f"{d['peak_mb']:.0f} | {d['history_mb']:.0f} | {d['s']:.2f} |"
+                )
         print("\nChain steps -> pf2 through the pipeline (sync, fresh artefact root):\n")
-        print("| run | " + " | ".join(CHAIN) + " | sum s | run wall s |\n|---" * 1
-              + "|---" * (len(CHAIN) + 2) + "|")
+        print(
+            "| run | "
+            + " | ".join(CHAIN)
+            + " | sum s | run wall s |\n|---" * 1
+            + "|---" * (len(CHAIN) + 2)
+            + "|"
+        )
         for i in range(args.repeat):
             art2 = tmp / f"chain{i}"
             t = time.perf_counter()
-            res = run_pipeline([bdir], art2, config=load_config(), scheduler="sync",
-                               stages=["pf2"])
+            res = run_pipeline([bdir], art2, config=load_config(), scheduler="sync", stages=["pf2"])
             wall = time.perf_counter() - t
             assert res.ok, res.failed
             el = {r["stage"]: r["elapsed_s"] for r in res.records}
-            print(f"| {i} | " + " | ".join(f"{el[s]:.2f}" for s in CHAIN)
-                  + f" | {sum(el[s] for s in CHAIN):.2f} | {wall:.2f} |")
+            print(
+                f"| {i} | "
+                + " | ".join(f"{el[s]:.2f}" for s in CHAIN)
+                + f" | {sum(el[s] for s in CHAIN):.2f} | {wall:.2f} |"
+            )
 
 
 if __name__ == "__main__":

@@ -27,19 +27,34 @@ def main(argv=None) -> int:
     ap.add_argument("art", type=Path)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--repeat", type=int, default=1)
-    ap.add_argument("--reuse", action="store_true",
-                    help="let the report reuse unchanged figures (default: --redraw, a cold render)")
+    ap.add_argument(
+        "--reuse",
+        action="store_true",
+        help="let the report reuse unchanged figures (default: --redraw, a cold render)",
+    )
     a = ap.parse_args(argv)
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(REPO)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]))
+    env = dict(
+        os.environ,
+        PYTHONPATH=os.pathsep.join(
+            [str(REPO)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
+        ),
+    )
     print("| run | load avg (1 min) | wall s | CPU s (all processes) | pages | PNGs | MB |")
     print("|---|---|---|---|---|---|---|")
     for i in range(a.repeat):
         load = os.getloadavg()[0]
         r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
-        cmd = [sys.executable, "-m", "pfsurvey", "report", str(a.art), "--workers",
-               str(a.workers), "--quiet"] + ([] if a.reuse else ["--redraw"])
+        cmd = [
+            sys.executable,
+            "-m",
+            "pfsurvey",
+            "report",
+            str(a.art),
+            "--workers",
+            str(a.workers),
+            "--quiet",
+        ] + ([] if a.reuse else ["--redraw"])
         subprocess.run(cmd, check=True, env=env, stdout=subprocess.DEVNULL)
         wall = time.perf_counter() - t0
         r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -47,9 +62,11 @@ def main(argv=None) -> int:
         rep = a.art / "report"
         files = [p for p in rep.rglob("*") if p.is_file()]
         mb = sum(p.stat().st_size for p in files) / 1e6
-        print(f"| {i + 1} | {load:.1f} | {wall:.1f} | {cpu:.1f} | "
-              f"{sum(p.suffix == '.html' for p in files)} | {sum(p.suffix == '.png' for p in files)} "
-              f"| {mb:.1f} |")
+        print(
+            f"| {i + 1} | {load:.1f} | {wall:.1f} | {cpu:.1f} | "
+            f"{sum(p.suffix == '.html' for p in files)} | {sum(p.suffix == '.png' for p in files)} "
+            f"| {mb:.1f} |"
+        )
     return 0
 
 

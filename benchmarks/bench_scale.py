@@ -35,19 +35,38 @@ from pfsurvey.pipeline.graph import run_pipeline
 
 
 def _header(title: str) -> None:
-    print(f"# {title}\n\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.node()}, "
-          f"{os.cpu_count()} cores, python {platform.python_version()}, "
-          f"load average {os.getloadavg()[0]:.1f}\n")
+    print(
+        f"# {title}\n\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.node()}, "
+        f"{os.cpu_count()} cores, python {platform.python_version()}, "
+        f"load average {os.getloadavg()[0]:.1f}\n"
+    )
 
 
 def _simulate(bdir: Path, seed: int, floors: int, walks_per_floor: int, duration_s: float) -> None:
     """Simulate the building in a child process (`pfsurvey simulate`), as a nightly run finds
     its buildings on disk: simulating inside this driver process leaves it in a state that
     slows the LocalCluster's start by ~1 s (measured: 1.7-1.9 s against 0.6 s)."""
-    subprocess.run([sys.executable, "-m", "pfsurvey", "simulate", str(bdir), "--seed", str(seed),
-                    "--floors", str(floors), "--walks-per-floor", str(walks_per_floor),
-                    "--duration-s", str(duration_s), "--layout", "office"],
-                   check=True, capture_output=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pfsurvey",
+            "simulate",
+            str(bdir),
+            "--seed",
+            str(seed),
+            "--floors",
+            str(floors),
+            "--walks-per-floor",
+            str(walks_per_floor),
+            "--duration-s",
+            str(duration_s),
+            "--layout",
+            "office",
+        ],
+        check=True,
+        capture_output=True,
+    )
 
 
 def _work_and_overhead(wall: float, res, workers: int) -> tuple[float, float]:
@@ -58,8 +77,10 @@ def _work_and_overhead(wall: float, res, workers: int) -> tuple[float, float]:
 
 
 def speedup(walks: int, duration_s: float, seed: int, repeat: int = 2) -> None:
-    _header(f"speed-up: {walks} simulated walks of {duration_s:.0f} s, all stages, "
-            f"1 and 2 workers alternately, {repeat} rounds")
+    _header(
+        f"speed-up: {walks} simulated walks of {duration_s:.0f} s, all stages, "
+        f"1 and 2 workers alternately, {repeat} rounds"
+    )
     tmp = Path(tempfile.mkdtemp(prefix="pfs-bench-scale-"))
     try:
         _simulate(tmp / "B", seed, 2, walks // 2, duration_s)
@@ -74,21 +95,24 @@ def speedup(walks: int, duration_s: float, seed: int, repeat: int = 2) -> None:
                 res = run_pipeline([tmp / "B"], art, scheduler="distributed", workers=w)
                 walls[w].append(time.perf_counter() - t0)
                 work, over = _work_and_overhead(walls[w][-1], res, w)
-                print(f"- round {i + 1}, {w} worker(s): wall {walls[w][-1]:.1f} s, task work "
-                      f"{work:.1f} s, {res.counts}, scheduler overhead {over:.1%} of the work "
-                      f"per worker")
+                print(
+                    f"- round {i + 1}, {w} worker(s): wall {walls[w][-1]:.1f} s, task work "
+                    f"{work:.1f} s, {res.counts}, scheduler overhead {over:.1%} of the work "
+                    f"per worker"
+                )
                 shutil.rmtree(art, ignore_errors=True)
         per_round = [a / b for a, b in zip(walls[1], walls[2])]
-        print(f"- speed-up 2 vs 1 workers: best {min(walls[1]) / min(walls[2]):.2f}x "
-              f"(best walls {min(walls[1]):.1f} / {min(walls[2]):.1f} s); per round "
-              + ", ".join(f"{r:.2f}x" for r in per_round))
+        print(
+            f"- speed-up 2 vs 1 workers: best {min(walls[1]) / min(walls[2]):.2f}x "
+            f"(best walls {min(walls[1]):.1f} / {min(walls[2]):.1f} s); per round "
+            + ", ".join(f"{r:.2f}x" for r in per_round)
+        )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
 def overhead(walks: int, duration_s: float, seed: int, workers: int = 2) -> None:
-    _header(f"scheduler overhead: {walks} simulated walks of {duration_s:.0f} s, "
-            f"{workers} workers")
+    _header(f"scheduler overhead: {walks} simulated walks of {duration_s:.0f} s, {workers} workers")
     tmp = Path(tempfile.mkdtemp(prefix="pfs-bench-over-"))
     try:
         _simulate(tmp / "B", seed, 4, walks // 4, duration_s)
@@ -96,8 +120,10 @@ def overhead(walks: int, duration_s: float, seed: int, workers: int = 2) -> None
         res = run_pipeline([tmp / "B"], tmp / "A", scheduler="distributed", workers=workers)
         wall = time.perf_counter() - t0
         work, over = _work_and_overhead(wall, res, workers)
-        print(f"- wall {wall:.1f} s, task work {work:.1f} s over {len(res.records)} tasks "
-              f"{res.counts}; overhead (wall - work/{workers}) / (work/{workers}) = {over:.1%}")
+        print(
+            f"- wall {wall:.1f} s, task work {work:.1f} s over {len(res.records)} tasks "
+            f"{res.counts}; overhead (wall - work/{workers}) / (work/{workers}) = {over:.1%}"
+        )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -109,20 +135,38 @@ def noop(walks: int, duration_s: float, seed: int) -> None:
         _simulate(tmp / "B", seed, 4, walks // 4, duration_s)
         t0 = time.perf_counter()
         res = run_pipeline([tmp / "B"], tmp / "A", scheduler="processes", workers=2)
-        print(f"- cold run: {len(res.records)} tasks {res.counts} in {time.perf_counter() - t0:.1f} s")
+        print(
+            f"- cold run: {len(res.records)} tasks {res.counts} in {time.perf_counter() - t0:.1f} s"
+        )
         for i in range(2):
             t0 = time.perf_counter()
             res = run_pipeline([tmp / "B"], tmp / "A", scheduler="processes", workers=2)
             assert set(res.counts) == {"cached"}, res.counts
-            print(f"- no-op rerun {i + 1}, library call: {len(res.records)} tasks cached in "
-                  f"{time.perf_counter() - t0:.2f} s")
+            print(
+                f"- no-op rerun {i + 1}, library call: {len(res.records)} tasks cached in "
+                f"{time.perf_counter() - t0:.2f} s"
+            )
         for i in range(2):
             t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "pfsurvey", "run", str(tmp / "B"), "--out",
-                            str(tmp / "A"), "-q"], check=True, capture_output=True)
+            subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "pfsurvey",
+                    "run",
+                    str(tmp / "B"),
+                    "--out",
+                    str(tmp / "A"),
+                    "-q",
+                ],
+                check=True,
+                capture_output=True,
+            )
             doc = json.loads((tmp / "A" / "run.json").read_text())
-            print(f"- no-op rerun {i + 1}, `pfsurvey run B --out A`: {doc['counts']} in "
-                  f"{time.perf_counter() - t0:.2f} s wall (start-up included)")
+            print(
+                f"- no-op rerun {i + 1}, `pfsurvey run B --out A`: {doc['counts']} in "
+                f"{time.perf_counter() - t0:.2f} s wall (start-up included)"
+            )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

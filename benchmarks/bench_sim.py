@@ -15,9 +15,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from pfsurvey.config_sim import SimConfig
 from pfsurvey.sim import simulate_building
 from pfsurvey.sim.build import make_floors, simulate_walk, stream
-from pfsurvey.config_sim import SimConfig
 from pfsurvey.sim.wifi import place_aps
 
 
@@ -41,12 +41,22 @@ def main() -> None:
             steps.append(w["extra"]["true_steps"])
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
-            simulate_building(Path(tmp) / "B", seed=11, floors=2, walks_per_floor=2, duration_s=600.0,
-                              rate_hz=args.rate, layout=layout, cfg=cfg)
+            simulate_building(
+                Path(tmp) / "B",
+                seed=11,
+                floors=2,
+                walks_per_floor=2,
+                duration_s=600.0,
+                rate_hz=args.rate,
+                layout=layout,
+                cfg=cfg,
+            )
             t_build = time.perf_counter() - t0
-        print(f"{layout:7s} rate {args.rate} Hz: 10-min walk {min(times):.2f} s (best of {args.repeat}, "
-              f"median {sorted(times)[len(times) // 2]:.2f} s), steps {steps}; floor set-up {t_setup:.2f} s; "
-              f"2 floors x 2 walks written {t_build:.2f} s")
+        print(
+            f"{layout:7s} rate {args.rate} Hz: 10-min walk {min(times):.2f} s (best of {args.repeat}, "
+            f"median {sorted(times)[len(times) // 2]:.2f} s), steps {steps}; floor set-up {t_setup:.2f} s; "
+            f"2 floors x 2 walks written {t_build:.2f} s"
+        )
 
 
 if __name__ == "__main__":

@@ -14,12 +14,11 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+from timing import best_and_median  # noqa: E402  (benchmarks/timing.py)
 
 from pfsurvey.config import StepsConfig
 from pfsurvey.steps.detection import detect_steps
 from pfsurvey.tasks.steps import steps_from_tables
-from timing import best_and_median  # noqa: E402  (benchmarks/timing.py)
 
 
 def main() -> None:
@@ -32,12 +31,16 @@ def main() -> None:
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     except (AttributeError, OSError):
         pass
-    from accuracy_pf1 import load_sim_walk, simulate, sim_walks
+    from accuracy_pf1 import load_sim_walk, sim_walks, simulate
 
-    print(f"# Step detection speed ({platform.node()}, "
-          f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, one core)\n")
-    print("| rate | samples | steps (true) | detect best s | detect median s | "
-          "steps+PDR best s |\n|---|---|---|---|---|---|")
+    print(
+        f"# Step detection speed ({platform.node()}, "
+        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, one core)\n"
+    )
+    print(
+        "| rate | samples | steps (true) | detect best s | detect median s | "
+        "steps+PDR best s |\n|---|---|---|---|---|---|"
+    )
     cfg = StepsConfig()
     for rate in (100, 50):
         with tempfile.TemporaryDirectory() as tmp:
@@ -50,8 +53,10 @@ def main() -> None:
         n = detect_steps(t, a).size
         b, m = best_and_median(lambda: detect_steps(t, a), args.repeat)
         b2, _ = best_and_median(lambda: steps_from_tables(acc, gyr, cfg), args.repeat)
-        print(f"| {rate} Hz | {t.size} | {n} ({meta.extra.get('true_steps')}) | {b:.4f} | "
-              f"{m:.4f} | {b2:.4f} |")
+        print(
+            f"| {rate} Hz | {t.size} | {n} ({meta.extra.get('true_steps')}) | {b:.4f} | "
+            f"{m:.4f} | {b2:.4f} |"
+        )
 
 
 if __name__ == "__main__":

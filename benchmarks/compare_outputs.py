@@ -63,8 +63,9 @@ def _pfsurvey(*args: str, cwd: Path) -> None:
     """Run the command in ``cwd`` (the work folder): ``python -m`` puts the current
     directory first on the path, so a checkout there would win over ``PYTHONPATH``."""
     cmd = [sys.executable, "-m", "pfsurvey", *args]
-    done = subprocess.run(cmd, capture_output=True, text=True, cwd=cwd,
-                          env={**os.environ, **ONE_THREAD})
+    done = subprocess.run(
+        cmd, capture_output=True, text=True, cwd=cwd, env={**os.environ, **ONE_THREAD}
+    )
     if done.returncode != 0:
         sys.exit(f"error: {' '.join(cmd)} exited {done.returncode}:\n{done.stderr[-3000:]}")
 
@@ -77,8 +78,16 @@ def build(work: Path, scheduler: str, workers: int) -> Path:
     _pfsurvey("demo", "--dir", str(work / "demo"), *sched, cwd=work)
     _pfsurvey("simulate", str(work / "sim2"), *SIM_BUILDING, cwd=work)
     art = work / "demo" / "art"
-    _pfsurvey("run", str(work / "demo" / "building"), str(work / "sim2"), "--out", str(art),
-              *sched, "-q", cwd=work)
+    _pfsurvey(
+        "run",
+        str(work / "demo" / "building"),
+        str(work / "sim2"),
+        "--out",
+        str(art),
+        *sched,
+        "-q",
+        cwd=work,
+    )
     return art
 
 
@@ -129,8 +138,9 @@ def fingerprint_tables(art: Path) -> dict[str, pa.Table]:
         try:
             out[f"fingerprints/{name}"] = pa.concat_tables([t for _, t in items])
         except pa.ArrowInvalid as exc:
-            raise SystemExit(f"error: {base}: the files of table {name!r} disagree on their "
-                             f"schema ({exc})") from None
+            raise SystemExit(
+                f"error: {base}: the files of table {name!r} disagree on their schema ({exc})"
+            ) from None
     return out
 
 
@@ -155,12 +165,15 @@ def _column_diff(name: str, col: str, a: pa.ChunkedArray, b: pa.ChunkedArray) ->
     if not bad.any():
         return None
     i = int(np.flatnonzero(bad)[0])
-    return (f"{name}: column {col!r}: {int(bad.sum())} of {len(x)} rows differ, first row {i}: "
-            f"{x[i]!r} (baseline) != {y[i]!r} (now)")
+    return (
+        f"{name}: column {col!r}: {int(bad.sum())} of {len(x)} rows differ, first row {i}: "
+        f"{x[i]!r} (baseline) != {y[i]!r} (now)"
+    )
 
 
-def compare(base: dict[str, pa.Table], now: dict[str, pa.Table],
-            ignore: tuple[str, ...] = DEFAULT_IGNORE) -> list[str]:
+def compare(
+    base: dict[str, pa.Table], now: dict[str, pa.Table], ignore: tuple[str, ...] = DEFAULT_IGNORE
+) -> list[str]:
     """Differences between two sets of published tables (empty: identical).
 
     Parameters
@@ -210,15 +223,21 @@ def load_record(d: Path) -> dict[str, pa.Table]:
     out = {}
     for p in sorted(d.rglob("*.parquet")):
         rel = str(p.relative_to(d))
-        out[rel.removesuffix(".parquet") if rel.startswith("fingerprints/") else rel] = \
+        out[rel.removesuffix(".parquet") if rel.startswith("fingerprints/") else rel] = (
             pq.read_table(p)
+        )
     return out
 
 
 def _git_head() -> str | None:
     try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                              cwd=Path(__file__).parent, check=True).stdout.strip()
+        return subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            cwd=Path(__file__).parent,
+            check=True,
+        ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return None
 
@@ -232,8 +251,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--work", type=Path, help="where to build (default: a temp dir, removed)")
     ap.add_argument("--scheduler", default="processes")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--ignore", action="append", default=[], metavar="TABLE.COLUMN",
-                    help=f"also ignore this column (always: {', '.join(DEFAULT_IGNORE)})")
+    ap.add_argument(
+        "--ignore",
+        action="append",
+        default=[],
+        metavar="TABLE.COLUMN",
+        help=f"also ignore this column (always: {', '.join(DEFAULT_IGNORE)})",
+    )
     a = ap.parse_args(argv)
     tmp = None
     t0 = time.perf_counter()
@@ -247,12 +271,21 @@ def main(argv: list[str] | None = None) -> int:
         now = published(art)
         rows = sum(t.num_rows for t in now.values())
         if a.record is not None:
-            record(now, a.record, {"commit": _git_head(), "art": str(art),
-                                   "scheduler": a.scheduler, "workers": a.workers,
-                                   "recorded_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ",
-                                                                 time.gmtime())})
-            print(f"recorded {len(now)} tables ({rows} rows) from {art} into {a.record} "
-                  f"in {time.perf_counter() - t0:.0f} s")
+            record(
+                now,
+                a.record,
+                {
+                    "commit": _git_head(),
+                    "art": str(art),
+                    "scheduler": a.scheduler,
+                    "workers": a.workers,
+                    "recorded_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+                },
+            )
+            print(
+                f"recorded {len(now)} tables ({rows} rows) from {art} into {a.record} "
+                f"in {time.perf_counter() - t0:.0f} s"
+            )
             return 0
         diffs = compare(load_record(a.against), now, DEFAULT_IGNORE + tuple(a.ignore))
     finally:
@@ -263,8 +296,10 @@ def main(argv: list[str] | None = None) -> int:
         for d in diffs[:20]:
             print(f"  {d}")
         return 1
-    print(f"PASS: {len(now)} tables ({rows} rows) identical to {a.against} "
-          f"({time.perf_counter() - t0:.0f} s)")
+    print(
+        f"PASS: {len(now)} tables ({rows} rows) identical to {a.against} "
+        f"({time.perf_counter() - t0:.0f} s)"
+    )
     return 0
 
 

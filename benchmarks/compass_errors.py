@@ -59,11 +59,22 @@ def sim_errors(seeds, duration):
             vx, vy = np.gradient(tx), np.gradient(ty)
             moving = np.hypot(vx, vy) > 0.5 * np.median(np.hypot(vx, vy)[np.hypot(vx, vy) > 0])
             errs.append(C.wrap(h - np.arctan2(vy, vx))[moving])
-            st = pdr_table(ta, xa, gyr["t_ms"].to_numpy(), gyr[["x", "y", "z"]].to_numpy(),
-                           gyro_bias_at_rest=True, position_lag_steps=0.5)
-            est, _ = C.walk_heading(st["t_event_ms"].to_numpy(), st["dtheta_rad"].to_numpy(),
-                                    meta.north_of(f), accel=(ta, xa), mag=(tm, xm),
-                                    sigma_floor_deg=10.0)
+            st = pdr_table(
+                ta,
+                xa,
+                gyr["t_ms"].to_numpy(),
+                gyr[["x", "y", "z"]].to_numpy(),
+                gyro_bias_at_rest=True,
+                position_lag_steps=0.5,
+            )
+            est, _ = C.walk_heading(
+                st["t_event_ms"].to_numpy(),
+                st["dtheta_rad"].to_numpy(),
+                meta.north_of(f),
+                accel=(ta, xa),
+                mag=(tm, xm),
+                sigma_floor_deg=10.0,
+            )
             import tomllib
 
             true0 = tomllib.loads((wd / "walk.toml").read_text())["extra"]["true_start_heading_rad"]
@@ -109,17 +120,29 @@ def ilc_errors(floor_dir: Path):
                     continue
                 t, q = tr.rotvec
                 h = C.floor_heading(C.rotvec_azimuth(q), ILC_NORTH_DEG)
-                est, _ = C.walk_heading(rows, st["dtheta_rad"].to_numpy(), ILC_NORTH_DEG,
-                                        accel=(ta, xa), rotvec=tr.rotvec, prefer="rotvec",
-                                        sigma_floor_deg=10.0)
+                est, _ = C.walk_heading(
+                    rows,
+                    st["dtheta_rad"].to_numpy(),
+                    ILC_NORTH_DEG,
+                    accel=(ta, xa),
+                    rotvec=tr.rotvec,
+                    prefer="rotvec",
+                    sigma_floor_deg=10.0,
+                )
             else:
                 if tr.mag is None:
                     continue
                 t, m = tr.mag
                 h = C.floor_heading(C.mag_azimuth(t, m, ta, xa)[0], ILC_NORTH_DEG)
-                est, _ = C.walk_heading(rows, st["dtheta_rad"].to_numpy(), ILC_NORTH_DEG,
-                                        accel=(ta, xa), mag=tr.mag, prefer="compass",
-                                        sigma_floor_deg=10.0)
+                est, _ = C.walk_heading(
+                    rows,
+                    st["dtheta_rad"].to_numpy(),
+                    ILC_NORTH_DEG,
+                    accel=(ta, xa),
+                    mag=tr.mag,
+                    prefer="compass",
+                    sigma_floor_deg=10.0,
+                )
             tru = truth_at(t)
             e = C.wrap(h - tru)
             out[src].append(e[np.isfinite(e)])
@@ -145,11 +168,15 @@ def main() -> None:
     print("| data | source | per-sample abs error p50 / p90 / p99 deg | share > 60 deg |")
     print("|---|---|---|---|")
     e, starts, nones, sig = sim_errors(args.sim_seeds, args.duration)
-    print(f"| simulated office, seeds {args.sim_seeds}, {args.duration:g} s | magnetometer | "
-          f"{_pct(e)} |")
-    walk_rows = [f"| simulated ({len(args.sim_seeds)} walks) | magnetometer | "
-                 f"{_pct(starts, (50, 90, 100)).split(' |')[0] if starts.size else '-'} | "
-                 f"{nones} | {np.degrees(np.median(sig)) if sig.size else float('nan'):.1f} |"]
+    print(
+        f"| simulated office, seeds {args.sim_seeds}, {args.duration:g} s | magnetometer | "
+        f"{_pct(e)} |"
+    )
+    walk_rows = [
+        f"| simulated ({len(args.sim_seeds)} walks) | magnetometer | "
+        f"{_pct(starts, (50, 90, 100)).split(' |')[0] if starts.size else '-'} | "
+        f"{nones} | {np.degrees(np.median(sig)) if sig.size else float('nan'):.1f} |"
+    ]
     for fl in args.floors:
         out, walk_err, nn, sg = ilc_errors(args.data / fl)
         for src in ("rotvec", "compass"):
@@ -157,12 +184,16 @@ def main() -> None:
                 name = "rotation vector" if src == "rotvec" else "magnetometer"
                 print(f"| ILC20 {fl} | {name} | {_pct(np.concatenate(out[src]))} |")
                 we = np.radians(np.array(walk_err[src]))
-                walk_rows.append(f"| ILC20 {fl} ({len(walk_err[src]) + nn[src]} walks) | {name} | "
-                                 f"{_pct(we, (50, 90, 100)).split(' |')[0]} | {nn[src]} | "
-                                 f"{np.degrees(np.median(sg[src])):.1f} |")
-    print("\nWalk-level estimate (`walk_heading`): heading error p50 / p90 / max deg (simulated: "
-          "start heading against the truth; ILC20: median of the estimated heading against the "
-          "waypoint segments), walks with source none, median sd deg\n")
+                walk_rows.append(
+                    f"| ILC20 {fl} ({len(walk_err[src]) + nn[src]} walks) | {name} | "
+                    f"{_pct(we, (50, 90, 100)).split(' |')[0]} | {nn[src]} | "
+                    f"{np.degrees(np.median(sg[src])):.1f} |"
+                )
+    print(
+        "\nWalk-level estimate (`walk_heading`): heading error p50 / p90 / max deg (simulated: "
+        "start heading against the truth; ILC20: median of the estimated heading against the "
+        "waypoint segments), walks with source none, median sd deg\n"
+    )
     print("| data | source | error p50 / p90 / max deg | none | sd deg |\n|---|---|---|---|---|")
     print("\n".join(walk_rows))
 

@@ -26,7 +26,6 @@ run's (the provenance table's creation time excepted). Prints each fault and
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import random
@@ -48,22 +47,34 @@ PUBLISHED = ("trajectories", "survey_points", "maps", "fingerprints")
 
 def _env() -> dict[str, str]:
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(REPO)] + ([env["PYTHONPATH"]]
-                                                       if env.get("PYTHONPATH") else []))
+    env["PYTHONPATH"] = os.pathsep.join(
+        [str(REPO)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else [])
+    )
     return env
 
 
 def _cmd(bdir: Path, art: Path) -> list[str]:
-    cmd = [sys.executable, "-m", "pfsurvey", "run", str(bdir), "--out", str(art), "-q",
-           "--workers", "2"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "pfsurvey",
+        "run",
+        str(bdir),
+        "--out",
+        str(art),
+        "-q",
+        "--workers",
+        "2",
+    ]
     for s in SETS:
         cmd += ["--set", s]
     return cmd
 
 
 def run(bdir: Path, art: Path, timeout: float = 600) -> subprocess.CompletedProcess:
-    return subprocess.run(_cmd(bdir, art), env=_env(), capture_output=True, text=True,
-                          timeout=timeout, cwd=REPO)
+    return subprocess.run(
+        _cmd(bdir, art), env=_env(), capture_output=True, text=True, timeout=timeout, cwd=REPO
+    )
 
 
 def published(art: Path) -> dict[str, pd.DataFrame]:
@@ -150,8 +161,14 @@ def _worker_pids(pid: int) -> list[int]:
 
 def fault_kill(bdir, art, rng, worker: bool) -> str:
     n = _drop_some(art, rng)
-    proc = subprocess.Popen(_cmd(bdir, art), env=_env(), cwd=REPO, start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        _cmd(bdir, art),
+        env=_env(),
+        cwd=REPO,
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     if worker:
         deadline = time.time() + 60
         pids: list[int] = []
@@ -178,7 +195,9 @@ def fault_kill(bdir, art, rng, worker: bool) -> str:
     except ProcessLookupError:
         pass
     proc.wait()
-    return f"dropped {n} artefacts, SIGKILL run after {delay:.1f} s" + ("" if alive else " (had finished)")
+    return f"dropped {n} artefacts, SIGKILL run after {delay:.1f} s" + (
+        "" if alive else " (had finished)"
+    )
 
 
 def fault_flip(art, rng) -> str:
@@ -212,12 +231,16 @@ def fault_disk_full(bdir, art, rng, work: Path) -> tuple[str, Path | None]:
     if os.geteuid() != 0:
         return "disk_full skipped: needs root to mount a tmpfs", None
     n = _drop_some(art, rng)
-    used_kb = int(subprocess.run(["du", "-sk", str(art)], capture_output=True,
-                                 text=True).stdout.split()[0])
+    used_kb = int(
+        subprocess.run(["du", "-sk", str(art)], capture_output=True, text=True).stdout.split()[0]
+    )
     mnt = Path(tempfile.mkdtemp(prefix="full-", dir=work))
     size_kb = used_kb + rng.randint(8, 160)  # about what is there now: the rerun cannot fit
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size_kb}k", "tmpfs", str(mnt)],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={size_kb}k", "tmpfs", str(mnt)],
+        capture_output=True,
+        text=True,
+    )
     if r.returncode:
         return f"disk_full skipped: mount failed ({r.stderr.strip()})", None
     try:
@@ -232,8 +255,11 @@ def fault_disk_full(bdir, art, rng, work: Path) -> tuple[str, Path | None]:
         shutil.copytree(small, roomy, symlinks=True)
     finally:
         subprocess.run(["umount", str(mnt)], capture_output=True)
-    return (f"dropped {n} artefacts, ran on a {size_kb} kB tmpfs: exit {rr.returncode} "
-            f"({msg[:160]}); copied to a roomy disk", roomy)
+    return (
+        f"dropped {n} artefacts, ran on a {size_kb} kB tmpfs: exit {rr.returncode} "
+        f"({msg[:160]}); copied to a roomy disk",
+        roomy,
+    )
 
 
 def main() -> int:
@@ -247,17 +273,28 @@ def main() -> int:
     rng = random.Random(args.seed)
     work = args.dir or Path(tempfile.mkdtemp(prefix="pfsurvey-faults-"))
     work.mkdir(parents=True, exist_ok=True)
-    print(f"# fault injection, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
-          f"{platform.node()}, {os.cpu_count()} cores, python {platform.python_version()}, "
-          f"load {os.getloadavg()[0]:.1f}; work dir {work}", flush=True)
+    print(
+        f"# fault injection, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
+        f"{platform.node()}, {os.cpu_count()} cores, python {platform.python_version()}, "
+        f"load {os.getloadavg()[0]:.1f}; work dir {work}",
+        flush=True,
+    )
     sys.path.insert(0, str(REPO))
     from pfsurvey.config import load_config
     from pfsurvey.sim.build import simulate_building
 
     bdir = work / "B"
     if not (bdir / "building.toml").exists():
-        simulate_building(bdir, 5, floors=2, walks_per_floor=1, duration_s=90.0, rate_hz=100,
-                          layout="small", cfg=load_config().sim)
+        simulate_building(
+            bdir,
+            5,
+            floors=2,
+            walks_per_floor=1,
+            duration_s=90.0,
+            rate_hz=100,
+            layout="small",
+            cfg=load_config().sim,
+        )
     art = work / "art"
     shutil.rmtree(art, ignore_errors=True)
     t0 = time.perf_counter()
@@ -289,8 +326,13 @@ def main() -> int:
                 continue
             target = roomy
         rr = run(bdir, target)
-        problem = None if rr.returncode == 0 else (
-            f"rerun exit {rr.returncode}: {rr.stderr.strip().splitlines()[-1][:300] if rr.stderr.strip() else ''}")
+        problem = (
+            None
+            if rr.returncode == 0
+            else (
+                f"rerun exit {rr.returncode}: {rr.stderr.strip().splitlines()[-1][:300] if rr.stderr.strip() else ''}"
+            )
+        )
         if problem is None:
             try:
                 problem = same(clean, published(target))
@@ -298,9 +340,12 @@ def main() -> int:
                 problem = f"published tables unreadable: {type(exc).__name__}: {exc}"
         tried += 1
         survived += problem is None
-        print(f"{i + 1:3d} {kind:<11} {'ok  ' if problem is None else 'FAIL'} "
-              f"{time.perf_counter() - t1:5.1f} s  {what}" + (f"\n      -> {problem}" if problem else ""),
-              flush=True)
+        print(
+            f"{i + 1:3d} {kind:<11} {'ok  ' if problem is None else 'FAIL'} "
+            f"{time.perf_counter() - t1:5.1f} s  {what}"
+            + (f"\n      -> {problem}" if problem else ""),
+            flush=True,
+        )
         if target is not art:
             shutil.rmtree(art, ignore_errors=True)
             shutil.move(str(target), str(art))
@@ -308,8 +353,11 @@ def main() -> int:
         if problem is not None:  # start the next fault from a clean state again
             shutil.rmtree(art, ignore_errors=True)
             run(bdir, art)
-    print(f"\nsurvived {survived} of {tried}" + (f" ({skipped} disk_full skipped)" if skipped else "")
-          + f" in {time.perf_counter() - t_all:.0f} s")
+    print(
+        f"\nsurvived {survived} of {tried}"
+        + (f" ({skipped} disk_full skipped)" if skipped else "")
+        + f" in {time.perf_counter() - t_all:.0f} s"
+    )
     return 0 if survived == tried else 1
 
 

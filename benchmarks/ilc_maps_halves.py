@@ -40,9 +40,11 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     a = ap.parse_args()
     cfg = Config()
-    print(f"# ILC20 maps from half A, positioning of half B\n\n"
-          f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.node()}, "
-          f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}\n")
+    print(
+        f"# ILC20 maps from half A, positioning of half B\n\n"
+        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.node()}, "
+        f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}\n"
+    )
     ids = sorted(p.stem for p in list_traces(a.floor))
     half_a, half_b = ids[0::2], ids[1::2]
     tmp = Path(tempfile.mkdtemp(prefix="pfs-ilc-halves-"))
@@ -50,18 +52,22 @@ def main() -> None:
         import_ilc(a.floor, tmp / "A_b", walks=half_a, workers=a.workers)
         import_ilc(a.floor, tmp / "B_b", walks=half_b, workers=a.workers)
         t0 = time.perf_counter()
-        res = run_pipeline([tmp / "A_b"], tmp / "art", cfg, scheduler="processes",
-                           workers=a.workers)
-        print(f"- half A ({len(half_a)} walks) through the pipeline: {res.counts} in "
-              f"{time.perf_counter() - t0:.0f} s")
+        res = run_pipeline(
+            [tmp / "A_b"], tmp / "art", cfg, scheduler="processes", workers=a.workers
+        )
+        print(
+            f"- half A ({len(half_a)} walks) through the pipeline: {res.counts} in "
+            f"{time.perf_counter() - t0:.0f} s"
+        )
         store = ArtefactStore(tmp / "art")
         maps = {}
         for name in ("gpmap", "gpmap_ref"):
             rec = next(r for r in res.records if r["stage"] == name)
-            maps[name] = pd.read_parquet(
-                store.dir_for(name, rec["key"]) / f"{name}.parquet")
-            print(f"- {name}: {maps[name]['bssid'].nunique()} APs on "
-                  f"{len(maps[name][['x_m', 'y_m']].drop_duplicates())} grid points")
+            maps[name] = pd.read_parquet(store.dir_for(name, rec["key"]) / f"{name}.parquet")
+            print(
+                f"- {name}: {maps[name]['bssid'].nunique()} APs on "
+                f"{len(maps[name][['x_m', 'y_m']].drop_duplicates())} grid points"
+            )
         errs: dict[str, list[np.ndarray]] = {k: [] for k in maps}
         for w in half_b:
             wd = walk_dir(tmp / "B_b", w)
@@ -70,20 +76,29 @@ def main() -> None:
             wifi, truth = read_wifi(wd / "wifi.parquet"), read_truth(wd / "truth.parquet")
             tt = truth["t_ms"].to_numpy(float)
             for name, m in maps.items():
-                loc = locate_scans(m, wifi, cfg.gpmap.unheard_dbm, cfg.locate.unheard_std_db,
-                                   cfg.locate.estimator, cfg.survey_points.max_age_ms)
+                loc = locate_scans(
+                    m,
+                    wifi,
+                    cfg.gpmap.unheard_dbm,
+                    cfg.locate.unheard_std_db,
+                    cfg.locate.estimator,
+                    cfg.survey_points.max_age_ms,
+                )
                 t = loc["t_ms"].to_numpy(float)
                 inside = (t >= tt[0]) & (t <= tt[-1])
                 tx = np.interp(t[inside], tt, truth["x_m"].to_numpy())
                 ty = np.interp(t[inside], tt, truth["y_m"].to_numpy())
-                errs[name].append(np.hypot(loc["x_m"].to_numpy()[inside] - tx,
-                                           loc["y_m"].to_numpy()[inside] - ty))
+                errs[name].append(
+                    np.hypot(loc["x_m"].to_numpy()[inside] - tx, loc["y_m"].to_numpy()[inside] - ty)
+                )
         print("\n| map (built from half A) | scans of half B | p50 m | p90 m |\n|---|---|---|---|")
         label = {"gpmap": "PFSurvey (PF2 trajectories)", "gpmap_ref": "waypoint truth"}
         for name, parts in errs.items():
             e = np.concatenate(parts) if parts else np.zeros(0)
-            print(f"| {label[name]} | {e.size} | {np.percentile(e, 50):.2f} | "
-                  f"{np.percentile(e, 90):.2f} |")
+            print(
+                f"| {label[name]} | {e.size} | {np.percentile(e, 50):.2f} | "
+                f"{np.percentile(e, 90):.2f} |"
+            )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

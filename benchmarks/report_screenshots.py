@@ -33,7 +33,7 @@ def main(argv=None) -> int:
     pages = [rep / "index.html"]
     for floor_page in sorted(rep.glob("*/*/index.html")):
         pages.append(floor_page)
-        pages += sorted(floor_page.parent.glob("walk-*.html"))[:a.walks]
+        pages += sorted(floor_page.parent.glob("walk-*.html"))[: a.walks]
     bad = 0
     with Chromium(width=a.width) as br:
         for p in pages:
@@ -44,8 +44,10 @@ def main(argv=None) -> int:
             shot = br.screenshot(out / name)
             ok = all(imgs) and not errors
             bad += not ok
-            print(f"{'ok ' if ok else 'BAD'} {p.relative_to(rep)}: {sum(imgs)}/{len(imgs)} images "
-                  f"loaded, {len(errors)} console errors -> {shot}")
+            print(
+                f"{'ok ' if ok else 'BAD'} {p.relative_to(rep)}: {sum(imgs)}/{len(imgs)} images "
+                f"loaded, {len(errors)} console errors -> {shot}"
+            )
             for e in errors:
                 print(f"    console: {e}")
     return 1 if bad else 0

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import statistics
 import time
-from typing import Callable
+from collections.abc import Callable
 
 
-def best_and_median(fn: Callable[[], object], repeat: int, warm: bool = True) -> tuple[float, float]:
+def best_and_median(
+    fn: Callable[[], object], repeat: int, warm: bool = True
+) -> tuple[float, float]:
     """(best, median) wall seconds of ``repeat`` calls of ``fn``; one untimed call first
     when ``warm`` (JIT compilation, lazy rasters)."""
     if warm:

@@ -47,8 +47,9 @@ class Artefacts:
     def floors(self, building: str) -> list[str]:
         return sorted({r["floor"] for r in self.view.records(building) if r.get("floor")})
 
-    def _published(self, product: str, building: str, floor: str | None,
-                   walk: str | None) -> pd.DataFrame:
+    def _published(
+        self, product: str, building: str, floor: str | None, walk: str | None
+    ) -> pd.DataFrame:
         from pfsurvey.files import read_table
 
         path = self.view.published(product, building, floor, walk)
@@ -84,16 +85,23 @@ class Artefacts:
             raise KeyError(f"{self.root}: no fingerprints for building {building!r}")
         return out
 
-    def table(self, stage: str, building: str, floor: str | None = None,
-              walk: str | None = None, table: str | None = None) -> pd.DataFrame:
+    def table(
+        self,
+        stage: str,
+        building: str,
+        floor: str | None = None,
+        walk: str | None = None,
+        table: str | None = None,
+    ) -> pd.DataFrame:
         """Any table of any stage's current artefact (default: the stage's main table),
         e.g. ``table("steps", "demo", walk="F1_w00", table="heading")``."""
         if stage not in load_all_stages():
             raise KeyError(f"unknown stage {stage!r} (known: {', '.join(load_all_stages())})")
         return self.view.read(stage, building, floor, walk, table)
 
-    def tables(self, stage: str, building: str, floor: str | None = None,
-               walk: str | None = None) -> tuple[str, ...]:
+    def tables(
+        self, stage: str, building: str, floor: str | None = None, walk: str | None = None
+    ) -> tuple[str, ...]:
         """Names of the tables one current artefact holds."""
         rec = self.view.find(stage, building, floor, walk)
         return self.view.tables(rec) if rec is not None else ()

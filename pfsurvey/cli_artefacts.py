@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -28,6 +27,7 @@ def _fail(exc: Exception) -> None:
 
 def register_artefact_commands(app: typer.Typer) -> None:
     """Add the artefact-root commands to ``app``."""
+
     def _view(out: Path):
         """The artefact root's `RunView`, or exit 2 naming what is missing or unreadable."""
         from pfsurvey.pipeline.view import RunView
@@ -37,10 +37,11 @@ def register_artefact_commands(app: typer.Typer) -> None:
         except PFSurveyError as exc:
             _fail(exc)
 
-
     @app.command("status")
-    def status_cmd(out: Path = typer.Argument(..., help="Artefact root."),
-                   as_json: bool = typer.Option(False, "--json")):
+    def status_cmd(
+        out: Path = typer.Argument(..., help="Artefact root."),
+        as_json: bool = typer.Option(False, "--json"),
+    ):
         """What is cached, skipped, failed or missing, for every building run into ART (each
         with the config and selection of its latest run)."""
         from pfsurvey.pipeline.status import artefact_status
@@ -69,22 +70,31 @@ def register_artefact_commands(app: typer.Typer) -> None:
                 typer.echo(f"  FAILED {t['stage']} {where}: {t['error']}")
         verdicts = [t for t in recs if t.get("quality")]
         if verdicts:
-            count = {q: sum(t["quality"] == q for t in verdicts) for q in ("ok", "ambiguous", "lost")}
+            count = {
+                q: sum(t["quality"] == q for t in verdicts) for q in ("ok", "ambiguous", "lost")
+            }
             heads: dict[str, int] = {}
             for t in recs:
                 if t.get("heading_source"):
                     heads[t["heading_source"]] = heads.get(t["heading_source"], 0) + 1
-            typer.echo("walk quality: " + ", ".join(f"{k} {v}" for k, v in count.items())
-                       + "; heading source: " + ", ".join(f"{k} {v}" for k, v in sorted(heads.items())))
+            typer.echo(
+                "walk quality: "
+                + ", ".join(f"{k} {v}" for k, v in count.items())
+                + "; heading source: "
+                + ", ".join(f"{k} {v}" for k, v in sorted(heads.items()))
+            )
             for t in verdicts:
                 if t["quality"] == "lost":
-                    typer.echo(f"  LOST {t['building']}/{t['floor']}/{t['walk']}: "
-                               + "; ".join(t.get("quality_reasons") or []))
-
+                    typer.echo(
+                        f"  LOST {t['building']}/{t['floor']}/{t['walk']}: "
+                        + "; ".join(t.get("quality_reasons") or [])
+                    )
 
     @app.command("evaluate")
-    def evaluate_cmd(out: Path = typer.Argument(..., help="Artefact root."),
-                     as_json: bool = typer.Option(False, "--json", help="Print JSON.")):
+    def evaluate_cmd(
+        out: Path = typer.Argument(..., help="Artefact root."),
+        as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+    ):
         """Error percentiles, room accuracy and loop closures of every method against truth,
         for every building run into ART."""
         from pfsurvey.evaluate import evaluate_tasks
@@ -94,8 +104,10 @@ def register_artefact_commands(app: typer.Typer) -> None:
         if as_json:
             typer.echo(json.dumps(res, indent=1, default=str))
             return
-        typer.echo(f"{'walk':<28} {'method':<12} {'truth':<9} {'n':>5} {'p50 m':>7} {'p90 m':>7} "
-                   f"{'room':>6} {'±1.5s':>6} {'heading':<8} {'quality':<9}")
+        typer.echo(
+            f"{'walk':<28} {'method':<12} {'truth':<9} {'n':>5} {'p50 m':>7} {'p90 m':>7} "
+            f"{'room':>6} {'±1.5s':>6} {'heading':<8} {'quality':<9}"
+        )
         several = len({e["building"] for e in res["walks"]}) > 1
         for e in res["walks"]:
             name = f"{e['building']}/{e['walk']}"[-28:] if several else e["walk"][:28]
@@ -104,52 +116,70 @@ def register_artefact_commands(app: typer.Typer) -> None:
             tol = "-" if tol is None else f"{tol:.3f}"
             p50 = "-" if e["error_p50_m"] is None else f"{e['error_p50_m']:.2f}"
             p90 = "-" if e["error_p90_m"] is None else f"{e['error_p90_m']:.2f}"
-            typer.echo(f"{name:<28} {e['method']:<12} {e['truth']:<9} {e['n']:>5} "
-                       f"{p50:>7} {p90:>7} {room:>6} {tol:>6} {e.get('heading_source') or '-':<8} "
-                       f"{e.get('quality') or '-':<9}")
+            typer.echo(
+                f"{name:<28} {e['method']:<12} {e['truth']:<9} {e['n']:>5} "
+                f"{p50:>7} {p90:>7} {room:>6} {tol:>6} {e.get('heading_source') or '-':<8} "
+                f"{e.get('quality') or '-':<9}"
+            )
         for fl in res["floors"]:
             typer.echo(json.dumps(fl, default=str))
 
-
     @app.command("report")
-    def report_cmd(out: Path = typer.Argument(..., help="Artefact root."),
-                   workers: Optional[int] = typer.Option(None, "--workers",
-                                                         help="Figure processes (default 2)."),
-                   redraw: bool = typer.Option(False, "--redraw",
-                                               help="Draw every figure (default: reuse unchanged ones)."),
-                   quiet: bool = QuietOpt):
+    def report_cmd(
+        out: Path = typer.Argument(..., help="Artefact root."),
+        workers: int | None = typer.Option(
+            None, "--workers", help="Figure processes (default 2)."
+        ),
+        redraw: bool = typer.Option(
+            False, "--redraw", help="Draw every figure (default: reuse unchanged ones)."
+        ),
+        quiet: bool = QuietOpt,
+    ):
         """Write the HTML report (index, floor and walk pages, PNG figures) under ART/report/,
         for every building run into ART."""
         from pfsurvey.report import write_report
 
         _view(out)
-        pages = write_report(out, workers=workers, reuse=not redraw,
-                             progress=None if quiet else (lambda s: typer.echo(s, err=True)))
+        pages = write_report(
+            out,
+            workers=workers,
+            reuse=not redraw,
+            progress=None if quiet else (lambda s: typer.echo(s, err=True)),
+        )
         typer.echo(str(pages[0]))
-
 
     def _echo_rows(rows: list[dict], cols: list[str]) -> None:
         if not rows:
             return
-        width = {c: max(len(c), *(len(str(r.get(c) if r.get(c) is not None else "-")) for r in rows))
-                 for c in cols[:-1]}
+        width = {
+            c: max(len(c), *(len(str(r.get(c) if r.get(c) is not None else "-")) for r in rows))
+            for c in cols[:-1]
+        }
         typer.echo("  ".join(f"{c:<{width[c]}}" for c in cols[:-1]) + f"  {cols[-1]}")
         for r in rows:
-            typer.echo("  ".join(f"{str(r.get(c) if r.get(c) is not None else '-'):<{width[c]}}"
-                                 for c in cols[:-1]) + f"  {r.get(cols[-1])}")
-
+            typer.echo(
+                "  ".join(
+                    f"{str(r.get(c) if r.get(c) is not None else '-'):<{width[c]}}"
+                    for c in cols[:-1]
+                )
+                + f"  {r.get(cols[-1])}"
+            )
 
     @app.command("show")
-    def show_cmd(out: Path = typer.Argument(..., help="Artefact root."),
-                 building: Optional[str] = typer.Option(None, "--building"),
-                 floor: Optional[str] = typer.Option(None, "--floor"),
-                 walk: Optional[str] = typer.Option(None, "--walk"),
-                 stage: Optional[str] = typer.Option(None, "--stage"),
-                 table: Optional[str] = typer.Option(None, "--table",
-                                                     help="Print the head of this table of the "
-                                                          "one artefact selected (needs --stage)."),
-                 rows: int = typer.Option(10, "--rows", help="Rows of --table to print."),
-                 as_json: bool = typer.Option(False, "--json", help="Print JSON.")):
+    def show_cmd(
+        out: Path = typer.Argument(..., help="Artefact root."),
+        building: str | None = typer.Option(None, "--building"),
+        floor: str | None = typer.Option(None, "--floor"),
+        walk: str | None = typer.Option(None, "--walk"),
+        stage: str | None = typer.Option(None, "--stage"),
+        table: str | None = typer.Option(
+            None,
+            "--table",
+            help="Print the head of this table of the one artefact selected (needs --stage).",
+        ),
+        rows: int = typer.Option(10, "--rows", help="Rows of --table to print."),
+        as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+    ):
         """List ART's current artefacts (stage, status, tables, cache path) and published
         files, or print the head of one table."""
         from pfsurvey.pipeline.show import artefact_rows, product_rows, table_head
@@ -176,10 +206,11 @@ def register_artefact_commands(app: typer.Typer) -> None:
             typer.echo("published:")
             _echo_rows(prods, ["product", "building", "floor", "walk", "path"])
 
-
     @app.command("gc")
-    def gc_cmd(out: Path = typer.Argument(..., help="Artefact root."),
-               dry_run: bool = typer.Option(False, "--dry-run", help="List, remove nothing.")):
+    def gc_cmd(
+        out: Path = typer.Argument(..., help="Artefact root."),
+        dry_run: bool = typer.Option(False, "--dry-run", help="List, remove nothing."),
+    ):
         """Drop the cache entries no current index references (what earlier configs, inputs
         and versions left behind)."""
         from pfsurvey.pipeline.gc import collect_garbage
@@ -191,5 +222,8 @@ def register_artefact_commands(app: typer.Typer) -> None:
         for d in res.removed:
             typer.echo(str(d))
         verb = "would drop" if dry_run else "dropped"
-        typer.echo(f"{verb} {len(res.removed)} cache entries ({res.freed_bytes / 1e6:.1f} MB), "
-                   f"kept {res.kept}", err=True)
+        typer.echo(
+            f"{verb} {len(res.removed)} cache entries ({res.freed_bytes / 1e6:.1f} MB), "
+            f"kept {res.kept}",
+            err=True,
+        )

@@ -10,8 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["Num", "OneOf", "NameList", "Free", "POS", "NONNEG", "COUNT", "FRAC", "FINITE",
-           "FREE"]
+__all__ = ["Num", "OneOf", "NameList", "Free", "POS", "NONNEG", "COUNT", "FRAC", "FINITE", "FREE"]
 
 
 @dataclass(frozen=True)
@@ -37,8 +36,10 @@ class Num:
 
     def describe(self) -> str:
         if self.lo is not None and self.hi is not None:
-            return (f"a value in {'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}"
-                    f"{')' if self.hi_open else ']'}")
+            return (
+                f"a value in {'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}"
+                f"{')' if self.hi_open else ']'}"
+            )
         if self.lo is not None:
             return f"a value {'>' if self.lo_open else '>='} {self.lo:g}"
         if self.hi is not None:
@@ -66,8 +67,13 @@ class NameList:
         if not isinstance(v, str):
             return None
         bad = [n.strip() for n in v.split(",") if n.strip() and n.strip() not in self.values]
-        return None if not bad else (f"comma-separated names from {', '.join(self.values)} "
-                                     f"(unknown: {', '.join(bad)})")
+        return (
+            None
+            if not bad
+            else (
+                f"comma-separated names from {', '.join(self.values)} (unknown: {', '.join(bad)})"
+            )
+        )
 
 
 @dataclass(frozen=True)
@@ -78,9 +84,9 @@ class Free:
         return None
 
 
-POS = Num(0, lo_open=True)           # > 0
-NONNEG = Num(0)                      # >= 0
-COUNT = Num(1)                       # an integer >= 1
-FRAC = Num(0, 1)                     # [0, 1]
+POS = Num(0, lo_open=True)  # > 0
+NONNEG = Num(0)  # >= 0
+COUNT = Num(1)  # an integer >= 1
+FRAC = Num(0, 1)  # [0, 1]
 FINITE = Num()
 FREE = Free()

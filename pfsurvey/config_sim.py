@@ -113,36 +113,115 @@ class SimConfig:
 
 
 #: one rule per ``sim`` key, listed key by key like the rest (see `pfsurvey.config.RULES`)
-SIM_RULES: dict[tuple[str, str], object] = {("sim", k): POS for k in (
-    "speed_min_ms", "speed_max_ms", "step_length_min_m", "step_length_max_m", "cadence_min_hz",
-    "cadence_max_hz", "lateral_corr_m", "graph_radius_m", "hand_yaw_tau_s", "gyro_bias_tau_s",
-    "mag_corr_len_m", "ap_area_m2", "scan_min_s", "scan_max_s", "path_loss_exp",
-    "floor_height_m", "shadow_corr_m", "manual_grid_m", "truth_rate_hz")}
-SIM_RULES.update({("sim", k): NONNEG for k in (
-    "step_length_jitter", "step_time_jitter", "start_pause_s", "pause_min_s", "pause_max_s",
-    "corner_radius_m", "room_inset_m", "lateral_sd_m", "lateral_max_m", "edge_clearance_m",
-    "tilt_pitch_min_deg", "tilt_pitch_max_deg", "tilt_roll_max_deg", "vertical_amp_ms2",
-    "vertical_amp_jitter", "second_harmonic", "forward_amp_ms2", "lateral_amp_ms2",
-    "yaw_sway_deg", "hand_yaw_sd_deg", "accel_noise_ms2", "accel_bias_sd_ms2",
-    "gyro_noise_rads", "gyro_bias_min_degs", "gyro_bias_max_degs", "gyro_bias_drift_degs",
-    "gyro_tremor_rads", "mag_anomaly_sd_ut", "mag_noise_ut", "mag_hard_iron_ut", "tx_sd_db",
-    "path_loss_exp_sd", "wall_24_db", "wall_5_db", "floor_24_db", "floor_5_db", "ap_height_m",
-    "shadow_sd_db", "rss_noise_db", "body_loss_db", "manual_wall_margin_m", "start_epoch_ms")})
-SIM_RULES.update({("sim", k): FRAC for k in (
-    "turn_slowdown", "room_pause_prob", "furniture_share", "miss_prob")})
-SIM_RULES.update({("sim", k): FINITE for k in (
-    "earth_horizontal_ut", "earth_vertical_ut", "tx_24_dbm", "tx_5_dbm", "rss_floor_dbm",
-    "hearing_cutoff_dbm")})
-SIM_RULES.update({("sim", "furniture"): FREE, ("sim", "mag_features"): COUNT,
-                  ("sim", "manual_scans"): COUNT, ("sim", "mag_dipole_area_m2"): NONNEG,
-                  ("sim", "mag_dipole_min_ut"): POS, ("sim", "mag_dipole_max_ut"): POS,
-                  ("sim", "mag_dipole_depth_m"): POS})
+SIM_RULES: dict[tuple[str, str], object] = {
+    ("sim", k): POS
+    for k in (
+        "speed_min_ms",
+        "speed_max_ms",
+        "step_length_min_m",
+        "step_length_max_m",
+        "cadence_min_hz",
+        "cadence_max_hz",
+        "lateral_corr_m",
+        "graph_radius_m",
+        "hand_yaw_tau_s",
+        "gyro_bias_tau_s",
+        "mag_corr_len_m",
+        "ap_area_m2",
+        "scan_min_s",
+        "scan_max_s",
+        "path_loss_exp",
+        "floor_height_m",
+        "shadow_corr_m",
+        "manual_grid_m",
+        "truth_rate_hz",
+    )
+}
+SIM_RULES.update(
+    {
+        ("sim", k): NONNEG
+        for k in (
+            "step_length_jitter",
+            "step_time_jitter",
+            "start_pause_s",
+            "pause_min_s",
+            "pause_max_s",
+            "corner_radius_m",
+            "room_inset_m",
+            "lateral_sd_m",
+            "lateral_max_m",
+            "edge_clearance_m",
+            "tilt_pitch_min_deg",
+            "tilt_pitch_max_deg",
+            "tilt_roll_max_deg",
+            "vertical_amp_ms2",
+            "vertical_amp_jitter",
+            "second_harmonic",
+            "forward_amp_ms2",
+            "lateral_amp_ms2",
+            "yaw_sway_deg",
+            "hand_yaw_sd_deg",
+            "accel_noise_ms2",
+            "accel_bias_sd_ms2",
+            "gyro_noise_rads",
+            "gyro_bias_min_degs",
+            "gyro_bias_max_degs",
+            "gyro_bias_drift_degs",
+            "gyro_tremor_rads",
+            "mag_anomaly_sd_ut",
+            "mag_noise_ut",
+            "mag_hard_iron_ut",
+            "tx_sd_db",
+            "path_loss_exp_sd",
+            "wall_24_db",
+            "wall_5_db",
+            "floor_24_db",
+            "floor_5_db",
+            "ap_height_m",
+            "shadow_sd_db",
+            "rss_noise_db",
+            "body_loss_db",
+            "manual_wall_margin_m",
+            "start_epoch_ms",
+        )
+    }
+)
+SIM_RULES.update(
+    {("sim", k): FRAC for k in ("turn_slowdown", "room_pause_prob", "furniture_share", "miss_prob")}
+)
+SIM_RULES.update(
+    {
+        ("sim", k): FINITE
+        for k in (
+            "earth_horizontal_ut",
+            "earth_vertical_ut",
+            "tx_24_dbm",
+            "tx_5_dbm",
+            "rss_floor_dbm",
+            "hearing_cutoff_dbm",
+        )
+    }
+)
+SIM_RULES.update(
+    {
+        ("sim", "furniture"): FREE,
+        ("sim", "mag_features"): COUNT,
+        ("sim", "manual_scans"): COUNT,
+        ("sim", "mag_dipole_area_m2"): NONNEG,
+        ("sim", "mag_dipole_min_ut"): POS,
+        ("sim", "mag_dipole_max_ut"): POS,
+        ("sim", "mag_dipole_depth_m"): POS,
+    }
+)
 
 #: rules across keys: (section, a, b) means a <= b
 SIM_ORDERED: tuple[tuple[str, str, str], ...] = (
-    ("sim", "speed_min_ms", "speed_max_ms"), ("sim", "step_length_min_m", "step_length_max_m"),
-    ("sim", "cadence_min_hz", "cadence_max_hz"), ("sim", "pause_min_s", "pause_max_s"),
+    ("sim", "speed_min_ms", "speed_max_ms"),
+    ("sim", "step_length_min_m", "step_length_max_m"),
+    ("sim", "cadence_min_hz", "cadence_max_hz"),
+    ("sim", "pause_min_s", "pause_max_s"),
     ("sim", "tilt_pitch_min_deg", "tilt_pitch_max_deg"),
-    ("sim", "gyro_bias_min_degs", "gyro_bias_max_degs"), ("sim", "scan_min_s", "scan_max_s"),
+    ("sim", "gyro_bias_min_degs", "gyro_bias_max_degs"),
+    ("sim", "scan_min_s", "scan_max_s"),
     ("sim", "mag_dipole_min_ut", "mag_dipole_max_ut"),
 )

@@ -34,5 +34,7 @@ def not_utf8(data: bytes, exc: UnicodeDecodeError | None = None) -> str:
             return "not UTF-8 text"
         except UnicodeDecodeError as e:
             exc = e
-    return (f"not UTF-8 text: invalid byte 0x{data[exc.start]:02x} at offset {exc.start}"
-            " (Latin-1? Windows-1252?); save it as UTF-8")
+    return (
+        f"not UTF-8 text: invalid byte 0x{data[exc.start]:02x} at offset {exc.start}"
+        " (Latin-1? Windows-1252?); save it as UTF-8"
+    )

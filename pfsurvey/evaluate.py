@@ -33,20 +33,29 @@ from pfsurvey.pipeline.registry import Score, provider, topo_order, walk_summary
 from pfsurvey.pipeline.view import RunView
 from pfsurvey.trajectory import interpolate_xy
 
-__all__ = ["evaluate", "evaluate_tasks", "trajectory_errors", "room_hits", "truth_rooms",
-           "CLOSURE_TRUE_M", "DOOR_TOL_MS", "method_scores", "walk_info"]
+__all__ = [
+    "evaluate",
+    "evaluate_tasks",
+    "trajectory_errors",
+    "room_hits",
+    "truth_rooms",
+    "CLOSURE_TRUE_M",
+    "DOOR_TOL_MS",
+    "method_scores",
+    "walk_info",
+]
 
 CLOSURE_TRUE_M = 1.5
 DOOR_TOL_MS = 1500
-
 
 
 def method_scores() -> list[tuple[str, Score]]:
     """(stage, score) of every trajectory score in pipeline order: the tables of one method
     first, then those whose ``method`` column names several."""
     scores = [(st.name, sc) for st in topo_order() for sc in st.scores if sc.kind == "trajectory"]
-    return ([x for x in scores if x[1].method is not None]
-            + [x for x in scores if x[1].method is None])
+    return [x for x in scores if x[1].method is not None] + [
+        x for x in scores if x[1].method is None
+    ]
 
 
 def _interp_xy(t_src: np.ndarray, x: np.ndarray, y: np.ndarray, t: np.ndarray):
@@ -103,8 +112,9 @@ def truth_rooms(t: np.ndarray, truth: pd.DataFrame, fp=None) -> np.ndarray:
     return out
 
 
-def room_hits(t_est: np.ndarray, est_room: np.ndarray, truth: pd.DataFrame,
-              tol_ms: int = 0, fp=None) -> np.ndarray:
+def room_hits(
+    t_est: np.ndarray, est_room: np.ndarray, truth: pd.DataFrame, tol_ms: int = 0, fp=None
+) -> np.ndarray:
     """(n,) bool: each estimated point's room is the true room at its time (`truth_rooms`),
     or (``tol_ms`` > 0) a room the truth is in at some time within ±tol_ms of it.
 
@@ -125,12 +135,11 @@ def room_hits(t_est: np.ndarray, est_room: np.ndarray, truth: pd.DataFrame,
         lo = np.searchsorted(tt, t_est - tol_ms, side="left")
         hi = np.searchsorted(tt, t_est + tol_ms, side="right")
         for i in np.flatnonzero(~ok):
-            ok[i] = got[i] in set(tr[lo[i]:max(hi[i], lo[i] + 1)])
+            ok[i] = got[i] in set(tr[lo[i] : max(hi[i], lo[i] + 1)])
     return ok
 
 
-def _room_accuracy(est: pd.DataFrame, truth: pd.DataFrame, fp,
-                   tol_ms: int = 0) -> float | None:
+def _room_accuracy(est: pd.DataFrame, truth: pd.DataFrame, fp, tol_ms: int = 0) -> float | None:
     """Share of `room_hits`; None without rooms or floorplan."""
     if "room" not in truth or fp is None or len(est) == 0:
         return None
@@ -138,14 +147,19 @@ def _room_accuracy(est: pd.DataFrame, truth: pd.DataFrame, fp,
     return float(room_hits(est["t_ms"].to_numpy(), rooms, truth, tol_ms, fp).mean())
 
 
-def _closure_counts(view: RunView, by_stage: dict[str, dict], truth: pd.DataFrame,
-                    kind: str) -> dict[str, Any]:
+def _closure_counts(
+    view: RunView, by_stage: dict[str, dict], truth: pd.DataFrame, kind: str
+) -> dict[str, Any]:
     """Step-level loop closures true/false after validation (the ``closures`` role) and
     before (``closures_before``: every candidate's closures), against dense truth."""
     from pfsurvey.closures.evaluate import count_true_false
 
-    out: dict[str, Any] = {"closures_true": None, "closures_false": None,
-                           "closures_true_before": None, "closures_false_before": None}
+    out: dict[str, Any] = {
+        "closures_true": None,
+        "closures_false": None,
+        "closures_true_before": None,
+        "closures_false_before": None,
+    }
     if kind != "dense":
         return out
     for role, suffix in (("closures", ""), ("closures_before", "_before")):
@@ -193,8 +207,9 @@ def evaluate(art: str | Path, keep_errors: bool = False) -> dict[str, list[dict[
     return evaluate_tasks(art, list(view.records()), keep_errors=keep_errors, view=view)
 
 
-def _walk_entries(view: RunView, b: str, f: str, w: str, stages: dict[str, dict],
-                  keep_errors: bool) -> list[dict[str, Any]]:
+def _walk_entries(
+    view: RunView, b: str, f: str, w: str, stages: dict[str, dict], keep_errors: bool
+) -> list[dict[str, Any]]:
     """The scored methods of one walk (none without truth)."""
     prov = provider("truth", stages)
     if prov is None or not view.table_path(stages[prov[0]], prov[1]).exists():
@@ -212,19 +227,30 @@ def _walk_entries(view: RunView, b: str, f: str, w: str, stages: dict[str, dict]
         if rec is None or not (path := view.table_path(rec, sc.table)).exists():
             continue
         df = pd.read_parquet(path)
-        groups = ([(sc.method_name(), df)] if sc.method is not None
-                  else list(df.groupby("method", sort=True)))
+        groups = (
+            [(sc.method_name(), df)]
+            if sc.method is not None
+            else list(df.groupby("method", sort=True))
+        )
         for meth, est in groups:
             est = est.sort_values("t_ms")
             err = trajectory_errors(est, truth, kind)
-            entry = {"building": b, "floor": f, "walk": w, "method": meth,
-                     "truth": kind, "n": int(err.size),
-                     "error_p50_m": float(np.percentile(err, 50)) if err.size else None,
-                     "error_p90_m": float(np.percentile(err, 90)) if err.size else None,
-                     "room_accuracy": _room_accuracy(est, truth, fp) if kind == "dense" else None,
-                     "room_accuracy_door_tol": _room_accuracy(est, truth, fp, DOOR_TOL_MS)
-                     if kind == "dense" else None,
-                     "seconds": seconds, **info}
+            entry = {
+                "building": b,
+                "floor": f,
+                "walk": w,
+                "method": meth,
+                "truth": kind,
+                "n": int(err.size),
+                "error_p50_m": float(np.percentile(err, 50)) if err.size else None,
+                "error_p90_m": float(np.percentile(err, 90)) if err.size else None,
+                "room_accuracy": _room_accuracy(est, truth, fp) if kind == "dense" else None,
+                "room_accuracy_door_tol": _room_accuracy(est, truth, fp, DOOR_TOL_MS)
+                if kind == "dense"
+                else None,
+                "seconds": seconds,
+                **info,
+            }
             if keep_errors:
                 entry["errors"] = err
             entry.update(closures if sc.closures else {k: None for k in closures})
@@ -245,17 +271,27 @@ def _floor_entry(view: RunView, b: str, f: str, stages: dict[str, dict]) -> dict
             df = pd.read_parquet(p)
             name = sc.name or st.name
             if sc.kind == "floor_row":
-                entry.update({f"{name}_{k}": v for k, v in df.iloc[0].to_dict().items()
-                              if k != "floor"})
+                entry.update(
+                    {f"{name}_{k}": v for k, v in df.iloc[0].to_dict().items() if k != "floor"}
+                )
             else:
-                entry[name] = [{k: (float(v) if isinstance(v, (float, np.floating)) else v)
-                                for k, v in r.items() if k != "floor"}
-                               for r in df.to_dict("records")]
+                entry[name] = [
+                    {
+                        k: (float(v) if isinstance(v, (float, np.floating)) else v)
+                        for k, v in r.items()
+                        if k != "floor"
+                    }
+                    for r in df.to_dict("records")
+                ]
     return entry
 
 
-def evaluate_tasks(art: str | Path, tasks: list[dict[str, Any]], keep_errors: bool = False,
-                   view: RunView | None = None) -> dict[str, list[dict[str, Any]]]:
+def evaluate_tasks(
+    art: str | Path,
+    tasks: list[dict[str, Any]],
+    keep_errors: bool = False,
+    view: RunView | None = None,
+) -> dict[str, list[dict[str, Any]]]:
     """`evaluate` over the given task records (run.json ``tasks`` entries: stage, building,
     floor, walk, status, key) instead of every current one."""
     view = view or RunView(art)

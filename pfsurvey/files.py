@@ -23,8 +23,9 @@ import os
 import shutil
 import tempfile
 import tomllib
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import pandas as pd
 import pyarrow as pa
@@ -32,23 +33,43 @@ import pyarrow.parquet as pq
 
 from pfsurvey.errors import InputError, not_utf8
 
-__all__ = ["FRAME", "SUFFIX_UNITS", "atomic_write_bytes", "write_table", "read_table",
-           "field_units", "table_frame", "column_units", "read_document", "replace_dir",
-           "hash_file"]
+__all__ = [
+    "FRAME",
+    "SUFFIX_UNITS",
+    "atomic_write_bytes",
+    "write_table",
+    "read_table",
+    "field_units",
+    "table_frame",
+    "column_units",
+    "read_document",
+    "replace_dir",
+    "hash_file",
+]
 
 #: the floor frame every position and heading of every table is in
 FRAME: dict[str, str] = {
     "heading": "0 = +x axis, counter-clockwise, radians",
     "origin": "the floorplan's local metres origin: (0, 0) of floors/<floor>/floorplan.geojson",
     "axes": "x_m, y_m in metres; x east, y north where the floor's source says so "
-            "(ILC20: x east, y north, origin at the bottom-left of the outline's bounding box)",
+    "(ILC20: x east, y north, origin at the bottom-left of the outline's bounding box)",
 }
 
 #: column-name suffix -> unit, for columns written without an explicit unit (longest first)
 SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
-    ("_db2", "dB^2"), ("_dbm", "dBm"), ("_mhz", "MHz"), ("_rad", "rad"), ("_deg", "deg"),
-    ("_ms2", "m/s^2"), ("_m2", "m^2"), ("_ms", "ms"), ("_db", "dB"), ("_hz", "Hz"),
-    ("_ut", "uT"), ("_s", "s"), ("_m", "m"),
+    ("_db2", "dB^2"),
+    ("_dbm", "dBm"),
+    ("_mhz", "MHz"),
+    ("_rad", "rad"),
+    ("_deg", "deg"),
+    ("_ms2", "m/s^2"),
+    ("_m2", "m^2"),
+    ("_ms", "ms"),
+    ("_db", "dB"),
+    ("_hz", "Hz"),
+    ("_ut", "uT"),
+    ("_s", "s"),
+    ("_m", "m"),
 )
 
 
@@ -111,8 +132,12 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
         raise
 
 
-def write_table(path: str | Path, df: pd.DataFrame, units: dict[str, str] | None = None,
-                metadata: dict[str, str] | None = None) -> None:
+def write_table(
+    path: str | Path,
+    df: pd.DataFrame,
+    units: dict[str, str] | None = None,
+    metadata: dict[str, str] | None = None,
+) -> None:
     """Write a DataFrame as Parquet atomically, with units and frame metadata.
 
     Parameters
@@ -139,10 +164,18 @@ def write_table(path: str | Path, df: pd.DataFrame, units: dict[str, str] | None
     frame: dict[str, object] = dict(FRAME)
     if df.attrs.get("grid_m") is not None:
         frame["grid_m"] = float(df.attrs["grid_m"])
-    extra = {"pfsurvey_units": json.dumps(col_units), "pfsurvey_frame": json.dumps(frame),
-             **(metadata or {})}
-    schema = pa.schema(fields, metadata={**(table.schema.metadata or {}),
-                                         **{k.encode(): v.encode() for k, v in extra.items()}})
+    extra = {
+        "pfsurvey_units": json.dumps(col_units),
+        "pfsurvey_frame": json.dumps(frame),
+        **(metadata or {}),
+    }
+    schema = pa.schema(
+        fields,
+        metadata={
+            **(table.schema.metadata or {}),
+            **{k.encode(): v.encode() for k, v in extra.items()},
+        },
+    )
     table = table.cast(schema)
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink, compression="zstd")
@@ -163,8 +196,9 @@ def read_table(path: str | Path, columns: Iterable[str] | None = None) -> pd.Dat
 def field_units(path: str | Path) -> dict[str, str]:
     """Column -> unit from a Parquet file's field metadata."""
     schema = pq.read_schema(path)
-    return {f.name: f.metadata[b"unit"].decode() for f in schema
-            if f.metadata and b"unit" in f.metadata}
+    return {
+        f.name: f.metadata[b"unit"].decode() for f in schema if f.metadata and b"unit" in f.metadata
+    }
 
 
 def table_frame(path: str | Path) -> dict[str, object] | None:
@@ -190,8 +224,10 @@ def read_document(path: str | Path, kind: str, missing: str = "file not found") 
         Naming the file: missing, not UTF-8 (saying so, e.g. "UTF-16?"), or invalid.
     """
     path = Path(path)
-    loads, error = {"toml": (tomllib.loads, tomllib.TOMLDecodeError),
-                    "json": (json.loads, json.JSONDecodeError)}[kind]
+    loads, error = {
+        "toml": (tomllib.loads, tomllib.TOMLDecodeError),
+        "json": (json.loads, json.JSONDecodeError),
+    }[kind]
     try:
         return loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
@@ -217,8 +253,9 @@ def replace_dir(staging: str | Path, target: str | Path, old: str | Path | None 
     staging, target = Path(staging), Path(target)
     replaced = target.exists()
     if replaced:
-        aside = Path(old) if old is not None else target.with_name(
-            f".{target.name}.old-{os.getpid()}")
+        aside = (
+            Path(old) if old is not None else target.with_name(f".{target.name}.old-{os.getpid()}")
+        )
         os.replace(target, aside)
     else:
         target.parent.mkdir(parents=True, exist_ok=True)

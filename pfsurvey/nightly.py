@@ -34,8 +34,14 @@ from typing import Any
 from pfsurvey.config import Config
 from pfsurvey.errors import InputError
 from pfsurvey.files import atomic_write_bytes, read_document, replace_dir
-from pfsurvey.io.building import (BuildingMeta, read_building, read_walk_toml, validate_id,
-                                  walk_dir, write_building_toml)
+from pfsurvey.io.building import (
+    BuildingMeta,
+    read_building,
+    read_walk_toml,
+    validate_id,
+    walk_dir,
+    write_building_toml,
+)
 
 __all__ = ["NightlyManifest", "read_manifest", "absorb_inbox", "run_nightly"]
 
@@ -70,8 +76,13 @@ def read_manifest(path: str | Path) -> NightlyManifest:
         if "bdir" not in b or set(b) - {"bdir", "inbox"}:
             raise InputError(path, f"building[{i}] needs bdir (and optionally inbox), nothing else")
         blds.append((p(b["bdir"]), p(b["inbox"]) if b.get("inbox") else None))
-    return NightlyManifest(art=p(d["art"]), buildings=tuple(blds), scheduler=d.get("scheduler"),
-                           workers=d.get("workers"), address=d.get("address"))
+    return NightlyManifest(
+        art=p(d["art"]),
+        buildings=tuple(blds),
+        scheduler=d.get("scheduler"),
+        workers=d.get("workers"),
+        address=d.get("address"),
+    )
 
 
 @dataclass
@@ -98,8 +109,10 @@ def absorb_inbox(bdir: str | Path, inbox: str | Path, stamp: str | None = None) 
             if wm.id != wid:
                 raise InputError(entry / "walk.toml", f"id {wm.id!r} differs from folder {wid!r}")
             if wm.floor not in meta.floors:
-                raise InputError(entry / "walk.toml", f"unknown floor {wm.floor!r} "
-                                                      f"(building has {', '.join(meta.floors)})")
+                raise InputError(
+                    entry / "walk.toml",
+                    f"unknown floor {wm.floor!r} (building has {', '.join(meta.floors)})",
+                )
             for req in ("accel.parquet", "gyro.parquet"):
                 if not (entry / req).exists():
                     raise InputError(entry / req, "required table missing")
@@ -122,13 +135,18 @@ def absorb_inbox(bdir: str | Path, inbox: str | Path, stamp: str | None = None) 
         done.parent.mkdir(parents=True, exist_ok=True)
         shutil.move(str(entry), done)
     if rep.added or rep.replaced:
-        write_building_toml(bdir, BuildingMeta(id=meta.id, floors=meta.floors,
-                                               walks=tuple(walks.items()),
-                                               north_deg=meta.north_deg))
+        write_building_toml(
+            bdir,
+            BuildingMeta(
+                id=meta.id, floors=meta.floors, walks=tuple(walks.items()), north_deg=meta.north_deg
+            ),
+        )
     return rep
 
 
-def run_nightly(manifest: str | Path, config: Config | None = None, progress=None) -> dict[str, Any]:
+def run_nightly(
+    manifest: str | Path, config: Config | None = None, progress=None
+) -> dict[str, Any]:
     """Absorb every inbox, run the pipeline over all buildings, write ``<art>/nightly.json``.
 
     Returns
@@ -146,15 +164,35 @@ def run_nightly(manifest: str | Path, config: Config | None = None, progress=Non
         if inbox is not None:
             try:
                 r = absorb_inbox(bdir, inbox, stamp)
-                inbox_reports.append({"building": r.building, "added": r.added,
-                                      "replaced": r.replaced, "rejected": r.rejected})
+                inbox_reports.append(
+                    {
+                        "building": r.building,
+                        "added": r.added,
+                        "replaced": r.replaced,
+                        "rejected": r.rejected,
+                    }
+                )
             except InputError as exc:  # the building itself is broken: reported by the run
                 inbox_reports.append({"building": str(bdir), "error": str(exc)})
-    res = run_pipeline([b for b, _ in m.buildings], m.art, config, scheduler=m.scheduler,
-                       workers=m.workers, address=m.address, progress=progress)
-    doc = {"stamp": stamp, "inbox": inbox_reports, "counts": res.counts,
-           "failed": [{k: r.get(k) for k in ("stage", "building", "floor", "walk", "error")}
-                      for r in res.failed if not r.get("upstream_failed")],
-           "elapsed_s": round(time.perf_counter() - t0, 3)}
+    res = run_pipeline(
+        [b for b, _ in m.buildings],
+        m.art,
+        config,
+        scheduler=m.scheduler,
+        workers=m.workers,
+        address=m.address,
+        progress=progress,
+    )
+    doc = {
+        "stamp": stamp,
+        "inbox": inbox_reports,
+        "counts": res.counts,
+        "failed": [
+            {k: r.get(k) for k in ("stage", "building", "floor", "walk", "error")}
+            for r in res.failed
+            if not r.get("upstream_failed")
+        ],
+        "elapsed_s": round(time.perf_counter() - t0, 3),
+    }
     atomic_write_bytes(m.art / "nightly.json", json.dumps(doc, indent=1).encode())
     return doc

@@ -44,8 +44,14 @@ def cloud_spread(x: np.ndarray, y: np.ndarray, w: np.ndarray) -> float:
     return float(math.sqrt(max((w * ((x - mx) ** 2 + (y - my) ** 2)).sum(), 0.0)))
 
 
-def second_mode(x: np.ndarray, y: np.ndarray, w: np.ndarray, cell_m: float = 1.0,
-                radius_m: float = 2.0, sep_m: float = 6.0) -> float:
+def second_mode(
+    x: np.ndarray,
+    y: np.ndarray,
+    w: np.ndarray,
+    cell_m: float = 1.0,
+    radius_m: float = 2.0,
+    sep_m: float = 6.0,
+) -> float:
     """Weight near the heaviest place more than ``sep_m`` from the heaviest, relative to it.
 
     The cloud is binned in ``cell_m`` cells; a place's weight is the sum over the cells
@@ -69,8 +75,7 @@ def second_mode(x: np.ndarray, y: np.ndarray, w: np.ndarray, cell_m: float = 1.0
     return float(near[far].max() / top) if far.any() and top > 0 else 0.0
 
 
-def _heading_dev(track: pd.DataFrame, compass: np.ndarray | None, min_move_m: float = 0.3
-                 ) -> float:
+def _heading_dev(track: pd.DataFrame, compass: np.ndarray | None, min_move_m: float = 0.3) -> float:
     if compass is None:
         return float("nan")
     x, y = track["x_m"].to_numpy(np.float64), track["y_m"].to_numpy(np.float64)
@@ -83,9 +88,13 @@ def _heading_dev(track: pd.DataFrame, compass: np.ndarray | None, min_move_m: fl
     return float(np.degrees(np.median(np.abs(e))))
 
 
-def quality_signals(pf1: pd.DataFrame, pf2: pd.DataFrame, cloud: pd.DataFrame,
-                    compass: np.ndarray | None = None, mode_sep_m: float = 6.0
-                    ) -> dict[str, float]:
+def quality_signals(
+    pf1: pd.DataFrame,
+    pf2: pd.DataFrame,
+    cloud: pd.DataFrame,
+    compass: np.ndarray | None = None,
+    mode_sep_m: float = 6.0,
+) -> dict[str, float]:
     """The walk's quality signals (see the module docstring).
 
     Parameters
@@ -109,8 +118,9 @@ def quality_signals(pf1: pd.DataFrame, pf2: pd.DataFrame, cloud: pd.DataFrame,
         xs, ys, ws = (g[c].to_numpy(np.float64) for c in ("x_m", "y_m", "weight"))
         spreads.append(cloud_spread(xs, ys, ws))
         last = (xs, ys, ws)
-    d12 = np.hypot(pf1["x_m"].to_numpy() - pf2["x_m"].to_numpy(),
-                   pf1["y_m"].to_numpy() - pf2["y_m"].to_numpy())
+    d12 = np.hypot(
+        pf1["x_m"].to_numpy() - pf2["x_m"].to_numpy(), pf1["y_m"].to_numpy() - pf2["y_m"].to_numpy()
+    )
     return {
         "steps": int(len(pf2) - 1),
         "spread_end_m": spreads[-1] if spreads else float("nan"),
@@ -152,4 +162,3 @@ def verdict(signals: dict[str, float], cfg) -> tuple[str, list[str]]:
     if lost:
         return "lost", lost + amb
     return ("ambiguous", amb) if amb else ("ok", [])
-

@@ -14,9 +14,13 @@ __all__ = ["interpolate_xy", "OUTSIDE"]
 OUTSIDE = ("nan", "clamp")
 
 
-def interpolate_xy(t_ms: np.ndarray, traj_t_ms: np.ndarray, traj_x: np.ndarray,
-                   traj_y: np.ndarray, outside: str = "nan"
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def interpolate_xy(
+    t_ms: np.ndarray,
+    traj_t_ms: np.ndarray,
+    traj_x: np.ndarray,
+    traj_y: np.ndarray,
+    outside: str = "nan",
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Linear interpolation of a trajectory's position at times ``t_ms``.
 
     Parameters

@@ -42,9 +42,11 @@ def test_failed_walk_gives_exit_1_and_names_file(tiny_building, tmp_path):
 
 
 def test_bad_config_gives_exit_2(tiny_building, tmp_path):
-    r = runner.invoke(app, ["ingest", str(tiny_building), "--out", str(tmp_path / "a"),
-                            "--set", "ingest.nope=1"])
+    r = runner.invoke(
+        app, ["ingest", str(tiny_building), "--out", str(tmp_path / "a"), "--set", "ingest.nope=1"]
+    )
     assert r.exit_code == 2 and "unknown key ingest.nope" in r.output
-    r = runner.invoke(app, ["ingest", str(tiny_building), "--out", str(tmp_path / "a"),
-                            "--smoother", "fl"])
+    r = runner.invoke(
+        app, ["ingest", str(tiny_building), "--out", str(tmp_path / "a"), "--smoother", "fl"]
+    )
     assert r.exit_code == 2 and "does not apply" in r.output

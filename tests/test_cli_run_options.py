@@ -22,8 +22,10 @@ runner = CliRunner()
 
 def _tree(root: Path) -> dict[str, tuple[int, int]]:
     """Every file and folder under ``root`` with its size and mtime (ns)."""
-    return {str(p.relative_to(root)): (p.lstat().st_size, p.lstat().st_mtime_ns)
-            for p in sorted(root.rglob("*"))}
+    return {
+        str(p.relative_to(root)): (p.lstat().st_size, p.lstat().st_mtime_ns)
+        for p in sorted(root.rglob("*"))
+    }
 
 
 def _invoke(*args: str):
@@ -46,14 +48,27 @@ def test_dry_run_writes_nothing_and_counts_per_stage(tiny_building, tmp_path):
     r = _invoke("straight", tiny_building, "--out", art, "--dry-run")
     assert r.exit_code == 0, r.output
     assert "0 to run" in r.output
-    assert [ln.split() for ln in r.output.splitlines() if ln.strip().startswith("steps")] == \
-        [["steps", "2", "0", "0"]]
+    assert [ln.split() for ln in r.output.splitlines() if ln.strip().startswith("steps")] == [
+        ["steps", "2", "0", "0"]
+    ]
     # a changed config section: that stage and its downstream run, upstream stays cached
-    r = _invoke("straight", tiny_building, "--out", art, "--dry-run",
-                "--set", "steps.lowpass_hz=2.5", "--walk", "w1")
+    r = _invoke(
+        "straight",
+        tiny_building,
+        "--out",
+        art,
+        "--dry-run",
+        "--set",
+        "steps.lowpass_hz=2.5",
+        "--walk",
+        "w1",
+    )
     rows = {ln.split()[0]: ln.split()[1:4] for ln in r.output.splitlines()[2:5]}
-    assert rows == {"ingest": ["1", "0", "0"], "steps": ["0", "1", "0"],
-                    "straight": ["0", "1", "0"]}, r.output
+    assert rows == {
+        "ingest": ["1", "0", "0"],
+        "steps": ["0", "1", "0"],
+        "straight": ["0", "1", "0"],
+    }, r.output
     assert "run     steps tiny/F1/w1" in r.output and "w2" not in r.output
     r = _invoke("straight", tiny_building, "--out", art, "--dry-run", "-v")
     assert "cached  ingest tiny/F1/w1 " in r.output  # --verbose: every task with its key
@@ -72,14 +87,31 @@ def test_dry_run_and_run_refuse_unknown_walk_and_force(tiny_building, tmp_path):
 
 def test_run_walk_with_stage_selection(tiny_building, tmp_path):
     art = tmp_path / "art"
-    r = _invoke("run", tiny_building, "--out", art, "--walk", "w2", "--scheduler", "sync", "-q",
-                "--set", "pf1.n_min=50", "--set", "pf1.n_max=100", "--set", "pf2.n_min=50",
-                "--set", "pf2.n_max=100")
+    r = _invoke(
+        "run",
+        tiny_building,
+        "--out",
+        art,
+        "--walk",
+        "w2",
+        "--scheduler",
+        "sync",
+        "-q",
+        "--set",
+        "pf1.n_min=50",
+        "--set",
+        "pf1.n_max=100",
+        "--set",
+        "pf2.n_min=50",
+        "--set",
+        "pf2.n_max=100",
+    )
     assert r.exit_code == 0, r.output
     recs = _records(art)
     assert {w for w in (k.split("/")[1] for k in recs)} == {"w2"}
-    assert {k.split("/")[0] for k in recs} == {s.name for s in registry.topo_order()
-                                               if s.scope == "walk"}
+    assert {k.split("/")[0] for k in recs} == {
+        s.name for s in registry.topo_order() if s.scope == "walk"
+    }
     assert (art / "trajectories" / "tiny" / "F1" / "w2.parquet").exists()
     assert not (art / "trajectories" / "tiny" / "F1" / "w1.parquet").exists()
 
@@ -88,11 +120,13 @@ def _shifted(fn):
     def wrapped(ctx, cfg):
         tables = fn(ctx, cfg)
         return {k: v.assign(x_m=v["x_m"] + 1.0) if k == "pf1" else v for k, v in tables.items()}
+
     return wrapped
 
 
 def test_force_recomputes_stage_and_downstream_and_keeps_cache_consistent(
-        tiny_building, tmp_path, monkeypatch):
+    tiny_building, tmp_path, monkeypatch
+):
     art = tmp_path / "art"
     sets = ["--set", "pf1.n_min=50", "--set", "pf1.n_max=100", "-q"]
     assert _invoke("pf1", tiny_building, "--out", art, *sets).exit_code == 0
@@ -117,8 +151,11 @@ def test_force_recomputes_stage_and_downstream_and_keeps_cache_consistent(
 
     # the stage's code changes without a STAGE_VERSION bump: --force replaces the entry
     # under the same key and re-publishes
-    monkeypatch.setitem(registry.STAGES, "pf1", dataclasses.replace(
-        registry.STAGES["pf1"], fn=_shifted(registry.STAGES["pf1"].fn)))
+    monkeypatch.setitem(
+        registry.STAGES,
+        "pf1",
+        dataclasses.replace(registry.STAGES["pf1"], fn=_shifted(registry.STAGES["pf1"].fn)),
+    )
     r = _invoke("pf1", tiny_building, "--out", art, "--force", "pf1", *sets)
     assert r.exit_code == 0, r.output
     rec = _records(art)["pf1/w1"]
@@ -141,8 +178,11 @@ def test_version():
 def test_config_prints_toml_that_loads_back(tmp_path):
     cfg_file = tmp_path / "mine.toml"
     cfg_file.write_text('[pf1]\nn_min = 700\n[steps]\nheading_source = "compass"\n')
-    sets = ["pf2.parallel_room_radius_m=12.5", 'pf2.ablations="noclosures,nostraight"',
-            "steps.gyro_bias_at_rest=false"]
+    sets = [
+        "pf2.parallel_room_radius_m=12.5",
+        'pf2.ablations="noclosures,nostraight"',
+        "steps.gyro_bias_at_rest=false",
+    ]
     r = _invoke("config", "--config", cfg_file, *[a for s in sets for a in ("--set", s)])
     assert r.exit_code == 0, r.output
     printed = tmp_path / "printed.toml"

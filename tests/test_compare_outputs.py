@@ -28,13 +28,19 @@ def _write(path: Path, table: pa.Table, meta: dict | None = None) -> None:
 
 
 def _traj(x1: float = 1.0) -> pa.Table:
-    return pa.table({"t_ms": pa.array([0, 500], pa.int64()), "x_m": [0.0, x1],
-                     "y_m": [np.nan, 2.0]})
+    return pa.table(
+        {"t_ms": pa.array([0, 500], pa.int64()), "x_m": [0.0, x1], "y_m": [np.nan, 2.0]}
+    )
 
 
 def _maps(floor: str) -> pa.Table:
-    return pa.table({"x_m": [0.0, 0.5], "bssid": ["a", "b"],
-                     "mean_dbm": [-50.0, np.nan if floor == "F1" else -60.0]})
+    return pa.table(
+        {
+            "x_m": [0.0, 0.5],
+            "bssid": ["a", "b"],
+            "mean_dbm": [-50.0, np.nan if floor == "F1" else -60.0],
+        }
+    )
 
 
 def _art(root: Path, x1: float = 1.0, layout: str = "hive", key: str = "k1") -> Path:
@@ -46,13 +52,18 @@ def _art(root: Path, x1: float = 1.0, layout: str = "hive", key: str = "k1") -> 
     if layout == "hive":
         link = root / "fingerprints" / "maps" / "building=B"
         link.parent.mkdir(parents=True, exist_ok=True)
-        os.symlink(os.path.relpath(root / "fingerprints" / ".versions" / "B" / "v1" / "maps",
-                                   link.parent), link)
+        os.symlink(
+            os.path.relpath(root / "fingerprints" / ".versions" / "B" / "v1" / "maps", link.parent),
+            link,
+        )
     else:  # one file per building and table, partition values as columns
-        t = pa.concat_tables([_maps(f).append_column("floor", pa.array([f, f]))
-                              for f in ("F1", "F2")])
-        _write(root / "fingerprints" / "B" / "maps.parquet",
-               t.append_column("building", pa.array(["B"] * 4)))
+        t = pa.concat_tables(
+            [_maps(f).append_column("floor", pa.array([f, f])) for f in ("F1", "F2")]
+        )
+        _write(
+            root / "fingerprints" / "B" / "maps.parquet",
+            t.append_column("building", pa.array(["B"] * 4)),
+        )
     return root
 
 
@@ -74,8 +85,10 @@ def test_one_ulp_is_a_difference_naming_file_column_and_row(tmp_path):
 
 def test_columns_types_rows_and_files_are_compared(tmp_path):
     base = {"t": pa.table({"a": pa.array([1, 2], pa.int64())})}
-    assert "columns differ" in co.compare(base, {"t": pa.table({"a": pa.array([1, 2],
-                                                                              pa.int32())})})[0]
+    assert (
+        "columns differ"
+        in co.compare(base, {"t": pa.table({"a": pa.array([1, 2], pa.int32())})})[0]
+    )
     assert "rows" in co.compare(base, {"t": pa.table({"a": pa.array([1], pa.int64())})})[0]
     assert co.compare(base, {}) == ["t: missing now"]
     assert co.compare({}, base) == ["t: new (not in the baseline)"]
@@ -94,8 +107,13 @@ def test_ignored_column(tmp_path):
 def test_fingerprint_tables_compare_by_name_across_layouts(tmp_path):
     hive = co.published(_art(tmp_path / "a", layout="hive"))
     flat = co.published(_art(tmp_path / "b", layout="flat"))
-    assert hive["fingerprints/maps"].column_names == ["bssid", "building", "floor", "mean_dbm",
-                                                      "x_m"]
+    assert hive["fingerprints/maps"].column_names == [
+        "bssid",
+        "building",
+        "floor",
+        "mean_dbm",
+        "x_m",
+    ]
     assert co.compare(hive, flat) == []
 
 

@@ -49,13 +49,23 @@ def test_paper_parameters():
     assert (c.pf2.sigma_alpha_deg, c.pf2.sigma_d_m) == (2.5, 1.0)
     assert (c.straight.turn_threshold_deg, c.straight.min_run_steps) == (5.0, 10)
     assert c.closures.msp_radius_m == 3.0
-    assert (c.closures.min_length_m, c.closures.max_length_ratio,
-            c.closures.max_mean_dist_m, c.closures.max_dist_var_m2) == (2.5, 2.0, 3.0, 1.0)
+    assert (
+        c.closures.min_length_m,
+        c.closures.max_length_ratio,
+        c.closures.max_mean_dist_m,
+        c.closures.max_dist_var_m2,
+    ) == (2.5, 2.0, 3.0, 1.0)
 
 
 def test_overrides_and_errors(tmp_path):
-    c = load_config(sets=["pf1.n_min=1000", 'pf1.smoother="fl"', "pf2.use_closures=false",
-                          "steps.step_length_m=0.7"])
+    c = load_config(
+        sets=[
+            "pf1.n_min=1000",
+            'pf1.smoother="fl"',
+            "pf2.use_closures=false",
+            "steps.step_length_m=0.7",
+        ]
+    )
     assert c.pf1.n_min == 1000 and c.pf1.smoother == "fl" and c.pf2.use_closures is False
     assert c.steps.step_length_m == 0.7
     assert load_config(sets=["pf1.smoother=ffbsi"]).pf1.smoother == "ffbsi"  # bare word = string

@@ -7,13 +7,21 @@ import dataclasses
 import pytest
 from typer.testing import CliRunner
 
-from pfsurvey.config import (CHOICES, RULES, Config, ConfigError, _section_types, config_from_dict,
-                             load_config)
+from pfsurvey.config import (
+    CHOICES,
+    RULES,
+    Config,
+    ConfigError,
+    _section_types,
+    config_from_dict,
+    load_config,
+)
 
 
 def test_every_config_field_has_exactly_one_rule():
-    fields = {(sec, f.name) for sec, typ in _section_types().items()
-              for f in dataclasses.fields(typ)}
+    fields = {
+        (sec, f.name) for sec, typ in _section_types().items() for f in dataclasses.fields(typ)
+    }
     covered = set(RULES) | set(CHOICES)
     missing = sorted(k for k in fields if k not in covered)
     assert not missing, f"config keys without a rule in pfsurvey.config.RULES: {missing}"
@@ -40,15 +48,33 @@ def test_name_lists_match_the_stages():
 
 BAD = [
     # 5. out-of-range numbers
-    "steps.step_length_m=0", "steps.step_length_m=-0.75", "pf2.n_max=-1", "pf1.n_min=0",
-    "run.workers=0", "rss90.quantile=2", "rss90.quantile=0", "gpmap.grid_m=0",
-    "steps.step_length_m=nan", "steps.step_length_m=inf", "pf2.n_max=100",
-    "pf1.kld_delta=1", "ingest.max_bad_line_share=1.5",
+    "steps.step_length_m=0",
+    "steps.step_length_m=-0.75",
+    "pf2.n_max=-1",
+    "pf1.n_min=0",
+    "run.workers=0",
+    "rss90.quantile=2",
+    "rss90.quantile=0",
+    "gpmap.grid_m=0",
+    "steps.step_length_m=nan",
+    "steps.step_length_m=inf",
+    "pf2.n_max=100",
+    "pf1.kld_delta=1",
+    "ingest.max_bad_line_share=1.5",
     # 6. string choices and lists
-    "pf1.smoother=nope", "pf2.smoother=nope", "pf1.baselines=none,nope", "pf2.ablations=nope",
-    "pf1.n_min_rule=nope", "pf2.n_min_rule=nope", "closures.mag_features=nope",
-    "gpmap.reference=nope", "gpmap.mean=nope", "gpmap.hyper_groups=nope",
-    "locate.estimator=nope", "run.scheduler=nope", "run.start_method=nope",
+    "pf1.smoother=nope",
+    "pf2.smoother=nope",
+    "pf1.baselines=none,nope",
+    "pf2.ablations=nope",
+    "pf1.n_min_rule=nope",
+    "pf2.n_min_rule=nope",
+    "closures.mag_features=nope",
+    "gpmap.reference=nope",
+    "gpmap.mean=nope",
+    "gpmap.hyper_groups=nope",
+    "locate.estimator=nope",
+    "run.scheduler=nope",
+    "run.start_method=nope",
     "pf2.step_length=nope",
 ]
 
@@ -61,9 +87,18 @@ def test_bad_values_are_refused_at_load(expr):
 
 
 def test_good_edge_values_are_accepted():
-    c = load_config(sets=["pf2.parallel_room_radius_m=inf", "pf1.baselines=", "pf2.ablations=",
-                          "pf1.baselines=ffbsi, fl", "pf2.ablations=noclosures,nostraight",
-                          "pf2.n_min=600", "pf2.n_max=2000", "closures.mag_rate_hz=0"])
+    c = load_config(
+        sets=[
+            "pf2.parallel_room_radius_m=inf",
+            "pf1.baselines=",
+            "pf2.ablations=",
+            "pf1.baselines=ffbsi, fl",
+            "pf2.ablations=noclosures,nostraight",
+            "pf2.n_min=600",
+            "pf2.n_max=2000",
+            "closures.mag_rate_hz=0",
+        ]
+    )
     assert c.pf2.n_max == 2000
 
 
@@ -81,8 +116,10 @@ def test_cli_exits_2_before_any_work(tiny_building, tmp_path, expr):
     from pfsurvey.cli import app
 
     art = tmp_path / "a"
-    r = CliRunner().invoke(app, ["run", str(tiny_building), "--out", str(art), "--scheduler",
-                                 "sync", "-q", "--set", expr])
+    r = CliRunner().invoke(
+        app,
+        ["run", str(tiny_building), "--out", str(art), "--scheduler", "sync", "-q", "--set", expr],
+    )
     assert r.exit_code == 2 and expr.split("=")[0] in r.output
     assert not art.exists()  # nothing written
 
@@ -91,8 +128,9 @@ def test_cli_exits_2_before_any_work(tiny_building, tmp_path, expr):
 def test_cli_workers_below_one_exit_2(tiny_building, tmp_path, n):
     from pfsurvey.cli import app
 
-    r = CliRunner().invoke(app, ["run", str(tiny_building), "--out", str(tmp_path / "a"),
-                                 "--workers", n, "-q"])
+    r = CliRunner().invoke(
+        app, ["run", str(tiny_building), "--out", str(tmp_path / "a"), "--workers", n, "-q"]
+    )
     assert r.exit_code == 2 and "workers" in r.output
 
 
@@ -107,12 +145,15 @@ def test_numba_cache_goes_to_a_user_cache_dir_not_the_package(tmp_path):
     mod.write_text("import numba\n@numba.njit(cache=True)\ndef f(x):\n    return x + 1\n")
     env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path / "cache"))
     env.pop("NUMBA_CACHE_DIR", None)
-    code = (f"import sys; sys.path.insert(0, {str(mod.parent)!r})\n"
-            "import pfsurvey, numba, kern\n"
-            "assert kern.f(1) == 2\n"
-            "print(numba.config.CACHE_DIR)\n")
-    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                       timeout=300)
+    code = (
+        f"import sys; sys.path.insert(0, {str(mod.parent)!r})\n"
+        "import pfsurvey, numba, kern\n"
+        "assert kern.f(1) == 2\n"
+        "print(numba.config.CACHE_DIR)\n"
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300
+    )
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == str(tmp_path / "cache" / "pfsurvey" / "numba")
     assert list((tmp_path / "cache" / "pfsurvey" / "numba").rglob("*.nbi"))

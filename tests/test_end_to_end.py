@@ -33,8 +33,9 @@ def test_real_ilc20_sample_through_run(tmp_path):
     assert (art / "maps" / "site1" / "F1.parquet").exists()
     fp = next(r for r in res.records if r["stage"] == "fingerprints")
     assert fp["status"] == "skipped" and "non-empty map" in fp["reason"]
-    res2 = run_pipeline([bdir], tmp_path / "A2", scheduler="sync",
-                        config=load_config(sets=["gpmap.min_points=3"]))
+    res2 = run_pipeline(
+        [bdir], tmp_path / "A2", scheduler="sync", config=load_config(sets=["gpmap.min_points=3"])
+    )
     assert res2.ok
     db = pd.read_parquet(tmp_path / "A2" / "fingerprints" / "provenance")
     assert set(db["building"]) == {"site1"} and set(db["floor"]) == {"F1"}
@@ -50,16 +51,35 @@ def test_demo_and_report_render_every_figure(tmp_path, monkeypatch):
     doc = json.loads((art / "run.json").read_text())
     assert doc["counts"].get("failed", 0) == 0
     stages = {t["stage"] for t in doc["tasks"]}
-    assert {"ingest", "steps", "pf1", "straight", "closures", "pf2", "survey_points",
-            "gpmap", "rss90", "fingerprints"} <= stages
+    assert {
+        "ingest",
+        "steps",
+        "pf1",
+        "straight",
+        "closures",
+        "pf2",
+        "survey_points",
+        "gpmap",
+        "rss90",
+        "fingerprints",
+    } <= stages
     r = runner.invoke(app, ["report", str(art)])
     assert r.exit_code == 0, r.output
     rep = art / "report"
     pages = {p: p.read_text() for p in rep.rglob("*.html")}
     assert rep / "index.html" in pages
     pngs = list(rep.rglob("*.png"))
-    for kind in ("walk-", "walks", "coverage", "density", "confidence", "aps", "rss90",
-                 "positioning", "error_cdf"):
+    for kind in (
+        "walk-",
+        "walks",
+        "coverage",
+        "density",
+        "confidence",
+        "aps",
+        "rss90",
+        "positioning",
+        "error_cdf",
+    ):
         hits = [p for p in pngs if p.name.startswith(kind)]
         assert hits, f"no {kind} figure"
         for h in hits:

@@ -18,8 +18,9 @@ class _TwoRooms:
 
 def _walk(shift_m=0.0, far_from=None):
     t = np.arange(0, 10_001, 100, dtype=np.int64)  # 1 m/s along x, door at x = 5 m (t = 5 s)
-    truth = pd.DataFrame({"t_ms": t, "x_m": t / 1000.0, "y_m": 0.0,
-                          "room": np.where(t / 1000.0 < 5.0, "A", "B")})
+    truth = pd.DataFrame(
+        {"t_ms": t, "x_m": t / 1000.0, "y_m": 0.0, "room": np.where(t / 1000.0 < 5.0, "A", "B")}
+    )
     x = t / 1000.0 + shift_m
     if far_from is not None:
         x = np.where(t >= far_from, 25.0, x)

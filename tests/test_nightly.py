@@ -5,15 +5,18 @@ from __future__ import annotations
 import json
 
 from bldfixtures import make_walk
-from pfsurvey.nightly import read_manifest, run_nightly
+
 from pfsurvey.io.building import read_building
+from pfsurvey.nightly import read_manifest, run_nightly
 
 
 def test_nightly_absorbs_inbox_and_recomputes_only_new_work(tiny_building, tmp_path):
     art, inbox = tmp_path / "art", tmp_path / "inbox"
     man = tmp_path / "nightly.toml"
-    man.write_text(f'art = "{art}"\nscheduler = "sync"\n\n[[building]]\nbdir = "{tiny_building}"\n'
-                   f'inbox = "{inbox}"\n')
+    man.write_text(
+        f'art = "{art}"\nscheduler = "sync"\n\n[[building]]\nbdir = "{tiny_building}"\n'
+        f'inbox = "{inbox}"\n'
+    )
     first = run_nightly(man)
     assert first["failed"] == [] and first["counts"].get("failed", 0) == 0
     # the survey app drops one new walk and one broken walk into the inbox

@@ -19,7 +19,19 @@ from pfsurvey.closures.mapping import map_closures
 from pfsurvey.closures.msp import MSP, find_msps
 from pfsurvey.closures.validate import Validation, split_warping_path, validate_match
 
-__all__ = ["detect_closures", "DTWResult", "obe_dtw", "closure_truth_distance",
-           "count_true_false", "mag_features", "positions_at", "resample_bins",
-           "map_closures", "MSP", "find_msps", "Validation", "split_warping_path",
-           "validate_match"]
+__all__ = [
+    "detect_closures",
+    "DTWResult",
+    "obe_dtw",
+    "closure_truth_distance",
+    "count_true_false",
+    "mag_features",
+    "positions_at",
+    "resample_bins",
+    "map_closures",
+    "MSP",
+    "find_msps",
+    "Validation",
+    "split_warping_path",
+    "validate_match",
+]

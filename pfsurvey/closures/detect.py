@@ -25,16 +25,28 @@ from pfsurvey.closures.dtw import obe_dtw
 from pfsurvey.closures.magnetic import positions_at, samples_in_span
 from pfsurvey.closures.mapping import map_closures
 from pfsurvey.closures.msp import find_msps
-from pfsurvey.closures.validate import (cost_scale, split_at_cost, split_warping_path,
-                                        validate_match)
+from pfsurvey.closures.validate import cost_scale, split_at_cost, split_warping_path, validate_match
 from pfsurvey.config import ClosuresConfig
 
 __all__ = ["detect_closures", "CLOSURE_COLUMNS", "CANDIDATE_COLUMNS", "MSP_COLUMNS"]
 
 CLOSURE_COLUMNS = ["step", "partner_step", "t_ms", "partner_t_ms", "candidate"]
-CANDIDATE_COLUMNS = ["candidate", "msp", "n_start_ms", "n_end_ms", "m_start_ms", "m_end_ms",
-                     "len_n_m", "len_m_m", "mean_dist_m", "var_dist_m2", "dtw_norm_dist",
-                     "cost_ratio", "valid", "rejected_by"]
+CANDIDATE_COLUMNS = [
+    "candidate",
+    "msp",
+    "n_start_ms",
+    "n_end_ms",
+    "m_start_ms",
+    "m_end_ms",
+    "len_n_m",
+    "len_m_m",
+    "mean_dist_m",
+    "var_dist_m2",
+    "dtw_norm_dist",
+    "cost_ratio",
+    "valid",
+    "rejected_by",
+]
 MSP_COLUMNS = ["a_start", "a_end", "b_start", "b_end"]
 
 
@@ -43,9 +55,14 @@ def _frame(rows: list[dict], columns: list[str], dtypes: dict[str, str]) -> pd.D
     return df.astype(dtypes)
 
 
-def detect_closures(step_ids: np.ndarray, step_t_ms: np.ndarray, step_xy: np.ndarray,
-                    sample_t_ms: np.ndarray, features: np.ndarray,
-                    cfg: ClosuresConfig = ClosuresConfig()) -> dict[str, pd.DataFrame]:
+def detect_closures(
+    step_ids: np.ndarray,
+    step_t_ms: np.ndarray,
+    step_xy: np.ndarray,
+    sample_t_ms: np.ndarray,
+    features: np.ndarray,
+    cfg: ClosuresConfig = ClosuresConfig(),
+) -> dict[str, pd.DataFrame]:
     """Find validated PDR loop closures on a PF1 trajectory.
 
     Parameters
@@ -100,49 +117,103 @@ def detect_closures(step_ids: np.ndarray, step_t_ms: np.ndarray, step_xy: np.nda
         res = obe_dtw(f[q_idx], f[r_idx])
         pieces = split_warping_path(res.index1, res.index2, cfg.split_run_samples)
         if cfg.cost_split_window > 0 and np.isfinite(limit):
-            pieces = [pc for p1, p2 in pieces
-                      for pc in split_at_cost(p1, p2, np.linalg.norm(f[q_idx[p1]] - f[r_idx[p2]],
-                                                                     axis=1),
-                                              limit, cfg.cost_split_window)]
+            pieces = [
+                pc
+                for p1, p2 in pieces
+                for pc in split_at_cost(
+                    p1,
+                    p2,
+                    np.linalg.norm(f[q_idx[p1]] - f[r_idx[p2]], axis=1),
+                    limit,
+                    cfg.cost_split_window,
+                )
+            ]
         for p1, p2 in pieces:
             qa, ra = q_idx[p1], r_idx[p2]
             m_s, n_s = (qa, ra) if q_is_a else (ra, qa)  # M on A (earlier), N on B (later)
             n_lo, n_hi = int(n_s.min()), int(n_s.max())
             m_lo, m_hi = int(m_s.min()), int(m_s.max())
-            v = validate_match(sxy[n_lo:n_hi + 1], sxy[m_lo:m_hi + 1], sxy[n_s], sxy[m_s],
-                               min_length_m=cfg.min_length_m,
-                               max_length_ratio=cfg.max_length_ratio,
-                               max_mean_dist_m=cfg.max_mean_dist_m,
-                               max_dist_var_m2=cfg.max_dist_var_m2)
+            v = validate_match(
+                sxy[n_lo : n_hi + 1],
+                sxy[m_lo : m_hi + 1],
+                sxy[n_s],
+                sxy[m_s],
+                min_length_m=cfg.min_length_m,
+                max_length_ratio=cfg.max_length_ratio,
+                max_mean_dist_m=cfg.max_mean_dist_m,
+                max_dist_var_m2=cfg.max_dist_var_m2,
+            )
             cost = float(np.linalg.norm(f[n_s] - f[m_s], axis=1).mean())
             if v.valid and not cost <= limit:  # ours, after the paper's four rules
                 v = replace(v, rejected_by="cost")
             cid = len(cands)
-            cands.append({
-                "candidate": cid, "msp": mi,
-                "n_start_ms": round(t[n_lo]), "n_end_ms": round(t[n_hi]),
-                "m_start_ms": round(t[m_lo]), "m_end_ms": round(t[m_hi]),
-                "len_n_m": v.len_n_m, "len_m_m": v.len_m_m,
-                "mean_dist_m": v.mean_dist_m, "var_dist_m2": v.var_dist_m2,
-                "dtw_norm_dist": res.normalized_distance, "cost_ratio": cost / scale if scale > 0 else np.inf,
-                "valid": v.valid, "rejected_by": v.rejected_by,
-            })
+            cands.append(
+                {
+                    "candidate": cid,
+                    "msp": mi,
+                    "n_start_ms": round(t[n_lo]),
+                    "n_end_ms": round(t[n_hi]),
+                    "m_start_ms": round(t[m_lo]),
+                    "m_end_ms": round(t[m_hi]),
+                    "len_n_m": v.len_n_m,
+                    "len_m_m": v.len_m_m,
+                    "mean_dist_m": v.mean_dist_m,
+                    "var_dist_m2": v.var_dist_m2,
+                    "dtw_norm_dist": res.normalized_distance,
+                    "cost_ratio": cost / scale if scale > 0 else np.inf,
+                    "valid": v.valid,
+                    "rejected_by": v.rejected_by,
+                }
+            )
             later, partner, _ = map_closures(st, t[n_s], t[m_s], cfg.msp_min_sep_steps)
             for k, p in zip(later, partner):
-                closures.append({"step": step_ids[k], "partner_step": step_ids[p],
-                                 "t_ms": round(st[k]), "partner_t_ms": round(st[p]),
-                                 "candidate": cid, "valid": v.valid})
-    every = _frame(closures, CLOSURE_COLUMNS + ["valid"],
-                   {"step": "int64", "partner_step": "int64", "t_ms": "int64",
-                    "partner_t_ms": "int64", "candidate": "int64", "valid": "bool"})
-    every = (every.sort_values(["step", "partner_step"], kind="stable")
-             .reset_index(drop=True))
-    cl = (every.loc[every["valid"], CLOSURE_COLUMNS].drop_duplicates(["step", "partner_step"])
-          .reset_index(drop=True))
-    cd = _frame(cands, CANDIDATE_COLUMNS, {
-        "candidate": "int64", "msp": "int64", "n_start_ms": "int64", "n_end_ms": "int64",
-        "m_start_ms": "int64", "m_end_ms": "int64", "len_n_m": "float64",
-        "len_m_m": "float64", "mean_dist_m": "float64", "var_dist_m2": "float64",
-        "dtw_norm_dist": "float64", "cost_ratio": "float64", "valid": "bool", "rejected_by": "str"})
+                closures.append(
+                    {
+                        "step": step_ids[k],
+                        "partner_step": step_ids[p],
+                        "t_ms": round(st[k]),
+                        "partner_t_ms": round(st[p]),
+                        "candidate": cid,
+                        "valid": v.valid,
+                    }
+                )
+    every = _frame(
+        closures,
+        CLOSURE_COLUMNS + ["valid"],
+        {
+            "step": "int64",
+            "partner_step": "int64",
+            "t_ms": "int64",
+            "partner_t_ms": "int64",
+            "candidate": "int64",
+            "valid": "bool",
+        },
+    )
+    every = every.sort_values(["step", "partner_step"], kind="stable").reset_index(drop=True)
+    cl = (
+        every.loc[every["valid"], CLOSURE_COLUMNS]
+        .drop_duplicates(["step", "partner_step"])
+        .reset_index(drop=True)
+    )
+    cd = _frame(
+        cands,
+        CANDIDATE_COLUMNS,
+        {
+            "candidate": "int64",
+            "msp": "int64",
+            "n_start_ms": "int64",
+            "n_end_ms": "int64",
+            "m_start_ms": "int64",
+            "m_end_ms": "int64",
+            "len_n_m": "float64",
+            "len_m_m": "float64",
+            "mean_dist_m": "float64",
+            "var_dist_m2": "float64",
+            "dtw_norm_dist": "float64",
+            "cost_ratio": "float64",
+            "valid": "bool",
+            "rejected_by": "str",
+        },
+    )
     ms = _frame([vars(m) for m in msps], MSP_COLUMNS, {c: "int64" for c in MSP_COLUMNS})
     return {"closures": cl, "closures_all": every, "closure_candidates": cd, "msps": ms}

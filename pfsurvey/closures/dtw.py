@@ -128,8 +128,9 @@ def local_distance(query: np.ndarray, reference: np.ndarray) -> np.ndarray:
     return np.sqrt(((q[:, None, :] - r[None, :, :]) ** 2).sum(axis=2))
 
 
-def obe_dtw(query: np.ndarray, reference: np.ndarray, *, open_begin: bool = True,
-            open_end: bool = True) -> DTWResult:
+def obe_dtw(
+    query: np.ndarray, reference: np.ndarray, *, open_begin: bool = True, open_end: bool = True
+) -> DTWResult:
     """Align all of ``query`` to a part of ``reference`` (asymmetric step pattern).
 
     Parameters
@@ -173,5 +174,10 @@ def obe_dtw(query: np.ndarray, reference: np.ndarray, *, open_begin: bool = True
     if np.isnan(dist):
         raise ValueError("no warping path fits the step pattern")
     path_j = _backtrack(dirs, jmin)
-    return DTWResult(distance=dist, normalized_distance=float(lastcol[jmin]),
-                     index1=np.arange(n, dtype=np.int64), index2=path_j, jmin=jmin)
+    return DTWResult(
+        distance=dist,
+        normalized_distance=float(lastcol[jmin]),
+        index1=np.arange(n, dtype=np.int64),
+        index2=path_j,
+        jmin=jmin,
+    )

@@ -30,12 +30,14 @@ def closure_truth_distance(closures: pd.DataFrame, truth: pd.DataFrame) -> np.nd
     tx, ty = truth["x_m"].to_numpy(np.float64), truth["y_m"].to_numpy(np.float64)
     a = closures["t_ms"].to_numpy(np.float64)
     b = closures["partner_t_ms"].to_numpy(np.float64)
-    return np.hypot(np.interp(a, tt, tx) - np.interp(b, tt, tx),
-                    np.interp(a, tt, ty) - np.interp(b, tt, ty))
+    return np.hypot(
+        np.interp(a, tt, tx) - np.interp(b, tt, tx), np.interp(a, tt, ty) - np.interp(b, tt, ty)
+    )
 
 
-def count_true_false(closures: pd.DataFrame, truth: pd.DataFrame, tol_m: float = 1.5
-                     ) -> tuple[int, int]:
+def count_true_false(
+    closures: pd.DataFrame, truth: pd.DataFrame, tol_m: float = 1.5
+) -> tuple[int, int]:
     """(true, false) counts of closures against ground truth."""
     if len(closures) == 0:
         return 0, 0

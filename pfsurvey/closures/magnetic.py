@@ -29,8 +29,9 @@ __all__ = ["FEATURES", "resample_bins", "mag_features", "positions_at", "samples
 FEATURES = ("magnitude", "components")
 
 
-def resample_bins(t_ms: np.ndarray, values: np.ndarray, rate_hz: float
-                  ) -> tuple[np.ndarray, np.ndarray]:
+def resample_bins(
+    t_ms: np.ndarray, values: np.ndarray, rate_hz: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Average a stream into uniform time bins.
 
     Parameters
@@ -59,8 +60,9 @@ def resample_bins(t_ms: np.ndarray, values: np.ndarray, rate_hz: float
     k = np.floor((t - t[0]) / dt).astype(np.int64)
     m = int(k[-1]) + 1
     counts = np.bincount(k, minlength=m).astype(np.float64)
-    sums = np.column_stack([np.bincount(k, weights=v2[:, c], minlength=m)
-                            for c in range(v2.shape[1])])
+    sums = np.column_stack(
+        [np.bincount(k, weights=v2[:, c], minlength=m) for c in range(v2.shape[1])]
+    )
     centres = t[0] + (np.arange(m) + 0.5) * dt
     full = counts > 0
     out = np.empty_like(sums)
@@ -69,9 +71,15 @@ def resample_bins(t_ms: np.ndarray, values: np.ndarray, rate_hz: float
     return centres, (out[:, 0] if squeeze else out)
 
 
-def mag_features(t_ms: np.ndarray, xyz: np.ndarray, kind: str = "magnitude", *,
-                 t_acc_ms: np.ndarray | None = None, acc: np.ndarray | None = None,
-                 gravity_tau_s: float = 1.0) -> np.ndarray:
+def mag_features(
+    t_ms: np.ndarray,
+    xyz: np.ndarray,
+    kind: str = "magnitude",
+    *,
+    t_acc_ms: np.ndarray | None = None,
+    acc: np.ndarray | None = None,
+    gravity_tau_s: float = 1.0,
+) -> np.ndarray:
     """Per-sample features of the magnetic field.
 
     Parameters
@@ -94,8 +102,9 @@ def mag_features(t_ms: np.ndarray, xyz: np.ndarray, kind: str = "magnitude", *,
     if kind == "components":
         if t_acc_ms is None or acc is None:
             raise ValueError("components features need the accelerometer")
-        up = up_vector(np.asarray(t_acc_ms), np.asarray(acc), np.asarray(t_ms, dtype=np.float64),
-                       gravity_tau_s)
+        up = up_vector(
+            np.asarray(t_acc_ms), np.asarray(acc), np.asarray(t_ms, dtype=np.float64), gravity_tau_s
+        )
         vert = np.einsum("ij,ij->i", b, up)
         horiz = np.linalg.norm(b - vert[:, None] * up, axis=1)
         return np.column_stack([horiz, vert])
@@ -120,9 +129,12 @@ def positions_at(t_ms: np.ndarray, traj_t_ms: np.ndarray, traj_xy: np.ndarray) -
     return np.column_stack([x, y])
 
 
-def samples_in_span(t_samples_ms: np.ndarray, t_start_ms: float, t_end_ms: float
-                    ) -> tuple[int, int]:
+def samples_in_span(
+    t_samples_ms: np.ndarray, t_start_ms: float, t_end_ms: float
+) -> tuple[int, int]:
     """Index range ``[lo, hi)`` of the (sorted) samples with ``t_start <= t <= t_end``."""
     t = np.asarray(t_samples_ms)
-    return (int(np.searchsorted(t, t_start_ms, side="left")),
-            int(np.searchsorted(t, t_end_ms, side="right")))
+    return (
+        int(np.searchsorted(t, t_start_ms, side="left")),
+        int(np.searchsorted(t, t_end_ms, side="right")),
+    )

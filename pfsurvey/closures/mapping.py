@@ -18,8 +18,9 @@ import numpy as np
 __all__ = ["map_closures"]
 
 
-def map_closures(step_t_ms: np.ndarray, later_t_ms: np.ndarray, earlier_t_ms: np.ndarray,
-                 min_sep_steps: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def map_closures(
+    step_t_ms: np.ndarray, later_t_ms: np.ndarray, earlier_t_ms: np.ndarray, min_sep_steps: int = 1
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Thin one candidate's dense closures to closures between step end points.
 
     Parameters

@@ -111,11 +111,18 @@ class _Run:
         if abs(diff) >= 1.0:
             self.direction = 1 if diff > 0 else -1
 
-    def copy(self) -> "_Run":
-        return _Run(self.a_lo, list(self.rows), list(self.centres), self.lo, self.hi,
-                    self.last, self.direction)
+    def copy(self) -> _Run:
+        return _Run(
+            self.a_lo,
+            list(self.rows),
+            list(self.centres),
+            self.lo,
+            self.hi,
+            self.last,
+            self.direction,
+        )
 
-    def merge(self, other: "_Run") -> None:
+    def merge(self, other: _Run) -> None:
         self.a_lo = min(self.a_lo, other.a_lo)
         self.lo, self.hi = min(self.lo, other.lo), max(self.hi, other.hi)
         if len(other.rows) > len(self.rows):
@@ -138,8 +145,7 @@ def _row_blocks(pairs: np.ndarray) -> dict[int, list[tuple[int, int]]]:
     return out
 
 
-def find_msps(xy: np.ndarray, radius_m: float, min_sep_steps: int,
-              min_len_steps: int) -> list[MSP]:
+def find_msps(xy: np.ndarray, radius_m: float, min_sep_steps: int, min_len_steps: int) -> list[MSP]:
     """Find the maximum segment pairs of a trajectory.
 
     Parameters
@@ -212,9 +218,18 @@ def find_msps(xy: np.ndarray, radius_m: float, min_sep_steps: int,
         rows = np.asarray(run.rows, dtype=np.float64)
         slope = np.cov(rows, run.centres)[0, 1] if len(rows) > 1 else 0.0
         found.add(MSP(a_lo, a_hi, lo, hi) if slope >= 0 else MSP(a_lo, a_hi, hi, lo))
-    out = [m for m in found if not any(o != m and o.parallel == m.parallel
-                                       and o.a_start <= m.a_start and m.a_end <= o.a_end
-                                       and o.b_lo <= m.b_lo and m.b_hi <= o.b_hi
-                                       for o in found)]
+    out = [
+        m
+        for m in found
+        if not any(
+            o != m
+            and o.parallel == m.parallel
+            and o.a_start <= m.a_start
+            and m.a_end <= o.a_end
+            and o.b_lo <= m.b_lo
+            and m.b_hi <= o.b_hi
+            for o in found
+        )
+    ]
     out.sort(key=lambda s: (s.a_start, s.b_lo, s.a_end, s.b_hi))
     return out

@@ -34,14 +34,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["split_warping_path", "path_length", "Validation", "validate_match", "RULES",
-           "cost_scale", "split_at_cost"]
+__all__ = [
+    "split_warping_path",
+    "path_length",
+    "Validation",
+    "validate_match",
+    "RULES",
+    "cost_scale",
+    "split_at_cost",
+]
 
 RULES = ("length", "ratio", "mean_dist", "var_dist")
 
 
-def split_warping_path(index1: np.ndarray, index2: np.ndarray, max_run: int
-                       ) -> list[tuple[np.ndarray, np.ndarray]]:
+def split_warping_path(
+    index1: np.ndarray, index2: np.ndarray, max_run: int
+) -> list[tuple[np.ndarray, np.ndarray]]:
     """Cut a warping path at its horizontal runs.
 
     A run is a maximal stretch of consecutive path points sharing ``index1`` or sharing
@@ -84,7 +92,7 @@ def split_warping_path(index1: np.ndarray, index2: np.ndarray, max_run: int
     cur = 0
     for first, last in sorted(runs):
         if first - cur >= 1:
-            pieces.append((i1[cur:first + 1], i2[cur:first + 1]))
+            pieces.append((i1[cur : first + 1], i2[cur : first + 1]))
         cur = max(cur, last)
     if p - cur >= 2:
         pieces.append((i1[cur:], i2[cur:]))
@@ -114,10 +122,17 @@ class Validation:
         return self.rejected_by == ""
 
 
-def validate_match(n_xy: np.ndarray, m_xy: np.ndarray, matched_n_xy: np.ndarray,
-                   matched_m_xy: np.ndarray, *, min_length_m: float = 2.5,
-                   max_length_ratio: float = 2.0, max_mean_dist_m: float = 3.0,
-                   max_dist_var_m2: float = 1.0) -> Validation:
+def validate_match(
+    n_xy: np.ndarray,
+    m_xy: np.ndarray,
+    matched_n_xy: np.ndarray,
+    matched_m_xy: np.ndarray,
+    *,
+    min_length_m: float = 2.5,
+    max_length_ratio: float = 2.0,
+    max_mean_dist_m: float = 3.0,
+    max_dist_var_m2: float = 1.0,
+) -> Validation:
     """Apply the paper's four rules to one candidate (N, M).
 
     Parameters
@@ -177,8 +192,9 @@ def cost_scale(features: np.ndarray) -> float:
     return float(np.median(np.linalg.norm(np.diff(f, axis=0), axis=1)))
 
 
-def split_at_cost(index1: np.ndarray, index2: np.ndarray, cost: np.ndarray, limit: float,
-                  window: int) -> list[tuple[np.ndarray, np.ndarray]]:
+def split_at_cost(
+    index1: np.ndarray, index2: np.ndarray, cost: np.ndarray, limit: float, window: int
+) -> list[tuple[np.ndarray, np.ndarray]]:
     """Cut a warping-path piece where its local matching cost is too high.
 
     Parameters

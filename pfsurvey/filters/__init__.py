@@ -15,13 +15,36 @@ ancestor tree and the smoothers.
 """
 
 from pfsurvey.filters.kld import kld_n_min, kld_n_req
-from pfsurvey.filters.pf import (InitSpec, KLDParams, ParticleHistory, RecoverySpec, StepHook,
-                                 StepModel, run_filter)
+from pfsurvey.filters.pf import (
+    InitSpec,
+    KLDParams,
+    ParticleHistory,
+    RecoverySpec,
+    StepHook,
+    StepModel,
+    run_filter,
+)
 from pfsurvey.filters.resampling import RESAMPLERS, resample
 from pfsurvey.filters.smoothers import SMOOTHERS, SmoothedTrack, SmootherParams, smooth
 from pfsurvey.filters.specs import FilterSpecs, filter_specs, smoother_params
 
-__all__ = ["kld_n_req", "kld_n_min", "InitSpec", "KLDParams", "ParticleHistory", "RecoverySpec",
-           "StepHook", "StepModel", "run_filter", "RESAMPLERS", "resample", "SMOOTHERS",
-           "SmoothedTrack", "SmootherParams", "smooth", "FilterSpecs", "filter_specs",
-           "smoother_params"]
+__all__ = [
+    "kld_n_req",
+    "kld_n_min",
+    "InitSpec",
+    "KLDParams",
+    "ParticleHistory",
+    "RecoverySpec",
+    "StepHook",
+    "StepModel",
+    "run_filter",
+    "RESAMPLERS",
+    "resample",
+    "SMOOTHERS",
+    "SmoothedTrack",
+    "SmootherParams",
+    "smooth",
+    "FilterSpecs",
+    "filter_specs",
+    "smoother_params",
+]

@@ -15,12 +15,27 @@ __all__ = ["GrowingArrays", "Generation", "BATCH_KEYS", "WORK_KEYS", "put_candid
 
 #: the candidate batch: end point, heading, own length, local parent, KLD bin key, alive,
 #: hook weight, start point
-BATCH_KEYS = (("x", np.float64), ("y", np.float64), ("th", np.float64), ("ln", np.float64),
-              ("parent", np.int32), ("keys", np.int64), ("alive", np.bool_),
-              ("w", np.float64), ("x0", np.float64), ("y0", np.float64))
+BATCH_KEYS = (
+    ("x", np.float64),
+    ("y", np.float64),
+    ("th", np.float64),
+    ("ln", np.float64),
+    ("parent", np.int32),
+    ("keys", np.int64),
+    ("alive", np.bool_),
+    ("w", np.float64),
+    ("x0", np.float64),
+    ("y0", np.float64),
+)
 #: a working generation (float64, local parents)
-WORK_KEYS = (("x", np.float64), ("y", np.float64), ("th", np.float64), ("w", np.float64),
-             ("parent", np.int32), ("ln", np.float64))
+WORK_KEYS = (
+    ("x", np.float64),
+    ("y", np.float64),
+    ("th", np.float64),
+    ("w", np.float64),
+    ("parent", np.int32),
+    ("ln", np.float64),
+)
 
 
 class GrowingArrays:
@@ -65,11 +80,12 @@ class Generation:
             setattr(self, k, getattr(buf, k)[:n])
 
 
-def put_candidates(batch: GrowingArrays, off: int, d: dict[str, np.ndarray],
-                   kld: KLDParams) -> None:
+def put_candidates(
+    batch: GrowingArrays, off: int, d: dict[str, np.ndarray], kld: KLDParams
+) -> None:
     """Write a sampler's dict of (m,) arrays (x, y, th, ln, parent, alive, w) into ``batch``
     at ``off``, with their KLD bin keys."""
     m = d["x"].size
     for k in ("x", "y", "th", "ln", "parent", "alive", "w"):
-        getattr(batch, k)[off:off + m] = d[k]
-    batch.keys[off:off + m] = bin_keys(d["x"], d["y"], d["th"], kld.bin_xy_m, kld.bin_theta_rad)
+        getattr(batch, k)[off : off + m] = d[k]
+    batch.keys[off : off + m] = bin_keys(d["x"], d["y"], d["th"], kld.bin_xy_m, kld.bin_theta_rad)

@@ -33,10 +33,14 @@ class CompassHook:
         ``eps``: the factor's floor.
     """
 
-    def __init__(self, compass: np.ndarray, sigma_rad: float = math.radians(30.0),
-                 outlier_weight: float = 0.5):
+    def __init__(
+        self,
+        compass: np.ndarray,
+        sigma_rad: float = math.radians(30.0),
+        outlier_weight: float = 0.5,
+    ):
         self.compass = np.asarray(compass, np.float64)
-        self.inv2s2 = 0.5 / sigma_rad ** 2
+        self.inv2s2 = 0.5 / sigma_rad**2
         self.eps = float(outlier_weight)
 
     def bind_history(self, hist) -> None:

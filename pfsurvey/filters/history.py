@@ -73,8 +73,7 @@ class ParticleHistory:
 
     def filtered_mean(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Weighted mean of each generation: x, y (m) and circular-mean heading (rad), (T,)."""
-        return generation_means(self.x, self.y, self.theta, self.w.astype(np.float64),
-                                self.offsets)
+        return generation_means(self.x, self.y, self.theta, self.w.astype(np.float64), self.offsets)
 
 
 class HistoryStore:
@@ -93,8 +92,16 @@ class HistoryStore:
     def __init__(self, dtype, est: int):
         self.dtype = np.dtype(dtype)
         self.pdt = np.int32 if self.dtype == np.float32 else np.int64
-        self.buf = GrowingArrays([("x", self.dtype), ("y", self.dtype), ("th", self.dtype),
-                                  ("w", self.dtype), ("parent", self.pdt)], est)
+        self.buf = GrowingArrays(
+            [
+                ("x", self.dtype),
+                ("y", self.dtype),
+                ("th", self.dtype),
+                ("w", self.dtype),
+                ("parent", self.pdt),
+            ],
+            est,
+        )
         self.offsets = [0]
         self.recovered: list[bool] = []
         self.drawn: list[int] = []
@@ -103,8 +110,9 @@ class HistoryStore:
         """Make room for a generation of ``n``; returns its start index."""
         end = self.offsets[-1]
         if self.pdt == np.int32 and end + n >= 2**31:
-            raise OverflowError("particle history exceeds 2^31 particles with float32 storage;"
-                                " use float64 storage")
+            raise OverflowError(
+                "particle history exceeds 2^31 particles with float32 storage; use float64 storage"
+            )
         self.buf.ensure(end + n, keep=end)
         return end
 
@@ -122,10 +130,17 @@ class HistoryStore:
         P = self.offsets[-1]
         b = self.buf
         return ParticleHistory(
-            x=b.x[:P], y=b.y[:P], theta=b.th[:P], w=b.w[:P], parent=b.parent[:P],
+            x=b.x[:P],
+            y=b.y[:P],
+            theta=b.th[:P],
+            w=b.w[:P],
+            parent=b.parent[:P],
             offsets=np.array(self.offsets, np.int64),
             recovered=np.array(self.recovered, dtype=bool),
-            n_drawn=np.array(self.drawn, dtype=np.int64), dtheta=dtheta.copy(), model=model)
+            n_drawn=np.array(self.drawn, dtype=np.int64),
+            dtheta=dtheta.copy(),
+            model=model,
+        )
 
 
 @numba.njit(cache=True, nogil=True)
@@ -175,6 +190,7 @@ def generation_means(x, y, th, w, offsets):  # pragma: no cover - compiled
     mh = np.empty(T)
     none = np.zeros(0, np.bool_)
     for t in range(T):
-        mx[t], my[t], mh[t], _ = mean_range(x, y, th, w, offsets[t], offsets[t + 1], none,
-                                            False, True)
+        mx[t], my[t], mh[t], _ = mean_range(
+            x, y, th, w, offsets[t], offsets[t + 1], none, False, True
+        )
     return mx, my, mh

@@ -32,9 +32,33 @@ def wrap_from(a, lo):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def propagate(rng, m, off, px, py, pth, pl, prob, table, dtheta, own, l0, sl, sdrift, sth, bxy,
-              bth, out_x0, out_y0, out_x, out_y, out_th, out_l, out_par,
-              out_keys):  # pragma: no cover - compiled
+def propagate(
+    rng,
+    m,
+    off,
+    px,
+    py,
+    pth,
+    pl,
+    prob,
+    table,
+    dtheta,
+    own,
+    l0,
+    sl,
+    sdrift,
+    sth,
+    bxy,
+    bth,
+    out_x0,
+    out_y0,
+    out_x,
+    out_y,
+    out_th,
+    out_l,
+    out_par,
+    out_keys,
+):  # pragma: no cover - compiled
     """Draw ``m`` ancestors from the alias table ``prob, table`` of the previous generation's
     weights (`pfsurvey.filters.resampling.alias_table`, one uniform each) and move them one
     step; writes candidates ``off .. off + m - 1`` of the ``out_*`` batch arrays (start and
@@ -67,8 +91,30 @@ def propagate(rng, m, off, px, py, pth, pl, prob, table, dtheta, own, l0, sl, sd
 
 
 @numba.njit(cache=True, nogil=True)
-def compact(x, y, th, w, parent, ln, chosen, uniform, own, ox, oy, oth, ow, op, ol, hx, hy,
-            hth, hw, hpar, hbase, pbase):  # pragma: no cover - compiled
+def compact(
+    x,
+    y,
+    th,
+    w,
+    parent,
+    ln,
+    chosen,
+    uniform,
+    own,
+    ox,
+    oy,
+    oth,
+    ow,
+    op,
+    ol,
+    hx,
+    hy,
+    hth,
+    hw,
+    hpar,
+    hbase,
+    pbase,
+):  # pragma: no cover - compiled
     """Keep candidates ``chosen``: the next working generation (``o*``, float64, weights
     normalised, local parents) and its stored copy at ``h*[hbase:]`` (history dtype, parents
     made global by adding ``pbase``; -1 stays -1). ``uniform``: every candidate weighs 1 (``w``

@@ -25,8 +25,15 @@ from statistics import NormalDist  # exact normal quantile (AS241) without impor
 import numba
 import numpy as np
 
-__all__ = ["kld_n_req", "kld_n_min", "n_req_table", "bin_keys", "bin_key", "kld_truncate",
-           "N_MIN_RULES"]
+__all__ = [
+    "kld_n_req",
+    "kld_n_min",
+    "n_req_table",
+    "bin_keys",
+    "bin_key",
+    "kld_truncate",
+    "N_MIN_RULES",
+]
 
 N_MIN_RULES = ("paper", "wilson-hilferty", "fixed")
 
@@ -62,8 +69,13 @@ def kld_n_req(k, epsilon: float = 0.0109238, delta: float = 0.01):
     return float(n) if n.ndim == 0 else n
 
 
-def kld_n_min(rule: str, bin_theta_deg: float, epsilon: float = 0.0109238, delta: float = 0.01,
-              n_min: int | None = None) -> int:
+def kld_n_min(
+    rule: str,
+    bin_theta_deg: float,
+    epsilon: float = 0.0109238,
+    delta: float = 0.01,
+    n_min: int | None = None,
+) -> int:
     """The minimum particle count under a named rule (see the module docstring).
 
     Parameters
@@ -102,8 +114,9 @@ def n_req_table(k_max: int, epsilon: float, delta: float) -> np.ndarray:
 _OFF = 1 << 20
 
 
-def bin_keys(x: np.ndarray, y: np.ndarray, theta: np.ndarray, bin_xy_m: float,
-             bin_theta_rad: float) -> np.ndarray:
+def bin_keys(
+    x: np.ndarray, y: np.ndarray, theta: np.ndarray, bin_xy_m: float, bin_theta_rad: float
+) -> np.ndarray:
     """One int64 key per particle naming its (x, y, theta) bin.
 
     Parameters
@@ -178,8 +191,9 @@ def _keys(x, y, theta, bin_xy_m, bin_theta_rad):  # pragma: no cover - compiled
     return out
 
 
-def kld_truncate(keys: np.ndarray, alive: np.ndarray, n_min: int, n_max: int,
-                 table: np.ndarray) -> tuple[int, int, int, bool]:
+def kld_truncate(
+    keys: np.ndarray, alive: np.ndarray, n_min: int, n_max: int, table: np.ndarray
+) -> tuple[int, int, int, bool]:
     """Apply the sequential KLD stopping rule to candidates drawn in order.
 
     Parameters
@@ -205,6 +219,10 @@ def kld_truncate(keys: np.ndarray, alive: np.ndarray, n_min: int, n_max: int,
         The rule was met (or ``n_max`` reached). When False the batch ran out first
         (``used == m``); the caller draws more and calls again on the whole sequence.
     """
-    return _truncate(np.ascontiguousarray(keys, dtype=np.int64),
-                     np.ascontiguousarray(alive, dtype=np.bool_), int(n_min), int(n_max),
-                     np.ascontiguousarray(table, dtype=np.int64))
+    return _truncate(
+        np.ascontiguousarray(keys, dtype=np.int64),
+        np.ascontiguousarray(alive, dtype=np.bool_),
+        int(n_min),
+        int(n_max),
+        np.ascontiguousarray(table, dtype=np.int64),
+    )

@@ -46,5 +46,12 @@ from pfsurvey.filters.history import ParticleHistory
 from pfsurvey.filters.run import run_filter
 from pfsurvey.filters.specs import InitSpec, KLDParams, RecoverySpec, StepHook, StepModel
 
-__all__ = ["StepModel", "KLDParams", "InitSpec", "RecoverySpec", "StepHook", "ParticleHistory",
-           "run_filter"]
+__all__ = [
+    "StepModel",
+    "KLDParams",
+    "InitSpec",
+    "RecoverySpec",
+    "StepHook",
+    "ParticleHistory",
+    "run_filter",
+]

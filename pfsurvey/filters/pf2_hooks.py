@@ -41,8 +41,9 @@ __all__ = ["PF2Hook", "closure_partners", "LOG_FLOOR", "trace_ancestors"]
 LOG_FLOOR = -700.0
 
 
-def closure_partners(step: np.ndarray, partner_step: np.ndarray, n_steps: int
-                     ) -> dict[int, np.ndarray]:
+def closure_partners(
+    step: np.ndarray, partner_step: np.ndarray, n_steps: int
+) -> dict[int, np.ndarray]:
     """Closures table columns -> ``{later step: sorted unique earlier partner steps}``.
 
     Rows with ``partner_step >= step`` or a step outside ``1 .. n_steps - 1`` are dropped
@@ -186,15 +187,23 @@ class PF2Hook:
         Steps that were weighted (for the stage's notes).
     """
 
-    def __init__(self, floorplan, straight=None, closures=None, *,
-                 sigma_alpha_rad: float = math.radians(2.5), sigma_d_m: float = 1.0,
-                 parallel_radius_m: float = 5.0, parallel_room_radius_m: float = math.inf,
-                 closure_outlier_weight: float = 0.0):
+    def __init__(
+        self,
+        floorplan,
+        straight=None,
+        closures=None,
+        *,
+        sigma_alpha_rad: float = math.radians(2.5),
+        sigma_d_m: float = 1.0,
+        parallel_radius_m: float = 5.0,
+        parallel_room_radius_m: float = math.inf,
+        closure_outlier_weight: float = 0.0,
+    ):
         self.fp = floorplan
         self.straight = None if straight is None else np.asarray(straight, bool)
         self.closures = dict(closures or {})
-        self.inv2sa = 0.5 / sigma_alpha_rad ** 2
-        self.inv2sd = 0.5 / sigma_d_m ** 2
+        self.inv2sa = 0.5 / sigma_alpha_rad**2
+        self.inv2sd = 0.5 / sigma_d_m**2
         self.outlier = float(closure_outlier_weight)
         self.radius = float(parallel_radius_m)
         self.room_radius = float(parallel_room_radius_m)
@@ -240,7 +249,7 @@ class PF2Hook:
                 grown = np.empty(max(end, 2 * self._par.size, 1 << 16), np.int32)
                 grown[: self._off[-1]] = self._par[: self._off[-1]]
                 self._par = grown
-            self._par[self._off[-1]: end] = np.maximum(np.asarray(parent), 0)
+            self._par[self._off[-1] : end] = np.maximum(np.asarray(parent), 0)
         self._off.append(end)
         if n > self._scratch.size:
             self._scratch = np.full(2 * n, -1, np.int64)
@@ -250,8 +259,16 @@ class PF2Hook:
             del self._pos[s]  # no later step asks for it
         self._anc_cache = None
 
-    def weight(self, t: int, parent: np.ndarray, x0: np.ndarray, y0: np.ndarray,
-               x: np.ndarray, y: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    def weight(
+        self,
+        t: int,
+        parent: np.ndarray,
+        x0: np.ndarray,
+        y0: np.ndarray,
+        x: np.ndarray,
+        y: np.ndarray,
+        theta: np.ndarray,
+    ) -> np.ndarray:
         m = np.asarray(x).size
         is_straight = self._is_straight(t)
         partners = self.closures.get(t)
@@ -261,8 +278,9 @@ class PF2Hook:
         first = t not in self._seen
         self._seen.add(t)
         if is_straight:
-            alpha = self.fp.parallel_angle(x0, y0, x, y, radius_m=self.radius,
-                                           room_radius_m=self.room_radius)
+            alpha = self.fp.parallel_angle(
+                x0, y0, x, y, radius_m=self.radius, room_radius_m=self.room_radius
+            )
             _angle_logw(logw, np.ascontiguousarray(alpha, np.float64), self.inv2sa)
             self.n_straight_steps += first
         if partners is not None and len(partners):

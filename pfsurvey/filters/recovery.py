@@ -22,10 +22,21 @@ from pfsurvey.filters.specs import KLDParams, RecoverySpec, StepHook, StepModel
 __all__ = ["recover", "depletion_warning"]
 
 
-def recover(prev: Generation, dth: float, model: StepModel, rs: RecoverySpec, floorplan,
-            kld: KLDParams, table: np.ndarray, n_target: int, max_draws: int,
-            rng: np.random.Generator, hook: StepHook | None, t: int, batch: GrowingArrays
-            ) -> tuple[np.ndarray, int]:
+def recover(
+    prev: Generation,
+    dth: float,
+    model: StepModel,
+    rs: RecoverySpec,
+    floorplan,
+    kld: KLDParams,
+    table: np.ndarray,
+    n_target: int,
+    max_draws: int,
+    rng: np.random.Generator,
+    hook: StepHook | None,
+    t: int,
+    batch: GrowingArrays,
+) -> tuple[np.ndarray, int]:
     """Re-seed generation ``t`` into ``batch`` (see the module docstring).
 
     Parameters
@@ -80,11 +91,23 @@ def recover(prev: Generation, dth: float, model: StepModel, rs: RecoverySpec, fl
             alive = np.ones(m, np.bool_)
         return {"x": x, "y": y, "th": th, "alive": alive, "parent": anc, "w": w, "ln": own}
 
-    chosen, drawn = draw_until(lambda m, o: put_candidates(batch, o, sample(m), kld), batch,
-                               kld, table, max_draws, 4 * n_target)
+    chosen, drawn = draw_until(
+        lambda m, o: put_candidates(batch, o, sample(m), kld),
+        batch,
+        kld,
+        table,
+        max_draws,
+        4 * n_target,
+    )
     if chosen.size == 0:
-        chosen, d2 = draw_until(lambda m, o: put_candidates(batch, o, sample(m, False), kld),
-                                batch, kld, table, max_draws, n_target)
+        chosen, d2 = draw_until(
+            lambda m, o: put_candidates(batch, o, sample(m, False), kld),
+            batch,
+            kld,
+            table,
+            max_draws,
+            n_target,
+        )
         drawn += d2
     return chosen, drawn
 
@@ -103,5 +126,7 @@ def depletion_warning(recovered: np.ndarray, check: str) -> str | None:
     if not n_rec:
         return None
     first = np.flatnonzero(recovered)[:5].tolist()
-    return (f"particle depletion: re-seeded {n_rec} time(s) (steps {first}"
-            f"{'...' if n_rec > 5 else ''}); check {check}")
+    return (
+        f"particle depletion: re-seeded {n_rec} time(s) (steps {first}"
+        f"{'...' if n_rec > 5 else ''}); check {check}"
+    )

@@ -25,13 +25,21 @@ for a seed depend on it (``tests/filters/test_same_outputs.py``).
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numba
 import numpy as np
 
-__all__ = ["RESAMPLERS", "resample", "multinomial", "alias", "systematic", "alias_table",
-           "alias_pick", "search_cdf"]
+__all__ = [
+    "RESAMPLERS",
+    "resample",
+    "multinomial",
+    "alias",
+    "systematic",
+    "alias_table",
+    "alias_pick",
+    "search_cdf",
+]
 
 
 def _cumulative(weights) -> np.ndarray:
@@ -128,8 +136,9 @@ RESAMPLERS: dict[str, Callable[[np.ndarray, int, np.random.Generator], np.ndarra
 }
 
 
-def resample(weights: np.ndarray, n: int, rng: np.random.Generator,
-             scheme: str = "multinomial") -> np.ndarray:
+def resample(
+    weights: np.ndarray, n: int, rng: np.random.Generator, scheme: str = "multinomial"
+) -> np.ndarray:
     """``n`` ancestor indices drawn from ``weights`` by the scheme called ``scheme``.
 
     Raises
@@ -140,8 +149,9 @@ def resample(weights: np.ndarray, n: int, rng: np.random.Generator,
     try:
         fn = RESAMPLERS[scheme]
     except KeyError:
-        raise ValueError(f"unknown resampling scheme {scheme!r} "
-                         f"(known: {', '.join(RESAMPLERS)})") from None
+        raise ValueError(
+            f"unknown resampling scheme {scheme!r} (known: {', '.join(RESAMPLERS)})"
+        ) from None
     return fn(weights, n, rng)
 
 

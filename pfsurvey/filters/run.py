@@ -5,8 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from pfsurvey.filters.buffers import (BATCH_KEYS, WORK_KEYS, Generation, GrowingArrays,
-                                      put_candidates)
+from pfsurvey.filters.buffers import (
+    BATCH_KEYS,
+    WORK_KEYS,
+    Generation,
+    GrowingArrays,
+    put_candidates,
+)
 from pfsurvey.filters.history import HistoryStore, ParticleHistory
 from pfsurvey.filters.kernels import compact, propagate
 from pfsurvey.filters.kld import n_req_table
@@ -44,10 +49,18 @@ def crossing_fn(floorplan):
     return f
 
 
-def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
-               model: StepModel = StepModel(), kld: KLDParams = KLDParams(),
-               init: InitSpec, recovery: RecoverySpec = RecoverySpec(),
-               hook: StepHook | None = None, store_dtype=np.float64) -> ParticleHistory:
+def run_filter(
+    dtheta: np.ndarray,
+    floorplan,
+    rng: np.random.Generator,
+    *,
+    model: StepModel = StepModel(),
+    kld: KLDParams = KLDParams(),
+    init: InitSpec,
+    recovery: RecoverySpec = RecoverySpec(),
+    hook: StepHook | None = None,
+    store_dtype=np.float64,
+) -> ParticleHistory:
     """Run the particle filter over a walk's steps.
 
     Parameters
@@ -88,8 +101,7 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
     store: HistoryStore | None = None
     own = model.own_lengths
 
-    def keep(chosen: np.ndarray, recovered: bool, drawn: int, uniform: bool = False
-             ) -> Generation:
+    def keep(chosen: np.ndarray, recovered: bool, drawn: int, uniform: bool = False) -> Generation:
         nonlocal store
         n = chosen.size
         if store is None:  # sized for T generations like the first one
@@ -101,23 +113,44 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
         wb = work[len(store.offsets) % 2]
         wb.ensure(n)
         hb = store.buf
-        compact(batch.x, batch.y, batch.th, batch.w, batch.parent, batch.ln,
-                np.asarray(chosen, np.int64), uniform, own, wb.x, wb.y, wb.th, wb.w, wb.parent,
-                wb.ln, hb.x, hb.y, hb.th, hb.w, hb.parent, hbase, pbase)
+        compact(
+            batch.x,
+            batch.y,
+            batch.th,
+            batch.w,
+            batch.parent,
+            batch.ln,
+            np.asarray(chosen, np.int64),
+            uniform,
+            own,
+            wb.x,
+            wb.y,
+            wb.th,
+            wb.w,
+            wb.parent,
+            wb.ln,
+            hb.x,
+            hb.y,
+            hb.th,
+            hb.w,
+            hb.parent,
+            hbase,
+            pbase,
+        )
         store.commit(n, recovered, drawn)
         return Generation(wb, n)
 
     # ---- generation 0: the start disc
     def start_batch(constrained: bool):
         return lambda m, o: put_candidates(
-            batch, o, sample_start(init, model, floorplan, rng, m, constrained), kld)
+            batch, o, sample_start(init, model, floorplan, rng, m, constrained), kld
+        )
 
     max_draws = recovery.draw_factor * kld.n_min
     chosen, drawn = draw_until(start_batch(True), batch, kld, table, max_draws, 2 * kld.n_min)
     rec0 = False
     if chosen.size == 0:
-        chosen, drawn = draw_until(start_batch(False), batch, kld, table, max_draws,
-                                   2 * kld.n_min)
+        chosen, drawn = draw_until(start_batch(False), batch, kld, table, max_draws, 2 * kld.n_min)
         rec0 = True
     prev = keep(chosen, rec0, drawn)
     if hook is not None:
@@ -135,16 +168,41 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
 
         def sample_step(m: int, off: int) -> None:
             b = batch
-            propagate(rng, m, off, prev.x, prev.y, prev.th, prev.ln, prob, alias, dth, own,
-                      model.step_length_m, sl, sdrift, sth, kld.bin_xy_m, kld.bin_theta_rad,
-                      b.x0, b.y0, b.x, b.y, b.th, b.ln, b.parent, b.keys)
+            propagate(
+                rng,
+                m,
+                off,
+                prev.x,
+                prev.y,
+                prev.th,
+                prev.ln,
+                prob,
+                alias,
+                dth,
+                own,
+                model.step_length_m,
+                sl,
+                sdrift,
+                sth,
+                kld.bin_xy_m,
+                kld.bin_theta_rad,
+                b.x0,
+                b.y0,
+                b.x,
+                b.y,
+                b.th,
+                b.ln,
+                b.parent,
+                b.keys,
+            )
             sl_ = slice(off, off + m)
             x0, y0, x1, y1 = b.x0[sl_], b.y0[sl_], b.x[sl_], b.y[sl_]
             alive = b.alive[sl_]
             np.logical_not(crosses(x0, y0, x1, y1), out=alive)
             if weigh:
-                w = np.asarray(hook.weight(t, b.parent[sl_], x0, y0, x1, y1, b.th[sl_]),
-                               dtype=np.float64)
+                w = np.asarray(
+                    hook.weight(t, b.parent[sl_], x0, y0, x1, y1, b.th[sl_]), dtype=np.float64
+                )
                 b.w[sl_] = w
                 alive &= w > 0
 
@@ -154,8 +212,21 @@ def run_filter(dtheta: np.ndarray, floorplan, rng: np.random.Generator, *,
         chosen, drawn = draw_until(sample_step, batch, kld, table, max_draws, first)
         recovered = False
         if chosen.size == 0:
-            chosen, drawn2 = recover(prev, dth, model, recovery, floorplan, kld, table,
-                                     n_target, max_draws, rng, hook, t, batch)
+            chosen, drawn2 = recover(
+                prev,
+                dth,
+                model,
+                recovery,
+                floorplan,
+                kld,
+                table,
+                n_target,
+                max_draws,
+                rng,
+                hook,
+                t,
+                batch,
+            )
             drawn += drawn2
             recovered = True
             accept_rate = 0.5

@@ -4,7 +4,7 @@ the start disc's sampler.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -15,9 +15,14 @@ from pfsurvey.filters.specs import InitSpec, KLDParams, StepModel
 __all__ = ["draw_until", "sample_start"]
 
 
-def draw_until(sample: Callable[[int, int], None], batch: GrowingArrays, kld: KLDParams,
-               table: np.ndarray, max_draws: int, first_batch: float
-               ) -> tuple[np.ndarray, int]:
+def draw_until(
+    sample: Callable[[int, int], None],
+    batch: GrowingArrays,
+    kld: KLDParams,
+    table: np.ndarray,
+    max_draws: int,
+    first_batch: float,
+) -> tuple[np.ndarray, int]:
     """Draw batches with ``sample(m, off)`` (writes candidates ``off .. off + m - 1`` of
     ``batch``: the `pfsurvey.filters.buffers.BATCH_KEYS`) until the KLD rule holds or
     ``max_draws`` samples were drawn.
@@ -46,8 +51,9 @@ def draw_until(sample: Callable[[int, int], None], batch: GrowingArrays, kld: KL
         batch.ensure(drawn + m, keep=drawn)
         sample(m, drawn)
         drawn += m
-        used, n, k, done = kld_truncate(batch.keys[:drawn], batch.alive[:drawn], kld.n_min,
-                                        kld.n_max, table)
+        used, n, k, done = kld_truncate(
+            batch.keys[:drawn], batch.alive[:drawn], kld.n_min, kld.n_max, table
+        )
         if done or drawn >= max_draws:
             return np.flatnonzero(batch.alive[:used]), used
         # expected remaining need at the observed acceptance rate
@@ -56,8 +62,14 @@ def draw_until(sample: Callable[[int, int], None], batch: GrowingArrays, kld: KL
         m = int(min(max_draws - drawn, max(64, 1.1 * need / rate)))
 
 
-def sample_start(init: InitSpec, model: StepModel, floorplan, rng: np.random.Generator, m: int,
-                 constrained: bool = True) -> dict[str, np.ndarray]:
+def sample_start(
+    init: InitSpec,
+    model: StepModel,
+    floorplan,
+    rng: np.random.Generator,
+    m: int,
+    constrained: bool = True,
+) -> dict[str, np.ndarray]:
     """``m`` candidates of generation 0: a uniform disc around the start (`InitSpec`).
 
     Parameters
@@ -94,5 +106,12 @@ def sample_start(init: InitSpec, model: StepModel, floorplan, rng: np.random.Gen
         alive = floorplan.contains(x, y) & ~floorplan.crosses(np.full(m, sx), np.full(m, sy), x, y)
     else:
         alive = np.ones(m, np.bool_)
-    return {"x": x, "y": y, "th": th, "alive": alive, "parent": np.full(m, -1, np.int64),
-            "w": np.ones(m), "ln": model.draw_lengths(rng, m)}
+    return {
+        "x": x,
+        "y": y,
+        "th": th,
+        "alive": alive,
+        "parent": np.full(m, -1, np.int64),
+        "w": np.ones(m),
+        "ln": model.draw_lengths(rng, m),
+    }

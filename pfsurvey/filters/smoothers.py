@@ -39,8 +39,8 @@ the move and ``e_phi = phi - theta'`` (angles wrapped), ``sigma_reg`` = ``ffbs_s
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numba
 import numpy as np
@@ -49,9 +49,19 @@ from pfsurvey.filters.history import ParticleHistory, mean_range
 from pfsurvey.filters.resampling import multinomial, search_cdf, systematic
 from pfsurvey.filters.specs import SmootherParams
 
-__all__ = ["SmootherParams", "SmoothedTrack", "SMOOTHERS", "smooth", "prune_mask",
-           "smooth_none", "smooth_pruning", "smooth_fixed_lag", "smooth_ffbsi", "smooth_ffbsm",
-           "parse_smoother_names"]
+__all__ = [
+    "SmootherParams",
+    "SmoothedTrack",
+    "SMOOTHERS",
+    "smooth",
+    "prune_mask",
+    "smooth_none",
+    "smooth_pruning",
+    "smooth_fixed_lag",
+    "smooth_ffbsi",
+    "smooth_ffbsm",
+    "parse_smoother_names",
+]
 
 
 @dataclass
@@ -78,8 +88,9 @@ class SmoothedTrack:
 # --------------------------------------------------------------------------- none
 
 
-def smooth_none(hist: ParticleHistory, params: SmootherParams = SmootherParams(), floorplan=None,
-                rng=None) -> SmoothedTrack:
+def smooth_none(
+    hist: ParticleHistory, params: SmootherParams = SmootherParams(), floorplan=None, rng=None
+) -> SmoothedTrack:
     """Filtered weighted mean of each generation."""
     x, y, h = hist.filtered_mean()
     return SmoothedTrack(x, y, h, hist.counts())
@@ -111,8 +122,9 @@ def _marked_means(mark, offsets, w, x, y, th):  # pragma: no cover - compiled
     mh = np.empty(T)
     sup = np.empty(T, np.int64)
     for t in range(T):
-        mx[t], my[t], mh[t], sup[t] = mean_range(x, y, th, w, offsets[t], offsets[t + 1],
-                                                 mark, True, t == T - 1)
+        mx[t], my[t], mh[t], sup[t] = mean_range(
+            x, y, th, w, offsets[t], offsets[t + 1], mark, True, t == T - 1
+        )
     return mx, my, mh, sup
 
 
@@ -121,8 +133,9 @@ def prune_mask(hist: ParticleHistory) -> np.ndarray:
     return _prune(hist.parent, hist.offsets, hist.w)
 
 
-def smooth_pruning(hist: ParticleHistory, params: SmootherParams = SmootherParams(),
-                   floorplan=None, rng=None) -> SmoothedTrack:
+def smooth_pruning(
+    hist: ParticleHistory, params: SmootherParams = SmootherParams(), floorplan=None, rng=None
+) -> SmoothedTrack:
     """The pruning smoother (see the module docstring)."""
     mark = prune_mask(hist)
     x, y, h, support = _marked_means(mark, hist.offsets, hist.w, hist.x, hist.y, hist.theta)
@@ -162,11 +175,19 @@ def _fixed_lag(parent, offsets, w, x, y, th, lag):  # pragma: no cover - compile
     return ox, oy, oh, sup
 
 
-def smooth_fixed_lag(hist: ParticleHistory, params: SmootherParams = SmootherParams(),
-                     floorplan=None, rng=None) -> SmoothedTrack:
+def smooth_fixed_lag(
+    hist: ParticleHistory, params: SmootherParams = SmootherParams(), floorplan=None, rng=None
+) -> SmoothedTrack:
     """Fixed-lag smoother with lag ``params.fl_lag_steps``."""
-    x, y, h, s = _fixed_lag(hist.parent, hist.offsets, hist.w.astype(np.float64),
-                            hist.x, hist.y, hist.theta, int(max(0, params.fl_lag_steps)))
+    x, y, h, s = _fixed_lag(
+        hist.parent,
+        hist.offsets,
+        hist.w.astype(np.float64),
+        hist.x,
+        hist.y,
+        hist.theta,
+        int(max(0, params.fl_lag_steps)),
+    )
     return SmoothedTrack(x, y, h, s)
 
 
@@ -218,8 +239,12 @@ def _ffbsi_draw(xt, yt, tht, lwt, xn, yn, thn, todo, u, dth, l, sl, sdth, sreg):
     return out
 
 
-def smooth_ffbsi(hist: ParticleHistory, params: SmootherParams = SmootherParams(),
-                 floorplan=None, rng: np.random.Generator | None = None) -> SmoothedTrack:
+def smooth_ffbsi(
+    hist: ParticleHistory,
+    params: SmootherParams = SmootherParams(),
+    floorplan=None,
+    rng: np.random.Generator | None = None,
+) -> SmoothedTrack:
     """FFBSi with ``params.ffbsi_trajectories`` backward trajectories.
 
     Parameters
@@ -248,9 +273,22 @@ def smooth_ffbsi(hist: ParticleHistory, params: SmootherParams = SmootherParams(
         choice = np.full(M, -1, np.int64)
         todo = np.arange(M, dtype=np.int64)
         for _ in range(max(1, params.max_redraws)):
-            d = _ffbsi_draw(xt, yt, tht, lwt, xn, yn, thn, todo, rng.random(todo.size),
-                            float(hist.dtheta[t + 1]), m.step_length_m, m.sigma_l_m,
-                            m.sigma_dtheta_rad, params.ffbs_sigma_reg_rad)
+            d = _ffbsi_draw(
+                xt,
+                yt,
+                tht,
+                lwt,
+                xn,
+                yn,
+                thn,
+                todo,
+                rng.random(todo.size),
+                float(hist.dtheta[t + 1]),
+                m.step_length_m,
+                m.sigma_l_m,
+                m.sigma_dtheta_rad,
+                params.ffbs_sigma_reg_rad,
+            )
             ok = d >= 0
             if floorplan is not None and ok.any():
                 gi = g.start + d[ok]
@@ -305,8 +343,12 @@ def _thin(idx: np.ndarray, w: np.ndarray, cap: int, rng) -> tuple[np.ndarray, np
     return idx[systematic(w, cap, rng)], np.full(cap, 1.0 / cap)
 
 
-def smooth_ffbsm(hist: ParticleHistory, params: SmootherParams = SmootherParams(),
-                 floorplan=None, rng: np.random.Generator | None = None) -> SmoothedTrack:
+def smooth_ffbsm(
+    hist: ParticleHistory,
+    params: SmootherParams = SmootherParams(),
+    floorplan=None,
+    rng: np.random.Generator | None = None,
+) -> SmoothedTrack:
     """FFBSm (marginal smoother); generations thinned to ``params.ffbsm_max_particles``."""
     rng = rng if rng is not None else np.random.default_rng(0)
     m = hist.model
@@ -326,9 +368,21 @@ def smooth_ffbsm(hist: ParticleHistory, params: SmootherParams = SmootherParams(
         if t < T - 1:
             nidx, nws = idx, ws
             idx, wt = gens[t]
-            ws = _ffbsm_step(X[idx], Y[idx], TH[idx], wt, X[nidx], Y[nidx], TH[nidx], nws,
-                             float(hist.dtheta[t + 1]), m.step_length_m, m.sigma_l_m,
-                             m.sigma_dtheta_rad, params.ffbs_sigma_reg_rad)
+            ws = _ffbsm_step(
+                X[idx],
+                Y[idx],
+                TH[idx],
+                wt,
+                X[nidx],
+                Y[nidx],
+                TH[nidx],
+                nws,
+                float(hist.dtheta[t + 1]),
+                m.step_length_m,
+                m.sigma_l_m,
+                m.sigma_dtheta_rad,
+                params.ffbs_sigma_reg_rad,
+            )
             s = ws.sum()
             ws = ws / s if s > 0 else wt  # kernel underflow everywhere: keep the filter's weights
         ox[t] = np.dot(ws, X[idx])
@@ -347,8 +401,13 @@ SMOOTHERS: dict[str, Callable[..., SmoothedTrack]] = {
 }
 
 
-def smooth(name: str, hist: ParticleHistory, params: SmootherParams = SmootherParams(),
-           floorplan=None, rng: np.random.Generator | None = None) -> SmoothedTrack:
+def smooth(
+    name: str,
+    hist: ParticleHistory,
+    params: SmootherParams = SmootherParams(),
+    floorplan=None,
+    rng: np.random.Generator | None = None,
+) -> SmoothedTrack:
     """Apply the smoother called ``name`` (one of `SMOOTHERS`).
 
     Raises

@@ -16,8 +16,17 @@ from pfsurvey.filters.kld import kld_n_min
 if TYPE_CHECKING:
     from pfsurvey.config import FilterConfig, PF1Config
 
-__all__ = ["StepModel", "KLDParams", "InitSpec", "RecoverySpec", "SmootherParams", "StepHook",
-           "FilterSpecs", "filter_specs", "smoother_params"]
+__all__ = [
+    "StepModel",
+    "KLDParams",
+    "InitSpec",
+    "RecoverySpec",
+    "SmootherParams",
+    "StepHook",
+    "FilterSpecs",
+    "filter_specs",
+    "smoother_params",
+]
 
 
 @dataclass(frozen=True)
@@ -84,13 +93,20 @@ class KLDParams:
     n_max: int = 100_000
 
     @classmethod
-    def from_config(cls, cfg: FilterConfig) -> "KLDParams":
+    def from_config(cls, cfg: FilterConfig) -> KLDParams:
         """From a config section's bin_xy_m, bin_theta_deg, kld_epsilon, kld_delta, n_min,
         n_min_rule and n_max."""
-        n_min = kld_n_min(cfg.n_min_rule, cfg.bin_theta_deg, cfg.kld_epsilon, cfg.kld_delta,
-                          cfg.n_min)
-        return cls(cfg.bin_xy_m, math.radians(cfg.bin_theta_deg), cfg.kld_epsilon, cfg.kld_delta,
-                   n_min, cfg.n_max)
+        n_min = kld_n_min(
+            cfg.n_min_rule, cfg.bin_theta_deg, cfg.kld_epsilon, cfg.kld_delta, cfg.n_min
+        )
+        return cls(
+            cfg.bin_xy_m,
+            math.radians(cfg.bin_theta_deg),
+            cfg.kld_epsilon,
+            cfg.kld_delta,
+            n_min,
+            cfg.n_max,
+        )
 
 
 @dataclass(frozen=True)
@@ -179,11 +195,20 @@ class StepHook(Protocol):
     ``bind_history(store)``.
     """
 
-    def weight(self, t: int, parent: np.ndarray, x0: np.ndarray, y0: np.ndarray,
-               x: np.ndarray, y: np.ndarray, theta: np.ndarray) -> np.ndarray: ...
+    def weight(
+        self,
+        t: int,
+        parent: np.ndarray,
+        x0: np.ndarray,
+        y0: np.ndarray,
+        x: np.ndarray,
+        y: np.ndarray,
+        theta: np.ndarray,
+    ) -> np.ndarray: ...
 
-    def accept(self, t: int, parent: np.ndarray, x: np.ndarray, y: np.ndarray,
-               theta: np.ndarray) -> None: ...
+    def accept(
+        self, t: int, parent: np.ndarray, x: np.ndarray, y: np.ndarray, theta: np.ndarray
+    ) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -197,12 +222,17 @@ class FilterSpecs:
 
     def kwargs(self) -> dict[str, Any]:
         """``model``, ``kld``, ``init``, ``recovery`` as keywords of `run_filter`."""
-        return {"model": self.model, "kld": self.kld, "init": self.init,
-                "recovery": self.recovery}
+        return {"model": self.model, "kld": self.kld, "init": self.init, "recovery": self.recovery}
 
 
-def filter_specs(cfg: FilterConfig, step_length_m: float, x0: float, y0: float,
-                 heading0: float | None, heading_sigma: float | None = None) -> FilterSpecs:
+def filter_specs(
+    cfg: FilterConfig,
+    step_length_m: float,
+    x0: float,
+    y0: float,
+    heading0: float | None,
+    heading_sigma: float | None = None,
+) -> FilterSpecs:
     """The filter's specs from a `pfsurvey.config.FilterConfig` section (PF1Config,
     PF2Config).
 
@@ -220,21 +250,29 @@ def filter_specs(cfg: FilterConfig, step_length_m: float, x0: float, y0: float,
         ``init_heading_sigma_deg`` alone.
     """
     # the paper's i.i.d. length noise (StepModel's own-length variant has no config keys)
-    model = StepModel(step_length_m, cfg.sigma_l_frac * step_length_m,
-                      math.radians(cfg.sigma_dtheta_deg))
+    model = StepModel(
+        step_length_m, cfg.sigma_l_frac * step_length_m, math.radians(cfg.sigma_dtheta_deg)
+    )
     if heading_sigma is None:
-        init = InitSpec(x0, y0, cfg.init_radius_m, heading0,
-                        math.radians(cfg.init_heading_sigma_deg))
+        init = InitSpec(
+            x0, y0, cfg.init_radius_m, heading0, math.radians(cfg.init_heading_sigma_deg)
+        )
     else:
-        init = InitSpec(x0, y0, cfg.init_radius_m, heading0, heading_sigma,
-                        cfg.init_uniform_share)
-    rec = RecoverySpec(cfg.recovery_radius_m, cfg.recovery_noise_factor,
-                       cfg.recovery_noise_factor * math.radians(cfg.init_heading_sigma_deg))
+        init = InitSpec(x0, y0, cfg.init_radius_m, heading0, heading_sigma, cfg.init_uniform_share)
+    rec = RecoverySpec(
+        cfg.recovery_radius_m,
+        cfg.recovery_noise_factor,
+        cfg.recovery_noise_factor * math.radians(cfg.init_heading_sigma_deg),
+    )
     return FilterSpecs(model, KLDParams.from_config(cfg), init, rec)
 
 
 def smoother_params(cfg: PF1Config) -> SmootherParams:
     """`SmootherParams` from the ``[pf1]`` section's smoother keys (``[pf2]`` has none: its
     smoother runs with ``SmootherParams()``)."""
-    return SmootherParams(cfg.fl_lag_steps, cfg.ffbsi_trajectories, cfg.ffbsm_max_particles,
-                          math.radians(cfg.ffbs_sigma_reg_deg))
+    return SmootherParams(
+        cfg.fl_lag_steps,
+        cfg.ffbsi_trajectories,
+        cfg.ffbsm_max_particles,
+        math.radians(cfg.ffbs_sigma_reg_deg),
+    )

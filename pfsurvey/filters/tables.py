@@ -7,7 +7,7 @@ method), with `baselines_table` running the smoothers for it.
 
 from __future__ import annotations
 
-from typing import Iterable
+from collections.abc import Iterable
 
 import numpy as np
 import pandas as pd
@@ -15,12 +15,10 @@ import pandas as pd
 from pfsurvey.filters.history import ParticleHistory
 from pfsurvey.filters.smoothers import SmoothedTrack, SmootherParams, prune_mask, smooth
 
-__all__ = ["track_table", "cloud_table", "method_table", "empty_method_table",
-           "baselines_table"]
+__all__ = ["track_table", "cloud_table", "method_table", "empty_method_table", "baselines_table"]
 
 
-def track_table(steps: pd.DataFrame, hist: ParticleHistory, track: SmoothedTrack
-                ) -> pd.DataFrame:
+def track_table(steps: pd.DataFrame, hist: ParticleHistory, track: SmoothedTrack) -> pd.DataFrame:
     """One row per row of the step table: step, t_ms, x_m, y_m, heading_rad, recovered (the
     step was re-seeded by depletion recovery), n_particles (the ``pf1`` / ``pf2`` table).
 
@@ -30,18 +28,22 @@ def track_table(steps: pd.DataFrame, hist: ParticleHistory, track: SmoothedTrack
     hist : ParticleHistory of T generations
     track : SmoothedTrack, (T,) arrays
     """
-    return pd.DataFrame({
-        "step": steps["step"].to_numpy(np.int64),
-        "t_ms": steps["t_ms"].to_numpy(np.int64),
-        "x_m": track.x.astype(np.float64), "y_m": track.y.astype(np.float64),
-        "heading_rad": track.heading.astype(np.float64),
-        "recovered": hist.recovered.astype(bool),
-        "n_particles": hist.counts().astype(np.int64),
-    })
+    return pd.DataFrame(
+        {
+            "step": steps["step"].to_numpy(np.int64),
+            "t_ms": steps["t_ms"].to_numpy(np.int64),
+            "x_m": track.x.astype(np.float64),
+            "y_m": track.y.astype(np.float64),
+            "heading_rad": track.heading.astype(np.float64),
+            "recovered": hist.recovered.astype(bool),
+            "n_particles": hist.counts().astype(np.int64),
+        }
+    )
 
 
-def cloud_table(hist: ParticleHistory, n_snapshots: int, t_ms: np.ndarray | None = None
-                ) -> pd.DataFrame:
+def cloud_table(
+    hist: ParticleHistory, n_snapshots: int, t_ms: np.ndarray | None = None
+) -> pd.DataFrame:
     """Particles of ``n_snapshots`` evenly spaced generations (the last included): step,
     t_ms, x_m, y_m, heading_rad, weight, survives (has a descendant in the final generation).
 
@@ -55,8 +57,15 @@ def cloud_table(hist: ParticleHistory, n_snapshots: int, t_ms: np.ndarray | None
     T = hist.n_steps
     n = max(0, min(int(n_snapshots), T))
     t_ms = np.zeros(T, np.int64) if t_ms is None else np.asarray(t_ms, np.int64)
-    cols = {"step": [], "t_ms": [], "x_m": [], "y_m": [], "heading_rad": [], "weight": [],
-            "survives": []}
+    cols = {
+        "step": [],
+        "t_ms": [],
+        "x_m": [],
+        "y_m": [],
+        "heading_rad": [],
+        "weight": [],
+        "survives": [],
+    }
     if n:
         mark = prune_mask(hist)
         for t in sorted({int(round(v)) for v in np.linspace(T / n, T, n) - 1}):
@@ -69,29 +78,48 @@ def cloud_table(hist: ParticleHistory, n_snapshots: int, t_ms: np.ndarray | None
             cols["weight"].append(hist.w[g].astype(np.float64))
             cols["survives"].append(mark[g])
     dtypes = {"step": np.int64, "t_ms": np.int64, "survives": bool}
-    return pd.DataFrame({k: (np.concatenate(v) if v else np.zeros(0, dtypes.get(k, np.float64)))
-                         for k, v in cols.items()})
+    return pd.DataFrame(
+        {
+            k: (np.concatenate(v) if v else np.zeros(0, dtypes.get(k, np.float64)))
+            for k, v in cols.items()
+        }
+    )
 
 
 def method_table(steps: pd.DataFrame, track: SmoothedTrack, method: str) -> pd.DataFrame:
     """One method's trajectory: method, step, t_ms, x_m, y_m, heading_rad (a row per step)."""
-    return pd.DataFrame({
-        "method": method, "step": steps["step"].to_numpy(np.int64),
-        "t_ms": steps["t_ms"].to_numpy(np.int64), "x_m": track.x.astype(np.float64),
-        "y_m": track.y.astype(np.float64), "heading_rad": track.heading.astype(np.float64)})
+    return pd.DataFrame(
+        {
+            "method": method,
+            "step": steps["step"].to_numpy(np.int64),
+            "t_ms": steps["t_ms"].to_numpy(np.int64),
+            "x_m": track.x.astype(np.float64),
+            "y_m": track.y.astype(np.float64),
+            "heading_rad": track.heading.astype(np.float64),
+        }
+    )
 
 
 def empty_method_table() -> pd.DataFrame:
     """The columns and dtypes of `method_table`, no rows."""
-    return pd.DataFrame({"method": pd.Series([], dtype=str),
-                         **{c: pd.Series([], dtype=np.int64) for c in ("step", "t_ms")},
-                         **{c: pd.Series([], dtype=np.float64)
-                            for c in ("x_m", "y_m", "heading_rad")}})
+    return pd.DataFrame(
+        {
+            "method": pd.Series([], dtype=str),
+            **{c: pd.Series([], dtype=np.int64) for c in ("step", "t_ms")},
+            **{c: pd.Series([], dtype=np.float64) for c in ("x_m", "y_m", "heading_rad")},
+        }
+    )
 
 
-def baselines_table(steps: pd.DataFrame, hist: ParticleHistory, names: Iterable[str], floorplan,
-                    params: SmootherParams, rng: np.random.Generator, prefix: str = "pf1"
-                    ) -> pd.DataFrame:
+def baselines_table(
+    steps: pd.DataFrame,
+    hist: ParticleHistory,
+    names: Iterable[str],
+    floorplan,
+    params: SmootherParams,
+    rng: np.random.Generator,
+    prefix: str = "pf1",
+) -> pd.DataFrame:
     """One trajectory per smoother in ``names`` on the same history, as methods
     ``<prefix>-<name>`` (the ``baselines`` table).
 
@@ -107,6 +135,8 @@ def baselines_table(steps: pd.DataFrame, hist: ParticleHistory, names: Iterable[
     rng : numpy.random.Generator
     prefix : str
     """
-    parts = [method_table(steps, smooth(name, hist, params, floorplan, rng), f"{prefix}-{name}")
-             for name in names]
+    parts = [
+        method_table(steps, smooth(name, hist, params, floorplan, rng), f"{prefix}-{name}")
+        for name in names
+    ]
     return pd.concat(parts, ignore_index=True) if parts else empty_method_table()

@@ -54,8 +54,15 @@ def _lines(geom) -> list[LineString]:
     raise TypeError(geom.geom_type)
 
 
-def write_floorplan(path: str | Path, walkable, walls, rooms=(), doors=(), obstacles=(),
-                    properties: dict[str, Any] | None = None) -> None:
+def write_floorplan(
+    path: str | Path,
+    walkable,
+    walls,
+    rooms=(),
+    doors=(),
+    obstacles=(),
+    properties: dict[str, Any] | None = None,
+) -> None:
     """Write a floorplan GeoJSON atomically.
 
     Parameters
@@ -66,8 +73,7 @@ def write_floorplan(path: str | Path, walkable, walls, rooms=(), doors=(), obsta
     doors : iterable of (LineString, rooms tuple)
     obstacles : iterable of Polygon
     """
-    feats = [{"type": "Feature", "properties": {"kind": "walkable"},
-              "geometry": mapping(walkable)}]
+    feats = [{"type": "Feature", "properties": {"kind": "walkable"}, "geometry": mapping(walkable)}]
     wall_geoms = []
     for w in walls:
         if isinstance(w, (LineString, MultiLineString)):
@@ -76,17 +82,33 @@ def write_floorplan(path: str | Path, walkable, walls, rooms=(), doors=(), obsta
             x0, y0, x1, y1 = (float(v) for v in w)
             wall_geoms.append(LineString([(x0, y0), (x1, y1)]))
     if wall_geoms:
-        feats.append({"type": "Feature", "properties": {"kind": "wall"},
-                      "geometry": mapping(MultiLineString([ls for g in wall_geoms for ls in _lines(g)]))})
+        feats.append(
+            {
+                "type": "Feature",
+                "properties": {"kind": "wall"},
+                "geometry": mapping(MultiLineString([ls for g in wall_geoms for ls in _lines(g)])),
+            }
+        )
     for name, poly in rooms:
-        feats.append({"type": "Feature", "properties": {"kind": "room", "name": str(name)},
-                      "geometry": mapping(poly)})
+        feats.append(
+            {
+                "type": "Feature",
+                "properties": {"kind": "room", "name": str(name)},
+                "geometry": mapping(poly),
+            }
+        )
     for line, names in doors:
-        feats.append({"type": "Feature", "properties": {"kind": "door", "rooms": list(names)},
-                      "geometry": mapping(line)})
+        feats.append(
+            {
+                "type": "Feature",
+                "properties": {"kind": "door", "rooms": list(names)},
+                "geometry": mapping(line),
+            }
+        )
     for poly in obstacles:
-        feats.append({"type": "Feature", "properties": {"kind": "obstacle"},
-                      "geometry": mapping(poly)})
+        feats.append(
+            {"type": "Feature", "properties": {"kind": "obstacle"}, "geometry": mapping(poly)}
+        )
     doc = {"type": "FeatureCollection", "properties": dict(properties or {}), "features": feats}
     atomic_write_bytes(path, json.dumps(doc, separators=(",", ":")).encode())
 
@@ -120,10 +142,13 @@ def read_floorplan(path: str | Path) -> FloorGeometry:
             raise InputError(path, f"feature {i} ({kind}): empty geometry")
         if kind in ("walkable", "room", "obstacle"):
             if not isinstance(geom, (Polygon, MultiPolygon)):
-                raise InputError(path, f"feature {i} ({kind}): expected a polygon, got {geom.geom_type}")
+                raise InputError(
+                    path, f"feature {i} ({kind}): expected a polygon, got {geom.geom_type}"
+                )
             if not geom.is_valid:
-                raise InputError(path, f"feature {i} ({kind}): invalid polygon: "
-                                       f"{shapely.is_valid_reason(geom)}")
+                raise InputError(
+                    path, f"feature {i} ({kind}): invalid polygon: {shapely.is_valid_reason(geom)}"
+                )
         if kind == "walkable":
             if walkable is not None:
                 raise InputError(path, f"feature {i}: more than one walkable feature")
@@ -145,6 +170,11 @@ def read_floorplan(path: str | Path) -> FloorGeometry:
             obstacles.append(geom)
     if walkable is None:
         raise InputError(path, "no walkable feature")
-    return FloorGeometry(walkable=walkable, walls=tuple(walls), rooms=tuple(rooms),
-                         doors=tuple(doors), obstacles=tuple(obstacles),
-                         properties=dict(doc.get("properties") or {}))
+    return FloorGeometry(
+        walkable=walkable,
+        walls=tuple(walls),
+        rooms=tuple(rooms),
+        doors=tuple(doors),
+        obstacles=tuple(obstacles),
+        properties=dict(doc.get("properties") or {}),
+    )

@@ -58,7 +58,7 @@ __all__ = [
     "raster_lookup_kernel",
 ]
 
-_EPS = 2.0 ** -53
+_EPS = 2.0**-53
 _CCW_ERRBOUND_A = (3.0 + 16.0 * _EPS) * _EPS
 _SPLITTER = 134217729.0  # 2**27 + 1, Dekker split of a double
 
@@ -197,8 +197,12 @@ def build_wall_grid(walls: np.ndarray, cell_m: float, bounds=None):
     walls = np.ascontiguousarray(walls, dtype=np.float64).reshape(-1, 4)
     if bounds is None:
         if len(walls):
-            bounds = (walls[:, [0, 2]].min(), walls[:, [1, 3]].min(),
-                      walls[:, [0, 2]].max(), walls[:, [1, 3]].max())
+            bounds = (
+                walls[:, [0, 2]].min(),
+                walls[:, [1, 3]].min(),
+                walls[:, [0, 2]].max(),
+                walls[:, [1, 3]].max(),
+            )
         else:
             bounds = (0.0, 0.0, cell_m, cell_m)
     minx, miny, maxx, maxy = (float(b) for b in bounds)
@@ -312,20 +316,49 @@ def _fill_grid(walls, gx0, gy0, cell_m, nx, ny):
     counts = np.zeros(nx * ny + 1, np.int64)
     none = np.empty(0, np.int64)
     for w in range(m):
-        _register(w, walls[w, 0], walls[w, 1], walls[w, 2], walls[w, 3], gx0, gy0, cell_m,
-                  nx, ny, buf, counts, none, none)
+        _register(
+            w,
+            walls[w, 0],
+            walls[w, 1],
+            walls[w, 2],
+            walls[w, 3],
+            gx0,
+            gy0,
+            cell_m,
+            nx,
+            ny,
+            buf,
+            counts,
+            none,
+            none,
+        )
     cell_start = np.cumsum(counts)
     fill = cell_start[:-1].copy()
     cell_walls = np.empty(cell_start[-1], np.int64)
     for w in range(m):
-        _register(w, walls[w, 0], walls[w, 1], walls[w, 2], walls[w, 3], gx0, gy0, cell_m,
-                  nx, ny, buf, counts, fill, cell_walls)
+        _register(
+            w,
+            walls[w, 0],
+            walls[w, 1],
+            walls[w, 2],
+            walls[w, 3],
+            gx0,
+            gy0,
+            cell_m,
+            nx,
+            ny,
+            buf,
+            counts,
+            fill,
+            cell_walls,
+        )
     return cell_start, cell_walls
 
 
 @_jit
-def _crosses_long(k, x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0, gy0,
-                  cell_m, nx, ny, stamp):
+def _crosses_long(
+    k, x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny, stamp
+):
     # a move whose box spans many cells: visit only the cells it may pass through
     buf = np.empty(4 * (max(nx, ny) + 1), np.int64)
     n = _seg_cells(x0, y0, x1, y1, gx0, gy0, cell_m, nx, ny, buf)
@@ -346,15 +379,17 @@ def _crosses_long(k, x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, g
             if stamp[w] == k:
                 continue
             stamp[w] = k
-            if segments_intersect(x0, y0, x1, y1, cell_segs[p, 0], cell_segs[p, 1],
-                                  cell_segs[p, 2], cell_segs[p, 3]):
+            if segments_intersect(
+                x0, y0, x1, y1, cell_segs[p, 0], cell_segs[p, 1], cell_segs[p, 2], cell_segs[p, 3]
+            ):
                 return True
     return False
 
 
 @_jit_inline
-def crosses_one(k, x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m,
-                nx, ny, stamp):
+def crosses_one(
+    k, x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny, stamp
+):
     """Does move ``(x0, y0) -> (x1, y1)`` intersect any wall? (exact, touching counts)
 
     ``stamp`` is an int64 scratch array of one entry per wall, initialised to a value that is
@@ -369,8 +404,23 @@ def crosses_one(k, x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0
     if i0 > i1 or j0 > j1:
         return False  # the move's box misses the grid, which holds every wall
     if (i1 - i0 + 1) * (j1 - j0 + 1) > 4:
-        return _crosses_long(k, x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs,
-                             gx0, gy0, cell_m, nx, ny, stamp)
+        return _crosses_long(
+            k,
+            x0,
+            y0,
+            x1,
+            y1,
+            walls,
+            cell_start,
+            cell_walls,
+            cell_segs,
+            gx0,
+            gy0,
+            cell_m,
+            nx,
+            ny,
+            stamp,
+        )
     single = i0 == i1 and j0 == j1  # a cell lists a wall once: no need to de-duplicate
     for j in range(j0, j1 + 1):
         for i in range(i0, i1 + 1):
@@ -381,15 +431,24 @@ def crosses_one(k, x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0
                     if stamp[w] == k:
                         continue
                     stamp[w] = k
-                if segments_intersect(x0, y0, x1, y1, cell_segs[p, 0], cell_segs[p, 1],
-                                      cell_segs[p, 2], cell_segs[p, 3]):
+                if segments_intersect(
+                    x0,
+                    y0,
+                    x1,
+                    y1,
+                    cell_segs[p, 0],
+                    cell_segs[p, 1],
+                    cell_segs[p, 2],
+                    cell_segs[p, 3],
+                ):
                     return True
     return False
 
 
 @_jit
-def crosses_kernel(x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m,
-                   nx, ny, out):
+def crosses_kernel(
+    x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny, out
+):
     """Vectorised `crosses_one`: ``out[k]`` = move ``k`` intersects a wall.
 
     A move with a non-finite coordinate counts as crossing (a filter then drops it).
@@ -416,8 +475,23 @@ def crosses_kernel(x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0
         if i0 > i1 or j0 > j1:
             pass  # the move's box misses the grid, which holds every wall
         elif (i1 - i0 + 1) * (j1 - j0 + 1) > 4:
-            hit = _crosses_long(k, a, b, c_, d, walls, cell_start, cell_walls, cell_segs,
-                                gx0, gy0, cell_m, nx, ny, stamp)
+            hit = _crosses_long(
+                k,
+                a,
+                b,
+                c_,
+                d,
+                walls,
+                cell_start,
+                cell_walls,
+                cell_segs,
+                gx0,
+                gy0,
+                cell_m,
+                nx,
+                ny,
+                stamp,
+            )
         else:
             single = i0 == i1 and j0 == j1  # a cell lists a wall once: no de-duplication
             for j in range(j0, j1 + 1):
@@ -429,8 +503,16 @@ def crosses_kernel(x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0
                             if stamp[w] == k:
                                 continue
                             stamp[w] = k
-                        if segments_intersect(a, b, c_, d, cell_segs[p, 0], cell_segs[p, 1],
-                                              cell_segs[p, 2], cell_segs[p, 3]):
+                        if segments_intersect(
+                            a,
+                            b,
+                            c_,
+                            d,
+                            cell_segs[p, 0],
+                            cell_segs[p, 1],
+                            cell_segs[p, 2],
+                            cell_segs[p, 3],
+                        ):
                             hit = True
                             break
                     if hit:
@@ -454,9 +536,29 @@ def point_segment_distance(px, py, ax, ay, bx, by):
 
 
 @_jit
-def parallel_angle_kernel(x0, y0, x1, y1, room, walls, wall_ok, room_start, room_walls,
-                          room_angles, room_member, cell_start, cell_walls, gx0, gy0, cell_m,
-                          nx, ny, radius_m, room_radius_m, out):
+def parallel_angle_kernel(
+    x0,
+    y0,
+    x1,
+    y1,
+    room,
+    walls,
+    wall_ok,
+    room_start,
+    room_walls,
+    room_angles,
+    room_member,
+    cell_start,
+    cell_walls,
+    gx0,
+    gy0,
+    cell_m,
+    nx,
+    ny,
+    radius_m,
+    room_radius_m,
+    out,
+):
     """Acute angle (rad, in [0, pi/2]) between each move and its most parallel candidate wall.
 
     Candidates for move ``k`` (end point ``(x1[k], y1[k])``, room ``room[k]``, -1 for none):
@@ -540,8 +642,12 @@ def parallel_angle_kernel(x0, y0, x1, y1, room, walls, wall_ok, room_start, room
                     dt = abs(mx * ux[w] + my * uy[w])
                     if dt <= best:
                         continue
-                    if point_segment_distance(px, py, walls[w, 0], walls[w, 1],
-                                              walls[w, 2], walls[w, 3]) > rad:
+                    if (
+                        point_segment_distance(
+                            px, py, walls[w, 0], walls[w, 1], walls[w, 2], walls[w, 3]
+                        )
+                        > rad
+                    ):
                         continue
                     best = dt
                     bcross = abs(mx * uy[w] - my * ux[w])
@@ -563,8 +669,12 @@ def parallel_angle_kernel(x0, y0, x1, y1, room, walls, wall_ok, room_start, room
                         dt = abs(mx * ux[w] + my * uy[w])
                         if dt <= best:
                             continue
-                        if point_segment_distance(px, py, walls[w, 0], walls[w, 1],
-                                                  walls[w, 2], walls[w, 3]) > rad:
+                        if (
+                            point_segment_distance(
+                                px, py, walls[w, 0], walls[w, 1], walls[w, 2], walls[w, 3]
+                            )
+                            > rad
+                        ):
                             continue
                         best = dt
                         bcross = abs(mx * uy[w] - my * ux[w])
@@ -578,8 +688,9 @@ def parallel_angle_kernel(x0, y0, x1, y1, room, walls, wall_ok, room_start, room
 
 
 @_jit
-def nearest_wall_kernel(x, y, walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny,
-                        out):
+def nearest_wall_kernel(
+    x, y, walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny, out
+):
     """Distance (m) from each point to the nearest wall (inf without walls).
 
     Searches rings of cells around the point's cell until no unvisited cell can hold a
@@ -594,8 +705,9 @@ def nearest_wall_kernel(x, y, walls, cell_start, cell_walls, cell_segs, gx0, gy0
         fj = np.floor((py - gy0) * (1.0 / cell_m))
         if not (fi >= 0 and fi < nx and fj >= 0 and fj < ny):
             for w in range(m):
-                dd = point_segment_distance(px, py, walls[w, 0], walls[w, 1], walls[w, 2],
-                                            walls[w, 3])
+                dd = point_segment_distance(
+                    px, py, walls[w, 0], walls[w, 1], walls[w, 2], walls[w, 3]
+                )
                 if dd < best:
                     best = dd
             out[k] = best
@@ -614,8 +726,14 @@ def nearest_wall_kernel(x, y, walls, cell_start, cell_walls, cell_segs, gx0, gy0
                     if i >= 0 and i < nx:
                         c = j * nx + i
                         for p in range(cell_start[c], cell_start[c + 1]):
-                            dd = point_segment_distance(px, py, cell_segs[p, 0], cell_segs[p, 1],
-                                                        cell_segs[p, 2], cell_segs[p, 3])
+                            dd = point_segment_distance(
+                                px,
+                                py,
+                                cell_segs[p, 0],
+                                cell_segs[p, 1],
+                                cell_segs[p, 2],
+                                cell_segs[p, 3],
+                            )
                             if dd < best:
                                 best = dd
                     i += step

@@ -59,7 +59,7 @@ def walls_from_geometry(g: FloorGeometry) -> np.ndarray:
     parts = []
     if g.walls:
         for w in g.walls:
-            for ls in (w.geoms if isinstance(w, MultiLineString) else [w]):
+            for ls in w.geoms if isinstance(w, MultiLineString) else [w]:
                 parts.append(_segments(ls.coords))
     else:
         for ring in _rings(g.walkable):
@@ -104,8 +104,9 @@ class _LabelRaster:
         self.bboxes = np.array([p.bounds for p in self.polys]).reshape(-1, 4)
         parts = [_segments(r.coords) for p in self.polys for r in _rings(p)]
         segs = np.vstack(parts) if parts else np.empty((0, 4))
-        cell_start, _ = _k._fill_grid(np.ascontiguousarray(segs), self.x0, self.y0, cell_m,
-                                      self.nx, self.ny)
+        cell_start, _ = _k._fill_grid(
+            np.ascontiguousarray(segs), self.x0, self.y0, cell_m, self.nx, self.ny
+        )
         mixed = np.diff(cell_start) > 0
         flat = np.flatnonzero(~mixed)
         cx = self.x0 + (flat % self.nx + 0.5) * cell_m
@@ -126,8 +127,9 @@ class _LabelRaster:
 
     def lookup(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         out = np.empty(x.shape[0], np.int32)
-        _k.raster_lookup_kernel(x, y, self.labels, self.x0, self.y0, self.cell_m,
-                                self.nx, self.ny, np.int32(-1), out)
+        _k.raster_lookup_kernel(
+            x, y, self.labels, self.x0, self.y0, self.cell_m, self.nx, self.ny, np.int32(-1), out
+        )
         mixed = np.flatnonzero(out == -2)
         if mixed.size:
             out[mixed] = self._exact(x[mixed], y[mixed])
@@ -171,16 +173,28 @@ class Floorplan:
         The file it was read from.
     """
 
-    def __init__(self, walkable, walls, rooms=(), doors=(), obstacles=(), properties=None, *,
-                 cell_m: float | None = None, min_wall_m: float = 0.3,
-                 room_wall_tol_m: float = 0.1, raster_cell_m: float = 0.5,
-                 source: str | None = None):
+    def __init__(
+        self,
+        walkable,
+        walls,
+        rooms=(),
+        doors=(),
+        obstacles=(),
+        properties=None,
+        *,
+        cell_m: float | None = None,
+        min_wall_m: float = 0.3,
+        room_wall_tol_m: float = 0.1,
+        raster_cell_m: float = 0.5,
+        source: str | None = None,
+    ):
         where = source or "<floor geometry>"
         walls = np.asarray(walls, dtype=np.float64).reshape(-1, 4)
         if not np.all(np.isfinite(walls)):
             raise InputError(where, "wall coordinates must be finite")
-        walls = np.ascontiguousarray(walls[(walls[:, 0] != walls[:, 2])
-                                           | (walls[:, 1] != walls[:, 3])])
+        walls = np.ascontiguousarray(
+            walls[(walls[:, 0] != walls[:, 2]) | (walls[:, 1] != walls[:, 3])]
+        )
         if cell_m is not None and not cell_m > 0:
             raise ValueError(f"wall grid cell size must be positive, got {cell_m}")
         if walkable is None or walkable.is_empty:
@@ -199,16 +213,29 @@ class Floorplan:
 
         boxes = [walkable.bounds] + [p.bounds for _, p in self.rooms]
         if len(walls):
-            boxes.append((walls[:, [0, 2]].min(), walls[:, [1, 3]].min(),
-                       walls[:, [0, 2]].max(), walls[:, [1, 3]].max()))
+            boxes.append(
+                (
+                    walls[:, [0, 2]].min(),
+                    walls[:, [1, 3]].min(),
+                    walls[:, [0, 2]].max(),
+                    walls[:, [1, 3]].max(),
+                )
+            )
         bb = np.array(boxes)
-        self.bounds = (float(bb[:, 0].min()), float(bb[:, 1].min()),
-                       float(bb[:, 2].max()), float(bb[:, 3].max()))
+        self.bounds = (
+            float(bb[:, 0].min()),
+            float(bb[:, 1].min()),
+            float(bb[:, 2].max()),
+            float(bb[:, 3].max()),
+        )
         minx, miny, maxx, maxy = self.bounds
-        cell_m = max(2.0 if cell_m is None else float(cell_m),
-                     max(maxx - minx, maxy - miny) / math.sqrt(_MAX_GRID_CELLS))
+        cell_m = max(
+            2.0 if cell_m is None else float(cell_m),
+            max(maxx - minx, maxy - miny) / math.sqrt(_MAX_GRID_CELLS),
+        )
         gx0, gy0, nx, ny, cell_start, cell_walls, cell_segs = _k.build_wall_grid(
-            self.walls, cell_m, self.bounds)
+            self.walls, cell_m, self.bounds
+        )
         self.cell_m = float(cell_m)
         self.grid_origin = (float(gx0), float(gy0))
         self.grid_shape = (int(nx), int(ny))
@@ -225,18 +252,25 @@ class Floorplan:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_geometry(cls, g: FloorGeometry, **kwargs) -> "Floorplan":
+    def from_geometry(cls, g: FloorGeometry, **kwargs) -> Floorplan:
         """Build from a `FloorGeometry`; walls from `walls_from_geometry`.
 
         Keyword arguments go to the constructor: ``cell_m`` (wall-grid cell, m; default 2,
         enlarged so the grid has at most 10^6 cells), ``min_wall_m`` (0.3),
         ``room_wall_tol_m`` (0.1), ``raster_cell_m`` (0.5), ``source``.
         """
-        return cls(g.walkable, walls_from_geometry(g), g.rooms, g.doors, g.obstacles,
-                   g.properties, **kwargs)
+        return cls(
+            g.walkable,
+            walls_from_geometry(g),
+            g.rooms,
+            g.doors,
+            g.obstacles,
+            g.properties,
+            **kwargs,
+        )
 
     @classmethod
-    def from_geojson(cls, path: str | Path, **kwargs) -> "Floorplan":
+    def from_geojson(cls, path: str | Path, **kwargs) -> Floorplan:
         """Read a floorplan GeoJSON (`read_floorplan`) and build; raises `InputError`."""
         kwargs.setdefault("source", str(path))
         return cls.from_geometry(read_floorplan(path), **kwargs)
@@ -265,10 +299,12 @@ class Floorplan:
         rows, cols = np.nonzero(member)
         order = np.lexsort((theta[cols], rows))  # by room, then by direction angle
         cols = cols[order]
-        self._room_sets = (_readonly(member),
-                           _readonly(np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)),
-                           _readonly(cols.astype(np.int64)),
-                           _readonly(np.ascontiguousarray(theta[cols])))
+        self._room_sets = (
+            _readonly(member),
+            _readonly(np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)),
+            _readonly(cols.astype(np.int64)),
+            _readonly(np.ascontiguousarray(theta[cols])),
+        )
         return self._room_sets
 
     @property
@@ -296,18 +332,38 @@ class Floorplan:
         """``(walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny)``: the wall
         grid for the njit kernels, e.g. ``crosses_kernel(x0, y0, x1, y1, *fp.kernel_args(),
         out)`` (`pfsurvey.floorplan.kernels`)."""
-        return (self.walls, self.cell_start, self.cell_walls, self.cell_segs, self.grid_origin[0],
-                self.grid_origin[1], self.cell_m, self.grid_shape[0], self.grid_shape[1])
+        return (
+            self.walls,
+            self.cell_start,
+            self.cell_walls,
+            self.cell_segs,
+            self.grid_origin[0],
+            self.grid_origin[1],
+            self.cell_m,
+            self.grid_shape[0],
+            self.grid_shape[1],
+        )
 
     def parallel_args(self):
         """``(walls, wall_ok, room_start, room_walls, room_angles, room_member, cell_start,
         cell_walls, gx0, gy0, cell_m, nx, ny)`` for ``parallel_angle_kernel(x0, y0, x1, y1,
         room, *fp.parallel_args(), radius_m, room_radius_m, out)`` with ``room`` an int64
         array (`room_index` of the end points)."""
-        return (self.walls, self.wall_ok, self.room_start, self.room_walls, self.room_angles,
-                self.room_member,
-                self.cell_start, self.cell_walls, self.grid_origin[0], self.grid_origin[1],
-                self.cell_m, self.grid_shape[0], self.grid_shape[1])
+        return (
+            self.walls,
+            self.wall_ok,
+            self.room_start,
+            self.room_walls,
+            self.room_angles,
+            self.room_member,
+            self.cell_start,
+            self.cell_walls,
+            self.grid_origin[0],
+            self.grid_origin[1],
+            self.cell_m,
+            self.grid_shape[0],
+            self.grid_shape[1],
+        )
 
     def __getstate__(self):
         state = self.__dict__.copy()
@@ -315,8 +371,10 @@ class Floorplan:
         return state
 
     def __repr__(self):
-        return (f"Floorplan({self.walls.shape[0]} walls, {len(self.rooms)} rooms, "
-                f"{len(self.doors)} doors, bounds={tuple(round(b, 2) for b in self.bounds)})")
+        return (
+            f"Floorplan({self.walls.shape[0]} walls, {len(self.rooms)} rooms, "
+            f"{len(self.doors)} doors, bounds={tuple(round(b, 2) for b in self.bounds)})"
+        )
 
     # ------------------------------------------------------------------ wall crossing
     def crosses(self, x0, y0, x1, y1) -> np.ndarray:
@@ -357,8 +415,7 @@ class Floorplan:
         pts = (a == c) & (b == d)
         geoms = np.empty(a.shape[0], dtype=object)
         if (~pts).any():
-            geoms[~pts] = shapely.linestrings(
-                np.stack([np.c_[a, b], np.c_[c, d]], axis=1)[~pts])
+            geoms[~pts] = shapely.linestrings(np.stack([np.c_[a, b], np.c_[c, d]], axis=1)[~pts])
         if pts.any():
             geoms[pts] = shapely.points(a[pts], b[pts])
         out = np.zeros(a.shape[0], np.bool_)
@@ -388,8 +445,9 @@ class Floorplan:
         if not self.rooms:
             return np.full(shape, -1, np.int32)
         if self._room_raster is None:
-            self._room_raster = _LabelRaster([p for _, p in self.rooms], self.bounds,
-                                             self.raster_cell_m)
+            self._room_raster = _LabelRaster(
+                [p for _, p in self.rooms], self.bounds, self.raster_cell_m
+            )
         return self._room_raster.lookup(a, b).reshape(shape)
 
     def room_of(self, x, y) -> np.ndarray:
@@ -426,11 +484,15 @@ class Floorplan:
         pt = Point(x, y)
         if not any(Polygon(p.exterior).covers(pt) for p in polys):
             b = self.bounds
-            return (f"start ({x:.2f}, {y:.2f}) m is outside the floor outline "
-                    f"(x {b[0]:.1f}..{b[2]:.1f}, y {b[1]:.1f}..{b[3]:.1f} m)")
+            return (
+                f"start ({x:.2f}, {y:.2f}) m is outside the floor outline "
+                f"(x {b[0]:.1f}..{b[2]:.1f}, y {b[1]:.1f}..{b[3]:.1f} m)"
+            )
         if self.walkable.distance(pt) > max(float(radius_m), 0.0):
-            return (f"start ({x:.2f}, {y:.2f}) m is inside a wall or obstacle with no free "
-                    f"space within the initial radius ({radius_m:g} m)")
+            return (
+                f"start ({x:.2f}, {y:.2f}) m is inside a wall or obstacle with no free "
+                f"space within the initial radius ({radius_m:g} m)"
+            )
         return None
 
     def nearest_wall_distance(self, x, y) -> np.ndarray:
@@ -450,8 +512,9 @@ class Floorplan:
         return out.reshape(shape)
 
     # ------------------------------------------------------------------ straight-line weight
-    def parallel_angle(self, x0, y0, x1, y1, radius_m: float = 5.0,
-                       room_radius_m: float = math.inf, room=None) -> np.ndarray:
+    def parallel_angle(
+        self, x0, y0, x1, y1, radius_m: float = 5.0, room_radius_m: float = math.inf, room=None
+    ) -> np.ndarray:
         """Acute angle between each move and the candidate wall closest to parallel to it.
 
         PF2's straight-line weight (paper, PF2 step 3): "find the room/area wall that is
@@ -488,9 +551,11 @@ class Floorplan:
         if room is None:
             rid = self.room_index(c, d).astype(np.int64)
         else:
-            rid = np.ascontiguousarray(np.broadcast_to(np.asarray(room, np.int64), shape)
-                                       .reshape(-1))
+            rid = np.ascontiguousarray(
+                np.broadcast_to(np.asarray(room, np.int64), shape).reshape(-1)
+            )
         out = np.empty(a.shape[0])
-        _k.parallel_angle_kernel(a, b, c, d, rid, *self.parallel_args(), float(radius_m),
-                                 float(room_radius_m), out)
+        _k.parallel_angle_kernel(
+            a, b, c, d, rid, *self.parallel_args(), float(radius_m), float(room_radius_m), out
+        )
         return out.reshape(shape)

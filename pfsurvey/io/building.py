@@ -36,6 +36,7 @@ import numpy as np
 import pandas as pd
 
 from pfsurvey.errors import InputError
+
 # the Parquet and atomic-write plumbing lives on the ground floor; re-exported here for the
 # many readers that import it with the building format
 from pfsurvey.files import atomic_write_bytes, field_units, read_document, read_table, write_table
@@ -94,8 +95,11 @@ def validate_id(value: str, what: str, path: str | Path) -> str:
         Naming ``path`` when the id could escape its directory or is malformed.
     """
     if not isinstance(value, str) or not ID_RE.fullmatch(value) or ".." in value or value == ".":
-        raise InputError(path, f"invalid {what} id {value!r}: ids must match [A-Za-z0-9_.-]+ "
-                               "and may not be '.' or contain '..' (no path separators)")
+        raise InputError(
+            path,
+            f"invalid {what} id {value!r}: ids must match [A-Za-z0-9_.-]+ "
+            "and may not be '.' or contain '..' (no path separators)",
+        )
     return value
 
 
@@ -109,8 +113,9 @@ def _check_time(path: Path, t: np.ndarray, strict: bool) -> None:
     bad = np.flatnonzero(d <= 0) if strict else np.flatnonzero(d < 0)
     if bad.size:
         i = int(bad[0]) + 1
-        raise InputError(path, f"timestamps go backwards at row {i}: "
-                               f"{int(t[i - 1])} ms then {int(t[i])} ms")
+        raise InputError(
+            path, f"timestamps go backwards at row {i}: {int(t[i - 1])} ms then {int(t[i])} ms"
+        )
 
 
 def write_sensor(path: str | Path, sensor: str, t_ms: np.ndarray, xyz: np.ndarray) -> None:
@@ -127,8 +132,9 @@ def write_sensor(path: str | Path, sensor: str, t_ms: np.ndarray, xyz: np.ndarra
     xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
     _check_time(Path(path), t_ms, strict=True)
     df = pd.DataFrame({"t_ms": t_ms, "x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2]})
-    write_table(path, df, units={"t_ms": "ms", "x": unit, "y": unit, "z": unit},
-                metadata={"sensor": sensor})
+    write_table(
+        path, df, units={"t_ms": "ms", "x": unit, "y": unit, "z": unit}, metadata={"sensor": sensor}
+    )
 
 
 def read_sensor(path: str | Path, sensor: str) -> pd.DataFrame:
@@ -160,8 +166,16 @@ def write_wifi(path: str | Path, df: pd.DataFrame) -> None:
     df = df.copy()
     if "scan_t_ms" not in df:
         df["scan_t_ms"] = df["t_ms"]
-    df = df[WIFI_COLUMNS].astype({"t_ms": "int64", "scan_t_ms": "int64", "bssid": str, "ssid": str,
-                                  "rssi_dbm": "float64", "freq_mhz": "float64"})
+    df = df[WIFI_COLUMNS].astype(
+        {
+            "t_ms": "int64",
+            "scan_t_ms": "int64",
+            "bssid": str,
+            "ssid": str,
+            "rssi_dbm": "float64",
+            "freq_mhz": "float64",
+        }
+    )
     df = df.sort_values(["scan_t_ms", "bssid"], kind="stable")
     write_table(path, df, units=WIFI_UNITS)
 
@@ -227,11 +241,14 @@ def dumps_toml(data: dict[str, Any]) -> str:
         else:
             lines.append(f"{k} = {_toml_value(v)}")
     for k, body in tables:
-        lines += ["", f"[{k}]"] + [f"{kk} = {_toml_value(vv)}" for kk, vv in body.items() if vv is not None]
+        lines += ["", f"[{k}]"] + [
+            f"{kk} = {_toml_value(vv)}" for kk, vv in body.items() if vv is not None
+        ]
     for k, items in arrays:
         for body in items:
-            lines += ["", f"[[{k}]]"] + [f"{kk} = {_toml_value(vv)}" for kk, vv in body.items()
-                                         if vv is not None]
+            lines += ["", f"[[{k}]]"] + [
+                f"{kk} = {_toml_value(vv)}" for kk, vv in body.items() if vv is not None
+            ]
     return "\n".join(lines) + "\n"
 
 
@@ -286,16 +303,32 @@ def read_walk_toml(path: str | Path) -> WalkMeta:
         raise InputError(path, "start_x_m/start_y_m must be numbers") from None
     if not (np.isfinite(sx) and np.isfinite(sy)):
         raise InputError(path, "start position is not finite")
-    known = {"id", "floor", "start_x_m", "start_y_m", "start_heading_rad", "start_room",
-             "truth_kind", "source", "extra"}
+    known = {
+        "id",
+        "floor",
+        "start_x_m",
+        "start_y_m",
+        "start_heading_rad",
+        "start_room",
+        "truth_kind",
+        "source",
+        "extra",
+    }
     unknown = set(d) - known
     if unknown:
         raise InputError(path, f"unknown keys {sorted(unknown)}")
     h = d.get("start_heading_rad")
-    return WalkMeta(id=d["id"], floor=d["floor"], start_x_m=sx, start_y_m=sy,
-                    start_heading_rad=None if h is None else float(h),
-                    start_room=d.get("start_room"), truth_kind=d.get("truth_kind"),
-                    source=d.get("source", "unknown"), extra=d.get("extra", {}))
+    return WalkMeta(
+        id=d["id"],
+        floor=d["floor"],
+        start_x_m=sx,
+        start_y_m=sy,
+        start_heading_rad=None if h is None else float(h),
+        start_room=d.get("start_room"),
+        truth_kind=d.get("truth_kind"),
+        source=d.get("source", "unknown"),
+        extra=d.get("extra", {}),
+    )
 
 
 @dataclass(frozen=True)
@@ -322,9 +355,12 @@ class BuildingMeta:
 
 
 def write_building_toml(bdir: str | Path, meta: BuildingMeta) -> None:
-    d = {"id": meta.id, "floors": list(meta.floors),
-         "north_deg": {f: float(v) for f, v in meta.north_deg} or None,
-         "walks": [{"id": w, "floor": f} for w, f in meta.walks]}
+    d = {
+        "id": meta.id,
+        "floors": list(meta.floors),
+        "north_deg": {f: float(v) for f, v in meta.north_deg} or None,
+        "walks": [{"id": w, "floor": f} for w, f in meta.walks],
+    }
     atomic_write_bytes(Path(bdir) / "building.toml", dumps_toml(d).encode())
 
 
@@ -372,8 +408,13 @@ def read_building(bdir: str | Path) -> BuildingMeta:
             raise InputError(path, f"north_deg names unknown floor {f!r}")
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
             raise InputError(path, f"north_deg.{f} must be a finite number of degrees, got {v!r}")
-    return BuildingMeta(id=bid, floors=floors, walks=tuple(walks), root=bdir.resolve(),
-                        north_deg=tuple((f, float(v)) for f, v in north.items()))
+    return BuildingMeta(
+        id=bid,
+        floors=floors,
+        walks=tuple(walks),
+        root=bdir.resolve(),
+        north_deg=tuple((f, float(v)) for f, v in north.items()),
+    )
 
 
 def walk_dir(bdir: str | Path, walk: str) -> Path:

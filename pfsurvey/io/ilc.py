@@ -18,9 +18,9 @@ import logging
 import os
 import shutil
 import time
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable
 
 from shapely.geometry import Point
 
@@ -31,7 +31,6 @@ from pfsurvey.floorplan.geojson import read_floorplan, write_floorplan
 from pfsurvey.io.building import (
     BuildingMeta,
     WalkMeta,
-    floor_dir as building_floor_dir,
     read_building,
     validate_id,
     walk_dir,
@@ -41,7 +40,9 @@ from pfsurvey.io.building import (
     write_walk_toml,
     write_wifi,
 )
+from pfsurvey.io.building import floor_dir as building_floor_dir
 from pfsurvey.io.ilc_floor import read_ilc_floor
+
 # the parser's names, importable from here as before the split (tests/io pins the two
 # tokenisers under their old private names)
 from pfsurvey.io.ilc_records import KEPT_TYPES
@@ -156,15 +157,26 @@ def _import_one(path: Path, bdir: Path, floor: str, cfg: IngestConfig) -> _WalkR
         wp = tr.waypoints
         h = tr.header
         extra = {"trace_file": path.name, "n_waypoints": len(wp), "n_bad_lines": tr.n_bad}
-        for key, name in (("SiteID", "ilc_site_id"), ("FloorId", "ilc_floor_id"),
-                          ("FloorName", "ilc_floor_name"), ("Model", "phone_model"),
-                          ("startTime", "start_time_ms"), ("endTime", "end_time_ms")):
+        for key, name in (
+            ("SiteID", "ilc_site_id"),
+            ("FloorId", "ilc_floor_id"),
+            ("FloorName", "ilc_floor_name"),
+            ("Model", "phone_model"),
+            ("startTime", "start_time_ms"),
+            ("endTime", "end_time_ms"),
+        ):
             if key in h:
                 v = h[key]
                 extra[name] = int(v) if name.endswith("_ms") and v.isdigit() else v
-        meta = WalkMeta(id=walk, floor=floor, start_x_m=float(wp["x_m"].iloc[0]),
-                        start_y_m=float(wp["y_m"].iloc[0]), truth_kind="waypoints",
-                        source="ilc20", extra=extra)
+        meta = WalkMeta(
+            id=walk,
+            floor=floor,
+            start_x_m=float(wp["x_m"].iloc[0]),
+            start_y_m=float(wp["y_m"].iloc[0]),
+            truth_kind="waypoints",
+            source="ilc20",
+            extra=extra,
+        )
         target = walk_dir(bdir, walk)
         staging = target.with_name(f".{walk}.staging-{os.getpid()}")
         if staging.exists():
@@ -172,8 +184,9 @@ def _import_one(path: Path, bdir: Path, floor: str, cfg: IngestConfig) -> _WalkR
         _write_walk(tr, staging, meta)
         replace_dir(staging, target)
         staging = None
-        return _WalkResult(walk, None, tr.warnings, (meta.start_x_m, meta.start_y_m),
-                           tr.n_bad, n_bytes)
+        return _WalkResult(
+            walk, None, tr.warnings, (meta.start_x_m, meta.start_y_m), tr.n_bad, n_bytes
+        )
     except InputError as exc:
         return _WalkResult(walk, str(exc))
     except Exception as exc:  # one broken walk must never stop the others
@@ -191,12 +204,18 @@ def _file_sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def import_ilc(floor_dir: str | Path, bdir: str | Path, building_id: str | None = None,
-               floor_id: str | None = None, cfg: IngestConfig | None = None,
-               walks: Iterable[str] | None = None,
-               progress: Callable[[int, int, str], None] | None = None,
-               workers: int | None = None, scheduler: str | None = None,
-               address: str | None = None) -> ImportReport:
+def import_ilc(
+    floor_dir: str | Path,
+    bdir: str | Path,
+    building_id: str | None = None,
+    floor_id: str | None = None,
+    cfg: IngestConfig | None = None,
+    walks: Iterable[str] | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    address: str | None = None,
+) -> ImportReport:
     """Import one ILC20 floor directory into the building directory ``bdir``.
 
     Writes ``floors/<floor>/floorplan.geojson`` (floor metres; walkable = outline minus
@@ -269,8 +288,9 @@ def import_ilc(floor_dir: str | Path, bdir: str | Path, building_id: str | None 
 
     # largest files first, so that no big walk is left running alone at the end
     order = sorted(range(len(jobs)), key=lambda i: -jobs[i][0].stat().st_size)
-    results = map_jobs(_run_job, jobs, scheduler, workers, address, order=order,
-                       on_result=_done, warn=warn)
+    results = map_jobs(
+        _run_job, jobs, scheduler, workers, address, order=order, on_result=_done, warn=warn
+    )
     n_bad, n_bytes = _collect(results, existing, fid, geom.walkable, rep, warn)
     floors = list(existing.floors) if existing else []
     if fid not in floors:
@@ -282,27 +302,37 @@ def import_ilc(floor_dir: str | Path, bdir: str | Path, building_id: str | None 
     # a few degrees, is left to the heading estimate's uncertainty)
     north = dict(existing.north_deg) if existing else {}
     north[fid] = ILC_NORTH_DEG
-    write_building_toml(bdir, BuildingMeta(id=bid, floors=tuple(floors), walks=tuple(walk_list),
-                                           north_deg=tuple(north.items())))
-    return dataclasses.replace(rep, n_bad_lines=n_bad, n_bytes=n_bytes,
-                               elapsed_s=time.perf_counter() - t0)
+    write_building_toml(
+        bdir,
+        BuildingMeta(
+            id=bid, floors=tuple(floors), walks=tuple(walk_list), north_deg=tuple(north.items())
+        ),
+    )
+    return dataclasses.replace(
+        rep, n_bad_lines=n_bad, n_bytes=n_bytes, elapsed_s=time.perf_counter() - t0
+    )
 
 
-def _target_ids(floor_dir: Path, bdir: Path, building_id: str | None, floor_id: str | None
-                ) -> tuple[str, str, BuildingMeta | None]:
+def _target_ids(
+    floor_dir: Path, bdir: Path, building_id: str | None, floor_id: str | None
+) -> tuple[str, str, BuildingMeta | None]:
     """The building and floor ids to import as, and the building ``bdir`` holds already."""
     if not floor_dir.is_dir():
         raise InputError(floor_dir, "ILC20 floor directory not found")
-    fid = check_import_id(floor_id if floor_id is not None else floor_dir.resolve().name,
-                          "floor", floor_dir)
+    fid = check_import_id(
+        floor_id if floor_id is not None else floor_dir.resolve().name, "floor", floor_dir
+    )
     btoml = bdir / "building.toml"
     existing = read_building(bdir) if btoml.exists() else None
     if building_id is None:
         building_id = existing.id if existing else floor_dir.resolve().parent.name
     bid = check_import_id(building_id, "building", floor_dir)
     if existing is not None and existing.id != bid:
-        raise InputError(btoml, f"holds building {existing.id!r}; cannot import into it as "
-                                f"building {bid!r} (use another directory or that id)")
+        raise InputError(
+            btoml,
+            f"holds building {existing.id!r}; cannot import into it as "
+            f"building {bid!r} (use another directory or that id)",
+        )
     return bid, fid, existing
 
 
@@ -314,16 +344,31 @@ def _write_floor(floor_dir: Path, bdir: Path, fid: str, existing: BuildingMeta |
     if existing is not None and fid in existing.floors and fp_path.exists():
         old = read_floorplan(fp_path).properties.get("ilc_geojson_sha256")
         if old != gj_hash:
-            raise InputError(fp_path, f"floor {fid!r} already holds a different floorplan; "
-                                      "import this floor under another floor id")
-    props = {"floor": fid, "width_m": info["width_m"], "height_m": info["height_m"],
-             "source": "ilc20", "ilc_geojson_sha256": gj_hash,
-             "ilc_floor_dir": f"{floor_dir.resolve().parent.name}/{floor_dir.resolve().name}"}
+            raise InputError(
+                fp_path,
+                f"floor {fid!r} already holds a different floorplan; "
+                "import this floor under another floor id",
+            )
+    props = {
+        "floor": fid,
+        "width_m": info["width_m"],
+        "height_m": info["height_m"],
+        "source": "ilc20",
+        "ilc_geojson_sha256": gj_hash,
+        "ilc_floor_dir": f"{floor_dir.resolve().parent.name}/{floor_dir.resolve().name}",
+    }
     for k in ("floor_info_width_m", "floor_info_height_m"):
         if k in info:
             props[k] = info[k]
-    write_floorplan(fp_path, geom.walkable, geom.walls, rooms=geom.rooms, doors=geom.doors,
-                    obstacles=geom.obstacles, properties=props)
+    write_floorplan(
+        fp_path,
+        geom.walkable,
+        geom.walls,
+        rooms=geom.rooms,
+        doors=geom.doors,
+        obstacles=geom.obstacles,
+        properties=props,
+    )
     if (floor_dir / "floor_image.png").is_file():  # the floor's picture, for the report
         shutil.copyfile(floor_dir / "floor_image.png", fp_path.parent / "floor_image.png")
     return geom
@@ -341,13 +386,25 @@ def _select_traces(floor_dir: Path, walks: Iterable[str] | None, rep: ImportRepo
     by_stem = {p.stem: p for p in traces}
     for w in wanted:
         if w not in by_stem:
-            rep.failed.append((w, str(InputError(floor_dir / "path_data_files" / f"{w}.txt",
-                                                 "no such trace file"))))
+            rep.failed.append(
+                (
+                    w,
+                    str(
+                        InputError(floor_dir / "path_data_files" / f"{w}.txt", "no such trace file")
+                    ),
+                )
+            )
     return [by_stem[w] for w in wanted if w in by_stem]
 
 
-def _collect(results: list[_WalkResult], existing: BuildingMeta | None, fid: str, walkable,
-             rep: ImportReport, warn: Callable[[str], None]) -> tuple[int, int]:
+def _collect(
+    results: list[_WalkResult],
+    existing: BuildingMeta | None,
+    fid: str,
+    walkable,
+    rep: ImportReport,
+    warn: Callable[[str], None],
+) -> tuple[int, int]:
     """Fold the per-walk results into ``rep`` (in file order), warning as they say.
 
     Returns
@@ -372,6 +429,8 @@ def _collect(results: list[_WalkResult], existing: BuildingMeta | None, fid: str
             warn(f"walk {res.walk}: moved from floor {old_floor[res.walk]} to {fid}")
         d = walkable.distance(Point(res.start))
         if d > 1.0:
-            warn(f"walk {res.walk}: first waypoint ({res.start[0]:.2f}, {res.start[1]:.2f}) m "
-                 f"is {d:.1f} m outside the walkable area")
+            warn(
+                f"walk {res.walk}: first waypoint ({res.start[0]:.2f}, {res.start[1]:.2f}) m "
+                f"is {d:.1f} m outside the walkable area"
+            )
     return n_bad, n_bytes

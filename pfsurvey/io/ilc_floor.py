@@ -93,8 +93,9 @@ def read_ilc_floor(floor_dir: str | Path) -> tuple[FloorGeometry, dict[str, floa
         geoms.append(g)
     outline = geoms[0]
     if outline.is_empty or not outline.is_valid:
-        raise InputError(path, f"feature 0 (floor outline): invalid polygon: "
-                               f"{shapely.is_valid_reason(outline)}")
+        raise InputError(
+            path, f"feature 0 (floor outline): invalid polygon: {shapely.is_valid_reason(outline)}"
+        )
     bounds = outline.bounds
 
     def to_m(g):
@@ -111,14 +112,20 @@ def read_ilc_floor(floor_dir: str | Path) -> tuple[FloorGeometry, dict[str, floa
     walkable = outline_m.difference(shapely.union_all(shops)) if shops else outline_m
     walkable = shapely.make_valid(walkable)
     if isinstance(walkable, shapely.GeometryCollection):
-        walkable = MultiPolygon([p for g in walkable.geoms for p in
-                                 (g.geoms if isinstance(g, MultiPolygon) else [g])
-                                 if isinstance(p, Polygon)])
+        walkable = MultiPolygon(
+            [
+                p
+                for g in walkable.geoms
+                for p in (g.geoms if isinstance(g, MultiPolygon) else [g])
+                if isinstance(p, Polygon)
+            ]
+        )
     walls = []
     for ring in _rings(walkable):
         c = np.asarray(ring.coords)
-        walls.extend(LineString([tuple(a), tuple(b)]) for a, b in zip(c[:-1], c[1:])
-                     if not np.allclose(a, b))
+        walls.extend(
+            LineString([tuple(a), tuple(b)]) for a, b in zip(c[:-1], c[1:]) if not np.allclose(a, b)
+        )
     minx, miny, maxx, maxy = outline_m.bounds
     info = {"width_m": maxx - minx, "height_m": maxy - miny}
     fi = floor_dir / "floor_info.json"
@@ -131,9 +138,17 @@ def read_ilc_floor(floor_dir: str | Path) -> tuple[FloorGeometry, dict[str, floa
             raise InputError(fi, f"malformed floor_info.json: {exc}") from None
     polys = list(walkable.geoms) if isinstance(walkable, MultiPolygon) else [walkable]
     rooms = tuple(("floor" if len(polys) == 1 else f"area{i}", p) for i, p in enumerate(polys))
-    geom = FloorGeometry(walkable=walkable, walls=tuple(walls), rooms=rooms, doors=(),
-                         obstacles=tuple(p for s in shops for p in
-                                         (s.geoms if hasattr(s, "geoms") else [s])
-                                         if isinstance(p, Polygon)),
-                         properties=info)
+    geom = FloorGeometry(
+        walkable=walkable,
+        walls=tuple(walls),
+        rooms=rooms,
+        doors=(),
+        obstacles=tuple(
+            p
+            for s in shops
+            for p in (s.geoms if hasattr(s, "geoms") else [s])
+            if isinstance(p, Polygon)
+        ),
+        properties=info,
+    )
     return geom, info

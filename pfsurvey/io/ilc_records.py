@@ -46,7 +46,6 @@ KEPT_TYPES: dict[str, int] = {
 }
 
 
-
 def _header_line(line: str, header: dict[str, Any]) -> None:
     parts = [p for p in line[1:].strip().split("\t") if p]
     kv = {}
@@ -102,10 +101,10 @@ def _convert(ty: str, rows: list[list[str]], lines: list[int]):
         # map(float/int) over the strings is several times faster than numpy's str parsing
         try:
             t = np.fromiter(map(int, [r[0] for r in rows]), np.int64, len(rows))
-            ints = [np.fromiter(map(int, [r[c] for r in rows]), np.int64, len(rows))
-                    for c in icols]
-            vals = np.fromiter(map(float, chain.from_iterable(r[lo:hi] for r in rows)),
-                               np.float64, len(rows) * n_f).reshape(-1, n_f)
+            ints = [np.fromiter(map(int, [r[c] for r in rows]), np.int64, len(rows)) for c in icols]
+            vals = np.fromiter(
+                map(float, chain.from_iterable(r[lo:hi] for r in rows)), np.float64, len(rows) * n_f
+            ).reshape(-1, n_f)
         except (ValueError, OverflowError):
             return None
         if not np.isfinite(vals).all():
@@ -127,6 +126,7 @@ def _convert(ty: str, rows: list[list[str]], lines: list[int]):
         res = arrays(rows)
     t, vals, ints = res
     return t, vals, ints, np.asarray(lines, dtype=np.int64), rows, bad
+
 
 #: byte -> may appear in a number field (digits . e E + -), or end one (tab, newline)
 _NUMBER_BYTES = np.zeros(256, dtype=bool)
@@ -191,7 +191,7 @@ def records_fast(raw: bytes):
     data = ~(empty | is_header)
     header: dict[str, Any] = {}
     for i in np.flatnonzero(is_header):
-        _header_line(raw[starts[i]:ends[i]].decode("utf-8", errors="replace"), header)
+        _header_line(raw[starts[i] : ends[i]].decode("utf-8", errors="replace"), header)
     line_no = np.flatnonzero(data) + 1
     ds, de = starts[data], ends[data]
     tabs = np.flatnonzero(b == 9)
@@ -204,8 +204,13 @@ def records_fast(raw: bytes):
         return None
     # exactly one "\tTYPE_" per record (two records run together carry two)
     cand = tabs[tabs + 5 < n]
-    hit = cand[(b[cand + 1] == 84) & (b[cand + 2] == 89) & (b[cand + 3] == 80)
-               & (b[cand + 4] == 69) & (b[cand + 5] == 95)]
+    hit = cand[
+        (b[cand + 1] == 84)
+        & (b[cand + 2] == 89)
+        & (b[cand + 3] == 80)
+        & (b[cand + 4] == 69)
+        & (b[cand + 5] == 95)
+    ]
     first_hit = np.searchsorted(hit, ds)
     if np.any(np.searchsorted(hit, de) - first_hit != 1) or np.any(hit[first_hit] != t1):
         return None
@@ -220,10 +225,11 @@ def records_fast(raw: bytes):
     _, first_of, code = np.unique(key, return_index=True, return_inverse=True)
     rep = first_of[code]
     if np.any(tok_len != tok_len[rep]) or np.any(
-            bpad[_ranges(t1 + 1, t2)] != bpad[_ranges(t1[rep] + 1, t2[rep])]):
+        bpad[_ranges(t1 + 1, t2)] != bpad[_ranges(t1[rep] + 1, t2[rep])]
+    ):
         return None
     try:
-        names = [raw[t1[r] + 1:t2[r]].decode("ascii") for r in first_of]
+        names = [raw[t1[r] + 1 : t2[r]].decode("ascii") for r in first_of]
     except UnicodeDecodeError:
         return None
     counts = np.bincount(code, minlength=len(names))
@@ -267,9 +273,13 @@ def records_fast(raw: bytes):
             if len(bssids) != m or len(ssids) != m or not all(bssids):
                 return None
             strs = (ssids, bssids)
-        parsed[ty] = (t, vals.reshape(m, len(fcols)),
-                      np.stack(ints, axis=1) if ints else np.zeros((m, 0), np.int64),
-                      line_no[sel], strs)
+        parsed[ty] = (
+            t,
+            vals.reshape(m, len(fcols)),
+            np.stack(ints, axis=1) if ints else np.zeros((m, 0), np.int64),
+            line_no[sel],
+            strs,
+        )
     return header, parsed, skipped, n_lines, int(data.sum())
 
 
@@ -348,8 +358,11 @@ def records_slow(raw: bytes):
     parsed = {}
     for ty in KEPT_TYPES:
         t, vals, ints, lno, kept, more_bad = _convert(ty, rows[ty], row_lines[ty])
-        strs = ([r[2] for r in kept], [r[3].strip().lower() for r in kept]) \
-            if ty == "TYPE_WIFI" else None
+        strs = (
+            ([r[2] for r in kept], [r[3].strip().lower() for r in kept])
+            if ty == "TYPE_WIFI"
+            else None
+        )
         parsed[ty] = (t, vals, ints, lno, strs)
         bad.extend(more_bad)
     return header, parsed, skipped, bad, lines, n_data

@@ -40,8 +40,12 @@ __all__ = ["IlcTrace", "read_trace", "parse_trace"]
 
 log = logging.getLogger("pfsurvey")
 
-_IMU = {"accel": "TYPE_ACCELEROMETER", "gyro": "TYPE_GYROSCOPE", "mag": "TYPE_MAGNETIC_FIELD",
-        "rotvec": "TYPE_ROTATION_VECTOR"}
+_IMU = {
+    "accel": "TYPE_ACCELEROMETER",
+    "gyro": "TYPE_GYROSCOPE",
+    "mag": "TYPE_MAGNETIC_FIELD",
+    "rotvec": "TYPE_ROTATION_VECTOR",
+}
 
 
 @dataclass(frozen=True)
@@ -107,8 +111,12 @@ def _check_order(path: Path, ty: str, t: np.ndarray, lines: np.ndarray, strict: 
     back = np.flatnonzero(d < 0)
     if back.size:
         i = int(back[0]) + 1
-        raise InputError(path, f"{ty} timestamp goes backwards: {int(t[i - 1])} ms "
-                               f"(line {int(lines[i - 1])}) then {int(t[i])} ms", line=int(lines[i]))
+        raise InputError(
+            path,
+            f"{ty} timestamp goes backwards: {int(t[i - 1])} ms "
+            f"(line {int(lines[i - 1])}) then {int(t[i])} ms",
+            line=int(lines[i]),
+        )
     keep = np.ones(t.size, dtype=bool)
     if strict:
         keep[1:] = d > 0
@@ -138,15 +146,18 @@ def read_trace(path: str | Path, max_bad_line_share: float = 0.01, warn_lines: i
 
     bad.sort()
     n_bad = len(bad)
-    examples = [(ln, lines[ln - 1][:200]) for ln in bad[:max(warn_lines, 0)]]
+    examples = [(ln, lines[ln - 1][:200]) for ln in bad[: max(warn_lines, 0)]]
     warnings: list[str] = []
     if n_bad:
         share = n_bad / n_data
         shown = "; ".join(f"line {ln}: {txt!r}" for ln, txt in examples)
         if share > max_bad_line_share:
-            raise InputError(path, f"{n_bad} of {n_data} data lines malformed ({share:.2%}, "
-                                   f"more than the allowed {max_bad_line_share:.2%}); {shown}",
-                             line=bad[0])
+            raise InputError(
+                path,
+                f"{n_bad} of {n_data} data lines malformed ({share:.2%}, "
+                f"more than the allowed {max_bad_line_share:.2%}); {shown}",
+                line=bad[0],
+            )
         warnings.append(f"{path}: skipped {n_bad} malformed line(s) of {n_data}: {shown}")
 
     dups: dict[str, int] = {}
@@ -162,26 +173,36 @@ def read_trace(path: str | Path, max_bad_line_share: float = 0.01, warn_lines: i
         out[key] = (t[keep], np.ascontiguousarray(v[keep]))
     for key in ("accel", "gyro"):
         if out[key] is None:
-            raise InputError(path, f"no {_IMU[key]} records: an accelerometer and a gyroscope "
-                                   "are required")
+            raise InputError(
+                path, f"no {_IMU[key]} records: an accelerometer and a gyroscope are required"
+            )
     if out["mag"] is None:
         warnings.append(f"{path}: no magnetometer records; stages needing it will skip this walk")
 
     t, v, ints, lno, (ssids, bssids) = parsed["TYPE_WIFI"]
     _check_order(path, "TYPE_WIFI", t, lno, strict=False)
     if t.size:
-        wifi = pd.DataFrame({
-            "t_ms": ints[:, 0],
-            "scan_t_ms": t,
-            "bssid": bssids,
-            "ssid": ssids,
-            "rssi_dbm": v[:, 0],
-            "freq_mhz": v[:, 1],
-        })
+        wifi = pd.DataFrame(
+            {
+                "t_ms": ints[:, 0],
+                "scan_t_ms": t,
+                "bssid": bssids,
+                "ssid": ssids,
+                "rssi_dbm": v[:, 0],
+                "freq_mhz": v[:, 1],
+            }
+        )
     else:
-        wifi = pd.DataFrame({"t_ms": np.zeros(0, np.int64), "scan_t_ms": np.zeros(0, np.int64),
-                             "bssid": pd.Series([], dtype=object), "ssid": pd.Series([], dtype=object),
-                             "rssi_dbm": np.zeros(0), "freq_mhz": np.zeros(0)})
+        wifi = pd.DataFrame(
+            {
+                "t_ms": np.zeros(0, np.int64),
+                "scan_t_ms": np.zeros(0, np.int64),
+                "bssid": pd.Series([], dtype=object),
+                "ssid": pd.Series([], dtype=object),
+                "rssi_dbm": np.zeros(0),
+                "freq_mhz": np.zeros(0),
+            }
+        )
         warnings.append(f"{path}: no WiFi records; stages needing WiFi will skip this walk")
 
     t, v, _, lno, _ = parsed["TYPE_WAYPOINT"]
@@ -196,18 +217,39 @@ def read_trace(path: str | Path, max_bad_line_share: float = 0.01, warn_lines: i
         if first_ok is not None and ln > first_ok:
             break
         if "TYPE_WAYPOINT" in lines[ln - 1]:
-            raise InputError(path, "the first TYPE_WAYPOINT record (the start position) is "
-                                   f"malformed: {lines[ln - 1][:200]!r}", line=ln)
+            raise InputError(
+                path,
+                "the first TYPE_WAYPOINT record (the start position) is "
+                f"malformed: {lines[ln - 1][:200]!r}",
+                line=ln,
+            )
     if dups:
-        warnings.append(f"{path}: dropped records with a duplicate timestamp (first kept): "
-                        + ", ".join(f"{k} {n}" for k, n in dups.items()))
-    return IlcTrace(path=path, header=header, accel=out["accel"], gyro=out["gyro"], mag=out["mag"],
-                    wifi=wifi, waypoints=waypoints, n_lines=n_lines, n_data=n_data, n_bad=n_bad,
-                    bad_examples=examples, n_skipped=skipped, n_duplicates=dups,
-                    warnings=tuple(warnings), rotvec=out["rotvec"])
+        warnings.append(
+            f"{path}: dropped records with a duplicate timestamp (first kept): "
+            + ", ".join(f"{k} {n}" for k, n in dups.items())
+        )
+    return IlcTrace(
+        path=path,
+        header=header,
+        accel=out["accel"],
+        gyro=out["gyro"],
+        mag=out["mag"],
+        wifi=wifi,
+        waypoints=waypoints,
+        n_lines=n_lines,
+        n_data=n_data,
+        n_bad=n_bad,
+        bad_examples=examples,
+        n_skipped=skipped,
+        n_duplicates=dups,
+        warnings=tuple(warnings),
+        rotvec=out["rotvec"],
+    )
 
 
-def parse_trace(path: str | Path, max_bad_line_share: float = 0.01, warn_lines: int = 3) -> IlcTrace:
+def parse_trace(
+    path: str | Path, max_bad_line_share: float = 0.01, warn_lines: int = 3
+) -> IlcTrace:
     """Parse one ILC20 trace file.
 
     Parameters

@@ -13,19 +13,43 @@ import numpy as np
 import pandas as pd
 
 from pfsurvey.config import GPMapConfig
-from pfsurvey.maps.gp import (GPHyper, band_of, build_observations, fit_gp, fit_hyperparameters,
-                              fit_mean, predict)
+from pfsurvey.maps.gp import (
+    GPHyper,
+    band_of,
+    build_observations,
+    fit_gp,
+    fit_hyperparameters,
+    fit_mean,
+    predict,
+)
 
 __all__ = ["make_map", "MAP_COLUMNS", "PARAM_COLUMNS"]
 
 MAP_COLUMNS = ["x_m", "y_m", "bssid", "mean_dbm", "var_db2"]
-PARAM_COLUMNS = ["bssid", "group", "n_heard", "n_support", "length_scale_m", "signal_std_db",
-                 "noise_std_db", "mean_kind", "mean_c_dbm", "mean_n", "ap_x_m", "ap_y_m",
-                 "unheard_dbm", "freq_mhz", "lml_per_ap", "fit_points", "fit_aps"]
+PARAM_COLUMNS = [
+    "bssid",
+    "group",
+    "n_heard",
+    "n_support",
+    "length_scale_m",
+    "signal_std_db",
+    "noise_std_db",
+    "mean_kind",
+    "mean_c_dbm",
+    "mean_n",
+    "ap_x_m",
+    "ap_y_m",
+    "unheard_dbm",
+    "freq_mhz",
+    "lml_per_ap",
+    "fit_points",
+    "fit_aps",
+]
 
 
-def make_map(readings: pd.DataFrame, grid: np.ndarray, cfg: GPMapConfig,
-             rng: np.random.Generator) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
+def make_map(
+    readings: pd.DataFrame, grid: np.ndarray, cfg: GPMapConfig, rng: np.random.Generator
+) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     """Fit per-AP GP maps with shared hyperparameters and predict them on ``grid``.
 
     Parameters
@@ -46,13 +70,24 @@ def make_map(readings: pd.DataFrame, grid: np.ndarray, cfg: GPMapConfig,
     """
     t0 = time.perf_counter()
     obs = build_observations(readings, cfg.unheard_dbm, cfg.support_m, cfg.min_points)
-    info = {"n_support": int(obs.xy.shape[0]), "n_aps": len(obs.bssids),
-            "n_grid": int(len(grid)), "build_s": time.perf_counter() - t0}
+    info = {
+        "n_support": int(obs.xy.shape[0]),
+        "n_aps": len(obs.bssids),
+        "n_grid": int(len(grid)),
+        "build_s": time.perf_counter() - t0,
+    }
     grid = np.asarray(grid, float).reshape(-1, 2)
     if not obs.bssids or len(grid) == 0:
-        return (pd.DataFrame({c: pd.Series(dtype=t) for c, t in
-                              zip(MAP_COLUMNS, [float, float, str, float, float])}),
-                pd.DataFrame(columns=PARAM_COLUMNS), info)
+        return (
+            pd.DataFrame(
+                {
+                    c: pd.Series(dtype=t)
+                    for c, t in zip(MAP_COLUMNS, [float, float, str, float, float])
+                }
+            ),
+            pd.DataFrame(columns=PARAM_COLUMNS),
+            info,
+        )
     if cfg.hyper_groups == "floor":
         groups = np.full(len(obs.bssids), "floor", dtype=object)
     elif cfg.hyper_groups == "band":
@@ -69,8 +104,14 @@ def make_map(readings: pd.DataFrame, grid: np.ndarray, cfg: GPMapConfig,
         t1 = time.perf_counter()
         if cfg.fit_hyper:
             hyper, finfo = fit_hyperparameters(
-                o, mean, init, rng, cfg.fit_points, cfg.fit_aps,
-                bounds=((0.5, 50.0), (0.5, 60.0), (cfg.min_noise_std_db, 30.0)))
+                o,
+                mean,
+                init,
+                rng,
+                cfg.fit_points,
+                cfg.fit_aps,
+                bounds=((0.5, 50.0), (0.5, 60.0), (cfg.min_noise_std_db, 30.0)),
+            )
         else:
             hyper, finfo = init, {"lml_per_ap": float("nan"), "n_points": 0, "n_aps": 0}
         gp = fit_gp(o, hyper, mean)
@@ -80,23 +121,44 @@ def make_map(readings: pd.DataFrame, grid: np.ndarray, cfg: GPMapConfig,
         t_fit += t2 - t1
         t_pred += t3 - t2
         a = len(o.bssids)
-        maps.append(pd.DataFrame({
-            "x_m": np.tile(grid[:, 0], a), "y_m": np.tile(grid[:, 1], a),
-            "bssid": pd.Categorical.from_codes(np.repeat(np.arange(a), len(grid)),
-                                               categories=list(o.bssids)),
-            "mean_dbm": mu.T.ravel(), "var_db2": np.tile(var, a)}))
-        params.append(pd.DataFrame({
-            "bssid": list(o.bssids), "group": g, "n_heard": o.n_heard,
-            "n_support": int(o.xy.shape[0]), "length_scale_m": hyper.length_scale_m,
-            "signal_std_db": hyper.signal_std_db, "noise_std_db": hyper.noise_std_db,
-            "mean_kind": mean.kind, "mean_c_dbm": mean.c, "mean_n": mean.n,
-            "ap_x_m": mean.ap_xy[:, 0], "ap_y_m": mean.ap_xy[:, 1],
-            "unheard_dbm": float(cfg.unheard_dbm), "freq_mhz": o.freq_mhz,
-            "lml_per_ap": finfo["lml_per_ap"], "fit_points": finfo["n_points"],
-            "fit_aps": finfo["n_aps"]}))
+        maps.append(
+            pd.DataFrame(
+                {
+                    "x_m": np.tile(grid[:, 0], a),
+                    "y_m": np.tile(grid[:, 1], a),
+                    "bssid": pd.Categorical.from_codes(
+                        np.repeat(np.arange(a), len(grid)), categories=list(o.bssids)
+                    ),
+                    "mean_dbm": mu.T.ravel(),
+                    "var_db2": np.tile(var, a),
+                }
+            )
+        )
+        params.append(
+            pd.DataFrame(
+                {
+                    "bssid": list(o.bssids),
+                    "group": g,
+                    "n_heard": o.n_heard,
+                    "n_support": int(o.xy.shape[0]),
+                    "length_scale_m": hyper.length_scale_m,
+                    "signal_std_db": hyper.signal_std_db,
+                    "noise_std_db": hyper.noise_std_db,
+                    "mean_kind": mean.kind,
+                    "mean_c_dbm": mean.c,
+                    "mean_n": mean.n,
+                    "ap_x_m": mean.ap_xy[:, 0],
+                    "ap_y_m": mean.ap_xy[:, 1],
+                    "unheard_dbm": float(cfg.unheard_dbm),
+                    "freq_mhz": o.freq_mhz,
+                    "lml_per_ap": finfo["lml_per_ap"],
+                    "fit_points": finfo["n_points"],
+                    "fit_aps": finfo["n_aps"],
+                }
+            )
+        )
     info.update(fit_s=t_fit, predict_s=t_pred, total_s=time.perf_counter() - t0)
     map_df = pd.concat(maps, ignore_index=True)[MAP_COLUMNS]
     if len(maps) > 1:  # concat of differing categoricals falls back to object
         map_df["bssid"] = map_df["bssid"].astype("category")
-    return (map_df,
-            pd.concat(params, ignore_index=True)[PARAM_COLUMNS], info)
+    return (map_df, pd.concat(params, ignore_index=True)[PARAM_COLUMNS], info)

@@ -54,8 +54,15 @@ from pfsurvey.pipeline.store import check_file, file_record
 
 log = logging.getLogger("pfsurvey")
 
-__all__ = ["TABLES", "LAYOUT", "write_partitions", "publish_fingerprints", "published_key",
-           "read_database", "layout_doc"]
+__all__ = [
+    "TABLES",
+    "LAYOUT",
+    "write_partitions",
+    "publish_fingerprints",
+    "published_key",
+    "read_database",
+    "layout_doc",
+]
 
 #: the file at the root of ``<art>/fingerprints/`` that documents (and guards) the layout
 LAYOUT = "LAYOUT.json"
@@ -68,16 +75,18 @@ TABLES = {
 }
 
 
-def write_partitions(root: str | Path, table: str, df: pd.DataFrame,
-                     metadata: dict[str, str] | None = None) -> list[Path]:
+def write_partitions(
+    root: str | Path, table: str, df: pd.DataFrame, metadata: dict[str, str] | None = None
+) -> list[Path]:
     """Write ``df`` (with a ``floor`` column) as ``root/floor=<f>/part-0.parquet`` files."""
     root = Path(root)
     written = []
     for floor, part in df.groupby("floor", sort=True):
         validate_id(str(floor), "floor", root)
         path = root / f"floor={floor}" / "part-0.parquet"
-        write_table(path, part.drop(columns=["floor"]), units=TABLES.get(table, {}),
-                    metadata=metadata)
+        write_table(
+            path, part.drop(columns=["floor"]), units=TABLES.get(table, {}), metadata=metadata
+        )
         written.append(path)
     return written
 
@@ -91,9 +100,14 @@ def published_key(art_root: str | Path, building: str) -> str | None:
     return kf.read_text().strip() if kf.exists() else None
 
 
-def publish_fingerprints(art_root: str | Path, building: str, tables: Mapping[str, pd.DataFrame],
-                         keep_versions: int = 2, key: str | None = None,
-                         force: bool = False) -> Path:
+def publish_fingerprints(
+    art_root: str | Path,
+    building: str,
+    tables: Mapping[str, pd.DataFrame],
+    keep_versions: int = 2,
+    key: str | None = None,
+    force: bool = False,
+) -> Path:
     """Publish one building's database tables under ``<art_root>/fingerprints/``.
 
     Parameters
@@ -130,22 +144,30 @@ def publish_fingerprints(art_root: str | Path, building: str, tables: Mapping[st
             if not (base / LAYOUT).is_file():
                 atomic_write_bytes(base / LAYOUT, layout_doc(tables))
             return current
-        log.warning("published fingerprint database %s is damaged (%s): publishing it again",
-                    current, problem)
+        log.warning(
+            "published fingerprint database %s is damaged (%s): publishing it again",
+            current,
+            problem,
+        )
     layout = layout_doc(tables)
     if not (base / LAYOUT).is_file() or (base / LAYOUT).read_bytes() != layout:
         atomic_write_bytes(base / LAYOUT, layout)
     vroot = base / ".versions" / building
     ns = time.time_ns()
-    version = (time.strftime("%Y%m%dT%H%M%S", time.gmtime(ns // 10**9))
-               + f".{ns % 10**9:09d}-{uuid.uuid4().hex[:8]}")  # sorts by time
+    version = (
+        time.strftime("%Y%m%dT%H%M%S", time.gmtime(ns // 10**9))
+        + f".{ns % 10**9:09d}-{uuid.uuid4().hex[:8]}"
+    )  # sorts by time
     tmp = vroot / f".tmp-{version}"
     final = vroot / version
     prov = tables.get("provenance")
     meta = None
     if prov is not None and len(prov):
-        meta = {"pfsurvey_provenance": json.dumps(prov.drop(columns=["building"], errors="ignore")
-                                                  .to_dict("records"), default=str)}
+        meta = {
+            "pfsurvey_provenance": json.dumps(
+                prov.drop(columns=["building"], errors="ignore").to_dict("records"), default=str
+            )
+        }
     try:
         for name, df in tables.items():
             if name not in TABLES:
@@ -170,7 +192,7 @@ def publish_fingerprints(art_root: str | Path, building: str, tables: Mapping[st
         os.symlink(os.path.relpath(final / name, link.parent), tmp_link)
         os.replace(tmp_link, link)
     old = sorted(p for p in vroot.iterdir() if p.is_dir() and not p.name.startswith("."))
-    for p in old[:-max(1, keep_versions)]:
+    for p in old[: -max(1, keep_versions)]:
         if p != final:
             shutil.rmtree(p, ignore_errors=True)
     return final
@@ -184,8 +206,8 @@ def layout_doc(tables: dict[str, pd.DataFrame]) -> bytes:
     """
     doc: dict[str, Any] = {
         "layout": "one dataset folder per table, hive-partitioned by building and floor; "
-                  "read each with pandas.read_parquet('<art>/fingerprints/<table>'). "
-                  "This folder itself is not one dataset.",
+        "read each with pandas.read_parquet('<art>/fingerprints/<table>'). "
+        "This folder itself is not one dataset.",
         "tables": {},
         "frame": FRAME,
     }
@@ -193,9 +215,12 @@ def layout_doc(tables: dict[str, pd.DataFrame]) -> bytes:
         if name not in tables:
             continue
         cols = [c for c in tables[name].columns if c not in ("building", "floor")]
-        doc["tables"][name] = {"path": name, "partitioning": ["building", "floor"],
-                               "columns": cols + ["building", "floor"],
-                               "units": column_units(cols, TABLES[name])}
+        doc["tables"][name] = {
+            "path": name,
+            "partitioning": ["building", "floor"],
+            "columns": cols + ["building", "floor"],
+            "units": column_units(cols, TABLES[name]),
+        }
     return (json.dumps(doc, indent=1) + "\n").encode()
 
 
@@ -218,8 +243,9 @@ def version_problem(base: Path, building: str, version: Path, tables) -> str | N
     return None
 
 
-def read_database(art_root: str | Path, tables: tuple[str, ...] = tuple(TABLES)
-                  ) -> dict[str, pd.DataFrame]:
+def read_database(
+    art_root: str | Path, tables: tuple[str, ...] = tuple(TABLES)
+) -> dict[str, pd.DataFrame]:
     """Read the database with plain ``pandas.read_parquet``; building/floor come back as str."""
     base = Path(art_root) / "fingerprints"
     out = {}

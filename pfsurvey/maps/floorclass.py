@@ -18,9 +18,13 @@ from pfsurvey.maps.locate import MapArrays, map_arrays, scan_loglik, scan_matrix
 __all__ = ["floor_scores", "classify_floors", "maps_from_database"]
 
 
-def floor_scores(maps: dict[str, pd.DataFrame | MapArrays], wifi: pd.DataFrame,
-                 unheard_dbm: float, unheard_std_db: float = 6.0,
-                 max_age_ms: int | None = None) -> tuple[np.ndarray, list[str], np.ndarray]:
+def floor_scores(
+    maps: dict[str, pd.DataFrame | MapArrays],
+    wifi: pd.DataFrame,
+    unheard_dbm: float,
+    unheard_std_db: float = 6.0,
+    max_age_ms: int | None = None,
+) -> tuple[np.ndarray, list[str], np.ndarray]:
     """Per-scan log score of each floor.
 
     Parameters
@@ -39,7 +43,7 @@ def floor_scores(maps: dict[str, pd.DataFrame | MapArrays], wifi: pd.DataFrame,
     union = sorted(set().union(*[set(a.bssids) for a in arrays.values()])) if arrays else []
     times, y = scan_matrix(wifi, union, max_age_ms)
     col = {b: i for i, b in enumerate(union)}
-    su2 = unheard_std_db ** 2
+    su2 = unheard_std_db**2
     scores = np.empty((times.size, len(floors)))
     for j, f in enumerate(floors):
         a = arrays[f]
@@ -51,15 +55,21 @@ def floor_scores(maps: dict[str, pd.DataFrame | MapArrays], wifi: pd.DataFrame,
         heard = ~np.isnan(yr)
         # APs missing from this floor's map: N(unheard_dbm, su^2) everywhere on it, with
         # its normalisation, so floors with different AP sets are scored on the same APs
-        const = -0.5 * (np.where(heard, (yr - unheard_dbm) ** 2 / su2, 0.0).sum(axis=1)
-                        + rest.size * np.log(su2))
+        const = -0.5 * (
+            np.where(heard, (yr - unheard_dbm) ** 2 / su2, 0.0).sum(axis=1)
+            + rest.size * np.log(su2)
+        )
         scores[:, j] = score + const
     return times, floors, scores
 
 
-def classify_floors(maps: dict[str, pd.DataFrame | MapArrays], wifi: pd.DataFrame,
-                    unheard_dbm: float, unheard_std_db: float = 6.0,
-                    max_age_ms: int | None = None) -> pd.DataFrame:
+def classify_floors(
+    maps: dict[str, pd.DataFrame | MapArrays],
+    wifi: pd.DataFrame,
+    unheard_dbm: float,
+    unheard_std_db: float = 6.0,
+    max_age_ms: int | None = None,
+) -> pd.DataFrame:
     """Most likely floor of every scan -> DataFrame ``t_ms, floor, margin`` (log-score gap)."""
     times, floors, scores = floor_scores(maps, wifi, unheard_dbm, unheard_std_db, max_age_ms)
     if scores.shape[1] == 0:
@@ -67,11 +77,14 @@ def classify_floors(maps: dict[str, pd.DataFrame | MapArrays], wifi: pd.DataFram
     best = np.argmax(scores, axis=1)
     srt = np.sort(scores, axis=1)
     margin = srt[:, -1] - srt[:, -2] if scores.shape[1] > 1 else np.full(times.size, np.inf)
-    return pd.DataFrame({"t_ms": times, "floor": np.array(floors, dtype=object)[best],
-                         "margin": margin})
+    return pd.DataFrame(
+        {"t_ms": times, "floor": np.array(floors, dtype=object)[best], "margin": margin}
+    )
 
 
 def maps_from_database(db_maps: pd.DataFrame, building: str) -> dict[str, pd.DataFrame]:
     """Per-floor map tables of one building from the fingerprint database's ``maps`` table."""
     b = db_maps[db_maps["building"].astype(str) == str(building)]
-    return {str(f): g.drop(columns=["building", "floor"]) for f, g in b.groupby("floor", observed=True)}
+    return {
+        str(f): g.drop(columns=["building", "floor"]) for f, g in b.groupby("floor", observed=True)
+    }

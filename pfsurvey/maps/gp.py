@@ -35,8 +35,17 @@ from scipy.spatial import cKDTree
 from pfsurvey.maps.observations import Observations, band_of, build_observations
 
 __all__ = [
-    "Observations", "GPHyper", "MeanFunction", "GPMap", "build_observations", "se_kernel",
-    "log_marginal_likelihood", "fit_hyperparameters", "fit_mean", "fit_gp", "predict",
+    "Observations",
+    "GPHyper",
+    "MeanFunction",
+    "GPMap",
+    "build_observations",
+    "se_kernel",
+    "log_marginal_likelihood",
+    "fit_hyperparameters",
+    "fit_mean",
+    "fit_gp",
+    "predict",
     "band_of",
 ]
 
@@ -55,10 +64,11 @@ class GPHyper:
     noise_std_db: float
 
 
-def se_kernel(a: np.ndarray, b: np.ndarray, length_scale_m: float, signal_std_db: float
-              ) -> np.ndarray:
+def se_kernel(
+    a: np.ndarray, b: np.ndarray, length_scale_m: float, signal_std_db: float
+) -> np.ndarray:
     """Squared-exponential kernel matrix between (n, 2) and (m, 2) points, dB^2."""
-    d2 = (np.sum(a * a, 1)[:, None] + np.sum(b * b, 1)[None, :] - 2.0 * (a @ b.T))
+    d2 = np.sum(a * a, 1)[:, None] + np.sum(b * b, 1)[None, :] - 2.0 * (a @ b.T)
     np.maximum(d2, 0.0, out=d2)
     d2 *= -0.5 / (length_scale_m * length_scale_m)
     np.exp(d2, out=d2)
@@ -71,9 +81,14 @@ def _sqdist(a: np.ndarray) -> np.ndarray:
     return np.maximum(d2, 0.0)
 
 
-def log_marginal_likelihood(theta: np.ndarray, xy: np.ndarray, resid: np.ndarray,
-                            n_scans: np.ndarray, d2: np.ndarray | None = None,
-                            grad: bool = True):
+def log_marginal_likelihood(
+    theta: np.ndarray,
+    xy: np.ndarray,
+    resid: np.ndarray,
+    n_scans: np.ndarray,
+    d2: np.ndarray | None = None,
+    grad: bool = True,
+):
     """Summed log marginal likelihood of the APs' residuals under shared hyperparameters.
 
     Parameters
@@ -105,23 +120,34 @@ def log_marginal_likelihood(theta: np.ndarray, xy: np.ndarray, resid: np.ndarray
         return (-np.inf, np.zeros(3)) if grad else -np.inf
     alpha = sla.cho_solve(c, resid, check_finite=False)
     n, m = resid.shape
-    lml = (-0.5 * float(np.sum(resid * alpha)) - m * float(np.sum(np.log(np.diag(c[0]))))
-           - 0.5 * m * n * _LOG2PI)
+    lml = (
+        -0.5 * float(np.sum(resid * alpha))
+        - m * float(np.sum(np.log(np.diag(c[0]))))
+        - 0.5 * m * n * _LOG2PI
+    )
     if not grad:
         return lml
     ainv = sla.cho_solve(c, np.eye(n), check_finite=False)
     w = alpha @ alpha.T - m * ainv
-    g = np.array([
-        0.5 * np.sum(w * k * (d2 / (ell * ell))),
-        np.sum(w * k),
-        np.sum(np.diag(w) * nd),
-    ])
+    g = np.array(
+        [
+            0.5 * np.sum(w * k * (d2 / (ell * ell))),
+            np.sum(w * k),
+            np.sum(np.diag(w) * nd),
+        ]
+    )
     return lml, g
 
 
-def fit_hyperparameters(obs: Observations, mean: "MeanFunction", init: GPHyper,
-                        rng: np.random.Generator, max_points: int = 600, max_aps: int = 30,
-                        bounds: tuple = ((0.5, 50.0), (0.5, 60.0), (0.3, 30.0))) -> tuple[GPHyper, dict]:
+def fit_hyperparameters(
+    obs: Observations,
+    mean: MeanFunction,
+    init: GPHyper,
+    rng: np.random.Generator,
+    max_points: int = 600,
+    max_aps: int = 30,
+    bounds: tuple = ((0.5, 50.0), (0.5, 60.0), (0.3, 30.0)),
+) -> tuple[GPHyper, dict]:
     """Maximise the summed log marginal likelihood over a subset of points and APs.
 
     The APs heard most often (up to ``max_aps``) and a random subset of support points (up
@@ -151,11 +177,17 @@ def fit_hyperparameters(obs: Observations, mean: "MeanFunction", init: GPHyper,
     x0 = np.log([init.length_scale_m, init.signal_std_db, init.noise_std_db])
     lb = np.log(bounds)
     x0 = np.clip(x0, lb[:, 0], lb[:, 1])
-    res = minimize(f, x0, jac=True, method="L-BFGS-B", bounds=[tuple(b) for b in lb],
-                   options={"maxiter": 200})
+    res = minimize(
+        f, x0, jac=True, method="L-BFGS-B", bounds=[tuple(b) for b in lb], options={"maxiter": 200}
+    )
     ell, s, sn = np.exp(res.x)
-    info = {"lml_per_ap": float(-res.fun / scale / m), "n_points": int(len(rows)),
-            "n_aps": int(m), "success": bool(res.success), "iterations": int(res.nit)}
+    info = {
+        "lml_per_ap": float(-res.fun / scale / m),
+        "n_points": int(len(rows)),
+        "n_aps": int(m),
+        "success": bool(res.success),
+        "iterations": int(res.nit),
+    }
     return GPHyper(float(ell), float(s), float(sn)), info
 
 
@@ -186,8 +218,10 @@ class MeanFunction:
         xy = np.asarray(xy, float).reshape(-1, 2)
         if self.kind == "constant":
             return np.broadcast_to(self.c[None, :], (xy.shape[0], self.c.size)).copy()
-        d = np.sqrt((xy[:, None, 0] - self.ap_xy[None, :, 0]) ** 2
-                    + (xy[:, None, 1] - self.ap_xy[None, :, 1]) ** 2)
+        d = np.sqrt(
+            (xy[:, None, 0] - self.ap_xy[None, :, 0]) ** 2
+            + (xy[:, None, 1] - self.ap_xy[None, :, 1]) ** 2
+        )
         v = self.c[None, :] - 10.0 * self.n[None, :] * np.log10(np.maximum(d, 1.0))
         return np.maximum(v, self.floor_dbm)
 
@@ -196,8 +230,13 @@ def fit_mean(obs: Observations, kind: str, unheard_dbm: float) -> MeanFunction:
     """Fit the per-AP mean function (see the module docstring)."""
     a = obs.y.shape[1]
     if kind == "constant":
-        return MeanFunction("constant", obs.y.mean(axis=0) if a else np.empty(0),
-                            np.zeros(a), np.zeros((a, 2)), float(unheard_dbm))
+        return MeanFunction(
+            "constant",
+            obs.y.mean(axis=0) if a else np.empty(0),
+            np.zeros(a),
+            np.zeros((a, 2)),
+            float(unheard_dbm),
+        )
     if kind != "logdistance":
         raise ValueError(f"unknown GP mean function {kind!r} (constant, logdistance)")
     c = np.empty(a)
@@ -209,7 +248,7 @@ def fit_mean(obs: Observations, kind: str, unheard_dbm: float) -> MeanFunction:
         if heard.sum() < 3:
             c[j], n[j], ap_xy[j] = yj.mean(), 0.0, obs.xy.mean(axis=0)
             continue
-        top = np.argsort(-yj)[:max(3, int(0.1 * heard.sum()))]
+        top = np.argsort(-yj)[: max(3, int(0.1 * heard.sum()))]
         w = 10.0 ** ((yj[top] - yj[top].max()) / 10.0)
         ap_xy[j] = (obs.xy[top] * w[:, None]).sum(0) / w.sum()
         ld = np.log10(np.maximum(np.hypot(*(obs.xy[heard] - ap_xy[j]).T), 1.0))
@@ -252,7 +291,7 @@ class GPMap:
 def fit_gp(obs: Observations, hyper: GPHyper, mean: MeanFunction) -> GPMap:
     """One Cholesky of the shared kernel matrix, one solve with all APs as right-hand sides."""
     k = se_kernel(obs.xy, obs.xy, hyper.length_scale_m, hyper.signal_std_db)
-    k[np.diag_indices_from(k)] += hyper.noise_std_db ** 2 / obs.n_scans
+    k[np.diag_indices_from(k)] += hyper.noise_std_db**2 / obs.n_scans
     chol = sla.cholesky(k, lower=True, overwrite_a=True, check_finite=False)
     alpha = sla.cho_solve((chol, True), obs.y - mean.at(obs.xy), check_finite=False)
     return GPMap(obs.xy, chol, alpha, hyper, mean, obs.n_scans, obs.bssids)
@@ -260,14 +299,14 @@ def fit_gp(obs: Observations, hyper: GPHyper, mean: MeanFunction) -> GPMap:
 
 def _latent_var(gp: GPMap, grid: np.ndarray, neighbours: int, chunk: int) -> np.ndarray:
     h = gp.hyper
-    s2 = h.signal_std_db ** 2
+    s2 = h.signal_std_db**2
     n = gp.xy.shape[0]
     out = np.empty(grid.shape[0])
     if n <= neighbours:
         for i in range(0, grid.shape[0], chunk):
-            kg = se_kernel(gp.xy, grid[i:i + chunk], h.length_scale_m, h.signal_std_db)
+            kg = se_kernel(gp.xy, grid[i : i + chunk], h.length_scale_m, h.signal_std_db)
             v = sla.solve_triangular(gp.chol, kg, lower=True, check_finite=False)
-            out[i:i + chunk] = s2 - np.sum(v * v, axis=0)
+            out[i : i + chunk] = s2 - np.sum(v * v, axis=0)
         return np.maximum(out, 0.0)
     # grid points of one tile (side ~ length_scale / 2) share the tile centre's neighbours
     tile = max(0.5 * h.length_scale_m, 1e-6)
@@ -280,12 +319,12 @@ def _latent_var(gp: GPMap, grid: np.ndarray, neighbours: int, chunk: int) -> np.
     counts = np.diff(np.r_[starts, tid_sorted.size])
     centres = np.c_[np.bincount(tid, grid[:, 0]), np.bincount(tid, grid[:, 1])] / counts[:, None]
     tree = cKDTree(gp.xy)
-    noise = h.noise_std_db ** 2 / gp.n_scans
+    noise = h.noise_std_db**2 / gp.n_scans
     width = int(counts.max())
     slot = np.arange(tid_sorted.size) - np.repeat(starts, counts)
     gidx = np.full((counts.size, width), -1)
     gidx[tid_sorted, slot] = order
-    inv_l2 = 1.0 / h.length_scale_m ** 2
+    inv_l2 = 1.0 / h.length_scale_m**2
     step = max(1, chunk // width)
     kr = np.arange(neighbours)
     for t0 in range(0, counts.size, step):
@@ -298,8 +337,11 @@ def _latent_var(gp: GPMap, grid: np.ndarray, neighbours: int, chunk: int) -> np.
         kk[:, kr, kr] += noise[idx]
         gi = gidx[tc]  # (c, w)
         g = grid[np.maximum(gi, 0)]  # (c, w, 2)
-        dg = (np.einsum("cwd,cwd->cw", g, g)[:, :, None] + sq[:, None, :]
-              - 2.0 * np.matmul(g, p.transpose(0, 2, 1)))
+        dg = (
+            np.einsum("cwd,cwd->cw", g, g)[:, :, None]
+            + sq[:, None, :]
+            - 2.0 * np.matmul(g, p.transpose(0, 2, 1))
+        )
         kg = s2 * np.exp(-0.5 * inv_l2 * np.maximum(dg, 0.0))  # (c, w, k)
         x = np.linalg.solve(kk, kg.transpose(0, 2, 1))  # (c, k, w)
         q = np.einsum("cwk,ckw->cw", kg, x)
@@ -308,8 +350,13 @@ def _latent_var(gp: GPMap, grid: np.ndarray, neighbours: int, chunk: int) -> np.
     return np.maximum(out, 0.0)
 
 
-def predict(gp: GPMap, grid: np.ndarray, include_noise: bool = True, var_neighbours: int = 64,
-            chunk: int = 2048) -> tuple[np.ndarray, np.ndarray]:
+def predict(
+    gp: GPMap,
+    grid: np.ndarray,
+    include_noise: bool = True,
+    var_neighbours: int = 64,
+    chunk: int = 2048,
+) -> tuple[np.ndarray, np.ndarray]:
     """Posterior mean per AP and (shared) variance at grid points.
 
     Parameters
@@ -333,10 +380,11 @@ def predict(gp: GPMap, grid: np.ndarray, include_noise: bool = True, var_neighbo
     h = gp.hyper
     mean = np.empty((grid.shape[0], gp.alpha.shape[1]))
     for i in range(0, grid.shape[0], chunk):
-        g = grid[i:i + chunk]
-        mean[i:i + chunk] = (se_kernel(g, gp.xy, h.length_scale_m, h.signal_std_db) @ gp.alpha
-                             + gp.mean.at(g))
+        g = grid[i : i + chunk]
+        mean[i : i + chunk] = se_kernel(
+            g, gp.xy, h.length_scale_m, h.signal_std_db
+        ) @ gp.alpha + gp.mean.at(g)
     var = _latent_var(gp, grid, int(var_neighbours), max(1, chunk // 4))
     if include_noise:
-        var = var + h.noise_std_db ** 2
+        var = var + h.noise_std_db**2
     return mean, var

@@ -15,7 +15,7 @@ Examples
 
 from __future__ import annotations
 
-from typing import Iterable
+from collections.abc import Iterable
 
 import numpy as np
 import shapely
@@ -24,8 +24,9 @@ from shapely.geometry import LineString, MultiPoint, Point
 __all__ = ["coverage_area", "map_grid", "lattice_index"]
 
 
-def coverage_area(paths: Iterable[np.ndarray], max_dist_m: float, walkable=None,
-                  simplify_m: float = 0.1):
+def coverage_area(
+    paths: Iterable[np.ndarray], max_dist_m: float, walkable=None, simplify_m: float = 0.1
+):
     """Union of the ``max_dist_m`` buffers of the paths, clipped to ``walkable``.
 
     Parameters
@@ -56,8 +57,13 @@ def coverage_area(paths: Iterable[np.ndarray], max_dist_m: float, walkable=None,
     return area
 
 
-def map_grid(walkable, paths: Iterable[np.ndarray], grid_m: float, max_dist_m: float,
-             points: np.ndarray | None = None) -> np.ndarray:
+def map_grid(
+    walkable,
+    paths: Iterable[np.ndarray],
+    grid_m: float,
+    max_dist_m: float,
+    points: np.ndarray | None = None,
+) -> np.ndarray:
     """Lattice points (multiples of ``grid_m``) in ``walkable`` within ``max_dist_m`` of a path.
 
     Parameters
@@ -82,8 +88,9 @@ def map_grid(walkable, paths: Iterable[np.ndarray], grid_m: float, max_dist_m: f
     paths = list(paths)
     if points is not None and len(points):
         pts = np.asarray(points, float).reshape(-1, 2)
-        area = shapely.union_all([coverage_area(paths, max_dist_m),
-                                  MultiPoint(pts).buffer(max_dist_m)])
+        area = shapely.union_all(
+            [coverage_area(paths, max_dist_m), MultiPoint(pts).buffer(max_dist_m)]
+        )
         if walkable is not None:
             area = area.intersection(walkable)
     else:
@@ -102,5 +109,6 @@ def map_grid(walkable, paths: Iterable[np.ndarray], grid_m: float, max_dist_m: f
 
 def lattice_index(x: np.ndarray, y: np.ndarray, grid_m: float) -> np.ndarray:
     """Integer lattice key of grid coordinates, shape (n, 2) int64 (for joins)."""
-    return np.c_[np.rint(np.asarray(x, float) / grid_m), np.rint(np.asarray(y, float) / grid_m)
-                 ].astype(np.int64)
+    return np.c_[
+        np.rint(np.asarray(x, float) / grid_m), np.rint(np.asarray(y, float) / grid_m)
+    ].astype(np.int64)

@@ -18,8 +18,15 @@ import numpy as np
 import pandas as pd
 from scipy.special import logsumexp
 
-__all__ = ["MapArrays", "map_arrays", "scan_matrix", "scan_loglik", "locate_scans",
-           "positioning_errors", "locate_walk"]
+__all__ = [
+    "MapArrays",
+    "map_arrays",
+    "scan_matrix",
+    "scan_loglik",
+    "locate_scans",
+    "positioning_errors",
+    "locate_walk",
+]
 
 
 @dataclass(frozen=True)
@@ -59,8 +66,12 @@ def map_arrays(map_df: pd.DataFrame) -> MapArrays:
     return MapArrays(pts, tuple(bss.tolist()), mean, var)
 
 
-def scan_matrix(wifi: pd.DataFrame, bssids: tuple[str, ...] | list[str],
-                max_age_ms: int | None = None, return_own: bool = False):
+def scan_matrix(
+    wifi: pd.DataFrame,
+    bssids: tuple[str, ...] | list[str],
+    max_age_ms: int | None = None,
+    return_own: bool = False,
+):
     """Scans as rows: ``scan_t_ms`` (S,) and RSS (S, A) in ``bssids`` order, NaN = not heard.
 
     Readings older than ``max_age_ms`` before their scan are dropped (as for survey points);
@@ -89,8 +100,9 @@ def scan_matrix(wifi: pd.DataFrame, bssids: tuple[str, ...] | list[str],
     return times, y
 
 
-def scan_loglik(m: MapArrays, y: np.ndarray, unheard_dbm: float, unheard_std_db: float
-                ) -> np.ndarray:
+def scan_loglik(
+    m: MapArrays, y: np.ndarray, unheard_dbm: float, unheard_std_db: float
+) -> np.ndarray:
     """Log likelihood (up to a constant per scan) of each scan at each grid point.
 
     Parameters
@@ -108,16 +120,26 @@ def scan_loglik(m: MapArrays, y: np.ndarray, unheard_dbm: float, unheard_std_db:
     hf = heard.astype(float)
     uf = 1.0 - hf
     ph = 1.0 / m.var  # (G, A)
-    vu = m.var + unheard_std_db ** 2
-    quad = ((yh * yh) @ ph.T - 2.0 * yh @ (m.mean * ph).T + hf @ (m.mean ** 2 * ph).T
-            + uf @ ((unheard_dbm - m.mean) ** 2 / vu).T)
+    vu = m.var + unheard_std_db**2
+    quad = (
+        (yh * yh) @ ph.T
+        - 2.0 * yh @ (m.mean * ph).T
+        + hf @ (m.mean**2 * ph).T
+        + uf @ ((unheard_dbm - m.mean) ** 2 / vu).T
+    )
     logdet = hf @ np.log(m.var).T + uf @ np.log(vu).T
     return -0.5 * (quad + logdet)
 
 
-def locate_scans(map_df: pd.DataFrame | MapArrays, wifi: pd.DataFrame, unheard_dbm: float,
-                 unheard_std_db: float = 6.0, estimator: str = "mean",
-                 max_age_ms: int | None = None, chunk: int = 256) -> pd.DataFrame:
+def locate_scans(
+    map_df: pd.DataFrame | MapArrays,
+    wifi: pd.DataFrame,
+    unheard_dbm: float,
+    unheard_std_db: float = 6.0,
+    estimator: str = "mean",
+    max_age_ms: int | None = None,
+    chunk: int = 256,
+) -> pd.DataFrame:
     """Position every scan of a WiFi table on a floor's map.
 
     Parameters
@@ -149,15 +171,16 @@ def locate_scans(map_df: pd.DataFrame | MapArrays, wifi: pd.DataFrame, unheard_d
     n_heard = (~np.isnan(y)).sum(axis=1)
     xy = np.full((times.size, 2), np.nan)
     for i in range(0, times.size, chunk):
-        ll = scan_loglik(m, y[i:i + chunk], unheard_dbm, unheard_std_db)
+        ll = scan_loglik(m, y[i : i + chunk], unheard_dbm, unheard_std_db)
         if estimator == "map":
-            xy[i:i + chunk] = m.grid[np.argmax(ll, axis=1)]
+            xy[i : i + chunk] = m.grid[np.argmax(ll, axis=1)]
         else:
             w = np.exp(ll - logsumexp(ll, axis=1, keepdims=True))
-            xy[i:i + chunk] = w @ m.grid
+            xy[i : i + chunk] = w @ m.grid
     xy[n_heard == 0] = np.nan
-    return pd.DataFrame({"t_ms": own_t, "scan_t_ms": times, "x_m": xy[:, 0], "y_m": xy[:, 1],
-                         "n_heard": n_heard})
+    return pd.DataFrame(
+        {"t_ms": own_t, "scan_t_ms": times, "x_m": xy[:, 0], "y_m": xy[:, 1], "n_heard": n_heard}
+    )
 
 
 def positioning_errors(est: pd.DataFrame, truth: pd.DataFrame) -> np.ndarray:
@@ -165,14 +188,19 @@ def positioning_errors(est: pd.DataFrame, truth: pd.DataFrame) -> np.ndarray:
     from pfsurvey.maps.survey import interpolate_xy
 
     tr = truth.sort_values("t_ms")
-    x, y, ok = interpolate_xy(est["t_ms"].to_numpy(), tr["t_ms"].to_numpy(),
-                              tr["x_m"].to_numpy(float), tr["y_m"].to_numpy(float))
+    x, y, ok = interpolate_xy(
+        est["t_ms"].to_numpy(),
+        tr["t_ms"].to_numpy(),
+        tr["x_m"].to_numpy(float),
+        tr["y_m"].to_numpy(float),
+    )
     e = np.hypot(est["x_m"].to_numpy(float) - x, est["y_m"].to_numpy(float) - y)
     return e[ok & np.isfinite(e)]
 
 
-def locate_walk(art: str | Path, bdir: str | Path, walk: str, floor: str | None = None,
-                config=None) -> pd.DataFrame:
+def locate_walk(
+    art: str | Path, bdir: str | Path, walk: str, floor: str | None = None, config=None
+) -> pd.DataFrame:
     """`pfsurvey locate`: position a walk's WiFi scans on a published floor map.
 
     Parameters
@@ -200,8 +228,14 @@ def locate_walk(art: str | Path, bdir: str | Path, walk: str, floor: str | None 
     """
     from pfsurvey.config import Config
     from pfsurvey.errors import InputError
-    from pfsurvey.io.building import (read_building, read_table, read_truth, read_walk_toml,
-                                      read_wifi, walk_dir)
+    from pfsurvey.io.building import (
+        read_building,
+        read_table,
+        read_truth,
+        read_walk_toml,
+        read_wifi,
+        walk_dir,
+    )
     from pfsurvey.maps.survey import interpolate_xy
 
     cfg = config or Config()
@@ -219,13 +253,23 @@ def locate_walk(art: str | Path, bdir: str | Path, walk: str, floor: str | None 
     wifi_path = wdir / "wifi.parquet"
     if not wifi_path.exists():
         raise InputError(wifi_path, "walk has no WiFi table")
-    out = locate_scans(mp, read_wifi(wifi_path), cfg.gpmap.unheard_dbm, cfg.locate.unheard_std_db,
-                       cfg.locate.estimator, cfg.survey_points.max_age_ms)
+    out = locate_scans(
+        mp,
+        read_wifi(wifi_path),
+        cfg.gpmap.unheard_dbm,
+        cfg.locate.unheard_std_db,
+        cfg.locate.estimator,
+        cfg.survey_points.max_age_ms,
+    )
     out = out[["t_ms", "x_m", "y_m", "scan_t_ms", "n_heard"]]
     tp = wdir / "truth.parquet"
     if tp.exists():
         tr = read_truth(tp).sort_values("t_ms")
-        x, y, ok = interpolate_xy(out["t_ms"].to_numpy(), tr["t_ms"].to_numpy(),
-                                  tr["x_m"].to_numpy(float), tr["y_m"].to_numpy(float))
+        x, y, ok = interpolate_xy(
+            out["t_ms"].to_numpy(),
+            tr["t_ms"].to_numpy(),
+            tr["x_m"].to_numpy(float),
+            tr["y_m"].to_numpy(float),
+        )
         out = out.assign(error_m=np.where(ok, np.hypot(out["x_m"] - x, out["y_m"] - y), np.nan))
     return out

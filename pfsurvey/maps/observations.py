@@ -32,7 +32,7 @@ import pandas as pd
 
 __all__ = ["Observations", "build_observations", "band_of"]
 
-_WALK_STRIDE = 10 ** 14  # separates walks on one int64 time axis (ms spans are far shorter)
+_WALK_STRIDE = 10**14  # separates walks on one int64 time axis (ms spans are far shorter)
 _EVENT_MS = 250  # support positions of one walk closer in time than this are merged
 
 
@@ -61,15 +61,21 @@ class Observations:
     n_heard: np.ndarray
     freq_mhz: np.ndarray
 
-    def subset(self, cols: np.ndarray) -> "Observations":
+    def subset(self, cols: np.ndarray) -> Observations:
         cols = np.asarray(cols, dtype=int)
-        return Observations(self.xy, self.y[:, cols], self.n_scans,
-                            tuple(self.bssids[i] for i in cols), self.n_heard[cols],
-                            self.freq_mhz[cols])
+        return Observations(
+            self.xy,
+            self.y[:, cols],
+            self.n_scans,
+            tuple(self.bssids[i] for i in cols),
+            self.n_heard[cols],
+            self.freq_mhz[cols],
+        )
 
 
-def build_observations(readings: pd.DataFrame, unheard_dbm: float, support_m: float,
-                       min_points: int) -> Observations:
+def build_observations(
+    readings: pd.DataFrame, unheard_dbm: float, support_m: float, min_points: int
+) -> Observations:
     """Turn labelled readings (one or many walks) into shared-support observations.
 
     Parameters
@@ -91,7 +97,7 @@ def build_observations(readings: pd.DataFrame, unheard_dbm: float, support_m: fl
         With A = 0 columns when no AP qualifies.
     """
     r = readings
-    walk = (r["walk"].astype(str).to_numpy() if "walk" in r else np.full(len(r), ""))
+    walk = r["walk"].astype(str).to_numpy() if "walk" in r else np.full(len(r), "")
     walk_ids, walk_idx = np.unique(walk, return_inverse=True)
     t0 = int(min(r["t_ms"].min(), r["scan_t_ms"].min())) if len(r) else 0
     stride = np.int64(_WALK_STRIDE)
@@ -102,8 +108,9 @@ def build_observations(readings: pd.DataFrame, unheard_dbm: float, support_m: fl
     counts = np.bincount(codes, minlength=len(uniq_b))
     keep_ap = counts >= int(min_points)
     aps = np.asarray(uniq_b, dtype=object)[keep_ap]
-    empty = Observations(np.empty((0, 2)), np.empty((0, 0)), np.empty(0, int), (),
-                         np.empty(0, int), np.empty(0))
+    empty = Observations(
+        np.empty((0, 2)), np.empty((0, 0)), np.empty(0, int), (), np.empty(0, int), np.empty(0)
+    )
     if len(aps) == 0:
         return empty
     remap = np.full(len(uniq_b), -1)
@@ -132,10 +139,14 @@ def build_observations(readings: pd.DataFrame, unheard_dbm: float, support_m: fl
     _, cell, cnt = np.unique(ckey, return_inverse=True, return_counts=True)
     cell = cell.ravel()
     n_cells = cnt.size
-    cell_xy = np.c_[np.bincount(cell, ev_xy[:, 0], n_cells), np.bincount(cell, ev_xy[:, 1], n_cells)]
+    cell_xy = np.c_[
+        np.bincount(cell, ev_xy[:, 0], n_cells), np.bincount(cell, ev_xy[:, 1], n_cells)
+    ]
     cell_xy /= cnt[:, None]
-    n_scans = np.bincount(np.unique(cell * np.int64(len(scan_keys) + 1) + ev_scan)
-                          // np.int64(len(scan_keys) + 1), minlength=n_cells)
+    n_scans = np.bincount(
+        np.unique(cell * np.int64(len(scan_keys) + 1) + ev_scan) // np.int64(len(scan_keys) + 1),
+        minlength=n_cells,
+    )
 
     # per AP deposits and nearest-in-time fill
     rssi = r["rssi_dbm"].to_numpy(float)
@@ -145,7 +156,7 @@ def build_observations(readings: pd.DataFrame, unheard_dbm: float, support_m: fl
     y = np.empty((n_cells, len(aps)))
     n_heard = np.diff(bounds).astype(int)
     for a in range(len(aps)):
-        rows = order[bounds[a]:bounds[a + 1]]
+        rows = order[bounds[a] : bounds[a + 1]]
         heard_scans = np.zeros(len(scan_keys), bool)
         heard_scans[scan_of_row[rows]] = True
         dk = np.r_[key_read[rows], scan_keys[~heard_scans]]
@@ -155,7 +166,7 @@ def build_observations(readings: pd.DataFrame, unheard_dbm: float, support_m: fl
         y[:, a] = np.bincount(cell, _interp_in_walk(ev_key, dk, dv), n_cells) / cnt
     if "freq_mhz" in r:
         fr = r["freq_mhz"].to_numpy(float)[order]
-        freq = np.array([np.median(fr[bounds[a]:bounds[a + 1]]) for a in range(len(aps))])
+        freq = np.array([np.median(fr[bounds[a] : bounds[a + 1]]) for a in range(len(aps))])
     else:
         freq = np.full(len(aps), np.nan)
     return Observations(cell_xy, y, n_scans.astype(int), tuple(aps.tolist()), n_heard, freq)

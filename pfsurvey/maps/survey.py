@@ -27,8 +27,17 @@ from pfsurvey.trajectory import interpolate_xy  # re-exported: maps.locate and m
 __all__ = ["interpolate_xy", "label_readings", "scan_positions", "SURVEY_COLUMNS"]
 
 #: columns of a labelled-readings table (the published survey points keep the first five)
-SURVEY_COLUMNS = ["t_ms", "bssid", "rssi_dbm", "x_m", "y_m", "scan_t_ms", "scan_x_m",
-                  "scan_y_m", "freq_mhz"]
+SURVEY_COLUMNS = [
+    "t_ms",
+    "bssid",
+    "rssi_dbm",
+    "x_m",
+    "y_m",
+    "scan_t_ms",
+    "scan_x_m",
+    "scan_y_m",
+    "freq_mhz",
+]
 
 
 def label_readings(wifi: pd.DataFrame, traj: pd.DataFrame, max_age_ms: int) -> pd.DataFrame:
@@ -62,17 +71,23 @@ def label_readings(wifi: pd.DataFrame, traj: pd.DataFrame, max_age_ms: int) -> p
     sx, sy, sok = interpolate_xy(scan_t, tt[order], tx, ty)
     fresh = (scan_t - t) <= int(max_age_ms)
     keep = ok & sok & fresh
-    freq = (w["freq_mhz"].to_numpy(float) if "freq_mhz" in w else np.full(len(w), np.nan))
-    out = pd.DataFrame({
-        "t_ms": t[keep], "bssid": w["bssid"].astype(str).to_numpy()[keep],
-        "rssi_dbm": w["rssi_dbm"].to_numpy(float)[keep], "x_m": x[keep], "y_m": y[keep],
-        "scan_t_ms": scan_t[keep], "scan_x_m": sx[keep], "scan_y_m": sy[keep],
-        "freq_mhz": freq[keep],
-    })
+    freq = w["freq_mhz"].to_numpy(float) if "freq_mhz" in w else np.full(len(w), np.nan)
+    out = pd.DataFrame(
+        {
+            "t_ms": t[keep],
+            "bssid": w["bssid"].astype(str).to_numpy()[keep],
+            "rssi_dbm": w["rssi_dbm"].to_numpy(float)[keep],
+            "x_m": x[keep],
+            "y_m": y[keep],
+            "scan_t_ms": scan_t[keep],
+            "scan_x_m": sx[keep],
+            "scan_y_m": sy[keep],
+            "freq_mhz": freq[keep],
+        }
+    )
     return out.sort_values(["scan_t_ms", "bssid"], kind="stable").reset_index(drop=True)
 
 
 def scan_positions(readings: pd.DataFrame) -> pd.DataFrame:
     """One row per scan of a labelled-readings table: ``scan_t_ms``, ``scan_x_m``, ``scan_y_m``."""
-    return (readings.groupby("scan_t_ms", sort=True)[["scan_x_m", "scan_y_m"]].first()
-            .reset_index())
+    return readings.groupby("scan_t_ms", sort=True)[["scan_x_m", "scan_y_m"]].first().reset_index()

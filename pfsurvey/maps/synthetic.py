@@ -18,8 +18,7 @@ import pandas as pd
 
 from pfsurvey.sim.fields import RandomField
 
-__all__ = ["SyntheticAPs", "synthetic_aps", "serpentine_path", "synthetic_walk",
-           "grid_survey"]
+__all__ = ["SyntheticAPs", "synthetic_aps", "serpentine_path", "synthetic_walk", "grid_survey"]
 
 
 @dataclass(frozen=True)
@@ -51,8 +50,9 @@ class SyntheticAPs:
     floor_loss_db: float
 
     def _path_loss(self, d: np.ndarray, floor_gap: np.ndarray) -> np.ndarray:
-        return (self.p0 - 10.0 * self.n * np.log10(np.maximum(d, 1.0))
-                - self.floor_loss_db * floor_gap)
+        return (
+            self.p0 - 10.0 * self.n * np.log10(np.maximum(d, 1.0)) - self.floor_loss_db * floor_gap
+        )
 
     def mean_rss(self, xy: np.ndarray, floor: int = 0) -> np.ndarray:
         """Noise-free RSS at (n, 2) points of ``floor`` -> (n, A) dBm."""
@@ -72,10 +72,17 @@ class SyntheticAPs:
         return v
 
 
-def synthetic_aps(rng: np.random.Generator, n_aps: int, bounds: tuple[float, float, float, float],
-                  n_floors: int = 1, shadow_sd_db: float = 3.0, shadow_len_m: float = 4.0,
-                  n_features: int = 24, floor_loss_db: float = 20.0, prefix: str = "ap"
-                  ) -> SyntheticAPs:
+def synthetic_aps(
+    rng: np.random.Generator,
+    n_aps: int,
+    bounds: tuple[float, float, float, float],
+    n_floors: int = 1,
+    shadow_sd_db: float = 3.0,
+    shadow_len_m: float = 4.0,
+    n_features: int = 24,
+    floor_loss_db: float = 20.0,
+    prefix: str = "ap",
+) -> SyntheticAPs:
     """Draw APs uniformly over ``bounds`` (minx, miny, maxx, maxy) on ``n_floors`` floors."""
     x0, y0, x1, y1 = bounds
     xy = np.c_[rng.uniform(x0, x1, n_aps), rng.uniform(y0, y1, n_aps)]
@@ -90,9 +97,16 @@ def synthetic_aps(rng: np.random.Generator, n_aps: int, bounds: tuple[float, flo
     amp = rng.normal(0.0, shadow_sd_db * np.sqrt(2.0 / max(k, 1)), (n_aps, k))
     # one field per AP over the shared frequencies (drawn in this order: seeds keep their data)
     shadow = tuple(RandomField(w=w, b=b[a], a=amp[a][:, None]) for a in range(n_aps)) if k else ()
-    return SyntheticAPs(bssid=bssid, xy=xy, floor=floor, p0=p0, n=n,
-                        freq_mhz=np.where(five, 5180.0, 2437.0), shadow=shadow,
-                        floor_loss_db=float(floor_loss_db))
+    return SyntheticAPs(
+        bssid=bssid,
+        xy=xy,
+        floor=floor,
+        p0=p0,
+        n=n,
+        freq_mhz=np.where(five, 5180.0, 2437.0),
+        shadow=shadow,
+        floor_loss_db=float(floor_loss_db),
+    )
 
 
 def serpentine_path(bounds: tuple[float, float, float, float], spacing_m: float) -> np.ndarray:
@@ -104,10 +118,19 @@ def serpentine_path(bounds: tuple[float, float, float, float], spacing_m: float)
     return np.array(pts)
 
 
-def synthetic_walk(rng: np.random.Generator, aps: SyntheticAPs, waypoints: np.ndarray,
-                   floor: int = 0, speed_mps: float = 1.0, scan_s: float = 2.0,
-                   lag_max_s: float = 3.0, noise_db: float = 2.0, cutoff_dbm: float = -90.0,
-                   t0_ms: int = 1_000_000, rate_hz: float = 10.0) -> tuple[pd.DataFrame, pd.DataFrame]:
+def synthetic_walk(
+    rng: np.random.Generator,
+    aps: SyntheticAPs,
+    waypoints: np.ndarray,
+    floor: int = 0,
+    speed_mps: float = 1.0,
+    scan_s: float = 2.0,
+    lag_max_s: float = 3.0,
+    noise_db: float = 2.0,
+    cutoff_dbm: float = -90.0,
+    t0_ms: int = 1_000_000,
+    rate_hz: float = 10.0,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Walk the waypoints at constant speed, scanning every ``scan_s``.
 
     Each heard AP's reading carries its own time: ``U(0, lag_max_s)`` before the scan
@@ -122,10 +145,17 @@ def synthetic_walk(rng: np.random.Generator, aps: SyntheticAPs, waypoints: np.nd
     cum = np.r_[0.0, np.cumsum(seg)]
     dur_s = cum[-1] / speed_mps
     tt = np.arange(0.0, dur_s, 1.0 / rate_hz)
-    pos = lambda s: np.c_[np.interp(s * speed_mps, cum, waypoints[:, 0]),  # noqa: E731
-                          np.interp(s * speed_mps, cum, waypoints[:, 1])]
-    traj = pd.DataFrame({"t_ms": t0_ms + np.round(tt * 1000).astype(np.int64),
-                         "x_m": pos(tt)[:, 0], "y_m": pos(tt)[:, 1]})
+    pos = lambda s: np.c_[
+        np.interp(s * speed_mps, cum, waypoints[:, 0]),  # noqa: E731
+        np.interp(s * speed_mps, cum, waypoints[:, 1]),
+    ]
+    traj = pd.DataFrame(
+        {
+            "t_ms": t0_ms + np.round(tt * 1000).astype(np.int64),
+            "x_m": pos(tt)[:, 0],
+            "y_m": pos(tt)[:, 1],
+        }
+    )
     scans = np.arange(lag_max_s + 0.5, dur_s, scan_s)
     rows = []
     for st in scans:
@@ -134,24 +164,52 @@ def synthetic_walk(rng: np.random.Generator, aps: SyntheticAPs, waypoints: np.nd
         p = pos(own)
         v = aps.rss_each(p, floor) + rng.normal(0.0, noise_db, len(aps.bssid))
         heard = v > cutoff_dbm
-        rows.append(pd.DataFrame({
-            "t_ms": t0_ms + np.round(own[heard] * 1000).astype(np.int64),
-            "scan_t_ms": np.int64(t0_ms + round(st * 1000)), "bssid": aps.bssid[heard],
-            "ssid": "synth", "rssi_dbm": np.round(v[heard]), "freq_mhz": aps.freq_mhz[heard]}))
-    wifi = pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(
-        columns=["t_ms", "scan_t_ms", "bssid", "ssid", "rssi_dbm", "freq_mhz"])
+        rows.append(
+            pd.DataFrame(
+                {
+                    "t_ms": t0_ms + np.round(own[heard] * 1000).astype(np.int64),
+                    "scan_t_ms": np.int64(t0_ms + round(st * 1000)),
+                    "bssid": aps.bssid[heard],
+                    "ssid": "synth",
+                    "rssi_dbm": np.round(v[heard]),
+                    "freq_mhz": aps.freq_mhz[heard],
+                }
+            )
+        )
+    wifi = (
+        pd.concat(rows, ignore_index=True)
+        if rows
+        else pd.DataFrame(columns=["t_ms", "scan_t_ms", "bssid", "ssid", "rssi_dbm", "freq_mhz"])
+    )
     return traj, wifi
 
 
-def grid_survey(rng: np.random.Generator, aps: SyntheticAPs, points: np.ndarray, floor: int = 0,
-                scans: int = 3, noise_db: float = 2.0, cutoff_dbm: float = -90.0) -> pd.DataFrame:
+def grid_survey(
+    rng: np.random.Generator,
+    aps: SyntheticAPs,
+    points: np.ndarray,
+    floor: int = 0,
+    scans: int = 3,
+    noise_db: float = 2.0,
+    cutoff_dbm: float = -90.0,
+) -> pd.DataFrame:
     """A manual survey: ``scans`` scans at each point -> point, x_m, y_m, bssid, rssi_dbm, scan, t_ms."""
     mu = aps.mean_rss(points, floor)
     rows = []
     for s in range(scans):
         v = mu + rng.normal(0.0, noise_db, mu.shape)
         i, a = np.nonzero(v > cutoff_dbm)
-        rows.append(pd.DataFrame({"point": i, "x_m": points[i, 0], "y_m": points[i, 1],
-                                  "bssid": aps.bssid[a], "rssi_dbm": np.round(v[i, a]),
-                                  "scan": s, "t_ms": (i * scans + s).astype(np.int64) * 5000}))
+        rows.append(
+            pd.DataFrame(
+                {
+                    "point": i,
+                    "x_m": points[i, 0],
+                    "y_m": points[i, 1],
+                    "bssid": aps.bssid[a],
+                    "rssi_dbm": np.round(v[i, a]),
+                    "scan": s,
+                    "t_ms": (i * scans + s).astype(np.int64) * 5000,
+                }
+            )
+        )
     return pd.concat(rows, ignore_index=True)

@@ -22,23 +22,45 @@ from pfsurvey.config import Config
 from pfsurvey.files import read_table
 from pfsurvey.io.building import BuildingMeta, WalkMeta, floor_dir, read_walk_toml, walk_dir
 
-__all__ = ["StageContext", "InputRef", "load_floorplan_cached", "meta_table", "meta_from_table",
-           "META_COLUMNS"]
+__all__ = [
+    "StageContext",
+    "InputRef",
+    "load_floorplan_cached",
+    "meta_table",
+    "meta_from_table",
+    "META_COLUMNS",
+]
 
 #: the ``meta`` table: walk.toml's fields (`pfsurvey.io.building.WalkMeta`) as one row;
 #: ``extra`` is its JSON text
-META_COLUMNS = ("id", "floor", "start_x_m", "start_y_m", "start_heading_rad", "start_room",
-                "truth_kind", "source", "extra")
+META_COLUMNS = (
+    "id",
+    "floor",
+    "start_x_m",
+    "start_y_m",
+    "start_heading_rad",
+    "start_room",
+    "truth_kind",
+    "source",
+    "extra",
+)
 
 
 def meta_table(meta: WalkMeta) -> pd.DataFrame:
     """walk.toml as a one-row table (start pose in m and rad; NaN/null where not given)."""
-    row = {"id": meta.id, "floor": meta.floor, "start_x_m": float(meta.start_x_m),
-           "start_y_m": float(meta.start_y_m),
-           "start_heading_rad": (np.nan if meta.start_heading_rad is None
-                                 else float(meta.start_heading_rad)),
-           "start_room": meta.start_room, "truth_kind": meta.truth_kind, "source": meta.source,
-           "extra": json.dumps(meta.extra or {}, sort_keys=True, default=str)}
+    row = {
+        "id": meta.id,
+        "floor": meta.floor,
+        "start_x_m": float(meta.start_x_m),
+        "start_y_m": float(meta.start_y_m),
+        "start_heading_rad": (
+            np.nan if meta.start_heading_rad is None else float(meta.start_heading_rad)
+        ),
+        "start_room": meta.start_room,
+        "truth_kind": meta.truth_kind,
+        "source": meta.source,
+        "extra": json.dumps(meta.extra or {}, sort_keys=True, default=str),
+    }
     df = pd.DataFrame([row], columns=list(META_COLUMNS))
     for c in ("start_room", "truth_kind"):
         df[c] = df[c].astype(object)
@@ -53,10 +75,18 @@ def meta_from_table(df: pd.DataFrame) -> WalkMeta:
         return None if v is None or (isinstance(v, float) and np.isnan(v)) else str(v)
 
     h = float(r["start_heading_rad"])
-    return WalkMeta(id=str(r["id"]), floor=str(r["floor"]), start_x_m=float(r["start_x_m"]),
-                    start_y_m=float(r["start_y_m"]), start_heading_rad=None if np.isnan(h) else h,
-                    start_room=text(r["start_room"]), truth_kind=text(r["truth_kind"]),
-                    source=str(r["source"]), extra=json.loads(r["extra"] or "{}"))
+    return WalkMeta(
+        id=str(r["id"]),
+        floor=str(r["floor"]),
+        start_x_m=float(r["start_x_m"]),
+        start_y_m=float(r["start_y_m"]),
+        start_heading_rad=None if np.isnan(h) else h,
+        start_room=text(r["start_room"]),
+        truth_kind=text(r["truth_kind"]),
+        source=str(r["source"]),
+        extra=json.loads(r["extra"] or "{}"),
+    )
+
 
 log = logging.getLogger("pfsurvey")
 
@@ -115,13 +145,16 @@ class StageContext:
     # ---- inputs
     def has(self, stage: str, walk: str | None = None) -> bool:
         """True when ``stage`` produced an artefact (it may have been skipped)."""
-        return any(not r.skipped and (walk is None or r.walk == walk)
-                   for r in self.inputs.get(stage, []))
+        return any(
+            not r.skipped and (walk is None or r.walk == walk) for r in self.inputs.get(stage, [])
+        )
 
     def ref(self, stage: str, walk: str | None = None) -> InputRef:
         refs = [r for r in self.inputs.get(stage, []) if walk is None or r.walk == walk]
         if not refs:
-            raise KeyError(f"{self.stage}: no input {stage!r}" + (f" for walk {walk}" if walk else ""))
+            raise KeyError(
+                f"{self.stage}: no input {stage!r}" + (f" for walk {walk}" if walk else "")
+            )
         return refs[0]
 
     def path(self, stage: str, table: str | None = None, walk: str | None = None) -> Path:

@@ -8,8 +8,9 @@ run.json, no cache entry, no hash memo), and the artefact root need not exist.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 from pfsurvey.config import Config
 from pfsurvey.pipeline.plan import check_bdirs, check_walks, make_plan
@@ -22,9 +23,14 @@ __all__ = ["dry_run", "stage_counts", "STATES"]
 STATES = ("cached", "skipped", "run", "failed")
 
 
-def dry_run(bdirs: Iterable[str | Path], art: str | Path, config: Config | None = None,
-            stages: Iterable[str] | None = None, walks: Iterable[str] | None = None,
-            force: Iterable[str] | None = None) -> list[dict[str, Any]]:
+def dry_run(
+    bdirs: Iterable[str | Path],
+    art: str | Path,
+    config: Config | None = None,
+    stages: Iterable[str] | None = None,
+    walks: Iterable[str] | None = None,
+    force: Iterable[str] | None = None,
+) -> list[dict[str, Any]]:
     """One record per planned task: what `run_pipeline` would do with the same arguments.
 
     Parameters
@@ -50,17 +56,29 @@ def dry_run(bdirs: Iterable[str | Path], art: str | Path, config: Config | None 
     bdirs_list = list(bdirs)
     check_bdirs(bdirs_list)
     store = ArtefactStore(art, readonly=True)
-    plan = make_plan(bdirs_list, art, config or Config(), stages=stages, walks=walks,
-                     store=store, force=force)
+    plan = make_plan(
+        bdirs_list, art, config or Config(), stages=stages, walks=walks, store=store, force=force
+    )
     check_walks(plan, walks, bdirs_list)
-    out = [dict(f, id=f"plan|{f['building']}", key=None, state="failed", forced=False)
-           for f in plan.failures]
+    out = [
+        dict(f, id=f"plan|{f['building']}", key=None, state="failed", forced=False)
+        for f in plan.failures
+    ]
     for spec in plan.tasks:
         m = None if spec.force else store.lookup(spec.stage, spec.key)
         state = "run" if m is None else "skipped" if m.status == "skipped" else "cached"
-        out.append({"id": spec.id, "stage": spec.stage, "building": spec.building,
-                    "floor": spec.floor, "walk": spec.walk, "key": spec.key, "state": state,
-                    "forced": spec.force})
+        out.append(
+            {
+                "id": spec.id,
+                "stage": spec.stage,
+                "building": spec.building,
+                "floor": spec.floor,
+                "walk": spec.walk,
+                "key": spec.key,
+                "state": state,
+                "forced": spec.force,
+            }
+        )
     return out
 
 

@@ -14,9 +14,10 @@ import logging
 import os
 import threading
 import time
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any
 
 from pfsurvey.errors import PFSurveyError
 
@@ -37,9 +38,13 @@ def _worker_env() -> dict[str, str]:
 
 
 @contextlib.contextmanager
-def open_client(workers: int, address: str | None = None, dashboard: str | None = None,
-                method: str | None = None, phases: dict[str, float] | None = None
-                ) -> Iterator[Any]:
+def open_client(
+    workers: int,
+    address: str | None = None,
+    dashboard: str | None = None,
+    method: str | None = None,
+    phases: dict[str, float] | None = None,
+) -> Iterator[Any]:
     """A dask.distributed ``Client``: on the scheduler at ``address``, or on an own cluster.
 
     Parameters
@@ -70,15 +75,22 @@ def open_client(workers: int, address: str | None = None, dashboard: str | None 
     cluster = None
     with contextlib.ExitStack() as stack:
         if not address:  # the nanny reads the start method whenever it (re)starts a worker
-            stack.enter_context(dask.config.set(
-                {"distributed.worker.multiprocessing-method": method or "spawn"}))
+            stack.enter_context(
+                dask.config.set({"distributed.worker.multiprocessing-method": method or "spawn"})
+            )
         try:
             if address:
                 client = Client(address, timeout="30s")
             else:
-                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                       host="127.0.0.1", dashboard_address=dashboard,
-                                       silence_logs=logging.ERROR, env=_worker_env())
+                cluster = LocalCluster(
+                    n_workers=workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address=dashboard,
+                    silence_logs=logging.ERROR,
+                    env=_worker_env(),
+                )
                 client = Client(cluster)
         except Exception as exc:  # noqa: BLE001 - one line for the user, not a traceback
             if cluster is not None:
@@ -102,12 +114,18 @@ def open_client(workers: int, address: str | None = None, dashboard: str | None 
                 client.close()
 
 
-def map_jobs(fn: Callable[[Any], Any], items: Sequence[Any], scheduler: str | None = None,
-             workers: int | None = None, address: str | None = None, *,
-             order: Sequence[int] | None = None,
-             on_result: Callable[[int, Any], None] | None = None,
-             warn: Callable[[str], None] | None = None,
-             start_method: str = "forkserver") -> list[Any]:
+def map_jobs(
+    fn: Callable[[Any], Any],
+    items: Sequence[Any],
+    scheduler: str | None = None,
+    workers: int | None = None,
+    address: str | None = None,
+    *,
+    order: Sequence[int] | None = None,
+    on_result: Callable[[int, Any], None] | None = None,
+    warn: Callable[[str], None] | None = None,
+    start_method: str = "forkserver",
+) -> list[Any]:
     """Run ``fn(item)`` for every item on one of `run`'s kinds of executor.
 
     Parameters
@@ -167,22 +185,26 @@ def map_jobs(fn: Callable[[Any], Any], items: Sequence[Any], scheduler: str | No
                     finish(futs[fut], fut.result())
     except (BrokenProcessPool, _WorkerLost) as exc:  # a worker died (e.g. out of memory)
         if warn is not None:
-            warn(f"worker process died ({exc}); running the remaining "
-                 f"{len(items) - len(done)} jobs in-process")
+            warn(
+                f"worker process died ({exc}); running the remaining "
+                f"{len(items) - len(done)} jobs in-process"
+            )
     for i in order:
         if i not in done:
             finish(i, fn(items[i]))
     return [done[i] for i in range(len(items))]
 
 
-def check_executor(scheduler: str | None, workers: int | None, address: str | None = None
-                   ) -> tuple[str, int]:
+def check_executor(
+    scheduler: str | None, workers: int | None, address: str | None = None
+) -> tuple[str, int]:
     """The scheduler and worker count `map_jobs` will use; ValueError when they are bad."""
     scheduler = scheduler or ("distributed" if address else "processes")
     if scheduler not in SCHEDULERS:
         raise ValueError(f"unknown scheduler {scheduler!r} (choose from {', '.join(SCHEDULERS)})")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or workers < 1):
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+    ):
         raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
     return scheduler, workers if workers is not None else min(2, os.cpu_count() or 1)
 
@@ -203,8 +225,9 @@ def _local_pool(scheduler: str, n_workers: int, n_jobs: int):
     if scheduler == "processes" and _parallel(n_workers, n_jobs) and threading.active_count() == 1:
         import multiprocessing
 
-        return ProcessPoolExecutor(max_workers=n_workers,
-                                   mp_context=multiprocessing.get_context("fork"))
+        return ProcessPoolExecutor(
+            max_workers=n_workers, mp_context=multiprocessing.get_context("fork")
+        )
     return None
 
 

@@ -59,8 +59,10 @@ def collect_garbage(art: str | Path, dry_run: bool = False) -> GCResult:
     art = Path(art)
     idx = sorted(index_dir(art).glob("*.json")) if index_dir(art).is_dir() else []
     if not idx:
-        raise NoRunError(f"{index_dir(art)}: no index; run `pfsurvey run` into {art} first "
-                         "(gc keeps what the index references and would otherwise drop all)")
+        raise NoRunError(
+            f"{index_dir(art)}: no index; run `pfsurvey run` into {art} first "
+            "(gc keeps what the index references and would otherwise drop all)"
+        )
     view = RunView(art)
     keep = _referenced(view)
     newest = max(p.stat().st_mtime for p in idx)

@@ -19,15 +19,16 @@ import socket
 import sys
 import tempfile
 import time
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable
+from typing import Any
 
 from pfsurvey import __version__
 from pfsurvey.config import Config
 from pfsurvey.errors import PFSurveyError
-from pfsurvey.pipeline.executor import SCHEDULERS, ClusterError, open_client  # noqa: F401 - re-exported
 from pfsurvey.io.building import atomic_write_bytes
+from pfsurvey.pipeline.executor import SCHEDULERS, ClusterError, open_client  # noqa: F401 - re-exported
 from pfsurvey.pipeline.index import append_history, update_index
 from pfsurvey.pipeline.plan import Plan, TaskSpec, check_bdirs, check_walks, make_plan
 from pfsurvey.pipeline.runner import Done, result_record, run_task
@@ -168,24 +169,31 @@ def _sources(unit: Unit, unit_of: dict[str, str], settled: dict[str, dict], ref)
     return [ref(unit_of[d]) if d in unit_of else Done(settled[d]) for d in unit.ext]
 
 
-def _run_local(todo: list[TaskSpec], settled: dict[str, dict], scheduler: str, workers: int,
-               on_done: Callable[[dict], None]) -> dict[str, dict]:
+def _run_local(
+    todo: list[TaskSpec],
+    settled: dict[str, dict],
+    scheduler: str,
+    workers: int,
+    on_done: Callable[[dict], None],
+) -> dict[str, dict]:
     import dask
     from dask.callbacks import Callback
 
     units = make_units(todo)
     unit_of = {sp.id: u.key for u in units for sp in u.specs}
     # pending dependencies are referenced by unit key; settled ones enter as opaque literals
-    dsk: dict[str, Any] = {u.key: (run_unit, u, *_sources(u, unit_of, settled, lambda k: k))
-                           for u in units}
+    dsk: dict[str, Any] = {
+        u.key: (run_unit, u, *_sources(u, unit_of, settled, lambda k: k)) for u in units
+    }
 
     class Progress(Callback):
         def _posttask(self, key, result, dsk_, state, worker_id):
             for rec in result.values():
                 on_done(rec)
 
-    get = {"sync": dask.get, "threads": dask.threaded.get,
-           "processes": dask.multiprocessing.get}[scheduler]
+    get = {"sync": dask.get, "threads": dask.threaded.get, "processes": dask.multiprocessing.get}[
+        scheduler
+    ]
     kwargs = {} if scheduler == "sync" else {"num_workers": workers}
     keys = [u.key for u in units]
     with Progress():
@@ -207,8 +215,10 @@ def _worker_start_method(method: str) -> str:
     import multiprocessing
 
     if method not in START_METHODS:
-        raise ValueError(f"run.start_method: unknown start method {method!r} "
-                         f"(choose from {', '.join(START_METHODS)})")
+        raise ValueError(
+            f"run.start_method: unknown start method {method!r} "
+            f"(choose from {', '.join(START_METHODS)})"
+        )
     if method == "forkserver" and "forkserver" not in multiprocessing.get_all_start_methods():
         return "spawn"
     return method
@@ -275,8 +285,9 @@ def _server_import_path():
     root = str(Path(pfsurvey.__file__).resolve().parents[1])
     saved = {k: os.environ.get(k) for k in ("PYTHONSAFEPATH", "PYTHONPATH")}
     os.environ["PYTHONSAFEPATH"] = "1"
-    os.environ["PYTHONPATH"] = os.pathsep.join([root] + ([saved["PYTHONPATH"]]
-                                                         if saved["PYTHONPATH"] else []))
+    os.environ["PYTHONPATH"] = os.pathsep.join(
+        [root] + ([saved["PYTHONPATH"]] if saved["PYTHONPATH"] else [])
+    )
     try:
         yield
     finally:
@@ -287,10 +298,16 @@ def _server_import_path():
                 os.environ[k] = v
 
 
-def _run_distributed(todo: list[TaskSpec], settled: dict[str, dict], workers: int,
-                     address: str | None, on_done: Callable[[dict], None],
-                     phases: dict[str, float], method: str | None = None,
-                     dashboard: str | None = None) -> dict[str, dict]:
+def _run_distributed(
+    todo: list[TaskSpec],
+    settled: dict[str, dict],
+    workers: int,
+    address: str | None,
+    on_done: Callable[[dict], None],
+    phases: dict[str, float],
+    method: str | None = None,
+    dashboard: str | None = None,
+) -> dict[str, dict]:
     """Run on the scheduler at ``address``, or on an own LocalCluster whose workers start
     with ``method`` (as resolved by `start_worker_server`; None: spawn)."""
     from distributed import as_completed
@@ -303,8 +320,15 @@ def _run_distributed(todo: list[TaskSpec], settled: dict[str, dict], workers: in
         for u in units:
             args = _sources(u, unit_of, settled, lambda k: futures[k])
             # retries cover a lost worker; run_unit itself never raises
-            futures[u.key] = client.submit(run_unit, u, *args, key=f"{u.key}#{u.specs[0].key[:8]}",
-                                           pure=False, retries=2, priority=level[u.key])
+            futures[u.key] = client.submit(
+                run_unit,
+                u,
+                *args,
+                key=f"{u.key}#{u.specs[0].key[:8]}",
+                pure=False,
+                retries=2,
+                priority=level[u.key],
+            )
         out: dict[str, dict] = {}
         by_future = {f.key: u for u, f in zip(units, futures.values())}
         for fut in as_completed(list(futures.values())):
@@ -312,19 +336,27 @@ def _run_distributed(todo: list[TaskSpec], settled: dict[str, dict], workers: in
             try:
                 res = fut.result()
             except Exception as exc:  # worker died more often than retries allow
-                res = {sp.id: result_record(sp, "failed", 0.0, f"worker lost: {exc}")
-                       for sp in u.specs}
+                res = {
+                    sp.id: result_record(sp, "failed", 0.0, f"worker lost: {exc}") for sp in u.specs
+                }
             for tid, rec in res.items():
                 out[tid] = rec
                 on_done(rec)
         return out
 
 
-def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | None = None,
-                 scheduler: str | None = None, workers: int | None = None,
-                 address: str | None = None, stages: Iterable[str] | None = None,
-                 walks: Iterable[str] | None = None, progress=None,
-                 force: Iterable[str] | None = None) -> RunResult:
+def run_pipeline(
+    bdirs: Iterable[str | Path],
+    art: str | Path,
+    config: Config | None = None,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    address: str | None = None,
+    stages: Iterable[str] | None = None,
+    walks: Iterable[str] | None = None,
+    progress=None,
+    force: Iterable[str] | None = None,
+) -> RunResult:
     """Run the pipeline over building directories into the artefact root.
 
     Parameters
@@ -352,8 +384,9 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
     scheduler = scheduler or ("distributed" if address else config.run.scheduler)
     if scheduler not in SCHEDULERS:
         raise ValueError(f"unknown scheduler {scheduler!r} (choose from {', '.join(SCHEDULERS)})")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or workers < 1):
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+    ):
         raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
     workers = workers or config.run.workers
     bdirs_list = list(bdirs)
@@ -362,14 +395,16 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
     check_writable(art)
     store = ArtefactStore(art)
     store.clean_temp()
-    plan = make_plan(bdirs_list, art, config, stages=stages, walks=walks, store=store,
-                     force=force)
+    plan = make_plan(bdirs_list, art, config, stages=stages, walks=walks, store=store, force=force)
     check_walks(plan, walks, bdirs_list)
     # The forkserver's imports (dask, distributed, pandas: ~1 s of CPU) overlap settling
     # the cached tasks; a run that finds every artefact in the cache starts none.
     own_cluster = scheduler == "distributed" and not address
-    method = (start_worker_server(config.run.start_method)
-              if own_cluster and _may_need_workers(plan, store) else None)
+    method = (
+        start_worker_server(config.run.start_method)
+        if own_cluster and _may_need_workers(plan, store)
+        else None
+    )
     phases = {"plan_s": time.perf_counter() - t0}
     if progress is not None:
         progress.start(plan.tasks)
@@ -385,8 +420,9 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
         if own_cluster and method is None:  # a cached artefact turned out damaged
             method = start_worker_server(config.run.start_method)
         if scheduler == "distributed":
-            fresh = _run_distributed(todo, settled, workers, address, on_done, phases, method,
-                                     config.run.dashboard)
+            fresh = _run_distributed(
+                todo, settled, workers, address, on_done, phases, method, config.run.dashboard
+            )
         else:
             fresh = _run_local(todo, settled, scheduler, workers, on_done)
     else:
@@ -400,26 +436,37 @@ def run_pipeline(bdirs: Iterable[str | Path], art: str | Path, config: Config | 
     for r in records:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
     run_json = art / "run.json"
-    doc = {"version": __version__, "host": socket.gethostname(), "pid": os.getpid(),
-           "scheduler": scheduler, "workers": workers, "elapsed_s": round(elapsed, 3),
-           "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-           "counts": counts, "phases_s": {k: round(v, 3) for k, v in phases.items()},
-           "bdirs": [str(Path(b).resolve()) for b in bdirs_list],
-           "stages": list(stages) if stages else None, "walks": list(walks) if walks else None,
-           "force": sorted(force) if force else None,
-           "config": config.to_dict(), "tasks": records}
+    doc = {
+        "version": __version__,
+        "host": socket.gethostname(),
+        "pid": os.getpid(),
+        "scheduler": scheduler,
+        "workers": workers,
+        "elapsed_s": round(elapsed, 3),
+        "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "counts": counts,
+        "phases_s": {k: round(v, 3) for k, v in phases.items()},
+        "bdirs": [str(Path(b).resolve()) for b in bdirs_list],
+        "stages": list(stages) if stages else None,
+        "walks": list(walks) if walks else None,
+        "force": sorted(force) if force else None,
+        "config": config.to_dict(),
+        "tasks": records,
+    }
     atomic_write_bytes(run_json, json.dumps(doc, indent=1, default=str).encode())
     update_index(art, plan, records, doc)
     append_history(art, doc)
-    return RunResult(records=records, run_json=run_json, elapsed_s=elapsed, counts=counts,
-                     phases=phases)
+    return RunResult(
+        records=records, run_json=run_json, elapsed_s=elapsed, counts=counts, phases=phases
+    )
 
 
 def _may_need_workers(plan: Plan, store: ArtefactStore) -> bool:
     """False when every task has a manifest in the cache and none is forced (a ``stat``
     each; `_settle_cached` then checks the artefacts themselves)."""
-    return any(t.force or not (store.dir_for(t.stage, t.key) / MANIFEST).exists()
-               for t in plan.tasks)
+    return any(
+        t.force or not (store.dir_for(t.stage, t.key) / MANIFEST).exists() for t in plan.tasks
+    )
 
 
 class OutputError(PFSurveyError):
@@ -446,5 +493,6 @@ def check_writable(art: Path) -> None:
             os.unlink(probe)
     except OSError as exc:
         where = exc.filename or art
-        raise OutputError(f"{where}: cannot write the artefact folder "
-                          f"({exc.strerror or exc})") from None
+        raise OutputError(
+            f"{where}: cannot write the artefact folder ({exc.strerror or exc})"
+        ) from None

@@ -25,8 +25,7 @@ from typing import Any
 
 from pfsurvey.files import atomic_write_bytes
 
-__all__ = ["update_index", "append_history", "read_index", "index_dir", "HISTORY",
-           "INDEX_VERSION"]
+__all__ = ["update_index", "append_history", "read_index", "index_dir", "HISTORY", "INDEX_VERSION"]
 
 log = logging.getLogger("pfsurvey")
 
@@ -74,20 +73,28 @@ def _merge(old: dict[str, Any] | None, entry: dict[str, Any]) -> dict[str, Any]:
     if old is None:
         return entry
     mine = {r["id"]: r for r in entry["tasks"]}
-    claimed = {(p, r.get("floor"), r.get("walk")) for r in entry["tasks"]
-               for p in r.get("published", ())}
+    claimed = {
+        (p, r.get("floor"), r.get("walk")) for r in entry["tasks"] for p in r.get("published", ())
+    }
     kept = []
     for r in old["tasks"]:
         if r.get("id") in mine:
             continue
-        pub = [p for p in r.get("published", ()) if (p, r.get("floor"), r.get("walk")) not in claimed]
+        pub = [
+            p for p in r.get("published", ()) if (p, r.get("floor"), r.get("walk")) not in claimed
+        ]
         kept.append(dict(r, published=pub))
-    return dict(entry, tasks=kept + entry["tasks"],
-                stages=_union(old.get("stages"), entry["stages"], True),
-                walks=_union(old.get("walks"), entry["walks"], True))
+    return dict(
+        entry,
+        tasks=kept + entry["tasks"],
+        stages=_union(old.get("stages"), entry["stages"], True),
+        walks=_union(old.get("walks"), entry["walks"], True),
+    )
 
 
-def update_index(art: str | Path, plan, records: list[dict[str, Any]], doc: dict[str, Any]) -> list[Path]:
+def update_index(
+    art: str | Path, plan, records: list[dict[str, Any]], doc: dict[str, Any]
+) -> list[Path]:
     """Record each planned building's tasks as its current artefacts.
 
     Parameters
@@ -116,12 +123,21 @@ def update_index(art: str | Path, plan, records: list[dict[str, Any]], doc: dict
     d = index_dir(art)
     d.mkdir(parents=True, exist_ok=True)
     for b, meta in plan.buildings.items():
-        bdir = next((t.bdir for t in plan.tasks if t.building == b),
-                    str(Path(meta.root).resolve()) if meta.root is not None else None)
-        entry = {"index_version": INDEX_VERSION, "building": b, "bdir": bdir,
-                 "finished": doc.get("finished"), "package": doc.get("version"),
-                 "config": doc.get("config"), "stages": doc.get("stages"),
-                 "walks": doc.get("walks"), "tasks": per[b]}
+        bdir = next(
+            (t.bdir for t in plan.tasks if t.building == b),
+            str(Path(meta.root).resolve()) if meta.root is not None else None,
+        )
+        entry = {
+            "index_version": INDEX_VERSION,
+            "building": b,
+            "bdir": bdir,
+            "finished": doc.get("finished"),
+            "package": doc.get("version"),
+            "config": doc.get("config"),
+            "stages": doc.get("stages"),
+            "walks": doc.get("walks"),
+            "tasks": per[b],
+        }
         entry = _merge(existing.get(b), entry)
         path = d / f"{b}.json"
         atomic_write_bytes(path, json.dumps(entry, indent=1, default=str).encode())
@@ -136,10 +152,27 @@ def append_history(art: str | Path, doc: dict[str, Any]) -> Path:
         lines = [ln for ln in path.read_text().splitlines() if ln.strip()]
     except (OSError, UnicodeDecodeError):
         lines = []
-    buildings = sorted({t["building"] for t in doc.get("tasks", ())
-                        if t.get("building") and t.get("stage") != "plan"})
-    summary = {k: doc.get(k) for k in ("finished", "elapsed_s", "version", "scheduler", "workers",
-                                       "counts", "bdirs", "stages", "walks")}
+    buildings = sorted(
+        {
+            t["building"]
+            for t in doc.get("tasks", ())
+            if t.get("building") and t.get("stage") != "plan"
+        }
+    )
+    summary = {
+        k: doc.get(k)
+        for k in (
+            "finished",
+            "elapsed_s",
+            "version",
+            "scheduler",
+            "workers",
+            "counts",
+            "bdirs",
+            "stages",
+            "walks",
+        )
+    }
     summary["buildings"] = buildings
     lines = (lines + [json.dumps(summary, default=str)])[-HISTORY:]
     atomic_write_bytes(path, ("\n".join(lines) + "\n").encode())

@@ -12,9 +12,9 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable
 
 from pfsurvey import __version__
 from pfsurvey.config import Config
@@ -23,8 +23,7 @@ from pfsurvey.io.building import BuildingMeta, floor_dir, read_building, walk_di
 from pfsurvey.pipeline.registry import Stage, last_publisher, load_all_stages, topo_order
 from pfsurvey.pipeline.store import ArtefactStore
 
-__all__ = ["TaskSpec", "Plan", "make_plan", "task_id", "check_force", "check_bdirs",
-           "check_walks"]
+__all__ = ["TaskSpec", "Plan", "make_plan", "task_id", "check_force", "check_bdirs", "check_walks"]
 
 
 def task_id(stage: str, building: str, floor: str | None, walk: str | None) -> str:
@@ -67,8 +66,11 @@ def _key(parts: dict) -> str:
 
 
 def _files(d: Path) -> list[Path]:
-    return sorted(p for p in d.iterdir() if p.is_file() and not p.name.startswith(".")) \
-        if d.is_dir() else []
+    return (
+        sorted(p for p in d.iterdir() if p.is_file() and not p.name.startswith("."))
+        if d.is_dir()
+        else []
+    )
 
 
 def _select(stages: dict[str, Stage], wanted: Iterable[str] | None) -> list[Stage]:
@@ -95,8 +97,12 @@ def check_bdirs(bdirs: list[str | Path]) -> None:
     """InputError naming the first of ``bdirs`` that is not a directory."""
     for b in bdirs:
         if not Path(b).is_dir():
-            raise InputError(b, "building directory not found" if not Path(b).exists()
-                             else "not a directory (expected a building directory)")
+            raise InputError(
+                b,
+                "building directory not found"
+                if not Path(b).exists()
+                else "not a directory (expected a building directory)",
+            )
 
 
 def check_walks(plan: Plan, walks: Iterable[str] | None, bdirs: list[str | Path]) -> None:
@@ -106,10 +112,12 @@ def check_walks(plan: Plan, walks: Iterable[str] | None, bdirs: list[str | Path]
     known = {w for meta in plan.buildings.values() for w, _ in meta.walks}
     unknown = [w for w in dict.fromkeys(walks) if w not in known]
     if unknown:
-        raise InputError(", ".join(str(b) for b in bdirs),
-                         f"--walk {', '.join(map(repr, unknown))}: no such walk "
-                         f"(known: {', '.join(sorted(known)[:10])}"
-                         f"{', ...' if len(known) > 10 else ''})")
+        raise InputError(
+            ", ".join(str(b) for b in bdirs),
+            f"--walk {', '.join(map(repr, unknown))}: no such walk "
+            f"(known: {', '.join(sorted(known)[:10])}"
+            f"{', ...' if len(known) > 10 else ''})",
+        )
 
 
 def check_force(force: Iterable[str] | None, selected: list[Stage]) -> frozenset[str]:
@@ -118,8 +126,10 @@ def check_force(force: Iterable[str] | None, selected: list[Stage]) -> frozenset
     wanted = frozenset(force or ())
     bad = sorted(wanted - names)
     if bad:
-        raise ValueError(f"--force {', '.join(bad)}: not among the stages this run runs "
-                       f"({', '.join(s.name for s in selected)})")
+        raise ValueError(
+            f"--force {', '.join(bad)}: not among the stages this run runs "
+            f"({', '.join(s.name for s in selected)})"
+        )
     return wanted
 
 
@@ -130,9 +140,15 @@ def publishers(selected: list[Stage]) -> dict[str, str]:
     return {p: st for p in sorted(products) if (st := last_publisher(p, names)) is not None}
 
 
-def make_plan(bdirs: Iterable[str | Path], art: str | Path, config: Config,
-              stages: Iterable[str] | None = None, walks: Iterable[str] | None = None,
-              store: ArtefactStore | None = None, force: Iterable[str] | None = None) -> Plan:
+def make_plan(
+    bdirs: Iterable[str | Path],
+    art: str | Path,
+    config: Config,
+    stages: Iterable[str] | None = None,
+    walks: Iterable[str] | None = None,
+    store: ArtefactStore | None = None,
+    force: Iterable[str] | None = None,
+) -> Plan:
     """Build task specs for every building, floor and walk.
 
     Parameters
@@ -160,13 +176,30 @@ def make_plan(bdirs: Iterable[str | Path], art: str | Path, config: Config,
         try:
             meta = read_building(bdir)
         except InputError as exc:
-            failures.append({"stage": "plan", "building": str(bdir), "floor": None, "walk": None,
-                             "status": "failed", "elapsed_s": 0.0, "error": str(exc)})
+            failures.append(
+                {
+                    "stage": "plan",
+                    "building": str(bdir),
+                    "floor": None,
+                    "walk": None,
+                    "status": "failed",
+                    "elapsed_s": 0.0,
+                    "error": str(exc),
+                }
+            )
             continue
         if meta.id in buildings:
-            failures.append({"stage": "plan", "building": meta.id, "floor": None, "walk": None,
-                             "status": "failed", "elapsed_s": 0.0,
-                             "error": f"{bdir}: building id {meta.id!r} given twice"})
+            failures.append(
+                {
+                    "stage": "plan",
+                    "building": meta.id,
+                    "floor": None,
+                    "walk": None,
+                    "status": "failed",
+                    "elapsed_s": 0.0,
+                    "error": f"{bdir}: building id {meta.id!r} given twice",
+                }
+            )
             continue
         buildings[meta.id] = meta
         floor_hash = {f: store.hash_inputs(_files(floor_dir(bdir, f))) for f in meta.floors}
@@ -176,14 +209,17 @@ def make_plan(bdirs: Iterable[str | Path], art: str | Path, config: Config,
         keys: dict[str, str] = {}
         forced_ids: set[str] = set()
         for st in selected:
-            section = (dataclasses.asdict(config.section(st.config)) if st.config else None)
-            base = {"stage": st.name, "version": st.version, "package": __version__,
-                    "config": section}
+            section = dataclasses.asdict(config.section(st.config)) if st.config else None
+            base = {
+                "stage": st.name,
+                "version": st.version,
+                "package": __version__,
+                "config": section,
+            }
             if walk_filter is not None and st.scope != "walk":
                 continue  # a walk selection runs walk stages only
             if st.scope == "walk":
-                units = [(w, f) for w, f in meta.walks
-                         if walk_filter is None or w in walk_filter]
+                units = [(w, f) for w, f in meta.walks if walk_filter is None or w in walk_filter]
             elif st.scope == "floor":
                 units = [(None, f) for f in meta.floors]
             else:
@@ -197,11 +233,17 @@ def make_plan(bdirs: Iterable[str | Path], art: str | Path, config: Config,
                     if us.scope == "walk" and w is not None:
                         cand = [task_id(u, meta.id, f, w)]
                     elif us.scope == "walk":
-                        cand = [task_id(u, meta.id, ff, ww) for ww, ff in meta.walks
-                                if f is None or ff == f]
+                        cand = [
+                            task_id(u, meta.id, ff, ww)
+                            for ww, ff in meta.walks
+                            if f is None or ff == f
+                        ]
                     elif us.scope == "floor":
-                        cand = [task_id(u, meta.id, ff, None) for ff in meta.floors
-                                if f is None or ff == f]
+                        cand = [
+                            task_id(u, meta.id, ff, None)
+                            for ff in meta.floors
+                            if f is None or ff == f
+                        ]
                     else:
                         cand = [task_id(u, meta.id, None, None)]
                     deps += [c for c in cand if c in keys]
@@ -210,17 +252,28 @@ def make_plan(bdirs: Iterable[str | Path], art: str | Path, config: Config,
                     if w not in raw_hash:
                         raw_hash[w] = store.hash_inputs(_files(walk_dir(bdir, w)))
                     parts["raw"] = raw_hash[w]
-                parts["floors"] = sorted(floor_hash[ff] for ff in meta.floors
-                                         if f is None or ff == f)
+                parts["floors"] = sorted(
+                    floor_hash[ff] for ff in meta.floors if f is None or ff == f
+                )
                 tid = task_id(st.name, meta.id, f, w)
                 keys[tid] = _key(parts)
                 if st.name in forced or any(d in forced_ids for d in deps):
                     forced_ids.add(tid)
-                tasks.append(TaskSpec(
-                    id=tid, stage=st.name, building=meta.id, floor=f, walk=w,
-                    bdir=str(bdir.resolve()), art=str(Path(art).resolve()), key=keys[tid],
-                    deps=tuple(deps), config=config,
-                    publish=tuple(p for p, s in pub.items() if s == st.name),
-                    force=tid in forced_ids))
+                tasks.append(
+                    TaskSpec(
+                        id=tid,
+                        stage=st.name,
+                        building=meta.id,
+                        floor=f,
+                        walk=w,
+                        bdir=str(bdir.resolve()),
+                        art=str(Path(art).resolve()),
+                        key=keys[tid],
+                        deps=tuple(deps),
+                        config=config,
+                        publish=tuple(p for p, s in pub.items() if s == st.name),
+                        force=tid in forced_ids,
+                    )
+                )
     store.save_hashes()
     return Plan(tasks=tasks, failures=failures, buildings=buildings)

@@ -36,7 +36,9 @@ class Progress:
         if self.quiet or rec["status"] == "cached":
             return
         where = "/".join(x for x in (rec["building"], rec.get("floor"), rec.get("walk")) if x)
-        line = f"[{time.perf_counter() - self.t0:7.1f}s] {rec['stage']:<14} {rec['status']:<7} {where}"
+        line = (
+            f"[{time.perf_counter() - self.t0:7.1f}s] {rec['stage']:<14} {rec['status']:<7} {where}"
+        )
         if rec["status"] == "ok":
             line += f" ({rec['elapsed_s']:.2f}s)"
         elif rec.get("error") or rec.get("reason"):
@@ -47,8 +49,10 @@ class Progress:
         lines = []
         for st in self.order:
             c = self.counts[st]
-            lines.append(f"{st:<14} {sum(c.values())}/{self.total[st]}  ok {c['ok']}  "
-                         f"cached {c['cached']}  skipped {c['skipped']}  failed {c['failed']}")
+            lines.append(
+                f"{st:<14} {sum(c.values())}/{self.total[st]}  ok {c['ok']}  "
+                f"cached {c['cached']}  skipped {c['skipped']}  failed {c['failed']}"
+            )
         return lines
 
     def finish(self) -> None:
@@ -64,11 +68,18 @@ class RichProgress(Progress):
     def __init__(self, stream=None, quiet=False):
         super().__init__(stream, quiet)
         from rich.console import Console
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress as RP, TextColumn
+        from rich.progress import BarColumn, MofNCompleteColumn, TextColumn
+        from rich.progress import Progress as RP
 
         self.console = Console(file=self.stream)
-        self.rp = RP(TextColumn("{task.description:<14}"), BarColumn(), MofNCompleteColumn(),
-                     TextColumn("{task.fields[detail]}"), console=self.console, transient=False)
+        self.rp = RP(
+            TextColumn("{task.description:<14}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[detail]}"),
+            console=self.console,
+            transient=False,
+        )
         self.ids: dict[str, int] = {}
 
     def start(self, tasks) -> None:
@@ -80,9 +91,11 @@ class RichProgress(Progress):
     def update(self, rec) -> None:
         self.counts[rec["stage"]][rec["status"]] += 1
         c = self.counts[rec["stage"]]
-        self.rp.update(self.ids[rec["stage"]], advance=1,
-                       detail=f"ok {c['ok']} cached {c['cached']} skipped {c['skipped']} "
-                              f"failed {c['failed']}")
+        self.rp.update(
+            self.ids[rec["stage"]],
+            advance=1,
+            detail=f"ok {c['ok']} cached {c['cached']} skipped {c['skipped']} failed {c['failed']}",
+        )
         if rec["status"] == "failed":
             where = "/".join(x for x in (rec["building"], rec.get("floor"), rec.get("walk")) if x)
             self.console.print(f"[red]failed[/red] {rec['stage']} {where}: {rec.get('error')}")

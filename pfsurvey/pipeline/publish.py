@@ -40,12 +40,20 @@ log = logging.getLogger("pfsurvey")
 
 __all__ = ["publish", "published_path"]
 
-UNITS = {"t_ms": "ms", "x_m": "m", "y_m": "m", "heading_rad": "rad", "rssi_dbm": "dBm",
-         "mean_dbm": "dBm", "var_db2": "dB^2"}
+UNITS = {
+    "t_ms": "ms",
+    "x_m": "m",
+    "y_m": "m",
+    "heading_rad": "rad",
+    "rssi_dbm": "dBm",
+    "mean_dbm": "dBm",
+    "var_db2": "dB^2",
+}
 
 
-def published_path(art: str | Path, product: str, building: str, floor: str | None,
-                   walk: str | None) -> Path:
+def published_path(
+    art: str | Path, product: str, building: str, floor: str | None, walk: str | None
+) -> Path:
     """Where a walk's (``walk`` given) or a floor's product is published."""
     if floor is None:
         raise ValueError(f"{product}: a published file belongs to a floor (building {building})")
@@ -129,16 +137,24 @@ def publish(product: str, spec, store, force: bool = False) -> Path | None:
         raise ValueError(f"stage {spec.stage} does not publish {product!r}")
     if spec_pub.writer is not None:
         d = store.dir_for(spec.stage, spec.key)
-        tables = CachedTables({t: d / f"{t}.parquet" for t in manifest.tables
-                               if (not spec_pub.tables or t in spec_pub.tables)
-                               and (d / f"{t}.parquet").exists()})
+        tables = CachedTables(
+            {
+                t: d / f"{t}.parquet"
+                for t in manifest.tables
+                if (not spec_pub.tables or t in spec_pub.tables) and (d / f"{t}.parquet").exists()
+            }
+        )
         return spec_pub.writer(spec.art, spec.building, tables, key=spec.key, force=force)
     dest = published_path(spec.art, product, spec.building, spec.floor, spec.walk)
     if not force and _is_current(dest, spec, store, product):
         return dest
     df = read_table(store.dir_for(spec.stage, spec.key) / f"{spec.stage}.parquet")
-    write_table(dest, df[list(spec_pub.columns)], units=UNITS,
-                metadata={"pfsurvey_key": spec.key, "pfsurvey_stage": spec.stage})
+    write_table(
+        dest,
+        df[list(spec_pub.columns)],
+        units=UNITS,
+        metadata={"pfsurvey_key": spec.key, "pfsurvey_stage": spec.stage},
+    )
     rec = dict(file_record(dest), path=_rel(dest, spec))
     try:
         atomic_write_bytes(_record_path(store, spec, product), json.dumps(rec).encode())

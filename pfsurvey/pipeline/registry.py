@@ -36,11 +36,25 @@ from __future__ import annotations
 import importlib
 import os
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
-__all__ = ["Stage", "stage", "STAGES", "get_stage", "load_all_stages", "topo_order", "STAGE_MODULES",
-           "Publish", "Score", "TRAJECTORIES", "last_publisher", "provider", "walk_summary_notes"]
+__all__ = [
+    "Stage",
+    "stage",
+    "STAGES",
+    "get_stage",
+    "load_all_stages",
+    "topo_order",
+    "STAGE_MODULES",
+    "Publish",
+    "Score",
+    "TRAJECTORIES",
+    "last_publisher",
+    "provider",
+    "walk_summary_notes",
+]
 
 SCOPES = ("walk", "floor", "building")
 
@@ -182,11 +196,21 @@ STAGES: dict[str, Stage] = {}
 _LOADED: tuple | None = None
 
 
-def stage(name: str, *, version: int, scope: str = "walk", inputs: tuple[str, ...] = (),
-          config: str | None = None, requires: tuple[str, ...] = (),
-          publish: Publish | None = None, extra: dict[str, Any] | None = None,
-          scores: tuple[Score, ...] = (), provides: dict[str, str] | None = None,
-          summary_notes: tuple[str, ...] = (), outputs: tuple[str, ...] = ()):
+def stage(
+    name: str,
+    *,
+    version: int,
+    scope: str = "walk",
+    inputs: tuple[str, ...] = (),
+    config: str | None = None,
+    requires: tuple[str, ...] = (),
+    publish: Publish | None = None,
+    extra: dict[str, Any] | None = None,
+    scores: tuple[Score, ...] = (),
+    provides: dict[str, str] | None = None,
+    summary_notes: tuple[str, ...] = (),
+    outputs: tuple[str, ...] = (),
+):
     """Decorator registering a stage function under ``name`` (see `Stage` and the module
     docstring for the contract).
 
@@ -207,19 +231,34 @@ def stage(name: str, *, version: int, scope: str = "walk", inputs: tuple[str, ..
         if sc.kind not in ("trajectory", "floor_row", "floor_rows"):
             raise ValueError(f"stage {name}: unknown score kind {sc.kind!r}")
     if outputs:
-        named = ({sc.table for sc in scores} | set((provides or {}).values())
-                 | set(publish.tables if publish is not None else ())
-                 | ({name} if publish is not None and publish.writer is None else set()))
+        named = (
+            {sc.table for sc in scores}
+            | set((provides or {}).values())
+            | set(publish.tables if publish is not None else ())
+            | ({name} if publish is not None and publish.writer is None else set())
+        )
         if named - set(outputs):
-            raise ValueError(f"stage {name}: tables {', '.join(sorted(named - set(outputs)))} "
-                             f"are not among its outputs ({', '.join(outputs)})")
+            raise ValueError(
+                f"stage {name}: tables {', '.join(sorted(named - set(outputs)))} "
+                f"are not among its outputs ({', '.join(outputs)})"
+            )
 
     def deco(fn):
-        STAGES[name] = Stage(name=name, version=version, scope=scope, inputs=tuple(inputs),
-                             config=config, requires=tuple(requires), fn=fn, publish=publish,
-                             extra=dict(extra or {}), scores=tuple(scores),
-                             provides=dict(provides or {}), summary_notes=tuple(summary_notes),
-                             outputs=tuple(outputs))
+        STAGES[name] = Stage(
+            name=name,
+            version=version,
+            scope=scope,
+            inputs=tuple(inputs),
+            config=config,
+            requires=tuple(requires),
+            fn=fn,
+            publish=publish,
+            extra=dict(extra or {}),
+            scores=tuple(scores),
+            provides=dict(provides or {}),
+            summary_notes=tuple(summary_notes),
+            outputs=tuple(outputs),
+        )
         return fn
 
     return deco
@@ -232,8 +271,9 @@ def load_all_stages() -> dict[str, Stage]:
     variable ``PFSURVEY_STAGE_MODULES``; they are imported after the built-in ones.
     """
     global _LOADED
-    extra = tuple(m.strip() for m in os.environ.get("PFSURVEY_STAGE_MODULES", "").split(",")
-                  if m.strip())
+    extra = tuple(
+        m.strip() for m in os.environ.get("PFSURVEY_STAGE_MODULES", "").split(",") if m.strip()
+    )
     mods = STAGE_MODULES + extra
     state = (mods, id(STAGES), tuple(sys.path))  # a module not found may be found later
     if _LOADED == state:

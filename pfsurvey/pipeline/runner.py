@@ -30,11 +30,20 @@ __all__ = ["run_task", "result_record", "Done"]
 log = logging.getLogger("pfsurvey")
 
 
-def result_record(spec: TaskSpec, status: str, elapsed_s: float = 0.0, error: str | None = None,
-                  **extra: Any) -> dict[str, Any]:
-    rec = {"stage": spec.stage, "building": spec.building, "floor": spec.floor,
-           "walk": spec.walk, "status": status, "elapsed_s": round(float(elapsed_s), 4),
-           "error": error, "key": spec.key, "id": spec.id}
+def result_record(
+    spec: TaskSpec, status: str, elapsed_s: float = 0.0, error: str | None = None, **extra: Any
+) -> dict[str, Any]:
+    rec = {
+        "stage": spec.stage,
+        "building": spec.building,
+        "floor": spec.floor,
+        "walk": spec.walk,
+        "status": status,
+        "elapsed_s": round(float(elapsed_s), 4),
+        "error": error,
+        "key": spec.key,
+        "id": spec.id,
+    }
     rec.update(extra)
     return rec
 
@@ -65,8 +74,13 @@ def run_task(spec: TaskSpec, *deps: dict[str, Any] | Done) -> dict[str, Any]:
     except BaseException as exc:  # noqa: BLE001 - a task must report, never raise
         if isinstance(exc, KeyboardInterrupt):
             raise
-        rec = result_record(spec, "failed", time.perf_counter() - t0, _message(exc),
-                            traceback=traceback.format_exc())
+        rec = result_record(
+            spec,
+            "failed",
+            time.perf_counter() - t0,
+            _message(exc),
+            traceback=traceback.format_exc(),
+        )
     # wall-clock start and process: a run's timeline (who ran what when) from run.json
     rec["started"] = started
     rec["pid"] = os.getpid()
@@ -95,12 +109,14 @@ def _run(spec: TaskSpec, deps: list[dict[str, Any]], t0: float) -> dict[str, Any
     st = get_stage(spec.stage)
     failed = [d for d in deps if d["status"] == "failed"]
     if st.scope == "walk" and failed:
-        return result_record(spec, "failed", 0.0,
-                             f"upstream {failed[0]['stage']} failed", upstream_failed=True)
+        return result_record(
+            spec, "failed", 0.0, f"upstream {failed[0]['stage']} failed", upstream_failed=True
+        )
     live = [d for d in deps if d["status"] != "failed"]
     if deps and not live:
-        return result_record(spec, "failed", 0.0, "every upstream task failed",
-                             upstream_failed=True)
+        return result_record(
+            spec, "failed", 0.0, "every upstream task failed", upstream_failed=True
+        )
     # Cache correctness: a task that runs while an upstream failed (or used an upstream
     # that was itself partial) is stored under a key recording what it used, never under
     # its planned key; once every upstream succeeds the planned key misses and it reruns.
@@ -108,14 +124,16 @@ def _run(spec: TaskSpec, deps: list[dict[str, Any]], t0: float) -> dict[str, Any
         planned = spec.key
         spec = dataclasses.replace(spec, key=partial_key(spec, deps))
         rec = _run_live(spec, st, deps, live, t0)
-        rec.update(partial=True, planned_key=planned,
-                   missing_upstream=sorted(d["id"] for d in failed))
+        rec.update(
+            partial=True, planned_key=planned, missing_upstream=sorted(d["id"] for d in failed)
+        )
         return rec
     return _run_live(spec, st, deps, live, t0)
 
 
-def _run_live(spec: TaskSpec, st, deps: list[dict[str, Any]], live: list[dict[str, Any]],
-              t0: float) -> dict[str, Any]:
+def _run_live(
+    spec: TaskSpec, st, deps: list[dict[str, Any]], live: list[dict[str, Any]], t0: float
+) -> dict[str, Any]:
     store = ArtefactStore(spec.art)
     rec = _run_stage(spec, st, deps, live, t0, store)
     if store.damaged:  # damaged artefacts met and replaced: said in run.json too
@@ -123,8 +141,14 @@ def _run_live(spec: TaskSpec, st, deps: list[dict[str, Any]], live: list[dict[st
     return rec
 
 
-def _run_stage(spec: TaskSpec, st, deps: list[dict[str, Any]], live: list[dict[str, Any]],
-               t0: float, store: ArtefactStore) -> dict[str, Any]:
+def _run_stage(
+    spec: TaskSpec,
+    st,
+    deps: list[dict[str, Any]],
+    live: list[dict[str, Any]],
+    t0: float,
+    store: ArtefactStore,
+) -> dict[str, Any]:
 
     # a forced task recomputes; what was cached tells whether its output changed
     previous = store.lookup(st.name, spec.key) if spec.force else None
@@ -132,16 +156,34 @@ def _run_stage(spec: TaskSpec, st, deps: list[dict[str, Any]], live: list[dict[s
     if cached is not None:
         _publish(spec, store)
         status = "skipped" if cached.status == "skipped" else "cached"
-        return result_record(spec, status, time.perf_counter() - t0,
-                             warnings=cached.notes.get("warnings", []),
-                             reason=cached.notes.get("reason"),
-                             sensors=_sensors(deps, cached.notes))
+        return result_record(
+            spec,
+            status,
+            time.perf_counter() - t0,
+            warnings=cached.notes.get("warnings", []),
+            reason=cached.notes.get("reason"),
+            sensors=_sensors(deps, cached.notes),
+        )
 
     def skip(reason: str) -> dict[str, Any]:
-        m = store.put(st.name, spec.key, {}, "skipped", 0.0, {"reason": reason},
-                      _identity(spec), replace=spec.force)
-        return result_record(spec, "skipped", time.perf_counter() - t0, reason=reason,
-                             sensors=_sensors(live), **_forced(spec, previous, m))
+        m = store.put(
+            st.name,
+            spec.key,
+            {},
+            "skipped",
+            0.0,
+            {"reason": reason},
+            _identity(spec),
+            replace=spec.force,
+        )
+        return result_record(
+            spec,
+            "skipped",
+            time.perf_counter() - t0,
+            reason=reason,
+            sensors=_sensors(live),
+            **_forced(spec, previous, m),
+        )
 
     # a walk stage whose required input was skipped is skipped too (e.g. no WiFi)
     if st.scope == "walk":
@@ -156,12 +198,25 @@ def _run_stage(spec: TaskSpec, st, deps: list[dict[str, Any]], live: list[dict[s
 
     inputs: dict[str, list[InputRef]] = {}
     for d in live:
-        inputs.setdefault(d["stage"], []).append(InputRef(
-            stage=d["stage"], walk=d["walk"], floor=d["floor"],
-            path=store.dir_for(d["stage"], d["key"]), skipped=d["status"] == "skipped"))
+        inputs.setdefault(d["stage"], []).append(
+            InputRef(
+                stage=d["stage"],
+                walk=d["walk"],
+                floor=d["floor"],
+                path=store.dir_for(d["stage"], d["key"]),
+                skipped=d["status"] == "skipped",
+            )
+        )
     building = read_building(spec.bdir)
-    ctx = StageContext(stage=st.name, bdir=Path(spec.bdir), building=building,
-                       floor=spec.floor, walk=spec.walk, inputs=inputs, config=spec.config)
+    ctx = StageContext(
+        stage=st.name,
+        bdir=Path(spec.bdir),
+        building=building,
+        floor=spec.floor,
+        walk=spec.walk,
+        inputs=inputs,
+        config=spec.config,
+    )
     cfg = spec.config.section(st.config) if st.config else None
     if st.extra.get("check_start") and spec.walk is not None:
         _check_start(ctx, getattr(cfg, st.extra["check_start"]))
@@ -170,21 +225,39 @@ def _run_stage(spec: TaskSpec, st, deps: list[dict[str, Any]], live: list[dict[s
     except StageSkipped as exc:
         return skip(str(exc))
     if st.outputs and (undeclared := sorted(set(tables) - set(st.outputs))):
-        raise ValueError(f"stage {st.name} returned tables it does not declare: "
-                         f"{', '.join(undeclared)} (outputs: {', '.join(st.outputs)})")
+        raise ValueError(
+            f"stage {st.name} returned tables it does not declare: "
+            f"{', '.join(undeclared)} (outputs: {', '.join(st.outputs)})"
+        )
     elapsed = time.perf_counter() - t0
     units = ctx.notes.pop("_units", None)
-    m = store.put(st.name, spec.key, tables, "ok", elapsed, ctx.notes, _identity(spec),
-                  units=units, replace=spec.force)
+    m = store.put(
+        st.name,
+        spec.key,
+        tables,
+        "ok",
+        elapsed,
+        ctx.notes,
+        _identity(spec),
+        units=units,
+        replace=spec.force,
+    )
     forced = _forced(spec, previous, m)
     _publish(spec, store, force=forced.get("forced") == "changed")
     warnings = list(ctx.notes.get("warnings", []))
     if forced.get("forced") == "changed":
-        warnings.append(f"--force: {st.name}'s output changed under the same cache key "
-                        f"(code changed without a STAGE_VERSION bump?)")
-    return result_record(spec, "ok", time.perf_counter() - t0, warnings=warnings,
-                         sensors=_sensors(live, ctx.notes) if st.scope == "walk" else None,
-                         **forced)
+        warnings.append(
+            f"--force: {st.name}'s output changed under the same cache key "
+            f"(code changed without a STAGE_VERSION bump?)"
+        )
+    return result_record(
+        spec,
+        "ok",
+        time.perf_counter() - t0,
+        warnings=warnings,
+        sensors=_sensors(live, ctx.notes) if st.scope == "walk" else None,
+        **forced,
+    )
 
 
 def _forced(spec: TaskSpec, previous, now) -> dict[str, str]:
@@ -207,8 +280,7 @@ def _check_start(ctx: StageContext, radius_m: float) -> None:
 
 
 def _identity(spec: TaskSpec) -> dict[str, Any]:
-    return {"building": spec.building, "floor": spec.floor, "walk": spec.walk,
-            "bdir": spec.bdir}
+    return {"building": spec.building, "floor": spec.floor, "walk": spec.walk, "bdir": spec.bdir}
 
 
 def _publish(spec: TaskSpec, store: ArtefactStore, force: bool = False) -> None:

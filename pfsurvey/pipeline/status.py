@@ -36,8 +36,14 @@ def artefact_status(art: str | Path, view: RunView | None = None) -> list[dict[s
         e = view.entry(b)
         bdir = view.bdir(b)
         cfg = config_from_dict(e.get("config") or {}, str(art / "index" / f"{b}.json"))
-        plan = make_plan([bdir] if bdir else [], art, cfg, stages=e.get("stages"),
-                         walks=e.get("walks"), store=view.store)
+        plan = make_plan(
+            [bdir] if bdir else [],
+            art,
+            cfg,
+            stages=e.get("stages"),
+            walks=e.get("walks"),
+            store=view.store,
+        )
         last = {t.get("id"): t for t in e["tasks"]}
         out += [dict(f, state="failed") for f in plan.failures]
         for spec in plan.tasks:
@@ -49,10 +55,15 @@ def artefact_status(art: str | Path, view: RunView | None = None) -> list[dict[s
                 state = "failed"
             else:
                 state = "missing"
-            rec = {"stage": spec.stage, "building": spec.building, "floor": spec.floor,
-                   "walk": spec.walk, "state": state,
-                   "error": prev.get("error") if state == "failed" and prev else None,
-                   "upstream_failed": bool(prev and prev.get("upstream_failed"))}
+            rec = {
+                "stage": spec.stage,
+                "building": spec.building,
+                "floor": spec.floor,
+                "walk": spec.walk,
+                "state": state,
+                "error": prev.get("error") if state == "failed" and prev else None,
+                "upstream_failed": bool(prev and prev.get("upstream_failed")),
+            }
             if m is not None:
                 rec.update({k: m.notes[k] for k in shown.get(spec.stage, ()) if k in m.notes})
             out.append(rec)

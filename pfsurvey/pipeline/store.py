@@ -25,6 +25,7 @@ is recomputed into the same place.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import logging
@@ -34,17 +35,25 @@ import tempfile
 import threading
 import time
 import uuid
-import dataclasses
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import pandas as pd
 
 from pfsurvey.files import atomic_write_bytes, hash_file, write_table
 
-__all__ = ["ArtefactStore", "Manifest", "hash_file", "hash_files", "MANIFEST", "file_record",
-           "check_file", "same_tables"]
+__all__ = [
+    "ArtefactStore",
+    "Manifest",
+    "hash_file",
+    "hash_files",
+    "MANIFEST",
+    "file_record",
+    "check_file",
+    "same_tables",
+]
 
 MANIFEST = "manifest.json"
 
@@ -56,7 +65,7 @@ _WARNED: set[str] = set()
 
 
 #: the verified-files memo of each cache, shared by the stores of one process
-_MEMOS: dict[Path, "_StatHashCache"] = {}
+_MEMOS: dict[Path, _StatHashCache] = {}
 _MEMO_LOCK = threading.Lock()
 
 
@@ -70,7 +79,7 @@ def file_record(path: str | Path) -> dict[str, Any]:
     return {"size": os.stat(path).st_size, "blake2b": digest, "sig": _sig(os.stat(path))}
 
 
-def check_file(path: Path, rec: dict[str, Any], memo: "_StatHashCache | None" = None) -> str | None:
+def check_file(path: Path, rec: dict[str, Any], memo: _StatHashCache | None = None) -> str | None:
     """None when ``path`` matches its record, else what is wrong with it."""
     try:
         st = path.stat()
@@ -122,7 +131,12 @@ class _StatHashCache:
         with self.lock:
             hit = self.data.get(k)
             # a damaged memo entry is a miss, never an error
-            if isinstance(hit, list) and len(hit) == 2 and hit[0] == sig and isinstance(hit[1], str):
+            if (
+                isinstance(hit, list)
+                and len(hit) == 2
+                and hit[0] == sig
+                and isinstance(hit[1], str)
+            ):
                 return hit[1]
         digest = hash_file(f)
         with self.lock:
@@ -171,16 +185,27 @@ class Manifest:
     files: dict[str, dict[str, Any]] = dataclasses.field(default_factory=dict)
 
     def to_json(self) -> bytes:
-        body = json.loads(json.dumps(
-            {"stage": self.stage, "key": self.key, "status": self.status,
-             "tables": list(self.tables), "created": self.created,
-             "elapsed_s": self.elapsed_s, "notes": self.notes,
-             "identity": self.identity, "files": self.files}, default=str))
+        body = json.loads(
+            json.dumps(
+                {
+                    "stage": self.stage,
+                    "key": self.key,
+                    "status": self.status,
+                    "tables": list(self.tables),
+                    "created": self.created,
+                    "elapsed_s": self.elapsed_s,
+                    "notes": self.notes,
+                    "identity": self.identity,
+                    "files": self.files,
+                },
+                default=str,
+            )
+        )
         body["digest"] = _body_digest(body)
         return json.dumps(body, indent=1).encode()
 
     @classmethod
-    def from_json(cls, data: bytes) -> "Manifest":
+    def from_json(cls, data: bytes) -> Manifest:
         """Parse a manifest; ValueError when it is malformed or fails its own digest."""
         try:
             d = json.loads(data)
@@ -190,18 +215,27 @@ class Manifest:
             files = d["files"]
             if not isinstance(tables, list) or not isinstance(files, dict):
                 raise ValueError("malformed manifest")
-            return cls(stage=d["stage"], key=d["key"], status=d["status"],
-                       tables=tuple(str(t) for t in tables), created=d["created"],
-                       elapsed_s=d["elapsed_s"], notes=d.get("notes", {}),
-                       identity=d.get("identity", {}), files=files)
+            return cls(
+                stage=d["stage"],
+                key=d["key"],
+                status=d["status"],
+                tables=tuple(str(t) for t in tables),
+                created=d["created"],
+                elapsed_s=d["elapsed_s"],
+                notes=d.get("notes", {}),
+                identity=d.get("identity", {}),
+                files=files,
+            )
         except (UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError) as exc:
             raise ValueError(f"malformed manifest: {exc}") from None
 
 
 def same_tables(a: Manifest, b: Manifest) -> bool:
     """True when two manifests record the same status and byte-identical tables."""
+
     def digests(m: Manifest) -> dict[str, Any]:
         return {n: r.get("blake2b") if isinstance(r, dict) else None for n, r in m.files.items()}
+
     return a.status == b.status and a.tables == b.tables and digests(a) == digests(b)
 
 
@@ -277,8 +311,11 @@ class ArtefactStore:
         for t in m.tables:
             name = f"{t}.parquet"
             rec = m.files.get(name)
-            problem = ("no integrity record in the manifest" if not isinstance(rec, dict)
-                       else check_file(d / name, rec, memo=self._verified()))
+            problem = (
+                "no integrity record in the manifest"
+                if not isinstance(rec, dict)
+                else check_file(d / name, rec, memo=self._verified())
+            )
             if problem is not None:
                 self._damaged(d / name, problem)
                 return None
@@ -293,9 +330,18 @@ class ArtefactStore:
             _WARNED.add(str(path))
             log.warning("%s", msg)
 
-    def put(self, stage: str, key: str, tables: dict[str, pd.DataFrame], status: str,
-            elapsed_s: float, notes: dict[str, Any], identity: dict[str, Any],
-            units: dict[str, dict[str, str]] | None = None, replace: bool = False) -> Manifest:
+    def put(
+        self,
+        stage: str,
+        key: str,
+        tables: dict[str, pd.DataFrame],
+        status: str,
+        elapsed_s: float,
+        notes: dict[str, Any],
+        identity: dict[str, Any],
+        units: dict[str, dict[str, str]] | None = None,
+        replace: bool = False,
+    ) -> Manifest:
         """Write tables then the manifest into a temp dir, then rename it into place.
 
         With ``replace`` (``run --force``) a complete artefact already in place gives way
@@ -311,12 +357,24 @@ class ArtefactStore:
             os.chmod(tmp, 0o755)  # mkdtemp creates 0700; workers of other users read it
             files = {}
             for name, df in tables.items():
-                write_table(tmp / f"{name}.parquet", df, units=(units or {}).get(name),
-                            metadata={"pfsurvey_stage": stage, "pfsurvey_key": key})
+                write_table(
+                    tmp / f"{name}.parquet",
+                    df,
+                    units=(units or {}).get(name),
+                    metadata={"pfsurvey_stage": stage, "pfsurvey_key": key},
+                )
                 files[f"{name}.parquet"] = file_record(tmp / f"{name}.parquet")
-            manifest = Manifest(stage=stage, key=key, status=status, tables=tuple(tables),
-                                created=time.time(), elapsed_s=elapsed_s, notes=notes,
-                                identity=identity, files=files)
+            manifest = Manifest(
+                stage=stage,
+                key=key,
+                status=status,
+                tables=tuple(tables),
+                created=time.time(),
+                elapsed_s=elapsed_s,
+                notes=notes,
+                identity=identity,
+                files=files,
+            )
             self._write_manifest(tmp, manifest)
             try:
                 os.rename(tmp, final)

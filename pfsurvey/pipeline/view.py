@@ -12,9 +12,10 @@ that last invocation only).
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import pandas as pd
 
@@ -45,10 +46,18 @@ def _legacy_entries(art: Path) -> dict[str, dict[str, Any]]:
     for r in tasks:
         if r.get("stage") == "plan" or not r.get("building") or not r.get("key"):
             continue
-        e = out.setdefault(r["building"], {
-            "building": r["building"], "bdir": None, "finished": run.get("finished"),
-            "config": run.get("config"), "stages": run.get("stages"), "walks": run.get("walks"),
-            "tasks": []})
+        e = out.setdefault(
+            r["building"],
+            {
+                "building": r["building"],
+                "bdir": None,
+                "finished": run.get("finished"),
+                "config": run.get("config"),
+                "stages": run.get("stages"),
+                "walks": run.get("walks"),
+                "tasks": [],
+            },
+        )
         e["tasks"].append(dict(r))
     for e in out.values():
         _claim_products(e["tasks"])
@@ -104,7 +113,9 @@ class RunView:
         if not self.entries:
             self.entries = _legacy_entries(self.art)
         if not self.entries and not (self.art / "run.json").exists():
-            raise NoRunError(f"{self.art}: no index and no run.json (has `pfsurvey run` been run here?)")
+            raise NoRunError(
+                f"{self.art}: no index and no run.json (has `pfsurvey run` been run here?)"
+            )
         self._manifests: dict[tuple[str, str], Manifest | None] = {}
         self._meta: dict[tuple[str, str], Any] = {}
 
@@ -121,8 +132,10 @@ class RunView:
         try:
             return self.entries[building]
         except KeyError:
-            raise KeyError(f"{self.art}: no building {building!r} (known: "
-                           f"{', '.join(self.buildings) or 'none'})") from None
+            raise KeyError(
+                f"{self.art}: no building {building!r} (known: "
+                f"{', '.join(self.buildings) or 'none'})"
+            ) from None
 
     def bdir(self, building: str) -> str | None:
         """The building directory of its latest run (from the index or its manifests)."""
@@ -136,21 +149,29 @@ class RunView:
                 return e["bdir"]
         return None
 
-    def records(self, building: str | None = None, floor: str | None = None,
-                walk: str | None = None, stage: str | None = None,
-                done: bool = False) -> Iterator[dict[str, Any]]:
+    def records(
+        self,
+        building: str | None = None,
+        floor: str | None = None,
+        walk: str | None = None,
+        stage: str | None = None,
+        done: bool = False,
+    ) -> Iterator[dict[str, Any]]:
         """Task records (as in run.json) of the current artefacts, filtered; ``done``
         keeps the finished ones (ok or cached)."""
-        for b in ([building] if building else self.buildings):
+        for b in [building] if building else self.buildings:
             for r in self.entry(b)["tasks"]:
-                if ((floor is None or r.get("floor") == floor)
-                        and (walk is None or r.get("walk") == walk)
-                        and (stage is None or r["stage"] == stage)
-                        and (not done or r["status"] in DONE)):
+                if (
+                    (floor is None or r.get("floor") == floor)
+                    and (walk is None or r.get("walk") == walk)
+                    and (stage is None or r["stage"] == stage)
+                    and (not done or r["status"] in DONE)
+                ):
                     yield r
 
-    def find(self, stage: str, building: str, floor: str | None = None,
-             walk: str | None = None) -> dict[str, Any] | None:
+    def find(
+        self, stage: str, building: str, floor: str | None = None, walk: str | None = None
+    ) -> dict[str, Any] | None:
         """The current record of one task, None when there is none: a walk's (``walk``
         given; ``floor`` optional), a floor's (``floor`` only) or the building's (neither)."""
         for r in self.records(building, stage=stage):
@@ -160,8 +181,12 @@ class RunView:
 
     def keys(self) -> set[tuple[str, str]]:
         """(stage, key) of every artefact a current index entry references."""
-        return {(r["stage"], r["key"]) for e in self.entries.values() for r in e["tasks"]
-                if r.get("key")}
+        return {
+            (r["stage"], r["key"])
+            for e in self.entries.values()
+            for r in e["tasks"]
+            if r.get("key")
+        }
 
     # ---- artefacts
     def manifest(self, rec: dict[str, Any]) -> Manifest | None:
@@ -183,8 +208,14 @@ class RunView:
         m = self.manifest(rec)
         return m.tables if m is not None else ()
 
-    def read(self, stage: str, building: str, floor: str | None = None,
-             walk: str | None = None, table: str | None = None) -> pd.DataFrame:
+    def read(
+        self,
+        stage: str,
+        building: str,
+        floor: str | None = None,
+        walk: str | None = None,
+        table: str | None = None,
+    ) -> pd.DataFrame:
         """One table of a current artefact (default: the stage's main table).
 
         Raises
@@ -200,12 +231,15 @@ class RunView:
             raise KeyError(f"{self.art}: no current {stage} artefact for {where}")
         table = table or stage
         if table not in self.tables(rec):
-            raise KeyError(f"{self.art}: the {stage} artefact of {where} has no table {table!r} "
-                           f"(tables: {', '.join(self.tables(rec)) or 'none'})")
+            raise KeyError(
+                f"{self.art}: the {stage} artefact of {where} has no table {table!r} "
+                f"(tables: {', '.join(self.tables(rec)) or 'none'})"
+            )
         return read_table(self.table_path(rec, table))
 
-    def published(self, product: str, building: str, floor: str | None = None,
-                  walk: str | None = None) -> Path | None:
+    def published(
+        self, product: str, building: str, floor: str | None = None, walk: str | None = None
+    ) -> Path | None:
         """The published file of a walk or floor (for a building-wide product such as the
         fingerprint database, its folder) that a current record claims; None when none does."""
         for p, f, w, path in self.products(building):
@@ -220,8 +254,11 @@ class RunView:
         out = []
         for r in self.records(building):
             for p in r.get("published", ()):
-                path = (self.art / p if r.get("floor") is None
-                        else published_path(self.art, p, building, r.get("floor"), r.get("walk")))
+                path = (
+                    self.art / p
+                    if r.get("floor") is None
+                    else published_path(self.art, p, building, r.get("floor"), r.get("walk"))
+                )
                 out.append((p, r.get("floor"), r.get("walk"), path))
         return out
 
@@ -242,8 +279,7 @@ class RunView:
                 self._meta[k] = meta_from_table(read_table(self.table_path(rec, prov[1])))
             else:
                 bdir = self.bdir(building)
-                self._meta[k] = (read_walk_toml(walk_dir(bdir, walk) / "walk.toml")
-                                 if bdir else None)
+                self._meta[k] = read_walk_toml(walk_dir(bdir, walk) / "walk.toml") if bdir else None
         return self._meta[k]
 
     def floorplan(self, building: str, floor: str):
@@ -255,6 +291,8 @@ class RunView:
         if bdir is None:
             return None
         try:
-            return load_floorplan_cached(str((floor_dir(bdir, floor) / "floorplan.geojson").resolve()))
+            return load_floorplan_cached(
+                str((floor_dir(bdir, floor) / "floorplan.geojson").resolve())
+            )
         except Exception:  # noqa: BLE001 - a missing or broken floorplan: no room lookups
             return None

@@ -27,10 +27,21 @@ from urllib.parse import urlparse
 
 __all__ = ["Chromium", "find_chromium", "BrowserError"]
 
-FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--disable-extensions", "--disable-default-apps", "--mute-audio",
-         "--hide-scrollbars", "--allow-file-access-from-files"]
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-extensions",
+    "--disable-default-apps",
+    "--mute-audio",
+    "--hide-scrollbars",
+    "--allow-file-access-from-files",
+]
 
 
 class BrowserError(RuntimeError):
@@ -56,10 +67,13 @@ class _WebSocket:
         u = urlparse(url)
         self.sock = socket.create_connection((u.hostname, u.port), timeout=timeout)
         key = base64.b64encode(os.urandom(16)).decode()
-        self.sock.sendall((f"GET {u.path} HTTP/1.1\r\nHost: {u.hostname}:{u.port}\r\n"
-                           "Upgrade: websocket\r\nConnection: Upgrade\r\n"
-                           f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n"
-                           ).encode())
+        self.sock.sendall(
+            (
+                f"GET {u.path} HTTP/1.1\r\nHost: {u.hostname}:{u.port}\r\n"
+                "Upgrade: websocket\r\nConnection: Upgrade\r\n"
+                f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n"
+            ).encode()
+        )
         buf = b""
         while b"\r\n\r\n" not in buf:
             chunk = self.sock.recv(4096)
@@ -134,17 +148,31 @@ class Chromium:
         DevTools events since the last `open` (console, log, exceptions, ...).
     """
 
-    def __init__(self, executable: str | None = None, width: int = 1400, height: int = 1000,
-                 timeout: float = 30.0):
+    def __init__(
+        self,
+        executable: str | None = None,
+        width: int = 1400,
+        height: int = 1000,
+        timeout: float = 30.0,
+    ):
         exe = executable or find_chromium()
         if exe is None:
             raise BrowserError("no Chromium found (set $CHROMIUM or install chromium)")
         self.timeout = timeout
         self.profile = tempfile.mkdtemp(prefix="pfsurvey-chromium-")
         self.proc = subprocess.Popen(
-            [exe, *FLAGS, f"--user-data-dir={self.profile}", "--remote-debugging-port=0",
-             f"--window-size={width},{height}", "about:blank"],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+            [
+                exe,
+                *FLAGS,
+                f"--user-data-dir={self.profile}",
+                "--remote-debugging-port=0",
+                f"--window-size={width},{height}",
+                "about:blank",
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )
         self.ws = None
         self._id = 0
         self.events: list[dict[str, Any]] = []
@@ -152,8 +180,13 @@ class Chromium:
             self.ws = _WebSocket(self._page_ws_url(), timeout)
             for domain in ("Page", "Runtime", "Log"):
                 self.call(f"{domain}.enable")
-            self.call("Emulation.setDeviceMetricsOverride", width=width, height=height,
-                      deviceScaleFactor=1, mobile=False)
+            self.call(
+                "Emulation.setDeviceMetricsOverride",
+                width=width,
+                height=height,
+                deviceScaleFactor=1,
+                mobile=False,
+            )
         except BaseException:
             self.close()
             raise
@@ -179,7 +212,7 @@ class Chromium:
             time.sleep(0.1)
         raise BrowserError("Chromium did not open its DevTools port in time")
 
-    def _socket(self) -> "_WebSocket":
+    def _socket(self) -> _WebSocket:
         if self.ws is None:
             raise BrowserError("the DevTools connection is closed")
         return self.ws
@@ -225,8 +258,12 @@ class Chromium:
 
     def eval(self, expression: str, await_promise: bool = False) -> Any:
         """Evaluate JavaScript in the page; returns its (JSON-able) value."""
-        r = self.call("Runtime.evaluate", expression=expression, returnByValue=True,
-                      awaitPromise=await_promise)
+        r = self.call(
+            "Runtime.evaluate",
+            expression=expression,
+            returnByValue=True,
+            awaitPromise=await_promise,
+        )
         if "exceptionDetails" in r:
             raise BrowserError(f"JavaScript error: {r['exceptionDetails']}")
         return r.get("result", {}).get("value")
@@ -237,8 +274,11 @@ class Chromium:
         for e in self.events:
             p = e.get("params", {})
             if e["method"] == "Runtime.consoleAPICalled" and p.get("type") in ("error", "assert"):
-                out.append(" ".join(str(a.get("value", a.get("description", "")))
-                                    for a in p.get("args", [])))
+                out.append(
+                    " ".join(
+                        str(a.get("value", a.get("description", ""))) for a in p.get("args", [])
+                    )
+                )
             elif e["method"] == "Runtime.exceptionThrown":
                 d = p.get("exceptionDetails", {})
                 out.append(str(d.get("exception", {}).get("description") or d.get("text")))
@@ -251,20 +291,31 @@ class Chromium:
         rect = self.eval(
             f"(() => {{ const e = document.querySelector({json.dumps(selector)}); if (!e) return null;"
             " e.scrollIntoView({block: 'center'}); const r = e.getBoundingClientRect();"
-            " return {x: r.left + r.width / 2, y: r.top + r.height / 2}; })()")
+            " return {x: r.left + r.width / 2, y: r.top + r.height / 2}; })()"
+        )
         if rect is None:
             raise BrowserError(f"no element {selector!r}")
         for kind in ("mouseMoved", "mousePressed", "mouseReleased"):
-            self.call("Input.dispatchMouseEvent", type=kind, x=rect["x"], y=rect["y"],
-                      button="left", clickCount=1 if kind != "mouseMoved" else 0)
+            self.call(
+                "Input.dispatchMouseEvent",
+                type=kind,
+                x=rect["x"],
+                y=rect["y"],
+                button="left",
+                clickCount=1 if kind != "mouseMoved" else 0,
+            )
 
     def screenshot(self, out: str | Path, max_height: int = 16000) -> Path:
         """A PNG of the whole page (up to ``max_height`` px)."""
         m = self.call("Page.getLayoutMetrics")
         size = m.get("cssContentSize") or m["contentSize"]
         w, h = int(size["width"]), min(int(size["height"]), max_height)
-        r = self.call("Page.captureScreenshot", format="png", captureBeyondViewport=True,
-                      clip={"x": 0, "y": 0, "width": w, "height": h, "scale": 1})
+        r = self.call(
+            "Page.captureScreenshot",
+            format="png",
+            captureBeyondViewport=True,
+            clip={"x": 0, "y": 0, "width": w, "height": h, "scale": 1},
+        )
         out = Path(out)
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_bytes(base64.b64decode(r["data"]))
@@ -289,7 +340,7 @@ class Chromium:
                 self.proc.wait(timeout=10)
         shutil.rmtree(self.profile, ignore_errors=True)
 
-    def __enter__(self) -> "Chromium":
+    def __enter__(self) -> Chromium:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -7,16 +7,16 @@ import multiprocessing
 import os
 import shutil
 import time
+from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
-from pfsurvey.report.collect import (BuildingInfo, WalkInfo, collect)
+from pfsurvey.report.collect import BuildingInfo, WalkInfo, collect
 from pfsurvey.report.coverage import COVER_RADIUS_M
 from pfsurvey.report.site import CORE, N_STRONGEST, floor_dir, published_file, rel_link, write_pages
 
 __all__ = ["write_report"]
-
 
 
 def _image_extent(floorplan: Path) -> tuple[float, float, float, float] | None:
@@ -41,10 +41,16 @@ class _Pool:
             # fork is cheap (the parent's imports are shared) but unsafe once the caller
             # runs threads; then fresh interpreters
             methods = multiprocessing.get_all_start_methods()
-            method = ("fork" if "fork" in methods and threading.active_count() == 1
-                      else "forkserver" if "forkserver" in methods else "spawn")
-            self.ex = ProcessPoolExecutor(max_workers=workers,
-                                          mp_context=multiprocessing.get_context(method))
+            method = (
+                "fork"
+                if "fork" in methods and threading.active_count() == 1
+                else "forkserver"
+                if "forkserver" in methods
+                else "spawn"
+            )
+            self.ex = ProcessPoolExecutor(
+                max_workers=workers, mp_context=multiprocessing.get_context(method)
+            )
 
     def submit(self, job: dict[str, Any]):
         from pfsurvey.report.figures import render
@@ -60,8 +66,12 @@ class _Pool:
             self.ex.shutdown(wait=True)
 
 
-def write_report(art: str | Path, progress: Callable[[str], None] | None = None,
-                 workers: int | None = None, reuse: bool = True) -> list[Path]:
+def write_report(
+    art: str | Path,
+    progress: Callable[[str], None] | None = None,
+    workers: int | None = None,
+    reuse: bool = True,
+) -> list[Path]:
     """Write the report under ``<art>/report/``: ``index.html``, one page per floor
     (``<building>/<floor>/index.html``) and per walk (``<building>/<floor>/walk-<walk>.html``),
     PNG figures beside them and ``summary.json``.
@@ -92,9 +102,11 @@ def write_report(art: str | Path, progress: Callable[[str], None] | None = None,
     out.mkdir(parents=True)
     workers = workers or max(1, min(2, os.cpu_count() or 1))
     n_walks = sum(len(f.walks) for b in buildings for f in b.floors.values())
-    say(f"report: {len(buildings)} building{'s' if len(buildings) != 1 else ''}, "
+    say(
+        f"report: {len(buildings)} building{'s' if len(buildings) != 1 else ''}, "
         f"{sum(len(b.floors) for b in buildings)} floors, {n_walks} walks; "
-        f"rendering with {workers} processes")
+        f"rendering with {workers} processes"
+    )
     # what the workers need too, imported once before they fork (numba-backed modules)
     import PIL.Image  # noqa: F401
     import pyarrow.parquet  # noqa: F401
@@ -110,8 +122,9 @@ def write_report(art: str | Path, progress: Callable[[str], None] | None = None,
         summary_path = out / "summary.json"
         summary = json.loads(summary_path.read_text())
         summary["elapsed_s"] = round(time.perf_counter() - t0, 3)
-        summary["figures_not_drawn"] = {k: v.get("error") for k, v in results.items()
-                                        if not v["ok"]}
+        summary["figures_not_drawn"] = {
+            k: v.get("error") for k, v in results.items() if not v["ok"]
+        }
         summary_path.write_text(json.dumps(summary, indent=1, default=str))
     except BaseException:
         shutil.rmtree(out, ignore_errors=True)
@@ -207,9 +220,11 @@ class _Reuse:
     def done(self, res: dict[str, Any]) -> None:
         rel = rel_link(Path(res["out"]), self.out)
         if rel in self.new and res.get("ok"):
-            self.new[rel]["result"] = {k: v for k, v in res.items()
-                                       if k not in ("out", "ok", "error", "reused", "seconds",
-                                                    "traceback")}
+            self.new[rel]["result"] = {
+                k: v
+                for k, v in res.items()
+                if k not in ("out", "ok", "error", "reused", "seconds", "traceback")
+            }
         elif rel in self.new:
             self.new.pop(rel)
 
@@ -217,8 +232,15 @@ class _Reuse:
         (self.out / FIGURE_INDEX).write_text(json.dumps(self.new, default=float))
 
 
-def _render(art: Path, out: Path, run: dict, buildings: list[BuildingInfo], workers: int,
-            say: Callable[[str], None], reuse: bool = True):
+def _render(
+    art: Path,
+    out: Path,
+    run: dict,
+    buildings: list[BuildingInfo],
+    workers: int,
+    say: Callable[[str], None],
+    reuse: bool = True,
+):
     """Render every figure (in ``workers`` processes) while evaluating against truth here.
 
     Returns the evaluation, the figures' results by output path, and the method colours.
@@ -264,19 +286,24 @@ def _render(art: Path, out: Path, run: dict, buildings: list[BuildingInfo], work
                     if (e["building"], e["floor"]) == (b.id, f.floor) and e["n"]:
                         errs.setdefault(e["method"], []).append(e["errors"])
                 if errs:
-                    job = {"kind": "error_cdf", "out": str(floor_dir(out, f) / "error_cdf.png"),
-                           "colors": colors, "title": f"Position error against truth, all walks "
-                                                      f"of {b.id} / {f.floor}",
-                           "errors": {m: np.concatenate(v) for m, v in errs.items()}}
+                    job = {
+                        "kind": "error_cdf",
+                        "out": str(floor_dir(out, f) / "error_cdf.png"),
+                        "colors": colors,
+                        "title": f"Position error against truth, all walks of {b.id} / {f.floor}",
+                        "errors": {m: np.concatenate(v) for m, v in errs.items()},
+                    }
                     futures.append((f"{b.id}/{f.floor} error CDF", submit(job)))
         results: dict[str, dict[str, Any]] = {}
         for n_done, (label, fut) in enumerate(futures, 1):
             res = fut.result()
             results[res["out"]] = res
             old.done(res)
-            say(f"report: [{n_done}/{len(futures)}] {label}"
+            say(
+                f"report: [{n_done}/{len(futures)}] {label}"
                 + (" (unchanged, reused)" if res.get("reused") else "")
-                + ("" if res["ok"] else f"  (not drawn: {res.get('error')})"))
+                + ("" if res["ok"] else f"  (not drawn: {res.get('error')})")
+            )
     finally:
         pool.close()
     old.save()
@@ -288,12 +315,19 @@ def _render(art: Path, out: Path, run: dict, buildings: list[BuildingInfo], work
 
 
 def _walk_tables(w: WalkInfo) -> dict[str, str | None]:
-    spec = {"truth": ("ingest", "truth"), "steps": ("steps", "steps"), "pf1": ("pf1", "pf1"),
-            "pf2": ("pf2", "pf2"), "straight": ("straight", "straight"),
-            "closures_all": ("closures", "closures_all"),
-            "closure_candidates": ("closures", "closure_candidates"),
-            "pf2_cloud": ("pf2", "pf2_cloud"), "pf1_cloud": ("pf1", "pf1_cloud"),
-            "baselines": ("pf1", "baselines"), "ablations": ("pf2", "ablations")}
+    spec = {
+        "truth": ("ingest", "truth"),
+        "steps": ("steps", "steps"),
+        "pf1": ("pf1", "pf1"),
+        "pf2": ("pf2", "pf2"),
+        "straight": ("straight", "straight"),
+        "closures_all": ("closures", "closures_all"),
+        "closure_candidates": ("closures", "closure_candidates"),
+        "pf2_cloud": ("pf2", "pf2_cloud"),
+        "pf1_cloud": ("pf1", "pf1_cloud"),
+        "baselines": ("pf1", "baselines"),
+        "ablations": ("pf2", "ablations"),
+    }
     out = {}
     for k, (s, t) in spec.items():
         p = w.table(s, t)
@@ -307,69 +341,142 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
     for b in buildings:
         for f in b.floors.values():
             fd = floor_dir(out, f)
-            base = {"floorplan": str(f.floorplan),
-                    "image": str(f.image) if f.image else None,
-                    "image_extent": _image_extent(f.floorplan) if f.image else None}
+            base = {
+                "floorplan": str(f.floorplan),
+                "image": str(f.image) if f.image else None,
+                "image_extent": _image_extent(f.floorplan) if f.image else None,
+            }
             if f.image and base["image_extent"] is None:
                 base["image"] = None
             if not f.floorplan.exists():
                 continue
-            paths = [(w.walk, str(p)) for w in f.walks
-                     if (p := published_file(art, "trajectories", w)) is not None]
-            points = [(w.walk, str(p)) for w in f.walks
-                      if (p := published_file(art, "survey_points", w)) is not None]
+            paths = [
+                (w.walk, str(p))
+                for w in f.walks
+                if (p := published_file(art, "trajectories", w)) is not None
+            ]
+            points = [
+                (w.walk, str(p))
+                for w in f.walks
+                if (p := published_file(art, "survey_points", w)) is not None
+            ]
             numbers = {w.walk: i for i, w in enumerate(f.walks, 1)}
             truths = [str(p) for w in f.walks if (p := w.table("ingest", "truth")) is not None]
-            dense = all((m := w.walk_meta()) is not None and m.truth_kind == "dense"
-                        for w in f.walks)
+            dense = all(
+                (m := w.walk_meta()) is not None and m.truth_kind == "dense" for w in f.walks
+            )
             lab = f"{b.id}/{f.floor}"
             ref = f.stages.get("gpmap_ref", {}).get("manifest")
             reference = {"truth": "walk truth", "manual": "the manual survey"}.get(
-                ref.notes.get("reference") if ref else None, "the reference readings")
+                ref.notes.get("reference") if ref else None, "the reference readings"
+            )
             if reference == "walk truth" and not dense:
                 reference = "walk truth (surveyor waypoints)"
             gp = f.table("gpmap")
             gpm = f.stages.get("gpmap", {}).get("manifest")
             floor_jobs += [
-                (f"{lab} coverage", dict(base, kind="floor_coverage", out=str(fd / "coverage.png"),
-                                         paths=paths, radius_m=COVER_RADIUS_M,
-                                         truth_paths=truths if truths and dense and
-                                         len(truths) == len(f.walks) else None)),
-                (f"{lab} walks", dict(base, kind="floor_walks", out=str(fd / "walks.png"),
-                                      paths=paths, numbers=numbers)),
-                (f"{lab} survey-point density", dict(base, kind="floor_density",
-                                                     out=str(fd / "density.png"), points=points)),
+                (
+                    f"{lab} coverage",
+                    dict(
+                        base,
+                        kind="floor_coverage",
+                        out=str(fd / "coverage.png"),
+                        paths=paths,
+                        radius_m=COVER_RADIUS_M,
+                        truth_paths=truths
+                        if truths and dense and len(truths) == len(f.walks)
+                        else None,
+                    ),
+                ),
+                (
+                    f"{lab} walks",
+                    dict(
+                        base,
+                        kind="floor_walks",
+                        out=str(fd / "walks.png"),
+                        paths=paths,
+                        numbers=numbers,
+                    ),
+                ),
+                (
+                    f"{lab} survey-point density",
+                    dict(base, kind="floor_density", out=str(fd / "density.png"), points=points),
+                ),
             ]
             if gp is not None:
                 floor_jobs += [
-                    (f"{lab} map confidence", dict(base, kind="floor_confidence",
-                                                   out=str(fd / "confidence.png"), gpmap=str(gp),
-                                                   points=points, paths=paths,
-                                                   n_aps=gpm.notes.get("n_aps") if gpm else None)),
-                    (f"{lab} strongest APs", dict(base, kind="floor_aps", out=str(fd / "aps.png"),
-                                                  gpmap=str(gp), points=points, k=N_STRONGEST)),
+                    (
+                        f"{lab} map confidence",
+                        dict(
+                            base,
+                            kind="floor_confidence",
+                            out=str(fd / "confidence.png"),
+                            gpmap=str(gp),
+                            points=points,
+                            paths=paths,
+                            n_aps=gpm.notes.get("n_aps") if gpm else None,
+                        ),
+                    ),
+                    (
+                        f"{lab} strongest APs",
+                        dict(
+                            base,
+                            kind="floor_aps",
+                            out=str(fd / "aps.png"),
+                            gpmap=str(gp),
+                            points=points,
+                            k=N_STRONGEST,
+                        ),
+                    ),
                 ]
             if f.table("rss90", "rss90_heat") is not None:
-                floor_jobs.append((f"{lab} RSS90", dict(
-                    base, kind="floor_rss90", out=str(fd / "rss90.png"),
-                    heat=str(f.table("rss90", "rss90_heat")),
-                    cdf=str(f.table("rss90", "rss90_cdf") or ""), reference=reference)))
+                floor_jobs.append(
+                    (
+                        f"{lab} RSS90",
+                        dict(
+                            base,
+                            kind="floor_rss90",
+                            out=str(fd / "rss90.png"),
+                            heat=str(f.table("rss90", "rss90_heat")),
+                            cdf=str(f.table("rss90", "rss90_cdf") or ""),
+                            reference=reference,
+                        ),
+                    )
+                )
             if f.table("positioning", "positioning_points") is not None:
-                floor_jobs.append((f"{lab} positioning", dict(
-                    base, kind="floor_positioning", out=str(fd / "positioning.png"),
-                    points=str(f.table("positioning", "positioning_points")),
-                    reference=reference)))
+                floor_jobs.append(
+                    (
+                        f"{lab} positioning",
+                        dict(
+                            base,
+                            kind="floor_positioning",
+                            out=str(fd / "positioning.png"),
+                            points=str(f.table("positioning", "positioning_points")),
+                            reference=reference,
+                        ),
+                    )
+                )
             for w in f.walks:
                 meta = w.walk_meta()
                 tables = _walk_tables(w)
                 if not any(tables.get(k) for k in ("steps", "pf1", "pf2")):
                     continue
                 size = sum(Path(p).stat().st_size for p in tables.values() if p)
-                walk_jobs.append((size, f"{lab} walk {w.walk}", dict(
-                    base, kind="walk", out=str(fd / "img" / f"walk-{w.walk}.png"),
-                    tables=tables, colors=colors,
-                    truth_kind=meta.truth_kind if meta else None,
-                    start=(meta.start_x_m, meta.start_y_m) if meta else None,
-                    title=f"{b.id} / {f.floor} / walk {w.walk}")))
+                walk_jobs.append(
+                    (
+                        size,
+                        f"{lab} walk {w.walk}",
+                        dict(
+                            base,
+                            kind="walk",
+                            out=str(fd / "img" / f"walk-{w.walk}.png"),
+                            tables=tables,
+                            colors=colors,
+                            truth_kind=meta.truth_kind if meta else None,
+                            start=(meta.start_x_m, meta.start_y_m) if meta else None,
+                            title=f"{b.id} / {f.floor} / walk {w.walk}",
+                        ),
+                    )
+                )
     walk_jobs.sort(key=lambda x: -x[0])
     return floor_jobs + [(lab, job) for _, lab, job in walk_jobs]

@@ -30,8 +30,9 @@ def worst_tier(warns: list[tuple[str, str]]) -> str:
     return next((t for t in TIERS if t in tiers), "ok")
 
 
-def walk_warnings(walk: WalkInfo, eval_rows: list[dict[str, Any]],
-                  n_steps: int | None) -> list[tuple[str, str]]:
+def walk_warnings(
+    walk: WalkInfo, eval_rows: list[dict[str, Any]], n_steps: int | None
+) -> list[tuple[str, str]]:
     """(tier, message) pairs for one walk, worst first.
 
     Parameters
@@ -76,8 +77,13 @@ def walk_warnings(walk: WalkInfo, eval_rows: list[dict[str, Any]],
         if nv is None:
             nv = cl["manifest"].notes.get("closures", 0)
         if not nv and n >= CLOSURE_WARN_STEPS:
-            out.append(("warning", f"no valid loop closure in {n} steps "
-                                   f"(≥ {CLOSURE_WARN_STEPS}): PF2 had walls and straight lines only"))
+            out.append(
+                (
+                    "warning",
+                    f"no valid loop closure in {n} steps "
+                    f"(≥ {CLOSURE_WARN_STEPS}): PF2 had walls and straight lines only",
+                )
+            )
         elif not nv and n >= CLOSURE_NOTE_STEPS:
             out.append(("note", f"no valid loop closure in {n} steps"))
     # WiFi readings: stale cached scans are dropped by design; outside the span is not
@@ -88,11 +94,21 @@ def walk_warnings(walk: WalkInfo, eval_rows: list[dict[str, Any]],
         stale = sp.notes.get("readings_stale", 0) or 0
         outside = max(0, rin - rout - stale)
         if outside / rin > OUTSIDE_SPAN_WARN:
-            out.append(("warning", f"{100 * outside / rin:.0f} % of WiFi readings lie outside "
-                                   "the trajectory's time span and are not labelled"))
+            out.append(
+                (
+                    "warning",
+                    f"{100 * outside / rin:.0f} % of WiFi readings lie outside "
+                    "the trajectory's time span and are not labelled",
+                )
+            )
         if stale / rin > 0.5:
-            out.append(("note", f"{100 * stale / rin:.0f} % of WiFi readings are older than "
-                                "their scan allows (cached scan results), dropped by design"))
+            out.append(
+                (
+                    "note",
+                    f"{100 * stale / rin:.0f} % of WiFi readings are older than "
+                    "their scan allows (cached scan results), dropped by design",
+                )
+            )
     if sp is None and st.get("survey_points", {}).get("status") == "skipped":
         pass  # already a note above
     # the quality verdict and heading source (manifest notes, when the pipeline writes them)
@@ -103,8 +119,13 @@ def walk_warnings(walk: WalkInfo, eval_rows: list[dict[str, Any]],
     elif v["quality"] == "ambiguous":
         out.append(("warning", "quality: ambiguous" + (f" ({why})" if why else "")))
     if v["heading_source"] == "none":
-        out.append(("note", "no absolute heading: the filters searched every start heading"
-                    + (f" ({v['heading_reason']})" if v.get("heading_reason") else "")))
+        out.append(
+            (
+                "note",
+                "no absolute heading: the filters searched every start heading"
+                + (f" ({v['heading_reason']})" if v.get("heading_reason") else ""),
+            )
+        )
     # accuracy against truth, where there is truth
     for e in eval_rows:
         if e["method"] != "pf2":

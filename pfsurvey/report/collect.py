@@ -17,13 +17,29 @@ from typing import Any
 from pfsurvey.pipeline.store import Manifest
 from pfsurvey.pipeline.view import DONE, RunView
 
-__all__ = ["WalkInfo", "FloorInfo", "BuildingInfo", "collect", "walk_notes", "DASH", "DONE",
-           "provenance", "config_changes"]
+__all__ = [
+    "WalkInfo",
+    "FloorInfo",
+    "BuildingInfo",
+    "collect",
+    "walk_notes",
+    "DASH",
+    "DONE",
+    "provenance",
+    "config_changes",
+]
 
 DASH = "—"
 #: the walk notes the report's pages read (`walk_notes`)
-NOTE_KEYS = ("heading_source", "heading_start_deg", "heading_sigma_deg", "heading_usable_share",
-             "heading_reason", "quality", "quality_reasons")
+NOTE_KEYS = (
+    "heading_source",
+    "heading_start_deg",
+    "heading_sigma_deg",
+    "heading_usable_share",
+    "heading_reason",
+    "quality",
+    "quality_reasons",
+)
 
 
 @dataclass
@@ -125,7 +141,9 @@ def _attach(view: RunView, r: dict[str, Any]) -> dict[str, Any]:
     return r
 
 
-def collect(art: str | Path, view: RunView | None = None) -> tuple[dict[str, Any], list[BuildingInfo]]:
+def collect(
+    art: str | Path, view: RunView | None = None
+) -> tuple[dict[str, Any], list[BuildingInfo]]:
     """The last invocation's run.json (empty when there is none) and every building of
     the artefact root's index, each with the config of its own latest run."""
     art = Path(art)
@@ -137,8 +155,9 @@ def collect(art: str | Path, view: RunView | None = None) -> tuple[dict[str, Any
     buildings: dict[str, BuildingInfo] = {}
     for bid in view.buildings:
         e = view.entry(bid)
-        buildings[bid] = BuildingInfo(bid, view.bdir(bid), view.source, config=e.get("config"),
-                                      finished=e.get("finished"))
+        buildings[bid] = BuildingInfo(
+            bid, view.bdir(bid), view.source, config=e.get("config"), finished=e.get("finished")
+        )
     for r in view.records():
         r = _attach(view, r)
         b = buildings[r["building"]]
@@ -215,8 +234,10 @@ def provenance(records: list[dict[str, Any]]) -> dict[str, Any]:
     counts: dict[str, int] = {}
     for r in records:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
-    return {"first": _utc(min(created)) if created else DASH,
-            "last": _utc(max(created)) if created else DASH,
-            "stage_s": {s: (len(v), sum(v)) for s, v in per_stage.items()},
-            "total_s": sum(sum(v) for v in per_stage.values()),
-            "counts": counts}
+    return {
+        "first": _utc(min(created)) if created else DASH,
+        "last": _utc(max(created)) if created else DASH,
+        "stage_s": {s: (len(v), sum(v)) for s, v in per_stage.items()},
+        "total_s": sum(sum(v) for v in per_stage.values()),
+        "counts": counts,
+    }

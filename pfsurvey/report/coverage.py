@@ -10,16 +10,22 @@ rooms no walk entered.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Iterable, Sequence
 
 import numpy as np
 import shapely
 from shapely.geometry import LineString, MultiLineString, Point
 from shapely.geometry.base import BaseGeometry
 
-__all__ = ["Coverage", "floor_coverage", "path_geometry", "rooms_entered", "COVER_RADIUS_M",
-           "MIN_ROOM_M2"]
+__all__ = [
+    "Coverage",
+    "floor_coverage",
+    "path_geometry",
+    "rooms_entered",
+    "COVER_RADIUS_M",
+    "MIN_ROOM_M2",
+]
 
 #: A walkable point counts as covered within this distance of a published path.
 COVER_RADIUS_M = 2.0
@@ -66,7 +72,9 @@ def path_geometry(xy: np.ndarray) -> BaseGeometry:
     return LineString(xy)
 
 
-def rooms_entered(rooms: Sequence[tuple[str, BaseGeometry]], paths: Iterable[np.ndarray]) -> set[str]:
+def rooms_entered(
+    rooms: Sequence[tuple[str, BaseGeometry]], paths: Iterable[np.ndarray]
+) -> set[str]:
     """Names of the rooms holding at least one point of some path (boundary included)."""
     parts = [np.asarray(p, dtype=float).reshape(-1, 2) for p in paths]
     pts = np.concatenate(parts) if parts else np.zeros((0, 2))
@@ -77,8 +85,12 @@ def rooms_entered(rooms: Sequence[tuple[str, BaseGeometry]], paths: Iterable[np.
     return out
 
 
-def floor_coverage(walkable: BaseGeometry, rooms: Sequence[tuple[str, BaseGeometry]],
-                   paths: Iterable[np.ndarray], radius_m: float = COVER_RADIUS_M) -> Coverage:
+def floor_coverage(
+    walkable: BaseGeometry,
+    rooms: Sequence[tuple[str, BaseGeometry]],
+    paths: Iterable[np.ndarray],
+    radius_m: float = COVER_RADIUS_M,
+) -> Coverage:
     """Coverage of a floor by paths.
 
     Parameters
@@ -107,6 +119,12 @@ def floor_coverage(walkable: BaseGeometry, rooms: Sequence[tuple[str, BaseGeomet
     ca = float(covered.area)
     rooms = [(n, r) for n, r in rooms if r.area >= MIN_ROOM_M2]
     entered = rooms_entered(rooms, paths)
-    return Coverage(share=ca / wa if wa > 0 else 0.0, covered=covered, walkable_m2=wa,
-                    covered_m2=ca, unvisited_rooms=[n for n, _ in rooms if n not in entered],
-                    radius_m=radius_m, n_rooms=len(rooms))
+    return Coverage(
+        share=ca / wa if wa > 0 else 0.0,
+        covered=covered,
+        walkable_m2=wa,
+        covered_m2=ca,
+        unvisited_rooms=[n for n, _ in rooms if n not in entered],
+        radius_m=radius_m,
+        n_rooms=len(rooms),
+    )

@@ -11,18 +11,32 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from pfsurvey.report.figures_floor import (error_cdf, floor_aps, floor_confidence,
-                                           floor_coverage, floor_density, floor_positioning,
-                                           floor_rss90, floor_walks)
+from pfsurvey.report.figures_floor import (
+    error_cdf,
+    floor_aps,
+    floor_confidence,
+    floor_coverage,
+    floor_density,
+    floor_positioning,
+    floor_rss90,
+    floor_walks,
+)
 from pfsurvey.report.figures_walk import walk_figure
 from pfsurvey.report.plotting import CORE_COLORS, DPI, method_colors, plt  # plt: Agg set there
 
 __all__ = ["render", "method_colors", "CORE_COLORS", "DPI"]
 
-_KINDS = {"walk": walk_figure, "floor_walks": floor_walks, "floor_coverage": floor_coverage,
-          "floor_density": floor_density, "floor_confidence": floor_confidence,
-          "floor_aps": floor_aps, "floor_rss90": floor_rss90,
-          "floor_positioning": floor_positioning, "error_cdf": error_cdf}
+_KINDS = {
+    "walk": walk_figure,
+    "floor_walks": floor_walks,
+    "floor_coverage": floor_coverage,
+    "floor_density": floor_density,
+    "floor_confidence": floor_confidence,
+    "floor_aps": floor_aps,
+    "floor_rss90": floor_rss90,
+    "floor_positioning": floor_positioning,
+    "error_cdf": error_cdf,
+}
 
 
 def render(job: dict[str, Any]) -> dict[str, Any]:
@@ -32,11 +46,20 @@ def render(job: dict[str, Any]) -> dict[str, Any]:
     t0 = time.perf_counter()
     try:
         res = _KINDS[job["kind"]](job) or {}
-        return {"out": job["out"], "ok": Path(job["out"]).exists(), "error": None,
-                "seconds": time.perf_counter() - t0, **res}
+        return {
+            "out": job["out"],
+            "ok": Path(job["out"]).exists(),
+            "error": None,
+            "seconds": time.perf_counter() - t0,
+            **res,
+        }
     except Exception as exc:  # noqa: BLE001 - one broken figure must not stop the report
         import traceback
 
         plt.close("all")
-        return {"out": job["out"], "ok": False,
-                "error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()}
+        return {
+            "out": job["out"],
+            "ok": False,
+            "error": f"{type(exc).__name__}: {exc}",
+            "traceback": traceback.format_exc(),
+        }

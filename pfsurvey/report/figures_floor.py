@@ -15,8 +15,19 @@ from matplotlib.patches import PathPatch  # noqa: E402
 from matplotlib.path import Path as MplPath  # noqa: E402
 
 from pfsurvey.report.plotting import (  # noqa: E402
-    CORE_COLORS, LABELS, draw_plan, fill_geom, floor_geometry, gp_blocks, grid_image,
-    method_color, plan_bounds, plan_figsize, read_parquet, save_png)
+    CORE_COLORS,
+    LABELS,
+    draw_plan,
+    fill_geom,
+    floor_geometry,
+    gp_blocks,
+    grid_image,
+    method_color,
+    plan_bounds,
+    plan_figsize,
+    read_parquet,
+    save_png,
+)
 
 
 def _paths(job) -> list[tuple[str, np.ndarray]]:
@@ -38,10 +49,11 @@ def floor_walks(job):
         col = cmap(i % 20)
         ax.plot(xy[:, 0], xy[:, 1], color=col, lw=1.3, zorder=3)
         ax.plot(xy[0, 0], xy[0, 1], "o", color=col, mec="k", ms=5, zorder=4)
-        ax.annotate(str(n), xy[0], xytext=(3, 3), textcoords="offset points", fontsize=7,
-                    zorder=5)
-    ax.set_title(f"All {len(paths)} published walks (numbers as in the walk table; "
-                 "dot = start)" + (", over the floor image" if job.get("image") else ""))
+        ax.annotate(str(n), xy[0], xytext=(3, 3), textcoords="offset points", fontsize=7, zorder=5)
+    ax.set_title(
+        f"All {len(paths)} published walks (numbers as in the walk table; "
+        "dot = start)" + (", over the floor image" if job.get("image") else "")
+    )
     save_png(fig, job["out"])
     return {}
 
@@ -54,35 +66,55 @@ def floor_coverage(job):
     cov = floor_coverage(geo.walkable, geo.rooms, [xy for _, xy in paths], job["radius_m"])
     truth_unvisited = None
     if job.get("truth_paths"):
-        tp = [d.to_numpy(float) for d in (read_parquet(p, ["x_m", "y_m"]) for p in job["truth_paths"])
-              if d is not None and len(d)]
-        truth_unvisited = floor_coverage(geo.walkable, geo.rooms, tp, job["radius_m"]).unvisited_rooms
+        tp = [
+            d.to_numpy(float)
+            for d in (read_parquet(p, ["x_m", "y_m"]) for p in job["truth_paths"])
+            if d is not None and len(d)
+        ]
+        truth_unvisited = floor_coverage(
+            geo.walkable, geo.rooms, tp, job["radius_m"]
+        ).unvisited_rooms
     fig, ax = plt.subplots(figsize=plan_figsize(job, extra_h=2.0))
     draw_plan(ax, job, fill=False, image_alpha=0.3)
     fill_geom(ax, geo.walkable, facecolor="#f4cccc", edgecolor="none", zorder=0.5)
     fill_geom(ax, cov.covered, facecolor="#6aa84f", edgecolor="none", alpha=0.75, zorder=0.6)
     rooms = dict(geo.rooms)
     for name in cov.unvisited_rooms:
-        fill_geom(ax, rooms[name], facecolor="none", edgecolor="#cc0000", hatch="///", lw=1.0,
-              zorder=2)
+        fill_geom(
+            ax, rooms[name], facecolor="none", edgecolor="#cc0000", hatch="///", lw=1.0, zorder=2
+        )
     for _, xy in paths:
         ax.plot(xy[:, 0], xy[:, 1], color="k", lw=0.4, alpha=0.6, zorder=3)
-    handles = [PathPatch(MplPath([[0, 0]]), facecolor="#6aa84f", alpha=0.75,
-                         label=f"covered: within {cov.radius_m:g} m of a published path "
-                               f"({100 * cov.share:.1f} %)"),
-               PathPatch(MplPath([[0, 0]]), facecolor="#f4cccc",
-                         label="walkable, not covered"),
-               PathPatch(MplPath([[0, 0]]), facecolor="none", edgecolor="#cc0000", hatch="///",
-                         label=f"rooms no published path entered ({len(cov.unvisited_rooms)} "
-                               f"of {cov.n_rooms})"),
-               Line2D([], [], color="k", lw=0.6, label="published paths")]
+    handles = [
+        PathPatch(
+            MplPath([[0, 0]]),
+            facecolor="#6aa84f",
+            alpha=0.75,
+            label=f"covered: within {cov.radius_m:g} m of a published path "
+            f"({100 * cov.share:.1f} %)",
+        ),
+        PathPatch(MplPath([[0, 0]]), facecolor="#f4cccc", label="walkable, not covered"),
+        PathPatch(
+            MplPath([[0, 0]]),
+            facecolor="none",
+            edgecolor="#cc0000",
+            hatch="///",
+            label=f"rooms no published path entered ({len(cov.unvisited_rooms)} of {cov.n_rooms})",
+        ),
+        Line2D([], [], color="k", lw=0.6, label="published paths"),
+    ]
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0, -0.1), fontsize=8, ncol=2)
     ax.set_title(f"Coverage: {100 * cov.share:.1f} % of {cov.walkable_m2:.0f} m² walkable area")
     save_png(fig, job["out"])
-    return {"coverage_share": cov.share, "walkable_m2": cov.walkable_m2,
-            "covered_m2": cov.covered_m2, "unvisited_rooms": cov.unvisited_rooms,
-            "unvisited_rooms_truth": truth_unvisited, "n_rooms": cov.n_rooms,
-            "radius_m": cov.radius_m}
+    return {
+        "coverage_share": cov.share,
+        "walkable_m2": cov.walkable_m2,
+        "covered_m2": cov.covered_m2,
+        "unvisited_rooms": cov.unvisited_rooms,
+        "unvisited_rooms_truth": truth_unvisited,
+        "n_rooms": cov.n_rooms,
+        "radius_m": cov.radius_m,
+    }
 
 
 def floor_density(job):
@@ -100,11 +132,22 @@ def floor_density(job):
         h, _, _ = np.histogram2d(d["x_m"], d["y_m"], bins=[xe, ye])
         h = np.where(h > 0, h, np.nan).T
         if np.isfinite(h).any():
-            im = ax.imshow(h, extent=(xe[0], xe[-1], ye[0], ye[-1]), origin="lower",
-                           cmap="viridis", norm=LogNorm(vmin=1, vmax=max(2, np.nanmax(h))),
-                           zorder=2, alpha=0.9, interpolation="nearest")
-            fig.colorbar(im, ax=ax, shrink=0.7,
-                         label=f"WiFi readings per {cell:g} m × {cell:g} m cell (log scale)")
+            im = ax.imshow(
+                h,
+                extent=(xe[0], xe[-1], ye[0], ye[-1]),
+                origin="lower",
+                cmap="viridis",
+                norm=LogNorm(vmin=1, vmax=max(2, np.nanmax(h))),
+                zorder=2,
+                alpha=0.9,
+                interpolation="nearest",
+            )
+            fig.colorbar(
+                im,
+                ax=ax,
+                shrink=0.7,
+                label=f"WiFi readings per {cell:g} m × {cell:g} m cell (log scale)",
+            )
         ax.set_xlim(b[0], b[2])
         ax.set_ylim(b[1], b[3])
     ax.set_title(f"Survey-point density: {n} labelled WiFi readings")
@@ -124,7 +167,9 @@ def _spots(walkable, gx, gy, gsd, sx, sy, k=5, min_sep_m=15.0, cell_m=2.0):
     from scipy.spatial import cKDTree
 
     x0, y0, x1, y1 = walkable.bounds
-    X, Y = np.meshgrid(np.arange(x0 + cell_m / 2, x1, cell_m), np.arange(y0 + cell_m / 2, y1, cell_m))
+    X, Y = np.meshgrid(
+        np.arange(x0 + cell_m / 2, x1, cell_m), np.arange(y0 + cell_m / 2, y1, cell_m)
+    )
     X, Y = X.ravel(), Y.ravel()
     inside = shapely.contains_xy(walkable, X, Y)
     X, Y = X[inside], Y[inside]
@@ -155,8 +200,9 @@ def floor_confidence(job):
     blocks = gp_blocks(job["gpmap"], "var_db2")
     if blocks is not None:
         bx, by, var, _ = blocks
-        per = pd.DataFrame({"x_m": bx, "y_m": by,
-                            "sd": np.median(np.sqrt(np.clip(var, 0, None)), axis=0)})
+        per = pd.DataFrame(
+            {"x_m": bx, "y_m": by, "sd": np.median(np.sqrt(np.clip(var, 0, None)), axis=0)}
+        )
     else:
         g = read_parquet(job["gpmap"], ["x_m", "y_m", "var_db2"])
         per = None
@@ -172,30 +218,52 @@ def floor_confidence(job):
     if per is not None and len(per):
         img, ext = grid_image(per["x_m"].to_numpy(), per["y_m"].to_numpy(), per["sd"].to_numpy())
         fill_geom(ax, geo.walkable, facecolor="#7a0403", edgecolor="none", alpha=0.55, zorder=1.5)
-        im = ax.imshow(img, extent=ext, origin="lower", cmap=cmap, zorder=2, alpha=0.9,
-                       interpolation="nearest")
-        fig.colorbar(im, ax=ax, shrink=0.7,
-                     label="GP posterior sd, median over access points (dB)")
-        pts = [d for d in (read_parquet(p, ["x_m", "y_m"]) for _, p in job["points"]) if d is not None]
+        im = ax.imshow(
+            img, extent=ext, origin="lower", cmap=cmap, zorder=2, alpha=0.9, interpolation="nearest"
+        )
+        fig.colorbar(im, ax=ax, shrink=0.7, label="GP posterior sd, median over access points (dB)")
+        pts = [
+            d for d in (read_parquet(p, ["x_m", "y_m"]) for _, p in job["points"]) if d is not None
+        ]
         sp = pd.concat(pts) if pts else pd.DataFrame({"x_m": [], "y_m": []})
-        spots = _spots(geo.walkable, per["x_m"].to_numpy(), per["y_m"].to_numpy(),
-                       per["sd"].to_numpy(), sp["x_m"].to_numpy(), sp["y_m"].to_numpy())
+        spots = _spots(
+            geo.walkable,
+            per["x_m"].to_numpy(),
+            per["y_m"].to_numpy(),
+            per["sd"].to_numpy(),
+            sp["x_m"].to_numpy(),
+            sp["y_m"].to_numpy(),
+        )
         for i, (x, y, s, _) in enumerate(spots, 1):
             ax.plot(x, y, "o", ms=16, mfc="white", mec="k", zorder=5)
             ax.text(x, y, str(i), ha="center", va="center", fontsize=9, weight="bold", zorder=6)
         for _, xy in _paths(job):
             ax.plot(xy[:, 0], xy[:, 1], color="k", lw=0.4, alpha=0.5, zorder=3)
-        handles = [PathPatch(MplPath([[0, 0]]), facecolor="#7a0403", alpha=0.55,
-                             label="walkable, beyond the map's grid: no map at all"),
-                   Line2D([], [], marker="o", ls="none", ms=10, mfc="white", mec="k",
-                          label="suggested next spots (least certain first, ≥ 15 m apart)"),
-                   Line2D([], [], color="k", lw=0.6, label="published paths")]
-        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0, -0.08), fontsize=8,
-                  ncol=3)
+        handles = [
+            PathPatch(
+                MplPath([[0, 0]]),
+                facecolor="#7a0403",
+                alpha=0.55,
+                label="walkable, beyond the map's grid: no map at all",
+            ),
+            Line2D(
+                [],
+                [],
+                marker="o",
+                ls="none",
+                ms=10,
+                mfc="white",
+                mec="k",
+                label="suggested next spots (least certain first, ≥ 15 m apart)",
+            ),
+            Line2D([], [], color="k", lw=0.6, label="published paths"),
+        ]
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0, -0.08), fontsize=8, ncol=3)
     else:
         ax.text(0.5, 0.5, "no GP map for this floor", transform=ax.transAxes, ha="center")
-    ax.set_title("Map confidence: walk here next (red = least certain)"
-                 + (f", {n_aps} APs" if n_aps else ""))
+    ax.set_title(
+        "Map confidence: walk here next (red = least certain)" + (f", {n_aps} APs" if n_aps else "")
+    )
     save_png(fig, job["out"])
     return {"spots": spots}
 
@@ -204,47 +272,65 @@ def floor_aps(job):
     blocks = gp_blocks(job["gpmap"], "mean_dbm")
     if blocks is not None:
         bx, by, mean, names = blocks
-        order = np.argsort(-mean.max(axis=1), kind="stable")[:job["k"]]
+        order = np.argsort(-mean.max(axis=1), kind="stable")[: job["k"]]
         maps = {str(names[i]): (bx, by, mean[i]) for i in order}
     else:
         g = read_parquet(job["gpmap"], ["x_m", "y_m", "bssid", "mean_dbm"])
         if g is None or not len(g):
             return {}
-        top_ = g.groupby("bssid")["mean_dbm"].max().sort_values(ascending=False).index[:job["k"]]
-        maps = {str(ap): (a["x_m"].to_numpy(), a["y_m"].to_numpy(), a["mean_dbm"].to_numpy())
-                for ap in top_ for a in [g[g["bssid"] == ap]]}
+        top_ = g.groupby("bssid")["mean_dbm"].max().sort_values(ascending=False).index[: job["k"]]
+        maps = {
+            str(ap): (a["x_m"].to_numpy(), a["y_m"].to_numpy(), a["mean_dbm"].to_numpy())
+            for ap in top_
+            for a in [g[g["bssid"] == ap]]
+        }
     if not maps:
         return {}
     top = list(maps)
     allv = np.concatenate([v for _, _, v in maps.values()])
     vmin, vmax = float(np.quantile(allv, 0.02)), float(allv.max())
-    pts = [d for d in (read_parquet(p, ["x_m", "y_m", "bssid"]) for _, p in job["points"]) if d is not None]
+    pts = [
+        d
+        for d in (read_parquet(p, ["x_m", "y_m", "bssid"]) for _, p in job["points"])
+        if d is not None
+    ]
     sp = pd.concat(pts) if pts else None
     ncol = 3
     nrow = int(np.ceil(len(top) / ncol))
-    fig, axes = plt.subplots(nrow, ncol, figsize=plan_figsize(job, width=15, cols=ncol, rows=nrow,
-                                                          extra_h=0.6 + 0.3 * nrow),
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        nrow,
+        ncol,
+        figsize=plan_figsize(job, width=15, cols=ncol, rows=nrow, extra_h=0.6 + 0.3 * nrow),
+        squeeze=False,
+    )
     im = None
     for ax, ap in zip(axes.ravel(), top):
         img, ext = grid_image(*maps[ap])
         draw_plan(ax, job, fill=False, image_alpha=0.0)
-        im = ax.imshow(img, extent=ext, origin="lower", cmap="viridis", vmin=vmin, vmax=vmax,
-                       zorder=0.5, interpolation="nearest")
+        im = ax.imshow(
+            img,
+            extent=ext,
+            origin="lower",
+            cmap="viridis",
+            vmin=vmin,
+            vmax=vmax,
+            zorder=0.5,
+            interpolation="nearest",
+        )
         n = 0
         if sp is not None:
             s = sp[sp["bssid"] == ap]
             n = len(s)
-            ax.scatter(s["x_m"], s["y_m"], s=3, color="w", edgecolors="k", linewidths=0.3,
-                       zorder=3)
+            ax.scatter(s["x_m"], s["y_m"], s=3, color="w", edgecolors="k", linewidths=0.3, zorder=3)
         ax.set_title(f"{ap} ({n} readings)", fontsize=10)
-    for ax in axes.ravel()[len(top):]:
+    for ax in axes.ravel()[len(top) :]:
         ax.axis("off")
     if im is not None:
         cax = fig.add_axes([0.89, 0.15, 0.015, 0.7])
         fig.colorbar(im, cax=cax, label="GP mean RSS (dBm)")
-    fig.suptitle(f"GP mean maps of the {len(top)} strongest access points "
-                 "(dots: the AP's labelled readings)")
+    fig.suptitle(
+        f"GP mean maps of the {len(top)} strongest access points (dots: the AP's labelled readings)"
+    )
     fig.subplots_adjust(left=0.05, right=0.86, bottom=0.06, top=0.9, wspace=0.25, hspace=0.3)
     save_png(fig, job["out"], tight=False)
     return {"aps": [str(a) for a in top]}
@@ -253,20 +339,30 @@ def floor_aps(job):
 def floor_rss90(job):
     heat = read_parquet(job["heat"])
     cdf = read_parquet(job["cdf"])
-    fig, axes = plt.subplots(1, 2, figsize=(15, max(5.0, plan_figsize(job, width=9)[1])),
-                             gridspec_kw={"width_ratios": [1.6, 1]})
+    fig, axes = plt.subplots(
+        1,
+        2,
+        figsize=(15, max(5.0, plan_figsize(job, width=9)[1])),
+        gridspec_kw={"width_ratios": [1.6, 1]},
+    )
     draw_plan(axes[0], job, image_alpha=0.3)
     ref = job["reference"]
     if heat is not None and len(heat):
-        img, ext = grid_image(heat["x_m"].to_numpy(), heat["y_m"].to_numpy(),
-                         heat["rss90_median_db"].to_numpy())
-        im = axes[0].imshow(img, extent=ext, origin="lower", cmap="magma_r", zorder=2,
-                            interpolation="nearest")
+        img, ext = grid_image(
+            heat["x_m"].to_numpy(), heat["y_m"].to_numpy(), heat["rss90_median_db"].to_numpy()
+        )
+        im = axes[0].imshow(
+            img, extent=ext, origin="lower", cmap="magma_r", zorder=2, interpolation="nearest"
+        )
         fig.colorbar(im, ax=axes[0], shrink=0.8, label="RSS90, median over APs (dB)")
     axes[0].set_title("RSS90: PFSurvey map vs reference map")
     if cdf is not None and len(cdf):
-        axes[1].plot(cdf["rss90_db"], cdf["quantile"], color="#d62728",
-                     label=f"PFSurvey map vs reference map built from {ref}")
+        axes[1].plot(
+            cdf["rss90_db"],
+            cdf["quantile"],
+            color="#d62728",
+            label=f"PFSurvey map vs reference map built from {ref}",
+        )
         axes[1].legend(loc="lower right", fontsize=8)
     axes[1].set_xlabel("RSS90 (dB): |difference| the two maps stay within with 90 % probability")
     axes[1].set_ylabel("share of grid points and APs")
@@ -284,15 +380,23 @@ def floor_positioning(job):
     colors = {"pfs": "#d62728", "ref": "#000000"}
     title = "One-shot WiFi positioning on each map"
     if loc is not None and len(loc):
-        kind = np.where(loc["test"].to_numpy() == "manual", "manual survey points",
-                        "the walks' own scans at their true positions")
+        kind = np.where(
+            loc["test"].to_numpy() == "manual",
+            "manual survey points",
+            "the walks' own scans at their true positions",
+        )
         kinds = sorted(set(kind))
         for (m, k), g in loc.groupby([loc["map"], kind]):
             v = np.sort(g["error_m"].to_numpy())
-            ax.plot(v, np.arange(1, v.size + 1) / v.size, color=colors.get(m),
-                    ls="-" if k.startswith("the") else "--",
-                    label=f"{names.get(m, m)}" + (f"; test: {k}" if len(kinds) > 1 else "")
-                          + f" (n = {v.size}, median {np.median(v):.1f} m)")
+            ax.plot(
+                v,
+                np.arange(1, v.size + 1) / v.size,
+                color=colors.get(m),
+                ls="-" if k.startswith("the") else "--",
+                label=f"{names.get(m, m)}"
+                + (f"; test: {k}" if len(kinds) > 1 else "")
+                + f" (n = {v.size}, median {np.median(v):.1f} m)",
+            )
         if len(kinds) == 1:
             title += f"\ntest scans: {kinds[0]}"
         ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0, -0.12), ncol=1)
@@ -311,9 +415,13 @@ def error_cdf(job):
     for meth, v in job["errors"].items():
         v = np.sort(np.asarray(v, float))
         if v.size:
-            ax.plot(v, np.arange(1, v.size + 1) / v.size, color=method_color(colors, meth),
-                    lw=2.0 if meth in CORE_COLORS else 1.2,
-                    label=f"{LABELS.get(meth, meth)} (median {np.median(v):.1f} m, n = {v.size})")
+            ax.plot(
+                v,
+                np.arange(1, v.size + 1) / v.size,
+                color=method_color(colors, meth),
+                lw=2.0 if meth in CORE_COLORS else 1.2,
+                label=f"{LABELS.get(meth, meth)} (median {np.median(v):.1f} m, n = {v.size})",
+            )
     ax.set_xlabel("position error against truth (m)")
     ax.set_ylabel("CDF")
     ax.set_xlim(left=0)
@@ -322,5 +430,3 @@ def error_cdf(job):
     ax.set_title(job["title"])
     save_png(fig, job["out"])
     return {}
-
-

@@ -14,8 +14,15 @@ from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
 from pfsurvey.report.plotting import (  # noqa: E402
-    LABELS, bbox_of, draw_plan, legend_corner, method_color, read_parquet, save_png,
-    xy_of)
+    LABELS,
+    bbox_of,
+    draw_plan,
+    legend_corner,
+    method_color,
+    read_parquet,
+    save_png,
+    xy_of,
+)
 
 
 def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
@@ -25,8 +32,11 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
     steps = read_parquet(t.get("steps"), ["t_ms", "x_m", "y_m"])
     pf1 = read_parquet(t.get("pf1"), ["step", "t_ms", "x_m", "y_m"])
     pf2 = read_parquet(t.get("pf2"), ["step", "t_ms", "x_m", "y_m"])
-    bbox = bbox_of([xy_of(truth), xy_of(pf1), xy_of(pf2)] if any(
-        d is not None for d in (truth, pf1, pf2)) else [xy_of(steps)])
+    bbox = bbox_of(
+        [xy_of(truth), xy_of(pf1), xy_of(pf2)]
+        if any(d is not None for d in (truth, pf1, pf2))
+        else [xy_of(steps)]
+    )
     waypoints = job.get("truth_kind") == "waypoints"
     ratio = (bbox[3] - bbox[1]) / max(bbox[2] - bbox[0], 1e-9)
     ph = float(np.clip(6.2 * ratio, 3.0, 5.8))
@@ -35,30 +45,53 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
 
     def draw_truth(ax, lw=1.6):
         if truth is not None and len(truth):
-            ax.plot(truth["x_m"], truth["y_m"], "-o" if waypoints else "-", color=colors["truth"],
-                    lw=lw, ms=3.5, label="truth" + (" (surveyor waypoints)" if waypoints else ""),
-                    zorder=5)
+            ax.plot(
+                truth["x_m"],
+                truth["y_m"],
+                "-o" if waypoints else "-",
+                color=colors["truth"],
+                lw=lw,
+                ms=3.5,
+                label="truth" + (" (surveyor waypoints)" if waypoints else ""),
+                zorder=5,
+            )
 
     # (a) the trajectories
     draw_plan(a_traj, job, bbox)
     draw_truth(a_traj)
     if steps is not None:
-        a_traj.plot(steps["x_m"], steps["y_m"], "--", color=colors["pdr"], lw=1.1, label="PDR",
-                    zorder=3)
+        a_traj.plot(
+            steps["x_m"], steps["y_m"], "--", color=colors["pdr"], lw=1.1, label="PDR", zorder=3
+        )
     for name, df, lw in (("pf1", pf1, 1.2), ("pf2", pf2, 1.8)):
         if df is not None:
-            a_traj.plot(df["x_m"], df["y_m"], color=colors[name], lw=lw, label=LABELS[name],
-                        zorder=4)
+            a_traj.plot(
+                df["x_m"], df["y_m"], color=colors[name], lw=lw, label=LABELS[name], zorder=4
+            )
     st = read_parquet(t.get("straight"))
     main = pf2 if pf2 is not None else pf1
     if st is not None and main is not None and "straight" in st and st["straight"].any():
         sel = main.merge(st.loc[st["straight"], ["step"]], on="step")
-        a_traj.scatter(sel["x_m"], sel["y_m"], s=7, color="#2ca02c", zorder=6,
-                       label=f"straight-line steps ({len(sel)})")
+        a_traj.scatter(
+            sel["x_m"],
+            sel["y_m"],
+            s=7,
+            color="#2ca02c",
+            zorder=6,
+            label=f"straight-line steps ({len(sel)})",
+        )
     start = job.get("start")
     if start:
-        a_traj.plot(*start, marker="^", color="#ffbf00", mec="k", ms=10, ls="none", zorder=7,
-                    label="given start")
+        a_traj.plot(
+            *start,
+            marker="^",
+            color="#ffbf00",
+            mec="k",
+            ms=10,
+            ls="none",
+            zorder=7,
+            label="given start",
+        )
     pts_a = [xy_of(truth), xy_of(steps), xy_of(pf1), xy_of(pf2)]
     a_traj.legend(loc=legend_corner(bbox, pts_a), fontsize=8, framealpha=0.85)
     a_traj.set_title("Trajectories (PDR drawn as is; it may leave the view)")
@@ -73,17 +106,37 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
         if df is None or not len(df):
             continue
         for meth, g in df.groupby("method", sort=True):
-            a_base.plot(g["x_m"], g["y_m"], color=method_color(colors, str(meth)), lw=1.1,
-                        label=str(meth), zorder=3)
+            a_base.plot(
+                g["x_m"],
+                g["y_m"],
+                color=method_color(colors, str(meth)),
+                lw=1.1,
+                label=str(meth),
+                zorder=3,
+            )
             base_xy.append(xy_of(g))
             n_base += 1
     if pf2 is not None:
-        a_base.plot(pf2["x_m"], pf2["y_m"], color=colors["pf2"], lw=1.0, alpha=0.7,
-                    label=LABELS["pf2"], zorder=4)
+        a_base.plot(
+            pf2["x_m"],
+            pf2["y_m"],
+            color=colors["pf2"],
+            lw=1.0,
+            alpha=0.7,
+            label=LABELS["pf2"],
+            zorder=4,
+        )
     if n_base == 0:
-        a_base.text(0.5, 0.5, "no baselines or ablations were run\n(pf1.baselines, pf2.ablations)",
-                    transform=a_base.transAxes, ha="center", va="center", fontsize=10,
-                    bbox=dict(fc="white", ec="0.6"))
+        a_base.text(
+            0.5,
+            0.5,
+            "no baselines or ablations were run\n(pf1.baselines, pf2.ablations)",
+            transform=a_base.transAxes,
+            ha="center",
+            va="center",
+            fontsize=10,
+            bbox=dict(fc="white", ec="0.6"),
+        )
     a_base.legend(loc=legend_corner(bbox, pts_a + base_xy), fontsize=8, framealpha=0.85)
     a_base.set_title(f"Baselines and ablations ({n_base})")
 
@@ -99,24 +152,44 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
             valid = pairs["valid"].to_numpy(bool) if "valid" in pairs else np.ones(len(pairs), bool)
             a = pairs["t_ms"].to_numpy(float)
             b = pairs["partner_t_ms"].to_numpy(float)
-            seg = np.stack([np.c_[np.interp(a, tt, xx), np.interp(a, tt, yy)],
-                            np.c_[np.interp(b, tt, xx), np.interp(b, tt, yy)]], axis=1)
+            seg = np.stack(
+                [
+                    np.c_[np.interp(a, tt, xx), np.interp(a, tt, yy)],
+                    np.c_[np.interp(b, tt, xx), np.interp(b, tt, yy)],
+                ],
+                axis=1,
+            )
             n_ok, n_bad = int(valid.sum()), int((~valid).sum())
             if n_bad:
-                a_clo.add_collection(LineCollection(seg[~valid], colors="#ff7f0e", linewidths=0.8,
-                                                    alpha=0.8, zorder=3))
+                a_clo.add_collection(
+                    LineCollection(
+                        seg[~valid], colors="#ff7f0e", linewidths=0.8, alpha=0.8, zorder=3
+                    )
+                )
             if n_ok:
-                a_clo.add_collection(LineCollection(seg[valid], colors="#d62728", linewidths=1.2,
-                                                    zorder=4))
+                a_clo.add_collection(
+                    LineCollection(seg[valid], colors="#d62728", linewidths=1.2, zorder=4)
+                )
     nc = len(cands) if cands is not None else 0
     nv = int(cands["valid"].sum()) if cands is not None and "valid" in cands else 0
-    handles = [Line2D([], [], color=colors["pf1"], alpha=0.6, label="PF1 trajectory"),
-               Line2D([], [], color="#ff7f0e", label=f"step pairs rejected by validation ({n_bad})"),
-               Line2D([], [], color="#d62728", lw=1.5, label=f"validated loop closures ({n_ok})")]
-    a_clo.legend(handles=handles, loc=legend_corner(bbox, [xy_of(pf1)]), fontsize=8, framealpha=0.85)
+    handles = [
+        Line2D([], [], color=colors["pf1"], alpha=0.6, label="PF1 trajectory"),
+        Line2D([], [], color="#ff7f0e", label=f"step pairs rejected by validation ({n_bad})"),
+        Line2D([], [], color="#d62728", lw=1.5, label=f"validated loop closures ({n_ok})"),
+    ]
+    a_clo.legend(
+        handles=handles, loc=legend_corner(bbox, [xy_of(pf1)]), fontsize=8, framealpha=0.85
+    )
     if nc == 0:
-        a_clo.text(0.5, 0.06, "no closure candidates on this walk", transform=a_clo.transAxes,
-                   ha="center", fontsize=9, bbox=dict(fc="white", ec="0.6"))
+        a_clo.text(
+            0.5,
+            0.06,
+            "no closure candidates on this walk",
+            transform=a_clo.transAxes,
+            ha="center",
+            fontsize=9,
+            bbox=dict(fc="white", ec="0.6"),
+        )
     a_clo.set_title(f"Loop closures: {nv} of {nc} candidate segment pairs valid")
 
     # (d) the particle cloud
@@ -125,8 +198,12 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
     cbox = bbox
     if cloud is not None and len(cloud):
         q = cloud[["x_m", "y_m"]].quantile([0.01, 0.99]).to_numpy()
-        cbox = (min(bbox[0], q[0, 0]), min(bbox[1], q[0, 1]), max(bbox[2], q[1, 0]),
-                max(bbox[3], q[1, 1]))
+        cbox = (
+            min(bbox[0], q[0, 0]),
+            min(bbox[1], q[0, 1]),
+            max(bbox[2], q[1, 0]),
+            max(bbox[3], q[1, 1]),
+        )
     draw_plan(a_cloud, job, cbox, image=False)
     main_label = f"{'PF2' if pf2 is not None else 'PF1'} trajectory"
     if main is not None:
@@ -143,28 +220,66 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
                 c = c.iloc[rng.choice(len(c), 1000, replace=False)]
             col = cmap(k / max(1, len(steps_c) - 1))
             tm = float(c["t_ms"].iloc[0])
-            a_cloud.scatter(c["x_m"], c["y_m"], s=3, color=col, alpha=0.5, lw=0, zorder=3,
-                            rasterized=True)
-            legend_steps.append((col, f"step {s} (t = {(tm - t0) / 1000:.0f} s, "
-                                      f"{int((cloud['step'] == s).sum())} particles)"))
+            a_cloud.scatter(
+                c["x_m"], c["y_m"], s=3, color=col, alpha=0.5, lw=0, zorder=3, rasterized=True
+            )
+            legend_steps.append(
+                (
+                    col,
+                    f"step {s} (t = {(tm - t0) / 1000:.0f} s, "
+                    f"{int((cloud['step'] == s).sum())} particles)",
+                )
+            )
             if truth is not None and len(truth) > 1:
-                a_cloud.plot(np.interp(tm, truth["t_ms"], truth["x_m"]),
-                             np.interp(tm, truth["t_ms"], truth["y_m"]), "*", color=col,
-                             mec="k", ms=13, zorder=6)
+                a_cloud.plot(
+                    np.interp(tm, truth["t_ms"], truth["x_m"]),
+                    np.interp(tm, truth["t_ms"], truth["y_m"]),
+                    "*",
+                    color=col,
+                    mec="k",
+                    ms=13,
+                    zorder=6,
+                )
         handles, _ = a_cloud.get_legend_handles_labels()
-        handles = [Line2D([], [], color="0.4", lw=0.8, label=main_label)] if main is not None else []
-        handles += [Line2D([], [], marker="o", ls="none", color=c, ms=6, label=lab)
-                    for c, lab in legend_steps]
+        handles = (
+            [Line2D([], [], color="0.4", lw=0.8, label=main_label)] if main is not None else []
+        )
+        handles += [
+            Line2D([], [], marker="o", ls="none", color=c, ms=6, label=lab)
+            for c, lab in legend_steps
+        ]
         if truth is not None and len(truth) > 1:
-            handles.append(Line2D([], [], marker="*", ls="none", color="w", mec="k", ms=11,
-                                  label="truth at that step"))
-        a_cloud.legend(handles=handles, loc=legend_corner(cbox, [xy_of(main), xy_of(cloud)]), fontsize=8,
-                       framealpha=0.85)
-        a_cloud.set_title(f"{cloud_src.upper()} particle cloud at {len(steps_c)} steps "
-                          f"(up to 1000 particles shown per step)")
+            handles.append(
+                Line2D(
+                    [],
+                    [],
+                    marker="*",
+                    ls="none",
+                    color="w",
+                    mec="k",
+                    ms=11,
+                    label="truth at that step",
+                )
+            )
+        a_cloud.legend(
+            handles=handles,
+            loc=legend_corner(cbox, [xy_of(main), xy_of(cloud)]),
+            fontsize=8,
+            framealpha=0.85,
+        )
+        a_cloud.set_title(
+            f"{cloud_src.upper()} particle cloud at {len(steps_c)} steps "
+            f"(up to 1000 particles shown per step)"
+        )
     else:
-        a_cloud.text(0.5, 0.5, "no particle cloud stored", transform=a_cloud.transAxes,
-                     ha="center", va="center")
+        a_cloud.text(
+            0.5,
+            0.5,
+            "no particle cloud stored",
+            transform=a_cloud.transAxes,
+            ha="center",
+            va="center",
+        )
         a_cloud.set_title("Particle cloud")
     fig.suptitle(job["title"], fontsize=12)
     fig.subplots_adjust(left=0.06, right=0.99, bottom=0.05, top=0.92, wspace=0.16, hspace=0.2)
@@ -173,4 +288,3 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
 
 
 # ----------------------------------------------------------------------------- floor
-

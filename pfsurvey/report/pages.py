@@ -3,12 +3,21 @@
 from __future__ import annotations
 
 import html
-from typing import Any, Iterable
+from collections.abc import Iterable
+from typing import Any
 
 from pfsurvey.report.collect import DASH
 
-__all__ = ["page", "esc", "fmt", "cell", "sortable_table", "figure", "provenance_html",
-           "warnings_html"]
+__all__ = [
+    "page",
+    "esc",
+    "fmt",
+    "cell",
+    "sortable_table",
+    "figure",
+    "provenance_html",
+    "warnings_html",
+]
 
 CSS = """
 body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;margin:1.2em 2em;color:#222}
@@ -87,48 +96,69 @@ def fmt(v: Any, nd: int = 2, unit: str = "") -> str:
     return f"{f:.{nd}f}{unit}"
 
 
-def cell(v: Any, nd: int = 2, title: str | None = None, raw_html: str | None = None,
-         cls: str | None = None) -> str:
+def cell(
+    v: Any,
+    nd: int = 2,
+    title: str | None = None,
+    raw_html: str | None = None,
+    cls: str | None = None,
+) -> str:
     """A table cell carrying its sort value in ``data-v`` (empty for missing)."""
     num = isinstance(v, (int, float)) and not isinstance(v, bool) and v == v
-    dv = (repr(float(v)) if num else ("" if v is None else str(v)))
+    dv = repr(float(v)) if num else ("" if v is None else str(v))
     t = f' title="{esc(title)}"' if title else ""
     cls = f' class="{cls}"' if cls else (' class="num"' if num or v is None else "")
     body = raw_html if raw_html is not None else esc(fmt(v, nd))
     return f'<td data-v="{esc(dv)}"{cls}{t}>{body}</td>'
 
 
-def sortable_table(headers: Iterable[tuple[str, str]], rows: list[tuple[str, str]],
-                   caption: str = "", table_id: str = "walks") -> str:
+def sortable_table(
+    headers: Iterable[tuple[str, str]],
+    rows: list[tuple[str, str]],
+    caption: str = "",
+    table_id: str = "walks",
+) -> str:
     """``headers``: (label, tooltip); ``rows``: (tr class, cells html)."""
     th = "".join(f'<th title="{esc(tip)}">{esc(h)}</th>' for h, tip in headers)
     body = "".join(f'<tr class="{esc(c)}">{cells}</tr>' for c, cells in rows)
     cap = f"<caption>{caption}</caption>" if caption else ""
-    return (f'<div class="scroll"><table class="sortable" id="{esc(table_id)}">{cap}<thead><tr>'
-            f"{th}</tr></thead><tbody>{body}</tbody></table></div>")
+    return (
+        f'<div class="scroll"><table class="sortable" id="{esc(table_id)}">{cap}<thead><tr>'
+        f"{th}</tr></thead><tbody>{body}</tbody></table></div>"
+    )
 
 
 def figure(src: str, caption: str, ok: bool = True, alt: str | None = None) -> str:
     if not ok:
         return f'<p class="muted">Figure not drawn: {esc(caption)}</p>'
-    return (f'<figure><img src="{esc(src)}" alt="{esc(alt or caption)}">'
-            f"<figcaption>{caption}</figcaption></figure>")
+    return (
+        f'<figure><img src="{esc(src)}" alt="{esc(alt or caption)}">'
+        f"<figcaption>{caption}</figcaption></figure>"
+    )
 
 
 def warnings_html(warns: list[tuple[str, str]]) -> str:
     if not warns:
         return '<span class="tier ok">ok</span>'
-    return '<ul class="warn">' + "".join(
-        f'<li><span class="tier {esc(t)}">{esc(t)}</span> {esc(m)}</li>' for t, m in warns) + "</ul>"
+    return (
+        '<ul class="warn">'
+        + "".join(
+            f'<li><span class="tier {esc(t)}">{esc(t)}</span> {esc(m)}</li>' for t, m in warns
+        )
+        + "</ul>"
+    )
 
 
-def provenance_html(prov: dict[str, Any], config: list[str] | None, source: str,
-                    run: dict[str, Any]) -> str:
+def provenance_html(
+    prov: dict[str, Any], config: list[str] | None, source: str, run: dict[str, Any]
+) -> str:
     """How the artefacts were made: when, with which config, how long the stages took."""
     stages = ", ".join(f"{esc(s)} {t:.1f} s ({n})" for s, (n, t) in prov["stage_s"].items())
     if source == "cache":
-        cfg = ("not recorded: this building was not in the last invocation; its artefacts "
-               "were found in the cache")
+        cfg = (
+            "not recorded: this building was not in the last invocation; its artefacts "
+            "were found in the cache"
+        )
     elif config is None:
         cfg = "not recorded in run.json"
     elif not config:
@@ -136,21 +166,30 @@ def provenance_html(prov: dict[str, Any], config: list[str] | None, source: str,
     else:
         cfg = "the defaults except " + ", ".join(f"<code>{esc(c)}</code>" for c in config)
     counts = ", ".join(f"{v} {esc(k)}" for k, v in sorted(prov["counts"].items()))
-    last = (f"Last invocation: finished {esc(run.get('finished', DASH))} in "
-            f"{fmt(run.get('elapsed_s'), 2)} s ({esc(run.get('scheduler', DASH))}); "
-            f"its record of these tasks: {counts}.")
-    return (f'<div class="prov"><b>How these artefacts were made.</b> Created '
-            f"{esc(prov['first'])} to {esc(prov['last'])} (from the artefact manifests). "
-            f"Stage time when built (tasks): {stages or DASH}; total {prov['total_s']:.1f} s "
-            f"of task time. Config: {cfg}"
-            + ("" if source == "cache" else
-               " (the config of the building's latest run, from the artefact index; every "
-               "cache key includes its stage's config section, so the artefacts it found were made with it)")
-            + f".<br><span class=\"muted\">{last}</span></div>")
+    last = (
+        f"Last invocation: finished {esc(run.get('finished', DASH))} in "
+        f"{fmt(run.get('elapsed_s'), 2)} s ({esc(run.get('scheduler', DASH))}); "
+        f"its record of these tasks: {counts}."
+    )
+    return (
+        f'<div class="prov"><b>How these artefacts were made.</b> Created '
+        f"{esc(prov['first'])} to {esc(prov['last'])} (from the artefact manifests). "
+        f"Stage time when built (tasks): {stages or DASH}; total {prov['total_s']:.1f} s "
+        f"of task time. Config: {cfg}"
+        + (
+            ""
+            if source == "cache"
+            else " (the config of the building's latest run, from the artefact index; every "
+            "cache key includes its stage's config section, so the artefacts it found were made with it)"
+        )
+        + f'.<br><span class="muted">{last}</span></div>'
+    )
 
 
 def page(title: str, body: str, nav: str = "") -> str:
-    return (f'<!doctype html><html lang="en"><head><meta charset="utf-8">'
-            f'<meta name="viewport" content="width=device-width, initial-scale=1">'
-            f"<title>{esc(title)}</title><style>{CSS}</style></head><body>"
-            f"<nav>{nav}</nav><h1>{esc(title)}</h1>{body}<script>{JS}</script></body></html>")
+    return (
+        f'<!doctype html><html lang="en"><head><meta charset="utf-8">'
+        f'<meta name="viewport" content="width=device-width, initial-scale=1">'
+        f"<title>{esc(title)}</title><style>{CSS}</style></head><body>"
+        f"<nav>{nav}</nav><h1>{esc(title)}</h1>{body}<script>{JS}</script></body></html>"
+    )

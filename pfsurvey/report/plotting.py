@@ -18,21 +18,58 @@ from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import PathPatch  # noqa: E402
 from matplotlib.path import Path as MplPath  # noqa: E402
 
-__all__ = ["CORE_COLORS", "DPI", "LABELS", "bbox_of", "draw_plan", "fill_geom", "floor_geometry",
-           "geom_path", "gp_blocks", "grid_image", "legend_corner", "load_image", "method_color",
-           "method_colors", "plan_bounds", "plan_figsize", "read_parquet", "save_png",
-           "wall_boxes", "xy_of"]
+__all__ = [
+    "CORE_COLORS",
+    "DPI",
+    "LABELS",
+    "bbox_of",
+    "draw_plan",
+    "fill_geom",
+    "floor_geometry",
+    "geom_path",
+    "gp_blocks",
+    "grid_image",
+    "legend_corner",
+    "load_image",
+    "method_color",
+    "method_colors",
+    "plan_bounds",
+    "plan_figsize",
+    "read_parquet",
+    "save_png",
+    "wall_boxes",
+    "xy_of",
+]
 
 DPI = 80
 CORE_COLORS = {"truth": "#000000", "pdr": "#7f7f7f", "pf1": "#1f77b4", "pf2": "#d62728"}
-PALETTE = ["#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#bcbd22", "#17becf", "#2ca02c",
-           "#393b79", "#ad494a", "#637939", "#e7ba52", "#7b4173"]
+PALETTE = [
+    "#9467bd",
+    "#ff7f0e",
+    "#8c564b",
+    "#e377c2",
+    "#bcbd22",
+    "#17becf",
+    "#2ca02c",
+    "#393b79",
+    "#ad494a",
+    "#637939",
+    "#e7ba52",
+    "#7b4173",
+]
 LABELS = {"truth": "truth", "pdr": "PDR", "pf1": "PF1", "pf2": "PF2 (published)"}
 
 
 #: baselines and ablations the pipeline names (pf1.baselines, pf2.ablations), in colour order
-KNOWN_METHODS = ("pf1-none", "pf1-fl", "pf1-ffbsi", "pf1-ffbsm", "pf2-noclosures",
-                 "pf2-nostraight", "pf2-nowalls")
+KNOWN_METHODS = (
+    "pf1-none",
+    "pf1-fl",
+    "pf1-ffbsi",
+    "pf1-ffbsm",
+    "pf2-noclosures",
+    "pf2-nostraight",
+    "pf2-nowalls",
+)
 
 
 def method_colors(methods=()) -> dict[str, str]:
@@ -123,8 +160,9 @@ def geom_path(geom) -> MplPath | None:
         for ring in [p.exterior, *p.interiors]:
             xy = np.asarray(ring.coords)[:, :2]
             verts.append(xy)
-            codes.append(np.r_[MplPath.MOVETO, np.full(len(xy) - 2, MplPath.LINETO),
-                               MplPath.CLOSEPOLY])
+            codes.append(
+                np.r_[MplPath.MOVETO, np.full(len(xy) - 2, MplPath.LINETO), MplPath.CLOSEPOLY]
+            )
     if not verts:
         return None
     return MplPath(np.concatenate(verts), np.concatenate(codes).astype(np.uint8))
@@ -140,16 +178,29 @@ def fill_geom(ax, geom, **kw) -> None:
         ax.add_artist(patch)
 
 
-def draw_plan(ax, job: dict[str, Any], bbox=None, fill: bool = True,
-               wall_color="0.25", image_alpha=0.55, image: bool = True) -> None:
+def draw_plan(
+    ax,
+    job: dict[str, Any],
+    bbox=None,
+    fill: bool = True,
+    wall_color="0.25",
+    image_alpha=0.55,
+    image: bool = True,
+) -> None:
     """Floor image (when there is one), walkable area and walls; limits from ``bbox``."""
     geo, segs = floor_geometry(job["floorplan"])
     if not image:
         job = dict(job, image=None)
     if job.get("image"):
         try:
-            ax.imshow(load_image(job["image"]), extent=job["image_extent"], origin="upper",
-                      alpha=image_alpha, zorder=0, interpolation="bilinear")
+            ax.imshow(
+                load_image(job["image"]),
+                extent=job["image_extent"],
+                origin="upper",
+                alpha=image_alpha,
+                zorder=0,
+                interpolation="bilinear",
+            )
         except (OSError, ValueError):
             pass
     if fill and not job.get("image"):
@@ -157,8 +208,9 @@ def draw_plan(ax, job: dict[str, Any], bbox=None, fill: bool = True,
     if bbox is not None and segs:
         x0, y0, x1, y1 = bbox
         wb = wall_boxes(job["floorplan"])
-        keep = np.flatnonzero((wb[:, 2] >= x0) & (wb[:, 0] <= x1) & (wb[:, 3] >= y0)
-                              & (wb[:, 1] <= y1))
+        keep = np.flatnonzero(
+            (wb[:, 2] >= x0) & (wb[:, 0] <= x1) & (wb[:, 3] >= y0) & (wb[:, 1] <= y1)
+        )
         segs = [segs[i] for i in keep]
     ax.add_collection(LineCollection(segs, colors=wall_color, linewidths=0.7, zorder=1))
     b = bbox or plan_bounds(job)
@@ -180,8 +232,9 @@ def plan_bounds(job) -> tuple[float, float, float, float]:
     return x0 - pad, y0 - pad, x1 + pad, y1 + pad
 
 
-def plan_figsize(job, width: float = 11.0, extra_h: float = 1.2, cols: int = 1,
-             rows: int = 1) -> tuple[float, float]:
+def plan_figsize(
+    job, width: float = 11.0, extra_h: float = 1.2, cols: int = 1, rows: int = 1
+) -> tuple[float, float]:
     """A figure size whose panels follow the floor's aspect ratio."""
     b = plan_bounds(job)
     ratio = (b[3] - b[1]) / max(b[2] - b[0], 1e-9)
@@ -210,10 +263,12 @@ def legend_corner(box, arrays, w: float = 0.42, h: float = 0.36) -> str:
     x0, y0, x1, y1 = box
     u = (xy[:, 0] - x0) / max(x1 - x0, 1e-9)
     v = (xy[:, 1] - y0) / max(y1 - y0, 1e-9)
-    counts = {"upper right": ((u > 1 - w) & (v > 1 - h)).sum(),
-              "upper left": ((u < w) & (v > 1 - h)).sum(),
-              "lower right": ((u > 1 - w) & (v < h)).sum(),
-              "lower left": ((u < w) & (v < h)).sum()}
+    counts = {
+        "upper right": ((u > 1 - w) & (v > 1 - h)).sum(),
+        "upper left": ((u < w) & (v > 1 - h)).sum(),
+        "lower right": ((u > 1 - w) & (v < h)).sum(),
+        "lower left": ((u < w) & (v < h)).sum(),
+    }
     return min(counts, key=lambda k: (counts[k], k != "upper right"))
 
 
@@ -225,11 +280,13 @@ def xy_of(df: pd.DataFrame | None) -> np.ndarray | None:
 
 def grid_image(x: np.ndarray, y: np.ndarray, v: np.ndarray):
     """Scattered values on a regular grid as an image (NaN where no value) and extent."""
+
     def step(a):
         u = np.unique(a)
         d = np.diff(u)
         d = d[d > 1e-9]
         return float(d.min()) if d.size else 1.0
+
     sx, sy = step(x), step(y)
     x0, y0 = x.min(), y.min()
     i = np.rint((x - x0) / sx).astype(int)

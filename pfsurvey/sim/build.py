@@ -31,10 +31,20 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pfsurvey.floorplan.geojson import write_floorplan
-from pfsurvey.io.building import (BuildingMeta, WalkMeta, floor_dir, walk_dir, write_building_toml,
-                                  write_sensor, write_table, write_truth, write_walk_toml, write_wifi)
 from pfsurvey.config_sim import SimConfig
+from pfsurvey.floorplan.geojson import write_floorplan
+from pfsurvey.io.building import (
+    BuildingMeta,
+    WalkMeta,
+    floor_dir,
+    walk_dir,
+    write_building_toml,
+    write_sensor,
+    write_table,
+    write_truth,
+    write_walk_toml,
+    write_wifi,
+)
 from pfsurvey.sim.layout import LAYOUTS, FloorLayout, make_floor, make_outline
 from pfsurvey.sim.magnetic import MagneticMap, draw_magnetic_map, magnetometer
 from pfsurvey.sim.manual import manual_survey
@@ -45,23 +55,45 @@ from pfsurvey.sim.wifi import AccessPoints, place_aps, rss, scan_table, scan_tim
 
 __all__ = ["simulate_building", "simulate_walk", "SimFloor", "make_floors", "stream"]
 
-_TAGS = {"outline": 1, "floor": 2, "mag": 3, "aps": 4, "manual": 5, "route": 6, "walk": 7,
-         "pose": 8, "imu": 9, "magnoise": 10, "wifi": 11, "north": 12,
-         "dipoles": 13}
+_TAGS = {
+    "outline": 1,
+    "floor": 2,
+    "mag": 3,
+    "aps": 4,
+    "manual": 5,
+    "route": 6,
+    "walk": 7,
+    "pose": 8,
+    "imu": 9,
+    "magnoise": 10,
+    "wifi": 11,
+    "north": 12,
+    "dipoles": 13,
+}
 
 
 def stream(seed: int, purpose: str, *idx: int) -> np.random.Generator:
     """Independent random stream for ``purpose`` (and floor/walk indices) of ``seed``."""
-    return np.random.default_rng(np.random.SeedSequence([int(seed), _TAGS[purpose], *map(int, idx)]))
+    return np.random.default_rng(
+        np.random.SeedSequence([int(seed), _TAGS[purpose], *map(int, idx)])
+    )
 
 
 class SimFloor:
     """One simulated floor: layout, navigation graph and magnetic map."""
 
-    def __init__(self, layout: FloorLayout, graph: NavGraph, mag: MagneticMap, index: int,
-                 north_rad: float = 0.0):
+    def __init__(
+        self,
+        layout: FloorLayout,
+        graph: NavGraph,
+        mag: MagneticMap,
+        index: int,
+        north_rad: float = 0.0,
+    ):
         self.layout, self.graph, self.mag, self.index = layout, graph, mag, index
-        self.north_rad = north_rad  # magnetic north in the floor frame, rad counter-clockwise from +x
+        self.north_rad = (
+            north_rad  # magnetic north in the floor frame, rad counter-clockwise from +x
+        )
 
 
 def make_floors(seed: int, floors: int, layout: str, cfg: SimConfig) -> list[SimFloor]:
@@ -71,14 +103,35 @@ def make_floors(seed: int, floors: int, layout: str, cfg: SimConfig) -> list[Sim
     out = []
     for fi in range(floors):
         lay = make_floor(outline, fi, f"F{fi + 1}", stream(seed, "floor", fi), cfg)
-        out.append(SimFloor(lay, build_navgraph(lay, cfg), draw_magnetic_map(stream(seed, "mag", fi), north, cfg,
-                                              (lay.width_m, lay.height_m),
-                                              stream(seed, "dipoles", fi)), fi, north))
+        out.append(
+            SimFloor(
+                lay,
+                build_navgraph(lay, cfg),
+                draw_magnetic_map(
+                    stream(seed, "mag", fi),
+                    north,
+                    cfg,
+                    (lay.width_m, lay.height_m),
+                    stream(seed, "dipoles", fi),
+                ),
+                fi,
+                north,
+            )
+        )
     return out
 
 
-def simulate_walk(floor: SimFloor, aps: AccessPoints, seed: int, walk_index: int, n_walks: int,
-                  duration_s: float, rate_hz: int, t0_ms: int, cfg: SimConfig) -> dict:
+def simulate_walk(
+    floor: SimFloor,
+    aps: AccessPoints,
+    seed: int,
+    walk_index: int,
+    n_walks: int,
+    duration_s: float,
+    rate_hz: int,
+    t0_ms: int,
+    cfg: SimConfig,
+) -> dict:
     """Simulate one walk; returns the tables and metadata to write (no I/O).
 
     Returns
@@ -90,8 +143,9 @@ def simulate_walk(floor: SimFloor, aps: AccessPoints, seed: int, walk_index: int
     lay = floor.layout
     length = duration_s * cfg.speed_max_ms * 1.15 + 60.0
     route = plan_route(lay, floor.graph, stream(seed, "route", fi, k), k, n_walks, length, cfg)
-    traj = walk_route(route, duration_s, rate_hz, stream(seed, "walk", fi, k), cfg,
-                      furniture=lay.furniture)
+    traj = walk_route(
+        route, duration_s, rate_hz, stream(seed, "walk", fi, k), cfg, furniture=lay.furniture
+    )
     pose = draw_pose(traj, rate_hz, stream(seed, "pose", fi, k), cfg)
     accel, gyro, info = imu(traj, pose, rate_hz, stream(seed, "imu", fi, k), cfg)
     mag = magnetometer(floor.mag, traj.xy, pose, stream(seed, "magnoise", fi, k), cfg)
@@ -107,27 +161,60 @@ def simulate_walk(floor: SimFloor, aps: AccessPoints, seed: int, walk_index: int
 
     step = max(1, int(round(rate_hz / cfg.truth_rate_hz)))
     ti = np.arange(0, n, step)
-    rooms = pd.Series(lay.room_of(traj.xy[ti, 0], traj.xy[ti, 1])).replace("", np.nan).ffill().bfill()
-    truth = pd.DataFrame({"t_ms": t_ms[ti], "x_m": traj.xy[ti, 0], "y_m": traj.xy[ti, 1],
-                          "room": rooms.astype(str).to_numpy()})
-    truth_steps = pd.DataFrame({"t_ms": t0_ms + np.round(traj.step_t_s * 1000).astype(np.int64),
-                                "length_m": traj.step_len_m})
+    rooms = (
+        pd.Series(lay.room_of(traj.xy[ti, 0], traj.xy[ti, 1])).replace("", np.nan).ffill().bfill()
+    )
+    truth = pd.DataFrame(
+        {
+            "t_ms": t_ms[ti],
+            "x_m": traj.xy[ti, 0],
+            "y_m": traj.xy[ti, 1],
+            "room": rooms.astype(str).to_numpy(),
+        }
+    )
+    truth_steps = pd.DataFrame(
+        {
+            "t_ms": t0_ms + np.round(traj.step_t_s * 1000).astype(np.int64),
+            "length_m": traj.step_len_m,
+        }
+    )
     h0 = float(np.angle(np.exp(1j * traj.heading[0])))
-    extra = {"true_steps": int(len(traj.step_t_s)), "step_length_m": round(float(traj.step_len_m.mean()), 4),
-             "cadence_hz": round(traj.cadence_hz, 4),
-             "speed_ms": round(traj.step_length0_m * traj.cadence_hz, 4), "route_m": round(float(route.length_m), 2),
-             "pitch_deg": round(pose.pitch_deg, 3), "roll_deg": round(pose.roll_deg, 3),
-             "gyro_bias_start_degs": round(info["gyro_bias_start_degs"], 4),
-             "gyro_bias_end_degs": round(info["gyro_bias_end_degs"], 4)}
-    return {"accel": accel, "gyro": gyro, "mag": mag, "t_ms": t_ms, "wifi": wifi, "truth": truth,
-            "truth_steps": truth_steps, "traj": traj,
-            "start": (float(traj.xy[0, 0]), float(traj.xy[0, 1]), h0, str(truth["room"].iloc[0])),
-            "extra": extra}
+    extra = {
+        "true_steps": int(len(traj.step_t_s)),
+        "step_length_m": round(float(traj.step_len_m.mean()), 4),
+        "cadence_hz": round(traj.cadence_hz, 4),
+        "speed_ms": round(traj.step_length0_m * traj.cadence_hz, 4),
+        "route_m": round(float(route.length_m), 2),
+        "pitch_deg": round(pose.pitch_deg, 3),
+        "roll_deg": round(pose.roll_deg, 3),
+        "gyro_bias_start_degs": round(info["gyro_bias_start_degs"], 4),
+        "gyro_bias_end_degs": round(info["gyro_bias_end_degs"], 4),
+    }
+    return {
+        "accel": accel,
+        "gyro": gyro,
+        "mag": mag,
+        "t_ms": t_ms,
+        "wifi": wifi,
+        "truth": truth,
+        "truth_steps": truth_steps,
+        "traj": traj,
+        "start": (float(traj.xy[0, 0]), float(traj.xy[0, 1]), h0, str(truth["room"].iloc[0])),
+        "extra": extra,
+    }
 
 
-def simulate_building(bdir: str | Path, seed: int, floors: int = 2, walks_per_floor: int = 2,
-                      duration_s: float = 600.0, rate_hz: int = 100, layout: str = "office",
-                      cfg: SimConfig | None = None, start_heading: str = "withheld") -> BuildingMeta:
+def simulate_building(
+    bdir: str | Path,
+    seed: int,
+    floors: int = 2,
+    walks_per_floor: int = 2,
+    duration_s: float = 600.0,
+    rate_hz: int = 100,
+    layout: str = "office",
+    cfg: SimConfig | None = None,
+    start_heading: str = "withheld",
+) -> BuildingMeta:
     """Simulate a building and write it to ``bdir`` in the building directory format.
 
     Parameters
@@ -177,21 +264,45 @@ def simulate_building(bdir: str | Path, seed: int, floors: int = 2, walks_per_fl
     for f in sim_floors:
         lay = f.layout
         fdir = floor_dir(bdir, lay.floor)
-        write_floorplan(fdir / "floorplan.geojson", lay.walkable, lay.walls,
-                        rooms=[(r.name, r.polygon) for r in lay.rooms],
-                        doors=[(d.line, (d.room, d.other)) for d in lay.doors],
-                        properties={"floor": lay.floor, "width_m": round(lay.width_m, 6),
-                                    "height_m": round(lay.height_m, 6), "layout": layout, "source": "sim"})
-        write_table(fdir / "aps.parquet", ap_table[ap_table["floor"] == lay.floor],
-                    units={"freq_mhz": "MHz", "x_m": "m", "y_m": "m", "tx_dbm": "dBm", "wall_db": "dB",
-                           "floor_db": "dB"})
-        write_table(fdir / "furniture.parquet",
-                    pd.DataFrame(lay.furniture, columns=["x_m", "y_m", "radius_m"]),
-                    units={"x_m": "m", "y_m": "m", "radius_m": "m"})
-        ref = manual_survey(lay, f.index, aps, stream(seed, "manual", f.index),
-                            cfg.start_epoch_ms - 86_400_000, cfg)
-        write_table(fdir / "reference.parquet", ref, units={"x_m": "m", "y_m": "m", "rssi_dbm": "dBm",
-                                                             "t_ms": "ms"})
+        write_floorplan(
+            fdir / "floorplan.geojson",
+            lay.walkable,
+            lay.walls,
+            rooms=[(r.name, r.polygon) for r in lay.rooms],
+            doors=[(d.line, (d.room, d.other)) for d in lay.doors],
+            properties={
+                "floor": lay.floor,
+                "width_m": round(lay.width_m, 6),
+                "height_m": round(lay.height_m, 6),
+                "layout": layout,
+                "source": "sim",
+            },
+        )
+        write_table(
+            fdir / "aps.parquet",
+            ap_table[ap_table["floor"] == lay.floor],
+            units={
+                "freq_mhz": "MHz",
+                "x_m": "m",
+                "y_m": "m",
+                "tx_dbm": "dBm",
+                "wall_db": "dB",
+                "floor_db": "dB",
+            },
+        )
+        write_table(
+            fdir / "furniture.parquet",
+            pd.DataFrame(lay.furniture, columns=["x_m", "y_m", "radius_m"]),
+            units={"x_m": "m", "y_m": "m", "radius_m": "m"},
+        )
+        ref = manual_survey(
+            lay, f.index, aps, stream(seed, "manual", f.index), cfg.start_epoch_ms - 86_400_000, cfg
+        )
+        write_table(
+            fdir / "reference.parquet",
+            ref,
+            units={"x_m": "m", "y_m": "m", "rssi_dbm": "dBm", "t_ms": "ms"},
+        )
         for k in range(walks_per_floor):
             wid = f"{lay.floor}_w{k + 1:02d}"
             t0 = cfg.start_epoch_ms + (1000 * f.index + k) * slot_ms
@@ -201,18 +312,43 @@ def simulate_building(bdir: str | Path, seed: int, floors: int = 2, walks_per_fl
                 write_sensor(wd / f"{sensor}.parquet", sensor, w["t_ms"], w[sensor])
             write_wifi(wd / "wifi.parquet", w["wifi"])
             write_truth(wd / "truth.parquet", w["truth"])
-            write_table(wd / "truth_steps.parquet", w["truth_steps"], units={"t_ms": "ms", "length_m": "m"})
+            write_table(
+                wd / "truth_steps.parquet", w["truth_steps"], units={"t_ms": "ms", "length_m": "m"}
+            )
             x0, y0, h0, room0 = w["start"]
-            write_walk_toml(wd / "walk.toml", WalkMeta(
-                id=wid, floor=lay.floor, start_x_m=round(x0, 6), start_y_m=round(y0, 6),
-                start_heading_rad=round(h0, 6) if start_heading == "given" else None,
-                start_room=room0, truth_kind="dense", source="sim",
-                extra={"seed": int(seed), "layout": layout, "true_start_heading_rad": round(h0, 6),
-                       **w["extra"]}))
+            write_walk_toml(
+                wd / "walk.toml",
+                WalkMeta(
+                    id=wid,
+                    floor=lay.floor,
+                    start_x_m=round(x0, 6),
+                    start_y_m=round(y0, 6),
+                    start_heading_rad=round(h0, 6) if start_heading == "given" else None,
+                    start_room=room0,
+                    truth_kind="dense",
+                    source="sim",
+                    extra={
+                        "seed": int(seed),
+                        "layout": layout,
+                        "true_start_heading_rad": round(h0, 6),
+                        **w["extra"],
+                    },
+                ),
+            )
             walks.append((wid, lay.floor))
-    meta = BuildingMeta(id=f"sim-{layout}-{int(seed)}", floors=tuple(floor_ids), walks=tuple(walks),
-                        north_deg=tuple((f.layout.floor, round(float(np.degrees(f.north_rad)), 6))
-                                        for f in sim_floors))
+    meta = BuildingMeta(
+        id=f"sim-{layout}-{int(seed)}",
+        floors=tuple(floor_ids),
+        walks=tuple(walks),
+        north_deg=tuple(
+            (f.layout.floor, round(float(np.degrees(f.north_rad)), 6)) for f in sim_floors
+        ),
+    )
     write_building_toml(bdir, meta)
-    return BuildingMeta(id=meta.id, floors=meta.floors, walks=meta.walks, root=bdir.resolve(),
-                        north_deg=meta.north_deg)
+    return BuildingMeta(
+        id=meta.id,
+        floors=meta.floors,
+        walks=meta.walks,
+        root=bdir.resolve(),
+        north_deg=meta.north_deg,
+    )

@@ -36,14 +36,15 @@ class RandomField:
         xy = np.asarray(xy, dtype=float).reshape(-1, 2)
         out = np.empty((xy.shape[0], self.a.shape[1]))
         for i in range(0, xy.shape[0], chunk):
-            ph = xy[i:i + chunk] @ self.w
+            ph = xy[i : i + chunk] @ self.w
             ph += self.b
-            out[i:i + chunk] = np.cos(ph, out=ph) @ self.a
+            out[i : i + chunk] = np.cos(ph, out=ph) @ self.a
         return out
 
 
-def random_field(rng: np.random.Generator, sd: float, corr_len_m: float, n_out: int = 1,
-                 n_features: int = 64) -> RandomField:
+def random_field(
+    rng: np.random.Generator, sd: float, corr_len_m: float, n_out: int = 1, n_features: int = 64
+) -> RandomField:
     """Draw a field with per-output standard deviation ``sd`` and correlation length ``corr_len_m``.
 
     Parameters

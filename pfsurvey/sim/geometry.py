@@ -7,7 +7,9 @@ import numpy as np
 __all__ = ["count_crossings", "segments_from_lines"]
 
 
-def count_crossings(p: np.ndarray, q: np.ndarray, walls: np.ndarray, chunk: int = 4000) -> np.ndarray:
+def count_crossings(
+    p: np.ndarray, q: np.ndarray, walls: np.ndarray, chunk: int = 4000
+) -> np.ndarray:
     """Number of wall segments properly crossed by each segment ``p[i] -> q[i]``.
 
     Parameters
@@ -30,14 +32,14 @@ def count_crossings(p: np.ndarray, q: np.ndarray, walls: np.ndarray, chunk: int 
     b = walls[None, :, 2:4]
     ab = b - a
     for i in range(0, p.shape[0], chunk):
-        pp = p[i:i + chunk, None, :]
-        qq = q[i:i + chunk, None, :]
+        pp = p[i : i + chunk, None, :]
+        qq = q[i : i + chunk, None, :]
         pq = qq - pp
         o1 = pq[..., 0] * (a[..., 1] - pp[..., 1]) - pq[..., 1] * (a[..., 0] - pp[..., 0])
         o2 = pq[..., 0] * (b[..., 1] - pp[..., 1]) - pq[..., 1] * (b[..., 0] - pp[..., 0])
         o3 = ab[..., 0] * (pp[..., 1] - a[..., 1]) - ab[..., 1] * (pp[..., 0] - a[..., 0])
         o4 = ab[..., 0] * (qq[..., 1] - a[..., 1]) - ab[..., 1] * (qq[..., 0] - a[..., 0])
-        out[i:i + chunk] = ((o1 * o2 < 0) & (o3 * o4 < 0)).sum(axis=1)
+        out[i : i + chunk] = ((o1 * o2 < 0) & (o3 * o4 < 0)).sum(axis=1)
     return out
 
 

@@ -137,8 +137,13 @@ class FloorLayout:
         return out
 
 
-def partition(length: float, rng: np.random.Generator, wmin: float = 3.6, wmax: float = 6.0,
-              target: float = 4.8) -> np.ndarray:
+def partition(
+    length: float,
+    rng: np.random.Generator,
+    wmin: float = 3.6,
+    wmax: float = 6.0,
+    target: float = 4.8,
+) -> np.ndarray:
     """Random room widths in [wmin, wmax] summing to ``length`` (m)."""
     n = max(1, int(round(length / target)))
     n = min(max(n, int(np.ceil(length / wmax))), int(np.floor(length / wmin)))
@@ -155,21 +160,43 @@ def make_outline(layout: str, rng: np.random.Generator) -> dict:
         raise ValueError(f"unknown layout {layout!r}; known: {', '.join(LAYOUTS)}")
     if layout == "office":
         W = rng.uniform(62.0, 70.0)
-        d = dict(W=W, Xo=W - rng.uniform(14.0, 18.0), ds=rng.uniform(6.5, 7.5),
-                 cw=rng.uniform(2.0, 2.4), dn=rng.uniform(6.0, 7.5), H=rng.uniform(25.0, 27.0))
+        d = dict(
+            W=W,
+            Xo=W - rng.uniform(14.0, 18.0),
+            ds=rng.uniform(6.5, 7.5),
+            cw=rng.uniform(2.0, 2.4),
+            dn=rng.uniform(6.0, 7.5),
+            H=rng.uniform(25.0, 27.0),
+        )
     elif layout == "small":
         d = dict(W=40.0, Xo=28.0, ds=6.0, cw=2.2, dn=5.5, H=18.0)
     else:
         W = rng.uniform(62.0, 70.0)
-        d = dict(W=W, Xo=W - rng.uniform(12.0, 16.0), ds=rng.uniform(6.0, 7.0),
-                 cw=rng.uniform(2.0, 2.4), c1=rng.uniform(3.8, 4.5), c2=rng.uniform(3.8, 4.5),
-                 dn=rng.uniform(6.0, 7.0))
+        d = dict(
+            W=W,
+            Xo=W - rng.uniform(12.0, 16.0),
+            ds=rng.uniform(6.0, 7.0),
+            cw=rng.uniform(2.0, 2.4),
+            c1=rng.uniform(3.8, 4.5),
+            c2=rng.uniform(3.8, 4.5),
+            dn=rng.uniform(6.0, 7.0),
+        )
         d["H"] = d["ds"] + 2 * d["cw"] + d["c1"] + d["c2"] + d["dn"]
     return {**d, "layout": layout}
 
 
-def _row(x0: float, x1: float, y0: float, y1: float, door_y: float, normal_y: float,
-         other: str, names: list[str], rng: np.random.Generator, wide: bool = False):
+def _row(
+    x0: float,
+    x1: float,
+    y0: float,
+    y1: float,
+    door_y: float,
+    normal_y: float,
+    other: str,
+    names: list[str],
+    rng: np.random.Generator,
+    wide: bool = False,
+):
     rooms, doors = [], []
     widths = partition(x1 - x0, rng, 4.0, 7.0, 5.6) if wide else partition(x1 - x0, rng)
     edges = x0 + np.concatenate([[0.0], np.cumsum(widths)])
@@ -188,7 +215,9 @@ def _grid(x0: float, x1: float, y0: float, y1: float, spacing: float = 2.5, inse
     return np.linspace(x0 + inset, x1 - inset, nx), np.linspace(y0 + inset, y1 - inset, ny)
 
 
-def _sample_polyline(pts: np.ndarray, spacing: float, extra: np.ndarray | None = None) -> np.ndarray:
+def _sample_polyline(
+    pts: np.ndarray, spacing: float, extra: np.ndarray | None = None
+) -> np.ndarray:
     """Points along a polyline at most ``spacing`` apart, plus its vertices."""
     out = [pts[:1]]
     for a, b in zip(pts[:-1], pts[1:]):
@@ -201,8 +230,13 @@ def _sample_polyline(pts: np.ndarray, spacing: float, extra: np.ndarray | None =
     return res
 
 
-def make_floor(outline: dict, floor_index: int, floor_id: str, rng: np.random.Generator,
-               cfg: SimConfig | None = None) -> FloorLayout:
+def make_floor(
+    outline: dict,
+    floor_index: int,
+    floor_id: str,
+    rng: np.random.Generator,
+    cfg: SimConfig | None = None,
+) -> FloorLayout:
     """Draw one floor's partitions, doors and furniture inside a building outline.
 
     Parameters
@@ -260,8 +294,9 @@ def make_floor(outline: dict, floor_index: int, floor_id: str, rng: np.random.Ge
         openings += [box(Xo - 0.01, yS0, Xo + 0.01, yS1), box(Xo - 0.01, yN0, Xo + 0.01, yN1)]
         portals += [(Xo, (yS0 + yS1) / 2), (Xo, (yN0 + yN1) / 2)]
         h = cw / 2
-        line = np.array([[h, yS0 + h], [Xo - h, yS0 + h], [Xo - h, yN1 - h], [h, yN1 - h],
-                         [h, yS0 + h]])
+        line = np.array(
+            [[h, yS0 + h], [Xo - h, yS0 + h], [Xo - h, yN1 - h], [h, yN1 - h], [h, yS0 + h]]
+        )
         centre = np.array([Xo / 2, (yS0 + yN1) / 2])
     open_poly = box(Xo, 0.0, W, H)
     rooms.append(Room("open_plan", "open", open_poly))
@@ -281,8 +316,13 @@ def make_floor(outline: dict, floor_index: int, floor_id: str, rng: np.random.Ge
         cx, cy = np.meshgrid((gx[:-1] + gx[1:]) / 2, (gy[:-1] + gy[1:]) / 2)
         cells = np.column_stack([cx.ravel(), cy.ravel()])
         por = np.asarray(portals)
-        far = np.min(np.hypot(cells[:, None, 0] - por[None, :, 0], cells[:, None, 1] - por[None, :, 1]),
-                     axis=1) > 2.5
+        far = (
+            np.min(
+                np.hypot(cells[:, None, 0] - por[None, :, 0], cells[:, None, 1] - por[None, :, 1]),
+                axis=1,
+            )
+            > 2.5
+        )
         pick = far & (rng.random(len(cells)) < cfg.furniture_share)
         radius = rng.uniform(0.45, 0.6, size=len(cells))
         furniture = np.column_stack([cells[pick], radius[pick]])
@@ -292,11 +332,23 @@ def make_floor(outline: dict, floor_index: int, floor_id: str, rng: np.random.Ge
     lines = shapely.unary_union([r.polygon.boundary for r in rooms])
     gaps = [dr.line.buffer(0.01, cap_style="flat") for dr in doors] + openings
     wall_geom = lines.difference(shapely.unary_union(gaps))
-    walls = segments_from_lines(shapely.line_merge(wall_geom) if wall_geom.geom_type != "LineString"
-                                else wall_geom)
+    walls = segments_from_lines(
+        shapely.line_merge(wall_geom) if wall_geom.geom_type != "LineString" else wall_geom
+    )
     walls = np.round(walls, 6)
-    return FloorLayout(layout=lay, floor=floor_id, width_m=float(W), height_m=float(H),
-                       walkable=walkable, walls=walls, rooms=tuple(rooms), doors=tuple(doors),
-                       furniture=furniture, centreline=centreline, open_rows=open_rows,
-                       portals=np.asarray(portals, float), centre=centre,
-                       extra={"outline": {k: v for k, v in outline.items() if k != "layout"}})
+    return FloorLayout(
+        layout=lay,
+        floor=floor_id,
+        width_m=float(W),
+        height_m=float(H),
+        walkable=walkable,
+        walls=walls,
+        rooms=tuple(rooms),
+        doors=tuple(doors),
+        furniture=furniture,
+        centreline=centreline,
+        open_rows=open_rows,
+        portals=np.asarray(portals, float),
+        centre=centre,
+        extra={"outline": {k: v for k, v in outline.items() if k != "layout"}},
+    )

@@ -38,30 +38,36 @@ class MagneticMap:
 
     def __call__(self, xy: np.ndarray) -> np.ndarray:
         xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-        return self.earth + self.anomaly(xy) + dipole_field(xy, self.dipole_pos,
-                                                            self.dipole_moment)
+        return self.earth + self.anomaly(xy) + dipole_field(xy, self.dipole_pos, self.dipole_moment)
 
 
-def dipole_field(xy: np.ndarray, pos: np.ndarray, moment: np.ndarray,
-                 chunk: int = 4096) -> np.ndarray:
+def dipole_field(
+    xy: np.ndarray, pos: np.ndarray, moment: np.ndarray, chunk: int = 4096
+) -> np.ndarray:
     """Field (n, 3) uT at ``xy`` (n, 2) m (in the phone's plane, z = 0) of point dipoles at
     ``pos`` (k, 3) m with moments ``moment`` (k, 3) uT m^3: ``(3 (m.u) u - m) / r^3``."""
     out = np.zeros((xy.shape[0], 3))
     if pos.shape[0] == 0:
         return out
     for i in range(0, xy.shape[0], chunk):
-        p = np.column_stack([xy[i:i + chunk], np.zeros(min(chunk, xy.shape[0] - i))])
+        p = np.column_stack([xy[i : i + chunk], np.zeros(min(chunk, xy.shape[0] - i))])
         r = p[:, None, :] - pos[None, :, :]  # (n, k, 3)
         d = np.linalg.norm(r, axis=2)
         u = r / d[..., None]
         mu = (u * moment[None]).sum(axis=2)
-        out[i:i + chunk] = ((3.0 * mu[..., None] * u - moment[None]) / d[..., None] ** 3).sum(axis=1)
+        out[i : i + chunk] = ((3.0 * mu[..., None] * u - moment[None]) / d[..., None] ** 3).sum(
+            axis=1
+        )
     return out
 
 
-def draw_magnetic_map(rng: np.random.Generator, north_rad: float, cfg: SimConfig | None = None,
-                      size_m: tuple[float, float] | None = None,
-                      dipole_rng: np.random.Generator | None = None) -> MagneticMap:
+def draw_magnetic_map(
+    rng: np.random.Generator,
+    north_rad: float,
+    cfg: SimConfig | None = None,
+    size_m: tuple[float, float] | None = None,
+    dipole_rng: np.random.Generator | None = None,
+) -> MagneticMap:
     """Draw one floor's field; ``north_rad`` is magnetic north's direction in the floor frame.
 
     ``size_m`` (width, height) is the floor's bounding box from the origin; with it (and
@@ -75,19 +81,30 @@ def draw_magnetic_map(rng: np.random.Generator, north_rad: float, cfg: SimConfig
         return MagneticMap(earth=earth, anomaly=smooth)
     w, hgt = size_m
     k = int(round(w * hgt / cfg.mag_dipole_area_m2))
-    pos = np.column_stack([dipole_rng.uniform(0, w, k), dipole_rng.uniform(0, hgt, k),
-                           cfg.mag_dipole_depth_m * dipole_rng.choice([-1.0, 1.0], k)])
+    pos = np.column_stack(
+        [
+            dipole_rng.uniform(0, w, k),
+            dipole_rng.uniform(0, hgt, k),
+            cfg.mag_dipole_depth_m * dipole_rng.choice([-1.0, 1.0], k),
+        ]
+    )
     axis = dipole_rng.normal(size=(k, 3))
     axis /= np.linalg.norm(axis, axis=1, keepdims=True)
     # strength: the on-axis field 2|m|/r^3 at r = 1 m is log-uniform in [min, max] uT
     lo, hi = np.log(cfg.mag_dipole_min_ut), np.log(cfg.mag_dipole_max_ut)
     strength = 0.5 * np.exp(dipole_rng.uniform(lo, hi, k))
-    return MagneticMap(earth=earth, anomaly=smooth, dipole_pos=pos,
-                       dipole_moment=axis * strength[:, None])
+    return MagneticMap(
+        earth=earth, anomaly=smooth, dipole_pos=pos, dipole_moment=axis * strength[:, None]
+    )
 
 
-def magnetometer(field: MagneticMap, xy: np.ndarray, pose: PhonePose, rng: np.random.Generator,
-                 cfg: SimConfig | None = None) -> np.ndarray:
+def magnetometer(
+    field: MagneticMap,
+    xy: np.ndarray,
+    pose: PhonePose,
+    rng: np.random.Generator,
+    cfg: SimConfig | None = None,
+) -> np.ndarray:
     """Magnetometer readings (n, 3) uT in the phone frame at positions ``xy`` (n, 2)."""
     cfg = cfg or SimConfig()
     b = field(xy)

@@ -49,8 +49,14 @@ def reference_points(layout: FloorLayout, cfg: SimConfig | None = None) -> np.nd
     return pts[ok]
 
 
-def manual_survey(layout: FloorLayout, floor_index: int, aps: AccessPoints, rng: np.random.Generator,
-                  t0_ms: int, cfg: SimConfig | None = None) -> pd.DataFrame:
+def manual_survey(
+    layout: FloorLayout,
+    floor_index: int,
+    aps: AccessPoints,
+    rng: np.random.Generator,
+    t0_ms: int,
+    cfg: SimConfig | None = None,
+) -> pd.DataFrame:
     """Simulate the manual grid survey of one floor; columns `REFERENCE_COLUMNS`."""
     cfg = cfg or SimConfig()
     pts = reference_points(layout, cfg)
@@ -61,7 +67,14 @@ def manual_survey(layout: FloorLayout, floor_index: int, aps: AccessPoints, rng:
     i, j = np.nonzero(~np.isnan(vals))
     point = i // k
     scan = i % k
-    return pd.DataFrame({
-        "point": point.astype(np.int64), "x_m": xy[i, 0], "y_m": xy[i, 1], "bssid": aps.bssid[j],
-        "rssi_dbm": vals[i, j].astype(float), "scan": scan.astype(np.int64),
-        "t_ms": (t0_ms + point * 20000 + scan * 3000).astype(np.int64)})
+    return pd.DataFrame(
+        {
+            "point": point.astype(np.int64),
+            "x_m": xy[i, 0],
+            "y_m": xy[i, 1],
+            "bssid": aps.bssid[j],
+            "rssi_dbm": vals[i, j].astype(float),
+            "scan": scan.astype(np.int64),
+            "t_ms": (t0_ms + point * 20000 + scan * 3000).astype(np.int64),
+        }
+    )

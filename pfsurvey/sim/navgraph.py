@@ -77,12 +77,14 @@ def build_navgraph(layout: FloorLayout, cfg: SimConfig | None = None) -> NavGrap
     door_front = inverse[door_front]
     rows, off = [], n_c + n_p
     for r in layout.open_rows:
-        rows.append(inverse[off:off + len(r)])
+        rows.append(inverse[off : off + len(r)])
         off += len(r)
 
     pairs = np.array(sorted(cKDTree(nodes).query_pairs(cfg.graph_radius_m)), dtype=np.int64)
     lines = shapely.linestrings(np.stack([nodes[pairs[:, 0]], nodes[pairs[:, 1]]], axis=1))
-    obstacles = list(shapely.linestrings(layout.walls.reshape(-1, 2, 2))) + layout.furniture_polygons()
+    obstacles = (
+        list(shapely.linestrings(layout.walls.reshape(-1, 2, 2))) + layout.furniture_polygons()
+    )
     tree = shapely.STRtree(obstacles)
     hit = tree.query(lines, predicate="dwithin", distance=cfg.edge_clearance_m)
     blocked = np.zeros(len(pairs), bool)
@@ -93,15 +95,25 @@ def build_navgraph(layout: FloorLayout, cfg: SimConfig | None = None) -> NavGrap
     ok = pairs[~blocked]
     w = np.hypot(*(nodes[ok[:, 0]] - nodes[ok[:, 1]]).T)
     n = len(nodes)
-    g = coo_matrix((np.r_[w, w], (np.r_[ok[:, 0], ok[:, 1]], np.r_[ok[:, 1], ok[:, 0]])), shape=(n, n)).tocsr()
+    g = coo_matrix(
+        (np.r_[w, w], (np.r_[ok[:, 0], ok[:, 1]], np.r_[ok[:, 1], ok[:, 0]])), shape=(n, n)
+    ).tocsr()
     ncomp, labels = connected_components(g, directed=False)
     if ncomp != 1:
         sizes = np.bincount(labels)
         bad = nodes[labels != np.argmax(sizes)][:5]
-        raise RuntimeError(f"navigation graph of floor {layout.floor} is disconnected near {bad.tolist()}")
+        raise RuntimeError(
+            f"navigation graph of floor {layout.floor} is disconnected near {bad.tolist()}"
+        )
     dist, pred = shortest_path(g, directed=False, return_predecessors=True)
-    return NavGraph(nodes=nodes, dist=dist, pred=pred, door_front=door_front,
-                    open_rows=tuple(rows), corridor=corridor)
+    return NavGraph(
+        nodes=nodes,
+        dist=dist,
+        pred=pred,
+        door_front=door_front,
+        open_rows=tuple(rows),
+        corridor=corridor,
+    )
 
 
 def _nearest(pts: np.ndarray, p: np.ndarray) -> int:

@@ -61,8 +61,9 @@ def tilt_matrix(pitch_rad: float, roll_rad: float) -> np.ndarray:
     return rx @ ry
 
 
-def draw_pose(traj: Trajectory, rate_hz: int, rng: np.random.Generator,
-              cfg: SimConfig | None = None) -> PhonePose:
+def draw_pose(
+    traj: Trajectory, rate_hz: int, rng: np.random.Generator, cfg: SimConfig | None = None
+) -> PhonePose:
     """Draw the phone's tilt and yaw (walking heading + gait sway + hand wander)."""
     cfg = cfg or SimConfig()
     pitch = rng.uniform(cfg.tilt_pitch_min_deg, cfg.tilt_pitch_max_deg)
@@ -73,14 +74,23 @@ def draw_pose(traj: Trajectory, rate_hz: int, rng: np.random.Generator,
     hand = ou_process(rng, k, np.deg2rad(cfg.hand_yaw_sd_deg), cfg.hand_yaw_tau_s * 10)
     hand = gaussian_filter1d(hand, 3.0)
     hand = np.interp(traj.t_s, np.arange(k) / 10.0, hand)
-    sway = np.deg2rad(cfg.yaw_sway_deg) * traj.walking * np.sin(np.pi * traj.phase + rng.uniform(0, 2 * np.pi))
+    sway = (
+        np.deg2rad(cfg.yaw_sway_deg)
+        * traj.walking
+        * np.sin(np.pi * traj.phase + rng.uniform(0, 2 * np.pi))
+    )
     yaw = traj.heading + hand + sway
-    return PhonePose(yaw=yaw, tilt=tilt_matrix(np.deg2rad(pitch), np.deg2rad(roll)),
-                     pitch_deg=float(pitch), roll_deg=float(roll))
+    return PhonePose(
+        yaw=yaw,
+        tilt=tilt_matrix(np.deg2rad(pitch), np.deg2rad(roll)),
+        pitch_deg=float(pitch),
+        roll_deg=float(roll),
+    )
 
 
-def to_phone(vx: np.ndarray, vy: np.ndarray, vz: np.ndarray, yaw: np.ndarray,
-             tilt: np.ndarray) -> np.ndarray:
+def to_phone(
+    vx: np.ndarray, vy: np.ndarray, vz: np.ndarray, yaw: np.ndarray, tilt: np.ndarray
+) -> np.ndarray:
     """Rotate world vectors (x east, y north, z up) into the tilted phone frame; (n, 3)."""
     c, s = np.cos(yaw), np.sin(yaw)
     level = np.column_stack([vx * s - vy * c, vx * c + vy * s, vz])
@@ -93,8 +103,13 @@ def _bias_walk(rng, n, rate_hz, b0, drift_sd, tau_s):
     return np.interp(np.arange(n) / rate_hz, np.arange(k, dtype=float), b)
 
 
-def imu(traj: Trajectory, pose: PhonePose, rate_hz: int, rng: np.random.Generator,
-        cfg: SimConfig | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
+def imu(
+    traj: Trajectory,
+    pose: PhonePose,
+    rate_hz: int,
+    rng: np.random.Generator,
+    cfg: SimConfig | None = None,
+) -> tuple[np.ndarray, np.ndarray, dict]:
     """Accelerometer (n, 3) m/s^2 and gyroscope (n, 3) rad/s in the phone frame.
 
     Returns
@@ -108,7 +123,9 @@ def imu(traj: Trajectory, pose: PhonePose, rate_hz: int, rng: np.random.Generato
     phi = traj.phase
     env = traj.walking
     # sensor errors first, so they depend only on the seed and the duration (not on the route)
-    b0 = np.deg2rad(np.exp(rng.uniform(np.log(cfg.gyro_bias_min_degs), np.log(cfg.gyro_bias_max_degs))))
+    b0 = np.deg2rad(
+        np.exp(rng.uniform(np.log(cfg.gyro_bias_min_degs), np.log(cfg.gyro_bias_max_degs)))
+    )
     b0 *= rng.choice([-1.0, 1.0])
     drift = np.deg2rad(cfg.gyro_bias_drift_degs)
     bz = _bias_walk(rng, n, rate_hz, b0, drift, cfg.gyro_bias_tau_s)
@@ -121,12 +138,18 @@ def imu(traj: Trajectory, pose: PhonePose, rate_hz: int, rng: np.random.Generato
 
     # path acceleration (turns, starts, stops)
     sm = gaussian_filter1d(traj.xy, 0.08 * rate_hz, axis=0, mode="nearest")
-    acc = np.gradient(np.gradient(sm, axis=0), axis=0) * rate_hz ** 2
+    acc = np.gradient(np.gradient(sm, axis=0), axis=0) * rate_hz**2
     # per-step vertical amplitude, interpolated over the phase
     nst = int(np.ceil(phi.max())) + 2
-    amp = cfg.vertical_amp_ms2 * np.clip(1 + cfg.vertical_amp_jitter * rng.normal(size=nst), 0.4, 1.8)
+    amp = cfg.vertical_amp_ms2 * np.clip(
+        1 + cfg.vertical_amp_jitter * rng.normal(size=nst), 0.4, 1.8
+    )
     a_i = np.interp(phi, np.arange(nst) + 0.5, amp)
-    vert = env * a_i * (np.sin(2 * np.pi * phi) + cfg.second_harmonic * np.sin(4 * np.pi * phi + p2[0]))
+    vert = (
+        env
+        * a_i
+        * (np.sin(2 * np.pi * phi) + cfg.second_harmonic * np.sin(4 * np.pi * phi + p2[0]))
+    )
     fwd = env * cfg.forward_amp_ms2 * np.sin(2 * np.pi * phi + p2[1])
     lat = env * cfg.lateral_amp_ms2 * np.sin(np.pi * phi + p2[2])
     ch, sh = np.cos(traj.heading), np.sin(traj.heading)
@@ -141,6 +164,9 @@ def imu(traj: Trajectory, pose: PhonePose, rate_hz: int, rng: np.random.Generato
     wy = trem * np.sin(np.pi * phi + 2.0)
     gyro = np.column_stack([wx, wy, yaw_rate]) @ pose.tilt
     gyro += np.column_stack([bx, by, bz]) + gyro_noise
-    info = {"gyro_bias_start_degs": float(np.rad2deg(bz[0])), "gyro_bias_end_degs": float(np.rad2deg(bz[-1])),
-            "accel_bias_ms2": [float(v) for v in abias]}
+    info = {
+        "gyro_bias_start_degs": float(np.rad2deg(bz[0])),
+        "gyro_bias_end_degs": float(np.rad2deg(bz[-1])),
+        "accel_bias_ms2": [float(v) for v in abias],
+    }
     return accel, gyro, info

@@ -113,8 +113,14 @@ def _room_loop(layout: FloorLayout, k: int, rng: np.random.Generator, cfg: SimCo
 
 
 class _Builder:
-    def __init__(self, layout: FloorLayout, graph: NavGraph, rng: np.random.Generator,
-                 cfg: SimConfig, start: int):
+    def __init__(
+        self,
+        layout: FloorLayout,
+        graph: NavGraph,
+        rng: np.random.Generator,
+        cfg: SimConfig,
+        start: int,
+    ):
         self.layout, self.g, self.rng, self.cfg = layout, graph, rng, cfg
         self.pts: list[np.ndarray] = [graph.nodes[start]]
         self.door: list[bool] = [False]
@@ -180,8 +186,15 @@ class _Builder:
         return Route(pts=np.array(self.pts), door=np.array(self.door), pause_s=np.array(self.pause))
 
 
-def plan_route(layout: FloorLayout, graph: NavGraph, rng: np.random.Generator, walk_index: int,
-               n_walks: int, length_m: float, cfg: SimConfig | None = None) -> Route:
+def plan_route(
+    layout: FloorLayout,
+    graph: NavGraph,
+    rng: np.random.Generator,
+    walk_index: int,
+    n_walks: int,
+    length_m: float,
+    cfg: SimConfig | None = None,
+) -> Route:
     """Plan a survey route of at least ``length_m`` metres.
 
     Parameters
@@ -208,7 +221,9 @@ def plan_route(layout: FloorLayout, graph: NavGraph, rng: np.random.Generator, w
     order = order[shift:] + order[:shift]
 
     first = order[0]
-    entry = int(graph.door_front[first[1]]) if first[0] == "room" else graph.nearest(layout.portals[0])
+    entry = (
+        int(graph.door_front[first[1]]) if first[0] == "room" else graph.nearest(layout.portals[0])
+    )
     d = graph.dist[entry, graph.corridor]
     cand = graph.corridor[(d >= 2.0) & (d <= 6.0)]
     start = int(rng.choice(cand)) if len(cand) else entry
@@ -239,7 +254,7 @@ def plan_route(layout: FloorLayout, graph: NavGraph, rng: np.random.Generator, w
 def ou_process(rng: np.random.Generator, n: int, sd: float, corr_steps: float) -> np.ndarray:
     """Stationary AR(1)/Ornstein-Uhlenbeck sequence of length ``n`` with marginal ``sd``."""
     rho = float(np.exp(-1.0 / max(corr_steps, 1e-9)))
-    e = rng.normal(0.0, sd * np.sqrt(1 - rho ** 2), size=n)
+    e = rng.normal(0.0, sd * np.sqrt(1 - rho**2), size=n)
     e[0] = rng.normal(0.0, sd)
     return lfilter([1.0], [1.0, -rho], e)
 
@@ -273,7 +288,7 @@ def _round_corners(route: Route, cfg: SimConfig, ds: float = 0.05):
             tight[i] = d < 0.35 or cosang < -0.5
             pin, pout = v - d * uin, v + d * uout
             t = np.linspace(0.0, 1.0, 9)[:, None]
-            out.append((1 - t) ** 2 * pin + 2 * t * (1 - t) * v + t ** 2 * pout)
+            out.append((1 - t) ** 2 * pin + 2 * t * (1 - t) * v + t**2 * pout)
         total += len(out[-1])
         vert_s_idx[i] = total - 1 - (len(out[-1]) // 2)
     out.append(P[-1:])
@@ -286,7 +301,9 @@ def _round_corners(route: Route, cfg: SimConfig, ds: float = 0.05):
     s = np.arange(0.0, cum[-1], ds)
     pts = np.column_stack([np.interp(s, cum, Q[:, 0]), np.interp(s, cum, Q[:, 1])])
     vs = cum_all[vert_s_idx]
-    pauses = [(float(vs[i]), float(route.pause_s[i])) for i in range(len(P)) if route.pause_s[i] > 0]
+    pauses = [
+        (float(vs[i]), float(route.pause_s[i])) for i in range(len(P)) if route.pause_s[i] > 0
+    ]
     s_tight = np.sort(vs[route.door | tight])
     return pts, s, pauses, s_tight
 
@@ -296,9 +313,15 @@ def _unwrap_heading(pts: np.ndarray) -> np.ndarray:
     return np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
 
 
-def walk_route(route: Route, duration_s: float, rate_hz: int, rng: np.random.Generator,
-               cfg: SimConfig | None = None, start_pause_s: float | None = None,
-               furniture: np.ndarray | None = None) -> Trajectory:
+def walk_route(
+    route: Route,
+    duration_s: float,
+    rate_hz: int,
+    rng: np.random.Generator,
+    cfg: SimConfig | None = None,
+    start_pause_s: float | None = None,
+    furniture: np.ndarray | None = None,
+) -> Trajectory:
     """Walk ``route`` for ``duration_s`` seconds, sampled at ``rate_hz``.
 
     ``furniture`` (k, 3: cx, cy, radius, m) damps the sideways drift near tables.
@@ -311,8 +334,13 @@ def walk_route(route: Route, duration_s: float, rate_hz: int, rng: np.random.Gen
     cfg = cfg or SimConfig()
     # gait parameters of this walk first: they depend only on the seed, not on the route
     L0 = rng.uniform(cfg.step_length_min_m + 0.02, cfg.step_length_max_m - 0.03)
-    f0 = float(np.clip(rng.uniform(cfg.cadence_min_hz, cfg.cadence_max_hz),
-                       cfg.speed_min_ms / L0, cfg.speed_max_ms / L0))
+    f0 = float(
+        np.clip(
+            rng.uniform(cfg.cadence_min_hz, cfg.cadence_max_hz),
+            cfg.speed_min_ms / L0,
+            cfg.speed_max_ms / L0,
+        )
+    )
     n_rand = rng.normal(size=(int(duration_s * 3) + 10, 2))
     ds = 0.05
     base, s, pauses, s_tight = _round_corners(route, cfg, ds)
@@ -322,13 +350,20 @@ def walk_route(route: Route, duration_s: float, rate_hz: int, rng: np.random.Gen
     off = cfg.lateral_max_m * np.tanh(off / cfg.lateral_max_m)
     if len(s_tight):
         j = np.searchsorted(s_tight, s)
-        near = np.minimum(np.abs(s - s_tight[np.clip(j - 1, 0, len(s_tight) - 1)]),
-                          np.abs(s_tight[np.clip(j, 0, len(s_tight) - 1)] - s))
+        near = np.minimum(
+            np.abs(s - s_tight[np.clip(j - 1, 0, len(s_tight) - 1)]),
+            np.abs(s_tight[np.clip(j, 0, len(s_tight) - 1)] - s),
+        )
         off *= np.clip((near - 0.3) / 1.2, 0.0, 1.0)
     if furniture is not None and len(furniture):
         # no drift towards tables: fade it out within 0.3 m of the planned line's clearance
-        gap = np.min(np.hypot(base[:, None, 0] - furniture[None, :, 0], base[:, None, 1] - furniture[None, :, 1])
-                     - furniture[None, :, 2], axis=1)
+        gap = np.min(
+            np.hypot(
+                base[:, None, 0] - furniture[None, :, 0], base[:, None, 1] - furniture[None, :, 1]
+            )
+            - furniture[None, :, 2],
+            axis=1,
+        )
         off *= np.clip((gap - cfg.edge_clearance_m) / 0.3 + 0.2, 0.0, 1.0)
     tang = np.gradient(base, axis=0)
     tang = gaussian_filter1d(tang, 2.0, axis=0)
@@ -353,8 +388,13 @@ def walk_route(route: Route, duration_s: float, rate_hz: int, rng: np.random.Gen
             raise ValueError("route too short for the walk duration")
         turn = min(abs(float(np.interp(pos + L0, S, psi) - np.interp(pos, S, psi))), np.pi)
         nr = n_rand[nstep % len(n_rand)]
-        L = float(np.clip(L0 * (1 + cfg.step_length_jitter * nr[0]) * (1 - 0.5 * cfg.turn_slowdown * turn),
-                          cfg.step_length_min_m, cfg.step_length_max_m))
+        L = float(
+            np.clip(
+                L0 * (1 + cfg.step_length_jitter * nr[0]) * (1 - 0.5 * cfg.turn_slowdown * turn),
+                cfg.step_length_min_m,
+                cfg.step_length_max_m,
+            )
+        )
         T = T0 * (1 + cfg.step_time_jitter * nr[1]) * (1 + cfg.turn_slowdown * turn)
         pos += L
         t += T
@@ -384,6 +424,14 @@ def walk_route(route: Route, duration_s: float, rate_hz: int, rng: np.random.Gen
     step_ta = np.array(step_t)
     step_la = np.array(step_l)
     keep = step_ta <= ts[-1]
-    return Trajectory(t_s=ts, xy=xy, heading=heading, phase=phase, walking=walking,
-                      step_t_s=step_ta[keep], step_len_m=step_la[keep], step_length0_m=float(L0),
-                      cadence_hz=f0)
+    return Trajectory(
+        t_s=ts,
+        xy=xy,
+        heading=heading,
+        phase=phase,
+        walking=walking,
+        step_t_s=step_ta[keep],
+        step_len_m=step_la[keep],
+        step_length0_m=float(L0),
+        cadence_hz=f0,
+    )

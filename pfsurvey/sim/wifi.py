@@ -67,11 +67,21 @@ class AccessPoints:
         return len(self.bssid)
 
     def table(self, floors: list[str]) -> pd.DataFrame:
-        return pd.DataFrame({
-            "bssid": self.bssid, "ssid": self.ssid, "freq_mhz": self.freq_mhz, "ap": self.ap,
-            "floor": [floors[i] for i in self.floor_index], "x_m": self.x_m, "y_m": self.y_m,
-            "tx_dbm": self.tx_dbm, "path_loss_exp": self.path_loss_exp, "wall_db": self.wall_db,
-            "floor_db": self.floor_db})
+        return pd.DataFrame(
+            {
+                "bssid": self.bssid,
+                "ssid": self.ssid,
+                "freq_mhz": self.freq_mhz,
+                "ap": self.ap,
+                "floor": [floors[i] for i in self.floor_index],
+                "x_m": self.x_m,
+                "y_m": self.y_m,
+                "tx_dbm": self.tx_dbm,
+                "path_loss_exp": self.path_loss_exp,
+                "wall_db": self.wall_db,
+                "floor_db": self.floor_db,
+            }
+        )
 
 
 def _spread_points(layout: FloorLayout, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -93,13 +103,29 @@ def _spread_points(layout: FloorLayout, n: int, rng: np.random.Generator) -> np.
     return cand[pick]
 
 
-def place_aps(layouts: list[FloorLayout], rng: np.random.Generator, cfg: SimConfig | None = None) -> AccessPoints:
+def place_aps(
+    layouts: list[FloorLayout], rng: np.random.Generator, cfg: SimConfig | None = None
+) -> AccessPoints:
     """Place APs on every floor (one per ``ap_area_m2``), each with 2.4 and 5 GHz radios
     broadcasting each SSID in `SSIDS`."""
     cfg = cfg or SimConfig()
-    rows: dict[str, list] = {k: [] for k in ("bssid", "ssid", "freq_mhz", "x_m", "y_m", "tx_dbm",
-                                              "path_loss_exp", "wall_db", "floor_db", "ap",
-                                              "floor_index", "field")}
+    rows: dict[str, list] = {
+        k: []
+        for k in (
+            "bssid",
+            "ssid",
+            "freq_mhz",
+            "x_m",
+            "y_m",
+            "tx_dbm",
+            "path_loss_exp",
+            "wall_db",
+            "floor_db",
+            "ap",
+            "floor_index",
+            "field",
+        )
+    }
     fields = []
     ap = 0
     used = set()
@@ -108,8 +134,11 @@ def place_aps(layouts: list[FloorLayout], rng: np.random.Generator, cfg: SimConf
         for x, y in _spread_points(lay, n, rng):
             n_exp = cfg.path_loss_exp + rng.normal(0.0, cfg.path_loss_exp_sd)
             for band, (tx, wall, flo, chans) in enumerate(
-                    [(cfg.tx_24_dbm, cfg.wall_24_db, cfg.floor_24_db, CH24),
-                     (cfg.tx_5_dbm, cfg.wall_5_db, cfg.floor_5_db, CH5)]):
+                [
+                    (cfg.tx_24_dbm, cfg.wall_24_db, cfg.floor_24_db, CH24),
+                    (cfg.tx_5_dbm, cfg.wall_5_db, cfg.floor_5_db, CH5),
+                ]
+            ):
                 fields.append(random_field(rng, cfg.shadow_sd_db, cfg.shadow_corr_m, 1, 48))
                 freq = float(rng.choice(chans))
                 txb = tx + rng.normal(0.0, cfg.tx_sd_db)
@@ -121,18 +150,35 @@ def place_aps(layouts: list[FloorLayout], rng: np.random.Generator, cfg: SimConf
                         if s not in used:
                             used.add(s)
                             break
-                    for k, v in (("bssid", s), ("ssid", ssid), ("freq_mhz", freq), ("x_m", x), ("y_m", y),
-                                 ("tx_dbm", txb), ("path_loss_exp", n_exp), ("wall_db", wall),
-                                 ("floor_db", flo), ("ap", ap), ("floor_index", fi),
-                                 ("field", len(fields) - 1)):
+                    for k, v in (
+                        ("bssid", s),
+                        ("ssid", ssid),
+                        ("freq_mhz", freq),
+                        ("x_m", x),
+                        ("y_m", y),
+                        ("tx_dbm", txb),
+                        ("path_loss_exp", n_exp),
+                        ("wall_db", wall),
+                        ("floor_db", flo),
+                        ("ap", ap),
+                        ("floor_index", fi),
+                        ("field", len(fields) - 1),
+                    ):
                         rows[k].append(v)
             ap += 1
     arr = {k: np.asarray(v) for k, v in rows.items()}
     return AccessPoints(fields=tuple(fields), **arr)
 
 
-def rss(aps: AccessPoints, xy: np.ndarray, floor_index: int, heading: np.ndarray, walls: np.ndarray,
-        rng: np.random.Generator, cfg: SimConfig | None = None) -> np.ndarray:
+def rss(
+    aps: AccessPoints,
+    xy: np.ndarray,
+    floor_index: int,
+    heading: np.ndarray,
+    walls: np.ndarray,
+    rng: np.random.Generator,
+    cfg: SimConfig | None = None,
+) -> np.ndarray:
     """Reported RSS (m, n_bssid) dBm at receiver positions ``xy`` (m, 2); NaN = not reported.
 
     Parameters
@@ -155,24 +201,35 @@ def rss(aps: AccessPoints, xy: np.ndarray, floor_index: int, heading: np.ndarray
     dx = apx[None, :] - xy[:, 0:1]
     dy = apy[None, :] - xy[:, 1:2]
     dz = (apf - floor_index)[None, :] * cfg.floor_height_m + cfg.ap_height_m
-    d = np.sqrt(dx ** 2 + dy ** 2 + dz ** 2)[:, col]
+    d = np.sqrt(dx**2 + dy**2 + dz**2)[:, col]
     nfl = np.abs(apf - floor_index)[None, :][:, col]
     ang = np.arctan2(dy, dx)[:, col] - np.asarray(heading, float).reshape(-1, 1)
     body = cfg.body_loss_db * (1 - np.cos(ang)) / 2
     shadow = np.column_stack([f(xy)[:, 0] for f in aps.fields])[:, aps.field]
-    r = (aps.tx_dbm[None, :] - 10 * aps.path_loss_exp[None, :] * np.log10(np.maximum(d, 1.0))
-         - aps.wall_db[None, :] * walls_n[:, col] - aps.floor_db[None, :] * nfl + shadow - body
-         + rng.normal(0.0, cfg.rss_noise_db, size=(m, nb)))
+    r = (
+        aps.tx_dbm[None, :]
+        - 10 * aps.path_loss_exp[None, :] * np.log10(np.maximum(d, 1.0))
+        - aps.wall_db[None, :] * walls_n[:, col]
+        - aps.floor_db[None, :] * nfl
+        + shadow
+        - body
+        + rng.normal(0.0, cfg.rss_noise_db, size=(m, nb))
+    )
     r = np.round(np.maximum(r, cfg.rss_floor_dbm))
     heard = (r >= cfg.hearing_cutoff_dbm) & (rng.random((m, nb)) >= cfg.miss_prob)
     return np.where(heard, r, np.nan)
 
 
-def scan_times(duration_s: float, rng: np.random.Generator, cfg: SimConfig | None = None) -> np.ndarray:
+def scan_times(
+    duration_s: float, rng: np.random.Generator, cfg: SimConfig | None = None
+) -> np.ndarray:
     """Scan completion times, s: first after 0.5-2 s, then every U(scan_min_s, scan_max_s)."""
     cfg = cfg or SimConfig()
     n = int(duration_s / cfg.scan_min_s) + 2
-    t = rng.uniform(0.5, 2.0) + np.r_[0.0, np.cumsum(rng.uniform(cfg.scan_min_s, cfg.scan_max_s, n))]
+    t = (
+        rng.uniform(0.5, 2.0)
+        + np.r_[0.0, np.cumsum(rng.uniform(cfg.scan_min_s, cfg.scan_max_s, n))]
+    )
     return t[t < duration_s]
 
 
@@ -180,5 +237,13 @@ def scan_table(aps: AccessPoints, values: np.ndarray, t_ms: np.ndarray) -> pd.Da
     """Long WiFi table (t_ms, scan_t_ms, bssid, ssid, rssi_dbm, freq_mhz) from ``values`` (m, n_bssid)."""
     i, j = np.nonzero(~np.isnan(values))
     t = np.asarray(t_ms, np.int64)[i]
-    return pd.DataFrame({"t_ms": t, "scan_t_ms": t, "bssid": aps.bssid[j], "ssid": aps.ssid[j],
-                         "rssi_dbm": values[i, j].astype(float), "freq_mhz": aps.freq_mhz[j]})
+    return pd.DataFrame(
+        {
+            "t_ms": t,
+            "scan_t_ms": t,
+            "bssid": aps.bssid[j],
+            "ssid": aps.ssid[j],
+            "rssi_dbm": values[i, j].astype(float),
+            "freq_mhz": aps.freq_mhz[j],
+        }
+    )

@@ -28,8 +28,19 @@ import numpy as np
 
 from pfsurvey.steps.pdr import up_vector
 
-__all__ = ["SOURCES", "HeadingEstimate", "rotvec_azimuth", "mag_azimuth", "floor_heading",
-           "wrap", "sample_offsets", "estimate_heading", "walk_heading", "field_ok", "step_headings"]
+__all__ = [
+    "SOURCES",
+    "HeadingEstimate",
+    "rotvec_azimuth",
+    "mag_azimuth",
+    "floor_heading",
+    "wrap",
+    "sample_offsets",
+    "estimate_heading",
+    "walk_heading",
+    "field_ok",
+    "step_headings",
+]
 
 #: heading sources, best first: given in walk.toml, rotation vector, magnetometer, none
 SOURCES = ("given", "rotvec", "compass", "none")
@@ -61,8 +72,13 @@ def rotvec_azimuth(q: np.ndarray) -> np.ndarray:
     return np.arctan2(east, north)
 
 
-def mag_azimuth(t_mag_ms: np.ndarray, mag: np.ndarray, t_acc_ms: np.ndarray, acc: np.ndarray,
-                gravity_tau_s: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def mag_azimuth(
+    t_mag_ms: np.ndarray,
+    mag: np.ndarray,
+    t_acc_ms: np.ndarray,
+    acc: np.ndarray,
+    gravity_tau_s: float = 1.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Tilt-compensated compass: azimuth of the phone's +y axis at each magnetometer sample.
 
     Parameters
@@ -95,15 +111,19 @@ def floor_heading(azimuth: np.ndarray, north_deg: float) -> np.ndarray:
     return wrap(math.radians(north_deg) - np.asarray(azimuth, dtype=np.float64))
 
 
-def sample_offsets(t_ms: np.ndarray, heading: np.ndarray, rows_t_ms: np.ndarray,
-                   rows_yaw: np.ndarray) -> np.ndarray:
+def sample_offsets(
+    t_ms: np.ndarray, heading: np.ndarray, rows_t_ms: np.ndarray, rows_yaw: np.ndarray
+) -> np.ndarray:
     """Compass heading minus gyro heading at each compass sample, rad in [-pi, pi).
 
     ``rows_yaw`` (k,) is the gyro heading (cumulative heading change, rad) at the times
     ``rows_t_ms`` (k,); it is interpolated (unwrapped) to the compass times ``t_ms``.
     """
-    yaw = np.interp(np.asarray(t_ms, np.float64), np.asarray(rows_t_ms, np.float64),
-                    np.asarray(rows_yaw, np.float64))
+    yaw = np.interp(
+        np.asarray(t_ms, np.float64),
+        np.asarray(rows_t_ms, np.float64),
+        np.asarray(rows_yaw, np.float64),
+    )
     return wrap(np.asarray(heading, np.float64) - yaw)
 
 
@@ -148,13 +168,17 @@ class HeadingEstimate:
         return self.source != "none"
 
     @staticmethod
-    def none(reason: str, **kw) -> "HeadingEstimate":
+    def none(reason: str, **kw) -> HeadingEstimate:
         return HeadingEstimate("none", float("nan"), float("nan"), reason=reason, **kw)
 
 
-def field_ok(values: np.ndarray, magnitude: np.ndarray | None = None,
-             dip: np.ndarray | None = None, max_field_dev: float = 0.15,
-             max_dip_dev_deg: float = 10.0) -> np.ndarray:
+def field_ok(
+    values: np.ndarray,
+    magnitude: np.ndarray | None = None,
+    dip: np.ndarray | None = None,
+    max_field_dev: float = 0.15,
+    max_dip_dev_deg: float = 10.0,
+) -> np.ndarray:
     """Samples whose field passes the check: finite ``values``, field strength within
     ``max_field_dev`` of the walk's median and dip within ``max_dip_dev_deg`` of its median
     (a local anomaly changes both; the Earth's field is the same everywhere on a floor)."""
@@ -170,8 +194,9 @@ def field_ok(values: np.ndarray, magnitude: np.ndarray | None = None,
     return ok
 
 
-def step_headings(t_ms: np.ndarray, heading: np.ndarray, rows_t_ms: np.ndarray,
-                  ok: np.ndarray | None = None) -> np.ndarray:
+def step_headings(
+    t_ms: np.ndarray, heading: np.ndarray, rows_t_ms: np.ndarray, ok: np.ndarray | None = None
+) -> np.ndarray:
     """Compass heading of each step-table row: the circular mean of the samples between
     the previous row's time and its own (row 0: the samples up to its time).
 
@@ -202,15 +227,27 @@ def _step_means(bins: np.ndarray, k: int, ok: np.ndarray, d: np.ndarray):
     return np.arctan2(s, c), n
 
 
-def estimate_heading(t_ms: np.ndarray, offsets: np.ndarray, rows_t_ms: np.ndarray, *,
-                     source: str, magnitude: np.ndarray | None = None,
-                     dip: np.ndarray | None = None, max_field_dev: float = 0.15,
-                     max_dip_dev_deg: float = 10.0, kernel_deg: float = 20.0,
-                     inlier_deg: float = 30.0, max_drift_degs: float = 0.0,
-                     drift_min_s: float = 120.0, corr_steps: float = 5.0,
-                     sigma_floor_deg: float = 5.0, min_usable_share: float = 0.2,
-                     max_spread_deg: float = 30.0, max_second_mode: float = 0.7,
-                     start_tau_s: float = 120.0) -> HeadingEstimate:
+def estimate_heading(
+    t_ms: np.ndarray,
+    offsets: np.ndarray,
+    rows_t_ms: np.ndarray,
+    *,
+    source: str,
+    magnitude: np.ndarray | None = None,
+    dip: np.ndarray | None = None,
+    max_field_dev: float = 0.15,
+    max_dip_dev_deg: float = 10.0,
+    kernel_deg: float = 20.0,
+    inlier_deg: float = 30.0,
+    max_drift_degs: float = 0.0,
+    drift_min_s: float = 120.0,
+    corr_steps: float = 5.0,
+    sigma_floor_deg: float = 5.0,
+    min_usable_share: float = 0.2,
+    max_spread_deg: float = 30.0,
+    max_second_mode: float = 0.7,
+    start_tau_s: float = 120.0,
+) -> HeadingEstimate:
     """Fit the constant offset (and small drift) between compass and gyro headings.
 
     Samples are grouped by the step intervals of ``rows_t_ms`` (a sample before the first
@@ -298,23 +335,31 @@ def estimate_heading(t_ms: np.ndarray, offsets: np.ndarray, rows_t_ms: np.ndarra
     if usable < min_usable_share:
         return HeadingEstimate.none(f"only {usable:.0%} of steps agree with the compass", **kw)
     if spread > math.radians(max_spread_deg):
-        return HeadingEstimate.none(f"compass residuals spread {math.degrees(spread):.0f} deg",
-                                    **kw)
+        return HeadingEstimate.none(
+            f"compass residuals spread {math.degrees(spread):.0f} deg", **kw
+        )
     if second > max_second_mode:
-        return HeadingEstimate.none(f"the compass points two ways (second mode at "
-                                    f"{second:.0%} of the best)", **kw)
+        return HeadingEstimate.none(
+            f"the compass points two ways (second mode at {second:.0%} of the best)", **kw
+        )
     wi = w[inl]
     n_eff = max(float(wi.sum() ** 2 / (wi * wi).sum()) / corr_steps, 1.0)
     sigma = math.hypot(spread / math.sqrt(n_eff), math.radians(sigma_floor_deg))
     return HeadingEstimate(source, float(wrap(o)), sigma, **kw)
 
 
-def walk_heading(rows_t_ms: np.ndarray, dtheta: np.ndarray, north_deg: float | None, *,
-                 accel: tuple[np.ndarray, np.ndarray],
-                 mag: tuple[np.ndarray, np.ndarray] | None = None,
-                 rotvec: tuple[np.ndarray, np.ndarray] | None = None, prefer: str = "auto",
-                 gravity_tau_s: float = 1.0, **estimator
-                 ) -> tuple[HeadingEstimate, np.ndarray]:
+def walk_heading(
+    rows_t_ms: np.ndarray,
+    dtheta: np.ndarray,
+    north_deg: float | None,
+    *,
+    accel: tuple[np.ndarray, np.ndarray],
+    mag: tuple[np.ndarray, np.ndarray] | None = None,
+    rotvec: tuple[np.ndarray, np.ndarray] | None = None,
+    prefer: str = "auto",
+    gravity_tau_s: float = 1.0,
+    **estimator,
+) -> tuple[HeadingEstimate, np.ndarray]:
     """The walk's absolute start heading from its compass sources, and each row's compass.
 
     Parameters
@@ -353,8 +398,7 @@ def walk_heading(rows_t_ms: np.ndarray, dtheta: np.ndarray, north_deg: float | N
     if north_deg is None:
         return HeadingEstimate.none("the floor has no north_deg in building.toml"), nan
     yaw = np.cumsum(np.asarray(dtheta, np.float64))
-    order = {"auto": ("rotvec", "compass"), "rotvec": ("rotvec",),
-             "compass": ("compass",)}[prefer]
+    order = {"auto": ("rotvec", "compass"), "rotvec": ("rotvec",), "compass": ("compass",)}[prefer]
     est = HeadingEstimate.none("no magnetometer or rotation vector")
     for src in order:
         if src == "rotvec":
@@ -369,11 +413,14 @@ def walk_heading(rows_t_ms: np.ndarray, dtheta: np.ndarray, north_deg: float | N
             az, magnitude, dip = mag_azimuth(t, mag[1], accel[0], accel[1], gravity_tau_s)
         head = floor_heading(az, north_deg)
         off = sample_offsets(t, head, rows, yaw)
-        est = estimate_heading(t, off, rows, source=src, magnitude=magnitude, dip=dip,
-                               **estimator)
+        est = estimate_heading(t, off, rows, source=src, magnitude=magnitude, dip=dip, **estimator)
         if est.usable:
-            ok = field_ok(head, magnitude, dip,
-                          estimator.get("max_field_dev", 0.15),
-                          estimator.get("max_dip_dev_deg", 10.0))
+            ok = field_ok(
+                head,
+                magnitude,
+                dip,
+                estimator.get("max_field_dev", 0.15),
+                estimator.get("max_dip_dev_deg", 10.0),
+            )
             return est, step_headings(t, head, rows, ok)
     return est, nan

@@ -79,8 +79,9 @@ def lowpass(x: np.ndarray, fs: float, cutoff_hz: float, order: int = 2) -> np.nd
     return sosfiltfilt(sos, x, axis=0, padlen=padlen)
 
 
-def step_signal(t_ms: np.ndarray, acc: np.ndarray, *, lowpass_hz: float = 3.0,
-                gravity_tau_s: float = 1.0) -> tuple[np.ndarray, np.ndarray, float]:
+def step_signal(
+    t_ms: np.ndarray, acc: np.ndarray, *, lowpass_hz: float = 3.0, gravity_tau_s: float = 1.0
+) -> tuple[np.ndarray, np.ndarray, float]:
     """The signal whose peaks are steps: filtered magnitude minus its slow baseline.
 
     Parameters
@@ -106,9 +107,16 @@ def step_signal(t_ms: np.ndarray, acc: np.ndarray, *, lowpass_hz: float = 3.0,
     return tg, smooth - base, fs
 
 
-def detect_steps(t_ms: np.ndarray, acc: np.ndarray, *, lowpass_hz: float = 3.0,
-                 min_step_interval_s: float = 0.3, min_peak_height_ms2: float = 0.6,
-                 min_prominence_ms2: float = 0.5, gravity_tau_s: float = 1.0) -> np.ndarray:
+def detect_steps(
+    t_ms: np.ndarray,
+    acc: np.ndarray,
+    *,
+    lowpass_hz: float = 3.0,
+    min_step_interval_s: float = 0.3,
+    min_peak_height_ms2: float = 0.6,
+    min_prominence_ms2: float = 0.5,
+    gravity_tau_s: float = 1.0,
+) -> np.ndarray:
     """Detect steps in a hand-held phone's accelerometer stream.
 
     Parameters
@@ -138,6 +146,7 @@ def detect_steps(t_ms: np.ndarray, acc: np.ndarray, *, lowpass_hz: float = 3.0,
     distance = max(1, int(round(min_step_interval_s * fs)))
     from scipy.signal import find_peaks
 
-    peaks, _ = find_peaks(sig, height=min_peak_height_ms2, distance=distance,
-                          prominence=min_prominence_ms2)
+    peaks, _ = find_peaks(
+        sig, height=min_peak_height_ms2, distance=distance, prominence=min_prominence_ms2
+    )
     return np.round(tg[peaks]).astype(np.int64)

@@ -33,18 +33,31 @@ def heading_table(est, given: float | None = None) -> pd.DataFrame:
         goes into ``reason``, for comparison).
     """
     if given is not None:
-        row = {"source": "given", "start_heading_rad": float(given), "sigma_rad": float("nan"),
-               "drift_rads": 0.0, "usable_share": float("nan"), "spread_rad": float("nan"),
-               "reason": ""}
+        row = {
+            "source": "given",
+            "start_heading_rad": float(given),
+            "sigma_rad": float("nan"),
+            "drift_rads": 0.0,
+            "usable_share": float("nan"),
+            "spread_rad": float("nan"),
+            "reason": "",
+        }
         if est is not None:  # what the compass said, for comparison
-            row["reason"] = (f"compass ({est.source}) said "
-                             f"{math.degrees(est.start_rad):.1f} deg" if est.usable
-                             else f"compass: {est.reason}")
+            row["reason"] = (
+                f"compass ({est.source}) said {math.degrees(est.start_rad):.1f} deg"
+                if est.usable
+                else f"compass: {est.reason}"
+            )
     else:
-        row = {"source": est.source, "start_heading_rad": est.start_rad,
-               "sigma_rad": est.sigma_rad, "drift_rads": est.drift_rads,
-               "usable_share": est.usable_share, "spread_rad": est.spread_rad,
-               "reason": est.reason}
+        row = {
+            "source": est.source,
+            "start_heading_rad": est.start_rad,
+            "sigma_rad": est.sigma_rad,
+            "drift_rads": est.drift_rads,
+            "usable_share": est.usable_share,
+            "spread_rad": est.spread_rad,
+            "reason": est.reason,
+        }
     return pd.DataFrame([row])
 
 

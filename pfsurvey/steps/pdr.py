@@ -31,8 +31,17 @@ import pandas as pd
 
 from pfsurvey.steps.detection import detect_steps, lowpass, uniform_grid
 
-__all__ = ["up_vector", "yaw_rate", "rest_mask", "rest_bias", "cumulative_yaw", "step_dtheta",
-           "pdr_track", "pdr_table", "STEP_COLUMNS"]
+__all__ = [
+    "up_vector",
+    "yaw_rate",
+    "rest_mask",
+    "rest_bias",
+    "cumulative_yaw",
+    "step_dtheta",
+    "pdr_track",
+    "pdr_table",
+    "STEP_COLUMNS",
+]
 
 STEP_COLUMNS = ["step", "t_ms", "dtheta_rad", "heading_rad", "x_m", "y_m", "t_event_ms"]
 
@@ -67,8 +76,9 @@ def position_times(rows_t_ms: np.ndarray, lag_steps: float) -> np.ndarray:
     return out
 
 
-def up_vector(t_acc_ms: np.ndarray, acc: np.ndarray, t_out_ms: np.ndarray,
-              gravity_tau_s: float = 1.0) -> np.ndarray:
+def up_vector(
+    t_acc_ms: np.ndarray, acc: np.ndarray, t_out_ms: np.ndarray, gravity_tau_s: float = 1.0
+) -> np.ndarray:
     """Unit "up" direction in the phone frame, from the low-passed accelerometer.
 
     Parameters
@@ -110,8 +120,15 @@ def yaw_rate(t_acc_ms, acc, t_gyr_ms, gyr, gravity_tau_s: float = 1.0) -> np.nda
     return (gyr * up).sum(axis=1)
 
 
-def rest_mask(t_acc_ms, acc, t_out_ms, *, window_s: float = 1.0,
-              accel_std_ms2: float = 0.3, min_rest_s: float = 1.0) -> np.ndarray:
+def rest_mask(
+    t_acc_ms,
+    acc,
+    t_out_ms,
+    *,
+    window_s: float = 1.0,
+    accel_std_ms2: float = 0.3,
+    min_rest_s: float = 1.0,
+) -> np.ndarray:
     """Times at which the surveyor stands still: the accelerometer magnitude is quiet.
 
     Parameters
@@ -136,7 +153,7 @@ def rest_mask(t_acc_ms, acc, t_out_ms, *, window_s: float = 1.0,
     w = max(3, int(round(window_s * fs)))
     mean = uniform_filter1d(mag, w, mode="nearest")
     var = uniform_filter1d(mag * mag, w, mode="nearest") - mean * mean
-    quiet = var < accel_std_ms2 ** 2
+    quiet = var < accel_std_ms2**2
     edges = np.diff(np.concatenate([[0], quiet.astype(np.int8), [0]]))
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
     keep = np.zeros_like(quiet)
@@ -179,15 +196,21 @@ def step_dtheta(t_rows_ms: np.ndarray, t_gyr_ms: np.ndarray, yaw_cum: np.ndarray
     -------
     (k,) float64, rad; element 0 is 0.
     """
-    yaw = np.interp(np.asarray(t_rows_ms, dtype=np.float64),
-                    np.asarray(t_gyr_ms, dtype=np.float64), yaw_cum)
+    yaw = np.interp(
+        np.asarray(t_rows_ms, dtype=np.float64), np.asarray(t_gyr_ms, dtype=np.float64), yaw_cum
+    )
     d = np.zeros(yaw.size)
     d[1:] = np.diff(yaw)
     return d
 
 
-def pdr_track(dtheta: np.ndarray, step_length_m: float = 0.75, x0: float = 0.0, y0: float = 0.0,
-              heading0: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def pdr_track(
+    dtheta: np.ndarray,
+    step_length_m: float = 0.75,
+    x0: float = 0.0,
+    y0: float = 0.0,
+    heading0: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Dead-reckoned positions from per-step heading changes.
 
     Parameters
@@ -211,13 +234,26 @@ def pdr_track(dtheta: np.ndarray, step_length_m: float = 0.75, x0: float = 0.0, 
     return x0 + np.cumsum(dx), y0 + np.cumsum(dy), heading
 
 
-def pdr_table(t_acc_ms, acc, t_gyr_ms, gyr, *, step_length_m: float = 0.75,
-              lowpass_hz: float = 3.0, min_step_interval_s: float = 0.3,
-              min_peak_height_ms2: float = 0.6, min_prominence_ms2: float = 0.5,
-              gravity_tau_s: float = 1.0, x0: float = 0.0, y0: float = 0.0,
-              heading0: float | None = None, gyro_bias_at_rest: bool = False,
-              rest_accel_std_ms2: float = 0.3, rest_min_s: float = 1.0,
-              position_lag_steps: float = 0.0) -> pd.DataFrame:
+def pdr_table(
+    t_acc_ms,
+    acc,
+    t_gyr_ms,
+    gyr,
+    *,
+    step_length_m: float = 0.75,
+    lowpass_hz: float = 3.0,
+    min_step_interval_s: float = 0.3,
+    min_peak_height_ms2: float = 0.6,
+    min_prominence_ms2: float = 0.5,
+    gravity_tau_s: float = 1.0,
+    x0: float = 0.0,
+    y0: float = 0.0,
+    heading0: float | None = None,
+    gyro_bias_at_rest: bool = False,
+    rest_accel_std_ms2: float = 0.3,
+    rest_min_s: float = 1.0,
+    position_lag_steps: float = 0.0,
+) -> pd.DataFrame:
     """Detect steps and dead-reckon: the step table (see the module docstring).
 
     Parameters
@@ -244,21 +280,32 @@ def pdr_table(t_acc_ms, acc, t_gyr_ms, gyr, *, step_length_m: float = 0.75,
     """
     t_acc = np.asarray(t_acc_ms, dtype=np.int64)
     t_gyr = np.asarray(t_gyr_ms, dtype=np.int64)
-    steps_t = detect_steps(t_acc, acc, lowpass_hz=lowpass_hz,
-                           min_step_interval_s=min_step_interval_s,
-                           min_peak_height_ms2=min_peak_height_ms2,
-                           min_prominence_ms2=min_prominence_ms2, gravity_tau_s=gravity_tau_s)
+    steps_t = detect_steps(
+        t_acc,
+        acc,
+        lowpass_hz=lowpass_hz,
+        min_step_interval_s=min_step_interval_s,
+        min_peak_height_ms2=min_peak_height_ms2,
+        min_prominence_ms2=min_prominence_ms2,
+        gravity_tau_s=gravity_tau_s,
+    )
     t0 = int(min(t_acc[0], t_gyr[0]))
     steps_t = steps_t[steps_t > t0]
     rows_t = np.concatenate([[t0], steps_t]).astype(np.int64)
     rate = yaw_rate(t_acc, acc, t_gyr, gyr, gravity_tau_s)
     if gyro_bias_at_rest:
-        rest = rest_mask(t_acc, acc, t_gyr, accel_std_ms2=rest_accel_std_ms2,
-                         min_rest_s=rest_min_s)
+        rest = rest_mask(t_acc, acc, t_gyr, accel_std_ms2=rest_accel_std_ms2, min_rest_s=rest_min_s)
         rate = rate - rest_bias(rate, rest)
     dth = step_dtheta(rows_t, t_gyr, cumulative_yaw(t_gyr, rate))
     x, y, h = pdr_track(dth, step_length_m, x0, y0, 0.0 if heading0 is None else heading0)
-    return pd.DataFrame({"step": np.arange(rows_t.size, dtype=np.int64),
-                         "t_ms": position_times(rows_t, position_lag_steps),
-                         "dtheta_rad": dth, "heading_rad": h, "x_m": x, "y_m": y,
-                         "t_event_ms": rows_t})
+    return pd.DataFrame(
+        {
+            "step": np.arange(rows_t.size, dtype=np.int64),
+            "t_ms": position_times(rows_t, position_lag_steps),
+            "dtheta_rad": dth,
+            "heading_rad": h,
+            "x_m": x,
+            "y_m": y,
+            "t_event_ms": rows_t,
+        }
+    )

@@ -18,8 +18,9 @@ from pfsurvey.steps.detection import lowpass, uniform_grid
 __all__ = ["step_amplitudes", "weinberg_stride"]
 
 
-def step_amplitudes(t_acc_ms: np.ndarray, acc: np.ndarray, t_steps_ms: np.ndarray,
-                    lowpass_hz: float = 3.0) -> np.ndarray:
+def step_amplitudes(
+    t_acc_ms: np.ndarray, acc: np.ndarray, t_steps_ms: np.ndarray, lowpass_hz: float = 3.0
+) -> np.ndarray:
     """Peak-to-peak low-passed acceleration magnitude between consecutive detected steps.
 
     Parameters
@@ -44,8 +45,14 @@ def step_amplitudes(t_acc_ms: np.ndarray, acc: np.ndarray, t_steps_ms: np.ndarra
     return out
 
 
-def weinberg_stride(t_acc_ms: np.ndarray, acc: np.ndarray, t_steps_ms: np.ndarray,
-                    k: float, lowpass_hz: float = 3.0, min_steps: int = 5) -> float:
+def weinberg_stride(
+    t_acc_ms: np.ndarray,
+    acc: np.ndarray,
+    t_steps_ms: np.ndarray,
+    k: float,
+    lowpass_hz: float = 3.0,
+    min_steps: int = 5,
+) -> float:
     """The walk's stride, m: ``k * median(amplitude)^(1/4)`` (`step_amplitudes`).
 
     NaN with fewer than ``min_steps`` measured steps or ``k <= 0``.

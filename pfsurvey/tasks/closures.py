@@ -38,10 +38,16 @@ __all__ = ["closures", "STAGE_VERSION"]
 STAGE_VERSION = 2
 
 
-@stage("closures", version=STAGE_VERSION, scope="walk", inputs=("ingest", "steps", "pf1"),
-       config="closures", requires=("mag",),
-       provides={"closures": "closures", "closures_before": "closures_all"},
-       outputs=("closures", "closures_all", "closure_candidates", "msps"))
+@stage(
+    "closures",
+    version=STAGE_VERSION,
+    scope="walk",
+    inputs=("ingest", "steps", "pf1"),
+    config="closures",
+    requires=("mag",),
+    provides={"closures": "closures", "closures_before": "closures_all"},
+    outputs=("closures", "closures_all", "closure_candidates", "msps"),
+)
 def closures(ctx: StageContext, cfg: ClosuresConfig) -> dict[str, pd.DataFrame]:
     """Detect and validate loop closures for one walk."""
     from pfsurvey.closures.detect import detect_closures  # lazy: keeps planning fast
@@ -59,18 +65,31 @@ def closures(ctx: StageContext, cfg: ClosuresConfig) -> dict[str, pd.DataFrame]:
     t_s, xyz_s = resample_bins(t_mag, xyz, cfg.mag_rate_hz)
     if cfg.mag_features == "components":
         acc = ctx.read("ingest", "accel")
-        feats = mag_features(t_s, xyz_s, "components", t_acc_ms=acc["t_ms"].to_numpy(np.int64),
-                             acc=acc[["x", "y", "z"]].to_numpy(np.float64),
-                             gravity_tau_s=cfg.gravity_tau_s)
+        feats = mag_features(
+            t_s,
+            xyz_s,
+            "components",
+            t_acc_ms=acc["t_ms"].to_numpy(np.int64),
+            acc=acc[["x", "y", "z"]].to_numpy(np.float64),
+            gravity_tau_s=cfg.gravity_tau_s,
+        )
     else:
         feats = mag_features(t_s, xyz_s, cfg.mag_features)
-    out = detect_closures(pf1["step"].to_numpy(np.int64), pf1["t_ms"].to_numpy(np.int64),
-                          pf1[["x_m", "y_m"]].to_numpy(np.float64), t_s, feats, cfg)
+    out = detect_closures(
+        pf1["step"].to_numpy(np.int64),
+        pf1["t_ms"].to_numpy(np.int64),
+        pf1[["x_m", "y_m"]].to_numpy(np.float64),
+        t_s,
+        feats,
+        cfg,
+    )
     cand = out["closure_candidates"]
     ctx.note("msps", int(len(out["msps"])))
     ctx.note("candidates", int(len(cand)))
     ctx.note("candidates_valid", int(cand["valid"].sum()))
-    ctx.note("rejected_by", {r: int(n) for r, n in cand.loc[~cand["valid"], "rejected_by"]
-                             .value_counts().items()})
+    ctx.note(
+        "rejected_by",
+        {r: int(n) for r, n in cand.loc[~cand["valid"], "rejected_by"].value_counts().items()},
+    )
     ctx.note("closures", int(len(out["closures"])))
     return out

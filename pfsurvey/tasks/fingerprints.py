@@ -39,11 +39,17 @@ def publish_database(art, building: str, tables, key: str, force: bool = False):
     return publish_fingerprints(art, building, tables, key=key, force=force)
 
 
-@stage("fingerprints", version=STAGE_VERSION, scope="building",
-       inputs=("gpmap", "survey_points"), config="fingerprints",
-       publish=Publish("fingerprints", writer=publish_database,
-                       tables=("maps", "survey_points", "provenance")),
-       outputs=("fingerprints", "maps", "survey_points", "provenance"))
+@stage(
+    "fingerprints",
+    version=STAGE_VERSION,
+    scope="building",
+    inputs=("gpmap", "survey_points"),
+    config="fingerprints",
+    publish=Publish(
+        "fingerprints", writer=publish_database, tables=("maps", "survey_points", "provenance")
+    ),
+    outputs=("fingerprints", "maps", "survey_points", "provenance"),
+)
 def fingerprints(ctx: StageContext, cfg: FingerprintsConfig) -> dict[str, pd.DataFrame]:
     """Collect the building's maps and labelled survey points with their provenance."""
     b = ctx.building.id
@@ -58,22 +64,43 @@ def fingerprints(ctx: StageContext, cfg: FingerprintsConfig) -> dict[str, pd.Dat
     if not maps:
         raise StageSkipped("no floor of this building has a non-empty map")
     maps_df = pd.concat(maps, ignore_index=True)
-    sp_df = (pd.concat(points, ignore_index=True) if points
-             else pd.DataFrame(columns=SP_COLUMNS + ["building", "floor"]))
-    cfg_hash = hashlib.sha256(json.dumps(
-        {"survey_points": section_hash(ctx.config.survey_points),
-         "gpmap": section_hash(ctx.config.gpmap)}, sort_keys=True).encode()).hexdigest()[:16]
+    sp_df = (
+        pd.concat(points, ignore_index=True)
+        if points
+        else pd.DataFrame(columns=SP_COLUMNS + ["building", "floor"])
+    )
+    cfg_hash = hashlib.sha256(
+        json.dumps(
+            {
+                "survey_points": section_hash(ctx.config.survey_points),
+                "gpmap": section_hash(ctx.config.gpmap),
+            },
+            sort_keys=True,
+        ).encode()
+    ).hexdigest()[:16]
     created = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     rows = []
     for floor, m in maps_df.groupby("floor", sort=True):
         walks = sorted(sp_df.loc[sp_df["floor"] == floor, "walk"].astype(str).unique())
-        rows.append({"building": b, "floor": floor, "walks": ",".join(walks),
-                     "n_walks": len(walks), "config_hash": cfg_hash,
-                     "code_version": __version__, "created_utc": created,
-                     "schema_version": int(cfg.schema_version),
-                     "n_points": int(m[["x_m", "y_m"]].drop_duplicates().shape[0]),
-                     "n_aps": int(m["bssid"].nunique())})
+        rows.append(
+            {
+                "building": b,
+                "floor": floor,
+                "walks": ",".join(walks),
+                "n_walks": len(walks),
+                "config_hash": cfg_hash,
+                "code_version": __version__,
+                "created_utc": created,
+                "schema_version": int(cfg.schema_version),
+                "n_points": int(m[["x_m", "y_m"]].drop_duplicates().shape[0]),
+                "n_aps": int(m["bssid"].nunique()),
+            }
+        )
     prov = pd.DataFrame(rows)
     ctx.note("floors", prov["floor"].tolist())
-    return {"fingerprints": prov[["building", "floor", "n_points", "n_aps", "n_walks"]],
-            "maps": maps_df, "survey_points": sp_df, "provenance": prov}
+    return {
+        "fingerprints": prov[["building", "floor", "n_points", "n_aps", "n_walks"]],
+        "maps": maps_df,
+        "survey_points": sp_df,
+        "provenance": prov,
+    }

@@ -31,8 +31,15 @@ from pfsurvey.maps.survey import label_readings
 from pfsurvey.pipeline.context import StageContext
 from pfsurvey.pipeline.registry import Publish, stage
 
-__all__ = ["gpmap", "gpmap_ref", "excluded_walks", "manual_readings", "truth_readings", "floor_walkable",
-           "STAGE_VERSION"]
+__all__ = [
+    "gpmap",
+    "gpmap_ref",
+    "excluded_walks",
+    "manual_readings",
+    "truth_readings",
+    "floor_walkable",
+    "STAGE_VERSION",
+]
 
 STAGE_VERSION = 2
 
@@ -47,9 +54,17 @@ def floor_walkable(ctx: StageContext):
         return read_floorplan(ctx.floor_dir / "floorplan.geojson").walkable
 
 
-def _run(ctx: StageContext, cfg: GPMapConfig, readings: pd.DataFrame, paths: list[np.ndarray],
-         points: np.ndarray | None, name: str) -> dict[str, pd.DataFrame]:
-    from pfsurvey.maps.build import make_map  # lazy: the GP stack (scipy.optimize) is slow to import
+def _run(
+    ctx: StageContext,
+    cfg: GPMapConfig,
+    readings: pd.DataFrame,
+    paths: list[np.ndarray],
+    points: np.ndarray | None,
+    name: str,
+) -> dict[str, pd.DataFrame]:
+    from pfsurvey.maps.build import (
+        make_map,
+    )  # lazy: the GP stack (scipy.optimize) is slow to import
     from pfsurvey.maps.grid import map_grid
 
     grid = map_grid(floor_walkable(ctx), paths, cfg.grid_m, cfg.max_dist_from_path_m, points)
@@ -61,9 +76,14 @@ def _run(ctx: StageContext, cfg: GPMapConfig, readings: pd.DataFrame, paths: lis
         ctx.warn(f"no access point heard at {cfg.min_points} or more points; the map is empty")
     elif cfg.fit_hyper:
         for g, row in params.groupby("group").first().iterrows():
-            ctx.note(f"hyper_{g}", {"length_scale_m": row.length_scale_m,
-                                    "signal_std_db": row.signal_std_db,
-                                    "noise_std_db": row.noise_std_db})
+            ctx.note(
+                f"hyper_{g}",
+                {
+                    "length_scale_m": row.length_scale_m,
+                    "signal_std_db": row.signal_std_db,
+                    "noise_std_db": row.noise_std_db,
+                },
+            )
     return {name: m, f"{name}_params": params}
 
 
@@ -79,20 +99,30 @@ def excluded_walks(ctx: StageContext, exclude: str) -> dict[str, str]:
     return out
 
 
-@stage("gpmap", version=STAGE_VERSION, scope="floor", inputs=("survey_points", "?quality"),
-       config="gpmap", publish=Publish("maps", ("x_m", "y_m", "bssid", "mean_dbm", "var_db2")),
-       extra={"command": ("gpmap", "survey")}, outputs=("gpmap", "gpmap_params"))
+@stage(
+    "gpmap",
+    version=STAGE_VERSION,
+    scope="floor",
+    inputs=("survey_points", "?quality"),
+    config="gpmap",
+    publish=Publish("maps", ("x_m", "y_m", "bssid", "mean_dbm", "var_db2")),
+    extra={"command": ("gpmap", "survey")},
+    outputs=("gpmap", "gpmap_params"),
+)
 def gpmap(ctx: StageContext, cfg: GPMapConfig) -> dict[str, pd.DataFrame]:
     """The floor's map from its walks' survey points (walks judged lost left out)."""
     left_out = excluded_walks(ctx, cfg.exclude_quality)
     for w, v in sorted(left_out.items()):
-        ctx.warn(f"walk {w} left out of the map: its quality verdict is {v!r} "
-                 f"(gpmap.exclude_quality)")
+        ctx.warn(
+            f"walk {w} left out of the map: its quality verdict is {v!r} (gpmap.exclude_quality)"
+        )
     ctx.note("excluded_walks", sorted(left_out))
     refs = [r for r in ctx.refs("survey_points") if r.walk not in left_out]
     if not refs:
-        raise StageSkipped("no walk of this floor has survey points"
-                           + (" (all left out by quality)" if left_out else ""))
+        raise StageSkipped(
+            "no walk of this floor has survey points"
+            + (" (all left out by quality)" if left_out else "")
+        )
     readings, paths = [], []
     for r in refs:
         sp = read_table(r.table_path("survey_points"))
@@ -116,12 +146,21 @@ def manual_readings(ref: pd.DataFrame, path: str = "reference.parquet") -> pd.Da
     x, y = ref["x_m"].to_numpy(float), ref["y_m"].to_numpy(float)
     if not (np.isfinite(x).all() and np.isfinite(y).all()):
         raise InputError(path, "non-finite x_m / y_m")
-    return pd.DataFrame({
-        "walk": "reference", "t_ms": t, "bssid": ref["bssid"].astype(str).to_numpy(),
-        "rssi_dbm": ref["rssi_dbm"].to_numpy(float), "x_m": x, "y_m": y, "scan_t_ms": t,
-        "scan_x_m": x, "scan_y_m": y,
-        "freq_mhz": ref["freq_mhz"].to_numpy(float) if "freq_mhz" in ref else np.nan,
-        "point": ref["point"].to_numpy()})
+    return pd.DataFrame(
+        {
+            "walk": "reference",
+            "t_ms": t,
+            "bssid": ref["bssid"].astype(str).to_numpy(),
+            "rssi_dbm": ref["rssi_dbm"].to_numpy(float),
+            "x_m": x,
+            "y_m": y,
+            "scan_t_ms": t,
+            "scan_x_m": x,
+            "scan_y_m": y,
+            "freq_mhz": ref["freq_mhz"].to_numpy(float) if "freq_mhz" in ref else np.nan,
+            "point": ref["point"].to_numpy(),
+        }
+    )
 
 
 def truth_readings(ctx: StageContext, max_age_ms: int) -> tuple[pd.DataFrame, list[np.ndarray]]:
@@ -139,9 +178,15 @@ def truth_readings(ctx: StageContext, max_age_ms: int) -> tuple[pd.DataFrame, li
     return (pd.concat(readings, ignore_index=True) if readings else pd.DataFrame()), paths
 
 
-@stage("gpmap_ref", version=STAGE_VERSION, scope="floor", inputs=("ingest",), config="gpmap",
-       extra={"command": ("gpmap", "reference")},
-       outputs=("gpmap_ref", "gpmap_ref_params", "ref_readings"))
+@stage(
+    "gpmap_ref",
+    version=STAGE_VERSION,
+    scope="floor",
+    inputs=("ingest",),
+    config="gpmap",
+    extra={"command": ("gpmap", "reference")},
+    outputs=("gpmap_ref", "gpmap_ref_params", "ref_readings"),
+)
 def gpmap_ref(ctx: StageContext, cfg: GPMapConfig) -> dict[str, pd.DataFrame]:
     """The floor's reference map: manual survey or truth-labelled walks (``gpmap.reference``)."""
     if cfg.reference not in ("auto", "manual", "truth"):

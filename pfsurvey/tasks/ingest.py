@@ -31,9 +31,15 @@ def _rate_hz(t_ms: np.ndarray) -> float:
     return float(1000.0 / np.median(np.diff(t_ms)))
 
 
-@stage("ingest", version=STAGE_VERSION, scope="walk", inputs=(), config="ingest",
-       provides={"walk_meta": "meta", "truth": "truth", "wifi": "wifi"},
-       outputs=(*SENSORS, *ORIENTATION, "wifi", "truth", "ingest", "meta"))
+@stage(
+    "ingest",
+    version=STAGE_VERSION,
+    scope="walk",
+    inputs=(),
+    config="ingest",
+    provides={"walk_meta": "meta", "truth": "truth", "wifi": "wifi"},
+    outputs=(*SENSORS, *ORIENTATION, "wifi", "truth", "ingest", "meta"),
+)
 def ingest(ctx: StageContext, cfg: IngestConfig) -> dict[str, pd.DataFrame]:
     """Validate the walk's raw inputs and copy them into the artefact store."""
     wdir = ctx.walk_dir
@@ -41,10 +47,13 @@ def ingest(ctx: StageContext, cfg: IngestConfig) -> dict[str, pd.DataFrame]:
         raise InputError(wdir, "walk directory not found")
     meta = ctx.walk_meta()
     if meta.id != ctx.walk:
-        raise InputError(wdir / "walk.toml", f"id {meta.id!r} does not match directory {ctx.walk!r}")
+        raise InputError(
+            wdir / "walk.toml", f"id {meta.id!r} does not match directory {ctx.walk!r}"
+        )
     if meta.floor != ctx.floor:
-        raise InputError(wdir / "walk.toml",
-                         f"floor {meta.floor!r} differs from building.toml's {ctx.floor!r}")
+        raise InputError(
+            wdir / "walk.toml", f"floor {meta.floor!r} differs from building.toml's {ctx.floor!r}"
+        )
     tables: dict[str, pd.DataFrame] = {}
     sensors = []
     for name, (fname, _unit) in SENSORS.items():
@@ -71,11 +80,15 @@ def ingest(ctx: StageContext, cfg: IngestConfig) -> dict[str, pd.DataFrame]:
         tables["truth"] = read_truth(truth_path)
     acc = tables["accel"]["t_ms"].to_numpy()
     summary = {
-        "walk": ctx.walk, "floor": ctx.floor,
-        "t_start_ms": int(acc[0]), "t_end_ms": int(acc[-1]),
+        "walk": ctx.walk,
+        "floor": ctx.floor,
+        "t_start_ms": int(acc[0]),
+        "t_end_ms": int(acc[-1]),
         "duration_s": float(acc[-1] - acc[0]) / 1000.0,
-        "accel_n": len(tables["accel"]), "accel_hz": _rate_hz(acc),
-        "gyro_n": len(tables["gyro"]), "gyro_hz": _rate_hz(tables["gyro"]["t_ms"].to_numpy()),
+        "accel_n": len(tables["accel"]),
+        "accel_hz": _rate_hz(acc),
+        "gyro_n": len(tables["gyro"]),
+        "gyro_hz": _rate_hz(tables["gyro"]["t_ms"].to_numpy()),
         "mag_n": len(tables.get("mag", ())),
         "wifi_n": len(tables.get("wifi", ())),
         "wifi_scans": int(tables["wifi"]["scan_t_ms"].nunique()) if "wifi" in tables else 0,

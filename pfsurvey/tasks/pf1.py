@@ -57,11 +57,21 @@ class PF1Result:
     table: pd.DataFrame
 
 
-def run_pf1(steps: pd.DataFrame, floorplan, cfg: PF1Config, rng: np.random.Generator, *,
-            step_length_m: float = 0.75, x0: float, y0: float, heading0: float | None = None,
-            heading_sigma: float | None = None, compass: np.ndarray | None = None,
-            smoother: str | None = None,
-            smoother_rng: np.random.Generator | None = None) -> PF1Result:
+def run_pf1(
+    steps: pd.DataFrame,
+    floorplan,
+    cfg: PF1Config,
+    rng: np.random.Generator,
+    *,
+    step_length_m: float = 0.75,
+    x0: float,
+    y0: float,
+    heading0: float | None = None,
+    heading_sigma: float | None = None,
+    compass: np.ndarray | None = None,
+    smoother: str | None = None,
+    smoother_rng: np.random.Generator | None = None,
+) -> PF1Result:
     """PF1 on a step table (`pfsurvey.steps.pdr.pdr_table`), without the pipeline.
 
     Parameters
@@ -93,17 +103,29 @@ def run_pf1(steps: pd.DataFrame, floorplan, cfg: PF1Config, rng: np.random.Gener
     from pfsurvey.filters.tables import track_table
 
     specs = filter_specs(cfg, step_length_m, x0, y0, heading0, heading_sigma)
-    hist = run_filter(steps["dtheta_rad"].to_numpy(np.float64), floorplan, rng, **specs.kwargs(),
-                      hook=compass_hook_from_config(cfg, compass))
+    hist = run_filter(
+        steps["dtheta_rad"].to_numpy(np.float64),
+        floorplan,
+        rng,
+        **specs.kwargs(),
+        hook=compass_hook_from_config(cfg, compass),
+    )
     srng = smoother_rng if smoother_rng is not None else np.random.default_rng(rng.integers(2**63))
     track = smooth(smoother or cfg.smoother, hist, smoother_params(cfg), floorplan, srng)
     return PF1Result(hist, track, track_table(steps, hist, track))
 
 
-@stage("pf1", version=STAGE_VERSION, scope="walk", inputs=("ingest", "steps"), config="pf1",
-       extra={"check_start": "init_radius_m"},  # a start off the floor fails the walk
-       publish=TRAJECTORIES, scores=(Score("pf1", closures=True), Score("baselines", method=None)),
-       outputs=("pf1", "pf1_cloud", "baselines"))
+@stage(
+    "pf1",
+    version=STAGE_VERSION,
+    scope="walk",
+    inputs=("ingest", "steps"),
+    config="pf1",
+    extra={"check_start": "init_radius_m"},  # a start off the floor fails the walk
+    publish=TRAJECTORIES,
+    scores=(Score("pf1", closures=True), Score("baselines", method=None)),
+    outputs=("pf1", "pf1_cloud", "baselines"),
+)
 def pf1(ctx: StageContext, cfg: PF1Config) -> dict[str, pd.DataFrame]:
     """Run PF1 and the configured smoother on the walk's steps."""
     from pfsurvey.filters.recovery import depletion_warning
@@ -116,10 +138,19 @@ def pf1(ctx: StageContext, cfg: PF1Config) -> dict[str, pd.DataFrame]:
     meta = ctx.walk_meta()
     fp = ctx.floorplan()
     h0, h_sd, h_src = start_heading(ctx.read("steps", "heading"))
-    res = run_pf1(steps, fp, cfg, ctx.rng(cfg.seed), step_length_m=ctx.config.steps.step_length_m,
-                  x0=meta.start_x_m, y0=meta.start_y_m, heading0=h0, heading_sigma=h_sd,
-                  compass=step_compass(steps, h_src),
-                  smoother_rng=ctx.rng(cfg.seed, salt="smoother"))
+    res = run_pf1(
+        steps,
+        fp,
+        cfg,
+        ctx.rng(cfg.seed),
+        step_length_m=ctx.config.steps.step_length_m,
+        x0=meta.start_x_m,
+        y0=meta.start_y_m,
+        heading0=h0,
+        heading_sigma=h_sd,
+        compass=step_compass(steps, h_src),
+        smoother_rng=ctx.rng(cfg.seed, salt="smoother"),
+    )
     ctx.note("heading_source", h_src)
     ctx.note("recoveries", int(res.history.recovered.sum()))
     ctx.note("smoother", cfg.smoother)
@@ -128,8 +159,11 @@ def pf1(ctx: StageContext, cfg: PF1Config) -> dict[str, pd.DataFrame]:
     if warning:
         ctx.warn(warning)
     names = parse_smoother_names(cfg.baselines, "pf1.baselines")
-    base = baselines_table(steps, res.history, names, fp, smoother_params(cfg),
-                           ctx.rng(cfg.seed, salt="baselines"))
-    return {"pf1": res.table,
-            "pf1_cloud": cloud_table(res.history, cfg.cloud_snapshots, steps["t_ms"].to_numpy()),
-            "baselines": base}
+    base = baselines_table(
+        steps, res.history, names, fp, smoother_params(cfg), ctx.rng(cfg.seed, salt="baselines")
+    )
+    return {
+        "pf1": res.table,
+        "pf1_cloud": cloud_table(res.history, cfg.cloud_snapshots, steps["t_ms"].to_numpy()),
+        "baselines": base,
+    }

@@ -52,8 +52,16 @@ if TYPE_CHECKING:
     from pfsurvey.filters.pf2_hooks import PF2Hook
     from pfsurvey.filters.smoothers import SmoothedTrack
 
-__all__ = ["pf2", "run_pf2", "PF2Result", "parse_ablations", "walk_step_length", "ABLATIONS",
-           "STEP_LENGTHS", "STAGE_VERSION"]
+__all__ = [
+    "pf2",
+    "run_pf2",
+    "PF2Result",
+    "parse_ablations",
+    "walk_step_length",
+    "ABLATIONS",
+    "STEP_LENGTHS",
+    "STAGE_VERSION",
+]
 
 STAGE_VERSION = 5
 
@@ -79,8 +87,9 @@ def parse_ablations(text: str) -> list[str]:
     names = [n.strip() for n in str(text).split(",") if n.strip()]
     bad = [n for n in names if n not in ABLATIONS]
     if bad:
-        raise ValueError(f"pf2.ablations: unknown ablation(s) {bad} "
-                         f"(known: {', '.join(ABLATIONS)})")
+        raise ValueError(
+            f"pf2.ablations: unknown ablation(s) {bad} (known: {', '.join(ABLATIONS)})"
+        )
     return names
 
 
@@ -109,11 +118,21 @@ def walk_step_length(track: pd.DataFrame, fixed_m: float, min_steps: int = 200) 
     return round(float(np.clip(mean, 0.5 * fixed_m, 1.5 * fixed_m)), 6)
 
 
-def run_pf2(steps: pd.DataFrame, floorplan, cfg: PF2Config, rng: np.random.Generator, *,
-            straight: np.ndarray | None = None, closures: pd.DataFrame | None = None,
-            step_length_m: float = 0.75, x0: float, y0: float,
-            heading0: float | None = None, heading_sigma: float | None = None,
-            compass: np.ndarray | None = None) -> PF2Result:
+def run_pf2(
+    steps: pd.DataFrame,
+    floorplan,
+    cfg: PF2Config,
+    rng: np.random.Generator,
+    *,
+    straight: np.ndarray | None = None,
+    closures: pd.DataFrame | None = None,
+    step_length_m: float = 0.75,
+    x0: float,
+    y0: float,
+    heading0: float | None = None,
+    heading_sigma: float | None = None,
+    compass: np.ndarray | None = None,
+) -> PF2Result:
     """PF2 on a step table, without the pipeline.
 
     Parameters
@@ -162,22 +181,39 @@ def run_pf2(steps: pd.DataFrame, floorplan, cfg: PF2Config, rng: np.random.Gener
         s_mask = np.asarray(straight, bool)
         if s_mask.size != T:
             raise ValueError(f"straight mask has {s_mask.size} rows, the step table {T}")
-    hook = PF2Hook(floorplan, s_mask, partners, sigma_alpha_rad=math.radians(cfg.sigma_alpha_deg),
-                   sigma_d_m=cfg.sigma_d_m, parallel_radius_m=cfg.parallel_radius_m,
-                   parallel_room_radius_m=cfg.parallel_room_radius_m,
-                   closure_outlier_weight=cfg.closure_outlier_weight)
+    hook = PF2Hook(
+        floorplan,
+        s_mask,
+        partners,
+        sigma_alpha_rad=math.radians(cfg.sigma_alpha_deg),
+        sigma_d_m=cfg.sigma_d_m,
+        parallel_radius_m=cfg.parallel_radius_m,
+        parallel_room_radius_m=cfg.parallel_room_radius_m,
+        closure_outlier_weight=cfg.closure_outlier_weight,
+    )
     ch = compass_hook_from_config(cfg, compass)
-    hist = run_filter(steps["dtheta_rad"].to_numpy(np.float64), floorplan, rng, **specs.kwargs(),
-                      hook=hook if ch is None else HookChain(hook, ch),
-                      store_dtype=np.float32 if cfg.store_float32 else np.float64)
+    hist = run_filter(
+        steps["dtheta_rad"].to_numpy(np.float64),
+        floorplan,
+        rng,
+        **specs.kwargs(),
+        hook=hook if ch is None else HookChain(hook, ch),
+        store_dtype=np.float32 if cfg.store_float32 else np.float64,
+    )
     track = smooth(cfg.smoother, hist, SmootherParams(), floorplan, rng)
     return PF2Result(hist, track, track_table(steps, hist, track), hook)
 
 
-@stage("pf2", version=STAGE_VERSION, scope="walk",
-       inputs=("ingest", "steps", "pf1", "straight", "?closures"), config="pf2",
-       publish=TRAJECTORIES, scores=(Score("pf2", closures=True), Score("ablations", method=None)),
-       outputs=("pf2", "pf2_cloud", "ablations"))
+@stage(
+    "pf2",
+    version=STAGE_VERSION,
+    scope="walk",
+    inputs=("ingest", "steps", "pf1", "straight", "?closures"),
+    config="pf2",
+    publish=TRAJECTORIES,
+    scores=(Score("pf2", closures=True), Score("ablations", method=None)),
+    outputs=("pf2", "pf2_cloud", "ablations"),
+)
 def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
     """Run PF2 (and the configured ablations) on the walk's steps."""
     from pfsurvey.filters.recovery import depletion_warning
@@ -186,12 +222,17 @@ def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
 
     names = parse_ablations(cfg.ablations)
     if cfg.step_length not in STEP_LENGTHS:
-        raise ValueError(f"pf2.step_length: {cfg.step_length!r} is not one of "
-                         f"{', '.join(STEP_LENGTHS)}")
+        raise ValueError(
+            f"pf2.step_length: {cfg.step_length!r} is not one of {', '.join(STEP_LENGTHS)}"
+        )
     steps = ctx.read("steps")
     st = ctx.read("straight")
-    straight = (steps[["step"]].merge(st[["step", "straight"]], on="step", how="left")
-                ["straight"].fillna(False).to_numpy(bool))
+    straight = (
+        steps[["step"]]
+        .merge(st[["step", "straight"]], on="step", how="left")["straight"]
+        .fillna(False)
+        .to_numpy(bool)
+    )
     closures = None
     if ctx.has("closures"):
         closures = ctx.read("closures")
@@ -211,17 +252,25 @@ def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
     ctx.note("step_length_m", length)
     h0, h_sd, h_src = start_heading(ctx.read("steps", "heading"))
     ctx.note("heading_source", h_src)
-    kw = dict(straight=straight, closures=closures, step_length_m=length,
-              x0=meta.start_x_m, y0=meta.start_y_m, heading0=h0, heading_sigma=h_sd,
-              compass=step_compass(steps, h_src))
+    kw = dict(
+        straight=straight,
+        closures=closures,
+        step_length_m=length,
+        x0=meta.start_x_m,
+        y0=meta.start_y_m,
+        heading0=h0,
+        heading_sigma=h_sd,
+        compass=step_compass(steps, h_src),
+    )
     res = run_pf2(steps, fp, cfg, ctx.rng(cfg.seed), **kw)
     ctx.note("recoveries", int(res.history.recovered.sum()))
     ctx.note("closures", 0 if closures is None else int(len(closures)))
     ctx.note("closure_steps", int(res.hook.n_closure_steps))
     ctx.note("straight_steps", int(res.hook.n_straight_steps))
     ctx.note("particles_mean", float(res.history.counts().mean()))
-    warning = depletion_warning(res.history.recovered,
-                                "the floorplan, the start position and the loop closures")
+    warning = depletion_warning(
+        res.history.recovered, "the floorplan, the start position and the loop closures"
+    )
     if warning:
         ctx.warn(warning)
     cloud = cloud_table(res.history, cfg.cloud_snapshots, steps["t_ms"].to_numpy())

@@ -20,8 +20,15 @@ __all__ = ["quality", "STAGE_VERSION"]
 STAGE_VERSION = 1
 
 
-@stage("quality", version=STAGE_VERSION, scope="walk", inputs=("steps", "pf1", "pf2"),
-       config="quality", summary_notes=("quality", "quality_reasons"), outputs=("quality",))
+@stage(
+    "quality",
+    version=STAGE_VERSION,
+    scope="walk",
+    inputs=("steps", "pf1", "pf2"),
+    config="quality",
+    summary_notes=("quality", "quality_reasons"),
+    outputs=("quality",),
+)
 def quality(ctx: StageContext, cfg: QualityConfig) -> dict[str, pd.DataFrame]:
     """Judge whether the walk's trajectory can be trusted (ok / ambiguous / lost)."""
     from pfsurvey.quality import quality_signals, verdict
@@ -29,13 +36,20 @@ def quality(ctx: StageContext, cfg: QualityConfig) -> dict[str, pd.DataFrame]:
 
     steps = ctx.read("steps")
     _, _, src = start_heading(ctx.read("steps", "heading"))
-    sig = quality_signals(ctx.read("pf1"), ctx.read("pf2"), ctx.read("pf2", "pf2_cloud"),
-                          step_compass(steps, src), mode_sep_m=cfg.mode_sep_m)
+    sig = quality_signals(
+        ctx.read("pf1"),
+        ctx.read("pf2"),
+        ctx.read("pf2", "pf2_cloud"),
+        step_compass(steps, src),
+        mode_sep_m=cfg.mode_sep_m,
+    )
     v, reasons = verdict(sig, cfg)
     ctx.note("quality", v)
     ctx.note("quality_reasons", reasons)
-    ctx.note("quality_signals", {k: (round(float(x), 4) if isinstance(x, float) else x)
-                                 for k, x in sig.items()})
+    ctx.note(
+        "quality_signals",
+        {k: (round(float(x), 4) if isinstance(x, float) else x) for k, x in sig.items()},
+    )
     if v == "lost":
         ctx.warn("the walk looks lost: " + "; ".join(reasons))
     return {"quality": pd.DataFrame([{"verdict": v, "reasons": "; ".join(reasons), **sig}])}

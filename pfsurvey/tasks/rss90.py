@@ -38,9 +38,15 @@ __all__ = ["rss90", "positioning", "STAGE_VERSION"]
 STAGE_VERSION = 1
 
 
-@stage("rss90", version=STAGE_VERSION, scope="floor", inputs=("gpmap", "gpmap_ref"),
-       config="rss90", scores=(Score("rss90_summary", kind="floor_row", name="rss90"),),
-       outputs=("rss90", "rss90_summary", "rss90_heat", "rss90_cdf"))
+@stage(
+    "rss90",
+    version=STAGE_VERSION,
+    scope="floor",
+    inputs=("gpmap", "gpmap_ref"),
+    config="rss90",
+    scores=(Score("rss90_summary", kind="floor_row", name="rss90"),),
+    outputs=("rss90", "rss90_summary", "rss90_heat", "rss90_cdf"),
+)
 def rss90(ctx: StageContext, cfg: RSS90Config) -> dict[str, pd.DataFrame]:
     """RSS90 between the PFSurvey map and the reference map of this floor."""
     from pfsurvey.maps.rss90 import compare_maps, summarise  # lazy: fast planning
@@ -49,8 +55,9 @@ def rss90(ctx: StageContext, cfg: RSS90Config) -> dict[str, pd.DataFrame]:
     for s in ("gpmap", "gpmap_ref"):
         if not ctx.has(s):
             raise StageSkipped(f"no {s} map for this floor")
-    per = compare_maps(ctx.read("gpmap"), ctx.read("gpmap_ref"), ctx.config.gpmap.grid_m,
-                       cfg.quantile)
+    per = compare_maps(
+        ctx.read("gpmap"), ctx.read("gpmap_ref"), ctx.config.gpmap.grid_m, cfg.quantile
+    )
     if not len(per):
         ctx.warn("the survey and reference maps share no grid point and access point")
     # the same with the field (latent) variances only: the maps' var_db2 includes each
@@ -61,9 +68,13 @@ def rss90(ctx: StageContext, cfg: RSS90Config) -> dict[str, pd.DataFrame]:
         b = per["bssid"].astype(str)
         v1 = per["var1_db2"] - b.map(n1.rename(index=str)).to_numpy(float) ** 2
         v2 = per["var2_db2"] - b.map(n2.rename(index=str)).to_numpy(float) ** 2
-        per["rss90_latent_db"] = rss90_fn(per["mean1_dbm"].to_numpy(), np.maximum(v1, 0.0),
-                                          per["mean2_dbm"].to_numpy(), np.maximum(v2, 0.0),
-                                          cfg.quantile)
+        per["rss90_latent_db"] = rss90_fn(
+            per["mean1_dbm"].to_numpy(),
+            np.maximum(v1, 0.0),
+            per["mean2_dbm"].to_numpy(),
+            np.maximum(v2, 0.0),
+            cfg.quantile,
+        )
     else:
         per["rss90_latent_db"] = per["rss90_db"]
     summary, heat, cdf = summarise(per, cfg.cdf_points)
@@ -78,10 +89,15 @@ def rss90(ctx: StageContext, cfg: RSS90Config) -> dict[str, pd.DataFrame]:
     return {"rss90": per, "rss90_summary": summary, "rss90_heat": heat, "rss90_cdf": cdf}
 
 
-@stage("positioning", version=STAGE_VERSION, scope="floor",
-       inputs=("ingest", "gpmap", "?gpmap_ref", "survey_points"), config="locate",
-       scores=(Score("positioning", kind="floor_rows"),),
-       outputs=("positioning", "positioning_points"))
+@stage(
+    "positioning",
+    version=STAGE_VERSION,
+    scope="floor",
+    inputs=("ingest", "gpmap", "?gpmap_ref", "survey_points"),
+    config="locate",
+    scores=(Score("positioning", kind="floor_rows"),),
+    outputs=("positioning", "positioning_points"),
+)
 def positioning(ctx: StageContext, cfg: LocateConfig) -> dict[str, pd.DataFrame]:
     """Positioning errors of the floor's maps on its walks and manual survey."""
     from pfsurvey.maps.evaluate import evaluate_positioning, summarise_positioning  # lazy
@@ -100,14 +116,23 @@ def positioning(ctx: StageContext, cfg: LocateConfig) -> dict[str, pd.DataFrame]
             walks[r.walk] = (read_table(wp), read_table(tp))
     ref_path = ctx.floor_dir / "reference.parquet"
     manual = read_table(ref_path) if ref_path.exists() else None
-    sp = [read_table(r.table_path("survey_points"), columns=["x_m", "y_m"])
-          for r in ctx.refs("survey_points")]
+    sp = [
+        read_table(r.table_path("survey_points"), columns=["x_m", "y_m"])
+        for r in ctx.refs("survey_points")
+    ]
     survey_xy = pd.concat(sp).to_numpy(float) if sp else None
     if not walks and manual is None:
         raise StageSkipped("no test scans with known positions (no truth, no manual survey)")
-    pts = evaluate_positioning(maps, walks, ctx.config.gpmap.unheard_dbm, cfg.unheard_std_db,
-                               cfg.estimator, ctx.config.survey_points.max_age_ms, manual,
-                               survey_xy)
+    pts = evaluate_positioning(
+        maps,
+        walks,
+        ctx.config.gpmap.unheard_dbm,
+        cfg.unheard_std_db,
+        cfg.estimator,
+        ctx.config.survey_points.max_age_ms,
+        manual,
+        survey_xy,
+    )
     summ = summarise_positioning(pts, [r.walk for r in ctx.refs("survey_points")])
     summ.insert(0, "floor", ctx.floor)
     for row in summ.itertuples():

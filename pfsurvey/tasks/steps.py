@@ -41,25 +41,52 @@ __all__ = ["steps", "STAGE_VERSION", "steps_from_tables"]
 STAGE_VERSION = 5
 
 
-def steps_from_tables(acc: pd.DataFrame, gyr: pd.DataFrame, cfg: StepsConfig, x0: float = 0.0,
-                      y0: float = 0.0, heading0: float | None = None) -> pd.DataFrame:
+def steps_from_tables(
+    acc: pd.DataFrame,
+    gyr: pd.DataFrame,
+    cfg: StepsConfig,
+    x0: float = 0.0,
+    y0: float = 0.0,
+    heading0: float | None = None,
+) -> pd.DataFrame:
     """The step table from accel/gyro tables (t_ms, x, y, z) and the start pose."""
-    return pdr_table(acc["t_ms"].to_numpy(), acc[["x", "y", "z"]].to_numpy(float),
-                     gyr["t_ms"].to_numpy(), gyr[["x", "y", "z"]].to_numpy(float),
-                     step_length_m=cfg.step_length_m, lowpass_hz=cfg.lowpass_hz,
-                     min_step_interval_s=cfg.min_step_interval_s,
-                     min_peak_height_ms2=cfg.min_peak_height_ms2,
-                     min_prominence_ms2=cfg.min_prominence_ms2, gravity_tau_s=cfg.gravity_tau_s,
-                     x0=x0, y0=y0, heading0=heading0, gyro_bias_at_rest=cfg.gyro_bias_at_rest,
-                     rest_accel_std_ms2=cfg.rest_accel_std_ms2, rest_min_s=cfg.rest_min_s,
-                     position_lag_steps=cfg.position_lag_steps)
+    return pdr_table(
+        acc["t_ms"].to_numpy(),
+        acc[["x", "y", "z"]].to_numpy(float),
+        gyr["t_ms"].to_numpy(),
+        gyr[["x", "y", "z"]].to_numpy(float),
+        step_length_m=cfg.step_length_m,
+        lowpass_hz=cfg.lowpass_hz,
+        min_step_interval_s=cfg.min_step_interval_s,
+        min_peak_height_ms2=cfg.min_peak_height_ms2,
+        min_prominence_ms2=cfg.min_prominence_ms2,
+        gravity_tau_s=cfg.gravity_tau_s,
+        x0=x0,
+        y0=y0,
+        heading0=heading0,
+        gyro_bias_at_rest=cfg.gyro_bias_at_rest,
+        rest_accel_std_ms2=cfg.rest_accel_std_ms2,
+        rest_min_s=cfg.rest_min_s,
+        position_lag_steps=cfg.position_lag_steps,
+    )
 
 
-@stage("steps", version=STAGE_VERSION, scope="walk", inputs=("ingest",), config="steps",
-       scores=(Score("steps", method="pdr"),),
-       summary_notes=("heading_source", "heading_start_deg", "heading_sigma_deg",
-                      "heading_usable_share", "heading_reason"),
-       outputs=("steps", "heading", "stride"))
+@stage(
+    "steps",
+    version=STAGE_VERSION,
+    scope="walk",
+    inputs=("ingest",),
+    config="steps",
+    scores=(Score("steps", method="pdr"),),
+    summary_notes=(
+        "heading_source",
+        "heading_start_deg",
+        "heading_sigma_deg",
+        "heading_usable_share",
+        "heading_reason",
+    ),
+    outputs=("steps", "heading", "stride"),
+)
 def steps(ctx: StageContext, cfg: StepsConfig) -> dict[str, pd.DataFrame]:
     """Detect steps and dead-reckon from the surveyor's start pose (the compass heading
     when walk.toml gives none)."""
@@ -70,8 +97,7 @@ def steps(ctx: StageContext, cfg: StepsConfig) -> dict[str, pd.DataFrame]:
     acc = ctx.read("ingest", "accel")
     gyr = ctx.read("ingest", "gyro")
     meta = ctx.walk_meta()
-    table = steps_from_tables(acc, gyr, cfg, meta.start_x_m, meta.start_y_m,
-                              meta.start_heading_rad)
+    table = steps_from_tables(acc, gyr, cfg, meta.start_x_m, meta.start_y_m, meta.start_heading_rad)
     n = len(table) - 1
     ctx.note("steps", n)
     if n < 2:
@@ -86,30 +112,48 @@ def steps(ctx: StageContext, cfg: StepsConfig) -> dict[str, pd.DataFrame]:
     north = ctx.building.north_of(ctx.floor)
     accel = (acc["t_ms"].to_numpy(np.int64), acc[["x", "y", "z"]].to_numpy(np.float64))
     t_events = table["t_event_ms"].to_numpy()
-    est, per_row = walk_heading(t_events, table["dtheta_rad"].to_numpy(), north, accel=accel,
-                                mag=sensor("mag"), rotvec=sensor("rotvec"),
-                                prefer=cfg.heading_source, gravity_tau_s=cfg.gravity_tau_s,
-                                sigma_floor_deg=cfg.compass_sigma_floor_deg,
-                                max_field_dev=cfg.compass_max_field_dev,
-                                min_usable_share=cfg.compass_min_usable_share,
-                                max_spread_deg=cfg.compass_max_spread_deg)
+    est, per_row = walk_heading(
+        t_events,
+        table["dtheta_rad"].to_numpy(),
+        north,
+        accel=accel,
+        mag=sensor("mag"),
+        rotvec=sensor("rotvec"),
+        prefer=cfg.heading_source,
+        gravity_tau_s=cfg.gravity_tau_s,
+        sigma_floor_deg=cfg.compass_sigma_floor_deg,
+        max_field_dev=cfg.compass_max_field_dev,
+        min_usable_share=cfg.compass_min_usable_share,
+        max_spread_deg=cfg.compass_max_spread_deg,
+    )
     table["compass_rad"] = per_row
     stride = weinberg_stride(*accel, t_events[1:], cfg.weinberg_k, cfg.lowpass_hz)
     ctx.note("weinberg_stride_m", None if not np.isfinite(stride) else round(stride, 4))
     head = heading_table(est, meta.start_heading_rad)
     src = str(head["source"].iloc[0])
     if src not in ("given", "none"):  # dead-reckon in the floor frame
-        x, y, h = pdr_track(table["dtheta_rad"].to_numpy(), cfg.step_length_m, meta.start_x_m,
-                            meta.start_y_m, est.start_rad)
+        x, y, h = pdr_track(
+            table["dtheta_rad"].to_numpy(),
+            cfg.step_length_m,
+            meta.start_x_m,
+            meta.start_y_m,
+            est.start_rad,
+        )
         table = table.assign(x_m=x, y_m=y, heading_rad=h)
     ctx.note("heading_source", src)
     r = head.iloc[0]
-    ctx.note("heading_start_deg", None if src == "none" else round(math.degrees(
-        float(r["start_heading_rad"])), 2))
-    ctx.note("heading_sigma_deg", None if src in ("none", "given") else round(math.degrees(
-        float(r["sigma_rad"])), 2))
-    ctx.note("heading_usable_share", None if not np.isfinite(r["usable_share"])
-             else round(float(r["usable_share"]), 3))
+    ctx.note(
+        "heading_start_deg",
+        None if src == "none" else round(math.degrees(float(r["start_heading_rad"])), 2),
+    )
+    ctx.note(
+        "heading_sigma_deg",
+        None if src in ("none", "given") else round(math.degrees(float(r["sigma_rad"])), 2),
+    )
+    ctx.note(
+        "heading_usable_share",
+        None if not np.isfinite(r["usable_share"]) else round(float(r["usable_share"]), 3),
+    )
     if src == "none" and meta.start_heading_rad is None:
         ctx.note("heading_reason", est.reason)
         if north is None:

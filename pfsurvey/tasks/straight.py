@@ -24,8 +24,9 @@ __all__ = ["straight", "straight_runs", "STAGE_VERSION"]
 STAGE_VERSION = 1
 
 
-def straight_runs(dtheta: np.ndarray, turn_threshold_rad: float = math.radians(5.0),
-                  min_run_steps: int = 10) -> tuple[np.ndarray, np.ndarray]:
+def straight_runs(
+    dtheta: np.ndarray, turn_threshold_rad: float = math.radians(5.0), min_run_steps: int = 10
+) -> tuple[np.ndarray, np.ndarray]:
     """Straight-line steps from per-row heading changes.
 
     Parameters
@@ -58,13 +59,23 @@ def straight_runs(dtheta: np.ndarray, turn_threshold_rad: float = math.radians(5
     return straight, run_id
 
 
-@stage("straight", version=STAGE_VERSION, scope="walk", inputs=("steps",), config="straight",
-       outputs=("straight",))
+@stage(
+    "straight",
+    version=STAGE_VERSION,
+    scope="walk",
+    inputs=("steps",),
+    config="straight",
+    outputs=("straight",),
+)
 def straight(ctx: StageContext, cfg: StraightConfig) -> dict[str, pd.DataFrame]:
     """Mark straight-line steps."""
     st = ctx.read("steps")
-    s, r = straight_runs(st["dtheta_rad"].to_numpy(), math.radians(cfg.turn_threshold_deg),
-                         cfg.min_run_steps)
+    s, r = straight_runs(
+        st["dtheta_rad"].to_numpy(), math.radians(cfg.turn_threshold_deg), cfg.min_run_steps
+    )
     ctx.note("straight_runs", int(r.max() + 1) if r.size else 0)
-    return {"straight": pd.DataFrame({"step": st["step"].to_numpy(np.int64), "straight": s,
-                                      "run_id": r})}
+    return {
+        "straight": pd.DataFrame(
+            {"step": st["step"].to_numpy(np.int64), "straight": s, "run_id": r}
+        )
+    }

@@ -26,10 +26,16 @@ __all__ = ["survey_points", "STAGE_VERSION"]
 STAGE_VERSION = 1
 
 
-@stage("survey_points", version=STAGE_VERSION, scope="walk", inputs=("ingest", "?pf2", "pf1"),
-       config="survey_points", requires=("wifi",),
-       publish=Publish("survey_points", ("t_ms", "bssid", "rssi_dbm", "x_m", "y_m")),
-       outputs=("survey_points", "path"))
+@stage(
+    "survey_points",
+    version=STAGE_VERSION,
+    scope="walk",
+    inputs=("ingest", "?pf2", "pf1"),
+    config="survey_points",
+    requires=("wifi",),
+    publish=Publish("survey_points", ("t_ms", "bssid", "rssi_dbm", "x_m", "y_m")),
+    outputs=("survey_points", "path"),
+)
 def survey_points(ctx: StageContext, cfg: SurveyPointsConfig) -> dict[str, pd.DataFrame]:
     """Label the walk's WiFi readings with positions on its final trajectory."""
     src = ctx.final("trajectories")
@@ -48,8 +54,10 @@ def survey_points(ctx: StageContext, cfg: SurveyPointsConfig) -> dict[str, pd.Da
     # a few readings outside the trajectory's span are normal (scans before the first
     # step); say so only when a real share of the walk's WiFi is lost
     if len(labelled) < 0.8 * len(wifi):
-        ctx.warn(f"{len(wifi) - len(labelled)} of {len(wifi)} WiFi readings dropped "
-                 f"({n_stale} older than {cfg.max_age_ms} ms before their scan, the rest "
-                 f"outside the trajectory's time span)")
+        ctx.warn(
+            f"{len(wifi) - len(labelled)} of {len(wifi)} WiFi readings dropped "
+            f"({n_stale} older than {cfg.max_age_ms} ms before their scan, the rest "
+            f"outside the trajectory's time span)"
+        )
     path = traj[["t_ms", "x_m", "y_m"]].sort_values("t_ms", kind="stable").reset_index(drop=True)
     return {"survey_points": labelled, "path": path}

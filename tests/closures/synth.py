@@ -16,11 +16,11 @@ __all__ = ["SynthWalk", "rectangle_walk", "field_uT"]
 
 @dataclass(frozen=True)
 class SynthWalk:
-    step_t_ms: np.ndarray   # (s,) int64
-    true_xy: np.ndarray     # (s, 2) true step end points
-    pf1_xy: np.ndarray      # (s, 2) distorted estimate
-    mag_t_ms: np.ndarray    # (n,) int64, 50 Hz
-    mag_xyz: np.ndarray     # (n, 3) uT
+    step_t_ms: np.ndarray  # (s,) int64
+    true_xy: np.ndarray  # (s, 2) true step end points
+    pf1_xy: np.ndarray  # (s, 2) distorted estimate
+    mag_t_ms: np.ndarray  # (n,) int64, 50 Hz
+    mag_xyz: np.ndarray  # (n, 3) uT
     mag_true_xy: np.ndarray  # (n, 2)
 
 
@@ -38,8 +38,9 @@ def field_uT(xy: np.ndarray) -> np.ndarray:
 
 def _lap(w: float, h: float, step: float, offset: float) -> np.ndarray:
     o = offset  # the lap starts in the middle of the bottom side
-    corners = np.array([[w / 2, o], [w - o, o], [w - o, h - o], [o, h - o], [o, o],
-                        [w / 2, o]], float)
+    corners = np.array(
+        [[w / 2, o], [w - o, o], [w - o, h - o], [o, h - o], [o, o], [w / 2, o]], float
+    )
     seg = np.diff(corners, axis=0)
     seglen = np.hypot(*seg.T)
     cum = np.r_[0, np.cumsum(seglen)]
@@ -49,8 +50,9 @@ def _lap(w: float, h: float, step: float, offset: float) -> np.ndarray:
     return corners[k] + frac[:, None] * seg[k]
 
 
-def rectangle_walk(seed: int = 0, laps: int = 2, w: float = 20.0, h: float = 10.0,
-                   step_m: float = 0.75) -> SynthWalk:
+def rectangle_walk(
+    seed: int = 0, laps: int = 2, w: float = 20.0, h: float = 10.0, step_m: float = 0.75
+) -> SynthWalk:
     rng = np.random.default_rng(seed)
     pts, dts = [], []
     for lap in range(laps):
@@ -61,8 +63,9 @@ def rectangle_walk(seed: int = 0, laps: int = 2, w: float = 20.0, h: float = 10.
     dt = np.concatenate(dts) * rng.uniform(0.95, 1.05, len(true_xy))
     step_t = (1_000_000 + np.r_[0, np.cumsum(dt[1:])]).astype(np.int64)
     mag_t = np.arange(step_t[0], step_t[-1], 20, dtype=np.int64)
-    mag_true = np.column_stack([np.interp(mag_t, step_t, true_xy[:, 0]),
-                                np.interp(mag_t, step_t, true_xy[:, 1])])
+    mag_true = np.column_stack(
+        [np.interp(mag_t, step_t, true_xy[:, 0]), np.interp(mag_t, step_t, true_xy[:, 1])]
+    )
     mag = field_uT(mag_true) + rng.normal(0, 0.3, (len(mag_t), 3))
     a = np.deg2rad(2.0)
     rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])

@@ -28,25 +28,31 @@ def _run(w, features, cfg=ClosuresConfig()):
     return out, d
 
 
-PAPER_RULES = ClosuresConfig(max_cost_ratio=0.0)   # the paper's four rules only
+PAPER_RULES = ClosuresConfig(max_cost_ratio=0.0)  # the paper's four rules only
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-@pytest.mark.parametrize("cfg, min_closures", [(PAPER_RULES, 40), (ClosuresConfig(), 30)],
-                         ids=["paper-rules", "default"])
+@pytest.mark.parametrize(
+    "cfg, min_closures", [(PAPER_RULES, 40), (ClosuresConfig(), 30)], ids=["paper-rules", "default"]
+)
 def test_components_closures_are_true(seed, cfg, min_closures):
     w = rectangle_walk(seed)
     out, d = _run(w, "components", cfg)
     cl, cand = out["closures"], out["closure_candidates"]
     n = len(w.step_t_ms)
     assert list(cl.columns) == CLOSURE_COLUMNS and list(cand.columns) == CANDIDATE_COLUMNS
-    assert len(cl) >= min_closures            # most of the ~78 second-lap steps
-    assert d.max() < 1.5                      # every closure joins truly-close positions
+    assert len(cl) >= min_closures  # most of the ~78 second-lap steps
+    assert d.max() < 1.5  # every closure joins truly-close positions
     assert (cl["step"] > cl["partner_step"]).all()
     assert (cl["step"] >= n // 2 - 5).all() and (cl["partner_step"] < n // 2 + 5).all()
-    assert (~cand["valid"]).any()             # validation rejected some pieces
-    assert set(cand.loc[~cand["valid"], "rejected_by"]) <= {"length", "ratio", "mean_dist",
-                                                            "var_dist", "cost"}
+    assert (~cand["valid"]).any()  # validation rejected some pieces
+    assert set(cand.loc[~cand["valid"], "rejected_by"]) <= {
+        "length",
+        "ratio",
+        "mean_dist",
+        "var_dist",
+        "cost",
+    }
     if cfg.max_cost_ratio == 0:
         assert "cost" not in set(cand["rejected_by"])
     assert (cand.loc[cand["valid"], "rejected_by"] == "").all()
@@ -81,8 +87,14 @@ def test_no_loop_no_closures():
     xy = np.column_stack([np.arange(80) * 0.75, np.zeros(80)])
     mt = np.arange(st[0], st[-1], 20, dtype=np.int64)
     mxy = np.column_stack([np.interp(mt, st, xy[:, 0]), np.zeros(len(mt))])
-    w = SynthWalk(st, xy, xy + rng.normal(0, 0.2, xy.shape), mt,
-                  field_uT(mxy) + rng.normal(0, 0.3, (len(mt), 3)), mxy)
+    w = SynthWalk(
+        st,
+        xy,
+        xy + rng.normal(0, 0.2, xy.shape),
+        mt,
+        field_uT(mxy) + rng.normal(0, 0.3, (len(mt), 3)),
+        mxy,
+    )
     out, _ = _run(w, "magnitude")
     assert len(out["msps"]) == 0 and len(out["closures"]) == 0
     assert len(out["closure_candidates"]) == 0
@@ -125,16 +137,36 @@ def test_stage_on_synthetic_walk():
 
     w = rectangle_walk(2)
     n = len(w.step_t_ms)
-    pf1 = pd.DataFrame({"step": np.arange(n), "t_ms": w.step_t_ms, "x_m": w.pf1_xy[:, 0],
-                        "y_m": w.pf1_xy[:, 1], "heading_rad": np.zeros(n)})
-    mag = pd.DataFrame({"t_ms": w.mag_t_ms, "x": w.mag_xyz[:, 0], "y": w.mag_xyz[:, 1],
-                        "z": w.mag_xyz[:, 2]})
+    pf1 = pd.DataFrame(
+        {
+            "step": np.arange(n),
+            "t_ms": w.step_t_ms,
+            "x_m": w.pf1_xy[:, 0],
+            "y_m": w.pf1_xy[:, 1],
+            "heading_rad": np.zeros(n),
+        }
+    )
+    mag = pd.DataFrame(
+        {"t_ms": w.mag_t_ms, "x": w.mag_xyz[:, 0], "y": w.mag_xyz[:, 1], "z": w.mag_xyz[:, 2]}
+    )
     rng = np.random.default_rng(0)
-    acc = pd.DataFrame({"t_ms": w.mag_t_ms, "x": rng.normal(0, .3, len(mag)),
-                        "y": rng.normal(0, .3, len(mag)), "z": 9.81 + rng.normal(0, .5, len(mag))})
+    acc = pd.DataFrame(
+        {
+            "t_ms": w.mag_t_ms,
+            "x": rng.normal(0, 0.3, len(mag)),
+            "y": rng.normal(0, 0.3, len(mag)),
+            "z": 9.81 + rng.normal(0, 0.5, len(mag)),
+        }
+    )
     steps = pf1[["step", "t_ms"]]
-    ctx = _Ctx({("pf1", "pf1"): pf1, ("ingest", "mag"): mag, ("ingest", "accel"): acc,
-                ("steps", "steps"): steps})
+    ctx = _Ctx(
+        {
+            ("pf1", "pf1"): pf1,
+            ("ingest", "mag"): mag,
+            ("ingest", "accel"): acc,
+            ("steps", "steps"): steps,
+        }
+    )
     out = closures(ctx, ClosuresConfig(mag_features="components"))
     assert set(out) == {"closures", "closures_all", "closure_candidates", "msps"}
     cl = out["closures"]
@@ -158,10 +190,10 @@ def test_cost_rule_rejects_a_parallel_path_the_spatial_rules_accept():
     rng = np.random.default_rng(3)
     mag = field_uT(shifted) + rng.normal(0, 0.3, (len(shifted), 3))
     truth_xy = w.true_xy.copy()
-    truth_xy[half + 1:, 1] += 2.0
+    truth_xy[half + 1 :, 1] += 2.0
     w2 = SynthWalk(w.step_t_ms, truth_xy, w.pf1_xy, w.mag_t_ms, mag, shifted)
     paper, d_paper = _run(w2, "components", PAPER_RULES)
     ours, d_ours = _run(w2, "components", ClosuresConfig())
-    assert (d_paper > 1.5).sum() >= 4                         # false closures pass
+    assert (d_paper > 1.5).sum() >= 4  # false closures pass
     assert (ours["closure_candidates"]["rejected_by"] == "cost").any()
     assert (d_ours > 1.5).sum() < (d_paper > 1.5).sum()

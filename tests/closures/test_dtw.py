@@ -16,13 +16,14 @@ from pfsurvey.closures.magnetic import mag_features, resample_bins
 dtw_python = pytest.importorskip("dtw")
 
 REPO = Path(__file__).resolve().parents[2]
-TRACE_DIRS = [REPO / "tests/data/ilc20/site1/F1/path_data_files",
-              Path("/work/shared/data/ilc20/site1/F1/path_data_files")]
+TRACE_DIRS = [
+    REPO / "tests/data/ilc20/site1/F1/path_data_files",
+    Path("/work/shared/data/ilc20/site1/F1/path_data_files"),
+]
 
 
 def _oracle(q, r):
-    return dtw_python.dtw(q, r, step_pattern=dtw_python.asymmetric, open_begin=True,
-                          open_end=True)
+    return dtw_python.dtw(q, r, step_pattern=dtw_python.asymmetric, open_begin=True, open_end=True)
 
 
 def _same(q, r):
@@ -36,8 +37,9 @@ def _same(q, r):
 
 
 @pytest.mark.parametrize("seed", range(6))
-@pytest.mark.parametrize("n,m,k", [(1, 5, 1), (7, 7, 1), (25, 60, 1), (60, 200, 1),
-                                   (30, 80, 2), (15, 40, 3)])
+@pytest.mark.parametrize(
+    "n,m,k", [(1, 5, 1), (7, 7, 1), (25, 60, 1), (60, 200, 1), (30, 80, 2), (15, 40, 3)]
+)
 def test_random_sequences(seed, n, m, k):
     rng = np.random.default_rng(1000 * seed + n)
     q = rng.normal(size=(n, k))
@@ -80,11 +82,11 @@ def test_real_magnetic_sequences():
     ts, xs = resample_bins(t, xyz, 10.0)
     f = mag_features(ts, xs, "magnitude")[:, 0]
     assert len(f) > 150
-    _same(f[50:100], f[20:160])           # overlapping windows: a true match inside
-    _same(f[:40], f[len(f) // 2:])        # disjoint windows
+    _same(f[50:100], f[20:160])  # overlapping windows: a true match inside
+    _same(f[:40], f[len(f) // 2 :])  # disjoint windows
     acc_t, acc = tr.accel
     comp = mag_features(ts, xs, "components", t_acc_ms=acc_t, acc=acc)
-    _same(comp[60:90], comp[10:150])      # multivariate, Euclidean local distance
+    _same(comp[60:90], comp[10:150])  # multivariate, Euclidean local distance
 
 
 def test_bad_input():

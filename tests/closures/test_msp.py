@@ -8,8 +8,9 @@ from pfsurvey.closures.msp import MSP, find_msps, link_pairs
 
 # The paper's Figure 9 situation: 0..3 walk out, 4 turns, 5..8 come back; moving 0..3
 # the linked indices are 8, 7, 6 and (6, 5): index 6 is within R of both 2 and 3.
-PAPER_XY = np.array([[0, 0], [1, 0], [2, 0], [3, 0], [4, 0.5],
-                     [3.6, 1], [2.5, 1], [1, 1], [0, 1]], dtype=float)
+PAPER_XY = np.array(
+    [[0, 0], [1, 0], [2, 0], [3, 0], [4, 0.5], [3.6, 1], [2.5, 1], [1, 1], [0, 1]], dtype=float
+)
 
 
 def test_paper_nine_step_example():
@@ -38,7 +39,7 @@ def test_neighbours_alone_give_no_msp():
 
 
 def test_parallel_loop_walked_twice():
-    t = np.linspace(0, 4 * np.pi, 160, endpoint=False)   # a circle of radius 8 m, twice
+    t = np.linspace(0, 4 * np.pi, 160, endpoint=False)  # a circle of radius 8 m, twice
     xy = 8 * np.column_stack([np.cos(t), np.sin(t)])
     msps = find_msps(xy, 3.0, min_sep_steps=10, min_len_steps=4)
     assert len(msps) == 1
@@ -52,9 +53,13 @@ def test_two_separate_revisits():
     # out along y=0, back along y=1 (anti-parallel), then out again along y=-1 (parallel)
     x = np.arange(0, 30, 0.75)
     n = len(x)
-    xy = np.vstack([np.column_stack([x, np.zeros(n)]),
-                    np.column_stack([x[::-1], np.ones(n)]),
-                    np.column_stack([x, -np.ones(n)])])
+    xy = np.vstack(
+        [
+            np.column_stack([x, np.zeros(n)]),
+            np.column_stack([x[::-1], np.ones(n)]),
+            np.column_stack([x, -np.ones(n)]),
+        ]
+    )
     msps = find_msps(xy, 1.5, min_sep_steps=10, min_len_steps=4)
     # pass 1 meets pass 2 (anti-parallel) and pass 3 (parallel); 2 and 3 are 2 m apart.
     # The two runs share their first rows (an X in the link matrix) but stay separate.

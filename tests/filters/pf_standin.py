@@ -37,8 +37,13 @@ def rooms_plan() -> ShapelyPlan:
     """
     walkable = box(0, 0, 20, 10)
     walls = [
-        (0, 0, 20, 0), (20, 0, 20, 10), (20, 10, 0, 10), (0, 10, 0, 0),
-        (0, 3, 4, 3), (5, 3, 14, 3), (15, 3, 20, 3),
+        (0, 0, 20, 0),
+        (20, 0, 20, 10),
+        (20, 10, 0, 10),
+        (0, 10, 0, 0),
+        (0, 3, 4, 3),
+        (5, 3, 14, 3),
+        (15, 3, 20, 3),
         (10, 3, 10, 10),
     ]
     return ShapelyPlan(walkable, np.array(walls, dtype=float))
@@ -46,6 +51,13 @@ def rooms_plan() -> ShapelyPlan:
 
 def corridor_plan(length: float = 60.0, width: float = 3.0) -> ShapelyPlan:
     walkable = box(0, 0, length, width)
-    walls = np.array([(0, 0, length, 0), (length, 0, length, width), (length, width, 0, width),
-                      (0, width, 0, 0)], dtype=float)
+    walls = np.array(
+        [
+            (0, 0, length, 0),
+            (length, 0, length, width),
+            (length, width, 0, width),
+            (0, width, 0, 0),
+        ],
+        dtype=float,
+    )
     return ShapelyPlan(walkable, walls)

@@ -37,31 +37,48 @@ RECORDING = Path(__file__).resolve().parents[1] / "data" / "filters_reference.np
 def rooms_floorplan() -> Floorplan:
     """20 m x 10 m: a corridor y in [0, 3], two rooms above it with 1 m doors, walls between."""
     outline = box(0, 0, 20, 10)
-    walls = [LineString(outline.exterior.coords), LineString([(0, 3), (4, 3)]),
-             LineString([(5, 3), (14, 3)]), LineString([(15, 3), (20, 3)]),
-             LineString([(10, 3), (10, 10)])]
-    rooms = (("corridor", box(0, 0, 20, 3)), ("left", box(0, 3, 10, 10)),
-             ("right", box(10, 3, 20, 10)))
+    walls = [
+        LineString(outline.exterior.coords),
+        LineString([(0, 3), (4, 3)]),
+        LineString([(5, 3), (14, 3)]),
+        LineString([(15, 3), (20, 3)]),
+        LineString([(10, 3), (10, 10)]),
+    ]
+    rooms = (
+        ("corridor", box(0, 0, 20, 3)),
+        ("left", box(0, 3, 10, 10)),
+        ("right", box(10, 3, 20, 10)),
+    )
     return Floorplan.from_geometry(FloorGeometry(outline, tuple(walls), rooms, (), (), {}))
 
 
 def hall_floorplan(w: float = 24.0, h: float = 24.0) -> Floorplan:
     outline = box(0, 0, w, h)
-    return Floorplan.from_geometry(FloorGeometry(outline, (LineString(outline.exterior.coords),),
-                                                 (("hall", outline),), (), (), {}))
+    return Floorplan.from_geometry(
+        FloorGeometry(
+            outline, (LineString(outline.exterior.coords),), (("hall", outline),), (), (), {}
+        )
+    )
 
 
 def corridor_floorplan(length: float = 10.0, width: float = 3.0) -> Floorplan:
     outline = box(0, 0, length, width)
-    return Floorplan.from_geometry(FloorGeometry(outline, (LineString(outline.exterior.coords),),
-                                                 (("corridor", outline),), (), (), {}))
+    return Floorplan.from_geometry(
+        FloorGeometry(
+            outline, (LineString(outline.exterior.coords),), (("corridor", outline),), (), (), {}
+        )
+    )
 
 
 def _steps(dtheta: np.ndarray) -> pd.DataFrame:
     n = dtheta.size
-    return pd.DataFrame({"step": np.arange(n, dtype=np.int64) * 2,  # step ids are not rows
-                         "t_ms": np.arange(n, dtype=np.int64) * 550 + 10_000,
-                         "dtheta_rad": np.asarray(dtheta, np.float64)})
+    return pd.DataFrame(
+        {
+            "step": np.arange(n, dtype=np.int64) * 2,  # step ids are not rows
+            "t_ms": np.arange(n, dtype=np.int64) * 550 + 10_000,
+            "dtheta_rad": np.asarray(dtheta, np.float64),
+        }
+    )
 
 
 def room_walk() -> pd.DataFrame:
@@ -85,8 +102,12 @@ def loop_walk(laps: int = 2, side: int = 8) -> tuple[pd.DataFrame, pd.DataFrame,
     steps = _steps(meas)
     per_lap = 4 * side
     later = np.arange(per_lap, true.size)
-    clos = pd.DataFrame({"step": steps["step"].to_numpy()[later],
-                         "partner_step": steps["step"].to_numpy()[later - per_lap]})
+    clos = pd.DataFrame(
+        {
+            "step": steps["step"].to_numpy()[later],
+            "partner_step": steps["step"].to_numpy()[later - per_lap],
+        }
+    )
     return steps, clos, np.cumsum(true)
 
 
@@ -101,14 +122,17 @@ def _digest(named_arrays) -> str:
 
 def history_digest(hist) -> str:
     """BLAKE2b of the exact bytes (and dtypes) of a `ParticleHistory`'s arrays."""
-    return _digest((name, getattr(hist, name)) for name in (
-        "x", "y", "theta", "w", "parent", "offsets", "recovered", "n_drawn", "dtheta"))
+    return _digest(
+        (name, getattr(hist, name))
+        for name in ("x", "y", "theta", "w", "parent", "offsets", "recovered", "n_drawn", "dtheta")
+    )
 
 
 def table_digest(df: pd.DataFrame) -> pd.DataFrame:
     """A large table as a one-row table: its row count and the BLAKE2b of its columns."""
-    return pd.DataFrame({"rows": [len(df)],
-                         "blake2b": [_digest((c, df[c].to_numpy()) for c in df.columns)]})
+    return pd.DataFrame(
+        {"rows": [len(df)], "blake2b": [_digest((c, df[c].to_numpy()) for c in df.columns)]}
+    )
 
 
 def _pf1_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
@@ -124,15 +148,34 @@ def _pf1_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
     head = np.cumsum(steps["dtheta_rad"].to_numpy())
     compass = head + np.random.default_rng(3).normal(0, math.radians(8), head.size)
     compass[::5] = np.nan
-    r = run_pf1(steps, fp, cfg, np.random.default_rng(7), x0=1.5, y0=1.5, heading0=0.05,
-                heading_sigma=math.radians(12.0), compass=compass,
-                smoother_rng=np.random.default_rng(8))
-    base = baselines_table(steps, r.history, ["none", "pruning", "fl", "ffbsi", "ffbsm"], fp,
-                           smoother_params(replace(cfg, ffbsm_max_particles=300)),
-                           np.random.default_rng(9))
-    out["pf1_compass"] = ({"pf1": r.table, "cloud": table_digest(cloud_table(
-                               r.history, 4, steps["t_ms"].to_numpy())),
-                           "baselines": base}, history_digest(r.history))
+    r = run_pf1(
+        steps,
+        fp,
+        cfg,
+        np.random.default_rng(7),
+        x0=1.5,
+        y0=1.5,
+        heading0=0.05,
+        heading_sigma=math.radians(12.0),
+        compass=compass,
+        smoother_rng=np.random.default_rng(8),
+    )
+    base = baselines_table(
+        steps,
+        r.history,
+        ["none", "pruning", "fl", "ffbsi", "ffbsm"],
+        fp,
+        smoother_params(replace(cfg, ffbsm_max_particles=300)),
+        np.random.default_rng(9),
+    )
+    out["pf1_compass"] = (
+        {
+            "pf1": r.table,
+            "cloud": table_digest(cloud_table(r.history, 4, steps["t_ms"].to_numpy())),
+            "baselines": base,
+        },
+        history_digest(r.history),
+    )
     # no start heading (uniform), FFBSi as the smoother, rng-derived smoother stream
     cfg = PF1Config(smoother="ffbsi", ffbsi_trajectories=50)
     r = run_pf1(steps, fp, cfg, np.random.default_rng(27), x0=1.5, y0=1.5)
@@ -151,17 +194,39 @@ def _pf2_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
     straight[::8] = False  # the corners
     compass = head + np.random.default_rng(4).normal(0, math.radians(10), head.size)
     cfg = PF2Config(**small, compass_sigma_deg=30.0)
-    r = run_pf2(steps, hall_floorplan(), cfg, np.random.default_rng(1), straight=straight,
-                closures=clos, x0=6.0, y0=6.0, heading0=0.0, heading_sigma=math.radians(10),
-                compass=compass)
-    out["pf2_loop"] = ({"pf2": r.table, "cloud": table_digest(cloud_table(
-                               r.history, 3, steps["t_ms"].to_numpy()))},
-                       history_digest(r.history))
+    r = run_pf2(
+        steps,
+        hall_floorplan(),
+        cfg,
+        np.random.default_rng(1),
+        straight=straight,
+        closures=clos,
+        x0=6.0,
+        y0=6.0,
+        heading0=0.0,
+        heading_sigma=math.radians(10),
+        compass=compass,
+    )
+    out["pf2_loop"] = (
+        {
+            "pf2": r.table,
+            "cloud": table_digest(cloud_table(r.history, 3, steps["t_ms"].to_numpy())),
+        },
+        history_digest(r.history),
+    )
     # depletion at a corridor's end wall: recovery with the hook's weights
     walk = _steps(np.zeros(31))
     cfg = PF2Config(**small, sigma_l_frac=0.03, store_float32=False)
-    r = run_pf2(walk, corridor_floorplan(), cfg, np.random.default_rng(3),
-                straight=np.ones(31, bool), x0=1.5, y0=1.5, heading0=0.0)
+    r = run_pf2(
+        walk,
+        corridor_floorplan(),
+        cfg,
+        np.random.default_rng(3),
+        straight=np.ones(31, bool),
+        x0=1.5,
+        y0=1.5,
+        heading0=0.0,
+    )
     assert r.history.recovered[1:].any(), "the corridor run must exercise depletion recovery"
     out["pf2_recovery"] = ({"pf2": r.table}, history_digest(r.history))
     return out
@@ -174,21 +239,35 @@ def _filter_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
     out = {}
     kld = KLDParams(bin_xy_m=1.0, bin_theta_rad=math.radians(15), n_min=200, n_max=400)
     # a start off the floor: the unconstrained start disc
-    h = run_filter(np.zeros(6), corridor_floorplan(), np.random.default_rng(6),
-                   init=InitSpec(-20.0, -20.0, 1.0, 0.0), kld=kld)
+    h = run_filter(
+        np.zeros(6),
+        corridor_floorplan(),
+        np.random.default_rng(6),
+        init=InitSpec(-20.0, -20.0, 1.0, 0.0),
+        kld=kld,
+    )
     assert h.recovered[0]
     out["filter_off_floor"] = ({}, history_digest(h))
     # depletion at the end wall, recovery without a hook; FFBSm with systematic thinning
-    h = run_filter(np.zeros(31), corridor_floorplan(), np.random.default_rng(4),
-                   init=InitSpec(1.5, 1.5, 0.5, 0.0, math.radians(2)), kld=kld,
-                   model=StepModel(0.75, 0.02, math.radians(0.5)),
-                   recovery=RecoverySpec(radius_m=3.0, noise_factor=3.0))
+    h = run_filter(
+        np.zeros(31),
+        corridor_floorplan(),
+        np.random.default_rng(4),
+        init=InitSpec(1.5, 1.5, 0.5, 0.0, math.radians(2)),
+        kld=kld,
+        model=StepModel(0.75, 0.02, math.radians(0.5)),
+        recovery=RecoverySpec(radius_m=3.0, noise_factor=3.0),
+    )
     assert h.recovered[1:].any(), "the corridor run must exercise depletion recovery"
     tr = smooth("ffbsm", h, SmootherParams(ffbsm_max_particles=150), rng=np.random.default_rng(5))
-    out["filter_recovery"] = ({"ffbsm": pd.DataFrame({"x_m": tr.x, "y_m": tr.y,
-                                                      "heading_rad": tr.heading,
-                                                      "support": tr.support})},
-                              history_digest(h))
+    out["filter_recovery"] = (
+        {
+            "ffbsm": pd.DataFrame(
+                {"x_m": tr.x, "y_m": tr.y, "heading_rad": tr.heading, "support": tr.support}
+            )
+        },
+        history_digest(h),
+    )
     return out
 
 

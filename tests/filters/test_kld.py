@@ -75,4 +75,5 @@ def test_truncate_equals_one_at_a_time(seed):
     alive = rng.random(m) > 0.3
     for n_min, n_max in [(50, 100000), (504, 100000), (504, 400)]:
         assert kld_truncate(keys, alive, n_min, n_max, table) == _sequential(
-            keys, alive, n_min, n_max, table)
+            keys, alive, n_min, n_max, table
+        )

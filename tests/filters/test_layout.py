@@ -30,13 +30,21 @@ def test_filter_modules_stay_small(path):
     assert len(path.read_text(encoding="utf-8").splitlines()) < 500
 
 
-@pytest.mark.parametrize("path", sorted([*(PKG / "filters").glob("*.py"),
-                                         *(PKG / "tasks").glob("*.py"),
-                                         *(PKG / "steps").glob("*.py")]),
-                         ids=lambda p: f"{p.parent.name}/{p.name}")
+@pytest.mark.parametrize(
+    "path",
+    sorted(
+        [
+            *(PKG / "filters").glob("*.py"),
+            *(PKG / "tasks").glob("*.py"),
+            *(PKG / "steps").glob("*.py"),
+        ]
+    ),
+    ids=lambda p: f"{p.parent.name}/{p.name}",
+)
 def test_no_private_name_is_imported_from_another_module(path):
-    private = [f"{m}.{n}" for m, n in _imports(path)
-               if n and n.startswith("_") and not n.endswith("__")]
+    private = [
+        f"{m}.{n}" for m, n in _imports(path) if n and n.startswith("_") and not n.endswith("__")
+    ]
     assert not private, f"{path.name} imports private names {private}"
 
 

@@ -7,11 +7,10 @@ import math
 import numpy as np
 import pytest
 import shapely
+from pf_standin import corridor_plan, rooms_plan
 
 from pfsurvey.filters.pf import InitSpec, KLDParams, RecoverySpec, StepModel, run_filter
 from pfsurvey.filters.smoothers import prune_mask, smooth_pruning
-
-from pf_standin import corridor_plan, rooms_plan
 
 # corridor -> door at x in [4, 5] -> north into the left room -> east, staying left of x = 10
 ROOM_WALK = np.r_[0.0, [0.0] * 4, math.pi / 2, [0.0] * 6, -math.pi / 2, [0.0] * 5]
@@ -19,8 +18,13 @@ SMALL = KLDParams(bin_xy_m=2.0, bin_theta_rad=math.radians(30), n_min=40, n_max=
 
 
 def _room_hist(seed=0, kld=KLDParams()):
-    return run_filter(ROOM_WALK, rooms_plan(), np.random.default_rng(seed),
-                      init=InitSpec(1.5, 1.5, 0.5, 0.0, math.radians(5)), kld=kld)
+    return run_filter(
+        ROOM_WALK,
+        rooms_plan(),
+        np.random.default_rng(seed),
+        init=InitSpec(1.5, 1.5, 0.5, 0.0, math.radians(5)),
+        kld=kld,
+    )
 
 
 def _wall_lines(fp):
@@ -62,8 +66,13 @@ def test_kept_moves_never_cross_walls_and_pruned_paths_reach_the_room():
 
 
 def test_pruning_equals_brute_force_lineage_tracing():
-    h = run_filter(ROOM_WALK[:10], rooms_plan(), np.random.default_rng(5),
-                   init=InitSpec(1.5, 1.5, 0.5, 0.0, math.radians(5)), kld=SMALL)
+    h = run_filter(
+        ROOM_WALK[:10],
+        rooms_plan(),
+        np.random.default_rng(5),
+        init=InitSpec(1.5, 1.5, 0.5, 0.0, math.radians(5)),
+        kld=SMALL,
+    )
     T = h.n_steps
     survivors = [set() for _ in range(T)]
     last = h.generation(T - 1)
@@ -78,8 +87,9 @@ def test_pruning_equals_brute_force_lineage_tracing():
         w = h.w[idx] if t == T - 1 else np.ones(idx.size)
         assert tr.x[t] == pytest.approx(np.average(h.x[idx], weights=w), abs=1e-9)
         assert tr.y[t] == pytest.approx(np.average(h.y[idx], weights=w), abs=1e-9)
-        hh = math.atan2(np.average(np.sin(h.theta[idx]), weights=w),
-                        np.average(np.cos(h.theta[idx]), weights=w))
+        hh = math.atan2(
+            np.average(np.sin(h.theta[idx]), weights=w), np.average(np.cos(h.theta[idx]), weights=w)
+        )
         assert tr.heading[t] == pytest.approx(hh, abs=1e-9)
         assert tr.support[t] == idx.size
     assert set(np.flatnonzero(prune_mask(h))) == set().union(*survivors)
@@ -92,8 +102,12 @@ def test_same_seed_same_result_other_seed_differs():
 
 
 def test_uniform_heading_when_start_heading_unknown():
-    h = run_filter(np.zeros(1), corridor_plan(60, 20), np.random.default_rng(0),
-                   init=InitSpec(30.0, 10.0, 1.0, None))
+    h = run_filter(
+        np.zeros(1),
+        corridor_plan(60, 20),
+        np.random.default_rng(0),
+        init=InitSpec(30.0, 10.0, 1.0, None),
+    )
     th = h.theta[h.generation(0)]
     hist, _ = np.histogram(th, bins=12, range=(-math.pi, math.pi))
     assert hist.min() > 0.5 * hist.mean()
@@ -104,10 +118,14 @@ def test_depletion_recovery_triggers_and_is_flagged():
     # walking 30 steps east in a 10 m corridor with a tight step length: the cloud dies at
     # the end wall (with the paper's sigma_l = l / 2 short steps keep a few alive)
     fp = corridor_plan(10.0, 3.0)
-    h = run_filter(np.zeros(31), fp, np.random.default_rng(1),
-                   init=InitSpec(1.5, 1.5, 0.5, 0.0, math.radians(2)),
-                   model=StepModel(0.75, 0.02, math.radians(0.5)),
-                   recovery=RecoverySpec(radius_m=3.0, noise_factor=3.0))
+    h = run_filter(
+        np.zeros(31),
+        fp,
+        np.random.default_rng(1),
+        init=InitSpec(1.5, 1.5, 0.5, 0.0, math.radians(2)),
+        model=StepModel(0.75, 0.02, math.radians(0.5)),
+        recovery=RecoverySpec(radius_m=3.0, noise_factor=3.0),
+    )
     assert h.recovered.any()
     assert not h.recovered[:8].any()
     assert np.isfinite(h.x).all() and (h.counts() > 0).all()
@@ -121,8 +139,12 @@ def test_depletion_recovery_triggers_and_is_flagged():
 
 
 def test_start_outside_floor_does_not_crash():
-    h = run_filter(np.zeros(5), corridor_plan(10.0, 3.0), np.random.default_rng(2),
-                   init=InitSpec(-20.0, -20.0, 1.0, 0.0))
+    h = run_filter(
+        np.zeros(5),
+        corridor_plan(10.0, 3.0),
+        np.random.default_rng(2),
+        init=InitSpec(-20.0, -20.0, 1.0, 0.0),
+    )
     assert h.recovered[0] and np.isfinite(h.x).all()
 
 
@@ -141,18 +163,27 @@ class KillUpperHalf:
 
 def test_weight_hook_applies_and_sees_the_kept_generation():
     hook = KillUpperHalf()
-    h = run_filter(np.zeros(8), corridor_plan(60, 3), np.random.default_rng(4),
-                   init=InitSpec(2.0, 1.0, 0.4, 0.0), hook=hook)
-    assert (h.y[h.offsets[1]:] <= 1.5).all()
+    h = run_filter(
+        np.zeros(8),
+        corridor_plan(60, 3),
+        np.random.default_rng(4),
+        init=InitSpec(2.0, 1.0, 0.4, 0.0),
+        hook=hook,
+    )
+    assert (h.y[h.offsets[1] :] <= 1.5).all()
     assert [t for t, _ in hook.accepted] == list(range(8))
     for t, p in hook.accepted[1:]:
         assert np.array_equal(p + h.offsets[t - 1], h.parent[h.generation(t)])
 
 
 def test_step_model_noise_scale():
-    h = run_filter(np.zeros(2), corridor_plan(200, 200), np.random.default_rng(0),
-                   init=InitSpec(100.0, 100.0, 0.0, 0.0, 0.0),
-                   model=StepModel(0.75, 0.375, math.radians(0.5)))
+    h = run_filter(
+        np.zeros(2),
+        corridor_plan(200, 200),
+        np.random.default_rng(0),
+        init=InitSpec(100.0, 100.0, 0.0, 0.0, 0.0),
+        model=StepModel(0.75, 0.375, math.radians(0.5)),
+    )
     g = h.generation(1)
     d = np.hypot(h.x[g] - 100, h.y[g] - 100) * np.sign(h.x[g] - 100)
     assert d.mean() == pytest.approx(0.75, abs=0.05)
@@ -189,12 +220,19 @@ def test_own_step_length_is_persistent_paper_noise_is_not(own):
     """40 straight steps in an open hall: the paper's i.i.d. length noise spreads the walked
     distance by sqrt(40) sigma_l; a per-particle step length spreads it by 40 length_sd."""
     n = 40
-    model = (StepModel(0.75, 0.01, math.radians(0.1), length_sd_m=0.05) if own
-             else StepModel(0.75, 0.05, math.radians(0.1)))
-    h = run_filter(np.zeros(n + 1), corridor_plan(200, 200), np.random.default_rng(1),
-                   init=InitSpec(20.0, 100.0, 0.0, 0.0, 0.0), model=model,
-                   kld=KLDParams(bin_xy_m=0.5, bin_theta_rad=math.radians(5), n_min=2000,
-                                 n_max=2000))
+    model = (
+        StepModel(0.75, 0.01, math.radians(0.1), length_sd_m=0.05)
+        if own
+        else StepModel(0.75, 0.05, math.radians(0.1))
+    )
+    h = run_filter(
+        np.zeros(n + 1),
+        corridor_plan(200, 200),
+        np.random.default_rng(1),
+        init=InitSpec(20.0, 100.0, 0.0, 0.0, 0.0),
+        model=model,
+        kld=KLDParams(bin_xy_m=0.5, bin_theta_rad=math.radians(5), n_min=2000, n_max=2000),
+    )
     g = np.arange(h.offsets[n], h.offsets[n + 1])
     walked = h.x[g] - h.x[h.ancestors(g, n)]
     # (resampling without weights lets the population's mean length drift a little)

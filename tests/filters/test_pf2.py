@@ -21,16 +21,21 @@ SMALL = KLDParams(bin_xy_m=1.0, bin_theta_rad=math.radians(10), n_min=300, n_max
 
 def _hall(w=30.0, h=30.0) -> Floorplan:
     outline = box(0, 0, w, h)
-    return Floorplan.from_geometry(FloorGeometry(outline, (LineString(outline.exterior.coords),),
-                                                 (("hall", outline),), (), (), {}))
+    return Floorplan.from_geometry(
+        FloorGeometry(
+            outline, (LineString(outline.exterior.coords),), (("hall", outline),), (), (), {}
+        )
+    )
 
 
 def test_trace_ancestors_matches_brute_force():
     rng = np.random.default_rng(0)
     sizes = [5, 7, 6, 9, 4, 8, 11]
     off = np.r_[0, np.cumsum(sizes)].astype(np.int64)
-    par = np.concatenate([np.zeros(sizes[0])] + [rng.integers(0, sizes[k - 1], sizes[k])
-                                                  for k in range(1, len(sizes))]).astype(np.int32)
+    par = np.concatenate(
+        [np.zeros(sizes[0])]
+        + [rng.integers(0, sizes[k - 1], sizes[k]) for k in range(1, len(sizes))]
+    ).astype(np.int32)
     scratch = np.full(16, -1, np.int64)
     for g in range(len(sizes)):
         for s in range(g + 1):
@@ -69,8 +74,14 @@ def test_closure_weight_is_halfnormal_of_own_ancestor_distance():
     dth = np.r_[0.0, [0.0] * 5, math.pi / 2, [0.0] * 5]
     t, s = 11, 3
     hook = _Spy(fp, None, {t: np.array([s])}, sigma_d_m=1.0, watch=t)
-    h = run_filter(dth, fp, np.random.default_rng(1), kld=SMALL, hook=hook,
-                   init=InitSpec(5.0, 5.0, 1.0, 0.0, math.radians(5)))
+    h = run_filter(
+        dth,
+        fp,
+        np.random.default_rng(1),
+        kld=SMALL,
+        hook=hook,
+        init=InitSpec(5.0, 5.0, 1.0, 0.0, math.radians(5)),
+    )
     g = h.generation(t)
     anc = h.ancestors(np.arange(g.start, g.stop), t - s)
     d2 = (h.x[g] - h.x[anc]) ** 2 + (h.y[g] - h.y[anc]) ** 2
@@ -87,12 +98,17 @@ def test_straight_weight_and_floor():
     x0 = np.full(4, 10.0)
     y0 = np.full(4, 10.0)
     ang = np.radians([0.0, 2.5, 10.0, 45.0])
-    w = hook.weight(1, np.zeros(4, np.int64), x0, y0, x0 + 0.75 * np.cos(ang),
-                    y0 + 0.75 * np.sin(ang), ang)
+    w = hook.weight(
+        1, np.zeros(4, np.int64), x0, y0, x0 + 0.75 * np.cos(ang), y0 + 0.75 * np.sin(ang), ang
+    )
     assert np.allclose(w, np.exp(-0.5 * (ang / math.radians(2.5)) ** 2), rtol=1e-6)
     # a step that is not straight, and no closure: no weight
-    assert (PF2Hook(fp, np.array([False, False]), None).weight(
-        1, np.zeros(4, np.int64), x0, y0, x0 + 1, y0, ang) == 1.0).all()
+    assert (
+        PF2Hook(fp, np.array([False, False]), None).weight(
+            1, np.zeros(4, np.int64), x0, y0, x0 + 1, y0, ang
+        )
+        == 1.0
+    ).all()
     # a closure far from every particle floors the weights instead of killing them
     hk = PF2Hook(fp, None, {1: np.array([0])})
     hk.accept(0, np.full(2, -1), np.array([100.0, 100.0]), np.array([0.0, 0.0]), None)
@@ -116,8 +132,9 @@ def _loop_walk(laps=3, side=12, bias_deg=0.35, seed=0):
         pos[i] = pos[i - 1] + 0.75 * np.array([math.cos(th[i]), math.sin(th[i])])
     meas = true_dth + math.radians(bias_deg) + rng.normal(0, math.radians(0.2), th.size)
     meas[0] = 0.0
-    steps = pd.DataFrame({"step": np.arange(th.size), "t_ms": np.arange(th.size) * 500,
-                          "dtheta_rad": meas})
+    steps = pd.DataFrame(
+        {"step": np.arange(th.size), "t_ms": np.arange(th.size) * 500, "dtheta_rad": meas}
+    )
     per_lap = 4 * side
     later = np.arange(per_lap, th.size)
     closures = pd.DataFrame({"step": later, "partner_step": later - per_lap})
@@ -132,9 +149,16 @@ def test_closures_on_a_loop_beat_no_closures():
     for use in (True, False):
         e = []
         for seed in (0, 1, 2):
-            r = run_pf2(steps, fp, PF2Config(**{**cfg.__dict__, "use_closures": use}),
-                        np.random.default_rng(seed), closures=clos, x0=8.0, y0=8.0,
-                        heading0=0.0)
+            r = run_pf2(
+                steps,
+                fp,
+                PF2Config(**{**cfg.__dict__, "use_closures": use}),
+                np.random.default_rng(seed),
+                closures=clos,
+                x0=8.0,
+                y0=8.0,
+                heading0=0.0,
+            )
             assert not r.history.recovered.any()
             e.append(np.hypot(r.track.x - pos[:, 0], r.track.y - pos[:, 1]))
         errs[use] = np.concatenate(e)

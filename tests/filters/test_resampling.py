@@ -5,8 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pfsurvey.filters.resampling import (RESAMPLERS, alias, alias_pick, alias_table,
-                                         multinomial, resample, search_cdf, systematic)
+from pfsurvey.filters.resampling import (
+    RESAMPLERS,
+    alias,
+    alias_pick,
+    alias_table,
+    multinomial,
+    resample,
+    search_cdf,
+    systematic,
+)
 
 W = np.array([0.1, 0.0, 0.4, 0.2, 0.3, 0.0, 1.0])
 
@@ -51,8 +59,10 @@ def test_random_streams_are_the_documented_ones():
     r1, r2 = np.random.default_rng(5), np.random.default_rng(5)
     u = r2.random(50)
     cw = np.cumsum(W)
-    assert np.array_equal(multinomial(W, 50, r1),
-                          np.minimum(np.searchsorted(cw, u * cw[-1], side="right"), W.size - 1))
+    assert np.array_equal(
+        multinomial(W, 50, r1),
+        np.minimum(np.searchsorted(cw, u * cw[-1], side="right"), W.size - 1),
+    )
     assert r1.random() == r2.random()
     r1, r2 = np.random.default_rng(6), np.random.default_rng(6)
     prob, table = alias_table(W)

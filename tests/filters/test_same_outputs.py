@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from reference_runs import RECORDING, flatten, reference_runs
 
 
@@ -34,8 +33,17 @@ def test_the_same_runs_and_tables_as_recorded(runs, recorded):
     assert sorted(runs) == sorted(k for k in recorded if not k.startswith(RETIRED))
 
 
-@pytest.mark.parametrize("run", ["pf1_compass", "pf1_uniform", "pf2_loop", "pf2_recovery",
-                                 "filter_off_floor", "filter_recovery"])
+@pytest.mark.parametrize(
+    "run",
+    [
+        "pf1_compass",
+        "pf1_uniform",
+        "pf2_loop",
+        "pf2_recovery",
+        "filter_off_floor",
+        "filter_recovery",
+    ],
+)
 def test_identical_outputs_for_the_same_seed(runs, recorded, run):
     keys = sorted(k for k in recorded if k.startswith(run + "/"))
     assert keys

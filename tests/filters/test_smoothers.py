@@ -7,11 +7,10 @@ import math
 import numpy as np
 import pytest
 import shapely
+from pf_standin import rooms_plan
 
 from pfsurvey.filters.pf import InitSpec, KLDParams, run_filter
 from pfsurvey.filters.smoothers import SMOOTHERS, SmootherParams, smooth
-
-from pf_standin import rooms_plan
 
 WALK = np.r_[0.0, [0.0] * 4, math.pi / 2, [0.0] * 6, -math.pi / 2, [0.0] * 5]
 SMALL = KLDParams(n_min=60, n_max=150)
@@ -20,8 +19,13 @@ SMALL = KLDParams(n_min=60, n_max=150)
 @pytest.fixture(scope="module")
 def small():
     fp = rooms_plan()
-    h = run_filter(WALK, fp, np.random.default_rng(11),
-                   init=InitSpec(1.5, 1.5, 0.5, 0.0, math.radians(5)), kld=SMALL)
+    h = run_filter(
+        WALK,
+        fp,
+        np.random.default_rng(11),
+        init=InitSpec(1.5, 1.5, 0.5, 0.0, math.radians(5)),
+        kld=SMALL,
+    )
     return fp, h
 
 
@@ -62,9 +66,19 @@ def test_ffbsm_equals_direct_formula(small):
     xs[T - 1] = np.dot(ws, h.x[h.generation(T - 1)])
     for t in range(T - 2, -1, -1):
         g, n = h.generation(t), h.generation(t + 1)
-        F = np.exp(_logf_ref(h.x[g][None], h.y[g][None], h.theta[g][None], h.x[n][:, None],
-                             h.y[n][:, None], h.theta[n][:, None], h.dtheta[t + 1], h.model,
-                             sp.ffbs_sigma_reg_rad))  # (next, cur)
+        F = np.exp(
+            _logf_ref(
+                h.x[g][None],
+                h.y[g][None],
+                h.theta[g][None],
+                h.x[n][:, None],
+                h.y[n][:, None],
+                h.theta[n][:, None],
+                h.dtheta[t + 1],
+                h.model,
+                sp.ffbs_sigma_reg_rad,
+            )
+        )  # (next, cur)
         den = F @ h.w[g]
         coef = np.where(den > 0, ws / np.where(den > 0, den, 1), 0)
         ws = h.w[g] * (coef @ F)
@@ -83,8 +97,9 @@ def test_ffbsi_paths_are_wall_free_particle_paths(small):
         g = h.generation(t)
         assert ((P[t] >= g.start) & (P[t] < g.stop)).all()
         if t:
-            seg = shapely.linestrings(np.stack([np.c_[h.x[P[t - 1]], h.y[P[t - 1]]],
-                                                np.c_[h.x[P[t]], h.y[P[t]]]], 1))
+            seg = shapely.linestrings(
+                np.stack([np.c_[h.x[P[t - 1]], h.y[P[t - 1]]], np.c_[h.x[P[t]], h.y[P[t]]]], 1)
+            )
             assert not shapely.intersects(seg, walls).any()
     assert np.allclose(tr.x, h.x[P].mean(axis=1))
 

@@ -18,8 +18,13 @@ def test_pf1_and_pf2_share_the_filter_keys_in_flat_sections():
         assert shared <= {f.name for f in dataclasses.fields(cls)}
     own1 = {f.name for f in dataclasses.fields(PF1Config)} - shared
     own2 = {f.name for f in dataclasses.fields(PF2Config)} - shared
-    assert own1 == {"fl_lag_steps", "ffbsi_trajectories", "ffbsm_max_particles",
-                    "ffbs_sigma_reg_deg", "baselines"}
+    assert own1 == {
+        "fl_lag_steps",
+        "ffbsi_trajectories",
+        "ffbsm_max_particles",
+        "ffbs_sigma_reg_deg",
+        "baselines",
+    }
     assert "sigma_d_m" in own2 and not own1 & own2
     # the TOML sections stay flat, a shared key is set per section
     d = load_config(sets=["pf2.sigma_l_frac=0.3", "pf1.recovery_radius_m=2"]).to_dict()

@@ -79,10 +79,12 @@ def _moves(fp: Floorplan, rng: np.random.Generator) -> dict[str, np.ndarray]:
     f = rng.uniform(0.01, 1.0, n)[:, None]
     kind = rng.integers(0, 4, n)
     ext = q1[k] + f * d[k]
-    cases = [np.c_[q0[k], q1[k]],              # the wall itself
-             np.c_[q1[k], ext],                # collinear, touching at the end vertex
-             np.c_[ext, ext + f * d[k]],       # collinear beyond the end, disjoint
-             np.c_[q0[k] - f * d[k], ext]]     # collinear, covering the wall
+    cases = [
+        np.c_[q0[k], q1[k]],  # the wall itself
+        np.c_[q1[k], ext],  # collinear, touching at the end vertex
+        np.c_[ext, ext + f * d[k]],  # collinear beyond the end, disjoint
+        np.c_[q0[k] - f * d[k], ext],
+    ]  # collinear, covering the wall
     out["collinear_vertex"] = np.choose(kind[:, None], cases)
     # axis-parallel moves through the y (or x) of wall vertices: tangent touches
     n = 5000
@@ -91,15 +93,22 @@ def _moves(fp: Floorplan, rng: np.random.Generator) -> dict[str, np.ndarray]:
     dx = rng.uniform(-1.5, 1.5, n)
     horiz = rng.random(n) < 0.5
     a = v + np.where(horiz[:, None], np.c_[dx, np.zeros(n)], np.c_[np.zeros(n), dx])
-    b = v - np.where(horiz[:, None], np.c_[dx, np.zeros(n)], np.c_[np.zeros(n), dx]) * \
-        rng.uniform(-1, 1, n)[:, None]
+    b = (
+        v
+        - np.where(horiz[:, None], np.c_[dx, np.zeros(n)], np.c_[np.zeros(n), dx])
+        * rng.uniform(-1, 1, n)[:, None]
+    )
     out["axis_through_vertex"] = np.c_[a, b]
     # zero-length moves: on walls (vertices, interpolated) and near them
     n = 5000
     k = pick(n)
-    z = np.where(rng.random(n)[:, None] < 0.3, q0[k],
-                 q0[k] + rng.random(n)[:, None] * d[k] + rng.normal(0, 1e-3, (n, 2))
-                 * (rng.random(n)[:, None] < 0.5))
+    z = np.where(
+        rng.random(n)[:, None] < 0.3,
+        q0[k],
+        q0[k]
+        + rng.random(n)[:, None] * d[k]
+        + rng.normal(0, 1e-3, (n, 2)) * (rng.random(n)[:, None] < 0.5),
+    )
     out["zero_length"] = np.c_[z, z]
     return out
 

@@ -28,16 +28,25 @@ def _geometry():
     walkable = box(0, 0, 20, 10)
     walls = (
         LineString(walkable.exterior.coords),
-        LineString([(0, 3), (4, 3)]), LineString([(5, 3), (14, 3)]),
+        LineString([(0, 3), (4, 3)]),
+        LineString([(5, 3), (14, 3)]),
         LineString([(15, 3), (20, 3)]),
         LineString([(10, 3), (10, 10)]),
         LineString([(14, 3), (14, 3.2)]),
     )
     rooms = (("corridor", box(0, 0, 20, 3)), ("A", box(0, 3, 10, 10)), ("B", box(10, 3, 20, 10)))
-    doors = ((LineString([(4, 3), (5, 3)]), ("corridor", "A")),
-             (LineString([(14, 3), (15, 3)]), ("corridor", "B")))
-    return FloorGeometry(walkable=walkable, walls=walls, rooms=rooms, doors=doors, obstacles=(),
-                         properties={"floor": "T"})
+    doors = (
+        (LineString([(4, 3), (5, 3)]), ("corridor", "A")),
+        (LineString([(14, 3), (15, 3)]), ("corridor", "B")),
+    )
+    return FloorGeometry(
+        walkable=walkable,
+        walls=walls,
+        rooms=rooms,
+        doors=doors,
+        obstacles=(),
+        properties={"floor": "T"},
+    )
 
 
 @pytest.fixture(scope="module")
@@ -59,8 +68,14 @@ def test_construction(fp):
 
 
 def test_walls_from_walkable_when_none_given():
-    g = FloorGeometry(walkable=box(0, 0, 4, 2).difference(box(1, 0.5, 2, 1.5)), walls=(),
-                      rooms=(), doors=(), obstacles=(), properties={})
+    g = FloorGeometry(
+        walkable=box(0, 0, 4, 2).difference(box(1, 0.5, 2, 1.5)),
+        walls=(),
+        rooms=(),
+        doors=(),
+        obstacles=(),
+        properties={},
+    )
     fp = Floorplan.from_geometry(g)
     assert fp.walls.shape == (8, 4)  # outer ring + hole, 4 segments each
     assert fp.crosses([0.5], [1.0], [1.5], [1.0])[0]  # into the hole
@@ -69,24 +84,24 @@ def test_walls_from_walkable_when_none_given():
 
 CASES = [
     # (x0, y0, x1, y1, expected)
-    ((4.5, 2.0, 4.5, 4.0), False),    # through door A
-    ((2.0, 2.0, 2.0, 4.0), True),     # through the corridor wall
-    ((1.0, 1.5, 19.0, 1.5), False),   # along the corridor
-    ((2.0, 2.0, 2.0, 3.0), True),     # ends exactly on a wall
-    ((4.0, 2.0, 4.0, 3.0), True),     # ends on the door jamb's end point
-    ((4.2, 3.0, 4.8, 3.0), False),    # collinear with the wall, inside the door gap
-    ((1.0, 3.0, 2.0, 3.0), True),     # collinear, overlapping a wall
-    ((3.5, 3.0, 4.0, 3.0), True),     # collinear, touching a wall's end
+    ((4.5, 2.0, 4.5, 4.0), False),  # through door A
+    ((2.0, 2.0, 2.0, 4.0), True),  # through the corridor wall
+    ((1.0, 1.5, 19.0, 1.5), False),  # along the corridor
+    ((2.0, 2.0, 2.0, 3.0), True),  # ends exactly on a wall
+    ((4.0, 2.0, 4.0, 3.0), True),  # ends on the door jamb's end point
+    ((4.2, 3.0, 4.8, 3.0), False),  # collinear with the wall, inside the door gap
+    ((1.0, 3.0, 2.0, 3.0), True),  # collinear, overlapping a wall
+    ((3.5, 3.0, 4.0, 3.0), True),  # collinear, touching a wall's end
     ((4.5, 3.0, 4.9, 3.0), False),
-    ((-5.0, 5.0, 25.0, 5.0), True),   # leaves the grid on both sides, crosses 3 walls
+    ((-5.0, 5.0, 25.0, 5.0), True),  # leaves the grid on both sides, crosses 3 walls
     ((-5.0, -5.0, -1.0, -1.0), False),  # entirely off the grid
     ((-100.0, -50.0, 120.0, -40.0), False),
     ((-100.0, -50.0, 120.0, 60.0), True),  # long, diagonal, off the grid at both ends
-    ((2.0, 3.0, 2.0, 3.0), True),     # zero-length move on a wall
-    ((2.0, 2.0, 2.0, 2.0), False),    # zero-length move in free space
-    ((14.5, 2.5, 13.9, 3.1), True),   # clips the 0.2 m jamb (still a wall for crossing)
+    ((2.0, 3.0, 2.0, 3.0), True),  # zero-length move on a wall
+    ((2.0, 2.0, 2.0, 2.0), False),  # zero-length move in free space
+    ((14.5, 2.5, 13.9, 3.1), True),  # clips the 0.2 m jamb (still a wall for crossing)
     ((14.5, 2.5, 14.5, 3.5), False),  # through door B
-    ((9.0, 5.0, 11.0, 5.0), True),    # A -> B through the partition
+    ((9.0, 5.0, 11.0, 5.0), True),  # A -> B through the partition
     ((10.0, 12.0, 10.0, 10.0), True),  # from outside to the outer wall's corner region
 ]
 
@@ -143,16 +158,19 @@ def test_orientation_exact_near_degenerate():
 
 def test_raw_kernel_callable_from_njit(fp):
     @numba.njit
-    def filter_step(x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m,
-                    nx, ny):
+    def filter_step(
+        x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny
+    ):
         hit = np.empty(x0.shape[0], np.bool_)
-        crosses_kernel(x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0, gy0,
-                       cell_m, nx, ny, hit)
+        crosses_kernel(
+            x0, y0, x1, y1, walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny, hit
+        )
         return hit.sum()
 
     arr = np.array([c for c, _ in CASES])
-    n_hit = filter_step(arr[:, 0].copy(), arr[:, 1].copy(), arr[:, 2].copy(), arr[:, 3].copy(),
-                        *fp.kernel_args())
+    n_hit = filter_step(
+        arr[:, 0].copy(), arr[:, 1].copy(), arr[:, 2].copy(), arr[:, 3].copy(), *fp.kernel_args()
+    )
     assert n_hit == sum(e for _, e in CASES)
 
 
@@ -162,8 +180,17 @@ def test_room_index_and_room_of(fp):
     idx = fp.room_index(x, y)
     # boundary points belong to the first room covering them (corridor before A before B)
     assert idx.tolist() == [0, 1, 2, -1, 1, 0, 0, 2, 2]
-    assert fp.room_of(x, y).tolist() == ["corridor", "A", "B", None, "A", "corridor",
-                                         "corridor", "B", "B"]
+    assert fp.room_of(x, y).tolist() == [
+        "corridor",
+        "A",
+        "B",
+        None,
+        "A",
+        "corridor",
+        "corridor",
+        "B",
+        "B",
+    ]
 
 
 def _first_room(rooms, x, y):
@@ -190,15 +217,22 @@ def test_room_index_and_contains_match_shapely(fp):
 
 def test_parallel_angle_basic(fp):
     deg = math.radians
-    moves = np.array([
-        [1.0, 1.5, 2.0, 1.5],                                        # along the corridor
-        [1.0, 1.5, 1.0 + math.cos(deg(30)), 1.5 + math.sin(deg(30))],  # 30 deg in corridor
-        [1.0, 1.5, 1.0 + math.cos(deg(80)), 1.5 + math.sin(deg(80))],  # 80: end walls are 10 off
-        [3.0, 6.0, 3.0 + math.cos(deg(45)), 6.0 + math.sin(deg(45))],  # 45 deg in room A
-        [3.0, 6.0, 3.0 - math.cos(deg(20)), 6.0 - math.sin(deg(20))],  # backwards, 20 deg
-        [3.0, 6.0, 3.0, 6.0],                                        # zero length -> NaN
-        [50.0, 50.0, 51.0, 50.0],                                    # nowhere near a wall
-    ])
+    moves = np.array(
+        [
+            [1.0, 1.5, 2.0, 1.5],  # along the corridor
+            [1.0, 1.5, 1.0 + math.cos(deg(30)), 1.5 + math.sin(deg(30))],  # 30 deg in corridor
+            [
+                1.0,
+                1.5,
+                1.0 + math.cos(deg(80)),
+                1.5 + math.sin(deg(80)),
+            ],  # 80: end walls are 10 off
+            [3.0, 6.0, 3.0 + math.cos(deg(45)), 6.0 + math.sin(deg(45))],  # 45 deg in room A
+            [3.0, 6.0, 3.0 - math.cos(deg(20)), 6.0 - math.sin(deg(20))],  # backwards, 20 deg
+            [3.0, 6.0, 3.0, 6.0],  # zero length -> NaN
+            [50.0, 50.0, 51.0, 50.0],  # nowhere near a wall
+        ]
+    )
     a = fp.parallel_angle(*moves.T)
     np.testing.assert_allclose(a[:5], [0, deg(30), deg(10), deg(45), deg(20)], atol=1e-12)
     assert np.isnan(a[5]) and np.isnan(a[6])
@@ -216,18 +250,29 @@ def test_parallel_angle_outside_rooms_uses_radius(fp):
 def test_parallel_angle_room_radius_and_jambs():
     deg = math.radians
     walkable = box(0, 0, 10, 2)
-    walls = (LineString([(0, 0), (10, 0)]), LineString([(0, 2), (10, 2)]),
-             LineString([(5, 0), (5, 0.2)]))  # a jamb, 0.2 m
-    g = FloorGeometry(walkable=walkable, walls=walls, rooms=(("c", walkable),), doors=(),
-                      obstacles=(), properties={})
+    walls = (
+        LineString([(0, 0), (10, 0)]),
+        LineString([(0, 2), (10, 2)]),
+        LineString([(5, 0), (5, 0.2)]),
+    )  # a jamb, 0.2 m
+    g = FloorGeometry(
+        walkable=walkable,
+        walls=walls,
+        rooms=(("c", walkable),),
+        doors=(),
+        obstacles=(),
+        properties={},
+    )
     up = [5.0, 0.9, 5.0, 1.0]
     fp = Floorplan.from_geometry(g)
     np.testing.assert_allclose(fp.parallel_angle(*up), math.pi / 2, atol=1e-12)
     # without rooms every wall within radius_m counts, the jamb only once it is long enough
-    g_open = FloorGeometry(walkable=walkable, walls=walls, rooms=(), doors=(), obstacles=(),
-                           properties={})
-    np.testing.assert_allclose(Floorplan.from_geometry(g_open).parallel_angle(*up),
-                               math.pi / 2, atol=1e-12)
+    g_open = FloorGeometry(
+        walkable=walkable, walls=walls, rooms=(), doors=(), obstacles=(), properties={}
+    )
+    np.testing.assert_allclose(
+        Floorplan.from_geometry(g_open).parallel_angle(*up), math.pi / 2, atol=1e-12
+    )
     fp_jamb = Floorplan.from_geometry(g_open, min_wall_m=0.1)
     np.testing.assert_allclose(fp_jamb.parallel_angle(*up), 0.0, atol=1e-12)
     # a jamb perpendicular to the room boundary is not one of the room's walls
@@ -243,7 +288,7 @@ def test_parallel_angle_room_radius_and_jambs():
 def test_parallel_angle_room_walls(fp):
     # room A's walls: west/north outer walls, the partition and the corridor wall pieces
     a = fp.room_names.index("A")
-    member = {tuple(fp.walls[w]) for w in fp.room_walls[fp.room_start[a]:fp.room_start[a + 1]]}
+    member = {tuple(fp.walls[w]) for w in fp.room_walls[fp.room_start[a] : fp.room_start[a + 1]]}
     assert (10.0, 3.0, 10.0, 10.0) in member and (0.0, 3.0, 4.0, 3.0) in member
     assert (15.0, 3.0, 20.0, 3.0) not in member  # along B only
     assert (14.0, 3.0, 14.0, 3.2) not in member  # jamb
@@ -270,8 +315,16 @@ def test_from_geojson_roundtrip(tmp_path, fp):
 def test_invalid_geometry_names_file(tmp_path):
     path = tmp_path / "bad.geojson"
     bowtie = {"type": "Polygon", "coordinates": [[[0, 0], [2, 2], [2, 0], [0, 2], [0, 0]]]}
-    path.write_text(json.dumps({"type": "FeatureCollection", "features": [
-        {"type": "Feature", "properties": {"kind": "walkable"}, "geometry": bowtie}]}))
+    path.write_text(
+        json.dumps(
+            {
+                "type": "FeatureCollection",
+                "features": [
+                    {"type": "Feature", "properties": {"kind": "walkable"}, "geometry": bowtie}
+                ],
+            }
+        )
+    )
     with pytest.raises(InputError) as e:
         Floorplan.from_geojson(path)
     assert str(path) in str(e.value) and "invalid polygon" in str(e.value)
@@ -305,8 +358,23 @@ def test_crosses_one_per_particle_loop(fp):
         stamp = np.full(walls.shape[0], -1, np.int64)
         out = np.empty(m.shape[0], np.bool_)
         for k in range(m.shape[0]):
-            out[k] = crosses_one(k, m[k, 0], m[k, 1], m[k, 2], m[k, 3], walls, cell_start,
-                                 cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny, stamp)
+            out[k] = crosses_one(
+                k,
+                m[k, 0],
+                m[k, 1],
+                m[k, 2],
+                m[k, 3],
+                walls,
+                cell_start,
+                cell_walls,
+                cell_segs,
+                gx0,
+                gy0,
+                cell_m,
+                nx,
+                ny,
+                stamp,
+            )
         return out
 
     arr = np.array([c for c, _ in CASES] + [(np.nan, 1.0, 2.0, 2.0)])
@@ -322,21 +390,32 @@ def test_random_diagonal_walls_and_rooms_match_shapely():
     ang = rng.uniform(0, np.pi, 60)
     ln = rng.uniform(2, 50, 60)
     walls = np.c_[c, c + ln[:, None] * np.c_[np.cos(ang), np.sin(ang)]]
-    rooms = tuple((f"r{i}", shapely.affinity.rotate(box(x, y, x + w, y + h), a, origin="centroid"))
-                  for i, (x, y, w, h, a) in enumerate(zip(
-                      rng.uniform(0, 50, 12), rng.uniform(0, 50, 12), rng.uniform(1, 15, 12),
-                      rng.uniform(1, 15, 12), rng.uniform(0, 90, 12))))
+    rooms = tuple(
+        (f"r{i}", shapely.affinity.rotate(box(x, y, x + w, y + h), a, origin="centroid"))
+        for i, (x, y, w, h, a) in enumerate(
+            zip(
+                rng.uniform(0, 50, 12),
+                rng.uniform(0, 50, 12),
+                rng.uniform(1, 15, 12),
+                rng.uniform(1, 15, 12),
+                rng.uniform(0, 90, 12),
+            )
+        )
+    )
     walkable = shapely.union_all([p for _, p in rooms])
     fp = Floorplan(walkable, walls, rooms, cell_m=0.7, raster_cell_m=0.3)
     n = 20000
     a = rng.uniform(-10, 110, (n, 2))
-    b = np.where(rng.random(n)[:, None] < 0.6, a + rng.normal(0, 1.0, (n, 2)),
-                 rng.uniform(-10, 110, (n, 2)))
+    b = np.where(
+        rng.random(n)[:, None] < 0.6, a + rng.normal(0, 1.0, (n, 2)), rng.uniform(-10, 110, (n, 2))
+    )
     k = rng.integers(0, 60, n)
     on = rng.random(n) < 0.2  # end points interpolated on walls
     b[on] = walls[k[on], :2] + rng.random(on.sum())[:, None] * (walls[k[on], 2:] - walls[k[on], :2])
-    assert np.array_equal(fp.crosses(a[:, 0], a[:, 1], b[:, 0], b[:, 1]),
-                          fp.crosses_shapely(a[:, 0], a[:, 1], b[:, 0], b[:, 1]))
+    assert np.array_equal(
+        fp.crosses(a[:, 0], a[:, 1], b[:, 0], b[:, 1]),
+        fp.crosses_shapely(a[:, 0], a[:, 1], b[:, 0], b[:, 1]),
+    )
     # points on room edges (interpolated) and random points
     pts = rng.uniform(-5, 70, (n, 2))
     edges = np.vstack([np.asarray(p.exterior.coords) for _, p in rooms])
@@ -348,7 +427,9 @@ def test_random_diagonal_walls_and_rooms_match_shapely():
     np.testing.assert_allclose(
         fp.nearest_wall_distance(*pts[:3000].T),
         shapely.distance(shapely.points(pts[:3000]), shapely.multilinestrings(fp.wall_lines)),
-        rtol=0, atol=1e-9)
+        rtol=0,
+        atol=1e-9,
+    )
 
 
 def _parallel_reference(fp, m, radius_m, room_radius_m):
@@ -410,8 +491,9 @@ def test_degenerate_inputs(fp):
     assert fp.crosses(*m).tolist() == fp.crosses_shapely(*m).tolist() == [True] * 4
     assert fp.room_index(np.array([np.nan, 1e300]), np.array([1.0, 1.0])).tolist() == [-1, -1]
     # a floor without walls or rooms
-    g = FloorGeometry(walkable=box(0, 0, 1, 1), walls=(), rooms=(), doors=(), obstacles=(),
-                      properties={})
+    g = FloorGeometry(
+        walkable=box(0, 0, 1, 1), walls=(), rooms=(), doors=(), obstacles=(), properties={}
+    )
     bare = Floorplan(g.walkable, np.empty((0, 4)))
     assert not bare.crosses([0.5], [0.5], [5.0], [5.0])[0]
     assert np.isnan(bare.parallel_angle([0.5], [0.5], [0.6], [0.5])[0])

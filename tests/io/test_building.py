@@ -11,11 +11,26 @@ from shapely.geometry import box
 
 from pfsurvey.errors import InputError
 from pfsurvey.floorplan.geojson import write_floorplan
-from pfsurvey.io.building import (BuildingMeta, WalkMeta, atomic_write_bytes, dumps_toml,
-                                  field_units, floor_dir, read_building, read_sensor,
-                                  read_table, read_truth, read_walk_toml, read_wifi,
-                                  validate_id, write_building_toml, write_sensor, write_truth,
-                                  write_walk_toml, write_wifi)
+from pfsurvey.io.building import (
+    BuildingMeta,
+    WalkMeta,
+    atomic_write_bytes,
+    dumps_toml,
+    field_units,
+    floor_dir,
+    read_building,
+    read_sensor,
+    read_table,
+    read_truth,
+    read_walk_toml,
+    read_wifi,
+    validate_id,
+    write_building_toml,
+    write_sensor,
+    write_truth,
+    write_walk_toml,
+    write_wifi,
+)
 
 
 @pytest.mark.parametrize("good", ["F1", "site1", "5dd9e7aac5b77e0006b1732b", "a.b-c_d"])
@@ -71,8 +86,9 @@ def test_sensor_validation_errors(tmp_path):
     pd.DataFrame({"t_ms": np.arange(3.0), "x": 0.0, "y": 0.0, "z": 0.0}).to_parquet(p)
     with pytest.raises(InputError, match="int64"):
         read_sensor(p, "accel")
-    pd.DataFrame({"t_ms": np.arange(3, dtype=np.int64), "x": [0, np.nan, 0], "y": 0.0,
-                  "z": 0.0}).to_parquet(p)
+    pd.DataFrame(
+        {"t_ms": np.arange(3, dtype=np.int64), "x": [0, np.nan, 0], "y": 0.0, "z": 0.0}
+    ).to_parquet(p)
     with pytest.raises(InputError, match="non-finite value at row 1"):
         read_sensor(p, "accel")
     with pytest.raises(InputError, match="file not found"):
@@ -83,9 +99,16 @@ def test_sensor_validation_errors(tmp_path):
 
 
 def test_wifi_round_trip_sorted_by_scan(tmp_path):
-    df = pd.DataFrame({"t_ms": [5, 1, 2], "scan_t_ms": [9, 3, 3], "bssid": ["c", "b", "a"],
-                       "ssid": ["x", "y", "z"], "rssi_dbm": [-50, -60, -70],
-                       "freq_mhz": [2412, 5180, 2437]})
+    df = pd.DataFrame(
+        {
+            "t_ms": [5, 1, 2],
+            "scan_t_ms": [9, 3, 3],
+            "bssid": ["c", "b", "a"],
+            "ssid": ["x", "y", "z"],
+            "rssi_dbm": [-50, -60, -70],
+            "freq_mhz": [2412, 5180, 2437],
+        }
+    )
     p = tmp_path / "wifi.parquet"
     write_wifi(p, df)
     out = read_wifi(p)
@@ -97,7 +120,9 @@ def test_wifi_round_trip_sorted_by_scan(tmp_path):
 
 def test_truth_round_trip_and_room(tmp_path):
     p = tmp_path / "truth.parquet"
-    write_truth(p, pd.DataFrame({"t_ms": [0, 10], "x_m": [1, 2], "y_m": [3, 4], "room": ["a", "b"]}))
+    write_truth(
+        p, pd.DataFrame({"t_ms": [0, 10], "x_m": [1, 2], "y_m": [3, 4], "room": ["a", "b"]})
+    )
     out = read_truth(p)
     assert out.columns.tolist() == ["t_ms", "x_m", "y_m", "room"]
     write_truth(p, pd.DataFrame({"t_ms": [10, 0], "x_m": [1, 2], "y_m": [3, 4]}))
@@ -107,8 +132,15 @@ def test_truth_round_trip_and_room(tmp_path):
 
 def test_walk_toml_round_trip_and_errors(tmp_path):
     p = tmp_path / "walk.toml"
-    meta = WalkMeta(id="w1", floor="F1", start_x_m=1.5, start_y_m=-2.0, truth_kind="waypoints",
-                    source="ilc20", extra={"n": 3, "model": "PB \"quoted\""})
+    meta = WalkMeta(
+        id="w1",
+        floor="F1",
+        start_x_m=1.5,
+        start_y_m=-2.0,
+        truth_kind="waypoints",
+        source="ilc20",
+        extra={"n": 3, "model": 'PB "quoted"'},
+    )
     write_walk_toml(p, meta)
     assert read_walk_toml(p) == meta
     p.write_text('id = "w1"\nfloor = "F1"\nstart_x_m = 1.0\n')
@@ -129,8 +161,16 @@ def test_walk_toml_round_trip_and_errors(tmp_path):
 
 
 def test_dumps_toml_parses_back():
-    d = {"id": "b", "n": 2, "x": 0.1, "flag": True, "floors": ["F1", "F2"],
-         "t": {"a": 1, "b": "q\\\"z"}, "walks": [{"id": "w", "floor": "F1"}], "skip": None}
+    d = {
+        "id": "b",
+        "n": 2,
+        "x": 0.1,
+        "flag": True,
+        "floors": ["F1", "F2"],
+        "t": {"a": 1, "b": 'q\\"z'},
+        "walks": [{"id": "w", "floor": "F1"}],
+        "skip": None,
+    }
     back = tomllib.loads(dumps_toml(d))
     assert back == {k: v for k, v in d.items() if v is not None}
 
@@ -150,8 +190,9 @@ def test_building_round_trip_and_validation(tmp_path):
     write_building_toml(tmp_path, BuildingMeta(id="b", floors=("F1",), walks=(("w1", "F2"),)))
     with pytest.raises(InputError, match="unknown floor 'F2'"):
         read_building(tmp_path)
-    write_building_toml(tmp_path, BuildingMeta(id="b", floors=("F1",),
-                                               walks=(("w1", "F1"), ("w1", "F1"))))
+    write_building_toml(
+        tmp_path, BuildingMeta(id="b", floors=("F1",), walks=(("w1", "F1"), ("w1", "F1")))
+    )
     with pytest.raises(InputError, match="listed twice"):
         read_building(tmp_path)
     write_building_toml(tmp_path, BuildingMeta(id="b", floors=("F1", "F9"), walks=()))

@@ -14,8 +14,7 @@ import shapely
 from pfsurvey.config import IngestConfig
 from pfsurvey.errors import InputError
 from pfsurvey.floorplan.geojson import read_floorplan
-from pfsurvey.io.building import (read_building, read_sensor, read_truth, read_walk_toml,
-                                  read_wifi)
+from pfsurvey.io.building import read_building, read_sensor, read_truth, read_walk_toml, read_wifi
 from pfsurvey.io.ilc import KEPT_TYPES, import_ilc, list_traces, parse_trace
 from pfsurvey.io.ilc_floor import read_ilc_floor
 
@@ -59,9 +58,18 @@ def _floor_copy(tmp_path: Path, src: Path = F1, walks=(SMALL,)) -> Path:
 def test_parse_real_walk_matches_the_text():
     lines = _trace_lines()
     tr = parse_trace(F1 / "path_data_files" / f"{SMALL}.txt")
-    counts = {ty: len(_indices(lines, ty)) for ty in
-              ("TYPE_ACCELEROMETER", "TYPE_GYROSCOPE", "TYPE_MAGNETIC_FIELD", "TYPE_WIFI",
-               "TYPE_WAYPOINT", "TYPE_ROTATION_VECTOR", "TYPE_BEACON")}
+    counts = {
+        ty: len(_indices(lines, ty))
+        for ty in (
+            "TYPE_ACCELEROMETER",
+            "TYPE_GYROSCOPE",
+            "TYPE_MAGNETIC_FIELD",
+            "TYPE_WIFI",
+            "TYPE_WAYPOINT",
+            "TYPE_ROTATION_VECTOR",
+            "TYPE_BEACON",
+        )
+    }
     assert tr.n_bad == 0 and tr.bad_examples == []
     assert len(tr.accel[0]) == counts["TYPE_ACCELEROMETER"] > 100
     assert len(tr.gyro[0]) == counts["TYPE_GYROSCOPE"]
@@ -91,7 +99,12 @@ def test_parse_real_walk_matches_the_text():
     fw = lines[_indices(lines, "TYPE_WIFI")[0]].split("\t")
     row = w.iloc[0]
     assert (row.scan_t_ms, row.t_ms, row.bssid, row.rssi_dbm, row.freq_mhz) == (
-        int(fw[0]), int(fw[6]), fw[3].lower(), float(fw[4]), float(fw[5]))
+        int(fw[0]),
+        int(fw[6]),
+        fw[3].lower(),
+        float(fw[4]),
+        float(fw[5]),
+    )
     fp = lines[_indices(lines, "TYPE_WAYPOINT")[0]].split("\t")
     assert tr.waypoints.iloc[0].tolist() == [int(fp[0]), float(fp[2]), float(fp[3])]
 
@@ -110,7 +123,7 @@ def test_run_together_records_are_skipped_counted_and_warned(tmp_path, caplog):
     lines = _trace_lines()
     i = _indices(lines, "TYPE_ACCELEROMETER")[5]
     assert lines[i + 1].split("\t")[1] == "TYPE_MAGNETIC_FIELD"
-    merged = lines[:i] + [lines[i] + lines[i + 1]] + lines[i + 2:]
+    merged = lines[:i] + [lines[i] + lines[i + 1]] + lines[i + 2 :]
     ref = parse_trace(_write(tmp_path, lines, "ref.txt"))
     p = _write(tmp_path, merged)
     with caplog.at_level(logging.WARNING, logger="pfsurvey"):
@@ -128,11 +141,10 @@ def test_run_together_behind_a_skipped_type_is_bad_not_skipped(tmp_path):
     """A kept record glued behind a skipped one must not vanish as a 'skipped' line."""
     lines = _trace_lines()
     skip = "TYPE_ACCELEROMETER_UNCALIBRATED"
-    i = next(k for k in _indices(lines, skip)[3:]
-             if lines[k + 1].split("\t")[1] in KEPT_TYPES)
+    i = next(k for k in _indices(lines, skip)[3:] if lines[k + 1].split("\t")[1] in KEPT_TYPES)
     j = i + 1
     ref = parse_trace(_write(tmp_path, lines, "ref.txt"))
-    merged = lines[:i] + [lines[i] + lines[j]] + lines[j + 1:]
+    merged = lines[:i] + [lines[i] + lines[j]] + lines[j + 1 :]
     tr = parse_trace(_write(tmp_path, merged))
     assert tr.n_bad == 1 and tr.bad_examples[0][0] == i + 1
     assert tr.n_skipped[skip] == ref.n_skipped[skip] - 1
@@ -154,10 +166,13 @@ def test_truncated_last_line_is_bad(tmp_path, cut):
     while not lines[-1] or lines[-1].startswith("#"):
         lines.pop()
     k = _indices(lines, "TYPE_ACCELEROMETER")[-1]
-    lines = lines[:k + 1]
+    lines = lines[: k + 1]
     last = lines[-1]
-    lines[-1] = {"mid_number": last[:last.index("\t", 20) + 4], "mid_type": last[:20],
-                 "timestamp_only": last[:9]}[cut]
+    lines[-1] = {
+        "mid_number": last[: last.index("\t", 20) + 4],
+        "mid_type": last[:20],
+        "timestamp_only": last[:9],
+    }[cut]
     tr = parse_trace(_write(tmp_path, lines))
     assert tr.n_bad == 1 and tr.bad_examples[0][0] == len(lines)
 
@@ -238,7 +253,7 @@ def test_duplicate_timestamp_keeps_the_first_record(tmp_path, caplog):
     f = lines[i].split("\t")
     f[2] = "99.0"
     dup = "\t".join(f)
-    lines = lines[:i + 1] + [dup] + lines[i + 1:]
+    lines = lines[: i + 1] + [dup] + lines[i + 1 :]
     with caplog.at_level(logging.WARNING, logger="pfsurvey"):
         tr = parse_trace(_write(tmp_path, lines))
     assert tr.n_duplicates == {"TYPE_ACCELEROMETER": 1} and tr.n_bad == 0
@@ -311,8 +326,9 @@ def test_waypoints_lie_in_the_walkable_area():
     """
     for floor in (F1, F8):
         geom, info = read_ilc_floor(floor)
-        xy = np.concatenate([parse_trace(p).waypoints[["x_m", "y_m"]].to_numpy()
-                             for p in list_traces(floor)])
+        xy = np.concatenate(
+            [parse_trace(p).waypoints[["x_m", "y_m"]].to_numpy() for p in list_traces(floor)]
+        )
         d = shapely.distance(geom.walkable, shapely.points(xy))
         assert np.mean(d <= 0.5) >= 0.95, (floor, np.mean(d <= 0.5))
         mirrored = np.c_[xy[:, 0], info["height_m"] - xy[:, 1]]
@@ -324,7 +340,10 @@ def test_invalid_geojson_geometry_names_the_file(tmp_path):
     floor = _floor_copy(tmp_path)
     gj = floor / "geojson_map.json"
     doc = json.loads(gj.read_text())
-    doc["features"][0]["geometry"] = {"type": "Polygon", "coordinates": [[[0, 0], [1, 1], [1, 0], [0, 1], [0, 0]]]}
+    doc["features"][0]["geometry"] = {
+        "type": "Polygon",
+        "coordinates": [[[0, 0], [1, 1], [1, 0], [0, 1], [0, 0]]],
+    }
     gj.write_text(json.dumps(doc))
     with pytest.raises(InputError) as ei:
         import_ilc(floor, tmp_path / "b", workers=1)
@@ -348,7 +367,12 @@ def _check_walk(bdir: Path, walk: str, floor_id: str, src: Path):
     d = bdir / "walks" / walk
     tr = parse_trace(src / "path_data_files" / f"{walk}.txt")
     meta = read_walk_toml(d / "walk.toml")
-    assert (meta.id, meta.floor, meta.source, meta.truth_kind) == (walk, floor_id, "ilc20", "waypoints")
+    assert (meta.id, meta.floor, meta.source, meta.truth_kind) == (
+        walk,
+        floor_id,
+        "ilc20",
+        "waypoints",
+    )
     assert meta.start_heading_rad is None
     assert (meta.start_x_m, meta.start_y_m) == (tr.waypoints.x_m.iloc[0], tr.waypoints.y_m.iloc[0])
     acc = read_sensor(d / "accel.parquet", "accel")
@@ -359,8 +383,9 @@ def _check_walk(bdir: Path, walk: str, floor_id: str, src: Path):
     wifi = read_wifi(d / "wifi.parquet")
     assert len(wifi) == len(tr.wifi) and np.all(np.diff(wifi["scan_t_ms"].to_numpy()) >= 0)
     truth = read_truth(d / "truth.parquet")
-    np.testing.assert_array_equal(truth[["t_ms", "x_m", "y_m"]].to_numpy(),
-                                  tr.waypoints[["t_ms", "x_m", "y_m"]].to_numpy())
+    np.testing.assert_array_equal(
+        truth[["t_ms", "x_m", "y_m"]].to_numpy(), tr.waypoints[["t_ms", "x_m", "y_m"]].to_numpy()
+    )
 
 
 def test_import_floor_writes_a_valid_building(tmp_path):
@@ -457,16 +482,24 @@ def test_one_bad_walk_fails_alone(tmp_path):
 
 def test_walk_without_mag_and_wifi_imports_without_those_tables(tmp_path):
     floor = _floor_copy(tmp_path, walks=())
-    lines = [ln for ln in _trace_lines()
-             if "\tTYPE_MAGNETIC_FIELD\t" not in ln and "\tTYPE_WIFI\t" not in ln]
+    lines = [
+        ln
+        for ln in _trace_lines()
+        if "\tTYPE_MAGNETIC_FIELD\t" not in ln and "\tTYPE_WIFI\t" not in ln
+    ]
     (floor / "path_data_files" / "bare.txt").write_text("\n".join(lines))
     rep = import_ilc(floor, tmp_path / "b", workers=1)
     assert rep.imported == ["bare"] and rep.failed == []
     assert any("no magnetometer" in w for w in rep.warnings)
     assert any("no WiFi" in w for w in rep.warnings)
     d = tmp_path / "b" / "walks" / "bare"
-    assert sorted(p.name for p in d.iterdir()) == ["accel.parquet", "gyro.parquet",
-                                                  "rotvec.parquet", "truth.parquet", "walk.toml"]
+    assert sorted(p.name for p in d.iterdir()) == [
+        "accel.parquet",
+        "gyro.parquet",
+        "rotvec.parquet",
+        "truth.parquet",
+        "walk.toml",
+    ]
 
 
 def test_failed_reimport_keeps_the_earlier_walk(tmp_path):
@@ -497,7 +530,9 @@ def test_import_uses_the_config_share(tmp_path):
     assert import_ilc(floor, tmp_path / "b1", workers=1).failed
     rep = import_ilc(floor, tmp_path / "b2", workers=1, cfg=IngestConfig(max_bad_line_share=0.05))
     assert rep.imported == [SMALL] and rep.n_bad_lines == 30
-    assert read_walk_toml(tmp_path / "b2" / "walks" / SMALL / "walk.toml").extra["n_bad_lines"] == 30
+    assert (
+        read_walk_toml(tmp_path / "b2" / "walks" / SMALL / "walk.toml").extra["n_bad_lines"] == 30
+    )
 
 
 def test_dead_worker_process_falls_back_in_process(tmp_path, monkeypatch):
@@ -536,8 +571,9 @@ def _same_records(fast, slow):
         assert strs == strs2, ty
 
 
-@pytest.mark.parametrize("path", sorted((DATA).glob("site*/F*/path_data_files/*.txt")),
-                         ids=lambda p: p.stem)
+@pytest.mark.parametrize(
+    "path", sorted((DATA).glob("site*/F*/path_data_files/*.txt")), ids=lambda p: p.stem
+)
 def test_fast_path_takes_real_files_and_equals_the_line_parser(path):
     from pfsurvey.io.ilc import _records_fast, _records_slow
 
@@ -554,7 +590,7 @@ def _edit(kind: str) -> list[str]:
     i = acc[6]
     f = lines[i].split("\t")
     if kind == "run_together":
-        return lines[:i] + [lines[i] + lines[i + 1]] + lines[i + 2:]
+        return lines[:i] + [lines[i] + lines[i + 1]] + lines[i + 2 :]
     if kind == "truncated":
         return lines[:i] + [lines[i][:30]]
     if kind in ("abc", "nan", "", "0x10", "1.5 ", "1_0"):
@@ -586,7 +622,7 @@ def _edit(kind: str) -> list[str]:
     elif kind == "unknown_type":
         return lines[:i] + [f"{f[0]}\tTYPE_FUTURE\t1\t2"] + lines[i:]
     elif kind == "duplicate":
-        return lines[:i + 1] + [lines[i]] + lines[i + 1:]
+        return lines[: i + 1] + [lines[i]] + lines[i + 1 :]
     elif kind == "no_mag":
         return [ln for ln in lines if "\tTYPE_MAGNETIC_FIELD\t" not in ln]
     elif kind == "empty_ssid":
@@ -598,10 +634,28 @@ def _edit(kind: str) -> list[str]:
     return lines
 
 
-@pytest.mark.parametrize("kind", ["run_together", "truncated", "abc", "nan", "", "0x10", "1.5 ",
-                                  "1_0", "extra_field", "no_type_fields", "ssid_type",
-                                  "empty_bssid", "space_line", "signed_time", "non_ascii_type",
-                                  "type_token_later", "huge_time"])
+@pytest.mark.parametrize(
+    "kind",
+    [
+        "run_together",
+        "truncated",
+        "abc",
+        "nan",
+        "",
+        "0x10",
+        "1.5 ",
+        "1_0",
+        "extra_field",
+        "no_type_fields",
+        "ssid_type",
+        "empty_bssid",
+        "space_line",
+        "signed_time",
+        "non_ascii_type",
+        "type_token_later",
+        "huge_time",
+    ],
+)
 def test_fast_path_declines_anything_unusual(kind):
     from pfsurvey.io.ilc import _records_fast
 
@@ -622,8 +676,9 @@ def test_fast_path_equals_the_line_parser_on_valid_edits(kind):
 
 
 def _tree(bdir: Path) -> dict[str, bytes]:
-    return {str(p.relative_to(bdir)): p.read_bytes() for p in sorted(bdir.rglob("*"))
-            if p.is_file()}
+    return {
+        str(p.relative_to(bdir)): p.read_bytes() for p in sorted(bdir.rglob("*")) if p.is_file()
+    }
 
 
 @pytest.mark.parametrize("scheduler", ["threads", "distributed"])
@@ -647,10 +702,13 @@ def test_cli_import_takes_run_s_executor_options(tmp_path):
     from pfsurvey.cli import app
 
     floor = _floor_copy(tmp_path)
-    res = CliRunner().invoke(app, ["import-ilc", str(floor), str(tmp_path / "b"),
-                                   "--scheduler", "threads", "--workers", "2"])
+    res = CliRunner().invoke(
+        app,
+        ["import-ilc", str(floor), str(tmp_path / "b"), "--scheduler", "threads", "--workers", "2"],
+    )
     assert res.exit_code == 0, res.output
     assert read_building(tmp_path / "b").walks == ((SMALL, "F1"),)
-    res = CliRunner().invoke(app, ["import-ilc", str(floor), str(tmp_path / "c"),
-                                   "--scheduler", "dask"])
+    res = CliRunner().invoke(
+        app, ["import-ilc", str(floor), str(tmp_path / "c"), "--scheduler", "dask"]
+    )
     assert res.exit_code == 2 and "unknown scheduler 'dask'" in res.output

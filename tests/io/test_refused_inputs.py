@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from pfsurvey.config import ConfigError, IngestConfig, load_config
+from pfsurvey.config import ConfigError, load_config
 from pfsurvey.errors import InputError
 from pfsurvey.io.building import WalkMeta, read_building, walk_dir, write_walk_toml
 from pfsurvey.io.ilc import import_ilc, parse_trace
@@ -90,7 +90,7 @@ def test_utf16_trace_config_and_toml_say_so(tmp_path, tiny_building):
     c.write_bytes("[pf1]\nn_min = 600\n".encode("utf-16"))
     with pytest.raises(ConfigError, match="UTF-16"):
         load_config([c])
-    c.write_bytes(b"[pf1]\nsmoother = \"caf\xe9\"\n")
+    c.write_bytes(b'[pf1]\nsmoother = "caf\xe9"\n')
     with pytest.raises(ConfigError, match="not UTF-8.*0xe9"):
         load_config([c])
     bt = tiny_building / "building.toml"
@@ -120,11 +120,21 @@ def test_start_problem_geometry():
 @pytest.mark.parametrize("start", [(500.0, -300.0), (-40.0, 2.5)])
 def test_start_outside_the_floor_fails_the_walk_alone(tiny_building, tmp_path, start):
     d = walk_dir(tiny_building, "w1")
-    write_walk_toml(d / "walk.toml", WalkMeta(id="w1", floor="F1", start_x_m=start[0],
-                                              start_y_m=start[1], start_heading_rad=0.0,
-                                              truth_kind="dense", source="test"))
-    cfg = load_config(sets=["pf1.baselines=", "pf1.n_min_rule=fixed", "pf1.n_min=100",
-                            "pf1.n_max=200"])
+    write_walk_toml(
+        d / "walk.toml",
+        WalkMeta(
+            id="w1",
+            floor="F1",
+            start_x_m=start[0],
+            start_y_m=start[1],
+            start_heading_rad=0.0,
+            truth_kind="dense",
+            source="test",
+        ),
+    )
+    cfg = load_config(
+        sets=["pf1.baselines=", "pf1.n_min_rule=fixed", "pf1.n_min=100", "pf1.n_max=200"]
+    )
     res = run_pipeline([tiny_building], tmp_path / "art", cfg, scheduler="sync", stages=["pf1"])
     rec = {r["walk"]: r for r in res.records if r["stage"] == "pf1"}
     assert rec["w1"]["status"] == "failed" and rec["w2"]["status"] == "ok"

@@ -11,17 +11,52 @@ from pfsurvey.maps.fingerprints import publish_fingerprints, published_key, read
 
 
 def _tables(building, floors=("F1", "F2"), value=-50.0):
-    maps = pd.concat([pd.DataFrame({"floor": f, "x_m": [0.0, 1.0], "y_m": [0.0, 0.0],
-                                    "bssid": ["a", "b"], "mean_dbm": [value, value - 10],
-                                    "var_db2": [4.0, 5.0]}) for f in floors])
-    sp = pd.concat([pd.DataFrame({"floor": f, "walk": "w1", "t_ms": np.array([1, 2], np.int64),
-                                  "scan_t_ms": np.array([2, 2], np.int64), "bssid": ["a", "b"],
-                                  "rssi_dbm": [-40.0, -60.0], "x_m": [0.5, 0.6],
-                                  "y_m": [0.1, 0.2]}) for f in floors])
-    prov = pd.DataFrame({"building": building, "floor": list(floors), "walks": "w1",
-                         "n_walks": 1, "config_hash": "abc", "code_version": "0.1",
-                         "created_utc": "2026-01-01T00:00:00Z", "schema_version": 1,
-                         "n_points": 2, "n_aps": 2})
+    maps = pd.concat(
+        [
+            pd.DataFrame(
+                {
+                    "floor": f,
+                    "x_m": [0.0, 1.0],
+                    "y_m": [0.0, 0.0],
+                    "bssid": ["a", "b"],
+                    "mean_dbm": [value, value - 10],
+                    "var_db2": [4.0, 5.0],
+                }
+            )
+            for f in floors
+        ]
+    )
+    sp = pd.concat(
+        [
+            pd.DataFrame(
+                {
+                    "floor": f,
+                    "walk": "w1",
+                    "t_ms": np.array([1, 2], np.int64),
+                    "scan_t_ms": np.array([2, 2], np.int64),
+                    "bssid": ["a", "b"],
+                    "rssi_dbm": [-40.0, -60.0],
+                    "x_m": [0.5, 0.6],
+                    "y_m": [0.1, 0.2],
+                }
+            )
+            for f in floors
+        ]
+    )
+    prov = pd.DataFrame(
+        {
+            "building": building,
+            "floor": list(floors),
+            "walks": "w1",
+            "n_walks": 1,
+            "config_hash": "abc",
+            "code_version": "0.1",
+            "created_utc": "2026-01-01T00:00:00Z",
+            "schema_version": 1,
+            "n_points": 2,
+            "n_aps": 2,
+        }
+    )
     return {"maps": maps.assign(building=building), "survey_points": sp, "provenance": prov}
 
 
@@ -30,11 +65,17 @@ def test_round_trip_with_provenance(tmp_path):
     publish_fingerprints(tmp_path, "B2", _tables("B2", floors=("G",)))
     maps = pd.read_parquet(tmp_path / "fingerprints" / "maps")
     assert sorted(set(zip(maps["building"].astype(str), maps["floor"].astype(str)))) == [
-        ("B1", "F1"), ("B1", "F2"), ("B2", "G")]
+        ("B1", "F1"),
+        ("B1", "F2"),
+        ("B2", "G"),
+    ]
     db = read_database(tmp_path)
     prov = db["provenance"].sort_values(["building", "floor"])
     assert prov[["building", "floor", "walks", "config_hash"]].values.tolist() == [
-        ["B1", "F1", "w1", "abc"], ["B1", "F2", "w1", "abc"], ["B2", "G", "w1", "abc"]]
+        ["B1", "F1", "w1", "abc"],
+        ["B1", "F2", "w1", "abc"],
+        ["B2", "G", "w1", "abc"],
+    ]
     sp = db["survey_points"]
     assert sp["t_ms"].dtype == np.int64 and len(sp) == 6
     got = db["maps"].query("building == 'B1' and floor == 'F1'").sort_values("bssid")

@@ -13,9 +13,15 @@ from pfsurvey.maps.synthetic import synthetic_aps
 def _map(aps, grid, floor=0, var=4.0, floor_dbm=-100.0):
     mu = np.maximum(aps.mean_rss(grid, floor), floor_dbm)
     g, a = np.meshgrid(np.arange(len(grid)), np.arange(len(aps.bssid)), indexing="ij")
-    return pd.DataFrame({"x_m": grid[g.ravel(), 0], "y_m": grid[g.ravel(), 1],
-                         "bssid": aps.bssid[a.ravel()], "mean_dbm": mu.ravel(),
-                         "var_db2": var})
+    return pd.DataFrame(
+        {
+            "x_m": grid[g.ravel(), 0],
+            "y_m": grid[g.ravel(), 1],
+            "bssid": aps.bssid[a.ravel()],
+            "mean_dbm": mu.ravel(),
+            "var_db2": var,
+        }
+    )
 
 
 def _scans(aps, pts, floor=0, rng=None, noise=0.0, cutoff=-90.0, t0=0):
@@ -25,8 +31,16 @@ def _scans(aps, pts, floor=0, rng=None, noise=0.0, cutoff=-90.0, t0=0):
         if rng is not None:
             v = v + rng.normal(0, noise, v.size)
         h = v > cutoff
-        rows.append(pd.DataFrame({"t_ms": t0 + i * 1000, "scan_t_ms": t0 + i * 1000,
-                                  "bssid": aps.bssid[h], "rssi_dbm": v[h]}))
+        rows.append(
+            pd.DataFrame(
+                {
+                    "t_ms": t0 + i * 1000,
+                    "scan_t_ms": t0 + i * 1000,
+                    "bssid": aps.bssid[h],
+                    "rssi_dbm": v[h],
+                }
+            )
+        )
     return pd.concat(rows, ignore_index=True)
 
 
@@ -57,8 +71,14 @@ def test_locate_with_noise_is_metre_level_and_skips_empty_scans():
     m = _map(aps, grid, var=9.0)
     pts = rng.uniform([0, 0], [30, 20], (60, 2))
     wifi = _scans(aps, pts, rng=rng, noise=3.0)
-    wifi = pd.concat([wifi, pd.DataFrame({"t_ms": [99_000], "scan_t_ms": [99_000],
-                                          "bssid": ["unknown"], "rssi_dbm": [-40.0]})])
+    wifi = pd.concat(
+        [
+            wifi,
+            pd.DataFrame(
+                {"t_ms": [99_000], "scan_t_ms": [99_000], "bssid": ["unknown"], "rssi_dbm": [-40.0]}
+            ),
+        ]
+    )
     out = locate_scans(m, wifi, -100.0, 6.0)
     assert len(out) == 61 and np.isnan(out["x_m"].iloc[-1]) and out["n_heard"].iloc[-1] == 0
     err = np.hypot(out["x_m"][:60] - pts[:, 0], out["y_m"][:60] - pts[:, 1])

@@ -31,12 +31,24 @@ def test_rss90_matches_monte_carlo():
 
 
 def test_compare_maps_joins_common_points_and_aps():
-    m1 = pd.DataFrame({"x_m": [0.0, 1.0, 2.0, 0.0], "y_m": [0.0, 0.0, 0.0, 0.0],
-                       "bssid": ["a", "a", "a", "b"], "mean_dbm": [-50.0, -55, -60, -70],
-                       "var_db2": [4.0, 4, 4, 4]})
-    m2 = pd.DataFrame({"x_m": [1.0000001, 2.0, 3.0], "y_m": [0.0, 0.0, 0.0],
-                       "bssid": ["a", "a", "a"], "mean_dbm": [-55.0, -62, -60],
-                       "var_db2": [4.0, 4, 4]})
+    m1 = pd.DataFrame(
+        {
+            "x_m": [0.0, 1.0, 2.0, 0.0],
+            "y_m": [0.0, 0.0, 0.0, 0.0],
+            "bssid": ["a", "a", "a", "b"],
+            "mean_dbm": [-50.0, -55, -60, -70],
+            "var_db2": [4.0, 4, 4, 4],
+        }
+    )
+    m2 = pd.DataFrame(
+        {
+            "x_m": [1.0000001, 2.0, 3.0],
+            "y_m": [0.0, 0.0, 0.0],
+            "bssid": ["a", "a", "a"],
+            "mean_dbm": [-55.0, -62, -60],
+            "var_db2": [4.0, 4, 4],
+        }
+    )
     per = compare_maps(m1, m2, grid_m=1.0)
     assert per[["x_m", "bssid"]].values.tolist() == [[1.0, "a"], [2.0, "a"]]
     assert per["rss90_db"].iloc[0] == pytest.approx(halfnorm.ppf(0.9, scale=np.sqrt(8.0)))

@@ -14,8 +14,15 @@ def _traj():
 
 
 def test_reading_gets_position_of_its_own_time_not_the_scans():
-    wifi = pd.DataFrame({"t_ms": [3000, 4250], "scan_t_ms": [5000, 5000], "bssid": ["a", "b"],
-                         "rssi_dbm": [-50.0, -70.0], "freq_mhz": [2412.0, 5180.0]})
+    wifi = pd.DataFrame(
+        {
+            "t_ms": [3000, 4250],
+            "scan_t_ms": [5000, 5000],
+            "bssid": ["a", "b"],
+            "rssi_dbm": [-50.0, -70.0],
+            "freq_mhz": [2412.0, 5180.0],
+        }
+    )
     out = label_readings(wifi, _traj(), max_age_ms=5000)
     assert out["x_m"].tolist() == [3.0, 4.25]
     assert np.allclose(out["y_m"], [6.0, 8.5])
@@ -24,16 +31,26 @@ def test_reading_gets_position_of_its_own_time_not_the_scans():
 
 
 def test_stale_and_out_of_span_readings_are_dropped():
-    wifi = pd.DataFrame({"t_ms": [1000, 2500, 9500, 12000], "scan_t_ms": [8000, 8000, 10000, 12000],
-                         "bssid": ["old", "ok", "ok2", "late"], "rssi_dbm": [-50.0] * 4})
+    wifi = pd.DataFrame(
+        {
+            "t_ms": [1000, 2500, 9500, 12000],
+            "scan_t_ms": [8000, 8000, 10000, 12000],
+            "bssid": ["old", "ok", "ok2", "late"],
+            "rssi_dbm": [-50.0] * 4,
+        }
+    )
     out = label_readings(wifi, _traj(), max_age_ms=5500)
     assert out["bssid"].tolist() == ["ok", "ok2"]  # age 7000 > 5500; 12000 outside span
     assert np.isnan(out["freq_mhz"]).all()
 
 
 def test_interpolate_handles_repeated_times_and_reports_outside():
-    x, y, ok = interpolate_xy(np.array([-1, 0, 5, 20]), np.array([0, 5, 5, 10]),
-                              np.array([0.0, 5.0, 5.0, 10.0]), np.zeros(4))
+    x, y, ok = interpolate_xy(
+        np.array([-1, 0, 5, 20]),
+        np.array([0, 5, 5, 10]),
+        np.array([0.0, 5.0, 5.0, 10.0]),
+        np.zeros(4),
+    )
     assert ok.tolist() == [False, True, True, False]
     assert x[1] == 0.0 and x[2] == 5.0 and np.isnan(x[0])
 

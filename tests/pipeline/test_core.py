@@ -28,17 +28,32 @@ def toy_stages(monkeypatch):
     monkeypatch.setattr(registry, "STAGE_MODULES", ())
     stage("ingest", version=1, scope="walk", inputs=(), config="ingest")(ing.ingest)
 
-    @stage("pf1", version=1, scope="walk", inputs=("ingest",), config="steps",
-           publish=registry.TRAJECTORIES)
+    @stage(
+        "pf1",
+        version=1,
+        scope="walk",
+        inputs=("ingest",),
+        config="steps",
+        publish=registry.TRAJECTORIES,
+    )
     def toy_track(ctx, cfg):
         CALLS.append(("pf1", ctx.walk))
         acc = ctx.read("ingest", "accel")
         t = acc["t_ms"].to_numpy()[::50]
-        return {"pf1": pd.DataFrame({"t_ms": t, "x_m": np.linspace(1, 2, t.size) * cfg.step_length_m,
-                                     "y_m": 2.5, "heading_rad": 0.0})}
+        return {
+            "pf1": pd.DataFrame(
+                {
+                    "t_ms": t,
+                    "x_m": np.linspace(1, 2, t.size) * cfg.step_length_m,
+                    "y_m": 2.5,
+                    "heading_rad": 0.0,
+                }
+            )
+        }
 
-    @stage("wifi_toy", version=1, scope="walk", inputs=("pf1",), config="straight",
-           requires=("wifi",))
+    @stage(
+        "wifi_toy", version=1, scope="walk", inputs=("pf1",), config="straight", requires=("wifi",)
+    )
     def toy_wifi(ctx, cfg):
         CALLS.append(("wifi_toy", ctx.walk))
         return {"wifi_toy": pd.DataFrame({"n": [len(ctx.read("pf1"))]})}
@@ -56,7 +71,9 @@ def statuses(res):
     return {(r["stage"], r.get("walk") or r.get("floor")): r["status"] for r in res.records}
 
 
-def test_rerun_is_cached_and_config_change_reruns_downstream_only(tiny_building, tmp_path, toy_stages):
+def test_rerun_is_cached_and_config_change_reruns_downstream_only(
+    tiny_building, tmp_path, toy_stages
+):
     art = tmp_path / "art"
     r1 = run_pipeline([tiny_building], art, scheduler="sync")
     assert r1.ok and set(statuses(r1).values()) == {"ok"}
@@ -77,7 +94,9 @@ def test_rerun_is_cached_and_config_change_reruns_downstream_only(tiny_building,
     assert s4[("ingest", "w1")] == "cached"
     assert s4[("pf1", "w1")] == s4[("wifi_toy", "w2")] == s4[("floor_toy", "F1")] == "ok"
     doc = json.loads((art / "run.json").read_text())
-    assert {"stage", "building", "floor", "walk", "status", "elapsed_s", "error"} <= set(doc["tasks"][0])
+    assert {"stage", "building", "floor", "walk", "status", "elapsed_s", "error"} <= set(
+        doc["tasks"][0]
+    )
 
 
 def test_raw_input_change_reruns_that_walk_only(tiny_building, tmp_path, toy_stages):
@@ -91,7 +110,9 @@ def test_raw_input_change_reruns_that_walk_only(tiny_building, tmp_path, toy_sta
     assert s[("floor_toy", "F1")] == "ok"
 
 
-def test_crash_before_manifest_leaves_nothing_visible(tiny_building, tmp_path, toy_stages, monkeypatch):
+def test_crash_before_manifest_leaves_nothing_visible(
+    tiny_building, tmp_path, toy_stages, monkeypatch
+):
     art = tmp_path / "art"
 
     def boom(directory, manifest):
@@ -131,8 +152,12 @@ def test_broken_walk_fails_alone(tiny_building, tmp_path, toy_stages):
     assert "accel.parquet" in err and "Parquet" in err
     doc = json.loads((art / "run.json").read_text())
     assert any(t["status"] == "failed" and "traceback" in t for t in doc["tasks"])
-    floor_out = pd.read_parquet(ArtefactStore(art).dir_for(
-        "floor_toy", next(r for r in res.records if r["stage"] == "floor_toy")["key"]) / "floor_toy.parquet")
+    floor_out = pd.read_parquet(
+        ArtefactStore(art).dir_for(
+            "floor_toy", next(r for r in res.records if r["stage"] == "floor_toy")["key"]
+        )
+        / "floor_toy.parquet"
+    )
     assert list(floor_out["walk"]) == ["w2"]
 
 
@@ -145,7 +170,9 @@ def test_walk_without_wifi_skips_only_wifi_stages(tmp_path, toy_stages):
     s = statuses(res)
     assert s[("pf1", "w1")] == "ok" and s[("wifi_toy", "w1")] == "skipped"
     ing = next(r for r in res.records if r["stage"] == "ingest")
-    assert any("no WiFi" in w for w in ing["warnings"]) and any("magnetometer" in w for w in ing["warnings"])
+    assert any("no WiFi" in w for w in ing["warnings"]) and any(
+        "magnetometer" in w for w in ing["warnings"]
+    )
     assert res.ok
     s2 = statuses(run_pipeline([bdir], tmp_path / "art", scheduler="sync"))
     assert s2[("wifi_toy", "w1")] == "skipped"

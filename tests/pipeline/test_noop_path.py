@@ -10,8 +10,9 @@ from pfsurvey.pipeline.graph import run_pipeline
 SMALL = ["pf1.n_min=50", "pf1.n_max=100", "pf2.n_min=50", "pf2.n_max=100"]
 
 
-def test_noop_rerun_starts_no_worker_server_and_reads_no_table(tiny_building, tmp_path,
-                                                               monkeypatch):
+def test_noop_rerun_starts_no_worker_server_and_reads_no_table(
+    tiny_building, tmp_path, monkeypatch
+):
     cfg = load_config(sets=SMALL)
     art = tmp_path / "art"
     res = run_pipeline([tiny_building], art, cfg, scheduler="sync")
@@ -35,5 +36,9 @@ def test_noop_rerun_starts_no_worker_server_and_reads_no_table(tiny_building, tm
     part.write_bytes(part.read_bytes()[:-10])
     res = run_pipeline([tiny_building], art, cfg, scheduler="sync")
     assert set(res.counts) == {"cached"} and reads
-    assert next((art / "fingerprints" / "maps" / "building=tiny").resolve().rglob(
-        "*.parquet")).stat().st_size > 0
+    assert (
+        next((art / "fingerprints" / "maps" / "building=tiny").resolve().rglob("*.parquet"))
+        .stat()
+        .st_size
+        > 0
+    )

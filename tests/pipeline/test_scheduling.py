@@ -46,14 +46,14 @@ def test_worker_start_method_validation_and_sys_path_fallback(monkeypatch):
     assert start_worker_server("forkserver") == "spawn"
 
 
-def test_own_local_cluster_runs_a_plugin_stage_in_worker_processes(tiny_building, tmp_path,
-                                                                   monkeypatch):
+def test_own_local_cluster_runs_a_plugin_stage_in_worker_processes(
+    tiny_building, tmp_path, monkeypatch
+):
     monkeypatch.setenv("PFSURVEY_STAGE_MODULES", "slow_stage")
     monkeypatch.setenv("SLOWTOY_S", "0.05")
     monkeypatch.syspath_prepend(str(PLUGINS))
     art = tmp_path / "art"
-    res = run_pipeline([tiny_building], art, scheduler="distributed", workers=2,
-                       stages=["slowtoy"])
+    res = run_pipeline([tiny_building], art, scheduler="distributed", workers=2, stages=["slowtoy"])
     assert res.ok and {r["status"] for r in res.records} == {"ok"}
     assert all(r["pid"] != os.getpid() for r in res.records)
     doc = json.loads((art / "run.json").read_text())

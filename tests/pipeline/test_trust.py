@@ -27,14 +27,23 @@ def toy(monkeypatch):
     monkeypatch.setattr(registry, "STAGE_MODULES", ())
     stage("ingest", version=1, scope="walk", inputs=(), config="ingest")(ing.ingest)
 
-    @stage("pf1", version=1, scope="walk", inputs=("ingest",), config="steps",
-           publish=registry.TRAJECTORIES)
+    @stage(
+        "pf1",
+        version=1,
+        scope="walk",
+        inputs=("ingest",),
+        config="steps",
+        publish=registry.TRAJECTORIES,
+    )
     def toy_track(ctx, cfg):
         if ctx.walk in FAIL:
             raise OSError(28, "No space left on device (simulated)")
         t = ctx.read("ingest", "accel")["t_ms"].to_numpy()[::50]
-        return {"pf1": pd.DataFrame({"t_ms": t, "x_m": np.linspace(1, 2, t.size), "y_m": 2.5,
-                                     "heading_rad": 0.0})}
+        return {
+            "pf1": pd.DataFrame(
+                {"t_ms": t, "x_m": np.linspace(1, 2, t.size), "y_m": 2.5, "heading_rad": 0.0}
+            )
+        }
 
     @stage("floor_toy", version=1, scope="floor", inputs=("pf1",), config="gpmap")
     def toy_floor(ctx, cfg):
@@ -79,8 +88,11 @@ def test_floor_task_with_failed_upstream_is_not_cached_as_complete(tiny_building
     fl3, b3 = _rec(r3, "floor_toy"), _rec(r3, "bld_toy")
     assert fl3["status"] == "ok" and not fl3.get("partial") and b3["status"] == "ok"
     assert _floor_walks(art, fl3) == ["w1", "w2"]
-    assert sorted(pd.read_parquet(ArtefactStore(art).dir_for("bld_toy", b3["key"])
-                                  / "bld_toy.parquet")["walk"]) == ["w1", "w2"]
+    assert sorted(
+        pd.read_parquet(ArtefactStore(art).dir_for("bld_toy", b3["key"]) / "bld_toy.parquet")[
+            "walk"
+        ]
+    ) == ["w1", "w2"]
     r4 = run_pipeline([tiny_building], art, scheduler="sync")
     assert {r["status"] for r in r4.records} == {"cached"}
 
@@ -100,7 +112,9 @@ def _published(art):
     return pd.read_parquet(p)
 
 
-def test_damaged_cached_artefacts_are_recomputed_with_a_warning(tiny_building, tmp_path, toy, caplog):
+def test_damaged_cached_artefacts_are_recomputed_with_a_warning(
+    tiny_building, tmp_path, toy, caplog
+):
     art = tmp_path / "art"
     r1 = run_pipeline([tiny_building], art, scheduler="sync")
     clean = _published(art)
@@ -162,10 +176,19 @@ def test_damaged_published_files_are_republished(tiny_building, tmp_path, toy):
 def test_damaged_fingerprint_database_is_published_again(tmp_path):
     from pfsurvey.maps.fingerprints import publish_fingerprints, read_database
 
-    t = {"maps": pd.DataFrame({"floor": ["F1", "F2"], "x_m": [0.0, 1.0], "y_m": [0.0, 1.0],
-                               "bssid": ["a", "b"], "mean_dbm": [-50.0, -60.0],
-                               "var_db2": [4.0, 5.0]}),
-         "provenance": pd.DataFrame({"floor": ["F1", "F2"], "n_walks": [1, 2]})}
+    t = {
+        "maps": pd.DataFrame(
+            {
+                "floor": ["F1", "F2"],
+                "x_m": [0.0, 1.0],
+                "y_m": [0.0, 1.0],
+                "bssid": ["a", "b"],
+                "mean_dbm": [-50.0, -60.0],
+                "var_db2": [4.0, 5.0],
+            }
+        ),
+        "provenance": pd.DataFrame({"floor": ["F1", "F2"], "n_walks": [1, 2]}),
+    }
     v1 = publish_fingerprints(tmp_path, "B", t, key="k1")
     clean = read_database(tmp_path)["maps"]
     assert publish_fingerprints(tmp_path, "B", t, key="k1") == v1  # intact: kept
@@ -214,23 +237,45 @@ def test_distributed_run_from_a_folder_holding_another_pfsurvey(tiny_building, t
         "            return None\n"
         f"        return importlib.util.spec_from_file_location('pfsurvey', {str(root / 'pfsurvey' / '__init__.py')!r},\n"
         f"            submodule_search_locations=[{str(root / 'pfsurvey')!r}])\n"
-        "sys.meta_path.insert(sys.meta_path.index(PathFinder) + 1, _Editable)\n")
+        "sys.meta_path.insert(sys.meta_path.index(PathFinder) + 1, _Editable)\n"
+    )
     drv = tmp_path / "bin" / "drive.py"
     drv.parent.mkdir()
-    drv.write_text("import sys\nfrom pfsurvey.cli import main\n"
-                   "if __name__ == '__main__':\n    sys.exit(main())\n")
+    drv.write_text(
+        "import sys\nfrom pfsurvey.cli import main\n"
+        "if __name__ == '__main__':\n    sys.exit(main())\n"
+    )
     env = dict(os.environ, PYTHONPATH=str(site))
     env.pop("PYTHONSAFEPATH", None)
     art = tmp_path / "art"
-    r = subprocess.run([sys.executable, str(drv), "ingest", str(tiny_building), "--out", str(art),
-                        "--scheduler", "distributed", "--workers", "1", "-q"],
-                       cwd=parent, env=env, capture_output=True, text=True, timeout=180)
+    r = subprocess.run(
+        [
+            sys.executable,
+            str(drv),
+            "ingest",
+            str(tiny_building),
+            "--out",
+            str(art),
+            "--scheduler",
+            "distributed",
+            "--workers",
+            "1",
+            "-q",
+        ],
+        cwd=parent,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     doc = json.loads((art / "run.json").read_text())
     assert {t["status"] for t in doc["tasks"]} == {"ok"}
 
 
-def test_a_cluster_that_cannot_start_gives_one_line_and_exit_2(tiny_building, tmp_path, monkeypatch):
+def test_a_cluster_that_cannot_start_gives_one_line_and_exit_2(
+    tiny_building, tmp_path, monkeypatch
+):
     import distributed
     from typer.testing import CliRunner
 
@@ -241,10 +286,13 @@ def test_a_cluster_that_cannot_start_gives_one_line_and_exit_2(tiny_building, tm
 
     monkeypatch.setattr(distributed, "LocalCluster", broken)
     art = tmp_path / "art"
-    r = CliRunner().invoke(app, ["ingest", str(tiny_building), "--out", str(art),
-                                 "--scheduler", "distributed", "-q"])
+    r = CliRunner().invoke(
+        app, ["ingest", str(tiny_building), "--out", str(art), "--scheduler", "distributed", "-q"]
+    )
     assert r.exit_code == 2, r.output
-    assert "cannot start a local dask cluster" in r.output and len(r.output.strip().splitlines()) == 1
+    assert (
+        "cannot start a local dask cluster" in r.output and len(r.output.strip().splitlines()) == 1
+    )
     assert not (art / "run.json").exists()
 
 
@@ -259,7 +307,9 @@ def _cli(*args):
     return CliRunner().invoke(app, [str(a) for a in args])
 
 
-def test_walk_matching_nothing_and_missing_building_exit_2_keeping_run_json(tiny_building, tmp_path, toy):
+def test_walk_matching_nothing_and_missing_building_exit_2_keeping_run_json(
+    tiny_building, tmp_path, toy
+):
     art = tmp_path / "art"
     assert _cli("pf1", tiny_building, "--out", art, "-q").exit_code == 0
     before = (art / "run.json").read_bytes()
@@ -295,7 +345,9 @@ def test_unwritable_output_folder_is_caught_before_work(tiny_building, tmp_path,
     assert not list(ro.glob("cache/*/*"))  # no work done
 
 
-def test_disk_full_mid_run_fails_cleanly_and_a_rerun_completes(tiny_building, tmp_path, toy, monkeypatch):
+def test_disk_full_mid_run_fails_cleanly_and_a_rerun_completes(
+    tiny_building, tmp_path, toy, monkeypatch
+):
     import errno
     import os
 
@@ -326,7 +378,9 @@ def test_disk_full_mid_run_fails_cleanly_and_a_rerun_completes(tiny_building, tm
         pd.testing.assert_frame_equal(pd.read_parquet(q), pd.read_parquet(p))
 
 
-def test_disk_full_when_writing_run_json_is_one_line_exit_1(tiny_building, tmp_path, toy, monkeypatch):
+def test_disk_full_when_writing_run_json_is_one_line_exit_1(
+    tiny_building, tmp_path, toy, monkeypatch
+):
     import errno
 
     import pfsurvey.pipeline.graph as g
@@ -357,16 +411,22 @@ def test_published_tables_survive_random_faults(tiny_building, tmp_path, toy):
     run_pipeline([tiny_building], art, scheduler="sync")
 
     def tables():
-        return {str(p.relative_to(art)): pd.read_parquet(p)
-                for p in sorted(art.glob("trajectories/**/*.parquet"))}
+        return {
+            str(p.relative_to(art)): pd.read_parquet(p)
+            for p in sorted(art.glob("trajectories/**/*.parquet"))
+        }
 
     clean = tables()
     assert clean
     rng = random.Random(13)
     for i in range(16):
         pool = ["cache"] if i % 2 else ["trajectories"]
-        files = sorted(p for top in pool for p in (art / top).rglob("*")
-                       if p.is_file() and not os.path.islink(p))
+        files = sorted(
+            p
+            for top in pool
+            for p in (art / top).rglob("*")
+            if p.is_file() and not os.path.islink(p)
+        )
         f = rng.choice(files)
         data = f.read_bytes()
         how = rng.choice(["flip", "truncate", "delete"])
@@ -375,7 +435,7 @@ def test_published_tables_survive_random_faults(tiny_building, tmp_path, toy):
             b[rng.randrange(len(b))] ^= 1 << rng.randrange(8)
             f.write_bytes(bytes(b))
         elif how == "truncate":
-            f.write_bytes(data[:rng.randrange(len(data) or 1)])
+            f.write_bytes(data[: rng.randrange(len(data) or 1)])
         else:
             f.unlink()
         res = run_pipeline([tiny_building], art, scheduler="sync")

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from bldfixtures import make_building
 from typer.testing import CliRunner
 
-from bldfixtures import make_building
 from pfsurvey.cli import app
 from pfsurvey.config import load_config
 from pfsurvey.evaluate import evaluate
@@ -37,15 +37,29 @@ def toy(monkeypatch):
     monkeypatch.setattr(registry, "STAGES", {"ingest": real["ingest"]})
     monkeypatch.setattr(registry, "STAGE_MODULES", ())
 
-    @stage("track", version=1, scope="walk", inputs=("ingest",), config="steps",
-           publish=TRAJECTORIES, scores=(Score("track"),))
+    @stage(
+        "track",
+        version=1,
+        scope="walk",
+        inputs=("ingest",),
+        config="steps",
+        publish=TRAJECTORIES,
+        scores=(Score("track"),),
+    )
     def track(ctx, cfg):
         if ctx.walk in FAIL:
             raise ValueError("toy failure")
         tr = ctx.read("ingest", "truth")
-        return {"track": pd.DataFrame({"t_ms": tr["t_ms"], "x_m": tr["x_m"],
-                                       "y_m": tr["y_m"] + cfg.step_length_m,
-                                       "heading_rad": 0.0})}
+        return {
+            "track": pd.DataFrame(
+                {
+                    "t_ms": tr["t_ms"],
+                    "x_m": tr["x_m"],
+                    "y_m": tr["y_m"] + cfg.step_length_m,
+                    "heading_rad": 0.0,
+                }
+            )
+        }
 
     @stage("floor_count", version=1, scope="floor", inputs=("track",), config="gpmap")
     def floor_count(ctx, cfg):
@@ -66,7 +80,9 @@ def _two_buildings(tmp_path: Path) -> tuple[Path, Path]:
 def test_a_plugin_stage_in_one_module_is_published_and_scored(tiny_building, tmp_path, monkeypatch):
     monkeypatch.setenv("PFSURVEY_STAGE_MODULES", "offset_track")
     monkeypatch.syspath_prepend(str(PLUGINS))
-    monkeypatch.setattr(registry, "STAGES", dict(registry.STAGES))  # the plugin leaves with the test
+    monkeypatch.setattr(
+        registry, "STAGES", dict(registry.STAGES)
+    )  # the plugin leaves with the test
     art = tmp_path / "art"
     res = run_pipeline([tiny_building], art, scheduler="sync", stages=["offset_track"])
     assert res.ok
@@ -92,10 +108,14 @@ def test_two_buildings_run_one_after_the_other_are_both_current(tmp_path, toy):
     assert view.buildings == ["alpha", "beta"]
     st = artefact_status(art)
     assert {(t["building"], t["stage"], t["state"]) for t in st} == {
-        (bb, s, "cached") for bb in ("alpha", "beta") for s in ("ingest", "track", "floor_count")}
+        (bb, s, "cached") for bb in ("alpha", "beta") for s in ("ingest", "track", "floor_count")
+    }
     ev = evaluate(art)
     assert {(e["building"], e["walk"]) for e in ev["walks"]} == {
-        ("alpha", "w1"), ("alpha", "w2"), ("beta", "v1")}
+        ("alpha", "w1"),
+        ("alpha", "w2"),
+        ("beta", "v1"),
+    }
     assert all(e["error_p50_m"] == pytest.approx(0.75) for e in ev["walks"])
     hist = [json.loads(ln) for ln in (art / "runs.jsonl").read_text().splitlines()]
     assert [h["buildings"] for h in hist] == [["alpha"], ["beta"]]
@@ -111,7 +131,9 @@ def test_two_buildings_run_one_after_the_other_are_both_current(tmp_path, toy):
 
     _, buildings = collect(art)  # what the report shows
     assert [(b.id, b.source, sorted(w.walk for w in b.floors["F1"].walks)) for b in buildings] == [
-        ("alpha", "index", ["w1", "w2"]), ("beta", "index", ["v1"])]
+        ("alpha", "index", ["w1", "w2"]),
+        ("beta", "index", ["v1"]),
+    ]
     assert buildings[0].floors["F1"].walks[0].published["trajectories"].exists()
     r = CliRunner().invoke(app, ["evaluate", str(art), "--json"])
     assert r.exit_code == 0 and len(json.loads(r.output)["walks"]) == 3
@@ -125,7 +147,12 @@ def test_a_walk_run_keeps_the_other_walks_current(tmp_path, toy):
     e = RunView(art).entry("alpha")
     assert e["walks"] is None  # a full run was merged in: status re-plans every walk
     assert sorted((t["stage"], t.get("walk")) for t in e["tasks"]) == [
-        ("floor_count", None), ("ingest", "w1"), ("ingest", "w2"), ("track", "w1"), ("track", "w2")]
+        ("floor_count", None),
+        ("ingest", "w1"),
+        ("ingest", "w2"),
+        ("track", "w1"),
+        ("track", "w2"),
+    ]
     assert sum("trajectories" in t["published"] for t in e["tasks"]) == 2
 
 
@@ -150,9 +177,15 @@ def test_later_stages_read_the_walk_meta_from_ingest_not_walk_toml(tiny_building
     assert meta_from_table(meta_table(meta)) == meta
     building = read_building(tiny_building)
     (walk_dir(tiny_building, "w1") / "walk.toml").unlink()
-    ctx = StageContext(stage="track", bdir=tiny_building, building=building,
-                       floor="F1", walk="w1", config=Config(),
-                       inputs={"ingest": [InputRef("ingest", "w1", "F1", view.dir(rec))]})
+    ctx = StageContext(
+        stage="track",
+        bdir=tiny_building,
+        building=building,
+        floor="F1",
+        walk="w1",
+        config=Config(),
+        inputs={"ingest": [InputRef("ingest", "w1", "F1", view.dir(rec))]},
+    )
     assert ctx.walk_meta() == meta
     assert view.walk_meta("tiny", "w1") == meta
 
@@ -199,8 +232,23 @@ def test_show_lists_artefacts_and_prints_a_table_head(tmp_path, toy):
     assert all(Path(x["path"]).is_dir() for x in doc["artefacts"])
     assert [p["product"] for p in doc["published"]] == ["trajectories"]
     assert Path(doc["published"][0]["path"]).exists()
-    r = CliRunner().invoke(app, ["show", str(art), "--building", "alpha", "--walk", "w2",
-                                 "--stage", "track", "--table", "track", "--rows", "3"])
+    r = CliRunner().invoke(
+        app,
+        [
+            "show",
+            str(art),
+            "--building",
+            "alpha",
+            "--walk",
+            "w2",
+            "--stage",
+            "track",
+            "--table",
+            "track",
+            "--rows",
+            "3",
+        ],
+    )
     assert r.exit_code == 0 and len(r.output.strip().splitlines()) == 4  # header + 3 rows
     r = CliRunner().invoke(app, ["show", str(art), "--stage", "track", "--table", "track"])
     assert r.exit_code == 2 and "has 3" in r.output
@@ -234,8 +282,9 @@ def test_api_reads_published_and_cached_tables(tmp_path, toy):
 def test_stages_sharing_a_command_get_one_source_option(tiny_building, tmp_path):
     r = CliRunner().invoke(app, ["gpmap", "--help"])
     assert r.exit_code == 0 and "survey | reference | both" in r.output
-    r = CliRunner().invoke(app, ["gpmap", str(tiny_building), "--out", str(tmp_path / "a"),
-                                 "--source", "bogus"])
+    r = CliRunner().invoke(
+        app, ["gpmap", str(tiny_building), "--out", str(tmp_path / "a"), "--source", "bogus"]
+    )
     assert r.exit_code == 2 and "--source must be survey, reference or both" in r.output
     r = CliRunner().invoke(app, ["--help"])
     assert "gpmap-ref" not in r.output  # offered through gpmap --source only

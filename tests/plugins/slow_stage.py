@@ -13,5 +13,8 @@ from pfsurvey.pipeline.registry import stage
 def slowtoy(ctx, cfg):
     time.sleep(float(os.environ.get("SLOWTOY_S", "0.4")))
     acc = ctx.read("ingest", "accel")
-    return {"slowtoy": pd.DataFrame({"t_ms": acc["t_ms"].to_numpy(),
-                                     "v": np.arange(len(acc), dtype=float)})}
+    return {
+        "slowtoy": pd.DataFrame(
+            {"t_ms": acc["t_ms"].to_numpy(), "v": np.arange(len(acc), dtype=float)}
+        )
+    }

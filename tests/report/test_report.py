@@ -30,15 +30,21 @@ CFG = load_config(sets=["pf2.n_min=2000", "pf2.n_max=4000"])
 def report(tmp_path_factory):
     root = tmp_path_factory.mktemp("rep")
     bdir, art = root / "B", root / "A"
-    simulate_building(bdir, 5, floors=1, walks_per_floor=3, duration_s=70.0, rate_hz=100,
-                      layout="office")
+    simulate_building(
+        bdir, 5, floors=1, walks_per_floor=3, duration_s=70.0, rate_hz=100, layout="office"
+    )
     # fewer PF2 particles than the paper's: the report, not the filter, is under test
     res = run_pipeline([bdir], art, scheduler="sync", config=CFG)
     assert res.ok, [r["error"] for r in res.failed]
     lines = []
     pages = write_report(art, progress=lines.append, workers=2)
-    return {"bdir": bdir, "art": art, "pages": pages, "progress": lines,
-            "summary": json.loads((art / "report" / "summary.json").read_text())}
+    return {
+        "bdir": bdir,
+        "art": art,
+        "pages": pages,
+        "progress": lines,
+        "summary": json.loads((art / "report" / "summary.json").read_text()),
+    }
 
 
 def _floor(report):
@@ -51,8 +57,9 @@ def test_coverage_share_is_exact_against_shapely(report):
     geo = read_floorplan(report["bdir"] / "floors" / f["floor"] / "floorplan.geojson")
     trajs = sorted((report["art"] / "trajectories" / b["id"] / f["floor"]).glob("*.parquet"))
     assert len(trajs) == 3
-    halo = shapely.union_all([LineString(pd.read_parquet(p)[["x_m", "y_m"]].to_numpy()).buffer(2.0)
-                              for p in trajs])
+    halo = shapely.union_all(
+        [LineString(pd.read_parquet(p)[["x_m", "y_m"]].to_numpy()).buffer(2.0) for p in trajs]
+    )
     want = geo.walkable.intersection(halo).area / geo.walkable.area
     assert 0.05 < want < 0.95
     assert f["coverage_share"] == pytest.approx(want, rel=1e-9, abs=1e-12)
@@ -89,18 +96,34 @@ def test_floor_coverage_small_cases():
 
 
 def _manifest(stage, notes):
-    return Manifest(stage=stage, key="k" * 32, status="ok", tables=(), created=0.0,
-                    elapsed_s=0.1, notes=notes, identity={})
+    return Manifest(
+        stage=stage,
+        key="k" * 32,
+        status="ok",
+        tables=(),
+        created=0.0,
+        elapsed_s=0.1,
+        notes=notes,
+        identity={},
+    )
 
 
 def _walk(n_closures, recoveries=0, steps_notes=None, quality_notes=None):
     w = WalkInfo("b", "F1", "w", published={"trajectories": Path("w.parquet")})  # as the index says
-    for s, notes in (("steps", steps_notes or {}), ("closures", {"candidates_valid": n_closures}),
-                     ("pf2", {"recoveries": recoveries}), ("quality", quality_notes or {}),
-                     ("survey_points", {"readings_in": 100, "readings_out": 40,
-                                        "readings_stale": 60})):
-        w.stages[s] = {"stage": s, "status": "cached", "manifest": _manifest(s, notes),
-                       "dir": None, "warnings": []}
+    for s, notes in (
+        ("steps", steps_notes or {}),
+        ("closures", {"candidates_valid": n_closures}),
+        ("pf2", {"recoveries": recoveries}),
+        ("quality", quality_notes or {}),
+        ("survey_points", {"readings_in": 100, "readings_out": 40, "readings_stale": 60}),
+    ):
+        w.stages[s] = {
+            "stage": s,
+            "status": "cached",
+            "manifest": _manifest(s, notes),
+            "dir": None,
+            "warnings": [],
+        }
     return w
 
 
@@ -108,25 +131,34 @@ def test_warning_thresholds_scale_with_walk_length():
     short = walk_warnings(_walk(0), [], n_steps=40)  # a 30-second walk
     assert not any("closure" in m for _, m in short)
     assert not any(t in ("error", "warning") for t, _ in short)  # stale WiFi is a note
-    assert ("note" in {t for t, _ in short})
+    assert "note" in {t for t, _ in short}
     mid = walk_warnings(_walk(0), [], n_steps=300)
     assert [t for t, m in mid if "closure" in m] == ["note"]
     long = walk_warnings(_walk(0), [], n_steps=CLOSURE_WARN_STEPS + 10)
     assert [t for t, m in long if "closure" in m] == ["warning"]
     assert not any("closure" in m for _, m in walk_warnings(_walk(3), [], n_steps=2000))
     # depletion of the published filter: an error when frequent for the walk's length
-    assert [t for t, m in walk_warnings(_walk(3, recoveries=1), [], 1000) if "depletion" in m] \
-        == ["warning"]
-    assert [t for t, m in walk_warnings(_walk(3, recoveries=5), [], 300) if "depletion" in m] \
-        == ["error"]
+    assert [t for t, m in walk_warnings(_walk(3, recoveries=1), [], 1000) if "depletion" in m] == [
+        "warning"
+    ]
+    assert [t for t, m in walk_warnings(_walk(3, recoveries=5), [], 300) if "depletion" in m] == [
+        "error"
+    ]
 
 
 def test_quality_and_heading_notes_when_present_and_absent():
     v = walk_notes(_walk(1))
     assert v["quality"] is None and v["heading_source"] is None and v["quality_reasons"] == []
-    w = _walk(1, steps_notes={"heading_source": "compass", "heading_start_deg": 12.5,
-                              "heading_sigma_deg": 8.0, "heading_usable_share": 0.7},
-              quality_notes={"quality": "lost", "quality_reasons": ["particles spread over 40 m"]})
+    w = _walk(
+        1,
+        steps_notes={
+            "heading_source": "compass",
+            "heading_start_deg": 12.5,
+            "heading_sigma_deg": 8.0,
+            "heading_usable_share": 0.7,
+        },
+        quality_notes={"quality": "lost", "quality_reasons": ["particles spread over 40 m"]},
+    )
     v = walk_notes(w)
     assert v["heading_source"] == "compass" and v["quality"] == "lost"
     assert v["quality_reasons"] == ["particles spread over 40 m"]
@@ -151,8 +183,16 @@ def test_pages_are_self_contained(report):
     assert report["progress"] and report["progress"][-1].startswith("report:")
     # every walk has its figure; the floor has its overview figures
     fdir = rep / report["summary"]["buildings"][0]["id"] / "F1"
-    for name in ("walks", "coverage", "density", "confidence", "aps", "rss90", "positioning",
-                 "error_cdf"):
+    for name in (
+        "walks",
+        "coverage",
+        "density",
+        "confidence",
+        "aps",
+        "rss90",
+        "positioning",
+        "error_cdf",
+    ):
         assert (fdir / f"{name}.png").stat().st_size > 5000, name
     assert len(list((fdir / "img").glob("walk-*.png"))) == 3
 
@@ -184,24 +224,32 @@ def test_real_browser_loads_pages_and_sorts_the_walk_table(report):
     with Chromium() as br:
         for page in (rep / "index.html", fdir / "index.html", fdir / "walk-F1_w02.html"):
             br.open(page)
-            imgs = br.eval("Array.from(document.images).map(i => [i.getAttribute('src'), "
-                           "i.complete, i.naturalWidth])")
+            imgs = br.eval(
+                "Array.from(document.images).map(i => [i.getAttribute('src'), "
+                "i.complete, i.naturalWidth])"
+            )
             assert imgs, page
             bad = [i for i in imgs if not (i[1] and i[2] > 0)]
             assert not bad, f"{page}: images not loaded: {bad}"
             assert br.console_errors() == [], page
         br.open(fdir / "index.html")
-        heads = br.eval("Array.from(document.querySelectorAll('#walks thead th')).map(h => h.textContent)")
+        heads = br.eval(
+            "Array.from(document.querySelectorAll('#walks thead th')).map(h => h.textContent)"
+        )
         num, steps_i = heads.index("#") + 1, heads.index("steps") + 1
-        col = ("Array.from(document.querySelectorAll('#walks tbody tr')).map(r => "
-               f"r.cells[{num - 1}].textContent)")
+        col = (
+            "Array.from(document.querySelectorAll('#walks tbody tr')).map(r => "
+            f"r.cells[{num - 1}].textContent)"
+        )
         assert br.eval(col) == ["1", "2", "3"]
         br.click(f"#walks thead th:nth-child({num})")  # ascending
         assert br.eval(col) == ["1", "2", "3"]
         br.click(f"#walks thead th:nth-child({num})")  # descending
         assert br.eval(col) == ["3", "2", "1"]
-        steps = ("Array.from(document.querySelectorAll('#walks tbody tr')).map(r => "
-                 f"Number(r.cells[{steps_i - 1}].textContent))")
+        steps = (
+            "Array.from(document.querySelectorAll('#walks tbody tr')).map(r => "
+            f"Number(r.cells[{steps_i - 1}].textContent))"
+        )
         br.click(f"#walks thead th:nth-child({steps_i})")
         got = br.eval(steps)
         assert got == sorted(got) and len(set(got)) > 1
@@ -234,8 +282,17 @@ def test_ilc_import_copies_the_floor_image_and_the_plan_draws_over_it(tmp_path):
     ext = _image_extent(fp)
     assert ext[0] == 0 and ext[1] == pytest.approx(239.8175, abs=0.01)
     out = tmp_path / "walks.png"
-    res = render({"kind": "floor_walks", "out": str(out), "floorplan": str(fp), "image": str(img),
-                  "image_extent": ext, "paths": [], "numbers": {}})
+    res = render(
+        {
+            "kind": "floor_walks",
+            "out": str(out),
+            "floorplan": str(fp),
+            "image": str(img),
+            "image_extent": ext,
+            "paths": [],
+            "numbers": {},
+        }
+    )
     assert res["ok"], res
 
 
@@ -246,7 +303,9 @@ def test_buildings_outside_the_last_invocation_come_from_the_index(report, tmp_p
     shutil.copytree(report["art"], art, ignore=shutil.ignore_patterns("report"))
     run = json.loads((art / "run.json").read_text())
     bid = report["summary"]["buildings"][0]["id"]
-    run["tasks"] = [t for t in run["tasks"] if t.get("building") != bid]  # another building ran last
+    run["tasks"] = [
+        t for t in run["tasks"] if t.get("building") != bid
+    ]  # another building ran last
     (art / "run.json").write_text(json.dumps(run))
     write_report(art, workers=2)
     summary = json.loads((art / "report" / "summary.json").read_text())

@@ -4,18 +4,19 @@ from __future__ import annotations
 
 import pytest
 
-from pfsurvey.sim import simulate_building
-from pfsurvey.sim.build import make_floors, simulate_walk
 from pfsurvey.config_sim import SimConfig
+from pfsurvey.sim import simulate_building
+from pfsurvey.sim.build import make_floors, simulate_walk, stream
 from pfsurvey.sim.wifi import place_aps
-from pfsurvey.sim.build import stream
 
 
 @pytest.fixture(scope="session")
 def office(tmp_path_factory):
     """Two floors, two 10-minute walks each, office layout, seed 5."""
     bdir = tmp_path_factory.mktemp("sim") / "office"
-    meta = simulate_building(bdir, seed=5, floors=2, walks_per_floor=2, duration_s=600.0, layout="office")
+    meta = simulate_building(
+        bdir, seed=5, floors=2, walks_per_floor=2, duration_s=600.0, layout="office"
+    )
     return bdir, meta
 
 
@@ -23,7 +24,9 @@ def office(tmp_path_factory):
 def loop(tmp_path_factory):
     """One floor, one 5-minute walk, loop layout, seed 7."""
     bdir = tmp_path_factory.mktemp("sim") / "loop"
-    meta = simulate_building(bdir, seed=7, floors=1, walks_per_floor=1, duration_s=300.0, layout="loop")
+    meta = simulate_building(
+        bdir, seed=7, floors=1, walks_per_floor=1, duration_s=300.0, layout="loop"
+    )
     return bdir, meta
 
 

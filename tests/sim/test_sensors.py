@@ -51,8 +51,15 @@ def test_step_count_and_gait_ranges(office):
 
 
 def test_step_counter_at_50_hz(tmp_path):
-    simulate_building(tmp_path / "b", seed=2, floors=1, walks_per_floor=1, duration_s=120.0, rate_hz=50,
-                      layout="small")
+    simulate_building(
+        tmp_path / "b",
+        seed=2,
+        floors=1,
+        walks_per_floor=1,
+        duration_s=120.0,
+        rate_hz=50,
+        layout="small",
+    )
     wd = walk_dir(tmp_path / "b", "F1_w01")
     a = read_sensor(wd / "accel.parquet", "accel")
     assert np.all(np.diff(a["t_ms"].to_numpy()) == 20)
@@ -163,9 +170,18 @@ def test_dead_reckoning_alone_is_far_off(office):
         tt = tr["t_ms"].to_numpy() / 1000.0
 
         def error(step_m):
-            ts, xy = naive_pdr(t, a[["x", "y", "z"]].to_numpy(), g["z"].to_numpy(), m.start_x_m,
-                               m.start_y_m, m.extra["true_start_heading_rad"], step_m)
-            return np.hypot(xy[:, 0] - np.interp(ts, tt, tr["x_m"]), xy[:, 1] - np.interp(ts, tt, tr["y_m"]))
+            ts, xy = naive_pdr(
+                t,
+                a[["x", "y", "z"]].to_numpy(),
+                g["z"].to_numpy(),
+                m.start_x_m,
+                m.start_y_m,
+                m.extra["true_start_heading_rad"],
+                step_m,
+            )
+            return np.hypot(
+                xy[:, 0] - np.interp(ts, tt, tr["x_m"]), xy[:, 1] - np.interp(ts, tt, tr["y_m"])
+            )
 
         # with the walker's true mean step length, the first 20 steps are close: the data agree ...
         early = error(m.extra["step_length_m"])[:20]

@@ -44,8 +44,12 @@ def test_walk_passes_near_everywhere(office):
     fid = meta.floors[0]
     ref = read_table(floor_dir(bdir, fid) / "reference.parquet")
     pts = ref.groupby("point")[["x_m", "y_m"]].first().to_numpy()
-    xy = np.vstack([read_truth(walk_dir(bdir, w) / "truth.parquet")[["x_m", "y_m"]].to_numpy()
-                    for w in meta.walks_on(fid)])
+    xy = np.vstack(
+        [
+            read_truth(walk_dir(bdir, w) / "truth.parquet")[["x_m", "y_m"]].to_numpy()
+            for w in meta.walks_on(fid)
+        ]
+    )
     from scipy.spatial import cKDTree
 
     d, _ = cKDTree(xy).query(pts)

@@ -6,9 +6,9 @@ import numpy as np
 import pandas as pd
 import shapely
 
+from pfsurvey.config_sim import SimConfig
 from pfsurvey.floorplan.geojson import read_floorplan
 from pfsurvey.io.building import floor_dir, read_table, read_wifi, walk_dir
-from pfsurvey.config_sim import SimConfig
 
 
 def _reference_with_aps(bdir, fid):
@@ -30,8 +30,14 @@ def test_rss_falls_with_distance_and_walls(office):
     pairs["walls"] = np.bincount(hits[0], minlength=len(pairs))
     same = same.merge(pairs, on=["x_m_x", "y_m_x", "x_m_y", "y_m_y"])
     d = np.hypot(same["x_m_x"] - same["x_m_y"], same["y_m_x"] - same["y_m_y"])
-    X = np.column_stack([np.ones(len(same)), 10 * np.log10(np.maximum(d, 1.0)), same["walls"],
-                         same["freq_mhz"] > 3000])
+    X = np.column_stack(
+        [
+            np.ones(len(same)),
+            10 * np.log10(np.maximum(d, 1.0)),
+            same["walls"],
+            same["freq_mhz"] > 3000,
+        ]
+    )
     coef, *_ = np.linalg.lstsq(X, same["rssi_dbm"].to_numpy(), rcond=None)
     assert coef[1] < -1.0, coef  # dB per decade/10: falls with distance
     assert coef[2] < -1.0, coef  # falls with every wall crossed
@@ -92,9 +98,17 @@ def test_shadowing_is_spatially_correlated(office):
     bdir, _ = office
     df, _ = _reference_with_aps(bdir, "F1")
     same = df[(df["floor"] == "F1") & (df["freq_mhz"] < 3000)]
-    m = same.groupby(["point", "bssid"]).agg(rss=("rssi_dbm", "mean"), x=("x_m_x", "first"),
-                                             y=("y_m_x", "first"), ax=("x_m_y", "first"),
-                                             ay=("y_m_y", "first")).reset_index()
+    m = (
+        same.groupby(["point", "bssid"])
+        .agg(
+            rss=("rssi_dbm", "mean"),
+            x=("x_m_x", "first"),
+            y=("y_m_x", "first"),
+            ax=("x_m_y", "first"),
+            ay=("y_m_y", "first"),
+        )
+        .reset_index()
+    )
     fp = read_floorplan(floor_dir(bdir, "F1") / "floorplan.geojson")
     lines = shapely.linestrings(m[["x", "y", "ax", "ay"]].to_numpy().reshape(-1, 2, 2))
     hits = shapely.STRtree(list(fp.walls)).query(lines, predicate="crosses")

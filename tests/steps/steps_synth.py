@@ -15,9 +15,17 @@ def _rot_y(a):
     return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
 
 
-def synth_walk(legs, rate_hz: int = 50, seed: int = 0, cadence_hz: float = 1.8,
-               step_m: float = 0.75, tilt_deg=(0.0, 0.0), stand_s: float = 2.0,
-               bounce_ms2: float = 2.0, gyro_bias: float = 0.0):
+def synth_walk(
+    legs,
+    rate_hz: int = 50,
+    seed: int = 0,
+    cadence_hz: float = 1.8,
+    step_m: float = 0.75,
+    tilt_deg=(0.0, 0.0),
+    stand_s: float = 2.0,
+    bounce_ms2: float = 2.0,
+    gyro_bias: float = 0.0,
+):
     """A walk of straight legs joined by turns, as phone-frame accel/gyro streams.
 
     Parameters
@@ -63,6 +71,12 @@ def synth_walk(legs, rate_hz: int = 50, seed: int = 0, cadence_hz: float = 1.8,
     x = np.cumsum(step_m * np.cos(yaw_at_steps))
     y = np.cumsum(step_m * np.sin(yaw_at_steps))
     t_ms = np.round(t * 1000).astype(np.int64) + 1_000_000
-    return {"t_ms": t_ms, "acc": acc, "gyr": gyr,
-            "step_t_ms": np.round(step_t * 1000).astype(np.int64) + 1_000_000,
-            "turn_total_rad": float(h - np.radians(legs[-1][1])), "x": x, "y": y}
+    return {
+        "t_ms": t_ms,
+        "acc": acc,
+        "gyr": gyr,
+        "step_t_ms": np.round(step_t * 1000).astype(np.int64) + 1_000_000,
+        "turn_total_rad": float(h - np.radians(legs[-1][1])),
+        "x": x,
+        "y": y,
+    }

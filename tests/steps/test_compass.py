@@ -8,8 +8,15 @@ import numpy as np
 import pytest
 
 from pfsurvey.sim.sensors import tilt_matrix, to_phone
-from pfsurvey.steps.compass import (estimate_heading, floor_heading, mag_azimuth, rotvec_azimuth,
-                                    sample_offsets, walk_heading, wrap)
+from pfsurvey.steps.compass import (
+    estimate_heading,
+    floor_heading,
+    mag_azimuth,
+    rotvec_azimuth,
+    sample_offsets,
+    walk_heading,
+    wrap,
+)
 
 EARTH = (19.0, -44.0)  # horizontal towards magnetic north, vertical (down), uT
 
@@ -19,8 +26,13 @@ def _phone_readings(yaw, pitch_deg, roll_deg, north_rad, n=200):
     yaw = np.full(n, yaw)
     tilt = tilt_matrix(math.radians(pitch_deg), math.radians(roll_deg))
     h, v = EARTH
-    mag = to_phone(np.full(n, h * math.cos(north_rad)), np.full(n, h * math.sin(north_rad)),
-                   np.full(n, v), yaw, tilt)
+    mag = to_phone(
+        np.full(n, h * math.cos(north_rad)),
+        np.full(n, h * math.sin(north_rad)),
+        np.full(n, v),
+        yaw,
+        tilt,
+    )
     acc = to_phone(np.zeros(n), np.zeros(n), np.full(n, 9.81), yaw, tilt)
     t = np.arange(n, dtype=np.int64) * 20
     return t, acc, mag
@@ -56,8 +68,11 @@ def _walk_offsets(rng, n_steps, offset_rad, outlier_share, noise_deg=8.0, drift_
     t = np.arange(0, rows[-1], 20, dtype=np.int64)
     step = np.clip(np.searchsorted(rows, t), 0, n_steps)
     bad_steps = rng.random(n_steps + 1) < outlier_share
-    off = offset_rad + math.radians(drift_degs) * t / 1000.0 + \
-        math.radians(noise_deg) * rng.standard_normal(t.size)
+    off = (
+        offset_rad
+        + math.radians(drift_degs) * t / 1000.0
+        + math.radians(noise_deg) * rng.standard_normal(t.size)
+    )
     # an anomaly turns the compass of a whole step by 40-180 deg either way
     turn = rng.uniform(math.radians(40), math.pi, n_steps + 1) * rng.choice([-1, 1], n_steps + 1)
     off = off + np.where(bad_steps[step], turn[step], 0.0)
@@ -79,8 +94,9 @@ def test_offset_estimate_holds_with_30_percent_outlier_steps(seed):
 def test_offset_estimate_fits_a_drift_on_long_walks():
     rng = np.random.default_rng(11)
     t, off, rows, _ = _walk_offsets(rng, 1200, 1.0, 0.2, drift_degs=0.03)  # 600 s walk
-    est = estimate_heading(t, off, rows, source="rotvec", max_drift_degs=0.05,
-                           start_tau_s=float("inf"))
+    est = estimate_heading(
+        t, off, rows, source="rotvec", max_drift_degs=0.05, start_tau_s=float("inf")
+    )
     assert abs(wrap(est.start_rad - 1.0)) < math.radians(3.0)
     assert est.drift_rads == pytest.approx(math.radians(0.03), abs=math.radians(0.011))
 
@@ -125,17 +141,20 @@ def test_walk_heading_needs_north_and_prefers_the_rotation_vector():
     t_acc, acc, mag = _phone_readings(math.radians(40.0), 3, -2, math.radians(90.0), n)
     yaw = math.radians(40.0) - math.pi / 2
     rv = np.tile([0.0, 0.0, math.sin(yaw / 2)], (n, 1))
-    est, per_row = walk_heading(rows, dtheta, None, accel=(t_acc, acc), mag=(t, mag),
-                                rotvec=(t, rv))
+    est, per_row = walk_heading(
+        rows, dtheta, None, accel=(t_acc, acc), mag=(t, mag), rotvec=(t, rv)
+    )
     assert est.source == "none" and "north_deg" in est.reason and np.isnan(per_row).all()
-    est, per_row = walk_heading(rows, dtheta, 90.0, accel=(t_acc, acc), mag=(t, mag),
-                                rotvec=(t, rv))
+    est, per_row = walk_heading(
+        rows, dtheta, 90.0, accel=(t_acc, acc), mag=(t, mag), rotvec=(t, rv)
+    )
     assert est.source == "rotvec" and abs(wrap(est.start_rad - math.radians(40.0))) < 1e-6
     assert np.allclose(per_row[1:], math.radians(40.0))
     est, _ = walk_heading(rows, dtheta, 90.0, accel=(t_acc, acc), mag=(t, mag), rotvec=None)
     assert est.source == "compass" and abs(wrap(est.start_rad - math.radians(40.0))) < 1e-3
-    est, _ = walk_heading(rows, dtheta, 90.0, accel=(t_acc, acc), mag=(t, mag), rotvec=(t, rv),
-                          prefer="none")
+    est, _ = walk_heading(
+        rows, dtheta, 90.0, accel=(t_acc, acc), mag=(t, mag), rotvec=(t, rv), prefer="none"
+    )
     assert est.source == "none"
 
 

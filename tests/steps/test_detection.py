@@ -7,11 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from steps_synth import synth_walk
 
 from pfsurvey.steps.detection import detect_steps, uniform_grid
 from pfsurvey.steps.pdr import STEP_COLUMNS, pdr_table, pdr_track, position_times, yaw_rate
-
-from steps_synth import synth_walk
 
 DATA = Path(__file__).parent / "data"
 LEGS = [(40, 90), (30, 90), (40, -90), (20, 0)]
@@ -32,8 +31,9 @@ def test_step_count_within_3_percent(rate_hz, seed):
 def test_no_steps_while_standing():
     rng = np.random.default_rng(3)
     t = np.arange(0, 20_000, 20, dtype=np.int64)
-    acc = np.c_[rng.normal(0, 0.05, t.size), rng.normal(0, 0.05, t.size),
-                9.81 + rng.normal(0, 0.1, t.size)]
+    acc = np.c_[
+        rng.normal(0, 0.05, t.size), rng.normal(0, 0.05, t.size), 9.81 + rng.normal(0, 0.1, t.size)
+    ]
     assert detect_steps(t, acc).size == 0
 
 
@@ -67,8 +67,9 @@ def test_yaw_rate_sign_counter_clockwise():
 
 def test_pdr_table_layout_and_track():
     w = synth_walk(LEGS, rate_hz=100, seed=4)
-    tab = pdr_table(w["t_ms"], w["acc"], w["t_ms"], w["gyr"], x0=5.0, y0=7.0, heading0=0.0,
-                    step_length_m=0.7)
+    tab = pdr_table(
+        w["t_ms"], w["acc"], w["t_ms"], w["gyr"], x0=5.0, y0=7.0, heading0=0.0, step_length_m=0.7
+    )
     assert tab["step"].tolist() == list(range(len(tab)))
     assert tab["t_ms"].iloc[0] == w["t_ms"][0] and tab["dtheta_rad"].iloc[0] == 0.0
     assert (tab["x_m"].iloc[0], tab["y_m"].iloc[0]) == (5.0, 7.0)
@@ -124,8 +125,7 @@ def test_position_times_lag_the_detections_by_a_share_of_the_step_interval():
 def test_pdr_table_keeps_detection_times_and_lags_positions():
     w = synth_walk(LEGS, rate_hz=100, seed=2)
     a = pdr_table(w["t_ms"], w["acc"], w["t_ms"], w["gyr"], heading0=0.0)
-    b = pdr_table(w["t_ms"], w["acc"], w["t_ms"], w["gyr"], heading0=0.0,
-                  position_lag_steps=0.5)
+    b = pdr_table(w["t_ms"], w["acc"], w["t_ms"], w["gyr"], heading0=0.0, position_lag_steps=0.5)
     assert np.array_equal(a["t_ms"], a["t_event_ms"])
     assert np.array_equal(a["t_event_ms"], b["t_event_ms"])
     lag = (b["t_ms"] - b["t_event_ms"]).to_numpy()[1:-1]

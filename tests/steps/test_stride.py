@@ -26,7 +26,8 @@ def test_stride_grows_with_the_fourth_root_of_the_amplitude():
     amp = step_amplitudes(t, a, steps)
     assert 3.0 < np.nanmedian(amp) < 4.0  # 4 m/s^2 peak to peak, a little less low-passed
     assert weinberg_stride(t, a, steps, k=0.4) == pytest.approx(
-        0.4 * np.nanmedian(amp) ** 0.25, rel=1e-9)
+        0.4 * np.nanmedian(amp) ** 0.25, rel=1e-9
+    )
 
 
 def test_stride_needs_steps_and_a_constant():

@@ -11,13 +11,13 @@ import pytest
 
 from pfsurvey.config import load_config
 from pfsurvey.evaluate import evaluate
+from pfsurvey.filters.specs import filter_specs
 from pfsurvey.io.building import read_building, read_sensor, read_walk_toml, walk_dir, write_sensor
 from pfsurvey.pipeline.graph import run_pipeline
 from pfsurvey.pipeline.store import ArtefactStore
 from pfsurvey.sim.build import simulate_building
-from pfsurvey.filters.specs import filter_specs
-from pfsurvey.steps.heading import heading_table, start_heading
 from pfsurvey.steps.compass import HeadingEstimate
+from pfsurvey.steps.heading import heading_table, start_heading
 
 
 def _records(art):
@@ -37,11 +37,11 @@ def walks(tmp_path_factory):
     out = {}
     for mode in ("withheld", "given"):
         bdir = root / mode
-        simulate_building(bdir, 23, floors=1, walks_per_floor=1, duration_s=240.0,
-                          start_heading=mode)
+        simulate_building(
+            bdir, 23, floors=1, walks_per_floor=1, duration_s=240.0, start_heading=mode
+        )
         art = root / f"art-{mode}"
-        res = run_pipeline([bdir], art, config=load_config(), scheduler="sync",
-                           stages=["quality"])
+        res = run_pipeline([bdir], art, config=load_config(), scheduler="sync", stages=["quality"])
         assert not res.failed, res.failed
         out[mode] = (bdir, art)
     return out
@@ -56,8 +56,9 @@ def test_withheld_start_heading_is_found_by_the_compass(walks):
     notes, d = _notes(art, "steps")
     assert notes["heading_source"] == "compass"  # the simulator logs no rotation vector
     head = pd.read_parquet(d / "heading.parquet")
-    err = math.remainder(head["start_heading_rad"].iloc[0] - wm.extra["true_start_heading_rad"],
-                         2 * math.pi)
+    err = math.remainder(
+        head["start_heading_rad"].iloc[0] - wm.extra["true_start_heading_rad"], 2 * math.pi
+    )
     assert abs(err) < 3 * head["sigma_rad"].iloc[0]
     assert notes["heading_sigma_deg"] >= 10.0 and 0.3 < notes["heading_usable_share"] <= 1.0
     steps = pd.read_parquet(d / "steps.parquet")

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from bldfixtures import make_building
 
 from pfsurvey.config import load_config
 from pfsurvey.io.building import read_table
 from pfsurvey.pipeline.graph import run_pipeline
 from pfsurvey.pipeline.publish import published_path
 from pfsurvey.pipeline.store import ArtefactStore
-
-from bldfixtures import make_building
 
 # small filters keep the test fast; the stage logic is what is tested here
 SMALL = ["pf2.n_min=600", "pf2.n_max=2000"]
@@ -32,14 +31,22 @@ def _notes(art, rec):
 def test_pf2_stage_tables_and_publish(tiny_building, tmp_path):
     art = tmp_path / "art"
     cfg = load_config(sets=SMALL + ['pf2.ablations="noclosures,nostraight"'])
-    res = run_pipeline([tiny_building], art, config=cfg, scheduler="sync", stages=["pf2"],
-                       walks=["w1"])
+    res = run_pipeline(
+        [tiny_building], art, config=cfg, scheduler="sync", stages=["pf2"], walks=["w1"]
+    )
     assert res.ok, res.failed
     rec = _rec(res, "pf2", "w1")
     steps = _table(art, _rec(res, "steps", "w1"), "steps")
     pf2 = _table(art, rec, "pf2")
-    assert list(pf2.columns) == ["step", "t_ms", "x_m", "y_m", "heading_rad", "recovered",
-                                 "n_particles"]
+    assert list(pf2.columns) == [
+        "step",
+        "t_ms",
+        "x_m",
+        "y_m",
+        "heading_rad",
+        "recovered",
+        "n_particles",
+    ]
     assert pf2["step"].tolist() == steps["step"].tolist()
     assert not pf2["recovered"].any() and (pf2["n_particles"] >= 600).all()
     # the walk runs along y = 2.5 inside the 20 m x 5 m box
@@ -93,8 +100,9 @@ def test_pf2_runs_without_closures_when_no_magnetometer(tmp_path):
     bdir = tmp_path / "bld"
     make_building(bdir, walks=("w1",), mag=False)
     art = tmp_path / "art"
-    res = run_pipeline([bdir], art, config=load_config(sets=SMALL), scheduler="sync",
-                       stages=["pf2"])
+    res = run_pipeline(
+        [bdir], art, config=load_config(sets=SMALL), scheduler="sync", stages=["pf2"]
+    )
     assert res.ok, res.failed
     rec = _rec(res, "pf2", "w1")
     notes = _notes(art, rec)
@@ -115,21 +123,32 @@ def test_position_lag_and_walk_stride_beat_the_papers_motion_model(tmp_path):
 
     bdir = tmp_path / "sim"
     # the start heading given: this test is about the motion model, not the compass
-    simulate_building(bdir, 31, floors=1, walks_per_floor=1, duration_s=300, layout="office",
-                      start_heading="given")
+    simulate_building(
+        bdir,
+        31,
+        floors=1,
+        walks_per_floor=1,
+        duration_s=300,
+        layout="office",
+        start_heading="given",
+    )
     walk = next(p.name for p in (bdir / "walks").iterdir())
     truth = read_table(bdir / "walks" / walk / "truth.parquet")
     fixed = ["pf2.step_length=fixed"]
     seeds = [f"pf2.seed={k}" for k in (1, 2, 3)]
-    variants = {"paper": [fixed + ["steps.position_lag_steps=0.0"]],
-                "lag": [fixed + [k] for k in seeds], "stride": [[k] for k in seeds]}
+    variants = {
+        "paper": [fixed + ["steps.position_lag_steps=0.0"]],
+        "lag": [fixed + [k] for k in seeds],
+        "stride": [[k] for k in seeds],
+    }
     art = tmp_path / "art"  # one store: the variants share their upstream stages
     out, lengths = {}, {}
     for name, runs in variants.items():
         errs, along = [], []
         for sets in runs:
-            res = run_pipeline([bdir], art, config=load_config(sets=sets), scheduler="sync",
-                               stages=["pf2"])
+            res = run_pipeline(
+                [bdir], art, config=load_config(sets=sets), scheduler="sync", stages=["pf2"]
+            )
             assert res.ok, res.failed
             rec = _rec(res, "pf2", walk)
             lengths[name] = _notes(art, rec)["step_length_m"]
@@ -145,8 +164,7 @@ def test_position_lag_and_walk_stride_beat_the_papers_motion_model(tmp_path):
             ay = est["y_m"].to_numpy() - np.interp(te, tt, truth["y_m"])
             along.append((ax * vx + ay * vy)[mv] / v[mv])
         err = np.concatenate(errs)
-        out[name] = (np.percentile(err, 50), np.percentile(err, 90),
-                     np.concatenate(along).mean())
+        out[name] = (np.percentile(err, 50), np.percentile(err, 90), np.concatenate(along).mean())
     assert lengths["lag"] == 0.75
     assert abs(lengths["stride"] - 0.68) < 0.05  # PF1's mean step
     (_, _, qbias), (l50, l90, lbias) = out["paper"], out["lag"]

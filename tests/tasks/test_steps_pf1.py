@@ -42,13 +42,19 @@ def test_pipeline_steps_pf1_straight_publish(tiny_building, tmp_path):
     assert 33 <= len(steps) - 1 <= 38
     assert pf1["step"].tolist() == steps["step"].tolist()
     assert pf1["t_ms"].tolist() == steps["t_ms"].tolist()
-    assert list(pf1.columns) == ["step", "t_ms", "x_m", "y_m", "heading_rad", "recovered",
-                                 "n_particles"]
+    assert list(pf1.columns) == [
+        "step",
+        "t_ms",
+        "x_m",
+        "y_m",
+        "heading_rad",
+        "recovered",
+        "n_particles",
+    ]
     assert not pf1["recovered"].any() and (pf1["n_particles"] >= 504).all()
     assert ((pf1["y_m"] > 0) & (pf1["y_m"] < 5) & (pf1["x_m"] > 0) & (pf1["x_m"] < 20)).all()
     assert abs(pf1["x_m"].iloc[0] - 1.0) < 0.5
-    assert set(cloud.columns) == {"step", "t_ms", "x_m", "y_m", "heading_rad", "weight",
-                                  "survives"}
+    assert set(cloud.columns) == {"step", "t_ms", "x_m", "y_m", "heading_rad", "weight", "survives"}
     base = _table(art, rec, "baselines")
     assert sorted(base["method"].unique()) == ["pf1-fl", "pf1-none"]
     assert (base.groupby("method").size() == len(pf1)).all()
@@ -63,8 +69,9 @@ def test_pipeline_steps_pf1_straight_publish(tiny_building, tmp_path):
 def test_smoother_choice_by_config(tiny_building, tmp_path):
     art = tmp_path / "art"
     cfg = load_config(sets=['pf1.smoother="fl"', 'pf1.baselines="ffbsi,ffbsm"'])
-    res = run_pipeline([tiny_building], art, config=cfg, scheduler="sync", stages=["pf1"],
-                       walks=["w1"])
+    res = run_pipeline(
+        [tiny_building], art, config=cfg, scheduler="sync", stages=["pf1"], walks=["w1"]
+    )
     assert res.ok, res.failed
     rec = _rec(res, "pf1", "w1")
     assert _notes(art, rec)["smoother"] == "fl"
@@ -81,8 +88,10 @@ def test_depletion_flagged_in_stage_output(tiny_building, tmp_path, monkeypatch)
 
     monkeypatch.setattr(Floorplan, "start_problem", lambda self, x, y, r: None)
     d = walk_dir(tiny_building, "w1")
-    write_walk_toml(d / "walk.toml", WalkMeta(id="w1", floor="F1", start_x_m=-30.0,
-                                              start_y_m=2.5, start_heading_rad=0.0))
+    write_walk_toml(
+        d / "walk.toml",
+        WalkMeta(id="w1", floor="F1", start_x_m=-30.0, start_y_m=2.5, start_heading_rad=0.0),
+    )
     art = tmp_path / "art"
     res = run_pipeline([tiny_building], art, scheduler="sync", stages=["pf1"], walks=["w1"])
     assert res.ok, res.failed
@@ -97,10 +106,12 @@ def _steps_table():
     from steps_synth import synth_walk  # tests/steps helper
 
     w = synth_walk([(8, 0)], rate_hz=50, seed=0)
-    acc = pd.DataFrame({"t_ms": w["t_ms"], "x": w["acc"][:, 0], "y": w["acc"][:, 1],
-                        "z": w["acc"][:, 2]})
-    gyr = pd.DataFrame({"t_ms": w["t_ms"], "x": w["gyr"][:, 0], "y": w["gyr"][:, 1],
-                        "z": w["gyr"][:, 2]})
+    acc = pd.DataFrame(
+        {"t_ms": w["t_ms"], "x": w["acc"][:, 0], "y": w["acc"][:, 1], "z": w["acc"][:, 2]}
+    )
+    gyr = pd.DataFrame(
+        {"t_ms": w["t_ms"], "x": w["gyr"][:, 0], "y": w["gyr"][:, 1], "z": w["gyr"][:, 2]}
+    )
     return steps_from_tables(acc, gyr, StepsConfig(), 1.0, 2.5, 0.0)
 
 
