@@ -6,7 +6,8 @@ the heading source per walk, and the quality verdict's precision and recall for 
         [--per-walk]
 
 Each floor is imported (`pfsurvey.io.ilc.import_ilc`) and run through ``quality`` (or
-``--last-stage``) by `pfsurvey.pipeline.graph.run_pipeline` with the processes scheduler, then scored by `pfsurvey.evaluate.evaluate`: errors at the
+``--last-stage``) by `pfsurvey.pipeline.graph.run_pipeline` with the processes scheduler,
+then scored by `pfsurvey.evaluate.evaluate`: errors at the
 waypoints pooled over all walks (p50/p90), the share of walks whose own p50 is over 5 m
 ("lost" by the truth), and for the pipeline's quality verdict (pf2's ``quality`` note) the
 precision and recall of "flagged" (ambiguous or lost) against those lost walks. ``--work``

@@ -5,7 +5,8 @@
 Runs the report command's library function (`pfsurvey.report.write_report`) ``repeat``
 times in a fresh interpreter each (imports included, as `pfsurvey report ART` pays them),
 each drawing every figure (``--redraw``; with ``--reuse`` unchanged figures are
-linked from the previous report), and prints wall-clock seconds, CPU seconds of the process and its workers, pages, PNGs and
+linked from the previous report), and prints wall-clock seconds, CPU seconds of the process
+and its workers, pages, PNGs and
 the report's size in MB, with the machine's load average before each run.
 """
 

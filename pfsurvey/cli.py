@@ -81,7 +81,7 @@ def _config(config: list[Path] | None, sets: list[str] | None):
         return load_config(config or [], sets or [])
     except ConfigError as exc:
         typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2)
+        raise typer.Exit(2) from None
 
 
 def _fail(exc: Exception) -> None:
@@ -160,7 +160,7 @@ def _run(
         _fail(exc)
     except OSError as exc:  # e.g. the disk filled up mid-run: one line naming the path
         typer.echo(f"error: {_os_error(exc)}", err=True)
-        raise typer.Exit(1)
+        raise typer.Exit(1) from None
     c = res.counts
     typer.echo(
         f"{len(res.records)} tasks in {res.elapsed_s:.1f}s: ok {c.get('ok', 0)}, "
@@ -421,9 +421,7 @@ def import_ilc_cmd(
     building: str | None = typer.Option(
         None, "--building", help="Building id (default: site dir name)."
     ),
-    floor: str | None = typer.Option(
-        None, "--floor", help="Floor id (default: floor dir name)."
-    ),
+    floor: str | None = typer.Option(None, "--floor", help="Floor id (default: floor dir name)."),
     scheduler: str | None = typer.Option(
         None,
         "--scheduler",

@@ -127,9 +127,7 @@ def register_artefact_commands(app: typer.Typer) -> None:
     @app.command("report")
     def report_cmd(
         out: Path = typer.Argument(..., help="Artefact root."),
-        workers: int | None = typer.Option(
-            None, "--workers", help="Figure processes (default 2)."
-        ),
+        workers: int | None = typer.Option(None, "--workers", help="Figure processes (default 2)."),
         redraw: bool = typer.Option(
             False, "--redraw", help="Draw every figure (default: reuse unchanged ones)."
         ),

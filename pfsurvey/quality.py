@@ -114,7 +114,7 @@ def quality_signals(
         recoveries_pf1, recoveries_pf2.
     """
     spreads, last = [], None
-    for s, g in cloud.groupby("step", sort=True):
+    for _, g in cloud.groupby("step", sort=True):
         xs, ys, ws = (g[c].to_numpy(np.float64) for c in ("x_m", "y_m", "weight"))
         spreads.append(cloud_spread(xs, ys, ws))
         last = (xs, ys, ws)

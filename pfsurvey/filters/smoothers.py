@@ -200,14 +200,14 @@ def _wrap(a):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def _logf(x0, y0, th0, x1, y1, th1, dth, l, sl, sdth, sreg):  # pragma: no cover - compiled
+def _logf(x0, y0, th0, x1, y1, th1, dth, step_m, sl, sdth, sreg):  # pragma: no cover - compiled
     eth = _wrap(th1 - th0 - dth) / sdth
     if abs(eth) > 10.0:
         return -np.inf
     dx = x1 - x0
     dy = y1 - y0
     rho = math.sqrt(dx * dx + dy * dy)
-    r = (rho - l) / sl
+    r = (rho - step_m) / sl
     if abs(r) > 10.0:
         return -np.inf
     ephi = _wrap(math.atan2(dy, dx) - th1) / sreg
@@ -215,7 +215,9 @@ def _logf(x0, y0, th0, x1, y1, th1, dth, l, sl, sdth, sreg):  # pragma: no cover
 
 
 @numba.njit(cache=True, nogil=True)
-def _ffbsi_draw(xt, yt, tht, lwt, xn, yn, thn, todo, u, dth, l, sl, sdth, sreg):  # pragma: no cover
+def _ffbsi_draw(
+    xt, yt, tht, lwt, xn, yn, thn, todo, u, dth, step_m, sl, sdth, sreg
+):  # pragma: no cover
     """For each trajectory j in ``todo``: draw an index into generation t, or -1 if f = 0."""
     n = xt.size
     out = np.full(todo.size, -1, np.int64)
@@ -224,7 +226,9 @@ def _ffbsi_draw(xt, yt, tht, lwt, xn, yn, thn, todo, u, dth, l, sl, sdth, sreg):
         j = todo[q]
         mx = -np.inf
         for i in range(n):
-            v = lwt[i] + _logf(xt[i], yt[i], tht[i], xn[j], yn[j], thn[j], dth, l, sl, sdth, sreg)
+            v = lwt[i] + _logf(
+                xt[i], yt[i], tht[i], xn[j], yn[j], thn[j], dth, step_m, sl, sdth, sreg
+            )
             lw[i] = v
             if v > mx:
                 mx = v
@@ -312,13 +316,13 @@ def smooth_ffbsi(
 
 
 @numba.njit(cache=True, parallel=True)
-def _ffbsm_step(xt, yt, tht, wt, xn, yn, thn, wn, dth, l, sl, sdth, sreg):  # pragma: no cover
+def _ffbsm_step(xt, yt, tht, wt, xn, yn, thn, wn, dth, step_m, sl, sdth, sreg):  # pragma: no cover
     n = xt.size
     m = xn.size
     F = np.zeros((m, n))
     for j in numba.prange(m):
         for i in range(n):
-            v = _logf(xt[i], yt[i], tht[i], xn[j], yn[j], thn[j], dth, l, sl, sdth, sreg)
+            v = _logf(xt[i], yt[i], tht[i], xn[j], yn[j], thn[j], dth, step_m, sl, sdth, sreg)
             if v > -np.inf:
                 F[j, i] = math.exp(v)
     coef = np.zeros(m)

@@ -78,7 +78,7 @@ def read_ilc_floor(floor_dir: str | Path) -> tuple[FloorGeometry, dict[str, floa
         raise InputError(path, "floor GeoJSON not found") from None
     except UnicodeDecodeError as exc:
         raise InputError(path, not_utf8(path.read_bytes(), exc)) from None
-    except (json.JSONDecodeError, KeyError, TypeError, UnicodeDecodeError) as exc:
+    except (json.JSONDecodeError, KeyError, TypeError) as exc:
         raise InputError(path, f"not a GeoJSON FeatureCollection: {exc}") from None
     if not feats:
         raise InputError(path, "no features (feature 0 must be the floor outline)")

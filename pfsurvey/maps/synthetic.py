@@ -145,10 +145,13 @@ def synthetic_walk(
     cum = np.r_[0.0, np.cumsum(seg)]
     dur_s = cum[-1] / speed_mps
     tt = np.arange(0.0, dur_s, 1.0 / rate_hz)
-    pos = lambda s: np.c_[
-        np.interp(s * speed_mps, cum, waypoints[:, 0]),  # noqa: E731
-        np.interp(s * speed_mps, cum, waypoints[:, 1]),
-    ]
+
+    def pos(s):
+        return np.c_[
+            np.interp(s * speed_mps, cum, waypoints[:, 0]),
+            np.interp(s * speed_mps, cum, waypoints[:, 1]),
+        ]
+
     traj = pd.DataFrame(
         {
             "t_ms": t0_ms + np.round(tt * 1000).astype(np.int64),

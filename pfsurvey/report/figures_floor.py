@@ -234,7 +234,7 @@ def floor_confidence(job):
             sp["x_m"].to_numpy(),
             sp["y_m"].to_numpy(),
         )
-        for i, (x, y, s, _) in enumerate(spots, 1):
+        for i, (x, y, _, _) in enumerate(spots, 1):
             ax.plot(x, y, "o", ms=16, mfc="white", mec="k", zorder=5)
             ax.text(x, y, str(i), ha="center", va="center", fontsize=9, weight="bold", zorder=6)
         for _, xy in _paths(job):

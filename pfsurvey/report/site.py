@@ -220,10 +220,11 @@ def write_pages(
             pos = {
                 p["map"]: p for p in fe.get("positioning", []) if p.get("test") == "walks_in_map"
             }
+            cov_pct = 100 * cov["coverage_share"] if "coverage_share" in cov else None
             body = [
                 provenance_html(fprov, cfg, b.source, run),
                 f'<p><span class="box">{len(f.walks)} walks, {n_pub} published</span>'
-                f'<span class="box">coverage {fmt(100 * cov["coverage_share"] if "coverage_share" in cov else None, 1)} %'
+                f'<span class="box">coverage {fmt(cov_pct, 1)} %'
                 f" (within {COVER_RADIUS_M:g} m of a published path)</span>"
                 f'<span class="box">verdicts: '
                 + ", ".join(f"{v} {k}" for k, v in tiers.items() if v)
@@ -368,7 +369,8 @@ def write_pages(
             + "</tbody></table>"
         )
     intro = (
-        f"<p>{len(buildings)} building{'s' if len(buildings) != 1 else ''} under <code>{esc(art.name)}</code>. Coverage: the "
+        f"<p>{len(buildings)} building{'s' if len(buildings) != 1 else ''} under "
+        f"<code>{esc(art.name)}</code>. Coverage: the "
         f"share of the walkable area within {COVER_RADIUS_M:g} m of a published path. "
         "Verdicts: each walk's worst warning tier (error, warning, note, ok).</p>"
     )
@@ -404,7 +406,9 @@ def walk_page(art, out, b, f, w, info, results, methods, run, cfg) -> Path:
         f'<span class="box" title="quality stage: quality, quality_reasons">quality: <b>{esc(q)}</b>'
         + (f" — {esc(qwhy)}" if qwhy else "")
         + "</span>"
-        f'<span class="box" title="steps manifest: heading_source, heading_start_deg, heading_sigma_deg, heading_usable_share">heading source: <b>{esc(heading)}</b>'
+        '<span class="box" title="steps manifest: heading_source, heading_start_deg, '
+        'heading_sigma_deg, heading_usable_share">'
+        f"heading source: <b>{esc(heading)}</b>"
         + (f" ({esc(hdetail)})" if hdetail else "")
         + "</span>"
         f'<span class="box">{fmt(info["n_steps"], 0)} steps</span></p>'

@@ -133,11 +133,9 @@ def place_aps(
         n = max(4, int(round(lay.walkable.area / cfg.ap_area_m2)))
         for x, y in _spread_points(lay, n, rng):
             n_exp = cfg.path_loss_exp + rng.normal(0.0, cfg.path_loss_exp_sd)
-            for band, (tx, wall, flo, chans) in enumerate(
-                [
-                    (cfg.tx_24_dbm, cfg.wall_24_db, cfg.floor_24_db, CH24),
-                    (cfg.tx_5_dbm, cfg.wall_5_db, cfg.floor_5_db, CH5),
-                ]
+            for tx, wall, flo, chans in (
+                (cfg.tx_24_dbm, cfg.wall_24_db, cfg.floor_24_db, CH24),
+                (cfg.tx_5_dbm, cfg.wall_5_db, cfg.floor_5_db, CH5),
             ):
                 fields.append(random_field(rng, cfg.shadow_sd_db, cfg.shadow_corr_m, 1, 48))
                 freq = float(rng.choice(chans))

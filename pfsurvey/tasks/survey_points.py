@@ -1,7 +1,8 @@
 """Stage ``survey_points``: every WiFi reading of a walk labelled with a position.
 
 Inputs: ``ingest`` (table ``wifi``) and the final trajectory (`StageContext.final`: the
-published one, ``pf2`` when it ran, else ``pf1``) (main tables ``step, t_ms, x_m, y_m, heading_rad``). Each reading is placed at the
+published one, ``pf2`` when it ran, else ``pf1``) (main tables ``step, t_ms, x_m, y_m,
+heading_rad``). Each reading is placed at the
 trajectory position of its own time (`pfsurvey.maps.survey.label_readings`); readings
 older than ``survey_points.max_age_ms`` before their scan, or outside the trajectory's
 time span, are dropped.

@@ -17,7 +17,8 @@ ROOM_WALK = np.r_[0.0, [0.0] * 4, math.pi / 2, [0.0] * 6, -math.pi / 2, [0.0] * 
 SMALL = KLDParams(bin_xy_m=2.0, bin_theta_rad=math.radians(30), n_min=40, n_max=120)
 
 
-def _room_hist(seed=0, kld=KLDParams()):
+def _room_hist(seed=0, kld=None):
+    kld = KLDParams() if kld is None else kld
     return run_filter(
         ROOM_WALK,
         rooms_plan(),

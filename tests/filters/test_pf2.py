@@ -122,7 +122,7 @@ def _loop_walk(laps=3, side=12, bias_deg=0.35, seed=0):
     rng = np.random.default_rng(seed)
     true_dth = [0.0]
     for _ in range(laps):
-        for k in range(4):
+        for _ in range(4):
             true_dth += [0.0] * (side - 1) + [math.pi / 2]
     true_dth = np.array(true_dth)
     th = np.cumsum(true_dth)

@@ -235,7 +235,8 @@ def test_distributed_run_from_a_folder_holding_another_pfsurvey(tiny_building, t
         "    def find_spec(cls, name, path=None, target=None):\n"
         "        if name != 'pfsurvey':\n"
         "            return None\n"
-        f"        return importlib.util.spec_from_file_location('pfsurvey', {str(root / 'pfsurvey' / '__init__.py')!r},\n"
+        "        return importlib.util.spec_from_file_location(\n"
+        f"            'pfsurvey', {str(root / 'pfsurvey' / '__init__.py')!r},\n"
         f"            submodule_search_locations=[{str(root / 'pfsurvey')!r}])\n"
         "sys.meta_path.insert(sys.meta_path.index(PathFinder) + 1, _Editable)\n"
     )
