@@ -289,6 +289,21 @@ def write_walk_toml(path: str | Path, meta: WalkMeta) -> None:
     atomic_write_bytes(path, dumps_toml(d).encode())
 
 
+#: the keys walk.toml may hold (`WalkMeta`'s fields), in the order of the ingest stage's
+#: ``meta`` table
+WALK_TOML_KEYS = (
+    "id",
+    "floor",
+    "start_x_m",
+    "start_y_m",
+    "start_heading_rad",
+    "start_room",
+    "truth_kind",
+    "source",
+    "extra",
+)
+
+
 def read_walk_toml(path: str | Path) -> WalkMeta:
     path = Path(path)
     d = read_document(path, "toml")
@@ -303,18 +318,7 @@ def read_walk_toml(path: str | Path) -> WalkMeta:
         raise InputError(path, "start_x_m/start_y_m must be numbers") from None
     if not (np.isfinite(sx) and np.isfinite(sy)):
         raise InputError(path, "start position is not finite")
-    known = {
-        "id",
-        "floor",
-        "start_x_m",
-        "start_y_m",
-        "start_heading_rad",
-        "start_room",
-        "truth_kind",
-        "source",
-        "extra",
-    }
-    unknown = set(d) - known
+    unknown = set(d) - set(WALK_TOML_KEYS)
     if unknown:
         raise InputError(path, f"unknown keys {sorted(unknown)}")
     h = d.get("start_heading_rad")

@@ -20,7 +20,14 @@ import pandas as pd
 
 from pfsurvey.config import Config
 from pfsurvey.files import read_table
-from pfsurvey.io.building import BuildingMeta, WalkMeta, floor_dir, read_walk_toml, walk_dir
+from pfsurvey.io.building import (
+    WALK_TOML_KEYS,
+    BuildingMeta,
+    WalkMeta,
+    floor_dir,
+    read_walk_toml,
+    walk_dir,
+)
 
 __all__ = [
     "StageContext",
@@ -33,17 +40,7 @@ __all__ = [
 
 #: the ``meta`` table: walk.toml's fields (`pfsurvey.io.building.WalkMeta`) as one row;
 #: ``extra`` is its JSON text
-META_COLUMNS = (
-    "id",
-    "floor",
-    "start_x_m",
-    "start_y_m",
-    "start_heading_rad",
-    "start_room",
-    "truth_kind",
-    "source",
-    "extra",
-)
+META_COLUMNS = WALK_TOML_KEYS
 
 
 def meta_table(meta: WalkMeta) -> pd.DataFrame:
