@@ -6,12 +6,24 @@ buffers grow (keeping their contents) and are reused across steps.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
+from numpy.typing import DTypeLike
 
 from pfsurvey.filters.kld import bin_keys
 from pfsurvey.filters.specs import KLDParams
 
-__all__ = ["GrowingArrays", "Generation", "BATCH_KEYS", "WORK_KEYS", "put_candidates"]
+__all__ = [
+    "GrowingArrays",
+    "CandidateBatch",
+    "WorkArrays",
+    "HistoryArrays",
+    "Generation",
+    "BATCH_KEYS",
+    "WORK_KEYS",
+    "put_candidates",
+]
 
 #: the candidate batch: end point, heading, own length, local parent, KLD bin key, alive,
 #: hook weight, start point
@@ -49,7 +61,7 @@ class GrowingArrays:
         Initial capacity.
     """
 
-    def __init__(self, spec, cap: int = 0):
+    def __init__(self, spec: Sequence[tuple[str, DTypeLike]], cap: int = 0):
         self._spec = spec
         self.cap = 0
         for k, dt in spec:
@@ -69,19 +81,95 @@ class GrowingArrays:
         self.cap = cap
 
 
+class CandidateBatch(GrowingArrays):
+    """The candidate batch: `GrowingArrays` with the `BATCH_KEYS`.
+
+    Parameters
+    ----------
+    cap : int
+        Initial capacity.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    th: np.ndarray
+    ln: np.ndarray
+    parent: np.ndarray
+    keys: np.ndarray
+    alive: np.ndarray
+    w: np.ndarray
+    x0: np.ndarray
+    y0: np.ndarray
+
+    def __init__(self, cap: int = 0):
+        super().__init__(BATCH_KEYS, cap)
+
+
+class WorkArrays(GrowingArrays):
+    """A working generation's buffer: `GrowingArrays` with the `WORK_KEYS`.
+
+    Parameters
+    ----------
+    cap : int
+        Initial capacity.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    th: np.ndarray
+    w: np.ndarray
+    parent: np.ndarray
+    ln: np.ndarray
+
+    def __init__(self, cap: int = 0):
+        super().__init__(WORK_KEYS, cap)
+
+
+class HistoryArrays(GrowingArrays):
+    """The stored history's buffer: `GrowingArrays` with x, y, th, w (storage dtype) and
+    parent (its index dtype), as laid out by `pfsurvey.filters.history.HistoryStore`.
+
+    Parameters
+    ----------
+    dtype : numpy dtype
+        Dtype of x, y, th, w.
+    pdt : numpy dtype
+        Dtype of parent.
+    cap : int
+        Initial capacity.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    th: np.ndarray
+    w: np.ndarray
+    parent: np.ndarray
+
+    def __init__(self, dtype: DTypeLike, pdt: DTypeLike, cap: int = 0):
+        super().__init__(
+            [("x", dtype), ("y", dtype), ("th", dtype), ("w", dtype), ("parent", pdt)], cap
+        )
+
+
 class Generation:
     """The current generation, float64 (local parents): views of the first ``n`` entries of
     a `GrowingArrays` with the `WORK_KEYS` (valid until that buffer is reused)."""
 
     __slots__ = ("x", "y", "th", "w", "parent", "ln")
+    x: np.ndarray
+    y: np.ndarray
+    th: np.ndarray
+    w: np.ndarray
+    parent: np.ndarray
+    ln: np.ndarray
 
-    def __init__(self, buf: GrowingArrays, n: int):
+    def __init__(self, buf: WorkArrays, n: int):
         for k in self.__slots__:
             setattr(self, k, getattr(buf, k)[:n])
 
 
 def put_candidates(
-    batch: GrowingArrays, off: int, d: dict[str, np.ndarray], kld: KLDParams
+    batch: CandidateBatch, off: int, d: dict[str, np.ndarray], kld: KLDParams
 ) -> None:
     """Write a sampler's dict of (m,) arrays (x, y, th, ln, parent, alive, w) into ``batch``
     at ``off``, with their KLD bin keys."""

@@ -14,7 +14,7 @@ from typing import Any
 import numba
 import numpy as np
 
-from pfsurvey.filters.buffers import GrowingArrays
+from pfsurvey.filters.buffers import HistoryArrays
 from pfsurvey.filters.specs import StepModel
 
 __all__ = ["ParticleHistory", "HistoryStore", "mean_range", "generation_means"]
@@ -92,16 +92,7 @@ class HistoryStore:
     def __init__(self, dtype, est: int):
         self.dtype = np.dtype(dtype)
         self.pdt = np.int32 if self.dtype == np.float32 else np.int64
-        self.buf = GrowingArrays(
-            [
-                ("x", self.dtype),
-                ("y", self.dtype),
-                ("th", self.dtype),
-                ("w", self.dtype),
-                ("parent", self.pdt),
-            ],
-            est,
-        )
+        self.buf = HistoryArrays(self.dtype, self.pdt, est)
         self.offsets = [0]
         self.recovered: list[bool] = []
         self.drawn: list[int] = []

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pfsurvey.filters.buffers import Generation, GrowingArrays, put_candidates
+from pfsurvey.filters.buffers import CandidateBatch, Generation, put_candidates
 from pfsurvey.filters.resampling import multinomial
 from pfsurvey.filters.sampling import draw_until
 from pfsurvey.filters.specs import KLDParams, RecoverySpec, StepHook, StepModel
@@ -35,7 +35,7 @@ def recover(
     rng: np.random.Generator,
     hook: StepHook | None,
     t: int,
-    batch: GrowingArrays,
+    batch: CandidateBatch,
 ) -> tuple[np.ndarray, int]:
     """Re-seed generation ``t`` into ``batch`` (see the module docstring).
 
@@ -59,7 +59,7 @@ def recover(
     hook : StepHook or None
         Its ``weight`` applies to the constrained attempt.
     t : int
-    batch : GrowingArrays
+    batch : CandidateBatch
         The candidate batch (`pfsurvey.filters.buffers.BATCH_KEYS`).
 
     Returns

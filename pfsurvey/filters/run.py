@@ -5,13 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pfsurvey.filters.buffers import (
-    BATCH_KEYS,
-    WORK_KEYS,
-    Generation,
-    GrowingArrays,
-    put_candidates,
-)
+from pfsurvey.filters.buffers import CandidateBatch, Generation, WorkArrays, put_candidates
 from pfsurvey.filters.history import HistoryStore, ParticleHistory
 from pfsurvey.filters.kernels import compact, propagate
 from pfsurvey.filters.kld import n_req_table
@@ -96,8 +90,8 @@ def run_filter(
     if T == 0:
         raise ValueError("run_filter needs at least the start row")
     table = n_req_table(max(kld.n_max, 2), kld.epsilon, kld.delta)
-    batch = GrowingArrays(BATCH_KEYS)
-    work = [GrowingArrays(WORK_KEYS), GrowingArrays(WORK_KEYS)]  # the previous and the new
+    batch = CandidateBatch()
+    work = [WorkArrays(), WorkArrays()]  # the previous and the new
     store: HistoryStore | None = None
     own = model.own_lengths
 
@@ -106,8 +100,9 @@ def run_filter(
         n = chosen.size
         if store is None:  # sized for T generations like the first one
             store = HistoryStore(store_dtype, T * max(n, kld.n_min if T > 1 else n))
-            if hasattr(hook, "bind_history"):
-                hook.bind_history(store)
+            bind_history = getattr(hook, "bind_history", None)
+            if bind_history is not None:
+                bind_history(store)
         hbase = store.reserve(n)
         pbase = store.offsets[-2] if len(store.offsets) > 1 else 0
         wb = work[len(store.offsets) % 2]
@@ -199,7 +194,7 @@ def run_filter(
             x0, y0, x1, y1 = b.x0[sl_], b.y0[sl_], b.x[sl_], b.y[sl_]
             alive = b.alive[sl_]
             np.logical_not(crosses(x0, y0, x1, y1), out=alive)
-            if weigh:
+            if weigh and hook is not None:  # weigh implies a hook
                 w = np.asarray(
                     hook.weight(t, b.parent[sl_], x0, y0, x1, y1, b.th[sl_]), dtype=np.float64
                 )
@@ -235,4 +230,6 @@ def run_filter(
         prev = keep(chosen, recovered, drawn, uniform=not (weigh or recovered))
         if hook is not None:
             hook.accept(t, prev.parent, prev.x, prev.y, prev.th)
+    if store is None:  # keep() ran for generation 0
+        raise RuntimeError("run_filter kept no generation")
     return store.finish(dtheta, model)

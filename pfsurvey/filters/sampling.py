@@ -8,7 +8,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from pfsurvey.filters.buffers import GrowingArrays
+from pfsurvey.filters.buffers import CandidateBatch
 from pfsurvey.filters.kld import kld_truncate
 from pfsurvey.filters.specs import InitSpec, KLDParams, StepModel
 
@@ -17,7 +17,7 @@ __all__ = ["draw_until", "sample_start"]
 
 def draw_until(
     sample: Callable[[int, int], None],
-    batch: GrowingArrays,
+    batch: CandidateBatch,
     kld: KLDParams,
     table: np.ndarray,
     max_draws: int,
@@ -30,7 +30,7 @@ def draw_until(
     Parameters
     ----------
     sample : callable
-    batch : GrowingArrays
+    batch : CandidateBatch
     kld : KLDParams
     table : (K,) int64
         ``ceil(n_req(k))`` by k (`pfsurvey.filters.kld.n_req_table`).

@@ -57,7 +57,7 @@ def cloud_table(
     T = hist.n_steps
     n = max(0, min(int(n_snapshots), T))
     t_ms = np.zeros(T, np.int64) if t_ms is None else np.asarray(t_ms, np.int64)
-    cols = {
+    cols: dict[str, list[np.ndarray]] = {
         "step": [],
         "t_ms": [],
         "x_m": [],
