@@ -91,8 +91,10 @@ def excluded_walks(ctx: StageContext, exclude: str) -> dict[str, str]:
     """Walk -> verdict for the walks whose ``quality`` verdict is in ``exclude`` (a
     comma-separated list, e.g. ``"lost"``)."""
     bad = {v.strip() for v in str(exclude).split(",") if v.strip()}
-    out = {}
+    out: dict[str, str] = {}
     for r in ctx.refs("quality") if bad else ():
+        if r.walk is None:
+            raise ValueError(f"quality artefact {r.path} has no walk (quality is walk-scope)")
         q = read_table(r.table_path("quality"))
         if len(q) and str(q["verdict"].iloc[0]) in bad:
             out[r.walk] = str(q["verdict"].iloc[0])

@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -69,7 +69,10 @@ STAGE_VERSION = 5
 STEP_LENGTHS = CHOICES[("pf2", "step_length")]
 
 #: ablation name -> the config switches it turns off
-ABLATIONS = {"noclosures": {"use_closures": False}, "nostraight": {"use_straight": False}}
+ABLATIONS: dict[str, dict[str, Any]] = {
+    "noclosures": {"use_closures": False},
+    "nostraight": {"use_straight": False},
+}
 
 
 @dataclass
@@ -263,6 +266,8 @@ def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
         compass=step_compass(steps, h_src),
     )
     res = run_pf2(steps, fp, cfg, ctx.rng(cfg.seed), **kw)
+    if res.history is None:
+        raise RuntimeError("run_pf2 returned no particle history")
     ctx.note("recoveries", int(res.history.recovered.sum()))
     ctx.note("closures", 0 if closures is None else int(len(closures)))
     ctx.note("closure_steps", int(res.hook.n_closure_steps))

@@ -111,6 +111,8 @@ def positioning(ctx: StageContext, cfg: LocateConfig) -> dict[str, pd.DataFrame]
         raise StageSkipped("no map for this floor")
     walks = {}
     for r in ctx.refs("ingest"):
+        if r.walk is None:
+            raise ValueError(f"ingest artefact {r.path} has no walk (ingest is walk-scope)")
         tp, wp = r.table_path("truth"), r.table_path("wifi")
         if tp.exists() and wp.exists():
             walks[r.walk] = (read_table(wp), read_table(tp))

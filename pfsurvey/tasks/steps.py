@@ -109,7 +109,7 @@ def steps(ctx: StageContext, cfg: StepsConfig) -> dict[str, pd.DataFrame]:
         df = ctx.read("ingest", name)
         return df["t_ms"].to_numpy(np.int64), df[["x", "y", "z"]].to_numpy(np.float64)
 
-    north = ctx.building.north_of(ctx.floor)
+    north = ctx.building.north_of(ctx.floor) if ctx.floor is not None else None
     accel = (acc["t_ms"].to_numpy(np.int64), acc[["x", "y", "z"]].to_numpy(np.float64))
     t_events = table["t_event_ms"].to_numpy()
     est, per_row = walk_heading(
