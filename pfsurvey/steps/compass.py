@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any, overload
 
 import numpy as np
 
@@ -46,6 +47,10 @@ __all__ = [
 SOURCES = ("given", "rotvec", "compass", "none")
 
 
+@overload
+def wrap(a: float) -> float: ...
+@overload
+def wrap(a: np.ndarray) -> np.ndarray: ...
 def wrap(a: np.ndarray | float) -> np.ndarray | float:
     """Angles wrapped to [-pi, pi)."""
     return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
@@ -308,7 +313,7 @@ def estimate_heading(
     drifts = [0.0]
     if tk[-1] >= drift_min_s and max_drift_degs > 0:
         drifts = list(np.radians(np.linspace(-max_drift_degs, max_drift_degs, 11)))
-    best = (-1.0, 0.0, 0.0, None)
+    best: tuple[float, float, float, np.ndarray | None] = (-1.0, 0.0, 0.0, None)
     for b in drifts:
         e = wrap(mk[None, :] - b * tk[None, :] - grid[:, None])
         score = (w[None, :] * np.exp(-e * e / s2)).sum(axis=1)
@@ -316,6 +321,8 @@ def estimate_heading(
         if score[i] > best[0]:
             best = (float(score[i]), float(grid[i]), float(b), score)
     top, o, b, score = best
+    if score is None:
+        raise RuntimeError("estimate_heading: no drift gave a finite compass score")
     far = np.abs(wrap(grid - o)) > math.radians(45.0)  # does the compass point two ways?
     second = float(score[far].max() / top) if far.any() and top > 0 else 0.0
     for _ in range(5):  # reweighted refinement of o (b kept from the grid)
@@ -325,7 +332,7 @@ def estimate_heading(
     e = wrap(mk - b * tk - o)
     inl = np.abs(e) <= math.radians(inlier_deg)
     usable = float((tw[has] * inl).sum() / tw.sum())  # with the fit's own time weights
-    kw = dict(drift_rads=b, usable_share=usable, second_mode=second)
+    kw: dict[str, Any] = dict(drift_rads=b, usable_share=usable, second_mode=second)
     if not inl.any():
         return HeadingEstimate.none("no step agrees with the compass fit", **kw)
     wi = tw[has][inl]
