@@ -23,7 +23,7 @@ import os
 import shutil
 import tempfile
 import tomllib
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -224,10 +224,11 @@ def read_document(path: str | Path, kind: str, missing: str = "file not found") 
         Naming the file: missing, not UTF-8 (saying so, e.g. "UTF-16?"), or invalid.
     """
     path = Path(path)
-    loads, error = {
+    parsers: dict[str, tuple[Callable[[str], Any], type[ValueError]]] = {
         "toml": (tomllib.loads, tomllib.TOMLDecodeError),
         "json": (json.loads, json.JSONDecodeError),
-    }[kind]
+    }
+    loads, error = parsers[kind]
     try:
         return loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:

@@ -427,6 +427,8 @@ def _collect(
         n_bytes += res.n_bytes
         if res.walk in old_floor and old_floor[res.walk] != fid:
             warn(f"walk {res.walk}: moved from floor {old_floor[res.walk]} to {fid}")
+        if res.start is None:  # a successful import always carries its start
+            raise RuntimeError(f"walk {res.walk}: imported without a start position")
         d = walkable.distance(Point(res.start))
         if d > 1.0:
             warn(

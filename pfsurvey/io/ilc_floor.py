@@ -120,7 +120,7 @@ def read_ilc_floor(floor_dir: str | Path) -> tuple[FloorGeometry, dict[str, floa
                 if isinstance(p, Polygon)
             ]
         )
-    walls = []
+    walls: list[LineString] = []
     for ring in _rings(walkable):
         c = np.asarray(ring.coords)
         walls.extend(

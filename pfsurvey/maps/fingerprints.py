@@ -198,7 +198,7 @@ def publish_fingerprints(
     return final
 
 
-def layout_doc(tables: dict[str, pd.DataFrame]) -> bytes:
+def layout_doc(tables: Mapping[str, pd.DataFrame]) -> bytes:
     """The ``LAYOUT.json`` text for the tables published: folder, columns, units, frame.
 
     Its name has no leading dot or underscore on purpose: pyarrow's dataset discovery

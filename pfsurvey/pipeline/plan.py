@@ -203,8 +203,8 @@ def make_plan(
             continue
         buildings[meta.id] = meta
         floor_hash = {f: store.hash_inputs(_files(floor_dir(bdir, f))) for f in meta.floors}
-        for f, north in meta.north_deg:  # building.toml's north is a floor input too
-            floor_hash[f] += f"@north={north!r}"
+        for fl, north in meta.north_deg:  # building.toml's north is a floor input too
+            floor_hash[fl] += f"@north={north!r}"
         raw_hash: dict[str, str] = {}
         keys: dict[str, str] = {}
         forced_ids: set[str] = set()
@@ -218,6 +218,7 @@ def make_plan(
             }
             if walk_filter is not None and st.scope != "walk":
                 continue  # a walk selection runs walk stages only
+            units: list[tuple[str | None, str | None]]
             if st.scope == "walk":
                 units = [(w, f) for w, f in meta.walks if walk_filter is None or w in walk_filter]
             elif st.scope == "floor":
