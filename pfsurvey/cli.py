@@ -319,9 +319,10 @@ def _register_stage_commands() -> None:
             groups.setdefault(cmd_name, {})[source] = name
             docs.setdefault(cmd_name, {})[source] = doc
             continue
-        has_smoother = bool(st.config) and "smoother" in {
-            f.name for f in dataclasses.fields(type(Config().section(st.config)))
-        }
+        fields: set[str] = set()  # the stage's config section's fields
+        if st.config:
+            fields = {f.name for f in dataclasses.fields(type(Config().section(st.config)))}
+        has_smoother = "smoother" in fields
         app.command(name.replace("_", "-"))(_stage_command(name, doc, has_smoother))
     for cmd_name, variants in groups.items():
         app.command(cmd_name.replace("_", "-"))(_source_command(cmd_name, variants, docs[cmd_name]))
@@ -421,9 +422,7 @@ def import_ilc_cmd(
     building: str | None = typer.Option(
         None, "--building", help="Building id (default: site dir name)."
     ),
-    floor: str | None = typer.Option(
-        None, "--floor", help="Floor id (default: floor dir name)."
-    ),
+    floor: str | None = typer.Option(None, "--floor", help="Floor id (default: floor dir name)."),
     scheduler: str | None = typer.Option(
         None,
         "--scheduler",

@@ -336,12 +336,13 @@ def _walk_tables(w: WalkInfo) -> dict[str, str | None]:
 
 
 def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple[str, dict]]:
-    floor_jobs, walk_jobs = [], []
+    floor_jobs: list[tuple[str, dict[str, Any]]] = []  # (label, job)
+    walk_jobs: list[tuple[int, str, dict[str, Any]]] = []  # (size, label, job)
     art = out.parent
     for b in buildings:
         for f in b.floors.values():
             fd = floor_dir(out, f)
-            base = {
+            base: dict[str, Any] = {
                 "floorplan": str(f.floorplan),
                 "image": str(f.image) if f.image else None,
                 "image_extent": _image_extent(f.floorplan) if f.image else None,
@@ -367,7 +368,11 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
             )
             lab = f"{b.id}/{f.floor}"
             ref = f.stages.get("gpmap_ref", {}).get("manifest")
-            reference = {"truth": "walk truth", "manual": "the manual survey"}.get(
+            ref_names: dict[str | None, str] = {
+                "truth": "walk truth",
+                "manual": "the manual survey",
+            }
+            reference = ref_names.get(
                 ref.notes.get("reference") if ref else None, "the reference readings"
             )
             if reference == "walk truth" and not dense:

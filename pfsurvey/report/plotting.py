@@ -310,7 +310,7 @@ def save_png(fig, out: str, tight: bool = True, rect=(0, 0, 1, 1)) -> None:
     if tight:
         fig.tight_layout(rect=rect)
     fig.canvas.draw()
-    buf: np.ndarray = np.asarray(fig.canvas.buffer_rgba())[..., :3]  # type: ignore[attr-defined]
+    buf: np.ndarray = np.asarray(fig.canvas.buffer_rgba())[..., :3]
     # crop the white margins (what bbox_inches="tight" does, without a second draw)
     dark = np.less(buf, 250).any(axis=2)
     ink = np.flatnonzero(dark.any(axis=1)), np.flatnonzero(dark.any(axis=0))

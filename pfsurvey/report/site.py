@@ -89,7 +89,7 @@ def walk_rows(f: FloorInfo, ev_walks: list[dict], methods: list[str], link_prefi
         ("stage time (s)", "sum of the walk's stage times when they were built"),
     ]
     rows, info = [], {}
-    by = {}
+    by: dict[str, dict[str, dict[str, Any]]] = {}  # walk -> method -> evaluation
     for e in ev_walks:
         if e["floor"] == f.floor and e["building"] == f.building:
             by.setdefault(e["walk"], {})[e["method"]] = e
@@ -165,7 +165,13 @@ def write_pages(
     for b in buildings:
         cfg = config_changes({"config": b.config} if b.config is not None else run)
         prov = provenance(b.records())
-        bsum = {"id": b.id, "source": b.source, "bdir": b.bdir, "provenance": prov, "floors": []}
+        bsum: dict[str, Any] = {
+            "id": b.id,
+            "source": b.source,
+            "bdir": b.bdir,
+            "provenance": prov,
+            "floors": [],
+        }
         floor_rows = []
         for f in b.floors.values():
             fd = floor_dir(out, f)
@@ -181,7 +187,7 @@ def write_pages(
                 t: sum(1 for x in info.values() if x["tier"] == t)
                 for t in ("error", "warning", "note", "ok")
             }
-            quality = {}
+            quality: dict[str, int] = {}
             for x in info.values():
                 q = x["verdict"]["quality"] or "not recorded"
                 quality[q] = quality.get(q, 0) + 1
