@@ -12,17 +12,11 @@ from pathlib import Path
 
 import typer
 
+from pfsurvey.cli_common import QuietOpt, fail
 from pfsurvey.config import ConfigError
 from pfsurvey.errors import PFSurveyError
 
 __all__ = ["register_artefact_commands"]
-
-QuietOpt = typer.Option(False, "--quiet", "-q", help="No progress output.")
-
-
-def _fail(exc: Exception) -> None:
-    typer.echo(f"error: {exc}", err=True)
-    raise typer.Exit(2)
 
 
 def register_artefact_commands(app: typer.Typer) -> None:
@@ -35,7 +29,7 @@ def register_artefact_commands(app: typer.Typer) -> None:
         try:
             return RunView(out)
         except PFSurveyError as exc:
-            _fail(exc)
+            fail(exc)
 
     @app.command("status")
     def status_cmd(
@@ -50,7 +44,7 @@ def register_artefact_commands(app: typer.Typer) -> None:
         try:
             recs = artefact_status(out, view)
         except (PFSurveyError, ConfigError) as exc:
-            _fail(exc)
+            fail(exc)
         per: dict[str, dict[str, int]] = {}
         for t in recs:
             per.setdefault(t["stage"], {}).setdefault(t["state"], 0)
@@ -184,7 +178,7 @@ def register_artefact_commands(app: typer.Typer) -> None:
 
         view = _view(out)
         if table is not None and stage is None:
-            _fail(ValueError("--table needs --stage (the stage whose artefact holds the table)"))
+            fail(ValueError("--table needs --stage (the stage whose artefact holds the table)"))
         try:
             if table is not None and stage is not None:
                 df = table_head(view, stage, table, building, floor, walk, rows)
@@ -193,7 +187,7 @@ def register_artefact_commands(app: typer.Typer) -> None:
             arts = artefact_rows(view, building, floor, walk, stage)
             prods = [] if stage else product_rows(view, building, floor, walk)
         except KeyError as exc:
-            _fail(ValueError(exc.args[0] if exc.args else str(exc)))
+            fail(ValueError(exc.args[0] if exc.args else str(exc)))
         if as_json:
             typer.echo(json.dumps({"artefacts": arts, "published": prods}, indent=1))
             return
@@ -216,7 +210,7 @@ def register_artefact_commands(app: typer.Typer) -> None:
         try:
             res = collect_garbage(out, dry_run=dry_run)
         except PFSurveyError as exc:
-            _fail(exc)
+            fail(exc)
         for d in res.removed:
             typer.echo(str(d))
         verb = "would drop" if dry_run else "dropped"

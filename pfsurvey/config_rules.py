@@ -10,7 +10,23 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["Num", "OneOf", "NameList", "Free", "POS", "NONNEG", "COUNT", "FRAC", "FINITE", "FREE"]
+__all__ = [
+    "ConfigError",
+    "Num",
+    "OneOf",
+    "NameList",
+    "Free",
+    "POS",
+    "NONNEG",
+    "COUNT",
+    "FRAC",
+    "FINITE",
+    "FREE",
+]
+
+
+class ConfigError(ValueError):
+    """A configuration file or override is invalid."""
 
 
 @dataclass(frozen=True)

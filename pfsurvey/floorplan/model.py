@@ -25,115 +25,20 @@ from pathlib import Path
 
 import numpy as np
 import shapely
-from shapely.geometry import MultiLineString, MultiPolygon
 
 from pfsurvey.errors import InputError
 from pfsurvey.floorplan import kernels as _k
 from pfsurvey.floorplan.geojson import FloorGeometry, read_floorplan
+from pfsurvey.floorplan.raster import (
+    LabelRaster,
+    as_1d,
+    readonly,
+    walls_from_geometry,
+)
 
 __all__ = ["Floorplan", "walls_from_geometry"]
 
 _MAX_GRID_CELLS = 1_000_000
-_MAX_RASTER_CELLS = 2_000_000
-
-
-def _rings(poly):
-    polys = poly.geoms if isinstance(poly, MultiPolygon) else [poly]
-    for p in polys:
-        yield p.exterior
-        yield from p.interiors
-
-
-def _segments(coords: np.ndarray) -> np.ndarray:
-    c = np.asarray(coords, dtype=np.float64)[:, :2]
-    seg = np.hstack([c[:-1], c[1:]])
-    return seg[(seg[:, 0] != seg[:, 2]) | (seg[:, 1] != seg[:, 3])]
-
-
-def walls_from_geometry(g: FloorGeometry) -> np.ndarray:
-    """Wall segments of a floor as an ``(m, 4)`` float64 array ``x0, y0, x1, y1`` (m).
-
-    The explicit wall features, split at every vertex; without any, the boundary rings of
-    the walkable area. Zero-length pieces are dropped.
-    """
-    parts = []
-    if g.walls:
-        for w in g.walls:
-            for ls in w.geoms if isinstance(w, MultiLineString) else [w]:
-                parts.append(_segments(ls.coords))
-    else:
-        for ring in _rings(g.walkable):
-            parts.append(_segments(ring.coords))
-    if not parts:
-        return np.empty((0, 4))
-    return np.ascontiguousarray(np.vstack(parts), dtype=np.float64)
-
-
-def _as_1d(*arrays):
-    arrs = np.broadcast_arrays(*[np.asarray(a, dtype=np.float64) for a in arrays])
-    shape = arrs[0].shape
-    return shape, [np.ascontiguousarray(a.reshape(-1)) for a in arrs]
-
-
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a = np.ascontiguousarray(a)
-    a.flags.writeable = False
-    return a
-
-
-class _LabelRaster:
-    """Exact point -> polygon label (first polygon covering the point, -1 for none).
-
-    A raster of square cells: a cell that no polygon-boundary segment's bounding box touches
-    (in the same monotone cell function used for look-ups) lies wholly on one side of every
-    boundary, so its centre's label is every one of its points' label; the other cells
-    (label -2) send their points to shapely ``intersects_xy``, bounding-box prefiltered.
-    """
-
-    def __init__(self, polys, bounds, cell_m: float):
-        minx, miny, maxx, maxy = bounds
-        span = max(maxx - minx, maxy - miny, 1e-9)
-        cell_m = max(cell_m, span / math.sqrt(_MAX_RASTER_CELLS))
-        self.x0, self.y0 = minx - cell_m, miny - cell_m
-        self.nx = int(math.floor((maxx - self.x0) / cell_m)) + 2
-        self.ny = int(math.floor((maxy - self.y0) / cell_m)) + 2
-        self.cell_m = cell_m
-        self.polys = list(polys)
-        for p in self.polys:
-            shapely.prepare(p)
-        self.bboxes = np.array([p.bounds for p in self.polys]).reshape(-1, 4)
-        parts = [_segments(r.coords) for p in self.polys for r in _rings(p)]
-        segs = np.vstack(parts) if parts else np.empty((0, 4))
-        cell_start, _ = _k._fill_grid(
-            np.ascontiguousarray(segs), self.x0, self.y0, cell_m, self.nx, self.ny
-        )
-        mixed = np.diff(cell_start) > 0
-        flat = np.flatnonzero(~mixed)
-        cx = self.x0 + (flat % self.nx + 0.5) * cell_m
-        cy = self.y0 + (flat // self.nx + 0.5) * cell_m
-        labels = np.full(self.nx * self.ny, -2, np.int32)
-        labels[flat] = self._exact(cx, cy)
-        self.labels = _readonly(labels)
-
-    def _exact(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        res = np.full(x.size, -1, np.int32)
-        for r, poly in enumerate(self.polys):
-            bx0, by0, bx1, by1 = self.bboxes[r]
-            sel = np.flatnonzero((res < 0) & (x >= bx0) & (x <= bx1) & (y >= by0) & (y <= by1))
-            if sel.size:
-                hit = shapely.intersects_xy(poly, x[sel], y[sel])
-                res[sel[hit]] = r
-        return res
-
-    def lookup(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        out = np.empty(x.shape[0], np.int32)
-        _k.raster_lookup_kernel(
-            x, y, self.labels, self.x0, self.y0, self.cell_m, self.nx, self.ny, np.int32(-1), out
-        )
-        mixed = np.flatnonzero(out == -2)
-        if mixed.size:
-            out[mixed] = self._exact(x[mixed], y[mixed])
-        return out
 
 
 class Floorplan:
@@ -201,7 +106,7 @@ class Floorplan:
             raise InputError(where, "empty walkable area")
         self.source = source
         self.walkable = walkable
-        self.walls = _readonly(walls)
+        self.walls = readonly(walls)
         self.rooms = tuple((str(n), p) for n, p in rooms)
         self.room_names = tuple(n for n, _ in self.rooms)
         self.doors = tuple(doors)
@@ -239,16 +144,16 @@ class Floorplan:
         self.cell_m = float(cell_m)
         self.grid_origin = (float(gx0), float(gy0))
         self.grid_shape = (int(nx), int(ny))
-        self.cell_start = _readonly(cell_start)
-        self.cell_walls = _readonly(cell_walls)
-        self.cell_segs = _readonly(cell_segs)
+        self.cell_start = readonly(cell_start)
+        self.cell_walls = readonly(cell_walls)
+        self.cell_segs = readonly(cell_segs)
 
         lengths = np.hypot(walls[:, 2] - walls[:, 0], walls[:, 3] - walls[:, 1])
-        self.wall_ok = _readonly(lengths >= self.min_wall_m)
+        self.wall_ok = readonly(lengths >= self.min_wall_m)
         self._room_sets = None
         self._tree: shapely.STRtree | None = None
-        self._room_raster: _LabelRaster | None = None
-        self._walk_raster: _LabelRaster | None = None
+        self._room_raster: LabelRaster | None = None
+        self._walk_raster: LabelRaster | None = None
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -300,10 +205,10 @@ class Floorplan:
         order = np.lexsort((theta[cols], rows))  # by room, then by direction angle
         cols = cols[order]
         self._room_sets = (
-            _readonly(member),
-            _readonly(np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)),
-            _readonly(cols.astype(np.int64)),
-            _readonly(np.ascontiguousarray(theta[cols])),
+            readonly(member),
+            readonly(np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)),
+            readonly(cols.astype(np.int64)),
+            readonly(np.ascontiguousarray(theta[cols])),
         )
         return self._room_sets
 
@@ -397,7 +302,7 @@ class Floorplan:
         -------
         ndarray of bool, shape S
         """
-        shape, (a, b, c, d) = _as_1d(x0, y0, x1, y1)
+        shape, (a, b, c, d) = as_1d(x0, y0, x1, y1)
         out = np.empty(a.shape[0], np.bool_)
         _k.crosses_kernel(a, b, c, d, *self.kernel_args(), out)
         return out.reshape(shape)
@@ -409,7 +314,7 @@ class Floorplan:
 
     def crosses_shapely(self, x0, y0, x1, y1) -> np.ndarray:
         """`crosses` computed by shapely (an STRtree of wall LineStrings): the test oracle."""
-        shape, (a, b, c, d) = _as_1d(x0, y0, x1, y1)
+        shape, (a, b, c, d) = as_1d(x0, y0, x1, y1)
         if self._tree is None:
             self._tree = shapely.STRtree(self.wall_lines)
         pts = (a == c) & (b == d)
@@ -441,11 +346,11 @@ class Floorplan:
         -------
         ndarray of int32, shape S
         """
-        shape, (a, b) = _as_1d(x, y)
+        shape, (a, b) = as_1d(x, y)
         if not self.rooms:
             return np.full(shape, -1, np.int32)
         if self._room_raster is None:
-            self._room_raster = _LabelRaster(
+            self._room_raster = LabelRaster(
                 [p for _, p in self.rooms], self.bounds, self.raster_cell_m
             )
         return self._room_raster.lookup(a, b).reshape(shape)
@@ -463,9 +368,9 @@ class Floorplan:
         -------
         ndarray of bool, shape S
         """
-        shape, (a, b) = _as_1d(x, y)
+        shape, (a, b) = as_1d(x, y)
         if self._walk_raster is None:
-            self._walk_raster = _LabelRaster([self.walkable], self.bounds, self.raster_cell_m)
+            self._walk_raster = LabelRaster([self.walkable], self.bounds, self.raster_cell_m)
         return (self._walk_raster.lookup(a, b) == 0).reshape(shape)
 
     def start_problem(self, x: float, y: float, radius_m: float) -> str | None:
@@ -506,7 +411,7 @@ class Floorplan:
         -------
         ndarray of float64, shape S, m
         """
-        shape, (a, b) = _as_1d(x, y)
+        shape, (a, b) = as_1d(x, y)
         out = np.empty(a.shape[0])
         _k.nearest_wall_kernel(a, b, *self.kernel_args(), out)
         return out.reshape(shape)
@@ -547,7 +452,7 @@ class Floorplan:
             NaN where there is no candidate wall or the move has zero length: the caller
             treats NaN as "no constraint" (weight factor 1).
         """
-        shape, (a, b, c, d) = _as_1d(x0, y0, x1, y1)
+        shape, (a, b, c, d) = as_1d(x0, y0, x1, y1)
         if room is None:
             rid = self.room_index(c, d).astype(np.int64)
         else:

@@ -1,0 +1,60 @@
+"""What the CLI's command modules share: the typer options and the exits on bad usage."""
+
+from __future__ import annotations
+
+import logging
+import sys
+from pathlib import Path
+
+import typer
+
+from pfsurvey.config import ConfigError, load_config
+
+__all__ = ["config_or_exit", "fail", "setup_logging"]
+
+ConfigOpt = typer.Option(None, "--config", help="TOML file overriding configs/default.toml.")
+SetOpt = typer.Option(None, "--set", help="Override one parameter: section.key=value (repeatable).")
+OutOpt = typer.Option(..., "--out", help="Artefact root.")
+SchedOpt = typer.Option(None, "--scheduler", help="sync | threads | processes | distributed.")
+WorkersOpt = typer.Option(None, "--workers", help="Worker processes/threads.")
+AddressOpt = typer.Option(None, "--address", help="tcp://host:port of a running dask scheduler.")
+QuietOpt = typer.Option(False, "--quiet", "-q", help="No progress output.")
+WalkOpt = typer.Option(None, "--walk", help="Only these walks (repeatable); walk stages only.")
+ForceOpt = typer.Option(
+    None,
+    "--force",
+    help="Recompute this stage's tasks even when cached, and everything downstream (repeatable).",
+)
+DryOpt = typer.Option(
+    False, "--dry-run", help="Print what would run and what is cached; write nothing."
+)
+VerboseOpt = typer.Option(
+    False, "--verbose", "-v", help="With --dry-run: every task with its state and cache key."
+)
+
+
+def config_or_exit(config: list[Path] | None, sets: list[str] | None):
+    """The effective `pfsurvey.config.Config`, or exit 2 naming the bad value."""
+    try:
+        return load_config(config or [], sets or [])
+    except ConfigError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+
+
+def fail(exc: Exception) -> None:
+    """Exit 2 (bad usage, config or input) with one line naming the problem."""
+    typer.echo(f"error: {exc}", err=True)
+    raise typer.Exit(2)
+
+
+def setup_logging() -> None:
+    """Warnings and errors to stderr, once per process."""
+    root = logging.getLogger()
+    if not root.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        # distributed sets its own loggers to INFO; only warnings reach the user
+        handler.setLevel(logging.WARNING)
+        handler.setFormatter(logging.Formatter("%(levelname)s %(message)s"))
+        root.addHandler(handler)
+        root.setLevel(logging.WARNING)
