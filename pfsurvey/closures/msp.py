@@ -145,6 +145,66 @@ def _row_blocks(pairs: np.ndarray) -> dict[int, list[tuple[int, int]]]:
     return out
 
 
+def _dominated(msps: list[MSP], chunk: int = 1 << 20) -> np.ndarray:
+    """Which pairs lie inside another pair of the same direction.
+
+    ``m`` is dominated when some other ``o`` with ``o.parallel == m.parallel`` has
+    ``o.a_start <= m.a_start``, ``m.a_end <= o.a_end``, ``o.b_lo <= m.b_lo`` and
+    ``m.b_hi <= o.b_hi``. Such an ``o`` starts within the longest A span before
+    ``m`` ends, so only the pairs whose A starts in ``[m.a_end - L, m.a_start]`` (L the
+    longest A span, in steps) are compared, in vectorised chunks of at most ``chunk``
+    comparisons: the cost grows with the pairs times the pairs near each, not with the
+    square of all pairs.
+
+    Parameters
+    ----------
+    msps : list of MSP, distinct
+    chunk : int
+        Largest number of (pair, other pair) comparisons held at once.
+
+    Returns
+    -------
+    (len(msps),) bool, True where a pair is dominated.
+    """
+    if not msps:
+        return np.zeros(0, dtype=bool)
+    arr = np.array(
+        [(m.a_start, m.a_end, m.b_lo, m.b_hi, int(m.parallel)) for m in msps], dtype=np.int64
+    )
+    order = np.argsort(arr[:, 0], kind="stable")
+    s = arr[order]
+    longest = int((s[:, 1] - s[:, 0]).max())
+    lo = np.searchsorted(s[:, 0], s[:, 1] - longest, side="left")
+    hi = np.searchsorted(s[:, 0], s[:, 0], side="right")
+    counts = hi - lo
+    dom = np.zeros(len(s), dtype=bool)
+    first = 0
+    while first < len(s):
+        # as many pairs as fit in one chunk of comparisons (at least one)
+        ends = np.cumsum(counts[first:])
+        last = first + max(1, int(np.searchsorted(ends, chunk, side="right")))
+        k = np.repeat(np.arange(first, last), counts[first:last])
+        starts = np.repeat(lo[first:last], counts[first:last])
+        offsets = np.arange(len(k)) - np.repeat(
+            np.cumsum(counts[first:last]) - counts[first:last], counts[first:last]
+        )
+        o = starts + offsets
+        m_, o_ = s[k], s[o]
+        hit = (
+            (o != k)
+            & (o_[:, 4] == m_[:, 4])
+            & (o_[:, 0] <= m_[:, 0])
+            & (m_[:, 1] <= o_[:, 1])
+            & (o_[:, 2] <= m_[:, 2])
+            & (m_[:, 3] <= o_[:, 3])
+        )
+        dom[first:last] = np.bincount(k[hit] - first, minlength=last - first) > 0
+        first = last
+    out = np.empty(len(s), dtype=bool)
+    out[order] = dom
+    return out
+
+
 def find_msps(xy: np.ndarray, radius_m: float, min_sep_steps: int, min_len_steps: int) -> list[MSP]:
     """Find the maximum segment pairs of a trajectory.
 
@@ -218,18 +278,7 @@ def find_msps(xy: np.ndarray, radius_m: float, min_sep_steps: int, min_len_steps
         rows = np.asarray(run.rows, dtype=np.float64)
         slope = np.cov(rows, run.centres)[0, 1] if len(rows) > 1 else 0.0
         found.add(MSP(a_lo, a_hi, lo, hi) if slope >= 0 else MSP(a_lo, a_hi, hi, lo))
-    out = [
-        m
-        for m in found
-        if not any(
-            o != m
-            and o.parallel == m.parallel
-            and o.a_start <= m.a_start
-            and m.a_end <= o.a_end
-            and o.b_lo <= m.b_lo
-            and m.b_hi <= o.b_hi
-            for o in found
-        )
-    ]
+    kept = list(found)  # the set's order: ties in the sort below keep it
+    out = [m for m, d in zip(kept, _dominated(kept)) if not d]
     out.sort(key=lambda s: (s.a_start, s.b_lo, s.a_end, s.b_hi))
     return out
