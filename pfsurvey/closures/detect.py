@@ -55,6 +55,42 @@ def _frame(rows: list[dict], columns: list[str], dtypes: dict[str, str]) -> pd.D
     return df.astype(dtypes)
 
 
+def _step_closures(
+    found: list[tuple[np.ndarray, np.ndarray, int, bool]], step_ids: np.ndarray, st: np.ndarray
+) -> pd.DataFrame:
+    """The step closures of every candidate, in candidate order (``closures_all``, unsorted).
+
+    Parameters
+    ----------
+    found : list of (later, partner, candidate, valid)
+        Per candidate, the (c,) int64 trajectory row indices of its later steps and of
+        their partners (`map_closures`), its candidate number and whether it is valid.
+    step_ids : (s,) int64
+        Step numbers of the trajectory rows.
+    st : (s,) float64, ms
+        Step end times.
+
+    Returns
+    -------
+    DataFrame with `CLOSURE_COLUMNS` and ``valid``; times rounded half to even, ms.
+    """
+    none = np.zeros(0, dtype=np.int64)
+    later = np.concatenate([none] + [f[0] for f in found]).astype(np.int64)
+    partner = np.concatenate([none] + [f[1] for f in found]).astype(np.int64)
+    counts = [len(f[0]) for f in found]
+    return pd.DataFrame(
+        {
+            "step": step_ids[later].astype(np.int64),
+            "partner_step": step_ids[partner].astype(np.int64),
+            "t_ms": np.rint(st[later]).astype(np.int64),
+            "partner_t_ms": np.rint(st[partner]).astype(np.int64),
+            "candidate": np.repeat([f[2] for f in found], counts).astype(np.int64),
+            "valid": np.repeat([f[3] for f in found], counts).astype(bool),
+        },
+        columns=CLOSURE_COLUMNS + ["valid"],
+    )
+
+
 def detect_closures(
     step_ids: np.ndarray,
     step_t_ms: np.ndarray,
@@ -101,7 +137,7 @@ def detect_closures(
     scale = cost_scale(f)
     limit = cfg.max_cost_ratio * scale if cfg.max_cost_ratio > 0 else np.inf
     msps = find_msps(xy, cfg.msp_radius_m, cfg.msp_min_sep_steps, cfg.min_segment_steps)
-    closures: list[dict] = []
+    closures: list[tuple[np.ndarray, np.ndarray, int, bool]] = []
     cands: list[dict] = []
     for mi, msp in enumerate(msps):
         a0, a1 = samples_in_span(t, st[msp.a_start], st[msp.a_end])
@@ -166,29 +202,8 @@ def detect_closures(
                 }
             )
             later, partner, _ = map_closures(st, t[n_s], t[m_s], cfg.msp_min_sep_steps)
-            for k, p in zip(later, partner):
-                closures.append(
-                    {
-                        "step": step_ids[k],
-                        "partner_step": step_ids[p],
-                        "t_ms": round(st[k]),
-                        "partner_t_ms": round(st[p]),
-                        "candidate": cid,
-                        "valid": v.valid,
-                    }
-                )
-    every = _frame(
-        closures,
-        CLOSURE_COLUMNS + ["valid"],
-        {
-            "step": "int64",
-            "partner_step": "int64",
-            "t_ms": "int64",
-            "partner_t_ms": "int64",
-            "candidate": "int64",
-            "valid": "bool",
-        },
-    )
+            closures.append((later, partner, cid, v.valid))
+    every = _step_closures(closures, step_ids, st)
     every = every.sort_values(["step", "partner_step"], kind="stable").reset_index(drop=True)
     cl = (
         every.loc[every["valid"], CLOSURE_COLUMNS]

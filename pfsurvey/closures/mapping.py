@@ -58,7 +58,11 @@ def map_closures(
         return empty
     xs, inv = np.unique(lt, return_inverse=True)
     ys = np.bincount(inv, weights=et) / np.bincount(inv)
-    sel = np.flatnonzero((st >= xs[0]) & (st <= xs[-1]))
+    # the steps ending within the matched times; st increases, so two binary searches
+    # find them without scanning the whole walk (the cost stays with the candidate)
+    sel = np.arange(
+        np.searchsorted(st, xs[0], side="left"), np.searchsorted(st, xs[-1], side="right")
+    )
     if len(sel) == 0:
         return empty
     matched = np.interp(st[sel], xs, ys)
