@@ -82,12 +82,12 @@ def split_warping_path(
         raise ValueError("index1 and index2 differ in length")
     runs: list[tuple[int, int]] = []  # (first point, last point) of each horizontal run
     for idx in (i1, i2):
-        first = 0
-        for k in range(1, p + 1):
-            if k == p or idx[k] != idx[first]:
-                if k - 1 - first > max_run:
-                    runs.append((first, k - 1))
-                first = k
+        if p == 0:
+            break
+        change = np.flatnonzero(idx[1:] != idx[:-1]) + 1
+        firsts, lasts = np.r_[0, change], np.r_[change, p] - 1
+        long = lasts - firsts > max_run
+        runs.extend(zip(firsts[long].tolist(), lasts[long].tolist()))
     pieces = []
     cur = 0
     for first, last in sorted(runs):

@@ -6,7 +6,8 @@ Three pieces of the closure stage were quadratic in the walk and were replaced:
   (`pfsurvey.closures.msp._dominated` now compares only pairs whose A spans can nest);
 * `map_closures` scanned all step end times for each candidate (now two binary searches);
 * the step-closure rows were built one dict at a time (now from arrays,
-  `pfsurvey.closures.detect._step_closures`).
+  `pfsurvey.closures.detect._step_closures`);
+* `split_warping_path` walked the path point by point in Python (now vectorised).
 
 The all-pairs versions are kept here as references, and every table of
 `detect_closures` must be identical with them and without them, on a simulated
@@ -26,6 +27,7 @@ from pfsurvey.closures.detect import CLOSURE_COLUMNS, detect_closures
 from pfsurvey.closures.magnetic import mag_features, resample_bins
 from pfsurvey.closures.mapping import map_closures
 from pfsurvey.closures.msp import MSP
+from pfsurvey.closures.validate import split_warping_path
 from pfsurvey.config import ClosuresConfig
 
 from .synth import rectangle_walk
@@ -72,6 +74,30 @@ def _map_closures_scan(step_t_ms, later_t_ms, earlier_t_ms, min_sep_steps=1):
     return sel[keep].astype(np.int64), partner[keep].astype(np.int64), matched[keep]
 
 
+def _split_warping_path_loop(index1, index2, max_run):
+    """`split_warping_path` as it was: a Python loop over the path points."""
+    i1 = np.asarray(index1, dtype=np.int64)
+    i2 = np.asarray(index2, dtype=np.int64)
+    p = len(i1)
+    runs = []
+    for idx in (i1, i2):
+        first = 0
+        for k in range(1, p + 1):
+            if k == p or idx[k] != idx[first]:
+                if k - 1 - first > max_run:
+                    runs.append((first, k - 1))
+                first = k
+    pieces = []
+    cur = 0
+    for first, last in sorted(runs):
+        if first - cur >= 1:
+            pieces.append((i1[cur : first + 1], i2[cur : first + 1]))
+        cur = max(cur, last)
+    if p - cur >= 2:
+        pieces.append((i1[cur:], i2[cur:]))
+    return pieces
+
+
 def _step_closures_rows(found, step_ids, st):
     """The step-closure table as it was: one dict per row."""
     rows = [
@@ -96,6 +122,7 @@ def _old_and_new(monkeypatch, *args) -> tuple[dict, dict]:
         mp.setattr(msp_mod, "_dominated", _dominated_all_pairs)
         mp.setattr(detect_mod, "map_closures", _map_closures_scan)
         mp.setattr(detect_mod, "_step_closures", _step_closures_rows)
+        mp.setattr(detect_mod, "split_warping_path", _split_warping_path_loop)
         old = detect_closures(*args)
     return old, new
 
@@ -190,3 +217,17 @@ def test_map_closures_matches_the_scan():
             map_closures(st, later, earlier, 3), _map_closures_scan(st, later, earlier, 3)
         ):
             np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("max_run", [-1, 0, 2, 5])
+def test_split_warping_path_matches_the_loop(max_run):
+    rng = np.random.default_rng(6)
+    for p in [0, 1, 2, 3, *rng.integers(4, 300, 60)]:
+        i1 = np.cumsum(rng.integers(0, 2, p) * (rng.random(p) < 0.9))
+        i2 = np.cumsum(rng.choice([0, 0, 1, 2], p))
+        got = split_warping_path(i1, i2, max_run)
+        want = _split_warping_path_loop(i1, i2, max_run)
+        assert len(got) == len(want)
+        for (a, b), (c, d) in zip(got, want):
+            np.testing.assert_array_equal(a, c)
+            np.testing.assert_array_equal(b, d)
