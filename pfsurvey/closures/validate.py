@@ -85,7 +85,8 @@ def split_warping_path(
         if p == 0:
             break
         change = np.flatnonzero(idx[1:] != idx[:-1]) + 1
-        firsts, lasts = np.r_[0, change], np.r_[change, p] - 1
+        firsts = np.concatenate(([0], change))
+        lasts = np.concatenate((change, [p])) - 1
         long = lasts - firsts > max_run
         runs.extend(zip(firsts[long].tolist(), lasts[long].tolist()))
     pieces = []
