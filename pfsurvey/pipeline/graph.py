@@ -33,6 +33,7 @@ from pfsurvey.pipeline.index import append_history, update_index
 from pfsurvey.pipeline.plan import Plan, TaskSpec, check_bdirs, check_walks, make_plan
 from pfsurvey.pipeline.runner import Done, result_record, run_task
 from pfsurvey.pipeline.store import MANIFEST, ArtefactStore
+from pfsurvey.pipeline.warm import WORKER_PRELOAD
 
 __all__ = ["run_pipeline", "RunResult", "SCHEDULERS"]
 
@@ -224,8 +225,8 @@ def _worker_start_method(method: str) -> str:
     return method
 
 
-#: what the forkserver imports once for every worker it forks
-FORKSERVER_PRELOAD = ["distributed", "numpy", "pandas", "pyarrow", "pfsurvey.pipeline.graph"]
+#: what the forkserver imports once for every worker it forks (`pfsurvey.pipeline.warm`)
+FORKSERVER_PRELOAD = list(WORKER_PRELOAD)
 
 
 _server_sys_path: list[str] | None = None
