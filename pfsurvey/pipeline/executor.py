@@ -231,6 +231,20 @@ def _local_pool(scheduler: str, n_workers: int, n_jobs: int):
     return None
 
 
+@contextlib.contextmanager
+def _env(name: str, value: str) -> Iterator[None]:
+    """``os.environ[name] = value`` for the block."""
+    saved = os.environ.get(name)
+    os.environ[name] = value
+    try:
+        yield
+    finally:
+        if saved is None:
+            os.environ.pop(name, None)
+        else:
+            os.environ[name] = saved
+
+
 def _map_distributed(fn, items, order, n_workers, address, start_method, finish) -> None:
     from distributed import as_completed as dask_completed
 
@@ -238,7 +252,10 @@ def _map_distributed(fn, items, order, n_workers, address, start_method, finish)
     if not address:
         from pfsurvey.pipeline.graph import start_worker_server
 
-        method = start_worker_server(start_method)
+        # these jobs need none of the stages' imports: a server started here stays cold
+        # (`pfsurvey.pipeline.preload`); one already running is used as it is
+        with _env("PFSURVEY_NO_WARM", "1"):
+            method = start_worker_server(start_method)
     with open_client(n_workers, address, method=method) as client:
         index, futures = {}, []
         for rank, i in enumerate(order):
