@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -20,7 +21,19 @@ _PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_peer.py"
 _spec = importlib.util.spec_from_file_location("bench_peer", _PATH)
 bp = importlib.util.module_from_spec(_spec)
 sys.modules["bench_peer"] = bp  # its dataclass looks its module up
-_spec.loader.exec_module(bp)
+# the script pins NUMBA_NUM_THREADS & co. to 1 when imported (as a script must, before numba
+# starts); in the test process numba's threads may already run with another count, and a
+# changed variable makes numba's next config reload fail: put the environment back
+_THREAD_VARS = ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+_saved = {v: os.environ.get(v) for v in _THREAD_VARS}
+try:
+    _spec.loader.exec_module(bp)
+finally:
+    for _v, _val in _saved.items():
+        if _val is None:
+            os.environ.pop(_v, None)
+        else:
+            os.environ[_v] = _val
 
 # a 10 m x 2 m corridor, closed at x = 5 by a wall across it
 WALLS = np.array(
