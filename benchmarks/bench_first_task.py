@@ -32,13 +32,7 @@ import tempfile
 import time
 from pathlib import Path
 
-
-def _simulate(bdir: Path, walks: int, duration_s: float) -> None:
-    if (bdir / "building.toml").exists():
-        return
-    cmd = [sys.executable, "-m", "pfsurvey", "simulate", str(bdir), "--seed", "1"]
-    cmd += ["--floors", "1", "--walks-per-floor", str(walks), "--duration-s", str(duration_s)]
-    subprocess.run(cmd + ["--layout", "office"], check=True, capture_output=True)
+from timing import simulate_office  # benchmarks/timing.py
 
 
 def _run(bdir: Path, art: Path, mode: str) -> tuple[float, dict]:
@@ -106,7 +100,7 @@ def main() -> None:
     args = ap.parse_args()
     work = args.work or Path(tempfile.mkdtemp(prefix="pfs-bench-first-"))
     bdir = work / "B"
-    _simulate(bdir, args.walks, args.duration_s)
+    simulate_office(bdir, 1, 1, args.walks, args.duration_s)
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
     print(f"# First task per worker ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())})\n")
     print(f"{args.walks} walks x {args.duration_s:g} s, 1 floor, 2 workers; load {os.getloadavg()}")

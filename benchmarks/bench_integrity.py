@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import functools
 import os
-import platform
 import subprocess
 import sys
 import tempfile
@@ -30,17 +29,10 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from timing import header  # noqa: E402  (benchmarks/timing.py)
+
 from pfsurvey.config import load_config  # noqa: E402
 from pfsurvey.pipeline.graph import run_pipeline  # noqa: E402
-
-
-def _header(title: str) -> None:
-    print(
-        f"# {title}\n\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.node()}, "
-        f"{os.cpu_count()} cores, python {platform.python_version()}, "
-        f"load average {os.getloadavg()[0]:.1f}\n",
-        flush=True,
-    )
 
 
 def _simulate(bdir: Path, walks: int, floors: int, duration_s: float) -> None:
@@ -103,7 +95,7 @@ def _instrument() -> Timer:
 
 
 def cold(args) -> None:
-    _header("integrity checks on a cold run")
+    header("integrity checks on a cold run")
     work = Path(args.dir or tempfile.mkdtemp(prefix="pfsurvey-integrity-"))
     bdir, art = work / "B", work / "A-cold"
     _simulate(bdir, args.walks, 2, args.duration_s)
@@ -134,7 +126,7 @@ def cold(args) -> None:
 
 
 def noop(args) -> None:
-    _header("integrity checks on the no-op rerun")
+    header("integrity checks on the no-op rerun")
     work = Path(args.dir or tempfile.mkdtemp(prefix="pfsurvey-integrity-"))
     work.mkdir(parents=True, exist_ok=True)
     bdir, art = work / "B", work / "A"

@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import shutil
 import subprocess
 import sys
@@ -31,15 +30,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from timing import header, simulate_office  # benchmarks/timing.py
+
 STAGES = ("ingest", "steps", "pf1", "straight", "closures", "pf2")
-
-
-def _header() -> None:
-    print(
-        f"# Cost against walk length\n\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
-        f"{platform.node()}, {os.cpu_count()} cores, python {platform.python_version()}, "
-        f"load average {os.getloadavg()[0]:.1f}\n"
-    )
 
 
 def _child(cmd: list[str], timeout_s: float) -> tuple[int, float, float, str]:
@@ -61,32 +54,6 @@ def _child(cmd: list[str], timeout_s: float) -> tuple[int, float, float, str]:
         err.seek(0)
         tail = err.read().decode(errors="replace")[-600:]
     return p.returncode, time.perf_counter() - t0, ru.ru_maxrss / 1024**2, tail
-
-
-def _simulate(bdir: Path, minutes: float, seed: int) -> None:
-    if (bdir / "building.toml").exists():
-        return
-    subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pfsurvey",
-            "simulate",
-            str(bdir),
-            "--seed",
-            str(seed),
-            "--floors",
-            "1",
-            "--walks-per-floor",
-            "1",
-            "--duration-s",
-            str(minutes * 60),
-            "--layout",
-            "office",
-        ],
-        check=True,
-        capture_output=True,
-    )
 
 
 def _elapsed(art: Path, stage: str) -> float | None:
@@ -121,7 +88,7 @@ def measure(
 ) -> dict:
     bdir, art = work / f"B{minutes:g}", work / f"A{minutes:g}"
     t0 = time.perf_counter()
-    _simulate(bdir, minutes, seed)
+    simulate_office(bdir, seed, 1, 1, minutes * 60)
     shutil.rmtree(art, ignore_errors=True)
     print(f"## {minutes:g}-minute walk (simulated in {time.perf_counter() - t0:.0f} s)\n")
     print("| stage | elapsed_s | command wall s | peak RSS GB |\n|---|---|---|---|")
@@ -164,7 +131,7 @@ def main() -> None:
     ap.add_argument("--stages", nargs="+", default=list(STAGES))
     ap.add_argument("--timeout-s", type=float, default=3600.0, help="per stage command")
     args = ap.parse_args()
-    _header()
+    header("Cost against walk length")
     work = args.work or Path(tempfile.mkdtemp(prefix="pfs-bench-length-"))
     work.mkdir(parents=True, exist_ok=True)
     try:

@@ -22,8 +22,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import shutil
 import subprocess
 import sys
@@ -31,42 +29,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from timing import header, simulate_office  # benchmarks/timing.py
+
 from pfsurvey.pipeline.graph import run_pipeline
-
-
-def _header(title: str) -> None:
-    print(
-        f"# {title}\n\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.node()}, "
-        f"{os.cpu_count()} cores, python {platform.python_version()}, "
-        f"load average {os.getloadavg()[0]:.1f}\n"
-    )
-
-
-def _simulate(bdir: Path, seed: int, floors: int, walks_per_floor: int, duration_s: float) -> None:
-    """Simulate the building in a child process (`pfsurvey simulate`), as a nightly run finds
-    its buildings on disk: simulating inside this driver process leaves it in a state that
-    slows the LocalCluster's start by ~1 s (measured: 1.7-1.9 s against 0.6 s)."""
-    subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pfsurvey",
-            "simulate",
-            str(bdir),
-            "--seed",
-            str(seed),
-            "--floors",
-            str(floors),
-            "--walks-per-floor",
-            str(walks_per_floor),
-            "--duration-s",
-            str(duration_s),
-            "--layout",
-            "office",
-        ],
-        check=True,
-        capture_output=True,
-    )
 
 
 def _work_and_overhead(wall: float, res, workers: int) -> tuple[float, float]:
@@ -77,13 +42,13 @@ def _work_and_overhead(wall: float, res, workers: int) -> tuple[float, float]:
 
 
 def speedup(walks: int, duration_s: float, seed: int, repeat: int = 2) -> None:
-    _header(
+    header(
         f"speed-up: {walks} simulated walks of {duration_s:.0f} s, all stages, "
         f"1 and 2 workers alternately, {repeat} rounds"
     )
     tmp = Path(tempfile.mkdtemp(prefix="pfs-bench-scale-"))
     try:
-        _simulate(tmp / "B", seed, 2, walks // 2, duration_s)
+        simulate_office(tmp / "B", seed, 2, walks // 2, duration_s)
         # warm numba's on-disk cache so neither run pays JIT compilation
         run_pipeline([tmp / "B"], tmp / "warm", scheduler="processes", workers=2)
         walls: dict[int, list[float]] = {1: [], 2: []}
@@ -112,10 +77,10 @@ def speedup(walks: int, duration_s: float, seed: int, repeat: int = 2) -> None:
 
 
 def overhead(walks: int, duration_s: float, seed: int, workers: int = 2) -> None:
-    _header(f"scheduler overhead: {walks} simulated walks of {duration_s:.0f} s, {workers} workers")
+    header(f"scheduler overhead: {walks} simulated walks of {duration_s:.0f} s, {workers} workers")
     tmp = Path(tempfile.mkdtemp(prefix="pfs-bench-over-"))
     try:
-        _simulate(tmp / "B", seed, 4, walks // 4, duration_s)
+        simulate_office(tmp / "B", seed, 4, walks // 4, duration_s)
         t0 = time.perf_counter()
         res = run_pipeline([tmp / "B"], tmp / "A", scheduler="distributed", workers=workers)
         wall = time.perf_counter() - t0
@@ -129,10 +94,10 @@ def overhead(walks: int, duration_s: float, seed: int, workers: int = 2) -> None
 
 
 def noop(walks: int, duration_s: float, seed: int) -> None:
-    _header(f"no-op rerun: {walks} simulated walks of {duration_s:.0f} s")
+    header(f"no-op rerun: {walks} simulated walks of {duration_s:.0f} s")
     tmp = Path(tempfile.mkdtemp(prefix="pfs-bench-noop-"))
     try:
-        _simulate(tmp / "B", seed, 4, walks // 4, duration_s)
+        simulate_office(tmp / "B", seed, 4, walks // 4, duration_s)
         t0 = time.perf_counter()
         res = run_pipeline([tmp / "B"], tmp / "A", scheduler="processes", workers=2)
         print(
