@@ -46,6 +46,7 @@ CHOICES: dict[tuple[str, str], tuple[str, ...]] = {("pf2", "step_length"): ("pf1
 SMOOTHER_NAMES = ("none", "pruning", "fl", "ffbsi", "ffbsm")
 ABLATION_NAMES = ("noclosures", "nostraight")
 N_MIN_RULE_NAMES = ("paper", "wilson-hilferty", "fixed")
+PARENT_DRAW_NAMES = ("multinomial", "stratified")
 SCHEDULER_NAMES = ("sync", "threads", "processes", "distributed")
 START_METHOD_NAMES = ("forkserver", "spawn")
 HEADING_SOURCE_NAMES = ("auto", "rotvec", "compass", "none")
@@ -64,6 +65,7 @@ def _pf_rules(sec: str) -> dict[tuple[str, str], Any]:
         (sec, "kld_epsilon"): POS,
         (sec, "n_min"): COUNT,
         (sec, "n_min_rule"): OneOf(N_MIN_RULE_NAMES),
+        (sec, "parent_draw"): OneOf(PARENT_DRAW_NAMES),
         (sec, "n_max"): COUNT,
         (sec, "init_radius_m"): NONNEG,
         (sec, "init_heading_sigma_deg"): NONNEG,

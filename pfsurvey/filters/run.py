@@ -156,6 +156,10 @@ def run_filter(
     sdrift = model.length_drift_m  # used by propagate with own lengths only
     crosses = crossing_fn(floorplan)
     active = getattr(hook, "active", None) if hook is not None else None
+    if kld.parent_draw not in ("multinomial", "stratified"):
+        raise ValueError(f"unknown parent_draw {kld.parent_draw!r} (multinomial | stratified)")
+    stratified = kld.parent_draw == "stratified"
+    no_strata = np.empty(0, np.float64)
     for t in range(1, T):
         prob, alias = alias_table(prev.w)
         dth = float(dtheta[t])
@@ -189,6 +193,7 @@ def run_filter(
                 b.ln,
                 b.parent,
                 b.keys,
+                (rng.permutation(m) + rng.random(m)) / m if stratified else no_strata,
             )
             sl_ = slice(off, off + m)
             x0, y0, x1, y1 = b.x0[sl_], b.y0[sl_], b.x[sl_], b.y[sl_]

@@ -83,6 +83,11 @@ class KLDParams:
         Already resolved (see `kld_n_min` and `from_config`).
     n_max : int
         Hard cap on alive particles per generation.
+    parent_draw : {"multinomial", "stratified"}
+        How a candidate's parent is drawn from the last generation's weights: independent
+        alias draws, or stratified uniforms (one per stratum of each batch of candidates,
+        the strata in random order, so that any prefix of a batch is a random subset of
+        them; each draw is still marginally the weights' distribution).
     """
 
     bin_xy_m: float = 2.0
@@ -91,6 +96,7 @@ class KLDParams:
     delta: float = 0.01
     n_min: int = 504
     n_max: int = 100_000
+    parent_draw: str = "multinomial"
 
     @classmethod
     def from_config(cls, cfg: FilterConfig) -> KLDParams:
@@ -106,6 +112,7 @@ class KLDParams:
             cfg.kld_delta,
             n_min,
             cfg.n_max,
+            cfg.parent_draw,
         )
 
 
