@@ -42,6 +42,11 @@ def main() -> None:
         default=500,
         help="FFBSm particle cap for this benchmark (O(N^2) per step)",
     )
+    ap.add_argument(
+        "--parent-draw",
+        choices=("multinomial", "stratified"),
+        help="pf1.parent_draw for this run (default: the config's)",
+    )
     args = ap.parse_args()
     try:
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
@@ -59,6 +64,8 @@ def main() -> None:
         acc, gyr, StepsConfig(), meta.start_x_m, meta.start_y_m, meta.start_heading_rad
     )
     cfg = PF1Config()
+    if args.parent_draw:
+        cfg = replace(cfg, parent_draw=args.parent_draw)
     specs = filter_specs(cfg, 0.75, meta.start_x_m, meta.start_y_m, meta.start_heading_rad)
     dth = st["dtheta_rad"].to_numpy()
     sp = replace(smoother_params(cfg), ffbsm_max_particles=args.ffbsm_cap)
@@ -69,7 +76,7 @@ def main() -> None:
     hist = filt()  # JIT warm-up
     print(
         f"# PF1 speed ({platform.node()}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())},"
-        f" one core)\n"
+        f" one core, parent draw {cfg.parent_draw})\n"
     )
     print(
         f"walk: {len(st) - 1} steps, {len(fp.walls)} walls; mean particles "

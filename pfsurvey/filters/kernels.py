@@ -58,7 +58,7 @@ def propagate(
     out_l,
     out_par,
     out_keys,
-    strat_u,
+    given_parent,
 ):  # pragma: no cover - compiled
     """Draw ``m`` ancestors from the alias table ``prob, table`` of the previous generation's
     weights (`pfsurvey.filters.resampling.alias_table`, one uniform each) and move them one
@@ -68,12 +68,12 @@ def propagate(
     ``own``: ``pl`` are the particles' own step lengths (random walk ``sdrift``); otherwise
     every particle steps ``l0`` + noise (the paper's model; ``pl`` and ``out_l`` are not
     touched). Random numbers come from ``rng`` (a numpy Generator; numba draws the same
-    streams). A non-empty ``strat_u`` (m,) gives the uniforms of the ancestor draws instead
-    (stratified draws, `KLDParams.parent_draw`)."""
-    strat = strat_u.size > 0
+    streams). A non-empty ``given_parent`` (m,) int64 gives the ancestors instead (the
+    stratified draw, `pfsurvey.filters.resampling.stratified_shuffled`); the alias table is
+    then not used."""
+    given = given_parent.size > 0
     for i in range(m):
-        u = strat_u[i] if strat else rng.random()
-        a = alias_pick(prob, table, u)
+        a = given_parent[i] if given else alias_pick(prob, table, rng.random())
         th = pth[a] + dtheta + sth * rng.standard_normal()
         la = l0
         if own:

@@ -39,6 +39,7 @@ __all__ = [
     "alias_table",
     "alias_pick",
     "search_cdf",
+    "stratified_shuffled",
 ]
 
 
@@ -230,3 +231,43 @@ def search_cdf(cum, target):  # pragma: no cover - compiled
         else:
             lo = mid + 1
     return lo
+
+
+@numba.njit(cache=True, nogil=True)
+def stratified_shuffled(cum, n, rng):  # pragma: no cover - compiled
+    """``n`` ancestors by stratified resampling, in random order.
+
+    One uniform in each stratum ``[i / n, (i + 1) / n)`` is inverted through the cumulative
+    weights (a merge, O(n + N)); the result is then shuffled (Fisher-Yates), so that any
+    prefix of it is a uniformly random subset of the strata: the KLD loop keeps only a prefix
+    of each batch. Each draw is marginally the weights' distribution; the offspring count of
+    a particle differs from ``n w`` by less than 2.
+
+    Parameters
+    ----------
+    cum : (N,) float64
+        Cumulative weights (non-decreasing, positive total).
+    n : int
+    rng : numpy.random.Generator
+        Takes ``n`` uniforms for the strata, then ``n - 1`` more for the shuffle.
+
+    Returns
+    -------
+    (n,) int64
+        Indices into the weights.
+    """
+    out = np.empty(n, np.int64)
+    total = cum[cum.size - 1]
+    j = 0
+    last = cum.size - 1
+    for i in range(n):
+        target = (i + rng.random()) / n * total
+        while j < last and cum[j] <= target:
+            j += 1
+        out[i] = j
+    for i in range(n - 1, 0, -1):
+        k = int(rng.random() * (i + 1))  # a uniform integer 0 .. i (rng.integers is 10x slower)
+        tmp = out[i]
+        out[i] = out[k]
+        out[k] = tmp
+    return out

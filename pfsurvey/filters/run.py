@@ -10,7 +10,7 @@ from pfsurvey.filters.history import HistoryStore, ParticleHistory
 from pfsurvey.filters.kernels import compact, propagate
 from pfsurvey.filters.kld import n_req_table
 from pfsurvey.filters.recovery import recover
-from pfsurvey.filters.resampling import alias_table
+from pfsurvey.filters.resampling import alias_table, stratified_shuffled
 from pfsurvey.filters.sampling import draw_until, sample_start
 from pfsurvey.filters.specs import InitSpec, KLDParams, RecoverySpec, StepHook, StepModel
 
@@ -159,9 +159,13 @@ def run_filter(
     if kld.parent_draw not in ("multinomial", "stratified"):
         raise ValueError(f"unknown parent_draw {kld.parent_draw!r} (multinomial | stratified)")
     stratified = kld.parent_draw == "stratified"
-    no_strata = np.empty(0, np.float64)
+    no_parents = np.empty(0, np.int64)
     for t in range(1, T):
-        prob, alias = alias_table(prev.w)
+        if stratified:
+            cum = np.cumsum(prev.w, dtype=np.float64)
+            prob, alias = np.empty(0, np.float64), no_parents
+        else:
+            prob, alias = alias_table(prev.w)
         dth = float(dtheta[t])
         weigh = hook is not None and (active is None or active(t))
 
@@ -193,7 +197,7 @@ def run_filter(
                 b.ln,
                 b.parent,
                 b.keys,
-                (rng.permutation(m) + rng.random(m)) / m if stratified else no_strata,
+                stratified_shuffled(cum, m, rng) if stratified else no_parents,
             )
             sl_ = slice(off, off + m)
             x0, y0, x1, y1 = b.x0[sl_], b.y0[sl_], b.x[sl_], b.y[sl_]

@@ -85,9 +85,9 @@ class KLDParams:
         Hard cap on alive particles per generation.
     parent_draw : {"multinomial", "stratified"}
         How a candidate's parent is drawn from the last generation's weights: independent
-        alias draws, or stratified uniforms (one per stratum of each batch of candidates,
-        the strata in random order, so that any prefix of a batch is a random subset of
-        them; each draw is still marginally the weights' distribution).
+        alias draws, or stratified resampling of each batch, shuffled
+        (`pfsurvey.filters.resampling.stratified_shuffled`; each draw is still marginally
+        the weights' distribution).
     """
 
     bin_xy_m: float = 2.0

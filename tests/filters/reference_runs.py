@@ -144,7 +144,7 @@ def _pf1_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
     steps = room_walk()
     out = {}
     # compass start (spread + uniform share) and the per-step compass factor
-    cfg = PF1Config(compass_sigma_deg=25.0, init_uniform_share=0.1)
+    cfg = PF1Config(compass_sigma_deg=25.0, init_uniform_share=0.1, parent_draw="multinomial")
     head = np.cumsum(steps["dtheta_rad"].to_numpy())
     compass = head + np.random.default_rng(3).normal(0, math.radians(8), head.size)
     compass[::5] = np.nan
@@ -177,7 +177,7 @@ def _pf1_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
         history_digest(r.history),
     )
     # no start heading (uniform), FFBSi as the smoother, rng-derived smoother stream
-    cfg = PF1Config(smoother="ffbsi", ffbsi_trajectories=50)
+    cfg = PF1Config(smoother="ffbsi", ffbsi_trajectories=50, parent_draw="multinomial")
     r = run_pf1(steps, fp, cfg, np.random.default_rng(27), x0=1.5, y0=1.5)
     out["pf1_uniform"] = ({"pf1": r.table}, history_digest(r.history))
     return out

@@ -46,9 +46,11 @@ def test_history_layout_and_kld_counts():
     assert not h.recovered.any()
 
 
-def test_kept_moves_never_cross_walls_and_pruned_paths_reach_the_room():
+@pytest.mark.parametrize("draw", ["multinomial", "stratified"])
+def test_kept_moves_never_cross_walls_and_pruned_paths_reach_the_room(draw):
     fp = rooms_plan()
-    h = _room_hist(seed=3)
+    h = _room_hist(seed=3, kld=KLDParams(parent_draw=draw))
+    assert (h.counts() >= 504).all() and not h.recovered.any()
     walls = shapely.union_all(_wall_lines(fp))
     kid = np.arange(h.offsets[1], h.x.size)
     par = h.parent[kid]

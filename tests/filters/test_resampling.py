@@ -13,6 +13,7 @@ from pfsurvey.filters.resampling import (
     multinomial,
     resample,
     search_cdf,
+    stratified_shuffled,
     systematic,
 )
 
@@ -41,6 +42,24 @@ def test_systematic_counts_are_within_one_of_the_expected():
     for seed in range(20):
         counts = np.bincount(systematic(W, 1000, np.random.default_rng(seed)), minlength=W.size)
         assert (np.abs(counts - 1000 * W / W.sum()) < 1 + 1e-9).all()
+
+
+def test_stratified_shuffled_counts_within_two_and_any_prefix_is_unbiased():
+    cum = np.cumsum(W)
+    p = W / W.sum()
+    head = np.zeros(W.size)
+    for seed in range(200):
+        idx = stratified_shuffled(cum, 1000, np.random.default_rng(seed))
+        assert idx.dtype == np.int64 and not np.isin(idx, np.flatnonzero(W == 0)).any()
+        assert (np.abs(np.bincount(idx, minlength=W.size) - 1000 * p) < 2).all()
+        head += np.bincount(idx[:50], minlength=W.size)
+    # the first 50 of each draw (what a KLD loop that stops early keeps) follow the weights:
+    # the strata were shuffled, not left in index order
+    freq = head / head.sum()
+    assert np.abs(freq - p).max() < 4 * np.sqrt(p.max() * (1 - p.max()) / head.sum())
+    # and the order differs between seeds
+    a, b = (stratified_shuffled(cum, 1000, np.random.default_rng(s)) for s in (0, 1))
+    assert not np.array_equal(a, b)
 
 
 def test_alias_table_carries_each_weight_exactly():
