@@ -25,6 +25,7 @@ from pfsurvey.config_values import (  # noqa: F401 - the value rules, re-exporte
     CHOICES,
     HEADING_SOURCE_NAMES,
     N_MIN_RULE_NAMES,
+    NEUTRAL,
     ORDERED,
     QUALITY_NAMES,
     RULES,
@@ -40,6 +41,7 @@ __all__ = [
     "Config",
     "ConfigError",
     "load_config",
+    "cache_section",
     "config_from_dict",
     "section_hash",
     "DEFAULT_TOML",
@@ -370,7 +372,19 @@ def config_from_dict(data: dict[str, Any], source: str = "<dict>") -> Config:
     return Config(**{sec: types[sec](**vals) for sec, vals in merged.items()})
 
 
-def section_hash(section: Any) -> str:
-    """Stable hash of one config section (a frozen dataclass), for cache keys."""
-    blob = json.dumps(dataclasses.asdict(section), sort_keys=True, default=str)
+def cache_section(name: str, section: Any) -> dict[str, Any]:
+    """The config section ``name`` (a frozen dataclass) as a stage's cache key sees it: its
+    keys and values, less the `NEUTRAL` keys that hold their neutral value."""
+    out = dataclasses.asdict(section)
+    for (sec, key), value in NEUTRAL.items():
+        if sec == name and key in out and out[key] == value:
+            del out[key]
+    return out
+
+
+def section_hash(section: Any, name: str | None = None) -> str:
+    """Stable hash of one config section (a frozen dataclass), for cache keys; with its
+    ``name``, as `cache_section` sees it."""
+    data = dataclasses.asdict(section) if name is None else cache_section(name, section)
+    blob = json.dumps(data, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]

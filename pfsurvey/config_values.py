@@ -29,6 +29,16 @@ UNLISTED: dict[tuple[str, str], str] = {
 }
 
 #: string keys with a fixed set of values: checked when the config is built
+#: keys added after their stage's outputs were fixed, with the value that reproduces those
+#: outputs: while a key holds that value it is left out of the stage's cache key
+#: (`pfsurvey.config.cache_section`), so that adding the key keeps every cached result; any
+#: other value is part of the key as usual. ``tests/filters/test_same_outputs.py`` guards
+#: the "reproduces" for the filters.
+NEUTRAL: dict[tuple[str, str], Any] = {
+    ("pf1", "parent_draw"): "multinomial",
+    ("pf2", "parent_draw"): "multinomial",
+}
+
 CHOICES: dict[tuple[str, str], tuple[str, ...]] = {("pf2", "step_length"): ("pf1", "fixed")}
 
 

@@ -92,3 +92,19 @@ def test_frozen_and_hash_changes_with_section():
         c.pf1.n_min = 3  # type: ignore[misc]
     assert section_hash(c.pf1) == section_hash(Config().pf1)
     assert section_hash(c.pf1) != section_hash(load_config(sets=["pf1.n_min=505"]).pf1)
+
+
+def test_neutral_keys_stay_out_of_the_cache_key_only_at_their_neutral_value():
+    from pfsurvey.config import NEUTRAL, RULES, cache_section
+
+    for (sec, key), value in NEUTRAL.items():
+        assert (sec, key) in RULES
+        default = cache_section(sec, Config().section(sec))
+        assert key not in default  # the neutral value is the default
+        explicit = load_config(sets=[f"{sec}.{key}={value!r}".replace("'", '"')])
+        assert section_hash(explicit.section(sec), sec) == section_hash(Config().section(sec), sec)
+    strat = load_config(sets=['pf1.parent_draw="stratified"'])
+    assert cache_section("pf1", strat.pf1)["parent_draw"] == "stratified"
+    assert section_hash(strat.pf1, "pf1") != section_hash(Config().pf1, "pf1")
+    # other sections' keys of the same name are not touched
+    assert "n_min" in cache_section("pf1", Config().pf1)

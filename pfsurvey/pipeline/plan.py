@@ -9,7 +9,6 @@ on outputs, so a no-op rerun is decided without starting a scheduler.
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 from collections.abc import Iterable
@@ -17,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pfsurvey import __version__
-from pfsurvey.config import Config
+from pfsurvey.config import Config, cache_section
 from pfsurvey.errors import InputError
 from pfsurvey.io.building import BuildingMeta, floor_dir, read_building, walk_dir
 from pfsurvey.pipeline.registry import Stage, last_publisher, load_all_stages, topo_order
@@ -209,7 +208,7 @@ def make_plan(
         keys: dict[str, str] = {}
         forced_ids: set[str] = set()
         for st in selected:
-            section = dataclasses.asdict(config.section(st.config)) if st.config else None
+            section = cache_section(st.config, config.section(st.config)) if st.config else None
             base = {
                 "stage": st.name,
                 "version": st.version,
