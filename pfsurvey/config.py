@@ -129,6 +129,7 @@ class StraightConfig:
 class ClosuresConfig:
     msp_radius_m: float = 3.0
     msp_min_sep_steps: int = 10
+    msp_max_sep_steps: int = 0
     min_segment_steps: int = 4
     mag_features: str = "components"
     mag_rate_hz: float = 10.0

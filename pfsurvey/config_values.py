@@ -37,6 +37,7 @@ UNLISTED: dict[tuple[str, str], str] = {
 NEUTRAL: dict[tuple[str, str], Any] = {
     ("pf1", "parent_draw"): "multinomial",
     ("pf2", "parent_draw"): "multinomial",
+    ("closures", "msp_max_sep_steps"): 0,
 }
 
 CHOICES: dict[tuple[str, str], tuple[str, ...]] = {("pf2", "step_length"): ("pf1", "fixed")}
@@ -128,6 +129,7 @@ RULES: dict[tuple[str, str], Any] = {
     ("straight", "min_run_steps"): COUNT,
     ("closures", "msp_radius_m"): POS,
     ("closures", "msp_min_sep_steps"): COUNT,
+    ("closures", "msp_max_sep_steps"): NONNEG,
     ("closures", "min_segment_steps"): COUNT,
     ("closures", "mag_features"): OneOf(("components", "magnitude")),
     ("closures", "mag_rate_hz"): FINITE,  # <= 0: raw samples

@@ -136,7 +136,9 @@ def detect_closures(
 
     scale = cost_scale(f)
     limit = cfg.max_cost_ratio * scale if cfg.max_cost_ratio > 0 else np.inf
-    msps = find_msps(xy, cfg.msp_radius_m, cfg.msp_min_sep_steps, cfg.min_segment_steps)
+    msps = find_msps(
+        xy, cfg.msp_radius_m, cfg.msp_min_sep_steps, cfg.min_segment_steps, cfg.msp_max_sep_steps
+    )
     closures: list[tuple[np.ndarray, np.ndarray, int, bool]] = []
     cands: list[dict] = []
     for mi, msp in enumerate(msps):

@@ -67,14 +67,19 @@ class MSP:
         return max(self.b_start, self.b_end)
 
 
-def link_pairs(xy: np.ndarray, radius_m: float, min_sep_steps: int) -> np.ndarray:
-    """All index pairs ``(i, j)``, ``i < j``, within ``radius_m`` and ``j - i >= min_sep_steps``.
+def link_pairs(
+    xy: np.ndarray, radius_m: float, min_sep_steps: int, max_sep_steps: int = 0
+) -> np.ndarray:
+    """All index pairs ``(i, j)``, ``i < j``, within ``radius_m`` and ``j - i >= min_sep_steps``
+    (and ``j - i <= max_sep_steps`` when that is positive).
 
     Parameters
     ----------
     xy : (n, 2) float, m
     radius_m : float, m
     min_sep_steps : int
+    max_sep_steps : int
+        0: no upper limit.
 
     Returns
     -------
@@ -86,7 +91,11 @@ def link_pairs(xy: np.ndarray, radius_m: float, min_sep_steps: int) -> np.ndarra
     if len(xy) < 2:
         return np.zeros((0, 2), dtype=np.int64)
     pairs = cKDTree(xy).query_pairs(r=float(radius_m), output_type="ndarray").astype(np.int64)
-    pairs = pairs[pairs[:, 1] - pairs[:, 0] >= max(int(min_sep_steps), 1)]
+    sep = pairs[:, 1] - pairs[:, 0]
+    keep = sep >= max(int(min_sep_steps), 1)
+    if max_sep_steps > 0:
+        keep &= sep <= int(max_sep_steps)
+    pairs = pairs[keep]
     order = np.lexsort((pairs[:, 1], pairs[:, 0]))
     return pairs[order]
 
@@ -205,7 +214,13 @@ def _dominated(msps: list[MSP], chunk: int = 1 << 20) -> np.ndarray:
     return out
 
 
-def find_msps(xy: np.ndarray, radius_m: float, min_sep_steps: int, min_len_steps: int) -> list[MSP]:
+def find_msps(
+    xy: np.ndarray,
+    radius_m: float,
+    min_sep_steps: int,
+    min_len_steps: int,
+    max_sep_steps: int = 0,
+) -> list[MSP]:
     """Find the maximum segment pairs of a trajectory.
 
     Parameters
@@ -218,6 +233,9 @@ def find_msps(xy: np.ndarray, radius_m: float, min_sep_steps: int, min_len_steps
         Links between indices closer than this in the sequence are ignored.
     min_len_steps : int
         Both segments must span at least this many steps (``end - start``).
+    max_sep_steps : int
+        Links between indices further apart than this are ignored (0: none ignored, the
+        paper's search): caps how far back a pass looks for earlier passes.
 
     Returns
     -------
@@ -230,7 +248,7 @@ def find_msps(xy: np.ndarray, radius_m: float, min_sep_steps: int, min_len_steps
     >>> find_msps(xy, 1.2, min_sep_steps=2, min_len_steps=3)
     [MSP(a_start=0, a_end=3, b_start=8, b_end=5)]
     """
-    pairs = link_pairs(xy, radius_m, min_sep_steps)
+    pairs = link_pairs(xy, radius_m, min_sep_steps, max_sep_steps)
     if len(pairs) == 0:
         return []
     blocks = _row_blocks(pairs)

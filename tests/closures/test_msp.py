@@ -69,3 +69,25 @@ def test_two_separate_revisits():
     assert anti.a_start == 0 and anti.a_end >= 30 and n <= anti.b_end and anti.b_start <= 2 * n + 3
     assert para.a_start == 0 and para.a_end == n - 1 and para.b_end == 3 * n - 1
     assert para.b_start >= 2 * n - 3
+
+
+def test_max_sep_drops_only_the_links_further_back():
+    # the three passes above: with links at most 1.5 passes back, pass 3 meets pass 2 only
+    x = np.arange(0, 30, 0.75)
+    n = len(x)
+    xy = np.vstack(
+        [
+            np.column_stack([x, np.zeros(n)]),
+            np.column_stack([x[::-1], np.ones(n)]),
+            np.column_stack([x, -np.ones(n)]),
+        ]
+    )
+    every = link_pairs(xy, 2.5, min_sep_steps=10)
+    near = link_pairs(xy, 2.5, min_sep_steps=10, max_sep_steps=int(1.5 * n))
+    sep = every[:, 1] - every[:, 0]
+    assert np.array_equal(near, every[sep <= int(1.5 * n)])
+    assert (sep > 1.5 * n).any()  # something was dropped
+    assert find_msps(xy, 2.5, 10, 4, max_sep_steps=0) == find_msps(xy, 2.5, 10, 4)
+    capped = find_msps(xy, 2.5, 10, 4, max_sep_steps=int(1.5 * n))
+    assert capped and all(m.b_hi - m.a_start <= 1.5 * n + n for m in capped)
+    assert not any(m.a_start < n // 2 and m.b_hi >= 2 * n + n // 2 for m in capped)
