@@ -6,7 +6,7 @@
 
 Simulated walks: one 600 s office walk per seed (`pfsurvey.sim.build.simulate_building`),
 run by `pfsurvey.pipeline.graph.run_pipeline` (processes scheduler) with
-``pf2.ablations="noclosures,nostraight"`` (PF1's baselines none/fl come with pf1), scored by
+``pf2.ablations="noclosures,nostraight"`` and ``pf1.baselines="none,fl"``, scored by
 `pfsurvey.evaluate.evaluate` (per walk) and pooled over all steps of all walks here:
 p50/p90 error against the dense truth, room accuracy (share of steps in the true room),
 closure precision after validation (true / all, a closure is true when its two true
@@ -34,6 +34,7 @@ import pandas as pd
 
 SIM_METHODS = ["pdr", "pf1", "pf1-none", "pf1-fl", "pf2", "pf2-noclosures", "pf2-nostraight"]
 ABLATIONS = 'pf2.ablations="noclosures,nostraight"'
+BASELINES = 'pf1.baselines="none,fl"'  # off by default since issue 16
 
 
 def _method_tables(art: Path):
@@ -122,7 +123,7 @@ def bench_sim(seeds, duration, workers, sets):
         res = run_pipeline(
             bdirs,
             art,
-            config=load_config(sets=[ABLATIONS, *sets]),
+            config=load_config(sets=[ABLATIONS, BASELINES, *sets]),
             scheduler="processes",
             workers=workers,
             stages=["pf2"],

@@ -116,7 +116,7 @@ class PF1Config(FilterConfig):
     ffbsi_trajectories: int = 100
     ffbsm_max_particles: int = 2000
     ffbs_sigma_reg_deg: float = 5.0
-    baselines: str = "none,fl"
+    baselines: str = ""
 
 
 @dataclass(frozen=True)

@@ -55,9 +55,7 @@ def test_pipeline_steps_pf1_straight_publish(tiny_building, tmp_path):
     assert ((pf1["y_m"] > 0) & (pf1["y_m"] < 5) & (pf1["x_m"] > 0) & (pf1["x_m"] < 20)).all()
     assert abs(pf1["x_m"].iloc[0] - 1.0) < 0.5
     assert set(cloud.columns) == {"step", "t_ms", "x_m", "y_m", "heading_rad", "weight", "survives"}
-    base = _table(art, rec, "baselines")
-    assert sorted(base["method"].unique()) == ["pf1-fl", "pf1-none"]
-    assert (base.groupby("method").size() == len(pf1)).all()
+    assert len(_table(art, rec, "baselines")) == 0  # opt-in (pf1.baselines)
     assert cloud["step"].nunique() == 4 and cloud["survives"].any()
     assert st["straight"].sum() >= 30 and st["run_id"].max() == 0
     assert _notes(art, rec)["recoveries"] == 0
@@ -77,6 +75,7 @@ def test_smoother_choice_by_config(tiny_building, tmp_path):
     assert _notes(art, rec)["smoother"] == "fl"
     base = _table(art, rec, "baselines")
     assert sorted(base["method"].unique()) == ["pf1-ffbsi", "pf1-ffbsm"]
+    assert (base.groupby("method").size() == len(_table(art, rec, "pf1"))).all()
 
 
 def test_depletion_flagged_in_stage_output(tiny_building, tmp_path, monkeypatch):
