@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numba
 import numpy as np
@@ -41,7 +41,12 @@ class ParticleHistory:
     dtheta : (T,) float64, rad
         The step inputs (element 0 unused).
     model : StepModel
+    complete : bool (class attribute)
+        True: every generation is kept (a `pfsurvey.filters.paths.PathHistory` keeps only
+        the ancestors of the final one).
     """
+
+    complete: ClassVar[bool] = True
 
     x: np.ndarray
     y: np.ndarray
@@ -66,6 +71,15 @@ class ParticleHistory:
 
     def generation(self, t: int) -> slice:
         return slice(int(self.offsets[t]), int(self.offsets[t + 1]))
+
+    def cloud(
+        self, t: int, mark: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Generation ``t``'s particles: x, y (m), theta (rad), w (history dtype, (n,) each)
+        and ``mark`` restricted to them ((n,) bool; ``mark`` is (P,) over the stored
+        particles, e.g. `pfsurvey.filters.smoothers.prune_mask`)."""
+        g = self.generation(t)
+        return self.x[g], self.y[g], self.theta[g], self.w[g], mark[g]
 
     def ancestors(self, idx: np.ndarray, steps_back: int) -> np.ndarray:
         """Global indices of the ancestors ``steps_back`` generations before ``idx``."""

@@ -36,7 +36,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["PF2Hook", "closure_partners", "LOG_FLOOR", "trace_ancestors"]
+__all__ = ["PF2Hook", "closure_partners", "LOG_FLOOR", "trace_ancestors", "ancestors_at"]
 
 LOG_FLOOR = -700.0
 
@@ -74,7 +74,7 @@ def _grow(buf, need):  # pragma: no cover - compiled
 
 @numba.njit(cache=True, nogil=True)
 def trace_ancestors(par, off, g, s, scratch, global_parents=False):  # pragma: no cover
-    """Local index in generation ``s`` of every particle's ancestor in generation ``g``.
+    """Local index in generation ``s`` of the ancestor of every particle of generation ``g``.
 
     Parameters
     ----------
@@ -91,10 +91,15 @@ def trace_ancestors(par, off, g, s, scratch, global_parents=False):  # pragma: n
     -------
     (n_g,) int64
     """
-    n = off[g + 1] - off[g]
-    cur = np.arange(n)
+    return _trace_from(par, off, g, np.arange(off[g + 1] - off[g]), s, scratch, global_parents)
+
+
+@numba.njit(cache=True, nogil=True)
+def _trace_from(par, off, g, cur, s, scratch, global_parents):  # pragma: no cover - compiled
+    """`trace_ancestors` of the particles ``cur`` (local indices in generation ``g``)."""
+    n = cur.size
     if g == s:
-        return cur
+        return cur.copy()
     levels = g - s
     maps = np.empty(max(2 * n, 16), np.int64)
     lvl = np.empty(levels + 1, np.int64)
@@ -130,6 +135,51 @@ def trace_ancestors(par, off, g, s, scratch, global_parents=False):  # pragma: n
             nv[j] = val[maps[a + j]]
         val = nv
     return val
+
+
+@numba.njit(cache=True, nogil=True)
+def ancestors_at(par, off, g, steps, scratch, global_parents=False):  # pragma: no cover
+    """`trace_ancestors` from generation ``g`` to each of several earlier generations, in one
+    walk: traced to the nearest, then only the distinct ancestors found there onwards to
+    the next, and so on; costs about ``2 N ln(g - steps[0]) + K N`` for ``K`` steps,
+    instead of ``K`` full traces.
+
+    Parameters
+    ----------
+    par, off, scratch, global_parents
+        As `trace_ancestors`.
+    g : int
+    steps : (K,) int64, non-increasing, all ``<= g``
+
+    Returns
+    -------
+    (K, n_g) int64
+        Row k: local index in generation ``steps[k]`` of each particle's ancestor.
+    """
+    n = off[g + 1] - off[g]
+    out = np.empty((steps.size, n), np.int64)
+    uniq = np.arange(n)  # the distinct ancestors at generation `level`
+    inv = np.arange(n)  # particle j's ancestor is uniq[inv[j]]
+    level = g
+    for k in range(steps.size):
+        s = steps[k]
+        a = _trace_from(par, off, level, uniq, s, scratch, global_parents)
+        nu = 0
+        nxt = np.empty(a.size, np.int64)
+        for j in range(a.size):  # dedupe the ancestors found at s
+            if scratch[a[j]] < 0:
+                scratch[a[j]] = nu
+                nxt[nu] = a[j]
+                nu += 1
+        for j in range(n):
+            v = a[inv[j]]
+            out[k, j] = v
+            inv[j] = scratch[v]
+        for j in range(nu):
+            scratch[nxt[j]] = -1
+        uniq = nxt[:nu].copy()
+        level = s
+    return out
 
 
 @numba.njit(cache=True, nogil=True)
@@ -218,6 +268,7 @@ class PF2Hook:
         self._off = [0]
         self._scratch = np.full(16, -1, np.int64)
         self._hist = None  # the filter's history under construction (bind_history)
+        self._nodes = None  # its node_positions method (path storage), if any
         self._anc_cache: tuple[int, dict[int, tuple[np.ndarray, np.ndarray]]] | None = None
         self.n_closure_steps = 0
         self.n_straight_steps = 0
@@ -229,6 +280,7 @@ class PF2Hook:
         indices, generation offsets) instead of a copy of its own; `run_filter` calls this
         before generation 0."""
         self._hist = hist
+        self._nodes = getattr(hist, "node_positions", None)
 
     def active(self, t: int) -> bool:
         """Does step ``t`` carry a straight-line or closure weight?"""
@@ -253,7 +305,7 @@ class PF2Hook:
         self._off.append(end)
         if n > self._scratch.size:
             self._scratch = np.full(2 * n, -1, np.int64)
-        if t in self._need:
+        if t in self._need and self._nodes is None:
             self._pos[t] = (np.array(x, np.float64), np.array(y, np.float64))
         for s in [s for s in self._pos if self._last_use[s] <= t]:
             del self._pos[s]  # no later step asks for it
@@ -305,11 +357,17 @@ class PF2Hook:
             par, off = self._par, np.asarray(self._off, np.int64)
         else:
             par, off = self._hist.parents_and_offsets()
+        steps = np.unique(np.asarray(partners, np.int64))[::-1].copy()  # nearest first
+        idx = ancestors_at(par, off, g, steps, self._scratch, self._hist is not None)
         out = {}
-        for s in partners:
-            s = int(s)
-            idx = trace_ancestors(par, off, g, s, self._scratch, self._hist is not None)
-            px, py = self._pos[s]
-            out[s] = (px[idx], py[idx])
+        if self._nodes is not None:  # path storage: the tree holds the float64 positions
+            nx, ny = self._nodes()
+            for k, s in enumerate(steps.tolist()):
+                at = idx[k] + off[s]
+                out[s] = (nx[at], ny[at])
+        else:
+            for k, s in enumerate(steps.tolist()):
+                px, py = self._pos[s]
+                out[s] = (px[idx[k]], py[idx[k]])
         self._anc_cache = (t, out)
         return out

@@ -3,12 +3,15 @@ per step (the model is described in `pfsurvey.filters.pf`)."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from pfsurvey.filters.buffers import CandidateBatch, Generation, WorkArrays, put_candidates
 from pfsurvey.filters.history import HistoryStore, ParticleHistory
 from pfsurvey.filters.kernels import compact, propagate
 from pfsurvey.filters.kld import n_req_table
+from pfsurvey.filters.paths import HISTORY_MODES, PathStore
 from pfsurvey.filters.recovery import recover
 from pfsurvey.filters.resampling import alias_table, stratified_shuffled
 from pfsurvey.filters.sampling import draw_until, sample_start
@@ -54,6 +57,8 @@ def run_filter(
     recovery: RecoverySpec = RecoverySpec(),
     hook: StepHook | None = None,
     store_dtype=np.float64,
+    history: str = "full",
+    snapshots: Sequence[int] = (),
 ) -> ParticleHistory:
     """Run the particle filter over a walk's steps.
 
@@ -79,27 +84,42 @@ def run_filter(
     store_dtype : numpy dtype
         Dtype of the stored history. float32 (with int32 parents) more than halves PF2's
         memory; the working generation stays float64.
+    history : {"full", "paths"}
+        ``"full"`` keeps every generation (`HistoryStore`); ``"paths"`` only the ancestral
+        tree of the living particles (`pfsurvey.filters.paths.PathStore`, memory about
+        ``T + C N log N`` instead of ``T N``), enough for the pruning smoother, the
+        generations named in ``snapshots`` and the per-generation counts; pick it with
+        `pfsurvey.filters.paths.history_mode`.
+    snapshots : sequence of int
+        With ``history="paths"``: generations to keep whole (the ``*_cloud`` tables,
+        `pfsurvey.filters.tables.snapshot_steps`).
 
     Returns
     -------
     ParticleHistory
-        T generations; ``recovered`` flags depletion recoveries.
+        T generations (a `pfsurvey.filters.paths.PathHistory` with ``history="paths"``);
+        ``recovered`` flags depletion recoveries.
     """
     dtheta = np.asarray(dtheta, dtype=np.float64)
     T = int(dtheta.size)
     if T == 0:
         raise ValueError("run_filter needs at least the start row")
+    if history not in HISTORY_MODES:
+        raise ValueError(f"unknown history {history!r} ({' | '.join(HISTORY_MODES)})")
     table = n_req_table(max(kld.n_max, 2), kld.epsilon, kld.delta)
     batch = CandidateBatch()
     work = [WorkArrays(), WorkArrays()]  # the previous and the new
-    store: HistoryStore | None = None
+    store: HistoryStore | PathStore | None = None
     own = model.own_lengths
 
     def keep(chosen: np.ndarray, recovered: bool, drawn: int, uniform: bool = False) -> Generation:
         nonlocal store
         n = chosen.size
         if store is None:  # sized for T generations like the first one
-            store = HistoryStore(store_dtype, T * max(n, kld.n_min if T > 1 else n))
+            if history == "paths":
+                store = PathStore(store_dtype, snapshots, cap=64 * max(n, kld.n_min))
+            else:
+                store = HistoryStore(store_dtype, T * max(n, kld.n_min if T > 1 else n))
             bind_history = getattr(hook, "bind_history", None)
             if bind_history is not None:
                 bind_history(store)

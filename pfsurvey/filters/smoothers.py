@@ -417,12 +417,18 @@ def smooth(
     Raises
     ------
     ValueError
-        For an unknown name.
+        For an unknown name, or a smoother other than ``pruning`` on a path-storage history
+        (`pfsurvey.filters.paths.PathHistory`: only the final generation's ancestors kept).
     """
     try:
         fn = SMOOTHERS[name]
     except KeyError:
         raise ValueError(f"unknown smoother {name!r} (known: {', '.join(SMOOTHERS)})") from None
+    if not hist.complete and name != "pruning":
+        raise ValueError(
+            f"smoother {name!r} needs every generation; this history has path storage only"
+            " (run the filter with history='full')"
+        )
     return fn(hist, params, floorplan, rng)
 
 

@@ -15,7 +15,14 @@ import pandas as pd
 from pfsurvey.filters.history import ParticleHistory
 from pfsurvey.filters.smoothers import SmoothedTrack, SmootherParams, prune_mask, smooth
 
-__all__ = ["track_table", "cloud_table", "method_table", "empty_method_table", "baselines_table"]
+__all__ = [
+    "track_table",
+    "cloud_table",
+    "snapshot_steps",
+    "method_table",
+    "empty_method_table",
+    "baselines_table",
+]
 
 
 def track_table(steps: pd.DataFrame, hist: ParticleHistory, track: SmoothedTrack) -> pd.DataFrame:
@@ -39,6 +46,21 @@ def track_table(steps: pd.DataFrame, hist: ParticleHistory, track: SmoothedTrack
             "n_particles": hist.counts().astype(np.int64),
         }
     )
+
+
+def snapshot_steps(n_steps: int, n_snapshots: int) -> list[int]:
+    """The generations `cloud_table` shows: ``n_snapshots`` (at most ``n_steps``) evenly
+    spaced ones, the last included, in order (what ``history="paths"`` must keep).
+
+    Examples
+    --------
+    >>> snapshot_steps(10, 4)
+    [2, 4, 7, 9]
+    """
+    n = max(0, min(int(n_snapshots), int(n_steps)))
+    if n == 0:
+        return []
+    return sorted({max(int(round(v)), 0) for v in np.linspace(n_steps / n, n_steps, n) - 1})
 
 
 def cloud_table(
@@ -68,15 +90,15 @@ def cloud_table(
     }
     if n:
         mark = prune_mask(hist)
-        for t in sorted({int(round(v)) for v in np.linspace(T / n, T, n) - 1}):
-            g = hist.generation(max(t, 0))
-            cols["step"].append(np.full(g.stop - g.start, max(t, 0), np.int64))
-            cols["t_ms"].append(np.full(g.stop - g.start, t_ms[max(t, 0)], np.int64))
-            cols["x_m"].append(hist.x[g].astype(np.float64))
-            cols["y_m"].append(hist.y[g].astype(np.float64))
-            cols["heading_rad"].append(hist.theta[g].astype(np.float64))
-            cols["weight"].append(hist.w[g].astype(np.float64))
-            cols["survives"].append(mark[g])
+        for t in snapshot_steps(T, n):
+            x, y, th, w, survives = hist.cloud(t, mark)
+            cols["step"].append(np.full(x.size, t, np.int64))
+            cols["t_ms"].append(np.full(x.size, t_ms[t], np.int64))
+            cols["x_m"].append(x.astype(np.float64))
+            cols["y_m"].append(y.astype(np.float64))
+            cols["heading_rad"].append(th.astype(np.float64))
+            cols["weight"].append(w.astype(np.float64))
+            cols["survives"].append(survives)
     dtypes = {"step": np.int64, "t_ms": np.int64, "survives": bool}
     return pd.DataFrame(
         {

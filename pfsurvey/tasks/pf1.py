@@ -71,6 +71,7 @@ def run_pf1(
     compass: np.ndarray | None = None,
     smoother: str | None = None,
     smoother_rng: np.random.Generator | None = None,
+    history: str = "full",
 ) -> PF1Result:
     """PF1 on a step table (`pfsurvey.steps.pdr.pdr_table`), without the pipeline.
 
@@ -95,12 +96,16 @@ def run_pf1(
         Overrides ``cfg.smoother``.
     smoother_rng : numpy.random.Generator, optional
         For FFBSi/FFBSm (default: derived from ``rng``).
+    history : {"full", "paths"}
+        What the filter keeps (`pfsurvey.filters.run.run_filter`): ``"paths"`` (path storage)
+        is enough for the pruning smoother and the ``cloud_snapshots`` generations of
+        `pfsurvey.filters.tables.cloud_table`; the other smoothers need ``"full"``.
     """
     from pfsurvey.filters.compass_hook import compass_hook_from_config
     from pfsurvey.filters.run import run_filter
     from pfsurvey.filters.smoothers import smooth
     from pfsurvey.filters.specs import filter_specs, smoother_params
-    from pfsurvey.filters.tables import track_table
+    from pfsurvey.filters.tables import snapshot_steps, track_table
 
     specs = filter_specs(cfg, step_length_m, x0, y0, heading0, heading_sigma)
     hist = run_filter(
@@ -109,6 +114,8 @@ def run_pf1(
         rng,
         **specs.kwargs(),
         hook=compass_hook_from_config(cfg, compass),
+        history=history,
+        snapshots=snapshot_steps(len(steps), cfg.cloud_snapshots),
     )
     srng = smoother_rng if smoother_rng is not None else np.random.default_rng(rng.integers(2**63))
     track = smooth(smoother or cfg.smoother, hist, smoother_params(cfg), floorplan, srng)
@@ -128,6 +135,7 @@ def run_pf1(
 )
 def pf1(ctx: StageContext, cfg: PF1Config) -> dict[str, pd.DataFrame]:
     """Run PF1 and the configured smoother on the walk's steps."""
+    from pfsurvey.filters.paths import history_mode
     from pfsurvey.filters.recovery import depletion_warning
     from pfsurvey.filters.smoothers import parse_smoother_names
     from pfsurvey.filters.specs import smoother_params
@@ -138,6 +146,7 @@ def pf1(ctx: StageContext, cfg: PF1Config) -> dict[str, pd.DataFrame]:
     meta = ctx.walk_meta()
     fp = ctx.floorplan()
     h0, h_sd, h_src = start_heading(ctx.read("steps", "heading"))
+    names = parse_smoother_names(cfg.baselines, "pf1.baselines")
     res = run_pf1(
         steps,
         fp,
@@ -150,6 +159,7 @@ def pf1(ctx: StageContext, cfg: PF1Config) -> dict[str, pd.DataFrame]:
         heading_sigma=h_sd,
         compass=step_compass(steps, h_src),
         smoother_rng=ctx.rng(cfg.seed, salt="smoother"),
+        history=history_mode([cfg.smoother, *names]),
     )
     ctx.note("heading_source", h_src)
     ctx.note("recoveries", int(res.history.recovered.sum()))
@@ -158,7 +168,6 @@ def pf1(ctx: StageContext, cfg: PF1Config) -> dict[str, pd.DataFrame]:
     warning = depletion_warning(res.history.recovered, "the floorplan and the start position")
     if warning:
         ctx.warn(warning)
-    names = parse_smoother_names(cfg.baselines, "pf1.baselines")
     base = baselines_table(
         steps, res.history, names, fp, smoother_params(cfg), ctx.rng(cfg.seed, salt="baselines")
     )

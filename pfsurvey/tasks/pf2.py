@@ -135,6 +135,7 @@ def run_pf2(
     heading0: float | None = None,
     heading_sigma: float | None = None,
     compass: np.ndarray | None = None,
+    history: str = "full",
 ) -> PF2Result:
     """PF2 on a step table, without the pipeline.
 
@@ -158,6 +159,12 @@ def run_pf2(
     compass : (T,) float, rad, optional
         Per-row compass headings for the per-step compass factor
         (`pfsurvey.filters.compass_hook.compass_hook_from_config`).
+    history : {"full", "paths"}
+        What the filter keeps (`pfsurvey.filters.run.run_filter`; the stage takes
+        `pfsurvey.filters.paths.history_mode` of its smoother): ``"paths"`` (path storage,
+        memory about ``T + C N log N``) is enough for the pruning smoother, the closure
+        term and the ``cloud_snapshots`` generations; the other smoothers need ``"full"``
+        (every generation, ``T N``).
 
     The smoother (``cfg.smoother``) runs with the default
     `pfsurvey.filters.specs.SmootherParams` on ``rng``, after the filter.
@@ -167,7 +174,7 @@ def run_pf2(
     from pfsurvey.filters.run import run_filter
     from pfsurvey.filters.smoothers import smooth
     from pfsurvey.filters.specs import SmootherParams, filter_specs
-    from pfsurvey.filters.tables import track_table
+    from pfsurvey.filters.tables import snapshot_steps, track_table
 
     specs = filter_specs(cfg, step_length_m, x0, y0, heading0, heading_sigma)
     T = len(steps)
@@ -202,6 +209,8 @@ def run_pf2(
         **specs.kwargs(),
         hook=hook if ch is None else HookChain(hook, ch),
         store_dtype=np.float32 if cfg.store_float32 else np.float64,
+        history=history,
+        snapshots=snapshot_steps(T, cfg.cloud_snapshots),
     )
     track = smooth(cfg.smoother, hist, SmootherParams(), floorplan, rng)
     return PF2Result(hist, track, track_table(steps, hist, track), hook)
@@ -219,6 +228,7 @@ def run_pf2(
 )
 def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
     """Run PF2 (and the configured ablations) on the walk's steps."""
+    from pfsurvey.filters.paths import history_mode
     from pfsurvey.filters.recovery import depletion_warning
     from pfsurvey.filters.tables import cloud_table, empty_method_table, method_table
     from pfsurvey.steps.heading import start_heading, step_compass
@@ -264,6 +274,7 @@ def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
         heading0=h0,
         heading_sigma=h_sd,
         compass=step_compass(steps, h_src),
+        history=history_mode([cfg.smoother]),
     )
     res = run_pf2(steps, fp, cfg, ctx.rng(cfg.seed), **kw)
     if res.history is None:
