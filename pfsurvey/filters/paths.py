@@ -103,6 +103,9 @@ class PathHistory(ParticleHistory):
         Particles per generation in the filter run.
     snapshots : dict of int -> Snapshot
         The generations copied out during the run.
+    extra : dict
+        ``peak_nodes`` (most nodes stored at once), ``tree_nodes_max`` (largest tree left by
+        a compaction), ``compactions``.
     """
 
     n_particles: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
@@ -188,7 +191,8 @@ class PathStore:
         self.gap = int(gap)
         self.kept = 0  # nodes left by the last compaction
         self.n_compactions = 0
-        self.peak_nodes = 0
+        self.peak_nodes = 0  # most nodes ever stored
+        self.kept_max = 0  # most nodes left by a compaction (the tree's size)
 
     def reserve(self, n: int) -> int:
         """Make room for a generation of ``n``; returns its start index."""
@@ -230,6 +234,7 @@ class PathStore:
             ok = snap.node >= 0
             snap.node[ok] = newidx[snap.node[ok]]
         self.kept = int(kept)
+        self.kept_max = max(self.kept_max, self.kept)
         self.n_compactions += 1
 
     @property
@@ -263,6 +268,11 @@ class PathStore:
             model=model,
             n_particles=np.array(self.counts, np.int64),
             snapshots=self.snapshots,
+            extra={
+                "peak_nodes": self.peak_nodes,
+                "tree_nodes_max": self.kept_max,
+                "compactions": self.n_compactions,
+            },
         )
 
 
