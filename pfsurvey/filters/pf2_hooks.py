@@ -18,15 +18,27 @@ partner lies tens of metres from every particle (a false closure that passed val
 then leaves the cloud's relative weights unchanged instead of killing every particle and
 forcing a depletion recovery.
 
-Ancestor positions. The filter's own parent indices are used (`bind_history`; a hook used
-without a filter keeps its own int32 copy, ~4 bytes a particle) and positions are kept only at
-partner steps. The ancestor of every
-particle of generation ``t - 1`` at step ``s`` is found once per closure step by walking the
-tree back with duplicates merged at every level; the ancestor sets coalesce quickly (to about
-``2 N / k`` distinct particles ``k`` steps back), so a trace costs about ``2 N ln(t - s)``
-rather than ``N (t - s)``, and nothing is carried forward for closures still open (carrying
-each open closure's ancestor positions down the tree would cost a gather per open closure
-at every step).
+Ancestor positions. The ancestor of a live particle at the partner step s is a deterministic
+function of the genealogy, so any way of finding it gives the same weights, bit for bit.
+With path storage (`pfsurvey.filters.paths.PathStore`, what the stage uses) the hook walks
+the compacted ancestral tree (`bind_history`: the store's parents and offsets) and reads the
+ancestors' float64 positions from its nodes (``node_positions``); with the full history it
+walks the stored parents the same way and keeps a float64 copy of each partner generation
+until its last use; a hook used without a filter keeps its own int32 copy of the parents
+(~4 bytes a particle). All the partners of a closure step are found in one walk
+(`ancestors_at`): back to the nearest partner with duplicates merged at every level (the
+ancestor sets coalesce quickly, to about ``2 N / k`` distinct particles ``k`` steps back, so
+this costs about ``2 N ln(t - s)``, not ``N (t - s)``), then only the few distinct ancestors
+found there onwards to the next partner; then one (N,) gather per partner.
+
+Why not carry positions down the tree instead (each particle inheriting, through
+resampling, the (x, y) it had at the earlier end of every closure still open, so the
+ancestor is an O(1) lookup)? Because on a long walk many closures are open at once: on the
+simulated office walks of `benchmarks/bench_length.py` up to 2,069 (60 minutes, 1,258 on
+average) and 5,491 (120 minutes), so carrying costs a gather of that many (N,) rows at every
+step and ``open x N x 16`` bytes, twice while gathering (1.1 GB at 60 minutes, N = 16,433),
+both growing with the walk, while the trace costs ``2 N ln(lag)`` only at the steps that
+carry a closure. Measured in ``benchmarks/results/length.md`` (`benchmarks/bench_closure_term.py`).
 """
 
 from __future__ import annotations
