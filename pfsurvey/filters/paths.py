@@ -183,6 +183,7 @@ class PathStore:
         self.pdt = np.int32 if self.dtype == np.float32 else np.int64
         self.buf = NodeArrays(self.dtype, self.pdt, cap)
         self.offsets = [0]  # node offsets of the generations kept so far
+        self._off = np.zeros(1024, np.int64)  # the same as an array (parents_and_offsets)
         self.recovered: list[bool] = []
         self.drawn: list[int] = []
         self.counts: list[int] = []
@@ -205,6 +206,10 @@ class PathStore:
         if it is a snapshot; compact the tree when it has grown past its bound."""
         lo = self.offsets[-1]
         self.offsets.append(lo + n)
+        G = len(self.offsets)
+        if G > self._off.size:
+            self._off = np.concatenate([self._off, np.empty(self._off.size, np.int64)])
+        self._off[G - 1] = lo + n
         self.recovered.append(recovered)
         self.drawn.append(drawn)
         self.counts.append(n)
@@ -227,7 +232,7 @@ class PathStore:
     def compact(self) -> None:
         """Drop every stored node without a descendant in the live generation."""
         b = self.buf
-        off = np.array(self.offsets, np.int64)
+        off = self._off[: len(self.offsets)]
         kept, newidx = compact_tree(b.x, b.y, b.th, b.w, b.parent, off)
         self.offsets = off.tolist()
         for snap in self.snapshots.values():
@@ -244,7 +249,7 @@ class PathStore:
 
     def parents_and_offsets(self) -> tuple[np.ndarray, np.ndarray]:
         """(global parent indices of the stored nodes, (G + 1,) int64 node offsets)."""
-        return self.buf.parent, np.array(self.offsets, np.int64)
+        return self.buf.parent, self._off[: len(self.offsets)]
 
     def node_positions(self) -> tuple[np.ndarray, np.ndarray]:
         """(x, y) float64 of the stored nodes, m: the filter's working values, exactly."""
