@@ -55,7 +55,7 @@ def snapshot_steps(n_steps: int, n_snapshots: int) -> list[int]:
     Examples
     --------
     >>> snapshot_steps(10, 4)
-    [2, 4, 7, 9]
+    [2, 4, 6, 9]
     """
     n = max(0, min(int(n_snapshots), int(n_steps)))
     if n == 0:
