@@ -45,7 +45,7 @@ def _run(bdir, art, sets, stage, monkeypatch, force_full):
     [
         ("pf2", SMALL, ["pf2", "pf2_cloud"], "paths"),
         ("pf1", ['pf1.baselines=""'], ["pf1", "pf1_cloud"], "paths"),
-        ("pf1", [], ["pf1", "pf1_cloud", "baselines"], "full"),  # baselines none, fl
+        ("pf1", ['pf1.baselines="none,fl"'], ["pf1", "pf1_cloud", "baselines"], "full"),
     ],
 )
 def test_stage_history_mode_and_same_tables(
