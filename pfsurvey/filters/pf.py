@@ -17,7 +17,9 @@ they occupy. Dead samples are discarded; they count towards the draw budget only
 Row ``t`` of the input (see `pfsurvey.steps.pdr`) is generation ``t``: generation 0 is
 the initial cloud at the start, generation ``t >= 1`` the cloud after step ``t``. The
 whole history is kept (`ParticleHistory`) with each particle's parent in the previous
-generation, so smoothers (`pfsurvey.filters.smoothers`) can walk the ancestor tree.
+generation, so smoothers (`pfsurvey.filters.smoothers`) can walk the ancestor tree; or, with
+``history="paths"``, only the ancestral tree of the living particles (path storage,
+`pfsurvey.filters.paths`), which is all the pruning smoother needs.
 
 Depletion recovery. When no sample survives within the draw budget
 (``draw_factor * max(n_min, previous N)`` draws; a floorplan error or a bad PDR step),
@@ -37,7 +39,8 @@ This module is the filter's public face; the parts live beside it:
 - `pfsurvey.filters.kernels`: the numba step (propagate, compact);
 - `pfsurvey.filters.resampling`: the resampling schemes, one signature for all;
 - `pfsurvey.filters.recovery`: depletion recovery;
-- `pfsurvey.filters.buffers`, `pfsurvey.filters.history`: reused buffers, the history.
+- `pfsurvey.filters.buffers`, `pfsurvey.filters.history`: reused buffers, the history;
+- `pfsurvey.filters.paths`: path storage (the living particles' genealogy only).
 """
 
 from __future__ import annotations

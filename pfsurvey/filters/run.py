@@ -79,7 +79,8 @@ def run_filter(
         called on the steps where that is True (the others weigh 1); if it has
         ``bind_history(h)``, that is called before generation 0 with the history under
         construction (``h.parents_and_offsets()``: global parents and offsets of the kept
-        generations). The arrays it is given are only valid during the call (the filter
+        generations; with ``history="paths"`` also ``h.node_positions()``, the stored
+        nodes' float64 x, y). The arrays it is given are only valid during the call (the filter
         reuses its buffers): keep copies.
     store_dtype : numpy dtype
         Dtype of the stored history. float32 (with int32 parents) more than halves PF2's
