@@ -24,15 +24,16 @@ def crossing_fn(floorplan):
     """``f(x0, y0, x1, y1) -> (m,) bool`` for contiguous float64 (m,) arrays.
 
     A `pfsurvey.floorplan.model.Floorplan` is called through its njit kernel directly
-    (``crosses_kernel(x0, y0, x1, y1, *fp.kernel_args(), out)``), skipping the
-    broadcasting wrapper, into a reused buffer (valid until the next call); any other object
-    through its ``crosses`` method."""
+    (``crosses_clear_kernel(x0, y0, x1, y1, *fp.kernel_args(), *fp.clearance_args(), out)``,
+    exact, with the clearance early-out), skipping the broadcasting wrapper, into a reused
+    buffer (valid until the next call); any other object through its ``crosses`` method."""
     kargs = getattr(floorplan, "kernel_args", None)
-    if kargs is None:
+    cargs = getattr(floorplan, "clearance_args", None)
+    if kargs is None or cargs is None:
         return floorplan.crosses
-    from pfsurvey.floorplan.kernels import crosses_kernel
+    from pfsurvey.floorplan.kernels import crosses_clear_kernel
 
-    args = tuple(kargs())
+    args = tuple(kargs()) + tuple(cargs())
     buf = [np.empty(0, np.bool_)]
 
     def f(x0, y0, x1, y1):
@@ -40,7 +41,7 @@ def crossing_fn(floorplan):
         if buf[0].size < n:
             buf[0] = np.empty(max(n, int(1.5 * buf[0].size)), np.bool_)
         out = buf[0][:n]
-        crosses_kernel(x0, y0, x1, y1, *args, out)
+        crosses_clear_kernel(x0, y0, x1, y1, *args, out)
         return out
 
     return f

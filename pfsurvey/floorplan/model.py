@@ -154,6 +154,7 @@ class Floorplan:
         self._tree: shapely.STRtree | None = None
         self._room_raster: LabelRaster | None = None
         self._walk_raster: LabelRaster | None = None
+        self._clearance: tuple | None = None
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -249,6 +250,15 @@ class Floorplan:
             self.grid_shape[1],
         )
 
+    def clearance_args(self):
+        """``(clear, cx0, cy0, cres, cnx, cny)``: the clearance raster (built on first use,
+        `pfsurvey.floorplan.kernels.build_clearance`) for ``crosses_clear_kernel(x0, y0, x1,
+        y1, *fp.kernel_args(), *fp.clearance_args(), out)``, `crosses` with an early-out."""
+        if self._clearance is None:
+            self._clearance = _k.build_clearance(self.kernel_args(), self.bounds)
+            readonly(self._clearance[0])
+        return self._clearance
+
     def parallel_args(self):
         """``(walls, wall_ok, room_start, room_walls, room_angles, room_member, cell_start,
         cell_walls, gx0, gy0, cell_m, nx, ny)`` for ``parallel_angle_kernel(x0, y0, x1, y1,
@@ -273,6 +283,7 @@ class Floorplan:
     def __getstate__(self):
         state = self.__dict__.copy()
         state["_tree"] = state["_room_raster"] = state["_walk_raster"] = None
+        state["_clearance"] = None
         return state
 
     def __repr__(self):
@@ -304,7 +315,7 @@ class Floorplan:
         """
         shape, (a, b, c, d) = as_1d(x0, y0, x1, y1)
         out = np.empty(a.shape[0], np.bool_)
-        _k.crosses_kernel(a, b, c, d, *self.kernel_args(), out)
+        _k.crosses_clear_kernel(a, b, c, d, *self.kernel_args(), *self.clearance_args(), out)
         return out.reshape(shape)
 
     @property
