@@ -10,11 +10,13 @@ from __future__ import annotations
 import math
 
 import numba
+import numpy as np
 
-from pfsurvey.filters.kld import bin_key
+from pfsurvey.filters.kld import bin_key, kld_add
 from pfsurvey.filters.resampling import alias_pick
+from pfsurvey.floorplan.kernels import crosses_batch
 
-__all__ = ["wrap_from", "propagate", "compact"]
+__all__ = ["wrap_from", "propagate", "compact", "propagate_select", "skip_draws"]
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -146,3 +148,146 @@ def compact(
         hth[r] = t
         hw[r] = wq
         hpar[r] = p + pbase if p >= 0 else -1
+
+
+@numba.njit(cache=True, nogil=True)
+def skip_draws(rng, m, own, sdrift, given):  # pragma: no cover - compiled
+    """Take from ``rng`` exactly the random numbers `propagate` would for ``m`` candidates
+    (the ancestor's uniform unless the ancestors are ``given``, heading noise, own-length
+    drift, length noise), computing nothing: the candidates after the KLD rule is met."""
+    for _ in range(m):
+        if not given:
+            rng.random()
+        rng.standard_normal()
+        if own and sdrift > 0.0:
+            rng.standard_normal()
+        rng.standard_normal()
+
+
+@numba.njit(cache=True, nogil=True)
+def propagate_select(
+    rng,
+    m,
+    off,
+    px,
+    py,
+    pth,
+    pl,
+    prob,
+    table,
+    dtheta,
+    own,
+    l0,
+    sl,
+    sdrift,
+    sth,
+    bxy,
+    bth,
+    out_x0,
+    out_y0,
+    out_x,
+    out_y,
+    out_th,
+    out_l,
+    out_par,
+    out_keys,
+    given_parent,
+    out_alive,
+    cross,
+    stamp,
+    sbase,
+    kld_state,
+    chunk,
+):  # pragma: no cover - compiled
+    """`propagate`, the wall test and the KLD rule in one pass, chunk by chunk: for a step
+    without hook weights (every candidate weighs 1 unless it crosses a wall).
+
+    The first 26 arguments are `propagate`'s. ``out_alive`` (batch) gets "does not cross a
+    wall"; ``cross`` is ``Floorplan.kernel_args() + Floorplan.clearance_args()``; ``stamp``
+    (one int64 per wall, initially -1) and ``sbase`` ((1,) int64, the next move id) are the
+    wall test's scratch (`pfsurvey.floorplan.kernels.crosses_batch`); ``kld_state`` is
+    ``(slots, sstamp, sid, kn, n_min, n_max, n_req_table)`` of
+    `pfsurvey.filters.kld.kld_add`. Candidates are drawn, moved, tested and counted
+    ``chunk`` at a time while the cache still holds them; once the rule is met the rest of
+    the batch only takes its random numbers (`skip_draws`), so ``rng`` ends where
+    `propagate` over the whole batch leaves it and the kept candidates are the same.
+
+    Returns
+    -------
+    int
+        ``used`` (candidates ``off .. used - 1`` of the batch were consumed: the rule was met
+        at candidate ``used - 1``), or 0 when it was not met in this batch.
+    """
+    walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny = cross[:9]
+    clear, cx0, cy0, cres, cnx, cny = cross[9:]
+    slots, sstamp, sid, kn, n_min, n_max, req = kld_state
+    given = given_parent.size > 0
+    hit = np.empty(chunk, np.bool_)
+    used = 0
+    i = 0
+    while i < m:
+        c = min(chunk, m - i)
+        q = off + i
+        su = given_parent[i : i + c] if given else given_parent[0:0]
+        propagate(
+            rng,
+            c,
+            q,
+            px,
+            py,
+            pth,
+            pl,
+            prob,
+            table,
+            dtheta,
+            own,
+            l0,
+            sl,
+            sdrift,
+            sth,
+            bxy,
+            bth,
+            out_x0,
+            out_y0,
+            out_x,
+            out_y,
+            out_th,
+            out_l,
+            out_par,
+            out_keys,
+            su,
+        )
+        h = hit[:c]
+        crosses_batch(
+            out_x0[q : q + c],
+            out_y0[q : q + c],
+            out_x[q : q + c],
+            out_y[q : q + c],
+            walls,
+            cell_start,
+            cell_walls,
+            cell_segs,
+            gx0,
+            gy0,
+            cell_m,
+            nx,
+            ny,
+            clear,
+            cx0,
+            cy0,
+            cres,
+            cnx,
+            cny,
+            stamp,
+            sbase[0],
+            h,
+        )
+        sbase[0] += c
+        for j in range(c):
+            out_alive[q + j] = not h[j]
+        used = kld_add(out_keys, out_alive, q, q + c, slots, sstamp, sid, kn, n_min, n_max, req)
+        i += c
+        if used:
+            skip_draws(rng, m - i, own, sdrift, given)
+            break
+    return used

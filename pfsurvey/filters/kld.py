@@ -226,3 +226,72 @@ def kld_truncate(
         int(n_max),
         np.ascontiguousarray(table, dtype=np.int64),
     )
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _slot(key, mask):  # pragma: no cover - compiled
+    # the same mixing as `_truncate`
+    h = key ^ (key >> 31)
+    h = h * np.int64(-7046029254386353131)
+    return (h ^ (h >> 29)) & mask
+
+
+@numba.njit(cache=True, nogil=True)
+def kld_add(keys, alive, lo, hi, slots, sstamp, sid, kn, n_min, n_max, table):  # pragma: no cover
+    """Continue the sequential KLD rule of `kld_truncate` over candidates ``lo .. hi - 1``.
+
+    The state of the candidates before ``lo`` is in ``kn`` ((2,) int64: occupied bins k,
+    alive particles n) and in the hash table ``slots`` / ``sstamp`` (power-of-two size, at
+    least ``2 * (k + hi - lo) + 2``; a slot holds a key of this run iff its ``sstamp`` entry is
+    ``sid``, so that the table is reused across runs without clearing). Returns ``i + 1`` for
+    the candidate ``i`` at which the rule is met (``kn`` then holds that prefix's k and n), 0
+    when it is not met by ``hi - 1``. Calling it batch after batch gives the same ``used, n,
+    k, done`` as `kld_truncate` on the whole sequence.
+    """
+    mask = slots.size - 1
+    k = kn[0]
+    n = kn[1]
+    last = table.size - 1
+    for i in range(lo, hi):
+        if not alive[i]:
+            continue
+        key = keys[i]
+        h = _slot(key, mask)
+        while True:
+            if sstamp[h] != sid:
+                sstamp[h] = sid
+                slots[h] = key
+                k += 1
+                break
+            if slots[h] == key:
+                break
+            h = (h + 1) & mask
+        n += 1
+        need = table[k if k < last else last]
+        if need < n_min:
+            need = n_min
+        if n >= need or n >= n_max:
+            kn[0] = k
+            kn[1] = n
+            return i + 1
+    kn[0] = k
+    kn[1] = n
+    return 0
+
+
+@numba.njit(cache=True, nogil=True)
+def kld_rehash(slots, sstamp, sid, size):  # pragma: no cover - compiled
+    """The table of `kld_add` moved into ``size`` (a power of two) slots: (slots, sstamp)."""
+    ns = np.empty(size, np.int64)
+    nt = np.full(size, -1, np.int64)
+    mask = size - 1
+    for j in range(slots.size):
+        if sstamp[j] != sid:
+            continue
+        key = slots[j]
+        h = _slot(key, mask)
+        while nt[h] == sid:
+            h = (h + 1) & mask
+        nt[h] = sid
+        ns[h] = key
+    return ns, nt

@@ -38,6 +38,7 @@ __all__ = [
     "systematic",
     "alias_table",
     "alias_pick",
+    "UniformAlias",
     "search_cdf",
     "stratified_shuffled",
 ]
@@ -196,6 +197,29 @@ def alias_table(w):  # pragma: no cover - compiled
     for i in range(ns):
         prob[small[i]] = 1.0
     return prob, table
+
+
+class UniformAlias:
+    """The alias table `alias_table` builds for ``n`` equal weights, without building it.
+
+    Equal weights give every ``prob`` the same value, so every index is "small" or every
+    index is "large": no pairing happens, ``prob`` ends all 1.0 and ``alias`` is
+    ``arange(n)``, whatever the common value. ``UniformAlias()(n)`` returns views of
+    ``(ones(n), arange(n))`` from buffers grown as needed (read-only; valid until a call
+    with a larger ``n``).
+    """
+
+    def __init__(self):
+        self._prob = np.ones(0)
+        self._alias = np.arange(0)
+
+    def __call__(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        if self._prob.size < n:
+            cap = max(int(n), int(1.5 * self._prob.size))
+            self._prob = np.ones(cap)
+            self._alias = np.arange(cap, dtype=np.int64)
+            self._prob.flags.writeable = self._alias.flags.writeable = False
+        return self._prob[:n], self._alias[:n]
 
 
 @numba.njit(cache=True, nogil=True)

@@ -9,15 +9,18 @@ import numpy as np
 
 from pfsurvey.filters.buffers import CandidateBatch, Generation, WorkArrays, put_candidates
 from pfsurvey.filters.history import HistoryStore, ParticleHistory
-from pfsurvey.filters.kernels import compact, propagate
+from pfsurvey.filters.kernels import compact, propagate, propagate_select
 from pfsurvey.filters.kld import n_req_table
 from pfsurvey.filters.paths import HISTORY_MODES, PathStore
 from pfsurvey.filters.recovery import recover
-from pfsurvey.filters.resampling import alias_table, stratified_shuffled
-from pfsurvey.filters.sampling import draw_until, sample_start
+from pfsurvey.filters.resampling import UniformAlias, alias_table, stratified_shuffled
+from pfsurvey.filters.sampling import KLDState, draw_until, draw_until_select, sample_start
 from pfsurvey.filters.specs import InitSpec, KLDParams, RecoverySpec, StepHook, StepModel
 
-__all__ = ["run_filter", "crossing_fn"]
+__all__ = ["run_filter", "crossing_fn", "select_args"]
+
+#: candidates drawn, moved, wall-tested and counted at a time by `propagate_select`
+SELECT_CHUNK = 1024
 
 
 def crossing_fn(floorplan):
@@ -45,6 +48,18 @@ def crossing_fn(floorplan):
         return out
 
     return f
+
+
+def select_args(floorplan):
+    """``(cross, stamp, sbase)`` for `pfsurvey.filters.kernels.propagate_select` (the wall
+    grid and clearance raster, the wall test's scratch), or None for a floorplan without the
+    njit kernels (its steps then take `propagate`, ``crosses`` and `draw_until`)."""
+    kargs = getattr(floorplan, "kernel_args", None)
+    cargs = getattr(floorplan, "clearance_args", None)
+    if kargs is None or cargs is None:
+        return None
+    cross = tuple(kargs()) + tuple(cargs())
+    return cross, np.full(cross[0].shape[0], -1, np.int64), np.zeros(1, np.int64)
 
 
 def run_filter(
@@ -182,18 +197,22 @@ def run_filter(
         raise ValueError(f"unknown parent_draw {kld.parent_draw!r} (multinomial | stratified)")
     stratified = kld.parent_draw == "stratified"
     no_parents = np.empty(0, np.int64)
+    sel = select_args(floorplan)
+    kst = KLDState(kld, table)
+    uniform_alias = UniformAlias()
+    prev_uniform = False
     for t in range(1, T):
         if stratified:
             cum = np.cumsum(prev.w, dtype=np.float64)
             prob, alias = np.empty(0, np.float64), no_parents
-        else:
-            prob, alias = alias_table(prev.w)
+        else:  # an all-equal weight vector's alias table is trivial (`UniformAlias`)
+            prob, alias = uniform_alias(prev.w.size) if prev_uniform else alias_table(prev.w)
         dth = float(dtheta[t])
         weigh = hook is not None and (active is None or active(t))
 
-        def sample_step(m: int, off: int) -> None:
+        def step_args(m: int, off: int) -> tuple:
             b = batch
-            propagate(
+            return (
                 rng,
                 m,
                 off,
@@ -221,6 +240,14 @@ def run_filter(
                 b.keys,
                 stratified_shuffled(cum, m, rng) if stratified else no_parents,
             )
+
+        def sample_select(m: int, off: int, kld_state: tuple) -> int:
+            assert sel is not None
+            return propagate_select(*step_args(m, off), batch.alive, *sel, kld_state, SELECT_CHUNK)
+
+        def sample_step(m: int, off: int) -> None:
+            b = batch
+            propagate(*step_args(m, off))
             sl_ = slice(off, off + m)
             x0, y0, x1, y1 = b.x0[sl_], b.y0[sl_], b.x[sl_], b.y[sl_]
             alive = b.alive[sl_]
@@ -235,7 +262,10 @@ def run_filter(
         n_target = max(kld.n_min, prev.x.size)
         max_draws = recovery.draw_factor * n_target
         first = 1.03 * n_target / accept_rate + 64
-        chosen, drawn = draw_until(sample_step, batch, kld, table, max_draws, first)
+        if sel is not None and not weigh:  # one fused pass (same draws, same result)
+            chosen, drawn = draw_until_select(sample_select, batch, kld, kst, max_draws, first)
+        else:
+            chosen, drawn = draw_until(sample_step, batch, kld, table, max_draws, first)
         recovered = False
         if chosen.size == 0:
             chosen, drawn2 = recover(
@@ -258,7 +288,8 @@ def run_filter(
             accept_rate = 0.5
         else:
             accept_rate = min(1.0, max(chosen.size / max(drawn, 1), 0.02))
-        prev = keep(chosen, recovered, drawn, uniform=not (weigh or recovered))
+        prev_uniform = not (weigh or recovered)
+        prev = keep(chosen, recovered, drawn, uniform=prev_uniform)
         if hook is not None:
             hook.accept(t, prev.parent, prev.x, prev.y, prev.th)
     if store is None:  # keep() ran for generation 0

@@ -54,6 +54,7 @@ __all__ = [
     "crosses_kernel",
     "build_clearance",
     "crosses_clear_kernel",
+    "crosses_batch",
     "parallel_angle_kernel",
     "point_segment_distance",
     "nearest_wall_kernel",
@@ -463,7 +464,8 @@ def crosses_kernel(
     out : (n,) bool, written.
     """
     no_clear = np.empty(0, np.float32)
-    _crosses_batch(
+    stamp = np.full(walls.shape[0], -1, np.int64)
+    crosses_batch(
         x0,
         y0,
         x1,
@@ -482,6 +484,8 @@ def crosses_kernel(
         0.0,
         1.0,
         0,
+        0,
+        stamp,
         0,
         out,
     )
@@ -526,7 +530,8 @@ def crosses_clear_kernel(
         The clearance raster (``Floorplan.clearance_args()``).
     out : (n,) bool, written.
     """
-    _crosses_batch(
+    stamp = np.full(walls.shape[0], -1, np.int64)
+    crosses_batch(
         x0,
         y0,
         x1,
@@ -546,12 +551,14 @@ def crosses_clear_kernel(
         cres,
         cnx,
         cny,
+        stamp,
+        0,
         out,
     )
 
 
 @_jit
-def _crosses_batch(
+def crosses_batch(
     x0,
     y0,
     x1,
@@ -571,12 +578,17 @@ def _crosses_batch(
     cres,
     cnx,
     cny,
+    stamp,
+    kbase,
     out,
 ):
-    # crosses_kernel's loop; cnx == 0: no clearance raster
-    stamp = np.full(walls.shape[0], -1, np.int64)
+    """The loop of `crosses_kernel` / `crosses_clear_kernel`, for callers that test moves in
+    chunks: ``stamp`` (one int64 per wall) is the caller's scratch and move ``k`` of this
+    call uses the id ``kbase + k`` in it (ids must differ from every earlier call's on the
+    same ``stamp``, and from its initial value); ``cnx == 0``: no clearance raster."""
     inv = 1.0 / cres
     for k in range(x0.shape[0]):
+        kid = kbase + k
         a = x0[k]
         b = y0[k]
         c_ = x1[k]
@@ -601,7 +613,7 @@ def _crosses_batch(
             pass  # the move's box misses the grid, which holds every wall
         elif (i1 - i0 + 1) * (j1 - j0 + 1) > 4:
             hit = _crosses_long(
-                k,
+                kid,
                 a,
                 b,
                 c_,
@@ -625,9 +637,9 @@ def _crosses_batch(
                     for p in range(cell_start[c], cell_start[c + 1]):
                         if not single:
                             w = cell_walls[p]
-                            if stamp[w] == k:
+                            if stamp[w] == kid:
                                 continue
-                            stamp[w] = k
+                            stamp[w] = kid
                         if segments_intersect(
                             a,
                             b,

@@ -1,0 +1,84 @@
+"""PF1 and PF2 filter seconds of two source trees, alternating, on one core (issue 16).
+
+    python benchmarks/bench_filter_ab.py TREE_A TREE_B [--rounds 3] [--repeat 2] [--core 1]
+
+Each round runs, for each tree in turn, a fresh process with ``PYTHONPATH=TREE`` pinned to
+``--core``: it loads the simulated walk of `profile_filter.py` (``--work``, built on first
+use), warms the JIT caches, then times ``--repeat`` calls of `run_filter` for PF1 (default
+config) and PF2 (default config, ``--n-max`` particles) and prints the best. The table
+gives each tree's best and median over rounds, and the load average.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+
+def child(work: Path, repeat: int, n_max: int) -> None:
+    sys.path.insert(0, str(HERE))
+    from profile_filter import _filters, _setup
+
+    steps, straight, clos, meta, fp = _setup(work)
+    runs = _filters(steps, straight, clos, meta, fp, [n_max])
+    out = {}
+    for name, go in runs.items():
+        go()
+        ts = []
+        for _ in range(repeat):
+            t = time.perf_counter()
+            go()
+            ts.append(time.perf_counter() - t)
+        out[name.split()[0]] = min(ts)
+    print(json.dumps(out))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("trees", nargs="*", type=Path)
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--core", type=int, default=1)
+    ap.add_argument("--n-max", type=int, default=32866)
+    ap.add_argument("--work", type=Path, default=Path("/tmp/pfs-profile-filter"))
+    ap.add_argument("--child", action="store_true")
+    args = ap.parse_args()
+    if args.child:
+        child(args.work, args.repeat, args.n_max)
+        return
+    res: dict[str, list[dict]] = {str(t): [] for t in args.trees}
+    loads = []
+    for _ in range(args.rounds):
+        for tree in args.trees:
+            env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_NUM_THREADS="1")
+            cmd = ["taskset", "-c", str(args.core), sys.executable, __file__, "--child"]
+            cmd += ["--repeat", str(args.repeat), "--n-max", str(args.n_max)]
+            cmd += ["--work", str(args.work)]
+            p = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+            res[str(tree)].append(json.loads(p.stdout.strip().splitlines()[-1]))
+            loads.append(os.getloadavg()[0])
+    print(
+        f"# filter seconds, best of {args.repeat} per process, {args.rounds} alternating rounds, "
+        f"core {args.core}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load "
+        f"{min(loads):.1f}-{max(loads):.1f}\n"
+    )
+    print("| tree | pf1 best | pf1 median | pf2 best | pf2 median |\n|---|---|---|---|---|")
+    for tree, rows in res.items():
+        p1 = [r["pf1"] for r in rows]
+        p2 = [r["pf2"] for r in rows]
+        print(
+            f"| {tree} | {min(p1):.3f} | {statistics.median(p1):.3f} | {min(p2):.3f} | "
+            f"{statistics.median(p2):.3f} |"
+        )
+
+
+if __name__ == "__main__":
+    main()
