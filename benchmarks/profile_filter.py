@@ -70,8 +70,10 @@ def _setup(work: Path):
     return _load(bdir, art)
 
 
-def _instrumented(fn, timers: Timers):
-    """Run ``fn()`` with the filter's pieces wrapped by ``timers``; restore them after."""
+def _instrumented(fn, timers: Timers, split: bool = False):
+    """Run ``fn()`` with the filter's pieces wrapped by ``timers``; restore them after.
+    ``split``: no fused step (`run.select_args` says None), so that propagate, the wall test
+    and the KLD rule are timed apart on every step."""
     import pfsurvey.filters.pf2_hooks as ph
     import pfsurvey.filters.recovery as rc
     import pfsurvey.filters.run as run
@@ -102,6 +104,11 @@ def _instrumented(fn, timers: Timers):
     patch(ph, "_exp_floor", "  hook: exp")
     patch(ph.PF2Hook, "accept", "hook accept")
     patch(run, "draw_until", "draw_until (all batches)")
+    patch(run, "propagate_select", "fused step (draw, move, wall test, KLD rule)")
+    patch(run, "draw_until_select", "draw_until_select (all batches)")
+    if split:
+        saved.append((run, "select_args", run.select_args))
+        run.select_args = lambda fp: None
     del rc
     try:
         t0 = time.perf_counter()
@@ -168,6 +175,7 @@ def main() -> None:
     ap.add_argument("--work", type=Path, default=Path("/tmp/pfs-profile-filter"))
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--n-max", type=int, nargs="*", default=[32866, 16433])
+    ap.add_argument("--split", action="store_true", help="time the pieces of the fused step apart")
     args = ap.parse_args()
     try:
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
@@ -191,7 +199,7 @@ def main() -> None:
             h = go()
             plain.append(time.perf_counter() - t0)
             tm = Timers()
-            _instrumented(go, tm)
+            _instrumented(go, tm, args.split)
             for k, v in tm.t.items():
                 best[k] = min(best.get(k, np.inf), v)
                 calls[k] = tm.n[k]
@@ -200,14 +208,15 @@ def main() -> None:
         print("| piece | s (best) | calls | share of run_filter |\n|---|---|---|---|")
         tot = best["TOTAL run_filter"]
         inner = ("crossing test", "propagate (draw, move, bin key)", "hook weight (all)")
-        inner += ("KLD rule (kld_truncate)",)
+        inner += ("KLD rule (kld_truncate)", "fused step (draw, move, wall test, KLD rule)")
         loop = best.get("draw_until (all batches)", 0.0)
+        loop += best.get("draw_until_select (all batches)", 0.0)
         for k in sorted(best, key=lambda k: (k.startswith("  "), -best[k])):
             if k == "TOTAL run_filter":
                 continue
             print(f"| {k} | {best[k]:.3f} | {calls[k]} | {best[k] / tot:.0%} |")
         py = loop - sum(best.get(k, 0.0) for k in inner)
-        print(f"| Python in draw_until batches (rest) | {py:.3f} | | {py / tot:.0%} |")
+        print(f"| Python in draw_until(_select) batches (rest) | {py:.3f} | | {py / tot:.0%} |")
         out = (
             tot
             - loop

@@ -219,7 +219,7 @@ def propagate_select(
         at candidate ``used - 1``), or 0 when it was not met in this batch.
     """
     walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny = cross[:9]
-    clear, cx0, cy0, cres, cnx, cny = cross[9:]
+    clear, cx0, cy0, cres, cnx, cny, near_start, near_walls, near_h2 = cross[9:]
     slots, sstamp, sid, kn, n_min, n_max, req = kld_state
     given = given_parent.size > 0
     hit = np.empty(chunk, np.bool_)
@@ -278,6 +278,9 @@ def propagate_select(
             cres,
             cnx,
             cny,
+            near_start,
+            near_walls,
+            near_h2,
             stamp,
             sbase[0],
             h,

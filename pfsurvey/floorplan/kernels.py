@@ -485,6 +485,9 @@ def crosses_kernel(
         1.0,
         0,
         0,
+        np.zeros(1, np.int64),
+        np.empty(0, np.int32),
+        -1.0,
         stamp,
         0,
         out,
@@ -512,6 +515,9 @@ def crosses_clear_kernel(
     cres,
     cnx,
     cny,
+    near_start,
+    near_walls,
+    near_h2,
     out,
 ):
     """`crosses_kernel` with the clearance early-out: the same answers, exactly.
@@ -519,15 +525,18 @@ def crosses_clear_kernel(
     Every point of a move lies within half its length of its midpoint; where that half
     length is below the clearance bound of the midpoint's cell (`build_clearance`), the
     move touches no wall and the wall grid is not visited (about two thirds of PF2's moves
-    on the simulated office; 30 % less time a move). Other moves take the exact test.
+    on the simulated office). A move whose half length is at most ``sqrt(near_h2)`` is
+    tested against the cell's list of near walls only (every wall within that distance
+    plus the cell's half diagonal of its centre, `build_clearance`). Other moves take the
+    exact test of `crosses_kernel`.
 
     Parameters
     ----------
     x0, y0, x1, y1 : (n,) float64, m
     walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny
         The wall grid (``Floorplan.kernel_args()``).
-    clear, cx0, cy0, cres, cnx, cny
-        The clearance raster (``Floorplan.clearance_args()``).
+    clear, cx0, cy0, cres, cnx, cny, near_start, near_walls, near_h2
+        The clearance raster and the near-wall lists (``Floorplan.clearance_args()``).
     out : (n,) bool, written.
     """
     stamp = np.full(walls.shape[0], -1, np.int64)
@@ -551,6 +560,9 @@ def crosses_clear_kernel(
         cres,
         cnx,
         cny,
+        near_start,
+        near_walls,
+        near_h2,
         stamp,
         0,
         out,
@@ -578,6 +590,9 @@ def crosses_batch(
     cres,
     cnx,
     cny,
+    near_start,
+    near_walls,
+    near_h2,
     stamp,
     kbase,
     out,
@@ -600,8 +615,21 @@ def crosses_batch(
                 lb = np.float64(clear[int(fj) * cnx + int(fi)])
                 dx = c_ - a
                 dy = d - b
-                if 0.25 * (dx * dx + dy * dy) < lb * lb:  # False for NaN / inf
+                h2 = 0.25 * (dx * dx + dy * dy)
+                if h2 < lb * lb:  # False for NaN / inf
                     out[k] = False
+                    continue
+                if h2 <= near_h2:  # the walls near the cell are the only candidates
+                    c = int(fj) * cnx + int(fi)
+                    hit = False
+                    for p in range(near_start[c], near_start[c + 1]):
+                        w = near_walls[p]
+                        if segments_intersect(
+                            a, b, c_, d, walls[w, 0], walls[w, 1], walls[w, 2], walls[w, 3]
+                        ):
+                            hit = True
+                            break
+                    out[k] = hit
                     continue
         if not (abs(a) + abs(b) + abs(c_) + abs(d) < math.inf):
             out[k] = True  # non-finite: count as crossing so that a filter drops the particle
@@ -659,7 +687,14 @@ def crosses_batch(
         out[k] = hit
 
 
-def build_clearance(kernel_args, bounds, res_m: float = 0.125, max_cells: int = 1 << 19):
+def build_clearance(
+    kernel_args,
+    bounds,
+    res_m: float = 0.125,
+    max_cells: int = 1 << 19,
+    near_m: float = 1.0,
+    max_near: int = 1 << 22,
+):
     """A raster of lower bounds on the distance from any point of each cell to any wall.
 
     The early-out of `crosses_clear_kernel`: a move whose half length is below the bound of
@@ -677,6 +712,13 @@ def build_clearance(kernel_args, bounds, res_m: float = 0.125, max_cells: int = 
     res_m : float, m
         Cell side, enlarged so that the raster has at most ``max_cells`` cells.
     max_cells : int
+    near_m : float, m
+        Moves of half length up to this are tested against their cell's near-wall list:
+        the walls within ``near_m`` plus the cell's half diagonal (and a margin) of its
+        centre, which hold every wall such a move can touch.
+    max_near : int
+        No near-wall lists (every move that the bound does not decide takes the wall grid)
+        when they would hold more entries than this.
 
     Returns
     -------
@@ -688,6 +730,11 @@ def build_clearance(kernel_args, bounds, res_m: float = 0.125, max_cells: int = 
         Cell side.
     cnx, cny : int
         Columns and rows.
+    near_start : (cny * cnx + 1,) int64
+    near_walls : (k,) int32
+        Cell ``c``'s near walls are ``near_walls[near_start[c]:near_start[c + 1]]``.
+    near_h2 : float, m^2
+        ``near_m ** 2``; -1 without lists.
     """
     minx, miny, maxx, maxy = (float(b) for b in bounds)
     ext = max(maxx - minx, maxy - miny, 1e-9)
@@ -710,7 +757,59 @@ def build_clearance(kernel_args, bounds, res_m: float = 0.125, max_cells: int = 
     lb = np.where(np.isfinite(lb) & (lb > 0.0), lb, 0.0)
     f = lb.astype(np.float32)
     f = np.where(f.astype(np.float64) > lb, np.nextafter(f, np.float32(0.0)), f)
-    return np.ascontiguousarray(f, np.float32), float(cx0), float(cy0), float(res), cnx, cny
+    near_start, near_walls, h2 = np.zeros(px.size + 1, np.int64), np.empty(0, np.int32), -1.0
+    if walls.shape[0] and near_m > 0:
+        reach = near_m + (0.5 * math.sqrt(2.0) * res) * (1.0 + 1e-9) + 1e-9 * scale
+        counts = _near_lists(px, py, reach, *kernel_args, np.empty(0, np.int64), near_walls)
+        if counts[-1] <= max_near:
+            near_start = counts
+            near_walls = np.empty(counts[-1], np.int32)
+            _near_lists(px, py, reach, *kernel_args, near_start, near_walls)
+            h2 = near_m * near_m
+    return (
+        np.ascontiguousarray(f, np.float32),
+        float(cx0),
+        float(cy0),
+        float(res),
+        cnx,
+        cny,
+        near_start,
+        near_walls,
+        float(h2),
+    )
+
+
+@_jit
+def _near_lists(
+    px, py, reach, walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny, start, out
+):
+    # walls within `reach` of each point: counts as CSR starts (start empty) or the lists
+    n = px.shape[0]
+    fill = start.shape[0] > 0
+    counts = np.zeros(n + 1, np.int64)
+    stamp = np.full(walls.shape[0], -1, np.int64)
+    for k in range(n):
+        i0, i1 = _cell_range(px[k] - reach, px[k] + reach, gx0, cell_m, nx)
+        j0, j1 = _cell_range(py[k] - reach, py[k] + reach, gy0, cell_m, ny)
+        q = start[k] if fill else 0
+        for j in range(j0, j1 + 1):
+            for i in range(i0, i1 + 1):
+                c = j * nx + i
+                for p in range(cell_start[c], cell_start[c + 1]):
+                    w = cell_walls[p]
+                    if stamp[w] == k:
+                        continue
+                    stamp[w] = k
+                    dd = point_segment_distance(
+                        px[k], py[k], walls[w, 0], walls[w, 1], walls[w, 2], walls[w, 3]
+                    )
+                    if dd <= reach:
+                        if fill:
+                            out[q] = w
+                            q += 1
+                        else:
+                            counts[k + 1] += 1
+    return np.cumsum(counts)
 
 
 @_jit

@@ -251,9 +251,11 @@ class Floorplan:
         )
 
     def clearance_args(self):
-        """``(clear, cx0, cy0, cres, cnx, cny)``: the clearance raster (built on first use,
-        `pfsurvey.floorplan.kernels.build_clearance`) for ``crosses_clear_kernel(x0, y0, x1,
-        y1, *fp.kernel_args(), *fp.clearance_args(), out)``, `crosses` with an early-out."""
+        """``(clear, cx0, cy0, cres, cnx, cny, near_start, near_walls, near_h2)``: the
+        clearance raster and near-wall lists (built on first use, ~50 ms for a 65 m x 25 m
+        floor; `pfsurvey.floorplan.kernels.build_clearance`) for ``crosses_clear_kernel(x0,
+        y0, x1, y1, *fp.kernel_args(), *fp.clearance_args(), out)``, exact `crosses` with
+        early-outs."""
         if self._clearance is None:
             self._clearance = _k.build_clearance(self.kernel_args(), self.bounds)
             readonly(self._clearance[0])

@@ -37,7 +37,7 @@ def _both(fp, x0, y0, x1, y1):
 
 
 def test_clearance_is_a_lower_bound(fp):
-    clear, cx0, cy0, res, cnx, cny = fp.clearance_args()
+    clear, cx0, cy0, res, cnx, cny, near_start, near_walls, near_h2 = fp.clearance_args()
     assert clear.dtype == np.float32 and clear.size == cnx * cny and (clear >= 0).all()
     rng = np.random.default_rng(0)
     x, y = rng.uniform(-1, 21, 20000), rng.uniform(-1, 11, 20000)
@@ -47,6 +47,26 @@ def test_clearance_is_a_lower_bound(fp):
     x, y, i, j = x[ok], y[ok], i[ok], j[ok]
     assert (clear[j * cnx + i] <= fp.nearest_wall_distance(x, y)).all()
     assert (clear > 0.5).any()
+    assert near_start.size == cnx * cny + 1 and near_walls.size == near_start[-1] > 0
+    assert near_h2 == 1.0
+
+
+def test_near_lists_hold_every_wall_in_reach(fp):
+    clear, cx0, cy0, res, cnx, cny, near_start, near_walls, near_h2 = fp.clearance_args()
+    cx = cx0 + (np.arange(cnx) + 0.5) * res
+    cy = cy0 + (np.arange(cny) + 0.5) * res
+    reach = np.sqrt(near_h2) + 0.5 * np.sqrt(2.0) * res
+    w = fp.walls
+    for c in np.random.default_rng(3).choice(cnx * cny, 300, replace=False):
+        px, py = cx[c % cnx], cy[c // cnx]
+        listed = set(near_walls[near_start[c] : near_start[c + 1]].tolist())
+        for k in range(len(w)):
+            # distance from the centre to wall k (shapely)
+            dist = LineString([(w[k, 0], w[k, 1]), (w[k, 2], w[k, 3])]).distance(
+                box(px, py, px, py)
+            )
+            if dist <= reach:
+                assert k in listed
 
 
 def test_same_answers_as_the_full_test(fp):
@@ -75,7 +95,30 @@ def test_touching_exactly_and_non_finite(fp):
 def test_no_walls_and_coarse_raster(fp):
     clear, *_ = build_clearance(fp.kernel_args(), fp.bounds, res_m=0.01, max_cells=1000)
     assert clear.size <= 1100
+    *_, near_start, near_walls, near_h2 = build_clearance(fp.kernel_args(), fp.bounds, max_near=5)
+    assert near_h2 < 0 and near_walls.size == 0  # too many entries: no lists
+    x0, y0 = np.array([5.0, 5.0]), np.array([2.5, 1.0])
+    x1, y1 = np.array([5.0, 5.5]), np.array([3.5, 1.0])
+    out = np.empty(2, np.bool_)
+    ca = build_clearance(fp.kernel_args(), fp.bounds, max_near=5)
+    crosses_clear_kernel(x0, y0, x1, y1, *fp.kernel_args(), *ca, out)
+    assert out.tolist() == [True, False]
     args = fp.kernel_args()
     empty = (np.empty((0, 4)),) + args[1:]
     c, *rest = build_clearance(empty, fp.bounds)
     assert (c == 0).all()
+
+
+def test_same_answers_near_walls(fp):
+    # moves starting within 0.6 m of a wall (grazing, touching, crossing), up to 2.5 m long
+    rng = np.random.default_rng(2)
+    n = 100_000
+    w = fp.walls[rng.integers(0, len(fp.walls), n)]
+    t = rng.uniform(-0.1, 1.1, n)
+    x0 = w[:, 0] + t * (w[:, 2] - w[:, 0]) + rng.uniform(-0.6, 0.6, n)
+    y0 = w[:, 1] + t * (w[:, 3] - w[:, 1]) + rng.uniform(-0.6, 0.6, n)
+    ln, th = rng.uniform(0.0, 2.5, n), rng.uniform(-np.pi, np.pi, n)
+    x1, y1 = x0 + ln * np.cos(th), y0 + ln * np.sin(th)
+    full, fast = _both(fp, x0, y0, x1, y1)
+    assert np.array_equal(full, fast)
+    assert 0.2 < full.mean() < 0.9
