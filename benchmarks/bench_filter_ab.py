@@ -32,12 +32,14 @@ def child(work: Path, repeat: int, n_max: int) -> None:
     out = {}
     for name, go in runs.items():
         go()
-        ts = []
+        ts, cs = [], []
         for _ in range(repeat):
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             go()
             ts.append(time.perf_counter() - t)
+            cs.append(time.process_time() - c)
         out[name.split()[0]] = min(ts)
+        out[name.split()[0] + "_cpu"] = min(cs)
     print(json.dumps(out))
 
 
@@ -70,14 +72,17 @@ def main() -> None:
         f"core {args.core}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load "
         f"{min(loads):.1f}-{max(loads):.1f}\n"
     )
-    print("| tree | pf1 best | pf1 median | pf2 best | pf2 median |\n|---|---|---|---|---|")
+    print(
+        "| tree | pf1 best s | pf1 median s | pf1 CPU best s | pf2 best s | pf2 median s "
+        "| pf2 CPU best s |\n|---|---|---|---|---|---|---|"
+    )
     for tree, rows in res.items():
-        p1 = [r["pf1"] for r in rows]
-        p2 = [r["pf2"] for r in rows]
-        print(
-            f"| {tree} | {min(p1):.3f} | {statistics.median(p1):.3f} | {min(p2):.3f} | "
-            f"{statistics.median(p2):.3f} |"
-        )
+        cells = []
+        for f in ("pf1", "pf2"):
+            v = [r[f] for r in rows]
+            cpu = min(r[f + "_cpu"] for r in rows)
+            cells.append(f"{min(v):.3f} | {statistics.median(v):.3f} | {cpu:.3f}")
+        print(f"| {tree} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":
