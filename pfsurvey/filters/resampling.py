@@ -170,25 +170,27 @@ def alias_table(w):  # pragma: no cover - compiled
         total += w[i]
     prob = np.empty(n)
     table = np.arange(n)
-    small = np.empty(n, np.int64)
-    large = np.empty(n, np.int64)
+    small = np.empty(n + 1, np.int64)
+    large = np.empty(n + 1, np.int64)
     ns = 0
     nl = 0
     for i in range(n):
-        prob[i] = w[i] * n / total
-        if prob[i] < 1.0:
-            small[ns] = i
-            ns += 1
-        else:
-            large[nl] = i
-            nl += 1
+        p = w[i] * n / total
+        prob[i] = p
+        # branch-free partition (the weights' order is random): write both, count one
+        s = p < 1.0
+        small[ns] = i
+        large[nl] = i
+        ns += s
+        nl += 1 - s
     while ns > 0 and nl > 0:
         ns -= 1
         s = small[ns]
         g = large[nl - 1]
         table[s] = g
-        prob[g] = (prob[g] + prob[s]) - 1.0
-        if prob[g] < 1.0:
+        pg = (prob[g] + prob[s]) - 1.0
+        prob[g] = pg
+        if pg < 1.0:
             nl -= 1
             small[ns] = g
             ns += 1
