@@ -302,7 +302,9 @@ class Floorplan:
         move segment and the wall segments (`crosses_shapely`). A zero-length move is a
         point. Moves may leave the floor's bounds. A move with a NaN or infinite coordinate
         counts as crossing, so that a filter drops the particle. ~35-40 ns a move for 16k
-        short moves on ILC20 site1/F1 (benchmarks/results/floorplan.md).
+        short moves on ILC20 site1/F1 (benchmarks/results/floorplan.md) with the wall grid
+        alone; the clearance raster's early-outs (`clearance_args`) bring PF2's moves on the
+        simulated office from ~30 to ~17 ns (benchmarks/results/speed.md).
 
         In a numba-jitted loop call the kernel instead:
         ``kernels.crosses_kernel(x0, y0, x1, y1, *fp.kernel_args(), out)``.
