@@ -694,12 +694,13 @@ def build_clearance(
     max_cells: int = 1 << 19,
     near_m: float = 1.0,
     max_near: int = 1 << 22,
+    cap_m: float = 2.0,
 ):
     """A raster of lower bounds on the distance from any point of each cell to any wall.
 
     The early-out of `crosses_clear_kernel`: a move whose half length is below the bound of
     the cell holding its midpoint cannot touch a wall. Each cell's bound is the distance from
-    its centre to the nearest wall (`nearest_wall_kernel`) less its half diagonal and a
+    its centre to the nearest wall (at most ``cap_m``) less its half diagonal and a
     margin far above rounding error (1e-9 m times the coordinates' magnitude plus the cell
     size), rounded down to float32; 0 where that is negative.
 
@@ -719,6 +720,10 @@ def build_clearance(
     max_near : int
         No near-wall lists (every move that the bound does not decide takes the wall grid)
         when they would hold more entries than this.
+    cap_m : float, m
+        Distances are searched up to this (a cell farther from every wall gets the bound of
+        ``cap_m``): bounded work per cell on large open floors (~50 ms for ILC20's 240 m x
+        176 m site1/F1), and moves longer than ``2 * cap_m`` are rare.
 
     Returns
     -------
@@ -748,10 +753,7 @@ def build_clearance(
     py = np.ascontiguousarray(np.repeat(cy, cnx))
     d = np.empty(px.size)
     walls = kernel_args[0]
-    if walls.shape[0]:
-        nearest_wall_kernel(px, py, *kernel_args, d)
-    else:
-        d[:] = 0.0  # no walls: nothing to cross, but keep the exact path (it says False)
+    _capped_distance(px, py, float(cap_m), *kernel_args, d)
     scale = 1.0 + max(abs(cx0), abs(cy0), abs(cx0 + cnx * res), abs(cy0 + cny * res)) + res
     lb = d - (0.5 * math.sqrt(2.0) * res) * (1.0 + 1e-9) - 1e-9 * scale
     lb = np.where(np.isfinite(lb) & (lb > 0.0), lb, 0.0)
@@ -777,6 +779,33 @@ def build_clearance(
         near_walls,
         float(h2),
     )
+
+
+@_jit
+def _capped_distance(
+    px, py, cap, walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny, out
+):
+    # min(cap, distance to the nearest wall) for each point: only the grid cells within
+    # cap are visited (every wall closer than cap is listed in one of them)
+    for k in range(px.shape[0]):
+        best = cap
+        i0, i1 = _cell_range(px[k] - cap, px[k] + cap, gx0, cell_m, nx)
+        j0, j1 = _cell_range(py[k] - cap, py[k] + cap, gy0, cell_m, ny)
+        for j in range(j0, j1 + 1):
+            for i in range(i0, i1 + 1):
+                c = j * nx + i
+                for p in range(cell_start[c], cell_start[c + 1]):
+                    dd = point_segment_distance(
+                        px[k],
+                        py[k],
+                        cell_segs[p, 0],
+                        cell_segs[p, 1],
+                        cell_segs[p, 2],
+                        cell_segs[p, 3],
+                    )
+                    if dd < best:
+                        best = dd
+        out[k] = best
 
 
 @_jit

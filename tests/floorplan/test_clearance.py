@@ -103,10 +103,20 @@ def test_no_walls_and_coarse_raster(fp):
     ca = build_clearance(fp.kernel_args(), fp.bounds, max_near=5)
     crosses_clear_kernel(x0, y0, x1, y1, *fp.kernel_args(), *ca, out)
     assert out.tolist() == [True, False]
+    # no walls at all: every finite move is clear, non-finite ones still count as crossing
     args = fp.kernel_args()
-    empty = (np.empty((0, 4)),) + args[1:]
-    c, *rest = build_clearance(empty, fp.bounds)
-    assert (c == 0).all()
+    empty = (np.empty((0, 4)), np.zeros(args[1].size, np.int64), args[2][:0], args[3][:0])
+    empty += args[4:]
+    ca = build_clearance(empty, fp.bounds)
+    assert (ca[0] > 1.5).all() and ca[7].size == 0
+    x0 = np.array([1.0, 2.0, np.nan, 1.0])
+    y0 = np.array([1.0, 2.0, 1.0, 1.0])
+    x1 = np.array([4.0, 2.5, 1.0, np.inf])
+    y1 = np.array([4.0, 2.5, 1.0, 1.0])
+    full, fast = np.empty(4, np.bool_), np.empty(4, np.bool_)
+    crosses_kernel(x0, y0, x1, y1, *empty, full)
+    crosses_clear_kernel(x0, y0, x1, y1, *empty, *ca, fast)
+    assert np.array_equal(full, fast) and fast.tolist() == [False, False, True, True]
 
 
 def test_same_answers_near_walls(fp):
