@@ -252,7 +252,7 @@ class Floorplan:
 
     def clearance_args(self):
         """``(clear, cx0, cy0, cres, cnx, cny, near_start, near_walls, near_h2)``: the
-        clearance raster and near-wall lists (built on first use, ~50 ms for a 65 m x 25 m
+        clearance raster and near-wall lists (built on first use, ~20 ms for a 65 m x 25 m
         floor; `pfsurvey.floorplan.kernels.build_clearance`) for ``crosses_clear_kernel(x0,
         y0, x1, y1, *fp.kernel_args(), *fp.clearance_args(), out)``, exact `crosses` with
         early-outs."""
