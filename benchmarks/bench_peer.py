@@ -21,12 +21,14 @@ pf1.run_pf1`'s default), so that the two tracks are the same kind of estimate.
 
 Ours: `pfsurvey.filters.run.run_filter` at the same fixed N (``n_min = n_max = N``,
 ``n_min_rule = "fixed"``: every generation has exactly N living particles) + the pruning
-smoother (`pfsurvey.filters.smoothers.smooth_pruning`), with the history stored in
-float64 and in float32 (PF2's ``store_float32``).
+smoother (`pfsurvey.filters.smoothers.smooth_pruning`), with the full history stored in
+float64 and in float32 (PF2's ``store_float32``), and on path storage (float32,
+``history="paths"``: only the living particles' genealogy, as the pf1 and pf2 stages run it;
+the same track).
 
 The process is pinned to one core (``os.sched_setaffinity``, ``NUMBA_NUM_THREADS=1``,
 one BLAS thread); numba and the lazy floorplan rasters are warmed first. Each round runs
-every variant once, in turn (peer, ours float64, ours float32, then the three again with
+every variant once, in turn (peer, ours float64, ours float32, ours paths, then the four again with
 Python's gc disabled around the call), for ``--repeat`` rounds; each side reports its best
 and median seconds (filter + smoother; a ``gc.collect()`` before every run, untimed).
 Ratios are peer / ours of the best times, gc on against gc on and gc off against gc off.
@@ -67,6 +69,9 @@ from pfsurvey.config import PF1Config, StepsConfig  # noqa: E402
 from pfsurvey.filters.specs import InitSpec, StepModel, filter_specs  # noqa: E402
 
 PARTICLES = (504, 16433, 32866)
+#: the variants timed: the peer, ours with the full history in float64 and float32, and ours
+#: on path storage (float32), which is how the pf1 and pf2 stages run the filter
+OURS_AND_PEER = ("peer", "ours float64", "ours float32", "ours paths")
 MATCH_REL, MATCH_ABS_M = 0.20, 0.10
 
 
@@ -308,10 +313,12 @@ def main() -> None:
         cfg = replace(PF1Config(), n_min=n, n_max=n, n_min_rule="fixed")
         return filter_specs(cfg, l0, x0, y0, h0)
 
-    def ours(n: int, dtype) -> Callable[[int], object]:
+    def ours(n: int, dtype, history: str = "full") -> Callable[[int], object]:
         kw = specs(n).kwargs()
         return lambda seed: smooth_pruning(
-            run_filter(dth, fp, np.random.default_rng(seed), **kw, store_dtype=dtype)
+            run_filter(
+                dth, fp, np.random.default_rng(seed), **kw, store_dtype=dtype, history=history
+            )
         )
 
     def peer(n: int) -> Callable[[int], PeerTrack]:
@@ -325,7 +332,7 @@ def main() -> None:
         return go
 
     # warm-up: numba (ours in both history dtypes, particles' inverse_cdf), lazy rasters
-    for fn in (ours(504, np.float64), ours(504, np.float32), peer(504)):
+    for fn in (ours(504, np.float64), ours(504, np.float32, "paths"), peer(504)):
         fn(args.filter_seed)
     print(
         f"# Ours against the conventional peer ({platform.node()}, "
@@ -337,17 +344,14 @@ def main() -> None:
         f"walk: seed {args.seed}, {len(st) - 1} steps, {len(fp.walls)} walls; "
         f"{args.repeat} rounds; filter seed {args.filter_seed}\n"
     )
-    variants = [
-        (side, gc_off)
-        for gc_off in (False, True)
-        for side in ("peer", "ours float64", "ours float32")
-    ]
+    variants = [(side, gc_off) for gc_off in (False, True) for side in OURS_AND_PEER]
     rows = []
     for n in args.particles:
         fns = {
             "peer": peer(n),
             "ours float64": ours(n, np.float64),
             "ours float32": ours(n, np.float32),
+            "ours paths": ours(n, np.float32, "paths"),
         }
         times: dict[tuple[str, bool], list[float]] = {v: [] for v in variants}
         acc: dict[str, list[tuple[float, float, int]]] = {s: [] for s, _ in variants}
@@ -366,7 +370,7 @@ def main() -> None:
     print("Seconds (filter + pruning smoother), best / median:\n")
     print("| particles | variant | gc on | gc off |\n|---|---|---|---|")
     for n, times, _ in rows:
-        for side in ("peer", "ours float64", "ours float32"):
+        for side in OURS_AND_PEER:
             on, off = times[(side, False)], times[(side, True)]
             print(
                 f"| {n:,} | {side} | {min(on):.3f} / {statistics.median(on):.3f} | "
@@ -374,16 +378,12 @@ def main() -> None:
             )
     print("\nRatios, peer / ours (best times; gc on against gc on, gc off against gc off):\n")
     print(
-        "| particles | gc on, vs float64 | gc on, vs float32 | gc off, vs float64 | "
-        "gc off, vs float32 |\n|---|---|---|---|---|"
+        "| particles | gc on, vs float64 | gc on, vs float32 | gc on, vs paths | "
+        "gc off, vs float64 | gc off, vs float32 | gc off, vs paths |\n|---|---|---|---|---|---|---|"
     )
     for n, times, _ in rows:
         b = {v: min(s) for v, s in times.items()}
-        r = [
-            b[("peer", g)] / b[(o, g)]
-            for g in (False, True)
-            for o in ("ours float64", "ours float32")
-        ]
+        r = [b[("peer", g)] / b[(o, g)] for g in (False, True) for o in OURS_AND_PEER[1:]]
         print(f"| {n:,} | " + " | ".join(f"{x:.2f}x" for x in r) + " |")
     print(
         f"\nAccuracy against the dense truth at the {len(st)} step rows (m): median over the "
