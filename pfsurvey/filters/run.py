@@ -193,10 +193,9 @@ def run_filter(
     sdrift = model.length_drift_m  # used by propagate with own lengths only
     crosses = crossing_fn(floorplan)
     active = getattr(hook, "active", None) if hook is not None else None
-    if kld.parent_draw not in ("multinomial", "stratified"):
-        raise ValueError(f"unknown parent_draw {kld.parent_draw!r} (multinomial | stratified)")
-    stratified = kld.parent_draw == "stratified"
+    stratified = kld.parent_draw == "stratified"  # checked by KLDParams
     no_parents = np.empty(0, np.int64)
+    no_prob = np.empty(0, np.float64)
     sel = select_args(floorplan)
     kst = KLDState(kld, table)
     uniform_alias = UniformAlias()
@@ -204,7 +203,7 @@ def run_filter(
     for t in range(1, T):
         if stratified:
             cum = np.cumsum(prev.w, dtype=np.float64)
-            prob, alias = np.empty(0, np.float64), no_parents
+            prob, alias = no_prob, no_parents
         else:  # an all-equal weight vector's alias table is trivial (`UniformAlias`)
             prob, alias = uniform_alias(prev.w.size) if prev_uniform else alias_table(prev.w)
         dth = float(dtheta[t])

@@ -16,6 +16,9 @@ from pfsurvey.filters.kld import kld_n_min
 if TYPE_CHECKING:
     from pfsurvey.config import FilterConfig, PF1Config
 
+#: `KLDParams.parent_draw` values (the config's rule lists the same names)
+PARENT_DRAWS = ("multinomial", "stratified")
+
 __all__ = [
     "StepModel",
     "KLDParams",
@@ -97,6 +100,12 @@ class KLDParams:
     n_min: int = 504
     n_max: int = 100_000
     parent_draw: str = "multinomial"
+
+    def __post_init__(self) -> None:
+        if self.parent_draw not in PARENT_DRAWS:
+            raise ValueError(
+                f"unknown parent_draw {self.parent_draw!r} ({' | '.join(PARENT_DRAWS)})"
+            )
 
     @classmethod
     def from_config(cls, cfg: FilterConfig) -> KLDParams:

@@ -72,8 +72,8 @@ def fingerprints(ctx: StageContext, cfg: FingerprintsConfig) -> dict[str, pd.Dat
     cfg_hash = hashlib.sha256(
         json.dumps(
             {
-                "survey_points": section_hash(ctx.config.survey_points),
-                "gpmap": section_hash(ctx.config.gpmap),
+                "survey_points": section_hash(ctx.config.survey_points, "survey_points"),
+                "gpmap": section_hash(ctx.config.gpmap, "gpmap"),
             },
             sort_keys=True,
         ).encode()

@@ -50,3 +50,12 @@ def test_smoother_params_come_from_pf1_and_default_to_the_same_values():
     sp = smoother_params(PF1Config(fl_lag_steps=7, ffbs_sigma_reg_deg=2.0))
     assert sp.fl_lag_steps == 7 and sp.ffbs_sigma_reg_rad == pytest.approx(math.radians(2.0))
     assert smoother_params(PF1Config()) == SmootherParams()
+
+
+def test_unknown_parent_draw_is_refused():
+    from pfsurvey.config_values import PARENT_DRAW_NAMES
+    from pfsurvey.filters.specs import PARENT_DRAWS, KLDParams
+
+    assert PARENT_DRAWS == PARENT_DRAW_NAMES  # the library and the config name the same draws
+    with pytest.raises(ValueError, match="unknown parent_draw 'systematic'"):
+        KLDParams(parent_draw="systematic")
