@@ -183,17 +183,21 @@ def _pf1_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
     return out
 
 
-def _pf2_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
-    from pfsurvey.filters.tables import cloud_table
+#: the PF2 scenarios' particle counts and bins
+PF2_SMALL = dict(bin_xy_m=1.0, bin_theta_deg=10.0, n_min=300, n_min_rule="fixed", n_max=600)
+
+
+def pf2_loop_run(history: str = "full", **cfg_kw):
+    """The ``pf2_loop`` scenario: PF2 with straight-line, closure and compass weights on the
+    hall's loop walk (float32 storage); ``cfg_kw`` override `PF2Config` keys. Returns the
+    steps table and `run_pf2`'s result."""
     from pfsurvey.tasks.pf2 import run_pf2
 
-    out = {}
-    small = dict(bin_xy_m=1.0, bin_theta_deg=10.0, n_min=300, n_min_rule="fixed", n_max=600)
     steps, clos, head = loop_walk()
     straight = np.ones(len(steps), bool)
     straight[::8] = False  # the corners
     compass = head + np.random.default_rng(4).normal(0, math.radians(10), head.size)
-    cfg = PF2Config(**small, compass_sigma_deg=30.0)
+    cfg = PF2Config(**PF2_SMALL, compass_sigma_deg=30.0, **cfg_kw)
     r = run_pf2(
         steps,
         hall_floorplan(),
@@ -206,7 +210,18 @@ def _pf2_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
         heading0=0.0,
         heading_sigma=math.radians(10),
         compass=compass,
+        history=history,
     )
+    return steps, r
+
+
+def _pf2_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
+    from pfsurvey.filters.tables import cloud_table
+    from pfsurvey.tasks.pf2 import run_pf2
+
+    out = {}
+    small = PF2_SMALL
+    steps, r = pf2_loop_run()
     out["pf2_loop"] = (
         {
             "pf2": r.table,

@@ -8,11 +8,13 @@ import math
 import numpy as np
 import pytest
 from reference_runs import (
+    PF2_SMALL,
     RECORDING,
     corridor_floorplan,
     flatten,
     hall_floorplan,
     loop_walk,
+    pf2_loop_run,
     room_walk,
     rooms_floorplan,
     table_digest,
@@ -27,7 +29,7 @@ from pfsurvey.filters.tables import cloud_table, snapshot_steps
 from pfsurvey.tasks.pf1 import run_pf1
 from pfsurvey.tasks.pf2 import run_pf2
 
-SMALL = dict(bin_xy_m=1.0, bin_theta_deg=10.0, n_min=300, n_min_rule="fixed", n_max=600)
+SMALL = PF2_SMALL
 
 
 @pytest.fixture(scope="module")
@@ -45,33 +47,10 @@ def _same_as_recorded(recorded, run, tables):
         assert np.array_equal(flat[k], recorded[k]), f"{k} differs from the recording"
 
 
-def _loop_pf2(history, **cfg_kw):
-    steps, clos, head = loop_walk()
-    straight = np.ones(len(steps), bool)
-    straight[::8] = False
-    compass = head + np.random.default_rng(4).normal(0, math.radians(10), head.size)
-    cfg = PF2Config(**SMALL, compass_sigma_deg=30.0, **cfg_kw)
-    r = run_pf2(
-        steps,
-        hall_floorplan(),
-        cfg,
-        np.random.default_rng(1),
-        straight=straight,
-        closures=clos,
-        x0=6.0,
-        y0=6.0,
-        heading0=0.0,
-        heading_sigma=math.radians(10),
-        compass=compass,
-        history=history,
-    )
-    return steps, r
-
-
 def test_paths_reproduce_the_recorded_pf2_loop(recorded):
     """PF2 with straight-line, closure and compass weights, float32: the pruning track and
     the cloud of the recording made with the full history (tests/data)."""
-    steps, r = _loop_pf2("paths", cloud_snapshots=3)
+    steps, r = pf2_loop_run("paths", cloud_snapshots=3)
     assert isinstance(r.history, PathHistory)
     assert r.history.x.size < r.history.counts().sum() / 5  # only the surviving tree
     cloud = table_digest(cloud_table(r.history, 3, steps["t_ms"].to_numpy()))
