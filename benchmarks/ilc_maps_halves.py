@@ -1,6 +1,6 @@
 """ILC20 maps from half the walks, positioning of the other half (issue 6 target).
 
-    python benchmarks/ilc_maps_halves.py [FLOOR_DIR] [--workers 2]
+    python benchmarks/ilc_maps_halves.py [FLOOR_DIR] [--workers 2] [--set key=value ...]
 
 Splits the floor's walks into two halves (alternating in sorted id order). Half A is
 imported and run through the whole pipeline: its ``gpmap`` is built from the PFSurvey
@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pfsurvey.config import Config
+from pfsurvey.config import load_config
 from pfsurvey.io.building import read_truth, read_wifi, walk_dir
 from pfsurvey.io.ilc import import_ilc, list_traces
 from pfsurvey.maps.locate import locate_scans
@@ -38,12 +38,16 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("floor", nargs="?", type=Path, default=DEFAULT)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument(
+        "--set", dest="sets", action="append", default=[], help="a config override, key=value"
+    )
     a = ap.parse_args()
-    cfg = Config()
+    cfg = load_config(sets=a.sets)
     print(
         f"# ILC20 maps from half A, positioning of half B\n\n"
         f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.node()}, "
-        f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}\n"
+        f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}; "
+        f"sets: {a.sets or 'none'}\n"
     )
     ids = sorted(p.stem for p in list_traces(a.floor))
     half_a, half_b = ids[0::2], ids[1::2]
