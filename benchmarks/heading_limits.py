@@ -19,7 +19,9 @@ prints, against the surveyor's waypoints:
 3. **Is that error shared?** Its correlation with the other walks' compass error near the
    same place (leave-one-walk-out, 4 m), with the previous walk's (in start time), and how
    much a heading-dependent term (hard iron: ``a cos h + b sin h`` fitted to compass minus
-   gyro) moves the offset towards the truth.
+   gyro) moves the offset towards the truth. **Can a walk see it?** Spearman's rho of the
+   walk's heading error with what the walk has: the spread of its compass residuals, the
+   deviation of its median field strength from the floor's, its number of steps.
 4. **Other walks' signals.** The compass-free cues a floor-level second pass could use:
    WiFi fingerprints of the other walks labelled by their PF2 positions (k = 5 nearest in
    signal space, leave-one-walk-out; ``--no-wifi`` skips it) and the magnetic magnitude
@@ -40,6 +42,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
+from scipy.stats import spearmanr
 
 from pfsurvey.config import load_config
 from pfsurvey.io.building import read_sensor, read_truth, read_walk_toml, read_wifi, walk_dir
@@ -81,6 +84,14 @@ def run_floor(floor_dir: Path, work: Path, workers: int):
     return bdir, {w: d for w, d in dirs.items() if len(d) == 2}
 
 
+def _median_field(wd: Path) -> float:
+    p = wd / "mag.parquet"
+    if not p.exists():
+        return float("nan")
+    b = read_sensor(p, "mag")[["x", "y", "z"]].to_numpy()
+    return float(np.median(np.sqrt((b * b).sum(axis=1))))
+
+
 def load_walks(bdir: Path, dirs: dict[str, dict[str, Path]]) -> list[dict]:
     """Per walk: steps and pf2 tables, waypoints, start time (ms)."""
     out = []
@@ -95,6 +106,7 @@ def load_walks(bdir: Path, dirs: dict[str, dict[str, Path]]) -> list[dict]:
                 "pf2": pd.read_parquet(d["pf2"] / "pf2.parquet"),
                 "truth": read_truth(wd / "truth.parquet"),
                 "t0": int(meta.extra.get("start_time_ms", 0)),
+                "field_ut": _median_field(wd),
             }
         )
     return out
@@ -134,7 +146,7 @@ def segment_steps(w: dict):
 
 def compass_budget(walks: list[dict]) -> dict:
     """Per-walk heading errors (deg) and the pooled per-step compass errors with positions."""
-    pdr, left, comp, sinus, t0s = [], [], [], [], []
+    pdr, left, comp, sinus, t0s, feats = [], [], [], [], [], []
     W, X, Y, E = [], [], [], []
     for i, w in enumerate(walks):
         ok, th, px, py = segment_steps(w)
@@ -158,6 +170,7 @@ def compass_budget(walks: list[dict]) -> dict:
             coef = np.linalg.lstsq(A * wt[:, None], r * wt, rcond=None)[0]
             wt = np.sqrt(np.minimum(1.0, np.radians(10.0) / np.maximum(np.abs(r - A @ coef), 1e-9)))
         sinus.append(_wrap(_cmean(th[m] - h[m]) - coef[0]))
+        feats.append((float(np.std(r)), w["field_ut"], float(fin.sum())))
         W.append(np.full(m.sum(), i))
         X.append(px[m])
         Y.append(py[m])
@@ -174,7 +187,11 @@ def compass_budget(walks: list[dict]) -> dict:
             loo[k] = _cmean(Ea[js])
     fin = np.isfinite(loo)
     deg = np.degrees
+    F = np.asarray(feats)
+    F[:, 1] = np.abs(F[:, 1] / np.median(F[:, 1]) - 1.0)
+    rho = [float(spearmanr(np.abs(pdr), F[:, j])[0]) for j in range(3)]
     return {
+        "rho": dict(zip(("residual spread", "field strength off the floor's", "steps"), rho)),
         "walks": len(pdr),
         "pdr": deg(np.abs(pdr)),
         "left": deg(np.abs(left)),
@@ -289,7 +306,9 @@ def main() -> None:
             f"- per-step compass error against the other walks' within 4 m: correlation "
             f"{cb['corr_place']:.2f} ({cb['covered_place']:.0%} of steps have neighbours)\n"
             f"- walk compass error against the previous walk's: correlation "
-            f"{cb['corr_previous']:.2f}"
+            f"{cb['corr_previous']:.2f}\n"
+            "- the walk's heading error against what the walk can see (Spearman): "
+            + ", ".join(f"{k} {v:.2f}" for k, v in cb["rho"].items())
         )
         mm = magnetic_map(walks)
         print(
