@@ -1,12 +1,16 @@
 """PF2 speed and peak memory on a ~950-step walk (one core), and the whole chain steps -> pf2.
 
     python benchmarks/bench_pf2.py [--seed 1] [--duration 630] [--repeat 3] [--n-max 32866 16433]
+        [--history full paths]
 
 Simulates one office walk (`pfsurvey.sim`, 100 Hz) and runs the pipeline up to ``closures``
 (sync scheduler, one core) to get its steps, straight-line steps and loop closures. Then:
 
 * PF2 (`pfsurvey.tasks.pf2.run_pf2`: filter with the hook + pruning smoother), after JIT
-  warm-up, best and median of ``--repeat`` runs, for each ``--n-max``;
+  warm-up, best and median of ``--repeat`` runs, for each ``--n-max`` and each
+  ``--history`` (``full``: the library default, every generation kept; ``paths``: the
+  living particles' genealogy only, as the pf2 stage runs it), with the process's CPU
+  time in the kernel (page faults of the history's arrays);
 * peak memory of one PF2 run in a fresh process (VmHWM of /proc/self/status; the same
   process's peak after imports, floorplan and tables is printed as the baseline);
 * the chain steps -> pf1 -> straight -> closures -> pf2 as the pipeline runs it (sync
@@ -69,7 +73,7 @@ def _load(bdir: Path, art: Path):
     return steps, straight, clos, meta, fp
 
 
-def _pf2(steps, straight, clos, meta, fp, cfg, seed=1):
+def _pf2(steps, straight, clos, meta, fp, cfg, seed=1, history="full"):
     from pfsurvey.tasks.pf2 import run_pf2
 
     return run_pf2(
@@ -82,6 +86,7 @@ def _pf2(steps, straight, clos, meta, fp, cfg, seed=1):
         x0=meta.start_x_m,
         y0=meta.start_y_m,
         heading0=meta.start_heading_rad,
+        history=history,
     )
 
 
@@ -127,6 +132,7 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=630.0)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--n-max", type=int, nargs="*", default=[32866, 16433])
+    ap.add_argument("--history", nargs="*", default=["full", "paths"], choices=["full", "paths"])
     ap.add_argument("--child", nargs=4, metavar=("BDIR", "ART", "NMAX", "F32"))
     args = ap.parse_args()
     if args.child:
@@ -168,17 +174,25 @@ def main() -> None:
         )
         small = replace(PF2Config(), n_min=500, n_max=1000)
         _pf2(steps.iloc[:60], straight.iloc[:60], clos[clos["step"] < 60], meta, fp, small)
-        print("| n_max | mean particles | best s | median s |\n|---|---|---|---|")
+        print(
+            "| n_max | history | mean particles | best s | median s | kernel CPU s (median) |\n"
+            "|---|---|---|---|---|---|"
+        )
         for n_max in args.n_max:
             cfg = replace(PF2Config(), n_max=n_max)
-            times, n = [], 0.0
-            for _ in range(args.repeat):
-                t = time.perf_counter()
-                r = _pf2(steps, straight, clos, meta, fp, cfg)
-                times.append(time.perf_counter() - t)
-                n = float(r.history.counts().mean())
-                del r
-            print(f"| {n_max} | {n:.0f} | {min(times):.2f} | {np.median(times):.2f} |")
+            for hist in args.history:
+                times, sys_s, n = [], [], 0.0
+                for _ in range(args.repeat):
+                    t, s0 = time.perf_counter(), os.times().system
+                    r = _pf2(steps, straight, clos, meta, fp, cfg, history=hist)
+                    times.append(time.perf_counter() - t)
+                    sys_s.append(os.times().system - s0)
+                    n = float(r.history.counts().mean())
+                    del r
+                print(
+                    f"| {n_max} | {hist} | {n:.0f} | {min(times):.2f} | {np.median(times):.2f} "
+                    f"| {np.median(sys_s):.2f} |"
+                )
         print("\nPeak memory, one PF2 run in a fresh process:\n")
         print(
             "| n_max | history | peak after setup MB | peak MB | history MB | s |\n"
