@@ -22,6 +22,9 @@ prints, against the surveyor's waypoints:
    gyro) moves the offset towards the truth. **Can a walk see it?** Spearman's rho of the
    walk's heading error with what the walk has: the spread of its compass residuals, the
    deviation of its median field strength from the floor's, its number of steps.
+   **Do the two compasses share it?** The steps stage again with
+   ``steps.heading_source`` = ``rotvec`` and = ``compass`` (own artefact roots under
+   ``--work``): the correlation of their walk heading errors, and the error of their mean.
 4. **Other walks' signals.** The compass-free cues a floor-level second pass could use:
    WiFi fingerprints of the other walks labelled by their PF2 positions (k = 5 nearest in
    signal space, leave-one-walk-out; ``--no-wifi`` skips it) and the magnetic magnitude
@@ -203,6 +206,45 @@ def compass_budget(walks: list[dict]) -> dict:
     }
 
 
+def source_agreement(bdir: Path, work: Path, workers: int) -> dict:
+    """Walk heading errors (deg) of the rotation vector's and the magnetometer's estimates."""
+    tabs: dict[str, dict[str, pd.DataFrame]] = {}
+    for src in ("rotvec", "compass"):
+        art = work / f"src-{src}-{bdir.name}"
+        res = run_pipeline(
+            [bdir],
+            art,
+            config=load_config(sets=[f"steps.heading_source={src}"]),
+            scheduler="processes",
+            workers=workers,
+            stages=["steps"],
+        )
+        store = ArtefactStore(art)
+        for r in res.records:
+            if r["stage"] != "steps" or not r.get("key"):
+                continue
+            d = store.dir_for("steps", r["key"])
+            if pd.read_parquet(d / "heading.parquet")["source"].iloc[0] == src:
+                tabs.setdefault(r["walk"], {})[src] = pd.read_parquet(d / "steps.parquet")
+    err: dict[str, list[float]] = {"rotvec": [], "compass": [], "mean": []}
+    for w, t in sorted(tabs.items()):
+        if len(t) < 2:
+            continue
+        truth = read_truth(walk_dir(bdir, w) / "truth.parquet")
+        ok, th, _, _ = segment_steps({"steps": t["rotvec"], "truth": truth})
+        if ok.sum() < 5:
+            continue
+        e = {k: _cmean(th[ok] - t[k]["heading_rad"].to_numpy()[ok]) for k in ("rotvec", "compass")}
+        for k, v in e.items():
+            err[k].append(v)
+        err["mean"].append(float(_wrap(e["rotvec"] + _wrap(e["compass"] - e["rotvec"]) / 2)))
+    return {
+        "walks": len(err["mean"]),
+        "corr": float(np.corrcoef(err["rotvec"], err["compass"])[0, 1]),
+        **{k: np.degrees(np.abs(v)) for k, v in err.items()},
+    }
+
+
 def wifi_fixes(walks: list[dict], k: int = 5, max_age_ms: int = 5000) -> np.ndarray:
     """Errors (m) of leave-one-walk-out k-NN WiFi fixes on a PF2-labelled fingerprint set."""
     scans, bss = [], {}
@@ -309,6 +351,13 @@ def main() -> None:
             f"{cb['corr_previous']:.2f}\n"
             "- the walk's heading error against what the walk can see (Spearman): "
             + ", ".join(f"{k} {v:.2f}" for k, v in cb["rho"].items())
+        )
+        sa = source_agreement(bdir, work, a.workers)
+        print(
+            f"- the rotation vector's and the magnetometer's walk heading errors "
+            f"({sa['walks']} walks with both): correlation {sa['corr']:.2f}; abs deg p50 / p90 "
+            f"rotation vector {_p(sa['rotvec'], 1)}, magnetometer {_p(sa['compass'], 1)}, "
+            f"their mean {_p(sa['mean'], 1)}"
         )
         mm = magnetic_map(walks)
         print(
