@@ -141,25 +141,8 @@ def _pf1_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
     from pfsurvey.tasks.pf1 import run_pf1
 
     fp = rooms_floorplan()
-    steps = room_walk()
     out = {}
-    # compass start (spread + uniform share) and the per-step compass factor
-    cfg = PF1Config(compass_sigma_deg=25.0, init_uniform_share=0.1, parent_draw="multinomial")
-    head = np.cumsum(steps["dtheta_rad"].to_numpy())
-    compass = head + np.random.default_rng(3).normal(0, math.radians(8), head.size)
-    compass[::5] = np.nan
-    r = run_pf1(
-        steps,
-        fp,
-        cfg,
-        np.random.default_rng(7),
-        x0=1.5,
-        y0=1.5,
-        heading0=0.05,
-        heading_sigma=math.radians(12.0),
-        compass=compass,
-        smoother_rng=np.random.default_rng(8),
-    )
+    steps, cfg, r = pf1_compass_run()
     base = baselines_table(
         steps,
         r.history,
@@ -181,6 +164,33 @@ def _pf1_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
     r = run_pf1(steps, fp, cfg, np.random.default_rng(27), x0=1.5, y0=1.5)
     out["pf1_uniform"] = ({"pf1": r.table}, history_digest(r.history))
     return out
+
+
+def pf1_compass_run(history: str = "full"):
+    """The ``pf1_compass`` scenario: PF1 on the rooms walk from a compass start (spread and
+    uniform share) with the per-step compass factor. Returns the steps table, the
+    `PF1Config` and `run_pf1`'s result."""
+    from pfsurvey.tasks.pf1 import run_pf1
+
+    steps = room_walk()
+    cfg = PF1Config(compass_sigma_deg=25.0, init_uniform_share=0.1, parent_draw="multinomial")
+    head = np.cumsum(steps["dtheta_rad"].to_numpy())
+    compass = head + np.random.default_rng(3).normal(0, math.radians(8), head.size)
+    compass[::5] = np.nan
+    r = run_pf1(
+        steps,
+        rooms_floorplan(),
+        cfg,
+        np.random.default_rng(7),
+        x0=1.5,
+        y0=1.5,
+        heading0=0.05,
+        heading_sigma=math.radians(12.0),
+        compass=compass,
+        smoother_rng=np.random.default_rng(8),
+        history=history,
+    )
+    return steps, cfg, r
 
 
 #: the PF2 scenarios' particle counts and bins
@@ -217,10 +227,8 @@ def pf2_loop_run(history: str = "full", **cfg_kw):
 
 def _pf2_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
     from pfsurvey.filters.tables import cloud_table
-    from pfsurvey.tasks.pf2 import run_pf2
 
     out = {}
-    small = PF2_SMALL
     steps, r = pf2_loop_run()
     out["pf2_loop"] = (
         {
@@ -229,11 +237,20 @@ def _pf2_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
         },
         history_digest(r.history),
     )
-    # depletion at a corridor's end wall: recovery with the hook's weights
-    walk = _steps(np.zeros(31))
-    cfg = PF2Config(**small, sigma_l_frac=0.03, store_float32=False)
-    r = run_pf2(
-        walk,
+    r = pf2_recovery_run()
+    assert r.history.recovered[1:].any(), "the corridor run must exercise depletion recovery"
+    out["pf2_recovery"] = ({"pf2": r.table}, history_digest(r.history))
+    return out
+
+
+def pf2_recovery_run(history: str = "full"):
+    """The ``pf2_recovery`` scenario: depletion at a corridor's end wall, recovered with the
+    hook's (straight-line) weights. Returns `run_pf2`'s result."""
+    from pfsurvey.tasks.pf2 import run_pf2
+
+    cfg = PF2Config(**PF2_SMALL, sigma_l_frac=0.03, store_float32=False)
+    return run_pf2(
+        _steps(np.zeros(31)),
         corridor_floorplan(),
         cfg,
         np.random.default_rng(3),
@@ -241,10 +258,8 @@ def _pf2_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
         x0=1.5,
         y0=1.5,
         heading0=0.0,
+        history=history,
     )
-    assert r.history.recovered[1:].any(), "the corridor run must exercise depletion recovery"
-    out["pf2_recovery"] = ({"pf2": r.table}, history_digest(r.history))
-    return out
 
 
 def _filter_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:

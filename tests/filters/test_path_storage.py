@@ -14,20 +14,17 @@ from reference_runs import (
     flatten,
     hall_floorplan,
     loop_walk,
+    pf1_compass_run,
     pf2_loop_run,
-    room_walk,
-    rooms_floorplan,
+    pf2_recovery_run,
     table_digest,
 )
 
-from pfsurvey.config import PF1Config, PF2Config
 from pfsurvey.filters.paths import PathHistory, compact_tree, history_mode
 from pfsurvey.filters.pf import InitSpec, KLDParams, RecoverySpec, StepModel, run_filter
 from pfsurvey.filters.pf2_hooks import PF2Hook, ancestors_at, closure_partners, trace_ancestors
 from pfsurvey.filters.smoothers import prune_mask, smooth
 from pfsurvey.filters.tables import cloud_table, snapshot_steps
-from pfsurvey.tasks.pf1 import run_pf1
-from pfsurvey.tasks.pf2 import run_pf2
 
 SMALL = PF2_SMALL
 
@@ -58,42 +55,13 @@ def test_paths_reproduce_the_recorded_pf2_loop(recorded):
 
 
 def test_paths_reproduce_the_recorded_pf2_recovery(recorded):
-    walk = loop_walk()[0].iloc[:31].assign(dtheta_rad=0.0)
-    cfg = PF2Config(**SMALL, sigma_l_frac=0.03, store_float32=False)
-    r = run_pf2(
-        walk,
-        corridor_floorplan(),
-        cfg,
-        np.random.default_rng(3),
-        straight=np.ones(31, bool),
-        x0=1.5,
-        y0=1.5,
-        heading0=0.0,
-        history="paths",
-    )
+    r = pf2_recovery_run(history="paths")
     assert r.history.recovered[1:].any()
     _same_as_recorded(recorded, "pf2_recovery", {"pf2": r.table})
 
 
 def test_paths_reproduce_the_recorded_pf1_compass(recorded):
-    steps = room_walk()
-    cfg = PF1Config(compass_sigma_deg=25.0, init_uniform_share=0.1)
-    head = np.cumsum(steps["dtheta_rad"].to_numpy())
-    compass = head + np.random.default_rng(3).normal(0, math.radians(8), head.size)
-    compass[::5] = np.nan
-    r = run_pf1(
-        steps,
-        rooms_floorplan(),
-        cfg,
-        np.random.default_rng(7),
-        x0=1.5,
-        y0=1.5,
-        heading0=0.05,
-        heading_sigma=math.radians(12.0),
-        compass=compass,
-        smoother_rng=np.random.default_rng(8),
-        history="paths",
-    )
+    steps, _, r = pf1_compass_run(history="paths")
     cloud = table_digest(cloud_table(r.history, 4, steps["t_ms"].to_numpy()))
     _same_as_recorded(recorded, "pf1_compass", {"pf1": r.table, "cloud": cloud})
 
