@@ -14,7 +14,8 @@ How: the pipeline runs in this process (sync scheduler, a fresh artefact root un
 ``--work``, the default config), with `pfsurvey.tasks.pf2.run_pf2` and
 `pfsurvey.filters.compass_hook.compass_hook_from_config` wrapped, so the pf2 stage runs
 as it does in production plus this one weight. Nothing of the package is changed. The
-baseline is the same run without the wrappers, in its own root.
+baseline is the same run without the wrappers, in `accuracy_real.py`'s artefact root
+(``--work/A-<site>-<floor>``), so a ``--work`` shared with it finds the baseline cached.
 
 Prints Markdown.
 """
@@ -32,6 +33,7 @@ import pandas as pd
 import pfsurvey.filters.compass_hook as compass_hook
 import pfsurvey.tasks.pf2 as pf2_stage
 from pfsurvey.config import load_config
+from pfsurvey.evaluate import trajectory_errors
 from pfsurvey.io.building import read_truth, read_walk_toml
 from pfsurvey.io.ilc import import_ilc
 from pfsurvey.pipeline.graph import run_pipeline
@@ -104,14 +106,10 @@ def scores(bdir: Path, art: Path, records: list[dict]) -> tuple[np.ndarray, np.n
             continue
         est = pd.read_parquet(store.dir_for("pf2", r["key"]) / "pf2.parquet")
         tr = read_truth(bdir / "walks" / r["walk"] / "truth.parquet")
-        te, tt = est["t_ms"].to_numpy(float), tr["t_ms"].to_numpy(float)
-        ins = (tt >= te[0]) & (tt <= te[-1])
-        e = np.hypot(
-            np.interp(tt[ins], te, est["x_m"]) - tr["x_m"].to_numpy()[ins],
-            np.interp(tt[ins], te, est["y_m"]) - tr["y_m"].to_numpy()[ins],
-        )
+        e = trajectory_errors(est, tr, "waypoints")
         every.append(e)
-        some.append(e[:-1] if ins[-1] else e)
+        tapped = e.size and tr["t_ms"].iloc[-1] <= est["t_ms"].iloc[-1]  # the last one is in
+        some.append(e[:-1] if tapped else e)
     return np.concatenate(some), np.concatenate(every)
 
 
@@ -137,9 +135,10 @@ def main() -> None:
         bdir = work / f"B-{floor_dir.parent.name}-{floor_dir.name}"
         if not (bdir / "building.toml").exists():
             import_ilc(floor_dir, bdir)
+        base_art = work / f"A-{floor_dir.parent.name}-{floor_dir.name}"
         base = run_pipeline(
             [bdir],
-            work / f"base-{bdir.name}",
+            base_art,
             config=load_config(),
             scheduler="sync",
             stages=["pf2"],
@@ -152,7 +151,7 @@ def main() -> None:
                 scheduler="sync",
                 stages=["pf2"],
             )
-        b_some, b_all = scores(bdir, work / f"base-{bdir.name}", base.records)
+        b_some, b_all = scores(bdir, base_art, base.records)
         t_some, t_all = scores(bdir, work / f"tap-{a.sigma:g}-{bdir.name}", tap.records)
         n = sum(r["stage"] == "pf2" for r in base.records)
         print(f"| {fl} | {n} | {_p(b_some)} | {_p(t_some)} | {_p(b_all)} | {_p(t_all)} |")

@@ -52,10 +52,7 @@ from pfsurvey.io.building import read_sensor, read_truth, read_walk_toml, read_w
 from pfsurvey.io.ilc import import_ilc
 from pfsurvey.pipeline.graph import run_pipeline
 from pfsurvey.pipeline.store import ArtefactStore
-
-
-def _wrap(a):
-    return np.angle(np.exp(1j * np.asarray(a)))
+from pfsurvey.steps.compass import wrap
 
 
 def _cmean(a) -> float:
@@ -164,20 +161,20 @@ def compass_budget(walks: list[dict]) -> dict:
         comp.append(_cmean(th[m] - c[m]))
         t0s.append(w["t0"])
         # heading-dependent compass error: fit compass - gyro = off + a cos h + b sin h
-        r = _wrap(c[fin] - h[fin])
+        r = wrap(c[fin] - h[fin])
         base = _cmean(r)
-        r = _wrap(r - base)
+        r = wrap(r - base)
         A = np.c_[np.ones(fin.sum()), np.cos(h[fin]), np.sin(h[fin])]
         wt = np.ones(fin.sum())
         for _ in range(5):  # Huber IRLS, 10 deg
             coef = np.linalg.lstsq(A * wt[:, None], r * wt, rcond=None)[0]
             wt = np.sqrt(np.minimum(1.0, np.radians(10.0) / np.maximum(np.abs(r - A @ coef), 1e-9)))
-        sinus.append(_wrap(_cmean(th[m] - h[m]) - coef[0]))
+        sinus.append(wrap(_cmean(th[m] - h[m]) - coef[0]))
         feats.append((float(np.std(r)), w["field_ut"], float(fin.sum())))
         W.append(np.full(m.sum(), i))
         X.append(px[m])
         Y.append(py[m])
-        E.append(_wrap(c[m] - th[m]))
+        E.append(wrap(c[m] - th[m]))
     order = np.argsort(t0s)
     comp_t = np.asarray(comp)[order]
     Wa, Xa, Ya, Ea = (np.concatenate(v) for v in (W, X, Y, E))
@@ -237,7 +234,7 @@ def source_agreement(bdir: Path, work: Path, workers: int) -> dict:
         e = {k: _cmean(th[ok] - t[k]["heading_rad"].to_numpy()[ok]) for k in ("rotvec", "compass")}
         for k, v in e.items():
             err[k].append(v)
-        err["mean"].append(float(_wrap(e["rotvec"] + _wrap(e["compass"] - e["rotvec"]) / 2)))
+        err["mean"].append(float(wrap(e["rotvec"] + wrap(e["compass"] - e["rotvec"]) / 2)))
     return {
         "walks": len(err["mean"]),
         "corr": float(np.corrcoef(err["rotvec"], err["compass"])[0, 1]),
