@@ -27,14 +27,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from bench_length import run_child  # benchmarks/bench_length.py
 from timing import header  # benchmarks/timing.py
 
 VARIANTS = ("tree", "full", "carry")
@@ -125,24 +123,7 @@ def run_variant(variant: str, bdir: Path, art: Path, timeout_s: float) -> tuple[
     args = ["pf2", str(bdir), "--out", str(art), "--force", "pf2", "--scheduler", "sync", "-q"]
     here = str(Path(__file__).resolve().parent)
     cmd = [sys.executable, "-c", CHILD, variant, here, *args]
-    t0 = time.perf_counter()
-    with tempfile.TemporaryFile() as err:
-        p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err)
-        deadline = time.monotonic() + timeout_s
-        while True:
-            pid, status, ru = os.wait4(p.pid, os.WNOHANG)
-            if pid:
-                break
-            if time.monotonic() > deadline:
-                p.kill()
-                pid, status, ru = os.wait4(p.pid, 0)
-                break
-            time.sleep(0.05)
-        rc = os.waitstatus_to_exitcode(status)
-        err.seek(0)
-        tail = err.read().decode(errors="replace")[-400:]
-    wall = time.perf_counter() - t0
-    peak = ru.ru_maxrss / 1024**2
+    rc, wall, peak, tail = run_child(cmd, timeout_s)
     if rc != 0:
         last = tail.strip().splitlines()[-1] if tail.strip() else ""
         return (f"killed after {wall:.0f} s ({last})" if rc < 0 else f"failed: {tail}"), wall, peak

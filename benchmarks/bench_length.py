@@ -35,7 +35,7 @@ from timing import header, simulate_office  # benchmarks/timing.py
 STAGES = ("ingest", "steps", "pf1", "straight", "closures", "pf2")
 
 
-def _child(cmd: list[str], timeout_s: float) -> tuple[int, float, float, str]:
+def run_child(cmd: list[str], timeout_s: float) -> tuple[int, float, float, str]:
     """Run ``cmd``; returns (exit code, wall s, peak RSS in GB, the tail of its stderr)."""
     t0 = time.perf_counter()
     with tempfile.TemporaryFile() as err:
@@ -106,7 +106,7 @@ def measure(
             "sync",
             "-q",
         ]
-        rc, wall, peak, tail = _child(cmd, timeout_s)
+        rc, wall, peak, tail = run_child(cmd, timeout_s)
         if rc != 0:
             print(f"| {st} | failed (exit {rc}) | {wall:.1f} | {peak:.2f} |\n\n{tail}\n")
             break
