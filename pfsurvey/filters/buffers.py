@@ -127,16 +127,20 @@ class WorkArrays(GrowingArrays):
 
 class HistoryArrays(GrowingArrays):
     """The stored history's buffer: `GrowingArrays` with x, y, th, w (storage dtype) and
-    parent (its index dtype), as laid out by `pfsurvey.filters.history.HistoryStore`.
+    parent (its index dtype), as laid out by `pfsurvey.filters.history.HistoryStore` (and,
+    with float64 x, y, by `pfsurvey.filters.paths.PathStore`'s nodes); the filter's
+    ``compact`` kernel writes into it.
 
     Parameters
     ----------
     dtype : numpy dtype
-        Dtype of x, y, th, w.
+        Dtype of th, w (and of x, y unless ``xy_dtype`` is given).
     pdt : numpy dtype
         Dtype of parent.
     cap : int
         Initial capacity.
+    xy_dtype : numpy dtype, optional
+        Dtype of x, y; None: ``dtype``.
     """
 
     x: np.ndarray
@@ -145,10 +149,11 @@ class HistoryArrays(GrowingArrays):
     w: np.ndarray
     parent: np.ndarray
 
-    def __init__(self, dtype: DTypeLike, pdt: DTypeLike, cap: int = 0):
-        super().__init__(
-            [("x", dtype), ("y", dtype), ("th", dtype), ("w", dtype), ("parent", pdt)], cap
-        )
+    def __init__(
+        self, dtype: DTypeLike, pdt: DTypeLike, cap: int = 0, xy_dtype: DTypeLike | None = None
+    ):
+        xy = dtype if xy_dtype is None else xy_dtype
+        super().__init__([("x", xy), ("y", xy), ("th", dtype), ("w", dtype), ("parent", pdt)], cap)
 
 
 class Generation:

@@ -36,15 +36,13 @@ from dataclasses import dataclass, field
 
 import numba
 import numpy as np
-from numpy.typing import DTypeLike
 
-from pfsurvey.filters.buffers import GrowingArrays
+from pfsurvey.filters.buffers import HistoryArrays
 from pfsurvey.filters.history import ParticleHistory
 from pfsurvey.filters.specs import StepModel
 
 __all__ = [
     "PathStore",
-    "NodeArrays",
     "PathHistory",
     "Snapshot",
     "compact_tree",
@@ -135,31 +133,6 @@ class PathHistory(ParticleHistory):
         return snap.x, snap.y, snap.theta, snap.w, survives
 
 
-class NodeArrays(GrowingArrays):
-    """The stored nodes of a `PathStore`: x, y float64 (m), th, w (history dtype) and
-    parent (its index dtype): a `GrowingArrays`, laid out as
-    `pfsurvey.filters.buffers.HistoryArrays` so that the filter's ``compact`` kernel writes
-    into it.
-
-    Parameters
-    ----------
-    dtype, pdt : numpy dtypes
-        Of th and w, of parent.
-    cap : int
-        Initial capacity.
-    """
-
-    x: np.ndarray
-    y: np.ndarray
-    th: np.ndarray
-    w: np.ndarray
-    parent: np.ndarray
-
-    def __init__(self, dtype: DTypeLike, pdt: DTypeLike, cap: int = 0):
-        spec = [("x", np.float64), ("y", np.float64), ("th", dtype), ("w", dtype), ("parent", pdt)]
-        super().__init__(spec, cap)
-
-
 class PathStore:
     """Path storage under construction, with the interface of `HistoryStore` that
     `pfsurvey.filters.run.run_filter` writes through (``buf``, ``offsets``, ``reserve``,
@@ -181,7 +154,7 @@ class PathStore:
     def __init__(self, dtype, snapshots: Iterable[int] = (), gap: int = 16, cap: int = 1 << 16):
         self.dtype = np.dtype(dtype)
         self.pdt = np.int32 if self.dtype == np.float32 else np.int64
-        self.buf = NodeArrays(self.dtype, self.pdt, cap)
+        self.buf = HistoryArrays(self.dtype, self.pdt, cap, xy_dtype=np.float64)
         self.offsets = [0]  # node offsets of the generations kept so far
         self._off = np.zeros(1024, np.int64)  # the same as an array (parents_and_offsets)
         self.recovered: list[bool] = []
