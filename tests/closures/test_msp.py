@@ -49,8 +49,9 @@ def test_parallel_loop_walked_twice():
     assert m.b_start - m.a_start > 60 and m.a_end < m.b_start
 
 
-def test_two_separate_revisits():
-    # out along y=0, back along y=1 (anti-parallel), then out again along y=-1 (parallel)
+def _three_passes() -> tuple[np.ndarray, int]:
+    """Out along y=0, back along y=1 (anti-parallel), out again along y=-1 (parallel):
+    (3n, 2) positions, n steps a pass."""
     x = np.arange(0, 30, 0.75)
     n = len(x)
     xy = np.vstack(
@@ -60,6 +61,11 @@ def test_two_separate_revisits():
             np.column_stack([x, -np.ones(n)]),
         ]
     )
+    return xy, n
+
+
+def test_two_separate_revisits():
+    xy, n = _three_passes()
     msps = find_msps(xy, 1.5, min_sep_steps=10, min_len_steps=4)
     # pass 1 meets pass 2 (anti-parallel) and pass 3 (parallel); 2 and 3 are 2 m apart.
     # The two runs share their first rows (an X in the link matrix) but stay separate.
@@ -73,15 +79,7 @@ def test_two_separate_revisits():
 
 def test_max_sep_drops_only_the_links_further_back():
     # the three passes above: with links at most 1.5 passes back, pass 3 meets pass 2 only
-    x = np.arange(0, 30, 0.75)
-    n = len(x)
-    xy = np.vstack(
-        [
-            np.column_stack([x, np.zeros(n)]),
-            np.column_stack([x[::-1], np.ones(n)]),
-            np.column_stack([x, -np.ones(n)]),
-        ]
-    )
+    xy, n = _three_passes()
     every = link_pairs(xy, 2.5, min_sep_steps=10)
     near = link_pairs(xy, 2.5, min_sep_steps=10, max_sep_steps=int(1.5 * n))
     sep = every[:, 1] - every[:, 0]
