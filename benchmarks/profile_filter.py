@@ -134,7 +134,6 @@ def _filters(steps, straight, clos, meta, fp, n_max_list):
     out = {}
 
     def mk(cfg, hooked):
-        import math
 
         from pfsurvey.filters import run as run_mod
 
@@ -143,16 +142,7 @@ def _filters(steps, straight, clos, meta, fp, n_max_list):
         def go():
             hook = None
             if hooked:
-                hook = PF2Hook(
-                    fp,
-                    straight["straight"].to_numpy(bool),
-                    partners,
-                    sigma_alpha_rad=math.radians(cfg.sigma_alpha_deg),
-                    sigma_d_m=cfg.sigma_d_m,
-                    parallel_radius_m=cfg.parallel_radius_m,
-                    parallel_room_radius_m=cfg.parallel_room_radius_m,
-                    closure_outlier_weight=cfg.closure_outlier_weight,
-                )
+                hook = PF2Hook.from_config(cfg, fp, straight["straight"].to_numpy(bool), partners)
             return run_mod.run_filter(
                 dth,
                 fp,

@@ -286,6 +286,22 @@ class PF2Hook:
         self.n_straight_steps = 0
         self._seen: set[int] = set()
 
+    @classmethod
+    def from_config(cls, cfg, floorplan, straight=None, closures=None) -> PF2Hook:
+        """The hook a ``[pf2]`` section asks for: its ``sigma_alpha_deg``, ``sigma_d_m``,
+        ``parallel_radius_m``, ``parallel_room_radius_m`` and ``closure_outlier_weight``
+        (``cfg``: `pfsurvey.config.PF2Config`; the other arguments as the constructor's)."""
+        return cls(
+            floorplan,
+            straight,
+            closures,
+            sigma_alpha_rad=math.radians(cfg.sigma_alpha_deg),
+            sigma_d_m=cfg.sigma_d_m,
+            parallel_radius_m=cfg.parallel_radius_m,
+            parallel_room_radius_m=cfg.parallel_room_radius_m,
+            closure_outlier_weight=cfg.closure_outlier_weight,
+        )
+
     # -------------------------------------------------------------- StepHook protocol
     def bind_history(self, hist) -> None:
         """Use the filter's stored parents (``hist.parents_and_offsets()`` -> global parent

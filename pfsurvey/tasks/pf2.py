@@ -36,7 +36,6 @@ Manifest notes: recoveries, closures (closure rows used), closure_steps and stra
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
@@ -191,16 +190,7 @@ def run_pf2(
         s_mask = np.asarray(straight, bool)
         if s_mask.size != T:
             raise ValueError(f"straight mask has {s_mask.size} rows, the step table {T}")
-    hook = PF2Hook(
-        floorplan,
-        s_mask,
-        partners,
-        sigma_alpha_rad=math.radians(cfg.sigma_alpha_deg),
-        sigma_d_m=cfg.sigma_d_m,
-        parallel_radius_m=cfg.parallel_radius_m,
-        parallel_room_radius_m=cfg.parallel_room_radius_m,
-        closure_outlier_weight=cfg.closure_outlier_weight,
-    )
+    hook = PF2Hook.from_config(cfg, floorplan, s_mask, partners)
     ch = compass_hook_from_config(cfg, compass)
     hist = run_filter(
         steps["dtheta_rad"].to_numpy(np.float64),
