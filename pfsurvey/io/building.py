@@ -40,6 +40,7 @@ from pfsurvey.errors import InputError
 # the Parquet and atomic-write plumbing lives on the ground floor; re-exported here for the
 # many readers that import it with the building format
 from pfsurvey.files import atomic_write_bytes, field_units, read_document, read_table, write_table
+from pfsurvey.io.georef import Georef, georef_from_table
 
 __all__ = [
     "ID_RE",
@@ -228,8 +229,13 @@ def _toml_value(v: Any) -> str:
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 
+def _toml_key(k: str) -> str:
+    """A bare key where TOML allows one; quoted otherwise (ids may hold '.')."""
+    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else _toml_value(k)
+
+
 def dumps_toml(data: dict[str, Any]) -> str:
-    """Serialise flat keys, one level of tables and arrays of flat tables to TOML."""
+    """Serialise flat keys, two levels of tables and arrays of flat tables to TOML."""
     lines, tables, arrays = [], [], []
     for k, v in data.items():
         if v is None:
@@ -241,9 +247,14 @@ def dumps_toml(data: dict[str, Any]) -> str:
         else:
             lines.append(f"{k} = {_toml_value(v)}")
     for k, body in tables:
-        lines += ["", f"[{k}]"] + [
-            f"{kk} = {_toml_value(vv)}" for kk, vv in body.items() if vv is not None
-        ]
+        sub = [(kk, vv) for kk, vv in body.items() if isinstance(vv, dict)]
+        flat = [(kk, vv) for kk, vv in body.items() if vv is not None and not isinstance(vv, dict)]
+        if flat or not sub:
+            lines += ["", f"[{k}]"] + [f"{_toml_key(kk)} = {_toml_value(vv)}" for kk, vv in flat]
+        for kk, vv in sub:  # one more level: [georef.F1]
+            lines += ["", f"[{k}.{_toml_key(kk)}]"] + [
+                f"{kkk} = {_toml_value(vvv)}" for kkk, vvv in vv.items() if vvv is not None
+            ]
     for k, items in arrays:
         for body in items:
             lines += ["", f"[[{k}]]"] + [
@@ -349,10 +360,15 @@ class BuildingMeta:
     walks: tuple[tuple[str, str], ...]  # (walk id, floor id)
     root: Path | None = None
     north_deg: tuple[tuple[str, float], ...] = ()  # (floor id, deg)
+    georef: tuple[tuple[str, Georef], ...] = ()  # (floor id, where its frame lies on WGS-84)
 
     def north_of(self, floor: str) -> float | None:
         """Magnetic north of ``floor`` (deg counter-clockwise from +x), None when unknown."""
         return dict(self.north_deg).get(floor)
+
+    def georef_of(self, floor: str) -> Georef | None:
+        """The georeference of ``floor`` (`pfsurvey.io.georef.Georef`), None when unknown."""
+        return dict(self.georef).get(floor)
 
     def walks_on(self, floor: str) -> list[str]:
         return [w for w, f in self.walks if f == floor]
@@ -363,6 +379,7 @@ def write_building_toml(bdir: str | Path, meta: BuildingMeta) -> None:
         "id": meta.id,
         "floors": list(meta.floors),
         "north_deg": {f: float(v) for f, v in meta.north_deg} or None,
+        "georef": {f: g.to_table() for f, g in meta.georef} or None,
         "walks": [{"id": w, "floor": f} for w, f in meta.walks],
     }
     atomic_write_bytes(Path(bdir) / "building.toml", dumps_toml(d).encode())
@@ -412,12 +429,19 @@ def read_building(bdir: str | Path) -> BuildingMeta:
             raise InputError(path, f"north_deg names unknown floor {f!r}")
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
             raise InputError(path, f"north_deg.{f} must be a finite number of degrees, got {v!r}")
+    geo = d.get("georef", {})
+    if not isinstance(geo, dict):
+        raise InputError(path, "georef must hold one table per floor: [georef.<floor>]")
+    for f in geo:
+        if f not in floors:
+            raise InputError(path, f"georef names unknown floor {f!r}")
     return BuildingMeta(
         id=bid,
         floors=floors,
         walks=tuple(walks),
         root=bdir.resolve(),
         north_deg=tuple((f, float(v)) for f, v in north.items()),
+        georef=tuple((f, georef_from_table(g, path, f)) for f, g in geo.items()),
     )
 
 

@@ -41,6 +41,7 @@ from pfsurvey.io.building import (
     write_wifi,
 )
 from pfsurvey.io.building import floor_dir as building_floor_dir
+from pfsurvey.io.georef import Georef
 from pfsurvey.io.ilc_floor import read_ilc_floor
 
 # the parser's names, importable from here as before the split (tests/io pins the two
@@ -269,7 +270,7 @@ def import_ilc(
     floor_dir, bdir = Path(floor_dir), Path(bdir)
     check_executor(scheduler, workers, address)  # refused before anything is written
     bid, fid, existing = _target_ids(floor_dir, bdir, building_id, floor_id)
-    geom = _write_floor(floor_dir, bdir, fid, existing)
+    geom, georef = _write_floor(floor_dir, bdir, fid, existing)
     rep = ImportReport(building=bid, floor=fid)
     traces = _select_traces(floor_dir, walks, rep)
     (bdir / "walks").mkdir(parents=True, exist_ok=True)
@@ -302,10 +303,18 @@ def import_ilc(
     # a few degrees, is left to the heading estimate's uncertainty)
     north = dict(existing.north_deg) if existing else {}
     north[fid] = ILC_NORTH_DEG
+    # the georeference the data set's own lon/lat -> metre conversion implies (an
+    # equirectangular sphere; the exact ENU plane differs from it by < 0.4 % of the extent)
+    geo = dict(existing.georef) if existing else {}
+    geo[fid] = georef
     write_building_toml(
         bdir,
         BuildingMeta(
-            id=bid, floors=tuple(floors), walks=tuple(walk_list), north_deg=tuple(north.items())
+            id=bid,
+            floors=tuple(floors),
+            walks=tuple(walk_list),
+            north_deg=tuple(north.items()),
+            georef=tuple(geo.items()),
         ),
     )
     return dataclasses.replace(
@@ -371,7 +380,7 @@ def _write_floor(floor_dir: Path, bdir: Path, fid: str, existing: BuildingMeta |
     )
     if (floor_dir / "floor_image.png").is_file():  # the floor's picture, for the report
         shutil.copyfile(floor_dir / "floor_image.png", fp_path.parent / "floor_image.png")
-    return geom
+    return geom, Georef(info["origin_lat"], info["origin_lon"], 0.0)
 
 
 def _select_traces(floor_dir: Path, walks: Iterable[str] | None, rep: ImportReport) -> list[Path]:

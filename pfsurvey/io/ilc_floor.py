@@ -61,8 +61,9 @@ def read_ilc_floor(floor_dir: str | Path) -> tuple[FloorGeometry, dict[str, floa
         walkable area, walls (boundary segments), the walkable area as one room named
         ``"floor"``, shops as obstacles.
     info : dict
-        ``width_m``/``height_m`` computed from the outline, and ``floor_info`` width/height
-        when ``floor_info.json`` exists.
+        ``width_m``/``height_m`` computed from the outline, ``origin_lon``/``origin_lat``
+        (deg: the frame's origin, the outline's bottom-left corner), and ``floor_info``
+        width/height when ``floor_info.json`` exists.
 
     Raises
     ------
@@ -127,7 +128,13 @@ def read_ilc_floor(floor_dir: str | Path) -> tuple[FloorGeometry, dict[str, floa
             LineString([tuple(a), tuple(b)]) for a, b in zip(c[:-1], c[1:]) if not np.allclose(a, b)
         )
     minx, miny, maxx, maxy = outline_m.bounds
-    info = {"width_m": maxx - minx, "height_m": maxy - miny}
+    # the frame's origin on WGS-84: the outline's bottom-left corner (x east, y north)
+    info = {
+        "width_m": maxx - minx,
+        "height_m": maxy - miny,
+        "origin_lon": float(bounds[0]),
+        "origin_lat": float(bounds[1]),
+    }
     fi = floor_dir / "floor_info.json"
     if fi.exists():
         try:
