@@ -32,6 +32,35 @@ from pfsurvey.floorplan.geojson import FloorGeometry
 from pfsurvey.floorplan.model import Floorplan
 
 RECORDING = Path(__file__).resolve().parents[1] / "data" / "filters_reference.npz"
+#: the recording's key naming the numpy and numba it was made with
+VERSIONS_KEY = "#versions"
+
+
+def arithmetic_versions() -> str:
+    """The libraries whose float arithmetic the recording depends on, as ``numpy X; numba Y``."""
+    import numba
+
+    return f"numpy {np.__version__}; numba {numba.__version__}"
+
+
+def same_as_recorded(key: str, got: np.ndarray, want: np.ndarray, exact: bool) -> bool:
+    """Whether ``got`` reproduces the recorded ``want``.
+
+    ``exact`` (the recording was made with today's numpy and numba): bit for bit. Otherwise
+    a new numpy's or numba's arithmetic may move floats by a few ulps (numpy 2.4's SIMD
+    trigonometry did, by <= 4e-15 m), so floats must agree to 1e-9 and the byte digests
+    are not compared; a change in random-number consumption or in a step's arithmetic
+    still moves results by far more.
+    """
+    if exact:
+        return bool(np.array_equal(got, want))
+    if key.endswith("/digest"):
+        return True
+    if got.dtype.kind == "f":
+        return got.shape == want.shape and bool(
+            np.allclose(got, want, rtol=1e-12, atol=1e-9, equal_nan=True)
+        )
+    return bool(np.array_equal(got, want))
 
 
 def rooms_floorplan() -> Floorplan:
@@ -322,5 +351,7 @@ def flatten(runs) -> dict[str, np.ndarray]:
 if __name__ == "__main__":
     if sys.argv[1:] != ["--write"]:
         sys.exit("usage: python tests/filters/reference_runs.py --write")
-    np.savez_compressed(RECORDING, **flatten(reference_runs()))
+    np.savez_compressed(
+        RECORDING, **flatten(reference_runs()), **{VERSIONS_KEY: np.array(arithmetic_versions())}
+    )
     print(f"wrote {RECORDING}")

@@ -10,6 +10,8 @@ import pytest
 from reference_runs import (
     PF2_SMALL,
     RECORDING,
+    VERSIONS_KEY,
+    arithmetic_versions,
     corridor_floorplan,
     flatten,
     hall_floorplan,
@@ -17,6 +19,7 @@ from reference_runs import (
     pf1_compass_run,
     pf2_loop_run,
     pf2_recovery_run,
+    same_as_recorded,
     table_digest,
 )
 
@@ -39,9 +42,10 @@ def _same_as_recorded(recorded, run, tables):
     flat = flatten({run: (tables, "")})
     keys = [k for k in flat if not k.endswith("/digest")]
     assert keys
+    exact = str(recorded.get(VERSIONS_KEY)) == arithmetic_versions()
     for k in keys:
         assert flat[k].dtype == recorded[k].dtype, k
-        assert np.array_equal(flat[k], recorded[k]), f"{k} differs from the recording"
+        assert same_as_recorded(k, flat[k], recorded[k], exact), f"{k} differs from the recording"
 
 
 def test_paths_reproduce_the_recorded_pf2_loop(recorded):

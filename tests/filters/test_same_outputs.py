@@ -10,7 +10,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from reference_runs import RECORDING, flatten, reference_runs
+from reference_runs import (
+    RECORDING,
+    VERSIONS_KEY,
+    arithmetic_versions,
+    flatten,
+    reference_runs,
+    same_as_recorded,
+)
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +37,9 @@ RETIRED = ("pf1_own_length/", "pf2_loop_own_length/")
 
 
 def test_the_same_runs_and_tables_as_recorded(runs, recorded):
-    assert sorted(runs) == sorted(k for k in recorded if not k.startswith(RETIRED))
+    assert sorted(runs) == sorted(
+        k for k in recorded if not k.startswith(RETIRED) and k != VERSIONS_KEY
+    )
 
 
 @pytest.mark.parametrize(
@@ -47,7 +56,8 @@ def test_the_same_runs_and_tables_as_recorded(runs, recorded):
 def test_identical_outputs_for_the_same_seed(runs, recorded, run):
     keys = sorted(k for k in recorded if k.startswith(run + "/"))
     assert keys
+    exact = str(recorded.get(VERSIONS_KEY)) == arithmetic_versions()
     for k in keys:
         got, want = runs[k], recorded[k]
         assert got.dtype == want.dtype, k
-        assert np.array_equal(got, want), f"{k} differs from the recording"
+        assert same_as_recorded(k, got, want, exact), f"{k} differs from the recording"
