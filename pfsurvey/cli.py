@@ -30,6 +30,7 @@ from pfsurvey.cli_common import (
     fail,
     setup_logging,
 )
+from pfsurvey.cli_floorplan import register_floorplan_commands
 from pfsurvey.cli_tools import register_tool_commands
 from pfsurvey.config import load_config
 from pfsurvey.errors import PFSurveyError
@@ -392,6 +393,7 @@ def demo_cmd(
 
 register_tool_commands(app)
 register_artefact_commands(app)
+register_floorplan_commands(app)
 
 
 def main() -> None:  # pragma: no cover - console entry

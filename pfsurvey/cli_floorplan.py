@@ -1,0 +1,80 @@
+"""The CLI's floorplan commands: ``import-floorplan`` and ``floorplan`` (registered by
+`register_floorplan_commands`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from pfsurvey.cli_common import ConfigOpt, SetOpt, config_or_exit, fail, setup_logging
+from pfsurvey.errors import PFSurveyError
+
+__all__ = ["register_floorplan_commands"]
+
+
+def register_floorplan_commands(app: typer.Typer) -> None:
+    """Add ``import-floorplan`` and ``floorplan`` to ``app``."""
+
+    @app.command("import-floorplan")
+    def import_floorplan_cmd(
+        src: Path = typer.Argument(
+            ..., help="IMDF folder or .zip, floorplan GeoJSON (metres), or image."
+        ),
+        bdir: Path = typer.Argument(..., help="Building directory to write or update."),
+        fmt: str = typer.Option(..., "--format", help="imdf | geojson | image."),
+        floor: str | None = typer.Option(
+            None,
+            "--floor",
+            help="imdf: import only this level (floor id or level id); "
+            "geojson/image: the floor id to write.",
+        ),
+        building: str | None = typer.Option(
+            None,
+            "--building",
+            help="Building id (default: the existing one, else the IMDF venue name, else "
+            "the directory name).",
+        ),
+        georef: str | None = typer.Option(
+            None,
+            "--georef",
+            help="LAT,LON[,ROT_DEG]: the floor frame's origin on WGS-84 and its +x axis "
+            "(deg counter-clockwise from east); geojson/image only.",
+        ),
+        config: list[Path] | None = ConfigOpt,
+        sets: list[str] | None = SetOpt,
+    ):
+        """Write or update a building's floors, floorplans and georeferences from an IMDF
+        archive, a floorplan GeoJSON or an image; the building's walks are kept."""
+        from pfsurvey.io.floorplan_import import import_floorplan
+        from pfsurvey.io.georef import parse_georef
+
+        setup_logging()
+        cfg = config_or_exit(config, sets)
+        try:
+            geo = parse_georef(georef) if georef is not None else None
+            rep = import_floorplan(
+                src, bdir, fmt, floor=floor, cfg=cfg, building=building, georef=geo
+            )
+        except (PFSurveyError, ValueError) as exc:
+            fail(exc)
+        for line in rep.lines():
+            typer.echo(line)
+
+    @app.command("floorplan")
+    def floorplan_cmd(
+        bdir: Path = typer.Argument(..., help="Building directory."),
+        floor: str = typer.Option(..., "--floor", help="Floor id."),
+        out: Path | None = typer.Option(
+            None, "--out", help="PNG to write (default: floors/<F>/floorplan.png)."
+        ),
+    ):
+        """Draw what pfsurvey will use of a floor: walkable area, walls, doors, rooms, the
+        source image underneath, a scale bar and a north arrow."""
+        from pfsurvey.floorplan.draw import render_floor
+
+        try:
+            path = render_floor(bdir, floor, out)
+        except PFSurveyError as exc:
+            fail(exc)
+        typer.echo(str(path))

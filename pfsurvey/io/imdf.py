@@ -1,0 +1,579 @@
+"""IMDF (Indoor Mapping Data Format, OGC Community Standard 20-094) -> floors in metres.
+
+An IMDF archive is a folder or a ``.zip`` holding ``manifest.json`` and one RFC 7946 GeoJSON
+``FeatureCollection`` per feature type (``venue.geojson``, ``level.geojson``,
+``unit.geojson``, ``opening.geojson``, ``fixture.geojson``, ...), in WGS-84 lon/lat. Every
+feature has an ``id``, a ``feature_type``, a ``geometry`` and ``properties``.
+
+What becomes of it (`read_imdf`), one floor per ``level``:
+
+* the floor id: the level's ``short_name`` (its first label, the manifest's language first),
+  else ``L<ordinal>``, sanitised to ``[A-Za-z0-9_.-]+``; a clash takes ``_<first 8 characters
+  of the level id>``. The same archive always gives the same ids.
+* walkable area: the union of the units whose ``category`` is walkable
+  (``floorplan_import.walkable_categories``), less fixtures and non-walkable units;
+* rooms: every walkable unit, named by its ``name`` label or else its id (made unique);
+* walls: unit boundaries (the boundary between two "open" units, e.g. two walkway pieces,
+  dissolved), with every ``opening`` cut out (a flat-ended buffer of
+  ``floorplan_import.opening_cut_m`` around its line), plus fixture outlines
+  (``fixture_walls``);
+* doors: the openings, each with the rooms it touches;
+* obstacles: fixtures and non-walkable units;
+* georeference: origin at the venue's bounding-box bottom-left (``imdf_origin = "venue"``,
+  one frame for all levels) or the level's own, rotation 0 (+x east, +y north), metres by
+  the exact ENU plane of `pfsurvey.io.georef.Georef`.
+
+Every other feature file (building, footprint, amenity, anchor, ...) is skipped and counted.
+Everything is checked before anything is returned: a missing manifest, a feature on an
+unknown level, a geometry of the wrong type or a floor with under ``min_walkable_m2`` of
+walkable area raise `InputError` naming the file and the feature.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import zipfile
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, MultiPolygon, Polygon, shape
+
+from pfsurvey.config_floorplan import FloorplanImportConfig
+from pfsurvey.errors import InputError, not_utf8
+from pfsurvey.floorplan.geojson import FloorGeometry
+from pfsurvey.io.georef import Georef
+
+__all__ = ["ImdfFloor", "ImdfResult", "read_imdf", "category_matcher", "floor_id_for"]
+
+#: the feature files read; every other ``*.geojson`` is skipped with a count
+READ_FILES = ("venue", "level", "unit", "opening", "fixture")
+_ID_BAD = re.compile(r"[^A-Za-z0-9_.-]+")
+
+
+@dataclass(frozen=True)
+class ImdfFloor:
+    """One IMDF level as a floor.
+
+    Attributes
+    ----------
+    floor : str
+        Floor id (see the module docstring).
+    geometry : FloorGeometry
+        Metres in the floor frame.
+    georef : Georef
+    level_id : str
+    ordinal : int
+    """
+
+    floor: str
+    geometry: FloorGeometry
+    georef: Georef
+    level_id: str
+    ordinal: int
+
+
+@dataclass
+class ImdfResult:
+    """What `read_imdf` found: the floors, the venue's name and what was dropped and why."""
+
+    floors: list[ImdfFloor]
+    venue_name: str | None = None
+    dropped: list[tuple[str, int, str]] = field(default_factory=list)  # (what, count, why)
+
+
+# --------------------------------------------------------------------------- archive
+
+
+class _Archive:
+    """A folder or a zip: ``names()`` (base names of the root's files), ``read(name)``."""
+
+    def __init__(self, src: Path):
+        self.src = src
+        self._zip: zipfile.ZipFile | None = None
+        self._prefix = ""
+        if src.is_dir():
+            root = src
+            if not (root / "manifest.json").is_file():
+                subs = [d for d in src.iterdir() if d.is_dir() and (d / "manifest.json").is_file()]
+                if len(subs) == 1:
+                    root = subs[0]
+            self._root: Path | None = root
+            self._names = sorted(p.name for p in root.iterdir() if p.is_file())
+        elif src.is_file():
+            try:
+                self._zip = zipfile.ZipFile(src)
+            except (zipfile.BadZipFile, OSError) as exc:
+                raise InputError(src, f"not a folder or a readable .zip: {exc}") from None
+            self._root = None
+            files = [n for n in self._zip.namelist() if not n.endswith("/")]
+            tops = [n for n in files if n.rsplit("/", 1)[-1] == "manifest.json"]
+            if tops:
+                top = min(tops, key=lambda n: n.count("/"))
+                self._prefix = top[: -len("manifest.json")]
+            self._names = sorted(
+                n[len(self._prefix) :]
+                for n in files
+                if n.startswith(self._prefix) and "/" not in n[len(self._prefix) :]
+            )
+        else:
+            raise InputError(src, "IMDF archive not found (a folder or a .zip)")
+
+    def where(self, name: str) -> str:
+        if self._root is not None:
+            return str(self._root / name)
+        return f"{self.src}!{self._prefix}{name}"
+
+    def names(self) -> list[str]:
+        return self._names
+
+    def read_json(self, name: str) -> Any:
+        where = self.where(name)
+        try:
+            if self._root is not None:
+                data = (self._root / name).read_bytes()
+            else:
+                assert self._zip is not None
+                data = self._zip.read(self._prefix + name)
+        except (OSError, KeyError) as exc:
+            raise InputError(where, f"cannot read: {exc}") from None
+        try:
+            text = data.decode("utf-8-sig")
+        except UnicodeDecodeError as exc:
+            raise InputError(where, not_utf8(data, exc)) from None
+        try:
+            return json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise InputError(where, f"malformed JSON: {exc.msg}", line=exc.lineno) from None
+
+
+def _features(arc: _Archive, stem: str) -> list[dict[str, Any]]:
+    name = f"{stem}.geojson"
+    if name not in arc.names():
+        return []
+    doc = arc.read_json(name)
+    if not isinstance(doc, dict) or doc.get("type") != "FeatureCollection":
+        raise InputError(arc.where(name), "not a GeoJSON FeatureCollection")
+    feats = doc.get("features") or []
+    for i, f in enumerate(feats):
+        if not isinstance(f, dict) or not isinstance(f.get("id"), (str, int)):
+            raise InputError(arc.where(name), f"feature {i}: no 'id' (IMDF features need one)")
+        if not isinstance(f.get("properties") or {}, dict):
+            raise InputError(arc.where(name), f"feature {f['id']}: properties is not an object")
+    return feats
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def category_matcher(table: str) -> Callable[[str | None], bool]:
+    """``table`` (comma-separated categories, ``x.*`` for x's sub-categories) as a test."""
+    exact, prefixes = set(), []
+    for c in (t.strip() for t in table.split(",")):
+        if c.endswith(".*"):
+            prefixes.append(c[:-1])
+        elif c:
+            exact.add(c)
+
+    def match(cat: str | None) -> bool:
+        return cat is not None and (cat in exact or any(cat.startswith(p) for p in prefixes))
+
+    return match
+
+
+def label(value: Any, language: str | None = None) -> str | None:
+    """The text of an IMDF LABELS object (``{"en": "Room 101"}``): the manifest language's
+    entry, else its base language's, else the first; None when empty."""
+    if isinstance(value, str):
+        return value.strip() or None
+    if not isinstance(value, dict) or not value:
+        return None
+    keys = []
+    if language:
+        keys += [language, language.split("-")[0]]
+    for k in keys:
+        if isinstance(value.get(k), str) and value[k].strip():
+            return value[k].strip()
+    for v in value.values():
+        if isinstance(v, str) and v.strip():
+            return v.strip()
+    return None
+
+
+def floor_id_for(short_name: str | None, ordinal: int) -> str:
+    """Floor id of a level: its short name sanitised to ``[A-Za-z0-9_.-]+``, else ``L<ordinal>``."""
+    fid = _ID_BAD.sub("_", short_name).strip("_.") if short_name else ""
+    fid = fid.replace("..", "_")
+    return fid or f"L{ordinal}"
+
+
+def _geom(arc: _Archive, stem: str, feat: dict[str, Any], kinds: tuple[str, ...]):
+    where = arc.where(f"{stem}.geojson")
+    fid = feat["id"]
+    g = feat.get("geometry")
+    if g is None:
+        raise InputError(where, f"feature {fid} ({stem}): no geometry; expected {'/'.join(kinds)}")
+    try:
+        geom = shape(g)
+    except Exception as exc:  # shapely raises several types for bad coordinates
+        raise InputError(where, f"feature {fid} ({stem}): invalid geometry: {exc}") from None
+    if geom.geom_type not in kinds:
+        raise InputError(
+            where, f"feature {fid} ({stem}): expected {' or '.join(kinds)}, got {geom.geom_type}"
+        )
+    if geom.is_empty:
+        raise InputError(where, f"feature {fid} ({stem}): empty geometry")
+    return geom
+
+
+_POLY = ("Polygon", "MultiPolygon")
+
+
+def _parts(g) -> list[Polygon]:
+    if isinstance(g, Polygon):
+        return [g] if not g.is_empty else []
+    if hasattr(g, "geoms"):
+        return [p for q in g.geoms for p in _parts(q)]
+    return []
+
+
+def _polygonal(g):
+    """``g`` made valid, keeping only its polygons (None when nothing is left)."""
+    if not g.is_valid:
+        g = shapely.make_valid(g)
+    parts = [p for p in _parts(g) if p.area > 0]
+    if not parts:
+        return None
+    return parts[0] if len(parts) == 1 else MultiPolygon(parts)
+
+
+# --------------------------------------------------------------------------- levels
+
+
+@dataclass
+class _Level:
+    id: str
+    ordinal: int
+    short_name: str | None
+    name: str | None
+    geom: Any
+    floor: str = ""
+    units: list[tuple[str, str | None, str | None, Any]] = field(default_factory=list)
+    openings: list[tuple[str, Any]] = field(default_factory=list)
+    fixtures: list[tuple[str, Any]] = field(default_factory=list)
+
+
+def _levels(arc: _Archive, language: str | None) -> dict[str, _Level]:
+    feats = _features(arc, "level")
+    where = arc.where("level.geojson")
+    if not feats:
+        raise InputError(where, "no level features: an IMDF archive needs level.geojson")
+    levels: dict[str, _Level] = {}
+    for f in feats:
+        p = f.get("properties") or {}
+        lid = str(f["id"])
+        if lid in levels:
+            raise InputError(where, f"feature {lid} (level): id used twice")
+        ordinal = p.get("ordinal")
+        if (
+            isinstance(ordinal, bool)
+            or not isinstance(ordinal, (int, float))
+            or ordinal != int(ordinal)
+        ):
+            raise InputError(where, f"feature {lid} (level): ordinal must be an integer")
+        geom = _geom(arc, "level", f, _POLY)
+        levels[lid] = _Level(
+            lid,
+            int(ordinal),
+            label(p.get("short_name"), language),
+            label(p.get("name"), language),
+            geom,
+        )
+    taken: set[str] = set()
+    for lv in sorted(levels.values(), key=lambda lv: (lv.ordinal, lv.id)):
+        fid = floor_id_for(lv.short_name, lv.ordinal)
+        if fid in taken:
+            fid = f"{fid}_{_ID_BAD.sub('_', lv.id)[:8]}"
+        taken.add(fid)
+        lv.floor = fid
+    return levels
+
+
+def _level_of(arc: _Archive, stem: str, f: dict[str, Any], levels: dict[str, _Level]) -> _Level:
+    lid = (f.get("properties") or {}).get("level_id")
+    if lid is None or str(lid) not in levels:
+        raise InputError(
+            arc.where(f"{stem}.geojson"),
+            f"feature {f['id']} ({stem}): level_id {lid!r} is not a level of level.geojson",
+        )
+    return levels[str(lid)]
+
+
+# --------------------------------------------------------------------------- reading
+
+
+def read_imdf(
+    src: str | Path,
+    cfg: FloorplanImportConfig | None = None,
+    floor: str | None = None,
+) -> ImdfResult:
+    """Read an IMDF archive (folder or .zip) into one floor per level, in metres.
+
+    Parameters
+    ----------
+    src : path
+        The archive: a folder with ``manifest.json`` (or one sub-folder holding it), or a zip.
+    cfg : FloorplanImportConfig, optional
+        Category tables, opening cut, minimum walkable area, frame origin.
+    floor : str, optional
+        Only the level with this floor id (or level id); all others are skipped (counted).
+
+    Returns
+    -------
+    ImdfResult
+
+    Raises
+    ------
+    InputError
+        Naming the file and feature: no manifest, unreadable JSON, a feature without an id, a
+        unit / opening / fixture on an unknown level, a geometry that is not a polygon
+        (venue, level, unit, fixture) or a line (opening) where one is required, a level
+        without walkable area (under ``cfg.min_walkable_m2``), or ``floor`` naming no level.
+    """
+    cfg = cfg or FloorplanImportConfig()
+    src = Path(src)
+    arc = _Archive(src)
+    if "manifest.json" not in arc.names():
+        raise InputError(src, "no manifest.json: not an IMDF archive (a folder or .zip with one)")
+    manifest = arc.read_json("manifest.json")
+    if not isinstance(manifest, dict):
+        raise InputError(arc.where("manifest.json"), "not a JSON object")
+    language = manifest.get("language") if isinstance(manifest.get("language"), str) else None
+    res = ImdfResult(floors=[])
+    for n in arc.names():
+        if n.endswith(".geojson") and n[: -len(".geojson")] not in READ_FILES:
+            k = len(_features(arc, n[: -len(".geojson")]))
+            res.dropped.append((n, k, "feature type not used by pfsurvey"))
+
+    venues = _features(arc, "venue")
+    venue_geoms = [_geom(arc, "venue", v, _POLY) for v in venues]
+    if venues:
+        res.venue_name = label((venues[0].get("properties") or {}).get("name"), language)
+    levels = _levels(arc, language)
+
+    walkable_cat = category_matcher(cfg.walkable_categories)
+    open_cat = category_matcher(cfg.open_categories)
+    for u in _features(arc, "unit"):
+        lv = _level_of(arc, "unit", u, levels)
+        p = u.get("properties") or {}
+        cat = p.get("category")
+        lv.units.append(
+            (
+                str(u["id"]),
+                cat if isinstance(cat, str) else None,
+                label(p.get("name"), language),
+                _geom(arc, "unit", u, _POLY),
+            )
+        )
+    for o in _features(arc, "opening"):
+        lv = _level_of(arc, "opening", o, levels)
+        lv.openings.append((str(o["id"]), _geom(arc, "opening", o, ("LineString",))))
+    for x in _features(arc, "fixture"):
+        lv = _level_of(arc, "fixture", x, levels)
+        lv.fixtures.append((str(x["id"]), _geom(arc, "fixture", x, _POLY)))
+
+    chosen = list(levels.values())
+    if floor is not None:
+        chosen = [lv for lv in chosen if floor in (lv.floor, lv.id)]
+        if not chosen:
+            raise InputError(
+                arc.where("level.geojson"),
+                f"--floor {floor!r} names no level (floor ids: "
+                f"{', '.join(sorted(lv.floor for lv in levels.values()))})",
+            )
+        skipped = len(levels) - 1
+        if skipped:
+            res.dropped.append(("level", skipped, f"not --floor {floor}"))
+
+    if cfg.imdf_origin == "venue" and venue_geoms:
+        vb = shapely.union_all(venue_geoms).bounds
+    elif cfg.imdf_origin == "venue":
+        vb = shapely.union_all([lv.geom for lv in levels.values()]).bounds
+    else:
+        vb = None
+    unknown: dict[str, int] = {}
+    for lv in sorted(chosen, key=lambda lv: (lv.ordinal, lv.id)):
+        b = vb if vb is not None else lv.geom.bounds
+        georef = Georef(origin_lat=float(b[1]), origin_lon=float(b[0]), rotation_deg=0.0)
+        geom, notes = _build_floor(arc, lv, georef, cfg, walkable_cat, open_cat, unknown)
+        for what, k, why in notes:
+            res.dropped.append((f"{lv.floor}: {what}", k, why))
+        res.floors.append(ImdfFloor(lv.floor, geom, georef, lv.id, lv.ordinal))
+    for cat, k in sorted(unknown.items()):
+        res.dropped.append(
+            ("unit", k, f"category {cat!r} is no IMDF unit category: taken as non-walkable")
+        )
+    return res
+
+
+#: every IMDF 1.0 unit category (OGC 20-094 "Unit categories"), to flag unknown ones
+UNIT_CATEGORIES = frozenset(
+    "auditorium brick classroom column concrete conferenceroom drywall elevator escalator "
+    "fieldofplay firstaid fitnessroom foodservice footbridge glass huddleroom kitchen "
+    "laboratory library lobby lounge mailroom mothersroom movietheater movingwalkway "
+    "nonpublic office opentobelow parking phoneroom platform privatelounge ramp recreation "
+    "restroom restroom.family restroom.female restroom.female.wheelchair restroom.male "
+    "restroom.male.wheelchair restroom.transgender restroom.transgender.wheelchair "
+    "restroom.unisex restroom.unisex.wheelchair restroom.wheelchair road room serverroom "
+    "shower smokingarea stairs steps storage structure terrace theater unenclosedarea "
+    "unspecified vegetation waitingroom walkway walkway.island wood".split()
+)
+
+
+def _to_floor(georef: Georef, geoms: np.ndarray) -> np.ndarray:
+    """lon/lat geometries -> floor metres, all coordinates in one vectorised call."""
+    if geoms.size == 0:
+        return geoms
+
+    def fn(c):
+        x, y = georef.to_floor(c[:, 1], c[:, 0])
+        return np.column_stack([x, y])
+
+    return shapely.transform(geoms, fn)
+
+
+def _shrunk(lines: np.ndarray, eps_m: float = 1e-3) -> np.ndarray:
+    """Each line shortened by ``eps_m`` at both ends, so that the flat-ended cut around it
+    leaves a wall meeting the opening's end at a right angle (a door jamb) whole."""
+    from shapely.ops import substring
+
+    out = []
+    for ln in lines:
+        n = ln.length
+        out.append(substring(ln, eps_m, n - eps_m) if n > 4 * eps_m else ln)
+    return np.array(out, dtype=object)
+
+
+def _unique_names(names: list[str]) -> list[str]:
+    seen: dict[str, int] = {}
+    out = []
+    for n in names:
+        k = seen.get(n, 0)
+        seen[n] = k + 1
+        out.append(n if k == 0 else f"{n} ({k + 1})")
+    return out
+
+
+def _build_floor(
+    arc: _Archive,
+    lv: _Level,
+    georef: Georef,
+    cfg: FloorplanImportConfig,
+    walkable_cat: Callable[[str | None], bool],
+    open_cat: Callable[[str | None], bool],
+    unknown: dict[str, int],
+) -> tuple[FloorGeometry, list[tuple[str, int, str]]]:
+    notes: list[tuple[str, int, str]] = []
+    ids = [u[0] for u in lv.units]
+    cats = [u[1] for u in lv.units]
+    for c in cats:
+        if c is not None and c not in UNIT_CATEGORIES:
+            unknown[c] = unknown.get(c, 0) + 1
+    units = _to_floor(georef, np.array([u[3] for u in lv.units], dtype=object))
+    fixtures = _to_floor(georef, np.array([f[1] for f in lv.fixtures], dtype=object))
+    openings = _to_floor(georef, np.array([o[1] for o in lv.openings], dtype=object))
+
+    valid = shapely.is_valid(units) if units.size else np.zeros(0, bool)
+    n_fixed = int((~valid).sum()) + int((~shapely.is_valid(fixtures)).sum() if fixtures.size else 0)
+    if n_fixed:
+        notes.append(("polygons", n_fixed, "invalid (self-intersecting): repaired with make_valid"))
+    units = np.array([_polygonal(g) for g in units], dtype=object)
+    fixtures = np.array([_polygonal(g) for g in fixtures], dtype=object)
+    empty_u = np.array([g is None for g in units], bool)
+    if empty_u.any():
+        notes.append(("units", int(empty_u.sum()), "no area left after repair"))
+    walk = np.array([walkable_cat(c) for c in cats], bool) & ~empty_u
+    opn = np.array([open_cat(c) for c in cats], bool) & walk
+    blocked = ~walk & ~empty_u
+    fixtures = fixtures[[g is not None for g in fixtures]] if fixtures.size else fixtures
+
+    walk_union = shapely.union_all(units[walk]) if walk.any() else Polygon()
+    obstacles = list(units[blocked]) + list(fixtures)
+    block_union = shapely.union_all(obstacles) if obstacles else Polygon()
+    walkable = shapely.make_valid(shapely.difference(walk_union, block_union))
+    walkable = _polygonal(walkable) if not walkable.is_empty else None
+    area = 0.0 if walkable is None else float(walkable.area)
+    if area < cfg.min_walkable_m2:
+        found = sorted({str(c) for c in cats})
+        raise InputError(
+            arc.where("unit.geojson"),
+            f"level {lv.id} (floor {lv.floor}): walkable area {area:.1f} m² is under "
+            f"{cfg.min_walkable_m2:g} m² (unit categories on it: {', '.join(found) or 'none'}; "
+            "walkable ones: floorplan_import.walkable_categories)",
+        )
+    assert walkable is not None
+
+    # walls: unit boundaries, open units' shared edges dissolved, openings cut out
+    lines = [shapely.boundary(shapely.union_all(units[opn]))] if opn.any() else []
+    lines += list(shapely.boundary(units[~opn & ~empty_u]))
+    if cfg.fixture_walls and fixtures.size:
+        lines += list(shapely.boundary(fixtures))
+    walls = shapely.union_all(lines) if lines else LineString()
+    n_open_unused = 0
+    if openings.size:
+        cuts = shapely.buffer(_shrunk(openings), cfg.opening_cut_m, cap_style="flat")
+        cut = shapely.union_all(cuts)
+        hit = shapely.intersects(cuts, walls) if not walls.is_empty else np.zeros(len(cuts), bool)
+        n_open_unused = int((~hit).sum())
+        walls = shapely.difference(walls, cut)
+    if n_open_unused:
+        notes.append(("openings", n_open_unused, "on no unit boundary (nothing to cut)"))
+    wall_lines = (
+        [g for g in shapely.get_parts(shapely.line_merge(walls)) if g.geom_type == "LineString"]
+        if not walls.is_empty
+        else []
+    )
+
+    # rooms: walkable units by name or id; doors: openings with the rooms they touch
+    room_polys, room_names = [], []
+    for i in np.flatnonzero(walk):
+        base = lv.units[i][2] or ids[i]
+        parts = _parts(units[i])
+        for k, p in enumerate(parts):
+            room_polys.append(p)
+            room_names.append(base if len(parts) == 1 else f"{base} #{k + 1}")
+    room_names = _unique_names(room_names)
+    doors = []
+    if openings.size:
+        touching: list[list[str]] = [[] for _ in range(len(openings))]
+        if room_polys:
+            tree = shapely.STRtree(room_polys)
+            oi, ri = tree.query(
+                shapely.buffer(openings, cfg.opening_cut_m, cap_style="flat"),
+                predicate="intersects",
+            )
+            for a, r in zip(oi.tolist(), ri.tolist()):
+                touching[a].append(room_names[r])
+        doors = [(openings[i], tuple(touching[i])) for i in range(len(openings))]
+
+    props = {
+        "floor": lv.floor,
+        "source": "imdf",
+        "imdf_level_id": lv.id,
+        "imdf_ordinal": lv.ordinal,
+    }
+    if lv.name:
+        props["name"] = lv.name
+    geom = FloorGeometry(
+        walkable=walkable,
+        walls=tuple(wall_lines),
+        rooms=tuple(zip(room_names, room_polys)),
+        doors=tuple(doors),
+        obstacles=tuple(p for g in obstacles for p in _parts(g)),
+        properties=props,
+    )
+    return geom, notes
