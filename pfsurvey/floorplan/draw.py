@@ -74,9 +74,13 @@ def _poly_path(geom) -> MplPath | None:
 
 
 def _fill(ax, geom, **kw) -> None:
-    p = _poly_path(geom)
-    if p is not None:
-        ax.add_patch(PathPatch(p, **kw))
+    """One compound patch for a (Multi)Polygon or a list of them; no data-limit update."""
+    geoms = geom if isinstance(geom, (list, tuple)) else [geom]
+    paths = [p for p in (_poly_path(g) for g in geoms) if p is not None]
+    if paths:
+        patch = PathPatch(MplPath.make_compound_path(*paths), **kw)
+        patch.set_transform(ax.transData)
+        ax.add_artist(patch)
 
 
 def nice_length(span_m: float) -> float:
@@ -241,10 +245,27 @@ def draw_floorplan(
         alpha=0.55 if image is not None else 1.0,
         zorder=1,
     )
-    for ob in geom.obstacles:
-        _fill(ax, ob, facecolor=OBSTACLE_COLOR, edgecolor="none", alpha=0.8, hatch="//", zorder=1.5)
-    for _, poly in geom.rooms:
-        _fill(ax, poly, facecolor="none", edgecolor=ROOM_COLOR, lw=0.5, ls=":", zorder=2)
+    if geom.obstacles:
+        _fill(
+            ax,
+            list(geom.obstacles),
+            facecolor=OBSTACLE_COLOR if image is None else "none",
+            edgecolor="#777777",
+            lw=0.0,
+            alpha=0.6,
+            hatch="//",
+            zorder=1.5,
+        )
+    if geom.rooms:
+        _fill(
+            ax,
+            [p for _, p in geom.rooms],
+            facecolor="none",
+            edgecolor=ROOM_COLOR,
+            lw=0.5,
+            ls=":",
+            zorder=2,
+        )
     if walls.size:
         ax.add_collection(
             LineCollection(

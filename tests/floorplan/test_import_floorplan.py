@@ -1,0 +1,356 @@
+"""import-floorplan (issue 23): IMDF folder and zip, the geojson format, bad inputs, walls
+cut at doors, the georeference round trip, existing walks kept, and the floorplan drawing."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from imdf_archive import GEOREF, fid, line, rect, write_imdf
+from typer.testing import CliRunner
+
+from pfsurvey.cli import app
+from pfsurvey.config import load_config
+from pfsurvey.errors import InputError
+from pfsurvey.floorplan import Floorplan
+from pfsurvey.floorplan.geojson import read_floorplan, write_floorplan
+from pfsurvey.io.building import BuildingMeta, read_building, write_building_toml
+from pfsurvey.io.floorplan_import import import_floorplan
+
+runner = CliRunner()
+
+
+def _tree_hash(d: Path) -> str:
+    h = hashlib.sha256()
+    for p in sorted(d.rglob("*")):
+        h.update(str(p.relative_to(d)).encode())
+        if p.is_file():
+            h.update(p.read_bytes())
+    return h.hexdigest()
+
+
+@pytest.fixture(scope="module")
+def imported(tmp_path_factory):
+    root = tmp_path_factory.mktemp("imdf")
+    src = write_imdf(root / "venue")
+    bdir = root / "bld"
+    rep = import_floorplan(src, bdir, "imdf")
+    return src, bdir, rep
+
+
+def test_imdf_folder_two_levels(imported):
+    _, bdir, rep = imported
+    meta = read_building(bdir)
+    assert meta.id == "Test_Campus"
+    assert meta.floors == ("EG", "1.OG")  # short_name, by ordinal
+    g = read_floorplan(bdir / "floors" / "EG" / "floorplan.geojson")
+    # 20 x 10 m less the elevator (2 x 4) and the desk fixture (2 x 1)
+    assert g.walkable.area == pytest.approx(190.0, abs=0.01)
+    names = sorted(n for n, _ in g.rooms)
+    assert "Room 101" in names and "WC" in names and "Lift" not in names
+    assert fid("unit-eg-6") in names  # the unnamed office: its id
+    assert len(g.doors) == 4
+    assert len(g.obstacles) == 2  # the elevator and the desk
+    assert g.properties["imdf_level_id"] == fid("level-eg")
+    assert g.properties["imdf_ordinal"] == 0
+    s = {f.floor: f for f in rep.floors}
+    assert s["EG"].doors == 4 and s["EG"].rooms == 6
+    assert ("amenity.geojson", 1, "feature type not used by pfsurvey") in rep.dropped
+    text = "\n".join(rep.lines())
+    assert "floor EG: walkable 190.0 m²" in text and "amenity.geojson: 1" in text
+
+
+def test_imdf_zip_same_as_folder(imported, tmp_path):
+    _, bdir, _ = imported
+    src = write_imdf(tmp_path / "venue", as_zip=True)
+    assert src.suffix == ".zip"
+    import_floorplan(src, tmp_path / "bz", "imdf")
+    for f in ("EG", "1.OG"):
+        a = (bdir / "floors" / f / "floorplan.geojson").read_bytes()
+        assert (tmp_path / "bz" / "floors" / f / "floorplan.geojson").read_bytes() == a
+
+
+def test_walls_cut_at_doors(imported):
+    _, bdir, _ = imported
+    fp = Floorplan.from_geojson(bdir / "floors" / "EG" / "floorplan.geojson")
+    x0, y0, x1, y1 = np.array(
+        [
+            (4.5, 5.5, 4.5, 6.5),  # corridor -> Room 101 through its door
+            (14.5, 5.5, 14.5, 6.5),  # corridor -> Room 102
+            (4.5, 4.5, 4.5, 3.5),  # corridor -> WC
+            (15.5, 4.5, 15.5, 3.5),  # corridor -> the unnamed office
+            (5.0, 5.0, 15.0, 5.0),  # along the corridor, over its two pieces' seam
+            (2.0, 5.5, 2.0, 6.5),  # through the wall beside the door
+            (5.3, 5.5, 5.3, 6.5),  # just past the door's end
+            (11.0, 5.0, 11.0, 3.0),  # into the elevator shaft
+            (16.0, 7.5, 16.0, 8.5),  # into the desk (fixture outline)
+            (9.5, 8.0, 10.5, 8.0),  # Room 101 -> Room 102: wall
+        ]
+    ).T
+    assert fp.crosses(x0, y0, x1, y1).tolist() == [False] * 5 + [True] * 5
+    assert fp.crosses_shapely(x0, y0, x1, y1).tolist() == [False] * 5 + [True] * 5
+    doors = {tuple(sorted(r)) for _, r in fp.doors}
+    assert ("Corridor", "Room 101") in doors
+
+
+def test_georef_round_trip(imported):
+    _, bdir, _ = imported
+    meta = read_building(bdir)
+    g = meta.georef_of("EG")
+    assert g is not None and g.rotation_deg == 0.0
+    assert meta.north_of("EG") == pytest.approx(g.true_north_deg) == pytest.approx(90.0)
+    # the venue's corners (m, in the generator's frame) -> lon/lat -> the imported frame
+    corners = np.array([(0, 0), (20, 0), (20, 10), (0, 10), (15, 8), (17, 9)], float)
+    lat, lon = GEOREF.to_wgs84(corners[:, 0], corners[:, 1])
+    x, y = g.to_floor(lat, lon)
+    # both frames are ENU planes with +x east, origins ~ the same point: a translation
+    d = np.c_[x, y] - corners
+    assert np.ptp(d, axis=0).max() < 1e-3
+    fp = read_floorplan(bdir / "floors" / "EG" / "floorplan.geojson")
+    wx0, wy0, wx1, wy1 = fp.walkable.bounds
+    assert (wx0, wy0) == pytest.approx((x[0], y[0]), abs=1e-6)
+    assert (wx1, wy1) == pytest.approx((x[2], y[2]), abs=1e-6)
+    # and floor metres go back to the archive's lon/lat
+    blat, blon = g.to_wgs84(np.array([wx1]), np.array([wy1]))
+    assert blat[0] == pytest.approx(lat[2], abs=1e-9) and blon[0] == pytest.approx(lon[2], abs=1e-9)
+
+
+def test_existing_walks_and_floors_kept(tmp_path):
+    bdir = tmp_path / "bld"
+    from shapely.geometry import box
+
+    (bdir / "floors" / "X").mkdir(parents=True)
+    write_floorplan(bdir / "floors" / "X" / "floorplan.geojson", box(0, 0, 30, 30), [])
+    write_building_toml(
+        bdir,
+        BuildingMeta(
+            id="B", floors=("X", "EG"), walks=(("w1", "X"), ("w2", "EG")), north_deg=(("X", 12.0),)
+        ),
+    )
+    (bdir / "floors" / "EG").mkdir()
+    write_floorplan(bdir / "floors" / "EG" / "floorplan.geojson", box(0, 0, 5, 5), [])
+    rep = import_floorplan(write_imdf(tmp_path / "venue"), bdir, "imdf")
+    meta = read_building(bdir)
+    assert meta.id == "B"
+    assert meta.floors == ("X", "EG", "1.OG")
+    assert dict(meta.walks) == {"w1": "X", "w2": "EG"}
+    assert meta.north_of("X") == 12.0 and meta.georef_of("X") is None
+    eg = {f.floor: f for f in rep.floors}["EG"]
+    assert eg.replaced and eg.walks_kept == 1
+    assert "replaced the earlier plan (1 walks on it kept)" in "\n".join(rep.lines())
+
+
+def test_one_level_by_floor(tmp_path):
+    rep = import_floorplan(write_imdf(tmp_path / "v"), tmp_path / "b", "imdf", floor="1.OG")
+    assert [f.floor for f in rep.floors] == ["1.OG"]
+    assert read_building(tmp_path / "b").floors == ("1.OG",)
+    with pytest.raises(InputError, match="names no level"):
+        import_floorplan(tmp_path / "v", tmp_path / "c", "imdf", floor="F9")
+
+
+# --------------------------------------------------------------------------- bad input
+
+
+def _no_manifest(files):
+    del files["manifest.json"]
+
+
+def _unit_unknown_level(files):
+    files["unit.geojson"]["features"][3]["properties"]["level_id"] = "no-such-level"
+
+
+def _unit_point(files):
+    files["unit.geojson"]["features"][2]["geometry"] = {"type": "Point", "coordinates": [11, 49]}
+
+
+def _opening_polygon(files):
+    files["opening.geojson"]["features"][0]["geometry"] = rect(4, 5.9, 5, 6.1)
+
+
+def _fixture_unknown_level(files):
+    files["fixture.geojson"]["features"][0]["properties"]["level_id"] = fid("nowhere")
+
+
+def _tiny_walkable(files):
+    for f in files["unit.geojson"]["features"]:
+        f["properties"]["category"] = "nonpublic"
+    files["unit.geojson"]["features"][0]["properties"]["category"] = "walkway"
+    files["unit.geojson"]["features"][0]["geometry"] = rect(0, 4, 2, 6)
+
+
+def _opening_line_ok(files):  # a control: a valid edit imports fine
+    files["opening.geojson"]["features"][0]["geometry"] = line(4, 6, 5.5, 6)
+
+
+@pytest.mark.parametrize(
+    "edit, as_zip, where, words",
+    [
+        (_no_manifest, False, "venue", "no manifest.json"),
+        (_no_manifest, True, "venue.zip", "no manifest.json"),
+        (
+            _unit_unknown_level,
+            False,
+            "unit.geojson",
+            f"feature {fid('unit-eg-3')} (unit): level_id",
+        ),
+        (_unit_unknown_level, True, "unit.geojson", "'no-such-level' is not a level"),
+        (
+            _unit_point,
+            False,
+            "unit.geojson",
+            f"feature {fid('unit-eg-2')} (unit): expected Polygon",
+        ),
+        (_opening_polygon, False, "opening.geojson", "expected LineString, got Polygon"),
+        (_fixture_unknown_level, False, "fixture.geojson", f"feature {fid('fixture-eg-0')}"),
+        (_tiny_walkable, False, "unit.geojson", "walkable area 4.0 m² is under 10 m²"),
+    ],
+)
+def test_bad_imdf_exits_2_and_writes_nothing(tmp_path, edit, as_zip, where, words):
+    src = write_imdf(tmp_path / "venue", as_zip=as_zip, edit=edit)
+    bdir = tmp_path / "bld"
+    r = runner.invoke(app, ["import-floorplan", str(src), str(bdir), "--format", "imdf"])
+    assert r.exit_code == 2, r.output
+    assert where in r.output and words in r.output, r.output
+    assert not bdir.exists()
+
+
+def test_bad_input_leaves_an_existing_building_untouched(imported, tmp_path):
+    _, bdir0, _ = imported
+    import shutil
+
+    bdir = tmp_path / "bld"
+    shutil.copytree(bdir0, bdir)
+    before = _tree_hash(bdir)
+    src = write_imdf(tmp_path / "venue", edit=_unit_point)
+    r = runner.invoke(app, ["import-floorplan", str(src), str(bdir), "--format", "imdf"])
+    assert r.exit_code == 2
+    assert _tree_hash(bdir) == before
+
+
+def test_valid_edit_imports(tmp_path):
+    src = write_imdf(tmp_path / "venue", edit=_opening_line_ok)
+    r = runner.invoke(app, ["import-floorplan", str(src), str(tmp_path / "b"), "--format", "imdf"])
+    assert r.exit_code == 0, r.output
+    assert "floor EG: walkable 190.0 m²" in r.output
+
+
+def test_category_table_from_config(tmp_path):
+    src = write_imdf(tmp_path / "venue")
+    cfg = load_config(sets=['floorplan_import.walkable_categories="walkway,office,room,elevator"'])
+    rep = import_floorplan(src, tmp_path / "b", "imdf", cfg=cfg)
+    eg = {f.floor: f for f in rep.floors}["EG"]
+    assert eg.walkable_m2 == pytest.approx(200 - 40 - 2, abs=0.01)  # WC now an obstacle
+    assert eg.rooms == 6
+
+
+def test_image_format_not_available(tmp_path):
+    p = tmp_path / "plan.png"
+    p.write_bytes(b"\x89PNG")
+    r = runner.invoke(app, ["import-floorplan", str(p), str(tmp_path / "b"), "--format", "image"])
+    assert r.exit_code == 2 and "not available" in r.output
+    assert not (tmp_path / "b").exists()
+
+
+# --------------------------------------------------------------------------- geojson
+
+
+def test_geojson_format_with_georef(imported, tmp_path):
+    _, bdir0, _ = imported
+    src = bdir0 / "floors" / "EG" / "floorplan.geojson"
+    bdir = tmp_path / "b"
+    r = runner.invoke(
+        app,
+        [
+            "import-floorplan",
+            str(src),
+            str(bdir),
+            "--format",
+            "geojson",
+            "--floor",
+            "G0",
+            "--georef",
+            "49.45,11.08,30",
+            "--building",
+            "HQ",
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    meta = read_building(bdir)
+    assert meta.id == "HQ" and meta.floors == ("G0",)
+    g = meta.georef_of("G0")
+    assert g is not None and g.rotation_deg == 30.0
+    assert meta.north_of("G0") == pytest.approx(60.0)
+    a, b = read_floorplan(src), read_floorplan(bdir / "floors" / "G0" / "floorplan.geojson")
+    assert b.walkable.equals(a.walkable) and len(b.walls) == len(a.walls)
+    assert b.properties["floor"] == "G0"
+
+
+def test_geojson_format_refuses_bad_files(tmp_path):
+    from shapely.geometry import box
+
+    bad = tmp_path / "small.geojson"
+    write_floorplan(bad, box(0, 0, 2, 2), [])
+    r = runner.invoke(
+        app, ["import-floorplan", str(bad), str(tmp_path / "b"), "--format", "geojson"]
+    )
+    assert r.exit_code == 2 and "4.0 m² is under 10 m²" in r.output
+    notjson = tmp_path / "x.geojson"
+    notjson.write_text(
+        '{"type": "FeatureCollection", "features": [{"properties": {"kind": '
+        '"room", "name": "a"}, "geometry": {"type": "Point", "coordinates": [0, 0]}}]}'
+    )
+    r = runner.invoke(
+        app, ["import-floorplan", str(notjson), str(tmp_path / "b"), "--format", "geojson"]
+    )
+    assert r.exit_code == 2 and "x.geojson" in r.output and "feature 0 (room)" in r.output
+    r = runner.invoke(
+        app,
+        ["import-floorplan", str(bad), str(tmp_path / "b"), "--format", "imdf", "--georef", "1,2"],
+    )
+    assert r.exit_code == 2
+    assert not (tmp_path / "b").exists()
+
+
+# --------------------------------------------------------------------------- drawing
+
+
+def test_floorplan_drawing(imported, tmp_path):
+    _, bdir, _ = imported
+    out = tmp_path / "eg.png"
+    r = runner.invoke(app, ["floorplan", str(bdir), "--floor", "EG", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    from PIL import Image
+
+    with Image.open(out) as im:
+        assert im.size[0] > 500
+    r = runner.invoke(app, ["floorplan", str(bdir), "--floor", "NOPE"])
+    assert r.exit_code == 2 and "floorplan not found" in r.output
+
+
+def test_image_placement_affine(tmp_path):
+    from shapely.geometry import box
+
+    from pfsurvey.floorplan.draw import image_placement, render_floor
+
+    fd = tmp_path / "b" / "floors" / "F1"
+    fd.mkdir(parents=True)
+    img = np.zeros((50, 100, 3), np.uint8)
+    img[:, :50] = 255
+    from PIL import Image
+
+    Image.fromarray(img).save(fd / "source_image.png")
+    aff = [0.2, 0.0, 0.0, 0.0, -0.2, 10.0]  # 100 x 50 px -> 20 x 10 m, rows downward
+    write_floorplan(
+        fd / "floorplan.geojson",
+        box(0, 0, 20, 10),
+        [],
+        properties={"source_image": "source_image.png", "image_affine": aff},
+    )
+    path, m = image_placement(
+        fd / "floorplan.geojson", read_floorplan(fd / "floorplan.geojson").properties
+    )
+    assert path.name == "source_image.png"
+    assert m @ np.array([100, 50, 1.0]) == pytest.approx([20.0, 0.0])
+    assert render_floor(tmp_path / "b", "F1").is_file()  # no building.toml: no north arrow
