@@ -451,11 +451,21 @@ def _shrunk(lines: np.ndarray, eps_m: float = 1e-3) -> np.ndarray:
     leaves a wall meeting the opening's end at a right angle (a door jamb) whole."""
     from shapely.ops import substring
 
-    out = []
-    for ln in lines:
-        n = ln.length
-        out.append(substring(ln, eps_m, n - eps_m) if n > 4 * eps_m else ln)
-    return np.array(out, dtype=object)
+    out = np.array(lines, dtype=object)
+    n = shapely.get_num_coordinates(out)
+    two = np.flatnonzero((n == 2) & (shapely.length(out) > 4 * eps_m))
+    if two.size:
+        c = shapely.get_coordinates(out[two]).reshape(-1, 2, 2)
+        u = c[:, 1] - c[:, 0]
+        u /= np.hypot(u[:, 0], u[:, 1])[:, None]
+        c[:, 0] += eps_m * u
+        c[:, 1] -= eps_m * u
+        out[two] = shapely.linestrings(c)
+    for i in np.flatnonzero(n != 2):
+        ln = out[i]
+        if ln.length > 4 * eps_m:
+            out[i] = substring(ln, eps_m, ln.length - eps_m)
+    return out
 
 
 def _unique_names(names: list[str]) -> list[str]:
@@ -524,12 +534,21 @@ def _build_floor(
         lines += list(shapely.boundary(fixtures))
     walls = shapely.union_all(lines) if lines else LineString()
     n_open_unused = 0
-    if openings.size:
+    if openings.size and not walls.is_empty:
+        # only the wall pieces an opening touches are cut (an STRtree finds them)
         cuts = shapely.buffer(_shrunk(openings), cfg.opening_cut_m, cap_style="flat")
-        cut = shapely.union_all(cuts)
-        hit = shapely.intersects(cuts, walls) if not walls.is_empty else np.zeros(len(cuts), bool)
-        n_open_unused = int((~hit).sum())
-        walls = shapely.difference(walls, cut)
+        parts = shapely.get_parts(walls)
+        ci, pi = shapely.STRtree(parts).query(cuts, predicate="intersects")
+        n_open_unused = int(len(openings) - np.unique(ci).size)
+        hit = np.unique(pi)
+        if hit.size:
+            rest = np.delete(parts, hit)
+            cut_parts = shapely.get_parts(
+                shapely.difference(shapely.multilinestrings(parts[hit]), shapely.union_all(cuts))
+            )
+            walls = shapely.multilinestrings(np.concatenate([rest, cut_parts]))
+    elif openings.size:
+        n_open_unused = len(openings)
     if n_open_unused:
         notes.append(("openings", n_open_unused, "on no unit boundary (nothing to cut)"))
     wall_lines = (
