@@ -284,8 +284,14 @@ def draw_floorplan(
     if labels and geom.rooms:
         n = len(geom.rooms)
         fs = float(np.clip(11 - 1.5 * math.log10(max(n, 1)) * 2, 5, 9))
+        import shapely
+
+        blocked = shapely.union_all(list(geom.obstacles)) if geom.obstacles else None
         for name, poly in geom.rooms:
-            p = poly.representative_point()
+            free = poly
+            if blocked is not None and poly.intersects(blocked):
+                free = shapely.make_valid(poly.difference(blocked))
+            p = (free if not free.is_empty else poly).representative_point()
             ax.text(
                 p.x,
                 p.y,

@@ -407,6 +407,24 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
                     f"{lab} survey-point density",
                     dict(base, kind="floor_density", out=str(fd / "density.png"), points=points),
                 ),
+                (
+                    f"{lab} floorplan",
+                    dict(
+                        base,
+                        kind="floor_plan",
+                        out=str(fd / "plan.png"),
+                        # north and the georeference: a changed building.toml redraws it
+                        building_toml=str(Path(f.floorplan).parents[2] / "building.toml"),
+                        images=[
+                            str(p)
+                            for p in (
+                                Path(f.floorplan).parent / n
+                                for n in ("source_image.png", "floor_image.png")
+                            )
+                            if p.is_file()
+                        ],
+                    ),
+                ),
             ]
             if gp is not None:
                 floor_jobs += [

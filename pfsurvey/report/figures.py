@@ -17,6 +17,7 @@ from pfsurvey.report.figures_floor import (
     floor_confidence,
     floor_coverage,
     floor_density,
+    floor_plan,
     floor_positioning,
     floor_rss90,
     floor_walks,
@@ -28,6 +29,7 @@ __all__ = ["render", "method_colors", "CORE_COLORS", "DPI"]
 
 _KINDS = {
     "walk": walk_figure,
+    "floor_plan": floor_plan,
     "floor_walks": floor_walks,
     "floor_coverage": floor_coverage,
     "floor_density": floor_density,

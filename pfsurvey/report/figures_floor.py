@@ -1,5 +1,5 @@
-"""The floor page's figures: walks, coverage, density, confidence, access points, RSS90,
-positioning and the error CDF."""
+"""The floor page's figures: the floorplan, walks, coverage, density, confidence, access
+points, RSS90, positioning and the error CDF."""
 
 from __future__ import annotations
 
@@ -37,6 +37,21 @@ def _paths(job) -> list[tuple[str, np.ndarray]]:
         if d is not None and len(d):
             out.append((w, d.to_numpy(float)))
     return out
+
+
+def floor_plan(job):
+    """What pfsurvey uses of the floor, drawn as ``pfsurvey floorplan`` draws it
+    (`pfsurvey.floorplan.draw.plot_floor`: image underneath, scale bar, north arrow)."""
+    from pfsurvey.floorplan.draw import plot_floor
+
+    fig, ax = plt.subplots(figsize=plan_figsize(job))
+    geo = plot_floor(ax, job["floorplan"])
+    ax.set_title(
+        f"The floorplan pfsurvey uses: {geo.walkable.area:.0f} m² walkable, "
+        f"{len(geo.doors)} doors, {len(geo.rooms)} rooms, {len(geo.obstacles)} obstacles"
+    )
+    save_png(fig, job["out"])
+    return {"walkable_m2": float(geo.walkable.area), "n_doors": len(geo.doors)}
 
 
 def floor_walks(job):

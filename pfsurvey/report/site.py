@@ -242,6 +242,7 @@ def write_pages(
                 )
                 + "</p>",
                 '<nav>Sections: <a href="#walks">walk table</a> <a href="#overview">overview</a> '
+                '<a href="#plan">floorplan</a> '
                 '<a href="#coverage">coverage</a> <a href="#density">density</a> '
                 '<a href="#next">walk here next</a> <a href="#aps">strongest APs</a> '
                 '<a href="#rss90">RSS90</a> <a href="#positioning">positioning</a> '
@@ -260,6 +261,14 @@ def write_pages(
                     "Every published walk (PF2 where it ran) on the floorplan"
                     + (" over the floor image" if f.image else "")
                     + "; the number at each start matches the walk table.",
+                ),
+                '<h2 id="plan">Floorplan</h2>',
+                fig(
+                    "plan.png",
+                    "What pfsurvey uses of this floor, as pfsurvey floorplan draws it: "
+                    "walkable area (blue), walls (black), doors (green), rooms (dotted, "
+                    "named), obstacles (hatched), over the source image where there is one; "
+                    "scale bar and north arrow.",
                 ),
                 '<h2 id="coverage">Coverage</h2>',
                 f"<p>Rooms no published path entered: {unv_html}.</p>",

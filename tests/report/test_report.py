@@ -184,6 +184,7 @@ def test_pages_are_self_contained(report):
     # every walk has its figure; the floor has its overview figures
     fdir = rep / report["summary"]["buildings"][0]["id"] / "F1"
     for name in (
+        "plan",
         "walks",
         "coverage",
         "density",
