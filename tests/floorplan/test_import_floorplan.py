@@ -354,3 +354,73 @@ def test_image_placement_affine(tmp_path):
     assert path.name == "source_image.png"
     assert m @ np.array([100, 50, 1.0]) == pytest.approx([20.0, 0.0])
     assert render_floor(tmp_path / "b", "F1").is_file()  # no building.toml: no north arrow
+
+
+# --------------------------------------------------------------------------- details
+
+
+def test_floor_ids_from_short_name_else_ordinal_stable(tmp_path):
+    def edit(files):
+        lv = files["level.geojson"]["features"]
+        lv[0]["properties"]["short_name"] = None  # -> L0
+        lv[1]["properties"]["short_name"] = {"en": "Level 1 / Süd"}  # sanitised
+
+    src = write_imdf(tmp_path / "v", edit=edit)
+    a = import_floorplan(src, tmp_path / "a", "imdf")
+    b = import_floorplan(src, tmp_path / "b", "imdf")
+    assert [f.floor for f in a.floors] == [f.floor for f in b.floors] == ["L0", "Level_1_S_d"]
+    by_level = import_floorplan(src, tmp_path / "c", "imdf", floor=fid("level-og1"))
+    assert [f.floor for f in by_level.floors] == ["Level_1_S_d"]
+
+
+def test_same_short_name_twice_gets_the_level_id(tmp_path):
+    def edit(files):
+        for lv in files["level.geojson"]["features"]:
+            lv["properties"]["short_name"] = {"en": "X"}
+
+    rep = import_floorplan(write_imdf(tmp_path / "v", edit=edit), tmp_path / "b", "imdf")
+    assert [f.floor for f in rep.floors] == ["X", f"X_{fid('level-og1')[:8]}"]
+
+
+def test_zip_with_a_top_folder_and_a_multipolygon_unit(tmp_path):
+    import json
+    import zipfile
+
+    def edit(files):
+        u = files["unit.geojson"]["features"][2]  # Room 101 in two parts
+        a, b = rect(0, 6, 4, 10)["coordinates"], rect(6, 6, 10, 10)["coordinates"]
+        u["geometry"] = {"type": "MultiPolygon", "coordinates": [a, b]}
+
+    d = write_imdf(tmp_path / "v", edit=edit)
+    z = tmp_path / "nested.zip"
+    with zipfile.ZipFile(z, "w") as zf:
+        for p in d.iterdir():
+            zf.writestr(f"venue_export/{p.name}", p.read_text())
+    rep = import_floorplan(z, tmp_path / "b", "imdf")
+    g = read_floorplan(tmp_path / "b" / "floors" / "EG" / "floorplan.geojson")
+    names = [n for n, _ in g.rooms]
+    assert "Room 101 #1" in names and "Room 101 #2" in names
+    assert {f.floor for f in rep.floors} == {"EG", "1.OG"}
+    assert json.loads((d / "manifest.json").read_text())["version"] == "1.0.0"
+
+
+def test_self_intersecting_unit_repaired_and_reported(tmp_path):
+    def edit(files):
+        u = files["unit.geojson"]["features"][4]  # the WC as a bow tie
+        c = u["geometry"]["coordinates"][0]
+        u["geometry"]["coordinates"] = [[c[0], c[2], c[1], c[3], c[0]]]
+
+    rep = import_floorplan(write_imdf(tmp_path / "v", edit=edit), tmp_path / "b", "imdf")
+    assert any("repaired with make_valid" in why for _, _, why in rep.dropped)
+
+
+def test_feature_without_id_and_other_building_refused(imported, tmp_path):
+    def edit(files):
+        del files["opening.geojson"]["features"][1]["id"]
+
+    src = write_imdf(tmp_path / "v", edit=edit)
+    with pytest.raises(InputError, match="opening.geojson.*feature 1: no 'id'"):
+        import_floorplan(src, tmp_path / "b", "imdf")
+    _, bdir, _ = imported
+    with pytest.raises(InputError, match="holds building 'Test_Campus'"):
+        import_floorplan(imported[0], bdir, "imdf", building="Other")
