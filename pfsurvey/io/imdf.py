@@ -31,9 +31,7 @@ walkable area raise `InputError` naming the file and the feature.
 
 from __future__ import annotations
 
-import json
 import re
-import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,12 +39,24 @@ from typing import Any
 
 import numpy as np
 import shapely
-from shapely.geometry import LineString, MultiPolygon, Polygon, shape
+from shapely.geometry import LineString, Polygon
 
 from pfsurvey.config_floorplan import FloorplanImportConfig
-from pfsurvey.errors import InputError, not_utf8
+from pfsurvey.errors import InputError
 from pfsurvey.floorplan.geojson import FloorGeometry
 from pfsurvey.io.georef import Georef
+from pfsurvey.io.imdf_files import (
+    POLY,
+    UNIT_CATEGORIES,
+    Archive,
+    category_matcher,
+    features,
+    floor_id_for,
+    geom_of,
+    label,
+    polygon_parts,
+    polygonal,
+)
 
 __all__ = ["ImdfFloor", "ImdfResult", "read_imdf", "category_matcher", "floor_id_for"]
 
@@ -86,171 +96,6 @@ class ImdfResult:
     dropped: list[tuple[str, int, str]] = field(default_factory=list)  # (what, count, why)
 
 
-# --------------------------------------------------------------------------- archive
-
-
-class _Archive:
-    """A folder or a zip: ``names()`` (base names of the root's files), ``read(name)``."""
-
-    def __init__(self, src: Path):
-        self.src = src
-        self._zip: zipfile.ZipFile | None = None
-        self._prefix = ""
-        if src.is_dir():
-            root = src
-            if not (root / "manifest.json").is_file():
-                subs = [d for d in src.iterdir() if d.is_dir() and (d / "manifest.json").is_file()]
-                if len(subs) == 1:
-                    root = subs[0]
-            self._root: Path | None = root
-            self._names = sorted(p.name for p in root.iterdir() if p.is_file())
-        elif src.is_file():
-            try:
-                self._zip = zipfile.ZipFile(src)
-            except (zipfile.BadZipFile, OSError) as exc:
-                raise InputError(src, f"not a folder or a readable .zip: {exc}") from None
-            self._root = None
-            files = [n for n in self._zip.namelist() if not n.endswith("/")]
-            tops = [n for n in files if n.rsplit("/", 1)[-1] == "manifest.json"]
-            if tops:
-                top = min(tops, key=lambda n: n.count("/"))
-                self._prefix = top[: -len("manifest.json")]
-            self._names = sorted(
-                n[len(self._prefix) :]
-                for n in files
-                if n.startswith(self._prefix) and "/" not in n[len(self._prefix) :]
-            )
-        else:
-            raise InputError(src, "IMDF archive not found (a folder or a .zip)")
-
-    def where(self, name: str) -> str:
-        if self._root is not None:
-            return str(self._root / name)
-        return f"{self.src}!{self._prefix}{name}"
-
-    def names(self) -> list[str]:
-        return self._names
-
-    def read_json(self, name: str) -> Any:
-        where = self.where(name)
-        try:
-            if self._root is not None:
-                data = (self._root / name).read_bytes()
-            else:
-                assert self._zip is not None
-                data = self._zip.read(self._prefix + name)
-        except (OSError, KeyError) as exc:
-            raise InputError(where, f"cannot read: {exc}") from None
-        try:
-            text = data.decode("utf-8-sig")
-        except UnicodeDecodeError as exc:
-            raise InputError(where, not_utf8(data, exc)) from None
-        try:
-            return json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise InputError(where, f"malformed JSON: {exc.msg}", line=exc.lineno) from None
-
-
-def _features(arc: _Archive, stem: str) -> list[dict[str, Any]]:
-    name = f"{stem}.geojson"
-    if name not in arc.names():
-        return []
-    doc = arc.read_json(name)
-    if not isinstance(doc, dict) or doc.get("type") != "FeatureCollection":
-        raise InputError(arc.where(name), "not a GeoJSON FeatureCollection")
-    feats = doc.get("features") or []
-    for i, f in enumerate(feats):
-        if not isinstance(f, dict) or not isinstance(f.get("id"), (str, int)):
-            raise InputError(arc.where(name), f"feature {i}: no 'id' (IMDF features need one)")
-        if not isinstance(f.get("properties") or {}, dict):
-            raise InputError(arc.where(name), f"feature {f['id']}: properties is not an object")
-    return feats
-
-
-# --------------------------------------------------------------------------- helpers
-
-
-def category_matcher(table: str) -> Callable[[str | None], bool]:
-    """``table`` (comma-separated categories, ``x.*`` for x's sub-categories) as a test."""
-    exact, prefixes = set(), []
-    for c in (t.strip() for t in table.split(",")):
-        if c.endswith(".*"):
-            prefixes.append(c[:-1])
-        elif c:
-            exact.add(c)
-
-    def match(cat: str | None) -> bool:
-        return cat is not None and (cat in exact or any(cat.startswith(p) for p in prefixes))
-
-    return match
-
-
-def label(value: Any, language: str | None = None) -> str | None:
-    """The text of an IMDF LABELS object (``{"en": "Room 101"}``): the manifest language's
-    entry, else its base language's, else the first; None when empty."""
-    if isinstance(value, str):
-        return value.strip() or None
-    if not isinstance(value, dict) or not value:
-        return None
-    keys = []
-    if language:
-        keys += [language, language.split("-")[0]]
-    for k in keys:
-        if isinstance(value.get(k), str) and value[k].strip():
-            return value[k].strip()
-    for v in value.values():
-        if isinstance(v, str) and v.strip():
-            return v.strip()
-    return None
-
-
-def floor_id_for(short_name: str | None, ordinal: int) -> str:
-    """Floor id of a level: its short name sanitised to ``[A-Za-z0-9_.-]+``, else ``L<ordinal>``."""
-    fid = _ID_BAD.sub("_", short_name).strip("_.") if short_name else ""
-    fid = fid.replace("..", "_")
-    return fid or f"L{ordinal}"
-
-
-def _geom(arc: _Archive, stem: str, feat: dict[str, Any], kinds: tuple[str, ...]):
-    where = arc.where(f"{stem}.geojson")
-    fid = feat["id"]
-    g = feat.get("geometry")
-    if g is None:
-        raise InputError(where, f"feature {fid} ({stem}): no geometry; expected {'/'.join(kinds)}")
-    try:
-        geom = shape(g)
-    except Exception as exc:  # shapely raises several types for bad coordinates
-        raise InputError(where, f"feature {fid} ({stem}): invalid geometry: {exc}") from None
-    if geom.geom_type not in kinds:
-        raise InputError(
-            where, f"feature {fid} ({stem}): expected {' or '.join(kinds)}, got {geom.geom_type}"
-        )
-    if geom.is_empty:
-        raise InputError(where, f"feature {fid} ({stem}): empty geometry")
-    return geom
-
-
-_POLY = ("Polygon", "MultiPolygon")
-
-
-def _parts(g) -> list[Polygon]:
-    if isinstance(g, Polygon):
-        return [g] if not g.is_empty else []
-    if hasattr(g, "geoms"):
-        return [p for q in g.geoms for p in _parts(q)]
-    return []
-
-
-def _polygonal(g):
-    """``g`` made valid, keeping only its polygons (None when nothing is left)."""
-    if not g.is_valid:
-        g = shapely.make_valid(g)
-    parts = [p for p in _parts(g) if p.area > 0]
-    if not parts:
-        return None
-    return parts[0] if len(parts) == 1 else MultiPolygon(parts)
-
-
 # --------------------------------------------------------------------------- levels
 
 
@@ -267,8 +112,8 @@ class _Level:
     fixtures: list[tuple[str, Any]] = field(default_factory=list)
 
 
-def _levels(arc: _Archive, language: str | None) -> dict[str, _Level]:
-    feats = _features(arc, "level")
+def _levels(arc: Archive, language: str | None) -> dict[str, _Level]:
+    feats = features(arc, "level")
     where = arc.where("level.geojson")
     if not feats:
         raise InputError(where, "no level features: an IMDF archive needs level.geojson")
@@ -285,7 +130,7 @@ def _levels(arc: _Archive, language: str | None) -> dict[str, _Level]:
             or ordinal != int(ordinal)
         ):
             raise InputError(where, f"feature {lid} (level): ordinal must be an integer")
-        geom = _geom(arc, "level", f, _POLY)
+        geom = geom_of(arc, "level", f, POLY)
         levels[lid] = _Level(
             lid,
             int(ordinal),
@@ -303,7 +148,7 @@ def _levels(arc: _Archive, language: str | None) -> dict[str, _Level]:
     return levels
 
 
-def _level_of(arc: _Archive, stem: str, f: dict[str, Any], levels: dict[str, _Level]) -> _Level:
+def _level_of(arc: Archive, stem: str, f: dict[str, Any], levels: dict[str, _Level]) -> _Level:
     lid = (f.get("properties") or {}).get("level_id")
     if lid is None or str(lid) not in levels:
         raise InputError(
@@ -346,7 +191,7 @@ def read_imdf(
     """
     cfg = cfg or FloorplanImportConfig()
     src = Path(src)
-    arc = _Archive(src)
+    arc = Archive(src)
     if "manifest.json" not in arc.names():
         raise InputError(src, "no manifest.json: not an IMDF archive (a folder or .zip with one)")
     manifest = arc.read_json("manifest.json")
@@ -356,18 +201,18 @@ def read_imdf(
     res = ImdfResult(floors=[])
     for n in arc.names():
         if n.endswith(".geojson") and n[: -len(".geojson")] not in READ_FILES:
-            k = len(_features(arc, n[: -len(".geojson")]))
+            k = len(features(arc, n[: -len(".geojson")]))
             res.dropped.append((n, k, "feature type not used by pfsurvey"))
 
-    venues = _features(arc, "venue")
-    venue_geoms = [_geom(arc, "venue", v, _POLY) for v in venues]
+    venues = features(arc, "venue")
+    venue_geoms = [geom_of(arc, "venue", v, POLY) for v in venues]
     if venues:
         res.venue_name = label((venues[0].get("properties") or {}).get("name"), language)
     levels = _levels(arc, language)
 
     walkable_cat = category_matcher(cfg.walkable_categories)
     open_cat = category_matcher(cfg.open_categories)
-    for u in _features(arc, "unit"):
+    for u in features(arc, "unit"):
         lv = _level_of(arc, "unit", u, levels)
         p = u.get("properties") or {}
         cat = p.get("category")
@@ -376,15 +221,15 @@ def read_imdf(
                 str(u["id"]),
                 cat if isinstance(cat, str) else None,
                 label(p.get("name"), language),
-                _geom(arc, "unit", u, _POLY),
+                geom_of(arc, "unit", u, POLY),
             )
         )
-    for o in _features(arc, "opening"):
+    for o in features(arc, "opening"):
         lv = _level_of(arc, "opening", o, levels)
-        lv.openings.append((str(o["id"]), _geom(arc, "opening", o, ("LineString",))))
-    for x in _features(arc, "fixture"):
+        lv.openings.append((str(o["id"]), geom_of(arc, "opening", o, ("LineString",))))
+    for x in features(arc, "fixture"):
         lv = _level_of(arc, "fixture", x, levels)
-        lv.fixtures.append((str(x["id"]), _geom(arc, "fixture", x, _POLY)))
+        lv.fixtures.append((str(x["id"]), geom_of(arc, "fixture", x, POLY)))
 
     chosen = list(levels.values())
     if floor is not None:
@@ -418,20 +263,6 @@ def read_imdf(
             ("unit", k, f"category {cat!r} is no IMDF unit category: taken as non-walkable")
         )
     return res
-
-
-#: every IMDF 1.0 unit category (OGC 20-094 "Unit categories"), to flag unknown ones
-UNIT_CATEGORIES = frozenset(
-    "auditorium brick classroom column concrete conferenceroom drywall elevator escalator "
-    "fieldofplay firstaid fitnessroom foodservice footbridge glass huddleroom kitchen "
-    "laboratory library lobby lounge mailroom mothersroom movietheater movingwalkway "
-    "nonpublic office opentobelow parking phoneroom platform privatelounge ramp recreation "
-    "restroom restroom.family restroom.female restroom.female.wheelchair restroom.male "
-    "restroom.male.wheelchair restroom.transgender restroom.transgender.wheelchair "
-    "restroom.unisex restroom.unisex.wheelchair restroom.wheelchair road room serverroom "
-    "shower smokingarea stairs steps storage structure terrace theater unenclosedarea "
-    "unspecified vegetation waitingroom walkway walkway.island wood".split()
-)
 
 
 def _to_floor(georef: Georef, geoms: np.ndarray) -> np.ndarray:
@@ -479,7 +310,7 @@ def _unique_names(names: list[str]) -> list[str]:
 
 
 def _build_floor(
-    arc: _Archive,
+    arc: Archive,
     lv: _Level,
     georef: Georef,
     cfg: FloorplanImportConfig,
@@ -501,8 +332,8 @@ def _build_floor(
     n_fixed = int((~valid).sum()) + int((~shapely.is_valid(fixtures)).sum() if fixtures.size else 0)
     if n_fixed:
         notes.append(("polygons", n_fixed, "invalid (self-intersecting): repaired with make_valid"))
-    units = np.array([_polygonal(g) for g in units], dtype=object)
-    fixtures = np.array([_polygonal(g) for g in fixtures], dtype=object)
+    units = np.array([polygonal(g) for g in units], dtype=object)
+    fixtures = np.array([polygonal(g) for g in fixtures], dtype=object)
     empty_u = np.array([g is None for g in units], bool)
     if empty_u.any():
         notes.append(("units", int(empty_u.sum()), "no area left after repair"))
@@ -515,7 +346,7 @@ def _build_floor(
     obstacles = list(units[blocked]) + list(fixtures)
     block_union = shapely.union_all(obstacles) if obstacles else Polygon()
     walkable = shapely.make_valid(shapely.difference(walk_union, block_union))
-    walkable = _polygonal(walkable) if not walkable.is_empty else None
+    walkable = polygonal(walkable) if not walkable.is_empty else None
     area = 0.0 if walkable is None else float(walkable.area)
     if area < cfg.min_walkable_m2:
         found = sorted({str(c) for c in cats})
@@ -561,7 +392,7 @@ def _build_floor(
     room_polys, room_names = [], []
     for i in np.flatnonzero(walk):
         base = lv.units[i][2] or ids[i]
-        parts = _parts(units[i])
+        parts = polygon_parts(units[i])
         for k, p in enumerate(parts):
             room_polys.append(p)
             room_names.append(base if len(parts) == 1 else f"{base} #{k + 1}")
@@ -592,7 +423,7 @@ def _build_floor(
         walls=tuple(wall_lines),
         rooms=tuple(zip(room_names, room_polys)),
         doors=tuple(doors),
-        obstacles=tuple(p for g in obstacles for p in _parts(g)),
+        obstacles=tuple(p for g in obstacles for p in polygon_parts(g)),
         properties=props,
     )
     return geom, notes

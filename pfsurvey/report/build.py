@@ -178,7 +178,7 @@ def _job_key(job: dict[str, Any]) -> str:
             h.update(np.ascontiguousarray(v).tobytes())
         else:
             h.update(repr(v).encode())
-            if isinstance(v, str) and v.endswith((".parquet", ".png", ".geojson")):
+            if isinstance(v, str) and v.endswith((".parquet", ".png", ".geojson", ".toml")):
                 try:
                     st = os.stat(v)
                     h.update(f"{st.st_size}:{st.st_mtime_ns}".encode())
@@ -336,6 +336,8 @@ def _walk_tables(w: WalkInfo) -> dict[str, str | None]:
 
 
 def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple[str, dict]]:
+    from pfsurvey.floorplan.files import plan_inputs
+
     floor_jobs: list[tuple[str, dict[str, Any]]] = []  # (label, job)
     walk_jobs: list[tuple[int, str, dict[str, Any]]] = []  # (size, label, job)
     art = out.parent
@@ -349,7 +351,7 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
             }
             if f.image and base["image_extent"] is None:
                 base["image"] = None
-            if not f.floorplan.exists():
+            if not (fp := f.floorplan).exists():
                 continue
             paths = [
                 (w.walk, str(p))
@@ -409,21 +411,7 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
                 ),
                 (
                     f"{lab} floorplan",
-                    dict(
-                        base,
-                        kind="floor_plan",
-                        out=str(fd / "plan.png"),
-                        # north and the georeference: a changed building.toml redraws it
-                        building_toml=str(Path(f.floorplan).parents[2] / "building.toml"),
-                        images=[
-                            str(p)
-                            for p in (
-                                Path(f.floorplan).parent / n
-                                for n in ("source_image.png", "floor_image.png")
-                            )
-                            if p.is_file()
-                        ],
-                    ),
+                    dict(base, kind="floor_plan", out=str(fd / "plan.png"), inputs=plan_inputs(fp)),
                 ),
             ]
             if gp is not None:

@@ -265,10 +265,8 @@ def write_pages(
                 '<h2 id="plan">Floorplan</h2>',
                 fig(
                     "plan.png",
-                    "What pfsurvey uses of this floor, as pfsurvey floorplan draws it: "
-                    "walkable area (blue), walls (black), doors (green), rooms (dotted, "
-                    "named), obstacles (hatched), over the source image where there is one; "
-                    "scale bar and north arrow.",
+                    "What pfsurvey uses of this floor (as pfsurvey floorplan draws it): walkable "
+                    "area, walls, doors (green), rooms, obstacles (hatched), over the source image.",
                 ),
                 '<h2 id="coverage">Coverage</h2>',
                 f"<p>Rooms no published path entered: {unv_html}.</p>",
