@@ -160,7 +160,7 @@ def _draw_image(ax, path: Path, affine: np.ndarray, alpha: float) -> None:
 def _scale_bar(ax, bounds) -> None:
     x0, y0, x1, y1 = bounds
     L = nice_length(x1 - x0)
-    bx, by = x0 + 0.03 * (x1 - x0), y0 + 0.04 * (y1 - y0)
+    bx, by = x0 + 0.03 * (x1 - x0), y0 + 0.025 * (y1 - y0)
     tick = 0.012 * max(x1 - x0, y1 - y0)
     ax.plot([bx, bx + L], [by, by], color="k", lw=3, solid_capstyle="butt", zorder=8)
     ax.plot([bx, bx], [by - tick, by + tick], color="k", lw=1, zorder=8)
@@ -182,7 +182,7 @@ def _north_arrow(ax, north_deg: float, which: str) -> None:
     size = 28.0  # points
     ax.annotate(
         "",
-        xy=(0.93, 0.86),
+        xy=(0.975, 0.86),
         xycoords="axes fraction",
         xytext=(-size * math.cos(r), -size * math.sin(r)),
         textcoords="offset points",
@@ -191,7 +191,7 @@ def _north_arrow(ax, north_deg: float, which: str) -> None:
     )
     ax.annotate(
         "N",
-        xy=(0.93, 0.86),
+        xy=(0.975, 0.86),
         xycoords="axes fraction",
         xytext=(8 * math.cos(r), 8 * math.sin(r)),
         textcoords="offset points",
@@ -201,7 +201,7 @@ def _north_arrow(ax, north_deg: float, which: str) -> None:
         weight="bold",
         zorder=9,
     )
-    ax.text(0.93, 0.97, which, transform=ax.transAxes, ha="center", va="top", fontsize=7)
+    ax.text(0.975, 0.97, which, transform=ax.transAxes, ha="center", va="top", fontsize=7)
 
 
 def draw_floorplan(
@@ -234,7 +234,8 @@ def draw_floorplan(
         xs += [walls[:, [0, 2]].min(), walls[:, [0, 2]].max()]
         ys += [walls[:, [1, 3]].min(), walls[:, [1, 3]].max()]
     pad = 0.04 * max(max(xs) - min(xs), max(ys) - min(ys), 1.0)
-    bounds = (min(xs) - pad, min(ys) - pad, max(xs) + pad, max(ys) + pad)
+    # room below the plan for the scale bar, at the right for the north arrow
+    bounds = (min(xs) - pad, min(ys) - 2.5 * pad, max(xs) + 2.5 * pad, max(ys) + pad)
     if image is not None:
         _draw_image(ax, image[0], image[1], image_alpha)
     _fill(
