@@ -51,10 +51,21 @@ def register_floorplan_commands(app: typer.Typer) -> None:
 
         setup_logging()
         cfg = config_or_exit(config, sets)
+        # a format's own options (the image calibration) are declared above and collected
+        # here, then go to its reader as keyword arguments (import_floorplan's
+        # **format_options); None means "not given" and is not passed
+        format_options: dict[str, object] = {}
         try:
             geo = parse_georef(georef) if georef is not None else None
             rep = import_floorplan(
-                src, bdir, fmt, floor=floor, cfg=cfg, building=building, georef=geo
+                src,
+                bdir,
+                fmt,
+                floor=floor,
+                cfg=cfg,
+                building=building,
+                georef=geo,
+                **{k: v for k, v in format_options.items() if v is not None},
             )
         except (PFSurveyError, ValueError) as exc:
             fail(exc)

@@ -5,7 +5,8 @@
 doors, a scale bar and a north arrow. `plot_floor` adds what a floor's directory knows (its
 image and placement, north from building.toml) and `render_floor` writes the PNG.
 
-Where the image underneath comes from (`image_placement`), first found wins:
+Where the image underneath comes from (`image_placement`, `pfsurvey.floorplan.files`), first
+found wins:
 
 * ``floors/<F>/source_image.png`` placed by the floorplan's ``properties.image_affine``
   ``[a, b, c, d, e, f]``: pixel ``(u, v)`` (u to the right, v downward, pixels; ``(0, 0)``
@@ -35,6 +36,7 @@ from matplotlib.path import Path as MplPath  # noqa: E402
 from matplotlib.transforms import Affine2D  # noqa: E402
 
 from pfsurvey.errors import InputError  # noqa: E402
+from pfsurvey.floorplan.files import image_affine  # noqa: E402
 from pfsurvey.floorplan.geojson import FloorGeometry, read_floorplan  # noqa: E402
 from pfsurvey.floorplan.raster import walls_from_geometry  # noqa: E402
 
@@ -94,35 +96,9 @@ def nice_length(span_m: float) -> float:
 
 
 def image_placement(floorplan: str | Path, properties: dict) -> tuple[Path, np.ndarray] | None:
-    """The image under a floor and its pixel -> metre affine (2, 3), or None.
-
-    Parameters
-    ----------
-    floorplan : path
-        The floor's ``floorplan.geojson``; images are looked for beside it.
-    properties : dict
-        Its top-level properties (``image_affine``, ``floor_info_width_m``, ...).
-    """
-    fdir = Path(floorplan).parent
-    src = fdir / str(properties.get("source_image", "source_image.png"))
-    aff = properties.get("image_affine")
-    if src.is_file() and isinstance(aff, (list, tuple)) and len(aff) == 6:
-        m = np.asarray(aff, dtype=float).reshape(2, 3)
-        if np.isfinite(m).all():
-            return src, m
-    ilc = fdir / "floor_image.png"
-    w = properties.get("floor_info_width_m", properties.get("width_m"))
-    h = properties.get("floor_info_height_m", properties.get("height_m"))
-    if ilc.is_file() and w and h:
-        from PIL import Image
-
-        try:
-            with Image.open(ilc) as im:
-                wpx, hpx = im.size
-        except OSError:
-            return None
-        return ilc, np.array([[w / wpx, 0.0, 0.0], [0.0, -h / hpx, h]])
-    return None
+    """The image under a floor and its pixel -> metre affine (2, 3), or None
+    (`pfsurvey.floorplan.files.image_affine`)."""
+    return image_affine(floorplan, properties)
 
 
 def floor_north(bdir: str | Path, floor: str) -> tuple[float, str] | None:

@@ -20,14 +20,11 @@ __all__ = ["write_report"]
 
 
 def _image_extent(floorplan: Path) -> tuple[float, float, float, float] | None:
-    """ILC20 floor images span (0, width) x (0, height) of the floor frame (floor_info)."""
-    try:
-        props = json.loads(floorplan.read_text()).get("properties", {})
-    except (OSError, ValueError):
-        return None
-    w = props.get("floor_info_width_m", props.get("width_m"))
-    h = props.get("floor_info_height_m", props.get("height_m"))
-    return (0.0, float(w), 0.0, float(h)) if w and h else None
+    """The floor image's extent (left, right, bottom, top), m (`floorplan.files.floor_image`)."""
+    from pfsurvey.floorplan.files import floor_image
+
+    got = floor_image(floorplan)
+    return got[1] if got else None
 
 
 class _Pool:

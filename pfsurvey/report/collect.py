@@ -181,8 +181,8 @@ def collect(
         for f in b.floors.values():
             base = Path(b.bdir or ".") / "floors" / f.floor
             f.floorplan = base / "floorplan.geojson"
-            img = base / "floor_image.png"
-            f.image = img if img.is_file() else None
+            got = _floor_image(f.floorplan) if f.floorplan.is_file() else None
+            f.image = got[0] if got else None  # source_image.png or ILC20's floor_image.png
             f.walks.sort(key=lambda w: w.walk)
         b.floors = dict(sorted(b.floors.items()))
         walks = {(fi.floor, w.walk): w for fi in b.floors.values() for w in fi.walks}
@@ -191,6 +191,13 @@ def collect(
                 walks[(fid, wid)].published[product] = path
         out.append(b)
     return run, out
+
+
+def _floor_image(floorplan: Path):
+    # imported here: pfsurvey.floorplan's package init loads numba
+    from pfsurvey.floorplan.files import floor_image
+
+    return floor_image(floorplan)
 
 
 def _utc(t: float | None) -> str:

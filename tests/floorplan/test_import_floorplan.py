@@ -354,6 +354,14 @@ def test_image_placement_affine(tmp_path):
     assert path.name == "source_image.png"
     assert m @ np.array([100, 50, 1.0]) == pytest.approx([20.0, 0.0])
     assert render_floor(tmp_path / "b", "F1").is_file()  # no building.toml: no north arrow
+    from pfsurvey.floorplan.files import floor_image
+
+    fp = fd / "floorplan.geojson"
+    assert floor_image(fp) == (fd / "source_image.png", (0.0, 20.0, 0.0, 10.0))
+    rot = [0.0, 0.2, 0.0, 0.2, 0.0, 0.0]  # turned a quarter: drawn, but no extent
+    write_floorplan(fp, box(0, 0, 20, 10), [], properties={"image_affine": rot})
+    assert floor_image(fp) is None
+    assert render_floor(tmp_path / "b", "F1").is_file()
 
 
 # --------------------------------------------------------------------------- details
