@@ -16,8 +16,10 @@ that reads and checks everything and writes nothing; `FormatResult.floors` is a 
   ``floors/<floor>/source_image.png`` (PNG; other formats are converted) and placed by the
   geometry's ``properties["image_affine"]``: six numbers ``[a, b, c, d, e, f]`` taking a
   pixel position (``u`` to the right, ``v`` downward, in pixels, ``(0, 0)`` the top-left
-  corner of the top-left pixel) to floor metres: ``x = a*u + b*v + c``, ``y = d*u + e*v + f``.
-  `pfsurvey.floorplan.draw` draws it under the plan so placed.
+  corner of the top-left pixel) to floor metres: ``x = a*u + b*v + c``, ``y = d*u + e*v + f``,
+  and optionally ``properties["image_size_px"]`` ``[width, height]``
+  (`pfsurvey.floorplan.files`). `pfsurvey.floorplan.draw` draws it under the plan so placed;
+  the report's other figures use it when it is axis-aligned (``b == d == 0``).
 
 Formats: ``imdf`` (`pfsurvey.io.imdf`), ``geojson`` (a floorplan already in the building
 contract, `pfsurvey.floorplan.geojson`) and ``image`` (not available in this build).
