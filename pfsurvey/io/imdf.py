@@ -259,9 +259,9 @@ def read_imdf(
             res.dropped.append((f"{lv.floor}: {what}", k, why))
         res.floors.append(ImdfFloor(lv.floor, geom, georef, lv.id, lv.ordinal))
     for cat, k in sorted(unknown.items()):
-        res.dropped.append(
-            ("unit", k, f"category {cat!r} is no IMDF unit category: taken as non-walkable")
-        )
+        kind = "walkable" if walkable_cat(cat) else "non-walkable (an obstacle)"
+        what = "no category" if cat == "None" else f"category {cat!r} is no IMDF unit category"
+        res.dropped.append(("units", k, f"{what}: taken as {kind}"))
     return res
 
 
@@ -322,8 +322,8 @@ def _build_floor(
     ids = [u[0] for u in lv.units]
     cats = [u[1] for u in lv.units]
     for c in cats:
-        if c is not None and c not in UNIT_CATEGORIES:
-            unknown[c] = unknown.get(c, 0) + 1
+        if c is None or c not in UNIT_CATEGORIES:
+            unknown[str(c)] = unknown.get(str(c), 0) + 1
     units = _to_floor(georef, np.array([u[3] for u in lv.units], dtype=object))
     fixtures = _to_floor(georef, np.array([f[1] for f in lv.fixtures], dtype=object))
     openings = _to_floor(georef, np.array([o[1] for o in lv.openings], dtype=object))

@@ -432,3 +432,29 @@ def test_feature_without_id_and_other_building_refused(imported, tmp_path):
     _, bdir, _ = imported
     with pytest.raises(InputError, match="holds building 'Test_Campus'"):
         import_floorplan(imported[0], bdir, "imdf", building="Other")
+
+
+def test_unknown_and_missing_categories_reported(tmp_path):
+    def edit(files):
+        u = files["unit.geojson"]["features"]
+        u[4]["properties"]["category"] = "spa"  # the WC
+        u[6]["properties"].pop("category")  # the unnamed office
+
+    src = write_imdf(tmp_path / "v", edit=edit)
+    rep = import_floorplan(src, tmp_path / "b", "imdf")
+    why = {w for _, _, w in rep.dropped}
+    assert "category 'spa' is no IMDF unit category: taken as non-walkable (an obstacle)" in why
+    assert "no category: taken as non-walkable (an obstacle)" in why
+    eg = {f.floor: f for f in rep.floors}["EG"]
+    assert eg.walkable_m2 == pytest.approx(190 - 40 - 32, abs=0.01)
+    cfg = load_config(sets=[f'floorplan_import.walkable_categories="{_walk_plus("spa")}"'])
+    rep = import_floorplan(src, tmp_path / "c", "imdf", cfg=cfg)
+    assert "category 'spa' is no IMDF unit category: taken as walkable" in {
+        w for _, _, w in rep.dropped
+    }
+
+
+def _walk_plus(cat: str) -> str:
+    from pfsurvey.config_floorplan import IMDF_WALKABLE
+
+    return IMDF_WALKABLE + "," + cat
