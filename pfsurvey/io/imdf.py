@@ -354,7 +354,7 @@ def _build_floor(
             arc.where("unit.geojson"),
             f"level {lv.id} (floor {lv.floor}): walkable area {area:.1f} m² is under "
             f"{cfg.min_walkable_m2:g} m² (unit categories on it: {', '.join(found) or 'none'}; "
-            "walkable ones: floorplan_import.walkable_categories)",
+            "walkable ones: floorplan_import.walkable_categories; --floor imports one level)",
         )
     assert walkable is not None
 
