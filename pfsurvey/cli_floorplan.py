@@ -77,7 +77,7 @@ def register_floorplan_commands(app: typer.Typer) -> None:
         bdir: Path = typer.Argument(..., help="Building directory."),
         floor: str = typer.Option(..., "--floor", help="Floor id."),
         out: Path | None = typer.Option(
-            None, "--out", help="PNG to write (default: floors/<F>/floorplan.png)."
+            None, "--out", help="PNG to write (default: ./floorplan_<BDIR name>_<F>.png)."
         ),
     ):
         """Draw what pfsurvey will use of a floor: walkable area, walls, doors, rooms, the

@@ -307,7 +307,9 @@ def plot_floor(ax, floorplan: str | Path, **kw) -> FloorGeometry:
 def render_floor(bdir: str | Path, floor: str, out: str | Path | None = None) -> Path:
     """Write the drawing of ``floor`` of building ``bdir`` to ``out`` (PNG); returns it.
 
-    Default ``out``: ``floors/<floor>/floorplan.png``.
+    Default ``out``: ``floorplan_<building dir name>_<floor>.png`` in the working directory,
+    not in the building directory, whose floor files are the pipeline's inputs (a new file
+    there would change every floor task's cache key).
 
     Raises
     ------
@@ -319,7 +321,7 @@ def render_floor(bdir: str | Path, floor: str, out: str | Path | None = None) ->
     bdir = Path(bdir)
     validate_id(floor, "floor", bdir)
     fp = floor_dir(bdir, floor) / "floorplan.geojson"
-    out = Path(out) if out is not None else fp.parent / "floorplan.png"
+    out = Path(out) if out is not None else Path(f"floorplan_{bdir.resolve().name}_{floor}.png")
     geom = read_floorplan(fp)
     w0, h0, w1, h1 = geom.walkable.bounds
     ratio = (h1 - h0) / max(w1 - w0, 1e-9)

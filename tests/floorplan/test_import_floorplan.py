@@ -316,7 +316,7 @@ def test_geojson_format_refuses_bad_files(tmp_path):
 # --------------------------------------------------------------------------- drawing
 
 
-def test_floorplan_drawing(imported, tmp_path):
+def test_floorplan_drawing(imported, tmp_path, monkeypatch):
     _, bdir, _ = imported
     out = tmp_path / "eg.png"
     r = runner.invoke(app, ["floorplan", str(bdir), "--floor", "EG", "--out", str(out)])
@@ -327,6 +327,13 @@ def test_floorplan_drawing(imported, tmp_path):
         assert im.size[0] > 500
     r = runner.invoke(app, ["floorplan", str(bdir), "--floor", "NOPE"])
     assert r.exit_code == 2 and "floorplan not found" in r.output
+    # by default into the working directory, never into the building (the pipeline's input)
+    before = _tree_hash(bdir)
+    monkeypatch.chdir(tmp_path)
+    r = runner.invoke(app, ["floorplan", str(bdir), "--floor", "1.OG"])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / f"floorplan_{bdir.name}_1.OG.png").is_file()
+    assert _tree_hash(bdir) == before
 
 
 def test_image_placement_affine(tmp_path):
@@ -353,7 +360,8 @@ def test_image_placement_affine(tmp_path):
     )
     assert path.name == "source_image.png"
     assert m @ np.array([100, 50, 1.0]) == pytest.approx([20.0, 0.0])
-    assert render_floor(tmp_path / "b", "F1").is_file()  # no building.toml: no north arrow
+    out = render_floor(tmp_path / "b", "F1", tmp_path / "f1.png")  # no building.toml: no arrow
+    assert out.is_file()
     from pfsurvey.floorplan.files import floor_image
 
     fp = fd / "floorplan.geojson"
@@ -361,7 +369,7 @@ def test_image_placement_affine(tmp_path):
     rot = [0.0, 0.2, 0.0, 0.2, 0.0, 0.0]  # turned a quarter: drawn, but no extent
     write_floorplan(fp, box(0, 0, 20, 10), [], properties={"image_affine": rot})
     assert floor_image(fp) is None
-    assert render_floor(tmp_path / "b", "F1").is_file()
+    assert render_floor(tmp_path / "b", "F1", tmp_path / "f1r.png").is_file()
 
 
 # --------------------------------------------------------------------------- details
