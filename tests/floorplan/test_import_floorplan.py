@@ -466,3 +466,27 @@ def _walk_plus(cat: str) -> str:
     from pfsurvey.config_floorplan import IMDF_WALKABLE
 
     return IMDF_WALKABLE + "," + cat
+
+
+def test_wall_drawn_as_a_unit_needs_a_wider_opening_cut(tmp_path):
+    def edit(files):
+        u = files["unit.geojson"]["features"]
+        u[2]["geometry"] = rect(0, 6.2, 10, 10)  # Room 101 behind a 20 cm drywall unit
+        lid = u[2]["properties"]["level_id"]
+        u.append(
+            {
+                "id": fid("wall-unit"),
+                "type": "Feature",
+                "feature_type": "unit",
+                "geometry": rect(0, 6, 10, 6.2),
+                "properties": {"category": "drywall", "level_id": lid, "name": None},
+            }
+        )
+
+    src = write_imdf(tmp_path / "v", edit=edit)
+    through = (4.5, 5.5, 4.5, 6.5)  # corridor -> Room 101 through the door at y = 6
+    for cut, crosses in ((0.1, True), (0.25, False)):
+        cfg = load_config(sets=[f"floorplan_import.opening_cut_m={cut}"])
+        import_floorplan(src, tmp_path / f"b{cut}", "imdf", cfg=cfg)
+        fp = Floorplan.from_geojson(tmp_path / f"b{cut}" / "floors" / "EG" / "floorplan.geojson")
+        assert bool(fp.crosses(*through)) is crosses, cut
