@@ -229,10 +229,16 @@ def _check_floor(f: FloorImport, src: Path, min_walkable_m2: float) -> None:
         raise InputError(src, f"invalid floor id {f.floor!r}: ids may not contain '..'")
     area = float(f.geometry.walkable.area)
     if area < min_walkable_m2:
+        x0, y0, x1, y1 = f.geometry.walkable.bounds
+        degrees = -180 <= x0 <= x1 <= 180 and -90 <= y0 <= y1 <= 90 and max(x1 - x0, y1 - y0) < 0.1
+        why = (
+            "its coordinates look like lon/lat degrees; this format takes floor metres"
+            if degrees and area > 0 and (x0, y0) != (0.0, 0.0)
+            else "a wrong category table or colour choice, or not metres?"
+        )
         raise InputError(
             src,
-            f"floor {f.floor}: walkable area {area:.1f} m² is under {min_walkable_m2:g} m² "
-            "(a wrong category table or colour choice?)",
+            f"floor {f.floor}: walkable area {area:.1f} m² is under {min_walkable_m2:g} m² ({why})",
         )
     if f.source_image is not None and not Path(f.source_image).is_file():
         raise InputError(f.source_image, "source image not found")

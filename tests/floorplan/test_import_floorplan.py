@@ -296,6 +296,12 @@ def test_geojson_format_refuses_bad_files(tmp_path):
         app, ["import-floorplan", str(bad), str(tmp_path / "b"), "--format", "geojson"]
     )
     assert r.exit_code == 2 and "4.0 m² is under 10 m²" in r.output
+    lonlat_plan = tmp_path / "lonlat.geojson"
+    write_floorplan(lonlat_plan, box(11.08, 49.44, 11.081, 49.441), [])
+    r = runner.invoke(
+        app, ["import-floorplan", str(lonlat_plan), str(tmp_path / "b"), "--format", "geojson"]
+    )
+    assert r.exit_code == 2 and "look like lon/lat degrees" in r.output
     notjson = tmp_path / "x.geojson"
     notjson.write_text(
         '{"type": "FeatureCollection", "features": [{"properties": {"kind": '
