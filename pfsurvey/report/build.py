@@ -20,14 +20,11 @@ __all__ = ["write_report"]
 
 
 def _image_extent(floorplan: Path) -> tuple[float, float, float, float] | None:
-    """ILC20 floor images span (0, width) x (0, height) of the floor frame (floor_info)."""
-    try:
-        props = json.loads(floorplan.read_text()).get("properties", {})
-    except (OSError, ValueError):
-        return None
-    w = props.get("floor_info_width_m", props.get("width_m"))
-    h = props.get("floor_info_height_m", props.get("height_m"))
-    return (0.0, float(w), 0.0, float(h)) if w and h else None
+    """The floor image's extent (left, right, bottom, top), m (`floorplan.files.floor_image`)."""
+    from pfsurvey.floorplan.files import floor_image
+
+    got = floor_image(floorplan)
+    return got[1] if got else None
 
 
 class _Pool:
@@ -178,7 +175,7 @@ def _job_key(job: dict[str, Any]) -> str:
             h.update(np.ascontiguousarray(v).tobytes())
         else:
             h.update(repr(v).encode())
-            if isinstance(v, str) and v.endswith((".parquet", ".png", ".geojson")):
+            if isinstance(v, str) and v.endswith((".parquet", ".png", ".geojson", ".toml")):
                 try:
                     st = os.stat(v)
                     h.update(f"{st.st_size}:{st.st_mtime_ns}".encode())
@@ -336,6 +333,8 @@ def _walk_tables(w: WalkInfo) -> dict[str, str | None]:
 
 
 def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple[str, dict]]:
+    from pfsurvey.floorplan.files import plan_inputs
+
     floor_jobs: list[tuple[str, dict[str, Any]]] = []  # (label, job)
     walk_jobs: list[tuple[int, str, dict[str, Any]]] = []  # (size, label, job)
     art = out.parent
@@ -349,7 +348,7 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
             }
             if f.image and base["image_extent"] is None:
                 base["image"] = None
-            if not f.floorplan.exists():
+            if not (fp := f.floorplan).exists():
                 continue
             paths = [
                 (w.walk, str(p))
@@ -406,6 +405,10 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
                 (
                     f"{lab} survey-point density",
                     dict(base, kind="floor_density", out=str(fd / "density.png"), points=points),
+                ),
+                (
+                    f"{lab} floorplan",
+                    dict(base, kind="floor_plan", out=str(fd / "plan.png"), inputs=plan_inputs(fp)),
                 ),
             ]
             if gp is not None:
