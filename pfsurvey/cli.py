@@ -30,6 +30,7 @@ from pfsurvey.cli_common import (
     fail,
     setup_logging,
 )
+from pfsurvey.cli_gsd import register_gsd_commands
 from pfsurvey.cli_tools import register_tool_commands
 from pfsurvey.config import load_config
 from pfsurvey.errors import PFSurveyError
@@ -391,6 +392,7 @@ def demo_cmd(
 
 
 register_tool_commands(app)
+register_gsd_commands(app)
 register_artefact_commands(app)
 
 

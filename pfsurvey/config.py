@@ -54,6 +54,14 @@ DEFAULT_TOML = Path(__file__).resolve().parents[1] / "configs" / "default.toml"
 class IngestConfig:
     max_bad_line_share: float = 0.01
     warn_lines: int = 3
+    no_floorplan_margin_m: float = 5.0
+    tap_tolerance_m: float = 1.0
+    floor_change_min_hpa: float = 0.2
+
+
+@dataclass(frozen=True)
+class CheckinsConfig:
+    sigma_m: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -238,6 +246,7 @@ class Config:
     """All sections. Attribute names are the TOML section names."""
 
     ingest: IngestConfig = field(default_factory=IngestConfig)
+    checkins: CheckinsConfig = field(default_factory=CheckinsConfig)
     steps: StepsConfig = field(default_factory=StepsConfig)
     pf1: PF1Config = field(default_factory=PF1Config)
     straight: StraightConfig = field(default_factory=StraightConfig)

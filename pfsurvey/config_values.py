@@ -94,6 +94,10 @@ def _pf_rules(sec: str) -> dict[tuple[str, str], Any]:
 RULES: dict[tuple[str, str], Any] = {
     ("ingest", "max_bad_line_share"): FRAC,
     ("ingest", "warn_lines"): NONNEG,
+    ("ingest", "no_floorplan_margin_m"): NONNEG,
+    ("ingest", "tap_tolerance_m"): NONNEG,
+    ("ingest", "floor_change_min_hpa"): POS,
+    ("checkins", "sigma_m"): POS,
     ("steps", "step_length_m"): POS,
     ("steps", "lowpass_hz"): POS,
     ("steps", "min_step_interval_s"): POS,
