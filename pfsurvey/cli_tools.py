@@ -156,6 +156,12 @@ def register_tool_commands(app: typer.Typer) -> None:
             help="withheld (walk.toml has no start heading, as a real surveyor types "
             "none; the compass must find it) or given (the true one).",
         ),
+        fmt: str = typer.Option(
+            "parquet",
+            "--format",
+            help="parquet (the building directory) or gsd (also each walk as a GetSensorData "
+            "log, BDIR/gsd/<walk>.txt, for import-gsd).",
+        ),
         config: list[Path] | None = ConfigOpt,
         sets: list[str] | None = SetOpt,
     ):
@@ -163,6 +169,8 @@ def register_tool_commands(app: typer.Typer) -> None:
         from pfsurvey.sim.build import simulate_building
 
         cfg = config_or_exit(config, sets)
+        if fmt not in ("parquet", "gsd"):
+            fail(ValueError(f"--format: expected parquet or gsd, got {fmt!r}"))
         t0 = time.perf_counter()
         try:
             meta = simulate_building(
@@ -175,6 +183,7 @@ def register_tool_commands(app: typer.Typer) -> None:
                 layout=layout,
                 cfg=cfg.sim,
                 start_heading=start_heading,
+                gsd=fmt == "gsd",
             )
         except (PFSurveyError, ValueError) as exc:
             fail(exc)

@@ -348,7 +348,7 @@ def pressure_cut(
     Returns
     -------
     t_cut : int or None
-        Time of the largest change of the smoothed pressure (over 4 s), ms; None when there
+        Middle of the largest change of the smoothed pressure (over 4 s), ms; None when there
         is no pressure, too few samples, or the levels at the two ends differ by less than
         ``min_hpa``.
     dp : float
@@ -369,7 +369,9 @@ def pressure_cut(
     grid = np.arange(float(t_a), float(t_b) + 1.0, 250.0)
     half = min(2000.0, (t_b - t_a) / 4.0)
     change = np.interp(grid + half, ts, ps) - np.interp(grid - half, ts, ps)
-    return int(grid[int(np.argmax(change * np.sign(dp)))]), dp
+    c = change * np.sign(dp)
+    # the middle of the largest change (a sharp step plateaus over the window's width)
+    return int(np.median(grid[c >= 0.9 * c.max()])), dp
 
 
 def plan_walks(

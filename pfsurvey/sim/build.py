@@ -26,6 +26,7 @@ writes identical bytes. Random streams are independent per purpose, floor and wa
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +46,7 @@ from pfsurvey.io.building import (
     write_walk_toml,
     write_wifi,
 )
+from pfsurvey.sim.gsd_writer import gsd_text, sim_georef, sim_taps, write_gsd_log
 from pfsurvey.sim.layout import LAYOUTS, FloorLayout, make_floor, make_outline
 from pfsurvey.sim.magnetic import MagneticMap, draw_magnetic_map, magnetometer
 from pfsurvey.sim.manual import manual_survey
@@ -214,6 +216,7 @@ def simulate_building(
     layout: str = "office",
     cfg: SimConfig | None = None,
     start_heading: str = "withheld",
+    gsd: bool = False,
 ) -> BuildingMeta:
     """Simulate a building and write it to ``bdir`` in the building directory format.
 
@@ -237,6 +240,11 @@ def simulate_building(
         "withheld" (default): walk.toml carries no start heading, as a real surveyor's
         (the true one is kept in its ``extra.true_start_heading_rad``), so the pipeline
         must take it from the compass; "given": walk.toml has the true start heading.
+    gsd : bool
+        Also write each walk as a GetSensorData log, ``<bdir>/gsd/<walk>.txt``
+        (`pfsurvey.sim.gsd_writer`; POSI taps every 10 s, floor field the floor's index).
+        Every floor gets a georeference either way (`sim_georef`: true north = its
+        magnetic north).
 
     Returns
     -------
@@ -261,6 +269,8 @@ def simulate_building(
     ap_table = aps.table(floor_ids)
     walks = []
     slot_ms = int(max(3600.0, float(duration_s)) * 1000)
+    bid = f"sim-{layout}-{int(seed)}"
+    georefs = {f.layout.floor: sim_georef(float(np.degrees(f.north_rad))) for f in sim_floors}
     for f in sim_floors:
         lay = f.layout
         fdir = floor_dir(bdir, lay.floor)
@@ -336,19 +346,27 @@ def simulate_building(
                 ),
             )
             walks.append((wid, lay.floor))
+            if gsd:
+                text = gsd_text(
+                    w["t_ms"],
+                    w["accel"],
+                    w["gyro"],
+                    w["mag"],
+                    w["wifi"],
+                    sim_taps(w["truth"]),
+                    georefs[lay.floor],
+                    str(f.index),
+                    bid,
+                )
+                write_gsd_log(bdir / "gsd" / f"{wid}.txt", text)
     meta = BuildingMeta(
-        id=f"sim-{layout}-{int(seed)}",
+        id=bid,
         floors=tuple(floor_ids),
         walks=tuple(walks),
         north_deg=tuple(
             (f.layout.floor, round(float(np.degrees(f.north_rad)), 6)) for f in sim_floors
         ),
+        georef=tuple(georefs.items()),
     )
     write_building_toml(bdir, meta)
-    return BuildingMeta(
-        id=meta.id,
-        floors=meta.floors,
-        walks=meta.walks,
-        root=bdir.resolve(),
-        north_deg=meta.north_deg,
-    )
+    return dataclasses.replace(meta, root=bdir.resolve())
