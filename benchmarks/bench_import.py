@@ -1,6 +1,12 @@
 """Time `pfsurvey.io.ilc.import_ilc` of a whole ILC20 floor into a temporary directory.
 
     python benchmarks/bench_import.py [FLOOR_DIR ...] [--workers 1,2] [--repeat 3] [--keep BDIR]
+    python benchmarks/bench_import.py --gsd LOG [LOG ...] [--repeat 3]
+
+With ``--gsd`` it times import-gsd instead (`pfsurvey.io.gsd_import.import_gsd`): each
+GetSensorData log alone into a fresh directory (``--no-floorplan``, in-process), printing
+the log's duration and size, the parse-only time (`read_gsd`) and the whole import's, best
+and median of ``repeat``; the target is at most 2 s for a 230 s log.
 
 FLOOR_DIR defaults to ../shared/data/ilc20/site1/F1 relative to the repository. For each
 floor and worker count, prints walks imported/failed, bad lines, input MB, and the best
@@ -76,19 +82,59 @@ def bench_floor(floor: Path, workers: list[int], repeat: int) -> None:
     )
 
 
+def bench_gsd(logs: list[Path], repeat: int) -> None:
+    from pfsurvey.io.gsd import read_gsd
+    from pfsurvey.io.gsd_import import GsdOptions, import_gsd, parse_floor_map
+
+    print("\n| log | s of data | MB | parse best / median s | import best / median s |")
+    print("|---|---|---|---|---|")
+    for log in logs:
+        lg = read_gsd(log)
+        dur = (lg.accel[0][-1] - lg.accel[0][0]) / 1000
+        values = sorted(set(lg.taps["floor"]))
+        opts = GsdOptions(
+            floor_map=parse_floor_map(",".join(f"{v}=F{i}" for i, v in enumerate(values))),
+            no_floorplan=True,
+            posi_building=str(lg.taps["building"].iloc[0]) if len(lg.taps) else None,
+        )
+        t_parse, t_imp = [], []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            read_gsd(log)
+            t_parse.append(time.perf_counter() - t0)
+            tmp = Path(tempfile.mkdtemp(prefix="pfs-bench-gsd-"))
+            try:
+                t0 = time.perf_counter()
+                rep = import_gsd([log], tmp / "b", opts, scheduler="sync")
+                t_imp.append(time.perf_counter() - t0)
+            finally:
+                shutil.rmtree(tmp, ignore_errors=True)
+            if rep.failed:
+                raise SystemExit(f"{log}: {rep.failed[0][1]}")
+        print(
+            f"| {log.name} | {dur:.0f} | {log.stat().st_size / 1e6:.1f} | "
+            f"{min(t_parse):.2f} / {statistics.median(t_parse):.2f} | "
+            f"{min(t_imp):.2f} / {statistics.median(t_imp):.2f} |"
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("floors", nargs="*", type=Path, default=[DEFAULT])
     ap.add_argument("--workers", default="1,2", help="comma-separated worker counts")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--keep", type=Path, default=None, help="also import into this directory")
+    ap.add_argument("--gsd", nargs="+", type=Path, default=None, help="GetSensorData logs")
     args = ap.parse_args()
     print(
-        f"# import_ilc benchmark\n\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
+        f"# import benchmark\n\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
         f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
         f"Python {platform.python_version()}; load average at the start "
         + ", ".join(f"{x:.1f}" for x in os.getloadavg())
     )
+    if args.gsd:
+        bench_gsd(args.gsd, args.repeat)
+        args.floors = [f for f in args.floors if f != DEFAULT]
     for floor in args.floors:
         if not floor.is_dir():
             raise SystemExit(f"{floor}: not a directory (pass an ILC20 floor directory)")
