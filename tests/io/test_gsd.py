@@ -353,3 +353,31 @@ def test_simulate_gsd_round_trip(sim_gsd, tmp_path):
     wm = read_walk_toml(got / "walk.toml")
     assert wm.extra["device"] == "pfsurvey-sim" and wm.extra["clock_mad_ms"] == 0.0
     assert len(read_checkins(got / "checkins.parquet")) == 3  # default --checkins all
+
+
+def test_ahrs_quaternion_is_the_rotation_vector(tmp_path):
+    """AHRS q2-q4 are rotvec x, y, z; YawZ is minus the azimuth (as on the IPIN logs)."""
+    from pfsurvey.steps.compass import rotvec_azimuth
+
+    yaw = -30.0  # deg: the phone turned 30 deg clockwise from north, flat
+    q4 = np.sin(np.radians(yaw) / 2)
+    p = _write(tmp_path, "w1")
+    text = p.read_text().replace(
+        ";1.0;2.0;-30.0;0.1;0.2;0.3;3", f";0.0;0.0;{yaw};0.0;0.0;{q4:.8f};3"
+    )
+    p.write_text(text)
+    lg = read_gsd(p)
+    az = np.degrees(rotvec_azimuth(lg.rotvec[1]))
+    np.testing.assert_allclose(az, -yaw, atol=1e-5)
+
+
+def test_cli_simulate_format(tmp_path):
+    r = runner.invoke(app, ["simulate", str(tmp_path / "x"), "--seed", "1", "--format", "csv"])
+    assert r.exit_code == 2 and "--format" in r.output
+    args = ["simulate", str(tmp_path / "s"), "--seed", "2", "--floors", "1"]
+    args += ["--walks-per-floor", "1", "--duration-s", "20", "--layout", "small", "--format", "gsd"]
+    r = runner.invoke(app, args)
+    assert r.exit_code == 0, r.output
+    head = (tmp_path / "s" / "gsd" / "F1_w01.txt").read_text()[:2000]
+    assert "% Model:" in head and "\nACCE;0.000;" in head
+    assert "POSI;0.000;1;" in head
