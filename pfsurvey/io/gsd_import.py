@@ -673,6 +673,8 @@ def import_gsd(
             bdir,
             f"floor(s) {new_floors} are new: give --floorplan FILE or --no-floorplan",
         )
+    if fp_geom is not None and not new_floors and touched:
+        warn(f"{opts.floorplan}: floor(s) {touched} exist already and are used as they are")
     if fp_geom is not None and len(new_floors) > 1:
         raise InputError(
             opts.floorplan or bdir,
