@@ -47,7 +47,6 @@ from __future__ import annotations
 
 import io
 import logging
-from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -481,11 +480,6 @@ def read_gsd(path: str | Path, max_bad_line_share: float = 0.01, warn_lines: int
         n_skipped=n_skipped,
         warnings=tuple(warnings),
     )
-
-
-def skipped_summary(n_skipped: dict[str, int]) -> str:
-    """``GNSS 475, BLE4 649`` (most first)."""
-    return ", ".join(f"{k} {v}" for k, v in Counter(n_skipped).most_common())
 
 
 def describe(lg: GsdLog) -> dict[str, Any]:
