@@ -381,3 +381,19 @@ def test_cli_simulate_format(tmp_path):
     head = (tmp_path / "s" / "gsd" / "F1_w01.txt").read_text()[:2000]
     assert "% Model:" in head and "\nACCE;0.000;" in head
     assert "POSI;0.000;1;" in head
+
+
+def test_existing_floor_used_as_it_is(tmp_path):
+    bdir = tmp_path / "b"
+    p1 = _write(tmp_path, "w1", taps=((1.0, 1.0, 1.0, "0"), (4.0, 3.0, 1.0, "0")))
+    assert import_gsd([p1], bdir, _opts()).imported == ["w1"]
+    fp = (bdir / "floors" / "F0" / "floorplan.geojson").read_bytes()
+    # a second log joins the floor; its plan and georeference stay as they were
+    p2 = _write(tmp_path, "w2", taps=((1.0, 2.0, 2.0, "0"), (4.0, 3.0, 2.0, "0")))
+    rep = import_gsd([p2], bdir, _opts(building=None, georef=None))
+    assert rep.imported == ["w2"]
+    meta = read_building(bdir)
+    assert [w for w, _ in meta.walks] == ["w1", "w2"] and meta.georef_of("F0") == GEO
+    assert (bdir / "floors" / "F0" / "floorplan.geojson").read_bytes() == fp
+    with pytest.raises(InputError, match="already has the georeference"):
+        import_gsd([p2], bdir, _opts(building=None, georef=Georef(49.0, 11.0, 5.0)))
