@@ -15,7 +15,8 @@ The signals are the pipeline's own, no truth involved (`quality_signals`):
 * ``recoveries``: depletion recoveries of PF1 and PF2 (every particle hit a wall).
 
 `verdict` turns them into "lost" (a hard sign), "ambiguous" (a soft one) or "ok", with the
-reasons. Thresholds are `QualityConfig`'s.
+reasons. A walk of no steps is "lost", never "ok" (the ``steps`` stage already fails it).
+Thresholds are `QualityConfig`'s.
 """
 
 from __future__ import annotations
@@ -142,6 +143,8 @@ def verdict(signals: dict[str, float], cfg) -> tuple[str, list[str]]:
         v = s.get(k)
         return float(v) if v is not None and np.isfinite(v) else float("nan")
 
+    if not num("steps") >= 1:  # NaN too: a walk of no steps went nowhere we can vouch for
+        lost.append("no steps detected")
     if s.get("recoveries_pf2", 0) > 0:
         lost.append(f"PF2 lost all its particles {s['recoveries_pf2']} time(s)")
     if s.get("recoveries_pf1", 0) > 0:

@@ -1,4 +1,4 @@
-"""The building directory format (DESIGN.md section 3): readers, writers, validation.
+"""The building directory format: readers, writers, validation.
 
 Layout::
 
@@ -27,7 +27,10 @@ table ``t_ms`` is the reading's own time (ILC20: the last-seen time of that BSSI
 
 from __future__ import annotations
 
+import difflib
+import math
 import re
+from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -55,6 +58,8 @@ __all__ = [
     "read_sensor",
     "write_wifi",
     "read_wifi",
+    "drop_implausible_wifi",
+    "RSSI_RANGE_DBM",
     "write_truth",
     "read_truth",
     "write_walk_toml",
@@ -64,6 +69,12 @@ __all__ = [
     "walk_dir",
     "floor_dir",
     "dumps_toml",
+    "BUILDING_TOML_KEYS",
+    "BUILDING_WALK_KEYS",
+    "WALK_TOML_KEYS",
+    "toml_number",
+    "toml_text",
+    "reject_unknown",
 ]
 
 ID_RE = re.compile(r"\A[A-Za-z0-9_.-]+\Z")  # full match: "$" would let a final "\n" through
@@ -118,6 +129,16 @@ def _check_time(path: Path, t: np.ndarray, strict: bool) -> None:
         )
 
 
+def _numeric_column(path: Path, df: pd.DataFrame, col: str, integer: bool = False) -> None:
+    """Raise an `InputError` naming ``path`` and ``col`` unless the column is numeric (a
+    bool is not a number; ``integer`` asks for an integer dtype)."""
+    dt = df[col].dtype
+    ok = pd.api.types.is_integer_dtype(dt) if integer else pd.api.types.is_numeric_dtype(dt)
+    if not ok or pd.api.types.is_bool_dtype(dt):
+        want = "integers" if integer else "numbers"
+        raise InputError(path, f"column {col} must hold {want}, got {dt}")
+
+
 def write_sensor(path: str | Path, sensor: str, t_ms: np.ndarray, xyz: np.ndarray) -> None:
     """Write one IMU/magnetometer table.
 
@@ -145,12 +166,15 @@ def read_sensor(path: str | Path, sensor: str) -> pd.DataFrame:
     if missing:
         raise InputError(path, f"missing columns {sorted(missing)}")
     if df["t_ms"].dtype != np.int64:
-        raise InputError(path, f"t_ms must be int64 ms, got {df['t_ms'].dtype}")
+        raise InputError(path, f"column t_ms must be int64 ms, got {df['t_ms'].dtype}")
     _check_time(path, df["t_ms"].to_numpy(), strict=True)
+    for c in ("x", "y", "z"):
+        _numeric_column(path, df, c)
     vals = df[["x", "y", "z"]].to_numpy(dtype=float)
     if not np.isfinite(vals).all():
         row = int(np.flatnonzero(~np.isfinite(vals).all(axis=1))[0])
-        raise InputError(path, f"non-finite value at row {row}")
+        col = "xyz"[int(np.flatnonzero(~np.isfinite(vals[row]))[0])]
+        raise InputError(path, f"column {col}: non-finite value at row {row}")
     unit = field_units(path).get("x")
     want = {**SENSORS, **ORIENTATION}[sensor][1]
     if unit is not None and unit != want:
@@ -180,8 +204,15 @@ def write_wifi(path: str | Path, df: pd.DataFrame) -> None:
     write_table(path, df, units=WIFI_UNITS)
 
 
-def read_wifi(path: str | Path) -> pd.DataFrame:
-    """Read and validate the WiFi table."""
+def read_wifi(path: str | Path, warn: Callable[[str], None] | None = None) -> pd.DataFrame:
+    """Read and validate the WiFi table.
+
+    Columns must have their types (times integer ms, rssi_dbm and freq_mhz numbers, bssid
+    and ssid text): a table that does not is refused, naming the file and column. Readings
+    no receiver can give (`drop_implausible_wifi`: RSSI outside [-120, 0] dBm, a null
+    BSSID) are dropped, and ``warn`` (e.g. the ingest stage's ``ctx.warn``, which puts it in
+    the walk's notes) is told how many.
+    """
     path = Path(path)
     df = read_table(path)
     if "scan_t_ms" not in df and "t_ms" in df:
@@ -189,9 +220,51 @@ def read_wifi(path: str | Path) -> pd.DataFrame:
     missing = set(WIFI_COLUMNS) - set(df.columns)
     if missing:
         raise InputError(path, f"missing columns {sorted(missing)}")
+    for c in ("t_ms", "scan_t_ms"):
+        _numeric_column(path, df, c, integer=True)
+    for c in ("rssi_dbm", "freq_mhz"):
+        _numeric_column(path, df, c)
+    for c in ("bssid", "ssid"):
+        if not (pd.api.types.is_string_dtype(df[c].dtype) or df[c].isna().all()):
+            raise InputError(path, f"column {c} must hold text, got {df[c].dtype}")
     if len(df) and not np.isfinite(df["rssi_dbm"].to_numpy(float)).all():
-        raise InputError(path, "non-finite rssi_dbm")
+        raise InputError(path, "column rssi_dbm: non-finite value")
+    df, dropped = drop_implausible_wifi(df)
+    if dropped and warn is not None:
+        warn(f"{path}: {dropped}")
     return df
+
+
+#: RSSI a WiFi receiver can report, dBm: readings outside are not measurements
+RSSI_RANGE_DBM = (-120.0, 0.0)
+
+
+def drop_implausible_wifi(df: pd.DataFrame) -> tuple[pd.DataFrame, str]:
+    """Drop WiFi readings no receiver can give: RSSI outside `RSSI_RANGE_DBM`, null or
+    empty BSSID.
+
+    Returns
+    -------
+    (DataFrame, str)
+        The kept rows (index reset) and what was dropped, in words ("" when nothing).
+    """
+    lo, hi = RSSI_RANGE_DBM
+    rssi = df["rssi_dbm"].to_numpy(float)
+    bad_rssi = (rssi < lo) | (rssi > hi)
+    bssid = df["bssid"]
+    bad_bssid = (bssid.isna() | (bssid.astype(str).str.strip() == "")).to_numpy(bool)
+    if not (bad_rssi.any() or bad_bssid.any()):
+        return df, ""
+    parts = []
+    if bad_rssi.any():
+        parts.append(
+            f"{int(bad_rssi.sum())} reading(s) with rssi_dbm outside [{lo:g}, {hi:g}] dBm "
+            f"(e.g. {rssi[bad_rssi][0]:g})"
+        )
+    if bad_bssid.any():
+        parts.append(f"{int(bad_bssid.sum())} reading(s) with a null or empty bssid")
+    kept = df.loc[~(bad_rssi | bad_bssid)].reset_index(drop=True)
+    return kept, "dropped " + " and ".join(parts) + f" of {len(df)}"
 
 
 def write_truth(path: str | Path, df: pd.DataFrame) -> None:
@@ -207,6 +280,9 @@ def read_truth(path: str | Path) -> pd.DataFrame:
     missing = {"t_ms", "x_m", "y_m"} - set(df.columns)
     if missing:
         raise InputError(path, f"missing columns {sorted(missing)}")
+    _numeric_column(path, df, "t_ms", integer=True)
+    for c in ("x_m", "y_m"):
+        _numeric_column(path, df, c)
     _check_time(path, df["t_ms"].to_numpy(), strict=False)
     return df
 
@@ -228,8 +304,29 @@ def _toml_value(v: Any) -> str:
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 
+def _toml_key(k: str) -> str:
+    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else _toml_value(k)
+
+
+def _toml_table(name: str, body: dict[str, Any]) -> list[str]:
+    """``[name]`` and its keys, then its sub-tables as ``[name.sub]`` (nested tables such
+    as ``[georef.F1]`` survive a rewrite)."""
+    lines = ["", f"[{name}]"]
+    subs = []
+    for kk, vv in body.items():
+        if vv is None:
+            continue
+        if isinstance(vv, dict):
+            subs.append((f"{name}.{_toml_key(kk)}", vv))
+        else:
+            lines.append(f"{_toml_key(kk)} = {_toml_value(vv)}")
+    for sub, sbody in subs:
+        lines += _toml_table(sub, sbody)
+    return lines
+
+
 def dumps_toml(data: dict[str, Any]) -> str:
-    """Serialise flat keys, one level of tables and arrays of flat tables to TOML."""
+    """Serialise flat keys, nested tables and arrays of flat tables to TOML."""
     lines, tables, arrays = [], [], []
     for k, v in data.items():
         if v is None:
@@ -241,9 +338,7 @@ def dumps_toml(data: dict[str, Any]) -> str:
         else:
             lines.append(f"{k} = {_toml_value(v)}")
     for k, body in tables:
-        lines += ["", f"[{k}]"] + [
-            f"{kk} = {_toml_value(vv)}" for kk, vv in body.items() if vv is not None
-        ]
+        lines += _toml_table(k, body)
     for k, items in arrays:
         for body in items:
             lines += ["", f"[[{k}]]"] + [
@@ -304,34 +399,103 @@ WALK_TOML_KEYS = (
 )
 
 
+#: what ``truth_kind`` may say (see `WalkMeta`)
+TRUTH_KINDS = ("dense", "waypoints")
+
+
+def toml_number(path: Path, d: dict[str, Any], key: str, where: str = "") -> float | None:
+    """``d[key]`` as a finite float, None when absent.
+
+    Raises
+    ------
+    InputError
+        Naming ``path`` and the key (``where`` prefixes it, e.g. ``"walks[2]."``) when the
+        value is not a finite number; a bool (``true``) is not a number.
+    """
+    if key not in d:
+        return None
+    v = d[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise InputError(path, f"{where}{key} must be a number, got {type(v).__name__} {v!r}")
+    try:
+        f = float(v)
+    except OverflowError:
+        f = math.inf
+    if not math.isfinite(f):
+        raise InputError(path, f"{where}{key} is not finite, got {v!r}")
+    return f
+
+
+def toml_text(
+    path: Path, d: dict[str, Any], key: str, choices: tuple[str, ...] | None = None
+) -> str | None:
+    """``d[key]`` as a string (one of ``choices`` where given), None when absent.
+
+    Raises
+    ------
+    InputError
+        Naming ``path`` and the key when the value is not a string or not a choice.
+    """
+    if key not in d:
+        return None
+    v = d[key]
+    if not isinstance(v, str):
+        raise InputError(path, f"{key} must be a string, got {type(v).__name__} {v!r}")
+    if choices is not None and v not in choices:
+        raise InputError(path, f"{key} must be one of {', '.join(choices)}, got {v!r}")
+    return v
+
+
+def reject_unknown(path: Path, d: dict[str, Any], known: Iterable[str], where: str = "") -> None:
+    """Raise an `InputError` naming ``path`` and every key of ``d`` not in ``known`` (with
+    the closest known key, for a typo such as ``[[walk]]``)."""
+    known = tuple(known)
+    unknown = sorted(set(d) - set(known))
+    if not unknown:
+        return
+    hints = []
+    for k in unknown:
+        close = difflib.get_close_matches(k, known, n=1)
+        hints.append(f"{where}{k!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+    raise InputError(path, f"unknown keys {', '.join(hints)}; known: {', '.join(sorted(known))}")
+
+
+def _or(v: str | None, default: str) -> str:
+    return default if v is None else v
+
+
 def read_walk_toml(path: str | Path) -> WalkMeta:
+    """Read and validate ``walk.toml`` (`WALK_TOML_KEYS`).
+
+    Raises
+    ------
+    InputError
+        Naming the file and the key: a missing or unknown key, a bad id, a value of the
+        wrong type (a string heading, a bool position, a list for ``truth_kind``).
+    """
     path = Path(path)
     d = read_document(path, "toml")
     for key in ("id", "floor", "start_x_m", "start_y_m"):
         if key not in d:
             raise InputError(path, f"missing key {key!r}")
+    reject_unknown(path, d, WALK_TOML_KEYS)
     validate_id(d["id"], "walk", path)
     validate_id(d["floor"], "floor", path)
-    try:
-        sx, sy = float(d["start_x_m"]), float(d["start_y_m"])
-    except (TypeError, ValueError):
-        raise InputError(path, "start_x_m/start_y_m must be numbers") from None
-    if not (np.isfinite(sx) and np.isfinite(sy)):
-        raise InputError(path, "start position is not finite")
-    unknown = set(d) - set(WALK_TOML_KEYS)
-    if unknown:
-        raise InputError(path, f"unknown keys {sorted(unknown)}")
-    h = d.get("start_heading_rad")
+    sx, sy = toml_number(path, d, "start_x_m"), toml_number(path, d, "start_y_m")
+    assert sx is not None and sy is not None  # present, checked above
+    extra = d.get("extra", {})
+    if not isinstance(extra, dict):
+        raise InputError(path, f"extra must be a table, got {type(extra).__name__}")
     return WalkMeta(
         id=d["id"],
         floor=d["floor"],
         start_x_m=sx,
         start_y_m=sy,
-        start_heading_rad=None if h is None else float(h),
-        start_room=d.get("start_room"),
-        truth_kind=d.get("truth_kind"),
-        source=d.get("source", "unknown"),
-        extra=d.get("extra", {}),
+        start_heading_rad=toml_number(path, d, "start_heading_rad"),
+        start_room=toml_text(path, d, "start_room"),
+        truth_kind=toml_text(path, d, "truth_kind", TRUTH_KINDS),
+        source=_or(toml_text(path, d, "source"), "unknown"),
+        extra=extra,
     )
 
 
@@ -358,6 +522,15 @@ class BuildingMeta:
         return [w for w, f in self.walks if f == floor]
 
 
+#: the keys building.toml may hold at its top level; another is refused, naming it (a
+#: ``[[walk]]`` typo would otherwise give a building of no walks). ``georef`` (a table per
+#: floor) is accepted here and validated by its reader.
+BUILDING_TOML_KEYS: tuple[str, ...] = ("id", "floors", "walks", "north_deg", "georef")
+
+#: the keys of one ``[[walks]]`` entry of building.toml
+BUILDING_WALK_KEYS: tuple[str, ...] = ("id", "floor")
+
+
 def write_building_toml(bdir: str | Path, meta: BuildingMeta) -> None:
     d = {
         "id": meta.id,
@@ -381,17 +554,30 @@ def read_building(bdir: str | Path) -> BuildingMeta:
     bdir = Path(bdir)
     path = bdir / "building.toml"
     d = read_document(path, "toml")
+    reject_unknown(path, d, BUILDING_TOML_KEYS)
     if "id" not in d:
         raise InputError(path, "missing key 'id'")
     bid = validate_id(d["id"], "building", path)
-    floors = tuple(validate_id(f, "floor", path) for f in d.get("floors", []))
+    raw_floors = d.get("floors", [])
+    if not isinstance(raw_floors, list):
+        raise InputError(path, f"floors must be a list of floor ids, got {raw_floors!r}")
+    floors = tuple(validate_id(f, "floor", path) for f in raw_floors)
     if not floors:
         raise InputError(path, "no floors listed")
+    if len(set(floors)) != len(floors):
+        raise InputError(path, "floors lists a floor twice")
+    raw_walks = d.get("walks", [])
+    if not isinstance(raw_walks, list):
+        raise InputError(path, "walks must be an array of tables ([[walks]] with id, floor)")
+    georef = d.get("georef", {})
+    if not isinstance(georef, dict):
+        raise InputError(path, "georef must be a table ([georef.<floor>])")
     walks = []
     seen = set()
-    for i, w in enumerate(d.get("walks", [])):
+    for i, w in enumerate(raw_walks):
         if not isinstance(w, dict) or "id" not in w or "floor" not in w:
             raise InputError(path, f"walks[{i}] needs id and floor")
+        reject_unknown(path, w, BUILDING_WALK_KEYS, where=f"walks[{i}].")
         wid = validate_id(w["id"], "walk", path)
         fid = validate_id(w["floor"], "floor", path)
         if fid not in floors:

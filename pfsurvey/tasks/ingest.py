@@ -7,9 +7,18 @@ start pose in the floor frame, m and rad, 0 = +x, counter-clockwise; NaN/null wh
 gives none), from which later stages take the walk's metadata instead of re-reading walk.toml
 (`StageContext.walk_meta`). The manifest notes list the sensors present; stages that need a missing one
 (declared with ``requires=``) are skipped for this walk, not failed.
+
+The tables are checked by `read_walk_tables`: an IMU table that is no phone's measurement
+(`pfsurvey.io.plausible`: sample rate outside 5-1000 Hz, impossible accelerations, accel and
+gyro not recorded together) fails the walk naming the file and column; WiFi readings with an
+RSSI outside [-120, 0] dBm or a null BSSID are dropped with a warning in the walk's notes
+that counts them (`pfsurvey.io.building.read_wifi`).
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -17,18 +26,76 @@ import pandas as pd
 from pfsurvey.config import IngestConfig
 from pfsurvey.errors import InputError
 from pfsurvey.io.building import ORIENTATION, SENSORS, read_sensor, read_truth, read_wifi
+from pfsurvey.io.plausible import check_imu
 from pfsurvey.pipeline.context import StageContext, meta_table
 from pfsurvey.pipeline.registry import stage
 
-__all__ = ["ingest", "STAGE_VERSION"]
+__all__ = ["ingest", "STAGE_VERSION", "read_walk_tables"]
 
-STAGE_VERSION = 3  # 3: the meta table
+# 3: the meta table; 4: implausible IMU tables refused, implausible WiFi readings dropped
+STAGE_VERSION = 4
 
 
 def _rate_hz(t_ms: np.ndarray) -> float:
     if t_ms.size < 2:
         return 0.0
     return float(1000.0 / np.median(np.diff(t_ms)))
+
+
+def read_walk_tables(
+    wdir: Path, warn: Callable[[str], None]
+) -> tuple[dict[str, pd.DataFrame], list[str]]:
+    """Read and check a walk directory's sensor, WiFi and truth tables.
+
+    Each table is read by its `pfsurvey.io.building` reader (columns, types, time order);
+    the IMU tables then get the plausibility checks of `pfsurvey.io.plausible.check_imu`
+    (sample rate, magnitudes, time overlap). The nightly inbox runs the same checks.
+
+    Parameters
+    ----------
+    wdir : Path
+        The walk directory.
+    warn : callable
+        Told what is missing (no magnetometer, no WiFi) and what was dropped (implausible
+        WiFi readings).
+
+    Returns
+    -------
+    (dict, list)
+        Table name -> DataFrame, and the sensors present.
+
+    Raises
+    ------
+    InputError
+        Naming the file (and column) of the first table that fails.
+    """
+    tables: dict[str, pd.DataFrame] = {}
+    sensors = []
+    paths = {}
+    for name, (fname, _unit) in SENSORS.items():
+        path = paths[name] = wdir / fname
+        if not path.exists():
+            if name == "mag":
+                warn(f"{path}: no magnetometer; loop closures are skipped for this walk")
+                continue
+            raise InputError(path, f"required {name} table not found")
+        tables[name] = read_sensor(path, name)
+        sensors.append(name)
+    check_imu(paths, tables)
+    for name, (fname, _unit) in ORIENTATION.items():  # optional, no warning when absent
+        if (wdir / fname).exists():
+            tables[name] = read_sensor(wdir / fname, name)
+            sensors.append(name)
+    wifi_path = wdir / "wifi.parquet"
+    if wifi_path.exists() and len(wifi := read_wifi(wifi_path, warn)):
+        tables["wifi"] = wifi
+        sensors.append("wifi")
+    else:
+        warn(f"{wifi_path}: no WiFi readings; survey points are skipped for this walk")
+    truth_path = wdir / "truth.parquet"
+    if truth_path.exists():
+        tables["truth"] = read_truth(truth_path)
+    return tables, sensors
 
 
 @stage(
@@ -54,30 +121,7 @@ def ingest(ctx: StageContext, cfg: IngestConfig) -> dict[str, pd.DataFrame]:
         raise InputError(
             wdir / "walk.toml", f"floor {meta.floor!r} differs from building.toml's {ctx.floor!r}"
         )
-    tables: dict[str, pd.DataFrame] = {}
-    sensors = []
-    for name, (fname, _unit) in SENSORS.items():
-        path = wdir / fname
-        if not path.exists():
-            if name == "mag":
-                ctx.warn(f"{path}: no magnetometer; loop closures are skipped for this walk")
-                continue
-            raise InputError(path, f"required {name} table not found")
-        tables[name] = read_sensor(path, name)
-        sensors.append(name)
-    for name, (fname, _unit) in ORIENTATION.items():  # optional, no warning when absent
-        if (wdir / fname).exists():
-            tables[name] = read_sensor(wdir / fname, name)
-            sensors.append(name)
-    wifi_path = wdir / "wifi.parquet"
-    if wifi_path.exists() and len(wifi := read_wifi(wifi_path)):
-        tables["wifi"] = wifi
-        sensors.append("wifi")
-    else:
-        ctx.warn(f"{wifi_path}: no WiFi readings; survey points are skipped for this walk")
-    truth_path = wdir / "truth.parquet"
-    if truth_path.exists():
-        tables["truth"] = read_truth(truth_path)
+    tables, sensors = read_walk_tables(wdir, ctx.warn)
     acc = tables["accel"]["t_ms"].to_numpy()
     summary = {
         "walk": ctx.walk,

@@ -17,7 +17,7 @@ from pfsurvey.pipeline.registry import stage
 
 __all__ = ["quality", "STAGE_VERSION"]
 
-STAGE_VERSION = 1
+STAGE_VERSION = 2  # 2: a walk of no steps is lost
 
 
 @stage(

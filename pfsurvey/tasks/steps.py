@@ -16,6 +16,10 @@ the PDR track is in the floor frame.
 Output table ``stride`` (one row): weinberg_m, the walk's stride by Weinberg's model
 (`pfsurvey.steps.stride`, ``steps.weinberg_k``; NaN when off or too few steps).
 
+A walk in which no step is detected fails this stage (an `InputError` naming its
+accelerometer table): it cannot be positioned, and every stage after it is skipped as
+upstream-failed instead of producing a trajectory at the start position.
+
 Output table ``heading`` (one row): source (given / rotvec / compass / none),
 start_heading_rad (floor frame; NaN for none), sigma_rad, drift_rads (fitted residual gyro
 drift), usable_share (share of steps agreeing with the compass), spread_rad, reason (why
@@ -31,6 +35,7 @@ import numpy as np
 import pandas as pd
 
 from pfsurvey.config import StepsConfig
+from pfsurvey.errors import InputError
 from pfsurvey.pipeline.context import StageContext
 from pfsurvey.pipeline.registry import Score, stage
 from pfsurvey.steps.heading import heading_table
@@ -38,7 +43,7 @@ from pfsurvey.steps.pdr import pdr_table
 
 __all__ = ["steps", "STAGE_VERSION", "steps_from_tables"]
 
-STAGE_VERSION = 5
+STAGE_VERSION = 6  # 6: a walk of no steps fails
 
 
 def steps_from_tables(
@@ -100,6 +105,12 @@ def steps(ctx: StageContext, cfg: StepsConfig) -> dict[str, pd.DataFrame]:
     table = steps_from_tables(acc, gyr, cfg, meta.start_x_m, meta.start_y_m, meta.start_heading_rad)
     n = len(table) - 1
     ctx.note("steps", n)
+    if n == 0:  # nothing to filter: the walk fails here rather than get a verdict "ok"
+        raise InputError(
+            ctx.walk_dir / "accel.parquet",
+            "no steps detected in the accelerometer log (columns x, y, z): the walk cannot "
+            "be positioned",
+        )
     if n < 2:
         ctx.warn(f"only {n} steps detected; check the accelerometer log")
 
