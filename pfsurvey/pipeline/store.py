@@ -73,6 +73,13 @@ def _sig(st: os.stat_result) -> list[int]:
     return [st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino]
 
 
+def memo_sig(st: os.stat_result) -> list[int]:
+    """The stat signature a hash memo entry is valid for: size, mtime, ctime, inode and
+    device. An in-place edit that restores size and mtime still moves ctime (which no
+    user call can set back), and a file replaced by another moves the inode."""
+    return [st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino, st.st_dev]
+
+
 def file_record(path: str | Path) -> dict[str, Any]:
     """Size, content hash and stat signature of a file just written (for a manifest)."""
     digest = hash_file(path)
@@ -96,7 +103,7 @@ def check_file(path: Path, rec: dict[str, Any], memo: _StatHashCache | None = No
     if sig == _sig(st):
         return None  # untouched since it was written
     try:
-        got = memo.get(path, _sig(st)) if memo is not None else hash_file(path)
+        got = memo.get(path, memo_sig(st)) if memo is not None else hash_file(path)
     except OSError as exc:
         return f"unreadable ({exc.strerror or exc})"
     if got != digest:
@@ -107,7 +114,8 @@ def check_file(path: Path, rec: dict[str, Any], memo: _StatHashCache | None = No
 
 
 class _StatHashCache:
-    """Per-process memo of file hashes keyed by (path, size, mtime_ns, inode).
+    """Per-process memo of file hashes keyed by path and `memo_sig` (size, mtime, ctime,
+    inode, device: the manifests' checks and more).
 
     Persisted to ``<art>/cache/filehashes.json`` so a no-op rerun does not re-read every
     raw input; the file is rewritten atomically and a lost update only costs a re-hash.
@@ -125,8 +133,7 @@ class _StatHashCache:
 
     def get(self, f: Path, sig: list[int] | None = None) -> str:
         if sig is None:
-            st = f.stat()
-            sig = [st.st_size, st.st_mtime_ns, st.st_ino]
+            sig = memo_sig(f.stat())
         k = str(f.resolve())
         with self.lock:
             hit = self.data.get(k)
