@@ -27,7 +27,9 @@ table ``t_ms`` is the reading's own time (ILC20: the last-seen time of that BSSI
 
 from __future__ import annotations
 
+import datetime
 import difflib
+import json
 import math
 import re
 from collections.abc import Callable, Iterable
@@ -297,10 +299,12 @@ def _toml_value(v: Any) -> str:
         return str(int(v))
     if isinstance(v, (float, np.floating)):
         return repr(float(v))
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, str):  # JSON's escapes are TOML's; TOML also wants DEL escaped
+        return json.dumps(v, ensure_ascii=False).replace("\x7f", "\\u007f")
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, (datetime.date, datetime.time)):  # TOML's own date and time syntax
+        return v.isoformat()
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 
@@ -336,13 +340,13 @@ def dumps_toml(data: dict[str, Any]) -> str:
         elif isinstance(v, list) and v and isinstance(v[0], dict):
             arrays.append((k, v))
         else:
-            lines.append(f"{k} = {_toml_value(v)}")
+            lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
     for k, body in tables:
-        lines += _toml_table(k, body)
+        lines += _toml_table(_toml_key(k), body)
     for k, items in arrays:
         for body in items:
-            lines += ["", f"[[{k}]]"] + [
-                f"{kk} = {_toml_value(vv)}" for kk, vv in body.items() if vv is not None
+            lines += ["", f"[[{_toml_key(k)}]]"] + [
+                f"{_toml_key(kk)} = {_toml_value(vv)}" for kk, vv in body.items() if vv is not None
             ]
     return "\n".join(lines) + "\n"
 
