@@ -28,6 +28,7 @@ from pfsurvey.cli_common import (
     WorkersOpt,
     config_or_exit,
     fail,
+    ids_or_exit,
     setup_logging,
 )
 from pfsurvey.cli_tools import register_tool_commands
@@ -108,6 +109,8 @@ def _run(
     dry=False,
     verbose=False,
 ) -> None:
+    ids_or_exit("--walk", "walk", walks)
+    ids_or_exit("--force", "stage", force)
     if dry:
         return _dry_run(bdirs, out, cfg, stages, walks, force, verbose)
     from pfsurvey.pipeline.graph import run_pipeline

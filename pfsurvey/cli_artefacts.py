@@ -12,7 +12,7 @@ from pathlib import Path
 
 import typer
 
-from pfsurvey.cli_common import QuietOpt, fail
+from pfsurvey.cli_common import QuietOpt, fail, ids_or_exit
 from pfsurvey.config import ConfigError
 from pfsurvey.errors import PFSurveyError
 
@@ -176,6 +176,14 @@ def register_artefact_commands(app: typer.Typer) -> None:
         files, or print the head of one table."""
         from pfsurvey.pipeline.show import artefact_rows, product_rows, table_head
 
+        for option, what, value in (
+            ("--building", "building", building),
+            ("--floor", "floor", floor),
+            ("--walk", "walk", walk),
+            ("--stage", "stage", stage),
+            ("--table", "table", table),
+        ):
+            ids_or_exit(option, what, value)
         view = _view(out)
         if table is not None and stage is None:
             fail(ValueError("--table needs --stage (the stage whose artefact holds the table)"))

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import logging
 import sys
+from collections.abc import Iterable
 from pathlib import Path
 
 import typer
 
 from pfsurvey.config import ConfigError, load_config
 
-__all__ = ["config_or_exit", "fail", "setup_logging"]
+__all__ = ["config_or_exit", "fail", "ids_or_exit", "setup_logging"]
 
 ConfigOpt = typer.Option(None, "--config", help="TOML file overriding configs/default.toml.")
 SetOpt = typer.Option(None, "--set", help="Override one parameter: section.key=value (repeatable).")
@@ -46,6 +47,25 @@ def fail(exc: Exception) -> None:
     """Exit 2 (bad usage, config or input) with one line naming the problem."""
     typer.echo(f"error: {exc}", err=True)
     raise typer.Exit(2)
+
+
+def ids_or_exit(option: str, what: str, values: str | Iterable[str] | None) -> None:
+    """Exit 2 naming ``option`` unless every id in ``values`` is a valid ``what`` id.
+
+    Ids from the command line are not trusted (README, "Threat model"): one such as
+    ``../../B1/walks/w1`` would make a path outside the building or artefact root. Each is
+    checked by `pfsurvey.io.building.validate_id` before any work.
+    """
+    from pfsurvey.errors import InputError
+    from pfsurvey.io.building import validate_id
+
+    if values is None:
+        return
+    for v in [values] if isinstance(values, str) else values:
+        try:
+            validate_id(v, what, option)
+        except InputError as exc:
+            fail(exc)
 
 
 def setup_logging() -> None:

@@ -14,6 +14,7 @@ from pfsurvey.cli_common import (
     SetOpt,
     config_or_exit,
     fail,
+    ids_or_exit,
     setup_logging,
 )
 from pfsurvey.errors import PFSurveyError
@@ -37,6 +38,8 @@ def register_tool_commands(app: typer.Typer) -> None:
         """One-shot positioning of a walk's WiFi scans on a floor's map: t_ms, x_m, y_m."""
         from pfsurvey.maps.locate import locate_walk
 
+        ids_or_exit("--walk", "walk", walk)
+        ids_or_exit("--floor", "floor", floor)
         cfg = config_or_exit(config, sets)
         try:
             df = locate_walk(art, bdir, walk, floor, cfg)
@@ -65,13 +68,13 @@ def register_tool_commands(app: typer.Typer) -> None:
         sets: list[str] | None = SetOpt,
     ):
         """Which floor each WiFi scan of a walk was taken on (against the building's maps)."""
-        from pfsurvey.io.building import read_building, read_wifi, validate_id, walk_dir
+        from pfsurvey.io.building import read_building, read_wifi, walk_dir
         from pfsurvey.maps.fingerprints import read_database
         from pfsurvey.maps.floorclass import classify_floors, maps_from_database
 
+        ids_or_exit("--walk", "walk", walk)
         cfg = config_or_exit(config, sets)
         try:
-            validate_id(walk, "walk", bdir)
             meta = read_building(bdir)
             maps = maps_from_database(read_database(art)["maps"], meta.id)
             wifi = read_wifi(walk_dir(bdir, walk) / "wifi.parquet")
@@ -115,6 +118,8 @@ def register_tool_commands(app: typer.Typer) -> None:
         """Import an Indoor Location Competition 2.0 floor into a building directory."""
         from pfsurvey.io.ilc import import_ilc
 
+        ids_or_exit("--building", "building", building)
+        ids_or_exit("--floor", "floor", floor)
         setup_logging()
         cfg = config_or_exit(config, sets)
         try:

@@ -234,11 +234,15 @@ def locate_walk(
         read_truth,
         read_walk_toml,
         read_wifi,
+        validate_id,
         walk_dir,
     )
     from pfsurvey.maps.survey import interpolate_xy
 
     cfg = config or Config()
+    validate_id(walk, "walk", bdir)  # an id, never a path out of the building
+    if floor is not None:
+        validate_id(floor, "floor", bdir)
     meta = read_building(bdir)
     wdir = walk_dir(bdir, walk)
     wmeta = read_walk_toml(wdir / "walk.toml")
