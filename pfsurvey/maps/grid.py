@@ -15,13 +15,21 @@ Examples
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 
 import numpy as np
 import shapely
 from shapely.geometry import LineString, MultiPoint, Point
 
-__all__ = ["coverage_area", "map_grid", "lattice_index"]
+__all__ = [
+    "coverage_area",
+    "map_grid",
+    "lattice_index",
+    "check_grid_size",
+    "GridTooLarge",
+    "MAX_GRID_POINTS",
+]
 
 
 def coverage_area(
@@ -57,12 +65,67 @@ def coverage_area(
     return area
 
 
+#: the most lattice points a map's grid may span (its covered area's bounding box): about
+#: 40 MiB to build the lattice and, with a few hundred access points, up to a GiB of map
+MAX_GRID_POINTS = 1_000_000
+
+#: bytes per lattice point of the bounding box while `map_grid` builds it (x, y, the inside
+#: test, the kept points)
+_BYTES_PER_LATTICE_POINT = 41
+
+
+class GridTooLarge(ValueError):
+    """The grid spacing asks for more lattice points than a run can hold."""
+
+
+def check_grid_size(
+    bounds: tuple[float, float, float, float],
+    grid_m: float,
+    max_points: int | None = None,
+    key: str = "gpmap.grid_m",
+) -> int:
+    """The number of lattice points of spacing ``grid_m`` over ``bounds``, checked before
+    any is allocated.
+
+    Parameters
+    ----------
+    bounds : (minx, miny, maxx, maxy), m
+        The covered area's bounding box.
+    grid_m : float, m
+    max_points : int, optional
+        Default `MAX_GRID_POINTS`.
+    key : str
+        The configuration key ``grid_m`` comes from, for the message.
+
+    Raises
+    ------
+    GridTooLarge
+        Naming ``key``, the estimated count and memory, and the smallest spacing allowed.
+    """
+    limit = MAX_GRID_POINTS if max_points is None else int(max_points)
+    minx, miny, maxx, maxy = bounds
+    w, h = maxx - minx, maxy - miny
+    n = (math.floor(w / grid_m) + 1) * (math.floor(h / grid_m) + 1)
+    if n > limit:
+        smallest = math.sqrt(max(w * h, 1e-12) / limit)
+        gib = n * _BYTES_PER_LATTICE_POINT / 2**30
+        raise GridTooLarge(
+            f"{key} = {grid_m:g} m over the floor's covered area ({w:.1f} x {h:.1f} m) "
+            f"gives about {n:.3g} lattice points (about {gib:.3g} GiB for the grid alone, "
+            f"more for the map); at most {limit:,} are allowed: set {key} to {smallest:.2g} "
+            "m or more"
+        )
+    return n
+
+
 def map_grid(
     walkable,
     paths: Iterable[np.ndarray],
     grid_m: float,
     max_dist_m: float,
     points: np.ndarray | None = None,
+    max_points: int | None = None,
+    key: str = "gpmap.grid_m",
 ) -> np.ndarray:
     """Lattice points (multiples of ``grid_m``) in ``walkable`` within ``max_dist_m`` of a path.
 
@@ -78,10 +141,17 @@ def map_grid(
         Coverage distance from the paths, m.
     points : (k, 2) array, optional
         Scattered survey points (a manual survey), buffered as points.
+    max_points, key : int, str
+        See `check_grid_size` (checked before the lattice is allocated).
 
     Returns
     -------
     (G, 2) float array, m, sorted by y then x.
+
+    Raises
+    ------
+    GridTooLarge
+        When the lattice over the covered area would exceed ``max_points``.
     """
     if not grid_m > 0:
         raise ValueError(f"grid spacing must be positive, got {grid_m}")
@@ -98,6 +168,7 @@ def map_grid(
     if area.is_empty:
         return np.empty((0, 2))
     minx, miny, maxx, maxy = area.bounds
+    check_grid_size(area.bounds, grid_m, max_points, key)
     ix = np.arange(np.ceil(minx / grid_m), np.floor(maxx / grid_m) + 1)
     iy = np.arange(np.ceil(miny / grid_m), np.floor(maxy / grid_m) + 1)
     mx, my = np.meshgrid(ix * grid_m, iy * grid_m)
