@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import shapely
 from shapely.geometry import LineString, MultiLineString, MultiPolygon, Polygon, mapping, shape
 
@@ -129,8 +130,19 @@ def read_floorplan(path: str | Path) -> FloorGeometry:
     walkable = None
     walls: list[LineString] = []
     rooms, doors, obstacles = [], [], []
-    for i, feat in enumerate(doc.get("features", [])):
+    features = doc.get("features", [])
+    if not isinstance(features, list):
+        raise InputError(path, f"features must be a list, got {type(features).__name__}")
+    if not isinstance(doc.get("properties") or {}, dict):
+        raise InputError(path, "properties must be an object")
+    for i, feat in enumerate(features):
+        if not isinstance(feat, dict):
+            raise InputError(
+                path, f"feature {i}: must be a GeoJSON Feature object, got {feat!r:.60}"
+            )
         props = feat.get("properties") or {}
+        if not isinstance(props, dict):
+            raise InputError(path, f"feature {i}: properties must be an object, got {props!r:.60}")
         kind = props.get("kind")
         if kind not in KINDS:
             raise InputError(path, f"feature {i}: unknown kind {kind!r} (expected one of {KINDS})")
@@ -140,6 +152,8 @@ def read_floorplan(path: str | Path) -> FloorGeometry:
             raise InputError(path, f"feature {i} ({kind}): invalid geometry: {exc}") from None
         if geom.is_empty:
             raise InputError(path, f"feature {i} ({kind}): empty geometry")
+        if not np.isfinite(shapely.get_coordinates(geom)).all():
+            raise InputError(path, f"feature {i} ({kind}): non-finite coordinates")
         if kind in ("walkable", "room", "obstacle"):
             if not isinstance(geom, (Polygon, MultiPolygon)):
                 raise InputError(
@@ -159,13 +173,16 @@ def read_floorplan(path: str | Path) -> FloorGeometry:
             walls.extend(_lines(geom))
         elif kind == "room":
             name = props.get("name")
-            if not name or not isinstance(geom, Polygon):
+            if not name or not isinstance(name, str) or not isinstance(geom, Polygon):
                 raise InputError(path, f"feature {i} (room): needs a name and a single Polygon")
             rooms.append((str(name), geom))
         elif kind == "door":
             if not isinstance(geom, LineString):
                 raise InputError(path, f"feature {i} (door): expected a LineString")
-            doors.append((geom, tuple(props.get("rooms", []))))
+            door_rooms = props.get("rooms", [])
+            if not isinstance(door_rooms, list) or not all(isinstance(r, str) for r in door_rooms):
+                raise InputError(path, f"feature {i} (door): rooms must be a list of room names")
+            doors.append((geom, tuple(door_rooms)))
         else:
             obstacles.append(geom)
     if walkable is None:

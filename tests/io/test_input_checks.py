@@ -220,3 +220,53 @@ def test_walk_of_no_steps_fails_and_bad_imu_fails_naming_file(tmp_path):
     assert "w2/accel.parquet: columns x, y, z: acceleration of 1e+300" in failed[("ingest", "w2")]
     ok = {r["walk"] for r in res.records if r["stage"] == "quality" and r["status"] == "ok"}
     assert ok == {"w3"}
+
+
+@pytest.mark.parametrize(
+    "doc, match",
+    [
+        (
+            {"type": "FeatureCollection", "features": ["walkable"]},
+            "feature 0: must be a GeoJSON Feature",
+        ),
+        ({"type": "FeatureCollection", "features": {"a": 1}}, "features must be a list"),
+        (
+            {"type": "FeatureCollection", "features": [{"properties": [1], "geometry": None}]},
+            "feature 0: properties must be an object",
+        ),
+        (
+            {
+                "type": "FeatureCollection",
+                "features": [
+                    {
+                        "properties": {"kind": "wall"},
+                        "geometry": {"type": "LineString", "coordinates": [[0, 0], [1, "x"]]},
+                    }
+                ],
+            },
+            "feature 0 \\(wall\\)",
+        ),
+        (
+            {
+                "type": "FeatureCollection",
+                "features": [
+                    {
+                        "properties": {"kind": "wall"},
+                        "geometry": {"type": "LineString", "coordinates": [[0, 0], [1, 1e400]]},
+                    }
+                ],
+            },
+            "feature 0 \\(wall\\): non-finite coordinates",
+        ),
+    ],
+)
+def test_bad_floorplan_features_name_file_and_feature(tmp_path, doc, match):
+    import json
+
+    from pfsurvey.floorplan.geojson import read_floorplan
+
+    p = tmp_path / "floorplan.geojson"
+    p.write_text(json.dumps(doc).replace("Infinity", "1e400"))
+    with pytest.raises(InputError, match=match) as e:
+        read_floorplan(p)
+    assert str(p) in str(e.value)
