@@ -19,8 +19,23 @@ fingerprint database. Then injects ``--faults`` random faults, each followed by 
   otherwise).
 
 After each fault the rerun must exit 0 and every published table must equal the clean
-run's (the provenance table's creation time excepted). Prints each fault and
-``survived N of M``.
+run's (the provenance table's creation time excepted).
+
+Input and nightly faults (issue 24; `INPUT_KINDS`, each checks its own outcome):
+
+- ``nightly_link``: a walk re-delivered to a nightly inbox as a link attack: a table that is
+  a link to a file outside, a folder link inside the walk, or an inbox entry that is itself
+  a link to a folder outside. Nightly must exit 0 and reject it, touch nothing outside and
+  copy nothing of it into the building;
+- ``nightly_crash``: a walk re-delivered (same content) and nightly killed (``os._exit``) at
+  one step of absorbing it: before the copy, mid-copy, before the swap, before the
+  building.toml write, before the move to ``.done``. The entry must still be in the inbox,
+  and the next nightly must absorb it whole, list it once and leave no staging folder;
+- ``same_size_mtime``: a walk.toml edited in place keeping its size and mtime; the rerun must
+  recompute the walk with the new start, and after the edit is undone (the same way) the
+  rerun must give the clean tables again.
+
+Prints each fault and ``survived N of M``.
 """
 
 from __future__ import annotations
@@ -42,6 +57,7 @@ import pandas as pd
 REPO = Path(__file__).resolve().parents[1]
 SETS = ["pf2.n_min=600", "pf2.n_max=2000", "pf1.baselines=", "pf2.ablations="]
 KINDS = ("kill_run", "kill_worker", "flip", "truncate", "manifest", "disk_full")
+INPUT_KINDS = ("nightly_link", "nightly_crash", "same_size_mtime")  # issue 24, section below
 PUBLISHED = ("trajectories", "survey_points", "maps", "fingerprints")
 
 
@@ -262,12 +278,247 @@ def fault_disk_full(bdir, art, rng, work: Path) -> tuple[str, Path | None]:
     )
 
 
+# --------------------------------------------------------------------------- issue 24:
+# nightly and input faults. Each function makes its fault, reruns and checks the outcome
+# itself, and returns (what happened, the problem or None).
+
+
+def _walk_ids(bdir: Path) -> list[str]:
+    from pfsurvey.io.building import read_building
+
+    return [w for w, _ in read_building(bdir).walks]
+
+
+def _tree(d: Path) -> dict[str, bytes]:
+    """Relative path -> bytes of every file under ``d`` (links not followed)."""
+    out = {}
+    for root, _dirs, files in os.walk(d):
+        for f in files:
+            p = Path(root) / f
+            out[str(p.relative_to(d))] = b"<link>" if p.is_symlink() else p.read_bytes()
+    return out
+
+
+def _links_under(d: Path) -> list[str]:
+    return [
+        str(Path(root) / n)
+        for root, dirs, files in os.walk(d)
+        for n in dirs + files
+        if (Path(root) / n).is_symlink()
+    ]
+
+
+def _manifest(work: Path, bdir: Path, art: Path, inbox: Path) -> Path:
+    man = work / "nightly.toml"
+    man.write_text(
+        f'art = "{art}"\nworkers = 2\n\n[[building]]\nbdir = "{bdir}"\ninbox = "{inbox}"\n'
+    )
+    return man
+
+
+def _nightly(man: Path, timeout: float = 600) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "pfsurvey", "nightly", str(man), "-q"]
+    for x in SETS:
+        cmd += ["--set", x]
+    return subprocess.run(
+        cmd, env=_env(), capture_output=True, text=True, timeout=timeout, cwd=REPO
+    )
+
+
+def _last_line(r: subprocess.CompletedProcess) -> str:
+    lines = r.stderr.strip().splitlines()
+    return lines[-1][:300] if lines else ""
+
+
+def _clean_inbox(inbox: Path) -> None:
+    shutil.rmtree(inbox, ignore_errors=True)  # rmtree unlinks links, never follows them
+
+
+def fault_nightly_link(bdir, art, rng, work, clean) -> tuple[str, str | None]:
+    """Re-deliver a walk as a link attack; nightly must reject it and touch nothing."""
+    from pfsurvey.io.building import walk_dir
+
+    wid = rng.choice(_walk_ids(bdir))
+    inbox, outside = work / "inbox", work / "outside"
+    _clean_inbox(inbox)
+    shutil.rmtree(outside, ignore_errors=True)
+    outside.mkdir(parents=True)
+    inbox.mkdir()
+    secret = outside / "secret.txt"
+    secret.write_text("root:x:0:0:pfsurvey-faults-secret\n")
+    how = rng.choice(["file_link", "dir_link", "entry_link"])
+    if how == "entry_link":
+        shutil.copytree(walk_dir(bdir, wid), outside / wid)
+        (inbox / wid).symlink_to(outside / wid, target_is_directory=True)
+    else:
+        shutil.copytree(walk_dir(bdir, wid), inbox / wid)
+        if how == "file_link":
+            name = rng.choice(sorted(p.name for p in (inbox / wid).glob("*.parquet")))
+            (inbox / wid / name).unlink()
+            (inbox / wid / name).symlink_to(secret)
+        else:
+            (inbox / wid / "more").symlink_to(outside, target_is_directory=True)
+    before_out, before_bld = _tree(outside), _tree(bdir)
+    r = _nightly(_manifest(work, bdir, art, inbox))
+    what = f"{how} in a re-delivered {wid}: nightly exit {r.returncode}"
+    problem = None
+    if r.returncode != 0:
+        problem = f"nightly exit {r.returncode}: {_last_line(r)}"
+    elif "REJECTED " + wid not in r.stderr:
+        problem = "the entry was not rejected"
+    elif _tree(outside) != before_out:
+        problem = "a file outside the inbox changed"
+    elif _tree(bdir) != before_bld or _links_under(bdir):
+        problem = "the building changed (or holds a link)"
+    else:
+        problem = same(clean, published(art))
+    _clean_inbox(inbox)
+    shutil.rmtree(outside, ignore_errors=True)
+    return what, problem
+
+
+#: where `fault_nightly_crash` kills nightly: step -> the function replaced by os._exit
+CRASH_STEPS = {
+    "before_copy": "copy_tree_nofollow",
+    "mid_copy": None,  # the second fsync of the copy
+    "before_swap": "replace_dir",
+    "before_record": "record_walk",
+    "before_done": "move_done",
+}
+
+_CRASH_CHILD = """
+import os, sys
+import pfsurvey.nightly as n
+bdir, inbox, step, fn = sys.argv[1:5]
+def die(*a, **k):
+    os._exit(137)
+if fn == "-":
+    real, calls = os.fsync, []
+    def fsync(fd):
+        calls.append(fd)
+        if len(calls) == 2:
+            die()
+        return real(fd)
+    n.os.fsync = fsync
+else:
+    setattr(n, fn, die)
+n.absorb_inbox(bdir, inbox)
+"""
+
+
+def fault_nightly_crash(bdir, art, rng, work, clean) -> tuple[str, str | None]:
+    """Kill nightly at one step of absorbing a re-delivered walk; the next night must
+    absorb it whole."""
+    from pfsurvey.io.building import read_building, walk_dir
+
+    wid = rng.choice(_walk_ids(bdir))
+    step = rng.choice(sorted(CRASH_STEPS))
+    inbox = work / "inbox"
+    _clean_inbox(inbox)
+    inbox.mkdir(parents=True)
+    shutil.copytree(walk_dir(bdir, wid), inbox / wid)
+    want = _tree(inbox / wid)
+    child = subprocess.run(
+        [sys.executable, "-c", _CRASH_CHILD, str(bdir), str(inbox), step, CRASH_STEPS[step] or "-"],
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=REPO,
+    )
+    what = f"nightly killed {step} of {wid} (exit {child.returncode})"
+    problem = None
+    if child.returncode != 137:
+        problem = f"the crash did not happen: exit {child.returncode} {child.stderr[-300:]}"
+    elif _tree(inbox / wid) != want:
+        problem = "the inbox entry changed in the crash"
+    if problem is None:
+        r = _nightly(_manifest(work, bdir, art, inbox))
+        listed = [w for w, _ in read_building(bdir).walks]
+        leftovers = [p.name for p in (bdir / "walks").iterdir() if p.name.startswith(".")]
+        if r.returncode != 0:
+            problem = f"next nightly exit {r.returncode}: {_last_line(r)}"
+        elif (inbox / wid).exists() or not list(inbox.glob(f".done/*/{wid}")):
+            problem = "the entry was not moved to .done"
+        elif _tree(walk_dir(bdir, wid)) != want:
+            problem = "the walk in the building differs from the delivered one"
+        elif listed.count(wid) != 1:
+            problem = f"building.toml lists {wid} {listed.count(wid)} times"
+        elif leftovers:
+            problem = f"staging folders left: {leftovers}"
+        else:
+            problem = same(clean, published(art))
+    _clean_inbox(inbox)
+    return what, problem
+
+
+def _edit_in_place(path: Path, data: bytes) -> None:
+    """Write ``data`` (same size) over ``path`` in place and restore its mtime."""
+    st = path.stat()
+    time.sleep(0.05)  # let the coarse ctime clock tick
+    with open(path, "r+b") as fh:
+        fh.write(data)
+    os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+
+
+def _ingest_start_x(art: Path, wid: str) -> tuple[str, float]:
+    import json
+
+    run_doc = json.loads((art / "run.json").read_text())
+    rec = next(t for t in run_doc["tasks"] if t["stage"] == "ingest" and t["walk"] == wid)
+    d = art / "cache" / "ingest" / rec["key"][:2] / rec["key"]
+    return rec["status"], float(pd.read_parquet(d / "meta.parquet")["start_x_m"].iloc[0])
+
+
+def fault_same_size_mtime(bdir, art, rng, work, clean) -> tuple[str, str | None]:
+    """Edit walk.toml in place keeping size and mtime: the rerun must see the edit."""
+    import re
+
+    from pfsurvey.io.building import walk_dir
+
+    wid = rng.choice(_walk_ids(bdir))
+    path = walk_dir(bdir, wid) / "walk.toml"
+    old = path.read_bytes()
+    m = re.search(rb"^start_x_m = (-?\d+)\.(\d)(\d)", old, re.M)
+    if m is None:
+        return f"{wid}: no start_x_m with two decimals", "cannot make the edit"
+    digit = (int(m.group(3)) + rng.randint(1, 9)) % 10
+    new = old[: m.start(3)] + str(digit).encode() + old[m.end(3) :]
+    want = float(re.search(rb"^start_x_m = (\S+)", new, re.M).group(1))
+    _edit_in_place(path, new)
+    what = f"{wid}/walk.toml start_x_m edited in place to {want} (size and mtime kept)"
+    r = run(bdir, art)
+    problem = None
+    if r.returncode != 0:
+        problem = f"rerun exit {r.returncode}: {_last_line(r)}"
+    else:
+        status, got = _ingest_start_x(art, wid)
+        if status != "ok" or got != want:
+            problem = f"stale cache: ingest {status} with start_x_m {got}, not {want}"
+    _edit_in_place(path, old)
+    r = run(bdir, art)
+    if problem is None:
+        problem = (
+            f"rerun after undoing exit {r.returncode}: {_last_line(r)}"
+            if r.returncode
+            else same(clean, published(art))
+        )
+    return what, problem
+
+
+INPUT_FAULTS = {
+    "nightly_link": fault_nightly_link,
+    "nightly_crash": fault_nightly_crash,
+    "same_size_mtime": fault_same_size_mtime,
+}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--faults", type=int, default=50)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--dir", type=Path, default=None)
-    ap.add_argument("--kinds", default=",".join(KINDS))
+    ap.add_argument("--kinds", default=",".join(KINDS + INPUT_KINDS))
     args = ap.parse_args()
     kinds = [k for k in args.kinds.split(",") if k]
     rng = random.Random(args.seed)
@@ -310,6 +561,20 @@ def main() -> int:
         kind = rng.choice(kinds)
         t1 = time.perf_counter()
         target = art
+        if kind in INPUT_FAULTS:  # issue 24: the fault checks its own outcome
+            what, problem = INPUT_FAULTS[kind](bdir, art, rng, work, clean)
+            tried += 1
+            survived += problem is None
+            print(
+                f"{i + 1:3d} {kind:<11} {'ok  ' if problem is None else 'FAIL'} "
+                f"{time.perf_counter() - t1:5.1f} s  {what}"
+                + (f"\n      -> {problem}" if problem else ""),
+                flush=True,
+            )
+            if problem is not None:
+                shutil.rmtree(art, ignore_errors=True)
+                run(bdir, art)
+            continue
         if kind in ("kill_run", "kill_worker"):
             what = fault_kill(bdir, art, rng, worker=kind == "kill_worker")
         elif kind == "flip":
