@@ -167,7 +167,8 @@ def records_fast(raw: bytes):
 
     Splits lines and fields with numpy on the raw bytes and converts each record type's
     numbers in one call. It declines (returns None, and `records_slow` decides with line
-    numbers) for CR line ends, any line that is not empty, a ``#`` header or
+    numbers) for CR line ends, a ``#`` header line holding a ``TAB TYPE_`` token (a header
+    run into a record), any line that is not empty, a ``#`` header or
     ``digits TAB TYPE_... TAB fields``, a kept record with the wrong field count, a line
     with two ``TAB TYPE_`` tokens, an empty number field or one holding other bytes than
     ``0-9 . e E + -``, a number that does not parse as exactly one number, an integer of
@@ -191,7 +192,10 @@ def records_fast(raw: bytes):
     data = ~(empty | is_header)
     header: dict[str, Any] = {}
     for i in np.flatnonzero(is_header):
-        _header_line(raw[starts[i] : ends[i]].decode("utf-8", errors="replace"), header)
+        line = raw[starts[i] : ends[i]]
+        if b"\tTYPE_" in line:  # "#" run into a record: the exact parser calls it malformed
+            return None
+        _header_line(line.decode("utf-8", errors="replace"), header)
     line_no = np.flatnonzero(data) + 1
     ds, de = starts[data], ends[data]
     tabs = np.flatnonzero(b == 9)

@@ -27,7 +27,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from pfsurvey.errors import PFSurveyError
@@ -342,6 +342,12 @@ def test_ilc_trace_reads_back_what_was_written(workdir, lines):
 
 @settings(FAST, max_examples=120)
 @given(raw=mutated_lines(ilc_lines()))
+@example(  # found by this test: a header line run into a record (the fast tokeniser took it
+    # for a header; the exact one for a malformed record)
+    raw=b"#\tstartTime:1574559495255\n#1574559495000\tTYPE_WAYPOINT\t0.0\t0.0\n"
+    b"1574559495001\tTYPE_ACCELEROMETER\t0.0\t0.0\t0.0\t3\n"
+    b"1574559495001\tTYPE_GYROSCOPE\t0.0\t0.0\t0.0\t3"
+)
 def test_ilc_trace_damaged_loads_checked_or_names_the_file(workdir, raw):
     p = _fresh(workdir) / "trace.txt"
     p.write_bytes(raw)
@@ -366,3 +372,22 @@ def test_ilc_trace_from_any_bytes(workdir, raw):
     tr = loads_or_names_file(read_trace, p)
     if tr is not None:
         _check_trace(tr)
+
+
+def test_a_start_waypoint_run_into_a_header_line_is_not_skipped(workdir):
+    """The fast tokeniser used to take ``#...TAB TYPE_WAYPOINT...`` for a header line and
+    start the walk silently at the second waypoint."""
+    from pfsurvey.errors import InputError
+
+    p = _fresh(workdir) / "trace.txt"
+    lines = ["#\tstartTime:1574559495255", "#1574559495000\tTYPE_WAYPOINT\t1.0\t2.0"]
+    lines += [
+        f"{_t0 + 10 + i}\tTYPE_{s}\t0.0\t0.0\t9.8\t3"
+        for i in range(3)
+        for s in ("ACCELEROMETER", "GYROSCOPE")
+    ]
+    lines.append(f"{_t0 + 20}\tTYPE_WAYPOINT\t5.0\t6.0")
+    p.write_text("\n".join(lines) + "\n")
+    assert records_fast(p.read_bytes()) is None
+    with pytest.raises(InputError, match="first TYPE_WAYPOINT record .* malformed"):
+        read_trace(p, max_bad_line_share=0.5)
