@@ -66,8 +66,22 @@ class NightlyManifest:
     address: str | None = None
 
 
+def _manifest_text(path: Path, d: dict[str, Any], key: str, where: str = "") -> str | None:
+    v = d.get(key)
+    if v is not None and (not isinstance(v, str) or not v):
+        raise InputError(path, f"{where}{key} must be a non-empty string, got {v!r}")
+    return v
+
+
 def read_manifest(path: str | Path) -> NightlyManifest:
-    """Read and validate a nightly manifest; relative paths are taken from its folder."""
+    """Read and validate a nightly manifest; relative paths are taken from its folder.
+
+    Raises
+    ------
+    InputError
+        Naming the file and the key: an unknown key, a missing ``art`` or ``[[building]]``,
+        a path that is not a string, ``workers`` that is not a positive integer.
+    """
     path = Path(path)
     d = read_document(path, "toml", missing="manifest not found")
     unknown = set(d) - {"art", "scheduler", "workers", "address", "building"}
@@ -75,22 +89,34 @@ def read_manifest(path: str | Path) -> NightlyManifest:
         raise InputError(path, f"unknown keys {sorted(unknown)}")
     if "art" not in d or not d.get("building"):
         raise InputError(path, "needs art = ... and at least one [[building]]")
+    if not isinstance(d["building"], list) or not all(isinstance(b, dict) for b in d["building"]):
+        raise InputError(path, "building must be an array of tables ([[building]])")
+    workers = d.get("workers")
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+    ):
+        raise InputError(path, f"workers must be a positive integer, got {workers!r}")
     base = path.parent
 
-    def p(v):
+    def p(v: str) -> Path:
         return (base / v).resolve() if not Path(v).is_absolute() else Path(v)
 
+    art = _manifest_text(path, d, "art")
+    assert art is not None  # present, checked above
     blds = []
     for i, b in enumerate(d["building"]):
         if "bdir" not in b or set(b) - {"bdir", "inbox"}:
             raise InputError(path, f"building[{i}] needs bdir (and optionally inbox), nothing else")
-        blds.append((p(b["bdir"]), p(b["inbox"]) if b.get("inbox") else None))
+        bdir = _manifest_text(path, b, "bdir", f"building[{i}].")
+        inbox = _manifest_text(path, b, "inbox", f"building[{i}].")
+        assert bdir is not None
+        blds.append((p(bdir), p(inbox) if inbox else None))
     return NightlyManifest(
-        art=p(d["art"]),
+        art=p(art),
         buildings=tuple(blds),
-        scheduler=d.get("scheduler"),
-        workers=d.get("workers"),
-        address=d.get("address"),
+        scheduler=_manifest_text(path, d, "scheduler"),
+        workers=workers,
+        address=_manifest_text(path, d, "address"),
     )
 
 

@@ -47,3 +47,23 @@ def test_manifest_errors(tmp_path):
     m.write_text('art = "a"\n[[building]]\nbdir = "b"\nbogus = 1\n')
     with pytest.raises(InputError, match="m.toml"):
         read_manifest(m)
+
+
+def test_manifest_types_are_checked(tmp_path):
+    import pytest
+
+    from pfsurvey.errors import InputError
+
+    m = tmp_path / "m.toml"
+    for body, match in [
+        ('art = 3\n[[building]]\nbdir = "b"\n', "art must be a non-empty string"),
+        ('art = "a"\n[[building]]\nbdir = true\n', r"building\[0\]\.bdir must be"),
+        ('art = "a"\nworkers = true\n[[building]]\nbdir = "b"\n', "workers must be a positive"),
+        ('art = "a"\nbuilding = [1]\n', "building must be an array of tables"),
+    ]:
+        m.write_text(body)
+        with pytest.raises(InputError, match=match):
+            read_manifest(m)
+    m.write_text('art = "a"\nworkers = 2\n[[building]]\nbdir = "b"\ninbox = "i"\n')
+    man = read_manifest(m)
+    assert man.workers == 2 and man.buildings == ((tmp_path / "b", tmp_path / "i"),)
