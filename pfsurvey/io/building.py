@@ -30,6 +30,7 @@ from __future__ import annotations
 import datetime
 import difflib
 import json
+import logging
 import math
 import re
 from collections.abc import Callable, Iterable
@@ -213,7 +214,7 @@ def read_wifi(path: str | Path, warn: Callable[[str], None] | None = None) -> pd
     and ssid text): a table that does not is refused, naming the file and column. Readings
     no receiver can give (`drop_implausible_wifi`: RSSI outside [-120, 0] dBm, a null
     BSSID) are dropped, and ``warn`` (e.g. the ingest stage's ``ctx.warn``, which puts it in
-    the walk's notes) is told how many.
+    the walk's notes; default: the ``pfsurvey`` logger) is told how many.
     """
     path = Path(path)
     df = read_table(path)
@@ -232,8 +233,8 @@ def read_wifi(path: str | Path, warn: Callable[[str], None] | None = None) -> pd
     if len(df) and not np.isfinite(df["rssi_dbm"].to_numpy(float)).all():
         raise InputError(path, "column rssi_dbm: non-finite value")
     df, dropped = drop_implausible_wifi(df)
-    if dropped and warn is not None:
-        warn(f"{path}: {dropped}")
+    if dropped:
+        (warn or logging.getLogger("pfsurvey").warning)(f"{path}: {dropped}")
     return df
 
 
