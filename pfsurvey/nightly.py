@@ -19,7 +19,9 @@ in (a re-delivered id replaces the old walk whole), recorded in ``building.toml`
 then moved to ``<inbox>/.done/<stamp>/``, so a crash at any step loses nothing: the entry
 is still in the inbox and the next night absorbs it again (`absorb_entry`). A bad entry
 moves to ``<inbox>/.rejected/<stamp>/`` with the reason (``<id>/REJECTED.txt``, or
-``<id>.REJECTED.txt`` beside an entry that is not a folder), and the others go on. The
+``<id>.REJECTED.txt`` beside an entry that is not a folder), and the others go on
+(`.done` and `.rejected` must be real folders: an inbox where one is a link is not
+absorbed, `inbox_dir`). The
 pipeline then runs over every building: the cache keys make it recompute only the new or
 changed walks and the floors and buildings they touch, and the fingerprint database is
 republished per building as a new version behind atomically switched links
@@ -144,6 +146,33 @@ def _free(path: Path) -> Path:
     return out
 
 
+def inbox_dir(inbox: Path, *parts: str, make: bool = True) -> Path:
+    """``inbox/<parts>``, each level a real folder (made when missing; with ``make`` false,
+    only the levels that exist are checked).
+
+    The inbox is not trusted: a ``.done`` or ``.rejected`` (or a stamp folder below it)
+    planted as a link would make nightly move entries and write reasons outside it.
+
+    Raises
+    ------
+    InputError
+        Naming the level that exists as a link or as something other than a folder.
+    """
+    d = inbox
+    for part in parts:
+        d = d / part
+        if not make and not os.path.lexists(d):
+            break
+        try:
+            os.mkdir(d)
+        except FileExistsError:
+            if not stat.S_ISDIR(os.lstat(d).st_mode):
+                raise InputError(
+                    d, "not a folder (a link?): nightly will not move entries through it"
+                ) from None
+    return d
+
+
 def _refuse_links(entry: Path) -> None:
     """Raise an `InputError` naming the first link or special file in (or as) ``entry``.
 
@@ -251,8 +280,7 @@ def record_walk(bdir: Path, wid: str, floor: str) -> None:
 def _reject(inbox: Path, stamp: str, entry: Path, reason: str) -> None:
     """Move ``entry`` (a link moves as a link) to ``.rejected/<stamp>/`` with the reason:
     ``<id>/REJECTED.txt`` for a folder, ``<id>.REJECTED.txt`` beside anything else."""
-    dest = _free(inbox / ".rejected" / stamp / entry.name)
-    dest.parent.mkdir(parents=True, exist_ok=True)
+    dest = _free(inbox_dir(inbox, ".rejected", stamp) / entry.name)
     os.rename(entry, dest)
     is_dir = stat.S_ISDIR(os.lstat(dest).st_mode)
     note = dest / "REJECTED.txt" if is_dir else dest.with_name(dest.name + ".REJECTED.txt")
@@ -298,8 +326,7 @@ def absorb_entry(bdir: Path, inbox: Path, entry: Path, wm: WalkMeta, stamp: str)
 
 def move_done(inbox: Path, stamp: str, entry: Path) -> Path:
     """Move an absorbed inbox entry to ``.done/<stamp>/`` (the last step of absorbing)."""
-    done = _free(inbox / ".done" / stamp / entry.name)
-    done.parent.mkdir(parents=True, exist_ok=True)
+    done = _free(inbox_dir(inbox, ".done", stamp) / entry.name)
     os.rename(entry, done)
     return done
 
@@ -327,8 +354,11 @@ def absorb_inbox(bdir: str | Path, inbox: str | Path, stamp: str | None = None) 
     listed = {w for w, _ in meta.walks}
     try:
         _clear_staging(bdir)
-    except OSError as exc:
-        rep.error = f"{bdir / 'walks'}: cannot clear staging folders: {exc}"
+        for own in (".done", ".rejected"):
+            inbox_dir(inbox, own, stamp, make=False)
+    except (OSError, InputError) as exc:
+        rep.error = f"{exc}; nothing absorbed from {inbox}"
+        log.warning("%s", rep.error)
         return rep
     for entry in sorted(inbox.iterdir()):
         if entry.name.startswith("."):
@@ -352,7 +382,7 @@ def absorb_inbox(bdir: str | Path, inbox: str | Path, stamp: str | None = None) 
                 continue
         try:
             _reject(inbox, stamp, entry, reason)
-        except OSError as exc:
+        except (OSError, InputError) as exc:
             reason += f" (could not move it to .rejected: {exc})"
         rep.rejected.append((entry.name, reason))
     return rep

@@ -209,3 +209,20 @@ def test_a_link_that_appears_after_the_check_is_not_followed(tiny_building, tmp_
     assert not walk_dir(tiny_building, "a1").exists()
     assert not [p for p in (tiny_building / "walks").iterdir() if p.name.startswith(".")]
     assert not entry.exists()
+
+
+@pytest.mark.parametrize("planted", [".rejected", ".done", ".rejected/S1"])
+def test_a_planted_done_or_rejected_link_is_not_followed(tiny_building, tmp_path, planted):
+    inbox = tmp_path / "inbox"
+    _deliver(inbox, "a1")
+    bad = _deliver(inbox, "b2", seed=4)
+    (bad / "walk.toml").write_text("id = 3\n")
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (inbox / planted).parent.mkdir(parents=True, exist_ok=True)
+    (inbox / planted).symlink_to(outside, target_is_directory=True)
+    rep = absorb_inbox(tiny_building, inbox, "S1")
+    assert rep.added == [] and rep.rejected == []
+    assert "not a folder (a link?)" in rep.error and planted.split("/")[0] in rep.error
+    assert list(outside.iterdir()) == []
+    assert (inbox / "a1").is_dir() and (inbox / "b2").is_dir()  # left for a fixed inbox
