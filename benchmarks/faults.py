@@ -24,9 +24,10 @@ run's (the provenance table's creation time excepted).
 Input and nightly faults (issue 24; `INPUT_KINDS`, each checks its own outcome):
 
 - ``nightly_link``: a walk re-delivered to a nightly inbox as a link attack: a table that is
-  a link to a file outside, a folder link inside the walk, or an inbox entry that is itself
-  a link to a folder outside. Nightly must exit 0 and reject it, touch nothing outside and
-  copy nothing of it into the building;
+  a link to a file outside, a folder link inside the walk, an inbox entry that is itself a
+  link to a folder outside, or a bad walk beside an inbox ``.rejected`` planted as a link
+  to a folder outside. Nightly must exit 0 and refuse it, touch nothing outside and copy
+  nothing of it into the building;
 - ``nightly_crash``: a walk re-delivered (same content) and nightly killed (``os._exit``) at
   one step of absorbing it: before the copy, mid-copy, before the swap, before the
   building.toml write, before the move to ``.done``. The entry must still be in the inbox,
@@ -346,8 +347,12 @@ def fault_nightly_link(bdir, art, rng, work, clean) -> tuple[str, str | None]:
     inbox.mkdir()
     secret = outside / "secret.txt"
     secret.write_text("root:x:0:0:pfsurvey-faults-secret\n")
-    how = rng.choice(["file_link", "dir_link", "entry_link"])
-    if how == "entry_link":
+    how = rng.choice(["file_link", "dir_link", "entry_link", "planted_rejected"])
+    if how == "planted_rejected":  # the attacker's own .rejected, pointing outside
+        shutil.copytree(walk_dir(bdir, wid), inbox / wid)
+        (inbox / wid / "walk.toml").write_text('start_heading_rad = "north"\n')
+        (inbox / ".rejected").symlink_to(outside, target_is_directory=True)
+    elif how == "entry_link":
         shutil.copytree(walk_dir(bdir, wid), outside / wid)
         (inbox / wid).symlink_to(outside / wid, target_is_directory=True)
     else:
@@ -364,8 +369,10 @@ def fault_nightly_link(bdir, art, rng, work, clean) -> tuple[str, str | None]:
     problem = None
     if r.returncode != 0:
         problem = f"nightly exit {r.returncode}: {_last_line(r)}"
-    elif "REJECTED " + wid not in r.stderr:
+    elif how != "planted_rejected" and "REJECTED " + wid not in r.stderr:
         problem = "the entry was not rejected"
+    elif how == "planted_rejected" and "not a folder (a link?)" not in r.stderr:
+        problem = "the planted .rejected link was not refused"
     elif _tree(outside) != before_out:
         problem = "a file outside the inbox changed"
     elif _tree(bdir) != before_bld or _links_under(bdir):
