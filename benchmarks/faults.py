@@ -499,8 +499,9 @@ def fault_same_size_mtime(bdir, art, rng, work, clean) -> tuple[str, str | None]
     if r.returncode != 0:
         problem = f"rerun exit {r.returncode}: {_last_line(r)}"
     else:
+        # "cached" is right when an earlier fault made this very edit: the value decides
         status, got = _ingest_start_x(art, wid)
-        if status != "ok" or got != want:
+        if got != want:
             problem = f"stale cache: ingest {status} with start_x_m {got}, not {want}"
     _edit_in_place(path, old)
     r = run(bdir, art)
