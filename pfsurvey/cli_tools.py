@@ -109,14 +109,31 @@ def register_tool_commands(app: typer.Typer) -> None:
         ),
         workers: int | None = typer.Option(None, "--workers", help="Parser workers (default 2)."),
         address: str | None = AddressOpt,
+        checkins: str = typer.Option(
+            "start",
+            "--checkins",
+            help="Waypoints written as check-ins: start (none; the benchmark default) | all "
+            "| every:N | end. truth.parquet keeps every waypoint.",
+        ),
+        chain: bool = typer.Option(
+            False,
+            "--chain/--no-chain",
+            help="Give each walk that the next walk (same floor and phone, within "
+            "checkins.chain_gap_s) starts from an end check-in at that start.",
+        ),
         config: list[Path] | None = ConfigOpt,
         sets: list[str] | None = SetOpt,
     ):
         """Import an Indoor Location Competition 2.0 floor into a building directory."""
+        from pfsurvey.io.checkins import parse_checkin_mode
         from pfsurvey.io.ilc import import_ilc
 
         setup_logging()
         cfg = config_or_exit(config, sets)
+        try:
+            mode = parse_checkin_mode(checkins)
+        except ValueError as exc:
+            fail(exc)
         try:
             rep = import_ilc(
                 floor_dir,
@@ -127,13 +144,18 @@ def register_tool_commands(app: typer.Typer) -> None:
                 workers=workers,
                 scheduler=scheduler,
                 address=address,
+                checkins=mode,
+                chain=chain,
+                checkins_cfg=cfg.checkins,
             )
         except (PFSurveyError, ValueError) as exc:
             fail(exc)
         typer.echo(
             f"imported {len(rep.imported)} walks, failed {len(rep.failed)}, "
-            f"{len(rep.warnings)} warnings, {rep.n_bad_lines} malformed lines skipped "
-            f"-> {bdir}",
+            f"{len(rep.warnings)} warnings, {rep.n_bad_lines} malformed lines skipped, "
+            f"{rep.n_checkins} check-ins ({mode})"
+            + (f", {len(rep.chains)} chained walks" if chain else "")
+            + f" -> {bdir}",
             err=True,
         )
         for w, err in rep.failed:

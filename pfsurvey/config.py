@@ -57,6 +57,27 @@ class IngestConfig:
 
 
 @dataclass(frozen=True)
+class CheckinsConfig:
+    """Surveyor check-ins (``walks/<walk>/checkins.parquet``, `pfsurvey.io.checkins`).
+
+    Attributes
+    ----------
+    sigma_m : float
+        Position sigma of a tap written by an importer, m.
+    chain_gap_s : float
+        Walk k+1 chains onto walk k (same floor and device) when it starts at most this
+        long after walk k ends, s (`pfsurvey.io.chains`).
+    chain_sigma_m : float
+        Position sigma of a chain check-in (walk k+1's start as walk k's end), m: the tap's
+        own error plus where the surveyor walked during the gap.
+    """
+
+    sigma_m: float = 1.5
+    chain_gap_s: float = 5.0
+    chain_sigma_m: float = 2.5
+
+
+@dataclass(frozen=True)
 class StepsConfig:
     step_length_m: float = 0.75
     lowpass_hz: float = 3.0
@@ -238,6 +259,7 @@ class Config:
     """All sections. Attribute names are the TOML section names."""
 
     ingest: IngestConfig = field(default_factory=IngestConfig)
+    checkins: CheckinsConfig = field(default_factory=CheckinsConfig)
     steps: StepsConfig = field(default_factory=StepsConfig)
     pf1: PF1Config = field(default_factory=PF1Config)
     straight: StraightConfig = field(default_factory=StraightConfig)

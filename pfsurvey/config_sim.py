@@ -109,6 +109,8 @@ class SimConfig:
     manual_wall_margin_m: float = 0.4
     # --- output
     truth_rate_hz: float = 10.0
+    tap_sigma_m: float = 1.0
+    tap_dt_sd_s: float = 1.0
     start_epoch_ms: int = 1_700_000_000_000
 
 
@@ -183,6 +185,8 @@ SIM_RULES.update(
             "body_loss_db",
             "manual_wall_margin_m",
             "start_epoch_ms",
+            "tap_sigma_m",
+            "tap_dt_sd_s",
         )
     }
 )

@@ -94,6 +94,9 @@ def _pf_rules(sec: str) -> dict[tuple[str, str], Any]:
 RULES: dict[tuple[str, str], Any] = {
     ("ingest", "max_bad_line_share"): FRAC,
     ("ingest", "warn_lines"): NONNEG,
+    ("checkins", "sigma_m"): POS,
+    ("checkins", "chain_gap_s"): NONNEG,
+    ("checkins", "chain_sigma_m"): POS,
     ("steps", "step_length_m"): POS,
     ("steps", "lowpass_hz"): POS,
     ("steps", "min_step_interval_s"): POS,

@@ -6,8 +6,11 @@ file through `pfsurvey.io.ilc_trace` (parsing and validation, the decisions of i
 this module orchestrates: one job per walk on the executor `run` uses
 (`pfsurvey.pipeline.executor.map_jobs`: ``sync``, ``threads``, ``processes`` or
 ``distributed``), each walk written to a staging directory and swapped into place whole.
-Only the first waypoint feeds the pipeline (``walk.toml`` start position); all go to
-``truth.parquet`` (``truth_kind = "waypoints"``).
+The first waypoint is the walk's start (``walk.toml``); all go to ``truth.parquet``
+(``truth_kind = "waypoints"``). ``checkins`` (`pfsurvey.io.checkins.CheckinMode`, default
+``start``: none, so that the ILC20 benchmark figures stay comparable) chooses the
+waypoints written to ``checkins.parquet`` as taps; ``chain=True`` adds the chained walks'
+end check-ins (`pfsurvey.io.chains.apply_chains`) after the floor is imported.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from pathlib import Path
 
 from shapely.geometry import Point
 
-from pfsurvey.config import IngestConfig
+from pfsurvey.config import CheckinsConfig, IngestConfig
 from pfsurvey.errors import InputError
 from pfsurvey.files import replace_dir
 from pfsurvey.floorplan.geojson import read_floorplan, write_floorplan
@@ -41,6 +44,8 @@ from pfsurvey.io.building import (
     write_wifi,
 )
 from pfsurvey.io.building import floor_dir as building_floor_dir
+from pfsurvey.io.chains import Chain, apply_chains
+from pfsurvey.io.checkins import CHECKINS_FILE, CheckinMode, parse_checkin_mode, write_checkins
 from pfsurvey.io.georef import Georef
 from pfsurvey.io.ilc_floor import read_ilc_floor
 
@@ -89,6 +94,10 @@ class ImportReport:
         Size of the trace files read, bytes.
     elapsed_s : float
         Wall-clock time of the import, s.
+    n_checkins : int
+        Tap check-ins written over the imported walks.
+    chains : list of Chain
+        The floor's chained walks written as check-ins (``chain=True``), else empty.
     """
 
     building: str
@@ -99,6 +108,8 @@ class ImportReport:
     n_bad_lines: int = 0
     n_bytes: int = 0
     elapsed_s: float = 0.0
+    n_checkins: int = 0
+    chains: list[Chain] = field(default_factory=list)
 
 
 # --------------------------------------------------------------------------- ids
@@ -131,6 +142,25 @@ class _WalkResult:
     start: tuple[float, float] | None = None
     n_bad: int = 0
     n_bytes: int = 0
+    n_checkins: int = 0
+
+
+_START = CheckinMode("start")
+
+
+def _write_checkins(tr: IlcTrace, wdir: Path, mode: CheckinMode, sigma_m: float) -> int:
+    """Write the waypoints ``mode`` chooses as tap check-ins; their number (0: no file)."""
+    idx = mode.select(len(tr.waypoints))
+    if not idx.size:
+        return 0
+    wp = tr.waypoints.iloc[idx]
+    write_checkins(
+        wdir / CHECKINS_FILE,
+        wp.assign(sigma_m=float(sigma_m), source="tap")[
+            ["t_ms", "x_m", "y_m", "sigma_m", "source"]
+        ],
+    )
+    return int(idx.size)
 
 
 def _write_walk(tr: IlcTrace, wdir: Path, meta: WalkMeta) -> None:
@@ -146,7 +176,14 @@ def _write_walk(tr: IlcTrace, wdir: Path, meta: WalkMeta) -> None:
     write_walk_toml(wdir / "walk.toml", meta)
 
 
-def _import_one(path: Path, bdir: Path, floor: str, cfg: IngestConfig) -> _WalkResult:
+def _import_one(
+    path: Path,
+    bdir: Path,
+    floor: str,
+    cfg: IngestConfig,
+    mode: CheckinMode = _START,
+    sigma_m: float = 1.5,
+) -> _WalkResult:
     walk = path.stem
     staging = None
     try:
@@ -183,10 +220,11 @@ def _import_one(path: Path, bdir: Path, floor: str, cfg: IngestConfig) -> _WalkR
         if staging.exists():
             shutil.rmtree(staging)
         _write_walk(tr, staging, meta)
+        n_ci = _write_checkins(tr, staging, mode, sigma_m)
         replace_dir(staging, target)
         staging = None
         return _WalkResult(
-            walk, None, tr.warnings, (meta.start_x_m, meta.start_y_m), tr.n_bad, n_bytes
+            walk, None, tr.warnings, (meta.start_x_m, meta.start_y_m), tr.n_bad, n_bytes, n_ci
         )
     except InputError as exc:
         return _WalkResult(walk, str(exc))
@@ -216,6 +254,9 @@ def import_ilc(
     workers: int | None = None,
     scheduler: str | None = None,
     address: str | None = None,
+    checkins: str | CheckinMode = "start",
+    chain: bool = False,
+    checkins_cfg: CheckinsConfig | None = None,
 ) -> ImportReport:
     """Import one ILC20 floor directory into the building directory ``bdir``.
 
@@ -250,6 +291,14 @@ def import_ilc(
         ``processes`` (forked workers), or ``distributed`` with an ``address``.
     address : str, optional
         ``tcp://host:port`` of a running dask scheduler.
+    checkins : str or CheckinMode
+        Which waypoints become tap check-ins (``start|all|every:N|end``, see
+        `pfsurvey.io.checkins`); default ``start``: none, as the ILC20 benchmark assumes.
+    chain : bool
+        Also write the floor's chained walks' end check-ins (`pfsurvey.io.chains`), over
+        every walk ``bdir`` holds on the floor. Default off, for the same reason.
+    checkins_cfg : CheckinsConfig, optional
+        ``sigma_m`` of the taps, ``chain_gap_s`` and ``chain_sigma_m`` of the chains.
 
     Returns
     -------
@@ -267,6 +316,8 @@ def import_ilc(
     """
     t0 = time.perf_counter()
     cfg = cfg or IngestConfig()
+    ccfg = checkins_cfg or CheckinsConfig()
+    mode = parse_checkin_mode(checkins) if isinstance(checkins, str) else checkins
     floor_dir, bdir = Path(floor_dir), Path(bdir)
     check_executor(scheduler, workers, address)  # refused before anything is written
     bid, fid, existing = _target_ids(floor_dir, bdir, building_id, floor_id)
@@ -275,7 +326,7 @@ def import_ilc(
     traces = _select_traces(floor_dir, walks, rep)
     (bdir / "walks").mkdir(parents=True, exist_ok=True)
 
-    jobs = [(p, bdir, fid, cfg) for p in traces]
+    jobs = [(p, bdir, fid, cfg, mode, ccfg.sigma_m) for p in traces]
     n_done = [0]
 
     def _done(_i: int, res: _WalkResult) -> None:
@@ -317,8 +368,14 @@ def import_ilc(
             georef=tuple(geo.items()),
         ),
     )
+    chains = apply_chains(bdir, fid, ccfg.chain_gap_s, ccfg.chain_sigma_m) if chain else []
     return dataclasses.replace(
-        rep, n_bad_lines=n_bad, n_bytes=n_bytes, elapsed_s=time.perf_counter() - t0
+        rep,
+        n_bad_lines=n_bad,
+        n_bytes=n_bytes,
+        elapsed_s=time.perf_counter() - t0,
+        n_checkins=sum(r.n_checkins for r in results if r.error is None),
+        chains=chains,
     )
 
 
