@@ -178,6 +178,13 @@ def register_tool_commands(app: typer.Typer) -> None:
             help="withheld (walk.toml has no start heading, as a real surveyor types "
             "none; the compass must find it) or given (the true one).",
         ),
+        checkins_every: float | None = typer.Option(
+            None,
+            "--checkins-every",
+            help="A surveyor tap every S seconds into checkins.parquet, off by "
+            "sim.tap_sigma_m in place and sim.tap_dt_sd_s in time; declared sigma "
+            "checkins.sigma_m. Default: none.",
+        ),
         config: list[Path] | None = ConfigOpt,
         sets: list[str] | None = SetOpt,
     ):
@@ -197,6 +204,8 @@ def register_tool_commands(app: typer.Typer) -> None:
                 layout=layout,
                 cfg=cfg.sim,
                 start_heading=start_heading,
+                checkins_every_s=checkins_every,
+                checkin_sigma_m=cfg.checkins.sigma_m,
             )
         except (PFSurveyError, ValueError) as exc:
             fail(exc)

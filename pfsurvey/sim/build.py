@@ -16,6 +16,8 @@ Writes the building directory format (DESIGN.md section 3, `pfsurvey.io.building
     <bdir>/walks/<F>_wNN/truth_steps.parquet   t_ms, length_m of every true step
     <bdir>/walks/<F>_wNN/walk.toml             true start position/heading/room; ``extra``
                                                holds true_steps, step length, cadence, biases
+    <bdir>/walks/<F>_wNN/checkins.parquet      with ``checkins_every_s``: the surveyor's taps
+                                               (`pfsurvey.sim.taps.simulate_taps`)
 
 Everything is a deterministic function of ``seed`` (and the arguments): the same call
 writes identical bytes. Random streams are independent per purpose, floor and walk
@@ -45,12 +47,14 @@ from pfsurvey.io.building import (
     write_walk_toml,
     write_wifi,
 )
+from pfsurvey.io.checkins import CHECKINS_FILE, write_checkins
 from pfsurvey.sim.layout import LAYOUTS, FloorLayout, make_floor, make_outline
 from pfsurvey.sim.magnetic import MagneticMap, draw_magnetic_map, magnetometer
 from pfsurvey.sim.manual import manual_survey
 from pfsurvey.sim.navgraph import NavGraph, build_navgraph
 from pfsurvey.sim.sensors import draw_pose, imu
 from pfsurvey.sim.surveyor import plan_route, walk_route
+from pfsurvey.sim.taps import simulate_taps
 from pfsurvey.sim.wifi import AccessPoints, place_aps, rss, scan_table, scan_times
 
 __all__ = ["simulate_building", "simulate_walk", "SimFloor", "make_floors", "stream"]
@@ -69,6 +73,7 @@ _TAGS = {
     "wifi": 11,
     "north": 12,
     "dipoles": 13,
+    "taps": 22,  # issue 22 (a number of its own, so other new streams keep theirs)
 }
 
 
@@ -214,6 +219,8 @@ def simulate_building(
     layout: str = "office",
     cfg: SimConfig | None = None,
     start_heading: str = "withheld",
+    checkins_every_s: float | None = None,
+    checkin_sigma_m: float = 1.5,
 ) -> BuildingMeta:
     """Simulate a building and write it to ``bdir`` in the building directory format.
 
@@ -237,6 +244,12 @@ def simulate_building(
         "withheld" (default): walk.toml carries no start heading, as a real surveyor's
         (the true one is kept in its ``extra.true_start_heading_rad``), so the pipeline
         must take it from the compass; "given": walk.toml has the true start heading.
+    checkins_every_s : float, optional
+        A tap every this many seconds into each walk's ``checkins.parquet``, with the
+        tap error of ``cfg.tap_sigma_m`` / ``cfg.tap_dt_sd_s`` (`simulate_taps`); default
+        none. The walk's dense truth scores the taps as every other instant.
+    checkin_sigma_m : float
+        The sigma_m the check-ins declare (as an importer's ``checkins.sigma_m``), m.
 
     Returns
     -------
@@ -253,6 +266,8 @@ def simulate_building(
         raise ValueError("need floors >= 1 and walks_per_floor >= 0")
     if duration_s < 20:
         raise ValueError(f"duration_s must be at least 20 s, got {duration_s}")
+    if checkins_every_s is not None and not checkins_every_s > 0:
+        raise ValueError(f"checkins_every_s must be > 0 s, got {checkins_every_s}")
     rate_hz = int(rate_hz)
     bdir = Path(bdir)
     sim_floors = make_floors(seed, floors, layout, cfg)
@@ -312,6 +327,17 @@ def simulate_building(
                 write_sensor(wd / f"{sensor}.parquet", sensor, w["t_ms"], w[sensor])
             write_wifi(wd / "wifi.parquet", w["wifi"])
             write_truth(wd / "truth.parquet", w["truth"])
+            if checkins_every_s is not None:
+                taps = simulate_taps(
+                    w["truth"],
+                    checkins_every_s,
+                    cfg.tap_sigma_m,
+                    cfg.tap_dt_sd_s,
+                    stream(seed, "taps", f.index, k),
+                    declared_sigma_m=checkin_sigma_m,
+                )
+                if len(taps):
+                    write_checkins(wd / CHECKINS_FILE, taps)
             write_table(
                 wd / "truth_steps.parquet", w["truth_steps"], units={"t_ms": "ms", "length_m": "m"}
             )
