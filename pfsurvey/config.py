@@ -72,7 +72,7 @@ class CheckinsConfig:
         own error plus where the surveyor walked during the gap.
     """
 
-    sigma_m: float = 1.5
+    sigma_m: float = 1.1
     chain_gap_s: float = 5.0
     chain_sigma_m: float = 2.5
 

@@ -182,7 +182,7 @@ def _import_one(
     floor: str,
     cfg: IngestConfig,
     mode: CheckinMode = _START,
-    sigma_m: float = 1.5,
+    sigma_m: float = 1.1,
 ) -> _WalkResult:
     walk = path.stem
     staging = None

@@ -220,7 +220,7 @@ def simulate_building(
     cfg: SimConfig | None = None,
     start_heading: str = "withheld",
     checkins_every_s: float | None = None,
-    checkin_sigma_m: float = 1.5,
+    checkin_sigma_m: float = 1.1,
 ) -> BuildingMeta:
     """Simulate a building and write it to ``bdir`` in the building directory format.
 
