@@ -31,6 +31,24 @@ def register_artefact_commands(app: typer.Typer) -> None:
         except PFSurveyError as exc:
             fail(exc)
 
+    def _checkins(view) -> dict[str, list[dict]]:
+        """Each building's check-in counts (`pfsurvey.io.chains.checkin_summary`); a building
+        directory that cannot be read is left out (status reports its tasks anyway)."""
+        from pfsurvey.io.chains import checkin_summary
+
+        out = {}
+        for b in view.buildings:
+            bdir = view.bdir(b)
+            if not bdir:
+                continue
+            try:
+                rows = checkin_summary(bdir)
+            except (PFSurveyError, OSError):
+                continue
+            if rows:
+                out[b] = rows
+        return out
+
     @app.command("status")
     def status_cmd(
         out: Path = typer.Argument(..., help="Artefact root."),
@@ -49,12 +67,23 @@ def register_artefact_commands(app: typer.Typer) -> None:
         for t in recs:
             per.setdefault(t["stage"], {}).setdefault(t["state"], 0)
             per[t["stage"]][t["state"]] += 1
+        checkins = _checkins(view)
         if as_json:
-            typer.echo(json.dumps({"stages": per, "tasks": recs}, indent=1))
+            typer.echo(json.dumps({"stages": per, "tasks": recs, "checkins": checkins}, indent=1))
             return
         for b in view.buildings:
             e = view.entry(b)
             typer.echo(f"building {b}: latest run finished {e.get('finished')}")
+            floors: dict[str, list[int]] = {}
+            for c in checkins.get(b, []):
+                n = floors.setdefault(c["floor"], [0, 0, 0])
+                n[0] += 1
+                n[1] += c["n_tap"]
+                n[2] += c["n_chain"]
+            for fl, (nw, nt, nc) in floors.items():
+                typer.echo(
+                    f"  check-ins on {fl}: {nt} taps and {nc} chained walk ends, on {nw} walks"
+                )
         typer.echo("now:")
         for st, c in per.items():
             typer.echo(f"  {st:<14} " + "  ".join(f"{k} {v}" for k, v in sorted(c.items())))

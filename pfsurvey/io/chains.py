@@ -39,7 +39,15 @@ from pfsurvey.errors import InputError
 from pfsurvey.io.building import read_building, read_walk_toml, walk_dir
 from pfsurvey.io.checkins import CHECKINS_FILE, read_checkins, write_checkins
 
-__all__ = ["WalkSpan", "Chain", "walk_span", "find_chains", "apply_chains", "read_walk_checkins"]
+__all__ = [
+    "WalkSpan",
+    "Chain",
+    "walk_span",
+    "find_chains",
+    "apply_chains",
+    "read_walk_checkins",
+    "checkin_summary",
+]
 
 
 @dataclass(frozen=True)
@@ -280,3 +288,34 @@ def read_walk_checkins(wdir: str | Path) -> pd.DataFrame:
             "source": np.zeros(0, dtype=object),
         }
     )
+
+
+def checkin_summary(bdir: str | Path) -> list[dict]:
+    """Per walk of ``bdir`` that has check-ins: building-level counts for status and report.
+
+    Returns
+    -------
+    list of dict
+        ``walk``, ``floor``, ``n_tap``, ``n_chain`` (rows of checkins.parquet by source),
+        in building.toml's walk order; walks without check-ins are left out.
+
+    Raises
+    ------
+    InputError
+        For an unreadable building.toml or checkins.parquet.
+    """
+    out = []
+    for w, f in read_building(bdir).walks:
+        path = walk_dir(bdir, w) / CHECKINS_FILE
+        if not path.exists():
+            continue
+        src = read_checkins(path)["source"]
+        out.append(
+            {
+                "walk": w,
+                "floor": f,
+                "n_tap": int((src == "tap").sum()),
+                "n_chain": int((src == "chain").sum()),
+            }
+        )
+    return out

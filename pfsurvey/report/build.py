@@ -12,6 +12,7 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
+from pfsurvey.report.checkins import checkins_path
 from pfsurvey.report.collect import BuildingInfo, WalkInfo, collect
 from pfsurvey.report.coverage import COVER_RADIUS_M
 from pfsurvey.report.site import CORE, N_STRONGEST, floor_dir, published_file, rel_link, write_pages
@@ -141,7 +142,7 @@ def write_report(
 
 
 #: Bump when the figures change, so that a report does not reuse older drawings.
-FIGURES_VERSION = "1"
+FIGURES_VERSION = "2"  # 2: check-ins on the walk figure
 FIGURE_INDEX = "figures.json"
 
 
@@ -479,6 +480,7 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
                             colors=colors,
                             truth_kind=meta.truth_kind if meta else None,
                             start=(meta.start_x_m, meta.start_y_m) if meta else None,
+                            checkins=str(cp) if (cp := checkins_path(b.bdir, w.walk)) else None,
                             title=f"{b.id} / {f.floor} / walk {w.walk}",
                         ),
                     )

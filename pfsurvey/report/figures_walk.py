@@ -25,6 +25,71 @@ from pfsurvey.report.plotting import (  # noqa: E402
 )
 
 
+def draw_checkins(ax, path: str | None, traj) -> Any:
+    """The walk's check-ins on ``ax``: taps (diamonds) and chain ends (squares), each joined
+    to the trajectory at its time; those over `FLAG_SIGMAS` sigma off ringed in red.
+    Returns their x, y (for the legend's corner), or None when there are none."""
+    from pfsurvey.report.checkins import FLAG_SIGMAS, read_residuals
+
+    if not path:
+        return None
+    r = read_residuals(path, traj)
+    if r is None or not len(r):
+        return None
+    ok = np.isfinite(r["residual_m"].to_numpy(float))
+    if ok.any():
+        seg = np.stack(
+            [
+                r.loc[ok, ["x_m", "y_m"]].to_numpy(float),
+                r.loc[ok, ["est_x_m", "est_y_m"]].to_numpy(float),
+            ],
+            axis=1,
+        )
+        ax.add_collection(LineCollection(list(seg), colors="#7b3294", linewidths=1.0, zorder=7))
+    for src, marker, face, label in (
+        ("tap", "D", "#c2a5cf", "check-in (tap)"),
+        ("chain", "s", "#fdb863", "check-in (next walk's start)"),
+    ):
+        g = r[r["source"] == src]
+        if len(g):
+            ax.plot(
+                g["x_m"],
+                g["y_m"],
+                marker,
+                color=face,
+                mec="#40004b",
+                ms=7,
+                ls="none",
+                zorder=8,
+                label=f"{label} ({len(g)})",
+            )
+    bad = r[r["flagged"]]
+    if len(bad):
+        ax.plot(
+            bad["x_m"],
+            bad["y_m"],
+            "o",
+            mfc="none",
+            mec="#e41a1c",
+            mew=2.0,
+            ms=15,
+            ls="none",
+            zorder=9,
+            label=f"check-in > {FLAG_SIGMAS:g} sigma off ({len(bad)})",
+        )
+    for i, row in enumerate(r.itertuples(), 1):
+        ax.annotate(
+            str(i),
+            (row.x_m, row.y_m),
+            xytext=(5, 5),
+            textcoords="offset points",
+            fontsize=7,
+            color="#40004b",
+            zorder=9,
+        )
+    return r[["x_m", "y_m"]].to_numpy()
+
+
 def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
     t = job["tables"]
     colors = job["colors"]
@@ -32,10 +97,14 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
     steps = read_parquet(t.get("steps"), ["t_ms", "x_m", "y_m"])
     pf1 = read_parquet(t.get("pf1"), ["step", "t_ms", "x_m", "y_m"])
     pf2 = read_parquet(t.get("pf2"), ["step", "t_ms", "x_m", "y_m"])
+    ci = read_parquet(job.get("checkins"), ["x_m", "y_m"])
     bbox = bbox_of(
-        [xy_of(truth), xy_of(pf1), xy_of(pf2)]
-        if any(d is not None for d in (truth, pf1, pf2))
-        else [xy_of(steps)]
+        (
+            [xy_of(truth), xy_of(pf1), xy_of(pf2)]
+            if any(d is not None for d in (truth, pf1, pf2))
+            else [xy_of(steps)]
+        )
+        + [xy_of(ci)]
     )
     waypoints = job.get("truth_kind") == "waypoints"
     ratio = (bbox[3] - bbox[1]) / max(bbox[2] - bbox[0], 1e-9)
@@ -92,7 +161,8 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
             zorder=7,
             label="given start",
         )
-    pts_a = [xy_of(truth), xy_of(steps), xy_of(pf1), xy_of(pf2)]
+    ci_xy = draw_checkins(a_traj, job.get("checkins"), main if main is not None else steps)
+    pts_a = [xy_of(truth), xy_of(steps), xy_of(pf1), xy_of(pf2), ci_xy]
     a_traj.legend(loc=legend_corner(bbox, pts_a), fontsize=8, framealpha=0.85)
     a_traj.set_title("Trajectories (PDR drawn as is; it may leave the view)")
 

@@ -38,7 +38,7 @@ tr.ok td{background:#eaf6ea}
 ul.warn{margin:0;padding-left:1.1em} .prov{background:#f7f7fb;border:1px solid #dde;padding:.5em 1em;font-size:.9em}
 .prov code{font-size:.95em} figure{margin:.8em 0} figure img{max-width:100%;border:1px solid #eee}
 figcaption{font-size:.88em;color:#444;max-width:70em} .muted{color:#777}
-.thumbs img{max-width:340px;border:1px solid #ddd}
+.thumbs img{max-width:340px;border:1px solid #ddd} .bad{color:#c62828}
 .box{display:inline-block;vertical-align:top;border:1px solid #ccc;border-radius:4px;
      padding:.4em .9em;margin:.3em .6em .3em 0}
 """

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from pfsurvey.report.checkins import floor_checkins, floor_summary_html, walk_checkins_html
 from pfsurvey.report.checks import walk_warnings, worst_tier
 from pfsurvey.report.collect import (
     DASH,
@@ -193,8 +194,23 @@ def write_pages(
                 quality[q] = quality.get(q, 0) + 1
             n_pub = sum(1 for w in f.walks if published_file(art, "trajectories", w) is not None)
             # ---- walk pages
+            checkins = floor_checkins(b, f)
             for w in f.walks:
-                pages.append(walk_page(art, out, b, f, w, info[w.walk], results, methods, run, cfg))
+                pages.append(
+                    walk_page(
+                        art,
+                        out,
+                        b,
+                        f,
+                        w,
+                        info[w.walk],
+                        results,
+                        methods,
+                        run,
+                        cfg,
+                        checkins.get(w.walk),
+                    )
+                )
             # ---- floor page
             fprov = provenance([r for r in b.records() if r.get("floor") == f.floor])
 
@@ -240,6 +256,7 @@ def write_pages(
                     if rss is not None
                     else ""
                 )
+                + floor_summary_html(checkins)
                 + "</p>",
                 '<nav>Sections: <a href="#walks">walk table</a> <a href="#overview">overview</a> '
                 '<a href="#coverage">coverage</a> <a href="#density">density</a> '
@@ -386,7 +403,7 @@ def write_pages(
     return [idx] + pages
 
 
-def walk_page(art, out, b, f, w, info, results, methods, run, cfg) -> Path:
+def walk_page(art, out, b, f, w, info, results, methods, run, cfg, checkins=None) -> Path:
     fd = floor_dir(out, f)
     v = info["verdict"]
     heading = v["heading_source"] or DASH
@@ -476,6 +493,7 @@ def walk_page(art, out, b, f, w, info, results, methods, run, cfg) -> Path:
         + warnings_html(info["warnings"])
         + "<h2>Accuracy against truth</h2>"
         + metrics
+        + walk_checkins_html(checkins)
         + "<h2>Figures</h2>"
         + figs
         + "<h2>Stages</h2>"
