@@ -50,26 +50,31 @@ def checkin_residuals(checkins: pd.DataFrame, traj: pd.DataFrame | None) -> pd.D
 
     Returns
     -------
-    DataFrame, shape (k, 10)
+    DataFrame, shape (k, 11)
         The check-in columns plus est_x_m, est_y_m (the trajectory at t_ms, m), residual_m
-        (m), z (residual_m / sigma_m) and flagged (z > `FLAG_SIGMAS`). NaN, and not flagged,
-        where t_ms lies outside the trajectory's span or there is no trajectory.
+        (m), z (residual_m / sigma_m), flagged (z > `FLAG_SIGMAS`) and outside (t_ms
+        before the trajectory's first time or after its last: the trajectory is a step
+        table, and a surveyor who has stopped walking is where the last step left them,
+        so such a check-in is compared with that end). NaN, and not flagged, when there is
+        no trajectory.
     """
     out = checkins.reset_index(drop=True).copy()
     t = out["t_ms"].to_numpy(float)
     ex = np.full(t.size, np.nan)
     ey = np.full(t.size, np.nan)
+    outside = np.zeros(t.size, bool)
     if traj is not None and len(traj) >= 1 and t.size:
         tt = traj["t_ms"].to_numpy(float)
-        inside = (t >= tt[0]) & (t <= tt[-1])
-        ex[inside] = np.interp(t[inside], tt, traj["x_m"].to_numpy(float))
-        ey[inside] = np.interp(t[inside], tt, traj["y_m"].to_numpy(float))
+        outside = (t < tt[0]) | (t > tt[-1])
+        ex = np.interp(t, tt, traj["x_m"].to_numpy(float))
+        ey = np.interp(t, tt, traj["y_m"].to_numpy(float))
     out["est_x_m"], out["est_y_m"] = ex, ey
     res = np.hypot(out["x_m"].to_numpy(float) - ex, out["y_m"].to_numpy(float) - ey)
     out["residual_m"] = res
     out["z"] = res / out["sigma_m"].to_numpy(float)
     with np.errstate(invalid="ignore"):
         out["flagged"] = np.nan_to_num(out["z"].to_numpy(float), nan=0.0) > FLAG_SIGMAS
+    out["outside"] = outside
     return out
 
 
@@ -172,8 +177,10 @@ def walk_checkins_html(info: dict | None) -> str:
         verdict = (
             f'<b class="bad">over {FLAG_SIGMAS:g} σ: a mistaken tap, or the trajectory is off</b>'
             if r.flagged
-            else ("outside the trajectory's time span" if z is None else "ok")
+            else ("no trajectory" if z is None else "ok")
         )
+        if r.outside:
+            verdict += " (outside the steps' time span: against the nearest end)"
         rows.append(
             f"<tr{cls}><td>{i}</td>"
             f"<td class=num>{fmt((r.t_ms - t0) / 1000.0 if t0 is not None else None, 1)}</td>"

@@ -27,11 +27,12 @@ def test_residuals_and_the_flag():
     )
     traj = pd.DataFrame({"t_ms": [0, 4000], "x_m": [0.0, 4.0], "y_m": [0.0, 0.0]})
     r = checkin_residuals(ci, traj)
-    assert r["residual_m"].iloc[:3].tolist() == pytest.approx([0.5, 0.0, 7.0])
+    assert r["residual_m"].tolist() == pytest.approx([0.5, 0.0, 7.0, 4.0])
     assert r["z"].iloc[2] == pytest.approx(3.5) and 3.5 > FLAG_SIGMAS
-    assert r["flagged"].tolist() == [False, False, True, False]  # the last: after the walk
-    assert np.isnan(r["residual_m"].iloc[3])
-    assert not checkin_residuals(ci, None)["flagged"].any()
+    assert r["flagged"].tolist() == [False, False, True, True]
+    assert r["outside"].tolist() == [False, False, False, True]  # against the last step
+    none = checkin_residuals(ci, None)
+    assert not none["flagged"].any() and np.isnan(none["residual_m"]).all()
 
 
 @pytest.fixture(scope="module")
