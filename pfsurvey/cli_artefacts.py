@@ -82,7 +82,7 @@ def register_artefact_commands(app: typer.Typer) -> None:
                 n[2] += c["n_chain"]
             for fl, (nw, nt, nc) in floors.items():
                 typer.echo(
-                    f"  check-ins on {fl}: {nt} taps and {nc} chained walk ends, on {nw} walks"
+                    f"  check-ins on {fl}: {nt} taps and {nc} from chained walks, on {nw} walks"
                 )
         typer.echo("now:")
         for st, c in per.items():

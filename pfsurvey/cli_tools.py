@@ -154,7 +154,7 @@ def register_tool_commands(app: typer.Typer) -> None:
             f"imported {len(rep.imported)} walks, failed {len(rep.failed)}, "
             f"{len(rep.warnings)} warnings, {rep.n_bad_lines} malformed lines skipped, "
             f"{rep.n_checkins} check-ins ({mode})"
-            + (f", {len(rep.chains)} chained walks" if chain else "")
+            + (f", {len(rep.chains)} walks chained to the next" if chain else "")
             + f" -> {bdir}",
             err=True,
         )

@@ -145,7 +145,7 @@ def floor_summary_html(ci: dict[str, dict]) -> str:
     n_flag = sum(int(r["flagged"].sum()) for r in rows)
     return (
         f'<span class="box" title="walks/&lt;walk&gt;/checkins.parquet">check-ins: {n} on '
-        f"{len(ci)} walks ({n_chain} chained walk ends)"
+        f"{len(ci)} walks ({n_chain} from chained walks)"
         + (f', <b class="bad">{n_flag} over {FLAG_SIGMAS:g} σ off</b>' if n_flag else "")
         + "</span>"
     )

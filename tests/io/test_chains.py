@@ -180,4 +180,29 @@ def test_cli_import_ilc_checkins(tmp_path):
         ],
     )
     assert r.exit_code == 0, r.output
-    assert "1 chained walks" in r.output and "check-ins (all)" in r.output
+    assert "1 walks chained to the next" in r.output and "check-ins (all)" in r.output
+
+
+def test_status_shows_check_ins_and_chains(tiny_building, tmp_path):
+    import json
+
+    art = tmp_path / "art"
+    runner = CliRunner()
+    r = runner.invoke(app, ["ingest", str(tiny_building), "--out", str(art), "-q"])
+    assert r.exit_code == 0, r.output
+    r = runner.invoke(app, ["status", str(art)])
+    assert r.exit_code == 0 and "check-ins" not in r.output
+    ci = pd.DataFrame(
+        {
+            "t_ms": [1000, 2000],
+            "x_m": [1.0, 2.0],
+            "y_m": [1.0, 1.0],
+            "sigma_m": [1.1, 2.5],
+            "source": ["tap", "chain"],
+        }
+    )
+    write_checkins(walk_dir(tiny_building, "w1") / CHECKINS_FILE, ci)
+    r = runner.invoke(app, ["status", str(art)])
+    assert "check-ins on F1: 1 taps and 1 from chained walks, on 1 walks" in r.output
+    doc = json.loads(runner.invoke(app, ["status", str(art), "--json"]).output)
+    assert doc["checkins"] == {"tiny": [{"walk": "w1", "floor": "F1", "n_tap": 1, "n_chain": 1}]}

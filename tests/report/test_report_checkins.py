@@ -68,5 +68,5 @@ def test_walk_page_lists_check_ins_and_flags_the_wrong_one(tapped):
     assert 'id="checkins"' in html and f"{n} check-ins" in html
     assert html.count('<tr class="error">') == 1 and "over 3 σ" in html
     floor = (pages[0].parent / "index.html").read_text(encoding="utf-8")
-    assert f"check-ins: {n} on 1 walks (0 chained walk ends)" in floor
+    assert f"check-ins: {n} on 1 walks (0 from chained walks)" in floor
     assert (pages[0].parent / "img" / "walk-F1_w01.png").stat().st_size > 10_000
