@@ -62,7 +62,7 @@ def place_errors(walk: dict) -> dict[str, np.ndarray | tuple[float, int]]:
     keep = (np.arange(tt.size) >= 1) & (tt >= te[0]) & (tt <= te[-1])
     tt, wp = tt[keep], wp[keep]
     if not tt.size:
-        return {"as_is": np.zeros(0), "shift": np.zeros(0), "sim": (0.0, 0)}
+        return {"as_is": np.zeros(0), "shift": np.zeros(0), "sim": (0.0, 0), "resid": np.zeros(0)}
     p = _interp(te, ex, ey, tt)
     as_is = np.hypot(*(p - wp).T)
     shifts = np.arange(-SHIFT_S, SHIFT_S + 1e-9, 0.1) * 1000.0
@@ -70,15 +70,16 @@ def place_errors(walk: dict) -> dict[str, np.ndarray | tuple[float, int]]:
     for s in shifts:
         q = _interp(te, ex, ey, np.clip(tt + s, te[0], te[-1]))
         best = np.minimum(best, np.hypot(*(q - wp).T))
-    rss, n = 0.0, 0
+    rss, n, resid = 0.0, 0, np.zeros(0)
     if tt.size >= 5:
         # complex least squares: wp ~ a * p + b (a: rotation and scale, b: shift)
         zp = p[:, 0] + 1j * p[:, 1]
         zw = wp[:, 0] + 1j * wp[:, 1]
         A = np.column_stack([zp, np.ones_like(zp)])
         coef, *_ = np.linalg.lstsq(A, zw, rcond=None)
-        rss, n = float(np.sum(np.abs(zw - A @ coef) ** 2)), int(tt.size)
-    return {"as_is": as_is, "shift": best, "sim": (rss, n)}
+        resid = np.abs(zw - A @ coef)
+        rss, n = float(np.sum(resid**2)), int(tt.size)
+    return {"as_is": as_is, "shift": best, "sim": (rss, n), "resid": resid}
 
 
 def _leg_heading(steps_t, heading, t0, t1) -> float | None:
@@ -153,7 +154,7 @@ def main() -> None:
         bdir, dirs = run_floor(a.data / fl, work, a.workers)
         walks = load_walks(bdir, dirs)
         as_is, shift, rss, n = [], [], 0.0, 0
-        offsets = []
+        offsets, resid = [], []
         n_sim_walks = 0
         for w in walks:
             e = place_errors(w)
@@ -162,9 +163,11 @@ def main() -> None:
             r, k = e["sim"]
             rss, n = rss + r, n + k
             n_sim_walks += k > 0
+            resid.append(e["resid"])
             offsets.append(corner_offsets(w))
         ai, sh, off = np.concatenate(as_is), np.concatenate(shift), np.concatenate(offsets)
         sigma_sim = float(np.sqrt(rss / max(1, 2 * n - 4 * n_sim_walks)))
+        rr = np.concatenate(resid)
         print(f"## {fl}: {len(walks)} walks, {ai.size} waypoints after the start\n")
         print("| place | p50 / p90 m | sigma per axis, m (upper bound) |\n|---|---|---|")
         print(
@@ -174,8 +177,16 @@ def main() -> None:
             f"| best shift within +-{SHIFT_S:g} s | {_p(sh)} | {np.sqrt(np.mean(sh**2) / 2):.2f} |"
         )
         print(
-            f"| similarity residual ({n_sim_walks} walks, {n} waypoints) | - | {sigma_sim:.2f} |\n"
+            f"| similarity residual ({n_sim_walks} walks, {n} waypoints) | {_p(rr)} | "
+            f"{sigma_sim:.2f} |\n"
         )
+        # a 2-D Gaussian of that sigma per axis leaves exp(-4.5) = 1.1 % beyond 3 sigma
+        for k in (3.0, 5.0):
+            print(
+                f"Similarity residuals over {k:g} sigma ({k * sigma_sim:.1f} m): "
+                f"{(rr > k * sigma_sim).mean():.1%} (a Gaussian: {np.exp(-k * k / 2):.1%})"
+            )
+        print()
         if off.size:
             mad = 1.4826 * np.median(np.abs(off - np.median(off)))
             print(

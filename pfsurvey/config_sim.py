@@ -111,6 +111,8 @@ class SimConfig:
     truth_rate_hz: float = 10.0
     tap_sigma_m: float = 1.0
     tap_dt_sd_s: float = 1.0
+    tap_blunder_share: float = 0.015
+    tap_blunder_m: float = 5.0
     start_epoch_ms: int = 1_700_000_000_000
 
 
@@ -187,11 +189,21 @@ SIM_RULES.update(
             "start_epoch_ms",
             "tap_sigma_m",
             "tap_dt_sd_s",
+            "tap_blunder_m",
         )
     }
 )
 SIM_RULES.update(
-    {("sim", k): FRAC for k in ("turn_slowdown", "room_pause_prob", "furniture_share", "miss_prob")}
+    {
+        ("sim", k): FRAC
+        for k in (
+            "turn_slowdown",
+            "room_pause_prob",
+            "furniture_share",
+            "miss_prob",
+            "tap_blunder_share",
+        )
+    }
 )
 SIM_RULES.update(
     {

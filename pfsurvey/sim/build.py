@@ -246,7 +246,8 @@ def simulate_building(
         must take it from the compass; "given": walk.toml has the true start heading.
     checkins_every_s : float, optional
         A tap every this many seconds into each walk's ``checkins.parquet``, with the
-        tap error of ``cfg.tap_sigma_m`` / ``cfg.tap_dt_sd_s`` (`simulate_taps`); default
+        tap error of ``cfg.tap_sigma_m`` / ``cfg.tap_dt_sd_s`` and ``cfg.tap_blunder_share``
+        mistaken taps off by ``cfg.tap_blunder_m`` (`simulate_taps`); default
         none. The walk's dense truth scores the taps as every other instant.
     checkin_sigma_m : float
         The sigma_m the check-ins declare (as an importer's ``checkins.sigma_m``), m.
@@ -335,6 +336,8 @@ def simulate_building(
                     cfg.tap_dt_sd_s,
                     stream(seed, "taps", f.index, k),
                     declared_sigma_m=checkin_sigma_m,
+                    blunder_share=cfg.tap_blunder_share,
+                    blunder_m=cfg.tap_blunder_m,
                 )
                 if len(taps):
                     write_checkins(wd / CHECKINS_FILE, taps)

@@ -3,8 +3,9 @@
 A surveyor taps the map every ``every_s`` seconds. The tap is neither where nor when they
 were: the tapped point is off the true position by a Gaussian of ``sigma_m`` per axis, and
 the time stamp is off the moment they were there by a Gaussian of ``dt_sd_s`` (they tap a
-landmark a little before or after passing it). Both defaults (``sim.tap_sigma_m``,
-``sim.tap_dt_sd_s``) are measured on ILC20's waypoints against PF2's trajectories
+landmark a little before or after passing it). Now and then a tap is a mistake, off by
+``blunder_m`` more. The defaults (``sim.tap_sigma_m``, ``sim.tap_dt_sd_s``,
+``sim.tap_blunder_share``, ``sim.tap_blunder_m``) are measured on ILC20's waypoints against PF2's trajectories
 (benchmarks/tap_error.py), so that the simulator is no kinder than real data.
 
 `simulate_taps` is the one tap model: ``simulate --checkins-every`` writes its rows to
@@ -26,6 +27,8 @@ def simulate_taps(
     dt_sd_s: float,
     rng: np.random.Generator,
     declared_sigma_m: float | None = None,
+    blunder_share: float = 0.0,
+    blunder_m: float = 0.0,
 ) -> pd.DataFrame:
     """Taps every ``every_s`` seconds along a dense true trajectory.
 
@@ -48,13 +51,19 @@ def simulate_taps(
     declared_sigma_m : float, optional
         The ``sigma_m`` written into the table (what an importer would declare, e.g.
         ``checkins.sigma_m``); default ``sigma_m``. Must be > 0.
+    blunder_share : float
+        Share of mistaken taps, in [0, 1]: each tap independently, with this chance, is
+        also off by ``blunder_m`` in a uniformly random direction.
+    blunder_m : float
+        Size of a mistaken tap's extra offset, m (>= 0).
 
     Returns
     -------
-    DataFrame, shape (k, 8)
+    DataFrame, shape (k, 9)
         The check-in columns t_ms (int64, ms, the stamp), x_m, y_m (the tapped point, m),
         sigma_m (declared, m), source (``"tap"``), and the truth behind each tap:
-        true_t_ms (the moment whose position was tapped, ms), true_x_m, true_y_m (m).
+        true_t_ms (the moment whose position was tapped, ms), true_x_m, true_y_m (m), and
+        blunder (bool: a mistaken tap).
         Sorted by t_ms.
 
     Raises
@@ -65,6 +74,10 @@ def simulate_taps(
     """
     if not every_s > 0:
         raise ValueError(f"every_s must be > 0 s, got {every_s}")
+    if not 0.0 <= blunder_share <= 1.0 or blunder_m < 0:
+        raise ValueError(
+            f"need 0 <= blunder_share <= 1 and blunder_m >= 0, got {blunder_share}, {blunder_m}"
+        )
     if sigma_m < 0 or dt_sd_s < 0:
         raise ValueError(f"tap errors must be >= 0, got sigma {sigma_m} m, dt {dt_sd_s} s")
     decl = float(sigma_m if declared_sigma_m is None else declared_sigma_m)
@@ -83,6 +96,10 @@ def simulate_taps(
     dt_ms = rng.normal(0.0, dt_sd_s * 1000.0, k)
     noise = rng.normal(0.0, sigma_m, (k, 2))
     true_t = np.round(np.clip(stamp - dt_ms, t[0], t[-1]))
+    # drawn after the others, so that a zero share leaves the ordinary errors as they were
+    blunder = rng.random(k) < blunder_share
+    ang = rng.uniform(0.0, 2.0 * np.pi, k)
+    noise[blunder] += blunder_m * np.column_stack([np.cos(ang), np.sin(ang)])[blunder]
     out = pd.DataFrame(
         {
             "t_ms": np.round(stamp).astype(np.int64),
@@ -93,6 +110,7 @@ def simulate_taps(
             "true_t_ms": np.round(true_t).astype(np.int64),
             "true_x_m": np.interp(true_t, t, x),
             "true_y_m": np.interp(true_t, t, y),
+            "blunder": blunder,
         }
     )
     return out

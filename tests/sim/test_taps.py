@@ -91,3 +91,22 @@ def test_simulate_checkins_every(tmp_path):
     assert r.exit_code == 0, r.output
     d = read_checkins(walk_dir(tmp_path / "d", "F1_w01") / CHECKINS_FILE)
     assert d[["t_ms", "x_m", "y_m"]].equals(ci[["t_ms", "x_m", "y_m"]])
+
+
+def test_mistaken_taps():
+    tr = _line_truth(20000.0)
+    rng = np.random.default_rng(3)
+    taps = simulate_taps(
+        tr, 10.0, 0.0, 0.0, rng, declared_sigma_m=1.0, blunder_share=0.05, blunder_m=5.0
+    )
+    off = np.hypot(taps["x_m"] - taps["true_x_m"], taps["y_m"] - taps["true_y_m"])
+    assert taps["blunder"].mean() == pytest.approx(0.05, abs=0.01)
+    assert np.allclose(off[taps["blunder"]], 5.0) and np.allclose(off[~taps["blunder"]], 0.0)
+    # without blunders the ordinary errors are the same draws
+    a = simulate_taps(tr, 10.0, 1.0, 1.0, np.random.default_rng(4))
+    b = simulate_taps(
+        tr, 10.0, 1.0, 1.0, np.random.default_rng(4), blunder_share=0.0, blunder_m=9.0
+    )
+    assert a.equals(b) and not a["blunder"].any()
+    with pytest.raises(ValueError):
+        simulate_taps(tr, 10.0, 1.0, 1.0, rng, blunder_share=1.5)
