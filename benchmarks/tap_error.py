@@ -1,7 +1,7 @@
 """How far off a surveyor's tap is, in place and in time: ILC20's waypoints (issue 22).
 
     python -W ignore benchmarks/tap_error.py --data DIR [--floors site1/F1]
-        [--work DIR] [--workers 1]
+        [--work DIR] [--workers 1] [--sim-seeds 1 2 3 4 5]
 
 Each floor runs through ``pf2`` with the default config, cached in ``--work`` (the layout
 of `heading_limits.py` and `accuracy_real.py`, whose runs a shared ``--work`` reuses). A
@@ -25,6 +25,10 @@ more), the surveyor tapped the corner. When they turned there is in the gyro: th
 walk's step heading (PDR, steps stage; each step's heading at the middle of its two
 detections) crosses halfway between its heading along the leg
 before and the leg after. The tap's time offset is the waypoint's time minus that.
+
+**The simulator.** Its taps at the default config (`pfsurvey.sim.taps.simulate_taps`) on
+simulated 10-minute walks, against the simulated truth at each stamp: the same per-axis
+sigma, to be no smaller than the real one.
 
 Prints Markdown.
 """
@@ -136,6 +140,36 @@ def corner_offsets(walk: dict) -> np.ndarray:
     return np.asarray(out)
 
 
+def sim_taps_at_stamp(seed: int, every_s: float = 10.0) -> tuple[float, float, int]:
+    """The simulator's taps at the default config, against its dense truth at each stamp:
+    (sigma per axis with the mistakes, m; without them, m; taps) over one 10-minute walk."""
+    from pfsurvey.config_sim import SimConfig
+    from pfsurvey.sim.build import make_floors, simulate_walk, stream
+    from pfsurvey.sim.taps import simulate_taps
+    from pfsurvey.sim.wifi import place_aps
+
+    cfg = SimConfig()
+    floors = make_floors(seed, 1, "office", cfg)
+    aps = place_aps([f.layout for f in floors], stream(seed, "aps"), cfg)
+    tr = simulate_walk(floors[0], aps, seed, 0, 1, 600.0, 100, 0, cfg)["truth"]
+    taps = simulate_taps(
+        tr,
+        every_s,
+        cfg.tap_sigma_m,
+        cfg.tap_dt_sd_s,
+        stream(seed, "taps", 0, 0),
+        blunder_share=cfg.tap_blunder_share,
+        blunder_m=cfg.tap_blunder_m,
+    )
+    t = tr["t_ms"].to_numpy(float)
+    ts = taps["t_ms"].to_numpy(float)
+    ex = taps["x_m"] - np.interp(ts, t, tr["x_m"])
+    ey = taps["y_m"] - np.interp(ts, t, tr["y_m"])
+    e2 = (ex**2 + ey**2).to_numpy()
+    ok = ~taps["blunder"].to_numpy(bool)
+    return float(np.sqrt(e2.mean() / 2)), float(np.sqrt(e2[ok].mean() / 2)), len(taps)
+
+
 def _p(a, qs=(50, 90)) -> str:
     a = np.asarray(a, float)
     return " / ".join(f"{v:.2f}" for v in np.percentile(a, qs)) if a.size else "-"
@@ -147,6 +181,7 @@ def main() -> None:
     ap.add_argument("--floors", nargs="*", default=["site1/F1"])
     ap.add_argument("--work", type=Path, default=None)
     ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--sim-seeds", type=int, nargs="*", default=[1, 2, 3, 4, 5])
     a = ap.parse_args()
     work = a.work or Path(tempfile.mkdtemp(prefix="pfs-tap-error-"))
     print(f"# Tap error, ILC20 waypoints against PF2 (machine: {platform.node()})\n")
@@ -194,6 +229,17 @@ def main() -> None:
                 f"mean {off.mean():+.2f} s, median {np.median(off):+.2f} s, sd {off.std():.2f} s "
                 f"(robust {mad:.2f} s), |offset| p50 / p90 {_p(np.abs(off))} s\n"
             )
+    if a.sim_seeds:
+        got = [sim_taps_at_stamp(s) for s in a.sim_seeds]
+        print(
+            f"## The simulator's taps (default sim config, office, seeds {a.sim_seeds}, "
+            "one 10-minute walk each, a tap every 10 s)\n\n"
+            f"Off the true position at their stamps, sigma per axis: "
+            + ", ".join(f"{g[0]:.2f}" for g in got)
+            + " m (without the mistaken taps: "
+            + ", ".join(f"{g[1]:.2f}" for g in got)
+            + f" m; {sum(g[2] for g in got)} taps). Compare the real taps' upper bound above.\n"
+        )
 
 
 if __name__ == "__main__":
