@@ -109,14 +109,17 @@ def floor_checkins(b, f) -> dict[str, dict]:
     check-in's position, or None). A check-in file that cannot be read gives ``error``."""
     from pfsurvey.errors import InputError
 
+    paths = {w.walk: checkins_path(b.bdir, w.walk) for w in f.walks}
+    out: dict[str, dict] = {}
+    if not any(paths.values()):
+        return out
     starts: dict[tuple[float, float], str] = {}
     for w in f.walks:
         m = w.walk_meta()
         if m is not None:
             starts.setdefault((round(m.start_x_m, 4), round(m.start_y_m, 4)), w.walk)
-    out: dict[str, dict] = {}
     for w in f.walks:
-        p = checkins_path(b.bdir, w.walk)
+        p = paths[w.walk]
         if p is None:
             continue
         traj, label = _trajectory(w)
