@@ -113,11 +113,11 @@ def floor_checkins(b, f) -> dict[str, dict]:
     out: dict[str, dict] = {}
     if not any(paths.values()):
         return out
-    starts: dict[tuple[float, float], str] = {}
+    starts: dict[tuple[float, float], list[str]] = {}
     for w in f.walks:
         m = w.walk_meta()
         if m is not None:
-            starts.setdefault((round(m.start_x_m, 4), round(m.start_y_m, 4)), w.walk)
+            starts.setdefault((round(m.start_x_m, 4), round(m.start_y_m, 4)), []).append(w.walk)
     for w in f.walks:
         p = paths[w.walk]
         if p is None:
@@ -130,7 +130,12 @@ def floor_checkins(b, f) -> dict[str, dict]:
             continue
         assert res is not None
         nxt = [
-            starts.get((round(r.x_m, 4), round(r.y_m, 4))) if r.source == "chain" else None
+            next(
+                (o for o in starts.get((round(r.x_m, 4), round(r.y_m, 4)), []) if o != w.walk),
+                None,
+            )
+            if r.source == "chain"
+            else None
             for r in res.itertuples()
         ]
         t0 = float(traj["t_ms"].iloc[0]) if traj is not None and len(traj) else None
