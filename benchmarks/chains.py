@@ -175,10 +175,14 @@ def main() -> None:
             before = pf2_errors(bdir, base_art, walks)
             with chain_taps(chosen, bdir, a.sigma_m):
                 after = pf2_errors(bdir, work / f"chain-{a.sigma_m:g}-{bdir.name[2:]}", walks)
+            others = sorted({p.name for p in (bdir / "walks").iterdir() if p.is_dir()} - set(walks))
+            rest = pf2_errors(bdir, base_art, others)
             print(
                 f"PF2 at the {len(walks)} chained walks' {before.size} waypoints, p50 / p90 m: "
                 f"start only {_pct(before)}; with the chain end tap (diagnostic hook, sigma "
-                f"{a.sigma_m:g} m) {_pct(after)}\n"
+                f"{a.sigma_m:g} m) {_pct(after)}. The whole floor ({before.size + rest.size} "
+                f"waypoints): {_pct(np.concatenate([before, rest]))} -> "
+                f"{_pct(np.concatenate([after, rest]))}\n"
             )
 
 
