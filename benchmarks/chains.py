@@ -1,7 +1,7 @@
 """Chained walks on the ILC20 floors: how many, and how good a free end tap they are (issue 22).
 
     python -W ignore benchmarks/chains.py --data DIR [--floors site1/F1 site2/F8]
-        [--work DIR] [--gap-s 5] [--pf2] [--sigma-m 2.5]
+        [--work DIR] [--gap-s 5] [--pf2] [--sigma-m 2.5] [--set pf2.seed=2 ...]
 
 ``--data`` is the ILC20 directory holding ``<site>/<floor>/`` (no default: the data live
 outside the repository). Each floor is imported (``--checkins start``, cached in ``--work``
@@ -115,7 +115,7 @@ def chain_taps(chains: list[Chain], bdir: Path, sigma_m: float):
         etv.pf2_stage.run_pf2, etv.compass_hook.compass_hook_from_config = run_pf2, factory
 
 
-def pf2_errors(bdir: Path, art: Path, walks: list[str], hook=None) -> np.ndarray:
+def pf2_errors(bdir: Path, art: Path, walks: list[str], sets: list[str]) -> np.ndarray:
     """PF2 errors (m) at the waypoints of ``walks`` (pipeline run, cached in ``art``)."""
     from pfsurvey.config import load_config
     from pfsurvey.evaluate import trajectory_errors
@@ -123,7 +123,7 @@ def pf2_errors(bdir: Path, art: Path, walks: list[str], hook=None) -> np.ndarray
     from pfsurvey.pipeline.store import ArtefactStore
 
     res = run_pipeline(
-        [bdir], art, config=load_config(), scheduler="sync", stages=["pf2"], walks=walks
+        [bdir], art, config=load_config(sets=sets), scheduler="sync", stages=["pf2"], walks=walks
     )
     store = ArtefactStore(art)
     errs = []
@@ -145,6 +145,9 @@ def main() -> None:
     ap.add_argument("--gap-s", type=float, default=5.0, help="checkins.chain_gap_s")
     ap.add_argument("--pf2", action="store_true", help="PF2 before / after on the chained walks")
     ap.add_argument("--sigma-m", type=float, default=2.5, help="chain sigma for --pf2, m")
+    ap.add_argument(
+        "--set", action="append", default=[], help="config override for --pf2 (pf2.seed=2)"
+    )
     a = ap.parse_args()
     work = a.work or Path(tempfile.mkdtemp(prefix="pfs-chains-"))
     print(f"# Chained walks, ILC20 (machine: {platform.node()}, {platform.machine()})\n")
@@ -172,11 +175,13 @@ def main() -> None:
         if a.pf2 and chosen:
             walks = [c.walk for c in chosen]
             base_art = work / f"A-{bdir.name[2:]}"
-            before = pf2_errors(bdir, base_art, walks)
+            before = pf2_errors(bdir, base_art, walks, a.set)
             with chain_taps(chosen, bdir, a.sigma_m):
-                after = pf2_errors(bdir, work / f"chain-{a.sigma_m:g}-{bdir.name[2:]}", walks)
+                after = pf2_errors(
+                    bdir, work / f"chain-{a.sigma_m:g}-{bdir.name[2:]}", walks, a.set
+                )
             others = sorted({p.name for p in (bdir / "walks").iterdir() if p.is_dir()} - set(walks))
-            rest = pf2_errors(bdir, base_art, others)
+            rest = pf2_errors(bdir, base_art, others, a.set)
             print(
                 f"PF2 at the {len(walks)} chained walks' {before.size} waypoints, p50 / p90 m: "
                 f"start only {_pct(before)}; with the chain end tap (diagnostic hook, sigma "
