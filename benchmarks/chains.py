@@ -1,7 +1,8 @@
 """Chained walks on the ILC20 floors: how many, and how good a free end tap they are (issue 22).
 
     python -W ignore benchmarks/chains.py --data DIR [--floors site1/F1 site2/F8]
-        [--work DIR] [--gap-s 5] [--pf2] [--sigma-m 2.5] [--set pf2.seed=2 ...]
+        [--work DIR] [--gap-s 5] [--pf2] [--sigma-m 2.5] [--floor-wide]
+        [--set pf2.seed=2 ...]
 
 ``--data`` is the ILC20 directory holding ``<site>/<floor>/`` (no default: the data live
 outside the repository). Each floor is imported (``--checkins start``, cached in ``--work``
@@ -146,6 +147,9 @@ def main() -> None:
     ap.add_argument("--pf2", action="store_true", help="PF2 before / after on the chained walks")
     ap.add_argument("--sigma-m", type=float, default=2.5, help="chain sigma for --pf2, m")
     ap.add_argument(
+        "--floor-wide", action="store_true", help="with --pf2: also the whole floor's error"
+    )
+    ap.add_argument(
         "--set", action="append", default=[], help="config override for --pf2 (pf2.seed=2)"
     )
     a = ap.parse_args()
@@ -180,15 +184,22 @@ def main() -> None:
                 after = pf2_errors(
                     bdir, work / f"chain-{a.sigma_m:g}-{bdir.name[2:]}", walks, a.set
                 )
-            others = sorted({p.name for p in (bdir / "walks").iterdir() if p.is_dir()} - set(walks))
-            rest = pf2_errors(bdir, base_art, others, a.set)
-            print(
+            line = (
                 f"PF2 at the {len(walks)} chained walks' {before.size} waypoints, p50 / p90 m: "
                 f"start only {_pct(before)}; with the chain end tap (diagnostic hook, sigma "
-                f"{a.sigma_m:g} m) {_pct(after)}. The whole floor ({before.size + rest.size} "
-                f"waypoints): {_pct(np.concatenate([before, rest]))} -> "
-                f"{_pct(np.concatenate([after, rest]))}\n"
+                f"{a.sigma_m:g} m) {_pct(after)}"
             )
+            if a.floor_wide:  # runs the floor's other walks too (cached after the first time)
+                others = sorted(
+                    {p.name for p in (bdir / "walks").iterdir() if p.is_dir()} - set(walks)
+                )
+                rest = pf2_errors(bdir, base_art, others, a.set)
+                line += (
+                    f". The whole floor ({before.size + rest.size} waypoints): "
+                    f"{_pct(np.concatenate([before, rest]))} -> "
+                    f"{_pct(np.concatenate([after, rest]))}"
+                )
+            print(line + "\n")
 
 
 if __name__ == "__main__":
