@@ -17,7 +17,9 @@ What a walk's span and device are, from its ``walk.toml`` (first found wins):
 A walk with no known device never chains: two walks are only known to share a clock when
 they share a phone. Sensor clocks of one phone are comparable across its logs (ILC20: Unix
 ms; Android's sensor time stamps: time since boot, so a reboot between two logs shows as a
-negative or huge gap and does not chain).
+negative or huge gap and does not chain). The device is matched by its name: two phones of
+one model recording side by side would share it, so an importer that knows a serial or
+install id should put that in ``extra.device``.
 
 `apply_chains` is the importers' call: it finds the chains of a building's floor and
 merges them into each walk's ``checkins.parquet``, replacing the chain rows an earlier call
