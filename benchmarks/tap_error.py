@@ -160,6 +160,7 @@ def sim_taps_at_stamp(seed: int, every_s: float = 10.0) -> tuple[float, float, i
         stream(seed, "taps", 0, 0),
         blunder_share=cfg.tap_blunder_share,
         blunder_m=cfg.tap_blunder_m,
+        inside=floors[0].layout.walkable,
     )
     t = tr["t_ms"].to_numpy(float)
     ts = taps["t_ms"].to_numpy(float)

@@ -338,6 +338,7 @@ def simulate_building(
                     declared_sigma_m=checkin_sigma_m,
                     blunder_share=cfg.tap_blunder_share,
                     blunder_m=cfg.tap_blunder_m,
+                    inside=lay.walkable,
                 )
                 if len(taps):
                     write_checkins(wd / CHECKINS_FILE, taps)

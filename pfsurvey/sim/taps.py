@@ -29,6 +29,7 @@ def simulate_taps(
     declared_sigma_m: float | None = None,
     blunder_share: float = 0.0,
     blunder_m: float = 0.0,
+    inside=None,
 ) -> pd.DataFrame:
     """Taps every ``every_s`` seconds along a dense true trajectory.
 
@@ -56,6 +57,9 @@ def simulate_taps(
         also off by ``blunder_m`` in a uniformly random direction.
     blunder_m : float
         Size of a mistaken tap's extra offset, m (>= 0).
+    inside : shapely geometry, optional
+        The floor's area (e.g. its walkable polygon): a tap drawn outside it is moved to
+        its nearest point, as a surveyor tapping a map taps on the building, not beside it.
 
     Returns
     -------
@@ -100,11 +104,15 @@ def simulate_taps(
     blunder = rng.random(k) < blunder_share
     ang = rng.uniform(0.0, 2.0 * np.pi, k)
     noise[blunder] += blunder_m * np.column_stack([np.cos(ang), np.sin(ang)])[blunder]
+    tx = np.interp(true_t, t, x) + noise[:, 0]
+    ty = np.interp(true_t, t, y) + noise[:, 1]
+    if inside is not None and k:
+        tx, ty = _onto(inside, tx, ty)
     out = pd.DataFrame(
         {
             "t_ms": np.round(stamp).astype(np.int64),
-            "x_m": np.interp(true_t, t, x) + noise[:, 0],
-            "y_m": np.interp(true_t, t, y) + noise[:, 1],
+            "x_m": tx,
+            "y_m": ty,
             "sigma_m": np.full(k, decl),
             "source": np.full(k, "tap", dtype=object),
             "true_t_ms": np.round(true_t).astype(np.int64),
@@ -114,3 +122,17 @@ def simulate_taps(
         }
     )
     return out
+
+
+def _onto(area, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points outside ``area`` moved to its nearest boundary point; the others kept."""
+    import shapely
+    from shapely.ops import nearest_points
+
+    pts = shapely.points(x, y)
+    out = ~shapely.covers(area, pts)
+    x, y = x.copy(), y.copy()
+    for i in np.flatnonzero(out):
+        q = nearest_points(area, pts[i])[0]
+        x[i], y[i] = q.x, q.y
+    return x, y

@@ -110,3 +110,17 @@ def test_mistaken_taps():
     assert a.equals(b) and not a["blunder"].any()
     with pytest.raises(ValueError):
         simulate_taps(tr, 10.0, 1.0, 1.0, rng, blunder_share=1.5)
+
+
+def test_taps_stay_on_the_floor():
+    from shapely.geometry import box
+
+    tr = _line_truth(300.0)  # along y = 0, the floor's edge
+    floor = box(-1.0, 0.0, 400.0, 10.0)
+    free = simulate_taps(tr, 10.0, 2.0, 0.0, np.random.default_rng(5))
+    kept = simulate_taps(tr, 10.0, 2.0, 0.0, np.random.default_rng(5), inside=floor)
+    assert (free["y_m"] < 0).any()
+    assert (kept["y_m"] >= 0).all()
+    on = free["y_m"] >= 0
+    assert np.allclose(kept.loc[on, "y_m"], free.loc[on, "y_m"])
+    assert np.allclose(kept["x_m"], free["x_m"])  # moved straight onto the edge
