@@ -1,7 +1,7 @@
 """Chained walks on the ILC20 floors: how many, and how good a free end tap they are (issue 22).
 
     python -W ignore benchmarks/chains.py --data DIR [--floors site1/F1 site2/F8]
-        [--work DIR] [--gap-s 5] [--pf2] [--sigma-m 2.5] [--floor-wide]
+        [--work DIR] [--gap-s 10] [--pf2] [--sigma-m 2.5] [--floor-wide]
         [--set pf2.seed=2 ...]
 
 ``--data`` is the ILC20 directory holding ``<site>/<floor>/`` (no default: the data live
@@ -143,7 +143,7 @@ def main() -> None:
     ap.add_argument("--data", type=Path, required=True, help="ILC20 directory (<site>/<floor>)")
     ap.add_argument("--floors", nargs="*", default=["site1/F1", "site2/F8"])
     ap.add_argument("--work", type=Path, default=None)
-    ap.add_argument("--gap-s", type=float, default=5.0, help="checkins.chain_gap_s")
+    ap.add_argument("--gap-s", type=float, default=10.0, help="checkins.chain_gap_s")
     ap.add_argument("--pf2", action="store_true", help="PF2 before / after on the chained walks")
     ap.add_argument("--sigma-m", type=float, default=2.5, help="chain sigma for --pf2, m")
     ap.add_argument(

@@ -73,7 +73,7 @@ class CheckinsConfig:
     """
 
     sigma_m: float = 1.1
-    chain_gap_s: float = 5.0
+    chain_gap_s: float = 10.0
     chain_sigma_m: float = 2.5
 
 

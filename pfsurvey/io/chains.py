@@ -169,7 +169,7 @@ def _chains_of(spans: Iterable[WalkSpan], chain_gap_s: float) -> list[Chain]:
 
 
 def find_chains(
-    bdir: str | Path, floor: str | None = None, chain_gap_s: float = 5.0
+    bdir: str | Path, floor: str | None = None, chain_gap_s: float = 10.0
 ) -> list[Chain]:
     """The chained walks of a building directory (of one floor, or all).
 
@@ -200,7 +200,7 @@ def find_chains(
 def apply_chains(
     bdir: str | Path,
     floor: str | None = None,
-    chain_gap_s: float = 5.0,
+    chain_gap_s: float = 10.0,
     sigma_m: float = 2.5,
 ) -> list[Chain]:
     """Find the chains of ``bdir`` (one floor or all) and write them as check-ins.
