@@ -185,6 +185,12 @@ def register_tool_commands(app: typer.Typer) -> None:
             "sim.tap_sigma_m in place and sim.tap_dt_sd_s in time; declared sigma "
             "checkins.sigma_m. Default: none.",
         ),
+        fmt: str = typer.Option(
+            "parquet",
+            "--format",
+            help="parquet (the building directory) or gsd (also each walk as a GetSensorData "
+            "log, BDIR/gsd/<walk>.txt, for import-gsd).",
+        ),
         config: list[Path] | None = ConfigOpt,
         sets: list[str] | None = SetOpt,
     ):
@@ -192,6 +198,8 @@ def register_tool_commands(app: typer.Typer) -> None:
         from pfsurvey.sim.build import simulate_building
 
         cfg = config_or_exit(config, sets)
+        if fmt not in ("parquet", "gsd"):
+            fail(ValueError(f"--format: expected parquet or gsd, got {fmt!r}"))
         t0 = time.perf_counter()
         try:
             meta = simulate_building(
@@ -206,6 +214,7 @@ def register_tool_commands(app: typer.Typer) -> None:
                 start_heading=start_heading,
                 checkins_every_s=checkins_every,
                 checkin_sigma_m=cfg.checkins.sigma_m,
+                gsd=fmt == "gsd",
             )
         except (PFSurveyError, ValueError) as exc:
             fail(exc)

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pfsurvey.config_floorplan import FloorplanImportConfig
 from pfsurvey.config_rules import ConfigError
 from pfsurvey.config_sim import SimConfig
 from pfsurvey.config_values import (  # noqa: F401 - the value rules, re-exported
@@ -54,6 +55,9 @@ DEFAULT_TOML = Path(__file__).resolve().parents[1] / "configs" / "default.toml"
 class IngestConfig:
     max_bad_line_share: float = 0.01
     warn_lines: int = 3
+    no_floorplan_margin_m: float = 5.0
+    tap_tolerance_m: float = 1.0
+    floor_change_min_hpa: float = 0.2
 
 
 @dataclass(frozen=True)
@@ -72,7 +76,7 @@ class CheckinsConfig:
         own error plus where the surveyor walked during the gap.
     """
 
-    sigma_m: float = 1.1
+    sigma_m: float = 1.0
     chain_gap_s: float = 10.0
     chain_sigma_m: float = 2.5
 
@@ -273,6 +277,7 @@ class Config:
     fingerprints: FingerprintsConfig = field(default_factory=FingerprintsConfig)
     run: RunConfig = field(default_factory=RunConfig)
     sim: SimConfig = field(default_factory=SimConfig)
+    floorplan_import: FloorplanImportConfig = field(default_factory=FloorplanImportConfig)
 
     def section(self, name: str) -> Any:
         """Return one section by name; ``ConfigError`` if there is none."""

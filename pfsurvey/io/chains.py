@@ -9,10 +9,12 @@ k+1's start, sigma_m = ``checkins.chain_sigma_m``.
 
 What a walk's span and device are, from its ``walk.toml`` (first found wins):
 
-    device    extra.device (the GetSensorData importer), extra.phone_model (ILC20)
-    span      extra.t_first_ms / extra.t_last_ms (the sensor clock's first and last
-              sample), extra.start_time_ms / extra.end_time_ms (the ILC20 trace header,
-              the same clock as its sensors), else the span of accel.parquet's t_ms
+    device    extra.device (the GetSensorData importer), extra.phone_model (ILC20);
+              missing, empty or "unknown": unknown
+    span      extra.t_first_ms / extra.t_last_ms or extra.first_t_ms / extra.last_t_ms
+              (the sensor clock's first and last sample; import-gsd writes the latter),
+              extra.start_time_ms / extra.end_time_ms (the ILC20 trace header, the same
+              clock as its sensors), else the span of accel.parquet's t_ms
 
 A walk with no known device never chains: two walks are only known to share a clock when
 they share a phone. Sensor clocks of one phone are comparable across its logs (ILC20: Unix
@@ -128,9 +130,15 @@ def walk_span(wdir: str | Path) -> WalkSpan:
     meta = read_walk_toml(wdir / "walk.toml")
     ex = meta.extra or {}
     device = ex.get("device") or ex.get("phone_model")
-    device = str(device).strip() if device not in (None, "") else None
+    device = str(device).strip() if device is not None else None
+    if not device or device.lower() == "unknown":
+        device = None
     t0, t1 = None, None
-    for a, b in (("t_first_ms", "t_last_ms"), ("start_time_ms", "end_time_ms")):
+    for a, b in (
+        ("t_first_ms", "t_last_ms"),
+        ("first_t_ms", "last_t_ms"),
+        ("start_time_ms", "end_time_ms"),
+    ):
         t0, t1 = _int_or_none(ex.get(a)), _int_or_none(ex.get(b))
         if t0 is not None and t1 is not None and t1 >= t0:
             break

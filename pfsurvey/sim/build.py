@@ -28,6 +28,7 @@ writes identical bytes. Random streams are independent per purpose, floor and wa
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -48,6 +49,7 @@ from pfsurvey.io.building import (
     write_wifi,
 )
 from pfsurvey.io.checkins import CHECKINS_FILE, write_checkins
+from pfsurvey.sim.gsd_writer import gsd_text, sim_georef, sim_taps, write_gsd_log
 from pfsurvey.sim.layout import LAYOUTS, FloorLayout, make_floor, make_outline
 from pfsurvey.sim.magnetic import MagneticMap, draw_magnetic_map, magnetometer
 from pfsurvey.sim.manual import manual_survey
@@ -220,7 +222,8 @@ def simulate_building(
     cfg: SimConfig | None = None,
     start_heading: str = "withheld",
     checkins_every_s: float | None = None,
-    checkin_sigma_m: float = 1.1,
+    checkin_sigma_m: float = 1.0,
+    gsd: bool = False,
 ) -> BuildingMeta:
     """Simulate a building and write it to ``bdir`` in the building directory format.
 
@@ -251,6 +254,11 @@ def simulate_building(
         none. The walk's dense truth scores the taps as every other instant.
     checkin_sigma_m : float
         The sigma_m the check-ins declare (as an importer's ``checkins.sigma_m``), m.
+    gsd : bool
+        Also write each walk as a GetSensorData log, ``<bdir>/gsd/<walk>.txt``
+        (`pfsurvey.sim.gsd_writer`; POSI taps every 10 s, floor field the floor's index).
+        Every floor gets a georeference either way (`sim_georef`: true north = its
+        magnetic north).
 
     Returns
     -------
@@ -277,6 +285,8 @@ def simulate_building(
     ap_table = aps.table(floor_ids)
     walks = []
     slot_ms = int(max(3600.0, float(duration_s)) * 1000)
+    bid = f"sim-{layout}-{int(seed)}"
+    georefs = {f.layout.floor: sim_georef(float(np.degrees(f.north_rad))) for f in sim_floors}
     for f in sim_floors:
         lay = f.layout
         fdir = floor_dir(bdir, lay.floor)
@@ -366,19 +376,27 @@ def simulate_building(
                 ),
             )
             walks.append((wid, lay.floor))
+            if gsd:
+                text = gsd_text(
+                    w["t_ms"],
+                    w["accel"],
+                    w["gyro"],
+                    w["mag"],
+                    w["wifi"],
+                    sim_taps(w["truth"]),
+                    georefs[lay.floor],
+                    str(f.index),
+                    bid,
+                )
+                write_gsd_log(bdir / "gsd" / f"{wid}.txt", text)
     meta = BuildingMeta(
-        id=f"sim-{layout}-{int(seed)}",
+        id=bid,
         floors=tuple(floor_ids),
         walks=tuple(walks),
         north_deg=tuple(
             (f.layout.floor, round(float(np.degrees(f.north_rad)), 6)) for f in sim_floors
         ),
+        georef=tuple(georefs.items()),
     )
     write_building_toml(bdir, meta)
-    return BuildingMeta(
-        id=meta.id,
-        floors=meta.floors,
-        walks=meta.walks,
-        root=bdir.resolve(),
-        north_deg=meta.north_deg,
-    )
+    return dataclasses.replace(meta, root=bdir.resolve())
