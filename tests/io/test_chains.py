@@ -206,3 +206,17 @@ def test_status_shows_check_ins_and_chains(tiny_building, tmp_path):
     assert "check-ins on F1: 1 taps and 1 from chained walks, on 1 walks" in r.output
     doc = json.loads(runner.invoke(app, ["status", str(art), "--json"]).output)
     assert doc["checkins"] == {"tiny": [{"walk": "w1", "floor": "F1", "n_tap": 1, "n_chain": 1}]}
+
+
+def test_span_and_device_as_import_gsd_writes_them(tmp_path):
+    bdir = _building(tmp_path, [_walk(0, 0, 0, accel=[5, 6])])
+    wd = walk_dir(bdir, "w0")
+    for extra, want in (
+        ({"device": "SM-G930F", "first_t_ms": 1000, "last_t_ms": 9000}, ("SM-G930F", 1000, 9000)),
+        ({"device": "unknown", "first_t_ms": 1000, "last_t_ms": 9000}, (None, 1000, 9000)),
+        ({"phone_model": "PBCM10", "start_time_ms": 7, "end_time_ms": 8}, ("PBCM10", 7, 8)),
+        ({}, (None, 5, 6)),  # accel.parquet's span
+    ):
+        write_walk_toml(wd / "walk.toml", WalkMeta("w0", "F1", 0.0, 0.0, extra=extra))
+        s = walk_span(wd)
+        assert (s.device, s.t_first_ms, s.t_last_ms) == want
