@@ -112,16 +112,33 @@ def register_tool_commands(app: typer.Typer) -> None:
         ),
         workers: int | None = typer.Option(None, "--workers", help="Parser workers (default 2)."),
         address: str | None = AddressOpt,
+        checkins: str = typer.Option(
+            "start",
+            "--checkins",
+            help="Waypoints written as check-ins: start (none; the benchmark default) | all "
+            "| every:N | end. truth.parquet keeps every waypoint.",
+        ),
+        chain: bool = typer.Option(
+            False,
+            "--chain/--no-chain",
+            help="Give each walk that the next walk (same floor and phone, within "
+            "checkins.chain_gap_s) starts from an end check-in at that start.",
+        ),
         config: list[Path] | None = ConfigOpt,
         sets: list[str] | None = SetOpt,
     ):
         """Import an Indoor Location Competition 2.0 floor into a building directory."""
+        from pfsurvey.io.checkins import parse_checkin_mode
         from pfsurvey.io.ilc import import_ilc
 
         ids_or_exit("--building", "building", building)
         ids_or_exit("--floor", "floor", floor)
         setup_logging()
         cfg = config_or_exit(config, sets)
+        try:
+            mode = parse_checkin_mode(checkins)
+        except ValueError as exc:
+            fail(exc)
         try:
             rep = import_ilc(
                 floor_dir,
@@ -132,13 +149,18 @@ def register_tool_commands(app: typer.Typer) -> None:
                 workers=workers,
                 scheduler=scheduler,
                 address=address,
+                checkins=mode,
+                chain=chain,
+                checkins_cfg=cfg.checkins,
             )
         except (PFSurveyError, ValueError) as exc:
             fail(exc)
         typer.echo(
             f"imported {len(rep.imported)} walks, failed {len(rep.failed)}, "
-            f"{len(rep.warnings)} warnings, {rep.n_bad_lines} malformed lines skipped "
-            f"-> {bdir}",
+            f"{len(rep.warnings)} warnings, {rep.n_bad_lines} malformed lines skipped, "
+            f"{rep.n_checkins} check-ins ({mode})"
+            + (f", {len(rep.chains)} walks chained to the next" if chain else "")
+            + f" -> {bdir}",
             err=True,
         )
         for w, err in rep.failed:
@@ -160,6 +182,13 @@ def register_tool_commands(app: typer.Typer) -> None:
             "--start-heading",
             help="withheld (walk.toml has no start heading, as a real surveyor types "
             "none; the compass must find it) or given (the true one).",
+        ),
+        checkins_every: float | None = typer.Option(
+            None,
+            "--checkins-every",
+            help="A surveyor tap every S seconds into checkins.parquet, off by "
+            "sim.tap_sigma_m in place and sim.tap_dt_sd_s in time; declared sigma "
+            "checkins.sigma_m. Default: none.",
         ),
         fmt: str = typer.Option(
             "parquet",
@@ -188,6 +217,8 @@ def register_tool_commands(app: typer.Typer) -> None:
                 layout=layout,
                 cfg=cfg.sim,
                 start_heading=start_heading,
+                checkins_every_s=checkins_every,
+                checkin_sigma_m=cfg.checkins.sigma_m,
                 gsd=fmt == "gsd",
             )
         except (PFSurveyError, ValueError) as exc:
