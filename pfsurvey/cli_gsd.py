@@ -58,6 +58,12 @@ def register_gsd_commands(app: typer.Typer) -> None:
             "--posi-building",
             help="The POSI building field the logs must carry (default: the building id).",
         ),
+        chain: bool = typer.Option(
+            True,
+            "--chain/--no-chain",
+            help="A walk that the same phone's next log continues on the same floor within "
+            "checkins.chain_gap_s gets an end check-in at that log's start (default on).",
+        ),
         scheduler: str | None = typer.Option(
             None, "--scheduler", help="sync | threads | processes | distributed (parsing)."
         ),
@@ -86,6 +92,7 @@ def register_gsd_commands(app: typer.Typer) -> None:
                 georef=parse_georef(georef) if georef else None,
                 tap_coords=tap_coords,
                 checkins=parse_checkin_mode(checkins),
+                chain=chain,
                 building=building,
                 posi_building=posi_building,
             )
@@ -111,7 +118,8 @@ def register_gsd_commands(app: typer.Typer) -> None:
         typer.echo(
             f"imported {len(rep.imported)} walks on floor(s) {', '.join(rep.floors) or '-'} of "
             f"building {rep.building}, failed {len(rep.failed)} log(s), {len(rep.warnings)} "
-            f"warnings, skipped records: {skipped or 'none'}; {rep.elapsed_s:.2f} s -> {bdir}",
+            f"warnings, skipped records: {skipped or 'none'}, {len(rep.chains)} walks chained "
+            f"to the next; {rep.elapsed_s:.2f} s -> {bdir}",
             err=True,
         )
         for name, err in rep.failed:

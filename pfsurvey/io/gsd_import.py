@@ -64,6 +64,7 @@ from pfsurvey.io.building import (
     write_wifi,
 )
 from pfsurvey.io.building import floor_dir as building_floor_dir
+from pfsurvey.io.chains import Chain, apply_chains
 from pfsurvey.io.checkins import CheckinMode, write_checkins
 from pfsurvey.io.georef import Georef
 from pfsurvey.io.gsd import GsdLog, describe, read_gsd
@@ -107,6 +108,9 @@ class GsdOptions:
     building : str or None
     posi_building : str or None
         The POSI building field the logs must carry; default the building id.
+    chain : bool
+        Give each walk that the next log of the same device on the same floor continues
+        within ``checkins.chain_gap_s`` an end check-in there (`pfsurvey.io.chains`).
     """
 
     floor: str | None = None
@@ -118,6 +122,7 @@ class GsdOptions:
     checkins: CheckinMode = CheckinMode("all")
     building: str | None = None
     posi_building: str | None = None
+    chain: bool = True
 
 
 @dataclass(frozen=True)
@@ -140,6 +145,8 @@ class GsdImportReport:
         Skipped record type -> lines, over all logs.
     n_bytes : int
     elapsed_s : float
+    chains : list of Chain
+        The chained walks given an end check-in (``GsdOptions.chain``).
     """
 
     building: str
@@ -151,6 +158,7 @@ class GsdImportReport:
     n_skipped: dict[str, int] = field(default_factory=dict)
     n_bytes: int = 0
     elapsed_s: float = 0.0
+    chains: list[Chain] = field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -744,6 +752,12 @@ def import_gsd(
         log.error("log %s failed: %s", p.name, err)
     floors_used = list(dict.fromkeys(f for _, f in imported))
     _write_building(bdir, existing, bid, imported, floors_used, georef)
+    ccfg = checkins_cfg or CheckinsConfig()
+    chains = [
+        c
+        for f in (floors_used if opts.chain else [])
+        for c in apply_chains(bdir, f, ccfg.chain_gap_s, ccfg.chain_sigma_m)
+    ]
     skipped: dict[str, int] = {}
     for lg in logs_ok:
         for k, v in lg.n_skipped.items():
@@ -760,6 +774,7 @@ def import_gsd(
         n_skipped=skipped,
         n_bytes=sum(_size(p) for p in paths),
         elapsed_s=time.perf_counter() - t_start,
+        chains=chains,
     )
 
 

@@ -338,6 +338,7 @@ def simulate_building(
                 write_sensor(wd / f"{sensor}.parquet", sensor, w["t_ms"], w[sensor])
             write_wifi(wd / "wifi.parquet", w["wifi"])
             write_truth(wd / "truth.parquet", w["truth"])
+            taps = None
             if checkins_every_s is not None:
                 taps = simulate_taps(
                     w["truth"],
@@ -383,7 +384,7 @@ def simulate_building(
                     w["gyro"],
                     w["mag"],
                     w["wifi"],
-                    sim_taps(w["truth"]),
+                    _posi_taps(w["truth"], taps if checkins_every_s is not None else None),
                     georefs[lay.floor],
                     str(f.index),
                     bid,
@@ -400,3 +401,13 @@ def simulate_building(
     )
     write_building_toml(bdir, meta)
     return dataclasses.replace(meta, root=bdir.resolve())
+
+
+def _posi_taps(truth: pd.DataFrame, taps: pd.DataFrame | None) -> pd.DataFrame:
+    """The taps a simulated GetSensorData log carries as POSI lines: the start (exact, as
+    walk.toml gives it), then the simulated check-ins with their tap errors when there are
+    any, else the truth every 10 s (`sim_taps`)."""
+    if taps is None or not len(taps):
+        return sim_taps(truth)
+    cols = ["t_ms", "x_m", "y_m"]
+    return pd.concat([truth.iloc[:1][cols], taps[cols]], ignore_index=True)

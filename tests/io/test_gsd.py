@@ -397,3 +397,68 @@ def test_existing_floor_used_as_it_is(tmp_path):
     assert (bdir / "floors" / "F0" / "floorplan.geojson").read_bytes() == fp
     with pytest.raises(InputError, match="already has the georeference"):
         import_gsd([p2], bdir, _opts(building=None, georef=Georef(49.0, 11.0, 5.0)))
+
+
+def test_simulated_checkins_travel_through_the_log(tmp_path):
+    """simulate --format gsd --checkins-every S: the log's POSI taps after the start are the
+    simulated check-ins, tap errors included, so import-gsd gives them back."""
+    src = tmp_path / "sim"
+    simulate_building(
+        src,
+        seed=4,
+        floors=1,
+        walks_per_floor=1,
+        duration_s=40.0,
+        layout="small",
+        gsd=True,
+        checkins_every_s=10.0,
+    )
+    want = read_checkins(src / "walks" / "F1_w01" / "checkins.parquet")
+    bdir = tmp_path / "b"
+    shutil.copytree(src, bdir)
+    shutil.rmtree(bdir / "walks" / "F1_w01")
+    rep = import_gsd([src / "gsd" / "F1_w01.txt"], bdir, GsdOptions(floor="F1"), scheduler="sync")
+    assert rep.imported == ["F1_w01"], rep.failed
+    got = read_checkins(bdir / "walks" / "F1_w01" / "checkins.parquet")
+    assert len(got) == len(want) > 0
+    np.testing.assert_array_equal(got["t_ms"], want["t_ms"])
+    np.testing.assert_allclose(got[["x_m", "y_m"]], want[["x_m", "y_m"]], atol=1e-4)
+
+
+def test_consecutive_logs_of_one_phone_chain(sim_gsd, tmp_path):
+    """Two logs of one phone on one floor, the second starting 3 s after the first ends:
+    the first walk gets an end check-in at the second's start (default --chain)."""
+    text = (sim_gsd / "gsd" / "F1_w01.txt").read_text()
+    lines = text.splitlines()
+    body = [ln for ln in lines if not ln.startswith("%")]
+    head = [ln for ln in lines if ln.startswith("%")]
+    last_s = max(float(ln.split(";")[2]) for ln in body if ln.startswith("ACCE"))
+
+    def shifted(ln: str, dt: float) -> str:
+        f = ln.split(";")
+        if f[0] == "POSI":
+            f[1] = f"{float(f[1]) + dt:.3f}"
+        else:
+            f[1] = f"{float(f[1]) + dt:.3f}"
+            f[2] = f"{float(f[2]) + dt:.3f}"
+        return ";".join(f)
+
+    dt = last_s + 3.0 - min(float(ln.split(";")[2]) for ln in body if ln.startswith("ACCE"))
+    (tmp_path / "a.txt").write_text(text)
+    (tmp_path / "b.txt").write_text("\n".join(head + [shifted(ln, dt) for ln in body]) + "\n")
+    bdir = tmp_path / "b"
+    shutil.copytree(sim_gsd, bdir)
+    rep = import_gsd(
+        [tmp_path / "a.txt", tmp_path / "b.txt"], bdir, GsdOptions(floor="F1"), scheduler="sync"
+    )
+    assert sorted(rep.imported) == ["a", "b"], rep.failed
+    assert [c.walk for c in rep.chains] == ["a"]
+    ci = read_checkins(bdir / "walks" / "a" / "checkins.parquet")
+    assert (ci["source"] == "chain").sum() == 1
+    rep2 = import_gsd(
+        [tmp_path / "a.txt"],
+        tmp_path / "c",
+        GsdOptions(floor="F1", no_floorplan=True, chain=False),
+        scheduler="sync",
+    )
+    assert rep2.chains == []
