@@ -204,18 +204,23 @@ def register_artefact_commands(app: typer.Typer) -> None:
         dry_run: bool = typer.Option(False, "--dry-run", help="List, remove nothing."),
     ):
         """Drop the cache entries no current index references (what earlier configs, inputs
-        and versions left behind)."""
+        and versions left behind), the published files of walks no longer in the index and
+        the temp folders of killed runs and reports. Refused (exit 2) while a run or report
+        uses ART, or when an index file is unreadable."""
         from pfsurvey.pipeline.gc import collect_garbage
 
         try:
             res = collect_garbage(out, dry_run=dry_run)
         except PFSurveyError as exc:
             fail(exc)
-        for d in res.removed:
+        for d in res.removed + res.unpublished + res.temps:
             typer.echo(str(d))
+        for link in sorted(set(res.links)):
+            typer.echo(f"note: {link} is a symbolic link: not followed, left alone", err=True)
         verb = "would drop" if dry_run else "dropped"
         typer.echo(
             f"{verb} {len(res.removed)} cache entries ({res.freed_bytes / 1e6:.1f} MB), "
-            f"kept {res.kept}",
+            f"kept {res.kept}; {len(res.unpublished)} published files of walks no longer "
+            f"indexed, {len(res.temps)} temp folders",
             err=True,
         )

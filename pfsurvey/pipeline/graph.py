@@ -26,11 +26,12 @@ from typing import Any
 
 from pfsurvey import __version__
 from pfsurvey.config import Config
-from pfsurvey.errors import PFSurveyError
 from pfsurvey.io.building import atomic_write_bytes
 from pfsurvey.pipeline.executor import SCHEDULERS, ClusterError, open_client  # noqa: F401 - re-exported
-from pfsurvey.pipeline.index import append_history, update_index
+from pfsurvey.pipeline.index import append_history, read_index, update_index
+from pfsurvey.pipeline.lease import OutputError, live_leases, reader_lease  # noqa: F401
 from pfsurvey.pipeline.plan import Plan, TaskSpec, check_bdirs, check_walks, make_plan
+from pfsurvey.pipeline.publish import prune_published
 from pfsurvey.pipeline.runner import Done, result_record, run_task
 from pfsurvey.pipeline.store import MANIFEST, ArtefactStore
 from pfsurvey.pipeline.warm import WORKER_PRELOAD
@@ -394,6 +395,38 @@ def run_pipeline(
     check_bdirs(bdirs_list)  # before any work and the earlier run's record (exit 2)
     art = Path(art)
     check_writable(art)
+    with reader_lease(art, "run") as lease:
+        return _run_leased(
+            bdirs_list,
+            art,
+            config,
+            scheduler,
+            workers,
+            address,
+            stages,
+            walks,
+            progress,
+            force,
+            lease,
+            t0,
+        )
+
+
+def _run_leased(
+    bdirs_list,
+    art,
+    config,
+    scheduler,
+    workers,
+    address,
+    stages,
+    walks,
+    progress,
+    force,
+    lease,
+    t0,
+) -> RunResult:
+    """`run_pipeline` once the run holds its lease on ``art`` (`pfsurvey.pipeline.lease`)."""
     store = ArtefactStore(art)
     store.clean_temp()
     plan = make_plan(bdirs_list, art, config, stages=stages, walks=walks, store=store, force=force)
@@ -457,6 +490,9 @@ def run_pipeline(
     atomic_write_bytes(run_json, json.dumps(doc, indent=1, default=str).encode())
     update_index(art, plan, records, doc)
     append_history(art, doc)
+    if not live_leases(art, exclude=lease):  # alone: no other run publishing right now
+        entries = read_index(art)
+        prune_published(art, {b: entries[b] for b in plan.buildings if b in entries})
     return RunResult(
         records=records, run_json=run_json, elapsed_s=elapsed, counts=counts, phases=phases
     )
@@ -468,10 +504,6 @@ def _may_need_workers(plan: Plan, store: ArtefactStore) -> bool:
     return any(
         t.force or not (store.dir_for(t.stage, t.key) / MANIFEST).exists() for t in plan.tasks
     )
-
-
-class OutputError(PFSurveyError):
-    """The artefact folder cannot be written (exit 2, before any work)."""
 
 
 def check_writable(art: Path) -> None:

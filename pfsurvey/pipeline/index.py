@@ -23,9 +23,18 @@ import logging
 from pathlib import Path
 from typing import Any
 
+from pfsurvey.errors import PFSurveyError
 from pfsurvey.files import atomic_write_bytes
 
-__all__ = ["update_index", "append_history", "read_index", "index_dir", "HISTORY", "INDEX_VERSION"]
+__all__ = [
+    "BadIndexError",
+    "update_index",
+    "append_history",
+    "read_index",
+    "index_dir",
+    "HISTORY",
+    "INDEX_VERSION",
+]
 
 log = logging.getLogger("pfsurvey")
 
@@ -39,10 +48,39 @@ def index_dir(art: str | Path) -> Path:
     return Path(art) / "index"
 
 
-def read_index(art: str | Path) -> dict[str, dict[str, Any]]:
-    """Building id -> its index entry; an unreadable entry is skipped with a warning naming
-    it (an error would hide every other building), and the next run of that building
-    rewrites it."""
+class BadIndexError(PFSurveyError):
+    """An index file that cannot be read or is not an index entry (names the file)."""
+
+
+def _entry_problem(doc: Any) -> str | None:
+    """What makes ``doc`` not an index entry, None when it is one."""
+    if (
+        not isinstance(doc, dict)
+        or not doc.get("building")
+        or not isinstance(doc.get("tasks"), list)
+    ):
+        return "not an index entry (no building and tasks)"
+    for r in doc["tasks"]:
+        if not isinstance(r, dict) or not isinstance(r.get("stage"), str):
+            return "a task record without a stage"
+        for k in ("key", "planned_key"):
+            if r.get(k) is not None and not isinstance(r[k], str):
+                return f"a task record whose {k} is not a string"
+    return None
+
+
+def read_index(art: str | Path, strict: bool = False) -> dict[str, dict[str, Any]]:
+    """Building id -> its index entry.
+
+    An unreadable entry is skipped with a warning naming it (an error would hide every
+    other building), and the next run of that building rewrites it; with ``strict`` (gc,
+    which must not take a building it cannot read for one without artefacts) it raises.
+
+    Raises
+    ------
+    BadIndexError
+        ``strict`` only: the first index file that is unreadable or not an index entry.
+    """
     out: dict[str, dict[str, Any]] = {}
     d = index_dir(art)
     if not d.is_dir():
@@ -51,12 +89,17 @@ def read_index(art: str | Path) -> dict[str, dict[str, Any]]:
         try:
             doc = json.loads(p.read_text())
         except (OSError, ValueError) as exc:
+            if strict:
+                raise BadIndexError(f"{p}: unreadable index entry ({exc})") from None
             log.warning("%s: unreadable index entry, skipped (%s)", p, exc)
             continue
-        if isinstance(doc, dict) and isinstance(doc.get("tasks"), list) and doc.get("building"):
+        problem = _entry_problem(doc)
+        if problem is None:
             out[str(doc["building"])] = doc
+        elif strict:
+            raise BadIndexError(f"{p}: {problem}")
         else:
-            log.warning("%s: not an index entry (no building and tasks), skipped", p)
+            log.warning("%s: %s, skipped", p, problem)
     return out
 
 

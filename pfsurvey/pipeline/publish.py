@@ -1,4 +1,4 @@
-"""Published outputs (DESIGN.md section 3), copied out of the cache after a stage runs.
+"""Published outputs, copied out of the cache after a stage runs.
 
     <art>/trajectories/<building>/<floor>/<walk>.parquet   t_ms, x_m, y_m, heading_rad
     <art>/survey_points/<building>/<floor>/<walk>.parquet  t_ms, bssid, rssi_dbm, x_m, y_m
@@ -24,8 +24,10 @@ warning naming it. The fingerprint database keeps the same record per version
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
+import os
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
@@ -38,7 +40,7 @@ from pfsurvey.pipeline.store import check_file, file_record
 
 log = logging.getLogger("pfsurvey")
 
-__all__ = ["publish", "published_path"]
+__all__ = ["publish", "published_path", "orphaned_published", "prune_published"]
 
 UNITS = {
     "t_ms": "ms",
@@ -161,3 +163,106 @@ def publish(product: str, spec, store, force: bool = False) -> Path | None:
     except OSError:
         pass  # a read-only cache: the next run re-publishes instead of trusting the file
     return dest
+
+
+def _layouts() -> dict[str, str]:
+    """Product -> ``walk`` or ``floor``: the published trees laid out by `published_path`
+    (a product with its own writer keeps its own layout)."""
+    from pfsurvey.pipeline.registry import load_all_stages
+
+    out: dict[str, str] = {}
+    for st in load_all_stages().values():
+        if st.publish is not None and st.publish.writer is None and st.scope in ("walk", "floor"):
+            out.setdefault(st.publish.product, st.scope)
+    return out
+
+
+def _scan(d: Path, links: list[Path]) -> tuple[list[os.DirEntry], list[os.DirEntry]]:
+    """(real sub-folders, real files) of ``d``; links are listed in ``links``, never
+    followed. A missing ``d``, or ``d`` a link itself, has neither."""
+    try:
+        if os.path.islink(d):
+            links.append(d)
+            return [], []
+        entries = sorted(os.scandir(d), key=lambda e: e.name)
+    except (FileNotFoundError, NotADirectoryError):
+        return [], []
+    dirs, files = [], []
+    for e in entries:
+        if e.is_symlink():
+            links.append(Path(e.path))
+        elif e.is_dir(follow_symlinks=False):
+            dirs.append(e)
+        elif e.is_file(follow_symlinks=False):
+            files.append(e)
+    return dirs, files
+
+
+def orphaned_published(
+    art: str | Path, entries: Mapping[str, dict[str, Any]]
+) -> tuple[list[Path], list[Path]]:
+    """The published files of walks and floors that a building's index entry no longer
+    holds (a walk removed from building.toml), for each building in ``entries``.
+
+    Only real ``*.parquet`` files under ``<art>/<product>/<building>/`` are candidates; a
+    link is never followed nor removed, only listed.
+
+    Returns
+    -------
+    (orphans, links)
+    """
+    art = Path(art)
+    orphans: list[Path] = []
+    links: list[Path] = []
+    for product, scope in _layouts().items():
+        top = art / product
+        if os.path.islink(top):
+            links.append(top)
+            continue
+        for b, entry in entries.items():
+            recs = [r for r in entry.get("tasks", ()) if isinstance(r, dict)]
+            floors = {r.get("floor") for r in recs if r.get("floor")}
+            walks = {(r.get("floor"), r.get("walk")) for r in recs if r.get("walk")}
+            sub, files = _scan(top / b, links)
+            if scope == "floor":
+                orphans += [
+                    Path(f.path)
+                    for f in files
+                    if f.name.endswith(".parquet") and f.name[: -len(".parquet")] not in floors
+                ]
+                continue
+            for fd in sub:
+                _, wfiles = _scan(Path(fd.path), links)
+                orphans += [
+                    Path(f.path)
+                    for f in wfiles
+                    if f.name.endswith(".parquet")
+                    and (fd.name, f.name[: -len(".parquet")]) not in walks
+                ]
+    return orphans, links
+
+
+def prune_published(
+    art: str | Path, entries: Mapping[str, dict[str, Any]], dry_run: bool = False
+) -> list[Path]:
+    """Remove (``dry_run``: list) `orphaned_published`, then the floor folders left empty,
+    so that the published tree mirrors the index. Each file goes in one ``unlink``.
+
+    Returns
+    -------
+    list of Path
+        The files removed (or that would be).
+    """
+    orphans, _ = orphaned_published(art, entries)
+    if dry_run:
+        return orphans
+    gone = []
+    for p in orphans:
+        try:
+            os.unlink(p)
+        except FileNotFoundError:
+            continue
+        gone.append(p)
+        with contextlib.suppress(OSError):  # only when empty: never a folder with files
+            os.rmdir(p.parent)
+    return gone

@@ -408,14 +408,35 @@ class ArtefactStore:
         atomic_write_bytes(directory / MANIFEST, manifest.to_json())
 
     def clean_temp(self, older_than_s: float = 3600.0) -> int:
-        """Remove temp/stale dirs left by killed runs (older than ``older_than_s``)."""
+        """Remove temp/stale dirs left by killed runs (older than ``older_than_s``): real
+        folders of ``cache/<stage>/<xx>/`` only, never through a link."""
         n = 0
         now = time.time()
-        for d in self.cache.glob("*/*/.*-*"):
+        for d in _shard_temps(self.cache):
             try:
-                if d.is_dir() and now - d.stat().st_mtime > older_than_s:
+                if now - os.lstat(d).st_mtime > older_than_s and not os.path.islink(d):
                     shutil.rmtree(d, ignore_errors=True)
                     n += 1
             except FileNotFoundError:
                 pass
         return n
+
+
+def _real_subdirs(d: Path) -> list[Path]:
+    try:
+        return [Path(e.path) for e in os.scandir(d) if e.is_dir(follow_symlinks=False)]
+    except (FileNotFoundError, NotADirectoryError):
+        return []
+
+
+def _shard_temps(cache: Path) -> list[Path]:
+    """The ``.*-*`` folders of ``cache/<stage>/<xx>/``, reached without following a link."""
+    if os.path.islink(cache):
+        return []
+    return [
+        t
+        for stage in _real_subdirs(cache)
+        for shard in _real_subdirs(stage)
+        for t in _real_subdirs(shard)
+        if t.name.startswith(".") and "-" in t.name
+    ]
