@@ -16,7 +16,17 @@ fingerprint database. Then injects ``--faults`` random faults, each followed by 
 - ``disk_full``: the artefact root (less a random share of its cache) is copied onto a
   tmpfs with too little room and the run fails there; the tmpfs's contents are then
   copied to a roomy disk and rerun there (needs root for ``mount``; skipped with a note
-  otherwise).
+  otherwise);
+- ``gc_link``: links to a folder outside the root are put into the cache (as a stage, a
+  shard and an entry folder), with a link loop (``ln -s . cache/<stage>/loop``), and
+  ``pfsurvey gc`` runs: it must exit 0, leave the outside folder and the links as they
+  were and keep every live entry;
+- ``gc_race``: a run with another gpmap config first (so that the usual config's entries
+  are unreferenced by the index), then the usual run in the background, and ``pfsurvey gc``
+  at a random moment during it: gc must be refused (exit 2, the run's lease) or find the
+  run over (exit 0), and the run must exit 0;
+- ``index``: an ``index/<building>.json`` is cut at a random length: gc must refuse
+  (exit 2, naming it) and remove nothing.
 
 After each fault the rerun must exit 0 and every published table must equal the clean
 run's (the provenance table's creation time excepted). Prints each fault and
@@ -41,8 +51,22 @@ import pandas as pd
 
 REPO = Path(__file__).resolve().parents[1]
 SETS = ["pf2.n_min=600", "pf2.n_max=2000", "pf1.baselines=", "pf2.ablations="]
-KINDS = ("kill_run", "kill_worker", "flip", "truncate", "manifest", "disk_full")
+KINDS = (
+    "kill_run",
+    "kill_worker",
+    "flip",
+    "truncate",
+    "manifest",
+    "disk_full",
+    "gc_link",
+    "gc_race",
+    "index",
+)
 PUBLISHED = ("trajectories", "survey_points", "maps", "fingerprints")
+
+
+#: the other config of ``gc_race``: a new gpmap key for every floor
+ALT_SETS = ["gpmap.grid_m=0.9"]
 
 
 def _env() -> dict[str, str]:
@@ -53,7 +77,7 @@ def _env() -> dict[str, str]:
     return env
 
 
-def _cmd(bdir: Path, art: Path) -> list[str]:
+def _cmd(bdir: Path, art: Path, extra: list[str] | None = None) -> list[str]:
     cmd = [
         sys.executable,
         "-m",
@@ -66,15 +90,123 @@ def _cmd(bdir: Path, art: Path) -> list[str]:
         "--workers",
         "2",
     ]
-    for s in SETS:
+    for s in SETS + (extra or []):
         cmd += ["--set", s]
     return cmd
 
 
-def run(bdir: Path, art: Path, timeout: float = 600) -> subprocess.CompletedProcess:
+def run(bdir: Path, art: Path, timeout: float = 600, extra=None) -> subprocess.CompletedProcess:
     return subprocess.run(
-        _cmd(bdir, art), env=_env(), capture_output=True, text=True, timeout=timeout, cwd=REPO
+        _cmd(bdir, art, extra),
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=REPO,
     )
+
+
+def gc(art: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "pfsurvey", "gc", str(art)],
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=REPO,
+    )
+
+
+def _last(text: str) -> str:
+    return text.strip().splitlines()[-1][:300] if text.strip() else ""
+
+
+def _tree(d: Path) -> dict[str, bytes]:
+    """Every file under ``d`` (links not followed) with its bytes."""
+    out = {}
+    for root, _dirs, files in os.walk(d):
+        for f in files:
+            p = Path(root) / f
+            out[str(p.relative_to(d))] = b"link" if p.is_symlink() else p.read_bytes()
+    return out
+
+
+def fault_gc_link(art: Path, rng: random.Random, work: Path) -> tuple[str, str | None]:
+    outside = Path(tempfile.mkdtemp(prefix="outside-", dir=work))
+    for sub in ("ab/k", "cd/" + "e" * 32):
+        (outside / sub).mkdir(parents=True)
+        (outside / sub / "precious.txt").write_text(sub)
+    for d in list(outside.rglob("*")) + [outside]:
+        os.utime(d, (1, 1))  # older than any index: no mtime rule keeps them
+    before = _tree(outside)
+    stages = sorted(p for p in (art / "cache").iterdir() if p.is_dir() and not p.is_symlink())
+    st = rng.choice(stages)
+    shard = rng.choice(sorted(p for p in st.iterdir() if p.is_dir()))
+    links = [
+        art / "cache" / "zz-outside",
+        st / "zz",
+        shard / ("f" * 32),
+        st / "loop",
+    ]
+    for link, target in zip(links, [outside, outside, outside / "ab" / "k", Path(".")]):
+        os.symlink(target, link)
+    live = _artefact_dirs(art)
+    r = gc(art)
+    problem = None
+    if r.returncode != 0:
+        problem = f"gc exit {r.returncode}: {_last(r.stderr)}"
+    elif _tree(outside) != before:
+        problem = "gc changed the folder outside the root"
+    elif not all(os.path.islink(p) for p in links):
+        problem = "gc removed a link"
+    elif [d for d in live if not d.exists()]:
+        problem = f"gc removed live entries: {[d for d in live if not d.exists()][:3]}"
+    for link in links:
+        if os.path.islink(link):
+            os.unlink(link)
+    shutil.rmtree(outside, ignore_errors=True)
+    return f"links to outside in {st.name} (stage, shard, entry) and a loop; gc", problem
+
+
+def fault_gc_race(bdir: Path, art: Path, rng: random.Random) -> tuple[str, str | None]:
+    alt = run(bdir, art, extra=ALT_SETS)
+    if alt.returncode:
+        return "gc_race", f"run with {ALT_SETS} exit {alt.returncode}: {_last(alt.stderr)}"
+    proc = subprocess.Popen(
+        _cmd(bdir, art),
+        env=_env(),
+        cwd=REPO,
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    delay = rng.uniform(0.3, 4.0)
+    time.sleep(delay)
+    running = proc.poll() is None
+    g = gc(art)
+    _, err = proc.communicate(timeout=600)
+    what = f"gc {delay:.1f} s into a run ({'running' if running else 'finished'}): gc exit {g.returncode}"
+    if proc.returncode != 0:
+        return what, f"the run exit {proc.returncode}: {_last(err)}"
+    if g.returncode not in (0, 2) or (g.returncode == 2 and "in use by" not in g.stderr):
+        return what, f"gc exit {g.returncode}: {_last(g.stderr)}"
+    return what, None
+
+
+def fault_index(art: Path, rng: random.Random) -> tuple[str, str | None]:
+    f = rng.choice(sorted((art / "index").glob("*.json")))
+    data = f.read_bytes()
+    n = rng.randrange(len(data))
+    f.write_bytes(data[:n])
+    live = _artefact_dirs(art)
+    r = gc(art)
+    what = f"truncated {f.relative_to(art)} to {n}/{len(data)} bytes; gc exit {r.returncode}"
+    if r.returncode != 2 or str(f) not in r.stderr:
+        return what, f"gc exit {r.returncode}, expected 2 naming the file: {_last(r.stderr)}"
+    if _artefact_dirs(art) != live:
+        return what, "gc removed entries"
+    return what, None
 
 
 def published(art: Path) -> dict[str, pd.DataFrame]:
@@ -310,6 +442,7 @@ def main() -> int:
         kind = rng.choice(kinds)
         t1 = time.perf_counter()
         target = art
+        pre: str | None = None  # what the fault's own checks found wrong
         if kind in ("kill_run", "kill_worker"):
             what = fault_kill(bdir, art, rng, worker=kind == "kill_worker")
         elif kind == "flip":
@@ -318,6 +451,14 @@ def main() -> int:
             what = fault_truncate(art, rng)
         elif kind == "manifest":
             what = fault_manifest(art, rng)
+        elif kind in ("gc_link", "gc_race", "index"):
+            what, pre = (
+                fault_gc_link(art, rng, work)
+                if kind == "gc_link"
+                else fault_gc_race(bdir, art, rng)
+                if kind == "gc_race"
+                else fault_index(art, rng)
+            )
         else:
             what, roomy = fault_disk_full(bdir, art, rng, work)
             if roomy is None:
@@ -327,7 +468,9 @@ def main() -> int:
             target = roomy
         rr = run(bdir, target)
         problem = (
-            None
+            pre
+            if pre is not None
+            else None
             if rr.returncode == 0
             else (
                 f"rerun exit {rr.returncode}: {rr.stderr.strip().splitlines()[-1][:300] if rr.stderr.strip() else ''}"

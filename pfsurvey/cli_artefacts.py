@@ -132,12 +132,19 @@ def register_artefact_commands(app: typer.Typer) -> None:
         from pfsurvey.report import write_report
 
         _view(out)
-        pages = write_report(
-            out,
-            workers=workers,
-            reuse=not redraw,
-            progress=None if quiet else (lambda s: typer.echo(s, err=True)),
-        )
+        try:
+            pages = write_report(
+                out,
+                workers=workers,
+                reuse=not redraw,
+                progress=None if quiet else (lambda s: typer.echo(s, err=True)),
+            )
+        except PFSurveyError as exc:  # a read-only root, a gc holding it: before any work
+            fail(exc)
+        except OSError as exc:  # e.g. the disk filled up mid-report: one line naming the path
+            where = f"{exc.filename}: " if exc.filename else ""
+            typer.echo(f"error: {where}{exc.strerror or exc}", err=True)
+            raise typer.Exit(1) from None
         typer.echo(str(pages[0]))
 
     def _echo_rows(rows: list[dict], cols: list[str]) -> None:

@@ -127,7 +127,7 @@ def cache_entries(cache: Path, links: list[Path]) -> Iterator[tuple[str, Path]]:
 def _cache_temps(cache: Path, now: float) -> list[Path]:
     """Temp folders in the cache's shards: a killed gc's ``.gc-*`` (no reader ever opens
     one), a killed run's ``.tmp-*`` / ``.stale-*`` older than `TEMP_AGE_S`."""
-    out = []
+    out: list[Path] = []
     ignore: list[Path] = []
     if os.path.islink(cache):
         return out

@@ -3,13 +3,13 @@
 
 * ``index.html``: every building and floor under the artefact root, with how its artefacts
   were made (manifests: when, config, stage times), walks, coverage and verdicts.
-* ``<building>/<floor>/index.html``: the floor page. The sortable walk table (p50/p90 per
+* ``buildings/<building>/<floor>/index.html``: the floor page. The sortable walk table (p50/p90 per
   method, room accuracy, closures, quality verdict, heading source, stage time, tiered
   warnings); all published walks over the floorplan and the floor image; coverage (the
   walkable area within 2 m of a published path) and the rooms no walk entered; survey-point
   density; map confidence (GP posterior sd over APs: where to walk next); the strongest
   APs' maps; RSS90 and positioning.
-* ``<building>/<floor>/walk-<walk>.html``: a walk's figures zoomed to its extent
+* ``buildings/<building>/<floor>/walk-<walk>.html``: a walk's figures zoomed to its extent
   (trajectories, baselines, closures, particle cloud), verdict and stages.
 * ``summary.json``: the figures the pages print, for scripts.
 

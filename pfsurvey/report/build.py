@@ -12,6 +12,7 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
+from pfsurvey.pipeline.lease import OutputError, reader_lease, stale_temp_dirs, temp_dir_name
 from pfsurvey.report.collect import BuildingInfo, WalkInfo, collect
 from pfsurvey.report.coverage import COVER_RADIUS_M
 from pfsurvey.report.site import CORE, N_STRONGEST, floor_dir, published_file, rel_link, write_pages
@@ -73,8 +74,13 @@ def write_report(
     reuse: bool = True,
 ) -> list[Path]:
     """Write the report under ``<art>/report/``: ``index.html``, one page per floor
-    (``<building>/<floor>/index.html``) and per walk (``<building>/<floor>/walk-<walk>.html``),
-    PNG figures beside them and ``summary.json``.
+    (``buildings/<building>/<floor>/index.html``) and per walk
+    (``buildings/<building>/<floor>/walk-<walk>.html``), PNG figures beside them and
+    ``summary.json``. Building pages lie under ``buildings/`` so that no building id (say
+    ``index.html``) can take the place of a file of the report's own.
+
+    The report holds a reader lease on the root while it reads the cache (a gc waits for
+    it) and first removes the temp folders of killed reports.
 
     Covers every building of the artefact root's index (`pfsurvey.pipeline.view.RunView`).
     The folder is self-contained: relative links, no network.
@@ -91,15 +97,42 @@ def write_report(
     -------
     list of Path
         The HTML pages written, index first.
+
+    Raises
+    ------
+    OutputError
+        The root cannot be written (read-only, full): before any work.
+    RootBusy
+        A gc held the root for longer than the lease's wait.
     """
     t0 = time.perf_counter()
-    say = progress or (lambda s: None)
     art = Path(art)
+    clear_stale_temps(art)
+    with reader_lease(art, "report"):  # gc waits: the figures read the cache
+        return _write_report(art, progress or (lambda s: None), workers, reuse, t0)
+
+
+def clear_stale_temps(art: Path) -> list[Path]:
+    """Remove the temp folders of killed reports (their process gone; real folders only)."""
+    gone = []
+    for d in stale_temp_dirs(art):
+        if not os.path.islink(d):
+            shutil.rmtree(d, ignore_errors=True)
+            gone.append(d)
+    return gone
+
+
+def _write_report(
+    art: Path, say: Callable[[str], None], workers: int | None, reuse: bool, t0: float
+) -> list[Path]:
     run, buildings = collect(art)
     final = art / "report"
-    out = art / f".report-tmp-{os.getpid()}"
+    out = art / temp_dir_name(".report-tmp-")
     shutil.rmtree(out, ignore_errors=True)
-    out.mkdir(parents=True)
+    try:
+        out.mkdir(parents=True)
+    except OSError as exc:
+        raise OutputError(f"{out}: cannot write the report ({exc.strerror or exc})") from None
     workers = workers or max(1, min(2, os.cpu_count() or 1))
     n_walks = sum(len(f.walks) for b in buildings for f in b.floors.values())
     say(
@@ -130,7 +163,7 @@ def write_report(
         shutil.rmtree(out, ignore_errors=True)
         raise
     # swap the new report in
-    old = art / f".report-old-{os.getpid()}"
+    old = art / temp_dir_name(".report-old-")
     if final.exists():
         os.rename(final, old)
     os.rename(out, final)

@@ -46,8 +46,12 @@ def rel_link(path: Path, start: Path) -> str:
     return os.path.relpath(path, start).replace(os.sep, "/")
 
 
+#: the folder of the building pages: ids never meet the report's own file names
+BUILDINGS = "buildings"
+
+
 def floor_dir(out: Path, f: FloorInfo) -> Path:
-    return out / f.building / f.floor
+    return out / BUILDINGS / f.building / f.floor
 
 
 def published_file(art: Path, product: str, w: WalkInfo) -> Path | None:
@@ -307,7 +311,7 @@ def write_pages(
             ]
             html_path = fd / "index.html"
             html_path.write_text(
-                page(f"{b.id} / floor {f.floor}", "".join(body), nav=breadcrumbs(2)),
+                page(f"{b.id} / floor {f.floor}", "".join(body), nav=breadcrumbs(3)),
                 encoding="utf-8",
             )
             pages.append(html_path)
@@ -486,7 +490,7 @@ def walk_page(art, out, b, f, w, info, results, methods, run, cfg) -> Path:
         page(
             f"{b.id} / {f.floor} / walk #{info['number']} {w.walk}",
             body,
-            nav=breadcrumbs(2, ("index.html", f"floor {f.floor}")),
+            nav=breadcrumbs(3, ("index.html", f"floor {f.floor}")),
         ),
         encoding="utf-8",
     )

@@ -75,7 +75,7 @@ def test_unvisited_rooms_are_those_no_truth_enters(report):
     assert want, "the simulated walks should leave some rooms unvisited"
     assert f["unvisited_rooms_truth"] == want
     # and the floor page names the rooms no published path entered
-    page = (report["art"] / "report" / b["id"] / f["floor"] / "index.html").read_text()
+    page = (report["art"] / "report" / "buildings" / b["id"] / f["floor"] / "index.html").read_text()
     for r in f["unvisited_rooms"]:
         assert r in page
 
@@ -182,7 +182,7 @@ def test_pages_are_self_contained(report):
                 assert (p.parent / target).exists(), f"{p}: broken link {ref}"
     assert report["progress"] and report["progress"][-1].startswith("report:")
     # every walk has its figure; the floor has its overview figures
-    fdir = rep / report["summary"]["buildings"][0]["id"] / "F1"
+    fdir = rep / "buildings" / report["summary"]["buildings"][0]["id"] / "F1"
     for name in (
         "walks",
         "coverage",
@@ -220,7 +220,7 @@ def test_real_browser_loads_pages_and_sorts_the_walk_table(report):
         print("SKIPPED: no Chromium on this machine (apt-get install chromium)")
         pytest.skip("no Chromium on this machine (apt-get install chromium)")
     rep = report["art"] / "report"
-    fdir = rep / report["summary"]["buildings"][0]["id"] / "F1"
+    fdir = rep / "buildings" / report["summary"]["buildings"][0]["id"] / "F1"
     with Chromium() as br:
         for page in (rep / "index.html", fdir / "index.html", fdir / "walk-F1_w02.html"):
             br.open(page)
