@@ -75,7 +75,9 @@ def test_unvisited_rooms_are_those_no_truth_enters(report):
     assert want, "the simulated walks should leave some rooms unvisited"
     assert f["unvisited_rooms_truth"] == want
     # and the floor page names the rooms no published path entered
-    page = (report["art"] / "report" / "buildings" / b["id"] / f["floor"] / "index.html").read_text()
+    page = (
+        report["art"] / "report" / "buildings" / b["id"] / f["floor"] / "index.html"
+    ).read_text()
     for r in f["unvisited_rooms"]:
         assert r in page
 
