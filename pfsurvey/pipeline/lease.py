@@ -3,7 +3,7 @@ running ``run`` or ``report`` reads.
 
 Each holder writes one small file (atomically) and removes it when it is done::
 
-    <art>/leases/<kind>-<host>-<pid>-<random>.json   kind, pid, host, started, proc_start
+    <art>/leases/<kind>-<host>-<pid>-<random>.json   kind, pid, host, started, proc
 
 ``run`` and ``report`` hold a *reader* lease; ``gc`` holds a *gc* lease. The protocol is
 write first, then look: a reader writes its lease and then waits while a live gc lease is
@@ -24,6 +24,7 @@ import json
 import logging
 import os
 import socket
+import tempfile
 import time
 import uuid
 from collections.abc import Iterator
@@ -31,7 +32,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pfsurvey.errors import PFSurveyError
-from pfsurvey.files import atomic_write_bytes
 
 __all__ = [
     "Lease",
@@ -42,6 +42,7 @@ __all__ = [
     "reader_lease",
     "gc_lease",
     "process_alive",
+    "proc_token",
     "temp_dir_name",
     "stale_temp_dirs",
     "LEASES",
@@ -72,7 +73,7 @@ class Lease:
     pid: int | None = None
     host: str | None = None
     started: float | None = None
-    proc_start: float | None = None
+    proc: str | None = None
 
     def describe(self) -> str:
         if self.pid is None:
@@ -89,18 +90,44 @@ def _host() -> str:
     return socket.gethostname()
 
 
-def _proc_start(pid: int) -> float | None:
+def _linux_stat(pid: int) -> tuple[str, str] | None:
+    """(state, start time in clock ticks since boot) of ``pid`` from ``/proc``; None when
+    there is no such process. OSError where there is no ``/proc``."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except FileNotFoundError:
+        if not os.path.isdir("/proc/self"):
+            raise
+        return None
+    rest = stat.rsplit(")", 1)[1].split()  # the command name in (...) may hold spaces
+    return rest[0], rest[19]
+
+
+def proc_token(pid: int) -> str | None:
+    """What tells process ``pid`` from a later one given the same pid: its start time."""
+    try:
+        st = _linux_stat(pid)
+        return None if st is None else f"linux:{st[1]}"
+    except OSError:
+        pass
     try:
         import psutil
 
-        return float(psutil.Process(pid).create_time())
-    except Exception:  # noqa: BLE001 - no psutil, or no such process: no start time
+        return f"psutil:{psutil.Process(pid).create_time():.2f}"
+    except Exception:  # noqa: BLE001 - no psutil, or no such process
         return None
 
 
-def process_alive(pid: int, proc_start: float | None = None) -> bool:
-    """Whether process ``pid`` of this host runs (and, given ``proc_start``, is the same
+def process_alive(pid: int, token: str | None = None) -> bool:
+    """Whether process ``pid`` of this host runs (and, given its `proc_token`, is the same
     process: a reused pid has another start time). A zombie counts as gone."""
+    try:
+        st = _linux_stat(pid)
+        if st is None or st[0] in ("Z", "X"):
+            return False
+        return token is None or not token.startswith("linux:") or token == f"linux:{st[1]}"
+    except OSError:
+        pass
     try:
         import psutil
     except ImportError:  # pragma: no cover - distributed depends on psutil
@@ -113,7 +140,7 @@ def process_alive(pid: int, proc_start: float | None = None) -> bool:
         return True
     try:
         p = psutil.Process(pid)
-        if proc_start is not None and abs(p.create_time() - proc_start) > 1.0:
+        if token is not None and token != f"psutil:{p.create_time():.2f}":
             return False
         return p.status() != psutil.STATUS_ZOMBIE
     except psutil.NoSuchProcess:
@@ -132,7 +159,7 @@ def _read(path: Path) -> Lease:
             pid=int(d["pid"]),
             host=str(d["host"]),
             started=float(d["started"]),
-            proc_start=None if d.get("proc_start") is None else float(d["proc_start"]),
+            proc=None if d.get("proc") is None else str(d["proc"]),
         )
     except (OSError, ValueError, KeyError, TypeError):
         return Lease(path=path, kind=kind)
@@ -142,7 +169,7 @@ def is_stale(lease: Lease) -> bool:
     """True when the lease's process is known to be gone (this host only)."""
     if lease.pid is None or lease.host != _host():
         return False
-    return not process_alive(lease.pid, lease.proc_start)
+    return not process_alive(lease.pid, lease.proc)
 
 
 def live_leases(art: str | Path, exclude: Lease | None = None) -> list[Lease]:
@@ -170,6 +197,21 @@ def live_leases(art: str | Path, exclude: Lease | None = None) -> list[Lease]:
     return out
 
 
+def _write(path: Path, data: bytes) -> None:
+    """Write ``path`` whole or not at all (temp file, then rename); no fsync: a lease
+    outlives no crash that would lose it (its process is gone then)."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        os.fchmod(fd, 0o644)  # mkstemp makes 0600: another user's gc must read it
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
 def acquire(art: str | Path, kind: str) -> Lease:
     """Write this process's lease of ``kind`` on ``art``.
 
@@ -188,11 +230,11 @@ def acquire(art: str | Path, kind: str) -> Lease:
         "pid": pid,
         "host": host,
         "started": time.time(),
-        "proc_start": _proc_start(pid),
+        "proc": proc_token(pid),
     }
     try:
         d.mkdir(parents=True, exist_ok=True)
-        atomic_write_bytes(path, json.dumps(body).encode())
+        _write(path, json.dumps(body).encode())
     except OSError as exc:
         where = exc.filename or d
         raise OutputError(

@@ -192,7 +192,7 @@ def test_a_stale_lease_of_a_gone_process_is_cleared(tmp_path, toy):
     lease.path.write_text(json.dumps(doc))
     reused = acquire(art, "report")  # a live pid that started later than its lease says
     doc = json.loads(reused.path.read_bytes())
-    doc["proc_start"] -= 3600
+    doc["proc"] = "linux:1" if doc["proc"].startswith("linux:") else "psutil:1.00"
     reused.path.write_text(json.dumps(doc))
     assert collect_garbage(art).removed
     assert not lease.path.exists() and not reused.path.exists()
