@@ -205,7 +205,9 @@ def orphaned_published(
     holds (a walk removed from building.toml), for each building in ``entries``.
 
     Only real ``*.parquet`` files under ``<art>/<product>/<building>/`` are candidates; a
-    link is never followed nor removed, only listed.
+    link is never followed nor removed, only listed. A building whose entry holds no walk
+    (or floor) at all keeps its files: that is a building.toml gone wrong rather than a
+    survey emptied on purpose.
 
     Returns
     -------
@@ -223,6 +225,8 @@ def orphaned_published(
             recs = [r for r in entry.get("tasks", ()) if isinstance(r, dict)]
             floors = {r.get("floor") for r in recs if r.get("floor")}
             walks = {(r.get("floor"), r.get("walk")) for r in recs if r.get("walk")}
+            if not (floors if scope == "floor" else walks):
+                continue  # an entry of no walk at all: a broken building.toml, not a survey
             sub, files = _scan(top / b, links)
             if scope == "floor":
                 orphans += [

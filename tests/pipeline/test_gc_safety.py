@@ -256,3 +256,12 @@ def test_gc_clears_the_temp_folders_of_killed_reports_and_gcs(tmp_path, toy):
     assert set(res.temps) == set(gone) | {killed_gc}
     assert not any(d.exists() for d in gone) and not killed_gc.exists()
     assert all(d.exists() for d in kept)
+
+
+def test_a_building_of_no_walks_keeps_its_published_files(tmp_path, toy):
+    bdir, art = _built(tmp_path)
+    make_building(bdir, walks=(), bid="alpha")  # a building.toml gone wrong
+    run_pipeline([bdir], art, scheduler="sync")
+    collect_garbage(art)
+    pub = art / "trajectories" / "alpha" / "F1"
+    assert {p.name for p in pub.iterdir()} == {"w1.parquet", "w2.parquet"}
