@@ -31,7 +31,7 @@ def main(argv=None) -> int:
         print("no Chromium found (apt-get install chromium, or set $CHROMIUM)", file=sys.stderr)
         return 2
     pages = [rep / "index.html"]
-    for floor_page in sorted(rep.glob("*/*/index.html")):
+    for floor_page in sorted(rep.glob("buildings/*/*/index.html")):
         pages.append(floor_page)
         pages += sorted(floor_page.parent.glob("walk-*.html"))[: a.walks]
     bad = 0
