@@ -491,8 +491,10 @@ def _run_leased(
     update_index(art, plan, records, doc)
     append_history(art, doc)
     if not live_leases(art, exclude=lease):  # alone: no other run publishing right now
-        entries = read_index(art)
-        prune_published(art, {b: entries[b] for b in plan.buildings if b in entries})
+        try:
+            prune_published(art, read_index(art, buildings=plan.buildings))
+        except OSError as exc:  # the outputs are written; gc tries again
+            log.warning("published files of walks no longer indexed not removed: %s", exc)
     return RunResult(
         records=records, run_json=run_json, elapsed_s=elapsed, counts=counts, phases=phases
     )

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import logging
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -69,12 +70,20 @@ def _entry_problem(doc: Any) -> str | None:
     return None
 
 
-def read_index(art: str | Path, strict: bool = False) -> dict[str, dict[str, Any]]:
+def read_index(
+    art: str | Path, strict: bool = False, buildings: Iterable[str] | None = None
+) -> dict[str, dict[str, Any]]:
     """Building id -> its index entry.
 
     An unreadable entry is skipped with a warning naming it (an error would hide every
     other building), and the next run of that building rewrites it; with ``strict`` (gc,
     which must not take a building it cannot read for one without artefacts) it raises.
+
+    Parameters
+    ----------
+    art : artefact root
+    strict : raise on an unreadable entry instead of skipping it
+    buildings : read only these buildings' index files (default: every one)
 
     Raises
     ------
@@ -85,7 +94,10 @@ def read_index(art: str | Path, strict: bool = False) -> dict[str, dict[str, Any
     d = index_dir(art)
     if not d.is_dir():
         return out
-    for p in sorted(d.glob("*.json")):
+    paths = sorted(d.glob("*.json")) if buildings is None else [d / f"{b}.json" for b in buildings]
+    for p in paths:
+        if buildings is not None and not p.exists():
+            continue
         try:
             doc = json.loads(p.read_text())
         except (OSError, ValueError) as exc:
