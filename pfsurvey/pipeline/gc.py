@@ -133,10 +133,17 @@ def _cache_temps(cache: Path, now: float) -> list[Path]:
         return out
     for stage in _real_dirs(cache, ignore):
         for shard in _real_dirs(stage, ignore):
-            for e in os.scandir(shard):
+            try:
+                entries = list(os.scandir(shard))
+            except FileNotFoundError:
+                continue
+            for e in entries:
                 if not e.name.startswith(".") or not e.is_dir(follow_symlinks=False):
                     continue
-                old = now - e.stat(follow_symlinks=False).st_mtime > TEMP_AGE_S
+                try:
+                    old = now - e.stat(follow_symlinks=False).st_mtime > TEMP_AGE_S
+                except FileNotFoundError:
+                    continue
                 if e.name.startswith(".gc-") or (e.name.startswith((".tmp-", ".stale-")) and old):
                     out.append(Path(e.path))
     return sorted(out)
@@ -198,7 +205,11 @@ def _collect(art: Path, dry_run: bool) -> GCResult:
     res = GCResult()
     cache = art / "cache"
     for stage, d in cache_entries(cache, res.links):
-        if (stage, d.name) in keep or d.stat().st_mtime > newest:
+        try:
+            fresh = os.lstat(d).st_mtime > newest
+        except FileNotFoundError:  # gone meanwhile (a dry run holds no lease)
+            continue
+        if (stage, d.name) in keep or fresh:
             res.kept += 1
             continue
         size = _size(d)

@@ -106,6 +106,9 @@ def read_index(
             log.warning("%s: unreadable index entry, skipped (%s)", p, exc)
             continue
         problem = _entry_problem(doc)
+        if problem is None and strict and str(doc["building"]) != p.stem:
+            # two files claiming one building would hide one file's references
+            problem = f"holds building {doc['building']!r}, not {p.stem!r}"
         if problem is None:
             out[str(doc["building"])] = doc
         elif strict:

@@ -137,7 +137,7 @@ def test_cache_temp_cleaning_never_goes_through_a_link(tmp_path):
     assert store.clean_temp() == 0 and outside.exists()
 
 
-@pytest.mark.parametrize("damage", ["truncate", "not_an_entry", "run_json"])
+@pytest.mark.parametrize("damage", ["truncate", "not_an_entry", "run_json", "copy"])
 def test_an_unreadable_index_makes_gc_refuse_and_remove_nothing(tmp_path, toy, damage):
     _, art = _built(tmp_path)
     idx = art / "index" / "alpha.json"
@@ -146,6 +146,9 @@ def test_an_unreadable_index_makes_gc_refuse_and_remove_nothing(tmp_path, toy, d
         idx.write_bytes(idx.read_bytes()[:200])
     elif damage == "not_an_entry":
         idx.write_text(json.dumps({"building": "alpha", "tasks": [{"key": "x"}]}))
+    elif damage == "copy":  # a second file claiming the building would hide one's keys
+        bad = art / "index" / "alpha-old.json"
+        bad.write_bytes(idx.read_bytes())
     else:
         bad = art / "run.json"
         bad.write_bytes(bad.read_bytes()[:100])
