@@ -20,6 +20,10 @@ checks the published file against that record (a ``stat`` when it is untouched, 
 otherwise) and re-publishes it from the cache when it is missing or damaged, with a
 warning naming it. The fingerprint database keeps the same record per version
 (``FILES.json``, see `pfsurvey.maps.fingerprints`).
+
+Mirror: the files of walks and floors that a building's index entry no longer holds (a
+walk removed from building.toml) are removed after a run and by gc (`prune_published`),
+one ``unlink`` each, never through a link.
 """
 
 from __future__ import annotations
