@@ -115,3 +115,26 @@ def test_report_clears_killed_reports_temp_folders(tmp_path, toy):
     write_report(art, workers=1)
     assert not any(d.exists() for d in dead) and live.exists() and outside.exists()
     assert os.path.islink(art / f".report-tmp-{p.pid}9")
+
+
+def test_gc_during_a_report_is_refused(tmp_path, toy, monkeypatch):
+    from pfsurvey.pipeline.gc import collect_garbage
+    from pfsurvey.pipeline.lease import RootBusy
+    from pfsurvey.report import build
+
+    art = _root(tmp_path, ("beta",))
+    seen = []
+    real = build._render
+
+    def render(*a, **k):  # gc while the figures read the cache
+        try:
+            collect_garbage(art)
+            seen.append("gc ran")
+        except RootBusy as exc:
+            seen.append(str(exc))
+        return real(*a, **k)
+
+    monkeypatch.setattr(build, "_render", render)
+    write_report(art, workers=1)
+    assert len(seen) == 1 and "in use by report" in seen[0], seen
+    assert not list((art / "leases").glob("*.json"))
