@@ -23,8 +23,8 @@ fingerprint database. Then injects ``--faults`` random faults, each followed by 
   were and keep every live entry;
 - ``gc_race``: a run with another gpmap config first (so that the usual config's entries
   are unreferenced by the index), then the usual run in the background, and ``pfsurvey gc``
-  at a random moment during it: gc must be refused (exit 2, the run's lease) or find the
-  run over (exit 0), and the run must exit 0;
+  at a random moment (0-2 s) after the run took its lease: gc must be refused (exit 2,
+  the run's lease) or find the run over (exit 0), and the run must exit 0;
 - ``index``: an ``index/<building>.json`` is cut at a random length: gc must refuse
   (exit 2, naming it) and remove nothing.
 
@@ -181,12 +181,21 @@ def fault_gc_race(bdir: Path, art: Path, rng: random.Random) -> tuple[str, str |
         stderr=subprocess.PIPE,
         text=True,
     )
-    delay = rng.uniform(0.3, 4.0)
+    # the moment the run holds the root: its lease (or, without leases, its first write)
+    t0 = time.monotonic()
+    while proc.poll() is None and time.monotonic() - t0 < 60:
+        if list((art / "leases").glob("run-*.json")) or list(art.glob("cache/*/*/.tmp-*")):
+            break
+        time.sleep(0.05)
+    delay = rng.uniform(0.0, 2.0)
     time.sleep(delay)
     running = proc.poll() is None
     g = gc(art)
     _, err = proc.communicate(timeout=600)
-    what = f"gc {delay:.1f} s into a run ({'running' if running else 'finished'}): gc exit {g.returncode}"
+    what = (
+        f"gc {time.monotonic() - t0:.1f} s into a run "
+        f"({'running' if running else 'finished'}): gc exit {g.returncode}"
+    )
     if proc.returncode != 0:
         return what, f"the run exit {proc.returncode}: {_last(err)}"
     if g.returncode not in (0, 2) or (g.returncode == 2 and "in use by" not in g.stderr):
