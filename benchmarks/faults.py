@@ -21,8 +21,10 @@ fingerprint database. Then injects ``--faults`` random faults, each followed by 
   shard and an entry folder), with a link loop (``ln -s . cache/<stage>/loop``), and
   ``pfsurvey gc`` runs: it must exit 0, leave the outside folder and the links as they
   were and keep every live entry;
-- ``gc_race``: a run with another gpmap config first (so that the usual config's entries
-  are unreferenced by the index), then the usual run in the background, and ``pfsurvey gc``
+- ``gc_race``: the floor and building artefacts that read gpmap's are removed, a run with
+  another gpmap config follows (so that the usual config's gpmap entries are unreferenced
+  by the index), then the usual run in the background (it reuses those gpmap entries and
+  recomputes what reads them), and ``pfsurvey gc``
   at a random moment (0-2 s) after the run took its lease: gc must be refused (exit 2,
   the run's lease) or find the run over (exit 0), and the run must exit 0;
 - ``index``: an ``index/<building>.json`` is cut at a random length: gc must refuse
@@ -36,6 +38,7 @@ run's (the provenance table's creation time excepted). Prints each fault and
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import random
@@ -168,7 +171,22 @@ def fault_gc_link(art: Path, rng: random.Random, work: Path) -> tuple[str, str |
     return f"links to outside in {st.name} (stage, shard, entry) and a loop; gc", problem
 
 
+def _downstream_of_gpmap(art: Path) -> list[Path]:
+    """The cache folders of the current floor and building tasks other than gpmap (what
+    reads a floor's gpmap artefact), from the index."""
+    out = []
+    for f in (art / "index").glob("*.json"):
+        for r in json.loads(f.read_text())["tasks"]:
+            if r.get("walk") is None and r["stage"] != "gpmap" and r.get("key"):
+                out.append(art / "cache" / r["stage"] / r["key"][:2] / r["key"])
+    return out
+
+
 def fault_gc_race(bdir: Path, art: Path, rng: random.Random) -> tuple[str, str | None]:
+    # the usual run must then reuse the usual gpmap entries (unreferenced once the alt run
+    # is indexed) and recompute what reads them: gc deleting them would fail it
+    for d in _downstream_of_gpmap(art):
+        shutil.rmtree(d, ignore_errors=True)
     alt = run(bdir, art, extra=ALT_SETS)
     if alt.returncode:
         return "gc_race", f"run with {ALT_SETS} exit {alt.returncode}: {_last(alt.stderr)}"
