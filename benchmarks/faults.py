@@ -21,11 +21,12 @@ fingerprint database. Then injects ``--faults`` random faults, each followed by 
   shard and an entry folder), with a link loop (``ln -s . cache/<stage>/loop``), and
   ``pfsurvey gc`` runs: it must exit 0, leave the outside folder and the links as they
   were and keep every live entry;
-- ``gc_race``: the floor and building artefacts that read gpmap's are removed, a run with
-  another gpmap config follows (so that the usual config's gpmap entries are unreferenced
-  by the index), then the usual run in the background (it reuses those gpmap entries and
-  recomputes what reads them), and ``pfsurvey gc``
-  at a random moment (0-2 s) after the run took its lease: gc must be refused (exit 2,
+- ``gc_race``: every artefact but ingest's and steps' is removed, a run with another
+  steps config follows (so that the usual config's steps entries are unreferenced by the
+  index), then the usual run in the background (it reuses those steps entries and
+  recomputes everything that reads them), and ``pfsurvey gc``
+  at a random moment (0-2 s) after the run took its lease (on code without leases: once
+  it starts its workers): gc must be refused (exit 2,
   the run's lease) or find the run over (exit 0), and the run must exit 0;
 - ``index``: an ``index/<building>.json`` is cut at a random length: gc must refuse
   (exit 2, naming it) and remove nothing.
@@ -68,8 +69,8 @@ KINDS = (
 PUBLISHED = ("trajectories", "survey_points", "maps", "fingerprints")
 
 
-#: the other config of ``gc_race``: a new gpmap key for every floor
-ALT_SETS = ["gpmap.grid_m=0.9"]
+#: the other config of ``gc_race``: a new steps key for every walk
+ALT_SETS = ["steps.step_length_m=0.76"]
 
 
 def _env() -> dict[str, str]:
@@ -171,21 +172,22 @@ def fault_gc_link(art: Path, rng: random.Random, work: Path) -> tuple[str, str |
     return f"links to outside in {st.name} (stage, shard, entry) and a loop; gc", problem
 
 
-def _downstream_of_gpmap(art: Path) -> list[Path]:
-    """The cache folders of the current floor and building tasks other than gpmap (what
-    reads a floor's gpmap artefact), from the index."""
+def _downstream_of_steps(art: Path) -> list[Path]:
+    """The cache folders of every current task but ingest and steps (what reads a walk's
+    steps artefact, directly or not), from the index."""
     out = []
     for f in (art / "index").glob("*.json"):
         for r in json.loads(f.read_text())["tasks"]:
-            if r.get("walk") is None and r["stage"] != "gpmap" and r.get("key"):
+            if r["stage"] not in ("ingest", "steps") and r.get("key"):
                 out.append(art / "cache" / r["stage"] / r["key"][:2] / r["key"])
     return out
 
 
 def fault_gc_race(bdir: Path, art: Path, rng: random.Random) -> tuple[str, str | None]:
-    # the usual run must then reuse the usual gpmap entries (unreferenced once the alt run
-    # is indexed) and recompute what reads them: gc deleting them would fail it
-    for d in _downstream_of_gpmap(art):
+    # the usual run must then reuse the usual steps entries (unreferenced once the alt run
+    # is indexed, and not published, so no write renews their folders) and recompute what
+    # reads them: gc deleting them would fail it
+    for d in _downstream_of_steps(art):
         shutil.rmtree(d, ignore_errors=True)
     alt = run(bdir, art, extra=ALT_SETS)
     if alt.returncode:
@@ -199,10 +201,11 @@ def fault_gc_race(bdir: Path, art: Path, rng: random.Random) -> tuple[str, str |
         stderr=subprocess.PIPE,
         text=True,
     )
-    # the moment the run holds the root: its lease (or, without leases, its first write)
+    # the moment the run holds the root: its lease (or, without leases, once it planned
+    # and starts its workers)
     t0 = time.monotonic()
     while proc.poll() is None and time.monotonic() - t0 < 60:
-        if list((art / "leases").glob("run-*.json")) or list(art.glob("cache/*/*/.tmp-*")):
+        if list((art / "leases").glob("run-*.json")) or _descendants(proc.pid):
             break
         time.sleep(0.05)
     delay = rng.uniform(0.0, 2.0)
@@ -212,7 +215,7 @@ def fault_gc_race(bdir: Path, art: Path, rng: random.Random) -> tuple[str, str |
     _, err = proc.communicate(timeout=600)
     what = (
         f"gc {time.monotonic() - t0:.1f} s into a run "
-        f"({'running' if running else 'finished'}): gc exit {g.returncode}"
+        f"({'running' if running else 'finished'}): gc exit {g.returncode} ({_last(g.stderr)})"
     )
     if proc.returncode != 0:
         return what, f"the run exit {proc.returncode}: {_last(err)}"
