@@ -154,7 +154,7 @@ def fault_gc_link(art: Path, rng: random.Random, work: Path) -> tuple[str, str |
     ]
     for link, target in zip(links, [outside, outside, outside / "ab" / "k", Path(".")]):
         os.symlink(target, link)
-    live = _artefact_dirs(art)
+    live = _indexed_dirs(art)
     r = gc(art)
     problem = None
     if r.returncode != 0:
@@ -170,6 +170,17 @@ def fault_gc_link(art: Path, rng: random.Random, work: Path) -> tuple[str, str |
             os.unlink(link)
     shutil.rmtree(outside, ignore_errors=True)
     return f"links to outside in {st.name} (stage, shard, entry) and a loop; gc", problem
+
+
+def _indexed_dirs(art: Path) -> list[Path]:
+    """The cache folders the index references (what gc must keep)."""
+    out = []
+    for f in (art / "index").glob("*.json"):
+        for r in json.loads(f.read_text())["tasks"]:
+            for k in (r.get("key"), r.get("planned_key")):
+                if k:
+                    out.append(art / "cache" / r["stage"] / k[:2] / k)
+    return sorted(d for d in set(out) if d.is_dir())
 
 
 def _downstream_of_steps(art: Path) -> list[Path]:
