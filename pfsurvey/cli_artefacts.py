@@ -161,12 +161,19 @@ def register_artefact_commands(app: typer.Typer) -> None:
         from pfsurvey.report import write_report
 
         _view(out)
-        pages = write_report(
-            out,
-            workers=workers,
-            reuse=not redraw,
-            progress=None if quiet else (lambda s: typer.echo(s, err=True)),
-        )
+        try:
+            pages = write_report(
+                out,
+                workers=workers,
+                reuse=not redraw,
+                progress=None if quiet else (lambda s: typer.echo(s, err=True)),
+            )
+        except PFSurveyError as exc:  # a read-only root, a gc holding it: before any work
+            fail(exc)
+        except OSError as exc:  # e.g. the disk filled up mid-report: one line naming the path
+            where = f"{exc.filename}: " if exc.filename else ""
+            typer.echo(f"error: {where}{exc.strerror or exc}", err=True)
+            raise typer.Exit(1) from None
         typer.echo(str(pages[0]))
 
     def _echo_rows(rows: list[dict], cols: list[str]) -> None:
@@ -241,18 +248,23 @@ def register_artefact_commands(app: typer.Typer) -> None:
         dry_run: bool = typer.Option(False, "--dry-run", help="List, remove nothing."),
     ):
         """Drop the cache entries no current index references (what earlier configs, inputs
-        and versions left behind)."""
+        and versions left behind), the published files of walks no longer in the index and
+        the temp folders of killed runs and reports. Refused (exit 2) while a run or report
+        uses ART, or when an index file is unreadable."""
         from pfsurvey.pipeline.gc import collect_garbage
 
         try:
             res = collect_garbage(out, dry_run=dry_run)
         except PFSurveyError as exc:
             fail(exc)
-        for d in res.removed:
+        for d in res.removed + res.unpublished + res.temps:
             typer.echo(str(d))
+        for link in sorted(set(res.links)):
+            typer.echo(f"note: {link} is a symbolic link: not followed, left alone", err=True)
         verb = "would drop" if dry_run else "dropped"
         typer.echo(
             f"{verb} {len(res.removed)} cache entries ({res.freed_bytes / 1e6:.1f} MB), "
-            f"kept {res.kept}",
+            f"kept {res.kept}; {len(res.unpublished)} published files of walks no longer "
+            f"indexed, {len(res.temps)} temp folders",
             err=True,
         )
