@@ -1,7 +1,7 @@
 """Accuracy of step detection, PDR and PF1 with each smoother (the paper's Figure 5 baselines).
 
     python benchmarks/accuracy_pf1.py [--sim-seeds 1 2 3] [--walks 2] [--duration 600]
-                                      [--ilc /work/shared/data/ilc20/site1/F1] [--max-ilc 0]
+                                      [--ilc FLOOR_DIR] [--max-ilc 0]
 
 Simulated walks (`pfsurvey.sim.simulate_building`, office layout, 100 Hz; one extra
 building at 50 Hz): step-count error against the simulator's true steps, position error
@@ -11,7 +11,7 @@ its generations thinned to 300 particles here (500 on ILC20) to keep it affordab
 
 ILC20 site1/F1 (real walks): step count against waypoint path length / 0.75 m, position
 error at the waypoints (interpolated at waypoint times). Only the first waypoint feeds
-the filter (DESIGN.md section 3), so PF1 starts with a uniform heading; PDR has no
+the filter (docs/contract.md), so PF1 starts with a uniform heading; PDR has no
 heading at all then, and is reported with an oracle start heading (first to second
 waypoint), as is a PF1 run given that heading.
 
@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import platform
 import tempfile
 import time
@@ -40,6 +41,14 @@ from pfsurvey.io.building import read_sensor, read_truth, read_walk_toml
 from pfsurvey.tasks.steps import steps_from_tables
 
 METHODS = ["pdr"] + [f"pf1-{s}" for s in ("pruning", "none", "fl", "ffbsi", "ffbsm")]
+
+
+#: the ILC20 floor when --ilc is not given: $PFSURVEY_ILC20/site1/F1
+DEFAULT = (
+    Path(os.environ["PFSURVEY_ILC20"]) / "site1" / "F1"
+    if os.environ.get("PFSURVEY_ILC20")
+    else None
+)
 
 
 def simulate(
@@ -210,7 +219,12 @@ def main() -> None:
     ap.add_argument("--sim-seeds", type=int, nargs="*", default=[1, 2, 3])
     ap.add_argument("--walks", type=int, default=2)
     ap.add_argument("--duration", type=float, default=600.0)
-    ap.add_argument("--ilc", type=Path, default=Path("/work/shared/data/ilc20/site1/F1"))
+    ap.add_argument(
+        "--ilc",
+        type=Path,
+        default=DEFAULT,
+        help="an ILC20 floor directory; default $PFSURVEY_ILC20/site1/F1 (none: no ILC20 part)",
+    )
     ap.add_argument("--max-ilc", type=int, default=0, help="0 = all walks")
     args = ap.parse_args()
     print(

@@ -1,7 +1,7 @@
 """Accuracy of PF2, its ablations and the conventional baselines, through the pipeline.
 
     python benchmarks/accuracy_pf2.py [--sim-seeds 1 2 3 4 5] [--duration 600] [--workers 2]
-                                      [--ilc /work/shared/data/ilc20/site1/F1] [--max-ilc 0]
+                                      [--ilc FLOOR_DIR] [--max-ilc 0]
                                       [--set pf2.key=value ...]
 
 Simulated walks: one 600 s office walk per seed (`pfsurvey.sim.build.simulate_building`),
@@ -24,6 +24,7 @@ Prints Markdown.
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import tempfile
 import time
@@ -35,6 +36,14 @@ import pandas as pd
 SIM_METHODS = ["pdr", "pf1", "pf1-none", "pf1-fl", "pf2", "pf2-noclosures", "pf2-nostraight"]
 ABLATIONS = 'pf2.ablations="noclosures,nostraight"'
 BASELINES = 'pf1.baselines="none,fl"'  # off by default since issue 16
+
+
+#: the ILC20 floor when --ilc is not given: $PFSURVEY_ILC20/site1/F1
+DEFAULT = (
+    Path(os.environ["PFSURVEY_ILC20"]) / "site1" / "F1"
+    if os.environ.get("PFSURVEY_ILC20")
+    else None
+)
 
 
 def _method_tables(art: Path):
@@ -224,7 +233,12 @@ def main() -> None:
     ap.add_argument("--sim-seeds", type=int, nargs="*", default=[1, 2, 3, 4, 5])
     ap.add_argument("--duration", type=float, default=600.0)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--ilc", type=Path, default=Path("/work/shared/data/ilc20/site1/F1"))
+    ap.add_argument(
+        "--ilc",
+        type=Path,
+        default=DEFAULT,
+        help="an ILC20 floor directory; default $PFSURVEY_ILC20/site1/F1 (none: no ILC20 part)",
+    )
     ap.add_argument("--max-ilc", type=int, default=0, help="0 = all walks; -1 = skip ILC20")
     ap.add_argument(
         "--set",
@@ -310,7 +324,7 @@ def main() -> None:
                     + (" ..." if len(long) > 5 else "")
                 )
             print(f"| {row['walk']} | " + " | ".join(cells) + " |")
-    if args.max_ilc >= 0 and args.ilc.exists():
+    if args.max_ilc >= 0 and args.ilc is not None and args.ilc.exists():
         r = bench_ilc(args.ilc, args.max_ilc, args.workers, args.sets)
         print(
             f"\n## ILC20 {args.ilc.parent.name}/{args.ilc.name} ({r['walks']} walks, "

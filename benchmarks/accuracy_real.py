@@ -2,7 +2,7 @@
 the heading source per walk, and the quality verdict's precision and recall for lost walks.
 
     python -W ignore benchmarks/accuracy_real.py [--floors site1/F1 site2/F8]
-        [--data /work/shared/data/ilc20] [--work DIR] [--workers 2] [--set key=value ...]
+        [--data DIR | $PFSURVEY_ILC20] [--work DIR] [--workers 2] [--set key=value ...]
         [--per-walk]
 
 Each floor is imported (`pfsurvey.io.ilc.import_ilc`) and run through ``quality`` (or
@@ -20,6 +20,7 @@ Prints Markdown.
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import tempfile
 import time
@@ -117,7 +118,12 @@ def summarise(name: str, r: dict, per_walk: bool) -> list[str]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--floors", nargs="*", default=["site1/F1", "site2/F8"])
-    ap.add_argument("--data", type=Path, default=Path("/work/shared/data/ilc20"))
+    ap.add_argument(
+        "--data",
+        type=Path,
+        default=os.environ.get("PFSURVEY_ILC20"),
+        help="the ILC20 data directory (<site>/<floor> folders); or $PFSURVEY_ILC20",
+    )
     ap.add_argument("--work", type=Path, default=None)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--set", dest="sets", action="append", default=[])
@@ -128,6 +134,8 @@ def main() -> None:
         help="the stage to run up to (pf2 for a checkout without the quality stage)",
     )
     args = ap.parse_args()
+    if args.data is None:
+        ap.error("give --data DIR (the ILC20 data directory) or set PFSURVEY_ILC20")
     print(
         f"# Real-walk accuracy ({platform.node()}, {platform.processor() or platform.machine()}, "
         f"{time.strftime('%Y-%m-%d')}; sets: {args.sets or 'defaults'})\n"

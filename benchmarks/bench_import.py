@@ -8,7 +8,7 @@ GetSensorData log alone into a fresh directory (``--no-floorplan``, in-process),
 the log's duration and size, the parse-only time (`read_gsd`) and the whole import's, best
 and median of ``repeat``; the target is at most 2 s for a 230 s log.
 
-FLOOR_DIR defaults to ../shared/data/ilc20/site1/F1 relative to the repository. For each
+FLOOR_DIR defaults to $PFSURVEY_ILC20/site1/F1 (the ILC20 data directory's site1/F1). For each
 floor and worker count, prints walks imported/failed, bad lines, input MB, and the best
 and median wall-clock time of ``repeat`` imports (each into a fresh temp directory) as
 total s, walks/s and MB/s; then the parse-only time (one process, `parse_trace` of every
@@ -35,7 +35,11 @@ from pfsurvey.io.ilc import import_ilc, list_traces, parse_trace
 from pfsurvey.io.ilc_floor import read_ilc_floor
 
 REPO = Path(__file__).resolve().parents[1]
-DEFAULT = REPO.parent / "shared" / "data" / "ilc20" / "site1" / "F1"
+DEFAULT = (
+    Path(os.environ["PFSURVEY_ILC20"]) / "site1" / "F1"
+    if os.environ.get("PFSURVEY_ILC20")
+    else None
+)
 
 
 def bench_floor(floor: Path, workers: list[int], repeat: int) -> None:
@@ -120,7 +124,7 @@ def bench_gsd(logs: list[Path], repeat: int) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("floors", nargs="*", type=Path, default=[DEFAULT])
+    ap.add_argument("floors", nargs="*", type=Path, default=[DEFAULT] if DEFAULT else [])
     ap.add_argument("--workers", default="1,2", help="comma-separated worker counts")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--keep", type=Path, default=None, help="also import into this directory")
@@ -135,6 +139,10 @@ def main() -> None:
     if args.gsd:
         bench_gsd(args.gsd, args.repeat)
         args.floors = [f for f in args.floors if f != DEFAULT]
+    elif not args.floors:
+        ap.error(
+            "give FLOOR_DIR (an ILC20 floor directory) or set PFSURVEY_ILC20 (the ILC20 data directory)"
+        )
     for floor in args.floors:
         if not floor.is_dir():
             raise SystemExit(f"{floor}: not a directory (pass an ILC20 floor directory)")

@@ -3,7 +3,7 @@
     python benchmarks/bench_ingest.py [FLOOR_DIR] [--scheduler processes] [--workers 2]
                                       [--all-stages]
 
-Imports FLOOR_DIR (default ../shared/data/ilc20/site1/F1) into a temp building, runs the
+Imports FLOOR_DIR (default $PFSURVEY_ILC20/site1/F1) into a temp building, runs the
 ``ingest`` stage (or, with ``--all-stages``, the whole pipeline) cold into a fresh artefact
 root, then twice again with nothing changed (every task must come back cached). The
 no-op figure includes planning (hashing raw inputs through the stat cache), cache lookups
@@ -27,7 +27,11 @@ from pfsurvey.io.ilc import import_ilc
 from pfsurvey.pipeline.graph import run_pipeline
 
 REPO = Path(__file__).resolve().parents[1]
-DEFAULT = REPO.parent / "shared" / "data" / "ilc20" / "site1" / "F1"
+DEFAULT = (
+    Path(os.environ["PFSURVEY_ILC20"]) / "site1" / "F1"
+    if os.environ.get("PFSURVEY_ILC20")
+    else None
+)
 
 
 def main() -> None:
@@ -37,6 +41,10 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--all-stages", action="store_true")
     args = ap.parse_args()
+    if args.floor is None:
+        ap.error(
+            "give FLOOR_DIR (an ILC20 floor directory) or set PFSURVEY_ILC20 (the ILC20 data directory)"
+        )
     stages = None if args.all_stages else ["ingest"]
     print(
         f"# import + ingest benchmark\n\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "

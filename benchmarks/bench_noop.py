@@ -2,7 +2,7 @@
 
     python benchmarks/bench_noop.py --work DIR [--walks 100] [--duration-s 120] [--repeat 5]
     python benchmarks/bench_noop.py --work DIR --profile    # also: where the time goes
-    python benchmarks/bench_noop.py --work DIR --code /work/main --code .   # before/after
+    python benchmarks/bench_noop.py --work DIR --code MAIN_TREE --code .   # before/after
 
 Simulates (once) a 4-floor office building of ``--walks`` walks of ``--duration-s`` s
 under ``DIR/B`` and runs every stage into ``DIR/A`` (the first time a few minutes on two

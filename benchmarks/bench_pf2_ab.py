@@ -1,6 +1,6 @@
 """The ``pf2`` stage of two checkouts, back to back on the same walks (issue 16's before/after).
 
-    python benchmarks/bench_pf2_ab.py --work /tmp/len --a /work/main --b . [--minutes 10 60]
+    python benchmarks/bench_pf2_ab.py --work /tmp/len --a MAIN_TREE --b . [--minutes 10 60]
                                       [--rounds 2]
 
 Needs the artefact roots that ``bench_length.py --work DIR`` leaves (``DIR/B<m>``,

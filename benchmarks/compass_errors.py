@@ -1,7 +1,7 @@
 """How wrong is the compass? Simulated walks beside the real ILC20 ones, and the heading estimate.
 
     python -W ignore benchmarks/compass_errors.py [--sim-seeds 1 2 3] [--duration 300]
-        [--floors site1/F1 site2/F8] [--data /work/shared/data/ilc20]
+        [--floors site1/F1 site2/F8] [--data DIR | $PFSURVEY_ILC20]
 
 Per-sample compass error = the compass heading of the phone's +y axis in the floor frame
 (`pfsurvey.steps.compass`) minus the walking direction:
@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -162,8 +163,15 @@ def main() -> None:
     ap.add_argument("--sim-seeds", type=int, nargs="*", default=[1, 2, 3])
     ap.add_argument("--duration", type=float, default=300.0)
     ap.add_argument("--floors", nargs="*", default=["site1/F1", "site2/F8"])
-    ap.add_argument("--data", type=Path, default=Path("/work/shared/data/ilc20"))
+    ap.add_argument(
+        "--data",
+        type=Path,
+        default=os.environ.get("PFSURVEY_ILC20"),
+        help="the ILC20 data directory (<site>/<floor> folders); or $PFSURVEY_ILC20",
+    )
     args = ap.parse_args()
+    if args.data is None:
+        ap.error("give --data DIR (the ILC20 data directory) or set PFSURVEY_ILC20")
     print(f"# Compass errors ({time.strftime('%Y-%m-%d')})\n")
     print("| data | source | per-sample abs error p50 / p90 / p99 deg | share > 60 deg |")
     print("|---|---|---|---|")

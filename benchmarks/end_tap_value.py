@@ -1,7 +1,7 @@
 """What a surveyor-tapped end position would be worth to PF2 on ILC20 (a diagnostic, issue 12).
 
     python -W ignore benchmarks/end_tap_value.py [--floors site1/F1 site2/F8]
-        [--data /work/shared/data/ilc20] [--work DIR] [--sigma 1.0]
+        [--data DIR | $PFSURVEY_ILC20] [--work DIR] [--sigma 1.0]
 
 walk.toml has no end position today. This asks what one would give: each walk's own last
 waypoint stands in for a tap the surveyor would make at the end, with ``--sigma`` m of tap
@@ -23,6 +23,7 @@ Prints Markdown.
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -120,10 +121,17 @@ def _p(a: np.ndarray) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--floors", nargs="*", default=["site1/F1", "site2/F8"])
-    ap.add_argument("--data", type=Path, default=Path("/work/shared/data/ilc20"))
+    ap.add_argument(
+        "--data",
+        type=Path,
+        default=os.environ.get("PFSURVEY_ILC20"),
+        help="the ILC20 data directory (<site>/<floor> folders); or $PFSURVEY_ILC20",
+    )
     ap.add_argument("--work", type=Path, default=None)
     ap.add_argument("--sigma", type=float, default=1.0, help="tap error, m")
     a = ap.parse_args()
+    if a.data is None:
+        ap.error("give --data DIR (the ILC20 data directory) or set PFSURVEY_ILC20")
     work = a.work or Path(tempfile.mkdtemp(prefix="pfs-end-tap-"))
     print(
         f"# PF2 with an end tap (sigma {a.sigma:g} m), ILC20, default config\n\n"

@@ -1,7 +1,7 @@
 """Where the real walks' PF2 error comes from, and what the compass can still give (issue 12).
 
     python -W ignore benchmarks/heading_limits.py [--floors site1/F1 site2/F8]
-        [--data /work/shared/data/ilc20] [--work DIR] [--workers 2] [--no-wifi]
+        [--data DIR | $PFSURVEY_ILC20] [--work DIR] [--workers 2] [--no-wifi]
 
 Runs each ILC20 floor through ``pf2`` with the default config (cached in ``--work``, the
 same layout as `accuracy_real.py`, so a shared ``--work`` reuses its artefacts), then
@@ -315,11 +315,18 @@ def magnetic_map(walks: list[dict], radius_m: float = 2.0) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--floors", nargs="*", default=["site1/F1", "site2/F8"])
-    ap.add_argument("--data", type=Path, default=Path("/work/shared/data/ilc20"))
+    ap.add_argument(
+        "--data",
+        type=Path,
+        default=os.environ.get("PFSURVEY_ILC20"),
+        help="the ILC20 data directory (<site>/<floor> folders); or $PFSURVEY_ILC20",
+    )
     ap.add_argument("--work", type=Path, default=None)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--no-wifi", action="store_true")
     a = ap.parse_args()
+    if a.data is None:
+        ap.error("give --data DIR (the ILC20 data directory) or set PFSURVEY_ILC20")
     work = a.work or Path(tempfile.mkdtemp(prefix="pfs-heading-limits-"))
     print(
         f"# Heading limits on ILC20 ({platform.node()}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "

@@ -31,7 +31,11 @@ from pfsurvey.pipeline.graph import run_pipeline
 from pfsurvey.pipeline.store import ArtefactStore
 
 REPO = Path(__file__).resolve().parents[1]
-DEFAULT = REPO.parent / "shared" / "data" / "ilc20" / "site1" / "F1"
+DEFAULT = (
+    Path(os.environ["PFSURVEY_ILC20"]) / "site1" / "F1"
+    if os.environ.get("PFSURVEY_ILC20")
+    else None
+)
 
 
 def main() -> None:
@@ -42,6 +46,10 @@ def main() -> None:
         "--set", dest="sets", action="append", default=[], help="a config override, key=value"
     )
     a = ap.parse_args()
+    if a.floor is None:
+        ap.error(
+            "give FLOOR_DIR (an ILC20 floor directory) or set PFSURVEY_ILC20 (the ILC20 data directory)"
+        )
     cfg = load_config(sets=a.sets)
     print(
         f"# ILC20 maps from half A, positioning of half B\n\n"

@@ -7,7 +7,7 @@
 Everything is read through the root's index (`pfsurvey.pipeline.view.RunView`): the
 current artefacts of every building ever run into the root. Positions are metres in the
 floor frame; headings radians, 0 = +x, counter-clockwise; times ``t_ms`` in the input
-clock (DESIGN.md section 3).
+clock (docs/contract.md).
 """
 
 from __future__ import annotations

@@ -190,7 +190,7 @@ def walk_info(stages: dict[str, dict]) -> dict[str, Any]:
 
 
 def evaluate(art: str | Path, keep_errors: bool = False) -> dict[str, list[dict[str, Any]]]:
-    """Evaluate every building's current artefacts under ``art`` (DESIGN.md section 3
+    """Evaluate every building's current artefacts under ``art`` (docs/contract.md
     ``evaluate --json``).
 
     Returns

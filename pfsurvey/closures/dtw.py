@@ -8,7 +8,7 @@ is Giorgino's "asymmetric" pattern (slope 0..2, every query sample matched once)
 Open begin: ``g[0, j] = d[0, j]`` for every j (the match may start anywhere in the
 reference). Open end: the match ends at the j minimising ``g[n-1, j] / n`` (the
 pattern's "N" normalisation). Paper "Loop Closure Detection and Validation";
-DESIGN.md section 4.
+docs/decisions.md.
 
 This is an independent implementation of the same recursion as the R/Python ``dtw``
 package (Giorgino; GPL, used only as the test oracle). It reproduces that package's

@@ -3,7 +3,7 @@
 ``n_req(k) = (k-1)/(2 eps) * (1 - 2/(9(k-1)) + sqrt(2/(9(k-1))) z_{1-delta})^3``
 (the Wilson-Hilferty approximation the paper prints), 0 for k <= 1.
 
-The minimum particle count ``n_min`` (DESIGN.md section 4) is selected by a named rule,
+The minimum particle count ``n_min`` (docs/decisions.md) is selected by a named rule,
 evaluated at ``k = 2 pi / bin_theta`` (the cloud has converged to one x-y bin but fills
 every heading bin):
 

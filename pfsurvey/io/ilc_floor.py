@@ -1,4 +1,4 @@
-"""ILC20 floor GeoJSON (lon/lat) -> the floor's metre frame (DESIGN.md section 3).
+"""ILC20 floor GeoJSON (lon/lat) -> the floor's metre frame (docs/contract.md).
 
 The waypoint frame of the data set: metres, x east, y north, origin at the bottom-left of
 the floor outline's bounding box. Longitude/latitude are converted by the equirectangular

@@ -1,6 +1,6 @@
 """RSS90: agreement of two Gaussian signal maps at each grid point and AP.
 
-Our reading of the paper's metric (DESIGN.md section 4): at a grid point the two maps give
+Our reading of the paper's metric (docs/decisions.md): at a grid point the two maps give
 ``X1 ~ N(mu1, s1^2)`` and ``X2 ~ N(mu2, s2^2)`` (independent); ``D = X1 - X2 ~
 N(mu1 - mu2, s1^2 + s2^2)`` and RSS90 is the ``r`` with ``P(|D| <= r) = 0.9``: the 0.9
 quantile of a folded normal, in dB. With ``mu1 == mu2`` it is the half-normal quantile

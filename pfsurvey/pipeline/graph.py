@@ -363,7 +363,7 @@ def run_pipeline(
 
     Parameters
     ----------
-    bdirs : building directories (DESIGN.md section 3)
+    bdirs : building directories (docs/contract.md)
     art : artefact root (any path every worker can reach)
     config : Config (default: the paper's parameters)
     scheduler : {"sync", "threads", "processes", "distributed"}; default from config.run

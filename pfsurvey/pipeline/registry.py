@@ -76,7 +76,7 @@ STAGE_MODULES = (
 
 @dataclass(frozen=True)
 class Publish:
-    """What a stage publishes (DESIGN.md section 3) and where.
+    """What a stage publishes (docs/contract.md) and where.
 
     Attributes
     ----------
@@ -100,7 +100,7 @@ class Publish:
     tables: tuple[str, ...] = ()
 
 
-#: the published trajectory (DESIGN.md section 3); every stage publishing it declares this
+#: the published trajectory (docs/contract.md); every stage publishing it declares this
 TRAJECTORIES = Publish("trajectories", ("t_ms", "x_m", "y_m", "heading_rad"))
 
 
@@ -156,7 +156,7 @@ class Stage:
     fn : callable
         ``fn(ctx, cfg) -> dict[str, DataFrame]``.
     publish : Publish or None
-        What the stage publishes and where (DESIGN.md section 3).
+        What the stage publishes and where (docs/contract.md).
     extra : dict
         Options the runner or the CLI acts on (see `stage`).
     scores : tuple of Score

@@ -1,6 +1,6 @@
 """`simulate_building`: a whole simulated building directory from one seed.
 
-Writes the building directory format (DESIGN.md section 3, `pfsurvey.io.building`)::
+Writes the building directory format (docs/contract.md, `pfsurvey.io.building`)::
 
     <bdir>/building.toml                       id "sim-<layout>-<seed>", floors F1.., walks
     <bdir>/floors/<F>/floorplan.geojson        walkable, walls (door gaps), rooms, doors

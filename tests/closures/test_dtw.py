@@ -16,10 +16,7 @@ from pfsurvey.closures.magnetic import mag_features, resample_bins
 dtw_python = pytest.importorskip("dtw")
 
 REPO = Path(__file__).resolve().parents[2]
-TRACE_DIRS = [
-    REPO / "tests/data/ilc20/site1/F1/path_data_files",
-    Path("/work/shared/data/ilc20/site1/F1/path_data_files"),
-]
+TRACE_DIRS = [REPO / "tests/data/ilc20/site1/F1/path_data_files"]
 
 
 def _oracle(q, r):
