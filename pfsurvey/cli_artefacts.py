@@ -7,7 +7,6 @@ ever run into the root; an artefact root without a run is refused with exit 2.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import typer
@@ -15,6 +14,7 @@ import typer
 from pfsurvey.cli_common import QuietOpt, fail, ids_or_exit
 from pfsurvey.config import ConfigError
 from pfsurvey.errors import PFSurveyError
+from pfsurvey.files import json_text
 
 __all__ = ["register_artefact_commands"]
 
@@ -69,7 +69,7 @@ def register_artefact_commands(app: typer.Typer) -> None:
             per[t["stage"]][t["state"]] += 1
         checkins = _checkins(view)
         if as_json:
-            typer.echo(json.dumps({"stages": per, "tasks": recs, "checkins": checkins}, indent=1))
+            typer.echo(json_text({"stages": per, "tasks": recs, "checkins": checkins}, indent=1))
             return
         for b in view.buildings:
             e = view.entry(b)
@@ -120,12 +120,12 @@ def register_artefact_commands(app: typer.Typer) -> None:
     ):
         """Error percentiles, room accuracy and loop closures of every method against truth,
         for every building run into ART."""
-        from pfsurvey.evaluate import evaluate_tasks
+        from pfsurvey.evaluate import evaluate_tasks, floor_lines, text_cell
 
         view = _view(out)
         res = evaluate_tasks(out, list(view.records()), view=view)
         if as_json:
-            typer.echo(json.dumps(res, indent=1, default=str))
+            typer.echo(json_text(res, indent=1, default=str))
             return
         typer.echo(
             f"{'walk':<28} {'method':<12} {'truth':<9} {'n':>5} {'p50 m':>7} {'p90 m':>7} "
@@ -134,18 +134,17 @@ def register_artefact_commands(app: typer.Typer) -> None:
         several = len({e["building"] for e in res["walks"]}) > 1
         for e in res["walks"]:
             name = f"{e['building']}/{e['walk']}"[-28:] if several else e["walk"][:28]
-            room = "-" if e["room_accuracy"] is None else f"{e['room_accuracy']:.3f}"
-            tol = e.get("room_accuracy_door_tol")
-            tol = "-" if tol is None else f"{tol:.3f}"
-            p50 = "-" if e["error_p50_m"] is None else f"{e['error_p50_m']:.2f}"
-            p90 = "-" if e["error_p90_m"] is None else f"{e['error_p90_m']:.2f}"
+            room = text_cell(e["room_accuracy"], ".3f")
+            tol = text_cell(e.get("room_accuracy_door_tol"), ".3f")
+            p50 = text_cell(e["error_p50_m"], ".2f")
+            p90 = text_cell(e["error_p90_m"], ".2f")
             typer.echo(
                 f"{name:<28} {e['method']:<12} {e['truth']:<9} {e['n']:>5} "
                 f"{p50:>7} {p90:>7} {room:>6} {tol:>6} {e.get('heading_source') or '-':<8} "
                 f"{e.get('quality') or '-':<9}"
             )
         for fl in res["floors"]:
-            typer.echo(json.dumps(fl, default=str))
+            typer.echo("\n".join(floor_lines(fl)))
 
     @app.command("report")
     def report_cmd(
@@ -233,7 +232,7 @@ def register_artefact_commands(app: typer.Typer) -> None:
         except KeyError as exc:
             fail(ValueError(exc.args[0] if exc.args else str(exc)))
         if as_json:
-            typer.echo(json.dumps({"artefacts": arts, "published": prods}, indent=1))
+            typer.echo(json_text({"artefacts": arts, "published": prods}, indent=1))
             return
         for r in arts:
             r["tables"] = ",".join(r["tables"]) or "-"

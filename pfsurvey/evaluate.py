@@ -43,6 +43,8 @@ __all__ = [
     "DOOR_TOL_MS",
     "method_scores",
     "walk_info",
+    "floor_lines",
+    "text_cell",
 ]
 
 CLOSURE_TRUE_M = 1.5
@@ -313,3 +315,42 @@ def evaluate_tasks(
         walks_out += _walk_entries(view, b, f, w, stages, keep_errors)
     floors_out = [_floor_entry(view, b, f, stages) for (b, f), stages in sorted(floors.items())]
     return {"walks": walks_out, "floors": floors_out}
+
+
+def text_cell(v: Any, fmt: str = ".4g") -> str:
+    """One value of a text table: numbers in ``fmt``, missing or non-finite ones as ``-``."""
+    if v is None:
+        return "-"
+    if isinstance(v, (float, np.floating)):
+        return format(float(v), fmt) if np.isfinite(v) else "-"
+    return str(v)
+
+
+def floor_lines(entry: dict[str, Any]) -> list[str]:
+    """One floor entry of `evaluate_tasks` as plain text lines (what ``evaluate`` prints).
+
+    Parameters
+    ----------
+    entry : dict
+        ``building``, ``floor``, scalar figures and lists of records (a table each).
+
+    Returns
+    -------
+    list of str
+        ``floor B/F``, then one ``key value`` line per scalar figure, then each table
+        under its name, columns aligned. No JSON.
+    """
+    out = [f"floor {entry['building']}/{entry['floor']}"]
+    rest = {k: v for k, v in entry.items() if k not in ("building", "floor")}
+    width = max((len(k) for k, v in rest.items() if not isinstance(v, list)), default=0)
+    out += [f"  {k:<{width}}  {text_cell(v)}" for k, v in rest.items() if not isinstance(v, list)]
+    for name, rows in rest.items():
+        if not isinstance(rows, list) or not rows:
+            continue
+        cols = list(dict.fromkeys(c for r in rows for c in r))
+        cells = [[text_cell(r.get(c)) for c in cols] for r in rows]
+        w = [max(len(c), *(len(row[i]) for row in cells)) for i, c in enumerate(cols)]
+        out.append(f"  {name}:")
+        out.append("    " + "  ".join(f"{c:>{w[i]}}" for i, c in enumerate(cols)))
+        out += ["    " + "  ".join(f"{x:>{w[i]}}" for i, x in enumerate(row)) for row in cells]
+    return out

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import shutil
 import tempfile
@@ -27,6 +28,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -45,6 +47,8 @@ __all__ = [
     "read_document",
     "replace_dir",
     "hash_file",
+    "finite",
+    "json_text",
 ]
 
 #: the floor frame every position and heading of every table is in
@@ -273,3 +277,30 @@ def hash_file(path: str | Path) -> str:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
             h.update(chunk)
     return h.hexdigest()
+
+
+def finite(obj: Any) -> Any:
+    """``obj`` with every non-finite number (NaN, inf) as ``None``, numpy scalars as Python's.
+
+    Dicts, lists and tuples are walked (tuples become lists, as JSON has them); anything
+    else is returned as it is.
+    """
+    if isinstance(obj, dict):
+        return {k: finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite(v) for v in obj]
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def json_text(obj: Any, **kwargs: Any) -> str:
+    """Strict JSON of ``obj``: NaN and inf written as ``null`` (`finite`), never ``NaN``.
+
+    ``kwargs`` go to `json.dumps` (``indent``, ``default``, ...); ``allow_nan`` is always
+    False, so a non-finite number that `finite` cannot reach (one ``default`` returns) is
+    an error instead of invalid JSON.
+    """
+    return json.dumps(finite(obj), allow_nan=False, **kwargs)

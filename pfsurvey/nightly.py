@@ -31,7 +31,6 @@ republished per building as a new version behind atomically switched links
 from __future__ import annotations
 
 import errno
-import json
 import logging
 import os
 import shutil
@@ -43,7 +42,7 @@ from typing import Any
 
 from pfsurvey.config import Config
 from pfsurvey.errors import InputError, PFSurveyError
-from pfsurvey.files import atomic_write_bytes, read_document, replace_dir
+from pfsurvey.files import atomic_write_bytes, json_text, read_document, replace_dir
 from pfsurvey.io.building import (
     BuildingMeta,
     WalkMeta,
@@ -439,5 +438,5 @@ def run_nightly(
         ],
         "elapsed_s": round(time.perf_counter() - t0, 3),
     }
-    atomic_write_bytes(m.art / "nightly.json", json.dumps(doc, indent=1).encode())
+    atomic_write_bytes(m.art / "nightly.json", json_text(doc, indent=1).encode())
     return doc

@@ -12,9 +12,10 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
+from pfsurvey.files import json_text
 from pfsurvey.pipeline.lease import OutputError, reader_lease, stale_temp_dirs, temp_dir_name
 from pfsurvey.report.checkins import checkins_path
-from pfsurvey.report.collect import BuildingInfo, WalkInfo, collect
+from pfsurvey.report.collect import BuildingInfo, WalkInfo, collect, lost_walks
 from pfsurvey.report.coverage import COVER_RADIUS_M
 from pfsurvey.report.site import CORE, N_STRONGEST, floor_dir, published_file, rel_link, write_pages
 
@@ -156,7 +157,7 @@ def _write_report(
         summary["figures_not_drawn"] = {
             k: v.get("error") for k, v in results.items() if not v["ok"]
         }
-        summary_path.write_text(json.dumps(summary, indent=1, default=str))
+        summary_path.write_text(json_text(summary, indent=1, default=str))
     except BaseException:
         shutil.rmtree(out, ignore_errors=True)
         raise
@@ -260,7 +261,7 @@ class _Reuse:
             self.new.pop(rel)
 
     def save(self) -> None:
-        (self.out / FIGURE_INDEX).write_text(json.dumps(self.new, default=float))
+        (self.out / FIGURE_INDEX).write_text(json_text(self.new, default=float))
 
 
 def _render(
@@ -384,15 +385,18 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
                 base["image"] = None
             if not (fp := f.floorplan).exists():
                 continue
-            paths = [
+            lost = lost_walks(f.walks)
+            every_path = [
                 (w.walk, str(p))
                 for w in f.walks
                 if (p := published_file(art, "trajectories", w)) is not None
             ]
+            paths = [(w, p) for w, p in every_path if w not in lost]  # what counts as coverage
+            lost_paths = [(w, p) for w, p in every_path if w in lost]
             points = [
                 (w.walk, str(p))
                 for w in f.walks
-                if (p := published_file(art, "survey_points", w)) is not None
+                if w.walk not in lost and (p := published_file(art, "survey_points", w)) is not None
             ]
             numbers = {w.walk: i for i, w in enumerate(f.walks, 1)}
             truths = [str(p) for w in f.walks if (p := w.table("ingest", "truth")) is not None]
@@ -420,6 +424,7 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
                         kind="floor_coverage",
                         out=str(fd / "coverage.png"),
                         paths=paths,
+                        lost_paths=lost_paths,
                         radius_m=COVER_RADIUS_M,
                         truth_paths=truths
                         if truths and dense and len(truths) == len(f.walks)
@@ -432,7 +437,8 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
                         base,
                         kind="floor_walks",
                         out=str(fd / "walks.png"),
-                        paths=paths,
+                        paths=every_path,
+                        lost=sorted(lost),
                         numbers=numbers,
                     ),
                 ),

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,6 +24,8 @@ __all__ = [
     "BuildingInfo",
     "collect",
     "walk_notes",
+    "lost_walks",
+    "LOST",
     "DASH",
     "DONE",
     "provenance",
@@ -30,6 +33,8 @@ __all__ = [
 ]
 
 DASH = "—"
+#: the quality verdict of a walk the filters lost: drawn apart, never counted as coverage
+LOST = "lost"
 #: the walk notes the report's pages read (`walk_notes`)
 NOTE_KEYS = (
     "heading_source",
@@ -129,6 +134,11 @@ def walk_notes(walk: WalkInfo) -> dict[str, Any]:
         reasons = [reasons]
     v["quality_reasons"] = list(reasons) if reasons else []
     return v
+
+
+def lost_walks(walks: Iterable[WalkInfo]) -> set[str]:
+    """Ids of the walks whose quality verdict is `LOST` (their paths are not coverage)."""
+    return {w.walk for w in walks if walk_notes(w)["quality"] == LOST}
 
 
 def _attach(view: RunView, r: dict[str, Any]) -> dict[str, Any]:

@@ -29,6 +29,9 @@ from pfsurvey.report.plotting import (  # noqa: E402
     save_png,
 )
 
+#: how a lost walk is drawn (grey, dashed): it is shown, but is not coverage
+LOST_COLOR = "#888888"
+
 
 def _paths(job) -> list[tuple[str, np.ndarray]]:
     out = []
@@ -58,19 +61,27 @@ def floor_walks(job):
     fig, ax = plt.subplots(figsize=plan_figsize(job))
     draw_plan(ax, job)
     paths = _paths(job)
+    lost = set(job.get("lost", ()))
     cmap = plt.get_cmap("tab20")
     for i, (w, xy) in enumerate(paths):
         n = job["numbers"].get(w, i + 1)
-        col = cmap(i % 20)
-        ax.plot(xy[:, 0], xy[:, 1], color=col, lw=1.3, zorder=3)
+        if w in lost:
+            col, style, label = LOST_COLOR, "--", f"{n} lost"
+        else:
+            col, style, label = cmap(i % 20), "-", str(n)
+        ax.plot(xy[:, 0], xy[:, 1], style, color=col, lw=1.3, zorder=3)
         ax.plot(xy[0, 0], xy[0, 1], "o", color=col, mec="k", ms=5, zorder=4)
-        ax.annotate(str(n), xy[0], xytext=(3, 3), textcoords="offset points", fontsize=7, zorder=5)
+        ax.annotate(label, xy[0], xytext=(3, 3), textcoords="offset points", fontsize=7, zorder=5)
+    n_lost = sum(w in lost for w, _ in paths)
     ax.set_title(
         f"All {len(paths)} published walks (numbers as in the walk table; "
-        "dot = start)" + (", over the floor image" if job.get("image") else "")
+        "dot = start"
+        + (f"; {n_lost} lost: grey, dashed" if n_lost else "")
+        + ")"
+        + (", over the floor image" if job.get("image") else "")
     )
     save_png(fig, job["out"])
-    return {}
+    return {"n_lost": n_lost}
 
 
 def floor_coverage(job):
@@ -100,6 +111,9 @@ def floor_coverage(job):
         )
     for _, xy in paths:
         ax.plot(xy[:, 0], xy[:, 1], color="k", lw=0.4, alpha=0.6, zorder=3)
+    lost = _paths({"paths": job.get("lost_paths", [])})
+    for _, xy in lost:
+        ax.plot(xy[:, 0], xy[:, 1], "--", color=LOST_COLOR, lw=0.8, zorder=3)
     handles = [
         PathPatch(
             MplPath([[0, 0]]),
@@ -118,6 +132,17 @@ def floor_coverage(job):
         ),
         Line2D([], [], color="k", lw=0.6, label="published paths"),
     ]
+    if lost:
+        handles.append(
+            Line2D(
+                [],
+                [],
+                ls="--",
+                color=LOST_COLOR,
+                lw=0.8,
+                label=f"lost walks ({len(lost)}): not counted",
+            )
+        )
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0, -0.1), fontsize=8, ncol=2)
     ax.set_title(f"Coverage: {100 * cov.share:.1f} % of {cov.walkable_m2:.0f} m² walkable area")
     save_png(fig, job["out"])
@@ -129,6 +154,7 @@ def floor_coverage(job):
         "unvisited_rooms_truth": truth_unvisited,
         "n_rooms": cov.n_rooms,
         "radius_m": cov.radius_m,
+        "lost_walks": [w for w, _ in lost],
     }
 
 

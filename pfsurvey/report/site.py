@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from pfsurvey.files import json_text
 from pfsurvey.report.checkins import floor_checkins, floor_summary_html, walk_checkins_html
 from pfsurvey.report.checks import walk_warnings, worst_tier
 from pfsurvey.report.collect import (
@@ -251,8 +252,10 @@ def write_pages(
                 provenance_html(fprov, cfg, b.source, run),
                 f'<p><span class="box">{len(f.walks)} walks, {n_pub} published</span>'
                 f'<span class="box">coverage {fmt(cov_pct, 1)} %'
-                f" (within {COVER_RADIUS_M:g} m of a published path)</span>"
-                f'<span class="box">verdicts: '
+                f" (within {COVER_RADIUS_M:g} m of a published path"
+                + lost_note(cov.get("lost_walks"))
+                + ")</span>"
+                '<span class="box">verdicts: '
                 + ", ".join(f"{v} {k}" for k, v in tiers.items() if v)
                 + "</span>"
                 + (
@@ -294,7 +297,8 @@ def write_pages(
                 fig(
                     "coverage.png",
                     f"Walkable area within {COVER_RADIUS_M:g} m of a published "
-                    "path (green) and not (pink); hatched: rooms no published path entered.",
+                    "path (green) and not (pink); hatched: rooms no published path entered; "
+                    "grey dashed: lost walks, not counted.",
                 ),
                 '<h2 id="density">Survey-point density</h2>',
                 fig("density.png", "Labelled WiFi readings per cell (published survey points)."),
@@ -410,8 +414,17 @@ def write_pages(
     )
     idx = out / "index.html"
     idx.write_text(page("PFSurvey report", intro + "".join(index_parts)), encoding="utf-8")
-    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=str))
+    (out / "summary.json").write_text(json_text(summary, indent=1, default=str))
     return [idx] + pages
+
+
+def lost_note(lost: list[str] | None) -> str:
+    """What the coverage box adds for the floor's lost walks (not counted as coverage)."""
+    if not lost:
+        return ""
+    return f"; not counting {len(lost)} lost walk{'s' if len(lost) > 1 else ''}: " + esc(
+        ", ".join(lost)
+    )
 
 
 def walk_page(art, out, b, f, w, info, results, methods, run, cfg, checkins=None) -> Path:
