@@ -33,6 +33,13 @@ def test_real_ilc20_sample_through_run(tmp_path):
     assert (art / "maps" / "site1" / "F1.parquet").exists()
     fp = next(r for r in res.records if r["stage"] == "fingerprints")
     assert fp["status"] == "skipped" and "non-empty map" in fp["reason"]
+    # ... and the map's task says why, naming the key and the fix
+    gm = next(r for r in res.records if r["stage"] == "gpmap")
+    assert any(
+        "gpmap.min_points = 20" in w and "--set gpmap.min_points=" in w
+        for w in gm.get("warnings") or []
+    ), gm
+    assert "gpmap.min_points" in fp["reason"]
     res2 = run_pipeline(
         [bdir], tmp_path / "A2", scheduler="sync", config=load_config(sets=["gpmap.min_points=3"])
     )

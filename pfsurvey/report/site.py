@@ -265,6 +265,7 @@ def write_pages(
                 )
                 + floor_summary_html(checkins)
                 + "</p>",
+                no_map_html(f.stages),
                 '<nav>Sections: <a href="#walks">walk table</a> <a href="#overview">overview</a> '
                 '<a href="#plan">floorplan</a> '
                 '<a href="#coverage">coverage</a> <a href="#density">density</a> '
@@ -303,6 +304,7 @@ def write_pages(
                 '<h2 id="density">Survey-point density</h2>',
                 fig("density.png", "Labelled WiFi readings per cell (published survey points)."),
                 '<h2 id="next">Map confidence: walk here next</h2>',
+                no_map_html(f.stages),
                 fig(
                     "confidence.png",
                     "GP posterior standard deviation at each grid point, the "
@@ -416,6 +418,25 @@ def write_pages(
     idx.write_text(page("PFSurvey report", intro + "".join(index_parts)), encoding="utf-8")
     (out / "summary.json").write_text(json_text(summary, indent=1, default=str))
     return [idx] + pages
+
+
+def no_map_reasons(stages: dict[str, dict[str, Any]]) -> list[str]:
+    """Why the floor's maps are empty: the ``empty_reason`` notes of its map stages."""
+    out = []
+    for name in ("gpmap", "gpmap_ref"):
+        m = stages.get(name, {}).get("manifest")
+        why = m.notes.get("empty_reason") if m is not None else None
+        if why:
+            out.append(str(why))
+    return out
+
+
+def no_map_html(stages: dict[str, dict[str, Any]]) -> str:
+    """A warning paragraph per empty map of the floor, saying why (empty when both exist)."""
+    return "".join(
+        f'<p class="nomap" style="background:#fff1dc;padding:.4em .8em"><b>{esc(why)}</b></p>'
+        for why in no_map_reasons(stages)
+    )
 
 
 def lost_note(lost: list[str] | None) -> str:

@@ -62,7 +62,10 @@ def fingerprints(ctx: StageContext, cfg: FingerprintsConfig) -> dict[str, pd.Dat
         sp = read_table(r.table_path("survey_points")).assign(walk=r.walk)
         points.append(sp[SP_COLUMNS].assign(building=b, floor=r.floor))
     if not maps:
-        raise StageSkipped("no floor of this building has a non-empty map")
+        raise StageSkipped(
+            "no floor of this building has a non-empty map (gpmap's warning says why, "
+            "naming gpmap.min_points; so does the report's floor page)"
+        )
     maps_df = pd.concat(maps, ignore_index=True)
     sp_df = (
         pd.concat(points, ignore_index=True)

@@ -38,10 +38,11 @@ __all__ = [
     "manual_readings",
     "truth_readings",
     "floor_walkable",
+    "empty_map_reason",
     "STAGE_VERSION",
 ]
 
-STAGE_VERSION = 2
+STAGE_VERSION = 3  # 3: an empty map notes why (empty_reason), which the report shows
 
 
 def floor_walkable(ctx: StageContext):
@@ -73,7 +74,9 @@ def _run(
     for k, v in info.items():
         ctx.note(k, v)
     if not len(params):
-        ctx.warn(f"no access point heard at {cfg.min_points} or more points; the map is empty")
+        why = empty_map_reason(readings, cfg.min_points, name)
+        ctx.note("empty_reason", why)
+        ctx.warn(why)
     elif cfg.fit_hyper:
         for g, row in params.groupby("group").first().iterrows():
             ctx.note(
@@ -85,6 +88,45 @@ def _run(
                 },
             )
     return {name: m, f"{name}_params": params}
+
+
+def empty_map_reason(readings: pd.DataFrame, min_points: int, name: str = "gpmap") -> str:
+    """Why a floor's map came out empty, naming ``gpmap.min_points`` and what to do.
+
+    Parameters
+    ----------
+    readings : DataFrame
+        The labelled readings the map was fitted from (``bssid`` column; ``walk`` optional).
+    min_points : int
+        ``gpmap.min_points``: an access point is mapped when heard at this many readings.
+    name : str
+        The map's stage (``gpmap`` or ``gpmap_ref``), for the sentence.
+
+    Returns
+    -------
+    str
+        One sentence: the threshold, the most-heard access point's count, and the fix
+        (``--set gpmap.min_points=N`` with that count, or survey more of the floor).
+    """
+    counts = readings["bssid"].astype(str).value_counts() if len(readings) else pd.Series()
+    n_walks = readings["walk"].nunique() if "walk" in readings and len(readings) else None
+    heard = (
+        f"the most heard of its {len(counts)} access points, {counts.index[0]}, at "
+        f"{int(counts.iloc[0])}"
+        if len(counts)
+        else "no WiFi reading at all"
+    )
+    src = f"{len(readings)} readings" + (f" from {n_walks} walks" if n_walks else "")
+    fix = (
+        f"lower it (--set gpmap.min_points={int(counts.iloc[0])}) or survey more of the floor"
+        if len(counts) and int(counts.iloc[0]) >= 2
+        else "survey more of the floor"
+    )
+    what = "map" if name == "gpmap" else "reference map"
+    return (
+        f"no {what}: no access point was heard at gpmap.min_points = {min_points} or more "
+        f"points ({heard}; {src}); {fix}. A floor without a map has no fingerprints."
+    )
 
 
 def excluded_walks(ctx: StageContext, exclude: str) -> dict[str, str]:
