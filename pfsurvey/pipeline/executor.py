@@ -21,7 +21,20 @@ from typing import Any
 
 from pfsurvey.errors import PFSurveyError
 
-__all__ = ["ClusterError", "open_client", "map_jobs", "check_executor", "SCHEDULERS"]
+__all__ = [
+    "ClusterError",
+    "open_client",
+    "map_jobs",
+    "check_executor",
+    "quiet_loggers",
+    "SCHEDULERS",
+    "SHUTDOWN_LOGGERS",
+]
+
+#: what an own cluster's shutdown logs as a warning on success: the scheduler's "Removing
+#: worker ... lose already computed task(s)" (results the run has already gathered) and
+#: the nannies' and workers' closing chatter
+SHUTDOWN_LOGGERS = ("distributed.scheduler", "distributed.nanny", "distributed.worker")
 
 log = logging.getLogger("pfsurvey")
 
@@ -30,6 +43,20 @@ SCHEDULERS = ("sync", "threads", "processes", "distributed")
 
 class ClusterError(PFSurveyError):
     """The dask cluster could not be started or reached (exit 2, before any work)."""
+
+
+@contextlib.contextmanager
+def quiet_loggers(names: Sequence[str], level: int = logging.ERROR) -> Iterator[None]:
+    """Raise the loggers ``names`` to ``level`` for the block, then restore their levels."""
+    loggers = [logging.getLogger(n) for n in names]
+    before = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(max(level, lg.getEffectiveLevel()))
+    try:
+        yield
+    finally:
+        for lg, lv in zip(loggers, before, strict=True):
+            lg.setLevel(lv)
 
 
 def _worker_env() -> dict[str, str]:
@@ -107,8 +134,9 @@ def open_client(
                 t1 = time.perf_counter()
                 # our own cluster: shut scheduler and workers down together instead of the
                 # nannies' one-by-one close, which waits seconds for busy worker processes
-                client.shutdown()
-                cluster.close()
+                with quiet_loggers(SHUTDOWN_LOGGERS):
+                    client.shutdown()
+                    cluster.close()
                 phases["cluster_stop_s"] = time.perf_counter() - t1
             else:
                 client.close()
