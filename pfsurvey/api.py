@@ -1,8 +1,18 @@
 """The Python API: the published and cached tables of an artefact root.
 
-    >>> from pfsurvey import api
-    >>> art = api.open("pfsurvey-demo/art")                  # doctest: +SKIP
-    >>> art.trajectory("demo", "F1_w00").head()              # doctest: +SKIP
+After ``pfsurvey demo`` (building ``sim-small-7``, walks ``F1_w01`` and ``F2_w01``):
+
+>>> from pfsurvey import api
+>>> art = api.open("pfsurvey-demo/art")
+>>> art.buildings
+['sim-small-7']
+>>> art.walks("sim-small-7")["F1_w01"]  # a dict: walk id -> floor id
+'F1'
+>>> traj = art.trajectory("sim-small-7", "F1_w01")
+>>> list(traj.columns)
+['t_ms', 'x_m', 'y_m', 'heading_rad']
+>>> str(traj["t_ms"].dtype)
+'int64'
 
 Everything is read through the root's index (`pfsurvey.pipeline.view.RunView`): the
 current artefacts of every building ever run into the root. Positions are metres in the
@@ -41,7 +51,13 @@ class Artefacts:
         return self.view.buildings
 
     def walks(self, building: str) -> dict[str, str]:
-        """Walk id -> floor id of the building's current artefacts."""
+        """The building's walks, as a dict: walk id -> floor id (its current artefacts).
+
+        Returns
+        -------
+        dict of str to str
+            E.g. ``{"F1_w01": "F1", "F2_w01": "F2"}`` after ``pfsurvey demo``.
+        """
         return {r["walk"]: r["floor"] for r in self.view.records(building) if r.get("walk")}
 
     def floors(self, building: str) -> list[str]:

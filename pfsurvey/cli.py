@@ -8,6 +8,7 @@ task failed, 2 for bad usage, configuration or input.
 from __future__ import annotations
 
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -97,6 +98,18 @@ def _dry_run(bdirs, out, cfg, stages, walks, force, verbose) -> None:
         )
 
 
+def _say_if_compiling() -> None:
+    """Say so before a run whose filter tasks compile numba's kernels (minutes, once)."""
+    from pfsurvey.pipeline.warm import kernels_cold
+
+    if kernels_cold():
+        typer.echo(
+            "compiling the filter kernels with numba (first run only, a few minutes on 2 "
+            f"cores; later runs load them from {os.environ.get('NUMBA_CACHE_DIR')}) ...",
+            err=True,
+        )
+
+
 def _run(
     bdirs,
     out,
@@ -120,6 +133,8 @@ def _run(
 
     setup_logging()
     prog = make_progress(quiet=quiet)
+    if not quiet and not address:
+        _say_if_compiling()
     try:
         res = run_pipeline(
             bdirs,
@@ -390,7 +405,9 @@ def demo_cmd(
     )
     _run([bdir], art, cfg, scheduler, workers, None, None, None, False)
     typer.echo(
-        f"demo done: trajectories under {art / 'trajectories'}, run log {art / 'run.json'}",
+        f"demo done: trajectories under {art / 'trajectories'}, run log {art / 'run.json'}.\n"
+        f"Next: pfsurvey report {art}  (writes {art / 'report'}; open "
+        f"{art / 'report' / 'index.html'} in a browser)",
         err=True,
     )
 

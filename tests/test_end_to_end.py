@@ -54,6 +54,8 @@ def test_demo_and_report_render_every_figure(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     r = runner.invoke(app, ["demo", "--scheduler", "sync"])
     assert r.exit_code == 0, r.output
+    last = r.output.strip().splitlines()[-1]
+    assert "pfsurvey report pfsurvey-demo/art" in last and "index.html" in last, last
     art = tmp_path / "pfsurvey-demo" / "art"
     doc = json.loads((art / "run.json").read_text())
     assert doc["counts"].get("failed", 0) == 0

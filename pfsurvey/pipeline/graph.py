@@ -18,6 +18,7 @@ import os
 import socket
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -164,7 +165,49 @@ def run_unit(unit: Unit, *sources: Any) -> dict[str, dict[str, Any]]:
     out: dict[str, dict[str, Any]] = {}
     for spec in unit.specs:
         out[spec.id] = run_task(spec, *[out.get(d) or known[d] for d in spec.deps])
+        _tell_progress(spec.id, out[spec.id])
     return out
+
+
+#: the dask event topic on which a worker reports each task of a unit as it finishes
+PROGRESS_TOPIC = "pfsurvey-progress"
+#: the record keys the progress display reads (`pfsurvey.pipeline.progress`)
+PROGRESS_KEYS = ("stage", "building", "floor", "walk", "status", "elapsed_s", "error", "reason")
+
+
+def _tell_progress(tid: str, rec: dict[str, Any]) -> None:
+    """On a dask worker, publish the finished task's progress fields (`PROGRESS_TOPIC`), so
+    the driver shows each stage as it ends rather than each unit; elsewhere nothing."""
+    try:
+        from distributed import get_worker
+
+        worker = get_worker()
+    except (ImportError, ValueError):  # not on a distributed worker
+        return
+    with contextlib.suppress(Exception):  # progress is best effort, never a task failure
+        worker.log_event(PROGRESS_TOPIC, {"tid": tid} | {k: rec.get(k) for k in PROGRESS_KEYS})
+
+
+class _Reported:
+    """Which tasks the progress display has been told about (from events or results)."""
+
+    def __init__(self, on_done: Callable[[dict], None]):
+        self.on_done = on_done
+        self.seen: set[str] = set()
+        self.lock = threading.Lock()
+
+    def tell(self, tid: str, rec: dict[str, Any]) -> None:
+        with self.lock:
+            if tid in self.seen:
+                return
+            self.seen.add(tid)
+            self.on_done(rec)
+
+    def event(self, event: Any) -> None:
+        """A `PROGRESS_TOPIC` event: ``(time, message)``."""
+        msg = event[1] if isinstance(event, tuple) else event
+        if isinstance(msg, dict) and "tid" in msg:
+            self.tell(msg["tid"], msg)
 
 
 def _sources(unit: Unit, unit_of: dict[str, str], settled: dict[str, dict], ref):
@@ -332,6 +375,9 @@ def _run_distributed(
                 priority=level[u.key],
             )
         out: dict[str, dict] = {}
+        reported = _Reported(on_done)
+        with contextlib.suppress(Exception):  # an older scheduler: progress per unit only
+            client.subscribe_topic(PROGRESS_TOPIC, reported.event)
         by_future = {f.key: u for u, f in zip(units, futures.values())}
         for fut in as_completed(list(futures.values())):
             u = by_future[fut.key]
@@ -343,7 +389,7 @@ def _run_distributed(
                 }
             for tid, rec in res.items():
                 out[tid] = rec
-                on_done(rec)
+                reported.tell(tid, rec)
         return out
 
 

@@ -17,12 +17,22 @@ Warming never raises: a failure only means a cold first task.
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import logging
+import os
 import sys
 import time
+from pathlib import Path
 
-__all__ = ["WORKER_PRELOAD", "WARM_MODULES", "warm", "load_cached_kernels"]
+__all__ = [
+    "WORKER_PRELOAD",
+    "WARM_MODULES",
+    "KERNEL_PACKAGES",
+    "warm",
+    "load_cached_kernels",
+    "kernels_cold",
+]
 
 log = logging.getLogger(__name__)
 
@@ -92,6 +102,43 @@ def warm(kernels: bool = True) -> dict[str, float]:
         out["kernels"] = float(load_cached_kernels())
         out["kernels_s"] = time.perf_counter() - t1
     return out
+
+
+#: the subpackages whose numba kernels a first run compiles (most of its first minutes)
+KERNEL_PACKAGES = ("filters", "floorplan")
+
+
+def kernels_cold(cache_dir: str | Path | None = None, package: str | Path | None = None) -> bool:
+    """Whether this run's filter tasks will compile numba kernels rather than load them.
+
+    Numba caches a source folder's kernels in ``<cache_dir>/<folder name>_<sha1 of the
+    folder's absolute path>/`` and rewrites a kernel's index (``*.nbi``) whenever it saves
+    one, so a fresh index is newer than its source. Cold: some folder of `KERNEL_PACKAGES`
+    has no index newer than its newest source file (a first run, a new clone or numba).
+    Cheap (no imports, no numba) and never raises; a heuristic for the progress message.
+
+    Parameters
+    ----------
+    cache_dir : path, optional
+        Numba's cache folder; default ``$NUMBA_CACHE_DIR`` (set by `pfsurvey`).
+    package : path, optional
+        The pfsurvey package folder; default the imported one.
+    """
+    try:
+        cache = Path(cache_dir or os.environ.get("NUMBA_CACHE_DIR") or "")
+        if not str(cache):
+            return False
+        pkg = Path(package) if package else Path(__file__).resolve().parents[1]
+        for sub in KERNEL_PACKAGES:
+            src = (pkg / sub).resolve()
+            newest = max((p.stat().st_mtime for p in src.glob("*.py")), default=0.0)
+            here = cache / f"{src.name}_{hashlib.sha1(str(src).encode()).hexdigest()}"
+            fresh = [p for p in here.glob("*.nbi") if p.stat().st_mtime >= newest]
+            if not fresh:
+                return True
+        return False
+    except OSError:
+        return False
 
 
 def _dispatchers() -> list:
