@@ -37,10 +37,15 @@ class _Recorder:
 
 def test_a_distributed_run_reports_every_task_once(tiny_building, tmp_path):
     prog = _Recorder()
-    res = run_pipeline(
-        [tiny_building], tmp_path / "A", scheduler="distributed", workers=1, progress=prog
+    res = run_pipeline(  # a toy stage another test registered stays unknown to the workers
+        [tiny_building],
+        tmp_path / "A",
+        scheduler="distributed",
+        workers=1,
+        progress=prog,
+        stages=["survey_points"],
     )
-    assert res.ok
+    assert res.ok, [(r["stage"], r["error"]) for r in res.failed]
     seen = [(u["stage"], u.get("walk")) for u in prog.updates]
     assert len(seen) == len(set(seen)) == len(prog.planned)
     assert {"stage", "status"} <= set(PROGRESS_KEYS)
