@@ -367,6 +367,29 @@ def _walk_tables(w: WalkInfo) -> dict[str, str | None]:
     return out
 
 
+def floor_inputs(art: Path, walks: list[WalkInfo]) -> tuple[list, list, list, list]:
+    """The published files a floor's figures draw, as (walk id, path) pairs.
+
+    Returns
+    -------
+    every_path, paths, lost_paths, points : list of (str, str)
+        Every published trajectory; those of walks not lost (what counts as coverage);
+        those of lost walks (drawn apart); the survey points of walks not lost.
+    """
+    lost = lost_walks(walks)
+    every_path = [
+        (w.walk, str(p)) for w in walks if (p := published_file(art, "trajectories", w)) is not None
+    ]
+    points = [
+        (w.walk, str(p))
+        for w in walks
+        if w.walk not in lost and (p := published_file(art, "survey_points", w)) is not None
+    ]
+    paths = [(w, p) for w, p in every_path if w not in lost]
+    lost_paths = [(w, p) for w, p in every_path if w in lost]
+    return every_path, paths, lost_paths, points
+
+
 def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple[str, dict]]:
     from pfsurvey.floorplan.files import plan_inputs
 
@@ -385,19 +408,8 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
                 base["image"] = None
             if not (fp := f.floorplan).exists():
                 continue
-            lost = lost_walks(f.walks)
-            every_path = [
-                (w.walk, str(p))
-                for w in f.walks
-                if (p := published_file(art, "trajectories", w)) is not None
-            ]
-            paths = [(w, p) for w, p in every_path if w not in lost]  # what counts as coverage
-            lost_paths = [(w, p) for w, p in every_path if w in lost]
-            points = [
-                (w.walk, str(p))
-                for w in f.walks
-                if w.walk not in lost and (p := published_file(art, "survey_points", w)) is not None
-            ]
+            every_path, paths, lost_paths, points = floor_inputs(art, f.walks)
+            lost = {w for w, _ in lost_paths}
             numbers = {w.walk: i for i, w in enumerate(f.walks, 1)}
             truths = [str(p) for w in f.walks if (p := w.table("ingest", "truth")) is not None]
             dense = all(

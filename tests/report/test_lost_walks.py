@@ -70,3 +70,25 @@ def test_the_coverage_box_names_the_lost_walks():
     assert lost_note(None) == "" and lost_note([]) == ""
     assert lost_note(["w<1>"]) == "; not counting 1 lost walk: w&lt;1&gt;"
     assert "2 lost walks" in lost_note(["a", "b"])
+
+
+def test_a_floors_figures_get_no_lost_path_as_coverage_and_no_lost_survey_points(
+    tmp_path, monkeypatch
+):
+    import pfsurvey.report.build as build
+
+    class W:
+        def __init__(self, walk):
+            self.walk = walk
+            self.published = {}
+            for product in ("trajectories", "survey_points"):
+                p = tmp_path / f"{product}-{walk}.parquet"
+                p.write_bytes(b"x")
+                self.published[product] = p
+
+    walks = [W("good"), W("bad")]
+    monkeypatch.setattr(build, "lost_walks", lambda ws: {"bad"})
+    every, paths, lost, points = build.floor_inputs(tmp_path, walks)  # type: ignore[arg-type]
+    assert [w for w, _ in every] == ["good", "bad"]
+    assert [w for w, _ in paths] == ["good"] and [w for w, _ in lost] == ["bad"]
+    assert [w for w, _ in points] == ["good"]
