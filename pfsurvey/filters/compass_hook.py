@@ -98,6 +98,16 @@ class HookChain:
     def active(self, t: int) -> bool:
         return any(_active(h, t) for h in self.hooks)
 
+    def reseed(self, t: int) -> tuple[float, float, float] | None:
+        """The first of the hooks' ``reseed(t)`` that is not None (see
+        `pfsurvey.filters.run.run_filter`)."""
+        for h in self.hooks:
+            r = getattr(h, "reseed", None)
+            c = r(t) if r is not None and _active(h, t) else None
+            if c is not None:
+                return c
+        return None
+
     def weight(self, t, parent, x0, y0, x, y, theta) -> np.ndarray:
         w = None
         for h in self.hooks:

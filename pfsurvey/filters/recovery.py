@@ -36,6 +36,7 @@ def recover(
     hook: StepHook | None,
     t: int,
     batch: CandidateBatch,
+    centre: tuple[float, float, float] | None = None,
 ) -> tuple[np.ndarray, int]:
     """Re-seed generation ``t`` into ``batch`` (see the module docstring).
 
@@ -61,6 +62,10 @@ def recover(
     t : int
     batch : CandidateBatch
         The candidate batch (`pfsurvey.filters.buffers.BATCH_KEYS`).
+    centre : (x, y, radius) in m, optional
+        Re-seed around this point in a disc of this radius instead of around the previous
+        generation's mean (a check-in far from every particle,
+        `pfsurvey.filters.checkin_hook.CheckinHook.reseed`).
 
     Returns
     -------
@@ -69,12 +74,16 @@ def recover(
     drawn : int
         Samples drawn by both attempts.
     """
-    cx = float(np.dot(prev.w, prev.x))
-    cy = float(np.dot(prev.w, prev.y))
+    if centre is None:
+        cx = float(np.dot(prev.w, prev.x))
+        cy = float(np.dot(prev.w, prev.y))
+        radius = rs.radius_m
+    else:
+        cx, cy, radius = (float(v) for v in centre)
 
     def sample(m: int, constrained: bool = True) -> dict[str, np.ndarray]:
         anc = multinomial(prev.w, m, rng)
-        r = rs.radius_m * np.sqrt(rng.random(m))
+        r = radius * np.sqrt(rng.random(m))
         phi = rng.random(m) * 2.0 * np.pi
         th = prev.th[anc] + dth + rs.heading_sigma_rad * rng.standard_normal(m)
         own = model.draw_lengths(rng, m)

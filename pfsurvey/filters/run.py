@@ -96,7 +96,10 @@ def run_filter(
         ``bind_history(h)``, that is called before generation 0 with the history under
         construction (``h.parents_and_offsets()``: global parents and offsets of the kept
         generations; with ``history="paths"`` also ``h.node_positions()``, the stored
-        nodes' float64 x, y). The arrays it is given are only valid during the call (the filter
+        nodes' float64 x, y). If it has ``reseed(t) -> (x, y, radius_m) or None`` (asked on
+        the steps it weighs), a tuple re-seeds generation ``t`` around that point
+        (`pfsurvey.filters.recovery.recover`; a check-in far from every particle) instead
+        of drawing it. The arrays it is given are only valid during the call (the filter
         reuses its buffers): keep copies.
     store_dtype : numpy dtype
         Dtype of the stored history. float32 (with int32 parents) more than halves PF2's
@@ -193,6 +196,7 @@ def run_filter(
     sdrift = model.length_drift_m  # used by propagate with own lengths only
     crosses = crossing_fn(floorplan)
     active = getattr(hook, "active", None) if hook is not None else None
+    reseed = getattr(hook, "reseed", None) if hook is not None else None
     stratified = kld.parent_draw == "stratified"  # checked by KLDParams
     no_parents = np.empty(0, np.int64)
     no_prob = np.empty(0, np.float64)
@@ -261,7 +265,10 @@ def run_filter(
         n_target = max(kld.n_min, prev.x.size)
         max_draws = recovery.draw_factor * n_target
         first = 1.03 * n_target / accept_rate + 64
-        if sel is not None and not weigh:  # one fused pass (same draws, same result)
+        centre = reseed(t) if reseed is not None and weigh else None
+        if centre is not None:  # a check-in far from every particle: re-seed around it
+            chosen, drawn = np.empty(0, np.int64), 0
+        elif sel is not None and not weigh:  # one fused pass (same draws, same result)
             chosen, drawn = draw_until_select(sample_select, batch, kld, kst, max_draws, first)
         else:
             chosen, drawn = draw_until(sample_step, batch, kld, table, max_draws, first)
@@ -281,6 +288,7 @@ def run_filter(
                 hook,
                 t,
                 batch,
+                centre,
             )
             drawn += drawn2
             recovered = True

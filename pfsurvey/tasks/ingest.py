@@ -7,6 +7,12 @@ start pose in the floor frame, m and rad, 0 = +x, counter-clockwise; NaN/null wh
 gives none), from which later stages take the walk's metadata instead of re-reading walk.toml
 (`StageContext.walk_meta`). The manifest notes list the sensors present; stages that need a missing one
 (declared with ``requires=``) are skipped for this walk, not failed.
+
+``checkins`` (when the walk has ``checkins.parquet``, `pfsurvey.io.checkins`): the surveyor's
+check-ins, validated, for PF2 to weigh. Like every raw file of the walk directory, its bytes
+are part of the task's cache key. A check-in before the walk's first accelerometer sample is
+an input error (one after its end is kept: a chained walk's end check-in may be a moment
+later; PF2 weighs it at the last step).
 """
 
 from __future__ import annotations
@@ -17,12 +23,13 @@ import pandas as pd
 from pfsurvey.config import IngestConfig
 from pfsurvey.errors import InputError
 from pfsurvey.io.building import ORIENTATION, SENSORS, read_sensor, read_truth, read_wifi
+from pfsurvey.io.checkins import CHECKINS_FILE, read_checkins
 from pfsurvey.pipeline.context import StageContext, meta_table
 from pfsurvey.pipeline.registry import stage
 
 __all__ = ["ingest", "STAGE_VERSION"]
 
-STAGE_VERSION = 3  # 3: the meta table
+STAGE_VERSION = 4  # 3: the meta table; 4: the checkins table
 
 
 def _rate_hz(t_ms: np.ndarray) -> float:
@@ -38,7 +45,7 @@ def _rate_hz(t_ms: np.ndarray) -> float:
     inputs=(),
     config="ingest",
     provides={"walk_meta": "meta", "truth": "truth", "wifi": "wifi"},
-    outputs=(*SENSORS, *ORIENTATION, "wifi", "truth", "ingest", "meta"),
+    outputs=(*SENSORS, *ORIENTATION, "wifi", "truth", "checkins", "ingest", "meta"),
 )
 def ingest(ctx: StageContext, cfg: IngestConfig) -> dict[str, pd.DataFrame]:
     """Validate the walk's raw inputs and copy them into the artefact store."""
@@ -79,6 +86,20 @@ def ingest(ctx: StageContext, cfg: IngestConfig) -> dict[str, pd.DataFrame]:
     if truth_path.exists():
         tables["truth"] = read_truth(truth_path)
     acc = tables["accel"]["t_ms"].to_numpy()
+    ck_path = wdir / CHECKINS_FILE
+    if ck_path.exists():
+        ck = read_checkins(ck_path)
+        early = ck["t_ms"].to_numpy() < acc[0]
+        if early.any():
+            i = int(np.flatnonzero(early)[0])
+            raise InputError(
+                ck_path,
+                f"row {i}: check-in at t_ms {int(ck['t_ms'].iloc[i])} is before the walk's start"
+                f" ({int(acc[0])} ms, the first accelerometer sample)",
+            )
+        if len(ck):
+            tables["checkins"] = ck
+            ctx.note("checkins", len(ck))
     summary = {
         "walk": ctx.walk,
         "floor": ctx.floor,

@@ -47,9 +47,11 @@ from pfsurvey.pipeline.context import StageContext
 from pfsurvey.pipeline.registry import TRAJECTORIES, Score, stage
 
 if TYPE_CHECKING:
+    from pfsurvey.filters.checkin_hook import CheckinHook
     from pfsurvey.filters.history import ParticleHistory
     from pfsurvey.filters.pf2_hooks import PF2Hook
     from pfsurvey.filters.smoothers import SmoothedTrack
+    from pfsurvey.filters.specs import StepModel
 
 __all__ = [
     "pf2",
@@ -62,7 +64,7 @@ __all__ = [
     "STAGE_VERSION",
 ]
 
-STAGE_VERSION = 5
+STAGE_VERSION = 6  # 6: check-ins weighed (walks without them: unchanged)
 
 #: pf2.step_length choices (checked by `pfsurvey.config.load_config`)
 STEP_LENGTHS = CHOICES[("pf2", "step_length")]
@@ -82,6 +84,26 @@ class PF2Result:
     track: SmoothedTrack
     table: pd.DataFrame
     hook: PF2Hook
+    checkins: CheckinHook | None = None
+
+
+def _checkin_notes(ctx: StageContext, hook, checkins, steps, cfg: PF2Config) -> None:
+    """The manifest notes of a walk's check-ins: how many were weighed, and a warning for
+    each that lay too far from every particle and re-seeded the cloud around it."""
+    ctx.note("checkins", int(len(checkins)))
+    ctx.note("checkin_steps", int(hook.n_weighted))
+    ctx.note("checkin_stride_sd_frac", float(cfg.checkin_stride_sd_frac))
+    far = [
+        {"checkin": k, "t_ms": int(checkins["t_ms"].iloc[k]), "distance_m": round(d, 2)}
+        for k, d in hook.far
+    ]
+    ctx.note("checkins_far", far)
+    for f in far:
+        ctx.warn(
+            f"check-in {f['checkin']} (t_ms {f['t_ms']}) lay {f['distance_m']} m from every"
+            f" particle (over {cfg.checkin_outlier_sigmas:g} sigma): PF2 re-seeded its cloud"
+            " around the tap; check the tap and the floorplan"
+        )
 
 
 def parse_ablations(text: str) -> list[str]:
@@ -135,6 +157,7 @@ def run_pf2(
     heading_sigma: float | None = None,
     compass: np.ndarray | None = None,
     history: str = "full",
+    checkins: pd.DataFrame | None = None,
 ) -> PF2Result:
     """PF2 on a step table, without the pipeline.
 
@@ -164,6 +187,10 @@ def run_pf2(
         memory about ``T + C N log N``) is enough for the pruning smoother, the closure
         term and the ``cloud_snapshots`` generations; the other smoothers need ``"full"``
         (every generation, ``T N``).
+    checkins : DataFrame with t_ms, x_m, y_m, sigma_m, optional
+        Surveyor check-ins (`pfsurvey.io.checkins`), weighed when ``cfg.use_checkins``
+        (`checkin_hook`); the particles then carry their own stride
+        (``checkin_stride_sd_frac``). None or empty: PF2 exactly as without.
 
     The smoother (``cfg.smoother``) runs with the default
     `pfsurvey.filters.specs.SmootherParams` on ``rng``, after the filter.
@@ -192,18 +219,71 @@ def run_pf2(
             raise ValueError(f"straight mask has {s_mask.size} rows, the step table {T}")
     hook = PF2Hook.from_config(cfg, floorplan, s_mask, partners)
     ch = compass_hook_from_config(cfg, compass)
+    ck = checkin_hook(cfg, steps, checkins, step_length_m)
+    if ck is not None:
+        specs = replace(specs, model=checkin_model(cfg, specs.model))
+    extra = [h for h in (ch, ck) if h is not None]
     hist = run_filter(
         steps["dtheta_rad"].to_numpy(np.float64),
         floorplan,
         rng,
         **specs.kwargs(),
-        hook=hook if ch is None else HookChain(hook, ch),
+        hook=HookChain(hook, *extra) if extra else hook,
         store_dtype=np.float32 if cfg.store_float32 else np.float64,
         history=history,
         snapshots=snapshot_steps(T, cfg.cloud_snapshots),
     )
     track = smooth(cfg.smoother, hist, SmootherParams(), floorplan, rng)
-    return PF2Result(hist, track, track_table(steps, hist, track), hook)
+    return PF2Result(hist, track, track_table(steps, hist, track), hook, ck)
+
+
+def checkin_model(cfg: PF2Config, model: StepModel) -> StepModel:
+    """The step model for a walk with check-ins: every particle with its own stride,
+    ``checkin_stride_sd_frac`` (start spread) and ``checkin_stride_drift_frac`` (per-step
+    random walk) of the step length."""
+    lm = model.step_length_m
+    return replace(
+        model,
+        length_sd_m=cfg.checkin_stride_sd_frac * lm,
+        length_drift_m=cfg.checkin_stride_drift_frac * lm,
+    )
+
+
+def checkin_hook(
+    cfg: PF2Config, steps: pd.DataFrame, checkins: pd.DataFrame | None, step_length_m: float
+) -> CheckinHook | None:
+    """The `pfsurvey.filters.checkin_hook.CheckinHook` of a walk's check-ins (None without
+    any, with ``use_checkins`` off, or on a step table of under 3 rows).
+
+    Parameters
+    ----------
+    cfg : PF2Config
+        ``use_checkins``, ``checkin_sigma_m`` (> 0 overrides the file's sigma_m),
+        ``checkin_outlier_sigmas``, ``recovery_radius_m`` (the re-seeding disc),
+        ``sigma_l_frac``.
+    steps : DataFrame with t_ms (row 0 = the start)
+    checkins : DataFrame with t_ms, x_m, y_m, sigma_m, or None
+    step_length_m : float, m
+    """
+    from pfsurvey.filters.checkin_hook import CheckinHook, checkin_rows
+
+    if not cfg.use_checkins or checkins is None or not len(checkins) or len(steps) < 3:
+        return None
+    rows = checkin_rows(steps["t_ms"].to_numpy(np.float64), checkins["t_ms"].to_numpy(np.float64))
+    sigma = checkins["sigma_m"].to_numpy(np.float64)
+    if cfg.checkin_sigma_m > 0:
+        sigma = np.full(sigma.size, float(cfg.checkin_sigma_m))
+    # the farthest one step moves a particle: the longest own stride plus 4 sd of noise
+    reach = 1.5 * step_length_m + 4.0 * cfg.sigma_l_frac * step_length_m
+    return CheckinHook(
+        rows,
+        checkins["x_m"].to_numpy(np.float64),
+        checkins["y_m"].to_numpy(np.float64),
+        sigma,
+        reach_m=reach,
+        outlier_sigmas=cfg.checkin_outlier_sigmas,
+        reseed_radius_m=cfg.recovery_radius_m,
+    )
 
 
 @stage(
@@ -243,6 +323,9 @@ def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
         ctx.warn("no closures artefact (no magnetometer?): PF2 runs without loop closures")
     meta = ctx.walk_meta()
     fp = ctx.floorplan()
+    checkins = None
+    if cfg.use_checkins and ctx.path("ingest", "checkins").exists():
+        checkins = ctx.read("ingest", "checkins")
     length = ctx.config.steps.step_length_m
     if cfg.step_length == "pf1":
         fixed = length
@@ -265,6 +348,7 @@ def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
         heading_sigma=h_sd,
         compass=step_compass(steps, h_src),
         history=history_mode([cfg.smoother]),
+        checkins=checkins,
     )
     res = run_pf2(steps, fp, cfg, ctx.rng(cfg.seed), **kw)
     if res.history is None:
@@ -274,6 +358,8 @@ def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
     ctx.note("closure_steps", int(res.hook.n_closure_steps))
     ctx.note("straight_steps", int(res.hook.n_straight_steps))
     ctx.note("particles_mean", float(res.history.counts().mean()))
+    if res.checkins is not None:
+        _checkin_notes(ctx, res.checkins, checkins, steps, cfg)
     warning = depletion_warning(
         res.history.recovered, "the floorplan, the start position and the loop closures"
     )
