@@ -154,6 +154,7 @@ RULES: dict[tuple[str, str], Any] = {
     ("pf2", "step_length_min_steps"): NONNEG,
     ("pf2", "use_checkins"): FREE,
     ("pf2", "checkin_sigma_m"): NONNEG,
+    ("pf2", "checkin_time_sigma_s"): NONNEG,
     ("pf2", "checkin_outlier_sigmas"): Num(0, lo_open=True, inf_ok=True),
     ("pf2", "checkin_stride_sd_frac"): Num(0, 0.5),
     ("pf2", "checkin_stride_drift_frac"): Num(0, 0.5),

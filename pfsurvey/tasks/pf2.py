@@ -259,6 +259,8 @@ def checkin_hook(
     ----------
     cfg : PF2Config
         ``use_checkins``, ``checkin_sigma_m`` (> 0 overrides the file's sigma_m),
+        ``checkin_time_sigma_s`` (the tap time's sd: the sigma grows by the walking speed,
+        the step length over the median step period, times it, in quadrature),
         ``checkin_outlier_sigmas``, ``recovery_radius_m`` (the re-seeding disc),
         ``sigma_l_frac``.
     steps : DataFrame with t_ms (row 0 = the start)
@@ -273,6 +275,11 @@ def checkin_hook(
     sigma = checkins["sigma_m"].to_numpy(np.float64)
     if cfg.checkin_sigma_m > 0:
         sigma = np.full(sigma.size, float(cfg.checkin_sigma_m))
+    if cfg.checkin_time_sigma_s > 0:  # a tap a second off is a walking second off
+        dt = np.diff(steps["t_ms"].to_numpy(np.float64)[1:]) / 1000.0
+        period = float(np.median(dt)) if dt.size and np.median(dt) > 0 else 0.5
+        speed = step_length_m / max(period, 0.2)
+        sigma = np.hypot(sigma, speed * cfg.checkin_time_sigma_s)
     # the farthest one step moves a particle: the longest own stride plus 4 sd of noise
     reach = 1.5 * step_length_m + 4.0 * cfg.sigma_l_frac * step_length_m
     return CheckinHook(

@@ -16,7 +16,14 @@ from pfsurvey.floorplan.geojson import FloorGeometry
 from pfsurvey.floorplan.model import Floorplan
 from pfsurvey.tasks.pf2 import run_pf2
 
-CFG = PF2Config(n_min=800, n_max=1600, bin_xy_m=0.5, bin_theta_deg=2.0, use_straight=False)
+CFG = PF2Config(
+    n_min=800,
+    n_max=1600,
+    bin_xy_m=0.5,
+    bin_theta_deg=2.0,
+    use_straight=False,
+    checkin_time_sigma_s=0.0,  # the taps here are exact in time
+)
 
 
 def _hall(w=60.0, h=60.0) -> Floorplan:
@@ -157,3 +164,19 @@ def test_no_checkins_is_bit_identical():
     for r in (b, c):
         assert r.checkins is None
         assert np.array_equal(a.table.to_numpy(), r.table.to_numpy())
+
+
+def test_tap_time_sigma_widens_the_weight_by_the_walking_speed():
+    from pfsurvey.tasks.pf2 import checkin_hook
+
+    steps, pos, _ = _walk(n=20)  # a step every 0.5 s
+    ck = _taps(steps, pos, np.array([10]), sigma=1.0)
+    cfg = PF2Config(**{**CFG.__dict__, "checkin_time_sigma_s": 1.0})
+    h = checkin_hook(cfg, steps, ck, 0.75)  # 1.5 m/s
+    assert h is not None and np.isclose(h.sigma[0], math.hypot(1.0, 1.5))
+    assert np.isclose(checkin_hook(CFG, steps, ck, 0.75).sigma[0], 1.0)
+    over = PF2Config(**{**CFG.__dict__, "checkin_sigma_m": 0.3})
+    assert np.isclose(checkin_hook(over, steps, ck, 0.75).sigma[0], 0.3)
+    assert (
+        checkin_hook(PF2Config(**{**CFG.__dict__, "use_checkins": False}), steps, ck, 0.75) is None
+    )

@@ -13,7 +13,7 @@ from pfsurvey.io.checkins import CHECKINS_FILE, write_checkins
 from pfsurvey.pipeline.graph import run_pipeline
 from pfsurvey.pipeline.store import ArtefactStore
 
-SMALL = ["pf2.n_min=600", "pf2.n_max=2000"]
+SMALL = ["pf2.n_min=600", "pf2.n_max=2000", "pf2.checkin_time_sigma_s=0"]  # exact tap times
 
 
 def _rec(res, stage, walk):
