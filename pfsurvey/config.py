@@ -167,7 +167,7 @@ class PF2Config(FilterConfig):
     step_length_min_steps: int = 200
     use_checkins: bool = True
     checkin_sigma_m: float = 0.0
-    checkin_time_sigma_s: float = 1.0
+    checkin_time_sigma_s: float = 0.0
     checkin_outlier_sigmas: float = 5.0
     checkin_stride_sd_frac: float = 0.07
     checkin_stride_drift_frac: float = 0.0

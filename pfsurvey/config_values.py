@@ -38,6 +38,7 @@ NEUTRAL: dict[tuple[str, str], Any] = {
     ("pf1", "parent_draw"): "multinomial",
     ("pf2", "parent_draw"): "multinomial",
     ("closures", "msp_max_sep_steps"): 0,
+    ("pf2", "checkin_time_sigma_s"): 0.0,
 }
 
 CHOICES: dict[tuple[str, str], tuple[str, ...]] = {("pf2", "step_length"): ("pf1", "fixed")}
