@@ -169,7 +169,7 @@ class PF2Config(FilterConfig):
     checkin_sigma_m: float = 0.0
     checkin_time_sigma_s: float = 0.0
     checkin_outlier_sigmas: float = 5.0
-    checkin_stride_sd_frac: float = 0.07
+    checkin_stride_sd_frac: float = 0.0
     checkin_stride_drift_frac: float = 0.0
 
 

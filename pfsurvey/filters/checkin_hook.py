@@ -10,10 +10,10 @@ moves that generation's mean). At that row candidate ``i`` at ``(x_i, y_i)`` get
 
 The weight selects the lineages whose whole state agrees with the tap: their heading (a
 particle's theta carries the walk's heading offset) and, with per-particle step lengths
-(`pfsurvey.filters.specs.StepModel.own_lengths`, switched on by the pf2 stage for a walk
-with check-ins), their stride; both persist after the tap, so a tap corrects the walk
-until the next one, and a single end tap the whole walk back to the start (the smoother's
-path is the surviving lineages').
+(`pfsurvey.filters.specs.StepModel.own_lengths`, which the pf2 stage turns on for a walk
+with check-ins when ``pf2.checkin_stride_sd_frac > 0``), their stride; both persist after
+the tap, so a tap corrects the walk until the next one, and a single end tap the whole walk
+back to the start (the smoother's path is the surviving lineages').
 
 Numbers. The log weight is shifted by ``ref^2 / 2 sigma^2``, ``ref`` the least distance the
 candidates can have (the previous generation's nearest particle, less one step's reach),

@@ -104,12 +104,13 @@ def test_weight_is_gaussian_of_distance_with_a_common_shift():
 
 def test_path_passes_the_tap_and_stride_is_corrected():
     """True stride 0.65 m, PF2 given 0.75 m: without taps the path overshoots; a tap at the
-    middle and one at the end pull the path within about sigma of them and correct the
-    stride for the steps between (own strides selected by the taps)."""
+    middle and one at the end pull the path within about sigma of them and, with own strides
+    (``checkin_stride_sd_frac``), correct the stride for the steps between."""
     steps, pos, h0 = _walk(stride=0.65)
     plain = _run(steps, pos, h0, None)
     rows = np.array([40, 79])
-    tapped = _run(steps, pos, h0, _taps(steps, pos, rows, sigma=0.5))
+    own = PF2Config(**{**CFG.__dict__, "checkin_stride_sd_frac": 0.07})
+    tapped = _run(steps, pos, h0, _taps(steps, pos, rows, sigma=0.5), cfg=own)
     assert tapped.checkins is not None and tapped.checkins.n_weighted == 2
     assert not tapped.history.recovered.any()
     e_plain = np.hypot(plain.track.x - pos[:, 0], plain.track.y - pos[:, 1])
