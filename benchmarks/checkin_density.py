@@ -231,7 +231,7 @@ def main() -> None:
             s = score(mdir, a.work / f"A-{tag}", res.records, mode)
             pf, tk = s["pf2"], s["toolkit"]
             ratio = (
-                f"{np.percentile(pf, 90) / np.percentile(tk, 90):.2f}"
+                f"{np.percentile(pf, 90) / np.percentile(tk, 90):.3f}"
                 if pf.size and tk.size
                 else "-"
             )

@@ -39,6 +39,7 @@ NEUTRAL: dict[tuple[str, str], Any] = {
     ("pf2", "parent_draw"): "multinomial",
     ("closures", "msp_max_sep_steps"): 0,
     ("pf2", "checkin_time_sigma_s"): 0.0,
+    ("pf2", "checkin_heading_sigma_factor"): 1.0,
 }
 
 CHOICES: dict[tuple[str, str], tuple[str, ...]] = {("pf2", "step_length"): ("pf1", "fixed")}
@@ -159,6 +160,7 @@ RULES: dict[tuple[str, str], Any] = {
     ("pf2", "checkin_outlier_sigmas"): Num(0, lo_open=True, inf_ok=True),
     ("pf2", "checkin_stride_sd_frac"): Num(0, 0.5),
     ("pf2", "checkin_stride_drift_frac"): Num(0, 0.5),
+    ("pf2", "checkin_heading_sigma_factor"): Num(1, 10),
     ("survey_points", "max_age_ms"): NONNEG,
     ("gpmap", "grid_m"): POS,
     ("gpmap", "max_dist_from_path_m"): POS,

@@ -221,7 +221,12 @@ def run_pf2(
     ch = compass_hook_from_config(cfg, compass)
     ck = checkin_hook(cfg, steps, checkins, step_length_m)
     if ck is not None:
-        specs = replace(specs, model=checkin_model(cfg, specs.model))
+        # a tap can only choose a heading the start cloud holds: widen its spread
+        init = replace(
+            specs.init,
+            heading_sigma_rad=specs.init.heading_sigma_rad * cfg.checkin_heading_sigma_factor,
+        )
+        specs = replace(specs, model=checkin_model(cfg, specs.model), init=init)
     extra = [h for h in (ch, ck) if h is not None]
     hist = run_filter(
         steps["dtheta_rad"].to_numpy(np.float64),
