@@ -17,6 +17,11 @@ as it does in production plus this one weight. Nothing of the package is changed
 baseline is the same run without the wrappers, in `accuracy_real.py`'s artefact root
 (``--work/A-<site>-<floor>``), so a ``--work`` shared with it finds the baseline cached.
 
+Superseded (issue 22): the pipeline now weighs check-ins itself (walks/<walk>/checkins.parquet,
+`pfsurvey.filters.checkin_hook`); ``checkin_density.py DATA --modes end`` measures the same
+end tap through ingest and the pf2 stage, with no wrapping. This script stays as the record of
+the issue-12 figure.
+
 Prints Markdown.
 """
 
