@@ -172,6 +172,7 @@ class PF2Config(FilterConfig):
     checkin_stride_sd_frac: float = 0.0
     checkin_stride_drift_frac: float = 0.0
     checkin_heading_sigma_factor: float = 1.0
+    checkin_interpolate: bool = False
 
 
 @dataclass(frozen=True)

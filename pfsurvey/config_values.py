@@ -161,6 +161,7 @@ RULES: dict[tuple[str, str], Any] = {
     ("pf2", "checkin_stride_sd_frac"): Num(0, 0.5),
     ("pf2", "checkin_stride_drift_frac"): Num(0, 0.5),
     ("pf2", "checkin_heading_sigma_factor"): Num(1, 10),
+    ("pf2", "checkin_interpolate"): FREE,
     ("survey_points", "max_age_ms"): NONNEG,
     ("gpmap", "grid_m"): POS,
     ("gpmap", "max_dist_from_path_m"): POS,

@@ -35,7 +35,7 @@ import numpy as np
 
 from pfsurvey.filters.pf2_hooks import LOG_FLOOR
 
-__all__ = ["CheckinHook", "checkin_rows"]
+__all__ = ["CheckinHook", "checkin_rows", "checkin_rows_lead"]
 
 
 def checkin_rows(step_t_ms: np.ndarray, checkin_t_ms: np.ndarray) -> np.ndarray:
@@ -67,6 +67,37 @@ def checkin_rows(step_t_ms: np.ndarray, checkin_t_ms: np.ndarray) -> np.ndarray:
     return np.clip(row, 1, t.size - 2).astype(np.int64)
 
 
+def checkin_rows_lead(
+    step_t_ms: np.ndarray, checkin_t_ms: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The row each check-in is weighed at and where in that row's move the tap falls.
+
+    The row is the first at or after the tap's time, clipped to ``1 .. T - 2``; ``lead`` is
+    the tap's time from that row's, in units of the row's step interval, clipped to
+    ``[-1, 2]``: in ``(-1, 0]`` the tap lies between the previous row's position and this
+    row's (the candidate's position is interpolated along its move), above 0 only for a tap
+    after row ``T - 2`` (extrapolated along the move).
+
+    Returns
+    -------
+    rows : (K,) int64, -1 for all when the table has fewer than 3 rows
+    lead : (K,) float64
+
+    Examples
+    --------
+    >>> r, f = checkin_rows_lead(np.array([0, 500, 1000, 1500, 2000]), np.array([750, 1900]))
+    >>> r.tolist(), f.tolist()
+    ([2, 3], [-0.5, 0.8])
+    """
+    t = np.asarray(step_t_ms, np.float64)
+    c = np.asarray(checkin_t_ms, np.float64)
+    if t.size < 3:
+        return np.full(c.size, -1, np.int64), np.zeros(c.size)
+    row = np.clip(np.searchsorted(t, c, side="left"), 1, t.size - 2).astype(np.int64)
+    dt = np.maximum(t[row] - t[row - 1], 1.0)
+    return row, np.clip((c - t[row]) / dt, -1.0, 2.0)
+
+
 class CheckinHook:
     """Check-in weights for `pfsurvey.filters.run.run_filter` (a ``StepHook``).
 
@@ -86,6 +117,9 @@ class CheckinHook:
         around it (`reseed`); inf: never.
     reseed_radius_m : float, m
         Radius of the re-seeding disc around such a tap.
+    lead : (K,) float, optional
+        Where in the row's move each tap falls (`checkin_rows_lead`): the candidate's
+        position compared with the tap is ``(x, y) + lead (x - x0, y - y0)``; None: 0.
 
     Attributes
     ----------
@@ -105,6 +139,7 @@ class CheckinHook:
         reach_m: float = 2.0,
         outlier_sigmas: float = 5.0,
         reseed_radius_m: float = 3.0,
+        lead=None,
     ):
         rows = np.asarray(rows, np.int64)
         ok = rows >= 1
@@ -113,6 +148,7 @@ class CheckinHook:
         self.x = np.asarray(x, np.float64)[ok]
         self.y = np.asarray(y, np.float64)[ok]
         self.sigma = np.asarray(sigma, np.float64)[ok]
+        self.lead = np.zeros(ok.size)[ok] if lead is None else np.asarray(lead, np.float64)[ok]
         if (self.sigma <= 0).any() or not np.isfinite(self.sigma).all():
             raise ValueError("CheckinHook: every sigma must be finite and > 0")
         self.by_row: dict[int, np.ndarray] = {}
@@ -148,7 +184,7 @@ class CheckinHook:
         far_k = (0, 0.0)
         for k in ks:
             dmin = float(np.sqrt(np.min((px - self.x[k]) ** 2 + (py - self.y[k]) ** 2)))
-            ref = max(0.0, dmin - self.reach)
+            ref = max(0.0, dmin - (1.0 + abs(self.lead[k])) * self.reach)
             self._ref[int(k)] = ref
             excess = ref / self.sigma[k]
             if excess > self.outlier and excess > worst:
@@ -174,7 +210,12 @@ class CheckinHook:
         logw = np.zeros(xx.size)
         for k in ks:
             ref = self._ref.get(int(k), 0.0)
-            d2 = (xx - self.x[k]) ** 2 + (yy - self.y[k]) ** 2
+            f = self.lead[k]
+            px, py = xx, yy
+            if f != 0.0 and self._reseed is None:  # the position at the tap time, on its move
+                px = xx + f * (xx - np.asarray(x0, np.float64))
+                py = yy + f * (yy - np.asarray(y0, np.float64))
+            d2 = (px - self.x[k]) ** 2 + (py - self.y[k]) ** 2
             logw -= (d2 - ref * ref) * (0.5 / self.sigma[k] ** 2)
         if t not in self._counted:
             self._counted.add(t)

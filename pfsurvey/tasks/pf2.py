@@ -272,11 +272,15 @@ def checkin_hook(
     checkins : DataFrame with t_ms, x_m, y_m, sigma_m, or None
     step_length_m : float, m
     """
-    from pfsurvey.filters.checkin_hook import CheckinHook, checkin_rows
+    from pfsurvey.filters.checkin_hook import CheckinHook, checkin_rows, checkin_rows_lead
 
     if not cfg.use_checkins or checkins is None or not len(checkins) or len(steps) < 3:
         return None
-    rows = checkin_rows(steps["t_ms"].to_numpy(np.float64), checkins["t_ms"].to_numpy(np.float64))
+    st, ct = steps["t_ms"].to_numpy(np.float64), checkins["t_ms"].to_numpy(np.float64)
+    if cfg.checkin_interpolate:
+        rows, lead = checkin_rows_lead(st, ct)
+    else:
+        rows, lead = checkin_rows(st, ct), None
     sigma = checkins["sigma_m"].to_numpy(np.float64)
     if cfg.checkin_sigma_m > 0:
         sigma = np.full(sigma.size, float(cfg.checkin_sigma_m))
@@ -295,6 +299,7 @@ def checkin_hook(
         reach_m=reach,
         outlier_sigmas=cfg.checkin_outlier_sigmas,
         reseed_radius_m=cfg.recovery_radius_m,
+        lead=lead,
     )
 
 

@@ -181,3 +181,18 @@ def test_tap_time_sigma_widens_the_weight_by_the_walking_speed():
     assert (
         checkin_hook(PF2Config(**{**CFG.__dict__, "use_checkins": False}), steps, ck, 0.75) is None
     )
+
+
+def test_interpolated_rows_and_weight_along_the_move():
+    from pfsurvey.filters.checkin_hook import checkin_rows_lead
+
+    t = np.array([0, 500, 1000, 1500, 2000])
+    rows, lead = checkin_rows_lead(t, np.array([750, 1000, 1900, 100]))
+    assert rows.tolist() == [2, 2, 3, 1] and np.allclose(lead, [-0.5, 0.0, 0.8, -0.8])
+    # a candidate that moved from (0, 0) to (1, 0): at lead -0.5 it was at (0.5, 0)
+    h = CheckinHook([2], [0.5], [0.0], [1.0], lead=[-0.5])
+    h.accept(1, None, np.array([0.0]), np.array([0.0]), None)
+    w = h.weight(
+        2, None, np.array([0.0, 0.0]), np.zeros(2), np.array([1.0, 2.0]), np.zeros(2), None
+    )
+    assert np.isclose(w[1] / w[0], math.exp(-(0.5**2) / 2.0))  # (1.0, 0) vs (0.5, 0) on the tap
