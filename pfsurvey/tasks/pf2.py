@@ -30,8 +30,15 @@ the mean step of PF1's trajectory (`walk_step_length`; walks of at least
 ``stride`` table when ``steps.weinberg_k > 0``, else the fixed length), instead of the fixed
 ``steps.step_length_m`` (``"fixed"``, the paper); the noise stays ``sigma_l_frac`` times it.
 
+Check-ins (ours, issue 22): when ingest has a ``checkins`` table (the walk's
+checkins.parquet) and ``use_checkins``, each check-in weighs the particles at the step nearest
+its time (`pfsurvey.filters.checkin_hook`); a tap far from every particle re-seeds the cloud
+around it, with a warning. Without check-ins PF2 runs exactly as before.
+
 Manifest notes: recoveries, closures (closure rows used), closure_steps and straight_steps
-(steps weighted), particles_mean, step_length_m.
+(steps weighted), particles_mean, step_length_m; with check-ins also checkins, checkin_steps,
+checkin_stride_sd_frac and checkins_far (the taps that re-seeded the cloud: index, t_ms,
+distance_m).
 """
 
 from __future__ import annotations
