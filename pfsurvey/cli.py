@@ -28,8 +28,11 @@ from pfsurvey.cli_common import (
     WorkersOpt,
     config_or_exit,
     fail,
+    ids_or_exit,
     setup_logging,
 )
+from pfsurvey.cli_floorplan import register_floorplan_commands
+from pfsurvey.cli_gsd import register_gsd_commands
 from pfsurvey.cli_tools import register_tool_commands
 from pfsurvey.config import load_config
 from pfsurvey.errors import PFSurveyError
@@ -108,6 +111,8 @@ def _run(
     dry=False,
     verbose=False,
 ) -> None:
+    ids_or_exit("--walk", "walk", walks)
+    ids_or_exit("--force", "stage", force)
     if dry:
         return _dry_run(bdirs, out, cfg, stages, walks, force, verbose)
     from pfsurvey.pipeline.graph import run_pipeline
@@ -391,7 +396,9 @@ def demo_cmd(
 
 
 register_tool_commands(app)
+register_gsd_commands(app)
 register_artefact_commands(app)
+register_floorplan_commands(app)
 
 
 def main() -> None:  # pragma: no cover - console entry

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pfsurvey.config_floorplan import FloorplanImportConfig
 from pfsurvey.config_rules import ConfigError
 from pfsurvey.config_sim import SimConfig
 from pfsurvey.config_values import (  # noqa: F401 - the value rules, re-exported
@@ -54,6 +55,30 @@ DEFAULT_TOML = Path(__file__).resolve().parents[1] / "configs" / "default.toml"
 class IngestConfig:
     max_bad_line_share: float = 0.01
     warn_lines: int = 3
+    no_floorplan_margin_m: float = 5.0
+    tap_tolerance_m: float = 1.0
+    floor_change_min_hpa: float = 0.2
+
+
+@dataclass(frozen=True)
+class CheckinsConfig:
+    """Surveyor check-ins (``walks/<walk>/checkins.parquet``, `pfsurvey.io.checkins`).
+
+    Attributes
+    ----------
+    sigma_m : float
+        Position sigma of a tap written by an importer, m.
+    chain_gap_s : float
+        Walk k+1 chains onto walk k (same floor and device) when it starts at most this
+        long after walk k ends, s (`pfsurvey.io.chains`).
+    chain_sigma_m : float
+        Position sigma of a chain check-in (walk k+1's start as walk k's end), m: the tap's
+        own error plus where the surveyor walked during the gap.
+    """
+
+    sigma_m: float = 1.0
+    chain_gap_s: float = 10.0
+    chain_sigma_m: float = 2.5
 
 
 @dataclass(frozen=True)
@@ -246,6 +271,7 @@ class Config:
     """All sections. Attribute names are the TOML section names."""
 
     ingest: IngestConfig = field(default_factory=IngestConfig)
+    checkins: CheckinsConfig = field(default_factory=CheckinsConfig)
     steps: StepsConfig = field(default_factory=StepsConfig)
     pf1: PF1Config = field(default_factory=PF1Config)
     straight: StraightConfig = field(default_factory=StraightConfig)
@@ -259,6 +285,7 @@ class Config:
     fingerprints: FingerprintsConfig = field(default_factory=FingerprintsConfig)
     run: RunConfig = field(default_factory=RunConfig)
     sim: SimConfig = field(default_factory=SimConfig)
+    floorplan_import: FloorplanImportConfig = field(default_factory=FloorplanImportConfig)
 
     def section(self, name: str) -> Any:
         """Return one section by name; ``ConfigError`` if there is none."""

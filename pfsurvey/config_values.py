@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from pfsurvey.config_floorplan import FLOORPLAN_RULES
 from pfsurvey.config_rules import (
     COUNT,
     FINITE,
@@ -96,6 +97,12 @@ def _pf_rules(sec: str) -> dict[tuple[str, str], Any]:
 RULES: dict[tuple[str, str], Any] = {
     ("ingest", "max_bad_line_share"): FRAC,
     ("ingest", "warn_lines"): NONNEG,
+    ("checkins", "sigma_m"): POS,
+    ("checkins", "chain_gap_s"): NONNEG,
+    ("checkins", "chain_sigma_m"): POS,
+    ("ingest", "no_floorplan_margin_m"): NONNEG,
+    ("ingest", "tap_tolerance_m"): NONNEG,
+    ("ingest", "floor_change_min_hpa"): POS,
     ("steps", "step_length_m"): POS,
     ("steps", "lowpass_hz"): POS,
     ("steps", "min_step_interval_s"): POS,
@@ -193,6 +200,7 @@ RULES: dict[tuple[str, str], Any] = {
     ("run", "dashboard"): FREE,
 }
 RULES.update(SIM_RULES)  # the simulator: listed key by key like the rest
+RULES.update(FLOORPLAN_RULES)  # import-floorplan (pfsurvey/config_floorplan.py)
 
 #: rules across keys of one section: (section, a, b) means a <= b
 ORDERED: tuple[tuple[str, str, str], ...] = (

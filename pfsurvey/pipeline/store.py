@@ -73,6 +73,13 @@ def _sig(st: os.stat_result) -> list[int]:
     return [st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino]
 
 
+def memo_sig(st: os.stat_result) -> list[int]:
+    """The stat signature a hash memo entry is valid for: size, mtime, ctime, inode and
+    device. An in-place edit that restores size and mtime still moves ctime (which no
+    user call can set back), and a file replaced by another moves the inode."""
+    return [st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino, st.st_dev]
+
+
 def file_record(path: str | Path) -> dict[str, Any]:
     """Size, content hash and stat signature of a file just written (for a manifest)."""
     digest = hash_file(path)
@@ -96,7 +103,7 @@ def check_file(path: Path, rec: dict[str, Any], memo: _StatHashCache | None = No
     if sig == _sig(st):
         return None  # untouched since it was written
     try:
-        got = memo.get(path, _sig(st)) if memo is not None else hash_file(path)
+        got = memo.get(path, memo_sig(st)) if memo is not None else hash_file(path)
     except OSError as exc:
         return f"unreadable ({exc.strerror or exc})"
     if got != digest:
@@ -107,7 +114,8 @@ def check_file(path: Path, rec: dict[str, Any], memo: _StatHashCache | None = No
 
 
 class _StatHashCache:
-    """Per-process memo of file hashes keyed by (path, size, mtime_ns, inode).
+    """Per-process memo of file hashes keyed by path and `memo_sig` (size, mtime, ctime,
+    inode, device: the manifests' checks and more).
 
     Persisted to ``<art>/cache/filehashes.json`` so a no-op rerun does not re-read every
     raw input; the file is rewritten atomically and a lost update only costs a re-hash.
@@ -125,8 +133,7 @@ class _StatHashCache:
 
     def get(self, f: Path, sig: list[int] | None = None) -> str:
         if sig is None:
-            st = f.stat()
-            sig = [st.st_size, st.st_mtime_ns, st.st_ino]
+            sig = memo_sig(f.stat())
         k = str(f.resolve())
         with self.lock:
             hit = self.data.get(k)
@@ -408,14 +415,35 @@ class ArtefactStore:
         atomic_write_bytes(directory / MANIFEST, manifest.to_json())
 
     def clean_temp(self, older_than_s: float = 3600.0) -> int:
-        """Remove temp/stale dirs left by killed runs (older than ``older_than_s``)."""
+        """Remove temp/stale dirs left by killed runs (older than ``older_than_s``): real
+        folders of ``cache/<stage>/<xx>/`` only, never through a link."""
         n = 0
         now = time.time()
-        for d in self.cache.glob("*/*/.*-*"):
+        for d in _shard_temps(self.cache):
             try:
-                if d.is_dir() and now - d.stat().st_mtime > older_than_s:
+                if now - os.lstat(d).st_mtime > older_than_s and not os.path.islink(d):
                     shutil.rmtree(d, ignore_errors=True)
                     n += 1
             except FileNotFoundError:
                 pass
         return n
+
+
+def _real_subdirs(d: Path) -> list[Path]:
+    try:
+        return [Path(e.path) for e in os.scandir(d) if e.is_dir(follow_symlinks=False)]
+    except (FileNotFoundError, NotADirectoryError):
+        return []
+
+
+def _shard_temps(cache: Path) -> list[Path]:
+    """The ``.*-*`` folders of ``cache/<stage>/<xx>/``, reached without following a link."""
+    if os.path.islink(cache):
+        return []
+    return [
+        t
+        for stage in _real_subdirs(cache)
+        for shard in _real_subdirs(stage)
+        for t in _real_subdirs(shard)
+        if t.name.startswith(".") and "-" in t.name
+    ]

@@ -12,6 +12,8 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
+from pfsurvey.pipeline.lease import OutputError, reader_lease, stale_temp_dirs, temp_dir_name
+from pfsurvey.report.checkins import checkins_path
 from pfsurvey.report.collect import BuildingInfo, WalkInfo, collect
 from pfsurvey.report.coverage import COVER_RADIUS_M
 from pfsurvey.report.site import CORE, N_STRONGEST, floor_dir, published_file, rel_link, write_pages
@@ -20,14 +22,11 @@ __all__ = ["write_report"]
 
 
 def _image_extent(floorplan: Path) -> tuple[float, float, float, float] | None:
-    """ILC20 floor images span (0, width) x (0, height) of the floor frame (floor_info)."""
-    try:
-        props = json.loads(floorplan.read_text()).get("properties", {})
-    except (OSError, ValueError):
-        return None
-    w = props.get("floor_info_width_m", props.get("width_m"))
-    h = props.get("floor_info_height_m", props.get("height_m"))
-    return (0.0, float(w), 0.0, float(h)) if w and h else None
+    """The floor image's extent (left, right, bottom, top), m (`floorplan.files.floor_image`)."""
+    from pfsurvey.floorplan.files import floor_image
+
+    got = floor_image(floorplan)
+    return got[1] if got else None
 
 
 class _Pool:
@@ -73,8 +72,13 @@ def write_report(
     reuse: bool = True,
 ) -> list[Path]:
     """Write the report under ``<art>/report/``: ``index.html``, one page per floor
-    (``<building>/<floor>/index.html``) and per walk (``<building>/<floor>/walk-<walk>.html``),
-    PNG figures beside them and ``summary.json``.
+    (``buildings/<building>/<floor>/index.html``) and per walk
+    (``buildings/<building>/<floor>/walk-<walk>.html``), PNG figures beside them and
+    ``summary.json``. Building pages lie under ``buildings/`` so that no building id (say
+    ``index.html``) can take the place of a file of the report's own.
+
+    The report holds a reader lease on the root while it reads the cache (a gc waits for
+    it) and first removes the temp folders of killed reports.
 
     Covers every building of the artefact root's index (`pfsurvey.pipeline.view.RunView`).
     The folder is self-contained: relative links, no network.
@@ -91,15 +95,42 @@ def write_report(
     -------
     list of Path
         The HTML pages written, index first.
+
+    Raises
+    ------
+    OutputError
+        The root cannot be written (read-only, full): before any work.
+    RootBusy
+        A gc held the root for longer than the lease's wait.
     """
     t0 = time.perf_counter()
-    say = progress or (lambda s: None)
     art = Path(art)
+    clear_stale_temps(art)
+    with reader_lease(art, "report"):  # gc waits: the figures read the cache
+        return _write_report(art, progress or (lambda s: None), workers, reuse, t0)
+
+
+def clear_stale_temps(art: Path) -> list[Path]:
+    """Remove the temp folders of killed reports (their process gone; real folders only)."""
+    gone = []
+    for d in stale_temp_dirs(art):
+        if not os.path.islink(d):
+            shutil.rmtree(d, ignore_errors=True)
+            gone.append(d)
+    return gone
+
+
+def _write_report(
+    art: Path, say: Callable[[str], None], workers: int | None, reuse: bool, t0: float
+) -> list[Path]:
     run, buildings = collect(art)
     final = art / "report"
-    out = art / f".report-tmp-{os.getpid()}"
+    out = art / temp_dir_name(".report-tmp-")
     shutil.rmtree(out, ignore_errors=True)
-    out.mkdir(parents=True)
+    try:
+        out.mkdir(parents=True)
+    except OSError as exc:
+        raise OutputError(f"{out}: cannot write the report ({exc.strerror or exc})") from None
     workers = workers or max(1, min(2, os.cpu_count() or 1))
     n_walks = sum(len(f.walks) for b in buildings for f in b.floors.values())
     say(
@@ -130,7 +161,7 @@ def write_report(
         shutil.rmtree(out, ignore_errors=True)
         raise
     # swap the new report in
-    old = art / f".report-old-{os.getpid()}"
+    old = art / temp_dir_name(".report-old-")
     if final.exists():
         os.rename(final, old)
     os.rename(out, final)
@@ -141,7 +172,7 @@ def write_report(
 
 
 #: Bump when the figures change, so that a report does not reuse older drawings.
-FIGURES_VERSION = "1"
+FIGURES_VERSION = "2"  # 2: check-ins on the walk figure
 FIGURE_INDEX = "figures.json"
 
 
@@ -178,7 +209,7 @@ def _job_key(job: dict[str, Any]) -> str:
             h.update(np.ascontiguousarray(v).tobytes())
         else:
             h.update(repr(v).encode())
-            if isinstance(v, str) and v.endswith((".parquet", ".png", ".geojson")):
+            if isinstance(v, str) and v.endswith((".parquet", ".png", ".geojson", ".toml")):
                 try:
                     st = os.stat(v)
                     h.update(f"{st.st_size}:{st.st_mtime_ns}".encode())
@@ -336,6 +367,8 @@ def _walk_tables(w: WalkInfo) -> dict[str, str | None]:
 
 
 def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple[str, dict]]:
+    from pfsurvey.floorplan.files import plan_inputs
+
     floor_jobs: list[tuple[str, dict[str, Any]]] = []  # (label, job)
     walk_jobs: list[tuple[int, str, dict[str, Any]]] = []  # (size, label, job)
     art = out.parent
@@ -349,7 +382,7 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
             }
             if f.image and base["image_extent"] is None:
                 base["image"] = None
-            if not f.floorplan.exists():
+            if not (fp := f.floorplan).exists():
                 continue
             paths = [
                 (w.walk, str(p))
@@ -406,6 +439,10 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
                 (
                     f"{lab} survey-point density",
                     dict(base, kind="floor_density", out=str(fd / "density.png"), points=points),
+                ),
+                (
+                    f"{lab} floorplan",
+                    dict(base, kind="floor_plan", out=str(fd / "plan.png"), inputs=plan_inputs(fp)),
                 ),
             ]
             if gp is not None:
@@ -479,6 +516,7 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
                             colors=colors,
                             truth_kind=meta.truth_kind if meta else None,
                             start=(meta.start_x_m, meta.start_y_m) if meta else None,
+                            checkins=str(cp) if (cp := checkins_path(b.bdir, w.walk)) else None,
                             title=f"{b.id} / {f.floor} / walk {w.walk}",
                         ),
                     )

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from pfsurvey.report.checkins import floor_checkins, floor_summary_html, walk_checkins_html
 from pfsurvey.report.checks import walk_warnings, worst_tier
 from pfsurvey.report.collect import (
     DASH,
@@ -46,8 +47,12 @@ def rel_link(path: Path, start: Path) -> str:
     return os.path.relpath(path, start).replace(os.sep, "/")
 
 
+#: the folder of the building pages: ids never meet the report's own file names
+BUILDINGS = "buildings"
+
+
 def floor_dir(out: Path, f: FloorInfo) -> Path:
-    return out / f.building / f.floor
+    return out / BUILDINGS / f.building / f.floor
 
 
 def published_file(art: Path, product: str, w: WalkInfo) -> Path | None:
@@ -193,8 +198,23 @@ def write_pages(
                 quality[q] = quality.get(q, 0) + 1
             n_pub = sum(1 for w in f.walks if published_file(art, "trajectories", w) is not None)
             # ---- walk pages
+            checkins = floor_checkins(b, f)
             for w in f.walks:
-                pages.append(walk_page(art, out, b, f, w, info[w.walk], results, methods, run, cfg))
+                pages.append(
+                    walk_page(
+                        art,
+                        out,
+                        b,
+                        f,
+                        w,
+                        info[w.walk],
+                        results,
+                        methods,
+                        run,
+                        cfg,
+                        checkins.get(w.walk),
+                    )
+                )
             # ---- floor page
             fprov = provenance([r for r in b.records() if r.get("floor") == f.floor])
 
@@ -240,8 +260,10 @@ def write_pages(
                     if rss is not None
                     else ""
                 )
+                + floor_summary_html(checkins)
                 + "</p>",
                 '<nav>Sections: <a href="#walks">walk table</a> <a href="#overview">overview</a> '
+                '<a href="#plan">floorplan</a> '
                 '<a href="#coverage">coverage</a> <a href="#density">density</a> '
                 '<a href="#next">walk here next</a> <a href="#aps">strongest APs</a> '
                 '<a href="#rss90">RSS90</a> <a href="#positioning">positioning</a> '
@@ -260,6 +282,12 @@ def write_pages(
                     "Every published walk (PF2 where it ran) on the floorplan"
                     + (" over the floor image" if f.image else "")
                     + "; the number at each start matches the walk table.",
+                ),
+                '<h2 id="plan">Floorplan</h2>',
+                fig(
+                    "plan.png",
+                    "What pfsurvey uses of this floor (as pfsurvey floorplan draws it): walkable "
+                    "area, walls, doors (green), rooms, obstacles (hatched), over the source image.",
                 ),
                 '<h2 id="coverage">Coverage</h2>',
                 f"<p>Rooms no published path entered: {unv_html}.</p>",
@@ -307,7 +335,7 @@ def write_pages(
             ]
             html_path = fd / "index.html"
             html_path.write_text(
-                page(f"{b.id} / floor {f.floor}", "".join(body), nav=breadcrumbs(2)),
+                page(f"{b.id} / floor {f.floor}", "".join(body), nav=breadcrumbs(3)),
                 encoding="utf-8",
             )
             pages.append(html_path)
@@ -386,7 +414,7 @@ def write_pages(
     return [idx] + pages
 
 
-def walk_page(art, out, b, f, w, info, results, methods, run, cfg) -> Path:
+def walk_page(art, out, b, f, w, info, results, methods, run, cfg, checkins=None) -> Path:
     fd = floor_dir(out, f)
     v = info["verdict"]
     heading = v["heading_source"] or DASH
@@ -476,6 +504,7 @@ def walk_page(art, out, b, f, w, info, results, methods, run, cfg) -> Path:
         + warnings_html(info["warnings"])
         + "<h2>Accuracy against truth</h2>"
         + metrics
+        + walk_checkins_html(checkins)
         + "<h2>Figures</h2>"
         + figs
         + "<h2>Stages</h2>"
@@ -486,7 +515,7 @@ def walk_page(art, out, b, f, w, info, results, methods, run, cfg) -> Path:
         page(
             f"{b.id} / {f.floor} / walk #{info['number']} {w.walk}",
             body,
-            nav=breadcrumbs(2, ("index.html", f"floor {f.floor}")),
+            nav=breadcrumbs(3, ("index.html", f"floor {f.floor}")),
         ),
         encoding="utf-8",
     )

@@ -16,6 +16,8 @@ Writes the building directory format (DESIGN.md section 3, `pfsurvey.io.building
     <bdir>/walks/<F>_wNN/truth_steps.parquet   t_ms, length_m of every true step
     <bdir>/walks/<F>_wNN/walk.toml             true start position/heading/room; ``extra``
                                                holds true_steps, step length, cadence, biases
+    <bdir>/walks/<F>_wNN/checkins.parquet      with ``checkins_every_s``: the surveyor's taps
+                                               (`pfsurvey.sim.taps.simulate_taps`)
 
 Everything is a deterministic function of ``seed`` (and the arguments): the same call
 writes identical bytes. Random streams are independent per purpose, floor and walk
@@ -26,6 +28,7 @@ writes identical bytes. Random streams are independent per purpose, floor and wa
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -45,12 +48,15 @@ from pfsurvey.io.building import (
     write_walk_toml,
     write_wifi,
 )
+from pfsurvey.io.checkins import CHECKINS_FILE, write_checkins
+from pfsurvey.sim.gsd_writer import gsd_text, sim_georef, sim_taps, write_gsd_log
 from pfsurvey.sim.layout import LAYOUTS, FloorLayout, make_floor, make_outline
 from pfsurvey.sim.magnetic import MagneticMap, draw_magnetic_map, magnetometer
 from pfsurvey.sim.manual import manual_survey
 from pfsurvey.sim.navgraph import NavGraph, build_navgraph
 from pfsurvey.sim.sensors import draw_pose, imu
 from pfsurvey.sim.surveyor import plan_route, walk_route
+from pfsurvey.sim.taps import simulate_taps
 from pfsurvey.sim.wifi import AccessPoints, place_aps, rss, scan_table, scan_times
 
 __all__ = ["simulate_building", "simulate_walk", "SimFloor", "make_floors", "stream"]
@@ -69,6 +75,7 @@ _TAGS = {
     "wifi": 11,
     "north": 12,
     "dipoles": 13,
+    "taps": 22,  # issue 22 (a number of its own, so other new streams keep theirs)
 }
 
 
@@ -214,6 +221,9 @@ def simulate_building(
     layout: str = "office",
     cfg: SimConfig | None = None,
     start_heading: str = "withheld",
+    checkins_every_s: float | None = None,
+    checkin_sigma_m: float = 1.0,
+    gsd: bool = False,
 ) -> BuildingMeta:
     """Simulate a building and write it to ``bdir`` in the building directory format.
 
@@ -237,6 +247,18 @@ def simulate_building(
         "withheld" (default): walk.toml carries no start heading, as a real surveyor's
         (the true one is kept in its ``extra.true_start_heading_rad``), so the pipeline
         must take it from the compass; "given": walk.toml has the true start heading.
+    checkins_every_s : float, optional
+        A tap every this many seconds into each walk's ``checkins.parquet``, with the
+        tap error of ``cfg.tap_sigma_m`` / ``cfg.tap_dt_sd_s`` and ``cfg.tap_blunder_share``
+        mistaken taps off by ``cfg.tap_blunder_m`` (`simulate_taps`); default
+        none. The walk's dense truth scores the taps as every other instant.
+    checkin_sigma_m : float
+        The sigma_m the check-ins declare (as an importer's ``checkins.sigma_m``), m.
+    gsd : bool
+        Also write each walk as a GetSensorData log, ``<bdir>/gsd/<walk>.txt``
+        (`pfsurvey.sim.gsd_writer`; POSI taps every 10 s, floor field the floor's index).
+        Every floor gets a georeference either way (`sim_georef`: true north = its
+        magnetic north).
 
     Returns
     -------
@@ -253,6 +275,8 @@ def simulate_building(
         raise ValueError("need floors >= 1 and walks_per_floor >= 0")
     if duration_s < 20:
         raise ValueError(f"duration_s must be at least 20 s, got {duration_s}")
+    if checkins_every_s is not None and not checkins_every_s > 0:
+        raise ValueError(f"checkins_every_s must be > 0 s, got {checkins_every_s}")
     rate_hz = int(rate_hz)
     bdir = Path(bdir)
     sim_floors = make_floors(seed, floors, layout, cfg)
@@ -261,6 +285,8 @@ def simulate_building(
     ap_table = aps.table(floor_ids)
     walks = []
     slot_ms = int(max(3600.0, float(duration_s)) * 1000)
+    bid = f"sim-{layout}-{int(seed)}"
+    georefs = {f.layout.floor: sim_georef(float(np.degrees(f.north_rad))) for f in sim_floors}
     for f in sim_floors:
         lay = f.layout
         fdir = floor_dir(bdir, lay.floor)
@@ -312,6 +338,21 @@ def simulate_building(
                 write_sensor(wd / f"{sensor}.parquet", sensor, w["t_ms"], w[sensor])
             write_wifi(wd / "wifi.parquet", w["wifi"])
             write_truth(wd / "truth.parquet", w["truth"])
+            taps = None
+            if checkins_every_s is not None:
+                taps = simulate_taps(
+                    w["truth"],
+                    checkins_every_s,
+                    cfg.tap_sigma_m,
+                    cfg.tap_dt_sd_s,
+                    stream(seed, "taps", f.index, k),
+                    declared_sigma_m=checkin_sigma_m,
+                    blunder_share=cfg.tap_blunder_share,
+                    blunder_m=cfg.tap_blunder_m,
+                    inside=lay.walkable,
+                )
+                if len(taps):
+                    write_checkins(wd / CHECKINS_FILE, taps)
             write_table(
                 wd / "truth_steps.parquet", w["truth_steps"], units={"t_ms": "ms", "length_m": "m"}
             )
@@ -336,19 +377,37 @@ def simulate_building(
                 ),
             )
             walks.append((wid, lay.floor))
+            if gsd:
+                text = gsd_text(
+                    w["t_ms"],
+                    w["accel"],
+                    w["gyro"],
+                    w["mag"],
+                    w["wifi"],
+                    _posi_taps(w["truth"], taps if checkins_every_s is not None else None),
+                    georefs[lay.floor],
+                    str(f.index),
+                    bid,
+                )
+                write_gsd_log(bdir / "gsd" / f"{wid}.txt", text)
     meta = BuildingMeta(
-        id=f"sim-{layout}-{int(seed)}",
+        id=bid,
         floors=tuple(floor_ids),
         walks=tuple(walks),
         north_deg=tuple(
             (f.layout.floor, round(float(np.degrees(f.north_rad)), 6)) for f in sim_floors
         ),
+        georef=tuple(georefs.items()),
     )
     write_building_toml(bdir, meta)
-    return BuildingMeta(
-        id=meta.id,
-        floors=meta.floors,
-        walks=meta.walks,
-        root=bdir.resolve(),
-        north_deg=meta.north_deg,
-    )
+    return dataclasses.replace(meta, root=bdir.resolve())
+
+
+def _posi_taps(truth: pd.DataFrame, taps: pd.DataFrame | None) -> pd.DataFrame:
+    """The taps a simulated GetSensorData log carries as POSI lines: the start (exact, as
+    walk.toml gives it), then the simulated check-ins with their tap errors when there are
+    any, else the truth every 10 s (`sim_taps`)."""
+    if taps is None or not len(taps):
+        return sim_taps(truth)
+    cols = ["t_ms", "x_m", "y_m"]
+    return pd.concat([truth.iloc[:1][cols], taps[cols]], ignore_index=True)
