@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pfsurvey.config_image import ImageConfig
 from pfsurvey.config_rules import ConfigError
 from pfsurvey.config_sim import SimConfig
 from pfsurvey.config_values import (  # noqa: F401 - the value rules, re-exported
@@ -251,6 +252,7 @@ class Config:
     fingerprints: FingerprintsConfig = field(default_factory=FingerprintsConfig)
     run: RunConfig = field(default_factory=RunConfig)
     sim: SimConfig = field(default_factory=SimConfig)
+    floorplan_image: ImageConfig = field(default_factory=ImageConfig)
 
     def section(self, name: str) -> Any:
         """Return one section by name; ``ConfigError`` if there is none."""

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from pfsurvey.config_image import IMAGE_RULES
 from pfsurvey.config_rules import (
     COUNT,
     FINITE,
@@ -183,6 +184,7 @@ RULES: dict[tuple[str, str], Any] = {
     ("run", "dashboard"): FREE,
 }
 RULES.update(SIM_RULES)  # the simulator: listed key by key like the rest
+RULES.update(IMAGE_RULES)  # the floorplan image import (pfsurvey.config_image)
 
 #: rules across keys of one section: (section, a, b) means a <= b
 ORDERED: tuple[tuple[str, str, str], ...] = (
