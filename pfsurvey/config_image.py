@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from pfsurvey.config_rules import FREE, POS, Num
+from pfsurvey.config_rules import COUNT, FREE, POS, Num
 
 __all__ = ["ImageConfig", "IMAGE_RULES"]
 
@@ -18,6 +18,7 @@ class ImageConfig:
     color_tol: float = 40.0
     border_outside: bool = True
     text_max_area_m2: float = 1.0
+    text_max_px: int = 32
     min_island_m2: float = 4.0
     simplify_m: float = 0.05
     edge_offset_px: float = 0.75
@@ -30,6 +31,7 @@ IMAGE_RULES = {
     ("floorplan_image", "color_tol"): Num(0, 442),
     ("floorplan_image", "border_outside"): FREE,
     ("floorplan_image", "text_max_area_m2"): Num(0),
+    ("floorplan_image", "text_max_px"): COUNT,
     ("floorplan_image", "min_island_m2"): Num(0),
     ("floorplan_image", "simplify_m"): Num(0),
     ("floorplan_image", "edge_offset_px"): Num(0, 5),

@@ -15,7 +15,8 @@ Three steps, each a pure function:
    (`skimage.filters.threshold_otsu`; the bright side is walkable), after compositing any
    transparency over white. Walkable pieces that touch the image border are the outside of
    the building (``border_outside``). Then cleaned: non-walkable blobs wholly inside walkable space
-   and smaller than ``text_max_area_m2`` (text labels, thin marks) become walkable, and
+   and smaller than ``text_max_area_m2`` and ``text_max_px`` across (text labels, thin
+   marks) become walkable, and
    walkable specks under ``min_island_m2`` are dropped (connected components by
    `scipy.ndimage.label`: non-walkable 8-connected, walkable 4-connected, as the tracing
    below sees them). Neither step
@@ -383,8 +384,15 @@ def _hex(c: tuple[int, int, int]) -> str:
 # --------------------------------------------------------------------------- pixels
 
 
-def read_image(path: str | Path) -> np.ndarray:
-    """Read a PNG/JPEG (any mode) as an ``(H, W, 4)`` uint8 RGBA array.
+def read_image(path: str | Path, mode: str = "RGB") -> np.ndarray:
+    """Read a PNG/JPEG (any mode), transparency composited over white.
+
+    Parameters
+    ----------
+    path : path
+    mode : {"RGB", "L"}
+        ``RGB``: an ``(H, W, 3)`` uint8 array; ``L``: the ``(H, W)`` uint8 luminance
+        (ITU-R 601: ``(299 R + 587 G + 114 B) / 1000``, Pillow's).
 
     Raises
     ------
@@ -398,12 +406,16 @@ def read_image(path: str | Path) -> np.ndarray:
     try:
         with Image.open(path) as im:
             im.load()
-            rgba = im.convert("RGBA")
+            if im.mode in ("RGBA", "LA", "PA", "RGBa", "La") or "transparency" in im.info:
+                rgba = im.convert("RGBA")
+                im = Image.alpha_composite(Image.new("RGBA", rgba.size, "white"), rgba)
+                del rgba
+            out = im.convert(mode)
     except FileNotFoundError:
         raise InputError(path, "floorplan image not found") from None
     except Exception as exc:  # Pillow raises several types for a bad file
         raise InputError(path, f"cannot read the image: {exc}") from None
-    return np.asarray(rgba)
+    return np.asarray(out)
 
 
 @dataclass(frozen=True)
@@ -445,14 +457,10 @@ class ImageReport:
         return out + [f"dropped: {d}" for d in self.dropped]
 
 
-def _luminance(rgb: np.ndarray) -> np.ndarray:
-    """ITU-R 601 luma of an ``(H, W, 3)`` uint8 array as uint8 (integer arithmetic)."""
-    r = rgb[..., 0].astype(np.uint32)
-    out = r * 299
-    out += rgb[..., 1].astype(np.uint32) * 587
-    out += rgb[..., 2].astype(np.uint32) * 114
-    out //= 1000
-    return out.astype(np.uint8)
+def _luma(rgb: np.ndarray) -> np.ndarray:
+    from PIL import Image
+
+    return np.asarray(Image.fromarray(np.ascontiguousarray(rgb), "RGB").convert("L"))
 
 
 def _near(rgb: np.ndarray, color: tuple[int, int, int], tol: float) -> np.ndarray:
@@ -467,7 +475,7 @@ def _near(rgb: np.ndarray, color: tuple[int, int, int], tol: float) -> np.ndarra
 
 
 def walkable_mask(
-    rgba: np.ndarray,
+    pixels: np.ndarray,
     m_per_px: float,
     walkable_color: tuple[int, int, int] | None = None,
     wall_color: tuple[int, int, int] | None = None,
@@ -477,7 +485,8 @@ def walkable_mask(
 
     Parameters
     ----------
-    rgba : (H, W, 4) uint8
+    pixels : (H, W, 3) uint8 RGB, or (H, W) uint8 luminance (Otsu only)
+        As `read_image` gives them (transparency already composited over white).
     m_per_px : float
         Metres per pixel (turns the m^2 thresholds into pixel counts).
     walkable_color, wall_color : (r, g, b), optional
@@ -497,10 +506,13 @@ def walkable_mask(
     dropped : list of str
         What the cleaning changed.
     """
+    from scipy import ndimage
     from skimage.filters import threshold_otsu
 
     cfg = cfg or ImageConfig()
-    rgb = _over_white(rgba)
+    if (walkable_color is not None or wall_color is not None) and pixels.ndim != 3:
+        raise ValueError("a colour choice needs RGB pixels")
+    rgb = pixels
     if walkable_color is not None:
         mask = _near(rgb, walkable_color, cfg.color_tol)
         selection = f"colour {_hex(walkable_color)} within {cfg.color_tol:g}"
@@ -511,8 +523,8 @@ def walkable_mask(
         mask = ~_near(rgb, wall_color, cfg.color_tol)
         selection = f"not wall colour {_hex(wall_color)} within {cfg.color_tol:g}"
     else:
-        lum = _luminance(rgb)
-        hist = np.bincount(lum.ravel(), minlength=256)
+        lum = pixels if pixels.ndim == 2 else _luma(pixels)
+        hist = ndimage.histogram(lum, 0, 255, 256).astype(np.int64)
         if np.count_nonzero(hist) < 2:
             thr = 127.0
         else:
@@ -523,82 +535,73 @@ def walkable_mask(
     del rgb
     dropped: list[str] = []
     px_area = m_per_px * m_per_px
-    if cfg.border_outside:
-        outside = _border_components(mask)
+    # walkable pieces (4-connected, as traced): those joined to the image border are the
+    # outside, those under min_island_m2 are specks; one labelling for both
+    lab, n = ndimage.label(mask)
+    if n:
+        sizes = np.zeros(n + 1, np.int64)
+        sizes[1:] = ndimage.histogram(lab, 1, n, n)
+        border = np.zeros(n + 1, bool)
+        border[np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))] = True
+        border[0] = False
+        outside = border if cfg.border_outside else np.zeros(n + 1, bool)
+        specks = (sizes <= int(cfg.min_island_m2 / px_area)) & ~outside
+        specks[0] = False
+        drop = outside | specks
+        if drop.any():
+            mask &= ~drop[lab]
+        del lab
         if outside.any():
-            n = int(outside.sum())
-            mask &= ~outside
             dropped.append(
-                f"{n * px_area:.1f} m^2 of walkable-coloured pixels joined to the image border "
-                "taken as outside the building (floorplan_image.border_outside)"
+                f"{sizes[outside].sum() * px_area:.1f} m^2 of walkable-coloured pixels joined "
+                "to the image border taken as outside the building "
+                "(floorplan_image.border_outside)"
+            )
+        if specks.any():
+            dropped.append(
+                f"{sizes[specks].sum() * px_area:.2f} m^2 of walkable specks "
+                f"({int(specks.sum())} pieces under {cfg.min_island_m2:g} m^2) dropped"
             )
     hole_px = int(cfg.text_max_area_m2 / px_area)
     if hole_px >= 1:
         # non-walkable blobs 8-connected (a one-pixel diagonal wall stays whole), not
-        # touching the image border, of at most hole_px pixels: text and marks
-        small = _small_components(~mask, hole_px, eight=True, keep_border=True)
+        # touching the image border, of at most hole_px pixels and text_max_px across:
+        # text and marks (a free-standing wall piece is longer)
+        small = _small_components(
+            ~mask, hole_px, eight=True, keep_border=True, max_extent_px=cfg.text_max_px
+        )
         if small.any():
-            n = int(small.sum())
+            n_small = int(small.sum())
             mask |= small
             dropped.append(
-                f"{n * px_area:.2f} m^2 of small non-walkable marks inside walkable space "
-                f"(text labels, marks; blobs under {cfg.text_max_area_m2:g} m^2) made walkable"
-            )
-    island_px = int(cfg.min_island_m2 / px_area)
-    if island_px >= 1:
-        small = _small_components(mask, island_px, eight=False, keep_border=False)
-        if small.any():
-            n = int(small.sum())
-            mask &= ~small
-            dropped.append(
-                f"{n * px_area:.2f} m^2 of walkable specks (pieces under "
-                f"{cfg.min_island_m2:g} m^2) dropped"
+                f"{n_small * px_area:.2f} m^2 of small non-walkable marks inside walkable "
+                f"space (text labels, marks: blobs under {cfg.text_max_area_m2:g} m^2 and "
+                f"{cfg.text_max_px} px across) made walkable"
             )
     return mask, selection, dropped
 
 
-def _over_white(rgba: np.ndarray) -> np.ndarray:
-    """RGB of an ``(H, W, 4)`` uint8 image composited over white (``(H, W, 3)`` uint8)."""
-    alpha = rgba[..., 3]
-    if alpha.min() == 255:
-        return rgba[..., :3]
-    out = np.empty(rgba.shape[:2] + (3,), np.uint8)
-    a = alpha.astype(np.uint16)
-    for k in range(3):
-        c = rgba[..., k].astype(np.uint16)
-        c *= a
-        c += (255 - a) * 255
-        c //= 255
-        out[..., k] = c
-    return out
-
-
-def _border_components(m: np.ndarray) -> np.ndarray:
-    """Pixels of the 4-connected components of ``m`` that touch the image border (bool)."""
-    from scipy import ndimage
-
-    lab, n = ndimage.label(m)
-    if n == 0:
-        return np.zeros(m.shape, bool)
-    edge = np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))
-    hit = np.zeros(n + 1, bool)
-    hit[edge] = True
-    hit[0] = False
-    return hit[lab]
-
-
-def _small_components(m: np.ndarray, max_px: int, eight: bool, keep_border: bool) -> np.ndarray:
+def _small_components(
+    m: np.ndarray, max_px: int, eight: bool, keep_border: bool, max_extent_px: int = 0
+) -> np.ndarray:
     """Pixels of the connected components of ``m`` with at most ``max_px`` pixels (bool);
-    with ``keep_border``, components touching the image border are never "small"."""
+    with ``max_extent_px`` > 0 also no longer or wider than that; with ``keep_border``,
+    components touching the image border are never "small"."""
     from scipy import ndimage
 
     structure = np.ones((3, 3), bool) if eight else None
     lab, n = ndimage.label(m, structure=structure)
     if n == 0:
         return np.zeros(m.shape, bool)
-    sizes = np.bincount(lab.ravel())
+    sizes = np.zeros(n + 1, np.int64)
+    sizes[1:] = ndimage.histogram(lab, 1, n, n)
     small = sizes <= max_px
     small[0] = False
+    if max_extent_px > 0 and small.any():
+        for k, sl in enumerate(ndimage.find_objects(lab), start=1):
+            if small[k] and sl is not None:
+                ext = max(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start)
+                small[k] = ext <= max_extent_px
     if keep_border:
         edge = np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]])
         small[np.unique(edge)] = False
@@ -761,11 +764,14 @@ def read_floorplan_image(
 
         cfg = replace(cfg, color_tol=float(tol))
     path = Path(path)
-    rgba = read_image(path)
+    colour = walkable_color is not None or wall_color is not None
+    pixels = read_image(path, "RGB" if colour else "L")
     s = calibration.m_per_px
     if not s > 0:
         raise InputError(path, "calibration has zero scale")
-    mask, selection, dropped = walkable_mask(rgba, s, walkable_color, wall_color, cfg)
+    h, w = pixels.shape[:2]
+    mask, selection, dropped = walkable_mask(pixels, s, walkable_color, wall_color, cfg)
+    del pixels
     simplify_px = min(max(cfg.simplify_m / s, 0.5), cfg.door_min_m / 4.0 / s)
     walkable = vectorise(mask, calibration, simplify_px, cfg.edge_offset_px)
     del mask
@@ -790,7 +796,6 @@ def read_floorplan_image(
     obstacles = tuple(Polygon(r) for p in polys for r in p.interiors)
     rooms = tuple(("floor" if len(polys) == 1 else f"area{i}", p) for i, p in enumerate(polys))
     minx, miny, maxx, maxy = walkable.bounds
-    h, w = rgba.shape[:2]
     props = {
         "width_m": round(maxx, 6),
         "height_m": round(maxy, 6),
