@@ -4,7 +4,7 @@ their GeoJSON, and the cost of a large image.
     python -W ignore benchmarks/floorplan_image.py iou --data DIR [--floors site1/F1 site2/F8]
         [--overlay-dir DIR]
     python -W ignore benchmarks/floorplan_image.py pf2 --data DIR --work DIR
-        [--floors ...] [--workers 1]
+        [--floors ...] [--workers 1] [--variants geojson image] [--tag SUFFIX]
     python -W ignore benchmarks/floorplan_image.py big [--width 10000 --height 5000]
 
 ``iou``: each floor's image (placed by ``--control-points "0,H,0,0;W,0,W_m,H_m"`` with the
@@ -116,13 +116,35 @@ def _pooled(ev: dict) -> dict[str, np.ndarray]:
     return {m: np.concatenate(v) for m, v in out.items() if v}
 
 
-def cmd_pf2(args) -> None:
-    from pfsurvey.config import load_config
-    from pfsurvey.evaluate import evaluate
+def prepare(floor_dir: Path, bdir: Path, variant: str) -> None:
+    """Import the ILC20 floor into ``bdir``; for ``image``, replace its floorplan by the one
+    imported from floor_image.png (keeping the GeoJSON's properties, so a re-import of the
+    same floor is not refused)."""
     from pfsurvey.floorplan.geojson import read_floorplan, write_floorplan
     from pfsurvey.io.building import floor_dir as building_floor_dir
     from pfsurvey.io.building import read_building
     from pfsurvey.io.ilc import import_ilc
+
+    import_ilc(floor_dir, bdir, workers=1, scheduler="sync")
+    if variant == "image":
+        meta = read_building(bdir)
+        fp = building_floor_dir(bdir, meta.floors[0]) / "floorplan.geojson"
+        old = read_floorplan(fp).properties
+        geom, _ = image_floor(floor_dir)
+        write_floorplan(
+            fp,
+            geom.walkable,
+            geom.walls,
+            rooms=geom.rooms,
+            doors=geom.doors,
+            obstacles=geom.obstacles,
+            properties={**old, **geom.properties, "source": "image"},
+        )
+
+
+def cmd_pf2(args) -> None:
+    from pfsurvey.config import load_config
+    from pfsurvey.evaluate import evaluate
     from pfsurvey.pipeline.graph import run_pipeline
 
     args.work.mkdir(parents=True, exist_ok=True)
@@ -131,25 +153,12 @@ def cmd_pf2(args) -> None:
     for fl in args.floors:
         d = args.data / fl
         tag = fl.replace("/", "-")
-        for variant in ("geojson", "image"):
-            bdir = args.work / f"B-{variant}-{tag}"
-            art = args.work / f"A-{variant}-{tag}"
+        for variant in args.variants:
+            name = variant + (args.tag if variant == "image" else "")
+            bdir = args.work / f"B-{name}-{tag}"
+            art = args.work / f"A-{name}-{tag}"
             if not (bdir / "building.toml").exists():
-                import_ilc(d, bdir, workers=1, scheduler="sync")
-                if variant == "image":
-                    meta = read_building(bdir)
-                    fp = building_floor_dir(bdir, meta.floors[0]) / "floorplan.geojson"
-                    old = read_floorplan(fp).properties
-                    geom, _ = image_floor(d)
-                    write_floorplan(
-                        fp,
-                        geom.walkable,
-                        geom.walls,
-                        rooms=geom.rooms,
-                        doors=geom.doors,
-                        obstacles=geom.obstacles,
-                        properties={**old, **geom.properties, "source": "image"},
-                    )
+                prepare(d, bdir, variant)
             t0 = time.perf_counter()
             run_pipeline(
                 [bdir],
@@ -258,6 +267,10 @@ def main() -> None:
     b.add_argument("--work", type=Path, required=True)
     b.add_argument("--floors", nargs="*", default=["site2/F8", "site1/F1"])
     b.add_argument("--workers", type=int, default=1)
+    b.add_argument("--variants", nargs="*", default=["geojson", "image"])
+    b.add_argument(
+        "--tag", default="", help="suffix of the image variant's directories (another setting)"
+    )
     c = sub.add_parser("big")
     c.add_argument("--width", type=int, default=10000)
     c.add_argument("--height", type=int, default=5000)

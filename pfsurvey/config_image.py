@@ -20,7 +20,7 @@ class ImageConfig:
     text_max_area_m2: float = 1.0
     text_max_px: int = 32
     min_island_m2: float = 4.0
-    simplify_m: float = 0.05
+    simplify_px: float = 1.0
     edge_offset_px: float = 0.75
     door_min_m: float = 0.6
     min_walkable_m2: float = 10.0
@@ -33,7 +33,7 @@ IMAGE_RULES = {
     ("floorplan_image", "text_max_area_m2"): Num(0),
     ("floorplan_image", "text_max_px"): COUNT,
     ("floorplan_image", "min_island_m2"): Num(0),
-    ("floorplan_image", "simplify_m"): Num(0),
+    ("floorplan_image", "simplify_px"): Num(0),
     ("floorplan_image", "edge_offset_px"): Num(0, 5),
     ("floorplan_image", "door_min_m"): POS,
     ("floorplan_image", "min_walkable_m2"): Num(0),

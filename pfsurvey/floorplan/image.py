@@ -21,7 +21,7 @@ Three steps, each a pure function:
    `scipy.ndimage.label`: non-walkable 8-connected, walkable 4-connected, as the tracing
    below sees them). Neither step
    can close a gap in a wall, so doors stay open; the only step that moves a boundary, the
-   simplification, is held below a quarter of ``door_min_m``.
+   simplification, is held to half of ``door_min_m``.
 3. **Vectorising** (`vectorise`): the mask's boundary is traced on the pixel edges by
    marching squares (`skimage.measure.find_contours` at level 0.5), each ring simplified
    by Douglas-Peucker (`shapely.simplify`, topology kept), holes assigned to the smallest
@@ -408,7 +408,7 @@ def read_image(path: str | Path, mode: str = "RGB") -> np.ndarray:
             im.load()
             if im.mode in ("RGBA", "LA", "PA", "RGBa", "La") or "transparency" in im.info:
                 rgba = im.convert("RGBA")
-                im = Image.alpha_composite(Image.new("RGBA", rgba.size, "white"), rgba)
+                im = Image.alpha_composite(Image.new("RGBA", rgba.size, "white"), rgba)  # type: ignore[assignment]
                 del rgba
             out = im.convert(mode)
     except FileNotFoundError:
@@ -772,7 +772,7 @@ def read_floorplan_image(
     h, w = pixels.shape[:2]
     mask, selection, dropped = walkable_mask(pixels, s, walkable_color, wall_color, cfg)
     del pixels
-    simplify_px = min(max(cfg.simplify_m / s, 0.5), cfg.door_min_m / 4.0 / s)
+    simplify_px = min(cfg.simplify_px, cfg.door_min_m / 2.0 / s)
     walkable = vectorise(mask, calibration, simplify_px, cfg.edge_offset_px)
     del mask
     area = float(walkable.area)
