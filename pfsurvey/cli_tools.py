@@ -145,7 +145,12 @@ def register_tool_commands(app: typer.Typer) -> None:
     def simulate_cmd(
         bdir: Path = typer.Argument(..., help="Building directory to write."),
         seed: int = typer.Option(..., "--seed"),
-        floors: int = typer.Option(2, "--floors"),
+        floors: str | None = typer.Option(
+            None,
+            "--floors",
+            help="Number of floors (default 2); with --on, the floor ids to simulate "
+            "(comma-separated; default all of them).",
+        ),
         walks_per_floor: int = typer.Option(2, "--walks-per-floor"),
         duration_s: float = typer.Option(600.0, "--duration-s"),
         rate_hz: int = typer.Option(100, "--rate-hz"),
@@ -156,6 +161,13 @@ def register_tool_commands(app: typer.Typer) -> None:
             help="withheld (walk.toml has no start heading, as a real surveyor types "
             "none; the compass must find it) or given (the true one).",
         ),
+        on: Path | None = typer.Option(
+            None,
+            "--on",
+            help="Simulate on the floors of this existing building directory (imported from "
+            "IMDF, an image or ILC20): room to room through its doors, or along the walkable "
+            "skeleton of a floor without rooms.",
+        ),
         config: list[Path] | None = ConfigOpt,
         sets: list[str] | None = SetOpt,
     ):
@@ -163,18 +175,25 @@ def register_tool_commands(app: typer.Typer) -> None:
         from pfsurvey.sim.build import simulate_building
 
         cfg = config_or_exit(config, sets)
+        on_floors = [f.strip() for f in (floors or "").split(",") if f.strip()] or None
+        try:
+            n_floors = 2 if on is not None or floors is None else int(floors)
+        except ValueError:
+            fail(ValueError(f"--floors: expected a number of floors, got {floors!r}"))
         t0 = time.perf_counter()
         try:
             meta = simulate_building(
                 bdir,
                 seed,
-                floors=floors,
+                floors=n_floors,
                 walks_per_floor=walks_per_floor,
                 duration_s=duration_s,
                 rate_hz=rate_hz,
                 layout=layout,
                 cfg=cfg.sim,
                 start_heading=start_heading,
+                on=on,
+                on_floors=on_floors,
             )
         except (PFSurveyError, ValueError) as exc:
             fail(exc)

@@ -47,6 +47,12 @@ class SimConfig:
     graph_radius_m: float = 3.2
     furniture: bool = True
     furniture_share: float = 0.35
+    # --- simulate --on: routes on the walkable skeleton of a real floor (sim/on_floor.py)
+    on_cell_m: float = 0.2
+    on_min_clearance_m: float = 0.35
+    on_wide_clearance_m: float = 1.0
+    on_simplify_m: float = 0.3
+    on_stop_spacing_m: float = 15.0
     # --- phone pose and gait signal
     tilt_pitch_min_deg: float = 2.0
     tilt_pitch_max_deg: float = 6.0
@@ -211,6 +217,11 @@ SIM_RULES.update(
         ("sim", "mag_dipole_min_ut"): POS,
         ("sim", "mag_dipole_max_ut"): POS,
         ("sim", "mag_dipole_depth_m"): POS,
+        ("sim", "on_cell_m"): POS,
+        ("sim", "on_min_clearance_m"): POS,
+        ("sim", "on_wide_clearance_m"): POS,
+        ("sim", "on_simplify_m"): NONNEG,
+        ("sim", "on_stop_spacing_m"): POS,
     }
 )
 
@@ -224,4 +235,5 @@ SIM_ORDERED: tuple[tuple[str, str, str], ...] = (
     ("sim", "gyro_bias_min_degs", "gyro_bias_max_degs"),
     ("sim", "scan_min_s", "scan_max_s"),
     ("sim", "mag_dipole_min_ut", "mag_dipole_max_ut"),
+    ("sim", "on_min_clearance_m", "on_wide_clearance_m"),
 )

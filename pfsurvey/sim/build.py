@@ -89,8 +89,12 @@ class SimFloor:
         mag: MagneticMap,
         index: int,
         north_rad: float = 0.0,
+        planner=None,
     ):
         self.layout, self.graph, self.mag, self.index = layout, graph, mag, index
+        # an own route planner (``simulate --on``: `pfsurvey.sim.on_floor.SkeletonPlanner`)
+        # with ``route(walk_index, n_walks, length_m)`` and ``check(xy, walk_index)``
+        self.planner = planner
         self.north_rad = (
             north_rad  # magnetic north in the floor frame, rad counter-clockwise from +x
         )
@@ -142,10 +146,15 @@ def simulate_walk(
     fi, k = floor.index, walk_index
     lay = floor.layout
     length = duration_s * cfg.speed_max_ms * 1.15 + 60.0
-    route = plan_route(lay, floor.graph, stream(seed, "route", fi, k), k, n_walks, length, cfg)
+    if floor.planner is not None:
+        route = floor.planner.route(k, n_walks, length)
+    else:
+        route = plan_route(lay, floor.graph, stream(seed, "route", fi, k), k, n_walks, length, cfg)
     traj = walk_route(
         route, duration_s, rate_hz, stream(seed, "walk", fi, k), cfg, furniture=lay.furniture
     )
+    if floor.planner is not None:
+        floor.planner.check(traj.xy, k)
     pose = draw_pose(traj, rate_hz, stream(seed, "pose", fi, k), cfg)
     accel, gyro, info = imu(traj, pose, rate_hz, stream(seed, "imu", fi, k), cfg)
     mag = magnetometer(floor.mag, traj.xy, pose, stream(seed, "magnoise", fi, k), cfg)
@@ -214,6 +223,8 @@ def simulate_building(
     layout: str = "office",
     cfg: SimConfig | None = None,
     start_heading: str = "withheld",
+    on: str | Path | None = None,
+    on_floors: list[str] | None = None,
 ) -> BuildingMeta:
     """Simulate a building and write it to ``bdir`` in the building directory format.
 
@@ -237,6 +248,12 @@ def simulate_building(
         "withheld" (default): walk.toml carries no start heading, as a real surveyor's
         (the true one is kept in its ``extra.true_start_heading_rad``), so the pipeline
         must take it from the compass; "given": walk.toml has the true start heading.
+    on : path, optional
+        Simulate on the floors of this existing building directory instead of drawing
+        offices (`pfsurvey.sim.on_floor`): ``floors`` and ``layout`` are then unused, the
+        building id is ``sim-on-<its id>-<seed>``.
+    on_floors : list of str, optional
+        With ``on``: the floor ids to simulate (default all).
 
     Returns
     -------
@@ -245,7 +262,7 @@ def simulate_building(
     cfg = cfg or SimConfig()
     if start_heading not in ("withheld", "given"):
         raise ValueError(f"start_heading must be 'withheld' or 'given', got {start_heading!r}")
-    if layout not in LAYOUTS:
+    if layout not in LAYOUTS and on is None:
         raise ValueError(f"unknown layout {layout!r}; known: {', '.join(LAYOUTS)}")
     if int(rate_hz) != rate_hz or rate_hz <= 0 or 1000 % int(rate_hz):
         raise ValueError(f"rate_hz must divide 1000 (e.g. 100 or 50), got {rate_hz}")
@@ -255,7 +272,14 @@ def simulate_building(
         raise ValueError(f"duration_s must be at least 20 s, got {duration_s}")
     rate_hz = int(rate_hz)
     bdir = Path(bdir)
-    sim_floors = make_floors(seed, floors, layout, cfg)
+    bid = f"sim-{layout}-{int(seed)}"
+    if on is not None:
+        from pfsurvey.sim.on_floor import make_floors_on
+
+        bid, sim_floors = make_floors_on(on, on_floors, seed, cfg)
+        layout = "on"
+    else:
+        sim_floors = make_floors(seed, floors, layout, cfg)
     aps = place_aps([f.layout for f in sim_floors], stream(seed, "aps"), cfg)
     floor_ids = [f.layout.floor for f in sim_floors]
     ap_table = aps.table(floor_ids)
@@ -269,13 +293,15 @@ def simulate_building(
             lay.walkable,
             lay.walls,
             rooms=[(r.name, r.polygon) for r in lay.rooms],
-            doors=[(d.line, (d.room, d.other)) for d in lay.doors],
+            doors=[(d.line, (d.room, d.other)) for d in lay.doors]
+            + list(lay.extra.get("doors", ())),
             properties={
                 "floor": lay.floor,
                 "width_m": round(lay.width_m, 6),
                 "height_m": round(lay.height_m, 6),
                 "layout": layout,
                 "source": "sim",
+                **lay.extra.get("properties", {}),
             },
         )
         write_table(
@@ -337,7 +363,7 @@ def simulate_building(
             )
             walks.append((wid, lay.floor))
     meta = BuildingMeta(
-        id=f"sim-{layout}-{int(seed)}",
+        id=bid,
         floors=tuple(floor_ids),
         walks=tuple(walks),
         north_deg=tuple(
