@@ -2,9 +2,11 @@
 their GeoJSON, and the cost of a large image.
 
     python -W ignore benchmarks/floorplan_image.py iou --data DIR [--floors site1/F1 site2/F8]
-        [--overlay-dir DIR]
+        [--overlay-dir DIR] [--color ffffff|otsu]
     python -W ignore benchmarks/floorplan_image.py pf2 --data DIR --work DIR
         [--floors ...] [--workers 1] [--variants geojson image] [--tag SUFFIX]
+    python -W ignore benchmarks/floorplan_image.py sim --data DIR --work DIR
+        [--floor site1/F1] [--seeds 1 2 3 4 5] [--duration 600] [--kinds on office]
     python -W ignore benchmarks/floorplan_image.py big [--width 10000 --height 5000]
 
 ``iou``: each floor's image (placed by ``--control-points "0,H,0,0;W,0,W_m,H_m"`` with the
@@ -16,6 +18,11 @@ the GeoJSON's (green) over the image.
 (`pfsurvey.io.ilc.import_ilc`) and once with ``floors/<F>/floorplan.geojson`` replaced by the
 one imported from the image; each in its own building and artefact directory under
 ``--work`` (kept: a rerun reuses them), scored at the waypoints by `pfsurvey.evaluate`.
+
+``sim``: ``simulate --on`` the floor imported from the image (one walk of ``--duration`` s
+per seed, start heading withheld), and the simulated office with the same seeds, each run
+through PF2 with defaults: p50/p90 against the dense truth, and the walks with no wrong room
+within ±1.5 s (`pfsurvey.evaluate`'s ``room_accuracy_door_tol`` = 1).
 
 ``big``: a synthetic office plan of ``--width`` x ``--height`` px (walls black on white,
 labels) imported in a child process: wall time and peak resident memory (ru_maxrss).
@@ -53,11 +60,14 @@ def ilc_calibration(floor_dir: Path):
     )
 
 
-def image_floor(floor_dir: Path):
-    from pfsurvey.floorplan.image import read_floorplan_image
+def image_floor(floor_dir: Path, color: str = "ffffff"):
+    """The floor from its image: walkable colour ``color`` (``otsu``: Otsu's threshold)."""
+    from pfsurvey.floorplan.image import parse_color, read_floorplan_image
 
     return read_floorplan_image(
-        floor_dir / "floor_image.png", ilc_calibration(floor_dir), walkable_color=(255, 255, 255)
+        floor_dir / "floor_image.png",
+        ilc_calibration(floor_dir),
+        walkable_color=None if color == "otsu" else parse_color(color),
     )
 
 
@@ -88,12 +98,13 @@ def overlay(floor_dir: Path, geom, truth, out: Path) -> None:
 def cmd_iou(args) -> None:
     from pfsurvey.io.ilc_floor import read_ilc_floor
 
+    print(f"walkable pixels: {args.color}\n")
     print("| floor | IoU | image m^2 | GeoJSON m^2 | walls | rooms | import s |")
     print("|---|---|---|---|---|---|---|")
     for fl in args.floors:
         d = args.data / fl
         t0 = time.perf_counter()
-        geom, rep = image_floor(d)
+        geom, rep = image_floor(d, args.color)
         dt = time.perf_counter() - t0
         truth, _ = read_ilc_floor(d)
         a, b = geom.walkable, truth.walkable
@@ -181,6 +192,79 @@ def cmd_pf2(args) -> None:
             )
 
 
+def cmd_sim(args) -> None:
+    """simulate --on the image-imported floor against the simulated office, same seeds."""
+    from pfsurvey.config import load_config
+    from pfsurvey.evaluate import evaluate
+    from pfsurvey.floorplan.geojson import write_floorplan
+    from pfsurvey.io.building import BuildingMeta, write_building_toml
+    from pfsurvey.pipeline.graph import run_pipeline
+    from pfsurvey.sim.build import simulate_building
+
+    args.work.mkdir(parents=True, exist_ok=True)
+    d = args.data / args.floor
+    tag = args.floor.replace("/", "-")
+    src = args.work / f"B-imgfloor-{tag}"
+    if not (src / "building.toml").exists():
+        geom, _ = image_floor(d)
+        fid = d.name
+        write_floorplan(
+            src / "floors" / fid / "floorplan.geojson",
+            geom.walkable,
+            geom.walls,
+            rooms=geom.rooms,
+            obstacles=geom.obstacles,
+            properties={**geom.properties, "floor": fid},
+        )
+        write_building_toml(src, BuildingMeta(id=f"{tag}-image", floors=(fid,), walks=()))
+    print(
+        "| floor | seeds | walks x s | PF2 p50 m | PF2 p90 m | walks without a wrong room "
+        "(±1.5 s) | sim s | run s |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for kind in args.kinds:
+        bdirs = []
+        t0 = time.perf_counter()
+        for seed in args.seeds:
+            b = args.work / f"S-{kind}-{tag}-{seed}-{int(args.duration)}"
+            if not (b / "building.toml").exists():
+                if kind == "on":
+                    simulate_building(b, seed, walks_per_floor=1, duration_s=args.duration, on=src)
+                else:
+                    simulate_building(
+                        b,
+                        seed,
+                        floors=1,
+                        walks_per_floor=1,
+                        duration_s=args.duration,
+                        layout="office",
+                    )
+            bdirs.append(b)
+        t_sim = time.perf_counter() - t0
+        art = args.work / f"A-sim-{kind}-{tag}-{int(args.duration)}"
+        t0 = time.perf_counter()
+        run_pipeline(
+            bdirs,
+            art,
+            config=load_config(),
+            scheduler="processes" if args.workers > 1 else "sync",
+            workers=args.workers,
+            stages=["pf2"],
+        )
+        wall = time.perf_counter() - t0
+        ev = evaluate(art, keep_errors=True)
+        pf2 = [e for e in ev["walks"] if e["method"] == "pf2"]
+        err = np.concatenate([e["errors"] for e in pf2])
+        clean = sum(1 for e in pf2 if (e.get("room_accuracy_door_tol") or 0) >= 1.0)
+        name = f"{args.floor} image, simulate --on" if kind == "on" else "office (simulated)"
+        print(
+            f"| {name} | {','.join(map(str, args.seeds))} | {len(pf2)} x {args.duration:g} "
+            f"| {np.percentile(err, 50):.2f} | {np.percentile(err, 90):.2f} | "
+            f"{clean} / {len(pf2)} | {t_sim:.0f} | {wall:.0f} |",
+            flush=True,
+        )
+
+
 def draw_big(path: Path, width: int, height: int) -> None:
     """A synthetic plan: rooms of 200 px in a grid, 4 px black walls, door gaps, labels."""
     from PIL import Image, ImageDraw
@@ -262,6 +346,7 @@ def main() -> None:
     a.add_argument("--data", type=Path, required=True)
     a.add_argument("--floors", nargs="*", default=["site1/F1", "site2/F8"])
     a.add_argument("--overlay-dir", type=Path, default=None)
+    a.add_argument("--color", default="ffffff", help="walkable colour, or otsu")
     b = sub.add_parser("pf2")
     b.add_argument("--data", type=Path, required=True)
     b.add_argument("--work", type=Path, required=True)
@@ -271,11 +356,19 @@ def main() -> None:
     b.add_argument(
         "--tag", default="", help="suffix of the image variant's directories (another setting)"
     )
+    e = sub.add_parser("sim")
+    e.add_argument("--data", type=Path, required=True)
+    e.add_argument("--work", type=Path, required=True)
+    e.add_argument("--floor", default="site1/F1")
+    e.add_argument("--seeds", type=int, nargs="*", default=[1, 2, 3, 4, 5])
+    e.add_argument("--duration", type=float, default=600.0)
+    e.add_argument("--workers", type=int, default=1)
+    e.add_argument("--kinds", nargs="*", default=["on", "office"])
     c = sub.add_parser("big")
     c.add_argument("--width", type=int, default=10000)
     c.add_argument("--height", type=int, default=5000)
     args = ap.parse_args()
-    {"iou": cmd_iou, "pf2": cmd_pf2, "big": cmd_big}[args.cmd](args)
+    {"iou": cmd_iou, "pf2": cmd_pf2, "sim": cmd_sim, "big": cmd_big}[args.cmd](args)
 
 
 if __name__ == "__main__":
