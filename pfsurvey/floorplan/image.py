@@ -32,8 +32,9 @@ Three steps, each a pure function:
    the holes are obstacles.
 
 `read_floorplan_image` runs the three and returns the `FloorGeometry` with an
-`ImageReport` of what was kept and dropped. `parse_control_points`, `parse_cal` and
-`parse_color` parse the command line's option strings.
+`ImageReport` of what was kept and dropped. `parse_control_points`, `parse_cal`,
+`parse_pixel` and `parse_color` parse the command line's option strings, and
+`calibration_from_options` turns the options into one calibration.
 
 Examples
 --------
@@ -62,6 +63,9 @@ from pfsurvey.io.georef import Georef
 __all__ = [
     "CalLine",
     "ImageCalibration",
+    "calibration_from_options",
+    "image_size",
+    "parse_pixel",
     "ImageReport",
     "parse_cal",
     "parse_color",
@@ -830,3 +834,98 @@ def read_floorplan_image(
         dropped=tuple(dropped),
     )
     return geom, report
+
+
+# --------------------------------------------------------------------------- command line
+
+
+def image_size(path: str | Path) -> tuple[int, int]:
+    """``(W, H)`` px of an image, from its header only.
+
+    Raises
+    ------
+    InputError
+        When the file is missing or not an image.
+    """
+    from PIL import Image
+
+    path = Path(path)
+    Image.MAX_IMAGE_PIXELS = None
+    try:
+        with Image.open(path) as im:
+            return int(im.size[0]), int(im.size[1])
+    except FileNotFoundError:
+        raise InputError(path, "floorplan image not found") from None
+    except Exception as exc:
+        raise InputError(path, f"cannot read the image: {exc}") from None
+
+
+def calibration_from_options(
+    path: str | Path,
+    scale_m_per_px: float | None = None,
+    origin_px: str | None = None,
+    rotation_deg: float = 0.0,
+    control_points: str | None = None,
+    cal: str | None = None,
+    georef: Georef | None = None,
+    cfg: ImageConfig | None = None,
+) -> tuple[ImageCalibration, Georef | None]:
+    """The calibration the command line's options give, exactly one way.
+
+    Parameters
+    ----------
+    path : path
+        The image (its size places the default origin and the ``--cal`` centre).
+    scale_m_per_px, origin_px, rotation_deg
+        ``--scale-m-per-px``, ``--origin-px "px,py"`` (default the bottom-left corner
+        ``0,H``), ``--rotation-deg``.
+    control_points : str
+        ``--control-points "px,py,x,y;..."``.
+    cal : str
+        ``--cal "lat,lon,rotation_deg,m_per_px"``.
+    georef : Georef, optional
+        The floor's georeference, for ``--cal`` (building.toml ``[georef.<floor>]``).
+    cfg : ImageConfig, optional
+
+    Returns
+    -------
+    calibration : ImageCalibration
+    georef : Georef or None
+        For ``--cal``: the georeference used (the floor's, or a new one at the image
+        centre, to be written); otherwise ``georef`` as given.
+
+    Raises
+    ------
+    InputError
+        Naming the image and the option: none or more than one of the three ways, or any
+        error of the chosen one (see `ImageCalibration`).
+    """
+    cfg = cfg or ImageConfig()
+    path = Path(path)
+    given = [
+        n
+        for n, v in (
+            ("--scale-m-per-px", scale_m_per_px),
+            ("--control-points", control_points),
+            ("--cal", cal),
+        )
+        if v is not None
+    ]
+    if len(given) != 1:
+        raise InputError(
+            path,
+            "give exactly one calibration: --scale-m-per-px [--origin-px --rotation-deg], "
+            f"--control-points or --cal (got {', '.join(given) or 'none'})",
+        )
+    if control_points is not None:
+        where = f"{path} (--control-points)"
+        pts = parse_control_points(control_points, where)
+        return ImageCalibration.from_control_points(pts, cfg.max_residual_m, where), georef
+    w, h = image_size(path)
+    if cal is not None:
+        where = f"{path} (--cal)"
+        return ImageCalibration.from_cal(parse_cal(cal, where), (w, h), georef, where)
+    where = f"{path} (--scale-m-per-px)"
+    origin = parse_pixel(origin_px, f"{path} (--origin-px)") if origin_px else (0.0, float(h))
+    assert scale_m_per_px is not None
+    return ImageCalibration.from_scale(scale_m_per_px, origin, rotation_deg, where), georef

@@ -274,3 +274,25 @@ def test_parsers():
     assert parse_color("195, 235, 245") == (195, 235, 245)
     with pytest.raises(InputError, match="0-255"):
         parse_color("300,0,0")
+
+
+def test_calibration_from_options(drawn):
+    from pfsurvey.floorplan.image import calibration_from_options
+
+    p, (w, h), _, _ = drawn
+    cal, g = calibration_from_options(p, control_points=f"0,{h},-1,-1;{w},0,17,11")
+    assert g is None and cal.m_per_px == pytest.approx(0.04)
+    cal, _ = calibration_from_options(p, scale_m_per_px=0.04)
+    assert np.allclose(cal.to_floor(0, h), (0, 0))
+    cal, _ = calibration_from_options(p, scale_m_per_px=0.04, origin_px="25,275", rotation_deg=0)
+    assert np.allclose(cal.to_floor(25, 275), (0, 0))
+    cal, g = calibration_from_options(p, cal="49.4,11.1,0,0.04")
+    assert g is not None and np.allclose(cal.to_floor(w / 2, h / 2), (0, 0), atol=1e-6)
+    with pytest.raises(InputError, match=r"plan.png: give exactly one calibration.*none"):
+        calibration_from_options(p)
+    with pytest.raises(InputError, match="--scale-m-per-px, --cal"):
+        calibration_from_options(p, scale_m_per_px=0.1, cal="1,2,3,4")
+    with pytest.raises(InputError, match=r"plan.png \(--scale-m-per-px\): scale must be"):
+        calibration_from_options(p, scale_m_per_px=-0.1)
+    with pytest.raises(InputError, match=r"plan.png \(--control-points\): .*collinear"):
+        calibration_from_options(p, control_points="0,0,0,0;10,10,1,1;20,20,2,2")
