@@ -19,6 +19,7 @@ class ImageConfig:
     border_outside: bool = True
     text_max_area_m2: float = 1.0
     text_max_px: int = 32
+    mark_max_width_px: int = 2
     min_island_m2: float = 4.0
     simplify_px: float = 1.0
     edge_offset_px: float = 0.75
@@ -32,6 +33,7 @@ IMAGE_RULES = {
     ("floorplan_image", "border_outside"): FREE,
     ("floorplan_image", "text_max_area_m2"): Num(0),
     ("floorplan_image", "text_max_px"): COUNT,
+    ("floorplan_image", "mark_max_width_px"): Num(0),
     ("floorplan_image", "min_island_m2"): Num(0),
     ("floorplan_image", "simplify_px"): Num(0),
     ("floorplan_image", "edge_offset_px"): Num(0, 5),

@@ -16,7 +16,9 @@ Three steps, each a pure function:
    transparency over white. Walkable pieces that touch the image border are the outside of
    the building (``border_outside``). Then cleaned: non-walkable blobs wholly inside walkable space
    and smaller than ``text_max_area_m2`` and ``text_max_px`` across (text labels, thin
-   marks) become walkable, and
+   marks) become walkable, and so do the strokes of labels that touch a drawn shape (the
+   thin parts of the non-walkable pixels, at most ``mark_max_width_px`` wide, that an
+   opening removes, when as short and small as a glyph), and
    walkable specks under ``min_island_m2`` are dropped (connected components by
    `scipy.ndimage.label`: non-walkable 8-connected, walkable 4-connected, as the tracing
    below sees them). Neither step
@@ -539,33 +541,23 @@ def walkable_mask(
     del rgb
     dropped: list[str] = []
     px_area = m_per_px * m_per_px
-    # walkable pieces (4-connected, as traced): those joined to the image border are the
-    # outside, those under min_island_m2 are specks; one labelling for both
-    lab, n = ndimage.label(mask)
-    if n:
-        sizes = np.zeros(n + 1, np.int64)
-        sizes[1:] = ndimage.histogram(lab, 1, n, n)
-        border = np.zeros(n + 1, bool)
-        border[np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))] = True
-        border[0] = False
-        outside = border if cfg.border_outside else np.zeros(n + 1, bool)
-        specks = (sizes <= int(cfg.min_island_m2 / px_area)) & ~outside
-        specks[0] = False
-        drop = outside | specks
-        if drop.any():
-            mask &= ~drop[lab]
+    if cfg.border_outside:
+        # walkable pieces (4-connected, as traced) joined to the image border: the outside
+        lab, n = ndimage.label(mask)
+        if n:
+            border = np.zeros(n + 1, bool)
+            border[np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))] = True
+            border[0] = False
+            if border.any():
+                out = border[lab]
+                n_out = int(out.sum())
+                mask &= ~out
+                del out
+                dropped.append(
+                    f"{n_out * px_area:.1f} m^2 of walkable-coloured pixels joined to the image "
+                    "border taken as outside the building (floorplan_image.border_outside)"
+                )
         del lab
-        if outside.any():
-            dropped.append(
-                f"{sizes[outside].sum() * px_area:.1f} m^2 of walkable-coloured pixels joined "
-                "to the image border taken as outside the building "
-                "(floorplan_image.border_outside)"
-            )
-        if specks.any():
-            dropped.append(
-                f"{sizes[specks].sum() * px_area:.2f} m^2 of walkable specks "
-                f"({int(specks.sum())} pieces under {cfg.min_island_m2:g} m^2) dropped"
-            )
     hole_px = int(cfg.text_max_area_m2 / px_area)
     if hole_px >= 1:
         # non-walkable blobs 8-connected (a one-pixel diagonal wall stays whole), not
@@ -581,6 +573,38 @@ def walkable_mask(
                 f"{n_small * px_area:.2f} m^2 of small non-walkable marks inside walkable "
                 f"space (text labels, marks: blobs under {cfg.text_max_area_m2:g} m^2 and "
                 f"{cfg.text_max_px} px across) made walkable"
+            )
+        del small
+    if hole_px >= 1 and cfg.mark_max_width_px > 0:
+        # strokes of labels that touch a drawn shape: the thin parts of the non-walkable
+        # pixels (what an opening by a (w+1)-square removes), short and small as a glyph is
+        k = int(cfg.mark_max_width_px) + 1
+        solid = ~mask
+        thick = ndimage.binary_opening(solid, structure=np.ones((k, k), bool), border_value=1)
+        thin = solid & ~thick
+        del solid, thick
+        strokes = _small_components(
+            thin, hole_px, eight=True, keep_border=True, max_extent_px=cfg.text_max_px
+        )
+        del thin
+        if strokes.any():
+            n_small = int(strokes.sum())
+            mask |= strokes
+            dropped.append(
+                f"{n_small * px_area:.2f} m^2 of thin strokes (at most "
+                f"{cfg.mark_max_width_px} px wide and {cfg.text_max_px} px long: labels "
+                "touching a drawn shape) made walkable"
+            )
+        del strokes
+    island_px = int(cfg.min_island_m2 / px_area)
+    if island_px >= 1:
+        specks = _small_components(mask, island_px, eight=False, keep_border=False)
+        if specks.any():
+            n_sp = int(specks.sum())
+            mask &= ~specks
+            dropped.append(
+                f"{n_sp * px_area:.2f} m^2 of walkable specks (pieces under "
+                f"{cfg.min_island_m2:g} m^2) dropped"
             )
     return mask, selection, dropped
 
