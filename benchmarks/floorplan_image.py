@@ -5,6 +5,7 @@ their GeoJSON, and the cost of a large image.
         [--overlay-dir DIR] [--color ffffff|otsu]
     python -W ignore benchmarks/floorplan_image.py pf2 --data DIR --work DIR
         [--floors ...] [--workers 1] [--variants geojson image] [--tag SUFFIX]
+        [--set pf2.seed=2 ...]
     python -W ignore benchmarks/floorplan_image.py sim --data DIR --work DIR
         [--floor site1/F1] [--seeds 1 2 3 4 5] [--duration 600] [--kinds on office]
     python -W ignore benchmarks/floorplan_image.py big [--width 10000 --height 5000]
@@ -165,7 +166,8 @@ def cmd_pf2(args) -> None:
         d = args.data / fl
         tag = fl.replace("/", "-")
         for variant in args.variants:
-            name = variant + (args.tag if variant == "image" else "")
+            # the tag names another image setting, or with --set another pipeline config
+            name = variant + (args.tag if variant == "image" or args.sets else "")
             bdir = args.work / f"B-{name}-{tag}"
             art = args.work / f"A-{name}-{tag}"
             if not (bdir / "building.toml").exists():
@@ -174,7 +176,7 @@ def cmd_pf2(args) -> None:
             run_pipeline(
                 [bdir],
                 art,
-                config=load_config(),
+                config=load_config(sets=args.sets),
                 scheduler="processes" if args.workers > 1 else "sync",
                 workers=args.workers,
                 stages=["pf2"],
@@ -353,6 +355,7 @@ def main() -> None:
     b.add_argument("--floors", nargs="*", default=["site2/F8", "site1/F1"])
     b.add_argument("--workers", type=int, default=1)
     b.add_argument("--variants", nargs="*", default=["geojson", "image"])
+    b.add_argument("--set", dest="sets", action="append", default=[], help="section.key=value")
     b.add_argument(
         "--tag", default="", help="suffix of the image variant's directories (another setting)"
     )

@@ -590,10 +590,16 @@ def walkable_mask(
         if strokes.any():
             n_small = int(strokes.sum())
             mask |= strokes
+            # what is left of such a label may now stand alone in walkable space
+            rest = _small_components(
+                ~mask, hole_px, eight=True, keep_border=True, max_extent_px=cfg.text_max_px
+            )
+            n_small += int(rest.sum())
+            mask |= rest
             dropped.append(
                 f"{n_small * px_area:.2f} m^2 of thin strokes (at most "
                 f"{cfg.mark_max_width_px} px wide and {cfg.text_max_px} px long: labels "
-                "touching a drawn shape) made walkable"
+                "touching a drawn shape, and what they leave alone) made walkable"
             )
         del strokes
     island_px = int(cfg.min_island_m2 / px_area)
