@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import subprocess
 import sys
@@ -298,11 +299,15 @@ def child_big(path: str) -> None:
     with Image.open(path) as im:
         w, h = im.size
     cal = ImageCalibration.from_scale(0.02, (0, h), 0.0)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     geom, rep = read_floorplan_image(path, cal)
-    dt = time.perf_counter() - t0
+    dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    print(json.dumps({"s": dt, "rss_mb": rss, "walls": rep.walls, "m2": rep.walkable_m2}))
+    print(
+        json.dumps(
+            {"s": dt, "cpu_s": cpu, "rss_mb": rss, "walls": rep.walls, "m2": rep.walkable_m2}
+        )
+    )
 
 
 def cmd_big(args) -> None:
@@ -330,11 +335,16 @@ def cmd_big(args) -> None:
             env={"PYTHONPATH": str(ROOT)},
         )
         r = json.loads(out.stdout.strip().splitlines()[-1])
-        print("| image | import s | peak RSS MB (imports alone) | walls | walkable m^2 |")
-        print("|---|---|---|---|---|")
+        load = os.getloadavg()[0]
+        print(
+            "| image | import wall s | CPU s | peak RSS MB (imports alone) | walls | walkable m^2 "
+            "| load |"
+        )
+        print("|---|---|---|---|---|---|---|")
         print(
             f"| {args.width} x {args.height} px, 0.02 m/px, Otsu | {r['s']:.2f} | "
-            f"{r['rss_mb']:.0f} ({float(base.stdout):.0f}) | {r['walls']} | {r['m2']:.0f} |"
+            f"{r['cpu_s']:.2f} | {r['rss_mb']:.0f} ({float(base.stdout):.0f}) | {r['walls']} "
+            f"| {r['m2']:.0f} | {load:.1f} |"
         )
 
 
