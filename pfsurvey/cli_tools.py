@@ -168,6 +168,12 @@ def register_tool_commands(app: typer.Typer) -> None:
             "IMDF, an image or ILC20): room to room through its doors, or along the walkable "
             "skeleton of a floor without rooms.",
         ),
+        fmt: str = typer.Option(
+            "parquet",
+            "--format",
+            help="parquet (the building directory) or gsd (also each walk as a GetSensorData "
+            "log, BDIR/gsd/<walk>.txt, for import-gsd).",
+        ),
         config: list[Path] | None = ConfigOpt,
         sets: list[str] | None = SetOpt,
     ):
@@ -180,6 +186,8 @@ def register_tool_commands(app: typer.Typer) -> None:
             n_floors = 2 if on is not None or floors is None else int(floors)
         except ValueError:
             fail(ValueError(f"--floors: expected a number of floors, got {floors!r}"))
+        if fmt not in ("parquet", "gsd"):
+            fail(ValueError(f"--format: expected parquet or gsd, got {fmt!r}"))
         t0 = time.perf_counter()
         try:
             meta = simulate_building(
@@ -194,6 +202,7 @@ def register_tool_commands(app: typer.Typer) -> None:
                 start_heading=start_heading,
                 on=on,
                 on_floors=on_floors,
+                gsd=fmt == "gsd",
             )
         except (PFSurveyError, ValueError) as exc:
             fail(exc)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from pfsurvey.config_floorplan import FLOORPLAN_RULES
 from pfsurvey.config_image import IMAGE_RULES
 from pfsurvey.config_rules import (
     COUNT,
@@ -95,6 +96,10 @@ def _pf_rules(sec: str) -> dict[tuple[str, str], Any]:
 RULES: dict[tuple[str, str], Any] = {
     ("ingest", "max_bad_line_share"): FRAC,
     ("ingest", "warn_lines"): NONNEG,
+    ("ingest", "no_floorplan_margin_m"): NONNEG,
+    ("ingest", "tap_tolerance_m"): NONNEG,
+    ("ingest", "floor_change_min_hpa"): POS,
+    ("checkins", "sigma_m"): POS,
     ("steps", "step_length_m"): POS,
     ("steps", "lowpass_hz"): POS,
     ("steps", "min_step_interval_s"): POS,
@@ -185,6 +190,7 @@ RULES: dict[tuple[str, str], Any] = {
 }
 RULES.update(SIM_RULES)  # the simulator: listed key by key like the rest
 RULES.update(IMAGE_RULES)  # the floorplan image import (pfsurvey.config_image)
+RULES.update(FLOORPLAN_RULES)  # import-floorplan (pfsurvey/config_floorplan.py)
 
 #: rules across keys of one section: (section, a, b) means a <= b
 ORDERED: tuple[tuple[str, str, str], ...] = (
