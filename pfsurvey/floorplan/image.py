@@ -49,6 +49,7 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -65,8 +66,10 @@ from pfsurvey.io.georef import Georef
 __all__ = [
     "CalLine",
     "ImageCalibration",
+    "IMAGE_OPTIONS",
     "calibration_from_options",
     "image_size",
+    "read_image_floors",
     "parse_pixel",
     "ImageReport",
     "parse_cal",
@@ -959,3 +962,101 @@ def calibration_from_options(
     origin = parse_pixel(origin_px, f"{path} (--origin-px)") if origin_px else (0.0, float(h))
     assert scale_m_per_px is not None
     return ImageCalibration.from_scale(scale_m_per_px, origin, rotation_deg, where), georef
+
+
+#: the calibration and colour options `read_image_floors` takes (the CLI's, snake_case)
+IMAGE_OPTIONS = (
+    "scale_m_per_px",
+    "origin_px",
+    "rotation_deg",
+    "control_points",
+    "cal",
+    "cal_georef",
+    "walkable_color",
+    "wall_color",
+    "color_tol",
+)
+
+
+def read_image_floors(src: Path, floor: str | None, cfg, **options):
+    """The ``import-floorplan --format image`` reader (`pfsurvey.io.floorplan_import`).
+
+    Parameters
+    ----------
+    src : Path
+        The image.
+    floor : str, optional
+        The floor id to write (default the image's name, sanitised, else ``F1``).
+    cfg : pfsurvey.config.Config
+        ``floorplan_image`` is used.
+    **options
+        `IMAGE_OPTIONS`: ``scale_m_per_px`` (float), ``origin_px`` ("px,py"),
+        ``rotation_deg`` (float), ``control_points`` ("px,py,x,y;..."), ``cal``
+        ("lat,lon,rotation_deg,m_per_px"), ``cal_georef`` (Georef for ``cal``: the floor's
+        own), ``walkable_color`` / ``wall_color`` ("#rrggbb" or "r,g,b"), ``color_tol``.
+
+    Returns
+    -------
+    pfsurvey.io.floorplan_import.FormatResult
+        One floor with the image as its source image (placed by ``image_affine``), the
+        georeference ``--cal`` implies (else None), and the calibration residual and what
+        the cleaning dropped as notes.
+
+    Raises
+    ------
+    InputError
+        Naming the image (and the option): see `calibration_from_options` and
+        `read_floorplan_image`.
+    ValueError
+        For an option this format does not take.
+    """
+    import re
+
+    from pfsurvey.io.floorplan_import import FloorImport, FormatResult
+
+    bad = sorted(set(options) - set(IMAGE_OPTIONS))
+    if bad:
+        raise ValueError(f"--format image takes no options {bad}")
+    src = Path(src)
+    icfg = cfg.floorplan_image
+    rot = options.get("rotation_deg")
+    calib, georef = calibration_from_options(
+        src,
+        scale_m_per_px=options.get("scale_m_per_px"),
+        origin_px=options.get("origin_px"),
+        rotation_deg=0.0 if rot is None else float(rot),
+        control_points=options.get("control_points"),
+        cal=options.get("cal"),
+        georef=options.get("cal_georef"),
+        cfg=icfg,
+    )
+    if options.get("cal") is None:
+        georef = None  # only --cal places the floor on the Earth; --georef does otherwise
+    walk_c = options.get("walkable_color")
+    wall_c = options.get("wall_color")
+    geom, rep = read_floorplan_image(
+        src,
+        calib,
+        walkable_color=None if walk_c is None else parse_color(walk_c, "--walkable-color"),
+        wall_color=None if wall_c is None else parse_color(wall_c, "--wall-color"),
+        tol=options.get("color_tol"),
+        cfg=icfg,
+    )
+    fid = floor or (re.sub(r"[^A-Za-z0-9_.-]+", "_", src.stem).strip("_.") or "F1")
+    w, h = rep.size_px
+    props = {
+        **geom.properties,
+        "floor": fid,
+        "image_affine": [float(v) for v in calib.affine],
+        "image_size_px": [w, h],
+    }
+    notes = [
+        f"calibration ({calib.method}): {calib.m_per_px:.4g} m/px, image +x at "
+        f"{calib.rotation_deg:.2f} deg from floor +x, control-point residual max "
+        f"{calib.residual_m:.3f} m, rms {calib.rms_m:.3f} m",
+        f"walkable pixels by {rep.selection}",
+    ] + [f"dropped: {d}" for d in rep.dropped]
+    return FormatResult(
+        floors=[FloorImport(fid, dataclasses.replace(geom, properties=props), georef, src)],
+        notes=notes,
+    )

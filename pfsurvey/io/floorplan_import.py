@@ -22,7 +22,8 @@ that reads and checks everything and writes nothing; `FormatResult.floors` is a 
   the report's other figures use it when it is axis-aligned (``b == d == 0``).
 
 Formats: ``imdf`` (`pfsurvey.io.imdf`), ``geojson`` (a floorplan already in the building
-contract, `pfsurvey.floorplan.geojson`) and ``image`` (not available in this build).
+contract, `pfsurvey.floorplan.geojson`) and ``image`` (a calibrated floorplan image,
+`pfsurvey.floorplan.image`).
 
 Writing (`write_floors`): every floor's ``floorplan.geojson`` (atomic), its source image and
 last ``building.toml``, merged with the one ``bdir`` holds: its walks, other floors and their
@@ -64,6 +65,7 @@ __all__ = [
     "FloorplanImportReport",
     "import_floorplan",
     "read_geojson_floors",
+    "read_image_floors",
     "read_imdf_floors",
     "write_floors",
     "SOURCE_IMAGE",
@@ -202,20 +204,21 @@ def read_geojson_floors(src: Path, floor: str | None, cfg: Config, **options: An
     )
 
 
-def _image_not_available(src: Path, floor: str | None, cfg: Config, **options: Any) -> FormatResult:
-    raise ValueError(
-        "--format image is not available in this build (floorplan image calibration and "
-        "vectorisation); use --format imdf or geojson"
-    )
+def read_image_floors(src: Path, floor: str | None, cfg: Config, **options: Any) -> FormatResult:
+    """The ``image`` reader: `pfsurvey.floorplan.image.read_image_floors` (a calibrated
+    floorplan image; its options are `pfsurvey.floorplan.image.IMAGE_OPTIONS`)."""
+    from pfsurvey.floorplan import image
+
+    return image.read_image_floors(src, floor, cfg, **options)
 
 
 Reader = Callable[..., FormatResult]
 
-#: format name -> reader; the image importer replaces the ``image`` entry
+#: format name -> reader
 READERS: dict[str, Reader] = {
     "imdf": read_imdf_floors,
     "geojson": read_geojson_floors,
-    "image": _image_not_available,
+    "image": read_image_floors,
 }
 FORMATS = tuple(READERS)
 

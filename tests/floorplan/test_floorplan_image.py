@@ -296,3 +296,72 @@ def test_calibration_from_options(drawn):
         calibration_from_options(p, scale_m_per_px=-0.1)
     with pytest.raises(InputError, match=r"plan.png \(--control-points\): .*collinear"):
         calibration_from_options(p, control_points="0,0,0,0;10,10,1,1;20,20,2,2")
+
+
+# --------------------------------------------------------------------------- import-floorplan
+
+
+def _cli(*args):
+    from typer.testing import CliRunner
+
+    from pfsurvey.cli import app
+
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
+def test_import_floorplan_image_cli(tmp_path, drawn):
+    import json
+
+    p, (w, h), geom, _ = drawn
+    b = tmp_path / "B"
+    r = _cli(
+        "import-floorplan",
+        p,
+        b,
+        "--format",
+        "image",
+        "--floor",
+        "F1",
+        "--control-points",
+        f"0,{h},-1,-1;{w},0,17,11",
+    )
+    assert r.exit_code == 0, r.output
+    assert "residual max 0.000 m" in r.output and "Otsu" in r.output
+    doc = json.loads((b / "floors" / "F1" / "floorplan.geojson").read_text())
+    assert doc["properties"]["image_size_px"] == [w, h]
+    cal = ImageCalibration(tuple(doc["properties"]["image_affine"]))
+    assert np.allclose(cal.to_floor(0, h), (-1, -1))
+    assert (b / "floors" / "F1" / "source_image.png").is_file()
+    fp = Floorplan.from_geojson(b / "floors" / "F1" / "floorplan.geojson")
+    assert fp.walkable.symmetric_difference(geom.walkable).area < 1e-6
+
+
+@pytest.mark.parametrize(
+    "opts, msg",
+    [
+        (["--control-points", "0,0,0,0;10,10,1,1;20,20,2,2"], "collinear"),
+        (["--control-points", "0,0,0,0;100,0,4,0;0,100,0,9"], "disagrees"),
+        (["--scale-m-per-px", "0"], "scale must be a positive"),
+        (["--scale-m-per-px", "-0.04"], "scale must be a positive"),
+        (["--scale-m-per-px", "0.04", "--walkable-color", "#ff0000"], "#ff0000"),
+        (["--cal", "49,11,0,0.04", "--scale-m-per-px", "0.04"], "exactly one"),
+        ([], "exactly one"),
+    ],
+)
+def test_import_floorplan_image_refused(tmp_path, drawn, opts, msg):
+    p = drawn[0]
+    b = tmp_path / "B"
+    r = _cli("import-floorplan", p, b, "--format", "image", *opts)
+    assert r.exit_code == 2, r.output
+    assert "plan.png" in r.output and msg in r.output
+    assert not b.exists()
+
+
+def test_import_floorplan_unreadable_image(tmp_path):
+    bad = tmp_path / "scan.png"
+    bad.write_bytes(b"\x89PNG\r\n\x1a\n not really")
+    r = _cli(
+        "import-floorplan", bad, tmp_path / "B", "--format", "image", "--scale-m-per-px", "0.05"
+    )
+    assert r.exit_code == 2 and "scan.png: cannot read the image" in r.output
+    assert not (tmp_path / "B").exists()

@@ -245,11 +245,12 @@ def test_category_table_from_config(tmp_path):
     assert eg.rooms == 6
 
 
-def test_image_format_not_available(tmp_path):
+def test_image_format_needs_a_calibration(tmp_path):
+    # the image format itself is tested in tests/floorplan/test_floorplan_image.py
     p = tmp_path / "plan.png"
     p.write_bytes(b"\x89PNG")
     r = runner.invoke(app, ["import-floorplan", str(p), str(tmp_path / "b"), "--format", "image"])
-    assert r.exit_code == 2 and "not available" in r.output
+    assert r.exit_code == 2 and "give exactly one calibration" in r.output
     assert not (tmp_path / "b").exists()
 
 
