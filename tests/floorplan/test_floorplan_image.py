@@ -37,7 +37,14 @@ WALLS = [
     [(0, 6), (3, 6)],
     [(4, 6), (8, 6)],
 ]
-LABELS = [(2.0, 2.5, "Office 1.01"), (11.0, 3.0, "Meeting"), (1.5, 8.0, "Store"), (10, 8, "Lab")]
+# labels inside the rooms, and one across the wall at x = 8 (its strokes touch the wall)
+LABELS = [
+    (2.0, 2.5, "Office 1.01"),
+    (11.0, 3.0, "Meeting"),
+    (1.5, 8.0, "Store"),
+    (10, 8, "Lab"),
+    (7.75, 8.9, "Hall"),
+]
 PX_PER_M = 25
 MARGIN_M = 1.0
 
@@ -58,7 +65,7 @@ def draw(path, labels=True, wall_px=3.0):
         ax.plot(xs, ys, "k-", lw=wall_px * 72 / 100, solid_capstyle="butt")
     if labels:
         for x, y, t in LABELS:
-            ax.text(x, y, t, fontsize=7, color="0.3")
+            ax.text(x, y, t, fontsize=9, color="0.1")
     fig.savefig(path, dpi=100, facecolor="white")
     plt.close(fig)
     return w, h
