@@ -12,7 +12,7 @@ from pathlib import Path
 
 import typer
 
-from pfsurvey.cli_common import QuietOpt, fail
+from pfsurvey.cli_common import QuietOpt, fail, ids_or_exit
 from pfsurvey.config import ConfigError
 from pfsurvey.errors import PFSurveyError
 
@@ -30,6 +30,24 @@ def register_artefact_commands(app: typer.Typer) -> None:
             return RunView(out)
         except PFSurveyError as exc:
             fail(exc)
+
+    def _checkins(view) -> dict[str, list[dict]]:
+        """Each building's check-in counts (`pfsurvey.io.chains.checkin_summary`); a building
+        directory that cannot be read is left out (status reports its tasks anyway)."""
+        from pfsurvey.io.chains import checkin_summary
+
+        out = {}
+        for b in view.buildings:
+            bdir = view.bdir(b)
+            if not bdir:
+                continue
+            try:
+                rows = checkin_summary(bdir)
+            except (PFSurveyError, OSError):
+                continue
+            if rows:
+                out[b] = rows
+        return out
 
     @app.command("status")
     def status_cmd(
@@ -49,12 +67,23 @@ def register_artefact_commands(app: typer.Typer) -> None:
         for t in recs:
             per.setdefault(t["stage"], {}).setdefault(t["state"], 0)
             per[t["stage"]][t["state"]] += 1
+        checkins = _checkins(view)
         if as_json:
-            typer.echo(json.dumps({"stages": per, "tasks": recs}, indent=1))
+            typer.echo(json.dumps({"stages": per, "tasks": recs, "checkins": checkins}, indent=1))
             return
         for b in view.buildings:
             e = view.entry(b)
             typer.echo(f"building {b}: latest run finished {e.get('finished')}")
+            floors: dict[str, list[int]] = {}
+            for c in checkins.get(b, []):
+                n = floors.setdefault(c["floor"], [0, 0, 0])
+                n[0] += 1
+                n[1] += c["n_tap"]
+                n[2] += c["n_chain"]
+            for fl, (nw, nt, nc) in floors.items():
+                typer.echo(
+                    f"  check-ins on {fl}: {nt} taps and {nc} from chained walks, on {nw} walks"
+                )
         typer.echo("now:")
         for st, c in per.items():
             typer.echo(f"  {st:<14} " + "  ".join(f"{k} {v}" for k, v in sorted(c.items())))
@@ -132,12 +161,19 @@ def register_artefact_commands(app: typer.Typer) -> None:
         from pfsurvey.report import write_report
 
         _view(out)
-        pages = write_report(
-            out,
-            workers=workers,
-            reuse=not redraw,
-            progress=None if quiet else (lambda s: typer.echo(s, err=True)),
-        )
+        try:
+            pages = write_report(
+                out,
+                workers=workers,
+                reuse=not redraw,
+                progress=None if quiet else (lambda s: typer.echo(s, err=True)),
+            )
+        except PFSurveyError as exc:  # a read-only root, a gc holding it: before any work
+            fail(exc)
+        except OSError as exc:  # e.g. the disk filled up mid-report: one line naming the path
+            where = f"{exc.filename}: " if exc.filename else ""
+            typer.echo(f"error: {where}{exc.strerror or exc}", err=True)
+            raise typer.Exit(1) from None
         typer.echo(str(pages[0]))
 
     def _echo_rows(rows: list[dict], cols: list[str]) -> None:
@@ -176,6 +212,14 @@ def register_artefact_commands(app: typer.Typer) -> None:
         files, or print the head of one table."""
         from pfsurvey.pipeline.show import artefact_rows, product_rows, table_head
 
+        for option, what, value in (
+            ("--building", "building", building),
+            ("--floor", "floor", floor),
+            ("--walk", "walk", walk),
+            ("--stage", "stage", stage),
+            ("--table", "table", table),
+        ):
+            ids_or_exit(option, what, value)
         view = _view(out)
         if table is not None and stage is None:
             fail(ValueError("--table needs --stage (the stage whose artefact holds the table)"))
@@ -204,18 +248,23 @@ def register_artefact_commands(app: typer.Typer) -> None:
         dry_run: bool = typer.Option(False, "--dry-run", help="List, remove nothing."),
     ):
         """Drop the cache entries no current index references (what earlier configs, inputs
-        and versions left behind)."""
+        and versions left behind), the published files of walks no longer in the index and
+        the temp folders of killed runs and reports. Refused (exit 2) while a run or report
+        uses ART, or when an index file is unreadable."""
         from pfsurvey.pipeline.gc import collect_garbage
 
         try:
             res = collect_garbage(out, dry_run=dry_run)
         except PFSurveyError as exc:
             fail(exc)
-        for d in res.removed:
+        for d in res.removed + res.unpublished + res.temps:
             typer.echo(str(d))
+        for link in sorted(set(res.links)):
+            typer.echo(f"note: {link} is a symbolic link: not followed, left alone", err=True)
         verb = "would drop" if dry_run else "dropped"
         typer.echo(
             f"{verb} {len(res.removed)} cache entries ({res.freed_bytes / 1e6:.1f} MB), "
-            f"kept {res.kept}",
+            f"kept {res.kept}; {len(res.unpublished)} published files of walks no longer "
+            f"indexed, {len(res.temps)} temp folders",
             err=True,
         )

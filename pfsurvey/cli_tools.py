@@ -14,6 +14,7 @@ from pfsurvey.cli_common import (
     SetOpt,
     config_or_exit,
     fail,
+    ids_or_exit,
     setup_logging,
 )
 from pfsurvey.errors import PFSurveyError
@@ -37,6 +38,8 @@ def register_tool_commands(app: typer.Typer) -> None:
         """One-shot positioning of a walk's WiFi scans on a floor's map: t_ms, x_m, y_m."""
         from pfsurvey.maps.locate import locate_walk
 
+        ids_or_exit("--walk", "walk", walk)
+        ids_or_exit("--floor", "floor", floor)
         cfg = config_or_exit(config, sets)
         try:
             df = locate_walk(art, bdir, walk, floor, cfg)
@@ -65,13 +68,13 @@ def register_tool_commands(app: typer.Typer) -> None:
         sets: list[str] | None = SetOpt,
     ):
         """Which floor each WiFi scan of a walk was taken on (against the building's maps)."""
-        from pfsurvey.io.building import read_building, read_wifi, validate_id, walk_dir
+        from pfsurvey.io.building import read_building, read_wifi, walk_dir
         from pfsurvey.maps.fingerprints import read_database
         from pfsurvey.maps.floorclass import classify_floors, maps_from_database
 
+        ids_or_exit("--walk", "walk", walk)
         cfg = config_or_exit(config, sets)
         try:
-            validate_id(walk, "walk", bdir)
             meta = read_building(bdir)
             maps = maps_from_database(read_database(art)["maps"], meta.id)
             wifi = read_wifi(walk_dir(bdir, walk) / "wifi.parquet")
@@ -109,14 +112,33 @@ def register_tool_commands(app: typer.Typer) -> None:
         ),
         workers: int | None = typer.Option(None, "--workers", help="Parser workers (default 2)."),
         address: str | None = AddressOpt,
+        checkins: str = typer.Option(
+            "start",
+            "--checkins",
+            help="Waypoints written as check-ins: start (none; the benchmark default) | all "
+            "| every:N | end. truth.parquet keeps every waypoint.",
+        ),
+        chain: bool = typer.Option(
+            False,
+            "--chain/--no-chain",
+            help="Give each walk that the next walk (same floor and phone, within "
+            "checkins.chain_gap_s) starts from an end check-in at that start.",
+        ),
         config: list[Path] | None = ConfigOpt,
         sets: list[str] | None = SetOpt,
     ):
         """Import an Indoor Location Competition 2.0 floor into a building directory."""
+        from pfsurvey.io.checkins import parse_checkin_mode
         from pfsurvey.io.ilc import import_ilc
 
+        ids_or_exit("--building", "building", building)
+        ids_or_exit("--floor", "floor", floor)
         setup_logging()
         cfg = config_or_exit(config, sets)
+        try:
+            mode = parse_checkin_mode(checkins)
+        except ValueError as exc:
+            fail(exc)
         try:
             rep = import_ilc(
                 floor_dir,
@@ -127,13 +149,18 @@ def register_tool_commands(app: typer.Typer) -> None:
                 workers=workers,
                 scheduler=scheduler,
                 address=address,
+                checkins=mode,
+                chain=chain,
+                checkins_cfg=cfg.checkins,
             )
         except (PFSurveyError, ValueError) as exc:
             fail(exc)
         typer.echo(
             f"imported {len(rep.imported)} walks, failed {len(rep.failed)}, "
-            f"{len(rep.warnings)} warnings, {rep.n_bad_lines} malformed lines skipped "
-            f"-> {bdir}",
+            f"{len(rep.warnings)} warnings, {rep.n_bad_lines} malformed lines skipped, "
+            f"{rep.n_checkins} check-ins ({mode})"
+            + (f", {len(rep.chains)} walks chained to the next" if chain else "")
+            + f" -> {bdir}",
             err=True,
         )
         for w, err in rep.failed:
@@ -167,6 +194,13 @@ def register_tool_commands(app: typer.Typer) -> None:
             help="Simulate on the floors of this existing building directory (imported from "
             "IMDF, an image or ILC20): room to room through its doors, or along the walkable "
             "skeleton of a floor without rooms.",
+        ),
+        checkins_every: float | None = typer.Option(
+            None,
+            "--checkins-every",
+            help="A surveyor tap every S seconds into checkins.parquet, off by "
+            "sim.tap_sigma_m in place and sim.tap_dt_sd_s in time; declared sigma "
+            "checkins.sigma_m. Default: none.",
         ),
         fmt: str = typer.Option(
             "parquet",
@@ -202,6 +236,8 @@ def register_tool_commands(app: typer.Typer) -> None:
                 start_heading=start_heading,
                 on=on,
                 on_floors=on_floors,
+                checkins_every_s=checkins_every,
+                checkin_sigma_m=cfg.checkins.sigma_m,
                 gsd=fmt == "gsd",
             )
         except (PFSurveyError, ValueError) as exc:

@@ -115,6 +115,10 @@ class SimConfig:
     manual_wall_margin_m: float = 0.4
     # --- output
     truth_rate_hz: float = 10.0
+    tap_sigma_m: float = 1.0
+    tap_dt_sd_s: float = 1.0
+    tap_blunder_share: float = 0.015
+    tap_blunder_m: float = 5.0
     start_epoch_ms: int = 1_700_000_000_000
 
 
@@ -189,11 +193,23 @@ SIM_RULES.update(
             "body_loss_db",
             "manual_wall_margin_m",
             "start_epoch_ms",
+            "tap_sigma_m",
+            "tap_dt_sd_s",
+            "tap_blunder_m",
         )
     }
 )
 SIM_RULES.update(
-    {("sim", k): FRAC for k in ("turn_slowdown", "room_pause_prob", "furniture_share", "miss_prob")}
+    {
+        ("sim", k): FRAC
+        for k in (
+            "turn_slowdown",
+            "room_pause_prob",
+            "furniture_share",
+            "miss_prob",
+            "tap_blunder_share",
+        )
+    }
 )
 SIM_RULES.update(
     {

@@ -16,6 +16,8 @@ Writes the building directory format (DESIGN.md section 3, `pfsurvey.io.building
     <bdir>/walks/<F>_wNN/truth_steps.parquet   t_ms, length_m of every true step
     <bdir>/walks/<F>_wNN/walk.toml             true start position/heading/room; ``extra``
                                                holds true_steps, step length, cadence, biases
+    <bdir>/walks/<F>_wNN/checkins.parquet      with ``checkins_every_s``: the surveyor's taps
+                                               (`pfsurvey.sim.taps.simulate_taps`)
 
 Everything is a deterministic function of ``seed`` (and the arguments): the same call
 writes identical bytes. Random streams are independent per purpose, floor and walk
@@ -46,6 +48,7 @@ from pfsurvey.io.building import (
     write_walk_toml,
     write_wifi,
 )
+from pfsurvey.io.checkins import CHECKINS_FILE, write_checkins
 from pfsurvey.sim.gsd_writer import gsd_text, sim_georef, sim_taps, write_gsd_log
 from pfsurvey.sim.layout import LAYOUTS, FloorLayout, make_floor, make_outline
 from pfsurvey.sim.magnetic import MagneticMap, draw_magnetic_map, magnetometer
@@ -53,6 +56,7 @@ from pfsurvey.sim.manual import manual_survey
 from pfsurvey.sim.navgraph import NavGraph, build_navgraph
 from pfsurvey.sim.sensors import draw_pose, imu
 from pfsurvey.sim.surveyor import plan_route, walk_route
+from pfsurvey.sim.taps import simulate_taps
 from pfsurvey.sim.wifi import AccessPoints, place_aps, rss, scan_table, scan_times
 
 __all__ = ["simulate_building", "simulate_walk", "SimFloor", "make_floors", "stream"]
@@ -71,6 +75,7 @@ _TAGS = {
     "wifi": 11,
     "north": 12,
     "dipoles": 13,
+    "taps": 22,  # issue 22 (a number of its own, so other new streams keep theirs)
 }
 
 
@@ -227,6 +232,8 @@ def simulate_building(
     start_heading: str = "withheld",
     on: str | Path | None = None,
     on_floors: list[str] | None = None,
+    checkins_every_s: float | None = None,
+    checkin_sigma_m: float = 1.0,
     gsd: bool = False,
 ) -> BuildingMeta:
     """Simulate a building and write it to ``bdir`` in the building directory format.
@@ -257,6 +264,13 @@ def simulate_building(
         building id is ``sim-on-<its id>-<seed>``.
     on_floors : list of str, optional
         With ``on``: the floor ids to simulate (default all).
+    checkins_every_s : float, optional
+        A tap every this many seconds into each walk's ``checkins.parquet``, with the
+        tap error of ``cfg.tap_sigma_m`` / ``cfg.tap_dt_sd_s`` and ``cfg.tap_blunder_share``
+        mistaken taps off by ``cfg.tap_blunder_m`` (`simulate_taps`); default
+        none. The walk's dense truth scores the taps as every other instant.
+    checkin_sigma_m : float
+        The sigma_m the check-ins declare (as an importer's ``checkins.sigma_m``), m.
     gsd : bool
         Also write each walk as a GetSensorData log, ``<bdir>/gsd/<walk>.txt``
         (`pfsurvey.sim.gsd_writer`; POSI taps every 10 s, floor field the floor's index).
@@ -278,6 +292,8 @@ def simulate_building(
         raise ValueError("need floors >= 1 and walks_per_floor >= 0")
     if duration_s < 20:
         raise ValueError(f"duration_s must be at least 20 s, got {duration_s}")
+    if checkins_every_s is not None and not checkins_every_s > 0:
+        raise ValueError(f"checkins_every_s must be > 0 s, got {checkins_every_s}")
     rate_hz = int(rate_hz)
     bdir = Path(bdir)
     bid = f"sim-{layout}-{int(seed)}"
@@ -352,6 +368,21 @@ def simulate_building(
                 write_sensor(wd / f"{sensor}.parquet", sensor, w["t_ms"], w[sensor])
             write_wifi(wd / "wifi.parquet", w["wifi"])
             write_truth(wd / "truth.parquet", w["truth"])
+            taps = None
+            if checkins_every_s is not None:
+                taps = simulate_taps(
+                    w["truth"],
+                    checkins_every_s,
+                    cfg.tap_sigma_m,
+                    cfg.tap_dt_sd_s,
+                    stream(seed, "taps", f.index, k),
+                    declared_sigma_m=checkin_sigma_m,
+                    blunder_share=cfg.tap_blunder_share,
+                    blunder_m=cfg.tap_blunder_m,
+                    inside=lay.walkable,
+                )
+                if len(taps):
+                    write_checkins(wd / CHECKINS_FILE, taps)
             write_table(
                 wd / "truth_steps.parquet", w["truth_steps"], units={"t_ms": "ms", "length_m": "m"}
             )
@@ -383,7 +414,7 @@ def simulate_building(
                     w["gyro"],
                     w["mag"],
                     w["wifi"],
-                    sim_taps(w["truth"]),
+                    _posi_taps(w["truth"], taps if checkins_every_s is not None else None),
                     georefs[lay.floor],
                     str(f.index),
                     bid,
@@ -400,3 +431,13 @@ def simulate_building(
     )
     write_building_toml(bdir, meta)
     return dataclasses.replace(meta, root=bdir.resolve())
+
+
+def _posi_taps(truth: pd.DataFrame, taps: pd.DataFrame | None) -> pd.DataFrame:
+    """The taps a simulated GetSensorData log carries as POSI lines: the start (exact, as
+    walk.toml gives it), then the simulated check-ins with their tap errors when there are
+    any, else the truth every 10 s (`sim_taps`)."""
+    if taps is None or not len(taps):
+        return sim_taps(truth)
+    cols = ["t_ms", "x_m", "y_m"]
+    return pd.concat([truth.iloc[:1][cols], taps[cols]], ignore_index=True)
