@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from pfsurvey.config_floorplan import FloorplanImportConfig
+from pfsurvey.config_image import ImageConfig
 from pfsurvey.config_rules import ConfigError
 from pfsurvey.config_sim import SimConfig
 from pfsurvey.config_values import (  # noqa: F401 - the value rules, re-exported
@@ -277,6 +278,7 @@ class Config:
     fingerprints: FingerprintsConfig = field(default_factory=FingerprintsConfig)
     run: RunConfig = field(default_factory=RunConfig)
     sim: SimConfig = field(default_factory=SimConfig)
+    floorplan_image: ImageConfig = field(default_factory=ImageConfig)
     floorplan_import: FloorplanImportConfig = field(default_factory=FloorplanImportConfig)
 
     def section(self, name: str) -> Any:

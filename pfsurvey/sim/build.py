@@ -96,8 +96,12 @@ class SimFloor:
         mag: MagneticMap,
         index: int,
         north_rad: float = 0.0,
+        planner=None,
     ):
         self.layout, self.graph, self.mag, self.index = layout, graph, mag, index
+        # an own route planner (``simulate --on``: `pfsurvey.sim.on_floor.SkeletonPlanner`)
+        # with ``route(walk_index, n_walks, length_m)`` and ``check(xy, walk_index)``
+        self.planner = planner
         self.north_rad = (
             north_rad  # magnetic north in the floor frame, rad counter-clockwise from +x
         )
@@ -149,10 +153,15 @@ def simulate_walk(
     fi, k = floor.index, walk_index
     lay = floor.layout
     length = duration_s * cfg.speed_max_ms * 1.15 + 60.0
-    route = plan_route(lay, floor.graph, stream(seed, "route", fi, k), k, n_walks, length, cfg)
+    if floor.planner is not None:
+        route = floor.planner.route(k, n_walks, length)
+    else:
+        route = plan_route(lay, floor.graph, stream(seed, "route", fi, k), k, n_walks, length, cfg)
     traj = walk_route(
         route, duration_s, rate_hz, stream(seed, "walk", fi, k), cfg, furniture=lay.furniture
     )
+    if floor.planner is not None:
+        floor.planner.check(traj.xy, k)
     pose = draw_pose(traj, rate_hz, stream(seed, "pose", fi, k), cfg)
     accel, gyro, info = imu(traj, pose, rate_hz, stream(seed, "imu", fi, k), cfg)
     mag = magnetometer(floor.mag, traj.xy, pose, stream(seed, "magnoise", fi, k), cfg)
@@ -221,6 +230,8 @@ def simulate_building(
     layout: str = "office",
     cfg: SimConfig | None = None,
     start_heading: str = "withheld",
+    on: str | Path | None = None,
+    on_floors: list[str] | None = None,
     checkins_every_s: float | None = None,
     checkin_sigma_m: float = 1.0,
     gsd: bool = False,
@@ -247,6 +258,12 @@ def simulate_building(
         "withheld" (default): walk.toml carries no start heading, as a real surveyor's
         (the true one is kept in its ``extra.true_start_heading_rad``), so the pipeline
         must take it from the compass; "given": walk.toml has the true start heading.
+    on : path, optional
+        Simulate on the floors of this existing building directory instead of drawing
+        offices (`pfsurvey.sim.on_floor`): ``floors`` and ``layout`` are then unused, the
+        building id is ``sim-on-<its id>-<seed>``.
+    on_floors : list of str, optional
+        With ``on``: the floor ids to simulate (default all).
     checkins_every_s : float, optional
         A tap every this many seconds into each walk's ``checkins.parquet``, with the
         tap error of ``cfg.tap_sigma_m`` / ``cfg.tap_dt_sd_s`` and ``cfg.tap_blunder_share``
@@ -267,7 +284,7 @@ def simulate_building(
     cfg = cfg or SimConfig()
     if start_heading not in ("withheld", "given"):
         raise ValueError(f"start_heading must be 'withheld' or 'given', got {start_heading!r}")
-    if layout not in LAYOUTS:
+    if layout not in LAYOUTS and on is None:
         raise ValueError(f"unknown layout {layout!r}; known: {', '.join(LAYOUTS)}")
     if int(rate_hz) != rate_hz or rate_hz <= 0 or 1000 % int(rate_hz):
         raise ValueError(f"rate_hz must divide 1000 (e.g. 100 or 50), got {rate_hz}")
@@ -279,14 +296,25 @@ def simulate_building(
         raise ValueError(f"checkins_every_s must be > 0 s, got {checkins_every_s}")
     rate_hz = int(rate_hz)
     bdir = Path(bdir)
-    sim_floors = make_floors(seed, floors, layout, cfg)
+    bid = f"sim-{layout}-{int(seed)}"
+    if on is not None:
+        from pfsurvey.sim.on_floor import make_floors_on
+
+        bid, sim_floors = make_floors_on(on, on_floors, seed, cfg)
+        layout = "on"
+    else:
+        sim_floors = make_floors(seed, floors, layout, cfg)
     aps = place_aps([f.layout for f in sim_floors], stream(seed, "aps"), cfg)
     floor_ids = [f.layout.floor for f in sim_floors]
     ap_table = aps.table(floor_ids)
     walks = []
     slot_ms = int(max(3600.0, float(duration_s)) * 1000)
-    bid = f"sim-{layout}-{int(seed)}"
     georefs = {f.layout.floor: sim_georef(float(np.degrees(f.north_rad))) for f in sim_floors}
+    if on is not None:
+        from pfsurvey.io.building import read_building
+
+        # a real floor keeps where it lies on the Earth
+        georefs.update({k: g for k, g in read_building(on).georef if k in georefs})
     for f in sim_floors:
         lay = f.layout
         fdir = floor_dir(bdir, lay.floor)
@@ -295,13 +323,15 @@ def simulate_building(
             lay.walkable,
             lay.walls,
             rooms=[(r.name, r.polygon) for r in lay.rooms],
-            doors=[(d.line, (d.room, d.other)) for d in lay.doors],
+            doors=[(d.line, (d.room, d.other)) for d in lay.doors]
+            + list(lay.extra.get("doors", ())),
             properties={
                 "floor": lay.floor,
                 "width_m": round(lay.width_m, 6),
                 "height_m": round(lay.height_m, 6),
                 "layout": layout,
                 "source": "sim",
+                **lay.extra.get("properties", {}),
             },
         )
         write_table(
