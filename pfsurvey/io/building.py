@@ -61,6 +61,7 @@ __all__ = [
     "write_sensor",
     "read_sensor",
     "write_wifi",
+    "empty_wifi",
     "read_wifi",
     "drop_implausible_wifi",
     "RSSI_RANGE_DBM",
@@ -98,6 +99,22 @@ ORIENTATION: dict[str, tuple[str, str]] = {
 }
 
 WIFI_UNITS = {"t_ms": "ms", "scan_t_ms": "ms", "rssi_dbm": "dBm", "freq_mhz": "MHz"}
+
+
+def empty_wifi() -> pd.DataFrame:
+    """A WiFi table of no readings, with the columns and dtypes `write_wifi` expects."""
+    return pd.DataFrame(
+        {
+            "t_ms": np.zeros(0, np.int64),
+            "scan_t_ms": np.zeros(0, np.int64),
+            "bssid": pd.Series([], dtype=object),
+            "ssid": pd.Series([], dtype=object),
+            "rssi_dbm": np.zeros(0),
+            "freq_mhz": np.zeros(0),
+        }
+    )
+
+
 TRUTH_UNITS = {"t_ms": "ms", "x_m": "m", "y_m": "m"}
 
 

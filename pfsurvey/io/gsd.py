@@ -55,6 +55,7 @@ import numpy as np
 import pandas as pd
 
 from pfsurvey.errors import InputError, not_utf8
+from pfsurvey.io.building import empty_wifi
 
 __all__ = ["KEPT", "ClockFit", "GsdLog", "read_gsd", "fit_clock", "order_rows"]
 
@@ -282,16 +283,7 @@ def _wifi(path: Path, lines: list[str], idx: list[int], clock: ClockFit):
         rows.append((app, sensor, ";".join(parts[3:-3]), bssid, freq, rss))
         line_no.append(i + 1)
     if not rows:
-        empty = pd.DataFrame(
-            {
-                "t_ms": np.zeros(0, np.int64),
-                "scan_t_ms": np.zeros(0, np.int64),
-                "bssid": pd.Series([], dtype=object),
-                "ssid": pd.Series([], dtype=object),
-                "rssi_dbm": np.zeros(0),
-                "freq_mhz": np.zeros(0),
-            }
-        )
+        empty = empty_wifi()
         return empty, bad
     apps, sensors, ssids, bssids, freqs, rsss = zip(*rows)
     scan_t = clock.to_sensor_ms(np.asarray(apps))

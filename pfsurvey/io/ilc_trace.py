@@ -34,6 +34,7 @@ import numpy as np
 import pandas as pd
 
 from pfsurvey.errors import InputError, not_utf8
+from pfsurvey.io.building import empty_wifi
 from pfsurvey.io.ilc_records import records_fast, records_slow
 
 __all__ = ["IlcTrace", "read_trace", "parse_trace"]
@@ -193,16 +194,7 @@ def read_trace(path: str | Path, max_bad_line_share: float = 0.01, warn_lines: i
             }
         )
     else:
-        wifi = pd.DataFrame(
-            {
-                "t_ms": np.zeros(0, np.int64),
-                "scan_t_ms": np.zeros(0, np.int64),
-                "bssid": pd.Series([], dtype=object),
-                "ssid": pd.Series([], dtype=object),
-                "rssi_dbm": np.zeros(0),
-                "freq_mhz": np.zeros(0),
-            }
-        )
+        wifi = empty_wifi()
         warnings.append(f"{path}: no WiFi records; stages needing WiFi will skip this walk")
 
     t, v, _, lno, _ = parsed["TYPE_WAYPOINT"]
