@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from pfsurvey.config_floorplan import FloorplanImportConfig
+from pfsurvey.config_image import ImageConfig
 from pfsurvey.config_rules import ConfigError
 from pfsurvey.config_sim import SimConfig
 from pfsurvey.config_values import (  # noqa: F401 - the value rules, re-exported
@@ -190,6 +191,14 @@ class PF2Config(FilterConfig):
     closure_outlier_weight: float = 0.05
     step_length: str = "pf1"
     step_length_min_steps: int = 200
+    use_checkins: bool = True
+    checkin_sigma_m: float = 0.0
+    checkin_time_sigma_s: float = 0.0
+    checkin_outlier_sigmas: float = 5.0
+    checkin_stride_sd_frac: float = 0.0
+    checkin_stride_drift_frac: float = 0.0
+    checkin_heading_sigma_factor: float = 1.0
+    checkin_interpolate: bool = False
 
 
 @dataclass(frozen=True)
@@ -277,6 +286,7 @@ class Config:
     fingerprints: FingerprintsConfig = field(default_factory=FingerprintsConfig)
     run: RunConfig = field(default_factory=RunConfig)
     sim: SimConfig = field(default_factory=SimConfig)
+    floorplan_image: ImageConfig = field(default_factory=ImageConfig)
     floorplan_import: FloorplanImportConfig = field(default_factory=FloorplanImportConfig)
 
     def section(self, name: str) -> Any:

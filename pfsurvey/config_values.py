@@ -8,6 +8,7 @@ from __future__ import annotations
 from typing import Any
 
 from pfsurvey.config_floorplan import FLOORPLAN_RULES
+from pfsurvey.config_image import IMAGE_RULES
 from pfsurvey.config_rules import (
     COUNT,
     FINITE,
@@ -39,6 +40,8 @@ NEUTRAL: dict[tuple[str, str], Any] = {
     ("pf1", "parent_draw"): "multinomial",
     ("pf2", "parent_draw"): "multinomial",
     ("closures", "msp_max_sep_steps"): 0,
+    ("pf2", "checkin_time_sigma_s"): 0.0,
+    ("pf2", "checkin_heading_sigma_factor"): 1.0,
 }
 
 CHOICES: dict[tuple[str, str], tuple[str, ...]] = {("pf2", "step_length"): ("pf1", "fixed")}
@@ -159,6 +162,14 @@ RULES: dict[tuple[str, str], Any] = {
     ("pf2", "ablations"): NameList(ABLATION_NAMES),
     ("pf2", "closure_outlier_weight"): FRAC,
     ("pf2", "step_length_min_steps"): NONNEG,
+    ("pf2", "use_checkins"): FREE,
+    ("pf2", "checkin_sigma_m"): NONNEG,
+    ("pf2", "checkin_time_sigma_s"): NONNEG,
+    ("pf2", "checkin_outlier_sigmas"): Num(0, lo_open=True, inf_ok=True),
+    ("pf2", "checkin_stride_sd_frac"): Num(0, 0.5),
+    ("pf2", "checkin_stride_drift_frac"): Num(0, 0.5),
+    ("pf2", "checkin_heading_sigma_factor"): Num(1, 10),
+    ("pf2", "checkin_interpolate"): FREE,
     ("survey_points", "max_age_ms"): NONNEG,
     ("gpmap", "grid_m"): POS,
     ("gpmap", "max_dist_from_path_m"): POS,
@@ -190,6 +201,7 @@ RULES: dict[tuple[str, str], Any] = {
     ("run", "dashboard"): FREE,
 }
 RULES.update(SIM_RULES)  # the simulator: listed key by key like the rest
+RULES.update(IMAGE_RULES)  # the floorplan image import (pfsurvey.config_image)
 RULES.update(FLOORPLAN_RULES)  # import-floorplan (pfsurvey/config_floorplan.py)
 
 #: rules across keys of one section: (section, a, b) means a <= b

@@ -13,6 +13,12 @@ The tables are checked by `read_walk_tables`: an IMU table that is no phone's me
 gyro not recorded together) fails the walk naming the file and column; WiFi readings with an
 RSSI outside [-120, 0] dBm or a null BSSID are dropped with a warning in the walk's notes
 that counts them (`pfsurvey.io.building.read_wifi`).
+
+``checkins`` (when the walk has ``checkins.parquet``, `pfsurvey.io.checkins`): the surveyor's
+check-ins, validated, for PF2 to weigh. Like every raw file of the walk directory, its bytes
+are part of the task's cache key. A check-in before the walk's first accelerometer sample is
+an input error (one after its end is kept: a chained walk's end check-in may be a moment
+later; PF2 weighs it at the last step it can).
 """
 
 from __future__ import annotations
@@ -26,14 +32,16 @@ import pandas as pd
 from pfsurvey.config import IngestConfig
 from pfsurvey.errors import InputError
 from pfsurvey.io.building import ORIENTATION, SENSORS, read_sensor, read_truth, read_wifi
+from pfsurvey.io.checkins import CHECKINS_FILE, read_checkins
 from pfsurvey.io.plausible import check_imu
 from pfsurvey.pipeline.context import StageContext, meta_table
 from pfsurvey.pipeline.registry import stage
 
 __all__ = ["ingest", "STAGE_VERSION", "read_walk_tables"]
 
-# 3: the meta table; 4: implausible IMU tables refused, implausible WiFi readings dropped
-STAGE_VERSION = 4
+# 3: the meta table; 4: implausible IMU tables refused, implausible WiFi readings dropped;
+# 5: the checkins table
+STAGE_VERSION = 5
 
 
 def _rate_hz(t_ms: np.ndarray) -> float:
@@ -105,7 +113,7 @@ def read_walk_tables(
     inputs=(),
     config="ingest",
     provides={"walk_meta": "meta", "truth": "truth", "wifi": "wifi"},
-    outputs=(*SENSORS, *ORIENTATION, "wifi", "truth", "ingest", "meta"),
+    outputs=(*SENSORS, *ORIENTATION, "wifi", "truth", "checkins", "ingest", "meta"),
 )
 def ingest(ctx: StageContext, cfg: IngestConfig) -> dict[str, pd.DataFrame]:
     """Validate the walk's raw inputs and copy them into the artefact store."""
@@ -123,6 +131,20 @@ def ingest(ctx: StageContext, cfg: IngestConfig) -> dict[str, pd.DataFrame]:
         )
     tables, sensors = read_walk_tables(wdir, ctx.warn)
     acc = tables["accel"]["t_ms"].to_numpy()
+    ck_path = wdir / CHECKINS_FILE
+    if ck_path.exists():
+        ck = read_checkins(ck_path)
+        early = ck["t_ms"].to_numpy() < acc[0]
+        if early.any():
+            i = int(np.flatnonzero(early)[0])
+            raise InputError(
+                ck_path,
+                f"row {i}: check-in at t_ms {int(ck['t_ms'].iloc[i])} is before the walk's start"
+                f" ({int(acc[0])} ms, the first accelerometer sample)",
+            )
+        if len(ck):
+            tables["checkins"] = ck
+            ctx.note("checkins", len(ck))
     summary = {
         "walk": ctx.walk,
         "floor": ctx.floor,
