@@ -33,6 +33,13 @@ def test_real_ilc20_sample_through_run(tmp_path):
     assert (art / "maps" / "site1" / "F1.parquet").exists()
     fp = next(r for r in res.records if r["stage"] == "fingerprints")
     assert fp["status"] == "skipped" and "non-empty map" in fp["reason"]
+    # ... and the map's task says why, naming the key and the fix
+    gm = next(r for r in res.records if r["stage"] == "gpmap")
+    assert any(
+        "gpmap.min_points = 20" in w and "--set gpmap.min_points=" in w
+        for w in gm.get("warnings") or []
+    ), gm
+    assert "gpmap.min_points" in fp["reason"]
     res2 = run_pipeline(
         [bdir], tmp_path / "A2", scheduler="sync", config=load_config(sets=["gpmap.min_points=3"])
     )
@@ -47,6 +54,8 @@ def test_demo_and_report_render_every_figure(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     r = runner.invoke(app, ["demo", "--scheduler", "sync"])
     assert r.exit_code == 0, r.output
+    last = r.output.strip().splitlines()[-1]
+    assert "pfsurvey report pfsurvey-demo/art" in last and "index.html" in last, last
     art = tmp_path / "pfsurvey-demo" / "art"
     doc = json.loads((art / "run.json").read_text())
     assert doc["counts"].get("failed", 0) == 0

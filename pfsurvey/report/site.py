@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from pfsurvey.files import json_text
 from pfsurvey.report.checkins import floor_checkins, floor_summary_html, walk_checkins_html
 from pfsurvey.report.checks import walk_warnings, worst_tier
 from pfsurvey.report.collect import (
@@ -251,8 +252,10 @@ def write_pages(
                 provenance_html(fprov, cfg, b.source, run),
                 f'<p><span class="box">{len(f.walks)} walks, {n_pub} published</span>'
                 f'<span class="box">coverage {fmt(cov_pct, 1)} %'
-                f" (within {COVER_RADIUS_M:g} m of a published path)</span>"
-                f'<span class="box">verdicts: '
+                f" (within {COVER_RADIUS_M:g} m of a published path"
+                + lost_note(cov.get("lost_walks"))
+                + ")</span>"
+                '<span class="box">verdicts: '
                 + ", ".join(f"{v} {k}" for k, v in tiers.items() if v)
                 + "</span>"
                 + (
@@ -262,6 +265,7 @@ def write_pages(
                 )
                 + floor_summary_html(checkins)
                 + "</p>",
+                no_map_html(f.stages),
                 '<nav>Sections: <a href="#walks">walk table</a> <a href="#overview">overview</a> '
                 '<a href="#plan">floorplan</a> '
                 '<a href="#coverage">coverage</a> <a href="#density">density</a> '
@@ -294,11 +298,13 @@ def write_pages(
                 fig(
                     "coverage.png",
                     f"Walkable area within {COVER_RADIUS_M:g} m of a published "
-                    "path (green) and not (pink); hatched: rooms no published path entered.",
+                    "path (green) and not (pink); hatched: rooms no published path entered; "
+                    "grey dashed: lost walks, not counted.",
                 ),
                 '<h2 id="density">Survey-point density</h2>',
                 fig("density.png", "Labelled WiFi readings per cell (published survey points)."),
                 '<h2 id="next">Map confidence: walk here next</h2>',
+                no_map_html(f.stages),
                 fig(
                     "confidence.png",
                     "GP posterior standard deviation at each grid point, the "
@@ -410,8 +416,36 @@ def write_pages(
     )
     idx = out / "index.html"
     idx.write_text(page("PFSurvey report", intro + "".join(index_parts)), encoding="utf-8")
-    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=str))
+    (out / "summary.json").write_text(json_text(summary, indent=1, default=str))
     return [idx] + pages
+
+
+def no_map_reasons(stages: dict[str, dict[str, Any]]) -> list[str]:
+    """Why the floor's maps are empty: the ``empty_reason`` notes of its map stages."""
+    out = []
+    for name in ("gpmap", "gpmap_ref"):
+        m = stages.get(name, {}).get("manifest")
+        why = m.notes.get("empty_reason") if m is not None else None
+        if why:
+            out.append(str(why))
+    return out
+
+
+def no_map_html(stages: dict[str, dict[str, Any]]) -> str:
+    """A warning paragraph per empty map of the floor, saying why (empty when both exist)."""
+    return "".join(
+        f'<p class="nomap" style="background:#fff1dc;padding:.4em .8em"><b>{esc(why)}</b></p>'
+        for why in no_map_reasons(stages)
+    )
+
+
+def lost_note(lost: list[str] | None) -> str:
+    """What the coverage box adds for the floor's lost walks (not counted as coverage)."""
+    if not lost:
+        return ""
+    return f"; not counting {len(lost)} lost walk{'s' if len(lost) > 1 else ''}: " + esc(
+        ", ".join(lost)
+    )
 
 
 def walk_page(art, out, b, f, w, info, results, methods, run, cfg, checkins=None) -> Path:
