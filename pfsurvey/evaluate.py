@@ -19,6 +19,10 @@ room the surveyor is in at some time within ±`DOOR_TOL_MS` of it, so a door cro
 a step early or late is not a wrong room (the paper's sense: rooms entered in error). Loop
 closures are counted true when the two true positions are
 within 1.5 m (`CLOSURE_TRUE_M`).
+
+A walk's surveyor check-ins (``checkins.parquet``) are taps the pipeline was given: their
+waypoints are left out of the waypoint score (`scored_truth`), so that a walk's figures say
+how well the walk is known between and beyond its taps; ``given_checkins`` counts them.
 """
 
 from __future__ import annotations
@@ -209,6 +213,35 @@ def evaluate(art: str | Path, keep_errors: bool = False) -> dict[str, list[dict[
     return evaluate_tasks(art, list(view.records()), keep_errors=keep_errors, view=view)
 
 
+def scored_truth(truth: pd.DataFrame, checkins: pd.DataFrame | None) -> pd.DataFrame:
+    """The waypoints a walk is scored on: those that are not a given check-in.
+
+    Parameters
+    ----------
+    truth : DataFrame
+        Waypoints: t_ms, x_m, y_m.
+    checkins : DataFrame or None
+        The walk's check-ins (t_ms, source, ...); only ``source == "tap"`` rows are taps
+        from the truth (a ``chain`` check-in is the next walk's start).
+
+    Returns
+    -------
+    DataFrame
+        ``truth`` without the rows whose t_ms is a tap check-in's.
+
+    Examples
+    --------
+    >>> t = pd.DataFrame({"t_ms": [0, 10, 20], "x_m": [0.0, 1, 2], "y_m": [0.0, 0, 0]})
+    >>> c = pd.DataFrame({"t_ms": [10, 20], "source": ["tap", "chain"]})
+    >>> scored_truth(t, c)["t_ms"].tolist()
+    [0, 20]
+    """
+    if checkins is None or not len(checkins):
+        return truth
+    given = checkins.loc[checkins["source"] == "tap", "t_ms"].to_numpy()
+    return truth[~truth["t_ms"].isin(given)]
+
+
 def _walk_entries(
     view: RunView, b: str, f: str, w: str, stages: dict[str, dict], keep_errors: bool
 ) -> list[dict[str, Any]]:
@@ -219,6 +252,14 @@ def _walk_entries(
     truth = pd.read_parquet(view.table_path(stages[prov[0]], prov[1]))
     meta = view.walk_meta(b, w)
     kind = (meta.truth_kind if meta is not None else None) or "dense"
+    n_given = 0
+    ck = provider("checkins", stages)
+    if kind == "waypoints" and ck is not None:
+        ck_path = view.table_path(stages[ck[0]], ck[1])
+        if ck_path.exists():
+            n_all = len(truth)
+            truth = scored_truth(truth, pd.read_parquet(ck_path))
+            n_given = n_all - len(truth)
     fp = view.floorplan(b, f) if kind == "dense" else None  # only room accuracy needs it
     seconds = {s: round(float(r["manifest"].elapsed_s), 4) for s, r in stages.items()}
     info = walk_info(stages)
@@ -244,6 +285,7 @@ def _walk_entries(
                 "method": meth,
                 "truth": kind,
                 "n": int(err.size),
+                "given_checkins": n_given,
                 "error_p50_m": float(np.percentile(err, 50)) if err.size else None,
                 "error_p90_m": float(np.percentile(err, 90)) if err.size else None,
                 "room_accuracy": _room_accuracy(est, truth, fp) if kind == "dense" else None,

@@ -58,3 +58,35 @@ def test_true_positions_between_truth_samples_score_every_step():
     assert truth_rooms(np.array([4970]), truth, _TwoRooms()).tolist() == ["A"]
     # without a floorplan: the nearest sample's label (4970 -> the 5000 ms sample, B)
     assert truth_rooms(np.array([4970, 4930]), truth).tolist() == ["B", "A"]
+
+
+def test_evaluate_examples():
+    import doctest
+
+    import pfsurvey.evaluate as ev
+
+    res = doctest.testmod(ev)
+    assert res.attempted > 0 and res.failed == 0
+
+
+def test_given_checkins_are_not_scored(tmp_path):
+    """A real ILC20 walk with every second waypoint given as a check-in is scored on the
+    other waypoints only, so its figures are not flattered by the taps it was given."""
+    from pathlib import Path
+
+    from pfsurvey.evaluate import evaluate
+    from pfsurvey.io.checkins import read_checkins
+    from pfsurvey.io.ilc import import_ilc
+    from pfsurvey.pipeline.graph import run_pipeline
+
+    src = Path(__file__).resolve().parent / "data" / "ilc20" / "site2" / "F8"
+    bdir, art = tmp_path / "B", tmp_path / "A"
+    rep = import_ilc(src, bdir, workers=1, checkins="every:2")
+    res = run_pipeline([bdir], art, scheduler="sync", stages=["pf2"])
+    assert res.ok, [r["error"] for r in res.failed]
+    walks = {e["walk"]: e for e in evaluate(art)["walks"] if e["method"] == "pf2"}
+    for w in rep.imported:
+        given = len(read_checkins(bdir / "walks" / w / "checkins.parquet"))
+        n_truth = len(pd.read_parquet(bdir / "walks" / w / "truth.parquet"))
+        assert walks[w]["given_checkins"] == given > 0
+        assert walks[w]["n"] <= n_truth - given

@@ -112,7 +112,7 @@ def read_walk_tables(
     scope="walk",
     inputs=(),
     config="ingest",
-    provides={"walk_meta": "meta", "truth": "truth", "wifi": "wifi"},
+    provides={"walk_meta": "meta", "truth": "truth", "wifi": "wifi", "checkins": "checkins"},
     outputs=(*SENSORS, *ORIENTATION, "wifi", "truth", "checkins", "ingest", "meta"),
 )
 def ingest(ctx: StageContext, cfg: IngestConfig) -> dict[str, pd.DataFrame]:
