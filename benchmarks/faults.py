@@ -694,6 +694,15 @@ INPUT_FAULTS = {
 }
 
 
+def _report(i: int, kind: str, t1: float, what: str, problem: str | None) -> None:
+    """One fault's line: its number, kind, outcome, time and what was done (and what broke)."""
+    print(
+        f"{i + 1:3d} {kind:<11} {'ok  ' if problem is None else 'FAIL'} "
+        f"{time.perf_counter() - t1:5.1f} s  {what}" + (f"\n      -> {problem}" if problem else ""),
+        flush=True,
+    )
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--faults", type=int, default=50)
@@ -746,12 +755,7 @@ def main() -> int:
             what, problem = INPUT_FAULTS[kind](bdir, art, rng, work, clean)
             tried += 1
             survived += problem is None
-            print(
-                f"{i + 1:3d} {kind:<11} {'ok  ' if problem is None else 'FAIL'} "
-                f"{time.perf_counter() - t1:5.1f} s  {what}"
-                + (f"\n      -> {problem}" if problem else ""),
-                flush=True,
-            )
+            _report(i, kind, t1, what, problem)
             if problem is not None:
                 shutil.rmtree(art, ignore_errors=True)
                 run(bdir, art)
@@ -797,12 +801,7 @@ def main() -> int:
                 problem = f"published tables unreadable: {type(exc).__name__}: {exc}"
         tried += 1
         survived += problem is None
-        print(
-            f"{i + 1:3d} {kind:<11} {'ok  ' if problem is None else 'FAIL'} "
-            f"{time.perf_counter() - t1:5.1f} s  {what}"
-            + (f"\n      -> {problem}" if problem else ""),
-            flush=True,
-        )
+        _report(i, kind, t1, what, problem)
         if target is not art:
             shutil.rmtree(art, ignore_errors=True)
             shutil.move(str(target), str(art))

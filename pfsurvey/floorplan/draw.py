@@ -41,6 +41,7 @@ from pfsurvey.floorplan.geojson import FloorGeometry, read_floorplan  # noqa: E4
 from pfsurvey.floorplan.raster import walls_from_geometry  # noqa: E402
 
 __all__ = [
+    "geom_path",
     "draw_floorplan",
     "image_placement",
     "nice_length",
@@ -56,7 +57,9 @@ OBSTACLE_COLOR = "#bbbbbb"
 ROOM_COLOR = "#4a6fa5"
 
 
-def _poly_path(geom) -> MplPath | None:
+def geom_path(geom) -> MplPath | None:
+    """A shapely (Multi)Polygon as one matplotlib compound path (holes included; rings of
+    fewer than 3 points skipped); None when nothing is left."""
     polys = getattr(geom, "geoms", [geom])
     verts, codes = [], []
     for p in polys:
@@ -78,7 +81,7 @@ def _poly_path(geom) -> MplPath | None:
 def _fill(ax, geom, **kw) -> None:
     """One compound patch for a (Multi)Polygon or a list of them; no data-limit update."""
     geoms = geom if isinstance(geom, (list, tuple)) else [geom]
-    paths = [p for p in (_poly_path(g) for g in geoms) if p is not None]
+    paths = [p for p in (geom_path(g) for g in geoms) if p is not None]
     if paths:
         patch = PathPatch(MplPath.make_compound_path(*paths), **kw)
         patch.set_transform(ax.transData)

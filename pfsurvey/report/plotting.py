@@ -16,7 +16,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import PathPatch  # noqa: E402
-from matplotlib.path import Path as MplPath  # noqa: E402
+
+from pfsurvey.floorplan.draw import geom_path  # noqa: E402
 
 __all__ = [
     "CORE_COLORS",
@@ -148,24 +149,6 @@ def gp_blocks(path: str, value: str):
         return None
     names = np.asarray(b.dictionary.to_pylist(), dtype=object)[codes[starts]]
     return x[0], y[0], t.column(value).to_numpy().reshape(len(starts), n), names
-
-
-def geom_path(geom) -> MplPath | None:
-    """A shapely (Multi)Polygon as one matplotlib compound path (holes included)."""
-    polys = getattr(geom, "geoms", [geom])
-    verts, codes = [], []
-    for p in polys:
-        if p.is_empty or p.geom_type != "Polygon":
-            continue
-        for ring in [p.exterior, *p.interiors]:
-            xy = np.asarray(ring.coords)[:, :2]
-            verts.append(xy)
-            codes.append(
-                np.r_[MplPath.MOVETO, np.full(len(xy) - 2, MplPath.LINETO), MplPath.CLOSEPOLY]
-            )
-    if not verts:
-        return None
-    return MplPath(np.concatenate(verts), np.concatenate(codes).astype(np.uint8))
 
 
 def fill_geom(ax, geom, **kw) -> None:
