@@ -133,7 +133,7 @@ def prepare(floor_dir: Path, bdir: Path, variant: str) -> None:
     """Import the ILC20 floor into ``bdir``; for ``image``, replace its floorplan by the one
     imported from floor_image.png (keeping the GeoJSON's properties, so a re-import of the
     same floor is not refused)."""
-    from pfsurvey.floorplan.geojson import read_floorplan, write_floorplan
+    from pfsurvey.floorplan.geojson import read_floorplan, write_geometry
     from pfsurvey.io.building import floor_dir as building_floor_dir
     from pfsurvey.io.building import read_building
     from pfsurvey.io.ilc import import_ilc
@@ -144,15 +144,7 @@ def prepare(floor_dir: Path, bdir: Path, variant: str) -> None:
         fp = building_floor_dir(bdir, meta.floors[0]) / "floorplan.geojson"
         old = read_floorplan(fp).properties
         geom, _ = image_floor(floor_dir)
-        write_floorplan(
-            fp,
-            geom.walkable,
-            geom.walls,
-            rooms=geom.rooms,
-            doors=geom.doors,
-            obstacles=geom.obstacles,
-            properties={**old, **geom.properties, "source": "image"},
-        )
+        write_geometry(fp, geom, {**old, **geom.properties, "source": "image"})
 
 
 def cmd_pf2(args) -> None:

@@ -30,7 +30,7 @@ from shapely.geometry import LineString, MultiLineString, MultiPolygon, Polygon,
 from pfsurvey.errors import InputError
 from pfsurvey.files import atomic_write_bytes, read_document
 
-__all__ = ["FloorGeometry", "write_floorplan", "read_floorplan", "KINDS"]
+__all__ = ["write_geometry", "FloorGeometry", "write_floorplan", "read_floorplan", "KINDS"]
 
 KINDS = ("walkable", "wall", "room", "door", "obstacle")
 
@@ -112,6 +112,20 @@ def write_floorplan(
         )
     doc = {"type": "FeatureCollection", "properties": dict(properties or {}), "features": feats}
     atomic_write_bytes(path, json.dumps(doc, separators=(",", ":")).encode())
+
+
+def write_geometry(path: str | Path, geom: FloorGeometry, properties: dict[str, Any] | None = None):
+    """`write_floorplan` of a whole `FloorGeometry` (walkable, walls, rooms, doors,
+    obstacles), with ``properties`` in place of its own."""
+    write_floorplan(
+        path,
+        geom.walkable,
+        geom.walls,
+        rooms=geom.rooms,
+        doors=geom.doors,
+        obstacles=geom.obstacles,
+        properties=properties,
+    )
 
 
 def read_floorplan(path: str | Path) -> FloorGeometry:

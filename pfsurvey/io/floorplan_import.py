@@ -45,7 +45,11 @@ from typing import Any, NamedTuple
 
 from pfsurvey.config import Config
 from pfsurvey.errors import InputError
-from pfsurvey.floorplan.geojson import FloorGeometry, read_floorplan, write_floorplan
+from pfsurvey.floorplan.geojson import (
+    FloorGeometry,
+    read_floorplan,
+    write_geometry,
+)
 from pfsurvey.floorplan.raster import walls_from_geometry
 from pfsurvey.io.building import (
     BuildingMeta,
@@ -387,15 +391,7 @@ def write_floors(
             props.pop("image_affine", None)
             if img.exists():  # an earlier import's picture: no longer this plan's
                 img.unlink()
-        write_floorplan(
-            fd / "floorplan.geojson",
-            g.walkable,
-            g.walls,
-            rooms=g.rooms,
-            doors=g.doors,
-            obstacles=g.obstacles,
-            properties=props,
-        )
+        write_geometry(fd / "floorplan.geojson", g, props)
         replaced = f.floor in names
         if not replaced:
             names.append(f.floor)

@@ -51,7 +51,7 @@ from shapely.geometry import Point, box
 from pfsurvey.config import CheckinsConfig, IngestConfig
 from pfsurvey.errors import InputError
 from pfsurvey.files import replace_dir
-from pfsurvey.floorplan.geojson import read_floorplan, write_floorplan
+from pfsurvey.floorplan.geojson import read_floorplan, write_floorplan, write_geometry
 from pfsurvey.io.building import (
     BuildingMeta,
     WalkMeta,
@@ -713,15 +713,7 @@ def import_gsd(
         if fp_geom is not None:
             props = {**fp_geom.properties, "floor": f}
             props.setdefault("source", "gsd")
-            write_floorplan(
-                fp_path,
-                fp_geom.walkable,
-                fp_geom.walls,
-                rooms=fp_geom.rooms,
-                doors=fp_geom.doors,
-                obstacles=fp_geom.obstacles,
-                properties=props,
-            )
+            write_geometry(fp_path, fp_geom, props)
             walkable[f] = fp_geom.walkable
         else:
             walkable[f] = _no_floorplan(fp_path, f, pd.concat(taps), cfg.no_floorplan_margin_m)

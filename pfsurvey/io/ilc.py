@@ -30,7 +30,7 @@ from shapely.geometry import Point
 from pfsurvey.config import CheckinsConfig, IngestConfig
 from pfsurvey.errors import InputError
 from pfsurvey.files import replace_dir
-from pfsurvey.floorplan.geojson import read_floorplan, write_floorplan
+from pfsurvey.floorplan.geojson import read_floorplan, write_geometry
 from pfsurvey.io.building import (
     BuildingMeta,
     WalkMeta,
@@ -426,15 +426,7 @@ def _write_floor(floor_dir: Path, bdir: Path, fid: str, existing: BuildingMeta |
     for k in ("floor_info_width_m", "floor_info_height_m"):
         if k in info:
             props[k] = info[k]
-    write_floorplan(
-        fp_path,
-        geom.walkable,
-        geom.walls,
-        rooms=geom.rooms,
-        doors=geom.doors,
-        obstacles=geom.obstacles,
-        properties=props,
-    )
+    write_geometry(fp_path, geom, props)
     if (floor_dir / "floor_image.png").is_file():  # the floor's picture, for the report
         shutil.copyfile(floor_dir / "floor_image.png", fp_path.parent / "floor_image.png")
     return geom, Georef(info["origin_lat"], info["origin_lon"], 0.0)
