@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from pfsurvey.config_sim import SimConfig
+from pfsurvey.config.sim import SimConfig
 from pfsurvey.sim import simulate_building
 from pfsurvey.sim.build import make_floors, simulate_walk, stream
 from pfsurvey.sim.wifi import place_aps

@@ -143,7 +143,7 @@ def corner_offsets(walk: dict) -> np.ndarray:
 def sim_taps_at_stamp(seed: int, every_s: float = 10.0) -> tuple[float, float, int]:
     """The simulator's taps at the default config, against its dense truth at each stamp:
     (sigma per axis with the mistakes, m; without them, m; taps) over one 10-minute walk."""
-    from pfsurvey.config_sim import SimConfig
+    from pfsurvey.config.sim import SimConfig
     from pfsurvey.sim.build import make_floors, simulate_walk, stream
     from pfsurvey.sim.taps import simulate_taps
     from pfsurvey.sim.wifi import place_aps

@@ -326,7 +326,7 @@ _register_stage_commands()
 @app.command("config")
 def config_cmd(config: list[Path] | None = ConfigOpt, sets: list[str] | None = SetOpt):
     """Print the effective config (defaults, then --config files, then --set) as TOML."""
-    from pfsurvey.config_toml import config_to_toml
+    from pfsurvey.config.toml_text import config_to_toml
 
     cfg = config_or_exit(config, sets)
     sources = [str(p) for p in config or []] + [f"--set {s}" for s in sets or []]

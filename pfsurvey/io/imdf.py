@@ -41,7 +41,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, Polygon
 
-from pfsurvey.config_floorplan import FloorplanImportConfig
+from pfsurvey.config.floorplan import FloorplanImportConfig
 from pfsurvey.errors import InputError
 from pfsurvey.floorplan.geojson import FloorGeometry
 from pfsurvey.io.georef import Georef

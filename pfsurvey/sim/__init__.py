@@ -5,7 +5,7 @@ Entry point: `simulate_building` (`pfsurvey.sim.build`). Modules: ``layout`` (fl
 ``navgraph`` (walkable straight moves), ``surveyor`` (route and gait), ``sensors``
 (accelerometer, gyroscope), ``magnetic``, ``wifi``, ``manual`` (reference grid survey),
 ``fields`` (smooth random fields). Its configuration, `SimConfig`, lives on the config
-floor (`pfsurvey.config_sim`).
+floor (`pfsurvey.config.sim`).
 
 ``simulate_building`` is imported lazily so that importing `pfsurvey.sim` does not load
 the simulator.
@@ -22,7 +22,7 @@ def __getattr__(name):
 
         return simulate_building
     if name == "SimConfig":
-        from pfsurvey.config_sim import SimConfig
+        from pfsurvey.config.sim import SimConfig
 
         return SimConfig
     raise AttributeError(name)

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pfsurvey.config_sim import SimConfig
+from pfsurvey.config.sim import SimConfig
 from pfsurvey.floorplan.geojson import write_floorplan
 from pfsurvey.io.building import (
     BuildingMeta,

@@ -28,7 +28,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, MultiLineString, Polygon, box
 
-from pfsurvey.config_sim import SimConfig
+from pfsurvey.config.sim import SimConfig
 from pfsurvey.sim.geometry import segments_from_lines
 
 __all__ = ["LAYOUTS", "Room", "Door", "FloorLayout", "make_outline", "make_floor", "partition"]

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pfsurvey.config_sim import SimConfig
+from pfsurvey.config.sim import SimConfig
 from pfsurvey.sim.fields import RandomField, random_field
 from pfsurvey.sim.sensors import PhonePose, to_phone
 

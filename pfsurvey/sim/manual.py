@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 import shapely
 
-from pfsurvey.config_sim import SimConfig
+from pfsurvey.config.sim import SimConfig
 from pfsurvey.sim.layout import FloorLayout
 from pfsurvey.sim.wifi import AccessPoints, rss
 

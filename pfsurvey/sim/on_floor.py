@@ -34,7 +34,7 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
-from pfsurvey.config_sim import SimConfig
+from pfsurvey.config.sim import SimConfig
 from pfsurvey.errors import InputError
 from pfsurvey.floorplan.geojson import FloorGeometry, read_floorplan
 from pfsurvey.floorplan.model import Floorplan

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from pfsurvey.config_sim import SimConfig
+from pfsurvey.config.sim import SimConfig
 from pfsurvey.sim.surveyor import Trajectory, ou_process
 
 __all__ = ["PhonePose", "draw_pose", "imu", "tilt_matrix", "to_phone"]

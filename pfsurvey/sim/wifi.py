@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from pfsurvey.config_sim import SimConfig
+from pfsurvey.config.sim import SimConfig
 from pfsurvey.sim.fields import RandomField, random_field
 from pfsurvey.sim.geometry import count_crossings
 from pfsurvey.sim.layout import FloorLayout

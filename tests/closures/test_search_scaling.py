@@ -141,7 +141,7 @@ def office10():
     and shifted by a slow drift (up to ~1 m), so the search sees revisits that do not
     line up exactly.
     """
-    from pfsurvey.config_sim import SimConfig
+    from pfsurvey.config.sim import SimConfig
     from pfsurvey.sim.build import make_floors, simulate_walk, stream
     from pfsurvey.sim.wifi import place_aps
 

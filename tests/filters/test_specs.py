@@ -53,7 +53,7 @@ def test_smoother_params_come_from_pf1_and_default_to_the_same_values():
 
 
 def test_unknown_parent_draw_is_refused():
-    from pfsurvey.config_values import PARENT_DRAW_NAMES
+    from pfsurvey.config import PARENT_DRAW_NAMES
     from pfsurvey.filters.specs import PARENT_DRAWS, KLDParams
 
     assert PARENT_DRAWS == PARENT_DRAW_NAMES  # the library and the config name the same draws

@@ -12,7 +12,7 @@ import pytest
 import shapely
 from shapely.geometry import LineString, MultiLineString, box
 
-from pfsurvey.config_image import ImageConfig
+from pfsurvey.config.floorplan import ImageConfig
 from pfsurvey.errors import InputError
 from pfsurvey.floorplan.image import (
     CalLine,

@@ -470,7 +470,7 @@ def test_unknown_and_missing_categories_reported(tmp_path):
 
 
 def _walk_plus(cat: str) -> str:
-    from pfsurvey.config_floorplan import IMDF_WALKABLE
+    from pfsurvey.config.floorplan import IMDF_WALKABLE
 
     return IMDF_WALKABLE + "," + cat
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from pfsurvey.config_sim import SimConfig
+from pfsurvey.config.sim import SimConfig
 from pfsurvey.sim import simulate_building
 from pfsurvey.sim.build import make_floors, simulate_walk, stream
 from pfsurvey.sim.wifi import place_aps

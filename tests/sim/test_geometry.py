@@ -8,7 +8,7 @@ import pytest
 import shapely
 from shapely.geometry import MultiLineString
 
-from pfsurvey.config_sim import SimConfig
+from pfsurvey.config.sim import SimConfig
 from pfsurvey.floorplan.geojson import read_floorplan
 from pfsurvey.io.building import floor_dir, read_truth, walk_dir
 from pfsurvey.sim.build import make_floors

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 from shapely.geometry import Polygon, box
 
-from pfsurvey.config_sim import SimConfig
+from pfsurvey.config.sim import SimConfig
 from pfsurvey.errors import InputError
 from pfsurvey.floorplan.geojson import write_floorplan
 from pfsurvey.floorplan.model import Floorplan

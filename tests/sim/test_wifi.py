@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import shapely
 
-from pfsurvey.config_sim import SimConfig
+from pfsurvey.config.sim import SimConfig
 from pfsurvey.floorplan.geojson import read_floorplan
 from pfsurvey.io.building import floor_dir, read_table, read_wifi, walk_dir
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pfsurvey.config_image import ImageConfig
+from pfsurvey.config.floorplan import ImageConfig
 from pfsurvey.errors import InputError
 from pfsurvey.floorplan.image.calibration import _hex
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 from shapely.geometry import LineString, Polygon
 
-from pfsurvey.config_image import ImageConfig
+from pfsurvey.config.floorplan import ImageConfig
 from pfsurvey.errors import InputError
 from pfsurvey.floorplan.geojson import FloorGeometry
 from pfsurvey.floorplan.image.calibration import (

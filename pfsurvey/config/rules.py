@@ -1,8 +1,8 @@
 """The value rules of the configuration: each config key is checked by one of these.
 
 A rule's ``check(value)`` returns None when the value is fine, else what was expected
-(e.g. ``"a value > 0"``); `pfsurvey.config.check_value` turns that into a `ConfigError`.
-Type checks (a number, an integer, a string) come first, in `pfsurvey.config`.
+(e.g. ``"a value > 0"``); `pfsurvey.config.tables.check_value` turns that into a `ConfigError`.
+Type checks (a number, an integer, a string) come first, in `pfsurvey.config.load`.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ __all__ = [
     "OneOf",
     "NameList",
     "Free",
+    "Rule",
     "POS",
     "NONNEG",
     "COUNT",
@@ -70,7 +71,10 @@ class OneOf:
     values: tuple[str, ...]
 
     def check(self, v: Any) -> str | None:
-        return None if v in self.values else f"one of {', '.join(self.values)}"
+        return None if v in self.values else self.describe()
+
+    def describe(self) -> str:
+        return f"one of {', '.join(self.values)}"
 
 
 @dataclass(frozen=True)
@@ -78,6 +82,9 @@ class NameList:
     """Comma-separated names from a fixed set ("" = none)."""
 
     values: tuple[str, ...]
+
+    def describe(self) -> str:
+        return f'comma-separated names from {", ".join(self.values)} ("" = none)'
 
     def check(self, v: Any) -> str | None:
         if not isinstance(v, str):
@@ -99,6 +106,12 @@ class Free:
     def check(self, v: Any) -> str | None:
         return None
 
+    def describe(self) -> str:
+        return "any value of the key's type"
+
+
+#: what every rule kind offers: ``check(value) -> problem or None`` and ``describe()``
+Rule = Num | OneOf | NameList | Free
 
 POS = Num(0, lo_open=True)  # > 0
 NONNEG = Num(0)  # >= 0

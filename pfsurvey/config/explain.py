@@ -1,0 +1,48 @@
+"""``pfsurvey config --explain KEY``: one key's default, unit, rule, doc and note."""
+
+from __future__ import annotations
+
+import textwrap
+
+from pfsurvey.config.keys import section_keys
+from pfsurvey.config.root import section_types
+from pfsurvey.config.rules import ConfigError
+from pfsurvey.config.toml_text import toml_value
+from pfsurvey.config.units import SI_UNITS
+
+__all__ = ["explain"]
+
+
+def explain(name: str) -> str:
+    """What ``section.key`` is, as text lines (ends with a newline).
+
+    Raises
+    ------
+    ConfigError
+        ``name`` is not ``section.key``, or no such section or key.
+    """
+    sec, _, k = name.partition(".")
+    types = section_types()
+    if sec not in types or not k:
+        raise ConfigError(f"--explain {name!r}: expected section.key, sections: {', '.join(types)}")
+    keys = section_keys(types[sec])
+    if k not in keys:
+        raise ConfigError(f"--explain {name!r}: unknown key (known: {', '.join(keys)})")
+    f, info = keys[k]
+    unit = info.unit or "-"
+    if info.unit in SI_UNITS:
+        unit += " (radians to the algorithms)"
+    lines = [
+        f"{sec}.{k}: {info.doc}",
+        f"  default: {toml_value(f.default)}",
+        f"  type:    {f.type}",
+        f"  unit:    {unit}",
+        f"  rule:    {info.rule.describe()}",
+    ]
+    if info.unlisted:
+        lines.append(f"  not in default.toml: an experiment kept for {info.unlisted}")
+    if info.note:
+        lines += textwrap.wrap(
+            info.note, 92, initial_indent="  note:    ", subsequent_indent=" " * 11
+        )
+    return "\n".join(lines) + "\n"
