@@ -324,10 +324,29 @@ _register_stage_commands()
 
 
 @app.command("config")
-def config_cmd(config: list[Path] | None = ConfigOpt, sets: list[str] | None = SetOpt):
+def config_cmd(
+    config: list[Path] | None = ConfigOpt,
+    sets: list[str] | None = SetOpt,
+    explain: str | None = typer.Option(
+        None,
+        "--explain",
+        metavar="SECTION.KEY",
+        help="Print one key's default, unit, rule, doc and provenance note instead.",
+    ),
+):
     """Print the effective config (defaults, then --config files, then --set) as TOML."""
+    from pfsurvey.config import ConfigError
     from pfsurvey.config.toml_text import config_to_toml
 
+    if explain is not None:
+        from pfsurvey.config.explain import explain as explain_key
+
+        try:
+            typer.echo(explain_key(explain), nl=False)
+        except ConfigError as exc:
+            typer.echo(f"error: {exc}", err=True)
+            raise typer.Exit(2) from None
+        return
     cfg = config_or_exit(config, sets)
     sources = [str(p) for p in config or []] + [f"--set {s}" for s in sets or []]
     typer.echo(

@@ -22,11 +22,8 @@ def test_every_config_field_has_exactly_one_rule():
     fields = {
         (sec, f.name) for sec, typ in _section_types().items() for f in dataclasses.fields(typ)
     }
-    covered = set(RULES) | set(CHOICES)
-    missing = sorted(k for k in fields if k not in covered)
-    assert not missing, f"config keys without a rule in pfsurvey.config.RULES: {missing}"
-    stale = sorted(k for k in RULES if k not in fields)
-    assert not stale, f"rules for keys that do not exist: {stale}"
+    assert set(RULES) == fields  # read off the declarations: one rule per key
+    assert set(CHOICES) <= fields
 
 
 def test_defaults_pass_their_rules():

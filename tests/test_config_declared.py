@@ -1,0 +1,151 @@
+"""Each config key is declared once (issue 26): default.toml is generated from the
+declarations, the defaults and cache hashes did not move, ``--explain`` and the unit
+conversion read the same metadata."""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from pfsurvey.config import (
+    DEFAULT_TOML,
+    UNLISTED,
+    Config,
+    ConfigError,
+    KeyInfo,
+    config_from_dict,
+    default_toml,
+    in_si,
+    load_config,
+    section_hash,
+    section_keys,
+    section_types,
+)
+from pfsurvey.config.explain import explain
+from pfsurvey.config.jsonform import from_json_value
+
+BEFORE = Path(__file__).parent / "data" / "config" / "defaults_before_declared.json"
+
+#: sections whose defaults changed on purpose since BEFORE was recorded (add the section
+#: name with the change; its values and hashes are then not compared)
+CHANGED_ON_PURPOSE: dict[str, str] = {}
+
+
+def test_committed_default_toml_is_the_generated_one():
+    assert DEFAULT_TOML.read_text(encoding="utf-8") == default_toml(), (
+        "configs/default.toml is out of date: python -m pfsurvey.config --write-default"
+    )
+
+
+def test_check_entry_point_agrees():
+    from pfsurvey.config.__main__ import main
+
+    assert main(["--check"]) == 0
+
+
+def test_generated_toml_loads_to_the_defaults():
+    doc = tomllib.loads(default_toml())
+    want = Config().to_dict()
+    for sec, k in UNLISTED:
+        del want[sec][k]
+    assert doc == want
+    assert load_config([DEFAULT_TOML]) == Config()
+
+
+def test_defaults_and_hashes_equal_those_before_the_declarations():
+    before = json.loads(BEFORE.read_text())
+    cfg = Config()
+    for sec, values in before["values"].items():
+        if sec in CHANGED_ON_PURPOSE:
+            continue
+        now = cfg.to_dict()[sec]
+        assert {k: from_json_value(v) for k, v in values.items()} == now, sec
+        assert section_hash(cfg.section(sec)) == before["section_hash"][sec], sec
+        assert section_hash(cfg.section(sec), sec) == before["cache_hash"][sec], sec
+    assert set(before["values"]) == set(cfg.to_dict())
+
+
+def test_every_key_declares_rule_unit_and_one_line_doc():
+    for sec, typ in section_types().items():
+        for name, (f, info) in section_keys(typ).items():
+            where = f"{sec}.{name}"
+            assert isinstance(info, KeyInfo), where
+            assert info.doc and "\n" not in info.doc and len(info.doc) <= 120, where
+            assert isinstance(info.unit, str) and isinstance(info.rule.describe(), str), where
+            assert info.rule.check(f.default) is None, where  # the default obeys its rule
+            if name.endswith("_deg"):
+                assert info.unit == "deg", where
+
+
+def test_the_notes_are_the_toml_comments():
+    text = DEFAULT_TOML.read_text()
+    assert "# ours: hard cap on particles per step (memory guard)." in text
+    lines = text.splitlines()
+    i = lines.index("n_max = 32866")
+    assert lines[i - 1].startswith("# targets; the cap is then met on almost every step")
+
+
+def test_explain_prints_default_unit_rule_doc_and_note():
+    out = explain("pf2.n_max")
+    assert out.splitlines()[0] == "pf2.n_max: hard cap on particles per generation"
+    assert "default: 32866" in out and "unit:    particles" in out
+    assert "rule:    a value >= 1" in out and "note:    ours: cap on particles" in out
+    assert "radians" in explain("pf2.sigma_alpha_deg")
+    assert "default: inf" in explain("pf2.parallel_room_radius_m")
+    assert "a value > 0" in explain("pf2.parallel_room_radius_m")
+    assert "one of pruning" not in explain("pf1.smoother")  # the rule lists every name
+    assert "one of none, pruning, fl, ffbsi, ffbsm" in explain("pf1.smoother")
+    with pytest.raises(ConfigError, match="unknown key"):
+        explain("pf2.nmax")
+    with pytest.raises(ConfigError, match="section.key"):
+        explain("nmax")
+
+
+def test_cli_config_explain(tmp_path):
+    from pfsurvey.cli import app
+
+    r = CliRunner().invoke(app, ["config", "--explain", "steps.step_length_m"])
+    assert r.exit_code == 0, r.output
+    assert "steps.step_length_m: fixed step length l" in r.output and "unit:    m" in r.output
+    r = CliRunner().invoke(app, ["config", "--explain", "steps.nope"])
+    assert r.exit_code == 2 and "unknown key" in r.output
+
+
+def test_in_si_converts_every_degree_key_by_its_unit():
+    for sec, typ in section_types().items():
+        cfg = Config().section(sec)
+        si = in_si(cfg)
+        for name, (_, info) in section_keys(typ).items():
+            if info.unit == "deg":
+                rad = name[: -len("_deg")] + "_rad"
+                assert si[rad] == math.radians(getattr(cfg, name)) and name not in si
+            elif info.unit == "deg/s":
+                assert si[name[:-5] + "_rads"] == math.radians(getattr(cfg, name))
+            else:
+                assert si[name] == getattr(cfg, name)
+    pf2 = in_si(load_config(sets=["pf2.sigma_alpha_deg=3.0"]).pf2)
+    assert pf2["sigma_alpha_rad"] == math.radians(3.0)
+
+
+def test_inherited_keys_keep_the_base_rule_with_their_own_default():
+    from pfsurvey.config import FilterConfig, PF2Config, key_info
+
+    assert key_info(PF2Config, "n_max").rule == key_info(FilterConfig, "n_max").rule
+    assert PF2Config().n_max == 32866 and FilterConfig().n_max == 100000
+    assert key_info(PF2Config, "n_max").note != key_info(FilterConfig, "n_max").note
+
+
+def test_json_spelling_round_trips_and_old_infinity_still_reads():
+    from pfsurvey.config import config_json
+
+    text = json.dumps(config_json(Config()), allow_nan=False)
+    assert '"parallel_room_radius_m": "inf"' in text
+    assert config_from_dict(json.loads(text)) == Config()
+    old = json.loads(json.dumps(Config().to_dict()))  # Python's default: Infinity
+    assert config_from_dict(old) == Config()
+    assert load_config(sets=['pf2.parallel_room_radius_m="inf"']) == Config()
