@@ -41,8 +41,14 @@ def explain(name: str) -> str:
     ]
     if info.unlisted:
         lines.append(f"  not in default.toml: an experiment kept for {info.unlisted}")
-    if info.note:
-        lines += textwrap.wrap(
-            info.note, 92, initial_indent="  note:    ", subsequent_indent=" " * 11
-        )
+    note, owner = info.note, k
+    if not note:  # described by the comment of the key before it in default.toml
+        names = list(keys)
+        for prev in reversed(names[: names.index(k)]):
+            if keys[prev][1].note:
+                note, owner = keys[prev][1].note, prev
+                break
+    if note:
+        head = "  note:    " if owner == k else f"  note (with {sec}.{owner}): "
+        lines += textwrap.wrap(note, 92, initial_indent=head, subsequent_indent=" " * 11)
     return "\n".join(lines) + "\n"
