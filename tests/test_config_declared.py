@@ -97,7 +97,7 @@ def test_explain_prints_default_unit_rule_doc_and_note():
     assert "rule:    a value >= 1" in out and "note:    ours: cap on particles" in out
     assert "radians" in explain("pf2.sigma_alpha_deg")
     assert "default: inf" in explain("pf2.parallel_room_radius_m")
-    assert "a value > 0" in explain("pf2.parallel_room_radius_m")
+    assert "a value > 0 (or inf)" in explain("pf2.parallel_room_radius_m")
     assert "one of pruning" not in explain("pf1.smoother")  # the rule lists every name
     assert "one of none, pruning, fl, ffbsi, ffbsm" in explain("pf1.smoother")
     with pytest.raises(ConfigError, match="unknown key"):

@@ -52,6 +52,9 @@ class Num:
         return self.describe()
 
     def describe(self) -> str:
+        return self._range() + (" (or inf)" if self.inf_ok else "")
+
+    def _range(self) -> str:
         if self.lo is not None and self.hi is not None:
             return (
                 f"a value in {'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}"

@@ -17,6 +17,8 @@ import math
 
 import numpy as np
 
+from pfsurvey.config.units import in_si
+
 __all__ = ["CompassHook", "HookChain", "compass_hook_from_config"]
 
 
@@ -73,7 +75,7 @@ def compass_hook_from_config(cfg, compass: np.ndarray | None) -> CompassHook | N
     """
     if compass is None or cfg.compass_sigma_deg <= 0 or not np.isfinite(compass).any():
         return None
-    return CompassHook(compass, math.radians(cfg.compass_sigma_deg), cfg.compass_outlier_weight)
+    return CompassHook(compass, in_si(cfg)["compass_sigma_rad"], cfg.compass_outlier_weight)
 
 
 def _active(hook, t: int) -> bool:

@@ -48,6 +48,8 @@ import math
 import numba
 import numpy as np
 
+from pfsurvey.config.units import in_si
+
 __all__ = ["PF2Hook", "closure_partners", "LOG_FLOOR", "trace_ancestors", "ancestors_at"]
 
 LOG_FLOOR = -700.0
@@ -295,7 +297,7 @@ class PF2Hook:
             floorplan,
             straight,
             closures,
-            sigma_alpha_rad=math.radians(cfg.sigma_alpha_deg),
+            sigma_alpha_rad=in_si(cfg)["sigma_alpha_rad"],
             sigma_d_m=cfg.sigma_d_m,
             parallel_radius_m=cfg.parallel_radius_m,
             parallel_room_radius_m=cfg.parallel_room_radius_m,

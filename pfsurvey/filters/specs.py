@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
+from pfsurvey.config.units import in_si
 from pfsurvey.filters.kld import kld_n_min
 
 if TYPE_CHECKING:
@@ -116,7 +117,7 @@ class KLDParams:
         )
         return cls(
             cfg.bin_xy_m,
-            math.radians(cfg.bin_theta_deg),
+            in_si(cfg)["bin_theta_rad"],
             cfg.kld_epsilon,
             cfg.kld_delta,
             n_min,
@@ -265,20 +266,17 @@ def filter_specs(
         ``init_uniform_share`` of uniform headings; None (a given heading) uses
         ``init_heading_sigma_deg`` alone.
     """
+    si = in_si(cfg)  # the section with its degrees in radians
     # the paper's i.i.d. length noise (StepModel's own-length variant has no config keys)
-    model = StepModel(
-        step_length_m, cfg.sigma_l_frac * step_length_m, math.radians(cfg.sigma_dtheta_deg)
-    )
+    model = StepModel(step_length_m, cfg.sigma_l_frac * step_length_m, si["sigma_dtheta_rad"])
     if heading_sigma is None:
-        init = InitSpec(
-            x0, y0, cfg.init_radius_m, heading0, math.radians(cfg.init_heading_sigma_deg)
-        )
+        init = InitSpec(x0, y0, cfg.init_radius_m, heading0, si["init_heading_sigma_rad"])
     else:
         init = InitSpec(x0, y0, cfg.init_radius_m, heading0, heading_sigma, cfg.init_uniform_share)
     rec = RecoverySpec(
         cfg.recovery_radius_m,
         cfg.recovery_noise_factor,
-        cfg.recovery_noise_factor * math.radians(cfg.init_heading_sigma_deg),
+        cfg.recovery_noise_factor * si["init_heading_sigma_rad"],
     )
     return FilterSpecs(model, KLDParams.from_config(cfg), init, rec)
 
@@ -290,5 +288,5 @@ def smoother_params(cfg: PF1Config) -> SmootherParams:
         cfg.fl_lag_steps,
         cfg.ffbsi_trajectories,
         cfg.ffbsm_max_particles,
-        math.radians(cfg.ffbs_sigma_reg_deg),
+        in_si(cfg)["ffbs_sigma_reg_rad"],
     )

@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from pfsurvey.config import StraightConfig
+from pfsurvey.config.units import in_si
 from pfsurvey.pipeline.context import StageContext
 from pfsurvey.pipeline.registry import stage
 
@@ -71,7 +72,7 @@ def straight(ctx: StageContext, cfg: StraightConfig) -> dict[str, pd.DataFrame]:
     """Mark straight-line steps."""
     st = ctx.read("steps")
     s, r = straight_runs(
-        st["dtheta_rad"].to_numpy(), math.radians(cfg.turn_threshold_deg), cfg.min_run_steps
+        st["dtheta_rad"].to_numpy(), in_si(cfg)["turn_threshold_rad"], cfg.min_run_steps
     )
     ctx.note("straight_runs", int(r.max() + 1) if r.size else 0)
     return {
