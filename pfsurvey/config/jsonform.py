@@ -34,6 +34,11 @@ def from_json_value(v: Any) -> Any:
     return _SPELLING.get(v, v) if isinstance(v, str) else v
 
 
-def config_json(cfg: Any) -> dict[str, dict[str, Any]]:
-    """``cfg.to_dict()`` (a `pfsurvey.config.Config`) with every value in its JSON spelling."""
-    return {sec: {k: json_value(v) for k, v in body.items()} for sec, body in cfg.to_dict().items()}
+def config_json(cfg: Any) -> dict[str, Any]:
+    """``cfg.to_dict()`` (``cfg`` a `pfsurvey.config.Config`, or already such a dict of
+    sections, as an old run.json holds it) with every value in its JSON spelling."""
+    data = cfg if isinstance(cfg, dict) else cfg.to_dict()
+    return {
+        sec: {k: json_value(v) for k, v in body.items()} if isinstance(body, dict) else body
+        for sec, body in data.items()
+    }

@@ -12,7 +12,6 @@ stages: they come from the registry.
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
 import os
 import socket
@@ -26,7 +25,8 @@ from pathlib import Path
 from typing import Any
 
 from pfsurvey import __version__
-from pfsurvey.config import Config
+from pfsurvey.config import Config, config_json
+from pfsurvey.files import json_text
 from pfsurvey.io.building import atomic_write_bytes
 from pfsurvey.pipeline.executor import SCHEDULERS, ClusterError, open_client  # noqa: F401 - re-exported
 from pfsurvey.pipeline.index import append_history, read_index, update_index
@@ -530,10 +530,10 @@ def _run_leased(
         "stages": list(stages) if stages else None,
         "walks": list(walks) if walks else None,
         "force": sorted(force) if force else None,
-        "config": config.to_dict(),
+        "config": config_json(config),  # inf as "inf": strict JSON (docs/contract.md)
         "tasks": records,
     }
-    atomic_write_bytes(run_json, json.dumps(doc, indent=1, default=str).encode())
+    atomic_write_bytes(run_json, json_text(doc, indent=1, default=str).encode())
     update_index(art, plan, records, doc)
     append_history(art, doc)
     if not live_leases(art, exclude=lease):  # alone: no other run publishing right now

@@ -24,8 +24,9 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from pfsurvey.config.jsonform import config_json
 from pfsurvey.errors import PFSurveyError
-from pfsurvey.files import atomic_write_bytes
+from pfsurvey.files import atomic_write_bytes, json_text
 
 __all__ = [
     "BadIndexError",
@@ -197,8 +198,10 @@ def update_index(
             "tasks": per[b],
         }
         entry = _merge(existing.get(b), entry)
+        if isinstance(entry.get("config"), dict):  # an old doc's inf too: strict JSON
+            entry["config"] = config_json(entry["config"])
         path = d / f"{b}.json"
-        atomic_write_bytes(path, json.dumps(entry, indent=1, default=str).encode())
+        atomic_write_bytes(path, json_text(entry, indent=1, default=str).encode())
         written.append(path)
     return written
 
@@ -232,6 +235,6 @@ def append_history(art: str | Path, doc: dict[str, Any]) -> Path:
         )
     }
     summary["buildings"] = buildings
-    lines = (lines + [json.dumps(summary, default=str)])[-HISTORY:]
+    lines = (lines + [json_text(summary, default=str)])[-HISTORY:]
     atomic_write_bytes(path, ("\n".join(lines) + "\n").encode())
     return path

@@ -218,6 +218,7 @@ def config_changes(run: dict[str, Any]) -> list[str] | None:
     """``section.key=value`` for every setting of the run's config that differs from the
     defaults (None when run.json holds no config)."""
     from pfsurvey.config import Config
+    from pfsurvey.config.jsonform import json_value
 
     cfg = run.get("config")
     if not cfg:
@@ -231,7 +232,8 @@ def config_changes(run: dict[str, Any]) -> list[str] | None:
                 out.append(f"{sec}={vals!r}")
             continue
         for k, v in vals.items():
-            if not isinstance(dsec, dict) or dsec.get(k) != v:
+            # "inf" (run.json's spelling) and an old run.json's Infinity both equal inf
+            if not isinstance(dsec, dict) or json_value(dsec.get(k)) != json_value(v):
                 out.append(f"{sec}.{k}={json.dumps(v, default=str)}")
     return out
 
