@@ -109,7 +109,8 @@ def inherit(base: type, name: str, default: T, note: str | None = None) -> T:
 def key_info(section: Any, name: str) -> KeyInfo:
     """The `KeyInfo` of key ``name`` of a section class (or instance)."""
     f = {f.name: f for f in dataclasses.fields(section)}[name]
-    return f.metadata[_META]  # type: ignore[no-any-return]
+    info: KeyInfo = f.metadata[_META]
+    return info
 
 
 def section_keys(section: Any) -> dict[str, tuple[dataclasses.Field[Any], KeyInfo]]:
