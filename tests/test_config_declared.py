@@ -149,3 +149,13 @@ def test_json_spelling_round_trips_and_old_infinity_still_reads():
     old = json.loads(json.dumps(Config().to_dict()))  # Python's default: Infinity
     assert config_from_dict(old) == Config()
     assert load_config(sets=['pf2.parallel_room_radius_m="inf"']) == Config()
+
+
+def test_the_config_modules_examples_run():
+    import doctest
+    import importlib
+
+    for name in ("keys", "jsonform", "units", "toml_text"):
+        mod = importlib.import_module(f"pfsurvey.config.{name}")
+        res = doctest.testmod(mod)
+        assert res.attempted and not res.failed, name

@@ -4,7 +4,8 @@ TOML.
 Where things are:
 
 - `pfsurvey.config.keys`: how a key is declared (`key`: default, rule, unit, doc, note);
-- `pfsurvey.config.sections`, `.sim`, `.floorplan`: the sections; `.root`: `Config`;
+- `pfsurvey.config.sections`, `.filter_sections` (``[pf1]``, ``[pf2]``), `.sim`,
+  `.floorplan`: the sections; `.root`: `Config`;
 - `pfsurvey.config.rules`: the rule kinds; `.tables`: the per-key tables read off the
   declarations and the value checks;
 - `pfsurvey.config.load`: defaults, then ``--config FILE``, then ``--set section.key=value``
@@ -22,6 +23,16 @@ Adding a key: docs/decisions.md, "Adding a config key".
 from __future__ import annotations
 
 from pfsurvey.config.cache import cache_section, section_hash
+from pfsurvey.config.filter_sections import (
+    ABLATION_NAMES,
+    N_MIN_RULE_NAMES,
+    PARENT_DRAW_NAMES,
+    SMOOTHER_NAMES,
+    STEP_LENGTH_NAMES,
+    FilterConfig,
+    PF1Config,
+    PF2Config,
+)
 from pfsurvey.config.floorplan import IMDF_OPEN, IMDF_WALKABLE, FloorplanImportConfig, ImageConfig
 from pfsurvey.config.jsonform import config_json
 from pfsurvey.config.keys import KeyInfo, key, key_info, section_keys
@@ -29,24 +40,16 @@ from pfsurvey.config.load import config_from_dict, load_config, parse_set
 from pfsurvey.config.root import Config, section_types
 from pfsurvey.config.rules import ConfigError
 from pfsurvey.config.sections import (
-    ABLATION_NAMES,
     HEADING_SOURCE_NAMES,
-    N_MIN_RULE_NAMES,
-    PARENT_DRAW_NAMES,
     QUALITY_NAMES,
     SCHEDULER_NAMES,
-    SMOOTHER_NAMES,
     START_METHOD_NAMES,
-    STEP_LENGTH_NAMES,
     CheckinsConfig,
     ClosuresConfig,
-    FilterConfig,
     FingerprintsConfig,
     GPMapConfig,
     IngestConfig,
     LocateConfig,
-    PF1Config,
-    PF2Config,
     QualityConfig,
     RSS90Config,
     RunConfig,

@@ -6,6 +6,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
+from pfsurvey.config.filter_sections import PF1Config, PF2Config
 from pfsurvey.config.floorplan import FloorplanImportConfig, ImageConfig
 from pfsurvey.config.rules import ConfigError
 from pfsurvey.config.sections import (
@@ -15,8 +16,6 @@ from pfsurvey.config.sections import (
     GPMapConfig,
     IngestConfig,
     LocateConfig,
-    PF1Config,
-    PF2Config,
     QualityConfig,
     RSS90Config,
     RunConfig,

@@ -31,8 +31,9 @@ DEFAULT_TOML = Path(__file__).resolve().parents[2] / "configs" / "default.toml"
 #: the comment that opens configs/default.toml
 HEADER = """\
 PFSurvey default configuration. GENERATED from the key declarations in pfsurvey/config/
-(sections.py, sim.py, floorplan.py) by `python -m pfsurvey.config --write-default`: edit
-those, not this file (tests/test_config_declared.py checks the two agree).
+(sections.py, filter_sections.py, sim.py, floorplan.py) by `python -m pfsurvey.config
+--write-default`: edit those, not this file (tests/test_config_declared.py checks the two
+agree).
 
 Every parameter of every stage, with the place it comes from. "paper" refers to Gao &
 Harle, "Semi-automated Signal Surveying Using Smartphones and Floorplans", by section name

@@ -3,7 +3,7 @@ degrees becomes radians (`in_si`), driven by each key's declared unit.
 
 Examples
 --------
->>> from pfsurvey.config.sections import PF2Config
+>>> from pfsurvey.config.filter_sections import PF2Config
 >>> si = in_si(PF2Config())
 >>> round(si["sigma_alpha_rad"], 6), si["sigma_d_m"]
 (0.043633, 1.0)
