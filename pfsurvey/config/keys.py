@@ -16,6 +16,7 @@ Examples
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
@@ -108,12 +109,16 @@ def inherit(base: type, name: str, default: T, note: str | None = None) -> T:
 
 def key_info(section: Any, name: str) -> KeyInfo:
     """The `KeyInfo` of key ``name`` of a section class (or instance)."""
-    f = {f.name: f for f in dataclasses.fields(section)}[name]
-    info: KeyInfo = f.metadata[_META]
-    return info
+    return section_keys(section)[name][1]
 
 
 def section_keys(section: Any) -> dict[str, tuple[dataclasses.Field[Any], KeyInfo]]:
     """Every key of a section class (or instance), in declaration order: name -> (field,
-    `KeyInfo`). A field declared without `key` is a programming error (``KeyError``)."""
-    return {f.name: (f, f.metadata[_META]) for f in dataclasses.fields(section)}
+    `KeyInfo`). A field declared without `key` is a programming error (``KeyError``).
+    The dict is shared (cached per class): do not change it."""
+    return _keys_of(section if isinstance(section, type) else type(section))
+
+
+@functools.cache
+def _keys_of(typ: type) -> dict[str, tuple[dataclasses.Field[Any], KeyInfo]]:
+    return {f.name: (f, f.metadata[_META]) for f in dataclasses.fields(typ)}
