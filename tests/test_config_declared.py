@@ -159,3 +159,23 @@ def test_the_config_modules_examples_run():
         mod = importlib.import_module(f"pfsurvey.config.{name}")
         res = doctest.testmod(mod)
         assert res.attempted and not res.failed, name
+
+
+def test_the_filter_specs_defaults_are_pf1s_declared_defaults():
+    """`pfsurvey.filters.specs` keeps plain defaults for direct callers; they must be what
+    the ``[pf1]`` declarations give (so a changed default cannot drift from them)."""
+    from pfsurvey.config import PF1Config, StepsConfig
+    from pfsurvey.filters.specs import (
+        InitSpec,
+        KLDParams,
+        RecoverySpec,
+        SmootherParams,
+        StepModel,
+        filter_specs,
+        smoother_params,
+    )
+
+    specs = filter_specs(PF1Config(), StepsConfig().step_length_m, 1.0, 2.0, None)
+    assert specs.model == StepModel() and specs.kld == KLDParams()
+    assert specs.init == InitSpec(1.0, 2.0) and specs.recovery == RecoverySpec()
+    assert smoother_params(PF1Config()) == SmootherParams()
