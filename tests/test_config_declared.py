@@ -31,8 +31,8 @@ from pfsurvey.config.jsonform import from_json_value
 
 BEFORE = Path(__file__).parent / "data" / "config" / "defaults_before_declared.json"
 
-#: sections whose defaults changed on purpose since BEFORE was recorded (add the section
-#: name with the change; its values and hashes are then not compared)
+#: keys whose defaults changed on purpose since BEFORE was recorded ("section.key": why);
+#: a key added since needs no entry (only BEFORE's keys are compared)
 CHANGED_ON_PURPOSE: dict[str, str] = {}
 
 
@@ -58,16 +58,25 @@ def test_generated_toml_loads_to_the_defaults():
 
 
 def test_defaults_and_hashes_equal_those_before_the_declarations():
+    from pfsurvey.config import NEUTRAL
+
     before = json.loads(BEFORE.read_text())
     cfg = Config()
+    assert set(before["values"]) <= set(cfg.to_dict())
     for sec, values in before["values"].items():
-        if sec in CHANGED_ON_PURPOSE:
-            continue
         now = cfg.to_dict()[sec]
-        assert {k: from_json_value(v) for k, v in values.items()} == now, sec
-        assert section_hash(cfg.section(sec)) == before["section_hash"][sec], sec
-        assert section_hash(cfg.section(sec), sec) == before["cache_hash"][sec], sec
-    assert set(before["values"]) == set(cfg.to_dict())
+        changed = {k for k in values if f"{sec}.{k}" in CHANGED_ON_PURPOSE}
+        for k, v in values.items():
+            if k not in changed:
+                assert from_json_value(v) == now[k], f"{sec}.{k}"
+        if changed:
+            continue
+        added = set(now) - set(values)
+        if not added:  # the same keys with the same values: the same hashes
+            assert section_hash(cfg.section(sec)) == before["section_hash"][sec], sec
+        if all(NEUTRAL.get((sec, k), object()) == now[k] for k in added):
+            # keys added at their neutral value keep every cache key
+            assert section_hash(cfg.section(sec), sec) == before["cache_hash"][sec], sec
 
 
 def test_every_key_declares_rule_unit_and_one_line_doc():

@@ -32,6 +32,9 @@ def main(argv: list[str] | None = None) -> int:
         if not same:
             print(f"{DEFAULT_TOML} is out of date: python -m pfsurvey.config --write-default")
         return 0 if same else 1
+    if not DEFAULT_TOML.parent.is_dir():
+        print(f"{DEFAULT_TOML.parent} does not exist: run this in a source checkout")
+        return 2
     DEFAULT_TOML.write_text(text, encoding="utf-8")
     print(f"wrote {DEFAULT_TOML}")
     return 0
