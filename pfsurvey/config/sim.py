@@ -33,6 +33,7 @@ class SimConfig:
         "Survey simulator (issue 3; pfsurvey/sim). Defaults aim at a consumer phone held flat."
     )
 
+    # --- surveyor gait
     speed_min_ms: float = key(
         1.0,
         POS,
@@ -130,6 +131,7 @@ class SimConfig:
         "s",
         "longest pause in a room",
     )
+    # --- route geometry
     corner_radius_m: float = key(
         0.5,
         NONNEG,
@@ -199,6 +201,7 @@ class SimConfig:
         "fraction",
         "share of grid cells with a table",
     )
+    # --- simulate --on: routes on the walkable skeleton of a real floor (sim/on_floor.py)
     on_cell_m: float = key(
         0.2,
         POS,
@@ -249,6 +252,7 @@ class SimConfig:
             "skeleton, m."
         ),
     )
+    # --- phone pose and gait signal
     tilt_pitch_min_deg: float = key(
         2.0,
         NONNEG,
@@ -332,6 +336,7 @@ class SimConfig:
         "s",
         "time constant of the slow hand yaw wander",
     )
+    # --- accelerometer
     accel_noise_ms2: float = key(
         0.04,
         NONNEG,
@@ -347,6 +352,7 @@ class SimConfig:
         "m/s^2",
         "sd of the accelerometer's constant per-axis bias",
     )
+    # --- gyroscope
     gyro_noise_rads: float = key(
         0.003,
         NONNEG,
@@ -390,6 +396,7 @@ class SimConfig:
         "pitch/roll rate oscillation of the hand while walking",
         note=("ours: pitch/roll rate oscillation of the hand while walking, rad/s."),
     )
+    # --- magnetometer
     earth_horizontal_ut: float = key(
         19.0,
         FINITE,
@@ -475,6 +482,7 @@ class SimConfig:
         "m",
         "height of a dipole above or below the phone",
     )
+    # --- WiFi
     ap_area_m2: float = key(
         180.0,
         POS,
@@ -623,6 +631,7 @@ class SimConfig:
         "dBm",
         "weaker readings are not reported",
     )
+    # --- manual reference survey
     manual_grid_m: float = key(
         2.0,
         POS,
@@ -645,6 +654,7 @@ class SimConfig:
         "m",
         "clearance of a reference point from the walls",
     )
+    # --- output
     truth_rate_hz: float = key(
         10.0,
         POS,
