@@ -42,7 +42,7 @@ def explain(name: str) -> str:
     if info.unlisted:
         lines.append(f"  not in default.toml: an experiment kept for {info.unlisted}")
     note, owner = info.note, k
-    if not note:  # described by the comment of the key before it in default.toml
+    if not note and not info.unlisted:  # described by the comment of the key before it
         names = list(keys)
         for prev in reversed(names[: names.index(k)]):
             if keys[prev][1].note:

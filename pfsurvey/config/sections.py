@@ -465,7 +465,12 @@ class ClosuresConfig:
         0,
         NONNEG,
         "",
-        "experiment, off: window of the cost split (benchmark only)",
+        "> 0: also cut a warping path where its cost over this many path points exceeds the limit",
+        note=(
+            "ours, an experiment that is off: cut the warping path where the matching cost "
+            "averaged over this many path points exceeds max_cost_ratio's limit (0 = off); "
+            "it did not help (benchmarks/accuracy_closures.py compares it)."
+        ),
         unlisted="benchmarks/accuracy_closures.py",
     )
 
