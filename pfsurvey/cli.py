@@ -330,8 +330,8 @@ def config_cmd(
     explain: str | None = typer.Option(
         None,
         "--explain",
-        metavar="SECTION.KEY",
-        help="Print one key's default, unit, rule, doc and provenance note instead.",
+        metavar="SECTION[.KEY]",
+        help="Print one key's default, unit, rule, doc and provenance note instead (a bare SECTION: its keys).",
     ),
 ):
     """Print the effective config (defaults, then --config files, then --set) as TOML."""

@@ -113,6 +113,9 @@ def test_explain_prints_default_unit_rule_doc_and_note():
         explain("pf2.nmax")
     with pytest.raises(ConfigError, match="section.key"):
         explain("nmax")
+    rows = explain("pf2").splitlines()
+    assert rows[0] == "[pf2]" and len(rows) == 1 + len(section_keys(Config().pf2))
+    assert any(r.split()[:3] == ["n_max", "32866", "particles"] for r in rows)
 
 
 def test_cli_config_explain(tmp_path):

@@ -14,18 +14,26 @@ __all__ = ["explain"]
 
 
 def explain(name: str) -> str:
-    """What ``section.key`` is, as text lines (ends with a newline).
+    """What ``section.key`` is, as text lines (ends with a newline); for a bare ``section``,
+    one line per key (default, unit, doc).
 
     Raises
     ------
     ConfigError
-        ``name`` is not ``section.key``, or no such section or key.
+        No such section or key.
     """
     sec, _, k = name.partition(".")
     types = section_types()
-    if sec not in types or not k:
+    if sec not in types:
         raise ConfigError(f"--explain {name!r}: expected section.key, sections: {', '.join(types)}")
     keys = section_keys(types[sec])
+    if not k:  # a whole section: one line per key
+        width = max(len(n) for n in keys)
+        rows = [f"[{sec}]"]
+        for n, (f, info) in keys.items():
+            value = f"{toml_value(f.default)} {info.unit}".strip()
+            rows.append(f"  {n:<{width}}  {value:<14} {info.doc}")
+        return "\n".join(rows) + "\n"
     if k not in keys:
         raise ConfigError(f"--explain {name!r}: unknown key (known: {', '.join(keys)})")
     f, info = keys[k]
