@@ -77,7 +77,7 @@ class ImageConfig:
         32,
         COUNT,
         "px",
-        "... and no more than this many pixels long or wide",
+        "such blobs are labels only when at most this many pixels long and wide",
         note=(
             "ours: ... and no more than this many pixels long or wide (a glyph of a label is "
             "drawn some 8-20 px tall at any plan scale; a free-standing wall piece is longer,"
@@ -133,7 +133,7 @@ class ImageConfig:
         0.6,
         POS,
         "m",
-        "the narrowest door the import keeps open, m",
+        "the narrowest door the import keeps open",
         note=(
             "ours: the narrowest door the import keeps open, m: no cleaning step closes a "
             "gap, and the simplification moves no boundary by more than half of this."

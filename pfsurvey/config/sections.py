@@ -175,7 +175,7 @@ class StepsConfig:
         3.0,
         POS,
         "Hz",
-        "low-pass cut-off of the accelerometer magnitude before peak picking, Hz",
+        "low-pass cut-off of the accelerometer magnitude before peak picking",
         note="ours: low-pass cut-off of the accelerometer magnitude before peak picking, Hz.",
     )
     min_step_interval_s: float = key(
@@ -189,21 +189,21 @@ class StepsConfig:
         0.6,
         NONNEG,
         "m/s^2",
-        "minimum peak height above gravity of the filtered magnitude, m/s^2",
+        "minimum peak height above gravity of the filtered magnitude",
         note="ours: minimum peak height above gravity of the filtered magnitude, m/s^2.",
     )
     min_prominence_ms2: float = key(
         0.5,
         NONNEG,
         "m/s^2",
-        "minimum peak prominence of the filtered magnitude, m/s^2",
+        "minimum peak prominence of the filtered magnitude",
         note="ours: minimum peak prominence of the filtered magnitude, m/s^2.",
     )
     gravity_tau_s: float = key(
         1.0,
         POS,
         "s",
-        "time constant of the gravity estimate (low-pass of the accelerometer), s",
+        "time constant of the gravity estimate (low-pass of the accelerometer)",
         note="ours: time constant of the gravity estimate (low-pass of the accelerometer), s.",
     )
     gyro_bias_at_rest: bool = key(
@@ -261,7 +261,7 @@ class StepsConfig:
         10.0,
         NONNEG,
         "deg",
-        "lower bound of the estimate's sd, deg",
+        "lower bound of the estimate's sd",
         note=(
             "ours: lower bound of the estimate's sd, deg (systematic errors the fit cannot "
             "see: the local declination, the phone held askew, an anomaly along most of a "
@@ -271,7 +271,7 @@ class StepsConfig:
     compass_max_field_dev: float = key(
         0.15,
         POS,
-        "",
+        "fraction",
         ("a compass sample counts only when the field strength is within this share of the median"),
         note=(
             "ours: a compass sample counts only when the field strength is within this share "
@@ -601,7 +601,7 @@ class GPMapConfig:
         -100.0,
         FINITE,
         "dBm",
-        "RSS given to places where an AP is not heard (the sensor floor), dBm",
+        "RSS given to places where an AP is not heard (the sensor floor)",
         note="ours: RSS given to places where an AP is not heard (the sensor floor), dBm.",
     )
     length_scale_m: float = key(
@@ -643,7 +643,7 @@ class GPMapConfig:
         3.0,
         NONNEG,
         "dB",
-        "lower bound of the fitted reading noise, dB",
+        "lower bound of the fitted reading noise",
         note=(
             "ours: lower bound of the fitted reading noise, dB (phone RSS is integer and "
             "jitters by 3-5 dB; a smaller fitted noise makes locate overconfident and pulls "
