@@ -36,9 +36,10 @@ def test_defaults_pass_their_rules():
 
 def test_name_lists_match_the_stages():
     from pfsurvey import config as c
+    from pfsurvey.compute.executor import SCHEDULERS
+    from pfsurvey.compute.forkserver import START_METHODS
     from pfsurvey.filters.kld import N_MIN_RULES
     from pfsurvey.filters.smoothers import SMOOTHERS
-    from pfsurvey.pipeline.graph import SCHEDULERS, START_METHODS
     from pfsurvey.tasks.pf2 import ABLATIONS
 
     assert c.SMOOTHER_NAMES == tuple(SMOOTHERS) and c.ABLATION_NAMES == tuple(ABLATIONS)

@@ -19,6 +19,7 @@ from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_compl
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
+from pfsurvey.compute.forkserver import start_worker_server
 from pfsurvey.errors import PFSurveyError
 
 __all__ = [
@@ -85,7 +86,7 @@ def open_client(
         Dashboard address of an own cluster (None: no dashboard).
     method : str, optional
         Start method of an own cluster's workers (as resolved by
-        `pfsurvey.pipeline.graph.start_worker_server`); None: spawn.
+        `pfsurvey.compute.forkserver.start_worker_server`); None: spawn.
     phases : dict, optional
         Receives ``cluster_start_s`` and, for an own cluster, ``cluster_stop_s`` (s).
 
@@ -278,8 +279,6 @@ def _map_distributed(fn, items, order, n_workers, address, start_method, finish)
 
     method = None
     if not address:
-        from pfsurvey.pipeline.graph import start_worker_server
-
         # these jobs need none of the stages' imports: a server started here stays cold
         # (`pfsurvey.pipeline.preload`); one already running is used as it is
         with _env("PFSURVEY_NO_WARM", "1"):

@@ -48,6 +48,7 @@ import numpy as np
 import pandas as pd
 from shapely.geometry import Point, box
 
+from pfsurvey.compute.executor import check_executor, map_jobs
 from pfsurvey.config import CheckinsConfig, IngestConfig
 from pfsurvey.errors import InputError
 from pfsurvey.files import replace_dir
@@ -69,7 +70,6 @@ from pfsurvey.io.checkins import CheckinMode, write_checkins
 from pfsurvey.io.georef import Georef
 from pfsurvey.io.gsd import GsdLog, describe, read_gsd
 from pfsurvey.io.ilc import check_import_id
-from pfsurvey.pipeline.executor import check_executor, map_jobs
 
 __all__ = [
     "GsdOptions",
@@ -584,7 +584,7 @@ def import_gsd(
     checkins_cfg : CheckinsConfig, optional
         The check-ins' sigma_m.
     scheduler, workers, address
-        Where the logs are parsed (`pfsurvey.pipeline.executor.map_jobs`).
+        Where the logs are parsed (`pfsurvey.compute.executor.map_jobs`).
     progress : callable(done, total, log file), optional
 
     Returns

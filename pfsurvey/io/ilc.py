@@ -4,7 +4,7 @@ An ILC20 floor directory holds ``geojson_map.json`` (lon/lat), ``floor_info.json
 ``path_data_files/<walk>.txt``. The floor goes through `pfsurvey.io.ilc_floor`, each trace
 file through `pfsurvey.io.ilc_trace` (parsing and validation, the decisions of issue 2);
 this module orchestrates: one job per walk on the executor `run` uses
-(`pfsurvey.pipeline.executor.map_jobs`: ``sync``, ``threads``, ``processes`` or
+(`pfsurvey.compute.executor.map_jobs`: ``sync``, ``threads``, ``processes`` or
 ``distributed``), each walk written to a staging directory and swapped into place whole.
 The first waypoint is the walk's start (``walk.toml``); all go to ``truth.parquet``
 (``truth_kind = "waypoints"``). ``checkins`` (`pfsurvey.io.checkins.CheckinMode`, default
@@ -27,6 +27,7 @@ from pathlib import Path
 
 from shapely.geometry import Point
 
+from pfsurvey.compute.executor import check_executor, map_jobs
 from pfsurvey.config import CheckinsConfig, IngestConfig
 from pfsurvey.errors import InputError
 from pfsurvey.files import replace_dir
@@ -55,7 +56,6 @@ from pfsurvey.io.ilc_records import KEPT_TYPES
 from pfsurvey.io.ilc_records import records_fast as _records_fast  # noqa: F401
 from pfsurvey.io.ilc_records import records_slow as _records_slow  # noqa: F401
 from pfsurvey.io.ilc_trace import IlcTrace, parse_trace, read_trace
-from pfsurvey.pipeline.executor import check_executor, map_jobs
 
 __all__ = [
     "IlcTrace",
@@ -287,7 +287,7 @@ def import_ilc(
     workers : int, optional
         Workers; default ``min(2, os.cpu_count())``. 1 runs in-process.
     scheduler : {"sync", "threads", "processes", "distributed"}, optional
-        Where the per-walk jobs run (`pfsurvey.pipeline.executor.map_jobs`); default
+        Where the per-walk jobs run (`pfsurvey.compute.executor.map_jobs`); default
         ``processes`` (forked workers), or ``distributed`` with an ``address``.
     address : str, optional
         ``tcp://host:port`` of a running dask scheduler.

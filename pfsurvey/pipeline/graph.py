@@ -16,7 +16,6 @@ import json
 import logging
 import os
 import socket
-import sys
 import tempfile
 import threading
 import time
@@ -26,16 +25,16 @@ from pathlib import Path
 from typing import Any
 
 from pfsurvey import __version__
+from pfsurvey.compute.executor import SCHEDULERS, ClusterError, open_client  # noqa: F401 - re-exported
+from pfsurvey.compute.forkserver import START_METHODS, start_worker_server  # noqa: F401 - re-exported
 from pfsurvey.config import Config
 from pfsurvey.io.building import atomic_write_bytes
-from pfsurvey.pipeline.executor import SCHEDULERS, ClusterError, open_client  # noqa: F401 - re-exported
 from pfsurvey.pipeline.index import append_history, read_index, update_index
 from pfsurvey.pipeline.lease import OutputError, live_leases, reader_lease  # noqa: F401
 from pfsurvey.pipeline.plan import Plan, TaskSpec, check_bdirs, check_walks, make_plan
 from pfsurvey.pipeline.publish import prune_published
 from pfsurvey.pipeline.runner import Done, result_record, run_task
 from pfsurvey.pipeline.store import MANIFEST, ArtefactStore
-from pfsurvey.pipeline.warm import WORKER_PRELOAD
 
 __all__ = ["run_pipeline", "RunResult", "SCHEDULERS"]
 
@@ -244,103 +243,6 @@ def _run_local(
     with Progress():
         results = get(dsk, keys, **kwargs)
     return {tid: rec for res in results for tid, rec in res.items()}
-
-
-START_METHODS = ("forkserver", "spawn")
-
-
-def _worker_start_method(method: str) -> str:
-    """The multiprocessing start method for an own LocalCluster's workers.
-
-    ``forkserver`` (where the platform has it) forks every worker from one clean server
-    process that has imported dask and pfsurvey's task runner once; the workers then start
-    without re-importing the driver's ``__main__`` and exit in a fraction of a second (a
-    forked child skips interpreter teardown). ``spawn`` starts a fresh interpreter each.
-    """
-    import multiprocessing
-
-    if method not in START_METHODS:
-        raise ValueError(
-            f"run.start_method: unknown start method {method!r} "
-            f"(choose from {', '.join(START_METHODS)})"
-        )
-    if method == "forkserver" and "forkserver" not in multiprocessing.get_all_start_methods():
-        return "spawn"
-    return method
-
-
-#: what the forkserver imports once for every worker it forks (`pfsurvey.pipeline.warm`)
-FORKSERVER_PRELOAD = list(WORKER_PRELOAD)
-
-
-_server_sys_path: list[str] | None = None
-
-
-def start_worker_server(start_method: str) -> str:
-    """Start the forkserver now (idempotent), so that its imports overlap planning.
-
-    The nanny's pre-spawn environment (one BLAS thread per worker, malloc trimming) goes
-    into the server's environment first: forked workers inherit it, not the nanny's.
-
-    Returns
-    -------
-    str
-        The start method to use: ``spawn`` where the platform has no forkserver, where it
-        fails to start, or where ``sys.path`` changed since this process started its server
-        (forked workers would not find modules on the new path).
-    """
-    global _server_sys_path
-    method = _worker_start_method(start_method)
-    if method != "forkserver":
-        return method
-    if _server_sys_path is not None:
-        return method if _server_sys_path == sys.path else "spawn"
-    import multiprocessing
-    from multiprocessing import forkserver
-
-    import dask
-    import distributed  # noqa: F401 - registers the nanny's config
-
-    for k, v in (dask.config.get("distributed.nanny.pre-spawn-environ") or {}).items():
-        if v is not None:
-            os.environ.setdefault(k, str(v))
-    multiprocessing.get_context("forkserver").set_forkserver_preload(FORKSERVER_PRELOAD)
-    try:
-        with _server_import_path():
-            forkserver.ensure_running()
-    except OSError as exc:  # e.g. no room for its socket: workers can still be spawned
-        log.warning("forkserver did not start (%s); starting workers with spawn", exc)
-        return "spawn"
-    _server_sys_path = list(sys.path)
-    return method
-
-
-@contextlib.contextmanager
-def _server_import_path():
-    """The environment the forkserver starts in: it must import this very pfsurvey.
-
-    The server runs ``python -c ...`` and (Python 3.11) ignores the driver's ``sys.path``:
-    its ``sys.path[0]`` is the current directory, so a ``pfsurvey/`` folder there (the
-    clone's parent, an old copy) would be preloaded instead of the installed package and
-    inherited by every worker. ``PYTHONSAFEPATH`` keeps the current directory off its path
-    and ``PYTHONPATH`` starts with the folder holding the driver's own package.
-    """
-    import pfsurvey
-
-    root = str(Path(pfsurvey.__file__).resolve().parents[1])
-    saved = {k: os.environ.get(k) for k in ("PYTHONSAFEPATH", "PYTHONPATH")}
-    os.environ["PYTHONSAFEPATH"] = "1"
-    os.environ["PYTHONPATH"] = os.pathsep.join(
-        [root] + ([saved["PYTHONPATH"]] if saved["PYTHONPATH"] else [])
-    )
-    try:
-        yield
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
 
 
 def _run_distributed(

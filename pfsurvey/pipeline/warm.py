@@ -7,7 +7,7 @@ imports and of loading numba's compiled kernels from the on-disk cache (``NUMBA_
 set by `pfsurvey` to the user cache directory).
 
 `warm` does that work ahead of time. The forkserver imports `pfsurvey.pipeline.preload`,
-which calls it, before it forks any worker (`pfsurvey.pipeline.graph.FORKSERVER_PRELOAD`):
+which calls it, before it forks any worker (`pfsurvey.compute.forkserver.WORKER_PRELOAD`):
 every forked worker inherits the imported modules and the loaded kernels, and its first
 task starts warm. Kernels are only loaded from the cache, never compiled here (a kernel
 without a fresh cache entry compiles in the task that first calls it, as before), and
@@ -25,6 +25,8 @@ import sys
 import time
 from pathlib import Path
 
+from pfsurvey.compute.forkserver import WORKER_PRELOAD
+
 __all__ = [
     "WORKER_PRELOAD",
     "WARM_MODULES",
@@ -35,16 +37,6 @@ __all__ = [
 ]
 
 log = logging.getLogger(__name__)
-
-#: what the forkserver imports before it forks workers; the last one calls `warm`
-WORKER_PRELOAD = (
-    "distributed",
-    "numpy",
-    "pandas",
-    "pyarrow",
-    "pfsurvey.pipeline.graph",
-    "pfsurvey.pipeline.preload",
-)
 
 #: what the stage functions import when they run (their modules import these lazily)
 WARM_MODULES = (

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 
-from pfsurvey.pipeline.executor import open_client, quiet_loggers
+from pfsurvey.compute.executor import open_client, quiet_loggers
 
 
 def _square(x):

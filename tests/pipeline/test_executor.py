@@ -7,7 +7,7 @@ import threading
 
 import pytest
 
-from pfsurvey.pipeline.executor import map_jobs
+from pfsurvey.compute.executor import map_jobs
 
 
 def _square_and_pid(x: int) -> tuple[int, int]:

@@ -8,8 +8,9 @@ from pathlib import Path
 
 import pytest
 
+from pfsurvey.compute.forkserver import start_worker_server
 from pfsurvey.config import Config
-from pfsurvey.pipeline.graph import bottom_levels, make_units, run_pipeline, start_worker_server
+from pfsurvey.pipeline.graph import bottom_levels, make_units, run_pipeline
 from pfsurvey.pipeline.plan import make_plan
 
 PLUGINS = Path(__file__).resolve().parents[1] / "plugins"
@@ -66,14 +67,14 @@ def test_own_local_cluster_runs_a_plugin_stage_in_worker_processes(
 def test_a_forkserver_that_fails_to_start_falls_back_to_spawn(monkeypatch):
     from multiprocessing import forkserver
 
-    from pfsurvey.pipeline import graph
+    from pfsurvey.compute import forkserver as server
 
     def broken():
         raise OSError("no space left for the forkserver socket")
 
-    monkeypatch.setattr(graph, "_server_sys_path", None)
+    monkeypatch.setattr(server, "_server_sys_path", None)
     monkeypatch.setattr(forkserver, "ensure_running", broken)
-    if graph._worker_start_method("forkserver") != "forkserver":
+    if server._worker_start_method("forkserver") != "forkserver":
         pytest.skip("no forkserver on this platform")
     assert start_worker_server("forkserver") == "spawn"
-    assert graph._server_sys_path is None  # tried again next time
+    assert server._server_sys_path is None  # tried again next time

@@ -4,13 +4,13 @@ import os
 import subprocess
 import sys
 
-from pfsurvey.pipeline import graph
+from pfsurvey.compute import forkserver
 from pfsurvey.pipeline.warm import WARM_MODULES, load_cached_kernels, warm
 
 
 def test_the_forkserver_preloads_the_warm_up_last():
-    assert graph.FORKSERVER_PRELOAD[-1] == "pfsurvey.pipeline.preload"
-    assert "pfsurvey.pipeline.graph" in graph.FORKSERVER_PRELOAD
+    assert forkserver.FORKSERVER_PRELOAD[-1] == "pfsurvey.pipeline.preload"
+    assert "pfsurvey.pipeline.graph" in forkserver.FORKSERVER_PRELOAD
 
 
 def test_warm_imports_the_stage_modules_and_loads_each_kernel_once():
