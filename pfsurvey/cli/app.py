@@ -14,8 +14,8 @@ from pathlib import Path
 
 import typer
 
-from pfsurvey.cli_artefacts import register_artefact_commands
-from pfsurvey.cli_common import (
+from pfsurvey.cli.artefacts import register_artefact_commands
+from pfsurvey.cli.common import (
     AddressOpt,
     ConfigOpt,
     DryOpt,
@@ -32,9 +32,9 @@ from pfsurvey.cli_common import (
     ids_or_exit,
     setup_logging,
 )
-from pfsurvey.cli_floorplan import register_floorplan_commands
-from pfsurvey.cli_gsd import register_gsd_commands
-from pfsurvey.cli_tools import register_tool_commands
+from pfsurvey.cli.floorplan import register_floorplan_commands
+from pfsurvey.cli.gsd import register_gsd_commands
+from pfsurvey.cli.tools import register_tool_commands
 from pfsurvey.config import load_config
 from pfsurvey.errors import PFSurveyError
 from pfsurvey.pipeline.registry import load_all_stages

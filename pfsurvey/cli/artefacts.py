@@ -11,7 +11,7 @@ from pathlib import Path
 
 import typer
 
-from pfsurvey.cli_common import QuietOpt, fail, ids_or_exit
+from pfsurvey.cli.common import QuietOpt, fail, ids_or_exit
 from pfsurvey.config import ConfigError
 from pfsurvey.errors import PFSurveyError
 from pfsurvey.files import json_text

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from pfsurvey.cli_common import AddressOpt, ConfigOpt, SetOpt, config_or_exit, fail, setup_logging
+from pfsurvey.cli.common import AddressOpt, ConfigOpt, SetOpt, config_or_exit, fail, setup_logging
 from pfsurvey.errors import PFSurveyError
 
 __all__ = ["register_gsd_commands"]

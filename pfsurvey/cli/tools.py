@@ -8,7 +8,7 @@ from pathlib import Path
 
 import typer
 
-from pfsurvey.cli_common import (
+from pfsurvey.cli.common import (
     AddressOpt,
     ConfigOpt,
     SetOpt,
