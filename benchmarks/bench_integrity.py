@@ -78,7 +78,7 @@ class Timer:
 
 
 def _instrument() -> Timer:
-    import pfsurvey.maps.fingerprints as fpm
+    import pfsurvey.pipeline.fingerprint_db as fpm
     import pfsurvey.pipeline.publish as pub
     import pfsurvey.pipeline.store as st
 

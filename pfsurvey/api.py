@@ -88,8 +88,8 @@ class Artefacts:
 
     def fingerprints(self, building: str) -> dict[str, pd.DataFrame]:
         """The building's fingerprint database, table name -> DataFrame (``maps``,
-        ``survey_points``, ``provenance``; `pfsurvey.maps.fingerprints`)."""
-        from pfsurvey.maps.fingerprints import read_database
+        ``survey_points``, ``provenance``; `pfsurvey.pipeline.fingerprint_db`)."""
+        from pfsurvey.pipeline.fingerprint_db import read_database
 
         db = read_database(self.root)
         out = {}

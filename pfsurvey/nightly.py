@@ -25,7 +25,7 @@ absorbed, `inbox_dir`). The
 pipeline then runs over every building: the cache keys make it recompute only the new or
 changed walks and the floors and buildings they touch, and the fingerprint database is
 republished per building as a new version behind atomically switched links
-(`pfsurvey.maps.fingerprints`).
+(`pfsurvey.pipeline.fingerprint_db`).
 """
 
 from __future__ import annotations

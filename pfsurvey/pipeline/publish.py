@@ -4,7 +4,7 @@
     <art>/survey_points/<building>/<floor>/<walk>.parquet  t_ms, bssid, rssi_dbm, x_m, y_m
     <art>/maps/<building>/<floor>.parquet                  x_m, y_m, bssid, mean_dbm, var_db2
     <art>/fingerprints/{maps,survey_points,provenance}/building=<b>/floor=<f>/part-0.parquet
-        the hive-partitioned database (`pfsurvey.maps.fingerprints`): each building's
+        the hive-partitioned database (`pfsurvey.pipeline.fingerprint_db`): each building's
         tables are a new version directory behind an atomically replaced link
 
 What each stage publishes is declared in its ``@stage(publish=Publish(...))``
@@ -19,7 +19,7 @@ Integrity: when a file is published, its size, content hash and stat signature g
 checks the published file against that record (a ``stat`` when it is untouched, a hash
 otherwise) and re-publishes it from the cache when it is missing or damaged, with a
 warning naming it. The fingerprint database keeps the same record per version
-(``FILES.json``, see `pfsurvey.maps.fingerprints`).
+(``FILES.json``, see `pfsurvey.pipeline.fingerprint_db`).
 
 Mirror: the files of walks and floors that a building's index entry no longer holds (a
 walk removed from building.toml) are removed after a run and by gc (`prune_published`),

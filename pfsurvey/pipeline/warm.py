@@ -65,7 +65,7 @@ WARM_MODULES = (
     "pfsurvey.quality",
     "pfsurvey.maps.build",
     "pfsurvey.maps.evaluate",
-    "pfsurvey.maps.fingerprints",
+    "pfsurvey.pipeline.fingerprint_db",
     "pfsurvey.maps.locate",
     "pfsurvey.maps.rss90",
     "pfsurvey.pipeline.publish",

@@ -6,7 +6,7 @@ var_db2``), ``survey_points`` (``walk, t_ms, scan_t_ms, bssid, rssi_dbm, x_m, y_
 ``provenance`` (one row per floor: ``walks`` (comma-separated ids), ``n_walks``,
 ``config_hash`` (of the survey_points and gpmap sections), ``code_version``,
 ``created_utc``, ``schema_version``, ``n_points``, ``n_aps``), plus ``fingerprints``, the
-per-floor summary. `pfsurvey.maps.fingerprints.publish_fingerprints` writes them as
+per-floor summary. `pfsurvey.pipeline.fingerprint_db.publish_fingerprints` writes them as
 hive-partitioned Parquet under ``<art>/fingerprints/`` (the pipeline's publish step calls
 it with these tables).
 """
@@ -33,8 +33,8 @@ SP_COLUMNS = ["walk", "t_ms", "scan_t_ms", "bssid", "rssi_dbm", "x_m", "y_m"]
 
 
 def publish_database(art, building: str, tables, key: str, force: bool = False):
-    """Publish the database tables (`pfsurvey.maps.fingerprints.publish_fingerprints`)."""
-    from pfsurvey.maps.fingerprints import publish_fingerprints
+    """Publish the database tables (`pfsurvey.pipeline.fingerprint_db.publish_fingerprints`)."""
+    from pfsurvey.pipeline.fingerprint_db import publish_fingerprints
 
     return publish_fingerprints(art, building, tables, key=key, force=force)
 

@@ -7,7 +7,7 @@ import os
 import numpy as np
 import pandas as pd
 
-from pfsurvey.maps.fingerprints import publish_fingerprints, published_key, read_database
+from pfsurvey.pipeline.fingerprint_db import publish_fingerprints, published_key, read_database
 
 
 def _tables(building, floors=("F1", "F2"), value=-50.0):

@@ -174,7 +174,7 @@ def test_damaged_published_files_are_republished(tiny_building, tmp_path, toy):
 
 
 def test_damaged_fingerprint_database_is_published_again(tmp_path):
-    from pfsurvey.maps.fingerprints import publish_fingerprints, read_database
+    from pfsurvey.pipeline.fingerprint_db import publish_fingerprints, read_database
 
     t = {
         "maps": pd.DataFrame(
