@@ -69,8 +69,8 @@ def register_tool_commands(app: typer.Typer) -> None:
     ):
         """Which floor each WiFi scan of a walk was taken on (against the building's maps)."""
         from pfsurvey.io.building import read_building, read_wifi, walk_dir
-        from pfsurvey.pipeline.fingerprint_db import read_database
         from pfsurvey.maps.floorclass import classify_floors, maps_from_database
+        from pfsurvey.pipeline.fingerprint_db import read_database
 
         ids_or_exit("--walk", "walk", walk)
         cfg = config_or_exit(config, sets)

@@ -26,11 +26,11 @@ from pfsurvey.io.building import (
     write_walk_toml,
     write_wifi,
 )
-from pfsurvey.pipeline.fingerprint_db import publish_fingerprints, read_database
 from pfsurvey.maps.floorclass import maps_from_database
 from pfsurvey.maps.locate import locate_walk
 from pfsurvey.maps.synthetic import grid_survey, serpentine_path, synthetic_aps, synthetic_walk
 from pfsurvey.pipeline import registry
+from pfsurvey.pipeline.fingerprint_db import publish_fingerprints, read_database
 from pfsurvey.pipeline.graph import run_pipeline
 from pfsurvey.pipeline.registry import stage
 from pfsurvey.pipeline.store import ArtefactStore
