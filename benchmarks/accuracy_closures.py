@@ -7,7 +7,7 @@ Each seed is simulated with ``simulate_building(bdir, seed, floors=1, walks_per_
 duration_s=600, layout="office")`` and run through the pipeline up to ``closures``
 (ingest, steps, the real PF1) with each ``[closures]`` variant below; PF1 is cached, so
 only the closures stage reruns per variant. A closure is true when the ground-truth
-positions at its two step times are within 1.5 m (`pfsurvey.evaluate.evaluate`:
+positions at its two step times are within 1.5 m (`pfsurvey.trajectory_accuracy.evaluate`:
 closures_true / closures_false, ``_before`` = every candidate before validation).
 Recall is reported as validated closures per walk. Seeds 1-3 were used for tuning.
 """
@@ -40,9 +40,9 @@ def main() -> None:
     ap.add_argument("--seeds", default="4,5,6,7,8")
     ap.add_argument("--work", default=None, help="keep buildings/artefacts here")
     args = ap.parse_args()
-    from pfsurvey.evaluate import evaluate
     from pfsurvey.pipeline.graph import run_pipeline
     from pfsurvey.sim.build import simulate_building
+    from pfsurvey.trajectory_accuracy import evaluate
 
     seeds = [int(s) for s in args.seeds.split(",")]
     work = Path(args.work or tempfile.mkdtemp(prefix="acc_closures_"))

@@ -70,8 +70,8 @@ def import_logs(data: Path, bdir: Path, checkins: str) -> None:
 
 def trajectories(art: Path) -> dict[str, dict[str, pd.DataFrame]]:
     """walk -> method -> trajectory (t_ms, x_m, y_m) for pdr, pf1, pf2."""
-    from pfsurvey.evaluate import method_scores
     from pfsurvey.pipeline.view import RunView
+    from pfsurvey.trajectory_accuracy import method_scores
 
     view = RunView(art)
     by_walk: dict[str, dict[str, dict]] = {}
@@ -130,9 +130,9 @@ def pdr_with_taps(pdr: pd.DataFrame, given: pd.DataFrame) -> pd.DataFrame:
 
 def score(bdir: Path, art: Path) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, str]]:
     """walk -> method -> errors (m) at the taps not given; and walk -> floor."""
-    from pfsurvey.evaluate import trajectory_errors
     from pfsurvey.io.building import read_building, read_truth, walk_dir
     from pfsurvey.io.checkins import CHECKINS_FILE, read_checkins
+    from pfsurvey.trajectory_accuracy import trajectory_errors
 
     meta = read_building(bdir)
     trajs = trajectories(art)

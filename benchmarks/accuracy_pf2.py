@@ -7,7 +7,7 @@
 Simulated walks: one 600 s office walk per seed (`pfsurvey.sim.build.simulate_building`),
 run by `pfsurvey.pipeline.graph.run_pipeline` (processes scheduler) with
 ``pf2.ablations="noclosures,nostraight"`` and ``pf1.baselines="none,fl"``, scored by
-`pfsurvey.evaluate.evaluate` (per walk) and pooled over all steps of all walks here:
+`pfsurvey.trajectory_accuracy.evaluate` (per walk) and pooled over all steps of all walks here:
 p50/p90 error against the dense truth, room accuracy (share of steps in the true room),
 closure precision after validation (true / all, a closure is true when its two true
 positions are within 1.5 m), and the wrong-room episodes of PF2 beside the conventional
@@ -48,9 +48,9 @@ DEFAULT = (
 
 def _method_tables(art: Path):
     """{(building, floor, walk): {"truth": df, "kind": str, "bdir": str, method: df}}."""
-    from pfsurvey.evaluate import method_scores
     from pfsurvey.pipeline.registry import provider
     from pfsurvey.pipeline.view import RunView
+    from pfsurvey.trajectory_accuracy import method_scores
 
     view = RunView(art)
     truth_stage, truth_table = provider("truth")
@@ -105,18 +105,18 @@ def _episodes(est_room, true_room, steps):
 
 
 def bench_sim(seeds, duration, workers, sets):
-    from pfsurvey.closures.evaluate import count_true_false
+    from pfsurvey.closures.truth import count_true_false
     from pfsurvey.config import load_config
-    from pfsurvey.evaluate import (
+    from pfsurvey.floorplan.model import Floorplan
+    from pfsurvey.pipeline.graph import run_pipeline
+    from pfsurvey.sim.build import simulate_building
+    from pfsurvey.trajectory_accuracy import (
         CLOSURE_TRUE_M,
         evaluate,
         room_hits,
         trajectory_errors,
         truth_rooms,
     )
-    from pfsurvey.floorplan.model import Floorplan
-    from pfsurvey.pipeline.graph import run_pipeline
-    from pfsurvey.sim.build import simulate_building
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -187,9 +187,9 @@ def bench_sim(seeds, duration, workers, sets):
 
 def bench_ilc(floor_dir: Path, max_walks: int, workers: int, sets):
     from pfsurvey.config import load_config
-    from pfsurvey.evaluate import trajectory_errors
     from pfsurvey.io.ilc import import_ilc, list_traces
     from pfsurvey.pipeline.graph import run_pipeline
+    from pfsurvey.trajectory_accuracy import trajectory_errors
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)

@@ -7,7 +7,7 @@ the heading source per walk, and the quality verdict's precision and recall for 
 
 Each floor is imported (`pfsurvey.io.ilc.import_ilc`) and run through ``quality`` (or
 ``--last-stage``) by `pfsurvey.pipeline.graph.run_pipeline` with the processes scheduler,
-then scored by `pfsurvey.evaluate.evaluate`: errors at the
+then scored by `pfsurvey.trajectory_accuracy.evaluate`: errors at the
 waypoints pooled over all walks (p50/p90), the share of walks whose own p50 is over 5 m
 ("lost" by the truth), and for the pipeline's quality verdict (pf2's ``quality`` note) the
 precision and recall of "flagged" (ambiguous or lost) against those lost walks. ``--work``
@@ -36,9 +36,9 @@ def run_floor(
     floor_dir: Path, work: Path, workers: int, sets: list[str], last_stage: str = "quality"
 ) -> dict:
     from pfsurvey.config import load_config
-    from pfsurvey.evaluate import evaluate
     from pfsurvey.io.ilc import import_ilc
     from pfsurvey.pipeline.graph import run_pipeline
+    from pfsurvey.trajectory_accuracy import evaluate
 
     bdir = work / f"B-{floor_dir.parent.name}-{floor_dir.name}"
     art = work / f"A-{floor_dir.parent.name}-{floor_dir.name}"

@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from pfsurvey.closures.dtw import obe_dtw  # noqa: E402
-from pfsurvey.closures.evaluate import count_true_false  # noqa: E402
+from pfsurvey.closures.truth import count_true_false  # noqa: E402
 from pfsurvey.config import ClosuresConfig, StepsConfig  # noqa: E402
 from pfsurvey.io.building import read_sensor, read_truth, walk_dir  # noqa: E402
 from pfsurvey.tasks.closures import closures as closures_stage  # noqa: E402

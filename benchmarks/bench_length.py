@@ -77,7 +77,7 @@ def _steps(art: Path) -> int | None:
 
 
 def _pf2_p90(art: Path) -> float | None:
-    from pfsurvey.evaluate import evaluate
+    from pfsurvey.trajectory_accuracy import evaluate
 
     rows = [w for w in evaluate(art)["walks"] if w["method"] == "pf2"]
     return rows[0]["error_p90_m"] if rows else None

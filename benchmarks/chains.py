@@ -119,9 +119,9 @@ def chain_taps(chains: list[Chain], bdir: Path, sigma_m: float):
 def pf2_errors(bdir: Path, art: Path, walks: list[str], sets: list[str]) -> np.ndarray:
     """PF2 errors (m) at the waypoints of ``walks`` (pipeline run, cached in ``art``)."""
     from pfsurvey.config import load_config
-    from pfsurvey.evaluate import trajectory_errors
     from pfsurvey.pipeline.graph import run_pipeline
     from pfsurvey.pipeline.store import ArtefactStore
+    from pfsurvey.trajectory_accuracy import trajectory_errors
 
     res = run_pipeline(
         [bdir], art, config=load_config(sets=sets), scheduler="sync", stages=["pf2"], walks=walks

@@ -40,9 +40,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pfsurvey.evaluate import trajectory_errors
 from pfsurvey.io.building import read_truth
 from pfsurvey.io.checkins import CHECKINS_FILE, parse_checkin_mode, write_checkins
+from pfsurvey.trajectory_accuracy import trajectory_errors
 
 __all__ = ["select_taps", "correct_positions", "write_mode_building", "main"]
 

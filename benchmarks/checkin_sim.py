@@ -26,9 +26,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pfsurvey.evaluate import trajectory_errors
 from pfsurvey.io.building import read_truth
 from pfsurvey.io.checkins import CHECKINS_FILE, write_checkins
+from pfsurvey.trajectory_accuracy import trajectory_errors
 
 
 def sim_taps(

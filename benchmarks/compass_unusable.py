@@ -33,11 +33,11 @@ def main() -> None:
     from dataclasses import replace
 
     from pfsurvey.config import load_config
-    from pfsurvey.evaluate import evaluate
     from pfsurvey.io.building import read_sensor, read_table
     from pfsurvey.pipeline.graph import run_pipeline
     from pfsurvey.sim.build import simulate_building
     from pfsurvey.steps import compass as C
+    from pfsurvey.trajectory_accuracy import evaluate
 
     sim = replace(
         load_config().sim, mag_anomaly_sd_ut=args.anomaly_sd, mag_dipole_area_m2=args.dipole_area

@@ -39,11 +39,11 @@ import pandas as pd
 import pfsurvey.filters.compass_hook as compass_hook
 import pfsurvey.tasks.pf2 as pf2_stage
 from pfsurvey.config import load_config
-from pfsurvey.evaluate import trajectory_errors
 from pfsurvey.io.building import read_truth, read_walk_toml
 from pfsurvey.io.ilc import import_ilc
 from pfsurvey.pipeline.graph import run_pipeline
 from pfsurvey.pipeline.store import ArtefactStore
+from pfsurvey.trajectory_accuracy import trajectory_errors
 
 
 class EndTapHook:

@@ -18,12 +18,12 @@ the GeoJSON's (green) over the image.
 ``pf2``: the same walks run through PF2 with defaults twice, once on the GeoJSON floorplan
 (`pfsurvey.io.ilc.import_ilc`) and once with ``floors/<F>/floorplan.geojson`` replaced by the
 one imported from the image; each in its own building and artefact directory under
-``--work`` (kept: a rerun reuses them), scored at the waypoints by `pfsurvey.evaluate`.
+``--work`` (kept: a rerun reuses them), scored at the waypoints by `pfsurvey.trajectory_accuracy`.
 
 ``sim``: ``simulate --on`` the floor imported from the image (one walk of ``--duration`` s
 per seed, start heading withheld), and the simulated office with the same seeds, each run
 through PF2 with defaults: p50/p90 against the dense truth, and the walks with no wrong room
-within ±1.5 s (`pfsurvey.evaluate`'s ``room_accuracy_door_tol`` = 1).
+within ±1.5 s (`pfsurvey.trajectory_accuracy`'s ``room_accuracy_door_tol`` = 1).
 
 ``big``: a synthetic office plan of ``--width`` x ``--height`` px (walls black on white,
 labels) imported in a child process: wall time and peak resident memory (ru_maxrss).
@@ -149,8 +149,8 @@ def prepare(floor_dir: Path, bdir: Path, variant: str) -> None:
 
 def cmd_pf2(args) -> None:
     from pfsurvey.config import load_config
-    from pfsurvey.evaluate import evaluate
     from pfsurvey.pipeline.graph import run_pipeline
+    from pfsurvey.trajectory_accuracy import evaluate
 
     args.work.mkdir(parents=True, exist_ok=True)
     print("| floor | floorplan | walks | PF2 p50 m | PF2 p90 m | PF1 p50 / p90 m | run s |")
@@ -190,11 +190,11 @@ def cmd_pf2(args) -> None:
 def cmd_sim(args) -> None:
     """simulate --on the image-imported floor against the simulated office, same seeds."""
     from pfsurvey.config import load_config
-    from pfsurvey.evaluate import evaluate
     from pfsurvey.floorplan.geojson import write_floorplan
     from pfsurvey.io.building import BuildingMeta, write_building_toml
     from pfsurvey.pipeline.graph import run_pipeline
     from pfsurvey.sim.build import simulate_building
+    from pfsurvey.trajectory_accuracy import evaluate
 
     args.work.mkdir(parents=True, exist_ok=True)
     d = args.data / args.floor

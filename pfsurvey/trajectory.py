@@ -1,7 +1,7 @@
 """Where a trajectory was at given times: the one position interpolator of the package.
 
 Used to label WiFi readings (`pfsurvey.maps.survey`), to score trajectories against truth
-(`pfsurvey.evaluate`) and to place magnetic samples on PF1's path (`pfsurvey.closures`).
+(`pfsurvey.trajectory_accuracy`) and to place magnetic samples on PF1's path (`pfsurvey.closures`).
 """
 
 from __future__ import annotations

@@ -158,7 +158,7 @@ def _closure_counts(
 ) -> dict[str, Any]:
     """Step-level loop closures true/false after validation (the ``closures`` role) and
     before (``closures_before``: every candidate's closures), against dense truth."""
-    from pfsurvey.closures.evaluate import count_true_false
+    from pfsurvey.closures.truth import count_true_false
 
     out: dict[str, Any] = {
         "closures_true": None,

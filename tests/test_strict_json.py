@@ -10,8 +10,8 @@ import pytest
 from typer.testing import CliRunner
 
 from pfsurvey.cli import app
-from pfsurvey.evaluate import floor_lines
 from pfsurvey.files import finite, json_text
+from pfsurvey.trajectory_accuracy import floor_lines
 
 
 def _strict(text: str):
@@ -64,11 +64,11 @@ class _View:
 @pytest.fixture
 def nan_evaluate(monkeypatch):
     """``evaluate`` over a root whose figures are NaN and inf."""
-    import pfsurvey.evaluate
     import pfsurvey.pipeline.view
+    import pfsurvey.trajectory_accuracy
 
     monkeypatch.setattr(pfsurvey.pipeline.view, "RunView", _View)
-    monkeypatch.setattr(pfsurvey.evaluate, "evaluate_tasks", lambda *a, **k: RES)
+    monkeypatch.setattr(pfsurvey.trajectory_accuracy, "evaluate_tasks", lambda *a, **k: RES)
 
 
 def test_evaluate_json_is_strict_json(nan_evaluate, tmp_path):

@@ -1,4 +1,4 @@
-"""Room accuracy in `pfsurvey.evaluate`: per step, and with the door-crossing tolerance."""
+"""Room accuracy in `pfsurvey.trajectory_accuracy`: per step, and with the door-crossing tolerance."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pfsurvey.evaluate import DOOR_TOL_MS, _room_accuracy, room_hits, truth_rooms
+from pfsurvey.trajectory_accuracy import DOOR_TOL_MS, _room_accuracy, room_hits, truth_rooms
 
 
 class _TwoRooms:
@@ -63,7 +63,7 @@ def test_true_positions_between_truth_samples_score_every_step():
 def test_evaluate_examples():
     import doctest
 
-    import pfsurvey.evaluate as ev
+    import pfsurvey.trajectory_accuracy as ev
 
     res = doctest.testmod(ev)
     assert res.attempted > 0 and res.failed == 0
@@ -74,10 +74,10 @@ def test_given_checkins_are_not_scored(tmp_path):
     other waypoints only, so its figures are not flattered by the taps it was given."""
     from pathlib import Path
 
-    from pfsurvey.evaluate import evaluate
     from pfsurvey.io.checkins import read_checkins
     from pfsurvey.io.ilc import import_ilc
     from pfsurvey.pipeline.graph import run_pipeline
+    from pfsurvey.trajectory_accuracy import evaluate
 
     src = Path(__file__).resolve().parent / "data" / "ilc20" / "site2" / "F8"
     bdir, art = tmp_path / "B", tmp_path / "A"

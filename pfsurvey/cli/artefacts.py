@@ -120,7 +120,7 @@ def register_artefact_commands(app: typer.Typer) -> None:
     ):
         """Error percentiles, room accuracy and loop closures of every method against truth,
         for every building run into ART."""
-        from pfsurvey.evaluate import evaluate_tasks, floor_lines, text_cell
+        from pfsurvey.trajectory_accuracy import evaluate_tasks, floor_lines, text_cell
 
         view = _view(out)
         res = evaluate_tasks(out, list(view.records()), view=view)

@@ -22,7 +22,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from pfsurvey.trajectory import interpolate_xy  # re-exported: maps.locate and maps.evaluate use it
+from pfsurvey.trajectory import (
+    interpolate_xy,  # re-exported: maps.locate and maps.positioning_accuracy use it
+)
 
 __all__ = ["interpolate_xy", "label_readings", "scan_positions", "SURVEY_COLUMNS"]
 

@@ -23,7 +23,7 @@ outside the pipeline and the stage's own module names a stage:
 - ``publish=Publish("trajectories", columns=...)``: what it copies out of the cache and
   where (`pfsurvey.pipeline.publish`); when several stages publish one product, the last
   in pipeline order wins (`last_publisher`: PF2 supersedes PF1);
-- ``scores=(Score("pf1"), Score("baselines", method=None))``: how `pfsurvey.evaluate`
+- ``scores=(Score("pf1"), Score("baselines", method=None))``: how `pfsurvey.trajectory_accuracy`
   scores it (trajectories against the walk's truth, or a floor's summary rows);
 - ``provides={"truth": "truth"}``: the roles its tables play for other code (the walk's
   truth, its metadata, its loop closures; `provider`);
@@ -106,7 +106,7 @@ TRAJECTORIES = Publish("trajectories", ("t_ms", "x_m", "y_m", "heading_rad"))
 
 @dataclass(frozen=True)
 class Score:
-    """How `pfsurvey.evaluate` scores one table of a stage.
+    """How `pfsurvey.trajectory_accuracy` scores one table of a stage.
 
     Attributes
     ----------
@@ -160,7 +160,7 @@ class Stage:
     extra : dict
         Options the runner or the CLI acts on (see `stage`).
     scores : tuple of Score
-        How `pfsurvey.evaluate` scores the stage's tables.
+        How `pfsurvey.trajectory_accuracy` scores the stage's tables.
     provides : dict of str -> str
         Role -> table name (``truth``, ``walk_meta``, ``closures``, ...; see `provider`).
     summary_notes : tuple of str

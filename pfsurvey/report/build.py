@@ -144,7 +144,7 @@ def _write_report(
     import pyarrow.parquet  # noqa: F401
     import scipy.spatial  # noqa: F401
 
-    import pfsurvey.closures.evaluate  # noqa: F401
+    import pfsurvey.closures.truth  # noqa: F401
     import pfsurvey.floorplan.geojson  # noqa: F401
     import pfsurvey.report.figures  # noqa: F401
 
@@ -279,8 +279,8 @@ def _render(
     """
     import numpy as np
 
-    from pfsurvey.evaluate import evaluate_tasks
     from pfsurvey.report.figures import method_colors
+    from pfsurvey.trajectory_accuracy import evaluate_tasks
 
     # method colours are fixed for the whole report (baselines named by the config)
     methods = set(CORE)

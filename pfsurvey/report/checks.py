@@ -38,7 +38,7 @@ def walk_warnings(
     Parameters
     ----------
     walk : WalkInfo
-    eval_rows : `pfsurvey.evaluate.evaluate` walk entries of this walk
+    eval_rows : `pfsurvey.trajectory_accuracy.evaluate` walk entries of this walk
     n_steps : number of steps of the walk (None when step detection did not run)
     """
     out: list[tuple[str, str]] = []

@@ -120,12 +120,12 @@ class BuildingInfo:
 def walk_notes(walk: WalkInfo) -> dict[str, Any]:
     """The walk's summary notes (heading source, quality verdict) from its stage manifests.
 
-    `pfsurvey.evaluate.walk_info`: heading_source ("given", "rotvec", "compass", "none"),
+    `pfsurvey.trajectory_accuracy.walk_info`: heading_source ("given", "rotvec", "compass", "none"),
     heading_start_deg, heading_sigma_deg, heading_usable_share, heading_reason, quality
     ("ok", "ambiguous", "lost") and quality_reasons. Keys the manifests do not carry are
     None (the report prints a dash); quality_reasons is always a list.
     """
-    from pfsurvey.evaluate import walk_info
+    from pfsurvey.trajectory_accuracy import walk_info
 
     v: dict[str, Any] = {k: None for k in NOTE_KEYS}  # present even where no stage reports them
     v.update(walk_info(walk.stages))

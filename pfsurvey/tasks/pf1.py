@@ -19,7 +19,7 @@ Output tables:
 ``baselines``
     The conventional baselines (paper "Path Surveys", Figure 5) on the same filter run:
     method (``pf1-<smoother>`` for each name in ``baselines``), step, t_ms, x_m, y_m,
-    heading_rad. `pfsurvey.evaluate` scores each method.
+    heading_rad. `pfsurvey.trajectory_accuracy` scores each method.
 
 Depletion recoveries are counted in the manifest note ``recoveries`` and warned about.
 """

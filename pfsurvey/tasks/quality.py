@@ -3,7 +3,7 @@
 Output table ``quality`` (one row): verdict, reasons (``"; "``-joined), and the signals of
 `pfsurvey.quality.quality_signals` (steps, spread_end_m, spread_max_m, second_mode,
 pf1_pf2_m, heading_dev_deg, recoveries_pf1, recoveries_pf2). The manifest notes carry
-``quality`` and ``quality_reasons`` (a list); `pfsurvey.evaluate`, ``status`` and the report
+``quality`` and ``quality_reasons`` (a list); `pfsurvey.trajectory_accuracy`, ``status`` and the report
 show them, and ``gpmap`` leaves out the walks whose verdict ``gpmap.exclude_quality`` lists.
 """
 

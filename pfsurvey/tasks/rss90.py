@@ -19,7 +19,7 @@ has WiFi and truth, and the manual survey's scans when the floor has ``reference
 (the paper's PFS_path, MS_path, PFS_MS). Outputs ``positioning`` (per map and test kind
 ``walks_in_map`` / ``walks_held_out`` / ``manual``: ``n, error_p50_m, error_p90_m,
 error_mean_m``) and ``positioning_points`` (every test point with its error and its
-distance to the survey path; `pfsurvey.maps.evaluate`).
+distance to the survey path; `pfsurvey.maps.positioning_accuracy`).
 """
 
 from __future__ import annotations
@@ -100,7 +100,10 @@ def rss90(ctx: StageContext, cfg: RSS90Config) -> dict[str, pd.DataFrame]:
 )
 def positioning(ctx: StageContext, cfg: LocateConfig) -> dict[str, pd.DataFrame]:
     """Positioning errors of the floor's maps on its walks and manual survey."""
-    from pfsurvey.maps.evaluate import evaluate_positioning, summarise_positioning  # lazy
+    from pfsurvey.maps.positioning_accuracy import (  # lazy
+        evaluate_positioning,
+        summarise_positioning,
+    )
 
     maps = {}
     if ctx.has("gpmap"):

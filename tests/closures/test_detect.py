@@ -9,8 +9,8 @@ import pandas as pd
 import pytest
 
 from pfsurvey.closures.detect import CANDIDATE_COLUMNS, CLOSURE_COLUMNS, detect_closures
-from pfsurvey.closures.evaluate import closure_truth_distance, count_true_false
 from pfsurvey.closures.magnetic import mag_features, resample_bins
+from pfsurvey.closures.truth import closure_truth_distance, count_true_false
 from pfsurvey.config import ClosuresConfig
 
 from .synth import SynthWalk, field_uT, rectangle_walk

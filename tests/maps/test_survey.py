@@ -62,7 +62,7 @@ def test_one_interpolator_serves_evaluate_and_closures_as_before():
 
     import pfsurvey.trajectory as trajectory
     from pfsurvey.closures.magnetic import positions_at
-    from pfsurvey.evaluate import _interp_xy
+    from pfsurvey.trajectory_accuracy import _interp_xy
 
     rng = np.random.default_rng(3)
     tt = np.cumsum(rng.uniform(300.0, 900.0, 200))  # step times, ms

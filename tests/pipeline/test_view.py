@@ -14,7 +14,6 @@ from typer.testing import CliRunner
 
 from pfsurvey.cli import app
 from pfsurvey.config import load_config
-from pfsurvey.evaluate import evaluate
 from pfsurvey.io.building import walk_dir
 from pfsurvey.pipeline import registry
 from pfsurvey.pipeline.context import meta_from_table, meta_table
@@ -24,6 +23,7 @@ from pfsurvey.pipeline.index import HISTORY, append_history
 from pfsurvey.pipeline.registry import TRAJECTORIES, Score, stage
 from pfsurvey.pipeline.status import artefact_status
 from pfsurvey.pipeline.view import NoRunError, RunView
+from pfsurvey.trajectory_accuracy import evaluate
 
 PLUGINS = Path(__file__).resolve().parents[1] / "plugins"
 FAIL: set[str] = set()  # walks whose toy track fails

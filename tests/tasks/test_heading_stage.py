@@ -10,7 +10,6 @@ import pandas as pd
 import pytest
 
 from pfsurvey.config import load_config
-from pfsurvey.evaluate import evaluate
 from pfsurvey.filters.specs import filter_specs
 from pfsurvey.io.building import read_building, read_sensor, read_walk_toml, walk_dir, write_sensor
 from pfsurvey.pipeline.graph import run_pipeline
@@ -18,6 +17,7 @@ from pfsurvey.pipeline.store import ArtefactStore
 from pfsurvey.sim.build import simulate_building
 from pfsurvey.steps.compass import HeadingEstimate
 from pfsurvey.steps.heading import heading_table, start_heading
+from pfsurvey.trajectory_accuracy import evaluate
 
 
 def _records(art):

@@ -118,8 +118,8 @@ def test_position_lag_and_walk_stride_beat_the_papers_motion_model(tmp_path):
     times, the fixed 0.75 m step), with the step-time lag, and with the lag and the walk's own
     stride from PF1 (the default). The lag and stride variants pool three filter seeds (one
     run's p90 on a short walk is noisy)."""
-    from pfsurvey.evaluate import trajectory_errors
     from pfsurvey.sim.build import simulate_building
+    from pfsurvey.trajectory_accuracy import trajectory_errors
 
     bdir = tmp_path / "sim"
     # the start heading given: this test is about the motion model, not the compass
