@@ -62,7 +62,7 @@ WARM_MODULES = (
     "pfsurvey.closures.detect",
     "pfsurvey.closures.dtw",
     "pfsurvey.closures.truth",
-    "pfsurvey.quality",
+    "pfsurvey.filters.quality",
     "pfsurvey.maps.build",
     "pfsurvey.maps.positioning_accuracy",
     "pfsurvey.pipeline.fingerprint_db",

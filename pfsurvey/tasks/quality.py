@@ -1,7 +1,7 @@
 """Stage ``quality``: the walk's verdict ok / ambiguous / lost from its own signals.
 
 Output table ``quality`` (one row): verdict, reasons (``"; "``-joined), and the signals of
-`pfsurvey.quality.quality_signals` (steps, spread_end_m, spread_max_m, second_mode,
+`pfsurvey.filters.quality.quality_signals` (steps, spread_end_m, spread_max_m, second_mode,
 pf1_pf2_m, heading_dev_deg, recoveries_pf1, recoveries_pf2). The manifest notes carry
 ``quality`` and ``quality_reasons`` (a list); `pfsurvey.trajectory_accuracy`, ``status`` and the report
 show them, and ``gpmap`` leaves out the walks whose verdict ``gpmap.exclude_quality`` lists.
@@ -31,7 +31,7 @@ STAGE_VERSION = 2  # 2: a walk of no steps is lost
 )
 def quality(ctx: StageContext, cfg: QualityConfig) -> dict[str, pd.DataFrame]:
     """Judge whether the walk's trajectory can be trusted (ok / ambiguous / lost)."""
-    from pfsurvey.quality import quality_signals, verdict
+    from pfsurvey.filters.quality import quality_signals, verdict
     from pfsurvey.steps.heading import start_heading, step_compass
 
     steps = ctx.read("steps")

@@ -9,6 +9,7 @@ import pytest
 from bldfixtures import make_building
 
 from pfsurvey.errors import InputError
+from pfsurvey.filters.quality import verdict
 from pfsurvey.io.building import (
     read_building,
     read_sensor,
@@ -20,7 +21,6 @@ from pfsurvey.io.building import (
     write_table,
 )
 from pfsurvey.io.plausible import check_imu
-from pfsurvey.quality import verdict
 
 WALK = 'id = "w1"\nfloor = "F1"\nstart_x_m = 1.0\nstart_y_m = 2.0\n'
 
