@@ -39,18 +39,18 @@ import re
 import shutil
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 from pfsurvey.config import Config
 from pfsurvey.errors import InputError
 from pfsurvey.floorplan.geojson import (
-    FloorGeometry,
     read_floorplan,
     write_geometry,
 )
 from pfsurvey.floorplan.raster import walls_from_geometry
+from pfsurvey.floorplan.readers import FloorImport, FormatResult
 from pfsurvey.io.building import (
     BuildingMeta,
     floor_dir,
@@ -78,36 +78,6 @@ __all__ = [
 #: the name under floors/<floor>/ of the image a floor was imported from
 SOURCE_IMAGE = "source_image.png"
 _ID_BAD = re.compile(r"[^A-Za-z0-9_.-]+")
-
-
-class FloorImport(NamedTuple):
-    """One floor a reader returns (see the module docstring)."""
-
-    floor: str
-    geometry: FloorGeometry
-    georef: Georef | None
-    source_image: Path | None
-
-
-@dataclass
-class FormatResult:
-    """What a reader returns.
-
-    Attributes
-    ----------
-    floors : list of FloorImport
-    name : str or None
-        A name for a new building (the IMDF venue's), sanitised into its default id.
-    dropped : list of (what, count, why)
-        Features or pixels left out, for the summary.
-    notes : list of str
-        Other lines for the summary (a calibration's residual, ...).
-    """
-
-    floors: list[FloorImport]
-    name: str | None = None
-    dropped: list[tuple[str, int, str]] = field(default_factory=list)
-    notes: list[str] = field(default_factory=list)
 
 
 @dataclass(frozen=True)

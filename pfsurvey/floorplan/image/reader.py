@@ -273,7 +273,7 @@ def read_image_floors(src: Path, floor: str | None, cfg, **options):
 
     Returns
     -------
-    pfsurvey.io.floorplan_import.FormatResult
+    pfsurvey.floorplan.readers.FormatResult
         One floor with the image as its source image (placed by ``image_affine``), the
         georeference ``--cal`` implies (else None), and the calibration residual and what
         the cleaning dropped as notes.
@@ -288,7 +288,7 @@ def read_image_floors(src: Path, floor: str | None, cfg, **options):
     """
     import re
 
-    from pfsurvey.io.floorplan_import import FloorImport, FormatResult
+    from pfsurvey.floorplan.readers import FloorImport, FormatResult
 
     bad = sorted(set(options) - set(IMAGE_OPTIONS))
     if bad:
