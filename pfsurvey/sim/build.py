@@ -50,61 +50,17 @@ from pfsurvey.io.building import (
 )
 from pfsurvey.io.checkins import CHECKINS_FILE, write_checkins
 from pfsurvey.sim.gsd_writer import gsd_text, sim_georef, sim_taps, write_gsd_log
-from pfsurvey.sim.layout import LAYOUTS, FloorLayout, make_floor, make_outline
-from pfsurvey.sim.magnetic import MagneticMap, draw_magnetic_map, magnetometer
+from pfsurvey.sim.layout import LAYOUTS, make_floor, make_outline
+from pfsurvey.sim.magnetic import draw_magnetic_map, magnetometer
 from pfsurvey.sim.manual import manual_survey
-from pfsurvey.sim.navgraph import NavGraph, build_navgraph
+from pfsurvey.sim.navgraph import build_navgraph
 from pfsurvey.sim.sensors import draw_pose, imu
+from pfsurvey.sim.streams import SimFloor, stream
 from pfsurvey.sim.surveyor import plan_route, walk_route
 from pfsurvey.sim.taps import simulate_taps
 from pfsurvey.sim.wifi import AccessPoints, place_aps, rss, scan_table, scan_times
 
 __all__ = ["simulate_building", "simulate_walk", "SimFloor", "make_floors", "stream"]
-
-_TAGS = {
-    "outline": 1,
-    "floor": 2,
-    "mag": 3,
-    "aps": 4,
-    "manual": 5,
-    "route": 6,
-    "walk": 7,
-    "pose": 8,
-    "imu": 9,
-    "magnoise": 10,
-    "wifi": 11,
-    "north": 12,
-    "dipoles": 13,
-    "taps": 22,  # issue 22 (a number of its own, so other new streams keep theirs)
-}
-
-
-def stream(seed: int, purpose: str, *idx: int) -> np.random.Generator:
-    """Independent random stream for ``purpose`` (and floor/walk indices) of ``seed``."""
-    return np.random.default_rng(
-        np.random.SeedSequence([int(seed), _TAGS[purpose], *map(int, idx)])
-    )
-
-
-class SimFloor:
-    """One simulated floor: layout, navigation graph and magnetic map."""
-
-    def __init__(
-        self,
-        layout: FloorLayout,
-        graph: NavGraph,
-        mag: MagneticMap,
-        index: int,
-        north_rad: float = 0.0,
-        planner=None,
-    ):
-        self.layout, self.graph, self.mag, self.index = layout, graph, mag, index
-        # an own route planner (``simulate --on``: `pfsurvey.sim.on_floor.SkeletonPlanner`)
-        # with ``route(walk_index, n_walks, length_m)`` and ``check(xy, walk_index)``
-        self.planner = planner
-        self.north_rad = (
-            north_rad  # magnetic north in the floor frame, rad counter-clockwise from +x
-        )
 
 
 def make_floors(seed: int, floors: int, layout: str, cfg: SimConfig) -> list[SimFloor]:

@@ -373,8 +373,8 @@ def make_floors_on(src: str | Path, floors: list[str] | None, seed: int, cfg: Si
         ``sim-on-<source id>-<seed>``.
     floors : list of SimFloor
     """
-    from pfsurvey.sim.build import SimFloor, stream
     from pfsurvey.sim.magnetic import draw_magnetic_map
+    from pfsurvey.sim.streams import SimFloor, stream
 
     meta, geoms = read_floors(src, floors)
     drawn_north = float(stream(seed, "north").uniform(0, 2 * np.pi))
