@@ -24,6 +24,7 @@ from pfsurvey.cli.common import (
     QuietOpt,
     SchedOpt,
     SetOpt,
+    StageSchedOpt,
     VerboseOpt,
     WalkOpt,
     WorkersOpt,
@@ -34,12 +35,13 @@ from pfsurvey.cli.common import (
 )
 from pfsurvey.cli.floorplan import register_floorplan_commands
 from pfsurvey.cli.gsd import register_gsd_commands
+from pfsurvey.cli.help import App
 from pfsurvey.cli.tools import register_tool_commands
 from pfsurvey.config import load_config
 from pfsurvey.errors import PFSurveyError
 from pfsurvey.pipeline.registry import load_all_stages
 
-app = typer.Typer(
+app = App(
     add_completion=False,
     no_args_is_help=True,
     help="PFSurvey: floorplan-anchored path surveys and WiFi fingerprint maps.",
@@ -170,7 +172,7 @@ def _run(
 
 @app.command("run")
 def run_cmd(
-    bdirs: list[Path] = typer.Argument(..., help="Building directories."),
+    bdirs: list[Path] = typer.Argument(..., help="Building directories.", metavar="BDIR"),
     out: Path = OutOpt,
     scheduler: str | None = SchedOpt,
     workers: int | None = WorkersOpt,
@@ -202,13 +204,13 @@ def run_cmd(
 
 def _stage_command(name: str, doc: str, has_smoother: bool):
     def cmd(
-        bdirs: list[Path] = typer.Argument(..., help="Building directories."),
+        bdirs: list[Path] = typer.Argument(..., help="Building directories.", metavar="BDIR"),
         out: Path = OutOpt,
         walk: list[str] | None = WalkOpt,
         smoother: str | None = typer.Option(
             None, "--smoother", help="none | pruning | fl | ffbsi | ffbsm (pf1/pf2 only)."
         ),
-        scheduler: str | None = typer.Option("sync", "--scheduler"),
+        scheduler: str | None = StageSchedOpt,
         workers: int | None = WorkersOpt,
         address: str | None = AddressOpt,
         config: list[Path] | None = ConfigOpt,
@@ -243,8 +245,10 @@ def _stage_command(name: str, doc: str, has_smoother: bool):
 
 
 def _first_line(st) -> str:
+    """The first paragraph of the stage function's (or module's) docstring, on one line."""
     doc = (st.fn.__doc__ or sys.modules[st.fn.__module__].__doc__ or st.name).strip()
-    return doc.splitlines()[0].split(": ", 1)[-1]
+    para = " ".join(doc.split("\n\n", 1)[0].split())
+    return para.split(": ", 1)[-1]
 
 
 def _source_command(name: str, variants: dict[str, str], docs: dict[str, str]):
@@ -254,14 +258,14 @@ def _source_command(name: str, variants: dict[str, str], docs: dict[str, str]):
     choices = " | ".join(list(variants) + ["both"])
 
     def cmd(
-        bdirs: list[Path] = typer.Argument(..., help="Building directories."),
+        bdirs: list[Path] = typer.Argument(..., help="Building directories.", metavar="BDIR"),
         out: Path = OutOpt,
         source: str = typer.Option(
             first,
             "--source",
             help=f"{choices}: " + "; ".join(f"{k}: {d.rstrip('.')}" for k, d in docs.items()) + ".",
         ),
-        scheduler: str | None = typer.Option("sync", "--scheduler"),
+        scheduler: str | None = StageSchedOpt,
         workers: int | None = WorkersOpt,
         address: str | None = AddressOpt,
         config: list[Path] | None = ConfigOpt,
@@ -383,7 +387,7 @@ def demo_cmd(
     workdir: Path = typer.Option(
         Path("pfsurvey-demo"), "--dir", help="Where to write the demo building and artefacts."
     ),
-    seed: int = typer.Option(7, "--seed"),
+    seed: int = typer.Option(7, "--seed", help="Seed of the simulated building."),
     scheduler: str | None = SchedOpt,
     workers: int | None = WorkersOpt,
 ):

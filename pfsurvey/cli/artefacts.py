@@ -51,8 +51,8 @@ def register_artefact_commands(app: typer.Typer) -> None:
 
     @app.command("status")
     def status_cmd(
-        out: Path = typer.Argument(..., help="Artefact root."),
-        as_json: bool = typer.Option(False, "--json"),
+        out: Path = typer.Argument(..., help="Artefact root.", metavar="ART"),
+        as_json: bool = typer.Option(False, "--json", help="Print JSON."),
     ):
         """What is cached, skipped, failed or missing, for every building run into ART (each
         with the config and selection of its latest run)."""
@@ -115,7 +115,7 @@ def register_artefact_commands(app: typer.Typer) -> None:
 
     @app.command("evaluate")
     def evaluate_cmd(
-        out: Path = typer.Argument(..., help="Artefact root."),
+        out: Path = typer.Argument(..., help="Artefact root.", metavar="ART"),
         as_json: bool = typer.Option(False, "--json", help="Print JSON."),
     ):
         """Error percentiles, room accuracy and loop closures of every method against truth,
@@ -148,7 +148,7 @@ def register_artefact_commands(app: typer.Typer) -> None:
 
     @app.command("report")
     def report_cmd(
-        out: Path = typer.Argument(..., help="Artefact root."),
+        out: Path = typer.Argument(..., help="Artefact root.", metavar="ART"),
         workers: int | None = typer.Option(None, "--workers", help="Figure processes (default 2)."),
         redraw: bool = typer.Option(
             False, "--redraw", help="Draw every figure (default: reuse unchanged ones)."
@@ -194,11 +194,13 @@ def register_artefact_commands(app: typer.Typer) -> None:
 
     @app.command("show")
     def show_cmd(
-        out: Path = typer.Argument(..., help="Artefact root."),
-        building: str | None = typer.Option(None, "--building"),
-        floor: str | None = typer.Option(None, "--floor"),
-        walk: str | None = typer.Option(None, "--walk"),
-        stage: str | None = typer.Option(None, "--stage"),
+        out: Path = typer.Argument(..., help="Artefact root.", metavar="ART"),
+        building: str | None = typer.Option(None, "--building", help="Only this building's."),
+        floor: str | None = typer.Option(None, "--floor", help="Only this floor's."),
+        walk: str | None = typer.Option(None, "--walk", help="Only this walk's."),
+        stage: str | None = typer.Option(
+            None, "--stage", help="Only this stage's artefacts (no published files)."
+        ),
         table: str | None = typer.Option(
             None,
             "--table",
@@ -243,7 +245,7 @@ def register_artefact_commands(app: typer.Typer) -> None:
 
     @app.command("gc")
     def gc_cmd(
-        out: Path = typer.Argument(..., help="Artefact root."),
+        out: Path = typer.Argument(..., help="Artefact root.", metavar="ART"),
         dry_run: bool = typer.Option(False, "--dry-run", help="List, remove nothing."),
     ):
         """Drop the cache entries no current index references (what earlier configs, inputs

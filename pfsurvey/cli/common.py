@@ -9,15 +9,28 @@ from pathlib import Path
 
 import typer
 
-from pfsurvey.config import ConfigError, load_config
+from pfsurvey.config import ConfigError, RunConfig, load_config
 
-__all__ = ["config_or_exit", "fail", "ids_or_exit", "setup_logging"]
+__all__ = ["bdir_and_art", "config_or_exit", "fail", "ids_or_exit", "setup_logging"]
 
 ConfigOpt = typer.Option(None, "--config", help="TOML file overriding configs/default.toml.")
 SetOpt = typer.Option(None, "--set", help="Override one parameter: section.key=value (repeatable).")
 OutOpt = typer.Option(..., "--out", help="Artefact root.")
-SchedOpt = typer.Option(None, "--scheduler", help="sync | threads | processes | distributed.")
-WorkersOpt = typer.Option(None, "--workers", help="Worker processes/threads.")
+_SCHEDULERS = "sync | threads | processes | distributed"
+SchedOpt = typer.Option(
+    None,
+    "--scheduler",
+    help=f"{_SCHEDULERS} (distributed when --address is given).",
+    show_default=f"config run.scheduler = {RunConfig().scheduler}",
+)
+#: a stage command runs in-process unless told otherwise
+StageSchedOpt = typer.Option("sync", "--scheduler", help=f"{_SCHEDULERS}.")
+WorkersOpt = typer.Option(
+    None,
+    "--workers",
+    help="Worker processes (distributed, processes) or threads.",
+    show_default=f"config run.workers = {RunConfig().workers}",
+)
 AddressOpt = typer.Option(None, "--address", help="tcp://host:port of a running dask scheduler.")
 QuietOpt = typer.Option(False, "--quiet", "-q", help="No progress output.")
 WalkOpt = typer.Option(None, "--walk", help="Only these walks (repeatable); walk stages only.")
@@ -32,6 +45,18 @@ DryOpt = typer.Option(
 VerboseOpt = typer.Option(
     False, "--verbose", "-v", help="With --dry-run: every task with its state and cache key."
 )
+
+
+def bdir_and_art(first: Path, second: Path) -> tuple[Path, Path]:
+    """``(building directory, artefact root)`` from two positional paths in either order.
+
+    Commands name the building directory first and the artefact root after it (``run BDIR
+    --out ART``, ``locate BDIR ART``); the older order ``ART BDIR`` is still accepted: the
+    building directory is the one holding ``building.toml``.
+    """
+    if not (Path(first) / "building.toml").is_file() and (Path(second) / "building.toml").is_file():
+        return Path(second), Path(first)
+    return Path(first), Path(second)
 
 
 def config_or_exit(config: list[Path] | None, sets: list[str] | None):

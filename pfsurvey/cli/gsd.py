@@ -19,7 +19,9 @@ def register_gsd_commands(app: typer.Typer) -> None:
     @app.command("import-gsd")
     def import_gsd_cmd(
         paths: list[Path] = typer.Argument(
-            ..., help="LOG [LOG ...] BDIR: GetSensorData .txt logs, then the building directory."
+            ...,
+            help="GetSensorData .txt logs, then the building directory (docs/recording.md).",
+            metavar="LOG... BDIR",
         ),
         floor: str | None = typer.Option(
             None, "--floor", help="Floor id of every tap (single-floor logs)."

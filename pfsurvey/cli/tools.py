@@ -12,6 +12,7 @@ from pfsurvey.cli.common import (
     AddressOpt,
     ConfigOpt,
     SetOpt,
+    bdir_and_art,
     config_or_exit,
     fail,
     ids_or_exit,
@@ -27,8 +28,10 @@ def register_tool_commands(app: typer.Typer) -> None:
 
     @app.command("locate")
     def locate_cmd(
-        art: Path = typer.Argument(..., help="Artefact root holding the maps."),
-        bdir: Path = typer.Argument(..., help="Building directory of the walk."),
+        bdir: Path = typer.Argument(
+            ..., help="Building directory of the walk (ART BDIR also accepted).", metavar="BDIR"
+        ),
+        art: Path = typer.Argument(..., help="Artefact root holding the maps.", metavar="ART"),
         walk: str = typer.Option(..., "--walk", help="Walk whose WiFi scans to position."),
         floor: str | None = typer.Option(None, "--floor", help="Map floor (default: the walk's)."),
         out_file: Path | None = typer.Option(None, "--out", help="Write a Parquet table."),
@@ -38,6 +41,7 @@ def register_tool_commands(app: typer.Typer) -> None:
         """One-shot positioning of a walk's WiFi scans on a floor's map: t_ms, x_m, y_m."""
         from pfsurvey.maps.locate import locate_walk
 
+        bdir, art = bdir_and_art(bdir, art)
         ids_or_exit("--walk", "walk", walk)
         ids_or_exit("--floor", "floor", floor)
         cfg = config_or_exit(config, sets)
@@ -61,9 +65,13 @@ def register_tool_commands(app: typer.Typer) -> None:
 
     @app.command("floor")
     def floor_cmd(
-        art: Path = typer.Argument(..., help="Artefact root holding the fingerprint database."),
-        bdir: Path = typer.Argument(..., help="Building directory of the walk."),
-        walk: str = typer.Option(..., "--walk"),
+        bdir: Path = typer.Argument(
+            ..., help="Building directory of the walk (ART BDIR also accepted).", metavar="BDIR"
+        ),
+        art: Path = typer.Argument(
+            ..., help="Artefact root holding the fingerprint database.", metavar="ART"
+        ),
+        walk: str = typer.Option(..., "--walk", help="Walk whose WiFi scans to classify."),
         config: list[Path] | None = ConfigOpt,
         sets: list[str] | None = SetOpt,
     ):
@@ -72,6 +80,7 @@ def register_tool_commands(app: typer.Typer) -> None:
         from pfsurvey.maps.floorclass import classify_floors, maps_from_database
         from pfsurvey.pipeline.fingerprint_db import read_database
 
+        bdir, art = bdir_and_art(bdir, art)
         ids_or_exit("--walk", "walk", walk)
         cfg = config_or_exit(config, sets)
         try:
@@ -171,17 +180,21 @@ def register_tool_commands(app: typer.Typer) -> None:
     @app.command("simulate")
     def simulate_cmd(
         bdir: Path = typer.Argument(..., help="Building directory to write."),
-        seed: int = typer.Option(..., "--seed"),
+        seed: int = typer.Option(..., "--seed", help="Seed: the same seed writes the same bytes."),
         floors: str | None = typer.Option(
             None,
             "--floors",
             help="Number of floors (default 2); with --on, the floor ids to simulate "
             "(comma-separated; default all of them).",
         ),
-        walks_per_floor: int = typer.Option(2, "--walks-per-floor"),
-        duration_s: float = typer.Option(600.0, "--duration-s"),
-        rate_hz: int = typer.Option(100, "--rate-hz"),
-        layout: str = typer.Option("office", "--layout"),
+        walks_per_floor: int = typer.Option(2, "--walks-per-floor", help="Walks per floor."),
+        duration_s: float = typer.Option(600.0, "--duration-s", help="Length of each walk (s)."),
+        rate_hz: int = typer.Option(
+            100, "--rate-hz", help="Inertial sensor rate (Hz; must divide 1000)."
+        ),
+        layout: str = typer.Option(
+            "office", "--layout", help="Floor layout (pfsurvey.sim.layout.LAYOUTS)."
+        ),
         start_heading: str = typer.Option(
             "withheld",
             "--start-heading",
