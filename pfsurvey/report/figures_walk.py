@@ -25,6 +25,30 @@ from pfsurvey.report.plotting import (  # noqa: E402
 )
 
 
+def closure_step_pairs(pairs: Any) -> Any:
+    """The distinct step closures of the ``closures_all`` table, each with ``valid``.
+
+    A step pair that several candidate segment pairs map to is one closure: the validated
+    ones are then exactly the ``closures`` table PF2 weighs and the true/false counts score
+    (`pfsurvey.closures.detect.detect_closures`). A pair both validated and rejected (by
+    different candidates) counts as validated.
+
+    Parameters
+    ----------
+    pairs : DataFrame
+        ``step``, ``partner_step``, ``t_ms``, ``partner_t_ms`` and (optional) ``valid``.
+
+    Returns
+    -------
+    DataFrame
+        One row per ``(step, partner_step)``, ``valid`` bool; validated rows first.
+    """
+    out = pairs.copy()
+    out["valid"] = out["valid"].astype(bool) if "valid" in out else True
+    out = out.sort_values("valid", ascending=False, kind="stable")
+    return out.drop_duplicates(["step", "partner_step"]).reset_index(drop=True)
+
+
 def draw_checkins(ax, path: str | None, traj) -> Any:
     """The walk's check-ins on ``ax``: taps (diamonds) and chain ends (squares), each joined
     to the trajectory at its time; those over `FLAG_SIGMAS` sigma off ringed in red.
@@ -219,7 +243,8 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
         a_clo.plot(pf1["x_m"], pf1["y_m"], color=colors["pf1"], lw=0.9, alpha=0.6, zorder=2)
         tt, xx, yy = pf1["t_ms"].to_numpy(float), pf1["x_m"].to_numpy(), pf1["y_m"].to_numpy()
         if pairs is not None and len(pairs):
-            valid = pairs["valid"].to_numpy(bool) if "valid" in pairs else np.ones(len(pairs), bool)
+            pairs = closure_step_pairs(pairs)
+            valid = pairs["valid"].to_numpy(bool)
             a = pairs["t_ms"].to_numpy(float)
             b = pairs["partner_t_ms"].to_numpy(float)
             seg = np.stack(
@@ -244,8 +269,8 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
     nv = int(cands["valid"].sum()) if cands is not None and "valid" in cands else 0
     handles = [
         Line2D([], [], color=colors["pf1"], alpha=0.6, label="PF1 trajectory"),
-        Line2D([], [], color="#ff7f0e", label=f"step pairs rejected by validation ({n_bad})"),
-        Line2D([], [], color="#d62728", lw=1.5, label=f"validated loop closures ({n_ok})"),
+        Line2D([], [], color="#ff7f0e", label=f"step closures rejected by validation ({n_bad})"),
+        Line2D([], [], color="#d62728", lw=1.5, label=f"validated step closures ({n_ok})"),
     ]
     a_clo.legend(
         handles=handles, loc=legend_corner(bbox, [xy_of(pf1)]), fontsize=8, framealpha=0.85
@@ -260,7 +285,7 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
             fontsize=9,
             bbox=dict(fc="white", ec="0.6"),
         )
-    a_clo.set_title(f"Loop closures: {nv} of {nc} candidate segment pairs valid")
+    a_clo.set_title(f"Loop closures: {nv} of {nc} candidate segment pairs valid, {n_ok} step pairs")
 
     # (d) the particle cloud
     cloud_src = "pf2" if t.get("pf2_cloud") else "pf1"

@@ -89,9 +89,9 @@ def walk_rows(f: FloorInfo, ev_walks: list[dict], methods: list[str], link_prefi
             "room acc. PF2",
             "share of PF2 points in the true room (±1.5 s at doors); — where truth has no rooms",
         ),
-        ("closures", "validated loop-closure segment pairs"),
-        ("closures true", "PF2 closure steps within 1.5 m in truth (dense truth only)"),
-        ("closures false", "PF2 closure steps farther than 1.5 m in truth"),
+        ("closures", "validated step closures PF2 weighs (closures true + false)"),
+        ("closures true", "of those, the step pairs within 1.5 m in truth (dense truth only)"),
+        ("closures false", "of those, the step pairs farther than 1.5 m apart in truth"),
         ("stage time (s)", "sum of the walk's stage times when they were built"),
     ]
     rows, info = [], {}
@@ -112,7 +112,7 @@ def walk_rows(f: FloorInfo, ev_walks: list[dict], methods: list[str], link_prefi
             if r.get("manifest") is not None
         }
         cm = w.manifest("closures")
-        ncl = cm.notes.get("candidates_valid") if cm else None
+        ncl = cm.notes.get("closures") if cm else None  # step pairs: true + false
         pf2 = em.get("pf2", {})
         ra = pf2.get("room_accuracy_door_tol")
         cells = [
@@ -495,8 +495,10 @@ def walk_page(art, out, b, f, w, info, results, methods, run, cfg, checkins=None
     metrics = (
         (
             "<table><thead><tr><th>method</th><th>points scored</th><th>p50 (m)</th>"
-            "<th>p90 (m)</th><th>room acc.</th><th>room acc. ±1.5 s</th><th>closures true</th>"
-            "<th>closures false</th></tr></thead><tbody>" + mrows + "</tbody></table>"
+            "<th>p90 (m)</th><th>room acc.</th><th>room acc. ±1.5 s</th>"
+            '<th title="validated step closures (the figure\'s) within 1.5 m in truth">'
+            'closures true</th><th title="validated step closures farther than 1.5 m in '
+            'truth">closures false</th></tr></thead><tbody>' + mrows + "</tbody></table>"
         )
         if mrows
         else '<p class="muted">No truth for this walk: no errors to show.</p>'
@@ -526,7 +528,10 @@ def walk_page(art, out, b, f, w, info, results, methods, run, cfg, checkins=None
             "Zoomed to the walk. Top left: PDR (grey, dashed), PF1 (blue), PF2 (red, "
             "published) and truth (black) with the straight-line steps. Top right: the "
             "baselines and ablations, each in its own colour. Bottom left: loop closures on "
-            "PF1, rejected and validated. Bottom right: the particle cloud at a few steps.",
+            "PF1: the candidate segment pairs OBE-DTW matched (the title: how many passed "
+            "validation) and the step pairs they map to, validated (the closures PF2 weighs; "
+            "the table's true + false) and rejected. Bottom right: the particle cloud at a "
+            "few steps.",
             ok=bool(r and r["ok"]),
         )
         if r
