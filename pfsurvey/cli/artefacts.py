@@ -16,7 +16,46 @@ from pfsurvey.config import ConfigError
 from pfsurvey.errors import PFSurveyError
 from pfsurvey.files import json_text
 
-__all__ = ["register_artefact_commands"]
+__all__ = ["quality_lines", "register_artefact_commands"]
+
+
+def quality_lines(recs: list[dict]) -> list[str]:
+    """``status``'s walk-quality lines: the counts, then each walk not ``ok`` by name.
+
+    Parameters
+    ----------
+    recs : list of dict
+        `pfsurvey.pipeline.status.artefact_status` records; those with ``quality`` count.
+
+    Returns
+    -------
+    list of str
+        ``walk quality: ok N, ambiguous N, lost N; heading source: ...`` and one
+        ``  AMBIGUOUS|LOST building/floor/walk: reasons`` line per such walk (none if no
+        record has a verdict).
+    """
+    verdicts = [t for t in recs if t.get("quality")]
+    if not verdicts:
+        return []
+    count = {q: sum(t["quality"] == q for t in verdicts) for q in ("ok", "ambiguous", "lost")}
+    heads: dict[str, int] = {}
+    for t in recs:
+        if t.get("heading_source"):
+            heads[t["heading_source"]] = heads.get(t["heading_source"], 0) + 1
+    out = [
+        "walk quality: "
+        + ", ".join(f"{k} {v}" for k, v in count.items())
+        + "; heading source: "
+        + ", ".join(f"{k} {v}" for k, v in sorted(heads.items()))
+    ]
+    for q in ("lost", "ambiguous"):
+        out += [
+            f"  {q.upper()} {t['building']}/{t['floor']}/{t['walk']}: "
+            + "; ".join(t.get("quality_reasons") or [])
+            for t in verdicts
+            if t["quality"] == q
+        ]
+    return out
 
 
 def register_artefact_commands(app: typer.Typer) -> None:
@@ -91,27 +130,8 @@ def register_artefact_commands(app: typer.Typer) -> None:
             if t["state"] == "failed" and not t.get("upstream_failed"):
                 where = "/".join(x for x in (t["building"], t.get("floor"), t.get("walk")) if x)
                 typer.echo(f"  FAILED {t['stage']} {where}: {t['error']}")
-        verdicts = [t for t in recs if t.get("quality")]
-        if verdicts:
-            count = {
-                q: sum(t["quality"] == q for t in verdicts) for q in ("ok", "ambiguous", "lost")
-            }
-            heads: dict[str, int] = {}
-            for t in recs:
-                if t.get("heading_source"):
-                    heads[t["heading_source"]] = heads.get(t["heading_source"], 0) + 1
-            typer.echo(
-                "walk quality: "
-                + ", ".join(f"{k} {v}" for k, v in count.items())
-                + "; heading source: "
-                + ", ".join(f"{k} {v}" for k, v in sorted(heads.items()))
-            )
-            for t in verdicts:
-                if t["quality"] == "lost":
-                    typer.echo(
-                        f"  LOST {t['building']}/{t['floor']}/{t['walk']}: "
-                        + "; ".join(t.get("quality_reasons") or [])
-                    )
+        for line in quality_lines(recs):
+            typer.echo(line)
 
     @app.command("evaluate")
     def evaluate_cmd(
