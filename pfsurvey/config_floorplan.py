@@ -1,5 +1,4 @@
-"""Knobs of ``pfsurvey import-floorplan`` (the ``[floorplan_import]`` config section), with
-their value rules.
+"""Knobs of ``pfsurvey import-floorplan`` (the ``[floorplan_import]`` section) and their rules.
 
 Category tables are comma-separated IMDF unit categories (OGC 20-094, "Unit categories"); an
 entry ending in ``.*`` also matches every sub-category (``restroom.*``: ``restroom.female``,

@@ -1,5 +1,6 @@
-"""The ``[floorplan_image]`` config section: how a floorplan image becomes a floor
-(`pfsurvey.floorplan.image`). Its value rules stand here, as the simulator's stand with
+"""The ``[floorplan_image]`` config section: how a floorplan image becomes a floor.
+
+Used by `pfsurvey.floorplan.image`. Its value rules stand here, as the simulator's stand with
 `SimConfig`; ``configs/default.toml`` documents every key."""
 
 from __future__ import annotations

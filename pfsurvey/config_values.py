@@ -1,5 +1,6 @@
-"""The value rules of every config key (`RULES`, `ORDERED`, `CHOICES`, `UNLISTED`), checked
-when a config is loaded; `pfsurvey.config` re-exports them. The rule kinds are
+"""The value rules of every config key, checked when a config is loaded.
+
+`RULES`, `ORDERED`, `CHOICES`, `UNLISTED`; `pfsurvey.config` re-exports them. The rule kinds are
 `pfsurvey.config_rules`; the ``sim`` section's rules stand with `SimConfig` in
 `pfsurvey.config_sim`."""
 

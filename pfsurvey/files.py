@@ -1,5 +1,6 @@
-"""File plumbing on the ground floor: atomic writes, Parquet with units and frame, TOML and
-JSON documents, the directory swap, hashing.
+"""File plumbing on the ground floor: atomic writes, Parquet with units, documents, hashing.
+
+Parquet with units and frame, TOML and JSON documents, the directory swap, content hashes.
 
 Nothing here imports the rest of pfsurvey except `pfsurvey.errors`, so every floor above
 (building format, floorplans, cache, publishing) may use it.

@@ -1,5 +1,6 @@
-"""The commands that read an artefact root through its index: ``status``, ``evaluate``,
-``report``, ``show`` and ``gc`` (registered on the CLI by `register_artefact_commands`).
+"""The commands that read an artefact root: ``status``, ``evaluate``, ``report``, ``show``, ``gc``.
+
+Each reads the root through its index; `register_artefact_commands` adds them to the CLI.
 
 Each reads the root through `pfsurvey.pipeline.view.RunView`, so it covers every building
 ever run into the root; an artefact root without a run is refused with exit 2.

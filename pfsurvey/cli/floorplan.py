@@ -1,5 +1,6 @@
-"""The CLI's floorplan commands: ``import-floorplan`` and ``floorplan`` (registered by
-`register_floorplan_commands`)."""
+"""The CLI's floorplan commands ``import-floorplan`` and ``floorplan``.
+
+`register_floorplan_commands` adds them to the CLI."""
 
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
-"""The ``import-gsd`` command: GetSensorData logs into a building directory (registered by
-`register_gsd_commands`)."""
+"""The ``import-gsd`` command: GetSensorData logs into a building directory.
+
+`register_gsd_commands` adds it to the CLI; recording such logs: docs/recording.md."""
 
 from __future__ import annotations
 

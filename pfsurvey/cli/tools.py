@@ -1,5 +1,6 @@
-"""The CLI's tool commands outside the pipeline: ``locate``, ``floor``, ``import-ilc`` and
-``simulate`` (registered by `register_tool_commands`)."""
+"""The CLI's tool commands outside the pipeline: ``locate``, ``floor``, ``import-ilc``, ``simulate``.
+
+`register_tool_commands` adds them to the CLI."""
 
 from __future__ import annotations
 

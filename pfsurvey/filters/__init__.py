@@ -1,5 +1,6 @@
-"""Particle filter core shared by PF1 and PF2: KLD-sampling, the step model, resampling, the
-ancestor tree and the smoothers.
+"""Particle filter core shared by PF1 and PF2.
+
+KLD-sampling, the step model, resampling, the ancestor tree and the smoothers.
 
 - `pfsurvey.filters.specs`: the run's specs and `filter_specs` from a ``[pf1]``/``[pf2]``
   section (`pfsurvey.config.FilterConfig`);

@@ -1,5 +1,6 @@
-"""The filter's run loop: generation 0 from the start disc, then one KLD-sampled generation
-per step (the model is described in `pfsurvey.filters.pf`)."""
+"""The filter's run loop: generation 0 from the start disc, then one generation per step.
+
+Each generation is KLD-sampled; the model is described in `pfsurvey.filters.pf`."""
 
 from __future__ import annotations
 

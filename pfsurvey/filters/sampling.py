@@ -1,5 +1,6 @@
-"""KLD-sampling of one generation: draw candidate batches until the stopping rule holds;
-the start disc's sampler.
+"""KLD-sampling of one generation, and the start disc's sampler.
+
+Candidate batches are drawn until the stopping rule holds.
 """
 
 from __future__ import annotations

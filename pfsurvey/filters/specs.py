@@ -1,6 +1,8 @@
-"""What a filter run is given: the step model, KLD, start, recovery and smoother parameters,
-the step-hook protocol, and the builders from a ``[pf1]`` / ``[pf2]`` config section
-(`pfsurvey.config.FilterConfig`). Plain frozen dataclasses: the kernels are elsewhere.
+"""What a filter run is given: its parameters, as plain frozen dataclasses.
+
+The step model, KLD, start, recovery and smoother parameters, the step-hook protocol, and the
+builders from a ``[pf1]`` / ``[pf2]`` config section (`pfsurvey.config.FilterConfig`). The
+kernels are elsewhere.
 """
 
 from __future__ import annotations

@@ -1,5 +1,6 @@
-"""Floorplans: GeoJSON I/O (`geojson`), the queryable `Floorplan` model (`model`) and its
-numba kernels (`kernels`)."""
+"""Floorplans: GeoJSON I/O, the queryable `Floorplan` model and its numba kernels.
+
+Modules `geojson`, `model` and `kernels`; where floorplans come from: docs/recording.md."""
 
 from pfsurvey.floorplan.geojson import KINDS, FloorGeometry, read_floorplan, write_floorplan
 from pfsurvey.floorplan.model import Floorplan, walls_from_geometry

@@ -1,6 +1,8 @@
-"""Array helpers of `pfsurvey.floorplan.model.Floorplan`: polygon rings and wall segments as
-``(m, 4)`` float64 arrays ``x0, y0, x1, y1`` (m), broadcasting of query coordinates, and
-`LabelRaster`, the exact point -> polygon lookup behind ``room_index`` and ``contains``."""
+"""Array helpers of `pfsurvey.floorplan.model.Floorplan`: rings, wall segments, label rasters.
+
+Polygon rings and wall segments as ``(m, 4)`` float64 arrays ``x0, y0, x1, y1`` (m),
+broadcasting of query coordinates, and `LabelRaster`, the exact point -> polygon lookup
+behind ``room_index`` and ``contains``."""
 
 from __future__ import annotations
 

@@ -1,6 +1,8 @@
-"""Reading an IMDF archive's files (`pfsurvey.io.imdf`): a folder or a zip (`Archive`), its
-feature collections (`features`), LABELS objects (`label`), category tables
-(`category_matcher`), floor ids (`floor_id_for`) and checked geometries (`geom_of`)."""
+"""Reading an IMDF archive's files for `pfsurvey.io.imdf`.
+
+A folder or a zip (`Archive`), its feature collections (`features`), LABELS objects
+(`label`), category tables (`category_matcher`), floor ids (`floor_id_for`) and checked
+geometries (`geom_of`)."""
 
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
-"""Leases on an artefact root: who is using it now, so that ``gc`` never removes what a
-running ``run`` or ``report`` reads.
+"""Leases on an artefact root: who is using it now.
+
+So that ``gc`` never removes what a running ``run`` or ``report`` reads.
 
 Each holder writes one small file (atomically) and removes it when it is done::
 

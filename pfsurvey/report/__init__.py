@@ -1,5 +1,6 @@
-"""``pfsurvey report``: an HTML report a surveyor plans the next walk from, under
-``<art>/report/``.
+"""``pfsurvey report``: an HTML report a surveyor plans the next walk from.
+
+Written under ``<art>/report/``.
 
 * ``index.html``: every building and floor under the artefact root, with how its artefacts
   were made (manifests: when, config, stage times), walks, coverage and verdicts.

@@ -1,5 +1,6 @@
-"""A small headless-Chromium driver over the DevTools protocol (standard library only),
-for the report's browser test and its screenshot script.
+"""A small headless-Chromium driver over the DevTools protocol (standard library only).
+
+For the report's browser test and its screenshot script.
 
 >>> with Chromium() as br:                                      # doctest: +SKIP
 ...     br.open(Path("art/report/index.html"))

@@ -1,5 +1,6 @@
-"""Tiered warnings for a walk: ``error`` (do not use it), ``warning`` (look at it) and
-``note`` (worth knowing, expected on some data).
+"""Tiered warnings for a walk: ``error``, ``warning`` and ``note``.
+
+``error``: do not use it; ``warning``: look at it; ``note``: worth knowing, expected on some data.
 
 Thresholds that depend on how much a walk could show scale with its length in steps: a
 30-second walk is not expected to close a loop.

@@ -1,5 +1,6 @@
-"""What the report shows: every building, floor and walk under an artefact root, with the
-stage records, manifests and published files behind them.
+"""What the report shows: every building, floor and walk under an artefact root.
+
+With the stage records, manifests and published files behind them.
 
 Every building of the root's index comes with the task records of its latest run, read
 through `pfsurvey.pipeline.view.RunView` (a building run before the last invocation is as

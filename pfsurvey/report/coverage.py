@@ -1,5 +1,6 @@
-"""Floor coverage: how much of the walkable area the published walks cover, and which
-rooms no walk entered.
+"""Floor coverage: how much of the walkable area the published walks cover.
+
+And which rooms no walk entered.
 
 >>> from shapely.geometry import box
 >>> cov = floor_coverage(box(0, 0, 10, 4), [("r", box(6, 0, 10, 4))],

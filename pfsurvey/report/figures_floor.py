@@ -1,5 +1,7 @@
-"""The floor page's figures: the floorplan, walks, coverage, density, confidence, access
-points, RSS90, positioning and the error CDF."""
+"""The floor page's figures: floorplan, walks, coverage, maps, RSS90 and positioning.
+
+The floorplan, walks, coverage, density, confidence, access points, RSS90, positioning and
+the error CDF."""
 
 from __future__ import annotations
 

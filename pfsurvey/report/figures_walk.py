@@ -1,5 +1,6 @@
-"""The walk page's figure: trajectories on the floorplan, particle clouds, closures and
-errors over time."""
+"""The walk page's figure: trajectories, particle clouds, closures and errors over time.
+
+Drawn on the floorplan."""
 
 from __future__ import annotations
 

@@ -1,6 +1,7 @@
-"""Drawing helpers shared by the report's figures (`pfsurvey.report.figures`): colours,
-cached floorplan geometry, table reading, the floor underlay, bounding boxes, grids and
-the PNG writer."""
+"""Drawing helpers shared by the report's figures (`pfsurvey.report.figures`).
+
+Colours, cached floorplan geometry, table reading, the floor underlay, bounding boxes, grids
+and the PNG writer."""
 
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
-"""The report's HTML pages: the index, a page per floor and per walk (`write_pages`), and the
-small path and ordering helpers the figures share with them."""
+"""The report's HTML pages: the index, a page per floor and per walk (`write_pages`).
+
+Also the small path and ordering helpers the figures share with them."""
 
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
-"""Survey simulator: office buildings, a guideline-following surveyor, raw phone sensors
-and dense ground truth (issue 3).
+"""Survey simulator: office buildings, a surveyor, raw phone sensors and dense ground truth.
+
+The surveyor follows the survey guidelines (issue 3).
 
 Entry point: `simulate_building` (`pfsurvey.sim.build`). Modules: ``layout`` (floors),
 ``navgraph`` (walkable straight moves), ``surveyor`` (route and gait), ``sensors``

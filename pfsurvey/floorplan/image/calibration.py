@@ -1,5 +1,6 @@
-"""Floorplan image calibration: pixel -> floor metres (`ImageCalibration`), and the command
-line's option strings (see `pfsurvey.floorplan.image`)."""
+"""Floorplan image calibration: pixel -> floor metres (`ImageCalibration`).
+
+Also the command line's option strings (see `pfsurvey.floorplan.image`)."""
 
 from __future__ import annotations
 

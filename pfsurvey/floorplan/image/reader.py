@@ -1,5 +1,6 @@
-"""The whole image import, and the ``import-floorplan --format image`` reader (see
-`pfsurvey.floorplan.image`)."""
+"""The whole image import, and the ``import-floorplan --format image`` reader.
+
+See `pfsurvey.floorplan.image`."""
 
 from __future__ import annotations
 
