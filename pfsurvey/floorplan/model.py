@@ -150,7 +150,7 @@ class Floorplan:
 
         lengths = np.hypot(walls[:, 2] - walls[:, 0], walls[:, 3] - walls[:, 1])
         self.wall_ok = readonly(lengths >= self.min_wall_m)
-        self._room_sets = None
+        self._room_sets: tuple[np.ndarray, ...] | None = None
         self._tree: shapely.STRtree | None = None
         self._room_raster: LabelRaster | None = None
         self._walk_raster: LabelRaster | None = None

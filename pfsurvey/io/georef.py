@@ -39,7 +39,7 @@ _E2 = WGS84_F * (2.0 - WGS84_F)
 _KEYS = ("origin_lat", "origin_lon", "rotation_deg")
 
 
-def _ecef(lat_rad: np.ndarray, lon_rad: np.ndarray, h: np.ndarray | float = 0.0):
+def _ecef(lat_rad: np.ndarray | float, lon_rad: np.ndarray | float, h: np.ndarray | float = 0.0):
     """Geodetic (rad, rad, m) -> ECEF (m), shapes broadcast."""
     s = np.sin(lat_rad)
     n = WGS84_A / np.sqrt(1.0 - _E2 * s * s)
@@ -79,7 +79,7 @@ class Georef:
         la, lo = math.radians(self.origin_lat), math.radians(self.origin_lon)
         east = np.array([-math.sin(lo), math.cos(lo), 0.0])
         north = np.array([-math.sin(la) * math.cos(lo), -math.sin(la) * math.sin(lo), math.cos(la)])
-        o = np.array(_ecef(np.float64(la), np.float64(lo)), dtype=float)
+        o = np.array(_ecef(la, lo), dtype=float)
         r = math.radians(self.rotation_deg)
         ex = math.cos(r) * east + math.sin(r) * north  # the floor's +x axis in ECEF
         ey = -math.sin(r) * east + math.cos(r) * north

@@ -80,7 +80,7 @@ class RichProgress(Progress):
             console=self.console,
             transient=False,
         )
-        self.ids: dict[str, int] = {}
+        self.ids: dict[str, Any] = {}  # rich TaskID per stage
 
     def start(self, tasks) -> None:
         super().start(tasks)
