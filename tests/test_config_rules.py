@@ -136,7 +136,7 @@ def test_cli_workers_below_one_exit_2(tiny_building, tmp_path, n):
 
 
 def test_numba_cache_goes_to_a_user_cache_dir_not_the_package(tmp_path):
-    """README security notes: numba's pickle cache never lands in the package tree."""
+    """docs/operations.md, security notes: numba's pickle cache never lands in the package tree."""
     import os
     import subprocess
     import sys

@@ -77,7 +77,7 @@ def fail(exc: Exception) -> None:
 def ids_or_exit(option: str, what: str, values: str | Iterable[str] | None) -> None:
     """Exit 2 naming ``option`` unless every id in ``values`` is a valid ``what`` id.
 
-    Ids from the command line are not trusted (README, "Threat model"): one such as
+    Ids from the command line are not trusted (docs/operations.md, "Threat model"): one such as
     ``../../B1/walks/w1`` would make a path outside the building or artefact root. Each is
     checked by `pfsurvey.io.building.validate_id` before any work.
     """
