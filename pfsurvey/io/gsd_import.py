@@ -2,7 +2,8 @@
 
 One walk per log, its id the log file's stem; the building directory may exist already
 (the walks are added; an existing floor's floorplan, georeference and north are used as
-they are). Decisions (issue 22):
+they are). Recording such logs: docs/recording.md; the command: docs/usage.md. Decisions
+(issue 22):
 
 * Floors. ``floor`` names the floor of every tap of a log (whatever its POSI floor value,
   which must then be one value throughout the log); ``floor_map`` (``"0=F0,-2=Fm2"``) maps
