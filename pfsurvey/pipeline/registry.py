@@ -1,6 +1,7 @@
 """Stage registry: each stage is a pure function (input artefacts + frozen config -> tables).
 
 The built-in stages, where each lives and how they connect: docs/architecture.md.
+
 A stage module registers itself with `stage`::
 
     @stage("pf1", version=1, scope="walk", inputs=("ingest", "steps"), config="pf1")
