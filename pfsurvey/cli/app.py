@@ -251,6 +251,11 @@ def _first_line(st) -> str:
     return para.split(": ", 1)[-1]
 
 
+def _lower(text: str) -> str:
+    """``The floor's map`` -> ``the floor's map``; ``PF1 ...`` and ``RSS90 ...`` stay."""
+    return text[:1].lower() + text[1:] if text[1:2].islower() else text
+
+
 def _source_command(name: str, variants: dict[str, str], docs: dict[str, str]):
     """One command for the stages that declare ``extra={"command": (name, source)}``:
     ``--source`` picks one of them, or ``both`` (every one)."""
@@ -263,7 +268,9 @@ def _source_command(name: str, variants: dict[str, str], docs: dict[str, str]):
         source: str = typer.Option(
             first,
             "--source",
-            help=f"{choices}: " + "; ".join(f"{k}: {d.rstrip('.')}" for k, d in docs.items()) + ".",
+            help=f"{choices}: "
+            + "; ".join(f"{k}: {_lower(d).rstrip('.')}" for k, d in docs.items())
+            + ".",
         ),
         scheduler: str | None = StageSchedOpt,
         workers: int | None = WorkersOpt,
@@ -297,7 +304,7 @@ def _source_command(name: str, variants: dict[str, str], docs: dict[str, str]):
             verbose,
         )
 
-    cmd.__doc__ = f"{docs[first].rstrip('.')} (and whatever it needs upstream); see --source."
+    cmd.__doc__ = f"{docs[first].rstrip('.')}, and whatever it needs upstream; see --source."
     return cmd
 
 

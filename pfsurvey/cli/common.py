@@ -20,7 +20,7 @@ _SCHEDULERS = "sync | threads | processes | distributed"
 SchedOpt = typer.Option(
     None,
     "--scheduler",
-    help=f"{_SCHEDULERS} (distributed when --address is given).",
+    help=f"{_SCHEDULERS}.",
     show_default=f"config run.scheduler = {RunConfig().scheduler}",
 )
 #: a stage command runs in-process unless told otherwise
@@ -31,7 +31,9 @@ WorkersOpt = typer.Option(
     help="Worker processes (distributed, processes) or threads.",
     show_default=f"config run.workers = {RunConfig().workers}",
 )
-AddressOpt = typer.Option(None, "--address", help="tcp://host:port of a running dask scheduler.")
+AddressOpt = typer.Option(
+    None, "--address", help="tcp://host:port of a running dask scheduler (then distributed)."
+)
 QuietOpt = typer.Option(False, "--quiet", "-q", help="No progress output.")
 WalkOpt = typer.Option(None, "--walk", help="Only these walks (repeatable); walk stages only.")
 ForceOpt = typer.Option(
