@@ -1,4 +1,4 @@
-"""The runnable examples in the maps modules' docstrings."""
+"""The runnable examples in the maps modules' docstrings (and the fingerprint database's)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,11 @@ import importlib
 import pytest
 
 
-@pytest.mark.parametrize("mod", ["survey", "grid", "rss90", "fingerprints"])
+@pytest.mark.parametrize(
+    "mod",
+    ["maps.survey", "maps.grid", "maps.rss90", "pipeline.fingerprint_db"],
+)
 def test_docstring_examples(mod):
-    m = importlib.import_module(f"pfsurvey.maps.{mod}")
+    m = importlib.import_module(f"pfsurvey.{mod}")
     res = doctest.testmod(m)
     assert res.attempted > 0 and res.failed == 0
