@@ -286,7 +286,9 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
             fontsize=9,
             bbox=dict(fc="white", ec="0.6"),
         )
-    a_clo.set_title(f"Loop closures: {nv} of {nc} candidate segment pairs valid, {n_ok} step pairs")
+    a_clo.set_title(
+        f"Loop closures: {nv} of {nc} candidate segment pairs valid, {n_ok} step closures"
+    )
 
     # (d) the particle cloud
     cloud_src = "pf2" if t.get("pf2_cloud") else "pf1"
