@@ -27,7 +27,9 @@ def _value_name(param: TyperArgument | TyperOption) -> str | None:
     flag. A repeatable option or an argument taking several names one value."""
     if isinstance(param, TyperOption) and (param.is_flag or param.count):
         return None
-    desc = param.type_descriptor
+    desc = getattr(param, "type_descriptor", None)  # typer < 0.2x: click's own names apply
+    if desc is None:
+        return None
     if desc.is_choice:
         return "|".join(str(c) for c in desc.choices or ())
     ann = desc.annotation
@@ -66,7 +68,13 @@ class _Option(TyperOption):
 
 
 def _plain(params: list[Any]) -> None:
-    """Give typer's parameters the help names above (same state, one method each more)."""
+    """Give typer's parameters the help names above.
+
+    typer builds its parameters from the command function's signature and takes no class
+    for them, so the built objects get the subclasses above: they add methods, no state.
+    They override typer internals (`tests/test_cli_help.py` catches a typer that changes
+    them).
+    """
     for p in params:
         if type(p) is TyperArgument:
             p.__class__ = _Argument
