@@ -27,7 +27,7 @@ def _value_name(param: TyperArgument | TyperOption) -> str | None:
     flag. A repeatable option or an argument taking several names one value."""
     if isinstance(param, TyperOption) and (param.is_flag or param.count):
         return None
-    desc = getattr(param, "type_descriptor", None)  # typer < 0.2x: click's own names apply
+    desc = getattr(param, "type_descriptor", None)  # an older typer: its own names apply
     if desc is None:
         return None
     if desc.is_choice:
