@@ -97,11 +97,15 @@ def imports(path: Path, name: str, known: set[str]) -> Iterator[tuple[str, int]]
 
 
 def unit_of(name: str, layers: tuple[tuple[str, ...], ...] = LAYERS) -> tuple[int, str] | None:
-    """The layer index and the prefix of `LAYERS` that hold module ``name`` (longest prefix)."""
+    """The layer index and the prefix of `LAYERS` that hold module ``name`` (longest prefix).
+
+    ``pfsurvey`` itself (the package's ``__init__``) holds only itself, so that a new
+    top-level module is in no layer until `LAYERS` places it.
+    """
     best: tuple[int, str] | None = None
     for i, layer in enumerate(layers):
         for prefix in layer:
-            if name == prefix or name.startswith(prefix + "."):
+            if name == prefix or ("." in prefix and name.startswith(prefix + ".")):
                 if best is None or len(prefix) > len(best[1]):
                     best = (i, prefix)
     return best
@@ -245,3 +249,10 @@ def test_cycles_finds_a_cycle_and_only_that():
     edges = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
     assert cycles(edges) == [["a", "b", "c"]]
     assert cycles({"a": {"b"}, "b": set()}) == []
+
+
+def test_a_module_takes_the_longest_prefix_and_a_new_top_level_module_none():
+    assert unit_of("pfsurvey.io.ilc") == (4, "pfsurvey.io")
+    assert unit_of("pfsurvey.io.building") == (1, "pfsurvey.io.building")
+    assert unit_of("pfsurvey") == (0, "pfsurvey")
+    assert unit_of("pfsurvey.somewhere_new") is None
