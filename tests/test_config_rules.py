@@ -33,9 +33,10 @@ def test_defaults_pass_their_rules():
 
 def test_name_lists_match_the_stages():
     from pfsurvey import config as c
+    from pfsurvey.compute.executor import SCHEDULERS
+    from pfsurvey.compute.forkserver import START_METHODS
     from pfsurvey.filters.kld import N_MIN_RULES
     from pfsurvey.filters.smoothers import SMOOTHERS
-    from pfsurvey.pipeline.graph import SCHEDULERS, START_METHODS
     from pfsurvey.tasks.pf2 import ABLATIONS
 
     assert c.SMOOTHER_NAMES == tuple(SMOOTHERS) and c.ABLATION_NAMES == tuple(ABLATIONS)
@@ -132,7 +133,7 @@ def test_cli_workers_below_one_exit_2(tiny_building, tmp_path, n):
 
 
 def test_numba_cache_goes_to_a_user_cache_dir_not_the_package(tmp_path):
-    """README security notes: numba's pickle cache never lands in the package tree."""
+    """docs/operations.md, security notes: numba's pickle cache never lands in the package tree."""
     import os
     import subprocess
     import sys

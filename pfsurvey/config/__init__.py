@@ -1,5 +1,4 @@
-"""Configuration: one frozen dataclass per stage section, each key declared once, loaded from
-TOML.
+"""Configuration: one frozen dataclass per section, each key declared once, loaded from TOML.
 
 Where things are:
 

@@ -1,4 +1,6 @@
-"""``python -m pfsurvey.config --write-default`` writes ``configs/default.toml`` from the key
+"""Command line for the config package: write, check or explain the declared defaults.
+
+``python -m pfsurvey.config --write-default`` writes ``configs/default.toml`` from the key
 declarations; ``--check`` exits 1 when the committed file differs (what
 tests/test_config_declared.py checks); ``--explain section.key`` prints one key."""
 

@@ -1,4 +1,6 @@
-"""The particle filters' config sections, ``[pf1]`` and ``[pf2]``: the keys they share
+"""The particle filters' config sections, ``[pf1]`` and ``[pf2]``.
+
+The particle filters' config sections, ``[pf1]`` and ``[pf2]``: the keys they share
 (`FilterConfig`) and each one's own, every key declared once (see
 `pfsurvey.config.sections` for the form). `pfsurvey.filters.specs` turns a section into
 the filter's specs.

@@ -1,4 +1,6 @@
-"""The floorplan importers' config sections: ``[floorplan_image]`` (`ImageConfig`, read by
+"""The floorplan importers' config sections.
+
+The floorplan importers' config sections: ``[floorplan_image]`` (`ImageConfig`, read by
 `pfsurvey.floorplan.image`) and ``[floorplan_import]`` (`FloorplanImportConfig`, read by
 `pfsurvey.io.floorplan_import` and `pfsurvey.io.imdf`), every key declared once (see
 `pfsurvey.config.sections` for the form).

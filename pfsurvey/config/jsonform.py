@@ -1,4 +1,6 @@
-"""The config as strict JSON (run.json, the index): a non-finite float is the string
+"""The config as strict JSON, with non-finite floats spelled as strings.
+
+The config as strict JSON (run.json, the index): a non-finite float is the string
 ``"inf"``, ``"-inf"`` or ``"nan"`` (JSON has no such numbers), read back to the float by
 `pfsurvey.config.load.config_from_dict`. docs/contract.md, "run.json".
 

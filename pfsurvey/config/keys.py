@@ -1,4 +1,6 @@
-"""How a config key is declared: `key` puts its default, rule, unit, doc and provenance note
+"""How a config key is declared, and how its declaration is read back.
+
+How a config key is declared: `key` puts its default, rule, unit, doc and provenance note
 in the dataclass field's metadata; `inherit` re-declares a base section's key with another
 default; `key_info` and `section_keys` read them back (loader, TOML writer, ``--explain``).
 

@@ -1,4 +1,6 @@
-"""Loading a `Config`: defaults, then ``--config FILE`` (any subset of sections/keys), then
+"""Loading a `Config` from defaults, config files and ``--set`` overrides.
+
+Loading a `Config`: defaults, then ``--config FILE`` (any subset of sections/keys), then
 each ``--set section.key=value``; a dict of sections (run.json, the index) likewise.
 
 An unknown section or key is an error; every value is type-checked against its field and

@@ -1,4 +1,6 @@
-"""The pipeline's config sections but the filters' (those are
+"""The pipeline's config sections other than the filters'.
+
+The pipeline's config sections but the filters' (those are
 `pfsurvey.config.filter_sections`), one frozen dataclass each, every key declared once.
 
 A key is one field: ``name: type = key(default, rule, unit, doc, note=...)`` (see
@@ -506,7 +508,7 @@ class QualityConfig:
         "cloud spread over which a walk is ambiguous",
         note=(
             "ours (issue 12): the walk's verdict ok / ambiguous / lost from its own signals "
-            '(pfsurvey/quality.py; stage "quality"). "lost" when PF2\'s particles all died, '
+            '(pfsurvey/filters/quality.py; stage "quality"). "lost" when PF2\'s particles all died, '
             "the trajectory runs more than heading_lost_deg off a trusted compass (median "
             "over steps), or the cloud's spread (at the end, or spread_max_factor x its "
             'largest over the snapshots) exceeds spread_lost_m; "ambiguous" on a PF1 '

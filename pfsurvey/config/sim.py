@@ -1,4 +1,6 @@
-"""The survey simulator's config section (``[sim]``, `SimConfig`), every key declared once
+"""The survey simulator's config section, ``[sim]``.
+
+The survey simulator's config section (``[sim]``, `SimConfig`), every key declared once
 (see `pfsurvey.config.sections` for the form). Defaults are realistic for a consumer phone;
 `pfsurvey.sim` imports the section from here.
 """

@@ -1,4 +1,6 @@
-"""The config as TOML: ``configs/default.toml`` generated from the declarations
+"""The config as TOML: the generated default file and the effective configuration.
+
+The config as TOML: ``configs/default.toml`` generated from the declarations
 (`default_toml`, ``python -m pfsurvey.config --write-default``) and the effective
 configuration (``pfsurvey config``, `config_to_toml`), loadable back with ``--config``.
 

@@ -1,4 +1,6 @@
-"""Config values in the units the algorithms take: the one place where a key declared in
+"""Config values in the units the algorithms take (degrees become radians here).
+
+Config values in the units the algorithms take: the one place where a key declared in
 degrees becomes radians (`in_si`), driven by each key's declared unit.
 
 Examples

@@ -2,7 +2,8 @@
 
 One walk per log, its id the log file's stem; the building directory may exist already
 (the walks are added; an existing floor's floorplan, georeference and north are used as
-they are). Decisions (issue 22):
+they are). Recording such logs: docs/recording.md; the command: docs/usage.md. Decisions
+(issue 22):
 
 * Floors. ``floor`` names the floor of every tap of a log (whatever its POSI floor value,
   which must then be one value throughout the log); ``floor_map`` (``"0=F0,-2=Fm2"``) maps
@@ -48,6 +49,7 @@ import numpy as np
 import pandas as pd
 from shapely.geometry import Point, box
 
+from pfsurvey.compute.executor import check_executor, map_jobs
 from pfsurvey.config import CheckinsConfig, IngestConfig
 from pfsurvey.errors import InputError
 from pfsurvey.files import replace_dir
@@ -69,7 +71,6 @@ from pfsurvey.io.checkins import CheckinMode, write_checkins
 from pfsurvey.io.georef import Georef
 from pfsurvey.io.gsd import GsdLog, describe, read_gsd
 from pfsurvey.io.ilc import check_import_id
-from pfsurvey.pipeline.executor import check_executor, map_jobs
 
 __all__ = [
     "GsdOptions",
@@ -584,7 +585,7 @@ def import_gsd(
     checkins_cfg : CheckinsConfig, optional
         The check-ins' sigma_m.
     scheduler, workers, address
-        Where the logs are parsed (`pfsurvey.pipeline.executor.map_jobs`).
+        Where the logs are parsed (`pfsurvey.compute.executor.map_jobs`).
     progress : callable(done, total, log file), optional
 
     Returns

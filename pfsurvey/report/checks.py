@@ -1,5 +1,6 @@
-"""Tiered warnings for a walk: ``error`` (do not use it), ``warning`` (look at it) and
-``note`` (worth knowing, expected on some data).
+"""Tiered warnings for a walk: ``error``, ``warning`` and ``note``.
+
+``error``: do not use it; ``warning``: look at it; ``note``: worth knowing, expected on some data.
 
 Thresholds that depend on how much a walk could show scale with its length in steps: a
 30-second walk is not expected to close a loop.
@@ -38,7 +39,7 @@ def walk_warnings(
     Parameters
     ----------
     walk : WalkInfo
-    eval_rows : `pfsurvey.evaluate.evaluate` walk entries of this walk
+    eval_rows : `pfsurvey.trajectory_accuracy.evaluate` walk entries of this walk
     n_steps : number of steps of the walk (None when step detection did not run)
     """
     out: list[tuple[str, str]] = []

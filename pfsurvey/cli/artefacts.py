@@ -1,5 +1,6 @@
-"""The commands that read an artefact root through its index: ``status``, ``evaluate``,
-``report``, ``show`` and ``gc`` (registered on the CLI by `register_artefact_commands`).
+"""The commands that read an artefact root: ``status``, ``evaluate``, ``report``, ``show``, ``gc``.
+
+Each reads the root through its index; `register_artefact_commands` adds them to the CLI.
 
 Each reads the root through `pfsurvey.pipeline.view.RunView`, so it covers every building
 ever run into the root; an artefact root without a run is refused with exit 2.
@@ -11,12 +12,51 @@ from pathlib import Path
 
 import typer
 
-from pfsurvey.cli_common import QuietOpt, fail, ids_or_exit
+from pfsurvey.cli.common import QuietOpt, fail, ids_or_exit
 from pfsurvey.config import ConfigError
 from pfsurvey.errors import PFSurveyError
 from pfsurvey.files import json_text
 
-__all__ = ["register_artefact_commands"]
+__all__ = ["quality_lines", "register_artefact_commands"]
+
+
+def quality_lines(recs: list[dict]) -> list[str]:
+    """``status``'s walk-quality lines: the counts, then each walk not ``ok`` by name.
+
+    Parameters
+    ----------
+    recs : list of dict
+        `pfsurvey.pipeline.status.artefact_status` records; those with ``quality`` count.
+
+    Returns
+    -------
+    list of str
+        ``walk quality: ok N, ambiguous N, lost N; heading source: ...`` and one
+        ``  AMBIGUOUS|LOST building/floor/walk: reasons`` line per such walk (none if no
+        record has a verdict).
+    """
+    verdicts = [t for t in recs if t.get("quality")]
+    if not verdicts:
+        return []
+    count = {q: sum(t["quality"] == q for t in verdicts) for q in ("ok", "ambiguous", "lost")}
+    heads: dict[str, int] = {}
+    for t in recs:
+        if t.get("heading_source"):
+            heads[t["heading_source"]] = heads.get(t["heading_source"], 0) + 1
+    out = [
+        "walk quality: "
+        + ", ".join(f"{k} {v}" for k, v in count.items())
+        + "; heading source: "
+        + ", ".join(f"{k} {v}" for k, v in sorted(heads.items()))
+    ]
+    for q in ("lost", "ambiguous"):
+        out += [
+            f"  {q.upper()} {t['building']}/{t['floor']}/{t['walk']}: "
+            + "; ".join(t.get("quality_reasons") or [])
+            for t in verdicts
+            if t["quality"] == q
+        ]
+    return out
 
 
 def register_artefact_commands(app: typer.Typer) -> None:
@@ -51,8 +91,8 @@ def register_artefact_commands(app: typer.Typer) -> None:
 
     @app.command("status")
     def status_cmd(
-        out: Path = typer.Argument(..., help="Artefact root."),
-        as_json: bool = typer.Option(False, "--json"),
+        out: Path = typer.Argument(..., help="Artefact root.", metavar="ART"),
+        as_json: bool = typer.Option(False, "--json", help="Print JSON."),
     ):
         """What is cached, skipped, failed or missing, for every building run into ART (each
         with the config and selection of its latest run)."""
@@ -91,36 +131,17 @@ def register_artefact_commands(app: typer.Typer) -> None:
             if t["state"] == "failed" and not t.get("upstream_failed"):
                 where = "/".join(x for x in (t["building"], t.get("floor"), t.get("walk")) if x)
                 typer.echo(f"  FAILED {t['stage']} {where}: {t['error']}")
-        verdicts = [t for t in recs if t.get("quality")]
-        if verdicts:
-            count = {
-                q: sum(t["quality"] == q for t in verdicts) for q in ("ok", "ambiguous", "lost")
-            }
-            heads: dict[str, int] = {}
-            for t in recs:
-                if t.get("heading_source"):
-                    heads[t["heading_source"]] = heads.get(t["heading_source"], 0) + 1
-            typer.echo(
-                "walk quality: "
-                + ", ".join(f"{k} {v}" for k, v in count.items())
-                + "; heading source: "
-                + ", ".join(f"{k} {v}" for k, v in sorted(heads.items()))
-            )
-            for t in verdicts:
-                if t["quality"] == "lost":
-                    typer.echo(
-                        f"  LOST {t['building']}/{t['floor']}/{t['walk']}: "
-                        + "; ".join(t.get("quality_reasons") or [])
-                    )
+        for line in quality_lines(recs):
+            typer.echo(line)
 
     @app.command("evaluate")
     def evaluate_cmd(
-        out: Path = typer.Argument(..., help="Artefact root."),
+        out: Path = typer.Argument(..., help="Artefact root.", metavar="ART"),
         as_json: bool = typer.Option(False, "--json", help="Print JSON."),
     ):
         """Error percentiles, room accuracy and loop closures of every method against truth,
         for every building run into ART."""
-        from pfsurvey.evaluate import evaluate_tasks, floor_lines, text_cell
+        from pfsurvey.trajectory_accuracy import evaluate_tasks, floor_lines, text_cell
 
         view = _view(out)
         res = evaluate_tasks(out, list(view.records()), view=view)
@@ -148,7 +169,7 @@ def register_artefact_commands(app: typer.Typer) -> None:
 
     @app.command("report")
     def report_cmd(
-        out: Path = typer.Argument(..., help="Artefact root."),
+        out: Path = typer.Argument(..., help="Artefact root.", metavar="ART"),
         workers: int | None = typer.Option(None, "--workers", help="Figure processes (default 2)."),
         redraw: bool = typer.Option(
             False, "--redraw", help="Draw every figure (default: reuse unchanged ones)."
@@ -194,11 +215,13 @@ def register_artefact_commands(app: typer.Typer) -> None:
 
     @app.command("show")
     def show_cmd(
-        out: Path = typer.Argument(..., help="Artefact root."),
-        building: str | None = typer.Option(None, "--building"),
-        floor: str | None = typer.Option(None, "--floor"),
-        walk: str | None = typer.Option(None, "--walk"),
-        stage: str | None = typer.Option(None, "--stage"),
+        out: Path = typer.Argument(..., help="Artefact root.", metavar="ART"),
+        building: str | None = typer.Option(None, "--building", help="Only this building's."),
+        floor: str | None = typer.Option(None, "--floor", help="Only this floor's."),
+        walk: str | None = typer.Option(None, "--walk", help="Only this walk's."),
+        stage: str | None = typer.Option(
+            None, "--stage", help="Only this stage's artefacts (no published files)."
+        ),
         table: str | None = typer.Option(
             None,
             "--table",
@@ -243,7 +266,7 @@ def register_artefact_commands(app: typer.Typer) -> None:
 
     @app.command("gc")
     def gc_cmd(
-        out: Path = typer.Argument(..., help="Artefact root."),
+        out: Path = typer.Argument(..., help="Artefact root.", metavar="ART"),
         dry_run: bool = typer.Option(False, "--dry-run", help="List, remove nothing."),
     ):
         """Drop the cache entries no current index references (what earlier configs, inputs

@@ -1,5 +1,6 @@
-"""The ``import-gsd`` command: GetSensorData logs into a building directory (registered by
-`register_gsd_commands`)."""
+"""The ``import-gsd`` command: GetSensorData logs into a building directory.
+
+`register_gsd_commands` adds it to the CLI; recording such logs: docs/recording.md."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ from pathlib import Path
 
 import typer
 
-from pfsurvey.cli_common import AddressOpt, ConfigOpt, SetOpt, config_or_exit, fail, setup_logging
+from pfsurvey.cli.common import AddressOpt, ConfigOpt, SetOpt, config_or_exit, fail, setup_logging
 from pfsurvey.errors import PFSurveyError
 
 __all__ = ["register_gsd_commands"]
@@ -19,7 +20,9 @@ def register_gsd_commands(app: typer.Typer) -> None:
     @app.command("import-gsd")
     def import_gsd_cmd(
         paths: list[Path] = typer.Argument(
-            ..., help="LOG [LOG ...] BDIR: GetSensorData .txt logs, then the building directory."
+            ...,
+            help="GetSensorData .txt logs, then the building directory (docs/recording.md).",
+            metavar="LOG... BDIR",
         ),
         floor: str | None = typer.Option(
             None, "--floor", help="Floor id of every tap (single-floor logs)."

@@ -1,5 +1,6 @@
-"""The CLI's floorplan commands: ``import-floorplan`` and ``floorplan`` (registered by
-`register_floorplan_commands`)."""
+"""The CLI's floorplan commands ``import-floorplan`` and ``floorplan``.
+
+`register_floorplan_commands` adds them to the CLI."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ from pathlib import Path
 
 import typer
 
-from pfsurvey.cli_common import ConfigOpt, SetOpt, config_or_exit, fail, setup_logging
+from pfsurvey.cli.common import ConfigOpt, SetOpt, config_or_exit, fail, setup_logging
 from pfsurvey.errors import PFSurveyError
 
 __all__ = ["register_floorplan_commands"]
