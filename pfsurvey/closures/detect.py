@@ -16,7 +16,7 @@ rule (``closures.max_cost_ratio``, `pfsurvey.closures.validate.cost_scale`); opt
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
@@ -28,7 +28,13 @@ from pfsurvey.closures.msp import find_msps
 from pfsurvey.closures.validate import cost_scale, split_at_cost, split_warping_path, validate_match
 from pfsurvey.config import ClosuresConfig
 
-__all__ = ["detect_closures", "CLOSURE_COLUMNS", "CANDIDATE_COLUMNS", "MSP_COLUMNS"]
+__all__ = [
+    "detect_closures",
+    "DetectedClosures",
+    "CLOSURE_COLUMNS",
+    "CANDIDATE_COLUMNS",
+    "MSP_COLUMNS",
+]
 
 CLOSURE_COLUMNS = ["step", "partner_step", "t_ms", "partner_t_ms", "candidate"]
 CANDIDATE_COLUMNS = [
@@ -48,6 +54,30 @@ CANDIDATE_COLUMNS = [
     "rejected_by",
 ]
 MSP_COLUMNS = ["a_start", "a_end", "b_start", "b_end"]
+
+
+@dataclass(frozen=True)
+class DetectedClosures:
+    """What `detect_closures` finds on one trajectory.
+
+    Attributes
+    ----------
+    valid : DataFrame
+        `CLOSURE_COLUMNS`: the validated step closures, one row per (step, partner_step).
+    pairs : DataFrame
+        The step closures of every candidate before validation, with a ``valid`` column
+        (the paper's "before" counts).
+    candidates : DataFrame
+        `CANDIDATE_COLUMNS`: one row per warping-path piece, ``rejected_by`` empty when
+        valid.
+    msps : DataFrame
+        `MSP_COLUMNS`: the matching segment pairs, trajectory row indices.
+    """
+
+    valid: pd.DataFrame
+    pairs: pd.DataFrame
+    candidates: pd.DataFrame
+    msps: pd.DataFrame
 
 
 def _frame(rows: list[dict], columns: list[str], dtypes: dict[str, str]) -> pd.DataFrame:
@@ -98,7 +128,7 @@ def detect_closures(
     sample_t_ms: np.ndarray,
     features: np.ndarray,
     cfg: ClosuresConfig = ClosuresConfig(),
-) -> dict[str, pd.DataFrame]:
+) -> DetectedClosures:
     """Find validated PDR loop closures on a PF1 trajectory.
 
     Parameters
@@ -117,12 +147,8 @@ def detect_closures(
 
     Returns
     -------
-    dict with DataFrames ``closures`` (`CLOSURE_COLUMNS`, validated, one row per
-    (step, partner_step)), ``closures_all`` (the step closures of every candidate,
-    before validation, with a ``valid`` column: the paper's "before" counts),
-    ``closure_candidates`` (`CANDIDATE_COLUMNS`, one row per warping-path piece,
-    ``rejected_by`` empty when valid) and ``msps`` (`MSP_COLUMNS`, trajectory row
-    indices).
+    DetectedClosures
+        The validated closures, every candidate's step pairs, the candidates and the MSPs.
     """
     step_ids = np.asarray(step_ids, dtype=np.int64)
     st = np.asarray(step_t_ms, dtype=np.float64)
@@ -233,4 +259,4 @@ def detect_closures(
         },
     )
     ms = _frame([vars(m) for m in msps], MSP_COLUMNS, {c: "int64" for c in MSP_COLUMNS})
-    return {"closures": cl, "closures_all": every, "closure_candidates": cd, "msps": ms}
+    return DetectedClosures(valid=cl, pairs=every, candidates=cd, msps=ms)

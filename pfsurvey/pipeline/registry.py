@@ -17,8 +17,12 @@ An input written ``"?closures"`` is optional: the stage runs when that input was
 The decorator is a stage's whole contract with the rest of the package, so that nothing
 outside the pipeline and the stage's own module names a stage:
 
-- ``outputs=("pf1", "pf1_cloud", "baselines")``: the tables it may write (the runner refuses
-  any other; checked against what it publishes, scores and provides);
+- ``outputs=(Table("pf1", Role.TRAJECTORY, {"x_m": "m", ...}), "pf1_cloud", ...)``: the
+  tables it may write (the runner refuses any other; checked against what it publishes,
+  scores and provides), each a `Table` (name, role, columns with units) or a bare name.
+  Code outside the stage's module asks for a role (`table_for`, `tables_for`,
+  `product_for`), never a name: renaming a table then touches its stage module only
+  (tests/test_no_stage_names.py checks that);
 
 - ``publish=Publish("trajectories", columns=...)``: what it copies out of the cache and
   where (`pfsurvey.pipeline.publish`); when several stages publish one product, the last
@@ -26,7 +30,10 @@ outside the pipeline and the stage's own module names a stage:
 - ``scores=(Score("pf1"), Score("baselines", method=None))``: how `pfsurvey.evaluate`
   scores it (trajectories against the walk's truth, or a floor's summary rows);
 - ``provides={"truth": "truth"}``: the roles its tables play for other code (the walk's
-  truth, its metadata, its loop closures; `provider`);
+  truth, its metadata, its loop closures; `provider`); a `Table` in ``outputs`` with a
+  ``role`` says the same;
+- ``figures=(Figure("rss90", ...),)``: the report figures drawn from its tables
+  (`pfsurvey.report` iterates them, so that a plugin stage gets figures too);
 - ``summary_notes=("quality",)``: manifest notes shown with each walk in ``status`` and
   ``evaluate``.
 """
@@ -36,8 +43,9 @@ from __future__ import annotations
 import importlib
 import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any
 
 __all__ = [
@@ -50,6 +58,14 @@ __all__ = [
     "STAGE_MODULES",
     "Publish",
     "Score",
+    "Role",
+    "Table",
+    "Figure",
+    "table_for",
+    "tables_for",
+    "product_for",
+    "trajectory_methods",
+    "declared_figures",
     "TRAJECTORIES",
     "last_publisher",
     "provider",
@@ -72,6 +88,118 @@ STAGE_MODULES = (
     "pfsurvey.tasks.rss90",
     "pfsurvey.tasks.fingerprints",
 )
+
+
+class Role(StrEnum):
+    """What a table is for, as code outside its stage module asks for it.
+
+    Walk scope: ``WALK_META`` (walk.toml as read), ``TRUTH``, ``WIFI``, ``CHECKINS`` (the
+    walk's inputs as ingested), ``DEAD_RECKONING`` (the PDR track), ``STRAIGHT`` (steps on
+    straight runs), ``TRAJECTORY`` (a filter's trajectory; several stages provide one, the
+    last in pipeline order is the final one), ``CLOUD`` (a filter's particle snapshots),
+    ``VARIANTS`` (baselines and ablations, a ``method`` column), ``CLOSURES`` (validated
+    loop closures), ``CLOSURES_BEFORE`` (every step pair with its validity),
+    ``CLOSURE_CANDIDATES`` (candidate segment pairs), ``SURVEY_POINTS`` (labelled WiFi
+    readings). Floor scope: ``MAP`` (the survey's signal map), ``REFERENCE_MAP``.
+    """
+
+    WALK_META = "walk_meta"
+    TRUTH = "truth"
+    WIFI = "wifi"
+    CHECKINS = "checkins"
+    DEAD_RECKONING = "dead_reckoning"
+    STRAIGHT = "straight"
+    TRAJECTORY = "trajectory"
+    CLOUD = "cloud"
+    VARIANTS = "variants"
+    CLOSURES = "closures"
+    CLOSURES_BEFORE = "closures_before"
+    CLOSURE_CANDIDATES = "closure_candidates"
+    SURVEY_POINTS = "survey_points"
+    MAP = "map"
+    REFERENCE_MAP = "reference_map"
+
+
+@dataclass(frozen=True)
+class Table:
+    """One table a stage writes.
+
+    Attributes
+    ----------
+    name : str
+        The table's name in the artefact (``<name>.parquet``); the stage's own business.
+    role : Role or str or None
+        What it is for other code (`Role`); None: nobody outside the stage reads it.
+    columns : tuple of str
+        Its main columns, in order; their units follow from the name's suffix
+        (``_m``: m, ``_ms``: ms, ``_rad``: rad, ``_dbm``: dBm; `pfsurvey.files.column_units`)
+        unless ``units`` says otherwise.
+    units : dict of str -> str
+        Units of columns whose suffix does not say (``""``: an id, a label or a flag).
+    doc : str
+        One line on what a row is.
+    """
+
+    name: str
+    role: Role | str | None = None
+    columns: tuple[str, ...] = ()
+    units: Mapping[str, str] = field(default_factory=dict)
+    doc: str = ""
+
+    def column_units(self) -> dict[str, str]:
+        """Column -> unit for every declared column (``""`` where none is known)."""
+        from pfsurvey.files import column_units
+
+        got = column_units(self.columns, dict(self.units))
+        return {c: got.get(c, "") for c in self.columns}
+
+
+@dataclass(frozen=True)
+class Figure:
+    """A report figure drawn from one stage's tables (walk or floor scope).
+
+    The report draws it on the page of each walk or floor whose artefact of the stage holds
+    every table in ``tables``, as a section of its own, in pipeline order after the report's
+    own figures.
+
+    Attributes
+    ----------
+    name : str
+        File stem of the PNG (``<name>.png`` beside the page).
+    draw : str
+        ``"module:function"``; ``function(job) -> dict`` draws ``job["out"]``. The job holds
+        ``tables`` (the figure's input names -> parquet paths), ``notes`` (the stage's
+        manifest notes), the floor's ``floorplan``, ``image``, ``image_extent``, ``paths``
+        and ``points`` (published trajectories and survey points of walks not lost, as
+        (walk, path) pairs), ``reference`` (what the reference map was made from) and
+        ``params``.
+    title : str
+        Section heading.
+    caption : str
+        Caption under the image.
+    tables : dict of str -> str
+        The figure's input names (its own terms) -> the stage's table names.
+    anchor : str
+        Section id and link in the page's section list (default: ``name``).
+    nav : str
+        The link's text (default: ``title``).
+    params : dict
+        Passed as ``job["params"]``.
+    html : str or None
+        ``"module:function"``; ``function(result, score, stages) -> (before, after)``: HTML
+        around the image from the figure's result, the stage's floor score (`Score.name`)
+        and the floor's stages.
+    """
+
+    name: str
+    draw: str
+    title: str
+    caption: str
+    tables: Mapping[str, str] = field(default_factory=dict)
+    anchor: str = ""
+    nav: str = ""
+    params: Mapping[str, Any] = field(default_factory=dict)
+    html: str | None = None
 
 
 @dataclass(frozen=True)
@@ -124,6 +252,13 @@ class Score:
     closures : bool
         Trajectory entries carry the walk's loop-closure counts (the filters, not the
         baselines).
+    label : str
+        How the report names the method (``kind="trajectory"``; empty: the method name).
+    color : str
+        The method's fixed colour in the report (empty: one from the palette).
+    methods_from : str
+        ``method=None``: the key of the stage's config section listing the methods it
+        runs, named ``<section>-<name>`` (the report fixes their colours from it).
     """
 
     table: str
@@ -131,6 +266,9 @@ class Score:
     kind: str = "trajectory"
     name: str | None = None
     closures: bool = False
+    label: str = ""
+    color: str = ""
+    methods_from: str = ""
 
     def method_name(self) -> str | None:
         return self.table if self.method == "" else self.method
@@ -167,6 +305,10 @@ class Stage:
         Manifest notes reported with each walk by ``status`` and ``evaluate``.
     outputs : tuple of str
         The tables the stage may write (empty: not declared, anything goes).
+    tables : tuple of Table
+        The declared tables (one per name in ``outputs``).
+    figures : tuple of Figure
+        Report figures drawn from its tables.
     """
 
     name: str
@@ -182,6 +324,11 @@ class Stage:
     provides: dict[str, str] = field(default_factory=dict)
     summary_notes: tuple[str, ...] = ()
     outputs: tuple[str, ...] = ()
+    tables: tuple[Table, ...] = ()
+    figures: tuple[Figure, ...] = ()
+
+    def table(self, name: str) -> Table | None:
+        return next((t for t in self.tables if t.name == name), None)
 
     @property
     def upstream(self) -> tuple[str, ...]:
@@ -209,7 +356,8 @@ def stage(
     scores: tuple[Score, ...] = (),
     provides: dict[str, str] | None = None,
     summary_notes: tuple[str, ...] = (),
-    outputs: tuple[str, ...] = (),
+    outputs: tuple[Table | str, ...] = (),
+    figures: tuple[Figure, ...] = (),
 ):
     """Decorator registering a stage function under ``name`` (see `Stage` and the module
     docstring for the contract).
@@ -230,6 +378,18 @@ def stage(
     for sc in scores:
         if sc.kind not in ("trajectory", "floor_row", "floor_rows"):
             raise ValueError(f"stage {name}: unknown score kind {sc.kind!r}")
+    tables = tuple(t if isinstance(t, Table) else Table(t) for t in outputs)
+    outputs = tuple(t.name for t in tables)
+    roles = dict(provides or {})
+    for t in tables:
+        if t.role is not None:
+            if roles.get(t.role, t.name) != t.name:
+                raise ValueError(f"stage {name}: role {t.role} given to two tables")
+            roles[str(t.role)] = t.name
+    provides = roles
+    for fg in figures:
+        if set(fg.tables.values()) - set(outputs):
+            raise ValueError(f"stage {name}: figure {fg.name} draws tables not in its outputs")
     if outputs:
         named = (
             {sc.table for sc in scores}
@@ -257,7 +417,9 @@ def stage(
             scores=tuple(scores),
             provides=dict(provides or {}),
             summary_notes=tuple(summary_notes),
-            outputs=tuple(outputs),
+            outputs=outputs,
+            tables=tables,
+            figures=tuple(figures),
         )
         return fn
 
@@ -344,3 +506,41 @@ def provider(role: str, names=None) -> tuple[str, str] | None:
 def walk_summary_notes() -> dict[str, tuple[str, ...]]:
     """Stage -> the manifest notes it reports with each walk, in pipeline order."""
     return {st.name: st.summary_notes for st in topo_order() if st.summary_notes}
+
+
+def tables_for(role: Role | str, names: Iterable[str] | None = None) -> list[tuple[str, str]]:
+    """(stage, table) of every stage providing ``role`` (among ``names`` when given), in
+    pipeline order: for `Role.TRAJECTORY` the filters, the final one last."""
+    names = set(names) if names is not None else None
+    return [
+        (st.name, st.provides[role])
+        for st in topo_order()
+        if role in st.provides and (names is None or st.name in names)
+    ]
+
+
+def table_for(role: Role | str, names: Iterable[str] | None = None) -> tuple[str, str] | None:
+    """(stage, table) of the last stage in pipeline order providing ``role`` (among
+    ``names`` when given): the final trajectory for `Role.TRAJECTORY`; None when none."""
+    got = tables_for(role, names)
+    return got[-1] if got else None
+
+
+def product_for(role: Role | str) -> str:
+    """The published product (docs/contract.md) of the stage providing ``role``'s main
+    table, e.g. `Role.TRAJECTORY` -> ``trajectories``, `Role.MAP` -> ``maps``."""
+    for st in reversed(topo_order()):
+        if role in st.provides and st.publish is not None and st.publish.writer is None:
+            if st.provides[role] == st.name:
+                return st.publish.product
+    raise KeyError(f"no stage publishes the table of role {role!r}")
+
+
+def trajectory_methods() -> list[Score]:
+    """The trajectory scores that carry a report label (PDR, the filters), pipeline order."""
+    return [sc for st in topo_order() for sc in st.scores if sc.kind == "trajectory" and sc.label]
+
+
+def declared_figures(scope: str) -> list[tuple[Stage, Figure]]:
+    """(stage, figure) of every figure declared by a stage of ``scope``, pipeline order."""
+    return [(st, fg) for st in topo_order() if st.scope == scope for fg in st.figures]

@@ -14,10 +14,19 @@ from typing import Any
 
 from pfsurvey.files import json_text
 from pfsurvey.pipeline.lease import OutputError, reader_lease, stale_temp_dirs, temp_dir_name
+from pfsurvey.pipeline.registry import (
+    Role,
+    declared_figures,
+    get_stage,
+    load_all_stages,
+    product_for,
+    table_for,
+    tables_for,
+)
 from pfsurvey.report.checkins import checkins_path
-from pfsurvey.report.collect import BuildingInfo, WalkInfo, collect, lost_walks
+from pfsurvey.report.collect import BuildingInfo, FloorInfo, WalkInfo, collect, lost_walks
 from pfsurvey.report.coverage import COVER_RADIUS_M
-from pfsurvey.report.site import CORE, N_STRONGEST, floor_dir, published_file, rel_link, write_pages
+from pfsurvey.report.site import core_methods, floor_dir, published_file, rel_link, write_pages
 
 __all__ = ["write_report"]
 
@@ -283,12 +292,15 @@ def _render(
     from pfsurvey.report.figures import method_colors
 
     # method colours are fixed for the whole report (baselines named by the config)
-    methods = set(CORE)
+    methods = set(core_methods())
     rc = run.get("config") or {}
-    for sec, key in (("pf1", "baselines"), ("pf2", "ablations")):
-        for name in str((rc.get(sec) or {}).get(key) or "").split(","):
-            if name.strip():
-                methods.add(f"{sec}-{name.strip()}")
+    for st in load_all_stages().values():
+        for sc in st.scores:
+            if sc.methods_from and st.config:
+                sec = st.config
+                for name in str((rc.get(sec) or {}).get(sc.methods_from) or "").split(","):
+                    if name.strip():
+                        methods.add(f"{sec}-{name.strip()}")
     pool = _Pool(workers)
     futures: list[tuple[str, Future]] = []
     old = _Reuse(art / "report", out, read=reuse)
@@ -346,24 +358,54 @@ def _render(
     return ev, results, colors
 
 
-def _walk_tables(w: WalkInfo) -> dict[str, str | None]:
-    spec = {
-        "truth": ("ingest", "truth"),
-        "steps": ("steps", "steps"),
-        "pf1": ("pf1", "pf1"),
-        "pf2": ("pf2", "pf2"),
-        "straight": ("straight", "straight"),
-        "closures_all": ("closures", "closures_all"),
-        "closure_candidates": ("closures", "closure_candidates"),
-        "pf2_cloud": ("pf2", "pf2_cloud"),
-        "pf1_cloud": ("pf1", "pf1_cloud"),
-        "baselines": ("pf1", "baselines"),
-        "ablations": ("pf2", "ablations"),
-    }
-    out = {}
-    for k, (s, t) in spec.items():
-        p = w.table(s, t)
-        out[k] = str(p) if p else None
+#: the single tables a walk figure draws, by role (`pfsurvey.report.figures_walk`)
+_WALK_ROLES = (
+    Role.TRUTH,
+    Role.DEAD_RECKONING,
+    Role.STRAIGHT,
+    Role.CLOSURES_BEFORE,
+    Role.CLOSURE_CANDIDATES,
+)
+
+
+def _walk_tables(w: WalkInfo) -> dict[str, Any]:
+    """The tables of the walk figure by role: one path (or None) each of `_WALK_ROLES`;
+    ``trajectories``: (method, label, path) of every filter's trajectory, the final one
+    last; ``clouds`` and ``variants``: the paths of every table of those roles."""
+    out: dict[str, Any] = {}
+    for role in _WALK_ROLES:
+        p = w.role_table(role)
+        out[role] = str(p) if p else None
+    dr = table_for(Role.DEAD_RECKONING)
+    out["dead_reckoning_method"] = _method_of(*dr)[:2] if dr else None
+    trajs = []
+    for s, t in tables_for(Role.TRAJECTORY, w.stages):
+        if (p := w.table(s, t)) is not None:
+            trajs.append((*_method_of(s, t), str(p)))
+    out["trajectories"] = trajs
+    out["clouds"] = [
+        (_method_of(s, tr)[1] if (tr := get_stage(s).provides.get(Role.TRAJECTORY)) else s, str(p))
+        for s, p in w.role_tables(Role.CLOUD)
+    ]
+    out["variants"] = [str(p) for _, p in w.role_tables(Role.VARIANTS)]
+    return out
+
+
+def _method_of(stage: str, table: str) -> tuple[str, str]:
+    """(method, label) of a stage's scored trajectory table (`Score`)."""
+    sc = next((sc for sc in get_stage(stage).scores if sc.table == table), None)
+    method = str(sc.method_name()) if sc is not None else table
+    return method, (sc.label if sc is not None and sc.label else method)
+
+
+def _table_paths(tables: dict[str, Any]) -> list[str]:
+    """Every path in a `_walk_tables` result."""
+    out = []
+    for v in tables.values():
+        if isinstance(v, str):
+            out.append(v)
+        elif isinstance(v, list):
+            out += [x[-1] if isinstance(x, tuple) else x for x in v]
     return out
 
 
@@ -377,13 +419,14 @@ def floor_inputs(art: Path, walks: list[WalkInfo]) -> tuple[list, list, list, li
         those of lost walks (drawn apart); the survey points of walks not lost.
     """
     lost = lost_walks(walks)
+    traj, sp = product_for(Role.TRAJECTORY), product_for(Role.SURVEY_POINTS)
     every_path = [
-        (w.walk, str(p)) for w in walks if (p := published_file(art, "trajectories", w)) is not None
+        (w.walk, str(p)) for w in walks if (p := published_file(art, traj, w)) is not None
     ]
     points = [
         (w.walk, str(p))
         for w in walks
-        if w.walk not in lost and (p := published_file(art, "survey_points", w)) is not None
+        if w.walk not in lost and (p := published_file(art, sp, w)) is not None
     ]
     paths = [(w, p) for w, p in every_path if w not in lost]
     lost_paths = [(w, p) for w, p in every_path if w in lost]
@@ -411,14 +454,14 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
             every_path, paths, lost_paths, points = floor_inputs(art, f.walks)
             lost = {w for w, _ in lost_paths}
             numbers = {w.walk: i for i, w in enumerate(f.walks, 1)}
-            truths = [str(p) for w in f.walks if (p := w.table("ingest", "truth")) is not None]
+            truths = [str(p) for w in f.walks if (p := w.role_table(Role.TRUTH)) is not None]
             dense = all(
                 (m := w.walk_meta()) is not None and m.truth_kind == "dense" for w in f.walks
             )
             lab = f"{b.id}/{f.floor}"
-            ref = f.stages.get("gpmap_ref", {}).get("manifest")
+            ref = f.role_manifest(Role.REFERENCE_MAP)
             ref_names: dict[str | None, str] = {
-                "truth": "walk truth",
+                Role.TRUTH: "walk truth",
                 "manual": "the manual survey",
             }
             reference = ref_names.get(
@@ -426,8 +469,6 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
             )
             if reference == "walk truth" and not dense:
                 reference = "walk truth (surveyor waypoints)"
-            gp = f.table("gpmap")
-            gpm = f.stages.get("gpmap", {}).get("manifest")
             floor_jobs += [
                 (
                     f"{lab} coverage",
@@ -463,65 +504,13 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
                     dict(base, kind="floor_plan", out=str(fd / "plan.png"), inputs=plan_inputs(fp)),
                 ),
             ]
-            if gp is not None:
-                floor_jobs += [
-                    (
-                        f"{lab} map confidence",
-                        dict(
-                            base,
-                            kind="floor_confidence",
-                            out=str(fd / "confidence.png"),
-                            gpmap=str(gp),
-                            points=points,
-                            paths=paths,
-                            n_aps=gpm.notes.get("n_aps") if gpm else None,
-                        ),
-                    ),
-                    (
-                        f"{lab} strongest APs",
-                        dict(
-                            base,
-                            kind="floor_aps",
-                            out=str(fd / "aps.png"),
-                            gpmap=str(gp),
-                            points=points,
-                            k=N_STRONGEST,
-                        ),
-                    ),
-                ]
-            if f.table("rss90", "rss90_heat") is not None:
-                floor_jobs.append(
-                    (
-                        f"{lab} RSS90",
-                        dict(
-                            base,
-                            kind="floor_rss90",
-                            out=str(fd / "rss90.png"),
-                            heat=str(f.table("rss90", "rss90_heat")),
-                            cdf=str(f.table("rss90", "rss90_cdf") or ""),
-                            reference=reference,
-                        ),
-                    )
-                )
-            if f.table("positioning", "positioning_points") is not None:
-                floor_jobs.append(
-                    (
-                        f"{lab} positioning",
-                        dict(
-                            base,
-                            kind="floor_positioning",
-                            out=str(fd / "positioning.png"),
-                            points=str(f.table("positioning", "positioning_points")),
-                            reference=reference,
-                        ),
-                    )
-                )
+            floor_jobs += _declared_jobs(f, base, fd, lab, paths, points, reference)
             for w in f.walks:
                 meta = w.walk_meta()
                 tables = _walk_tables(w)
-                if not any(tables.get(k) for k in ("steps", "pf1", "pf2")):
+                if not (tables[Role.DEAD_RECKONING] or tables["trajectories"]):
                     continue
-                size = sum(Path(p).stat().st_size for p in tables.values() if p)
+                size = sum(Path(p).stat().st_size for p in _table_paths(tables))
                 walk_jobs.append(
                     (
                         size,
@@ -541,3 +530,40 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
                 )
     walk_jobs.sort(key=lambda x: -x[0])
     return floor_jobs + [(lab, job) for _, lab, job in walk_jobs]
+
+
+def _declared_jobs(
+    f: FloorInfo,
+    base: dict[str, Any],
+    fd: Path,
+    lab: str,
+    paths: list,
+    points: list,
+    reference: str,
+) -> list[tuple[str, dict[str, Any]]]:
+    """The jobs of the figures the floor stages declare (`Figure`), pipeline order: one
+    per figure whose stage finished with every table the figure draws."""
+    jobs = []
+    for st, fg in declared_figures("floor"):
+        tables = {k: f.table(st.name, t) for k, t in fg.tables.items()}
+        if any(p is None for p in tables.values()):
+            continue
+        man = f.stages.get(st.name, {}).get("manifest")
+        jobs.append(
+            (
+                f"{lab} {fg.nav or fg.title}",
+                dict(
+                    base,
+                    kind="declared",
+                    draw=fg.draw,
+                    out=str(fd / f"{fg.name}.png"),
+                    tables={k: str(p) for k, p in tables.items()},
+                    notes=dict(man.notes) if man is not None else {},
+                    params=dict(fg.params),
+                    points=points,
+                    paths=paths,
+                    reference=reference,
+                ),
+            )
+        )
+    return jobs

@@ -89,11 +89,17 @@ def read_residuals(path: str | Path | None, traj: pd.DataFrame | None) -> pd.Dat
 
 
 def _trajectory(w) -> tuple[pd.DataFrame | None, str]:
-    """The walk's best trajectory for the residuals: PF2, else PF1, else PDR."""
+    """The walk's best trajectory for the residuals: the final filter's (PF2), else the one
+    before (PF1), else the dead reckoning (PDR)."""
     import pyarrow.parquet as pq
 
-    for stage, label in (("pf2", "PF2"), ("pf1", "PF1"), ("steps", "PDR")):
-        p = w.table(stage, stage)
+    from pfsurvey.pipeline.registry import Role, get_stage, tables_for
+
+    order = tables_for(Role.TRAJECTORY)[::-1] + tables_for(Role.DEAD_RECKONING)
+    for stage, table in order:
+        sc = next((sc for sc in get_stage(stage).scores if sc.table == table), None)
+        label = sc.label if sc is not None and sc.label else table
+        p = w.table(stage, table)
         if p is not None:
             try:
                 return pq.read_table(p, columns=["t_ms", "x_m", "y_m"]).to_pandas(), label

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from pfsurvey.pipeline.registry import Role, table_for, tables_for
 from pfsurvey.report.collect import DONE, WalkInfo, walk_notes
 
 __all__ = ["walk_warnings", "TIERS", "worst_tier", "CLOSURE_NOTE_STEPS", "CLOSURE_WARN_STEPS"]
@@ -22,6 +23,12 @@ CLOSURE_WARN_STEPS = 600
 RECOVERIES_ERROR_PER_100 = 1.0
 #: Share of WiFi readings outside the trajectory's time span that is a warning.
 OUTSIDE_SPAN_WARN = 0.2
+
+
+def _stage_of(role: Role) -> str | None:
+    """The stage providing ``role``, None when none does."""
+    got = table_for(role)
+    return got[0] if got else None
 
 
 def worst_tier(warns: list[tuple[str, str]]) -> str:
@@ -41,17 +48,21 @@ def walk_warnings(
     eval_rows : `pfsurvey.evaluate.evaluate` walk entries of this walk
     n_steps : number of steps of the walk (None when step detection did not run)
     """
+    from pfsurvey.report.site import final_method
+
     out: list[tuple[str, str]] = []
     st = walk.stages
+    closures = _stage_of(Role.CLOSURES)
+    points = _stage_of(Role.SURVEY_POINTS)
     for s, r in st.items():
         if r["status"] == "failed":
             out.append(("error", f"{s} failed: {r.get('error')}"))
         elif r["status"] == "missing":
             out.append(("error", f"{s}: the artefact the index names is not in the cache"))
-        elif r["status"] == "skipped" and s not in ("closures",):
+        elif r["status"] == "skipped" and s != closures:
             out.append(("note", f"{s} skipped: {r.get('reason') or 'no reason recorded'}"))
         for w in r.get("warnings") or []:
-            if s == "survey_points" and "WiFi readings dropped" in str(w):
+            if s == points and "WiFi readings dropped" in str(w):
                 continue  # judged from the counts below
             if s == "quality":
                 continue  # the verdict below says it, in its tier
@@ -60,15 +71,18 @@ def walk_warnings(
         out.append(("error", "no published trajectory"))
     n = n_steps or 0
     # depletion recoveries: the published filter (PF2) matters, PF1 only informs
-    for s, tier in (("pf2", "warning"), ("pf1", "note")):
+    filters = [s for s, _ in tables_for(Role.TRAJECTORY)]
+    for s in reversed(filters):
+        final = s == filters[-1]
+        tier = "warning" if final else "note"
         m = walk.manifest(s)
         rec = int((m.notes.get("recoveries") if m else 0) or 0)
         if rec:
             per100 = 100.0 * rec / max(n, 1)
-            t = "error" if s == "pf2" and per100 >= RECOVERIES_ERROR_PER_100 else tier
+            t = "error" if final and per100 >= RECOVERIES_ERROR_PER_100 else tier
             out.append((t, f"{s}: {rec} depletion recoveries (all particles died) in {n} steps"))
     # loop closures, expected only on walks long enough to come back
-    cl = st.get("closures")
+    cl = st.get(closures) if closures else None
     if cl and cl["status"] == "skipped":
         if n >= CLOSURE_NOTE_STEPS:
             out.append(("note", f"no loop closures: {cl.get('reason')}"))
@@ -87,7 +101,7 @@ def walk_warnings(
         elif not nv and n >= CLOSURE_NOTE_STEPS:
             out.append(("note", f"no valid loop closure in {n} steps"))
     # WiFi readings: stale cached scans are dropped by design; outside the span is not
-    sp = walk.manifest("survey_points")
+    sp = walk.manifest(points) if points else None
     if sp is not None and sp.notes.get("readings_in"):
         rin = sp.notes["readings_in"]
         rout = sp.notes.get("readings_out", rin)
@@ -109,8 +123,6 @@ def walk_warnings(
                     "their scan allows (cached scan results), dropped by design",
                 )
             )
-    if sp is None and st.get("survey_points", {}).get("status") == "skipped":
-        pass  # already a note above
     # the quality verdict and heading source (manifest notes, when the pipeline writes them)
     v = walk_notes(walk)
     why = "; ".join(v["quality_reasons"])
@@ -128,7 +140,7 @@ def walk_warnings(
         )
     # accuracy against truth, where there is truth
     for e in eval_rows:
-        if e["method"] != "pf2":
+        if e["method"] != final_method():
             continue
         ra = e.get("room_accuracy_door_tol", e.get("room_accuracy"))
         if ra is not None and ra < 0.9:

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pfsurvey.pipeline.registry import Role, table_for, tables_for
 from pfsurvey.pipeline.store import Manifest
 from pfsurvey.pipeline.view import DONE, RunView
 
@@ -75,6 +76,26 @@ class WalkInfo:
         """Path of a stage's table when the stage finished and the table exists."""
         return _stage_table(self.stages, stage, table)
 
+    def role_table(self, role: Role) -> Path | None:
+        """Path of the table playing ``role`` (`table_for`: the last stage providing it)."""
+        return _role_table(self.stages, role)
+
+    def role_manifest(self, role: Role) -> Manifest | None:
+        """The manifest of the last stage providing ``role`` (None when it did not run)."""
+        got = table_for(role, self.stages)
+        return self.manifest(got[0]) if got else None
+
+    def role_tables(self, role: Role) -> list[tuple[str, Path]]:
+        """(stage, path) of every finished table playing ``role``, in pipeline order."""
+        return [
+            (s, p) for s, t in tables_for(role, self.stages) if (p := self.table(s, t)) is not None
+        ]
+
+
+def _role_table(stages: dict[str, dict[str, Any]], role: Role) -> Path | None:
+    got = table_for(role, stages)
+    return _stage_table(stages, *got) if got else None
+
 
 def _stage_table(stages: dict[str, dict[str, Any]], stage: str, table: str | None) -> Path | None:
     r = stages.get(stage)
@@ -96,6 +117,12 @@ class FloorInfo:
     def table(self, stage: str, table: str | None = None) -> Path | None:
         """Path of a floor stage's table when the stage finished and the table exists."""
         return _stage_table(self.stages, stage, table)
+
+    def role_manifest(self, role: Role) -> Manifest | None:
+        """The manifest of the floor stage providing ``role`` (None when it did not run)."""
+        got = table_for(role, self.stages)
+        r = self.stages.get(got[0]) if got else None
+        return r.get("manifest") if r else None
 
 
 @dataclass

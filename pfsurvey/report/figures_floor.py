@@ -15,14 +15,14 @@ from matplotlib.patches import PathPatch  # noqa: E402
 from matplotlib.path import Path as MplPath  # noqa: E402
 
 from pfsurvey.report.plotting import (  # noqa: E402
-    CORE_COLORS,
-    LABELS,
+    core_colors,
     draw_plan,
     fill_geom,
     floor_geometry,
     gp_blocks,
     grid_image,
     method_color,
+    method_labels,
     plan_bounds,
     plan_figsize,
     read_parquet,
@@ -238,14 +238,14 @@ def _grid_step(a) -> float:
 
 
 def floor_confidence(job):
-    blocks = gp_blocks(job["gpmap"], "var_db2")
+    blocks = gp_blocks(job["tables"]["map"], "var_db2")
     if blocks is not None:
         bx, by, var, _ = blocks
         per = pd.DataFrame(
             {"x_m": bx, "y_m": by, "sd": np.median(np.sqrt(np.clip(var, 0, None)), axis=0)}
         )
     else:
-        g = read_parquet(job["gpmap"], ["x_m", "y_m", "var_db2"])
+        g = read_parquet(job["tables"]["map"], ["x_m", "y_m", "var_db2"])
         per = None
         if g is not None and len(g):
             g["sd"] = np.sqrt(g["var_db2"].clip(lower=0))
@@ -254,7 +254,7 @@ def floor_confidence(job):
     fig, ax = plt.subplots(figsize=plan_figsize(job, width=12.5, extra_h=1.8))
     draw_plan(ax, job, image_alpha=0.3)
     spots = []
-    n_aps = job.get("n_aps")
+    n_aps = job["notes"].get("n_aps")
     cmap = plt.get_cmap("RdYlGn_r")
     if per is not None and len(per):
         img, ext = grid_image(per["x_m"].to_numpy(), per["y_m"].to_numpy(), per["sd"].to_numpy())
@@ -310,16 +310,21 @@ def floor_confidence(job):
 
 
 def floor_aps(job):
-    blocks = gp_blocks(job["gpmap"], "mean_dbm")
+    blocks = gp_blocks(job["tables"]["map"], "mean_dbm")
     if blocks is not None:
         bx, by, mean, names = blocks
-        order = np.argsort(-mean.max(axis=1), kind="stable")[: job["k"]]
+        order = np.argsort(-mean.max(axis=1), kind="stable")[: job["params"]["k"]]
         maps = {str(names[i]): (bx, by, mean[i]) for i in order}
     else:
-        g = read_parquet(job["gpmap"], ["x_m", "y_m", "bssid", "mean_dbm"])
+        g = read_parquet(job["tables"]["map"], ["x_m", "y_m", "bssid", "mean_dbm"])
         if g is None or not len(g):
             return {}
-        top_ = g.groupby("bssid")["mean_dbm"].max().sort_values(ascending=False).index[: job["k"]]
+        top_ = (
+            g.groupby("bssid")["mean_dbm"]
+            .max()
+            .sort_values(ascending=False)
+            .index[: job["params"]["k"]]
+        )
         maps = {
             str(ap): (a["x_m"].to_numpy(), a["y_m"].to_numpy(), a["mean_dbm"].to_numpy())
             for ap in top_
@@ -378,8 +383,8 @@ def floor_aps(job):
 
 
 def floor_rss90(job):
-    heat = read_parquet(job["heat"])
-    cdf = read_parquet(job["cdf"])
+    heat = read_parquet(job["tables"]["heat"])
+    cdf = read_parquet(job["tables"]["cdf"])
     fig, axes = plt.subplots(
         1,
         2,
@@ -414,7 +419,7 @@ def floor_rss90(job):
 
 
 def floor_positioning(job):
-    loc = read_parquet(job["points"])
+    loc = read_parquet(job["tables"]["points"])
     fig, ax = plt.subplots(figsize=(8, 5.5))
     ref = job["reference"]
     names = {"pfs": "PFSurvey map", "ref": f"reference map (from {ref})"}
@@ -460,8 +465,8 @@ def error_cdf(job):
                 v,
                 np.arange(1, v.size + 1) / v.size,
                 color=method_color(colors, meth),
-                lw=2.0 if meth in CORE_COLORS else 1.2,
-                label=f"{LABELS.get(meth, meth)} (median {np.median(v):.1f} m, n = {v.size})",
+                lw=2.0 if meth in core_colors() else 1.2,
+                label=f"{method_labels().get(meth, meth)} (median {np.median(v):.1f} m, n = {v.size})",
             )
     ax.set_xlabel("position error against truth (m)")
     ax.set_ylabel("CDF")

@@ -13,12 +13,13 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
+from pfsurvey.pipeline.registry import Role  # noqa: E402
 from pfsurvey.report.plotting import (  # noqa: E402
-    LABELS,
     bbox_of,
     draw_plan,
     legend_corner,
     method_color,
+    method_labels,
     read_parquet,
     save_png,
     xy_of,
@@ -91,17 +92,29 @@ def draw_checkins(ax, path: str | None, traj) -> Any:
 
 
 def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
+    """The walk figure; ``job["tables"]`` as `pfsurvey.report.build._walk_tables` gives it:
+    a path per role, the filters' trajectories as (method, label, path), the final one
+    last, the clouds as (label, path) and the variants' paths."""
     t = job["tables"]
     colors = job["colors"]
-    truth = read_parquet(t.get("truth"))
-    steps = read_parquet(t.get("steps"), ["t_ms", "x_m", "y_m"])
-    pf1 = read_parquet(t.get("pf1"), ["step", "t_ms", "x_m", "y_m"])
-    pf2 = read_parquet(t.get("pf2"), ["step", "t_ms", "x_m", "y_m"])
+    labels = method_labels()
+    truth = read_parquet(t.get(Role.TRUTH))
+    steps = read_parquet(t.get(Role.DEAD_RECKONING), ["t_ms", "x_m", "y_m"])
+    pdr_method, pdr_label = t.get("dead_reckoning_method") or ("", "PDR")
+    trajs = [
+        (m, lab, df)
+        for m, lab, p in t.get("trajectories") or ()
+        if (df := read_parquet(p, ["step", "t_ms", "x_m", "y_m"])) is not None
+    ]
+    # closures are found on the first filter's trajectory; the last one is the final one
+    first = trajs[0] if trajs else None
+    first_df = first[2] if first else None
+    main_m, main_lab, main = trajs[-1] if trajs else (None, None, None)
     ci = read_parquet(job.get("checkins"), ["x_m", "y_m"])
     bbox = bbox_of(
         (
-            [xy_of(truth), xy_of(pf1), xy_of(pf2)]
-            if any(d is not None for d in (truth, pf1, pf2))
+            [xy_of(truth)] + [xy_of(d) for *_, d in trajs]
+            if truth is not None or trajs
             else [xy_of(steps)]
         )
         + [xy_of(ci)]
@@ -118,7 +131,7 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
                 truth["x_m"],
                 truth["y_m"],
                 "-o" if waypoints else "-",
-                color=colors["truth"],
+                color=colors[Role.TRUTH],
                 lw=lw,
                 ms=3.5,
                 label="truth" + (" (surveyor waypoints)" if waypoints else ""),
@@ -130,15 +143,25 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
     draw_truth(a_traj)
     if steps is not None:
         a_traj.plot(
-            steps["x_m"], steps["y_m"], "--", color=colors["pdr"], lw=1.1, label="PDR", zorder=3
+            steps["x_m"],
+            steps["y_m"],
+            "--",
+            color=method_color(colors, pdr_method),
+            lw=1.1,
+            label=pdr_label,
+            zorder=3,
         )
-    for name, df, lw in (("pf1", pf1, 1.2), ("pf2", pf2, 1.8)):
-        if df is not None:
-            a_traj.plot(
-                df["x_m"], df["y_m"], color=colors[name], lw=lw, label=LABELS[name], zorder=4
-            )
-    st = read_parquet(t.get("straight"))
-    main = pf2 if pf2 is not None else pf1
+    for k, (m, _, df) in enumerate(trajs):
+        lw = 1.8 if k == len(trajs) - 1 else 1.2
+        a_traj.plot(
+            df["x_m"],
+            df["y_m"],
+            color=method_color(colors, m),
+            lw=lw,
+            label=labels.get(m, m),
+            zorder=4,
+        )
+    st = read_parquet(t.get(Role.STRAIGHT))
     if st is not None and main is not None and "straight" in st and st["straight"].any():
         sel = main.merge(st.loc[st["straight"], ["step"]], on="step")
         a_traj.scatter(
@@ -162,7 +185,7 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
             label="given start",
         )
     ci_xy = draw_checkins(a_traj, job.get("checkins"), main if main is not None else steps)
-    pts_a = [xy_of(truth), xy_of(steps), xy_of(pf1), xy_of(pf2), ci_xy]
+    pts_a = [xy_of(truth), xy_of(steps)] + [xy_of(d) for *_, d in trajs] + [ci_xy]
     a_traj.legend(loc=legend_corner(bbox, pts_a), fontsize=8, framealpha=0.85)
     a_traj.set_title("Trajectories (PDR drawn as is; it may leave the view)")
 
@@ -171,8 +194,8 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
     draw_truth(a_base, lw=1.2)
     n_base = 0
     base_xy = []
-    for key in ("baselines", "ablations"):
-        df = read_parquet(t.get(key))
+    for path in t.get("variants") or ():
+        df = read_parquet(path)
         if df is None or not len(df):
             continue
         for meth, g in df.groupby("method", sort=True):
@@ -186,14 +209,14 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
             )
             base_xy.append(xy_of(g))
             n_base += 1
-    if pf2 is not None:
+    if main is not None and len(trajs) > 1:
         a_base.plot(
-            pf2["x_m"],
-            pf2["y_m"],
-            color=colors["pf2"],
+            main["x_m"],
+            main["y_m"],
+            color=method_color(colors, str(main_m)),
             lw=1.0,
             alpha=0.7,
-            label=LABELS["pf2"],
+            label=labels.get(main_m, main_m),
             zorder=4,
         )
     if n_base == 0:
@@ -212,12 +235,21 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
 
     # (c) loop closures on PF1
     draw_plan(a_clo, job, bbox, image=False)
-    pairs = read_parquet(t.get("closures_all"))
-    cands = read_parquet(t.get("closure_candidates"))
+    pairs = read_parquet(t.get(Role.CLOSURES_BEFORE))
+    cands = read_parquet(t.get(Role.CLOSURE_CANDIDATES))
     n_ok = n_bad = 0
-    if pf1 is not None:
-        a_clo.plot(pf1["x_m"], pf1["y_m"], color=colors["pf1"], lw=0.9, alpha=0.6, zorder=2)
-        tt, xx, yy = pf1["t_ms"].to_numpy(float), pf1["x_m"].to_numpy(), pf1["y_m"].to_numpy()
+    first_m, first_lab = (first[0], first[1]) if first else ("", "")
+    if first_df is not None:
+        a_clo.plot(
+            first_df["x_m"],
+            first_df["y_m"],
+            color=method_color(colors, first_m),
+            lw=0.9,
+            alpha=0.6,
+            zorder=2,
+        )
+        tt = first_df["t_ms"].to_numpy(float)
+        xx, yy = first_df["x_m"].to_numpy(), first_df["y_m"].to_numpy()
         if pairs is not None and len(pairs):
             valid = pairs["valid"].to_numpy(bool) if "valid" in pairs else np.ones(len(pairs), bool)
             a = pairs["t_ms"].to_numpy(float)
@@ -243,12 +275,18 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
     nc = len(cands) if cands is not None else 0
     nv = int(cands["valid"].sum()) if cands is not None and "valid" in cands else 0
     handles = [
-        Line2D([], [], color=colors["pf1"], alpha=0.6, label="PF1 trajectory"),
+        Line2D(
+            [],
+            [],
+            color=method_color(colors, first_m),
+            alpha=0.6,
+            label=f"{first_lab} trajectory",
+        ),
         Line2D([], [], color="#ff7f0e", label=f"step pairs rejected by validation ({n_bad})"),
         Line2D([], [], color="#d62728", lw=1.5, label=f"validated loop closures ({n_ok})"),
     ]
     a_clo.legend(
-        handles=handles, loc=legend_corner(bbox, [xy_of(pf1)]), fontsize=8, framealpha=0.85
+        handles=handles, loc=legend_corner(bbox, [xy_of(first_df)]), fontsize=8, framealpha=0.85
     )
     if nc == 0:
         a_clo.text(
@@ -263,8 +301,9 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
     a_clo.set_title(f"Loop closures: {nv} of {nc} candidate segment pairs valid")
 
     # (d) the particle cloud
-    cloud_src = "pf2" if t.get("pf2_cloud") else "pf1"
-    cloud = read_parquet(t.get(f"{cloud_src}_cloud"), ["step", "t_ms", "x_m", "y_m", "survives"])
+    clouds = t.get("clouds") or ()
+    cloud_src, cloud_path = clouds[-1] if clouds else ("", None)
+    cloud = read_parquet(cloud_path, ["step", "t_ms", "x_m", "y_m", "survives"])
     cbox = bbox
     if cloud is not None and len(cloud):
         q = cloud[["x_m", "y_m"]].quantile([0.01, 0.99]).to_numpy()
@@ -275,7 +314,7 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
             max(bbox[3], q[1, 1]),
         )
     draw_plan(a_cloud, job, cbox, image=False)
-    main_label = f"{'PF2' if pf2 is not None else 'PF1'} trajectory"
+    main_label = f"{main_lab} trajectory"
     if main is not None:
         a_cloud.plot(main["x_m"], main["y_m"], color="0.4", lw=0.8, zorder=2)
     if cloud is not None and len(cloud):

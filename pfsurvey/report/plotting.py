@@ -20,9 +20,10 @@ from matplotlib.patches import PathPatch  # noqa: E402
 from pfsurvey.floorplan.draw import geom_path  # noqa: E402
 
 __all__ = [
-    "CORE_COLORS",
+    "TRUTH_COLOR",
+    "core_colors",
+    "method_labels",
     "DPI",
-    "LABELS",
     "bbox_of",
     "draw_plan",
     "fill_geom",
@@ -43,7 +44,7 @@ __all__ = [
 ]
 
 DPI = 80
-CORE_COLORS = {"truth": "#000000", "pdr": "#7f7f7f", "pf1": "#1f77b4", "pf2": "#d62728"}
+TRUTH_COLOR = "#000000"
 PALETTE = [
     "#9467bd",
     "#ff7f0e",
@@ -58,7 +59,42 @@ PALETTE = [
     "#e7ba52",
     "#7b4173",
 ]
-LABELS = {"truth": "truth", "pdr": "PDR", "pf1": "PF1", "pf2": "PF2 (published)"}
+
+
+@lru_cache(maxsize=1)
+def core_colors() -> dict[str, str]:
+    """Method -> fixed colour of the methods the stages label (`Score.color`: PDR, the
+    filters) and the truth (key `Role.TRUTH`)."""
+    from pfsurvey.pipeline.registry import Role, trajectory_methods
+
+    out = {str(Role.TRUTH): TRUTH_COLOR}
+    for sc in trajectory_methods():
+        if sc.color:
+            out[str(sc.method_name())] = sc.color
+    return out
+
+
+@lru_cache(maxsize=1)
+def method_labels() -> dict[str, str]:
+    """Method -> how the report names it (`Score.label`, "(published)" added for the final
+    trajectory's; the truth: "truth")."""
+    from pfsurvey.pipeline.registry import (
+        STAGES,
+        Role,
+        get_stage,
+        last_publisher,
+        product_for,
+        trajectory_methods,
+    )
+
+    out = {str(Role.TRUTH): "truth"}
+    for sc in trajectory_methods():
+        out[str(sc.method_name())] = sc.label
+    final = last_publisher(product_for(Role.TRAJECTORY), STAGES)
+    for sc in get_stage(final).scores if final else ():
+        if sc.label:
+            out[str(sc.method_name())] = f"{sc.label} (published)"
+    return out
 
 
 #: baselines and ablations the pipeline names (pf1.baselines, pf2.ablations), in colour order
@@ -76,8 +112,9 @@ KNOWN_METHODS = (
 def method_colors(methods=()) -> dict[str, str]:
     """A distinct colour for every method: the core ones fixed, the known baselines and
     ablations next, any other in sorted order (same method, same colour in every figure)."""
-    out = dict(CORE_COLORS)
-    others = list(KNOWN_METHODS) + sorted(set(methods) - set(KNOWN_METHODS) - set(CORE_COLORS))
+    core = core_colors()
+    out = dict(core)
+    others = list(KNOWN_METHODS) + sorted(set(methods) - set(KNOWN_METHODS) - set(core))
     for i, m in enumerate(others):
         out[m] = PALETTE[i % len(PALETTE)]
     return out

@@ -10,6 +10,14 @@ from pathlib import Path
 from typing import Any
 
 from pfsurvey.files import json_text
+from pfsurvey.pipeline.registry import (
+    Role,
+    declared_figures,
+    get_stage,
+    table_for,
+    topo_order,
+    trajectory_methods,
+)
 from pfsurvey.report.checkins import floor_checkins, floor_summary_html, walk_checkins_html
 from pfsurvey.report.checks import walk_warnings, worst_tier
 from pfsurvey.report.collect import (
@@ -33,15 +41,37 @@ from pfsurvey.report.pages import (
     warnings_html,
 )
 
-__all__ = ["write_pages", "order_methods", "rel_link", "floor_dir", "published_file", "CORE"]
+__all__ = [
+    "write_pages",
+    "order_methods",
+    "rel_link",
+    "floor_dir",
+    "published_file",
+    "core_methods",
+    "final_method",
+    "confidence_html",
+    "positioning_html",
+]
 
-CORE = ("pdr", "pf1", "pf2")
-N_STRONGEST = 6  # access points drawn on a floor page
+
+def core_methods() -> tuple[str, ...]:
+    """The methods the stages label (`Score.label`: PDR, the filters), pipeline order."""
+    return tuple(str(sc.method_name()) for sc in trajectory_methods())
+
+
+def final_method() -> str | None:
+    """The method of the final trajectory (the last stage providing `Role.TRAJECTORY`)."""
+    got = table_for(Role.TRAJECTORY)
+    if got is None:
+        return None
+    sc = next((sc for sc in get_stage(got[0]).scores if sc.table == got[1]), None)
+    return str(sc.method_name()) if sc is not None else got[1]
 
 
 def order_methods(methods) -> list[str]:
     ms = set(methods)
-    return [m for m in CORE if m in ms] + sorted(ms - set(CORE))
+    core = core_methods()
+    return [m for m in core if m in ms] + sorted(ms - set(core))
 
 
 def rel_link(path: Path, start: Path) -> str:
@@ -101,7 +131,7 @@ def walk_rows(f: FloorInfo, ev_walks: list[dict], methods: list[str], link_prefi
             by.setdefault(e["walk"], {})[e["method"]] = e
     for i, w in enumerate(f.walks, 1):
         em = by.get(w.walk, {})
-        sm = w.manifest("steps")
+        sm = w.role_manifest(Role.DEAD_RECKONING)
         n_steps = sm.notes.get("steps") if sm else None
         warns = walk_warnings(w, list(em.values()), n_steps)
         tier = worst_tier(warns)
@@ -111,10 +141,10 @@ def walk_rows(f: FloorInfo, ev_walks: list[dict], methods: list[str], link_prefi
             for s, r in w.stages.items()
             if r.get("manifest") is not None
         }
-        cm = w.manifest("closures")
+        cm = w.role_manifest(Role.CLOSURES)
         ncl = cm.notes.get("candidates_valid") if cm else None
-        pf2 = em.get("pf2", {})
-        ra = pf2.get("room_accuracy_door_tol")
+        final = em.get(final_method() or "", {})
+        ra = final.get("room_accuracy_door_tol")
         cells = [
             cell(i, 0),
             cell(
@@ -137,8 +167,8 @@ def walk_rows(f: FloorInfo, ev_walks: list[dict], methods: list[str], link_prefi
         cells += [
             cell(ra, 3, title="truth has no rooms" if ra is None else None),
             cell(ncl, 0),
-            cell(pf2.get("closures_true"), 0),
-            cell(pf2.get("closures_false"), 0),
+            cell(final.get("closures_true"), 0),
+            cell(final.get("closures_false"), 0),
             cell(
                 round(sum(times.values()), 2) if times else None,
                 1,
@@ -229,24 +259,8 @@ def write_pages(
                 (", ".join(esc(x) for x in unv) if unv else "none") if unv is not None else DASH
             )
             spots = conf.get("spots") or []
-            spots_html = (
-                (
-                    "<table><thead><tr><th>#</th><th>x (m)</th><th>y (m)</th><th>map sd (dB)</th>"
-                    "<th>nearest survey point (m)</th></tr></thead><tbody>"
-                    + "".join(
-                        f"<tr><td>{i}</td><td class=num>{x:.1f}</td><td class=num>{y:.1f}</td>"
-                        f"<td class=num>{s:.1f}</td><td class=num>{d:.1f}</td></tr>"
-                        for i, (x, y, s, d) in enumerate(spots, 1)
-                    )
-                    + "</tbody></table>"
-                )
-                if spots
-                else ""
-            )
+            pos = _walks_in_map(fe)
             rss = fe.get("rss90_median_db")
-            pos = {
-                p["map"]: p for p in fe.get("positioning", []) if p.get("test") == "walks_in_map"
-            }
             cov_pct = 100 * cov["coverage_share"] if "coverage_share" in cov else None
             body = [
                 provenance_html(fprov, cfg, b.source, run),
@@ -269,9 +283,11 @@ def write_pages(
                 '<nav>Sections: <a href="#walks">walk table</a> <a href="#overview">overview</a> '
                 '<a href="#plan">floorplan</a> '
                 '<a href="#coverage">coverage</a> <a href="#density">density</a> '
-                '<a href="#next">walk here next</a> <a href="#aps">strongest APs</a> '
-                '<a href="#rss90">RSS90</a> <a href="#positioning">positioning</a> '
-                '<a href="#errors">error CDF</a></nav>',
+                + "".join(
+                    f'<a href="#{esc(fg.anchor or fg.name)}">{esc(fg.nav or fg.title)}</a> '
+                    for _, fg in declared_figures("floor")
+                )
+                + '<a href="#errors">error CDF</a></nav>',
                 '<h2 id="walks">Walks</h2>',
                 sortable_table(
                     headers,
@@ -303,36 +319,7 @@ def write_pages(
                 ),
                 '<h2 id="density">Survey-point density</h2>',
                 fig("density.png", "Labelled WiFi readings per cell (published survey points)."),
-                '<h2 id="next">Map confidence: walk here next</h2>',
-                no_map_html(f.stages),
-                fig(
-                    "confidence.png",
-                    "GP posterior standard deviation at each grid point, the "
-                    "median over the floor's access points: red where the maps know least. "
-                    "Numbered: the least certain spots, at least 15 m apart.",
-                ),
-                spots_html,
-                '<h2 id="aps">Strongest access points</h2>',
-                fig(
-                    "aps.png",
-                    f"GP mean maps of the {N_STRONGEST} access points with the "
-                    "strongest predicted signal, on one colour scale.",
-                ),
-                '<h2 id="rss90">RSS90</h2>',
-                fig(
-                    "rss90.png",
-                    "Agreement of the PFSurvey map with the reference map: the "
-                    "RSS90 heat map (median over APs) and its CDF.",
-                ),
-                '<h2 id="positioning">Positioning</h2>',
-                (
-                    f"<p>Median error with test scans of the mapped walks: PFSurvey map "
-                    f"{fmt(pos['pfs']['error_p50_m'], 2)} m, reference map "
-                    f"{fmt(pos['ref']['error_p50_m'], 2)} m.</p>"
-                    if {"pfs", "ref"} <= set(pos)
-                    else ""
-                ),
-                fig("positioning.png", "One-shot positioning error CDFs on both maps."),
+                *declared_html(fd, results, fe, f.stages, fig),
                 '<h2 id="errors">Trajectory error</h2>',
                 fig(
                     "error_cdf.png",
@@ -420,10 +407,86 @@ def write_pages(
     return [idx] + pages
 
 
+def declared_html(
+    fd: Path, results: dict, fe: dict[str, Any], stages: dict[str, dict[str, Any]], fig
+) -> list[str]:
+    """The floor page's sections of the figures its stages declare (`Figure`), pipeline
+    order: heading, the figure's ``html`` before, the image, its ``html`` after."""
+    import importlib
+
+    out = []
+    for st, fg in declared_figures("floor"):
+        before = after = ""
+        if fg.html:
+            mod, _, name = fg.html.partition(":")
+            fn = getattr(importlib.import_module(mod), name)
+            score = next(
+                (sc.name or st.name for sc in st.scores if sc.kind != "trajectory"), st.name
+            )
+            res = results.get(str(fd / f"{fg.name}.png"), {})
+            before, after = fn(res, fe.get(score), stages)
+        out += [
+            f'<h2 id="{esc(fg.anchor or fg.name)}">{esc(fg.title)}</h2>',
+            before,
+            fig(f"{fg.name}.png", fg.caption),
+            after,
+        ]
+    return out
+
+
+def confidence_html(result: dict[str, Any], score: Any, stages: dict) -> tuple[str, str]:
+    """Around the map-confidence figure: why a map is empty (before), the least certain
+    spots the figure found (after)."""
+    spots = result.get("spots") or []
+    spots_html = (
+        (
+            "<table><thead><tr><th>#</th><th>x (m)</th><th>y (m)</th><th>map sd (dB)</th>"
+            "<th>nearest survey point (m)</th></tr></thead><tbody>"
+            + "".join(
+                f"<tr><td>{i}</td><td class=num>{x:.1f}</td><td class=num>{y:.1f}</td>"
+                f"<td class=num>{s:.1f}</td><td class=num>{d:.1f}</td></tr>"
+                for i, (x, y, s, d) in enumerate(spots, 1)
+            )
+            + "</tbody></table>"
+        )
+        if spots
+        else ""
+    )
+
+    return no_map_html(stages), spots_html
+
+
+def _walks_in_map(fe: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """Map (``pfs``, ``ref``) -> the ``walks_in_map`` positioning row of the floor's score
+    entry, from every stage scoring floor rows (`Score`, ``kind="floor_rows"``)."""
+    out = {}
+    for st in topo_order():
+        for sc in st.scores:
+            if sc.kind == "floor_rows":
+                for p in fe.get(sc.name or st.name) or []:
+                    if isinstance(p, dict) and p.get("test") == "walks_in_map":
+                        out[p["map"]] = p
+    return out
+
+
+def positioning_html(result: dict[str, Any], score: Any, stages: dict) -> tuple[str, str]:
+    """Before the positioning figure: the median errors with the mapped walks' test scans
+    on both maps (``score``: the stage's floor rows)."""
+    pos = {p["map"]: p for p in score or [] if p.get("test") == "walks_in_map"}
+    if not {"pfs", "ref"} <= set(pos):
+        return "", ""
+    return (
+        f"<p>Median error with test scans of the mapped walks: PFSurvey map "
+        f"{fmt(pos['pfs']['error_p50_m'], 2)} m, reference map "
+        f"{fmt(pos['ref']['error_p50_m'], 2)} m.</p>",
+        "",
+    )
+
+
 def no_map_reasons(stages: dict[str, dict[str, Any]]) -> list[str]:
     """Why the floor's maps are empty: the ``empty_reason`` notes of its map stages."""
     out = []
-    for name in ("gpmap", "gpmap_ref"):
+    for name in (st.name for st in topo_order() if st.name in stages):
         m = stages.get(name, {}).get("manifest")
         why = m.notes.get("empty_reason") if m is not None else None
         if why:

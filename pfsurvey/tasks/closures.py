@@ -31,7 +31,7 @@ import pandas as pd
 from pfsurvey.config import ClosuresConfig
 from pfsurvey.errors import InputError
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import stage
+from pfsurvey.pipeline.registry import Role, Table, stage
 
 __all__ = ["closures", "STAGE_VERSION"]
 
@@ -45,8 +45,32 @@ STAGE_VERSION = 2
     inputs=("ingest", "steps", "pf1"),
     config="closures",
     requires=("mag",),
-    provides={"closures": "closures", "closures_before": "closures_all"},
-    outputs=("closures", "closures_all", "closure_candidates", "msps"),
+    outputs=(
+        Table(
+            "closures",
+            Role.CLOSURES,
+            ("step", "partner_step", "t_ms", "partner_t_ms", "candidate"),
+            units={"step": "", "partner_step": "", "candidate": ""},
+            doc="a validated loop closure between two step end points",
+        ),
+        Table(
+            "closures_all",
+            Role.CLOSURES_BEFORE,
+            ("step", "partner_step", "t_ms", "partner_t_ms", "candidate", "valid"),
+            units={"step": "", "partner_step": "", "candidate": "", "valid": ""},
+            doc="a step closure of any candidate, before validation",
+        ),
+        Table(
+            "closure_candidates",
+            Role.CLOSURE_CANDIDATES,
+            ("candidate", "msp", "len_n_m", "len_m_m", "mean_dist_m", "cost_ratio", "valid"),
+            units={"candidate": "", "msp": "", "cost_ratio": "1", "valid": ""},
+            doc="a warping-path piece, valid or not, with the rule that rejected it",
+        ),
+        Table(
+            "msps", None, ("a_start", "a_end", "b_start", "b_end"), doc="a matching segment pair"
+        ),
+    ),
 )
 def closures(ctx: StageContext, cfg: ClosuresConfig) -> dict[str, pd.DataFrame]:
     """Detect and validate loop closures for one walk."""
@@ -83,13 +107,18 @@ def closures(ctx: StageContext, cfg: ClosuresConfig) -> dict[str, pd.DataFrame]:
         feats,
         cfg,
     )
-    cand = out["closure_candidates"]
-    ctx.note("msps", int(len(out["msps"])))
+    cand = out.candidates
+    ctx.note("msps", int(len(out.msps)))
     ctx.note("candidates", int(len(cand)))
     ctx.note("candidates_valid", int(cand["valid"].sum()))
     ctx.note(
         "rejected_by",
         {r: int(n) for r, n in cand.loc[~cand["valid"], "rejected_by"].value_counts().items()},
     )
-    ctx.note("closures", int(len(out["closures"])))
-    return out
+    ctx.note("closures", int(len(out.valid)))
+    return {
+        "closures": out.valid,
+        "closures_all": out.pairs,
+        "closure_candidates": out.candidates,
+        "msps": out.msps,
+    }

@@ -29,7 +29,7 @@ from pfsurvey.errors import InputError, StageSkipped
 from pfsurvey.io.building import read_table
 from pfsurvey.maps.survey import label_readings
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import Publish, stage
+from pfsurvey.pipeline.registry import Figure, Publish, Role, Table, stage
 
 __all__ = [
     "gpmap",
@@ -43,6 +43,7 @@ __all__ = [
 ]
 
 STAGE_VERSION = 3  # 3: an empty map notes why (empty_reason), which the report shows
+N_STRONGEST = 6  # access points drawn in the report's "strongest APs" figure
 
 
 def floor_walkable(ctx: StageContext):
@@ -151,7 +152,39 @@ def excluded_walks(ctx: StageContext, exclude: str) -> dict[str, str]:
     config="gpmap",
     publish=Publish("maps", ("x_m", "y_m", "bssid", "mean_dbm", "var_db2")),
     extra={"command": ("gpmap", "survey")},
-    outputs=("gpmap", "gpmap_params"),
+    outputs=(
+        Table(
+            "gpmap",
+            Role.MAP,
+            ("x_m", "y_m", "bssid", "mean_dbm", "var_db2"),
+            doc="one access point's predicted RSS at one grid point",
+        ),
+        "gpmap_params",
+    ),
+    figures=(
+        Figure(
+            "confidence",
+            "pfsurvey.report.figures_floor:floor_confidence",
+            title="Map confidence: walk here next",
+            caption="GP posterior standard deviation at each grid point, the "
+            "median over the floor's access points: red where the maps know least. "
+            "Numbered: the least certain spots, at least 15 m apart.",
+            tables={"map": "gpmap"},
+            anchor="next",
+            nav="walk here next",
+            html="pfsurvey.report.site:confidence_html",
+        ),
+        Figure(
+            "aps",
+            "pfsurvey.report.figures_floor:floor_aps",
+            title="Strongest access points",
+            caption=f"GP mean maps of the {N_STRONGEST} access points with the "
+            "strongest predicted signal, on one colour scale.",
+            tables={"map": "gpmap"},
+            nav="strongest APs",
+            params={"k": N_STRONGEST},
+        ),
+    ),
 )
 def gpmap(ctx: StageContext, cfg: GPMapConfig) -> dict[str, pd.DataFrame]:
     """The floor's map from its walks' survey points (walks judged lost left out)."""
@@ -229,7 +262,16 @@ def truth_readings(ctx: StageContext, max_age_ms: int) -> tuple[pd.DataFrame, li
     inputs=("ingest",),
     config="gpmap",
     extra={"command": ("gpmap", "reference")},
-    outputs=("gpmap_ref", "gpmap_ref_params", "ref_readings"),
+    outputs=(
+        Table(
+            "gpmap_ref",
+            Role.REFERENCE_MAP,
+            ("x_m", "y_m", "bssid", "mean_dbm", "var_db2"),
+            doc="one access point's reference RSS at one grid point",
+        ),
+        "gpmap_ref_params",
+        "ref_readings",
+    ),
 )
 def gpmap_ref(ctx: StageContext, cfg: GPMapConfig) -> dict[str, pd.DataFrame]:
     """The floor's reference map: manual survey or truth-labelled walks (``gpmap.reference``)."""

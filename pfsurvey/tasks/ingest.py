@@ -35,7 +35,7 @@ from pfsurvey.io.building import ORIENTATION, SENSORS, read_sensor, read_truth, 
 from pfsurvey.io.checkins import CHECKINS_FILE, read_checkins
 from pfsurvey.io.plausible import check_imu
 from pfsurvey.pipeline.context import StageContext, meta_table
-from pfsurvey.pipeline.registry import stage
+from pfsurvey.pipeline.registry import Role, Table, stage
 
 __all__ = ["ingest", "STAGE_VERSION", "read_walk_tables"]
 
@@ -112,8 +112,25 @@ def read_walk_tables(
     scope="walk",
     inputs=(),
     config="ingest",
-    provides={"walk_meta": "meta", "truth": "truth", "wifi": "wifi", "checkins": "checkins"},
-    outputs=(*SENSORS, *ORIENTATION, "wifi", "truth", "checkins", "ingest", "meta"),
+    outputs=(
+        *SENSORS,
+        *ORIENTATION,
+        Table(
+            "wifi",
+            Role.WIFI,
+            ("t_ms", "scan_t_ms", "bssid", "ssid", "rssi_dbm", "freq_mhz"),
+            doc="one access point heard in one scan",
+        ),
+        Table("truth", Role.TRUTH, ("t_ms", "x_m", "y_m"), doc="a true position"),
+        Table(
+            "checkins",
+            Role.CHECKINS,
+            ("t_ms", "x_m", "y_m", "sigma_m", "source"),
+            doc="a surveyor's tap on the floorplan",
+        ),
+        "ingest",
+        Table("meta", Role.WALK_META, doc="walk.toml as read, one row"),
+    ),
 )
 def ingest(ctx: StageContext, cfg: IngestConfig) -> dict[str, pd.DataFrame]:
     """Validate the walk's raw inputs and copy them into the artefact store."""

@@ -34,7 +34,7 @@ import pandas as pd
 
 from pfsurvey.config import PF1Config
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import TRAJECTORIES, Score, stage
+from pfsurvey.pipeline.registry import TRAJECTORIES, Role, Score, Table, stage
 
 if TYPE_CHECKING:
     from pfsurvey.filters.history import ParticleHistory
@@ -130,8 +130,33 @@ def run_pf1(
     config="pf1",
     extra={"check_start": "init_radius_m"},  # a start off the floor fails the walk
     publish=TRAJECTORIES,
-    scores=(Score("pf1", closures=True), Score("baselines", method=None)),
-    outputs=("pf1", "pf1_cloud", "baselines"),
+    scores=(
+        Score("pf1", closures=True, label="PF1", color="#1f77b4"),
+        Score("baselines", method=None, methods_from="baselines"),
+    ),
+    outputs=(
+        Table(
+            "pf1",
+            Role.TRAJECTORY,
+            ("step", "t_ms", "x_m", "y_m", "heading_rad"),
+            units={"step": ""},
+            doc="PF1's pose after a step",
+        ),
+        Table(
+            "pf1_cloud",
+            Role.CLOUD,
+            ("step", "t_ms", "x_m", "y_m", "survives"),
+            units={"step": "", "survives": ""},
+            doc="a particle at a snapshot step",
+        ),
+        Table(
+            "baselines",
+            Role.VARIANTS,
+            ("method", "step", "t_ms", "x_m", "y_m"),
+            units={"method": "", "step": ""},
+            doc="a baseline smoother's pose after a step",
+        ),
+    ),
 )
 def pf1(ctx: StageContext, cfg: PF1Config) -> dict[str, pd.DataFrame]:
     """Run PF1 and the configured smoother on the walk's steps."""

@@ -51,7 +51,7 @@ import pandas as pd
 
 from pfsurvey.config import CHOICES, PF2Config
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import TRAJECTORIES, Score, stage
+from pfsurvey.pipeline.registry import TRAJECTORIES, Role, Score, Table, stage
 
 if TYPE_CHECKING:
     from pfsurvey.filters.checkin_hook import CheckinHook
@@ -317,8 +317,33 @@ def checkin_hook(
     inputs=("ingest", "steps", "pf1", "straight", "?closures"),
     config="pf2",
     publish=TRAJECTORIES,
-    scores=(Score("pf2", closures=True), Score("ablations", method=None)),
-    outputs=("pf2", "pf2_cloud", "ablations"),
+    scores=(
+        Score("pf2", closures=True, label="PF2", color="#d62728"),
+        Score("ablations", method=None, methods_from="ablations"),
+    ),
+    outputs=(
+        Table(
+            "pf2",
+            Role.TRAJECTORY,
+            ("step", "t_ms", "x_m", "y_m", "heading_rad"),
+            units={"step": ""},
+            doc="PF2's pose after a step",
+        ),
+        Table(
+            "pf2_cloud",
+            Role.CLOUD,
+            ("step", "t_ms", "x_m", "y_m", "survives"),
+            units={"step": "", "survives": ""},
+            doc="a particle at a snapshot step",
+        ),
+        Table(
+            "ablations",
+            Role.VARIANTS,
+            ("method", "step", "t_ms", "x_m", "y_m"),
+            units={"method": "", "step": ""},
+            doc="an ablation's pose after a step",
+        ),
+    ),
 )
 def pf2(ctx: StageContext, cfg: PF2Config) -> dict[str, pd.DataFrame]:
     """Run PF2 (and the configured ablations) on the walk's steps."""

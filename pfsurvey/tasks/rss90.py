@@ -31,7 +31,7 @@ from pfsurvey.config import LocateConfig, RSS90Config
 from pfsurvey.errors import StageSkipped
 from pfsurvey.io.building import read_table
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import Score, stage
+from pfsurvey.pipeline.registry import Figure, Score, stage
 
 __all__ = ["rss90", "positioning", "STAGE_VERSION"]
 
@@ -46,6 +46,16 @@ STAGE_VERSION = 1
     config="rss90",
     scores=(Score("rss90_summary", kind="floor_row", name="rss90"),),
     outputs=("rss90", "rss90_summary", "rss90_heat", "rss90_cdf"),
+    figures=(
+        Figure(
+            "rss90",
+            "pfsurvey.report.figures_floor:floor_rss90",
+            title="RSS90",
+            caption="Agreement of the PFSurvey map with the reference map: the "
+            "RSS90 heat map (median over APs) and its CDF.",
+            tables={"heat": "rss90_heat", "cdf": "rss90_cdf"},
+        ),
+    ),
 )
 def rss90(ctx: StageContext, cfg: RSS90Config) -> dict[str, pd.DataFrame]:
     """RSS90 between the PFSurvey map and the reference map of this floor."""
@@ -97,6 +107,16 @@ def rss90(ctx: StageContext, cfg: RSS90Config) -> dict[str, pd.DataFrame]:
     config="locate",
     scores=(Score("positioning", kind="floor_rows"),),
     outputs=("positioning", "positioning_points"),
+    figures=(
+        Figure(
+            "positioning",
+            "pfsurvey.report.figures_floor:floor_positioning",
+            title="Positioning",
+            caption="One-shot positioning error CDFs on both maps.",
+            tables={"points": "positioning_points"},
+            html="pfsurvey.report.site:positioning_html",
+        ),
+    ),
 )
 def positioning(ctx: StageContext, cfg: LocateConfig) -> dict[str, pd.DataFrame]:
     """Positioning errors of the floor's maps on its walks and manual survey."""

@@ -37,7 +37,7 @@ import pandas as pd
 from pfsurvey.config import StepsConfig
 from pfsurvey.errors import InputError
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import Score, stage
+from pfsurvey.pipeline.registry import Role, Score, Table, stage
 from pfsurvey.steps.heading import heading_table
 from pfsurvey.steps.pdr import pdr_table
 
@@ -82,7 +82,7 @@ def steps_from_tables(
     scope="walk",
     inputs=("ingest",),
     config="steps",
-    scores=(Score("steps", method="pdr"),),
+    scores=(Score("steps", method="pdr", label="PDR", color="#7f7f7f"),),
     summary_notes=(
         "heading_source",
         "heading_start_deg",
@@ -90,7 +90,17 @@ def steps_from_tables(
         "heading_usable_share",
         "heading_reason",
     ),
-    outputs=("steps", "heading", "stride"),
+    outputs=(
+        Table(
+            "steps",
+            Role.DEAD_RECKONING,
+            ("step", "t_ms", "dtheta_rad", "heading_rad", "x_m", "y_m", "t_event_ms"),
+            units={"step": ""},
+            doc="a detected step (row 0: the start) and its PDR position",
+        ),
+        "heading",
+        "stride",
+    ),
 )
 def steps(ctx: StageContext, cfg: StepsConfig) -> dict[str, pd.DataFrame]:
     """Detect steps and dead-reckon from the surveyor's start pose (the compass heading

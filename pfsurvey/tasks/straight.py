@@ -17,7 +17,7 @@ import pandas as pd
 
 from pfsurvey.config import StraightConfig
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import stage
+from pfsurvey.pipeline.registry import Role, Table, stage
 
 __all__ = ["straight", "straight_runs", "STAGE_VERSION"]
 
@@ -65,7 +65,15 @@ def straight_runs(
     scope="walk",
     inputs=("steps",),
     config="straight",
-    outputs=("straight",),
+    outputs=(
+        Table(
+            "straight",
+            Role.STRAIGHT,
+            ("step", "straight", "run_id"),
+            units={"step": "", "straight": "", "run_id": ""},
+            doc="a step, whether it lies on a straight run, and the run",
+        ),
+    ),
 )
 def straight(ctx: StageContext, cfg: StraightConfig) -> dict[str, pd.DataFrame]:
     """Mark straight-line steps."""

@@ -20,7 +20,7 @@ from pfsurvey.config import SurveyPointsConfig
 from pfsurvey.errors import StageSkipped
 from pfsurvey.maps.survey import label_readings
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import Publish, stage
+from pfsurvey.pipeline.registry import Publish, Role, Table, stage
 
 __all__ = ["survey_points", "STAGE_VERSION"]
 
@@ -35,7 +35,15 @@ STAGE_VERSION = 1
     config="survey_points",
     requires=("wifi",),
     publish=Publish("survey_points", ("t_ms", "bssid", "rssi_dbm", "x_m", "y_m")),
-    outputs=("survey_points", "path"),
+    outputs=(
+        Table(
+            "survey_points",
+            Role.SURVEY_POINTS,
+            ("walk", "t_ms", "scan_t_ms", "bssid", "rssi_dbm", "x_m", "y_m"),
+            doc="a WiFi reading labelled with the trajectory's position at its time",
+        ),
+        "path",
+    ),
 )
 def survey_points(ctx: StageContext, cfg: SurveyPointsConfig) -> dict[str, pd.DataFrame]:
     """Label the walk's WiFi readings with positions on its final trajectory."""

@@ -23,7 +23,7 @@ def _run(w, features, cfg=ClosuresConfig()):
     else:  # the synthetic phone is exactly flat: up = +z
         f = np.column_stack([np.hypot(xs[:, 0], xs[:, 1]), xs[:, 2]])
     out = detect_closures(np.arange(len(w.step_t_ms)), w.step_t_ms, w.pf1_xy, ts, f, cfg)
-    cl = out["closures"]
+    cl = out.valid
     d = np.hypot(*(w.true_xy[cl["step"]] - w.true_xy[cl["partner_step"]]).T)
     return out, d
 
@@ -38,7 +38,7 @@ PAPER_RULES = ClosuresConfig(max_cost_ratio=0.0)  # the paper's four rules only
 def test_components_closures_are_true(seed, cfg, min_closures):
     w = rectangle_walk(seed)
     out, d = _run(w, "components", cfg)
-    cl, cand = out["closures"], out["closure_candidates"]
+    cl, cand = out.valid, out.candidates
     n = len(w.step_t_ms)
     assert list(cl.columns) == CLOSURE_COLUMNS and list(cand.columns) == CANDIDATE_COLUMNS
     assert len(cl) >= min_closures  # most of the ~78 second-lap steps
@@ -57,7 +57,7 @@ def test_components_closures_are_true(seed, cfg, min_closures):
         assert "cost" not in set(cand["rejected_by"])
     assert (cand.loc[cand["valid"], "rejected_by"] == "").all()
     assert set(cl["candidate"]) <= set(cand.loc[cand["valid"], "candidate"])
-    every = out["closures_all"]
+    every = out.pairs
     assert len(every) > len(cl) and (~every["valid"]).any()
     valid_pairs = set(map(tuple, every.loc[every["valid"], ["step", "partner_step"]].to_numpy()))
     assert valid_pairs == set(map(tuple, cl[["step", "partner_step"]].to_numpy()))
@@ -96,8 +96,8 @@ def test_no_loop_no_closures():
         mxy,
     )
     out, _ = _run(w, "magnitude")
-    assert len(out["msps"]) == 0 and len(out["closures"]) == 0
-    assert len(out["closure_candidates"]) == 0
+    assert len(out.msps) == 0 and len(out.valid) == 0
+    assert len(out.candidates) == 0
 
 
 def test_wrong_field_is_rejected():
@@ -111,7 +111,7 @@ def test_wrong_field_is_rejected():
     w2 = type(w)(w.step_t_ms, w.true_xy, w.pf1_xy, w.mag_t_ms, xyz, w.mag_true_xy)
     out, d = _run(w2, "magnitude")
     good, _ = _run(w, "magnitude")
-    assert len(out["closures"]) < 0.5 * len(good["closures"])
+    assert len(out.valid) < 0.5 * len(good.valid)
 
 
 class _Ctx:
@@ -195,5 +195,5 @@ def test_cost_rule_rejects_a_parallel_path_the_spatial_rules_accept():
     paper, d_paper = _run(w2, "components", PAPER_RULES)
     ours, d_ours = _run(w2, "components", ClosuresConfig())
     assert (d_paper > 1.5).sum() >= 4  # false closures pass
-    assert (ours["closure_candidates"]["rejected_by"] == "cost").any()
+    assert (ours.candidates["rejected_by"] == "cost").any()
     assert (d_ours > 1.5).sum() < (d_paper > 1.5).sum()

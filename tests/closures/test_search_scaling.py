@@ -116,7 +116,7 @@ def _step_closures_rows(found, step_ids, st):
     return pd.DataFrame(rows, columns=CLOSURE_COLUMNS + ["valid"]).astype(dtypes)
 
 
-def _old_and_new(monkeypatch, *args) -> tuple[dict, dict]:
+def _old_and_new(monkeypatch, *args) -> tuple:
     new = detect_closures(*args)
     with monkeypatch.context() as mp:
         mp.setattr(msp_mod, "_dominated", _dominated_all_pairs)
@@ -127,10 +127,11 @@ def _old_and_new(monkeypatch, *args) -> tuple[dict, dict]:
     return old, new
 
 
-def _assert_same(old: dict, new: dict) -> None:
-    assert set(old) == set(new)
-    for name in old:
-        pd.testing.assert_frame_equal(new[name], old[name], check_exact=True, obj=name)
+def _assert_same(old, new) -> None:
+    for name in ("valid", "pairs", "candidates", "msps"):
+        pd.testing.assert_frame_equal(
+            getattr(new, name), getattr(old, name), check_exact=True, obj=name
+        )
 
 
 @pytest.fixture(scope="module")
@@ -167,8 +168,8 @@ def test_same_closures_on_a_simulated_10_minute_walk(monkeypatch, office10):
     _assert_same(old, new)
     # the walk exercises what changed: many pairs, some inside others, valid closures
     msps = msp_mod.find_msps(office10[2], 3.0, 10, ClosuresConfig().min_segment_steps)
-    assert len(new["msps"]) == len(msps) >= 30
-    assert len(new["closures"]) > 0 and len(new["closures_all"]) > 100
+    assert len(new.msps) == len(msps) >= 30
+    assert len(new.valid) > 0 and len(new.pairs) > 100
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
