@@ -220,16 +220,19 @@ class Publish:
         changed the output under the same key).
     tables : tuple of str
         The artefact's tables a writer receives (default: every one it holds).
+    role : Role or None
+        The role of the published main table (a stage publishing it provides that role).
     """
 
     product: str
     columns: tuple[str, ...] = ()
     writer: Callable[..., Any] | None = None
     tables: tuple[str, ...] = ()
+    role: Role | None = None
 
 
 #: the published trajectory (docs/contract.md); every stage publishing it declares this
-TRAJECTORIES = Publish("trajectories", ("t_ms", "x_m", "y_m", "heading_rad"))
+TRAJECTORIES = Publish("trajectories", ("t_ms", "x_m", "y_m", "heading_rad"), role=Role.TRAJECTORY)
 
 
 @dataclass(frozen=True)
@@ -386,6 +389,8 @@ def stage(
             if roles.get(t.role, t.name) != t.name:
                 raise ValueError(f"stage {name}: role {t.role} given to two tables")
             roles[str(t.role)] = t.name
+    if publish is not None and publish.role is not None and publish.writer is None:
+        roles.setdefault(str(publish.role), name)  # the published main table plays it
     provides = roles
     for fg in figures:
         if set(fg.tables.values()) - set(outputs):
@@ -526,14 +531,14 @@ def table_for(role: Role | str, names: Iterable[str] | None = None) -> tuple[str
     return got[-1] if got else None
 
 
-def product_for(role: Role | str) -> str:
+def product_for(role: Role | str) -> str | None:
     """The published product (docs/contract.md) of the stage providing ``role``'s main
-    table, e.g. `Role.TRAJECTORY` -> ``trajectories``, `Role.MAP` -> ``maps``."""
+    table, e.g. `Role.TRAJECTORY` -> ``trajectories``, `Role.MAP` -> ``maps``; None when no
+    stage publishes it."""
     for st in reversed(topo_order()):
-        if role in st.provides and st.publish is not None and st.publish.writer is None:
-            if st.provides[role] == st.name:
-                return st.publish.product
-    raise KeyError(f"no stage publishes the table of role {role!r}")
+        if st.publish is not None and st.publish.role == role and st.publish.writer is None:
+            return st.publish.product
+    return None
 
 
 def trajectory_methods() -> list[Score]:

@@ -421,12 +421,14 @@ def floor_inputs(art: Path, walks: list[WalkInfo]) -> tuple[list, list, list, li
     lost = lost_walks(walks)
     traj, sp = product_for(Role.TRAJECTORY), product_for(Role.SURVEY_POINTS)
     every_path = [
-        (w.walk, str(p)) for w in walks if (p := published_file(art, traj, w)) is not None
+        (w.walk, str(p))
+        for w in walks
+        if traj is not None and (p := published_file(art, traj, w)) is not None
     ]
     points = [
         (w.walk, str(p))
         for w in walks
-        if w.walk not in lost and (p := published_file(art, sp, w)) is not None
+        if w.walk not in lost and sp is not None and (p := published_file(art, sp, w)) is not None
     ]
     paths = [(w, p) for w, p in every_path if w not in lost]
     lost_paths = [(w, p) for w, p in every_path if w in lost]

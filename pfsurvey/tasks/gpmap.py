@@ -150,7 +150,7 @@ def excluded_walks(ctx: StageContext, exclude: str) -> dict[str, str]:
     scope="floor",
     inputs=("survey_points", "?quality"),
     config="gpmap",
-    publish=Publish("maps", ("x_m", "y_m", "bssid", "mean_dbm", "var_db2")),
+    publish=Publish("maps", ("x_m", "y_m", "bssid", "mean_dbm", "var_db2"), role=Role.MAP),
     extra={"command": ("gpmap", "survey")},
     outputs=(
         Table(

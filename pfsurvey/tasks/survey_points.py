@@ -34,7 +34,9 @@ STAGE_VERSION = 1
     inputs=("ingest", "?pf2", "pf1"),
     config="survey_points",
     requires=("wifi",),
-    publish=Publish("survey_points", ("t_ms", "bssid", "rssi_dbm", "x_m", "y_m")),
+    publish=Publish(
+        "survey_points", ("t_ms", "bssid", "rssi_dbm", "x_m", "y_m"), role=Role.SURVEY_POINTS
+    ),
     outputs=(
         Table(
             "survey_points",
