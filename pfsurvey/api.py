@@ -26,7 +26,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from pfsurvey.pipeline.registry import load_all_stages
+from pfsurvey.pipeline.registry import Role, load_all_stages, product_for
 from pfsurvey.pipeline.view import RunView
 
 __all__ = ["open", "Artefacts"]
@@ -80,11 +80,11 @@ class Artefacts:
 
     def survey_points(self, building: str, walk: str) -> pd.DataFrame:
         """The walk's labelled WiFi readings: t_ms, bssid, rssi_dbm (dBm), x_m, y_m (m)."""
-        return self._published("survey_points", building, None, walk)
+        return self._published(str(product_for(Role.SURVEY_POINTS)), building, None, walk)
 
     def map(self, building: str, floor: str) -> pd.DataFrame:
         """The floor's signal map: x_m, y_m (m), bssid, mean_dbm (dBm), var_db2 (dB^2)."""
-        return self._published("maps", building, floor, None)
+        return self._published(str(product_for(Role.MAP)), building, floor, None)
 
     def fingerprints(self, building: str) -> dict[str, pd.DataFrame]:
         """The building's fingerprint database, table name -> DataFrame (``maps``,

@@ -69,14 +69,14 @@ def register_tool_commands(app: typer.Typer) -> None:
     ):
         """Which floor each WiFi scan of a walk was taken on (against the building's maps)."""
         from pfsurvey.io.building import read_building, read_wifi, walk_dir
-        from pfsurvey.maps.fingerprints import read_database
+        from pfsurvey.maps.fingerprints import MAPS_TABLE, read_database
         from pfsurvey.maps.floorclass import classify_floors, maps_from_database
 
         ids_or_exit("--walk", "walk", walk)
         cfg = config_or_exit(config, sets)
         try:
             meta = read_building(bdir)
-            maps = maps_from_database(read_database(art)["maps"], meta.id)
+            maps = maps_from_database(read_database(art)[MAPS_TABLE], meta.id)
             wifi = read_wifi(walk_dir(bdir, walk) / "wifi.parquet")
         except (PFSurveyError, FileNotFoundError, KeyError) as exc:
             fail(exc)

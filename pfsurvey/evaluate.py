@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from pfsurvey.pipeline.registry import Score, provider, topo_order, walk_summary_notes
+from pfsurvey.pipeline.registry import Role, Score, provider, topo_order, walk_summary_notes
 from pfsurvey.pipeline.view import RunView
 from pfsurvey.trajectory import interpolate_xy
 
@@ -168,7 +168,7 @@ def _closure_counts(
     }
     if kind != "dense":
         return out
-    for role, suffix in (("closures", ""), ("closures_before", "_before")):
+    for role, suffix in ((Role.CLOSURES, ""), (Role.CLOSURES_BEFORE, "_before")):
         prov = provider(role, by_stage)
         if prov is None:
             continue
@@ -246,14 +246,14 @@ def _walk_entries(
     view: RunView, b: str, f: str, w: str, stages: dict[str, dict], keep_errors: bool
 ) -> list[dict[str, Any]]:
     """The scored methods of one walk (none without truth)."""
-    prov = provider("truth", stages)
+    prov = provider(Role.TRUTH, stages)
     if prov is None or not view.table_path(stages[prov[0]], prov[1]).exists():
         return []
     truth = pd.read_parquet(view.table_path(stages[prov[0]], prov[1]))
     meta = view.walk_meta(b, w)
     kind = (meta.truth_kind if meta is not None else None) or "dense"
     n_given = 0
-    ck = provider("checkins", stages)
+    ck = provider(Role.CHECKINS, stages)
     if kind == "waypoints" and ck is not None:
         ck_path = view.table_path(stages[ck[0]], ck[1])
         if ck_path.exists():

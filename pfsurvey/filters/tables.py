@@ -140,7 +140,7 @@ def baselines_table(
     floorplan,
     params: SmootherParams,
     rng: np.random.Generator,
-    prefix: str = "pf1",
+    prefix: str,
 ) -> pd.DataFrame:
     """One trajectory per smoother in ``names`` on the same history, as methods
     ``<prefix>-<name>`` (the ``baselines`` table).

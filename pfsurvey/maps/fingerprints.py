@@ -67,6 +67,8 @@ __all__ = [
 #: the file at the root of ``<art>/fingerprints/`` that documents (and guards) the layout
 LAYOUT = "LAYOUT.json"
 
+#: the database's table of floor maps
+MAPS_TABLE = "maps"
 #: database tables (each a hive-partitioned dataset) and their unit metadata
 TABLES = {
     "maps": {"x_m": "m", "y_m": "m", "mean_dbm": "dBm", "var_db2": "dB^2"},

@@ -238,6 +238,7 @@ def locate_walk(
         walk_dir,
     )
     from pfsurvey.maps.survey import interpolate_xy
+    from pfsurvey.pipeline.registry import Role, product_for
 
     cfg = config or Config()
     validate_id(walk, "walk", bdir)  # an id, never a path out of the building
@@ -247,7 +248,7 @@ def locate_walk(
     wdir = walk_dir(bdir, walk)
     wmeta = read_walk_toml(wdir / "walk.toml")
     floor = floor or wmeta.floor
-    map_path = Path(art) / "maps" / meta.id / f"{floor}.parquet"
+    map_path = Path(art) / str(product_for(Role.MAP)) / meta.id / f"{floor}.parquet"
     if not map_path.exists():
         raise InputError(map_path, "no published map for this floor (run `pfsurvey run` first)")
     mp = read_table(map_path)

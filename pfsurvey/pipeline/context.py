@@ -179,13 +179,13 @@ class StageContext:
     def walk_meta(self, walk: str | None = None) -> WalkMeta:
         """The walk's walk.toml contents, from the ``walk_meta`` table of the input that
         provides it (ingest's ``meta``); walk.toml itself only for a task without one."""
-        from pfsurvey.pipeline.registry import provider
+        from pfsurvey.pipeline.registry import Role, provider
 
         walk = walk or self.walk
         assert walk is not None, "walk_meta: a floor or building task must name the walk"
         cache = self._meta
         if walk not in cache:
-            prov = provider("walk_meta", self.inputs)
+            prov = provider(Role.WALK_META, self.inputs)
             if prov is None:
                 cache[walk] = read_walk_toml(walk_dir(self.bdir, walk) / "walk.toml")
             else:

@@ -382,7 +382,7 @@ def stage(
         if sc.kind not in ("trajectory", "floor_row", "floor_rows"):
             raise ValueError(f"stage {name}: unknown score kind {sc.kind!r}")
     tables = tuple(t if isinstance(t, Table) else Table(t) for t in outputs)
-    outputs = tuple(t.name for t in tables)
+    names = tuple(t.name for t in tables)
     roles = dict(provides or {})
     for t in tables:
         if t.role is not None:
@@ -393,19 +393,19 @@ def stage(
         roles.setdefault(str(publish.role), name)  # the published main table plays it
     provides = roles
     for fg in figures:
-        if set(fg.tables.values()) - set(outputs):
+        if set(fg.tables.values()) - set(names):
             raise ValueError(f"stage {name}: figure {fg.name} draws tables not in its outputs")
-    if outputs:
+    if names:
         named = (
             {sc.table for sc in scores}
             | set((provides or {}).values())
             | set(publish.tables if publish is not None else ())
             | ({name} if publish is not None and publish.writer is None else set())
         )
-        if named - set(outputs):
+        if named - set(names):
             raise ValueError(
-                f"stage {name}: tables {', '.join(sorted(named - set(outputs)))} "
-                f"are not among its outputs ({', '.join(outputs)})"
+                f"stage {name}: tables {', '.join(sorted(named - set(names)))} "
+                f"are not among its outputs ({', '.join(names)})"
             )
 
     def deco(fn):
@@ -422,7 +422,7 @@ def stage(
             scores=tuple(scores),
             provides=dict(provides or {}),
             summary_notes=tuple(summary_notes),
-            outputs=outputs,
+            outputs=names,
             tables=tables,
             figures=tuple(figures),
         )

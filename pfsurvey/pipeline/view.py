@@ -269,11 +269,11 @@ class RunView:
         from pfsurvey.files import read_table
         from pfsurvey.io.building import read_walk_toml, walk_dir
         from pfsurvey.pipeline.context import meta_from_table
-        from pfsurvey.pipeline.registry import provider
+        from pfsurvey.pipeline.registry import Role, provider
 
         k = (building, walk)
         if k not in self._meta:
-            prov = provider("walk_meta")
+            prov = provider(Role.WALK_META)
             rec = self.find(prov[0], building, walk=walk) if prov is not None else None
             if prov is not None and rec is not None and prov[1] in self.tables(rec):
                 self._meta[k] = meta_from_table(read_table(self.table_path(rec, prov[1])))

@@ -216,7 +216,7 @@ def walk_figure(job: dict[str, Any]) -> dict[str, Any]:
             color=method_color(colors, str(main_m)),
             lw=1.0,
             alpha=0.7,
-            label=labels.get(main_m, main_m),
+            label=labels.get(str(main_m), str(main_m)),
             zorder=4,
         )
     if n_base == 0:

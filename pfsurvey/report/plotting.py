@@ -90,7 +90,8 @@ def method_labels() -> dict[str, str]:
     out = {str(Role.TRUTH): "truth"}
     for sc in trajectory_methods():
         out[str(sc.method_name())] = sc.label
-    final = last_publisher(product_for(Role.TRAJECTORY), STAGES)
+    product = product_for(Role.TRAJECTORY)
+    final = last_publisher(product, STAGES) if product is not None else None
     for sc in get_stage(final).scores if final else ():
         if sc.label:
             out[str(sc.method_name())] = f"{sc.label} (published)"

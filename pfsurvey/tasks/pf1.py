@@ -194,7 +194,13 @@ def pf1(ctx: StageContext, cfg: PF1Config) -> dict[str, pd.DataFrame]:
     if warning:
         ctx.warn(warning)
     base = baselines_table(
-        steps, res.history, names, fp, smoother_params(cfg), ctx.rng(cfg.seed, salt="baselines")
+        steps,
+        res.history,
+        names,
+        fp,
+        smoother_params(cfg),
+        ctx.rng(cfg.seed, salt="baselines"),
+        prefix="pf1",
     )
     return {
         "pf1": res.table,

@@ -179,6 +179,7 @@ def _pf1_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
         fp,
         smoother_params(replace(cfg, ffbsm_max_particles=300)),
         np.random.default_rng(9),
+        "pf1",
     )
     out["pf1_compass"] = (
         {
