@@ -27,7 +27,7 @@ from pfsurvey.config_sim import SIM_ORDERED, SIM_RULES
 #: and did not help, kept only because a benchmark still compares them (key -> that script;
 #: their figures are in benchmarks/RESULTS.md)
 UNLISTED: dict[tuple[str, str], str] = {
-    ("closures", "cost_split_window"): "benchmarks/accuracy_closures.py",
+    ("closures", "cost_split_window"): "benchmarks/accuracy/accuracy_closures.py",
 }
 
 #: string keys with a fixed set of values: checked when the config is built

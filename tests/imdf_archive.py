@@ -1,5 +1,5 @@
 """A small IMDF archive (OGC 20-094) written from local-metre geometry, for the tests and
-benchmarks/bench_floorplan_import.py.
+benchmarks/speed/bench_floorplan_import.py.
 
 Features follow the standard: each is a GeoJSON Feature with ``id`` (a UUID),
 ``feature_type``, ``geometry`` (RFC 7946, WGS-84 lon/lat) and ``properties``; levels carry

@@ -1,4 +1,4 @@
-"""benchmarks/bench_peer.py's conventional filter on a tiny corridor: it runs, and it
+"""benchmarks/speed/bench_peer.py's conventional filter on a tiny corridor: it runs, and it
 kills the particles whose move crosses a wall (the timing run is the benchmark itself)."""
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ shapely = pytest.importorskip("shapely")
 
 from pfsurvey.filters.specs import InitSpec, StepModel  # noqa: E402
 
-_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_peer.py"
+_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "speed" / "bench_peer.py"
 _spec = importlib.util.spec_from_file_location("bench_peer", _PATH)
 bp = importlib.util.module_from_spec(_spec)
 sys.modules["bench_peer"] = bp  # its dataclass looks its module up

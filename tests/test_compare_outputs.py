@@ -1,4 +1,4 @@
-"""benchmarks/compare_outputs.py, the before/after check of issue 14, on small tables.
+"""benchmarks/diagnostics/compare_outputs.py, the before/after check of issue 14, on small tables.
 
 The script's full run (two simulated buildings, ~1 min) is the check itself; these tests
 pin what it calls a difference: values bit for bit, NaN equal to NaN, metadata ignored,
@@ -7,7 +7,6 @@ fingerprint tables found by name whatever their folder layout.
 
 from __future__ import annotations
 
-import importlib.util
 import os
 from pathlib import Path
 
@@ -16,10 +15,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "compare_outputs.py"
-_spec = importlib.util.spec_from_file_location("compare_outputs", _PATH)
-co = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(co)
+import benchmarks.diagnostics.compare_outputs as co
 
 
 def _write(path: Path, table: pa.Table, meta: dict | None = None) -> None:

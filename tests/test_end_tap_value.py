@@ -1,4 +1,4 @@
-"""benchmarks/end_tap_value.py: the end-tap weight, and that the wrapped stage is put back.
+"""benchmarks/diagnostics/end_tap_value.py: the end-tap weight, and that the wrapped stage is put back.
 
 The script's figures (issue 12's note) come from a real pipeline run; these tests pin the
 two things that run relies on: the weight is the tap's Gaussian at its step only, and the
@@ -7,20 +7,13 @@ package's functions are restored however the block ends.
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 from bldfixtures import make_building
 
+import benchmarks.diagnostics.end_tap_value as et  # noqa: E402
 import pfsurvey.filters.compass_hook as compass_hook
 import pfsurvey.tasks.pf2 as pf2_stage
-
-_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "end_tap_value.py"
-_spec = importlib.util.spec_from_file_location("end_tap_value", _PATH)
-et = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(et)
 
 
 def test_end_tap_weighs_its_step_only_relative_to_the_nearest_particle():

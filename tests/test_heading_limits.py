@@ -1,4 +1,4 @@
-"""benchmarks/heading_limits.py: the oracles and the compass budget on walks with known errors.
+"""benchmarks/diagnostics/heading_limits.py: the oracles and the compass budget on walks with known errors.
 
 Issue 12's "blocked" rests on these figures, so their arithmetic is pinned here: a
 trajectory rotated (or scaled) about its start is undone exactly by the matching oracle,
@@ -8,7 +8,6 @@ estimate that followed it leaves nothing for the compass to say.
 
 from __future__ import annotations
 
-import importlib.util
 import math
 from pathlib import Path
 
@@ -16,10 +15,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "heading_limits.py"
-_spec = importlib.util.spec_from_file_location("heading_limits", _PATH)
-hl = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(hl)
+import benchmarks.diagnostics.heading_limits as hl
 
 
 def _walk(i: int, rot_deg: float = 0.0, scale: float = 1.0, compass_err_deg: float = 0.0):

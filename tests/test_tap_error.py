@@ -1,4 +1,4 @@
-"""benchmarks/tap_error.py and chains.py: the measurements behind the check-in defaults.
+"""benchmarks/diagnostics/tap_error.py and chains.py: the measurements behind the check-in defaults.
 
 The figures come from real pipeline runs; these pin the geometry on walks whose answer is
 known: a trajectory that is the waypoints rotated and scaled leaves no similarity residual,
@@ -7,27 +7,12 @@ a turn tapped late shows its delay, and a chain's own error is interpolated in t
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pandas as pd
 import pytest
 
-_DIR = Path(__file__).resolve().parents[1] / "benchmarks"
-
-
-def _load(name: str):
-    sys.path.insert(0, str(_DIR))
-    spec = importlib.util.spec_from_file_location(name, _DIR / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-te = _load("tap_error")
-ch = _load("chains")
+import benchmarks.diagnostics.chains as ch
+import benchmarks.diagnostics.tap_error as te
 
 
 def _l_walk(delay_s: float = 0.0) -> dict:

@@ -34,11 +34,11 @@ found there onwards to the next partner; then one (N,) gather per partner.
 Why not carry positions down the tree instead (each particle inheriting, through
 resampling, the (x, y) it had at the earlier end of every closure still open, so the
 ancestor is an O(1) lookup)? Because on a long walk many closures are open at once: on the
-simulated office walks of `benchmarks/bench_length.py` up to 2,069 (60 minutes, 1,258 on
+simulated office walks of `benchmarks/speed/bench_length.py` up to 2,069 (60 minutes, 1,258 on
 average) and 5,491 (120 minutes), so carrying costs a gather of that many (N,) rows at every
 step and ``open x N x 16`` bytes, twice while gathering (1.1 GB at 60 minutes, N = 16,433),
 both growing with the walk, while the trace costs ``2 N ln(lag)`` only at the steps that
-carry a closure. Measured in ``benchmarks/results/length.md`` (`benchmarks/bench_closure_term.py`).
+carry a closure. Measured in ``benchmarks/results/length.md`` (`benchmarks/speed/bench_closure_term.py`).
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ the time stamp is off the moment they were there by a Gaussian of ``dt_sd_s`` (t
 landmark a little before or after passing it). Now and then a tap is a mistake, off by
 ``blunder_m`` more. The defaults (``sim.tap_sigma_m``, ``sim.tap_dt_sd_s``,
 ``sim.tap_blunder_share``, ``sim.tap_blunder_m``) are measured on ILC20's waypoints against PF2's trajectories
-(benchmarks/tap_error.py), so that the simulator is no kinder than real data.
+(benchmarks/diagnostics/tap_error.py), so that the simulator is no kinder than real data.
 
 `simulate_taps` is the one tap model: ``simulate --checkins-every`` writes its rows to
 ``checkins.parquet``; a GetSensorData writer can print the same rows as POSI lines.

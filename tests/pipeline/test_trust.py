@@ -403,7 +403,7 @@ def test_disk_full_when_writing_run_json_is_one_line_exit_1(
 
 
 def test_published_tables_survive_random_faults(tiny_building, tmp_path, toy):
-    """benchmarks/faults.py in small: after each fault and a rerun, every published table
+    """benchmarks/diagnostics/faults.py in small: after each fault and a rerun, every published table
     equals the clean run's (here: bit flips, truncations, deleted files and manifests)."""
     import os
     import random

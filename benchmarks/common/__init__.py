@@ -1,0 +1,1 @@
+"""Helpers shared by the benchmark scripts: timing, data paths, the artefact-root layout."""

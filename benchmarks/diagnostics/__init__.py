@@ -1,0 +1,1 @@
+"""Diagnostics: measurements behind defaults and checks, not targets (README.md lists them)."""

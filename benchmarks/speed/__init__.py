@@ -1,0 +1,1 @@
+"""Speed benchmarks: seconds, CPU time and memory of the stages and commands (README.md lists them)."""
