@@ -67,6 +67,8 @@ __all__ = [
     "trajectory_methods",
     "declared_figures",
     "TRAJECTORIES",
+    "SURVEY_POINTS",
+    "MAPS",
     "last_publisher",
     "provider",
     "walk_summary_notes",
@@ -233,6 +235,14 @@ class Publish:
 
 #: the published trajectory (docs/contract.md); every stage publishing it declares this
 TRAJECTORIES = Publish("trajectories", ("t_ms", "x_m", "y_m", "heading_rad"), role=Role.TRAJECTORY)
+#: the published survey points (docs/contract.md)
+SURVEY_POINTS = Publish(
+    "survey_points", ("t_ms", "bssid", "rssi_dbm", "x_m", "y_m"), role=Role.SURVEY_POINTS
+)
+#: the published floor maps (docs/contract.md)
+MAPS = Publish("maps", ("x_m", "y_m", "bssid", "mean_dbm", "var_db2"), role=Role.MAP)
+#: the contract's products, for `product_for` when no registered stage publishes one
+CONTRACT_PRODUCTS = (TRAJECTORIES, SURVEY_POINTS, MAPS)
 
 
 @dataclass(frozen=True)
@@ -533,12 +543,12 @@ def table_for(role: Role | str, names: Iterable[str] | None = None) -> tuple[str
 
 def product_for(role: Role | str) -> str | None:
     """The published product (docs/contract.md) of the stage providing ``role``'s main
-    table, e.g. `Role.TRAJECTORY` -> ``trajectories``, `Role.MAP` -> ``maps``; None when no
-    stage publishes it."""
+    table, e.g. `Role.TRAJECTORY` -> ``trajectories``, `Role.MAP` -> ``maps`` (the contract's
+    name when no registered stage publishes it); None for a role without a product."""
     for st in reversed(topo_order()):
         if st.publish is not None and st.publish.role == role and st.publish.writer is None:
             return st.publish.product
-    return None
+    return next((p.product for p in CONTRACT_PRODUCTS if p.role == role), None)
 
 
 def trajectory_methods() -> list[Score]:

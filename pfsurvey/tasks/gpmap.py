@@ -29,7 +29,7 @@ from pfsurvey.errors import InputError, StageSkipped
 from pfsurvey.io.building import read_table
 from pfsurvey.maps.survey import label_readings
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import Figure, Publish, Role, Table, stage
+from pfsurvey.pipeline.registry import MAPS, Figure, Role, Table, stage
 
 __all__ = [
     "gpmap",
@@ -150,7 +150,7 @@ def excluded_walks(ctx: StageContext, exclude: str) -> dict[str, str]:
     scope="floor",
     inputs=("survey_points", "?quality"),
     config="gpmap",
-    publish=Publish("maps", ("x_m", "y_m", "bssid", "mean_dbm", "var_db2"), role=Role.MAP),
+    publish=MAPS,
     extra={"command": ("gpmap", "survey")},
     outputs=(
         Table(

@@ -20,7 +20,7 @@ from pfsurvey.config import SurveyPointsConfig
 from pfsurvey.errors import StageSkipped
 from pfsurvey.maps.survey import label_readings
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import Publish, Role, Table, stage
+from pfsurvey.pipeline.registry import SURVEY_POINTS, Role, Table, stage
 
 __all__ = ["survey_points", "STAGE_VERSION"]
 
@@ -34,9 +34,7 @@ STAGE_VERSION = 1
     inputs=("ingest", "?pf2", "pf1"),
     config="survey_points",
     requires=("wifi",),
-    publish=Publish(
-        "survey_points", ("t_ms", "bssid", "rssi_dbm", "x_m", "y_m"), role=Role.SURVEY_POINTS
-    ),
+    publish=SURVEY_POINTS,
     outputs=(
         Table(
             "survey_points",
