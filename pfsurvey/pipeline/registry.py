@@ -96,7 +96,8 @@ class Role(StrEnum):
     """What a table is for, as code outside its stage module asks for it.
 
     Walk scope: ``WALK_META`` (walk.toml as read), ``TRUTH``, ``WIFI``, ``CHECKINS`` (the
-    walk's inputs as ingested), ``DEAD_RECKONING`` (the PDR track), ``STRAIGHT`` (steps on
+    walk's inputs as ingested), ``DEAD_RECKONING`` (the PDR track), ``START_HEADING`` (the start heading
+    estimate, one row), ``STRAIGHT`` (steps on
     straight runs), ``TRAJECTORY`` (a filter's trajectory; several stages provide one, the
     last in pipeline order is the final one), ``CLOUD`` (a filter's particle snapshots),
     ``VARIANTS`` (baselines and ablations, a ``method`` column), ``CLOSURES`` (validated
@@ -110,6 +111,7 @@ class Role(StrEnum):
     WIFI = "wifi"
     CHECKINS = "checkins"
     DEAD_RECKONING = "dead_reckoning"
+    START_HEADING = "start_heading"
     STRAIGHT = "straight"
     TRAJECTORY = "trajectory"
     CLOUD = "cloud"

@@ -98,7 +98,13 @@ def steps_from_tables(
             units={"step": ""},
             doc="a detected step (row 0: the start) and its PDR position",
         ),
-        "heading",
+        Table(
+            "heading",
+            Role.START_HEADING,
+            ("source", "start_heading_rad", "sigma_rad", "usable_share", "reason"),
+            units={"source": "", "usable_share": "1", "reason": ""},
+            doc="the start heading estimate (one row)",
+        ),
         "stride",
     ),
 )

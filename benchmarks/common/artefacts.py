@@ -1,0 +1,131 @@
+"""The artefact root as the benchmarks read it, asked by role
+(`pfsurvey.pipeline.registry.Role`), never by stage or table name.
+
+The layout (docs/contract.md): ``<art>/cache/<stage>/<key[:2]>/<key>/<table>.parquet`` for
+every stage artefact, the task records of a run naming the keys (`run_pipeline(...).records`
+or ``run.json``'s ``tasks``), and the published products beside the cache. The stage that
+provides a role, and so the task records and the file to read, come from the registry.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from pfsurvey.pipeline.registry import (
+    CONTRACT_PRODUCTS,
+    Role,
+    get_stage,
+    load_all_stages,
+    table_for,
+)
+from pfsurvey.pipeline.store import ArtefactStore
+
+__all__ = [
+    "Role",
+    "stage_for",
+    "table_name",
+    "final_stage",
+    "final_method",
+    "method_for",
+    "role_records",
+    "role_dir",
+    "read_role",
+    "walk_tables",
+    "run_records",
+    "published_products",
+    "database",
+]
+
+
+def stage_for(role: Role) -> str:
+    """The stage providing ``role`` (the last in pipeline order)."""
+    got = table_for(role)
+    if got is None:
+        raise KeyError(f"no registered stage provides the role {role}")
+    return got[0]
+
+
+def table_name(role: Role) -> str:
+    """The table that plays ``role`` in its stage's artefact."""
+    got = table_for(role)
+    if got is None:
+        raise KeyError(f"no registered stage provides the role {role}")
+    return got[1]
+
+
+def final_stage() -> str:
+    """The stage of the final (published) trajectory: run the pipeline up to it."""
+    return stage_for(Role.TRAJECTORY)
+
+
+def method_for(role: Role) -> str:
+    """The evaluation's method name of the trajectory table playing ``role``
+    (`pfsurvey.evaluate` rows' ``method``)."""
+    stage, table = table_for(role) or (None, None)
+    if stage is None:
+        raise KeyError(f"no registered stage provides the role {role}")
+    for sc in get_stage(stage).scores:
+        if sc.table == table and sc.kind == "trajectory":
+            return str(sc.method_name())
+    raise KeyError(f"the {role} table is not scored as a trajectory")
+
+
+def final_method() -> str:
+    """The evaluation's method name of the final trajectory."""
+    return method_for(Role.TRAJECTORY)
+
+
+def run_records(art: str | Path) -> list[dict[str, Any]]:
+    """The task records of the last run into ``art`` (``run.json``'s ``tasks``)."""
+    return list(json.loads((Path(art) / "run.json").read_text())["tasks"])
+
+
+def role_records(records: Iterable[dict[str, Any]], role: Role) -> list[dict[str, Any]]:
+    """The records of the stage providing ``role`` that name an artefact (a key)."""
+    stage = stage_for(role)
+    return [r for r in records if r.get("stage") == stage and r.get("key")]
+
+
+def role_dir(art: str | Path, record: dict[str, Any]) -> Path:
+    """The artefact directory a task record names."""
+    return ArtefactStore(Path(art)).dir_for(record["stage"], record["key"])
+
+
+def read_role(art: str | Path, record: dict[str, Any], role: Role, **kw: Any) -> pd.DataFrame:
+    """The table playing ``role`` in the artefact of ``record`` (a record of the stage
+    providing it, `role_records`); ``kw`` go to `pandas.read_parquet` (``columns``)."""
+    return pd.read_parquet(role_dir(art, record) / f"{table_name(role)}.parquet", **kw)
+
+
+def walk_tables(
+    art: str | Path, records: Iterable[dict[str, Any]], roles: Iterable[Role]
+) -> dict[str, dict[Role, pd.DataFrame]]:
+    """Walk -> role -> table, for the walks that have every one of ``roles``."""
+    records = list(records)
+    roles = list(roles)
+    out: dict[str, dict[Role, pd.DataFrame]] = {}
+    for role in roles:
+        for r in role_records(records, role):
+            if r.get("walk"):
+                out.setdefault(r["walk"], {})[role] = read_role(art, r, role)
+    return {w: t for w, t in out.items() if len(t) == len(roles)}
+
+
+def published_products() -> tuple[str, ...]:
+    """The file products of the contract (trajectories, survey points, maps), as folders
+    under the artefact root."""
+    return tuple(p.product for p in CONTRACT_PRODUCTS)
+
+
+def database() -> tuple[str, tuple[str, ...]]:
+    """(product folder, tables) of the fingerprint database: the building-scope stage that
+    publishes through a writer."""
+    for st in load_all_stages().values():
+        if st.publish is not None and st.publish.writer is not None:
+            return st.publish.product, tuple(st.publish.tables)
+    raise KeyError("no registered stage publishes a database")

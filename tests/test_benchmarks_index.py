@@ -1,0 +1,27 @@
+"""benchmarks/README.md is the index `benchmarks.common.index` generates from the scripts'
+docstrings: every script in accuracy/, speed/ and diagnostics/ is in it, under its folder."""
+
+from __future__ import annotations
+
+from benchmarks.common import index
+
+
+def test_the_index_is_current():
+    assert index.README.read_text(encoding="utf-8") == index.render(), (
+        "benchmarks/README.md is stale: run python -m benchmarks.common.index"
+    )
+
+
+def test_every_script_is_listed_with_its_docstring():
+    text = index.render()
+    n = 0
+    for folder, _ in index.SECTIONS:
+        for p in index.scripts(folder):
+            assert f"[`{folder}/{p.name}`]({folder}/{p.name}) | {index.first_line(p)[:40]}" in text
+            n += 1
+    assert n >= 38
+
+
+def test_no_script_lies_outside_the_folders():
+    loose = [p.name for p in index.HERE.glob("*.py") if p.name != "__init__.py"]
+    assert not loose, f"benchmark scripts outside accuracy/, speed/, diagnostics/: {loose}"
