@@ -36,8 +36,8 @@ def _walk(i: int, rot_deg: float = 0.0, scale: float = 1.0, compass_err_deg: flo
     return {
         "walk": f"w{i}",
         "wd": Path("/nonexistent"),
-        "steps": steps,
-        "pf2": pf2,
+        "pdr": steps,
+        "final": pf2,
         "truth": truth,
         "t0": i * 100_000,
         "field_ut": 45.0 + i,
@@ -62,4 +62,4 @@ def test_compass_budget_puts_a_followed_compass_error_on_the_compass():
     assert np.sort(cb["compass"]) == pytest.approx(np.sort(np.abs(errs)))
     assert np.sort(cb["pdr"]) == pytest.approx(np.sort(np.abs(errs)))
     assert np.max(cb["left"]) < 1e-9  # the estimate took everything the compass said
-    assert set(cb["rho"]) == {"residual spread", "field strength off the floor's", "steps"}
+    assert set(cb["rho"]) == {"residual spread", "field strength off the floor's", "step count"}

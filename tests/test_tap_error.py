@@ -29,7 +29,7 @@ def _l_walk(delay_s: float = 0.0) -> dict:
     # PF2: the true path rotated by 10 deg and scaled by 1.1 about the start
     z = (xy[:, 0] + 1j * xy[:, 1]) * 1.1 * np.exp(1j * np.radians(10))
     pf2 = pd.DataFrame({"t_ms": ts * 1000, "x_m": z.real, "y_m": z.imag})
-    return {"steps": steps, "truth": truth, "pf2": pf2}
+    return {"pdr": steps, "truth": truth, "final": pf2}
 
 
 def test_similarity_takes_out_rotation_and_scale():

@@ -21,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.common.artefacts import final_method, final_stage
+
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
@@ -85,14 +87,14 @@ def main() -> None:
                     art,
                     config=load_config(sets=[f'steps.heading_source="{mode}"']),
                     scheduler="sync",
-                    stages=["pf2"],
+                    stages=[final_stage()],
                 )
                 assert res.ok, res.failed
                 ev = {e["method"]: e for e in evaluate(art, keep_errors=True)["walks"]}
-                row[mode] = ev["pf2"]
-                tot[mode].append(ev["pf2"]["errors"])
+                row[mode] = ev[final_method()]
+                tot[mode].append(row[mode]["errors"])
                 if mode == "auto":
-                    src = ev["pf2"]["heading_source"]
+                    src = row[mode]["heading_source"]
             print(
                 f"| {seed} | {np.percentile(strength, 5):.0f}-{np.percentile(strength, 95):.0f} | "
                 f"{np.percentile(err, 50):.0f} / {np.percentile(err, 90):.0f} | {src} | "

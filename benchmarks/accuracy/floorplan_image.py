@@ -45,6 +45,8 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.common.artefacts import filter_methods, final_method, final_stage
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -172,13 +174,14 @@ def cmd_pf2(args) -> None:
                 config=load_config(sets=args.sets),
                 scheduler="processes" if args.workers > 1 else "sync",
                 workers=args.workers,
-                stages=["pf2"],
+                stages=[final_stage()],
             )
             wall = time.perf_counter() - t0
             ev = evaluate(art, keep_errors=True)
             e = _pooled(ev)
             n = len({w["walk"] for w in ev["walks"]})
-            p2, p1 = e.get("pf2", np.zeros(1)), e.get("pf1", np.zeros(1))
+            first, final = filter_methods()[0], final_method()
+            p2, p1 = e.get(final, np.zeros(1)), e.get(first, np.zeros(1))
             print(
                 f"| {fl} | {variant} | {n} | {np.percentile(p2, 50):.2f} | "
                 f"{np.percentile(p2, 90):.2f} | {np.percentile(p1, 50):.2f} / "
@@ -244,11 +247,11 @@ def cmd_sim(args) -> None:
             config=load_config(),
             scheduler="processes" if args.workers > 1 else "sync",
             workers=args.workers,
-            stages=["pf2"],
+            stages=[final_stage()],
         )
         wall = time.perf_counter() - t0
         ev = evaluate(art, keep_errors=True)
-        pf2 = [e for e in ev["walks"] if e["method"] == "pf2"]
+        pf2 = [e for e in ev["walks"] if e["method"] == final_method()]
         err = np.concatenate([e["errors"] for e in pf2])
         clean = sum(1 for e in pf2 if (e.get("room_accuracy_door_tol") or 0) >= 1.0)
         name = f"{args.floor} image, simulate --on" if kind == "on" else "office (simulated)"

@@ -21,14 +21,14 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
+from benchmarks.common.artefacts import read_role, role_records
 from pfsurvey.config import load_config
 from pfsurvey.io.building import read_truth, read_wifi, walk_dir
 from pfsurvey.io.ilc import import_ilc, list_traces
 from pfsurvey.maps.locate import locate_scans
 from pfsurvey.pipeline.graph import run_pipeline
-from pfsurvey.pipeline.store import ArtefactStore
+from pfsurvey.pipeline.registry import Role
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT = (
@@ -71,14 +71,14 @@ def main() -> None:
             f"- half A ({len(half_a)} walks) through the pipeline: {res.counts} in "
             f"{time.perf_counter() - t0:.0f} s"
         )
-        store = ArtefactStore(tmp / "art")
         maps = {}
-        for name in ("gpmap", "gpmap_ref"):
-            rec = next(r for r in res.records if r["stage"] == name)
-            maps[name] = pd.read_parquet(store.dir_for(name, rec["key"]) / f"{name}.parquet")
+        for role in (Role.MAP, Role.REFERENCE_MAP):
+            rec = role_records(res.records, role)[0]
+            name = rec["stage"]
+            maps[role] = read_role(tmp / "art", rec, role)
             print(
-                f"- {name}: {maps[name]['bssid'].nunique()} APs on "
-                f"{len(maps[name][['x_m', 'y_m']].drop_duplicates())} grid points"
+                f"- {name}: {maps[role]['bssid'].nunique()} APs on "
+                f"{len(maps[role][['x_m', 'y_m']].drop_duplicates())} grid points"
             )
         errs: dict[str, list[np.ndarray]] = {k: [] for k in maps}
         for w in half_b:
@@ -104,7 +104,7 @@ def main() -> None:
                     np.hypot(loc["x_m"].to_numpy()[inside] - tx, loc["y_m"].to_numpy()[inside] - ty)
                 )
         print("\n| map (built from half A) | scans of half B | p50 m | p90 m |\n|---|---|---|---|")
-        label = {"gpmap": "PFSurvey (PF2 trajectories)", "gpmap_ref": "waypoint truth"}
+        label = {Role.MAP: "PFSurvey (PF2 trajectories)", Role.REFERENCE_MAP: "waypoint truth"}
         for name, parts in errs.items():
             e = np.concatenate(parts) if parts else np.zeros(0)
             print(

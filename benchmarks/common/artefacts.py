@@ -22,6 +22,7 @@ from pfsurvey.pipeline.registry import (
     get_stage,
     load_all_stages,
     table_for,
+    tables_for,
 )
 from pfsurvey.pipeline.store import ArtefactStore
 
@@ -31,6 +32,7 @@ __all__ = [
     "table_name",
     "final_stage",
     "final_method",
+    "filter_methods",
     "method_for",
     "role_records",
     "role_dir",
@@ -78,6 +80,17 @@ def method_for(role: Role) -> str:
 def final_method() -> str:
     """The evaluation's method name of the final trajectory."""
     return method_for(Role.TRAJECTORY)
+
+
+def filter_methods() -> list[str]:
+    """The evaluation's method names of every trajectory (the filters), pipeline order: the
+    final one last."""
+    out = []
+    for stage, table in tables_for(Role.TRAJECTORY):
+        for sc in get_stage(stage).scores:
+            if sc.table == table and sc.kind == "trajectory":
+                out.append(str(sc.method_name()))
+    return out
 
 
 def run_records(art: str | Path) -> list[dict[str, Any]]:

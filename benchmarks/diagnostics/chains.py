@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.common.artefacts import Role, final_stage, read_role, role_records
 from pfsurvey.io.building import read_truth, walk_dir
 from pfsurvey.io.chains import Chain, find_chains
 from pfsurvey.io.ilc import import_ilc
@@ -119,18 +120,19 @@ def pf2_errors(bdir: Path, art: Path, walks: list[str], sets: list[str]) -> np.n
     from pfsurvey.config import load_config
     from pfsurvey.evaluate import trajectory_errors
     from pfsurvey.pipeline.graph import run_pipeline
-    from pfsurvey.pipeline.store import ArtefactStore
 
     res = run_pipeline(
-        [bdir], art, config=load_config(sets=sets), scheduler="sync", stages=["pf2"], walks=walks
+        [bdir],
+        art,
+        config=load_config(sets=sets),
+        scheduler="sync",
+        stages=[final_stage()],
+        walks=walks,
     )
-    store = ArtefactStore(art)
     errs = []
-    for r in res.records:
-        if r["stage"] == "pf2" and r.get("key") and r.get("walk") in walks:
-            import pandas as pd
-
-            est = pd.read_parquet(store.dir_for("pf2", r["key"]) / "pf2.parquet")
+    for r in role_records(res.records, Role.TRAJECTORY):
+        if r.get("walk") in walks:
+            est = read_role(art, r, Role.TRAJECTORY)
             tr = read_truth(walk_dir(bdir, r["walk"]) / "truth.parquet")
             errs.append(trajectory_errors(est, tr, "waypoints"))
     return np.concatenate(errs) if errs else np.zeros(0)

@@ -22,12 +22,13 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+
+from benchmarks.common.data import ILC20, add_data_argument, data_dir
 
 
 def _pct(a, qs=(50, 90, 99)) -> str:
@@ -163,15 +164,9 @@ def main() -> None:
     ap.add_argument("--sim-seeds", type=int, nargs="*", default=[1, 2, 3])
     ap.add_argument("--duration", type=float, default=300.0)
     ap.add_argument("--floors", nargs="*", default=["site1/F1", "site2/F8"])
-    ap.add_argument(
-        "--data",
-        type=Path,
-        default=os.environ.get("PFSURVEY_ILC20"),
-        help="the ILC20 data directory (<site>/<floor> folders); or $PFSURVEY_ILC20",
-    )
+    add_data_argument(ap, ILC20)
     args = ap.parse_args()
-    if args.data is None:
-        ap.error("give --data DIR (the ILC20 data directory) or set PFSURVEY_ILC20")
+    args.data = data_dir(args.data, ILC20)
     print(f"# Compass errors ({time.strftime('%Y-%m-%d')})\n")
     print("| data | source | per-sample abs error p50 / p90 / p99 deg | share > 60 deg |")
     print("|---|---|---|---|")

@@ -28,22 +28,21 @@ Prints Markdown.
 from __future__ import annotations
 
 import argparse
-import os
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 import pfsurvey.filters.compass_hook as compass_hook
 import pfsurvey.tasks.pf2 as pf2_stage
+from benchmarks.common.artefacts import Role, final_stage, read_role, role_records
+from benchmarks.common.data import ILC20, add_data_argument, data_dir
 from pfsurvey.config import load_config
 from pfsurvey.evaluate import trajectory_errors
 from pfsurvey.io.building import read_truth, read_walk_toml
 from pfsurvey.io.ilc import import_ilc
 from pfsurvey.pipeline.graph import run_pipeline
-from pfsurvey.pipeline.store import ArtefactStore
 
 
 class EndTapHook:
@@ -105,12 +104,9 @@ def end_taps(bdir: Path, sigma_m: float):
 
 def scores(bdir: Path, art: Path, records: list[dict]) -> tuple[np.ndarray, np.ndarray]:
     """PF2 errors at the waypoints (m): without each walk's last waypoint, and all of them."""
-    store = ArtefactStore(art)
     some, every = [], []
-    for r in records:
-        if r["stage"] != "pf2" or not r.get("key"):
-            continue
-        est = pd.read_parquet(store.dir_for("pf2", r["key"]) / "pf2.parquet")
+    for r in role_records(records, Role.TRAJECTORY):
+        est = read_role(art, r, Role.TRAJECTORY)
         tr = read_truth(bdir / "walks" / r["walk"] / "truth.parquet")
         e = trajectory_errors(est, tr, "waypoints")
         every.append(e)
@@ -126,17 +122,11 @@ def _p(a: np.ndarray) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--floors", nargs="*", default=["site1/F1", "site2/F8"])
-    ap.add_argument(
-        "--data",
-        type=Path,
-        default=os.environ.get("PFSURVEY_ILC20"),
-        help="the ILC20 data directory (<site>/<floor> folders); or $PFSURVEY_ILC20",
-    )
+    add_data_argument(ap, ILC20)
     ap.add_argument("--work", type=Path, default=None)
     ap.add_argument("--sigma", type=float, default=1.0, help="tap error, m")
     a = ap.parse_args()
-    if a.data is None:
-        ap.error("give --data DIR (the ILC20 data directory) or set PFSURVEY_ILC20")
+    a.data = data_dir(a.data, ILC20)
     work = a.work or Path(tempfile.mkdtemp(prefix="pfs-end-tap-"))
     print(
         f"# PF2 with an end tap (sigma {a.sigma:g} m), ILC20, default config\n\n"
@@ -154,7 +144,7 @@ def main() -> None:
             base_art,
             config=load_config(),
             scheduler="sync",
-            stages=["pf2"],
+            stages=[final_stage()],
         )
         with end_taps(bdir, a.sigma):
             tap = run_pipeline(
@@ -162,11 +152,11 @@ def main() -> None:
                 work / f"tap-{a.sigma:g}-{bdir.name}",
                 config=load_config(),
                 scheduler="sync",
-                stages=["pf2"],
+                stages=[final_stage()],
             )
         b_some, b_all = scores(bdir, base_art, base.records)
         t_some, t_all = scores(bdir, work / f"tap-{a.sigma:g}-{bdir.name}", tap.records)
-        n = sum(r["stage"] == "pf2" for r in base.records)
+        n = sum(r["stage"] == final_stage() for r in base.records)
         print(f"| {fl} | {n} | {_p(b_some)} | {_p(t_some)} | {_p(b_all)} | {_p(t_all)} |")
 
 

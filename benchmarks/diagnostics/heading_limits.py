@@ -47,11 +47,20 @@ import pandas as pd
 from scipy.spatial import cKDTree
 from scipy.stats import spearmanr
 
+from benchmarks.common.artefacts import (
+    Role,
+    final_stage,
+    read_role,
+    role_dir,
+    role_records,
+    stage_for,
+    table_name,
+)
+from benchmarks.common.data import ILC20, add_data_argument, data_dir
 from pfsurvey.config import load_config
 from pfsurvey.io.building import read_sensor, read_truth, read_walk_toml, read_wifi, walk_dir
 from pfsurvey.io.ilc import import_ilc
 from pfsurvey.pipeline.graph import run_pipeline
-from pfsurvey.pipeline.store import ArtefactStore
 from pfsurvey.steps.compass import wrap
 
 
@@ -74,13 +83,20 @@ def run_floor(floor_dir: Path, work: Path, workers: int):
     if not (bdir / "building.toml").exists():
         import_ilc(floor_dir, bdir)
     res = run_pipeline(
-        [bdir], art, config=load_config(), scheduler="processes", workers=workers, stages=["pf2"]
+        [bdir],
+        art,
+        config=load_config(),
+        scheduler="processes",
+        workers=workers,
+        stages=[final_stage()],
     )
-    store = ArtefactStore(art)
     dirs: dict[str, dict[str, Path]] = {}
-    for r in res.records:
-        if r.get("walk") and r.get("key") and r["stage"] in ("steps", "pf2"):
-            dirs.setdefault(r["walk"], {})[r["stage"]] = store.dir_for(r["stage"], r["key"])
+    for key, role in (("pdr", Role.DEAD_RECKONING), ("final", Role.TRAJECTORY)):
+        for r in role_records(res.records, role):
+            if r.get("walk"):
+                dirs.setdefault(r["walk"], {})[key] = (
+                    role_dir(art, r) / f"{table_name(role)}.parquet"
+                )
     return bdir, {w: d for w, d in dirs.items() if len(d) == 2}
 
 
@@ -93,7 +109,8 @@ def _median_field(wd: Path) -> float:
 
 
 def load_walks(bdir: Path, dirs: dict[str, dict[str, Path]]) -> list[dict]:
-    """Per walk: steps and pf2 tables, waypoints, start time (ms)."""
+    """Per walk: the PDR (``pdr``) and final (``final``, PF2) trajectories, waypoints, start
+    time (ms)."""
     out = []
     for w, d in sorted(dirs.items()):
         wd = walk_dir(bdir, w)
@@ -102,8 +119,8 @@ def load_walks(bdir: Path, dirs: dict[str, dict[str, Path]]) -> list[dict]:
             {
                 "walk": w,
                 "wd": wd,
-                "steps": pd.read_parquet(d["steps"] / "steps.parquet"),
-                "pf2": pd.read_parquet(d["pf2"] / "pf2.parquet"),
+                "pdr": pd.read_parquet(d["pdr"]),
+                "final": pd.read_parquet(d["final"]),
                 "truth": read_truth(wd / "truth.parquet"),
                 "t0": int(meta.extra.get("start_time_ms", 0)),
                 "field_ut": _median_field(wd),
@@ -116,7 +133,7 @@ def oracles(walks: list[dict]) -> dict[str, np.ndarray]:
     """PF2 errors at the waypoints, as is and after the best rotation / scale about its start."""
     errs: dict[str, list[np.ndarray]] = {k: [] for k in ("as run", "rotation", "scale", "both")}
     for w in walks:
-        est, tr = w["pf2"], w["truth"]
+        est, tr = w["final"], w["truth"]
         te, tt = est["t_ms"].to_numpy(float), tr["t_ms"].to_numpy(float)
         ins = (tt >= te[0]) & (tt <= te[-1])
         x0, y0 = float(est["x_m"].iloc[0]), float(est["y_m"].iloc[0])
@@ -133,7 +150,7 @@ def oracles(walks: list[dict]) -> dict[str, np.ndarray]:
 
 def segment_steps(w: dict):
     """Steps on a waypoint segment of >= 3 m (middle 60 %): mask, truth direction, position."""
-    s, tr = w["steps"], w["truth"]
+    s, tr = w["pdr"], w["truth"]
     tt, tx, ty = (tr[c].to_numpy(float) for c in ("t_ms", "x_m", "y_m"))
     ts = s["t_ms"].to_numpy(float)
     seg = np.clip(np.searchsorted(tt, ts) - 1, 0, tt.size - 2)
@@ -150,8 +167,8 @@ def compass_budget(walks: list[dict]) -> dict:
     W, X, Y, E = [], [], [], []
     for i, w in enumerate(walks):
         ok, th, px, py = segment_steps(w)
-        h = w["steps"]["heading_rad"].to_numpy()
-        c = w["steps"]["compass_rad"].to_numpy()
+        h = w["pdr"]["heading_rad"].to_numpy()
+        c = w["pdr"]["compass_rad"].to_numpy()
         fin = np.isfinite(c)
         m = ok & fin
         if m.sum() < 5 or fin.sum() < 20:
@@ -191,7 +208,7 @@ def compass_budget(walks: list[dict]) -> dict:
     F[:, 1] = np.abs(F[:, 1] / np.median(F[:, 1]) - 1.0)
     rho = [float(spearmanr(np.abs(pdr), F[:, j])[0]) for j in range(3)]
     return {
-        "rho": dict(zip(("residual spread", "field strength off the floor's", "steps"), rho)),
+        "rho": dict(zip(("residual spread", "field strength off the floor's", "step count"), rho)),
         "walks": len(pdr),
         "pdr": deg(np.abs(pdr)),
         "left": deg(np.abs(left)),
@@ -214,21 +231,17 @@ def source_agreement(bdir: Path, work: Path, workers: int) -> dict:
             config=load_config(sets=[f"steps.heading_source={src}"]),
             scheduler="processes",
             workers=workers,
-            stages=["steps"],
+            stages=[stage_for(Role.DEAD_RECKONING)],
         )
-        store = ArtefactStore(art)
-        for r in res.records:
-            if r["stage"] != "steps" or not r.get("key"):
-                continue
-            d = store.dir_for("steps", r["key"])
-            if pd.read_parquet(d / "heading.parquet")["source"].iloc[0] == src:
-                tabs.setdefault(r["walk"], {})[src] = pd.read_parquet(d / "steps.parquet")
+        for r in role_records(res.records, Role.DEAD_RECKONING):
+            if read_role(art, r, Role.START_HEADING)["source"].iloc[0] == src:
+                tabs.setdefault(r["walk"], {})[src] = read_role(art, r, Role.DEAD_RECKONING)
     err: dict[str, list[float]] = {"rotvec": [], "compass": [], "mean": []}
     for w, t in sorted(tabs.items()):
         if len(t) < 2:
             continue
         truth = read_truth(walk_dir(bdir, w) / "truth.parquet")
-        ok, th, _, _ = segment_steps({"steps": t["rotvec"], "truth": truth})
+        ok, th, _, _ = segment_steps({"pdr": t["rotvec"], "truth": truth})
         if ok.sum() < 5:
             continue
         e = {k: _cmean(th[ok] - t[k]["heading_rad"].to_numpy()[ok]) for k in ("rotvec", "compass")}
@@ -250,7 +263,7 @@ def wifi_fixes(walks: list[dict], k: int = 5, max_age_ms: int = 5000) -> np.ndar
             continue
         wf = read_wifi(w["wd"] / "wifi.parquet")
         wf = wf[(wf["scan_t_ms"] - wf["t_ms"]) <= max_age_ms]
-        est, tr = w["pf2"], w["truth"]
+        est, tr = w["final"], w["truth"]
         te, tt = est["t_ms"].to_numpy(float), tr["t_ms"].to_numpy(float)
         for st, g in wf.groupby("scan_t_ms"):
             if not (max(te[0], tt[0]) <= st <= min(te[-1], tt[-1])):
@@ -315,18 +328,12 @@ def magnetic_map(walks: list[dict], radius_m: float = 2.0) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--floors", nargs="*", default=["site1/F1", "site2/F8"])
-    ap.add_argument(
-        "--data",
-        type=Path,
-        default=os.environ.get("PFSURVEY_ILC20"),
-        help="the ILC20 data directory (<site>/<floor> folders); or $PFSURVEY_ILC20",
-    )
+    add_data_argument(ap, ILC20)
     ap.add_argument("--work", type=Path, default=None)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--no-wifi", action="store_true")
     a = ap.parse_args()
-    if a.data is None:
-        ap.error("give --data DIR (the ILC20 data directory) or set PFSURVEY_ILC20")
+    a.data = data_dir(a.data, ILC20)
     work = a.work or Path(tempfile.mkdtemp(prefix="pfs-heading-limits-"))
     print(
         f"# Heading limits on ILC20 ({platform.node()}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "

@@ -56,7 +56,7 @@ def _interp(t_est: np.ndarray, x: np.ndarray, y: np.ndarray, t: np.ndarray) -> n
 def place_errors(walk: dict) -> dict[str, np.ndarray | tuple[float, int]]:
     """Per waypoint after the start: the as-is and best-shift distances (m); the walk's
     similarity RSS (m^2) and waypoint count (RSS 0, n 0 when it has fewer than 5)."""
-    est, tr = walk["pf2"], walk["truth"]
+    est, tr = walk["final"], walk["truth"]
     te = est["t_ms"].to_numpy(float)
     ex, ey = est["x_m"].to_numpy(float), est["y_m"].to_numpy(float)
     tt = tr["t_ms"].to_numpy(float)
@@ -95,7 +95,7 @@ def _leg_heading(steps_t, heading, t0, t1) -> float | None:
 
 def corner_offsets(walk: dict) -> np.ndarray:
     """Per corner waypoint: waypoint time minus the gyro's turn time there, s."""
-    st = walk["steps"]
+    st = walk["pdr"]
     # heading_rad[i] is the heading between detections i-1 and i: its time is their middle
     te = st["t_event_ms"].to_numpy(float)
     t = np.concatenate([te[:1], 0.5 * (te[1:] + te[:-1])])
