@@ -54,6 +54,23 @@ ORDINARY = {
     ("pfsurvey/maps/fingerprints.py", "path"): "a field of the database's version record",
     ("pfsurvey/maps/rss90.py", "rss90"): "the function's own name in __all__",
     ("pfsurvey/report/checks.py", "closures"): "the closures-count note",
+    ("benchmarks/accuracy/floorplan_image.py", "pf2"): "the script's own subcommand",
+    ("benchmarks/speed/bench_gpmap.py", "path"): "a kind of test walk (along the path)",
+    ("benchmarks/speed/bench_pf2.py", "straight"): "the straight table's flag column",
+    ("benchmarks/speed/profile_filter.py", "straight"): "the straight table's flag column",
+}
+
+#: benchmark scripts other branches edit as this lands (issue 25's and 26's sessions): they
+#: still name stages and tables, and are converted to roles (`benchmarks.common.artefacts`)
+#: once those edits are merged; `test_pending_is_not_stale` keeps the list honest
+PENDING = {
+    "benchmarks/accuracy/accuracy_closures.py",
+    "benchmarks/accuracy/accuracy_ipin.py",
+    "benchmarks/accuracy/accuracy_pf2.py",
+    "benchmarks/accuracy/accuracy_real.py",
+    "benchmarks/accuracy/checkin_density.py",
+    "benchmarks/accuracy/checkin_sim.py",
+    "benchmarks/speed/bench_length.py",
 }
 
 
@@ -103,13 +120,14 @@ def _literals(path: Path):
             yield tok.start[0], v
 
 
-def leaks() -> list[str]:
+def leaks(pending: bool = False) -> list[str]:
+    """``file:line: 'name'`` of every leak (``pending``: in the `PENDING` files only)."""
     every, allowed = _names()
     out = []
     for top in SCANNED:
         for path in sorted((ROOT / top).rglob("*.py")):
             rel = path.relative_to(ROOT).as_posix()
-            if rel == REGISTRY or rel.startswith(CONFIG_PREFIX):
+            if rel == REGISTRY or rel.startswith(CONFIG_PREFIX) or (rel in PENDING) != pending:
                 continue
             mod = rel[:-3].replace("/", ".")
             own = allowed.get(mod, set())
@@ -125,6 +143,24 @@ def test_no_stage_or_table_name_outside_its_owner():
         "stage or table names outside their stage module (ask the registry for a role: "
         "pfsurvey.pipeline.registry.table_for / product_for):\n" + "\n".join(found)
     )
+
+
+def test_every_ordinary_word_is_still_there():
+    """An exemption whose literal left its file is dropped, not kept to hide a later leak."""
+    stale = [
+        f"{rel}: {word!r}"
+        for rel, word in ORDINARY
+        if not (ROOT / rel).exists() or word not in {v for _, v in _literals(ROOT / rel)}
+    ]
+    assert not stale, f"exemptions no longer needed: {stale}"
+
+
+def test_pending_is_not_stale():
+    """Every pending script exists and still names a stage or table (else drop it)."""
+    missing = sorted(p for p in PENDING if not (ROOT / p).exists())
+    assert not missing, f"PENDING names scripts that are not there: {missing}"
+    still = {line.split(":")[0] for line in leaks(pending=True)}
+    assert still == PENDING, f"converted, drop from PENDING: {sorted(PENDING - still)}"
 
 
 def test_the_check_sees_a_leak(tmp_path, monkeypatch):

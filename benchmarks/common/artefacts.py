@@ -23,6 +23,7 @@ from pfsurvey.pipeline.registry import (
     load_all_stages,
     table_for,
     tables_for,
+    topo_order,
 )
 from pfsurvey.pipeline.store import ArtefactStore
 
@@ -31,8 +32,10 @@ __all__ = [
     "stage_for",
     "table_name",
     "final_stage",
+    "chain_to",
     "final_method",
     "filter_methods",
+    "filter_stages",
     "method_for",
     "role_records",
     "role_dir",
@@ -65,6 +68,16 @@ def final_stage() -> str:
     return stage_for(Role.TRAJECTORY)
 
 
+def chain_to(stage: str) -> tuple[str, ...]:
+    """``stage`` and every stage it depends on, pipeline order, without the stages that have
+    no inputs (ingest): e.g. steps, pf1, straight, closures, pf2 for the final trajectory."""
+    need = {stage}
+    for st in reversed(topo_order()):
+        if st.name in need:
+            need |= set(st.upstream)
+    return tuple(st.name for st in topo_order() if st.name in need and st.inputs)
+
+
 def method_for(role: Role) -> str:
     """The evaluation's method name of the trajectory table playing ``role``
     (`pfsurvey.evaluate` rows' ``method``)."""
@@ -80,6 +93,11 @@ def method_for(role: Role) -> str:
 def final_method() -> str:
     """The evaluation's method name of the final trajectory."""
     return method_for(Role.TRAJECTORY)
+
+
+def filter_stages() -> list[str]:
+    """The stages of every trajectory (the filters), pipeline order: the final one last."""
+    return [stage for stage, _ in tables_for(Role.TRAJECTORY)]
 
 
 def filter_methods() -> list[str]:

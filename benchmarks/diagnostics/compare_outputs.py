@@ -50,9 +50,12 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from benchmarks.common.artefacts import database, published_products
+
 #: products published one file per walk or floor, compared by path
-FILE_PRODUCTS = ("trajectories", "survey_points", "maps")
-FINGERPRINT_TABLES = ("maps", "survey_points", "provenance")
+FILE_PRODUCTS = published_products()
+#: the fingerprint database's folder and tables
+DATABASE, FINGERPRINT_TABLES = database()
 DEFAULT_IGNORE = ("provenance.created_utc",)
 #: BLAS thread pins for the child processes (see the module docstring)
 ONE_THREAD = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
@@ -117,7 +120,7 @@ def file_tables(art: Path) -> dict[str, pa.Table]:
 
 def fingerprint_tables(art: Path) -> dict[str, pa.Table]:
     """``fingerprints/<table>`` -> the table's rows over all its files (see the module doc)."""
-    base = art / "fingerprints"
+    base = art / DATABASE
     parts: dict[str, list[tuple[tuple, pa.Table]]] = {}
     for p in _visible_parquet(base):
         comps = p.relative_to(base).parts[:-1] + (p.stem,)

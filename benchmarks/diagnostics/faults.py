@@ -69,6 +69,16 @@ from pathlib import Path
 
 import pandas as pd
 
+from benchmarks.common.artefacts import (
+    Role,
+    database,
+    published_products,
+    read_role,
+    role_records,
+    run_records,
+    stage_for,
+)
+
 REPO = Path(__file__).resolve().parents[2]
 SETS = ["pf2.n_min=600", "pf2.n_max=2000", "pf1.baselines=", "pf2.ablations="]
 KINDS = (
@@ -83,7 +93,7 @@ KINDS = (
     "index",
 )
 INPUT_KINDS = ("nightly_link", "nightly_crash", "same_size_mtime")  # issue 24, section below
-PUBLISHED = ("trajectories", "survey_points", "maps", "fingerprints")
+PUBLISHED = (*published_products(), database()[0])
 
 
 #: the other config of ``gc_race``: a new steps key for every walk
@@ -201,12 +211,13 @@ def _indexed_dirs(art: Path) -> list[Path]:
 
 
 def _downstream_of_steps(art: Path) -> list[Path]:
-    """The cache folders of every current task but ingest and steps (what reads a walk's
-    steps artefact, directly or not), from the index."""
+    """The cache folders of every current task but ingest's and the steps' (what reads a
+    walk's steps artefact, directly or not), from the index."""
     out = []
+    upstream = (stage_for(Role.WALK_META), stage_for(Role.DEAD_RECKONING))
     for f in (art / "index").glob("*.json"):
         for r in json.loads(f.read_text())["tasks"]:
-            if r["stage"] not in ("ingest", "steps") and r.get("key"):
+            if r["stage"] not in upstream and r.get("key"):
                 out.append(art / "cache" / r["stage"] / r["key"][:2] / r["key"])
     return out
 
@@ -270,11 +281,12 @@ def fault_index(art: Path, rng: random.Random) -> tuple[str, str | None]:
 def published(art: Path) -> dict[str, pd.DataFrame]:
     """Every published table, by path (the fingerprint database by table)."""
     out: dict[str, pd.DataFrame] = {}
-    for prod in ("trajectories", "survey_points", "maps"):
+    for prod in published_products():
         for p in sorted((art / prod).rglob("*.parquet")):
             out[str(p.relative_to(art))] = pd.read_parquet(p)
-    for t in ("maps", "survey_points", "provenance"):
-        d = art / "fingerprints" / t
+    db, tables = database()
+    for t in tables:
+        d = art / db / t
         if d.exists():
             df = pd.read_parquet(d).drop(columns=["created_utc"], errors="ignore")
             for c in df.columns:
@@ -642,12 +654,9 @@ def _edit_in_place(path: Path, data: bytes) -> None:
 
 
 def _ingest_start_x(art: Path, wid: str) -> tuple[str, float]:
-    import json
 
-    run_doc = json.loads((art / "run.json").read_text())
-    rec = next(t for t in run_doc["tasks"] if t["stage"] == "ingest" and t["walk"] == wid)
-    d = art / "cache" / "ingest" / rec["key"][:2] / rec["key"]
-    return rec["status"], float(pd.read_parquet(d / "meta.parquet")["start_x_m"].iloc[0])
+    rec = next(t for t in role_records(run_records(art), Role.WALK_META) if t["walk"] == wid)
+    return rec["status"], float(read_role(art, rec, Role.WALK_META)["start_x_m"].iloc[0])
 
 
 def fault_same_size_mtime(bdir, art, rng, work, clean) -> tuple[str, str | None]:

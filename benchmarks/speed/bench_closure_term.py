@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.common.artefacts import Role, final_stage, read_role
 from benchmarks.common.timing import header
 from benchmarks.speed.bench_length import run_child
 
@@ -107,21 +108,17 @@ def make_carry_hook(base):
 
 def _record(art: Path) -> dict:
     run = json.loads((art / "run.json").read_text())
-    return [r for r in run["tasks"] if r["stage"] == "pf2" and r.get("status") == "ok"][-1]
+    return [r for r in run["tasks"] if r["stage"] == final_stage() and r.get("status") == "ok"][-1]
 
 
 def _pf2_table(art: Path):
-    import pandas as pd
-
-    from pfsurvey.pipeline.store import ArtefactStore
-
-    rec = _record(art)
-    return pd.read_parquet(ArtefactStore(art).dir_for("pf2", rec["key"]) / "pf2.parquet")
+    return read_role(art, _record(art), Role.TRAJECTORY)
 
 
 def run_variant(variant: str, bdir: Path, art: Path, timeout_s: float) -> tuple[str, float, float]:
     """(status, elapsed_s or wall s, peak RSS GB) of one forced pf2 run in a fresh process."""
-    args = ["pf2", str(bdir), "--out", str(art), "--force", "pf2", "--scheduler", "sync", "-q"]
+    pf2 = final_stage()  # its command and its --force
+    args = [pf2, str(bdir), "--out", str(art), "--force", pf2, "--scheduler", "sync", "-q"]
     here = str(Path(__file__).resolve().parents[2])
     cmd = [sys.executable, "-c", CHILD, variant, here, *args]
     rc, wall, peak, tail = run_child(cmd, timeout_s)

@@ -21,6 +21,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from benchmarks.common.artefacts import Role, stage_for, table_name
+from pfsurvey.pipeline.registry import table_for, tables_for
+
 ROOT = Path(__file__).resolve().parents[2]
 
 from pfsurvey.closures.dtw import obe_dtw  # noqa: E402
@@ -84,11 +87,12 @@ def bench_stage(seed: int = 0) -> None:
                 "heading_rad": steps["heading_rad"],
             }
         )
-        tables = {
-            ("pf1", "pf1"): pf1,
-            ("steps", "steps"): steps,
-            ("ingest", "mag"): mag,
-            ("ingest", "accel"): acc,
+        ingest = stage_for(Role.WALK_META)
+        tables = {  # what the closures stage reads: the first filter's trajectory, ...
+            tables_for(Role.TRAJECTORY)[0]: pf1,
+            table_for(Role.DEAD_RECKONING): steps,
+            (ingest, "mag"): mag,
+            (ingest, "accel"): acc,
         }
         dur = (mag["t_ms"].iloc[-1] - mag["t_ms"].iloc[0]) / 1000
         print(f"walk {wid}: {dur:.0f} s, {len(st) - 1} steps, {len(mag)} magnetometer samples")
@@ -110,11 +114,11 @@ def bench_stage(seed: int = 0) -> None:
                 t0 = time.perf_counter()
                 out = closures_stage(ctx, cfg)
                 times.append(time.perf_counter() - t0)
-            cl, cand = out["closures"], out["closure_candidates"]
-            before = out["closures_all"].drop_duplicates(["step", "partner_step"])
+            cl, cand = out[table_name(Role.CLOSURES)], out[table_name(Role.CLOSURE_CANDIDATES)]
+            before = out[table_name(Role.CLOSURES_BEFORE)].drop_duplicates(["step", "partner_step"])
             print(
                 f"[{label}] stage time: best {min(times):.3f} s, median {np.median(times):.3f} s;"
-                f" MSPs {len(out['msps'])}, candidates {len(cand)} (valid {int(cand['valid'].sum())});"
+                f" MSPs {ctx.notes['msps']}, candidates {len(cand)} (valid {int(cand['valid'].sum())});"
                 f" rejected by {ctx.notes['rejected_by']}"
             )
             for tol in (1.5, 2.5):

@@ -78,7 +78,7 @@ def main() -> None:
     )
     for tree, rows in res.items():
         cells = []
-        for f in ("pf1", "pf2"):
+        for f in ("PF1", "PF2"):  # the filters as `profile_filter._filters` names them
             v = [r[f] for r in rows]
             cpu = min(r[f + "_cpu"] for r in rows)
             cells.append(f"{min(v):.3f} | {statistics.median(v):.3f} | {cpu:.3f}")

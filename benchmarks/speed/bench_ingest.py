@@ -23,6 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from benchmarks.common.artefacts import Role, stage_for
 from pfsurvey.io.ilc import import_ilc
 from pfsurvey.pipeline.graph import run_pipeline
 
@@ -45,7 +46,8 @@ def main() -> None:
         ap.error(
             "give FLOOR_DIR (an ILC20 floor directory) or set PFSURVEY_ILC20 (the ILC20 data directory)"
         )
-    stages = None if args.all_stages else ["ingest"]
+    ingest = stage_for(Role.WALK_META)
+    stages = None if args.all_stages else [ingest]
     print(
         f"# import + ingest benchmark\n\n{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
         f"{platform.node()}, {os.cpu_count()} cores, python {platform.python_version()}\n"
@@ -64,7 +66,7 @@ def main() -> None:
             [tmp / "B"], tmp / "A", scheduler=args.scheduler, workers=args.workers, stages=stages
         )
         t_cold = time.perf_counter() - t0
-        what = "all stages" if args.all_stages else "ingest"
+        what = "all stages" if args.all_stages else ingest
         print(
             f"{what} cold ({args.scheduler}, {args.workers} workers): {len(res.records)} tasks, "
             f"{res.counts}, {t_cold:.2f} s"
@@ -87,7 +89,7 @@ def main() -> None:
             sys.executable,
             "-m",
             "pfsurvey",
-            "run" if args.all_stages else "ingest",
+            "run" if args.all_stages else ingest,
             str(tmp / "B"),
             "--out",
             str(tmp / "A"),

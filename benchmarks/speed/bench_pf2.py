@@ -37,9 +37,19 @@ from pathlib import Path
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
 
-CHAIN = ("steps", "pf1", "straight", "closures", "pf2")
+from benchmarks.common.artefacts import (  # noqa: E402
+    Role,
+    chain_to,
+    final_stage,
+    read_role,
+    role_records,
+    stage_for,
+)
+
+CHAIN = chain_to(final_stage())  # steps, pf1, straight, closures, pf2
+#: what PF2 reads beyond the steps: the straight runs and the loop closures
+PF2_INPUTS = [stage_for(Role.CLOSURES), stage_for(Role.STRAIGHT)]
 
 
 def _one_core():
@@ -50,15 +60,10 @@ def _one_core():
 
 
 def _tables(art: Path, run: dict):
-    from pfsurvey.pipeline.store import ArtefactStore
+    def tab(role):
+        return read_role(art, role_records(run["tasks"], role)[0], role)
 
-    st = ArtefactStore(art)
-
-    def tab(stage, name=None):
-        r = next(r for r in run["tasks"] if r["stage"] == stage)
-        return pd.read_parquet(st.dir_for(stage, r["key"]) / f"{name or stage}.parquet")
-
-    return tab("steps"), tab("straight"), tab("closures")
+    return tab(Role.DEAD_RECKONING), tab(Role.STRAIGHT), tab(Role.CLOSURES)
 
 
 def _load(bdir: Path, art: Path):
@@ -159,7 +164,7 @@ def main() -> None:
             start_heading="given",
         )
         art = tmp / "art"
-        res = run_pipeline([bdir], art, scheduler="sync", stages=["closures", "straight"])
+        res = run_pipeline([bdir], art, scheduler="sync", stages=PF2_INPUTS)
         assert res.ok, res.failed
         steps, straight, clos, meta, fp = _load(bdir, art)
         print(
@@ -230,7 +235,9 @@ def main() -> None:
         for i in range(args.repeat):
             art2 = tmp / f"chain{i}"
             t = time.perf_counter()
-            res = run_pipeline([bdir], art2, config=load_config(), scheduler="sync", stages=["pf2"])
+            res = run_pipeline(
+                [bdir], art2, config=load_config(), scheduler="sync", stages=[final_stage()]
+            )
             wall = time.perf_counter() - t
             assert res.ok, res.failed
             el = {r["stage"]: r["elapsed_s"] for r in res.records}

@@ -22,27 +22,24 @@ import sys
 import tempfile
 from pathlib import Path
 
+from benchmarks.common.artefacts import Role, final_stage, read_role
 from benchmarks.common.timing import header
 
 
 def _pf2_record(art: Path) -> dict:
     run = json.loads((art / "run.json").read_text())
-    return [r for r in run["tasks"] if r["stage"] == "pf2" and r.get("status") == "ok"][-1]
+    return [r for r in run["tasks"] if r["stage"] == final_stage() and r.get("status") == "ok"][-1]
 
 
 def _pf2_table(art: Path):
-    import pandas as pd
-
-    from pfsurvey.pipeline.store import ArtefactStore
-
-    d = ArtefactStore(art).dir_for("pf2", _pf2_record(art)["key"])
-    return pd.read_parquet(d / "pf2.parquet")
+    return read_role(art, _pf2_record(art), Role.TRAJECTORY)
 
 
 def one(src: Path, bdir: Path, art: Path) -> tuple[float, float]:
     """(pf2 elapsed_s, peak RSS GB) of one forced run with ``src`` on PYTHONPATH."""
-    cmd = [sys.executable, "-m", "pfsurvey", "pf2", str(bdir), "--out", str(art)]
-    cmd += ["--force", "pf2", "--scheduler", "sync", "-q"]
+    pf2 = final_stage()  # its command and its --force
+    cmd = [sys.executable, "-m", "pfsurvey", pf2, str(bdir), "--out", str(art)]
+    cmd += ["--force", pf2, "--scheduler", "sync", "-q"]
     env = {**os.environ, "PYTHONPATH": str(src.resolve())}
     with tempfile.TemporaryDirectory() as cwd, tempfile.TemporaryFile() as err:
         p = subprocess.Popen(cmd, env=env, cwd=cwd, stdout=subprocess.DEVNULL, stderr=err)

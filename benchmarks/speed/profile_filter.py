@@ -62,9 +62,10 @@ def _setup(work: Path):
             layout="office",
             start_heading="given",
         )
-    res = run_pipeline([bdir], art, scheduler="sync", stages=["closures", "straight"])
+    from benchmarks.speed.bench_pf2 import PF2_INPUTS, _load
+
+    res = run_pipeline([bdir], art, scheduler="sync", stages=PF2_INPUTS)
     assert res.ok, res.failed
-    from benchmarks.speed.bench_pf2 import _load
 
     return _load(bdir, art)
 
@@ -153,9 +154,9 @@ def _filters(steps, straight, clos, meta, fp, n_max_list):
 
         return go
 
-    out["pf1"] = mk(PF1Config(), False)
+    out["PF1"] = mk(PF1Config(), False)
     for n in n_max_list:
-        out[f"pf2 n_max={n}"] = mk(replace(PF2Config(), n_max=n), True)
+        out[f"PF2 n_max={n}"] = mk(replace(PF2Config(), n_max=n), True)
     return out
 
 

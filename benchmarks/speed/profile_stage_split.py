@@ -24,6 +24,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from benchmarks.common.artefacts import filter_stages
+
 #: part -> (function patterns, caller file or None): a part counts only the calls made
 #: from that file (the stage's own module), so that the smoother and the tables that the
 #: baselines run inside are counted with the baselines
@@ -64,7 +66,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--duration-s", type=float, default=600)
     ap.add_argument("--work", type=Path, default=None)
-    ap.add_argument("--stages", nargs="+", default=["pf1", "pf2"])
+    ap.add_argument("--stages", nargs="+", default=filter_stages())
     args = ap.parse_args()
     work = args.work or Path(tempfile.mkdtemp(prefix="pfs-split-"))
     bdir, art = work / "B", work / "A"
