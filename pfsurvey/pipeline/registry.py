@@ -163,8 +163,8 @@ class Figure:
     """A report figure drawn from one stage's tables (walk or floor scope).
 
     The report draws it on the page of each walk or floor whose artefact of the stage holds
-    every table in ``tables``, as a section of its own, in pipeline order after the report's
-    own figures.
+    every table in ``tables``, in pipeline order after the report's own figures: a section
+    of the floor page, or under the walk page's figures (``img/walk-<walk>-<name>.png``).
 
     Attributes
     ----------
@@ -173,10 +173,11 @@ class Figure:
     draw : str
         ``"module:function"``; ``function(job) -> dict`` draws ``job["out"]``. The job holds
         ``tables`` (the figure's input names -> parquet paths), ``notes`` (the stage's
-        manifest notes), the floor's ``floorplan``, ``image``, ``image_extent``, ``paths``
-        and ``points`` (published trajectories and survey points of walks not lost, as
-        (walk, path) pairs), ``reference`` (what the reference map was made from) and
-        ``params``.
+        manifest notes), ``params``, and the floor's ``floorplan``, ``image`` and
+        ``image_extent``; a floor figure's also ``paths`` and ``points`` (published
+        trajectories and survey points of walks not lost, as (walk, path) pairs) and
+        ``reference`` (what the reference map was made from), a walk figure's ``truth`` (the
+        walk's truth table, or None).
     title : str
         Section heading.
     caption : str

@@ -509,6 +509,8 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
             floor_jobs += _declared_jobs(f, base, fd, lab, paths, points, reference)
             for w in f.walks:
                 meta = w.walk_meta()
+                for label, job in _declared_walk_jobs(w, base, fd, lab):
+                    walk_jobs.append((0, label, job))
                 tables = _walk_tables(w)
                 if not (tables[Role.DEAD_RECKONING] or tables["trajectories"]):
                     continue
@@ -532,6 +534,41 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
                 )
     walk_jobs.sort(key=lambda x: -x[0])
     return floor_jobs + [(lab, job) for _, lab, job in walk_jobs]
+
+
+def declared_walk_figure(fd: Path, walk: str, name: str) -> Path:
+    """Where a walk figure a stage declares is drawn (`Figure.name`)."""
+    return fd / "img" / f"walk-{walk}-{name}.png"
+
+
+def _declared_walk_jobs(
+    w: WalkInfo, base: dict[str, Any], fd: Path, lab: str
+) -> list[tuple[str, dict[str, Any]]]:
+    """The jobs of the walk figures the walk stages declare (`Figure`), pipeline order: one
+    per figure whose stage finished with every table it draws."""
+    jobs = []
+    for st, fg in declared_figures("walk"):
+        tables = {k: w.table(st.name, t) for k, t in fg.tables.items()}
+        if any(p is None for p in tables.values()):
+            continue
+        man = w.manifest(st.name)
+        truth = w.role_table(Role.TRUTH)
+        jobs.append(
+            (
+                f"{lab} walk {w.walk} {fg.nav or fg.title}",
+                dict(
+                    base,
+                    kind="declared",
+                    draw=fg.draw,
+                    out=str(declared_walk_figure(fd, w.walk, fg.name)),
+                    tables={k: str(p) for k, p in tables.items()},
+                    notes=dict(man.notes) if man is not None else {},
+                    params=dict(fg.params),
+                    truth=str(truth) if truth else None,
+                ),
+            )
+        )
+    return jobs
 
 
 def _declared_jobs(

@@ -595,6 +595,11 @@ def walk_page(art, out, b, f, w, info, results, methods, run, cfg, checkins=None
         if r
         else '<p class="muted">No trajectory to draw.</p>'
     )
+    for _, fg in declared_figures("walk"):
+        rel = f"img/walk-{w.walk}-{fg.name}.png"
+        r = results.get(str(fd / rel))
+        if r:
+            figs += f"<h3>{esc(fg.title)}</h3>" + figure(rel, fg.caption, ok=bool(r["ok"]))
     body = (
         verdict
         + "<h2>Warnings</h2>"
