@@ -24,7 +24,7 @@ from pfsurvey.config import FingerprintsConfig, section_hash
 from pfsurvey.errors import StageSkipped
 from pfsurvey.io.building import read_table
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import Publish, stage
+from pfsurvey.pipeline.registry import Publish, Table, stage
 
 __all__ = ["fingerprints", "STAGE_VERSION", "SP_COLUMNS"]
 
@@ -48,7 +48,34 @@ def publish_database(art, building: str, tables, key: str, force: bool = False):
     publish=Publish(
         "fingerprints", writer=publish_database, tables=("maps", "survey_points", "provenance")
     ),
-    outputs=("fingerprints", "maps", "survey_points", "provenance"),
+    outputs=(
+        Table(
+            "fingerprints",
+            None,
+            ("building", "floor", "n_points", "n_aps", "n_walks"),
+            units={"building": "", "floor": "", "n_points": "1", "n_aps": "1", "n_walks": "1"},
+            doc="one floor's counts in the database",
+        ),
+        Table(
+            "maps",
+            None,
+            ("x_m", "y_m", "bssid", "mean_dbm", "var_db2", "building", "floor"),
+            doc="the database's maps: an AP's RSS at a grid point of a floor",
+        ),
+        Table(
+            "survey_points",
+            None,
+            ("walk", "t_ms", "scan_t_ms", "bssid", "rssi_dbm", "x_m", "y_m", "building", "floor"),
+            doc="the database's labelled readings",
+        ),
+        Table(
+            "provenance",
+            None,
+            ("building", "floor", "walks", "n_walks", "config_hash", "code_version"),
+            units={"building": "", "floor": "", "walks": "", "n_walks": "1"},
+            doc="what each floor's entries were made from",
+        ),
+    ),
 )
 def fingerprints(ctx: StageContext, cfg: FingerprintsConfig) -> dict[str, pd.DataFrame]:
     """Collect the building's maps and labelled survey points with their provenance."""

@@ -159,7 +159,12 @@ def excluded_walks(ctx: StageContext, exclude: str) -> dict[str, str]:
             ("x_m", "y_m", "bssid", "mean_dbm", "var_db2"),
             doc="one access point's predicted RSS at one grid point",
         ),
-        "gpmap_params",
+        Table(
+            "gpmap_params",
+            None,
+            ("bssid", "n_heard", "length_scale_m", "signal_std_db", "noise_std_db"),
+            doc="one access point's fitted GP hyperparameters",
+        ),
     ),
     figures=(
         Figure(
@@ -269,8 +274,18 @@ def truth_readings(ctx: StageContext, max_age_ms: int) -> tuple[pd.DataFrame, li
             ("x_m", "y_m", "bssid", "mean_dbm", "var_db2"),
             doc="one access point's reference RSS at one grid point",
         ),
-        "gpmap_ref_params",
-        "ref_readings",
+        Table(
+            "gpmap_ref_params",
+            None,
+            ("bssid", "n_heard", "length_scale_m", "signal_std_db", "noise_std_db"),
+            doc="one access point's fitted GP hyperparameters",
+        ),
+        Table(
+            "ref_readings",
+            None,
+            ("walk", "t_ms", "bssid", "rssi_dbm", "x_m", "y_m"),
+            doc="a reference reading at its true position",
+        ),
     ),
 )
 def gpmap_ref(ctx: StageContext, cfg: GPMapConfig) -> dict[str, pd.DataFrame]:

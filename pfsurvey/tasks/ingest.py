@@ -113,23 +113,39 @@ def read_walk_tables(
     inputs=(),
     config="ingest",
     outputs=(
-        *SENSORS,
-        *ORIENTATION,
+        *(
+            Table(
+                n, None, ("t_ms", "x", "y", "z"), units={c: u for c in "xyz"}, doc=f"a {n} sample"
+            )
+            for n, (_, u) in {**SENSORS, **ORIENTATION}.items()
+        ),
         Table(
             "wifi",
             Role.WIFI,
             ("t_ms", "scan_t_ms", "bssid", "ssid", "rssi_dbm", "freq_mhz"),
             doc="one access point heard in one scan",
         ),
-        Table("truth", Role.TRUTH, ("t_ms", "x_m", "y_m"), doc="a true position"),
+        Table("truth", Role.TRUTH, ("t_ms", "x_m", "y_m", "room"), doc="a true position"),
         Table(
             "checkins",
             Role.CHECKINS,
             ("t_ms", "x_m", "y_m", "sigma_m", "source"),
             doc="a surveyor's tap on the floorplan",
         ),
-        "ingest",
-        Table("meta", Role.WALK_META, doc="walk.toml as read, one row"),
+        Table(
+            "ingest",
+            None,
+            ("walk", "floor", "t_start_ms", "t_end_ms", "duration_s", "accel_n", "accel_hz"),
+            units={"walk": "", "floor": "", "accel_n": "1"},
+            doc="what the walk holds: spans, counts and rates (one row)",
+        ),
+        Table(
+            "meta",
+            Role.WALK_META,
+            ("id", "floor", "start_x_m", "start_y_m", "start_heading_rad", "truth_kind"),
+            units={"id": "", "floor": "", "truth_kind": ""},
+            doc="walk.toml as read (one row)",
+        ),
     ),
 )
 def ingest(ctx: StageContext, cfg: IngestConfig) -> dict[str, pd.DataFrame]:

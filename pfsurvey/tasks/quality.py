@@ -13,7 +13,7 @@ import pandas as pd
 
 from pfsurvey.config import QualityConfig
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import stage
+from pfsurvey.pipeline.registry import Table, stage
 
 __all__ = ["quality", "STAGE_VERSION"]
 
@@ -27,7 +27,15 @@ STAGE_VERSION = 2  # 2: a walk of no steps is lost
     inputs=("steps", "pf1", "pf2"),
     config="quality",
     summary_notes=("quality", "quality_reasons"),
-    outputs=("quality",),
+    outputs=(
+        Table(
+            "quality",
+            None,
+            ("verdict", "reasons", "steps", "spread_end_m", "spread_max_m", "pf1_pf2_m"),
+            units={"verdict": "", "reasons": "", "steps": "1"},
+            doc="the walk's verdict (ok / ambiguous / lost) and its signals (one row)",
+        ),
+    ),
 )
 def quality(ctx: StageContext, cfg: QualityConfig) -> dict[str, pd.DataFrame]:
     """Judge whether the walk's trajectory can be trusted (ok / ambiguous / lost)."""

@@ -31,7 +31,7 @@ from pfsurvey.config import LocateConfig, RSS90Config
 from pfsurvey.errors import StageSkipped
 from pfsurvey.io.building import read_table
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import Figure, Score, stage
+from pfsurvey.pipeline.registry import Figure, Score, Table, stage
 
 __all__ = ["rss90", "positioning", "STAGE_VERSION"]
 
@@ -45,7 +45,29 @@ STAGE_VERSION = 1
     inputs=("gpmap", "gpmap_ref"),
     config="rss90",
     scores=(Score("rss90_summary", kind="floor_row", name="rss90"),),
-    outputs=("rss90", "rss90_summary", "rss90_heat", "rss90_cdf"),
+    outputs=(
+        Table(
+            "rss90",
+            None,
+            ("x_m", "y_m", "bssid", "mean1_dbm", "var1_db2", "mean2_dbm", "var2_db2", "rss90_db"),
+            doc="RSS90 of one AP at one grid point both maps share (1: survey, 2: reference)",
+        ),
+        Table(
+            "rss90_summary",
+            None,
+            ("floor", "n", "n_points", "n_aps", "median_db", "p90_db", "mean_db"),
+            units={"floor": "", "n": "1", "n_points": "1", "n_aps": "1"},
+            doc="the floor's RSS90 figures (one row)",
+        ),
+        Table(
+            "rss90_heat",
+            None,
+            ("x_m", "y_m", "rss90_median_db", "rss90_mean_db", "n_aps"),
+            units={"n_aps": "1"},
+            doc="a grid point's RSS90 over its APs",
+        ),
+        Table("rss90_cdf", None, ("quantile", "rss90_db"), units={"quantile": "1"}, doc="the CDF"),
+    ),
     figures=(
         Figure(
             "rss90",
@@ -106,7 +128,22 @@ def rss90(ctx: StageContext, cfg: RSS90Config) -> dict[str, pd.DataFrame]:
     inputs=("ingest", "gpmap", "?gpmap_ref", "survey_points"),
     config="locate",
     scores=(Score("positioning", kind="floor_rows"),),
-    outputs=("positioning", "positioning_points"),
+    outputs=(
+        Table(
+            "positioning",
+            None,
+            ("floor", "map", "test", "n", "error_p50_m", "error_p90_m", "error_mean_m"),
+            units={"floor": "", "map": "", "test": "", "n": "1"},
+            doc="positioning errors of one map on one kind of test scans",
+        ),
+        Table(
+            "positioning_points",
+            None,
+            ("map", "test", "t_ms", "x_m", "y_m", "true_x_m", "true_y_m", "error_m"),
+            units={"map": "", "test": ""},
+            doc="one test scan's estimate and error",
+        ),
+    ),
     figures=(
         Figure(
             "positioning",

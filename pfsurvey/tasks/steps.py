@@ -105,7 +105,7 @@ def steps_from_tables(
             units={"source": "", "usable_share": "1", "reason": ""},
             doc="the start heading estimate (one row)",
         ),
-        "stride",
+        Table("stride", None, ("weinberg_m",), doc="the walk's Weinberg stride (one row)"),
     ),
 )
 def steps(ctx: StageContext, cfg: StepsConfig) -> dict[str, pd.DataFrame]:

@@ -42,7 +42,9 @@ STAGE_VERSION = 1
             ("walk", "t_ms", "scan_t_ms", "bssid", "rssi_dbm", "x_m", "y_m"),
             doc="a WiFi reading labelled with the trajectory's position at its time",
         ),
-        "path",
+        Table(
+            "path", None, ("t_ms", "x_m", "y_m"), doc="the trajectory the readings were placed on"
+        ),
     ),
 )
 def survey_points(ctx: StageContext, cfg: SurveyPointsConfig) -> dict[str, pd.DataFrame]:

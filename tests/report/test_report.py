@@ -319,3 +319,27 @@ def test_buildings_outside_the_last_invocation_come_from_the_index(report, tmp_p
     assert f["coverage_share"] == pytest.approx(_floor(report)[1]["coverage_share"], rel=1e-12)
     idx = (art / "report" / "index.html").read_text()
     assert "from the artefact index" in idx
+
+
+def test_every_table_has_the_columns_its_stage_declares(report):
+    """`Table.columns` (with their units) are what the stages write, in every artefact."""
+    import pyarrow.parquet as pq
+
+    from pfsurvey.pipeline import registry
+
+    stages = registry.load_all_stages()
+    seen = set()
+    for r in json.loads((report["art"] / "run.json").read_text())["tasks"]:
+        if not r.get("key") or r["stage"] not in stages:
+            continue
+        st = stages[r["stage"]]
+        d = report["art"] / "cache" / st.name / r["key"][:2] / r["key"]
+        for t in st.tables:
+            assert t.columns, f"{st.name}.{t.name} declares no columns"
+            p = d / f"{t.name}.parquet"
+            if p.exists():
+                have = pq.read_schema(p).names
+                missing = [c for c in t.columns if c not in have]
+                assert not missing, f"{st.name}.{t.name} lacks declared {missing}"
+                seen.add((st.name, t.name))
+    assert len(seen) >= 30  # nearly every table of a full run was checked
