@@ -24,7 +24,8 @@ from pfsurvey.pipeline.registry import STAGE_MODULES, load_all_stages
 
 ROOT = Path(__file__).resolve().parents[1]
 SCANNED = ("pfsurvey", "benchmarks")
-REGISTRY = "pfsurvey/pipeline/registry.py"
+#: the registry and its declared outputs (`Role`, whose values name the roles)
+REGISTRY = ("pfsurvey/pipeline/registry.py", "pfsurvey/pipeline/outputs.py")
 
 #: the walk directory's files (docs/contract.md "Building directory"), which ingest copies
 #: under the same names: the input format's names, read by the importers and simulators
@@ -127,7 +128,7 @@ def leaks(pending: bool = False) -> list[str]:
     for top in SCANNED:
         for path in sorted((ROOT / top).rglob("*.py")):
             rel = path.relative_to(ROOT).as_posix()
-            if rel == REGISTRY or rel.startswith(CONFIG_PREFIX) or (rel in PENDING) != pending:
+            if rel in REGISTRY or rel.startswith(CONFIG_PREFIX) or (rel in PENDING) != pending:
                 continue
             mod = rel[:-3].replace("/", ".")
             own = allowed.get(mod, set())

@@ -16,17 +16,19 @@ from pfsurvey.files import json_text
 from pfsurvey.pipeline.lease import OutputError, reader_lease, stale_temp_dirs, temp_dir_name
 from pfsurvey.pipeline.registry import (
     Role,
-    declared_figures,
-    get_stage,
     load_all_stages,
     product_for,
-    table_for,
-    tables_for,
 )
 from pfsurvey.report.checkins import checkins_path
-from pfsurvey.report.collect import BuildingInfo, FloorInfo, WalkInfo, collect, lost_walks
+from pfsurvey.report.collect import BuildingInfo, WalkInfo, collect, lost_walks
 from pfsurvey.report.coverage import COVER_RADIUS_M
 from pfsurvey.report.site import core_methods, floor_dir, published_file, rel_link, write_pages
+from pfsurvey.report.stage_figures import (
+    declared_jobs,
+    declared_walk_jobs,
+    table_paths,
+    walk_tables,
+)
 
 __all__ = ["write_report"]
 
@@ -358,57 +360,6 @@ def _render(
     return ev, results, colors
 
 
-#: the single tables a walk figure draws, by role (`pfsurvey.report.figures_walk`)
-_WALK_ROLES = (
-    Role.TRUTH,
-    Role.DEAD_RECKONING,
-    Role.STRAIGHT,
-    Role.CLOSURES_BEFORE,
-    Role.CLOSURE_CANDIDATES,
-)
-
-
-def _walk_tables(w: WalkInfo) -> dict[str, Any]:
-    """The tables of the walk figure by role: one path (or None) each of `_WALK_ROLES`;
-    ``trajectories``: (method, label, path) of every filter's trajectory, the final one
-    last; ``clouds`` and ``variants``: the paths of every table of those roles."""
-    out: dict[str, Any] = {}
-    for role in _WALK_ROLES:
-        p = w.role_table(role)
-        out[role] = str(p) if p else None
-    dr = table_for(Role.DEAD_RECKONING)
-    out["dead_reckoning_method"] = _method_of(*dr)[:2] if dr else None
-    trajs = []
-    for s, t in tables_for(Role.TRAJECTORY, w.stages):
-        if (p := w.table(s, t)) is not None:
-            trajs.append((*_method_of(s, t), str(p)))
-    out["trajectories"] = trajs
-    out["clouds"] = [
-        (_method_of(s, tr)[1] if (tr := get_stage(s).provides.get(Role.TRAJECTORY)) else s, str(p))
-        for s, p in w.role_tables(Role.CLOUD)
-    ]
-    out["variants"] = [str(p) for _, p in w.role_tables(Role.VARIANTS)]
-    return out
-
-
-def _method_of(stage: str, table: str) -> tuple[str, str]:
-    """(method, label) of a stage's scored trajectory table (`Score`)."""
-    sc = next((sc for sc in get_stage(stage).scores if sc.table == table), None)
-    method = str(sc.method_name()) if sc is not None else table
-    return method, (sc.label if sc is not None and sc.label else method)
-
-
-def _table_paths(tables: dict[str, Any]) -> list[str]:
-    """Every path in a `_walk_tables` result."""
-    out = []
-    for v in tables.values():
-        if isinstance(v, str):
-            out.append(v)
-        elif isinstance(v, list):
-            out += [x[-1] if isinstance(x, tuple) else x for x in v]
-    return out
-
-
 def floor_inputs(art: Path, walks: list[WalkInfo]) -> tuple[list, list, list, list]:
     """The published files a floor's figures draw, as (walk id, path) pairs.
 
@@ -506,15 +457,15 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
                     dict(base, kind="floor_plan", out=str(fd / "plan.png"), inputs=plan_inputs(fp)),
                 ),
             ]
-            floor_jobs += _declared_jobs(f, base, fd, lab, paths, points, reference)
+            floor_jobs += declared_jobs(f, base, fd, lab, paths, points, reference)
             for w in f.walks:
                 meta = w.walk_meta()
-                for label, job in _declared_walk_jobs(w, base, fd, lab):
+                for label, job in declared_walk_jobs(w, base, fd, lab):
                     walk_jobs.append((0, label, job))
-                tables = _walk_tables(w)
+                tables = walk_tables(w)
                 if not (tables[Role.DEAD_RECKONING] or tables["trajectories"]):
                     continue
-                size = sum(Path(p).stat().st_size for p in _table_paths(tables))
+                size = sum(Path(p).stat().st_size for p in table_paths(tables))
                 walk_jobs.append(
                     (
                         size,
@@ -534,75 +485,3 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
                 )
     walk_jobs.sort(key=lambda x: -x[0])
     return floor_jobs + [(lab, job) for _, lab, job in walk_jobs]
-
-
-def declared_walk_figure(fd: Path, walk: str, name: str) -> Path:
-    """Where a walk figure a stage declares is drawn (`Figure.name`)."""
-    return fd / "img" / f"walk-{walk}-{name}.png"
-
-
-def _declared_walk_jobs(
-    w: WalkInfo, base: dict[str, Any], fd: Path, lab: str
-) -> list[tuple[str, dict[str, Any]]]:
-    """The jobs of the walk figures the walk stages declare (`Figure`), pipeline order: one
-    per figure whose stage finished with every table it draws."""
-    jobs = []
-    for st, fg in declared_figures("walk"):
-        tables = {k: w.table(st.name, t) for k, t in fg.tables.items()}
-        if any(p is None for p in tables.values()):
-            continue
-        man = w.manifest(st.name)
-        truth = w.role_table(Role.TRUTH)
-        jobs.append(
-            (
-                f"{lab} walk {w.walk} {fg.nav or fg.title}",
-                dict(
-                    base,
-                    kind="declared",
-                    draw=fg.draw,
-                    out=str(declared_walk_figure(fd, w.walk, fg.name)),
-                    tables={k: str(p) for k, p in tables.items()},
-                    notes=dict(man.notes) if man is not None else {},
-                    params=dict(fg.params),
-                    truth=str(truth) if truth else None,
-                ),
-            )
-        )
-    return jobs
-
-
-def _declared_jobs(
-    f: FloorInfo,
-    base: dict[str, Any],
-    fd: Path,
-    lab: str,
-    paths: list,
-    points: list,
-    reference: str,
-) -> list[tuple[str, dict[str, Any]]]:
-    """The jobs of the figures the floor stages declare (`Figure`), pipeline order: one
-    per figure whose stage finished with every table the figure draws."""
-    jobs = []
-    for st, fg in declared_figures("floor"):
-        tables = {k: f.table(st.name, t) for k, t in fg.tables.items()}
-        if any(p is None for p in tables.values()):
-            continue
-        man = f.stages.get(st.name, {}).get("manifest")
-        jobs.append(
-            (
-                f"{lab} {fg.nav or fg.title}",
-                dict(
-                    base,
-                    kind="declared",
-                    draw=fg.draw,
-                    out=str(fd / f"{fg.name}.png"),
-                    tables={k: str(p) for k, p in tables.items()},
-                    notes=dict(man.notes) if man is not None else {},
-                    params=dict(fg.params),
-                    points=points,
-                    paths=paths,
-                    reference=reference,
-                ),
-            )
-        )
-    return jobs

@@ -15,7 +15,6 @@ from pfsurvey.pipeline.registry import (
     declared_figures,
     get_stage,
     table_for,
-    topo_order,
     trajectory_methods,
 )
 from pfsurvey.report.checkins import floor_checkins, floor_summary_html, walk_checkins_html
@@ -40,6 +39,12 @@ from pfsurvey.report.pages import (
     sortable_table,
     warnings_html,
 )
+from pfsurvey.report.stage_figures import (
+    declared_html,
+    declared_walk_html,
+    no_map_html,
+    walks_in_map,
+)
 
 __all__ = [
     "write_pages",
@@ -49,8 +54,6 @@ __all__ = [
     "published_file",
     "core_methods",
     "final_method",
-    "confidence_html",
-    "positioning_html",
 ]
 
 
@@ -259,7 +262,7 @@ def write_pages(
                 (", ".join(esc(x) for x in unv) if unv else "none") if unv is not None else DASH
             )
             spots = conf.get("spots") or []
-            pos = _walks_in_map(fe)
+            pos = walks_in_map(fe)
             rss = fe.get("rss90_median_db")
             cov_pct = 100 * cov["coverage_share"] if "coverage_share" in cov else None
             body = [
@@ -407,101 +410,6 @@ def write_pages(
     return [idx] + pages
 
 
-def declared_html(
-    fd: Path, results: dict, fe: dict[str, Any], stages: dict[str, dict[str, Any]], fig
-) -> list[str]:
-    """The floor page's sections of the figures its stages declare (`Figure`), pipeline
-    order: heading, the figure's ``html`` before, the image, its ``html`` after."""
-    import importlib
-
-    out = []
-    for st, fg in declared_figures("floor"):
-        before = after = ""
-        if fg.html:
-            mod, _, name = fg.html.partition(":")
-            fn = getattr(importlib.import_module(mod), name)
-            score = next(
-                (sc.name or st.name for sc in st.scores if sc.kind != "trajectory"), st.name
-            )
-            res = results.get(str(fd / f"{fg.name}.png"), {})
-            before, after = fn(res, fe.get(score), stages)
-        out += [
-            f'<h2 id="{esc(fg.anchor or fg.name)}">{esc(fg.title)}</h2>',
-            before,
-            fig(f"{fg.name}.png", fg.caption),
-            after,
-        ]
-    return out
-
-
-def confidence_html(result: dict[str, Any], score: Any, stages: dict) -> tuple[str, str]:
-    """Around the map-confidence figure: why a map is empty (before), the least certain
-    spots the figure found (after)."""
-    spots = result.get("spots") or []
-    spots_html = (
-        (
-            "<table><thead><tr><th>#</th><th>x (m)</th><th>y (m)</th><th>map sd (dB)</th>"
-            "<th>nearest survey point (m)</th></tr></thead><tbody>"
-            + "".join(
-                f"<tr><td>{i}</td><td class=num>{x:.1f}</td><td class=num>{y:.1f}</td>"
-                f"<td class=num>{s:.1f}</td><td class=num>{d:.1f}</td></tr>"
-                for i, (x, y, s, d) in enumerate(spots, 1)
-            )
-            + "</tbody></table>"
-        )
-        if spots
-        else ""
-    )
-
-    return no_map_html(stages), spots_html
-
-
-def _walks_in_map(fe: dict[str, Any]) -> dict[str, dict[str, Any]]:
-    """Map (``pfs``, ``ref``) -> the ``walks_in_map`` positioning row of the floor's score
-    entry, from every stage scoring floor rows (`Score`, ``kind="floor_rows"``)."""
-    out = {}
-    for st in topo_order():
-        for sc in st.scores:
-            if sc.kind == "floor_rows":
-                for p in fe.get(sc.name or st.name) or []:
-                    if isinstance(p, dict) and p.get("test") == "walks_in_map":
-                        out[p["map"]] = p
-    return out
-
-
-def positioning_html(result: dict[str, Any], score: Any, stages: dict) -> tuple[str, str]:
-    """Before the positioning figure: the median errors with the mapped walks' test scans
-    on both maps (``score``: the stage's floor rows)."""
-    pos = {p["map"]: p for p in score or [] if p.get("test") == "walks_in_map"}
-    if not {"pfs", "ref"} <= set(pos):
-        return "", ""
-    return (
-        f"<p>Median error with test scans of the mapped walks: PFSurvey map "
-        f"{fmt(pos['pfs']['error_p50_m'], 2)} m, reference map "
-        f"{fmt(pos['ref']['error_p50_m'], 2)} m.</p>",
-        "",
-    )
-
-
-def no_map_reasons(stages: dict[str, dict[str, Any]]) -> list[str]:
-    """Why the floor's maps are empty: the ``empty_reason`` notes of its map stages."""
-    out = []
-    for name in (st.name for st in topo_order() if st.name in stages):
-        m = stages.get(name, {}).get("manifest")
-        why = m.notes.get("empty_reason") if m is not None else None
-        if why:
-            out.append(str(why))
-    return out
-
-
-def no_map_html(stages: dict[str, dict[str, Any]]) -> str:
-    """A warning paragraph per empty map of the floor, saying why (empty when both exist)."""
-    return "".join(
-        f'<p class="nomap" style="background:#fff1dc;padding:.4em .8em"><b>{esc(why)}</b></p>'
-        for why in no_map_reasons(stages)
-    )
-
-
 def lost_note(lost: list[str] | None) -> str:
     """What the coverage box adds for the floor's lost walks (not counted as coverage)."""
     if not lost:
@@ -595,11 +503,7 @@ def walk_page(art, out, b, f, w, info, results, methods, run, cfg, checkins=None
         if r
         else '<p class="muted">No trajectory to draw.</p>'
     )
-    for _, fg in declared_figures("walk"):
-        rel = f"img/walk-{w.walk}-{fg.name}.png"
-        r = results.get(str(fd / rel))
-        if r:
-            figs += f"<h3>{esc(fg.title)}</h3>" + figure(rel, fg.caption, ok=bool(r["ok"]))
+    figs += declared_walk_html(fd, w.walk, results)
     body = (
         verdict
         + "<h2>Warnings</h2>"

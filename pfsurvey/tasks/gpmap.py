@@ -177,7 +177,7 @@ def excluded_walks(ctx: StageContext, exclude: str) -> dict[str, str]:
             tables={"map": "gpmap"},
             anchor="next",
             nav="walk here next",
-            html="pfsurvey.report.site:confidence_html",
+            html="pfsurvey.report.stage_figures:confidence_html",
         ),
         Figure(
             "aps",

@@ -152,7 +152,7 @@ def rss90(ctx: StageContext, cfg: RSS90Config) -> dict[str, pd.DataFrame]:
             caption="One-shot positioning error CDFs on both maps.",
             tables={"points": "positioning_points"},
             nav="positioning",
-            html="pfsurvey.report.site:positioning_html",
+            html="pfsurvey.report.stage_figures:positioning_html",
         ),
     ),
 )

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pandas as pd
 
 from pfsurvey.pipeline.store import Manifest
-from pfsurvey.report.site import no_map_html, no_map_reasons
+from pfsurvey.report.stage_figures import no_map_html, no_map_reasons
 from pfsurvey.tasks.gpmap import empty_map_reason
 
 
