@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.common.artefacts import read_role, role_records
+from benchmarks.common.data import default_floor, floor_dir
 from pfsurvey.config import load_config
 from pfsurvey.io.building import read_truth, read_wifi, walk_dir
 from pfsurvey.io.ilc import import_ilc, list_traces
@@ -31,11 +32,7 @@ from pfsurvey.pipeline.graph import run_pipeline
 from pfsurvey.pipeline.registry import Role
 
 REPO = Path(__file__).resolve().parents[2]
-DEFAULT = (
-    Path(os.environ["PFSURVEY_ILC20"]) / "site1" / "F1"
-    if os.environ.get("PFSURVEY_ILC20")
-    else None
-)
+DEFAULT = default_floor()
 
 
 def main() -> None:
@@ -46,10 +43,7 @@ def main() -> None:
         "--set", dest="sets", action="append", default=[], help="a config override, key=value"
     )
     a = ap.parse_args()
-    if a.floor is None:
-        ap.error(
-            "give FLOOR_DIR (an ILC20 floor directory) or set PFSURVEY_ILC20 (the ILC20 data directory)"
-        )
+    a.floor = floor_dir(a.floor)
     cfg = load_config(sets=a.sets)
     print(
         f"# ILC20 maps from half A, positioning of half B\n\n"

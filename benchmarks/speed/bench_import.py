@@ -31,15 +31,12 @@ from pathlib import Path
 import numpy as np
 import shapely
 
+from benchmarks.common.data import default_floor
 from pfsurvey.io.ilc import import_ilc, list_traces, parse_trace
 from pfsurvey.io.ilc_floor import read_ilc_floor
 
 REPO = Path(__file__).resolve().parents[2]
-DEFAULT = (
-    Path(os.environ["PFSURVEY_ILC20"]) / "site1" / "F1"
-    if os.environ.get("PFSURVEY_ILC20")
-    else None
-)
+DEFAULT = default_floor()
 
 
 def bench_floor(floor: Path, workers: list[int], repeat: int) -> None:

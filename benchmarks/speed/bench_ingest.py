@@ -24,15 +24,12 @@ import time
 from pathlib import Path
 
 from benchmarks.common.artefacts import Role, stage_for
+from benchmarks.common.data import default_floor, floor_dir
 from pfsurvey.io.ilc import import_ilc
 from pfsurvey.pipeline.graph import run_pipeline
 
 REPO = Path(__file__).resolve().parents[2]
-DEFAULT = (
-    Path(os.environ["PFSURVEY_ILC20"]) / "site1" / "F1"
-    if os.environ.get("PFSURVEY_ILC20")
-    else None
-)
+DEFAULT = default_floor()
 
 
 def main() -> None:
@@ -42,10 +39,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--all-stages", action="store_true")
     args = ap.parse_args()
-    if args.floor is None:
-        ap.error(
-            "give FLOOR_DIR (an ILC20 floor directory) or set PFSURVEY_ILC20 (the ILC20 data directory)"
-        )
+    args.floor = floor_dir(args.floor)
     ingest = stage_for(Role.WALK_META)
     stages = None if args.all_stages else [ingest]
     print(
