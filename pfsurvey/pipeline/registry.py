@@ -272,6 +272,11 @@ def stage(
       `InputError` naming walk.toml;
     - ``{"command": ("gpmap", "survey")}``: the CLI offers the stage as one ``--source``
       of a shared command instead of a command of its own.
+
+    ``outputs`` entries are `Table` objects or bare names (``Table(name)``); a table's
+    ``role`` joins ``provides`` (two tables of one stage may not share a role), a published
+    product's `Publish.role` names the main table's. ``figures`` may draw only the stage's
+    own ``outputs``.
     """
     if scope not in SCOPES:
         raise ValueError(f"stage {name}: unknown scope {scope!r}")
