@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import multiprocessing
 import os
@@ -195,6 +196,16 @@ def _figures_code() -> bytes:
     return Path(figures.__file__).read_bytes()
 
 
+@functools.lru_cache(maxsize=64)
+def _module_code(spec: str) -> bytes:
+    """The source of the module a declared figure's ``draw`` (``"module:function"``) names:
+    a changed plugin figure redraws."""
+    import importlib
+
+    path = getattr(importlib.import_module(spec.partition(":")[0]), "__file__", None)
+    return Path(path).read_bytes() if path else b""
+
+
 def _job_key(job: dict[str, Any]) -> str:
     """What a figure depends on: the drawing code, the job (paths, options, arrays) and, for
     every file it names, the file's size and mtime (published files are replaced in place)."""
@@ -205,6 +216,8 @@ def _job_key(job: dict[str, Any]) -> str:
     h = hashlib.blake2b(digest_size=16)
     h.update(FIGURES_VERSION.encode())
     h.update(_figures_code())
+    if job.get("draw"):
+        h.update(_module_code(str(job["draw"])))
 
     def feed(v):
         if isinstance(v, dict):
