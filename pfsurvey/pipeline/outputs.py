@@ -87,7 +87,7 @@ class Figure:
 
     The report draws it on the page of each walk or floor whose artefact of the stage holds
     every table in ``tables``, in pipeline order after the report's own figures: a section
-    of the floor page, or under the walk page's figures (``img/walk-<walk>-<name>.png``).
+    of the floor page, or under the walk page's figures (``img/<name>/walk-<walk>.png``).
 
     Attributes
     ----------

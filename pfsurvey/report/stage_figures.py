@@ -87,7 +87,7 @@ def _method_of(stage: str, table: str) -> tuple[str, str]:
 
 
 def table_paths(tables: dict[str, Any]) -> list[str]:
-    """Every path in a `_walk_tables` result."""
+    """Every path in a `walk_tables` result."""
     out = []
     for v in tables.values():
         if isinstance(v, str):
@@ -98,8 +98,9 @@ def table_paths(tables: dict[str, Any]) -> list[str]:
 
 
 def declared_walk_figure(fd: Path, walk: str, name: str) -> Path:
-    """Where a walk figure a stage declares is drawn (`Figure.name`)."""
-    return fd / "img" / f"walk-{walk}-{name}.png"
+    """Where a walk figure a stage declares is drawn: ``img/<figure>/walk-<walk>.png`` (a
+    folder per figure, so no walk id, which may hold ``-`` and ``.``, meets another's)."""
+    return fd / "img" / name / f"walk-{walk}.png"
 
 
 def declared_walk_jobs(
@@ -268,6 +269,6 @@ def declared_walk_html(fd: Path, walk: str, results: dict) -> str:
         p = declared_walk_figure(fd, walk, fg.name)
         r = results.get(str(p))
         if r:
-            rel = f"img/{p.name}"
+            rel = p.relative_to(fd).as_posix()
             out += f"<h3>{esc(fg.title)}</h3>" + figure(rel, fg.caption, ok=bool(r["ok"]))
     return out

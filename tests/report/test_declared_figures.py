@@ -98,9 +98,9 @@ def test_plugin_stages_get_their_figures_on_the_pages(tmp_path, plugin):
     write_report(art, workers=1)
     floor = art / "report" / "buildings" / "toy" / "F1"
     for w in ("w1", "w2"):
-        assert (floor / "img" / f"walk-{w}-speed.png").is_file()
+        assert (floor / "img" / "speed" / f"walk-{w}.png").is_file()
         page = (floor / f"walk-{w}.html").read_text()
-        assert "Walking speed" in page and f"img/walk-{w}-speed.png" in page
+        assert "Walking speed" in page and f"img/speed/walk-{w}.png" in page
     assert (floor / "tally.png").is_file()
     page = (floor / "index.html").read_text()
     assert '<h2 id="tally">Walk tally</h2>' in page and 'href="#tally">tally</a>' in page
