@@ -22,7 +22,7 @@ SECTIONS = (
     ("accuracy", "Accuracy: how close the outputs come to the truth."),
     ("speed", "Speed: seconds, CPU time and memory of the stages and commands."),
     ("diagnostics", "Diagnostics: the measurements behind defaults and checks."),
-    ("common", "Helpers the scripts share (not run on their own, except this index)."),
+    ("common", "Helpers the scripts share (run on their own: this index only)."),
 )
 
 HEAD = """# Benchmarks
@@ -56,7 +56,8 @@ def render() -> str:
     """The index's Markdown."""
     out = [HEAD]
     for folder, what in SECTIONS:
-        out.append(f"\n## {folder}/\n\n{what}\n\n| script | what it measures |\n|---|---|")
+        col = "what it is" if folder == "common" else "what it measures"
+        out.append(f"\n## {folder}/\n\n{what}\n\n| script | {col} |\n|---|---|")
         for p in scripts(folder):
             doc = first_line(p).replace("|", "\\|")
             out.append(f"| [`{folder}/{p.name}`]({folder}/{p.name}) | {doc} |")
