@@ -131,3 +131,17 @@ def test_outputs_carry_roles_and_units():
     assert [s for s, _ in registry.tables_for(registry.Role.TRAJECTORY)] == ["pf1", "pf2"]
     assert registry.product_for(registry.Role.MAP) == "maps"
     assert Path(registry.product_for(registry.Role.SURVEY_POINTS) or "").name == "survey_points"
+
+
+def test_every_declared_figure_names_functions_that_exist():
+    """A moved drawing module shows here, not as a figure silently missing from the pages."""
+    import importlib
+
+    n = 0
+    for scope in ("walk", "floor"):
+        for st, fg in registry.declared_figures(scope):
+            for spec in filter(None, (fg.draw, fg.html)):
+                mod, _, name = spec.partition(":")
+                assert callable(getattr(importlib.import_module(mod), name, None)), (st.name, spec)
+                n += 1
+    assert n >= 6  # gpmap's two, rss90's, positioning's, and two HTML hooks
