@@ -1,4 +1,4 @@
-"""benchmarks/heading_limits.py: the oracles and the compass budget on walks with known errors.
+"""benchmarks/diagnostics/heading_limits.py: the oracles and the compass budget on walks with known errors.
 
 Issue 12's "blocked" rests on these figures, so their arithmetic is pinned here: a
 trajectory rotated (or scaled) about its start is undone exactly by the matching oracle,
@@ -8,7 +8,6 @@ estimate that followed it leaves nothing for the compass to say.
 
 from __future__ import annotations
 
-import importlib.util
 import math
 from pathlib import Path
 
@@ -16,10 +15,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "heading_limits.py"
-_spec = importlib.util.spec_from_file_location("heading_limits", _PATH)
-hl = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(hl)
+import benchmarks.diagnostics.heading_limits as hl
 
 
 def _walk(i: int, rot_deg: float = 0.0, scale: float = 1.0, compass_err_deg: float = 0.0):
@@ -40,8 +36,8 @@ def _walk(i: int, rot_deg: float = 0.0, scale: float = 1.0, compass_err_deg: flo
     return {
         "walk": f"w{i}",
         "wd": Path("/nonexistent"),
-        "steps": steps,
-        "pf2": pf2,
+        "pdr": steps,
+        "final": pf2,
         "truth": truth,
         "t0": i * 100_000,
         "field_ut": 45.0 + i,
@@ -66,4 +62,4 @@ def test_compass_budget_puts_a_followed_compass_error_on_the_compass():
     assert np.sort(cb["compass"]) == pytest.approx(np.sort(np.abs(errs)))
     assert np.sort(cb["pdr"]) == pytest.approx(np.sort(np.abs(errs)))
     assert np.max(cb["left"]) < 1e-9  # the estimate took everything the compass said
-    assert set(cb["rho"]) == {"residual spread", "field strength off the floor's", "steps"}
+    assert set(cb["rho"]) == {"residual spread", "field strength off the floor's", "step count"}

@@ -126,7 +126,7 @@ class CheckinsConfig:
             "ours, measured: position sigma of an imported tap (per axis), m. ILC20 "
             "site1/F1's 583 waypoints after the start against PF2's trajectory at their "
             "times, after a per-walk similarity fit takes out PF2's heading and stride error:"
-            " 1.08 m (an upper bound: PF2's local wander is in it; benchmarks/tap_error.py, "
+            " 1.08 m (an upper bound: PF2's local wander is in it; benchmarks/diagnostics/tap_error.py, "
             "results/checkins.md), so 1.0 m; the GetSensorData importer's POSI taps declare "
             "the same."
         ),
@@ -139,7 +139,7 @@ class CheckinsConfig:
         note=(
             "ours, measured: walk k+1 chains onto walk k (same floor, same device) when it "
             "starts at most this long after walk k ends, s. ILC20 site1/F1 "
-            "(benchmarks/chains.py, results/ checkins.md): 17 consecutive pairs within 5 s "
+            "(benchmarks/diagnostics/chains.py, results/ checkins.md): 17 consecutive pairs within 5 s "
             "(the issue's hand count), 42 within 10 s, where walk k+1's first waypoint lies "
             "2.0 / 6.8 m (p50 / p90) from walk k's last; beyond 10 s the distances reach "
             "15-33 m. PF2 with the chain end tap (a diagnostic weight, sigma 2.5 m): the "
@@ -471,9 +471,9 @@ class ClosuresConfig:
         note=(
             "ours, an experiment that is off: cut the warping path where the matching cost "
             "averaged over this many path points exceeds max_cost_ratio's limit (0 = off); "
-            "it did not help (benchmarks/accuracy_closures.py compares it)."
+            "it did not help (benchmarks/accuracy/accuracy_closures.py compares it)."
         ),
-        unlisted="benchmarks/accuracy_closures.py",
+        unlisted="benchmarks/accuracy/accuracy_closures.py",
     )
 
 

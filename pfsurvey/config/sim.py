@@ -670,7 +670,7 @@ class SimConfig:
         "m",
         "per-axis sd of a simulated tap's position error",
         note=(
-            "ours, measured on ILC20 (benchmarks/tap_error.py, results/checkins.md): a "
+            "ours, measured on ILC20 (benchmarks/diagnostics/tap_error.py, results/checkins.md): a "
             "simulated surveyor tap (simulate --checkins-every) is off the true position by a"
             " Gaussian of tap_sigma_m per axis, m, and its time stamp off the moment of that "
             "position by a Gaussian of tap_dt_sd_s, s. site1/F1: waypoints vs PF2, 1.08 m per"

@@ -19,8 +19,12 @@ An input written ``"?closures"`` is optional: the stage runs when that input was
 The decorator is a stage's whole contract with the rest of the package, so that nothing
 outside the pipeline and the stage's own module names a stage:
 
-- ``outputs=("pf1", "pf1_cloud", "baselines")``: the tables it may write (the runner refuses
-  any other; checked against what it publishes, scores and provides);
+- ``outputs=(Table("pf1", Role.TRAJECTORY, {"x_m": "m", ...}), "pf1_cloud", ...)``: the
+  tables it may write (the runner refuses any other; checked against what it publishes,
+  scores and provides), each a `Table` (name, role, columns with units) or a bare name.
+  Code outside the stage's module asks for a role (`table_for`, `tables_for`,
+  `product_for`), never a name: renaming a table then touches its stage module only
+  (tests/test_no_stage_names.py checks that);
 
 - ``publish=Publish("trajectories", columns=...)``: what it copies out of the cache and
   where (`pfsurvey.pipeline.publish`); when several stages publish one product, the last
@@ -28,7 +32,10 @@ outside the pipeline and the stage's own module names a stage:
 - ``scores=(Score("pf1"), Score("baselines", method=None))``: how `pfsurvey.trajectory_accuracy`
   scores it (trajectories against the walk's truth, or a floor's summary rows);
 - ``provides={"truth": "truth"}``: the roles its tables play for other code (the walk's
-  truth, its metadata, its loop closures; `provider`);
+  truth, its metadata, its loop closures; `provider`); a `Table` in ``outputs`` with a
+  ``role`` says the same;
+- ``figures=(Figure("rss90", ...),)``: the report figures drawn from its tables
+  (`pfsurvey.report` iterates them, so that a plugin stage gets figures too);
 - ``summary_notes=("quality",)``: manifest notes shown with each walk in ``status`` and
   ``evaluate``.
 """
@@ -38,9 +45,11 @@ from __future__ import annotations
 import importlib
 import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
+
+from pfsurvey.pipeline.outputs import Figure, Role, Table
 
 __all__ = [
     "Stage",
@@ -52,7 +61,17 @@ __all__ = [
     "STAGE_MODULES",
     "Publish",
     "Score",
+    "Role",
+    "Table",
+    "Figure",
+    "table_for",
+    "tables_for",
+    "product_for",
+    "trajectory_methods",
+    "declared_figures",
     "TRAJECTORIES",
+    "SURVEY_POINTS",
+    "MAPS",
     "last_publisher",
     "provider",
     "walk_summary_notes",
@@ -94,16 +113,27 @@ class Publish:
         changed the output under the same key).
     tables : tuple of str
         The artefact's tables a writer receives (default: every one it holds).
+    role : Role or None
+        The role of the published main table (a stage publishing it provides that role).
     """
 
     product: str
     columns: tuple[str, ...] = ()
     writer: Callable[..., Any] | None = None
     tables: tuple[str, ...] = ()
+    role: Role | None = None
 
 
 #: the published trajectory (docs/contract.md); every stage publishing it declares this
-TRAJECTORIES = Publish("trajectories", ("t_ms", "x_m", "y_m", "heading_rad"))
+TRAJECTORIES = Publish("trajectories", ("t_ms", "x_m", "y_m", "heading_rad"), role=Role.TRAJECTORY)
+#: the published survey points (docs/contract.md)
+SURVEY_POINTS = Publish(
+    "survey_points", ("t_ms", "bssid", "rssi_dbm", "x_m", "y_m"), role=Role.SURVEY_POINTS
+)
+#: the published floor maps (docs/contract.md)
+MAPS = Publish("maps", ("x_m", "y_m", "bssid", "mean_dbm", "var_db2"), role=Role.MAP)
+#: the contract's products, for `product_for` when no registered stage publishes one
+CONTRACT_PRODUCTS = (TRAJECTORIES, SURVEY_POINTS, MAPS)
 
 
 @dataclass(frozen=True)
@@ -126,6 +156,13 @@ class Score:
     closures : bool
         Trajectory entries carry the walk's loop-closure counts (the filters, not the
         baselines).
+    label : str
+        How the report names the method (``kind="trajectory"``; empty: the method name).
+    color : str
+        The method's fixed colour in the report (empty: one from the palette).
+    methods_from : str
+        ``method=None``: the key of the stage's config section listing the methods it
+        runs, named ``<section>-<name>`` (the report fixes their colours from it).
     """
 
     table: str
@@ -133,6 +170,9 @@ class Score:
     kind: str = "trajectory"
     name: str | None = None
     closures: bool = False
+    label: str = ""
+    color: str = ""
+    methods_from: str = ""
 
     def method_name(self) -> str | None:
         return self.table if self.method == "" else self.method
@@ -169,6 +209,10 @@ class Stage:
         Manifest notes reported with each walk by ``status`` and ``evaluate``.
     outputs : tuple of str
         The tables the stage may write (empty: not declared, anything goes).
+    tables : tuple of Table
+        The declared tables (one per name in ``outputs``).
+    figures : tuple of Figure
+        Report figures drawn from its tables.
     """
 
     name: str
@@ -184,6 +228,11 @@ class Stage:
     provides: dict[str, str] = field(default_factory=dict)
     summary_notes: tuple[str, ...] = ()
     outputs: tuple[str, ...] = ()
+    tables: tuple[Table, ...] = ()
+    figures: tuple[Figure, ...] = ()
+
+    def table(self, name: str) -> Table | None:
+        return next((t for t in self.tables if t.name == name), None)
 
     @property
     def upstream(self) -> tuple[str, ...]:
@@ -211,7 +260,8 @@ def stage(
     scores: tuple[Score, ...] = (),
     provides: dict[str, str] | None = None,
     summary_notes: tuple[str, ...] = (),
-    outputs: tuple[str, ...] = (),
+    outputs: tuple[Table | str, ...] = (),
+    figures: tuple[Figure, ...] = (),
 ):
     """Decorator registering a stage function under ``name`` (see `Stage` and the module
     docstring for the contract).
@@ -224,6 +274,11 @@ def stage(
       `InputError` naming walk.toml;
     - ``{"command": ("gpmap", "survey")}``: the CLI offers the stage as one ``--source``
       of a shared command instead of a command of its own.
+
+    ``outputs`` entries are `Table` objects or bare names (``Table(name)``); a table's
+    ``role`` joins ``provides`` (two tables of one stage may not share a role), a published
+    product's `Publish.role` names the main table's. ``figures`` may draw only the stage's
+    own ``outputs``.
     """
     if scope not in SCOPES:
         raise ValueError(f"stage {name}: unknown scope {scope!r}")
@@ -232,17 +287,31 @@ def stage(
     for sc in scores:
         if sc.kind not in ("trajectory", "floor_row", "floor_rows"):
             raise ValueError(f"stage {name}: unknown score kind {sc.kind!r}")
-    if outputs:
+    tables = tuple(t if isinstance(t, Table) else Table(t) for t in outputs)
+    names = tuple(t.name for t in tables)
+    roles = dict(provides or {})
+    for t in tables:
+        if t.role is not None:
+            if roles.get(t.role, t.name) != t.name:
+                raise ValueError(f"stage {name}: role {t.role} given to two tables")
+            roles[str(t.role)] = t.name
+    if publish is not None and publish.role is not None and publish.writer is None:
+        roles.setdefault(str(publish.role), name)  # the published main table plays it
+    provides = roles
+    for fg in figures:
+        if set(fg.tables.values()) - set(names):
+            raise ValueError(f"stage {name}: figure {fg.name} draws tables not in its outputs")
+    if names:
         named = (
             {sc.table for sc in scores}
             | set((provides or {}).values())
             | set(publish.tables if publish is not None else ())
             | ({name} if publish is not None and publish.writer is None else set())
         )
-        if named - set(outputs):
+        if named - set(names):
             raise ValueError(
-                f"stage {name}: tables {', '.join(sorted(named - set(outputs)))} "
-                f"are not among its outputs ({', '.join(outputs)})"
+                f"stage {name}: tables {', '.join(sorted(named - set(names)))} "
+                f"are not among its outputs ({', '.join(names)})"
             )
 
     def deco(fn):
@@ -259,7 +328,9 @@ def stage(
             scores=tuple(scores),
             provides=dict(provides or {}),
             summary_notes=tuple(summary_notes),
-            outputs=tuple(outputs),
+            outputs=names,
+            tables=tables,
+            figures=tuple(figures),
         )
         return fn
 
@@ -346,3 +417,41 @@ def provider(role: str, names=None) -> tuple[str, str] | None:
 def walk_summary_notes() -> dict[str, tuple[str, ...]]:
     """Stage -> the manifest notes it reports with each walk, in pipeline order."""
     return {st.name: st.summary_notes for st in topo_order() if st.summary_notes}
+
+
+def tables_for(role: Role | str, names: Iterable[str] | None = None) -> list[tuple[str, str]]:
+    """(stage, table) of every stage providing ``role`` (among ``names`` when given), in
+    pipeline order: for `Role.TRAJECTORY` the filters, the final one last."""
+    names = set(names) if names is not None else None
+    return [
+        (st.name, st.provides[role])
+        for st in topo_order()
+        if role in st.provides and (names is None or st.name in names)
+    ]
+
+
+def table_for(role: Role | str, names: Iterable[str] | None = None) -> tuple[str, str] | None:
+    """(stage, table) of the last stage in pipeline order providing ``role`` (among
+    ``names`` when given): the final trajectory for `Role.TRAJECTORY`; None when none."""
+    got = tables_for(role, names)
+    return got[-1] if got else None
+
+
+def product_for(role: Role | str) -> str | None:
+    """The published product (docs/contract.md) of the stage providing ``role``'s main
+    table, e.g. `Role.TRAJECTORY` -> ``trajectories``, `Role.MAP` -> ``maps`` (the contract's
+    name when no registered stage publishes it); None for a role without a product."""
+    for st in reversed(topo_order()):
+        if st.publish is not None and st.publish.role == role and st.publish.writer is None:
+            return st.publish.product
+    return next((p.product for p in CONTRACT_PRODUCTS if p.role == role), None)
+
+
+def trajectory_methods() -> list[Score]:
+    """The trajectory scores that carry a report label (PDR, the filters), pipeline order."""
+    return [sc for st in topo_order() for sc in st.scores if sc.kind == "trajectory" and sc.label]
+
+
+def declared_figures(scope: str) -> list[tuple[Stage, Figure]]:
+    """(stage, figure) of every figure declared by a stage of ``scope``, pipeline order."""
+    return [(st, fg) for st in topo_order() if st.scope == scope for fg in st.figures]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import multiprocessing
 import os
@@ -14,10 +15,21 @@ from typing import Any
 
 from pfsurvey.files import json_text
 from pfsurvey.pipeline.lease import OutputError, reader_lease, stale_temp_dirs, temp_dir_name
+from pfsurvey.pipeline.registry import (
+    Role,
+    load_all_stages,
+    product_for,
+)
 from pfsurvey.report.checkins import checkins_path
 from pfsurvey.report.collect import BuildingInfo, WalkInfo, collect, lost_walks
 from pfsurvey.report.coverage import COVER_RADIUS_M
-from pfsurvey.report.site import CORE, N_STRONGEST, floor_dir, published_file, rel_link, write_pages
+from pfsurvey.report.site import core_methods, floor_dir, published_file, rel_link, write_pages
+from pfsurvey.report.stage_figures import (
+    declared_jobs,
+    declared_walk_jobs,
+    table_paths,
+    walk_tables,
+)
 
 __all__ = ["write_report"]
 
@@ -184,6 +196,16 @@ def _figures_code() -> bytes:
     return Path(figures.__file__).read_bytes()
 
 
+@functools.lru_cache(maxsize=64)
+def _module_code(spec: str) -> bytes:
+    """The source of the module a declared figure's ``draw`` (``"module:function"``) names:
+    a changed plugin figure redraws."""
+    import importlib
+
+    path = getattr(importlib.import_module(spec.partition(":")[0]), "__file__", None)
+    return Path(path).read_bytes() if path else b""
+
+
 def _job_key(job: dict[str, Any]) -> str:
     """What a figure depends on: the drawing code, the job (paths, options, arrays) and, for
     every file it names, the file's size and mtime (published files are replaced in place)."""
@@ -194,6 +216,8 @@ def _job_key(job: dict[str, Any]) -> str:
     h = hashlib.blake2b(digest_size=16)
     h.update(FIGURES_VERSION.encode())
     h.update(_figures_code())
+    if job.get("draw"):
+        h.update(_module_code(str(job["draw"])))
 
     def feed(v):
         if isinstance(v, dict):
@@ -283,12 +307,15 @@ def _render(
     from pfsurvey.trajectory_accuracy import evaluate_tasks
 
     # method colours are fixed for the whole report (baselines named by the config)
-    methods = set(CORE)
+    methods = set(core_methods())
     rc = run.get("config") or {}
-    for sec, key in (("pf1", "baselines"), ("pf2", "ablations")):
-        for name in str((rc.get(sec) or {}).get(key) or "").split(","):
-            if name.strip():
-                methods.add(f"{sec}-{name.strip()}")
+    for st in load_all_stages().values():
+        for sc in st.scores:
+            if sc.methods_from and st.config:
+                sec = st.config
+                for name in str((rc.get(sec) or {}).get(sc.methods_from) or "").split(","):
+                    if name.strip():
+                        methods.add(f"{sec}-{name.strip()}")
     pool = _Pool(workers)
     futures: list[tuple[str, Future]] = []
     old = _Reuse(art / "report", out, read=reuse)
@@ -346,27 +373,6 @@ def _render(
     return ev, results, colors
 
 
-def _walk_tables(w: WalkInfo) -> dict[str, str | None]:
-    spec = {
-        "truth": ("ingest", "truth"),
-        "steps": ("steps", "steps"),
-        "pf1": ("pf1", "pf1"),
-        "pf2": ("pf2", "pf2"),
-        "straight": ("straight", "straight"),
-        "closures_all": ("closures", "closures_all"),
-        "closure_candidates": ("closures", "closure_candidates"),
-        "pf2_cloud": ("pf2", "pf2_cloud"),
-        "pf1_cloud": ("pf1", "pf1_cloud"),
-        "baselines": ("pf1", "baselines"),
-        "ablations": ("pf2", "ablations"),
-    }
-    out = {}
-    for k, (s, t) in spec.items():
-        p = w.table(s, t)
-        out[k] = str(p) if p else None
-    return out
-
-
 def floor_inputs(art: Path, walks: list[WalkInfo]) -> tuple[list, list, list, list]:
     """The published files a floor's figures draw, as (walk id, path) pairs.
 
@@ -377,13 +383,16 @@ def floor_inputs(art: Path, walks: list[WalkInfo]) -> tuple[list, list, list, li
         those of lost walks (drawn apart); the survey points of walks not lost.
     """
     lost = lost_walks(walks)
+    traj, sp = product_for(Role.TRAJECTORY), product_for(Role.SURVEY_POINTS)
     every_path = [
-        (w.walk, str(p)) for w in walks if (p := published_file(art, "trajectories", w)) is not None
+        (w.walk, str(p))
+        for w in walks
+        if traj is not None and (p := published_file(art, traj, w)) is not None
     ]
     points = [
         (w.walk, str(p))
         for w in walks
-        if w.walk not in lost and (p := published_file(art, "survey_points", w)) is not None
+        if w.walk not in lost and sp is not None and (p := published_file(art, sp, w)) is not None
     ]
     paths = [(w, p) for w, p in every_path if w not in lost]
     lost_paths = [(w, p) for w, p in every_path if w in lost]
@@ -411,14 +420,14 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
             every_path, paths, lost_paths, points = floor_inputs(art, f.walks)
             lost = {w for w, _ in lost_paths}
             numbers = {w.walk: i for i, w in enumerate(f.walks, 1)}
-            truths = [str(p) for w in f.walks if (p := w.table("ingest", "truth")) is not None]
+            truths = [str(p) for w in f.walks if (p := w.role_table(Role.TRUTH)) is not None]
             dense = all(
                 (m := w.walk_meta()) is not None and m.truth_kind == "dense" for w in f.walks
             )
             lab = f"{b.id}/{f.floor}"
-            ref = f.stages.get("gpmap_ref", {}).get("manifest")
+            ref = f.role_manifest(Role.REFERENCE_MAP)
             ref_names: dict[str | None, str] = {
-                "truth": "walk truth",
+                Role.TRUTH: "walk truth",
                 "manual": "the manual survey",
             }
             reference = ref_names.get(
@@ -426,8 +435,6 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
             )
             if reference == "walk truth" and not dense:
                 reference = "walk truth (surveyor waypoints)"
-            gp = f.table("gpmap")
-            gpm = f.stages.get("gpmap", {}).get("manifest")
             floor_jobs += [
                 (
                     f"{lab} coverage",
@@ -463,65 +470,15 @@ def _figure_jobs(buildings: list[BuildingInfo], out: Path, colors) -> list[tuple
                     dict(base, kind="floor_plan", out=str(fd / "plan.png"), inputs=plan_inputs(fp)),
                 ),
             ]
-            if gp is not None:
-                floor_jobs += [
-                    (
-                        f"{lab} map confidence",
-                        dict(
-                            base,
-                            kind="floor_confidence",
-                            out=str(fd / "confidence.png"),
-                            gpmap=str(gp),
-                            points=points,
-                            paths=paths,
-                            n_aps=gpm.notes.get("n_aps") if gpm else None,
-                        ),
-                    ),
-                    (
-                        f"{lab} strongest APs",
-                        dict(
-                            base,
-                            kind="floor_aps",
-                            out=str(fd / "aps.png"),
-                            gpmap=str(gp),
-                            points=points,
-                            k=N_STRONGEST,
-                        ),
-                    ),
-                ]
-            if f.table("rss90", "rss90_heat") is not None:
-                floor_jobs.append(
-                    (
-                        f"{lab} RSS90",
-                        dict(
-                            base,
-                            kind="floor_rss90",
-                            out=str(fd / "rss90.png"),
-                            heat=str(f.table("rss90", "rss90_heat")),
-                            cdf=str(f.table("rss90", "rss90_cdf") or ""),
-                            reference=reference,
-                        ),
-                    )
-                )
-            if f.table("positioning", "positioning_points") is not None:
-                floor_jobs.append(
-                    (
-                        f"{lab} positioning",
-                        dict(
-                            base,
-                            kind="floor_positioning",
-                            out=str(fd / "positioning.png"),
-                            points=str(f.table("positioning", "positioning_points")),
-                            reference=reference,
-                        ),
-                    )
-                )
+            floor_jobs += declared_jobs(f, base, fd, lab, paths, points, reference)
             for w in f.walks:
                 meta = w.walk_meta()
-                tables = _walk_tables(w)
-                if not any(tables.get(k) for k in ("steps", "pf1", "pf2")):
+                for label, job in declared_walk_jobs(w, base, fd, lab):
+                    walk_jobs.append((0, label, job))
+                tables = walk_tables(w)
+                if not (tables[Role.DEAD_RECKONING] or tables["trajectories"]):
                     continue
-                size = sum(Path(p).stat().st_size for p in tables.values() if p)
+                size = sum(Path(p).stat().st_size for p in table_paths(tables))
                 walk_jobs.append(
                     (
                         size,

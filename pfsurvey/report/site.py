@@ -11,6 +11,11 @@ from pathlib import Path
 from typing import Any
 
 from pfsurvey.files import json_text
+from pfsurvey.pipeline.registry import (
+    Role,
+    declared_figures,
+    trajectory_methods,
+)
 from pfsurvey.report.checkins import floor_checkins, floor_summary_html, walk_checkins_html
 from pfsurvey.report.checks import walk_warnings, worst_tier
 from pfsurvey.report.collect import (
@@ -19,6 +24,7 @@ from pfsurvey.report.collect import (
     FloorInfo,
     WalkInfo,
     config_changes,
+    final_method,
     provenance,
     walk_notes,
 )
@@ -33,16 +39,33 @@ from pfsurvey.report.pages import (
     sortable_table,
     warnings_html,
 )
+from pfsurvey.report.stage_figures import (
+    declared_html,
+    declared_walk_html,
+    no_map_html,
+    walks_in_map,
+)
 
-__all__ = ["write_pages", "order_methods", "rel_link", "floor_dir", "published_file", "CORE"]
+__all__ = [
+    "write_pages",
+    "order_methods",
+    "rel_link",
+    "floor_dir",
+    "published_file",
+    "core_methods",
+    "final_method",
+]
 
-CORE = ("pdr", "pf1", "pf2")
-N_STRONGEST = 6  # access points drawn on a floor page
+
+def core_methods() -> tuple[str, ...]:
+    """The methods the stages label (`Score.label`: PDR, the filters), pipeline order."""
+    return tuple(str(sc.method_name()) for sc in trajectory_methods())
 
 
 def order_methods(methods) -> list[str]:
     ms = set(methods)
-    return [m for m in CORE if m in ms] + sorted(ms - set(CORE))
+    core = core_methods()
+    return [m for m in core if m in ms] + sorted(ms - set(core))
 
 
 def rel_link(path: Path, start: Path) -> str:
@@ -102,7 +125,7 @@ def walk_rows(f: FloorInfo, ev_walks: list[dict], methods: list[str], link_prefi
             by.setdefault(e["walk"], {})[e["method"]] = e
     for i, w in enumerate(f.walks, 1):
         em = by.get(w.walk, {})
-        sm = w.manifest("steps")
+        sm = w.role_manifest(Role.DEAD_RECKONING)
         n_steps = sm.notes.get("steps") if sm else None
         warns = walk_warnings(w, list(em.values()), n_steps)
         tier = worst_tier(warns)
@@ -112,10 +135,10 @@ def walk_rows(f: FloorInfo, ev_walks: list[dict], methods: list[str], link_prefi
             for s, r in w.stages.items()
             if r.get("manifest") is not None
         }
-        cm = w.manifest("closures")
+        cm = w.role_manifest(Role.CLOSURES)
         ncl = cm.notes.get("closures") if cm else None  # step pairs: true + false
-        pf2 = em.get("pf2", {})
-        ra = pf2.get("room_accuracy_door_tol")
+        final = em.get(final_method() or "", {})
+        ra = final.get("room_accuracy_door_tol")
         cells = [
             cell(i, 0),
             cell(
@@ -138,8 +161,8 @@ def walk_rows(f: FloorInfo, ev_walks: list[dict], methods: list[str], link_prefi
         cells += [
             cell(ra, 3, title="truth has no rooms" if ra is None else None),
             cell(ncl, 0),
-            cell(pf2.get("closures_true"), 0),
-            cell(pf2.get("closures_false"), 0),
+            cell(final.get("closures_true"), 0),
+            cell(final.get("closures_false"), 0),
             cell(
                 round(sum(times.values()), 2) if times else None,
                 1,
@@ -230,24 +253,8 @@ def write_pages(
                 (", ".join(esc(x) for x in unv) if unv else "none") if unv is not None else DASH
             )
             spots = conf.get("spots") or []
-            spots_html = (
-                (
-                    "<table><thead><tr><th>#</th><th>x (m)</th><th>y (m)</th><th>map sd (dB)</th>"
-                    "<th>nearest survey point (m)</th></tr></thead><tbody>"
-                    + "".join(
-                        f"<tr><td>{i}</td><td class=num>{x:.1f}</td><td class=num>{y:.1f}</td>"
-                        f"<td class=num>{s:.1f}</td><td class=num>{d:.1f}</td></tr>"
-                        for i, (x, y, s, d) in enumerate(spots, 1)
-                    )
-                    + "</tbody></table>"
-                )
-                if spots
-                else ""
-            )
+            pos = walks_in_map(fe)
             rss = fe.get("rss90_median_db")
-            pos = {
-                p["map"]: p for p in fe.get("positioning", []) if p.get("test") == "walks_in_map"
-            }
             cov_pct = 100 * cov["coverage_share"] if "coverage_share" in cov else None
             body = [
                 provenance_html(fprov, cfg, b.source, run),
@@ -270,9 +277,11 @@ def write_pages(
                 '<nav>Sections: <a href="#walks">walk table</a> <a href="#overview">overview</a> '
                 '<a href="#plan">floorplan</a> '
                 '<a href="#coverage">coverage</a> <a href="#density">density</a> '
-                '<a href="#next">walk here next</a> <a href="#aps">strongest APs</a> '
-                '<a href="#rss90">RSS90</a> <a href="#positioning">positioning</a> '
-                '<a href="#errors">error CDF</a></nav>',
+                + "".join(
+                    f'<a href="#{esc(fg.anchor or fg.name)}">{esc(fg.nav or fg.title)}</a> '
+                    for _, fg in declared_figures("floor")
+                )
+                + '<a href="#errors">error CDF</a></nav>',
                 '<h2 id="walks">Walks</h2>',
                 sortable_table(
                     headers,
@@ -304,36 +313,7 @@ def write_pages(
                 ),
                 '<h2 id="density">Survey-point density</h2>',
                 fig("density.png", "Labelled WiFi readings per cell (published survey points)."),
-                '<h2 id="next">Map confidence: walk here next</h2>',
-                no_map_html(f.stages),
-                fig(
-                    "confidence.png",
-                    "GP posterior standard deviation at each grid point, the "
-                    "median over the floor's access points: red where the maps know least. "
-                    "Numbered: the least certain spots, at least 15 m apart.",
-                ),
-                spots_html,
-                '<h2 id="aps">Strongest access points</h2>',
-                fig(
-                    "aps.png",
-                    f"GP mean maps of the {N_STRONGEST} access points with the "
-                    "strongest predicted signal, on one colour scale.",
-                ),
-                '<h2 id="rss90">RSS90</h2>',
-                fig(
-                    "rss90.png",
-                    "Agreement of the PFSurvey map with the reference map: the "
-                    "RSS90 heat map (median over APs) and its CDF.",
-                ),
-                '<h2 id="positioning">Positioning</h2>',
-                (
-                    f"<p>Median error with test scans of the mapped walks: PFSurvey map "
-                    f"{fmt(pos['pfs']['error_p50_m'], 2)} m, reference map "
-                    f"{fmt(pos['ref']['error_p50_m'], 2)} m.</p>"
-                    if {"pfs", "ref"} <= set(pos)
-                    else ""
-                ),
-                fig("positioning.png", "One-shot positioning error CDFs on both maps."),
+                *declared_html(fd, results, fe, f.stages, fig),
                 '<h2 id="errors">Trajectory error</h2>',
                 fig(
                     "error_cdf.png",
@@ -419,25 +399,6 @@ def write_pages(
     idx.write_text(page("PFSurvey report", intro + "".join(index_parts)), encoding="utf-8")
     (out / "summary.json").write_text(json_text(summary, indent=1, default=str))
     return [idx] + pages
-
-
-def no_map_reasons(stages: dict[str, dict[str, Any]]) -> list[str]:
-    """Why the floor's maps are empty: the ``empty_reason`` notes of its map stages."""
-    out = []
-    for name in ("gpmap", "gpmap_ref"):
-        m = stages.get(name, {}).get("manifest")
-        why = m.notes.get("empty_reason") if m is not None else None
-        if why:
-            out.append(str(why))
-    return out
-
-
-def no_map_html(stages: dict[str, dict[str, Any]]) -> str:
-    """A warning paragraph per empty map of the floor, saying why (empty when both exist)."""
-    return "".join(
-        f'<p class="nomap" style="background:#fff1dc;padding:.4em .8em"><b>{esc(why)}</b></p>'
-        for why in no_map_reasons(stages)
-    )
 
 
 def lost_note(lost: list[str] | None) -> str:
@@ -538,6 +499,7 @@ def walk_page(art, out, b, f, w, info, results, methods, run, cfg, checkins=None
         if r
         else '<p class="muted">No trajectory to draw.</p>'
     )
+    figs += declared_walk_html(fd, w.walk, results)
     body = (
         verdict
         + "<h2>Warnings</h2>"

@@ -31,7 +31,7 @@ from pfsurvey.config import LocateConfig, RSS90Config
 from pfsurvey.errors import StageSkipped
 from pfsurvey.io.building import read_table
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import Score, stage
+from pfsurvey.pipeline.registry import Figure, Score, Table, stage
 
 __all__ = ["rss90", "positioning", "STAGE_VERSION"]
 
@@ -45,7 +45,39 @@ STAGE_VERSION = 1
     inputs=("gpmap", "gpmap_ref"),
     config="rss90",
     scores=(Score("rss90_summary", kind="floor_row", name="rss90"),),
-    outputs=("rss90", "rss90_summary", "rss90_heat", "rss90_cdf"),
+    outputs=(
+        Table(
+            "rss90",
+            None,
+            ("x_m", "y_m", "bssid", "mean1_dbm", "var1_db2", "mean2_dbm", "var2_db2", "rss90_db"),
+            doc="RSS90 of one AP at one grid point both maps share (1: survey, 2: reference)",
+        ),
+        Table(
+            "rss90_summary",
+            None,
+            ("floor", "n", "n_points", "n_aps", "median_db", "p90_db", "mean_db"),
+            units={"floor": "", "n": "1", "n_points": "1", "n_aps": "1"},
+            doc="the floor's RSS90 figures (one row)",
+        ),
+        Table(
+            "rss90_heat",
+            None,
+            ("x_m", "y_m", "rss90_median_db", "rss90_mean_db", "n_aps"),
+            units={"n_aps": "1"},
+            doc="a grid point's RSS90 over its APs",
+        ),
+        Table("rss90_cdf", None, ("quantile", "rss90_db"), units={"quantile": "1"}, doc="the CDF"),
+    ),
+    figures=(
+        Figure(
+            "rss90",
+            "pfsurvey.report.figures_floor:floor_rss90",
+            title="RSS90",
+            caption="Agreement of the PFSurvey map with the reference map: the "
+            "RSS90 heat map (median over APs) and its CDF.",
+            tables={"heat": "rss90_heat", "cdf": "rss90_cdf"},
+        ),
+    ),
 )
 def rss90(ctx: StageContext, cfg: RSS90Config) -> dict[str, pd.DataFrame]:
     """RSS90 between the PFSurvey map and the reference map of this floor."""
@@ -96,7 +128,33 @@ def rss90(ctx: StageContext, cfg: RSS90Config) -> dict[str, pd.DataFrame]:
     inputs=("ingest", "gpmap", "?gpmap_ref", "survey_points"),
     config="locate",
     scores=(Score("positioning", kind="floor_rows"),),
-    outputs=("positioning", "positioning_points"),
+    outputs=(
+        Table(
+            "positioning",
+            None,
+            ("floor", "map", "test", "n", "error_p50_m", "error_p90_m", "error_mean_m"),
+            units={"floor": "", "map": "", "test": "", "n": "1"},
+            doc="positioning errors of one map on one kind of test scans",
+        ),
+        Table(
+            "positioning_points",
+            None,
+            ("map", "test", "t_ms", "x_m", "y_m", "true_x_m", "true_y_m", "error_m"),
+            units={"map": "", "test": ""},
+            doc="one test scan's estimate and error",
+        ),
+    ),
+    figures=(
+        Figure(
+            "positioning",
+            "pfsurvey.report.figures_floor:floor_positioning",
+            title="Positioning",
+            caption="One-shot positioning error CDFs on both maps.",
+            tables={"points": "positioning_points"},
+            nav="positioning",
+            html="pfsurvey.report.stage_figures:positioning_html",
+        ),
+    ),
 )
 def positioning(ctx: StageContext, cfg: LocateConfig) -> dict[str, pd.DataFrame]:
     """Positioning errors of the floor's maps on its walks and manual survey."""

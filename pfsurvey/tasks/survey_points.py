@@ -20,7 +20,7 @@ from pfsurvey.config import SurveyPointsConfig
 from pfsurvey.errors import StageSkipped
 from pfsurvey.maps.survey import label_readings
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import Publish, stage
+from pfsurvey.pipeline.registry import SURVEY_POINTS, Role, Table, stage
 
 __all__ = ["survey_points", "STAGE_VERSION"]
 
@@ -34,8 +34,18 @@ STAGE_VERSION = 1
     inputs=("ingest", "?pf2", "pf1"),
     config="survey_points",
     requires=("wifi",),
-    publish=Publish("survey_points", ("t_ms", "bssid", "rssi_dbm", "x_m", "y_m")),
-    outputs=("survey_points", "path"),
+    publish=SURVEY_POINTS,
+    outputs=(
+        Table(
+            "survey_points",
+            Role.SURVEY_POINTS,
+            ("walk", "t_ms", "scan_t_ms", "bssid", "rssi_dbm", "x_m", "y_m"),
+            doc="a WiFi reading labelled with the trajectory's position at its time",
+        ),
+        Table(
+            "path", None, ("t_ms", "x_m", "y_m"), doc="the trajectory the readings were placed on"
+        ),
+    ),
 )
 def survey_points(ctx: StageContext, cfg: SurveyPointsConfig) -> dict[str, pd.DataFrame]:
     """Label the walk's WiFi readings with positions on its final trajectory."""
