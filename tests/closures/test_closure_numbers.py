@@ -24,14 +24,14 @@ def test_validated_step_pairs_are_the_closures_pf2_weighs():
     out = detect_closures(
         np.arange(len(w.step_t_ms)), w.step_t_ms, w.pf1_xy, ts, mag_features(ts, xs), cfg
     )
-    every = out["closures_all"]
+    every = out.pairs
     assert (~every["valid"]).any()  # some rejected, drawn but not counted as closures
     pairs = closure_step_pairs(every)
     ok = pairs[pairs["valid"]]
-    assert len(ok) == len(out["closures"]) > 0
+    assert len(ok) == len(out.valid) > 0
     key = ["step", "partner_step"]
     assert sorted(map(tuple, ok[key].to_numpy())) == sorted(
-        map(tuple, out["closures"][key].to_numpy())
+        map(tuple, out.valid[key].to_numpy())
     )
 
 
