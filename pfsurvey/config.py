@@ -122,6 +122,8 @@ class FilterConfig:
     n_min_rule: str = "paper"
     n_max: int = 100000
     parent_draw: str = "multinomial"
+    resampling: str = "paper"
+    ess_threshold: float = 0.5
     init_radius_m: float = 1.0
     init_heading_sigma_deg: float = 10.0
     init_uniform_share: float = 0.0

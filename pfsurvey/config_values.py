@@ -39,6 +39,10 @@ UNLISTED: dict[tuple[str, str], str] = {
 NEUTRAL: dict[tuple[str, str], Any] = {
     ("pf1", "parent_draw"): "multinomial",
     ("pf2", "parent_draw"): "multinomial",
+    ("pf1", "resampling"): "paper",
+    ("pf2", "resampling"): "paper",
+    ("pf1", "ess_threshold"): 0.5,
+    ("pf2", "ess_threshold"): 0.5,
     ("closures", "msp_max_sep_steps"): 0,
     ("pf2", "checkin_time_sigma_s"): 0.0,
     ("pf2", "checkin_heading_sigma_factor"): 1.0,
@@ -62,6 +66,7 @@ SMOOTHER_NAMES = ("none", "pruning", "fl", "ffbsi", "ffbsm")
 ABLATION_NAMES = ("noclosures", "nostraight")
 N_MIN_RULE_NAMES = ("paper", "wilson-hilferty", "fixed")
 PARENT_DRAW_NAMES = ("multinomial", "stratified")
+RESAMPLING_NAMES = ("paper", "lineage")
 SCHEDULER_NAMES = ("sync", "threads", "processes", "distributed")
 START_METHOD_NAMES = ("forkserver", "spawn")
 HEADING_SOURCE_NAMES = ("auto", "rotvec", "compass", "none")
@@ -81,6 +86,8 @@ def _pf_rules(sec: str) -> dict[tuple[str, str], Any]:
         (sec, "n_min"): COUNT,
         (sec, "n_min_rule"): OneOf(N_MIN_RULE_NAMES),
         (sec, "parent_draw"): OneOf(PARENT_DRAW_NAMES),
+        (sec, "resampling"): OneOf(RESAMPLING_NAMES),
+        (sec, "ess_threshold"): FRAC,
         (sec, "n_max"): COUNT,
         (sec, "init_radius_m"): NONNEG,
         (sec, "init_heading_sigma_deg"): NONNEG,

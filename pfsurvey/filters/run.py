@@ -10,7 +10,8 @@ import numpy as np
 from pfsurvey.filters.buffers import CandidateBatch, Generation, WorkArrays, put_candidates
 from pfsurvey.filters.history import HistoryStore, ParticleHistory
 from pfsurvey.filters.kernels import compact, propagate, propagate_select
-from pfsurvey.filters.kld import n_req_table
+from pfsurvey.filters.kld import kld_add, n_req_table
+from pfsurvey.filters.lineage import NEVER, kld_target, plan_generation
 from pfsurvey.filters.paths import HISTORY_MODES, PathStore
 from pfsurvey.filters.recovery import recover
 from pfsurvey.filters.resampling import UniformAlias, alias_table, stratified_shuffled
@@ -204,7 +205,33 @@ def run_filter(
     kst = KLDState(kld, table)
     uniform_alias = UniformAlias()
     prev_uniform = False
+    lineage = kld.resampling == "lineage"
+    prev_equal = True  # generation 0 weighs the same everywhere
+    own_parents = np.empty(0, np.int64)
     for t in range(1, T):
+        if lineage:
+            prev, prev_equal, own_parents = _lineage_step(
+                t,
+                prev,
+                prev_equal,
+                float(dtheta[t]),
+                hook,
+                active,
+                reseed,
+                model,
+                kld,
+                recovery,
+                floorplan,
+                table,
+                batch,
+                rng,
+                sel,
+                crosses,
+                kst,
+                own_parents,
+                keep,
+            )
+            continue
         if stratified:
             cum = np.cumsum(prev.w, dtype=np.float64)
             prob, alias = no_prob, no_parents
@@ -301,4 +328,123 @@ def run_filter(
             hook.accept(t, prev.parent, prev.x, prev.y, prev.th)
     if store is None:  # keep() ran for generation 0
         raise RuntimeError("run_filter kept no generation")
-    return store.finish(dtheta, model)
+    hist = store.finish(dtheta, model)
+    if lineage:
+        hist.extra["carried_weights"] = True
+    return hist
+
+
+def _lineage_step(
+    t,
+    prev,
+    prev_equal,
+    dth,
+    hook,
+    active,
+    reseed,
+    model,
+    kld,
+    recovery,
+    floorplan,
+    table,
+    batch,
+    rng,
+    sel,
+    crosses,
+    kst,
+    own_parents,
+    keep,
+):
+    """Generation ``t`` by the ``"lineage"`` scheme (`pfsurvey.filters.lineage`): every
+    particle of ``prev`` moves once, the KLD rule sets N from the survivors' bins,
+    `plan_generation` picks the children. Returns (generation, equal weights?, the reused
+    own-parent buffer)."""
+    weigh = hook is not None and (active is None or active(t))
+    centre = reseed(t) if reseed is not None and weigh else None
+    m = int(prev.x.size)
+    if own_parents.size < m:
+        own_parents = np.arange(max(m, int(1.5 * own_parents.size)), dtype=np.int64)
+    parents = own_parents[:m]
+    n_target = max(kld.n_min, m)
+    chosen = np.empty(0, np.int64)
+    uniform = False
+    if centre is None:
+        batch.ensure(m)
+        b = batch
+        args = (
+            rng,
+            m,
+            0,
+            prev.x,
+            prev.y,
+            prev.th,
+            prev.ln,
+            np.empty(0),
+            np.empty(0, np.int64),
+            dth,
+            model.own_lengths,
+            model.step_length_m,
+            model.sigma_l_m,
+            model.length_drift_m,
+            model.sigma_dtheta_rad,
+            kld.bin_xy_m,
+            kld.bin_theta_rad,
+            b.x0,
+            b.y0,
+            b.x,
+            b.y,
+            b.th,
+            b.ln,
+            b.parent,
+            b.keys,
+            parents,
+        )
+        kst.start()
+        slots, sstamp, sid, kn = kst.args(m)[:4]
+        if sel is not None and not weigh:  # move, wall test and bin count in one pass
+            state = (slots, sstamp, sid, kn, NEVER, NEVER, kst.table)
+            propagate_select(*args, b.alive, *sel, state, SELECT_CHUNK)
+            w = b.w[:m]
+            np.multiply(prev.w, b.alive[:m], out=w)
+        else:
+            propagate(*args)
+            alive = b.alive[:m]
+            np.logical_not(crosses(b.x0[:m], b.y0[:m], b.x[:m], b.y[:m]), out=alive)
+            w = b.w[:m]
+            w[:] = prev.w
+            if weigh and hook is not None:
+                hw = hook.weight(t, b.parent[:m], b.x0[:m], b.y0[:m], b.x[:m], b.y[:m], b.th[:m])
+                w *= np.asarray(hw, dtype=np.float64)
+            w *= alive
+            alive &= w > 0
+            kld_add(b.keys, alive, 0, m, slots, sstamp, sid, kn, NEVER, NEVER, kst.table)
+        k, survivors = int(kn[0]), int(kn[1])
+        if survivors > 0:
+            n_target = kld_target(k, table, kld.n_min, kld.n_max)
+            equal = prev_equal and not weigh
+            chosen, uniform = plan_generation(w, n_target, equal, kld.ess_threshold, rng.random())
+    recovered = chosen.size == 0
+    drawn = m
+    if recovered:  # no survivor, or a check-in far from every particle: re-seed
+        chosen, drawn2 = recover(
+            prev,
+            dth,
+            model,
+            recovery,
+            floorplan,
+            kld,
+            table,
+            n_target,
+            recovery.draw_factor * n_target,
+            rng,
+            hook,
+            t,
+            batch,
+            centre,
+        )
+        drawn = drawn2 + (m if centre is None else 0)
+    gen = keep(chosen, recovered, drawn, uniform=uniform)
+    if hook is not None:
+        hook.accept(t, gen.parent, gen.x, gen.y, gen.th)
+    equal_now = uniform or bool(gen.w.size and gen.w.min() == gen.w.max())
+    return gen, equal_now, own_parents

@@ -113,9 +113,10 @@ def _prune(parent, offsets, w):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def _marked_means(mark, offsets, w, x, y, th):  # pragma: no cover - compiled
-    """Per generation: unweighted mean of the marked particles (the last generation
-    weighted by ``w``) and their count. Any float dtype in, float64 out."""
+def _marked_means(mark, offsets, w, x, y, th, all_weighted):  # pragma: no cover - compiled
+    """Per generation: unweighted mean of the marked particles (the last generation, and
+    with ``all_weighted`` every generation, weighted by ``w``) and their count. Any float
+    dtype in, float64 out."""
     T = offsets.size - 1
     mx = np.empty(T)
     my = np.empty(T)
@@ -123,7 +124,7 @@ def _marked_means(mark, offsets, w, x, y, th):  # pragma: no cover - compiled
     sup = np.empty(T, np.int64)
     for t in range(T):
         mx[t], my[t], mh[t], sup[t] = mean_range(
-            x, y, th, w, offsets[t], offsets[t + 1], mark, True, t == T - 1
+            x, y, th, w, offsets[t], offsets[t + 1], mark, True, all_weighted or t == T - 1
         )
     return mx, my, mh, sup
 
@@ -136,9 +137,14 @@ def prune_mask(hist: ParticleHistory) -> np.ndarray:
 def smooth_pruning(
     hist: ParticleHistory, params: SmootherParams = SmootherParams(), floorplan=None, rng=None
 ) -> SmoothedTrack:
-    """The pruning smoother (see the module docstring)."""
+    """The pruning smoother (see the module docstring). A history whose generations carry
+    weights (``hist.extra["carried_weights"]``, `pfsurvey.filters.lineage`) is averaged with
+    them at every step."""
     mark = prune_mask(hist)
-    x, y, h, support = _marked_means(mark, hist.offsets, hist.w, hist.x, hist.y, hist.theta)
+    weighted = bool(hist.extra.get("carried_weights", False))
+    x, y, h, support = _marked_means(
+        mark, hist.offsets, hist.w, hist.x, hist.y, hist.theta, weighted
+    )
     return SmoothedTrack(x, y, h, support)
 
 

@@ -18,6 +18,8 @@ if TYPE_CHECKING:
 
 #: `KLDParams.parent_draw` values (the config's rule lists the same names)
 PARENT_DRAWS = ("multinomial", "stratified")
+#: `KLDParams.resampling` values (`pfsurvey.filters.lineage`)
+RESAMPLINGS = ("paper", "lineage")
 
 __all__ = [
     "StepModel",
@@ -90,7 +92,16 @@ class KLDParams:
         How a candidate's parent is drawn from the last generation's weights: independent
         alias draws, or stratified resampling of each batch, shuffled
         (`pfsurvey.filters.resampling.stratified_shuffled`; each draw is still marginally
-        the weights' distribution).
+        the weights' distribution). Read by ``resampling="paper"`` only.
+    resampling : {"paper", "lineage"}
+        How a generation is formed: ``"paper"``, the paper's KLD loop (every candidate's
+        parent drawn from the last generation's weights); ``"lineage"``, every particle
+        moves once, survivors keep their child, the dead and the KLD growth are filled by
+        systematic resampling, and weights are carried until the effective sample size
+        falls below ``ess_threshold`` (`pfsurvey.filters.lineage`).
+    ess_threshold : float in [0, 1]
+        ``"lineage"``: resample a weighted generation when its ESS is below this share of
+        its particle count.
     """
 
     bin_xy_m: float = 2.0
@@ -100,17 +111,25 @@ class KLDParams:
     n_min: int = 504
     n_max: int = 100_000
     parent_draw: str = "multinomial"
+    resampling: str = "paper"
+    ess_threshold: float = 0.5
 
     def __post_init__(self) -> None:
         if self.parent_draw not in PARENT_DRAWS:
             raise ValueError(
                 f"unknown parent_draw {self.parent_draw!r} ({' | '.join(PARENT_DRAWS)})"
             )
+        if self.resampling not in RESAMPLINGS:
+            raise ValueError(
+                f"unknown resampling {self.resampling!r} ({' | '.join(RESAMPLINGS)})"
+            )
+        if not 0.0 <= self.ess_threshold <= 1.0:
+            raise ValueError(f"ess_threshold {self.ess_threshold} is not in [0, 1]")
 
     @classmethod
     def from_config(cls, cfg: FilterConfig) -> KLDParams:
         """From a config section's bin_xy_m, bin_theta_deg, kld_epsilon, kld_delta, n_min,
-        n_min_rule and n_max."""
+        n_min_rule, n_max, parent_draw, resampling and ess_threshold."""
         n_min = kld_n_min(
             cfg.n_min_rule, cfg.bin_theta_deg, cfg.kld_epsilon, cfg.kld_delta, cfg.n_min
         )
@@ -122,6 +141,8 @@ class KLDParams:
             n_min,
             cfg.n_max,
             cfg.parent_draw,
+            cfg.resampling,
+            cfg.ess_threshold,
         )
 
 

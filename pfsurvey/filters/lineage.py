@@ -1,0 +1,138 @@
+"""The ``"lineage"`` generation scheme: every particle counts.
+
+The paper's KLD loop (`pfsurvey.filters.sampling.draw_until`) redraws every candidate's
+parent from the last generation's weights, even on the steps where all survivors weigh the
+same: each such redraw loses lineages for nothing (benchmarks/results/peer.md). Here a
+generation is formed in three moves:
+
+1. every particle of generation ``t - 1`` moves once (its own child); the wall test kills
+   some, the hook (PF2's straight lines and closures, check-ins, compass) weighs the rest:
+   ``w_i = w_{t-1,i} * g_t(x_i)`` (0 for a dead child);
+2. the KLD rule sets N from the bins the survivors occupy:
+   ``N = min(max(n_req(k), n_min), n_max)``;
+3. ``plan_generation``: when all survivors weigh the same, systematic resampling of N from
+   them; as ``N >= survivors`` gives every survivor ``floor(N / S)`` or ``ceil(N / S)``
+   children, each survivor keeps its child and only the dead and the growth are drawn.
+   When they differ, resample (systematic) only if the effective sample size
+   ``(sum w)^2 / sum w^2`` is below ``ess_threshold * N``; otherwise every survivor is kept
+   with its weight, the missing ``N - S`` are drawn systematically by weight, and each
+   particle drawn ``c`` times is split into ``c`` copies of weight ``w / c`` (the weighted
+   cloud is unchanged).
+
+The copies of a particle are identical at step t and part at the next move. Generations then
+carry weights, so the smoothers must weigh every generation (`carried_weights` in the
+history's ``extra``; `pfsurvey.filters.smoothers.smooth_pruning`).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+__all__ = ["systematic_counts", "plan_generation", "kld_target", "NEVER"]
+
+#: an n_min / n_max for `pfsurvey.filters.kld.kld_add` that never stops it (counts all bins)
+NEVER = np.int64(1) << np.int64(62)
+
+
+@numba.njit(cache=True, nogil=True)
+def systematic_counts(w, n, u):  # pragma: no cover - compiled
+    """Offspring counts of systematic resampling: ``n`` picks at ``(j + u) / n`` of the
+    cumulative weights ``w`` ((m,) float64, non-negative, positive total), ``u`` in [0, 1).
+    Each count is ``floor(n w_i / sum w)`` or one more; a zero weight gets none.
+
+    Returns
+    -------
+    (m,) int64
+    """
+    m = w.size
+    counts = np.zeros(m, np.int64)
+    total = 0.0
+    for i in range(m):
+        total += w[i]
+    j = 0
+    c = w[0]
+    for i in range(n):
+        target = (i + u) / n * total
+        while j < m - 1 and c <= target:
+            j += 1
+            c += w[j]
+        k = j
+        while w[k] <= 0.0 and k > 0:  # rounding past the last positive weight
+            k -= 1
+        counts[k] += 1
+    return counts
+
+
+@numba.njit(cache=True, nogil=True)
+def _expand(counts, w, split):  # pragma: no cover - compiled
+    """Index ``i`` repeated ``counts[i]`` times (ascending), and with ``split`` each copy's
+    weight ``w[i] / counts[i]`` written back into ``w``."""
+    n = 0
+    for i in range(counts.size):
+        n += counts[i]
+    out = np.empty(n, np.int64)
+    q = 0
+    for i in range(counts.size):
+        c = counts[i]
+        if split and c > 1:
+            w[i] = w[i] / c
+        for _ in range(c):
+            out[q] = i
+            q += 1
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _ess(w):  # pragma: no cover - compiled
+    s = 0.0
+    s2 = 0.0
+    for i in range(w.size):
+        s += w[i]
+        s2 += w[i] * w[i]
+    return s * s / s2 if s2 > 0 else 0.0
+
+
+def kld_target(k: int, table: np.ndarray, n_min: int, n_max: int) -> int:
+    """The KLD rule's particle count for ``k`` occupied bins: ``ceil(n_req(k))`` from
+    ``table`` ((K,) int64, `pfsurvey.filters.kld.n_req_table`), within ``[n_min, n_max]``."""
+    need = int(table[min(int(k), table.size - 1)])
+    return int(min(max(need, int(n_min)), int(n_max)))
+
+
+def plan_generation(
+    w: np.ndarray, n_target: int, equal: bool, ess_threshold: float, u: float
+) -> tuple[np.ndarray, bool]:
+    """Which children form the generation, and how many times each (see the module
+    docstring, move 3).
+
+    Parameters
+    ----------
+    w : (m,) float64
+        The children's weights (0: dead), at least one positive. With a weighted result the
+        chosen children's entries are overwritten by their copies' weights.
+    n_target : int
+        N from the KLD rule.
+    equal : bool
+        All positive weights are equal (no hook weight, an unweighted last generation).
+    ess_threshold : float
+        Resample a weighted cloud when its ESS is below this share of ``n_target``.
+    u : float in [0, 1)
+        The systematic draw's uniform.
+
+    Returns
+    -------
+    chosen : (n,) int64
+        Indices into ``w``, ascending (a particle's copies side by side).
+    uniform : bool
+        True: the generation weighs the same everywhere (it was resampled); False: the
+        chosen children carry ``w[chosen]`` (to be normalised).
+    """
+    w = np.ascontiguousarray(w, np.float64)
+    if equal or _ess(w) < ess_threshold * n_target:
+        return _expand(systematic_counts(w, int(n_target), float(u)), w, False), True
+    counts = (w > 0).astype(np.int64)
+    extra = int(n_target) - int(counts.sum())
+    if extra > 0:
+        counts += systematic_counts(w, extra, float(u))
+    return _expand(counts, w, True), False
