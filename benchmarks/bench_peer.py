@@ -71,7 +71,14 @@ from pfsurvey.filters.specs import InitSpec, StepModel, filter_specs  # noqa: E4
 PARTICLES = (504, 16433, 32866)
 #: the variants timed: the peer, ours with the full history in float64 and float32, and ours
 #: on path storage (float32), which is how the pf1 and pf2 stages run the filter
-OURS_AND_PEER = ("peer", "ours float64", "ours float32", "ours paths")
+#: the variants: ours as (history dtype, history, resampling scheme)
+VARIANTS: dict[str, tuple | None] = {
+    "peer": None,
+    "ours float64": (np.float64, "full", "paper"),
+    "ours float32": (np.float32, "full", "paper"),
+    "ours paths": (np.float32, "paths", "paper"),
+    "ours lineage": (np.float32, "paths", "lineage"),
+}
 MATCH_REL, MATCH_ABS_M = 0.20, 0.10
 
 
@@ -296,6 +303,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=2, help="rounds (every variant once each)")
     ap.add_argument("--particles", type=int, nargs="+", default=list(PARTICLES))
     ap.add_argument("--filter-seed", type=int, default=0)
+    ap.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    ap.add_argument("--gc", choices=("both", "on", "off"), default="both")
     args = ap.parse_args()
     one_core()
     from pfsurvey.filters.run import run_filter
@@ -309,12 +318,12 @@ def main() -> None:
     l0 = StepsConfig().step_length_m
     x0, y0, h0 = meta.start_x_m, meta.start_y_m, meta.start_heading_rad
 
-    def specs(n: int):
-        cfg = replace(PF1Config(), n_min=n, n_max=n, n_min_rule="fixed")
+    def specs(n: int, resampling: str = "paper"):
+        cfg = replace(PF1Config(), n_min=n, n_max=n, n_min_rule="fixed", resampling=resampling)
         return filter_specs(cfg, l0, x0, y0, h0)
 
-    def ours(n: int, dtype, history: str = "full") -> Callable[[int], object]:
-        kw = specs(n).kwargs()
+    def ours(n: int, dtype, history: str = "full", resampling: str = "paper"):
+        kw = specs(n, resampling).kwargs()
         return lambda seed: smooth_pruning(
             run_filter(
                 dth, fp, np.random.default_rng(seed), **kw, store_dtype=dtype, history=history
@@ -331,9 +340,15 @@ def main() -> None:
 
         return go
 
-    # warm-up: numba (ours in both history dtypes, particles' inverse_cdf), lazy rasters
-    for fn in (ours(504, np.float64), ours(504, np.float32, "paths"), peer(504)):
-        fn(args.filter_seed)
+    def make(side: str, n: int):
+        if side == "peer":
+            return peer(n)
+        dtype, history, resampling = VARIANTS[side]
+        return ours(n, dtype, history, resampling)
+
+    # warm-up: numba (ours in both history dtypes and schemes, particles' inverse_cdf)
+    for side in VARIANTS:
+        make(side, 504)(args.filter_seed)
     print(
         f"# Ours against the conventional peer ({platform.node()}, "
         f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, one core, "
@@ -344,56 +359,61 @@ def main() -> None:
         f"walk: seed {args.seed}, {len(st) - 1} steps, {len(fp.walls)} walls; "
         f"{args.repeat} rounds; filter seed {args.filter_seed}\n"
     )
-    variants = [(side, gc_off) for gc_off in (False, True) for side in OURS_AND_PEER]
+    modes = {"both": (False, True), "on": (False,), "off": (True,)}[args.gc]
+    sides = [v for v in VARIANTS if v in args.variants]
+    variants = [(side, gc_off) for gc_off in modes for side in sides]
     rows = []
     for n in args.particles:
-        fns = {
-            "peer": peer(n),
-            "ours float64": ours(n, np.float64),
-            "ours float32": ours(n, np.float32),
-            "ours paths": ours(n, np.float32, "paths"),
-        }
+        fns = {side: make(side, n) for side in sides}
         times: dict[tuple[str, bool], list[float]] = {v: [] for v in variants}
-        acc: dict[str, list[tuple[float, float, int]]] = {s: [] for s, _ in variants}
+        acc: dict[str, list[tuple[float, float, int, np.ndarray]]] = {s: [] for s in sides}
         for r in range(args.repeat):
             seed = args.filter_seed + r
             for side, gc_off in variants:
                 dt, tr = timed(lambda: fns[side](seed), gc_off)
                 times[(side, gc_off)].append(dt)
-                if not gc_off:
+                if gc_off == modes[0]:
                     dep = tr.depleted if side == "peer" else 0
-                    acc[side].append((*errors_pct(tr.x, tr.y, tx, ty), dep))
+                    sup = np.percentile(tr.support, [10, 50, 90])
+                    acc[side].append((*errors_pct(tr.x, tr.y, tx, ty), dep, sup))
                 del tr
         rows.append((n, times, acc))
         print(f"done {n} particles, load average {os.getloadavg()[0]:.2f}", file=sys.stderr)
 
+    gcs = {False: "gc on", True: "gc off"}
     print("Seconds (filter + pruning smoother), best / median:\n")
-    print("| particles | variant | gc on | gc off |\n|---|---|---|---|")
-    for n, times, _ in rows:
-        for side in OURS_AND_PEER:
-            on, off = times[(side, False)], times[(side, True)]
-            print(
-                f"| {n:,} | {side} | {min(on):.3f} / {statistics.median(on):.3f} | "
-                f"{min(off):.3f} / {statistics.median(off):.3f} |"
-            )
-    print("\nRatios, peer / ours (best times; gc on against gc on, gc off against gc off):\n")
     print(
-        "| particles | gc on, vs float64 | gc on, vs float32 | gc on, vs paths | "
-        "gc off, vs float64 | gc off, vs float32 | gc off, vs paths |\n|---|---|---|---|---|---|---|"
+        "| particles | variant | "
+        + " | ".join(gcs[g] for g in modes)
+        + " |\n|---|---|"
+        + "---|" * len(modes)
     )
     for n, times, _ in rows:
-        b = {v: min(s) for v, s in times.items()}
-        r = [b[("peer", g)] / b[(o, g)] for g in (False, True) for o in OURS_AND_PEER[1:]]
-        print(f"| {n:,} | " + " | ".join(f"{x:.2f}x" for x in r) + " |")
+        for side in sides:
+            cells = [
+                f"{min(times[(side, g)]):.3f} / {statistics.median(times[(side, g)]):.3f}"
+                for g in modes
+            ]
+            print(f"| {n:,} | {side} | " + " | ".join(cells) + " |")
+    others = [s for s in sides if s != "peer"]
+    if "peer" in sides and others:
+        print("\nRatios, peer / ours (best times, same gc setting):\n")
+        heads = [f"{gcs[g]}, vs {o}" for g in modes for o in others]
+        print("| particles | " + " | ".join(heads) + " |\n|---|" + "---|" * len(heads))
+        for n, times, _ in rows:
+            b = {v: min(t) for v, t in times.items()}
+            r = [b[("peer", g)] / b[(o, g)] for g in modes for o in others]
+            print(f"| {n:,} | " + " | ".join(f"{x:.2f}x" for x in r) + " |")
     print(
         f"\nAccuracy against the dense truth at the {len(st)} step rows (m): median over the "
         f"filter seeds {args.filter_seed}..{args.filter_seed + args.repeat - 1} (each seed's "
-        f"p90 in brackets); match: the peer's median p90 within {MATCH_REL:.0%} or "
-        f"{MATCH_ABS_M:.2f} m of ours (float64):\n"
+        f"p90 in brackets); pruning support (particles averaged per step) p10 / p50 / p90, "
+        f"median over the seeds; ratio: our median p90 / the peer's; match: the peer's median "
+        f"p90 within {MATCH_REL:.0%} or {MATCH_ABS_M:.2f} m of ours:\n"
     )
     print(
-        "| particles | peer p50 | peer p90 | ours f64 p50 | ours f64 p90 | ours f32 p90 | "
-        "peer depleted steps | match |\n|---|---|---|---|---|---|---|---|"
+        "| particles | variant | p50 | p90 | support | depleted steps | p90 / peer's | match |"
+        "\n|---|---|---|---|---|---|---|---|"
     )
 
     def med(a, i):
@@ -402,17 +422,39 @@ def main() -> None:
     def p90s(a):
         return "[" + ", ".join(f"{v[1]:.2f}" for v in a) + "]"
 
-    ok_all = True
     for n, _, acc in rows:
-        p, o, o32 = acc["peer"], acc["ours float64"], acc["ours float32"]
-        ok = matches(med(p, 1), med(o, 1))
-        ok_all &= ok
+        for side in sides:
+            a = acc[side]
+            sup = np.median(np.array([v[3] for v in a]), axis=0)
+            ratio, ok = "-", "-"
+            if "peer" in sides and side != "peer":
+                ratio = f"{med(a, 1) / med(acc['peer'], 1):.2f}x"
+                ok = "yes" if matches(med(acc["peer"], 1), med(a, 1)) else "NO"
+            print(
+                f"| {n:,} | {side} | {med(a, 0):.2f} | {med(a, 1):.2f} {p90s(a)} | "
+                f"{sup[0]:.0f} / {sup[1]:.0f} / {sup[2]:.0f} | {sum(v[2] for v in a)} | "
+                f"{ratio} | {ok} |"
+            )
+    if "peer" in sides and others:
+        n_top, times_top, acc_top = rows[-1]
+        target = med(acc_top["peer"], 1)
+        t_peer = {g: min(times_top[("peer", g)]) for g in modes}
         print(
-            f"| {n:,} | {med(p, 0):.2f} | {med(p, 1):.2f} {p90s(p)} | {med(o, 0):.2f} | "
-            f"{med(o, 1):.2f} {p90s(o)} | {med(o32, 1):.2f} {p90s(o32)} | "
-            f"{sum(v[2] for v in p)} | {'yes' if ok else 'NO'} |"
+            f"\nEqual accuracy: the fewest particles at which our median p90 is at most the "
+            f"peer's at {n_top:,} ({target:.2f} m), and the peer's best time there over ours:\n"
         )
-    print(f"\npeer accuracy matches ours at every count: {'yes' if ok_all else 'NO'}")
+        for side in others:
+            hit = [(n, t) for n, t, a in rows if med(a[side], 1) <= target]
+            if not hit:
+                print(f"- {side}: none of {args.particles}")
+                continue
+            n, t = hit[0]
+            r = ", ".join(
+                f"{gcs[g]} {t_peer[g]:.2f} s / {min(t[(side, g)]):.2f} s = "
+                f"{t_peer[g] / min(t[(side, g)]):.1f}x"
+                for g in modes
+            )
+            print(f"- {side}: {n:,} particles; {r}")
 
 
 if __name__ == "__main__":

@@ -53,7 +53,7 @@ def systematic_counts(w, n, u):  # pragma: no cover - compiled
     j = 0
     c = w[0]
     for i in range(n):
-        target = (i + u) / n * total
+        target = (i + u) * total / n
         while j < m - 1 and c <= target:
             j += 1
             c += w[j]
@@ -129,7 +129,11 @@ def plan_generation(
         chosen children carry ``w[chosen]`` (to be normalised).
     """
     w = np.ascontiguousarray(w, np.float64)
-    if equal or _ess(w) < ess_threshold * n_target:
+    if equal:  # unit weights: the cumulative sums are exact, so N = S keeps every child once
+        return _expand(
+            systematic_counts((w > 0).astype(np.float64), int(n_target), u), w, False
+        ), True
+    if _ess(w) < ess_threshold * n_target:
         return _expand(systematic_counts(w, int(n_target), float(u)), w, False), True
     counts = (w > 0).astype(np.int64)
     extra = int(n_target) - int(counts.sum())
