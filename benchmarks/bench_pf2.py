@@ -133,6 +133,16 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--n-max", type=int, nargs="*", default=[32866, 16433])
     ap.add_argument("--history", nargs="*", default=["full", "paths"], choices=["full", "paths"])
+    ap.add_argument(
+        "--resampling",
+        nargs="*",
+        default=["paper"],
+        choices=["paper", "lineage"],
+        help="pf2.resampling schemes of the speed table (side by side, same process)",
+    )
+    ap.add_argument(
+        "--speed-only", action="store_true", help="only the speed table (no memory, no chain)"
+    )
     ap.add_argument("--child", nargs=4, metavar=("BDIR", "ART", "NMAX", "F32"))
     args = ap.parse_args()
     if args.child:
@@ -175,24 +185,38 @@ def main() -> None:
         small = replace(PF2Config(), n_min=500, n_max=1000)
         _pf2(steps.iloc[:60], straight.iloc[:60], clos[clos["step"] < 60], meta, fp, small)
         print(
-            "| n_max | history | mean particles | best s | median s | kernel CPU s (median) |\n"
-            "|---|---|---|---|---|---|"
+            "| n_max | resampling | history | mean particles | best s | median s | "
+            "CPU s (median) | kernel CPU s (median) |\n|---|---|---|---|---|---|---|---|"
         )
+        for res in args.resampling:  # warm the scheme's kernels
+            _pf2(
+                steps.iloc[:60],
+                straight.iloc[:60],
+                clos[clos["step"] < 60],
+                meta,
+                fp,
+                replace(small, resampling=res),
+            )
         for n_max in args.n_max:
-            cfg = replace(PF2Config(), n_max=n_max)
             for hist in args.history:
-                times, sys_s, n = [], [], 0.0
-                for _ in range(args.repeat):
-                    t, s0 = time.perf_counter(), os.times().system
-                    r = _pf2(steps, straight, clos, meta, fp, cfg, history=hist)
-                    times.append(time.perf_counter() - t)
-                    sys_s.append(os.times().system - s0)
-                    n = float(r.history.counts().mean())
-                    del r
-                print(
-                    f"| {n_max} | {hist} | {n:.0f} | {min(times):.2f} | {np.median(times):.2f} "
-                    f"| {np.median(sys_s):.2f} |"
-                )
+                for res in args.resampling:
+                    cfg = replace(PF2Config(), n_max=n_max, n_min=min(n_max, 16433), resampling=res)
+                    times, cpu, sys_s, n = [], [], [], 0.0
+                    for _ in range(args.repeat):
+                        t, c, s0 = time.perf_counter(), time.process_time(), os.times().system
+                        r = _pf2(steps, straight, clos, meta, fp, cfg, history=hist)
+                        times.append(time.perf_counter() - t)
+                        cpu.append(time.process_time() - c)
+                        sys_s.append(os.times().system - s0)
+                        n = float(r.history.counts().mean())
+                        del r
+                    print(
+                        f"| {n_max} | {res} | {hist} | {n:.0f} | {min(times):.2f} | "
+                        f"{np.median(times):.2f} | {np.median(cpu):.2f} | {np.median(sys_s):.2f} |",
+                        flush=True,
+                    )
+        if args.speed_only:
+            return
         print("\nPeak memory, one PF2 run in a fresh process:\n")
         print(
             "| n_max | history | peak after setup MB | peak MB | history MB | s |\n"

@@ -41,7 +41,7 @@ def prepare(name: str, work: Path, data: Path | None, duration: float) -> list[P
 
         if data is None:
             raise SystemExit("give --data DIR (the ILC20 data directory) or set PFSURVEY_ILC20")
-        b = work / f"B-{name}"
+        b = work / f"B-{ILC_SETS[name].replace('/', '-')}"  # as accuracy_real.py names it
         if not (b / "building.toml").exists():
             import_ilc(data / ILC_SETS[name], b)
         return [b]
@@ -105,7 +105,7 @@ def run_one(bdirs, art, sets, workers) -> tuple[float, int]:
     )
     if res.failed:
         raise RuntimeError(f"{len(res.failed)} failed tasks: {res.failed[:2]}")
-    t = [r["elapsed_s"] for r in res.records if r["stage"] == "pf2" and r["status"] == "done"]
+    t = [r["elapsed_s"] for r in res.records if r["stage"] == "pf2" and r["status"] == "ok"]
     return (statistics.mean(t) if t else float("nan")), len(t)
 
 
@@ -129,7 +129,9 @@ def main() -> None:
     )
     for name in args.sets:
         bdirs = prepare(name, args.work, args.data, args.duration)
-        art = args.work / f"A-{name}"
+        art = args.work / (
+            f"A-{ILC_SETS[name].replace('/', '-')}" if name in ILC_SETS else f"A-{name}"
+        )
         rows = []
         for scheme in args.schemes:
             for n in args.n_max:
