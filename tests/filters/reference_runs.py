@@ -236,7 +236,7 @@ def pf2_loop_run(history: str = "full", **cfg_kw):
     straight = np.ones(len(steps), bool)
     straight[::8] = False  # the corners
     compass = head + np.random.default_rng(4).normal(0, math.radians(10), head.size)
-    cfg = PF2Config(**PF2_SMALL, compass_sigma_deg=30.0, **cfg_kw)
+    cfg = PF2Config(**{**PF2_SMALL, "resampling": "paper", **cfg_kw}, compass_sigma_deg=30.0)
     r = run_pf2(
         steps,
         hall_floorplan(),
@@ -269,15 +269,27 @@ def _pf2_runs() -> dict[str, tuple[dict[str, pd.DataFrame], str]]:
     r = pf2_recovery_run()
     assert r.history.recovered[1:].any(), "the corridor run must exercise depletion recovery"
     out["pf2_recovery"] = ({"pf2": r.table}, history_digest(r.history))
+    # issue 25's scheme (recorded when it was added): carried weights, systematic refills
+    steps, r = pf2_loop_run(resampling="lineage")
+    out["pf2_loop_lineage"] = (
+        {
+            "pf2": r.table,
+            "cloud": table_digest(cloud_table(r.history, 3, steps["t_ms"].to_numpy())),
+        },
+        history_digest(r.history),
+    )
+    r = pf2_recovery_run(resampling="lineage")
+    assert r.history.recovered[1:].any(), "the corridor run must exercise depletion recovery"
+    out["pf2_recovery_lineage"] = ({"pf2": r.table}, history_digest(r.history))
     return out
 
 
-def pf2_recovery_run(history: str = "full"):
+def pf2_recovery_run(history: str = "full", resampling: str = "paper"):
     """The ``pf2_recovery`` scenario: depletion at a corridor's end wall, recovered with the
     hook's (straight-line) weights. Returns `run_pf2`'s result."""
     from pfsurvey.tasks.pf2 import run_pf2
 
-    cfg = PF2Config(**PF2_SMALL, sigma_l_frac=0.03, store_float32=False)
+    cfg = PF2Config(**PF2_SMALL, sigma_l_frac=0.03, store_float32=False, resampling=resampling)
     return run_pf2(
         _steps(np.zeros(31)),
         corridor_floorplan(),

@@ -49,6 +49,8 @@ def test_the_same_runs_and_tables_as_recorded(runs, recorded):
         "pf1_uniform",
         "pf2_loop",
         "pf2_recovery",
+        "pf2_loop_lineage",
+        "pf2_recovery_lineage",
         "filter_off_floor",
         "filter_recovery",
     ],
