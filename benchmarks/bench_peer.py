@@ -2,6 +2,8 @@
 
     python benchmarks/bench_peer.py [--seed 1] [--duration 630] [--repeat 2]
                                     [--particles 504 16433 32866] [--filter-seed 0]
+                                    [--variants peer "ours paths" "ours lineage" ...]
+                                    [--gc both|on|off] [--clock wall|cpu]
 
 Needs the ``bench`` extra (``pip install -e .[bench]``: the `particles` library; its 0.4
 release declares numpy<2, so where numpy 2 is installed use ``pip install --no-deps
@@ -24,7 +26,12 @@ Ours: `pfsurvey.filters.run.run_filter` at the same fixed N (``n_min = n_max = N
 smoother (`pfsurvey.filters.smoothers.smooth_pruning`), with the full history stored in
 float64 and in float32 (PF2's ``store_float32``), and on path storage (float32,
 ``history="paths"``: only the living particles' genealogy, as the pf1 and pf2 stages run it;
-the same track).
+the same track); "ours lineage" is path storage with ``resampling = "lineage"``
+(`pfsurvey.filters.lineage`: every particle moves once, survivors keep their child, the
+dead are refilled by systematic resampling: at a fixed N without weights, the peer's scheme).
+``--clock cpu`` times with ``time.process_time`` (a shared box); the support column is the
+pruning smoother's particles per step; the last lines give the fewest particles at which
+each of ours is at least as accurate as the peer at the largest count, and the time ratio.
 
 The process is pinned to one core (``os.sched_setaffinity``, ``NUMBA_NUM_THREADS=1``,
 one BLAS thread); numba and the lazy floorplan rasters are warmed first. Each round runs
@@ -250,7 +257,9 @@ def matches(p90_peer: float, p90_ours: float) -> bool:
     return abs(p90_peer - p90_ours) <= max(MATCH_REL * p90_ours, MATCH_ABS_M)
 
 
-def timed(fn: Callable[[], object], gc_off: bool) -> tuple[float, object]:
+def timed(
+    fn: Callable[[], object], gc_off: bool, clock: Callable[[], float] = time.perf_counter
+) -> tuple[float, object]:
     """Seconds of one call of ``fn`` (after an untimed ``gc.collect()``) and its result.
 
     Parameters
@@ -258,14 +267,17 @@ def timed(fn: Callable[[], object], gc_off: bool) -> tuple[float, object]:
     fn : callable
     gc_off : bool
         Disable Python's gc around the call (re-enabled after).
+    clock : callable
+        ``time.perf_counter`` (wall) or ``time.process_time`` (this process's CPU, for a
+        shared box: the process is single-threaded and pinned to one core).
     """
     gc.collect()
     if gc_off:
         gc.disable()
     try:
-        t = time.perf_counter()
+        t = clock()
         out = fn()
-        dt = time.perf_counter() - t
+        dt = clock() - t
     finally:
         gc.enable()
     return dt, out
@@ -305,6 +317,7 @@ def main() -> None:
     ap.add_argument("--filter-seed", type=int, default=0)
     ap.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     ap.add_argument("--gc", choices=("both", "on", "off"), default="both")
+    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall")
     args = ap.parse_args()
     one_core()
     from pfsurvey.filters.run import run_filter
@@ -360,6 +373,7 @@ def main() -> None:
         f"{args.repeat} rounds; filter seed {args.filter_seed}\n"
     )
     modes = {"both": (False, True), "on": (False,), "off": (True,)}[args.gc]
+    clock = time.process_time if args.clock == "cpu" else time.perf_counter
     sides = [v for v in VARIANTS if v in args.variants]
     variants = [(side, gc_off) for gc_off in modes for side in sides]
     rows = []
@@ -370,7 +384,7 @@ def main() -> None:
         for r in range(args.repeat):
             seed = args.filter_seed + r
             for side, gc_off in variants:
-                dt, tr = timed(lambda: fns[side](seed), gc_off)
+                dt, tr = timed(lambda: fns[side](seed), gc_off, clock)
                 times[(side, gc_off)].append(dt)
                 if gc_off == modes[0]:
                     dep = tr.depleted if side == "peer" else 0
@@ -381,7 +395,7 @@ def main() -> None:
         print(f"done {n} particles, load average {os.getloadavg()[0]:.2f}", file=sys.stderr)
 
     gcs = {False: "gc on", True: "gc off"}
-    print("Seconds (filter + pruning smoother), best / median:\n")
+    print(f"Seconds ({args.clock}; filter + pruning smoother), best / median:\n")
     print(
         "| particles | variant | "
         + " | ".join(gcs[g] for g in modes)
