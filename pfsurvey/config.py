@@ -180,7 +180,8 @@ class PF2Config(FilterConfig):
     bin_xy_m: float = 0.5
     bin_theta_deg: float = 1.0
     n_min: int = 16433
-    n_max: int = 32866
+    n_max: int = 16433
+    resampling: str = "lineage"
     seed: int = 1
     sigma_alpha_deg: float = 2.5
     sigma_d_m: float = 1.0

@@ -71,7 +71,7 @@ __all__ = [
     "STAGE_VERSION",
 ]
 
-STAGE_VERSION = 6  # 6: check-ins weighed (walks without them: unchanged)
+STAGE_VERSION = 7  # 6: check-ins weighed (walks without them: unchanged); 7: "lineage", 16433
 
 #: pf2.step_length choices (checked by `pfsurvey.config.load_config`)
 STEP_LENGTHS = CHOICES[("pf2", "step_length")]

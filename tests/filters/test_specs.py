@@ -41,7 +41,8 @@ def test_filter_specs_from_each_section():
     assert (s1.init.x_m, s1.init.y_m, s1.init.heading_rad) == (1.0, 2.0, None)
     assert s1.recovery.heading_sigma_rad == pytest.approx(3 * math.radians(10))
     s2 = filter_specs(PF2Config(sigma_l_frac=0.3), 0.7, 0.0, 0.0, 0.5)
-    assert (s2.kld.n_min, s2.kld.n_max) == (16433, 32866)
+    assert (s2.kld.n_min, s2.kld.n_max) == (16433, 16433)
+    assert (s1.kld.resampling, s2.kld.resampling) == ("paper", "lineage")
     assert not s2.model.own_lengths and s2.model.sigma_l_m == pytest.approx(0.3 * 0.7)
     assert set(s2.kwargs()) == {"model", "kld", "init", "recovery"}
 
