@@ -120,9 +120,7 @@ class KLDParams:
                 f"unknown parent_draw {self.parent_draw!r} ({' | '.join(PARENT_DRAWS)})"
             )
         if self.resampling not in RESAMPLINGS:
-            raise ValueError(
-                f"unknown resampling {self.resampling!r} ({' | '.join(RESAMPLINGS)})"
-            )
+            raise ValueError(f"unknown resampling {self.resampling!r} ({' | '.join(RESAMPLINGS)})")
         if not 0.0 <= self.ess_threshold <= 1.0:
             raise ValueError(f"ess_threshold {self.ess_threshold} is not in [0, 1]")
 

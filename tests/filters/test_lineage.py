@@ -8,14 +8,13 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from test_pf2 import _hall, _loop_walk
 
 from pfsurvey.config import PF2Config
 from pfsurvey.filters.lineage import plan_generation, systematic_counts
 from pfsurvey.filters.pf import InitSpec, KLDParams, run_filter
 from pfsurvey.filters.smoothers import smooth_pruning
 from pfsurvey.tasks.pf2 import run_pf2
-
-from test_pf2 import _hall, _loop_walk
 
 
 def test_systematic_counts_are_floor_or_ceil_of_the_expected_count():
