@@ -35,7 +35,10 @@ This module is the filter's public face; the parts live beside it:
 - `pfsurvey.filters.specs`: the specs (`StepModel`, `KLDParams`, `InitSpec`, `RecoverySpec`,
   `SmootherParams`), the `StepHook` protocol, and the builders from a config section;
 - `pfsurvey.filters.run`: `run_filter`, the loop over the steps;
-- `pfsurvey.filters.sampling`: KLD-sampling of a generation, the start disc;
+- `pfsurvey.filters.sampling`: KLD-sampling of a generation (``resampling="paper"``), the
+  start disc;
+- `pfsurvey.filters.lineage`: the ``resampling="lineage"`` generation (every particle moves
+  once, systematic refills, weights carried until the ESS drops);
 - `pfsurvey.filters.kernels`: the numba step (propagate, compact);
 - `pfsurvey.filters.resampling`: the resampling schemes, one signature for all;
 - `pfsurvey.filters.recovery`: depletion recovery;

@@ -89,6 +89,9 @@ def run_filter(
         All randomness comes from here: same seed, same result.
     model : StepModel
     kld : KLDParams
+        Also picks how a generation is formed: ``kld.resampling`` "paper" (the KLD loop of
+        `pfsurvey.filters.sampling`) or "lineage" (`pfsurvey.filters.lineage`; the history
+        then carries weights, ``extra["carried_weights"]``).
     init : InitSpec
     recovery : RecoverySpec
     hook : StepHook, optional
