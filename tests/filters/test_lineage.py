@@ -95,9 +95,10 @@ def test_lineage_unknown_scheme_and_threshold_are_refused():
         KLDParams(resampling="lineage", ess_threshold=1.5)
 
 
-def test_lineage_closures_on_a_loop_beat_no_closures():
-    """`test_pf2.test_closures_on_a_loop_beat_no_closures` with the lineage scheme: the closure
-    weights are carried (and resampled when the ESS drops) and still pull the laps together."""
+def test_paper_scheme_closures_on_a_loop_beat_no_closures():
+    """`test_pf2.test_closures_on_a_loop_beat_no_closures` (which runs PF2's default,
+    "lineage": closure weights carried, resampled when the ESS drops) with the paper's scheme,
+    kept as the baseline."""
     fp = _hall()
     steps, pos, clos = _loop_walk()
     cfg = PF2Config(
@@ -106,7 +107,7 @@ def test_lineage_closures_on_a_loop_beat_no_closures():
         bin_xy_m=0.5,
         bin_theta_deg=2.0,
         use_straight=False,
-        resampling="lineage",
+        resampling="paper",
     )
     means = {}
     for use in (True, False):
