@@ -33,7 +33,9 @@ BEFORE = Path(__file__).parent / "data" / "config" / "defaults_before_declared.j
 
 #: keys whose defaults changed on purpose since BEFORE was recorded ("section.key": why);
 #: a key added since needs no entry (only BEFORE's keys are compared)
-CHANGED_ON_PURPOSE: dict[str, str] = {}
+CHANGED_ON_PURPOSE: dict[str, str] = {
+    "pf2.n_max": "issue 25: 16433 with the lineage scheme (benchmarks/results/n_curve.md)",
+}
 
 
 def test_committed_default_toml_is_the_generated_one():
@@ -95,14 +97,14 @@ def test_the_notes_are_the_toml_comments():
     text = DEFAULT_TOML.read_text()
     assert "# ours: hard cap on particles per step (memory guard)." in text
     lines = text.splitlines()
-    i = lines.index("n_max = 32866")
-    assert lines[i - 1].startswith("# targets; the cap is then met on almost every step")
+    i = lines.index("n_max = 16433")
+    assert lines[i - 1].startswith("# of the CPU (1.9 against 5.7 s on a 10-minute walk). Was 32866")
 
 
 def test_explain_prints_default_unit_rule_doc_and_note():
     out = explain("pf2.n_max")
     assert out.splitlines()[0] == "pf2.n_max: hard cap on particles per generation"
-    assert "default: 32866" in out and "unit:    particles" in out
+    assert "default: 16433" in out and "unit:    particles" in out
     assert "rule:    a value >= 1" in out and "note:    ours: cap on particles" in out
     assert "radians" in explain("pf2.sigma_alpha_deg")
     assert "default: inf" in explain("pf2.parallel_room_radius_m")
@@ -115,7 +117,7 @@ def test_explain_prints_default_unit_rule_doc_and_note():
         explain("nmax")
     rows = explain("pf2").splitlines()
     assert rows[0] == "[pf2]" and len(rows) == 1 + len(section_keys(Config().pf2))
-    assert any(r.split()[:3] == ["n_max", "32866", "particles"] for r in rows)
+    assert any(r.split()[:3] == ["n_max", "16433", "particles"] for r in rows)
 
 
 def test_cli_config_explain(tmp_path):
@@ -148,7 +150,7 @@ def test_inherited_keys_keep_the_base_rule_with_their_own_default():
     from pfsurvey.config import FilterConfig, PF2Config, key_info
 
     assert key_info(PF2Config, "n_max").rule == key_info(FilterConfig, "n_max").rule
-    assert PF2Config().n_max == 32866 and FilterConfig().n_max == 100000
+    assert PF2Config().n_max == 16433 and FilterConfig().n_max == 100000
     assert key_info(PF2Config, "n_max").note != key_info(FilterConfig, "n_max").note
 
 

@@ -1,7 +1,7 @@
 """Cost of loading the configuration (issue 26: keys declared in field metadata).
 
-    python benchmarks/bench_config.py                       # this tree
-    python benchmarks/bench_config.py --code MAIN_TREE --code .   # before/after
+    python benchmarks/speed/bench_config.py                       # this tree
+    python benchmarks/speed/bench_config.py --code MAIN_TREE --code .   # before/after
 
 Prints the CPU time (`time.process_time`) of ``import pfsurvey.config`` and, best of 5,
 of ``load_config()``, ``load_config(sets=[3 keys])`` and ``Config()``. ``--code DIR``

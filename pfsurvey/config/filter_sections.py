@@ -22,6 +22,7 @@ __all__ = [
     "ABLATION_NAMES",
     "N_MIN_RULE_NAMES",
     "PARENT_DRAW_NAMES",
+    "RESAMPLING_NAMES",
     "STEP_LENGTH_NAMES",
 ]
 
@@ -31,6 +32,7 @@ SMOOTHER_NAMES = ("none", "pruning", "fl", "ffbsi", "ffbsm")
 ABLATION_NAMES = ("noclosures", "nostraight")
 N_MIN_RULE_NAMES = ("paper", "wilson-hilferty", "fixed")
 PARENT_DRAW_NAMES = ("multinomial", "stratified")
+RESAMPLING_NAMES = ("paper", "lineage")
 STEP_LENGTH_NAMES = ("pf1", "fixed")
 
 
@@ -127,6 +129,36 @@ class FilterConfig:
             "(benchmarks/results/peer.md)."
         ),
         neutral="multinomial",
+    )
+    resampling: str = key(
+        "paper",
+        OneOf(RESAMPLING_NAMES),
+        "",
+        "how a generation is formed: the paper's KLD loop or lineage-keeping",
+        note=(
+            'ours (issue 25): how a generation is formed. "paper": the paper\'s KLD loop, every '
+            "candidate's parent drawn again from the last generation (parent_draw says how); "
+            '"lineage": every particle moves once, survivors keep their child, the dead and '
+            "the KLD growth are refilled by systematic resampling, and hook weights are "
+            "carried until the effective sample size drops below ess_threshold x N "
+            '(pfsurvey/filters/lineage.py). PF1 stays "paper": PF2 takes short walks\' stride '
+            'from PF1\'s track, and that was not measured with "lineage" (at a fixed 504 '
+            'particles "lineage" keeps a simulated walk that "paper" loses: p90 2.7 against '
+            "37 m, benchmarks/results/n_curve.md)."
+        ),
+        neutral="paper",
+    )
+    ess_threshold: float = key(
+        0.5,
+        FRAC,
+        "fraction",
+        "lineage: resample a weighted generation whose ESS is below this share of N",
+        note=(
+            'ours (issue 25): "lineage" resamples a weighted generation whose effective '
+            "sample size is below this share of its particle count (the textbook 0.5; not "
+            "tuned)."
+        ),
+        neutral=0.5,
     )
     init_radius_m: float = key(
         1.0,
@@ -293,12 +325,16 @@ class PF2Config(FilterConfig):
     n_max: int = inherit(
         FilterConfig,
         "n_max",
-        32866,
+        16433,
         note=(
-            "ours: cap on particles per generation, twice n_min. With 0.5 m x 1 deg bins the "
-            "KLD bound asks for 50k-200k particles on most steps of a 10-minute walk, beyond "
-            "the time and memory targets; the cap is then met on almost every step (figures: "
-            "benchmarks/RESULTS.md)."
+            "ours: cap on particles per generation. With 0.5 m x 1 deg bins the KLD bound asks "
+            "for 50k-200k particles on most steps of a 10-minute walk, so the cap is met on "
+            "almost every step. Issue 25: chosen from the measured curve "
+            "(benchmarks/results/n_curve.md: n_max 8216 / 16433 / 32866, 3 filter seeds, "
+            '"paper" and "lineage"): with "lineage", 16433 is the fewest without a loss beyond '
+            'the seed spread against "paper" at 32866 on ILC20 site1/F1 and simulated seeds '
+            "1-5 (8216 loses on the simulated p90: 0.73 against 0.64 m), at a third of the CPU "
+            "(1.9 against 5.7 s on a 10-minute walk). Was 32866 (twice n_min)."
         ),
     )
     parent_draw: str = inherit(
@@ -306,8 +342,31 @@ class PF2Config(FilterConfig):
         "parent_draw",
         "multinomial",
         note=(
-            "ours: the parent draw, as in [pf1]. Stratified gives PF2 the same accuracy on "
-            "ILC20 and simulated walks at PF2's particle counts and costs ~0.5 ms a step."
+            'ours: the parent draw of "paper", as in [pf1]. Stratified gives PF2 the same '
+            "accuracy on ILC20 and simulated walks at PF2's particle counts and costs ~0.5 ms a "
+            "step."
+        ),
+    )
+    resampling: str = inherit(
+        FilterConfig,
+        "resampling",
+        "lineage",
+        note=(
+            'ours (issue 25): as in [pf1]. "lineage" (the default since issue 25): at n_max '
+            '16433 as accurate as "paper" at 32866 (ILC20 site1/F1 PF2 p50/p90 1.89/4.79 '
+            "against 1.84/4.98 m, simulated seeds 1-5 0.23/0.64 against 0.25/0.64 m, medians "
+            'over filter seeds 1-3; benchmarks/results/n_curve.md). "paper" reproduces the '
+            "outputs before issue 25."
+        ),
+    )
+    ess_threshold: float = inherit(
+        FilterConfig,
+        "ess_threshold",
+        0.5,
+        note=(
+            "ours (issue 25): as in [pf1] (0.5, not tuned). With simulated taps every 60 s, "
+            "1.0 (resample at every weighted step) gave PF2 p90 0.75 against 0.69 m "
+            "(benchmarks/accuracy/checkin_sim.py)."
         ),
     )
     seed: int = inherit(FilterConfig, "seed", 1, note="ours: base seed, as in [pf1].")

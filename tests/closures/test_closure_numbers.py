@@ -30,9 +30,7 @@ def test_validated_step_pairs_are_the_closures_pf2_weighs():
     ok = pairs[pairs["valid"]]
     assert len(ok) == len(out.valid) > 0
     key = ["step", "partner_step"]
-    assert sorted(map(tuple, ok[key].to_numpy())) == sorted(
-        map(tuple, out.valid[key].to_numpy())
-    )
+    assert sorted(map(tuple, ok[key].to_numpy())) == sorted(map(tuple, out.valid[key].to_numpy()))
 
 
 def test_a_pair_validated_by_one_candidate_and_rejected_by_another_counts_once_as_valid():
