@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from pfsurvey.config.keys import inherit, key
+from pfsurvey.config.keys import NO_NEUTRAL, inherit, key
 from pfsurvey.config.rules import COUNT, FRAC, FREE, NONNEG, POS, NameList, Num, OneOf
 
 __all__ = [
@@ -358,6 +358,7 @@ class PF2Config(FilterConfig):
             'over filter seeds 1-3; benchmarks/results/n_curve.md). "paper" reproduces the '
             "outputs before issue 25."
         ),
+        neutral=NO_NEUTRAL,
     )
     ess_threshold: float = inherit(
         FilterConfig,

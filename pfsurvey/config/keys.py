@@ -36,6 +36,9 @@ class _NoNeutral:
         return "NO_NEUTRAL"
 
 
+#: `inherit`'s default for ``neutral``: keep the base key's
+_KEEP: Any = object()
+
 #: `KeyInfo.neutral` of a key that has no neutral value (the usual case)
 NO_NEUTRAL: Any = _NoNeutral()
 
@@ -98,13 +101,17 @@ def key(
     return out
 
 
-def inherit(base: type, name: str, default: T, note: str | None = None) -> T:
+def inherit(base: type, name: str, default: T, note: str | None = None, neutral: Any = _KEEP) -> T:
     """Re-declare the key ``name`` of the section class ``base`` in a subclass with another
     ``default`` (and ``note``, the comment above it in default.toml); rule, unit and doc stay
-    the base's."""
+    the base's. ``neutral`` replaces the base's neutral value (`NO_NEUTRAL`: none), for a
+    key whose subclass default is not the value that reproduces the outputs from before the
+    key existed."""
     info = key_info(base, name)
     if note is not None:
         info = dataclasses.replace(info, note=note)
+    if neutral is not _KEEP:
+        info = dataclasses.replace(info, neutral=neutral)
     out: T = dataclasses.field(default=default, metadata={_META: info})
     return out
 
