@@ -68,6 +68,7 @@ class Done:
 def run_task(spec: TaskSpec, *deps: dict[str, Any] | Done) -> dict[str, Any]:
     """Run one task given its dependencies' result records (in ``spec.deps`` order)."""
     t0 = time.perf_counter()
+    c0 = time.process_time()
     started = round(time.time(), 3)
     try:
         rec = _run(spec, [d.record if isinstance(d, Done) else d for d in deps], t0)
@@ -84,6 +85,10 @@ def run_task(spec: TaskSpec, *deps: dict[str, Any] | Done) -> dict[str, Any]:
     # wall-clock start and process: a run's timeline (who ran what when) from run.json
     rec["started"] = started
     rec["pid"] = os.getpid()
+    # the worker process's CPU seconds during the task: its own work where a process runs
+    # one task at a time (sync, processes, distributed's one thread per worker), unlike
+    # elapsed_s, which a loaded machine stretches
+    rec["cpu_s"] = round(time.process_time() - c0, 4)
     return rec
 
 

@@ -27,6 +27,7 @@ from typing import Any, overload
 
 import numpy as np
 
+from pfsurvey.steps.accel_grid import AccelGrid
 from pfsurvey.steps.pdr import up_vector
 
 __all__ = [
@@ -83,6 +84,7 @@ def mag_azimuth(
     t_acc_ms: np.ndarray,
     acc: np.ndarray,
     gravity_tau_s: float = 1.0,
+    grid: AccelGrid | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Tilt-compensated compass: azimuth of the phone's +y axis at each magnetometer sample.
 
@@ -92,6 +94,9 @@ def mag_azimuth(
     t_acc_ms, acc : (m,) int64 ms and (m, 3) m/s^2, phone frame
     gravity_tau_s : float, s
         Low-pass time constant of the gravity ("up") estimate.
+    grid : AccelGrid, optional
+        The accelerometer's grid (`pfsurvey.steps.accel_grid`): the PDR's gravity
+        estimate, computed once.
 
     Returns
     -------
@@ -100,7 +105,7 @@ def mag_azimuth(
     dip : (n,) float64, rad, the field's angle below the horizontal (positive downwards)
     """
     b = np.asarray(mag, dtype=np.float64).reshape(-1, 3)
-    up = up_vector(t_acc_ms, acc, t_mag_ms, gravity_tau_s)
+    up = up_vector(t_acc_ms, acc, t_mag_ms, gravity_tau_s, grid)
     vert = (b * up).sum(axis=1)
     north = b - vert[:, None] * up  # horizontal field: towards magnetic north
     east = np.cross(north, up)
@@ -365,6 +370,7 @@ def walk_heading(
     rotvec: tuple[np.ndarray, np.ndarray] | None = None,
     prefer: str = "auto",
     gravity_tau_s: float = 1.0,
+    grid: AccelGrid | None = None,
     **estimator,
 ) -> tuple[HeadingEstimate, np.ndarray]:
     """The walk's absolute start heading from its compass sources, and each row's compass.
@@ -387,6 +393,8 @@ def walk_heading(
         "auto" tries the rotation vector, then the magnetometer when there is none or it
         yields "none".
     gravity_tau_s : float, s
+    grid : AccelGrid, optional
+        ``accel``'s grid (`pfsurvey.steps.accel_grid`), shared with the PDR.
     **estimator
         Passed to `estimate_heading`.
 
@@ -417,7 +425,9 @@ def walk_heading(
             if mag is None or len(mag[0]) == 0:
                 continue
             t = np.asarray(mag[0], np.int64)
-            az, magnitude, dip = mag_azimuth(t, mag[1], accel[0], accel[1], gravity_tau_s)
+            az, magnitude, dip = mag_azimuth(
+                t, mag[1], accel[0], accel[1], gravity_tau_s, grid
+            )
         head = floor_heading(az, north_deg)
         off = sample_offsets(t, head, rows, yaw)
         est = estimate_heading(t, off, rows, source=src, magnitude=magnitude, dip=dip, **estimator)

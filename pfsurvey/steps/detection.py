@@ -16,7 +16,12 @@ True
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from pfsurvey.steps.accel_grid import AccelGrid
 
 __all__ = ["uniform_grid", "lowpass", "step_signal", "detect_steps", "STANDARD_GRAVITY"]
 
@@ -80,7 +85,12 @@ def lowpass(x: np.ndarray, fs: float, cutoff_hz: float, order: int = 2) -> np.nd
 
 
 def step_signal(
-    t_ms: np.ndarray, acc: np.ndarray, *, lowpass_hz: float = 3.0, gravity_tau_s: float = 1.0
+    t_ms: np.ndarray,
+    acc: np.ndarray,
+    *,
+    lowpass_hz: float = 3.0,
+    gravity_tau_s: float = 1.0,
+    grid: AccelGrid | None = None,
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """The signal whose peaks are steps: filtered magnitude minus its slow baseline.
 
@@ -93,6 +103,8 @@ def step_signal(
     gravity_tau_s : float, s
         Time constant of the baseline (gravity plus slow drift) removed from it;
         the baseline is a low-pass at ``1 / (2 pi tau)`` Hz.
+    grid : AccelGrid, optional
+        This accelerometer's grid (`pfsurvey.steps.accel_grid`), to share its signals.
 
     Returns
     -------
@@ -100,11 +112,12 @@ def step_signal(
     sig : (m,) float64, m/s^2
     fs : float, Hz
     """
-    tg, ag, fs = uniform_grid(t_ms, np.asarray(acc, dtype=np.float64).reshape(-1, 3))
-    mag = np.sqrt((ag * ag).sum(axis=1))
-    smooth = lowpass(mag, fs, lowpass_hz)
-    base = lowpass(mag, fs, 1.0 / (2.0 * np.pi * gravity_tau_s))
-    return tg, smooth - base, fs
+    from pfsurvey.steps.accel_grid import accel_grid  # it imports this module
+
+    g = accel_grid(t_ms, acc, grid)
+    smooth = g.magnitude_lowpass(lowpass_hz)
+    base = g.magnitude_lowpass(1.0 / (2.0 * np.pi * gravity_tau_s))
+    return g.tg, smooth - base, g.fs
 
 
 def detect_steps(
@@ -116,6 +129,7 @@ def detect_steps(
     min_peak_height_ms2: float = 0.6,
     min_prominence_ms2: float = 0.5,
     gravity_tau_s: float = 1.0,
+    grid: AccelGrid | None = None,
 ) -> np.ndarray:
     """Detect steps in a hand-held phone's accelerometer stream.
 
@@ -133,6 +147,8 @@ def detect_steps(
         Minimum prominence of a peak.
     gravity_tau_s : float, s
         Time constant of the baseline.
+    grid : AccelGrid, optional
+        This accelerometer's grid (`pfsurvey.steps.accel_grid`), to share its signals.
 
     Returns
     -------
@@ -142,7 +158,9 @@ def detect_steps(
     t_ms = np.asarray(t_ms)
     if t_ms.size < 4:
         return np.zeros(0, dtype=np.int64)
-    tg, sig, fs = step_signal(t_ms, acc, lowpass_hz=lowpass_hz, gravity_tau_s=gravity_tau_s)
+    tg, sig, fs = step_signal(
+        t_ms, acc, lowpass_hz=lowpass_hz, gravity_tau_s=gravity_tau_s, grid=grid
+    )
     distance = max(1, int(round(min_step_interval_s * fs)))
     from scipy.signal import find_peaks
 

@@ -29,7 +29,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from pfsurvey.steps.detection import detect_steps, lowpass, uniform_grid
+from pfsurvey.steps.accel_grid import AccelGrid, accel_grid
+from pfsurvey.steps.detection import detect_steps
 
 __all__ = [
     "up_vector",
@@ -77,7 +78,11 @@ def position_times(rows_t_ms: np.ndarray, lag_steps: float) -> np.ndarray:
 
 
 def up_vector(
-    t_acc_ms: np.ndarray, acc: np.ndarray, t_out_ms: np.ndarray, gravity_tau_s: float = 1.0
+    t_acc_ms: np.ndarray,
+    acc: np.ndarray,
+    t_out_ms: np.ndarray,
+    gravity_tau_s: float = 1.0,
+    grid: AccelGrid | None = None,
 ) -> np.ndarray:
     """Unit "up" direction in the phone frame, from the low-passed accelerometer.
 
@@ -88,21 +93,20 @@ def up_vector(
     t_out_ms : (m,) times to evaluate at, ms (clamped to the accelerometer's span)
     gravity_tau_s : float, s
         Low-pass time constant; cut-off ``1 / (2 pi tau)`` Hz.
+    grid : AccelGrid, optional
+        This accelerometer's grid (`pfsurvey.steps.accel_grid`): its gravity estimate is
+        computed once for every caller.
 
     Returns
     -------
     (m, 3) float64, unit vectors
     """
-    tg, ag, fs = uniform_grid(t_acc_ms, np.asarray(acc, dtype=np.float64).reshape(-1, 3))
-    g = lowpass(ag, fs, 1.0 / (2.0 * np.pi * gravity_tau_s))
-    t_out = np.asarray(t_out_ms, dtype=np.float64)
-    up = np.column_stack([np.interp(t_out, tg, g[:, j]) for j in range(3)])
-    norm = np.linalg.norm(up, axis=1, keepdims=True)
-    norm[norm == 0] = 1.0
-    return up / norm
+    return accel_grid(t_acc_ms, acc, grid).up_at(t_out_ms, gravity_tau_s)
 
 
-def yaw_rate(t_acc_ms, acc, t_gyr_ms, gyr, gravity_tau_s: float = 1.0) -> np.ndarray:
+def yaw_rate(
+    t_acc_ms, acc, t_gyr_ms, gyr, gravity_tau_s: float = 1.0, grid: AccelGrid | None = None
+) -> np.ndarray:
     """Turn rate about the vertical at each gyroscope sample.
 
     Parameters
@@ -110,13 +114,15 @@ def yaw_rate(t_acc_ms, acc, t_gyr_ms, gyr, gravity_tau_s: float = 1.0) -> np.nda
     t_acc_ms, acc : accelerometer, (n,) ms and (n, 3) m/s^2
     t_gyr_ms, gyr : gyroscope, (m,) ms and (m, 3) rad/s
     gravity_tau_s : float, s
+    grid : AccelGrid, optional
+        The accelerometer's grid (`up_vector`).
 
     Returns
     -------
     (m,) float64, rad/s, counter-clockwise positive seen from above
     """
     gyr = np.asarray(gyr, dtype=np.float64).reshape(-1, 3)
-    up = up_vector(t_acc_ms, acc, t_gyr_ms, gravity_tau_s)
+    up = up_vector(t_acc_ms, acc, t_gyr_ms, gravity_tau_s, grid)
     return (gyr * up).sum(axis=1)
 
 
@@ -128,6 +134,7 @@ def rest_mask(
     window_s: float = 1.0,
     accel_std_ms2: float = 0.3,
     min_rest_s: float = 1.0,
+    grid: AccelGrid | None = None,
 ) -> np.ndarray:
     """Times at which the surveyor stands still: the accelerometer magnitude is quiet.
 
@@ -141,6 +148,8 @@ def rest_mask(
         Quiet when that standard deviation is below this.
     min_rest_s : float, s
         Shorter quiet runs are ignored (pauses between two steps).
+    grid : AccelGrid, optional
+        The accelerometer's grid (`pfsurvey.steps.accel_grid`).
 
     Returns
     -------
@@ -148,8 +157,8 @@ def rest_mask(
     """
     from scipy.ndimage import uniform_filter1d
 
-    tg, ag, fs = uniform_grid(t_acc_ms, np.asarray(acc, dtype=np.float64).reshape(-1, 3))
-    mag = np.sqrt((ag * ag).sum(axis=1))
+    g = accel_grid(t_acc_ms, acc, grid)
+    tg, fs, mag = g.tg, g.fs, g.magnitude
     w = max(3, int(round(window_s * fs)))
     mean = uniform_filter1d(mag, w, mode="nearest")
     var = uniform_filter1d(mag * mag, w, mode="nearest") - mean * mean
@@ -253,6 +262,7 @@ def pdr_table(
     rest_accel_std_ms2: float = 0.3,
     rest_min_s: float = 1.0,
     position_lag_steps: float = 0.0,
+    grid: AccelGrid | None = None,
 ) -> pd.DataFrame:
     """Detect steps and dead-reckon: the step table (see the module docstring).
 
@@ -271,6 +281,10 @@ def pdr_table(
         `rest_bias` with ``rest_accel_std_ms2`` and ``rest_min_s``).
     position_lag_steps : float
         `position_times`: how far ``t_ms`` lags the detection ``t_event_ms``.
+    grid : AccelGrid, optional
+        The accelerometer's grid (`pfsurvey.steps.accel_grid`), shared by the detection,
+        the yaw rate and the rest mask (and by the caller's compass and stride); built
+        here when not given.
 
     Returns
     -------
@@ -280,6 +294,7 @@ def pdr_table(
     """
     t_acc = np.asarray(t_acc_ms, dtype=np.int64)
     t_gyr = np.asarray(t_gyr_ms, dtype=np.int64)
+    grid = accel_grid(t_acc, acc, grid)
     steps_t = detect_steps(
         t_acc,
         acc,
@@ -288,13 +303,21 @@ def pdr_table(
         min_peak_height_ms2=min_peak_height_ms2,
         min_prominence_ms2=min_prominence_ms2,
         gravity_tau_s=gravity_tau_s,
+        grid=grid,
     )
     t0 = int(min(t_acc[0], t_gyr[0]))
     steps_t = steps_t[steps_t > t0]
     rows_t = np.concatenate([[t0], steps_t]).astype(np.int64)
-    rate = yaw_rate(t_acc, acc, t_gyr, gyr, gravity_tau_s)
+    rate = yaw_rate(t_acc, acc, t_gyr, gyr, gravity_tau_s, grid)
     if gyro_bias_at_rest:
-        rest = rest_mask(t_acc, acc, t_gyr, accel_std_ms2=rest_accel_std_ms2, min_rest_s=rest_min_s)
+        rest = rest_mask(
+            t_acc,
+            acc,
+            t_gyr,
+            accel_std_ms2=rest_accel_std_ms2,
+            min_rest_s=rest_min_s,
+            grid=grid,
+        )
         rate = rate - rest_bias(rate, rest)
     dth = step_dtheta(rows_t, t_gyr, cumulative_yaw(t_gyr, rate))
     x, y, h = pdr_track(dth, step_length_m, x0, y0, 0.0 if heading0 is None else heading0)

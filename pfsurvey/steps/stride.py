@@ -13,13 +13,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from pfsurvey.steps.detection import lowpass, uniform_grid
+from pfsurvey.steps.accel_grid import AccelGrid, accel_grid
 
 __all__ = ["step_amplitudes", "weinberg_stride"]
 
 
 def step_amplitudes(
-    t_acc_ms: np.ndarray, acc: np.ndarray, t_steps_ms: np.ndarray, lowpass_hz: float = 3.0
+    t_acc_ms: np.ndarray,
+    acc: np.ndarray,
+    t_steps_ms: np.ndarray,
+    lowpass_hz: float = 3.0,
+    grid: AccelGrid | None = None,
 ) -> np.ndarray:
     """Peak-to-peak low-passed acceleration magnitude between consecutive detected steps.
 
@@ -29,19 +33,29 @@ def step_amplitudes(
     t_steps_ms : (k,) int64 ms, detection times, increasing
     lowpass_hz : float, Hz
         The step detector's low-pass cut-off.
+    grid : AccelGrid, optional
+        The accelerometer's grid (`pfsurvey.steps.accel_grid`): the detector's low-passed
+        magnitude, computed once.
 
     Returns
     -------
     (k - 1,) float64, m/s^2 (NaN for an interval with fewer than 4 samples)
     """
-    tg, ag, fs = uniform_grid(t_acc_ms, np.asarray(acc, np.float64).reshape(-1, 3))
-    mag = lowpass(np.sqrt((ag * ag).sum(axis=1)), fs, lowpass_hz)
-    idx = np.searchsorted(tg, np.asarray(t_steps_ms, np.float64))
+    g = accel_grid(t_acc_ms, acc, grid)
+    mag = g.magnitude_lowpass(lowpass_hz)
+    idx = np.searchsorted(g.tg, np.asarray(t_steps_ms, np.float64))
     out = np.full(max(idx.size - 1, 0), np.nan)
-    for i, (a, b) in enumerate(zip(idx[:-1], idx[1:])):
-        if b - a >= 4:
-            seg = mag[a:b]
-            out[i] = seg.max() - seg.min()
+    a, b = idx[:-1], idx[1:]
+    full = b - a >= 4
+    if full.any():
+        # max and min of each mag[a:b] at once: the intervals are disjoint and in order,
+        # so reduceat over the bounds [a0, b0, a1, b1, ...] reduces each even slot over
+        # exactly mag[a:b] (a trailing pad keeps a bound at len(mag) a valid index)
+        bounds = np.column_stack([a[full], b[full]]).ravel()
+        padded = np.append(mag, 0.0)
+        hi = np.maximum.reduceat(padded, bounds)[::2]
+        lo = np.minimum.reduceat(padded, bounds)[::2]
+        out[full] = hi - lo
     return out
 
 
@@ -52,10 +66,12 @@ def weinberg_stride(
     k: float,
     lowpass_hz: float = 3.0,
     min_steps: int = 5,
+    grid: AccelGrid | None = None,
 ) -> float:
     """The walk's stride, m: ``k * median(amplitude)^(1/4)`` (`step_amplitudes`).
 
-    NaN with fewer than ``min_steps`` measured steps or ``k <= 0``.
+    NaN with fewer than ``min_steps`` measured steps or ``k <= 0``. ``grid``: the
+    accelerometer's `pfsurvey.steps.accel_grid.AccelGrid`, when the caller has one.
 
     Examples
     --------
@@ -69,7 +85,7 @@ def weinberg_stride(
     """
     if k <= 0:
         return float("nan")
-    amp = step_amplitudes(t_acc_ms, acc, t_steps_ms, lowpass_hz)
+    amp = step_amplitudes(t_acc_ms, acc, t_steps_ms, lowpass_hz, grid)
     amp = amp[np.isfinite(amp)]
     if amp.size < min_steps:
         return float("nan")

@@ -38,6 +38,7 @@ from pfsurvey.config import StepsConfig
 from pfsurvey.errors import InputError
 from pfsurvey.pipeline.context import StageContext
 from pfsurvey.pipeline.registry import Score, stage
+from pfsurvey.steps.accel_grid import AccelGrid
 from pfsurvey.steps.heading import heading_table
 from pfsurvey.steps.pdr import pdr_table
 
@@ -53,8 +54,10 @@ def steps_from_tables(
     x0: float = 0.0,
     y0: float = 0.0,
     heading0: float | None = None,
+    grid: AccelGrid | None = None,
 ) -> pd.DataFrame:
-    """The step table from accel/gyro tables (t_ms, x, y, z) and the start pose."""
+    """The step table from accel/gyro tables (t_ms, x, y, z) and the start pose; ``grid``
+    (`pfsurvey.steps.accel_grid.AccelGrid`) is the accelerometer's, when the caller has it."""
     return pdr_table(
         acc["t_ms"].to_numpy(),
         acc[["x", "y", "z"]].to_numpy(float),
@@ -73,6 +76,7 @@ def steps_from_tables(
         rest_accel_std_ms2=cfg.rest_accel_std_ms2,
         rest_min_s=cfg.rest_min_s,
         position_lag_steps=cfg.position_lag_steps,
+        grid=grid,
     )
 
 
@@ -102,7 +106,13 @@ def steps(ctx: StageContext, cfg: StepsConfig) -> dict[str, pd.DataFrame]:
     acc = ctx.read("ingest", "accel")
     gyr = ctx.read("ingest", "gyro")
     meta = ctx.walk_meta()
-    table = steps_from_tables(acc, gyr, cfg, meta.start_x_m, meta.start_y_m, meta.start_heading_rad)
+    accel = (acc["t_ms"].to_numpy(np.int64), acc[["x", "y", "z"]].to_numpy(np.float64))
+    # one resampled accelerometer and its filtered signals for the detection, the PDR's
+    # up vector, the rest mask, the compass's tilt compensation and the stride
+    grid = AccelGrid(*accel)
+    table = steps_from_tables(
+        acc, gyr, cfg, meta.start_x_m, meta.start_y_m, meta.start_heading_rad, grid
+    )
     n = len(table) - 1
     ctx.note("steps", n)
     if n == 0:  # nothing to filter: the walk fails here rather than get a verdict "ok"
@@ -121,7 +131,6 @@ def steps(ctx: StageContext, cfg: StepsConfig) -> dict[str, pd.DataFrame]:
         return df["t_ms"].to_numpy(np.int64), df[["x", "y", "z"]].to_numpy(np.float64)
 
     north = ctx.building.north_of(ctx.floor) if ctx.floor is not None else None
-    accel = (acc["t_ms"].to_numpy(np.int64), acc[["x", "y", "z"]].to_numpy(np.float64))
     t_events = table["t_event_ms"].to_numpy()
     est, per_row = walk_heading(
         t_events,
@@ -132,13 +141,14 @@ def steps(ctx: StageContext, cfg: StepsConfig) -> dict[str, pd.DataFrame]:
         rotvec=sensor("rotvec"),
         prefer=cfg.heading_source,
         gravity_tau_s=cfg.gravity_tau_s,
+        grid=grid,
         sigma_floor_deg=cfg.compass_sigma_floor_deg,
         max_field_dev=cfg.compass_max_field_dev,
         min_usable_share=cfg.compass_min_usable_share,
         max_spread_deg=cfg.compass_max_spread_deg,
     )
     table["compass_rad"] = per_row
-    stride = weinberg_stride(*accel, t_events[1:], cfg.weinberg_k, cfg.lowpass_hz)
+    stride = weinberg_stride(*accel, t_events[1:], cfg.weinberg_k, cfg.lowpass_hz, grid=grid)
     ctx.note("weinberg_stride_m", None if not np.isfinite(stride) else round(stride, 4))
     head = heading_table(est, meta.start_heading_rad)
     src = str(head["source"].iloc[0])
