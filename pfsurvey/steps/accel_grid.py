@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from pfsurvey.steps.detection import lowpass, uniform_grid
+from pfsurvey.steps.vec3 import Cols, columns, dot3, norm3
 
 __all__ = ["AccelGrid", "accel_grid"]
 
@@ -57,7 +58,8 @@ class AccelGrid:
         """(m,) float64, m/s^2: the acceleration magnitude on the grid."""
         key = ("magnitude", 0.0)
         if key not in self._cache:
-            self._cache[key] = np.sqrt((self.ag * self.ag).sum(axis=1))
+            a = columns(self.ag)
+            self._cache[key] = np.sqrt(dot3(a, a))
         return self._cache[key]
 
     def magnitude_lowpass(self, cutoff_hz: float) -> np.ndarray:
@@ -77,12 +79,20 @@ class AccelGrid:
     def up_at(self, t_out_ms: np.ndarray, gravity_tau_s: float) -> np.ndarray:
         """(k, 3) float64: unit "up" vectors at the times ``t_out_ms`` (ms, clamped to the
         grid's span), as `pfsurvey.steps.pdr.up_vector` defines them."""
+        return np.column_stack(self.up_columns_at(t_out_ms, gravity_tau_s))
+
+    def up_columns_at(self, t_out_ms: np.ndarray, gravity_tau_s: float) -> Cols:
+        """`up_at` as its three (k,) columns."""
         g = self.gravity(gravity_tau_s)
         t_out = np.asarray(t_out_ms, dtype=np.float64)
-        up = np.column_stack([np.interp(t_out, self.tg, g[:, j]) for j in range(3)])
-        norm = np.linalg.norm(up, axis=1, keepdims=True)
+        up = (
+            np.interp(t_out, self.tg, g[:, 0]),
+            np.interp(t_out, self.tg, g[:, 1]),
+            np.interp(t_out, self.tg, g[:, 2]),
+        )
+        norm = norm3(up)
         norm[norm == 0] = 1.0
-        return up / norm
+        return up[0] / norm, up[1] / norm, up[2] / norm
 
 
 def accel_grid(t_ms: np.ndarray, acc: np.ndarray, grid: AccelGrid | None) -> AccelGrid:

@@ -27,8 +27,8 @@ from typing import Any, overload
 
 import numpy as np
 
-from pfsurvey.steps.accel_grid import AccelGrid
-from pfsurvey.steps.pdr import up_vector
+from pfsurvey.steps.accel_grid import AccelGrid, accel_grid
+from pfsurvey.steps.vec3 import columns, cross3, dot3, norm3
 
 __all__ = [
     "SOURCES",
@@ -104,15 +104,17 @@ def mag_azimuth(
     magnitude : (n,) float64, uT, the field's strength
     dip : (n,) float64, rad, the field's angle below the horizontal (positive downwards)
     """
-    b = np.asarray(mag, dtype=np.float64).reshape(-1, 3)
-    up = up_vector(t_acc_ms, acc, t_mag_ms, gravity_tau_s, grid)
-    vert = (b * up).sum(axis=1)
-    north = b - vert[:, None] * up  # horizontal field: towards magnetic north
-    east = np.cross(north, up)
-    fwd = np.array([0.0, 1.0, 0.0]) - up[:, 1:2] * up  # phone +y, horizontal part
-    az = np.arctan2((fwd * east).sum(axis=1), (fwd * north).sum(axis=1))
-    magnitude = np.linalg.norm(b, axis=1)
-    dip = np.arctan2(-vert, np.linalg.norm(north, axis=1))
+    # on columns (`pfsurvey.steps.vec3`): the same numbers as the (n, 3) array forms
+    # (b * up).sum(axis=1), np.cross and np.linalg.norm, at a fraction of their cost
+    b = columns(mag)
+    up = accel_grid(t_acc_ms, acc, grid).up_columns_at(t_mag_ms, gravity_tau_s)
+    vert = dot3(b, up)
+    north = (b[0] - vert * up[0], b[1] - vert * up[1], b[2] - vert * up[2])  # to magnetic north
+    east = cross3(north, up)
+    fwd = (0.0 - up[1] * up[0], 1.0 - up[1] * up[1], 0.0 - up[1] * up[2])  # phone +y, level
+    az = np.arctan2(dot3(fwd, east), dot3(fwd, north))
+    magnitude = norm3(b)
+    dip = np.arctan2(-vert, norm3(north))
     return az, magnitude, dip
 
 

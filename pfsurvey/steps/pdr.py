@@ -31,6 +31,7 @@ import pandas as pd
 
 from pfsurvey.steps.accel_grid import AccelGrid, accel_grid
 from pfsurvey.steps.detection import detect_steps
+from pfsurvey.steps.vec3 import columns, dot3
 
 __all__ = [
     "up_vector",
@@ -121,9 +122,8 @@ def yaw_rate(
     -------
     (m,) float64, rad/s, counter-clockwise positive seen from above
     """
-    gyr = np.asarray(gyr, dtype=np.float64).reshape(-1, 3)
-    up = up_vector(t_acc_ms, acc, t_gyr_ms, gravity_tau_s, grid)
-    return (gyr * up).sum(axis=1)
+    up = accel_grid(t_acc_ms, acc, grid).up_columns_at(t_gyr_ms, gravity_tau_s)
+    return dot3(columns(gyr), up)
 
 
 def rest_mask(
