@@ -427,9 +427,7 @@ def walk_heading(
             if mag is None or len(mag[0]) == 0:
                 continue
             t = np.asarray(mag[0], np.int64)
-            az, magnitude, dip = mag_azimuth(
-                t, mag[1], accel[0], accel[1], gravity_tau_s, grid
-            )
+            az, magnitude, dip = mag_azimuth(t, mag[1], accel[0], accel[1], gravity_tau_s, grid)
         head = floor_heading(az, north_deg)
         off = sample_offsets(t, head, rows, yaw)
         est = estimate_heading(t, off, rows, source=src, magnitude=magnitude, dip=dip, **estimator)
