@@ -94,7 +94,7 @@ def test_rerun_is_cached_and_config_change_reruns_downstream_only(
     assert s4[("ingest", "w1")] == "cached"
     assert s4[("pf1", "w1")] == s4[("wifi_toy", "w2")] == s4[("floor_toy", "F1")] == "ok"
     doc = json.loads((art / "run.json").read_text())
-    assert {"stage", "building", "floor", "walk", "status", "elapsed_s", "error"} <= set(
+    assert {"stage", "building", "floor", "walk", "status", "elapsed_s", "cpu_s", "error"} <= set(
         doc["tasks"][0]
     )
 

@@ -59,6 +59,8 @@ def test_own_local_cluster_runs_a_plugin_stage_in_worker_processes(
     doc = json.loads((art / "run.json").read_text())
     assert {"plan_s", "cluster_start_s", "cluster_stop_s", "execute_s"} <= set(doc["phases_s"])
     assert all(isinstance(r["started"], float) for r in doc["tasks"])
+    # cpu_s is the worker's CPU time, not its wall time: a task that sleeps uses less
+    assert all(0.0 <= r["cpu_s"] < r["elapsed_s"] for r in doc["tasks"] if r["stage"] == "slowtoy")
     store_dirs = list((art / "cache" / "slowtoy").glob("*/*"))
     assert len(store_dirs) == sum(r["stage"] == "slowtoy" for r in res.records) == 2
 
