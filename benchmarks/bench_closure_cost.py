@@ -9,9 +9,9 @@ times (``force``), and prints the fastest task's ``elapsed_s`` and ``cpu_s`` (ru
 the stage's output counts: MSPs, candidates (``closure_candidates`` rows: warping-path
 pieces, valid or not) and closures (validated step pairs), and the time (CPU time) per
 candidate and per closure: the whole stage's, its fixed cost (reading, MSP search, writing)
-included, so a short walk's per-item figures are high. Issue 25 keeps the search as it is: its output grows faster than the walk (a
-longer walk revisits more), so these per-item costs, not a 60/10-minute ratio, say whether
-it scales.
+included, so a short walk's per-item figures are high. Issue 25 keeps the search as it
+is: its output grows faster than the walk (a longer walk revisits more), so these per-item
+costs, not a 60/10-minute ratio, say whether it scales.
 """
 
 from __future__ import annotations
