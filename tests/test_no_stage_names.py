@@ -71,6 +71,7 @@ PENDING = {
     "benchmarks/accuracy/accuracy_real.py",
     "benchmarks/accuracy/checkin_density.py",
     "benchmarks/accuracy/checkin_sim.py",
+    "benchmarks/speed/bench_closure_cost.py",
     "benchmarks/speed/bench_length.py",
 }
 

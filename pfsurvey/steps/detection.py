@@ -18,69 +18,22 @@ from __future__ import annotations
 
 import numpy as np
 
+from pfsurvey.steps.accel_grid import AccelGrid, accel_grid
+from pfsurvey.steps.grid import lowpass, uniform_grid
+
 __all__ = ["uniform_grid", "lowpass", "step_signal", "detect_steps", "STANDARD_GRAVITY"]
+
 
 STANDARD_GRAVITY = 9.80665  # m/s^2
 
 
-def uniform_grid(t_ms: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    """Resample a sensor stream onto a uniform grid at its median sample rate.
-
-    Parameters
-    ----------
-    t_ms : (n,) int64, ms, strictly increasing
-    values : (n,) or (n, d) float
-
-    Returns
-    -------
-    tg : (m,) float64, ms
-        Grid times from ``t_ms[0]`` to ``t_ms[-1]``.
-    vg : (m,) or (m, d) float64
-        Linearly interpolated values.
-    fs : float
-        Sample rate of the grid, Hz.
-    """
-    t = np.asarray(t_ms, dtype=np.float64)
-    v = np.asarray(values, dtype=np.float64)
-    if t.size < 2:
-        return t.copy(), v.copy(), 1.0
-    dt = float(np.median(np.diff(t)))
-    if not dt > 0:
-        raise ValueError("timestamps must be strictly increasing")
-    m = int(np.floor((t[-1] - t[0]) / dt)) + 1
-    tg = t[0] + dt * np.arange(m)
-    if v.ndim == 1:
-        vg = np.interp(tg, t, v)
-    else:
-        vg = np.column_stack([np.interp(tg, t, v[:, j]) for j in range(v.shape[1])])
-    return tg, vg, 1000.0 / dt
-
-
-def lowpass(x: np.ndarray, fs: float, cutoff_hz: float, order: int = 2) -> np.ndarray:
-    """Zero-phase Butterworth low-pass along axis 0.
-
-    Parameters
-    ----------
-    x : (m,) or (m, d) float, uniformly sampled at ``fs`` Hz
-    fs, cutoff_hz : float, Hz
-
-    Returns
-    -------
-    (m,) or (m, d) float64. A cut-off at or above Nyquist, or a signal too short to
-    pad, returns the input unchanged.
-    """
-    x = np.asarray(x, dtype=np.float64)
-    if cutoff_hz >= 0.5 * fs or x.shape[0] < 4:
-        return x.copy()
-    from scipy.signal import butter, sosfiltfilt  # lazy: scipy.signal costs ~0.7 s to import
-
-    sos = butter(order, cutoff_hz, btype="low", fs=fs, output="sos")
-    padlen = min(x.shape[0] - 1, 3 * (2 * sos.shape[0] + 1) * 4)
-    return sosfiltfilt(sos, x, axis=0, padlen=padlen)
-
-
 def step_signal(
-    t_ms: np.ndarray, acc: np.ndarray, *, lowpass_hz: float = 3.0, gravity_tau_s: float = 1.0
+    t_ms: np.ndarray,
+    acc: np.ndarray,
+    *,
+    lowpass_hz: float = 3.0,
+    gravity_tau_s: float = 1.0,
+    grid: AccelGrid | None = None,
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """The signal whose peaks are steps: filtered magnitude minus its slow baseline.
 
@@ -93,6 +46,8 @@ def step_signal(
     gravity_tau_s : float, s
         Time constant of the baseline (gravity plus slow drift) removed from it;
         the baseline is a low-pass at ``1 / (2 pi tau)`` Hz.
+    grid : AccelGrid, optional
+        This accelerometer's grid (`pfsurvey.steps.accel_grid`), to share its signals.
 
     Returns
     -------
@@ -100,11 +55,10 @@ def step_signal(
     sig : (m,) float64, m/s^2
     fs : float, Hz
     """
-    tg, ag, fs = uniform_grid(t_ms, np.asarray(acc, dtype=np.float64).reshape(-1, 3))
-    mag = np.sqrt((ag * ag).sum(axis=1))
-    smooth = lowpass(mag, fs, lowpass_hz)
-    base = lowpass(mag, fs, 1.0 / (2.0 * np.pi * gravity_tau_s))
-    return tg, smooth - base, fs
+    g = accel_grid(t_ms, acc, grid)
+    smooth = g.magnitude_lowpass(lowpass_hz)
+    base = g.magnitude_lowpass(1.0 / (2.0 * np.pi * gravity_tau_s))
+    return g.tg, smooth - base, g.fs
 
 
 def detect_steps(
@@ -116,6 +70,7 @@ def detect_steps(
     min_peak_height_ms2: float = 0.6,
     min_prominence_ms2: float = 0.5,
     gravity_tau_s: float = 1.0,
+    grid: AccelGrid | None = None,
 ) -> np.ndarray:
     """Detect steps in a hand-held phone's accelerometer stream.
 
@@ -133,6 +88,8 @@ def detect_steps(
         Minimum prominence of a peak.
     gravity_tau_s : float, s
         Time constant of the baseline.
+    grid : AccelGrid, optional
+        This accelerometer's grid (`pfsurvey.steps.accel_grid`), to share its signals.
 
     Returns
     -------
@@ -142,7 +99,9 @@ def detect_steps(
     t_ms = np.asarray(t_ms)
     if t_ms.size < 4:
         return np.zeros(0, dtype=np.int64)
-    tg, sig, fs = step_signal(t_ms, acc, lowpass_hz=lowpass_hz, gravity_tau_s=gravity_tau_s)
+    tg, sig, fs = step_signal(
+        t_ms, acc, lowpass_hz=lowpass_hz, gravity_tau_s=gravity_tau_s, grid=grid
+    )
     distance = max(1, int(round(min_step_interval_s * fs)))
     from scipy.signal import find_peaks
 
