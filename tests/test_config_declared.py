@@ -98,7 +98,9 @@ def test_the_notes_are_the_toml_comments():
     assert "# ours: hard cap on particles per step (memory guard)." in text
     lines = text.splitlines()
     i = lines.index("n_max = 16433")
-    assert lines[i - 1].startswith("# of the CPU (1.9 against 5.7 s on a 10-minute walk). Was 32866")
+    assert lines[i - 1].startswith(
+        "# of the CPU (1.9 against 5.7 s on a 10-minute walk). Was 32866"
+    )
 
 
 def test_explain_prints_default_unit_rule_doc_and_note():
