@@ -116,6 +116,10 @@ def open_client(
                     processes=True,
                     host="127.0.0.1",
                     dashboard_address=dashboard,
+                    # without a dashboard the scheduler still serves its HTTP routes, on
+                    # 8787 unless told otherwise (dask/distributed#8136): a second cluster
+                    # on the box then warns "Port 8787 is already in use"; any free port
+                    scheduler_kwargs=None if dashboard else {"dashboard_address": ":0"},
                     silence_logs=logging.ERROR,
                     env=_worker_env(),
                 )
