@@ -14,6 +14,8 @@
     end      the last waypoint (`pfsurvey.io.checkins.CheckinMode`)
     every:N  waypoints N, 2N, ...
     <S>s     one waypoint per S seconds: the first at least S s after the last tap given
+    chain    no waypoint: each chained walk's end check-in at the next walk's start
+             (`pfsurvey.io.chains.apply_chains`, the config's chain_gap_s and sigma)
 
 each with ``--sigma`` m. The whole pipeline then runs to pf2 with the default config (one
 artefact root per floor, shared by the modes, so a walk without check-ins in a mode is a
@@ -40,7 +42,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from pfsurvey.config import Config
 from pfsurvey.io.building import read_truth
+from pfsurvey.io.chains import apply_chains
 from pfsurvey.io.checkins import CHECKINS_FILE, parse_checkin_mode, write_checkins
 from pfsurvey.trajectory_accuracy import trajectory_errors
 
@@ -54,7 +58,8 @@ def select_taps(t_ms: np.ndarray, mode: str) -> np.ndarray:
     ----------
     t_ms : (n,) int, ms, the walk's waypoint times in order
     mode : str
-        ``start | all | end | every:N`` (`pfsurvey.io.checkins.CheckinMode`) or ``<S>s``.
+        ``start | all | end | every:N`` (`pfsurvey.io.checkins.CheckinMode`), ``<S>s`` or
+        ``chain`` (none: the chained walks' end check-ins, `pfsurvey.io.chains`).
 
     Examples
     --------
@@ -64,6 +69,8 @@ def select_taps(t_ms: np.ndarray, mode: str) -> np.ndarray:
     [2, 4]
     """
     t = np.asarray(t_ms, np.int64)
+    if mode == "chain":  # no waypoint is given: the check-in is the next walk's start
+        return np.zeros(0, np.int64)
     if mode.endswith("s") and mode[:-1].replace(".", "", 1).isdigit():
         gap = float(mode[:-1]) * 1000.0
         out, last = [], t[0] if t.size else 0
@@ -119,6 +126,10 @@ def write_mode_building(bdir: Path, out: Path, mode: str, sigma_m: float) -> Pat
     if out.exists():
         shutil.rmtree(out)
     shutil.copytree(bdir, out, copy_function=os.link)
+    if mode == "chain":  # the import's --chain, at the config's gap and sigma
+        cfg = Config().checkins
+        apply_chains(out, None, cfg.chain_gap_s, cfg.chain_sigma_m)
+        return out
     for wd in sorted((out / "walks").iterdir()):
         tr = read_truth(wd / "truth.parquet")
         idx = select_taps(tr["t_ms"].to_numpy(), mode)
