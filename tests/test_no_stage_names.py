@@ -56,24 +56,16 @@ ORDINARY = {
     ("pfsurvey/maps/rss90.py", "rss90"): "the function's own name in __all__",
     ("pfsurvey/report/checks.py", "closures"): "the closures-count note",
     ("benchmarks/accuracy/floorplan_image.py", "pf2"): "the script's own subcommand",
+    ("benchmarks/accuracy/accuracy_real.py", "quality"): "the walk's quality verdict note",
     ("benchmarks/speed/bench_gpmap.py", "path"): "a kind of test walk (along the path)",
     ("benchmarks/speed/bench_pf2.py", "straight"): "the straight table's flag column",
     ("benchmarks/speed/profile_filter.py", "straight"): "the straight table's flag column",
 }
 
-#: benchmark scripts other branches edit as this lands (issue 25's and 26's sessions): they
-#: still name stages and tables, and are converted to roles (`benchmarks.common.artefacts`)
-#: once those edits are merged; `test_pending_is_not_stale` keeps the list honest
-PENDING = {
-    "benchmarks/accuracy/accuracy_closures.py",
-    "benchmarks/accuracy/accuracy_ipin.py",
-    "benchmarks/accuracy/accuracy_pf2.py",
-    "benchmarks/accuracy/accuracy_real.py",
-    "benchmarks/accuracy/checkin_density.py",
-    "benchmarks/accuracy/checkin_sim.py",
-    "benchmarks/speed/bench_closure_cost.py",
-    "benchmarks/speed/bench_length.py",
-}
+#: scripts that still name stages and tables while another branch edits them, converted to
+#: roles (`benchmarks.common.artefacts`) once that lands; empty since issue 26 converted the
+#: last eight; `test_pending_is_not_stale` keeps the list honest
+PENDING: set[str] = set()
 
 
 def _names() -> tuple[set[str], dict[str, set[str]]]:

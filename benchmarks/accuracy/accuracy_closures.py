@@ -36,12 +36,14 @@ def main() -> None:
     ap.add_argument("--seeds", default="4,5,6,7,8")
     ap.add_argument("--work", default=None, help="keep buildings/artefacts here")
     args = ap.parse_args()
+    from benchmarks.common.artefacts import Role, filter_methods, stage_for
     from pfsurvey.pipeline.graph import run_pipeline
     from pfsurvey.sim.build import simulate_building
     from pfsurvey.trajectory_accuracy import evaluate
 
     seeds = [int(s) for s in args.seeds.split(",")]
     work = Path(args.work or tempfile.mkdtemp(prefix="acc_closures_"))
+    closures, pf1 = stage_for(Role.CLOSURES), filter_methods()[0]
     totals = {name: [0, 0, 0, 0] for name, _ in VARIANTS}
     for seed in seeds:
         bdir, art = work / f"b{seed}", work / f"art{seed}"
@@ -52,9 +54,9 @@ def main() -> None:
         for name, over in VARIANTS:
             cfg = dataclasses.replace(Config(), closures=ClosuresConfig(**over))
             run_pipeline(
-                [bdir], art, config=cfg, stages=["closures"], scheduler="processes", workers=2
+                [bdir], art, config=cfg, stages=[closures], scheduler="processes", workers=2
             )
-            w = next(e for e in evaluate(art)["walks"] if e["method"] == "pf1")
+            w = next(e for e in evaluate(art)["walks"] if e["method"] == pf1)
             t, f = w["closures_true"], w["closures_false"]
             tb, fb = w["closures_true_before"], w["closures_false_before"]
             for k, v in enumerate((t, f, tb, fb)):

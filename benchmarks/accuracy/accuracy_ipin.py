@@ -38,8 +38,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from benchmarks.common.artefacts import filter_methods, final_stage
+
 FLOOR_MAP = "0=F0,-2=Fm2"
-METHODS = ("pdr", "pdr+taps", "pf1", "pf2")
+#: PDR, the toolkit's baseline on it, then the filters (pipeline order)
+METHODS = ("pdr", "pdr+taps", *filter_methods())
 
 
 def import_logs(data: Path, bdir: Path, checkins: str) -> None:
@@ -231,7 +234,7 @@ def main() -> None:
         config=load_config(sets=args.sets),
         scheduler=args.scheduler,
         workers=args.workers,
-        stages=["pf2"],
+        stages=[final_stage()],
     )
     print(f"pipeline to pf2: {time.perf_counter() - t0:.0f} s, {len(res.failed)} tasks failed\n")
     errs, floors = score(bdir, art)

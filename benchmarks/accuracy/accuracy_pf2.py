@@ -33,7 +33,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-SIM_METHODS = ["pdr", "pf1", "pf1-none", "pf1-fl", "pf2", "pf2-noclosures", "pf2-nostraight"]
+from benchmarks.common.artefacts import Role, filter_methods, final_method, final_stage
+
+#: the conventional filter's and the final filter's methods (the evaluation's names)
+PF1, PF2 = filter_methods()[0], final_method()
+#: PDR, PF1 and its baselines, PF2 and its ablations (the variants' method names)
+SIM_METHODS = ["pdr", PF1, "pf1-none", "pf1-fl", PF2, "pf2-noclosures", "pf2-nostraight"]
+#: the key of a walk's validated closures in `_method_tables`' entries
+CLOSURES = "validated closures"
 ABLATIONS = 'pf2.ablations="noclosures,nostraight"'
 BASELINES = 'pf1.baselines="none,fl"'  # off by default since issue 16
 
@@ -53,8 +60,8 @@ def _method_tables(art: Path):
     from pfsurvey.trajectory_accuracy import method_scores
 
     view = RunView(art)
-    truth_stage, truth_table = provider("truth")
-    closures = provider("closures")
+    truth_stage, truth_table = provider(Role.TRUTH)
+    closures = provider(Role.CLOSURES)
     out: dict[tuple, dict] = {}
     for r in view.records(done=True):
         if not r.get("walk"):
@@ -66,7 +73,7 @@ def _method_tables(art: Path):
             e["bdir"] = view.bdir(r["building"])
             e["kind"] = view.walk_meta(r["building"], r["walk"]).truth_kind or "dense"
         if closures and r["stage"] == closures[0] and closures[1] in tables:
-            e["closures"] = pd.read_parquet(view.table_path(r, closures[1]))
+            e[CLOSURES] = pd.read_parquet(view.table_path(r, closures[1]))
         for stage, sc in method_scores():
             if stage != r["stage"] or sc.table not in tables:
                 continue
@@ -135,7 +142,7 @@ def bench_sim(seeds, duration, workers, sets):
             config=load_config(sets=[ABLATIONS, BASELINES, *sets]),
             scheduler="processes",
             workers=workers,
-            stages=["pf2"],
+            stages=[final_stage()],
         )
         wall = time.perf_counter() - t0
         assert res.ok, res.failed
@@ -163,11 +170,11 @@ def bench_sim(seeds, duration, workers, sets):
                 row[m] = float(ok.mean())
                 near[m].append(room_hits(te, eroom, truth, NEAR_MS, fp))
                 near2[m].append(room_hits(te, eroom, truth, 3 * NEAR_MS, fp))
-                if m in ("pf2", "pf1-fl"):
+                if m in (PF2, "pf1-fl"):
                     episodes[(f"{b}/{w}", m)] = _episodes(eroom, troom, est["step"].to_numpy())
             tr, fa = (
-                count_true_false(e.get("closures", pd.DataFrame()), truth, CLOSURE_TRUE_M)
-                if len(e.get("closures", []))
+                count_true_false(e.get(CLOSURES, pd.DataFrame()), truth, CLOSURE_TRUE_M)
+                if len(e.get(CLOSURES, []))
                 else (0, 0)
             )
             closures.append((f"{b}/{w}", tr, fa))
@@ -180,7 +187,7 @@ def bench_sim(seeds, duration, workers, sets):
         near2=near2,
         per_walk=per_walk,
         episodes=episodes,
-        closures=closures,
+        closure_counts=closures,
         wall=wall,
     )
 
@@ -206,11 +213,11 @@ def bench_ilc(floor_dir: Path, max_walks: int, workers: int, sets):
             config=load_config(sets=list(sets)),
             scheduler="processes",
             workers=workers,
-            stages=["pf2"],
+            stages=[final_stage()],
         )
         wall = time.perf_counter() - t0
         tabs = _method_tables(art)
-        errs = {m: [] for m in ("pdr", "pf1", "pf2")}
+        errs = {m: [] for m in ("pdr", PF1, PF2)}
         wins = {"pf2<pf1": 0, "pf2<pdr": 0, "n": 0}
         for _, e in sorted(tabs.items()):
             if not all(m in e for m in errs):
@@ -220,10 +227,10 @@ def bench_ilc(floor_dir: Path, max_walks: int, workers: int, sets):
                 er = trajectory_errors(e[m], e["truth"], "waypoints")
                 errs[m].append(er)
                 walk_med[m] = float(np.median(er)) if er.size else np.nan
-            if np.isfinite(walk_med["pf2"]):
+            if np.isfinite(walk_med[PF2]):
                 wins["n"] += 1
-                wins["pf2<pf1"] += walk_med["pf2"] < walk_med["pf1"]
-                wins["pf2<pdr"] += walk_med["pf2"] < walk_med["pdr"]
+                wins["pf2<pf1"] += walk_med[PF2] < walk_med[PF1]
+                wins["pf2<pdr"] += walk_med[PF2] < walk_med["pdr"]
         n_failed = len(res.failed)
     return dict(errs=errs, wins=wins, wall=wall, failed=n_failed, walks=sum(1 for _ in tabs))
 
@@ -301,7 +308,7 @@ def main() -> None:
         print("\nLoop closures after validation (true = both true positions within 1.5 m):\n")
         print("| walk | true | false | precision |\n|---|---|---|---|")
         T = F = 0
-        for w, t, f in r["closures"]:
+        for w, t, f in r["closure_counts"]:
             T, F = T + t, F + f
             print(f"| {w} | {t} | {f} | {t / max(t + f, 1):.2f} |")
         print(f"| all | {T} | {F} | {T / max(T + F, 1):.2f} |")
@@ -313,7 +320,7 @@ def main() -> None:
         print("| walk | pf2 | pf1-fl |\n|---|---|---|")
         for row in r["per_walk"]:
             cells = []
-            for m in ("pf2", "pf1-fl"):
+            for m in (PF2, "pf1-fl"):
                 eps = r["episodes"].get((row["walk"], m), [])
                 n = sum(b - a + 1 for a, b, _, _ in eps)
                 long = [e for e in eps if e[1] > e[0]]

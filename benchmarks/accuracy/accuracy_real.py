@@ -29,11 +29,17 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.common.artefacts import Role, filter_methods, final_method, stage_for
+
 LOST_P50_M = 5.0
+#: the stage that gives each walk its quality verdict: run up to it by default
+VERDICT_STAGE = stage_for(Role.VERDICT)
+#: the evaluation rows' methods: PDR, then the filters (the final one last)
+METHODS = ("pdr", *filter_methods())
 
 
 def run_floor(
-    floor_dir: Path, work: Path, workers: int, sets: list[str], last_stage: str = "quality"
+    floor_dir: Path, work: Path, workers: int, sets: list[str], last_stage: str = VERDICT_STAGE
 ) -> dict:
     from pfsurvey.config import load_config
     from pfsurvey.io.ilc import import_ilc
@@ -62,7 +68,7 @@ def summarise(name: str, r: dict, per_walk: bool) -> list[str]:
     by = {}
     for e in r["walks"]:
         by.setdefault(e["walk"], {})[e["method"]] = e
-    errs = {m: [] for m in ("pdr", "pf1", "pf2")}
+    errs = {m: [] for m in METHODS}
     lost, flagged, sources, verdicts = set(), set(), Counter(), Counter()
     rows = []
     for w, ms in sorted(by.items()):
@@ -70,7 +76,7 @@ def summarise(name: str, r: dict, per_walk: bool) -> list[str]:
             continue
         for m in errs:
             errs[m].append(ms[m]["errors"])
-        p2 = ms["pf2"]
+        p2 = ms[final_method()]
         sources[p2.get("heading_source")] += 1
         verdicts[p2.get("quality")] += 1
         if p2["error_p50_m"] is not None and p2["error_p50_m"] > LOST_P50_M:
@@ -130,8 +136,9 @@ def main() -> None:
     ap.add_argument("--per-walk", action="store_true")
     ap.add_argument(
         "--last-stage",
-        default="quality",
-        help="the stage to run up to (pf2 for a checkout without the quality stage)",
+        default=VERDICT_STAGE,
+        help="the stage to run up to (default: the quality verdict's; the final filter's for "
+        "a checkout without it)",
     )
     args = ap.parse_args()
     if args.data is None:

@@ -141,19 +141,19 @@ def write_mode_building(bdir: Path, out: Path, mode: str, sigma_m: float) -> Pat
 
 def score(bdir: Path, art: Path, records: list[dict], mode: str) -> dict:
     """Errors at the waypoints not given, PF2 and the toolkit baseline, pooled."""
-    from pfsurvey.pipeline.store import ArtefactStore
+    from benchmarks.common.artefacts import Role, read_role, role_records
 
-    store = ArtefactStore(art)
-    keys: dict[tuple[str, str], str] = {}
-    for r in records:
-        if r.get("key") and r.get("walk") and r.get("status") != "failed":
-            keys[(r["stage"], r["walk"])] = r["key"]
+    def by_walk(role: Role) -> dict[str, dict]:
+        ok = (r for r in role_records(records, role) if r.get("status") != "failed")
+        return {r["walk"]: r for r in ok if r.get("walk")}
+
+    final, dead_reckoning = by_walk(Role.TRAJECTORY), by_walk(Role.DEAD_RECKONING)
     pf2_e, tk_e, n_taps, n_walks, recov = [], [], [], 0, 0
-    for (st, walk), key in sorted(keys.items()):
-        if st != "pf2" or ("steps", walk) not in keys:
+    for walk, rec in sorted(final.items()):
+        if walk not in dead_reckoning:
             continue
-        est = pd.read_parquet(store.dir_for("pf2", key) / "pf2.parquet")
-        steps = pd.read_parquet(store.dir_for("steps", keys[("steps", walk)]) / "steps.parquet")
+        est = read_role(art, rec, Role.TRAJECTORY)
+        steps = read_role(art, dead_reckoning[walk], Role.DEAD_RECKONING)
         tr = read_truth(bdir / "walks" / walk / "truth.parquet")
         given = select_taps(tr["t_ms"].to_numpy(), mode)
         keep = np.setdiff1d(np.arange(1, len(tr)), given)
@@ -172,7 +172,7 @@ def score(bdir: Path, art: Path, records: list[dict], mode: str) -> dict:
     return {
         "walks": n_walks,
         "taps": float(np.mean(n_taps)) if n_taps else 0.0,
-        "pf2": cat(pf2_e) if pf2_e else np.zeros(0),
+        "final": cat(pf2_e) if pf2_e else np.zeros(0),
         "toolkit": cat(tk_e) if tk_e else np.zeros(0),
         "recovered_walks": recov,
     }
@@ -183,6 +183,7 @@ def _p(a: np.ndarray) -> str:
 
 
 def main() -> None:
+    from benchmarks.common.artefacts import final_stage
     from pfsurvey.config import load_config
     from pfsurvey.io.ilc import import_ilc
     from pfsurvey.pipeline.graph import run_pipeline
@@ -224,12 +225,12 @@ def main() -> None:
                 config=cfg,
                 scheduler="processes" if a.workers > 1 else "sync",
                 workers=a.workers,
-                stages=["pf2"],
+                stages=[final_stage()],
                 walks=walks,
             )
             wall = time.perf_counter() - t0
             s = score(mdir, a.work / f"A-{tag}", res.records, mode)
-            pf, tk = s["pf2"], s["toolkit"]
+            pf, tk = s["final"], s["toolkit"]
             ratio = (
                 f"{np.percentile(pf, 90) / np.percentile(tk, 90):.3f}"
                 if pf.size and tk.size

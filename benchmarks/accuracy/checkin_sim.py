@@ -47,20 +47,20 @@ def sim_taps(
 
 
 def _score(art: Path, records: list[dict], bdirs: dict[str, Path]) -> np.ndarray:
-    from pfsurvey.pipeline.store import ArtefactStore
+    from benchmarks.common.artefacts import Role, read_role, role_records
 
-    store = ArtefactStore(art)
     errs = []
-    for r in records:
-        if r["stage"] != "pf2" or not r.get("key") or r.get("status") == "failed":
+    for r in role_records(records, Role.TRAJECTORY):
+        if r.get("status") == "failed":
             continue
-        est = pd.read_parquet(store.dir_for("pf2", r["key"]) / "pf2.parquet")
+        est = read_role(art, r, Role.TRAJECTORY)
         tr = read_truth(bdirs[r["building"]] / "walks" / r["walk"] / "truth.parquet")
         errs.append(trajectory_errors(est, tr, "dense"))
     return np.concatenate(errs)
 
 
 def main() -> None:
+    from benchmarks.common.artefacts import final_stage
     from pfsurvey.config import load_config
     from pfsurvey.io.building import read_building
     from pfsurvey.pipeline.graph import run_pipeline
@@ -106,7 +106,12 @@ def main() -> None:
         t0 = time.perf_counter()
         art = a.work / ("A-" + "-".join(p.name for p in bd.values()))
         res = run_pipeline(
-            list(bd.values()), art, config=cfg, scheduler=sched, workers=a.workers, stages=["pf2"]
+            list(bd.values()),
+            art,
+            config=cfg,
+            scheduler=sched,
+            workers=a.workers,
+            stages=[final_stage()],
         )
         e = _score(art, res.records, bd)
         p50, p90 = np.percentile(e, [50, 90])

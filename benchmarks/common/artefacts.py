@@ -40,6 +40,9 @@ __all__ = [
     "role_records",
     "role_dir",
     "read_role",
+    "role_path",
+    "role_rows",
+    "record_for",
     "walk_tables",
     "run_records",
     "published_products",
@@ -130,7 +133,31 @@ def role_dir(art: str | Path, record: dict[str, Any]) -> Path:
 def read_role(art: str | Path, record: dict[str, Any], role: Role, **kw: Any) -> pd.DataFrame:
     """The table playing ``role`` in the artefact of ``record`` (a record of the stage
     providing it, `role_records`); ``kw`` go to `pandas.read_parquet` (``columns``)."""
-    return pd.read_parquet(role_dir(art, record) / f"{table_name(role)}.parquet", **kw)
+    return pd.read_parquet(role_path(art, record, role), **kw)
+
+
+def role_path(art: str | Path, record: dict[str, Any], role: Role) -> Path:
+    """The parquet file of the table playing ``role`` in the artefact of ``record``."""
+    return role_dir(art, record) / f"{table_name(role)}.parquet"
+
+
+def role_rows(art: str | Path, record: dict[str, Any], role: Role) -> int:
+    """Rows of the table playing ``role`` in the artefact of ``record``, from the parquet
+    footer (nothing read)."""
+    import pyarrow.parquet as pq
+
+    return int(pq.ParquetFile(role_path(art, record, role)).metadata.num_rows)
+
+
+def record_for(
+    records: Iterable[dict[str, Any]], role: Role, walk: str | None = None
+) -> dict[str, Any] | None:
+    """The first record of the stage providing ``role`` that names an artefact (of
+    ``walk`` when given); None when there is none."""
+    for r in role_records(records, role):
+        if walk is None or r.get("walk") == walk:
+            return r
+    return None
 
 
 def walk_tables(

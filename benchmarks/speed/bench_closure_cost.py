@@ -19,16 +19,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import pyarrow.parquet as pq
-
+from benchmarks.common.artefacts import Role, record_for, role_rows, stage_for
 from benchmarks.common.timing import header
 from pfsurvey.pipeline.graph import run_pipeline
-from pfsurvey.pipeline.store import ArtefactStore
-
-
-def _rows(art: Path, key: str, table: str) -> int:
-    path = ArtefactStore(art).dir_for("closures", key) / f"{table}.parquet"
-    return pq.ParquetFile(path).metadata.num_rows
 
 
 def main() -> None:
@@ -42,24 +35,24 @@ def main() -> None:
         "| walk | steps | elapsed s | cpu s | MSPs | candidates | closures | "
         "ms / candidate (cpu) | ms / closure (cpu) |\n|---|---|---|---|---|---|---|---|---|"
     )
+    closures = stage_for(Role.CLOSURES)
     for m in args.minutes:
         bdir, art = args.work / f"B{m:g}", args.work / f"A{m:g}"
         best: dict | None = None
         for i in range(args.repeat + 1):
-            res = run_pipeline(
-                [bdir], art, scheduler="sync", stages=["closures"], force=["closures"]
-            )
-            rec = next(r for r in res.records if r["stage"] == "closures")
+            res = run_pipeline([bdir], art, scheduler="sync", stages=[closures], force=[closures])
+            rec = next(r for r in res.records if r["stage"] == closures)
             if rec["status"] != "ok":
-                raise SystemExit(f"closures {rec['status']}: {rec.get('error')}")
+                raise SystemExit(f"{closures} {rec['status']}: {rec.get('error')}")
             if i > 0 and (best is None or rec["elapsed_s"] < best["elapsed_s"]):
                 best = rec
         assert best is not None
-        steps = next(r for r in res.records if r["stage"] == "steps")
-        n_steps = ArtefactStore(art).dir_for("steps", steps["key"]) / "steps.parquet"
-        cand = _rows(art, best["key"], "closure_candidates")
-        clos = _rows(art, best["key"], "closures")
-        msps = _rows(art, best["key"], "msps")
+        steps = record_for(res.records, Role.DEAD_RECKONING)
+        assert steps is not None
+        n_steps = role_rows(art, steps, Role.DEAD_RECKONING)
+        cand = role_rows(art, best, Role.CLOSURE_CANDIDATES)
+        clos = role_rows(art, best, Role.CLOSURES)
+        msps = role_rows(art, best, Role.MATCHING_SEGMENTS)
         el, cpu = best["elapsed_s"], best.get("cpu_s")
 
         def per(n: int) -> str:
@@ -69,7 +62,7 @@ def main() -> None:
 
         per_cand, per_clos = per(cand), per(clos)
         print(
-            f"| {m:g} min | {pq.ParquetFile(n_steps).metadata.num_rows - 1} | {el:.3f} | "
+            f"| {m:g} min | {n_steps - 1} | {el:.3f} | "
             f"{'-' if cpu is None else f'{cpu:.3f}'} | {msps} | {cand} | {clos} | "
             f"{per_cand} | {per_clos} |"
         )

@@ -30,9 +30,21 @@ import tempfile
 import time
 from pathlib import Path
 
+from benchmarks.common.artefacts import (
+    Role,
+    chain_to,
+    final_method,
+    final_stage,
+    record_for,
+    role_path,
+    role_rows,
+    run_records,
+    stage_for,
+)
 from benchmarks.common.timing import header, simulate_office
 
-STAGES = ("ingest", "steps", "pf1", "straight", "closures", "pf2")
+#: ingest, then every stage the final trajectory needs, pipeline order
+STAGES = (stage_for(Role.WALK_META), *chain_to(final_stage()))
 
 
 def run_child(cmd: list[str], timeout_s: float) -> tuple[int, float, float, str]:
@@ -63,23 +75,21 @@ def _elapsed(art: Path, stage: str) -> float | None:
 
 
 def _steps(art: Path) -> int | None:
-    """Number of detected steps of the walk (rows of the steps stage's table)."""
-    import pyarrow.parquet as pq
-
-    from pfsurvey.pipeline.store import ArtefactStore
-
-    run = json.loads((art / "run.json").read_text())
-    rec = next((r for r in run["tasks"] if r["stage"] == "steps" and r.get("key")), None)
+    """Number of detected steps of the walk (rows of the dead-reckoning table)."""
+    rec = record_for(run_records(art), Role.DEAD_RECKONING)
     if rec is None:
         return None
-    path = ArtefactStore(art).dir_for("steps", rec["key"]) / "steps.parquet"
-    return pq.ParquetFile(path).metadata.num_rows if path.exists() else None
+    return (
+        role_rows(art, rec, Role.DEAD_RECKONING)
+        if role_path(art, rec, Role.DEAD_RECKONING).exists()
+        else None
+    )
 
 
 def _pf2_p90(art: Path) -> float | None:
     from pfsurvey.trajectory_accuracy import evaluate
 
-    rows = [w for w in evaluate(art)["walks"] if w["method"] == "pf2"]
+    rows = [w for w in evaluate(art)["walks"] if w["method"] == final_method()]
     return rows[0]["error_p90_m"] if rows else None
 
 
@@ -113,10 +123,10 @@ def measure(
         el = _elapsed(art, st)
         out["seconds"][st], out["peak_gb"][st] = el, peak
         print(f"| {st} | {el if el is None else f'{el:.2f}'} | {wall:.1f} | {peak:.2f} |")
-    out["steps"] = _steps(art) if "steps" in out["seconds"] else None
-    if out["steps"] is not None:
-        print(f"\n{out['steps']} steps")
-    if "pf2" in out["seconds"]:
+    out["n_steps"] = _steps(art) if stage_for(Role.DEAD_RECKONING) in out["seconds"] else None
+    if out["n_steps"] is not None:
+        print(f"\n{out['n_steps']} steps")
+    if final_stage() in out["seconds"]:
         out["pf2_p90_m"] = _pf2_p90(art)
         print(f"\nPF2 p90 against the dense truth: {out['pf2_p90_m']:.2f} m")
     print()

@@ -27,8 +27,10 @@ class Role(StrEnum):
     last in pipeline order is the final one), ``CLOUD`` (a filter's particle snapshots),
     ``VARIANTS`` (baselines and ablations, a ``method`` column), ``CLOSURES`` (validated
     loop closures), ``CLOSURES_BEFORE`` (every step pair with its validity),
-    ``CLOSURE_CANDIDATES`` (candidate segment pairs), ``SURVEY_POINTS`` (labelled WiFi
-    readings). Floor scope: ``MAP`` (the survey's signal map), ``REFERENCE_MAP``.
+    ``CLOSURE_CANDIDATES`` (candidate segment pairs), ``MATCHING_SEGMENTS`` (the matching
+    segment pairs the candidates come from), ``VERDICT`` (the walk's quality verdict and its
+    signals, one row), ``SURVEY_POINTS`` (labelled WiFi readings). Floor scope: ``MAP``
+    (the survey's signal map), ``REFERENCE_MAP``.
     """
 
     WALK_META = "walk_meta"
@@ -44,6 +46,8 @@ class Role(StrEnum):
     CLOSURES = "closures"
     CLOSURES_BEFORE = "closures_before"
     CLOSURE_CANDIDATES = "closure_candidates"
+    MATCHING_SEGMENTS = "matching_segments"
+    VERDICT = "verdict"
     SURVEY_POINTS = "survey_points"
     MAP = "map"
     REFERENCE_MAP = "reference_map"

@@ -68,7 +68,10 @@ STAGE_VERSION = 2
             doc="a warping-path piece, valid or not, with the rule that rejected it",
         ),
         Table(
-            "msps", None, ("a_start", "a_end", "b_start", "b_end"), doc="a matching segment pair"
+            "msps",
+            Role.MATCHING_SEGMENTS,
+            ("a_start", "a_end", "b_start", "b_end"),
+            doc="a matching segment pair",
         ),
     ),
 )

@@ -13,7 +13,7 @@ import pandas as pd
 
 from pfsurvey.config import QualityConfig
 from pfsurvey.pipeline.context import StageContext
-from pfsurvey.pipeline.registry import Table, stage
+from pfsurvey.pipeline.registry import Role, Table, stage
 
 __all__ = ["quality", "STAGE_VERSION"]
 
@@ -30,7 +30,7 @@ STAGE_VERSION = 2  # 2: a walk of no steps is lost
     outputs=(
         Table(
             "quality",
-            None,
+            Role.VERDICT,
             ("verdict", "reasons", "steps", "spread_end_m", "spread_max_m", "pf1_pf2_m"),
             units={"verdict": "", "reasons": "", "steps": "1"},
             doc="the walk's verdict (ok / ambiguous / lost) and its signals (one row)",
