@@ -26,6 +26,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from pfsurvey.config.sim import SimConfig
+from pfsurvey.config.units import in_si
 from pfsurvey.sim.surveyor import Trajectory, ou_process
 
 __all__ = ["PhonePose", "draw_pose", "imu", "tilt_matrix", "to_phone"]
@@ -66,23 +67,22 @@ def draw_pose(
 ) -> PhonePose:
     """Draw the phone's tilt and yaw (walking heading + gait sway + hand wander)."""
     cfg = cfg or SimConfig()
+    si = in_si(cfg)  # the section with its degrees in radians
     pitch = rng.uniform(cfg.tilt_pitch_min_deg, cfg.tilt_pitch_max_deg)
     roll = rng.uniform(-cfg.tilt_roll_max_deg, cfg.tilt_roll_max_deg)
     n = len(traj.t_s)
     # hand wander: OU at 10 Hz, interpolated, smooth
     k = max(2, int(n / rate_hz * 10) + 2)
-    hand = ou_process(rng, k, np.deg2rad(cfg.hand_yaw_sd_deg), cfg.hand_yaw_tau_s * 10)
+    hand = ou_process(rng, k, si["hand_yaw_sd_rad"], cfg.hand_yaw_tau_s * 10)
     hand = gaussian_filter1d(hand, 3.0)
     hand = np.interp(traj.t_s, np.arange(k) / 10.0, hand)
     sway = (
-        np.deg2rad(cfg.yaw_sway_deg)
-        * traj.walking
-        * np.sin(np.pi * traj.phase + rng.uniform(0, 2 * np.pi))
+        si["yaw_sway_rad"] * traj.walking * np.sin(np.pi * traj.phase + rng.uniform(0, 2 * np.pi))
     )
     yaw = traj.heading + hand + sway
     return PhonePose(
         yaw=yaw,
-        tilt=tilt_matrix(np.deg2rad(pitch), np.deg2rad(roll)),
+        tilt=tilt_matrix(np.deg2rad(pitch), np.deg2rad(roll)),  # drawn in degrees
         pitch_deg=float(pitch),
         roll_deg=float(roll),
     )
@@ -122,12 +122,13 @@ def imu(
     n = len(traj.t_s)
     phi = traj.phase
     env = traj.walking
+    si = in_si(cfg)  # the section with its degrees in radians
     # sensor errors first, so they depend only on the seed and the duration (not on the route)
-    b0 = np.deg2rad(
+    b0 = np.deg2rad(  # drawn in deg/s (log-uniform in the declared range)
         np.exp(rng.uniform(np.log(cfg.gyro_bias_min_degs), np.log(cfg.gyro_bias_max_degs)))
     )
     b0 *= rng.choice([-1.0, 1.0])
-    drift = np.deg2rad(cfg.gyro_bias_drift_degs)
+    drift = si["gyro_bias_drift_rads"]
     bz = _bias_walk(rng, n, rate_hz, b0, drift, cfg.gyro_bias_tau_s)
     bx = _bias_walk(rng, n, rate_hz, rng.normal(0, abs(b0)), drift, cfg.gyro_bias_tau_s)
     by = _bias_walk(rng, n, rate_hz, rng.normal(0, abs(b0)), drift, cfg.gyro_bias_tau_s)
