@@ -178,8 +178,9 @@ def test_the_config_modules_examples_run():
 
 
 def test_the_filter_specs_defaults_are_pf1s_declared_defaults():
-    """`pfsurvey.filters.specs` keeps plain defaults for direct callers; they must be what
-    the ``[pf1]`` declarations give (so a changed default cannot drift from them)."""
+    """`pfsurvey.filters.specs` keeps defaults for direct callers, taken from the ``[pf1]``
+    and ``[steps]`` declarations; they must be what the builders give from those sections
+    (so a changed default or unit cannot drift between the two)."""
     from pfsurvey.config import PF1Config, StepsConfig
     from pfsurvey.filters.specs import (
         InitSpec,

@@ -1,23 +1,40 @@
 """What a filter run is given: its parameters, as plain frozen dataclasses.
 
 The step model, KLD, start, recovery and smoother parameters, the step-hook protocol, and the
-builders from a ``[pf1]`` / ``[pf2]`` config section (`pfsurvey.config.FilterConfig`). The
-kernels are elsewhere.
+builders from a ``[pf1]`` / ``[pf2]`` config section (`pfsurvey.config.FilterConfig`): the
+one place where a section's keys become a run's parameters, in the units the kernels take
+(`pfsurvey.config.units.in_si`). The kernels are elsewhere.
+
+The dataclasses' defaults, for callers that build a spec directly (tests, benchmarks), are
+not numbers of their own: they are what the builders give for the declared ``[pf1]`` and
+``[steps]`` defaults (tests/test_config_declared.py checks that they stay so).
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
+from pfsurvey.config.filter_sections import PF1Config
+from pfsurvey.config.sections import StepsConfig
 from pfsurvey.config.units import in_si
 from pfsurvey.filters.kld import kld_n_min
 
 if TYPE_CHECKING:
-    from pfsurvey.config import FilterConfig, PF1Config
+    from pfsurvey.config import FilterConfig, PF2Config
+
+
+def resolved_n_min(cfg: FilterConfig) -> int:
+    """A section's n_min as its ``n_min_rule`` resolves it (`kld_n_min`)."""
+    return kld_n_min(cfg.n_min_rule, cfg.bin_theta_deg, cfg.kld_epsilon, cfg.kld_delta, cfg.n_min)
+
+
+#: the declared ``[pf1]`` defaults, in the kernels' units: the dataclasses' defaults
+_PF1 = in_si(PF1Config()) | {"n_min": resolved_n_min(PF1Config())}
+#: the declared ``[steps]`` step length, m
+_STEP_M = StepsConfig().step_length_m
 
 #: `KLDParams.parent_draw` values (the config's rule lists the same names)
 PARENT_DRAWS = ("multinomial", "stratified")
@@ -33,7 +50,9 @@ __all__ = [
     "StepHook",
     "FilterSpecs",
     "filter_specs",
+    "checkin_specs",
     "smoother_params",
+    "resolved_n_min",
 ]
 
 
@@ -58,9 +77,9 @@ class StepModel:
         Ours. Per-step random-walk std of a particle's own step length (length_sd_m > 0).
     """
 
-    step_length_m: float = 0.75
-    sigma_l_m: float = 0.375
-    sigma_dtheta_rad: float = math.radians(0.5)
+    step_length_m: float = _STEP_M
+    sigma_l_m: float = _PF1["sigma_l_frac"] * _STEP_M
+    sigma_dtheta_rad: float = _PF1["sigma_dtheta_rad"]
     length_sd_m: float = 0.0
     length_drift_m: float = 0.0
 
@@ -107,15 +126,15 @@ class KLDParams:
         its particle count.
     """
 
-    bin_xy_m: float = 2.0
-    bin_theta_rad: float = math.radians(30.0)
-    epsilon: float = 0.0109238
-    delta: float = 0.01
-    n_min: int = 504
-    n_max: int = 100_000
-    parent_draw: str = "multinomial"
-    resampling: str = "paper"
-    ess_threshold: float = 0.5
+    bin_xy_m: float = _PF1["bin_xy_m"]
+    bin_theta_rad: float = _PF1["bin_theta_rad"]
+    epsilon: float = _PF1["kld_epsilon"]
+    delta: float = _PF1["kld_delta"]
+    n_min: int = _PF1["n_min"]
+    n_max: int = _PF1["n_max"]
+    parent_draw: str = _PF1["parent_draw"]
+    resampling: str = _PF1["resampling"]
+    ess_threshold: float = _PF1["ess_threshold"]
 
     def __post_init__(self) -> None:
         if self.parent_draw not in PARENT_DRAWS:
@@ -131,19 +150,17 @@ class KLDParams:
     def from_config(cls, cfg: FilterConfig) -> KLDParams:
         """From a config section's bin_xy_m, bin_theta_deg, kld_epsilon, kld_delta, n_min,
         n_min_rule, n_max, parent_draw, resampling and ess_threshold."""
-        n_min = kld_n_min(
-            cfg.n_min_rule, cfg.bin_theta_deg, cfg.kld_epsilon, cfg.kld_delta, cfg.n_min
-        )
+        si = in_si(cfg)
         return cls(
-            cfg.bin_xy_m,
-            in_si(cfg)["bin_theta_rad"],
-            cfg.kld_epsilon,
-            cfg.kld_delta,
-            n_min,
-            cfg.n_max,
-            cfg.parent_draw,
-            cfg.resampling,
-            cfg.ess_threshold,
+            si["bin_xy_m"],
+            si["bin_theta_rad"],
+            si["kld_epsilon"],
+            si["kld_delta"],
+            resolved_n_min(cfg),
+            si["n_max"],
+            si["parent_draw"],
+            si["resampling"],
+            si["ess_threshold"],
         )
 
 
@@ -169,9 +186,9 @@ class InitSpec:
 
     x_m: float
     y_m: float
-    radius_m: float = 1.0
+    radius_m: float = _PF1["init_radius_m"]
     heading_rad: float | None = None
-    heading_sigma_rad: float = math.radians(10.0)
+    heading_sigma_rad: float = _PF1["init_heading_sigma_rad"]
     uniform_share: float = 0.0
 
 
@@ -190,10 +207,10 @@ class RecoverySpec:
         A generation may draw up to ``draw_factor * max(n_min, previous N)`` samples.
     """
 
-    radius_m: float = 3.0
-    noise_factor: float = 3.0
-    heading_sigma_rad: float = math.radians(30.0)
-    draw_factor: int = 50
+    radius_m: float = _PF1["recovery_radius_m"]
+    noise_factor: float = _PF1["recovery_noise_factor"]
+    heading_sigma_rad: float = _PF1["recovery_noise_factor"] * _PF1["init_heading_sigma_rad"]
+    draw_factor: int = 50  # no key: the kernels' draw budget
 
 
 @dataclass(frozen=True)
@@ -212,11 +229,11 @@ class SmootherParams:
         FFBSi rejection rounds for wall-crossing draws.
     """
 
-    fl_lag_steps: int = 20
-    ffbsi_trajectories: int = 100
-    ffbsm_max_particles: int = 2000
-    ffbs_sigma_reg_rad: float = math.radians(5.0)
-    max_redraws: int = 20
+    fl_lag_steps: int = _PF1["fl_lag_steps"]
+    ffbsi_trajectories: int = _PF1["ffbsi_trajectories"]
+    ffbsm_max_particles: int = _PF1["ffbsm_max_particles"]
+    ffbs_sigma_reg_rad: float = _PF1["ffbs_sigma_reg_rad"]
+    max_redraws: int = 20  # no key
 
 
 class StepHook(Protocol):
@@ -300,6 +317,24 @@ def filter_specs(
         cfg.recovery_noise_factor * si["init_heading_sigma_rad"],
     )
     return FilterSpecs(model, KLDParams.from_config(cfg), init, rec)
+
+
+def checkin_specs(cfg: PF2Config, specs: FilterSpecs) -> FilterSpecs:
+    """``specs`` for a walk with check-ins (``[pf2]``'s check-in keys): every particle with
+    its own stride, ``checkin_stride_sd_frac`` (start spread) and ``checkin_stride_drift_frac``
+    (per-step random walk) of the step length; and the start cloud's heading spread widened
+    by ``checkin_heading_sigma_factor`` (a tap can only choose a heading the cloud holds)."""
+    lm = specs.model.step_length_m
+    model = replace(
+        specs.model,
+        length_sd_m=cfg.checkin_stride_sd_frac * lm,
+        length_drift_m=cfg.checkin_stride_drift_frac * lm,
+    )
+    init = replace(
+        specs.init,
+        heading_sigma_rad=specs.init.heading_sigma_rad * cfg.checkin_heading_sigma_factor,
+    )
+    return replace(specs, model=model, init=init)
 
 
 def smoother_params(cfg: PF1Config) -> SmootherParams:

@@ -58,7 +58,6 @@ if TYPE_CHECKING:
     from pfsurvey.filters.history import ParticleHistory
     from pfsurvey.filters.pf2_hooks import PF2Hook
     from pfsurvey.filters.smoothers import SmoothedTrack
-    from pfsurvey.filters.specs import StepModel
 
 __all__ = [
     "pf2",
@@ -206,7 +205,7 @@ def run_pf2(
     from pfsurvey.filters.pf2_hooks import PF2Hook, closure_partners
     from pfsurvey.filters.run import run_filter
     from pfsurvey.filters.smoothers import smooth
-    from pfsurvey.filters.specs import SmootherParams, filter_specs
+    from pfsurvey.filters.specs import SmootherParams, checkin_specs, filter_specs
     from pfsurvey.filters.tables import snapshot_steps, track_table
 
     specs = filter_specs(cfg, step_length_m, x0, y0, heading0, heading_sigma)
@@ -228,12 +227,7 @@ def run_pf2(
     ch = compass_hook_from_config(cfg, compass)
     ck = checkin_hook(cfg, steps, checkins, step_length_m)
     if ck is not None:
-        # a tap can only choose a heading the start cloud holds: widen its spread
-        init = replace(
-            specs.init,
-            heading_sigma_rad=specs.init.heading_sigma_rad * cfg.checkin_heading_sigma_factor,
-        )
-        specs = replace(specs, model=checkin_model(cfg, specs.model), init=init)
+        specs = checkin_specs(cfg, specs)
     extra = [h for h in (ch, ck) if h is not None]
     hist = run_filter(
         steps["dtheta_rad"].to_numpy(np.float64),
@@ -247,18 +241,6 @@ def run_pf2(
     )
     track = smooth(cfg.smoother, hist, SmootherParams(), floorplan, rng)
     return PF2Result(hist, track, track_table(steps, hist, track), hook, ck)
-
-
-def checkin_model(cfg: PF2Config, model: StepModel) -> StepModel:
-    """The step model for a walk with check-ins: every particle with its own stride,
-    ``checkin_stride_sd_frac`` (start spread) and ``checkin_stride_drift_frac`` (per-step
-    random walk) of the step length."""
-    lm = model.step_length_m
-    return replace(
-        model,
-        length_sd_m=cfg.checkin_stride_sd_frac * lm,
-        length_drift_m=cfg.checkin_stride_drift_frac * lm,
-    )
 
 
 def checkin_hook(
