@@ -32,7 +32,7 @@ def resolved_n_min(cfg: FilterConfig) -> int:
 
 
 #: the declared ``[pf1]`` defaults, in the kernels' units: the dataclasses' defaults
-_PF1 = in_si(PF1Config()) | {"n_min": resolved_n_min(PF1Config())}
+_PF1: dict[str, Any] = {**in_si(PF1Config()), "n_min": resolved_n_min(PF1Config())}
 #: the declared ``[steps]`` step length, m
 _STEP_M = StepsConfig().step_length_m
 
