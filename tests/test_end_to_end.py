@@ -96,7 +96,11 @@ def test_demo_and_report_render_every_figure(tmp_path, monkeypatch):
             assert h.stat().st_size > 5000
             assert any(f'src="{rel.as_posix()}"' in t for t in pages.values()), h
     r = runner.invoke(app, ["evaluate", str(art), "--json"])
-    ev = json.loads(r.output)
+
+    def not_json(name: str):
+        raise AssertionError(f"evaluate --json wrote {name}, which is not JSON")
+
+    ev = json.loads(r.output, parse_constant=not_json)  # strict: NaN and inf are null
     methods = {e["method"] for e in ev["walks"]}
     assert {"pdr", "pf1", "pf2"} <= methods
     assert all(f.get("rss90_median_db") is not None for f in ev["floors"])
