@@ -37,6 +37,11 @@ def test_artefacts_by_role(tmp_path):
     assert [r["walk"] for r in recs] == ["w1"]
     steps = artefacts.read_role(art, recs[0], Role.DEAD_RECKONING)
     assert {"step", "t_ms", "x_m", "y_m"} <= set(steps.columns)
+    rec = artefacts.record_for(res.records, Role.DEAD_RECKONING, walk="w1")
+    assert rec is recs[0] and artefacts.record_for(res.records, Role.TRAJECTORY) is None
+    assert artefacts.record_for(res.records, Role.DEAD_RECKONING, walk="nope") is None
+    assert artefacts.role_path(art, rec, Role.DEAD_RECKONING).is_file()
+    assert artefacts.role_rows(art, rec, Role.DEAD_RECKONING) == len(steps)  # the footer's count
     assert set(artefacts.walk_tables(art, artefacts.run_records(art), [Role.WALK_META])) == {"w1"}
     assert artefacts.final_stage() == artefacts.filter_stages()[-1]
     assert artefacts.final_method() == artefacts.filter_methods()[-1]
@@ -44,3 +49,15 @@ def test_artefacts_by_role(tmp_path):
     assert artefacts.published_products() == ("trajectories", "survey_points", "maps")
     db, tables = artefacts.database()
     assert db == "fingerprints" and "provenance" in tables
+
+
+def test_the_roles_the_benchmarks_ask_for_are_declared():
+    """bench_closure_cost reads the MSPs beside the closures; accuracy_real runs up to the
+    stage of the walk's verdict, after the final trajectory."""
+    from pfsurvey.pipeline.registry import get_stage
+
+    assert artefacts.stage_for(Role.MATCHING_SEGMENTS) == artefacts.stage_for(Role.CLOSURES)
+    assert artefacts.stage_for(Role.CLOSURE_CANDIDATES) == artefacts.stage_for(Role.CLOSURES)
+    verdict = get_stage(artefacts.stage_for(Role.VERDICT))
+    assert artefacts.final_stage() in verdict.upstream
+    assert "verdict" in verdict.table(artefacts.table_name(Role.VERDICT)).columns
