@@ -30,8 +30,6 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.common.timing import header, simulate_office
-
 
 def _child(bdir: Path, art: Path, workers: int, stages: list[str] | None) -> None:
     """One pipeline run; prints its task records as JSON on the last line."""
@@ -48,7 +46,7 @@ def _child(bdir: Path, art: Path, workers: int, stages: list[str] | None) -> Non
 def _run(tree: Path | None, bdir: Path, art: Path, workers: int, stages: list[str] | None) -> dict:
     env = dict(os.environ)
     if tree is not None:
-        env["PYTHONPATH"] = os.pathsep.join([str(tree), str(Path(__file__).parent)])
+        env["PYTHONPATH"] = str(tree)  # the child imports pfsurvey only: any tree, old or new
     cmd = [sys.executable, __file__, "--child", str(bdir), str(art), "--workers", str(workers)]
     cmd += ["--stages", *stages] if stages else []
     out = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True).stdout
@@ -82,6 +80,8 @@ def main() -> None:
         a = ap.parse_args()
         _child(a.child[0], a.child[1], a.workers, a.stages)
         return
+    from benchmarks.common.timing import header, simulate_office  # not in a child: old trees
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--walks", type=int, default=6)
     ap.add_argument("--duration-s", type=float, default=600.0)
