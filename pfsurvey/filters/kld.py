@@ -32,6 +32,7 @@ __all__ = [
     "bin_keys",
     "bin_key",
     "kld_truncate",
+    "kld_need",
     "N_MIN_RULES",
 ]
 
@@ -111,6 +112,25 @@ def n_req_table(k_max: int, epsilon: float, delta: float) -> np.ndarray:
     return np.ceil(kld_n_req(np.arange(k_max + 1), epsilon, delta)).astype(np.int64)
 
 
+@numba.njit(cache=True, nogil=True)
+def kld_need(k, table, n_min, n_max):  # pragma: no cover - compiled
+    """The KLD rule's particle count for ``k`` occupied bins, the one place it is computed:
+    ``min(max(ceil(n_req(k)), n_min), n_max)``, ``ceil(n_req(k))`` read from ``table``
+    ((K,) int64, `n_req_table`; k beyond it uses the last entry). Callable from Python and
+    from numba kernels.
+
+    >>> int(kld_need(2, n_req_table(4, 0.0109238, 0.01), 5, 10**6))
+    302
+    """
+    last = table.size - 1
+    need = table[k if k < last else last]
+    if need < n_min:
+        need = n_min
+    if need > n_max:
+        need = n_max
+    return need
+
+
 _OFF = 1 << 20
 
 
@@ -162,11 +182,7 @@ def _truncate(keys, alive, n_min, n_max, table):  # pragma: no cover - compiled
                 break
             h = (h + 1) & mask
         n += 1
-        kk = k if k < table.size else table.size - 1
-        need = table[kk]
-        if need < n_min:
-            need = n_min
-        if n >= need or n >= n_max:
+        if n >= kld_need(k, table, n_min, n_max):
             return i + 1, n, k, True
     return m, n, k, False
 
@@ -251,7 +267,6 @@ def kld_add(keys, alive, lo, hi, slots, sstamp, sid, kn, n_min, n_max, table):  
     mask = slots.size - 1
     k = kn[0]
     n = kn[1]
-    last = table.size - 1
     for i in range(lo, hi):
         if not alive[i]:
             continue
@@ -267,10 +282,7 @@ def kld_add(keys, alive, lo, hi, slots, sstamp, sid, kn, n_min, n_max, table):  
                 break
             h = (h + 1) & mask
         n += 1
-        need = table[k if k < last else last]
-        if need < n_min:
-            need = n_min
-        if n >= need or n >= n_max:
+        if n >= kld_need(k, table, n_min, n_max):
             kn[0] = k
             kn[1] = n
             return i + 1

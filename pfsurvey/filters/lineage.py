@@ -29,6 +29,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from pfsurvey.filters.kld import kld_need
+
 __all__ = ["systematic_counts", "plan_generation", "kld_target", "NEVER"]
 
 #: an n_min / n_max for `pfsurvey.filters.kld.kld_add` that never stops it (counts all bins)
@@ -96,8 +98,7 @@ def _ess(w):  # pragma: no cover - compiled
 def kld_target(k: int, table: np.ndarray, n_min: int, n_max: int) -> int:
     """The KLD rule's particle count for ``k`` occupied bins: ``ceil(n_req(k))`` from
     ``table`` ((K,) int64, `pfsurvey.filters.kld.n_req_table`), within ``[n_min, n_max]``."""
-    need = int(table[min(int(k), table.size - 1)])
-    return int(min(max(need, int(n_min)), int(n_max)))
+    return int(kld_need(int(k), table, int(n_min), int(n_max)))
 
 
 def plan_generation(

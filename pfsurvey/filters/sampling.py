@@ -10,7 +10,7 @@ from collections.abc import Callable
 import numpy as np
 
 from pfsurvey.filters.buffers import CandidateBatch
-from pfsurvey.filters.kld import kld_rehash, kld_truncate
+from pfsurvey.filters.kld import kld_need, kld_rehash, kld_truncate
 from pfsurvey.filters.specs import InitSpec, KLDParams, StepModel
 
 __all__ = ["draw_until", "draw_until_select", "KLDState", "sample_start"]
@@ -59,7 +59,7 @@ def draw_until(
             return np.flatnonzero(batch.alive[:used]), used
         # expected remaining need at the observed acceptance rate
         rate = max(n / drawn, 1.0 / max_draws)
-        need = min(max(int(table[min(k, table.size - 1)]), kld.n_min), kld.n_max) - n
+        need = int(kld_need(k, table, kld.n_min, kld.n_max)) - n
         m = int(min(max_draws - drawn, max(64, 1.1 * need / rate)))
 
 
@@ -140,7 +140,7 @@ def draw_until_select(
             return np.flatnonzero(batch.alive[:used]), used
         k, n = int(state.kn[0]), int(state.kn[1])
         rate = max(n / drawn, 1.0 / max_draws)
-        need = min(max(int(table[min(k, table.size - 1)]), kld.n_min), kld.n_max) - n
+        need = int(kld_need(k, table, kld.n_min, kld.n_max)) - n
         m = int(min(max_draws - drawn, max(64, 1.1 * need / rate)))
 
 
