@@ -39,23 +39,18 @@ import pfsurvey.tasks.pf2 as pf2_stage
 from benchmarks.common.artefacts import Role, final_stage, read_role, role_records
 from benchmarks.common.data import ILC20, add_data_argument, data_dir
 from pfsurvey.config import load_config
+from pfsurvey.filters.model import WeightTerm
 from pfsurvey.io.building import read_truth, read_walk_toml
 from pfsurvey.io.ilc import import_ilc
 from pfsurvey.pipeline.graph import run_pipeline
 from pfsurvey.trajectory_accuracy import trajectory_errors
 
 
-class EndTapHook:
+class EndTapHook(WeightTerm):
     """A step hook: at step-table row ``row``, the Gaussian of the distance to (x, y)."""
 
     def __init__(self, row: int, x: float, y: float, sigma_m: float):
         self.row, self.x, self.y, self.inv2s2 = row, x, y, 0.5 / sigma_m**2
-
-    def bind_history(self, hist) -> None:
-        pass
-
-    def accept(self, t, parent, x, y, theta) -> None:
-        pass
 
     def active(self, t: int) -> bool:
         return t == self.row

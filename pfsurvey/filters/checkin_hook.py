@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from pfsurvey.filters.model import WeightTerm
 from pfsurvey.filters.pf2_hooks import LOG_FLOOR
 
 __all__ = ["CheckinHook", "checkin_rows", "checkin_rows_lead"]
@@ -98,7 +99,7 @@ def checkin_rows_lead(
     return row, np.clip((c - t[row]) / dt, -1.0, 2.0)
 
 
-class CheckinHook:
+class CheckinHook(WeightTerm):
     """Check-in weights for `pfsurvey.filters.run.run_filter` (a ``StepHook``).
 
     Parameters
@@ -163,10 +164,7 @@ class CheckinHook:
         self.n_weighted = 0
         self.far: list[tuple[int, float]] = []
 
-    # -------------------------------------------------------------- StepHook protocol
-    def bind_history(self, hist) -> None:
-        pass
-
+    # -------------------------------------------------------------- WeightTerm
     def active(self, t: int) -> bool:
         return t in self.by_row
 

@@ -18,11 +18,12 @@ import math
 import numpy as np
 
 from pfsurvey.config.units import in_si
+from pfsurvey.filters.model import WeightTerm, as_weight_term
 
 __all__ = ["CompassHook", "HookChain", "compass_hook_from_config"]
 
 
-class CompassHook:
+class CompassHook(WeightTerm):
     """Per-step compass factor for `pfsurvey.filters.run.run_filter` (a ``StepHook``).
 
     Parameters
@@ -44,12 +45,6 @@ class CompassHook:
         self.compass = np.asarray(compass, np.float64)
         self.inv2s2 = 0.5 / sigma_rad**2
         self.eps = float(outlier_weight)
-
-    def bind_history(self, hist) -> None:
-        pass
-
-    def accept(self, t: int, parent, x, y, theta) -> None:
-        pass
 
     def active(self, t: int) -> bool:
         return 0 < t < self.compass.size and bool(np.isfinite(self.compass[t]))
@@ -78,34 +73,28 @@ def compass_hook_from_config(cfg, compass: np.ndarray | None) -> CompassHook | N
     return CompassHook(compass, in_si(cfg)["compass_sigma_rad"], cfg.compass_outlier_weight)
 
 
-def _active(hook, t: int) -> bool:
-    """A hook without ``active`` weighs every step."""
-    return getattr(hook, "active", lambda _t: True)(t)
-
-
-class HookChain:
+class HookChain(WeightTerm):
     """Several step hooks as one: weights multiply, every hook sees every generation."""
 
     def __init__(self, *hooks):
-        self.hooks = [h for h in hooks if h is not None]
+        self.hooks: list[WeightTerm] = [h for h in map(as_weight_term, hooks) if h is not None]
 
     def bind_history(self, hist) -> None:
         for h in self.hooks:
-            getattr(h, "bind_history", lambda _h: None)(hist)
+            h.bind_history(hist)
 
     def accept(self, t, parent, x, y, theta) -> None:
         for h in self.hooks:
             h.accept(t, parent, x, y, theta)
 
     def active(self, t: int) -> bool:
-        return any(_active(h, t) for h in self.hooks)
+        return any(h.active(t) for h in self.hooks)
 
     def reseed(self, t: int) -> tuple[float, float, float] | None:
         """The first of the hooks' ``reseed(t)`` that is not None (see
         `pfsurvey.filters.run.run_filter`)."""
         for h in self.hooks:
-            r = getattr(h, "reseed", None)
-            c = r(t) if r is not None and _active(h, t) else None
+            c = h.reseed(t) if h.active(t) else None
             if c is not None:
                 return c
         return None
@@ -113,7 +102,7 @@ class HookChain:
     def weight(self, t, parent, x0, y0, x, y, theta) -> np.ndarray:
         w = None
         for h in self.hooks:
-            if _active(h, t):
+            if h.active(t):
                 hw = np.asarray(h.weight(t, parent, x0, y0, x, y, theta), np.float64)
                 w = hw if w is None else w * hw
         return np.ones(np.asarray(x).size) if w is None else w

@@ -49,6 +49,7 @@ import numba
 import numpy as np
 
 from pfsurvey.config.units import in_si
+from pfsurvey.filters.model import WeightTerm
 
 __all__ = ["PF2Hook", "closure_partners", "LOG_FLOOR", "trace_ancestors", "ancestors_at"]
 
@@ -225,7 +226,7 @@ def _exp_floor(logw, floor):  # pragma: no cover - compiled
     return out
 
 
-class PF2Hook:
+class PF2Hook(WeightTerm):
     """Straight-line and loop-closure weights for `pfsurvey.filters.run.run_filter`.
 
     Parameters
@@ -304,7 +305,7 @@ class PF2Hook:
             closure_outlier_weight=cfg.closure_outlier_weight,
         )
 
-    # -------------------------------------------------------------- StepHook protocol
+    # -------------------------------------------------------------- WeightTerm
     def bind_history(self, hist) -> None:
         """Use the filter's stored parents (``hist.parents_and_offsets()`` -> global parent
         indices, generation offsets) instead of a copy of its own; `run_filter` calls this

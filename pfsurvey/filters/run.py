@@ -13,11 +13,12 @@ from pfsurvey.filters.history import HistoryStore, ParticleHistory
 from pfsurvey.filters.kernels import compact, propagate, propagate_select
 from pfsurvey.filters.kld import kld_add, n_req_table
 from pfsurvey.filters.lineage import NEVER, kld_target, plan_generation
+from pfsurvey.filters.model import WeightTerm, as_weight_term
 from pfsurvey.filters.paths import HISTORY_MODES, PathStore
 from pfsurvey.filters.recovery import recover
 from pfsurvey.filters.resampling import UniformAlias, alias_table, stratified_shuffled
 from pfsurvey.filters.sampling import KLDState, draw_until, draw_until_select, sample_start
-from pfsurvey.filters.specs import InitSpec, KLDParams, RecoverySpec, StepHook, StepModel
+from pfsurvey.filters.specs import InitSpec, KLDParams, RecoverySpec, StepModel
 
 __all__ = ["run_filter", "crossing_fn", "select_args"]
 
@@ -73,7 +74,7 @@ def run_filter(
     kld: KLDParams = KLDParams(),
     init: InitSpec,
     recovery: RecoverySpec = RecoverySpec(),
-    hook: StepHook | None = None,
+    hook: WeightTerm | None = None,
     store_dtype=np.float64,
     history: str = "full",
     snapshots: Sequence[int] = (),
@@ -95,14 +96,14 @@ def run_filter(
         then carries weights, ``extra["carried_weights"]``).
     init : InitSpec
     recovery : RecoverySpec
-    hook : StepHook, optional
-        Extra weighting (PF2). If it has a method ``active(t) -> bool``, ``weight`` is only
-        called on the steps where that is True (the others weigh 1); if it has
-        ``bind_history(h)``, that is called before generation 0 with the history under
+    hook : WeightTerm, optional
+        Extra weighting (PF2, check-ins, compass; `pfsurvey.filters.model.WeightTerm`).
+        ``weight`` is only called on the steps where ``active(t)`` is True (the others
+        weigh 1); ``bind_history(h)`` is called before generation 0 with the history under
         construction (``h.parents_and_offsets()``: global parents and offsets of the kept
         generations; with ``history="paths"`` also ``h.node_positions()``, the stored
-        nodes' float64 x, y). If it has ``reseed(t) -> (x, y, radius_m) or None`` (asked on
-        the steps it weighs), a tuple re-seeds generation ``t`` around that point
+        nodes' float64 x, y). A ``reseed(t)`` tuple ``(x, y, radius_m)`` (asked on the
+        steps it weighs) re-seeds generation ``t`` around that point
         (`pfsurvey.filters.recovery.recover`; a check-in far from every particle) instead
         of drawing it. The arrays it is given are only valid during the call (the filter
         reuses its buffers): keep copies.
@@ -125,6 +126,7 @@ def run_filter(
         T generations (a `pfsurvey.filters.paths.PathHistory` with ``history="paths"``);
         ``recovered`` flags depletion recoveries.
     """
+    hook = as_weight_term(hook)
     dtheta = np.asarray(dtheta, dtype=np.float64)
     T = int(dtheta.size)
     if T == 0:
@@ -145,9 +147,8 @@ def run_filter(
                 store = PathStore(store_dtype, snapshots, cap=64 * max(n, kld.n_min))
             else:
                 store = HistoryStore(store_dtype, T * max(n, kld.n_min if T > 1 else n))
-            bind_history = getattr(hook, "bind_history", None)
-            if bind_history is not None:
-                bind_history(store)
+            if hook is not None:
+                hook.bind_history(store)
         hbase = store.reserve(n)
         pbase = store.offsets[-2] if len(store.offsets) > 1 else 0
         wb = work[len(store.offsets) % 2]
@@ -200,8 +201,6 @@ def run_filter(
     sl, sth = model.sigma_l_m, model.sigma_dtheta_rad
     sdrift = model.length_drift_m  # used by propagate with own lengths only
     crosses = crossing_fn(floorplan)
-    active = getattr(hook, "active", None) if hook is not None else None
-    reseed = getattr(hook, "reseed", None) if hook is not None else None
     stratified = kld.parent_draw == "stratified"  # checked by KLDParams
     no_parents = np.empty(0, np.int64)
     no_prob = np.empty(0, np.float64)
@@ -220,8 +219,6 @@ def run_filter(
                 prev_equal,
                 float(dtheta[t]),
                 hook,
-                active,
-                reseed,
                 model,
                 kld,
                 recovery,
@@ -242,7 +239,7 @@ def run_filter(
         else:  # an all-equal weight vector's alias table is trivial (`UniformAlias`)
             prob, alias = uniform_alias(prev.w.size) if prev_uniform else alias_table(prev.w)
         dth = float(dtheta[t])
-        weigh = hook is not None and (active is None or active(t))
+        weigh = hook is not None and hook.active(t)
 
         def step_args(m: int, off: int) -> tuple:
             b = batch
@@ -296,7 +293,7 @@ def run_filter(
         n_target = max(kld.n_min, prev.x.size)
         max_draws = recovery.draw_factor * n_target
         first = 1.03 * n_target / accept_rate + 64
-        centre = reseed(t) if reseed is not None and weigh else None
+        centre = hook.reseed(t) if hook is not None and weigh else None
         if centre is not None:  # a check-in far from every particle: re-seed around it
             chosen, drawn = np.empty(0, np.int64), 0
         elif sel is not None and not weigh:  # one fused pass (same draws, same result)
@@ -344,8 +341,6 @@ def _lineage_step(
     prev_equal,
     dth,
     hook,
-    active,
-    reseed,
     model,
     kld,
     recovery,
@@ -363,8 +358,8 @@ def _lineage_step(
     particle of ``prev`` moves once, the KLD rule sets N from the survivors' bins,
     `plan_generation` picks the children. Returns (generation, equal weights?, the reused
     own-parent buffer)."""
-    weigh = hook is not None and (active is None or active(t))
-    centre = reseed(t) if reseed is not None and weigh else None
+    weigh = hook is not None and hook.active(t)
+    centre = hook.reseed(t) if hook is not None and weigh else None
     m = int(prev.x.size)
     if own_parents.size < m:
         own_parents = np.arange(max(m, int(1.5 * own_parents.size)), dtype=np.int64)

@@ -1,20 +1,21 @@
 """What a filter run is given: its parameters, as plain frozen dataclasses.
 
-The step model, KLD, start, recovery and smoother parameters, the step-hook protocol, and the
-builders from a ``[pf1]`` / ``[pf2]`` config section (`pfsurvey.config.FilterConfig`). The
-kernels are elsewhere.
+The step model, KLD, start, recovery and smoother parameters, the hook type
+(`pfsurvey.filters.model.WeightTerm`), and the builders from a ``[pf1]`` / ``[pf2]`` config
+section (`pfsurvey.config.FilterConfig`). The kernels are elsewhere.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from pfsurvey.config.units import in_si
 from pfsurvey.filters.kld import kld_n_min
+from pfsurvey.filters.model import WeightTerm
 
 if TYPE_CHECKING:
     from pfsurvey.config import FilterConfig, PF1Config
@@ -219,34 +220,8 @@ class SmootherParams:
     max_redraws: int = 20
 
 
-class StepHook(Protocol):
-    """Extra per-step weighting (PF2). Both methods see the candidates of generation ``t``.
-
-    ``weight`` is called on every batch of candidates before the KLD stopping rule and
-    returns non-negative multipliers (0 kills a candidate); ``parent`` indexes the previous
-    generation, ``x0, y0`` are the parents' positions. ``accept`` is called once with the
-    kept generation so the hook can carry per-particle state down the ancestor tree
-    (e.g. ``pos_at_partner = pos_at_partner[parent]``), which makes "the particle's own
-    ancestor at step s" an O(N) lookup per step.
-
-    Optional methods (see `pfsurvey.filters.run.run_filter`): ``active(t) -> bool`` and
-    ``bind_history(store)``.
-    """
-
-    def weight(
-        self,
-        t: int,
-        parent: np.ndarray,
-        x0: np.ndarray,
-        y0: np.ndarray,
-        x: np.ndarray,
-        y: np.ndarray,
-        theta: np.ndarray,
-    ) -> np.ndarray: ...
-
-    def accept(
-        self, t: int, parent: np.ndarray, x: np.ndarray, y: np.ndarray, theta: np.ndarray
-    ) -> None: ...
+#: the hook type `pfsurvey.filters.run.run_filter` takes (the old protocol's name)
+StepHook = WeightTerm
 
 
 @dataclass(frozen=True)

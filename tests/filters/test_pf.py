@@ -9,6 +9,7 @@ import pytest
 import shapely
 from pf_standin import corridor_plan, rooms_plan
 
+from pfsurvey.filters.model import WeightTerm
 from pfsurvey.filters.pf import InitSpec, KLDParams, RecoverySpec, StepModel, run_filter
 from pfsurvey.filters.smoothers import prune_mask, smooth_pruning
 
@@ -151,7 +152,7 @@ def test_start_outside_floor_does_not_crash():
     assert h.recovered[0] and np.isfinite(h.x).all()
 
 
-class KillUpperHalf:
+class KillUpperHalf(WeightTerm):
     """A PF2-style hook: weight 0 above y = 1.5, 1 below; records accepted parents."""
 
     def __init__(self):
