@@ -1,0 +1,106 @@
+"""The filter's fixed cost a step: kernel dispatch and the step loop's Python (issue 25).
+
+    python -m benchmarks.speed.bench_dispatch [--steps 2000] [--particles 16] [--repeat 5]
+
+A cloud of ``--particles`` (KLD n_min = n_max) walks ``--steps`` straight steps down a long
+corridor, so the kernels' own work is near nothing and a step's time is what every step
+pays whatever its size: numba dispatch of the step's kernels and the Python around them.
+Prints CPU seconds per step (`time.process_time`, best and median of ``--repeat`` runs)
+for both generation schemes, with and without a hook (`pfsurvey.filters.model.WeightTerm`
+that weighs every step, so that the unfused path runs), and the dispatch cost of one njit
+call taking a numpy Generator against one taking only an array.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import statistics
+import time
+
+import numba
+import numpy as np
+import shapely
+
+from pfsurvey.filters.model import WeightTerm
+from pfsurvey.filters.run import run_filter
+from pfsurvey.filters.specs import InitSpec, KLDParams
+from pfsurvey.floorplan.model import Floorplan
+
+
+class _Flat(WeightTerm):
+    """Weighs every step 1 (the unfused path's fixed cost)."""
+
+    def weight(self, t, parent, x0, y0, x, y, theta):
+        return np.ones(np.asarray(x).size)
+
+
+def _corridor(length_m: float) -> Floorplan:
+    """A 4 m wide corridor ``length_m`` long, walled all round."""
+    x, y = length_m, 4.0
+    walls = np.array([[0, 0, x, 0], [x, 0, x, y], [x, y, 0, y], [0, y, 0, 0]], np.float64)
+    return Floorplan(shapely.box(0.0, 0.0, x, y), walls)
+
+
+@numba.njit(cache=True)
+def _takes_rng(rng, x):  # pragma: no cover - compiled
+    return x[0]
+
+
+@numba.njit(cache=True)
+def _takes_array(x):  # pragma: no cover - compiled
+    return x[0]
+
+
+def _per_call_us(f, n: int = 20000) -> float:
+    f()
+    t0 = time.process_time()
+    for _ in range(n):
+        f()
+    return (time.process_time() - t0) / n * 1e6
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--particles", type=int, default=16)
+    ap.add_argument("--repeat", type=int, default=5)
+    args = ap.parse_args()
+    T = args.steps
+    fp = _corridor(1.0 * T + 20.0)
+    dth = np.zeros(T)
+    init = InitSpec(5.0, 2.0, 0.3, 0.0, math.radians(2.0))
+    n = args.particles
+    print(
+        f"# fixed cost a filter step ({platform.node()}, "
+        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load {os.getloadavg()[0]:.2f})\n"
+    )
+    print(f"{T} steps, {n} particles; CPU us a step (best / median of {args.repeat})\n")
+    print("| scheme | hook | best us | median us |\n|---|---|---|---|")
+    for scheme in ("paper", "lineage"):
+        kld = KLDParams(n_min=n, n_max=n, resampling=scheme)
+        for hook in (None, _Flat()):
+
+            def run(kld=kld, hook=hook):
+                return run_filter(dth, fp, np.random.default_rng(0), kld=kld, init=init, hook=hook)
+
+            run()  # JIT warm-up
+            times = []
+            for _ in range(args.repeat):
+                t0 = time.process_time()
+                run()
+                times.append((time.process_time() - t0) / (T - 1) * 1e6)
+            name = "none" if hook is None else "weighs every step"
+            print(f"| {scheme} | {name} | {min(times):.1f} | {statistics.median(times):.1f} |")
+    x = np.zeros(3)
+    rng = np.random.default_rng(0)
+    print(
+        f"\none njit call: with a numpy Generator argument {_per_call_us(lambda: _takes_rng(rng, x)):.1f} us,"
+        f" with one array {_per_call_us(lambda: _takes_array(x)):.1f} us"
+    )
+
+
+if __name__ == "__main__":
+    main()
