@@ -3,11 +3,19 @@
 `propagate` draws ancestors from the alias table of the previous generation and moves
 them one step (the step model of `pfsurvey.filters.pf`); `compact` writes the kept
 candidates into the next working generation and the stored history.
+
+The kernels take small structs, named tuples of arrays and scalars, instead of long
+argument lists: `Cloud` (a generation's particles), `Ancestors` (how parents are drawn),
+`MoveParams` (the step model for one step), `Candidates` (the batch the move writes) and
+`Stored` (the history's arrays). The draws go through `kernel_rng`, the caller's Generator
+on the same bit generator, typed once for numba (dispatching a plain Generator costs ~10 us
+a call, benchmarks/speed/bench_dispatch.py).
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numba
 import numpy as np
@@ -16,7 +24,63 @@ from pfsurvey.filters.kld import bin_key, kld_add
 from pfsurvey.filters.resampling import alias_pick
 from pfsurvey.floorplan.kernels import crosses_batch
 
-__all__ = ["wrap_from", "propagate", "compact", "propagate_select", "skip_draws"]
+__all__ = [
+    "wrap_from",
+    "propagate",
+    "compact",
+    "propagate_select",
+    "skip_draws",
+    "Cloud",
+    "Ancestors",
+    "MoveParams",
+    "Candidates",
+    "Stored",
+    "move_params",
+    "kernel_rng",
+]
+
+#: a generation's particles, float64 (n,) each but ``parent`` (int32, local) and ``w``
+#: (float64, normalised or not); ``ln`` the own step lengths (m; untouched without them)
+Cloud = namedtuple("Cloud", "x y th w parent ln")
+#: how `propagate` draws parents: the alias table ``prob`` (float64), ``alias`` (int64) of
+#: the last generation's weights, or ``given`` (int64, non-empty: these parents)
+Ancestors = namedtuple("Ancestors", "prob alias given")
+#: the step model of one step: heading change ``dtheta`` (rad), ``own`` lengths, the paper's
+#: length ``l0`` (m), the noise ``sl`` (m), ``sdrift`` (m), ``sth`` (rad), the KLD bins
+#: ``bxy`` (m) and ``bth`` (rad); built by `move_params` (always the same numba types)
+MoveParams = namedtuple("MoveParams", "dtheta own l0 sl sdrift sth bxy bth")
+#: the candidate batch `propagate` writes (`pfsurvey.filters.buffers.CandidateBatch`): start
+#: and end points (m), heading (rad), own length (m), local parent (int32), KLD key (int64),
+#: alive (bool), weight (float64)
+Candidates = namedtuple("Candidates", "x0 y0 x y th ln parent keys alive w")
+#: the stored history's arrays `compact` writes (`pfsurvey.filters.buffers.HistoryArrays`)
+Stored = namedtuple("Stored", "x y th w parent")
+
+
+def move_params(model, kld, dtheta: float) -> MoveParams:
+    """`MoveParams` of one step from a `pfsurvey.filters.specs.StepModel` and `KLDParams`."""
+    return MoveParams(
+        float(dtheta),
+        bool(model.own_lengths),
+        float(model.step_length_m),
+        float(model.sigma_l_m),
+        float(model.length_drift_m),
+        float(model.sigma_dtheta_rad),
+        float(kld.bin_xy_m),
+        float(kld.bin_theta_rad),
+    )
+
+
+class _KernelGenerator(np.random.Generator):
+    """A numpy Generator that numba types from the class, not from each call's object."""
+
+    _numba_type_ = numba.typeof(np.random.default_rng(0))
+
+
+def kernel_rng(rng: np.random.Generator) -> np.random.Generator:
+    """``rng``'s bit generator behind a Generator that numba dispatches ~3.5 us faster: the
+    draws of both advance one stream, so mixing them gives what ``rng`` alone gives."""
+    return _KernelGenerator(rng.bit_generator)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -34,45 +98,25 @@ def wrap_from(a, lo):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def propagate(
-    rng,
-    m,
-    off,
-    px,
-    py,
-    pth,
-    pl,
-    prob,
-    table,
-    dtheta,
-    own,
-    l0,
-    sl,
-    sdrift,
-    sth,
-    bxy,
-    bth,
-    out_x0,
-    out_y0,
-    out_x,
-    out_y,
-    out_th,
-    out_l,
-    out_par,
-    out_keys,
-    given_parent,
-):  # pragma: no cover - compiled
-    """Draw ``m`` ancestors from the alias table ``prob, table`` of the previous generation's
-    weights (`pfsurvey.filters.resampling.alias_table`, one uniform each) and move them one
-    step; writes candidates ``off .. off + m - 1`` of the ``out_*`` batch arrays (start and
-    end points, heading, parent, KLD bin key and, with ``own``, the own length).
+def propagate(rng, m, off, prev, anc, mp, out):  # pragma: no cover - compiled
+    """Draw ``m`` ancestors from the alias table ``anc.prob, anc.alias`` of the previous
+    generation ``prev`` (a `Cloud`; `pfsurvey.filters.resampling.alias_table`, one uniform
+    each) and move them one step by ``mp`` (`MoveParams`); writes candidates ``off .. off +
+    m - 1`` of ``out`` (`Candidates`: start and end points, heading, parent, KLD bin key and,
+    with ``mp.own``, the own length).
 
-    ``own``: ``pl`` are the particles' own step lengths (random walk ``sdrift``); otherwise
-    every particle steps ``l0`` + noise (the paper's model; ``pl`` and ``out_l`` are not
-    touched). Random numbers come from ``rng`` (a numpy Generator; numba draws the same
-    streams). A non-empty ``given_parent`` (m,) int64 gives the ancestors instead (the
-    stratified draw, `pfsurvey.filters.resampling.stratified_shuffled`); the alias table is
-    then not used."""
+    ``mp.own``: ``prev.ln`` are the particles' own step lengths (random walk ``mp.sdrift``);
+    otherwise every particle steps ``mp.l0`` + noise (the paper's model; ``prev.ln`` and
+    ``out.ln`` are not touched). Random numbers come from ``rng`` (a numpy Generator; numba
+    draws the same streams). A non-empty ``anc.given`` (m,) int64 gives the ancestors
+    instead (the stratified draw, `pfsurvey.filters.resampling.stratified_shuffled`); the
+    alias table is then not used."""
+    given_parent = anc.given
+    prob, table = anc.prob, anc.alias
+    px, py, pth, pl = prev.x, prev.y, prev.th, prev.ln
+    dtheta, own, l0, sl, sdrift, sth, bxy, bth = mp
+    out_x0, out_y0, out_x, out_y, out_th = out.x0, out.y0, out.x, out.y, out.th
+    out_l, out_par, out_keys = out.ln, out.parent, out.keys
     given = given_parent.size > 0
     for i in range(m):
         a = given_parent[i] if given else alias_pick(prob, table, rng.random())
@@ -97,34 +141,15 @@ def propagate(
 
 
 @numba.njit(cache=True, nogil=True)
-def compact(
-    x,
-    y,
-    th,
-    w,
-    parent,
-    ln,
-    chosen,
-    uniform,
-    own,
-    ox,
-    oy,
-    oth,
-    ow,
-    op,
-    ol,
-    hx,
-    hy,
-    hth,
-    hw,
-    hpar,
-    hbase,
-    pbase,
-):  # pragma: no cover - compiled
-    """Keep candidates ``chosen``: the next working generation (``o*``, float64, weights
-    normalised, local parents) and its stored copy at ``h*[hbase:]`` (history dtype, parents
-    made global by adding ``pbase``; -1 stays -1). ``uniform``: every candidate weighs 1 (``w``
-    is not read); ``own``: copy the own lengths ``ln``."""
+def compact(src, chosen, uniform, own, dst, hist, hbase, pbase):  # pragma: no cover - compiled
+    """Keep candidates ``chosen`` of ``src`` (`Cloud`-shaped: the batch's x, y, th, w,
+    parent, ln): the next working generation ``dst`` (a `Cloud`, float64, weights
+    normalised, local parents) and its stored copy at ``hist[hbase:]`` (`Stored`, history
+    dtype, parents made global by adding ``pbase``; -1 stays -1). ``uniform``: every
+    candidate weighs 1 (``src.w`` is not read); ``own``: copy the own lengths."""
+    x, y, th, w, parent, ln = src
+    ox, oy, oth, ow, op, ol = dst
+    hx, hy, hth, hw, hpar = hist
     n = chosen.size
     tot = 0.0
     if not uniform:
@@ -166,44 +191,13 @@ def skip_draws(rng, m, own, sdrift, given):  # pragma: no cover - compiled
 
 @numba.njit(cache=True, nogil=True)
 def propagate_select(
-    rng,
-    m,
-    off,
-    px,
-    py,
-    pth,
-    pl,
-    prob,
-    table,
-    dtheta,
-    own,
-    l0,
-    sl,
-    sdrift,
-    sth,
-    bxy,
-    bth,
-    out_x0,
-    out_y0,
-    out_x,
-    out_y,
-    out_th,
-    out_l,
-    out_par,
-    out_keys,
-    given_parent,
-    out_alive,
-    cross,
-    stamp,
-    sbase,
-    kld_state,
-    chunk,
+    rng, m, off, prev, anc, mp, out, cross, stamp, sbase, kld_state, chunk
 ):  # pragma: no cover - compiled
     """`propagate`, the wall test and the KLD rule in one pass, chunk by chunk: for a step
     without hook weights (every candidate weighs 1 unless it crosses a wall).
 
-    The first 26 arguments are `propagate`'s. ``out_alive`` (batch) gets "does not cross a
-    wall"; ``cross`` is ``Floorplan.kernel_args() + Floorplan.clearance_args()``; ``stamp``
+    The first 7 arguments are `propagate`'s. ``out.alive`` gets "does not cross a wall";
+    ``cross`` is ``Floorplan.kernel_args() + Floorplan.clearance_args()``; ``stamp``
     (one int64 per wall, initially -1) and ``sbase`` ((1,) int64, the next move id) are the
     wall test's scratch (`pfsurvey.floorplan.kernels.crosses_batch`); ``kld_state`` is
     ``(slots, sstamp, sid, kn, n_min, n_max, n_req_table)`` of
@@ -218,6 +212,10 @@ def propagate_select(
         ``used`` (candidates ``off .. used - 1`` of the batch were consumed: the rule was met
         at candidate ``used - 1``), or 0 when it was not met in this batch.
     """
+    given_parent = anc.given
+    own, sdrift = mp.own, mp.sdrift
+    out_x0, out_y0, out_x, out_y = out.x0, out.y0, out.x, out.y
+    out_keys, out_alive = out.keys, out.alive
     walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny = cross[:9]
     clear, cx0, cy0, cres, cnx, cny, near_start, near_walls, near_h2 = cross[9:]
     slots, sstamp, sid, kn, n_min, n_max, req = kld_state
@@ -229,34 +227,7 @@ def propagate_select(
         c = min(chunk, m - i)
         q = off + i
         su = given_parent[i : i + c] if given else given_parent[0:0]
-        propagate(
-            rng,
-            c,
-            q,
-            px,
-            py,
-            pth,
-            pl,
-            prob,
-            table,
-            dtheta,
-            own,
-            l0,
-            sl,
-            sdrift,
-            sth,
-            bxy,
-            bth,
-            out_x0,
-            out_y0,
-            out_x,
-            out_y,
-            out_th,
-            out_l,
-            out_par,
-            out_keys,
-            su,
-        )
+        propagate(rng, c, q, prev, Ancestors(anc.prob, anc.alias, su), mp, out)
         h = hit[:c]
         crosses_batch(
             out_x0[q : q + c],

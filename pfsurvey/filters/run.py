@@ -10,7 +10,17 @@ import numpy as np
 
 from pfsurvey.filters.buffers import CandidateBatch, Generation, WorkArrays, put_candidates
 from pfsurvey.filters.history import HistoryStore, ParticleHistory
-from pfsurvey.filters.kernels import compact, propagate, propagate_select
+from pfsurvey.filters.kernels import (
+    Ancestors,
+    Candidates,
+    Cloud,
+    Stored,
+    compact,
+    kernel_rng,
+    move_params,
+    propagate,
+    propagate_select,
+)
 from pfsurvey.filters.kld import kld_add, n_req_table
 from pfsurvey.filters.lineage import NEVER, kld_target, plan_generation
 from pfsurvey.filters.model import WeightTerm, as_weight_term
@@ -155,26 +165,12 @@ def run_filter(
         wb.ensure(n)
         hb = store.buf
         compact(
-            batch.x,
-            batch.y,
-            batch.th,
-            batch.w,
-            batch.parent,
-            batch.ln,
+            _batch_cloud(batch),
             np.asarray(chosen, np.int64),
             uniform,
             own,
-            wb.x,
-            wb.y,
-            wb.th,
-            wb.w,
-            wb.parent,
-            wb.ln,
-            hb.x,
-            hb.y,
-            hb.th,
-            hb.w,
-            hb.parent,
+            Cloud(wb.x, wb.y, wb.th, wb.w, wb.parent, wb.ln),
+            Stored(hb.x, hb.y, hb.th, hb.w, hb.parent),
             hbase,
             pbase,
         )
@@ -198,8 +194,7 @@ def run_filter(
         hook.accept(0, prev.parent, prev.x, prev.y, prev.th)
     accept_rate = max(chosen.size / max(drawn, 1), 0.05)
 
-    sl, sth = model.sigma_l_m, model.sigma_dtheta_rad
-    sdrift = model.length_drift_m  # used by propagate with own lengths only
+    krng = kernel_rng(rng)  # the same stream as rng
     crosses = crossing_fn(floorplan)
     stratified = kld.parent_draw == "stratified"  # checked by KLDParams
     no_parents = np.empty(0, np.int64)
@@ -226,6 +221,7 @@ def run_filter(
                 table,
                 batch,
                 rng,
+                krng,
                 sel,
                 crosses,
                 kst,
@@ -241,40 +237,16 @@ def run_filter(
         dth = float(dtheta[t])
         weigh = hook is not None and hook.active(t)
 
+        mp = move_params(model, kld, dth)
+        cloud = _cloud(prev)
+
         def step_args(m: int, off: int) -> tuple:
-            b = batch
-            return (
-                rng,
-                m,
-                off,
-                prev.x,
-                prev.y,
-                prev.th,
-                prev.ln,
-                prob,
-                alias,
-                dth,
-                own,
-                model.step_length_m,
-                sl,
-                sdrift,
-                sth,
-                kld.bin_xy_m,
-                kld.bin_theta_rad,
-                b.x0,
-                b.y0,
-                b.x,
-                b.y,
-                b.th,
-                b.ln,
-                b.parent,
-                b.keys,
-                stratified_shuffled(cum, m, rng) if stratified else no_parents,
-            )
+            given = stratified_shuffled(cum, m, rng) if stratified else no_parents
+            return (krng, m, off, cloud, Ancestors(prob, alias, given), mp, _candidates(batch))
 
         def sample_select(m: int, off: int, kld_state: tuple) -> int:
             assert sel is not None
-            return propagate_select(*step_args(m, off), batch.alive, *sel, kld_state, SELECT_CHUNK)
+            return propagate_select(*step_args(m, off), *sel, kld_state, SELECT_CHUNK)
 
         def sample_step(m: int, off: int) -> None:
             b = batch
@@ -335,6 +307,21 @@ def run_filter(
     return hist
 
 
+def _cloud(g: Generation) -> Cloud:
+    """The kernels' view of a working generation."""
+    return Cloud(g.x, g.y, g.th, g.w, g.parent, g.ln)
+
+
+def _batch_cloud(b: CandidateBatch) -> Cloud:
+    """The candidate batch as the source `compact` keeps from."""
+    return Cloud(b.x, b.y, b.th, b.w, b.parent, b.ln)
+
+
+def _candidates(b: CandidateBatch) -> Candidates:
+    """The kernels' view of the candidate batch (rebuild it after ``b.ensure``)."""
+    return Candidates(b.x0, b.y0, b.x, b.y, b.th, b.ln, b.parent, b.keys, b.alive, b.w)
+
+
 def _lineage_step(
     t,
     prev,
@@ -348,6 +335,7 @@ def _lineage_step(
     table,
     batch,
     rng,
+    krng,
     sel,
     crosses,
     kst,
@@ -370,39 +358,13 @@ def _lineage_step(
     if centre is None:
         batch.ensure(m)
         b = batch
-        args = (
-            rng,
-            m,
-            0,
-            prev.x,
-            prev.y,
-            prev.th,
-            prev.ln,
-            np.empty(0),
-            np.empty(0, np.int64),
-            dth,
-            model.own_lengths,
-            model.step_length_m,
-            model.sigma_l_m,
-            model.length_drift_m,
-            model.sigma_dtheta_rad,
-            kld.bin_xy_m,
-            kld.bin_theta_rad,
-            b.x0,
-            b.y0,
-            b.x,
-            b.y,
-            b.th,
-            b.ln,
-            b.parent,
-            b.keys,
-            parents,
-        )
+        no_alias = Ancestors(np.empty(0), np.empty(0, np.int64), parents)
+        args = (krng, m, 0, _cloud(prev), no_alias, move_params(model, kld, dth), _candidates(b))
         kst.start()
         slots, sstamp, sid, kn = kst.args(m)[:4]
         if sel is not None and not weigh:  # move, wall test and bin count in one pass
             state = (slots, sstamp, sid, kn, NEVER, NEVER, kst.table)
-            propagate_select(*args, b.alive, *sel, state, SELECT_CHUNK)
+            propagate_select(*args, *sel, state, SELECT_CHUNK)
             w = b.w[:m]
             np.multiply(prev.w, b.alive[:m], out=w)
         else:
