@@ -7,8 +7,11 @@ corridor, so the kernels' own work is near nothing and a step's time is what eve
 pays whatever its size: numba dispatch of the step's kernels and the Python around them.
 Prints CPU seconds per step (`time.process_time`, best and median of ``--repeat`` runs)
 for both generation schemes, with and without a hook (`pfsurvey.filters.model.WeightTerm`
-that weighs every step, so that the unfused path runs), and the dispatch cost of one njit
-call taking a numpy Generator against one taking only an array.
+that weighs every step, so that the unfused path runs), and the dispatch cost of one call
+of `pfsurvey.filters.kernels.propagate` (m = 0: nothing but dispatch) with its structs,
+against an njit function of the 26 positional arguments it took before issue 25 (same
+types, same arrays, an empty body), each with a plain numpy Generator and with
+`pfsurvey.filters.kernels.kernel_rng`'s.
 """
 
 from __future__ import annotations
@@ -24,6 +27,8 @@ import numba
 import numpy as np
 import shapely
 
+from pfsurvey.filters.buffers import CandidateBatch
+from pfsurvey.filters.kernels import Ancestors, Cloud, kernel_rng, move_params, propagate
 from pfsurvey.filters.model import WeightTerm
 from pfsurvey.filters.run import run_filter
 from pfsurvey.filters.specs import InitSpec, KLDParams
@@ -52,6 +57,70 @@ def _takes_rng(rng, x):  # pragma: no cover - compiled
 @numba.njit(cache=True)
 def _takes_array(x):  # pragma: no cover - compiled
     return x[0]
+
+
+@numba.njit(cache=True)
+def _flat26(
+    rng,
+    m,
+    off,
+    px,
+    py,
+    pth,
+    pl,
+    prob,
+    table,
+    dtheta,
+    own,
+    l0,
+    sl,
+    sdrift,
+    sth,
+    bxy,
+    bth,
+    x0,
+    y0,
+    x,
+    y,
+    th,
+    ln,
+    par,
+    keys,
+    given,
+):  # pragma: no cover - compiled
+    return m
+
+
+def _dispatch_rows(n: int) -> list[tuple[str, float]]:
+    """(call, us a call) of `propagate` (structs) and of `_flat26` (the old argument list)."""
+    from pfsurvey.filters.specs import StepModel
+
+    b = CandidateBatch(n)
+    z = np.zeros(n)
+    prev = Cloud(z, z.copy(), z.copy(), np.full(n, 1.0 / n), np.zeros(n, np.int32), z.copy())
+    anc = Ancestors(np.empty(0), np.empty(0, np.int64), np.arange(n, dtype=np.int64))
+    mp = move_params(StepModel(), KLDParams(), 0.0)
+    out = b.candidates()
+    flat = (prev.x, prev.y, prev.th, prev.ln, anc.prob, anc.alias, *mp[:2], *mp[2:])
+    outs = (b.x0, b.y0, b.x, b.y, b.th, b.ln, b.parent, b.keys, anc.given)
+    rows = []
+    for label, rng in (
+        ("numpy Generator", np.random.default_rng(0)),
+        ("kernel_rng", kernel_rng(np.random.default_rng(0))),
+    ):
+        rows.append(
+            (
+                f"propagate(rng, m, off, Cloud, Ancestors, MoveParams, Candidates), {label}",
+                _per_call_us(lambda rng=rng: propagate(rng, 0, 0, prev, anc, mp, out)),
+            )
+        )
+        rows.append(
+            (
+                f"26 positional arguments (before), {label}",
+                _per_call_us(lambda rng=rng: _flat26(rng, 0, 0, *flat, *outs)),
+            )
+        )
+    return rows
 
 
 def _per_call_us(f, n: int = 20000) -> float:
@@ -94,6 +163,9 @@ def main() -> None:
                 times.append((time.process_time() - t0) / (T - 1) * 1e6)
             name = "none" if hook is None else "weighs every step"
             print(f"| {scheme} | {name} | {min(times):.1f} | {statistics.median(times):.1f} |")
+    print("\n| one kernel call (m = 0) | us |\n|---|---|")
+    for label, us in _dispatch_rows(n):
+        print(f"| {label} | {us:.2f} |")
     x = np.zeros(3)
     rng = np.random.default_rng(0)
     print(

@@ -6,7 +6,8 @@ KLD-sampling, the step model, resampling, the ancestor tree and the smoothers.
   section (`pfsurvey.config.FilterConfig`);
 - `pfsurvey.filters.pf` (`pfsurvey.filters.run`): ``run_filter`` (wall-constrained, optional
   per-step ``StepHook`` for PF2's straight-line and loop-closure weights),
-  ``ParticleHistory``;
+  ``ParticleHistory``; ``SMC``, the same loop as an iterator (``for state in SMC(...)``);
+- `pfsurvey.filters.model`: ``WeightTerm``, the base class of every extra weight;
 - `pfsurvey.filters.resampling`: ``resample(weights, n, rng, scheme)`` with multinomial,
   alias, systematic;
 - `pfsurvey.filters.kld`: ``kld_n_req``, ``kld_n_min`` (named n_min rules), the sequential
@@ -16,6 +17,7 @@ KLD-sampling, the step model, resampling, the ancestor tree and the smoothers.
 """
 
 from pfsurvey.filters.kld import kld_n_min, kld_n_req
+from pfsurvey.filters.model import WeightTerm
 from pfsurvey.filters.pf import (
     InitSpec,
     KLDParams,
@@ -26,6 +28,7 @@ from pfsurvey.filters.pf import (
     run_filter,
 )
 from pfsurvey.filters.resampling import RESAMPLERS, resample
+from pfsurvey.filters.run import SMC, FilterState
 from pfsurvey.filters.smoothers import SMOOTHERS, SmoothedTrack, SmootherParams, smooth
 from pfsurvey.filters.specs import FilterSpecs, filter_specs, smoother_params
 
@@ -39,6 +42,9 @@ __all__ = [
     "StepHook",
     "StepModel",
     "run_filter",
+    "SMC",
+    "FilterState",
+    "WeightTerm",
     "RESAMPLERS",
     "resample",
     "SMOOTHERS",

@@ -11,6 +11,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import DTypeLike
 
+from pfsurvey.filters.kernels import Candidates, Cloud, Stored
 from pfsurvey.filters.kld import bin_keys
 from pfsurvey.filters.specs import KLDParams
 
@@ -104,6 +105,26 @@ class CandidateBatch(GrowingArrays):
     def __init__(self, cap: int = 0):
         super().__init__(BATCH_KEYS, cap)
 
+    def candidates(self) -> Candidates:
+        """The kernels' view of the batch (`pfsurvey.filters.kernels.Candidates`; take it
+        again after `ensure`)."""
+        return Candidates(
+            self.x0,
+            self.y0,
+            self.x,
+            self.y,
+            self.th,
+            self.ln,
+            self.parent,
+            self.keys,
+            self.alive,
+            self.w,
+        )
+
+    def source(self) -> Cloud:
+        """The batch as the `pfsurvey.filters.kernels.Cloud` that ``compact`` keeps from."""
+        return Cloud(self.x, self.y, self.th, self.w, self.parent, self.ln)
+
 
 class WorkArrays(GrowingArrays):
     """A working generation's buffer: `GrowingArrays` with the `WORK_KEYS`.
@@ -123,6 +144,10 @@ class WorkArrays(GrowingArrays):
 
     def __init__(self, cap: int = 0):
         super().__init__(WORK_KEYS, cap)
+
+    def cloud(self) -> Cloud:
+        """The whole buffer as a `pfsurvey.filters.kernels.Cloud` (``compact``'s target)."""
+        return Cloud(self.x, self.y, self.th, self.w, self.parent, self.ln)
 
 
 class HistoryArrays(GrowingArrays):
@@ -155,6 +180,10 @@ class HistoryArrays(GrowingArrays):
         xy = dtype if xy_dtype is None else xy_dtype
         super().__init__([("x", xy), ("y", xy), ("th", dtype), ("w", dtype), ("parent", pdt)], cap)
 
+    def stored(self) -> Stored:
+        """The buffer as the `pfsurvey.filters.kernels.Stored` that ``compact`` writes."""
+        return Stored(self.x, self.y, self.th, self.w, self.parent)
+
 
 class Generation:
     """The current generation, float64 (local parents): views of the first ``n`` entries of
@@ -171,6 +200,10 @@ class Generation:
     def __init__(self, buf: WorkArrays, n: int):
         for k in self.__slots__:
             setattr(self, k, getattr(buf, k)[:n])
+
+    def cloud(self) -> Cloud:
+        """The kernels' view (`pfsurvey.filters.kernels.Cloud`)."""
+        return Cloud(self.x, self.y, self.th, self.w, self.parent, self.ln)
 
 
 def put_candidates(

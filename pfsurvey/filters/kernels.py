@@ -37,7 +37,11 @@ __all__ = [
     "Stored",
     "move_params",
     "kernel_rng",
+    "SELECT_CHUNK",
 ]
+
+#: candidates drawn, moved, wall-tested and counted at a time by `propagate_select`
+SELECT_CHUNK = 1024
 
 #: a generation's particles, float64 (n,) each but ``parent`` (int32, local) and ``w``
 #: (float64, normalised or not); ``ln`` the own step lengths (m; untouched without them)

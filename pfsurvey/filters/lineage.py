@@ -29,9 +29,17 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from pfsurvey.filters.kld import kld_need
+from pfsurvey.filters.kernels import (
+    SELECT_CHUNK,
+    Ancestors,
+    move_params,
+    propagate,
+    propagate_select,
+)
+from pfsurvey.filters.kld import kld_add, kld_need
+from pfsurvey.filters.recovery import recover
 
-__all__ = ["systematic_counts", "plan_generation", "kld_target", "NEVER"]
+__all__ = ["systematic_counts", "plan_generation", "kld_target", "lineage_step", "NEVER"]
 
 #: an n_min / n_max for `pfsurvey.filters.kld.kld_add` that never stops it (counts all bins)
 NEVER = np.int64(1) << np.int64(62)
@@ -141,3 +149,92 @@ def plan_generation(
     if extra > 0:
         counts += systematic_counts(w, extra, float(u))
     return _expand(counts, w, True), False
+
+
+def lineage_step(
+    t,
+    prev,
+    prev_equal,
+    dth,
+    hook,
+    model,
+    kld,
+    recovery,
+    floorplan,
+    table,
+    batch,
+    rng,
+    krng,
+    sel,
+    crosses,
+    kst,
+    own_parents,
+    keep,
+):
+    """Generation ``t`` by the ``"lineage"`` scheme (`pfsurvey.filters.lineage`): every
+    particle of ``prev`` moves once, the KLD rule sets N from the survivors' bins,
+    `plan_generation` picks the children. Returns (generation, equal weights?, the reused
+    own-parent buffer)."""
+    weigh = hook is not None and hook.active(t)
+    centre = hook.reseed(t) if hook is not None and weigh else None
+    m = int(prev.x.size)
+    if own_parents.size < m:
+        own_parents = np.arange(max(m, int(1.5 * own_parents.size)), dtype=np.int64)
+    parents = own_parents[:m]
+    n_target = max(kld.n_min, m)
+    chosen = np.empty(0, np.int64)
+    uniform = False
+    if centre is None:
+        batch.ensure(m)
+        b = batch
+        no_alias = Ancestors(np.empty(0), np.empty(0, np.int64), parents)
+        args = (krng, m, 0, prev.cloud(), no_alias, move_params(model, kld, dth), b.candidates())
+        kst.start()
+        slots, sstamp, sid, kn = kst.args(m)[:4]
+        if sel is not None and not weigh:  # move, wall test and bin count in one pass
+            state = (slots, sstamp, sid, kn, NEVER, NEVER, kst.table)
+            propagate_select(*args, *sel, state, SELECT_CHUNK)
+            w = b.w[:m]
+            np.multiply(prev.w, b.alive[:m], out=w)
+        else:
+            propagate(*args)
+            alive = b.alive[:m]
+            np.logical_not(crosses(b.x0[:m], b.y0[:m], b.x[:m], b.y[:m]), out=alive)
+            w = b.w[:m]
+            w[:] = prev.w
+            if weigh and hook is not None:
+                hw = hook.weight(t, b.parent[:m], b.x0[:m], b.y0[:m], b.x[:m], b.y[:m], b.th[:m])
+                w *= np.asarray(hw, dtype=np.float64)
+            w *= alive
+            alive &= w > 0
+            kld_add(b.keys, alive, 0, m, slots, sstamp, sid, kn, NEVER, NEVER, kst.table)
+        k, survivors = int(kn[0]), int(kn[1])
+        if survivors > 0:
+            n_target = kld_target(k, table, kld.n_min, kld.n_max)
+            equal = prev_equal and not weigh
+            chosen, uniform = plan_generation(w, n_target, equal, kld.ess_threshold, rng.random())
+    recovered = chosen.size == 0
+    drawn = m
+    if recovered:  # no survivor, or a check-in far from every particle: re-seed
+        chosen, drawn2 = recover(
+            prev,
+            dth,
+            model,
+            recovery,
+            floorplan,
+            kld,
+            table,
+            n_target,
+            recovery.draw_factor * n_target,
+            rng,
+            hook,
+            t,
+            batch,
+            centre,
+        )
+        drawn = drawn2 + (m if centre is None else 0)
+    gen = keep(chosen, recovered, drawn, uniform=uniform)
+    if hook is not None:
+        hook.accept(t, gen.parent, gen.x, gen.y, gen.th)
+    equal_now = uniform or bool(gen.w.size and gen.w.min() == gen.w.max())
+    return gen, equal_now, own_parents
