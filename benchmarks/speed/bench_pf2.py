@@ -8,7 +8,7 @@ Simulates one office walk (`pfsurvey.sim`, 100 Hz) and runs the pipeline up to `
 
 * PF2 (`pfsurvey.tasks.pf2.run_pf2`: filter with the hook + pruning smoother), after JIT
   warm-up, best and median of ``--repeat`` runs, for each ``--n-max`` and each
-  ``--history`` (``full``: the library default, every generation kept; ``paths``: the
+  ``--history`` (``full``: every generation kept; ``paths``: the library and stage default, the
   living particles' genealogy only, as the pf2 stage runs it), with the process's CPU
   time in the kernel (page faults of the history's arrays);
 * peak memory of one PF2 run in a fresh process (VmHWM of /proc/self/status; the same

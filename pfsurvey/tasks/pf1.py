@@ -71,7 +71,7 @@ def run_pf1(
     compass: np.ndarray | None = None,
     smoother: str | None = None,
     smoother_rng: np.random.Generator | None = None,
-    history: str = "full",
+    history: str | None = None,
 ) -> PF1Result:
     """PF1 on a step table (`pfsurvey.steps.pdr.pdr_table`), without the pipeline.
 
@@ -96,18 +96,23 @@ def run_pf1(
         Overrides ``cfg.smoother``.
     smoother_rng : numpy.random.Generator, optional
         For FFBSi/FFBSm (default: derived from ``rng``).
-    history : {"full", "paths"}
+    history : {"full", "paths"}, optional
         What the filter keeps (`pfsurvey.filters.run.run_filter`): ``"paths"`` (path storage)
         is enough for the pruning smoother and the ``cloud_snapshots`` generations of
-        `pfsurvey.filters.tables.cloud_table`; the other smoothers need ``"full"``.
+        `pfsurvey.filters.tables.cloud_table`; the other smoothers need ``"full"``. None
+        (default): as the stage, `pfsurvey.filters.paths.history_mode` of the smoother
+        (path storage for pruning; ask for ``"full"`` to keep every generation).
     """
     from pfsurvey.filters.compass_hook import compass_hook_from_config
+    from pfsurvey.filters.paths import history_mode
     from pfsurvey.filters.run import run_filter
     from pfsurvey.filters.smoothers import smooth
     from pfsurvey.filters.specs import filter_specs, smoother_params
     from pfsurvey.filters.tables import snapshot_steps, track_table
 
     specs = filter_specs(cfg, step_length_m, x0, y0, heading0, heading_sigma)
+    if history is None:
+        history = history_mode([smoother or cfg.smoother])
     hist = run_filter(
         steps["dtheta_rad"].to_numpy(np.float64),
         floorplan,

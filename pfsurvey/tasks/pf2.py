@@ -163,7 +163,7 @@ def run_pf2(
     heading0: float | None = None,
     heading_sigma: float | None = None,
     compass: np.ndarray | None = None,
-    history: str = "full",
+    history: str | None = None,
     checkins: pd.DataFrame | None = None,
 ) -> PF2Result:
     """PF2 on a step table, without the pipeline.
@@ -188,12 +188,12 @@ def run_pf2(
     compass : (T,) float, rad, optional
         Per-row compass headings for the per-step compass factor
         (`pfsurvey.filters.compass_hook.compass_hook_from_config`).
-    history : {"full", "paths"}
-        What the filter keeps (`pfsurvey.filters.run.run_filter`; the stage takes
-        `pfsurvey.filters.paths.history_mode` of its smoother): ``"paths"`` (path storage,
-        memory about ``T + C N log N``) is enough for the pruning smoother, the closure
-        term and the ``cloud_snapshots`` generations; the other smoothers need ``"full"``
-        (every generation, ``T N``).
+    history : {"full", "paths"}, optional
+        What the filter keeps (`pfsurvey.filters.run.run_filter`): ``"paths"`` (path
+        storage, memory about ``T + C N log N``) is enough for the pruning smoother, the
+        closure term and the ``cloud_snapshots`` generations; the other smoothers need
+        ``"full"`` (every generation, ``T N``). None (default): as the stage,
+        `pfsurvey.filters.paths.history_mode` of ``cfg.smoother``.
     checkins : DataFrame with t_ms, x_m, y_m, sigma_m, optional
         Surveyor check-ins (`pfsurvey.io.checkins`), weighed when ``cfg.use_checkins``
         (`checkin_hook`); the particles then carry their own stride
@@ -203,6 +203,7 @@ def run_pf2(
     `pfsurvey.filters.specs.SmootherParams` on ``rng``, after the filter.
     """
     from pfsurvey.filters.compass_hook import HookChain, compass_hook_from_config
+    from pfsurvey.filters.paths import history_mode
     from pfsurvey.filters.pf2_hooks import PF2Hook, closure_partners
     from pfsurvey.filters.run import run_filter
     from pfsurvey.filters.smoothers import smooth
@@ -210,6 +211,8 @@ def run_pf2(
     from pfsurvey.filters.tables import snapshot_steps, track_table
 
     specs = filter_specs(cfg, step_length_m, x0, y0, heading0, heading_sigma)
+    if history is None:
+        history = history_mode([cfg.smoother])
     T = len(steps)
     rows = {int(s): i for i, s in enumerate(steps["step"].to_numpy(np.int64))}
     partners = None

@@ -54,3 +54,19 @@ def test_a_hook_that_is_not_a_weight_term_is_refused():
 
     with pytest.raises(TypeError, match="WeightTerm"):
         SMC(WALK, rooms_floorplan(), np.random.default_rng(0), init=INIT, hook=Loose())
+
+
+def test_run_pf1_and_run_pf2_keep_paths_by_default_as_the_stages_do():
+    from reference_runs import PF2_SMALL, room_walk
+
+    from pfsurvey.config import PF1Config, PF2Config
+    from pfsurvey.tasks.pf1 import run_pf1
+    from pfsurvey.tasks.pf2 import run_pf2
+
+    steps, fp = room_walk(), rooms_floorplan()
+    for run, cfg in ((run_pf1, PF1Config()), (run_pf2, PF2Config(**PF2_SMALL))):
+        kw = dict(x0=1.5, y0=1.5, heading0=0.0)
+        got = run(steps, fp, cfg, np.random.default_rng(5), **kw)
+        full = run(steps, fp, cfg, np.random.default_rng(5), history="full", **kw)
+        assert cfg.smoother == "pruning" and not got.history.complete and full.history.complete
+        assert got.table.equals(full.table)
