@@ -8,7 +8,8 @@ pays whatever its size: numba dispatch of the step's kernels and the Python arou
 Prints CPU seconds per step (`time.process_time`, best and median of ``--repeat`` runs)
 for both generation schemes, with and without a hook (`pfsurvey.filters.model.WeightTerm`
 that weighs every step, so that the unfused path runs), and the dispatch cost of one call
-of `pfsurvey.filters.kernels.propagate` (m = 0: nothing but dispatch) with its structs,
+of `pfsurvey.filters.kernels.propagate` (m = 0: nothing but dispatch, best of 5 x 20,000
+calls) with its structs as plain tuples (as the filter passes them) and as the named tuples,
 against an njit function of the 26 positional arguments it took before issue 25 (same
 types, same arrays, an empty body), each with a plain numpy Generator and with
 `pfsurvey.filters.kernels.kernel_rng`'s.
@@ -28,7 +29,7 @@ import numpy as np
 import shapely
 
 from pfsurvey.filters.buffers import CandidateBatch
-from pfsurvey.filters.kernels import Ancestors, Cloud, kernel_rng, move_params, propagate
+from pfsurvey.filters.kernels import Ancestors, Cloud, kernel_rng, move_params, plain, propagate
 from pfsurvey.filters.model import WeightTerm
 from pfsurvey.filters.run import run_filter
 from pfsurvey.filters.specs import InitSpec, KLDParams
@@ -103,32 +104,38 @@ def _dispatch_rows(n: int) -> list[tuple[str, float]]:
     out = b.candidates()
     flat = (prev.x, prev.y, prev.th, prev.ln, anc.prob, anc.alias, *mp[:2], *mp[2:])
     outs = (b.x0, b.y0, b.x, b.y, b.th, b.ln, b.parent, b.keys, anc.given)
+    structs = plain(prev, anc, mp, out)
     rows = []
     for label, rng in (
         ("numpy Generator", np.random.default_rng(0)),
         ("kernel_rng", kernel_rng(np.random.default_rng(0))),
     ):
-        rows.append(
+        calls = (
             (
-                f"propagate(rng, m, off, Cloud, Ancestors, MoveParams, Candidates), {label}",
-                _per_call_us(lambda rng=rng: propagate(rng, 0, 0, prev, anc, mp, out)),
-            )
-        )
-        rows.append(
+                "propagate, plain-tuple structs (as the filter calls it)",
+                lambda r: propagate(r, 0, 0, *structs),
+            ),
             (
-                f"26 positional arguments (before), {label}",
-                _per_call_us(lambda rng=rng: _flat26(rng, 0, 0, *flat, *outs)),
-            )
+                "propagate, the named tuples themselves",
+                lambda r: propagate(r, 0, 0, prev, anc, mp, out),
+            ),
+            ("26 positional arguments (before issue 25)", lambda r: _flat26(r, 0, 0, *flat, *outs)),
         )
+        for name, f in calls:
+            rows.append((f"{name}, {label}", _per_call_us(lambda f=f, rng=rng: f(rng))))
     return rows
 
 
-def _per_call_us(f, n: int = 20000) -> float:
+def _per_call_us(f, n: int = 20000, repeat: int = 5) -> float:
+    """Best of ``repeat`` means over ``n`` calls, CPU us."""
     f()
-    t0 = time.process_time()
-    for _ in range(n):
-        f()
-    return (time.process_time() - t0) / n * 1e6
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.process_time()
+        for _ in range(n):
+            f()
+        best = min(best, (time.process_time() - t0) / n * 1e6)
+    return best
 
 
 def main() -> None:

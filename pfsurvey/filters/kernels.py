@@ -4,12 +4,15 @@
 them one step (the step model of `pfsurvey.filters.pf`); `compact` writes the kept
 candidates into the next working generation and the stored history.
 
-The kernels take small structs, named tuples of arrays and scalars, instead of long
-argument lists: `Cloud` (a generation's particles), `Ancestors` (how parents are drawn),
+The kernels take small structs instead of long argument lists: tuples laid out as the
+named tuples `Cloud` (a generation's particles), `Ancestors` (how parents are drawn),
 `MoveParams` (the step model for one step), `Candidates` (the batch the move writes) and
-`Stored` (the history's arrays). The draws go through `kernel_rng`, the caller's Generator
-on the same bit generator, typed once for numba (dispatching a plain Generator costs ~10 us
-a call, benchmarks/speed/bench_dispatch.py).
+`Stored` (the history's arrays). Callers build the named tuple and pass ``tuple(s)``
+(`plain`): numba dispatches a named tuple through Python, ~1 us slower than a plain tuple
+or the arguments one by one, and a step makes about seven such calls. The draws go through
+`kernel_rng`, the caller's Generator on the same bit generator, typed once for numba
+(dispatching a plain Generator costs ~10 us a call). Both measured in
+benchmarks/speed/bench_dispatch.py.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ __all__ = [
     "Stored",
     "move_params",
     "kernel_rng",
+    "plain",
     "SELECT_CHUNK",
 ]
 
@@ -59,6 +63,11 @@ MoveParams = namedtuple("MoveParams", "dtheta own l0 sl sdrift sth bxy bth")
 Candidates = namedtuple("Candidates", "x0 y0 x y th ln parent keys alive w")
 #: the stored history's arrays `compact` writes (`pfsurvey.filters.buffers.HistoryArrays`)
 Stored = namedtuple("Stored", "x y th w parent")
+
+
+def plain(*structs) -> tuple:
+    """Each struct as a plain tuple, as the kernels take them (see the module docstring)."""
+    return tuple(tuple(s) for s in structs)
 
 
 def move_params(model, kld, dtheta: float) -> MoveParams:
@@ -115,12 +124,10 @@ def propagate(rng, m, off, prev, anc, mp, out):  # pragma: no cover - compiled
     draws the same streams). A non-empty ``anc.given`` (m,) int64 gives the ancestors
     instead (the stratified draw, `pfsurvey.filters.resampling.stratified_shuffled`); the
     alias table is then not used."""
-    given_parent = anc.given
-    prob, table = anc.prob, anc.alias
-    px, py, pth, pl = prev.x, prev.y, prev.th, prev.ln
+    prob, table, given_parent = anc
+    px, py, pth, _, _, pl = prev
     dtheta, own, l0, sl, sdrift, sth, bxy, bth = mp
-    out_x0, out_y0, out_x, out_y, out_th = out.x0, out.y0, out.x, out.y, out.th
-    out_l, out_par, out_keys = out.ln, out.parent, out.keys
+    out_x0, out_y0, out_x, out_y, out_th, out_l, out_par, out_keys, _, _ = out
     given = given_parent.size > 0
     for i in range(m):
         a = given_parent[i] if given else alias_pick(prob, table, rng.random())
@@ -216,10 +223,9 @@ def propagate_select(
         ``used`` (candidates ``off .. used - 1`` of the batch were consumed: the rule was met
         at candidate ``used - 1``), or 0 when it was not met in this batch.
     """
-    given_parent = anc.given
-    own, sdrift = mp.own, mp.sdrift
-    out_x0, out_y0, out_x, out_y = out.x0, out.y0, out.x, out.y
-    out_keys, out_alive = out.keys, out.alive
+    prob, table, given_parent = anc
+    own, sdrift = mp[1], mp[4]
+    out_x0, out_y0, out_x, out_y, _, _, _, out_keys, out_alive, _ = out
     walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny = cross[:9]
     clear, cx0, cy0, cres, cnx, cny, near_start, near_walls, near_h2 = cross[9:]
     slots, sstamp, sid, kn, n_min, n_max, req = kld_state
@@ -231,7 +237,7 @@ def propagate_select(
         c = min(chunk, m - i)
         q = off + i
         su = given_parent[i : i + c] if given else given_parent[0:0]
-        propagate(rng, c, q, prev, Ancestors(anc.prob, anc.alias, su), mp, out)
+        propagate(rng, c, q, prev, (prob, table, su), mp, out)
         h = hit[:c]
         crosses_batch(
             out_x0[q : q + c],

@@ -33,6 +33,7 @@ from pfsurvey.filters.kernels import (
     SELECT_CHUNK,
     Ancestors,
     move_params,
+    plain,
     propagate,
     propagate_select,
 )
@@ -188,7 +189,8 @@ def lineage_step(
         batch.ensure(m)
         b = batch
         no_alias = Ancestors(np.empty(0), np.empty(0, np.int64), parents)
-        args = (krng, m, 0, prev.cloud(), no_alias, move_params(model, kld, dth), b.candidates())
+        structs = plain(prev.cloud(), no_alias, move_params(model, kld, dth), b.candidates())
+        args = (krng, m, 0, *structs)
         kst.start()
         slots, sstamp, sid, kn = kst.args(m)[:4]
         if sel is not None and not weigh:  # move, wall test and bin count in one pass

@@ -19,6 +19,7 @@ from pfsurvey.filters.kernels import (
     compact,
     kernel_rng,
     move_params,
+    plain,
     propagate,
     propagate_select,
 )
@@ -240,17 +241,9 @@ class SMC:
         pbase = store.offsets[-2] if len(store.offsets) > 1 else 0
         wb = self.work[len(store.offsets) % 2]
         wb.ensure(n)
-        hb = store.buf
-        compact(
-            self.batch.source(),
-            np.asarray(chosen, np.int64),
-            uniform,
-            self.model.own_lengths,
-            wb.cloud(),
-            hb.stored(),
-            hbase,
-            pbase,
-        )
+        src, dst, kept = plain(self.batch.source(), wb.cloud(), store.buf.stored())
+        own = self.model.own_lengths
+        compact(src, np.asarray(chosen, np.int64), uniform, own, dst, kept, hbase, pbase)
         store.commit(n, recovered, drawn)
         return Generation(wb, n)
 
@@ -295,13 +288,13 @@ class SMC:
             prob, alias = alias_table(prev.w)
         dth = float(self.dtheta[t])
         weigh = hook is not None and hook.active(t)
-        mp = move_params(self.model, kld, dth)
-        cloud = prev.cloud()
+        cloud, mp = plain(prev.cloud(), move_params(self.model, kld, dth))
         krng = self.krng
 
         def step_args(m: int, off: int) -> tuple:
             given = stratified_shuffled(cum, m, rng) if stratified else no_parents
-            return (krng, m, off, cloud, Ancestors(prob, alias, given), mp, batch.candidates())
+            anc, out = plain(Ancestors(prob, alias, given), batch.candidates())
+            return (krng, m, off, cloud, anc, mp, out)
 
         def sample_select(m: int, off: int, kld_state: tuple) -> int:
             assert sel is not None
