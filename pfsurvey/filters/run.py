@@ -178,9 +178,17 @@ class SMC:
         return self
 
     def __next__(self) -> FilterState:
+        if not self._advance():
+            raise StopIteration
+        g = self.prev
+        assert g is not None and self.store is not None
+        return FilterState(self.t, g.x, g.y, g.th, g.w, g.parent, bool(self.store.recovered[-1]))
+
+    def _advance(self) -> bool:
+        """Form the next generation; False when every step is taken."""
         t = self.t + 1
         if t >= self.dtheta.size:
-            raise StopIteration
+            return False
         if t == 0:
             self._start()
         elif self.lineage:
@@ -207,13 +215,11 @@ class SMC:
         else:
             self._paper_step(t)
         self.t = t
-        g = self.prev
-        assert g is not None and self.store is not None
-        return FilterState(t, g.x, g.y, g.th, g.w, g.parent, bool(self.store.recovered[-1]))
+        return True
 
     def result(self) -> ParticleHistory:
         """Run the steps not yet taken; the history of every generation (`run_filter`)."""
-        for _ in self:
+        while self._advance():
             pass
         if self.store is None:  # _keep() ran for generation 0
             raise RuntimeError("run_filter kept no generation")
