@@ -41,6 +41,7 @@ __all__ = [
     "move_params",
     "kernel_rng",
     "plain",
+    "with_dtheta",
     "SELECT_CHUNK",
 ]
 
@@ -67,7 +68,13 @@ Stored = namedtuple("Stored", "x y th w parent")
 
 def plain(*structs) -> tuple:
     """Each struct as a plain tuple, as the kernels take them (see the module docstring)."""
-    return tuple(tuple(s) for s in structs)
+    return tuple(map(tuple, structs))
+
+
+def with_dtheta(mp: tuple, dtheta: float) -> tuple:
+    """A plain `MoveParams` tuple ``mp`` with its heading change set to ``dtheta`` (rad):
+    the step loop builds the rest once per run."""
+    return (float(dtheta),) + mp[1:]
 
 
 def move_params(model, kld, dtheta: float) -> MoveParams:

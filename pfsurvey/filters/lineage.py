@@ -32,7 +32,6 @@ import numpy as np
 from pfsurvey.filters.kernels import (
     SELECT_CHUNK,
     Ancestors,
-    move_params,
     plain,
     propagate,
     propagate_select,
@@ -157,6 +156,7 @@ def lineage_step(
     prev,
     prev_equal,
     dth,
+    mp,
     hook,
     model,
     kld,
@@ -174,8 +174,9 @@ def lineage_step(
 ):
     """Generation ``t`` by the ``"lineage"`` scheme (`pfsurvey.filters.lineage`): every
     particle of ``prev`` moves once, the KLD rule sets N from the survivors' bins,
-    `plan_generation` picks the children. Returns (generation, equal weights?, the reused
-    own-parent buffer)."""
+    `plan_generation` picks the children; ``mp`` is the step's `MoveParams` as a plain tuple
+    (heading change ``dth``, rad). Returns (generation, equal weights?, the reused own-parent
+    buffer)."""
     weigh = hook is not None and hook.active(t)
     centre = hook.reseed(t) if hook is not None and weigh else None
     m = int(prev.x.size)
@@ -189,8 +190,8 @@ def lineage_step(
         batch.ensure(m)
         b = batch
         no_alias = Ancestors(np.empty(0), np.empty(0, np.int64), parents)
-        structs = plain(prev.cloud(), no_alias, move_params(model, kld, dth), b.candidates())
-        args = (krng, m, 0, *structs)
+        cloud, anc, out = plain(prev.cloud(), no_alias, b.candidates())
+        args = (krng, m, 0, cloud, anc, mp, out)
         kst.start()
         slots, sstamp, sid, kn = kst.args(m)[:4]
         if sel is not None and not weigh:  # move, wall test and bin count in one pass

@@ -22,6 +22,7 @@ from pfsurvey.filters.kernels import (
     plain,
     propagate,
     propagate_select,
+    with_dtheta,
 )
 from pfsurvey.filters.kld import n_req_table
 from pfsurvey.filters.lineage import lineage_step
@@ -163,6 +164,7 @@ class SMC:
         self.work = [WorkArrays(), WorkArrays()]  # the previous and the new
         self.store: HistoryStore | PathStore | None = None
         self.krng = kernel_rng(rng)  # the same stream as rng
+        self.mp = plain(move_params(model, kld, 0.0))[0]  # dtheta set each step
         self.crosses = crossing_fn(floorplan)
         self.sel = select_args(floorplan)
         self.kst = KLDState(kld, self.table)
@@ -197,6 +199,7 @@ class SMC:
                 self.prev,
                 self.prev_equal,
                 float(self.dtheta[t]),
+                with_dtheta(self.mp, self.dtheta[t]),
                 self.hook,
                 self.model,
                 self.kld,
@@ -294,7 +297,7 @@ class SMC:
             prob, alias = alias_table(prev.w)
         dth = float(self.dtheta[t])
         weigh = hook is not None and hook.active(t)
-        cloud, mp = plain(prev.cloud(), move_params(self.model, kld, dth))
+        cloud, mp = tuple(prev.cloud()), with_dtheta(self.mp, dth)
         krng = self.krng
 
         def step_args(m: int, off: int) -> tuple:
