@@ -29,7 +29,15 @@ import numpy as np
 import shapely
 
 from pfsurvey.filters.buffers import CandidateBatch
-from pfsurvey.filters.kernels import Ancestors, Cloud, kernel_rng, move_params, plain, propagate
+from pfsurvey.filters.kernels import (
+    Ancestors,
+    Candidates,
+    Cloud,
+    kernel_rng,
+    move_params,
+    plain,
+    propagate,
+)
 from pfsurvey.filters.model import WeightTerm
 from pfsurvey.filters.run import run_filter
 from pfsurvey.filters.specs import InitSpec, KLDParams
@@ -101,7 +109,7 @@ def _dispatch_rows(n: int) -> list[tuple[str, float]]:
     prev = Cloud(z, z.copy(), z.copy(), np.full(n, 1.0 / n), np.zeros(n, np.int32), z.copy())
     anc = Ancestors(np.empty(0), np.empty(0, np.int64), np.arange(n, dtype=np.int64))
     mp = move_params(StepModel(), KLDParams(), 0.0)
-    out = b.candidates()
+    out = Candidates(*b.candidates())
     flat = (prev.x, prev.y, prev.th, prev.ln, anc.prob, anc.alias, *mp[:2], *mp[2:])
     outs = (b.x0, b.y0, b.x, b.y, b.th, b.ln, b.parent, b.keys, anc.given)
     structs = plain(prev, anc, mp, out)

@@ -11,7 +11,6 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import DTypeLike
 
-from pfsurvey.filters.kernels import Candidates, Cloud, Stored
 from pfsurvey.filters.kld import bin_keys
 from pfsurvey.filters.specs import KLDParams
 
@@ -105,10 +104,10 @@ class CandidateBatch(GrowingArrays):
     def __init__(self, cap: int = 0):
         super().__init__(BATCH_KEYS, cap)
 
-    def candidates(self) -> Candidates:
-        """The kernels' view of the batch (`pfsurvey.filters.kernels.Candidates`; take it
-        again after `ensure`)."""
-        return Candidates(
+    def candidates(self) -> tuple:
+        """The kernels' view of the batch: a plain tuple laid out as
+        `pfsurvey.filters.kernels.Candidates` (take it again after `ensure`)."""
+        return (
             self.x0,
             self.y0,
             self.x,
@@ -121,9 +120,9 @@ class CandidateBatch(GrowingArrays):
             self.w,
         )
 
-    def source(self) -> Cloud:
-        """The batch as the `pfsurvey.filters.kernels.Cloud` that ``compact`` keeps from."""
-        return Cloud(self.x, self.y, self.th, self.w, self.parent, self.ln)
+    def source(self) -> tuple:
+        """The batch as the plain `pfsurvey.filters.kernels.Cloud` tuple ``compact`` keeps from."""
+        return (self.x, self.y, self.th, self.w, self.parent, self.ln)
 
 
 class WorkArrays(GrowingArrays):
@@ -145,9 +144,10 @@ class WorkArrays(GrowingArrays):
     def __init__(self, cap: int = 0):
         super().__init__(WORK_KEYS, cap)
 
-    def cloud(self) -> Cloud:
-        """The whole buffer as a `pfsurvey.filters.kernels.Cloud` (``compact``'s target)."""
-        return Cloud(self.x, self.y, self.th, self.w, self.parent, self.ln)
+    def cloud(self) -> tuple:
+        """The whole buffer as a plain `pfsurvey.filters.kernels.Cloud` tuple (``compact``'s
+        target)."""
+        return (self.x, self.y, self.th, self.w, self.parent, self.ln)
 
 
 class HistoryArrays(GrowingArrays):
@@ -180,9 +180,10 @@ class HistoryArrays(GrowingArrays):
         xy = dtype if xy_dtype is None else xy_dtype
         super().__init__([("x", xy), ("y", xy), ("th", dtype), ("w", dtype), ("parent", pdt)], cap)
 
-    def stored(self) -> Stored:
-        """The buffer as the `pfsurvey.filters.kernels.Stored` that ``compact`` writes."""
-        return Stored(self.x, self.y, self.th, self.w, self.parent)
+    def stored(self) -> tuple:
+        """The buffer as the plain `pfsurvey.filters.kernels.Stored` tuple ``compact``
+        writes."""
+        return (self.x, self.y, self.th, self.w, self.parent)
 
 
 class Generation:
@@ -201,9 +202,9 @@ class Generation:
         for k in self.__slots__:
             setattr(self, k, getattr(buf, k)[:n])
 
-    def cloud(self) -> Cloud:
-        """The kernels' view (`pfsurvey.filters.kernels.Cloud`)."""
-        return Cloud(self.x, self.y, self.th, self.w, self.parent, self.ln)
+    def cloud(self) -> tuple:
+        """The kernels' view: a plain tuple laid out as `pfsurvey.filters.kernels.Cloud`."""
+        return (self.x, self.y, self.th, self.w, self.parent, self.ln)
 
 
 def put_candidates(

@@ -31,8 +31,6 @@ import numpy as np
 
 from pfsurvey.filters.kernels import (
     SELECT_CHUNK,
-    Ancestors,
-    plain,
     propagate,
     propagate_select,
 )
@@ -189,9 +187,8 @@ def lineage_step(
     if centre is None:
         batch.ensure(m)
         b = batch
-        no_alias = Ancestors(np.empty(0), np.empty(0, np.int64), parents)
-        cloud, anc, out = plain(prev.cloud(), no_alias, b.candidates())
-        args = (krng, m, 0, cloud, anc, mp, out)
+        no_alias = (np.empty(0), np.empty(0, np.int64), parents)  # laid out as `Ancestors`
+        args = (krng, m, 0, prev.cloud(), no_alias, mp, b.candidates())
         kst.start()
         slots, sstamp, sid, kn = kst.args(m)[:4]
         if sel is not None and not weigh:  # move, wall test and bin count in one pass

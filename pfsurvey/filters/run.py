@@ -15,7 +15,6 @@ from pfsurvey.filters.buffers import CandidateBatch, Generation, WorkArrays, put
 from pfsurvey.filters.history import HistoryStore, ParticleHistory
 from pfsurvey.filters.kernels import (
     SELECT_CHUNK,
-    Ancestors,
     compact,
     kernel_rng,
     move_params,
@@ -250,7 +249,7 @@ class SMC:
         pbase = store.offsets[-2] if len(store.offsets) > 1 else 0
         wb = self.work[len(store.offsets) % 2]
         wb.ensure(n)
-        src, dst, kept = plain(self.batch.source(), wb.cloud(), store.buf.stored())
+        src, dst, kept = self.batch.source(), wb.cloud(), store.buf.stored()
         own = self.model.own_lengths
         compact(src, np.asarray(chosen, np.int64), uniform, own, dst, kept, hbase, pbase)
         store.commit(n, recovered, drawn)
@@ -297,13 +296,13 @@ class SMC:
             prob, alias = alias_table(prev.w)
         dth = float(self.dtheta[t])
         weigh = hook is not None and hook.active(t)
-        cloud, mp = tuple(prev.cloud()), with_dtheta(self.mp, dth)
+        cloud, mp = prev.cloud(), with_dtheta(self.mp, dth)
         krng = self.krng
 
         def step_args(m: int, off: int) -> tuple:
             given = stratified_shuffled(cum, m, rng) if stratified else no_parents
-            anc, out = plain(Ancestors(prob, alias, given), batch.candidates())
-            return (krng, m, off, cloud, anc, mp, out)
+            anc = (prob, alias, given)  # laid out as `Ancestors`
+            return (krng, m, off, cloud, anc, mp, batch.candidates())
 
         def sample_select(m: int, off: int, kld_state: tuple) -> int:
             assert sel is not None
