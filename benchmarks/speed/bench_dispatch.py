@@ -5,7 +5,8 @@
 A cloud of ``--particles`` (KLD n_min = n_max) walks ``--steps`` straight steps down a long
 corridor, so the kernels' own work is near nothing and a step's time is what every step
 pays whatever its size: numba dispatch of the step's kernels and the Python around them.
-Prints CPU seconds per step (`time.process_time`, best and median of ``--repeat`` runs)
+Runs on a tree from before issue 25 too (``PYTHONPATH=OLD_TREE``: the per-step table only),
+for before / after side by side. Prints CPU seconds per step (`time.process_time`, best and median of ``--repeat`` runs)
 for both generation schemes, with and without a hook (`pfsurvey.filters.model.WeightTerm`
 that weighs every step, so that the unfused path runs), and the dispatch cost of one call
 of `pfsurvey.filters.kernels.propagate` (m = 0: nothing but dispatch, best of 5 x 20,000
@@ -29,26 +30,27 @@ import numpy as np
 import shapely
 
 from pfsurvey.filters.buffers import CandidateBatch
-from pfsurvey.filters.kernels import (
-    Ancestors,
-    Candidates,
-    Cloud,
-    kernel_rng,
-    move_params,
-    plain,
-    propagate,
-)
-from pfsurvey.filters.model import WeightTerm
 from pfsurvey.filters.run import run_filter
 from pfsurvey.filters.specs import InitSpec, KLDParams
 from pfsurvey.floorplan.model import Floorplan
 
+try:  # the filter core of issue 25; a tree before it runs the per-step table only
+    from pfsurvey.filters import kernels
+    from pfsurvey.filters.model import WeightTerm as _Base
 
-class _Flat(WeightTerm):
+    HAVE_STRUCTS = hasattr(kernels, "plain")
+except ImportError:
+    _Base, HAVE_STRUCTS = object, False  # type: ignore[assignment,misc]
+
+
+class _Flat(_Base):  # type: ignore[valid-type,misc]
     """Weighs every step 1 (the unfused path's fixed cost)."""
 
     def weight(self, t, parent, x0, y0, x, y, theta):
         return np.ones(np.asarray(x).size)
+
+    def accept(self, t, parent, x, y, theta):
+        return None
 
 
 def _corridor(length_m: float) -> Floorplan:
@@ -102,6 +104,15 @@ def _flat26(
 
 def _dispatch_rows(n: int) -> list[tuple[str, float]]:
     """(call, us a call) of `propagate` (structs) and of `_flat26` (the old argument list)."""
+    from pfsurvey.filters.kernels import (
+        Ancestors,
+        Candidates,
+        Cloud,
+        kernel_rng,
+        move_params,
+        plain,
+        propagate,
+    )
     from pfsurvey.filters.specs import StepModel
 
     b = CandidateBatch(n)
@@ -178,9 +189,10 @@ def main() -> None:
                 times.append((time.process_time() - t0) / (T - 1) * 1e6)
             name = "none" if hook is None else "weighs every step"
             print(f"| {scheme} | {name} | {min(times):.1f} | {statistics.median(times):.1f} |")
-    print("\n| one kernel call (m = 0) | us |\n|---|---|")
-    for label, us in _dispatch_rows(n):
-        print(f"| {label} | {us:.2f} |")
+    if HAVE_STRUCTS:
+        print("\n| one kernel call (m = 0) | us |\n|---|---|")
+        for label, us in _dispatch_rows(n):
+            print(f"| {label} | {us:.2f} |")
     x = np.zeros(3)
     rng = np.random.default_rng(0)
     print(
