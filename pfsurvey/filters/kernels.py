@@ -8,10 +8,10 @@ The kernels take small structs instead of long argument lists: tuples laid out a
 named tuples `Cloud` (a generation's particles), `Ancestors` (how parents are drawn),
 `MoveParams` (the step model for one step), `Candidates` (the batch the move writes) and
 `Stored` (the history's arrays). Callers pass plain tuples in those layouts (the buffers'
-view methods, `plain`): numba dispatches a named tuple through Python, ~1 us slower than a
-plain tuple or the arguments one by one, and a step makes about seven such calls. The draws go through
-`kernel_rng`, the caller's Generator on the same bit generator, typed once for numba
-(dispatching a plain Generator costs ~10 us a call). Both measured in
+view methods, `plain`): numba types a named tuple in Python, 1-2 us slower than a plain
+tuple or the arguments one by one, and a step makes about seven such calls. The draws go
+through `kernel_rng`, the caller's Generator on the same bit generator, typed once for
+numba (dispatching a plain Generator costs 8-14 us a call). Both measured in
 benchmarks/speed/bench_dispatch.py.
 """
 
