@@ -32,7 +32,15 @@ from pfsurvey.filters.resampling import UniformAlias, alias_table, stratified_sh
 from pfsurvey.filters.sampling import KLDState, draw_until, draw_until_select, sample_start
 from pfsurvey.filters.specs import InitSpec, KLDParams, RecoverySpec, StepModel
 
-__all__ = ["run_filter", "SMC", "FilterState", "crossing_fn", "select_args"]
+__all__ = [
+    "run_filter",
+    "SMC",
+    "FilterState",
+    "MotionModel",
+    "WallTest",
+    "crossing_fn",
+    "select_args",
+]
 
 
 def crossing_fn(floorplan):
@@ -72,6 +80,45 @@ def select_args(floorplan):
         return None
     cross = tuple(kargs()) + tuple(cargs())
     return cross, np.full(cross[0].shape[0], -1, np.int64), np.zeros(1, np.int64)
+
+
+class WallTest:
+    """A floorplan's wall test, one interface for both of the filter's paths.
+
+    Attributes
+    ----------
+    crosses : callable
+        ``crosses(x0, y0, x1, y1) -> (m,) bool`` (`crossing_fn`), for the steps a weight
+        term weighs.
+    fused : tuple or None
+        ``(cross, stamp, sbase)`` for the fused move-test-count kernel
+        (`pfsurvey.filters.kernels.propagate_select`, `select_args`); None for a floorplan
+        without the njit kernels.
+    """
+
+    def __init__(self, floorplan):
+        self.crosses = crossing_fn(floorplan)
+        self.fused = select_args(floorplan)
+
+
+class MotionModel:
+    """The step model as the kernels take it: `params` gives one step's plain
+    `pfsurvey.filters.kernels.MoveParams` tuple.
+
+    Parameters
+    ----------
+    model : StepModel
+    kld : KLDParams
+        Its bins (the move writes each candidate's KLD bin key).
+    """
+
+    def __init__(self, model: StepModel, kld: KLDParams):
+        self.model = model
+        self._mp = plain(move_params(model, kld, 0.0))[0]  # dtheta set each step
+
+    def params(self, dtheta: float) -> tuple:
+        """The plain `MoveParams` of a step turning by ``dtheta`` (rad)."""
+        return with_dtheta(self._mp, dtheta)
 
 
 @dataclass(frozen=True)
@@ -163,9 +210,8 @@ class SMC:
         self.work = [WorkArrays(), WorkArrays()]  # the previous and the new
         self.store: HistoryStore | PathStore | None = None
         self.krng = kernel_rng(rng)  # the same stream as rng
-        self.mp = plain(move_params(model, kld, 0.0))[0]  # dtheta set each step
-        self.crosses = crossing_fn(floorplan)
-        self.sel = select_args(floorplan)
+        self.motion = MotionModel(model, kld)
+        self.walls = WallTest(floorplan)
         self.kst = KLDState(kld, self.table)
         self.uniform_alias = UniformAlias()
         self.lineage = kld.resampling == "lineage"
@@ -198,7 +244,7 @@ class SMC:
                 self.prev,
                 self.prev_equal,
                 float(self.dtheta[t]),
-                with_dtheta(self.mp, self.dtheta[t]),
+                self.motion.params(self.dtheta[t]),
                 self.hook,
                 self.model,
                 self.kld,
@@ -208,8 +254,8 @@ class SMC:
                 self.batch,
                 self.rng,
                 self.krng,
-                self.sel,
-                self.crosses,
+                self.walls.fused,
+                self.walls.crosses,
                 self.kst,
                 self.own_parents,
                 self._keep,
@@ -284,7 +330,7 @@ class SMC:
         """Generation ``t`` by the paper's KLD loop (`pfsurvey.filters.sampling`)."""
         prev, kld, hook, batch, rng = self.prev, self.kld, self.hook, self.batch, self.rng
         assert prev is not None
-        sel, crosses = self.sel, self.crosses
+        sel, crosses = self.walls.fused, self.walls.crosses
         stratified = kld.parent_draw == "stratified"  # checked by KLDParams
         no_parents = np.empty(0, np.int64)
         if stratified:
@@ -296,7 +342,7 @@ class SMC:
             prob, alias = alias_table(prev.w)
         dth = float(self.dtheta[t])
         weigh = hook is not None and hook.active(t)
-        cloud, mp = prev.cloud(), with_dtheta(self.mp, dth)
+        cloud, mp = prev.cloud(), self.motion.params(dth)
         krng = self.krng
 
         def step_args(m: int, off: int) -> tuple:
