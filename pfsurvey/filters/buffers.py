@@ -104,6 +104,26 @@ class CandidateBatch(GrowingArrays):
     def __init__(self, cap: int = 0):
         super().__init__(BATCH_KEYS, cap)
 
+    def candidates(self) -> tuple:
+        """The kernels' view of the batch: a plain tuple laid out as
+        `pfsurvey.filters.kernels.Candidates` (take it again after `ensure`)."""
+        return (
+            self.x0,
+            self.y0,
+            self.x,
+            self.y,
+            self.th,
+            self.ln,
+            self.parent,
+            self.keys,
+            self.alive,
+            self.w,
+        )
+
+    def source(self) -> tuple:
+        """The batch as the plain `pfsurvey.filters.kernels.Cloud` tuple ``compact`` keeps from."""
+        return (self.x, self.y, self.th, self.w, self.parent, self.ln)
+
 
 class WorkArrays(GrowingArrays):
     """A working generation's buffer: `GrowingArrays` with the `WORK_KEYS`.
@@ -123,6 +143,11 @@ class WorkArrays(GrowingArrays):
 
     def __init__(self, cap: int = 0):
         super().__init__(WORK_KEYS, cap)
+
+    def cloud(self) -> tuple:
+        """The whole buffer as a plain `pfsurvey.filters.kernels.Cloud` tuple (``compact``'s
+        target)."""
+        return (self.x, self.y, self.th, self.w, self.parent, self.ln)
 
 
 class HistoryArrays(GrowingArrays):
@@ -155,6 +180,11 @@ class HistoryArrays(GrowingArrays):
         xy = dtype if xy_dtype is None else xy_dtype
         super().__init__([("x", xy), ("y", xy), ("th", dtype), ("w", dtype), ("parent", pdt)], cap)
 
+    def stored(self) -> tuple:
+        """The buffer as the plain `pfsurvey.filters.kernels.Stored` tuple ``compact``
+        writes."""
+        return (self.x, self.y, self.th, self.w, self.parent)
+
 
 class Generation:
     """The current generation, float64 (local parents): views of the first ``n`` entries of
@@ -171,6 +201,10 @@ class Generation:
     def __init__(self, buf: WorkArrays, n: int):
         for k in self.__slots__:
             setattr(self, k, getattr(buf, k)[:n])
+
+    def cloud(self) -> tuple:
+        """The kernels' view: a plain tuple laid out as `pfsurvey.filters.kernels.Cloud`."""
+        return (self.x, self.y, self.th, self.w, self.parent, self.ln)
 
 
 def put_candidates(
