@@ -82,30 +82,28 @@ def _plain(params: list[Any]) -> None:
             p.__class__ = _Option
 
 
-class Command(TyperCommand):
+class _PlainHelp:
+    """Mixin for a click command or group: its parameters and its ``--help`` option name
+    their values as click does (`_plain`)."""
+
+    params: list[Any]
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        _plain(self.params)
+
+    def get_help_option(self, ctx: Any) -> Any:
+        opt = super().get_help_option(ctx)  # type: ignore[misc]  # the click class after it
+        _plain([opt])
+        return opt
+
+
+class Command(_PlainHelp, TyperCommand):
     """A typer command whose help names values as click does (see the module docstring)."""
 
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        super().__init__(*args, **kwargs)
-        _plain(self.params)
 
-    def get_help_option(self, ctx: Any) -> Any:
-        opt = super().get_help_option(ctx)
-        _plain([opt])
-        return opt
-
-
-class Group(TyperGroup):
+class Group(_PlainHelp, TyperGroup):
     """The ``pfsurvey`` group, its own options named as in `Command`."""
-
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        super().__init__(*args, **kwargs)
-        _plain(self.params)
-
-    def get_help_option(self, ctx: Any) -> Any:
-        opt = super().get_help_option(ctx)
-        _plain([opt])
-        return opt
 
 
 class App(typer.Typer):
