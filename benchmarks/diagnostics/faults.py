@@ -152,16 +152,6 @@ def _last(text: str) -> str:
     return text.strip().splitlines()[-1][:300] if text.strip() else ""
 
 
-def _tree(d: Path) -> dict[str, bytes]:
-    """Every file under ``d`` (links not followed) with its bytes."""
-    out = {}
-    for root, _dirs, files in os.walk(d):
-        for f in files:
-            p = Path(root) / f
-            out[str(p.relative_to(d))] = b"link" if p.is_symlink() else p.read_bytes()
-    return out
-
-
 def fault_gc_link(art: Path, rng: random.Random, work: Path) -> tuple[str, str | None]:
     outside = Path(tempfile.mkdtemp(prefix="outside-", dir=work))
     for sub in ("ab/k", "cd/" + "e" * 32):
