@@ -91,28 +91,8 @@ def chain_taps(chains: list[Chain], bdir: Path, sigma_m: float):
     for c in chains:
         m = read_walk_toml(walk_dir(bdir, c.walk) / "walk.toml")
         taps[(round(m.start_x_m, 4), round(m.start_y_m, 4))] = (float(c.t_ms), c.x_m, c.y_m)
-    run_pf2, factory = etv.pf2_stage.run_pf2, etv.compass_hook.compass_hook_from_config
-    current: dict = {"hook": None}
-
-    def tapped_run_pf2(steps, fp, cfg, rng, **kw):
-        tap = taps.get((round(kw["x0"], 4), round(kw["y0"], 4)))
-        t = steps["t_ms"].to_numpy(float)
-        current["hook"] = None
-        if tap is not None and t.size > 3:
-            row = int(np.clip(np.searchsorted(t, tap[0]), 1, t.size - 2))
-            current["hook"] = etv.EndTapHook(row, tap[1], tap[2], sigma_m)
-        return run_pf2(steps, fp, cfg, rng, **kw)
-
-    def tapped_factory(cfg, compass):
-        c, h = factory(cfg, compass), current["hook"]
-        return c if h is None else (h if c is None else etv.compass_hook.HookChain(c, h))
-
-    etv.pf2_stage.run_pf2 = tapped_run_pf2
-    etv.compass_hook.compass_hook_from_config = tapped_factory
-    try:
+    with etv.tapped_pf2(taps, sigma_m):
         yield
-    finally:
-        etv.pf2_stage.run_pf2, etv.compass_hook.compass_hook_from_config = run_pf2, factory
 
 
 def pf2_errors(bdir: Path, art: Path, walks: list[str], sets: list[str]) -> np.ndarray:

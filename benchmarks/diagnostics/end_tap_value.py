@@ -74,6 +74,15 @@ def end_taps(bdir: Path, sigma_m: float):
             float(tr["x_m"].iloc[-1]),
             float(tr["y_m"].iloc[-1]),
         )
+    with tapped_pf2(taps, sigma_m):
+        yield
+
+
+@contextmanager
+def tapped_pf2(taps: dict[tuple[float, float], tuple[float, float, float]], sigma_m: float):
+    """Within the block, a PF2 run whose start is a key of ``taps`` (x0, y0 rounded to
+    0.1 mm, as the stage passes them) weighs its tap ``(t_ms, x_m, y_m)`` with an
+    `EndTapHook` of ``sigma_m`` at the step nearest the tap's time."""
     current: dict[str, EndTapHook | None] = {"hook": None}
     run_pf2, factory = pf2_stage.run_pf2, compass_hook.compass_hook_from_config
 
