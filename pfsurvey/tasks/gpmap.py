@@ -44,6 +44,9 @@ __all__ = [
 
 STAGE_VERSION = 3  # 3: an empty map notes why (empty_reason), which the report shows
 N_STRONGEST = 6  # access points drawn in the report's "strongest APs" figure
+#: the columns of a map table (the survey's and the reference's) and of its GP parameters
+MAP_COLUMNS = ("x_m", "y_m", "bssid", "mean_dbm", "var_db2")
+PARAMS_COLUMNS = ("bssid", "n_heard", "length_scale_m", "signal_std_db", "noise_std_db")
 
 
 def floor_walkable(ctx: StageContext):
@@ -156,13 +159,13 @@ def excluded_walks(ctx: StageContext, exclude: str) -> dict[str, str]:
         Table(
             "gpmap",
             Role.MAP,
-            ("x_m", "y_m", "bssid", "mean_dbm", "var_db2"),
+            MAP_COLUMNS,
             doc="one access point's predicted RSS at one grid point",
         ),
         Table(
             "gpmap_params",
             None,
-            ("bssid", "n_heard", "length_scale_m", "signal_std_db", "noise_std_db"),
+            PARAMS_COLUMNS,
             doc="one access point's fitted GP hyperparameters",
         ),
     ),
@@ -271,13 +274,13 @@ def truth_readings(ctx: StageContext, max_age_ms: int) -> tuple[pd.DataFrame, li
         Table(
             "gpmap_ref",
             Role.REFERENCE_MAP,
-            ("x_m", "y_m", "bssid", "mean_dbm", "var_db2"),
+            MAP_COLUMNS,
             doc="one access point's reference RSS at one grid point",
         ),
         Table(
             "gpmap_ref_params",
             None,
-            ("bssid", "n_heard", "length_scale_m", "signal_std_db", "noise_std_db"),
+            PARAMS_COLUMNS,
             doc="one access point's fitted GP hyperparameters",
         ),
         Table(
