@@ -19,11 +19,11 @@ import pandas as pd
 from pfsurvey.pipeline.registry import (
     CONTRACT_PRODUCTS,
     Role,
-    get_stage,
     load_all_stages,
     table_for,
     tables_for,
     topo_order,
+    trajectory_method,
 )
 from pfsurvey.pipeline.store import ArtefactStore
 
@@ -85,12 +85,12 @@ def method_for(role: Role) -> str:
     """The evaluation's method name of the trajectory table playing ``role``
     (`pfsurvey.evaluate` rows' ``method``)."""
     stage, table = table_for(role) or (None, None)
-    if stage is None:
+    if stage is None or table is None:
         raise KeyError(f"no registered stage provides the role {role}")
-    for sc in get_stage(stage).scores:
-        if sc.table == table and sc.kind == "trajectory":
-            return str(sc.method_name())
-    raise KeyError(f"the {role} table is not scored as a trajectory")
+    method = trajectory_method(stage, table)
+    if method is None:
+        raise KeyError(f"the {role} table is not scored as a trajectory")
+    return method
 
 
 def final_method() -> str:
@@ -106,12 +106,8 @@ def filter_stages() -> list[str]:
 def filter_methods() -> list[str]:
     """The evaluation's method names of every trajectory (the filters), pipeline order: the
     final one last."""
-    out = []
-    for stage, table in tables_for(Role.TRAJECTORY):
-        for sc in get_stage(stage).scores:
-            if sc.table == table and sc.kind == "trajectory":
-                out.append(str(sc.method_name()))
-    return out
+    methods = (trajectory_method(stage, table) for stage, table in tables_for(Role.TRAJECTORY))
+    return [m for m in methods if m is not None]
 
 
 def run_records(art: str | Path) -> list[dict[str, Any]]:

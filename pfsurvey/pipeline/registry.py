@@ -67,6 +67,7 @@ __all__ = [
     "table_for",
     "tables_for",
     "product_for",
+    "trajectory_method",
     "trajectory_methods",
     "declared_figures",
     "TRAJECTORIES",
@@ -445,6 +446,15 @@ def product_for(role: Role | str) -> str | None:
         if st.publish is not None and st.publish.role == role and st.publish.writer is None:
             return st.publish.product
     return next((p.product for p in CONTRACT_PRODUCTS if p.role == role), None)
+
+
+def trajectory_method(stage_name: str, table: str) -> str | None:
+    """The evaluation's method name (`Score.method_name`) of ``table`` of ``stage_name`` where
+    it is scored as a trajectory, else None."""
+    for sc in get_stage(stage_name).scores:
+        if sc.table == table and sc.kind == "trajectory":
+            return str(sc.method_name())
+    return None
 
 
 def trajectory_methods() -> list[Score]:

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from pfsurvey.pipeline.registry import Role, get_stage, table_for, tables_for
+from pfsurvey.pipeline.registry import Role, table_for, tables_for, trajectory_method
 from pfsurvey.pipeline.store import Manifest
 from pfsurvey.pipeline.view import DONE, RunView
 
@@ -296,5 +296,4 @@ def final_method() -> str | None:
     got = table_for(Role.TRAJECTORY)
     if got is None:
         return None
-    sc = next((sc for sc in get_stage(got[0]).scores if sc.table == got[1]), None)
-    return str(sc.method_name()) if sc is not None else got[1]
+    return trajectory_method(*got) or got[1]
