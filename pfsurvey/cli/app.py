@@ -101,12 +101,12 @@ def _dry_run(bdirs, out, cfg, stages, walks, force, verbose) -> None:
 
 
 def _say_if_compiling() -> None:
-    """Say so before a run whose filter tasks compile numba's kernels (a minute or two, once)."""
+    """Say so before a run whose filter tasks compile numba's kernels (up to a minute, once)."""
     from pfsurvey.pipeline.warm import kernels_cold
 
     if kernels_cold():
         typer.echo(
-            "compiling the filter kernels with numba (first run only, a minute or two on 2 "
+            "compiling the filter kernels with numba (first run only, up to a minute on 2 "
             f"cores; later runs load them from {os.environ.get('NUMBA_CACHE_DIR')}) ...",
             err=True,
         )
