@@ -3,12 +3,15 @@
 
     python -W ignore benchmarks/accuracy/n_curve.py --work DIR [--sets site1 site2 sim1-5 sim6-10]
         [--n-max 8216 16433 32866] [--seeds 1 2 3] [--schemes paper lineage]
-        [--data DIR | $PFSURVEY_ILC20] [--workers 2] [--duration 600] [--set key=value ...]
+        [--ess 0.25 0.5 0.75 1.0] [--data DIR | $PFSURVEY_ILC20] [--workers 2]
+        [--duration 600] [--set key=value ...]
 
 Each data set is imported (ILC20 ``site1/F1``, ``site2/F8``) or simulated (office walks, one
 per seed: ``sim1-5`` is seeds 1-5, ``sim6-10`` seeds 6-10) into ``--work`` once, and run up
 to ``pf2`` by `pfsurvey.pipeline.graph.run_pipeline` for every (scheme, n_max, seed) with
-``pf2.resampling``, ``pf2.n_max``, ``pf2.n_min = min(16433, n_max)`` and ``pf2.seed`` set;
+``pf2.resampling``, ``pf2.n_max``, ``pf2.n_min = min(16433, n_max)`` and ``pf2.seed`` set
+(and, with ``--ess``, each ``pf2.ess_threshold`` in turn: a row's scheme then reads
+``lineage, ess 0.5``; "paper" ignores the key, so give ``--ess`` with ``--schemes lineage``);
 the stages before PF2 are cached in ``--work`` and computed once. Scores: PF2's errors
 pooled over the walks (ILC20: at the waypoints, `pfsurvey.evaluate.evaluate`; simulated:
 at every step against the dense truth, with the room accuracy within ±500 ms as
@@ -118,6 +121,13 @@ def main() -> None:
     ap.add_argument("--n-max", type=int, nargs="*", default=[8216, 16433, 32866])
     ap.add_argument("--seeds", type=int, nargs="*", default=[1, 2, 3])
     ap.add_argument("--schemes", nargs="*", default=["paper", "lineage"])
+    ap.add_argument(
+        "--ess",
+        type=float,
+        nargs="*",
+        default=None,
+        help="pf2.ess_threshold values to sweep (default: the config's)",
+    )
     ap.add_argument("--data", type=Path, default=os.environ.get("PFSURVEY_ILC20"))
     ap.add_argument("--work", type=Path, required=True)
     ap.add_argument("--workers", type=int, default=2)
@@ -136,7 +146,10 @@ def main() -> None:
             f"A-{ILC_SETS[name].replace('/', '-')}" if name in ILC_SETS else f"A-{name}"
         )
         rows = []
-        for scheme in args.schemes:
+        labels = []
+        for scheme, ess in [(s, e) for s in args.schemes for e in (args.ess or [None])]:
+            label = scheme if ess is None else f"{scheme}, ess {ess:g}"
+            labels.append(label)
             for n in args.n_max:
                 for seed in args.seeds:
                     sets = [
@@ -145,12 +158,13 @@ def main() -> None:
                         f"pf2.n_max={n}",
                         f"pf2.n_min={min(N_MIN, n)}",
                         f"pf2.seed={seed}",
+                        *([] if ess is None else [f"pf2.ess_threshold={ess}"]),
                     ]
                     sec, walks = run_one(bdirs, art, sets, args.workers)
                     p50, p90, room = score(name, art)
-                    rows.append((scheme, n, seed, p50, p90, room, sec, walks))
+                    rows.append((label, n, seed, p50, p90, room, sec, walks))
                     print(
-                        f"{name} {scheme} {n} seed {seed}: {p50:.2f} / {p90:.2f} m, "
+                        f"{name} {label} {n} seed {seed}: {p50:.2f} / {p90:.2f} m, "
                         f"{sec:.2f} s/walk ({walks} walks), load {os.getloadavg()[0]:.2f}",
                         file=sys.stderr,
                         flush=True,
@@ -165,7 +179,7 @@ def main() -> None:
         print(
             "| scheme | n_max | p50 m | p90 m | rooms ±500 ms | pf2 s / walk |\n|---|---|---|---|---|---|"
         )
-        for scheme in args.schemes:
+        for scheme in labels:
             for n in args.n_max:
                 g = [r for r in rows if r[0] == scheme and r[1] == n]
 
