@@ -155,8 +155,8 @@ class FilterConfig:
         "lineage: resample a weighted generation whose ESS is below this share of N",
         note=(
             'ours (issue 25): "lineage" resamples a weighted generation whose effective '
-            "sample size is below this share of its particle count (the textbook 0.5; not "
-            "tuned)."
+            "sample size is below this share of its particle count (the textbook 0.5; "
+            "tuned for PF2 only, see [pf2])."
         ),
         neutral=0.5,
     )
@@ -365,9 +365,12 @@ class PF2Config(FilterConfig):
         "ess_threshold",
         0.5,
         note=(
-            "ours (issue 25): as in [pf1] (0.5, not tuned). With simulated taps every 60 s, "
-            "1.0 (resample at every weighted step) gave PF2 p90 0.75 against 0.69 m "
-            "(benchmarks/accuracy/checkin_sim.py)."
+            "ours (issue 25): as in [pf1]. Tuned over 0.25 / 0.5 / 0.75 / 1.0 (1.0: resample "
+            "at every weighted step), n_max 16433, filter seeds 1-3 (1-6 with taps): no value "
+            "beats 0.5 beyond the seed spread on ILC20 site1/F1 (start only, end tap, every "
+            "2nd waypoint) or simulated seeds 1-5 (no taps, a tap every 60 s); 0.25 loses "
+            "with dense taps (site1/F1 every:2 p90 1.97 against 1.93 m). 0.5 resamples 40-70 "
+            "times in a 10-minute walk's 170-280 weighted steps (benchmarks/results/n_curve.md)."
         ),
     )
     seed: int = inherit(FilterConfig, "seed", 1, note="ours: base seed, as in [pf1].")
