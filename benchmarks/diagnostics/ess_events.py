@@ -95,7 +95,7 @@ def main() -> None:
                 scheduler="sync",
                 stages=[final_stage()],
                 walks=walks,
-                force=["pf2"],
+                force=[final_stage()],
             )
         finally:
             undo()
