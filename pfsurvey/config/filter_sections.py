@@ -560,6 +560,61 @@ class PF2Config(FilterConfig):
         ),
         neutral=1.0,
     )
+    checkin_wallfree_stride_sd_frac: float = key(
+        0.2,
+        Num(0, 0.5),
+        "fraction",
+        "on a floor without walls: own-stride sd of a walk with check-ins (0 = as with walls)",
+        note=(
+            "ours (issue 22): on a walk with check-ins on a floor without interior walls "
+            "(import-gsd --no-floorplan) the taps are the only position information, so "
+            "PF2's motion model there is one the taps can calibrate: every particle carries "
+            "its own stride (this sd, a fraction of l, drawn at the start; 0 = "
+            "checkin_stride_sd_frac), drifting by checkin_wallfree_stride_drift_frac a step, "
+            "with the i.i.d. length noise checkin_wallfree_sigma_l_frac and the heading noise "
+            "checkin_wallfree_sigma_dtheta_deg. Measured on IPIN 2023 (--checkins every:2, "
+            "taps declared 0.3 m; accuracy/accuracy_ipin.py, results/checkins.md): PF2 "
+            "0.70 / 2.03 m with the walls' model, 0.46-0.50 / 1.25-1.30 m (filter seeds 1-3) "
+            "with 0.2 / 0.01 / 0.2 / 1.5 deg, against the rotate-and-scale baseline's "
+            "0.46 / 1.34; without the own stride 1.11 / 3.32 m. On floors with walls the same "
+            "model cost the simulated walks with taps every 60 s (p90 0.69 -> 1.16 m), so it "
+            "applies without walls only."
+        ),
+    )
+    checkin_wallfree_stride_drift_frac: float = key(
+        0.01,
+        Num(0, 0.5),
+        "fraction",
+        "on a floor without walls: per-step drift sd of a particle's own stride (fraction of l)",
+        note=(
+            "ours (issue 22): see checkin_wallfree_stride_sd_frac. IPIN 2023 every:2: 0.01 "
+            "and 0.02 alike (0.55 / 1.37 and 0.54 / 1.33 m at 1 deg heading noise, seed 1), "
+            "0 a little worse (0.58 / 1.29 m, seed 1, length noise 0.1)."
+        ),
+    )
+    checkin_wallfree_sigma_l_frac: float = key(
+        0.2,
+        Num(0, 1),
+        "fraction",
+        "on a floor without walls: a walk with check-ins' step length noise (0 = sigma_l_frac)",
+        note=(
+            "ours (issue 22): see checkin_wallfree_stride_sd_frac; the paper's 0.5 swamps "
+            "the own stride (IPIN 2023 every:2 with own strides: 0.67 / 1.84 m at 0.5, "
+            "0.50 / 1.28 at 0.2, 0.51 / 1.32 at 0.1, heading noise 1 deg)."
+        ),
+    )
+    checkin_wallfree_sigma_dtheta_deg: float = key(
+        1.5,
+        Num(0, 10),
+        "deg",
+        "on a floor without walls: a walk with check-ins' heading noise (0 = sigma_dtheta_deg)",
+        note=(
+            "ours (issue 22): see checkin_wallfree_stride_sd_frac; the heading diversity a "
+            "tap chooses the walk's heading offset from. IPIN 2023 every:2, filter seeds "
+            "1 / 2: 0.55 / 1.37, 0.48 / 1.29 m at 1 deg; 0.46 / 1.25, 0.48 / 1.27 at 1.5; "
+            "0.54 / 1.17, 0.51 / 1.25 at 2 (0.5, the paper's: 0.67 / 1.84 at length noise 0.5)."
+        ),
+    )
     checkin_interpolate: bool = key(
         False,
         FREE,

@@ -127,8 +127,22 @@ class CheckinsConfig:
             "site1/F1's 583 waypoints after the start against PF2's trajectory at their "
             "times, after a per-walk similarity fit takes out PF2's heading and stride error:"
             " 1.08 m (an upper bound: PF2's local wander is in it; benchmarks/diagnostics/tap_error.py, "
-            "results/checkins.md), so 1.0 m; the GetSensorData importer's POSI taps declare "
-            "the same."
+            "results/checkins.md), so 1.0 m (GetSensorData's POSI taps: gsd_sigma_m)."
+        ),
+    )
+    gsd_sigma_m: float = key(
+        0.3,
+        POS,
+        "m",
+        "position sigma of a GetSensorData POSI tap (per axis)",
+        note=(
+            "ours, measured (issue 22): position sigma of a GetSensorData POSI tap (per "
+            "axis), m, as import-gsd declares it. GetSensorData taps are pressed on the "
+            "survey's reference marks, whose coordinates are surveyed: on IPIN 2023 the "
+            "rotate-and-scale baseline (PDR between the taps of every:2) lies 0.46 m (p50) "
+            "from the other taps, so at most 0.39 m per axis (Rayleigh), PDR's error "
+            "included. PF2 every:2 (accuracy/accuracy_ipin.py, results/checkins.md): "
+            "0.55 / 1.37 m at 0.3, 0.56 / 1.26 at 0.4, 0.70 / 1.44 at 1.0 (checkins.sigma_m)."
         ),
     )
     chain_gap_s: float = key(

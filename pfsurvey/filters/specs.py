@@ -13,6 +13,7 @@ not numbers of their own: they are what the builders give for the declared ``[pf
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
@@ -295,16 +296,33 @@ def filter_specs(
     return FilterSpecs(model, KLDParams.from_config(cfg), init, rec)
 
 
-def checkin_specs(cfg: PF2Config, specs: FilterSpecs) -> FilterSpecs:
+def checkin_specs(cfg: PF2Config, specs: FilterSpecs, wall_free: bool = False) -> FilterSpecs:
     """``specs`` for a walk with check-ins (``[pf2]``'s check-in keys): every particle with
     its own stride, ``checkin_stride_sd_frac`` (start spread) and ``checkin_stride_drift_frac``
     (per-step random walk) of the step length; and the start cloud's heading spread widened
-    by ``checkin_heading_sigma_factor`` (a tap can only choose a heading the cloud holds)."""
+    by ``checkin_heading_sigma_factor`` (a tap can only choose a heading the cloud holds).
+
+    ``wall_free`` (a floor without interior walls, `pfsurvey.floorplan.model.wall_free`):
+    the taps are the walk's only position information, and the model is one they can
+    calibrate: the ``checkin_wallfree_*`` keys (each 0 = as with walls) give the own
+    stride's sd and drift, the i.i.d. step length noise (a fraction of l) and the per-step
+    heading noise (deg)."""
     lm = specs.model.step_length_m
+    sd, drift = cfg.checkin_stride_sd_frac, cfg.checkin_stride_drift_frac
+    sigma_l, sigma_dth = specs.model.sigma_l_m, specs.model.sigma_dtheta_rad
+    if wall_free:
+        if cfg.checkin_wallfree_stride_sd_frac > 0:
+            sd, drift = cfg.checkin_wallfree_stride_sd_frac, cfg.checkin_wallfree_stride_drift_frac
+        if cfg.checkin_wallfree_sigma_l_frac > 0:
+            sigma_l = cfg.checkin_wallfree_sigma_l_frac * lm
+        if cfg.checkin_wallfree_sigma_dtheta_deg > 0:
+            sigma_dth = math.radians(cfg.checkin_wallfree_sigma_dtheta_deg)
     model = replace(
         specs.model,
-        length_sd_m=cfg.checkin_stride_sd_frac * lm,
-        length_drift_m=cfg.checkin_stride_drift_frac * lm,
+        sigma_l_m=sigma_l,
+        sigma_dtheta_rad=sigma_dth,
+        length_sd_m=sd * lm,
+        length_drift_m=drift * lm,
     )
     init = replace(
         specs.init,

@@ -36,7 +36,7 @@ from pfsurvey.floorplan.raster import (
     walls_from_geometry,
 )
 
-__all__ = ["Floorplan", "walls_from_geometry"]
+__all__ = ["Floorplan", "walls_from_geometry", "wall_free"]
 
 _MAX_GRID_CELLS = 1_000_000
 
@@ -479,3 +479,33 @@ class Floorplan:
             a, b, c, d, rid, *self.parallel_args(), float(radius_m), float(room_radius_m), out
         )
         return out.reshape(shape)
+
+
+def wall_free(fp: Floorplan, tol_m: float = 1e-6) -> bool:
+    """Whether no wall can stop a walk inside the floor: the walkable area is convex and
+    every wall lies on its outline (import-gsd ``--no-floorplan``'s bounding box, a plan not
+    drawn yet). A walk there is positioned by its taps alone.
+
+    Parameters
+    ----------
+    fp : Floorplan
+    tol_m : float, m
+        How far a wall's end points may lie from the outline, and the convex hull's area may
+        exceed the walkable area's (in m^2).
+
+    Examples
+    --------
+    >>> import shapely
+    >>> open_box = shapely.box(0.0, 0.0, 10.0, 5.0)
+    >>> wall_free(Floorplan.from_geometry(FloorGeometry(open_box, (), (), (), (), {})))
+    True
+    """
+    area = getattr(fp, "walkable", None)
+    if area is None:  # a stand-in without geometry (tests): walls assumed
+        return False
+    if area.convex_hull.area - area.area > tol_m:
+        return False
+    if len(fp.walls) == 0:
+        return True
+    ends = shapely.points(np.asarray(fp.walls, np.float64).reshape(-1, 2))
+    return bool((shapely.distance(ends, area.boundary) <= tol_m).all())

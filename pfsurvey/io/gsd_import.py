@@ -20,7 +20,7 @@ they are). Recording such logs: docs/recording.md; the command: docs/usage.md. D
   tap is unknown. The walk runs to the log's end (or to its floor-change cut).
 * Taps. truth.parquet keeps every tap of the walk (t_ms on the sensor clock, x_m, y_m);
   checkins.parquet the ones ``checkins`` selects (`pfsurvey.io.checkins`), with the
-  config's ``checkins.sigma_m``. Tap positions: POSI lat/lon through the floor's
+  config's ``checkins.gsd_sigma_m``. Tap positions: POSI lat/lon through the floor's
   georeference, or (``tap_coords``) a CSV ``counter,x_m,y_m`` for logs whose POSI lines
   carry 0, 0. With ``no_floorplan`` and no georeference, the first tap of the first log is
   the origin, x east and y north (rotation 0), shared by every floor this import creates.
@@ -583,7 +583,7 @@ def import_gsd(
     cfg : IngestConfig, optional
         Bad-line budget, no-floorplan margin, tap tolerance, floor-change pressure.
     checkins_cfg : CheckinsConfig, optional
-        The check-ins' sigma_m.
+        The check-ins' sigma_m (``gsd_sigma_m``).
     scheduler, workers, address
         Where the logs are parsed (`pfsurvey.compute.executor.map_jobs`).
     progress : callable(done, total, log file), optional
@@ -606,7 +606,7 @@ def import_gsd(
     """
     t_start = time.perf_counter()
     cfg = cfg or IngestConfig()
-    sigma = (checkins_cfg or CheckinsConfig()).sigma_m
+    sigma = (checkins_cfg or CheckinsConfig()).gsd_sigma_m
     bdir = Path(bdir)
     check_executor(scheduler, workers, address)
     if (opts.floor is None) == (not opts.floor_map):

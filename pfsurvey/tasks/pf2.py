@@ -33,7 +33,11 @@ the mean step of PF1's trajectory (`walk_step_length`; walks of at least
 Check-ins (ours, issue 22): when ingest has a ``checkins`` table (the walk's
 checkins.parquet) and ``use_checkins``, each check-in weighs the particles at the step nearest
 its time (`pfsurvey.filters.checkin_hook`); a tap far from every particle re-seeds the cloud
-around it, with a warning. Without check-ins PF2 runs exactly as before.
+around it, with a warning. On a floor without walls (`pfsurvey.floorplan.model.wall_free`,
+import-gsd ``--no-floorplan``) the taps are the only position information, and the particles
+move by a model the taps can calibrate (``checkin_wallfree_*``: own strides, less length
+noise, more heading noise; `pfsurvey.filters.specs.checkin_specs`). Without check-ins PF2
+runs exactly as before.
 
 Manifest notes: recoveries, closures (closure rows used), closure_steps and straight_steps
 (steps weighted), particles_mean, step_length_m; with check-ins also checkins, checkin_steps,
@@ -70,7 +74,8 @@ __all__ = [
     "STAGE_VERSION",
 ]
 
-STAGE_VERSION = 7  # 6: check-ins weighed (walks without them: unchanged); 7: "lineage", 16433
+STAGE_VERSION = 8  # 6: check-ins weighed (walks without them: unchanged); 7: "lineage", 16433;
+# 8: check-ins on a wall-free floor: the checkin_wallfree_* motion model
 
 #: pf2.step_length choices (checked by `pfsurvey.config.load_config`)
 STEP_LENGTHS = CHOICES[("pf2", "step_length")]
@@ -208,6 +213,7 @@ def run_pf2(
     from pfsurvey.filters.smoothers import smooth
     from pfsurvey.filters.specs import SmootherParams, checkin_specs, filter_specs
     from pfsurvey.filters.tables import snapshot_steps, track_table
+    from pfsurvey.floorplan.model import wall_free
 
     specs = filter_specs(cfg, step_length_m, x0, y0, heading0, heading_sigma)
     if history is None:
@@ -230,7 +236,7 @@ def run_pf2(
     ch = compass_hook_from_config(cfg, compass)
     ck = checkin_hook(cfg, steps, checkins, step_length_m)
     if ck is not None:
-        specs = checkin_specs(cfg, specs)
+        specs = checkin_specs(cfg, specs, wall_free(floorplan))
     extra = [h for h in (ch, ck) if h is not None]
     hist = run_filter(
         steps["dtheta_rad"].to_numpy(np.float64),

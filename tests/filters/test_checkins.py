@@ -5,6 +5,7 @@ the cloud around it instead of killing it."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -13,7 +14,8 @@ from shapely.geometry import LineString, box
 from pfsurvey.config import PF2Config
 from pfsurvey.filters.checkin_hook import CheckinHook, checkin_rows
 from pfsurvey.floorplan.geojson import FloorGeometry
-from pfsurvey.floorplan.model import Floorplan
+from pfsurvey.filters.specs import checkin_specs, filter_specs
+from pfsurvey.floorplan.model import Floorplan, wall_free
 from pfsurvey.tasks.pf2 import run_pf2
 
 CFG = PF2Config(
@@ -23,6 +25,11 @@ CFG = PF2Config(
     bin_theta_deg=2.0,
     use_straight=False,
     checkin_time_sigma_s=0.0,  # the taps here are exact in time
+    # the hall below has walls on its outline only (`wall_free`): these tests are of the
+    # weight under the walls' motion model; the wall-free model's are at the end
+    checkin_wallfree_stride_sd_frac=0.0,
+    checkin_wallfree_sigma_l_frac=0.0,
+    checkin_wallfree_sigma_dtheta_deg=0.0,
 )
 
 
@@ -196,3 +203,66 @@ def test_interpolated_rows_and_weight_along_the_move():
         2, None, np.array([0.0, 0.0]), np.zeros(2), np.array([1.0, 2.0]), np.zeros(2), None
     )
     assert np.isclose(w[1] / w[0], math.exp(-(0.5**2) / 2.0))  # (1.0, 0) vs (0.5, 0) on the tap
+
+
+def test_wall_free_floor_detected():
+    assert wall_free(_hall())
+    outline = box(0, 0, 60, 60)
+    inner = LineString([(30, 0), (30, 40)])
+    walled = Floorplan.from_geometry(
+        FloorGeometry(
+            outline, (LineString(outline.exterior.coords), inner), (("hall", outline),), (), (), {}
+        )
+    )
+    assert not wall_free(walled)
+    ell = box(0, 0, 60, 60).difference(box(30, 30, 60, 60))  # not convex: walls do stop walks
+    assert not wall_free(Floorplan.from_geometry(FloorGeometry(ell, (), (), (), (), {})))
+
+
+def test_wall_free_keys_apply_only_without_walls():
+    specs = filter_specs(PF2Config(), 0.6, 0.0, 0.0, 0.0, None)
+    cfg = PF2Config()
+    walled, free = checkin_specs(cfg, specs, False), checkin_specs(cfg, specs, True)
+    assert walled.model == replace(specs.model, length_sd_m=0.0, length_drift_m=0.0)
+    assert free.model.length_sd_m == cfg.checkin_wallfree_stride_sd_frac * 0.6 > 0
+    assert free.model.length_drift_m == cfg.checkin_wallfree_stride_drift_frac * 0.6
+    assert free.model.sigma_l_m == cfg.checkin_wallfree_sigma_l_frac * 0.6
+    assert free.model.sigma_dtheta_rad == math.radians(cfg.checkin_wallfree_sigma_dtheta_deg)
+    off = PF2Config(
+        checkin_wallfree_stride_sd_frac=0.0,
+        checkin_wallfree_sigma_l_frac=0.0,
+        checkin_wallfree_sigma_dtheta_deg=0.0,
+    )
+    assert checkin_specs(off, specs, True) == checkin_specs(off, specs, False)
+
+
+def test_wall_free_model_follows_dense_taps_between_them():
+    """No walls, true stride 0.6 m against PF2's 0.75 m and the start heading 8 deg off,
+    taps every 10 steps (0.3 m): scored halfway between taps, the wall-free model (own
+    strides, a tap-calibrated heading) beats the walls' model, which can only be pulled to
+    each tap and overshoots again after it."""
+    steps, pos, h0 = _walk(n=80, turn_every=20, stride=0.6, offset_deg=8.0, seed=3)
+    rows = np.arange(10, 80, 10)
+    mid = rows[:-1] + 5
+    walls_model = CFG
+    free_model = PF2Config(
+        **{
+            **CFG.__dict__,
+            **{
+                k: getattr(PF2Config(), k)
+                for k in (
+                    "checkin_wallfree_stride_sd_frac",
+                    "checkin_wallfree_sigma_l_frac",
+                    "checkin_wallfree_sigma_dtheta_deg",
+                )
+            },
+        }
+    )
+    errs = {}
+    for name, cfg in (("walls", walls_model), ("free", free_model)):
+        e = []
+        for seed in range(3):
+            r = _run(steps, pos, h0, _taps(steps, pos, rows, sigma=0.3), seed=seed, cfg=cfg)
+            e.append(np.hypot(r.track.x - pos[:, 0], r.track.y - pos[:, 1])[mid])
+        errs[name] = float(np.mean(e))
+    assert errs["free"] < 0.7 * errs["walls"], errs

@@ -12,6 +12,7 @@ from shapely.geometry import box
 from typer.testing import CliRunner
 
 from pfsurvey.cli import app
+from pfsurvey.config import CheckinsConfig
 from pfsurvey.errors import InputError
 from pfsurvey.floorplan.geojson import write_floorplan
 from pfsurvey.io.building import read_building, read_sensor, read_truth, read_walk_toml, read_wifi
@@ -180,7 +181,7 @@ def test_import_no_floorplan_checkins_and_meta(tmp_path):
     np.testing.assert_allclose(truth[["x_m", "y_m"]].to_numpy(), [t[1:3] for t in taps], atol=1e-6)
     ck = read_checkins(wd / "checkins.parquet")
     assert list(ck["t_ms"]) == [truth["t_ms"].iloc[2]]  # every:2 -> tap 2 only
-    assert (ck["sigma_m"] == 1.0).all() and list(ck["source"]) == ["tap"]
+    assert (ck["sigma_m"] == CheckinsConfig().gsd_sigma_m).all() and list(ck["source"]) == ["tap"]
     assert read_sensor(wd / "rotvec.parquet", "rotvec")["x"].iloc[0] == pytest.approx(0.1)
     assert len(read_wifi(wd / "wifi.parquet")) > 0
 
