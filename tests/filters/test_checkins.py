@@ -13,8 +13,8 @@ from shapely.geometry import LineString, box
 
 from pfsurvey.config import PF2Config
 from pfsurvey.filters.checkin_hook import CheckinHook, checkin_rows
-from pfsurvey.floorplan.geojson import FloorGeometry
 from pfsurvey.filters.specs import checkin_specs, filter_specs
+from pfsurvey.floorplan.geojson import FloorGeometry
 from pfsurvey.floorplan.model import Floorplan, wall_free
 from pfsurvey.tasks.pf2 import run_pf2
 
