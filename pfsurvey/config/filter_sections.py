@@ -581,6 +581,21 @@ class PF2Config(FilterConfig):
             "applies without walls only."
         ),
     )
+    checkin_wallfree_max_interval_s: float = key(
+        60.0,
+        Num(0, inf_ok=True),
+        "s",
+        "the wall-free model needs taps on average at most this far apart",
+        note=(
+            "ours (issue 22): the checkin_wallfree_* model applies on a wall-free floor "
+            "when the walk's taps (the start included) come on average at most this far "
+            "apart, s: its own strides and wider heading noise need taps often enough to "
+            "stay calibrated. IPIN 2023 (accuracy/accuracy_ipin.py, pf2 p50 / p90 m, wall-free"
+            " model against the walls'): every:2 (18 s apart, median of the walks) 0.46 / "
+            "1.25 against 0.70 / 2.03, every:4 (40 s) 0.80 / 2.08 against 1.35 / 3.44, the "
+            "end tap alone (~100 s) 4.74 / 19.27 against 3.02 / 10.88; 60 s lies between."
+        ),
+    )
     checkin_wallfree_stride_drift_frac: float = key(
         0.01,
         Num(0, 0.5),

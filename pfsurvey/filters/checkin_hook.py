@@ -36,7 +36,7 @@ import numpy as np
 from pfsurvey.filters.model import WeightTerm
 from pfsurvey.filters.pf2_hooks import LOG_FLOOR
 
-__all__ = ["CheckinHook", "checkin_rows", "checkin_rows_lead"]
+__all__ = ["CheckinHook", "checkin_rows", "checkin_rows_lead", "mean_tap_interval_s"]
 
 
 def checkin_rows(step_t_ms: np.ndarray, checkin_t_ms: np.ndarray) -> np.ndarray:
@@ -97,6 +97,21 @@ def checkin_rows_lead(
     row = np.clip(np.searchsorted(t, c, side="left"), 1, t.size - 2).astype(np.int64)
     dt = np.maximum(t[row] - t[row - 1], 1.0)
     return row, np.clip((c - t[row]) / dt, -1.0, 2.0)
+
+
+def mean_tap_interval_s(start_t_ms: float, checkin_t_ms: np.ndarray) -> float:
+    """The mean time between a walk's taps, the start included, s: the last check-in's time
+    from the start over the number of check-ins (inf without any).
+
+    Examples
+    --------
+    >>> mean_tap_interval_s(0, np.array([20_000, 40_000, 60_000]))
+    20.0
+    """
+    c = np.asarray(checkin_t_ms, np.float64)
+    if c.size == 0:
+        return float("inf")
+    return float((c.max() - float(start_t_ms)) / 1000.0 / c.size)
 
 
 class CheckinHook(WeightTerm):

@@ -69,6 +69,7 @@ __all__ = [
     "PF2Result",
     "parse_ablations",
     "walk_step_length",
+    "wallfree_model",
     "ABLATIONS",
     "STEP_LENGTHS",
     "STAGE_VERSION",
@@ -213,7 +214,6 @@ def run_pf2(
     from pfsurvey.filters.smoothers import smooth
     from pfsurvey.filters.specs import SmootherParams, checkin_specs, filter_specs
     from pfsurvey.filters.tables import snapshot_steps, track_table
-    from pfsurvey.floorplan.model import wall_free
 
     specs = filter_specs(cfg, step_length_m, x0, y0, heading0, heading_sigma)
     if history is None:
@@ -236,7 +236,7 @@ def run_pf2(
     ch = compass_hook_from_config(cfg, compass)
     ck = checkin_hook(cfg, steps, checkins, step_length_m)
     if ck is not None:
-        specs = checkin_specs(cfg, specs, wall_free(floorplan))
+        specs = checkin_specs(cfg, specs, wallfree_model(cfg, floorplan, steps, checkins))
     extra = [h for h in (ch, ck) if h is not None]
     hist = run_filter(
         steps["dtheta_rad"].to_numpy(np.float64),
@@ -250,6 +250,22 @@ def run_pf2(
     )
     track = smooth(cfg.smoother, hist, SmootherParams(), floorplan, rng)
     return PF2Result(hist, track, track_table(steps, hist, track), hook, ck)
+
+
+def wallfree_model(cfg: PF2Config, floorplan, steps: pd.DataFrame, checkins) -> bool:
+    """Does a walk with check-ins move by the ``checkin_wallfree_*`` model? On a wall-free
+    floor (`pfsurvey.floorplan.model.wall_free`) whose taps come on average at most
+    ``checkin_wallfree_max_interval_s`` apart (the start included,
+    `pfsurvey.filters.checkin_hook.mean_tap_interval_s`): the own strides and the wider
+    heading noise need taps often enough to keep them calibrated (IPIN 2023: every second
+    or fourth tap, 18 / 40 s apart, gained; an end tap alone, ~100 s, lost)."""
+    from pfsurvey.filters.checkin_hook import mean_tap_interval_s
+    from pfsurvey.floorplan.model import wall_free
+
+    if checkins is None or not len(checkins) or not len(steps):
+        return False
+    gap = mean_tap_interval_s(float(steps["t_ms"].iloc[0]), checkins["t_ms"].to_numpy(np.float64))
+    return gap <= cfg.checkin_wallfree_max_interval_s and wall_free(floorplan)
 
 
 def checkin_hook(

@@ -12,11 +12,11 @@ import pandas as pd
 from shapely.geometry import LineString, box
 
 from pfsurvey.config import PF2Config
-from pfsurvey.filters.checkin_hook import CheckinHook, checkin_rows
+from pfsurvey.filters.checkin_hook import CheckinHook, checkin_rows, mean_tap_interval_s
 from pfsurvey.filters.specs import checkin_specs, filter_specs
 from pfsurvey.floorplan.geojson import FloorGeometry
 from pfsurvey.floorplan.model import Floorplan, wall_free
-from pfsurvey.tasks.pf2 import run_pf2
+from pfsurvey.tasks.pf2 import run_pf2, wallfree_model
 
 CFG = PF2Config(
     n_min=800,
@@ -266,3 +266,15 @@ def test_wall_free_model_follows_dense_taps_between_them():
             e.append(np.hypot(r.track.x - pos[:, 0], r.track.y - pos[:, 1])[mid])
         errs[name] = float(np.mean(e))
     assert errs["free"] < 0.7 * errs["walls"], errs
+
+
+def test_wallfree_model_needs_taps_often_enough():
+    steps, pos, _ = _walk(n=400)  # 200 s
+    cfg = PF2Config()
+    often = _taps(steps, pos, np.arange(40, 400, 40))  # every 20 s
+    rare = _taps(steps, pos, np.array([380]))  # one tap 190 s in
+    assert wallfree_model(cfg, _hall(), steps, often)
+    assert not wallfree_model(cfg, _hall(), steps, rare)
+    assert wallfree_model(PF2Config(checkin_wallfree_max_interval_s=math.inf), _hall(), steps, rare)
+    assert not wallfree_model(cfg, _hall(), steps, None)
+    assert mean_tap_interval_s(0, np.array([])) == math.inf
