@@ -33,7 +33,11 @@ the mean step of PF1's trajectory (`walk_step_length`; walks of at least
 Check-ins (ours, issue 22): when ingest has a ``checkins`` table (the walk's
 checkins.parquet) and ``use_checkins``, each check-in weighs the particles at the step nearest
 its time (`pfsurvey.filters.checkin_hook`); a tap far from every particle re-seeds the cloud
-around it, with a warning. Without check-ins PF2 runs exactly as before.
+around it, with a warning. On a floor without walls (`pfsurvey.floorplan.model.wall_free`,
+import-gsd ``--no-floorplan``) the taps are the only position information, and the particles
+move by a model the taps can calibrate (``checkin_wallfree_*``: own strides, less length
+noise, more heading noise; `pfsurvey.filters.specs.checkin_specs`). Without check-ins PF2
+runs exactly as before.
 
 Manifest notes: recoveries, closures (closure rows used), closure_steps and straight_steps
 (steps weighted), particles_mean, step_length_m; with check-ins also checkins, checkin_steps,
@@ -65,12 +69,14 @@ __all__ = [
     "PF2Result",
     "parse_ablations",
     "walk_step_length",
+    "wallfree_model",
     "ABLATIONS",
     "STEP_LENGTHS",
     "STAGE_VERSION",
 ]
 
-STAGE_VERSION = 7  # 6: check-ins weighed (walks without them: unchanged); 7: "lineage", 16433
+STAGE_VERSION = 8  # 6: check-ins weighed (walks without them: unchanged); 7: "lineage", 16433;
+# 8: check-ins on a wall-free floor: the checkin_wallfree_* motion model
 
 #: pf2.step_length choices (checked by `pfsurvey.config.load_config`)
 STEP_LENGTHS = CHOICES[("pf2", "step_length")]
@@ -230,7 +236,7 @@ def run_pf2(
     ch = compass_hook_from_config(cfg, compass)
     ck = checkin_hook(cfg, steps, checkins, step_length_m)
     if ck is not None:
-        specs = checkin_specs(cfg, specs)
+        specs = checkin_specs(cfg, specs, wallfree_model(cfg, floorplan, steps, checkins))
     extra = [h for h in (ch, ck) if h is not None]
     hist = run_filter(
         steps["dtheta_rad"].to_numpy(np.float64),
@@ -244,6 +250,22 @@ def run_pf2(
     )
     track = smooth(cfg.smoother, hist, SmootherParams(), floorplan, rng)
     return PF2Result(hist, track, track_table(steps, hist, track), hook, ck)
+
+
+def wallfree_model(cfg: PF2Config, floorplan, steps: pd.DataFrame, checkins) -> bool:
+    """Does a walk with check-ins move by the ``checkin_wallfree_*`` model? On a wall-free
+    floor (`pfsurvey.floorplan.model.wall_free`) whose taps come on average at most
+    ``checkin_wallfree_max_interval_s`` apart (the start included,
+    `pfsurvey.filters.checkin_hook.mean_tap_interval_s`): the own strides and the wider
+    heading noise need taps often enough to keep them calibrated (IPIN 2023: every second
+    or fourth tap, 18 / 40 s apart, gained; an end tap alone, ~100 s, lost)."""
+    from pfsurvey.filters.checkin_hook import mean_tap_interval_s
+    from pfsurvey.floorplan.model import wall_free
+
+    if checkins is None or not len(checkins) or not len(steps):
+        return False
+    gap = mean_tap_interval_s(float(steps["t_ms"].iloc[0]), checkins["t_ms"].to_numpy(np.float64))
+    return gap <= cfg.checkin_wallfree_max_interval_s and wall_free(floorplan)
 
 
 def checkin_hook(
