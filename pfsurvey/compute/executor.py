@@ -19,7 +19,7 @@ from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_compl
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
-from pfsurvey.compute.forkserver import start_worker_server
+from pfsurvey.compute.forkserver import NOT_PRE_SPAWNED, start_worker_server
 from pfsurvey.errors import PFSurveyError
 
 __all__ = [
@@ -102,10 +102,13 @@ def open_client(
     t0 = time.perf_counter()
     cluster = None
     with contextlib.ExitStack() as stack:
-        if not address:  # the nanny reads the start method whenever it (re)starts a worker
-            stack.enter_context(
-                dask.config.set({"distributed.worker.multiprocessing-method": method or "spawn"})
-            )
+        if not address:  # the nanny reads these whenever it (re)starts a worker
+            own: dict[str, str | None] = {
+                "distributed.worker.multiprocessing-method": method or "spawn"
+            }
+            # what a spawned worker must not get either (forked ones never see the nanny's)
+            own.update({f"distributed.nanny.pre-spawn-environ.{k}": None for k in NOT_PRE_SPAWNED})
+            stack.enter_context(dask.config.set(own))
         try:
             if address:
                 client = Client(address, timeout="30s")

@@ -15,7 +15,14 @@ import os
 import sys
 from pathlib import Path
 
-__all__ = ["START_METHODS", "WORKER_PRELOAD", "FORKSERVER_PRELOAD", "start_worker_server"]
+__all__ = [
+    "START_METHODS",
+    "WORKER_PRELOAD",
+    "FORKSERVER_PRELOAD",
+    "NOT_PRE_SPAWNED",
+    "start_worker_server",
+    "worker_pre_spawn_environ",
+]
 
 log = logging.getLogger("pfsurvey")
 
@@ -60,12 +67,35 @@ FORKSERVER_PRELOAD = list(WORKER_PRELOAD)
 
 _server_sys_path: list[str] | None = None
 
+#: the nanny's pre-spawn variables our workers do not get (`worker_pre_spawn_environ`)
+NOT_PRE_SPAWNED = ("MALLOC_TRIM_THRESHOLD_",)
+
+
+def worker_pre_spawn_environ() -> dict[str, str]:
+    """The nanny's pre-spawn environment (``distributed.nanny.pre-spawn-environ``) that an
+    own cluster's workers start with, less `NOT_PRE_SPAWNED`.
+
+    Dask sets ``MALLOC_TRIM_THRESHOLD_=65536`` so that a long-lived worker hands freed
+    memory back to the OS. Setting it also turns off glibc's dynamic mmap threshold, which
+    then stays at 128 KiB: every array above it (a 60,000-sample sensor column, a
+    16,433-particle float64 array) is a fresh ``mmap``, page-faulted in and unmapped again.
+    That made a worker's steps task cost 0.09-0.10 s of CPU against 0.05 s in one process,
+    and its pf2 task a quarter more (issue 25). Our workers live for one run, so they keep
+    glibc's defaults, as ``--scheduler sync`` does; a variable the driver's own environment
+    sets still reaches them.
+    """
+    import dask
+    import distributed  # noqa: F401 - registers the nanny's config
+
+    cfg = dask.config.get("distributed.nanny.pre-spawn-environ") or {}
+    return {k: str(v) for k, v in cfg.items() if v is not None and k not in NOT_PRE_SPAWNED}
+
 
 def start_worker_server(start_method: str) -> str:
     """Start the forkserver now (idempotent), so that its imports overlap planning.
 
-    The nanny's pre-spawn environment (one BLAS thread per worker, malloc trimming) goes
-    into the server's environment first: forked workers inherit it, not the nanny's.
+    The nanny's pre-spawn environment (one BLAS thread per worker; `worker_pre_spawn_environ`)
+    goes into the server's environment first: forked workers inherit it, not the nanny's.
 
     Returns
     -------
@@ -83,12 +113,8 @@ def start_worker_server(start_method: str) -> str:
     import multiprocessing
     from multiprocessing import forkserver
 
-    import dask
-    import distributed  # noqa: F401 - registers the nanny's config
-
-    for k, v in (dask.config.get("distributed.nanny.pre-spawn-environ") or {}).items():
-        if v is not None:
-            os.environ.setdefault(k, str(v))
+    for k, v in worker_pre_spawn_environ().items():
+        os.environ.setdefault(k, v)
     multiprocessing.get_context("forkserver").set_forkserver_preload(FORKSERVER_PRELOAD)
     try:
         with _server_import_path():

@@ -15,6 +15,9 @@ from pfsurvey.pipeline.plan import make_plan
 
 PLUGINS = Path(__file__).resolve().parents[1] / "plugins"
 
+#: the shell's setting, read before any test here starts a forkserver or a nanny
+SHELL_MALLOC_TRIM = os.environ.get("MALLOC_TRIM_THRESHOLD_")
+
 
 def test_bottom_levels_run_walk_chains_first_and_building_tasks_last(tiny_building, tmp_path):
     plan = make_plan([tiny_building], tmp_path / "art", Config())
@@ -64,6 +67,13 @@ def test_own_local_cluster_runs_a_plugin_stage_in_worker_processes(
     assert all(0.0 <= r["cpu_s"] < r["elapsed_s"] for r in doc["tasks"] if r["stage"] == "slowtoy")
     store_dirs = list((art / "cache" / "slowtoy").glob("*/*"))
     assert len(store_dirs) == sum(r["stage"] == "slowtoy" for r in res.records) == 2
+    # the nanny's pre-spawn environment less dask's malloc trimming, which pins glibc's
+    # mmap threshold at 128 KiB (worker_pre_spawn_environ): only the shell's own setting
+    for d in store_dirs:
+        notes = json.loads((d / "manifest.json").read_text())["notes"]
+        assert notes["env_OMP_NUM_THREADS"] == "1"
+        assert notes["env_MALLOC_TRIM_THRESHOLD_"] == SHELL_MALLOC_TRIM
+    assert os.environ.get("MALLOC_TRIM_THRESHOLD_") == SHELL_MALLOC_TRIM  # nor the driver
 
 
 def test_a_forkserver_that_fails_to_start_falls_back_to_spawn(monkeypatch):

@@ -13,6 +13,9 @@ from pfsurvey.pipeline.registry import stage
 def slowtoy(ctx, cfg):
     time.sleep(float(os.environ.get("SLOWTOY_S", "0.4")))
     acc = ctx.read("ingest", "accel")
+    # the worker's start environment (tests/pipeline/test_scheduling.py)
+    for var in ("MALLOC_TRIM_THRESHOLD_", "OMP_NUM_THREADS"):
+        ctx.note(f"env_{var}", os.environ.get(var))
     return {
         "slowtoy": pd.DataFrame(
             {"t_ms": acc["t_ms"].to_numpy(), "v": np.arange(len(acc), dtype=float)}
