@@ -169,8 +169,18 @@ class PathStore:
         self.kept_max = 0  # most nodes left by a compaction (the tree's size)
 
     def reserve(self, n: int) -> int:
-        """Make room for a generation of ``n``; returns its start index."""
+        """Make room for a generation of ``n``; returns its start index.
+
+        A generation that does not fit compacts the tree first and grows the buffer only if
+        it still does not fit: growing copies every stored node into a buffer 1.5x the size
+        while the old one is alive, and the buffer never shrinks (issue 25: the 60-minute
+        walk's PF2 peak). Compacting earlier than `commit` would changes no output: the
+        dropped nodes have no descendant in the live generation.
+        """
         end = self.offsets[-1]
+        if end + n > self.buf.cap and end > self.kept:
+            self.compact()
+            end = self.offsets[-1]
         self.buf.ensure(end + n, keep=end)
         return end
 
@@ -272,8 +282,9 @@ def compact_tree(x, y, th, w, parent, off):  # pragma: no cover - compiled
     -------
     kept : int
         Nodes left.
-    newidx : (P,) int64
-        New index of each old node, -1 if dropped.
+    newidx : (P,) parent's dtype
+        New index of each old node, -1 if dropped (int32 with float32 storage: it lives
+        beside the stored nodes while the tree is at its largest, 4 bytes a node less).
     """
     G = off.size - 1
     P = off[G]
@@ -283,7 +294,7 @@ def compact_tree(x, y, th, w, parent, off):  # pragma: no cover - compiled
     for i in range(P - 1, -1, -1):
         if mark[i] and parent[i] >= 0:
             mark[parent[i]] = True
-    newidx = np.full(P, -1, np.int64)
+    newidx = np.full(P, -1, parent.dtype)
     j = 0
     for g in range(G):
         lo = off[g]

@@ -23,7 +23,7 @@ from reference_runs import (
     table_digest,
 )
 
-from pfsurvey.filters.paths import PathHistory, compact_tree, history_mode
+from pfsurvey.filters.paths import PathHistory, PathStore, compact_tree, history_mode
 from pfsurvey.filters.pf import InitSpec, KLDParams, RecoverySpec, StepModel, run_filter
 from pfsurvey.filters.pf2_hooks import PF2Hook, ancestors_at, closure_partners, trace_ancestors
 from pfsurvey.filters.smoothers import prune_mask, smooth
@@ -134,6 +134,40 @@ def test_compaction_bounds_the_stored_nodes_on_a_long_walk():
     assert h.extra["peak_nodes"] <= 2 * h.extra["tree_nodes_max"] + 17 * N
     assert h.extra["peak_nodes"] < T * N / 20  # the full history: T N
     assert h.x.size <= h.extra["tree_nodes_max"]
+
+
+def _drive(store: PathStore, T: int = 300, n: int = 50, seed: int = 0) -> PathHistory:
+    """Generations of ``n`` with parents drawn among 5 of the last one's particles (most
+    lineages die at once), written through the store as `run_filter` writes them."""
+    rng = np.random.default_rng(seed)
+    for t in range(T):
+        vals = rng.random((4, n))
+        few = rng.integers(0, n, 5)
+        local = few[rng.integers(0, 5, n)]
+        lo = store.reserve(n)
+        pbase = store.offsets[-2] if t else 0  # read after reserve, as the filter does
+        b = store.buf
+        b.x[lo : lo + n], b.y[lo : lo + n] = vals[0], vals[1]
+        b.th[lo : lo + n], b.w[lo : lo + n] = vals[2], vals[3]
+        b.parent[lo : lo + n] = pbase + local if t else -1
+        store.commit(n, False, n)
+    return store.finish(np.zeros(T), StepModel())
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_a_generation_that_does_not_fit_compacts_before_the_buffer_grows(dtype):
+    """`PathStore.reserve` compacts instead of growing while the tree fits: the same
+    history, node for node, as a store that never runs short, in a fraction of the buffer."""
+    snaps = (0, 40, 299)
+    small, big = PathStore(dtype, snaps, cap=200), PathStore(dtype, snaps, cap=300 * 50)
+    a, b = _drive(small), _drive(big)
+    for name in ("x", "y", "theta", "w", "parent", "offsets", "n_particles"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    for t in snaps:
+        for name in ("x", "y", "theta", "w", "node"):
+            assert np.array_equal(getattr(a.snapshots[t], name), getattr(b.snapshots[t], name))
+    assert a.extra["compactions"] > b.extra["compactions"]
+    assert small.buf.cap < 1000 < b.extra["peak_nodes"]  # the commit rule alone: 2 S + 16 N
 
 
 def test_ancestors_at_equals_tracing_each_partner():
