@@ -171,17 +171,22 @@ class PathStore:
     def reserve(self, n: int) -> int:
         """Make room for a generation of ``n``; returns its start index.
 
-        A generation that does not fit compacts the tree first and grows the buffer only if
-        it still does not fit: growing copies every stored node into a buffer 1.5x the size
-        while the old one is alive, and the buffer never shrinks (issue 25: the 60-minute
-        walk's PF2 peak). Compacting earlier than `commit` would changes no output: the
-        dropped nodes have no descendant in the live generation.
+        A generation that does not fit compacts the tree first, and the buffer grows only
+        when the tree then leaves less than ``gap`` such generations of room (so that a
+        compaction still comes at most every ``gap`` generations): growing copies every
+        stored node into a buffer 1.5x the size while the old one is alive, and the buffer
+        never shrinks (issue 25: the 60-minute walk's PF2 peak). Compacting earlier than
+        `commit` would changes no output: the dropped nodes have no descendant in the live
+        generation.
         """
         end = self.offsets[-1]
-        if end + n > self.buf.cap and end > self.kept:
-            self.compact()
-            end = self.offsets[-1]
-        self.buf.ensure(end + n, keep=end)
+        if end + n > self.buf.cap:
+            if end > self.kept:
+                self.compact()
+                end = self.offsets[-1]
+            room = (1 + self.gap) * n
+            if end + room > self.buf.cap:
+                self.buf.ensure(end + room, keep=end)
         return end
 
     def commit(self, n: int, recovered: bool, drawn: int) -> None:

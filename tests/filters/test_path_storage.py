@@ -156,18 +156,20 @@ def _drive(store: PathStore, T: int = 300, n: int = 50, seed: int = 0) -> PathHi
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
 def test_a_generation_that_does_not_fit_compacts_before_the_buffer_grows(dtype):
-    """`PathStore.reserve` compacts instead of growing while the tree fits: the same
-    history, node for node, as a store that never runs short, in a fraction of the buffer."""
+    """`PathStore.reserve` compacts instead of growing while the tree leaves room: the same
+    history, node for node, as a store that never runs short, in less buffer than the
+    commit rule alone (2 S + gap N) fills, and still a compaction at most every ``gap``
+    generations (no compaction at every step when the tree nearly fills the buffer)."""
     snaps = (0, 40, 299)
-    small, big = PathStore(dtype, snaps, cap=200), PathStore(dtype, snaps, cap=300 * 50)
+    small, big = PathStore(dtype, snaps, gap=4, cap=200), PathStore(dtype, snaps, 4, 300 * 50)
     a, b = _drive(small), _drive(big)
     for name in ("x", "y", "theta", "w", "parent", "offsets", "n_particles"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     for t in snaps:
         for name in ("x", "y", "theta", "w", "node"):
             assert np.array_equal(getattr(a.snapshots[t], name), getattr(b.snapshots[t], name))
-    assert a.extra["compactions"] > b.extra["compactions"]
-    assert small.buf.cap < 1000 < b.extra["peak_nodes"]  # the commit rule alone: 2 S + 16 N
+    assert b.extra["compactions"] < a.extra["compactions"] <= 2 * 300 // 4
+    assert small.buf.cap < 0.8 * b.extra["peak_nodes"]
 
 
 def test_ancestors_at_equals_tracing_each_partner():
