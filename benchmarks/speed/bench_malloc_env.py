@@ -1,6 +1,6 @@
 """A stage's CPU time with and without dask's MALLOC_TRIM_THRESHOLD_ (issue 25, item 4).
 
-    python benchmarks/speed/bench_malloc_env.py [--work DIR] [--stages steps pf1 pf2]
+    python benchmarks/speed/bench_malloc_env.py [--work DIR] [--stages S ...]
         [--reps 5] [--rounds 2] [--duration-s 600]
 
 Dask's nanny starts its workers with ``MALLOC_TRIM_THRESHOLD_=65536``
@@ -11,7 +11,8 @@ forkserver's environment, so every worker ran that way
 (`pfsurvey.compute.forkserver.worker_pre_spawn_environ`).
 
 Simulates one 10-minute office walk (``--duration-s``; kept under ``--work``), runs the
-pipeline up to ``--stages`` once, then, per round, one child process per variant (glibc's
+pipeline up to ``--stages`` once (default: dead reckoning and the filters, the steps
+stage, PF1 and PF2 as the registry names them), then, per round, one child process per variant (glibc's
 defaults; ``MALLOC_TRIM_THRESHOLD_=65536``), the variants alternating, each rerunning every
 stage ``--reps`` times (``force``, ``sync``, in one warm process). Prints per stage and
 variant the median and best of the tasks' ``cpu_s`` (run.json) over all rounds, and the
@@ -67,11 +68,14 @@ def main() -> None:
         bdir, art, reps, *stages = sys.argv[2:]
         _child(Path(bdir), Path(art), stages, int(reps))
         return
+    from benchmarks.common.artefacts import Role, filter_stages, stage_for
     from benchmarks.common.timing import header, simulate_office
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--work", type=Path, default=None)
-    ap.add_argument("--stages", nargs="+", default=["steps", "pf1", "pf2"])
+    ap.add_argument(
+        "--stages", nargs="+", default=[stage_for(Role.DEAD_RECKONING), *filter_stages()]
+    )
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--duration-s", type=float, default=600.0)
