@@ -83,7 +83,9 @@ def open_client(
         ``tcp://host:port`` of a running scheduler; the client connects and closes, the
         cluster stays.
     dashboard : str, optional
-        Dashboard address of an own cluster (None: no dashboard).
+        Dashboard address of an own cluster (None: no dashboard, and the workers run
+        without dask's statistical profiler, which samples the task's stack every 10 ms:
+        3-11 % of a pf1 task's CPU, issue 25).
     method : str, optional
         Start method of an own cluster's workers (as resolved by
         `pfsurvey.compute.forkserver.start_worker_server`); None: spawn.
@@ -103,11 +105,13 @@ def open_client(
     cluster = None
     with contextlib.ExitStack() as stack:
         if not address:  # the nanny reads these whenever it (re)starts a worker
-            own: dict[str, str | None] = {
+            own: dict[str, str | bool | None] = {
                 "distributed.worker.multiprocessing-method": method or "spawn"
             }
             # what a spawned worker must not get either (forked ones never see the nanny's)
             own.update({f"distributed.nanny.pre-spawn-environ.{k}": None for k in NOT_PRE_SPAWNED})
+            if not dashboard:  # the statistical profiler's samples only show on a dashboard
+                own["distributed.worker.profile.enabled"] = False
             stack.enter_context(dask.config.set(own))
         try:
             if address:

@@ -73,6 +73,7 @@ def test_own_local_cluster_runs_a_plugin_stage_in_worker_processes(
         notes = json.loads((d / "manifest.json").read_text())["notes"]
         assert notes["env_OMP_NUM_THREADS"] == "1"
         assert notes["env_MALLOC_TRIM_THRESHOLD_"] == SHELL_MALLOC_TRIM
+        assert notes["dask_profile"] is False  # no dashboard: no stack sampling either
     assert os.environ.get("MALLOC_TRIM_THRESHOLD_") == SHELL_MALLOC_TRIM  # nor the driver
 
 

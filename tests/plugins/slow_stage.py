@@ -16,6 +16,9 @@ def slowtoy(ctx, cfg):
     # the worker's start environment (tests/pipeline/test_scheduling.py)
     for var in ("MALLOC_TRIM_THRESHOLD_", "OMP_NUM_THREADS"):
         ctx.note(f"env_{var}", os.environ.get(var))
+    import dask
+
+    ctx.note("dask_profile", dask.config.get("distributed.worker.profile.enabled"))
     return {
         "slowtoy": pd.DataFrame(
             {"t_ms": acc["t_ms"].to_numpy(), "v": np.arange(len(acc), dtype=float)}
