@@ -18,7 +18,7 @@ def slowtoy(ctx, cfg):
         ctx.note(f"env_{var}", os.environ.get(var))
     import dask
 
-    ctx.note("dask_profile", dask.config.get("distributed.worker.profile.enabled"))
+    ctx.note("dask_profile", dask.config.get("distributed.worker.profile.enabled", None))
     return {
         "slowtoy": pd.DataFrame(
             {"t_ms": acc["t_ms"].to_numpy(), "v": np.arange(len(acc), dtype=float)}
