@@ -8,7 +8,9 @@ layout (generation after generation, parents as global indices) but, whenever th
 nodes exceed ``2 S + gap * N`` (``S`` the nodes kept by the last compaction, ``N`` the live
 generation's size), it marks the ancestors of the live generation and drops every other
 node (`compact_tree`: stable, so every generation keeps its particles' order; parents
-remapped). What is left is the ancestral tree of the living particles, whose expected size
+remapped); it also compacts when the next generation does not fit in the buffer, which
+grows only when the tree leaves less than ``gap`` generations of room (`PathStore.reserve`).
+What is left is the ancestral tree of the living particles, whose expected size
 is ``T + C N log N`` (a single line of one node a step back to the most recent common
 ancestor, a bush of ``C N log N`` above it); compaction costs O(stored nodes) each time, a
 constant per stored node amortised.
@@ -146,7 +148,8 @@ class PathStore:
     snapshots : iterable of int
         Generations to copy out whole (`PathHistory.snapshots`).
     gap : int
-        Compaction slack: compact when the stored nodes exceed ``2 S + gap * N``.
+        Compaction slack: compact when the stored nodes exceed ``2 S + gap * N``, or when
+        a generation does not fit and the tree leaves room for ``gap`` more.
     cap : int
         Initial node capacity.
     """
