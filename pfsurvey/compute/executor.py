@@ -19,7 +19,7 @@ from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_compl
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
-from pfsurvey.compute.forkserver import start_worker_server
+from pfsurvey.compute.forkserver import NOT_PRE_SPAWNED, start_worker_server
 from pfsurvey.errors import PFSurveyError
 
 __all__ = [
@@ -83,7 +83,9 @@ def open_client(
         ``tcp://host:port`` of a running scheduler; the client connects and closes, the
         cluster stays.
     dashboard : str, optional
-        Dashboard address of an own cluster (None: no dashboard).
+        Dashboard address of an own cluster (None: no dashboard, and the workers run
+        without dask's statistical profiler, which samples the task's stack every 10 ms:
+        3-11 % of a pf1 task's CPU, issue 25).
     method : str, optional
         Start method of an own cluster's workers (as resolved by
         `pfsurvey.compute.forkserver.start_worker_server`); None: spawn.
@@ -102,10 +104,15 @@ def open_client(
     t0 = time.perf_counter()
     cluster = None
     with contextlib.ExitStack() as stack:
-        if not address:  # the nanny reads the start method whenever it (re)starts a worker
-            stack.enter_context(
-                dask.config.set({"distributed.worker.multiprocessing-method": method or "spawn"})
-            )
+        if not address:  # the nanny reads these whenever it (re)starts a worker
+            own: dict[str, str | bool | None] = {
+                "distributed.worker.multiprocessing-method": method or "spawn"
+            }
+            # what a spawned worker must not get either (forked ones never see the nanny's)
+            own.update({f"distributed.nanny.pre-spawn-environ.{k}": None for k in NOT_PRE_SPAWNED})
+            if not dashboard:  # the statistical profiler's samples only show on a dashboard
+                own["distributed.worker.profile.enabled"] = False
+            stack.enter_context(dask.config.set(own))
         try:
             if address:
                 client = Client(address, timeout="30s")

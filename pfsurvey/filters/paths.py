@@ -8,7 +8,9 @@ layout (generation after generation, parents as global indices) but, whenever th
 nodes exceed ``2 S + gap * N`` (``S`` the nodes kept by the last compaction, ``N`` the live
 generation's size), it marks the ancestors of the live generation and drops every other
 node (`compact_tree`: stable, so every generation keeps its particles' order; parents
-remapped). What is left is the ancestral tree of the living particles, whose expected size
+remapped); it also compacts when the next generation does not fit in the buffer, which
+grows only when the tree leaves less than ``gap`` generations of room (`PathStore.reserve`).
+What is left is the ancestral tree of the living particles, whose expected size
 is ``T + C N log N`` (a single line of one node a step back to the most recent common
 ancestor, a bush of ``C N log N`` above it); compaction costs O(stored nodes) each time, a
 constant per stored node amortised.
@@ -146,7 +148,8 @@ class PathStore:
     snapshots : iterable of int
         Generations to copy out whole (`PathHistory.snapshots`).
     gap : int
-        Compaction slack: compact when the stored nodes exceed ``2 S + gap * N``.
+        Compaction slack: compact when the stored nodes exceed ``2 S + gap * N``, or when
+        a generation does not fit and the tree leaves room for ``gap`` more.
     cap : int
         Initial node capacity.
     """
@@ -169,9 +172,24 @@ class PathStore:
         self.kept_max = 0  # most nodes left by a compaction (the tree's size)
 
     def reserve(self, n: int) -> int:
-        """Make room for a generation of ``n``; returns its start index."""
+        """Make room for a generation of ``n``; returns its start index.
+
+        A generation that does not fit compacts the tree first, and the buffer grows only
+        when the tree then leaves less than ``gap`` such generations of room (so that a
+        compaction still comes at most every ``gap`` generations): growing copies every
+        stored node into a buffer 1.5x the size while the old one is alive, and the buffer
+        never shrinks (issue 25: the 60-minute walk's PF2 peak). Compacting earlier than
+        `commit` would changes no output: the dropped nodes have no descendant in the live
+        generation.
+        """
         end = self.offsets[-1]
-        self.buf.ensure(end + n, keep=end)
+        if end + n > self.buf.cap:
+            if end > self.kept:
+                self.compact()
+                end = self.offsets[-1]
+            room = (1 + self.gap) * n
+            if end + room > self.buf.cap:
+                self.buf.ensure(end + room, keep=end)
         return end
 
     def commit(self, n: int, recovered: bool, drawn: int) -> None:
@@ -272,8 +290,9 @@ def compact_tree(x, y, th, w, parent, off):  # pragma: no cover - compiled
     -------
     kept : int
         Nodes left.
-    newidx : (P,) int64
-        New index of each old node, -1 if dropped.
+    newidx : (P,) parent's dtype
+        New index of each old node, -1 if dropped (int32 with float32 storage: it lives
+        beside the stored nodes while the tree is at its largest, 4 bytes a node less).
     """
     G = off.size - 1
     P = off[G]
@@ -283,7 +302,7 @@ def compact_tree(x, y, th, w, parent, off):  # pragma: no cover - compiled
     for i in range(P - 1, -1, -1):
         if mark[i] and parent[i] >= 0:
             mark[parent[i]] = True
-    newidx = np.full(P, -1, np.int64)
+    newidx = np.full(P, -1, parent.dtype)
     j = 0
     for g in range(G):
         lo = off[g]
