@@ -43,6 +43,9 @@ __all__ = [
     "plain",
     "with_dtheta",
     "SELECT_CHUNK",
+    "move_own",
+    "lineage_move",
+    "keep_refilled",
 ]
 
 #: candidates drawn, moved, wall-tested and counted at a time by `propagate_select`
@@ -282,3 +285,145 @@ def propagate_select(
             skip_draws(rng, m - i, own, sdrift, given)
             break
     return used
+
+
+@numba.njit(cache=True, nogil=True)
+def move_own(rng, lo, hi, prev, mp, out, keys):  # pragma: no cover - compiled
+    """Move particles ``lo .. hi - 1`` of ``prev`` (a `Cloud`) once each, as their own
+    child: candidate ``i`` of ``out`` (`Candidates`: x, y, th, with ``mp.own`` ln, and with
+    ``keys`` the KLD bin key) is particle ``i`` moved by ``mp`` (`MoveParams`).
+
+    The draws are `propagate`'s with the given parents ``lo .. hi - 1``, in the same order,
+    and so is the arithmetic: the same candidates. ``out``'s start points and parents are
+    not written (the start point of candidate ``i`` is ``prev.x[i], prev.y[i]``)."""
+    px, py, pth, _, _, pl = prev
+    dtheta, own, l0, sl, sdrift, sth, bxy, bth = mp
+    _, _, out_x, out_y, out_th, out_l, _, out_keys, _, _ = out
+    for a in range(lo, hi):
+        th = pth[a] + dtheta + sth * rng.standard_normal()
+        la = l0
+        if own:
+            la = pl[a]
+            if sdrift > 0.0:
+                la = la + sdrift * rng.standard_normal()
+            out_l[a] = la
+        ln = la + sl * rng.standard_normal()
+        xx = px[a] + ln * math.cos(th)
+        yy = py[a] + ln * math.sin(th)
+        out_x[a] = xx
+        out_y[a] = yy
+        out_th[a] = th
+        if keys:
+            out_keys[a] = bin_key(xx, yy, wrap_from(th, 0.0), bxy, bth)
+
+
+@numba.njit(cache=True, nogil=True)
+def lineage_move(rng, prev, mp, out, cross, stamp, sbase, kld_state, count, chunk):  # pragma: no cover
+    """Every particle of ``prev`` (a `Cloud` of m) moves once and is wall-tested, chunk by
+    chunk (`move_own`, `pfsurvey.floorplan.kernels.crosses_batch`): the unweighted step of
+    the ``"lineage"`` scheme (`pfsurvey.filters.lineage`).
+
+    ``out.alive[i]``: candidate ``i`` crosses no wall. ``cross``, ``stamp``, ``sbase`` are
+    `propagate_select`'s. ``count``: also count the survivors' KLD bins into ``kld_state``
+    (`propagate_select`'s layout; its n_min / n_max should never stop the count); without it
+    (a fixed particle count: the bins cannot change N) no bin key is computed and
+    ``kld_state`` is not touched.
+
+    Returns
+    -------
+    int
+        The survivors.
+    """
+    m = prev[0].size
+    out_x, out_y, out_alive, out_keys = out[2], out[3], out[8], out[7]
+    px, py = prev[0], prev[1]
+    walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny = cross[:9]
+    clear, cx0, cy0, cres, cnx, cny, near_start, near_walls, near_h2 = cross[9:]
+    slots, sstamp, sid, kn, n_min, n_max, req = kld_state
+    hit = np.empty(chunk, np.bool_)
+    survivors = 0
+    i = 0
+    while i < m:
+        c = min(chunk, m - i)
+        move_own(rng, i, i + c, prev, mp, out, count)
+        h = hit[:c]
+        crosses_batch(
+            px[i : i + c],
+            py[i : i + c],
+            out_x[i : i + c],
+            out_y[i : i + c],
+            walls,
+            cell_start,
+            cell_walls,
+            cell_segs,
+            gx0,
+            gy0,
+            cell_m,
+            nx,
+            ny,
+            clear,
+            cx0,
+            cy0,
+            cres,
+            cnx,
+            cny,
+            near_start,
+            near_walls,
+            near_h2,
+            stamp,
+            sbase[0],
+            h,
+        )
+        sbase[0] += c
+        for j in range(c):
+            ok = not h[j]
+            out_alive[i + j] = ok
+            survivors += ok
+        if count:
+            kld_add(out_keys, out_alive, i, i + c, slots, sstamp, sid, kn, n_min, n_max, req)
+        i += c
+    return survivors
+
+
+@numba.njit(cache=True, nogil=True)
+def keep_refilled(alive, n, u, src, own, dst, hist, hbase, pbase):  # pragma: no cover - compiled
+    """The equal-weight generation of the ``"lineage"`` scheme, picked and kept in one pass:
+    systematic resampling of ``n`` from the ``alive`` candidates ((m,) bool, at least one;
+    unit weights, uniform ``u`` in [0, 1)), each pick written as `compact` writes it (``src``
+    the batch as a `Cloud`; candidate ``i``'s parent is ``i``; weights ``1 / n``).
+
+    The same picks, in the same order, with the same arithmetic as
+    `pfsurvey.filters.lineage.systematic_counts` on ``alive`` as 0 / 1 weights followed by
+    `compact` of the expanded indices: the same generation, bit for bit."""
+    x, y, th, _, _, ln = src
+    ox, oy, oth, ow, op, ol = dst
+    hx, hy, hth, hw, hpar = hist
+    m = alive.size
+    total = 0.0
+    for i in range(m):
+        total += 1.0 if alive[i] else 0.0
+    wq = 1.0 / n
+    j = 0
+    c = 1.0 if alive[0] else 0.0
+    for q in range(n):
+        target = (q + u) * total / n
+        while j < m - 1 and c <= target:
+            j += 1
+            c += 1.0 if alive[j] else 0.0
+        k = j
+        while not alive[k] and k > 0:  # rounding past the last survivor
+            k -= 1
+        t = wrap_from(th[k], -math.pi)
+        ox[q] = x[k]
+        oy[q] = y[k]
+        oth[q] = t
+        ow[q] = wq
+        op[q] = k
+        if own:
+            ol[q] = ln[k]
+        r = hbase + q
+        hx[r] = x[k]
+        hy[r] = y[k]
+        hth[r] = t
+        hw[r] = wq
+        hpar[r] = k + pbase

@@ -29,11 +29,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from pfsurvey.filters.kernels import (
-    SELECT_CHUNK,
-    propagate,
-    propagate_select,
-)
+from pfsurvey.filters.kernels import SELECT_CHUNK, lineage_move, propagate
 from pfsurvey.filters.kld import kld_add, kld_need
 from pfsurvey.filters.recovery import recover
 
@@ -169,35 +165,56 @@ def lineage_step(
     kst,
     own_parents,
     keep,
+    keep_refill,
 ):
     """Generation ``t`` by the ``"lineage"`` scheme (`pfsurvey.filters.lineage`): every
     particle of ``prev`` moves once, the KLD rule sets N from the survivors' bins,
     `plan_generation` picks the children; ``mp`` is the step's `MoveParams` as a plain tuple
-    (heading change ``dth``, rad). Returns (generation, equal weights?, the reused own-parent
-    buffer)."""
+    (heading change ``dth``, rad). ``keep(chosen, recovered, drawn, uniform)`` keeps chosen
+    candidates of the batch; ``keep_refill(alive, n, u, drawn)`` keeps the systematic refill
+    of ``n`` from the ``alive`` ones with equal weights (`pfsurvey.filters.kernels.
+    keep_refilled`, what `plan_generation` and ``keep`` give for equal weights, in one pass).
+    Returns (generation, equal weights?, the reused own-parent buffer)."""
     weigh = hook is not None and hook.active(t)
     centre = hook.reseed(t) if hook is not None and weigh else None
     m = int(prev.x.size)
-    if own_parents.size < m:
-        own_parents = np.arange(max(m, int(1.5 * own_parents.size)), dtype=np.int64)
-    parents = own_parents[:m]
     n_target = max(kld.n_min, m)
+    # a fixed particle count (n_min >= n_max): the bins cannot change N, so none are counted
+    count = kld.n_min < kld.n_max
+    gen = None
     chosen = np.empty(0, np.int64)
     uniform = False
     if centre is None:
         batch.ensure(m)
         b = batch
-        no_alias = (np.empty(0), np.empty(0, np.int64), parents)  # laid out as `Ancestors`
-        args = (krng, m, 0, prev.cloud(), no_alias, mp, b.candidates())
         kst.start()
-        slots, sstamp, sid, kn = kst.args(m)[:4]
-        if sel is not None and not weigh:  # move, wall test and bin count in one pass
-            state = (slots, sstamp, sid, kn, NEVER, NEVER, kst.table)
-            propagate_select(*args, *sel, state, SELECT_CHUNK)
-            w = b.w[:m]
-            np.multiply(prev.w, b.alive[:m], out=w)
+        if sel is not None and not weigh:  # move, wall test (and bin count) in one pass
+            grown = kst.args(m) if count else (kst.slots, kst.sstamp, kst.sid, kst.kn)
+            state = (*grown[:4], NEVER, NEVER, kst.table)
+            survivors = lineage_move(krng, prev.cloud(), mp, b.candidates(), *sel, state, count,
+                                     SELECT_CHUNK)
+            k = int(kst.kn[0])
+            if survivors > 0:
+                n_target = kld_target(k, table, kld.n_min, kld.n_max)
+                if prev_equal:
+                    gen = keep_refill(b.alive[:m], n_target, rng.random(), m)
+                else:
+                    if own_parents.size < m:
+                        own_parents = np.arange(
+                            max(m, int(1.5 * own_parents.size)), dtype=np.int64
+                        )
+                    b.parent[:m] = own_parents[:m]
+                    w = b.w[:m]
+                    np.multiply(prev.w, b.alive[:m], out=w)
+                    chosen, uniform = plan_generation(
+                        w, n_target, False, kld.ess_threshold, rng.random()
+                    )
         else:
-            propagate(*args)
+            if own_parents.size < m:
+                own_parents = np.arange(max(m, int(1.5 * own_parents.size)), dtype=np.int64)
+            no_alias = (np.empty(0), np.empty(0, np.int64), own_parents[:m])  # `Ancestors`
+            propagate(krng, m, 0, prev.cloud(), no_alias, mp, b.candidates())
+            slots, sstamp, sid, kn = kst.args(m)[:4]
             alive = b.alive[:m]
             np.logical_not(crosses(b.x0[:m], b.y0[:m], b.x[:m], b.y[:m]), out=alive)
             w = b.w[:m]
@@ -208,33 +225,38 @@ def lineage_step(
             w *= alive
             alive &= w > 0
             kld_add(b.keys, alive, 0, m, slots, sstamp, sid, kn, NEVER, NEVER, kst.table)
-        k, survivors = int(kn[0]), int(kn[1])
-        if survivors > 0:
-            n_target = kld_target(k, table, kld.n_min, kld.n_max)
-            equal = prev_equal and not weigh
-            chosen, uniform = plan_generation(w, n_target, equal, kld.ess_threshold, rng.random())
-    recovered = chosen.size == 0
-    drawn = m
-    if recovered:  # no survivor, or a check-in far from every particle: re-seed
-        chosen, drawn2 = recover(
-            prev,
-            dth,
-            model,
-            recovery,
-            floorplan,
-            kld,
-            table,
-            n_target,
-            recovery.draw_factor * n_target,
-            rng,
-            hook,
-            t,
-            batch,
-            centre,
-        )
-        drawn = drawn2 + (m if centre is None else 0)
-    gen = keep(chosen, recovered, drawn, uniform=uniform)
+            k, survivors = int(kn[0]), int(kn[1])
+            if survivors > 0:
+                n_target = kld_target(k, table, kld.n_min, kld.n_max)
+                equal = prev_equal and not weigh
+                chosen, uniform = plan_generation(
+                    w, n_target, equal, kld.ess_threshold, rng.random()
+                )
+    if gen is None:
+        recovered = chosen.size == 0
+        drawn = m
+        if recovered:  # no survivor, or a check-in far from every particle: re-seed
+            chosen, drawn2 = recover(
+                prev,
+                dth,
+                model,
+                recovery,
+                floorplan,
+                kld,
+                table,
+                n_target,
+                recovery.draw_factor * n_target,
+                rng,
+                hook,
+                t,
+                batch,
+                centre,
+            )
+            drawn = drawn2 + (m if centre is None else 0)
+        gen = keep(chosen, recovered, drawn, uniform=uniform)
+        equal_now = uniform or bool(gen.w.size and gen.w.min() == gen.w.max())
+    else:
+        equal_now = True
     if hook is not None:
         hook.accept(t, gen.parent, gen.x, gen.y, gen.th)
-    equal_now = uniform or bool(gen.w.size and gen.w.min() == gen.w.max())
     return gen, equal_now, own_parents

@@ -16,6 +16,7 @@ from pfsurvey.filters.history import HistoryStore, ParticleHistory
 from pfsurvey.filters.kernels import (
     SELECT_CHUNK,
     compact,
+    keep_refilled,
     kernel_rng,
     move_params,
     plain,
@@ -259,6 +260,7 @@ class SMC:
                 self.kst,
                 self.own_parents,
                 self._keep,
+                self._keep_refill,
             )
         else:
             self._paper_step(t)
@@ -281,7 +283,30 @@ class SMC:
     ) -> Generation:
         """Keep candidates ``chosen`` of the batch as the next generation (working copy and
         stored history)."""
-        kld, n = self.kld, chosen.size
+        own = self.model.own_lengths
+        chosen = np.asarray(chosen, np.int64)
+
+        def write(src, dst, kept, hbase, pbase):
+            compact(src, chosen, uniform, own, dst, kept, hbase, pbase)
+
+        return self._store(chosen.size, recovered, drawn, write)
+
+    def _keep_refill(self, alive: np.ndarray, n: int, u: float, drawn: int) -> Generation:
+        """Keep the systematic refill of ``n`` from the ``alive`` candidates of the batch,
+        with equal weights, as the next generation (`pfsurvey.filters.kernels.keep_refilled`;
+        the ``"lineage"`` scheme's unweighted step)."""
+        own = self.model.own_lengths
+
+        def write(src, dst, kept, hbase, pbase):
+            keep_refilled(alive, n, u, src, own, dst, kept, hbase, pbase)
+
+        return self._store(n, False, drawn, write)
+
+    def _store(self, n: int, recovered: bool, drawn: int, write) -> Generation:
+        """A generation of ``n`` written by ``write(batch, work, stored, hbase, pbase)`` (the
+        kernels' plain tuples; ``hbase`` its first stored index, ``pbase`` the previous
+        generation's) into the working buffer and the stored history."""
+        kld = self.kld
         if self.store is None:  # sized for T generations like the first one
             T = int(self.dtheta.size)
             if self.history == "paths":
@@ -295,9 +320,7 @@ class SMC:
         pbase = store.offsets[-2] if len(store.offsets) > 1 else 0
         wb = self.work[len(store.offsets) % 2]
         wb.ensure(n)
-        src, dst, kept = self.batch.source(), wb.cloud(), store.buf.stored()
-        own = self.model.own_lengths
-        compact(src, np.asarray(chosen, np.int64), uniform, own, dst, kept, hbase, pbase)
+        write(self.batch.source(), wb.cloud(), store.buf.stored(), hbase, pbase)
         store.commit(n, recovered, drawn)
         return Generation(wb, n)
 
