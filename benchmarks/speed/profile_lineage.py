@@ -105,11 +105,12 @@ def _patched(timers: Timers, go):
         saved.append((obj, name, orig))
         setattr(obj, name, timers.wrap(label, orig))
 
-    for name in ("propagate_select", "lineage_fixed_step"):
+    for name in ("propagate_select", "lineage_move"):
         if hasattr(lin, name):
             patch(lin, name, "fused move + wall test (+ KLD count)")
     patch(lin, "plan_generation", "plan_generation (systematic counts)")
     patch(run, "compact", "compact (work + stored copy)")
+    patch(run, "keep_refilled", "keep_refilled (systematic pick + copy)")
     patch(run, "lineage_step", "lineage_step (all)")
     patch(paths, "compact_tree", "path storage: compact_tree")
     patch(paths.PathStore, "commit", "path storage: commit (incl. compact_tree)")

@@ -310,7 +310,10 @@ class SMC:
         if self.store is None:  # sized for T generations like the first one
             T = int(self.dtheta.size)
             if self.history == "paths":
-                self.store = PathStore(self.store_dtype, self.snapshots, cap=64 * max(n, kld.n_min))
+                # untouched capacity costs no memory; the "lineage" tree peaks at ~130 N nodes
+                # (2 x its ~55 N plus the compaction slack), and each growth copies it all
+                cap = 160 * max(n, kld.n_min)
+                self.store = PathStore(self.store_dtype, self.snapshots, cap=cap)
             else:
                 self.store = HistoryStore(self.store_dtype, T * max(n, kld.n_min if T > 1 else n))
             if self.hook is not None:
