@@ -44,6 +44,7 @@ __all__ = [
     "with_dtheta",
     "SELECT_CHUNK",
     "move_own",
+    "sin_cos",
     "lineage_move",
     "keep_refilled",
 ]
@@ -118,6 +119,44 @@ def wrap_from(a, lo):  # pragma: no cover - compiled
     while a < lo:
         a += two_pi
     return a
+
+
+# fdlibm's minimax polynomials of sin and cos on [-pi/4, pi/4] (k_sin.c, k_cos.c) and the
+# two-part pi/2 of its argument reduction (e_rem_pio2.c: the first part has 33 bits, so
+# ``k * _PIO2_1`` is exact for |k| < 2^20)
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+_PIO2_1, _PIO2_1T = 1.57079632673412561417e00, 6.07710050650619224932e-11
+_INV_PIO2 = 6.36619772367581382433e-01
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def sin_cos(a):  # pragma: no cover - compiled
+    """``(sin a, cos a)`` of an angle ``a`` (rad) within +-1e5 rad, inlined polynomials in
+    about two thirds of the time of ``math.sin`` and ``math.cos`` (6.4 against 9.5 ns a pair;
+    the move's trigonometry was a fifth of a "lineage" step). Within 1.2e-16 of them in
+    absolute terms (tests: 1 ulp of 1); other arguments (large, non-finite) go to
+    ``math.sin`` / ``math.cos``."""
+    if not abs(a) < 1e5:
+        return math.sin(a), math.cos(a)
+    k = math.floor(a * _INV_PIO2 + 0.5)
+    r = (a - k * _PIO2_1) - k * _PIO2_1T
+    z = r * r
+    s = r + z * r * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    q = z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    c = w + (((1.0 - w) - hz) + q)
+    quadrant = int(k) & 3
+    if quadrant == 0:
+        return s, c
+    if quadrant == 1:
+        return c, -s
+    if quadrant == 2:
+        return -s, -c
+    return -c, s
 
 
 @numba.njit(cache=True, nogil=True)
@@ -294,8 +333,9 @@ def move_own(rng, lo, hi, prev, mp, out, keys):  # pragma: no cover - compiled
     ``keys`` the KLD bin key) is particle ``i`` moved by ``mp`` (`MoveParams`).
 
     The draws are `propagate`'s with the given parents ``lo .. hi - 1``, in the same order,
-    and so is the arithmetic: the same candidates. ``out``'s start points and parents are
-    not written (the start point of candidate ``i`` is ``prev.x[i], prev.y[i]``)."""
+    and so is the arithmetic but for the trigonometry (`sin_cos`, within 1.2e-16 of
+    `propagate`'s ``math.sin`` / ``math.cos``). ``out``'s start points and parents are not
+    written (the start point of candidate ``i`` is ``prev.x[i], prev.y[i]``)."""
     px, py, pth, _, _, pl = prev
     dtheta, own, l0, sl, sdrift, sth, bxy, bth = mp
     _, _, out_x, out_y, out_th, out_l, _, out_keys, _, _ = out
@@ -308,8 +348,9 @@ def move_own(rng, lo, hi, prev, mp, out, keys):  # pragma: no cover - compiled
                 la = la + sdrift * rng.standard_normal()
             out_l[a] = la
         ln = la + sl * rng.standard_normal()
-        xx = px[a] + ln * math.cos(th)
-        yy = py[a] + ln * math.sin(th)
+        sn, cs = sin_cos(th)
+        xx = px[a] + ln * cs
+        yy = py[a] + ln * sn
         out_x[a] = xx
         out_y[a] = yy
         out_th[a] = th
