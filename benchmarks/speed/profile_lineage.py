@@ -14,7 +14,8 @@ Two splits:
   compaction, the smoother); what is left of a step is its Python;
 * the fused kernel's work, apart: on clouds captured from the run (every 50th generation),
   numba micro-kernels time the random draws alone, the draws and the trigonometry, the whole
-  move (`propagate`, with the bin key and the stores), the wall test (`crosses_batch`, and
+  move (`propagate`, the paper's, with the bin key and the stores; `move_own`, the lineage
+  scheme's), the wall test (`crosses_batch`, and
   the share of moves the clearance raster decides) and the KLD bin count (`kld_add`).
 """
 
@@ -130,7 +131,7 @@ def main() -> None:
     args = ap.parse_args()
     one_core()
     from pfsurvey.config import PF1Config, StepsConfig
-    from pfsurvey.filters.kernels import propagate
+    from pfsurvey.filters.kernels import move_own, propagate
     from pfsurvey.filters.kld import kld_add
     from pfsurvey.filters.run import SMC
     from pfsurvey.filters.smoothers import smooth_pruning
@@ -244,7 +245,12 @@ def main() -> None:
             parts["draws + cos, sin"] += time.process_time() - t0
             t0 = time.process_time()
             propagate(krng, m, 0, prev, anc, mp, cand)
-            parts["propagate (move, bin key, stores)"] += time.process_time() - t0
+            parts["propagate (the paper's move: libm trig, bin key, stores)"] += (
+                time.process_time() - t0
+            )
+            t0 = time.process_time()
+            move_own(krng, 0, m, prev, mp, cand, False)
+            parts["move_own (the lineage move: sin_cos, no bin key)"] += time.process_time() - t0
             t0 = time.process_time()
             crosses_batch(batch.x0[:m], batch.y0[:m], batch.x[:m], batch.y[:m], *cross, stamp, 0, out)
             parts["wall test (crosses_batch)"] += time.process_time() - t0

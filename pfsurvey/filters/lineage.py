@@ -29,11 +29,19 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from pfsurvey.filters.kernels import SELECT_CHUNK, lineage_move, propagate
+from pfsurvey.filters.kernels import SELECT_CHUNK, compact, lineage_move, propagate
 from pfsurvey.filters.kld import kld_add, kld_need
 from pfsurvey.filters.recovery import recover
 
-__all__ = ["systematic_counts", "plan_generation", "kld_target", "lineage_step", "NEVER"]
+__all__ = [
+    "systematic_counts",
+    "plan_generation",
+    "keep_carried",
+    "counts_bins",
+    "kld_target",
+    "lineage_step",
+    "NEVER",
+]
 
 #: an n_min / n_max for `pfsurvey.filters.kld.kld_add` that never stops it (counts all bins)
 NEVER = np.int64(1) << np.int64(62)
@@ -97,6 +105,12 @@ def _ess(w):  # pragma: no cover - compiled
     return s * s / s2 if s2 > 0 else 0.0
 
 
+def counts_bins(kld) -> bool:
+    """Whether a step must count the survivors' KLD bins: not at a fixed particle count
+    (``n_min >= n_max``), where they cannot change N (bench_peer's runs, PF2's default)."""
+    return bool(kld.n_min < kld.n_max)
+
+
 def kld_target(k: int, table: np.ndarray, n_min: int, n_max: int) -> int:
     """The KLD rule's particle count for ``k`` occupied bins: ``ceil(n_req(k))`` from
     ``table`` ((K,) int64, `pfsurvey.filters.kld.n_req_table`), within ``[n_min, n_max]``."""
@@ -145,6 +159,46 @@ def plan_generation(
     return _expand(counts, w, True), False
 
 
+@numba.njit(cache=True, nogil=True)
+def keep_carried(alive, prev_w, n, ess_threshold, u, src, own, dst, hist, hbase, pbase):  # pragma: no cover
+    """`plan_generation` (weights differ) and `pfsurvey.filters.kernels.compact` in one call,
+    for an unweighted step after a weighted one: the children's weights are ``prev_w``
+    ((m,) float64) where ``alive`` ((m,) bool), 0 elsewhere, written into ``src``'s w
+    (the batch's, (>= m,) float64); candidate ``i``'s parent is ``src``'s parent entry
+    ``i`` (pass an arange). The same generation as `plan_generation` followed by
+    ``compact``, bit for bit.
+
+    Returns
+    -------
+    n : int
+        The generation's size.
+    uniform : bool
+        It was resampled (every weight ``1 / n``).
+    """
+    w = src[3]
+    m = alive.size
+    for i in range(m):
+        w[i] = prev_w[i] * (1.0 if alive[i] else 0.0)
+    wm = w[:m]
+    if _ess(wm) < ess_threshold * n:
+        chosen = _expand(systematic_counts(wm, n, u), wm, False)
+        uniform = True
+    else:
+        counts = np.zeros(m, np.int64)
+        kept = 0
+        for i in range(m):
+            if wm[i] > 0.0:
+                counts[i] = 1
+                kept += 1
+        extra = n - kept
+        if extra > 0:
+            counts += systematic_counts(wm, extra, u)
+        chosen = _expand(counts, wm, True)
+        uniform = False
+    compact(src, chosen, uniform, own, dst, hist, hbase, pbase)
+    return chosen.size, uniform
+
+
 def lineage_step(
     t,
     prev,
@@ -166,6 +220,7 @@ def lineage_step(
     own_parents,
     keep,
     keep_refill,
+    keep_carry,
 ):
     """Generation ``t`` by the ``"lineage"`` scheme (`pfsurvey.filters.lineage`): every
     particle of ``prev`` moves once, the KLD rule sets N from the survivors' bins,
@@ -173,14 +228,15 @@ def lineage_step(
     (heading change ``dth``, rad). ``keep(chosen, recovered, drawn, uniform)`` keeps chosen
     candidates of the batch; ``keep_refill(alive, n, u, drawn)`` keeps the systematic refill
     of ``n`` from the ``alive`` ones with equal weights (`pfsurvey.filters.kernels.
-    keep_refilled`, what `plan_generation` and ``keep`` give for equal weights, in one pass).
+    keep_refilled`, what `plan_generation` and ``keep`` give for equal weights, in one pass);
+    ``keep_carry(alive, prev_w, n, u, parents, drawn)`` the same for carried weights
+    (`keep_carried`; returns the generation and whether its weights are all equal).
     Returns (generation, equal weights?, the reused own-parent buffer)."""
     weigh = hook is not None and hook.active(t)
     centre = hook.reseed(t) if hook is not None and weigh else None
     m = int(prev.x.size)
     n_target = max(kld.n_min, m)
-    # a fixed particle count (n_min >= n_max): the bins cannot change N, so none are counted
-    count = kld.n_min < kld.n_max
+    count = counts_bins(kld)
     gen = None
     chosen = np.empty(0, np.int64)
     uniform = False
@@ -198,23 +254,20 @@ def lineage_step(
                 n_target = kld_target(k, table, kld.n_min, kld.n_max)
                 if prev_equal:
                     gen = keep_refill(b.alive[:m], n_target, rng.random(), m)
+                    equal_now = True
                 else:
                     if own_parents.size < m:
                         own_parents = np.arange(
                             max(m, int(1.5 * own_parents.size)), dtype=np.int64
                         )
-                    b.parent[:m] = own_parents[:m]
-                    w = b.w[:m]
-                    np.multiply(prev.w, b.alive[:m], out=w)
-                    chosen, uniform = plan_generation(
-                        w, n_target, False, kld.ess_threshold, rng.random()
+                    gen, equal_now = keep_carry(
+                        b.alive[:m], prev.w, n_target, rng.random(), own_parents, m
                     )
         else:
             if own_parents.size < m:
                 own_parents = np.arange(max(m, int(1.5 * own_parents.size)), dtype=np.int64)
             no_alias = (np.empty(0), np.empty(0, np.int64), own_parents[:m])  # `Ancestors`
             propagate(krng, m, 0, prev.cloud(), no_alias, mp, b.candidates())
-            slots, sstamp, sid, kn = kst.args(m)[:4]
             alive = b.alive[:m]
             np.logical_not(crosses(b.x0[:m], b.y0[:m], b.x[:m], b.y[:m]), out=alive)
             w = b.w[:m]
@@ -224,8 +277,12 @@ def lineage_step(
                 w *= np.asarray(hw, dtype=np.float64)
             w *= alive
             alive &= w > 0
-            kld_add(b.keys, alive, 0, m, slots, sstamp, sid, kn, NEVER, NEVER, kst.table)
-            k, survivors = int(kn[0]), int(kn[1])
+            if count:
+                slots, sstamp, sid, kn = kst.args(m)[:4]
+                kld_add(b.keys, alive, 0, m, slots, sstamp, sid, kn, NEVER, NEVER, kst.table)
+                k, survivors = int(kn[0]), int(kn[1])
+            else:
+                k, survivors = 0, int(np.count_nonzero(alive))
             if survivors > 0:
                 n_target = kld_target(k, table, kld.n_min, kld.n_max)
                 equal = prev_equal and not weigh
@@ -255,8 +312,6 @@ def lineage_step(
             drawn = drawn2 + (m if centre is None else 0)
         gen = keep(chosen, recovered, drawn, uniform=uniform)
         equal_now = uniform or bool(gen.w.size and gen.w.min() == gen.w.max())
-    else:
-        equal_now = True
     if hook is not None:
         hook.accept(t, gen.parent, gen.x, gen.y, gen.th)
     return gen, equal_now, own_parents

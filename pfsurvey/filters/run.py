@@ -25,7 +25,7 @@ from pfsurvey.filters.kernels import (
     with_dtheta,
 )
 from pfsurvey.filters.kld import n_req_table
-from pfsurvey.filters.lineage import lineage_step
+from pfsurvey.filters.lineage import keep_carried, lineage_step
 from pfsurvey.filters.model import WeightTerm, as_weight_term
 from pfsurvey.filters.paths import HISTORY_MODES, PathStore
 from pfsurvey.filters.recovery import recover
@@ -261,6 +261,7 @@ class SMC:
                 self.own_parents,
                 self._keep,
                 self._keep_refill,
+                self._keep_carry,
             )
         else:
             self._paper_step(t)
@@ -302,10 +303,32 @@ class SMC:
 
         return self._store(n, False, drawn, write)
 
+    def _keep_carry(
+        self, alive: np.ndarray, prev_w: np.ndarray, n: int, u: float, parents, drawn: int
+    ) -> tuple[Generation, bool]:
+        """Keep the ``"lineage"`` generation of an unweighted step after a weighted one
+        (`pfsurvey.filters.lineage.keep_carried`; ``parents`` an int64 arange of at least
+        ``alive.size``); also whether its weights are all equal."""
+        own, thr, b = self.model.own_lengths, float(self.kld.ess_threshold), self.batch
+        m = alive.size
+        flag = [False]
+
+        def write(src, dst, kept, hbase, pbase):
+            src = (b.x, b.y, b.th, b.w, parents, b.ln)  # candidate i's parent is i
+            size, flag[0] = keep_carried(
+                alive, prev_w, n, thr, u, src, own, dst, kept, hbase, pbase
+            )
+            return size
+
+        gen = self._store(max(n, m), False, drawn, write)
+        equal = flag[0] or bool(gen.w.size and gen.w.min() == gen.w.max())
+        return gen, equal
+
     def _store(self, n: int, recovered: bool, drawn: int, write) -> Generation:
-        """A generation of ``n`` written by ``write(batch, work, stored, hbase, pbase)`` (the
-        kernels' plain tuples; ``hbase`` its first stored index, ``pbase`` the previous
-        generation's) into the working buffer and the stored history."""
+        """A generation written by ``write(batch, work, stored, hbase, pbase)`` (the kernels'
+        plain tuples; ``hbase`` its first stored index, ``pbase`` the previous generation's)
+        into the working buffer and the stored history: ``n`` particles, or at most ``n``
+        when ``write`` returns how many it wrote."""
         kld = self.kld
         if self.store is None:  # sized for T generations like the first one
             T = int(self.dtheta.size)
@@ -323,7 +346,8 @@ class SMC:
         pbase = store.offsets[-2] if len(store.offsets) > 1 else 0
         wb = self.work[len(store.offsets) % 2]
         wb.ensure(n)
-        write(self.batch.source(), wb.cloud(), store.buf.stored(), hbase, pbase)
+        size = write(self.batch.source(), wb.cloud(), store.buf.stored(), hbase, pbase)
+        n = n if size is None else int(size)
         store.commit(n, recovered, drawn)
         return Generation(wb, n)
 

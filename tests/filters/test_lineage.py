@@ -8,11 +8,13 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from reference_runs import rooms_floorplan
 from test_pf2 import _hall, _loop_walk
 
 from pfsurvey.config import PF2Config
 from pfsurvey.filters.lineage import plan_generation, systematic_counts
-from pfsurvey.filters.pf import InitSpec, KLDParams, run_filter
+from pfsurvey.filters.model import WeightTerm
+from pfsurvey.filters.pf import InitSpec, KLDParams, StepModel, run_filter
 from pfsurvey.filters.smoothers import smooth_pruning
 from pfsurvey.tasks.pf2 import run_pf2
 
@@ -127,3 +129,69 @@ def test_paper_scheme_closures_on_a_loop_beat_no_closures():
             e.append(float(np.hypot(r.track.x - pos[:, 0], r.track.y - pos[:, 1]).mean()))
         means[use] = np.mean(e)
     assert means[True] < 0.8 * means[False]
+
+
+class _EveryThird(WeightTerm):
+    """Weighs every third step by the distance to a line (the carried weights' path)."""
+
+    def active(self, t: int) -> bool:
+        return t % 3 == 0
+
+    def weight(self, t, parent, x0, y0, x, y, theta):
+        return np.exp(-0.5 * (y - 1.5) ** 2)
+
+
+def _rooms_run(monkeypatch, fused: bool, hook, n_min: int, n_max: int, count=None):
+    import pfsurvey.filters.lineage as lin
+    import pfsurvey.filters.run as run_mod
+
+    with monkeypatch.context() as m:
+        if not fused:
+            m.setattr(run_mod, "select_args", lambda fp: None)
+        if count is not None:
+            m.setattr(lin, "counts_bins", lambda kld: count)
+        kld = KLDParams(
+            bin_xy_m=1.0,
+            bin_theta_rad=math.radians(15),
+            n_min=n_min,
+            n_max=n_max,
+            resampling="lineage",
+        )
+        rng = np.random.default_rng(5)
+        walk = np.r_[0.0, [0.0] * 4, math.pi / 2, [0.0] * 6, -math.pi / 2, [0.0] * 5]
+        h = run_filter(
+            walk,
+            rooms_floorplan(),
+            rng,
+            model=StepModel(0.75, 0.3, math.radians(8)),
+            init=InitSpec(1.5, 1.5, 0.5, 0.0, math.radians(5)),
+            kld=kld,
+            hook=hook,
+        )
+    return h, rng.random()
+
+
+@pytest.mark.parametrize("hook", [None, _EveryThird()], ids=["equal", "carried"])
+@pytest.mark.parametrize("n_min, n_max", [(300, 300), (200, 900)], ids=["fixed", "kld"])
+def test_fused_lineage_step_keeps_what_the_separate_passes_keep(monkeypatch, hook, n_min, n_max):
+    # the fused step (lineage_move, keep_refilled, keep_carried) against propagate + the wall
+    # test + plan_generation + compact: the same draws and picks; positions (and the hook's
+    # weights of them) within the fused move's trigonometry (sin_cos, 1e-16 of libm)
+    (h1, r1), (h2, r2) = (_rooms_run(monkeypatch, f, hook, n_min, n_max) for f in (True, False))
+    for k in ("parent", "offsets", "recovered", "n_drawn"):
+        assert np.array_equal(getattr(h1, k), getattr(h2, k)), k
+    for k in ("x", "y", "theta", "w"):
+        np.testing.assert_allclose(getattr(h1, k), getattr(h2, k), rtol=1e-12, atol=1e-12)
+    assert r1 == r2  # the generator ends at the same place
+    assert (h1.counts()[1:] >= n_min).all() and h1.counts().max() > n_min or n_min == n_max
+    if hook is not None:
+        assert not np.all(h1.w == h1.w[0])  # the carried weights' path ran
+
+
+def test_a_fixed_particle_count_counts_no_bins_and_keeps_the_same_particles(monkeypatch):
+    (h1, r1), (h2, r2) = (
+        _rooms_run(monkeypatch, True, _EveryThird(), 300, 300, count=c) for c in (False, True)
+    )
+    for k in ("x", "y", "theta", "w", "parent", "offsets", "n_drawn"):
+        assert np.array_equal(getattr(h1, k), getattr(h2, k)), k
+    assert r1 == r2
