@@ -252,7 +252,9 @@ def main() -> None:
             move_own(krng, 0, m, prev, mp, cand, False)
             parts["move_own (the lineage move: sin_cos, no bin key)"] += time.process_time() - t0
             t0 = time.process_time()
-            crosses_batch(batch.x0[:m], batch.y0[:m], batch.x[:m], batch.y[:m], *cross, stamp, 0, out)
+            crosses_batch(
+                batch.x0[:m], batch.y0[:m], batch.x[:m], batch.y[:m], *cross, stamp, 0, out
+            )
             parts["wall test (crosses_batch)"] += time.process_time() - t0
             np.logical_not(out, out=batch.alive[:m])
             kst.start()

@@ -359,7 +359,9 @@ def move_own(rng, lo, hi, prev, mp, out, keys):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def lineage_move(rng, prev, mp, out, cross, stamp, sbase, kld_state, count, chunk):  # pragma: no cover
+def lineage_move(
+    rng, prev, mp, out, cross, stamp, sbase, kld_state, count, chunk
+):  # pragma: no cover
     """Every particle of ``prev`` (a `Cloud` of m) moves once and is wall-tested, chunk by
     chunk (`move_own`, `pfsurvey.floorplan.kernels.crosses_batch`): the unweighted step of
     the ``"lineage"`` scheme (`pfsurvey.filters.lineage`).

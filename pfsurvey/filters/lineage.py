@@ -160,7 +160,9 @@ def plan_generation(
 
 
 @numba.njit(cache=True, nogil=True)
-def keep_carried(alive, prev_w, n, ess_threshold, u, src, own, dst, hist, hbase, pbase):  # pragma: no cover
+def keep_carried(
+    alive, prev_w, n, ess_threshold, u, src, own, dst, hist, hbase, pbase
+):  # pragma: no cover
     """`plan_generation` (weights differ) and `pfsurvey.filters.kernels.compact` in one call,
     for an unweighted step after a weighted one: the children's weights are ``prev_w``
     ((m,) float64) where ``alive`` ((m,) bool), 0 elsewhere, written into ``src``'s w
@@ -247,8 +249,9 @@ def lineage_step(
         if sel is not None and not weigh:  # move, wall test (and bin count) in one pass
             grown = kst.args(m) if count else (kst.slots, kst.sstamp, kst.sid, kst.kn)
             state = (*grown[:4], NEVER, NEVER, kst.table)
-            survivors = lineage_move(krng, prev.cloud(), mp, b.candidates(), *sel, state, count,
-                                     SELECT_CHUNK)
+            survivors = lineage_move(
+                krng, prev.cloud(), mp, b.candidates(), *sel, state, count, SELECT_CHUNK
+            )
             k = int(kst.kn[0])
             if survivors > 0:
                 n_target = kld_target(k, table, kld.n_min, kld.n_max)
@@ -257,9 +260,7 @@ def lineage_step(
                     equal_now = True
                 else:
                     if own_parents.size < m:
-                        own_parents = np.arange(
-                            max(m, int(1.5 * own_parents.size)), dtype=np.int64
-                        )
+                        own_parents = np.arange(max(m, int(1.5 * own_parents.size)), dtype=np.int64)
                     gen, equal_now = keep_carry(
                         b.alive[:m], prev.w, n_target, rng.random(), own_parents, m
                     )
