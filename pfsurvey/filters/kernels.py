@@ -429,10 +429,10 @@ def lineage_move(
 
 
 @numba.njit(cache=True, nogil=True)
-def keep_refilled(alive, n, u, src, own, dst, hist, hbase, pbase):  # pragma: no cover - compiled
+def keep_refilled(alive, survivors, n, u, src, own, dst, hist, hbase, pbase):  # pragma: no cover
     """The equal-weight generation of the ``"lineage"`` scheme, picked and kept in one pass:
-    systematic resampling of ``n`` from the ``alive`` candidates ((m,) bool, at least one;
-    unit weights, uniform ``u`` in [0, 1)), each pick written as `compact` writes it (``src``
+    systematic resampling of ``n`` from the ``alive`` candidates ((m,) bool; ``survivors``
+    of them, at least one; unit weights, uniform ``u`` in [0, 1)), each pick written as `compact` writes it (``src``
     the batch as a `Cloud`; candidate ``i``'s parent is ``i``; weights ``1 / n``).
 
     The same picks, in the same order, with the same arithmetic as
@@ -442,9 +442,7 @@ def keep_refilled(alive, n, u, src, own, dst, hist, hbase, pbase):  # pragma: no
     ox, oy, oth, ow, op, ol = dst
     hx, hy, hth, hw, hpar = hist
     m = alive.size
-    total = 0.0
-    for i in range(m):
-        total += 1.0 if alive[i] else 0.0
+    total = float(survivors)  # the sum of the 0 / 1 weights, exactly
     wq = 1.0 / n
     j = 0
     c = 1.0 if alive[0] else 0.0

@@ -228,9 +228,10 @@ def lineage_step(
     particle of ``prev`` moves once, the KLD rule sets N from the survivors' bins,
     `plan_generation` picks the children; ``mp`` is the step's `MoveParams` as a plain tuple
     (heading change ``dth``, rad). ``keep(chosen, recovered, drawn, uniform)`` keeps chosen
-    candidates of the batch; ``keep_refill(alive, n, u, drawn)`` keeps the systematic refill
-    of ``n`` from the ``alive`` ones with equal weights (`pfsurvey.filters.kernels.
-    keep_refilled`, what `plan_generation` and ``keep`` give for equal weights, in one pass);
+    candidates of the batch; ``keep_refill(alive, survivors, n, u, drawn)`` keeps the
+    systematic refill of ``n`` from the ``alive`` ones with equal weights
+    (`pfsurvey.filters.kernels.keep_refilled`, what `plan_generation` and ``keep`` give for
+    equal weights, in one pass);
     ``keep_carry(alive, prev_w, n, u, parents, drawn)`` the same for carried weights
     (`keep_carried`; returns the generation and whether its weights are all equal).
     Returns (generation, equal weights?, the reused own-parent buffer)."""
@@ -256,7 +257,7 @@ def lineage_step(
             if survivors > 0:
                 n_target = kld_target(k, table, kld.n_min, kld.n_max)
                 if prev_equal:
-                    gen = keep_refill(b.alive[:m], n_target, rng.random(), m)
+                    gen = keep_refill(b.alive[:m], survivors, n_target, rng.random(), m)
                     equal_now = True
                 else:
                     if own_parents.size < m:

@@ -292,14 +292,17 @@ class SMC:
 
         return self._store(chosen.size, recovered, drawn, write)
 
-    def _keep_refill(self, alive: np.ndarray, n: int, u: float, drawn: int) -> Generation:
-        """Keep the systematic refill of ``n`` from the ``alive`` candidates of the batch,
+    def _keep_refill(
+        self, alive: np.ndarray, survivors: int, n: int, u: float, drawn: int
+    ) -> Generation:
+        """Keep the systematic refill of ``n`` from the ``alive`` candidates of the batch
+        (``survivors`` of them),
         with equal weights, as the next generation (`pfsurvey.filters.kernels.keep_refilled`;
         the ``"lineage"`` scheme's unweighted step)."""
         own = self.model.own_lengths
 
         def write(src, dst, kept, hbase, pbase):
-            keep_refilled(alive, n, u, src, own, dst, kept, hbase, pbase)
+            keep_refilled(alive, survivors, n, u, src, own, dst, kept, hbase, pbase)
 
         return self._store(n, False, drawn, write)
 
