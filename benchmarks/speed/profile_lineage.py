@@ -102,19 +102,21 @@ def _patched(timers: Timers, go):
     saved = []
 
     def patch(obj, name, label):
+        if not hasattr(obj, name):  # an older tree (``PYTHONPATH=OLD python -m ...``)
+            return
         orig = getattr(obj, name)
         saved.append((obj, name, orig))
         setattr(obj, name, timers.wrap(label, orig))
 
     for name in ("propagate_select", "lineage_move"):
-        if hasattr(lin, name):
-            patch(lin, name, "fused move + wall test (+ KLD count)")
+        patch(lin, name, "fused move + wall test (+ KLD count)")
     patch(lin, "plan_generation", "plan_generation (systematic counts)")
     patch(run, "compact", "compact (work + stored copy)")
     patch(run, "keep_refilled", "keep_refilled (systematic pick + copy)")
     patch(run, "lineage_step", "lineage_step (all)")
     patch(paths, "compact_tree", "path storage: compact_tree")
     patch(paths.PathStore, "commit", "path storage: commit (incl. compact_tree)")
+    patch(run, "keep_carried", "keep_carried (carried weights: plan + copy)")
     try:
         return go()
     finally:
@@ -131,7 +133,8 @@ def main() -> None:
     args = ap.parse_args()
     one_core()
     from pfsurvey.config import PF1Config, StepsConfig
-    from pfsurvey.filters.kernels import move_own, propagate
+    from pfsurvey.filters import kernels
+    from pfsurvey.filters.kernels import propagate
     from pfsurvey.filters.kld import kld_add
     from pfsurvey.filters.run import SMC
     from pfsurvey.filters.smoothers import smooth_pruning
@@ -248,9 +251,11 @@ def main() -> None:
             parts["propagate (the paper's move: libm trig, bin key, stores)"] += (
                 time.process_time() - t0
             )
-            t0 = time.process_time()
-            move_own(krng, 0, m, prev, mp, cand, False)
-            parts["move_own (the lineage move: sin_cos, no bin key)"] += time.process_time() - t0
+            if hasattr(kernels, "move_own"):
+                t0 = time.process_time()
+                kernels.move_own(krng, 0, m, prev, mp, cand, False)
+                dt = time.process_time() - t0
+                parts["move_own (the lineage move: sin_cos, no bin key)"] += dt
             t0 = time.process_time()
             crosses_batch(
                 batch.x0[:m], batch.y0[:m], batch.x[:m], batch.y[:m], *cross, stamp, 0, out
