@@ -600,9 +600,39 @@ def crosses_batch(
     """The loop of `crosses_kernel` / `crosses_clear_kernel`, for callers that test moves in
     chunks: ``stamp`` (one int64 per wall) is the caller's scratch and move ``k`` of this
     call uses the id ``kbase + k`` in it (ids must differ from every earlier call's on the
-    same ``stamp``, and from its initial value); ``cnx == 0``: no clearance raster."""
+    same ``stamp``, and from its initial value); ``cnx == 0``: no clearance raster.
+
+    Two passes: the clearance bound first, over every move, without a data-dependent branch
+    (about a fifth of the moves are not decided by it, in no predictable order: branching on
+    it cost ~3.7 ns a move in mispredictions, 8.9 against 5.2 ns apart); then the exact
+    test of the moves it leaves, in order."""
     inv = 1.0 / cres
-    for k in range(x0.shape[0]):
+    m = x0.shape[0]
+    todo = np.empty(m, np.int64)
+    n = 0
+    if cnx > 0:
+        for k in range(m):
+            a = x0[k]
+            b = y0[k]
+            c_ = x1[k]
+            d = y1[k]
+            fi = np.floor((0.5 * (a + c_) - cx0) * inv)
+            fj = np.floor((0.5 * (b + d) - cy0) * inv)
+            left = True
+            if fi >= 0.0 and fi < cnx and fj >= 0.0 and fj < cny:  # False for NaN
+                lb = np.float64(clear[int(fj) * cnx + int(fi)])
+                dx = c_ - a
+                dy = d - b
+                left = not (0.25 * (dx * dx + dy * dy) < lb * lb)  # NaN / inf: left
+            out[k] = False
+            todo[n] = k
+            n += left
+    else:
+        for k in range(m):
+            todo[k] = k
+        n = m
+    for q in range(n):
+        k = todo[q]
         kid = kbase + k
         a = x0[k]
         b = y0[k]
