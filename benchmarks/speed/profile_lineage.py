@@ -232,13 +232,17 @@ def main() -> None:
     reps = 5
     _draws(krng, 10)  # compile before timing
     _draws_trig(krng, clouds[0][3], 10)
-    for t, x, y, th in clouds:
+    for ci, (t, x, y, th) in enumerate(clouds):
         m = x.size
         prev = (x, y, th, np.full(m, 1.0 / m), np.zeros(m, np.int32), np.zeros(m))
         anc = (np.empty(0), np.empty(0, np.int64), np.arange(m, dtype=np.int64))
         mp = motion.params(float(dth[t + 1]))
         cand = batch.candidates()
         out = np.empty(m, np.bool_)
+        if ci == 0:  # compile these signatures before timing
+            propagate(krng, 10, 0, prev, anc, mp, cand)
+            if hasattr(kernels, "move_own"):
+                kernels.move_own(krng, 0, 10, prev, mp, cand, False)
         for _ in range(reps):
             t0 = time.process_time()
             _draws(krng, m)
