@@ -230,6 +230,7 @@ def main() -> None:
     parts: dict[str, float] = defaultdict(float)
     decided = [0, 0, 0]
     reps = 5
+    kid = 0
     _draws(krng, 10)  # compile before timing
     _draws_trig(krng, clouds[0][3], 10)
     for ci, (t, x, y, th) in enumerate(clouds):
@@ -262,9 +263,10 @@ def main() -> None:
                 parts["move_own (the lineage move: sin_cos, no bin key)"] += dt
             t0 = time.process_time()
             crosses_batch(
-                batch.x0[:m], batch.y0[:m], batch.x[:m], batch.y[:m], *cross, stamp, 0, out
+                batch.x0[:m], batch.y0[:m], batch.x[:m], batch.y[:m], *cross, stamp, kid, out
             )
             parts["wall test (crosses_batch)"] += time.process_time() - t0
+            kid += m  # fresh move ids for the wall stamps
             np.logical_not(out, out=batch.alive[:m])
             kst.start()
             slots, sstamp, sid, kn = kst.args(m)[:4]
