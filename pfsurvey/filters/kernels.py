@@ -2,7 +2,10 @@
 
 `propagate` draws ancestors from the alias table of the previous generation and moves
 them one step (the step model of `pfsurvey.filters.pf`); `compact` writes the kept
-candidates into the next working generation and the stored history.
+candidates into the next working generation and the stored history. The ``"lineage"``
+scheme's unweighted step has its own pair: `lineage_move` (every particle moves once, in
+place, and is wall-tested) and `keep_refilled` (the systematic refill picked and kept in
+one pass); `sin_cos` is their inlined trigonometry.
 
 The kernels take small structs instead of long argument lists: tuples laid out as the
 named tuples `Cloud` (a generation's particles), `Ancestors` (how parents are drawn),

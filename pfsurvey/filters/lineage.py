@@ -9,7 +9,8 @@ generation is formed in three moves:
    some, the hook (PF2's straight lines and closures, check-ins, compass) weighs the rest:
    ``w_i = w_{t-1,i} * g_t(x_i)`` (0 for a dead child);
 2. the KLD rule sets N from the bins the survivors occupy:
-   ``N = min(max(n_req(k), n_min), n_max)``;
+   ``N = min(max(n_req(k), n_min), n_max)`` (at a fixed N, ``n_min >= n_max``, no bin is
+   counted: `counts_bins`);
 3. ``plan_generation``: when all survivors weigh the same, systematic resampling of N from
    them; as ``N >= survivors`` gives every survivor ``floor(N / S)`` or ``ceil(N / S)``
    children, each survivor keeps its child and only the dead and the growth are drawn.
