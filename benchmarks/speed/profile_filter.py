@@ -74,6 +74,7 @@ def _instrumented(fn, timers: Timers, split: bool = False):
     """Run ``fn()`` with the filter's pieces wrapped by ``timers``; restore them after.
     ``split``: no fused step (`run.select_args` says None), so that propagate, the wall test
     and the KLD rule are timed apart on every step."""
+    import pfsurvey.filters.keeping as keeping
     import pfsurvey.filters.pf2_hooks as ph
     import pfsurvey.filters.recovery as rc
     import pfsurvey.filters.run as run
@@ -92,7 +93,7 @@ def _instrumented(fn, timers: Timers, split: bool = False):
     run.crossing_fn = lambda fp: timers.wrap("crossing test", orig_cf(fp))
     patch(run, "alias_table", "alias table")
     patch(run, "propagate", "propagate (draw, move, bin key)")
-    patch(run, "compact", "compact")
+    patch(keeping, "compact", "compact")
     patch(run, "recover", "recovery")
     patch(sa, "kld_truncate", "KLD rule (kld_truncate)")
     patch(ph.PF2Hook, "weight", "hook weight (all)")

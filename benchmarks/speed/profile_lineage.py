@@ -99,6 +99,10 @@ def _patched(timers: Timers, go):
     import pfsurvey.filters.paths as paths
     import pfsurvey.filters.run as run
 
+    try:
+        import pfsurvey.filters.keeping as keeping
+    except ImportError:  # an older tree
+        keeping = run
     saved = []
 
     def patch(obj, name, label):
@@ -111,12 +115,13 @@ def _patched(timers: Timers, go):
     for name in ("propagate_select", "lineage_move"):
         patch(lin, name, "fused move + wall test (+ KLD count)")
     patch(lin, "plan_generation", "plan_generation (systematic counts)")
-    patch(run, "compact", "compact (work + stored copy)")
-    patch(run, "keep_refilled", "keep_refilled (systematic pick + copy)")
+    for mod in (run,) if keeping is run else (run, keeping):  # keeping moved out of run
+        patch(mod, "compact", "compact (work + stored copy)")
+        patch(mod, "keep_refilled", "keep_refilled (systematic pick + copy)")
+        patch(mod, "keep_carried", "keep_carried (carried weights: plan + copy)")
     patch(run, "lineage_step", "lineage_step (all)")
     patch(paths, "compact_tree", "path storage: compact_tree")
     patch(paths.PathStore, "commit", "path storage: commit (incl. compact_tree)")
-    patch(run, "keep_carried", "keep_carried (carried weights: plan + copy)")
     try:
         return go()
     finally:

@@ -11,12 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pfsurvey.filters.buffers import CandidateBatch, Generation, WorkArrays, put_candidates
+from pfsurvey.filters.buffers import CandidateBatch, Generation, put_candidates
 from pfsurvey.filters.history import HistoryStore, ParticleHistory
+from pfsurvey.filters.keeping import Keeper
 from pfsurvey.filters.kernels import (
     SELECT_CHUNK,
-    compact,
-    keep_refilled,
     kernel_rng,
     move_params,
     plain,
@@ -25,7 +24,7 @@ from pfsurvey.filters.kernels import (
     with_dtheta,
 )
 from pfsurvey.filters.kld import n_req_table
-from pfsurvey.filters.lineage import keep_carried, lineage_step
+from pfsurvey.filters.lineage import lineage_step
 from pfsurvey.filters.model import WeightTerm, as_weight_term
 from pfsurvey.filters.paths import HISTORY_MODES, PathStore
 from pfsurvey.filters.recovery import recover
@@ -208,8 +207,16 @@ class SMC:
         self.t = -1  # the last generation formed
         self.table = n_req_table(max(kld.n_max, 2), kld.epsilon, kld.delta)
         self.batch = CandidateBatch()
-        self.work = [WorkArrays(), WorkArrays()]  # the previous and the new
-        self.store: HistoryStore | PathStore | None = None
+        self.keeper = Keeper(
+            self.batch,
+            model,
+            kld,
+            int(self.dtheta.size),
+            history,
+            store_dtype,
+            snapshots,
+            self.hook,
+        )
         self.krng = kernel_rng(rng)  # the same stream as rng
         self.motion = MotionModel(model, kld)
         self.walls = WallTest(floorplan)
@@ -221,6 +228,11 @@ class SMC:
         self.prev_equal = True  # generation 0 weighs the same everywhere
         self.own_parents = np.empty(0, np.int64)
         self.accept_rate = 1.0
+
+    @property
+    def store(self) -> HistoryStore | PathStore | None:
+        """The history under construction (None before generation 0)."""
+        return self.keeper.store
 
     def __iter__(self) -> SMC:
         return self
@@ -259,9 +271,9 @@ class SMC:
                 self.walls.crosses,
                 self.kst,
                 self.own_parents,
-                self._keep,
-                self._keep_refill,
-                self._keep_carry,
+                self.keeper.keep,
+                self.keeper.refill,
+                self.keeper.carry,
             )
         else:
             self._paper_step(t)
@@ -272,87 +284,12 @@ class SMC:
         """Run the steps not yet taken; the history of every generation (`run_filter`)."""
         while self._advance():
             pass
-        if self.store is None:  # _keep() ran for generation 0
+        if self.store is None:  # keep() ran for generation 0
             raise RuntimeError("run_filter kept no generation")
         hist = self.store.finish(self.dtheta, self.model)
         if self.lineage:
             hist.extra["carried_weights"] = True
         return hist
-
-    def _keep(
-        self, chosen: np.ndarray, recovered: bool, drawn: int, uniform: bool = False
-    ) -> Generation:
-        """Keep candidates ``chosen`` of the batch as the next generation (working copy and
-        stored history)."""
-        own = self.model.own_lengths
-        chosen = np.asarray(chosen, np.int64)
-
-        def write(src, dst, kept, hbase, pbase):
-            compact(src, chosen, uniform, own, dst, kept, hbase, pbase)
-
-        return self._store(chosen.size, recovered, drawn, write)
-
-    def _keep_refill(
-        self, alive: np.ndarray, survivors: int, n: int, u: float, drawn: int
-    ) -> Generation:
-        """Keep the systematic refill of ``n`` from the ``alive`` candidates of the batch
-        (``survivors`` of them),
-        with equal weights, as the next generation (`pfsurvey.filters.kernels.keep_refilled`;
-        the ``"lineage"`` scheme's unweighted step)."""
-        own = self.model.own_lengths
-
-        def write(src, dst, kept, hbase, pbase):
-            keep_refilled(alive, survivors, n, u, src, own, dst, kept, hbase, pbase)
-
-        return self._store(n, False, drawn, write)
-
-    def _keep_carry(
-        self, alive: np.ndarray, prev_w: np.ndarray, n: int, u: float, parents, drawn: int
-    ) -> tuple[Generation, bool]:
-        """Keep the ``"lineage"`` generation of an unweighted step after a weighted one
-        (`pfsurvey.filters.lineage.keep_carried`; ``parents`` an int64 arange of at least
-        ``alive.size``); also whether its weights are all equal."""
-        own, thr, b = self.model.own_lengths, float(self.kld.ess_threshold), self.batch
-        m = alive.size
-        flag = [False]
-
-        def write(src, dst, kept, hbase, pbase):
-            src = (b.x, b.y, b.th, b.w, parents, b.ln)  # candidate i's parent is i
-            size, flag[0] = keep_carried(
-                alive, prev_w, n, thr, u, src, own, dst, kept, hbase, pbase
-            )
-            return size
-
-        gen = self._store(max(n, m), False, drawn, write)
-        equal = flag[0] or bool(gen.w.size and gen.w.min() == gen.w.max())
-        return gen, equal
-
-    def _store(self, n: int, recovered: bool, drawn: int, write) -> Generation:
-        """A generation written by ``write(batch, work, stored, hbase, pbase)`` (the kernels'
-        plain tuples; ``hbase`` its first stored index, ``pbase`` the previous generation's)
-        into the working buffer and the stored history: ``n`` particles, or at most ``n``
-        when ``write`` returns how many it wrote."""
-        kld = self.kld
-        if self.store is None:  # sized for T generations like the first one
-            T = int(self.dtheta.size)
-            if self.history == "paths":
-                # untouched capacity costs no memory; the "lineage" tree peaks at ~130 N nodes
-                # (2 x its ~55 N plus the compaction slack), and each growth copies it all
-                cap = 160 * max(n, kld.n_min)
-                self.store = PathStore(self.store_dtype, self.snapshots, cap=cap)
-            else:
-                self.store = HistoryStore(self.store_dtype, T * max(n, kld.n_min if T > 1 else n))
-            if self.hook is not None:
-                self.hook.bind_history(self.store)
-        store = self.store
-        hbase = store.reserve(n)
-        pbase = store.offsets[-2] if len(store.offsets) > 1 else 0
-        wb = self.work[len(store.offsets) % 2]
-        wb.ensure(n)
-        size = write(self.batch.source(), wb.cloud(), store.buf.stored(), hbase, pbase)
-        n = n if size is None else int(size)
-        store.commit(n, recovered, drawn)
-        return Generation(wb, n)
 
     def _start(self) -> None:
         """Generation 0: the start disc (anywhere in it when no candidate is walkable)."""
@@ -374,7 +311,7 @@ class SMC:
                 start_batch(False), batch, kld, table, max_draws, 2 * kld.n_min
             )
             rec0 = True
-        prev = self.prev = self._keep(chosen, rec0, drawn)
+        prev = self.prev = self.keeper.keep(chosen, rec0, drawn)
         if self.hook is not None:
             self.hook.accept(0, prev.parent, prev.x, prev.y, prev.th)
         self.accept_rate = max(chosen.size / max(drawn, 1), 0.05)
@@ -455,7 +392,7 @@ class SMC:
         else:
             self.accept_rate = min(1.0, max(chosen.size / max(drawn, 1), 0.02))
         self.prev_uniform = not (weigh or recovered)
-        prev = self.prev = self._keep(chosen, recovered, drawn, uniform=self.prev_uniform)
+        prev = self.prev = self.keeper.keep(chosen, recovered, drawn, uniform=self.prev_uniform)
         if hook is not None:
             hook.accept(t, prev.parent, prev.x, prev.y, prev.th)
 
