@@ -2,7 +2,10 @@
 
 `propagate` draws ancestors from the alias table of the previous generation and moves
 them one step (the step model of `pfsurvey.filters.pf`); `compact` writes the kept
-candidates into the next working generation and the stored history.
+candidates into the next working generation and the stored history. The ``"lineage"``
+scheme's unweighted step has its own pair: `lineage_move` (every particle moves once, in
+place, and is wall-tested) and `keep_refilled` (the systematic refill picked and kept in
+one pass); `sin_cos` is their inlined trigonometry.
 
 The kernels take small structs instead of long argument lists: tuples laid out as the
 named tuples `Cloud` (a generation's particles), `Ancestors` (how parents are drawn),
@@ -43,6 +46,10 @@ __all__ = [
     "plain",
     "with_dtheta",
     "SELECT_CHUNK",
+    "move_own",
+    "sin_cos",
+    "lineage_move",
+    "keep_refilled",
 ]
 
 #: candidates drawn, moved, wall-tested and counted at a time by `propagate_select`
@@ -115,6 +122,44 @@ def wrap_from(a, lo):  # pragma: no cover - compiled
     while a < lo:
         a += two_pi
     return a
+
+
+# fdlibm's minimax polynomials of sin and cos on [-pi/4, pi/4] (k_sin.c, k_cos.c) and the
+# two-part pi/2 of its argument reduction (e_rem_pio2.c: the first part has 33 bits, so
+# ``k * _PIO2_1`` is exact for |k| < 2^20)
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+_PIO2_1, _PIO2_1T = 1.57079632673412561417e00, 6.07710050650619224932e-11
+_INV_PIO2 = 6.36619772367581382433e-01
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def sin_cos(a):  # pragma: no cover - compiled
+    """``(sin a, cos a)`` of an angle ``a`` (rad) within +-1e5 rad, inlined polynomials in
+    about two thirds of the time of ``math.sin`` and ``math.cos`` (6.4 against 9.5 ns a pair;
+    the move's trigonometry was a fifth of a "lineage" step). Within 1.2e-16 of them in
+    absolute terms (tests: 1 ulp of 1); other arguments (large, non-finite) go to
+    ``math.sin`` / ``math.cos``."""
+    if not abs(a) < 1e5:
+        return math.sin(a), math.cos(a)
+    k = math.floor(a * _INV_PIO2 + 0.5)
+    r = (a - k * _PIO2_1) - k * _PIO2_1T
+    z = r * r
+    s = r + z * r * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    q = z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    c = w + (((1.0 - w) - hz) + q)
+    quadrant = int(k) & 3
+    if quadrant == 0:
+        return s, c
+    if quadrant == 1:
+        return c, -s
+    if quadrant == 2:
+        return -s, -c
+    return -c, s
 
 
 @numba.njit(cache=True, nogil=True)
@@ -282,3 +327,147 @@ def propagate_select(
             skip_draws(rng, m - i, own, sdrift, given)
             break
     return used
+
+
+@numba.njit(cache=True, nogil=True)
+def move_own(rng, lo, hi, prev, mp, out, keys):  # pragma: no cover - compiled
+    """Move particles ``lo .. hi - 1`` of ``prev`` (a `Cloud`) once each, as their own
+    child: candidate ``i`` of ``out`` (`Candidates`: x, y, th, with ``mp.own`` ln, and with
+    ``keys`` the KLD bin key) is particle ``i`` moved by ``mp`` (`MoveParams`).
+
+    The draws are `propagate`'s with the given parents ``lo .. hi - 1``, in the same order,
+    and so is the arithmetic but for the trigonometry (`sin_cos`, within 1.2e-16 of
+    `propagate`'s ``math.sin`` / ``math.cos``). ``out``'s start points and parents are not
+    written (the start point of candidate ``i`` is ``prev.x[i], prev.y[i]``)."""
+    px, py, pth, _, _, pl = prev
+    dtheta, own, l0, sl, sdrift, sth, bxy, bth = mp
+    _, _, out_x, out_y, out_th, out_l, _, out_keys, _, _ = out
+    for a in range(lo, hi):
+        th = pth[a] + dtheta + sth * rng.standard_normal()
+        la = l0
+        if own:
+            la = pl[a]
+            if sdrift > 0.0:
+                la = la + sdrift * rng.standard_normal()
+            out_l[a] = la
+        ln = la + sl * rng.standard_normal()
+        sn, cs = sin_cos(th)
+        xx = px[a] + ln * cs
+        yy = py[a] + ln * sn
+        out_x[a] = xx
+        out_y[a] = yy
+        out_th[a] = th
+        if keys:
+            out_keys[a] = bin_key(xx, yy, wrap_from(th, 0.0), bxy, bth)
+
+
+@numba.njit(cache=True, nogil=True)
+def lineage_move(
+    rng, prev, mp, out, cross, stamp, sbase, kld_state, count, chunk
+):  # pragma: no cover
+    """Every particle of ``prev`` (a `Cloud` of m) moves once and is wall-tested, chunk by
+    chunk (`move_own`, `pfsurvey.floorplan.kernels.crosses_batch`): the unweighted step of
+    the ``"lineage"`` scheme (`pfsurvey.filters.lineage`).
+
+    ``out.alive[i]``: candidate ``i`` crosses no wall. ``cross``, ``stamp``, ``sbase`` are
+    `propagate_select`'s. ``count``: also count the survivors' KLD bins into ``kld_state``
+    (`propagate_select`'s layout; its n_min / n_max should never stop the count); without it
+    (a fixed particle count: the bins cannot change N) no bin key is computed and
+    ``kld_state`` is not touched.
+
+    Returns
+    -------
+    int
+        The survivors.
+    """
+    m = prev[0].size
+    out_x, out_y, out_alive, out_keys = out[2], out[3], out[8], out[7]
+    px, py = prev[0], prev[1]
+    walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny = cross[:9]
+    clear, cx0, cy0, cres, cnx, cny, near_start, near_walls, near_h2 = cross[9:]
+    slots, sstamp, sid, kn, n_min, n_max, req = kld_state
+    hit = np.empty(chunk, np.bool_)
+    survivors = 0
+    i = 0
+    while i < m:
+        c = min(chunk, m - i)
+        move_own(rng, i, i + c, prev, mp, out, count)
+        h = hit[:c]
+        crosses_batch(
+            px[i : i + c],
+            py[i : i + c],
+            out_x[i : i + c],
+            out_y[i : i + c],
+            walls,
+            cell_start,
+            cell_walls,
+            cell_segs,
+            gx0,
+            gy0,
+            cell_m,
+            nx,
+            ny,
+            clear,
+            cx0,
+            cy0,
+            cres,
+            cnx,
+            cny,
+            near_start,
+            near_walls,
+            near_h2,
+            stamp,
+            sbase[0],
+            h,
+        )
+        sbase[0] += c
+        for j in range(c):
+            ok = not h[j]
+            out_alive[i + j] = ok
+            survivors += ok
+        if count:
+            kld_add(out_keys, out_alive, i, i + c, slots, sstamp, sid, kn, n_min, n_max, req)
+        i += c
+    return survivors
+
+
+@numba.njit(cache=True, nogil=True)
+def keep_refilled(alive, survivors, n, u, src, own, dst, hist, hbase, pbase):  # pragma: no cover
+    """The equal-weight generation of the ``"lineage"`` scheme, picked and kept in one pass:
+    systematic resampling of ``n`` from the ``alive`` candidates ((m,) bool; ``survivors``
+    of them, at least one; unit weights, uniform ``u`` in [0, 1)), each pick written as `compact` writes it (``src``
+    the batch as a `Cloud`; candidate ``i``'s parent is ``i``; weights ``1 / n``).
+
+    The same picks, in the same order, with the same arithmetic as
+    `pfsurvey.filters.lineage.systematic_counts` on ``alive`` as 0 / 1 weights followed by
+    `compact` of the expanded indices: the same generation, bit for bit."""
+    x, y, th, _, _, ln = src
+    ox, oy, oth, ow, op, ol = dst
+    hx, hy, hth, hw, hpar = hist
+    m = alive.size
+    total = float(survivors)  # the sum of the 0 / 1 weights, exactly
+    wq = 1.0 / n
+    j = 0
+    c = 1.0 if alive[0] else 0.0
+    for q in range(n):
+        target = (q + u) * total / n
+        while j < m - 1 and c <= target:
+            j += 1
+            c += 1.0 if alive[j] else 0.0
+        k = j
+        while not alive[k] and k > 0:  # rounding past the last survivor
+            k -= 1
+        t = wrap_from(th[k], -math.pi)
+        ox[q] = x[k]
+        oy[q] = y[k]
+        oth[q] = t
+        ow[q] = wq
+        op[q] = k
+        if own:
+            ol[q] = ln[k]
+        r = hbase + q
+        hx[r] = x[k]
+        hy[r] = y[k]
+        hth[r] = t
+        hw[r] = wq
+        hpar[r] = k + pbase

@@ -9,7 +9,8 @@ generation is formed in three moves:
    some, the hook (PF2's straight lines and closures, check-ins, compass) weighs the rest:
    ``w_i = w_{t-1,i} * g_t(x_i)`` (0 for a dead child);
 2. the KLD rule sets N from the bins the survivors occupy:
-   ``N = min(max(n_req(k), n_min), n_max)``;
+   ``N = min(max(n_req(k), n_min), n_max)`` (at a fixed N, ``n_min >= n_max``, no bin is
+   counted: `counts_bins`);
 3. ``plan_generation``: when all survivors weigh the same, systematic resampling of N from
    them; as ``N >= survivors`` gives every survivor ``floor(N / S)`` or ``ceil(N / S)``
    children, each survivor keeps its child and only the dead and the growth are drawn.
@@ -29,15 +30,19 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from pfsurvey.filters.kernels import (
-    SELECT_CHUNK,
-    propagate,
-    propagate_select,
-)
+from pfsurvey.filters.kernels import SELECT_CHUNK, compact, lineage_move, propagate
 from pfsurvey.filters.kld import kld_add, kld_need
 from pfsurvey.filters.recovery import recover
 
-__all__ = ["systematic_counts", "plan_generation", "kld_target", "lineage_step", "NEVER"]
+__all__ = [
+    "systematic_counts",
+    "plan_generation",
+    "keep_carried",
+    "counts_bins",
+    "kld_target",
+    "lineage_step",
+    "NEVER",
+]
 
 #: an n_min / n_max for `pfsurvey.filters.kld.kld_add` that never stops it (counts all bins)
 NEVER = np.int64(1) << np.int64(62)
@@ -101,6 +106,12 @@ def _ess(w):  # pragma: no cover - compiled
     return s * s / s2 if s2 > 0 else 0.0
 
 
+def counts_bins(kld) -> bool:
+    """Whether a step must count the survivors' KLD bins: not at a fixed particle count
+    (``n_min >= n_max``), where they cannot change N (bench_peer's runs, PF2's default)."""
+    return bool(kld.n_min < kld.n_max)
+
+
 def kld_target(k: int, table: np.ndarray, n_min: int, n_max: int) -> int:
     """The KLD rule's particle count for ``k`` occupied bins: ``ceil(n_req(k))`` from
     ``table`` ((K,) int64, `pfsurvey.filters.kld.n_req_table`), within ``[n_min, n_max]``."""
@@ -149,6 +160,48 @@ def plan_generation(
     return _expand(counts, w, True), False
 
 
+@numba.njit(cache=True, nogil=True)
+def keep_carried(
+    alive, prev_w, n, ess_threshold, u, src, own, dst, hist, hbase, pbase
+):  # pragma: no cover
+    """`plan_generation` (weights differ) and `pfsurvey.filters.kernels.compact` in one call,
+    for an unweighted step after a weighted one: the children's weights are ``prev_w``
+    ((m,) float64) where ``alive`` ((m,) bool), 0 elsewhere, written into ``src``'s w
+    (the batch's, (>= m,) float64); candidate ``i``'s parent is ``src``'s parent entry
+    ``i`` (pass an arange). The same generation as `plan_generation` followed by
+    ``compact``, bit for bit.
+
+    Returns
+    -------
+    n : int
+        The generation's size.
+    uniform : bool
+        It was resampled (every weight ``1 / n``).
+    """
+    w = src[3]
+    m = alive.size
+    for i in range(m):
+        w[i] = prev_w[i] * (1.0 if alive[i] else 0.0)
+    wm = w[:m]
+    if _ess(wm) < ess_threshold * n:
+        chosen = _expand(systematic_counts(wm, n, u), wm, False)
+        uniform = True
+    else:
+        counts = np.zeros(m, np.int64)
+        kept = 0
+        for i in range(m):
+            if wm[i] > 0.0:
+                counts[i] = 1
+                kept += 1
+        extra = n - kept
+        if extra > 0:
+            counts += systematic_counts(wm, extra, u)
+        chosen = _expand(counts, wm, True)
+        uniform = False
+    compact(src, chosen, uniform, own, dst, hist, hbase, pbase)
+    return chosen.size, uniform
+
+
 def lineage_step(
     t,
     prev,
@@ -169,35 +222,55 @@ def lineage_step(
     kst,
     own_parents,
     keep,
+    keep_refill,
+    keep_carry,
 ):
     """Generation ``t`` by the ``"lineage"`` scheme (`pfsurvey.filters.lineage`): every
     particle of ``prev`` moves once, the KLD rule sets N from the survivors' bins,
     `plan_generation` picks the children; ``mp`` is the step's `MoveParams` as a plain tuple
-    (heading change ``dth``, rad). Returns (generation, equal weights?, the reused own-parent
-    buffer)."""
+    (heading change ``dth``, rad). ``keep(chosen, recovered, drawn, uniform)`` keeps chosen
+    candidates of the batch; ``keep_refill(alive, survivors, n, u, drawn)`` keeps the
+    systematic refill of ``n`` from the ``alive`` ones with equal weights
+    (`pfsurvey.filters.kernels.keep_refilled`, what `plan_generation` and ``keep`` give for
+    equal weights, in one pass);
+    ``keep_carry(alive, prev_w, n, u, parents, drawn)`` the same for carried weights
+    (`keep_carried`; returns the generation and whether its weights are all equal).
+    Returns (generation, equal weights?, the reused own-parent buffer)."""
     weigh = hook is not None and hook.active(t)
     centre = hook.reseed(t) if hook is not None and weigh else None
     m = int(prev.x.size)
-    if own_parents.size < m:
-        own_parents = np.arange(max(m, int(1.5 * own_parents.size)), dtype=np.int64)
-    parents = own_parents[:m]
     n_target = max(kld.n_min, m)
+    count = counts_bins(kld)
+    gen = None
     chosen = np.empty(0, np.int64)
     uniform = False
     if centre is None:
         batch.ensure(m)
         b = batch
-        no_alias = (np.empty(0), np.empty(0, np.int64), parents)  # laid out as `Ancestors`
-        args = (krng, m, 0, prev.cloud(), no_alias, mp, b.candidates())
         kst.start()
-        slots, sstamp, sid, kn = kst.args(m)[:4]
-        if sel is not None and not weigh:  # move, wall test and bin count in one pass
-            state = (slots, sstamp, sid, kn, NEVER, NEVER, kst.table)
-            propagate_select(*args, *sel, state, SELECT_CHUNK)
-            w = b.w[:m]
-            np.multiply(prev.w, b.alive[:m], out=w)
+        if sel is not None and not weigh:  # move, wall test (and bin count) in one pass
+            grown = kst.args(m) if count else (kst.slots, kst.sstamp, kst.sid, kst.kn)
+            state = (*grown[:4], NEVER, NEVER, kst.table)
+            survivors = lineage_move(
+                krng, prev.cloud(), mp, b.candidates(), *sel, state, count, SELECT_CHUNK
+            )
+            k = int(kst.kn[0])
+            if survivors > 0:
+                n_target = kld_target(k, table, kld.n_min, kld.n_max)
+                if prev_equal:
+                    gen = keep_refill(b.alive[:m], survivors, n_target, rng.random(), m)
+                    equal_now = True
+                else:
+                    if own_parents.size < m:
+                        own_parents = np.arange(max(m, int(1.5 * own_parents.size)), dtype=np.int64)
+                    gen, equal_now = keep_carry(
+                        b.alive[:m], prev.w, n_target, rng.random(), own_parents, m
+                    )
         else:
-            propagate(*args)
+            if own_parents.size < m:
+                own_parents = np.arange(max(m, int(1.5 * own_parents.size)), dtype=np.int64)
+            no_alias = (np.empty(0), np.empty(0, np.int64), own_parents[:m])  # `Ancestors`
+            propagate(krng, m, 0, prev.cloud(), no_alias, mp, b.candidates())
             alive = b.alive[:m]
             np.logical_not(crosses(b.x0[:m], b.y0[:m], b.x[:m], b.y[:m]), out=alive)
             w = b.w[:m]
@@ -207,34 +280,41 @@ def lineage_step(
                 w *= np.asarray(hw, dtype=np.float64)
             w *= alive
             alive &= w > 0
-            kld_add(b.keys, alive, 0, m, slots, sstamp, sid, kn, NEVER, NEVER, kst.table)
-        k, survivors = int(kn[0]), int(kn[1])
-        if survivors > 0:
-            n_target = kld_target(k, table, kld.n_min, kld.n_max)
-            equal = prev_equal and not weigh
-            chosen, uniform = plan_generation(w, n_target, equal, kld.ess_threshold, rng.random())
-    recovered = chosen.size == 0
-    drawn = m
-    if recovered:  # no survivor, or a check-in far from every particle: re-seed
-        chosen, drawn2 = recover(
-            prev,
-            dth,
-            model,
-            recovery,
-            floorplan,
-            kld,
-            table,
-            n_target,
-            recovery.draw_factor * n_target,
-            rng,
-            hook,
-            t,
-            batch,
-            centre,
-        )
-        drawn = drawn2 + (m if centre is None else 0)
-    gen = keep(chosen, recovered, drawn, uniform=uniform)
+            if count:
+                slots, sstamp, sid, kn = kst.args(m)[:4]
+                kld_add(b.keys, alive, 0, m, slots, sstamp, sid, kn, NEVER, NEVER, kst.table)
+                k, survivors = int(kn[0]), int(kn[1])
+            else:
+                k, survivors = 0, int(np.count_nonzero(alive))
+            if survivors > 0:
+                n_target = kld_target(k, table, kld.n_min, kld.n_max)
+                equal = prev_equal and not weigh
+                chosen, uniform = plan_generation(
+                    w, n_target, equal, kld.ess_threshold, rng.random()
+                )
+    if gen is None:
+        recovered = chosen.size == 0
+        drawn = m
+        if recovered:  # no survivor, or a check-in far from every particle: re-seed
+            chosen, drawn2 = recover(
+                prev,
+                dth,
+                model,
+                recovery,
+                floorplan,
+                kld,
+                table,
+                n_target,
+                recovery.draw_factor * n_target,
+                rng,
+                hook,
+                t,
+                batch,
+                centre,
+            )
+            drawn = drawn2 + (m if centre is None else 0)
+        gen = keep(chosen, recovered, drawn, uniform=uniform)
+        equal_now = uniform or bool(gen.w.size and gen.w.min() == gen.w.max())
     if hook is not None:
         hook.accept(t, gen.parent, gen.x, gen.y, gen.th)
-    equal_now = uniform or bool(gen.w.size and gen.w.min() == gen.w.max())
     return gen, equal_now, own_parents

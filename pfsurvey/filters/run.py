@@ -11,11 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pfsurvey.filters.buffers import CandidateBatch, Generation, WorkArrays, put_candidates
+from pfsurvey.filters.buffers import CandidateBatch, Generation, put_candidates
 from pfsurvey.filters.history import HistoryStore, ParticleHistory
+from pfsurvey.filters.keeping import Keeper
 from pfsurvey.filters.kernels import (
     SELECT_CHUNK,
-    compact,
     kernel_rng,
     move_params,
     plain,
@@ -207,8 +207,16 @@ class SMC:
         self.t = -1  # the last generation formed
         self.table = n_req_table(max(kld.n_max, 2), kld.epsilon, kld.delta)
         self.batch = CandidateBatch()
-        self.work = [WorkArrays(), WorkArrays()]  # the previous and the new
-        self.store: HistoryStore | PathStore | None = None
+        self.keeper = Keeper(
+            self.batch,
+            model,
+            kld,
+            int(self.dtheta.size),
+            history,
+            store_dtype,
+            snapshots,
+            self.hook,
+        )
         self.krng = kernel_rng(rng)  # the same stream as rng
         self.motion = MotionModel(model, kld)
         self.walls = WallTest(floorplan)
@@ -220,6 +228,11 @@ class SMC:
         self.prev_equal = True  # generation 0 weighs the same everywhere
         self.own_parents = np.empty(0, np.int64)
         self.accept_rate = 1.0
+
+    @property
+    def store(self) -> HistoryStore | PathStore | None:
+        """The history under construction (None before generation 0)."""
+        return self.keeper.store
 
     def __iter__(self) -> SMC:
         return self
@@ -258,7 +271,9 @@ class SMC:
                 self.walls.crosses,
                 self.kst,
                 self.own_parents,
-                self._keep,
+                self.keeper.keep,
+                self.keeper.refill,
+                self.keeper.carry,
             )
         else:
             self._paper_step(t)
@@ -269,37 +284,12 @@ class SMC:
         """Run the steps not yet taken; the history of every generation (`run_filter`)."""
         while self._advance():
             pass
-        if self.store is None:  # _keep() ran for generation 0
+        if self.store is None:  # keep() ran for generation 0
             raise RuntimeError("run_filter kept no generation")
         hist = self.store.finish(self.dtheta, self.model)
         if self.lineage:
             hist.extra["carried_weights"] = True
         return hist
-
-    def _keep(
-        self, chosen: np.ndarray, recovered: bool, drawn: int, uniform: bool = False
-    ) -> Generation:
-        """Keep candidates ``chosen`` of the batch as the next generation (working copy and
-        stored history)."""
-        kld, n = self.kld, chosen.size
-        if self.store is None:  # sized for T generations like the first one
-            T = int(self.dtheta.size)
-            if self.history == "paths":
-                self.store = PathStore(self.store_dtype, self.snapshots, cap=64 * max(n, kld.n_min))
-            else:
-                self.store = HistoryStore(self.store_dtype, T * max(n, kld.n_min if T > 1 else n))
-            if self.hook is not None:
-                self.hook.bind_history(self.store)
-        store = self.store
-        hbase = store.reserve(n)
-        pbase = store.offsets[-2] if len(store.offsets) > 1 else 0
-        wb = self.work[len(store.offsets) % 2]
-        wb.ensure(n)
-        src, dst, kept = self.batch.source(), wb.cloud(), store.buf.stored()
-        own = self.model.own_lengths
-        compact(src, np.asarray(chosen, np.int64), uniform, own, dst, kept, hbase, pbase)
-        store.commit(n, recovered, drawn)
-        return Generation(wb, n)
 
     def _start(self) -> None:
         """Generation 0: the start disc (anywhere in it when no candidate is walkable)."""
@@ -321,7 +311,7 @@ class SMC:
                 start_batch(False), batch, kld, table, max_draws, 2 * kld.n_min
             )
             rec0 = True
-        prev = self.prev = self._keep(chosen, rec0, drawn)
+        prev = self.prev = self.keeper.keep(chosen, rec0, drawn)
         if self.hook is not None:
             self.hook.accept(0, prev.parent, prev.x, prev.y, prev.th)
         self.accept_rate = max(chosen.size / max(drawn, 1), 0.05)
@@ -402,7 +392,7 @@ class SMC:
         else:
             self.accept_rate = min(1.0, max(chosen.size / max(drawn, 1), 0.02))
         self.prev_uniform = not (weigh or recovered)
-        prev = self.prev = self._keep(chosen, recovered, drawn, uniform=self.prev_uniform)
+        prev = self.prev = self.keeper.keep(chosen, recovered, drawn, uniform=self.prev_uniform)
         if hook is not None:
             hook.accept(t, prev.parent, prev.x, prev.y, prev.th)
 
