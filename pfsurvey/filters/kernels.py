@@ -28,7 +28,7 @@ import numpy as np
 
 from pfsurvey.filters.kld import bin_key, kld_add
 from pfsurvey.filters.resampling import alias_pick
-from pfsurvey.floorplan.kernels import crosses_batch
+from pfsurvey.floorplan.kernels import crosses_chunk
 
 __all__ = [
     "wrap_from",
@@ -278,8 +278,6 @@ def propagate_select(
     prob, table, given_parent = anc
     own, sdrift = mp[1], mp[4]
     out_x0, out_y0, out_x, out_y, _, _, _, out_keys, out_alive, _ = out
-    walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny = cross[:9]
-    clear, cx0, cy0, cres, cnx, cny, near_start, near_walls, near_h2 = cross[9:]
     slots, sstamp, sid, kn, n_min, n_max, req = kld_state
     given = given_parent.size > 0
     hit = np.empty(chunk, np.bool_)
@@ -291,29 +289,12 @@ def propagate_select(
         su = given_parent[i : i + c] if given else given_parent[0:0]
         propagate(rng, c, q, prev, (prob, table, su), mp, out)
         h = hit[:c]
-        crosses_batch(
+        crosses_chunk(
             out_x0[q : q + c],
             out_y0[q : q + c],
             out_x[q : q + c],
             out_y[q : q + c],
-            walls,
-            cell_start,
-            cell_walls,
-            cell_segs,
-            gx0,
-            gy0,
-            cell_m,
-            nx,
-            ny,
-            clear,
-            cx0,
-            cy0,
-            cres,
-            cnx,
-            cny,
-            near_start,
-            near_walls,
-            near_h2,
+            cross,
             stamp,
             sbase[0],
             h,
@@ -383,8 +364,6 @@ def lineage_move(
     m = prev[0].size
     out_x, out_y, out_alive, out_keys = out[2], out[3], out[8], out[7]
     px, py = prev[0], prev[1]
-    walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny = cross[:9]
-    clear, cx0, cy0, cres, cnx, cny, near_start, near_walls, near_h2 = cross[9:]
     slots, sstamp, sid, kn, n_min, n_max, req = kld_state
     hit = np.empty(chunk, np.bool_)
     survivors = 0
@@ -393,29 +372,12 @@ def lineage_move(
         c = min(chunk, m - i)
         move_own(rng, i, i + c, prev, mp, out, count)
         h = hit[:c]
-        crosses_batch(
+        crosses_chunk(
             px[i : i + c],
             py[i : i + c],
             out_x[i : i + c],
             out_y[i : i + c],
-            walls,
-            cell_start,
-            cell_walls,
-            cell_segs,
-            gx0,
-            gy0,
-            cell_m,
-            nx,
-            ny,
-            clear,
-            cx0,
-            cy0,
-            cres,
-            cnx,
-            cny,
-            near_start,
-            near_walls,
-            near_h2,
+            cross,
             stamp,
             sbase[0],
             h,

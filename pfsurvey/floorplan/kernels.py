@@ -55,6 +55,7 @@ __all__ = [
     "build_clearance",
     "crosses_clear_kernel",
     "crosses_batch",
+    "crosses_chunk",
     "parallel_angle_kernel",
     "point_segment_distance",
     "nearest_wall_kernel",
@@ -565,6 +566,42 @@ def crosses_clear_kernel(
         near_h2,
         stamp,
         0,
+        out,
+    )
+
+
+@_jit
+def crosses_chunk(x0, y0, x1, y1, cross, stamp, kbase, out):  # pragma: no cover - compiled
+    """`crosses_batch` with the floor's arrays as one tuple ``cross``
+    (``Floorplan.kernel_args() + Floorplan.clearance_args()``), as the filter's kernels
+    carry them; ``stamp``, ``kbase`` and ``out`` are `crosses_batch`'s."""
+    walls, cell_start, cell_walls, cell_segs, gx0, gy0, cell_m, nx, ny = cross[:9]
+    clear, cx0, cy0, cres, cnx, cny, near_start, near_walls, near_h2 = cross[9:]
+    crosses_batch(
+        x0,
+        y0,
+        x1,
+        y1,
+        walls,
+        cell_start,
+        cell_walls,
+        cell_segs,
+        gx0,
+        gy0,
+        cell_m,
+        nx,
+        ny,
+        clear,
+        cx0,
+        cy0,
+        cres,
+        cnx,
+        cny,
+        near_start,
+        near_walls,
+        near_h2,
+        stamp,
+        kbase,
         out,
     )
 
