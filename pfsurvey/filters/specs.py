@@ -13,7 +13,6 @@ not numbers of their own: they are what the builders give for the declared ``[pf
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
@@ -316,7 +315,7 @@ def checkin_specs(cfg: PF2Config, specs: FilterSpecs, wall_free: bool = False) -
         if cfg.checkin_wallfree_sigma_l_frac > 0:
             sigma_l = cfg.checkin_wallfree_sigma_l_frac * lm
         if cfg.checkin_wallfree_sigma_dtheta_deg > 0:
-            sigma_dth = math.radians(cfg.checkin_wallfree_sigma_dtheta_deg)
+            sigma_dth = in_si(cfg)["checkin_wallfree_sigma_dtheta_rad"]
     model = replace(
         specs.model,
         sigma_l_m=sigma_l,
